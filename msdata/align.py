@@ -24,24 +24,22 @@ from __future__ import annotations
 
 import math
 import warnings
-from collections.abc import Mapping
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass
 from typing import TYPE_CHECKING, Any, Literal
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from msdata.errors import DataQualityError, Finding, MsdataError, ParameterError, describe
+from msdata.errors import DataQualityError, Finding, ParameterError, describe
 from msdata.stream import Stream
 
 if TYPE_CHECKING:
     from msdata.session import ClockSpec
 
 __all__ = [
-    "AlignedDrive",
     "ClockEstimate",
-    "align_drive",
     "apply_clock",
+    "correlation_peak",
     "estimate_clock",
     "estimate_offset",
     "make_grid",
@@ -128,8 +126,14 @@ def normalized_xcorr(x: ArrayLike, y: ArrayLike, max_lag: int) -> tuple[NDArray[
     return lags, np.clip(r, -1.0, 1.0)
 
 
-def _peak(lags: NDArray[np.int64], r: FloatArray, *, absolute: bool = False) -> tuple[float, float]:
-    """Lag (fractional samples, parabolic interpolation) and value of the maximum of r (or |r|)."""
+def correlation_peak(
+    lags: NDArray[np.int64], r: FloatArray, *, absolute: bool = False
+) -> tuple[float, float]:
+    """Lag (fractional samples, parabolic interpolation) and value of the maximum of r (or |r|).
+
+    >>> correlation_peak(np.arange(-2, 3), np.array([0.1, 0.5, 0.9, 0.5, 0.1]))
+    (0.0, 0.9)
+    """
     score = np.abs(r) if absolute else r
     if not np.any(np.isfinite(score)):
         return float("nan"), float("nan")
@@ -367,7 +371,7 @@ def estimate_offset(
         b = _lowpass(b, rate_hz, lowpass_hz)
     max_lag = math.ceil(max_lag_s * rate_hz)
     lags, r = normalized_xcorr(a, b, max_lag)
-    lag, peak = _peak(lags, r)
+    lag, peak = correlation_peak(lags, r)
     if runner_up is not None:
         runner_up.append(_runner_up(lags, r, lag, rate_hz, initial_offset_s))
     # b follows a by `lag` samples: its events are late, so subtract
@@ -574,7 +578,7 @@ def _fit_drift(
         if np.isfinite(seg_a).mean() < 0.8 or np.isfinite(seg_b).mean() < 0.8:
             continue
         lg, r = normalized_xcorr(seg_a, seg_b, max_lag)
-        lag, peak = _peak(lg, r)
+        lag, peak = correlation_peak(lg, r)
         if np.isfinite(lag) and peak >= min_quality and abs(lag) < max_lag:
             centers.append(grid[i0 + w // 2] - t_first)
             lags.append(lag / rate_hz)
@@ -884,96 +888,3 @@ def _segments(t: FloatArray, max_gap_s: float) -> list[tuple[int, int]]:
     cut = np.flatnonzero(dt > max(max_gap_s, 1.5 * nominal) + 1e-9) + 1
     edges = np.concatenate([[0], cut, [t.size]])
     return list(zip(edges[:-1].tolist(), edges[1:].tolist(), strict=True))
-
-
-# ====================================================================== a whole drive
-@dataclass
-class AlignedDrive:
-    """All streams of a drive on one uniform grid of the vehicle IMU timeline.
-
-    Attributes
-    ----------
-    t
-        The grid, s since the vehicle stream's ``epoch_ns``.
-    epoch_ns, rate_hz
-        Epoch of ``t`` (ns on the vehicle clock) and grid rate, Hz.
-    streams
-        Label → resampled stream (``"vehicle_imu"``, ``"head_orientation[driver]"``, ...), NaN where
-        masked.
-    clocks
-        Label → :class:`ClockEstimate`.
-    findings
-        Clock and resampling findings (the resampled streams carry theirs too).
-    """
-
-    t: FloatArray
-    epoch_ns: int
-    rate_hz: float
-    streams: dict[str, Stream]
-    clocks: dict[str, ClockEstimate]
-    findings: list[Finding] = field(default_factory=list)
-
-
-def align_drive(
-    vehicle: Stream,
-    others: Mapping[str, Stream],
-    clocks: Mapping[str, ClockSpec],
-    *,
-    rate_hz: float = 100.0,
-    max_gap_s: float = 0.1,
-    default_signals: Mapping[str, Literal["yaw_rate", "acc"]] | None = None,
-) -> AlignedDrive:
-    """Map every stream onto the vehicle timeline and resample all onto one grid.
-
-    Parameters
-    ----------
-    vehicle
-        The vehicle IMU stream (the reference clock).
-    others
-        Label → stream of the other devices.
-    clocks
-        Label → clock setting (missing labels: ``"shared"``).
-    rate_hz
-        Grid rate, Hz (default 100).
-    max_gap_s
-        Longest gap interpolated, s (default 0.1).
-    default_signals
-        Label → shared signal for ``xcorr`` with ``signal = "auto"``.
-
-    Returns
-    -------
-    AlignedDrive
-        The grid spans the vehicle stream (multiples of 1/rate_hz).
-    """
-    from msdata.session import ClockSpec
-
-    grid = make_grid(float(vehicle.t[0]), float(vehicle.t[-1]), rate_hz)
-    findings: list[Finding] = []
-    ests: dict[str, ClockEstimate] = {"vehicle_imu": ClockEstimate("vehicle_imu", "reference", 0.0)}
-    out: dict[str, Stream] = {
-        "vehicle_imu": resample(vehicle, grid, max_gap_s=max_gap_s, label="vehicle_imu")
-    }
-    for label, s in others.items():
-        spec = clocks.get(label, ClockSpec())
-        try:
-            est, f = estimate_clock(
-                vehicle,
-                s,
-                spec,
-                label=label,
-                rate_hz=rate_hz,
-                default_signal=(default_signals or {}).get(label),
-            )
-            mapped = apply_clock(s, vehicle.epoch_ns, est.offset_s, est.drift_ppm).replace(
-                clock=vehicle.clock
-            )
-            res = resample(mapped, grid, max_gap_s=max_gap_s, label=label)
-        except MsdataError as err:
-            findings.append(
-                Finding("critical", "stream_not_aligned", f"cannot align this stream: {err}", source=label)
-            )
-            continue
-        findings += f
-        ests[label] = est
-        out[label] = res
-    return AlignedDrive(grid, vehicle.epoch_ns, rate_hz, out, ests, findings)

@@ -10,11 +10,13 @@ and, where one exists, the fix. :func:`describe` builds such a message.
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass
+from collections.abc import Iterable
+from dataclasses import asdict, dataclass, replace
 from os import PathLike
 from typing import Any, Literal
 
 __all__ = [
+    "FINDING_CONTEXT",
     "SEVERITIES",
     "DataQualityError",
     "Finding",
@@ -25,6 +27,7 @@ __all__ = [
     "Severity",
     "UnknownFormatError",
     "describe",
+    "with_context",
 ]
 
 Severity = Literal["info", "warning", "error", "critical"]
@@ -97,6 +100,10 @@ def describe(
     return msg
 
 
+FINDING_CONTEXT: tuple[str, ...] = ("drive", "stream", "run", "role")
+"""The context fields of a :class:`Finding`, set by the pipeline stage that raises it."""
+
+
 @dataclass(frozen=True)
 class Finding:
     """A data-quality observation attached to a stream, a run or a whole session.
@@ -113,7 +120,12 @@ class Finding:
     count
         How many samples/packets/events the finding concerns, when that is meaningful.
     source
-        File, stream or run the finding belongs to.
+        The file (or the part of the analysis, e.g. ``"statistics"``) the finding comes from.
+    drive, stream, run, role
+        Where in a session it belongs: the drive id, the stream label (``"vehicle_imu"``,
+        ``"head_orientation[driver]"``, see :func:`msdata.session.stream_label`), the run number and the
+        role (``"driver"`` / ``"passenger"``). Set by the stage that raises the finding (or added with
+        :meth:`at`); ``None`` where they do not apply. Nothing parses them out of the text.
     """
 
     severity: Severity
@@ -121,6 +133,10 @@ class Finding:
     message: str
     count: int | None = None
     source: str | None = None
+    drive: str | None = None
+    stream: str | None = None
+    run: int | None = None
+    role: str | None = None
 
     def __post_init__(self) -> None:
         if self.severity not in SEVERITIES:
@@ -132,11 +148,39 @@ class Finding:
                 )
             )
 
+    def at(self, **context: Any) -> Finding:
+        """This finding with the context fields ``drive``, ``stream``, ``run``, ``role`` set where they
+        are still ``None`` (a stage adds what it knows; what an earlier stage set is kept).
+
+        >>> Finding("info", "x", "m", role="driver").at(drive="d1", role="passenger").role
+        'driver'
+        """
+        unknown = set(context) - set(FINDING_CONTEXT)
+        if unknown:
+            raise ParameterError(
+                describe(
+                    "unknown finding context",
+                    field=", ".join(sorted(unknown)),
+                    expected=" / ".join(FINDING_CONTEXT),
+                    found=repr(sorted(unknown)),
+                )
+            )
+        new = {k: v for k, v in context.items() if v is not None and getattr(self, k) is None}
+        return replace(self, **new) if new else self
+
     def to_dict(self) -> dict[str, Any]:
-        """Plain-JSON representation (``severity``, ``code``, ``message``, ``count``, ``source``)."""
+        """Plain-JSON representation (``severity``, ``code``, ``message``, ``count``, ``source``,
+        ``drive``, ``stream``, ``run``, ``role``)."""
         return asdict(self)
 
     def __str__(self) -> str:
-        where = f"[{self.source}] " if self.source else ""
+        ctx = " ".join(str(v) for v in (self.drive, self.stream, self.run, self.role) if v is not None)
+        where = " ".join(x for x in (ctx, self.source or "") if x)
+        where = f"[{where}] " if where else ""
         n = f" (count {self.count})" if self.count is not None else ""
         return f"{self.severity.upper()} {self.code}: {where}{self.message}{n}"
+
+
+def with_context(findings: Iterable[Finding], **context: Any) -> list[Finding]:
+    """:meth:`Finding.at` applied to every finding."""
+    return [f.at(**context) for f in findings]

@@ -18,6 +18,7 @@ z up; ``head_from_sensor`` is the manifest mounting in FLU sensor axes.)
 from __future__ import annotations
 
 import warnings
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Literal
 
@@ -42,6 +43,7 @@ __all__ = [
     "compute_head_frames",
     "compute_vehicle_frames",
     "detect_still",
+    "detect_stills",
     "earth_from_body",
     "enu_from_reference",
     "estimate_heading_offset",
@@ -353,7 +355,108 @@ def _yaw_rotation(delta: FloatArray) -> FloatArray:
     return q
 
 
-# ====================================================================== still period and mounting
+# ====================================================================== still periods and mountings
+Span = tuple[float, float]
+
+
+def _still_mask(
+    acc: FloatArray | None, gyr: FloatArray | None, n: int, *, w: int, acc_std_m_s2: float, gyr_rad_s: float
+) -> NDArray[np.bool_]:
+    from scipy.ndimage import uniform_filter1d
+
+    still = np.ones(n, dtype=bool)
+    if acc is not None:
+        ok = np.all(np.isfinite(acc), axis=1)
+        a0 = np.where(ok[:, None], acc, 0.0)
+        m1 = uniform_filter1d(a0, w, axis=0, mode="nearest")
+        m2 = uniform_filter1d(a0 * a0, w, axis=0, mode="nearest")
+        sd = np.sqrt(np.maximum(m2 - m1 * m1, 0.0))
+        bad = uniform_filter1d((~ok).astype(np.float64), w, mode="nearest") > 0
+        still &= np.all(sd < acc_std_m_s2, axis=1) & ~bad
+    if gyr is not None:
+        ok = np.all(np.isfinite(gyr), axis=1)
+        gn = np.where(ok, np.linalg.norm(np.where(ok[:, None], gyr, 0.0), axis=1), 1e3)
+        still &= uniform_filter1d(gn, w, mode="nearest") < gyr_rad_s
+    return still
+
+
+def _spans(t: FloatArray, mask: NDArray[np.bool_], min_duration_s: float) -> list[Span]:
+    m = np.concatenate([[False], mask, [False]])
+    d = np.diff(m.astype(np.int8))
+    out = []
+    for a, b in zip(np.flatnonzero(d == 1), np.flatnonzero(d == -1), strict=True):
+        if t[b - 1] - t[a] >= min_duration_s:
+            out.append((float(t[a]), float(t[b - 1])))
+    return out
+
+
+def detect_stills(
+    t: ArrayLike,
+    acc: ArrayLike | None = None,
+    gyr: ArrayLike | None = None,
+    *,
+    rate_hz: float,
+    speed_m_s: ArrayLike | None = None,
+    up_in_sensor: ArrayLike | None = None,
+    acc_std_m_s2: float = 0.15,
+    gyr_rad_s: float = 0.03,
+    max_speed_m_s: float = 0.3,
+    max_tilt_deg: float = 1.0,
+    max_excess_m_s2: float = 0.03,
+    min_duration_s: float = 0.5,
+    window_s: float = 0.5,
+) -> list[Span]:
+    """Every still interval of a sensor (≥ ``min_duration_s``), as (start_s, end_s) in time order.
+
+    Still = the moving standard deviation (over ``window_s``, centred) of every acc axis below
+    ``acc_std_m_s2`` and the moving mean gyro norm below ``gyr_rad_s``; when a speed is given, the speed
+    below ``max_speed_m_s`` (NaN speed does not veto); when the sensor's own up direction is known
+    (``up_in_sensor``, sensor axes, from its orientation), the specific force within ``max_tilt_deg`` of
+    it (a car speeding up or braking smoothly has a steady, quiet specific force too, but tilted by
+    atan(a/g): 1 m/s² is 5.8°); and the mean |f| within ``max_excess_m_s2`` of the smallest among the
+    candidates (|f|² = g² + a² at a steady horizontal acceleration a: 0.03 m/s² ↔ 0.8 m/s²). The window
+    is shorter than the stops between slalom runs (≈ 1 s), so those count too. Without speed and
+    orientation, gentle steady acceleration cannot be told from standing still: declare the still
+    periods then.
+    """
+    tt = np.asarray(t, dtype=np.float64)
+    if acc is None and gyr is None:
+        return []
+    w = max(2, round(window_s * rate_hz))
+    a = None if acc is None else np.asarray(acc, dtype=np.float64)
+    g = None if gyr is None else np.asarray(gyr, dtype=np.float64)
+    still = _still_mask(a, g, tt.size, w=w, acc_std_m_s2=acc_std_m_s2, gyr_rad_s=gyr_rad_s)
+    if speed_m_s is not None:
+        still &= ~(np.asarray(speed_m_s, dtype=np.float64) > max_speed_m_s)
+    if a is not None and up_in_sensor is not None:
+        still &= _tilt_deg(a, np.asarray(up_in_sensor, dtype=np.float64), w) < max_tilt_deg
+    spans = _spans(tt, still, min_duration_s)
+    return _least_accelerated(tt, a, spans, max_excess_m_s2) if a is not None else spans
+
+
+def _least_accelerated(t: FloatArray, acc: FloatArray, spans: list[Span], excess: float) -> list[Span]:
+    """The spans whose mean |f| is within ``excess`` of the smallest one: at rest |f| = g, and any
+    steady horizontal acceleration a raises it (|f|² = g² + a²: 1 m/s² adds 0.05 m/s²)."""
+    if len(spans) < 2:
+        return spans
+    norms = []
+    for a0, b0 in spans:
+        sel = (t >= a0) & (t <= b0) & np.all(np.isfinite(acc), axis=1)
+        norms.append(float(np.linalg.norm(acc[sel].mean(axis=0))) if sel.any() else np.inf)
+    ref = min(norms)
+    return [sp for sp, n in zip(spans, norms, strict=True) if n - ref <= excess]
+
+
+def _tilt_deg(acc: FloatArray, up: FloatArray, w: int) -> FloatArray:
+    """Moving mean (over ``w`` samples) of the angle between the specific force and the up direction, deg
+    (NaN samples count as tilted)."""
+    from scipy.ndimage import uniform_filter1d
+
+    cos = np.sum(_unit_rows(acc) * _unit_rows(up), axis=1)
+    ang = np.degrees(np.arccos(np.clip(np.where(np.isfinite(cos), cos, -1.0), -1.0, 1.0)))
+    return np.asarray(uniform_filter1d(ang, w, mode="nearest"), dtype=np.float64)
+
+
 def detect_still(
     t: ArrayLike,
     acc: ArrayLike | None = None,
@@ -364,43 +467,25 @@ def detect_still(
     gyr_rad_s: float = 0.03,
     min_duration_s: float = 2.0,
     window_s: float = 1.0,
-) -> tuple[float, float] | None:
-    """The first still interval (≥ ``min_duration_s``) of a sensor, as (start_s, end_s), or ``None``.
-
-    Still = the moving standard deviation (over ``window_s``) of every acc axis below
-    ``acc_std_m_s2`` and the moving mean gyro norm below ``gyr_rad_s`` (for the quantities present).
-    """
-    from scipy.ndimage import uniform_filter1d
-
-    tt = np.asarray(t, dtype=np.float64)
-    still = np.ones(tt.size, dtype=bool)
-    w = max(2, round(window_s * rate_hz))
-    if acc is None and gyr is None:
-        return None
-    if acc is not None:
-        a = np.asarray(acc, dtype=np.float64)
-        ok = np.all(np.isfinite(a), axis=1)
-        a0 = np.where(ok[:, None], a, 0.0)
-        m1 = uniform_filter1d(a0, w, axis=0, mode="nearest")
-        m2 = uniform_filter1d(a0 * a0, w, axis=0, mode="nearest")
-        sd = np.sqrt(np.maximum(m2 - m1 * m1, 0.0))
-        still &= np.all(sd < acc_std_m_s2, axis=1) & ok
-    if gyr is not None:
-        g = np.asarray(gyr, dtype=np.float64)
-        ok = np.all(np.isfinite(g), axis=1)
-        gn = uniform_filter1d(np.where(ok, np.linalg.norm(np.where(ok[:, None], g, 0.0), axis=1), 1e3), w)
-        still &= gn < gyr_rad_s
-    m = np.concatenate([[False], still, [False]])
-    d = np.diff(m.astype(np.int8))
-    for a0_, b0_ in zip(np.flatnonzero(d == 1), np.flatnonzero(d == -1), strict=True):
-        if tt[b0_ - 1] - tt[a0_] >= min_duration_s:
-            return float(tt[a0_]), float(tt[b0_ - 1])
-    return None
+) -> Span | None:
+    """The first still interval (≥ ``min_duration_s``, default 2 s, 1 s window) of :func:`detect_stills`,
+    or ``None``."""
+    spans = detect_stills(
+        t,
+        acc,
+        gyr,
+        rate_hz=rate_hz,
+        acc_std_m_s2=acc_std_m_s2,
+        gyr_rad_s=gyr_rad_s,
+        min_duration_s=min_duration_s,
+        window_s=window_s,
+    )
+    return spans[0] if spans else None
 
 
 @dataclass(frozen=True)
 class MountingEstimate:
-    """A mounting rotation estimated from a still period.
+    """A mounting rotation estimated from still periods.
 
     Attributes
     ----------
@@ -408,25 +493,92 @@ class MountingEstimate:
         Stream label.
     quat_xyzw
         ``body_from_sensor`` (FLU sensor axes), scalar last.
-    still_s
-        (start, end) of the still period used, s, or ``None``.
+    stills_s
+        The still periods it came from, (start, end) s each (those rejected for motion left out).
     roll_deg, pitch_deg, yaw_deg
         Z-Y-X angles of ``body_from_sensor``, degrees.
     yaw_estimated
-        Whether the yaw came from the forward acceleration (else 0).
+        Whether the yaw came from the car's forward acceleration (else 0).
+    spread_deg
+        Largest angle between the posture of one still period and the estimate, degrees (0 for one).
+    rejected
+        Still periods left out because the sensor moved during them.
     """
 
     stream: str
     quat_xyzw: tuple[float, float, float, float]
-    still_s: tuple[float, float] | None
+    stills_s: tuple[Span, ...]
     roll_deg: float
     pitch_deg: float
     yaw_deg: float
     yaw_estimated: bool
+    spread_deg: float = 0.0
+    rejected: int = 0
+
+    @property
+    def still_s(self) -> Span | None:
+        """The first still period used, or ``None``."""
+        return self.stills_s[0] if self.stills_s else None
 
     def rotation(self) -> Rotation:
         """``body_from_sensor`` as a SciPy ``Rotation``."""
         return _rot().from_quat(np.asarray(self.quat_xyzw))
+
+
+def _unit_rows(v: FloatArray) -> FloatArray:
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return np.asarray(v / np.linalg.norm(v, axis=1, keepdims=True), dtype=np.float64)
+
+
+@dataclass(frozen=True)
+class _Still:
+    span: Span
+    up_sensor: FloatArray  # mean up, sensor axes (unit)
+    up_body: FloatArray  # mean up, body axes (unit)
+    motion: float  # acc SD (m/s²) or tilt SD (deg)
+    gnorm: float  # |mean f| (m/s²) or NaN
+    n: int
+
+
+def _still_stats(
+    sel: NDArray[np.bool_], acc: FloatArray | None, up_s: FloatArray, up_b: FloatArray
+) -> _Still | None:
+    ok = sel & np.all(np.isfinite(up_s), axis=1) & np.all(np.isfinite(up_b), axis=1)
+    if ok.sum() < 3:
+        return None
+    us = up_s[ok].mean(axis=0)
+    ub = up_b[ok].mean(axis=0)
+    if acc is not None:
+        vals = acc[ok]
+        motion, gnorm = float(np.max(np.std(vals, axis=0))), float(np.linalg.norm(vals.mean(axis=0)))
+    else:
+        ang = np.degrees(np.arccos(np.clip(up_s[ok] @ (us / np.linalg.norm(us)), -1.0, 1.0)))
+        motion, gnorm = float(np.sqrt(np.mean(ang**2))), float("nan")
+    return _Still((0.0, 0.0), us / np.linalg.norm(us), ub / np.linalg.norm(ub), motion, gnorm, int(ok.sum()))
+
+
+def _forward_yaw(
+    tt: FloatArray, acc: FloatArray, tilt: Rotation, stills: Sequence[Span], window_s: float, min_m_s2: float
+) -> tuple[float, float]:
+    """Mounting yaw from the car's forward acceleration after each still and its braking before it:
+    (yaw rad, the largest mean horizontal specific force of a window, m/s²). Windows whose mean horizontal
+    specific force is below ``min_m_s2`` (the car not speeding up or braking there) are left out; the
+    others' directions (braking turned around) are averaged, weighted by their size."""
+    h = np.zeros(2)
+    best = 0.0
+    for a, b in stills:
+        for sign, lo, hi in ((1.0, b, b + window_s), (-1.0, a - window_s, a)):
+            win = (tt > lo) & (tt <= hi) & np.all(np.isfinite(acc), axis=1)
+            if win.sum() < 3:
+                continue
+            hk = sign * np.mean(tilt.apply(acc[win])[:, :2], axis=0)
+            size = float(np.hypot(hk[0], hk[1]))
+            best = max(best, size)
+            if size >= min_m_s2:
+                h += hk
+    if not np.any(h):
+        return 0.0, best
+    return float(np.arctan2(h[1], h[0])), best
 
 
 def estimate_mounting(
@@ -435,21 +587,30 @@ def estimate_mounting(
     acc: ArrayLike | None = None,
     gyr: ArrayLike | None = None,
     up_in_sensor: ArrayLike | None = None,
+    up_in_body: ArrayLike | None = None,
     rate_hz: float,
-    still_s: tuple[float, float] | None = None,
+    stills: Sequence[Span] | None = None,
+    still_s: Span | None = None,
+    declared: bool = False,
     accel_window_s: float = 3.0,
     min_forward_m_s2: float = 0.3,
+    max_motion_m_s2: float = 0.3,
+    max_motion_deg: float = 1.5,
+    max_spread_deg: float = 2.0,
     label: str = "",
 ) -> tuple[MountingEstimate, list[Finding]]:
-    """Estimate ``body_from_sensor`` from a still period and the car's forward acceleration when it starts.
+    """Estimate ``body_from_sensor`` from every still period, and the yaw from the car's forward motion.
 
-    Roll and pitch: during the still period the specific force is gravity, pointing up, so the mean
-    acc direction u (sensor axes) must map onto +z: ``align_vectors(z, u)``, with its Z-Y-X yaw set to
-    zero (yaw about the vertical is not observable from gravity).
-    For an orientation-only sensor give ``up_in_sensor`` (the earth's up in sensor axes, per sample,
-    from its orientation). Yaw: over ``accel_window_s`` after the still period the car accelerates
-    forward, so the mean horizontal specific force of the levelled sensor points along +x; yaw turns
-    it onto +x. It needs acc and at least ``min_forward_m_s2``, else yaw stays 0 (with a finding).
+    In each still period the specific force is gravity, pointing up: the sensor's mean up direction
+    (its mean acc, or ``up_in_sensor`` from its orientation) must map onto the body's up direction
+    there (``up_in_body``: +z for the vehicle IMU on a level road; for a head sensor the vehicle's up in
+    vehicle axes at that moment, so that the head's resting posture is taken *relative to the vehicle*
+    and a cambered road cancels). Each still gives the smallest rotation doing so; periods in which the
+    sensor moved (acc SD > ``max_motion_m_s2``, |f| off the others' by > 0.5 m/s², or its up direction
+    varying by > ``max_motion_deg`` RMS) are rejected; the estimate is the mean rotation of the others,
+    weighted by their samples. The yaw about the vertical is not observable from gravity: with acc, the
+    mean horizontal specific force of the levelled sensor over ``accel_window_s`` after each still (the
+    car accelerating) minus before it (braking) points forward (+x); without acc it stays 0.
 
     Parameters
     ----------
@@ -458,102 +619,176 @@ def estimate_mounting(
     acc, gyr
         Sensor-axes (FLU) specific force, m/s², and angular velocity, rad/s, on ``t``.
     up_in_sensor
-        (n, 3) unit up vector in sensor axes (orientation-only sensors).
+        (n, 3) up direction in sensor axes (orientation-only sensors).
+    up_in_body
+        (n, 3) or (3,) up direction in body axes (default +z).
     rate_hz
         Grid rate, Hz.
-    still_s
-        The still period; detected with :func:`detect_still` when ``None``.
+    stills, still_s
+        The still periods (``still_s``: one); detected with :func:`detect_stills` when neither is given.
+    declared
+        The periods are a declared calibration posture: never rejected for motion (a finding instead).
+    max_spread_deg
+        Still periods whose postures differ from the estimate by more than this give a finding.
 
     Returns
     -------
     estimate, findings
-        ``still_missing`` (error, identity returned), ``still_moving`` (warning), ``mounting_yaw``.
+        ``still_missing`` (error, identity returned), ``still_moving`` (warning), ``mounting_stills_disagree``
+        (warning), ``mounting_yaw``.
     """
-    R = _rot()
     tt = np.asarray(t, dtype=np.float64)
-    findings: list[Finding] = []
     a = None if acc is None else np.asarray(acc, dtype=np.float64)
     g = None if gyr is None else np.asarray(gyr, dtype=np.float64)
-    up_s = None if up_in_sensor is None else np.asarray(up_in_sensor, dtype=np.float64)
-
-    def identity(msg: str) -> tuple[MountingEstimate, list[Finding]]:
-        findings.append(Finding("error", "still_missing", msg, source=label))
-        return MountingEstimate(label, (0.0, 0.0, 0.0, 1.0), None, 0.0, 0.0, 0.0, False), findings
-
-    if still_s is None:
-        still_s = detect_still(tt, a, g, rate_hz=rate_hz) if (a is not None or g is not None) else None
-        if still_s is None and up_s is not None:
-            # orientation-only: still = small change of the up vector
-            dup = np.linalg.norm(np.gradient(up_s, axis=0), axis=1) * rate_hz
-            still_s = detect_still(tt, None, np.column_stack([dup, 0 * dup, 0 * dup]), rate_hz=rate_hz)
-        if still_s is None:
-            return identity(
-                "no still period found (≥ 2 s with acc std < 0.15 m/s² and gyro < 0.03 rad/s) to estimate "
-                "the mounting: identity used; give still = { start_s, end_s } in the drive"
-            )
-    sel = (tt >= still_s[0]) & (tt <= still_s[1])
     if a is not None:
-        vals = a[sel]
-        vals = vals[np.all(np.isfinite(vals), axis=1)]
-        if vals.shape[0] < 3:
-            return identity(f"the still period {still_s[0]:.2f}–{still_s[1]:.2f} s holds no acc samples")
-        sd = float(np.max(np.std(vals, axis=0)))
-        up = vals.mean(axis=0)
-        gnorm = float(np.linalg.norm(up))
-        if sd > 0.3 or abs(gnorm - GRAVITY_M_S2) > 0.5:
-            findings.append(
-                Finding(
-                    "warning",
-                    "still_moving",
-                    f"the still period {still_s[0]:.2f}–{still_s[1]:.2f} s is not still (acc std up to "
-                    f"{sd:.2f} m/s², |mean f| = {gnorm:.2f} m/s²): the mounting estimate may be off",
-                    source=label,
-                )
-            )
-    elif up_s is not None:
-        vals = up_s[sel]
-        vals = vals[np.all(np.isfinite(vals), axis=1)]
-        if vals.shape[0] < 3:
-            return identity(
-                f"the still period {still_s[0]:.2f}–{still_s[1]:.2f} s holds no orientation samples"
-            )
-        spread = float(np.degrees(np.max(np.std(vals, axis=0))))
-        if spread > 2.0:
-            findings.append(
-                Finding(
-                    "warning",
-                    "still_moving",
-                    f"the sensor tilts by {spread:.1f}° (std) during the still period "
-                    f"{still_s[0]:.2f}–{still_s[1]:.2f} s: the mounting estimate may be off",
-                    source=label,
-                )
-            )
-        up = vals.mean(axis=0)
+        up_s = _unit_rows(a)
+    elif up_in_sensor is not None:
+        up_s = _unit_rows(np.asarray(up_in_sensor, dtype=np.float64))
     else:
-        return identity("no acc or orientation to estimate the mounting from")
-    tilt, _ = R.align_vectors([[0.0, 0.0, 1.0]], [up / np.linalg.norm(up)])
-    # the yaw about the vertical is not observable from gravity: take the tilt with zero Z-Y-X yaw
-    # (left-multiplying by a rotation about z keeps up on +z)
-    tilt = R.from_euler("Z", [[-float(tilt.as_euler("ZYX")[0])]])[0] * tilt
-    yaw = 0.0
-    yaw_ok = False
+        return _identity(label, "no acc or orientation to estimate the mounting from")
+    up_b = _up_body(up_in_body, tt.size)
+    spans = _stills_for(tt, a, g, up_s, rate_hz, stills, still_s)
+    if not spans:
+        return _identity(
+            label,
+            "no still period found (≥ 0.5 s with acc SD < 0.15 m/s² and gyro < 0.03 rad/s) to estimate "
+            "the mounting: identity used; give still = { start_s, end_s } in the drive",
+        )
+    found = []
+    for sp in spans:
+        st = _still_stats((tt >= sp[0]) & (tt <= sp[1]), a, up_s, up_b)
+        if st is not None:
+            found.append(_Still(sp, st.up_sensor, st.up_body, st.motion, st.gnorm, st.n))
+    if not found:
+        return _identity(label, "the still periods hold no valid samples of this sensor")
+    used, findings = _reject_moving(found, a is not None, declared, max_motion_m_s2, max_motion_deg, label)
+    return _combine(
+        tt,
+        a,
+        used,
+        len(found) - len(used),
+        label,
+        findings,
+        accel_window_s=accel_window_s,
+        min_forward_m_s2=min_forward_m_s2,
+        max_spread_deg=max_spread_deg,
+    )
+
+
+def _identity(label: str, msg: str) -> tuple[MountingEstimate, list[Finding]]:
+    est = MountingEstimate(label, (0.0, 0.0, 0.0, 1.0), (), 0.0, 0.0, 0.0, False)
+    return est, [Finding("error", "still_missing", msg, stream=label or None)]
+
+
+def _up_body(up_in_body: ArrayLike | None, n: int) -> FloatArray:
+    if up_in_body is None:
+        return np.tile([0.0, 0.0, 1.0], (n, 1))
+    ub = np.asarray(up_in_body, dtype=np.float64)
+    return _unit_rows(np.tile(ub, (n, 1)) if ub.shape == (3,) else ub)
+
+
+def _stills_for(
+    tt: FloatArray,
+    a: FloatArray | None,
+    g: FloatArray | None,
+    up_s: FloatArray,
+    rate_hz: float,
+    stills: Sequence[Span] | None,
+    still_s: Span | None,
+) -> list[Span]:
+    if stills is not None:
+        return list(stills)
+    if still_s is not None:
+        return [still_s]
+    if a is not None or g is not None:
+        return detect_stills(tt, a, g, rate_hz=rate_hz)
+    dup = np.linalg.norm(np.gradient(up_s, axis=0), axis=1) * rate_hz  # orientation only: up at rest
+    return detect_stills(tt, None, np.column_stack([dup, 0 * dup, 0 * dup]), rate_hz=rate_hz)
+
+
+def _reject_moving(
+    found: list[_Still], has_acc: bool, declared: bool, max_m_s2: float, max_deg: float, label: str
+) -> tuple[list[_Still], list[Finding]]:
+    gref = float(np.median([s.gnorm for s in found])) if has_acc else float("nan")
+
+    def moving(s: _Still) -> bool:
+        if has_acc:
+            return s.motion > max_m_s2 or abs(s.gnorm - gref) > 0.5 or abs(s.gnorm - GRAVITY_M_S2) > 1.0
+        return s.motion > max_deg
+
+    bad = [s for s in found if moving(s)]
+    what = "acc SD up to {:.2f} m/s²" if has_acc else "its up direction varying by {:.1f}° RMS"
+    findings = []
+    if bad and (declared or len(bad) == len(found)):
+        worst = max(s.motion for s in bad)
+        findings.append(
+            Finding(
+                "warning",
+                "still_moving",
+                f"the sensor moved during {'the declared calibration' if declared else 'every still period'}"
+                + " ("
+                + what.format(worst)
+                + "): the mounting estimate may be off",
+                stream=label or None,
+            )
+        )
+        return found, findings
+    if bad:
+        findings.append(
+            Finding(
+                "info",
+                "still_rejected",
+                f"{len(bad)} of {len(found)} still periods left out of the mounting estimate (the sensor "
+                + "moved: "
+                + ", ".join(f"{s.span[0]:.1f}–{s.span[1]:.1f} s" for s in bad)
+                + ")",
+                len(bad),
+                stream=label or None,
+            )
+        )
+    return [s for s in found if not moving(s)], findings
+
+
+def _combine(
+    tt: FloatArray,
+    a: FloatArray | None,
+    used: list[_Still],
+    rejected: int,
+    label: str,
+    findings: list[Finding],
+    *,
+    accel_window_s: float,
+    min_forward_m_s2: float,
+    max_spread_deg: float,
+) -> tuple[MountingEstimate, list[Finding]]:
+    R = _rot()
+    tilts = [R.align_vectors([s.up_body], [s.up_sensor])[0] for s in used]
+    tilt = R.concatenate(tilts).mean(weights=[s.n for s in used])
+    spread = max(float(np.degrees((t * tilt.inv()).magnitude())) for t in tilts)
+    if spread > max_spread_deg:
+        findings.append(
+            Finding(
+                "warning",
+                "mounting_stills_disagree",
+                f"the sensor's resting posture differs by up to {spread:.1f}° between the {len(used)} still "
+                f"periods (> {max_spread_deg:g}°): the mean posture is used",
+                stream=label or None,
+            )
+        )
+    yaw, yaw_ok = 0.0, False
     if a is not None:
-        win = (tt > still_s[1]) & (tt <= still_s[1] + accel_window_s)
-        fw = tilt.apply(np.where(np.isfinite(a[win]), a[win], np.nan)) if win.any() else np.empty((0, 3))
-        h = np.nanmean(fw[:, :2], axis=0) if fw.shape[0] else np.array([np.nan, np.nan])
-        hn = float(np.hypot(h[0], h[1])) if np.all(np.isfinite(h)) else float("nan")
-        if hn >= min_forward_m_s2:
-            yaw = float(np.arctan2(h[1], h[0]))
-            yaw_ok = True
-        else:
+        yaw, h = _forward_yaw(tt, a, tilt, [s.span for s in used], accel_window_s, min_forward_m_s2)
+        yaw_ok = h >= min_forward_m_s2
+        if not yaw_ok:
+            yaw = 0.0
             findings.append(
                 Finding(
                     "warning",
                     "mounting_yaw",
-                    f"no forward acceleration after the still period (mean horizontal specific force "
-                    f"{hn:.2f} m/s² < {min_forward_m_s2:g} m/s² within {accel_window_s:g} s): mounting "
-                    "yaw not estimated (0)",
-                    source=label,
+                    "no forward acceleration around the still periods (mean horizontal specific force "
+                    f"{h:.2f} m/s² < {min_forward_m_s2:g} m/s² within {accel_window_s:g} s): mounting yaw "
+                    "not estimated (0)",
+                    stream=label or None,
                 )
             )
     else:
@@ -562,26 +797,27 @@ def estimate_mounting(
                 "info",
                 "mounting_yaw",
                 "an orientation-only sensor cannot tell its mounting yaw: roll and pitch estimated, yaw 0 "
-                "(the head-vehicle heading offset absorbs a constant yaw; give the yaw in the manifest "
-                "if the sensor is turned on the head)",
-                source=label,
+                "(the head-vehicle heading offset absorbs a constant yaw; give the yaw in the manifest if "
+                "the sensor is turned on the head)",
+                stream=label or None,
             )
         )
     rot = R.from_euler("Z", [[-yaw]])[0] * tilt
     e = np.degrees(np.asarray(rot.as_euler("ZYX")))
-    q = np.asarray(rot.as_quat(), dtype=np.float64)
-    return (
-        MountingEstimate(
-            label,
-            (float(q[0]), float(q[1]), float(q[2]), float(q[3])),
-            (float(still_s[0]), float(still_s[1])),
-            float(e[2]),
-            float(e[1]),
-            float(e[0]),
-            yaw_ok,
-        ),
-        findings,
+    qa = np.asarray(rot.as_quat(), dtype=np.float64)
+    q = (float(qa[0]), float(qa[1]), float(qa[2]), float(qa[3]))
+    est = MountingEstimate(
+        label,
+        q,
+        tuple(s.span for s in used),
+        float(e[2]),
+        float(e[1]),
+        float(e[0]),
+        yaw_ok,
+        spread,
+        rejected,
     )
+    return est, findings
 
 
 # ====================================================================== frames of a drive

@@ -1,8 +1,9 @@
 """The batch runner behind ``msdata run``: orchestration only, no science.
 
-It validates the manifest, hands every drive to :func:`msdata.metrics.analyse_drive` as an independent
+It validates the manifest, hands every drive to :func:`msdata.pipeline.analyse_drive` as an independent
 task (in this process, on local processes with ``jobs > 1``, or on a Dask distributed cluster with
-``scheduler=``), gathers the per-run metrics, runs :func:`msdata.stats.paper_comparisons`, and writes
+``scheduler=``), gathers the per-run and per-drive tables, runs :func:`msdata.stats.session_comparisons`
+on the MSI quantity and head-roll RMS the manifest chooses, and writes
 every output atomically (temporary name, then rename), so that an interrupted run never leaves a
 partial file. Finished drives are cached under ``<out>/.cache`` keyed by the SHA-256 of their input
 files and the resolved configuration: a second run with the same inputs reuses them (unless
@@ -10,11 +11,13 @@ files and the resolved configuration: a second run with the same inputs reuses t
 
 Outputs in ``out_dir``::
 
-    metrics.csv, metrics.parquet      per-run × role metrics (CONTRIBUTING.md contract)
+    metrics.csv, metrics.parquet      per-run × role metrics (msdata.schema)
+    drives.csv, drives.parquet        per-drive × role: the drive MSI (model over the whole drive)
     stats.csv, stats.parquet, stats.txt
     findings.csv                      every data-quality finding, with drive/run/role
     alignment.csv                     clock-alignment estimates per drive and stream
-    signals/<drive>/run<k>_<role>.parquet   the aligned head-frame signals fed to the model
+    signals/<drive>/run<k>_<role>.parquet   the aligned head-frame signals fed to the model per run
+    signals/<drive>/drive_<role>.parquet    the same over the whole drive, with the rest
     reports/<participant>.pdf, reports/group.pdf
     provenance.json                   versions, command line, configuration, SHA-256 of inputs
 """
@@ -27,7 +30,6 @@ import json
 import os
 import pickle
 import platform
-import re
 import sys
 import time
 from collections.abc import Callable, Iterable, Sequence
@@ -38,11 +40,12 @@ from typing import TYPE_CHECKING, Any
 
 from msdata.errors import Finding, ManifestError, ParameterError, describe
 from msdata.fileio import atomic_path, atomic_write_bytes, atomic_write_text
+from msdata.schema import OutputLayout
 
 if TYPE_CHECKING:
     import pandas as pd
 
-    from msdata.metrics import DriveResult
+    from msdata.pipeline import DriveResult
     from msdata.session import Session
 
 __all__ = [
@@ -143,6 +146,7 @@ class RunOutcome:
     metrics: pd.DataFrame
     stats: pd.DataFrame
     findings: pd.DataFrame
+    drives: pd.DataFrame
     written: list[Path] = field(default_factory=list)
     computed: list[str] = field(default_factory=list)
     cached: list[str] = field(default_factory=list)
@@ -162,7 +166,7 @@ class RunOutcome:
 # ---------------------------------------------------------------------- tasks
 def _analyse_task(manifest: str, drive_id: str, options: dict[str, Any]) -> DriveResult:
     """One independent task: analyse one drive. Module-level so processes and Dask can pickle it."""
-    from msdata.metrics import analyse_drive
+    from msdata.pipeline import analyse_drive
     from msdata.session import load_session
 
     session = load_session(manifest)
@@ -182,7 +186,7 @@ def _report_task(kind: str, out_dir: str, participant: str | None, outputs: Any 
 
 
 PRELOAD = [
-    "msdata.metrics",
+    "msdata.pipeline",
     "msdata.svc",
     "msdata.sickness",
     "msdata.io",
@@ -322,28 +326,17 @@ def _drive_key(version: str, config: dict[str, Any], drive_def: Any, hashes: dic
     return hashlib.sha256(blob.encode()).hexdigest()[:20]
 
 
-def _findings_rows(findings: Iterable[Any], **context: Any) -> list[dict[str, Any]]:
-    rows = []
-    for f in findings:
-        if isinstance(f, Finding):
-            d = f.to_dict()
-        elif isinstance(f, dict):
-            d = dict(f)
-        else:  # pragma: no cover - defensive: an unexpected finding type is still shown
-            d = {"severity": "info", "code": "unknown", "message": str(f)}
-        for k, v in context.items():
-            d.setdefault(k, v)
-        rows.append(d)
-    return rows
-
-
-_RUN_ROLE = re.compile(r"\brun (\d+)(?: (driver|passenger))?\b")
+def _findings_rows(findings: Iterable[Finding], drive: str | None = None) -> list[dict[str, Any]]:
+    """Findings as rows of ``findings.csv`` (:data:`msdata.schema.FINDING_COLUMNS`), the drive set where
+    the finding has none."""
+    return [f.at(drive=drive).to_dict() for f in findings]
 
 
 def _findings_table(rows: list[dict[str, Any]], root: Path) -> pd.DataFrame:
-    """Findings as a table with ``drive``, ``run`` and ``role`` columns; file sources relative to the
-    session folder (the run and role are parsed from sources such as ``"d1 run 2 driver"``)."""
+    """Findings as a table; file sources relative to the session folder."""
     import pandas as pd
+
+    from msdata.schema import FINDING_COLUMNS
 
     for r in rows:
         src = r.get("source")
@@ -351,12 +344,7 @@ def _findings_table(rows: list[dict[str, Any]], root: Path) -> pd.DataFrame:
             p = Path(src)
             if p.is_absolute() and p.is_relative_to(root):
                 r["source"] = str(p.relative_to(root))
-            m = _RUN_ROLE.search(src)
-            if m and r.get("run") is None:
-                r["run"] = int(m.group(1))
-                r["role"] = m.group(2)
-    cols = ["severity", "code", "message", "count", "source", "drive", "run", "role"]
-    df = pd.DataFrame(rows, columns=cols)
+    df = pd.DataFrame(rows, columns=list(FINDING_COLUMNS))
     df["count"] = df["count"].astype("Int64")
     df["run"] = df["run"].astype("Int64")
     return df
@@ -390,7 +378,7 @@ def progress_wanted() -> bool:
 def run_session(config: RunConfig) -> RunOutcome:
     """Run the whole analysis of one session folder; see the module docstring for the outputs.
 
-    Every drive is an independent task (:func:`msdata.metrics.analyse_drive`), and so is every
+    Every drive is an independent task (:func:`msdata.pipeline.analyse_drive`), and so is every
     report; they run in this process (``jobs=1``), on ``jobs`` local processes, or on the Dask
     cluster at ``scheduler``. Results are identical whichever runs them.
 
@@ -408,13 +396,13 @@ def run_session(config: RunConfig) -> RunOutcome:
 
 
 def _run_session(config: RunConfig, ex: Executor, session: Session, t_start: float) -> RunOutcome:
-    import pandas as pd
 
     import msdata
     from msdata.report import Outputs
 
     timings: dict[str, float] = {}
     out = Path(config.out_dir)
+    layout = OutputLayout(out)
     out.mkdir(parents=True, exist_ok=True)
     cache = out / ".cache"
     cache.mkdir(exist_ok=True)
@@ -436,6 +424,7 @@ def _run_session(config: RunConfig, ex: Executor, session: Session, t_start: flo
         "resolved_manifest": session_dict,
         "configuration": {
             **resolved,
+            **statistics_choices(session),
             "jobs": config.jobs,
             "scheduler": config.scheduler,
             "reports": config.reports,
@@ -508,17 +497,13 @@ def _run_session(config: RunConfig, ex: Executor, session: Session, t_start: flo
     state: dict[str, Any] = {}
 
     def write_table(df: pd.DataFrame, stem: str, parquet: bool = True) -> None:
-        with atomic_path(out / f"{stem}.csv") as tmp:
-            df.to_csv(tmp, index=False, float_format="%.10g")
-        written.append(out / f"{stem}.csv")
-        if parquet:
-            with atomic_path(out / f"{stem}.parquet") as tmp:
-                df.to_parquet(tmp, index=False)
-            written.append(out / f"{stem}.parquet")
+        written.extend(write_table_files(layout, df, stem, parquet=parquet))
 
     def write_signals(did: str) -> None:
-        for (run_no, role), sig in sorted(results[did].signals.items()):
-            path = out / "signals" / did / f"run{run_no}_{role}.parquet"
+        res = results[did]
+        files = [(layout.run_signals(did, run_no, role), sig) for (run_no, role), sig in res.signals.items()]
+        files += [(layout.drive_signals(did, role), sig) for role, sig in res.drive_signals.items()]
+        for path, sig in sorted(files, key=lambda x: str(x[0])):
             with atomic_path(path) as tmp:
                 sig.to_parquet(tmp, index=False)
             written.append(path)
@@ -540,31 +525,21 @@ def _run_session(config: RunConfig, ex: Executor, session: Session, t_start: flo
 
     def all_drives_done() -> None:
         timings["drives_done"] = time.perf_counter() - t_start
-        metrics_parts, finding_rows, align_parts = [], [], []
+        finding_rows = []
         for did in drive_ids:
             if did in failed:
                 finding_rows.append(_failed_row(did, failed[did]))
-                continue
-            metrics_parts.append(results[did].metrics)
-            align_parts.append(results[did].alignment)
-            finding_rows.extend(_findings_rows(results[did].findings, drive=did))
-        metrics = pd.concat(metrics_parts, ignore_index=True) if metrics_parts else pd.DataFrame()
-        if len(metrics):
-            metrics = metrics.sort_values(
-                ["condition", "drive", "run", "role"], kind="stable", ignore_index=True
-            )
-        alignment = pd.concat(align_parts, ignore_index=True) if align_parts else pd.DataFrame()
-        # statistics: comparisons that cannot run are findings, not failures
-        from msdata import stats as _stats
-
-        if len(metrics):
-            stats, stat_findings = _stats.session_comparisons(metrics, params=options.get("params"))
-        else:
-            stats = pd.DataFrame()
-            stat_findings = [Finding("critical", "no_runs", "no run could be analysed", source="statistics")]
-        finding_rows.extend(_findings_rows(stat_findings, drive=None))
+            else:
+                finding_rows.extend(_findings_rows(results[did].findings, drive=did))
+        ok = [results[d] for d in drive_ids if d not in failed]
+        metrics = _concat([r.metrics for r in ok], ["condition", "drive", "run", "role"])
+        drives = _concat([r.drives for r in ok], ["condition", "drive", "role"])
+        alignment = _concat([r.alignment for r in ok], [])
+        stats, stat_findings = _statistics(metrics, drives, session, options)
+        finding_rows.extend(_findings_rows(stat_findings))
         findings = _findings_table(finding_rows, session.root)
         write_table(metrics, "metrics")
+        write_table(drives, "drives")
         write_table(findings, "findings", parquet=False)
         write_table(alignment, "alignment", parquet=False)
         write_table(stats, "stats")
@@ -573,8 +548,8 @@ def _run_session(config: RunConfig, ex: Executor, session: Session, t_start: flo
             f"{r['text']}"
             for r in stats.to_dict("records")
         )
-        atomic_write_text(out / "stats.txt", (text or "no statistics") + "\n")
-        written.append(out / "stats.txt")
+        atomic_write_text(layout.stats_text, (text or "no statistics") + "\n")
+        written.append(layout.stats_text)
         prov.update(
             {"drive_keys": keys, "run_key": _run_key(keys, failed), "computed": todo, "failed": failed}
         )
@@ -582,7 +557,7 @@ def _run_session(config: RunConfig, ex: Executor, session: Session, t_start: flo
             prov["reports"] = prev.get("reports")
         atomic_write_bytes(prev_path, _json_bytes(prov))
         written.append(prev_path)
-        state.update(metrics=metrics, stats=stats, findings=findings)
+        state.update(metrics=metrics, drives=drives, stats=stats, findings=findings)
         if make_reports:
             group = Outputs(
                 out_dir=out,
@@ -591,6 +566,7 @@ def _run_session(config: RunConfig, ex: Executor, session: Session, t_start: flo
                 findings=findings,
                 alignment=alignment,
                 provenance=prov,
+                drives=drives,
             )
             pending[ex.submit(_report_task, "group", str(out), None, group)] = ("report", "group")
         timings["tables_written"] = time.perf_counter() - t_start
@@ -630,17 +606,9 @@ def _run_session(config: RunConfig, ex: Executor, session: Session, t_start: flo
 
     if report_errors:
         old = [{str(k): v for k, v in r.items()} for r in findings.to_dict("records")]
-        rows = [
-            {
-                "severity": "critical",
-                "code": "report_failed",
-                "message": m,
-                "count": None,
-                "source": "reports",
-                "drive": None,
-            }
-            for m in report_errors
-        ]
+        rows = _findings_rows(
+            Finding("critical", "report_failed", m, source="reports") for m in report_errors
+        )
         findings = _findings_table([*old, *rows], session.root)
         write_table(findings, "findings", parquet=False)
     elif make_reports:
@@ -653,6 +621,7 @@ def _run_session(config: RunConfig, ex: Executor, session: Session, t_start: flo
         metrics=metrics,
         stats=stats,
         findings=findings,
+        drives=state["drives"],
         written=written,
         computed=[d for d in todo if d not in failed],
         cached=[d for d in drive_ids if d not in todo],
@@ -669,14 +638,55 @@ def _run_key(keys: dict[str, str], failed: dict[str, str]) -> str:
 
 
 def _failed_row(did: str, message: str) -> dict[str, Any]:
-    return {
-        "severity": "critical",
-        "code": "drive_failed",
-        "message": message,
-        "count": None,
-        "source": did,
-        "drive": did,
-    }
+    return Finding("critical", "drive_failed", message, drive=did).to_dict()
+
+
+def statistics_choices(session: Session) -> dict[str, str]:
+    """What the statistics use: ``msi_quantity`` and the resolved ``head_roll_rms`` (provenance)."""
+    return {"msi_quantity": session.analysis.msi_quantity, "head_roll_rms": session.head_roll_rms}
+
+
+def _concat(parts: list[pd.DataFrame], order: list[str]) -> pd.DataFrame:
+    import pandas as pd
+
+    parts = [p for p in parts if len(p)]
+    df = pd.concat(parts, ignore_index=True) if parts else pd.DataFrame()
+    return df.sort_values(order, kind="stable", ignore_index=True) if len(df) and order else df
+
+
+def _statistics(
+    metrics: pd.DataFrame, drives: pd.DataFrame, session: Session, options: dict[str, Any]
+) -> tuple[pd.DataFrame, list[Finding]]:
+    """The session's comparisons; comparisons that cannot run are findings, not failures."""
+    import pandas as pd
+
+    from msdata import stats
+
+    if not len(metrics):
+        return pd.DataFrame(), [
+            Finding("critical", "no_runs", "no run could be analysed", source="statistics")
+        ]
+    return stats.session_comparisons(
+        metrics,
+        drives,
+        params=options.get("params"),
+        **statistics_choices(session),  # type: ignore[arg-type]
+    )
+
+
+def write_table_files(
+    layout: OutputLayout, df: pd.DataFrame, stem: str, *, parquet: bool = True
+) -> list[Path]:
+    """``<stem>.csv`` (floats written with their shortest round-trip representation, so that reading the
+    CSV back gives the same float64 numbers) and ``<stem>.parquet``, atomically; returns the paths."""
+    paths = [layout.table(stem)]
+    with atomic_path(paths[0]) as tmp:
+        df.to_csv(tmp, index=False)
+    if parquet:
+        paths.append(layout.table(stem, ".parquet"))
+        with atomic_path(paths[1]) as tmp:
+            df.to_parquet(tmp, index=False)
+    return paths
 
 
 def _participant_outputs(
@@ -696,27 +706,29 @@ def _participant_outputs(
     from msdata.report import Outputs
 
     mine = [d for d in drive_ids if pid in people_of[d]]
-    parts, rows, signals = [], [], {}
+    rows: list[dict[str, Any]] = []
+    signals: dict[tuple[str, int, str], pd.DataFrame] = {}
+    drive_signals: dict[tuple[str, str], pd.DataFrame] = {}
+    ok = []
     for did in mine:
         if did in failed:
             rows.append(_failed_row(did, failed[did]))
             continue
         res = results[did]
-        parts.append(res.metrics)
+        ok.append(res)
         rows.extend(_findings_rows(res.findings, drive=did))
-        for (run_no, role), sig in res.signals.items():
-            signals[(did, int(run_no), role)] = sig
-    metrics = pd.concat(parts, ignore_index=True) if parts else pd.DataFrame()
-    if len(metrics):
-        metrics = metrics.sort_values(["condition", "drive", "run", "role"], kind="stable", ignore_index=True)
+        signals.update({(did, int(run_no), role): sig for (run_no, role), sig in res.signals.items()})
+        drive_signals.update({(did, role): sig for role, sig in res.drive_signals.items()})
     return Outputs(
         out_dir=out,
-        metrics=metrics,
+        metrics=_concat([r.metrics for r in ok], ["condition", "drive", "run", "role"]),
         stats=pd.DataFrame(),
         findings=_findings_table(rows, root),
         alignment=pd.DataFrame(),
         provenance=prov,
         signals_data=signals,
+        drives=_concat([r.drives for r in ok], ["condition", "drive", "role"]),
+        drive_signals_data=drive_signals,
     )
 
 
@@ -776,13 +788,29 @@ def summary_text(outcome: RunOutcome) -> str:
     m = outcome.metrics
     if len(m):
         cols = [
-            c for c in ("rms_head_roll_deg", "corr_lat_acc_head_roll", "rms_lat_acc_m_s2") if c in m.columns
+            c
+            for c in (
+                "rms_head_roll_deg",
+                "rms_head_roll_demeaned_deg",
+                "corr_lat_acc_head_roll",
+                "rms_lat_acc_m_s2",
+            )
+            if c in m.columns
         ]
-        cols += sorted(c for c in m.columns if c.startswith("msi_end_pct__"))
         table = m.groupby(["condition", "role"], sort=True)[cols].mean()
         table.insert(0, "runs", m.groupby(["condition", "role"], sort=True).size())
         lines.append("")
         lines.append("means over runs (roll > 0 right side down; a_y > 0 left):")
+        lines.append(table.to_string(float_format=lambda v: f"{v:.3g}"))
+    d = outcome.drives
+    if len(d):
+        from msdata.schema import msi_column, msi_params
+
+        cols = [msi_column("drive_peak", p) for p in msi_params(d.columns, "drive_peak")]
+        table = d.groupby(["condition", "role"], sort=True)[cols].mean()
+        table.insert(0, "drives", d.groupby(["condition", "role"], sort=True).size())
+        lines.append("")
+        lines.append("drive MSI peak [%] (model over the whole drive, then rest), means over drives:")
         lines.append(table.to_string(float_format=lambda v: f"{v:.3g}"))
     s = outcome.stats
     if len(s):

@@ -34,6 +34,8 @@ if TYPE_CHECKING:
 
 __all__ = [
     "CLOCK_METHODS",
+    "HEAD_ROLL_RMS",
+    "MSI_QUANTITIES",
     "ROLES",
     "SENSOR_KINDS",
     "AnalysisDefaults",
@@ -48,6 +50,7 @@ __all__ = [
     "StreamSpec",
     "load_session",
     "parse_manifest",
+    "stream_label",
 ]
 
 SENSOR_KINDS = ("vehicle_imu", "head_orientation", "head_acc")
@@ -59,6 +62,23 @@ _NAME_RE = re.compile(r"^[A-Za-z0-9_.\-]+$")
 SensorKind = Literal["vehicle_imu", "head_orientation", "head_acc"]
 
 
+HEAD_ROLL_RMS = ("auto", "absolute", "demeaned")
+"""``[analysis] head_roll_rms``: the RMS head roll the statistics use (``"auto"``: ``"demeaned"`` when any
+head mounting of the session is estimated from still periods, ``"absolute"`` otherwise)."""
+
+MSI_QUANTITIES = ("drive_peak", "run_peak", "run_end")
+"""``[analysis] msi_quantity``: the MSI the statistics and figures use."""
+
+
+def stream_label(kind: str, role: str | None) -> str:
+    """The label of a drive's stream: ``"vehicle_imu"`` or e.g. ``"head_orientation[driver]"``.
+
+    >>> stream_label("head_acc", "passenger")
+    'head_acc[passenger]'
+    """
+    return kind if role is None else f"{kind}[{role}]"
+
+
 # ====================================================================== the resolved objects
 @dataclass(frozen=True)
 class Mounting:
@@ -67,22 +87,33 @@ class Mounting:
     Attributes
     ----------
     kind
-        ``"identity"``, ``"rotation"`` (given in the manifest) or ``"estimate"`` (estimated per drive
-        from a still period by :func:`msdata.frames.estimate_mounting`).
+        ``"identity"``, ``"rotation"`` (given in the manifest), ``"estimate"`` (estimated per drive from
+        every still period of the drive, :func:`msdata.frames.estimate_mounting`) or ``"calibration"``
+        (estimated from a declared calibration posture: the head held upright, facing forward, during
+        ``calibration_s``; the head-roll zero is then declared, not assumed).
     quat_xyzw
-        The rotation as a unit quaternion, scalar last (x, y, z, w); ``None`` for ``"estimate"``.
+        The rotation as a unit quaternion, scalar last (x, y, z, w); ``None`` when estimated.
     spec
         The manifest text it came from (for logs and provenance).
+    calibration_s
+        ``(start_s, end_s)`` of the calibration posture on the vehicle timeline (``"calibration"`` only).
     """
 
-    kind: Literal["identity", "rotation", "estimate"] = "identity"
+    kind: Literal["identity", "rotation", "estimate", "calibration"] = "identity"
     quat_xyzw: tuple[float, float, float, float] | None = (0.0, 0.0, 0.0, 1.0)
     spec: str = "identity"
+    calibration_s: tuple[float, float] | None = None
 
     @property
     def estimate(self) -> bool:
-        """True when the rotation is to be estimated from a still period."""
-        return self.kind == "estimate"
+        """True when the rotation is to be estimated from the data (still periods or a calibration)."""
+        return self.kind in ("estimate", "calibration")
+
+    @property
+    def zero_declared(self) -> bool:
+        """True when the head-roll zero is known: a given rotation or a declared calibration posture
+        (an ``"estimate"`` takes the resting posture in the still periods as upright)."""
+        return self.kind != "estimate"
 
     def rotation(self) -> Rotation:
         """The mounting as a SciPy ``Rotation`` (raises for ``"estimate"``: estimate it first)."""
@@ -175,7 +206,7 @@ class StreamSpec:
     @property
     def label(self) -> str:
         """``"vehicle_imu"`` or e.g. ``"head_orientation[driver]"`` (used as a finding source)."""
-        return self.kind if self.role is None else f"{self.kind}[{self.role}]"
+        return stream_label(self.kind, self.role)
 
 
 @dataclass(frozen=True)
@@ -221,8 +252,9 @@ class DriveSpec:
         Role (``"driver"`` / ``"passenger"``) → stream.
     segmentation
         How runs are cut.
-    still
-        ``(start_s, end_s)`` of the still period on the vehicle timeline, or ``None`` (detected).
+    stills
+        Declared still periods ``(start_s, end_s)`` on the vehicle timeline (the car stopped, the
+        occupants sitting still), used for mountings; empty: detected from the vehicle IMU.
     """
 
     id: str
@@ -234,7 +266,7 @@ class DriveSpec:
     head_orientation: Mapping[str, StreamSpec] = field(default_factory=dict)
     head_acc: Mapping[str, StreamSpec] = field(default_factory=dict)
     segmentation: SegmentationSpec = field(default_factory=SegmentationSpec)
-    still: tuple[float, float] | None = None
+    stills: tuple[tuple[float, float], ...] = ()
     notes: str = ""
 
     @property
@@ -268,7 +300,8 @@ class AnalysisDefaults:
     max_gap_s: float = 0.1
     params: tuple[str, ...] = ("wada2018", "wada2018_driver")
     gia_source: Literal["vehicle", "head_acc"] = "vehicle"
-    roll_remove_mean: bool = False
+    head_roll_rms: Literal["auto", "absolute", "demeaned"] = "auto"
+    msi_quantity: Literal["drive_peak", "run_peak", "run_end"] = "drive_peak"
     xcorr_max_lag_s: float = 1.0
     heading_window_s: float = 30.0
     msi_rest_s: float = 1500.0
@@ -337,6 +370,18 @@ class Session:
                 if isinstance(cmap, str) and Path(cmap).is_file():
                     files.add(Path(cmap))
         return [self.path, *sorted(files)]
+
+    @property
+    def head_roll_rms(self) -> Literal["absolute", "demeaned"]:
+        """The RMS head roll the statistics use: ``[analysis] head_roll_rms``, with ``"auto"`` resolved
+        (``"demeaned"`` when any head orientation mounting is ``"estimate"``, whose zero is the resting
+        posture in the still periods, not a declared upright; ``"absolute"`` otherwise)."""
+        if self.analysis.head_roll_rms != "auto":
+            return self.analysis.head_roll_rms
+        estimated = any(
+            not s.mounting.zero_declared for d in self.drives.values() for s in d.head_orientation.values()
+        )
+        return "demeaned" if estimated else "absolute"
 
     def runs(self) -> list[tuple[str, str, int, str, str]]:
         """Every expected (drive, condition, run, role, participant) row of the metrics table."""
@@ -528,8 +573,10 @@ def _parse_mounting(ck: _Checker, raw: Any, where: str) -> Mounting | None:
     if not isinstance(raw, dict):
         ck.add(w, f"expected a string or a table, found {_show(raw)}")
         return None
+    if "calibration_s" in raw:
+        return _parse_calibration(ck, raw, w)
     forms = [k for k in ("quat_wxyz", "quat_xyzw", "euler_deg") if k in raw]
-    ck.keys(raw, w, ["quat_wxyz", "quat_xyzw", "euler_deg", "sequence"])
+    ck.keys(raw, w, ["quat_wxyz", "quat_xyzw", "euler_deg", "sequence", "calibration_s"])
     if len(forms) != 1:
         ck.add(
             w,
@@ -583,6 +630,40 @@ def _parse_mounting(ck: _Checker, raw: Any, where: str) -> Mounting | None:
     return Mounting(
         kind="rotation", quat_xyzw=_quat_tuple(q), spec=f"euler_deg = {vals!r}, sequence = {seq!r}"
     )
+
+
+def _parse_calibration(ck: _Checker, raw: Mapping[str, Any], w: str) -> Mounting | None:
+    """``mounting = { calibration_s = [start_s, end_s] }``: a declared calibration posture."""
+    ck.keys(raw, w, ["calibration_s"])
+    span = _parse_span(ck, raw["calibration_s"], f"{w}, calibration_s")
+    if span is None:
+        return None
+    return Mounting(
+        kind="calibration", quat_xyzw=None, spec=f"calibration_s = {list(span)!r}", calibration_s=span
+    )
+
+
+def _parse_span(ck: _Checker, raw: Any, where: str) -> tuple[float, float] | None:
+    """``[start_s, end_s]`` (or a table ``{ start_s, end_s }``) with start < end, seconds."""
+    if isinstance(raw, dict):
+        ck.keys(raw, where, ["start_s", "end_s"])
+        a = ck.number(raw, "start_s", where, None, required=True)
+        b = ck.number(raw, "end_s", where, None, required=True)
+    elif (
+        isinstance(raw, list)
+        and len(raw) == 2
+        and all(isinstance(v, int | float) and not isinstance(v, bool) for v in raw)
+    ):
+        a, b = raw
+    else:
+        ck.add(where, f"expected [start_s, end_s] or {{ start_s, end_s }} in seconds, found {_show(raw)}")
+        return None
+    if a is None or b is None:
+        return None
+    if not (math.isfinite(float(a)) and math.isfinite(float(b))) or float(b) <= float(a):
+        ck.add(where, f"expected finite start_s < end_s, found {a!r}, {b!r}")
+        return None
+    return (float(a), float(b))
 
 
 def _quat_tuple(q: Any) -> tuple[float, float, float, float]:
@@ -667,7 +748,8 @@ _ANALYSIS_KEYS = [
     "max_gap_s",
     "params",
     "gia_source",
-    "roll_remove_mean",
+    "head_roll_rms",
+    "msi_quantity",
     "xcorr_max_lag_s",
     "heading_window_s",
     "msi_rest_s",
@@ -721,6 +803,13 @@ def _parse_analysis(ck: _Checker, raw: Any) -> AnalysisDefaults:
     if not isinstance(raw, dict):
         ck.add(w, f"expected a table, found {_show(raw)}")
         return AnalysisDefaults()
+    if "roll_remove_mean" in raw:
+        ck.add(
+            w,
+            "key 'roll_remove_mean' was replaced by head_roll_rms = 'demeaned' | 'absolute' (both RMS "
+            "values are always computed; head_roll_rms picks what the statistics use)",
+        )
+        raw = {k: v for k, v in raw.items() if k != "roll_remove_mean"}
     ck.keys(raw, w, _ANALYSIS_KEYS)
     d = AnalysisDefaults()
     params = ck.get(raw, "params", w, list, default=None, what="a list of parameter-set names")
@@ -732,7 +821,8 @@ def _parse_analysis(ck: _Checker, raw: Any) -> AnalysisDefaults:
         max_gap_s=float(ck.number(raw, "max_gap_s", w, d.max_gap_s, nonneg=True) or d.max_gap_s),
         params=tuple(params) if params else d.params,
         gia_source=ck.choice(raw, "gia_source", w, ["vehicle", "head_acc"], d.gia_source),
-        roll_remove_mean=bool(ck.get(raw, "roll_remove_mean", w, bool, default=d.roll_remove_mean)),
+        head_roll_rms=ck.choice(raw, "head_roll_rms", w, list(HEAD_ROLL_RMS), d.head_roll_rms),
+        msi_quantity=ck.choice(raw, "msi_quantity", w, list(MSI_QUANTITIES), d.msi_quantity),
         xcorr_max_lag_s=float(
             ck.number(raw, "xcorr_max_lag_s", w, d.xcorr_max_lag_s, positive=True) or d.xcorr_max_lag_s
         ),
@@ -1012,21 +1102,7 @@ def _parse_drive(
             if spec is not None:
                 heads[kind][role] = spec
     seg = _parse_segmentation(ck, raw.get("segmentation"), w, runs or ())
-    still = None
-    if "still" in raw:
-        st = raw["still"]
-        ws = f"{w}, still"
-        if isinstance(st, dict):
-            ck.keys(st, ws, ["start_s", "end_s"])
-            a = ck.number(st, "start_s", ws, None, required=True)
-            b = ck.number(st, "end_s", ws, None, required=True)
-            if a is not None and b is not None:
-                if b <= a:
-                    ck.add(ws, f"expected start_s < end_s, found {a!r}, {b!r}")
-                else:
-                    still = (float(a), float(b))
-        else:
-            ck.add(ws, f"expected a table {{ start_s, end_s }}, found {_show(st)}")
+    stills = _parse_stills(ck, raw.get("still"), f"{w}, still")
     if did is not None and condition is not None and runs is not None:
         identities.append((did, condition, runs, people))
     if did is None or condition is None or runs is None or people["driver"] is None or vehicle is None:
@@ -1041,9 +1117,20 @@ def _parse_drive(
         head_orientation=heads["head_orientation"],
         head_acc=heads["head_acc"],
         segmentation=seg,
-        still=still,
+        stills=stills,
         notes=str(notes),
     )
+
+
+def _parse_stills(ck: _Checker, raw: Any, where: str) -> tuple[tuple[float, float], ...]:
+    """``still = { start_s, end_s }`` or a list of them (or of ``[start_s, end_s]`` pairs)."""
+    if raw is None:
+        return ()
+    items = raw if isinstance(raw, list) and raw and not isinstance(raw[0], int | float) else [raw]
+    out = [
+        _parse_span(ck, item, f"{where}[{i}]" if len(items) > 1 else where) for i, item in enumerate(items)
+    ]
+    return tuple(sorted(x for x in out if x is not None))
 
 
 # ====================================================================== public entry points

@@ -7,8 +7,9 @@ Fig. 11 (correlation of vehicle lateral acceleration and head roll, by role).
 
     python pipelines/analyse_session.py [SESSION] [--out DIR]
 
-SESSION defaults to the bundled sample session. Writes ``metrics.csv``, ``stats.csv`` and
-``fig11_correlation.png`` in DIR (default ``./msdata-out/analyse_session``).
+SESSION defaults to the bundled sample session. Writes ``metrics.csv`` (per run × role), ``drives.csv``
+(per drive × role: the drive MSI), ``stats.csv`` and ``fig11_correlation.png`` in DIR (default
+``./msdata-out/analyse_session``).
 """
 
 from __future__ import annotations
@@ -23,9 +24,10 @@ matplotlib.use("Agg")
 import pandas as pd
 
 from msdata.fileio import atomic_path
-from msdata.metrics import analyse_drive
+from msdata.pipeline import analyse_drive
 from msdata.report import plot_role_comparison
 from msdata.runner import sample_session_path
+from msdata.schema import msi_column
 from msdata.session import load_session
 from msdata.stats import session_comparisons
 
@@ -39,20 +41,27 @@ def main(argv: list[str] | None = None) -> int:
     # 1. the manifest: every problem is reported at once, before any file is read
     session = load_session(args.session or sample_session_path())
 
-    # 2. one drive at a time: load -> align -> segment -> frames -> metrics (+ SVC MSI)
+    # 2. one drive at a time: load -> clocks -> mountings -> runs -> frames -> run metrics -> drive model
     results = [analyse_drive(session, drive_id) for drive_id in session.drives]
-    metrics = pd.concat([r.metrics for r in results], ignore_index=True)
+    metrics = pd.concat([r.metrics for r in results], ignore_index=True)  # one row per run x role
+    drives = pd.concat([r.drives for r in results], ignore_index=True)  # one row per drive x role
     for r in results:
         for f in r.findings:
             if f.severity in ("critical", "error"):
                 print(f)
 
-    # 3. per condition and role: means over participants (each participant's mean over runs)
-    cols = ["rms_head_roll_deg", "corr_lat_acc_head_roll", "msi_peak_pct__wada2018"]
+    # 3. per condition and role: means (head roll about the run mean; the drive MSI: the model run over
+    #    the whole drive from its first still sample, then 25 min of rest)
+    cols = ["rms_head_roll_demeaned_deg", "corr_lat_acc_head_roll"]
     print(metrics.groupby(["condition", "role"])[cols].mean().round(4).to_string())
+    msi = [msi_column("drive_peak", p) for p in session.analysis.params]
+    print(drives.groupby(["condition", "role"])[msi].mean().round(4).to_string())
 
-    # 4. Wilcoxon signed-rank tests, the paper's convention (z, n, ties, p two-tailed, r)
-    stats, notes = session_comparisons(metrics)
+    # 4. Wilcoxon signed-rank tests, the paper's convention (z, n, ties, p two-tailed, r), on the
+    #    manifest's choices of MSI quantity and head-roll RMS
+    stats, notes = session_comparisons(
+        metrics, drives, msi_quantity=session.analysis.msi_quantity, head_roll_rms=session.head_roll_rms
+    )
     for row in stats.itertuples():
         print(f"{row.family:<22} {row.metric:<30} {row.condition:<13} {row.text}")
     for note in notes:  # comparisons that could not run, participants dropped from a pairing
@@ -67,6 +76,8 @@ def main(argv: list[str] | None = None) -> int:
         fig.savefig(tmp, dpi=120)
     with atomic_path(args.out / "metrics.csv") as tmp:
         metrics.to_csv(tmp, index=False)
+    with atomic_path(args.out / "drives.csv") as tmp:
+        drives.to_csv(tmp, index=False)
     with atomic_path(args.out / "stats.csv") as tmp:
         stats.to_csv(tmp, index=False)
     print(f"wrote {args.out}")

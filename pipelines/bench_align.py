@@ -31,7 +31,7 @@ import numpy as np  # noqa: E402
 from scipy.spatial.transform import Rotation  # noqa: E402
 
 import msdata  # noqa: E402
-from msdata.metrics import analyse_drive  # noqa: E402
+from msdata.pipeline import analyse_drive  # noqa: E402
 from msdata.session import parse_manifest  # noqa: E402
 
 FS = 100.0

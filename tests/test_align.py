@@ -10,7 +10,6 @@ from scipy.spatial.transform import Rotation, Slerp
 
 from msdata import build_stream
 from msdata.align import (
-    align_drive,
     apply_clock,
     estimate_clock,
     estimate_offset,
@@ -225,21 +224,6 @@ def test_resampling_onto_own_grid_and_constant_rotation(rv: list[float], rate: f
     r = resample(s, make_grid(0, t[-1], 100.0))
     ang = (Rotation.from_quat(r.quat) * Rotation.from_rotvec(rv).inv()).magnitude()
     assert np.max(ang) < 1e-6
-
-
-def test_align_drive_puts_everything_on_one_grid() -> None:
-    veh, head, _tau, t_true = _vehicle_and_head(200.0, 1.1, 0.0)
-    al = align_drive(
-        veh,
-        {"head_orientation[driver]": head},
-        {"head_orientation[driver]": ClockSpec(method="xcorr", max_lag_s=3.0)},
-    )
-    h = al.streams["head_orientation[driver]"]
-    assert np.array_equal(h.t, al.t) and np.array_equal(al.streams["vehicle_imu"].t, al.t)
-    assert abs(al.clocks["head_orientation[driver]"].offset_s - 1.1) < 1 / FS
-    covered = (al.t >= t_true[0]) & (al.t <= t_true[-1])
-    assert np.isfinite(h.quat[covered][2:-2]).all() and np.isnan(h.quat[~covered]).all()
-    assert any(line.startswith("clock:") for line in h.log)
 
 
 def test_orientation_where_matches_the_full_resampling() -> None:

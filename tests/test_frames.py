@@ -257,6 +257,7 @@ def _still_then_go(mount: Rotation, fs: float = 100.0, noise: float = 0.02, seed
     a_x = np.where((t > 6) & (t < 9), 2.0, 0.0)
     a_y = np.where(t > 10, 2.0 * np.sin(t), 0.0)
     f_body = np.column_stack([a_x, a_y, np.full_like(t, G)])
+    f_body[:, 2] += np.where(t > 6, 0.3, 0.0) * rng.normal(size=t.size)  # road vibration while moving
     acc = mount.inv().apply(f_body) + noise * rng.normal(size=(t.size, 3))
     gyr = 0.002 * rng.normal(size=(t.size, 3))
     return t, acc, gyr
@@ -305,7 +306,11 @@ def test_orientation_only_mounting_uses_the_up_vector() -> None:
     r_es = Rotation.from_quat(np.tile(mount.as_quat(), (t.size, 1)))  # earth_from_sensor, head upright
     up = r_es.inv().apply([0.0, 0.0, 1.0])
     est, findings = estimate_mounting(t, up_in_sensor=up, rate_hz=100.0)
-    assert (est.rotation() * mount.inv()).magnitude() < 1e-6
+    # the sensor's up maps onto the head's +z; the yaw about it is not observable (the smallest rotation
+    # is taken: its yaw is small, and the heading offset absorbs it)
+    assert np.allclose(est.rotation().apply(up[0]), [0.0, 0.0, 1.0], atol=1e-9)
+    assert (est.roll_deg, est.pitch_deg) == (pytest.approx(12.0, abs=0.2), pytest.approx(-7.0, abs=0.2))
+    assert abs(est.yaw_deg) < 1.0 and not est.yaw_estimated
     assert [f.code for f in findings] == ["mounting_yaw"]
 
 

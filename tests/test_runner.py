@@ -21,6 +21,7 @@ import pytest
 from typer.testing import CliRunner
 
 from msdata.runner import RunConfig, run_session, sample_session_path
+from msdata.schema import SIGNAL_COLUMNS, msi_column
 
 pypdf = pytest.importorskip("pypdf")
 
@@ -81,6 +82,8 @@ def test_full_run_writes_every_output(full_run: tuple[Path, object]) -> None:
         "stats.csv",
         "stats.parquet",
         "stats.txt",
+        "drives.csv",
+        "drives.parquet",
         "findings.csv",
         "alignment.csv",
         "provenance.json",
@@ -92,22 +95,30 @@ def test_full_run_writes_every_output(full_run: tuple[Path, object]) -> None:
     assert set(metrics["participant"]) == {f"P0{i}" for i in range(1, 7)}
     counts = metrics.groupby(["participant", "role", "condition"]).size()
     assert (counts == 3).all()
-    # one signals table per run x role, holding what the model was fed
-    sig_files = sorted((out / "signals").rglob("*.parquet"))
+    # one signals table per run x role and per drive x role, holding what the model was fed
+    sig_files = sorted((out / "signals").rglob("run*.parquet"))
     assert len(sig_files) == 72
+    assert len(sorted((out / "signals").rglob("drive_*.parquet"))) == 2 * 14
     sig = pd.read_parquet(sig_files[0])
     for col in (
         "t_s",
         "vehicle_acc_y_m_s2",
         "head_roll_deg",
-        "head_omega_x_rad_s",
-        "head_f_z_m_s2",
-        "msi_pct__wada2018",
+        *SIGNAL_COLUMNS,
+        msi_column("signal", "wada2018"),
     ):
         assert col in sig.columns
-    # CSV and Parquet hold the same table
-    csv = pd.read_csv(out / "metrics.csv")
-    np.testing.assert_allclose(csv["rms_head_roll_deg"], metrics["rms_head_roll_deg"], rtol=1e-9)
+    # one drives row per drive x role, with the drive MSI
+    drives = pd.read_parquet(out / "drives.parquet")
+    assert len(drives) == 2 * 14 and (drives[msi_column("drive_peak", "wada2018")] > 0).all()
+    # CSV and Parquet hold the same tables, float for float (no rounding in the CSV)
+    for stem in ("metrics", "drives", "stats"):
+        csv = pd.read_csv(out / f"{stem}.csv")
+        par = pd.read_parquet(out / f"{stem}.parquet")
+        for col in par.select_dtypes("float").columns:
+            np.testing.assert_array_equal(csv[col].to_numpy(), par[col].to_numpy(), err_msg=f"{stem}.{col}")
+    align = pd.read_csv(out / "alignment.csv")
+    assert (align.offset_s.abs() > 100).any()  # epoch-scale clock offsets, exact in the CSV too
 
 
 def test_provenance_hashes_every_input(full_run: tuple[Path, object]) -> None:
@@ -125,7 +136,7 @@ def test_provenance_hashes_every_input(full_run: tuple[Path, object]) -> None:
 
 
 def test_metrics_equal_the_library_called_directly(full_run: tuple[Path, object]) -> None:
-    from msdata.metrics import analyse_drive
+    from msdata.pipeline import analyse_drive
     from msdata.session import load_session
 
     out, _ = full_run
@@ -143,6 +154,11 @@ def test_metrics_equal_the_library_called_directly(full_run: tuple[Path, object]
             "msi_peak_pct__wada2018_driver",
         ):
             np.testing.assert_allclose(mine[col].to_numpy(), direct[col].to_numpy(), rtol=1e-12, err_msg=col)
+    drives = pd.read_parquet(out / "drives.parquet")
+    direct_d = analyse_drive(session, "P01-mild").drives
+    mine_d = drives[drives["drive"] == "P01-mild"]
+    col = msi_column("drive_peak", "wada2018")
+    np.testing.assert_allclose(mine_d[col].to_numpy(), direct_d[col].to_numpy(), rtol=1e-12)
 
 
 def test_statistics_equal_msdata_stats_and_scipy(full_run: tuple[Path, object]) -> None:
@@ -162,7 +178,19 @@ def test_statistics_equal_msdata_stats_and_scipy(full_run: tuple[Path, object]) 
     assert abs(row["z"]) == pytest.approx(abs(res.zstatistic), rel=1e-12)
     text = (out / "stats.txt").read_text()
     assert row["text"] in text
-    assert row["text"].startswith("z = ")
+    assert row["text"].startswith(f"z = {abs(row['z']):.2f} (driver < passenger)")
+    # the MSI comparison uses the drive MSI (default msi_quantity = "drive_peak"): each participant's
+    # mean over their drives of a condition and role (P02 and P05 hard come in two files each)
+    drives = pd.read_parquet(out / "drives.parquet")
+    col = msi_column("drive_peak", "wada2018")
+    row = stats[(stats.family == "msi_by_role") & (stats.condition == "hard") & (stats.metric == col)].iloc[0]
+    wide = drives[drives.condition == "hard"].groupby(["participant", "role"])[col].mean().unstack("role")
+    res = scipy_wilcoxon(
+        wide["driver"], wide["passenger"], zero_method="wilcox", correction=False, method="asymptotic"
+    )
+    assert row["p"] == pytest.approx(res.pvalue, rel=1e-12) and row["n"] == 6
+    # the head-roll comparisons use the RMS about the run mean: the sample's head mountings are estimated
+    assert set(stats.loc[stats.family == "head_roll_by_role", "metric"]) == {"rms_head_roll_demeaned_deg"}
 
 
 def test_participant_report_pages_and_text(full_run: tuple[Path, object]) -> None:

@@ -128,7 +128,7 @@ def test_documented_example_is_valid_and_resolved(tmp_path: Path) -> None:
     d2 = s.drives["P02-hard-run1"]
     assert d2.segmentation.method == "windows"
     assert [(w.run, w.start_s, w.end_s) for w in d2.segmentation.windows] == [(1, 6.0, 21.5)]
-    assert d2.still == (0.0, 4.0)
+    assert d2.stills == ((0.0, 4.0),)
     assert d2.vehicle_imu.format == "rosbag"  # entry override of the sensor's "xsens"
     assert d2.vehicle_imu.stream == "/vehicle/imu"
     files = s.input_files()

@@ -8,6 +8,8 @@ not from msdata's own aggregation.
 
 from __future__ import annotations
 
+import re
+
 import numpy as np
 import pandas as pd
 import pytest
@@ -186,22 +188,58 @@ def test_compare_params(metrics: pd.DataFrame) -> None:
 
 # ---------------------------------------------------------------------------------------- the table
 PAPER_TEXT = {
-    # family, condition -> the paper's words (§4.2). The paper prints |z| for the role comparisons and
-    # 3 decimals for some; msdata's z is signed (x - y), so the sign is stripped where the paper has none.
-    ("head_roll_by_role", "mild"): (3, True, "z = 0.524, n = 6, ties = 0, p = 0.600, two-tailed"),
-    ("head_roll_by_role", "hard"): (3, True, "z = 0.314, n = 6, ties = 0, p = 0.753, two-tailed"),
-    ("correlation_by_role", "mild"): (2, True, "z = 2.20, n = 6, ties = 0, p = 0.028, two-tailed, r = 0.898"),
-    ("correlation_by_role", "hard"): (2, True, "z = 2.20, n = 6, ties = 0, p = 0.028, two-tailed, r = 0.898"),
-    ("msi_by_role", "mild"): (2, True, "z = 1.99, n = 6, ties = 0, p = 0.046, two-tailed, r = 0.812"),
-    ("msi_by_role", "hard"): (2, True, "z = 1.36, n = 6, ties = 0, p = 0.173, two-tailed"),
+    # family, condition -> (z decimals the paper prints, the paper's words in §4.2, msdata's direction).
+    # The paper (SPSS) prints |z|; msdata's text prints |z| too, with the direction in words (the CSV keeps
+    # the signed z). The paper's "z = -2.201" for the gains is |z| = 2.201 with the driver gains lower.
+    ("head_roll_by_role", "mild"): (
+        3,
+        "z = 0.524, n = 6, ties = 0, p = 0.600, two-tailed",
+        "driver > passenger",
+    ),
+    ("head_roll_by_role", "hard"): (
+        3,
+        "z = 0.314, n = 6, ties = 0, p = 0.753, two-tailed",
+        "driver > passenger",
+    ),
+    ("correlation_by_role", "mild"): (
+        2,
+        "z = 2.20, n = 6, ties = 0, p = 0.028, two-tailed, r = 0.898",
+        "driver < passenger",
+    ),
+    ("correlation_by_role", "hard"): (
+        2,
+        "z = 2.20, n = 6, ties = 0, p = 0.028, two-tailed, r = 0.898",
+        "driver < passenger",
+    ),
+    ("msi_by_role", "mild"): (
+        2,
+        "z = 1.99, n = 6, ties = 0, p = 0.046, two-tailed, r = 0.812",
+        "driver < passenger",
+    ),
+    ("msi_by_role", "hard"): (2, "z = 1.36, n = 6, ties = 0, p = 0.173, two-tailed", "driver < passenger"),
     ("head_roll_by_condition", "mild vs hard"): (
         3,
-        True,
         "z = 0.628, n = 12, ties = 0, p = 0.530, two-tailed",
+        "mild > hard",
     ),
-    ("msi_by_params", "mild"): (3, False, "z = -2.201, n = 6, ties = 0, p = 0.028, two-tailed, r = 0.899"),
-    ("msi_by_params", "hard"): (3, False, "z = -2.201, n = 6, ties = 0, p = 0.028, two-tailed, r = 0.899"),
+    ("msi_by_params", "mild"): (
+        3,
+        "z = -2.201, n = 6, ties = 0, p = 0.028, two-tailed, r = 0.899",
+        "wada2018_driver < wada2018",
+    ),
+    ("msi_by_params", "hard"): (
+        3,
+        "z = -2.201, n = 6, ties = 0, p = 0.028, two-tailed, r = 0.899",
+        "wada2018_driver < wada2018",
+    ),
 }
+
+
+def _paper_words(text: str) -> tuple[str, str]:
+    """msdata's paper-style text without the direction, and the direction."""
+    m = re.match(r"^(z = [0-9.]+) \((.+?)\)(, .*)$", text)
+    assert m, text
+    return m.group(1) + m.group(3), m.group(2)
 
 
 def test_paper_comparisons_reproduce_the_paper(metrics: pd.DataFrame) -> None:
@@ -210,17 +248,17 @@ def test_paper_comparisons_reproduce_the_paper(metrics: pd.DataFrame) -> None:
     assert list(dict.fromkeys(table["family"])) == list(FAMILIES)
     assert len(table) == len(PAPER_TEXT)
     for _, row in table.iterrows():
-        zdec, unsigned, paper = PAPER_TEXT[(row["family"], row["condition"])]
-        text = format_result(row, z_decimals=zdec)
-        if unsigned:
-            text = text.replace("z = -", "z = ")
-        assert text.startswith(paper), (row["family"], row["condition"], text)
+        zdec, paper, direction = PAPER_TEXT[(row["family"], row["condition"])]
+        words, found = _paper_words(format_result(row, z_decimals=zdec))
+        assert words.startswith(paper.replace("z = -", "z = ")), (row["family"], row["condition"], words)
+        assert found == direction
+        assert (row["z"] < 0) == ("<" in direction)  # the CSV keeps the signed z
         assert row["text"] == format_result(row)
     gains = table[table.family == "msi_by_params"].iloc[0]
     assert (gains["x_label"], gains["y_label"]) == ("wada2018_driver", "wada2018") and gains["z"] < 0
     assert (
         table.loc[table.family == "correlation_by_role", "text"].tolist()
-        == ["z = -2.20, n = 6, ties = 0, p = 0.028, two-tailed, r = 0.898"] * 2
+        == ["z = 2.20 (driver < passenger), n = 6, ties = 0, p = 0.028, two-tailed, r = 0.898"] * 2
     )
     # the paper's MSI mild result is significant only by the normal approximation
     msi_mild = table[(table.family == "msi_by_role") & (table.condition == "mild")].iloc[0]

@@ -317,16 +317,22 @@ PAPER_TEXT = [
 
 @pytest.mark.parametrize(("neg", "sign", "zdec", "paper"), PAPER_TEXT, ids=[p[3] for p in PAPER_TEXT])
 def test_text_matches_the_paper(neg: set[int], sign: int, zdec: int, paper: str) -> None:
+    """The paper (SPSS) prints |z| (its −2.201 is the one comparison printed with a sign); msdata prints
+    |z| with the direction in words after it."""
     x, y = _pairs_with_negative_ranks(6, neg)
     row = wilcoxon(x, y) if sign > 0 else wilcoxon(y, x)
     text = format_result(row, z_decimals=zdec)
-    assert text.startswith(paper)  # the paper omits r for non-significant results
+    z_part, rest = paper.replace("z = -", "z = ").split(",", 1)
+    direction = "(x > y)" if sign > 0 else "(x < y)"
+    assert text.startswith(f"{z_part} {direction},{rest}")  # the paper omits r for non-significant results
 
 
 def test_text_n12_and_full_style() -> None:
     x, y = _pairs_with_negative_ranks(12, {1, 2, 3, 4, 9, 12})
     row = wilcoxon(x, y).iloc[0]
-    assert format_result(row, z_decimals=3).startswith("z = 0.628, n = 12, ties = 0, p = 0.530, two-tailed")
+    assert format_result(row, z_decimals=3).startswith(
+        "z = 0.628 (x > y), n = 12, ties = 0, p = 0.530, two-tailed"
+    )
     full = format_result(row, style="full")
     assert full.startswith("z = 0.6276, n = 12, ties = 0, T+ = 47, T- = 31, p = 0.5303, exact p = ")
     assert "r = 0.1812" in full and "RBC = " in full

@@ -1,97 +1,18 @@
 """The accurate method (RK4) against SciPy's DOP853 on the same continuous-time model.
 
-The reference below is written independently from ``docs/svc.md`` / svc-model.md (the q-form of the
-spec, ĝ = K_vc·q, plain Python floats, no code shared with msdata). The input is the linear
-interpolation of the samples, so the right-hand side has a kink at every sample; the reference therefore
-restarts SciPy's ``DOP853`` (rtol 1e-10, atol 1e-12) on each sample interval, inside which the model is
-smooth. That is the same continuous-time problem the fast method approximates.
+The reference (``tests/svc_reference.py``) is written independently from ``docs/svc.md`` / svc-model.md,
+with no code shared with msdata; the input is the linear interpolation of the samples, the same
+continuous-time problem the fast method approximates.
 """
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
-from scipy.integrate import DOP853
 from scipy.spatial.transform import Rotation
+from svc_reference import reference, reference_exposure
 
-from msdata.svc import PARAMETER_SETS, simulate
-
-
-def _cross(a: list[float], b: list[float]) -> list[float]:
-    return [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
-
-
-def _segment(rhs, t0: float, h: float, w: tuple, f: tuple):  # type: ignore[no-untyped-def]
-    """The right-hand side on one sample interval, the input linear in time from its two samples."""
-    (w0, dw), (f0, df) = w, f
-
-    def fun(tt: float, y: np.ndarray) -> list[float]:
-        s = (tt - t0) / h
-        return rhs(y.tolist(), [w0[i] + dw[i] * s for i in range(3)], [f0[i] + df[i] * s for i in range(3)])
-
-    return fun
-
-
-def _reference(t: np.ndarray, omega: np.ndarray, f: np.ndarray, name: str) -> np.ndarray:
-    """States (n, 23) at the samples: x_c, y_c, v_s, v̂_s, x̂_c, q, g, dMSI/dt, MSI."""
-    p = PARAMETER_SETS[name]
-    Ka, Kw, Kwc, Kvc, Kac = p.K_a, p.K_w, p.K_wc, p.K_vc, p.K_ac
-    tau, td, ta, b2, tI, P = p.tau_s, p.tau_d_s, p.tau_a_s, p.b_m_s2**2, p.tau_I_s, p.P_pct
-    al, be = 1 / td + 1 / ta, 1 / (td * ta)
-    r3 = range(3)
-
-    def rhs(x: list[float], w: list[float], ff: list[float]) -> list[float]:
-        xc, yc, vs, vh, xh, q, g = x[0:3], x[3:6], x[6:9], x[9:12], x[12:15], x[15:18], x[18:21]
-        m1, m0 = x[21], x[22]
-        ws = [w[i] + al * yc[i] + be * xc[i] for i in r3]
-        a = [ff[i] - g[i] for i in r3]
-        a_s = [ff[i] - vs[i] for i in r3]
-        fh = [(Ka * a[i] + Kvc * q[i] + Kac * (a_s[i] + vh[i])) / (1 + Kac) for i in r3]
-        whs = [(xh[i] + Kw * w[i] + Kwc * ws[i]) / (1 + Kwc) for i in r3]
-        wh = [Kw * w[i] + Kwc * (ws[i] - whs[i]) for i in r3]
-        dv = [vs[i] - vh[i] for i in r3]
-        u = (dv[0] ** 2 + dv[1] ** 2 + dv[2] ** 2) / b2
-        H = u / (1 + u)
-        c1, c2, c3 = _cross(ws, vs), _cross(whs, vh), _cross(w, g)
-        return (
-            list(yc)
-            + [-al * yc[i] - be * xc[i] - w[i] for i in r3]
-            + [(ff[i] - vs[i]) / tau - c1[i] for i in r3]
-            + [(fh[i] - vh[i]) / tau - c2[i] for i in r3]
-            + [-(xh[i] + wh[i]) / td for i in r3]
-            + dv
-            + [-c for c in c3]
-            + [(P * H - m0 - 2 * tI * m1) / tI**2, m1]
-        )
-
-    g0 = f[0]
-    x = np.zeros(23)
-    x[6:9] = x[9:12] = x[18:21] = g0
-    x[15:18] = g0 / Kvc
-    out = np.empty((t.size, 23))
-    out[0] = x
-    om, fl = omega.tolist(), f.tolist()
-    for k in range(t.size - 1):
-        t0, h = float(t[k]), float(t[k + 1] - t[k])
-        w0, f0 = om[k], fl[k]
-        dw = [om[k + 1][i] - w0[i] for i in r3]
-        df = [fl[k + 1][i] - f0[i] for i in r3]
-
-        sol = DOP853(
-            _segment(rhs, t0, h, (w0, dw), (f0, df)),
-            t0,
-            x,
-            float(t[k + 1]),
-            rtol=1e-10,
-            atol=1e-12,
-            first_step=h,
-        )
-        while sol.status == "running":
-            sol.step()
-        assert sol.status == "finished"
-        x = sol.y
-        out[k + 1] = x
-    return out
+from msdata.svc import simulate, simulate_exposure
 
 
 def _vertical(rate_hz: float, T: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -138,7 +59,7 @@ CASES = [
 @pytest.mark.parametrize(("label", "make", "rate", "T", "name"), CASES, ids=[c[0] for c in CASES])
 def test_rk4_matches_dop853(label: str, make, rate: float, T: float, name: str) -> None:  # type: ignore[no-untyped-def]
     t, omega, f = make(rate, T)
-    ref = _reference(t, omega, f, name)
+    ref = reference(t, omega, f, name)
     res = simulate(t, omega, f, params=name)
     msi_ref = ref[:, 22]
     conflict_ref = np.linalg.norm(ref[:, 6:9] - ref[:, 9:12], axis=1)
@@ -151,3 +72,17 @@ def test_rk4_matches_dop853(label: str, make, rate: float, T: float, name: str) 
     # Euler at the same step is much further off (documents why it is not the default)
     eul = simulate(t, omega, f, params=name, method="euler")
     assert abs(eul.msi[-1] / msi_ref[-1] - 1) > 10 * abs(res.msi[-1] / msi_ref[-1] - 1)
+
+
+@pytest.mark.parametrize(("label", "make", "rate", "T", "name"), CASES, ids=[c[0] for c in CASES])
+def test_exposure_with_rest_matches_dop853(label: str, make, rate: float, T: float, name: str) -> None:  # type: ignore[no-untyped-def]
+    """simulate_exposure (RK4 motion, coarse RK4 rest) against the independent reference with the same
+    boundaries: start at the rest equilibrium of a tilted gravity (not f[0]), rest at another one."""
+    t, omega, f = make(rate, min(T, 30.0))
+    g0 = Rotation.from_euler("x", 4.0, degrees=True).apply([0.0, 0.0, 9.81], inverse=True)
+    rest_f = Rotation.from_euler("y", -3.0, degrees=True).apply([0.0, 0.0, 9.81], inverse=True)
+    end_ref, peak_ref = reference_exposure(t, omega, f, name, g0=g0, rest_f=rest_f, rest_s=1500.0)
+    e = simulate_exposure(t, omega, f, g0=g0, rest_f=rest_f, params=name, rest_s=1500.0)
+    assert peak_ref > 10 * end_ref > 0
+    assert e.msi_end == pytest.approx(end_ref, rel=1e-6)
+    assert e.msi_peak == pytest.approx(peak_ref, rel=1e-6)

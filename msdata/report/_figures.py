@@ -36,21 +36,38 @@ VEH_ROLL_LABEL = "vehicle roll $\\phi_v$ [deg]\n(+ = right side down)"
 HEAD_ROLL_LABEL = "head roll $\\phi_h$ [deg]\n(earth vertical, + = right side down)"
 
 METRIC_LABELS = {
-    "rms_head_roll_deg": "RMS head roll angle [deg]",
+    "rms_head_roll_deg": "RMS head roll angle [deg]\n(about the declared zero)",
+    "rms_head_roll_demeaned_deg": "RMS head roll angle [deg]\n(about the run mean)",
     "corr_lat_acc_head_roll": "correlation r($a_y$, $\\phi_h$) [-]\n(+ = head rolls centrifugally)",
     "rms_lat_acc_m_s2": "RMS lateral acceleration [m/s²]",
 }
 
 
+MSI_LABELS = {
+    "run_end": "predicted MSI at the end of the run [%]",
+    "run_peak": "predicted MSI, peak after the run [%]",
+    "drive_end": "predicted MSI at the end of the drive [%]",
+    "drive_peak": "predicted MSI, peak after the drive [%]",
+}
+
+
 def metric_label(column: str) -> str:
-    """Axis label with units for a metrics-table column."""
+    """Axis label with units for a metrics- or drives-table column (the MSI quantity named)."""
+    from msdata.schema import parse_msi_column
+
     if column in METRIC_LABELS:
         return METRIC_LABELS[column]
-    if column.startswith("msi_end_pct__"):
-        return f"predicted MSI at run end [%]\n({column.split('__', 1)[1]})"
-    if column.startswith("msi_peak_pct__"):
-        return f"predicted peak MSI [%]\n({column.split('__', 1)[1]})"
+    parsed = parse_msi_column(column)
+    if parsed and parsed[0] in MSI_LABELS:
+        return f"{MSI_LABELS[parsed[0]]}\n({parsed[1]})"
     return column
+
+
+def _params_of(column: str) -> str:
+    from msdata.schema import parse_msi_column
+
+    parsed = parse_msi_column(column)
+    return parsed[1] if parsed else column
 
 
 def _participant_means(metrics: pd.DataFrame, value: str) -> pd.DataFrame:
@@ -139,10 +156,10 @@ def plot_param_comparison(
                 )
         for _, row in s.iterrows():
             ax.plot(range(len(columns)), row.to_numpy(dtype=float), color="0.5", lw=0.8, marker="o", ms=3)
-        ax.set_xticks(range(len(columns)), [c.split("__", 1)[-1] for c in columns], fontsize=7)
+        ax.set_xticks(range(len(columns)), [_params_of(c) for c in columns], fontsize=7)
         ax.set_title(cond)
         ax.grid(axis="y", alpha=0.3)
-    axs[0][0].set_ylabel(f"predicted MSI of the {role}s [%]")
+    axs[0][0].set_ylabel(metric_label(columns[0]).split("\n")[0] + f"\n({role}s)")
     if title:
         fig.suptitle(title, fontsize=10)
     fig.subplots_adjust(left=0.12, right=0.97, bottom=0.12, top=0.84, wspace=0.12)
@@ -252,6 +269,13 @@ def plot_roll_scatter(
     return fig
 
 
+def msi_signal_column(params: str) -> str:
+    """The MSI time-course column of a signals table."""
+    from msdata.schema import msi_column
+
+    return msi_column("signal", params)
+
+
 def plot_msi_courses(
     signals: Mapping[tuple[str, str], Sequence[tuple[int, pd.DataFrame]]],
     params: Sequence[str],
@@ -275,7 +299,7 @@ def plot_msi_courses(
                 ax.set_axis_off()
                 continue
             for k, p in enumerate(params):
-                col = f"msi_pct__{p}"
+                col = msi_signal_column(p)
                 for n, (run, sig) in enumerate(runs):
                     if col not in sig:
                         continue

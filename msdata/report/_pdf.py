@@ -21,6 +21,7 @@ from msdata.report._figures import (
     plot_role_comparison,
     plot_roll_scatter,
 )
+from msdata.schema import OutputLayout, msi_column, msi_params
 
 if TYPE_CHECKING:
     import pandas as pd
@@ -48,7 +49,7 @@ RC = {
 
 @dataclass
 class Outputs:
-    """The files of one ``msdata run`` output folder, loaded."""
+    """The files of one ``msdata run`` output folder, loaded (:class:`msdata.schema.OutputLayout`)."""
 
     out_dir: Path
     metrics: pd.DataFrame
@@ -57,17 +58,49 @@ class Outputs:
     alignment: pd.DataFrame
     provenance: dict[str, Any]
     signals_data: dict[tuple[str, int, str], pd.DataFrame] | None = None
+    drives: pd.DataFrame | None = None
+    drive_signals_data: dict[tuple[str, str], pd.DataFrame] | None = None
 
     @property
     def params(self) -> list[str]:
-        return [c.split("__", 1)[1] for c in self.metrics.columns if c.startswith("msi_end_pct__")]
+        """The parameter sets of the MSI columns."""
+        return msi_params(self.metrics.columns)
+
+    @property
+    def msi_quantity(self) -> str:
+        """The MSI quantity the statistics use (``drive_peak`` unless the run chose another)."""
+        return str(self.provenance.get("configuration", {}).get("msi_quantity", "drive_peak"))
+
+    @property
+    def head_roll_column(self) -> str:
+        """The RMS head-roll column the statistics use (``head_roll_rms`` of the run)."""
+        from msdata.stats import HEAD_ROLL_COLUMNS
+
+        rms = self.provenance.get("configuration", {}).get("head_roll_rms", "demeaned")
+        return HEAD_ROLL_COLUMNS.get(str(rms), "rms_head_roll_demeaned_deg")
+
+    def msi_table(self) -> pd.DataFrame:
+        """The table holding the statistics' MSI quantity (drives or metrics)."""
+        if self.msi_quantity.startswith("drive"):
+            return self.drives if self.drives is not None else self.metrics.iloc[0:0]
+        return self.metrics
 
     def signals(self, drive: str, run: int, role: str) -> pd.DataFrame | None:
+        """A run's signals table, or ``None``."""
         import pandas as pd
 
         if self.signals_data is not None:
             return self.signals_data.get((drive, int(run), role))
-        path = self.out_dir / "signals" / drive / f"run{int(run)}_{role}.parquet"
+        path = OutputLayout(self.out_dir).run_signals(drive, run, role)
+        return pd.read_parquet(path) if path.is_file() else None
+
+    def drive_signals(self, drive: str, role: str) -> pd.DataFrame | None:
+        """A drive's signals table (with the rest), or ``None``."""
+        import pandas as pd
+
+        if self.drive_signals_data is not None:
+            return self.drive_signals_data.get((drive, role))
+        path = OutputLayout(self.out_dir).drive_signals(drive, role)
         return pd.read_parquet(path) if path.is_file() else None
 
 
@@ -100,14 +133,17 @@ def load_outputs(out_dir: str | Path) -> Outputs:
                 fix="run `msdata run SESSION --out DIR` first",
             )
         )
-    stats_path = out / "stats.parquet"
+    layout = OutputLayout(out)
+    stats_path = layout.table("stats", ".parquet")
+    drives_path = layout.table("drives", ".parquet")
     return Outputs(
         out_dir=out,
-        metrics=pd.read_parquet(out / "metrics.parquet"),
+        metrics=pd.read_parquet(layout.table("metrics", ".parquet")),
         stats=pd.read_parquet(stats_path) if stats_path.is_file() else pd.DataFrame(),
-        findings=_read_csv(out / "findings.csv"),
-        alignment=_read_csv(out / "alignment.csv"),
-        provenance=json.loads((out / "provenance.json").read_text(encoding="utf-8")),
+        findings=_read_csv(layout.table("findings")),
+        alignment=_read_csv(layout.table("alignment")),
+        provenance=json.loads(layout.provenance.read_text(encoding="utf-8")),
+        drives=pd.read_parquet(drives_path) if drives_path.is_file() else None,
     )
 
 
@@ -203,6 +239,7 @@ def _motion_cols() -> list[tuple[str, str, int]]:
         ("role", "role", 0),
         ("drive", "drive", 0),
         ("rms_head_roll_deg", "RMS roll[deg]", 2),
+        ("rms_head_roll_demeaned_deg", "RMS-mean[deg]", 2),
         ("corr_lat_acc_head_roll", "r(ay,roll)", 3),
         ("xcorr_lag_s", "lag[s]", 2),
         ("rms_lat_acc_m_s2", "RMS ay[m/s2]", 2),
@@ -214,9 +251,39 @@ def _motion_cols() -> list[tuple[str, str, int]]:
 def _msi_cols(params: Sequence[str]) -> list[tuple[str, str, int]]:
     cols = []
     for p in params:
-        cols.append((f"msi_end_pct__{p}", f"end {p}", -4))
-        cols.append((f"msi_peak_pct__{p}", f"peak {p}", -4))
+        cols.append((msi_column("run_end", p), f"run end {p}", -4))
+        cols.append((msi_column("run_peak", p), f"run peak {p}", -4))
     return cols
+
+
+def _drive_msi_cols(params: Sequence[str]) -> list[tuple[str, str, int]]:
+    cols = []
+    for p in params:
+        cols.append((msi_column("drive_end", p), f"drive end {p}", -4))
+        cols.append((msi_column("drive_peak", p), f"drive peak {p}", -4))
+    return cols
+
+
+def _drive_lines(o: Outputs, participant: str | None = None) -> list[str]:
+    """The drive MSI table (the model over the whole drive, then rest), for one participant or all."""
+    d = o.drives
+    if d is None or not len(d):
+        return []
+    if participant is not None:
+        d = d[d["participant"] == participant]
+    cols = [
+        ("condition", "cond", 0),
+        ("role", "role", 0),
+        ("drive", "drive", 0),
+        ("duration_s", "T[s]", 1),
+        *_drive_msi_cols(o.params),
+    ]
+    return [
+        "Predicted MSI per drive [%] (model run over the whole recording from its first still sample, then",
+        f"{d['rest_s'].iloc[0]:g} s of rest; end = at the last sample, peak = maximum with the rest):",
+        *_table(d.sort_values(["condition", "role", "drive"]), cols),
+        "",
+    ]
 
 
 def _provenance_lines(o: Outputs, drives: Sequence[str] | None = None) -> list[str]:
@@ -289,6 +356,24 @@ def _findings_summary(f: pd.DataFrame) -> list[str]:
     return lines
 
 
+def _choices(o: Outputs) -> str:
+    from msdata.schema import MSI_COLUMNS
+
+    return f"head roll {o.head_roll_column}; MSI {MSI_COLUMNS[o.msi_quantity]}__<set> ({o.msi_quantity})"
+
+
+def _drive_means(o: Outputs) -> list[str]:
+    d = o.drives
+    if d is None or not len(d):
+        return []
+    means = d.groupby(["condition", "role"]).mean(numeric_only=True).reset_index()
+    return [
+        "Predicted MSI per drive [%] (model over the whole drive, then rest), mean over drives:",
+        *_table(means, [("condition", "cond", 0), ("role", "role", 0), *_drive_msi_cols(o.params)]),
+        "",
+    ]
+
+
 # ---------------------------------------------------------------------- participant report
 def write_participant_report(
     out_dir: str | Path, participant: str, *, outputs: Outputs | None = None
@@ -341,8 +426,9 @@ def write_participant_report(
             "lag > 0 = head after vehicle):",
             *_table(ordered, _motion_cols()),
             "",
-            "Predicted MSI per run, 6-DOF SVC model [%] (end = at the end of the run; peak = maximum",
-            "when the run is followed by rest, the size of the paper's values):",
+            *_drive_lines(o, participant),
+            "Predicted MSI per run, 6-DOF SVC model [%] (model over the run's window only: end = at the end",
+            "of the run; peak = maximum when the run is followed by rest; depends on the window edges):",
             *_table(ordered, [("condition", "cond", 0), ("run", "run", 0), ("role", "role", 0), *msi_cols]),
             "",
             "Means over runs:",
@@ -440,8 +526,12 @@ def write_group_report(out_dir: str | Path, *, outputs: Outputs | None = None) -
             "Means over participants and runs:",
             *_table(means, motion),
             "",
-            "Predicted MSI [%] (6-DOF SVC; end of run, and peak when the run is followed by rest):",
+            "Predicted MSI per run [%] (6-DOF SVC; model over the run's window: end of run, and peak",
+            "when the run is followed by rest):",
             *_table(means, [("condition", "cond", 0), ("role", "role", 0), *_msi_cols(params)]),
+            "",
+            *_drive_means(o),
+            f"The statistics use: {_choices(o)}.",
         ]
         lines += ["", *textwrap.wrap(SIGNS, 110)]
         _text_pages(pdf, "Group report: head tilt of drivers and passengers", lines)
@@ -449,7 +539,7 @@ def write_group_report(out_dir: str | Path, *, outputs: Outputs | None = None) -
             _save(
                 pdf,
                 plot_role_comparison(
-                    m, "rms_head_roll_deg", title="Fig. 10: RMS head roll angle during the slalom"
+                    m, o.head_roll_column, title="Fig. 10: RMS head roll angle during the slalom"
                 ),
             )
             _save(
@@ -460,19 +550,19 @@ def write_group_report(out_dir: str | Path, *, outputs: Outputs | None = None) -
                     title="Fig. 11: correlation between vehicle lateral acceleration and head roll",
                 ),
             )
+            mt = o.msi_table()
+            q = o.msi_quantity
             for p in params:
-                _save(
-                    pdf,
-                    plot_role_comparison(
-                        m, f"msi_end_pct__{p}", title=f"Fig. 12: predicted MSI at the end of the run ({p})"
-                    ),
-                )
-            if len(params) > 1:
+                if len(mt):
+                    _save(
+                        pdf, plot_role_comparison(mt, msi_column(q, p), title=f"Fig. 12: predicted MSI ({p})")
+                    )
+            if len(params) > 1 and len(mt):
                 _save(
                     pdf,
                     plot_param_comparison(
-                        m,
-                        [f"msi_end_pct__{p}" for p in params],
+                        mt,
+                        [msi_column(q, p) for p in params],
                         role="driver",
                         title="Drivers' predicted MSI under the parameter sets (paper §4.2.3)",
                     ),

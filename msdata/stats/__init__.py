@@ -27,13 +27,14 @@ from msdata.stats._compare import (
     msi_column,
     paper_comparisons,
 )
-from msdata.stats._session import session_comparisons
+from msdata.stats._session import HEAD_ROLL_COLUMNS, session_comparisons
 from msdata.stats._signed_rank import ALTERNATIVES, NAN_POLICIES, WILCOXON_COLUMNS, ZERO_METHODS, wilcoxon
 from msdata.stats._text import format_result
 
 __all__ = [
     "ALTERNATIVES",
     "FAMILIES",
+    "HEAD_ROLL_COLUMNS",
     "ID_COLUMNS",
     "NAN_POLICIES",
     "STATS_COLUMNS",

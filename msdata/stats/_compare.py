@@ -56,17 +56,30 @@ OnMissing = Literal["raise", "drop"]
 
 
 # ---------------------------------------------------------------------------------------- helpers
-def msi_column(params: str, msi: Literal["end", "peak"] = "end") -> str:
-    """Name of the metrics-table column of the SVC MSI for parameter set ``params``.
+MsiQuantity = Literal["end", "peak", "run_end", "run_peak", "drive_end", "drive_peak"]
+_MSI_ALIASES = {"end": "run_end", "peak": "run_peak"}
 
-    >>> msi_column("wada2018"), msi_column("wada2018_driver", "peak")
-    ('msi_end_pct__wada2018', 'msi_peak_pct__wada2018_driver')
+
+def msi_column(params: str, msi: MsiQuantity = "end") -> str:
+    """Name of the column of MSI quantity ``msi`` for parameter set ``params`` (:mod:`msdata.schema`;
+    ``"end"`` / ``"peak"`` are the run quantities ``"run_end"`` / ``"run_peak"``).
+
+    >>> msi_column("wada2018"), msi_column("wada2018_driver", "drive_peak")
+    ('msi_end_pct__wada2018', 'msi_drive_peak_pct__wada2018_driver')
     """
-    if msi not in ("end", "peak"):
+    from msdata.schema import msi_column as column
+
+    quantity = _MSI_ALIASES.get(msi, msi)
+    if quantity not in ("run_end", "run_peak", "drive_end", "drive_peak"):
         raise ParameterError(
-            describe("unknown MSI summary", field="msi", expected="'end' or 'peak'", found=repr(msi))
+            describe(
+                "unknown MSI quantity",
+                field="msi",
+                expected="'drive_peak', 'drive_end', 'run_peak' or 'run_end' ('end'/'peak' for the run)",
+                found=repr(msi),
+            )
         )
-    return f"msi_{msi}_pct__{params}"
+    return column(quantity, params)
 
 
 def _check_table(metrics: object, columns: Sequence[str]) -> pd.DataFrame:
@@ -407,7 +420,7 @@ def compare_params(
     role: str = "driver",
     condition: str | None = None,
     *,
-    msi: Literal["end", "peak"] = "end",
+    msi: MsiQuantity = "end",
     how: How = "mean",
     family: str = "",
     **options: Any,
@@ -417,7 +430,8 @@ def compare_params(
     Parameters
     ----------
     metrics
-        Per-run metrics table with columns ``msi_<msi>_pct__<params_a>`` and ``..._<params_b>``.
+        Per-run metrics table (or per-drive table for the drive quantities) with the columns
+        :func:`msi_column` of both sets.
     params_a, params_b
         SVC parameter-set names; d = MSI_a − MSI_b (%), z > 0 when ``params_a`` predicts more.
     role
@@ -425,15 +439,17 @@ def compare_params(
     condition
         One condition, or ``None`` to pool: every participant × condition is then one pair.
     msi
-        ``"end"`` (MSI at the end of the run, %) or ``"peak"`` (its maximum, %).
+        The MSI quantity: ``"end"`` / ``"run_end"`` (MSI at the end of the run, %), ``"peak"`` /
+        ``"run_peak"`` (its maximum with the rest, %), ``"drive_end"``, ``"drive_peak"`` (the model run
+        over the whole drive).
     how, family, **options
         As in :func:`compare_roles`.
 
     Returns
     -------
     pandas.DataFrame
-        One row as :func:`compare_roles`; ``metric`` is ``"msi_<msi>_pct"``, the labels are the
-        parameter-set names.
+        One row as :func:`compare_roles`; ``metric`` is the column stem (e.g. ``"msi_peak_pct"``), the
+        labels are the parameter-set names.
     """
     col_a, col_b = msi_column(params_a, msi), msi_column(params_b, msi)
     _check_table(metrics, [col_a, col_b])
@@ -448,7 +464,10 @@ def compare_params(
         _check_levels(agg_a, "condition", [condition], f"{col_a} ({role})")
         agg_a, agg_b = agg_a[agg_a["condition"] == condition], agg_b[agg_b["condition"] == condition]
         label = str(condition)
-    what = f"msi_{msi}_pct [{label}, {role}] {params_a} vs {params_b}"
+    from msdata.schema import MSI_COLUMNS
+
+    stem = MSI_COLUMNS[_MSI_ALIASES.get(msi, msi)]
+    what = f"{stem} [{label}, {role}] {params_a} vs {params_b}"
     paired, findings = _pair_up(
         agg_a,
         agg_b,
@@ -464,7 +483,7 @@ def compare_params(
         keys,
         findings,
         family=family,
-        metric=f"msi_{msi}_pct",
+        metric=stem,
         condition=label,
         x_label=f"{params_a}",
         y_label=f"{params_b}",

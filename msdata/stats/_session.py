@@ -9,7 +9,7 @@ from typing import Any, Literal
 import numpy as np
 import pandas as pd
 
-from msdata.errors import DataQualityError, Finding, ParameterError
+from msdata.errors import DataQualityError, Finding, ParameterError, describe
 from msdata.stats._compare import (
     STATS_COLUMNS,
     adjust_holm,
@@ -20,61 +20,113 @@ from msdata.stats._compare import (
 )
 from msdata.stats._text import format_result
 
-__all__ = ["session_comparisons"]
+__all__ = ["HEAD_ROLL_COLUMNS", "session_comparisons"]
 
 KNOWN_ORDER = ("mild", "hard")
 
+HEAD_ROLL_COLUMNS = {"absolute": "rms_head_roll_deg", "demeaned": "rms_head_roll_demeaned_deg"}
+"""``head_roll_rms`` → the metrics column the head-roll comparisons use."""
 
-def _conditions(metrics: pd.DataFrame) -> list[str]:
-    present = [str(c) for c in pd.unique(metrics["condition"])]
+MsiQuantity = Literal["drive_peak", "run_peak", "run_end"]
+
+
+def _conditions(table: pd.DataFrame) -> list[str]:
+    present = [str(c) for c in pd.unique(table["condition"])]
     known = [c for c in KNOWN_ORDER if c in present]
     return known + [c for c in present if c not in known]
 
 
-def _params(metrics: pd.DataFrame) -> list[str]:
-    return [c.split("__", 1)[1] for c in metrics.columns if c.startswith("msi_end_pct__")]
+def _msi_table(
+    metrics: pd.DataFrame, drives: pd.DataFrame | None, quantity: str
+) -> tuple[pd.DataFrame | None, list[str]]:
+    """The table holding MSI ``quantity`` and its parameter sets."""
+    from msdata.schema import STATISTIC_MSI, msi_params
+
+    if quantity not in STATISTIC_MSI:
+        raise ParameterError(
+            describe(
+                "unknown MSI quantity",
+                field="msi_quantity",
+                expected=" / ".join(map(repr, STATISTIC_MSI)),
+                found=repr(quantity),
+            )
+        )
+    table = drives if quantity.startswith("drive") else metrics
+    if table is None or not len(table):
+        return None, []
+    return table, msi_params(table.columns, quantity)
 
 
 def session_comparisons(
     metrics: pd.DataFrame,
+    drives: pd.DataFrame | None = None,
     *,
+    msi_quantity: MsiQuantity = "drive_peak",
+    head_roll_rms: Literal["absolute", "demeaned"] = "demeaned",
     conditions: Sequence[str] | None = None,
     params: Sequence[str] | None = None,
-    msi: Sequence[Literal["end", "peak"]] = ("end", "peak"),
     holm: bool = False,
     how: Literal["mean", "median"] = "mean",
     **options: Any,
 ) -> tuple[pd.DataFrame, list[Finding]]:
     """The paper's comparisons (§4.2) for whatever conditions and parameter sets a session has.
 
-    Unlike :func:`paper_comparisons`, which needs exactly two conditions and two parameter sets and
-    raises when one comparison cannot be computed, this runs every comparison on its own: one that
-    cannot run (too few non-zero differences, a participant without both roles, an absent condition)
-    is left out and reported as a finding, so a run with incomplete data still gets every statistic
-    that can be computed. Participants without both sides of a comparison are dropped from it (with a
-    finding), never silently.
+    Each comparison runs on its own: one that cannot run (too few non-zero differences, an absent
+    condition) is left out and reported as a finding, so a run with incomplete data still gets every
+    statistic that can be computed. Participants without both sides of a comparison are dropped from it
+    with a finding, never silently. Values are aggregated per participant × role × condition first
+    (``how``: the mean over runs, or over drives for the drive MSI).
 
-    Families (Holm's correction, when asked, within each family):
+    Parameters
+    ----------
+    metrics
+        The per-run table (one row per run × role).
+    drives
+        The per-drive table (one row per drive × role; needed for ``msi_quantity="drive_peak"``).
+    msi_quantity
+        The MSI compared (:data:`msdata.schema.STATISTIC_MSI`): ``"drive_peak"`` (default: the model over
+        the whole drive, then rest; one value per participant × condition × role), ``"run_peak"`` or
+        ``"run_end"`` (the model per run; mean over runs). The ``metric`` column names it.
+    head_roll_rms
+        ``"demeaned"`` (``rms_head_roll_demeaned_deg``, about the run mean) or ``"absolute"``
+        (``rms_head_roll_deg``, about the declared zero). The ``metric`` column names it.
+    conditions, params
+        Restrict to these (default: all in the tables; params in column order, the first is the
+        baseline of ``msi_by_params``).
+    holm
+        Add ``p_holm`` within each family.
+    how
+        ``"mean"`` or ``"median"``.
+    **options
+        Passed to :func:`msdata.stats.wilcoxon`.
 
-    - ``head_roll_by_role``, ``correlation_by_role``: driver − passenger per condition;
-    - ``msi_<msi>_by_role``: driver − passenger per condition, for every parameter set;
-    - ``head_roll_by_condition``: for every pair of conditions (in the order mild, hard, then the
-      order of the table), all participant × role pairs;
-    - ``msi_<msi>_by_params``: drivers, every other parameter set − the first, per condition.
+    Families: ``head_roll_by_role``, ``correlation_by_role``, ``msi_by_role`` (driver − passenger per
+    condition, every parameter set); ``head_roll_by_condition`` (every pair of conditions, all
+    participant × role pairs); ``msi_by_params`` (drivers, every other parameter set − the first, per
+    condition).
 
     Returns
     -------
     (pandas.DataFrame, list of Finding)
         The table (:data:`STATS_COLUMNS`, ``p_holm`` when asked, ``text``) and the findings.
     """
+    if head_roll_rms not in HEAD_ROLL_COLUMNS:
+        raise ParameterError(
+            describe(
+                "unknown head-roll RMS",
+                field="head_roll_rms",
+                expected="'absolute' or 'demeaned'",
+                found=repr(head_roll_rms),
+            )
+        )
+    empty = pd.DataFrame(columns=[*STATS_COLUMNS, "text"])
     if not len(metrics):
-        return pd.DataFrame(columns=[*STATS_COLUMNS, "text"]), [
+        return empty, [
             Finding("error", "no_statistics", "no metrics rows: no statistics computed", source="statistics")
         ]
+    msi_table, msi_sets = _msi_table(metrics, drives, msi_quantity)
     conds = list(conditions) if conditions else _conditions(metrics)
-    pars = list(params) if params else _params(metrics)
-    if not pars:
-        raise ParameterError("session_comparisons: the metrics table has no msi_end_pct__<params> column")
+    pars = [p for p in (params or msi_sets) if p in msi_sets]
     findings: list[Finding] = []
     rows: list[pd.DataFrame] = []
     kw: dict[str, Any] = {"how": how, **options}
@@ -90,50 +142,59 @@ def session_comparisons(
                 findings.append(Finding("info", "comparison_note", f"{label}: {msg}", source="statistics"))
         rows.append(res)
 
+    roll = HEAD_ROLL_COLUMNS[head_roll_rms]
     for c in conds:
-        for family, value in (
-            ("head_roll_by_role", "rms_head_roll_deg"),
-            ("correlation_by_role", "corr_lat_acc_head_roll"),
-        ):
+        for family, value in (("head_roll_by_role", roll), ("correlation_by_role", "corr_lat_acc_head_roll")):
             attempt(f"{family} {c}", compare_roles, metrics, value, c, on_missing="drop", family=family, **kw)
-        for kind in msi:
-            for p in pars:
-                col = msi_column(p, kind)
-                if col in metrics:
-                    fam = f"msi_{kind}_by_role"
-                    attempt(
-                        f"{fam} {p} {c}", compare_roles, metrics, col, c, on_missing="drop", family=fam, **kw
-                    )
+        for p in pars:
+            col = msi_column(p, msi_quantity)
+            attempt(
+                f"msi_by_role {p} {c}",
+                compare_roles,
+                msi_table,
+                col,
+                c,
+                on_missing="drop",
+                family="msi_by_role",
+                **kw,
+            )
     for a, b in combinations(conds, 2):
         attempt(
             f"head_roll_by_condition {a} vs {b}",
             compare_conditions,
             metrics,
-            "rms_head_roll_deg",
+            roll,
             a,
             b,
             on_missing="drop",
             family="head_roll_by_condition",
             **kw,
         )
-    for kind in msi:
-        for p in pars[1:]:
-            for c in conds:
-                fam = f"msi_{kind}_by_params"
-                attempt(
-                    f"{fam} {p} vs {pars[0]} {c}",
-                    compare_params,
-                    metrics,
-                    p,
-                    pars[0],
-                    role="driver",
-                    condition=c,
-                    msi=kind,
-                    family=fam,
-                    **kw,
-                )
+    for p in pars[1:]:
+        for c in conds:
+            attempt(
+                f"msi_by_params {p} vs {pars[0]} {c}",
+                compare_params,
+                msi_table,
+                p,
+                pars[0],
+                role="driver",
+                condition=c,
+                msi=msi_quantity,
+                family="msi_by_params",
+                **kw,
+            )
+    if msi_table is None:
+        findings.append(
+            Finding(
+                "warning",
+                "comparison_skipped",
+                f"no table holds the MSI quantity {msi_quantity!r}: no MSI comparisons",
+                source="statistics",
+            )
+        )
     if not rows:
-        return pd.DataFrame(columns=[*STATS_COLUMNS, "text"]), findings
+        return empty, findings
     table = pd.concat(rows, ignore_index=True)[list(STATS_COLUMNS)]
     if holm:
         table["p_holm"] = np.nan

@@ -10,7 +10,7 @@ import pandas as pd
 
 from msdata.errors import ParameterError, describe
 
-__all__ = ["format_result"]
+__all__ = ["direction", "format_result"]
 
 _NEEDED = ("z", "n", "zeros", "p", "alternative")
 
@@ -32,6 +32,25 @@ def _p_text(p: float, decimals: int) -> str:
     return f"p = {p:.{decimals}f}"
 
 
+def direction(data: Mapping[str, Any], z_text: str = "") -> str:
+    """`` (x > y)`` / `` (x < y)`` from the sign of z and the labels; empty when z (as printed) is 0 or
+    the labels are absent.
+
+    >>> direction({"z": -1.5, "x_label": "driver", "y_label": "passenger"})
+    ' (driver < passenger)'
+    """
+    z = float(data["z"])
+    if (
+        "x_label" not in data
+        or "y_label" not in data
+        or not math.isfinite(z)
+        or z == 0
+        or float(z_text or 1) == 0
+    ):
+        return ""
+    return f" ({data['x_label']} {'>' if z > 0 else '<'} {data['y_label']})"
+
+
 def format_result(
     row: pd.Series | pd.DataFrame | Mapping[str, Any],
     style: Literal["paper", "full"] = "paper",
@@ -39,38 +58,40 @@ def format_result(
     z_decimals: int = 2,
     p_decimals: int = 3,
 ) -> str:
-    """Text of one Wilcoxon result, e.g. ``z = 2.20, n = 6, ties = 0, p = 0.028, two-tailed, r = 0.898``.
+    """Text of one Wilcoxon result, e.g. ``z = 2.20 (driver > passenger), n = 6, ties = 0, p = 0.028, ...``.
 
     Parameters
     ----------
     row
         One row of :func:`msdata.stats.wilcoxon` or of the statistics table (a Series, a mapping or a
         one-row DataFrame) with at least ``z``, ``n``, ``zeros``, ``p``, ``alternative`` (and
-        ``n_ranked``, ``T_plus`` ... for ``style="full"``).
+        ``x_label``, ``y_label`` for the direction; ``n_ranked``, ``T_plus`` ... for ``style="full"``).
     style
-        ``"paper"``: z with ``z_decimals`` decimals (signed as in the row), ``n`` (non-zero pairs),
-        ``ties`` (the zero differences, as the paper calls them), p with ``p_decimals`` decimals
-        (``p < 0.001`` below), ``two-tailed`` / ``one-tailed``, and r = |z_rounded|/√n to 3 decimals:
-        **the paper computes r from z already rounded to 2 decimals** (2.20/√6 = 0.898, 1.99/√6 =
-        0.812; its 0.899 for z = −2.201 is the same rule with ``z_decimals=3``).
-        ``"full"``: unrounded-r, 4-decimal z and p, T⁺, T⁻, exact p with its method, RBC, CLES and
-        ``p_holm`` when the row has one.
+        ``"paper"``: **|z|** with ``z_decimals`` decimals and the direction in words, as the paper
+        (SPSS output) prints it: ``(x > y)`` when z > 0 (x tends to exceed y: T⁺ above its mean),
+        ``(x < y)`` when z < 0, nothing when z = 0; ``n`` (non-zero pairs), ``ties`` (the zero
+        differences, as the paper calls them), p with ``p_decimals`` decimals (``p < 0.001`` below),
+        ``two-tailed`` / ``one-tailed``, and r = |z_rounded|/√n to 3 decimals: **the paper computes r
+        from z already rounded to 2 decimals** (2.20/√6 = 0.898, 1.99/√6 = 0.812; its 0.899 for
+        z = −2.201 is the same rule with ``z_decimals=3``). The table keeps the signed z.
+        ``"full"``: signed 4-decimal z, p, T⁺, T⁻, exact p with its method, Holm p, unrounded r, RBC
+        and CLES.
     z_decimals, p_decimals
         Decimals of z and of p in the text.
 
     Returns
     -------
     str
-        One line of text; the sign of z follows the row (z > 0: x tends to exceed y).
+        One line of text.
 
     Examples
     --------
     >>> format_result({"z": 2.2014, "n": 6, "zeros": 0, "p": 0.0277, "alternative": "two-sided",
-    ...                "n_ranked": 6})
-    'z = 2.20, n = 6, ties = 0, p = 0.028, two-tailed, r = 0.898'
-    >>> format_result({"z": -2.2014, "n": 6, "zeros": 0, "p": 0.0277, "alternative": "two-sided"},
-    ...               z_decimals=3)
-    'z = -2.201, n = 6, ties = 0, p = 0.028, two-tailed, r = 0.899'
+    ...                "n_ranked": 6, "x_label": "passenger", "y_label": "driver"})
+    'z = 2.20 (passenger > driver), n = 6, ties = 0, p = 0.028, two-tailed, r = 0.898'
+    >>> format_result({"z": -2.2014, "n": 6, "zeros": 0, "p": 0.0277, "alternative": "two-sided",
+    ...                "x_label": "wada2018_driver", "y_label": "wada2018"}, z_decimals=3)
+    'z = 2.201 (wada2018_driver < wada2018), n = 6, ties = 0, p = 0.028, two-tailed, r = 0.899'
     """
     if isinstance(row, pd.DataFrame):
         if len(row) != 1:
@@ -104,11 +125,11 @@ def format_result(
     n_ranked = int(data.get("n_ranked", n))
     tails = "two-tailed" if data["alternative"] == "two-sided" else "one-tailed"
     if style == "paper":
-        z_text = _fixed(z, z_decimals)
-        r_paper = abs(float(z_text)) / math.sqrt(n_ranked)
+        z_text = _fixed(abs(z), z_decimals) if math.isfinite(z) else "nan"
+        r_paper = float(z_text) / math.sqrt(n_ranked) if math.isfinite(z) else float("nan")
         return (
-            f"z = {z_text}, n = {n}, ties = {int(data['zeros'])}, {_p_text(float(data['p']), p_decimals)}, "
-            f"{tails}, r = {r_paper:.3f}"
+            f"z = {z_text}{direction(data, z_text)}, n = {n}, ties = {int(data['zeros'])}, "
+            f"{_p_text(float(data['p']), p_decimals)}, {tails}, r = {r_paper:.3f}"
         )
     parts = [f"z = {_fixed(z, 4)}", f"n = {n}", f"ties = {int(data['zeros'])}"]
     if "T_plus" in data and "T_minus" in data:

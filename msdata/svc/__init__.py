@@ -10,6 +10,7 @@ See :func:`simulate` and ``docs/svc.md`` (equations, parameter sets, methods and
 
 from __future__ import annotations
 
+from msdata.svc.exposure import Exposure, simulate_exposure
 from msdata.svc.model import METHODS, SVCResult, resample_input, simulate
 from msdata.svc.params import DEFAULT_PARAMS, PARAMETER_FIELDS, PARAMETER_SETS, SVCParams, get_params
 
@@ -18,9 +19,11 @@ __all__ = [
     "METHODS",
     "PARAMETER_FIELDS",
     "PARAMETER_SETS",
+    "Exposure",
     "SVCParams",
     "SVCResult",
     "get_params",
     "resample_input",
     "simulate",
+    "simulate_exposure",
 ]

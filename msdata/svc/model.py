@@ -67,6 +67,9 @@ class SVCResult:
         Initial gravity vector(s) in head axes, (3,) or (b, 3), m/s².
     resampled
         True when the input was resampled onto a uniform grid (``simulate(..., dt=...)``).
+    state_end
+        The model state at ``t[-1]``, (23,) or (b, 23) (layout in :mod:`msdata.svc._kernels`), to
+        continue a simulation (:func:`msdata.svc.simulate_exposure` continues it at rest).
     log
         One line per processing step (method, step, resampling).
     """
@@ -85,6 +88,7 @@ class SVCResult:
     delta_omega: FloatArray | None = None
     resampled: bool = False
     log: tuple[str, ...] = field(default=())
+    state_end: FloatArray | None = None
 
     @property
     def is_batch(self) -> bool:
@@ -569,4 +573,5 @@ def simulate(
         delta_omega=kept[4],
         resampled=resampled,
         log=tuple(log),
+        state_end=xfinal if batch else xfinal[0],
     )

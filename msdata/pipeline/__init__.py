@@ -1,0 +1,25 @@
+"""How one drive is analysed, one module per stage, in the order they run.
+
+=================  ==================================================  =====================================
+stage              function                                             result
+=================  ==================================================  =====================================
+1. load            :func:`~msdata.pipeline.load.load_streams`          streams as read (``msdata.io``)
+2. clocks          :func:`~msdata.pipeline.clocks.align_streams`       all streams on one vehicle-time grid
+3. mountings       :func:`~msdata.pipeline.mountings.estimate_mountings`  still periods, mountings, gravity
+4. runs            :func:`~msdata.pipeline.runs.find_runs`             the run windows
+5. frames          :func:`~msdata.pipeline.frames.compute_frames`      vehicle and head frames
+6. run metrics     :func:`~msdata.pipeline.run_metrics.compute_run_metrics`  head roll, r, a_y per run × role
+7. drive model     :func:`~msdata.pipeline.model.run_drive_model`      run and drive MSI (SVC model)
+=================  ==================================================  =====================================
+
+:func:`analyse_drive` (:mod:`msdata.pipeline.drive`) composes them; each stage returns a small dataclass
+with its findings, whose ``drive``, ``stream``, ``run`` and ``role`` the stage sets. Nothing below this
+package imports it.
+"""
+
+from __future__ import annotations
+
+from msdata.pipeline.drive import DriveResult, analyse_drive
+from msdata.pipeline.options import DriveOptions, resolve_options
+
+__all__ = ["DriveOptions", "DriveResult", "analyse_drive", "resolve_options"]

@@ -1,0 +1,107 @@
+"""Stage 2, clocks: map every stream onto the vehicle IMU's timeline and resample all onto one grid."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from msdata.errors import Finding, MsdataError, with_context
+
+if TYPE_CHECKING:
+    from msdata.align import ClockEstimate
+    from msdata.pipeline.load import Loaded
+    from msdata.pipeline.options import DriveOptions
+    from msdata.session import DriveSpec
+    from msdata.stream import Stream
+
+__all__ = ["Aligned", "align_streams"]
+
+_RESAMPLE_CODES = ("gap_interpolated", "gap_masked", "partial_coverage")
+
+
+@dataclass
+class Aligned:
+    """Every usable stream of a drive on one uniform grid of the vehicle IMU timeline.
+
+    Attributes
+    ----------
+    t
+        The grid, s since the vehicle stream's epoch (``t = k / rate_hz``).
+    rate_hz
+        Grid rate, Hz.
+    streams
+        Label → resampled stream (``"vehicle_imu"`` first), NaN where masked.
+    clocks
+        Label → the clock mapping used (:class:`msdata.align.ClockEstimate`).
+    findings, log
+        Clock, resampling and gap findings; processing steps.
+    """
+
+    t: NDArray[np.float64]
+    rate_hz: float
+    streams: dict[str, Stream]
+    clocks: dict[str, ClockEstimate]
+    findings: list[Finding] = field(default_factory=list)
+    log: list[str] = field(default_factory=list)
+
+
+def _default_signal(label: str) -> str:
+    return "yaw_rate" if label.startswith("head_orientation") else "acc"
+
+
+def align_streams(drive: DriveSpec, loaded: Loaded, options: DriveOptions) -> Aligned | None:
+    """Clock estimates (:func:`msdata.align.estimate_clock`) and resampling (:func:`msdata.align.resample`).
+
+    Returns ``None`` (with a critical finding in ``loaded.findings``) when the vehicle IMU is unusable;
+    a stream that cannot be aligned is left out with a ``stream_not_aligned`` critical finding.
+    """
+    from msdata.align import ClockEstimate, apply_clock, estimate_clock, make_grid, resample
+
+    fs = options.rate_hz
+    vehicle = loaded.streams.get("vehicle_imu")
+    vctx: dict[str, Any] = {"drive": drive.id, "stream": "vehicle_imu"}
+    if vehicle is None:
+        loaded.findings.append(
+            Finding("critical", "drive_not_analysed", "the vehicle IMU could not be read", **vctx)
+        )
+        return None
+    t = make_grid(float(vehicle.t[0]), float(vehicle.t[-1]), fs)
+    if t.size < 2:
+        loaded.findings.append(
+            Finding("critical", "drive_not_analysed", "the vehicle IMU holds < 2 samples", **vctx)
+        )
+        return None
+    out = Aligned(t, fs, {}, {"vehicle_imu": ClockEstimate("vehicle_imu", "reference", 0.0)})
+    for label, s in loaded.streams.items():
+        ctx: dict[str, Any] = {"drive": drive.id, "stream": label, "role": loaded.specs[label].role}
+        try:
+            mapped = s
+            if label != "vehicle_imu":
+                est, fnd = estimate_clock(
+                    vehicle,
+                    s,
+                    loaded.specs[label].clock,
+                    label=label,
+                    rate_hz=fs,
+                    default_signal=_default_signal(label),  # type: ignore[arg-type]
+                )
+                mapped = apply_clock(s, vehicle.epoch_ns, est.offset_s, est.drift_ppm)
+                mapped = mapped.replace(clock=vehicle.clock)
+                out.clocks[label] = est
+                out.findings.extend(with_context(fnd, **ctx))
+            g = resample(mapped, t, max_gap_s=options.max_gap_s, label=label)
+        except MsdataError as err:
+            code = "drive_not_analysed" if label == "vehicle_imu" else "stream_not_aligned"
+            out.findings.append(Finding("critical", code, f"cannot align this stream: {err}", **ctx))
+            out.clocks.pop(label, None)
+            if label == "vehicle_imu":
+                loaded.findings.extend(out.findings)
+                return None
+            continue
+        out.streams[label] = g
+        out.findings.extend(with_context((f for f in g.findings if f.code in _RESAMPLE_CODES), **ctx))
+        out.log.extend(f"{label}: {line}" for line in g.log)
+    return out

@@ -1,0 +1,280 @@
+"""How one drive is analysed: the stages of :mod:`msdata.pipeline`, composed (:func:`analyse_drive`)."""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from msdata.errors import Finding, MsdataError
+from msdata.schema import ALIGNMENT_COLUMNS, RUN_COLUMNS, drive_columns, metric_columns
+
+if TYPE_CHECKING:
+    import pandas as pd
+
+    from msdata.pipeline.clocks import Aligned
+    from msdata.pipeline.frames import Frames
+    from msdata.pipeline.load import Loaded
+    from msdata.pipeline.model import DriveModel
+    from msdata.pipeline.mountings import Mountings
+    from msdata.pipeline.options import DriveOptions
+    from msdata.pipeline.run_metrics import RunMetrics
+    from msdata.pipeline.runs import Runs
+    from msdata.session import DriveSpec, Session
+    from msdata.stream import Stream
+
+__all__ = ["DriveResult", "analyse_drive"]
+
+
+@dataclass
+class DriveResult:
+    """Everything :func:`analyse_drive` found for one drive (picklable).
+
+    Attributes
+    ----------
+    session, drive
+        Names.
+    metrics
+        One row per run × role (:func:`msdata.schema.metric_columns`); NaN where a run or a head stream
+        could not be analysed.
+    drives
+        One row per role (:func:`msdata.schema.drive_columns`): the drive MSI.
+    signals
+        ``(run, role)`` → the run's signals (:data:`msdata.schema.SIGNAL_COLUMNS` + MSI).
+    drive_signals
+        role → the whole drive's model input and MSI, with the rest.
+    alignment, runs
+        One row per stream (:data:`msdata.schema.ALIGNMENT_COLUMNS`); one row per run found.
+    findings, log
+        Every finding (with drive, stream, run, role set) and the processing steps.
+    """
+
+    session: str
+    drive: str
+    metrics: pd.DataFrame
+    drives: pd.DataFrame
+    signals: dict[tuple[int, str], pd.DataFrame]
+    drive_signals: dict[str, pd.DataFrame]
+    alignment: pd.DataFrame
+    runs: pd.DataFrame
+    findings: list[Finding] = field(default_factory=list)
+    log: list[str] = field(default_factory=list)
+
+    @property
+    def critical(self) -> bool:
+        """True when a finding is critical (a file or a run could not be analysed)."""
+        return any(f.severity == "critical" for f in self.findings)
+
+
+def analyse_drive(
+    session: Session,
+    drive_id: str,
+    *,
+    streams: Mapping[str, Stream] | None = None,
+    **options: Any,
+) -> DriveResult:
+    """Analyse one drive: load → clocks → mountings → runs → frames → run metrics → drive model.
+
+    Parameters
+    ----------
+    session
+        The validated session (:func:`msdata.session.load_session`).
+    drive_id
+        Which drive.
+    streams
+        Already-loaded streams by label (``"vehicle_imu"``, ``"head_orientation[driver]"``, ...) used
+        instead of reading those files.
+    **options
+        Analysis options overriding the manifest's ``[analysis]`` (:class:`~msdata.pipeline.DriveOptions`:
+        ``params``, ``rate_hz``, ``max_gap_s``, ``gia_source``, ``xcorr_max_lag_s``, ``heading_window_s``,
+        ``msi_rest_s``, ``svc`` ...); ``None`` values are ignored.
+
+    Returns
+    -------
+    DriveResult
+        Rows for every run × role (NaN where impossible). Unreadable files and unusable data are
+        ``critical`` findings, not exceptions, so that a batch runner goes on.
+    """
+    from msdata.pipeline.clocks import align_streams
+    from msdata.pipeline.frames import compute_frames
+    from msdata.pipeline.load import load_streams
+    from msdata.pipeline.model import run_drive_model
+    from msdata.pipeline.mountings import estimate_mountings
+    from msdata.pipeline.options import resolve_options
+    from msdata.pipeline.run_metrics import compute_run_metrics
+    from msdata.pipeline.runs import find_runs, vehicle_acc
+
+    drive = session.drive(drive_id)
+    opts = resolve_options(session, **options)
+    loaded = load_streams(drive, streams)
+    aligned = align_streams(drive, loaded, opts)
+    if aligned is None:
+        return _empty(session, drive, opts, loaded.findings, loaded.log)
+    mountings = estimate_mountings(drive, loaded, aligned)
+    try:
+        acc_v = vehicle_acc(aligned, mountings)
+        frames = compute_frames(drive, loaded, aligned, mountings, opts)
+    except MsdataError as err:
+        crit = Finding("critical", "vehicle_frames_failed", str(err), drive=drive.id, stream="vehicle_imu")
+        return _empty(
+            session, drive, opts, [*loaded.findings, *aligned.findings, *mountings.findings, crit], []
+        )
+    runs = find_runs(drive, aligned, acc_v)
+    metrics = compute_run_metrics(drive, frames, runs, opts)
+    model = run_drive_model(drive, frames, runs, metrics, mountings, opts)
+    findings = [
+        *loaded.findings,
+        *aligned.findings,
+        *mountings.findings,
+        *frames.findings,
+        *runs.findings,
+        *metrics.findings,
+        *model.findings,
+    ]
+    return DriveResult(
+        session.name,
+        drive.id,
+        metrics=_metrics_table(session, drive, opts, metrics, model, runs),
+        drives=_drives_table(session, drive, opts, model),
+        signals=_signals(metrics, model),
+        drive_signals=model.drive_signals,
+        alignment=_alignment_table(session, drive, loaded, aligned, mountings, frames),
+        runs=_runs_table(runs),
+        findings=findings,
+        log=[*loaded.log, *aligned.log, *mountings.log],
+    )
+
+
+# ---------------------------------------------------------------------------------------- tables
+def _ids(session: Session, drive: DriveSpec, role: str) -> dict[str, Any]:
+    return {
+        "session": session.name,
+        "drive": drive.id,
+        "condition": drive.condition,
+        "role": role,
+        "participant": drive.participant(role),
+    }
+
+
+def _metrics_table(
+    session: Session, drive: DriveSpec, opts: DriveOptions, metrics: RunMetrics, model: DriveModel, runs: Runs
+) -> pd.DataFrame:
+    import pandas as pd
+
+    from msdata.pipeline.run_metrics import head_roll_zero
+
+    cols = metric_columns(opts.params)
+    rows = []
+    for run in drive.runs:
+        for role in drive.roles:
+            row: dict[str, Any] = dict.fromkeys(cols, np.nan)
+            row.update(
+                _ids(session, drive, role),
+                run=int(run),
+                peak_count=0,
+                head_coverage=0.0,
+                head_roll_zero=head_roll_zero(drive, role),
+                omega_source="",
+                f_source="",
+            )
+            row.update(metrics.values.get((int(run), role), {}))
+            row.update(model.run_values.get((int(run), role), {}))
+            rows.append(row)
+    return pd.DataFrame(rows, columns=cols).astype({"run": "int64", "peak_count": "int64"})
+
+
+def _drives_table(session: Session, drive: DriveSpec, opts: DriveOptions, model: DriveModel) -> pd.DataFrame:
+    import pandas as pd
+
+    cols = drive_columns(opts.params)
+    rows = []
+    for role in drive.roles:
+        row: dict[str, Any] = dict.fromkeys(cols, np.nan)
+        row.update(_ids(session, drive, role), rest_s=opts.msi_rest_s, head_coverage=0.0)
+        row.update(model.drive_values.get(role, {}))
+        rows.append(row)
+    return pd.DataFrame(rows, columns=cols)
+
+
+def _signals(metrics: RunMetrics, model: DriveModel) -> dict[tuple[int, str], pd.DataFrame]:
+    from msdata.schema import msi_column
+
+    out = {}
+    for key, base in metrics.signals.items():
+        sig = base.copy()
+        for p, msi in model.run_msi.get(key, {}).items():
+            sig[msi_column("signal", p)] = msi
+        out[key] = sig
+    return out
+
+
+def _alignment_table(
+    session: Session, drive: DriveSpec, loaded: Loaded, aligned: Aligned, mountings: Mountings, frames: Frames
+) -> pd.DataFrame:
+    import pandas as pd
+
+    from msdata.metrics import circular_mean_deg
+
+    rows = []
+    for label, est in aligned.clocks.items():
+        spec = loaded.specs[label]
+        roll, pitch, yaw = mountings.angles_deg(label) if label in mountings.rotations else (np.nan,) * 3
+        m = mountings.estimates.get(label)
+        hf = frames.heads.get(spec.role) if spec.kind == "head_orientation" and spec.role else None
+        d = hf.heading_offset_rad[np.isfinite(hf.heading_offset_rad)] if hf is not None else np.empty(0)
+        rows.append(
+            {
+                "session": session.name,
+                "drive": drive.id,
+                "stream": label,
+                "sensor": spec.sensor,
+                "file": str(spec.path),
+                **{k: v for k, v in est.to_dict().items() if k != "stream"},
+                "mount_roll_deg": roll,
+                "mount_pitch_deg": pitch,
+                "mount_yaw_deg": yaw,
+                "mounting": mountings.specs.get(label, ""),
+                "mount_stills": len(m.stills_s) if m else 0,
+                "mount_spread_deg": m.spread_deg if m else np.nan,
+                "heading_offset_mean_deg": circular_mean_deg(d) if d.size else np.nan,
+                "heading_offset_range_deg": float(np.degrees(np.ptp(np.unwrap(d)))) if d.size else np.nan,
+            }
+        )
+    return pd.DataFrame(rows, columns=list(ALIGNMENT_COLUMNS))
+
+
+def _runs_table(runs: Runs) -> pd.DataFrame:
+    import pandas as pd
+
+    return pd.DataFrame([s.to_dict() for s in runs.segments], columns=list(RUN_COLUMNS))
+
+
+def _empty(
+    session: Session, drive: DriveSpec, opts: DriveOptions, findings: Sequence[Finding], log: list[str]
+) -> DriveResult:
+    """The result of a drive that could not be analysed: NaN rows, and the findings saying why."""
+    from msdata.pipeline.model import DriveModel
+    from msdata.pipeline.run_metrics import RunMetrics
+    from msdata.pipeline.runs import Runs
+
+    empty_runs = Runs([], list(drive.runs))
+    return DriveResult(
+        session.name,
+        drive.id,
+        metrics=_metrics_table(session, drive, opts, RunMetrics({}, {}, set()), DriveModel(), empty_runs),
+        drives=_drives_table(session, drive, opts, DriveModel()),
+        signals={},
+        drive_signals={},
+        alignment=_alignment_frame_empty(),
+        runs=_runs_table(empty_runs),
+        findings=list(findings),
+        log=log,
+    )
+
+
+def _alignment_frame_empty() -> pd.DataFrame:
+    import pandas as pd
+
+    return pd.DataFrame([], columns=list(ALIGNMENT_COLUMNS))

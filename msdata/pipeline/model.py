@@ -1,0 +1,241 @@
+"""Stage 7, drive model: the SVC MSI of every run and of the whole drive, with physical boundaries.
+
+Every exposure goes through :func:`msdata.svc.simulate_exposure`: the model starts at the rest
+equilibrium of the *true* gravity in head axes at the first sample (from the head orientation against
+the earth, magnitude the local gravity), runs on the head-frame input (ω, f) and goes on at rest (ω = 0,
+f = gravity in head axes at the final head orientation) for ``msi_rest_s``.
+
+- **Run MSI** (``msi_end_pct__<set>``, ``msi_peak_pct__<set>``): the model over the run's window only.
+  It depends on the window; each edge is moved by ±``window_shift_s`` and the largest relative change of
+  the peak is ``msi_peak_window_change_pct__<set>`` (``msi_window_sensitive`` above the limit).
+- **Drive MSI** (``msi_drive_end_pct__<set>``, ``msi_drive_peak_pct__<set>``): the model run continuously
+  over the whole recording, from the first still sample (the car stopped, the occupants at rest) to the
+  last sample with head data, then the rest. No run window enters it.
+
+Masked head samples inside a span with enough coverage are bridged linearly (``svc_input_filled``).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from msdata.errors import Finding
+from msdata.schema import HEAD_INPUT_COLUMNS, msi_column
+
+if TYPE_CHECKING:
+    import pandas as pd
+
+    from msdata.pipeline.frames import Frames
+    from msdata.pipeline.mountings import Mountings
+    from msdata.pipeline.options import DriveOptions
+    from msdata.pipeline.run_metrics import RunMetrics
+    from msdata.pipeline.runs import Runs
+    from msdata.session import DriveSpec
+    from msdata.svc import Exposure
+
+__all__ = ["DriveModel", "run_drive_model"]
+
+FloatArray = NDArray[np.float64]
+_REST_SIGNAL_STEP_S = 1.0
+
+
+@dataclass
+class DriveModel:
+    """The MSI of a drive.
+
+    Attributes
+    ----------
+    run_values
+        ``(run, role)`` → the run MSI columns.
+    run_msi
+        ``(run, role)`` → set → the MSI time course over the run (the signals' ``msi_pct__<set>``).
+    drive_values
+        role → the drives-table values (span, rest, coverage, gravity and the drive MSI columns).
+    drive_signals
+        role → the whole drive's model input and MSI, with the rest (``phase``), one table.
+    findings
+    """
+
+    run_values: dict[tuple[int, str], dict[str, float]] = field(default_factory=dict)
+    run_msi: dict[tuple[int, str], dict[str, FloatArray]] = field(default_factory=dict)
+    drive_values: dict[str, dict[str, Any]] = field(default_factory=dict)
+    drive_signals: dict[str, pd.DataFrame] = field(default_factory=dict)
+    findings: list[Finding] = field(default_factory=list)
+
+
+def _expose(t: FloatArray, inp: dict[str, Any], params: str, options: DriveOptions) -> Exposure:
+    from msdata.svc import simulate_exposure
+
+    return simulate_exposure(
+        t - t[0],
+        inp["omega"],
+        inp["f"],
+        g0=inp["g"][0],
+        rest_f=inp["g"][-1],
+        params=params,
+        rest_s=options.msi_rest_s,
+    )
+
+
+def _window_change(
+    t: FloatArray, frames: Frames, role: str, sl: slice, params: str, peak: float, options: DriveOptions
+) -> float:
+    """Largest relative change of the run's MSI peak when either edge moves by ±window_shift_s."""
+    from msdata.pipeline.run_metrics import head_input
+
+    hf, g = frames.heads[role], frames.gravity[role]
+    assert hf is not None
+    k = round(options.window_shift_s * options.rate_hz)
+    worst = 0.0
+    s0, s1 = sl.start, sl.stop
+    for a0, b0 in ((s0 - k, s1), (s0 + k, s1), (s0, s1 - k), (s0, s1 + k)):
+        a, b = max(0, a0), min(t.size, b0)
+        if b - a < 2 or (a, b) == (sl.start, sl.stop):
+            continue
+        e = _expose(t[a:b], head_input(hf, g, slice(a, b)), params, options)
+        if peak > 0:
+            worst = max(worst, abs(e.msi_peak / peak - 1.0))
+    return 100.0 * worst
+
+
+def _run_model(
+    drive: DriveSpec, frames: Frames, run: int, role: str, sl: slice, options: DriveOptions, out: DriveModel
+) -> None:
+    from msdata.pipeline.run_metrics import head_input
+
+    hf, g = frames.heads[role], frames.gravity[role]
+    assert hf is not None
+    t = frames.vehicle.t
+    inp = head_input(hf, g, sl)
+    vals: dict[str, float] = {}
+    msi: dict[str, FloatArray] = {}
+    for p in options.params:
+        e = _expose(t[sl], inp, p, options)
+        change = _window_change(t, frames, role, sl, p, e.msi_peak, options)
+        vals.update(
+            {
+                msi_column("run_end", p): e.msi_end,
+                msi_column("run_peak", p): e.msi_peak,
+                msi_column("run_peak_time", p): e.peak_time_s,
+                msi_column("run_window_change", p): change,
+            }
+        )
+        msi[p] = e.msi
+        if change > 100.0 * options.window_change_limit:
+            msg = (
+                f"the run's MSI peak ({p}) changes by {change:.0f} % when a window edge moves by "
+                f"±{options.window_shift_s:g} s (> {100 * options.window_change_limit:.0f} %): use the "
+                "drive MSI, or check the window"
+            )
+            fnd = Finding("warning", "msi_window_sensitive", msg, drive=drive.id, run=run, role=role)
+            out.findings.append(fnd)
+    _filled(inp["valid"], out, drive=drive.id, run=run, role=role)
+    out.run_values[(run, role)] = vals
+    out.run_msi[(run, role)] = msi
+
+
+def _filled(valid: NDArray[np.bool_], out: DriveModel, **ctx: Any) -> None:
+    n_bad = int((~valid).sum())
+    if n_bad:
+        msg = f"{n_bad} masked samples of head ω / f were interpolated linearly for the SVC model input"
+        out.findings.append(Finding("info", "svc_input_filled", msg, n_bad, **ctx))
+
+
+def _drive_span(frames: Frames, role: str, mountings: Mountings) -> slice:
+    """From the first still sample (the first sample without a still) to the last valid head sample."""
+    hf = frames.heads[role]
+    assert hf is not None
+    t = frames.vehicle.t
+    ok = np.isfinite(hf.roll_rad) & np.all(np.isfinite(hf.omega), axis=1) & np.all(np.isfinite(hf.f), axis=1)
+    if not ok.any():
+        return slice(0, 0)
+    first = int(np.searchsorted(t, mountings.stills[0][0] - 1e-9)) if mountings.stills else 0
+    valid = np.flatnonzero(ok)
+    return slice(max(first, int(valid[0])), int(valid[-1]) + 1)
+
+
+def _drive_model(
+    drive: DriveSpec, frames: Frames, role: str, mountings: Mountings, options: DriveOptions, out: DriveModel
+) -> None:
+    import pandas as pd
+
+    from msdata.pipeline.run_metrics import head_input
+
+    hf, g = frames.heads[role], frames.gravity[role]
+    assert hf is not None
+    t = frames.vehicle.t
+    sl = _drive_span(frames, role, mountings)
+    n = sl.stop - sl.start
+    inp = head_input(hf, g, sl) if n >= 2 else None
+    # coverage of the drive, from the span's start to the vehicle's last sample (a head stream that
+    # stops early does not cover the drive)
+    cov = float(inp["valid"].sum()) / max(1, t.size - sl.start) if inp is not None else 0.0
+    vals: dict[str, Any] = {
+        "start_s": float(t[sl.start]) if n else float("nan"),
+        "end_s": float(t[sl.stop - 1]) if n else float("nan"),
+        "duration_s": float(t[sl.stop - 1] - t[sl.start]) if n else float("nan"),
+        "rest_s": options.msi_rest_s,
+        "head_coverage": cov,
+        "gravity_m_s2": mountings.gravity_m_s2,
+    }
+    for p in options.params:
+        vals.update({msi_column(q, p): float("nan") for q in ("drive_end", "drive_peak", "drive_peak_time")})
+    out.drive_values[role] = vals
+    if inp is None or cov < options.min_coverage:
+        msg = (
+            f"only {100 * cov:.0f} % of the drive has valid head data (< {100 * options.min_coverage:.0f} "
+            "%): drive MSI left empty"
+        )
+        out.findings.append(Finding("error", "head_coverage", msg, drive=drive.id, role=role))
+        return
+    sig: dict[str, Any] = {"t_s": t[sl], "t_run_s": t[sl] - t[sl.start]}
+    sig["head_roll_deg"] = np.degrees(hf.roll_rad[sl])
+    for key, cols in HEAD_INPUT_COLUMNS.items():
+        sig.update({c: inp[key][:, j] for j, c in enumerate(cols)})
+    sig["head_valid"] = inp["valid"]
+    rest_t: FloatArray | None = None
+    rest: dict[str, FloatArray] = {}
+    for p in options.params:
+        e = _expose(t[sl], inp, p, options)
+        vals[msi_column("drive_end", p)] = e.msi_end
+        vals[msi_column("drive_peak", p)] = e.msi_peak
+        vals[msi_column("drive_peak_time", p)] = e.peak_time_s + float(t[sl.start])
+        sig[msi_column("signal", p)] = e.msi
+        every = max(1, round(_REST_SIGNAL_STEP_S / e.rest_dt_s))
+        rest_t = e.t_rest[every - 1 :: every] + float(t[sl.start])
+        rest[msi_column("signal", p)] = e.msi_rest[every - 1 :: every]
+    _filled(inp["valid"], out, drive=drive.id, role=role)
+    motion = pd.DataFrame({"phase": "motion", **sig})
+    tail = pd.DataFrame({"phase": "rest", "t_s": rest_t, **rest})
+    tail.insert(2, "t_run_s", tail["t_s"] - float(t[sl.start]))
+    out.drive_signals[role] = pd.concat([motion, tail], ignore_index=True)
+
+
+def run_drive_model(
+    drive: DriveSpec,
+    frames: Frames,
+    runs: Runs,
+    metrics: RunMetrics,
+    mountings: Mountings,
+    options: DriveOptions,
+) -> DriveModel:
+    """Run MSI for every usable run × role and the drive MSI for every role with head frames."""
+    from msdata.pipeline.run_metrics import run_slice
+
+    out = DriveModel()
+    if not options.svc:
+        return out
+    t = frames.vehicle.t
+    for seg in runs.segments:
+        run = int(seg.run) if seg.run is not None else -1
+        for role in drive.roles:
+            if (run, role) in metrics.usable:
+                _run_model(drive, frames, run, role, run_slice(t, seg), options, out)
+    for role in drive.roles:
+        if frames.heads.get(role) is not None:
+            _drive_model(drive, frames, role, mountings, options, out)
+    return out

@@ -1,0 +1,168 @@
+"""Stage 3, mountings: the drive's still periods, each sensor's mounting rotation, and the local gravity.
+
+The still periods (the car stopped: declared in the manifest's ``still``, else detected on the vehicle
+IMU before, between and after the runs) serve every estimated mounting (:func:`msdata.frames.
+estimate_mounting`): the vehicle IMU's with +z as the up direction, the head sensors' with the
+vehicle's up direction *in vehicle axes* at that moment (the head's resting posture relative to the
+car, so that a cambered road cancels). The local gravity magnitude is the mean |f| of the vehicle IMU
+over its still periods (GRAVITY_M_S2 when there is none); it sets the model's boundary conditions.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from msdata.errors import Finding, with_context
+
+if TYPE_CHECKING:
+    from scipy.spatial.transform import Rotation
+
+    from msdata.frames import MountingEstimate
+    from msdata.pipeline.clocks import Aligned
+    from msdata.pipeline.load import Loaded
+    from msdata.session import DriveSpec, StreamSpec
+    from msdata.stream import Stream
+
+__all__ = ["Mountings", "estimate_mountings"]
+
+FloatArray = NDArray[np.float64]
+Span = tuple[float, float]
+
+
+@dataclass
+class Mountings:
+    """Mountings of every aligned stream of a drive.
+
+    Attributes
+    ----------
+    rotations
+        Label → ``body_from_sensor`` (FLU sensor axes; ``vehicle_from_sensor`` for the vehicle IMU,
+        ``head_from_sensor`` for head sensors).
+    estimates
+        Label → the estimate, for estimated mountings.
+    specs
+        Label → how the mounting was given (``"identity"``, the manifest rotation text, ``"estimate"``,
+        ``"calibration_s = [...]"``).
+    stills
+        The drive's still periods, s on the vehicle timeline (declared or detected).
+    gravity_m_s2
+        Local gravity magnitude, m/s².
+    findings, log
+    """
+
+    rotations: dict[str, Rotation]
+    estimates: dict[str, MountingEstimate]
+    specs: dict[str, str]
+    stills: list[Span]
+    gravity_m_s2: float
+    findings: list[Finding] = field(default_factory=list)
+    log: list[str] = field(default_factory=list)
+
+    def angles_deg(self, label: str) -> tuple[float, float, float]:
+        """Z-Y-X (roll, pitch, yaw) of a stream's mounting, degrees."""
+        e = np.degrees(self.rotations[label].as_euler("ZYX"))
+        return float(e[2]), float(e[1]), float(e[0])
+
+
+def _flu(s: Stream, v: FloatArray | None) -> FloatArray | None:
+    from msdata.frames import flu_from_axes, rotate
+
+    return None if v is None else rotate(flu_from_axes(s.sensor_axes), v)
+
+
+def _up_in_sensor(s: Stream) -> FloatArray | None:
+    """The earth's up in FLU sensor axes from a stream's orientation (no mounting)."""
+    from msdata.frames import earth_from_body, invert, rotate
+
+    if s.quat is None or s.reference_frame == "unknown":
+        return None
+    q = earth_from_body(s.quat, reference_frame=s.reference_frame, sensor_axes=s.sensor_axes)
+    return rotate(invert(q), np.array([0.0, 0.0, 1.0]))
+
+
+def _stills(drive: DriveSpec, t: FloatArray, vehicle: Stream, rate_hz: float) -> tuple[list[Span], str]:
+    from msdata.frames import detect_stills, vehicle_speed
+
+    if drive.stills:
+        return list(drive.stills), "declared in the manifest"
+    spans = detect_stills(
+        t,
+        _flu(vehicle, vehicle.acc),
+        _flu(vehicle, vehicle.gyr),
+        rate_hz=rate_hz,
+        speed_m_s=vehicle_speed(vehicle),
+        up_in_sensor=_up_in_sensor(vehicle),
+    )
+    return spans, "detected on the vehicle IMU"
+
+
+def _estimate(
+    spec: StreamSpec, s: Stream, t: FloatArray, rate_hz: float, stills: list[Span], up_body: FloatArray | None
+) -> tuple[MountingEstimate, list[Finding]]:
+    from msdata.frames import estimate_mounting
+
+    acc = _flu(s, s.acc)
+    kw: dict[str, Any] = {"acc": acc, "gyr": _flu(s, s.gyr), "up_in_body": up_body, "label": spec.label}
+    if acc is None:
+        kw["up_in_sensor"] = _up_in_sensor(s)
+    if spec.mounting.kind == "calibration":
+        assert spec.mounting.calibration_s is not None
+        return estimate_mounting(
+            t, rate_hz=rate_hz, stills=[spec.mounting.calibration_s], declared=True, **kw
+        )
+    return estimate_mounting(t, rate_hz=rate_hz, stills=stills, **kw)
+
+
+def _gravity(vehicle_acc: FloatArray, t: FloatArray, stills: list[Span]) -> float:
+    from msdata.frames import GRAVITY_M_S2
+
+    sel = np.zeros(t.size, dtype=bool)
+    for a, b in stills:
+        sel |= (t >= a) & (t <= b)
+    norms = np.linalg.norm(vehicle_acc[sel], axis=1)
+    norms = norms[np.isfinite(norms)]
+    return float(np.mean(norms)) if norms.size >= 3 else GRAVITY_M_S2
+
+
+def estimate_mountings(drive: DriveSpec, loaded: Loaded, aligned: Aligned) -> Mountings:
+    """Still periods, the vehicle IMU's mounting first, then every head sensor's (see the module notes)."""
+    from msdata.frames import body_vectors
+
+    t, fs = aligned.t, aligned.rate_hz
+    vehicle = aligned.streams["vehicle_imu"]
+    stills, how = _stills(drive, t, vehicle, fs)
+    out = Mountings({}, {}, {}, stills, 0.0)
+    out.log.append(f"still periods {how}: " + (", ".join(f"{a:.2f}–{b:.2f} s" for a, b in stills) or "none"))
+    up_body: FloatArray | None = None
+    for label, s in aligned.streams.items():
+        spec = loaded.specs[label]
+        out.specs[label] = spec.mounting.spec
+        if not spec.mounting.estimate:
+            out.rotations[label] = spec.mounting.rotation()
+        else:
+            est, fnd = _estimate(spec, s, t, fs, stills, None if label == "vehicle_imu" else up_body)
+            out.findings.extend(with_context(fnd, drive=drive.id, stream=label, role=spec.role))
+            out.rotations[label] = est.rotation()
+            out.estimates[label] = est
+            out.log.append(
+                f"{label}: mounting estimated from {len(est.stills_s)} still period(s): roll "
+                f"{est.roll_deg:+.2f}°, pitch {est.pitch_deg:+.2f}°, yaw {est.yaw_deg:+.2f}° "
+                f"(spread {est.spread_deg:.2f}°)"
+            )
+        if label == "vehicle_imu":
+            acc_v = body_vectors(s.acc, body_from_sensor=out.rotations[label], sensor_axes=s.sensor_axes)
+            if acc_v is not None:
+                up_body = acc_v
+                out.gravity_m_s2 = _gravity(acc_v, t, stills)
+    if not out.gravity_m_s2:
+        from msdata.frames import GRAVITY_M_S2
+
+        out.gravity_m_s2 = GRAVITY_M_S2
+    out.log.append(
+        f"local gravity {out.gravity_m_s2:.4f} m/s² (mean |f| of the vehicle IMU in the still periods)"
+    )
+    return out

@@ -1,0 +1,101 @@
+"""The analysis options of one drive, resolved once from the manifest and the caller's overrides."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any, Literal
+
+from msdata.errors import ParameterError, describe
+
+if TYPE_CHECKING:
+    from msdata.session import Session
+
+__all__ = ["DriveOptions", "resolve_options"]
+
+
+@dataclass(frozen=True)
+class DriveOptions:
+    """Everything that shapes a drive's numbers (``docs/session.md`` §1.3).
+
+    Attributes
+    ----------
+    params
+        SVC parameter sets of the MSI columns.
+    rate_hz
+        Common grid rate, Hz.
+    max_gap_s
+        Longest gap interpolated, s.
+    gia_source
+        ``"vehicle"`` (the vehicle specific force rotated into head axes, the paper's choice) or
+        ``"head_acc"``.
+    xcorr_max_lag_s
+        Search range of the head-roll vs a_y lag, s.
+    heading_window_s
+        Window of the head-vs-vehicle heading offset, s.
+    msi_rest_s
+        Rest after a run or a drive for the MSI peak, s.
+    svc
+        Run the SVC model (False leaves the MSI columns NaN).
+    min_coverage
+        Smallest valid fraction of the head data for head metrics and the MSI.
+    window_shift_s, window_change_limit
+        The run-MSI window check: each window edge moved by ±``window_shift_s``; a peak changing by
+        more than ``window_change_limit`` (relative) gives ``msi_window_sensitive``.
+    """
+
+    params: tuple[str, ...] = ("wada2018", "wada2018_driver")
+    rate_hz: float = 100.0
+    max_gap_s: float = 0.1
+    gia_source: Literal["vehicle", "head_acc"] = "vehicle"
+    xcorr_max_lag_s: float = 1.0
+    heading_window_s: float = 30.0
+    msi_rest_s: float = 1500.0
+    svc: bool = True
+    min_coverage: float = 0.9
+    window_shift_s: float = 0.5
+    window_change_limit: float = 0.2
+
+
+_FROM_MANIFEST = (
+    "params",
+    "rate_hz",
+    "max_gap_s",
+    "gia_source",
+    "xcorr_max_lag_s",
+    "heading_window_s",
+    "msi_rest_s",
+)
+
+
+def resolve_options(session: Session, **overrides: Any) -> DriveOptions:
+    """The manifest's ``[analysis]`` values with the non-``None`` ``overrides`` on top.
+
+    Raises
+    ------
+    ParameterError
+        An unknown option or an invalid GIA source.
+    """
+    known = set(DriveOptions.__dataclass_fields__)
+    unknown = sorted(set(overrides) - known)
+    if unknown:
+        raise ParameterError(
+            describe(
+                "unknown analysis option",
+                field=", ".join(unknown),
+                expected="one of " + ", ".join(sorted(known)),
+                found=repr(unknown),
+            )
+        )
+    values: dict[str, Any] = {k: getattr(session.analysis, k) for k in _FROM_MANIFEST}
+    values.update({k: v for k, v in overrides.items() if v is not None})
+    values["params"] = tuple(values["params"])
+    if values["gia_source"] not in ("vehicle", "head_acc"):
+        raise ParameterError(
+            describe(
+                "unknown GIA source",
+                field="gia_source",
+                expected="'vehicle' or 'head_acc'",
+                found=repr(values["gia_source"]),
+            )
+        )
+    return DriveOptions(**values)

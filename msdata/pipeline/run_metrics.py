@@ -1,0 +1,221 @@
+"""Stage 6, run metrics: per run × role the head-roll and vehicle metrics, and the run's signals table.
+
+A run is the inclusive window [start_s, end_s] of the grid. The maths are :mod:`msdata.metrics`; this
+stage slices the frames, checks the head coverage and raises the findings (``head_coverage``,
+``correlation_undefined``) with their drive, run and role.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from msdata.errors import Finding
+from msdata.schema import HEAD_INPUT_COLUMNS, METRIC_COLUMNS
+
+if TYPE_CHECKING:
+    import pandas as pd
+
+    from msdata.frames import HeadFrames, VehicleFrames
+    from msdata.pipeline.frames import Frames
+    from msdata.pipeline.options import DriveOptions
+    from msdata.pipeline.runs import Runs
+    from msdata.segment import RunSegment
+    from msdata.session import DriveSpec
+
+__all__ = ["RunMetrics", "compute_run_metrics", "head_input", "head_roll_zero", "measure_run", "run_slice"]
+
+FloatArray = NDArray[np.float64]
+
+_HEAD_VALUES = tuple(c for c in METRIC_COLUMNS if "head" in c and c != "head_roll_zero")
+
+
+@dataclass
+class RunMetrics:
+    """Metric values and signals per (run, role).
+
+    Attributes
+    ----------
+    values
+        ``(run, role)`` → the value columns (:data:`msdata.schema.METRIC_COLUMNS` names) of that row.
+    signals
+        ``(run, role)`` → the run's signals table (:data:`msdata.schema.SIGNAL_COLUMNS`).
+    usable
+        The ``(run, role)`` pairs whose head data cover enough of the run for head metrics and the MSI.
+    findings
+    """
+
+    values: dict[tuple[int, str], dict[str, Any]]
+    signals: dict[tuple[int, str], pd.DataFrame]
+    usable: set[tuple[int, str]]
+    findings: list[Finding] = field(default_factory=list)
+
+
+def run_slice(t: FloatArray, seg: RunSegment) -> slice:
+    """The grid samples of a run: every t with start_s ≤ t ≤ end_s (both edges inclusive, 1 ns tolerance)."""
+    i0 = int(np.searchsorted(t, seg.start_s - 1e-9, side="left"))
+    i1 = int(np.searchsorted(t, seg.end_s + 1e-9, side="right"))
+    return slice(i0, i1)
+
+
+def head_input(hf: HeadFrames, gravity: FloatArray, sl: slice) -> dict[str, Any]:
+    """The model input over ``sl``: ω, f, g in head axes with masked samples bridged linearly, and the
+    valid mask (``"valid"``)."""
+    from msdata.metrics import fill_nan
+
+    om, f, g = hf.omega[sl], hf.f[sl], gravity[sl]
+    valid = np.all(np.isfinite(om), axis=1) & np.all(np.isfinite(f), axis=1) & np.all(np.isfinite(g), axis=1)
+    valid &= np.isfinite(hf.roll_rad[sl])
+    return {"omega": fill_nan(om), "f": fill_nan(f), "g": fill_nan(g), "valid": valid}
+
+
+def head_roll_zero(drive: DriveSpec, role: str) -> str:
+    """What the absolute head roll of a role is measured about: ``"mounting"`` (a given mounting: the
+    sensor's own upright), ``"calibration"`` (a declared calibration posture), ``"stills"`` (the resting
+    posture in the still periods, taken as upright), ``""`` without a head orientation stream."""
+    spec = drive.head_orientation.get(role)
+    if spec is None:
+        return ""
+    return {"estimate": "stills", "calibration": "calibration"}.get(spec.mounting.kind, "mounting")
+
+
+def _vehicle_part(
+    vf: VehicleFrames, seg: RunSegment, sl: slice, fs: float
+) -> tuple[dict[str, Any], dict[str, Any]]:
+    from msdata.metrics import vehicle_run_metrics
+
+    tt = vf.t[sl]
+    vals: dict[str, Any] = {
+        "duration_s": float(tt[-1] - tt[0]) if tt.size else float("nan"),
+        "start_s": float(seg.start_s),
+        "end_s": float(seg.end_s),
+        "peak_count": int(seg.peak_count),
+        "lat_freq_hz": float(seg.dominant_freq_hz),
+        **vehicle_run_metrics(vf.acc[sl], vf.roll_rad[sl], fs),
+    }
+    sig: dict[str, Any] = {"t_s": tt, "t_run_s": tt - tt[0] if tt.size else tt}
+    for j, ax in enumerate("xyz"):
+        sig[f"vehicle_acc_{ax}_m_s2"] = vf.acc[sl, j]
+    sig["vehicle_roll_deg"] = np.degrees(vf.roll_rad[sl])
+    return vals, sig
+
+
+def _head_part(
+    hf: HeadFrames | None,
+    gravity: FloatArray | None,
+    a_y: FloatArray,
+    sl: slice,
+    fs: float,
+    options: DriveOptions,
+) -> tuple[dict[str, Any], dict[str, Any], float]:
+    from msdata.metrics import circular_mean_deg, head_roll_metrics
+
+    n = a_y.size
+    vals: dict[str, Any] = dict.fromkeys(_HEAD_VALUES, float("nan"))
+    vals.update(head_coverage=0.0, omega_source="", f_source="")
+    sig: dict[str, Any] = {"head_roll_deg": np.full(n, np.nan), "head_roll_rel_deg": np.full(n, np.nan)}
+    for cols in HEAD_INPUT_COLUMNS.values():
+        sig.update({c: np.full(n, np.nan) for c in cols})
+    sig["head_valid"] = np.zeros(n, dtype=bool)
+    if hf is None or gravity is None:
+        return vals, sig, 0.0
+    inp = head_input(hf, gravity, sl)
+    cov = float(inp["valid"].mean()) if n else 0.0
+    vals.update(head_coverage=cov, omega_source=hf.omega_source, f_source=hf.f_source)
+    sig["head_roll_deg"] = np.degrees(hf.roll_rad[sl])
+    sig["head_roll_rel_deg"] = np.degrees(hf.roll_rel_rad[sl])
+    for key, cols in HEAD_INPUT_COLUMNS.items():
+        sig.update({c: inp[key][:, j] for j, c in enumerate(cols)})
+    sig["head_valid"] = inp["valid"]
+    if cov >= options.min_coverage:
+        vals.update(
+            head_roll_metrics(
+                a_y, hf.roll_rad[sl], hf.roll_rel_rad[sl], fs, max_lag_s=options.xcorr_max_lag_s
+            )
+        )
+        vals["heading_offset_deg"] = circular_mean_deg(hf.heading_offset_rad[sl])
+    return vals, sig, cov
+
+
+def _findings(vals: dict[str, Any], cov: float, ok: bool, options: DriveOptions, **ctx: Any) -> list[Finding]:
+    out = []
+    if not ok and cov > 0:
+        msg = (
+            f"only {100 * cov:.0f} % of the run has valid head data (< {100 * options.min_coverage:.0f} "
+            "%): head metrics and MSI left empty"
+        )
+        out.append(Finding("error", "head_coverage", msg, **ctx))
+    for col in ("corr_lat_acc_head_roll", "corr_lat_acc_head_roll_rel"):
+        if ok and not math.isfinite(vals[col]):
+            which = "relative to the vehicle" if col.endswith("_rel") else "w.r.t. the earth vertical"
+            msg = (
+                f"{col} is undefined (NaN): the head roll {which} or a_y is constant over the run (a head "
+                "fixed to the car has a constant relative roll)"
+            )
+            out.append(Finding("warning", "correlation_undefined", msg, **ctx))
+    return out
+
+
+def measure_run(
+    vehicle: VehicleFrames,
+    head: HeadFrames | None,
+    gravity: FloatArray | None,
+    seg: RunSegment,
+    options: DriveOptions,
+    **context: Any,
+) -> tuple[dict[str, Any], pd.DataFrame, list[Finding], bool]:
+    """One run × role: the metric values, the signals table, the findings (with ``context``: drive, run,
+    role) and whether the head data cover enough of the run for head metrics and the MSI.
+
+    Parameters
+    ----------
+    vehicle, head
+        Vehicle and head frames on the common grid (``head`` ``None``: head values NaN).
+    gravity
+        Gravity in head axes on the grid, (n, 3), m/s² (:func:`msdata.pipeline.frames.gravity_in_head`).
+    seg
+        The run (its window is inclusive at both edges, :func:`run_slice`).
+    options
+        The drive's options (grid rate, lag range, minimum coverage).
+    """
+    import pandas as pd
+
+    fs = options.rate_hz
+    sl = run_slice(vehicle.t, seg)
+    vvals, vsig = _vehicle_part(vehicle, seg, sl, fs)
+    hvals, hsig, cov = _head_part(head, gravity, vehicle.acc[sl, 1], sl, fs, options)
+    ok = head is not None and cov >= options.min_coverage
+    return (
+        {**vvals, **hvals},
+        pd.DataFrame({**vsig, **hsig}),
+        _findings(hvals, cov, ok, options, **context),
+        ok,
+    )
+
+
+def compute_run_metrics(drive: DriveSpec, frames: Frames, runs: Runs, options: DriveOptions) -> RunMetrics:
+    """Metrics and signals of every found run × role (rows of missing runs are added by the drive)."""
+    out = RunMetrics({}, {}, set())
+    for seg in runs.segments:
+        run = int(seg.run) if seg.run is not None else -1
+        for role in drive.roles:
+            vals, sig, fnd, ok = measure_run(
+                frames.vehicle,
+                frames.heads.get(role),
+                frames.gravity.get(role),
+                seg,
+                options,
+                drive=drive.id,
+                run=run,
+                role=role,
+            )
+            out.values[(run, role)] = {**vals, "head_roll_zero": head_roll_zero(drive, role)}
+            out.signals[(run, role)] = sig
+            out.findings.extend(fnd)
+            if ok:
+                out.usable.add((run, role))
+    return out

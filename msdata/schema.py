@@ -1,0 +1,329 @@
+"""The contracts between stages: output tables, their column names, and the output folder layout.
+
+One owner for every name that crosses a module boundary. The pipeline builds its tables with these
+names, the statistics, the reports and the runner read them through these functions; nobody re-spells
+or parses a column name elsewhere.
+
+Per-parameter-set columns are ``<quantity column>__<set>`` (e.g. ``msi_peak_pct__wada2018``): build
+them with :func:`msi_column`, parse them with :func:`parse_msi_column`.
+
+The MSI quantities (``docs/session.md`` §5; boundaries of ``msdata.svc.simulate_exposure``: the model
+starts at the rest equilibrium of gravity in head axes and is followed by a rest, ω = 0 and f = gravity
+in head axes at the final head orientation, for ``msi_rest_s``):
+
+======================  ==================================  =========================================
+quantity                column                              meaning
+======================  ==================================  =========================================
+``run_end``             ``msi_end_pct__<set>``              MSI at the end of the run (model over the
+                                                            run only), %
+``run_peak``            ``msi_peak_pct__<set>``             largest MSI over the run and the rest, %
+``run_peak_time``       ``msi_peak_time_s__<set>``          when (s after the run's start)
+``run_window_change``   ``msi_peak_window_change_pct__<set>``  largest relative change of the run peak
+                                                            when either window edge moves by ±0.5 s, %
+``drive_end``           ``msi_drive_end_pct__<set>``        MSI at the last sample of the recording
+                                                            (model over the whole drive, from its first
+                                                            still sample), %
+``drive_peak``          ``msi_drive_peak_pct__<set>``       largest MSI over the drive and the rest, %
+``drive_peak_time``     ``msi_drive_peak_time_s__<set>``    when (s on the vehicle timeline)
+``signal``              ``msi_pct__<set>``                  the MSI time course in a signals file, %
+======================  ==================================  =========================================
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+from msdata.errors import ParameterError, describe
+
+__all__ = [
+    "ALIGNMENT_COLUMNS",
+    "DRIVE_COLUMNS",
+    "DRIVE_ID_COLUMNS",
+    "FINDING_COLUMNS",
+    "HEAD_INPUT_COLUMNS",
+    "METRIC_COLUMNS",
+    "METRIC_ID_COLUMNS",
+    "MSI_COLUMNS",
+    "RUN_COLUMNS",
+    "SIGNAL_COLUMNS",
+    "STATISTIC_MSI",
+    "OutputLayout",
+    "drive_columns",
+    "metric_columns",
+    "msi_column",
+    "msi_params",
+    "parse_msi_column",
+]
+
+# ---------------------------------------------------------------------------------------- MSI columns
+MSI_COLUMNS: dict[str, str] = {
+    "run_end": "msi_end_pct",
+    "run_peak": "msi_peak_pct",
+    "run_peak_time": "msi_peak_time_s",
+    "run_window_change": "msi_peak_window_change_pct",
+    "drive_end": "msi_drive_end_pct",
+    "drive_peak": "msi_drive_peak_pct",
+    "drive_peak_time": "msi_drive_peak_time_s",
+    "signal": "msi_pct",
+}
+"""MSI quantity → column stem (the column is ``<stem>__<set>``)."""
+
+STATISTIC_MSI = ("drive_peak", "run_peak", "run_end")
+"""The MSI quantities the statistics and figures can use (``[analysis] msi_quantity``)."""
+
+_SEP = "__"
+
+
+def msi_column(quantity: str, params: str) -> str:
+    """The column of MSI ``quantity`` (a key of :data:`MSI_COLUMNS`) for parameter set ``params``.
+
+    >>> msi_column("drive_peak", "wada2018")
+    'msi_drive_peak_pct__wada2018'
+    """
+    if quantity not in MSI_COLUMNS:
+        raise ParameterError(
+            describe(
+                "unknown MSI quantity",
+                field="quantity",
+                expected=" / ".join(map(repr, MSI_COLUMNS)),
+                found=repr(quantity),
+            )
+        )
+    if not params or _SEP in params:
+        raise ParameterError(
+            describe(
+                "invalid parameter-set name for a column",
+                field="params",
+                expected=f"a non-empty name without {_SEP!r}",
+                found=repr(params),
+            )
+        )
+    return f"{MSI_COLUMNS[quantity]}{_SEP}{params}"
+
+
+def parse_msi_column(column: str) -> tuple[str, str] | None:
+    """``(quantity, set)`` of an MSI column, or ``None`` for any other column.
+
+    >>> parse_msi_column("msi_end_pct__wada2018_driver")
+    ('run_end', 'wada2018_driver')
+    >>> parse_msi_column("rms_head_roll_deg") is None
+    True
+    """
+    stem, sep, params = column.partition(_SEP)
+    if not sep or not params:
+        return None
+    for quantity, s in MSI_COLUMNS.items():
+        if s == stem:
+            return quantity, params
+    return None
+
+
+def msi_params(columns: Iterable[str], quantity: str | None = None) -> list[str]:
+    """The parameter sets with MSI columns among ``columns`` (of ``quantity`` if given), in column order.
+
+    >>> msi_params(["run", "msi_end_pct__a", "msi_peak_pct__a", "msi_end_pct__b"])
+    ['a', 'b']
+    """
+    out: list[str] = []
+    for c in columns:
+        parsed = parse_msi_column(str(c))
+        if parsed and (quantity is None or parsed[0] == quantity) and parsed[1] not in out:
+            out.append(parsed[1])
+    return out
+
+
+# ---------------------------------------------------------------------------------------- tables
+METRIC_ID_COLUMNS = ("session", "drive", "condition", "run", "role", "participant")
+"""Identity of a metrics row (one per run × role)."""
+
+METRIC_COLUMNS = (
+    "duration_s",
+    "start_s",
+    "end_s",
+    "peak_count",
+    "rms_head_roll_deg",
+    "rms_head_roll_demeaned_deg",
+    "mean_head_roll_deg",
+    "corr_lat_acc_head_roll",
+    "xcorr_lag_s",
+    "xcorr_peak",
+    "rms_head_roll_rel_deg",
+    "rms_head_roll_rel_demeaned_deg",
+    "mean_head_roll_rel_deg",
+    "corr_lat_acc_head_roll_rel",
+    "rms_lat_acc_m_s2",
+    "lat_freq_hz",
+    "msdv_y_m_s1_5",
+    "msdv_z_m_s1_5",
+    "rms_vehicle_roll_deg",
+    "heading_offset_deg",
+    "head_coverage",
+    "head_roll_zero",
+    "omega_source",
+    "f_source",
+)
+"""Value columns of the metrics table before the MSI columns (``docs/session.md`` §5)."""
+
+_RUN_MSI = ("run_end", "run_peak", "run_peak_time", "run_window_change")
+_DRIVE_MSI = ("drive_end", "drive_peak", "drive_peak_time")
+
+
+def metric_columns(params: Sequence[str]) -> list[str]:
+    """Column order of the metrics table (one row per run × role) for the parameter sets ``params``.
+
+    >>> metric_columns(["wada2018"])[-4:]
+    ['msi_end_pct__wada2018', 'msi_peak_pct__wada2018', 'msi_peak_time_s__wada2018', \
+'msi_peak_window_change_pct__wada2018']
+    """
+    msi = [msi_column(q, p) for p in params for q in _RUN_MSI]
+    return [*METRIC_ID_COLUMNS, *METRIC_COLUMNS, *msi]
+
+
+DRIVE_ID_COLUMNS = ("session", "drive", "condition", "role", "participant")
+"""Identity of a drives row (one per drive × role)."""
+
+DRIVE_COLUMNS = ("start_s", "end_s", "duration_s", "rest_s", "head_coverage", "gravity_m_s2")
+"""Value columns of the drives table before the MSI columns: the span the model ran over (vehicle
+timeline: from the first still sample to the last sample), the rest after it, the valid fraction of the
+head input and the gravity used for the boundaries."""
+
+
+def drive_columns(params: Sequence[str]) -> list[str]:
+    """Column order of the drives table (one row per drive × role).
+
+    >>> drive_columns(["wada2018"])[-3:]
+    ['msi_drive_end_pct__wada2018', 'msi_drive_peak_pct__wada2018', 'msi_drive_peak_time_s__wada2018']
+    """
+    msi = [msi_column(q, p) for p in params for q in _DRIVE_MSI]
+    return [*DRIVE_ID_COLUMNS, *DRIVE_COLUMNS, *msi]
+
+
+SIGNAL_COLUMNS = (
+    "t_s",
+    "t_run_s",
+    "vehicle_acc_x_m_s2",
+    "vehicle_acc_y_m_s2",
+    "vehicle_acc_z_m_s2",
+    "vehicle_roll_deg",
+    "head_roll_deg",
+    "head_roll_rel_deg",
+    "head_omega_x_rad_s",
+    "head_omega_y_rad_s",
+    "head_omega_z_rad_s",
+    "head_f_x_m_s2",
+    "head_f_y_m_s2",
+    "head_f_z_m_s2",
+    "head_g_x_m_s2",
+    "head_g_y_m_s2",
+    "head_g_z_m_s2",
+    "head_valid",
+)
+"""Columns of a run's signals file before the ``msi_pct__<set>`` columns. Vehicle axes for
+``vehicle_acc_*`` (specific force); head axes (x fwd, y left, z up) for the model input: ``head_omega_*``
+(ω), ``head_f_*`` (specific force f) and ``head_g_*`` (gravity, upward, in head axes: g_x, g_y, g_z),
+with masked samples bridged linearly exactly as fed to the model (``head_valid`` False there). Roll in
+degrees, > 0 right side down; ``head_roll_deg`` w.r.t. the earth vertical, ``head_roll_rel_deg`` relative
+to the vehicle. ``t_s`` on the vehicle timeline, ``t_run_s`` from the run's (or drive's) first sample.
+A drive's signals file has the same columns plus ``phase`` (``"motion"`` rows at the grid rate, then
+``"rest"`` rows every second of the rest, where only the MSI columns are filled)."""
+
+HEAD_INPUT_COLUMNS = {
+    "omega": ("head_omega_x_rad_s", "head_omega_y_rad_s", "head_omega_z_rad_s"),
+    "f": ("head_f_x_m_s2", "head_f_y_m_s2", "head_f_z_m_s2"),
+    "g": ("head_g_x_m_s2", "head_g_y_m_s2", "head_g_z_m_s2"),
+}
+"""The model input columns of a signals file (head axes): ω (rad/s), f and gravity g (m/s²)."""
+
+RUN_COLUMNS = (
+    "run",
+    "start_s",
+    "end_s",
+    "duration_s",
+    "method",
+    "peak_count",
+    "dominant_freq_hz",
+    "rms_lat_acc_m_s2",
+)
+"""Columns of a drive's runs table (one row per run, vehicle timeline)."""
+
+ALIGNMENT_COLUMNS = (
+    "session",
+    "drive",
+    "stream",
+    "sensor",
+    "file",
+    "method",
+    "offset_s",
+    "drift_ppm",
+    "initial_offset_s",
+    "signal",
+    "quality",
+    "n_windows",
+    "drift_se_ppm",
+    "ok",
+    "mount_roll_deg",
+    "mount_pitch_deg",
+    "mount_yaw_deg",
+    "mounting",
+    "mount_stills",
+    "mount_spread_deg",
+    "heading_offset_mean_deg",
+    "heading_offset_range_deg",
+)
+"""Columns of the alignment table (one row per drive × stream): clock mapping, mounting (Z-Y-X angles
+of ``body_from_sensor``; how many still periods it came from and their largest disagreement), and the
+head-vs-vehicle heading offset."""
+
+FINDING_COLUMNS = ("severity", "code", "message", "count", "source", "drive", "stream", "run", "role")
+"""Columns of ``findings.csv`` (the fields of :class:`msdata.Finding`)."""
+
+
+# ---------------------------------------------------------------------------------------- layout
+@dataclass(frozen=True)
+class OutputLayout:
+    """Where ``msdata run`` writes what, below ``root`` (the ``--out`` folder).
+
+    >>> OutputLayout(Path("out")).run_signals("P01-mild", 2, "driver").as_posix()
+    'out/signals/P01-mild/run2_driver.parquet'
+    """
+
+    root: Path
+
+    def table(self, stem: str, suffix: str = ".csv") -> Path:
+        """``<root>/<stem><suffix>`` for the tables ``metrics``, ``drives``, ``stats``, ``findings``,
+        ``alignment``."""
+        return self.root / f"{stem}{suffix}"
+
+    @property
+    def provenance(self) -> Path:
+        """``provenance.json``: versions, command line, configuration, input hashes (written last)."""
+        return self.root / "provenance.json"
+
+    @property
+    def stats_text(self) -> Path:
+        """``stats.txt``: the statistics in the paper's words."""
+        return self.root / "stats.txt"
+
+    @property
+    def cache(self) -> Path:
+        """The drive cache folder."""
+        return self.root / ".cache"
+
+    @property
+    def reports(self) -> Path:
+        """The PDF reports folder."""
+        return self.root / "reports"
+
+    def report(self, participant: str | None) -> Path:
+        """``reports/<participant>.pdf``, or ``reports/group.pdf`` for ``None``."""
+        return self.reports / f"{participant or 'group'}.pdf"
+
+    def run_signals(self, drive: str, run: int, role: str) -> Path:
+        """``signals/<drive>/run<k>_<role>.parquet``: one run's model input and MSI."""
+        return self.root / "signals" / drive / f"run{int(run)}_{role}.parquet"
+
+    def drive_signals(self, drive: str, role: str) -> Path:
+        """``signals/<drive>/drive_<role>.parquet``: the whole drive's model input and MSI."""
+        return self.root / "signals" / drive / f"drive_{role}.parquet"

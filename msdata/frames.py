@@ -348,6 +348,29 @@ def estimate_heading_offset(
     return out
 
 
+def _heading_offset_on_subgrid(
+    earth_from_head: FloatArray, earth_from_vehicle: FloatArray, rate_hz: float, window_s: float
+) -> FloatArray:
+    """:func:`estimate_heading_offset` on a 2 Hz sub-grid (the offset varies over tens of seconds),
+    interpolated (unwrapped, linear) back onto every sample; NaN where the sub-grid estimate is NaN."""
+    step = max(1, round(rate_hz / 2.0))
+    n = earth_from_head.shape[0]
+    idx = np.arange(0, n, step)
+    sub = estimate_heading_offset(
+        earth_from_head[idx], earth_from_vehicle[idx], rate_hz=rate_hz / step, window_s=window_s
+    )
+    ok = np.isfinite(sub)
+    out = np.full(n, np.nan)
+    if ok.sum() < 2:
+        out[idx[ok]] = sub[ok]
+        return out
+    full = np.interp(np.arange(n), idx[ok], np.unwrap(sub[ok]))
+    span = (np.arange(n) >= idx[ok][0] - step) & (np.arange(n) <= idx[ok][-1] + step)
+    valid = _valid(earth_from_head) & span
+    out[valid] = np.angle(np.exp(1j * full[valid]))
+    return out
+
+
 def _yaw_rotation(delta: FloatArray) -> FloatArray:
     ok = np.isfinite(delta)
     q = np.full((delta.size, 4), np.nan)
@@ -1056,9 +1079,7 @@ def compute_head_frames(
             np.asarray(orientation.quat)[sel], reference_frame=frame, body_from_sensor=m, sensor_axes=axes
         )
     if heading_offset_rad is None:
-        delta = estimate_heading_offset(
-            q_raw, vehicle.earth_from_vehicle, rate_hz=rate, window_s=heading_window_s
-        )
+        delta = _heading_offset_on_subgrid(q_raw, vehicle.earth_from_vehicle, rate, heading_window_s)
         d_ok = np.isfinite(delta)
         if d_ok.any():
             ud = np.unwrap(delta[d_ok])

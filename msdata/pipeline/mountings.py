@@ -74,14 +74,21 @@ def _flu(s: Stream, v: FloatArray | None) -> FloatArray | None:
     return None if v is None else rotate(flu_from_axes(s.sensor_axes), v)
 
 
-def _up_in_sensor(s: Stream) -> FloatArray | None:
-    """The earth's up in FLU sensor axes from a stream's orientation (no mounting)."""
+def _up_in_sensor(s: Stream, where: NDArray[np.bool_] | None = None) -> FloatArray | None:
+    """The earth's up in FLU sensor axes from a stream's orientation (no mounting); with ``where``,
+    only at those samples (NaN elsewhere)."""
     from msdata.frames import earth_from_body, invert, rotate
 
     if s.quat is None or s.reference_frame == "unknown":
         return None
-    q = earth_from_body(s.quat, reference_frame=s.reference_frame, sensor_axes=s.sensor_axes)
-    return rotate(invert(q), np.array([0.0, 0.0, 1.0]))
+    sel = np.ones(s.t.size, dtype=bool) if where is None else where
+    out = np.full((s.t.size, 3), np.nan)
+    if sel.any():
+        q = earth_from_body(
+            np.asarray(s.quat)[sel], reference_frame=s.reference_frame, sensor_axes=s.sensor_axes
+        )
+        out[sel] = rotate(invert(q), np.array([0.0, 0.0, 1.0]))
+    return out
 
 
 def _stills(drive: DriveSpec, t: FloatArray, vehicle: Stream, rate_hz: float) -> tuple[list[Span], str]:
@@ -105,24 +112,26 @@ def _estimate(
 ) -> tuple[MountingEstimate, list[Finding]]:
     from msdata.frames import estimate_mounting
 
+    spans = [spec.mounting.calibration_s] if spec.mounting.calibration_s is not None else stills
     acc = _flu(s, s.acc)
     kw: dict[str, Any] = {"acc": acc, "gyr": _flu(s, s.gyr), "up_in_body": up_body, "label": spec.label}
     if acc is None:
-        kw["up_in_sensor"] = _up_in_sensor(s)
-    if spec.mounting.kind == "calibration":
-        assert spec.mounting.calibration_s is not None
-        return estimate_mounting(
-            t, rate_hz=rate_hz, stills=[spec.mounting.calibration_s], declared=True, **kw
-        )
-    return estimate_mounting(t, rate_hz=rate_hz, stills=stills, **kw)
+        kw["up_in_sensor"] = _up_in_sensor(s, _inside(t, spans))
+    declared = spec.mounting.kind == "calibration"
+    return estimate_mounting(t, rate_hz=rate_hz, stills=spans, declared=declared, **kw)
+
+
+def _inside(t: FloatArray, spans: list[Span]) -> NDArray[np.bool_]:
+    sel = np.zeros(t.size, dtype=bool)
+    for a, b in spans:
+        sel |= (t >= a) & (t <= b)
+    return sel
 
 
 def _gravity(vehicle_acc: FloatArray, t: FloatArray, stills: list[Span]) -> float:
     from msdata.frames import GRAVITY_M_S2
 
-    sel = np.zeros(t.size, dtype=bool)
-    for a, b in stills:
-        sel |= (t >= a) & (t <= b)
+    sel = _inside(t, stills)
     norms = np.linalg.norm(vehicle_acc[sel], axis=1)
     norms = norms[np.isfinite(norms)]
     return float(np.mean(norms)) if norms.size >= 3 else GRAVITY_M_S2

@@ -1,7 +1,9 @@
 """Run segmentation: cut a drive into slalom runs, from manifest windows or automatically.
 
 Automatic detection (:func:`detect_runs`) works on the vehicle's lateral specific force a_y (vehicle
-axes, m/s², a_y > 0 = left) on the common grid:
+axes, m/s², a_y > 0 = left) on the common grid. A run is the slalom from the start of its entry ramp
+(one pylon gap before the first pylon, where the path leaves the straight line) to the end of its exit
+ramp (one gap after the last pylon), the convention of the sample session's ``truth.json``.
 
 1. a_y is band-passed: 2nd-order zero-phase Butterworth high-pass at 0.05 Hz (removes the bias of a
    tilted mounting or a cambered road) and 4th-order low-pass at 2 Hz (removes vibration);
@@ -9,12 +11,46 @@ axes, m/s², a_y > 0 = left) on the common grid:
 3. samples where the envelope exceeds ``threshold_m_s2`` (and the speed exceeds ``min_speed_m_s``
    when the stream has a speed channel) are active; active stretches closer than ``window_s`` are
    merged, shorter than ``min_duration_s`` dropped;
-4. each stretch is refined to the slalom itself: from a quarter period before the first lateral
-   peak to a quarter period after the last one (peaks of |a_y| of at least half the largest, at least
-   ``threshold_m_s2``), the period being 1 / the dominant frequency (periodogram peak in 0.05–2 Hz).
+4. each stretch is refined to the slalom by its **rhythm**. Passing the pylons, a_y is a near-sinusoid
+   whose extremes fall at the pylons (steady state: a_y = −Ω² y, y the lateral offset), half a period
+   h = 1 / (2 f) = gap / speed apart. A sinusoid A cos(2π f t − θ) + c is fitted by least squares
+   (f within ±15 % of the periodogram peak) to the core of the run: first from the first to the last
+   of the cluster of peaks of at least half the largest, then, iterating, between the first and last
+   pylon found less half a period on each side (the steady part: the entry and exit half-waves and
+   the first and last pylons are distorted by the ramps). The extremes of the fit, t_k = t_0 + k h,
+   are the candidate pylons; t_k is a pylon when a_y there, with the sign the fit expects, reaches
+   half of A; the pylons are the contiguous block around the core. The run is
+   ``[first pylon − h, last pylon + h]``: one entry and one exit ramp of one gap each;
+5. an edge moves inward only when the rhythm window would begin (end) with more than h/3 of quiet
+   driving, i.e. the slalom started (ended) more abruptly than over one gap. *Quiet*: at least h/4 of
+   a_y smoothed by a Gaussian of 80 ms (no high-pass, no overshoot) within ± the *quiet band* of the
+   straight-driving level beside the run (the median there). The quiet band is ``quiet_sigma`` (4)
+   robust standard deviations (1.4826 × MAD) of that smoothed a_y about its 5-s moving median over
+   the inactive samples of the drive (noise, vibration residue, slow wander; 0.033 m/s² on the sample
+   session), at least 0.05 × ``threshold_m_s2``. The new edge is where a_y leaves the quiet level for
+   good, refined by extrapolating the tangent at a rise of ``rel_height`` × A back to that level.
 
-What was detected (start, end, peak count ≈ pylons passed, dominant frequency, RMS a_y) is reported;
-a number of runs different from the manifest's gives findings.
+Why not the onset of a_y alone: a driver anticipates the path (preview), so a_y leaves the quiet band
+≈ 0.3 s *before* the path leaves the straight line on the sample session, and a smooth (C²) ramp makes
+a_y rise so gently that any threshold crossing moves with the amplitude of the driving. The pylon
+rhythm is the same for a gentle and a harsh driver, is found from the large half-waves alone, and
+does not depend on the amplitude scale; the trim only ever shortens the rhythm window, and only where
+a_y shows a long quiet stretch inside it (on the bundled sample session it never applies).
+Why not "a quarter period around the peaks ≥ half the largest" (the rule before): the entry and exit
+half-waves of a ramped slalom are smaller than the rest and were dropped, cutting runs short. When no
+rhythm is found (fewer than three pylons, a fit explaining < 50 % of the variance), the window is the
+one from the outermost peaks of at least ``rel_height`` of the largest, extended by half a period and
+trimmed in the same way.
+
+NaN gaps: the band-pass bridges them; the fit leaves out the gap and 0.2 s on each side, a candidate
+pylon inside a gap is judged by a least-squares amplitude from the samples within h/4 on both sides of
+it, or else counts as a pylon only between two pylons; a quiet stretch ending in a gap moves no edge.
+So a gap up to about h/2 long may lie anywhere; a longer one hiding the first or last pylon shortens
+the run by h.
+
+What was detected (start, end, peak count: lateral peaks ≥ a quarter of the largest, i.e. the pylons
+plus the entry and exit half-waves; dominant frequency; RMS a_y) is reported; a number of runs
+different from the manifest's gives findings.
 """
 
 from __future__ import annotations
@@ -38,9 +74,30 @@ __all__ = [
     "detect_runs",
     "dominant_frequency",
     "segment_drive",
+    "smooth_lateral",
 ]
 
 FloatArray = NDArray[np.float64]
+
+QUIET_SMOOTH_S = 0.08
+"""Standard deviation of the Gaussian smoothing of a_y for the quiet test, s."""
+PYLON_LEVEL = 0.5
+"""An extreme of the fitted rhythm is a pylon when a_y there reaches this fraction of the fit's amplitude."""
+QUIET_HALF_PERIODS = 0.25
+"""A quiet stretch lasts at least this many half periods (h/4)."""
+TRIM_HALF_PERIODS = 1.0 / 3.0
+"""An edge moves to the quiet-band onset (offset) when the rhythm window would begin (end) with more
+than this many half periods (h/3) of quiet driving."""
+QUIET_LEVEL_S = 5.0
+"""Window of the moving median taken as the straight-driving level when estimating the quiet band, s."""
+QUIET_FLOOR = 0.05
+"""Smallest estimated quiet band, as a fraction of the envelope threshold (0.025 m/s² by default)."""
+GAP_MARGIN_S = 0.2
+"""Samples this close to a NaN gap (s) are left out of the rhythm fit: the band-pass bridged the gap."""
+MIN_PYLONS = 3
+"""Fewest pylons for the rhythm rule (fewer: the peak rule of the module notes)."""
+MIN_FIT_R2 = 0.5
+"""Smallest share of the core's variance the fitted sinusoid must explain."""
 
 
 @dataclass(frozen=True)
@@ -56,7 +113,8 @@ class RunSegment:
     method
         ``"auto"``, ``"windows"`` or ``"whole"``.
     peak_count
-        Lateral-acceleration peaks (both signs) ≈ pylons passed.
+        Lateral-acceleration peaks (both signs) of at least a quarter of the largest: the pylons passed
+        plus the entry and exit half-waves (:func:`count_peaks`).
     dominant_freq_hz
         Dominant frequency of a_y, Hz.
     rms_lat_acc_m_s2
@@ -111,6 +169,21 @@ def bandpass_lateral(
     return y
 
 
+def smooth_lateral(a_y: ArrayLike, fs_hz: float, *, sigma_s: float = QUIET_SMOOTH_S) -> FloatArray:
+    """a_y smoothed for the quiet test: Gaussian kernel of standard deviation ``sigma_s`` (s), m/s².
+
+    No high-pass, so a constant bias stays a constant, and a kernel without overshoot, so a sudden
+    start or stop does not ring (at 0.08 s, 12 Hz vibration is attenuated by e⁻¹⁸, 2 Hz by 0.6).
+    NaN samples are bridged for smoothing and NaN again in the output.
+    """
+    from scipy.ndimage import gaussian_filter1d
+
+    x = np.asarray(a_y, dtype=np.float64)
+    y = np.asarray(gaussian_filter1d(_fill(x), sigma_s * fs_hz, mode="nearest"), dtype=np.float64)
+    y[~np.isfinite(x)] = np.nan
+    return y
+
+
 def dominant_frequency(x: ArrayLike, fs_hz: float, *, fmin_hz: float = 0.05, fmax_hz: float = 2.0) -> float:
     """Frequency of the largest periodogram peak of ``x`` within [fmin_hz, fmax_hz], Hz.
 
@@ -147,19 +220,26 @@ def dominant_frequency(x: ArrayLike, fs_hz: float, *, fmin_hz: float = 0.05, fma
 
 
 def count_peaks(
-    a_y: ArrayLike, fs_hz: float, *, threshold_m_s2: float = 0.5, min_separation_s: float = 0.4
+    a_y: ArrayLike,
+    fs_hz: float,
+    *,
+    threshold_m_s2: float = 0.5,
+    min_separation_s: float = 0.4,
+    rel_height: float = 0.25,
 ) -> tuple[NDArray[np.int64], int]:
-    """Lateral peaks (both signs) of a band-passed a_y: indices and count (≈ pylons passed).
+    """Lateral peaks (both signs) of a band-passed a_y: indices and count.
 
-    A peak is a local maximum of |a_y| at least half the largest one and at least ``threshold_m_s2``,
-    separated from others of the same sign by ``min_separation_s``.
+    A peak is a local maximum of |a_y| at least ``rel_height`` × the largest one and at least
+    ``threshold_m_s2`` (m/s²), separated from others of the same sign by ``min_separation_s`` (s).
+    With the default quarter, a ramped slalom through n pylons has n + 2 peaks: the pylons and the
+    entry and exit half-waves (the small counter-swing before the entry half-wave stays below).
     """
     from scipy.signal import find_peaks
 
     x = _fill(np.asarray(a_y, dtype=np.float64))
     if x.size < 3:
         return np.zeros(0, dtype=np.int64), 0
-    height = max(threshold_m_s2, 0.5 * float(np.max(np.abs(x))))
+    height = max(threshold_m_s2, rel_height * float(np.max(np.abs(x))))
     dist = max(1, round(min_separation_s * fs_hz))
     p1, _ = find_peaks(x, height=height, distance=dist)
     p2, _ = find_peaks(-x, height=height, distance=dist)
@@ -178,6 +258,332 @@ def _stats(
     return n_peaks, f, rms
 
 
+@dataclass(frozen=True)
+class _Rhythm:
+    """A fitted sinusoid A cos(2π f (t − t_peak)) + offset: frequency (Hz), amplitude (m/s²), a time of
+    a positive extreme (s) and the share of the variance explained."""
+
+    freq_hz: float
+    amp_m_s2: float
+    t_peak_s: float
+    r2: float
+
+    @property
+    def half_period_s(self) -> float:
+        """h = 1 / (2 f), s: the time between pylons."""
+        return 0.5 / self.freq_hz
+
+
+def _fit_rhythm(t: FloatArray, x: FloatArray, f0_hz: float) -> _Rhythm | None:
+    """Least-squares sinusoid (+ offset) through the finite samples of ``x``, f within ±15 % of f0."""
+    from scipy.optimize import minimize_scalar
+
+    ok = np.isfinite(x)
+    if ok.sum() < 8:
+        return None
+    tt, xx = t[ok], x[ok]
+    tc = float(tt.mean())
+
+    def solve(f: float) -> tuple[FloatArray, float]:
+        w = 2.0 * np.pi * f * (tt - tc)
+        m = np.column_stack([np.cos(w), np.sin(w), np.ones_like(w)])
+        c = np.linalg.lstsq(m, xx, rcond=None)[0]
+        return c, float(np.sum((m @ c - xx) ** 2))
+
+    res = minimize_scalar(
+        lambda f: solve(f)[1], bounds=(0.85 * f0_hz, 1.15 * f0_hz), method="bounded", options={"xatol": 1e-6}
+    )
+    f = float(res.x)
+    c, ssr = solve(f)
+    sst = float(np.sum((xx - xx.mean()) ** 2))
+    amp = float(np.hypot(c[0], c[1]))
+    if amp <= 0 or sst <= 0:
+        return None
+    t_peak = tc + float(np.arctan2(c[1], c[0])) / (2.0 * np.pi * f)
+    return _Rhythm(f, amp, t_peak, 1.0 - ssr / sst)
+
+
+def _candidate_levels(
+    t: FloatArray, x: FloatArray, rh: _Rhythm, tk: FloatArray
+) -> tuple[FloatArray, FloatArray]:
+    """Signed level of a_y at the candidate pylons ``tk`` (s), in units of the fitted amplitude, and
+    which side it was seen from (0: at t_k or both sides, −1: only before, +1: only after, NaN: not).
+
+    At a known sample: (−1)^k x(t_k) / A. In a gap: the least-squares amplitude of the carrier
+    (−1)^k A cos(2π f (t − t_k)) through the known samples within h/4 of t_k.
+    """
+    h = rh.half_period_s
+    idx = np.clip(np.searchsorted(t, tk), 0, t.size - 1)
+    sign = np.where(np.rint((tk - rh.t_peak_s) / h).astype(np.int64) % 2 == 0, 1.0, -1.0)
+    level = x[idx] * sign / rh.amp_m_s2
+    side = np.where(np.isfinite(level), 0.0, np.nan)
+    for j in np.flatnonzero(~np.isfinite(level)):
+        m = (np.abs(t - tk[j]) <= 0.25 * h) & np.isfinite(x)
+        if m.any():
+            c = np.cos(np.pi * (t[m] - tk[j]) / h)
+            level[j] = float(np.sum(x[m] * c) / np.sum(c * c)) * sign[j] / rh.amp_m_s2
+            before, after = bool((t[m] < tk[j]).any()), bool((t[m] > tk[j]).any())
+            side[j] = 0.0 if before and after else (-1.0 if before else 1.0)
+    return np.asarray(level, dtype=np.float64), np.asarray(side, dtype=np.float64)
+
+
+def _pylons(t: FloatArray, x: FloatArray, rh: _Rhythm, centre_s: float) -> tuple[float, float, int]:
+    """First and last pylon (s) of the block of pylons around ``centre_s``, and their number (0: none).
+
+    Candidates are the extremes t_k = t_peak + k h of the fit within ``t``; t_k is a pylon when its
+    level (:func:`_candidate_levels`; ``x``: band-passed a_y, NaN in gaps) is at least PYLON_LEVEL.
+    A candidate in a gap seen from one side only, or not at all, is unknown (one side alone may show
+    the entry or exit half-wave next to it): it is a pylon when the nearest known candidates on both
+    sides are, so a gap hiding the first or last pylon (≳ h/2 long) shortens the run by h.
+    """
+    h = rh.half_period_s
+    k = np.arange(math.ceil((t[0] - rh.t_peak_s) / h), math.floor((t[-1] - rh.t_peak_s) / h) + 1)
+    if k.size == 0:
+        return math.nan, math.nan, 0
+    tk = rh.t_peak_s + k * h
+    level, side = _candidate_levels(t, x, rh, tk)
+    known = np.flatnonzero(side == 0)
+    pylon = (level >= PYLON_LEVEL) & (side == 0)
+    for j in np.flatnonzero(side != 0):  # unseen or one-sided: bridged between pylons
+        left, right = known[known < j], known[known > j]
+        pylon[j] = bool(left.size and right.size and pylon[left[-1]] and pylon[right[0]])
+    i = int(np.argmin(np.abs(tk - centre_s)))
+    if not pylon[i]:
+        return math.nan, math.nan, 0
+    a, b = i, i
+    while a > 0 and pylon[a - 1]:
+        a -= 1
+    while b < k.size - 1 and pylon[b + 1]:
+        b += 1
+    return float(tk[a]), float(tk[b]), b - a + 1
+
+
+def _rhythm_window(
+    t: FloatArray, x: FloatArray, x_fit: FloatArray, core: tuple[float, float], f0_hz: float
+) -> tuple[float, float, float, float] | None:
+    """Rhythm rule: ``(first pylon − h, last pylon + h, h)`` in s and the fitted amplitude (m/s²), or
+    ``None`` without a rhythm.
+
+    The fit starts on ``core`` (s) and is repeated on the steady part between the pylons found.
+    ``x``: band-passed a_y, NaN where unknown; ``x_fit``: the same with the gaps widened (next to a gap
+    the filter saw the bridge), for the fit.
+    """
+    lo, hi = core
+    found = (math.nan, math.nan)
+    for _ in range(4):
+        m = (t >= lo) & (t <= hi)
+        rh = _fit_rhythm(t[m], x_fit[m], f0_hz)
+        if rh is None or rh.r2 < MIN_FIT_R2:
+            return None
+        p0, p1, n = _pylons(t, x, rh, 0.5 * (lo + hi))
+        if n < MIN_PYLONS:
+            return None
+        h = rh.half_period_s
+        result = (p0 - h, p1 + h, h, rh.amp_m_s2)
+        if abs(p0 - found[0]) < 1e-9 and abs(p1 - found[1]) < 1e-9:
+            break
+        found = (p0, p1)
+        q = 0.5 * h if n >= 4 else 0.0  # the steady part: first and last pylons are distorted by the ramps
+        lo, hi = p0 + q, p1 - q
+    return result
+
+
+def _quiet(x: FloatArray, level: float, band: float, n: int) -> NDArray[np.bool_]:
+    """Whether the ``n`` samples up to each sample all lie within ±``band`` of ``level`` (no NaN)."""
+    from scipy.ndimage import maximum_filter1d
+
+    n = max(1, n)
+    dev = np.where(np.isfinite(x), np.abs(x - level), np.inf)
+    return np.asarray(maximum_filter1d(dev, n, origin=(n - 1) // 2, mode="nearest") <= band, dtype=bool)
+
+
+def _onset_index(x: FloatArray, level: float, band: float, n: int, rise: float) -> tuple[float, float] | None:
+    """Where ``x`` leaves its quiet ``level`` for good: the sample after the last quiet one
+    (:func:`_quiet`), and a refined fractional index (``None``: never quiet, or the quiet stretch ends in
+    a gap).
+
+    Refinement: from the first later sample deviating from the level by ``rise`` or more, the tangent
+    is extrapolated back to the level (a zero-phase low-pass smears a sudden start symmetrically, so
+    the tangent finds where it began); it is kept within n samples of the first estimate.
+    """
+    quiet = np.flatnonzero(_quiet(x, level, band, n)) if np.isfinite(level) else np.zeros(0, np.int64)
+    if quiet.size == 0:
+        return None
+    q = int(quiet[-1]) + 1
+    if q < x.size and not np.isfinite(x[q]):
+        return None  # the quiet stretch ends in a gap: where the motion began is unknown
+    hit = np.flatnonzero(np.abs(x[q:] - level) >= rise)
+    if hit.size == 0 or q + int(hit[0]) < 1:
+        return float(q), float(q)
+    i = q + int(hit[0])
+    slope = x[i] - x[i - 1]
+    back = (x[i] - level) / slope if np.isfinite(slope) and slope * (x[i] - level) > 0 else 0.0
+    return float(q), float(np.clip(i - back, q - n, q + n))
+
+
+def _quiet_edges(
+    t: FloatArray,
+    x: FloatArray,
+    first_s: float,
+    last_s: float,
+    levels: tuple[float, float],
+    *,
+    band: float,
+    min_s: float,
+    rise: float,
+) -> tuple[tuple[float, float], tuple[float, float]]:
+    """Where a_y leaves its quiet level for good before ``first_s``, and settles after ``last_s`` (s).
+
+    Quiet: ``min_s`` of samples within ±``band`` of the straight-driving level before / after the run
+    (``levels``, m/s², NaN: unknown). Onset and offset (the same backwards in time) by
+    :func:`_onset_index`, each as (first non-quiet sample, tangent refinement with ``rise``); ∓inf
+    without a quiet stretch.
+    """
+    dt = float(np.median(np.diff(t))) if t.size > 1 else 1.0
+    n = round(min_s / dt) + 1
+    i_first, i_last = (int(i) for i in np.searchsorted(t, [first_s, last_s]))
+    on = _onset_index(x[:i_first], levels[0], band, n, rise)
+    off = _onset_index(x[i_last:][::-1], levels[1], band, n, rise)
+    onset = (float(t[0] + on[0] * dt), float(t[0] + on[1] * dt)) if on else (-math.inf, -math.inf)
+    offset = (float(t[-1] - off[0] * dt), float(t[-1] - off[1] * dt)) if off else (math.inf, math.inf)
+    return onset, offset
+
+
+def _active_stretches(
+    t: FloatArray, env: FloatArray, veto: NDArray[np.bool_], threshold_m_s2: float, window_s: float
+) -> list[tuple[int, int]]:
+    """Index ranges [i0, i1) where the envelope exceeds the threshold (not vetoed), merged when closer
+    than ``window_s``."""
+    active = (env > threshold_m_s2) & ~veto
+    d = np.diff(np.concatenate([[False], active, [False]]).astype(np.int8))
+    spans = zip(np.flatnonzero(d == 1).tolist(), np.flatnonzero(d == -1).tolist(), strict=True)
+    merged: list[list[int]] = []
+    for s0, s1 in spans:
+        if merged and (t[s0] - t[merged[-1][1] - 1]) < window_s:
+            merged[-1][1] = s1
+        else:
+            merged.append([s0, s1])
+    return [(a, b) for a, b in merged]
+
+
+def _quiet_band(
+    x: FloatArray, inactive: NDArray[np.bool_], fs: float, *, k: float, level_s: float, fallback: float
+) -> float:
+    """``k`` robust standard deviations (1.4826 × MAD) of ``x`` about its moving median over
+    ``level_s`` (s), taken over the ``inactive`` samples, m/s² (``fallback`` with less than 2 s of them).
+
+    The moving median is the local straight-driving level, as the quiet test uses it; deviations from it
+    are noise, vibration residue and slow wander (e.g. braking seen through a tilted mounting).
+    """
+    from scipy.ndimage import median_filter
+
+    ok = inactive & np.isfinite(x)
+    if ok.sum() < 2.0 * fs:
+        return fallback
+    step = max(1, round(fs / 10.0))  # the median on a 10 Hz sub-grid: the level varies slowly
+    sub = _fill(x)[::step]
+    level = np.repeat(median_filter(sub, max(1, round(level_s * fs / step)), mode="nearest"), step)
+    d = (x - level[: x.size])[ok]
+    return float(k * 1.4826 * np.median(np.abs(d - np.median(d))))
+
+
+def _search_region(
+    j: int, spans: list[tuple[int, int]], veto: NDArray[np.bool_], ext: int
+) -> tuple[int, int]:
+    """Samples [lo, hi) where the edges of stretch ``j`` may lie: ``ext`` samples beyond it, not past
+    half-way to its neighbours, nor past a sample vetoed by the speed."""
+    s0, s1 = spans[j]
+    lo = max(0, s0 - ext)
+    hi = min(veto.size, s1 + ext)
+    if j > 0:
+        lo = max(lo, (spans[j - 1][1] + s0) // 2)
+    if j + 1 < len(spans):
+        hi = min(hi, (s1 + spans[j + 1][0]) // 2)
+    v = np.flatnonzero(veto[lo:s0])
+    if v.size:
+        lo += int(v[-1]) + 1
+    v = np.flatnonzero(veto[s1:hi])
+    if v.size:
+        hi = s1 + int(v[0])
+    return lo, hi
+
+
+def _run_edges(
+    t: FloatArray,
+    x: FloatArray,
+    x_lp: FloatArray,
+    stretch: tuple[int, int],
+    *,
+    fs: float,
+    band: float,
+    rel_height: float,
+) -> tuple[float, float] | None:
+    """Edges (s) of the slalom whose active stretch is ``stretch``; see the module notes.
+
+    ``t``, ``x`` (band-passed a_y) and ``x_lp`` (:func:`smooth_lateral`, for the quiet test) cover the search
+    region, ``stretch`` indexes into them. ``None`` when the stretch holds no slalom.
+    """
+    s0, s1 = stretch
+    f0 = dominant_frequency(x[s0:s1], fs)
+    if not np.isfinite(f0):
+        return None
+    core = _core(t[s0:s1], x[s0:s1], fs=fs, band=band, f0_hz=f0)
+    if core is None:
+        return None
+    win = _rhythm_window(t, x, _widen_gaps(x, round(GAP_MARGIN_S * fs)), core, f0)
+    if win is None:  # no rhythm: outermost peaks ≥ rel_height of the largest, ± half a period
+        pk, _ = count_peaks(x[s0:s1], fs, threshold_m_s2=band, rel_height=rel_height)
+        first, last, h = float(t[s0 + pk[0]]), float(t[s0 + pk[-1]]), 0.5 / f0
+        start, end, amp = first - h, last + h, float(np.nanmax(np.abs(x[s0:s1])))
+    else:
+        start, end, h, amp = win
+        first, last = start + h, end - h
+    levels = (_level(x_lp[:s0]), _level(x_lp[s1:]))
+    onset, offset = _quiet_edges(
+        t, x_lp, first, last, levels, band=band, min_s=QUIET_HALF_PERIODS * h, rise=rel_height * amp
+    )
+    if onset[0] - start > TRIM_HALF_PERIODS * h:
+        start = onset[1]
+    if end - offset[0] > TRIM_HALF_PERIODS * h:
+        end = offset[1]
+    return max(start, float(t[0])), min(end, float(t[-1]))
+
+
+def _widen_gaps(x: FloatArray, n: int) -> FloatArray:
+    """``x`` with every NaN gap widened by ``n`` samples on each side."""
+    from scipy.ndimage import binary_dilation
+
+    bad = ~np.isfinite(x)
+    if not bad.any() or n < 1:
+        return x
+    return np.where(binary_dilation(bad, iterations=n), np.nan, x)
+
+
+def _level(x: FloatArray) -> float:
+    """Straight-driving level of the low-passed a_y beside a run: the median, m/s² (NaN if empty)."""
+    ok = x[np.isfinite(x)]
+    return float(np.median(ok)) if ok.size else math.nan
+
+
+def _core(
+    t: FloatArray, x: FloatArray, *, fs: float, band: float, f0_hz: float
+) -> tuple[float, float] | None:
+    """First and last (s) of the cluster of peaks ≥ half the largest around the largest one, peaks
+    closer than 1.6 half periods belonging together (an isolated transient is left out)."""
+    big, n_big = count_peaks(x, fs, threshold_m_s2=band, rel_height=0.5)
+    if n_big == 0:
+        return None
+    tp = t[big]
+    i = int(np.argmax(np.abs(x[big])))
+    a, b = i, i
+    gap = 1.6 * 0.5 / f0_hz
+    while a > 0 and tp[a] - tp[a - 1] <= gap:
+        a -= 1
+    while b < tp.size - 1 and tp[b + 1] - tp[b] <= gap:
+        b += 1
+    return float(tp[a]), float(tp[b])
+
+
 def detect_runs(
     t: ArrayLike,
     a_y: ArrayLike,
@@ -187,19 +593,32 @@ def detect_runs(
     window_s: float = 4.0,
     min_duration_s: float = 5.0,
     min_speed_m_s: float = 2.0,
+    quiet_sigma: float = 4.0,
+    quiet_band_m_s2: float | None = None,
+    rel_height: float = 0.25,
 ) -> list[RunSegment]:
-    """Detect slalom runs from the lateral-acceleration envelope (and speed); see the module notes.
+    """Detect slalom runs, entry ramp to exit ramp, from a_y (and speed); see the module notes.
 
     Parameters
     ----------
     t
         Uniform grid, s (vehicle timeline).
     a_y
-        Vehicle lateral specific force, m/s², vehicle axes (y left); NaN allowed.
+        Vehicle lateral specific force, m/s², vehicle axes (y left, a_y > 0 towards the left); NaN
+        allowed (a gap inside a run is bridged for the pylon test, never counted as quiet).
     speed_m_s
         Vehicle speed, m/s, or ``None``.
     threshold_m_s2, window_s, min_duration_s, min_speed_m_s
-        Envelope threshold, moving-RMS window, shortest run, minimum speed.
+        Envelope threshold (m/s²), moving-RMS window (s), shortest run (s), minimum speed (m/s).
+    quiet_sigma
+        Half-width of the quiet band in robust standard deviations of the smoothed a_y about its
+        straight-driving level, over the inactive samples (module notes, step 5).
+    quiet_band_m_s2
+        The quiet band's half-width itself, m/s², overriding the estimate (e.g. for a record with
+        less than 2 s of straight driving, where it defaults to 0.1 × ``threshold_m_s2``).
+    rel_height
+        Relative level (fraction of the largest |a_y|) of the peaks counted in ``peak_count``, of those
+        bounding a run when no rhythm is found, and of the rise the trimmed edges are refined at.
 
     Returns
     -------
@@ -216,36 +635,31 @@ def detect_runs(
     a = bandpass_lateral(raw, fs)
     w = max(1, round(window_s * fs))
     env = np.sqrt(uniform_filter1d(np.where(np.isfinite(a), a * a, 0.0), w, mode="nearest"))
-    active = env > threshold_m_s2
+    veto = np.zeros(tt.size, dtype=bool)
     if speed_m_s is not None:
-        sp = np.asarray(speed_m_s, dtype=np.float64)
-        active &= ~(sp < min_speed_m_s)  # NaN speed does not veto
-    m = np.concatenate([[False], active, [False]])
-    d = np.diff(m.astype(np.int8))
-    spans = list(zip(np.flatnonzero(d == 1).tolist(), np.flatnonzero(d == -1).tolist(), strict=True))
-    merged: list[list[int]] = []
-    for s0, s1 in spans:
-        if merged and (tt[s0] - tt[merged[-1][1] - 1]) < window_s:
-            merged[-1][1] = s1
-        else:
-            merged.append([s0, s1])
+        veto = np.asarray(speed_m_s, dtype=np.float64) < min_speed_m_s  # NaN speed does not veto
+    spans = _active_stretches(tt, env, veto, threshold_m_s2, window_s)
+    spans = [(s0, s1) for s0, s1 in spans if tt[s1 - 1] - tt[s0] >= min_duration_s]
+    a_lp = smooth_lateral(raw, fs)  # for the quiet test: no high-pass (a bias is quiet), no ringing
+    band = quiet_band_m_s2
+    if band is None:
+        quiet = (env <= threshold_m_s2) & ~veto
+        band = _quiet_band(
+            a_lp, quiet, fs, k=quiet_sigma, level_s=QUIET_LEVEL_S, fallback=0.1 * threshold_m_s2
+        )
+        band = max(band, QUIET_FLOOR * threshold_m_s2)
     out = []
-    for s0, s1 in merged:
-        if tt[s1 - 1] - tt[s0] < min_duration_s:
+    for j, (s0, s1) in enumerate(spans):
+        lo, hi = _search_region(j, spans, veto, w)
+        edges = _run_edges(
+            tt[lo:hi], a[lo:hi], a_lp[lo:hi], (s0 - lo, s1 - lo), fs=fs, band=band, rel_height=rel_height
+        )
+        if edges is None or edges[1] - edges[0] < min_duration_s:
             continue
-        seg = a[s0:s1]
-        f = dominant_frequency(seg, fs)
-        peaks, n_peaks = count_peaks(seg, fs, threshold_m_s2=threshold_m_s2)
-        if n_peaks == 0 or not np.isfinite(f):
-            continue
-        quarter = 0.25 / f
-        start = max(float(tt[s0]), float(tt[s0 + peaks[0]]) - quarter)
-        end = min(float(tt[s1 - 1]), float(tt[s0 + peaks[-1]]) + quarter)
-        if end - start < min_duration_s:
-            continue
-        i0, i1 = np.searchsorted(tt, [start, end])
-        i1 = int(min(i1 + 1, tt.size))
-        n_p, fd, rms = _stats(a, raw, int(i0), i1, fs=fs, thr=threshold_m_s2)
+        start, end = edges
+        i0 = int(np.searchsorted(tt, start, side="left"))
+        i1 = int(np.searchsorted(tt, end, side="right"))
+        n_p, fd, rms = _stats(a, raw, i0, i1, fs=fs, thr=threshold_m_s2)
         out.append(RunSegment(None, start, end, "auto", n_p, fd, rms))
     return out
 

@@ -24,9 +24,9 @@ ramp (one gap after the last pylon), the convention of the sample session's ``tr
 5. an edge moves inward only when the rhythm window would begin (end) with more than h/3 of quiet
    driving, i.e. the slalom started (ended) more abruptly than over one gap. *Quiet*: at least h/4 of
    a_y smoothed by a Gaussian of 80 ms (no high-pass, no overshoot) within ± the *quiet band* of the
-   straight-driving level beside the run (the median there). The quiet band is ``quiet_sigma`` (4)
+   straight-driving level beside the run (the median there). The quiet band is ``quiet_sigma`` (3)
    robust standard deviations (1.4826 × MAD) of that smoothed a_y about its 5-s moving median over
-   the inactive samples of the drive (noise, vibration residue, slow wander; 0.033 m/s² on the sample
+   the inactive samples of the drive (noise, vibration residue, slow wander; ≈ 0.03 m/s² on the sample
    session), at least 0.05 × ``threshold_m_s2``. The new edge is where a_y leaves the quiet level for
    good, refined by extrapolating the tangent at a rise of ``rel_height`` × A back to that level.
 
@@ -593,7 +593,7 @@ def detect_runs(
     window_s: float = 4.0,
     min_duration_s: float = 5.0,
     min_speed_m_s: float = 2.0,
-    quiet_sigma: float = 4.0,
+    quiet_sigma: float = 3.0,
     quiet_band_m_s2: float | None = None,
     rel_height: float = 0.25,
 ) -> list[RunSegment]:

@@ -74,7 +74,6 @@ __all__ = [
     "detect_runs",
     "dominant_frequency",
     "segment_drive",
-    "smooth_lateral",
 ]
 
 FloatArray = NDArray[np.float64]
@@ -169,7 +168,7 @@ def bandpass_lateral(
     return y
 
 
-def smooth_lateral(a_y: ArrayLike, fs_hz: float, *, sigma_s: float = QUIET_SMOOTH_S) -> FloatArray:
+def _smooth_lateral(a_y: ArrayLike, fs_hz: float, *, sigma_s: float = QUIET_SMOOTH_S) -> FloatArray:
     """a_y smoothed for the quiet test: Gaussian kernel of standard deviation ``sigma_s`` (s), m/s².
 
     No high-pass, so a constant bias stays a constant, and a kernel without overshoot, so a sudden
@@ -520,8 +519,8 @@ def _run_edges(
 ) -> tuple[float, float] | None:
     """Edges (s) of the slalom whose active stretch is ``stretch``; see the module notes.
 
-    ``t``, ``x`` (band-passed a_y) and ``x_lp`` (:func:`smooth_lateral`, for the quiet test) cover the search
-    region, ``stretch`` indexes into them. ``None`` when the stretch holds no slalom.
+    ``t``, ``x`` (band-passed a_y) and ``x_lp`` (:func:`_smooth_lateral`, for the quiet test) cover
+    the search region, ``stretch`` indexes into them. ``None`` when the stretch holds no slalom.
     """
     s0, s1 = stretch
     f0 = dominant_frequency(x[s0:s1], fs)
@@ -640,7 +639,7 @@ def detect_runs(
         veto = np.asarray(speed_m_s, dtype=np.float64) < min_speed_m_s  # NaN speed does not veto
     spans = _active_stretches(tt, env, veto, threshold_m_s2, window_s)
     spans = [(s0, s1) for s0, s1 in spans if tt[s1 - 1] - tt[s0] >= min_duration_s]
-    a_lp = smooth_lateral(raw, fs)  # for the quiet test: no high-pass (a bias is quiet), no ringing
+    a_lp = _smooth_lateral(raw, fs)  # for the quiet test: no high-pass (a bias is quiet), no ringing
     band = quiet_band_m_s2
     if band is None:
         quiet = (env <= threshold_m_s2) & ~veto

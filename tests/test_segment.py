@@ -269,7 +269,7 @@ def test_sample_session_runs_cover_entry_to_exit(sample_session: Path) -> None:
 
     from msdata.frames import flu_from_axes
     from msdata.io import load_stream
-    from msdata.metrics import analyse_drive
+    from msdata.pipeline import analyse_drive
     from msdata.session import load_session
 
     session = load_session(sample_session)

@@ -23,7 +23,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import NDArray
 
-from msdata.errors import Finding
+from msdata.errors import Finding, Severity
 from msdata.schema import HEAD_INPUT_COLUMNS, msi_column
 
 if TYPE_CHECKING:
@@ -113,6 +113,7 @@ def _run_model(
     inp = head_input(hf, g, sl)
     vals: dict[str, float] = {}
     msi: dict[str, FloatArray] = {}
+    changes: dict[str, float] = {}
     for p in options.params:
         e = _expose(t[sl], inp, p, options)
         change = _window_change(t, frames, role, sl, p, e.msi_peak, options)
@@ -125,17 +126,28 @@ def _run_model(
             }
         )
         msi[p] = e.msi
-        if change > 100.0 * options.window_change_limit:
-            msg = (
-                f"the run's MSI peak ({p}) changes by {change:.0f} % when a window edge moves by "
-                f"±{options.window_shift_s:g} s (> {100 * options.window_change_limit:.0f} %): use the "
-                "drive MSI, or check the window"
-            )
-            fnd = Finding("warning", "msi_window_sensitive", msg, drive=drive.id, run=run, role=role)
-            out.findings.append(fnd)
+        changes[p] = change
+    _window_finding(changes, options, out, drive=drive.id, run=run, role=role)
     _filled(inp["valid"], out, drive=drive.id, run=run, role=role)
     out.run_values[(run, role)] = vals
     out.run_msi[(run, role)] = msi
+
+
+def _window_finding(changes: dict[str, float], options: DriveOptions, out: DriveModel, **ctx: Any) -> None:
+    """One ``msi_window_sensitive`` finding per run × role whose peak moves by more than the limit:
+    a warning when the statistics use a run MSI, info when they use the drive MSI (which no window
+    enters)."""
+    big = {p: c for p, c in changes.items() if c > 100.0 * options.window_change_limit}
+    if not big:
+        return
+    what = ", ".join(f"{c:.0f} % ({p})" for p, c in big.items())
+    msg = (
+        f"the run's MSI peak changes by {what} when a window edge moves by ±{options.window_shift_s:g} s "
+        f"(> {100 * options.window_change_limit:.0f} %): the run MSI depends on the window; the drive MSI "
+        "does not"
+    )
+    severity: Severity = "warning" if options.msi_quantity.startswith("run") else "info"
+    out.findings.append(Finding(severity, "msi_window_sensitive", msg, **ctx))
 
 
 def _filled(valid: NDArray[np.bool_], out: DriveModel, **ctx: Any) -> None:

@@ -41,6 +41,8 @@ class DriveOptions:
     window_shift_s, window_change_limit
         The run-MSI window check: each window edge moved by ±``window_shift_s``; a peak changing by
         more than ``window_change_limit`` (relative) gives ``msi_window_sensitive``.
+    msi_quantity
+        The MSI the statistics use (``[analysis] msi_quantity``): sets the severity of that finding.
     """
 
     params: tuple[str, ...] = ("wada2018", "wada2018_driver")
@@ -54,9 +56,11 @@ class DriveOptions:
     min_coverage: float = 0.9
     window_shift_s: float = 0.5
     window_change_limit: float = 0.2
+    msi_quantity: str = "drive_peak"
 
 
 _FROM_MANIFEST = (
+    "msi_quantity",
     "params",
     "rate_hz",
     "max_gap_s",

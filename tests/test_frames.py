@@ -138,6 +138,11 @@ def test_head_roll_sign_in_turns(direction: int) -> None:
     assert np.allclose(hf.roll_rel_rad[mid], 0.0, atol=1e-9)  # head fixed to the car
     _t, _a, _vf, hd = _turn(direction, "driver")
     assert np.all(np.sign(hd.roll_rad[mid]) == -direction)  # driver tilts toward the centre: φ_h < 0
+    # relative to the car the driver's head rolls by φ_h − φ_v (small angles): further into the curve
+    # than w.r.t. the earth, since the car itself rolls outward
+    expected = hd.roll_rad[mid] - vf.roll_rad[mid]
+    assert np.all(np.sign(hd.roll_rel_rad[mid]) == -direction)
+    np.testing.assert_allclose(hd.roll_rel_rad[mid], expected, atol=1e-4)
     assert np.corrcoef(a_y, hd.roll_rad)[0, 1] < -0.99
     assert np.corrcoef(a_y, hf.roll_rad)[0, 1] > 0.99
 

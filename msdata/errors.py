@@ -22,6 +22,7 @@ __all__ = [
     "ManifestError",
     "MsdataError",
     "ParameterError",
+    "QuantityError",
     "Severity",
     "UnknownFormatError",
     "describe",
@@ -45,6 +46,13 @@ class UnknownFormatError(FormatError):
 
 class ParameterError(MsdataError, ValueError):
     """A user-supplied option, parameter set or array is invalid (shape, value, name)."""
+
+
+class QuantityError(MsdataError, AttributeError):
+    """A result was asked for a quantity its model does not predict (e.g. the MSI of a MISC run).
+
+    An ``AttributeError``: ``getattr(result, "msi", None)`` is ``None`` for such a result.
+    """
 
 
 class ManifestError(MsdataError, ValueError):

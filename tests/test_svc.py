@@ -37,7 +37,7 @@ def _translation(axis: int, amp: float, freq_hz: float, T: float, dt: float = 0.
 def test_rest_gives_exactly_zero(method: str, name: str) -> None:
     t, w, f = _rest()
     res = simulate(t, w, f, params=name, method=method)
-    assert np.all(res.msi == 0.0)
+    assert np.all(res.output == 0.0)  # MSI, or MISC for the MISC set
     assert np.all(res.conflict == 0.0)
     assert res.delta_v is not None and np.all(res.delta_v == 0.0)
 

@@ -8,7 +8,7 @@ import math
 import pytest
 
 from msdata.errors import ParameterError
-from msdata.svc import PARAMETER_FIELDS, PARAMETER_SETS, SVCParams, get_params
+from msdata.svc import MISC_PARAMETER_FIELDS, PARAMETER_FIELDS, PARAMETER_SETS, SVCParams, get_params
 
 
 def test_named_sets_hold_the_published_values() -> None:
@@ -18,11 +18,18 @@ def test_named_sets_hold_the_published_values() -> None:
         "wada2018_driver": (0.5, 0.9, 5, 5, 1.0, 5, 7, 190, 0.5, 720, 85),
         "inoue2023": (0.1, 0.1, 10, 5, 0.5, 2, 7, 190, 0.5, 720, 85),
     }
-    assert set(PARAMETER_SETS) == set(table)
-    for name, values in table.items():
-        p = PARAMETER_SETS[name]
-        assert p.name == name
-        assert tuple(getattr(p, k) for k in PARAMETER_FIELDS) == tuple(float(v) for v in values)
+    # Inoue, Dang, Liu et al. (2025), Exp Brain Res 243:108, the averaged set (MISC model)
+    misc_table = {"inoue2025_misc": (0.1, 0.1, 10, 5, 0.5, 2, 7, 1.9, 23.9, 277, 5.97)}
+    assert set(PARAMETER_SETS) == set(table) | set(misc_table)
+    for tab, names, quantity in (
+        (table, PARAMETER_FIELDS, "msi"),
+        (misc_table, MISC_PARAMETER_FIELDS, "misc"),
+    ):
+        for name, values in tab.items():
+            p = PARAMETER_SETS[name]
+            assert p.name == name
+            assert p.quantity == quantity
+            assert tuple(getattr(p, k) for k in names) == tuple(float(v) for v in values)
 
 
 def test_sets_are_frozen_and_read_only() -> None:

@@ -1,9 +1,12 @@
 """The 6-DOF subjective vertical conflict (SVC) model of motion sickness (Kamiji et al. 2007; Wada,
-Fujisawa & Doi 2018): head motion (ω, f in head axes) → motion sickness incidence (MSI, %).
+Fujisawa & Doi 2018): head motion (ω, f in head axes) → motion sickness incidence (MSI, %); and its
+MISC variant (Inoue, Dang, Liu et al. 2025) → the 0–10 misery scale MISC.
 
 >>> from msdata.svc import simulate, get_params, PARAMETER_SETS
 >>> sorted(PARAMETER_SETS)
-['inoue2023', 'wada2018', 'wada2018_driver']
+['inoue2023', 'inoue2025_misc', 'wada2018', 'wada2018_driver']
+>>> {name: p.quantity for name, p in PARAMETER_SETS.items()}["inoue2025_misc"]
+'misc'
 
 See :func:`simulate` and ``docs/svc.md`` (equations, parameter sets, methods and their accuracy).
 """
@@ -11,13 +14,25 @@ See :func:`simulate` and ``docs/svc.md`` (equations, parameter sets, methods and
 from __future__ import annotations
 
 from msdata.svc.model import METHODS, SVCResult, resample_input, simulate
-from msdata.svc.params import DEFAULT_PARAMS, PARAMETER_FIELDS, PARAMETER_SETS, SVCParams, get_params
+from msdata.svc.params import (
+    DEFAULT_PARAMS,
+    MISC_PARAMETER_FIELDS,
+    PARAMETER_FIELDS,
+    PARAMETER_SETS,
+    MISCParams,
+    ModelParams,
+    SVCParams,
+    get_params,
+)
 
 __all__ = [
     "DEFAULT_PARAMS",
     "METHODS",
+    "MISC_PARAMETER_FIELDS",
     "PARAMETER_FIELDS",
     "PARAMETER_SETS",
+    "MISCParams",
+    "ModelParams",
     "SVCParams",
     "SVCResult",
     "get_params",

@@ -1,6 +1,14 @@
 """Compiled (numba) integration kernels of the 6-DOF SVC model. Private: use :func:`msdata.svc.simulate`.
 
-State vector (23 scalars, head axes x fwd / y left / z up):
+This module holds the integrator shared by the model structures (forward Euler and RK4 with the input
+interpolated linearly, |g| renormalised after each step, batches over ``prange``, the converging
+initialisation) and the MSI structure; the MISC structure's right-hand side is in ``_kernels_misc``.
+The integrator is generic over the structure: the type of the constants tuple ``c``
+(:class:`MSIConstants` or ``_kernels_misc.MISCConstants``) selects at compile time which right-hand
+side, output and state layout are inlined (numba ``overload``), so each structure is compiled into its
+own specialisation with no branch on the model in the loop.
+
+State vector of the MSI structure (23 scalars, head axes x fwd / y left / z up):
 
 ====  ==========  =====================================================================
 idx   name        meaning
@@ -24,37 +32,51 @@ Parameter array ``p`` is in :data:`msdata.svc.params.PARAMETER_FIELDS` order:
 K_a, K_w, K_wc, K_vc, K_ac, tau, tau_d, tau_a, b, tau_I, P.
 
 Every kernel works on one series with a fixed set of scalar/array locals allocated once: memory per
-step is O(1); the outputs are written into arrays the caller allocated (``keep_all`` false → only MSI and
-conflict are written; the other output arrays may then have length 0).
+step is O(1); the outputs are written into arrays the caller allocated (``keep_all`` false → only the
+output (MSI or MISC) and the conflict are written; the other output arrays may then have length 0).
 """
 
 from __future__ import annotations
 
 import math
-import os
-from pathlib import Path
+from typing import NamedTuple
 
 import numba as nb
 import numpy as np
 from numba import prange
+from numba.extending import overload
 
-# numba caches compiled kernels beside the source by default, i.e. inside site-packages, where the
-# files outlive `pip uninstall` and break a later (editable) install. Unless the user chose a cache
-# folder (NUMBA_CACHE_DIR), use the per-user cache folder instead.
-_config = nb.config
-if not getattr(_config, "CACHE_DIR", ""):
-    _config.CACHE_DIR = str(  # type: ignore[attr-defined]
-        Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache") / "msdata" / "numba"
-    )
+from msdata.svc import _jit, _kernels_misc  # _jit sets the numba cache folder: before any kernel
 
 NSTATE = 23
+G = 18  # first index of g
+M1 = 21  # dMSI/dt, then MSI at M1 + 1
 
 
-@nb.njit(inline="always", cache=True, nogil=True, error_model="numpy", fastmath={"contract"})
-def _rhs(x, wx, wy, wz, fx, fy, fz, c, d, o, out):
-    """Derivative ``d`` (23,) of state ``x`` under input ω, f, with constants ``c`` from
+class MSIConstants(NamedTuple):
+    """Loop-invariant constants of the MSI right-hand side (from :func:`constants`)."""
+
+    K_a: float
+    K_w: float
+    K_wc: float
+    K_vc: float
+    K_ac: float
+    inv_tau: float
+    inv_td: float
+    alpha: float
+    beta: float
+    inv_b2: float
+    P: float
+    c_ac: float
+    c_wc: float
+    inv_tau_I2: float  # noqa: N815
+    two_tau_I: float  # noqa: N815
+
+
+def _rhs_msi(c, x, wx, wy, wz, fx, fy, fz, d, o, out):
+    """Derivative ``d`` (23,) of the MSI state ``x`` under input ω, f, with constants ``c`` from
     :func:`constants`; if ``out``, also the outputs ``o`` (11,): o[0:3] Δv, o[3:6] Δa, o[6:9] Δω,
-    o[9] |Δv|, o[10] H."""
+    o[9] |Δv|, o[10] H. (Compiled only inlined into the integrator, through :func:`_rhs`.)"""
     K_a, K_w, K_wc, K_vc, K_ac, inv_tau, inv_td, alpha, beta, inv_b2, P, c_ac, c_wc, inv_tI2, two_tI = c
 
     # canal: ω_s = ω + α·y_c + β·x_c ;  dx_c = y_c ; dy_c = −α y_c − β x_c − ω
@@ -140,75 +162,138 @@ def _rhs(x, wx, wy, wz, fx, fy, fz, c, d, o, out):
 
 @nb.njit(cache=True, nogil=True, error_model="numpy", fastmath={"contract"})
 def constants(p):
-    """Loop-invariant constants of :func:`_rhs` from the parameter array ``p`` (a tuple: no aliasing)."""
+    """Loop-invariant constants of the MSI right-hand side from the parameter array ``p`` (a tuple:
+    no aliasing; its type :class:`MSIConstants` selects the MSI structure in the integrator)."""
     K_a, K_w, K_wc, K_vc, K_ac = p[0], p[1], p[2], p[3], p[4]
     tau, tau_d, tau_a, b, tau_I, P = p[5], p[6], p[7], p[8], p[9], p[10]
-    return (
+    return MSIConstants(
         K_a, K_w, K_wc, K_vc, K_ac,
         1.0 / tau, 1.0 / tau_d, 1.0 / tau_d + 1.0 / tau_a, 1.0 / (tau_d * tau_a), 1.0 / (b * b),
         P, 1.0 / (1.0 + K_ac), 1.0 / (1.0 + K_wc), 1.0 / (tau_I * tau_I), 2.0 * tau_I,
     )  # fmt: skip
 
 
+MSI = _jit.Structure(
+    name="MSI",
+    nstate=NSTATE,
+    rest_slots=(6, 9, 15, G),
+    g_slot=G,
+    sickness_slots=(M1, M1 + 1),
+    constants=constants,
+)
+"""The MSI structure: v_s, v̂_s, ĝ and g equal g0 at rest; the sickness stage is (dMSI/dt, MSI)."""
+
+
+# ------------------------------------------------------------------- per-structure hooks (compile time)
+
+
+def _rhs(c, x, wx, wy, wz, fx, fy, fz, d, o, out):
+    """Right-hand side of the structure selected by the type of ``c`` (see :func:`_rhs_msi`)."""
+    raise NotImplementedError  # pragma: no cover - only compiled through the overload below
+
+
+def _layout(c):
+    """(number of states, first index of g, of v_s, of v̂_s) of the structure selected by ``c``."""
+    raise NotImplementedError  # pragma: no cover
+
+
+def _output(c, x):
+    """The structure's output (MSI %, or MISC) from its state ``x``."""
+    raise NotImplementedError  # pragma: no cover
+
+
+def _structure_of(c):
+    cls = getattr(c, "instance_class", None)
+    if cls is MSIConstants:
+        return "msi"
+    if cls is _kernels_misc.MISCConstants:
+        return "misc"
+    return None
+
+
+@overload(_rhs, inline="always")
+def _rhs_impl(c, x, wx, wy, wz, fx, fy, fz, d, o, out):
+    which = _structure_of(c)
+    if which == "msi":
+        return _rhs_msi
+    if which == "misc":
+        return _kernels_misc.rhs
+    return None
+
+
+@overload(_layout, inline="always")
+def _layout_impl(c):
+    which = _structure_of(c)
+    if which == "msi":
+        return lambda c: (NSTATE, G, 6, 9)
+    if which == "misc":
+        return lambda c: (_kernels_misc.NSTATE, _kernels_misc.G, _kernels_misc.VS, _kernels_misc.VH)
+    return None
+
+
+@overload(_output, inline="always")
+def _output_impl(c, x):
+    which = _structure_of(c)
+    if which == "msi":
+        return lambda c, x: x[M1 + 1]
+    if which == "misc":
+        return _kernels_misc.output
+    return None
+
+
+# ------------------------------------------------------------------------------------------ integrator
+
+
 @nb.njit(inline="always", cache=True, nogil=True, error_model="numpy", fastmath={"contract"})
-def _renorm_g(x, g_norm):
-    """Project g (x[18:21]) back onto |g| = g_norm (skipped when already exact, to keep rest exact)."""
-    n = math.sqrt(x[18] * x[18] + x[19] * x[19] + x[20] * x[20])
+def _renorm_g(x, i, g_norm):
+    """Project g (x[i:i+3]) back onto |g| = g_norm (skipped when already exact, to keep rest exact)."""
+    n = math.sqrt(x[i] * x[i] + x[i + 1] * x[i + 1] + x[i + 2] * x[i + 2])
     if n != g_norm and n > 0.0:
         s = g_norm / n
-        x[18] *= s
-        x[19] *= s
-        x[20] *= s
+        x[i] *= s
+        x[i + 1] *= s
+        x[i + 2] *= s
 
 
 @nb.njit(inline="always", cache=True, nogil=True, error_model="numpy", fastmath={"contract"})
-def _store(k, x, o, msi, conflict, v_s, v_hat_s, delta_v, delta_a, delta_w, keep_all):
-    msi[k] = x[22]
+def _store(k, value, x, vsi, vhi, o, out, conflict, v_s, v_hat_s, delta_v, delta_a, delta_w, keep_all):
+    """Write output ``value`` and the conflict of sample ``k``; with ``keep_all`` also v_s (``x`` from
+    index ``vsi``), v̂_s (from ``vhi``), Δv, Δa, Δω."""
+    out[k] = value
     conflict[k] = o[9]
     if keep_all:
         for j in range(3):
-            v_s[k, j] = x[6 + j]
-            v_hat_s[k, j] = x[9 + j]
+            v_s[k, j] = x[vsi + j]
+            v_hat_s[k, j] = x[vhi + j]
             delta_v[k, j] = o[j]
             delta_a[k, j] = o[3 + j]
             delta_w[k, j] = o[6 + j]
 
 
 @nb.njit(cache=True, nogil=True, error_model="numpy", fastmath={"contract"})
-def init_state(g0, K_vc):
-    """Rest equilibrium for gravity ``g0`` (3,): canal states 0, v_s = v̂_s = g = ĝ = g0, MSI 0."""
-    x = np.zeros(NSTATE)
-    for j in range(3):
-        x[6 + j] = g0[j]
-        x[9 + j] = g0[j]
-        x[15 + j] = g0[j]  # ĝ = K_vc q with q = g0 / K_vc
-        x[18 + j] = g0[j]
-    return x
-
-
-@nb.njit(cache=True, nogil=True, error_model="numpy", fastmath={"contract"})
-def run_series(omega, f, dt, p, g0, method, keep_all, msi, conflict, v_s, v_hat_s, delta_v, delta_a, delta_w):
-    """Integrate one series; returns the final state (23,) (the state at the last sample).
+def run_series(omega, f, dt, c, x0, method, keep_all, out, conflict, v_s, v_hat_s, delta_v, delta_a, delta_w):
+    """Integrate one series from the state ``x0`` (not modified); returns the final state (the state at
+    the last sample). ``c`` is the structure's constants tuple (its type selects the structure).
 
     A non-finite input at any sample but the last makes the final state non-finite (NaN/inf enter the
-    derivatives of y_c and v_s linearly and never leave the state), so callers can validate the input
-    after the run by checking the final state and the last sample.
+    derivatives of the canal and v_s states linearly and never leave the state), so callers can validate
+    the input after the run by checking the final state and the last sample.
 
     ``method`` 0 = forward Euler (the author's scheme: input held at t_k over [t_k, t_k+dt), |g|
     renormalised after each step); 1 = classical RK4 with the input interpolated linearly between samples
     (midpoint input = mean of the two samples), |g| renormalised after each step.
     Output k is the state at t_k with the algebraic signals computed from that state and input k.
     """
+    ns, gi, vsi, vhi = _layout(c)
     n = omega.shape[0]
-    c = constants(p)
-    x = init_state(g0, p[3])
-    g_norm = math.sqrt(g0[0] * g0[0] + g0[1] * g0[1] + g0[2] * g0[2])
+    x = x0.copy()
+    g_norm = math.sqrt(x[gi] * x[gi] + x[gi + 1] * x[gi + 1] + x[gi + 2] * x[gi + 2])
     # g is normalised to the norm it has in the state (bit-identical to the computed norm of g0)
-    k1 = np.empty(NSTATE)
-    k2 = np.empty(NSTATE)
-    k3 = np.empty(NSTATE)
-    k4 = np.empty(NSTATE)
-    xt = np.empty(NSTATE)
+    k1 = np.empty(ns)
+    k2 = np.empty(ns)
+    k3 = np.empty(ns)
+    k4 = np.empty(ns)
+    xt = np.empty(ns)
     o = np.empty(11)
     h = dt
     h2 = 0.5 * dt
@@ -220,12 +305,14 @@ def run_series(omega, f, dt, p, g0, method, keep_all, msi, conflict, v_s, v_hat_
         f0x = f[k, 0]
         f0y = f[k, 1]
         f0z = f[k, 2]
-        _rhs(x, w0x, w0y, w0z, f0x, f0y, f0z, c, k1, o, True)
-        _store(k, x, o, msi, conflict, v_s, v_hat_s, delta_v, delta_a, delta_w, keep_all)
+        _rhs(c, x, w0x, w0y, w0z, f0x, f0y, f0z, k1, o, True)
+        _store(
+            k, _output(c, x), x, vsi, vhi, o, out, conflict, v_s, v_hat_s, delta_v, delta_a, delta_w, keep_all
+        )
         if k == n - 1:
             break
         if method == 0:
-            for i in range(NSTATE):
+            for i in range(ns):
                 x[i] += h * k1[i]
         else:
             w1x = omega[k + 1, 0]
@@ -240,39 +327,68 @@ def run_series(omega, f, dt, p, g0, method, keep_all, msi, conflict, v_s, v_hat_
             fmx = 0.5 * (f0x + f1x)
             fmy = 0.5 * (f0y + f1y)
             fmz = 0.5 * (f0z + f1z)
-            for i in range(NSTATE):
+            for i in range(ns):
                 xt[i] = x[i] + h2 * k1[i]
-            _rhs(xt, wmx, wmy, wmz, fmx, fmy, fmz, c, k2, o, False)
-            for i in range(NSTATE):
+            _rhs(c, xt, wmx, wmy, wmz, fmx, fmy, fmz, k2, o, False)
+            for i in range(ns):
                 xt[i] = x[i] + h2 * k2[i]
-            _rhs(xt, wmx, wmy, wmz, fmx, fmy, fmz, c, k3, o, False)
-            for i in range(NSTATE):
+            _rhs(c, xt, wmx, wmy, wmz, fmx, fmy, fmz, k3, o, False)
+            for i in range(ns):
                 xt[i] = x[i] + h * k3[i]
-            _rhs(xt, w1x, w1y, w1z, f1x, f1y, f1z, c, k4, o, False)
-            for i in range(NSTATE):
+            _rhs(c, xt, w1x, w1y, w1z, f1x, f1y, f1z, k4, o, False)
+            for i in range(ns):
                 x[i] += h6 * (k1[i] + 2.0 * (k2[i] + k3[i]) + k4[i])
-        _renorm_g(x, g_norm)
+        _renorm_g(x, gi, g_norm)
     return x
 
 
 @nb.njit(parallel=True, cache=True, nogil=True, error_model="numpy", fastmath={"contract"})
 def run_batch(
-    omega, f, dt, p, g0, method, keep_all, msi, conflict, v_s, v_hat_s, delta_v, delta_a, delta_w, xfinal
+    omega, f, dt, c, x0, method, keep_all, out, conflict, v_s, v_hat_s, delta_v, delta_a, delta_w, xfinal
 ):
-    """:func:`run_series` over a leading batch axis (b, n, 3), in parallel over the batch (prange);
-    the final states go to ``xfinal`` (b, 23)."""
+    """:func:`run_series` over a leading batch axis (b, n, 3) from the states ``x0`` (b, nstate), in
+    parallel over the batch (prange); the final states go to ``xfinal`` (b, nstate)."""
     nb_ = omega.shape[0]
     for i in prange(nb_):
         if keep_all:
             xfinal[i] = run_series(
-                omega[i], f[i], dt, p[i], g0[i], method, keep_all, msi[i], conflict[i],
+                omega[i], f[i], dt, c, x0[i], method, keep_all, out[i], conflict[i],
                 v_s[i], v_hat_s[i], delta_v[i], delta_a[i], delta_w[i],
             )  # fmt: skip
         else:
             xfinal[i] = run_series(
-                omega[i], f[i], dt, p[i], g0[i], method, keep_all, msi[i], conflict[i],
+                omega[i], f[i], dt, c, x0[i], method, keep_all, out[i], conflict[i],
                 v_s[0], v_hat_s[0], delta_v[0], delta_a[0], delta_w[0],
             )  # fmt: skip
+
+
+@nb.njit(cache=True, nogil=True, error_model="numpy", fastmath={"contract"})
+def settle(c, x, dt, max_steps, tol):
+    """The authors' converging initialisation, in place on ``x``: forward Euler at step ``dt`` with the
+    constant input ω = 0, f = g (the gravity held in ``x``), |g| renormalised after each step, until
+    ``max_steps`` steps were taken or a step changed the state by less than ``tol`` (Euclidean norm of
+    the change). Returns (steps taken, norm of the last step's change)."""
+    ns, gi, _, _ = _layout(c)
+    gx = x[gi]
+    gy = x[gi + 1]
+    gz = x[gi + 2]
+    g_norm = math.sqrt(gx * gx + gy * gy + gz * gz)
+    d = np.empty(ns)
+    o = np.empty(11)
+    change = 0.0
+    steps = 0
+    while steps < max_steps:
+        _rhs(c, x, 0.0, 0.0, 0.0, gx, gy, gz, d, o, False)
+        s2 = 0.0
+        for i in range(ns):
+            x[i] += dt * d[i]
+            s2 += (dt * d[i]) ** 2
+        _renorm_g(x, gi, g_norm)
+        steps += 1
+        change = math.sqrt(s2)
+        if change < tol:
+            break
+    return steps, change
 
 
 @nb.njit(cache=True, nogil=True, error_model="numpy", fastmath={"contract"})

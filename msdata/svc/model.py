@@ -16,11 +16,13 @@ from typing import TYPE_CHECKING, Any, Literal
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from msdata.errors import DataQualityError, ParameterError, describe
-from msdata.svc.params import DEFAULT_PARAMS, SVCParams, get_params
+from msdata.errors import DataQualityError, ParameterError, QuantityError, describe
+from msdata.svc.params import DEFAULT_PARAMS, MISCParams, ModelParams, get_params
 
 if TYPE_CHECKING:
     import pandas as pd
+
+    from msdata.svc._jit import Structure
 
 __all__ = ["METHODS", "SVCResult", "resample_input", "simulate"]
 
@@ -29,52 +31,74 @@ FloatArray = NDArray[np.float64]
 METHODS: Mapping[str, int] = {"rk4": 1, "euler": 0}
 """Integration methods: ``"rk4"`` (default, accurate) and ``"euler"`` (the author's reference scheme)."""
 
-KEEP = ("all", "msi")
+KEEP = ("all", "msi", "misc")
+"""``keep`` options: everything, or only the output of an MSI set (``"msi"``) / a MISC set (``"misc"``)."""
+
+INITS = ("equilibrium", "converge")
+"""``init`` options of :func:`simulate`."""
+
+CONVERGE_S = 1800.0
+"""Default length of the converging initialisation, s (the authors' 30 min)."""
+CONVERGE_DT_S = 0.01
+"""Step of the converging initialisation (forward Euler), s."""
+CONVERGE_TOL = 1e-6
+"""The converging initialisation stops when a step changes the state by less than this (Euclidean)."""
 
 _UNIFORM_RTOL = 1e-6
 
 
 @dataclass(frozen=True, eq=False)
 class SVCResult:
-    """Output of :func:`simulate`: MSI, conflict and (optionally) the internal signals.
+    """Output of :func:`simulate`: the sickness output (MSI or MISC), conflict and internal signals.
 
     Arrays have shape (n,) / (n, 3) for one series and (b, n) / (b, n, 3) for a batch; index k is the
-    model state at ``t[k]`` (index 0 is the initial rest state, so ``msi[..., 0] == 0``). Vectors are in
-    head axes (x fwd, y left, z up).
+    model state at ``t[k]`` (index 0 is the initial rest state, so the output at index 0 is 0). Vectors
+    are in head axes (x fwd, y left, z up).
+
+    What the output is depends on the parameter set (``quantity``): the MSI sets predict the motion
+    sickness incidence (%), the MISC sets (:class:`~msdata.svc.MISCParams`) the 0–10 misery scale.
+    ``msi`` and ``misc`` give the output under its own name only: ``misc`` is ``None`` for an MSI set,
+    and reading ``msi`` (or ``msi_end``, ``msi_peak``) of a MISC result raises
+    :class:`~msdata.errors.QuantityError` (an ``AttributeError``, so ``getattr(res, "msi", None)`` is
+    ``None``), rather than passing the MISC off as an MSI.
 
     Attributes
     ----------
     t
         Times of the samples the model ran on, (n,), s (the input times, or the resampled grid).
-    msi
-        Motion sickness incidence, %.
+    output
+        The model's sickness output: MSI in % (``quantity == "msi"``) or MISC, 0–10 rating
+        (``quantity == "misc"``).
     conflict
         Vertical conflict |Δv| = |v_s − v̂_s|, m/s².
     v_s, v_hat_s
         Sensed and internally estimated vertical (gravito-inertial) vectors, m/s² (``None`` with
-        ``keep="msi"``).
+        ``keep`` other than ``"all"``).
     delta_v, delta_a
-        Conflicts Δv = v_s − v̂_s and Δa = a_s − â_s, m/s² (``None`` with ``keep="msi"``).
+        Conflicts Δv = v_s − v̂_s and Δa = a_s − â_s, m/s² (``None`` unless ``keep="all"``).
     delta_omega
-        Conflict Δω = ω_s − ω̂_s, rad/s (``None`` with ``keep="msi"``).
+        Conflict Δω = ω_s − ω̂_s, rad/s (``None`` unless ``keep="all"``).
     params
-        The resolved, frozen parameter set.
+        The resolved, frozen parameter set (:class:`~msdata.svc.SVCParams` or
+        :class:`~msdata.svc.MISCParams`).
     method
         ``"rk4"`` or ``"euler"``.
     dt
         Integration step (= sample step of ``t``), s.
     g0
         Initial gravity vector(s) in head axes, (3,) or (b, 3), m/s².
+    init
+        ``"equilibrium"`` or ``"converge"`` (see :func:`simulate`).
     resampled
         True when the input was resampled onto a uniform grid (``simulate(..., dt=...)``).
     log
-        One line per processing step (method, step, resampling).
+        One line per processing step (method, step, resampling, initial state).
     """
 
     t: FloatArray
-    msi: FloatArray
+    output: FloatArray
     conflict: FloatArray
-    params: SVCParams
+    params: ModelParams
     method: str
     dt: float
     g0: FloatArray
@@ -83,49 +107,89 @@ class SVCResult:
     delta_v: FloatArray | None = None
     delta_a: FloatArray | None = None
     delta_omega: FloatArray | None = None
+    init: str = "equilibrium"
     resampled: bool = False
     log: tuple[str, ...] = field(default=())
 
     @property
+    def quantity(self) -> Literal["msi", "misc"]:
+        """``"msi"`` (output in %) or ``"misc"`` (output on the 0–10 misery scale), from the set."""
+        return self.params.quantity
+
+    @property
     def is_batch(self) -> bool:
         """True for a batch result (leading batch axis)."""
-        return self.msi.ndim == 2
+        return self.output.ndim == 2
+
+    @property
+    def msi(self) -> FloatArray:
+        """Motion sickness incidence, %, (n,) or (b, n); raises QuantityError for a MISC set."""
+        return self._named("msi")
+
+    @property
+    def misc(self) -> FloatArray | None:
+        """MISC (0–10 misery scale), (n,) or (b, n); ``None`` for an MSI set."""
+        return self.output if self.quantity == "misc" else None
 
     @property
     def msi_end(self) -> float | FloatArray:
         """MSI at the last sample ``t[-1]``, % (float, or (b,) for a batch)."""
-        v = self.msi[..., -1]
-        return float(v) if v.ndim == 0 else np.array(v)
+        return _end(self._named("msi"))
 
     @property
     def msi_peak(self) -> float | FloatArray:
         """Largest MSI over the run, % (float, or (b,) for a batch)."""
-        v = self.msi.max(axis=-1)
-        return float(v) if np.ndim(v) == 0 else np.asarray(v)
+        return _peak(self._named("msi"))
+
+    @property
+    def misc_end(self) -> float | FloatArray:
+        """MISC at the last sample ``t[-1]`` (float, or (b,) for a batch); raises for an MSI set."""
+        return _end(self._named("misc"))
+
+    @property
+    def misc_peak(self) -> float | FloatArray:
+        """Largest MISC over the run (float, or (b,) for a batch); raises for an MSI set."""
+        return _peak(self._named("misc"))
 
     @property
     def peak_time_s(self) -> float | FloatArray:
-        """Time of the largest MSI (first occurrence), s (float, or (b,) for a batch)."""
-        i = np.argmax(self.msi, axis=-1)
+        """Time of the largest output (MSI or MISC, first occurrence), s (float, or (b,) for a batch)."""
+        i = np.argmax(self.output, axis=-1)
         v = self.t[i]
         return float(v) if np.ndim(v) == 0 else np.asarray(v)
+
+    def _named(self, quantity: Literal["msi", "misc"]) -> FloatArray:
+        if self.quantity != quantity:
+            other = self.quantity
+            raise QuantityError(
+                describe(
+                    f"this result holds {other.upper()}, not {quantity.upper()}",
+                    field=quantity,
+                    expected=f"a result of a parameter set that predicts {quantity.upper()}",
+                    found=f"set {self.params.name!r} ({type(self.params).__name__}), which predicts "
+                    f"{other.upper()}",
+                    fix=f"read result.{other} / result.{other}_end / result.{other}_peak, or result.output",
+                )
+            )
+        return self.output
 
     def to_frame(self) -> pd.DataFrame:
         """A tidy DataFrame, one row per sample (and series), units in the column names.
 
-        Columns: ``series`` (batch only), ``t_s``, ``msi_pct``, ``conflict_m_s2``, then when kept
-        ``v_s_{x,y,z}_m_s2``, ``v_hat_s_{x,y,z}_m_s2``, ``delta_v_{x,y,z}_m_s2``,
-        ``delta_a_{x,y,z}_m_s2``, ``delta_omega_{x,y,z}_rad_s`` (head axes x fwd / y left / z up).
+        Columns: ``series`` (batch only), ``t_s``, ``msi_pct`` (MSI sets) or ``misc`` (MISC sets, 0–10),
+        ``conflict_m_s2``, then when kept ``v_s_{x,y,z}_m_s2``, ``v_hat_s_{x,y,z}_m_s2``,
+        ``delta_v_{x,y,z}_m_s2``, ``delta_a_{x,y,z}_m_s2``, ``delta_omega_{x,y,z}_rad_s`` (head axes
+        x fwd / y left / z up).
         """
         import pandas as pd
 
-        nb = self.msi.shape[0] if self.is_batch else 1
+        nb = self.output.shape[0] if self.is_batch else 1
         n = self.t.size
         cols: dict[str, Any] = {}
         if self.is_batch:
             cols["series"] = np.repeat(np.arange(nb), n)
         cols["t_s"] = np.tile(self.t, nb)
-        cols["msi_pct"] = self.msi.reshape(-1)
+        cols["msi_pct" if self.quantity == "msi" else "misc"] = self.output.reshape(-1)
         cols["conflict_m_s2"] = self.conflict.reshape(-1)
         for name, unit in (
             ("v_s", "m_s2"),
@@ -141,6 +205,16 @@ class SVCResult:
             for j, ax in enumerate("xyz"):
                 cols[f"{name}_{ax}_{unit}"] = flat[:, j]
         return pd.DataFrame(cols)
+
+
+def _end(a: FloatArray) -> float | FloatArray:
+    v = a[..., -1]
+    return float(v) if v.ndim == 0 else np.array(v)
+
+
+def _peak(a: FloatArray) -> float | FloatArray:
+    v = a.max(axis=-1)
+    return float(v) if np.ndim(v) == 0 else np.asarray(v)
 
 
 # ---------------------------------------------------------------------------------------------- input
@@ -354,13 +428,15 @@ def simulate(
     t: ArrayLike,
     omega: ArrayLike,
     f: ArrayLike,
-    params: str | SVCParams | Mapping[str, Any] = DEFAULT_PARAMS,
+    params: str | ModelParams | Mapping[str, Any] = DEFAULT_PARAMS,
     method: Literal["rk4", "euler"] = "rk4",
     *,
     dt: float | None = None,
     g0: ArrayLike | Literal["upright"] | None = None,
+    init: Literal["equilibrium", "converge"] = "equilibrium",
+    converge_s: float = CONVERGE_S,
     n_jobs: int = 1,
-    keep: Literal["all", "msi"] = "all",
+    keep: Literal["all", "msi", "misc"] = "all",
     **overrides: float,
 ) -> SVCResult:
     """Run the 6-DOF SVC motion-sickness model on head motion.
@@ -376,13 +452,16 @@ def simulate(
         Specific force (gravito-inertial acceleration f = a + g) in head axes, m/s²; upright at rest it
         is (0, 0, +9.81). Same shape as ``omega``.
     params
-        Parameter set: ``"wada2018"`` (default), ``"wada2018_driver"``, ``"inoue2023"``, an
-        :class:`~msdata.svc.SVCParams` or a mapping (see :func:`~msdata.svc.get_params`).
+        Parameter set: ``"wada2018"`` (default), ``"wada2018_driver"``, ``"inoue2023"`` (MSI sets, output
+        MSI in %), ``"inoue2025_misc"`` (the MISC structure of Inoue et al. 2025, output MISC on the
+        0–10 misery scale), an :class:`~msdata.svc.SVCParams` / :class:`~msdata.svc.MISCParams` or a
+        mapping (see :func:`~msdata.svc.get_params`). The set's class selects the model structure.
     method
         ``"rk4"`` (default): classical Runge–Kutta 4 at the sample step with the input interpolated
         linearly between samples; agrees with a tight-tolerance adaptive solver to ~1e-6 relative on
-        MSI at 100 Hz. ``"euler"``: the author's reference scheme (forward Euler, input held over each
-        step), a few percent off near the model's resonance; use it to compare with published numbers.
+        the output at 100 Hz. ``"euler"``: the author's reference scheme (forward Euler, input held over
+        each step), a few percent off near the model's resonance; use it to compare with published
+        numbers.
     dt
         If given, the input is first resampled onto ``t[0] + k·dt`` by linear interpolation
         (:func:`resample_input`) and the model runs at that step (``result.resampled`` is True and the
@@ -392,24 +471,38 @@ def simulate(
         Initial gravity in head axes, m/s²: ``None`` (default) takes the first sample of ``f`` (the
         model starts at the rest equilibrium of that head orientation), ``"upright"`` takes
         (0, 0, 9.81), or give a (3,) / (b, 3) vector. The true-gravity state keeps the norm |g0|.
+    init
+        Initial state. ``"equilibrium"`` (default, every set): the exact rest equilibrium for g0
+        (canal states 0, v_s = v̂_s = ĝ = g = g0, sickness states 0). ``"converge"``: the authors'
+        scheme: from that state, forward Euler at 0.01 s with the constant input ω = 0, f = g0 for
+        ``converge_s`` or until a step changes the state by less than 1e-6 (Euclidean norm), then
+        g = g0 and the sickness states set to 0. The rest state is an exact equilibrium of both
+        structures (all derivatives vanish, bit-exactly in the kernels' deviation form), so converging
+        stops after its first step and gives bit-identical results; it is offered to reproduce the
+        authors' procedure literally (the log records the steps and the last change).
+    converge_s
+        Longest converging run for ``init="converge"``, s (default 1800 s = the authors' 30 min).
     n_jobs
         Threads for a batch (numba ``prange`` over the series): 1 runs them one after the other, -1 uses
         every core numba may use. Ignored for a single series.
     keep
-        ``"all"`` (default) stores v_s, v̂_s, Δv, Δa, Δω as well; ``"msi"`` stores only MSI and the
-        conflict (memory 2 floats per sample and series).
+        ``"all"`` (default) stores v_s, v̂_s, Δv, Δa, Δω as well; ``"msi"`` (MSI sets) or ``"misc"``
+        (MISC sets) stores only the output and the conflict (memory 2 floats per sample and series).
     **overrides
-        Single parameters to change, e.g. ``K_a=0.5`` (see :data:`~msdata.svc.PARAMETER_FIELDS`).
+        Single parameters to change, e.g. ``K_a=0.5`` or, for a MISC set, ``b_m_s2=2.5`` (the field
+        names of the set's class, :data:`~msdata.svc.PARAMETER_FIELDS` /
+        :data:`~msdata.svc.MISC_PARAMETER_FIELDS`).
 
     Returns
     -------
     SVCResult
-        MSI (%), conflict |Δv| (m/s²), internal signals, the parameters, method and step used.
+        The output (``.msi`` in % or ``.misc`` on the 0–10 scale, both as ``.output``), the conflict
+        |Δv| (m/s²), internal signals, the parameters, method and step used.
 
     Raises
     ------
     ParameterError
-        Unknown set, method or keep; non-physical parameters; non-finite input; shapes that do not
+        Unknown set, method, keep or init; non-physical parameters; non-finite input; shapes that do not
         match; n < 2; non-uniform ``t`` without ``dt`` (the message names the largest deviation).
 
     Examples
@@ -422,10 +515,52 @@ def simulate(
     (True, 'rk4', 'wada2018')
     >>> float(simulate(t, np.zeros_like(f), np.tile([0.0, 0.0, 9.81], (t.size, 1))).msi_peak)
     0.0
+    >>> misc = simulate(t, np.zeros_like(f), f, params="inoue2025_misc")
+    >>> misc.quantity, bool(misc.misc_end > 0), misc.misc is misc.output
+    ('misc', True, True)
     """
-    from msdata.svc import _kernels
-
     p = get_params(params, **overrides)
+    _check_options(p, method, keep, init, converge_s, n_jobs)
+    ta, w, fa, step, resampled, log = _prepare_input(t, omega, f, dt)
+    g0a = _resolve_g0(g0, fa)
+    structure = _structure_of(p)
+    c = structure.constants(p.as_array())
+    batch = w.ndim == 3
+    wb = np.ascontiguousarray(w.reshape(-1, ta.size, 3))
+    fb = np.ascontiguousarray(fa.reshape(-1, ta.size, 3))
+    x0 = _initial_states(structure, c, np.ascontiguousarray(g0a.reshape(-1, 3)), init, converge_s, log)
+    log.append(
+        f"SVC model, {structure.name} structure, parameters {p.name!r}, method {method!r} at "
+        f"dt = {step:.9g} s, {ta.size - 1} steps, |g| renormalised to |g0| after each step"
+    )
+    out, conflict, kept, xfinal = _integrate(wb, fb, step, c, x0, METHODS[method], keep == "all", n_jobs, log)
+    _check_final(xfinal, wb, fb, w, fa)
+
+    def shape(a: FloatArray | None) -> FloatArray | None:
+        return a if batch or a is None else a[0]
+
+    sig = [shape(a) for a in kept]
+    return SVCResult(
+        t=ta,
+        output=out if batch else out[0],
+        conflict=conflict if batch else conflict[0],
+        params=p,
+        method=method,
+        dt=step,
+        g0=g0a if batch else g0a.reshape(3),
+        v_s=sig[0],
+        v_hat_s=sig[1],
+        delta_v=sig[2],
+        delta_a=sig[3],
+        delta_omega=sig[4],
+        init=init,
+        resampled=resampled,
+        log=tuple(log),
+    )
+
+
+def _check_options(p: ModelParams, method: Any, keep: Any, init: Any, converge_s: Any, n_jobs: Any) -> None:
+    """Validate the options of :func:`simulate` (``keep`` must name the set's own output)."""
     if method not in METHODS:
         raise ParameterError(
             describe(
@@ -435,12 +570,24 @@ def simulate(
                 found=repr(method),
             )
         )
-    if keep not in KEEP:
+    allowed = ("all", p.quantity)
+    if keep not in allowed:
         raise ParameterError(
             describe(
-                "unknown keep option", field="keep", expected=" or ".join(map(repr, KEEP)), found=repr(keep)
+                "unknown keep option" if keep not in KEEP else f"keep={keep!r} names the wrong output",
+                field="keep",
+                expected=" or ".join(map(repr, allowed)) + f" (set {p.name!r} predicts {p.quantity.upper()})",
+                found=repr(keep),
             )
         )
+    if init not in INITS:
+        raise ParameterError(
+            describe(
+                "unknown init option", field="init", expected=" or ".join(map(repr, INITS)), found=repr(init)
+            )
+        )
+    if init == "converge":
+        _check_positive("converge_s", converge_s)
     if not isinstance(n_jobs, int | np.integer) or isinstance(n_jobs, bool) or n_jobs == 0 or n_jobs < -1:
         raise ParameterError(
             describe(
@@ -450,6 +597,12 @@ def simulate(
                 found=repr(n_jobs),
             )
         )
+
+
+def _prepare_input(
+    t: ArrayLike, omega: ArrayLike, f: ArrayLike, dt: float | None
+) -> tuple[FloatArray, FloatArray, FloatArray, float, bool, list[str]]:
+    """Validate times and vectors and resample if asked: (t, omega, f, step, resampled, log)."""
     ta, step, dev, kdev, tol = _scan_time(t)
     n = ta.size
     # finiteness is checked after the run (a non-finite input always reaches the final state), except on
@@ -495,25 +648,65 @@ def simulate(
     if not (np.all(np.isfinite(fa[..., 0, :])) and np.all(np.isfinite(w[..., 0, :]))):
         _check_finite("omega", w)
         _check_finite("f", fa)
-    g0a = _resolve_g0(g0, fa)
-    code = METHODS[method]
-    keep_all = keep == "all"
-    log.append(
-        f"SVC model, parameters {p.name!r}, method {method!r} at dt = {step:.9g} s, {ta.size - 1} steps, "
-        "|g| renormalised to |g0| after each step"
-    )
+    return ta, w, fa, step, resampled, log
 
-    batch = w.ndim == 3
-    wb = np.ascontiguousarray(w.reshape(-1, ta.size, 3))
-    fb = np.ascontiguousarray(fa.reshape(-1, ta.size, 3))
-    gb = np.ascontiguousarray(g0a.reshape(-1, 3))
+
+def _structure_of(p: ModelParams) -> Structure:
+    """The kernel structure of a parameter set (MSI: 23 states; MISC: 22 states)."""
+    from msdata.svc import _kernels, _kernels_misc
+
+    return _kernels_misc.MISC if isinstance(p, MISCParams) else _kernels.MSI
+
+
+def _initial_states(
+    structure: Structure, c: Any, g0: FloatArray, init: str, converge_s: float, log: list[str]
+) -> FloatArray:
+    """Initial states (b, nstate) for the gravities ``g0`` (b, 3): the rest equilibrium, or the
+    authors' converging initialisation from it (see ``init`` of :func:`simulate`)."""
+    from msdata.svc import _kernels
+
+    x0 = structure.rest_state(g0)
+    if init == "equilibrium":
+        log.append("initial state: exact rest equilibrium for g0")
+        return x0
+    max_steps = max(1, round(converge_s / CONVERGE_DT_S))
+    steps, changes = [], []
+    for i in range(x0.shape[0]):
+        n_i, change = _kernels.settle(c, x0[i], CONVERGE_DT_S, max_steps, CONVERGE_TOL)
+        steps.append(n_i)
+        changes.append(change)
+    gi = structure.g_slot
+    x0[:, gi : gi + 3] = g0
+    x0[:, list(structure.sickness_slots)] = 0.0
+    log.append(
+        f"initial state: converged from the rest equilibrium by forward Euler at {CONVERGE_DT_S:g} s with "
+        f"omega = 0, f = g0 ({max(steps)} steps of at most {max_steps}; last step changed the state by "
+        f"{max(changes):.3g}, tolerance {CONVERGE_TOL:g}); then g = g0 and the sickness states set to 0"
+    )
+    return x0
+
+
+def _integrate(
+    wb: FloatArray,
+    fb: FloatArray,
+    step: float,
+    c: Any,
+    x0: FloatArray,
+    code: int,
+    keep_all: bool,
+    n_jobs: int,
+    log: list[str],
+) -> tuple[FloatArray, FloatArray, list[FloatArray | None], FloatArray]:
+    """Run the kernels on (b, n, 3) inputs: (output (b, n), conflict (b, n), the five kept signals
+    (b, n, 3) or None each, final states (b, nstate))."""
+    from msdata.svc import _kernels
+
     nser, m = wb.shape[0], wb.shape[1]
-    msi = np.empty((nser, m))
+    out = np.empty((nser, m))
     conflict = np.empty((nser, m))
     nk = m if keep_all else 0
     sig = [np.empty((nser if keep_all else 1, nk, 3)) for _ in range(5)]
-    parr = p.as_array()
-    xfinal = np.empty((nser, 23))
+    xfinal = np.empty_like(x0)
     if nser > 1 and n_jobs != 1:
         import numba
 
@@ -523,8 +716,8 @@ def simulate(
         numba.set_num_threads(threads)
         try:
             _kernels.run_batch(
-                wb, fb, step, np.ascontiguousarray(np.tile(parr, (nser, 1))), gb, code, keep_all,
-                msi, conflict, sig[0], sig[1], sig[2], sig[3], sig[4], xfinal,
+                wb, fb, step, c, x0, code, keep_all, out, conflict, sig[0], sig[1], sig[2], sig[3], sig[4],
+                xfinal,
             )  # fmt: skip
         finally:
             numba.set_num_threads(prev)
@@ -533,9 +726,15 @@ def simulate(
         for i in range(nser):
             j = i if keep_all else 0
             xfinal[i] = _kernels.run_series(
-                wb[i], fb[i], step, parr, gb[i], code, keep_all, msi[i], conflict[i],
+                wb[i], fb[i], step, c, x0[i], code, keep_all, out[i], conflict[i],
                 sig[0][j], sig[1][j], sig[2][j], sig[3][j], sig[4][j],
             )  # fmt: skip
+    kept: list[FloatArray | None] = list(sig) if keep_all else [None] * 5
+    return out, conflict, kept, xfinal
+
+
+def _check_final(xfinal: FloatArray, wb: FloatArray, fb: FloatArray, w: FloatArray, fa: FloatArray) -> None:
+    """Input finiteness, checked through the final states (see ``_kernels.run_series``)."""
     if not (
         np.all(np.isfinite(xfinal)) and np.all(np.isfinite(wb[:, -1])) and np.all(np.isfinite(fb[:, -1]))
     ):
@@ -550,23 +749,14 @@ def simulate(
             )
         )
 
-    def shape(a: FloatArray) -> FloatArray:
-        return a if batch else a[0]
 
-    kept = [shape(s) for s in sig] if keep_all else [None] * 5
-    return SVCResult(
-        t=ta,
-        msi=shape(msi),
-        conflict=shape(conflict),
-        params=p,
-        method=method,
-        dt=step,
-        g0=g0a if batch else g0a.reshape(3),
-        v_s=kept[0],
-        v_hat_s=kept[1],
-        delta_v=kept[2],
-        delta_a=kept[3],
-        delta_omega=kept[4],
-        resampled=resampled,
-        log=tuple(log),
-    )
+def _check_positive(name: str, value: Any) -> float:
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        v = float("nan")
+    if not (math.isfinite(v) and v > 0):
+        raise ParameterError(
+            describe(f"invalid {name}", field=name, expected="a finite duration > 0 s", found=repr(value))
+        )
+    return v

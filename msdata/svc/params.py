@@ -1,6 +1,7 @@
 """Parameter sets of the 6-DOF subjective vertical conflict (SVC) model, as frozen, validated data.
 
-Three named sets ship with msdata (:data:`PARAMETER_SETS`):
+Four named sets ship with msdata (:data:`PARAMETER_SETS`). Three are sets of the MSI model
+(:class:`SVCParams`: canals with adaptation, output the motion sickness incidence MSI in %):
 
 ========================  ====  ====  ====  ====  ====  =====  =====  =====  =====  =====  ====
 name                      K_a   K_w   K_wc  K_vc  K_ac  τ [s]  τ_d    τ_a    b      τ_I    P
@@ -14,17 +15,33 @@ name                      K_a   K_w   K_wc  K_vc  K_ac  τ [s]  τ_d    τ_a    
 ``wada2018_driver`` the driver gains of that paper's Section 4.2.3; ``inoue2023`` the re-tuned "IN1"
 set of Inoue, Liu & Wada (SAE 2023-01-0176). τ_d, τ_a, τ, τ_I in seconds, b in m/s², P in percent.
 
-Users may pass their own :class:`SVCParams`, a mapping of field names, or override single gains:
+One is a set of the MISC model (:class:`MISCParams`: first-order canals, an Oman–Hill style symptom
+stage, output the 0–10 misery scale MISC) of Inoue, Dang, Liu et al. (2025), Exp Brain Res 243:108,
+the paper's set averaged over participants:
+
+========================  ====  ====  ====  ====  ====  =====  =====  ====  ======  ======  ====
+name                      K_a   K_w   K_wc  K_vc  K_ac  τ [s]  τ_d    b     β₁ [s]  β₂ [s]  K
+========================  ====  ====  ====  ====  ====  =====  =====  ====  ======  ======  ====
+``inoue2025_misc``        0.1   0.1   10    5     0.5   2      7      1.9   23.9    277     5.97
+========================  ====  ====  ====  ====  ====  =====  =====  ====  ======  ======  ====
+
+Each set says what it predicts in ``quantity`` (``"msi"`` or ``"misc"``).
+
+Users may pass their own :class:`SVCParams` / :class:`MISCParams`, a mapping of field names, or override
+single gains:
 
 >>> p = get_params("wada2018", K_a=0.5)
 >>> p.K_a, p.K_w, p.name
 (0.5, 0.8, 'wada2018+K_a=0.5')
+>>> q = get_params("inoue2025_misc", b_m_s2=2.5)
+>>> q.b_m_s2, q.K, q.quantity
+(2.5, 5.97, 'misc')
 >>> get_params("nope")
 Traceback (most recent call last):
 ...
 msdata.errors.ParameterError: unknown SVC parameter set (field 'params'): expected one of 'wada2018', \
-'wada2018_driver', 'inoue2023', found 'nope'. Fix: pass one of these names, an SVCParams, or a mapping \
-of parameter values.
+'wada2018_driver', 'inoue2023', 'inoue2025_misc', found 'nope'. Fix: pass one of these names, an \
+SVCParams or MISCParams, or a mapping of parameter values.
 """
 
 from __future__ import annotations
@@ -34,7 +51,7 @@ import math
 from collections.abc import Mapping
 from dataclasses import dataclass
 from types import MappingProxyType
-from typing import Any
+from typing import Any, ClassVar, Literal, Self, TypeAlias, overload
 
 import numpy as np
 from numpy.typing import NDArray
@@ -43,14 +60,18 @@ from msdata.errors import ParameterError, describe
 
 __all__ = [
     "DEFAULT_PARAMS",
+    "MISC_PARAMETER_FIELDS",
     "PARAMETER_FIELDS",
     "PARAMETER_SETS",
+    "MISCParams",
+    "ModelParams",
     "SVCParams",
     "get_params",
 ]
 
 # name -> (lower bound, lower bound inclusive?, upper bound or None, unit, meaning)
-_RANGES: dict[str, tuple[float, bool, float | None, str, str]] = {
+_Range: TypeAlias = tuple[float, bool, float | None, str, str]
+_COMMON: dict[str, _Range] = {
     "K_a": (0.0, True, None, "1", "efference-copy / somatosensory gain on the true acceleration"),
     "K_w": (0.0, True, None, "1", "efference-copy / somatosensory gain on the angular velocity"),
     "K_wc": (0.0, True, None, "1", "angular-velocity conflict feedback gain"),
@@ -58,19 +79,96 @@ _RANGES: dict[str, tuple[float, bool, float | None, str, str]] = {
     "K_ac": (0.0, True, None, "1", "acceleration conflict feedback gain"),
     "tau_s": (0.0, False, None, "s", "canal-otolith interaction (LP) time constant"),
     "tau_d_s": (0.0, False, None, "s", "semicircular canal cupula time constant"),
+}
+_RANGES: dict[str, _Range] = {
+    **_COMMON,
     "tau_a_s": (0.0, False, None, "s", "semicircular canal adaptation time constant"),
     "b_m_s2": (0.0, False, None, "m/s²", "Hill function half-saturation conflict"),
     "tau_I_s": (0.0, False, None, "s", "MSI second-order lag time constant"),
     "P_pct": (0.0, False, 100.0, "%", "MSI saturation level"),
 }
+_MISC_RANGES: dict[str, _Range] = {
+    **_COMMON,
+    "b_m_s2": (0.0, False, None, "m/s²", "Hill function half-saturation conflict"),
+    "beta1_s": (0.0, False, None, "s", "time constant of the fast symptom path"),
+    "beta2_s": (0.0, False, None, "s", "time constant of the slow symptom path"),
+    "K": (0.0, True, None, "1", "gain of the fast symptom path on H·u_s"),
+}
 
 PARAMETER_FIELDS: tuple[str, ...] = tuple(_RANGES)
 """Field names of :class:`SVCParams`, in the order the kernels receive them."""
 
+MISC_PARAMETER_FIELDS: tuple[str, ...] = tuple(_MISC_RANGES)
+"""Field names of :class:`MISCParams`, in the order the kernels receive them."""
+
+
+class _Validated:
+    """Validation and helpers shared by the frozen parameter dataclasses (fields given by ``_ranges``)."""
+
+    _ranges: ClassVar[Mapping[str, _Range]]
+    quantity: ClassVar[Literal["msi", "misc"]]
+    name: str
+
+    @classmethod
+    def fields(cls) -> tuple[str, ...]:
+        """The numeric field names, in kernel order."""
+        return tuple(cls._ranges)
+
+    def __post_init__(self) -> None:
+        for fname, (lo, lo_incl, hi, unit, meaning) in self._ranges.items():
+            raw = getattr(self, fname)
+            if isinstance(raw, bool) or not isinstance(raw, int | float | np.floating | np.integer):
+                raise ParameterError(
+                    describe(
+                        f"SVC parameter {fname} ({meaning}) is not a number",
+                        field=fname,
+                        expected=f"a real number in {_range_text(self._ranges[fname])} {unit}",
+                        found=repr(raw),
+                    )
+                )
+            val = float(raw)
+            ok = math.isfinite(val) and (val >= lo if lo_incl else val > lo) and (hi is None or val <= hi)
+            if not ok:
+                raise ParameterError(
+                    describe(
+                        f"invalid SVC parameter {fname} ({meaning}) in set {self.name!r}",
+                        field=fname,
+                        expected=f"a finite number in {_range_text(self._ranges[fname])} {unit}",
+                        found=repr(val),
+                    )
+                )
+            object.__setattr__(self, fname, val)
+        object.__setattr__(self, "name", str(self.name))
+
+    def to_dict(self) -> dict[str, Any]:
+        """The set as a plain dict (the parameter fields and ``name``)."""
+        return dataclasses.asdict(self)  # type: ignore[call-overload]
+
+    def as_array(self) -> NDArray[np.float64]:
+        """The numeric fields as a float64 array in :meth:`fields` order (kernel input)."""
+        return np.array([getattr(self, k) for k in self._ranges], dtype=np.float64)
+
+    def replace(self, **changes: Any) -> Self:
+        """A validated copy with some fields changed (the name records the changes unless given)."""
+        unknown = sorted(set(changes) - set(self._ranges) - {"name"})
+        if unknown:
+            raise ParameterError(
+                describe(
+                    f"unknown SVC parameter for a {type(self).__name__} set",
+                    field=unknown[0],
+                    expected="one of " + ", ".join(self._ranges),
+                    found=", ".join(repr(u) for u in unknown),
+                )
+            )
+        if "name" not in changes and changes:
+            tag = ",".join(f"{k}={changes[k]!r}" for k in changes)
+            changes = {**changes, "name": f"{self.name}+{tag}"}
+        return dataclasses.replace(self, **changes)  # type: ignore[type-var]
+
 
 @dataclass(frozen=True)
-class SVCParams:
-    """One parameter set of the 6-DOF SVC model (frozen; validated on construction).
+class SVCParams(_Validated):
+    """One parameter set of the 6-DOF SVC model with MSI output (frozen; validated on construction).
 
     Attributes
     ----------
@@ -99,7 +197,12 @@ class SVCParams:
         Saturation level P of the MSI, percent, in (0, 100].
     name
         Label recorded in results (``"wada2018"``, ``"wada2018+K_a=0.5"``, ``"custom"``).
+    quantity
+        ``"msi"`` (class attribute): results of these sets hold the MSI, %.
     """
+
+    _ranges: ClassVar[Mapping[str, _Range]] = MappingProxyType(_RANGES)
+    quantity: ClassVar[Literal["msi", "misc"]] = "msi"
 
     K_a: float
     K_w: float
@@ -114,97 +217,126 @@ class SVCParams:
     P_pct: float
     name: str = "custom"
 
-    def __post_init__(self) -> None:
-        for fname, (lo, lo_incl, hi, unit, meaning) in _RANGES.items():
-            raw = getattr(self, fname)
-            if isinstance(raw, bool) or not isinstance(raw, int | float | np.floating | np.integer):
-                raise ParameterError(
-                    describe(
-                        f"SVC parameter {fname} ({meaning}) is not a number",
-                        field=fname,
-                        expected=f"a real number in {_range_text(fname)} {unit}",
-                        found=repr(raw),
-                    )
-                )
-            val = float(raw)
-            ok = math.isfinite(val) and (val >= lo if lo_incl else val > lo) and (hi is None or val <= hi)
-            if not ok:
-                raise ParameterError(
-                    describe(
-                        f"invalid SVC parameter {fname} ({meaning}) in set {self.name!r}",
-                        field=fname,
-                        expected=f"a finite number in {_range_text(fname)} {unit}",
-                        found=repr(val),
-                    )
-                )
-            object.__setattr__(self, fname, val)
-        object.__setattr__(self, "name", str(self.name))
 
-    def to_dict(self) -> dict[str, Any]:
-        """The set as a plain dict (the parameter fields and ``name``)."""
-        return dataclasses.asdict(self)
+@dataclass(frozen=True)
+class MISCParams(_Validated):
+    """One parameter set of the MISC variant of the 6-DOF SVC model (Inoue, Dang, Liu et al. 2025).
 
-    def as_array(self) -> NDArray[np.float64]:
-        """The numeric fields as a float64 array in :data:`PARAMETER_FIELDS` order (kernel input)."""
-        return np.array([getattr(self, k) for k in PARAMETER_FIELDS], dtype=np.float64)
+    The sensory and internal-model part is the "IN1" structure with first-order canals (no adaptation
+    time constant); the output is the 0–10 misery scale MISC = u_f + u_s of an Oman–Hill style symptom
+    stage with a slow path u_s = H/(β₂ s + 1)² and a fast path u_f = K·H·u_s/(β₁ s + 1)². Frozen; validated
+    on construction.
 
-    def replace(self, **changes: Any) -> SVCParams:
-        """A validated copy with some fields changed (the name records the changes unless given)."""
-        unknown = sorted(set(changes) - set(PARAMETER_FIELDS) - {"name"})
-        if unknown:
-            raise ParameterError(
-                describe(
-                    "unknown SVC parameter",
-                    field=unknown[0],
-                    expected="one of " + ", ".join(PARAMETER_FIELDS),
-                    found=", ".join(repr(u) for u in unknown),
-                )
-            )
-        if "name" not in changes and changes:
-            tag = ",".join(f"{k}={changes[k]!r}" for k in changes)
-            changes = {**changes, "name": f"{self.name}+{tag}"}
-        return dataclasses.replace(self, **changes)
+    Attributes
+    ----------
+    K_a, K_w, K_wc, K_vc, K_ac, tau_s, tau_d_s
+        As in :class:`SVCParams` (dimensionless gains ≥ 0, K_vc in 1/s > 0, τ and τ_d in s > 0); here
+        τ_d is the time constant of the first-order canal ω_s = τ_d s/(τ_d s + 1)·ω.
+    b_m_s2
+        Hill-function constant b: the conflict |Δv| at which H = 1/2, m/s², > 0.
+    beta1_s
+        Time constant β₁ of the fast symptom path, s, > 0.
+    beta2_s
+        Time constant β₂ of the slow symptom path, s, > 0.
+    K
+        Gain of the fast path on H·u_s, dimensionless, ≥ 0 (0: MISC = u_s).
+    name
+        Label recorded in results (``"inoue2025_misc"``, ``"inoue2025_misc+b_m_s2=2.5"``, ``"custom"``).
+    quantity
+        ``"misc"`` (class attribute): results of these sets hold MISC (0–10 rating), not the MSI.
+    """
+
+    _ranges: ClassVar[Mapping[str, _Range]] = MappingProxyType(_MISC_RANGES)
+    quantity: ClassVar[Literal["msi", "misc"]] = "misc"
+
+    K_a: float
+    K_w: float
+    K_wc: float
+    K_vc: float
+    K_ac: float
+    tau_s: float
+    tau_d_s: float
+    b_m_s2: float
+    beta1_s: float
+    beta2_s: float
+    K: float
+    name: str = "custom"
 
 
-def _range_text(fname: str) -> str:
-    lo, lo_incl, hi, _, _ = _RANGES[fname]
+ModelParams: TypeAlias = SVCParams | MISCParams
+"""A parameter set of either structure (MSI: :class:`SVCParams`, MISC: :class:`MISCParams`)."""
+
+
+def _range_text(r: _Range) -> str:
+    lo, lo_incl, hi, _, _ = r
     left = "[" if lo_incl else "("
     right = f"{hi:g}]" if hi is not None else "∞)"
     return f"{left}{lo:g}, {right}"
 
 
-def _frozen_sets() -> Mapping[str, SVCParams]:
+def _frozen_sets() -> Mapping[str, ModelParams]:
     common = {"K_vc": 5.0, "tau_d_s": 7.0, "tau_a_s": 190.0, "b_m_s2": 0.5, "tau_I_s": 720.0, "P_pct": 85.0}
-    sets = {
+    sets: dict[str, ModelParams] = {
         "wada2018": SVCParams(K_a=0.1, K_w=0.8, K_wc=5.0, K_ac=1.0, tau_s=5.0, name="wada2018", **common),
         "wada2018_driver": SVCParams(
             K_a=0.5, K_w=0.9, K_wc=5.0, K_ac=1.0, tau_s=5.0, name="wada2018_driver", **common
         ),
         "inoue2023": SVCParams(K_a=0.1, K_w=0.1, K_wc=10.0, K_ac=0.5, tau_s=2.0, name="inoue2023", **common),
+        # Inoue, Dang, Liu et al. (2025), Exp Brain Res 243:108: the set averaged over participants
+        "inoue2025_misc": MISCParams(
+            K_a=0.1,
+            K_w=0.1,
+            K_wc=10.0,
+            K_vc=5.0,
+            K_ac=0.5,
+            tau_s=2.0,
+            tau_d_s=7.0,
+            b_m_s2=1.9,
+            beta1_s=23.9,
+            beta2_s=277.0,
+            K=5.97,
+            name="inoue2025_misc",
+        ),
     }
     return MappingProxyType(sets)
 
 
-PARAMETER_SETS: Mapping[str, SVCParams] = _frozen_sets()
-"""The named, frozen parameter sets (read-only mapping name → :class:`SVCParams`)."""
+PARAMETER_SETS: Mapping[str, ModelParams] = _frozen_sets()
+"""The named, frozen parameter sets (read-only mapping name → :class:`SVCParams` / :class:`MISCParams`;
+``PARAMETER_SETS[name].quantity`` says whether a set predicts the MSI or MISC)."""
 
 DEFAULT_PARAMS = "wada2018"
 
+_MSINames: TypeAlias = Literal["wada2018", "wada2018_driver", "inoue2023"]
 
-def get_params(params: str | SVCParams | Mapping[str, Any] = DEFAULT_PARAMS, **overrides: Any) -> SVCParams:
-    """Resolve a parameter set: a known name, an :class:`SVCParams`, or a mapping; then apply overrides.
+
+@overload
+def get_params(params: _MSINames | SVCParams = ..., **overrides: Any) -> SVCParams: ...
+@overload
+def get_params(params: Literal["inoue2025_misc"] | MISCParams, **overrides: Any) -> MISCParams: ...
+@overload
+def get_params(params: str | ModelParams | Mapping[str, Any], **overrides: Any) -> ModelParams: ...
+
+
+def get_params(
+    params: str | ModelParams | Mapping[str, Any] = DEFAULT_PARAMS, **overrides: Any
+) -> ModelParams:
+    """Resolve a parameter set: a known name, a parameter dataclass, or a mapping; then apply overrides.
 
     Parameters
     ----------
     params
-        ``"wada2018"`` (default), ``"wada2018_driver"``, ``"inoue2023"``; or an :class:`SVCParams`; or a
-        mapping holding every field of :data:`PARAMETER_FIELDS` (and optionally ``name``).
+        ``"wada2018"`` (default), ``"wada2018_driver"``, ``"inoue2023"`` (MSI sets),
+        ``"inoue2025_misc"`` (the MISC set); or an :class:`SVCParams` / :class:`MISCParams`; or a
+        mapping holding every field of :data:`PARAMETER_FIELDS` (an MSI set) or of
+        :data:`MISC_PARAMETER_FIELDS` (a MISC set, recognised by ``beta1_s``, ``beta2_s`` or ``K``), and
+        optionally ``name``.
     **overrides
-        Single fields to change, e.g. ``K_a=0.5`` or ``tau_s=2.0`` (names of :data:`PARAMETER_FIELDS`).
+        Single fields to change, e.g. ``K_a=0.5`` or ``b_m_s2=2.5`` (field names of that set's class).
 
     Returns
     -------
-    SVCParams
+    SVCParams or MISCParams
         The resolved, validated, frozen set.
 
     Raises
@@ -213,8 +345,8 @@ def get_params(params: str | SVCParams | Mapping[str, Any] = DEFAULT_PARAMS, **o
         Unknown set name (the message lists the known names), unknown or missing field, or a value out of
         range (the message names the parameter, its allowed range and the value).
     """
-    if isinstance(params, SVCParams):
-        base = params
+    if isinstance(params, SVCParams | MISCParams):
+        base: ModelParams = params
     elif isinstance(params, str):
         if params not in PARAMETER_SETS:
             raise ParameterError(
@@ -223,35 +355,45 @@ def get_params(params: str | SVCParams | Mapping[str, Any] = DEFAULT_PARAMS, **o
                     field="params",
                     expected="one of " + ", ".join(repr(k) for k in PARAMETER_SETS),
                     found=repr(params),
-                    fix="pass one of these names, an SVCParams, or a mapping of parameter values",
+                    fix="pass one of these names, an SVCParams or MISCParams, or a mapping of parameter "
+                    "values",
                 )
             )
         base = PARAMETER_SETS[params]
     elif isinstance(params, Mapping):
-        keys = set(params)
-        unknown = sorted(keys - set(PARAMETER_FIELDS) - {"name"})
-        missing = [k for k in PARAMETER_FIELDS if k not in keys]
-        if unknown or missing:
-            raise ParameterError(
-                describe(
-                    "SVC parameter mapping does not match the model's parameters",
-                    field="params",
-                    expected="exactly the keys " + ", ".join(PARAMETER_FIELDS) + " (and optionally name)",
-                    found=(f"unknown {unknown}" if unknown else "")
-                    + (" " if unknown and missing else "")
-                    + (f"missing {missing}" if missing else ""),
-                    fix="start from a named set and override single values instead, "
-                    "e.g. get_params('wada2018', K_a=0.5)",
-                )
-            )
-        base = SVCParams(**{k: params[k] for k in PARAMETER_FIELDS}, name=str(params.get("name", "custom")))
+        base = _from_mapping(params)
     else:
         raise ParameterError(
             describe(
                 "SVC parameters of an unsupported type",
                 field="params",
-                expected="a set name (str), an SVCParams or a mapping",
+                expected="a set name (str), an SVCParams or MISCParams, or a mapping",
                 found=type(params).__name__,
             )
         )
     return base.replace(**overrides) if overrides else base
+
+
+def _from_mapping(params: Mapping[str, Any]) -> ModelParams:
+    """A set from a mapping of every field of one of the two classes (MISC if it has a MISC-only key)."""
+    keys = set(params)
+    cls: type[ModelParams] = (
+        MISCParams if keys & (set(MISC_PARAMETER_FIELDS) - set(PARAMETER_FIELDS)) else SVCParams
+    )
+    fields = cls.fields()
+    unknown = sorted(keys - set(fields) - {"name"})
+    missing = [k for k in fields if k not in keys]
+    if unknown or missing:
+        raise ParameterError(
+            describe(
+                f"SVC parameter mapping does not match the parameters of a {cls.__name__} set",
+                field="params",
+                expected="exactly the keys " + ", ".join(fields) + " (and optionally name)",
+                found=(f"unknown {unknown}" if unknown else "")
+                + (" " if unknown and missing else "")
+                + (f"missing {missing}" if missing else ""),
+                fix="start from a named set and override single values instead, "
+                "e.g. get_params('wada2018', K_a=0.5)",
+            )
+        )
+    return cls(**{k: params[k] for k in fields}, name=str(params.get("name", "custom")))

@@ -363,11 +363,11 @@ def run_batch(
 
 
 @nb.njit(cache=True, nogil=True, error_model="numpy", fastmath={"contract"})
-def settle(c, x, dt, max_steps, tol):
-    """The authors' converging initialisation, in place on ``x``: forward Euler at step ``dt`` with the
-    constant input ω = 0, f = g (the gravity held in ``x``), |g| renormalised after each step, until
-    ``max_steps`` steps were taken or a step changed the state by less than ``tol`` (Euclidean norm of
-    the change). Returns (steps taken, norm of the last step's change)."""
+def settle(c, x, dt, max_steps):
+    """The authors' converging initialisation, in place on ``x``: ``max_steps`` steps of forward Euler at
+    step ``dt`` with the constant input ω = 0, f = g (the gravity held in ``x``), |g| renormalised after
+    each step. Stops early only at a fixed point (a step that left ``x`` bit-identical: every further
+    step would too). Returns (steps taken, Euclidean norm of the last step's change)."""
     ns, gi, _, _ = _layout(c)
     gx = x[gi]
     gy = x[gi + 1]
@@ -375,18 +375,23 @@ def settle(c, x, dt, max_steps, tol):
     g_norm = math.sqrt(gx * gx + gy * gy + gz * gz)
     d = np.empty(ns)
     o = np.empty(11)
+    xt = np.empty(ns)
     change = 0.0
     steps = 0
     while steps < max_steps:
         _rhs(c, x, 0.0, 0.0, 0.0, gx, gy, gz, d, o, False)
-        s2 = 0.0
         for i in range(ns):
+            xt[i] = x[i]
             x[i] += dt * d[i]
-            s2 += (dt * d[i]) ** 2
         _renorm_g(x, gi, g_norm)
         steps += 1
+        s2 = 0.0
+        same = True
+        for i in range(ns):
+            s2 += (x[i] - xt[i]) ** 2
+            same = same and x[i] == xt[i]
         change = math.sqrt(s2)
-        if change < tol:
+        if same:
             break
     return steps, change
 

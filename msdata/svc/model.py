@@ -41,8 +41,6 @@ CONVERGE_S = 1800.0
 """Default length of the converging initialisation, s (the authors' 30 min)."""
 CONVERGE_DT_S = 0.01
 """Step of the converging initialisation (forward Euler), s."""
-CONVERGE_TOL = 1e-6
-"""The converging initialisation stops when a step changes the state by less than this (Euclidean)."""
 
 _UNIFORM_RTOL = 1e-6
 
@@ -474,12 +472,12 @@ def simulate(
     init
         Initial state. ``"equilibrium"`` (default, every set): the exact rest equilibrium for g0
         (canal states 0, v_s = v̂_s = ĝ = g = g0, sickness states 0). ``"converge"``: the authors'
-        scheme: from that state, forward Euler at 0.01 s with the constant input ω = 0, f = g0 for
-        ``converge_s`` or until a step changes the state by less than 1e-6 (Euclidean norm), then
-        g = g0 and the sickness states set to 0. The rest state is an exact equilibrium of both
-        structures (all derivatives vanish, bit-exactly in the kernels' deviation form), so converging
-        stops after its first step and gives bit-identical results; it is offered to reproduce the
-        authors' procedure literally (the log records the steps and the last change).
+        scheme: from that state, ``converge_s`` of forward Euler at 0.01 s with the constant input
+        ω = 0, f = g0, then g = g0 and the sickness states set to 0. The rest state is an exact
+        equilibrium of both structures (all derivatives vanish, bit-exactly in the kernels' deviation
+        form), so the first step changes nothing, the run stops there (every later step would change
+        nothing too) and the results are bit-identical to ``"equilibrium"``; the option reproduces the
+        authors' procedure literally (the log records it).
     converge_s
         Longest converging run for ``init="converge"``, s (default 1800 s = the authors' 30 min).
     n_jobs
@@ -672,16 +670,21 @@ def _initial_states(
     max_steps = max(1, round(converge_s / CONVERGE_DT_S))
     steps, changes = [], []
     for i in range(x0.shape[0]):
-        n_i, change = _kernels.settle(c, x0[i], CONVERGE_DT_S, max_steps, CONVERGE_TOL)
+        n_i, change = _kernels.settle(c, x0[i], CONVERGE_DT_S, max_steps)
         steps.append(n_i)
         changes.append(change)
     gi = structure.g_slot
     x0[:, gi : gi + 3] = g0
     x0[:, list(structure.sickness_slots)] = 0.0
+    stop = (
+        "stopped at a fixed point (a step changed nothing)"
+        if max(steps) < max_steps
+        else f"last step changed the state by {max(changes):.3g}"
+    )
     log.append(
-        f"initial state: converged from the rest equilibrium by forward Euler at {CONVERGE_DT_S:g} s with "
-        f"omega = 0, f = g0 ({max(steps)} steps of at most {max_steps}; last step changed the state by "
-        f"{max(changes):.3g}, tolerance {CONVERGE_TOL:g}); then g = g0 and the sickness states set to 0"
+        f"initial state: converged from the rest equilibrium by up to {max_steps} forward Euler steps at "
+        f"{CONVERGE_DT_S:g} s with omega = 0, f = g0 ({max(steps)} steps, {stop}); then g = g0 and the "
+        "sickness states set to 0"
     )
     return x0
 

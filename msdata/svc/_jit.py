@@ -4,8 +4,9 @@
   site-packages, where the files outlive ``pip uninstall`` and break a later (editable) install. Unless
   the user chose a cache folder (``NUMBA_CACHE_DIR``), the per-user cache folder is used instead, in a
   sub-folder named after a hash of the kernel sources: numba checks only the time stamp of the file
-  that holds a cached function, not of the files it calls into (the integrator in ``_kernels`` inlines
-  the right-hand side of ``_kernels_misc``), so a change to either file must start a fresh cache.
+  that holds a cached function, not of the files it inlines code from (the integrator in ``_kernels``
+  inlines the right-hand side of ``_kernels_misc``, which inlines ``_kernels._sensory``), so a change to
+  either file must start a fresh cache.
 - :class:`Structure`, the Python-side description of one model's state vector.
 
 Import this module before any ``@njit(cache=True)`` decorator of the kernel modules runs.

@@ -1,12 +1,13 @@
 """Compiled (numba) integration kernels of the 6-DOF SVC model. Private: use :func:`msdata.svc.simulate`.
 
-This module holds the integrator shared by the model structures (forward Euler and RK4 with the input
-interpolated linearly, |g| renormalised after each step, batches over ``prange``, the converging
-initialisation) and the MSI structure; the MISC structure's right-hand side is in ``_kernels_misc``.
-The integrator is generic over the structure: the type of the constants tuple ``c``
-(:class:`MSIConstants` or ``_kernels_misc.MISCConstants``) selects at compile time which right-hand
-side, output and state layout are inlined (numba ``overload``), so each structure is compiled into its
-own specialisation with no branch on the model in the loop.
+This module holds what the model structures share: the integrator (forward Euler and RK4 with the
+input interpolated linearly, |g| renormalised after each step, batches over ``prange``, the converging
+initialisation) and the sensory / internal-model part of the right-hand side (:func:`_sensory`); and
+the MSI structure. The MISC structure is in ``_kernels_misc``. The integrator is generic over the
+structure: :func:`register_structure` makes the type of the constants tuple ``c`` (:class:`MSIConstants`,
+``_kernels_misc.MISCConstants``) select at compile time which right-hand side, output and state layout
+are inlined (numba ``overload``), so each structure is compiled into its own specialisation with no
+branch on the model in the loop.
 
 State vector of the MSI structure (23 scalars, head axes x fwd / y left / z up):
 
@@ -46,7 +47,7 @@ import numpy as np
 from numba import prange
 from numba.extending import overload
 
-from msdata.svc import _jit, _kernels_misc  # _jit sets the numba cache folder: before any kernel
+from msdata.svc import _jit  # sets the numba cache folder: before any kernel is defined
 
 NSTATE = 23
 G = 18  # first index of g
@@ -73,12 +74,154 @@ class MSIConstants(NamedTuple):
     two_tau_I: float  # noqa: N815
 
 
-def _rhs_msi(c, x, wx, wy, wz, fx, fy, fz, d, o, out):
-    """Derivative ``d`` (23,) of the MSI state ``x`` under input ω, f, with constants ``c`` from
-    :func:`constants`; if ``out``, also the outputs ``o`` (11,): o[0:3] Δv, o[3:6] Δa, o[6:9] Δω,
-    o[9] |Δv|, o[10] H. (Compiled only inlined into the integrator, through :func:`_rhs`.)"""
-    K_a, K_w, K_wc, K_vc, K_ac, inv_tau, inv_td, alpha, beta, inv_b2, P, c_ac, c_wc, inv_tI2, two_tI = c
+# ------------------------------------------------------------------- structures (compile-time hooks)
 
+
+def _rhs(c, x, wx, wy, wz, fx, fy, fz, d, o, out):
+    """Derivative ``d`` of state ``x`` under input ω (rad/s), f (m/s²) for the structure selected by
+    the type of the constants ``c``; if ``out``, also the outputs ``o`` (11,): o[0:3] Δv, o[3:6] Δa,
+    o[6:9] Δω, o[9] |Δv|, o[10] H. Implemented per structure through :func:`register_structure`."""
+    raise NotImplementedError  # pragma: no cover - only compiled through its overloads
+
+
+def _layout(c):
+    """(number of states, first index of g, of v_s, of v̂_s) of the structure selected by ``c``."""
+    raise NotImplementedError  # pragma: no cover
+
+
+def _output(c, x):
+    """The structure's output (MSI %, or MISC) from its state ``x``."""
+    raise NotImplementedError  # pragma: no cover
+
+
+def register_structure(name, constants_type, constants, rhs, output, nstate, vs, g, sickness_slots):
+    """Teach the integrator a model structure and return its Python-side :class:`_jit.Structure`.
+
+    Constants tuples of the NamedTuple class ``constants_type`` (made by the njit function
+    ``constants`` from the parameter array) then select ``rhs`` (signature of :func:`_rhs`) and
+    ``output`` (``output(c, x)``) when numba compiles the integrator. The state holds, from index
+    ``vs``, the 15 states of :func:`_sensory` (v_s, v̂_s, x̂ of the internal canal, ĝ, g; so ``g`` is
+    ``vs + 12``); ``sickness_slots`` are the states of the sickness stage.
+    """
+    if g != vs + 12:
+        raise ValueError(f"structure {name}: g must follow the sensory block (g = vs + 12), got {g}")
+
+    def selects(c):
+        return getattr(c, "instance_class", None) is constants_type
+
+    @overload(_rhs, inline="always")
+    def _rhs_impl(c, x, wx, wy, wz, fx, fy, fz, d, o, out):
+        return rhs if selects(c) else None
+
+    @overload(_layout, inline="always")
+    def _layout_impl(c):
+        return (lambda c: (nstate, g, vs, vs + 3)) if selects(c) else None
+
+    @overload(_output, inline="always")
+    def _output_impl(c, x):
+        return output if selects(c) else None
+
+    return _jit.Structure(
+        name=name,
+        nstate=nstate,
+        rest_slots=(vs, vs + 3, vs + 9, g),
+        g_slot=g,
+        sickness_slots=tuple(sickness_slots),
+        constants=constants,
+    )
+
+
+@nb.njit(inline="always", cache=True, nogil=True, error_model="numpy", fastmath={"contract"})
+def _sensory(c, x, V, wsx, wsy, wsz, wx, wy, wz, fx, fy, fz, d, o, out):
+    """The part of the right-hand side both structures share, given the canal output ω_s: the
+    canal–otolith LP, the internal model, the conflicts and the true gravity. Writes ``d[V:V+15]`` for
+    the states v_s, v̂_s, x̂ (internal canal), ĝ = K_vc·∫Δv, g held from index ``V`` and, if ``out``,
+    ``o`` (see :func:`_rhs`); returns the Hill value H. Uses the fields K_a, K_w, K_wc, K_vc, K_ac,
+    inv_tau, inv_td, inv_b2, c_ac, c_wc of ``c``."""
+    K_a = c.K_a
+    K_w = c.K_w
+    K_wc = c.K_wc
+    K_vc = c.K_vc
+    K_ac = c.K_ac
+    inv_tau = c.inv_tau
+    inv_td = c.inv_td
+    c_ac = c.c_ac
+    c_wc = c.c_wc
+    vsx = x[V]
+    vsy = x[V + 1]
+    vsz = x[V + 2]
+    vhx = x[V + 3]
+    vhy = x[V + 4]
+    vhz = x[V + 5]
+    # sensed acceleration a_s = f − v_s ; true a = f − g
+    asx = fx - vsx
+    asy = fy - vsy
+    asz = fz - vsz
+    ax = fx - x[V + 12]
+    ay = fy - x[V + 13]
+    az = fz - x[V + 14]
+    # f̂ − v̂_s (= â_s) in deviation form
+    ehx = (K_a * ax + (x[V + 9] - vhx) + K_ac * asx) * c_ac
+    ehy = (K_a * ay + (x[V + 10] - vhy) + K_ac * asy) * c_ac
+    ehz = (K_a * az + (x[V + 11] - vhz) + K_ac * asz) * c_ac
+    # internal canal: ω̂_s = [x̂_c + K_w ω + K_wc ω_s]/(1+K_wc) ; Δω = ω_s − ω̂_s ; ω̂ = K_w ω + K_wc Δω
+    whx = (x[V + 6] + K_w * wx + K_wc * wsx) * c_wc
+    why = (x[V + 7] + K_w * wy + K_wc * wsy) * c_wc
+    whz = (x[V + 8] + K_w * wz + K_wc * wsz) * c_wc
+    dwx = wsx - whx
+    dwy = wsy - why
+    dwz = wsz - whz
+    # LP: dv_s = a_s/τ − ω_s × v_s
+    d[V] = asx * inv_tau - (wsy * vsz - wsz * vsy)
+    d[V + 1] = asy * inv_tau - (wsz * vsx - wsx * vsz)
+    d[V + 2] = asz * inv_tau - (wsx * vsy - wsy * vsx)
+    # internal LP: dv̂_s = (f̂ − v̂_s)/τ − ω̂_s × v̂_s
+    d[V + 3] = ehx * inv_tau - (why * vhz - whz * vhy)
+    d[V + 4] = ehy * inv_tau - (whz * vhx - whx * vhz)
+    d[V + 5] = ehz * inv_tau - (whx * vhy - why * vhx)
+    # internal canal filter: dx̂_c = −(x̂_c + ω̂)/τ_d
+    d[V + 6] = -(x[V + 6] + K_w * wx + K_wc * dwx) * inv_td
+    d[V + 7] = -(x[V + 7] + K_w * wy + K_wc * dwy) * inv_td
+    d[V + 8] = -(x[V + 8] + K_w * wz + K_wc * dwz) * inv_td
+    # conflict and ĝ = K_vc ∫Δv
+    dvx = vsx - vhx
+    dvy = vsy - vhy
+    dvz = vsz - vhz
+    d[V + 9] = K_vc * dvx
+    d[V + 10] = K_vc * dvy
+    d[V + 11] = K_vc * dvz
+    # true gravity: dg = −ω × g
+    gx = x[V + 12]
+    gy = x[V + 13]
+    gz = x[V + 14]
+    d[V + 12] = -(wy * gz - wz * gy)
+    d[V + 13] = -(wz * gx - wx * gz)
+    d[V + 14] = -(wx * gy - wy * gx)
+    u = (dvx * dvx + dvy * dvy + dvz * dvz) * c.inv_b2
+    H = u / (1.0 + u)
+    if out:
+        o[0] = dvx
+        o[1] = dvy
+        o[2] = dvz
+        o[3] = asx - ehx
+        o[4] = asy - ehy
+        o[5] = asz - ehz
+        o[6] = dwx
+        o[7] = dwy
+        o[8] = dwz
+        o[9] = math.sqrt(dvx * dvx + dvy * dvy + dvz * dvz)
+        o[10] = H
+    return H
+
+
+# ------------------------------------------------------------------------------------ MSI structure
+
+
+def _rhs_msi(c, x, wx, wy, wz, fx, fy, fz, d, o, out):
+    """:func:`_rhs` of the MSI structure: canals with adaptation, the sensory part, the MSI lag
+    P/(τ_I s + 1)² on H. (Compiled only inlined into the integrator.)"""
+    alpha = c.alpha
+    beta = c.beta
     # canal: ω_s = ω + α·y_c + β·x_c ;  dx_c = y_c ; dy_c = −α y_c − β x_c − ω
     wsx = wx + alpha * x[3] + beta * x[0]
     wsy = wy + alpha * x[4] + beta * x[1]
@@ -89,75 +232,10 @@ def _rhs_msi(c, x, wx, wy, wz, fx, fy, fz, d, o, out):
     d[3] = -alpha * x[3] - beta * x[0] - wx
     d[4] = -alpha * x[4] - beta * x[1] - wy
     d[5] = -alpha * x[5] - beta * x[2] - wz
-
-    vsx = x[6]
-    vsy = x[7]
-    vsz = x[8]
-    vhx = x[9]
-    vhy = x[10]
-    vhz = x[11]
-    # sensed acceleration a_s = f − v_s ; true a = f − g
-    asx = fx - vsx
-    asy = fy - vsy
-    asz = fz - vsz
-    ax = fx - x[18]
-    ay = fy - x[19]
-    az = fz - x[20]
-    # f̂ − v̂_s (= â_s) in deviation form
-    ehx = (K_a * ax + (x[15] - vhx) + K_ac * asx) * c_ac
-    ehy = (K_a * ay + (x[16] - vhy) + K_ac * asy) * c_ac
-    ehz = (K_a * az + (x[17] - vhz) + K_ac * asz) * c_ac
-    # internal canal: ω̂_s = [x̂_c + K_w ω + K_wc ω_s]/(1+K_wc) ; Δω = ω_s − ω̂_s ; ω̂ = K_w ω + K_wc Δω
-    whx = (x[12] + K_w * wx + K_wc * wsx) * c_wc
-    why = (x[13] + K_w * wy + K_wc * wsy) * c_wc
-    whz = (x[14] + K_w * wz + K_wc * wsz) * c_wc
-    dwx = wsx - whx
-    dwy = wsy - why
-    dwz = wsz - whz
-    # LP: dv_s = a_s/τ − ω_s × v_s
-    d[6] = asx * inv_tau - (wsy * vsz - wsz * vsy)
-    d[7] = asy * inv_tau - (wsz * vsx - wsx * vsz)
-    d[8] = asz * inv_tau - (wsx * vsy - wsy * vsx)
-    # internal LP: dv̂_s = (f̂ − v̂_s)/τ − ω̂_s × v̂_s
-    d[9] = ehx * inv_tau - (why * vhz - whz * vhy)
-    d[10] = ehy * inv_tau - (whz * vhx - whx * vhz)
-    d[11] = ehz * inv_tau - (whx * vhy - why * vhx)
-    # internal canal filter: dx̂_c = −(x̂_c + ω̂)/τ_d
-    d[12] = -(x[12] + K_w * wx + K_wc * dwx) * inv_td
-    d[13] = -(x[13] + K_w * wy + K_wc * dwy) * inv_td
-    d[14] = -(x[14] + K_w * wz + K_wc * dwz) * inv_td
-    # conflict and ĝ = K_vc ∫Δv
-    dvx = vsx - vhx
-    dvy = vsy - vhy
-    dvz = vsz - vhz
-    d[15] = K_vc * dvx
-    d[16] = K_vc * dvy
-    d[17] = K_vc * dvz
-    # true gravity: dg = −ω × g
-    gx = x[18]
-    gy = x[19]
-    gz = x[20]
-    d[18] = -(wy * gz - wz * gy)
-    d[19] = -(wz * gx - wx * gz)
-    d[20] = -(wx * gy - wy * gx)
+    H = _sensory(c, x, 6, wsx, wsy, wsz, wx, wy, wz, fx, fy, fz, d, o, out)
     # MSI = P/(τ_I s + 1)² · H
-    u = (dvx * dvx + dvy * dvy + dvz * dvz) * inv_b2
-    H = u / (1.0 + u)
-    d[21] = (P * H - x[22] - two_tI * x[21]) * inv_tI2
-    d[22] = x[21]
-    if not out:
-        return
-    o[0] = dvx
-    o[1] = dvy
-    o[2] = dvz
-    o[3] = asx - ehx
-    o[4] = asy - ehy
-    o[5] = asz - ehz
-    o[6] = dwx
-    o[7] = dwy
-    o[8] = dwz
-    o[9] = math.sqrt(dvx * dvx + dvy * dvy + dvz * dvz)
-    o[10] = H
+    d[M1] = (c.P * H - x[M1 + 1] - c.two_tau_I * x[M1]) * c.inv_tau_I2
+    d[M1 + 1] = x[M1]
 
 
 @nb.njit(cache=True, nogil=True, error_model="numpy", fastmath={"contract"})
@@ -173,72 +251,11 @@ def constants(p):
     )  # fmt: skip
 
 
-MSI = _jit.Structure(
-    name="MSI",
-    nstate=NSTATE,
-    rest_slots=(6, 9, 15, G),
-    g_slot=G,
+MSI = register_structure(
+    "MSI", MSIConstants, constants, _rhs_msi, lambda c, x: x[M1 + 1], NSTATE, vs=6, g=G,
     sickness_slots=(M1, M1 + 1),
-    constants=constants,
-)
-"""The MSI structure: v_s, v̂_s, ĝ and g equal g0 at rest; the sickness stage is (dMSI/dt, MSI)."""
-
-
-# ------------------------------------------------------------------- per-structure hooks (compile time)
-
-
-def _rhs(c, x, wx, wy, wz, fx, fy, fz, d, o, out):
-    """Right-hand side of the structure selected by the type of ``c`` (see :func:`_rhs_msi`)."""
-    raise NotImplementedError  # pragma: no cover - only compiled through the overload below
-
-
-def _layout(c):
-    """(number of states, first index of g, of v_s, of v̂_s) of the structure selected by ``c``."""
-    raise NotImplementedError  # pragma: no cover
-
-
-def _output(c, x):
-    """The structure's output (MSI %, or MISC) from its state ``x``."""
-    raise NotImplementedError  # pragma: no cover
-
-
-def _structure_of(c):
-    cls = getattr(c, "instance_class", None)
-    if cls is MSIConstants:
-        return "msi"
-    if cls is _kernels_misc.MISCConstants:
-        return "misc"
-    return None
-
-
-@overload(_rhs, inline="always")
-def _rhs_impl(c, x, wx, wy, wz, fx, fy, fz, d, o, out):
-    which = _structure_of(c)
-    if which == "msi":
-        return _rhs_msi
-    if which == "misc":
-        return _kernels_misc.rhs
-    return None
-
-
-@overload(_layout, inline="always")
-def _layout_impl(c):
-    which = _structure_of(c)
-    if which == "msi":
-        return lambda c: (NSTATE, G, 6, 9)
-    if which == "misc":
-        return lambda c: (_kernels_misc.NSTATE, _kernels_misc.G, _kernels_misc.VS, _kernels_misc.VH)
-    return None
-
-
-@overload(_output, inline="always")
-def _output_impl(c, x):
-    which = _structure_of(c)
-    if which == "msi":
-        return lambda c, x: x[M1 + 1]
-    if which == "misc":
-        return _kernels_misc.output
-    return None
+)  # fmt: skip
+"""The MSI structure (23 states): v_s, v̂_s, ĝ and g equal g0 at rest; sickness stage (dMSI/dt, MSI)."""
 
 
 # ------------------------------------------------------------------------------------------ integrator

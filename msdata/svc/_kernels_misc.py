@@ -1,9 +1,11 @@
 """The MISC structure of the SVC model (Inoue, Dang, Liu et al. 2025) for the shared numba integrator.
 Private: use :func:`msdata.svc.simulate` with a MISC parameter set.
 
-The integrator (Euler / RK4, |g| renormalisation, batches, converging initialisation) is
-``msdata.svc._kernels``; it inlines :func:`rhs` and :func:`output` of this module when the constants
-tuple it is given is a :class:`MISCConstants`.
+The integrator (Euler / RK4, |g| renormalisation, batches, converging initialisation) and the sensory /
+internal-model part of the right-hand side are ``msdata.svc._kernels``; this module adds the first-order
+canals and the symptom stage, and registers the structure, so that the integrator inlines :func:`rhs`
+and :func:`output` when the constants tuple it is given is a :class:`MISCConstants`. Import this module
+before running the integrator with MISC constants (``msdata.svc.model`` does).
 
 State vector (22 scalars, head axes x fwd / y left / z up):
 
@@ -32,16 +34,14 @@ K_a, K_w, K_wc, K_vc, K_ac, tau, tau_d, b, beta1, beta2, K.
 
 from __future__ import annotations
 
-import math
 from typing import NamedTuple
 
 import numba as nb
 
-from msdata.svc import _jit  # sets the numba cache folder: import before any kernel is defined
+from msdata.svc import _kernels  # the integrator; importing it also sets the numba cache folder
 
 NSTATE = 22
-VS = 3  # first index of v_s
-VH = 6  # first index of v̂_s
+VS = 3  # first index of v_s (then v̂_s, x̂_scc, ĝ, g: the sensory block of _kernels._sensory)
 G = 15  # first index of g
 UF = 18  # u_f, u̇_f, u_s, u̇_s from here
 
@@ -80,11 +80,9 @@ def constants(p):
 
 
 def rhs(c, x, wx, wy, wz, fx, fy, fz, d, o, out):
-    """Derivative ``d`` (22,) of state ``x`` under input ω (rad/s), f (m/s²), with constants ``c``; if
-    ``out``, also the outputs ``o`` (11,): o[0:3] Δv, o[3:6] Δa, o[6:9] Δω, o[9] |Δv|, o[10] H.
-    (Compiled only inlined into the integrator of ``_kernels``.)"""
-    K_a, K_w, K_wc, K_vc, K_ac, inv_tau, inv_td, inv_b2, c_ac, c_wc, K, ib1, tb1, ib2, tb2 = c
-
+    """The MISC right-hand side (signature of ``_kernels._rhs``): first-order canals, the shared
+    sensory part, the symptom stage. (Compiled only inlined into the integrator.)"""
+    inv_td = c.inv_td
     # first-order canal: ω_s = x_scc + ω ; dx_scc = −ω_s/τ_d
     wsx = x[0] + wx
     wsy = x[1] + wy
@@ -92,77 +90,12 @@ def rhs(c, x, wx, wy, wz, fx, fy, fz, d, o, out):
     d[0] = -wsx * inv_td
     d[1] = -wsy * inv_td
     d[2] = -wsz * inv_td
-
-    vsx = x[3]
-    vsy = x[4]
-    vsz = x[5]
-    vhx = x[6]
-    vhy = x[7]
-    vhz = x[8]
-    # sensed acceleration a_s = f − v_s ; true a = f − g
-    asx = fx - vsx
-    asy = fy - vsy
-    asz = fz - vsz
-    ax = fx - x[15]
-    ay = fy - x[16]
-    az = fz - x[17]
-    # f̂ − v̂_s (= â_s) in deviation form, ĝ = K_vc·x_vc held in x[12:15]
-    ehx = (K_a * ax + (x[12] - vhx) + K_ac * asx) * c_ac
-    ehy = (K_a * ay + (x[13] - vhy) + K_ac * asy) * c_ac
-    ehz = (K_a * az + (x[14] - vhz) + K_ac * asz) * c_ac
-    # internal canal: ω̂_s = [x̂_scc + K_w ω + K_wc ω_s]/(1+K_wc) ; Δω = ω_s − ω̂_s
-    whx = (x[9] + K_w * wx + K_wc * wsx) * c_wc
-    why = (x[10] + K_w * wy + K_wc * wsy) * c_wc
-    whz = (x[11] + K_w * wz + K_wc * wsz) * c_wc
-    dwx = wsx - whx
-    dwy = wsy - why
-    dwz = wsz - whz
-    # LP: dv_s = a_s/τ − ω_s × v_s
-    d[3] = asx * inv_tau - (wsy * vsz - wsz * vsy)
-    d[4] = asy * inv_tau - (wsz * vsx - wsx * vsz)
-    d[5] = asz * inv_tau - (wsx * vsy - wsy * vsx)
-    # internal LP: dv̂_s = (f̂ − v̂_s)/τ − ω̂_s × v̂_s
-    d[6] = ehx * inv_tau - (why * vhz - whz * vhy)
-    d[7] = ehy * inv_tau - (whz * vhx - whx * vhz)
-    d[8] = ehz * inv_tau - (whx * vhy - why * vhx)
-    # internal canal: dx̂_scc = −(x̂_scc + K_w ω + K_wc Δω)/τ_d
-    d[9] = -(x[9] + K_w * wx + K_wc * dwx) * inv_td
-    d[10] = -(x[10] + K_w * wy + K_wc * dwy) * inv_td
-    d[11] = -(x[11] + K_w * wz + K_wc * dwz) * inv_td
-    # conflict and ĝ = K_vc·x_vc with dx_vc = Δv
-    dvx = vsx - vhx
-    dvy = vsy - vhy
-    dvz = vsz - vhz
-    d[12] = K_vc * dvx
-    d[13] = K_vc * dvy
-    d[14] = K_vc * dvz
-    # true gravity: dg = −ω × g
-    gx = x[15]
-    gy = x[16]
-    gz = x[17]
-    d[15] = -(wy * gz - wz * gy)
-    d[16] = -(wz * gx - wx * gz)
-    d[17] = -(wx * gy - wy * gx)
+    H = _kernels._sensory(c, x, VS, wsx, wsy, wsz, wx, wy, wz, fx, fy, fz, d, o, out)
     # symptom stage: β₂² ü_s + 2β₂ u̇_s + u_s = H ;  β₁² ü_f + 2β₁ u̇_f + u_f = K·H·u_s
-    u = (dvx * dvx + dvy * dvy + dvz * dvz) * inv_b2
-    H = u / (1.0 + u)
-    d[18] = x[19]
-    d[19] = (K * H * x[20] - x[18] - tb1 * x[19]) * ib1
-    d[20] = x[21]
-    d[21] = (H - x[20] - tb2 * x[21]) * ib2
-    if not out:
-        return
-    o[0] = dvx
-    o[1] = dvy
-    o[2] = dvz
-    o[3] = asx - ehx
-    o[4] = asy - ehy
-    o[5] = asz - ehz
-    o[6] = dwx
-    o[7] = dwy
-    o[8] = dwz
-    o[9] = math.sqrt(dvx * dvx + dvy * dvy + dvz * dvz)
-    o[10] = H
+    d[UF] = x[UF + 1]
+    d[UF + 1] = (c.K * H * x[UF + 2] - x[UF] - c.two_beta1 * x[UF + 1]) * c.inv_beta1_2
+    d[UF + 2] = x[UF + 3]
+    d[UF + 3] = (H - x[UF + 2] - c.two_beta2 * x[UF + 3]) * c.inv_beta2_2
 
 
 def output(c, x):
@@ -170,12 +103,9 @@ def output(c, x):
     return x[UF] + x[UF + 2]
 
 
-MISC = _jit.Structure(
-    name="MISC",
-    nstate=NSTATE,
-    rest_slots=(VS, VH, 12, G),
-    g_slot=G,
+MISC = _kernels.register_structure(
+    "MISC", MISCConstants, constants, rhs, output, NSTATE, vs=VS, g=G,
     sickness_slots=(UF, UF + 1, UF + 2, UF + 3),
-    constants=constants,
-)
-"""The MISC structure: v_s, v̂_s, ĝ and g equal g0 at rest; the sickness stage is u_f, u̇_f, u_s, u̇_s."""
+)  # fmt: skip
+"""The MISC structure (22 states): v_s, v̂_s, ĝ and g equal g0 at rest; sickness stage u_f, u̇_f, u_s,
+u̇_s."""

@@ -458,8 +458,8 @@ def simulate(
         ``"rk4"`` (default): classical Runge–Kutta 4 at the sample step with the input interpolated
         linearly between samples; agrees with a tight-tolerance adaptive solver to ~1e-6 relative on
         the output at 100 Hz. ``"euler"``: the author's reference scheme (forward Euler, input held over
-        each step), a few percent off near the model's resonance; use it to compare with published
-        numbers.
+        each step), a few percent off near the model's resonance for the MSI, 5–40 % for MISC (its
+        symptom stage amplifies the error); use it to compare with published numbers.
     dt
         If given, the input is first resampled onto ``t[0] + k·dt`` by linear interpolation
         (:func:`resample_input`) and the model runs at that step (``result.resampled`` is True and the

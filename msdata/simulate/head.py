@@ -36,6 +36,7 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
+from functools import lru_cache
 from typing import TYPE_CHECKING, Literal
 
 import numpy as np
@@ -417,7 +418,7 @@ class HeadBehaviour:
     lag_s
         τ, s (> 0: the head follows the vehicle; < 0: anticipation).
     noise_deg
-        RMS of n(t), degrees.
+        Standard deviation of n(t), degrees (a stationary process, :func:`smooth_noise`).
     noise_cutoff_hz
         Bandwidth of n(t), Hz.
     offset_deg
@@ -515,23 +516,72 @@ def draw_head_behaviour(role: str, rng: np.random.Generator) -> HeadBehaviour:
 def smooth_noise(
     n: int, rate_hz: float, rms: float, cutoff_hz: float, rng: np.random.Generator
 ) -> FloatArray:
-    """Smooth Gaussian noise: white noise through a 2nd-order Butterworth low-pass run forward and
-    backward (zero phase), scaled to the given RMS (same units as ``rms``), shape (n,).
+    """Stationary smooth Gaussian noise of standard deviation ``rms`` (same units), shape (n,): white noise
+    through a 2nd-order Butterworth low-pass run forward and backward (zero phase).
 
-    >>> x = smooth_noise(20000, 100.0, 2.0, 0.5, np.random.default_rng(0))
-    >>> round(float(np.sqrt(np.mean(x**2))), 6)
-    2.0
+    The process is stationary from the first sample to the last: the white noise is drawn with a burn-in
+    of :func:`noise_burn_in` samples on either side, long enough for the filter's start transient
+    (forward pass) and end transient (backward pass) to decay below 1e-12 of the signal, and the burn-in
+    is discarded. It is scaled by the filter's exact noise gain, so ``rms`` is the standard deviation of
+    every sample (a record's own RMS scatters about it by its finite length; scaling each record to its
+    own RMS would make the edges, which share less of the record's slow variation, wider than the rest).
+
+    >>> x = smooth_noise(200_000, 100.0, 2.0, 0.5, np.random.default_rng(0))
+    >>> bool(abs(float(np.sqrt(np.mean(x**2))) - 2.0) < 0.1)
+    True
     """
-    from scipy.signal import butter, sosfiltfilt
+    from scipy.signal import sosfilt
 
     if n == 0 or rms == 0.0:
         return np.zeros(n)
-    white = rng.standard_normal(n)
-    if n > 30:
-        sos = butter(2, min(cutoff_hz / (rate_hz / 2), 0.99), output="sos")
-        white = sosfiltfilt(sos, white)
-    r = float(np.sqrt(np.mean(white**2)))
-    return np.asarray(white * (rms / r if r > 0 else 0.0), dtype=np.float64)
+    wn = cutoff_hz / (rate_hz / 2)
+    if wn >= 1.0:  # no band limit below Nyquist: white noise
+        return np.asarray(rms * rng.standard_normal(n), dtype=np.float64)
+    sos, burn, gain = _noise_filter(min(wn, 0.99))
+    x = rng.standard_normal(n + 2 * burn)
+    y = sosfilt(sos, sosfilt(sos, x)[::-1])[::-1]  # forward, then backward, both from a zero state
+    return np.asarray(y[burn : burn + n] * (rms / gain), dtype=np.float64)
+
+
+@lru_cache(maxsize=64)
+def _noise_filter(wn: float) -> tuple[FloatArray, int, float]:
+    """The low-pass of :func:`smooth_noise` at normalised cutoff ``wn``, its burn-in and the standard
+    deviation of unit white noise filtered forward and backward: √Σ r_h[k]² with r_h the autocorrelation
+    of the impulse response h (Parseval: the mean of |H|⁴ over the FFT bins, exact for nfft ≥ 2·len(h))."""
+    from scipy.signal import butter, sosfilt
+
+    sos = np.asarray(butter(2, wn, output="sos"), dtype=np.float64)
+    burn = noise_burn_in(sos)
+    impulse = np.zeros(burn + 1)
+    impulse[0] = 1.0
+    h = sosfilt(sos, impulse)
+    nfft = 1 << (2 * h.size).bit_length()
+    power = np.abs(np.fft.fft(h, nfft)) ** 2
+    return sos, burn, math.sqrt(float(np.mean(power**2)))
+
+
+def noise_burn_in(sos: ArrayLike, tol: float = 1e-12) -> int:
+    """Samples after which the free response of a stable filter (SciPy ``sos``) has decayed below ``tol``:
+    1.5·⌈log(tol) / log(ρ)⌉ with ρ the largest pole radius (the margin covers the amplitude of the free
+    response, which can start well above the signal's for poles close to 1), at least 10.
+
+    >>> from scipy.signal import butter
+    >>> noise_burn_in(butter(2, 0.3 / 100.0, output="sos"))
+    6220
+    """
+    from scipy.signal import sos2zpk
+
+    _, p, _ = sos2zpk(np.asarray(sos, dtype=np.float64))
+    rho = float(np.max(np.abs(p))) if p.size else 0.0
+    if rho <= 0.0:
+        return 10
+    if rho >= 1.0:
+        raise ParameterError(
+            describe(
+                "unstable filter", field="sos", expected="poles inside the unit circle", found=f"|p| = {rho}"
+            )
+        )
+    return max(10, math.ceil(1.5 * math.log(tol) / math.log(rho)))
 
 
 def simulate_behaviour_roll(

@@ -4,7 +4,11 @@ paper's design, and a truth.json whose conventions hold (checked here without ms
 from __future__ import annotations
 
 import json
+import math
+import tomllib
+from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pandas as pd
@@ -14,6 +18,13 @@ from scipy.spatial.transform import Rotation
 import msdata
 from msdata.errors import ParameterError
 from msdata.simulate import SAMPLE_SEED, SampleDesign, make_sample_session
+from msdata.simulate.sample_session import (
+    TRUTH_CONVENTIONS,
+    TruthSignals,
+    truth_drive_metrics,
+    truth_run_metrics,
+)
+from msdata.svc import simulate_exposure
 
 ROOT = Path(__file__).resolve().parents[1]
 SAMPLE = ROOT / "sample_data"
@@ -24,11 +35,24 @@ def truth() -> dict:
     return json.loads((SAMPLE / "truth.json").read_text(encoding="utf-8"))
 
 
+@dataclass
+class Generated:
+    out: Path
+    truth: dict[str, Any]  # what make_sample_session returned
+    signals: dict[str, dict[str, TruthSignals]]
+
+
 @pytest.fixture(scope="module")
-def regenerated(tmp_path_factory) -> Path:
+def generated(tmp_path_factory) -> Generated:
     out = tmp_path_factory.mktemp("sample")
-    make_sample_session(out, seed=SAMPLE_SEED)
-    return out
+    signals: dict[str, dict[str, TruthSignals]] = {}
+    truth = make_sample_session(out, seed=SAMPLE_SEED, signals=signals)
+    return Generated(out, truth, signals)
+
+
+@pytest.fixture(scope="module")
+def regenerated(generated) -> Path:
+    return generated.out
 
 
 def _all_files(root: Path) -> list[str]:
@@ -96,7 +120,7 @@ def test_realism_lost_packets_and_clocks(truth):
     drifts = [c["drift_ppm"] for d in truth["drives"].values() for c in d["clocks"].values()]
     assert max(abs(x) for x in drifts) > 20  # device clocks really drift
     offsets = [c["offset_s"] for d in truth["drives"].values() for c in d["clocks"].values()]
-    assert len({round(o, 3) for o in offsets}) == len(offsets)  # every device has its own offset
+    assert len({round(o, 6) for o in offsets}) == len(offsets)  # every device has its own offset
 
 
 def test_vehicle_imu_mounting_from_gravity(truth):
@@ -175,3 +199,271 @@ def test_truth_metrics_show_the_papers_findings(truth):
 def test_design_validation():
     with pytest.raises(ParameterError, match="n_participants"):
         make_sample_session(Path("unused"), design=SampleDesign(n_participants=1))
+
+
+# ------------------------------------------------------------------------------ truth definitions
+def _nan_to_none(x: Any) -> Any:
+    return None if isinstance(x, float) and not math.isfinite(x) else x
+
+
+def _run_window(sig: TruthSignals, run: int) -> slice:
+    _, t0, t1 = next(r for r in sig.runs if r[0] == run)
+    idx = np.flatnonzero((sig.t_s >= t0) & (sig.t_s <= t1))  # inclusive at both edges
+    assert idx.size and np.all(np.diff(idx) == 1)
+    return slice(int(idx[0]), int(idx[-1]) + 1)
+
+
+def _by_hand(sig: TruthSignals, sel: slice) -> dict[str, np.ndarray]:
+    """The head-frame model input and the metric signals, through rotation matrices (not through
+    msdata.frames or SciPy's Euler angles, as the generator does)."""
+    Rh = sig.world_from_head[sel].as_matrix()  # world_from_head, (n, 3, 3)
+    Rv = sig.world_from_vehicle[sel].as_matrix()
+    f_w = sig.f_imu_world[sel]
+    rel = np.einsum("nji,njk->nik", Rv, Rh)  # vehicle_from_head = Rvᵀ Rh
+    return {
+        "t": sig.t_s[sel],
+        "a_y": np.einsum("nji,nj->ni", Rv, f_w)[:, 1],  # Rvᵀ f
+        "f": np.einsum("nji,nj->ni", Rh, f_w),  # Rhᵀ f
+        "g": sig.gravity_m_s2 * Rh[:, 2, :],  # Rhᵀ (0, 0, g): the third row of Rh
+        "omega": sig.omega_head[sel],
+        "roll": np.arctan2(Rh[:, 2, 1], Rh[:, 2, 2]),  # Z-Y-X: R[2] = (−sθ, cθ sφ, cθ cφ)
+        "roll_rel": np.arctan2(rel[:, 2, 1], rel[:, 2, 2]),
+    }
+
+
+def _msi_by_hand(x: dict[str, np.ndarray], params: str):
+    return simulate_exposure(
+        x["t"] - x["t"][0], x["omega"], x["f"], g0=x["g"][0], rest_f=x["g"][-1], params=params, rest_s=1500.0
+    )
+
+
+def _best_integer_lag(a: np.ndarray, b: np.ndarray, fs: float, max_lag_s: float = 1.0) -> tuple[float, float]:
+    k = round(max_lag_s * fs)
+    best = (0, 0.0)
+    for lag in range(-k, k + 1):
+        x, y = (a[: a.size - lag], b[lag:]) if lag >= 0 else (a[-lag:], b[: b.size + lag])
+        r = float(np.corrcoef(x, y)[0, 1])
+        if abs(r) > abs(best[1]):
+            best = (lag, r)
+    return best[0] / fs, best[1]
+
+
+@pytest.mark.parametrize(
+    ("drive", "run", "role"), [("P03-hard", 2, "passenger"), ("P02-hard-run1", 1, "driver")]
+)
+def test_truth_run_metrics_by_an_independent_route(truth, generated, drive, run, role):
+    """truth.json's run metrics recomputed from the truth signals with matrices and NumPy."""
+    sig = generated.signals[drive][role]
+    row = next(m for m in truth["drives"][drive]["run_metrics"] if m["run"] == run and m["role"] == role)
+    sel = _run_window(sig, run)
+    x = _by_hand(sig, sel)
+    fs = 1.0 / float(sig.t_s[1] - sig.t_s[0])
+    assert fs == pytest.approx(200.0)
+    _, t0, t1 = next(r for r in sig.runs if r[0] == run)
+    assert row["start_s"] == sig.vehicle_offset_s + sig.vehicle_scale * t0
+    assert row["end_s"] == sig.vehicle_offset_s + sig.vehicle_scale * t1
+    w = next(w for w in truth["drives"][drive]["run_windows_s"] if w["run"] == run)
+    assert (w["start_s"], w["end_s"]) == (row["start_s"], row["end_s"])
+    assert row["n_samples"] == x["t"].size
+    deg = np.degrees
+    assert row["rms_head_roll_deg"] == pytest.approx(deg(np.sqrt(np.mean(x["roll"] ** 2))), rel=1e-10)
+    assert row["rms_head_roll_demeaned_deg"] == pytest.approx(deg(np.std(x["roll"])), rel=1e-10)
+    assert row["mean_head_roll_deg"] == pytest.approx(deg(np.mean(x["roll"])), rel=1e-10)
+    assert row["rms_head_roll_rel_deg"] == pytest.approx(deg(np.sqrt(np.mean(x["roll_rel"] ** 2))), rel=1e-10)
+    assert row["corr_lat_acc_head_roll"] == pytest.approx(np.corrcoef(x["a_y"], x["roll"])[0, 1], abs=1e-12)
+    assert row["corr_lat_acc_head_roll_rel"] == pytest.approx(
+        np.corrcoef(x["a_y"], x["roll_rel"])[0, 1], abs=1e-12
+    )
+    assert row["rms_lat_acc_m_s2"] == pytest.approx(np.sqrt(np.mean(x["a_y"] ** 2)), rel=1e-12)
+    lag, peak = _best_integer_lag(x["a_y"], x["roll"], fs)
+    assert abs(row["xcorr_lag_s"] - lag) <= 1.0 / fs  # refined around the best integer lag
+    assert row["xcorr_peak"] == pytest.approx(peak, abs=1e-10)
+    for p in ("wada2018", "wada2018_driver"):
+        e = _msi_by_hand(x, p)
+        assert row[f"msi_end_pct__{p}"] == pytest.approx(e.msi_end, rel=1e-9)
+        assert row[f"msi_peak_pct__{p}"] == pytest.approx(e.msi_peak, rel=1e-9)
+        assert row[f"msi_peak_time_s__{p}"] == pytest.approx(e.peak_time_s, rel=1e-4)  # vehicle clock
+        assert 0 < row[f"msi_end_pct__{p}"] < row[f"msi_peak_pct__{p}"]
+
+
+def test_truth_drive_msi_by_an_independent_route(truth, generated):
+    drive = "P01-mild"
+    for role in ("driver", "passenger"):
+        sig = generated.signals[drive][role]
+        row = next(m for m in truth["drives"][drive]["drive_metrics"] if m["role"] == role)
+        t0 = sig.stills[0][0]
+        i0 = int(np.argmax(sig.t_s >= t0))  # the first sample of the first still period
+        x = _by_hand(sig, slice(i0, None))
+        assert row["start_s"] == sig.vehicle_offset_s + sig.vehicle_scale * x["t"][0]
+        assert 0 <= row["start_s"] - truth["drives"][drive]["still_windows_s"][0]["start_s"] < 1 / 200
+        assert row["end_s"] == sig.vehicle_offset_s + sig.vehicle_scale * sig.t_s[-1]
+        for p in ("wada2018", "wada2018_driver"):
+            e = _msi_by_hand(x, p)
+            assert row[f"msi_drive_end_pct__{p}"] == pytest.approx(e.msi_end, rel=1e-9)
+            assert row[f"msi_drive_peak_pct__{p}"] == pytest.approx(e.msi_peak, rel=1e-9)
+            when = sig.vehicle_offset_s + sig.vehicle_scale * (x["t"][0] + e.peak_time_s)
+            assert row[f"msi_drive_peak_time_s__{p}"] == pytest.approx(when, abs=1e-6)
+            # the model keeps rising after the last run: the peak comes minutes after the drive
+            assert row[f"msi_drive_peak_time_s__{p}"] > row["end_s"] + 300
+        still = np.zeros(sig.t_s.size, dtype=bool)
+        for a, b in sig.stills:
+            still |= (sig.t_s >= a) & (sig.t_s <= b)
+        rest = _by_hand(sig, slice(None))["roll"][still]
+        assert row["head_roll_at_rest_deg"] == pytest.approx(np.degrees(rest.mean()), rel=1e-10)
+
+
+def test_truth_json_holds_exactly_the_computed_values(truth, generated):
+    """No rounding between the computation and the file: the committed truth.json equals what the
+    generator returns, and its metric rows equal the truth functions' floats bit for bit."""
+    assert truth == generated.truth
+    for drive in ("P01-mild", "P05-hard-run3"):
+        sigs = generated.signals[drive]
+        for row in truth["drives"][drive]["run_metrics"]:
+            fresh = truth_run_metrics(sigs[row["role"]], row["run"])
+            assert {k: row[k] for k in fresh} == {k: _nan_to_none(v) for k, v in fresh.items()}
+        for row in truth["drives"][drive]["drive_metrics"]:
+            fresh = truth_drive_metrics(sigs[row["role"]])
+            assert {k: row[k] for k in fresh} == {k: _nan_to_none(v) for k, v in fresh.items()}
+
+
+def test_truth_json_floats_round_trip(truth):
+    text = (SAMPLE / "truth.json").read_text(encoding="utf-8")
+
+    def no_constants(name: str) -> None:
+        raise AssertionError(f"non-standard JSON constant {name} in truth.json")
+
+    assert json.loads(text, parse_constant=no_constants) == truth
+
+    def floats(x: Any):
+        if isinstance(x, dict):
+            for v in x.values():
+                yield from floats(v)
+        elif isinstance(x, list):
+            for v in x:
+                yield from floats(v)
+        elif isinstance(x, float):
+            yield x
+
+    values = list(floats(truth))
+    assert len(values) > 3000
+    assert all(json.loads(json.dumps(v)) == v for v in values)
+    # the epoch-scale clock values keep their sub-millisecond part (rounding to 10 digits lost 0.1 s)
+    ros = [
+        c
+        for d in truth["drives"].values()
+        if d["format"] != "text"
+        for c in d["clocks"].values()
+        if abs(c["offset_s"]) > 1e9 or c["tau0_s"] > 1e9
+    ]
+    assert ros
+    for c in ros:
+        big = c["offset_s"] if abs(c["offset_s"]) > 1e9 else c["tau0_s"]
+        assert big != round(big, 3)
+
+
+def test_json_writer_is_exact():
+    from msdata.simulate.sample_session import _dump_json
+
+    values = {
+        "epoch": 1528786800.1234567,
+        "third": 0.1 + 0.2,
+        "tiny": 5e-324,
+        "np": np.float64(2.0) / 3.0,
+        "nan": float("nan"),
+        "inf": np.float64("inf"),
+        "int": np.int64(7),
+        "flag": np.bool_(True),
+        "list": [1e300, -0.0, (1 / 3,)],
+    }
+    back = json.loads(_dump_json(values))
+    assert back["epoch"] == 1528786800.1234567
+    assert back["third"] == 0.1 + 0.2
+    assert back["tiny"] == 5e-324
+    assert back["np"] == float(np.float64(2.0) / 3.0)
+    assert back["nan"] is None and back["inf"] is None
+    assert back["int"] == 7 and back["flag"] is True
+    assert back["list"] == [1e300, -0.0, [1 / 3]]
+
+
+def test_manifest_windows_and_stills_are_exact(truth):
+    manifest = tomllib.loads((SAMPLE / "session.toml").read_text(encoding="utf-8"))
+    declared = 0
+    for d in manifest["drives"]:
+        t = truth["drives"][d["id"]]
+        seg = d.get("segmentation", {})
+        if "windows" in seg:
+            declared += 1
+            assert seg["windows"] == t["run_windows_s"]  # floats equal bit for bit
+        if "still" in d:
+            assert d["still"] == t["still_windows_s"][0]
+    assert declared == 2
+
+
+def test_truth_conventions_are_stated(truth):
+    conv = truth["conventions"]
+    assert conv == {**TRUTH_CONVENTIONS, "gravity_m_s2": conv["gravity_m_s2"]}
+    readme = " ".join((SAMPLE / "README.md").read_text(encoding="utf-8").split())
+    for key, text in TRUTH_CONVENTIONS.items():
+        assert f"`{key}`: {text}" in readme
+    row = truth["drives"]["P01-mild"]["run_metrics"][0]
+    for field in (
+        "rms_head_roll_demeaned_deg",
+        "corr_lat_acc_head_roll_rel",
+        "xcorr_peak",
+        "msi_peak_pct__wada2018",
+    ):
+        assert field in row and f"`{field}`" in readme
+    assert "`msi_drive_peak_time_s__wada2018_driver`" in readme
+
+
+# --------------------------------------------------------------------------- truth properties
+def _with_head(sig: TruthSignals, world_from_head: Rotation) -> TruthSignals:
+    return TruthSignals(**{**sig.__dict__, "world_from_head": world_from_head})
+
+
+def test_truth_of_a_head_rigid_with_the_car(generated):
+    """Exactly compliant (head = vehicle orientation): the relative roll is constant, so its correlation
+    is undefined; the earth roll is the vehicle's (rolls outward: r > 0)."""
+    sig = generated.signals["P01-mild"]["passenger"]
+    rigid = truth_run_metrics(_with_head(sig, sig.world_from_vehicle), 2)
+    assert math.isnan(rigid["corr_lat_acc_head_roll_rel"])
+    assert rigid["rms_head_roll_rel_deg"] < 1e-9
+    assert rigid["rms_head_roll_deg"] == pytest.approx(rigid["rms_vehicle_roll_deg"], rel=1e-12)
+    assert rigid["corr_lat_acc_head_roll"] > 0.9
+    # a head exactly upright (yawing with the car only): no roll at all, nothing to correlate
+    yaw = sig.world_from_vehicle.as_euler("ZYX")[:, 0]
+    upright = truth_run_metrics(_with_head(sig, Rotation.from_euler("z", yaw[:, None])), 2)
+    assert upright["rms_head_roll_deg"] == 0.0
+    assert math.isnan(upright["corr_lat_acc_head_roll"]) and math.isnan(upright["xcorr_peak"])
+    assert upright["rms_head_roll_rel_deg"] == pytest.approx(upright["rms_vehicle_roll_deg"], rel=1e-6)
+    assert upright["corr_lat_acc_head_roll_rel"] < -0.9  # relative to the car it rolls inward
+
+
+def test_truth_matches_the_analysis_where_the_windows_are_declared(truth):
+    """The analysis of the drives with declared (exact) run windows recovers the truth: the same
+    definitions, measured through the sensors' noise, mountings and clocks."""
+    from msdata.pipeline import analyse_drive
+    from msdata.session import load_session
+
+    session = load_session(SAMPLE)
+    for drive in ("P02-hard-run1", "P05-hard-run3"):
+        res = analyse_drive(session, drive)
+        assert not res.critical
+        got = res.metrics.set_index(["run", "role"])
+        for row in truth["drives"][drive]["run_metrics"]:
+            m = got.loc[(row["run"], row["role"])]
+            assert m["start_s"] == row["start_s"] and m["end_s"] == row["end_s"]
+            assert m["rms_lat_acc_m_s2"] == pytest.approx(row["rms_lat_acc_m_s2"], rel=0.03)
+            assert m["rms_head_roll_demeaned_deg"] == pytest.approx(
+                row["rms_head_roll_demeaned_deg"], rel=0.05
+            )
+            assert m["corr_lat_acc_head_roll"] == pytest.approx(row["corr_lat_acc_head_roll"], abs=0.1)
+            for p in ("wada2018", "wada2018_driver"):
+                assert m[f"msi_peak_pct__{p}"] == pytest.approx(row[f"msi_peak_pct__{p}"], rel=0.1)
+        drives = res.drives.set_index("role")
+        for row in truth["drives"][drive]["drive_metrics"]:
+            m = drives.loc[row["role"]]
+            for p in ("wada2018", "wada2018_driver"):
+                assert m[f"msi_drive_peak_pct__{p}"] == pytest.approx(
+                    row[f"msi_drive_peak_pct__{p}"], rel=0.05
+                )

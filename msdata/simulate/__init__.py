@@ -8,7 +8,8 @@
 - :mod:`msdata.simulate.study`: the paper's Fig. 5 (MSI time courses) and Fig. 6 (peak MSI against
   head-roll amplitude) as tidy DataFrames; :mod:`msdata.simulate.figures` their PNG/PDF/CSV.
 - :mod:`msdata.simulate.sample_session`: the bundled, seeded sample session of the paper's real-car
-  experiment in real file formats, with its ground truth.
+  experiment in real file formats, with its ground truth (:class:`TruthSignals`, the true metrics under
+  the analysis' definitions).
 
 Frames: world ENU (road along +x); vehicle and head x forward, y left, z up. Lateral acceleration
 a_y > 0 points left; roll φ > 0 is right side down. Specific force includes gravity.
@@ -29,13 +30,21 @@ from msdata.simulate.head import (
     gia_amplitude_deg,
     gia_roll_rad,
     head_roll_for_amplitude,
+    noise_burn_in,
     simulate_behaviour_roll,
     simulate_head_amplitude,
     simulate_head_condition,
     simulate_head_roll,
     smooth_noise,
 )
-from msdata.simulate.sample_session import SAMPLE_SEED, SampleDesign, make_sample_session
+from msdata.simulate.sample_session import (
+    SAMPLE_SEED,
+    SampleDesign,
+    TruthSignals,
+    make_sample_session,
+    truth_drive_metrics,
+    truth_run_metrics,
+)
 from msdata.simulate.study import (
     DEFAULT_AMPLITUDES_DEG,
     Fig5Result,
@@ -71,6 +80,7 @@ __all__ = [
     "PreviewDriver",
     "SampleDesign",
     "SlalomTrack",
+    "TruthSignals",
     "VehicleMotion",
     "VehicleParams",
     "draw_head_behaviour",
@@ -80,6 +90,7 @@ __all__ = [
     "head_roll_for_amplitude",
     "make_sample_session",
     "make_slalom_track",
+    "noise_burn_in",
     "plot_fig5",
     "plot_fig6",
     "simulate_behaviour_roll",
@@ -94,6 +105,8 @@ __all__ = [
     "slalom_amplitude_m",
     "slalom_frequency_hz",
     "smooth_noise",
+    "truth_drive_metrics",
+    "truth_run_metrics",
     "write_fig5",
     "write_fig6",
 ]

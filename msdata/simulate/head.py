@@ -58,6 +58,7 @@ __all__ = [
     "gia_amplitude_deg",
     "gia_roll_rad",
     "head_roll_for_amplitude",
+    "noise_burn_in",
     "simulate_behaviour_roll",
     "simulate_head_amplitude",
     "simulate_head_condition",
@@ -477,12 +478,12 @@ def draw_head_behaviour(role: str, rng: np.random.Generator) -> HeadBehaviour:
     Drivers: k ~ U(0.5, 1.4) °/(m/s²) toward the centre (so a driver's head rolls 1–4° in the mild and
     2–7° in the hard slalom, less than the ≈ 20° of the GIA condition, as the paper observes), τ ~
     U(−0.1, 0.3) s, noise 0.4–0.9°, φ_0 ~ N(0, 1°), run-to-run SD of k 10 %.
-    Passengers: k ~ N(−0.35, 0.5) °/(m/s²) relative to the car (on average the neck partly holds the
+    Passengers: k ~ N(−0.4, 0.5) °/(m/s²) relative to the car (on average the neck partly holds the
     head against the car's outward roll of ≈ 0.55 °/(m/s²), late; some let it swing out, some brace
-    inward), τ ~ U(0.2, 0.8) s, noise 1.2–2.2°, φ_0 ~ N(0, 1.5°), run-to-run SD of k 0.25 °/(m/s²).
+    inward), τ ~ U(0.15, 0.6) s, noise 1.0–2.0°, φ_0 ~ N(0, 1.5°), run-to-run SD of k 0.25 °/(m/s²).
     Together: strongly negative correlation of head roll with a_y for drivers (≈ −0.8), low positive on
-    average with a large spread and some negative values for passengers (≈ +0.4 ± 0.4 in the mild
-    slalom), similar RMS head roll (the paper's Figs. 10–11).
+    average with a large spread and some negative values for passengers (≈ +0.3 ± 0.4 in the sample
+    session), similar RMS head roll (the paper's Figs. 10–11).
 
     >>> b = draw_head_behaviour("driver", np.random.default_rng(1))
     >>> b.role, 0.5 <= b.gain_deg_per_m_s2 <= 1.4
@@ -562,7 +563,7 @@ def _noise_filter(wn: float) -> tuple[FloatArray, int, float]:
 
 def noise_burn_in(sos: ArrayLike, tol: float = 1e-12) -> int:
     """Samples after which the free response of a stable filter (SciPy ``sos``) has decayed below ``tol``:
-    1.5·⌈log(tol) / log(ρ)⌉ with ρ the largest pole radius (the margin covers the amplitude of the free
+    ⌈1.5 · log(tol) / log(ρ)⌉ with ρ the largest pole radius (the margin covers the amplitude of the free
     response, which can start well above the signal's for poles close to 1), at least 10.
 
     >>> from scipy.signal import butter

@@ -37,7 +37,7 @@ from __future__ import annotations
 import json
 import math
 import os
-from collections.abc import Mapping, Sequence
+from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -55,7 +55,16 @@ if TYPE_CHECKING:
 
     from msdata.stream import Stream
 
-__all__ = ["SAMPLE_SEED", "SampleDesign", "make_sample_session"]
+__all__ = [
+    "SAMPLE_SEED",
+    "TRUTH_CONVENTIONS",
+    "SampleDesign",
+    "TruthSignals",
+    "make_sample_session",
+    "truth_drive_metrics",
+    "truth_inputs",
+    "truth_run_metrics",
+]
 
 FloatArray = NDArray[np.float64]
 
@@ -66,6 +75,7 @@ TRUTH_RATE_HZ = 200.0
 G_LOCAL_M_S2 = 9.7976  # local gravity at ≈ 34° N
 ROAD_HEADING_DEG = 72.0  # the test road's direction in ENU, counter-clockwise from east
 EPOCH_UTC_NS = 1_528_786_800_000_000_000  # 2018-06-12T07:00:00Z, the ROS laptop clock at the first drive
+EPOCH_UTC_S = EPOCH_UTC_NS // 1_000_000_000  # whole seconds: exact as an int and as a float
 
 # positions relative to the sprung-mass CG, vehicle axes (x fwd, y left, z up), m. Right-hand drive.
 IMU_POSITION_M = (0.45, -0.05, -0.12)  # near the shift lever
@@ -512,16 +522,32 @@ def _round(a: FloatArray | None, decimals: int) -> FloatArray | None:
 
 
 def _jsonable(x: Any) -> Any:
+    """Plain JSON values: every float as is (``json`` writes the shortest repr, which reads back bit for
+    bit), a non-finite float as ``None``."""
     if isinstance(x, dict):
         return {str(k): _jsonable(v) for k, v in x.items()}
     if isinstance(x, list | tuple):
         return [_jsonable(v) for v in x]
+    if isinstance(x, bool | np.bool_):
+        return bool(x)
     if isinstance(x, float | np.floating):
         v = float(x)
-        return float(f"{v:.10g}") if math.isfinite(v) else None
+        return v if math.isfinite(v) else None
     if isinstance(x, np.integer):
         return int(x)
     return x
+
+
+def _dump_json(x: Any) -> str:
+    return json.dumps(_jsonable(x), indent=1, ensure_ascii=False, allow_nan=False) + "\n"
+
+
+def _toml_float(x: float) -> str:
+    """A TOML float that reads back bit for bit (Python's shortest repr is valid TOML)."""
+    v = float(x)
+    if not math.isfinite(v):
+        raise ValueError(f"not a finite float: {v!r}")
+    return repr(v)
 
 
 def _waa_map() -> str:
@@ -538,6 +564,7 @@ def make_sample_session(
     seed: int = SAMPLE_SEED,
     *,
     design: SampleDesign | None = None,
+    signals: dict[str, dict[str, TruthSignals]] | None = None,
 ) -> dict[str, Any]:
     """Write the sample session (``session.toml``, ``truth.json`` and the recordings) into ``out_dir``.
 
@@ -549,13 +576,16 @@ def make_sample_session(
         Seed of every random choice (default :data:`SAMPLE_SEED`, the committed ``sample_data/``).
     design
         What to generate (default :class:`SampleDesign`: the paper's design).
+    signals
+        When given, filled with the truth signals the true metrics come from: drive id → role →
+        :class:`TruthSignals` (for tests and figures; tens of MB for the default design).
 
     Returns
     -------
     dict
         The truth written to ``truth.json`` (true clock mappings, mountings, biases, lost packets, run
-        windows, head behaviours and per-run true metrics), with ``files`` listing every written path
-        relative to ``out_dir``.
+        windows, head behaviours, per-run and per-drive true metrics), with ``files`` listing every
+        written path relative to ``out_dir``; every float exactly as in the file (NaN as ``None``).
     """
     from scipy.spatial.transform import Rotation
 
@@ -647,17 +677,34 @@ def make_sample_session(
                 vstream = load_stream(out / info["vehicle_file"], **info.get("vehicle_load", {}))
                 t_first_tau = float(info["vehicle_first_tau_s"])  # = vstream.start_ns on the clock's own zero
                 clk_v: _Clock = info["vehicle_clock"]
-
-                def tv(T_true: float, clk_v: _Clock = clk_v, t_first_tau: float = t_first_tau) -> float:
-                    return float(clk_v.tau(T_true)) - t_first_tau
-
+                # t_v = τ_v(T) − τ_v(first sample) = (start − τ_first) + (1 + drift)·T
+                sigs = {
+                    role: _truth_signals(
+                        dr,
+                        heads[role],
+                        vehicle_offset_s=clk_v.start_s - t_first_tau,
+                        vehicle_scale=1.0 + 1e-6 * clk_v.drift_ppm,
+                    )
+                    for role in heads
+                }
+                tv = sigs["driver"].to_vehicle_time
                 windows = [
-                    {"run": r["run"], "start_s": tv(r["T_start"]), "end_s": tv(r["T_end"])} for r in dr.runs
+                    {"run": r["run"], "start_s": float(tv(r["T_start"])), "end_s": float(tv(r["T_end"]))}
+                    for r in dr.runs
                 ]
-                stills = [{"start_s": tv(a), "end_s": tv(b)} for a, b in dr.stills]
-                run_truth = _run_truth(
-                    dr, heads, driver=driver, passenger=passenger, speed=speed, gap=gap, behaviours=behaviours
+                stills = [{"start_s": float(tv(a)), "end_s": float(tv(b))} for a, b in dr.stills]
+                run_truth, drive_truth = _truth_metrics(
+                    dr,
+                    heads,
+                    sigs,
+                    driver=driver,
+                    passenger=passenger,
+                    speed=speed,
+                    gap=gap,
+                    behaviours=behaviours,
                 )
+                if signals is not None:
+                    signals[drive_id] = sigs
                 truth_drives[drive_id] = {
                     "condition": cname,
                     "runs": run_list,
@@ -677,6 +724,7 @@ def make_sample_session(
                     "sensor_errors": info["errors"],
                     "lost_samples": info["lost"],
                     "run_metrics": run_truth,
+                    "drive_metrics": drive_truth,
                     "head_run_gains_deg_per_m_s2": {
                         role: {str(k): v for k, v in heads[role].run_gains.items()} for role in heads
                     },
@@ -701,20 +749,7 @@ def make_sample_session(
     truth = {
         "generator": "msdata.simulate.sample_session.make_sample_session",
         "seed": seed,
-        "conventions": {
-            "frames": "vehicle and head x forward, y left, z up; earth ENU; roll > 0 right side down; "
-            "a_y > 0 left; specific force includes gravity",
-            "vehicle_timeline": "seconds since the first sample of the vehicle IMU stream as msdata.load "
-            "reads it",
-            "clocks": "t_ref = tau + offset_s + drift_ppm*1e-6*(tau - tau0_s); tau = the stream's time on "
-            "its own clock as msdata.load reads it (t + epoch), tau0_s = its first sample, t_ref on the "
-            "vehicle IMU's clock (docs/session.md 1.6)",
-            "mountings": "quat_wxyz of vehicle_from_sensor / head_from_sensor in (FLU-converted) sensor axes",
-            "run_windows": "from the start of the entry ramp (one gap before the first pylon) to the end of "
-            "the exit ramp (one gap after the last pylon)",
-            "head_roll": "earth-referenced head roll (third Z-Y-X angle of earth_from_head)",
-            "gravity_m_s2": G_LOCAL_M_S2,
-        },
+        "conventions": {**TRUTH_CONVENTIONS, "gravity_m_s2": G_LOCAL_M_S2},
         "design": {
             "n_participants": d.n_participants,
             "runs_per_condition": d.runs_per_condition,
@@ -740,10 +775,10 @@ def make_sample_session(
         "drives": truth_drives,
     }
     truth = _jsonable(truth)
-    atomic_write_text(out / "README.md", _readme(d, seed, truth_drives))
     files.extend(["truth.json", "README.md"])
     truth["files"] = sorted(set(files))
-    atomic_write_text(out / "truth.json", json.dumps(truth, indent=1, ensure_ascii=False) + "\n")
+    atomic_write_text(out / "README.md", _readme(d, seed, truth["drives"], list(truth)))
+    atomic_write_text(out / "truth.json", _dump_json(truth))
     return truth
 
 
@@ -1006,7 +1041,7 @@ def _write_drive(
             clk_stamp = _Clock(start_s=t_laptop + lat_h, drift_ppm=laptop_drift_ppm)
             tau0 = float(stamp[0])
             info["clocks"][f"head_orientation.{role}"] = _mapping(clk_stamp, clk_v, tau0)
-            info["clocks"][f"head_orientation.{role}"]["tau0_s"] = tau0 + EPOCH_UTC_NS * 1e-9
+            info["clocks"][f"head_orientation.{role}"]["tau0_s"] = tau0 + EPOCH_UTC_S
             info["clocks"][f"head_orientation.{role}"]["note"] = "laptop receive stamps; jitter 3 ms"
         # head accelerometer (always its own logger and clock)
         clk_a = _Clock(start_s=float(rng.uniform(30.0, 900.0)), drift_ppm=float(rng.uniform(-120, 120)))
@@ -1034,7 +1069,7 @@ def _write_drive(
         # the ROS stamps count from EPOCH_UTC_NS: devices on their own clocks map onto that absolute timeline
         for key, m in info["clocks"].items():
             if key.startswith("head_acc."):
-                m["offset_s"] += EPOCH_UTC_NS * 1e-9
+                m["offset_s"] += EPOCH_UTC_S
         ext = "bag" if fmt == "rosbag" else "mcap"
         bfile = rel / f"drive.{ext}"
         if fmt == "rosbag":
@@ -1051,55 +1086,275 @@ def _write_drive(
 
 # ================================================================================ truth metrics
 
+TRUTH_PARAMS = ("wada2018", "wada2018_driver")
+"""SVC parameter sets of the truth MSI (those of the sample manifest's ``[analysis] params``)."""
+TRUTH_REST_S = 1500.0
+"""Rest after every truth exposure, s (the analysis default ``msi_rest_s``)."""
+TRUTH_XCORR_MAX_LAG_S = 1.0
+"""Lag range of the truth ``xcorr_lag_s`` / ``xcorr_peak``, s (the analysis default)."""
 
-def _run_truth(
+
+@dataclass(frozen=True, eq=False)
+class TruthSignals:
+    """The generator's noise-free signals of one drive × role on its uniform true-time grid.
+
+    Nothing of a sensor (noise, bias, vibration, filter errors, mounting, clock, sampling) is in them:
+    the true vehicle motion at the vehicle IMU and the participant's true head orientation and angular
+    velocity (the behaviour's random head movements are part of the head's true motion).
+
+    Attributes
+    ----------
+    t_s
+        True time, s, uniform at :data:`TRUTH_RATE_HZ` from the drive's start.
+    vehicle_offset_s, vehicle_scale
+        The vehicle timeline of the same instants: ``t_v = vehicle_offset_s + vehicle_scale · t_s``
+        (the vehicle IMU's clock zeroed at its first sample as msdata reads it; ``vehicle_scale`` = 1 +
+        the clock's drift against true time).
+    world_from_vehicle, world_from_head
+        SciPy ``Rotation`` (n): vehicle and head orientation, earth ENU from vehicle / head axes (x fwd,
+        y left, z up).
+    f_imu_world
+        Specific force at the vehicle IMU's position, (n, 3), m/s², ENU, gravity included
+        (magnitude ``gravity_m_s2`` at rest).
+    omega_head
+        Head angular velocity, (n, 3), rad/s, head axes.
+    gravity_m_s2
+        Local gravity, m/s².
+    runs
+        ``(run, T_start, T_end)`` per run, true time, s: the true run windows.
+    stills
+        ``(T_start, T_end)`` per still period, true time, s.
+    """
+
+    t_s: FloatArray
+    vehicle_offset_s: float
+    vehicle_scale: float
+    world_from_vehicle: Rotation
+    world_from_head: Rotation
+    f_imu_world: FloatArray
+    omega_head: FloatArray
+    gravity_m_s2: float
+    runs: tuple[tuple[int, float, float], ...]
+    stills: tuple[tuple[float, float], ...]
+
+    def to_vehicle_time(self, t_s: FloatArray | float) -> FloatArray:
+        """True time → vehicle timeline, s."""
+        return np.asarray(self.vehicle_offset_s + self.vehicle_scale * np.asarray(t_s), dtype=np.float64)
+
+    @property
+    def t_vehicle_s(self) -> FloatArray:
+        """The samples' times on the vehicle timeline, s."""
+        return self.to_vehicle_time(self.t_s)
+
+
+def truth_inputs(sig: TruthSignals) -> dict[str, FloatArray]:
+    """The quantities of the metric definitions, from the truth signals (every sample).
+
+    ``acc_vehicle`` (n, 3): the IMU's specific force in vehicle axes (``a_y`` its y column);
+    ``vehicle_roll``, ``head_roll``, ``head_roll_rel``: :func:`msdata.frames.roll_angle` of
+    earth_from_vehicle, earth_from_head and vehicle_from_head, rad; ``omega``: head angular velocity
+    (head axes); ``f``: the IMU's specific force in head axes (head_from_earth · f_earth, the paper's
+    choice); ``g``: gravity in head axes, head_from_earth · (0, 0, g).
+    """
+    from msdata.frames import roll_angle
+
+    head_from_world = sig.world_from_head.inv()
+    acc_v = np.asarray(sig.world_from_vehicle.inv().apply(sig.f_imu_world), dtype=np.float64)
+    return {
+        "acc_vehicle": acc_v,
+        "a_y": acc_v[:, 1],
+        "vehicle_roll": roll_angle(sig.world_from_vehicle),
+        "head_roll": roll_angle(sig.world_from_head),
+        "head_roll_rel": roll_angle(sig.world_from_vehicle.inv() * sig.world_from_head),
+        "omega": np.asarray(sig.omega_head, dtype=np.float64),
+        "f": np.asarray(head_from_world.apply(sig.f_imu_world), dtype=np.float64),
+        "g": np.asarray(head_from_world.apply([0.0, 0.0, sig.gravity_m_s2]), dtype=np.float64),
+    }
+
+
+def _truth_exposure(t: FloatArray, inp: Mapping[str, FloatArray], sel: slice) -> dict[str, Any]:
+    """simulate_exposure over the samples ``sel``: the model from the rest equilibrium of gravity in head
+    axes at the first sample, through the motion, then TRUTH_REST_S at rest with f = gravity in head
+    axes at the last sample."""
+    from msdata.svc import simulate_exposure
+
+    tt = t[sel]
+    g = inp["g"][sel]
+    return {
+        p: simulate_exposure(
+            tt - tt[0], inp["omega"][sel], inp["f"][sel], g0=g[0], rest_f=g[-1], params=p, rest_s=TRUTH_REST_S
+        )
+        for p in TRUTH_PARAMS
+    }
+
+
+def truth_run_metrics(
+    sig: TruthSignals, run: int, inputs: Mapping[str, FloatArray] | None = None
+) -> dict[str, Any]:
+    """The per-run quantities of the metrics table, from the truth signals over the true run window
+    (inclusive at both edges; the definitions of :mod:`msdata.metrics` and :mod:`msdata.pipeline`)."""
+    from msdata.metrics import head_roll_metrics, vehicle_run_metrics
+    from msdata.schema import msi_column
+
+    inp = truth_inputs(sig) if inputs is None else inputs
+    _, t0, t1 = next(r for r in sig.runs if r[0] == run)
+    idx = np.flatnonzero((sig.t_s >= t0) & (sig.t_s <= t1))
+    sel = slice(int(idx[0]), int(idx[-1]) + 1)
+    fs = TRUTH_RATE_HZ
+    start_v, end_v = (float(x) for x in sig.to_vehicle_time(np.array([t0, t1])))
+    out: dict[str, Any] = {
+        "start_s": start_v,
+        "end_s": end_v,
+        "duration_s": end_v - start_v,
+        "n_samples": int(idx.size),
+        **vehicle_run_metrics(inp["acc_vehicle"][sel], inp["vehicle_roll"][sel], fs),
+        **head_roll_metrics(
+            inp["a_y"][sel],
+            inp["head_roll"][sel],
+            inp["head_roll_rel"][sel],
+            fs,
+            max_lag_s=TRUTH_XCORR_MAX_LAG_S,
+        ),
+    }
+    for p, e in _truth_exposure(sig.t_s, inp, sel).items():
+        out[msi_column("run_end", p)] = e.msi_end
+        out[msi_column("run_peak", p)] = e.msi_peak
+        out[msi_column("run_peak_time", p)] = e.peak_time_s * sig.vehicle_scale
+    return out
+
+
+def truth_drive_metrics(sig: TruthSignals, inputs: Mapping[str, FloatArray] | None = None) -> dict[str, Any]:
+    """The drive MSI from the truth signals: the model run continuously from the start of the first still
+    period to the last sample, then TRUTH_REST_S at rest; also the resting head posture (mean head roll,
+    earth and relative to the vehicle, over the still periods' samples)."""
+    from msdata.schema import msi_column
+
+    inp = truth_inputs(sig) if inputs is None else inputs
+    t = sig.t_s
+    i0 = int(np.searchsorted(t, sig.stills[0][0], side="left")) if sig.stills else 0
+    sel = slice(i0, t.size)
+    still = np.zeros(t.size, dtype=bool)
+    for a, b in sig.stills:
+        still |= (t >= a) & (t <= b)
+    start_v, end_v = (float(x) for x in sig.to_vehicle_time(np.array([t[i0], t[-1]])))
+    out: dict[str, Any] = {
+        "start_s": start_v,
+        "end_s": end_v,
+        "duration_s": end_v - start_v,
+        "rest_s": TRUTH_REST_S,
+        "gravity_m_s2": sig.gravity_m_s2,
+        "head_roll_at_rest_deg": math.degrees(float(np.mean(inp["head_roll"][still]))),
+        "head_roll_rel_at_rest_deg": math.degrees(float(np.mean(inp["head_roll_rel"][still]))),
+    }
+    for p, e in _truth_exposure(t, inp, sel).items():
+        out[msi_column("drive_end", p)] = e.msi_end
+        out[msi_column("drive_peak", p)] = e.msi_peak
+        out[msi_column("drive_peak_time", p)] = float(sig.to_vehicle_time(t[i0] + e.peak_time_s))
+    return out
+
+
+TRUTH_CONVENTIONS: dict[str, str] = {
+    "frames": "vehicle and head x forward, y left, z up; earth ENU; roll > 0 right side down; a_y > 0 "
+    "left; specific force includes gravity",
+    "vehicle_timeline": "seconds since the first sample of the vehicle IMU stream as msdata.load reads "
+    "it; every time in truth.json (windows, stills, peak times) is on it",
+    "clocks": "t_ref = tau + offset_s + drift_ppm*1e-6*(tau - tau0_s); tau = the stream's time on its own "
+    "clock as msdata.load reads it (t + epoch), tau0_s = its first sample, t_ref on the vehicle IMU's "
+    "clock (docs/session.md 1.6)",
+    "mountings": "quat_wxyz of vehicle_from_sensor / head_from_sensor in (FLU-converted) sensor axes",
+    "run_windows": "from the start of the entry ramp (one gap before the first pylon) to the end of the "
+    "exit ramp (one gap after the last pylon); a run is every sample inside, both edges inclusive",
+    "still_windows": "the car stopped: from 0.2 s after it stops to 0.2 s before it moves off",
+    "numbers": "every float is the generator's float64 value, written as its shortest repr (reads back bit "
+    "for bit); null = undefined (NaN)",
+    "truth_signals": "run_metrics and drive_metrics come from the generator's noise-free signals: the "
+    "vehicle motion at the vehicle IMU's position and the participant's true head orientation and angular "
+    "velocity (the behaviours' random head movements are head motion, so they are in; sensor noise, bias, "
+    "vibration, orientation-filter errors, mountings, clocks and sampling are not), on the generator's "
+    "uniform true-time grid at 200 Hz (not resampled to the analysis' 100 Hz); a window's times map to "
+    "the vehicle timeline by t_v = offset + (1 + drift)*T (|drift| <= 20 ppm)",
+    "a_y": "lateral specific force of the vehicle IMU in vehicle axes (y of vehicle_from_earth * "
+    "f_earth), m/s2",
+    "head_roll": "phi_h = msdata.frames.roll_angle(earth_from_head) (the X angle of the Z-Y-X "
+    "decomposition) about the true earth vertical; phi_rel = roll_angle(vehicle_from_head), "
+    "vehicle_from_head = earth_from_vehicle^-1 * earth_from_head",
+    "head_roll_metrics": "msdata.metrics.head_roll_metrics(a_y, phi_h, phi_rel, 200 Hz, max_lag_s=1.0) "
+    "over the run: rms_head_roll_deg = sqrt(mean phi_h^2) (about the true vertical; an analysis that "
+    "takes the resting posture as upright measures about head_roll_at_rest_deg instead), "
+    "rms_head_roll_demeaned_deg about the run mean, mean_head_roll_deg, corr_lat_acc_head_roll = "
+    "pearson(a_y, phi_h) (null for a constant series), xcorr_lag_s / xcorr_peak = lagged_xcorr(a_y, "
+    "phi_h) (lag > 0: the head after the vehicle; peak = r at the best integer lag), and the *_rel_* "
+    "columns the same with phi_rel",
+    "vehicle_metrics": "msdata.metrics.vehicle_run_metrics over the run: rms_lat_acc_m_s2 = sqrt(mean "
+    "a_y^2), rms_vehicle_roll_deg (roll_angle(earth_from_vehicle)), msdv_y_m_s1_5 / msdv_z_m_s1_5 (W_f "
+    "MSDV of the IMU's a_y, a_z in vehicle axes)",
+    "run_msi": "msi_end_pct__<set> (at the window's last sample), msi_peak_pct__<set>, "
+    "msi_peak_time_s__<set> (s after the window's first sample, vehicle clock): "
+    "msdata.svc.simulate_exposure over the run's samples with omega = head angular velocity (head axes), "
+    "f = head_from_earth * f_earth of the vehicle IMU (its specific force in head axes: the paper's "
+    "choice), g0 = head_from_earth * (0, 0, g) at the first sample, rest_f = the same at the last sample, "
+    "rest 1500 s, rk4; sets wada2018 and wada2018_driver",
+    "drive_msi": "drive_metrics, per role: msi_drive_end_pct__<set> (at the last sample), "
+    "msi_drive_peak_pct__<set>, msi_drive_peak_time_s__<set> (vehicle timeline): the same model run "
+    "continuously from the start of the first still period (start_s) to the drive's last sample (end_s) "
+    "with the same boundaries, then 1500 s of rest",
+    "head_roll_at_rest": "head_roll_at_rest_deg / head_roll_rel_at_rest_deg: mean phi_h / phi_rel over "
+    "the samples of every still period of the drive (the resting posture)",
+    "behaviour": "head_lag_s and head_gain_deg_per_m_s2 are the generator's parameters (the behaviour's "
+    "lag and the run's gain, docs/simulation.md), not measured; lat_freq_hz = the run's speed / (2 gap), "
+    "lat_freq_nominal_hz = the condition's speed / (2 gap)",
+}
+"""The definitions of truth.json (its ``conventions``), also listed in the sample's README."""
+
+
+def _truth_signals(dr: _Drive, head: _Head, *, vehicle_offset_s: float, vehicle_scale: float) -> TruthSignals:
+    return TruthSignals(
+        t_s=dr.t,
+        vehicle_offset_s=vehicle_offset_s,
+        vehicle_scale=vehicle_scale,
+        world_from_vehicle=dr.world_from_vehicle,
+        world_from_head=head.world_from_head,
+        f_imu_world=dr.acc_world["imu"] + np.array([0.0, 0.0, G_LOCAL_M_S2]),
+        omega_head=head.omega,
+        gravity_m_s2=G_LOCAL_M_S2,
+        runs=tuple((int(r["run"]), float(r["T_start"]), float(r["T_end"])) for r in dr.runs),
+        stills=tuple((float(a), float(b)) for a, b in dr.stills),
+    )
+
+
+def _truth_metrics(
     dr: _Drive,
     heads: Mapping[str, _Head],
+    sigs: Mapping[str, TruthSignals],
     *,
     driver: str,
     passenger: str,
     speed: float,
     gap: float,
     behaviours: Mapping[str, Mapping[str, HeadBehaviour]],
-) -> list[dict[str, Any]]:
-    """True per-run metrics from the noise-free signals (the quantities of the per-run metrics table)."""
-    from msdata.svc import simulate as svc_simulate
-
-    g = np.array([0.0, 0.0, G_LOCAL_M_S2])
-    f_imu_world = dr.acc_world["imu"] + g
-    f_body = dr.world_from_vehicle.inv().apply(f_imu_world)
-    rows = []
+) -> tuple[list[dict[str, Any]], list[dict[str, Any]]]:
+    """truth.json's ``run_metrics`` (per run × role) and ``drive_metrics`` (per role) of one drive."""
+    rows: list[dict[str, Any]] = []
+    drive_rows: list[dict[str, Any]] = []
+    inputs = {role: truth_inputs(sig) for role, sig in sigs.items()}
     for r in dr.runs:
-        sel = (dr.t >= r["T_start"]) & (dr.t <= r["T_end"])
-        ay = f_body[sel, 1]
         for role, who in (("driver", driver), ("passenger", passenger)):
-            h = heads[role]
-            roll = h.roll[sel]
-            rwh = h.world_from_head[np.flatnonzero(sel)]
-            # the paper's SVC input: head ω, and the vehicle IMU's specific force rotated into head axes
-            f_head = rwh.inv().apply(f_imu_world[sel])
-            t = dr.t[sel] - dr.t[sel][0]
-            msi = {}
-            for p in ("wada2018", "wada2018_driver"):
-                res = svc_simulate(t, h.omega[sel], f_head, params=p, keep="msi")
-                msi[f"msi_end_pct__{p}"] = float(res.msi_end)
+            run = int(r["run"])
             rows.append(
                 {
-                    "run": int(r["run"]),
+                    "run": run,
                     "role": role,
                     "participant": who,
-                    "duration_s": float(r["T_end"] - r["T_start"]),
-                    "rms_head_roll_deg": float(np.degrees(np.sqrt(np.mean(roll**2)))),
-                    "rms_head_roll_demeaned_deg": float(np.degrees(np.std(roll))),
-                    "corr_lat_acc_head_roll": float(np.corrcoef(ay, roll)[0, 1]),
-                    "rms_lat_acc_m_s2": float(np.sqrt(np.mean(ay**2))),
+                    **truth_run_metrics(sigs[role], run, inputs[role]),
+                    "lat_freq_hz": r["speed_m_s"] / (2 * gap),
                     "lat_freq_nominal_hz": speed / (2 * gap),
                     "head_lag_s": behaviours[who][role].lag_s,
-                    "head_gain_deg_per_m_s2": h.run_gains[int(r["run"])],
-                    **msi,
+                    "head_gain_deg_per_m_s2": heads[role].run_gains[run],
                 }
             )
-    return rows
+    for role, who in (("driver", driver), ("passenger", passenger)):
+        drive_rows.append({"role": role, "participant": who, **truth_drive_metrics(sigs[role], inputs[role])})
+    return rows, drive_rows
 
 
 # ================================================================================ manifest
@@ -1134,7 +1389,8 @@ def _manifest_drive(
             "notes = "
             + _toml_str(f"recorded with the ROS logger ({fmt}); head accelerometers on their own loggers")
         )
-        lines.append(f"still = {{ start_s = {stills[0]['start_s']:.2f}, end_s = {stills[0]['end_s']:.2f} }}")
+        st0, st1 = _toml_float(stills[0]["start_s"]), _toml_float(stills[0]["end_s"])
+        lines.append(f"still = {{ start_s = {st0}, end_s = {st1} }}")
     lines += [
         "",
         "[drives.vehicle_imu]",
@@ -1169,7 +1425,9 @@ def _manifest_drive(
         lines.append('method = "auto"')
     else:
         wins = ", ".join(
-            f"{{ run = {w['run']}, start_s = {w['start_s']:.2f}, end_s = {w['end_s']:.2f} }}" for w in windows
+            f"{{ run = {w['run']}, start_s = {_toml_float(w['start_s'])}, "
+            f"end_s = {_toml_float(w['end_s'])} }}"
+            for w in windows
         )
         lines.append(f"windows = [{wins}]")
     return "\n".join(lines) + "\n"
@@ -1259,7 +1517,31 @@ clock = {{ method = "xcorr", signal = "acc", initial = "start", max_lag_s = 5.0 
     return head + "".join(sensors) + "".join(parts) + "\n" + "\n".join(drives)
 
 
-def _readme(d: SampleDesign, seed: int, drives: Mapping[str, Any]) -> str:
+def _wrap(text: str, indent: str = "") -> str:
+    import textwrap
+
+    return textwrap.fill(
+        text, width=110, initial_indent=indent, subsequent_indent=" " * len(indent), break_on_hyphens=False
+    )
+
+
+def _names(row: Iterable[str]) -> str:
+    return ", ".join(f"`{k}`" for k in row)
+
+
+def _readme(d: SampleDesign, seed: int, drives: Mapping[str, Any], top: Sequence[str]) -> str:
+    first = next(iter(drives.values()))
+    conventions = "\n".join(_wrap(f"`{k}`: {v}", "- ") for k, v in TRUTH_CONVENTIONS.items())
+    fields = "\n\n".join(
+        [
+            _wrap(f"Top level: {_names(top)}."),
+            _wrap(f"Per drive (`drives.<id>`): {_names(first)}."),
+            _wrap(f"`run_metrics`, one row per run × role: {_names(first['run_metrics'][0])}.", "- ")
+            + "\n"
+            + _wrap(f"`drive_metrics`, one row per role: {_names(first['drive_metrics'][0])}.", "- "),
+        ]
+    )
+
     def kind(fmt: str) -> str:
         return (
             "Xsens .txt + IC3 .csv + accelerometer .csv" if fmt == "text" else f"{fmt} + accelerometer .csv"
@@ -1281,7 +1563,8 @@ this reproduces every file byte for byte.
 - `session.toml`: the manifest (`docs/session.md`).
 - `truth.json`: the true values: clock offsets and drifts in the manifest's convention, mountings,
   sensor biases, lost samples, run windows and still periods on the vehicle timeline, the participants'
-  head behaviours, and per-run true metrics (RMS head roll, correlation with a_y, MSI).
+  head behaviours, and the true metrics per run × role and the true drive MSI per drive × role, under
+  the definitions of the analysis (below).
 - `raw/<drive>/`: `mtig.txt` (Xsens MT Manager export, {d.vehicle_rate_hz:g} Hz), `ic3_<role>.csv`
   (InertiaCube3 logger, {d.head_orientation_rate_hz:g} Hz, degrees, NED / FRD), `waa_<role>.csv` (head
   accelerometer, {d.head_acc_rate_hz:g} Hz, g, own clock, with a `.columns.toml` column map), or
@@ -1296,4 +1579,12 @@ through {d.n_pylons} pylons. The car is right-hand drive (driver on the right). 
 | drive | condition | runs | driver | passenger | files |
 |---|---|---|---|---|---|
 {rows}
+
+## truth.json
+
+{fields}
+
+`<set>` is `wada2018` or `wada2018_driver`. Definitions (truth.json's `conventions`):
+
+{conventions}
 """

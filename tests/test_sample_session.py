@@ -385,6 +385,17 @@ def test_json_writer_is_exact():
     assert back["list"] == [1e300, -0.0, [1 / 3]]
 
 
+def test_clock_reference_times_are_the_files_times(truth):
+    """tau0_s of a device clock is its first sample's time exactly as the file holds it (ms decimals)."""
+    for drive in ("P04-mild", "P06-hard"):
+        d = truth["drives"][drive]
+        for key, c in d["clocks"].items():
+            kind, role = key.split(".")
+            name = "ic3" if kind == "head_orientation" else "waa"
+            s = msdata.load_stream(SAMPLE / f"raw/{drive}/{name}_{role}.csv")
+            assert c["tau0_s"] == s.start_ns / 1e9, key
+
+
 def test_manifest_windows_and_stills_are_exact(truth):
     manifest = tomllib.loads((SAMPLE / "session.toml").read_text(encoding="utf-8"))
     declared = 0

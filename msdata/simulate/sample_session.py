@@ -461,7 +461,13 @@ def _sample_times(
     if jitter_s:
         tau = tau + rng.normal(0.0, jitter_s, n)
     if quantum_s:
-        tau = np.round(tau / quantum_s) * quantum_s
+        # k / (1/q) with an integer 1/q is the float nearest the decimal the device prints (k · q is not)
+        per_s = round(1.0 / quantum_s)
+        tau = (
+            np.round(tau * per_s) / per_s
+            if abs(per_s * quantum_s - 1.0) < 1e-12
+            else np.round(tau / quantum_s) * quantum_s
+        )
     tau = np.maximum.accumulate(tau)
     ok = np.concatenate([[True], np.diff(tau) > 0])
     tau = tau[ok]

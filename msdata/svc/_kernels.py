@@ -313,3 +313,156 @@ def first_nonfinite(a):
         if not math.isfinite(flat[i]):
             return i
     return -1
+
+
+# ------------------------------------------------------------------ batches sampled at a few times (fits)
+
+
+@nb.njit(parallel=True, cache=True, nogil=True, error_model="numpy", fastmath={"contract"})
+def run_batch_sampled(omega, f, dt, p, method, i_omega, i_f, i_p, samples, msi_out):
+    """:func:`run_series` for series i on stimulus ``omega[i_omega[i]]``, ``f[i_f[i]]`` (g0 = its first
+    sample) with parameters ``p[i_p[i]]``, in parallel over the series; writes MSI at the sample indices
+    ``samples`` (sorted) into ``msi_out[i]``. Memory: one (n,) MSI and conflict buffer per series in
+    flight instead of the whole (b, n) outputs, and stimuli shared by several parameter sets."""
+    nser = i_f.shape[0]
+    n = f.shape[1]
+    empty = np.empty((0, 3))
+    for i in prange(nser):
+        fi = f[i_f[i]]
+        msi = np.empty(n)
+        conflict = np.empty(n)
+        run_series(
+            omega[i_omega[i]], fi, dt, p[i_p[i]], fi[0].copy(), method, False, msi, conflict,
+            empty, empty, empty, empty, empty,
+        )  # fmt: skip
+        for k in range(samples.shape[0]):
+            msi_out[i, k] = msi[samples[k]]
+
+
+@nb.njit(inline="always", cache=True, nogil=True, error_model="numpy", fastmath={"contract"})
+def _dv2(x):
+    """|Δv|² = |v_s − v̂_s|² of a state (the Hill function's input before the 1/b² scaling)."""
+    dvx = x[6] - x[9]
+    dvy = x[7] - x[10]
+    dvz = x[8] - x[11]
+    return dvx * dvx + dvy * dvy + dvz * dvz
+
+
+@nb.njit(cache=True, nogil=True, error_model="numpy", fastmath={"contract"})
+def conflict_stages(omega, f, dt, p, g0, method, out):
+    """Integrate one series exactly as :func:`run_series` and write |Δv|² at every stage of every step:
+    ``out[k, j]`` for step k (t_k → t_k+1) and stage j (Euler: j = 0 only, the state at t_k; RK4:
+    j = 0…3, the four stage states x, x + h/2·k1, x + h/2·k2, x + h·k3). The conflict does not depend on
+    b, τ_I or P, so :func:`msi_from_stages` can then redo the MSI part of the scheme for any of them."""
+    n = omega.shape[0]
+    c = constants(p)
+    x = init_state(g0, p[3])
+    g_norm = math.sqrt(g0[0] * g0[0] + g0[1] * g0[1] + g0[2] * g0[2])
+    k1 = np.empty(NSTATE)
+    k2 = np.empty(NSTATE)
+    k3 = np.empty(NSTATE)
+    k4 = np.empty(NSTATE)
+    xt = np.empty(NSTATE)
+    o = np.empty(11)
+    h = dt
+    h2 = 0.5 * dt
+    h6 = dt / 6.0
+    for k in range(n - 1):
+        w0x = omega[k, 0]
+        w0y = omega[k, 1]
+        w0z = omega[k, 2]
+        f0x = f[k, 0]
+        f0y = f[k, 1]
+        f0z = f[k, 2]
+        _rhs(x, w0x, w0y, w0z, f0x, f0y, f0z, c, k1, o, False)
+        out[k, 0] = _dv2(x)
+        if method == 0:
+            for i in range(NSTATE):
+                x[i] += h * k1[i]
+        else:
+            w1x = omega[k + 1, 0]
+            w1y = omega[k + 1, 1]
+            w1z = omega[k + 1, 2]
+            f1x = f[k + 1, 0]
+            f1y = f[k + 1, 1]
+            f1z = f[k + 1, 2]
+            wmx = 0.5 * (w0x + w1x)
+            wmy = 0.5 * (w0y + w1y)
+            wmz = 0.5 * (w0z + w1z)
+            fmx = 0.5 * (f0x + f1x)
+            fmy = 0.5 * (f0y + f1y)
+            fmz = 0.5 * (f0z + f1z)
+            for i in range(NSTATE):
+                xt[i] = x[i] + h2 * k1[i]
+            out[k, 1] = _dv2(xt)
+            _rhs(xt, wmx, wmy, wmz, fmx, fmy, fmz, c, k2, o, False)
+            for i in range(NSTATE):
+                xt[i] = x[i] + h2 * k2[i]
+            out[k, 2] = _dv2(xt)
+            _rhs(xt, wmx, wmy, wmz, fmx, fmy, fmz, c, k3, o, False)
+            for i in range(NSTATE):
+                xt[i] = x[i] + h * k3[i]
+            out[k, 3] = _dv2(xt)
+            _rhs(xt, w1x, w1y, w1z, f1x, f1y, f1z, c, k4, o, False)
+            for i in range(NSTATE):
+                x[i] += h6 * (k1[i] + 2.0 * (k2[i] + k3[i]) + k4[i])
+        _renorm_g(x, g_norm)
+
+
+@nb.njit(parallel=True, cache=True, nogil=True, error_model="numpy", fastmath={"contract"})
+def conflict_stages_batch(omega, f, dt, p, method, i_omega, out):
+    """:func:`conflict_stages` for every stimulus ``f[i]`` (with ``omega[i_omega[i]]``, g0 = ``f[i, 0]``),
+    in parallel; ``out`` is (m, n − 1, stages)."""
+    for i in prange(f.shape[0]):
+        conflict_stages(omega[i_omega[i]], f[i], dt, p, f[i, 0].copy(), method, out[i])
+
+
+@nb.njit(parallel=True, cache=True, nogil=True, error_model="numpy", fastmath={"contract"})
+def msi_from_stages(stages, dt, lag, method, i_stim, i_lag, samples, msi_out):
+    """The MSI part of the scheme, P/(τ_I s + 1)² on H = u/(1 + u), u = |Δv|²/b², from stored stage
+    conflicts (:func:`conflict_stages`), for series i on stimulus ``i_stim[i]`` with
+    ``lag[i_lag[i]] = (1/b², τ_I, P)``; the states m1, m0 are advanced with the same arithmetic as in
+    :func:`_rhs` / :func:`run_series`. MSI at the sample indices ``samples`` (sorted) → ``msi_out[i]``."""
+    nser = i_stim.shape[0]
+    nsteps = stages.shape[1]
+    ns = samples.shape[0]
+    h = dt
+    h2 = 0.5 * dt
+    h6 = dt / 6.0
+    for i in prange(nser):
+        u = stages[i_stim[i]]
+        inv_b2 = lag[i_lag[i], 0]
+        tau_I = lag[i_lag[i], 1]
+        P = lag[i_lag[i], 2]
+        inv_tI2 = 1.0 / (tau_I * tau_I)
+        two_tI = 2.0 * tau_I
+        m1 = 0.0
+        m0 = 0.0
+        j = 0
+        for k in range(nsteps + 1):
+            while j < ns and samples[j] == k:
+                msi_out[i, j] = m0
+                j += 1
+            if k == nsteps:
+                break
+            q = u[k, 0] * inv_b2
+            a1 = (P * (q / (1.0 + q)) - m0 - two_tI * m1) * inv_tI2
+            b1 = m1
+            if method == 0:
+                m1 += h * a1
+                m0 += h * b1
+                continue
+            q = u[k, 1] * inv_b2
+            t1 = m1 + h2 * a1
+            a2 = (P * (q / (1.0 + q)) - (m0 + h2 * b1) - two_tI * t1) * inv_tI2
+            b2 = t1
+            q = u[k, 2] * inv_b2
+            t1 = m1 + h2 * a2
+            a3 = (P * (q / (1.0 + q)) - (m0 + h2 * b2) - two_tI * t1) * inv_tI2
+            b3 = t1
+            q = u[k, 3] * inv_b2
+            t1 = m1 + h * a3
+            a4 = (P * (q / (1.0 + q)) - (m0 + h * b3) - two_tI * t1) * inv_tI2
+            b4 = t1
+            m1 += h6 * (a1 + 2.0 * (a2 + a3) + a4)
+            m0 += h6 * (b1 + 2.0 * (b2 + b3) + b4)

@@ -27,6 +27,7 @@ def _register() -> None:
     from msdata.cli import inspect as _inspect  # noqa: F401
     from msdata.cli import run as _run  # noqa: F401
     from msdata.cli import simulate as _simulate  # noqa: F401
+    from msdata.cli import validate as _validate  # noqa: F401
     from msdata.cli import version as _version  # noqa: F401
 
 

@@ -5,11 +5,14 @@ Fujisawa & Doi 2018): head motion (ω, f in head axes) → motion sickness incid
 >>> sorted(PARAMETER_SETS)
 ['inoue2023', 'wada2018', 'wada2018_driver']
 
-See :func:`simulate` and ``docs/svc.md`` (equations, parameter sets, methods and their accuracy).
+See :func:`simulate` and ``docs/svc.md`` (equations, parameter sets, methods and their accuracy);
+:mod:`msdata.svc.validation` and :func:`fit` compare the model with, and fit it to, human data
+(``docs/validation.md``).
 """
 
 from __future__ import annotations
 
+from msdata.svc.fit import FitResult, fit
 from msdata.svc.model import METHODS, SVCResult, resample_input, simulate
 from msdata.svc.params import DEFAULT_PARAMS, PARAMETER_FIELDS, PARAMETER_SETS, SVCParams, get_params
 
@@ -18,8 +21,10 @@ __all__ = [
     "METHODS",
     "PARAMETER_FIELDS",
     "PARAMETER_SETS",
+    "FitResult",
     "SVCParams",
     "SVCResult",
+    "fit",
     "get_params",
     "resample_input",
     "simulate",

@@ -418,51 +418,98 @@ def conflict_stages_batch(omega, f, dt, p, method, i_omega, out):
 
 
 @nb.njit(parallel=True, cache=True, nogil=True, error_model="numpy", fastmath={"contract"})
-def msi_from_stages(stages, dt, lag, method, i_stim, i_lag, samples, msi_out):
-    """The MSI part of the scheme, P/(τ_I s + 1)² on H = u/(1 + u), u = |Δv|²/b², from stored stage
-    conflicts (:func:`conflict_stages`), for series i on stimulus ``i_stim[i]`` with
-    ``lag[i_lag[i]] = (1/b², τ_I, P)``; the states m1, m0 are advanced with the same arithmetic as in
-    :func:`_rhs` / :func:`run_series`. MSI at the sample indices ``samples`` (sorted) → ``msi_out[i]``."""
+def msi_from_stages(stages, phi, gamma, lag, i_stim, i_lag, samples, msi_out):
+    """The MSI part of the scheme, P/(τ_I s + 1)² on H = q/(1 + q), q = |Δv|²/b², from stored stage
+    conflicts (:func:`conflict_stages`).
+
+    The scheme (RK4 or Euler) applied to this *linear* lag is a fixed recursion on (m1, m0):
+    m ← Φ·m + Σ_j Γ_j·P·H_j over the stages j of each step, so with Φ = ``phi[l]`` (2, 2) and
+    Γ = ``gamma[l]`` (2, stages) built once per τ_I and step (by running the scheme's step on unit
+    states and inputs), series i on stimulus ``i_stim[i]`` with ``lag[i_lag[i]] = (1/b², P, l)`` costs a
+    few vectorised operations per stage and a 2 × 2 update per step. MSI at the sorted sample indices
+    ``samples`` → ``msi_out[i]``."""
     nser = i_stim.shape[0]
     nsteps = stages.shape[1]
+    nst = stages.shape[2]
     ns = samples.shape[0]
-    h = dt
-    h2 = 0.5 * dt
-    h6 = dt / 6.0
+    block = 2048
     for i in prange(nser):
-        u = stages[i_stim[i]]
+        flat = stages[i_stim[i]].reshape(-1)
         inv_b2 = lag[i_lag[i], 0]
-        tau_I = lag[i_lag[i], 1]
-        P = lag[i_lag[i], 2]
-        inv_tI2 = 1.0 / (tau_I * tau_I)
-        two_tI = 2.0 * tau_I
+        P = lag[i_lag[i], 1]
+        li = int(lag[i_lag[i], 2])
+        p00 = phi[li, 0, 0]
+        p01 = phi[li, 0, 1]
+        p10 = phi[li, 1, 0]
+        p11 = phi[li, 1, 1]
+        g1 = np.zeros(4)
+        g0 = np.zeros(4)
+        for j in range(nst):
+            g1[j] = P * gamma[li, 0, j]
+            g0[j] = P * gamma[li, 1, j]
+        H = np.empty(block * nst)
         m1 = 0.0
         m0 = 0.0
-        j = 0
-        for k in range(nsteps + 1):
-            while j < ns and samples[j] == k:
-                msi_out[i, j] = m0
-                j += 1
-            if k == nsteps:
-                break
-            q = u[k, 0] * inv_b2
-            a1 = (P * (q / (1.0 + q)) - m0 - two_tI * m1) * inv_tI2
-            b1 = m1
-            if method == 0:
-                m1 += h * a1
-                m0 += h * b1
-                continue
-            q = u[k, 1] * inv_b2
-            t1 = m1 + h2 * a1
-            a2 = (P * (q / (1.0 + q)) - (m0 + h2 * b1) - two_tI * t1) * inv_tI2
-            b2 = t1
-            q = u[k, 2] * inv_b2
-            t1 = m1 + h2 * a2
-            a3 = (P * (q / (1.0 + q)) - (m0 + h2 * b2) - two_tI * t1) * inv_tI2
-            b3 = t1
-            q = u[k, 3] * inv_b2
-            t1 = m1 + h * a3
-            a4 = (P * (q / (1.0 + q)) - (m0 + h * b3) - two_tI * t1) * inv_tI2
-            b4 = t1
-            m1 += h6 * (a1 + 2.0 * (a2 + a3) + a4)
-            m0 += h6 * (b1 + 2.0 * (b2 + b3) + b4)
+        jj = 0
+        for k0 in range(0, nsteps, block):
+            nb_ = min(block, nsteps - k0)
+            base = k0 * nst
+            for r in range(nb_ * nst):  # the Hill function, vectorised
+                q = flat[base + r] * inv_b2
+                H[r] = q / (1.0 + q)
+            for r in range(nb_):
+                while jj < ns and samples[jj] == k0 + r:
+                    msi_out[i, jj] = m0
+                    jj += 1
+                if nst == 4:
+                    h0 = H[4 * r]
+                    h1 = H[4 * r + 1]
+                    h2 = H[4 * r + 2]
+                    h3 = H[4 * r + 3]
+                    d1 = g1[0] * h0 + g1[1] * h1 + g1[2] * h2 + g1[3] * h3
+                    d0 = g0[0] * h0 + g0[1] * h1 + g0[2] * h2 + g0[3] * h3
+                else:
+                    d1 = g1[0] * H[r]
+                    d0 = g0[0] * H[r]
+                n1 = p00 * m1 + p01 * m0 + d1
+                m0 = p10 * m1 + p11 * m0 + d0
+                m1 = n1
+        while jj < ns and samples[jj] == nsteps:
+            msi_out[i, jj] = m0
+            jj += 1
+
+
+def lag_recursion(tau_I, dt, method):
+    """Φ (2, 2) and Γ (2, stages) of one step of the scheme on the MSI lag with states (m1, m0):
+    m1' = (u − m0 − 2 τ_I m1)/τ_I², m0' = m1 (u = P·H at each stage; RK4: 4 stages, Euler: 1).
+    Built by applying the scheme's step to the unit states and the unit stage inputs (plain Python:
+    it runs once per τ_I)."""
+
+    def step(m1, m0, us):
+        def d(a, b, uu):
+            return (uu - b - 2.0 * tau_I * a) / (tau_I * tau_I), a
+
+        if method == 0:
+            a1, b1 = d(m1, m0, us[0])
+            return m1 + dt * a1, m0 + dt * b1
+        h2 = 0.5 * dt
+        a1, b1 = d(m1, m0, us[0])
+        a2, b2 = d(m1 + h2 * a1, m0 + h2 * b1, us[1])
+        a3, b3 = d(m1 + h2 * a2, m0 + h2 * b2, us[2])
+        a4, b4 = d(m1 + dt * a3, m0 + dt * b3, us[3])
+        return (
+            m1 + dt / 6.0 * (a1 + 2.0 * (a2 + a3) + a4),
+            m0 + dt / 6.0 * (b1 + 2.0 * (b2 + b3) + b4),
+        )
+
+    nst = 1 if method == 0 else 4
+    zero = [0.0] * nst
+    phi = np.empty((2, 2))
+    phi[:, 0] = step(1.0, 0.0, zero)
+    phi[:, 1] = step(0.0, 1.0, zero)
+    gamma = np.empty((2, nst))
+    for j in range(nst):
+        e = [0.0] * nst
+        e[j] = 1.0
+        gamma[:, j] = step(0.0, 0.0, e)
+    return phi, gamma

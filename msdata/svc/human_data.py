@@ -180,7 +180,8 @@ def load_observations(datasets: str | Iterable[str] | None = None) -> pd.DataFra
     Returns
     -------
     pandas.DataFrame
-        Columns ``dataset``, ``condition`` (label ``"0.2 Hz 0.234 g"``, RMS), ``freq_hz``, ``a_rms_g``
+        Columns ``dataset``, ``condition`` (label ``"0.2 Hz 0.234 g"`` with the RMS, for the 1974 table
+        ``"0.333 Hz 0.2 g mean abs"``), ``freq_hz``, ``a_rms_g``
         (RMS, g), ``a_mean_abs_g`` (mean absolute, g; for the 1976 tables a_rms / 1.1107),
         ``t_min`` (observation time, minutes; 120 for the 2-h tables), ``observed_pct``.
     """
@@ -198,7 +199,9 @@ def load_observations(datasets: str | Iterable[str] | None = None) -> pd.DataFra
             rows.append(
                 {
                     "dataset": name,
-                    "condition": f"{f:g} Hz {a:.4g} g",
+                    "condition": f"{f:g} Hz {am:g} g mean abs"
+                    if name == "ohanlon1974_2h"
+                    else f"{f:g} Hz {a:g} g",
                     "freq_hz": float(f),
                     "a_rms_g": float(a),
                     "a_mean_abs_g": float(am),

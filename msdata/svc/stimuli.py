@@ -419,7 +419,8 @@ def predict_incidence(
 class ConflictStages:
     """The conflict |Δv|² at every integration stage of every step of each stimulus (for one set of the
     gains that shape the conflict), from which the MSI for any b, τ_I, P follows cheaply
-    (:meth:`incidence`). Exact: the same arithmetic as the full scheme (relative difference ~1e-16)."""
+    (:meth:`incidence`): the scheme's own stage values, with the scheme's step on the linear MSI lag
+    written as its 2 × 2 recursion (same numbers as a full run to ~1e-13 relative, see the tests)."""
 
     stimuli: Stimuli
     base: SVCParams
@@ -439,16 +440,20 @@ class ConflictStages:
         samples, pos = np.unique(st.obs_index, return_inverse=True)
         ns, m = la.shape[0], st.n_conditions
         sc = np.ones(m) if scale2 is None else np.asarray(scale2, dtype=np.float64)
+        taus, which = np.unique(la[:, 1], return_inverse=True)
+        mats = [_kernels.lag_recursion(float(tau), st.dt_s, METHODS[self.method]) for tau in taus]
+        phi = np.ascontiguousarray(np.stack([mt[0] for mt in mats]))
+        gamma = np.ascontiguousarray(np.stack([mt[1] for mt in mats]))
         rows = np.empty((ns * m, 3))
         rows[:, 0] = np.repeat(1.0 / la[:, 0] ** 2, m) * np.tile(sc, ns)
-        rows[:, 1] = np.repeat(la[:, 1], m)
-        rows[:, 2] = np.repeat(la[:, 2], m)
+        rows[:, 1] = np.repeat(la[:, 2], m)
+        rows[:, 2] = np.repeat(which.reshape(-1), m)
         out = np.empty((ns * m, samples.size))
         i_stim = np.tile(np.arange(m, dtype=np.int64), ns)
         i_lag = np.arange(ns * m, dtype=np.int64)
         _run_parallel(
-            n_jobs, _kernels.msi_from_stages, self.stages, st.dt_s, rows, METHODS[self.method],
-            i_stim, i_lag, samples.astype(np.int64), out,
+            n_jobs, _kernels.msi_from_stages, self.stages, phi, gamma, rows, i_stim, i_lag,
+            samples.astype(np.int64), out,
         )  # fmt: skip
         return np.ascontiguousarray(out.reshape(ns, m, samples.size)[:, st.obs_condition, pos.reshape(-1)])
 

@@ -1,0 +1,164 @@
+"""``msdata validate``: the SVC model against the published human vertical-motion data, optionally with
+a fitted parameter set beside the published ones. No science here: every number comes from
+:mod:`msdata.svc.validation` and :func:`msdata.svc.fit`."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import TYPE_CHECKING, Annotated, Any
+
+import typer
+
+from msdata.cli import app
+
+if TYPE_CHECKING:
+    from msdata.svc.fit import FitResult
+    from msdata.svc.validation import ValidationResult
+
+
+def _fail(message: str, code: int = 2) -> None:
+    typer.echo(f"msdata: {message}", err=True)
+    raise typer.Exit(code)
+
+
+def _split(values: list[str] | None) -> list[str] | None:
+    """Repeated options and comma-separated lists → one list (``-p a -p b,c`` → a, b, c)."""
+    if not values:
+        return None
+    return [v.strip() for item in values for v in item.split(",") if v.strip()]
+
+
+@app.command("validate")
+def validate_cmd(
+    *,
+    params: Annotated[
+        list[str] | None,
+        typer.Option(
+            "--params",
+            "-p",
+            help="SVC parameter set; repeat the option (-p wada2018 -p inoue2023) or give a "
+            "comma-separated list (-p wada2018,inoue2023). Default: every published set.",
+        ),
+    ] = None,
+    datasets: Annotated[
+        list[str] | None,
+        typer.Option(
+            "--dataset",
+            "-d",
+            help="Dataset (repeat or comma-separate): mccauley1976_2h, mccauley1976_time_course, "
+            "ohanlon1974_2h. Default: all three.",
+        ),
+    ] = None,
+    as_json: Annotated[
+        bool, typer.Option("--json", help="Print JSON: one record per dataset × set.")
+    ] = False,
+    out: Annotated[
+        Path | None,
+        typer.Option("--out", "-o", help="Write the CSV tables and one PNG figure per dataset here."),
+    ] = None,
+    fit_free: Annotated[
+        list[str] | None,
+        typer.Option(
+            "--fit",
+            help="Fit these parameters (b, P, tau_I, K_a, ... or field names; repeat or comma-separate) "
+            "and show the fitted set beside the others.",
+        ),
+    ] = None,
+    fit_on: Annotated[
+        str, typer.Option("--fit-on", help="Dataset the fit is made on; the others are held out.")
+    ] = "mccauley1976_2h",
+    fit_from: Annotated[
+        str, typer.Option("--fit-from", help="Parameter set the fit starts from.")
+    ] = "inoue2023",
+    loo: Annotated[
+        bool, typer.Option("--loo/--no-loo", help="Leave-one-condition-out RMSE of the fit.")
+    ] = True,
+    method: Annotated[str, typer.Option("--method", help="Integration method: rk4 or euler.")] = "rk4",
+    dt: Annotated[float, typer.Option("--dt", help="Integration step, s.")] = 0.01,
+    jobs: Annotated[int, typer.Option("--jobs", "-j", help="Threads (-1: all cores).")] = -1,
+) -> None:
+    """Run parameter sets on the published vertical-motion conditions (2-h exposures; f_z = g +
+    √2·a_rms·g·sin 2πft, ω = 0) and compare with the observed vomiting incidence.
+
+    Prints per dataset the observed and predicted incidence of every condition and, per set, the RMSE,
+    the mean error (predicted − observed) and Pearson r, in percentage points; the data's own
+    uncertainty is ±6 points. --json prints {"records": [one per dataset × set], "fit": ... or null,
+    ...}. Exit code 2 on invalid options.
+    """
+    from msdata.errors import MsdataError
+    from msdata.svc import fit
+    from msdata.svc.figures import write_validation
+    from msdata.svc.params import PARAMETER_SETS
+    from msdata.svc.validation import published_stimuli, validate
+
+    sets: list[Any] = _split(params) or list(PARAMETER_SETS)
+    ds = _split(datasets)
+    free = _split(fit_free)
+    fitted: FitResult | None = None
+    try:
+        fitted_on: dict[str, str] = {}
+        if free:
+            stim, obs = published_stimuli(fit_on, dt_s=dt)
+            fitted = fit(stim, obs["observed_pct"], fit_from, free, method=method, n_jobs=jobs, loo=loo)  # type: ignore[arg-type]
+            sets.append(fitted.params)
+            fitted_on[fitted.params.name] = fit_on
+        res = validate(sets, ds, method=method, dt_s=dt, n_jobs=jobs, fitted_on=fitted_on)  # type: ignore[arg-type]
+        paths = write_validation(res, out, fit=fitted, n_jobs=jobs) if out is not None else {}
+    except MsdataError as err:
+        _fail(str(err))
+        return
+    except OSError as err:
+        _fail(f"{err.filename or ''}: {err.strerror or err}")
+        return
+    if as_json:
+        doc = {
+            "method": res.method,
+            "dt_s": res.dt_s,
+            "uncertainty_pct": 6.0,
+            "error_sign": "predicted - observed",
+            "records": res.records(),
+            "fit": None if fitted is None else fitted.to_dict() | {"fitted_on": fit_on},
+        }
+        typer.echo(json.dumps(doc, indent=2))
+    else:
+        _print_text(res, fitted, fit_on)
+    for p in paths.values():
+        typer.echo(f"wrote {p}", err=True)
+
+
+def _print_text(res: ValidationResult, fitted: FitResult | None, fit_on: str) -> None:
+    from msdata.svc.validation import dataset_title
+
+    names = [p.name for p in res.params]
+    w = max(12, *(len(n) for n in names)) + 2
+    typer.echo(f"SVC model vs human data ({res.method}, dt {res.dt_s:g} s); incidence in %, data ±6 points")
+    for ds in dict.fromkeys(res.conditions["dataset"]):
+        cond = res.conditions[res.conditions["dataset"] == ds]
+        first = cond[cond["params"] == names[0]]
+        typer.echo(f"\n{dataset_title(str(ds))} [{ds}]")
+        typer.echo(f"{'condition':<26}{'t min':>6}{'observed':>10}" + "".join(f"{n:>{w}}" for n in names))
+        preds = {n: cond[cond["params"] == n]["predicted_pct"].to_numpy() for n in names}
+        for j, row in enumerate(first.itertuples()):
+            typer.echo(
+                f"{row.condition:<26}{row.t_min:>6g}{row.observed_pct:>10.1f}"
+                + "".join(f"{preds[n][j]:>{w}.1f}" for n in names)
+            )
+        summ = res.summary[res.summary["dataset"] == ds].set_index("params")
+        for label, col, fmt in (
+            ("RMSE (points)", "rmse_pct", ".2f"),
+            ("mean error", "mean_error_pct", "+.2f"),
+            ("Pearson r", "pearson_r", ".3f"),
+            ("within ±6 points", "n_within_uncertainty", "d"),
+        ):
+            typer.echo(f"{label:<42}" + "".join(f"{format(summ.loc[n, col], fmt):>{w}}" for n in names))
+        typer.echo(f"{'role':<42}" + "".join(f"{summ.loc[n, 'role']:>{w}}" for n in names))
+    if fitted is not None:
+        typer.echo(
+            f"\nfit on {fit_on} from {fitted.initial.name} ({'fast path' if fitted.fast_path else 'full'}):"
+        )
+        for row in fitted.to_frame().itertuples():
+            ci = f"95 % CI {row.ci_low:.4g} ... {row.ci_high:.4g}, profile likelihood"
+            typer.echo(f"  {row.parameter} = {row.value:.6g} {row.unit} ({ci})")
+        loo = "n/a" if fitted.loo_rmse_pct is None else f"{fitted.loo_rmse_pct:.2f}"
+        typer.echo(f"  RMSE {fitted.rmse_pct:.2f} points; leave-one-condition-out RMSE {loo} points")

@@ -417,66 +417,105 @@ def conflict_stages_batch(omega, f, dt, p, method, i_omega, out):
         conflict_stages(omega[i_omega[i]], f[i], dt, p, f[i, 0].copy(), method, out[i])
 
 
-@nb.njit(parallel=True, cache=True, nogil=True, error_model="numpy", fastmath={"contract"})
-def msi_from_stages(stages, phi, gamma, lag, i_stim, i_lag, samples, msi_out):
+BLOCK = 2048
+"""Steps per block of :func:`msi_from_stages` (a block of stage conflicts stays in cache for all rows)."""
+
+
+@nb.njit(cache=True, nogil=True, error_model="numpy", fastmath={"contract"})
+def lag_block_weights(phi, gamma):
+    """Weights of the stage inputs of a block of :data:`BLOCK` steps on the lag state at its end:
+    ``w[r, j, :] = Φ^(BLOCK−1−r)·Γ[:, j]`` (BLOCK, stages, 2), and ``Φ^BLOCK`` (2, 2)."""
+    nst = gamma.shape[1]
+    w = np.empty((BLOCK, nst, 2))
+    v = gamma.copy()
+    pw = np.eye(2)
+    for r in range(BLOCK - 1, -1, -1):
+        for j in range(nst):
+            w[r, j, 0] = v[0, j]
+            w[r, j, 1] = v[1, j]
+            a = phi[0, 0] * v[0, j] + phi[0, 1] * v[1, j]
+            v[1, j] = phi[1, 0] * v[0, j] + phi[1, 1] * v[1, j]
+            v[0, j] = a
+        pw = phi @ pw
+    return w, pw
+
+
+@nb.njit(inline="always", cache=True, nogil=True, error_model="numpy", fastmath={"contract"})
+def _lag_steps(u, k0, k1, inv_b2, P, phi, gamma, m, samples, jj, out_row):
+    """Advance the lag state ``m`` (m1, m0) step by step over steps k0…k1−1, recording samples."""
+    nst = u.shape[1]
+    ns = samples.shape[0]
+    for k in range(k0, k1):
+        while jj < ns and samples[jj] == k:
+            out_row[jj] = m[1]
+            jj += 1
+        d1 = 0.0
+        d0 = 0.0
+        for j in range(nst):
+            q = u[k, j] * inv_b2
+            hq = P * (q / (1.0 + q))
+            d1 += gamma[0, j] * hq
+            d0 += gamma[1, j] * hq
+        n1 = phi[0, 0] * m[0] + phi[0, 1] * m[1] + d1
+        m[1] = phi[1, 0] * m[0] + phi[1, 1] * m[1] + d0
+        m[0] = n1
+    return jj
+
+
+@nb.njit(parallel=True, cache=True, nogil=True, error_model="numpy", fastmath={"contract", "reassoc"})
+def msi_from_stages(stages, phi, gamma, wblk, pblk, lag, scale2, samples, msi_out):
     """The MSI part of the scheme, P/(τ_I s + 1)² on H = q/(1 + q), q = |Δv|²/b², from stored stage
-    conflicts (:func:`conflict_stages`).
+    conflicts (:func:`conflict_stages`), for every row of ``lag`` on every stimulus.
 
     The scheme (RK4 or Euler) applied to this *linear* lag is a fixed recursion on (m1, m0):
-    m ← Φ·m + Σ_j Γ_j·P·H_j over the stages j of each step, so with Φ = ``phi[l]`` (2, 2) and
-    Γ = ``gamma[l]`` (2, stages) built once per τ_I and step (by running the scheme's step on unit
-    states and inputs), series i on stimulus ``i_stim[i]`` with ``lag[i_lag[i]] = (1/b², P, l)`` costs a
-    few vectorised operations per stage and a 2 × 2 update per step. MSI at the sorted sample indices
-    ``samples`` → ``msi_out[i]``."""
-    nser = i_stim.shape[0]
+    m ← Φ·m + Σ_j Γ_j·P·H_j over the stages j of each step (``phi[l]``, ``gamma[l]`` from
+    :func:`lag_recursion`, one l per τ_I). Over a whole block of :data:`BLOCK` steps this is
+    m ← Φ^BLOCK·m + P·Σ_r,j w[r, j]·H[r, j] (``wblk[l]``, ``pblk[l]`` from :func:`lag_block_weights`),
+    a vectorised dot product; blocks holding an observation sample and the last partial block are
+    stepped one by one. Rows ``lag[s] = (1/b², P, l)``; stimulus i uses 1/b²·``scale2[i]``. MSI at the
+    sorted sample indices → ``msi_out[s, i]``. Parallel over the stimuli; each block of stage
+    conflicts is read from memory once for all rows.
+    """
+    m_ = stages.shape[0]
     nsteps = stages.shape[1]
     nst = stages.shape[2]
+    nrow = lag.shape[0]
     ns = samples.shape[0]
-    block = 2048
-    for i in prange(nser):
-        flat = stages[i_stim[i]].reshape(-1)
-        inv_b2 = lag[i_lag[i], 0]
-        P = lag[i_lag[i], 1]
-        li = int(lag[i_lag[i], 2])
-        p00 = phi[li, 0, 0]
-        p01 = phi[li, 0, 1]
-        p10 = phi[li, 1, 0]
-        p11 = phi[li, 1, 1]
-        g1 = np.zeros(4)
-        g0 = np.zeros(4)
-        for j in range(nst):
-            g1[j] = P * gamma[li, 0, j]
-            g0[j] = P * gamma[li, 1, j]
-        H = np.empty(block * nst)
-        m1 = 0.0
-        m0 = 0.0
-        jj = 0
-        for k0 in range(0, nsteps, block):
-            nb_ = min(block, nsteps - k0)
-            base = k0 * nst
-            for r in range(nb_ * nst):  # the Hill function, vectorised
-                q = flat[base + r] * inv_b2
-                H[r] = q / (1.0 + q)
-            for r in range(nb_):
-                while jj < ns and samples[jj] == k0 + r:
-                    msi_out[i, jj] = m0
-                    jj += 1
-                if nst == 4:
-                    h0 = H[4 * r]
-                    h1 = H[4 * r + 1]
-                    h2 = H[4 * r + 2]
-                    h3 = H[4 * r + 3]
-                    d1 = g1[0] * h0 + g1[1] * h1 + g1[2] * h2 + g1[3] * h3
-                    d0 = g0[0] * h0 + g0[1] * h1 + g0[2] * h2 + g0[3] * h3
-                else:
-                    d1 = g1[0] * H[r]
-                    d0 = g0[0] * H[r]
-                n1 = p00 * m1 + p01 * m0 + d1
-                m0 = p10 * m1 + p11 * m0 + d0
-                m1 = n1
-        while jj < ns and samples[jj] == nsteps:
-            msi_out[i, jj] = m0
-            jj += 1
+    for i in prange(m_):
+        u = stages[i]
+        flat = u.reshape(-1)
+        state = np.zeros((nrow, 2))
+        jj = np.zeros(nrow, dtype=np.int64)
+        for k0 in range(0, nsteps, BLOCK):
+            k1 = min(k0 + BLOCK, nsteps)
+            j0 = jj[0]
+            inside = k1 - k0 < BLOCK or (j0 < ns and samples[j0] < k1)
+            for s in range(nrow):
+                ib = lag[s, 0] * scale2[i]
+                P = lag[s, 1]
+                li = int(lag[s, 2])
+                m = state[s]
+                row = msi_out[s, i]
+                if inside:
+                    jj[s] = _lag_steps(u, k0, k1, ib, P, phi[li], gamma[li], m, samples, jj[s], row)
+                    continue
+                w = wblk[li].reshape(-1)
+                a1 = 0.0
+                a0 = 0.0
+                base = k0 * nst
+                for e in range(BLOCK * nst):
+                    q = flat[base + e] * ib
+                    hq = q / (1.0 + q)
+                    a1 += w[2 * e] * hq
+                    a0 += w[2 * e + 1] * hq
+                pb = pblk[li]
+                n1 = pb[0, 0] * m[0] + pb[0, 1] * m[1] + P * a1
+                m[1] = pb[1, 0] * m[0] + pb[1, 1] * m[1] + P * a0
+                m[0] = n1
+        for s in range(nrow):
+            while jj[s] < ns and samples[jj[s]] == nsteps:
+                msi_out[s, i, jj[s]] = state[s, 1]
+                jj[s] += 1
 
 
 def lag_recursion(tau_I, dt, method):

@@ -393,8 +393,7 @@ def _solve(
 
     def jac(x: FloatArray) -> FloatArray:
         base = cache["pred"] if "x" in cache and np.array_equal(cache["x"], x) else predict(x[None])[0]
-        h = 1e-6 * np.maximum(np.abs(x), 1e-3 * (hi - lo))
-        h = np.where(x + h > hi, -h, h)
+        h = _fd_steps(x, lo, hi)
         preds = predict(x[None, :] + np.diag(h))
         return np.asarray(((preds - base[None, :]) / h[:, None])[:, mask].T)
 
@@ -468,24 +467,52 @@ def _profile_ci(
     return cis, opens
 
 
+def _fd_steps(X: FloatArray, lo: FloatArray, hi: FloatArray) -> FloatArray:
+    """Forward-difference steps per row of X (backward where a step would leave the upper bound)."""
+    h = 1e-6 * np.maximum(np.abs(X), 1e-3 * (hi - lo))
+    return np.asarray(np.where(X + h > hi, -h, h))
+
+
 def _leave_one_out(
     model: _Model, y: FloatArray, x_hat: FloatArray, J: FloatArray, lo: FloatArray, hi: FloatArray
 ) -> tuple[FloatArray, FloatArray]:
     """Held-out residual of each observation from a fit without its condition; values per condition.
-    Each re-fit starts from one Gauss–Newton step away from the full fit (J, residuals at x̂)."""
+
+    All m re-fits run in lockstep: projected Gauss–Newton from one Gauss–Newton step away from the full
+    fit (J, residuals at x̂), each iteration one batch of the m current points and their
+    forward-difference neighbours. A re-fit that has not converged after 8 iterations, or whose RSS is
+    above that of its start, is redone with scipy.optimize.least_squares.
+    """
     cond = model.stimuli.obs_condition
     conds = np.unique(cond)
+    masks = [cond != c for c in conds]
     r_hat = model.predict(x_hat[None])[0] - y
+    X = np.array([np.clip(x_hat + np.linalg.lstsq(J[mk], -r_hat[mk], rcond=None)[0], lo, hi) for mk in masks])
+    start = X.copy()
+    m, p = X.shape
+    done = np.zeros(m, dtype=bool)
+    for _ in range(8):
+        H = _fd_steps(X, lo, hi)
+        batch = np.concatenate([X, *(X + H[:, j : j + 1] * np.eye(p)[j] for j in range(p))])
+        pred = model.predict(batch)
+        base = pred[:m]
+        for i, mk in enumerate(masks):
+            Jc = np.stack([(pred[(j + 1) * m + i] - base[i]) / H[i, j] for j in range(p)], axis=1)[mk]
+            x_new = np.clip(X[i] + np.linalg.lstsq(Jc, y[mk] - base[i][mk], rcond=None)[0], lo, hi)
+            done[i] = bool(np.all(np.abs(x_new - X[i]) <= 1e-7 * np.maximum(np.abs(X[i]), 1e-3 * (hi - lo))))
+            X[i] = x_new
+        if done.all():
+            break
+    final = model.predict(np.concatenate([X, start]))
     res = np.empty(y.size)
-    values = np.empty((conds.size, x_hat.size))
-    for i, c in enumerate(conds):
-        mask = cond != c
-        step = np.linalg.lstsq(J[mask], -r_hat[mask], rcond=None)[0]
-        x0 = np.clip(x_hat + step, lo, hi)
-        x_c, _, _, _ = _solve(model.predict, y, mask, x0, lo, hi, tol=1e-8)
-        values[i] = x_c
-        res[~mask] = model.predict(x_c[None])[0][~mask] - y[~mask]
-    return res, values
+    for i, mk in enumerate(masks):
+        rss, rss0 = (float(np.sum((final[q][mk] - y[mk]) ** 2)) for q in (i, m + i))
+        pred_i = final[i]
+        if not done[i] or rss > rss0:
+            X[i], _, _, _ = _solve(model.predict, y, mk, start[i], lo, hi, tol=1e-8)
+            pred_i = model.predict(X[i][None])[0]
+        res[~mk] = pred_i[~mk] - y[~mk]
+    return res, X
 
 
 # --------------------------------------------------------------------------------------------- fit

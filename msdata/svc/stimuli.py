@@ -438,24 +438,21 @@ class ConflictStages:
         la = np.atleast_2d(np.asarray(lag, dtype=np.float64))
         st = self.stimuli
         samples, pos = np.unique(st.obs_index, return_inverse=True)
-        ns, m = la.shape[0], st.n_conditions
-        sc = np.ones(m) if scale2 is None else np.asarray(scale2, dtype=np.float64)
+        m = st.n_conditions
+        sc = np.ones(m) if scale2 is None else np.ascontiguousarray(scale2, dtype=np.float64)
         taus, which = np.unique(la[:, 1], return_inverse=True)
-        mats = [_kernels.lag_recursion(float(tau), st.dt_s, METHODS[self.method]) for tau in taus]
-        phi = np.ascontiguousarray(np.stack([mt[0] for mt in mats]))
-        gamma = np.ascontiguousarray(np.stack([mt[1] for mt in mats]))
-        rows = np.empty((ns * m, 3))
-        rows[:, 0] = np.repeat(1.0 / la[:, 0] ** 2, m) * np.tile(sc, ns)
-        rows[:, 1] = np.repeat(la[:, 2], m)
-        rows[:, 2] = np.repeat(which.reshape(-1), m)
-        out = np.empty((ns * m, samples.size))
-        i_stim = np.tile(np.arange(m, dtype=np.int64), ns)
-        i_lag = np.arange(ns * m, dtype=np.int64)
+        code = METHODS[self.method]
+        mats = [_kernels.lag_recursion(float(tau), st.dt_s, code) for tau in taus]
+        blocks = [_kernels.lag_block_weights(ph, ga) for ph, ga in mats]
+        rows = np.column_stack([1.0 / la[:, 0] ** 2, la[:, 2], which.reshape(-1).astype(np.float64)])
+        out = np.empty((la.shape[0], m, samples.size))
         _run_parallel(
-            n_jobs, _kernels.msi_from_stages, self.stages, phi, gamma, rows, i_stim, i_lag,
-            samples.astype(np.int64), out,
+            n_jobs, _kernels.msi_from_stages, self.stages,
+            np.stack([mt[0] for mt in mats]), np.stack([mt[1] for mt in mats]),
+            np.stack([b[0] for b in blocks]), np.stack([b[1] for b in blocks]),
+            np.ascontiguousarray(rows), sc, samples.astype(np.int64), out,
         )  # fmt: skip
-        return np.ascontiguousarray(out.reshape(ns, m, samples.size)[:, st.obs_condition, pos.reshape(-1)])
+        return np.ascontiguousarray(out[:, st.obs_condition, pos.reshape(-1)])
 
 
 def compute_conflict_stages(

@@ -283,8 +283,9 @@ def test_cli_fit_and_out(tmp_path: Path) -> None:
         (["-p", "nope"], "unknown SVC parameter set"),
         (["-d", "nope"], "unknown human dataset"),
         (["--fit", "zeta"], "invalid free parameters"),
+        (["--method", "rk45"], "unknown SVC integration method"),
     ],
-    ids=["set", "dataset", "free"],
+    ids=["set", "dataset", "free", "method"],
 )
 def test_cli_bad_options_exit_2(args: list[str], match: str) -> None:
     r = _cli([*args, "--dt", "0.5"])

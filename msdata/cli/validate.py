@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
-from typing import TYPE_CHECKING, Annotated, Any
+from typing import TYPE_CHECKING, Annotated, Any, Literal, cast
 
 import typer
 
@@ -74,6 +74,9 @@ def validate_cmd(
     loo: Annotated[
         bool, typer.Option("--loo/--no-loo", help="Leave-one-condition-out RMSE of the fit.")
     ] = True,
+    ci: Annotated[
+        bool, typer.Option("--ci/--no-ci", help="95 % profile-likelihood intervals of the fitted values.")
+    ] = True,
     method: Annotated[str, typer.Option("--method", help="Integration method: rk4 or euler.")] = "rk4",
     dt: Annotated[float, typer.Option("--dt", help="Integration step, s.")] = 0.01,
     jobs: Annotated[int, typer.Option("--jobs", "-j", help="Threads (-1: all cores).")] = -1,
@@ -95,15 +98,16 @@ def validate_cmd(
     sets: list[Any] = _split(params) or list(PARAMETER_SETS)
     ds = _split(datasets)
     free = _split(fit_free)
+    how = cast(Literal["rk4", "euler"], method)  # checked by the library (ParameterError → exit 2)
     fitted: FitResult | None = None
     try:
         fitted_on: dict[str, str] = {}
         if free:
             stim, obs = published_stimuli(fit_on, dt_s=dt)
-            fitted = fit(stim, obs["observed_pct"], fit_from, free, method=method, n_jobs=jobs, loo=loo)  # type: ignore[arg-type]
+            fitted = fit(stim, obs["observed_pct"], fit_from, free, method=how, n_jobs=jobs, ci=ci, loo=loo)
             sets.append(fitted.params)
             fitted_on[fitted.params.name] = fit_on
-        res = validate(sets, ds, method=method, dt_s=dt, n_jobs=jobs, fitted_on=fitted_on)  # type: ignore[arg-type]
+        res = validate(sets, ds, method=how, dt_s=dt, n_jobs=jobs, fitted_on=fitted_on)
         paths = write_validation(res, out, fit=fitted, n_jobs=jobs) if out is not None else {}
     except MsdataError as err:
         _fail(str(err))
@@ -159,6 +163,14 @@ def _print_text(res: ValidationResult, fitted: FitResult | None, fit_on: str) ->
         )
         for row in fitted.to_frame().itertuples():
             ci = f"95 % CI {row.ci_low:.4g} ... {row.ci_high:.4g}, profile likelihood"
+            if row.ci_low_open or row.ci_high_open:
+                ci += (
+                    "; open: the "
+                    + " and ".join(
+                        e for e, o in (("lower", row.ci_low_open), ("upper", row.ci_high_open)) if o
+                    )
+                    + " end is the bound"
+                )
             typer.echo(f"  {row.parameter} = {row.value:.6g} {row.unit} ({ci})")
         loo = "n/a" if fitted.loo_rmse_pct is None else f"{fitted.loo_rmse_pct:.2f}"
         typer.echo(f"  RMSE {fitted.rmse_pct:.2f} points; leave-one-condition-out RMSE {loo} points")

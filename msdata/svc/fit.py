@@ -31,7 +31,13 @@ from numpy.typing import ArrayLike, NDArray
 
 from msdata.errors import ParameterError, describe
 from msdata.svc.params import _RANGES, PARAMETER_FIELDS, SVCParams, _range_text, get_params
-from msdata.svc.stimuli import ParamsLike, Stimuli, compute_conflict_stages, predict_incidence
+from msdata.svc.stimuli import (
+    ParamsLike,
+    Stimuli,
+    check_stimuli,
+    compute_conflict_stages,
+    predict_incidence,
+)
 
 if TYPE_CHECKING:
     import pandas as pd
@@ -287,16 +293,7 @@ def _pair(name: str, value: Any) -> tuple[float, float]:
 
 
 def _check_observed(stimuli: Stimuli, observed: ArrayLike, n_free: int) -> FloatArray:
-    if not isinstance(stimuli, Stimuli):
-        raise ParameterError(
-            describe(
-                "stimuli of an unsupported type",
-                field="stimuli",
-                expected="a msdata.svc.stimuli.Stimuli (make_stimuli, vertical_sine_stimuli, "
-                "validation.published_stimuli)",
-                found=type(stimuli).__name__,
-            )
-        )
+    check_stimuli(stimuli)
     try:
         y = np.asarray(observed, dtype=np.float64).reshape(-1)
     except (TypeError, ValueError) as exc:
@@ -403,7 +400,7 @@ def _solve(
     res = least_squares(
         fun, x0, jac=jac, bounds=(lo, hi), method="trf", x_scale="jac", xtol=tol, ftol=tol, gtol=tol
     )
-    r = fun(res.x)
+    r = np.asarray(res.fun)
     return np.asarray(res.x), float(r @ r), np.asarray(res.jac), res
 
 

@@ -33,6 +33,7 @@ __all__ = [
     "G_M_S2",
     "ConflictStages",
     "Stimuli",
+    "check_stimuli",
     "compute_conflict_stages",
     "make_stimuli",
     "predict_incidence",
@@ -325,6 +326,21 @@ def resolve_param_sets(params: ParamsLike | Sequence[ParamsLike]) -> list[SVCPar
     return [get_params(p) for p in items]
 
 
+def check_stimuli(stimuli: Any) -> Stimuli:
+    """``stimuli`` if it is a :class:`Stimuli`, else a :class:`~msdata.errors.ParameterError`."""
+    if not isinstance(stimuli, Stimuli):
+        raise ParameterError(
+            describe(
+                "stimuli of an unsupported type",
+                field="stimuli",
+                expected="a msdata.svc.stimuli.Stimuli (make_stimuli, vertical_sine_stimuli, "
+                "validation.published_stimuli)",
+                found=type(stimuli).__name__,
+            )
+        )
+    return stimuli
+
+
 def _method_code(method: str) -> int:
     if method not in METHODS:
         raise ParameterError(
@@ -396,6 +412,7 @@ def predict_incidence(
     numpy.ndarray
         Predicted incidence, (n_sets, k), %.
     """
+    check_stimuli(stimuli)
     sets = resolve_param_sets(params)
     code = _method_code(method)
     samples, pos = np.unique(stimuli.obs_index, return_inverse=True)
@@ -462,6 +479,7 @@ def compute_conflict_stages(
     stimulus with ``rk4``, 1 with ``euler``). b, τ_I and P of ``params`` do not matter here."""
     from msdata.svc import _kernels
 
+    check_stimuli(stimuli)
     p = get_params(params)
     code = _method_code(method)
     m, n = stimuli.n_conditions, stimuli.t.size

@@ -86,8 +86,9 @@ def validate_cmd(
 
     Prints per dataset the observed and predicted incidence of every condition and, per set, the RMSE,
     the mean error (predicted − observed) and Pearson r, in percentage points; the data's own
-    uncertainty is ±6 points. --json prints {"records": [one per dataset × set], "fit": ... or null,
-    ...}. Exit code 2 on invalid options.
+    uncertainty is ±6 points. --json prints an object whose "records" list holds one record per
+    dataset × set (its summary and its conditions) and whose "fit" is the fit or null. Exit code 2 on
+    invalid options.
     """
     from msdata.errors import MsdataError
     from msdata.svc import fit

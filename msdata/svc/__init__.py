@@ -8,12 +8,15 @@ MISC variant (Inoue, Dang, Liu et al. 2025) → the 0–10 misery scale MISC.
 >>> {name: p.quantity for name, p in PARAMETER_SETS.items()}["inoue2025_misc"]
 'misc'
 
-See :func:`simulate` and ``docs/svc.md`` (equations, parameter sets, methods and their accuracy).
+See :func:`simulate` and ``docs/svc.md`` (equations, parameter sets, methods and their accuracy);
+:mod:`msdata.svc.validation` and :func:`fit` compare the model with, and fit it to, human data
+(``docs/validation.md``).
 """
 
 from __future__ import annotations
 
 from msdata.svc.exposure import Exposure, simulate_exposure
+from msdata.svc.fit import FitResult, fit
 from msdata.svc.model import METHODS, SVCResult, resample_input, simulate
 from msdata.svc.params import (
     DEFAULT_PARAMS,
@@ -33,10 +36,12 @@ __all__ = [
     "PARAMETER_FIELDS",
     "PARAMETER_SETS",
     "Exposure",
+    "FitResult",
     "MISCParams",
     "ModelParams",
     "SVCParams",
     "SVCResult",
+    "fit",
     "get_params",
     "resample_input",
     "simulate",

@@ -451,3 +451,255 @@ def first_nonfinite(a):
         if not math.isfinite(flat[i]):
             return i
     return -1
+
+
+# ------------------------------------------------------------------ batches sampled at a few times (fits)
+
+
+@nb.njit(cache=True, nogil=True, error_model="numpy", fastmath={"contract"})
+def msi_rest_state(g0):
+    """The MSI structure's rest equilibrium for gravity ``g0`` (3,): v_s = v̂_s = ĝ = g = g0, the rest 0
+    (the same state as ``MSI.rest_state``, for kernels that start series themselves)."""
+    x = np.zeros(NSTATE)
+    for j in range(3):
+        x[6 + j] = g0[j]
+        x[9 + j] = g0[j]
+        x[15 + j] = g0[j]
+        x[G + j] = g0[j]
+    return x
+
+
+@nb.njit(parallel=True, cache=True, nogil=True, error_model="numpy", fastmath={"contract"})
+def run_batch_sampled(omega, f, dt, p, method, i_omega, i_f, i_p, samples, msi_out):
+    """:func:`run_series` for series i on stimulus ``omega[i_omega[i]]``, ``f[i_f[i]]`` (g0 = its first
+    sample) with parameters ``p[i_p[i]]``, in parallel over the series; writes MSI at the sample indices
+    ``samples`` (sorted) into ``msi_out[i]``. Memory: one (n,) MSI and conflict buffer per series in
+    flight instead of the whole (b, n) outputs, and stimuli shared by several parameter sets."""
+    nser = i_f.shape[0]
+    n = f.shape[1]
+    empty = np.empty((0, 3))
+    for i in prange(nser):
+        fi = f[i_f[i]]
+        msi = np.empty(n)
+        conflict = np.empty(n)
+        run_series(
+            omega[i_omega[i]], fi, dt, constants(p[i_p[i]]), msi_rest_state(fi[0]), method, False, msi,
+            conflict, empty, empty, empty, empty, empty,
+        )  # fmt: skip
+        for k in range(samples.shape[0]):
+            msi_out[i, k] = msi[samples[k]]
+
+
+@nb.njit(inline="always", cache=True, nogil=True, error_model="numpy", fastmath={"contract"})
+def _dv2(x):
+    """|Δv|² = |v_s − v̂_s|² of a state (the Hill function's input before the 1/b² scaling)."""
+    dvx = x[6] - x[9]
+    dvy = x[7] - x[10]
+    dvz = x[8] - x[11]
+    return dvx * dvx + dvy * dvy + dvz * dvz
+
+
+@nb.njit(cache=True, nogil=True, error_model="numpy", fastmath={"contract"})
+def conflict_stages(omega, f, dt, p, g0, method, out):
+    """Integrate one series exactly as :func:`run_series` and write |Δv|² at every stage of every step:
+    ``out[k, j]`` for step k (t_k → t_k+1) and stage j (Euler: j = 0 only, the state at t_k; RK4:
+    j = 0…3, the four stage states x, x + h/2·k1, x + h/2·k2, x + h·k3). The conflict does not depend on
+    b, τ_I or P, so :func:`msi_from_stages` can then redo the MSI part of the scheme for any of them."""
+    n = omega.shape[0]
+    c = constants(p)
+    x = msi_rest_state(g0)
+    g_norm = math.sqrt(x[G] * x[G] + x[G + 1] * x[G + 1] + x[G + 2] * x[G + 2])
+    k1 = np.empty(NSTATE)
+    k2 = np.empty(NSTATE)
+    k3 = np.empty(NSTATE)
+    k4 = np.empty(NSTATE)
+    xt = np.empty(NSTATE)
+    o = np.empty(11)
+    h = dt
+    h2 = 0.5 * dt
+    h6 = dt / 6.0
+    for k in range(n - 1):
+        w0x = omega[k, 0]
+        w0y = omega[k, 1]
+        w0z = omega[k, 2]
+        f0x = f[k, 0]
+        f0y = f[k, 1]
+        f0z = f[k, 2]
+        _rhs(c, x, w0x, w0y, w0z, f0x, f0y, f0z, k1, o, False)
+        out[k, 0] = _dv2(x)
+        if method == 0:
+            for i in range(NSTATE):
+                x[i] += h * k1[i]
+        else:
+            w1x = omega[k + 1, 0]
+            w1y = omega[k + 1, 1]
+            w1z = omega[k + 1, 2]
+            f1x = f[k + 1, 0]
+            f1y = f[k + 1, 1]
+            f1z = f[k + 1, 2]
+            wmx = 0.5 * (w0x + w1x)
+            wmy = 0.5 * (w0y + w1y)
+            wmz = 0.5 * (w0z + w1z)
+            fmx = 0.5 * (f0x + f1x)
+            fmy = 0.5 * (f0y + f1y)
+            fmz = 0.5 * (f0z + f1z)
+            for i in range(NSTATE):
+                xt[i] = x[i] + h2 * k1[i]
+            out[k, 1] = _dv2(xt)
+            _rhs(c, xt, wmx, wmy, wmz, fmx, fmy, fmz, k2, o, False)
+            for i in range(NSTATE):
+                xt[i] = x[i] + h2 * k2[i]
+            out[k, 2] = _dv2(xt)
+            _rhs(c, xt, wmx, wmy, wmz, fmx, fmy, fmz, k3, o, False)
+            for i in range(NSTATE):
+                xt[i] = x[i] + h * k3[i]
+            out[k, 3] = _dv2(xt)
+            _rhs(c, xt, w1x, w1y, w1z, f1x, f1y, f1z, k4, o, False)
+            for i in range(NSTATE):
+                x[i] += h6 * (k1[i] + 2.0 * (k2[i] + k3[i]) + k4[i])
+        _renorm_g(x, G, g_norm)
+
+
+@nb.njit(parallel=True, cache=True, nogil=True, error_model="numpy", fastmath={"contract"})
+def conflict_stages_batch(omega, f, dt, p, method, i_omega, out):
+    """:func:`conflict_stages` for every stimulus ``f[i]`` (with ``omega[i_omega[i]]``, g0 = ``f[i, 0]``),
+    in parallel; ``out`` is (m, n − 1, stages)."""
+    for i in prange(f.shape[0]):
+        conflict_stages(omega[i_omega[i]], f[i], dt, p, f[i, 0].copy(), method, out[i])
+
+
+BLOCK = 2048
+"""Steps per block of :func:`msi_from_stages` (a block of stage conflicts stays in cache for all rows)."""
+
+
+@nb.njit(cache=True, nogil=True, error_model="numpy", fastmath={"contract"})
+def lag_block_weights(phi, gamma):
+    """Weights of the stage inputs of a block of :data:`BLOCK` steps on the lag state at its end:
+    ``w[r, j, :] = Φ^(BLOCK−1−r)·Γ[:, j]`` (BLOCK, stages, 2), and ``Φ^BLOCK`` (2, 2)."""
+    nst = gamma.shape[1]
+    w = np.empty((BLOCK, nst, 2))
+    v = gamma.copy()
+    pw = np.eye(2)
+    for r in range(BLOCK - 1, -1, -1):
+        for j in range(nst):
+            w[r, j, 0] = v[0, j]
+            w[r, j, 1] = v[1, j]
+            a = phi[0, 0] * v[0, j] + phi[0, 1] * v[1, j]
+            v[1, j] = phi[1, 0] * v[0, j] + phi[1, 1] * v[1, j]
+            v[0, j] = a
+        pw = phi @ pw
+    return w, pw
+
+
+@nb.njit(inline="always", cache=True, nogil=True, error_model="numpy", fastmath={"contract"})
+def _lag_steps(u, k0, k1, inv_b2, P, phi, gamma, m, samples, jj, out_row):
+    """Advance the lag state ``m`` (m1, m0) step by step over steps k0…k1−1, recording samples."""
+    nst = u.shape[1]
+    ns = samples.shape[0]
+    for k in range(k0, k1):
+        while jj < ns and samples[jj] == k:
+            out_row[jj] = m[1]
+            jj += 1
+        d1 = 0.0
+        d0 = 0.0
+        for j in range(nst):
+            q = u[k, j] * inv_b2
+            hq = P * (q / (1.0 + q))
+            d1 += gamma[0, j] * hq
+            d0 += gamma[1, j] * hq
+        n1 = phi[0, 0] * m[0] + phi[0, 1] * m[1] + d1
+        m[1] = phi[1, 0] * m[0] + phi[1, 1] * m[1] + d0
+        m[0] = n1
+    return jj
+
+
+@nb.njit(parallel=True, cache=True, nogil=True, error_model="numpy", fastmath={"contract", "reassoc"})
+def msi_from_stages(stages, phi, gamma, wblk, pblk, lag, scale2, samples, msi_out):
+    """The MSI part of the scheme, P/(τ_I s + 1)² on H = q/(1 + q), q = |Δv|²/b², from stored stage
+    conflicts (:func:`conflict_stages`), for every row of ``lag`` on every stimulus.
+
+    The scheme (RK4 or Euler) applied to this *linear* lag is a fixed recursion on (m1, m0):
+    m ← Φ·m + Σ_j Γ_j·P·H_j over the stages j of each step (``phi[l]``, ``gamma[l]`` from
+    :func:`lag_recursion`, one l per τ_I). Over a whole block of :data:`BLOCK` steps this is
+    m ← Φ^BLOCK·m + P·Σ_r,j w[r, j]·H[r, j] (``wblk[l]``, ``pblk[l]`` from :func:`lag_block_weights`),
+    a vectorised dot product; blocks holding an observation sample and the last partial block are
+    stepped one by one. Rows ``lag[s] = (1/b², P, l)``; stimulus i uses 1/b²·``scale2[i]``. MSI at the
+    sorted sample indices → ``msi_out[s, i]``. Parallel over the stimuli; each block of stage
+    conflicts is read from memory once for all rows.
+    """
+    m_ = stages.shape[0]
+    nsteps = stages.shape[1]
+    nst = stages.shape[2]
+    nrow = lag.shape[0]
+    ns = samples.shape[0]
+    for i in prange(m_):
+        u = stages[i]
+        flat = u.reshape(-1)
+        state = np.zeros((nrow, 2))
+        jj = np.zeros(nrow, dtype=np.int64)
+        for k0 in range(0, nsteps, BLOCK):
+            k1 = min(k0 + BLOCK, nsteps)
+            j0 = jj[0]
+            inside = k1 - k0 < BLOCK or (j0 < ns and samples[j0] < k1)
+            for s in range(nrow):
+                ib = lag[s, 0] * scale2[i]
+                P = lag[s, 1]
+                li = int(lag[s, 2])
+                m = state[s]
+                row = msi_out[s, i]
+                if inside:
+                    jj[s] = _lag_steps(u, k0, k1, ib, P, phi[li], gamma[li], m, samples, jj[s], row)
+                    continue
+                w = wblk[li].reshape(-1)
+                a1 = 0.0
+                a0 = 0.0
+                base = k0 * nst
+                for e in range(BLOCK * nst):
+                    q = flat[base + e] * ib
+                    hq = q / (1.0 + q)
+                    a1 += w[2 * e] * hq
+                    a0 += w[2 * e + 1] * hq
+                pb = pblk[li]
+                n1 = pb[0, 0] * m[0] + pb[0, 1] * m[1] + P * a1
+                m[1] = pb[1, 0] * m[0] + pb[1, 1] * m[1] + P * a0
+                m[0] = n1
+        for s in range(nrow):
+            while jj[s] < ns and samples[jj[s]] == nsteps:
+                msi_out[s, i, jj[s]] = state[s, 1]
+                jj[s] += 1
+
+
+def lag_recursion(tau_I, dt, method):
+    """Φ (2, 2) and Γ (2, stages) of one step of the scheme on the MSI lag with states (m1, m0):
+    m1' = (u − m0 − 2 τ_I m1)/τ_I², m0' = m1 (u = P·H at each stage; RK4: 4 stages, Euler: 1).
+    Built by applying the scheme's step to the unit states and the unit stage inputs (plain Python:
+    it runs once per τ_I)."""
+
+    def step(m1, m0, us):
+        def d(a, b, uu):
+            return (uu - b - 2.0 * tau_I * a) / (tau_I * tau_I), a
+
+        if method == 0:
+            a1, b1 = d(m1, m0, us[0])
+            return m1 + dt * a1, m0 + dt * b1
+        h2 = 0.5 * dt
+        a1, b1 = d(m1, m0, us[0])
+        a2, b2 = d(m1 + h2 * a1, m0 + h2 * b1, us[1])
+        a3, b3 = d(m1 + h2 * a2, m0 + h2 * b2, us[2])
+        a4, b4 = d(m1 + dt * a3, m0 + dt * b3, us[3])
+        return (
+            m1 + dt / 6.0 * (a1 + 2.0 * (a2 + a3) + a4),
+            m0 + dt / 6.0 * (b1 + 2.0 * (b2 + b3) + b4),
+        )
+
+    nst = 1 if method == 0 else 4
+    zero = [0.0] * nst
+    phi = np.empty((2, 2))
+    phi[:, 0] = step(1.0, 0.0, zero)
+    phi[:, 1] = step(0.0, 1.0, zero)
+    gamma = np.empty((2, nst))
+    for j in range(nst):
+        e = [0.0] * nst
+        e[j] = 1.0
+        gamma[:, j] = step(0.0, 0.0, e)
+    return phi, gamma

@@ -61,12 +61,16 @@ from msdata.errors import ParameterError, describe
 __all__ = [
     "DEFAULT_PARAMS",
     "MISC_PARAMETER_FIELDS",
+    "MSI_PARAMETER_SETS",
     "PARAMETER_FIELDS",
+    "PARAMETER_RANGES",
     "PARAMETER_SETS",
     "MISCParams",
     "ModelParams",
     "SVCParams",
+    "get_msi_params",
     "get_params",
+    "range_text",
 ]
 
 # name -> (lower bound, lower bound inclusive?, upper bound or None, unit, meaning)
@@ -274,6 +278,39 @@ def _range_text(r: _Range) -> str:
     return f"{left}{lo:g}, {right}"
 
 
+PARAMETER_RANGES: Mapping[str, _Range] = MappingProxyType(_RANGES)
+"""MSI-set field → (lower bound, lower inclusive?, upper bound or None, unit, meaning)."""
+
+
+def range_text(field: str) -> str:
+    """The valid range of an MSI-set field as interval text, e.g. ``"(0, 100]"`` for ``P_pct``.
+
+    >>> range_text("P_pct"), range_text("K_a")
+    ('(0, 100]', '[0, ∞)')
+    """
+    return _range_text(_RANGES[field])
+
+
+def get_msi_params(params: str | ModelParams | Mapping[str, Any] = "wada2018", **overrides: Any) -> SVCParams:
+    """:func:`get_params` for uses that need an MSI set (incidence in %): a MISC set is refused.
+
+    >>> get_msi_params("inoue2023").name
+    'inoue2023'
+    """
+    p = get_params(params, **overrides)
+    if not isinstance(p, SVCParams):
+        raise ParameterError(
+            describe(
+                "this needs an MSI parameter set",
+                field="params",
+                expected="a set predicting the MSI (incidence, %): "
+                + ", ".join(repr(n) for n, q in _frozen_sets().items() if q.quantity == "msi"),
+                found=f"{p.name!r}, which predicts {p.quantity!r}",
+            )
+        )
+    return p
+
+
 def _frozen_sets() -> Mapping[str, ModelParams]:
     common = {"K_vc": 5.0, "tau_d_s": 7.0, "tau_a_s": 190.0, "b_m_s2": 0.5, "tau_I_s": 720.0, "P_pct": 85.0}
     sets: dict[str, ModelParams] = {
@@ -397,3 +434,7 @@ def _from_mapping(params: Mapping[str, Any]) -> ModelParams:
             )
         )
     return cls(**{k: params[k] for k in fields}, name=str(params.get("name", "custom")))
+
+
+MSI_PARAMETER_SETS: tuple[str, ...] = tuple(n for n, p in PARAMETER_SETS.items() if p.quantity == "msi")
+"""Names of the sets predicting the MSI (incidence, %), in :data:`PARAMETER_SETS` order."""

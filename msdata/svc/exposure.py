@@ -33,7 +33,7 @@ from msdata.errors import ParameterError, describe
 from msdata.svc.model import continue_simulation, simulate
 from msdata.svc.params import DEFAULT_PARAMS, ModelParams, get_params
 
-__all__ = ["DEFAULT_REST_DT_S", "Exposure", "simulate_exposure"]
+__all__ = ["DEFAULT_REST_DT_S", "Exposure", "nearest_output_index", "rest_times", "simulate_exposure"]
 
 FloatArray = NDArray[np.float64]
 
@@ -103,6 +103,33 @@ class Exposure:
         """The MSI during the motion, % (MSI sets only)."""
         return self._msi(self.output)
 
+    def at(self, times_s: ArrayLike) -> FloatArray:
+        """The output at given times (same time axis as ``t``), motion or rest.
+
+        Each time takes the output of the nearest model sample (the motion samples ``t``, then the rest
+        samples ``t_rest``; :func:`nearest_output_index`), as for observations elsewhere in
+        :mod:`msdata.svc`. The model's time constants are seconds to minutes, so reading at the nearest
+        sample (at most half a step away: 5 ms at 100 Hz, 25 ms in the rest) costs nothing.
+
+        Parameters
+        ----------
+        times_s
+            Times, s, within [t[0], last rest time] (half a step of tolerance at both ends).
+
+        Returns
+        -------
+        numpy.ndarray
+            The output (MSI %, or MISC) at each time, shape of ``times_s``.
+
+        Raises
+        ------
+        ParameterError
+            A time outside the motion and its rest, or not finite.
+        """
+        axis = np.concatenate([self.t, self.t_rest])
+        idx = nearest_output_index(axis, times_s)
+        return np.asarray(np.concatenate([self.output, self.output_rest])[idx], dtype=np.float64)
+
     @property
     def msi_rest(self) -> FloatArray:
         """The MSI during the rest, % (MSI sets only)."""
@@ -131,6 +158,48 @@ def _vector(name: str, v: ArrayLike) -> FloatArray:
             )
         )
     return a
+
+
+def nearest_output_index(axis: FloatArray, times_s: ArrayLike) -> NDArray[np.int64]:
+    """Index of the nearest sample of a model time ``axis`` (increasing; motion then rest samples) for
+    each time; ties go to the earlier sample.
+
+    >>> nearest_output_index(np.array([0.0, 0.01, 0.02, 0.07]), [0.004, 0.016, 0.05]).tolist()
+    [0, 2, 3]
+
+    Raises
+    ------
+    ParameterError
+        A time that is not finite or lies outside [axis[0], axis[-1]] by more than half the neighbouring
+        step.
+    """
+    ts = np.asarray(times_s, dtype=np.float64)
+    flat = ts.reshape(-1)
+    lo = axis[0] - 0.5 * (axis[1] - axis[0]) if axis.size > 1 else axis[0]
+    hi = axis[-1] + 0.5 * (axis[-1] - axis[-2]) if axis.size > 1 else axis[-1]
+    bad = ~np.isfinite(flat) | (flat < lo) | (flat > hi)
+    if bad.any():
+        i = int(np.flatnonzero(bad)[0])
+        raise ParameterError(
+            describe(
+                "time outside the exposure and its rest",
+                field=f"times_s[{i}]",
+                expected=f"a time in [{axis[0]:.6g}, {axis[-1]:.6g}] s",
+                found=repr(float(flat[i])),
+            )
+        )
+    j = np.clip(np.searchsorted(axis, flat), 1, max(axis.size - 1, 1))
+    left = axis[j - 1]
+    right = axis[np.minimum(j, axis.size - 1)]
+    idx = np.where((flat - left) <= (right - flat), j - 1, j)
+    return np.asarray(np.minimum(idx, axis.size - 1), dtype=np.int64).reshape(ts.shape)
+
+
+def rest_times(t_end: float, dt: float, rest_s: float, rest_dt_s: float) -> FloatArray:
+    """Times of the rest samples after a motion ending at ``t_end`` (s): one step of the motion's step
+    ``dt``, then steps of ``rest_dt_s``, covering ``rest_s`` (the axis of :attr:`Exposure.t_rest`)."""
+    n_rest = _rest_steps(float(rest_s), dt, rest_dt_s)
+    return np.asarray(float(t_end) + dt + rest_dt_s * np.arange(n_rest), dtype=np.float64)
 
 
 def _rest_steps(rest_s: float, dt_motion: float, dt_rest: float) -> int:
@@ -220,8 +289,8 @@ def simulate_exposure(
         raise ParameterError(
             describe("invalid rest step", field="rest_dt_s", expected="> 0 s", found=repr(rest_dt_s))
         )
-    n_rest = _rest_steps(float(rest_s), dt, step)
-    t_rest = np.asarray(float(res.t[-1]) + dt + step * np.arange(n_rest), dtype=np.float64)
+    t_rest = rest_times(float(res.t[-1]), dt, float(rest_s), step)
+    n_rest = t_rest.size
     rest = np.empty(0)
     if n_rest:
         w_last = np.asarray(omega, dtype=np.float64)[-1]

@@ -29,8 +29,24 @@ from typing import TYPE_CHECKING, Any, Literal
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from msdata.errors import ParameterError, describe
-from msdata.svc.params import PARAMETER_FIELDS, PARAMETER_RANGES, SVCParams, get_msi_params, range_text
+from msdata.errors import ParameterError, QuantityError, describe
+from msdata.svc.exposures import (
+    SYMPTOM_FIELDS,
+    ExposureStimuli,
+    compute_symptom_stages,
+    make_exposure_stimuli,
+    predict_exposures,
+)
+from msdata.svc.params import (
+    PARAMETER_FIELDS,
+    MISCParams,
+    ModelParams,
+    SVCParams,
+    get_msi_params,
+    get_params,
+    range_text,
+    ranges_of,
+)
 from msdata.svc.stimuli import (
     ParamsLike,
     Stimuli,
@@ -42,16 +58,35 @@ from msdata.svc.stimuli import (
 if TYPE_CHECKING:
     import pandas as pd
 
-__all__ = ["DEFAULT_BOUNDS", "FREE_ALIASES", "LAG_FIELDS", "FitResult", "fit", "resolve_free"]
+__all__ = [
+    "DEFAULT_BOUNDS",
+    "FREE_ALIASES",
+    "LAG_FIELDS",
+    "MISC_DEFAULT_FREE",
+    "OBSERVED_RANGE",
+    "SYMPTOM_FIELDS",
+    "FitResult",
+    "fit",
+    "resolve_free",
+]
 
 FloatArray = NDArray[np.float64]
 BoolArray = NDArray[np.bool_]
 Predict = Callable[[FloatArray], FloatArray]
 
 FREE_ALIASES: Mapping[str, str] = MappingProxyType(
-    {"b": "b_m_s2", "tau": "tau_s", "tau_d": "tau_d_s", "tau_a": "tau_a_s", "tau_I": "tau_I_s", "P": "P_pct"}
+    {
+        "b": "b_m_s2",
+        "tau": "tau_s",
+        "tau_d": "tau_d_s",
+        "tau_a": "tau_a_s",
+        "tau_I": "tau_I_s",
+        "P": "P_pct",
+        "beta1": "beta1_s",
+        "beta2": "beta2_s",
+    }
 )
-"""Short names accepted for free parameters (``"b"`` → ``"b_m_s2"``, …)."""
+"""Short names accepted for free parameters (``"b"`` → ``"b_m_s2"``, ``"beta1"`` → ``"beta1_s"``, …)."""
 
 DEFAULT_BOUNDS: Mapping[str, tuple[float, float]] = MappingProxyType(
     {
@@ -66,19 +101,57 @@ DEFAULT_BOUNDS: Mapping[str, tuple[float, float]] = MappingProxyType(
         "b_m_s2": (0.01, 10.0),
         "tau_I_s": (30.0, 7200.0),
         "P_pct": (1.0, 100.0),
+        "K": (0.0, 100.0),
+        "beta1_s": (1.0, 3600.0),
+        "beta2_s": (1.0, 7200.0),
     }
 )
-"""Bounds used for a free parameter when none are given (units of the field)."""
+"""Bounds used for a free parameter when none are given (units of the field; the MSI fields and the MISC
+fields ``K``, ``beta1_s``, ``beta2_s``)."""
+
+MISC_DEFAULT_FREE: tuple[str, ...] = ("b_m_s2", "K", "beta1_s", "beta2_s")
+"""The free parameters of a MISC fit when none are given: b, K, β₁, β₂, as in Inoue, Dang, Liu et al.
+(2025), who fit them per participant."""
+
+OBSERVED_RANGE: Mapping[str, tuple[float, float, str]] = MappingProxyType(
+    {"msi": (0.0, 100.0, "percentages"), "misc": (0.0, 10.0, "MISC ratings")}
+)
+"""Quantity → (lowest, highest, what) of the observed values a fit accepts."""
+_OBSERVED_NAMES = {"msi": ("incidences", "incidence"), "misc": ("MISC ratings", "MISC rating")}
 
 LAG_FIELDS: tuple[str, ...] = ("b_m_s2", "tau_I_s", "P_pct")
 """Fields that do not change the conflict |Δv|: a fit of only these takes the fast path."""
 
+
+@dataclass(frozen=True)
+class _Tolerances:
+    """least_squares' xtol = ftol = gtol of the fit (``fit``) and of the re-fits for intervals and
+    leave-one-out (``refit``), and the relative precision of an interval end (``ci``)."""
+
+    fit: float = 1e-10
+    refit: float = 1e-8
+    ci: float = 1e-6
+
+
+_MSI_TOLERANCES = _Tolerances()
+_EXPOSURE_TOLERANCES = _Tolerances(fit=1e-9, refit=1e-7, ci=1e-4)
+"""Exposures (a person's ratings): MISC ratings are integers with ≈ 0.5 points of noise; interval ends to
+1e-4 of the value and re-fits to 1e-7 are far below what such data can tell, and cost a third of the
+evaluations."""
+
 CI_METHOD = "profile likelihood, F threshold: RSS(θ) ≤ RSS_min·(1 + F(0.95; 1, k−p)/(k−p))"
+
+
+_UNITS = {"msi": ("pct", "percentage points"), "misc": ("misc", "MISC points")}
 
 
 @dataclass(frozen=True, eq=False)
 class FitResult:
-    """Output of :func:`fit` (all incidences in %, errors in percentage points).
+    """Output of :func:`fit`: incidences in % for an MSI set, MISC ratings (0–10) for a MISC set.
+
+    The observed, predicted and residual values and the RMSEs are in the unit of the set's output
+    (``quantity``): percentage points for the MSI, MISC points for MISC. The ``*_pct`` names give them
+    for an MSI fit only (a MISC fit raises :class:`~msdata.errors.QuantityError` there).
 
     Attributes
     ----------
@@ -87,7 +160,8 @@ class FitResult:
     initial
         The set the fit started from.
     free
-        Fitted fields (names of :data:`~msdata.svc.PARAMETER_FIELDS`).
+        Fitted fields (names of the set's fields, :data:`~msdata.svc.PARAMETER_FIELDS` or
+        :data:`~msdata.svc.MISC_PARAMETER_FIELDS`).
     bounds
         Field → (lower, upper) used.
     ci
@@ -95,21 +169,21 @@ class FitResult:
         an end equal to a bound means the interval is open there (``ci_open``).
     ci_open
         Field → (lower end at the bound?, upper end at the bound?).
-    observed_pct, predicted_pct
-        Observed and fitted incidences, (k,).
-    residuals_pct
+    observed, predicted
+        Observed and fitted values, (k,).
+    residuals
         predicted − observed, (k,).
-    rmse_pct
+    rmse
         √mean(residuals²).
-    loo_rmse_pct
-        Leave-one-condition-out RMSE: each condition (all its observations) predicted by a fit to the
-        others; ``None`` when not computed.
-    loo_residuals_pct
+    loo_rmse
+        Leave-one-condition-out RMSE: each condition (for exposures: each exposure, e.g. a drive; all its
+        observations) predicted by a fit to the others; ``None`` when not computed.
+    loo_residuals
         Those held-out residuals, (k,), or ``None``.
     loo_values
         Fitted values of each leave-one-out fit, (m, p) in ``free`` order, or ``None``.
     fast_path
-        True when only b, τ_I, P were free (conflict computed once).
+        True when the conflict was computed once (MSI: only b, τ_I, P free; MISC: only b, K, β₁, β₂).
     method
         Integration method.
     n_evaluations
@@ -118,18 +192,18 @@ class FitResult:
         The main optimisation's status (scipy.optimize.least_squares).
     """
 
-    params: SVCParams
-    initial: SVCParams
+    params: ModelParams
+    initial: ModelParams
     free: tuple[str, ...]
     bounds: Mapping[str, tuple[float, float]]
     ci: Mapping[str, tuple[float, float]]
     ci_open: Mapping[str, tuple[bool, bool]]
-    observed_pct: FloatArray
-    predicted_pct: FloatArray
-    residuals_pct: FloatArray
-    rmse_pct: float
-    loo_rmse_pct: float | None
-    loo_residuals_pct: FloatArray | None
+    observed: FloatArray
+    predicted: FloatArray
+    residuals: FloatArray
+    rmse: float
+    loo_rmse: float | None
+    loo_residuals: FloatArray | None
     loo_values: FloatArray | None
     fast_path: bool
     method: str
@@ -138,18 +212,67 @@ class FitResult:
     message: str
     ci_method: str = CI_METHOD
 
+    @property
+    def quantity(self) -> Literal["msi", "misc"]:
+        """``"msi"`` (values in %) or ``"misc"`` (MISC ratings), from the fitted set."""
+        return self.params.quantity
+
+    def _pct(self, value: Any, name: str) -> Any:
+        if self.quantity != "msi":
+            raise QuantityError(
+                describe(
+                    "this fit is of MISC ratings, not of incidences in %",
+                    field=name,
+                    expected="a fit of an MSI parameter set",
+                    found=f"{self.params.name!r}, which predicts {self.quantity!r}",
+                    fix=f"read .{name.removesuffix('_pct')}",
+                )
+            )
+        return value
+
+    @property
+    def observed_pct(self) -> FloatArray:
+        """Observed incidences, % (MSI fits only)."""
+        return self._pct(self.observed, "observed_pct")
+
+    @property
+    def predicted_pct(self) -> FloatArray:
+        """Fitted incidences, % (MSI fits only)."""
+        return self._pct(self.predicted, "predicted_pct")
+
+    @property
+    def residuals_pct(self) -> FloatArray:
+        """predicted − observed, percentage points (MSI fits only)."""
+        return self._pct(self.residuals, "residuals_pct")
+
+    @property
+    def rmse_pct(self) -> float:
+        """RMSE, percentage points (MSI fits only)."""
+        return float(self._pct(self.rmse, "rmse_pct"))
+
+    @property
+    def loo_rmse_pct(self) -> float | None:
+        """Leave-one-condition-out RMSE, percentage points (MSI fits only)."""
+        return self._pct(self.loo_rmse, "loo_rmse_pct")
+
+    @property
+    def loo_residuals_pct(self) -> FloatArray | None:
+        """Held-out residuals, percentage points (MSI fits only)."""
+        return self._pct(self.loo_residuals, "loo_residuals_pct")
+
     def to_frame(self) -> pd.DataFrame:
         """One row per free parameter: ``parameter``, ``unit``, ``initial``, ``value``, ``ci_low``,
         ``ci_high`` (95 %), ``ci_low_open``, ``ci_high_open``, ``lower_bound``, ``upper_bound``."""
         import pandas as pd
 
+        ranges = ranges_of(self.params)
         rows = []
         for name in self.free:
             lo, hi = self.ci[name]
             rows.append(
                 {
                     "parameter": name,
-                    "unit": PARAMETER_RANGES[name][3],
+                    "unit": ranges[name][3],
                     "initial": float(getattr(self.initial, name)),
                     "value": float(getattr(self.params, name)),
                     "ci_low": lo,
@@ -163,19 +286,23 @@ class FitResult:
         return pd.DataFrame(rows)
 
     def to_dict(self) -> dict[str, Any]:
-        """Plain JSON: the fitted set, values with 95 % intervals, RMSE and leave-one-out RMSE (%)."""
+        """Plain JSON: the fitted set, values with 95 % intervals, RMSE and leave-one-out RMSE
+        (``rmse_pct`` / ``loo_rmse_pct`` for an MSI fit, ``rmse_misc`` / ``loo_rmse_misc`` for MISC)."""
 
         def num(v: float | None) -> float | None:
             return None if v is None or not np.isfinite(v) else float(v)
 
+        unit = _UNITS[self.quantity][0]
+        ranges = ranges_of(self.params)
         return {
             "params": self.params.to_dict(),
             "initial": self.initial.name,
+            "quantity": self.quantity,
             "free": list(self.free),
             "values": {
                 k: {
                     "value": float(getattr(self.params, k)),
-                    "unit": PARAMETER_RANGES[k][3],
+                    "unit": ranges[k][3],
                     "ci95": [num(self.ci[k][0]), num(self.ci[k][1])],
                     "ci_open": list(self.ci_open[k]),
                     "bounds": list(self.bounds[k]),
@@ -183,9 +310,9 @@ class FitResult:
                 for k in self.free
             },
             "ci_method": self.ci_method,
-            "rmse_pct": self.rmse_pct,
-            "loo_rmse_pct": num(self.loo_rmse_pct),
-            "n_observations": int(self.observed_pct.size),
+            f"rmse_{unit}": self.rmse,
+            f"loo_rmse_{unit}": num(self.loo_rmse),
+            "n_observations": int(self.observed.size),
             "fast_path": self.fast_path,
             "method": self.method,
             "n_evaluations": self.n_evaluations,
@@ -196,24 +323,28 @@ class FitResult:
 # ----------------------------------------------------------------------------------------- checks
 
 
-def resolve_free(free: str | Iterable[str]) -> tuple[str, ...]:
-    """Free-parameter names (fields of :data:`~msdata.svc.PARAMETER_FIELDS` or :data:`FREE_ALIASES`).
+def resolve_free(free: str | Iterable[str], fields: tuple[str, ...] = PARAMETER_FIELDS) -> tuple[str, ...]:
+    """Free-parameter names: fields of the structure (``fields``: :data:`~msdata.svc.PARAMETER_FIELDS`,
+    the default, or :data:`~msdata.svc.MISC_PARAMETER_FIELDS`) or their :data:`FREE_ALIASES`.
 
     >>> resolve_free(["b", "P_pct"])
     ('b_m_s2', 'P_pct')
+    >>> resolve_free(["b", "K", "beta1", "beta2"], MISCParams.fields())
+    ('b_m_s2', 'K', 'beta1_s', 'beta2_s')
     """
     names = [free] if isinstance(free, str) else list(free)
     out = [FREE_ALIASES.get(n, n) for n in names]
-    unknown = [n for n, o in zip(names, out, strict=True) if o not in PARAMETER_FIELDS]
+    unknown = [n for n, o in zip(names, out, strict=True) if o not in fields]
     if unknown or not out or len(set(out)) != len(out):
+        aliases = {a: f for a, f in FREE_ALIASES.items() if f in fields}
         raise ParameterError(
             describe(
                 "invalid free parameters",
                 field="free",
                 expected="one or more distinct names of "
-                + ", ".join(PARAMETER_FIELDS)
+                + ", ".join(fields)
                 + " (or the aliases "
-                + ", ".join(f"{a}={f}" for a, f in FREE_ALIASES.items())
+                + ", ".join(f"{a}={f}" for a, f in aliases.items())
                 + ")",
                 found=(
                     "unknown " + ", ".join(repr(u) for u in unknown)
@@ -226,7 +357,7 @@ def resolve_free(free: str | Iterable[str]) -> tuple[str, ...]:
 
 
 def _check_bounds(
-    free: tuple[str, ...], bounds: Mapping[str, tuple[float, float]] | None, start: SVCParams
+    free: tuple[str, ...], bounds: Mapping[str, tuple[float, float]] | None, start: ModelParams
 ) -> dict[str, tuple[float, float]]:
     given = {FREE_ALIASES.get(k, k): v for k, v in (bounds or {}).items()}
     extra = sorted(set(given) - set(free))
@@ -242,14 +373,14 @@ def _check_bounds(
     out = {}
     for name in free:
         lo, hi = _pair(name, given.get(name, DEFAULT_BOUNDS[name]))
-        rlo, incl, rhi, unit, _ = PARAMETER_RANGES[name]
+        rlo, incl, rhi, unit, _ = ranges_of(start)[name]
         valid = (lo >= rlo if incl else lo > rlo) and (rhi is None or hi <= rhi) and lo < hi
         if not valid:
             raise ParameterError(
                 describe(
                     f"bounds of {name} outside its valid range",
                     field=f"bounds[{name!r}]",
-                    expected=f"lower < upper, both within {range_text(name)} {unit}",
+                    expected=f"lower < upper, both within {range_text(name, start)} {unit}",
                     found=f"({lo!r}, {hi!r})",
                 )
             )
@@ -292,32 +423,36 @@ def _pair(name: str, value: Any) -> tuple[float, float]:
     return lo, hi
 
 
-def _check_observed(stimuli: Stimuli, observed: ArrayLike, n_free: int) -> FloatArray:
-    check_stimuli(stimuli)
+def _check_observed(
+    stimuli: Stimuli | ExposureStimuli, observed: ArrayLike, n_free: int, quantity: str = "msi"
+) -> FloatArray:
+    lowest, highest, unit = OBSERVED_RANGE[quantity]
+    what, one = _OBSERVED_NAMES[quantity]
     try:
         y = np.asarray(observed, dtype=np.float64).reshape(-1)
     except (TypeError, ValueError) as exc:
         raise ParameterError(
-            describe("observed incidences are not numeric", field="observed", found=str(exc))
+            describe(f"observed {what} are not numeric", field="observed", found=str(exc))
         ) from None
     k = stimuli.n_observations
     if y.size != k:
         raise ParameterError(
             describe(
-                "observed incidences do not match the stimuli",
+                f"observed {what} do not match the stimuli",
                 field="observed",
                 expected=f"{k} values, one per observation of the stimuli ({stimuli.n_conditions} "
                 "conditions)",
                 found=f"{y.size} values",
             )
         )
-    if not (np.all(np.isfinite(y)) and np.all((y >= 0) & (y <= 100))):
-        bad = int(np.flatnonzero(~(np.isfinite(y) & (y >= 0) & (y <= 100)))[0])
+    ok = np.isfinite(y) & (y >= lowest) & (y <= highest)
+    if not ok.all():
+        bad = int(np.flatnonzero(~ok)[0])
         raise ParameterError(
             describe(
-                "observed incidence out of range",
+                f"observed {one} out of range",
                 field=f"observed[{bad}]",
-                expected="finite percentages in [0, 100]",
+                expected=f"finite {unit} in [{lowest:g}, {highest:g}]",
                 found=repr(float(y[bad])),
             )
         )
@@ -368,6 +503,51 @@ class _Model:
         return predict_incidence(self.stimuli, sets, method=self.method, n_jobs=self.n_jobs)  # type: ignore[arg-type]
 
 
+class _ExposureModel:
+    """:class:`_Model` for exposures with boundaries and any structure (fast path: a MISC set with only
+    b, K, β₁, β₂ free: the symptom stage redone from stored stage conflicts)."""
+
+    def __init__(
+        self, stimuli: ExposureStimuli, base: ModelParams, free: tuple[str, ...], method: str, n_jobs: int
+    ) -> None:
+        self.stimuli, self.base, self.free, self.method, self.n_jobs = stimuli, base, free, method, n_jobs
+        self.fast = isinstance(base, MISCParams) and set(free) <= set(SYMPTOM_FIELDS)
+        self.stages = (
+            compute_symptom_stages(stimuli, base, method=method)  # type: ignore[arg-type]
+            if self.fast
+            else None
+        )
+        self.n_evaluations = 0
+
+    def params_at(self, x: FloatArray, name: str | None = None) -> ModelParams:
+        changes: dict[str, Any] = {f: float(v) for f, v in zip(self.free, x, strict=True)}
+        return self.base.replace(**changes, name=name or self.base.name)
+
+    def predict(self, X: FloatArray) -> FloatArray:
+        X = np.atleast_2d(X)
+        self.n_evaluations += X.shape[0]
+        if self.stages is not None:
+            rows = np.empty((X.shape[0], len(SYMPTOM_FIELDS)))
+            for i, x in enumerate(X):
+                vals = dict(zip(self.free, x, strict=True))
+                rows[i] = [vals.get(f, getattr(self.base, f)) for f in SYMPTOM_FIELDS]
+            return self.stages.output(rows, n_jobs=self.n_jobs)
+        sets = [self.params_at(x, name=f"eval{i}") for i, x in enumerate(X)]
+        return predict_exposures(self.stimuli, sets, method=self.method)  # type: ignore[arg-type]
+
+
+def _as_exposures(stimuli: Stimuli) -> ExposureStimuli:
+    """Stimuli (each started at the rest equilibrium of its first specific-force sample, no rest after)
+    as exposures, so that any structure can be fitted to them."""
+    m = stimuli.n_conditions
+    w = [stimuli.omega[i] for i in stimuli.omega_index()]
+    times = [stimuli.t[stimuli.obs_index[stimuli.obs_condition == i]] for i in range(m)]
+    return make_exposure_stimuli(
+        [stimuli.t] * m, w, list(stimuli.f), g0=stimuli.f[:, 0], rest_f=stimuli.f[:, -1],
+        obs_times_s=times, rest_s=0.0, labels=stimuli.labels,
+    )  # fmt: skip
+
+
 def _solve(
     predict: Predict,
     y: FloatArray,
@@ -413,15 +593,16 @@ def _profile_ci(
     lo: FloatArray,
     hi: FloatArray,
     level: float = 0.95,
+    tols: _Tolerances = _MSI_TOLERANCES,
 ) -> tuple[list[tuple[float, float]], list[tuple[bool, bool]]]:
     """Profile-likelihood interval of each parameter: where the profile RSS (the other parameters
-    re-fitted) reaches RSS_min·(1 + F(level; 1, k−p)/(k−p))."""
-    from scipy.optimize import brentq
+    re-fitted) reaches RSS_min·(1 + F(level; 1, k−p)/(k−p)) (each end by :func:`_profile_end`)."""
     from scipy.stats import f as f_dist
 
     k, p = y.size, x_hat.size
     dof = k - p
-    thresh = rss_min * (1.0 + float(f_dist.ppf(level, 1, dof)) / dof)
+    f_crit = float(f_dist.ppf(level, 1, dof))
+    thresh = rss_min * (1.0 + f_crit / dof)
     mask = np.ones(k, dtype=bool)
     try:
         se = np.sqrt(np.diag(np.linalg.pinv(J.T @ J)) * rss_min / dof)
@@ -436,7 +617,7 @@ def _profile_ci(
             def sub(Xs: FloatArray) -> FloatArray:
                 return predict(np.insert(Xs, j, theta, axis=1))
 
-            xs, rss, _, _ = _solve(sub, y, mask, warm["x"], lo[others], hi[others], tol=1e-8)
+            xs, rss, _, _ = _solve(sub, y, mask, warm["x"], lo[others], hi[others], tol=tols.refit)
             warm["x"] = xs
             return rss - thresh
 
@@ -444,24 +625,75 @@ def _profile_ci(
         for direction, bound in ((-1.0, lo[j]), (1.0, hi[j])):
             warm["x"] = x_hat[others]
             s = se[j] if np.isfinite(se[j]) and se[j] > 0 else 0.05 * (hi[j] - lo[j])
-            inside = float(x_hat[j])
-            end, is_open = float(bound), True
-            for _ in range(40):
-                cand = float(np.clip(inside + direction * s, lo[j], hi[j]))
-                if g(cand) > 0:
-                    a, b = sorted((inside, cand))
-                    warm["x"] = x_hat[others]
-                    end = float(brentq(g, a, b, xtol=1e-6 * max(abs(x_hat[j]), 1e-3), rtol=1e-6))
-                    is_open = False
-                    break
-                if cand == bound:
-                    break
-                inside, s = cand, 2.0 * s
+            end, is_open = _profile_end(
+                g, float(x_hat[j]), s * np.sqrt(f_crit), direction, float(bound), rss_min - thresh,
+                tols.ci * max(abs(float(x_hat[j])), 1e-3),
+            )  # fmt: skip
             ends.append(end)
             flags.append(is_open)
         cis.append((ends[0], ends[1]))
         opens.append((flags[0], flags[1]))
     return cis, opens
+
+
+def _profile_end(
+    g: Callable[[float], float],
+    theta_hat: float,
+    width: float,
+    direction: float,
+    bound: float,
+    g_hat: float,
+    xtol: float,
+) -> tuple[float, bool]:
+    """One end of a profile interval: the θ beyond ``theta_hat`` (in ``direction``, not past ``bound``)
+    where ``g(θ)`` = profile RSS − threshold crosses 0 (``g(theta_hat) = g_hat < 0``); (θ, open?), open
+    when ``g`` stays below 0 up to the bound (θ = the bound).
+
+    Near the optimum the profile RSS is close to a parabola, so z(θ) = √(RSS(θ) − RSS_min) is close to a
+    line through ``theta_hat``: the search starts at the Wald end ``theta_hat ± width``, extrapolates on
+    that line until it brackets the crossing, then closes in by the Illinois variant of regula falsi in z
+    (usually two or three profile re-fits per end), stopping when θ moves by less than ``xtol``."""
+    z_target = np.sqrt(-g_hat)
+
+    def z(theta: float) -> float:
+        return float(np.sqrt(max(g(theta) - g_hat, 0.0))) - z_target
+
+    lo_t, lo_z = theta_hat, -z_target
+    cand = float(np.clip(theta_hat + direction * width, min(bound, theta_hat), max(bound, theta_hat)))
+    for _ in range(60):
+        zc = z(cand)
+        if zc >= 0.0:
+            break
+        if cand == bound:
+            return bound, True
+        # extrapolate the line through (theta_hat, −z_target) and (cand, zc) to 0, 20 % beyond
+        slope = (zc + z_target) / (cand - theta_hat)
+        reach = theta_hat + 1.2 * z_target / slope if slope * direction > 0 else np.inf * direction
+        step = max(abs(reach - cand), abs(cand - theta_hat))
+        lo_t, lo_z = cand, zc
+        cand = float(np.clip(cand + direction * step, min(bound, theta_hat), max(bound, theta_hat)))
+    else:  # pragma: no cover - the bound is reached within 60 doublings
+        return bound, True
+    a, za, b, zb = lo_t, lo_z, cand, zc
+    side = 0
+    for _ in range(100):
+        if zb == 0.0 or abs(b - a) <= xtol:
+            break
+        c = b - zb * (b - a) / (zb - za)
+        zc = z(c)
+        if zc == 0.0:
+            return c, False
+        if (zc > 0) == (zb > 0):  # c replaces b, a stays: halve a's value if it stayed twice (Illinois)
+            b, zb = c, zc
+            if side == -1:
+                za *= 0.5
+            side = -1
+        else:
+            a, za = c, zc
+            if side == 1:
+                zb *= 0.5
+            side = 1
+    return (b if abs(zb) <= abs(za) else a), False
 
 
 def _fd_steps(X: FloatArray, lo: FloatArray, hi: FloatArray) -> FloatArray:
@@ -471,7 +703,13 @@ def _fd_steps(X: FloatArray, lo: FloatArray, hi: FloatArray) -> FloatArray:
 
 
 def _leave_one_out(
-    model: _Model, y: FloatArray, x_hat: FloatArray, J: FloatArray, lo: FloatArray, hi: FloatArray
+    model: _Model | _ExposureModel,
+    y: FloatArray,
+    x_hat: FloatArray,
+    J: FloatArray,
+    lo: FloatArray,
+    hi: FloatArray,
+    tols: _Tolerances = _MSI_TOLERANCES,
 ) -> tuple[FloatArray, FloatArray]:
     """Held-out residual of each observation from a fit without its condition; values per condition.
 
@@ -506,7 +744,7 @@ def _leave_one_out(
         rss, rss0 = (float(np.sum((final[q][mk] - y[mk]) ** 2)) for q in (i, m + i))
         pred_i = final[i]
         if not done[i] or rss > rss0:
-            X[i], _, _, _ = _solve(model.predict, y, mk, start[i], lo, hi, tol=1e-8)
+            X[i], _, _, _ = _solve(model.predict, y, mk, start[i], lo, hi, tol=tols.refit)
             pred_i = model.predict(X[i][None])[0]
         res[~mk] = pred_i[~mk] - y[~mk]
     return res, X
@@ -516,10 +754,10 @@ def _leave_one_out(
 
 
 def fit(
-    stimuli: Stimuli,
+    stimuli: Stimuli | ExposureStimuli,
     observed: ArrayLike,
     params: ParamsLike = "inoue2023",
-    free: str | Iterable[str] = ("b_m_s2",),
+    free: str | Iterable[str] | None = None,
     bounds: Mapping[str, tuple[float, float]] | None = None,
     *,
     method: Literal["rk4", "euler"] = "rk4",
@@ -527,25 +765,35 @@ def fit(
     ci: bool = True,
     loo: bool = True,
 ) -> FitResult:
-    """Fit chosen SVC parameters to observed incidences by bounded least squares.
+    """Fit chosen SVC parameters to observed incidences or MISC ratings by bounded least squares.
 
-    Minimises Σ (MSI_model(t_j) − observed_j)² over the free parameters
+    Minimises Σ (y_model(t_j) − observed_j)² over the free parameters
     (``scipy.optimize.least_squares``, trust-region reflective, forward-difference Jacobian computed as
-    one batch of simulations), starting from ``params``.
+    one batch of simulations), starting from ``params``; y is the set's output: the MSI (%) for an MSI
+    set, MISC (0–10) for a MISC set.
 
     Parameters
     ----------
     stimuli
-        Conditions and observation samples (:func:`~msdata.svc.stimuli.make_stimuli`,
-        :func:`~msdata.svc.stimuli.vertical_sine_stimuli`,
-        :func:`~msdata.svc.validation.published_stimuli`).
+        Conditions and observation samples: :class:`~msdata.svc.stimuli.Stimuli`
+        (:func:`~msdata.svc.stimuli.make_stimuli`, :func:`~msdata.svc.stimuli.vertical_sine_stimuli`,
+        :func:`~msdata.svc.validation.published_stimuli`: each condition from the rest equilibrium of
+        its first sample, no rest), or :class:`~msdata.svc.exposures.ExposureStimuli`
+        (:func:`~msdata.svc.exposures.make_exposure_stimuli`: exposures with physical boundaries,
+        observations during the motion or the rest after it, e.g. a participant's MISC ratings over
+        their drives).
     observed
-        Observed incidence per observation, (k,), %, in the order of the stimuli's observations.
+        Observed value per observation, (k,), in the order of the stimuli's observations: incidences in
+        [0, 100] % for an MSI set, MISC ratings in [0, 10] for a MISC set.
     params
-        Start set (name, :class:`~msdata.svc.SVCParams` or mapping); the fixed fields keep its values.
+        Start set (name, :class:`~msdata.svc.SVCParams`, :class:`~msdata.svc.MISCParams` or mapping);
+        the fixed fields keep its values.
     free
-        Fields to fit: names of :data:`~msdata.svc.PARAMETER_FIELDS` or :data:`FREE_ALIASES` (``"b"``).
-        Only b, τ_I, P (:data:`LAG_FIELDS`) → fast path.
+        Fields to fit: names of the set's fields (:data:`~msdata.svc.PARAMETER_FIELDS` /
+        :data:`~msdata.svc.MISC_PARAMETER_FIELDS`) or :data:`FREE_ALIASES` (``"b"``, ``"beta1"``).
+        Default: b for an MSI set, b, K, β₁, β₂ (:data:`MISC_DEFAULT_FREE`) for a MISC set. Fast path
+        (the conflict computed once): an MSI set on ``Stimuli`` with only b, τ_I, P free
+        (:data:`LAG_FIELDS`), a MISC set with only b, K, β₁, β₂ free (:data:`SYMPTOM_FIELDS`).
     bounds
         Field → (lower, upper) in the field's unit; missing fields take :data:`DEFAULT_BOUNDS`. Both
         ends must lie in the field's valid range (e.g. b in (0, ∞) m/s², P in (0, 100] %).
@@ -559,7 +807,8 @@ def fit(
         RSS_min·(1 + F(0.95; 1, k − p)/(k − p)) (k observations, p free parameters; the F form of the
         likelihood-ratio interval for least squares with unknown error variance).
     loo
-        Compute the leave-one-condition-out RMSE (one re-fit per condition, started from the fit).
+        Compute the leave-one-condition-out RMSE (one re-fit per condition, started from the fit; for
+        exposures each exposure is a condition: leave-one-drive-out for a participant's drives).
 
     Returns
     -------
@@ -570,32 +819,44 @@ def fit(
     ParameterError
         Unknown set or free parameter, bounds outside the parameter's valid range (or lower ≥ upper),
         a start value outside the bounds, observed values whose number differs from the stimuli's
-        observations (or not in [0, 100] %), no more observations than free parameters.
+        observations (or outside [0, 100] % / [0, 10]), no more observations than free parameters.
 
     Notes
     -----
     The observations are treated as independent with equal variance. Time-course points of one
-    condition are correlated, so for time courses the intervals are optimistic; the leave-one-condition-
-    out error removes whole conditions and is the honest measure of prediction.
+    condition (ratings of one drive) are correlated, so for time courses the intervals are optimistic;
+    the leave-one-condition-out error removes whole conditions and is the honest measure of prediction.
     """
-    start = get_msi_params(params)
-    names = resolve_free(free)
-    y = _check_observed(stimuli, observed, len(names))
+    start = get_params(params)
+    if isinstance(stimuli, ExposureStimuli):
+        stim: Stimuli | ExposureStimuli = stimuli
+    else:
+        stim = check_stimuli(stimuli)
+        if isinstance(start, MISCParams):
+            stim = _as_exposures(stim)
+    default = MISC_DEFAULT_FREE if isinstance(start, MISCParams) else ("b_m_s2",)
+    names = resolve_free(default if free is None else free, start.fields())
+    y = _check_observed(stim, observed, len(names), start.quantity)
     bd = _check_bounds(names, bounds, start)
     lo = np.array([bd[n][0] for n in names])
     hi = np.array([bd[n][1] for n in names])
-    model = _Model(stimuli, start, names, method, n_jobs)
+    model: _Model | _ExposureModel
+    if isinstance(stim, ExposureStimuli):
+        model = _ExposureModel(stim, start, names, method, n_jobs)
+    else:
+        model = _Model(stim, get_msi_params(start), names, method, n_jobs)
+    tols = _EXPOSURE_TOLERANCES if isinstance(model, _ExposureModel) else _MSI_TOLERANCES
     x0 = np.array([float(getattr(start, n)) for n in names])
     everything = np.ones(y.size, dtype=bool)
-    x_hat, rss, J, res = _solve(model.predict, y, everything, x0, lo, hi)
+    x_hat, rss, J, res = _solve(model.predict, y, everything, x0, lo, hi, tol=tols.fit)
     pred = model.predict(x_hat[None])[0]
     if ci:
-        cis, opens = _profile_ci(model.predict, y, x_hat, rss, J, lo, hi)
+        cis, opens = _profile_ci(model.predict, y, x_hat, rss, J, lo, hi, tols=tols)
     else:
         cis, opens = [(float("nan"), float("nan"))] * len(names), [(False, False)] * len(names)
     loo_res = loo_vals = None
-    if loo and np.unique(stimuli.obs_condition).size > 1:
-        loo_res, loo_vals = _leave_one_out(model, y, x_hat, J, lo, hi)
+    if loo and np.unique(stim.obs_condition).size > 1:
+        loo_res, loo_vals = _leave_one_out(model, y, x_hat, J, lo, hi, tols)
     fitted = model.params_at(x_hat, name=f"{start.name}+fit({','.join(names)})")
     return FitResult(
         params=fitted,
@@ -604,12 +865,12 @@ def fit(
         bounds=MappingProxyType(bd),
         ci=MappingProxyType(dict(zip(names, cis, strict=True))),
         ci_open=MappingProxyType(dict(zip(names, opens, strict=True))),
-        observed_pct=y,
-        predicted_pct=pred,
-        residuals_pct=pred - y,
-        rmse_pct=float(np.sqrt(np.mean((pred - y) ** 2))),
-        loo_rmse_pct=None if loo_res is None else float(np.sqrt(np.mean(loo_res**2))),
-        loo_residuals_pct=loo_res,
+        observed=y,
+        predicted=pred,
+        residuals=pred - y,
+        rmse=float(np.sqrt(np.mean((pred - y) ** 2))),
+        loo_rmse=None if loo_res is None else float(np.sqrt(np.mean(loo_res**2))),
+        loo_residuals=loo_res,
         loo_values=loo_vals,
         fast_path=model.fast,
         method=method,

@@ -61,6 +61,7 @@ from msdata.errors import ParameterError, describe
 __all__ = [
     "DEFAULT_PARAMS",
     "MISC_PARAMETER_FIELDS",
+    "MISC_PARAMETER_RANGES",
     "MSI_PARAMETER_SETS",
     "PARAMETER_FIELDS",
     "PARAMETER_RANGES",
@@ -71,6 +72,7 @@ __all__ = [
     "get_msi_params",
     "get_params",
     "range_text",
+    "ranges_of",
 ]
 
 # name -> (lower bound, lower bound inclusive?, upper bound or None, unit, meaning)
@@ -281,14 +283,27 @@ def _range_text(r: _Range) -> str:
 PARAMETER_RANGES: Mapping[str, _Range] = MappingProxyType(_RANGES)
 """MSI-set field → (lower bound, lower inclusive?, upper bound or None, unit, meaning)."""
 
+MISC_PARAMETER_RANGES: Mapping[str, _Range] = MappingProxyType(_MISC_RANGES)
+"""MISC-set field → (lower bound, lower inclusive?, upper bound or None, unit, meaning)."""
 
-def range_text(field: str) -> str:
-    """The valid range of an MSI-set field as interval text, e.g. ``"(0, 100]"`` for ``P_pct``.
 
-    >>> range_text("P_pct"), range_text("K_a")
-    ('(0, 100]', '[0, ∞)')
+def ranges_of(params: ModelParams | type[ModelParams]) -> Mapping[str, _Range]:
+    """The field ranges of a set's structure: :data:`PARAMETER_RANGES` or :data:`MISC_PARAMETER_RANGES`.
+
+    >>> list(ranges_of(MISCParams))[-3:]
+    ['beta1_s', 'beta2_s', 'K']
     """
-    return _range_text(_RANGES[field])
+    return params._ranges
+
+
+def range_text(field: str, params: ModelParams | type[ModelParams] | None = None) -> str:
+    """The valid range of a field as interval text, e.g. ``"(0, 100]"`` for ``P_pct`` (MSI sets; give
+    ``params``, a set or its class, for the fields of another structure).
+
+    >>> range_text("P_pct"), range_text("K_a"), range_text("K", MISCParams)
+    ('(0, 100]', '[0, ∞)', '[0, ∞)')
+    """
+    return _range_text((_RANGES if params is None else ranges_of(params))[field])
 
 
 def get_msi_params(params: str | ModelParams | Mapping[str, Any] = "wada2018", **overrides: Any) -> SVCParams:

@@ -28,12 +28,14 @@ from typing import TYPE_CHECKING, Any, Literal
 import numpy as np
 
 from msdata.errors import ManifestError, ParameterError, describe
+from msdata.ratings import RatingsSpec, read_ratings
 
 if TYPE_CHECKING:
     from scipy.spatial.transform import Rotation
 
 __all__ = [
     "CLOCK_METHODS",
+    "FIT_MISC_BY",
     "HEAD_ROLL_RMS",
     "MSI_QUANTITIES",
     "ROLES",
@@ -68,6 +70,10 @@ head mounting of the session is estimated from still periods, ``"absolute"`` oth
 
 MSI_QUANTITIES = ("drive_peak", "run_peak", "run_end")
 """``[analysis] msi_quantity``: the MSI the statistics and figures use."""
+
+FIT_MISC_BY = ("participant", "role")
+"""``[analysis] fit_misc_by``: one personal MISC model per participant (over all their drives), or one per
+participant × role (so that drivers and passengers can be compared)."""
 
 
 def stream_label(kind: str, role: str | None) -> str:
@@ -255,6 +261,8 @@ class DriveSpec:
     stills
         Declared still periods ``(start_s, end_s)`` on the vehicle timeline (the car stopped, the
         occupants sitting still), used for mountings; empty: detected from the vehicle IMU.
+    ratings
+        The participants' MISC ratings of this drive (:class:`msdata.ratings.RatingsSpec`), or ``None``.
     """
 
     id: str
@@ -268,6 +276,7 @@ class DriveSpec:
     segmentation: SegmentationSpec = field(default_factory=SegmentationSpec)
     stills: tuple[tuple[float, float], ...] = ()
     notes: str = ""
+    ratings: RatingsSpec | None = None
 
     @property
     def roles(self) -> tuple[str, ...]:
@@ -305,6 +314,11 @@ class AnalysisDefaults:
     xcorr_max_lag_s: float = 1.0
     heading_window_s: float = 30.0
     msi_rest_s: float = 1500.0
+    misc_params: tuple[str, ...] | None = None
+    fit_misc: bool = False
+    fit_misc_by: Literal["participant", "role"] = "participant"
+    fit_misc_free: tuple[str, ...] = ("b", "K", "beta1", "beta2")
+    fit_misc_bounds: Mapping[str, tuple[float, float]] = field(default_factory=dict)
 
 
 @dataclass(frozen=True)
@@ -369,7 +383,14 @@ class Session:
                 cmap = s.options.get("columns")
                 if isinstance(cmap, str) and Path(cmap).is_file():
                     files.add(Path(cmap))
+            if d.ratings is not None:
+                files.add(d.ratings.path)
         return [self.path, *sorted(files)]
+
+    @property
+    def has_ratings(self) -> bool:
+        """True when any drive carries a ratings table."""
+        return any(d.ratings is not None for d in self.drives.values())
 
     @property
     def head_roll_rms(self) -> Literal["absolute", "demeaned"]:
@@ -753,6 +774,11 @@ _ANALYSIS_KEYS = [
     "xcorr_max_lag_s",
     "heading_window_s",
     "msi_rest_s",
+    "misc_params",
+    "fit_misc",
+    "fit_misc_by",
+    "fit_misc_free",
+    "fit_misc_bounds",
 ]
 _SENSOR_KEYS = [
     "id",
@@ -780,6 +806,7 @@ _DRIVE_KEYS = [
     "head_acc",
     "segmentation",
     "still",
+    "ratings",
 ]
 _SEG_KEYS = ["method", "windows", "threshold_m_s2", "window_s", "min_duration_s", "min_speed_m_s"]
 
@@ -830,7 +857,45 @@ def _parse_analysis(ck: _Checker, raw: Any) -> AnalysisDefaults:
             ck.number(raw, "heading_window_s", w, d.heading_window_s, positive=True) or d.heading_window_s
         ),
         msi_rest_s=float(_or(ck.number(raw, "msi_rest_s", w, d.msi_rest_s, nonneg=True), d.msi_rest_s)),
+        **_parse_misc_analysis(ck, raw, w),
     )
+
+
+def _names_list(ck: _Checker, raw: Mapping[str, Any], key: str, where: str) -> tuple[str, ...] | None:
+    val = ck.get(raw, key, where, list, default=None, what="a list of names")
+    if val is not None and (not val or not all(isinstance(p, str) and p for p in val)):
+        ck.add(where, f"key {key!r}: expected a non-empty list of strings, found {_show(val)}")
+        return None
+    return None if val is None else tuple(val)
+
+
+def _parse_misc_analysis(ck: _Checker, raw: Mapping[str, Any], w: str) -> dict[str, Any]:
+    """The MISC keys of ``[analysis]``: ``misc_params``, ``fit_misc``, ``fit_misc_by``, ``fit_misc_free``,
+    ``fit_misc_bounds`` (names of parameter sets and fields are checked when the analysis starts)."""
+    d = AnalysisDefaults()
+    out: dict[str, Any] = {
+        "misc_params": _names_list(ck, raw, "misc_params", w),
+        "fit_misc": bool(ck.get(raw, "fit_misc", w, bool, default=False)),
+        "fit_misc_by": ck.choice(raw, "fit_misc_by", w, list(FIT_MISC_BY), d.fit_misc_by),
+        "fit_misc_free": _names_list(ck, raw, "fit_misc_free", w) or d.fit_misc_free,
+    }
+    bounds = ck.get(raw, "fit_misc_bounds", w, dict, default={}, what="a table name = [lower, upper]")
+    parsed: dict[str, tuple[float, float]] = {}
+    for name, pair in bounds.items():
+        ok = (
+            isinstance(pair, list)
+            and len(pair) == 2
+            and all(isinstance(v, int | float) and not isinstance(v, bool) and math.isfinite(v) for v in pair)
+            and pair[0] < pair[1]
+        )
+        if not ok:
+            ck.add(
+                w, f"fit_misc_bounds.{name}: expected [lower, upper] with lower < upper, found {_show(pair)}"
+            )
+            continue
+        parsed[str(name)] = (float(pair[0]), float(pair[1]))
+    out["fit_misc_bounds"] = parsed
+    return out
 
 
 def _or(value: float | None, default: float) -> float:
@@ -1103,6 +1168,7 @@ def _parse_drive(
                 heads[kind][role] = spec
     seg = _parse_segmentation(ck, raw.get("segmentation"), w, runs or ())
     stills = _parse_stills(ck, raw.get("still"), f"{w}, still")
+    ratings = _parse_ratings(ck, raw.get("ratings"), f"{w}, ratings", participants, people)
     if did is not None and condition is not None and runs is not None:
         identities.append((did, condition, runs, people))
     if did is None or condition is None or runs is None or people["driver"] is None or vehicle is None:
@@ -1119,7 +1185,38 @@ def _parse_drive(
         segmentation=seg,
         stills=stills,
         notes=str(notes),
+        ratings=ratings,
     )
+
+
+def _parse_ratings(
+    ck: _Checker,
+    raw: Any,
+    where: str,
+    participants: Mapping[str, Participant],
+    people: Mapping[str, str | None],
+) -> RatingsSpec | None:
+    """``ratings = "file.csv"`` or ``ratings = { file = "file.csv" }``: the drive's MISC ratings, read and
+    validated now (msdata.ratings), every problem naming the file and line."""
+    if raw is None:
+        return None
+    if isinstance(raw, str):
+        path = ck.path({"ratings": raw}, "ratings", where)
+    elif isinstance(raw, dict):
+        ck.keys(raw, where, ["file"])
+        path = ck.path(raw, "file", where)
+    else:
+        ck.add(where, f"expected a file path or a table {{ file = '...' }}, found {_show(raw)}")
+        return None
+    if path is None or not ck.check_files or not path.is_file():
+        return None
+    shown = path.relative_to(ck.root) if path.is_relative_to(ck.root) else path
+    spec, problems = read_ratings(
+        path, known=participants, people=[p for p in people.values() if p], name=str(shown)
+    )
+    for msg in problems:
+        ck.add(where, msg)
+    return spec
 
 
 def _parse_stills(ck: _Checker, raw: Any, where: str) -> tuple[tuple[float, float], ...]:

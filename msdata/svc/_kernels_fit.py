@@ -96,57 +96,91 @@ def stage_conflicts(omega, f, dt, c, x0, method, out):
     return x
 
 
-@nb.njit(inline="always", cache=True, nogil=True, error_model="numpy", fastmath={"contract"})
-def _symptom(uf, vf, us, vs, inv_b2, K, ib1, tb1, ib2, tb2, s):
-    """The symptom stage of ``_kernels_misc.rhs`` for the stage conflict ``s`` = |Δv|²: the derivatives
-    of (u_f, u̇_f, u_s, u̇_s), same arithmetic."""
-    q = s * inv_b2
-    H = q / (1.0 + q)
-    return vf, (K * H * us - uf - tb1 * vf) * ib1, vs, (H - us - tb2 * vs) * ib2
-
-
 QUIET_Q = 1e-10
-"""Below this q = |Δv|²/b² (H ≈ q), for every later stage of an exposure, the symptom stage is taken as
+"""Below this q = |Δv|²/b² (H ≈ q) for every later stage of an exposure, the symptom stage is taken as
 unforced (H = 0): from there each step of the scheme is a fixed 2 × 2 matrix per path, and the gap to the
-next observation is jumped over with matrix powers. The input left out is < 1e-16 per second; for the
-rest after a drive, whose conflict decays within a minute, this skips almost every rest step."""
+next observation is jumped over with matrix powers. The input left out is H < 1e-10 (its effect on MISC
+below 1e-10); for the rest after a drive, whose conflict decays within minutes, it skips most rest
+steps."""
 
 
 @nb.njit(inline="always", cache=True, nogil=True, error_model="numpy", fastmath={"contract"})
-def _step_matrix(beta, h, rk4):
-    """The scheme's step (u, u̇) → (u, u̇) on the unforced path β² ü + 2β u̇ + u = 0: for RK4
-    I + hA + (hA)²/2 + (hA)³/6 + (hA)⁴/24, for Euler I + hA, A = [[0, 1], [−1/β², −2/β]]."""
-    a10 = -1.0 / (beta * beta)
-    a11 = -2.0 / beta
-    # M = hA
-    m00 = 0.0
-    m01 = h
-    m10 = h * a10
-    m11 = h * a11
-    r00 = 1.0 + m00
-    r01 = m01
-    r10 = m10
-    r11 = 1.0 + m11
-    if rk4:
-        p00, p01, p10, p11 = m00, m01, m10, m11
-        fac = 1.0
-        for n in range(2, 5):
-            fac *= n
-            q00 = p00 * m00 + p01 * m10
-            q01 = p00 * m01 + p01 * m11
-            q10 = p10 * m00 + p11 * m10
-            q11 = p10 * m01 + p11 * m11
-            p00, p01, p10, p11 = q00, q01, q10, q11
-            r00 += p00 / fac
-            r01 += p01 / fac
-            r10 += p10 / fac
-            r11 += p11 / fac
-    return r00, r01, r10, r11
+def _path(u, v, w, ib, tb):
+    """One path of the symptom stage, β² ü + 2β u̇ + u = w, as ``_kernels_misc.rhs`` writes it:
+    (u̇, (w − u − 2β u̇)/β²) with ``ib`` = 1/β², ``tb`` = 2β."""
+    return v, (w - u - tb * v) * ib
+
+
+@nb.njit(cache=True, nogil=True, error_model="numpy", fastmath={"contract"})
+def path_step(h, beta, rk4):
+    """The scheme's step on one symptom path as a linear map (the scheme applied to unit states and unit
+    stage inputs, as ``_kernels.lag_recursion`` does for the MSI lag):
+    (u, u̇)⁺ = Φ·(u, u̇) + Σ_j G[:, j]·w_j, and the path's value at stage j, u_j = P[j]·(u, u̇) +
+    Σ_i Q[j, i]·w_i (the stage states RK4 evaluates the derivative at; Euler: one stage, the state).
+    Returns Φ (2, 2), G (2, 4), P (4, 2), Q (4, 4) (stages and inputs past the first are 0 for Euler)."""
+    ib = 1.0 / (beta * beta)
+    tb = 2.0 * beta
+    phi = np.zeros((2, 2))
+    G = np.zeros((2, 4))
+    P = np.zeros((4, 2))
+    Q = np.zeros((4, 4))
+    su = np.zeros(4)
+    w = np.zeros(4)
+    for case in range(6):
+        u = 1.0 if case == 0 else 0.0
+        v = 1.0 if case == 1 else 0.0
+        w[:] = 0.0
+        su[:] = 0.0
+        if case >= 2:
+            w[case - 2] = 1.0
+        su[0] = u
+        a0, a1 = _path(u, v, w[0], ib, tb)
+        if rk4:
+            h2 = 0.5 * h
+            x0 = u + h2 * a0
+            x1 = v + h2 * a1
+            su[1] = x0
+            b0, b1 = _path(x0, x1, w[1], ib, tb)
+            x0 = u + h2 * b0
+            x1 = v + h2 * b1
+            su[2] = x0
+            c0, c1 = _path(x0, x1, w[2], ib, tb)
+            x0 = u + h * c0
+            x1 = v + h * c1
+            su[3] = x0
+            d0, d1 = _path(x0, x1, w[3], ib, tb)
+            un = u + h / 6.0 * (a0 + 2.0 * (b0 + c0) + d0)
+            vn = v + h / 6.0 * (a1 + 2.0 * (b1 + c1) + d1)
+        else:
+            un = u + h * a0
+            vn = v + h * a1
+        if case < 2:
+            phi[0, case] = un
+            phi[1, case] = vn
+            for j in range(4):
+                P[j, case] = su[j]
+        else:
+            G[0, case - 2] = un
+            G[1, case - 2] = vn
+            for j in range(4):
+                Q[j, case - 2] = su[j]
+    return phi, G, P, Q
 
 
 @nb.njit(inline="always", cache=True, nogil=True, error_model="numpy", fastmath={"contract"})
-def _power_apply(m00, m01, m10, m11, n, u, v):
-    """(u, v) after n steps of the matrix M: Mⁿ·(u, v) by binary powers."""
+def _hill(s, inv_b2):
+    """H = q/(1 + q), q = |Δv|²/b², as the right-hand side computes it."""
+    q = s * inv_b2
+    return q / (1.0 + q)
+
+
+@nb.njit(inline="always", cache=True, nogil=True, error_model="numpy", fastmath={"contract"})
+def _power_apply(phi, n, u, v):
+    """(u, v) after n unforced steps: Φⁿ·(u, v) by binary powers."""
+    m00 = phi[0, 0]
+    m01 = phi[0, 1]
+    m10 = phi[1, 0]
+    m11 = phi[1, 1]
     while n > 0:
         if n & 1:
             u, v = m00 * u + m01 * v, m10 * u + m11 * v
@@ -178,14 +212,74 @@ def _quiet_from(smax, base, nsteps, uniform_from, inv_b2):
 
 
 @nb.njit(inline="always", cache=True, nogil=True, error_model="numpy", fastmath={"contract"})
+def _advance(stages, base, k0, k1, inv_b2, K, p1, g1, p2, g2, P, Q, uf, vf, us, vs):
+    """Steps k0…k1−1 of one exposure at one step size (its maps :func:`path_step` for β₁: ``p1``, ``g1``;
+    for β₂: ``p2``, ``g2``, ``P``, ``Q``), from the state (u_f, u̇_f, u_s, u̇_s)."""
+    f00 = p1[0, 0]
+    f01 = p1[0, 1]
+    f10 = p1[1, 0]
+    f11 = p1[1, 1]
+    s00 = p2[0, 0]
+    s01 = p2[0, 1]
+    s10 = p2[1, 0]
+    s11 = p2[1, 1]
+    if stages.shape[1] == 1:
+        a0 = g1[0, 0]
+        a1 = g1[1, 0]
+        c0 = g2[0, 0]
+        c1 = g2[1, 0]
+        for k in range(k0, k1):
+            H0 = _hill(stages[base + k, 0], inv_b2)
+            w0 = K * H0 * us
+            ns = s00 * us + s01 * vs + c0 * H0
+            nv = s10 * us + s11 * vs + c1 * H0
+            nf = f00 * uf + f01 * vf + a0 * w0
+            vf = f10 * uf + f11 * vf + a1 * w0
+            us = ns
+            vs = nv
+            uf = nf
+        return uf, vf, us, vs
+    a00, a01, a02, a03 = g1[0, 0], g1[0, 1], g1[0, 2], g1[0, 3]
+    a10, a11, a12, a13 = g1[1, 0], g1[1, 1], g1[1, 2], g1[1, 3]
+    c00, c01, c02, c03 = g2[0, 0], g2[0, 1], g2[0, 2], g2[0, 3]
+    c10, c11, c12, c13 = g2[1, 0], g2[1, 1], g2[1, 2], g2[1, 3]
+    p10, p11, q10 = P[1, 0], P[1, 1], Q[1, 0]
+    p20, p21, q20, q21 = P[2, 0], P[2, 1], Q[2, 0], Q[2, 1]
+    p30, p31, q30, q31, q32 = P[3, 0], P[3, 1], Q[3, 0], Q[3, 1], Q[3, 2]
+    for k in range(k0, k1):
+        row = base + k
+        H0 = _hill(stages[row, 0], inv_b2)
+        H1 = _hill(stages[row, 1], inv_b2)
+        H2 = _hill(stages[row, 2], inv_b2)
+        H3 = _hill(stages[row, 3], inv_b2)
+        u1 = p10 * us + p11 * vs + q10 * H0
+        u2 = p20 * us + p21 * vs + (q20 * H0 + q21 * H1)
+        u3 = p30 * us + p31 * vs + (q30 * H0 + q31 * H1 + q32 * H2)
+        w0 = K * H0 * us
+        w1 = K * H1 * u1
+        w2 = K * H2 * u2
+        w3 = K * H3 * u3
+        ns = s00 * us + s01 * vs + (c00 * H0 + c01 * H1 + c02 * H2 + c03 * H3)
+        nv = s10 * us + s11 * vs + (c10 * H0 + c11 * H1 + c12 * H2 + c13 * H3)
+        nf = f00 * uf + f01 * vf + (a00 * w0 + a01 * w1 + a02 * w2 + a03 * w3)
+        vf = f10 * uf + f11 * vf + (a10 * w0 + a11 * w1 + a12 * w2 + a13 * w3)
+        us = ns
+        vs = nv
+        uf = nf
+    return uf, vf, us, vs
+
+
+@nb.njit(inline="always", cache=True, nogil=True, error_model="numpy", fastmath={"contract"})
 def _misc_series(stages, h, smax, base, nsteps, uniform_from, b, K, beta1, beta2, obs_step, j0, j1, out_row):
-    """One row of parameters on one exposure (see :func:`misc_from_stages`)."""
-    nst = stages.shape[1]
+    """One row of parameters on one exposure (see :func:`misc_from_stages`).
+
+    Each step of the scheme on the symptom stage is linear in its state given the stage values of H
+    and of K·H·u_s (the slow path does not see the fast one), so a step is two 2 × 2 maps with input
+    terms (:func:`path_step`): the same numbers as stepping the four states (to rounding, ~1e-13 over
+    10⁵ steps), with a shorter dependency chain. The step size changes at most twice in an exposure
+    (motion, the step to rest, the rest): each stretch of one size is one :func:`_advance`."""
+    rk4 = stages.shape[1] == 4
     inv_b2 = 1.0 / (b * b)
-    ib1 = 1.0 / (beta1 * beta1)
-    tb1 = 2.0 * beta1
-    ib2 = 1.0 / (beta2 * beta2)
-    tb2 = 2.0 * beta2
     kq = _quiet_from(smax, base, nsteps, uniform_from, inv_b2)
     uf = 0.0
     vf = 0.0
@@ -196,42 +290,20 @@ def _misc_series(stages, h, smax, base, nsteps, uniform_from, b, K, beta1, beta2
         target = obs_step[jj]
         stop = min(target, kq)
         while k < stop:
-            row = base + k
-            hk = h[row]
-            a0, a1, a2, a3 = _symptom(uf, vf, us, vs, inv_b2, K, ib1, tb1, ib2, tb2, stages[row, 0])
-            if nst == 1:
-                uf += hk * a0
-                vf += hk * a1
-                us += hk * a2
-                vs += hk * a3
-                k += 1
-                continue
-            h2 = 0.5 * hk
-            h6 = hk / 6.0
-            b0, b1, b2, b3 = _symptom(
-                uf + h2 * a0, vf + h2 * a1, us + h2 * a2, vs + h2 * a3, inv_b2, K, ib1, tb1, ib2, tb2,
-                stages[row, 1],
-            )  # fmt: skip
-            c0, c1, c2, c3 = _symptom(
-                uf + h2 * b0, vf + h2 * b1, us + h2 * b2, vs + h2 * b3, inv_b2, K, ib1, tb1, ib2, tb2,
-                stages[row, 2],
-            )  # fmt: skip
-            d0, d1, d2, d3 = _symptom(
-                uf + hk * c0, vf + hk * c1, us + hk * c2, vs + hk * c3, inv_b2, K, ib1, tb1, ib2, tb2,
-                stages[row, 3],
-            )  # fmt: skip
-            uf += h6 * (a0 + 2.0 * (b0 + c0) + d0)
-            vf += h6 * (a1 + 2.0 * (b1 + c1) + d1)
-            us += h6 * (a2 + 2.0 * (b2 + c2) + d2)
-            vs += h6 * (a3 + 2.0 * (b3 + c3) + d3)
-            k += 1
+            hk = h[base + k]
+            end = k + 1
+            while end < stop and h[base + end] == hk:
+                end += 1
+            p1, g1, _, _ = path_step(hk, beta1, rk4)
+            p2, g2, P, Q = path_step(hk, beta2, rk4)
+            uf, vf, us, vs = _advance(stages, base, k, end, inv_b2, K, p1, g1, p2, g2, P, Q, uf, vf, us, vs)
+            k = end
         if k < target:
             # unforced from kq on, one step size: jump to the observation
-            hq = h[base + k]
-            f00, f01, f10, f11 = _step_matrix(beta1, hq, nst == 4)
-            s00, s01, s10, s11 = _step_matrix(beta2, hq, nst == 4)
-            uf, vf = _power_apply(f00, f01, f10, f11, target - k, uf, vf)
-            us, vs = _power_apply(s00, s01, s10, s11, target - k, us, vs)
+            p1, _, _, _ = path_step(h[base + k], beta1, rk4)
+            p2, _, _, _ = path_step(h[base + k], beta2, rk4)
+            uf, vf = _power_apply(p1, target - k, uf, vf)
+            us, vs = _power_apply(p2, target - k, us, vs)
             k = target
         out_row[jj] = uf + us
 

@@ -48,7 +48,6 @@ from msdata.svc.params import (
     ranges_of,
 )
 from msdata.svc.stimuli import (
-    ParamsLike,
     Stimuli,
     check_stimuli,
     compute_conflict_stages,
@@ -134,10 +133,10 @@ class _Tolerances:
 
 
 _MSI_TOLERANCES = _Tolerances()
-_EXPOSURE_TOLERANCES = _Tolerances(fit=1e-9, refit=1e-7, ci=1e-4)
+_EXPOSURE_TOLERANCES = _Tolerances(fit=1e-9, refit=1e-6, ci=1e-3)
 """Exposures (a person's ratings): MISC ratings are integers with ≈ 0.5 points of noise; interval ends to
-1e-4 of the value and re-fits to 1e-7 are far below what such data can tell, and cost a third of the
-evaluations."""
+1e-3 (of the value, and of the profile's distance to the threshold) and re-fits to 1e-6 are far below what
+such data can tell, and cost half the evaluations."""
 
 CI_METHOD = "profile likelihood, F threshold: RSS(θ) ≤ RSS_min·(1 + F(0.95; 1, k−p)/(k−p))"
 
@@ -627,7 +626,7 @@ def _profile_ci(
             s = se[j] if np.isfinite(se[j]) and se[j] > 0 else 0.05 * (hi[j] - lo[j])
             end, is_open = _profile_end(
                 g, float(x_hat[j]), s * np.sqrt(f_crit), direction, float(bound), rss_min - thresh,
-                tols.ci * max(abs(float(x_hat[j])), 1e-3),
+                tols.ci * max(abs(float(x_hat[j])), 1e-3), tols.ci,
             )  # fmt: skip
             ends.append(end)
             flags.append(is_open)
@@ -644,6 +643,7 @@ def _profile_end(
     bound: float,
     g_hat: float,
     xtol: float,
+    ztol: float = 0.0,
 ) -> tuple[float, bool]:
     """One end of a profile interval: the θ beyond ``theta_hat`` (in ``direction``, not past ``bound``)
     where ``g(θ)`` = profile RSS − threshold crosses 0 (``g(theta_hat) = g_hat < 0``); (θ, open?), open
@@ -652,7 +652,8 @@ def _profile_end(
     Near the optimum the profile RSS is close to a parabola, so z(θ) = √(RSS(θ) − RSS_min) is close to a
     line through ``theta_hat``: the search starts at the Wald end ``theta_hat ± width``, extrapolates on
     that line until it brackets the crossing, then closes in by the Illinois variant of regula falsi in z
-    (usually two or three profile re-fits per end), stopping when θ moves by less than ``xtol``."""
+    (usually two or three profile re-fits per end), stopping when θ moves by less than ``xtol`` or z is
+    within ``ztol``·√(threshold − RSS_min) of the crossing."""
     z_target = np.sqrt(-g_hat)
 
     def z(theta: float) -> float:
@@ -681,7 +682,7 @@ def _profile_end(
             break
         c = b - zb * (b - a) / (zb - za)
         zc = z(c)
-        if zc == 0.0:
+        if abs(zc) <= ztol * z_target:
             return c, False
         if (zc > 0) == (zb > 0):  # c replaces b, a stays: halve a's value if it stayed twice (Illinois)
             b, zb = c, zc
@@ -756,7 +757,7 @@ def _leave_one_out(
 def fit(
     stimuli: Stimuli | ExposureStimuli,
     observed: ArrayLike,
-    params: ParamsLike = "inoue2023",
+    params: str | ModelParams | Mapping[str, Any] = "inoue2023",
     free: str | Iterable[str] | None = None,
     bounds: Mapping[str, tuple[float, float]] | None = None,
     *,

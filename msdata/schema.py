@@ -27,6 +27,19 @@ quantity                column                              meaning
 ``drive_peak_time``     ``msi_drive_peak_time_s__<set>``    when (s on the vehicle timeline)
 ``signal``              ``msi_pct__<set>``                  the MSI time course in a signals file, %
 ======================  ==================================  =========================================
+
+The MISC quantities of a MISC set (``inoue2025_misc``; the 0–10 misery scale, no unit; same boundaries):
+
+=========================  ===============================  =========================================
+quantity                   column                           meaning
+=========================  ===============================  =========================================
+``misc_drive_end``         ``misc_drive_end__<set>``        MISC at the last sample of the drive
+``misc_drive_peak``        ``misc_drive_peak__<set>``       largest MISC over the drive and the rest
+``misc_drive_peak_time``   ``misc_drive_peak_time_s__<set>``  when (s on the vehicle timeline)
+``misc_signal``            ``misc__<set>``                  the MISC time course in a drive's signals
+``misc_at_rating``         ``misc_predicted__<set>``        the predicted MISC at a rating's time
+                                                            (ratings table)
+=========================  ===============================  =========================================
 """
 
 from __future__ import annotations
@@ -45,16 +58,22 @@ __all__ = [
     "HEAD_INPUT_COLUMNS",
     "METRIC_COLUMNS",
     "METRIC_ID_COLUMNS",
+    "MISC_COLUMNS",
+    "MISC_FIT_ID_COLUMNS",
     "MSI_COLUMNS",
+    "RATING_COLUMNS",
     "RUN_COLUMNS",
     "SIGNAL_COLUMNS",
     "STATISTIC_MSI",
     "OutputLayout",
     "drive_columns",
     "metric_columns",
+    "misc_fit_columns",
+    "misc_params",
     "msi_column",
     "msi_params",
     "parse_msi_column",
+    "rating_columns",
 ]
 
 # ---------------------------------------------------------------------------------------- MSI columns
@@ -70,6 +89,17 @@ MSI_COLUMNS: dict[str, str] = {
 }
 """MSI quantity → column stem (the column is ``<stem>__<set>``)."""
 
+MISC_COLUMNS: dict[str, str] = {
+    "misc_drive_end": "misc_drive_end",
+    "misc_drive_peak": "misc_drive_peak",
+    "misc_drive_peak_time": "misc_drive_peak_time_s",
+    "misc_signal": "misc",
+    "misc_at_rating": "misc_predicted",
+}
+"""MISC quantity → column stem (``<stem>__<set>``, built by :func:`msi_column` like the MSI ones)."""
+
+_PER_SET = {**MSI_COLUMNS, **MISC_COLUMNS}
+
 STATISTIC_MSI = ("drive_peak", "run_peak", "run_end")
 """The MSI quantities the statistics and figures can use (``[analysis] msi_quantity``)."""
 
@@ -77,17 +107,18 @@ _SEP = "__"
 
 
 def msi_column(quantity: str, params: str) -> str:
-    """The column of MSI ``quantity`` (a key of :data:`MSI_COLUMNS`) for parameter set ``params``.
+    """The column of ``quantity`` (a key of :data:`MSI_COLUMNS` or :data:`MISC_COLUMNS`) for parameter
+    set ``params``.
 
-    >>> msi_column("drive_peak", "wada2018")
-    'msi_drive_peak_pct__wada2018'
+    >>> msi_column("drive_peak", "wada2018"), msi_column("misc_drive_peak", "inoue2025_misc")
+    ('msi_drive_peak_pct__wada2018', 'misc_drive_peak__inoue2025_misc')
     """
-    if quantity not in MSI_COLUMNS:
+    if quantity not in _PER_SET:
         raise ParameterError(
             describe(
                 "unknown MSI quantity",
                 field="quantity",
-                expected=" / ".join(map(repr, MSI_COLUMNS)),
+                expected=" / ".join(map(repr, _PER_SET)),
                 found=repr(quantity),
             )
         )
@@ -100,36 +131,57 @@ def msi_column(quantity: str, params: str) -> str:
                 found=repr(params),
             )
         )
-    return f"{MSI_COLUMNS[quantity]}{_SEP}{params}"
+    return f"{_PER_SET[quantity]}{_SEP}{params}"
 
 
 def parse_msi_column(column: str) -> tuple[str, str] | None:
-    """``(quantity, set)`` of an MSI column, or ``None`` for any other column.
+    """``(quantity, set)`` of a per-set column (MSI or MISC), or ``None`` for any other column.
 
     >>> parse_msi_column("msi_end_pct__wada2018_driver")
     ('run_end', 'wada2018_driver')
+    >>> parse_msi_column("misc__inoue2025_misc")
+    ('misc_signal', 'inoue2025_misc')
     >>> parse_msi_column("rms_head_roll_deg") is None
     True
     """
     stem, sep, params = column.partition(_SEP)
     if not sep or not params:
         return None
-    for quantity, s in MSI_COLUMNS.items():
+    for quantity, s in _PER_SET.items():
         if s == stem:
             return quantity, params
     return None
 
 
 def msi_params(columns: Iterable[str], quantity: str | None = None) -> list[str]:
-    """The parameter sets with MSI columns among ``columns`` (of ``quantity`` if given), in column order.
+    """The parameter sets with MSI columns among ``columns`` (of ``quantity`` if given), in column order
+    (MISC columns do not count: :func:`misc_params`).
 
-    >>> msi_params(["run", "msi_end_pct__a", "msi_peak_pct__a", "msi_end_pct__b"])
+    >>> msi_params(["run", "msi_end_pct__a", "msi_peak_pct__a", "msi_end_pct__b", "misc__c"])
     ['a', 'b']
     """
+    return _sets(columns, MSI_COLUMNS, quantity)
+
+
+def misc_params(columns: Iterable[str], quantity: str | None = None) -> list[str]:
+    """The parameter sets with MISC columns among ``columns`` (of ``quantity`` if given), in order.
+
+    >>> misc_params(["msi_pct__a", "misc__m", "misc_predicted__n"])
+    ['m', 'n']
+    """
+    return _sets(columns, MISC_COLUMNS, quantity)
+
+
+def _sets(columns: Iterable[str], kinds: dict[str, str], quantity: str | None) -> list[str]:
     out: list[str] = []
     for c in columns:
         parsed = parse_msi_column(str(c))
-        if parsed and (quantity is None or parsed[0] == quantity) and parsed[1] not in out:
+        if (
+            parsed
+            and parsed[0] in kinds
+            and (quantity is None or parsed[0] == quantity)
+            and parsed[1] not in out
+        ):
             out.append(parsed[1])
     return out
 
@@ -168,6 +220,7 @@ METRIC_COLUMNS = (
 
 _RUN_MSI = ("run_end", "run_peak", "run_peak_time", "run_window_change")
 _DRIVE_MSI = ("drive_end", "drive_peak", "drive_peak_time")
+_DRIVE_MISC = ("misc_drive_end", "misc_drive_peak", "misc_drive_peak_time")
 
 
 def metric_columns(params: Sequence[str]) -> list[str]:
@@ -190,14 +243,85 @@ timeline: from the first still sample to the last sample), the rest after it, th
 head input and the gravity used for the boundaries."""
 
 
-def drive_columns(params: Sequence[str]) -> list[str]:
-    """Column order of the drives table (one row per drive × role).
+def drive_columns(params: Sequence[str], misc: Sequence[str] = ()) -> list[str]:
+    """Column order of the drives table (one row per drive × role): the MSI columns of ``params``, then
+    the MISC columns of the MISC sets ``misc``.
 
     >>> drive_columns(["wada2018"])[-3:]
     ['msi_drive_end_pct__wada2018', 'msi_drive_peak_pct__wada2018', 'msi_drive_peak_time_s__wada2018']
+    >>> drive_columns(["wada2018"], ["inoue2025_misc"])[-1]
+    'misc_drive_peak_time_s__inoue2025_misc'
     """
     msi = [msi_column(q, p) for p in params for q in _DRIVE_MSI]
-    return [*DRIVE_ID_COLUMNS, *DRIVE_COLUMNS, *msi]
+    mis = [msi_column(q, p) for p in misc for q in _DRIVE_MISC]
+    return [*DRIVE_ID_COLUMNS, *DRIVE_COLUMNS, *msi, *mis]
+
+
+RATING_COLUMNS = (
+    "session",
+    "drive",
+    "condition",
+    "role",
+    "participant",
+    "line",
+    "time_s",
+    "clock_time",
+    "t_drive_s",
+    "phase",
+    "misc_rating",
+    "note",
+)
+"""Columns of the ratings table (one row per rating) before the ``misc_predicted__<set>`` columns:
+identity; ``line`` in the ratings file; ``time_s`` on the vehicle timeline (from ``time_s`` or converted
+from ``clock_time``, which is kept as written); ``t_drive_s`` since the start of the drive's model (its
+first still sample, the drives table's ``start_s``); ``phase``: ``"motion"`` (within the span the model
+ran over), ``"rest"`` (after it, in the simulated rest), ``"before"`` (before the model's start:
+no prediction); ``misc_rating`` the rating (0–10) and its ``note``. After a personal fit
+(``msdata run`` with ``fit_misc``) also ``misc_personal`` (the participant's fitted model) and
+``misc_personal_loo`` (the fit without this drive: leave-one-drive-out)."""
+
+
+def rating_columns(misc: Sequence[str]) -> list[str]:
+    """Column order of the ratings table for the MISC sets ``misc``.
+
+    >>> rating_columns(["inoue2025_misc"])[-2:]
+    ['note', 'misc_predicted__inoue2025_misc']
+    """
+    return [*RATING_COLUMNS, *(msi_column("misc_at_rating", p) for p in misc)]
+
+
+MISC_FIT_ID_COLUMNS = (
+    "session",
+    "participant",
+    "role",
+    "condition",
+    "drives",
+    "n_drives",
+    "n_ratings",
+    "params",
+    "free",
+    "success",
+    "rmse_misc",
+    "loo_rmse_misc",
+)
+"""Identity and summary of a personal MISC fit (one row per participant, or participant × role):
+``role`` ``"driver"`` / ``"passenger"`` (a fit of that role's drives) or ``"all"``, ``condition`` ``"all"``
+(a fit spans the conditions), the drives used (comma-separated) and how many, the ratings used, the
+start set, the free parameters, whether the optimisation converged, the RMSE of the fitted model against
+the ratings and the leave-one-drive-out RMSE (MISC points)."""
+
+
+def misc_fit_columns(fields: Sequence[str]) -> list[str]:
+    """Column order of the personal-fit table for the MISC set fields ``fields`` (units in their names,
+    :data:`msdata.svc.MISC_PARAMETER_FIELDS`): every field's value (the fitted set, complete), then the
+    95 % interval of each (``<field>_ci_low``, ``<field>_ci_high``; NaN when not free), and ``ci_open``
+    (the interval ends at a bound, e.g. ``"K:high"``).
+
+    >>> misc_fit_columns(["b_m_s2", "K"])[-7:]
+    ['b_m_s2', 'K', 'b_m_s2_ci_low', 'b_m_s2_ci_high', 'K_ci_low', 'K_ci_high', 'ci_open']
+    """
+    ci = [f"{f}_{end}" for f in fields for end in ("ci_low", "ci_high")]
+    return [*MISC_FIT_ID_COLUMNS, *fields, *ci, "ci_open"]
 
 
 SIGNAL_COLUMNS = (
@@ -327,3 +451,8 @@ class OutputLayout:
     def drive_signals(self, drive: str, role: str) -> Path:
         """``signals/<drive>/drive_<role>.parquet``: the whole drive's model input and MSI."""
         return self.root / "signals" / drive / f"drive_{role}.parquet"
+
+    @property
+    def misc_courses(self) -> Path:
+        """``misc_courses.parquet``: the personal models' MISC time courses per drive × role."""
+        return self.table("misc_courses", ".parquet")

@@ -28,6 +28,12 @@ if TYPE_CHECKING:
 __all__ = ["DriveResult", "analyse_drive"]
 
 
+def _empty_frame() -> pd.DataFrame:
+    import pandas as pd
+
+    return pd.DataFrame()
+
+
 @dataclass
 class DriveResult:
     """Everything :func:`analyse_drive` found for one drive (picklable).
@@ -49,6 +55,9 @@ class DriveResult:
         One row per stream (:data:`msdata.schema.ALIGNMENT_COLUMNS`); one row per run found.
     findings, log
         Every finding (with drive, stream, run, role set) and the processing steps.
+    ratings
+        One row per MISC rating of the drive (:func:`msdata.schema.rating_columns`): on the vehicle
+        timeline, with the predicted MISC of every MISC set; empty when the drive has no ratings.
     """
 
     session: str
@@ -61,6 +70,7 @@ class DriveResult:
     runs: pd.DataFrame
     findings: list[Finding] = field(default_factory=list)
     log: list[str] = field(default_factory=list)
+    ratings: pd.DataFrame = field(default_factory=_empty_frame)
 
     @property
     def critical(self) -> bool:
@@ -75,7 +85,7 @@ def analyse_drive(
     streams: Mapping[str, Stream] | None = None,
     **options: Any,
 ) -> DriveResult:
-    """Analyse one drive: load → clocks → mountings → runs → frames → run metrics → drive model.
+    """Analyse one drive: load → clocks → mountings → runs → frames → run metrics → drive model → ratings.
 
     Parameters
     ----------
@@ -103,6 +113,7 @@ def analyse_drive(
     from msdata.pipeline.model import run_drive_model
     from msdata.pipeline.mountings import estimate_mountings
     from msdata.pipeline.options import resolve_options
+    from msdata.pipeline.ratings import rate_drive
     from msdata.pipeline.run_metrics import compute_run_metrics
     from msdata.pipeline.runs import find_runs, vehicle_acc
 
@@ -124,6 +135,10 @@ def analyse_drive(
     runs = find_runs(drive, aligned, acc_v)
     metrics = compute_run_metrics(drive, frames, runs, opts)
     model = run_drive_model(drive, frames, runs, metrics, mountings, opts)
+    vehicle = loaded.streams.get("vehicle_imu")
+    rated = rate_drive(
+        session.name, drive, frames.vehicle.t, model, vehicle.epoch_ns if vehicle else None, opts
+    )
     findings = [
         *loaded.findings,
         *aligned.findings,
@@ -132,6 +147,7 @@ def analyse_drive(
         *runs.findings,
         *metrics.findings,
         *model.findings,
+        *rated.findings,
     ]
     return DriveResult(
         session.name,
@@ -144,6 +160,7 @@ def analyse_drive(
         runs=_runs_table(runs),
         findings=findings,
         log=[*loaded.log, *aligned.log, *mountings.log],
+        ratings=rated.table,
     )
 
 
@@ -188,7 +205,7 @@ def _metrics_table(
 def _drives_table(session: Session, drive: DriveSpec, opts: DriveOptions, model: DriveModel) -> pd.DataFrame:
     import pandas as pd
 
-    cols = drive_columns(opts.params)
+    cols = drive_columns(opts.params, opts.misc_params)
     rows = []
     for role in drive.roles:
         row: dict[str, Any] = dict.fromkeys(cols, np.nan)
@@ -256,6 +273,7 @@ def _empty(
 ) -> DriveResult:
     """The result of a drive that could not be analysed: NaN rows, and the findings saying why."""
     from msdata.pipeline.model import DriveModel
+    from msdata.pipeline.ratings import unplaced_ratings
     from msdata.pipeline.run_metrics import RunMetrics
     from msdata.pipeline.runs import Runs
 
@@ -271,6 +289,7 @@ def _empty(
         runs=_runs_table(empty_runs),
         findings=list(findings),
         log=log,
+        ratings=unplaced_ratings(session.name, drive, opts),
     )
 
 

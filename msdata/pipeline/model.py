@@ -11,6 +11,8 @@ f = gravity in head axes at the final head orientation) for ``msi_rest_s``.
 - **Drive MSI** (``msi_drive_end_pct__<set>``, ``msi_drive_peak_pct__<set>``): the model run continuously
   over the whole recording, from the first still sample (the car stopped, the occupants at rest) to the
   last sample with head data, then the rest. No run window enters it.
+- **Drive MISC** (``misc_drive_end__<set>``, ``misc_drive_peak__<set>``, the ``misc__<set>`` time course)
+  for the MISC sets of ``misc_params``: the same exposure with a MISC set (0–10 misery scale).
 
 Masked head samples inside a span with enough coverage are bridged linearly (``svc_input_filled``).
 """
@@ -41,6 +43,7 @@ __all__ = ["DriveModel", "run_drive_model"]
 
 FloatArray = NDArray[np.float64]
 _REST_SIGNAL_STEP_S = 1.0
+_MISC_QUANTITIES = ("misc_drive_end", "misc_drive_peak", "misc_drive_peak_time")
 
 
 @dataclass
@@ -57,6 +60,11 @@ class DriveModel:
         role → the drives-table values (span, rest, coverage, gravity and the drive MSI columns).
     drive_signals
         role → the whole drive's model input and MSI, with the rest (``phase``), one table.
+    misc
+        ``(role, MISC set)`` → the drive's MISC exposure (:class:`msdata.svc.Exposure`, time axis from
+        the drive's start), for the ratings stage.
+    starts
+        role → the start of the drive's model span (its first still sample), s, vehicle timeline.
     findings
     """
 
@@ -64,6 +72,8 @@ class DriveModel:
     run_msi: dict[tuple[int, str], dict[str, FloatArray]] = field(default_factory=dict)
     drive_values: dict[str, dict[str, Any]] = field(default_factory=dict)
     drive_signals: dict[str, pd.DataFrame] = field(default_factory=dict)
+    misc: dict[tuple[str, str], Exposure] = field(default_factory=dict)
+    starts: dict[str, float] = field(default_factory=dict)
     findings: list[Finding] = field(default_factory=list)
 
 
@@ -196,6 +206,8 @@ def _drive_model(
     }
     for p in options.params:
         vals.update({msi_column(q, p): float("nan") for q in ("drive_end", "drive_peak", "drive_peak_time")})
+    for p in options.misc_params:
+        vals.update({msi_column(q, p): float("nan") for q in _MISC_QUANTITIES})
     out.drive_values[role] = vals
     if inp is None or cov < options.min_coverage:
         msg = (
@@ -220,6 +232,17 @@ def _drive_model(
         every = max(1, round(_REST_SIGNAL_STEP_S / e.rest_dt_s))
         rest_t = e.t_rest[every - 1 :: every] + float(t[sl.start])
         rest[msi_column("signal", p)] = e.msi_rest[every - 1 :: every]
+    out.starts[role] = float(t[sl.start])
+    for p in options.misc_params:
+        e = _expose(t[sl], inp, p, options)
+        vals[msi_column("misc_drive_end", p)] = e.end
+        vals[msi_column("misc_drive_peak", p)] = e.peak
+        vals[msi_column("misc_drive_peak_time", p)] = e.peak_time_s + float(t[sl.start])
+        sig[msi_column("misc_signal", p)] = e.output
+        every = max(1, round(_REST_SIGNAL_STEP_S / e.rest_dt_s))
+        rest_t = e.t_rest[every - 1 :: every] + float(t[sl.start])
+        rest[msi_column("misc_signal", p)] = e.output_rest[every - 1 :: every]
+        out.misc[(role, p)] = e
     _filled(inp["valid"], out, drive=drive.id, role=role)
     motion = pd.DataFrame({"phase": "motion", **sig})
     tail = pd.DataFrame({"phase": "rest", "t_s": rest_t, **rest})

@@ -43,6 +43,10 @@ class DriveOptions:
         more than ``window_change_limit`` (relative) gives ``msi_window_sensitive``.
     msi_quantity
         The MSI the statistics use (``[analysis] msi_quantity``): sets the severity of that finding.
+    misc_params
+        MISC parameter sets (``[analysis] misc_params``): the drive MISC, its time course and the
+        predicted MISC at each rating. Default: ``("inoue2025_misc",)`` when the session has ratings or
+        fits personal models, none otherwise.
     """
 
     params: tuple[str, ...] = ("wada2018", "wada2018_driver")
@@ -57,7 +61,11 @@ class DriveOptions:
     window_shift_s: float = 0.5
     window_change_limit: float = 0.2
     msi_quantity: str = "drive_peak"
+    misc_params: tuple[str, ...] = ()
 
+
+DEFAULT_MISC_PARAMS = ("inoue2025_misc",)
+"""The MISC sets used when the manifest names none and the session has ratings or fits personal models."""
 
 _FROM_MANIFEST = (
     "msi_quantity",
@@ -91,8 +99,13 @@ def resolve_options(session: Session, **overrides: Any) -> DriveOptions:
             )
         )
     values: dict[str, Any] = {k: getattr(session.analysis, k) for k in _FROM_MANIFEST}
+    misc = session.analysis.misc_params
+    if misc is None:
+        misc = DEFAULT_MISC_PARAMS if session.has_ratings or session.analysis.fit_misc else ()
+    values["misc_params"] = misc
     values.update({k: v for k, v in overrides.items() if v is not None})
     values["params"] = tuple(values["params"])
+    values["misc_params"] = _misc_sets(tuple(values["misc_params"]))
     if values["gia_source"] not in ("vehicle", "head_acc"):
         raise ParameterError(
             describe(
@@ -103,3 +116,20 @@ def resolve_options(session: Session, **overrides: Any) -> DriveOptions:
             )
         )
     return DriveOptions(**values)
+
+
+def _misc_sets(names: tuple[str, ...]) -> tuple[str, ...]:
+    """The names, each checked to be a MISC parameter set."""
+    from msdata.svc import get_params
+
+    for name in names:
+        if get_params(name).quantity != "misc":
+            raise ParameterError(
+                describe(
+                    "not a MISC parameter set",
+                    field="misc_params",
+                    expected="sets predicting MISC, such as 'inoue2025_misc'",
+                    found=f"{name!r}, which predicts the MSI (put it in params)",
+                )
+            )
+    return names

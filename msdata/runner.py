@@ -14,6 +14,9 @@ Outputs in ``out_dir``::
     metrics.csv, metrics.parquet      per-run × role metrics (msdata.schema)
     drives.csv, drives.parquet        per-drive × role: the drive MSI (model over the whole drive)
     stats.csv, stats.parquet, stats.txt
+    ratings.csv, ratings.parquet      per rating (drives with ratings): the rated and predicted MISC
+    misc_fits.csv, misc_fits.parquet  per participant (``fit_misc``): the personal MISC model
+    misc_courses.parquet              the personal models' MISC time courses per drive × role
     findings.csv                      every data-quality finding, with drive/run/role
     alignment.csv                     clock-alignment estimates per drive and stream
     signals/<drive>/run<k>_<role>.parquet   the aligned head-frame signals fed to the model per run
@@ -154,6 +157,8 @@ class RunOutcome:
     reports_skipped: bool = False
     seconds: float = 0.0
     timings: dict[str, float] = field(default_factory=dict)  # seconds since the start, per stage
+    ratings: pd.DataFrame | None = None
+    misc_fits: pd.DataFrame | None = None
 
     @property
     def critical(self) -> bool:
@@ -508,10 +513,15 @@ def _run_session(config: RunConfig, ex: Executor, session: Session, t_start: flo
                 sig.to_parquet(tmp, index=False)
             written.append(path)
 
+    deferred: list[str] = []  # participants whose reports wait for the personal MISC models
+
     def participant_ready(pid: str) -> None:
         if make_reports:
+            if session.analysis.fit_misc and "misc" not in state:
+                deferred.append(pid)
+                return
             outputs = _participant_outputs(
-                pid, out, drive_ids, people_of, results, failed, prov, session.root
+                pid, out, drive_ids, people_of, results, failed, prov, session.root, state.get("misc")
             )
             pending[ex.submit(_report_task, "participant", str(out), pid, outputs)] = ("report", pid)
 
@@ -535,11 +545,20 @@ def _run_session(config: RunConfig, ex: Executor, session: Session, t_start: flo
         metrics = _concat([r.metrics for r in ok], ["condition", "drive", "run", "role"])
         drives = _concat([r.drives for r in ok], ["condition", "drive", "role"])
         alignment = _concat([r.alignment for r in ok], [])
-        stats, stat_findings = _statistics(metrics, drives, session, options)
+        misc = _misc_outputs(session, ok, cache / f"misc-{_run_key(keys, failed)}.pkl")
+        finding_rows.extend(_findings_rows(misc.findings))
+        stats, stat_findings = _statistics(metrics, drives, session, options, misc.fits)
         finding_rows.extend(_findings_rows(stat_findings))
         findings = _findings_table(finding_rows, session.root)
         write_table(metrics, "metrics")
         write_table(drives, "drives")
+        if misc.ratings is not None:
+            write_table(misc.ratings, "ratings")
+        if misc.fits is not None and misc.courses is not None:
+            write_table(misc.fits, "misc_fits")
+            with atomic_path(layout.misc_courses) as tmp:
+                misc.courses.to_parquet(tmp, index=False)
+            written.append(layout.misc_courses)
         write_table(findings, "findings", parquet=False)
         write_table(alignment, "alignment", parquet=False)
         write_table(stats, "stats")
@@ -557,7 +576,9 @@ def _run_session(config: RunConfig, ex: Executor, session: Session, t_start: flo
             prov["reports"] = prev.get("reports")
         atomic_write_bytes(prev_path, _json_bytes(prov))
         written.append(prev_path)
-        state.update(metrics=metrics, drives=drives, stats=stats, findings=findings)
+        state.update(metrics=metrics, drives=drives, stats=stats, findings=findings, misc=misc)
+        for pid in deferred:
+            participant_ready(pid)
         if make_reports:
             group = Outputs(
                 out_dir=out,
@@ -567,6 +588,8 @@ def _run_session(config: RunConfig, ex: Executor, session: Session, t_start: flo
                 alignment=alignment,
                 provenance=prov,
                 drives=drives,
+                ratings=misc.ratings,
+                misc_fits=misc.fits,
             )
             pending[ex.submit(_report_task, "group", str(out), None, group)] = ("report", "group")
         timings["tables_written"] = time.perf_counter() - t_start
@@ -629,6 +652,8 @@ def _run_session(config: RunConfig, ex: Executor, session: Session, t_start: flo
         reports_skipped=reports_skipped,
         seconds=time.perf_counter() - t_start,
         timings={**timings, "end": time.perf_counter() - t_start},
+        ratings=state["misc"].ratings,
+        misc_fits=state["misc"].fits,
     )
 
 
@@ -654,8 +679,47 @@ def _concat(parts: list[pd.DataFrame], order: list[str]) -> pd.DataFrame:
     return df.sort_values(order, kind="stable", ignore_index=True) if len(df) and order else df
 
 
+@dataclass
+class _Misc:
+    """The session's ratings and personal MISC models, as written (``None``: the session has none)."""
+
+    ratings: pd.DataFrame | None = None
+    fits: pd.DataFrame | None = None
+    courses: pd.DataFrame | None = None
+    findings: list[Finding] = field(default_factory=list)
+
+
+def _misc_outputs(session: Session, results: list[DriveResult], cache_file: Path) -> _Misc:
+    """The ratings table of the session and, with ``[analysis] fit_misc``, its personal models
+    (:func:`msdata.pipeline.fit_personal_models`), cached like the drives (``cache_file``, keyed by the
+    drives' keys)."""
+    if not session.analysis.fit_misc:
+        parts = [r.ratings for r in results if len(r.ratings)]
+        return _Misc(ratings=_concat(parts, []) if parts else None)
+    if cache_file.is_file():
+        with contextlib.suppress(pickle.UnpicklingError, EOFError, AttributeError, ImportError):
+            cached = pickle.loads(cache_file.read_bytes())
+            if isinstance(cached, _Misc):
+                return cached
+    from msdata.pipeline import fit_personal_models
+
+    pm = fit_personal_models(session, results)
+    misc = _Misc(
+        ratings=pm.ratings if len(pm.ratings) else None,
+        fits=pm.table,
+        courses=pm.courses,
+        findings=list(pm.findings),
+    )
+    atomic_write_bytes(cache_file, pickle.dumps(misc))
+    return misc
+
+
 def _statistics(
-    metrics: pd.DataFrame, drives: pd.DataFrame, session: Session, options: dict[str, Any]
+    metrics: pd.DataFrame,
+    drives: pd.DataFrame,
+    session: Session,
+    options: dict[str, Any],
+    misc_fits: pd.DataFrame | None = None,
 ) -> tuple[pd.DataFrame, list[Finding]]:
     """The session's comparisons; comparisons that cannot run are findings, not failures."""
     import pandas as pd
@@ -670,6 +734,7 @@ def _statistics(
         metrics,
         drives,
         params=options.get("params"),
+        misc_fits=misc_fits,
         **statistics_choices(session),  # type: ignore[arg-type]
     )
 
@@ -698,6 +763,7 @@ def _participant_outputs(
     failed: dict[str, str],
     prov: dict[str, Any],
     root: Path,
+    misc: _Misc | None = None,
 ) -> Any:
     """In memory, what one participant's report needs (the same as the files ``msdata report``
     reads, restricted to their drives)."""
@@ -729,7 +795,17 @@ def _participant_outputs(
         signals_data=signals,
         drives=_concat([r.drives for r in ok], ["condition", "drive", "role"]),
         drive_signals_data=drive_signals,
+        ratings=_mine(misc.ratings if misc else None, pid),
+        misc_fits=_mine(misc.fits if misc else None, pid),
+        misc_courses=_mine(misc.courses if misc else None, pid),
     )
+
+
+def _mine(table: pd.DataFrame | None, pid: str) -> pd.DataFrame | None:
+    """The participant's rows of a table (``None`` stays ``None``)."""
+    if table is None or "participant" not in table:
+        return table
+    return table[table["participant"] == pid].reset_index(drop=True)
 
 
 def write_reports(

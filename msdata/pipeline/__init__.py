@@ -9,17 +9,41 @@ stage              function                                             result
 4. runs            :func:`~msdata.pipeline.runs.find_runs`             the run windows
 5. frames          :func:`~msdata.pipeline.frames.compute_frames`      vehicle and head frames
 6. run metrics     :func:`~msdata.pipeline.run_metrics.compute_run_metrics`  head roll, r, a_y per run × role
-7. drive model     :func:`~msdata.pipeline.model.run_drive_model`      run and drive MSI (SVC model)
+7. drive model     :func:`~msdata.pipeline.model.run_drive_model`      run and drive MSI (SVC model), MISC
+8. ratings         :func:`~msdata.pipeline.ratings.rate_drive`         ratings beside the predicted MISC
 =================  ==================================================  =====================================
 
 :func:`analyse_drive` (:mod:`msdata.pipeline.drive`) composes them; each stage returns a small dataclass
 with its findings, whose ``drive``, ``stream``, ``run`` and ``role`` the stage sets. Nothing below this
 package imports it.
+
+Across drives, :mod:`msdata.pipeline.personal` fits a participant's personal MISC model to their ratings
+(:func:`fit_personal_model`, :func:`fit_personal_models`) and predicts MISC for any analysed drive
+(:func:`predict_misc`).
 """
 
 from __future__ import annotations
 
 from msdata.pipeline.drive import DriveResult, analyse_drive
 from msdata.pipeline.options import DriveOptions, resolve_options
+from msdata.pipeline.personal import (
+    PersonalFit,
+    PersonalModels,
+    drive_exposure,
+    fit_personal_model,
+    fit_personal_models,
+    predict_misc,
+)
 
-__all__ = ["DriveOptions", "DriveResult", "analyse_drive", "resolve_options"]
+__all__ = [
+    "DriveOptions",
+    "DriveResult",
+    "PersonalFit",
+    "PersonalModels",
+    "analyse_drive",
+    "drive_exposure",
+    "fit_personal_model",
+    "fit_personal_models",
+    "predict_misc",
+    "resolve_options",
+]

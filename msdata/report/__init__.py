@@ -17,6 +17,7 @@ from __future__ import annotations
 from msdata.report._figures import (
     ROLE_COLORS,
     plot_condition_timeseries,
+    plot_misc_ratings,
     plot_msi_courses,
     plot_param_comparison,
     plot_role_comparison,
@@ -30,6 +31,7 @@ __all__ = [
     "Outputs",
     "load_outputs",
     "plot_condition_timeseries",
+    "plot_misc_ratings",
     "plot_msi_courses",
     "plot_param_comparison",
     "plot_role_comparison",

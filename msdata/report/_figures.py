@@ -22,6 +22,7 @@ __all__ = [
     "ROLE_COLORS",
     "VEH_ROLL_LABEL",
     "plot_condition_timeseries",
+    "plot_misc_ratings",
     "plot_msi_courses",
     "plot_param_comparison",
     "plot_role_comparison",
@@ -322,3 +323,67 @@ def plot_msi_courses(
     fig.suptitle(title, fontsize=10)
     fig.subplots_adjust(left=0.14, right=0.97, bottom=0.08, top=0.92, hspace=0.25, wspace=0.15)
     return fig
+
+
+def plot_misc_ratings(
+    panels: Sequence[tuple[str, str, pd.DataFrame | None, pd.DataFrame, pd.DataFrame | None]],
+    misc_set: str | None,
+    *,
+    title: str = "",
+) -> Figure:
+    """Rated against predicted MISC over time, one panel per drive: the participant's ratings (dots), the
+    MISC the published set predicts (``misc__<set>`` of the drive's signals, dashed) and, after a
+    personal fit, the personal model (solid), against the time since the drive's start (the drive's
+    end marked). ``panels``: (drive, role, drive signals or None, that drive × role's ratings, the
+    personal course or None)."""
+    import matplotlib.pyplot as plt
+
+    from msdata.schema import msi_column
+
+    n = max(len(panels), 1)
+    ncol = 2 if n > 1 else 1
+    nrow = (n + ncol - 1) // ncol
+    fig, axs = plt.subplots(nrow, ncol, figsize=(8.27, min(2.6 * nrow + 0.8, 11.0)), squeeze=False)
+    for ax in axs.flat[len(panels) :]:
+        ax.set_axis_off()
+    for ax, (drive, role, sig, rated, course) in zip(axs.flat, panels, strict=False):
+        colour = ROLE_COLORS.get(role, "k")
+        last = float(np.nanmax(rated["t_drive_s"])) if len(rated) else 60.0
+        parts = []
+        if sig is not None and misc_set is not None and msi_column("misc_signal", misc_set) in sig:
+            keep = sig["t_run_s"] <= last + 60.0
+            ax.plot(sig.loc[keep, "t_run_s"], sig.loc[keep, msi_column("misc_signal", misc_set)], "--",
+                    color="0.45", lw=1.0, label=f"{misc_set}")  # fmt: skip
+            motion = sig[sig["phase"] == "motion"]
+            if len(motion):
+                ax.axvline(float(motion["t_run_s"].iloc[-1]), color="0.8", lw=0.8)
+            col = msi_column("misc_at_rating", misc_set)
+            if col in rated:
+                parts.append(f"{misc_set} {_rmse(rated[col], rated['misc_rating']):.2f}")
+        if course is not None and len(course):
+            ax.plot(
+                course["t_drive_s"],
+                course["misc_personal"],
+                "-",
+                color=colour,
+                lw=1.3,
+                label="personal model",
+            )
+            if "misc_personal" in rated:
+                parts.append(f"personal {_rmse(rated['misc_personal'], rated['misc_rating']):.2f}")
+        ax.plot(rated["t_drive_s"], rated["misc_rating"], "o", color="k", ms=3.5, label="rated")
+        ax.set_title(f"{drive}, {role}" + (f": RMSE {', '.join(parts)}" if parts else ""), fontsize=8)
+        ax.set_ylim(-0.3, 10.3)
+        ax.grid(alpha=0.3)
+        ax.set_xlabel("time since the drive's start [s] (line: end of the drive)", fontsize=7)
+        ax.set_ylabel("MISC (0–10)", fontsize=7)
+        ax.legend(fontsize=6, loc="upper right")
+    fig.suptitle(title, fontsize=10)
+    fig.tight_layout(rect=(0, 0, 1, 0.96))
+    return fig
+
+
+def _rmse(pred: pd.Series, rated: pd.Series) -> float:
+    d = (pred - rated).to_numpy(dtype=np.float64)
+    d = d[np.isfinite(d)]
+    return float(np.sqrt(np.mean(d**2))) if d.size else float("nan")

@@ -16,12 +16,13 @@ from msdata.errors import ParameterError, describe
 from msdata.fileio import atomic_path
 from msdata.report._figures import (
     plot_condition_timeseries,
+    plot_misc_ratings,
     plot_msi_courses,
     plot_param_comparison,
     plot_role_comparison,
     plot_roll_scatter,
 )
-from msdata.schema import OutputLayout, msi_column, msi_params
+from msdata.schema import OutputLayout, misc_params, msi_column, msi_params
 
 if TYPE_CHECKING:
     import pandas as pd
@@ -60,6 +61,9 @@ class Outputs:
     signals_data: dict[tuple[str, int, str], pd.DataFrame] | None = None
     drives: pd.DataFrame | None = None
     drive_signals_data: dict[tuple[str, str], pd.DataFrame] | None = None
+    ratings: pd.DataFrame | None = None
+    misc_fits: pd.DataFrame | None = None
+    misc_courses: pd.DataFrame | None = None
 
     @property
     def params(self) -> list[str]:
@@ -136,6 +140,10 @@ def load_outputs(out_dir: str | Path) -> Outputs:
     layout = OutputLayout(out)
     stats_path = layout.table("stats", ".parquet")
     drives_path = layout.table("drives", ".parquet")
+
+    def optional(path: Path) -> pd.DataFrame | None:
+        return pd.read_parquet(path) if path.is_file() else None
+
     return Outputs(
         out_dir=out,
         metrics=pd.read_parquet(layout.table("metrics", ".parquet")),
@@ -144,6 +152,9 @@ def load_outputs(out_dir: str | Path) -> Outputs:
         alignment=_read_csv(layout.table("alignment")),
         provenance=json.loads(layout.provenance.read_text(encoding="utf-8")),
         drives=pd.read_parquet(drives_path) if drives_path.is_file() else None,
+        ratings=optional(layout.table("ratings", ".parquet")),
+        misc_fits=optional(layout.table("misc_fits", ".parquet")),
+        misc_courses=optional(layout.misc_courses),
     )
 
 
@@ -482,6 +493,7 @@ def write_participant_report(
                     "per run and parameter set",
                 ),
             )
+        _misc_page(pdf, o, participant)
         # --- findings and provenance
         f = o.findings
         mine_f = f[f["drive"].isin(drives)] if len(f) and "drive" in f else f
@@ -494,6 +506,45 @@ def write_participant_report(
         _text_pages(pdf, "Provenance", _provenance_lines(o, drives))
     plt.close("all")
     return path
+
+
+def _misc_page(pdf: PdfPages, o: Outputs, participant: str) -> None:
+    """The predicted-vs-rated MISC figure of a participant (when they have ratings): one panel per drive
+    × role, the personal model's fitted values beside the published set's."""
+    r = o.ratings
+    if r is None or not len(r):
+        return
+    mine = r[(r["participant"] == participant) & r["phase"].isin(["motion", "rest"])]
+    if not len(mine):
+        return
+    sets = misc_params(mine.columns, "misc_at_rating")
+    panels = []
+    for (drive, role), rated in mine.groupby(["drive", "role"], sort=True):
+        c = o.misc_courses
+        course = (
+            c[(c["drive"] == drive) & (c["role"] == role) & (c["participant"] == participant)]
+            if c is not None
+            else None
+        )
+        panels.append((str(drive), str(role), o.drive_signals(str(drive), str(role)), rated, course))
+    fits = o.misc_fits
+    note = ""
+    if fits is not None and len(fits):
+        row = fits[fits["participant"] == participant]
+        if len(row):
+            x = row.iloc[0]
+            note = (
+                f"; personal model: b = {x['b_m_s2']:.3g} m/s², K = {x['K']:.3g}, β₁ = {x['beta1_s']:.3g} s, "
+                f"β₂ = {x['beta2_s']:.3g} s"
+            )
+    _save(
+        pdf,
+        plot_misc_ratings(
+            panels,
+            sets[0] if sets else None,
+            title=f"Participant {participant}: rated vs predicted MISC{note}",
+        ),
+    )
 
 
 # ---------------------------------------------------------------------- group report

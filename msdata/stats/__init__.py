@@ -27,7 +27,7 @@ from msdata.stats._compare import (
     msi_column,
     paper_comparisons,
 )
-from msdata.stats._session import HEAD_ROLL_COLUMNS, session_comparisons
+from msdata.stats._session import HEAD_ROLL_COLUMNS, fitted_parameters, session_comparisons
 from msdata.stats._signed_rank import ALTERNATIVES, NAN_POLICIES, WILCOXON_COLUMNS, ZERO_METHODS, wilcoxon
 from msdata.stats._text import format_result
 
@@ -45,6 +45,7 @@ __all__ = [
     "compare_conditions",
     "compare_params",
     "compare_roles",
+    "fitted_parameters",
     "format_result",
     "msi_column",
     "paper_comparisons",

@@ -20,7 +20,7 @@ from msdata.stats._compare import (
 )
 from msdata.stats._text import format_result
 
-__all__ = ["HEAD_ROLL_COLUMNS", "session_comparisons"]
+__all__ = ["HEAD_ROLL_COLUMNS", "fitted_parameters", "session_comparisons"]
 
 KNOWN_ORDER = ("mild", "hard")
 
@@ -28,6 +28,23 @@ HEAD_ROLL_COLUMNS = {"absolute": "rms_head_roll_deg", "demeaned": "rms_head_roll
 """``head_roll_rms`` → the metrics column the head-roll comparisons use."""
 
 MsiQuantity = Literal["drive_peak", "run_peak", "run_end"]
+
+
+def fitted_parameters(misc_fits: pd.DataFrame) -> list[str]:
+    """The parameters fitted in a personal-model table (its ``free`` column, comma-separated) that have a
+    value column, in order.
+
+    >>> t = pd.DataFrame({"free": ["b_m_s2,K", "b_m_s2,beta2_s"], "b_m_s2": [1.0, 2.0], "K": 1.0,
+    ...                   "beta2_s": 9.0})
+    >>> fitted_parameters(t)
+    ['b_m_s2', 'K', 'beta2_s']
+    """
+    out: list[str] = []
+    for free in misc_fits.get("free", pd.Series([], dtype=object)):
+        for name in str(free).split(","):
+            if name and name not in out and name in misc_fits:
+                out.append(name)
+    return out
 
 
 def _conditions(table: pd.DataFrame) -> list[str]:
@@ -67,6 +84,7 @@ def session_comparisons(
     params: Sequence[str] | None = None,
     holm: bool = False,
     how: Literal["mean", "median"] = "mean",
+    misc_fits: pd.DataFrame | None = None,
     **options: Any,
 ) -> tuple[pd.DataFrame, list[Finding]]:
     """The paper's comparisons (§4.2) for whatever conditions and parameter sets a session has.
@@ -97,6 +115,11 @@ def session_comparisons(
         Add ``p_holm`` within each family.
     how
         ``"mean"`` or ``"median"``.
+    misc_fits
+        The personal MISC models (``misc_fits`` of ``msdata run``, :func:`msdata.schema.misc_fit_columns`).
+        When they were fitted per participant × role (``fit_misc_by = "role"``), every free parameter is
+        compared between the roles (family ``misc_fit_by_role``, driver − passenger, paired by
+        participant, condition ``"all"``).
     **options
         Passed to :func:`msdata.stats.wilcoxon`.
 
@@ -182,6 +205,18 @@ def session_comparisons(
                 condition=c,
                 msi=msi_quantity,
                 family="msi_by_params",
+                **kw,
+            )
+    if misc_fits is not None and len(misc_fits) and {"driver", "passenger"} <= set(misc_fits["role"]):
+        for name in fitted_parameters(misc_fits):
+            attempt(
+                f"misc_fit_by_role {name}",
+                compare_roles,
+                misc_fits,
+                name,
+                "all",
+                on_missing="drop",
+                family="misc_fit_by_role",
                 **kw,
             )
     if msi_table is None:

@@ -99,7 +99,7 @@ def test_manifest_validates_and_has_the_papers_design(truth):
 
 
 def test_every_file_loads(truth):
-    data = [f for f in truth["files"] if not f.endswith((".toml", ".json", ".md"))]
+    data = [f for f in truth["files"] if not f.endswith((".toml", ".json", ".md", "/ratings.csv"))]
     assert len(data) > 60
     kinds = {"xsens": 0, "columns": 0, "rosbag1": 0, "mcap": 0}
     for f in data:

@@ -48,6 +48,8 @@ from numpy.typing import NDArray
 from msdata.errors import ParameterError, describe
 from msdata.fileio import atomic_write_text
 from msdata.simulate.head import HeadBehaviour, draw_head_behaviour, simulate_behaviour_roll, smooth_noise
+from msdata.simulate.sample_misc import CONVENTION as MISC_CONVENTION
+from msdata.simulate.sample_misc import draw_misc_participant, ratings_of_drive
 from msdata.simulate.vehicle import SEDAN, simulate_slalom, slalom_amplitude_m
 
 if TYPE_CHECKING:
@@ -610,6 +612,9 @@ def make_sample_session(
     pids = [f"P{i + 1:02d}" for i in range(d.n_participants)]
     behaviours = {p: {role: draw_head_behaviour(role, rng) for role in ("driver", "passenger")} for p in pids}
     ages = {p: int(rng.integers(22, 25)) for p in pids}
+    # the MISC ratings have their own random stream, so that the recordings do not depend on them
+    rng_misc = np.random.default_rng([seed, 16])
+    misc = {p: draw_misc_participant(rng_misc) for p in pids}
     files: list[str] = []
     truth_drives: dict[str, Any] = {}
     manifest_drives: list[str] = []
@@ -711,6 +716,14 @@ def make_sample_session(
                 )
                 if signals is not None:
                     signals[drive_id] = sigs
+                span = (drive_truth[0]["start_s"], drive_truth[0]["end_s"])
+                ratings_text, misc_truth = ratings_of_drive(
+                    sigs, {"driver": driver, "passenger": passenger}, misc, span, rng_misc,
+                    fmt=fmt, epoch_ns=vstream.epoch_ns, rest_s=TRUTH_REST_S,
+                )  # fmt: skip
+                ratings_file = (rel / "ratings.csv").as_posix()
+                atomic_write_text(out / ratings_file, ratings_text)
+                files.append(ratings_file)
                 truth_drives[drive_id] = {
                     "condition": cname,
                     "runs": run_list,
@@ -734,6 +747,7 @@ def make_sample_session(
                     "head_run_gains_deg_per_m_s2": {
                         role: {str(k): v for k, v in heads[role].run_gains.items()} for role in heads
                     },
+                    "misc_ratings": {"file": ratings_file, **misc_truth},
                 }
                 manifest_drives.append(
                     _manifest_drive(
@@ -746,6 +760,7 @@ def make_sample_session(
                         info=info,
                         windows=windows,
                         stills=stills,
+                        ratings=ratings_file,
                     )
                 )
 
@@ -770,7 +785,8 @@ def make_sample_session(
             },
         },
         "participants": {
-            p: {"age": ages[p], **{r: behaviours[p][r].to_dict() for r in behaviours[p]}} for p in pids
+            p: {"age": ages[p], **{r: behaviours[p][r].to_dict() for r in behaviours[p]}, "misc": misc[p]}
+            for p in pids
         },
         "vehicle_imu_mounting": {
             "nominal_quat_wxyz": _quat_wxyz(mtig_nominal),
@@ -783,7 +799,9 @@ def make_sample_session(
     truth = _jsonable(truth)
     files.extend(["truth.json", "README.md"])
     truth["files"] = sorted(set(files))
-    atomic_write_text(out / "README.md", _readme(d, seed, truth["drives"], list(truth)))
+    atomic_write_text(
+        out / "README.md", _readme(d, seed, truth["drives"], list(truth), truth["participants"])
+    )
     atomic_write_text(out / "truth.json", _dump_json(truth))
     return truth
 
@@ -1309,6 +1327,7 @@ TRUTH_CONVENTIONS: dict[str, str] = {
     "behaviour": "head_lag_s and head_gain_deg_per_m_s2 are the generator's parameters (the behaviour's "
     "lag and the run's gain, docs/simulation.md), not measured; lat_freq_hz = the run's speed / (2 gap), "
     "lat_freq_nominal_hz = the condition's speed / (2 gap)",
+    "misc_ratings": MISC_CONVENTION,
 }
 """The definitions of truth.json (its ``conventions``), also listed in the sample's README."""
 
@@ -1381,6 +1400,7 @@ def _manifest_drive(
     info: Mapping[str, Any],
     windows: Sequence[Mapping[str, Any]],
     stills: Sequence[Mapping[str, Any]],
+    ratings: str | None = None,
 ) -> str:
     lines = [
         "[[drives]]",
@@ -1390,6 +1410,8 @@ def _manifest_drive(
         f"driver = {_toml_str(driver)}",
         f"passenger = {_toml_str(passenger)}",
     ]
+    if ratings is not None:
+        lines.append(f"ratings = {_toml_str(ratings)}")
     if fmt != "text":
         lines.append(
             "notes = "
@@ -1467,6 +1489,7 @@ rate_hz = 100.0
 max_gap_s = 0.1
 params = ["wada2018", "wada2018_driver"]
 gia_source = "vehicle"
+fit_misc = true                 # a personal MISC model per participant, from the ratings
 
 # Vehicle IMU: Xsens MTi-G near the shift lever, x axis pointing to the car's right (−90° about z);
 # the small tilt of the console is not known.
@@ -1535,9 +1558,21 @@ def _names(row: Iterable[str]) -> str:
     return ", ".join(f"`{k}`" for k in row)
 
 
-def _readme(d: SampleDesign, seed: int, drives: Mapping[str, Any], top: Sequence[str]) -> str:
+def _readme(
+    d: SampleDesign,
+    seed: int,
+    drives: Mapping[str, Any],
+    top: Sequence[str],
+    people: Mapping[str, Any] | None = None,
+) -> str:
     first = next(iter(drives.values()))
     conventions = "\n".join(_wrap(f"`{k}`: {v}", "- ") for k, v in TRUTH_CONVENTIONS.items())
+    misc_rows = "\n".join(
+        f"| {p} | {v['misc']['params']['b_m_s2']:g} | {v['misc']['params']['K']:g} | "
+        f"{v['misc']['params']['beta1_s']:g} | {v['misc']['params']['beta2_s']:g} | "
+        f"{v['misc']['rating_noise_sd']:g} |"
+        for p, v in (people or {}).items()
+    )
     fields = "\n\n".join(
         [
             _wrap(f"Top level: {_names(top)}."),
@@ -1575,7 +1610,8 @@ this reproduces every file byte for byte.
   (InertiaCube3 logger, {d.head_orientation_rate_hz:g} Hz, degrees, NED / FRD), `waa_<role>.csv` (head
   accelerometer, {d.head_acc_rate_hz:g} Hz, g, own clock, with a `.columns.toml` column map), or
   `drive.bag` / `drive.mcap` (ROS `sensor_msgs/Imu` topics `/vehicle/imu`, `/driver/head/imu`,
-  `/passenger/head/imu`).
+  `/passenger/head/imu`), and `ratings.csv` (both occupants' MISC ratings, 0–10: `time_s` on the
+  vehicle timeline, or `clock_time` in UTC for the ROS drive).
 
 Design: {d.n_participants} participants, each once driver and once front passenger; conditions
 {conds}; {d.runs_per_condition} runs each
@@ -1585,6 +1621,24 @@ through {d.n_pylons} pylons. The car is right-hand drive (driver on the right). 
 | drive | condition | runs | driver | passenger | files |
 |---|---|---|---|---|---|
 {rows}
+
+## MISC ratings
+
+Both occupants rate their MISC every minute, from a random moment 5–65 s after the drive's start
+until 8 minutes after its end (the car parked, the occupants seated), as integers 0–10: the MISC
+variant of the SVC model (`inoue2025_misc`) with each participant's own b, K, β₁, β₂ on their true head
+motion, plus the participant's rating noise, rounded and clipped. `msdata run` fits a personal model
+per participant to these ratings (`fit_misc = true`).
+
+| participant | b [m/s²] | K | β₁ [s] | β₂ [s] | rating noise SD |
+|---|---|---|---|---|---|
+{misc_rows}
+
+These participants are fictional and far faster and more susceptible than the paper's average
+(b = 1.9 m/s², K = 5.97, β₁ = 23.9 s, β₂ = 277 s), with which these 20–70-s drives predict MISC ≤ 0.03:
+integer ratings would all be 0. The ranges (b 0.4–0.9 m/s², K 30–70, β₁ 40–80 s, β₂ 12–30 s) make MISC
+peak at 2–9 about a minute after a drive and decay over minutes, so that minute ratings identify the
+four parameters (`msdata/simulate/sample_misc.py` explains the choice).
 
 ## truth.json
 

@@ -733,10 +733,14 @@ def resample(
         if a is None:
             return None
         a2 = a if a.ndim == 2 else a[:, None]
+        full = np.full((g.size, a2.shape[1]), np.nan)
+        # an axis NaN throughout is not recorded: it stays NaN and does not invalidate the others
+        rec = ~np.all(np.isnan(a2), axis=0)
+        a2 = a2[:, rec]
         ok = np.all(np.isfinite(a2), axis=1)
         out = np.full((g.size, a2.shape[1]), np.nan)
         if ok.sum() < 2:
-            return out if a.ndim == 2 else out[:, 0]
+            return full if a.ndim == 2 else full[:, 0]
         tt, aa = t[ok], a2[ok]
         valid, ns, nl, ls, ms = _gap_mask(g, tt, max_gap_s)
         if what != "extra":
@@ -758,7 +762,8 @@ def resample(
             for j in range(a2.shape[1]):
                 out[valid, j] = np.interp(g[valid], tt, aa[:, j])
         out[~valid] = np.nan
-        return out if a.ndim == 2 else out[:, 0]
+        full[:, rec] = out
+        return full if a.ndim == 2 else full[:, 0]
 
     acc = vec(None if stream.acc is None else np.asarray(stream.acc), "acc")
     gyr = vec(None if stream.gyr is None else np.asarray(stream.gyr), "gyr")

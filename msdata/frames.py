@@ -136,16 +136,31 @@ def rotate(rotation: Rotation | ArrayLike, vectors: ArrayLike) -> FloatArray:
     """Apply rotations (Rotation or (n, 4) xyzw array, NaN rows allowed) to vectors, shape (n, 3).
 
     One rotation broadcasts over many vectors and one vector over many rotations; a NaN rotation or
-    vector gives a NaN row.
+    vector gives a NaN row, except that one rotation applied to a vector with some NaN (unrecorded)
+    components leaves NaN only in the components those feed (:func:`_rotate_partial`).
     """
     v = np.asarray(vectors, dtype=np.float64).reshape(-1, 3)
-    r, ok = _from_valid(_as_quat(rotation))
+    q = _as_quat(rotation)
+    r, ok = _from_valid(q)
     vok = np.all(np.isfinite(v), axis=1)
     out = np.asarray(r.apply(np.where(vok[:, None], v, 0.0)), dtype=np.float64).reshape(-1, 3)
     n = out.shape[0]
     bad = ~(np.broadcast_to(ok, (n,)) if ok.size in (1, n) else ok) | ~np.broadcast_to(vok, (n,))
     out[bad] = np.nan
+    partial = ~vok & np.any(np.isfinite(v), axis=1)
+    if q.shape[0] == 1 and ok.all() and partial.any():
+        out[partial] = _rotate_partial(r.as_matrix().reshape(3, 3), v[partial])
     return out
+
+
+def _rotate_partial(m: FloatArray, v: FloatArray) -> FloatArray:
+    """``m @ v`` for vectors with unrecorded (NaN) components: an output component is NaN only when a
+    NaN input component contributes to it (so a rotation that keeps the z axis keeps x and y of a
+    vector without z)."""
+    nan = ~np.isfinite(v)
+    out = np.where(nan, 0.0, v) @ m.T
+    out[(nan.astype(np.float64) @ (np.abs(m.T) > 1e-12).astype(np.float64)) > 0] = np.nan
+    return np.asarray(out, dtype=np.float64)
 
 
 def invert(q: Rotation | ArrayLike) -> FloatArray:
@@ -389,6 +404,7 @@ def _still_mask(
 
     still = np.ones(n, dtype=bool)
     if acc is not None:
+        acc = _recorded_axes(acc)
         ok = np.all(np.isfinite(acc), axis=1)
         a0 = np.where(ok[:, None], acc, 0.0)
         m1 = uniform_filter1d(a0, w, axis=0, mode="nearest")
@@ -397,10 +413,17 @@ def _still_mask(
         bad = uniform_filter1d((~ok).astype(np.float64), w, mode="nearest") > 0
         still &= np.all(sd < acc_std_m_s2, axis=1) & ~bad
     if gyr is not None:
+        gyr = _recorded_axes(gyr)
         ok = np.all(np.isfinite(gyr), axis=1)
         gn = np.where(ok, np.linalg.norm(np.where(ok[:, None], gyr, 0.0), axis=1), 1e3)
         still &= uniform_filter1d(gn, w, mode="nearest") < gyr_rad_s
     return still
+
+
+def _recorded_axes(v: FloatArray) -> FloatArray:
+    """The columns of ``v`` that hold any value (an axis NaN throughout is not recorded)."""
+    rec = ~np.all(np.isnan(v), axis=0)
+    return v if rec.all() else v[:, rec]
 
 
 def _spans(t: FloatArray, mask: NDArray[np.bool_], min_duration_s: float) -> list[Span]:
@@ -462,6 +485,7 @@ def _least_accelerated(t: FloatArray, acc: FloatArray, spans: list[Span], excess
     steady horizontal acceleration a raises it (|f|² = g² + a²: 1 m/s² adds 0.05 m/s²)."""
     if len(spans) < 2:
         return spans
+    acc = _recorded_axes(acc)
     norms = []
     for a0, b0 in spans:
         sel = (t >= a0) & (t <= b0) & np.all(np.isfinite(acc), axis=1)

@@ -325,3 +325,60 @@ def test_an_axis_the_logger_does_not_record_is_nan_not_missing(tmp_path: Path) -
     np.testing.assert_allclose(s.extras["speed"], 30 * 0.44704)
     with pytest.raises(msdata.ParameterError, match="every axis is blank"):
         msdata.load(csv, columns={"stream": [{"time": {"column": "Seconds"}, "acc": ["", "", ""]}]})
+
+
+def test_negated_columns_free_axis_order_and_per_axis_scale(tmp_path: Path) -> None:
+    """A CAN export with lateral acceleration positive to the right: ``-Lateral Gs`` turns it to y left;
+    the columns may hold the axes in any order (``order``), and ``scale`` may be one factor per column."""
+    csv = tmp_path / "can.csv"
+    rows = ["Seconds,Lateral Gs,Acceleration Gs,yaw_cw_dps"]
+    rows += [f"{0.1 * i:.1f},{0.02 * i:.3f},{0.01 * i:.3f},{0.5 * i:.2f}" for i in range(20)]
+    csv.write_text("\n".join(rows) + "\n", encoding="utf-8")
+    cmap = {
+        "stream": [
+            {
+                "name": "can",
+                "time": {"column": "Seconds", "unit": "s"},
+                "acc": {"columns": ["-Lateral Gs", "Acceleration Gs", ""], "order": "yxz", "unit": "g"},
+                "gyr": {"columns": ["", "", "yaw_cw_dps"], "unit": "deg/s", "scale": [1.0, 1.0, -1.0]},
+            }
+        ]
+    }
+    (s,) = msdata.load(csv, columns=cmap)
+    assert s.acc is not None and s.gyr is not None
+    i = 7
+    # x forward = Acceleration Gs, y left = −(Lateral Gs, positive right), z not recorded
+    np.testing.assert_allclose(s.acc[i, :2], [0.07 * G0, -0.14 * G0], rtol=1e-12)
+    assert np.isnan(s.acc[:, 2]).all()
+    # a clockwise yaw rate turned into the right-hand z rate
+    np.testing.assert_allclose(s.gyr[i, 2], -np.radians(3.5), rtol=1e-12)
+    assert np.isnan(s.gyr[:, :2]).all()
+    assert any("-1 × 'Lateral Gs' → y" in line for line in s.log)
+    # the writer is the inverse: the same map writes the file back with the CAN's own signs and order
+    back = tmp_path / "back.csv"
+    write_columns_csv(back, s, cmap)
+    head = back.read_text().splitlines()
+    assert head[0].split(",") == ["Seconds", "Lateral Gs", "Acceleration Gs", "yaw_cw_dps"]
+    assert [float(v) for v in head[1 + i].split(",")[1:]] == pytest.approx([0.14, 0.07, 3.5])
+    (r,) = msdata.load(back, columns=cmap)
+    np.testing.assert_allclose(r.acc, s.acc, rtol=1e-9)
+    # flat options accept the same spelling
+    f = msdata.load_stream(
+        csv, time="Seconds", acc=["-Lateral Gs", "Acceleration Gs", ""], acc_order="yxz", acc_unit="g"
+    )
+    np.testing.assert_allclose(f.acc, s.acc)
+
+
+@pytest.mark.parametrize(
+    ("acc", "match"),
+    [
+        ({"columns": ["a", "b", "c"], "order": "xxy"}, "invalid axis order"),
+        ({"columns": ["a", "b", "c"], "scale": [1, 2]}, "invalid scale"),
+        ({"columns": ["a", "b", "c"], "scale": "big"}, "invalid scale"),
+    ],
+)
+def test_bad_axis_order_and_scale_are_named(acc: dict[str, object], match: str) -> None:
+    with pytest.raises(ParameterError, match=match):
+        parse_column_map({"stream": [{"time": "t", "acc": acc}]})
+    with pytest.raises(ParameterError, match="quaternion component cannot be negated"):
+        parse_column_map({"stream": [{"time": "t", "quat": ["w", "-x", "y", "z"]}]})

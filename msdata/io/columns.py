@@ -160,13 +160,36 @@ class TimeSpec:
 
 @dataclass
 class QuantitySpec:
-    """Columns of one quantity, in axis order (x, y, z) or in the order named by ``order``."""
+    """Columns of one quantity, in axis order (x, y, z) or in the order named by ``order``.
+
+    ``columns`` are the file's column names (``""``: an axis the logger does not record); a name written
+    with a leading ``-`` in the map is negated, which ``signs`` records (-1.0 for that column). ``scale``
+    is one factor or one per column. For ``acc``/``gyr``, ``order`` (a permutation of ``"xyz"``) names
+    the axis each column holds; for ``quat`` the component order; for ``euler`` the SciPy sequence.
+    """
 
     columns: list[str]
     unit: str = ""
-    scale: float = 1.0
+    scale: float | tuple[float, ...] = 1.0
     order: str = ""
     optional: bool = False
+    signs: tuple[float, ...] = ()
+
+    def factors(self) -> FloatArray:
+        """Per column: sign × scale (what the column's values are multiplied by after the unit)."""
+        n = len(self.columns)
+        sc = np.broadcast_to(np.asarray(self.scale, dtype=np.float64), (n,))
+        sg = np.asarray(self.signs, dtype=np.float64) if self.signs else np.ones(n)
+        return np.asarray(sc * sg, dtype=np.float64)
+
+    def axis_order(self) -> list[int]:
+        """The axis (0 = x, 1 = y, 2 = z) each column holds (``order``, default ``"xyz"``)."""
+        return ["xyz".index(a) for a in (self.order or "xyz").lower()]
+
+    def map_columns(self) -> list[str]:
+        """The columns as a map writes them (``-name`` for a negated column)."""
+        signs = self.signs or (1.0,) * len(self.columns)
+        return [("-" + c if sg < 0 and c else c) for c, sg in zip(self.columns, signs, strict=True)]
 
 
 @dataclass
@@ -232,6 +255,42 @@ def _as_columns(v: Any, n: int, where: str, fld: str) -> list[str]:
     return list(v)
 
 
+def _scale(raw: Any, n: int, where: str, fld: str) -> float | tuple[float, ...]:
+    """``scale``: one number, or one per column (e.g. ``[1, -1, 1]``)."""
+    try:
+        if isinstance(raw, (list, tuple)):
+            vals = tuple(float(v) for v in raw)
+            if len(vals) != n or not all(np.isfinite(vals)):
+                raise ValueError
+            return vals
+        v = float(raw)
+        if not np.isfinite(v):
+            raise ValueError
+        return v
+    except (TypeError, ValueError):
+        raise _err(
+            "invalid scale", where, f"{fld}.scale", f"a number or a list of {n} numbers", raw
+        ) from None
+
+
+def _signed(columns: list[str], q: str, where: str, fld: str) -> tuple[list[str], tuple[float, ...]]:
+    """Split ``-name`` (negated) from the names; only acc, gyr and euler columns may be negated."""
+    names, signs = [], []
+    for c in columns:
+        neg = c.startswith("-") and len(c.strip()) > 1
+        if neg and q == "quat":
+            raise _err(
+                "a quaternion component cannot be negated",
+                where,
+                fld,
+                "plain column names (negating one component is no rotation; use order = ...)",
+                c,
+            )
+        names.append(c[1:].strip() if neg else c)
+        signs.append(-1.0 if neg else 1.0)
+    return names, tuple(signs)
+
+
 def _quantity(raw: Any, n: int, where: str, fld: str) -> QuantitySpec:
     if isinstance(raw, (list, tuple, str)):
         raw = {"columns": raw}
@@ -248,16 +307,24 @@ def _quantity(raw: Any, n: int, where: str, fld: str) -> QuantitySpec:
             "columns, unit, scale, order, optional",
             sorted(extra),
         )
-    try:
-        scale = float(raw.get("scale", 1.0))
-    except (TypeError, ValueError):
-        raise _err("invalid scale", where, f"{fld}.scale", "a number", raw.get("scale")) from None
+    q = fld.rsplit(".", 1)[-1]
+    names, signs = _signed(_as_columns(raw.get("columns"), n, where, f"{fld}.columns"), q, where, fld)
+    order = str(raw.get("order", ""))
+    if q in ("acc", "gyr") and order and sorted(order.lower()) != ["x", "y", "z"]:
+        raise _err(
+            "invalid axis order",
+            where,
+            f"{fld}.order",
+            "a permutation of 'xyz' naming the axis each column holds, e.g. 'zyx'",
+            order,
+        )
     return QuantitySpec(
-        columns=_as_columns(raw.get("columns"), n, where, f"{fld}.columns"),
+        columns=names,
         unit=str(raw.get("unit", "")),
-        scale=scale,
-        order=str(raw.get("order", "")),
+        scale=_scale(raw.get("scale", 1.0), n, where, fld),
+        order=order,
         optional=bool(raw.get("optional", False)),
+        signs=signs,
     )
 
 
@@ -581,9 +648,9 @@ def _stream_to_raw(spec: StreamSpec) -> dict[str, Any]:
         qs: QuantitySpec | None = getattr(spec, q)
         if qs is not None:
             out[q] = {
-                "columns": list(qs.columns),
+                "columns": qs.map_columns(),
                 "unit": qs.unit,
-                "scale": qs.scale,
+                "scale": list(qs.scale) if isinstance(qs.scale, tuple) else qs.scale,
                 "order": qs.order,
                 "optional": qs.optional,
             }
@@ -838,12 +905,8 @@ def read(path: Path, **options: Any) -> list[Stream]:
             qs = getattr(spec, q)
             if resolved.get(q):
                 unit = qs.unit or ("m/s2" if q == "acc" else "rad/s")
-                f = _unit(unit, table, q, where, sname) * qs.scale
-                arrays[q] = _num_block(df, resolved[q], path) * f
-                log.append(
-                    f"{q} from {', '.join(c or '(axis not recorded: NaN)' for c in resolved[q])} in {unit}"
-                    + (f" × {qs.scale:g}" if qs.scale != 1 else "")
-                )
+                arrays[q] = _axes_block(df, resolved[q], qs, _unit(unit, table, q, where, sname), path)
+                log.append(f"{q} from {_describe_columns(resolved[q], qs)} in {unit}")
         if resolved.get("quat"):
             qs = spec.quat
             assert qs is not None
@@ -972,6 +1035,24 @@ def _num_block(df: pd.DataFrame, cols: list[str], path: Path) -> FloatArray:
         if c:
             out[:, j] = df[c].to_numpy(dtype=np.float64)
     return out
+
+
+def _axes_block(df: pd.DataFrame, cols: list[str], qs: QuantitySpec, unit_si: float, path: Path) -> FloatArray:
+    """acc/gyr columns in SI, each multiplied by its sign and scale and put on the axis ``order`` names
+    (a blank column's axis stays NaN)."""
+    raw = _num_block(df, cols, path) * (unit_si * qs.factors())
+    out = np.full_like(raw, np.nan)
+    out[:, qs.axis_order()] = raw
+    return out
+
+
+def _describe_columns(cols: list[str], qs: QuantitySpec) -> str:
+    """``'ax' → x, −'ay' → y, (not recorded) → z`` plus the scale, for the stream log."""
+    parts = []
+    for c, axis, f in zip(cols, qs.axis_order(), qs.factors(), strict=True):
+        src = "(not recorded: NaN)" if not c else (f"{c!r}" if f == 1 else f"{f:g} × {c!r}")
+        parts.append(f"{src} → {'xyz'[axis]}")
+    return ", ".join(parts)
 
 
 def _times(
@@ -1109,8 +1190,8 @@ def _euler_to_quat(df: pd.DataFrame, cols: list[str], qs: QuantitySpec, path: Pa
             "three axes, upper case = intrinsic (e.g. 'ZYX' = yaw, pitch, roll), lower case = extrinsic",
             order,
         )
-    f = _unit(qs.unit or "deg", ANGLE_UNITS, "euler", str(path), sname) * qs.scale
-    ang = _num_block(df, cols, path) * f
+    f = _unit(qs.unit or "deg", ANGLE_UNITS, "euler", str(path), sname)
+    ang = _num_block(df, cols, path) * (f * qs.factors())
     q = np.full((len(df), 4), np.nan)
     ok = np.isfinite(ang).all(axis=1)
     if ok.any():

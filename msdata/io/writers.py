@@ -378,9 +378,10 @@ def write_columns_csv(
                     )
                 )
             unit = (qs.unit or ("m/s2" if q == "acc" else "rad/s")).strip().lower().replace(" ", "")
-            f = table[unit] * qs.scale
-            for i, c in enumerate(qs.columns):
-                cols[c] = pad(rnd(np.asarray(arr[:, i]) / f))
+            f = table[unit] * qs.factors()
+            for i, (c, axis) in enumerate(zip(qs.columns, qs.axis_order(), strict=True)):
+                if c:  # a blank column is an axis the logger does not record
+                    cols[c] = pad(rnd(np.asarray(arr[:, axis]) / f[i]))
         if spec.quat is not None:
             if s.quat is None:
                 if not spec.quat.optional:
@@ -414,9 +415,9 @@ def write_columns_csv(
                 ang = np.full((s.n_samples, 3), np.nan)
                 if ok.any():
                     ang[ok] = Rotation.from_quat(qx[ok]).as_euler(spec.euler.order or "ZYX")
-                f = ANGLE_UNITS[(spec.euler.unit or "deg").strip().lower()] * spec.euler.scale
+                f = ANGLE_UNITS[(spec.euler.unit or "deg").strip().lower()] * spec.euler.factors()
                 for i, c in enumerate(spec.euler.columns):
-                    cols[c] = pad(rnd(ang[:, i] / f))
+                    cols[c] = pad(rnd(ang[:, i] / f[i]))
         if isinstance(spec.extras, dict):
             for key, (c, _u, sc) in spec.extras.items():
                 if key in s.extras:

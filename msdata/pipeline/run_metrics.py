@@ -197,9 +197,61 @@ def measure_run(
     )
 
 
+_LAT_METRICS = "rms_lat_acc_m_s2, lat_freq_hz, msdv_y_m_s1_5, the head-roll correlations and the runs"
+_HEAD_ROLL_METRICS = "the head-roll RMS, mean and correlations"
+
+
+def needed_signals(frames: Frames, role: str | None) -> list[tuple[str, FloatArray, str]]:
+    """(signal, values on the grid, what needs it) for the vehicle (``role`` None) or one role's head."""
+    vf = frames.vehicle
+    if role is None:
+        out = [
+            ("vehicle lateral acceleration a_y", vf.acc[:, 1], _LAT_METRICS),
+            ("vehicle vertical acceleration a_z", vf.acc[:, 2], "msdv_z_m_s1_5"),
+        ]
+        if vf.orientation_source == "orientation":
+            out.append(("vehicle roll", vf.roll_rad, "rms_vehicle_roll_deg"))
+        return out
+    hf = frames.heads.get(role)
+    if hf is None:
+        return []
+    return [
+        ("head roll", hf.roll_rad, _HEAD_ROLL_METRICS),
+        ("head angular velocity ω", hf.omega, "the MSI"),
+        ("head specific force f", hf.f, "the MSI"),
+    ]
+
+
+def missing_signal_findings(drive: DriveSpec, frames: Frames, runs: Runs) -> list[Finding]:
+    """A critical ``signal_missing`` finding for every signal a metric needs that is NaN throughout: once
+    for the drive when it is NaN over the whole recording (an axis not recorded, earth-axis data that
+    could not be rotated, ...), else per run where it is NaN over the whole run."""
+    out: list[Finding] = []
+    t = frames.vehicle.t
+    for role in (None, *drive.roles):
+        stream = "vehicle_imu" if role is None else None
+        for name, x, what in needed_signals(frames, role):
+            fin = np.isfinite(x) if x.ndim == 1 else np.all(np.isfinite(x), axis=1)
+            if not fin.any():
+                msg = f"{name} is NaN throughout the drive (not recorded or not usable): {what} are NaN"
+                out.append(Finding("critical", "signal_missing", msg, drive=drive.id, stream=stream, role=role))
+                continue
+            for seg in runs.segments:
+                if not fin[run_slice(t, seg)].any():
+                    run = int(seg.run) if seg.run is not None else None
+                    msg = f"{name} is NaN throughout the run: {what} are NaN for this run"
+                    out.append(
+                        Finding(
+                            "critical", "signal_missing", msg, drive=drive.id, stream=stream, run=run, role=role
+                        )
+                    )
+    return out
+
+
 def compute_run_metrics(drive: DriveSpec, frames: Frames, runs: Runs, options: DriveOptions) -> RunMetrics:
-    """Metrics and signals of every found run × role (rows of missing runs are added by the drive)."""
-    out = RunMetrics({}, {}, set())
+    """Metrics and signals of every found run × role (rows of missing runs are added by the drive), and a
+    ``signal_missing`` critical finding for every signal a metric needs that is NaN throughout."""
+    out = RunMetrics({}, {}, set(), missing_signal_findings(drive, frames, runs))
     for seg in runs.segments:
         run = int(seg.run) if seg.run is not None else -1
         for role in drive.roles:

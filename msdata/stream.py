@@ -47,6 +47,8 @@ QUAT_ORDER = "xyzw"
 """Component order of :attr:`Stream.quat` (SciPy's scalar-last convention)."""
 
 QUANTITIES = ("acc", "gyr", "orientation")
+MAX_DUPLICATE_FRACTION = 0.05
+"""Losing more than this fraction of the samples to repeated time stamps is a critical finding."""
 REFERENCE_FRAMES = ("ENU", "NWU", "NED", "unknown")
 
 FloatArray = NDArray[np.float64]
@@ -465,10 +467,12 @@ def build_stream(
     - rows with a NaN time are dropped (``nan_times``);
     - non-increasing times raise :class:`FormatError` naming the first offending sample, unless
       ``allow_unsorted=True`` (then the samples are sorted, ``unsorted_times``);
-    - exactly repeated times keep the first sample (``duplicate_times``);
     - rows where every quantity is NaN are dropped (``nan_rows``); remaining NaN cells are kept and
       counted (``nan_values``); all-zero quaternions become NaN ("no orientation", ``no_orientation``);
       quaternions whose norm is off by more than 1e-3 are normalised (``quat_not_unit``);
+    - exactly repeated times keep the first sample (``duplicate_times``: a warning, critical when more
+      than :data:`MAX_DUPLICATE_FRACTION` (5 %) of the samples are lost: a time column too coarse for
+      the rate);
     - sample intervals longer than ``gap_factor`` × the nominal interval (or the median one) are
       reported (``gap``), as are a jittery rate (``irregular_rate``) and a measured rate far from the
       stated one (``rate_mismatch``).
@@ -663,12 +667,16 @@ def build_stream(
         dt = np.diff(t)
     dup = np.concatenate([[False], dt == 0])
     if dup.any():
-        add(
-            "warning",
-            "duplicate_times",
-            f"{int(dup.sum())} samples repeat the previous time stamp; the first was kept",
-            int(dup.sum()),
-        )
+        n_dup = int(dup.sum())
+        lost = n_dup / t.size
+        msg = f"{n_dup} samples ({100 * lost:.1f} %) repeat the previous time stamp; the first was kept"
+        if lost > MAX_DUPLICATE_FRACTION:
+            msg += (
+                f": more than {100 * MAX_DUPLICATE_FRACTION:.0f} % of the samples are lost, the time column "
+                "is too coarse for the rate (a date-time with whole seconds?). Fix: give a fine elapsed or "
+                "uptime column as time.fine (docs/importers.md)"
+            )
+        add("critical" if lost > MAX_DUPLICATE_FRACTION else "warning", "duplicate_times", msg, n_dup)
         ok = ~dup
         t = t[ok]
         acc_a = None if acc_a is None else acc_a[ok]

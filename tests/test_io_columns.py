@@ -382,3 +382,45 @@ def test_bad_axis_order_and_scale_are_named(acc: dict[str, object], match: str) 
         parse_column_map({"stream": [{"time": "t", "acc": acc}]})
     with pytest.raises(ParameterError, match="quaternion component cannot be negated"):
         parse_column_map({"stream": [{"time": "t", "quat": ["w", "-x", "y", "z"]}]})
+
+
+def test_coarse_datetime_with_a_fine_elapsed_column(tmp_path: Path) -> None:
+    """A CAN logger writes 'Time' with whole seconds and 'Seconds' elapsed: alone the date-time loses
+    98 % of the 50 Hz samples (critical), combined with the fine column every sample keeps its time,
+    anchored to UTC to within one sample interval."""
+    import pandas as pd
+
+    t0 = pd.Timestamp("2018-04-08 10:31:37.37", tz="UTC")  # the logger started 0.37 s into a second
+    elapsed = np.arange(0, 60, 0.02)
+    true = t0 + pd.to_timedelta(elapsed, unit="s")
+    coarse = true.floor("s").strftime("%Y-%m-%d %H:%M:%S")  # truncated to whole seconds
+    p = tmp_path / "can.csv"
+    pd.DataFrame({"Time": coarse, "Seconds": np.round(elapsed + 12.5, 3), "Lateral Gs": 0.1}).to_csv(
+        p, index=False
+    )
+    base = {"name": "can", "acc": {"columns": ["", "-Lateral Gs", ""], "unit": "g"}}
+    (coarse_only,) = msdata.load(
+        p, columns={"stream": [{**base, "time": {"column": "Time", "unit": "datetime"}}]}
+    )
+    (dup,) = [f for f in coarse_only.findings if f.code == "duplicate_times"]
+    n_seconds = len(set(coarse))
+    assert dup.severity == "critical" and coarse_only.n_samples == n_seconds == 61
+    assert dup.count == elapsed.size - n_seconds and "time.fine" in dup.message
+    tspec = {"column": "Time", "unit": "datetime", "fine": {"column": "Seconds", "unit": "s"}}
+    (s,) = msdata.load(p, columns={"stream": [{**base, "time": tspec}]})
+    assert s.n_samples == elapsed.size
+    assert "duplicate_times" not in {f.code for f in s.findings}
+    np.testing.assert_allclose(np.diff(s.t), 0.02, atol=1e-9)
+    assert s.clock == "Time (UTC) + Seconds"
+    assert abs(s.start_ns - t0.value) <= 20_000_000  # within one sample interval of the true UTC start
+    assert s.start_ns <= t0.value  # the largest coarse − fine is a lower bound of the true offset
+    # flat options spell the same
+    f = msdata.load_stream(
+        p, time="Time", time_unit="datetime", time_fine="Seconds", acc=["", "-Lateral Gs", ""]
+    )
+    assert f.start_ns == s.start_ns and f.n_samples == s.n_samples
+    # a fine clock that jumps against the coarse one is reported
+    jumped = np.round(elapsed + 12.5 + np.where(elapsed > 30, 2.0, 0.0), 3)
+    pd.DataFrame({"Time": coarse, "Seconds": jumped, "Lateral Gs": 0.1}).to_csv(p, index=False)
+    (j,) = msdata.load(p, columns={"stream": [{**base, "time": tspec}]})
+    assert "time_columns_disagree" in {f.code for f in j.findings}

@@ -191,6 +191,8 @@ COLUMN_STREAM_OPTIONS = (
     "time",
     "time_unit",
     "time_format",
+    "time_fine",
+    "time_fine_unit",
     "acc",
     "acc_unit",
     "acc_order",

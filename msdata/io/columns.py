@@ -150,12 +150,18 @@ _SIGNATURES: tuple[tuple[str, tuple[str, ...]], ...] = (
 @dataclass
 class TimeSpec:
     """Time column: ``unit`` is ``s``, ``ms``, ``us``, ``ns`` or ``datetime`` (then ``format`` and
-    ``timezone`` apply: naive date-times are taken in ``timezone``, default UTC)."""
+    ``timezone`` apply: naive date-times are taken in ``timezone``, default UTC).
+
+    ``fine`` names a fine elapsed / uptime column (unit s, ms, us or ns) that refines a coarse
+    ``column`` (e.g. a date-time with 1 s resolution): the times are the fine column, anchored to the
+    coarse clock (:func:`_combine_coarse_fine`)."""
 
     column: str
     unit: str = "s"
     format: str | None = None
     timezone: str = "UTC"
+    fine: str | None = None
+    fine_unit: str = "s"
 
 
 @dataclass
@@ -357,7 +363,18 @@ def _stream_spec(raw: Mapping[str, Any], where: str, index: int) -> StreamSpec:
             raise _err(
                 "unknown time unit", where, f"stream[{index}].time.unit", "s / ms / us / ns / datetime", unit
             )
+        extra = set(tr) - {"column", "unit", "format", "timezone", "fine"}
+        if extra:
+            raise _err(
+                "unknown keys in the column map",
+                where,
+                f"stream[{index}].time.{sorted(extra)[0]}",
+                "column, unit, format, timezone, fine",
+                sorted(extra),
+            )
         time = TimeSpec(str(tr["column"]), unit, tr.get("format"), str(tr.get("timezone", "UTC")))
+        if tr.get("fine") is not None:
+            time.fine, time.fine_unit = _fine_time(tr["fine"], where, f"stream[{index}].time.fine")
     spec = StreamSpec(name=name, time=time)
     for q, n in (("acc", 3), ("gyr", 3), ("quat", 4), ("euler", 3)):
         if raw.get(q) is not None:
@@ -403,6 +420,24 @@ def _stream_spec(raw: Mapping[str, Any], where: str, index: int) -> StreamSpec:
     if raw.get("clock") is not None:
         spec.clock = str(raw["clock"])
     return spec
+
+
+def _fine_time(raw: Any, where: str, fld: str) -> tuple[str, str]:
+    """``fine = "column"`` (seconds) or ``fine = { column = "...", unit = "s" | "ms" | "us" | "ns" }``."""
+    if isinstance(raw, str):
+        raw = {"column": raw}
+    if (
+        not isinstance(raw, Mapping)
+        or not isinstance(raw.get("column"), str)
+        or set(raw) - {"column", "unit"}
+    ):
+        raise _err(
+            "invalid fine time column", where, fld, "a column name or { column = ..., unit = ... }", raw
+        )
+    unit = str(raw.get("unit", "s")).lower()
+    if unit not in TIME_UNITS:
+        raise _err("unknown time unit", where, f"{fld}.unit", "s / ms / us / ns", unit)
+    return str(raw["column"]), unit
 
 
 def _merge(base: dict[str, Any], over: Mapping[str, Any]) -> dict[str, Any]:
@@ -625,6 +660,8 @@ def _apply_flat(
         for k, key in (("time_unit", "unit"), ("time_format", "format")):
             if k in flat:
                 base["time"][key] = flat[k]
+        if "time_fine" in flat:
+            base["time"]["fine"] = {"column": flat["time_fine"], "unit": flat.get("time_fine_unit", "s")}
         if options.get("timezone"):
             base["time"]["timezone"] = options["timezone"]
     for k in ("reference_frame", "sensor_axes", "rate_hz", "extras"):
@@ -644,6 +681,8 @@ def _stream_to_raw(spec: StreamSpec) -> dict[str, Any]:
         out["time"] = {"column": spec.time.column, "unit": spec.time.unit, "timezone": spec.time.timezone}
         if spec.time.format:
             out["time"]["format"] = spec.time.format
+        if spec.time.fine:
+            out["time"]["fine"] = {"column": spec.time.fine, "unit": spec.time.fine_unit}
     for q in ("acc", "gyr", "quat", "euler"):
         qs: QuantitySpec | None = getattr(spec, q)
         if qs is not None:
@@ -793,6 +832,12 @@ def read(path: Path, **options: Any) -> list[Stream]:
                 missing.append(spec.time.column)
             else:
                 resolved["time"] = [c]
+            if spec.time.fine is not None:
+                cf = look.get(spec.time.fine)
+                if cf is None:
+                    missing.append(spec.time.fine)
+                else:
+                    resolved["time_fine"] = [cf]
         for q in ("acc", "gyr", "quat", "euler"):
             qs: QuantitySpec | None = getattr(spec, q)
             if qs is None:
@@ -860,6 +905,8 @@ def read(path: Path, **options: Any) -> list[Stream]:
             kind = "num"
             if k == "time" and spec.time is not None and spec.time.unit in ("datetime", "ns", "us"):
                 kind = "str"
+            if k == "time_fine" and spec.time is not None and spec.time.fine_unit in ("ns", "us"):
+                kind = "str"
             for c in cols:
                 if c:
                     needed[c] = "str" if needed.get(c) == "str" or kind == "str" else "num"
@@ -892,7 +939,9 @@ def read(path: Path, **options: Any) -> list[Stream]:
         findings: list[Finding] = []
         sname = spec.name or path.stem
         rows = np.ones(len(df), dtype=bool)
-        t_s, epoch_ns, clock = _times(path, df, spec=spec, resolved=resolved, log=log, sname=sname)
+        t_s, epoch_ns, clock = _times(
+            path, df, spec=spec, resolved=resolved, log=log, sname=sname, findings=findings
+        )
         if multi and spec.time is not None:
             # several streams share the file: rows without this stream's time belong to others
             rows = np.isfinite(t_s)
@@ -1037,7 +1086,9 @@ def _num_block(df: pd.DataFrame, cols: list[str], path: Path) -> FloatArray:
     return out
 
 
-def _axes_block(df: pd.DataFrame, cols: list[str], qs: QuantitySpec, unit_si: float, path: Path) -> FloatArray:
+def _axes_block(
+    df: pd.DataFrame, cols: list[str], qs: QuantitySpec, unit_si: float, path: Path
+) -> FloatArray:
     """acc/gyr columns in SI, each multiplied by its sign and scale and put on the axis ``order`` names
     (a blank column's axis stays NaN)."""
     raw = _num_block(df, cols, path) * (unit_si * qs.factors())
@@ -1063,10 +1114,9 @@ def _times(
     resolved: Mapping[str, list[str] | None],
     log: list[str],
     sname: str,
+    findings: list[Finding],
 ) -> tuple[FloatArray, int, str]:
-    """(t_s relative to the epoch, epoch_ns, clock name)."""
-    import pandas as pd
-
+    """(t_s relative to the epoch, epoch_ns, clock name); findings about the time columns are appended."""
     n = len(df)
     if spec.time is None:
         if not spec.rate_hz:
@@ -1086,86 +1136,16 @@ def _times(
     assert cols is not None
     col = cols[0]
     ts = spec.time
-    raw = df[col]
-    if ts.unit == "datetime":
-        try:
-            if ts.format:
-                dt = pd.to_datetime(raw, format=ts.format, errors="coerce")
-            else:
-                dt = pd.to_datetime(raw, format="ISO8601", errors="coerce")
-        except (ValueError, TypeError) as err:
-            raise FormatError(
-                describe(
-                    "cannot parse the date-time column",
-                    file=path,
-                    field=col,
-                    expected="date-times" + (f" in format {ts.format!r}" if ts.format else " (ISO 8601)"),
-                    found=str(err),
-                )
-            ) from err
-        bad = dt.isna() & raw.notna()
-        if bad.all() and raw.notna().any():
-            i = int(np.flatnonzero(bad.to_numpy())[0])
-            raise FormatError(
-                describe(
-                    "cannot parse the date-time column",
-                    file=path,
-                    field=col,
-                    expected="date-times"
-                    + (
-                        f" in format {ts.format!r}"
-                        if ts.format
-                        else " (ISO 8601; or give format = '%d.%m.%Y %H:%M:%S.%f')"
-                    ),
-                    found=f"{raw.iloc[i]!r} in data row {i + 1}",
-                )
-            )
-        if getattr(dt.dt, "tz", None) is None:
-            try:
-                dt = dt.dt.tz_localize(ts.timezone)
-            except Exception as err:
-                raise _err(
-                    "unknown time zone",
-                    str(path),
-                    f"{sname}.time.timezone",
-                    "an IANA name such as 'UTC' or 'Europe/Berlin'",
-                    ts.timezone,
-                ) from err
-            log.append(f"date-times without a zone taken in {ts.timezone}")
-        ns = dt.dt.tz_convert("UTC").to_numpy(dtype="datetime64[ns]").astype(np.int64)
-        valid = ~dt.isna().to_numpy()
-        clock = f"{col} (UTC)"
-    else:
-        if ts.unit in ("ns", "us"):
-            num = pd.Series(pd.to_numeric(raw, errors="coerce"))
-            valid = np.asarray(num.notna().to_numpy(), dtype=bool)
-            bad = (~valid) & np.asarray(raw.notna().to_numpy(), dtype=bool)
-            if bad.any():
-                i = int(np.flatnonzero(bad)[0])
-                raise FormatError(
-                    describe(
-                        "non-numeric time",
-                        file=path,
-                        field=col,
-                        expected=f"numbers in {ts.unit}",
-                        found=f"{raw.iloc[i]!r} in data row {i + 1}",
-                    )
-                )
-            mult = 1 if ts.unit == "ns" else 1000
-            if pd.api.types.is_integer_dtype(num.dtype):
-                ns = num.to_numpy(dtype=np.int64) * mult
-            else:
-                v = num.to_numpy(dtype=np.float64)
-                ns = np.rint(np.nan_to_num(v) * mult).astype(np.int64)
-        else:
-            v = raw.to_numpy(dtype=np.float64)
-            valid = np.isfinite(v)
-            f = TIME_UNITS[ts.unit]
-            whole = np.floor(np.nan_to_num(v))
-            ns = whole.astype(np.int64) * round(f * 1e9) + np.rint(
-                (np.nan_to_num(v) - whole) * f * 1e9
-            ).astype(np.int64)
-        clock = col
+    ns, valid = _time_ns(path, df[col], col, ts.unit, ts, sname, log)
+    clock = f"{col} (UTC)" if ts.unit == "datetime" else col
+    log.append(f"times from {col!r} ({ts.unit})")
+    fine = resolved.get("time_fine")
+    if fine:
+        f_ns, f_valid = _time_ns(path, df[fine[0]], fine[0], ts.fine_unit, ts, sname, log)
+        ns, valid = _combine_coarse_fine(
+            ns, valid, f_ns, f_valid, path=path, coarse=col, fine=fine[0], log=log, findings=findings
+        )
+        clock = f"{clock} + {fine[0]}"
     if not valid.any():
         raise FormatError(
             describe(
@@ -1174,8 +1154,155 @@ def _times(
         )
     epoch = int(ns[valid][0])
     t = np.where(valid, (ns - epoch).astype(np.float64) / 1e9, np.nan)
-    log.append(f"times from {col!r} ({ts.unit})")
     return t, epoch, clock
+
+
+def _combine_coarse_fine(
+    c_ns: NDArray[np.int64],
+    c_ok: NDArray[np.bool_],
+    f_ns: NDArray[np.int64],
+    f_ok: NDArray[np.bool_],
+    *,
+    path: Path,
+    coarse: str,
+    fine: str,
+    log: list[str],
+    findings: list[Finding],
+) -> tuple[NDArray[np.int64], NDArray[np.bool_]]:
+    """Fine elapsed times anchored to a coarse clock (e.g. a date-time with 1 s resolution).
+
+    A clock written with a coarse resolution r (≥ 0.1 s) truncates: coarse = floor_r(true), so
+    coarse − fine lies in (offset − r, offset] for the true offset = true − fine; the largest
+    coarse − fine is therefore the offset to within the smallest fraction of r seen (with many samples,
+    a fraction of one sample interval). A finer coarse clock (r < 0.1 s, e.g. a logging time in ms)
+    differs from the fine one by its latency and jitter: the median of coarse − fine is used. Times =
+    fine + the offset. When coarse − fine spreads by more than r + 0.1 s (the fine clock jumps or
+    drifts against the coarse one), a ``time_columns_disagree`` warning is added to ``findings``.
+    """
+    ok = c_ok & f_ok
+    if not ok.any():
+        raise FormatError(
+            describe(
+                "no row has both time columns",
+                file=path,
+                field=f"{coarse}, {fine}",
+                expected="rows with a coarse and a fine time",
+                found="none",
+            )
+        )
+    d = c_ns[ok] - f_ns[ok]
+    steps = np.diff(np.unique(c_ns[ok]))
+    res = int(steps.min()) if steps.size else 0
+    truncating = res >= 100_000_000
+    offset = int(d.max()) if truncating else int(np.median(d))
+    spread = int(d.max() - d.min())
+    if spread > res + 100_000_000:
+        findings.append(
+            Finding(
+                "warning",
+                "time_columns_disagree",
+                f"{coarse!r} − {fine!r} varies by {spread / 1e9:.3g} s, more than the coarse resolution "
+                f"{res / 1e9:.3g} s: the fine clock jumps or drifts against the coarse one; the times "
+                "follow the fine column with one offset",
+                source=str(path),
+            )
+        )
+    how = "max (coarse − fine), a truncating clock" if truncating else "median (coarse − fine)"
+    log.append(
+        f"times: {fine!r} anchored to {coarse!r} (resolution {res / 1e9:.3g} s): offset = {how}, spread "
+        f"{spread / 1e9:.3g} s"
+    )
+    return f_ns + offset, ok
+
+
+def _time_ns(
+    path: Path, raw: pd.Series, col: str, unit: str, ts: TimeSpec, sname: str, log: list[str]
+) -> tuple[NDArray[np.int64], NDArray[np.bool_]]:
+    """Integer ns (UTC for date-times) of one time column, and which rows have a time."""
+    import pandas as pd
+
+    if unit == "datetime":
+        return _datetime_ns(path, raw, col, ts, sname, log)
+    if unit in ("ns", "us"):
+        num = pd.Series(pd.to_numeric(raw, errors="coerce"))
+        valid = np.asarray(num.notna().to_numpy(), dtype=bool)
+        bad = (~valid) & np.asarray(raw.notna().to_numpy(), dtype=bool)
+        if bad.any():
+            i = int(np.flatnonzero(bad)[0])
+            raise FormatError(
+                describe(
+                    "non-numeric time",
+                    file=path,
+                    field=col,
+                    expected=f"numbers in {unit}",
+                    found=f"{raw.iloc[i]!r} in data row {i + 1}",
+                )
+            )
+        mult = 1 if unit == "ns" else 1000
+        if pd.api.types.is_integer_dtype(num.dtype):
+            return num.to_numpy(dtype=np.int64) * mult, valid
+        v = num.to_numpy(dtype=np.float64)
+        return np.rint(np.nan_to_num(v) * mult).astype(np.int64), valid
+    v = raw.to_numpy(dtype=np.float64)
+    f = TIME_UNITS[unit]
+    whole = np.floor(np.nan_to_num(v))
+    ns = whole.astype(np.int64) * round(f * 1e9) + np.rint((np.nan_to_num(v) - whole) * f * 1e9).astype(
+        np.int64
+    )
+    return ns, np.isfinite(v)
+
+
+def _datetime_ns(
+    path: Path, raw: pd.Series, col: str, ts: TimeSpec, sname: str, log: list[str]
+) -> tuple[NDArray[np.int64], NDArray[np.bool_]]:
+    import pandas as pd
+
+    try:
+        if ts.format:
+            dt = pd.to_datetime(raw, format=ts.format, errors="coerce")
+        else:
+            dt = pd.to_datetime(raw, format="ISO8601", errors="coerce")
+    except (ValueError, TypeError) as err:
+        raise FormatError(
+            describe(
+                "cannot parse the date-time column",
+                file=path,
+                field=col,
+                expected="date-times" + (f" in format {ts.format!r}" if ts.format else " (ISO 8601)"),
+                found=str(err),
+            )
+        ) from err
+    bad = dt.isna() & raw.notna()
+    if bad.all() and raw.notna().any():
+        i = int(np.flatnonzero(bad.to_numpy())[0])
+        raise FormatError(
+            describe(
+                "cannot parse the date-time column",
+                file=path,
+                field=col,
+                expected="date-times"
+                + (
+                    f" in format {ts.format!r}"
+                    if ts.format
+                    else " (ISO 8601; or give format = '%d.%m.%Y %H:%M:%S.%f')"
+                ),
+                found=f"{raw.iloc[i]!r} in data row {i + 1}",
+            )
+        )
+    if getattr(dt.dt, "tz", None) is None:
+        try:
+            dt = dt.dt.tz_localize(ts.timezone)
+        except Exception as err:
+            raise _err(
+                "unknown time zone",
+                str(path),
+                f"{sname}.time.timezone",
+                "an IANA name such as 'UTC' or 'Europe/Berlin'",
+                ts.timezone,
+            ) from err
+        log.append(f"date-times without a zone taken in {ts.timezone}")
+    ns = dt.dt.tz_convert("UTC").to_numpy(dtype="datetime64[ns]").astype(np.int64)
+    return ns, ~dt.isna().to_numpy()
 
 
 def _euler_to_quat(df: pd.DataFrame, cols: list[str], qs: QuantitySpec, path: Path, sname: str) -> FloatArray:

@@ -234,7 +234,9 @@ def missing_signal_findings(drive: DriveSpec, frames: Frames, runs: Runs) -> lis
             fin = np.isfinite(x) if x.ndim == 1 else np.all(np.isfinite(x), axis=1)
             if not fin.any():
                 msg = f"{name} is NaN throughout the drive (not recorded or not usable): {what} are NaN"
-                out.append(Finding("critical", "signal_missing", msg, drive=drive.id, stream=stream, role=role))
+                out.append(
+                    Finding("critical", "signal_missing", msg, drive=drive.id, stream=stream, role=role)
+                )
                 continue
             for seg in runs.segments:
                 if not fin[run_slice(t, seg)].any():
@@ -242,7 +244,13 @@ def missing_signal_findings(drive: DriveSpec, frames: Frames, runs: Runs) -> lis
                     msg = f"{name} is NaN throughout the run: {what} are NaN for this run"
                     out.append(
                         Finding(
-                            "critical", "signal_missing", msg, drive=drive.id, stream=stream, run=run, role=role
+                            "critical",
+                            "signal_missing",
+                            msg,
+                            drive=drive.id,
+                            stream=stream,
+                            run=run,
+                            role=role,
                         )
                     )
     return out

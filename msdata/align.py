@@ -50,7 +50,7 @@ __all__ = [
 
 FloatArray = NDArray[np.float64]
 
-_Z_UP = {"ENU": 1.0, "NWU": 1.0, "NED": -1.0, "unknown": 1.0}
+_Z_UP = {"ENU": 1.0, "NWU": 1.0, "NED": -1.0, "ZUP": 1.0, "unknown": 1.0}
 """Sign of the reference frame's z axis with respect to "up"."""
 
 

@@ -204,10 +204,12 @@ def yaw_angle(earth_from_body: Rotation | ArrayLike) -> FloatArray:
 
 # ====================================================================== reference frames and axes
 def enu_from_reference(frame: str) -> Rotation:
-    """Rotation ``enu_from_<frame>`` for an earth frame ``"ENU"``, ``"NWU"`` or ``"NED"``.
+    """Rotation ``enu_from_<frame>`` for an earth frame ``"ENU"``, ``"NWU"``, ``"NED"`` or ``"ZUP"``.
 
     NED (north, east, down): x_E = y_N... i.e. E = NED y, N = NED x, U = −NED z.
     NWU (north, west, up): E = −W, N = N, U = U (90° about z).
+    ZUP (z up, heading arbitrary): identity, i.e. taken as ENU with an unknown constant heading; the
+    vertical (roll, pitch, gravity) is exact, headings are only meaningful relative to each other.
 
     >>> np.round(enu_from_reference("NED").apply([1.0, 0.0, 0.0]), 12).tolist()   # north
     [0.0, 1.0, 0.0]
@@ -215,6 +217,7 @@ def enu_from_reference(frame: str) -> Rotation:
     R = _rot()
     mats = {
         "ENU": np.eye(3),
+        "ZUP": np.eye(3),
         "NED": np.array([[0.0, 1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, -1.0]]),
         "NWU": np.array([[0.0, -1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]]),
     }
@@ -223,7 +226,7 @@ def enu_from_reference(frame: str) -> Rotation:
             describe(
                 "unknown earth reference frame",
                 field="reference_frame",
-                expected="'ENU', 'NWU' or 'NED'",
+                expected="'ENU', 'NWU', 'NED' or 'ZUP' (z up, heading arbitrary)",
                 found=repr(frame),
                 fix="set reference_frame in the sensor's manifest entry",
             )
@@ -1085,7 +1088,7 @@ def compute_head_frames(
                 "head orientation has an unknown earth reference frame",
                 file=orientation.source or orientation.name,
                 field="reference_frame",
-                expected="'ENU', 'NWU' or 'NED'",
+                expected="'ENU', 'NWU', 'NED' or 'ZUP' (z up, heading arbitrary)",
                 found="'unknown'",
                 fix="set reference_frame in the sensor's manifest entry (InterSense: 'NED')",
             )

@@ -862,7 +862,7 @@ def _parse_sensor(ck: _Checker, raw: Any, i: int) -> SensorSpec | None:
             f"{w}, clock",
             f"the vehicle IMU's clock is the reference timeline: expected 'shared', found {clock.method!r}",
         )
-    ref = ck.choice(raw, "reference_frame", w, ["ENU", "NWU", "NED"], None)
+    ref = ck.choice(raw, "reference_frame", w, ["ENU", "NWU", "NED", "ZUP"], None)
     axes = ck.choice(raw, "sensor_axes", w, ["FLU", "FRD"], None)
     rate = ck.number(raw, "rate_hz", w, None, positive=True)
     if sid is None or kind is None or mounting is None or clock is None:

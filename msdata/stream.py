@@ -13,8 +13,11 @@ Conventions
 - ``gyr``: angular velocity, shape (n, 3), rad/s, sensor axes, right-handed.
 - ``quat``: orientation, shape (n, 4), stored **scalar-last (x, y, z, w)** like SciPy
   (:data:`QUAT_ORDER`). It is the rotation ``reference_from_sensor``: it maps a vector given in sensor
-  axes to the reference (earth) frame named by ``reference_frame`` (``"ENU"``, ``"NWU"``, ``"NED"`` or
-  ``"unknown"``). A row of NaN means "no orientation for this sample".
+  axes to the reference (earth) frame named by ``reference_frame`` (``"ENU"``, ``"NWU"``, ``"NED"``,
+  ``"ZUP"`` = z up with an arbitrary heading, or ``"unknown"``). A row of NaN means "no orientation for
+  this sample".
+- ``vector_frame = "earth"`` says that ``acc`` and ``gyr`` are given in that earth frame instead of the
+  sensor's axes (the drive pipeline rotates them into body axes, ``msdata.pipeline.load``).
 - Any quantity may be absent (``None``) but at least one of them is present.
 """
 
@@ -38,6 +41,7 @@ __all__ = [
     "QUANTITIES",
     "QUAT_ORDER",
     "REFERENCE_FRAMES",
+    "VECTOR_FRAMES",
     "Stream",
     "build_stream",
     "quat_to_xyzw",
@@ -49,7 +53,11 @@ QUAT_ORDER = "xyzw"
 QUANTITIES = ("acc", "gyr", "orientation")
 MAX_DUPLICATE_FRACTION = 0.05
 """Losing more than this fraction of the samples to repeated time stamps is a critical finding."""
-REFERENCE_FRAMES = ("ENU", "NWU", "NED", "unknown")
+REFERENCE_FRAMES = ("ENU", "NWU", "NED", "ZUP", "unknown")
+"""Earth frames of an orientation: ``ZUP`` = z up, heading arbitrary (CoreMotion's XArbitraryZVertical,
+Android's game rotation vector): roll and pitch against the vertical are known, the heading is not."""
+VECTOR_FRAMES = ("sensor", "earth")
+"""Axes of ``acc`` and ``gyr``: the sensor's own (default), or the earth frame ``reference_frame``."""
 
 FloatArray = NDArray[np.float64]
 
@@ -102,7 +110,11 @@ class Stream:
     quat
         Orientation ``reference_from_sensor`` as quaternions, shape (n, 4), order x, y, z, w; or ``None``.
     reference_frame
-        Earth frame of ``quat``: ``"ENU"``, ``"NWU"``, ``"NED"`` or ``"unknown"``.
+        Earth frame of ``quat``: ``"ENU"``, ``"NWU"``, ``"NED"``, ``"ZUP"`` (z up, heading arbitrary) or
+        ``"unknown"``.
+    vector_frame
+        Axes of ``acc`` and ``gyr``: ``"sensor"`` (the sensor's own, the default) or ``"earth"`` (the
+        earth frame ``reference_frame``, e.g. an Android app writing world-frame values).
     sensor_axes
         Convention of the sensor's own axes where the format states one (``"FLU"`` x forward / y left /
         z up, ``"FRD"`` x forward / y right / z down), else ``"unknown"``.
@@ -128,6 +140,7 @@ class Stream:
     quat: FloatArray | None = None
     reference_frame: str = "unknown"
     sensor_axes: str = "unknown"
+    vector_frame: str = "sensor"
     source: str | None = None
     format: str = "unknown"
     device: str = ""
@@ -215,6 +228,16 @@ class Stream:
                     field="reference_frame",
                     expected=" / ".join(REFERENCE_FRAMES),
                     found=repr(self.reference_frame),
+                )
+            )
+        if self.vector_frame not in VECTOR_FRAMES:
+            raise ParameterError(
+                describe(
+                    "unknown vector frame",
+                    file=where,
+                    field="vector_frame",
+                    expected=" / ".join(VECTOR_FRAMES),
+                    found=repr(self.vector_frame),
                 )
             )
         extras = {}

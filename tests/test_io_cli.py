@@ -8,6 +8,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 import pytest
+from scipy.spatial.transform import Rotation
 from typer.testing import CliRunner
 
 import msdata
@@ -148,3 +149,81 @@ def test_inspect_json_is_strict_for_a_single_sample(tmp_path: Path) -> None:
     assert "NaN" not in res.stdout
     s = json.loads(res.stdout)["streams"][0]
     assert s["n_samples"] == 1 and s["rate_hz"] is None  # no rate can be measured from one sample
+
+
+def _stream_fields(s: msdata.Stream) -> dict:
+    return {
+        k: getattr(s, k)
+        for k in (
+            "name",
+            "epoch_ns",
+            "clock",
+            "nominal_rate_hz",
+            "reference_frame",
+            "sensor_axes",
+            "vector_frame",
+            "device",
+            "frame_id",
+            "extras_units",
+        )
+    }
+
+
+def test_parquet_export_reads_back_to_an_identical_stream(tmp_path: Path) -> None:
+    """``msdata export --to parquet`` carries frames, clock, units and rate in the file metadata;
+    ``msdata.load`` and ``msdata inspect`` read it back to the same stream, sample for sample."""
+    rng = np.random.default_rng(4)
+    n = 500
+    t = 1.5 + np.arange(n) / 50.0 + rng.uniform(0, 1e-4, n)
+    q = Rotation.from_rotvec(rng.normal(size=(n, 3))).as_quat()
+    src = msdata.build_stream(
+        name="phone/motion",
+        t_s=t,
+        epoch_ns=1_700_000_000_123_456_789,
+        acc=rng.normal(size=(n, 3)),
+        gyr=np.column_stack([rng.normal(size=(n, 2)), np.full(n, np.nan)]),  # z not recorded
+        quat=q,
+        extras={"speed": rng.uniform(0, 20, n), "course": rng.uniform(0, 360, n)},
+        extras_units={"speed": "m_s", "course": "deg"},
+        reference_frame="ZUP",
+        sensor_axes="FLU",
+        vector_frame="earth",
+        clock="loggingTime (UTC) + motionTimestamp_sinceReboot(s)",
+        nominal_rate_hz=50.0,
+        device="iPhone",
+        frame_id="phone",
+        source="log.csv",
+        format="columns",
+    )
+    out = tmp_path / "exp"
+    direct = msdata.io.write_parquet(out / "direct.parquet", src)
+    (back,) = msdata.load(direct)
+    assert back.format == "parquet" and back.source == str(direct)
+    assert _stream_fields(back) == _stream_fields(src)
+    np.testing.assert_array_equal(back.t, src.t)
+    for qn in ("acc", "gyr"):
+        np.testing.assert_array_equal(getattr(back, qn), getattr(src, qn))
+    np.testing.assert_allclose(back.quat, src.quat, rtol=0, atol=1e-15)
+    assert set(back.extras) == {"speed", "course"}
+    for k in src.extras:
+        np.testing.assert_array_equal(back.extras[k], src.extras[k])
+    # the metadata is plain JSON any tool can read
+    import pyarrow.parquet as pq
+
+    meta = json.loads(pq.read_schema(direct).metadata[b"msdata"])
+    assert meta["reference_frame"] == "ZUP" and meta["units"]["acc_x_m_s2"] == "m/s2"
+    assert meta["units"]["speed_m_s"] == "m_s" and meta["epoch_ns"] == 1_700_000_000_123_456_789
+    # through the CLI: export a Parquet back to Parquet, and inspect it
+    res = runner.invoke(app, ["export", str(direct), "--to", "parquet", "--out", str(out)])
+    assert res.exit_code == 0, res.stderr
+    (again,) = msdata.load(Path(res.stdout.strip()))
+    assert _stream_fields(again) == _stream_fields(src)
+    np.testing.assert_array_equal(again.t, src.t)
+    res = runner.invoke(app, ["inspect", str(direct), "--json"])
+    assert res.exit_code == 0, res.stderr
+    doc = json.loads(res.stdout)
+    assert doc["format"] == "parquet" and doc["streams"][0]["start_ns"] == src.start_ns
+    # a Parquet file from elsewhere: a clear error, no traceback
+    pd.DataFrame({"a": [1.0]}).to_parquet(tmp_path / "other.parquet")
+    res = runner.invoke(app, ["inspect", str(tmp_path / "other.parquet")])
+    assert res.exit_code == 2 and "without msdata metadata" in res.stderr

@@ -14,8 +14,8 @@ from msdata.io import formats, sniff
 DATA = Path(__file__).parent / "data"
 
 
-def test_registry_lists_the_four_readers() -> None:
-    assert [r.name for r in formats()] == ["xsens", "columns", "rosbag", "mcap"]
+def test_registry_lists_the_readers() -> None:
+    assert [r.name for r in formats()] == ["xsens", "columns", "rosbag", "mcap", "parquet"]
     for r in formats():
         assert r.options and r.description
 

@@ -140,11 +140,12 @@ def export_cmd(
 ) -> None:
     """Write every stream as a tidy table (``Stream.to_frame()``): ``<out>/<file>__<stream>.<ext>``.
 
-    CSV exports get a ``.columns.toml`` sidecar, so ``msdata inspect`` reads them back with their names,
-    frames and clock.
+    Parquet exports carry the frames, clock, units and rate in the file metadata and CSV exports get a
+    ``.columns.toml`` sidecar, so ``msdata inspect`` and ``msdata.load`` read them back as they were.
     """
     from msdata.errors import ParameterError
     from msdata.fileio import atomic_path, atomic_write_text
+    from msdata.io import write_parquet
 
     if to not in ("parquet", "csv"):
         raise _fail(ParameterError(f"--to must be 'parquet' or 'csv', not {to!r}"))
@@ -155,13 +156,12 @@ def export_cmd(
     try:
         for s in streams:
             target = out / f"{_safe(file.stem if file.is_file() else file.name)}__{_safe(s.name)}.{to}"
-            df = s.to_frame()
-            with atomic_path(target) as tmp:
-                if to == "parquet":
-                    df.to_parquet(tmp, index=False)
-                else:
+            if to == "parquet":
+                write_parquet(target, s)
+            else:
+                df = s.to_frame()
+                with atomic_path(target) as tmp:
                     df.to_csv(tmp, index=False)
-            if to == "csv":
                 atomic_write_text(target.with_name(target.name + ".columns.toml"), _sidecar(s, df.columns))
             written.append(target)
     except OSError as err:
@@ -180,6 +180,7 @@ def _sidecar(s: Any, cols: Any) -> str:
         f"name = {json.dumps(s.name)}",
         f'reference_frame = "{s.reference_frame}"',
         f'sensor_axes = "{s.sensor_axes}"',
+        f'vector_frame = "{s.vector_frame}"',
         f"clock = {json.dumps(s.clock)}",
     ]
     if s.nominal_rate_hz:

@@ -11,6 +11,8 @@ One reader per format, all behind :func:`load`, which picks the reader by the fi
               ``AnyReader``, :mod:`msdata.io.rosbag`
 ``mcap``      plain MCAP files (ros2msg/CDR and JSON channels) through ``mcap``,
               :mod:`msdata.io.mcapfile`
+``parquet``   msdata's own Parquet exports (frames, clock, units, rate in the file metadata),
+              :mod:`msdata.io.parquetfile`
 ============  =========================================================================================
 
 Every reader ends in :func:`msdata.stream.build_stream`, which validates and records the data-quality
@@ -28,7 +30,7 @@ from typing import TYPE_CHECKING, Any
 
 from msdata.errors import FormatError, ParameterError, UnknownFormatError, describe
 from msdata.io._common import COLUMN_STREAM_OPTIONS, decode_text, no_file_error, read_head
-from msdata.io.writers import write_columns_csv, write_mcap, write_rosbag1, write_xsens
+from msdata.io.writers import write_columns_csv, write_mcap, write_parquet, write_rosbag1, write_xsens
 
 if TYPE_CHECKING:
     from msdata.stream import Stream
@@ -42,6 +44,7 @@ __all__ = [
     "sniff",
     "write_columns_csv",
     "write_mcap",
+    "write_parquet",
     "write_rosbag1",
     "write_xsens",
 ]
@@ -125,6 +128,13 @@ READERS: tuple[ReaderInfo, ...] = (
         (".mcap",),
         ("topic", "clock", "reference_frame", "allow_unsorted"),
         "msdata.io.mcapfile",
+    ),
+    ReaderInfo(
+        "parquet",
+        "msdata's Parquet export (msdata export --to parquet): one stream, frames and clock in the metadata",
+        (".parquet",),
+        ("name",),
+        "msdata.io.parquetfile",
     ),
 )
 

@@ -206,6 +206,7 @@ COLUMN_STREAM_OPTIONS = (
     "euler_unit",
     "reference_frame",
     "sensor_axes",
+    "vector_frame",
     "rate_hz",
     "extras",
 )

@@ -44,6 +44,7 @@ from msdata.io._common import (
     require_finite_positive,
     sanitize_name,
 )
+from msdata.stream import REFERENCE_FRAMES, VECTOR_FRAMES
 
 if TYPE_CHECKING:
     import pandas as pd
@@ -87,7 +88,8 @@ PRESETS: dict[str, dict[str, Any]] = {
     # SensorLog (iOS) CSV: one row per update, each sensor with its own time column (s since reboot).
     # CoreMotion reports acceleration in g with the opposite sign of specific force (a phone lying
     # face up reads z = -1 g), hence scale = -1. The attitude quaternion's reference frame has z
-    # vertical and x arbitrary: reference_frame "unknown".
+    # vertical and x arbitrary or north, depending on the app setting: reference_frame "ZUP" (z up,
+    # heading arbitrary) holds for every setting.
     "sensorlog": {
         "stream": [
             {
@@ -116,7 +118,7 @@ PRESETS: dict[str, dict[str, Any]] = {
                     "unit": "rad/s",
                     "optional": True,
                 },
-                "reference_frame": "unknown",
+                "reference_frame": "ZUP",
             },
         ]
     },
@@ -210,6 +212,7 @@ class StreamSpec:
     euler: QuantitySpec | None = None
     reference_frame: str = "unknown"
     sensor_axes: str = "unknown"
+    vector_frame: str = "sensor"
     rate_hz: float | None = None
     extras: dict[str, tuple[str, str, float]] | str = field(default_factory=dict)
     optional: bool = False
@@ -245,6 +248,7 @@ _STREAM_KEYS = {
     "euler",
     "reference_frame",
     "sensor_axes",
+    "vector_frame",
     "rate_hz",
     "extras",
     "optional",
@@ -384,11 +388,12 @@ def _stream_spec(raw: Mapping[str, Any], where: str, index: int) -> StreamSpec:
             "both quat and euler given", where, f"stream[{index}]", "one orientation source", "quat and euler"
         )
     spec.reference_frame = check_choice(
-        raw.get("reference_frame", "unknown"), ("ENU", "NWU", "NED", "unknown"), "reference_frame", where
+        raw.get("reference_frame", "unknown"), REFERENCE_FRAMES, "reference_frame", where
     )
     spec.sensor_axes = check_choice(
         raw.get("sensor_axes", "unknown"), ("FLU", "FRD", "unknown"), "sensor_axes", where
     )
+    spec.vector_frame = check_choice(raw.get("vector_frame", "sensor"), VECTOR_FRAMES, "vector_frame", where)
     if raw.get("rate_hz") is not None:
         spec.rate_hz = require_finite_positive(raw["rate_hz"], "rate_hz", where)
     ex = raw.get("extras", {})
@@ -664,7 +669,7 @@ def _apply_flat(
             base["time"]["fine"] = {"column": flat["time_fine"], "unit": flat.get("time_fine_unit", "s")}
         if options.get("timezone"):
             base["time"]["timezone"] = options["timezone"]
-    for k in ("reference_frame", "sensor_axes", "rate_hz", "extras"):
+    for k in ("reference_frame", "sensor_axes", "vector_frame", "rate_hz", "extras"):
         if k in flat:
             base[k] = flat[k]
     base["name"] = raw["name"]
@@ -676,6 +681,7 @@ def _stream_to_raw(spec: StreamSpec) -> dict[str, Any]:
         "name": spec.name,
         "reference_frame": spec.reference_frame,
         "sensor_axes": spec.sensor_axes,
+        "vector_frame": spec.vector_frame,
     }
     if spec.time:
         out["time"] = {"column": spec.time.column, "unit": spec.time.unit, "timezone": spec.time.timezone}
@@ -1010,6 +1016,7 @@ def read(path: Path, **options: Any) -> list[Stream]:
             nominal_rate_hz=spec.rate_hz,
             reference_frame=spec.reference_frame,
             sensor_axes=spec.sensor_axes,
+            vector_frame=spec.vector_frame,
         )
         streams.append(stream)
     return streams

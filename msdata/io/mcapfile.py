@@ -27,6 +27,7 @@ import numpy as np
 from msdata.errors import Finding, FormatError, ParameterError, describe
 from msdata.io._common import check_choice
 from msdata.io.rosbag import IMU_TYPES, MCAP_MAGIC, ImuArrays, imu_stream, in_rosbag2_folder
+from msdata.stream import REFERENCE_FRAMES
 
 if TYPE_CHECKING:
     from msdata.stream import Stream
@@ -191,9 +192,7 @@ def read(
 
     where = str(path)
     clock = check_choice(clock, ("header", "log"), "clock", where)
-    reference_frame = check_choice(
-        reference_frame, ("ENU", "NWU", "NED", "unknown"), "reference_frame", where
-    )
+    reference_frame = check_choice(reference_frame, REFERENCE_FRAMES, "reference_frame", where)
     wanted = None if topic is None else ([topic] if isinstance(topic, str) else list(topic))
     file_findings: list[Finding] = []
     channels: dict[int, _Channel | None] = {}

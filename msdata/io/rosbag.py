@@ -29,6 +29,7 @@ from numpy.typing import NDArray
 
 from msdata.errors import Finding, FormatError, MsdataError, ParameterError, describe
 from msdata.io._common import check_choice
+from msdata.stream import REFERENCE_FRAMES
 
 if TYPE_CHECKING:
     from msdata.stream import Stream
@@ -462,9 +463,7 @@ def read(
         topic=topic,
         clock=check_choice(clock, ("header", "log"), "clock", where),
         default_typestore=_typestore(typestore, where),
-        reference_frame=check_choice(
-            reference_frame, ("ENU", "NWU", "NED", "unknown"), "reference_frame", where
-        ),
+        reference_frame=check_choice(reference_frame, REFERENCE_FRAMES, "reference_frame", where),
         allow_unsorted=bool(allow_unsorted),
     )
     errors = _rosbags_errors()

@@ -26,7 +26,15 @@ from msdata.fileio import atomic_path
 if TYPE_CHECKING:
     from msdata.stream import Stream
 
-__all__ = ["write_columns_csv", "write_mcap", "write_rosbag1", "write_xsens"]
+__all__ = [
+    "PARQUET_METADATA_KEY",
+    "parquet_metadata",
+    "write_columns_csv",
+    "write_mcap",
+    "write_parquet",
+    "write_rosbag1",
+    "write_xsens",
+]
 
 FloatArray = NDArray[np.float64]
 PathLike = str | os.PathLike[str]
@@ -720,4 +728,68 @@ def write_mcap(
                 )
                 seq[topic] += 1
             w.finish()
+    return out
+
+
+# --------------------------------------------------------------------------------------------- Parquet
+PARQUET_METADATA_KEY = b"msdata"
+"""Key of the JSON document in a Parquet export's file metadata (read by :mod:`msdata.io.parquetfile`)."""
+
+_PARQUET_UNITS = {"t_s": "s", "time_ns": "ns"}
+
+
+def parquet_metadata(stream: Stream, columns: Sequence[str]) -> dict[str, Any]:
+    """The JSON document a Parquet export carries: the stream's metadata (frames, clock, rate, units) and
+    which column holds which extra."""
+    units = dict(_PARQUET_UNITS)
+    units.update({c: "m/s2" for c in columns if c.startswith("acc_")})
+    units.update({c: "rad/s" for c in columns if c.startswith("gyr_")})
+    units.update({c: "1" for c in columns if c.startswith("quat_")})
+    extras = {}
+    for key in stream.extras:
+        unit = stream.extras_units.get(key, "")
+        col = f"{key}_{unit}" if unit and not key.endswith(unit) else key
+        extras[col] = {"name": key, "unit": unit}
+        units[col] = unit
+    return {
+        "schema": 1,
+        "name": stream.name,
+        "epoch_ns": int(stream.epoch_ns),
+        "clock": stream.clock,
+        "nominal_rate_hz": stream.nominal_rate_hz,
+        "reference_frame": stream.reference_frame,
+        "sensor_axes": stream.sensor_axes,
+        "vector_frame": stream.vector_frame,
+        "device": stream.device,
+        "frame_id": stream.frame_id,
+        "exported_from": {"source": stream.source, "format": stream.format},
+        "quantities": list(stream.quantities),
+        "quat_order": "wxyz",
+        "units": units,
+        "extras": extras,
+    }
+
+
+def write_parquet(path: PathLike, stream: Stream) -> Path:
+    """Write one stream as a Parquet table (``Stream.to_frame()``) whose file metadata carries the frames,
+    clock, units and rate, so that :func:`msdata.load` reads it back to an identical stream.
+
+    The key ``msdata`` of the Parquet key-value metadata holds a JSON document
+    (:func:`parquet_metadata`): ``name``, ``epoch_ns`` (integer ns of ``t_s = 0`` on ``clock``),
+    ``clock``, ``nominal_rate_hz``, ``reference_frame``, ``sensor_axes``, ``vector_frame``, ``device``,
+    ``frame_id``, ``units`` (column → unit), ``extras`` (column → extra name and unit) and
+    ``exported_from`` (the original file and reader). ``t_s`` (float64 s since the epoch) is the time
+    read back; ``time_ns`` (int64 ns on the clock) is there for other tools.
+    """
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    df = stream.to_frame()
+    table = pa.Table.from_pandas(df, preserve_index=False)
+    meta = dict(table.schema.metadata or {})
+    meta[PARQUET_METADATA_KEY] = json.dumps(parquet_metadata(stream, list(df.columns))).encode()
+    table = table.replace_schema_metadata(meta)
+    out = Path(path)
+    with atomic_path(out) as tmp:
+        pq.write_table(table, tmp)
     return out

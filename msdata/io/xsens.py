@@ -46,6 +46,7 @@ from msdata.io._common import (
     require_finite_positive,
     sanitize_name,
 )
+from msdata.stream import REFERENCE_FRAMES
 
 if TYPE_CHECKING:
     import pandas as pd
@@ -296,9 +297,7 @@ def read(
     if rate_hz is not None:
         rate_hz = require_finite_positive(rate_hz, "rate_hz", where)
     if reference_frame is not None:
-        reference_frame = check_choice(
-            reference_frame, ("ENU", "NWU", "NED", "unknown"), "reference_frame", where
-        )
+        reference_frame = check_choice(reference_frame, REFERENCE_FRAMES, "reference_frame", where)
 
     head = read_head(path)
     text = decode_text(head)

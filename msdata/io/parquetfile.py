@@ -1,0 +1,125 @@
+"""Reader for msdata's own Parquet exports (``msdata export --to parquet``, :func:`msdata.io.write_parquet`).
+
+A Parquet export holds one stream: the columns of ``Stream.to_frame()`` (``t_s``, ``time_ns``,
+``acc_*_m_s2``, ``gyr_*_rad_s``, ``quat_w..z``, extras) and, in the file's key-value metadata under
+``msdata``, a JSON document with the frames, clock, units and rate (:func:`msdata.io.writers.
+parquet_metadata`). Reading it back gives a stream identical to the exported one (same times, samples,
+epoch, clock, frames, rate, extras and units); ``source`` becomes the Parquet file and ``format``
+``"parquet"`` (the original file and reader are in the log).
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Mapping
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from msdata.errors import FormatError, describe
+
+if TYPE_CHECKING:
+    from msdata.stream import Stream
+
+__all__ = ["read", "sniff"]
+
+MAGIC = b"PAR1"
+
+
+def sniff(path: Path, head: bytes, options: Mapping[str, Any]) -> bool:
+    """A file starting with the Parquet magic bytes ``PAR1``."""
+    return not path.is_dir() and head[:4] == MAGIC
+
+
+def _metadata(path: Path, table: Any) -> dict[str, Any]:
+    from msdata.io.writers import PARQUET_METADATA_KEY
+
+    kv = table.schema.metadata or {}
+    raw = kv.get(PARQUET_METADATA_KEY)
+    if raw is None:
+        keys = ", ".join(repr(k.decode(errors="replace")) for k in kv)
+        raise FormatError(
+            describe(
+                "Parquet file without msdata metadata",
+                file=path,
+                field="msdata",
+                expected="an msdata Parquet export (key 'msdata' in the file metadata: frames, clock, units)",
+                found=f"keys {keys}" if keys else "no key-value metadata",
+                fix="read the table with pandas and build the stream with msdata.build_stream, or export the "
+                "recording again with `msdata export --to parquet`",
+            )
+        )
+    try:
+        meta = json.loads(raw)
+    except json.JSONDecodeError as err:
+        raise FormatError(
+            describe("invalid msdata metadata", file=path, field="msdata", found=str(err))
+        ) from err
+    if not isinstance(meta, dict) or meta.get("schema") != 1:
+        raise FormatError(
+            describe(
+                "unknown msdata metadata",
+                file=path,
+                field="msdata.schema",
+                expected="schema 1",
+                found=repr(meta.get("schema") if isinstance(meta, dict) else meta),
+            )
+        )
+    return meta
+
+
+def _block(path: Path, cols: Mapping[str, Any], names: list[str]) -> Any:
+    present = [n in cols for n in names]
+    if not any(present):
+        return None
+    if not all(present):
+        missing = [n for n, p in zip(names, present, strict=True) if not p]
+        raise FormatError(
+            describe("incomplete quantity", file=path, field=", ".join(missing), expected="every component")
+        )
+    return np.column_stack([np.asarray(cols[n], dtype=np.float64) for n in names])
+
+
+def read(path: Path, **options: Any) -> list[Stream]:
+    """Read a Parquet export back into its one stream (see the module notes); ``name=`` renames it."""
+    import pyarrow.parquet as pq
+
+    from msdata.stream import build_stream
+
+    try:
+        table = pq.read_table(path)
+    except Exception as err:  # pyarrow raises ArrowInvalid, OSError, ...
+        raise FormatError(describe("cannot read the Parquet file", file=path, found=str(err))) from err
+    meta = _metadata(path, table)
+    cols = {n: table.column(n).to_numpy() for n in table.column_names}
+    if "t_s" not in cols:
+        raise FormatError(describe("no time column", file=path, field="t_s", found=", ".join(cols)))
+    extras = {
+        v["name"]: np.asarray(cols[c], dtype=np.float64) for c, v in meta["extras"].items() if c in cols
+    }
+    units = {v["name"]: v["unit"] for c, v in meta["extras"].items() if c in cols and v["unit"]}
+    origin = meta.get("exported_from") or {}
+    return [
+        build_stream(
+            name=str(options.get("name") or meta["name"]),
+            t_s=np.asarray(cols["t_s"], dtype=np.float64),
+            epoch_ns=int(meta["epoch_ns"]),
+            acc=_block(path, cols, [f"acc_{a}_m_s2" for a in "xyz"]),
+            gyr=_block(path, cols, [f"gyr_{a}_rad_s" for a in "xyz"]),
+            quat=_block(path, cols, [f"quat_{c}" for c in "wxyz"]),
+            quat_order="wxyz",
+            extras=extras,
+            extras_units=units,
+            log=[f"read from a Parquet export of {origin.get('source')!r} ({origin.get('format')} reader)"],
+            source=str(path),
+            format="parquet",
+            device=str(meta.get("device", "")),
+            frame_id=str(meta.get("frame_id", "")),
+            clock=str(meta.get("clock", "unknown")),
+            nominal_rate_hz=meta.get("nominal_rate_hz"),
+            reference_frame=str(meta.get("reference_frame", "unknown")),
+            sensor_axes=str(meta.get("sensor_axes", "unknown")),
+            vector_frame=str(meta.get("vector_frame", "sensor")),
+        )
+    ]

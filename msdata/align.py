@@ -37,8 +37,10 @@ if TYPE_CHECKING:
     from msdata.session import ClockSpec
 
 __all__ = [
+    "SIGNALS",
     "ClockEstimate",
     "apply_clock",
+    "choose_signal",
     "correlation_peak",
     "estimate_clock",
     "estimate_offset",
@@ -46,6 +48,7 @@ __all__ = [
     "normalized_xcorr",
     "resample",
     "shared_signal",
+    "signal_problem",
 ]
 
 FloatArray = NDArray[np.float64]
@@ -174,8 +177,62 @@ def _finite_runs(mask: NDArray[np.bool_]) -> list[tuple[int, int]]:
     return list(zip(starts.tolist(), stops.tolist(), strict=True))
 
 
+Signal = Literal["yaw_rate", "acc", "a_y", "speed"]
+SIGNALS: tuple[Signal, ...] = ("yaw_rate", "a_y", "speed", "acc")
+"""The shared signals, in the order :func:`choose_signal` falls back through them."""
+
+
+def _recorded(a: FloatArray | None) -> NDArray[np.bool_]:
+    """Which of the three axes of ``a`` hold any value (all False for ``None``)."""
+    if a is None:
+        return np.zeros(3, dtype=bool)
+    return np.asarray(~np.all(np.isnan(a), axis=0), dtype=bool)
+
+
+def signal_problem(stream: Stream, signal: Signal) -> str | None:
+    """Why ``stream`` cannot give ``signal`` (``None`` when it can)."""
+    if signal == "acc":
+        rec = _recorded(stream.acc)
+        if stream.acc is None:
+            return "no acceleration"
+        if not rec.all():
+            return "acceleration axis " + ", ".join("xyz"[i] for i in np.flatnonzero(~rec)) + " not recorded"
+        return None
+    if signal == "a_y":
+        return None if _recorded(stream.acc)[1] else "no lateral (y) acceleration"
+    if signal == "speed":
+        from msdata.frames import vehicle_speed
+
+        return None if vehicle_speed(stream) is not None else "no speed channel"
+    if stream.quat is not None or _recorded(stream.gyr).any():
+        return None
+    return "neither orientation nor angular velocity"
+
+
+def choose_signal(
+    reference: Stream, stream: Stream, wanted: str, default: Signal | None = None
+) -> tuple[Signal, str | None]:
+    """The shared signal to cross-correlate: ``wanted`` unless it is ``"auto"``; for ``"auto"`` the
+    ``default`` when both streams can give it, else the first of :data:`SIGNALS` both can give. Returns
+    the signal and a note when ``"auto"`` had to fall back (``None`` otherwise)."""
+    if wanted != "auto":
+        return wanted, None  # type: ignore[return-value]
+    order = ([default] if default else []) + [s for s in SIGNALS if s != default]
+    for sig in order:
+        if signal_problem(reference, sig) is None and signal_problem(stream, sig) is None:
+            if default is None or sig == default:
+                return sig, None
+            why = signal_problem(reference, default) or signal_problem(stream, default)
+            return sig, f"signal {default!r} unusable ({why}): cross-correlating {sig!r} instead"
+    return default or "yaw_rate", None
+
+
 def shared_signal(
-    stream: Stream, signal: Literal["yaw_rate", "acc"], *, max_rate_hz: float | None = 25.0
+    stream: Stream,
+    signal: Signal,
+    *,
+    max_rate_hz: float | None = 25.0,
+    body_from_sensor: Any = None,
 ) -> tuple[FloatArray, FloatArray]:
     """The mounting-independent signal a stream shares with the vehicle IMU, at its own samples.
 
@@ -189,11 +246,17 @@ def shared_signal(
         ``rotvec(R_{k+1} R_k⁻¹)/Δt`` at the midpoints, z component (sign flipped for a z-down NED
         reference). Else from the gyro projected on the gravity direction (unit mean specific force,
         which points up in sensor axes), else the gyro z axis.
-        ``"acc"``: the norm |f| of the specific force, m/s² (rotation-invariant).
+        ``"acc"``: the norm |f| of the specific force, m/s² (rotation-invariant; needs all three axes).
+        ``"a_y"``: the lateral specific force, m/s²: the y component in body axes through
+        ``body_from_sensor`` (the sensor's FLU y axis without it). For logs without vertical structure
+        (a CAN export with a_x and a_y only).
+        ``"speed"``: the speed channel, m/s (:func:`msdata.frames.vehicle_speed`).
     max_rate_hz
         The orientation-based yaw rate is computed over intervals of every k-th sample so that its
         rate is at most this (the mean rate over each interval, at its midpoint: a boxcar low-pass;
         enough for a cross-correlation low-passed at 5 Hz). ``None`` uses every sample.
+    body_from_sensor
+        A SciPy ``Rotation`` (the mounting, FLU sensor axes) for ``"a_y"``.
 
     Returns
     -------
@@ -202,29 +265,46 @@ def shared_signal(
     """
     from scipy.spatial.transform import Rotation
 
-    if signal == "acc":
-        if stream.acc is None:
-            raise DataQualityError(
-                describe(
-                    "no acceleration to cross-correlate",
-                    file=stream.source or stream.name,
-                    field="clock.signal",
-                    expected="a stream with acceleration for signal 'acc'",
-                    found="quantities " + ", ".join(stream.quantities),
-                    fix="use signal = 'yaw_rate' or a known offset",
-                )
-            )
-        return np.asarray(stream.t), np.linalg.norm(stream.acc, axis=1)
-    if signal != "yaw_rate":
+    if signal not in SIGNALS:
         raise ParameterError(
             describe(
-                "unknown shared signal", field="signal", expected="'yaw_rate' or 'acc'", found=repr(signal)
+                "unknown shared signal",
+                field="signal",
+                expected=" / ".join(map(repr, SIGNALS)),
+                found=repr(signal),
+            )
+        )
+    problem = signal_problem(stream, signal)
+    if problem is not None:
+        raise DataQualityError(
+            describe(
+                f"cannot cross-correlate {signal!r}",
+                file=stream.source or stream.name,
+                field="clock.signal",
+                expected=f"a stream that records what signal {signal!r} needs",
+                found=problem,
+                fix="choose another clock.signal ('yaw_rate', 'a_y', 'speed', 'acc') or give a known offset",
             )
         )
     t = np.asarray(stream.t)
-    if stream.gyr is not None:
-        g = stream.gyr
-        if stream.acc is not None:
+    if signal == "acc":
+        return t, np.linalg.norm(np.asarray(stream.acc), axis=1)
+    if signal == "a_y":
+        from msdata.frames import body_vectors
+
+        acc = body_vectors(stream.acc, body_from_sensor=body_from_sensor, sensor_axes=stream.sensor_axes)
+        assert acc is not None
+        return t, np.asarray(acc[:, 1])
+    if signal == "speed":
+        from msdata.frames import vehicle_speed
+
+        speed = vehicle_speed(stream)
+        assert speed is not None
+        return t, np.asarray(speed, dtype=np.float64)
+    if stream.gyr is not None and _recorded(stream.gyr).any():
+        g = np.where(_recorded(stream.gyr), stream.gyr, 0.0)  # unrecorded axes do not contribute
+        rec = _recorded(stream.acc)
+        if stream.acc is not None and rec.all():
             up = np.nanmean(stream.acc, axis=0)
             norm = float(np.linalg.norm(up))
             if np.isfinite(norm) and norm > 1.0:
@@ -416,7 +496,8 @@ def estimate_clock(
     *,
     label: str | None = None,
     rate_hz: float = 100.0,
-    default_signal: Literal["yaw_rate", "acc"] | None = None,
+    default_signal: Signal | None = None,
+    mountings: tuple[Any, Any] = (None, None),
 ) -> tuple[ClockEstimate, list[Finding]]:
     """Work out the clock mapping of ``stream`` onto ``reference``'s timeline from a :class:`ClockSpec`.
 
@@ -428,11 +509,17 @@ def estimate_clock(
     (iteratively dropping windows more than 3 robust standard deviations, at least one sample, off
     the line), whose intercept and slope give offset and drift.
 
+    ``spec.signal = "auto"`` takes ``default_signal`` when both streams can give it, else the first of
+    ``yaw_rate``, ``a_y``, ``speed``, ``acc`` they can (:func:`choose_signal`; a ``clock_signal`` info
+    finding says so). ``mountings`` (reference, stream) are the given ``body_from_sensor`` rotations used
+    by ``"a_y"`` (``None``: the sensor's own y axis).
+
     Returns
     -------
     estimate, findings
         A poor peak (< ``spec.min_quality``) gives a ``clock_poor`` finding (warning; error and the
-        starting guess kept when below half of it).
+        starting guess kept when below half of it); a lag within two samples (or 2 %) of the edge of the
+        search range gives ``clock_lag_at_edge`` (warning: the true offset may lie outside it).
     """
     name = label or stream.name
     findings: list[Finding] = []
@@ -452,15 +539,11 @@ def estimate_clock(
 
     # --- xcorr
     initial = (start_off if spec.initial == "start" else 0.0) + spec.offset_s
-    sig: Literal["yaw_rate", "acc"]
-    if spec.signal != "auto":
-        sig = spec.signal
-    elif default_signal is not None:
-        sig = default_signal
-    else:
-        sig = "yaw_rate" if (stream.quat is not None or stream.gyr is not None) else "acc"
-    t_r, x_r = shared_signal(reference, sig)
-    t_s, x_s = shared_signal(stream, sig)
+    sig, note = choose_signal(reference, stream, spec.signal, default_signal)
+    if note:
+        findings.append(Finding("info", "clock_signal", note, source=name))
+    t_r, x_r = shared_signal(reference, sig, body_from_sensor=mountings[0])
+    t_s, x_s = shared_signal(stream, sig, body_from_sensor=mountings[1])
     t_s = t_s + (stream.epoch_ns - ref_ep) * 1e-9
     second: list[tuple[float, float]] = []
     off, peak = estimate_offset(
@@ -497,6 +580,18 @@ def estimate_clock(
         )
         return ClockEstimate(name, "xcorr", initial, 0.0, initial, sig, None, 0, ok=False), findings
     ok = True
+    edge = spec.max_lag_s - max(2.0 / rate_hz, 0.02 * spec.max_lag_s)
+    if abs(off - initial) >= edge:
+        findings.append(
+            Finding(
+                "warning",
+                "clock_lag_at_edge",
+                f"the clock estimate from {sig} ({off:+.3f} s, {off - initial:+.3f} s from the starting "
+                f"guess) lies at the edge of the search range ±{spec.max_lag_s:g} s: the true offset may lie "
+                "outside it; widen clock.max_lag_s or give a better starting guess (initial_offset_s)",
+                source=name,
+            )
+        )
     if not peak >= spec.min_quality:
         bad = not peak >= 0.5 * spec.min_quality
         findings.append(

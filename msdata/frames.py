@@ -42,9 +42,12 @@ __all__ = [
     "compose",
     "compute_head_frames",
     "compute_vehicle_frames",
+    "course_heading",
     "detect_still",
     "detect_stills",
     "earth_from_body",
+    "earth_vectors_to_sensor",
+    "earth_vectors_to_vehicle",
     "enu_from_reference",
     "estimate_heading_offset",
     "estimate_mounting",
@@ -553,6 +556,16 @@ class MountingEstimate:
         Largest angle between the posture of one still period and the estimate, degrees (0 for one).
     rejected
         Still periods left out because the sensor moved during them.
+    source
+        Where the tilt (roll, pitch) came from: ``"stills"``, ``"drive"`` (the drive's mean specific
+        force, where stills are few or disagree) or ``"calibration"``.
+    residual_deg
+        Angle between the still periods' gravity direction and the drive's mean specific force, degrees
+        (NaN when either is unavailable): large on a tilted road or with a sustained acceleration.
+    yaw_source
+        Where the yaw came from: ``"stills"`` (speeding up after and braking before the still periods),
+        ``"speed"`` (the horizontal specific force along the speed's derivative over the drive),
+        ``"turns"`` (the lateral axis from the turns: a_y = v·r follows the yaw rate), or ``""``.
     """
 
     stream: str
@@ -564,6 +577,9 @@ class MountingEstimate:
     yaw_estimated: bool
     spread_deg: float = 0.0
     rejected: int = 0
+    source: str = "stills"
+    residual_deg: float = float("nan")
+    yaw_source: str = ""
 
     @property
     def still_s(self) -> Span | None:
@@ -647,6 +663,11 @@ def estimate_mounting(
     max_motion_m_s2: float = 0.3,
     max_motion_deg: float = 1.5,
     max_spread_deg: float = 2.0,
+    from_drive: bool = False,
+    speed_m_s: ArrayLike | None = None,
+    min_stills: int = 3,
+    min_motion_s: float = 60.0,
+    max_road_tilt_deg: float = 1.5,
     label: str = "",
 ) -> tuple[MountingEstimate, list[Finding]]:
     """Estimate ``body_from_sensor`` from every still period, and the yaw from the car's forward motion.
@@ -661,6 +682,19 @@ def estimate_mounting(
     weighted by their samples. The yaw about the vertical is not observable from gravity: with acc, the
     mean horizontal specific force of the levelled sensor over ``accel_window_s`` after each still (the
     car accelerating) minus before it (braking) points forward (+x); without acc it stays 0.
+
+    **From the drive itself** (``from_drive``, for a vehicle IMU whose body up is +z): over at least
+    ``min_motion_s`` of motion (outside the stills) the mean specific force is gravity plus the mean
+    acceleration, which is ≈ 0 from rest to rest (Δv / T) and over balanced turns. The angle between
+    it and the stills' gravity direction is ``residual_deg``; above ``max_road_tilt_deg`` it gives
+    ``mounting_road_tilt`` (a stop on a tilted road, or a sustained acceleration). The tilt comes from
+    the drive's mean (``source = "drive"``) where the stills disagree (spread > ``max_spread_deg``), where
+    there is none, or where fewer than ``min_stills`` are usable and the residual is above
+    ``max_road_tilt_deg`` (a few stops on a tilted road); else from the stills, which are the more
+    precise when they agree with the drive. Where the stills give no yaw, the yaw comes from the drive:
+    the levelled horizontal specific force along the derivative of ``speed_m_s`` (braking and
+    accelerating) when a speed is given, else the lateral axis from the turns (a_y = v·r correlates with
+    the yaw rate of ``gyr``).
 
     Parameters
     ----------
@@ -680,13 +714,25 @@ def estimate_mounting(
         The periods are a declared calibration posture: never rejected for motion (a finding instead).
     max_spread_deg
         Still periods whose postures differ from the estimate by more than this give a finding.
+    from_drive, speed_m_s, min_stills, min_motion_s, max_road_tilt_deg
+        The estimate from the drive itself (above); ``speed_m_s`` on ``t``, m/s.
 
     Returns
     -------
     estimate, findings
         ``still_missing`` (error, identity returned), ``still_moving`` (warning), ``mounting_stills_disagree``
-        (warning), ``mounting_yaw``.
+        (warning), ``mounting_road_tilt`` (warning), ``mounting_from_drive`` (warning: no still period at
+        all), ``mounting_yaw``.
     """
+    if from_drive and up_in_body is not None:
+        raise ParameterError(
+            describe(
+                "the mounting from the drive's mean specific force needs +z as the body's up",
+                field="up_in_body",
+                expected="None with from_drive=True (a vehicle IMU)",
+                found="an up direction",
+            )
+        )
     tt = np.asarray(t, dtype=np.float64)
     a = None if acc is None else np.asarray(acc, dtype=np.float64)
     g = None if gyr is None else np.asarray(gyr, dtype=np.float64)
@@ -698,31 +744,29 @@ def estimate_mounting(
         return _identity(label, "no acc or orientation to estimate the mounting from")
     up_b = _up_body(up_in_body, tt.size)
     spans = _stills_for(tt, a, g, up_s, rate_hz, stills, still_s)
-    if not spans:
-        return _identity(
-            label,
-            "no still period found (≥ 0.5 s with acc SD < 0.15 m/s² and gyro < 0.03 rad/s) to estimate "
-            "the mounting: identity used; give still = { start_s, end_s } in the drive",
-        )
+    drive = _drive_up(tt, a, spans, min_motion_s) if from_drive and a is not None else None
     found = []
     for sp in spans:
         st = _still_stats((tt >= sp[0]) & (tt <= sp[1]), a, up_s, up_b)
         if st is not None:
             found.append(_Still(sp, st.up_sensor, st.up_body, st.motion, st.gnorm, st.n))
-    if not found:
-        return _identity(label, "the still periods hold no valid samples of this sensor")
-    used, findings = _reject_moving(found, a is not None, declared, max_motion_m_s2, max_motion_deg, label)
-    return _combine(
-        tt,
-        a,
-        used,
-        len(found) - len(used),
-        label,
-        findings,
-        accel_window_s=accel_window_s,
-        min_forward_m_s2=min_forward_m_s2,
-        max_spread_deg=max_spread_deg,
+    if not found and drive is None:
+        return _identity(
+            label,
+            "no still period found (≥ 0.5 s with acc SD < 0.15 m/s² and gyro < 0.03 rad/s) to estimate "
+            "the mounting"
+            + (" (or one without valid samples of this sensor)" if spans else "")
+            + ": identity used; give still = { start_s, end_s } in the drive",
+        )
+    used, findings = (
+        _reject_moving(found, a is not None, declared, max_motion_m_s2, max_motion_deg, label)
+        if found
+        else ([], [])
     )
+    opts = _MountOptions(
+        accel_window_s, min_forward_m_s2, max_spread_deg, min_stills, max_road_tilt_deg, rate_hz
+    )
+    return _combine(tt, a, g, speed_m_s, used, len(found) - len(used), drive, label, findings, opts)
 
 
 def _identity(label: str, msg: str) -> tuple[MountingEstimate, list[Finding]]:
@@ -799,45 +843,155 @@ def _reject_moving(
     return [s for s in found if not moving(s)], findings
 
 
+@dataclass(frozen=True)
+class _MountOptions:
+    accel_window_s: float
+    min_forward_m_s2: float
+    max_spread_deg: float
+    min_stills: int
+    max_road_tilt_deg: float
+    rate_hz: float
+
+
+@dataclass(frozen=True)
+class _DriveUp:
+    up_sensor: FloatArray  # unit mean specific force over the motion, sensor axes
+    duration_s: float
+
+
+def _drive_up(tt: FloatArray, a: FloatArray, spans: Sequence[Span], min_motion_s: float) -> _DriveUp | None:
+    """The mean specific force direction over the motion (outside the stills), if there is enough."""
+    moving = np.all(np.isfinite(a), axis=1)
+    for s0, s1 in spans:
+        moving &= ~((tt >= s0) & (tt <= s1))
+    dur = float(moving.sum()) * float(np.median(np.diff(tt))) if tt.size > 1 else 0.0
+    if dur < min_motion_s:
+        return None
+    m = a[moving].mean(axis=0)
+    n = float(np.linalg.norm(m))
+    return _DriveUp(m / n, dur) if np.isfinite(n) and n > 5.0 else None
+
+
+def _still_tilt(used: list[_Still]) -> tuple[Rotation, list[Rotation]]:
+    R = _rot()
+    tilts = [R.align_vectors([s.up_body], [s.up_sensor])[0] for s in used]
+    return R.concatenate(tilts).mean(weights=[s.n for s in used]), tilts
+
+
+def _pick_tilt(
+    used: list[_Still], drive: _DriveUp | None, label: str, findings: list[Finding], o: _MountOptions
+) -> tuple[Rotation, float, str, float]:
+    """(tilt, spread deg, source, residual deg): the stills' mean tilt, or the drive's where the stills
+    are few or disagree; findings on disagreeing stills and on a tilted road."""
+    R = _rot()
+    z = np.array([0.0, 0.0, 1.0])
+    spread = 0.0
+    tilt_s = None
+    if used:
+        tilt_s, tilts = _still_tilt(used)
+        spread = max(float(np.degrees((t * tilt_s.inv()).magnitude())) for t in tilts)
+        if spread > o.max_spread_deg:
+            msg = (
+                f"the sensor's resting posture differs by up to {spread:.1f}° between the {len(used)} still "
+                f"periods (> {o.max_spread_deg:g}°): "
+                + (
+                    "the drive's mean specific force is used"
+                    if drive is not None
+                    else "the mean posture is used"
+                )
+            )
+            findings.append(Finding("warning", "mounting_stills_disagree", msg, stream=label or None))
+    if drive is None:
+        assert tilt_s is not None
+        return tilt_s, spread, "stills", float("nan")
+    tilt_d = R.align_vectors([z], [drive.up_sensor])[0]
+    if tilt_s is None:
+        msg = (
+            f"no still period: the mounting's tilt comes from the drive's mean specific force "
+            f"({drive.duration_s:.0f} s of motion; exact when the car ends at the speed it started with)"
+        )
+        findings.append(Finding("warning", "mounting_from_drive", msg, stream=label or None))
+        return tilt_d, spread, "drive", float("nan")
+    u_still = tilt_s.inv().apply(z)
+    residual = float(np.degrees(np.arccos(np.clip(u_still @ drive.up_sensor, -1.0, 1.0))))
+    tilted = residual > o.max_road_tilt_deg
+    few = (len(used) < o.min_stills and tilted) or spread > o.max_spread_deg
+    if tilted:
+        spans = ", ".join(f"{s.span[0]:.1f}–{s.span[1]:.1f} s" for s in used)
+        what = (
+            f"the {len(used)} still period(s) ({spans})"
+            f" differ by {residual:.1f}° from the drive's mean specific force ({drive.duration_s:.0f} s of "
+            "motion): a stop on a tilted road or slope, or a sustained acceleration; "
+        )
+        use = "the drive's mean is used" if few else f"the {len(used)} agreeing still periods are used"
+        findings.append(Finding("warning", "mounting_road_tilt", what + use, stream=label or None))
+    return (tilt_d if few else tilt_s), spread, ("drive" if few else "stills"), residual
+
+
+def _drive_yaw(
+    tt: FloatArray, a: FloatArray, gyr: FloatArray | None, speed: FloatArray | None, tilt: Rotation, fs: float
+) -> tuple[float, str] | None:
+    """Mounting yaw from the drive: the levelled horizontal specific force along dv/dt (braking and
+    accelerating) when a speed is given, else the lateral axis from the turns (a_y = v·r follows the yaw
+    rate r); ``None`` when the relation is weak (|r| < 0.5)."""
+    from scipy.ndimage import uniform_filter1d
+
+    w = max(1, round(fs))
+    lev = np.asarray(tilt.apply(np.where(np.isfinite(a), a, 0.0)), dtype=np.float64)
+    ok = np.all(np.isfinite(a), axis=1)
+    h = uniform_filter1d(lev[:, :2], w, axis=0, mode="nearest")
+    if speed is not None and np.isfinite(speed).sum() > 10 * w:
+        v = np.interp(tt, tt[np.isfinite(speed)], speed[np.isfinite(speed)])
+        ref, how, turn = np.gradient(uniform_filter1d(v, w, mode="nearest"), tt), "speed", 0.0
+    elif gyr is not None and np.all(np.isfinite(gyr[:, :]), axis=1).sum() > 10 * w:
+        r = np.asarray(tilt.apply(np.nan_to_num(gyr)), dtype=np.float64)[:, 2]
+        ref, how, turn = uniform_filter1d(r, w, mode="nearest"), "turns", np.pi / 2
+        ok &= np.all(np.isfinite(gyr), axis=1)
+    else:
+        return None
+    hc, rc = h[ok] - h[ok].mean(axis=0), ref[ok] - ref[ok].mean()
+    d = hc.T @ rc
+    if not np.any(d):
+        return None
+    proj = hc @ (d / np.linalg.norm(d))
+    corr = float(proj @ rc / np.sqrt((proj @ proj) * (rc @ rc)))
+    if not corr >= 0.5:
+        return None
+    return float(np.arctan2(d[1], d[0]) - turn), how
+
+
 def _combine(
     tt: FloatArray,
     a: FloatArray | None,
+    g: FloatArray | None,
+    speed: ArrayLike | None,
     used: list[_Still],
     rejected: int,
+    drive: _DriveUp | None,
     label: str,
     findings: list[Finding],
-    *,
-    accel_window_s: float,
-    min_forward_m_s2: float,
-    max_spread_deg: float,
+    o: _MountOptions,
 ) -> tuple[MountingEstimate, list[Finding]]:
     R = _rot()
-    tilts = [R.align_vectors([s.up_body], [s.up_sensor])[0] for s in used]
-    tilt = R.concatenate(tilts).mean(weights=[s.n for s in used])
-    spread = max(float(np.degrees((t * tilt.inv()).magnitude())) for t in tilts)
-    if spread > max_spread_deg:
-        findings.append(
-            Finding(
-                "warning",
-                "mounting_stills_disagree",
-                f"the sensor's resting posture differs by up to {spread:.1f}° between the {len(used)} still "
-                f"periods (> {max_spread_deg:g}°): the mean posture is used",
-                stream=label or None,
-            )
-        )
-    yaw, yaw_ok = 0.0, False
+    tilt, spread, source, residual = _pick_tilt(used, drive, label, findings, o)
+    yaw, yaw_src = 0.0, ""
     if a is not None:
-        yaw, h = _forward_yaw(tt, a, tilt, [s.span for s in used], accel_window_s, min_forward_m_s2)
-        yaw_ok = h >= min_forward_m_s2
-        if not yaw_ok:
+        yaw, h = _forward_yaw(tt, a, tilt, [s.span for s in used], o.accel_window_s, o.min_forward_m_s2)
+        yaw_src = "stills" if h >= o.min_forward_m_s2 else ""
+        sp = None if speed is None else np.asarray(speed, dtype=np.float64)
+        dy = _drive_yaw(tt, a, g, sp, tilt, o.rate_hz) if not yaw_src and drive is not None else None
+        if dy is not None:
+            yaw, yaw_src = dy
+        if not yaw_src:
             yaw = 0.0
             findings.append(
                 Finding(
                     "warning",
                     "mounting_yaw",
                     "no forward acceleration around the still periods (mean horizontal specific force "
-                    f"{h:.2f} m/s² < {min_forward_m_s2:g} m/s² within {accel_window_s:g} s): mounting yaw "
-                    "not estimated (0)",
+                    f"{h:.2f} m/s² < {o.min_forward_m_s2:g} m/s² within {o.accel_window_s:g} s)"
+                    + (" nor a clear relation to the speed or the turns over the drive" if drive else "")
+                    + ": mounting yaw not estimated (0)",
                     stream=label or None,
                 )
             )
@@ -856,16 +1010,20 @@ def _combine(
     e = np.degrees(np.asarray(rot.as_euler("ZYX")))
     qa = np.asarray(rot.as_quat(), dtype=np.float64)
     q = (float(qa[0]), float(qa[1]), float(qa[2]), float(qa[3]))
+    spans = tuple(s.span for s in used)
     est = MountingEstimate(
         label,
         q,
-        tuple(s.span for s in used),
+        spans,
         float(e[2]),
         float(e[1]),
         float(e[0]),
-        yaw_ok,
+        bool(yaw_src),
         spread,
         rejected,
+        source,
+        residual,
+        yaw_src,
     )
     return est, findings
 
@@ -964,6 +1122,89 @@ def vehicle_speed(stream: Stream) -> FloatArray | None:
         if a in names and b in names:
             return np.hypot(np.asarray(stream.extras[names[a]]), np.asarray(stream.extras[names[b]]))
     return None
+
+
+def course_heading(stream: Stream, *, min_speed_m_s: float = 1.0) -> FloatArray | None:
+    """Heading of the direction of travel from a GNSS course, rad (ENU, counter-clockwise from east), per
+    sample; ``None`` when the stream has no valid course.
+
+    The course is an extra named like ``course`` or ``bearing`` (degrees clockwise from north, as GNSS
+    receivers, SensorLog's ``locationCourse(°)`` and Android's ``bearing`` give it; negative values mean
+    invalid), else ``atan2(vel_n, vel_e)`` of ``vel_e``/``vel_n`` extras. Samples below
+    ``min_speed_m_s`` (where the stream has a speed) are invalid: a course is noise when the car stands.
+    Invalid samples take the last valid heading (the car does not turn while it stands), the first ones
+    the first valid heading.
+    """
+    psi = None
+    for k, v in stream.extras.items():
+        if "course" in k.lower() or "bearing" in k.lower():
+            c = np.asarray(v, dtype=np.float64)
+            unit = stream.extras_units.get(k, "deg").lower()
+            deg = np.degrees(c) if unit.startswith("rad") else c
+            psi = np.where(np.isfinite(deg) & (deg >= 0), np.radians(90.0 - deg), np.nan)
+            break
+    names = {k.lower(): k for k in stream.extras}
+    if psi is None and "vel_e" in names and "vel_n" in names:
+        ve, vn = (np.asarray(stream.extras[names[a]], dtype=np.float64) for a in ("vel_e", "vel_n"))
+        psi = np.arctan2(vn, ve)
+    if psi is None:
+        return None
+    speed = vehicle_speed(stream)
+    if speed is not None:
+        psi = np.where(np.asarray(speed) >= min_speed_m_s, psi, np.nan)
+    ok = np.isfinite(psi)
+    if not ok.any():
+        return None
+    idx = np.where(ok, np.arange(psi.size), 0)
+    np.maximum.accumulate(idx, out=idx)
+    held = psi[idx]
+    held[: int(np.argmax(ok))] = psi[int(np.argmax(ok))]
+    return np.asarray(held, dtype=np.float64)
+
+
+def earth_vectors_to_sensor(
+    vectors: ArrayLike, reference_from_sensor: ArrayLike, *, reference_frame: str
+) -> FloatArray:
+    """Vectors given in the earth frame of an orientation back in the sensor's axes, (n, 3).
+
+    ``v_sensor = reference_from_sensor⁻¹ · v_reference`` per sample: exact for any reference whose vectors
+    and orientation share the frame, including ``"ZUP"`` (its arbitrary heading cancels). NaN where the
+    orientation is missing.
+    """
+    if reference_frame == "unknown":
+        raise ParameterError(
+            describe(
+                "earth-axis vectors in an unknown reference frame",
+                field="reference_frame",
+                expected="'ENU', 'NWU', 'NED' or 'ZUP', the frame of both the vectors and the orientation",
+                found="'unknown'",
+                fix="set reference_frame in the sensor's manifest entry",
+            )
+        )
+    return rotate(invert(np.asarray(reference_from_sensor, dtype=np.float64)), vectors)
+
+
+def earth_vectors_to_vehicle(
+    vectors: ArrayLike, heading_rad: ArrayLike, *, reference_frame: str
+) -> FloatArray:
+    """Vectors in an earth frame with a true heading (``"ENU"``, ``"NWU"``, ``"NED"``) in the axes of a level
+    vehicle heading ``heading_rad`` (ENU, counter-clockwise from east): ``Rz(−ψ) · enu_from_reference · v``.
+
+    x is the direction of travel, y its left, z up; the vehicle's own roll and pitch are not known here,
+    so a roll φ leaves a_y short of the vehicle-axes value by ``a(1 − cos φ) − g sin φ``.
+    """
+    if reference_frame not in ("ENU", "NWU", "NED"):
+        raise ParameterError(
+            describe(
+                "a GNSS course needs vectors in a frame with a true heading",
+                field="reference_frame",
+                expected="'ENU', 'NWU' or 'NED'",
+                found=repr(reference_frame),
+            )
+        )
+    enu = rotate(enu_from_reference(reference_frame), vectors)
+    psi = np.asarray(heading_rad, dtype=np.float64)
+    return rotate(_rot().from_euler("z", -psi[:, None]), enu)
 
 
 def compute_vehicle_frames(

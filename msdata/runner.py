@@ -442,10 +442,11 @@ def _run_session(config: RunConfig, ex: Executor, session: Session, t_start: flo
     todo: list[str] = []
     for did, d in session.drives.items():
         files = {}
-        for spec in d.streams():
-            members = (
-                sorted(x for x in spec.path.rglob("*") if x.is_file()) if spec.path.is_dir() else [spec.path]
-            )
+        for path in (
+            *(p for spec in d.streams() for p in spec.paths),
+            *filter(None, [d.segmentation.events]),
+        ):
+            members = sorted(x for x in path.rglob("*") if x.is_file()) if path.is_dir() else [path]
             files.update({str(m): inputs[str(m)] for m in members})
         drive_def = {
             "drive": session_dict["drives"][did],

@@ -269,12 +269,16 @@ ALIGNMENT_COLUMNS = (
     "mounting",
     "mount_stills",
     "mount_spread_deg",
+    "mount_source",
+    "mount_residual_deg",
     "heading_offset_mean_deg",
     "heading_offset_range_deg",
 )
-"""Columns of the alignment table (one row per drive × stream): clock mapping, mounting (Z-Y-X angles
-of ``body_from_sensor``; how many still periods it came from and their largest disagreement), and the
-head-vs-vehicle heading offset."""
+"""Columns of the alignment table (one row per drive × stream, plus one per further source of a role,
+``vehicle_imu#2`` ...: its clock onto the first source): clock mapping, mounting (Z-Y-X angles of
+``body_from_sensor``; how many still periods it came from and their largest disagreement, where its tilt
+came from — ``stills``, ``drive`` or ``calibration`` — and the angle between the still periods' and the
+drive's gravity direction), and the head-vs-vehicle heading offset."""
 
 FINDING_COLUMNS = ("severity", "code", "message", "count", "source", "drive", "stream", "run", "role")
 """Columns of ``findings.csv`` (the fields of :class:`msdata.Finding`)."""

@@ -14,6 +14,7 @@ Rotations given in the manifest (mountings) are ``vehicle_from_sensor`` for the 
 
 from __future__ import annotations
 
+import dataclasses
 import datetime as _dt
 import difflib
 import itertools
@@ -34,10 +35,12 @@ if TYPE_CHECKING:
 
 __all__ = [
     "CLOCK_METHODS",
+    "CLOCK_SIGNALS",
     "HEAD_ROLL_RMS",
     "MSI_QUANTITIES",
     "ROLES",
     "SENSOR_KINDS",
+    "WINDOW_ORIGINS",
     "AnalysisDefaults",
     "ClockSpec",
     "DriveSpec",
@@ -47,6 +50,7 @@ __all__ = [
     "SegmentationSpec",
     "SensorSpec",
     "Session",
+    "SourceSpec",
     "StreamSpec",
     "load_session",
     "parse_manifest",
@@ -56,6 +60,9 @@ __all__ = [
 SENSOR_KINDS = ("vehicle_imu", "head_orientation", "head_acc")
 ROLES = ("driver", "passenger")
 CLOCK_METHODS = ("shared", "known", "start", "xcorr")
+CLOCK_SIGNALS = ("auto", "yaw_rate", "acc", "a_y", "speed")
+"""Signals that ``clock = { method = "xcorr", signal = ... }`` cross-correlates
+(:func:`msdata.align.shared_signal`)."""
 MANIFEST_NAME = "session.toml"
 _NAME_RE = re.compile(r"^[A-Za-z0-9_.\-]+$")
 
@@ -70,13 +77,15 @@ MSI_QUANTITIES = ("drive_peak", "run_peak", "run_end")
 """``[analysis] msi_quantity``: the MSI the statistics and figures use."""
 
 
-def stream_label(kind: str, role: str | None) -> str:
-    """The label of a drive's stream: ``"vehicle_imu"`` or e.g. ``"head_orientation[driver]"``.
+def stream_label(kind: str, role: str | None, *, source: int = 0) -> str:
+    """The label of a drive's stream: ``"vehicle_imu"`` or e.g. ``"head_orientation[driver]"``; with
+    ``source`` ≥ 1, the label of the role's further source ``source + 1`` (a role from several sources).
 
-    >>> stream_label("head_acc", "passenger")
-    'head_acc[passenger]'
+    >>> stream_label("head_acc", "passenger"), stream_label("vehicle_imu", None, source=1)
+    ('head_acc[passenger]', 'vehicle_imu#2')
     """
-    return kind if role is None else f"{kind}[{role}]"
+    label = kind if role is None else f"{kind}[{role}]"
+    return label if source == 0 else f"{label}#{source + 1}"
 
 
 # ====================================================================== the resolved objects
@@ -144,7 +153,7 @@ class ClockSpec:
     method: Literal["shared", "known", "start", "xcorr"] = "shared"
     offset_s: float = 0.0
     drift_ppm: float = 0.0
-    signal: Literal["auto", "yaw_rate", "acc"] = "auto"
+    signal: Literal["auto", "yaw_rate", "acc", "a_y", "speed"] = "auto"
     initial: Literal["shared", "start"] = "shared"
     max_lag_s: float = 10.0
     drift: bool | None = None
@@ -164,8 +173,46 @@ class SensorSpec:
     rate_hz: float | None = None
     reference_frame: str | None = None
     sensor_axes: str | None = None
+    vector_frame: str | None = None
     mounting: Mounting = field(default_factory=Mounting)
     clock: ClockSpec = field(default_factory=ClockSpec)
+
+
+SOURCE_QUANTITIES = ("acc", "gyr", "orientation")
+"""The motion quantities a source of a role can provide (any other name in ``quantities`` is an extra
+channel, e.g. ``"speed"``)."""
+
+
+@dataclass(frozen=True)
+class SourceSpec:
+    """A further source of a role's stream: another stream of the same file or another file, merged onto
+    the first source's timeline by the load stage (:mod:`msdata.pipeline.sources`).
+
+    Attributes
+    ----------
+    sensor, path, format, stream, options
+        As for :class:`StreamSpec` (what :func:`msdata.load_stream` is called with).
+    rate_hz, reference_frame, sensor_axes, vector_frame
+        Its sensor's manifest overrides of the stream's metadata.
+    clock
+        How its clock maps onto the *first source's* timeline (default ``"shared"``: the same device or
+        logger; ``"xcorr"`` estimates it against the first source).
+    quantities
+        What it provides (``"acc"``, ``"gyr"``, ``"orientation"``, extra names); empty: everything it has
+        that no earlier source provides.
+    """
+
+    sensor: str
+    path: Path
+    format: str | None = None
+    stream: str | None = None
+    options: Mapping[str, Any] = field(default_factory=dict)
+    rate_hz: float | None = None
+    reference_frame: str | None = None
+    sensor_axes: str | None = None
+    vector_frame: str | None = None
+    clock: ClockSpec = field(default_factory=ClockSpec)
+    quantities: tuple[str, ...] = ()
 
 
 @dataclass(frozen=True)
@@ -184,10 +231,14 @@ class StreamSpec:
         Resolved absolute path of the file (or ROS2 bag folder).
     format, stream, options
         What :func:`msdata.load_stream` is called with.
-    rate_hz, reference_frame, sensor_axes
+    rate_hz, reference_frame, sensor_axes, vector_frame
         Manifest overrides of the stream's metadata (``None`` = keep the reader's).
     mounting, clock
-        Mounting rotation and clock setting.
+        Mounting rotation and clock setting (of the role: the first source's sensor).
+    quantities
+        What the first source provides (empty: everything it has).
+    sources
+        Further sources merged onto the first one's timeline (a role given as a list of entries).
     """
 
     kind: SensorKind
@@ -200,27 +251,67 @@ class StreamSpec:
     rate_hz: float | None = None
     reference_frame: str | None = None
     sensor_axes: str | None = None
+    vector_frame: str | None = None
     mounting: Mounting = field(default_factory=Mounting)
     clock: ClockSpec = field(default_factory=ClockSpec)
+    quantities: tuple[str, ...] = ()
+    sources: tuple[SourceSpec, ...] = ()
 
     @property
     def label(self) -> str:
         """``"vehicle_imu"`` or e.g. ``"head_orientation[driver]"`` (used as a finding source)."""
         return stream_label(self.kind, self.role)
 
+    @property
+    def paths(self) -> tuple[Path, ...]:
+        """The files (or bag folders) of every source, the first source's first."""
+        return (self.path, *(s.path for s in self.sources if s.path != self.path))
+
+    def source_label(self, index: int) -> str:
+        """Label of source ``index`` (0 = the first): the stream label, then ``"<label>#2"``, ..."""
+        return stream_label(self.kind, self.role, source=index)
+
+    def first_source(self) -> SourceSpec:
+        """The first source as a :class:`SourceSpec` (its clock is the role's, onto the vehicle)."""
+        return SourceSpec(
+            sensor=self.sensor,
+            path=self.path,
+            format=self.format,
+            stream=self.stream,
+            options=self.options,
+            rate_hz=self.rate_hz,
+            reference_frame=self.reference_frame,
+            sensor_axes=self.sensor_axes,
+            vector_frame=self.vector_frame,
+            clock=self.clock,
+            quantities=self.quantities,
+        )
+
 
 @dataclass(frozen=True)
 class RunWindowSpec:
-    """A run cut from the manifest: ``start_s`` ≤ t ≤ ``end_s`` on the vehicle IMU timeline, s."""
+    """A run cut from the manifest: ``start_s`` ≤ t ≤ ``end_s``, s from the segmentation's time origin
+    (the vehicle IMU timeline by default; s since 1970-01-01 UTC for ``origin = "utc"``)."""
 
     run: int
     start_s: float
     end_s: float
+    label: str = ""
+
+
+WINDOW_ORIGINS = ("timeline", "file_start", "vehicle_start", "utc")
+"""Time origins of manifest windows: the vehicle IMU timeline (``t = 0`` at its epoch, the default), the
+first sample of the vehicle IMU file, the moment the vehicle starts moving (the end of its first still
+period), or absolute UTC."""
 
 
 @dataclass(frozen=True)
 class SegmentationSpec:
-    """How the runs of a drive are cut (``"auto"``, ``"windows"`` or ``"whole"``)."""
+    """How the runs of a drive are cut (``"auto"``, ``"windows"`` or ``"whole"``).
+
+    ``windows`` are seconds from ``origin`` (:data:`WINDOW_ORIGINS`); ``events`` is the event table they
+    were read from (``start, end, label``), if any.
+    """
 
     method: Literal["auto", "windows", "whole"] = "auto"
     windows: tuple[RunWindowSpec, ...] = ()
@@ -228,6 +319,8 @@ class SegmentationSpec:
     window_s: float = 4.0
     min_duration_s: float = 5.0
     min_speed_m_s: float = 2.0
+    origin: Literal["timeline", "file_start", "vehicle_start", "utc"] = "timeline"
+    events: Path | None = None
 
 
 @dataclass(frozen=True)
@@ -245,11 +338,14 @@ class DriveSpec:
     Attributes
     ----------
     id, condition, runs, driver, passenger, notes
-        As in the manifest (``passenger`` may be ``None``).
+        As in the manifest (either ``driver`` or ``passenger`` may be ``None``, not both).
     vehicle_imu
         The vehicle IMU stream.
     head_orientation, head_acc
         Role (``"driver"`` / ``"passenger"``) → stream.
+    vehicle_heads
+        Roles whose head is declared rigid with the car (``head_orientation.<role> = "vehicle"``): their
+        head frames come from the vehicle IMU alone.
     segmentation
         How runs are cut.
     stills
@@ -260,19 +356,21 @@ class DriveSpec:
     id: str
     condition: str
     runs: tuple[int, ...]
-    driver: str
+    driver: str | None
     passenger: str | None
     vehicle_imu: StreamSpec
     head_orientation: Mapping[str, StreamSpec] = field(default_factory=dict)
     head_acc: Mapping[str, StreamSpec] = field(default_factory=dict)
+    vehicle_heads: tuple[str, ...] = ()
     segmentation: SegmentationSpec = field(default_factory=SegmentationSpec)
     stills: tuple[tuple[float, float], ...] = ()
     notes: str = ""
 
     @property
     def roles(self) -> tuple[str, ...]:
-        """Roles present in this drive: ``("driver",)`` or ``("driver", "passenger")``."""
-        return ("driver",) if self.passenger is None else ("driver", "passenger")
+        """Roles present in this drive (those with a participant): ``("driver",)``, ``("passenger",)``
+        or ``("driver", "passenger")``."""
+        return tuple(r for r in ROLES if self.participant(r) is not None)
 
     def participant(self, role: str) -> str | None:
         """Participant id in ``role`` (``None`` when the drive has no passenger)."""
@@ -358,7 +456,7 @@ class Session:
 
         files: set[Path] = set()
         for d in self.drives.values():
-            for s in d.streams():
+            for s in (src for spec in d.streams() for src in (spec.first_source(), *spec.sources)):
                 if s.path.is_dir():
                     files.update(p for p in s.path.rglob("*") if p.is_file())
                 else:
@@ -369,6 +467,8 @@ class Session:
                 cmap = s.options.get("columns")
                 if isinstance(cmap, str) and Path(cmap).is_file():
                     files.add(Path(cmap))
+            if d.segmentation.events is not None:
+                files.add(d.segmentation.events)
         return [self.path, *sorted(files)]
 
     @property
@@ -730,7 +830,7 @@ def _parse_clock(ck: _Checker, raw: Any, where: str) -> ClockSpec | None:
         quality = 0.5
     return ClockSpec(
         method="xcorr",
-        signal=ck.choice(raw, "signal", w, ["auto", "yaw_rate", "acc"], "auto"),
+        signal=ck.choice(raw, "signal", w, list(CLOCK_SIGNALS), "auto"),
         initial=ck.choice(raw, "initial", w, ["shared", "start"], "shared"),
         offset_s=float(ck.number(raw, "initial_offset_s", w, 0.0) or 0.0),
         max_lag_s=float(ck.number(raw, "max_lag_s", w, 10.0, positive=True) or 10.0),
@@ -763,10 +863,11 @@ _SENSOR_KEYS = [
     "rate_hz",
     "reference_frame",
     "sensor_axes",
+    "vector_frame",
     "mounting",
     "clock",
 ]
-_ENTRY_KEYS = ["sensor", "file", "stream", "format", "options", "mounting", "clock"]
+_ENTRY_KEYS = ["sensor", "file", "stream", "format", "options", "mounting", "clock", "quantities"]
 _DRIVE_KEYS = [
     "id",
     "condition",
@@ -781,7 +882,17 @@ _DRIVE_KEYS = [
     "segmentation",
     "still",
 ]
-_SEG_KEYS = ["method", "windows", "threshold_m_s2", "window_s", "min_duration_s", "min_speed_m_s"]
+_SEG_KEYS = [
+    "method",
+    "windows",
+    "events",
+    "event_label",
+    "origin",
+    "threshold_m_s2",
+    "window_s",
+    "min_duration_s",
+    "min_speed_m_s",
+]
 
 
 def _scalar_meta(ck: _Checker, table: Mapping[str, Any], where: str) -> dict[str, Any]:
@@ -864,6 +975,7 @@ def _parse_sensor(ck: _Checker, raw: Any, i: int) -> SensorSpec | None:
         )
     ref = ck.choice(raw, "reference_frame", w, ["ENU", "NWU", "NED", "ZUP"], None)
     axes = ck.choice(raw, "sensor_axes", w, ["FLU", "FRD"], None)
+    vframe = ck.choice(raw, "vector_frame", w, ["sensor", "earth"], None)
     rate = ck.number(raw, "rate_hz", w, None, positive=True)
     if sid is None or kind is None or mounting is None or clock is None:
         return None
@@ -876,9 +988,74 @@ def _parse_sensor(ck: _Checker, raw: Any, i: int) -> SensorSpec | None:
         rate_hz=rate,
         reference_frame=ref,
         sensor_axes=axes,
+        vector_frame=vframe,
         mounting=mounting,
         clock=clock,
     )
+
+
+def _parse_quantities(ck: _Checker, raw: Mapping[str, Any], where: str) -> tuple[str, ...]:
+    """``quantities = ["acc", "gyr", "orientation", "speed", ...]``: what a source provides."""
+    val = ck.get(raw, "quantities", where, list, default=[], what="a list of quantity names")
+    if not all(isinstance(v, str) and v for v in val):
+        ck.add(
+            where, f"key 'quantities': expected names such as 'acc', 'gyr', 'orientation', found {_show(val)}"
+        )
+        return ()
+    if "quantities" in raw and not val:
+        ck.add(where, "key 'quantities': an empty list takes nothing from this source")
+    return tuple(val)
+
+
+def _parse_role(
+    ck: _Checker,
+    raw: Any,
+    where: str,
+    *,
+    kind: SensorKind,
+    role: str | None,
+    sensors: Mapping[str, SensorSpec],
+    bad_sensors: set[str],
+) -> StreamSpec | None:
+    """A role's stream entry: one table, or a list of tables (several sources merged onto the first)."""
+    if not isinstance(raw, list):
+        return _parse_entry(ck, raw, where, kind=kind, role=role, sensors=sensors, bad_sensors=bad_sensors)
+    if not raw:
+        ck.add(where, "expected at least one source { sensor = ..., file = ... }, found an empty list")
+        return None
+    kw: dict[str, Any] = {"kind": kind, "role": role, "sensors": sensors, "bad_sensors": bad_sensors}
+    first = _parse_entry(ck, raw[0], f"{where}[0]", multi=True, **kw)
+    sources = []
+    for i, item in enumerate(raw[1:], start=1):
+        w = f"{where}[{i}]"
+        spec = _parse_entry(ck, item, w, source=i, multi=True, **kw)
+        if spec is None:
+            continue
+        if isinstance(item, dict) and "mounting" in item:
+            ck.add(
+                w,
+                "a further source takes the mounting of the first source (all sources of a role share its "
+                "axes): give 'mounting' in the first entry",
+            )
+        has_clock = isinstance(item, dict) and "clock" in item
+        sources.append(
+            SourceSpec(
+                sensor=spec.sensor,
+                path=spec.path,
+                format=spec.format,
+                stream=spec.stream,
+                options=spec.options,
+                rate_hz=spec.rate_hz,
+                reference_frame=spec.reference_frame,
+                sensor_axes=spec.sensor_axes,
+                vector_frame=spec.vector_frame,
+                clock=spec.clock if has_clock else ClockSpec(),
+                quantities=spec.quantities,
+            )
+        )
+    if first is None or len(sources) != len(raw) - 1:
+        return None
+    return dataclasses.replace(first, sources=tuple(sources))
 
 
 def _parse_entry(
@@ -890,6 +1067,8 @@ def _parse_entry(
     role: str | None,
     sensors: Mapping[str, SensorSpec],
     bad_sensors: set[str],
+    source: int = 0,
+    multi: bool = False,
 ) -> StreamSpec | None:
     if not isinstance(raw, dict):
         ck.add(where, f"expected a table with 'sensor' and 'file', found {_show(raw)}")
@@ -912,11 +1091,13 @@ def _parse_entry(
     options = ck.get(raw, "options", where, dict, default={}, what="a table of reader options")
     mounting = _parse_mounting(ck, raw["mounting"], where) if "mounting" in raw else None
     clock = _parse_clock(ck, raw["clock"], where) if "clock" in raw else None
-    if kind == "vehicle_imu" and clock is not None and clock.method != "shared":
+    if kind == "vehicle_imu" and clock is not None and clock.method != "shared" and source == 0:
         ck.add(
             f"{where}, clock",
-            f"the vehicle IMU's clock is the reference timeline: expected 'shared', found {clock.method!r}",
+            f"the vehicle IMU's clock is the reference timeline: expected 'shared', found {clock.method!r}"
+            + (" (a further source's clock maps it onto the first source)" if multi else ""),
         )
+    quantities = _parse_quantities(ck, raw, where)
     fmt = ck.get(raw, "format", where, str)
     stream = ck.get(raw, "stream", where, str)
     merged = {**(sensor.options if sensor is not None else {}), **options}
@@ -941,8 +1122,10 @@ def _parse_entry(
         rate_hz=sensor.rate_hz,
         reference_frame=sensor.reference_frame,
         sensor_axes=sensor.sensor_axes,
+        vector_frame=sensor.vector_frame,
         mounting=mounting if mounting is not None else sensor.mounting,
         clock=clock if clock is not None else sensor.clock,
+        quantities=quantities,
     )
 
 
@@ -955,42 +1138,29 @@ def _parse_segmentation(ck: _Checker, raw: Any, where: str, runs: tuple[int, ...
         return SegmentationSpec()
     ck.keys(raw, w, _SEG_KEYS)
     d = SegmentationSpec()
-    default_method = "windows" if "windows" in raw else "auto"
-    method = ck.choice(raw, "method", w, ["auto", "windows", "whole"], default_method)
-    windows: list[RunWindowSpec] = []
-    raw_w = ck.get(raw, "windows", w, list, default=None, what="a list of {run, start_s, end_s} tables")
-    if method == "windows" and raw_w is None and "windows" not in raw:
-        ck.add(w, "method 'windows' needs windows = [{ run = n, start_s = a, end_s = b }, ...]")
-    if raw_w is not None and method != "windows":
-        ck.add(w, f"'windows' given but method is {method!r}: use method = 'windows' or drop the windows")
-    for j, item in enumerate(raw_w or []):
-        ww = f"{w}, windows[{j}]"
-        if not isinstance(item, dict):
-            ck.add(ww, f"expected a table {{ run, start_s, end_s }}, found {_show(item)}")
-            continue
-        ck.keys(item, ww, ["run", "start_s", "end_s"])
-        run = ck.get(item, "run", ww, int, required=True)
-        a = ck.number(item, "start_s", ww, None, required=True)
-        b = ck.number(item, "end_s", ww, None, required=True)
-        if run is None or a is None or b is None:
-            continue
-        if b <= a:
-            ck.add(ww, f"expected start_s < end_s, found start_s = {a!r}, end_s = {b!r}")
-            continue
-        if run not in runs:
-            ck.add(ww, f"run {run} is not among this drive's runs {list(runs)}")
-        windows.append(RunWindowSpec(int(run), float(a), float(b)))
-    if method == "windows" and raw_w is not None:
-        got = [x.run for x in windows]
-        for r in runs:
-            if got.count(r) == 0:
-                ck.add(w, f"run {r} has no window")
-            elif got.count(r) > 1:
-                ck.add(w, f"run {r} has {got.count(r)} windows, expected one")
-        ordered = sorted(windows, key=lambda x: x.start_s)
-        for x, y in itertools.pairwise(ordered):
-            if y.start_s < x.end_s:
-                ck.add(w, f"windows of runs {x.run} and {y.run} overlap")
+    given = "windows" in raw or "events" in raw
+    method = ck.choice(raw, "method", w, ["auto", "windows", "whole"], "windows" if given else "auto")
+    origin = ck.choice(raw, "origin", w, list(WINDOW_ORIGINS), "timeline")
+    if "windows" in raw and "events" in raw:
+        ck.add(w, "give either 'windows' or 'events' (an event table), not both")
+    if method == "windows" and not given:
+        ck.add(
+            w,
+            "method 'windows' needs windows = [{ run = n, start_s = a, end_s = b }, ...] or events = "
+            "'events.csv' (start, end, label)",
+        )
+    if given and method != "windows":
+        ck.add(w, f"windows or events given but method is {method!r}: use method = 'windows' or drop them")
+    events = None
+    if "events" in raw:
+        events = ck.path(raw, "events", w)
+        windows = _read_events(ck, events, raw, w, runs, origin) if events is not None else []
+    else:
+        if "event_label" in raw:
+            ck.add(w, "'event_label' selects rows of an event table: give events = 'file.csv'")
+        windows = _parse_windows(ck, raw, w, runs, origin)
+    if method == "windows" and given:
+        _check_windows(ck, windows, w, runs)
     if method == "whole" and len(runs) != 1:
         ck.add(w, f"method 'whole' makes one run, but the drive lists runs {list(runs)}")
     return SegmentationSpec(
@@ -1004,7 +1174,175 @@ def _parse_segmentation(ck: _Checker, raw: Any, where: str, runs: tuple[int, ...
             ck.number(raw, "min_duration_s", w, d.min_duration_s, positive=True) or d.min_duration_s
         ),
         min_speed_m_s=float(ck.number(raw, "min_speed_m_s", w, d.min_speed_m_s, nonneg=True) or 0.0),
+        origin=origin,
+        events=events,
     )
+
+
+def _utc_seconds(val: Any) -> float | None:
+    """Seconds since 1970-01-01 UTC of a TOML date-time or an ISO 8601 string (naive = UTC), else None."""
+    if isinstance(val, str):
+        try:
+            val = _dt.datetime.fromisoformat(val.strip().replace("Z", "+00:00"))
+        except ValueError:
+            return None
+    if not isinstance(val, _dt.datetime):
+        return None
+    if val.tzinfo is None:
+        val = val.replace(tzinfo=_dt.UTC)
+    return val.timestamp()
+
+
+def _window_time(ck: _Checker, item: Mapping[str, Any], key: str, where: str, origin: str) -> float | None:
+    """A window edge: ``start_s``/``end_s`` seconds from the origin, or (``origin = "utc"``) ``start``/``end``
+    as TOML date-times or ISO strings."""
+    if origin == "utc":
+        if f"{key}_s" in item:
+            ck.add(where, f"origin 'utc' takes {key} = <date-time> (e.g. 2024-05-03T10:15:00Z), not {key}_s")
+            return None
+        if key not in item:
+            ck.add(where, f"missing required key {key!r} (a UTC date-time such as 2024-05-03T10:15:00Z)")
+            return None
+        sec = _utc_seconds(item[key])
+        if sec is None:
+            ck.add(where, f"key {key!r}: expected a UTC date-time, found {_show(item[key])}")
+        return sec
+    if key in item:
+        ck.add(where, f"key {key!r} is a date-time edge for origin = 'utc'; give {key}_s (seconds) here")
+        return None
+    return ck.number(item, f"{key}_s", where, None, required=True)
+
+
+def _parse_windows(
+    ck: _Checker, raw: Mapping[str, Any], w: str, runs: tuple[int, ...], origin: str
+) -> list[RunWindowSpec]:
+    windows: list[RunWindowSpec] = []
+    raw_w = ck.get(raw, "windows", w, list, default=None, what="a list of {run, start_s, end_s} tables")
+    for j, item in enumerate(raw_w or []):
+        ww = f"{w}, windows[{j}]"
+        if not isinstance(item, dict):
+            ck.add(ww, f"expected a table {{ run, start_s, end_s }}, found {_show(item)}")
+            continue
+        ck.keys(item, ww, ["run", "start_s", "end_s"] if origin != "utc" else ["run", "start", "end"])
+        run = ck.get(item, "run", ww, int, required=True)
+        a = _window_time(ck, item, "start", ww, origin)
+        b = _window_time(ck, item, "end", ww, origin)
+        if run is None or a is None or b is None:
+            continue
+        if b <= a:
+            ck.add(ww, f"expected start < end, found {a!r}, {b!r}")
+            continue
+        if run not in runs:
+            ck.add(ww, f"run {run} is not among this drive's runs {list(runs)}")
+        windows.append(RunWindowSpec(int(run), float(a), float(b)))
+    return windows
+
+
+def _check_windows(ck: _Checker, windows: list[RunWindowSpec], w: str, runs: tuple[int, ...]) -> None:
+    got = [x.run for x in windows]
+    for r in runs:
+        if got.count(r) == 0:
+            ck.add(w, f"run {r} has no window")
+        elif got.count(r) > 1:
+            ck.add(w, f"run {r} has {got.count(r)} windows, expected one")
+    ordered = sorted(windows, key=lambda x: x.start_s)
+    for x, y in itertools.pairwise(ordered):
+        if y.start_s < x.end_s:
+            ck.add(w, f"windows of runs {x.run} and {y.run} overlap")
+
+
+_EVENT_COLUMNS = {"start": ("start", "start_s"), "end": ("end", "end_s"), "label": ("label",)}
+
+
+def _read_events(
+    ck: _Checker, path: Path, raw: Mapping[str, Any], w: str, runs: tuple[int, ...], origin: str
+) -> list[RunWindowSpec]:
+    """The run windows of an event table: a CSV with the columns ``start``, ``end`` (seconds from the
+    origin, or date-times for ``origin = "utc"``) and ``label``. The rows whose label matches
+    ``event_label`` (a regular expression, searched; default every row) are the runs; a row's run is the
+    first integer in its label when every selected label has one, else the selected rows in time order
+    are the drive's runs in order."""
+    import csv
+
+    where = f"{w}, events {str(path)!r}"
+    if not path.is_file():
+        return []
+    pattern = ck.get(raw, "event_label", w, str, default=None, what="a regular expression")
+    try:
+        rx = re.compile(pattern) if pattern else None
+    except re.error as err:
+        ck.add(w, f"key 'event_label': invalid regular expression {pattern!r} ({err})")
+        return []
+    try:
+        with path.open(newline="", encoding="utf-8-sig") as fh:
+            sample = fh.read(4096)
+            fh.seek(0)
+            dialect = csv.Sniffer().sniff(sample, delimiters=",;\t") if sample.strip() else csv.excel
+            rows = list(csv.DictReader(fh, dialect=dialect))
+    except (OSError, UnicodeDecodeError, csv.Error) as err:
+        ck.add(where, f"cannot read the event table: {err}")
+        return []
+    header = {(k or "").strip().lower(): k for k in (rows[0].keys() if rows else [])}
+    cols = {}
+    for key, names in _EVENT_COLUMNS.items():
+        found = next((header[n] for n in names if n in header), None)
+        if found is None:
+            ck.add(
+                where,
+                f"missing column {key!r}; expected the columns start, end, label; found {sorted(header)}",
+            )
+            return []
+        cols[key] = found
+    picked: list[tuple[float, float, str, int]] = []
+    for i, row in enumerate(rows, start=2):
+        label = (row[cols["label"]] or "").strip()
+        if rx is not None and not rx.search(label):
+            continue
+        edges = []
+        for key in ("start", "end"):
+            cell = (row[cols[key]] or "").strip()
+            val = _utc_seconds(cell) if origin == "utc" else _float_or_none(cell)
+            if val is None:
+                what = "a UTC date-time" if origin == "utc" else f"seconds from the origin {origin!r}"
+                ck.add(where, f"line {i}, column {cols[key]!r}: expected {what}, found {cell!r}")
+            edges.append(val)
+        if edges[0] is not None and edges[1] is not None:
+            picked.append((edges[0], edges[1], label, i))
+    if not picked:
+        ck.add(where, "no event row selected" + (f" by event_label {pattern!r}" if pattern else ""))
+        return []
+    picked.sort()
+    numbers = [re.search(r"\d+", p[2]) for p in picked]
+    if all(numbers):
+        nums = [int(m.group()) for m in numbers if m is not None]
+    elif len(picked) == len(runs):
+        nums = list(runs)
+    else:
+        ck.add(
+            where,
+            f"{len(picked)} event rows selected for the runs {list(runs)}: label them with their run number "
+            "(e.g. 'run 2') or select exactly one row per run with event_label",
+        )
+        return []
+    out = []
+    for (a, b, label, line), run in zip(picked, nums, strict=True):
+        if b <= a:
+            ck.add(where, f"line {line}: expected start < end, found {a!r}, {b!r}")
+        elif run not in runs:
+            ck.add(
+                where, f"line {line}: run {run} (label {label!r}) is not among this drive's runs {list(runs)}"
+            )
+        else:
+            out.append(RunWindowSpec(run, float(a), float(b), label))
+    return out
+
+
+def _float_or_none(text: str) -> float | None:
+    try:
+        v = float(text)
+    except ValueError:
+        return None
+    return v if math.isfinite(v) else None
 
 
 def _parse_drive(
@@ -1052,10 +1390,12 @@ def _parse_drive(
     # people
     people: dict[str, str | None] = {}
     for role in ROLES:
-        pid = ck.get(raw, role, w, str, required=(role == "driver"), what="a participant id")
+        pid = ck.get(raw, role, w, str, what="a participant id")
         if pid is not None and pid not in participants:
             ck.add(w, f"{role}: unknown participant {pid!r}{_hint(pid, participants)}")
         people[role] = pid
+    if not any(r in raw for r in ROLES):
+        ck.add(w, "missing key 'driver' or 'passenger' (a drive needs at least one participant)")
     if people["driver"] is not None and people["driver"] == people["passenger"]:
         ck.add(w, f"driver and passenger are the same participant {people['driver']!r}")
     notes = ck.get(raw, "notes", w, str, default="")
@@ -1064,7 +1404,7 @@ def _parse_drive(
     if "vehicle_imu" not in raw:
         ck.add(w, "missing required table [drives.vehicle_imu] (sensor = ..., file = ...)")
     else:
-        vehicle = _parse_entry(
+        vehicle = _parse_role(
             ck,
             raw["vehicle_imu"],
             f"{w}, vehicle_imu",
@@ -1074,6 +1414,7 @@ def _parse_drive(
             bad_sensors=bad_sensors,
         )
     heads: dict[str, dict[str, StreamSpec]] = {"head_orientation": {}, "head_acc": {}}
+    rigid: list[str] = []
     kind: SensorKind
     for kind in ("head_orientation", "head_acc"):
         if kind not in raw:
@@ -1086,11 +1427,20 @@ def _parse_drive(
         for role in ROLES:
             if role not in tab:
                 continue
-            if role == "passenger" and "passenger" not in raw:
+            if role not in raw:
+                ck.add(f"{w}, {kind}.{role}", f"a {role} stream is given but the drive has no {role!r}")
+            if tab[role] == "vehicle" and kind == "head_orientation":
+                rigid.append(role)
+                continue
+            if isinstance(tab[role], str):
                 ck.add(
-                    f"{w}, {kind}.passenger", "a passenger stream is given but the drive has no 'passenger'"
+                    f"{w}, {kind}.{role}",
+                    "expected a stream entry { sensor = ..., file = ... }"
+                    + (" or 'vehicle' (a head rigid with the car)" if kind == "head_orientation" else "")
+                    + f", found {tab[role]!r}",
                 )
-            spec = _parse_entry(
+                continue
+            spec = _parse_role(
                 ck,
                 tab[role],
                 f"{w}, {kind}.{role}",
@@ -1101,11 +1451,20 @@ def _parse_drive(
             )
             if spec is not None:
                 heads[kind][role] = spec
+    for role in rigid:
+        if role in heads["head_acc"]:
+            ck.add(
+                f"{w}, head_acc.{role}",
+                f"the {role}'s head is declared rigid with the vehicle (head_orientation.{role} = "
+                "'vehicle'): its specific force is the vehicle's; drop the head accelerometer",
+            )
     seg = _parse_segmentation(ck, raw.get("segmentation"), w, runs or ())
     stills = _parse_stills(ck, raw.get("still"), f"{w}, still")
     if did is not None and condition is not None and runs is not None:
         identities.append((did, condition, runs, people))
-    if did is None or condition is None or runs is None or people["driver"] is None or vehicle is None:
+    if did is None or condition is None or runs is None or vehicle is None:
+        return None
+    if people["driver"] is None and people["passenger"] is None:
         return None
     return DriveSpec(
         id=did,
@@ -1116,6 +1475,7 @@ def _parse_drive(
         vehicle_imu=vehicle,
         head_orientation=heads["head_orientation"],
         head_acc=heads["head_acc"],
+        vehicle_heads=tuple(r for r in ROLES if r in rigid),
         segmentation=seg,
         stills=stills,
         notes=str(notes),

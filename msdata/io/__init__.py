@@ -41,6 +41,7 @@ __all__ = [
     "formats",
     "load",
     "load_stream",
+    "select_stream",
     "sniff",
     "write_columns_csv",
     "write_mcap",
@@ -303,7 +304,12 @@ def load_stream(path: PathLike, stream: str | None = None, **options: Any) -> St
     ``stream`` matches a stream name exactly, or a ROS topic with or without its leading slash.
     The error lists the stream names when there are several and none was chosen.
     """
-    streams = load(path, **options)
+    return select_stream(load(path, **options), stream, path)
+
+
+def select_stream(streams: list[Stream], stream: str | None, path: PathLike) -> Stream:
+    """The one stream of ``streams`` (what :func:`load` returned for ``path``) that :func:`load_stream`
+    returns: the only one, or the one named ``stream`` (a ROS topic with or without its leading slash)."""
     names = [s.name for s in streams]
     if stream is None:
         if len(streams) == 1:

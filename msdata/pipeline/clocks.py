@@ -11,7 +11,7 @@ from numpy.typing import NDArray
 from msdata.errors import Finding, MsdataError, with_context
 
 if TYPE_CHECKING:
-    from msdata.align import ClockEstimate
+    from msdata.align import ClockEstimate, Signal
     from msdata.pipeline.load import Loaded
     from msdata.pipeline.options import DriveOptions
     from msdata.session import DriveSpec
@@ -48,8 +48,19 @@ class Aligned:
     log: list[str] = field(default_factory=list)
 
 
-def _default_signal(label: str) -> str:
+def _default_signal(label: str) -> Signal:
     return "yaw_rate" if label.startswith("head_orientation") else "acc"
+
+
+def _given(loaded: Loaded, label: str) -> Any:
+    """The mounting of a stream when the manifest gives it (identity for vectors already in body axes),
+    ``None`` when it is to be estimated (later, from the aligned data)."""
+    from scipy.spatial.transform import Rotation
+
+    if label in loaded.body_axes:
+        return Rotation.identity()
+    m = loaded.specs[label].mounting
+    return None if m.estimate else m.rotation()
 
 
 def align_streams(drive: DriveSpec, loaded: Loaded, options: DriveOptions) -> Aligned | None:
@@ -86,7 +97,8 @@ def align_streams(drive: DriveSpec, loaded: Loaded, options: DriveOptions) -> Al
                     loaded.specs[label].clock,
                     label=label,
                     rate_hz=fs,
-                    default_signal=_default_signal(label),  # type: ignore[arg-type]
+                    default_signal=_default_signal(label),
+                    mountings=(_given(loaded, "vehicle_imu"), _given(loaded, label)),
                 )
                 mapped = apply_clock(s, vehicle.epoch_ns, est.offset_s, est.drift_ppm)
                 mapped = mapped.replace(clock=vehicle.clock)

@@ -108,7 +108,7 @@ def analyse_drive(
 
     drive = session.drive(drive_id)
     opts = resolve_options(session, **options)
-    loaded = load_streams(drive, streams)
+    loaded = load_streams(drive, streams, max_gap_s=opts.max_gap_s)
     aligned = align_streams(drive, loaded, opts)
     if aligned is None:
         return _empty(session, drive, opts, loaded.findings, loaded.log)
@@ -238,11 +238,37 @@ def _alignment_table(
                 "mounting": mountings.specs.get(label, ""),
                 "mount_stills": len(m.stills_s) if m else 0,
                 "mount_spread_deg": m.spread_deg if m else np.nan,
+                "mount_source": m.source if m else "",
+                "mount_residual_deg": m.residual_deg if m else np.nan,
                 "heading_offset_mean_deg": circular_mean_deg(d) if d.size else np.nan,
                 "heading_offset_range_deg": float(np.degrees(np.ptp(np.unwrap(d)))) if d.size else np.nan,
             }
         )
+    rows += _source_rows(session, drive, loaded)
     return pd.DataFrame(rows, columns=list(ALIGNMENT_COLUMNS))
+
+
+def _source_rows(session: Session, drive: DriveSpec, loaded: Loaded) -> list[dict[str, Any]]:
+    """One alignment row per further source of a role: its clock mapping onto the first source."""
+    rows = []
+    for spec in loaded.specs.values():
+        for i, src in enumerate(spec.sources, start=1):
+            est = loaded.source_clocks.get(spec.source_label(i))
+            if est is None:
+                continue
+            rows.append(
+                {
+                    "session": session.name,
+                    "drive": drive.id,
+                    "stream": spec.source_label(i),
+                    "sensor": src.sensor,
+                    "file": str(src.path),
+                    **{k: v for k, v in est.to_dict().items() if k != "stream"},
+                    "mounting": f"that of {spec.label}",
+                    "mount_stills": 0,
+                }
+            )
+    return rows
 
 
 def _runs_table(runs: Runs) -> pd.DataFrame:

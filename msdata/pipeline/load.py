@@ -1,4 +1,19 @@
-"""Stage 1, load: read every stream of a drive (``msdata.io``) and apply the manifest's overrides."""
+"""Stage 1, load: read every stream of a drive (``msdata.io``), apply the manifest's overrides, merge a
+role's sources (:mod:`msdata.pipeline.sources`) and put earth-axis vectors back into body axes.
+
+**Earth-axis data** (``vector_frame = "earth"``: acc and gyr given in the earth frame of the stream,
+e.g. an Android app writing world-frame values) are rotated before anything else:
+
+1. with the stream's orientation (``reference_from_sensor``, in the same frame as the vectors, including
+   ``"ZUP"``: z up, heading arbitrary), back into the sensor's axes; the mounting then applies as usual;
+2. else, for the vehicle IMU, with the heading of a GNSS course (an extra ``course`` / ``bearing``,
+   degrees clockwise from north, or ``vel_e`` / ``vel_n``; vectors in ENU, NWU or NED) into the axes of
+   a level vehicle: x along the direction of travel, y left, z up; the mounting is then identity
+   (``Loaded.body_axes``);
+3. else only the vertical component is known: the horizontal axes are NaN, so the lateral and
+   longitudinal metrics are NaN, with a critical ``earth_axes_not_rotated`` finding. Never numbers from
+   the wrong axes.
+"""
 
 from __future__ import annotations
 
@@ -6,13 +21,16 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
+import numpy as np
+
 from msdata.errors import Finding, with_context
 
 if TYPE_CHECKING:
-    from msdata.session import DriveSpec, StreamSpec
+    from msdata.align import ClockEstimate
+    from msdata.session import DriveSpec, SourceSpec, StreamSpec
     from msdata.stream import Stream
 
-__all__ = ["Loaded", "load_streams"]
+__all__ = ["Loaded", "load_streams", "to_body_axes"]
 
 
 @dataclass
@@ -24,7 +42,13 @@ class Loaded:
     specs
         Stream label → its manifest entry, for every stream the drive declares.
     streams
-        Label → the stream, for those that could be read.
+        Label → the stream (its sources merged, earth-axis vectors rotated), for those that could be read.
+    source_clocks
+        Source label (``"vehicle_imu#2"``, :meth:`msdata.session.StreamSpec.source_label`) → how that
+        further source's clock was mapped onto the first source's timeline.
+    body_axes
+        Label → why its acc and gyr are already in body axes (earth-axis data rotated with a GNSS
+        course): its mounting is the identity.
     findings, log
         What the readers found (a file that cannot be read is a ``file_unreadable`` critical
         finding), and the processing steps.
@@ -32,48 +56,129 @@ class Loaded:
 
     specs: dict[str, StreamSpec]
     streams: dict[str, Stream]
+    source_clocks: dict[str, ClockEstimate] = field(default_factory=dict)
+    body_axes: dict[str, str] = field(default_factory=dict)
     findings: list[Finding] = field(default_factory=list)
     log: list[str] = field(default_factory=list)
 
 
-def read_stream(spec: StreamSpec) -> Stream:
-    """One stream as the manifest entry says (reader, topic, options)."""
-    from msdata.io import load_stream
+def read_stream(spec: StreamSpec | SourceSpec, cache: dict[str, list[Stream]] | None = None) -> Stream:
+    """One stream as the manifest entry says (reader, topic, options); ``cache`` keeps the files already
+    read (several sources in one file are read once)."""
+    from msdata.io import load, select_stream
 
     opts = dict(spec.options)
     if spec.format is not None:
         opts["format"] = spec.format
-    return load_stream(spec.path, spec.stream, **opts)
+    key = f"{spec.path}|{sorted(opts.items())!r}"
+    if cache is None or key not in cache:
+        streams = load(spec.path, **opts)
+        if cache is None:
+            return select_stream(streams, spec.stream, spec.path)
+        cache[key] = streams
+    return select_stream(cache[key], spec.stream, spec.path)
 
 
-def apply_overrides(s: Stream, spec: StreamSpec) -> Stream:
-    """The manifest's reference frame, sensor axes and nominal rate over what the reader says."""
+def apply_overrides(s: Stream, spec: StreamSpec | SourceSpec) -> Stream:
+    """The manifest's reference frame, sensor axes, vector frame and nominal rate over the reader's."""
     changes: dict[str, Any] = {}
     log = []
-    if spec.reference_frame is not None and s.reference_frame != spec.reference_frame:
-        changes["reference_frame"] = spec.reference_frame
-        log.append(f"manifest: reference frame {s.reference_frame!r} → {spec.reference_frame!r}")
-    if spec.sensor_axes is not None and s.sensor_axes != spec.sensor_axes:
-        changes["sensor_axes"] = spec.sensor_axes
-        log.append(f"manifest: sensor axes {s.sensor_axes!r} → {spec.sensor_axes!r}")
+    for key in ("reference_frame", "sensor_axes", "vector_frame"):
+        val = getattr(spec, key)
+        if val is not None and getattr(s, key) != val:
+            changes[key] = val
+            log.append(f"manifest: {key.replace('_', ' ')} {getattr(s, key)!r} → {val!r}")
     if spec.rate_hz is not None and not s.nominal_rate_hz:
         changes["nominal_rate_hz"] = spec.rate_hz
         log.append(f"manifest: nominal rate {spec.rate_hz:g} Hz")
     return s.replace(**changes).with_log(*log) if changes else s
 
 
-def load_streams(drive: DriveSpec, streams: Mapping[str, Stream] | None = None) -> Loaded:
-    """Read every stream of ``drive`` (``streams`` gives already-loaded ones by label).
+def to_body_axes(s: Stream, *, vehicle: bool) -> tuple[Stream, str | None, list[Finding]]:
+    """Earth-axis acc/gyr (``vector_frame = "earth"``) back in sensor axes, or in vehicle axes (see the
+    module notes). Returns the stream (``vector_frame = "sensor"``), why its vectors are already in body
+    axes (``None`` when they are in sensor axes) and the findings."""
+    from msdata.frames import course_heading, earth_vectors_to_sensor, earth_vectors_to_vehicle
+
+    if s.vector_frame != "earth":
+        return s, None, []
+    vec = {k: getattr(s, k) for k in ("acc", "gyr") if getattr(s, k) is not None}
+    ref = s.reference_frame
+    if s.quat is not None and ref != "unknown" and np.isfinite(s.quat).all(axis=1).any():
+        out = {k: earth_vectors_to_sensor(v, s.quat, reference_frame=ref) for k, v in vec.items()}
+        msg = "earth-axis acc/gyr rotated into sensor axes with the stream's orientation"
+        return s.replace(**out, vector_frame="sensor").with_log(msg), None, []
+    heading = course_heading(s) if vehicle and ref in ("ENU", "NWU", "NED") else None
+    if heading is not None:
+        out = {k: earth_vectors_to_vehicle(v, heading, reference_frame=ref) for k, v in vec.items()}
+        why = "earth-axis acc/gyr rotated into the axes of a level vehicle with the GNSS course"
+        return s.replace(**out, vector_frame="sensor", sensor_axes="FLU").with_log(why), why, []
+    return _vertical_only(s, vec)
+
+
+def _vertical_only(s: Stream, vec: dict[str, Any]) -> tuple[Stream, str, list[Finding]]:
+    """Earth-axis vectors that cannot be rotated: the vertical component only, horizontal axes NaN."""
+    from msdata.frames import enu_from_reference, rotate
+
+    ref = s.reference_frame if s.reference_frame in ("ENU", "NWU", "NED", "ZUP") else "ENU"
+    out = {}
+    for k, v in vec.items():
+        up = rotate(enu_from_reference(ref), v)[:, 2]
+        out[k] = np.column_stack([np.full(up.size, np.nan), np.full(up.size, np.nan), up])
+    why = "earth-axis acc/gyr without orientation or GNSS course: only the vertical component is known"
+    finding = Finding(
+        "critical",
+        "earth_axes_not_rotated",
+        "acc/gyr are given in earth axes and the stream has neither an orientation nor a GNSS course "
+        "(course/bearing or vel_e/vel_n): the horizontal axes of the vehicle are unknown, so lateral and "
+        "longitudinal accelerations are NaN (only the vertical is kept). Fix: add the orientation (e.g. the "
+        "rotation-vector file as a further source) or the GNSS course",
+        source=s.source,
+    )
+    return s.replace(**out, vector_frame="sensor", sensor_axes="FLU").with_log(why), why, [finding]
+
+
+def _read_role(spec: StreamSpec, cache: dict[str, list[Stream]], max_gap_s: float, out: Loaded) -> Stream:
+    """The role's stream: its first source, with the further ones merged onto its timeline."""
+    from msdata.pipeline.sources import merge_sources
+
+    ctx: dict[str, Any] = {"stream": spec.label, "role": spec.role}
+    sources = [spec.first_source(), *spec.sources]
+    streams = []
+    for src in sources:
+        s = apply_overrides(read_stream(src, cache), src)
+        out.findings.extend(with_context(s.findings, **ctx))
+        streams.append(s)
+    if len(streams) == 1:
+        return streams[0]
+    merged = merge_sources(spec, streams, max_gap_s=max_gap_s)
+    out.source_clocks.update(merged.clocks)
+    out.findings.extend(with_context(merged.findings, **ctx))
+    out.log.extend(f"{spec.label}: {line}" for line in merged.log)
+    return merged.stream
+
+
+def load_streams(
+    drive: DriveSpec, streams: Mapping[str, Stream] | None = None, *, max_gap_s: float = 0.1
+) -> Loaded:
+    """Read every stream of ``drive`` (``streams`` gives already-loaded ones by label), merge each role's
+    sources (gaps up to ``max_gap_s`` bridged) and rotate earth-axis vectors (module notes).
 
     A broken file is a ``file_unreadable`` critical finding, never an exception, so that a batch goes on.
     """
     specs = {s.label: s for s in drive.streams()}
     out = Loaded(specs, {})
+    cache: dict[str, list[Stream]] = {}
     for label, spec in specs.items():
         ctx: dict[str, Any] = {"drive": drive.id, "stream": label, "role": spec.role}
+        n0 = len(out.findings)
         try:
-            s = streams[label] if streams is not None and label in streams else read_stream(spec)
-            s = apply_overrides(s, spec)
+            if streams is not None and label in streams:
+                s = apply_overrides(streams[label], spec)
+                out.findings.extend(with_context(s.findings, **ctx))
+            else:
+                s = _read_role(spec, cache, max_gap_s, out)
+            s, why, fnd = to_body_axes(s, vehicle=spec.kind == "vehicle_imu")
         except Exception as err:  # a broken file must not stop the other drives
             out.findings.append(
                 Finding(
@@ -85,7 +190,15 @@ def load_streams(drive: DriveSpec, streams: Mapping[str, Stream] | None = None) 
                 )
             )
             continue
+        out.findings[n0:] = with_context(out.findings[n0:], drive=drive.id)
+        out.findings.extend(with_context(fnd, **ctx))
+        if why is not None:
+            out.body_axes[label] = why
         out.streams[label] = s
-        out.findings.extend(with_context(s.findings, **ctx))
         out.log.append(f"loaded {label}: {s!r}")
+        out.log.extend(
+            f"{label}: {line}"
+            for line in s.log
+            if line.startswith(("manifest:", "earth-axis", "vehicle_imu", "head_"))
+        )
     return out

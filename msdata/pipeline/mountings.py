@@ -10,6 +10,7 @@ over its still periods (GRAVITY_M_S2 when there is none); it sets the model's bo
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
@@ -110,7 +111,7 @@ def _stills(drive: DriveSpec, t: FloatArray, vehicle: Stream, rate_hz: float) ->
 def _estimate(
     spec: StreamSpec, s: Stream, t: FloatArray, rate_hz: float, stills: list[Span], up_body: FloatArray | None
 ) -> tuple[MountingEstimate, list[Finding]]:
-    from msdata.frames import estimate_mounting
+    from msdata.frames import estimate_mounting, vehicle_speed
 
     spans = [spec.mounting.calibration_s] if spec.mounting.calibration_s is not None else stills
     acc = _flu(s, s.acc)
@@ -118,7 +119,13 @@ def _estimate(
     if acc is None:
         kw["up_in_sensor"] = _up_in_sensor(s, _inside(t, spans))
     declared = spec.mounting.kind == "calibration"
-    return estimate_mounting(t, rate_hz=rate_hz, stills=spans, declared=declared, **kw)
+    if spec.kind == "vehicle_imu" and not declared and acc is not None and np.isfinite(acc).all(axis=1).any():
+        # a vehicle IMU on real roads: the drive's mean specific force checks (or replaces) the stills
+        kw.update(from_drive=True, speed_m_s=vehicle_speed(s))
+    est, fnd = estimate_mounting(t, rate_hz=rate_hz, stills=spans, declared=declared, **kw)
+    if declared:
+        est = dataclasses.replace(est, source="calibration")
+    return est, fnd
 
 
 def _inside(t: FloatArray, spans: list[Span]) -> NDArray[np.bool_]:
@@ -137,6 +144,19 @@ def _gravity(vehicle_acc: FloatArray, t: FloatArray, stills: list[Span]) -> floa
     return float(np.mean(norms)) if norms.size >= 3 else GRAVITY_M_S2
 
 
+def _body_axes(out: Mountings, label: str, spec: StreamSpec, why: str, drive_id: str) -> None:
+    """A stream whose vectors are already in body axes (earth-axis data rotated with a GNSS course): the
+    identity, whatever the manifest says (an ``info`` finding when it said something else)."""
+    from scipy.spatial.transform import Rotation
+
+    out.rotations[label] = Rotation.identity()
+    out.specs[label] = "identity (vectors already in vehicle axes)"
+    out.log.append(f"{label}: {why}: mounting identity")
+    if spec.mounting.kind != "identity":
+        msg = f"{why}: the manifest mounting {spec.mounting.spec!r} does not apply (identity used)"
+        out.findings.append(Finding("info", "mounting_not_applied", msg, drive=drive_id, stream=label))
+
+
 def estimate_mountings(drive: DriveSpec, loaded: Loaded, aligned: Aligned) -> Mountings:
     """Still periods, the vehicle IMU's mounting first, then every head sensor's (see the module notes)."""
     from msdata.frames import body_vectors
@@ -150,7 +170,9 @@ def estimate_mountings(drive: DriveSpec, loaded: Loaded, aligned: Aligned) -> Mo
     for label, s in aligned.streams.items():
         spec = loaded.specs[label]
         out.specs[label] = spec.mounting.spec
-        if not spec.mounting.estimate:
+        if label in loaded.body_axes:
+            _body_axes(out, label, spec, loaded.body_axes[label], drive.id)
+        elif not spec.mounting.estimate:
             out.rotations[label] = spec.mounting.rotation()
         else:
             est, fnd = _estimate(spec, s, t, fs, stills, None if label == "vehicle_imu" else up_body)
@@ -158,9 +180,10 @@ def estimate_mountings(drive: DriveSpec, loaded: Loaded, aligned: Aligned) -> Mo
             out.rotations[label] = est.rotation()
             out.estimates[label] = est
             out.log.append(
-                f"{label}: mounting estimated from {len(est.stills_s)} still period(s): roll "
-                f"{est.roll_deg:+.2f}°, pitch {est.pitch_deg:+.2f}°, yaw {est.yaw_deg:+.2f}° "
-                f"(spread {est.spread_deg:.2f}°)"
+                f"{label}: mounting estimated (tilt from {est.source}, {len(est.stills_s)} still period(s); "
+                f"yaw from {est.yaw_source or 'nothing'}): roll {est.roll_deg:+.2f}°, pitch "
+                f"{est.pitch_deg:+.2f}°, yaw {est.yaw_deg:+.2f}° (spread {est.spread_deg:.2f}°, residual "
+                f"against the drive's mean specific force {est.residual_deg:.2f}°)"
             )
         if label == "vehicle_imu":
             acc_v = body_vectors(s.acc, body_from_sensor=out.rotations[label], sensor_axes=s.sensor_axes)

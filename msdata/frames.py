@@ -41,6 +41,7 @@ __all__ = [
     "body_vectors",
     "compose",
     "compute_head_frames",
+    "compute_rigid_head_frames",
     "compute_vehicle_frames",
     "course_heading",
     "detect_still",
@@ -1428,3 +1429,33 @@ def compute_head_frames(
             )
         )
     return HeadFrames(t, q_head, q_rel, roll, roll_rel, omega, f, delta, omega_source, f_source, findings)
+
+
+def compute_rigid_head_frames(vehicle: VehicleFrames) -> HeadFrames:
+    """Head frames of a head that moves rigidly with the car (the passive extreme, or a rig without head
+    sensors): head axes = vehicle axes.
+
+    ``earth_from_head = earth_from_vehicle``, ``vehicle_from_head`` the identity, head roll φ_h = the
+    vehicle roll φ_v (NaN where the vehicle orientation is unknown), relative roll 0, ω = the vehicle gyro
+    (vehicle axes; from the vehicle orientation without a gyro), f = the vehicle specific force, no
+    heading offset.
+    """
+    n = vehicle.t.size
+    if vehicle.gyr is not None:
+        omega, source = np.array(vehicle.gyr, dtype=np.float64), "gyro"
+    else:
+        omega = angular_velocity_from_orientation(vehicle.t, vehicle.earth_from_vehicle)
+        source = "orientation"
+    valid = np.isfinite(vehicle.roll_rad)
+    return HeadFrames(
+        vehicle.t,
+        np.array(vehicle.earth_from_vehicle, dtype=np.float64),
+        np.tile(_IDENTITY, (n, 1)),
+        np.array(vehicle.roll_rad, dtype=np.float64),
+        np.where(valid, 0.0, np.nan),
+        omega,
+        np.array(vehicle.acc, dtype=np.float64),
+        np.where(valid, 0.0, np.nan),
+        source,
+        "vehicle",
+    )

@@ -121,7 +121,7 @@ def analyse_drive(
         return _empty(
             session, drive, opts, [*loaded.findings, *aligned.findings, *mountings.findings, crit], []
         )
-    runs = find_runs(drive, aligned, acc_v)
+    runs = find_runs(drive, aligned, acc_v, vehicle=loaded.streams["vehicle_imu"], stills=mountings.stills)
     metrics = compute_run_metrics(drive, frames, runs, opts)
     model = run_drive_model(drive, frames, runs, metrics, mountings, opts)
     findings = [

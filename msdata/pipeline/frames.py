@@ -65,6 +65,10 @@ def _head(
 
     lo, la = stream_label("head_orientation", role), stream_label("head_acc", role)
     ctx: dict[str, Any] = {"drive": drive.id, "role": role, "stream": lo}
+    if role in drive.vehicle_heads:
+        from msdata.frames import compute_rigid_head_frames
+
+        return compute_rigid_head_frames(vf), []
     if lo not in aligned.streams:
         if lo in drive_labels(drive):
             return None, []  # declared but unreadable or not aligned: a critical finding says why
@@ -108,7 +112,9 @@ def compute_frames(
     options: DriveOptions,
 ) -> Frames:
     """Vehicle frames (:func:`msdata.frames.compute_vehicle_frames`) and, per role, head frames
-    (:func:`msdata.frames.compute_head_frames`) over the whole grid, with gravity in head axes."""
+    (:func:`msdata.frames.compute_head_frames`; :func:`msdata.frames.compute_rigid_head_frames` for a
+    head declared rigid with the car, ``head_orientation.<role> = "vehicle"``) over the whole grid, with
+    gravity in head axes."""
     from msdata.frames import compute_vehicle_frames
 
     v = aligned.streams["vehicle_imu"]

@@ -76,7 +76,10 @@ def head_input(hf: HeadFrames, gravity: FloatArray, sl: slice) -> dict[str, Any]
 def head_roll_zero(drive: DriveSpec, role: str) -> str:
     """What the absolute head roll of a role is measured about: ``"mounting"`` (a given mounting: the
     sensor's own upright), ``"calibration"`` (a declared calibration posture), ``"stills"`` (the resting
-    posture in the still periods, taken as upright), ``""`` without a head orientation stream."""
+    posture in the still periods, taken as upright), ``"vehicle"`` (a head rigid with the car: the vehicle
+    IMU's upright), ``""`` without a head orientation stream."""
+    if role in drive.vehicle_heads:
+        return "vehicle"
     spec = drive.head_orientation.get(role)
     if spec is None:
         return ""
@@ -141,7 +144,9 @@ def _head_part(
     return vals, sig, cov
 
 
-def _findings(vals: dict[str, Any], cov: float, ok: bool, options: DriveOptions, **ctx: Any) -> list[Finding]:
+def _findings(
+    vals: dict[str, Any], cov: float, ok: bool, options: DriveOptions, rigid: bool, **ctx: Any
+) -> list[Finding]:
     out = []
     if not ok and cov > 0:
         msg = (
@@ -150,6 +155,8 @@ def _findings(vals: dict[str, Any], cov: float, ok: bool, options: DriveOptions,
         )
         out.append(Finding("error", "head_coverage", msg, **ctx))
     for col in ("corr_lat_acc_head_roll", "corr_lat_acc_head_roll_rel"):
+        if rigid and col.endswith("_rel"):
+            continue  # a head declared rigid with the car has no relative roll by definition
         if ok and not math.isfinite(vals[col]):
             which = "relative to the vehicle" if col.endswith("_rel") else "w.r.t. the earth vertical"
             msg = (
@@ -166,6 +173,8 @@ def measure_run(
     gravity: FloatArray | None,
     seg: RunSegment,
     options: DriveOptions,
+    *,
+    rigid: bool = False,
     **context: Any,
 ) -> tuple[dict[str, Any], pd.DataFrame, list[Finding], bool]:
     """One run × role: the metric values, the signals table, the findings (with ``context``: drive, run,
@@ -181,6 +190,8 @@ def measure_run(
         The run (its window is inclusive at both edges, :func:`run_slice`).
     options
         The drive's options (grid rate, lag range, minimum coverage).
+    rigid
+        The head is declared rigid with the car: no ``correlation_undefined`` for its (zero) relative roll.
     """
     import pandas as pd
 
@@ -192,7 +203,7 @@ def measure_run(
     return (
         {**vvals, **hvals},
         pd.DataFrame({**vsig, **hsig}),
-        _findings(hvals, cov, ok, options, **context),
+        _findings(hvals, cov, ok, options, rigid, **context),
         ok,
     )
 
@@ -269,6 +280,7 @@ def compute_run_metrics(drive: DriveSpec, frames: Frames, runs: Runs, options: D
                 frames.gravity.get(role),
                 seg,
                 options,
+                rigid=role in drive.vehicle_heads,
                 drive=drive.id,
                 run=run,
                 role=role,

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
 
@@ -15,8 +16,9 @@ if TYPE_CHECKING:
     from msdata.pipeline.mountings import Mountings
     from msdata.segment import RunSegment
     from msdata.session import DriveSpec
+    from msdata.stream import Stream
 
-__all__ = ["Runs", "find_runs", "vehicle_acc"]
+__all__ = ["Runs", "find_runs", "vehicle_acc", "window_origin_s"]
 
 
 @dataclass
@@ -60,14 +62,80 @@ def vehicle_acc(aligned: Aligned, mountings: Mountings) -> NDArray[np.float64]:
     return acc
 
 
-def find_runs(drive: DriveSpec, aligned: Aligned, acc_vehicle: NDArray[np.float64]) -> Runs:
-    """Cut the runs as the manifest asks (:func:`msdata.segment.segment_drive` on a_y, vehicle axes)."""
+_UTC_CLOCKS = ("header.stamp", "log_time")
+_YEAR_2000_NS, _YEAR_2100_NS = 946_684_800 * 10**9, 4_102_444_800 * 10**9
+
+
+def window_origin_s(
+    drive: DriveSpec, vehicle: Stream, stills: list[tuple[float, float]]
+) -> tuple[float | None, str]:
+    """Where t = 0 of the manifest windows lies on the vehicle timeline, s (``None`` when it cannot be
+    known), and how it was found.
+
+    ``"timeline"``: 0. ``"file_start"``: the first sample of the vehicle IMU file. ``"vehicle_start"``:
+    the end of the drive's first still period (the car starts moving). ``"utc"``: the windows are s since
+    1970-01-01 UTC, so the origin is −(vehicle epoch) — the vehicle clock must be UTC (its name says so,
+    it is a ROS wall clock, or its epoch lies between 2000 and 2100).
+    """
+    origin = drive.segmentation.origin
+    if origin == "timeline":
+        return 0.0, "the vehicle IMU timeline"
+    if origin == "file_start":
+        return float(vehicle.t[0]), f"the vehicle IMU file's first sample ({float(vehicle.t[0]):.3f} s)"
+    if origin == "vehicle_start":
+        if not stills:
+            return None, "no still period: the moment the vehicle starts moving is unknown"
+        return stills[0][
+            1
+        ], f"the end of the first still period ({stills[0][1]:.3f} s): the car starts moving"
+    utc = "UTC" in vehicle.clock or vehicle.clock in _UTC_CLOCKS
+    if not (utc or _YEAR_2000_NS <= vehicle.epoch_ns <= _YEAR_2100_NS):
+        return None, (
+            f"the vehicle IMU clock {vehicle.clock!r} is not UTC (epoch {vehicle.epoch_ns} ns is no date "
+            "between 2000 and 2100)"
+        )
+    return -vehicle.epoch_ns * 1e-9, f"UTC (vehicle clock {vehicle.clock!r})"
+
+
+def find_runs(
+    drive: DriveSpec,
+    aligned: Aligned,
+    acc_vehicle: NDArray[np.float64],
+    *,
+    vehicle: Stream | None = None,
+    stills: list[tuple[float, float]] | None = None,
+) -> Runs:
+    """Cut the runs as the manifest asks (:func:`msdata.segment.segment_drive` on a_y, vehicle axes).
+
+    Manifest windows are moved from their time origin onto the vehicle timeline first
+    (:func:`window_origin_s`; ``vehicle`` is the vehicle stream as read, ``stills`` the drive's still
+    periods); an origin that cannot be known is a critical ``window_origin_unknown`` finding.
+    """
     from msdata.frames import vehicle_speed
     from msdata.segment import segment_drive
 
     speed = vehicle_speed(aligned.streams["vehicle_imu"])
-    segs, fnd = segment_drive(aligned.t, acc_vehicle[:, 1], drive.segmentation, drive.runs, speed_m_s=speed)
-    out = Runs(segs, [], with_context(fnd, drive=drive.id, stream="vehicle_imu"))
+    seg_spec = drive.segmentation
+    pre: list[Finding] = []
+    if seg_spec.method == "windows" and seg_spec.origin != "timeline":
+        origin, how = window_origin_s(drive, vehicle or aligned.streams["vehicle_imu"], stills or [])
+        if origin is None:
+            msg = f"windows given relative to {seg_spec.origin!r}, but {how}: the runs cannot be placed"
+            pre.append(Finding("critical", "window_origin_unknown", msg))
+            seg_spec = dataclasses.replace(seg_spec, windows=())
+        else:
+            seg_spec = dataclasses.replace(
+                seg_spec,
+                windows=tuple(
+                    dataclasses.replace(w, start_s=w.start_s + origin, end_s=w.end_s + origin)
+                    for w in seg_spec.windows
+                ),
+            )
+            pre.append(
+                Finding("info", "window_origin", f"windows relative to {how}: shifted by {origin:+.3f} s")
+            )
+    segs, fnd = segment_drive(aligned.t, acc_vehicle[:, 1], seg_spec, drive.runs, speed_m_s=speed)
+    out = Runs(segs, [], with_context([*pre, *fnd], drive=drive.id, stream="vehicle_imu"))
     found = {int(s.run) for s in segs if s.run is not None}
     for run in drive.runs:
         if run not in found:

@@ -18,7 +18,8 @@ Conventions
   this sample".
 - ``vector_frame = "earth"`` says that ``acc`` and ``gyr`` are given in that earth frame instead of the
   sensor's axes (the drive pipeline rotates them into body axes, ``msdata.pipeline.load``).
-- Any quantity may be absent (``None``) but at least one of them is present.
+- Any quantity may be absent (``None``) but at least one of them is present, or an extra channel (a
+  GNSS log with speed and course only, to be merged into another stream as a further source).
 """
 
 from __future__ import annotations
@@ -211,12 +212,13 @@ class Stream:
                     )
                 )
             object.__setattr__(self, qname, _readonly(arr))
-        if self.acc is None and self.gyr is None and self.quat is None:
+        if self.acc is None and self.gyr is None and self.quat is None and not self.extras:
             raise FormatError(
                 describe(
-                    "stream carries no motion quantity",
+                    "stream carries no data",
                     file=where,
-                    expected="at least one of acceleration, angular velocity, orientation",
+                    expected="at least one of acceleration, angular velocity, orientation or an extra "
+                    "channel (e.g. a GNSS log's speed and course)",
                     found="none",
                 )
             )
@@ -605,12 +607,14 @@ def build_stream(
         quat_a[good] /= norm[good, None]
 
     present = [a for a in (acc_a, gyr_a, quat_a) if a is not None]
+    if not present and extras_a:
+        present = [v[:, None] for v in extras_a.values()]  # a stream of extras only (e.g. a GNSS log)
     if not present:
         raise FormatError(
             describe(
                 "no motion quantity in the data",
                 file=where,
-                expected="acceleration, angular velocity or orientation",
+                expected="acceleration, angular velocity, orientation or extra channels",
                 found="none (or orientation all zero)",
             )
         )

@@ -894,14 +894,14 @@ def read(path: Path, **options: Any) -> list[Stream]:
                     "case aside) or pass delimiter=",
                 )
             )
-        if not any(k in resolved for k in ("acc", "gyr", "quat", "euler")):
+        if not any(k in resolved for k in ("acc", "gyr", "quat", "euler")) and not extras_spec:
             if spec.optional:
                 continue
             raise FormatError(
                 describe(
-                    f"stream {spec.name or path.stem!r} has no motion columns",
+                    f"stream {spec.name or path.stem!r} has no data columns",
                     file=path,
-                    expected="acc, gyr, quat or euler columns in the map that exist in the file",
+                    expected="acc, gyr, quat, euler or extras columns in the map that exist in the file",
                     found="the columns " + listing,
                 )
             )

@@ -311,8 +311,10 @@ def write_columns_csv(
         Streams of different lengths share rows from the top; shorter ones leave empty cells.
     column_map
         A TOML path, a dict of the TOML structure, a :class:`~msdata.io.columns.ColumnMap`, or a preset
-        name (``"intersense_ic3"``, ``"sensorlog"``, ``"msdata"``). Units and orders of the map are
-        applied in reverse (SI → g, deg/s, deg ...); Euler angles are computed from ``quat``.
+        name (``"intersense_ic3"``, ``"sensorlog"``, ``"msdata"``). Units, signs (``-name``), axis orders
+        and scales of the map are applied in reverse (SI → g, deg/s, deg ...); blank columns are not
+        written; Euler angles are computed from ``quat``; a ``time.fine`` column gets the time since the
+        stream's first sample (a date-time ``format`` without ``%f`` truncates, as loggers do).
     delimiter
         Override the map's delimiter (default ``","``).
     decimals
@@ -373,6 +375,10 @@ def write_columns_csv(
                 f = TIME_UNITS[ts.unit]
                 # exact integer part and rounded fraction, so large epochs keep their precision
                 cols[ts.column] = pad(np.round(ns.astype(np.float64) * (1e-9 / f), 9))
+            if ts.fine:
+                # a fine elapsed clock: time since the stream's first sample, in its unit
+                fine = (ns - ns[0]).astype(np.float64) * (1e-9 / TIME_UNITS[ts.fine_unit])
+                cols[ts.fine] = pad(np.round(fine, 9))
         for q, table, arr in (("acc", ACC_UNITS, s.acc), ("gyr", GYR_UNITS, s.gyr)):
             qs = getattr(spec, q)
             if qs is None:
@@ -389,7 +395,7 @@ def write_columns_csv(
             f = table[unit] * qs.factors()
             for i, (c, axis) in enumerate(zip(qs.columns, qs.axis_order(), strict=True)):
                 if c:  # a blank column is an axis the logger does not record
-                    cols[c] = pad(rnd(np.asarray(arr[:, axis]) / f[i]))
+                    cols[c] = pad(rnd(np.asarray(arr[:, axis]) / f[i]) + 0.0)  # + 0.0: no "-0" cells
         if spec.quat is not None:
             if s.quat is None:
                 if not spec.quat.optional:

@@ -9,7 +9,8 @@ and a CAN export. :func:`merge_sources` makes one stream of them:
   manifest order) that has it; a later source's copy is not used (``source_quantity_unused``, info);
 - **clocks**: a later source's clock is mapped onto the first source's timeline by its ``clock``
   setting (default ``"shared"``: the same device; ``"xcorr"`` is estimated against the first source,
-  :func:`msdata.align.estimate_clock`);
+  :func:`msdata.align.estimate_clock`; ``a_y`` reads the first source through the role's mounting when
+  it is given, a source without vectors of its own in its own axes: a CAN export's are the vehicle's);
 - **interpolation** onto the first source's sample times with :func:`msdata.align.resample`: linear for
   vectors and extras, SLERP for orientations, a zero-phase anti-alias low-pass at 0.4 × the first
   source's rate when the source is faster; gaps longer than ``max_gap_s`` and times outside the
@@ -143,14 +144,31 @@ def _unwrap_angles(s: Stream) -> Stream:
     return s.replace(extras=ex)
 
 
+def _clock_mountings(spec: StreamSpec, mine: list[str]) -> tuple[Any, Any]:
+    """The rotations the ``a_y`` clock signal reads the first source and a further one in: the role's
+    mounting when given (the sensor's own axes when it is to be estimated), the same for a further source
+    that provides vectors (it shares the first source's axes), and its own axes for one that does not (a
+    CAN export giving only its speed: vehicle axes)."""
+    first = None if spec.mounting.estimate else spec.mounting.rotation()
+    return first, (first if {"acc", "gyr"} & set(mine) else None)
+
+
 def _onto_first(
-    first: Stream, s: Stream, spec: StreamSpec, index: int, max_gap_s: float, merged: Merged
+    first: Stream, s: Stream, spec: StreamSpec, index: int, mine: list[str], max_gap_s: float, merged: Merged
 ) -> Stream:
     """Source ``index`` (≥ 1) mapped onto the first source's clock and interpolated at its samples."""
     from msdata.align import apply_clock, estimate_clock, resample
 
     src, label = spec.sources[index - 1], spec.source_label(index)
-    est, fnd = estimate_clock(first, s, src.clock, label=label, rate_hz=100.0, default_signal="yaw_rate")
+    est, fnd = estimate_clock(
+        first,
+        s,
+        src.clock,
+        label=label,
+        rate_hz=100.0,
+        default_signal="yaw_rate",
+        mountings=_clock_mountings(spec, mine),
+    )
     merged.clocks[label] = est
     merged.findings.extend(f.at(stream=spec.label, role=spec.role) for f in fnd)
     mapped = apply_clock(s, first.epoch_ns, est.offset_s, est.drift_ppm)
@@ -182,7 +200,7 @@ def merge_sources(spec: StreamSpec, streams: list[Stream], *, max_gap_s: float =
     ref = first.reference_frame
     sources = [spec.first_source(), *spec.sources]
     for i, (src, s, mine) in enumerate(zip(sources, streams, claims, strict=True)):
-        on = s if i == 0 else _onto_first(first, s, spec, i, max_gap_s, merged)
+        on = s if i == 0 else _onto_first(first, s, spec, i, mine, max_gap_s, merged)
         for q in mine:
             if q in _MOTION:
                 parts[_MOTION[q]] = getattr(on, _MOTION[q])

@@ -1,0 +1,376 @@
+"""Real-world logs through the whole drive pipeline: phone loggers, CAN exports, rigs without head sensors.
+
+Every file is written by the project's own writers in the layout the logger really produces (iOS
+SensorLog: one CSV, one time column per sensor, acceleration in g with the opposite sign of specific
+force; a CAN export: lateral acceleration positive to the right, no vertical axis, a date-time in whole
+seconds beside an elapsed-seconds column; an Android sensor app: one file per sensor, nanosecond UNIX
+times, axes written z, y, x, values in earth axes), from the exact kinematics of ``car_drive.make_drive``.
+The tests compare what the pipeline finds with that truth.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+import pytest
+from car_drive import RUN_S, RUN_STARTS, G, make_drive
+from scipy.spatial.transform import Rotation
+
+import msdata
+from msdata import build_stream
+from msdata.io import write_columns_csv
+from msdata.pipeline import analyse_drive
+from msdata.schema import HEAD_INPUT_COLUMNS, msi_column
+from msdata.session import load_session
+
+FS = 100.0
+REBOOT_S = 5000.0  # SensorLog times are seconds since the phone's reboot
+PHONE_MOUNT = Rotation.from_euler("xyz", [75.0, 0.0, -90.0], degrees=True)  # vehicle_from_phone: in a holder
+ZUP_HEADING = Rotation.from_euler("z", 1.1)  # CoreMotion's x-arbitrary, z-vertical reference frame
+
+
+def _manifest(root: Path, sensors: str, drive: str, analysis: str = "") -> None:
+    (root / "session.toml").write_text(
+        f"""
+[session]
+name = "real-logs"
+
+[analysis]
+params = ["wada2018"]
+{analysis}
+
+{sensors}
+
+[[participants]]
+id = "P1"
+
+[[drives]]
+id = "d1"
+condition = "city"
+runs = [1, 2, 3]
+{drive}
+""",
+        encoding="utf-8",
+    )
+
+
+def _sensorlog(path: Path, D: Any, *, mount: Rotation = PHONE_MOUNT) -> None:
+    """An iPhone SensorLog CSV: accelerometer (g, CoreMotion sign), gyro and attitude quaternion
+    (reference x arbitrary, z vertical), each with its own ``*_sinceReboot(s)`` column."""
+    phone_from_vehicle = mount.inv()
+    t = D.t + REBOOT_S
+    acc = build_stream(name="accelerometer", t_s=t, acc=phone_from_vehicle.apply(D.f))
+    gyr = build_stream(name="gyro", t_s=t, gyr=phone_from_vehicle.apply(D.omega))
+    att = (ZUP_HEADING * D.R * mount).as_quat()  # zup_from_phone
+    motion = build_stream(name="motion", t_s=t, quat=att, reference_frame="ZUP")
+    write_columns_csv(path, {"accelerometer": acc, "gyro": gyr, "motion": motion}, "sensorlog")
+
+
+PHONE_SENSOR = f"""
+[[sensors]]
+id = "iphone"
+kind = "vehicle_imu"
+format = "columns"
+options = {{ preset = "sensorlog" }}
+mounting = {{ quat_xyzw = {[float(x) for x in PHONE_MOUNT.as_quat()]} }}
+"""
+
+PHONE_ROLE = """vehicle_imu = [
+  { sensor = "iphone", file = "sensorlog.csv", stream = "accelerometer" },
+  { sensor = "iphone", file = "sensorlog.csv", stream = "gyro" },
+  { sensor = "iphone", file = "sensorlog.csv", stream = "motion" },
+]"""
+
+
+# ---------------------------------------------------------------------------------------------- phone only
+@pytest.fixture(scope="module")
+def phone_only(tmp_path_factory: pytest.TempPathFactory) -> tuple[Any, Any]:
+    root = tmp_path_factory.mktemp("phone")
+    D = make_drive(FS)
+    _sensorlog(root / "sensorlog.csv", D)
+    _manifest(
+        root,
+        PHONE_SENSOR,
+        f"""passenger = "P1"
+still = {{ start_s = 0.0, end_s = 4.0 }}
+{PHONE_ROLE}
+head_orientation.passenger = "vehicle"
+""",
+    )
+    return analyse_drive(load_session(root), "d1"), D
+
+
+def test_phone_only_drive_gives_finite_metrics(phone_only: tuple[Any, Any]) -> None:
+    """One SensorLog CSV (acc in g, gyro, quaternion), no head sensor, only a passenger whose head is
+    rigid with the car: every metric is finite and equals the truth of the rigid head."""
+    res, D = phone_only
+    assert not res.critical, [str(f) for f in res.findings if f.severity == "critical"]
+    m = res.metrics
+    assert list(m.role) == ["passenger"] * 3 and list(m.participant) == ["P1"] * 3
+    assert list(res.drives.role) == ["passenger"]
+    for col in (
+        "rms_head_roll_deg",
+        "corr_lat_acc_head_roll",
+        "rms_lat_acc_m_s2",
+        "lat_freq_hz",
+        "msdv_y_m_s1_5",
+        "msdv_z_m_s1_5",
+        "rms_vehicle_roll_deg",
+        msi_column("run_peak", "wada2018"),
+    ):
+        assert np.isfinite(m[col]).all(), col
+    assert np.allclose(m.start_s, RUN_STARTS, atol=0.15)
+    for k, row in enumerate(m.itertuples()):
+        sel = (D.t >= row.start_s - 1e-9) & (D.t <= row.end_s + 1e-9)
+        # the head rolls with the car: φ_h = φ_v, RMS and a perfect positive correlation with a_y
+        assert row.rms_head_roll_deg == pytest.approx(
+            math.degrees(np.sqrt(np.mean(D.phi[sel] ** 2))), rel=1e-6
+        )
+        assert row.rms_vehicle_roll_deg == pytest.approx(row.rms_head_roll_deg, rel=1e-9)
+        f_y = D.f[sel, 1]  # vehicle-axes a_y
+        assert row.rms_lat_acc_m_s2 == pytest.approx(float(np.sqrt(np.mean(f_y**2))), rel=1e-6), k
+        assert row.corr_lat_acc_head_roll > 0.999
+        assert row.head_roll_zero == "vehicle" and row.omega_source == "gyro" and row.f_source == "vehicle"
+    assert "correlation_undefined" not in {f.code for f in res.findings}  # zero relative roll by definition
+
+
+def test_phone_only_drive_msi_is_the_model_on_the_head_frame_inputs(phone_only: tuple[Any, Any]) -> None:
+    """The drive MSI equals ``svc.simulate_exposure`` on the head-frame inputs of a rigid head computed
+    from the truth (ω and f in vehicle axes, gravity in vehicle axes), with the pipeline's boundaries: the
+    rest equilibrium of gravity in head axes at the first still sample, the rest at the last one."""
+    from msdata import svc
+
+    res, D = phone_only
+    row = res.drives.iloc[0]
+    assert row.start_s == 0.0 and row.end_s == pytest.approx(D.t[-1])
+    g_head = D.R.inv().apply([0.0, 0.0, G])
+    exp = svc.simulate_exposure(D.t, D.omega, D.f, g0=g_head[0], rest_f=g_head[-1], params="wada2018")
+    assert row[msi_column("drive_peak", "wada2018")] == pytest.approx(exp.msi_peak, rel=1e-6)
+    assert row[msi_column("drive_end", "wada2018")] == pytest.approx(exp.msi_end, rel=1e-6)
+    assert exp.msi_peak > 0.01
+    # and the run MSI from the run's window of the same inputs
+    m = res.metrics.iloc[1]
+    sel = (D.t >= m.start_s - 1e-9) & (D.t <= m.end_s + 1e-9)
+    run = svc.simulate_exposure(
+        D.t[sel] - D.t[sel][0],
+        D.omega[sel],
+        D.f[sel],
+        g0=g_head[sel][0],
+        rest_f=g_head[sel][-1],
+        params="wada2018",
+    )
+    assert m[msi_column("run_peak", "wada2018")] == pytest.approx(run.msi_peak, rel=1e-6)
+    # the signals hold exactly these inputs
+    sig = res.drive_signals["passenger"]
+    motion = sig[sig.phase == "motion"]
+    np.testing.assert_allclose(motion[list(HEAD_INPUT_COLUMNS["f"])].to_numpy(), D.f, atol=1e-6)
+    np.testing.assert_allclose(motion[list(HEAD_INPUT_COLUMNS["omega"])].to_numpy(), D.omega, atol=1e-7)
+    np.testing.assert_allclose(motion[list(HEAD_INPUT_COLUMNS["g"])].to_numpy(), g_head, atol=1e-6)
+
+
+def test_the_sensorlog_streams_are_merged_onto_one_timeline(phone_only: tuple[Any, Any]) -> None:
+    res, _D = phone_only
+    a = res.alignment.set_index("stream")
+    assert {"vehicle_imu", "vehicle_imu#2", "vehicle_imu#3"} <= set(a.index)
+    assert a.loc["vehicle_imu#2", "method"] == "shared" and a.loc["vehicle_imu#3", "offset_s"] == 0.0
+    assert a.loc["vehicle_imu#3", "sensor"] == "iphone"
+    assert any("vehicle_imu#3 ('motion', sensorlog.csv): orientation" in line for line in res.log)
+
+
+# ---------------------------------------------------------------------------------------------- CAN export
+CAN_MAP = """
+[[stream]]
+name = "can"
+rate_hz = 20.0
+time = { column = "Time", unit = "datetime", format = "%Y-%m-%d %H:%M:%S", fine = "Seconds" }
+acc = { columns = ["Acceleration Gs", "-Lateral Gs", ""], unit = "g" }
+extras = { speed = { column = "Speed (MPH)", unit = "mph" } }
+"""
+
+
+def _can_csv(path: Path, D: Any, *, fs: float = 20.0, start: str = "2018-04-08 10:31:37.37") -> None:
+    """A CAN export (BMW M235i-like): Time in whole seconds, Seconds elapsed, Speed (MPH), Lateral Gs
+    positive to the right, Acceleration Gs; no vertical acceleration."""
+    step = round(FS / fs)
+    sel = slice(None, None, step)
+    epoch = pd.Timestamp(start, tz="UTC").value
+    s = build_stream(
+        name="can",
+        t_s=D.t[sel],
+        epoch_ns=epoch,
+        acc=np.column_stack([D.f[sel, 0], D.f[sel, 1], np.full(D.t[sel].size, np.nan)]),
+        extras={"speed": D.v[sel] / 0.44704},
+    )
+    (path.parent / "can.columns.toml").write_text(CAN_MAP, encoding="utf-8")
+    write_columns_csv(path, s, path.parent / "can.columns.toml", decimals=6)
+
+
+def test_can_log_with_negated_lateral_and_blank_vertical(tmp_path: Path) -> None:
+    """A CAN export with lateral acceleration positive to the right and no vertical axis: a_y (left) has
+    no NaN after resampling, the three runs are detected, and the metrics that need a_z or a head-frame
+    specific force are NaN with a critical finding saying why."""
+    from msdata.align import make_grid, resample
+
+    D = make_drive(FS)
+    _can_csv(tmp_path / "can.csv", D)
+    header = (tmp_path / "can.csv").read_text().splitlines()[:3]
+    assert header[0] == "Time,Seconds,Acceleration Gs,Lateral Gs,Speed (MPH)"
+    assert header[1].startswith("2018-04-08 10:31:37,0,")  # whole seconds, truncated
+    can = msdata.load_stream(tmp_path / "can.csv", columns=str(tmp_path / "can.columns.toml"))
+    assert can.acc is not None and np.isnan(can.acc[:, 2]).all()
+    g = resample(can, make_grid(float(can.t[0]), float(can.t[-1]), 100.0))
+    assert g.acc is not None and np.isfinite(g.acc[:, :2]).all() and np.isnan(g.acc[:, 2]).all()
+    np.testing.assert_allclose(g.acc[::5, 1], D.f[: g.t.size : 5, 1], atol=2e-5 * G)
+
+    _manifest(
+        tmp_path,
+        """
+[[sensors]]
+id = "can"
+kind = "vehicle_imu"
+format = "columns"
+options = { columns = "can.columns.toml" }
+""",
+        """driver = "P1"
+vehicle_imu = { sensor = "can", file = "can.csv" }
+head_orientation.driver = "vehicle"
+""",
+    )
+    res = analyse_drive(load_session(tmp_path), "d1")
+    assert list(res.runs.run) == [1, 2, 3]
+    np.testing.assert_allclose(res.runs.start_s, RUN_STARTS, atol=0.15)
+    np.testing.assert_allclose(res.runs.end_s, np.add(RUN_STARTS, RUN_S), atol=0.15)
+    for run in (1, 2, 3):
+        assert np.isfinite(res.signals[(run, "driver")].vehicle_acc_y_m_s2).all()
+    m = res.metrics
+    truth = [float(np.sqrt(np.mean(D.f[D.run_mask(k), 1] ** 2))) for k in range(3)]
+    np.testing.assert_allclose(m.rms_lat_acc_m_s2, truth, rtol=0.01)
+    assert np.isfinite(m.msdv_y_m_s1_5).all() and m.msdv_z_m_s1_5.isna().all()
+    assert m[msi_column("run_peak", "wada2018")].isna().all()
+    missing = {f.message.split(" is NaN")[0] for f in res.findings if f.code == "signal_missing"}
+    # no a_z, and no orientation: the rigid head's roll is the (unknown) vehicle roll
+    assert missing == {"vehicle vertical acceleration a_z", "head specific force f", "head roll"}
+    assert all(
+        f.severity == "critical" and f.drive == "d1" for f in res.findings if f.code == "signal_missing"
+    )
+    assert "runs_missing" not in {f.code for f in res.findings}
+
+
+# ---------------------------------------------------------------------------------------------- Android
+ANDROID_TIME0_NS = 1_698_501_144_401_773_000
+
+
+def _android(root: Path, D: Any, *, orientation: bool, location: bool) -> str:
+    """A Sensor-Logger-like Android export: one CSV per sensor, ``time`` in UNIX ns and
+    ``seconds_elapsed``, the axes written z, y, x, values in earth axes (ENU); the phone is held in the
+    same holder. Returns the manifest's vehicle_imu role."""
+    t_ns = ANDROID_TIME0_NS + np.rint(D.t * 1e9).astype(np.int64)
+    # seconds_elapsed follows time: written as the fine clock (seconds since the first sample)
+    vec_map = {"time": {"column": "time", "unit": "ns", "fine": "seconds_elapsed"}}
+    enu = {"acc": D.R.apply(D.f), "gyr": D.R.apply(D.omega)}  # earth axes
+    for name, q in (("TotalAcceleration", "acc"), ("Gyroscope", "gyr")):
+        s = build_stream(name=name, t_ns=t_ns, **{q: enu[q]})
+        cmap = {"stream": [{"name": name, **vec_map, q: {"columns": ["z", "y", "x"], "order": "zyx"}}]}
+        write_columns_csv(root / f"{name}.csv", s, cmap)
+    if orientation:
+        s = build_stream(name="Orientation", t_ns=t_ns, quat=(D.R * PHONE_MOUNT).as_quat())
+        cmap = {
+            "stream": [
+                {"name": "o", **vec_map, "quat": {"columns": ["qz", "qy", "qx", "qw"], "order": "zyxw"}}
+            ]
+        }
+        write_columns_csv(root / "Orientation.csv", s, cmap)
+    if location:
+        sel = slice(None, None, round(FS))  # GNSS at 1 Hz
+        bearing = np.where(D.v[sel] > 0.5, D.course_deg[sel], -1.0)  # negative: invalid
+        s = build_stream(name="Location", t_ns=t_ns[sel], extras={"speed": D.v[sel], "bearing": bearing})
+        cols = {"speed": "speed", "bearing": "bearing"}
+        write_columns_csv(root / "Location.csv", s, {"stream": [{"name": "l", **vec_map, "extras": cols}]})
+    opts = 'options = { time = "time", time_unit = "ns", %s = ["x", "y", "z"] }'
+    role = [
+        f'{{ sensor = "android", file = "TotalAcceleration.csv", {opts % "acc"} }}',
+        f'{{ sensor = "android", file = "Gyroscope.csv", {opts % "gyr"} }}',
+    ]
+    if orientation:
+        role.append(
+            '{ sensor = "android", file = "Orientation.csv", '
+            'options = { time = "time", time_unit = "ns", quat = ["qw", "qx", "qy", "qz"] } }'
+        )
+    if location:
+        role.append(
+            '{ sensor = "android", file = "Location.csv", quantities = ["speed", "bearing"], '
+            'options = { time = "time", time_unit = "ns", extras = { '
+            'speed = { column = "speed", unit = "m/s" }, bearing = { column = "bearing", unit = "deg" } } } }'
+        )
+    return "vehicle_imu = [\n  " + ",\n  ".join(role) + ",\n]"
+
+
+def _vehicle_acc_on_the_grid(root: Path) -> Any:
+    """The vehicle specific force in vehicle axes over the whole drive, through the pipeline's stages."""
+    from msdata.pipeline.clocks import align_streams
+    from msdata.pipeline.load import load_streams
+    from msdata.pipeline.mountings import estimate_mountings
+    from msdata.pipeline.options import resolve_options
+    from msdata.pipeline.runs import vehicle_acc
+
+    session = load_session(root)
+    drive = session.drive("d1")
+    opts = resolve_options(session)
+    loaded = load_streams(drive, max_gap_s=opts.max_gap_s)
+    aligned = align_streams(drive, loaded, opts)
+    assert aligned is not None
+    return vehicle_acc(aligned, estimate_mountings(drive, loaded, aligned))
+
+
+ANDROID_SENSOR = """
+[[sensors]]
+id = "android"
+kind = "vehicle_imu"
+format = "columns"
+reference_frame = "ENU"
+vector_frame = "earth"
+mounting = "%s"
+"""
+
+
+@pytest.mark.parametrize("how", ["orientation", "course", "neither"])
+def test_android_earth_axis_values(tmp_path: Path, how: str) -> None:
+    """Earth-axis accelerations are rotated into vehicle axes with the phone's orientation, or with the
+    GNSS course; with neither, lateral and longitudinal accelerations are NaN with a critical finding,
+    never numbers from the wrong axes (the former 2.4–3.3 m/s² of 'lateral acceleration' while braking)."""
+    D = make_drive(FS, roll_gain=0.0)  # level car: the course frame is the vehicle frame
+    role = _android(tmp_path, D, orientation=how == "orientation", location=how == "course")
+    mount = "identity" if how != "orientation" else "estimate"
+    # a rigid head needs the vehicle's orientation for its roll: only with the orientation file
+    head = 'head_orientation.driver = "vehicle"' if how == "orientation" else ""
+    _manifest(
+        tmp_path,
+        ANDROID_SENSOR % mount,
+        f'driver = "P1"\nstill = {{ start_s = 0.0, end_s = 4.5 }}\n{role}\n{head}\n',
+    )
+    header = (tmp_path / "TotalAcceleration.csv").read_text().splitlines()[0]
+    assert header == "time,seconds_elapsed,z,y,x"
+    res = analyse_drive(load_session(tmp_path), "d1", svc=False)
+    codes = {f.code: f for f in res.findings}
+    braking = (D.t > 100.5) & (D.t < 103.5)
+    if how == "neither":
+        assert codes["earth_axes_not_rotated"].severity == "critical"
+        assert res.metrics.rms_lat_acc_m_s2.isna().all() and len(res.runs) == 0
+        assert "vehicle lateral acceleration a_y" in codes["signal_missing"].message
+        return
+    assert "earth_axes_not_rotated" not in codes and not res.critical
+    assert list(res.runs.run) == [1, 2, 3]
+    np.testing.assert_allclose(res.runs.start_s, RUN_STARTS, atol=0.2)
+    # a_y equals the truth in the runs, and is ≈ 0 while braking straight
+    m = res.metrics
+    truth = [float(np.sqrt(np.mean(D.a_y[D.run_mask(k)] ** 2))) for k in range(3)]
+    np.testing.assert_allclose(m.rms_lat_acc_m_s2, truth, rtol=0.02)
+    acc = _vehicle_acc_on_the_grid(tmp_path)
+    brk = braking[: acc.shape[0]]
+    assert np.nanmax(np.abs(acc[brk, 1])) < 0.1 and np.allclose(acc[brk, 0], -2.5, atol=0.1)
+    if how == "course":
+        assert "vehicle axes" in res.alignment.set_index("stream").loc["vehicle_imu", "mounting"]

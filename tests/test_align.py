@@ -261,3 +261,80 @@ def test_a_periodic_signal_gives_an_ambiguity_finding() -> None:
     head = build_stream(name="h", t_s=t[:-500], gyr=np.column_stack([0 * t, 0 * t, y])[500:])
     est, findings = estimate_clock(veh, head, ClockSpec(method="xcorr", max_lag_s=8.0))
     assert abs(est.offset_s - 5.0) < 1 / FS and not findings  # the head's clock is 5 s ahead
+
+
+# ------------------------------------------------------------------------------ logs without vertical
+def _lateral_logs(offset_s: float, *, T: float = 120.0) -> tuple:
+    """A vehicle IMU (full acc, gyro) and a CAN export of the same car (a_x, a_y in vehicle axes, no
+    vertical, speed), the CAN's events ``offset_s`` later on the vehicle clock."""
+    t = np.arange(0.0, T, 1 / FS)
+    a_y = 2.0 * _smooth_noise(t.size, 5, 200)
+    a_x = 1.5 * _smooth_noise(t.size, 6, 300)
+    v = 10.0 + np.cumsum(a_x) / FS
+    veh = build_stream(
+        name="v",
+        t_s=t,
+        acc=np.column_stack([a_x, a_y, np.full(t.size, 9.81)]),
+        gyr=np.column_stack([0 * t, 0 * t, a_y / v]),
+        extras={"speed": v},
+    )
+    tc = np.arange(0.0, T - 10.0, 1 / 20.0)  # the CAN's own clock
+    at = tc + offset_s
+    can = build_stream(
+        name="can",
+        t_s=tc,
+        acc=np.column_stack([np.interp(at, t, a_x), np.interp(at, t, a_y), np.full(tc.size, np.nan)]),
+        extras={"speed": np.interp(at, t, v)},
+    )
+    return veh, can
+
+
+@pytest.mark.parametrize("signal", ["a_y", "speed", "auto"])
+def test_clock_of_a_log_without_vertical_structure(signal: str) -> None:
+    """|f| needs all three axes: a CAN log with only a_x, a_y aligns on a_y or on the speed; 'auto' falls
+    back from |f| to a_y and says so."""
+    veh, can = _lateral_logs(2.37)
+    est, fnd = estimate_clock(
+        veh, can, ClockSpec(method="xcorr", signal=signal, max_lag_s=5.0), rate_hz=FS, default_signal="acc"
+    )
+    assert est.offset_s == pytest.approx(2.37, abs=0.02) and est.quality is not None and est.quality > 0.98
+    assert est.signal == ("a_y" if signal == "auto" else signal)
+    codes = {f.code: f for f in fnd}
+    if signal == "auto":
+        assert (
+            codes["clock_signal"].severity == "info"
+            and "axis z not recorded" in codes["clock_signal"].message
+        )
+    assert "clock_lag_at_edge" not in codes
+    with pytest.raises(Exception, match="acceleration axis z not recorded"):
+        shared_signal(can, "acc")
+
+
+def test_a_lag_at_the_edge_of_the_search_range_is_a_finding() -> None:
+    """The true offset (5.3 s) lies just outside ±5 s: the correlation still rises toward it, the best
+    lag sits at the edge with a good peak, and only the edge finding says the estimate is wrong."""
+    veh, can = _lateral_logs(5.3)
+    est, fnd = estimate_clock(veh, can, ClockSpec(method="xcorr", signal="a_y", max_lag_s=5.0), rate_hz=FS)
+    (edge,) = [f for f in fnd if f.code == "clock_lag_at_edge"]
+    assert edge.severity == "warning" and "±5 s" in edge.message
+    assert est.offset_s == pytest.approx(5.0, abs=0.02) and est.quality is not None and est.quality > 0.5
+    # with room to find it, no finding and the right offset
+    est, fnd = estimate_clock(veh, can, ClockSpec(method="xcorr", signal="a_y", max_lag_s=8.0), rate_hz=FS)
+    assert est.offset_s == pytest.approx(5.3, abs=0.02) and "clock_lag_at_edge" not in {f.code for f in fnd}
+
+
+def test_resampling_keeps_unrecorded_axes_apart() -> None:
+    """A blank vertical axis stays NaN and the recorded ones stay whole through resampling (also when
+    downsampling), and a gap in a recorded axis masks only the grid points inside it."""
+    t = np.arange(0.0, 10.0, 1 / 200.0)
+    acc = np.column_stack([np.sin(t), np.cos(t), np.full(t.size, np.nan)])
+    acc[1000:1100, :2] = np.nan  # a 0.5 s hole in the recorded axes
+    s = build_stream(name="can", t_s=t, acc=acc)
+    g = resample(s, make_grid(0.0, t[-1], FS), max_gap_s=0.1)
+    assert g.acc is not None and np.isnan(g.acc[:, 2]).all()
+    hole = (g.t > 5.0) & (g.t < 5.5)
+    assert np.isnan(g.acc[hole, :2]).all()
+    ok = np.abs(g.t - 5.25) > 0.5
+    ok &= (g.t > 0.1) & (g.t < 9.8)
+    np.testing.assert_allclose(g.acc[ok, 0], np.sin(g.t[ok]), atol=1e-3)
+    np.testing.assert_allclose(g.acc[ok, 1], np.cos(g.t[ok]), atol=1e-3)

@@ -374,3 +374,52 @@ def test_android_earth_axis_values(tmp_path: Path, how: str) -> None:
     assert np.nanmax(np.abs(acc[brk, 1])) < 0.1 and np.allclose(acc[brk, 0], -2.5, atol=0.1)
     if how == "course":
         assert "vehicle axes" in res.alignment.set_index("stream").loc["vehicle_imu", "mounting"]
+
+
+# ---------------------------------------------------------------------------------------------- phone + CAN
+def test_phone_and_can_merged_with_a_cross_correlated_clock(tmp_path: Path) -> None:
+    """A SensorLog phone and a CAN export of the same drive, on unrelated clocks (the phone's seconds
+    since reboot, the CAN's UTC) and started 3 s apart: the CAN's speed joins the phone's stream on the
+    phone's timeline, its clock found by cross-correlating a_y (the phone's through its mounting, the
+    CAN's in vehicle axes)."""
+    D = make_drive(FS)
+    _sensorlog(tmp_path / "sensorlog.csv", D)
+    late = D.t >= 3.0  # the CAN logger started 3 s after the phone
+    sub = make_drive(FS)
+    for k in ("t", "f", "omega", "v", "a_x", "a_y", "psi", "phi"):
+        setattr(sub, k, getattr(D, k)[late])
+    _can_csv(tmp_path / "can.csv", sub)
+    _manifest(
+        tmp_path,
+        PHONE_SENSOR
+        + """
+[[sensors]]
+id = "can"
+kind = "vehicle_imu"
+format = "columns"
+options = { columns = "can.columns.toml" }
+""",
+        'passenger = "P1"\n'
+        + PHONE_ROLE.replace(
+            "\n]",
+            '\n  { sensor = "can", file = "can.csv", quantities = ["speed"], '
+            'clock = { method = "xcorr", signal = "a_y", initial = "start", max_lag_s = 8.0 } },\n]',
+        )
+        + '\nhead_orientation.passenger = "vehicle"\n',
+    )
+    res = analyse_drive(load_session(tmp_path), "d1", svc=False)
+    row = res.alignment.set_index("stream").loc["vehicle_imu#4"]
+    assert row.method == "xcorr" and row.signal == "a_y" and row.quality > 0.95 and row.ok
+    assert row.sensor == "can" and row.file.endswith("can.csv")
+    # the CAN's first sample is 3 s into the phone's timeline: the "start" guess was 3 s off
+    assert row.offset_s - row.initial_offset_s == pytest.approx(3.0, abs=0.02)
+    from msdata.pipeline.load import load_streams
+
+    loaded = load_streams(load_session(tmp_path).drive("d1"))
+    s = loaded.streams["vehicle_imu"]
+    speed = s.extras["speed"] * 0.44704  # mph → m/s
+    ok = np.isfinite(speed)
+    assert ok.sum() > 0.95 * s.n_samples and not ok[: int(2.9 * FS)].any()  # NaN before the CAN starts
+    np.testing.assert_allclose(speed[ok], D.v[ok], atol=0.05)
+    assert s.extras_units["speed"] == "mph" and s.acc is not None and s.quat is not None
+    assert not res.critical

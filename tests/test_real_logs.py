@@ -423,3 +423,28 @@ options = { columns = "can.columns.toml" }
     np.testing.assert_allclose(speed[ok], D.v[ok], atol=0.05)
     assert s.extras_units["speed"] == "mph" and s.acc is not None and s.quat is not None
     assert not res.critical
+
+
+def test_a_phone_mounting_estimated_on_a_tilted_stop(tmp_path: Path) -> None:
+    """The one stop before the drive is on a road tilted 2.6°: the estimated phone mounting takes its
+    tilt from the drive's mean specific force instead, and the alignment table says so."""
+    D = make_drive(FS, tilt_deg=-2.6)
+    _sensorlog(tmp_path / "sensorlog.csv", D)
+    _manifest(
+        tmp_path,
+        PHONE_SENSOR.replace(
+            f"mounting = {{ quat_xyzw = {[float(x) for x in PHONE_MOUNT.as_quat()]} }}",
+            'mounting = "estimate"',
+        ),
+        f'passenger = "P1"\nstill = {{ start_s = 0.0, end_s = 4.99 }}\n{PHONE_ROLE}\n'
+        'head_orientation.passenger = "vehicle"\n',
+    )
+    res = analyse_drive(load_session(tmp_path), "d1", svc=False)
+    (tilt,) = [f for f in res.findings if f.code == "mounting_road_tilt"]
+    assert (tilt.severity, tilt.drive, tilt.stream) == ("warning", "d1", "vehicle_imu")
+    row = res.alignment.set_index("stream").loc["vehicle_imu"]
+    assert row.mount_source == "drive" and row.mount_residual_deg == pytest.approx(2.6, abs=0.1)
+    est = Rotation.from_euler(
+        "ZYX", [row.mount_yaw_deg, row.mount_pitch_deg, row.mount_roll_deg], degrees=True
+    )
+    assert np.degrees((est * PHONE_MOUNT.inv()).magnitude()) < 0.2

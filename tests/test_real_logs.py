@@ -192,6 +192,15 @@ extras = { speed = { column = "Speed (MPH)", unit = "mph" } }
 """
 
 
+CAN_SENSOR = """
+[[sensors]]
+id = "can"
+kind = "vehicle_imu"
+format = "columns"
+options = { columns = "can.columns.toml" }
+"""
+
+
 def _can_csv(path: Path, D: Any, *, fs: float = 20.0, start: str = "2018-04-08 10:31:37.37") -> None:
     """A CAN export (BMW M235i-like): Time in whole seconds, Seconds elapsed, Speed (MPH), Lateral Gs
     positive to the right, Acceleration Gs; no vertical acceleration."""
@@ -448,3 +457,74 @@ def test_a_phone_mounting_estimated_on_a_tilted_stop(tmp_path: Path) -> None:
         "ZYX", [row.mount_yaw_deg, row.mount_pitch_deg, row.mount_roll_deg], degrees=True
     )
     assert np.degrees((est * PHONE_MOUNT.inv()).magnitude()) < 0.2
+
+
+# ---------------------------------------------------------------------------------------------- windows
+def test_window_origins() -> None:
+    from msdata.pipeline.runs import window_origin_s
+    from msdata.session import DriveSpec, SegmentationSpec, StreamSpec
+
+    def drive(origin: str) -> DriveSpec:
+        v = StreamSpec(kind="vehicle_imu", role=None, sensor="v", path=Path("v.csv"))
+        seg = SegmentationSpec(method="windows", origin=origin)  # type: ignore[arg-type]
+        return DriveSpec("d", "c", (1,), "P1", None, v, segmentation=seg)
+
+    t = np.arange(12.3, 60.0, 0.01)
+    dev = build_stream(name="v", t_s=t, acc=np.zeros((t.size, 3)), clock="uptime")
+    assert window_origin_s(drive("timeline"), dev, [])[0] == 0.0
+    assert window_origin_s(drive("file_start"), dev, [])[0] == pytest.approx(12.3)
+    assert window_origin_s(drive("vehicle_start"), dev, [(12.3, 17.5), (30.0, 31.0)])[0] == 17.5
+    off, why = window_origin_s(drive("vehicle_start"), dev, [])
+    assert off is None and "no still period" in why
+    off, why = window_origin_s(drive("utc"), dev, [])
+    assert off is None and "not UTC" in why
+    utc = dev.replace(epoch_ns=1_525_775_497_370_000_000, clock="Time (UTC) + Seconds")
+    assert window_origin_s(drive("utc"), utc, [])[0] == pytest.approx(-1_525_775_497.37)
+
+
+def test_runs_from_an_event_table_relative_to_the_vehicle_start(tmp_path: Path) -> None:
+    """An experimenter's event table counts from the moment the car drives off (the end of the first
+    still period): the runs land where they are on the vehicle timeline."""
+    D = make_drive(FS)
+    _sensorlog(tmp_path / "sensorlog.csv", D)
+    rows = [f"{a - 5.0:.2f},{a - 5.0 + RUN_S:.2f},slalom {k + 1}" for k, a in enumerate(RUN_STARTS)]
+    (tmp_path / "events.csv").write_text("start,end,label\n0,2,horn\n" + "\n".join(rows) + "\n")
+    _manifest(
+        tmp_path,
+        PHONE_SENSOR,
+        f'passenger = "P1"\nstill = {{ start_s = 0.0, end_s = 5.0 }}\n{PHONE_ROLE}\n'
+        'head_orientation.passenger = "vehicle"\n'
+        '[drives.segmentation]\nevents = "events.csv"\nevent_label = "slalom"\norigin = "vehicle_start"\n',
+    )
+    res = analyse_drive(load_session(tmp_path), "d1", svc=False)
+    np.testing.assert_allclose(res.runs.start_s, RUN_STARTS, atol=1e-9)
+    np.testing.assert_allclose(res.runs.end_s, np.add(RUN_STARTS, RUN_S), atol=1e-9)
+    (how,) = [f for f in res.findings if f.code == "window_origin"]
+    assert "+5.000 s" in how.message and not res.critical
+
+
+def test_utc_windows_need_a_utc_clock(tmp_path: Path) -> None:
+    """UTC windows on a CAN log anchored to UTC land on its runs; on a phone clock counting from its
+    reboot they cannot be placed: a critical finding, and the runs are missing."""
+    D = make_drive(FS)
+    _can_csv(tmp_path / "can.csv", D, start="2018-04-08 10:31:37.37")
+    t0 = pd.Timestamp("2018-04-08 10:31:37.37", tz="UTC")
+    wins = ", ".join(
+        f'{{ run = {k + 1}, start = "{(t0 + pd.Timedelta(seconds=a)).isoformat()}", '
+        f'end = "{(t0 + pd.Timedelta(seconds=a + RUN_S)).isoformat()}" }}'
+        for k, a in enumerate(RUN_STARTS)
+    )
+    seg = f'[drives.segmentation]\norigin = "utc"\nwindows = [{wins}]\n'
+    sensors = CAN_SENSOR
+    _manifest(
+        tmp_path, sensors, f'driver = "P1"\nvehicle_imu = {{ sensor = "can", file = "can.csv" }}\n{seg}'
+    )
+    res = analyse_drive(load_session(tmp_path), "d1", svc=False)
+    # the CAN's UTC anchor is its truncated 'Time' column refined by 'Seconds': within one 20 Hz sample
+    np.testing.assert_allclose(res.runs.start_s, RUN_STARTS, atol=0.05)
+    _sensorlog(tmp_path / "sensorlog.csv", D)
+    _manifest(tmp_path, PHONE_SENSOR, f'driver = "P1"\n{PHONE_ROLE}\n{seg}')
+    res = analyse_drive(load_session(tmp_path), "d1", svc=False)
+    (bad,) = [f for f in res.findings if f.code == "window_origin_unknown"]
+    assert bad.severity == "critical" and "accelerometerTimestamp_sinceReboot(s)" in bad.message
+    assert len(res.runs) == 0 and res.metrics.rms_lat_acc_m_s2.isna().all()

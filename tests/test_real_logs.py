@@ -528,3 +528,36 @@ def test_utc_windows_need_a_utc_clock(tmp_path: Path) -> None:
     (bad,) = [f for f in res.findings if f.code == "window_origin_unknown"]
     assert bad.severity == "critical" and "accelerometerTimestamp_sinceReboot(s)" in bad.message
     assert len(res.runs) == 0 and res.metrics.rms_lat_acc_m_s2.isna().all()
+
+
+# ---------------------------------------------------------------------------------------------- the docs
+def _doc_block(marker: str) -> str:
+    import re
+
+    text = (Path(__file__).resolve().parents[1] / "docs" / "importers.md").read_text(encoding="utf-8")
+    (block,) = [b for b in re.findall(r"```toml\n(.*?)```", text, re.S) if b.startswith(marker)]
+    return block
+
+
+@pytest.mark.parametrize("example", ["# session.toml: a phone-only drive", "# session.toml: phone + CAN"])
+def test_the_documented_example_manifests_run(tmp_path: Path, example: str) -> None:
+    """docs/importers.md's complete manifests, on files in the layouts the section describes."""
+    D = make_drive(FS)
+    raw = tmp_path / "raw"
+    raw.mkdir()
+    _sensorlog(raw / "sensorlog.csv", D, mount=Rotation.from_euler("xyz", [75.0, 0.0, -90.0], degrees=True))
+    _can_csv(raw / "can.csv", D)
+    (raw / "can.columns.toml").write_text(_doc_block("# can.columns.toml"), encoding="utf-8")
+    rows = [f"{a - 4.0:.2f},{a - 4.0 + RUN_S:.2f},slalom {k + 1}" for k, a in enumerate(RUN_STARTS)]
+    (raw / "events.csv").write_text("start,end,label\n" + "\n".join(rows) + "\n", encoding="utf-8")
+    (tmp_path / "session.toml").write_text(_doc_block(example), encoding="utf-8")
+    session = load_session(tmp_path)
+    (drive_id,) = session.drives
+    res = analyse_drive(session, drive_id)
+    assert not res.critical, [str(f) for f in res.findings if f.severity == "critical"]
+    np.testing.assert_allclose(res.runs.start_s, RUN_STARTS, atol=0.15)
+    assert np.isfinite(res.metrics.rms_head_roll_deg).all()
+    assert np.isfinite(res.drives[msi_column("drive_peak", "wada2018")]).all()
+    if "CAN" in example:
+        row = res.alignment.set_index("stream").loc["vehicle_imu#4"]
+        assert row.ok and row.quality > 0.95

@@ -765,7 +765,7 @@ def estimate_mounting(
         else ([], [])
     )
     opts = _MountOptions(
-        accel_window_s, min_forward_m_s2, max_spread_deg, min_stills, max_road_tilt_deg, rate_hz
+        accel_window_s, min_forward_m_s2, max_spread_deg, min_stills, max_road_tilt_deg, rate_hz, from_drive
     )
     return _combine(tt, a, g, speed_m_s, used, len(found) - len(used), drive, label, findings, opts)
 
@@ -852,6 +852,7 @@ class _MountOptions:
     min_stills: int
     max_road_tilt_deg: float
     rate_hz: float
+    from_drive: bool
 
 
 @dataclass(frozen=True)
@@ -980,7 +981,7 @@ def _combine(
         yaw, h = _forward_yaw(tt, a, tilt, [s.span for s in used], o.accel_window_s, o.min_forward_m_s2)
         yaw_src = "stills" if h >= o.min_forward_m_s2 else ""
         sp = None if speed is None else np.asarray(speed, dtype=np.float64)
-        dy = _drive_yaw(tt, a, g, sp, tilt, o.rate_hz) if not yaw_src and drive is not None else None
+        dy = _drive_yaw(tt, a, g, sp, tilt, o.rate_hz) if not yaw_src and o.from_drive else None
         if dy is not None:
             yaw, yaw_src = dy
         if not yaw_src:
@@ -991,7 +992,7 @@ def _combine(
                     "mounting_yaw",
                     "no forward acceleration around the still periods (mean horizontal specific force "
                     f"{h:.2f} m/s² < {o.min_forward_m_s2:g} m/s² within {o.accel_window_s:g} s)"
-                    + (" nor a clear relation to the speed or the turns over the drive" if drive else "")
+                    + (" nor a clear relation to the speed or turns over the drive" if o.from_drive else "")
                     + ": mounting yaw not estimated (0)",
                     stream=label or None,
                 )

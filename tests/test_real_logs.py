@@ -561,3 +561,18 @@ def test_the_documented_example_manifests_run(tmp_path: Path, example: str) -> N
     if "CAN" in example:
         row = res.alignment.set_index("stream").loc["vehicle_imu#4"]
         assert row.ok and row.quality > 0.95
+
+
+def test_the_phone_example_script(tmp_path: Path) -> None:
+    """pipelines/make_phone_example.py writes a phone-only session that runs without critical findings
+    and finds the slalom's one run."""
+    import runpy
+
+    script = Path(__file__).resolve().parents[1] / "pipelines" / "make_phone_example.py"
+    manifest = runpy.run_path(str(script))["make_phone_example"](tmp_path / "phone")
+    session = load_session(manifest)
+    res = analyse_drive(session, "P01-slalom")
+    assert not res.critical and list(res.runs.run) == [1]
+    m = res.metrics.iloc[0]
+    assert m.role == "passenger" and m.head_roll_zero == "vehicle" and m.corr_lat_acc_head_roll > 0.95
+    assert np.isfinite(res.drives[msi_column("drive_peak", "wada2018")]).all()

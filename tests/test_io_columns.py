@@ -221,6 +221,7 @@ def test_every_toml_example_of_the_docs_parses_and_works(tmp_path: Path) -> None
     if not doc.is_file():
         pytest.skip("docs/importers.md not present")
     blocks = re.findall(r"```toml\n(.*?)```", doc.read_text(), re.S)
+    blocks = [b for b in blocks if "[[drives]]" not in b]  # the session manifests: tests/test_real_logs.py
     assert len(blocks) >= 3
     import tomllib
 
@@ -250,7 +251,14 @@ def test_every_toml_example_of_the_docs_parses_and_works(tmp_path: Path) -> None
             assert abs(r.start_ns - s.start_ns) < 1000  # µs-resolution date-times
             for q in ("acc", "gyr"):
                 if getattr(s, q) is not None:
-                    np.testing.assert_allclose(getattr(r, q), getattr(s, q), rtol=1e-9, atol=1e-12)
+                    # a blank column is an axis the logger does not record: NaN on reading
+                    qs = getattr(next(sp for sp in cm.streams if sp.name == name), q)
+                    blank = [qs.axis_order()[j] for j, c in enumerate(qs.columns) if not c]
+                    rec = [j for j in range(3) if j not in blank]
+                    assert np.isnan(getattr(r, q)[:, blank]).all()
+                    np.testing.assert_allclose(
+                        getattr(r, q)[:, rec], getattr(s, q)[:, rec], rtol=1e-9, atol=1e-12
+                    )
             if s.quat is not None:
                 assert np.degrees((Rotation.from_quat(s.quat).inv() * r.rotation()).magnitude()).max() < 1e-6
 

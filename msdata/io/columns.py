@@ -1178,13 +1178,14 @@ def _combine_coarse_fine(
 ) -> tuple[NDArray[np.int64], NDArray[np.bool_]]:
     """Fine elapsed times anchored to a coarse clock (e.g. a date-time with 1 s resolution).
 
-    A clock written with a coarse resolution r (≥ 0.1 s) truncates: coarse = floor_r(true), so
-    coarse − fine lies in (offset − r, offset] for the true offset = true − fine; the largest
-    coarse − fine is therefore the offset to within the smallest fraction of r seen (with many samples,
-    a fraction of one sample interval). A finer coarse clock (r < 0.1 s, e.g. a logging time in ms)
-    differs from the fine one by its latency and jitter: the median of coarse − fine is used. Times =
-    fine + the offset. When coarse − fine spreads by more than r + 0.1 s (the fine clock jumps or
-    drifts against the coarse one), a ``time_columns_disagree`` warning is added to ``findings``.
+    A clock written with a coarse resolution r (≥ 0.1 s, or one value over the whole stream)
+    truncates: coarse = floor_r(true), so coarse − fine lies in (offset − r, offset] for the true
+    offset = true − fine; the largest coarse − fine is therefore the offset to within the smallest
+    fraction of r seen (with many samples, a fraction of one sample interval). A finer coarse clock
+    (r < 0.1 s, e.g. a logging time in ms) differs from the fine one by its latency and jitter: the
+    median of coarse − fine is used. Times = fine + the offset. When coarse − fine spreads by more
+    than r + 0.1 s (the fine clock jumps or drifts against the coarse one), a
+    ``time_columns_disagree`` warning is added to ``findings``.
     """
     ok = c_ok & f_ok
     if not ok.any():
@@ -1200,7 +1201,7 @@ def _combine_coarse_fine(
     d = c_ns[ok] - f_ns[ok]
     steps = np.diff(np.unique(c_ns[ok]))
     res = int(steps.min()) if steps.size else 0
-    truncating = res >= 100_000_000
+    truncating = res == 0 or res >= 100_000_000  # one distinct coarse value: coarser than the stream
     offset = int(d.max()) if truncating else int(np.median(d))
     spread = int(d.max() - d.min())
     if spread > res + 100_000_000:

@@ -395,7 +395,7 @@ def write_columns_csv(
             f = table[unit] * qs.factors()
             for i, (c, axis) in enumerate(zip(qs.columns, qs.axis_order(), strict=True)):
                 if c:  # a blank column is an axis the logger does not record
-                    cols[c] = pad(rnd(np.asarray(arr[:, axis]) / f[i]) + 0.0)  # + 0.0: no "-0" cells
+                    cols[c] = pad(rnd(np.asarray(arr[:, axis]) / f[i]))
         if spec.quat is not None:
             if s.quat is None:
                 if not spec.quat.optional:

@@ -464,6 +464,20 @@ def _as_vectors(a: ArrayLike | None, width: int, n: int, what: str, where: str) 
     return arr
 
 
+def _same_as_previous(arrays: Sequence[FloatArray | None], n: int) -> NDArray[np.bool_]:
+    """Per sample: every value equals the previous sample's (NaN equal to NaN); sample 0 False. A logger
+    that writes the latest value of each sensor on every row repeats a slower sensor's sample as is."""
+    same = np.ones(n, dtype=bool)
+    same[0] = False
+    for a in arrays:
+        if a is None:
+            continue
+        v = a.reshape(n, -1)
+        eq = (v[1:] == v[:-1]) | (np.isnan(v[1:]) & np.isnan(v[:-1]))
+        same[1:] &= eq.all(axis=1)
+    return same
+
+
 def build_stream(
     *,
     name: str,
@@ -496,8 +510,9 @@ def build_stream(
       counted (``nan_values``); all-zero quaternions become NaN ("no orientation", ``no_orientation``);
       quaternions whose norm is off by more than 1e-3 are normalised (``quat_not_unit``);
     - exactly repeated times keep the first sample (``duplicate_times``: a warning, critical when more
-      than :data:`MAX_DUPLICATE_FRACTION` (5 %) of the samples are lost: a time column too coarse for
-      the rate);
+      than :data:`MAX_DUPLICATE_FRACTION` (5 %) of the samples are lost, i.e. repeat the time with other
+      values: a time column too coarse for the rate; a sample repeated with its values, as a logger
+      writing the latest value of every sensor on each row does, loses nothing);
     - sample intervals longer than ``gap_factor`` × the nominal interval (or the median one) are
       reported (``gap``), as are a jittery rate (``irregular_rate``) and a measured rate far from the
       stated one (``rate_mismatch``).
@@ -695,13 +710,18 @@ def build_stream(
     dup = np.concatenate([[False], dt == 0])
     if dup.any():
         n_dup = int(dup.sum())
-        lost = n_dup / t.size
-        msg = f"{n_dup} samples ({100 * lost:.1f} %) repeat the previous time stamp; the first was kept"
+        n_lost = int((dup & ~_same_as_previous([acc_a, gyr_a, quat_a, *extras_a.values()], t.size)).sum())
+        lost = n_lost / t.size
+        msg = (
+            f"{n_dup} samples repeat the previous time stamp; the first was kept"
+            + (f" ({n_dup - n_lost} repeat its values too: no data lost)" if n_dup > n_lost else "")
+            + (f"; {n_lost} with other values are lost ({100 * lost:.1f} % of the samples)" if n_lost else "")
+        )
         if lost > MAX_DUPLICATE_FRACTION:
             msg += (
-                f": more than {100 * MAX_DUPLICATE_FRACTION:.0f} % of the samples are lost, the time column "
-                "is too coarse for the rate (a date-time with whole seconds?). Fix: give a fine elapsed or "
-                "uptime column as time.fine (docs/importers.md)"
+                f": more than {100 * MAX_DUPLICATE_FRACTION:.0f} %, the time column is too coarse for the "
+                "rate (a date-time with whole seconds?). Fix: give a fine elapsed or uptime column as "
+                "time.fine (docs/importers.md)"
             )
         add("critical" if lost > MAX_DUPLICATE_FRACTION else "warning", "duplicate_times", msg, n_dup)
         ok = ~dup

@@ -403,7 +403,8 @@ def test_coarse_datetime_with_a_fine_elapsed_column(tmp_path: Path) -> None:
     true = t0 + pd.to_timedelta(elapsed, unit="s")
     coarse = true.floor("s").strftime("%Y-%m-%d %H:%M:%S")  # truncated to whole seconds
     p = tmp_path / "can.csv"
-    pd.DataFrame({"Time": coarse, "Seconds": np.round(elapsed + 12.5, 3), "Lateral Gs": 0.1}).to_csv(
+    lateral = np.round(0.1 * np.sin(elapsed), 6)
+    pd.DataFrame({"Time": coarse, "Seconds": np.round(elapsed + 12.5, 3), "Lateral Gs": lateral}).to_csv(
         p, index=False
     )
     base = {"name": "can", "acc": {"columns": ["", "-Lateral Gs", ""], "unit": "g"}}
@@ -429,6 +430,6 @@ def test_coarse_datetime_with_a_fine_elapsed_column(tmp_path: Path) -> None:
     assert f.start_ns == s.start_ns and f.n_samples == s.n_samples
     # a fine clock that jumps against the coarse one is reported
     jumped = np.round(elapsed + 12.5 + np.where(elapsed > 30, 2.0, 0.0), 3)
-    pd.DataFrame({"Time": coarse, "Seconds": jumped, "Lateral Gs": 0.1}).to_csv(p, index=False)
+    pd.DataFrame({"Time": coarse, "Seconds": jumped, "Lateral Gs": lateral}).to_csv(p, index=False)
     (j,) = msdata.load(p, columns={"stream": [{**base, "time": tspec}]})
     assert "time_columns_disagree" in {f.code for f in j.findings}

@@ -132,3 +132,17 @@ def test_an_axis_nan_throughout_is_not_recorded_not_missing() -> None:
     codes = {f.code: f for f in s.findings}
     assert "axis z" in codes["axis_not_recorded"].message
     assert codes["nan_values"].count == 1  # only the real gap in x, not the unrecorded z axis
+
+
+def test_losing_samples_to_duplicate_times_is_critical_repeating_them_is_not() -> None:
+    """More than 5 % of the samples lost to repeated times (other values at the same time) is critical;
+    a logger that repeats a slower sensor's last sample on every row loses nothing."""
+    t = np.repeat(np.arange(20.0), 5)  # a 1-s clock at 5 Hz: 80 % of the samples share a time
+    acc = np.column_stack([np.arange(100.0), np.zeros(100), np.full(100, 9.81)])
+    (f,) = [f for f in build_stream(name="a", t_s=t, acc=acc).findings if f.code == "duplicate_times"]
+    assert f.severity == "critical" and f.count == 80 and "80 with other values are lost" in f.message
+    same = np.repeat(acc[::5], 5, axis=0)  # the same sample written five times
+    (g,) = [f for f in build_stream(name="a", t_s=t, acc=same).findings if f.code == "duplicate_times"]
+    assert g.severity == "warning" and g.count == 80 and "no data lost" in g.message
+    few = build_stream(name="a", t_s=np.r_[np.arange(99.0), 98.0], acc=acc)
+    assert [x.severity for x in few.findings if x.code == "duplicate_times"] == ["warning"]  # 1 of 100

@@ -712,6 +712,7 @@ def segment_drive(
                 f"whole recording as run {runs[0]}: {seg.start_s:.2f}–{seg.end_s:.2f} s, "
                 f"{seg.peak_count} lateral peaks, {seg.dominant_freq_hz:.3f} Hz",
                 source=source,
+                run=int(runs[0]),
             )
         )
         return [seg], findings
@@ -728,6 +729,7 @@ def segment_drive(
                         f"run {w.run}: window {w.start_s:g}–{w.end_s:g} s lies outside the vehicle data "
                         f"({tt[0]:.2f}–{tt[-1]:.2f} s)",
                         source=source,
+                        run=int(w.run),
                     )
                 )
                 continue
@@ -739,6 +741,7 @@ def segment_drive(
                         f"run {w.run}: window {w.start_s:g}–{w.end_s:g} s clipped to the data "
                         f"({a:.2f}–{b:.2f} s)",
                         source=source,
+                        run=int(w.run),
                     )
                 )
             seg = make(w.run, a, b, "windows")
@@ -749,6 +752,7 @@ def segment_drive(
                         "window_no_slalom",
                         f"run {w.run}: no lateral-acceleration peak above {thr:g} m/s² in its window",
                         source=source,
+                        run=int(w.run),
                     )
                 )
             out.append(seg)

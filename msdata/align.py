@@ -49,6 +49,7 @@ __all__ = [
     "resample",
     "shared_signal",
     "signal_problem",
+    "stream_speed",
 ]
 
 FloatArray = NDArray[np.float64]
@@ -189,6 +190,32 @@ def _recorded(a: FloatArray | None) -> NDArray[np.bool_]:
     return np.asarray(~np.all(np.isnan(a), axis=0), dtype=bool)
 
 
+def stream_speed(stream: Stream) -> FloatArray | None:
+    """The speed channel of a stream, m/s (an extra named like ``speed``, or the norm of ``vel_e``/``vel_n``
+    or ``vel_x``/``vel_y``), or ``None``. km/h and mph units are converted."""
+    for k, v in stream.extras.items():
+        if "speed" in k.lower():
+            unit = stream.extras_units.get(k, "m/s").replace("_", "/").lower()
+            scale = {"km/h": 1 / 3.6, "kmh": 1 / 3.6, "kph": 1 / 3.6, "mph": 0.44704}.get(unit, 1.0)
+            return np.asarray(v) * scale
+    names = {k.lower(): k for k in stream.extras}
+    for a, b in (("vel_e", "vel_n"), ("vel_x", "vel_y")):
+        if a in names and b in names:
+            return np.hypot(np.asarray(stream.extras[names[a]]), np.asarray(stream.extras[names[b]]))
+    return None
+
+
+def _lateral(acc: FloatArray, sensor_axes: str, body_from_sensor: Any) -> FloatArray:
+    """The y (left) component in body axes of sensor-axes vectors: ``body_from_sensor · flu_from_axes · v``
+    (FRD axes turned into FLU first); an unrecorded (NaN) axis counts only where it contributes."""
+    m = np.diag([1.0, -1.0, -1.0]) if sensor_axes == "FRD" else np.eye(3)
+    if body_from_sensor is not None:
+        m = np.asarray(body_from_sensor.as_matrix(), dtype=np.float64).reshape(3, 3) @ m
+    row = m[1]
+    used = np.abs(row) > 1e-12
+    return np.asarray(np.where(used, acc, 0.0) @ row, dtype=np.float64)
+
+
 def signal_problem(stream: Stream, signal: Signal) -> str | None:
     """Why ``stream`` cannot give ``signal`` (``None`` when it can)."""
     if signal == "acc":
@@ -201,9 +228,7 @@ def signal_problem(stream: Stream, signal: Signal) -> str | None:
     if signal == "a_y":
         return None if _recorded(stream.acc)[1] else "no lateral (y) acceleration"
     if signal == "speed":
-        from msdata.frames import vehicle_speed
-
-        return None if vehicle_speed(stream) is not None else "no speed channel"
+        return None if stream_speed(stream) is not None else "no speed channel"
     if stream.quat is not None or _recorded(stream.gyr).any():
         return None
     return "neither orientation nor angular velocity"
@@ -290,15 +315,9 @@ def shared_signal(
     if signal == "acc":
         return t, np.linalg.norm(np.asarray(stream.acc), axis=1)
     if signal == "a_y":
-        from msdata.frames import body_vectors
-
-        acc = body_vectors(stream.acc, body_from_sensor=body_from_sensor, sensor_axes=stream.sensor_axes)
-        assert acc is not None
-        return t, np.asarray(acc[:, 1])
+        return t, _lateral(np.asarray(stream.acc), stream.sensor_axes, body_from_sensor)
     if signal == "speed":
-        from msdata.frames import vehicle_speed
-
-        speed = vehicle_speed(stream)
+        speed = stream_speed(stream)
         assert speed is not None
         return t, np.asarray(speed, dtype=np.float64)
     if stream.gyr is not None and _recorded(stream.gyr).any():

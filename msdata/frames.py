@@ -1113,17 +1113,11 @@ def _where(where: ArrayLike | None, n: int) -> NDArray[np.bool_]:
 
 def vehicle_speed(stream: Stream) -> FloatArray | None:
     """The speed channel of a stream, m/s (an extra named like ``speed``, or the norm of ``vel_e``/``vel_n``
-    or ``vel_x``/``vel_y``), or ``None``. km/h and mph units are converted."""
-    for k, v in stream.extras.items():
-        if "speed" in k.lower():
-            unit = stream.extras_units.get(k, "m/s").replace("_", "/").lower()
-            scale = {"km/h": 1 / 3.6, "kmh": 1 / 3.6, "kph": 1 / 3.6, "mph": 0.44704}.get(unit, 1.0)
-            return np.asarray(v) * scale
-    names = {k.lower(): k for k in stream.extras}
-    for a, b in (("vel_e", "vel_n"), ("vel_x", "vel_y")):
-        if a in names and b in names:
-            return np.hypot(np.asarray(stream.extras[names[a]]), np.asarray(stream.extras[names[b]]))
-    return None
+    or ``vel_x``/``vel_y``), or ``None``. km/h and mph units are converted (:func:`msdata.align.
+    stream_speed`)."""
+    from msdata.align import stream_speed
+
+    return stream_speed(stream)
 
 
 def course_heading(stream: Stream, *, min_speed_m_s: float = 1.0) -> FloatArray | None:

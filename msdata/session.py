@@ -1254,25 +1254,11 @@ def _check_windows(ck: _Checker, windows: list[RunWindowSpec], w: str, runs: tup
 _EVENT_COLUMNS = {"start": ("start", "start_s"), "end": ("end", "end_s"), "label": ("label",)}
 
 
-def _read_events(
-    ck: _Checker, path: Path, raw: Mapping[str, Any], w: str, runs: tuple[int, ...], origin: str
-) -> list[RunWindowSpec]:
-    """The run windows of an event table: a CSV with the columns ``start``, ``end`` (seconds from the
-    origin, or date-times for ``origin = "utc"``) and ``label``. The rows whose label matches
-    ``event_label`` (a regular expression, searched; default every row) are the runs; a row's run is the
-    first integer in its label when every selected label has one, else the selected rows in time order
-    are the drive's runs in order."""
+def _event_rows(ck: _Checker, path: Path, where: str) -> tuple[list[dict[str, str]], dict[str, str]]:
+    """The rows of an event table and its ``start`` / ``end`` / ``label`` column names (``[]`` and a
+    problem when it cannot be read or lacks one)."""
     import csv
 
-    where = f"{w}, events {str(path)!r}"
-    if not path.is_file():
-        return []
-    pattern = ck.get(raw, "event_label", w, str, default=None, what="a regular expression")
-    try:
-        rx = re.compile(pattern) if pattern else None
-    except re.error as err:
-        ck.add(w, f"key 'event_label': invalid regular expression {pattern!r} ({err})")
-        return []
     try:
         with path.open(newline="", encoding="utf-8-sig") as fh:
             sample = fh.read(4096)
@@ -1281,18 +1267,28 @@ def _read_events(
             rows = list(csv.DictReader(fh, dialect=dialect))
     except (OSError, UnicodeDecodeError, csv.Error) as err:
         ck.add(where, f"cannot read the event table: {err}")
-        return []
+        return [], {}
     header = {(k or "").strip().lower(): k for k in (rows[0].keys() if rows else [])}
     cols = {}
     for key, names in _EVENT_COLUMNS.items():
         found = next((header[n] for n in names if n in header), None)
         if found is None:
-            ck.add(
-                where,
-                f"missing column {key!r}; expected the columns start, end, label; found {sorted(header)}",
-            )
-            return []
+            have = sorted(header)
+            ck.add(where, f"missing column {key!r}; expected the columns start, end, label; found {have}")
+            return [], {}
         cols[key] = found
+    return rows, cols
+
+
+def _pick_events(
+    ck: _Checker,
+    rows: list[dict[str, str]],
+    cols: dict[str, str],
+    rx: re.Pattern[str] | None,
+    origin: str,
+    where: str,
+) -> list[tuple[float, float, str, int]]:
+    """(start, end, label, line) of the rows whose label matches ``rx``, in time order."""
     picked: list[tuple[float, float, str, int]] = []
     for i, row in enumerate(rows, start=2):
         label = (row[cols["label"]] or "").strip()
@@ -1308,10 +1304,32 @@ def _read_events(
             edges.append(val)
         if edges[0] is not None and edges[1] is not None:
             picked.append((edges[0], edges[1], label, i))
-    if not picked:
-        ck.add(where, "no event row selected" + (f" by event_label {pattern!r}" if pattern else ""))
+    return sorted(picked)
+
+
+def _read_events(
+    ck: _Checker, path: Path, raw: Mapping[str, Any], w: str, runs: tuple[int, ...], origin: str
+) -> list[RunWindowSpec]:
+    """The run windows of an event table: a CSV with the columns ``start``, ``end`` (seconds from the
+    origin, or date-times for ``origin = "utc"``) and ``label``. The rows whose label matches
+    ``event_label`` (a regular expression, searched; default every row) are the runs; a row's run is the
+    first integer in its label when every selected label has one, else the selected rows in time order
+    are the drive's runs in order."""
+    where = f"{w}, events {str(path)!r}"
+    if not path.is_file():
         return []
-    picked.sort()
+    pattern = ck.get(raw, "event_label", w, str, default=None, what="a regular expression")
+    try:
+        rx = re.compile(pattern) if pattern else None
+    except re.error as err:
+        ck.add(w, f"key 'event_label': invalid regular expression {pattern!r} ({err})")
+        return []
+    rows, cols = _event_rows(ck, path, where)
+    picked = _pick_events(ck, rows, cols, rx, origin, where) if cols else []
+    if cols and not picked:
+        ck.add(where, "no event row selected" + (f" by event_label {pattern!r}" if pattern else ""))
+    if not picked:
+        return []
     numbers = [re.search(r"\d+", p[2]) for p in picked]
     if all(numbers):
         nums = [int(m.group()) for m in numbers if m is not None]
@@ -1329,9 +1347,8 @@ def _read_events(
         if b <= a:
             ck.add(where, f"line {line}: expected start < end, found {a!r}, {b!r}")
         elif run not in runs:
-            ck.add(
-                where, f"line {line}: run {run} (label {label!r}) is not among this drive's runs {list(runs)}"
-            )
+            msg = f"line {line}: run {run} (label {label!r}) is not among this drive's runs {list(runs)}"
+            ck.add(where, msg)
         else:
             out.append(RunWindowSpec(run, float(a), float(b), label))
     return out

@@ -16,6 +16,11 @@ from os import PathLike
 from typing import Any, Literal
 
 __all__ = [
+    "EXIT_CRITICAL",
+    "EXIT_INTERRUPTED",
+    "EXIT_OK",
+    "EXIT_USAGE",
+    "EXIT_WRITE_ERROR",
     "FINDING_CONTEXT",
     "SEVERITIES",
     "DataQualityError",
@@ -23,6 +28,7 @@ __all__ = [
     "FormatError",
     "ManifestError",
     "MsdataError",
+    "OutputWriteError",
     "ParameterError",
     "Severity",
     "UnknownFormatError",
@@ -62,6 +68,30 @@ class ManifestError(MsdataError, ValueError):
 
 class DataQualityError(MsdataError, ValueError):
     """The data are structurally fine but unusable for the requested computation."""
+
+
+class OutputWriteError(MsdataError):
+    """An output file could not be written (disk full, no permission, file too large ...).
+
+    ``path`` is the file msdata was writing; the message names it and the operating system's reason.
+    ``msdata run`` exits with code 3 on it (:data:`msdata.errors.EXIT_WRITE_ERROR`).
+    """
+
+    def __init__(self, message: str, path: str | PathLike[str] | None = None) -> None:
+        super().__init__(message)
+        self.path = path
+
+
+EXIT_OK = 0
+"""Exit code: the run succeeded."""
+EXIT_CRITICAL = 1
+"""Exit code: a run had a critical finding (every other output is still written)."""
+EXIT_USAGE = 2
+"""Exit code: usage or manifest error, a refused or locked output folder; nothing was written."""
+EXIT_WRITE_ERROR = 3
+"""Exit code: an output could not be written (the message names the file); the set is incomplete."""
+EXIT_INTERRUPTED = 130
+"""Exit code after SIGINT (128 + 2); SIGTERM gives 143 (128 + 15). A rerun resumes."""
 
 
 def describe(

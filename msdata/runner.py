@@ -25,11 +25,14 @@ Outputs in ``out_dir``::
 from __future__ import annotations
 
 import contextlib
+import functools
+import glob
 import hashlib
 import json
 import os
 import pickle
 import platform
+import re
 import sys
 import time
 from collections.abc import Callable, Iterable, Sequence
@@ -38,7 +41,7 @@ from importlib import metadata
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from msdata.errors import Finding, ManifestError, ParameterError, describe
+from msdata.errors import Finding, ManifestError, OutputWriteError, ParameterError, describe
 from msdata.fileio import atomic_path, atomic_write_bytes, atomic_write_text
 from msdata.schema import OutputLayout
 
@@ -125,6 +128,7 @@ class RunConfig:
     jobs: int = 1
     scheduler: str | None = None
     force: bool = False
+    wait: bool = False
     reports: bool = True
     progress: bool = False
     command_line: tuple[str, ...] = ()
@@ -154,6 +158,7 @@ class RunOutcome:
     reports_skipped: bool = False
     seconds: float = 0.0
     timings: dict[str, float] = field(default_factory=dict)  # seconds since the start, per stage
+    took_over: str | None = None  # the holder of a stale lock this run took over
 
     @property
     def critical(self) -> bool:
@@ -164,12 +169,10 @@ class RunOutcome:
 
 
 # ---------------------------------------------------------------------- tasks
-def _analyse_task(manifest: str, drive_id: str, options: dict[str, Any]) -> DriveResult:
+def _analyse_task(session: Session, drive_id: str, options: dict[str, Any]) -> DriveResult:
     """One independent task: analyse one drive. Module-level so processes and Dask can pickle it."""
     from msdata.pipeline import analyse_drive
-    from msdata.session import load_session
 
-    session = load_session(manifest)
     return analyse_drive(session, drive_id, **options)
 
 
@@ -186,6 +189,7 @@ def _report_task(kind: str, out_dir: str, participant: str | None, outputs: Any 
 
 
 PRELOAD = [
+    "msdata._forkserver",  # first: the fork server dies with the main process (msdata._lifeline)
     "msdata.pipeline",
     "msdata.svc",
     "msdata.sickness",
@@ -215,6 +219,7 @@ class Executor:
         self.scheduler = scheduler
         self._pool: Any = None
         self._client: Any = None
+        self._futures: set[Any] = set()
 
     def __enter__(self) -> Executor:
         if self.scheduler:
@@ -250,19 +255,42 @@ class Executor:
                 ctx.set_forkserver_preload(PRELOAD)
             else:
                 ctx = mp.get_context("spawn")
-            self._pool = ProcessPoolExecutor(max_workers=self.jobs, mp_context=ctx)
+            from msdata._lifeline import worker_init
+
+            self._pool = ProcessPoolExecutor(
+                max_workers=self.jobs, mp_context=ctx, initializer=worker_init, initargs=(os.getpid(),)
+            )
         return self
 
-    def __exit__(self, *exc: object) -> None:
+    def __exit__(self, exc_type: type[BaseException] | None, *exc: object) -> None:
+        # interrupted (Ctrl-C, SIGTERM): stop the workers at once, never wait for their tasks
+        interrupted = exc_type is not None and not issubclass(exc_type, Exception)
         if self._pool is not None:
-            self._pool.shutdown(wait=True, cancel_futures=True)
+            if interrupted:
+                self._kill_workers()
+            self._pool.shutdown(wait=not interrupted, cancel_futures=True)
         if self._client is not None:
+            if interrupted:
+                with contextlib.suppress(Exception):
+                    self._client.cancel(list(self._futures), force=True)
             self._client.close()
+
+    def _kill_workers(self) -> None:
+        """SIGKILL every worker process of the pool (the tasks they run are abandoned)."""
+        procs = getattr(self._pool, "_processes", None) or {}
+        for proc in list(procs.values()):
+            with contextlib.suppress(Exception):
+                proc.kill()
+        for proc in list(procs.values()):
+            with contextlib.suppress(Exception):
+                proc.join(timeout=5)
 
     def submit(self, fn: Callable[..., Any], *args: Any) -> Any:
         """Start ``fn(*args)``; returns a future (already finished when running in this process)."""
         if self._client is not None:
-            return self._client.submit(fn, *args, pure=False)
+            remote = self._client.submit(fn, *args, pure=False)
+            self._futures.add(remote)
+            return remote
         if self._pool is not None:
             return self._pool.submit(fn, *args)
         from concurrent.futures import Future
@@ -280,7 +308,9 @@ class Executor:
         if self._client is not None:
             from dask.distributed import wait as dask_wait
 
-            return list(dask_wait(futs, return_when="FIRST_COMPLETED").done)
+            done = list(dask_wait(futs, return_when="FIRST_COMPLETED").done)
+            self._futures.difference_update(done)
+            return done
         from concurrent.futures import FIRST_COMPLETED
         from concurrent.futures import wait as cf_wait
 
@@ -317,13 +347,55 @@ def _json_bytes(obj: Any) -> bytes:
     return (json.dumps(obj, indent=2, sort_keys=True, default=str) + "\n").encode()
 
 
-def _drive_key(version: str, config: dict[str, Any], drive_def: Any, hashes: dict[str, str]) -> str:
+@functools.cache
+def msdata_source_digest() -> str:
+    """SHA-256 of msdata's own source files (every ``*.py`` of the package, in order): changes with
+    any code change, also in an editable install where the version number stays the same."""
+    pkg = Path(__file__).resolve().parent
+    h = hashlib.sha256()
+    for f in sorted(pkg.rglob("*.py")):
+        h.update(str(f.relative_to(pkg)).encode() + b"\0")
+        h.update(f.read_bytes())
+    return h.hexdigest()
+
+
+def _identity(session: Session, options: dict[str, Any]) -> dict[str, Any]:
+    """What, besides a drive's own definition and files, determines its numbers: the msdata version and
+    source, the package versions, the resolved drive options and the values of every parameter set."""
+    import dataclasses
+
+    import msdata
+    from msdata.pipeline.options import resolve_options
+    from msdata.svc import get_params
+
+    opts = resolve_options(session, **options)
+    return {
+        "cache": CACHE_VERSION,
+        "msdata": msdata.__version__,
+        "source": msdata_source_digest(),
+        "packages": _versions(),
+        "options": dataclasses.asdict(opts),
+        "parameter_sets": {p: dataclasses.asdict(get_params(p)) for p in opts.params},
+    }
+
+
+def _drive_key(identity: dict[str, Any], drive_def: Any, hashes: dict[str, str]) -> str:
+    """The cache key of one drive: everything its result depends on (``identity``, the drive's
+    definition in the manifest, the SHA-256 of every file its readers read: data, sidecars, maps)."""
     blob = json.dumps(
-        {"cache": CACHE_VERSION, "msdata": version, "config": config, "drive": drive_def, "inputs": hashes},
-        sort_keys=True,
-        default=str,
+        {"identity": identity, "drive": drive_def, "inputs": hashes}, sort_keys=True, default=str
     )
     return hashlib.sha256(blob.encode()).hexdigest()[:20]
+
+
+def _write_cache(cache: Path, drive_id: str, key: str, result: Any) -> None:
+    """Store a drive's result under its key and delete that drive's entries under other keys."""
+    atomic_write_bytes(cache / f"drive-{drive_id}-{key}.pkl", pickle.dumps(result))
+    own = re.compile(rf"^drive-{re.escape(drive_id)}-[0-9a-f]{{20}}\.pkl$")
+    for old in cache.glob(f"drive-{glob.escape(drive_id)}-*.pkl"):
+        if own.match(old.name) and old.name != f"drive-{drive_id}-{key}.pkl":
+            with contextlib.suppress(OSError):
+                old.unlink()
 
 
 def _findings_rows(findings: Iterable[Finding], drive: str | None = None) -> list[dict[str, Any]]:
@@ -375,50 +447,92 @@ def progress_wanted() -> bool:
     return sys.stderr.isatty() and not os.environ.get("CI")
 
 
-def run_session(config: RunConfig) -> RunOutcome:
+def run_session(config: RunConfig, notify: Callable[[str], None] | None = None) -> RunOutcome:
     """Run the whole analysis of one session folder; see the module docstring for the outputs.
 
     Every drive is an independent task (:func:`msdata.pipeline.analyse_drive`), and so is every
     report; they run in this process (``jobs=1``), on ``jobs`` local processes, or on the Dask
     cluster at ``scheduler``. Results are identical whichever runs them.
 
+    Everything that can be checked is checked before the output folder is touched: the manifest and
+    its files, the parameter sets and options, and the output folder itself
+    (:func:`msdata.outdir.check_out_dir`). Then the folder is locked (:class:`msdata.outdir.OutputLock`)
+    for the whole run. ``notify`` receives sentences worth telling the user at once (waiting for the
+    lock, a stale lock taken over).
+
     Raises
     ------
     ManifestError
         When the manifest is invalid (every problem listed); nothing is computed or written then.
+    ParameterError
+        Unknown parameter set or option, or a refused output folder; nothing is written.
+    OutputLockedError
+        Another run holds the output folder (and ``config.wait`` is false).
+    OutputWriteError
+        An output could not be written (the message names it); the set stays marked incomplete.
     """
+    import msdata
+    from msdata.fileio import clean_temporaries
+    from msdata.outdir import OutputLock, check_out_dir, mark_output
     from msdata.session import load_session
 
     t_start = time.perf_counter()
     session = load_session(config.session)  # validated up front, before any worker starts
-    with Executor(config.jobs, config.scheduler) as ex:
-        return _run_session(config, ex, session, t_start)
+    options = checked_options(config, session)
+    out = Path(config.out_dir)
+    inputs = session.input_files()
+    check_out_dir(out, session_root=session.root, inputs=inputs, force=config.force)
+    hashes = {str(p): sha256_file(p) for p in inputs}
+    command = " ".join(config.command_line or sys.argv)
+    with OutputLock(out, wait=config.wait, command=command, notify=notify) as lock:
+        mark_output(out, msdata.__version__)
+        clean_temporaries(out)
+        with Executor(config.jobs, config.scheduler) as ex:
+            outcome = _run_session(config, ex, session, options, hashes, t_start)
+        outcome.took_over = lock.stale.describe() if lock.stale else None
+        return outcome
 
 
-def _run_session(config: RunConfig, ex: Executor, session: Session, t_start: float) -> RunOutcome:
+def checked_options(config: RunConfig, session: Session) -> dict[str, Any]:
+    """The drive options of this run (:meth:`RunConfig.resolved`), checked the way every drive will use
+    them: unknown parameter sets (with a "did you mean") and options raise before anything runs."""
+    from msdata.pipeline.options import check_params, resolve_options
 
+    resolved = config.resolved(session)
+    where = "--params" if config.params else f"{session.path}: [analysis] params"
+    problems = check_params(resolved["params"])
+    if problems:
+        raise ParameterError(f"{where}: " + "; ".join(problems))
+    options = {k: (tuple(v) if isinstance(v, list) else v) for k, v in resolved.items() if v is not None}
+    resolve_options(session, **options)  # unknown options, invalid values
+    return options
+
+
+def _run_session(
+    config: RunConfig,
+    ex: Executor,
+    session: Session,
+    options: dict[str, Any],
+    inputs: dict[str, str],
+    t_start: float,
+) -> RunOutcome:
     import msdata
     from msdata.report import Outputs
 
     timings: dict[str, float] = {}
     out = Path(config.out_dir)
     layout = OutputLayout(out)
-    out.mkdir(parents=True, exist_ok=True)
     cache = out / ".cache"
-    cache.mkdir(exist_ok=True)
-    # temporaries an interrupted run left behind (atomic writes never leave partial final files)
-    for stale in out.rglob(".*.tmp*"):
-        with contextlib.suppress(OSError):
-            stale.unlink()
     resolved = config.resolved(session)
-    options = {k: (tuple(v) if isinstance(v, list) else v) for k, v in resolved.items() if v is not None}
+    identity = _identity(session, options)
 
-    inputs = {str(p): sha256_file(p) for p in session.input_files()}
     drive_ids = list(session.drives)
     session_dict = session.to_dict()
     prov: dict[str, Any] = {
+        "complete": False,
         "msdata_version": msdata.__version__,
-        "packages": _versions(),
+        "msdata_source_sha256": identity["source"],
+        "packages": identity["packages"],
         "command_line": list(config.command_line) or sys.argv,
         "session": {"name": session.name, "manifest": str(session.path), "date": session.date},
         "resolved_manifest": session_dict,
@@ -429,6 +543,8 @@ def _run_session(config: RunConfig, ex: Executor, session: Session, t_start: flo
             "scheduler": config.scheduler,
             "reports": config.reports,
         },
+        "drive_options": identity["options"],
+        "parameter_sets": identity["parameter_sets"],
         "inputs": {
             str(Path(p).relative_to(session.root)) if Path(p).is_relative_to(session.root) else p: h
             for p, h in sorted(inputs.items())
@@ -441,25 +557,20 @@ def _run_session(config: RunConfig, ex: Executor, session: Session, t_start: flo
     results: dict[str, Any] = {}
     todo: list[str] = []
     for did, d in session.drives.items():
-        files = {}
-        for spec in d.streams():
-            members = (
-                sorted(x for x in spec.path.rglob("*") if x.is_file()) if spec.path.is_dir() else [spec.path]
-            )
-            files.update({str(m): inputs[str(m)] for m in members})
+        files = {str(m): inputs[str(m)] for spec in d.streams() for m in spec.input_files()}
         drive_def = {
             "drive": session_dict["drives"][did],
             "analysis": session_dict["analysis"],
             "sensors": session_dict["sensors"],
         }
-        keys[did] = _drive_key(msdata.__version__, resolved, drive_def, files)
+        keys[did] = _drive_key(identity, drive_def, files)
         files_of[did] = list(files)
         cfile = cache / f"drive-{did}-{keys[did]}.pkl"
         if cfile.is_file() and not config.force:
             try:
                 results[did] = pickle.loads(cfile.read_bytes())
                 continue
-            except (pickle.UnpicklingError, EOFError, AttributeError, ImportError):
+            except (pickle.UnpicklingError, EOFError, AttributeError, ImportError, OSError):
                 pass  # a stale or damaged cache entry is simply recomputed
         todo.append(did)
 
@@ -468,6 +579,9 @@ def _run_session(config: RunConfig, ex: Executor, session: Session, t_start: flo
         prev = json.loads(prev_path.read_text(encoding="utf-8")) if prev_path.is_file() else {}
     except (OSError, ValueError):
         prev = {}
+    # from the first write on, the output set is marked incomplete until the last one
+    atomic_write_bytes(prev_path, _json_bytes(prov))
+    cache.mkdir(exist_ok=True)
     people_of = {did: sorted({p for p in (d.driver, d.passenger) if p}) for did, d in session.drives.items()}
     people = sorted({p for ps in people_of.values() for p in ps})
     expected = [out / "reports" / "group.pdf"] + [out / "reports" / f"{p}.pdf" for p in people]
@@ -476,6 +590,7 @@ def _run_session(config: RunConfig, ex: Executor, session: Session, t_start: flo
         config.reports
         and not config.force
         and not todo
+        and prev.get("complete") is True
         and prev.get("run_key") == run_key_if_clean
         and prev.get("reports") == sorted(str(p.relative_to(out)) for p in expected)
         and all(p.is_file() for p in expected)
@@ -574,7 +689,7 @@ def _run_session(config: RunConfig, ex: Executor, session: Session, t_start: flo
     # largest inputs first, so that the last drive to finish is a short one
     size = {did: sum(Path(f).stat().st_size for f in files_of[did]) for did in todo}
     for did in sorted(todo, key=lambda d: -size[d]):
-        pending[ex.submit(_analyse_task, str(session.path), did, options)] = ("drive", did)
+        pending[ex.submit(_analyse_task, session, did, options)] = ("drive", did)
     drives_left = len(todo)
     for did in drive_ids:
         if did not in todo:
@@ -591,7 +706,7 @@ def _run_session(config: RunConfig, ex: Executor, session: Session, t_start: flo
                     failed[key] = f"{type(res).__name__}: {res}"
                 else:
                     results[key] = res
-                    atomic_write_bytes(cache / f"drive-{key}-{keys[key]}.pkl", pickle.dumps(res))
+                    _write_cache(cache, key, keys[key], res)
                 drive_done(key)
                 drives_left -= 1
                 if not drives_left:
@@ -613,7 +728,9 @@ def _run_session(config: RunConfig, ex: Executor, session: Session, t_start: flo
         write_table(findings, "findings", parquet=False)
     elif make_reports:
         prov["reports"] = sorted(str(p.relative_to(out)) for p in made)
-        atomic_write_bytes(prev_path, _json_bytes(prov))
+    # the last write: the output set is complete
+    prov["complete"] = True
+    atomic_write_bytes(prev_path, _json_bytes(prov))
     written += sorted(made) if make_reports else (expected if reports_skipped else [])
 
     return RunOutcome(
@@ -744,19 +861,58 @@ def write_reports(
     on ``executor`` or a new one made from ``jobs`` / ``scheduler``)."""
     import pandas as pd
 
-    metrics_path = Path(out_dir) / "metrics.parquet"
-    if not metrics_path.is_file():
+    from msdata.outdir import OutputLock
+
+    check_complete(Path(out_dir))
+    with OutputLock(Path(out_dir)):
+        check_complete(Path(out_dir))  # a run may have started in between
+        metrics = pd.read_parquet(Path(out_dir) / "metrics.parquet")
+        return _write_reports(metrics, out_dir, jobs, scheduler, participants, executor)
+
+
+def check_complete(out_dir: Path) -> None:
+    """Raise :class:`ParameterError` unless ``out_dir`` holds a complete output set (a run wrote it to
+    the end: ``provenance.json`` with ``"complete": true``, written last, and ``metrics.parquet``)."""
+    fix = "run `msdata run SESSION --out DIR` (again) to complete it"
+    prov_path = Path(out_dir) / "provenance.json"
+    if not (Path(out_dir) / "metrics.parquet").is_file() or not prov_path.is_file():
+        missing = [n for n in ("metrics.parquet", "provenance.json") if not (Path(out_dir) / n).is_file()]
         raise ParameterError(
             describe(
-                "no analysis outputs to report on",
+                "no complete analysis outputs to report on",
                 file=out_dir,
-                field="metrics.parquet",
+                field=", ".join(missing),
                 expected="the outputs of `msdata run`",
-                found="no metrics.parquet",
-                fix="run `msdata run SESSION --out DIR` first",
+                found="missing",
+                fix=fix,
             )
         )
-    metrics = pd.read_parquet(metrics_path)
+    try:
+        complete = json.loads(prov_path.read_text(encoding="utf-8")).get("complete")
+    except (OSError, ValueError, AttributeError):
+        complete = None
+    if complete is not True:
+        raise ParameterError(
+            describe(
+                "the output set is incomplete",
+                file=prov_path,
+                field="complete",
+                expected="true (the run that wrote these outputs finished)",
+                found=f"{json.dumps(complete)}: the last run stopped before it finished (interrupted, "
+                "killed, or a write failed), so the tables may not belong together",
+                fix=fix,
+            )
+        )
+
+
+def _write_reports(
+    metrics: pd.DataFrame,
+    out_dir: Path,
+    jobs: int,
+    scheduler: str | None,
+    participants: Sequence[str] | None,
+    executor: Executor | None,
+) -> list[Path]:
     if participants:
         people = list(participants)
     else:
@@ -768,6 +924,8 @@ def write_reports(
     with contextlib.ExitStack() as stack:
         ex = executor if executor is not None else stack.enter_context(Executor(jobs, scheduler))
         for i, res in ex.map(_report_task, tasks):
+            if isinstance(res, OutputWriteError):
+                raise res
             if isinstance(res, BaseException):
                 errors.append(f"{tasks[i][0]} {tasks[i][2] or ''}: {type(res).__name__}: {res}")
             else:
@@ -827,7 +985,8 @@ def summary_text(outcome: RunOutcome) -> str:
             + ", ".join(f"{counts.get(k, 0)} {k}" for k in ("critical", "error", "warning", "info"))
         )
         for r in f[f["severity"] == "critical"].itertuples():
-            lines.append(f"  CRITICAL {r.drive}: {r.message}")
+            where = next((x for x in (r.drive, r.source) if isinstance(x, str) and x), "session")
+            lines.append(f"  CRITICAL {where}: {r.message}")
     for did, msg in outcome.failed.items():
         lines.append(f"  FAILED {did}: {msg}")
     lines.append("")

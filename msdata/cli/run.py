@@ -1,14 +1,31 @@
-"""``msdata run`` and ``msdata report``: the batch runner on a session folder. No science here."""
+"""``msdata run`` and ``msdata report``: the batch runner on a session folder. No science here.
+
+Exit codes (``msdata.errors``): 0 success; 1 a run had a critical finding (everything else is still
+written); 2 usage or manifest error, a refused or locked output folder (nothing written); 3 an output
+could not be written (the message names the file; the output set stays marked incomplete); 130 / 143
+interrupted by SIGINT / SIGTERM (a rerun resumes).
+"""
 
 from __future__ import annotations
 
+import contextlib
+import signal
 import sys
+from collections.abc import Iterator
 from pathlib import Path
-from typing import Annotated
+from typing import Annotated, Any
 
 import typer
 
 from msdata.cli import app
+
+
+class RunInterrupted(KeyboardInterrupt):
+    """SIGTERM (or SIGINT) received by ``msdata run``: unwinds like Ctrl-C, remembering the signal."""
+
+    def __init__(self, signum: int) -> None:
+        super().__init__(signum)
+        self.signum = signum
 
 
 def _fail(message: str, code: int = 2) -> None:
@@ -16,14 +33,63 @@ def _fail(message: str, code: int = 2) -> None:
     raise typer.Exit(code)
 
 
+def _notify(message: str) -> None:
+    typer.echo(f"msdata: {message}", err=True)
+
+
+@contextlib.contextmanager
+def _signals_interrupt() -> Iterator[None]:
+    """Within the block SIGTERM raises :class:`RunInterrupted` (SIGINT raises KeyboardInterrupt as
+    usual), so that the run stops its workers and writes nothing more."""
+    import threading
+
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+
+    def handler(signum: int, _frame: Any) -> None:
+        raise RunInterrupted(signum)
+
+    old = signal.signal(signal.SIGTERM, handler)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, old)
+
+
+def _session_source(session: Path | None) -> tuple[Path, str | None]:
+    """The session to analyse and, when none was given, the sentence saying which one is used."""
+    from msdata.runner import sample_session_path
+
+    if session is not None:
+        return session, None
+    here = Path.cwd() / "session.toml"
+    if here.is_file():
+        return Path.cwd(), f"msdata run: no SESSION given: analysing ./session.toml ({here})"
+    sample = sample_session_path()
+    return sample, (
+        "msdata run: no SESSION given and no ./session.toml here: analysing the bundled sample session "
+        f"({sample})"
+    )
+
+
 @app.command("run")
 def run_cmd(
     session: Annotated[
         Path | None,
-        typer.Argument(help="Session folder (or its session.toml). Default: the bundled sample session."),
+        typer.Argument(
+            help="Session folder (or its session.toml). Default: ./session.toml when there is one, "
+            "else the bundled sample session."
+        ),
     ] = None,
     out: Annotated[
-        Path | None, typer.Option("--out", "-o", help="Output folder. Default: ./msdata-out/<session>.")
+        Path | None,
+        typer.Option(
+            "--out",
+            "-o",
+            help="Output folder. Default: ./msdata-out/<session>. Must be new, empty or an earlier "
+            "msdata output (not the session folder or a folder holding inputs) unless --force.",
+        ),
     ] = None,
     params: Annotated[
         list[str] | None,
@@ -39,7 +105,16 @@ def run_cmd(
     scheduler: Annotated[
         str | None, typer.Option(help="Dask distributed scheduler address (needs msdata[dask]).")
     ] = None,
-    force: Annotated[bool, typer.Option(help="Recompute drives even when cached results exist.")] = False,
+    force: Annotated[
+        bool,
+        typer.Option(
+            help="Recompute drives even when cached results exist, and write into an --out folder that "
+            "would otherwise be refused."
+        ),
+    ] = False,
+    wait: Annotated[
+        bool, typer.Option(help="When another run writes into --out, wait for it instead of exiting.")
+    ] = False,
     reports: Annotated[bool, typer.Option(help="Write the PDF reports.")] = True,
     quiet: Annotated[bool, typer.Option("--quiet", "-q", help="No summary table.")] = False,
 ) -> None:
@@ -47,20 +122,19 @@ def run_cmd(
     statistics, and write tables, signals, PDF reports and provenance.json.
 
     Exit code 0 on success, 1 when any run had a critical finding (everything else is still
-    written), 2 on usage or manifest errors.
+    written), 2 on usage or manifest errors and refused or locked output folders (nothing written),
+    3 when an output cannot be written (disk full ...), 130 / 143 when interrupted (a rerun resumes).
     """
-    from msdata.errors import MsdataError
-    from msdata.runner import (
-        RunConfig,
-        default_out_dir,
-        progress_wanted,
-        run_session,
-        sample_session_path,
-    )
-    from msdata.session import load_session
+    from msdata.errors import EXIT_WRITE_ERROR, MsdataError, OutputWriteError
+    from msdata.runner import RunConfig, default_out_dir, progress_wanted, run_session
 
+    out_dir: Path | None = out
     try:
-        src = session if session is not None else sample_session_path()
+        src, first_line = _session_source(session)
+        if first_line:
+            typer.echo(first_line)
+        from msdata.session import load_session
+
         sess = load_session(src)
         out_dir = out if out is not None else default_out_dir(sess.name)
         config = RunConfig(
@@ -71,11 +145,25 @@ def run_cmd(
             jobs=jobs,
             scheduler=scheduler,
             force=force,
+            wait=wait,
             reports=reports,
             progress=progress_wanted(),
             command_line=("msdata", *sys.argv[1:]),
         )
-        outcome = run_session(config)
+        with _signals_interrupt():
+            outcome = run_session(config, notify=_notify)
+    except KeyboardInterrupt as err:
+        signum = int(getattr(err, "signum", signal.SIGINT))
+        where = f"what it wrote in {out_dir} is marked incomplete" if out_dir else "nothing was written"
+        _fail(
+            f"interrupted ({signal.Signals(signum).name}): the run stopped before it finished; {where}. "
+            "Run the same command again to resume: the drives that finished are reused.",
+            128 + signum,
+        )
+        return
+    except OutputWriteError as err:
+        _fail(f"{err} The outputs are marked incomplete.", EXIT_WRITE_ERROR)
+        return
     except MsdataError as err:
         _fail(str(err))
         return
@@ -95,12 +183,18 @@ def report_cmd(
     out: Annotated[Path, typer.Argument(help="An output folder written by `msdata run`.")],
     jobs: Annotated[int, typer.Option("--jobs", "-j", min=1, help="Local worker processes.")] = 1,
 ) -> None:
-    """Regenerate the PDF reports from existing outputs, without recomputing anything."""
-    from msdata.errors import MsdataError
+    """Regenerate the PDF reports from existing outputs, without recomputing anything.
+
+    Refuses an output set that a run did not complete (exit 2).
+    """
+    from msdata.errors import EXIT_WRITE_ERROR, MsdataError, OutputWriteError
     from msdata.runner import write_reports
 
     try:
         paths = write_reports(out, jobs=jobs)
+    except OutputWriteError as err:
+        _fail(str(err), EXIT_WRITE_ERROR)
+        return
     except MsdataError as err:
         _fail(str(err))
         return

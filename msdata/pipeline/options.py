@@ -10,7 +10,7 @@ from msdata.errors import ParameterError, describe
 if TYPE_CHECKING:
     from msdata.session import Session
 
-__all__ = ["DriveOptions", "resolve_options"]
+__all__ = ["DriveOptions", "check_params", "resolve_options"]
 
 
 @dataclass(frozen=True)
@@ -71,6 +71,27 @@ _FROM_MANIFEST = (
 )
 
 
+def check_params(names: Any) -> list[str]:
+    """Problems with a list of SVC parameter-set names (unknown names with a "did you mean"); empty when
+    every name is known."""
+    import difflib
+
+    from msdata.svc import PARAMETER_SETS
+
+    if isinstance(names, str) or not names:
+        return [f"expected a non-empty list of parameter-set names, found {names!r}"]
+    problems = []
+    for name in names:
+        if name in PARAMETER_SETS:
+            continue
+        close = difflib.get_close_matches(str(name), list(PARAMETER_SETS), n=1, cutoff=0.6)
+        hint = f" (did you mean {close[0]!r}?)" if close else ""
+        problems.append(
+            f"unknown SVC parameter set {name!r}{hint}; known sets: " + ", ".join(map(repr, PARAMETER_SETS))
+        )
+    return problems
+
+
 def resolve_options(session: Session, **overrides: Any) -> DriveOptions:
     """The manifest's ``[analysis]`` values with the non-``None`` ``overrides`` on top.
 
@@ -79,20 +100,29 @@ def resolve_options(session: Session, **overrides: Any) -> DriveOptions:
     ParameterError
         An unknown option or an invalid GIA source.
     """
+    import difflib
+
     known = set(DriveOptions.__dataclass_fields__)
     unknown = sorted(set(overrides) - known)
     if unknown:
+        close = [difflib.get_close_matches(k, sorted(known), n=1, cutoff=0.6) for k in unknown]
+        hints = [
+            f"{k!r} (did you mean {c[0]!r}?)" if c else repr(k) for k, c in zip(unknown, close, strict=True)
+        ]
         raise ParameterError(
             describe(
                 "unknown analysis option",
                 field=", ".join(unknown),
                 expected="one of " + ", ".join(sorted(known)),
-                found=repr(unknown),
+                found=", ".join(hints),
             )
         )
     values: dict[str, Any] = {k: getattr(session.analysis, k) for k in _FROM_MANIFEST}
     values.update({k: v for k, v in overrides.items() if v is not None})
     values["params"] = tuple(values["params"])
+    problems = check_params(values["params"])
+    if problems:
+        raise ParameterError(describe("unknown SVC parameter set", field="params", found="; ".join(problems)))
     if values["gia_source"] not in ("vehicle", "head_acc"):
         raise ParameterError(
             describe(

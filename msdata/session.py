@@ -27,7 +27,7 @@ from typing import TYPE_CHECKING, Any, Literal
 
 import numpy as np
 
-from msdata.errors import ManifestError, ParameterError, describe
+from msdata.errors import ManifestError, MsdataError, ParameterError, describe
 
 if TYPE_CHECKING:
     from scipy.spatial.transform import Rotation
@@ -208,6 +208,25 @@ class StreamSpec:
         """``"vehicle_imu"`` or e.g. ``"head_orientation[driver]"`` (used as a finding source)."""
         return stream_label(self.kind, self.role)
 
+    def input_files(self) -> list[Path]:
+        """Every file the reader of this stream may read, sorted: the data file (a bag folder's files),
+        its sidecar column map ``<file>.columns.toml`` when there is one, and the ``options.columns``
+        file. What the results depend on, so what the cache keys and ``provenance.json`` hash."""
+        from msdata.io.columns import sidecar_path
+
+        files: set[Path] = set()
+        if self.path.is_dir():
+            files.update(p for p in self.path.rglob("*") if p.is_file())
+        else:
+            files.add(self.path)
+            side = sidecar_path(self.path)
+            if side.is_file():
+                files.add(side)
+        cmap = self.options.get("columns")
+        if isinstance(cmap, str) and Path(cmap).is_file():
+            files.add(Path(cmap))
+        return sorted(files)
+
 
 @dataclass(frozen=True)
 class RunWindowSpec:
@@ -354,21 +373,10 @@ class Session:
     def input_files(self) -> list[Path]:
         """Every input file: the manifest first, then the data files sorted (bag folders expanded),
         with the column maps they use (``options.columns`` files and ``<file>.columns.toml`` sidecars)."""
-        from msdata.io.columns import sidecar_path
-
         files: set[Path] = set()
         for d in self.drives.values():
             for s in d.streams():
-                if s.path.is_dir():
-                    files.update(p for p in s.path.rglob("*") if p.is_file())
-                else:
-                    files.add(s.path)
-                    side = sidecar_path(s.path)
-                    if side.is_file():
-                        files.add(side)
-                cmap = s.options.get("columns")
-                if isinstance(cmap, str) and Path(cmap).is_file():
-                    files.add(Path(cmap))
+                files.update(s.input_files())
         return [self.path, *sorted(files)]
 
     @property
@@ -516,10 +524,51 @@ class _Checker:
             self.add(where, f"key {key!r}: empty file path")
             return None
         p = Path(val).expanduser()
-        full = (p if p.is_absolute() else self.root / p).resolve()
-        if self.check_files and not full.exists():
-            self.add(where, f"file not found: {val!r} (resolved to {full})")
+        full = p if p.is_absolute() else self.root / p
+        try:
+            full = full.resolve()
+        except (RuntimeError, OSError) as err:  # RuntimeError: a symlink loop (Python < 3.13)
+            self.add(where, f"key {key!r}: {val!r} is a symbolic link loop ({err})")
+            return None
+        if self.check_files:
+            problem = _path_problem(full)
+            if problem == "file not found":
+                self.add(where, f"file not found: {val!r} (resolved to {full})")
+                return full
+            if problem:
+                self.add(where, f"key {key!r}: {val!r} {problem} (resolved to {full})")
+                return None
         return full
+
+
+def _path_problem(full: Path) -> str | None:
+    """Why a manifest path cannot be read (``None`` when it can): missing, a symbolic link loop or a
+    broken link, not a regular file or folder, or unreadable (its first byte is read)."""
+    import errno
+    import stat
+
+    try:
+        st = full.stat()
+    except FileNotFoundError:
+        return "is a broken symbolic link" if full.is_symlink() else "file not found"
+    except OSError as err:
+        if err.errno == errno.ELOOP:
+            return "is a symbolic link loop"
+        return f"cannot be read ({err.strerror or err})"
+    if stat.S_ISDIR(st.st_mode):
+        try:
+            next(full.iterdir(), None)
+        except OSError as err:
+            return f"is a folder that cannot be read ({err.strerror or err})"
+        return None
+    if not stat.S_ISREG(st.st_mode):
+        return "is not a regular file (a device, pipe or socket)"
+    try:
+        with full.open("rb") as fh:
+            fh.read(1)
+    except OSError as err:
+        return f"cannot be read ({err.strerror or err})"
+    return None
 
 
 def _as_tuple(kind: type | tuple[type, ...]) -> tuple[type, ...]:
@@ -865,12 +914,15 @@ def _parse_sensor(ck: _Checker, raw: Any, i: int) -> SensorSpec | None:
     ref = ck.choice(raw, "reference_frame", w, ["ENU", "NWU", "NED"], None)
     axes = ck.choice(raw, "sensor_axes", w, ["FLU", "FRD"], None)
     rate = ck.number(raw, "rate_hz", w, None, positive=True)
-    if sid is None or kind is None or mounting is None or clock is None:
+    fmt = _check_format(ck, raw, w)
+    if fmt:
+        _check_options(ck, options, fmt, w)
+    if sid is None or kind is None or mounting is None or clock is None or fmt is False:
         return None
     return SensorSpec(
         id=sid,
         kind=kind,
-        format=ck.get(raw, "format", w, str),
+        format=fmt,
         stream=ck.get(raw, "stream", w, str),
         options=dict(options),
         rate_hz=rate,
@@ -917,25 +969,38 @@ def _parse_entry(
             f"{where}, clock",
             f"the vehicle IMU's clock is the reference timeline: expected 'shared', found {clock.method!r}",
         )
-    fmt = ck.get(raw, "format", where, str)
+    fmt = _check_format(ck, raw, where)
+    if fmt:
+        _check_options(ck, options, fmt, where)
     stream = ck.get(raw, "stream", where, str)
     merged = {**(sensor.options if sensor is not None else {}), **options}
     if isinstance(merged.get("columns"), str):
         # a column-map file is a path like the data files: relative to the manifest folder
-        merged["columns"] = str(ck.path(merged, "columns", f"{where}, options"))
+        cpath = ck.path(merged, "columns", f"{where}, options")
+        if cpath is not None and ck.check_files and cpath.is_dir():
+            ck.add(
+                f"{where}, options",
+                f"key 'columns': {merged['columns']!r} is a folder, expected a column-map TOML file",
+            )
+            cpath = None
+        merged["columns"] = str(cpath)
     if (
         sensor is None
         or path is None
+        or fmt is False
         or ("mounting" in raw and mounting is None)
         or ("clock" in raw and clock is None)
     ):
         return None
+    fmt = fmt if fmt is not None else sensor.format
+    if ck.check_files:
+        _check_input(ck, where, path, fmt, merged, sensor_options=set(sensor.options))
     return StreamSpec(
         kind=kind,
         role=role,
         sensor=sensor.id,
         path=path,
-        format=fmt if fmt is not None else sensor.format,
+        format=fmt,
         stream=stream if stream is not None else sensor.stream,
         options=merged,
         rate_hz=sensor.rate_hz,
@@ -944,6 +1009,108 @@ def _parse_entry(
         mounting=mounting if mounting is not None else sensor.mounting,
         clock=clock if clock is not None else sensor.clock,
     )
+
+
+def _check_format(ck: _Checker, raw: Mapping[str, Any], where: str) -> str | Literal[False] | None:
+    """The ``format`` of a sensor or an entry: ``None`` when absent (sniffed from the content), ``False``
+    (and a problem with a "did you mean") when it names no reader."""
+    from msdata.io import format_names
+
+    fmt = ck.get(raw, "format", where, str)
+    if fmt is None:
+        return None if "format" not in raw else False
+    names = format_names()
+    if fmt.lower() not in names:
+        ck.add(
+            where,
+            f"key 'format': unknown format {fmt!r}{_hint(fmt.lower(), names)}; known formats: "
+            + ", ".join(repr(n) for n in names[:4]),
+        )
+        return False
+    return str(fmt)
+
+
+def _check_options(ck: _Checker, options: Mapping[str, Any], fmt: str, where: str) -> None:
+    """Option names the reader of ``fmt`` does not accept (each with a "did you mean")."""
+    from msdata.io import reader_options
+
+    accepted = reader_options(fmt)
+    for k in options:
+        if k not in accepted:
+            ck.add(
+                f"{where}, options",
+                f"option {k!r} is not accepted by the {fmt!r} reader{_hint(k, accepted)}; accepted: "
+                + ", ".join(accepted),
+            )
+
+
+def _check_input(
+    ck: _Checker,
+    where: str,
+    path: Path,
+    fmt: str | None,
+    options: Mapping[str, Any],
+    sensor_options: set[str],
+) -> None:
+    """What can be checked of a data file without reading it: a folder only as a ROS2 bag, UTF-16 text,
+    the reader's options when the format is sniffed, and the column map a CSV will be read with."""
+    from msdata.io import reader_options, sniff
+    from msdata.io._common import RESAVE_UTF8, read_head, utf16_text
+
+    if not path.exists():
+        return  # reported already
+    if path.is_dir():
+        if not (path / "metadata.yaml").is_file():
+            ck.add(
+                where,
+                f"file {path.name!r} is a folder, expected a recording file (a folder is only valid as a "
+                f"ROS2 bag holding metadata.yaml) (resolved to {path})",
+            )
+        return
+    head = read_head(path)
+    wide = utf16_text(head)
+    if wide is not None:
+        ck.add(where, f"file {path.name!r} is {wide}, which msdata does not read: {RESAVE_UTF8} ({path})")
+        return
+    if fmt is None:
+        try:
+            found = sniff(path, **options)
+        except MsdataError:
+            return
+        if len(found) != 1:
+            return  # the reader says why at run time
+        fmt = found[0]
+        accepted = reader_options(fmt)
+        unknown = [k for k in options if k not in accepted]
+        for k in unknown:
+            side = "the sensor's" if k in sensor_options else "the"
+            ck.add(
+                f"{where}, options",
+                f"{side} option {k!r} is not accepted by the {fmt!r} reader this file needs"
+                f"{_hint(k, accepted)}; accepted: " + ", ".join(accepted),
+            )
+    if fmt.lower() in ("columns", "csv", "column", "intersense"):
+        problem = _column_map_problem(path, options)
+        if problem:
+            ck.add(where, problem)
+
+
+def _column_map_problem(path: Path, options: Mapping[str, Any]) -> str | None:
+    """The error the column map a CSV would be read with gives (options, sidecar or preset), or ``None``."""
+    from msdata.io.columns import parse_column_map, sidecar_path
+
+    cmap = options.get("columns")
+    preset = options.get("preset")
+    try:
+        if isinstance(cmap, str | Mapping):
+            parse_column_map(cmap if isinstance(cmap, Mapping) else Path(cmap))
+        elif sidecar_path(path).is_file() and preset is None:
+            parse_column_map(sidecar_path(path))
+        elif isinstance(preset, str):
+            parse_column_map({"preset": preset}, str(path))
+    except MsdataError as err:
+        return f"column map: {err}"
+    return None
 
 
 def _parse_segmentation(ck: _Checker, raw: Any, where: str, runs: tuple[int, ...]) -> SegmentationSpec:
@@ -1357,12 +1524,25 @@ def load_session(path: str | Path) -> Session:
     try:
         with p.open("rb") as fh:
             data = tomllib.load(fh)
-    except tomllib.TOMLDecodeError as err:
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as err:
+        from msdata.io._common import RESAVE_UTF8, utf16_text
+
+        wide = utf16_text(p.read_bytes()[:4096])
+        if wide is not None or isinstance(err, UnicodeDecodeError):
+            raise ManifestError(
+                describe(
+                    "session manifest is not UTF-8 text",
+                    file=p,
+                    expected="UTF-8 TOML",
+                    found=wide or f"bytes that are not UTF-8 ({err})",
+                    fix=RESAVE_UTF8,
+                )
+            ) from err
         raise ManifestError(
             describe("session manifest is not valid TOML", file=p, expected="TOML 1.0", found=str(err))
         ) from err
-    except UnicodeDecodeError as err:
+    except OSError as err:
         raise ManifestError(
-            describe("session manifest is not UTF-8 text", file=p, expected="UTF-8 TOML", found=str(err))
+            describe("cannot read the session manifest", file=p, found=err.strerror or str(err))
         ) from err
     return parse_manifest(data, p.parent, path=p)

@@ -27,7 +27,14 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from msdata.errors import FormatError, ParameterError, UnknownFormatError, describe
-from msdata.io._common import COLUMN_STREAM_OPTIONS, decode_text, no_file_error, read_head
+from msdata.io._common import (
+    COLUMN_STREAM_OPTIONS,
+    RESAVE_UTF8,
+    decode_text,
+    no_file_error,
+    read_head,
+    utf16_text,
+)
 from msdata.io.writers import write_columns_csv, write_mcap, write_rosbag1, write_xsens
 
 if TYPE_CHECKING:
@@ -36,9 +43,11 @@ if TYPE_CHECKING:
 __all__ = [
     "READERS",
     "ReaderInfo",
+    "format_names",
     "formats",
     "load",
     "load_stream",
+    "reader_options",
     "sniff",
     "write_columns_csv",
     "write_mcap",
@@ -149,17 +158,31 @@ def formats() -> tuple[ReaderInfo, ...]:
     return READERS
 
 
+def format_names() -> tuple[str, ...]:
+    """Every name ``format=`` accepts: the readers' names, then their aliases."""
+    return (*(r.name for r in READERS), *_ALIASES)
+
+
+def reader_options(name: str) -> tuple[str, ...]:
+    """The options the reader called ``name`` (or an alias) accepts."""
+    return _reader_by_name(name).options
+
+
 def _reader_by_name(name: str) -> ReaderInfo:
     key = _ALIASES.get(name.lower(), name.lower())
     for r in READERS:
         if r.name == key:
             return r
+    import difflib
+
+    close = difflib.get_close_matches(name.lower(), list(format_names()), n=1, cutoff=0.6)
+    hint = f" (did you mean {_ALIASES.get(close[0], close[0])!r}?)" if close else ""
     raise ParameterError(
         describe(
             "unknown format name",
             field="format",
             expected=" / ".join(repr(r.name) for r in READERS),
-            found=repr(name),
+            found=repr(name) + hint,
         )
     )
 
@@ -174,6 +197,9 @@ def _describe_content(path: Path, head: bytes) -> str:
         )
     if not head:
         return "an empty file (0 bytes)"
+    wide = utf16_text(head)
+    if wide is not None:
+        return f"{wide}, which msdata does not read: {RESAVE_UTF8}"
     text = decode_text(head)
     if text is None:
         return f"binary data starting with {head[:16].hex(' ')}"

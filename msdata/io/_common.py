@@ -32,6 +32,7 @@ __all__ = [
     "read_head",
     "sanitize_name",
     "unit_factor",
+    "utf16_text",
 ]
 
 HEAD_BYTES = 65536
@@ -88,6 +89,39 @@ def read_head(path: Path, n: int = HEAD_BYTES) -> bytes:
         return b""
     with path.open("rb") as fh:
         return fh.read(n)
+
+
+def utf16_text(head: bytes) -> str | None:
+    r"""A description of UTF-16 (or UTF-32) text, which msdata does not read, or ``None``.
+
+    Recognised by a byte-order mark or by NUL bytes at every other position of mostly-ASCII text.
+
+    >>> utf16_text("a,b\n1,2\n".encode("utf-16"))
+    'UTF-16 text (little-endian, with a byte-order mark)'
+    >>> utf16_text(b"a,b\n1,2\n") is None
+    True
+    """
+    boms = (
+        (b"\xff\xfe\x00\x00", "UTF-32 text (little-endian, with a byte-order mark)"),
+        (b"\x00\x00\xfe\xff", "UTF-32 text (big-endian, with a byte-order mark)"),
+        (b"\xff\xfe", "UTF-16 text (little-endian, with a byte-order mark)"),
+        (b"\xfe\xff", "UTF-16 text (big-endian, with a byte-order mark)"),
+    )
+    for bom, what in boms:
+        if head.startswith(bom):
+            return what
+    sample = head[:4096]
+    if len(sample) >= 8:
+        even, odd = sample[0::2], sample[1::2]
+        if odd.count(0) > 0.9 * len(odd) and even.count(0) < 0.1 * len(even):
+            return "UTF-16 text (little-endian, without a byte-order mark)"
+        if even.count(0) > 0.9 * len(even) and odd.count(0) < 0.1 * len(odd):
+            return "UTF-16 text (big-endian, without a byte-order mark)"
+    return None
+
+
+RESAVE_UTF8 = "re-save the file as UTF-8 (e.g. in a text editor: Save As, encoding UTF-8)"
+"""The fix for text files in an encoding msdata does not read."""
 
 
 def decode_text(head: bytes) -> str | None:
@@ -170,6 +204,24 @@ def require_finite_positive(value: Any, what: str, where: str | None = None) -> 
 def seconds_to_ns(t_s: NDArray[np.float64]) -> NDArray[np.int64]:
     """Float seconds to integer nanoseconds (NaN stays impossible: callers mask first)."""
     return np.rint(np.asarray(t_s, dtype=np.float64) * 1e9).astype(np.int64)
+
+
+def not_text_error(path: Path, head: bytes, expected: str) -> FormatError:
+    """The error for a file a text reader cannot decode: UTF-16 text (re-save as UTF-8), binary or
+    empty content."""
+    wide = utf16_text(head)
+    if wide is not None:
+        return FormatError(
+            describe(
+                "text in an encoding msdata does not read",
+                file=path,
+                expected=f"{expected} in UTF-8",
+                found=wide,
+                fix=RESAVE_UTF8,
+            )
+        )
+    found = "an empty file (0 bytes)" if not head else f"binary data starting with {head[:16].hex(' ')}"
+    return FormatError(describe("not a text file", file=path, expected=expected, found=found))
 
 
 def no_file_error(path: Path) -> FormatError:

@@ -35,14 +35,17 @@ from msdata.io._common import (
     COLUMN_STREAM_OPTIONS,
     GYR_UNITS,
     HEAD_BYTES,
+    RESAVE_UTF8,
     TIME_UNITS,
     check_choice,
     decode_text,
     detect_delimiter,
+    not_text_error,
     read_csv_checked,
     read_head,
     require_finite_positive,
     sanitize_name,
+    utf16_text,
 )
 
 if TYPE_CHECKING:
@@ -374,7 +377,13 @@ def parse_column_map(raw: Mapping[str, Any] | str | Path, where: str = "column m
             )
         try:
             raw = tomllib.loads(p.read_text(encoding="utf-8"))
-        except (tomllib.TOMLDecodeError, UnicodeDecodeError) as err:
+        except (UnicodeDecodeError, tomllib.TOMLDecodeError) as err:
+            wide = utf16_text(p.read_bytes()[:4096])
+            if wide is not None or isinstance(err, UnicodeDecodeError):
+                found = wide or f"bytes that are not UTF-8 ({err})"
+                raise ParameterError(
+                    describe("the column map is not UTF-8 text", file=p, found=found, fix=RESAVE_UTF8)
+                ) from err
             raise ParameterError(describe("invalid TOML in the column map", file=p, found=str(err))) from err
         where = str(p)
         source = str(p)
@@ -673,14 +682,7 @@ def read(path: Path, **options: Any) -> list[Stream]:
     head = read_head(path)
     text = decode_text(head)
     if text is None:
-        raise FormatError(
-            describe(
-                "not a text file",
-                file=path,
-                expected="a delimited text (CSV) file",
-                found="binary or empty content",
-            )
-        )
+        raise not_text_error(path, head, "a delimited text (CSV) file")
     cm, log0 = _resolve_map(path, text, options)
     header = _header_line(text, cm.comment, cm.skip_rows)
     if header is None:

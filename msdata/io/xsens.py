@@ -41,6 +41,7 @@ from msdata.io._common import (
     check_choice,
     decode_text,
     detect_delimiter,
+    not_text_error,
     read_csv_checked,
     read_head,
     require_finite_positive,
@@ -303,14 +304,7 @@ def read(
     head = read_head(path)
     text = decode_text(head)
     if text is None:
-        raise FormatError(
-            describe(
-                "not a text file",
-                file=path,
-                expected="an Xsens ASCII export",
-                found="binary or empty content",
-            )
-        )
+        raise not_text_error(path, head, "an Xsens ASCII export")
     n_skip, meta, column_line = parse_header(text)
     if column_line is None:
         raise FormatError(

@@ -10,6 +10,7 @@ and, where one exists, the fix. :func:`describe` builds such a message.
 
 from __future__ import annotations
 
+import re
 from collections.abc import Iterable
 from dataclasses import asdict, dataclass, replace
 from os import PathLike
@@ -33,6 +34,7 @@ __all__ = [
     "Severity",
     "UnknownFormatError",
     "describe",
+    "plain_numbers",
     "with_context",
 ]
 
@@ -60,7 +62,7 @@ class ManifestError(MsdataError, ValueError):
     """A session manifest is invalid. ``problems`` lists every problem found, not just the first."""
 
     def __init__(self, message: str, problems: list[str] | None = None) -> None:
-        self.problems = list(problems or [])
+        self.problems = [plain_numbers(str(p)) for p in problems or []]
         if self.problems:
             message = message + "\n" + "\n".join(f"  - {p}" for p in self.problems)
         super().__init__(message)
@@ -92,6 +94,18 @@ EXIT_WRITE_ERROR = 3
 """Exit code: an output could not be written (the message names the file); the set is incomplete."""
 EXIT_INTERRUPTED = 130
 """Exit code after SIGINT (128 + 2); SIGTERM gives 143 (128 + 15). A rerun resumes."""
+
+
+_NUMPY_REPR = re.compile(r"\bnp\.(?:float|int|uint|complex|bool|str)\w*\(([^()]*)\)")
+
+
+def plain_numbers(text: str) -> str:
+    """``text`` with NumPy scalar reprs (``np.float64(1.5)``) written as plain numbers (``1.5``).
+
+    >>> plain_numbers("found np.float64(0.25) at np.int64(3)")
+    'found 0.25 at 3'
+    """
+    return _NUMPY_REPR.sub(r"\1", text) if "np." in text else text
 
 
 def describe(
@@ -127,7 +141,7 @@ def describe(
         msg += f" Fix: {fix}"
         if not fix.endswith("."):
             msg += "."
-    return msg
+    return plain_numbers(msg)
 
 
 FINDING_CONTEXT: tuple[str, ...] = ("drive", "stream", "run", "role")
@@ -169,6 +183,7 @@ class Finding:
     role: str | None = None
 
     def __post_init__(self) -> None:
+        object.__setattr__(self, "message", plain_numbers(str(self.message)))
         if self.severity not in SEVERITIES:
             raise ParameterError(
                 describe(

@@ -35,6 +35,8 @@ if TYPE_CHECKING:
     from scipy.spatial.transform import Rotation
 
 __all__ = [
+    "MAX_ACC_M_S2",
+    "MAX_GYR_RAD_S",
     "QUANTITIES",
     "QUAT_ORDER",
     "REFERENCE_FRAMES",
@@ -47,6 +49,11 @@ QUAT_ORDER = "xyzw"
 """Component order of :attr:`Stream.quat` (SciPy's scalar-last convention)."""
 
 QUANTITIES = ("acc", "gyr", "orientation")
+
+MAX_ACC_M_S2 = 1000.0
+"""Largest physically possible |acc| (specific force), m/s² (≈ 100 g): larger values are masked."""
+MAX_GYR_RAD_S = 100.0
+"""Largest physically possible |gyr|, rad/s (≈ 5700 °/s): larger values are masked."""
 REFERENCE_FRAMES = ("ENU", "NWU", "NED", "unknown")
 
 FloatArray = NDArray[np.float64]
@@ -172,7 +179,7 @@ class Stream:
                         file=where,
                         field="time",
                         expected="t[i+1] > t[i]",
-                        found=f"t[{bad}] = {t[bad]!r}, t[{bad + 1}] = {t[bad + 1]!r}",
+                        found=f"t[{bad}] = {float(t[bad])!r}, t[{bad + 1}] = {float(t[bad + 1])!r}",
                         fix="build the stream with build_stream(), which reports duplicates "
                         "and can sort (allow_unsorted=True)",
                     )
@@ -437,6 +444,33 @@ def _as_vectors(a: ArrayLike | None, width: int, n: int, what: str, where: str) 
     return arr
 
 
+def _fmt_t(t: FloatArray, i: int) -> str:
+    return f"{float(t[i]):.6g} s" if np.isfinite(t[i]) else f"sample {i + 1}"
+
+
+def _mask_impossible(
+    a: FloatArray, limit: float, what: str, unit: str, t: FloatArray
+) -> tuple[str, int] | None:
+    """Mask (NaN, in place) the samples of ``a`` with an infinite component or a norm above ``limit``;
+    the finding's message and count, or ``None`` when there are none."""
+    with np.errstate(over="ignore", invalid="ignore"):
+        norm = np.linalg.norm(np.where(np.isnan(a), 0.0, a), axis=1)
+        bad = np.isinf(a).any(axis=1) | ~np.isfinite(norm) | (norm > limit)
+    if not bad.any():
+        return None
+    i = int(np.flatnonzero(bad)[0])
+    worst = a[i][np.isfinite(a[i])]
+    shown = f"{float(np.max(np.abs(worst))):.3g}" if worst.size else "inf"
+    if np.isinf(a[i]).any():
+        shown = "±inf" if worst.size == 0 else f"{shown} and ±inf"
+    a[bad] = np.nan
+    return (
+        f"{int(bad.sum())} {what} samples are infinite or beyond the physical limit of {limit:g} {unit} "
+        f"(the first at t = {_fmt_t(t, i)}: {shown}): masked (NaN)",
+        int(bad.sum()),
+    )
+
+
 def build_stream(
     *,
     name: str,
@@ -466,6 +500,8 @@ def build_stream(
     - non-increasing times raise :class:`FormatError` naming the first offending sample, unless
       ``allow_unsorted=True`` (then the samples are sorted, ``unsorted_times``);
     - exactly repeated times keep the first sample (``duplicate_times``);
+    - infinite values and physically impossible ones (|acc| > :data:`MAX_ACC_M_S2`, |gyr| >
+      :data:`MAX_GYR_RAD_S`, infinite or overflowing quaternions) are masked (``impossible_values``);
     - rows where every quantity is NaN are dropped (``nan_rows``); remaining NaN cells are kept and
       counted (``nan_values``); all-zero quaternions become NaN ("no orientation", ``no_orientation``);
       quaternions whose norm is off by more than 1e-3 are normalised (``quat_not_unit``);
@@ -535,6 +571,30 @@ def build_stream(
                     expected=f"({n},)",
                     found=str(v.shape),
                 )
+            )
+
+    for qname, a, limit in (("acc", acc_a, MAX_ACC_M_S2), ("gyr", gyr_a, MAX_GYR_RAD_S)):
+        if a is not None:
+            msg = _mask_impossible(a, limit, qname, "m/s²" if qname == "acc" else "rad/s", t)
+            if msg:
+                add("warning", "impossible_values", msg[0], msg[1])
+    if quat_a is not None:
+        with np.errstate(over="ignore", invalid="ignore"):
+            qn = np.linalg.norm(np.where(np.isnan(quat_a), 0.0, quat_a), axis=1)
+            zero = np.all(quat_a == 0.0, axis=1)
+            qbad = np.isinf(quat_a).any(axis=1) | ~np.isfinite(qn) | (((qn > 2.0) | (qn < 0.5)) & ~zero)
+        qbad &= ~np.isnan(quat_a).any(axis=1)
+        if qbad.any():
+            i = int(np.flatnonzero(qbad)[0])
+            shown = f"{float(qn[i]):.3g}" if np.isfinite(qn[i]) else "inf"
+            quat_a[qbad] = np.nan
+            add(
+                "warning",
+                "impossible_values",
+                f"{int(qbad.sum())} orientation samples are not quaternions of length 1 (the first at t = "
+                f"{_fmt_t(t, i)}: length {shown}; expected 1, more than a factor 2 off is not rounding): "
+                "masked (NaN)",
+                int(qbad.sum()),
             )
 
     keep = np.ones(n, dtype=bool)
@@ -647,7 +707,7 @@ def build_stream(
                     file=where,
                     field=str(meta.get("clock", "time")),
                     expected="non-decreasing times",
-                    found=f"{n_back} backward steps, the first from {t[i]!r} to {t[i + 1]!r} "
+                    found=f"{n_back} backward steps, the first from {float(t[i])!r} to {float(t[i + 1])!r} "
                     f"s (sample {i + 1})",
                     fix="check the time column/clock option, or pass allow_unsorted=True to "
                     "sort the samples by time",

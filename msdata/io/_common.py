@@ -19,6 +19,8 @@ from msdata.errors import FormatError, ParameterError, describe
 if TYPE_CHECKING:
     import pandas as pd
 
+    from msdata.errors import Finding
+
 __all__ = [
     "ACC_UNITS",
     "ANGLE_UNITS",
@@ -206,6 +208,56 @@ def seconds_to_ns(t_s: NDArray[np.float64]) -> NDArray[np.int64]:
     return np.rint(np.asarray(t_s, dtype=np.float64) * 1e9).astype(np.int64)
 
 
+MAX_ANGLE_DEG = 360.0
+"""Largest meaningful |angle| of an Euler-angle column, degrees: larger values are masked."""
+
+
+def mask_angles(angles: NDArray[np.float64], what: str, where: str, *, degrees: bool) -> Finding | None:
+    """Mask (NaN, in place, whole rows) Euler angles (in degrees when ``degrees``, else radians) that are
+    infinite or beyond ±:data:`MAX_ANGLE_DEG`; the ``impossible_values`` finding, or ``None``."""
+    from msdata.errors import Finding
+
+    limit = (MAX_ANGLE_DEG if degrees else np.radians(MAX_ANGLE_DEG)) * (1 + 1e-9)
+    with np.errstate(invalid="ignore"):
+        bad = (np.isinf(angles) | (np.abs(angles) > limit)).any(axis=1)
+    if not bad.any():
+        return None
+    i = int(np.flatnonzero(bad)[0])
+    row = angles[i][np.isfinite(angles[i])]
+    big = float(np.max(np.abs(row))) if row.size else float("inf")
+    shown = f"{big if degrees else np.degrees(big):.3g}°"
+    angles[bad] = np.nan
+    return Finding(
+        "warning",
+        "impossible_values",
+        f"{int(bad.sum())} samples of {what} are infinite or beyond ±{MAX_ANGLE_DEG:g}° (the first in data "
+        f"row {i + 1}: {shown}): masked (NaN)",
+        int(bad.sum()),
+        where,
+    )
+
+
+def data_line(path: Path, header_line: int, row: int, comment: str | None = None) -> int | None:
+    """The 1-based line number in ``path`` of data row ``row`` (0-based) of a table whose header is on
+    line ``header_line`` (1-based), skipping blank lines (and ``comment`` lines) as the CSV reader does;
+    ``None`` when the file is shorter."""
+    seen = -1
+    try:
+        with path.open("r", encoding="utf-8", errors="replace", newline=None) as fh:
+            for no, line in enumerate(fh, start=1):
+                if no <= header_line:
+                    continue
+                body = line.strip()
+                if not body or (comment and body.startswith(comment)):
+                    continue
+                seen += 1
+                if seen == row:
+                    return no
+    except OSError:
+        return None
+    return None
+
+
 def not_text_error(path: Path, head: bytes, expected: str) -> FormatError:
     """The error for a file a text reader cannot decode: UTF-16 text (re-save as UTF-8), binary or
     empty content."""
@@ -294,8 +346,9 @@ def read_csv_checked(
     except pd.errors.EmptyDataError as err:
         raise FormatError(describe(empty, file=path, found=empty_found)) from err
     except (pd.errors.ParserError, pd.errors.ParserWarning) as err:
+        text = str(err).strip()
+        m = re.search(r"Expected (\d+) fields in line (\d+), saw (\d+)", text)
+        found = f"{m.group(3)} cells on line {m.group(2)} (the header has {m.group(1)})" if m else text
         raise FormatError(
-            describe(
-                "rows do not match the header", file=path, expected=expected, found=str(err).strip(), fix=fix
-            )
+            describe("rows do not match the header", file=path, expected=expected, found=found, fix=fix)
         ) from err

@@ -20,7 +20,7 @@ from __future__ import annotations
 
 import copy
 import re
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -38,8 +38,10 @@ from msdata.io._common import (
     RESAVE_UTF8,
     TIME_UNITS,
     check_choice,
+    data_line,
     decode_text,
     detect_delimiter,
+    mask_angles,
     not_text_error,
     read_csv_checked,
     read_head,
@@ -827,7 +829,15 @@ def read(path: Path, **options: Any) -> list[Stream]:
         findings: list[Finding] = []
         sname = spec.name or path.stem
         rows = np.ones(len(df), dtype=bool)
-        t_s, epoch_ns, clock = _times(path, df, spec=spec, resolved=resolved, log=log, sname=sname)
+        t_s, epoch_ns, clock = _times(
+            path,
+            df,
+            spec=spec,
+            resolved=resolved,
+            log=log,
+            sname=sname,
+            row_at=lambda i: _where_row(path, cm, header_index, i),
+        )
         if multi and spec.time is not None:
             # several streams share the file: rows without this stream's time belong to others
             rows = np.isfinite(t_s)
@@ -864,7 +874,7 @@ def read(path: Path, **options: Any) -> list[Stream]:
         if resolved.get("euler"):
             qs = spec.euler
             assert qs is not None
-            arrays["quat"] = _euler_to_quat(df, resolved["euler"], qs, path, sname)
+            arrays["quat"] = _euler_to_quat(df, resolved["euler"], qs, path, sname, findings)
             log.append(
                 f"orientation from Euler angles {', '.join(resolved['euler'])} "
                 f"({qs.unit or 'deg'}, sequence {qs.order or 'ZYX'})"
@@ -957,12 +967,19 @@ def _read_csv(
                     file=path,
                     field=c,
                     expected="numbers (empty or NaN for missing)",
-                    found=f"{text_df[c].iloc[i]!r} in data row {i + 1}",
+                    found=f"{text_df[c].iloc[i]!r} {_where_row(path, cm, header_index, i)}",
                     fix="check the delimiter and the decimal separator",
                 )
             )
         text_df[c] = num.astype(np.float64)
     return text_df
+
+
+def _where_row(path: Path, cm: ColumnMap, header_index: int, row: int) -> str:
+    """``"on line L (data row r)"`` for data row ``row`` (0-based) of the table."""
+    comment = cm.comment if cm.comment and len(cm.comment) == 1 else None
+    line = data_line(path, header_index + 1, row, comment)
+    return f"on line {line} (data row {row + 1})" if line else f"in data row {row + 1}"
 
 
 def _num_block(df: pd.DataFrame, cols: list[str], path: Path) -> FloatArray:
@@ -984,8 +1001,9 @@ def _times(
     resolved: Mapping[str, list[str] | None],
     log: list[str],
     sname: str,
+    row_at: Callable[[int], str] = lambda i: f"in data row {i + 1}",
 ) -> tuple[FloatArray, int, str]:
-    """(t_s relative to the epoch, epoch_ns, clock name)."""
+    """(t_s relative to the epoch, epoch_ns, clock name); ``row_at(i)`` says where data row ``i`` is."""
     import pandas as pd
 
     n = len(df)
@@ -1038,7 +1056,7 @@ def _times(
                         if ts.format
                         else " (ISO 8601; or give format = '%d.%m.%Y %H:%M:%S.%f')"
                     ),
-                    found=f"{raw.iloc[i]!r} in data row {i + 1}",
+                    found=f"{raw.iloc[i]!r} {row_at(i)}",
                 )
             )
         if getattr(dt.dt, "tz", None) is None:
@@ -1069,7 +1087,7 @@ def _times(
                         file=path,
                         field=col,
                         expected=f"numbers in {ts.unit}",
-                        found=f"{raw.iloc[i]!r} in data row {i + 1}",
+                        found=f"{raw.iloc[i]!r} {row_at(i)}",
                     )
                 )
             mult = 1 if ts.unit == "ns" else 1000
@@ -1099,7 +1117,9 @@ def _times(
     return t, epoch, clock
 
 
-def _euler_to_quat(df: pd.DataFrame, cols: list[str], qs: QuantitySpec, path: Path, sname: str) -> FloatArray:
+def _euler_to_quat(
+    df: pd.DataFrame, cols: list[str], qs: QuantitySpec, path: Path, sname: str, findings: list[Finding]
+) -> FloatArray:
     from scipy.spatial.transform import Rotation
 
     order = qs.order or "ZYX"
@@ -1113,6 +1133,9 @@ def _euler_to_quat(df: pd.DataFrame, cols: list[str], qs: QuantitySpec, path: Pa
         )
     f = _unit(qs.unit or "deg", ANGLE_UNITS, "euler", str(path), sname) * qs.scale
     ang = _num_block(df, cols, path) * f
+    found = mask_angles(ang, f"the Euler angles {', '.join(cols)}", str(path), degrees=False)
+    if found is not None:
+        findings.append(found)
     q = np.full((len(df), 4), np.nan)
     ok = np.isfinite(ang).all(axis=1)
     if ok.any():

@@ -39,8 +39,10 @@ from msdata.errors import Finding, FormatError, ParameterError, describe
 from msdata.io._common import (
     HEAD_BYTES,
     check_choice,
+    data_line,
     decode_text,
     detect_delimiter,
+    mask_angles,
     not_text_error,
     read_csv_checked,
     read_head,
@@ -248,7 +250,9 @@ def _read_table(
         bad = num.isna() & df[c].notna()
         if bad.any():
             i = int(np.flatnonzero(bad.to_numpy())[0])
-            non_numeric[str(c)] = f"{df[c].iloc[i]!r} in data row {i + 1}"
+            line = data_line(path, n_skip + 1, i)
+            where = f"on line {line} (data row {i + 1})" if line else f"in data row {i + 1}"
+            non_numeric[str(c)] = f"{df[c].iloc[i]!r} {where}"
         else:
             good[str(c)] = num.to_numpy(dtype=np.float64)
     return pd.DataFrame(good), non_numeric
@@ -461,6 +465,12 @@ def read(
     stf = _col(df, canon["SampleTimeFine"]) if "SampleTimeFine" in canon else None
     if stf is not None and np.isfinite(stf).all() and n >= 1:
         ticks, tsteps = _unwrap(stf, STF_MODULUS)
+        if counter_u is not None:
+            ticks, jump = repair_clock_jumps(ticks, counter_u)
+            if jump is not None:
+                findings.append(Finding("warning", "clock_jump", jump[0], jump[1], where))
+                log.append(jump[0])
+                tsteps = np.diff(ticks)
         t_ns = ticks * STF_TICK_NS  # absolute on the device clock (shared by MTw in one recording)
         clock = "SampleTimeFine"
         if int(np.sum(np.diff(stf) < 0)):
@@ -548,17 +558,10 @@ def read(
             )
         chosen = orientation
     quat = None
-    if chosen == "quat":
-        quat = _block(df, canon, [f"Quat_q{i}" for i in (1, 2, 3, 0)])  # x, y, z, w
-        log.append("orientation from Quat_q0..q3 (q0 = w), local_from_sensor")
-    elif chosen == "matrix":
-        m = _block(df, canon, [f"Mat[{i}][{j}]" for i in (1, 2, 3) for j in (1, 2, 3)]).reshape(n, 3, 3)
-        quat = _quat_from_matrix(m)
-        log.append("orientation from Mat[i][j] (element row i, column j of local_from_sensor)")
-    elif chosen == "euler":
-        rpy = _block(df, canon, ["Roll", "Pitch", "Yaw"])
-        quat = _quat_from_euler(rpy)
-        log.append("orientation from Roll/Pitch/Yaw (deg, intrinsic Z-Y-X), local_from_sensor")
+    if chosen is not None:
+        quat = _orientation(df, canon, chosen, where, findings, log)
+    if chosen == "quat" and orientation == "auto":
+        quat = _fallback_orientation(df, canon, quat, sources, where, findings, log)
     others = [k for k, v in sources.items() if v and k != chosen]
     if others:
         log.append(f"orientation columns also present, not used: {', '.join(others)}")
@@ -628,6 +631,125 @@ def read(
     return [stream]
 
 
+def repair_clock_jumps(
+    ticks: NDArray[np.int64], counter: NDArray[np.int64]
+) -> tuple[NDArray[np.int64], tuple[str, int] | None]:
+    """Repair SampleTimeFine jumps that PacketCounter contradicts.
+
+    Each step of the (unwrapped) SampleTimeFine ``ticks`` should be the counter's step times the ticks
+    per packet (the median ratio, e.g. 100 at 100 Hz), up to a whole number of counter wraps (65536
+    packets lost at once). A step off by more than half a packet is a clock jump: it is replaced by the
+    counter's step times the ticks per packet. Steps where the counter repeats or goes backwards are
+    left alone (findings of their own). Returns the repaired ticks and ``(message, count)`` or ``None``.
+
+    >>> t, msg = repair_clock_jumps(np.array([0, 100, 200, 6_000_300, 6_000_400]), np.arange(5))
+    >>> t.tolist(), msg[1]
+    ([0, 100, 200, 300, 400], 1)
+    """
+    if ticks.size < 3:
+        return ticks, None
+    dc = np.diff(counter)
+    ds = np.diff(ticks)
+    ok = dc > 0
+    if not ok.any():
+        return ticks, None
+    per = float(np.median(ds[ok] / dc[ok]))
+    if not np.isfinite(per) or per <= 0:
+        return ticks, None
+    resid = ds - dc * per
+    wraps = np.where(ok & (ds > 0), np.round(resid / (COUNTER_MODULUS * per)), 0.0)
+    resid = resid - np.maximum(wraps, 0.0) * COUNTER_MODULUS * per
+    jump = ok & (np.abs(resid) > 0.5 * per)
+    if not jump.any():
+        return ticks, None
+    fixed = ds.astype(np.int64).copy()
+    fixed[jump] = np.rint(dc[jump] * per).astype(np.int64)
+    out = np.empty_like(ticks)
+    out[0] = ticks[0]
+    np.cumsum(fixed, out=out[1:])
+    out[1:] += ticks[0]
+    k = int(np.argmax(np.abs(resid) * jump))
+    size_s = float(resid[k]) * STF_TICK_NS / 1e9
+    msg = (
+        f"SampleTimeFine jumps {int(jump.sum())} time(s) where PacketCounter is continuous (the largest "
+        f"{size_s:+.6g} s after data row {k + 1}): times repaired from PacketCounter "
+        f"({per:g} ticks of 0.1 ms per packet)"
+    )
+    return out, (msg, int(jump.sum()))
+
+
+def _orientation(
+    df: pd.DataFrame, canon: Mapping[str, str], kind: str, where: str, findings: list[Finding], log: list[str]
+) -> FloatArray:
+    """Quaternions (x, y, z, w, ``local_from_sensor``) from the Quat, Mat or Euler columns, with
+    impossible values masked (a finding)."""
+    n = len(df)
+    if kind == "quat":
+        log.append("orientation from Quat_q0..q3 (q0 = w), local_from_sensor")
+        return _block(df, canon, [f"Quat_q{i}" for i in (1, 2, 3, 0)])  # x, y, z, w
+    if kind == "matrix":
+        m = _block(df, canon, [f"Mat[{i}][{j}]" for i in (1, 2, 3) for j in (1, 2, 3)]).reshape(n, 3, 3)
+        q, bad = _quat_from_matrix(m)
+        if bad:
+            findings.append(
+                Finding(
+                    "warning",
+                    "impossible_values",
+                    f"{bad} rows of Mat[i][j] are not rotation matrices (elements beyond ±1, or not "
+                    "orthonormal): masked (NaN)",
+                    bad,
+                    where,
+                )
+            )
+        log.append("orientation from Mat[i][j] (element row i, column j of local_from_sensor)")
+        return q
+    rpy = _block(df, canon, ["Roll", "Pitch", "Yaw"])
+    found = mask_angles(rpy, "Roll/Pitch/Yaw", where, degrees=True)
+    if found is not None:
+        findings.append(found)
+    log.append("orientation from Roll/Pitch/Yaw (deg, intrinsic Z-Y-X), local_from_sensor")
+    return _quat_from_euler(rpy)
+
+
+def _fallback_orientation(
+    df: pd.DataFrame,
+    canon: Mapping[str, str],
+    quat: FloatArray | None,
+    sources: Mapping[str, bool],
+    where: str,
+    findings: list[Finding],
+    log: list[str],
+) -> FloatArray | None:
+    """Rows whose Quat_q0..q3 are all zero ("no orientation") take the Mat, else the Euler columns of
+    the same export where those hold a valid orientation."""
+    if quat is None:
+        return None
+    empty = np.all(quat == 0.0, axis=1) | np.isnan(quat).all(axis=1)
+    alternatives = [k for k in ("matrix", "euler") if sources[k]]
+    if not empty.any() or not alternatives:
+        return quat
+    out = quat.copy()
+    used = []
+    for kind in alternatives:
+        alt = _orientation(df, canon, kind, where, [], [])
+        take = empty & np.isfinite(alt).all(axis=1)
+        if take.any():
+            out[take] = alt[take]
+            empty &= ~take
+            used.append((kind, int(take.sum())))
+    if used:
+        names = {"matrix": "Mat[i][j]", "euler": "Roll/Pitch/Yaw"}
+        what = ", ".join(f"{c} from {names[k]}" for k, c in used)
+        total = sum(c for _, c in used)
+        msg = (
+            f"Quat_q0..q3 are all zero or empty (no orientation) in {total} of {len(quat)} rows: "
+            f"the orientation there comes from the same export's other columns ({what})"
+        )
+        findings.append(Finding("info", "orientation_fallback", msg, total, where))
+        log.append(msg)
+    return out
+
+
 def _col(df: pd.DataFrame, name: str) -> FloatArray:
     """One column as a new float64 array (a copy: no view that would keep the whole table alive)."""
     return df[name].to_numpy(dtype=np.float64, copy=True)
@@ -668,14 +790,24 @@ def _utc_ns(df: pd.DataFrame, columns: list[str]) -> NDArray[np.int64]:
     return out
 
 
-def _quat_from_matrix(m: NDArray[np.float64]) -> FloatArray:
+def _quat_from_matrix(m: NDArray[np.float64]) -> tuple[FloatArray, int]:
+    """Quaternions of rotation matrices, NaN where a row is not one (elements beyond ±1 + 1e-3, or
+    ``MᵀM`` off the identity by more than 0.05, or det ≤ 0); and how many finite rows were not."""
     from scipy.spatial.transform import Rotation
 
     q = np.full((m.shape[0], 4), np.nan)
-    ok = np.isfinite(m).all(axis=(1, 2))
+    finite: NDArray[np.bool_] = np.asarray(np.isfinite(m).all(axis=(1, 2)), dtype=bool)
+    ok: NDArray[np.bool_] = finite.copy()
+    if finite.any():
+        mf = m[finite]
+        with np.errstate(over="ignore", invalid="ignore"):
+            gram = np.einsum("nji,njk->nik", mf, mf) - np.eye(3)
+            good = (np.abs(mf) <= 1 + 1e-3).all(axis=(1, 2)) & (np.abs(gram) <= 0.05).all(axis=(1, 2))
+            good &= np.linalg.det(np.where(good[:, None, None], mf, np.eye(3))) > 0
+        ok[finite] = good
     if ok.any():
         q[ok] = Rotation.from_matrix(m[ok]).as_quat()
-    return q
+    return q, int(finite.sum() - ok.sum())
 
 
 def _quat_from_euler(rpy_deg: FloatArray) -> FloatArray:

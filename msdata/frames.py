@@ -561,23 +561,36 @@ class _Still:
     motion: float  # acc SD (m/s²) or tilt SD (deg)
     gnorm: float  # |mean f| (m/s²) or NaN
     n: int
+    noise: float = 0.0  # the sensor's own noise in the same unit (from differences over a short lag)
 
 
 def _still_stats(
-    sel: NDArray[np.bool_], acc: FloatArray | None, up_s: FloatArray, up_b: FloatArray
+    sel: NDArray[np.bool_], acc: FloatArray | None, up_s: FloatArray, up_b: FloatArray, lag: int = 1
 ) -> _Still | None:
+    """Mean up directions, motion (acc SD, m/s², or up-direction RMS, deg), |mean f| and the sensor's
+    noise in the same unit: the SD of differences over ``lag`` samples / √2 (white noise of SD σ gives
+    σ; a slow movement hardly any)."""
     ok = sel & np.all(np.isfinite(up_s), axis=1) & np.all(np.isfinite(up_b), axis=1)
     if ok.sum() < 3:
         return None
     us = up_s[ok].mean(axis=0)
     ub = up_b[ok].mean(axis=0)
+    idx = np.flatnonzero(ok)
+    pair = np.flatnonzero(np.isin(idx + lag, idx))
     if acc is not None:
         vals = acc[ok]
         motion, gnorm = float(np.max(np.std(vals, axis=0))), float(np.linalg.norm(vals.mean(axis=0)))
+        diff = acc[idx[pair] + lag] - acc[idx[pair]]
+        noise = float(np.max(np.std(diff, axis=0)) / np.sqrt(2.0)) if pair.size > 2 else 0.0
     else:
         ang = np.degrees(np.arccos(np.clip(up_s[ok] @ (us / np.linalg.norm(us)), -1.0, 1.0)))
         motion, gnorm = float(np.sqrt(np.mean(ang**2))), float("nan")
-    return _Still((0.0, 0.0), us / np.linalg.norm(us), ub / np.linalg.norm(ub), motion, gnorm, int(ok.sum()))
+        cos = np.sum(up_s[idx[pair] + lag] * up_s[idx[pair]], axis=1)
+        d = np.degrees(np.arccos(np.clip(cos, -1.0, 1.0)))
+        noise = float(np.sqrt(np.mean(d**2)) / np.sqrt(2.0)) if pair.size > 2 else 0.0
+    return _Still(
+        (0.0, 0.0), us / np.linalg.norm(us), ub / np.linalg.norm(ub), motion, gnorm, int(ok.sum()), noise
+    )
 
 
 def _forward_yaw(
@@ -620,6 +633,7 @@ def estimate_mounting(
     max_motion_m_s2: float = 0.3,
     max_motion_deg: float = 1.5,
     max_spread_deg: float = 2.0,
+    source_rate_hz: float | None = None,
     label: str = "",
 ) -> tuple[MountingEstimate, list[Finding]]:
     """Estimate ``body_from_sensor`` from every still period, and the yaw from the car's forward motion.
@@ -630,7 +644,9 @@ def estimate_mounting(
     vehicle axes at that moment, so that the head's resting posture is taken *relative to the vehicle*
     and a cambered road cancels). Each still gives the smallest rotation doing so; periods in which the
     sensor moved (acc SD > ``max_motion_m_s2``, |f| off the others' by > 0.5 m/s², or its up direction
-    varying by > ``max_motion_deg`` RMS) are rejected; the estimate is the mean rotation of the others,
+    varying by > ``max_motion_deg`` RMS, in both cases beyond the sensor's own noise: the motion counted
+    is √(SD² − σ²) with σ the sensor's noise, the median over the periods of the SD of its differences
+    over two of its own sample intervals / √2) are rejected; the estimate is the mean rotation of the others,
     weighted by their samples. The yaw about the vertical is not observable from gravity: with acc, the
     mean horizontal specific force of the levelled sensor over ``accel_window_s`` after each still (the
     car accelerating) minus before it (braking) points forward (+x); without acc it stays 0.
@@ -653,6 +669,9 @@ def estimate_mounting(
         The periods are a declared calibration posture: never rejected for motion (a finding instead).
     max_spread_deg
         Still periods whose postures differ from the estimate by more than this give a finding.
+    source_rate_hz
+        The sensor's own rate, Hz (before resampling onto ``t``): sets the lag of the noise estimate
+        (two of its samples; 0.05 s when not given).
 
     Returns
     -------
@@ -678,10 +697,11 @@ def estimate_mounting(
             "the mounting: identity used; give still = { start_s, end_s } in the drive",
         )
     found = []
+    lag = max(1, int(np.ceil(2.0 * rate_hz / source_rate_hz)) if source_rate_hz else round(0.05 * rate_hz))
     for sp in spans:
-        st = _still_stats((tt >= sp[0]) & (tt <= sp[1]), a, up_s, up_b)
+        st = _still_stats((tt >= sp[0]) & (tt <= sp[1]), a, up_s, up_b, lag)
         if st is not None:
-            found.append(_Still(sp, st.up_sensor, st.up_body, st.motion, st.gnorm, st.n))
+            found.append(_Still(sp, st.up_sensor, st.up_body, st.motion, st.gnorm, st.n, st.noise))
     if not found:
         return _identity(label, "the still periods hold no valid samples of this sensor")
     used, findings = _reject_moving(found, a is not None, declared, max_motion_m_s2, max_motion_deg, label)
@@ -733,17 +753,26 @@ def _reject_moving(
     found: list[_Still], has_acc: bool, declared: bool, max_m_s2: float, max_deg: float, label: str
 ) -> tuple[list[_Still], list[Finding]]:
     gref = float(np.median([s.gnorm for s in found])) if has_acc else float("nan")
+    noise = float(np.median([s.noise for s in found]))
+
+    def excess(s: _Still) -> float:
+        """The motion beyond the sensor's own noise."""
+        return float(np.sqrt(max(s.motion**2 - noise**2, 0.0)))
 
     def moving(s: _Still) -> bool:
         if has_acc:
-            return s.motion > max_m_s2 or abs(s.gnorm - gref) > 0.5 or abs(s.gnorm - GRAVITY_M_S2) > 1.0
-        return s.motion > max_deg
+            return excess(s) > max_m_s2 or abs(s.gnorm - gref) > 0.5 or abs(s.gnorm - GRAVITY_M_S2) > 1.0
+        return excess(s) > max_deg
 
     bad = [s for s in found if moving(s)]
-    what = "acc SD up to {:.2f} m/s²" if has_acc else "its up direction varying by {:.1f}° RMS"
+    what = (
+        "acc SD up to {:.2f} m/s² beyond its own noise of " + f"{noise:.2f} m/s²"
+        if has_acc
+        else "its up direction varying by {:.1f}° RMS beyond its own noise of " + f"{noise:.1f}°"
+    )
     findings = []
     if bad and (declared or len(bad) == len(found)):
-        worst = max(s.motion for s in bad)
+        worst = max(excess(s) for s in bad)
         findings.append(
             Finding(
                 "warning",

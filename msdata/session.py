@@ -525,6 +525,14 @@ class _Checker:
             return None
         p = Path(val).expanduser()
         full = p if p.is_absolute() else self.root / p
+        if self.check_files and full.is_symlink() and not full.exists():
+            try:
+                full.resolve(strict=True)
+            except FileNotFoundError:
+                self.add(where, f"key {key!r}: {val!r} is a broken symbolic link (to {full.readlink()})")
+                return None
+            except (RuntimeError, OSError):
+                pass  # a loop: reported below
         try:
             full = full.resolve()
         except (RuntimeError, OSError) as err:  # RuntimeError: a symlink loop (Python < 3.13)

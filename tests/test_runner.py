@@ -135,6 +135,19 @@ def test_provenance_hashes_every_input(full_run: tuple[Path, object]) -> None:
         assert sha256(SAMPLE / rel) == digest, rel
 
 
+def test_the_sample_session_gives_at_most_ten_warnings(full_run: tuple[Path, object]) -> None:
+    """Calibrated findings: what no metric uses is info, gaps the analysis bridges are info."""
+    out, _ = full_run
+    findings = pd.read_csv(out / "findings.csv")
+    warnings = findings[findings.severity == "warning"]
+    assert len(warnings) <= 10, warnings[["drive", "stream", "code", "message"]].to_string()
+    assert not (findings.severity.isin(["error", "critical"])).any()
+    head_acc = findings[findings.stream.astype(str).str.startswith("head_acc")]
+    assert len(head_acc) and (head_acc.severity == "info").all()  # gia_source = "vehicle": unused
+    prov = json.loads((out / "provenance.json").read_text())
+    assert prov["complete"] is True
+
+
 def test_metrics_equal_the_library_called_directly(full_run: tuple[Path, object]) -> None:
     from msdata.pipeline import analyse_drive
     from msdata.session import load_session
@@ -335,7 +348,7 @@ def test_interrupted_run_then_rerun_gives_complete_outputs(
     res = subprocess.run(cmd, env=env, capture_output=True, text=True, timeout=300, check=False)
     assert res.returncode == 0, res.stderr
     numeric_equal(pd.read_parquet(out / "metrics.parquet"), small_serial)
-    assert not list(out.rglob("*.tmp*"))
+    assert not list(out.rglob(".msdata-tmp-*"))  # the killed run's temporaries are cleaned
 
 
 def test_jobs_and_dask_give_identical_results(

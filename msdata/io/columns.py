@@ -671,6 +671,30 @@ def _check_row_lengths(
             )
 
 
+def _first_long_row(
+    path: Path, *, header_index: int, ncols: int, delim: str, comment: str | None
+) -> tuple[int, int] | None:
+    """(1-based line, cells) of the first data line of the whole file with non-empty cells beyond the
+    header's ``ncols``, or ``None``. pandas drops such cells silently when it reads only some columns, so
+    every line is checked (delimiters counted with NumPy; only the longer lines are split)."""
+    if len(delim) != 1 or ord(delim) > 127:
+        return None
+    data = path.read_bytes()
+    b = np.frombuffer(data, dtype=np.uint8)
+    ends = np.append(np.flatnonzero(b == 10), b.size)
+    per_line = np.diff(np.concatenate([[0], np.searchsorted(np.flatnonzero(b == ord(delim)), ends)]))
+    for k in np.flatnonzero(per_line > ncols - 1):
+        if k <= header_index:
+            continue
+        start = 0 if k == 0 else int(ends[k - 1]) + 1
+        cells = data[start : int(ends[k])].decode("utf-8", errors="replace").rstrip("\r").split(delim)
+        if comment and cells[0].lstrip().startswith(comment):
+            continue
+        if any(c.strip() for c in cells[ncols:]):
+            return int(k) + 1, len(cells)
+    return None
+
+
 def read(path: Path, **options: Any) -> list[Stream]:
     """Read a CSV through its column map; one stream per ``[[stream]]`` of the map.
 
@@ -708,6 +732,20 @@ def read(path: Path, **options: Any) -> list[Stream]:
         delim=delim,
         complete=len(head) < HEAD_BYTES,
     )
+    if delim != " ":
+        long_row = _first_long_row(
+            path, header_index=header_index, ncols=len(columns), delim=delim, comment=cm.comment
+        )
+        if long_row is not None:
+            raise FormatError(
+                describe(
+                    "rows do not match the header",
+                    file=path,
+                    expected=f"{len(columns)} cells per row separated by {delim!r}, like the header",
+                    found=f"{long_row[1]} cells on line {long_row[0]}",
+                    fix="check the delimiter (option delimiter=) and repair merged rows",
+                )
+            )
     look = _Lookup(columns)
     listing = ", ".join(repr(c) for c in columns)
     if len(columns) > 40:

@@ -657,9 +657,10 @@ def repair_clock_jumps(
     if not np.isfinite(per) or per <= 0:
         return ticks, None
     resid = ds - dc * per
-    wraps = np.where(ok & (ds > 0), np.round(resid / (COUNTER_MODULUS * per)), 0.0)
-    resid = resid - np.maximum(wraps, 0.0) * COUNTER_MODULUS * per
-    jump = ok & (np.abs(resid) > 0.5 * per)
+    wrap = COUNTER_MODULUS * per
+    k = np.maximum(np.round(resid / wrap), 0.0)
+    wrapped = (k >= 1) & (np.abs(resid - k * wrap) <= 0.5 * per)  # the counter wrapped during a loss
+    jump = ok & ~wrapped & (np.abs(resid) > 0.5 * per)
     if not jump.any():
         return ticks, None
     fixed = ds.astype(np.int64).copy()

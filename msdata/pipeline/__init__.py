@@ -10,6 +10,7 @@ stage              function                                             result
 5. frames          :func:`~msdata.pipeline.frames.compute_frames`      vehicle and head frames
 6. run metrics     :func:`~msdata.pipeline.run_metrics.compute_run_metrics`  head roll, r, a_y per run × role
 7. drive model     :func:`~msdata.pipeline.model.run_drive_model`      run and drive MSI (SVC model)
+8. grading         :func:`~msdata.pipeline.grade.grade_findings`       each finding's severity for the drive
 =================  ==================================================  =====================================
 
 :func:`analyse_drive` (:mod:`msdata.pipeline.drive`) composes them; each stage returns a small dataclass

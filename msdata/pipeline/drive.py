@@ -75,7 +75,8 @@ def analyse_drive(
     streams: Mapping[str, Stream] | None = None,
     **options: Any,
 ) -> DriveResult:
-    """Analyse one drive: load → clocks → mountings → runs → frames → run metrics → drive model.
+    """Analyse one drive: load → clocks → mountings → runs → frames → run metrics → drive model, then
+    the findings graded for this drive (:func:`msdata.pipeline.grade.grade_findings`).
 
     Parameters
     ----------
@@ -99,6 +100,7 @@ def analyse_drive(
     """
     from msdata.pipeline.clocks import align_streams
     from msdata.pipeline.frames import compute_frames
+    from msdata.pipeline.grade import grade_findings
     from msdata.pipeline.load import load_streams
     from msdata.pipeline.model import run_drive_model
     from msdata.pipeline.mountings import estimate_mountings
@@ -111,16 +113,15 @@ def analyse_drive(
     loaded = load_streams(drive, streams)
     aligned = align_streams(drive, loaded, opts)
     if aligned is None:
-        return _empty(session, drive, opts, loaded.findings, loaded.log)
+        return _empty(session, drive, opts, grade_findings(loaded.findings, drive, opts), loaded.log)
     mountings = estimate_mountings(drive, loaded, aligned)
     try:
         acc_v = vehicle_acc(aligned, mountings)
         frames = compute_frames(drive, loaded, aligned, mountings, opts)
     except MsdataError as err:
         crit = Finding("critical", "vehicle_frames_failed", str(err), drive=drive.id, stream="vehicle_imu")
-        return _empty(
-            session, drive, opts, [*loaded.findings, *aligned.findings, *mountings.findings, crit], []
-        )
+        found = [*loaded.findings, *aligned.findings, *mountings.findings, crit]
+        return _empty(session, drive, opts, grade_findings(found, drive, opts), [])
     runs = find_runs(drive, aligned, acc_v)
     metrics = compute_run_metrics(drive, frames, runs, opts)
     model = run_drive_model(drive, frames, runs, metrics, mountings, opts)
@@ -142,7 +143,7 @@ def analyse_drive(
         drive_signals=model.drive_signals,
         alignment=_alignment_table(session, drive, loaded, aligned, mountings, frames),
         runs=_runs_table(runs),
-        findings=findings,
+        findings=grade_findings(findings, drive, opts),
         log=[*loaded.log, *aligned.log, *mountings.log],
     )
 

@@ -108,7 +108,13 @@ def _stills(drive: DriveSpec, t: FloatArray, vehicle: Stream, rate_hz: float) ->
 
 
 def _estimate(
-    spec: StreamSpec, s: Stream, t: FloatArray, rate_hz: float, stills: list[Span], up_body: FloatArray | None
+    spec: StreamSpec,
+    s: Stream,
+    t: FloatArray,
+    rate_hz: float,
+    stills: list[Span],
+    up_body: FloatArray | None,
+    source_rate_hz: float | None = None,
 ) -> tuple[MountingEstimate, list[Finding]]:
     from msdata.frames import estimate_mounting
 
@@ -118,7 +124,9 @@ def _estimate(
     if acc is None:
         kw["up_in_sensor"] = _up_in_sensor(s, _inside(t, spans))
     declared = spec.mounting.kind == "calibration"
-    return estimate_mounting(t, rate_hz=rate_hz, stills=spans, declared=declared, **kw)
+    return estimate_mounting(
+        t, rate_hz=rate_hz, stills=spans, declared=declared, source_rate_hz=source_rate_hz, **kw
+    )
 
 
 def _inside(t: FloatArray, spans: list[Span]) -> NDArray[np.bool_]:
@@ -153,7 +161,16 @@ def estimate_mountings(drive: DriveSpec, loaded: Loaded, aligned: Aligned) -> Mo
         if not spec.mounting.estimate:
             out.rotations[label] = spec.mounting.rotation()
         else:
-            est, fnd = _estimate(spec, s, t, fs, stills, None if label == "vehicle_imu" else up_body)
+            raw = loaded.streams.get(label)
+            est, fnd = _estimate(
+                spec,
+                s,
+                t,
+                fs,
+                stills,
+                None if label == "vehicle_imu" else up_body,
+                float(raw.rate_hz) if raw is not None and raw.n_samples > 1 else None,
+            )
             out.findings.extend(with_context(fnd, drive=drive.id, stream=label, role=spec.role))
             out.rotations[label] = est.rotation()
             out.estimates[label] = est

@@ -1,0 +1,216 @@
+"""The fault battery (``pipelines/fault_battery.py``): every bad input and fault gives its exit code, a
+message with the key words, and leaves the inputs and the earlier outputs as they were; plus the
+mechanisms behind it (temporaries, the lock, value masks, clock repair, summary text) tested directly.
+"""
+
+from __future__ import annotations
+
+import importlib.util
+import os
+import signal
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def _load_battery():  # type: ignore[no-untyped-def]
+    spec = importlib.util.spec_from_file_location("fault_battery", ROOT / "pipelines" / "fault_battery.py")
+    assert spec is not None and spec.loader is not None
+    mod = importlib.util.module_from_spec(spec)
+    sys.modules["fault_battery"] = mod
+    spec.loader.exec_module(mod)
+    return mod
+
+
+fb = _load_battery()
+
+
+@pytest.fixture(scope="module")
+def base(tmp_path_factory: pytest.TempPathFactory):  # type: ignore[no-untyped-def]
+    return fb.make_base(tmp_path_factory.mktemp("faults"))
+
+
+def test_the_battery_has_every_case_of_the_issue() -> None:
+    names = {c.name for c in fb.CASES}
+    assert len(names) == len(fb.CASES) >= 30
+    for prefix in ("cache_", "out_", "lock_", "signal_", "values_", "check_", "noarg_", "write_", "msg_"):
+        assert any(n.startswith(prefix) for n in names), prefix
+
+
+@pytest.mark.parametrize("case", fb.CASES, ids=[c.name for c in fb.CASES])
+def test_fault(case, base, tmp_path: Path) -> None:  # type: ignore[no-untyped-def]
+    if case.name.startswith("signal_") and not Path("/proc/self/stat").exists():
+        pytest.skip("process trees are read from /proc")
+    report = fb.run_case(case, tmp_path, base)
+    assert report.passed, f"{case.fault}: {report.problems}\n--- output ---\n{report.output}"
+    assert report.verdict == ("handled" if case.handled else "clear_error")
+
+
+def test_totals_count_verdicts() -> None:
+    reports = [
+        fb.Report("a", "f", "clear_error", 2, [], ""),
+        fb.Report("b", "f", "silent", 0, ["no finding"], ""),
+        fb.Report("c", "f", "traceback", 1, ["a traceback reached the user"], ""),
+        fb.Report("d", "f", "handled", 0, [], ""),
+    ]
+    t = fb.totals(reports)
+    assert (t["cases"], t["passed"], t["clear_errors"], t["handled"]) == (4, 2, 1, 1)
+    assert (t["tracebacks"], t["silent_results"]) == (1, 1)
+    assert set(t["failures"]) == {"b", "c"}
+
+
+# ---------------------------------------------------------------------- the mechanisms, directly
+def test_temporaries_are_named_apart_and_only_dead_runs_ones_are_cleaned(tmp_path: Path) -> None:
+    from msdata.fileio import TEMP_PREFIX, atomic_path, clean_temporaries, is_temporary
+
+    with atomic_path(tmp_path / "metrics.parquet") as tmp:
+        assert tmp.name.startswith(f"{TEMP_PREFIX}{os.getpid()}-") and tmp.name.endswith("-metrics.parquet")
+        assert is_temporary(tmp)
+        tmp.write_text("x")
+        mine = tmp_path / tmp.name
+        user = [tmp_path / ".notes.tmp.txt", tmp_path / "a.tmp", tmp_path / ".msdata-tmp-notes.txt"]
+        for p in user:
+            p.write_text("keep")
+        dead = tmp_path / "sub" / f"{TEMP_PREFIX}999999999-x-drives.csv"
+        dead.parent.mkdir()
+        dead.write_text("half")
+        assert clean_temporaries(tmp_path) == [dead]
+        assert mine.exists()  # this process is alive: its temporary stays
+    assert all(p.read_text() == "keep" for p in user)
+    assert (tmp_path / "metrics.parquet").read_text() == "x"
+
+
+def test_a_write_error_names_the_file(tmp_path: Path) -> None:
+    from msdata.errors import OutputWriteError
+    from msdata.fileio import atomic_path
+
+    target = tmp_path / "metrics.csv"
+    with pytest.raises(OutputWriteError, match=r"metrics\.csv.*No space left on device"), atomic_path(target):
+        raise OSError(28, "No space left on device")
+    assert not list(tmp_path.iterdir())
+
+
+def test_the_lock_refuses_a_second_holder_and_takes_over_a_killed_ones(tmp_path: Path) -> None:
+    from msdata.outdir import LOCK_NAME, OutputLock, OutputLockedError
+
+    holder = fb.start_holder(tmp_path, 120)
+    try:
+        with pytest.raises(OutputLockedError, match=f"pid {holder.pid}"):
+            OutputLock(tmp_path).acquire()
+    finally:
+        fb.stop(holder, signal.SIGKILL)
+    assert (tmp_path / LOCK_NAME).is_file()  # a killed run leaves its lock file
+    told: list[str] = []
+    with OutputLock(tmp_path, notify=told.append) as lock:
+        assert lock.stale is not None and lock.stale.pid == holder.pid
+        assert any("took over" in m for m in told)
+    assert not (tmp_path / LOCK_NAME).exists()  # released: the file is gone
+
+
+def test_out_dir_rules(tmp_path: Path) -> None:
+    from msdata.errors import ParameterError
+    from msdata.outdir import MARKER, check_out_dir
+
+    session = tmp_path / "s"
+    (session / "raw").mkdir(parents=True)
+    data = session / "raw" / "a.txt"
+    data.write_text("x")
+    kw = {"session_root": session, "inputs": [data]}
+    for bad, words in (
+        (session, "session folder"),
+        (session / "raw", "holds input files"),
+        (tmp_path, "holds"),
+    ):
+        with pytest.raises(ParameterError, match=words):
+            check_out_dir(bad, **kw)  # type: ignore[arg-type]
+        check_out_dir(bad, force=True, **kw)  # type: ignore[arg-type]
+    foreign = tmp_path / "foreign"
+    foreign.mkdir()
+    (foreign / "x.docx").write_text("x")
+    with pytest.raises(ParameterError, match="not an msdata output"):
+        check_out_dir(foreign, **kw)  # type: ignore[arg-type]
+    (foreign / MARKER).write_text("{}")
+    check_out_dir(foreign, **kw)  # type: ignore[arg-type]
+    check_out_dir(tmp_path / "new", **kw)  # type: ignore[arg-type]
+
+
+def test_impossible_values_are_masked_with_a_finding() -> None:
+    from msdata.stream import build_stream
+
+    n = 50
+    acc = np.tile([0.0, 0.0, 9.81], (n, 1))
+    acc[3, 0], acc[4, 1], acc[5] = 1e308, np.inf, [800.0, 800.0, 0.0]  # |acc| 1131 > 1000
+    gyr = np.zeros((n, 3))
+    gyr[7, 2] = -101.0
+    s = build_stream(name="x", t_s=np.arange(n) * 0.01, acc=acc, gyr=gyr)
+    assert np.isnan(s.acc[[3, 4, 5]]).all() and np.isfinite(s.acc[[2, 6]]).all()  # type: ignore[index]
+    assert np.isnan(s.gyr[7]).all() and np.isfinite(s.gyr[8]).all()  # type: ignore[index]
+    found = {(f.code, f.count) for f in s.findings}
+    assert ("impossible_values", 3) in found and ("impossible_values", 1) in found
+
+
+def test_clock_jump_repair_keeps_lost_packets_and_counter_wraps() -> None:
+    from msdata.io.xsens import repair_clock_jumps
+
+    counter = np.array([0, 1, 2, 4, 5, 6, 7])  # two packets lost after row 2 (row 3 is counter 4)
+    ticks = np.array([0, 100, 200, 400, 500, 600 + 6_000_000, 700 + 6_000_000])
+    fixed, msg = repair_clock_jumps(ticks, counter)
+    assert fixed.tolist() == [0, 100, 200, 400, 500, 600, 700]
+    assert msg is not None and msg[1] == 1 and "+600 s" in msg[0]
+    # 65536 + 1 packets lost at once: the counter steps by 1 but the clock by 65537 packets
+    ticks2 = np.array([0, 100, 100 + 65537 * 100, 100 + 65538 * 100])
+    same, none = repair_clock_jumps(ticks2, np.array([0, 1, 2, 3]))
+    assert none is None and same.tolist() == ticks2.tolist()
+
+
+def test_summary_never_shows_a_drive_label_nan() -> None:
+    from msdata.errors import Finding
+    from msdata.runner import RunOutcome, _findings_table, summary_text
+
+    rows = [Finding("critical", "no_runs", "no run could be analysed", source="statistics").to_dict()]
+    findings = _findings_table(rows, Path("/"))
+    out = RunOutcome(Path("o"), pd.DataFrame(), pd.DataFrame(), findings, pd.DataFrame())
+    text = summary_text(out)
+    assert "CRITICAL statistics: no run could be analysed" in text and "nan" not in text
+
+
+def test_messages_never_show_numpy_reprs() -> None:
+    from msdata.errors import Finding, describe
+
+    assert "np." not in describe("x", found=f"{np.float64(1.5)!r} and {np.int64(3)!r}")
+    assert Finding("info", "c", f"t = {np.float64(2.0)!r}").message == "t = 2.0"
+
+
+def test_workers_ignore_ctrl_c_and_die_with_their_parent(tmp_path: Path) -> None:
+    """``worker_init`` in a child whose parent is then killed: the child is gone at once."""
+    if not sys.platform.startswith("linux"):
+        pytest.skip("PR_SET_PDEATHSIG is Linux only")
+    code = (
+        "import os, subprocess, sys, time\n"
+        "child = subprocess.Popen([sys.executable, '-c', "
+        "'import os, time; from msdata._lifeline import worker_init; worker_init(os.getppid()); "
+        "print(os.getpid(), flush=True); time.sleep(120)'], stdout=subprocess.PIPE, text=True)\n"
+        "print(child.stdout.readline().strip(), flush=True)\n"
+        "time.sleep(120)\n"
+    )
+    parent = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE, text=True)
+    child: int | None = None
+    try:
+        assert parent.stdout is not None
+        child = int(parent.stdout.readline())
+        os.kill(child, signal.SIGINT)  # ignored
+        assert not fb.wait_for(lambda: not fb.alive({child}), 0.5)
+        parent.kill()
+        parent.wait(timeout=30)
+        assert fb.wait_for(lambda: not fb.alive({child}), 10.0), "the child outlived its parent"
+    finally:
+        parent.kill()
+        parent.wait()
+        for p in fb.alive({child} if child else set()):
+            os.kill(p, signal.SIGKILL)

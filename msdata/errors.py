@@ -31,6 +31,7 @@ __all__ = [
     "MsdataError",
     "OutputWriteError",
     "ParameterError",
+    "QuantityError",
     "Severity",
     "UnknownFormatError",
     "describe",
@@ -56,6 +57,13 @@ class UnknownFormatError(FormatError):
 
 class ParameterError(MsdataError, ValueError):
     """A user-supplied option, parameter set or array is invalid (shape, value, name)."""
+
+
+class QuantityError(MsdataError, AttributeError):
+    """A result was asked for a quantity its model does not predict (e.g. the MSI of a MISC run).
+
+    An ``AttributeError``: ``getattr(result, "msi", None)`` is ``None`` for such a result.
+    """
 
 
 class ManifestError(MsdataError, ValueError):

@@ -15,7 +15,8 @@ f = gravity in head axes at the final head orientation) while the MSI keeps risi
    dynamics are slow and smooth, so the coarse step changes the peak by < 1e-8 relative; Euler keeps the
    motion's step, as the author's scheme does).
 
-The MSI at the end of the motion is ``msi_end``; the largest MSI over motion and rest is ``msi_peak``.
+The output (MSI, or MISC for the MISC set) at the end of the motion is ``end``; the largest over
+motion and rest is ``peak``.
 """
 
 from __future__ import annotations
@@ -29,8 +30,8 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from msdata.errors import ParameterError, describe
-from msdata.svc.model import simulate
-from msdata.svc.params import DEFAULT_PARAMS, SVCParams
+from msdata.svc.model import continue_simulation, simulate
+from msdata.svc.params import DEFAULT_PARAMS, ModelParams, get_params
 
 __all__ = ["DEFAULT_REST_DT_S", "Exposure", "simulate_exposure"]
 
@@ -42,40 +43,80 @@ DEFAULT_REST_DT_S = 0.05
 
 @dataclass(frozen=True, eq=False)
 class Exposure:
-    """The MSI of one exposure (motion then rest), in % (:func:`simulate_exposure`).
+    """The model's output over one exposure (motion then rest) (:func:`simulate_exposure`).
+
+    The output is the MSI (%) for the MSI parameter sets and MISC (0–10) for the MISC set
+    (``quantity`` says which); ``msi*`` are the MSI names of the same values and raise for MISC.
 
     Attributes
     ----------
-    t, msi
-        Motion sample times (s, as given) and the MSI there (``msi[0] == 0``: the start is at rest).
-    t_rest, msi_rest
-        Times after ``t[-1]`` (s, same time axis) and the MSI during the rest.
-    msi_end
-        MSI at ``t[-1]``, the end of the motion, %.
-    msi_peak, peak_time_s
-        Largest MSI over motion and rest, %, and when (s, same time axis as ``t``).
+    t, output
+        Motion sample times (s, as given) and the output there (``output[0] == 0``: the start is at
+        rest).
+    t_rest, output_rest
+        Times after ``t[-1]`` (s, same time axis) and the output during the rest.
+    end
+        Output at ``t[-1]``, the end of the motion.
+    peak, peak_time_s
+        Largest output over motion and rest, and when (s, same time axis as ``t``).
     g0, rest_f
         Gravity in head axes at the start (the rest equilibrium the model starts from) and the specific
         force held during the rest, m/s² (head axes x fwd, y left, z up).
     rest_s, rest_dt_s
         Rest duration and step, s.
-    params, method
-        The parameter set and the integration method.
+    params, method, quantity
+        The parameter set, the integration method and ``"msi"`` / ``"misc"``.
     """
 
     t: FloatArray
-    msi: FloatArray
+    output: FloatArray
     t_rest: FloatArray
-    msi_rest: FloatArray
-    msi_end: float
-    msi_peak: float
+    output_rest: FloatArray
+    end: float
+    peak: float
     peak_time_s: float
     g0: FloatArray
     rest_f: FloatArray
     rest_s: float
     rest_dt_s: float
-    params: SVCParams
+    params: ModelParams
     method: str
+    quantity: str
+
+    def _msi(self, value: Any) -> Any:
+        if self.quantity != "msi":
+            from msdata.errors import QuantityError
+
+            raise QuantityError(
+                describe(
+                    "this exposure has no MSI",
+                    field="msi",
+                    expected="an MSI parameter set",
+                    found=f"{self.params.name!r}, whose output is {self.quantity!r}",
+                    fix="use .output, .end, .peak",
+                )
+            )
+        return value
+
+    @property
+    def msi(self) -> FloatArray:
+        """The MSI during the motion, % (MSI sets only)."""
+        return self._msi(self.output)
+
+    @property
+    def msi_rest(self) -> FloatArray:
+        """The MSI during the rest, % (MSI sets only)."""
+        return self._msi(self.output_rest)
+
+    @property
+    def msi_end(self) -> float:
+        """MSI at the end of the motion, % (MSI sets only)."""
+        return float(self._msi(self.end))
+
+    @property
+    def msi_peak(self) -> float:
+        """Largest MSI over motion and rest, % (MSI sets only)."""
+        return float(self._msi(self.peak))
 
 
 def _vector(name: str, v: ArrayLike) -> FloatArray:
@@ -102,6 +143,27 @@ def _rest_steps(rest_s: float, dt_motion: float, dt_rest: float) -> int:
     return 1 + max(0, math.ceil((rest_s - dt_motion) / dt_rest - 1e-9))
 
 
+def _rest(
+    state: FloatArray,
+    w_last: FloatArray,
+    f_last: FloatArray,
+    rest_f: FloatArray,
+    dt: float,
+    step: float,
+    n: int,
+    params: ModelParams,
+    method: Literal["rk4", "euler"],
+) -> FloatArray:
+    """The output after each of the ``n`` rest steps: one step of ``dt`` taking the input from the last
+    sample to (0, rest_f), then ``n − 1`` steps of ``step`` at that input."""
+    zero = np.zeros(3)
+    first, x1 = continue_simulation(state, [w_last, zero], [f_last, rest_f], dt, params, method)
+    if n == 1:
+        return first[1:]
+    out, _ = continue_simulation(x1, np.zeros((n, 3)), np.tile(rest_f, (n, 1)), step, params, method)
+    return out
+
+
 def simulate_exposure(
     t: ArrayLike,
     omega: ArrayLike,
@@ -109,7 +171,7 @@ def simulate_exposure(
     *,
     g0: ArrayLike,
     rest_f: ArrayLike,
-    params: str | SVCParams | Mapping[str, Any] = DEFAULT_PARAMS,
+    params: str | ModelParams | Mapping[str, Any] = DEFAULT_PARAMS,
     rest_s: float = 1500.0,
     method: Literal["rk4", "euler"] = "rk4",
     rest_dt_s: float | None = None,
@@ -127,7 +189,7 @@ def simulate_exposure(
         Specific force during the rest after the motion, (3,), m/s² (the car stopped: gravity in head
         axes at the final head orientation).
     params
-        Parameter set (name, :class:`~msdata.svc.SVCParams` or mapping).
+        Parameter set (name, :class:`~msdata.svc.SVCParams`, :class:`~msdata.svc.MISCParams` or mapping).
     rest_s
         Rest after the motion, s (0: none; the peak is then the maximum within the motion).
     method
@@ -148,11 +210,9 @@ def simulate_exposure(
     >>> bool(e.msi_peak > 10 * e.msi_end > 0), round(e.peak_time_s / 60)
     (True, 12)
     """
-    from msdata.svc import _rest
-
     g = _vector("g0", g0)
     fr = _vector("rest_f", rest_f)
-    res = simulate(t, omega, f, params=params, method=method, g0=g, keep="msi")
+    res = simulate(t, omega, f, params=params, method=method, g0=g, keep=_keep(params))
     assert res.state_end is not None
     dt = res.dt
     step = (DEFAULT_REST_DT_S if method == "rk4" else dt) if rest_dt_s is None else float(rest_dt_s)
@@ -161,24 +221,35 @@ def simulate_exposure(
             describe("invalid rest step", field="rest_dt_s", expected="> 0 s", found=repr(rest_dt_s))
         )
     n_rest = _rest_steps(float(rest_s), dt, step)
-    msi_rest = np.empty(n_rest)
-    t_end = float(res.t[-1])
-    t_rest = np.asarray(t_end + dt + step * np.arange(n_rest), dtype=np.float64)
+    t_rest = np.asarray(float(res.t[-1]) + dt + step * np.arange(n_rest), dtype=np.float64)
+    rest = np.empty(0)
     if n_rest:
-        w_last = np.ascontiguousarray(np.asarray(omega, dtype=np.float64)[-1])
-        f_last = np.ascontiguousarray(np.asarray(f, dtype=np.float64)[-1])
-        _rest.rest(
-            np.ascontiguousarray(res.state_end), w_last, f_last, fr, dt, step,
-            res.params.as_array(), 0 if method == "euler" else 1, msi_rest,
-        )  # fmt: skip
-    msi = np.asarray(res.msi, dtype=np.float64)
-    k = int(np.argmax(msi))
-    peak, when = float(msi[k]), float(res.t[k])
-    if n_rest and float(msi_rest.max()) > peak:
-        j = int(np.argmax(msi_rest))
-        peak, when = float(msi_rest[j]), float(t_rest[j])
+        w_last = np.asarray(omega, dtype=np.float64)[-1]
+        f_last = np.asarray(f, dtype=np.float64)[-1]
+        rest = _rest(res.state_end, w_last, f_last, fr, dt, step, n_rest, res.params, method)
+    out = np.asarray(res.output, dtype=np.float64)
+    k = int(np.argmax(out))
+    peak, when = float(out[k]), float(res.t[k])
+    if n_rest and float(rest.max()) > peak:
+        j = int(np.argmax(rest))
+        peak, when = float(rest[j]), float(t_rest[j])
     return Exposure(
-        t=res.t, msi=msi, t_rest=t_rest, msi_rest=msi_rest, msi_end=float(msi[-1]), msi_peak=peak,
-        peak_time_s=when, g0=g, rest_f=fr, rest_s=float(rest_s), rest_dt_s=step, params=res.params,
+        t=res.t,
+        output=out,
+        t_rest=t_rest,
+        output_rest=rest,
+        end=float(out[-1]),
+        peak=peak,
+        peak_time_s=when,
+        g0=g,
+        rest_f=fr,
+        rest_s=float(rest_s),
+        rest_dt_s=step,
+        params=res.params,
         method=method,
-    )  # fmt: skip
+        quantity=res.quantity,
+    )
+
+
+def _keep(params: str | ModelParams | Mapping[str, Any]) -> Literal["msi", "misc"]:
+    return "misc" if get_params(params).quantity == "misc" else "msi"

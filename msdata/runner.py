@@ -366,7 +366,7 @@ def _identity(session: Session, options: dict[str, Any]) -> dict[str, Any]:
 
     import msdata
     from msdata.pipeline.options import resolve_options
-    from msdata.svc import get_params
+    from msdata.svc.params import get_msi_params
 
     opts = resolve_options(session, **options)
     return {
@@ -375,7 +375,7 @@ def _identity(session: Session, options: dict[str, Any]) -> dict[str, Any]:
         "source": msdata_source_digest(),
         "packages": _versions(),
         "options": dataclasses.asdict(opts),
-        "parameter_sets": {p: dataclasses.asdict(get_params(p)) for p in opts.params},
+        "parameter_sets": {p: dataclasses.asdict(get_msi_params(p)) for p in opts.params},
     }
 
 

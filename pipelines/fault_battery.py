@@ -95,6 +95,7 @@ def invoke(args: list[str], cwd: Path | None = None) -> Result:
 
     import msdata.cli.run  # noqa: F401  (registers `msdata run` and `msdata report`)
     from msdata.cli import app
+
     with contextlib.chdir(cwd) if cwd else contextlib.nullcontext():
         res = CliRunner().invoke(app, args)
     tb = ""
@@ -895,6 +896,16 @@ def _format_typo(work: Work) -> Prepared:
 )
 def _params_cli(work: Work) -> Prepared:
     return [*work.run(), "-p", "wada2019"]
+
+
+@case(
+    "check_params_misc",
+    "-p inoue2025_misc: a set of the MISC model, not the MSI the analysis computes",
+    2,
+    ("inoue2025_misc", "not the MSI"),
+)
+def _params_misc(work: Work) -> Prepared:
+    return [*work.run(), "-p", "inoue2025_misc"]
 
 
 @case(

@@ -669,11 +669,11 @@ def repair_clock_jumps(
     out[0] = ticks[0]
     np.cumsum(fixed, out=out[1:])
     out[1:] += ticks[0]
-    k = int(np.argmax(np.abs(resid) * jump))
-    size_s = float(resid[k]) * STF_TICK_NS / 1e9
+    big = int(np.argmax(np.abs(resid) * jump))
+    size_s = float(resid[big]) * STF_TICK_NS / 1e9
     msg = (
         f"SampleTimeFine jumps {int(jump.sum())} time(s) where PacketCounter is continuous (the largest "
-        f"{size_s:+.6g} s after data row {k + 1}): times repaired from PacketCounter "
+        f"{size_s:+.6g} s after data row {big + 1}): times repaired from PacketCounter "
         f"({per:g} ticks of 0.1 ms per packet)"
     )
     return out, (msg, int(jump.sum()))

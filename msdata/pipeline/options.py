@@ -72,23 +72,31 @@ _FROM_MANIFEST = (
 
 
 def check_params(names: Any) -> list[str]:
-    """Problems with a list of SVC parameter-set names (unknown names with a "did you mean"); empty when
-    every name is known."""
+    """Problems with a list of SVC parameter-set names for the drive pipeline, which computes the MSI:
+    unknown names (with a "did you mean") and sets of another model output (MISC); empty when every name
+    is a known MSI set."""
     import difflib
 
     from msdata.svc import PARAMETER_SETS
 
     if isinstance(names, str) or not names:
         return [f"expected a non-empty list of parameter-set names, found {names!r}"]
+    msi_sets = [k for k, v in PARAMETER_SETS.items() if getattr(v, "quantity", "msi") == "msi"]
+    known = ", ".join(map(repr, msi_sets))
     problems = []
     for name in names:
-        if name in PARAMETER_SETS:
+        if name in msi_sets:
             continue
-        close = difflib.get_close_matches(str(name), list(PARAMETER_SETS), n=1, cutoff=0.6)
+        if name in PARAMETER_SETS:
+            what = PARAMETER_SETS[name].quantity
+            problems.append(
+                f"parameter set {name!r} predicts {what!r}, not the MSI the analysis computes; "
+                f"MSI sets: {known}"
+            )
+            continue
+        close = difflib.get_close_matches(str(name), msi_sets, n=1, cutoff=0.6)
         hint = f" (did you mean {close[0]!r}?)" if close else ""
-        problems.append(
-            f"unknown SVC parameter set {name!r}{hint}; known sets: " + ", ".join(map(repr, PARAMETER_SETS))
-        )
+        problems.append(f"unknown SVC parameter set {name!r}{hint}; known sets: {known}")
     return problems
 
 

@@ -263,8 +263,9 @@ class Executor:
         return self
 
     def __exit__(self, exc_type: type[BaseException] | None, *exc: object) -> None:
-        # interrupted (Ctrl-C, SIGTERM): stop the workers at once, never wait for their tasks
-        interrupted = exc_type is not None and not issubclass(exc_type, Exception)
+        # the run ends early (Ctrl-C, SIGTERM, a write error): stop the workers at once, never wait for
+        # their tasks, which would go on computing and writing reports
+        interrupted = exc_type is not None
         if self._pool is not None:
             if interrupted:
                 self._kill_workers()
@@ -711,6 +712,8 @@ def _run_session(
                 drives_left -= 1
                 if not drives_left:
                     all_drives_done()
+            elif isinstance(res, OutputWriteError):
+                raise res  # a report could not be written: the set stays incomplete (exit 3)
             elif isinstance(res, BaseException):
                 report_errors.append(f"report {key}: {type(res).__name__}: {res}")
             else:

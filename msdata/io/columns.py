@@ -20,7 +20,7 @@ from __future__ import annotations
 
 import copy
 import re
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -35,14 +35,19 @@ from msdata.io._common import (
     COLUMN_STREAM_OPTIONS,
     GYR_UNITS,
     HEAD_BYTES,
+    RESAVE_UTF8,
     TIME_UNITS,
     check_choice,
+    data_line,
     decode_text,
     detect_delimiter,
+    mask_angles,
+    not_text_error,
     read_csv_checked,
     read_head,
     require_finite_positive,
     sanitize_name,
+    utf16_text,
 )
 from msdata.stream import REFERENCE_FRAMES, VECTOR_FRAMES
 
@@ -481,7 +486,13 @@ def parse_column_map(raw: Mapping[str, Any] | str | Path, where: str = "column m
             )
         try:
             raw = tomllib.loads(p.read_text(encoding="utf-8"))
-        except (tomllib.TOMLDecodeError, UnicodeDecodeError) as err:
+        except (UnicodeDecodeError, tomllib.TOMLDecodeError) as err:
+            wide = utf16_text(p.read_bytes()[:4096])
+            if wide is not None or isinstance(err, UnicodeDecodeError):
+                found = wide or f"bytes that are not UTF-8 ({err})"
+                raise ParameterError(
+                    describe("the column map is not UTF-8 text", file=p, found=found, fix=RESAVE_UTF8)
+                ) from err
             raise ParameterError(describe("invalid TOML in the column map", file=p, found=str(err))) from err
         where = str(p)
         source = str(p)
@@ -772,6 +783,30 @@ def _check_row_lengths(
             )
 
 
+def _first_long_row(
+    path: Path, *, header_index: int, ncols: int, delim: str, comment: str | None
+) -> tuple[int, int] | None:
+    """(1-based line, cells) of the first data line of the whole file with non-empty cells beyond the
+    header's ``ncols``, or ``None``. pandas drops such cells silently when it reads only some columns, so
+    every line is checked (delimiters counted with NumPy; only the longer lines are split)."""
+    if len(delim) != 1 or ord(delim) > 127:
+        return None
+    data = path.read_bytes()
+    b = np.frombuffer(data, dtype=np.uint8)
+    ends = np.append(np.flatnonzero(b == 10), b.size)
+    per_line = np.diff(np.concatenate([[0], np.searchsorted(np.flatnonzero(b == ord(delim)), ends)]))
+    for k in np.flatnonzero(per_line > ncols - 1):
+        if k <= header_index:
+            continue
+        start = 0 if k == 0 else int(ends[k - 1]) + 1
+        cells = data[start : int(ends[k])].decode("utf-8", errors="replace").rstrip("\r").split(delim)
+        if comment and cells[0].lstrip().startswith(comment):
+            continue
+        if any(c.strip() for c in cells[ncols:]):
+            return int(k) + 1, len(cells)
+    return None
+
+
 def read(path: Path, **options: Any) -> list[Stream]:
     """Read a CSV through its column map; one stream per ``[[stream]]`` of the map.
 
@@ -785,14 +820,7 @@ def read(path: Path, **options: Any) -> list[Stream]:
     head = read_head(path)
     text = decode_text(head)
     if text is None:
-        raise FormatError(
-            describe(
-                "not a text file",
-                file=path,
-                expected="a delimited text (CSV) file",
-                found="binary or empty content",
-            )
-        )
+        raise not_text_error(path, head, "a delimited text (CSV) file")
     cm, log0 = _resolve_map(path, text, options)
     header = _header_line(text, cm.comment, cm.skip_rows)
     if header is None:
@@ -816,6 +844,20 @@ def read(path: Path, **options: Any) -> list[Stream]:
         delim=delim,
         complete=len(head) < HEAD_BYTES,
     )
+    if delim != " ":
+        long_row = _first_long_row(
+            path, header_index=header_index, ncols=len(columns), delim=delim, comment=cm.comment
+        )
+        if long_row is not None:
+            raise FormatError(
+                describe(
+                    "rows do not match the header",
+                    file=path,
+                    expected=f"{len(columns)} cells per row separated by {delim!r}, like the header",
+                    found=f"{long_row[1]} cells on line {long_row[0]}",
+                    fix="check the delimiter (option delimiter=) and repair merged rows",
+                )
+            )
     look = _Lookup(columns)
     listing = ", ".join(repr(c) for c in columns)
     if len(columns) > 40:
@@ -946,7 +988,14 @@ def read(path: Path, **options: Any) -> list[Stream]:
         sname = spec.name or path.stem
         rows = np.ones(len(df), dtype=bool)
         t_s, epoch_ns, clock = _times(
-            path, df, spec=spec, resolved=resolved, log=log, sname=sname, findings=findings
+            path,
+            df,
+            spec=spec,
+            resolved=resolved,
+            log=log,
+            sname=sname,
+            findings=findings,
+            row_at=lambda i: _where_row(path, cm, header_index, i),
         )
         if multi and spec.time is not None:
             # several streams share the file: rows without this stream's time belong to others
@@ -980,7 +1029,7 @@ def read(path: Path, **options: Any) -> list[Stream]:
         if resolved.get("euler"):
             qs = spec.euler
             assert qs is not None
-            arrays["quat"] = _euler_to_quat(df, resolved["euler"], qs, path, sname)
+            arrays["quat"] = _euler_to_quat(df, resolved["euler"], qs, path, sname, findings)
             log.append(
                 f"orientation from Euler angles {', '.join(resolved['euler'])} "
                 f"({qs.unit or 'deg'}, sequence {qs.order or 'ZYX'})"
@@ -1074,12 +1123,19 @@ def _read_csv(
                     file=path,
                     field=c,
                     expected="numbers (empty or NaN for missing)",
-                    found=f"{text_df[c].iloc[i]!r} in data row {i + 1}",
+                    found=f"{text_df[c].iloc[i]!r} {_where_row(path, cm, header_index, i)}",
                     fix="check the delimiter and the decimal separator",
                 )
             )
         text_df[c] = num.astype(np.float64)
     return text_df
+
+
+def _where_row(path: Path, cm: ColumnMap, header_index: int, row: int) -> str:
+    """``"on line L (data row r)"`` for data row ``row`` (0-based) of the table."""
+    comment = cm.comment if cm.comment and len(cm.comment) == 1 else None
+    line = data_line(path, header_index + 1, row, comment)
+    return f"on line {line} (data row {row + 1})" if line else f"in data row {row + 1}"
 
 
 def _num_block(df: pd.DataFrame, cols: list[str], path: Path) -> FloatArray:
@@ -1122,8 +1178,10 @@ def _times(
     log: list[str],
     sname: str,
     findings: list[Finding],
+    row_at: Callable[[int], str] = lambda i: f"in data row {i + 1}",
 ) -> tuple[FloatArray, int, str]:
-    """(t_s relative to the epoch, epoch_ns, clock name); findings about the time columns are appended."""
+    """(t_s relative to the epoch, epoch_ns, clock name); findings about the time columns are appended;
+    ``row_at(i)`` says where data row ``i`` is in the file."""
     n = len(df)
     if spec.time is None:
         if not spec.rate_hz:
@@ -1143,12 +1201,12 @@ def _times(
     assert cols is not None
     col = cols[0]
     ts = spec.time
-    ns, valid = _time_ns(path, df[col], col, ts.unit, ts, sname, log)
+    ns, valid = _time_ns(path, df[col], col, ts.unit, ts, sname, log, row_at)
     clock = f"{col} (UTC)" if ts.unit == "datetime" else col
     log.append(f"times from {col!r} ({ts.unit})")
     fine = resolved.get("time_fine")
     if fine:
-        f_ns, f_valid = _time_ns(path, df[fine[0]], fine[0], ts.fine_unit, ts, sname, log)
+        f_ns, f_valid = _time_ns(path, df[fine[0]], fine[0], ts.fine_unit, ts, sname, log, row_at)
         ns, valid = _combine_coarse_fine(
             ns, valid, f_ns, f_valid, path=path, coarse=col, fine=fine[0], log=log, findings=findings
         )
@@ -1224,13 +1282,20 @@ def _combine_coarse_fine(
 
 
 def _time_ns(
-    path: Path, raw: pd.Series, col: str, unit: str, ts: TimeSpec, sname: str, log: list[str]
+    path: Path,
+    raw: pd.Series,
+    col: str,
+    unit: str,
+    ts: TimeSpec,
+    sname: str,
+    log: list[str],
+    row_at: Callable[[int], str] = lambda i: f"in data row {i + 1}",
 ) -> tuple[NDArray[np.int64], NDArray[np.bool_]]:
     """Integer ns (UTC for date-times) of one time column, and which rows have a time."""
     import pandas as pd
 
     if unit == "datetime":
-        return _datetime_ns(path, raw, col, ts, sname, log)
+        return _datetime_ns(path, raw, col, ts, sname, log, row_at)
     if unit in ("ns", "us"):
         num = pd.Series(pd.to_numeric(raw, errors="coerce"))
         valid = np.asarray(num.notna().to_numpy(), dtype=bool)
@@ -1243,7 +1308,7 @@ def _time_ns(
                     file=path,
                     field=col,
                     expected=f"numbers in {unit}",
-                    found=f"{raw.iloc[i]!r} in data row {i + 1}",
+                    found=f"{raw.iloc[i]!r} {row_at(i)}",
                 )
             )
         mult = 1 if unit == "ns" else 1000
@@ -1261,7 +1326,13 @@ def _time_ns(
 
 
 def _datetime_ns(
-    path: Path, raw: pd.Series, col: str, ts: TimeSpec, sname: str, log: list[str]
+    path: Path,
+    raw: pd.Series,
+    col: str,
+    ts: TimeSpec,
+    sname: str,
+    log: list[str],
+    row_at: Callable[[int], str] = lambda i: f"in data row {i + 1}",
 ) -> tuple[NDArray[np.int64], NDArray[np.bool_]]:
     import pandas as pd
 
@@ -1294,7 +1365,7 @@ def _datetime_ns(
                     if ts.format
                     else " (ISO 8601; or give format = '%d.%m.%Y %H:%M:%S.%f')"
                 ),
-                found=f"{raw.iloc[i]!r} in data row {i + 1}",
+                found=f"{raw.iloc[i]!r} {row_at(i)}",
             )
         )
     if getattr(dt.dt, "tz", None) is None:
@@ -1313,7 +1384,9 @@ def _datetime_ns(
     return ns, ~dt.isna().to_numpy()
 
 
-def _euler_to_quat(df: pd.DataFrame, cols: list[str], qs: QuantitySpec, path: Path, sname: str) -> FloatArray:
+def _euler_to_quat(
+    df: pd.DataFrame, cols: list[str], qs: QuantitySpec, path: Path, sname: str, findings: list[Finding]
+) -> FloatArray:
     from scipy.spatial.transform import Rotation
 
     order = qs.order or "ZYX"
@@ -1327,6 +1400,9 @@ def _euler_to_quat(df: pd.DataFrame, cols: list[str], qs: QuantitySpec, path: Pa
         )
     f = _unit(qs.unit or "deg", ANGLE_UNITS, "euler", str(path), sname)
     ang = _num_block(df, cols, path) * (f * qs.factors())
+    found = mask_angles(ang, f"the Euler angles {', '.join(cols)}", str(path), degrees=False)
+    if found is not None:
+        findings.append(found)
     q = np.full((len(df), 4), np.nan)
     ok = np.isfinite(ang).all(axis=1)
     if ok.any():

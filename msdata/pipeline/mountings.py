@@ -109,7 +109,13 @@ def _stills(drive: DriveSpec, t: FloatArray, vehicle: Stream, rate_hz: float) ->
 
 
 def _estimate(
-    spec: StreamSpec, s: Stream, t: FloatArray, rate_hz: float, stills: list[Span], up_body: FloatArray | None
+    spec: StreamSpec,
+    s: Stream,
+    t: FloatArray,
+    rate_hz: float,
+    stills: list[Span],
+    up_body: FloatArray | None,
+    source_rate_hz: float | None = None,
 ) -> tuple[MountingEstimate, list[Finding]]:
     from msdata.frames import estimate_mounting, vehicle_speed
 
@@ -122,7 +128,9 @@ def _estimate(
     if spec.kind == "vehicle_imu" and not declared and acc is not None and np.isfinite(acc).all(axis=1).any():
         # a vehicle IMU on real roads: the drive's mean specific force checks (or replaces) the stills
         kw.update(from_drive=True, speed_m_s=vehicle_speed(s))
-    est, fnd = estimate_mounting(t, rate_hz=rate_hz, stills=spans, declared=declared, **kw)
+    est, fnd = estimate_mounting(
+        t, rate_hz=rate_hz, stills=spans, declared=declared, source_rate_hz=source_rate_hz, **kw
+    )
     if declared:
         est = dataclasses.replace(est, source="calibration")
     return est, fnd
@@ -175,7 +183,16 @@ def estimate_mountings(drive: DriveSpec, loaded: Loaded, aligned: Aligned) -> Mo
         elif not spec.mounting.estimate:
             out.rotations[label] = spec.mounting.rotation()
         else:
-            est, fnd = _estimate(spec, s, t, fs, stills, None if label == "vehicle_imu" else up_body)
+            raw = loaded.streams.get(label)
+            est, fnd = _estimate(
+                spec,
+                s,
+                t,
+                fs,
+                stills,
+                None if label == "vehicle_imu" else up_body,
+                float(raw.rate_hz) if raw is not None and raw.n_samples > 1 else None,
+            )
             out.findings.extend(with_context(fnd, drive=drive.id, stream=label, role=spec.role))
             out.rotations[label] = est.rotation()
             out.estimates[label] = est

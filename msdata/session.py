@@ -1217,7 +1217,7 @@ def _check_format(ck: _Checker, raw: Mapping[str, Any], where: str) -> str | Lit
         ck.add(
             where,
             f"key 'format': unknown format {fmt!r}{_hint(fmt.lower(), names)}; known formats: "
-            + ", ".join(repr(n) for n in names[:4]),
+            + ", ".join(repr(n) for n in format_names(aliases=False)),
         )
         return False
     return str(fmt)

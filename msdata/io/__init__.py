@@ -169,9 +169,9 @@ def formats() -> tuple[ReaderInfo, ...]:
     return READERS
 
 
-def format_names() -> tuple[str, ...]:
-    """Every name ``format=`` accepts: the readers' names, then their aliases."""
-    return (*(r.name for r in READERS), *_ALIASES)
+def format_names(*, aliases: bool = True) -> tuple[str, ...]:
+    """Every name ``format=`` accepts: the readers' names, then (``aliases``) their aliases."""
+    return (*(r.name for r in READERS), *(_ALIASES if aliases else ()))
 
 
 def reader_options(name: str) -> tuple[str, ...]:

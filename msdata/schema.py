@@ -41,6 +41,7 @@ __all__ = [
     "ALIGNMENT_COLUMNS",
     "DRIVE_COLUMNS",
     "DRIVE_ID_COLUMNS",
+    "FAMILIES",
     "FINDING_COLUMNS",
     "HEAD_INPUT_COLUMNS",
     "METRIC_COLUMNS",
@@ -69,6 +70,16 @@ MSI_COLUMNS: dict[str, str] = {
     "signal": "msi_pct",
 }
 """MSI quantity → column stem (the column is ``<stem>__<set>``)."""
+
+FAMILIES: tuple[str, ...] = (
+    "head_roll_by_role",
+    "correlation_by_role",
+    "msi_by_role",
+    "head_roll_by_condition",
+    "msi_by_params",
+)
+"""The comparison families of the statistics table (``family`` column), in table order; Holm's
+correction is applied within each (``docs/stats.md``)."""
 
 STATISTIC_MSI = ("drive_peak", "run_peak", "run_end")
 """The MSI quantities the statistics and figures can use (``[analysis] msi_quantity``)."""

@@ -26,6 +26,7 @@ from msdata.schema import SIGNAL_COLUMNS, msi_column
 pypdf = pytest.importorskip("pypdf")
 
 SAMPLE = sample_session_path()
+ROOT = Path(__file__).resolve().parents[1]
 
 
 # ---------------------------------------------------------------------- helpers
@@ -369,3 +370,26 @@ def test_jobs_and_dask_give_identical_results(
             )
         )
     numeric_equal(pd.read_parquet(tmp_path / "dask" / "metrics.parquet"), small_serial)
+
+
+def test_documented_families_and_columns_are_the_tables(full_run: tuple[Path, object]) -> None:
+    """docs/stats.md names the families msdata run writes, and docs/session.md §5 every column of the
+    tables: both read from the docs and checked against the real outputs (and msdata.schema)."""
+    from msdata.schema import FAMILIES, drive_columns, metric_columns
+
+    out, _ = full_run
+    docs = ROOT / "docs"
+    stats_doc = (docs / "stats.md").read_text(encoding="utf-8")
+    section = stats_doc[stats_doc.index("### What `msdata run` computes") :]
+    section = section[: section.index("\n### ", 10)]
+    documented = [f for f in re.findall(r"^\| `(\w+)` \|", section, re.M) if f != "family"]
+    assert documented == list(FAMILIES)
+    stats = pd.read_csv(out / "stats.csv")
+    assert set(stats["family"]) == set(FAMILIES)
+    session_doc = (docs / "session.md").read_text(encoding="utf-8")
+    named = set(re.findall(r"`([a-z_0-9]+(?:__P)?)`", session_doc))
+    sets = ["wada2018", "wada2018_driver"]
+    for build, table in ((metric_columns, "metrics"), (drive_columns, "drives")):
+        missing = [c for c in build(["P"]) if c not in named]
+        assert not missing, f"{table} columns not documented in docs/session.md: {missing}"
+        assert list(pd.read_csv(out / f"{table}.csv", nrows=0).columns) == build(sets)

@@ -25,9 +25,8 @@ from msdata.stats._compare import (
     compare_params,
     compare_roles,
     msi_column,
-    paper_comparisons,
 )
-from msdata.stats._session import HEAD_ROLL_COLUMNS, session_comparisons
+from msdata.stats._session import HEAD_ROLL_COLUMNS, paper_comparisons, session_comparisons
 from msdata.stats._signed_rank import ALTERNATIVES, NAN_POLICIES, WILCOXON_COLUMNS, ZERO_METHODS, wilcoxon
 from msdata.stats._text import format_result
 

@@ -8,13 +8,14 @@ participant × role for mild vs hard (all 2n pairs), by participant for two SVC 
 from __future__ import annotations
 
 from collections.abc import Sequence
+from dataclasses import replace
 from typing import Any, Literal
 
 import numpy as np
 import pandas as pd
 
 from msdata.errors import DataQualityError, Finding, ParameterError, describe
-from msdata.stats._signed_rank import WILCOXON_COLUMNS, wilcoxon
+from msdata.stats._signed_rank import WILCOXON_COLUMNS, wilcoxon_test
 from msdata.stats._text import format_result
 
 __all__ = [
@@ -23,24 +24,17 @@ __all__ = [
     "STATS_COLUMNS",
     "adjust_holm",
     "aggregate",
+    "check_table",
     "compare_conditions",
     "compare_params",
     "compare_roles",
     "msi_column",
-    "paper_comparisons",
 ]
 
 ID_COLUMNS: tuple[str, ...] = ("participant", "role", "condition")
 """Identifier columns of the metrics table that the comparisons need (a run's cell)."""
 
-FAMILIES: tuple[str, ...] = (
-    "head_roll_by_role",
-    "correlation_by_role",
-    "msi_by_role",
-    "head_roll_by_condition",
-    "msi_by_params",
-)
-"""Families of :func:`paper_comparisons`, in table order (Holm is applied within each)."""
+from msdata.schema import FAMILIES  # noqa: E402  (re-exported: the families are owned by msdata.schema)
 
 STATS_COLUMNS: tuple[str, ...] = (
     "family",
@@ -82,7 +76,9 @@ def msi_column(params: str, msi: MsiQuantity = "end") -> str:
     return column(quantity, params)
 
 
-def _check_table(metrics: object, columns: Sequence[str]) -> pd.DataFrame:
+def check_table(metrics: object, columns: Sequence[str]) -> pd.DataFrame:
+    """``metrics`` if it is a table with the identifier columns and numeric ``columns`` (every missing one
+    named at once), else a clear error."""
     if not isinstance(metrics, pd.DataFrame):
         raise ParameterError(
             describe(
@@ -175,7 +171,7 @@ def aggregate(metrics: pd.DataFrame, value: str, how: How = "mean") -> pd.DataFr
         raise ParameterError(
             describe("unknown aggregation", field="how", expected="'mean' or 'median'", found=repr(how))
         )
-    m = _check_table(metrics, [value])
+    m = check_table(metrics, [value])
     grouped = m.groupby(list(ID_COLUMNS), sort=True, observed=True)[value]
     out = grouped.agg(how).rename(value).to_frame()
     out["n_runs"] = grouped.count().astype(int)
@@ -251,6 +247,7 @@ def _run_test(
     x_label: str,
     y_label: str,
     options: dict[str, Any],
+    sink: list[Finding] | None = None,
 ) -> pd.DataFrame:
     what = f"{metric} [{condition}] {x_label} vs {y_label}"
     reserved = sorted({"x_label", "y_label", "x", "y"} & set(options))
@@ -264,13 +261,13 @@ def _run_test(
             )
         )
     try:
-        res = wilcoxon(paired["_x"], paired["_y"], x_label=x_label, y_label=y_label, **options)
+        res, own = wilcoxon_test(paired["_x"], paired["_y"], x_label=x_label, y_label=y_label, **options)
     except DataQualityError as err:
         raise DataQualityError(f"{what}: {err}") from err
-    extra = "; ".join(str(f) for f in findings)
-    if extra:
-        own = str(res.loc[0, "findings"])
-        res["findings"] = f"{extra}; {own}" if own else extra
+    every = [*findings, *own]
+    res["findings"] = "; ".join(str(f) for f in every)
+    if sink is not None:
+        sink.extend(f.at() if f.source else replace(f, source=what) for f in every)
     res.insert(0, "condition", condition)
     res.insert(0, "metric", metric)
     res.insert(0, "family", family)
@@ -291,6 +288,7 @@ def compare_roles(
     how: How = "mean",
     on_missing: OnMissing = "raise",
     family: str = "",
+    findings: list[Finding] | None = None,
     **options: Any,
 ) -> pd.DataFrame:
     """Driver vs passenger in one condition, paired by participant (each participant in both roles).
@@ -330,7 +328,7 @@ def compare_roles(
     sub = agg[agg["condition"] == condition]
     _check_levels(sub, "role", [x_role, y_role], f"{value} in {condition}")
     what = f"{value} [{condition}] {x_role} vs {y_role}"
-    paired, findings = _pair_up(
+    paired, pair_findings = _pair_up(
         sub[sub["role"] == x_role],
         sub[sub["role"] == y_role],
         keys=["participant"],
@@ -343,13 +341,14 @@ def compare_roles(
     return _run_test(
         paired,
         ["participant"],
-        findings,
+        pair_findings,
         family=family,
         metric=value,
         condition=str(condition),
         x_label=x_role,
         y_label=y_role,
         options=options,
+        sink=findings,
     )
 
 
@@ -363,6 +362,7 @@ def compare_conditions(
     how: How = "mean",
     on_missing: OnMissing = "raise",
     family: str = "",
+    findings: list[Finding] | None = None,
     **options: Any,
 ) -> pd.DataFrame:
     """Condition ``a`` vs condition ``b``, paired by participant × role (all 2n pairs by default).
@@ -390,7 +390,7 @@ def compare_conditions(
         agg = agg[agg["role"] == role]
         label += f" ({role})"
     what = f"{value} [{label}]"
-    paired, findings = _pair_up(
+    paired, pair_findings = _pair_up(
         agg[agg["condition"] == a],
         agg[agg["condition"] == b],
         keys=["participant", "role"],
@@ -403,13 +403,14 @@ def compare_conditions(
     return _run_test(
         paired,
         ["participant", "role"],
-        findings,
+        pair_findings,
         family=family,
         metric=value,
         condition=label,
         x_label=str(a),
         y_label=str(b),
         options=options,
+        sink=findings,
     )
 
 
@@ -423,6 +424,7 @@ def compare_params(
     msi: MsiQuantity = "end",
     how: How = "mean",
     family: str = "",
+    findings: list[Finding] | None = None,
     **options: Any,
 ) -> pd.DataFrame:
     """MSI predicted with SVC parameter set ``params_a`` vs ``params_b`` for one role, paired by participant.
@@ -452,7 +454,7 @@ def compare_params(
         labels are the parameter-set names.
     """
     col_a, col_b = msi_column(params_a, msi), msi_column(params_b, msi)
-    _check_table(metrics, [col_a, col_b])
+    check_table(metrics, [col_a, col_b])
     agg_a, agg_b = aggregate(metrics, col_a, how), aggregate(metrics, col_b, how)
     _check_levels(agg_a, "role", [role], col_a)
     keys = ["participant"]
@@ -468,7 +470,7 @@ def compare_params(
 
     stem = MSI_COLUMNS[_MSI_ALIASES.get(msi, msi)]
     what = f"{stem} [{label}, {role}] {params_a} vs {params_b}"
-    paired, findings = _pair_up(
+    paired, pair_findings = _pair_up(
         agg_a,
         agg_b,
         keys=keys,
@@ -481,13 +483,14 @@ def compare_params(
     return _run_test(
         paired,
         keys,
-        findings,
+        pair_findings,
         family=family,
         metric=stem,
         condition=label,
         x_label=f"{params_a}",
         y_label=f"{params_b}",
         options=options,
+        sink=findings,
     )
 
 
@@ -512,122 +515,3 @@ def adjust_holm(p: Sequence[float] | np.ndarray | pd.Series) -> np.ndarray:
 
     _, adjusted = pingouin.multicomp(arr, method="holm")
     return np.minimum(np.asarray(adjusted, dtype=np.float64), 1.0)
-
-
-# ---------------------------------------------------------------------------------------- the table
-def paper_comparisons(
-    metrics: pd.DataFrame,
-    holm: bool = False,
-    params: tuple[str, str] = ("wada2018", "wada2018_driver"),
-    msi: Literal["end", "peak"] = "end",
-    *,
-    conditions: tuple[str, str] = ("mild", "hard"),
-    how: How = "mean",
-    on_missing: OnMissing = "raise",
-    **options: Any,
-) -> pd.DataFrame:
-    """The statistics table of the paper (§4.2): every comparison as one row, with the text.
-
-    Families (Holm's correction, when asked, is applied within each family):
-
-    ============================ ======================================= ======= ===================
-    family                       metric                                  x − y   pairs
-    ============================ ======================================= ======= ===================
-    ``head_roll_by_role``        ``rms_head_roll_deg``, per condition    driver  participant (n)
-                                                                         − pass.
-    ``correlation_by_role``      ``corr_lat_acc_head_roll``, per cond.   driver  participant
-                                                                         − pass.
-    ``msi_by_role``              ``msi_<msi>_pct__<params[0]>``, per c.  driver  participant
-                                                                         − pass.
-    ``head_roll_by_condition``   ``rms_head_roll_deg``                   c₀ − c₁ participant × role
-    ``msi_by_params``            ``msi_<msi>_pct``, drivers, per cond.   p₁ − p₀ participant
-    ============================ ======================================= ======= ===================
-
-    The parameter comparison is ``params[1]`` (the driver gains) minus ``params[0]``, so that z < 0
-    reads "the driver gains lower the MSI", the sign the paper prints (z = −2.201).
-
-    Parameters
-    ----------
-    metrics
-        Per-run metrics table (CONTRIBUTING.md); runs are averaged per participant × role ×
-        condition (``how``).
-    holm
-        Add ``p_holm``: Holm-adjusted ``p`` (normal approximation) within each family.
-    params
-        (baseline, alternative) SVC parameter sets; ``params[0]`` is used for the role comparison.
-    msi
-        ``"end"`` or ``"peak"`` MSI columns.
-    conditions
-        The two conditions (per-condition families use both; ``head_roll_by_condition`` is
-        ``conditions[0]`` − ``conditions[1]``).
-    how, on_missing
-        As in :func:`compare_roles`.
-    **options
-        Passed to :func:`msdata.stats.wilcoxon`.
-
-    Returns
-    -------
-    pandas.DataFrame
-        :data:`STATS_COLUMNS`, then ``p_holm`` (when ``holm``) and ``text``
-        (:func:`format_result`, paper style).
-
-    Raises
-    ------
-    ParameterError
-        Missing metric columns (all of them are named at once) or invalid options.
-    DataQualityError
-        Unpaired participants (with ``on_missing="raise"``), absent conditions or roles, or a
-        comparison with fewer than 2 non-zero differences (the message names the comparison).
-    """
-    if len(conditions) != 2 or len(params) != 2:
-        raise ParameterError(
-            describe(
-                "paper_comparisons needs two conditions and two parameter sets",
-                field="conditions/params",
-                expected="tuples of length 2",
-                found=f"conditions={conditions!r}, params={params!r}",
-            )
-        )
-    msi_base = msi_column(params[0], msi)
-    needed = [
-        "rms_head_roll_deg",
-        "corr_lat_acc_head_roll",
-        msi_base,
-        msi_column(params[1], msi),
-    ]
-    _check_table(metrics, needed)
-    kw: dict[str, Any] = {"how": how, **options}
-    rows: list[pd.DataFrame] = []
-    for family, value in (
-        ("head_roll_by_role", "rms_head_roll_deg"),
-        ("correlation_by_role", "corr_lat_acc_head_roll"),
-        ("msi_by_role", msi_base),
-    ):
-        rows.extend(
-            compare_roles(metrics, value, c, on_missing=on_missing, family=family, **kw) for c in conditions
-        )
-    rows.append(
-        compare_conditions(
-            metrics,
-            "rms_head_roll_deg",
-            conditions[0],
-            conditions[1],
-            on_missing=on_missing,
-            family="head_roll_by_condition",
-            **kw,
-        )
-    )
-    rows.extend(
-        compare_params(
-            metrics, params[1], params[0], role="driver", condition=c, msi=msi, family="msi_by_params", **kw
-        )
-        for c in conditions
-    )
-    table = pd.concat(rows, ignore_index=True)
-    table = table[list(STATS_COLUMNS)]
-    if holm:
-        table["p_holm"] = np.nan
-        for _, idx in table.groupby("family", sort=False).groups.items():
-            table.loc[idx, "p_holm"] = adjust_holm(table.loc[idx, "p"].to_numpy())
-    table["text"] = [format_result(r) for _, r in table.iterrows()]
-    return table

@@ -10,6 +10,7 @@ from __future__ import annotations
 import math
 import warnings
 from collections.abc import Sequence
+from dataclasses import dataclass
 from typing import Any, Literal
 
 import numpy as np
@@ -18,7 +19,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from msdata.errors import DataQualityError, Finding, ParameterError, describe
 
-__all__ = ["ALTERNATIVES", "NAN_POLICIES", "WILCOXON_COLUMNS", "ZERO_METHODS", "wilcoxon"]
+__all__ = ["ALTERNATIVES", "NAN_POLICIES", "WILCOXON_COLUMNS", "ZERO_METHODS", "wilcoxon", "wilcoxon_test"]
 
 Alternative = Literal["two-sided", "greater", "less"]
 ZeroMethod = Literal["wilcox", "pratt", "zsplit"]
@@ -251,6 +252,99 @@ def wilcoxon(
     >>> res.p_exact_method[0], bool(res.disagree[0])
     ('exact', False)
     """
+    res, findings = wilcoxon_test(
+        x,
+        y,
+        alternative=alternative,
+        correction=correction,
+        zero_method=zero_method,
+        alpha=alpha,
+        nan_policy=nan_policy,
+        x_label=x_label,
+        y_label=y_label,
+        n_resamples=n_resamples,
+        seed=seed,
+    )
+    res["findings"] = "; ".join(str(f) for f in findings)
+    return res
+
+
+def wilcoxon_test(
+    x: ArrayLike,
+    y: ArrayLike,
+    *,
+    alternative: Alternative = "two-sided",
+    correction: bool = False,
+    zero_method: ZeroMethod = "wilcox",
+    alpha: float = 0.05,
+    nan_policy: NanPolicy = "omit",
+    x_label: str = "x",
+    y_label: str = "y",
+    n_resamples: int = 9999,
+    seed: int = 0,
+) -> tuple[pd.DataFrame, list[Finding]]:
+    """:func:`wilcoxon` with its findings as :class:`~msdata.errors.Finding` objects (severity kept)
+    instead of text in the ``findings`` column (which is ``""`` here)."""
+    _check_options(alternative, zero_method, nan_policy, correction, alpha, n_resamples)
+    xv, yv, nan_dropped, findings = _paired(x, y, x_label, y_label, nan_policy)
+    d = xv - yv
+    zeros = int((d == 0).sum())
+    _check_enough(d, zeros, nan_dropped, x_label, y_label)
+    source = f"wilcoxon {x_label} vs {y_label}"
+    if zeros:
+        how = "dropped" if zero_method == "wilcox" else f"kept ({zero_method!r})"
+        findings.append(
+            Finding(
+                "info", "zero_differences", f"{zeros} zero difference(s) {how}", count=zeros, source=source
+            )
+        )
+    rs = _rank_sums(d, zero_method)
+    z, p = _normal_p(rs, correction, alternative)
+    p_exact, method_name = _exact_p(rs, zero_method, alternative, n_resamples, seed)
+    disagree = bool((p < alpha) != (p_exact < alpha))
+    if disagree:
+        msg = (
+            f"normal-approximation p = {p:.4g} and {method_name} p = {p_exact:.4g} fall on opposite sides "
+            f"of alpha = {alpha:g} (n = {rs.n}); report the exact p"
+        )
+        findings.append(Finding("warning", "exact_and_normal_disagree", msg, source=source))
+    rbc, cles = _effect_sizes(xv, yv)
+    row: dict[str, Any] = {
+        "x_label": x_label,
+        "y_label": y_label,
+        "n": rs.n,
+        "zeros": zeros,
+        "n_pairs": int(xv.size),
+        "nan_dropped": nan_dropped,
+        "n_ranked": rs.n_ranked,
+        "T_plus": rs.t_plus,
+        "T_minus": rs.t_minus,
+        "mu_T": rs.mu,
+        "sigma_T": rs.sigma,
+        "z": float(z),
+        "p": p,
+        "p_exact": p_exact,
+        "p_exact_method": method_name,
+        "disagree": disagree,
+        "r": abs(float(z)) / math.sqrt(rs.n_ranked),
+        "rbc": rbc,
+        "cles": cles,
+        "mean_x": float(np.mean(xv)),
+        "mean_y": float(np.mean(yv)),
+        "median_diff": float(np.median(d)),
+        "alternative": alternative,
+        "zero_method": zero_method,
+        "correction": bool(correction),
+        "alpha": float(alpha),
+        "findings": "",
+    }
+    return pd.DataFrame([row], columns=list(WILCOXON_COLUMNS)), findings
+
+
+# ---------------------------------------------------------------------------------------- steps
+def _check_options(
+    alternative: Any, zero_method: Any, nan_policy: Any, correction: Any, alpha: Any, n_resamples: Any
+) -> None:
     _check_choice("alternative", alternative, ALTERNATIVES)
     _check_choice("zero_method", zero_method, ZERO_METHODS)
     _check_choice("nan_policy", nan_policy, NAN_POLICIES)
@@ -268,6 +362,12 @@ def wilcoxon(
                 "invalid option", field="n_resamples", expected="a positive integer", found=repr(n_resamples)
             )
         )
+
+
+def _paired(
+    x: ArrayLike, y: ArrayLike, x_label: str, y_label: str, nan_policy: str
+) -> tuple[FloatArray, FloatArray, int, list[Finding]]:
+    """The complete pairs as float vectors, the count of pairs dropped for NaN, and the findings."""
     if (
         isinstance(x, pd.Series)
         and isinstance(y, pd.Series)
@@ -283,8 +383,7 @@ def wilcoxon(
                 fix="align them first (x, y = x.align(y, join='inner')) or pass .to_numpy()",
             )
         )
-    xv = _as_vector(x, x_label)
-    yv = _as_vector(y, y_label)
+    xv, yv = _as_vector(x, x_label), _as_vector(y, y_label)
     if xv.size != yv.size:
         raise ParameterError(
             describe(
@@ -305,10 +404,9 @@ def wilcoxon(
                     found=f"±inf at positions {bad}",
                 )
             )
-    findings: list[Finding] = []
-    source = f"wilcoxon {x_label} vs {y_label}"
     nan_mask = np.isnan(xv) | np.isnan(yv)
     nan_dropped = int(nan_mask.sum())
+    findings: list[Finding] = []
     if nan_dropped:
         bad = np.flatnonzero(nan_mask).tolist()
         if nan_policy == "raise":
@@ -321,57 +419,63 @@ def wilcoxon(
                     fix="pass nan_policy='omit' to drop those pairs",
                 )
             )
+        msg = (
+            f"{nan_dropped} of {xv.size} pairs dropped because {x_label} or {y_label} is NaN "
+            f"(positions {bad})"
+        )
         findings.append(
             Finding(
                 "warning",
                 "nan_pairs_dropped",
-                f"{nan_dropped} of {xv.size} pairs dropped because {x_label} or {y_label} is NaN "
-                f"(positions {bad})",
+                msg,
                 count=nan_dropped,
-                source=source,
+                source=f"wilcoxon {x_label} vs {y_label}",
             )
         )
-    xv, yv = xv[~nan_mask], yv[~nan_mask]
-    n_pairs = int(xv.size)
-    d = xv - yv
-    is_zero = d == 0
-    zeros = int(is_zero.sum())
-    n = n_pairs - zeros
+    return xv[~nan_mask], yv[~nan_mask], nan_dropped, findings
+
+
+def _check_enough(d: FloatArray, zeros: int, nan_dropped: int, x_label: str, y_label: str) -> None:
+    n = int(d.size) - zeros
     if n < 2:
         raise DataQualityError(
             describe(
                 "too few non-zero differences for a signed-rank test",
                 field=f"{x_label} − {y_label}",
                 expected="at least 2 pairs with x ≠ y",
-                found=f"{n} non-zero of {n_pairs} complete pairs ({zeros} zero, {nan_dropped} with NaN)",
-            )
-        )
-    if zeros:
-        how = "dropped" if zero_method == "wilcox" else f"kept ({zero_method!r})"
-        findings.append(
-            Finding(
-                "info",
-                "zero_differences",
-                f"{zeros} zero difference(s) {how}",
-                count=zeros,
-                source=source,
+                found=f"{n} non-zero of {d.size} complete pairs ({zeros} zero, {nan_dropped} with NaN)",
             )
         )
 
+
+@dataclass(frozen=True)
+class _RankSums:
+    ranked: FloatArray  # the differences that enter the ranking
+    n: int  # non-zero differences
+    n_ranked: int
+    t_plus: float
+    t_minus: float
+    mu: float
+    sigma: float
+    has_ties: bool
+
+
+def _rank_sums(d: FloatArray, zero_method: str) -> _RankSums:
+    """T⁺, T⁻ and the null moments with the tie (and zero) corrections of ``docs/stats.md`` §1."""
     from scipy import stats
 
-    # ranks and rank sums ------------------------------------------------------------------------
+    is_zero = d == 0
+    zeros = int(is_zero.sum())
     ranked = d[~is_zero] if zero_method == "wilcox" else d
     absd = np.abs(ranked)
     ranks = stats.rankdata(absd)
-    n_ranked = int(ranked.size)
     t_plus = float(ranks[ranked > 0].sum())
     t_minus = float(ranks[ranked < 0].sum())
     if zero_method == "zsplit":
         half = float(ranks[ranked == 0].sum()) / 2.0
         t_plus += half
         t_minus += half
-    big_n = float(n_ranked)
+    big_n = float(ranked.size)
     mu = big_n * (big_n + 1.0) / 4.0
     var = big_n * (big_n + 1.0) * (2.0 * big_n + 1.0) / 24.0
     if zero_method == "pratt":
@@ -382,81 +486,52 @@ def wilcoxon(
     else:
         tie_t = _tie_sizes(absd)
     var -= float(np.sum(tie_t**3 - tie_t)) / 48.0
-    sigma = math.sqrt(var)
-    z = (t_plus - mu) / sigma
+    has_ties = bool(np.any(tie_t > 1)) or (zero_method != "wilcox" and zeros > 0)
+    return _RankSums(
+        ranked, int(d.size) - zeros, int(ranked.size), t_plus, t_minus, mu, math.sqrt(var), has_ties
+    )
+
+
+def _normal_p(rs: _RankSums, correction: bool, alternative: str) -> tuple[float, float]:
+    """z (signed, with the continuity correction when asked) and its normal-approximation p."""
+    from scipy import stats
+
+    z = (rs.t_plus - rs.mu) / rs.sigma
     if correction:
         s = {"greater": 1.0, "less": -1.0}.get(alternative, float(np.sign(z)))
-        z -= s * 0.5 / sigma
+        z -= s * 0.5 / rs.sigma
     if alternative == "two-sided":
-        p = float(min(1.0, 2.0 * stats.norm.sf(abs(z))))
-    elif alternative == "greater":
-        p = float(stats.norm.sf(z))
-    else:
-        p = float(stats.norm.cdf(z))
+        return float(z), float(min(1.0, 2.0 * stats.norm.sf(abs(z))))
+    if alternative == "greater":
+        return float(z), float(stats.norm.sf(z))
+    return float(z), float(stats.norm.cdf(z))
 
-    # exact / permutation p (SciPy) -------------------------------------------------------------------
-    has_ties = bool(np.any(tie_t > 1)) or (zero_method != "wilcox" and zeros > 0)
+
+def _exact_p(
+    rs: _RankSums, zero_method: str, alternative: str, n_resamples: int, seed: int
+) -> tuple[float, str]:
+    """The exact or permutation p (SciPy) and the name of the method."""
+    from scipy import stats
+
     method: Any
-    if not has_ties and n_ranked <= _EXACT_MAX_N:
-        method, method_name = "exact", "exact"
-    elif 2.0**n_ranked <= n_resamples:
-        method, method_name = stats.PermutationMethod(n_resamples=int(n_resamples)), "permutation_exact"
+    if not rs.has_ties and rs.n_ranked <= _EXACT_MAX_N:
+        method, name = "exact", "exact"
+    elif 2.0**rs.n_ranked <= n_resamples:
+        method, name = stats.PermutationMethod(n_resamples=int(n_resamples)), "permutation_exact"
     else:
         method = stats.PermutationMethod(n_resamples=int(n_resamples), rng=np.random.default_rng(seed))
-        method_name = "permutation_mc"
+        name = "permutation_mc"
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)
-        p_exact = float(
-            stats.wilcoxon(ranked, zero_method=zero_method, alternative=alternative, method=method).pvalue
-        )
-    disagree = bool((p < alpha) != (p_exact < alpha))
-    if disagree:
-        findings.append(
-            Finding(
-                "warning",
-                "exact_and_normal_disagree",
-                f"normal-approximation p = {p:.4g} and {method_name} p = {p_exact:.4g} fall on opposite "
-                f"sides of alpha = {alpha:g} (n = {n}); report the exact p",
-                source=source,
-            )
-        )
+        res = stats.wilcoxon(rs.ranked, zero_method=zero_method, alternative=alternative, method=method)
+    return float(res.pvalue), name
 
-    # effect sizes (pingouin) -------------------------------------------------------------------------
+
+def _effect_sizes(xv: FloatArray, yv: FloatArray) -> tuple[float, float]:
+    """RBC and CLES in the x-over-y direction (pingouin)."""
     import pingouin
 
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         pg = pingouin.wilcoxon(xv, yv, alternative="two-sided", correction=False)
-    rbc = float(pg["RBC"].iloc[0])
-    cles = float(pg["CLES"].iloc[0])
-
-    row: dict[str, Any] = {
-        "x_label": x_label,
-        "y_label": y_label,
-        "n": n,
-        "zeros": zeros,
-        "n_pairs": n_pairs,
-        "nan_dropped": nan_dropped,
-        "n_ranked": n_ranked,
-        "T_plus": t_plus,
-        "T_minus": t_minus,
-        "mu_T": mu,
-        "sigma_T": sigma,
-        "z": float(z),
-        "p": p,
-        "p_exact": p_exact,
-        "p_exact_method": method_name,
-        "disagree": disagree,
-        "r": abs(float(z)) / math.sqrt(n_ranked),
-        "rbc": rbc,
-        "cles": cles,
-        "mean_x": float(np.mean(xv)),
-        "mean_y": float(np.mean(yv)),
-        "median_diff": float(np.median(d)),
-        "alternative": alternative,
-        "zero_method": zero_method,
-        "correction": bool(correction),
-        "alpha": float(alpha),
-        "findings": "; ".join(str(f) for f in findings),
-    }
-    return pd.DataFrame([row], columns=list(WILCOXON_COLUMNS))
+    return float(pg["RBC"].iloc[0]), float(pg["CLES"].iloc[0])

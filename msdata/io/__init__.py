@@ -44,14 +44,17 @@ if TYPE_CHECKING:
 
 __all__ = [
     "READERS",
+    "RESAVE_UTF8",
     "ReaderInfo",
     "format_names",
     "formats",
     "load",
     "load_stream",
+    "read_head",
     "reader_options",
     "select_stream",
     "sniff",
+    "utf16_text",
     "write_columns_csv",
     "write_mcap",
     "write_parquet",

@@ -223,10 +223,10 @@ def _peak(a: FloatArray) -> float | FloatArray:
 
 
 def _as_time(t: ArrayLike) -> FloatArray:
-    return _scan_time(t)[0]
+    return scan_time(t)[0]
 
 
-def _scan_time(t: ArrayLike) -> tuple[FloatArray, float, float, int, float]:
+def scan_time(t: ArrayLike) -> tuple[FloatArray, float, float, int, float]:
     """Validate times; returns (t, mean step, largest |step − mean|, index of that step, tolerance)."""
     from msdata.svc import _kernels
 
@@ -267,7 +267,7 @@ def _scan_time(t: ArrayLike) -> tuple[FloatArray, float, float, int, float]:
     return ta, float(step), float(dev), int(kdev), float(tol)
 
 
-def _as_vectors(name: str, unit: str, a: ArrayLike, n: int, check_finite: bool = True) -> FloatArray:
+def as_vectors(name: str, unit: str, a: ArrayLike, n: int, check_finite: bool = True) -> FloatArray:
     try:
         arr = np.asarray(a, dtype=np.float64)
     except (TypeError, ValueError) as exc:
@@ -286,11 +286,11 @@ def _as_vectors(name: str, unit: str, a: ArrayLike, n: int, check_finite: bool =
         )
     arr = np.ascontiguousarray(arr)
     if check_finite:
-        _check_finite(name, arr)
+        require_finite(name, arr)
     return arr
 
 
-def _check_finite(name: str, arr: FloatArray) -> None:
+def require_finite(name: str, arr: FloatArray) -> None:
     from msdata.svc import _kernels
 
     first = int(_kernels.first_nonfinite(arr))
@@ -339,9 +339,9 @@ def resample_input(
     """
     ta = _as_time(t)
     n = ta.size
-    w = _as_vectors("omega", "rad/s", omega, n)
-    fa = _as_vectors("f", "m/s²", f, n)
-    step = _check_dt(dt)
+    w = as_vectors("omega", "rad/s", omega, n)
+    fa = as_vectors("f", "m/s²", f, n)
+    step = check_step(dt)
     m = math.floor((ta[-1] - ta[0]) / step + 1e-9) + 1
     if m < 2:
         raise ParameterError(
@@ -366,7 +366,7 @@ def resample_input(
     return tn, interp(w), interp(fa)
 
 
-def _check_dt(dt: Any) -> float:
+def check_step(dt: Any) -> float:
     try:
         step = float(dt)
     except (TypeError, ValueError):
@@ -604,8 +604,8 @@ def continue_simulation(
             )
         )
     n = np.asarray(omega).shape[0]
-    w = _as_vectors("omega", "rad/s", omega, n)
-    fa = _as_vectors("f", "m/s²", f, n)
+    w = as_vectors("omega", "rad/s", omega, n)
+    fa = as_vectors("f", "m/s²", f, n)
     step = _check_positive("dt", dt)
     out, conflict = np.empty(n), np.empty(n)
     empty = np.empty((0, 3))
@@ -672,12 +672,12 @@ def _prepare_input(
     t: ArrayLike, omega: ArrayLike, f: ArrayLike, dt: float | None
 ) -> tuple[FloatArray, FloatArray, FloatArray, float, bool, list[str]]:
     """Validate times and vectors and resample if asked: (t, omega, f, step, resampled, log)."""
-    ta, step, dev, kdev, tol = _scan_time(t)
+    ta, step, dev, kdev, tol = scan_time(t)
     n = ta.size
     # finiteness is checked after the run (a non-finite input always reaches the final state), except on
     # the resampling path, where error positions must refer to the caller's samples
-    w = _as_vectors("omega", "rad/s", omega, n, check_finite=dt is not None)
-    fa = _as_vectors("f", "m/s²", f, n, check_finite=dt is not None)
+    w = as_vectors("omega", "rad/s", omega, n, check_finite=dt is not None)
+    fa = as_vectors("f", "m/s²", f, n, check_finite=dt is not None)
     if w.shape != fa.shape:
         raise ParameterError(
             describe(
@@ -690,7 +690,7 @@ def _prepare_input(
     log: list[str] = []
     resampled = False
     if dt is not None:
-        want = _check_dt(dt)
+        want = check_step(dt)
         if dev <= tol and abs(step - want) <= _UNIFORM_RTOL * want:
             log.append(f"input already uniform at dt = {step:.9g} s; not resampled")
         else:
@@ -715,8 +715,8 @@ def _prepare_input(
             )
         )
     if not (np.all(np.isfinite(fa[..., 0, :])) and np.all(np.isfinite(w[..., 0, :]))):
-        _check_finite("omega", w)
-        _check_finite("f", fa)
+        require_finite("omega", w)
+        require_finite("f", fa)
     return ta, w, fa, step, resampled, log
 
 
@@ -837,8 +837,8 @@ def _check_final(xfinal: FloatArray, wb: FloatArray, fb: FloatArray, w: FloatArr
     if not (
         np.all(np.isfinite(xfinal)) and np.all(np.isfinite(wb[:, -1])) and np.all(np.isfinite(fb[:, -1]))
     ):
-        _check_finite("omega", w)
-        _check_finite("f", fa)
+        require_finite("omega", w)
+        require_finite("f", fa)
         raise DataQualityError(  # pragma: no cover - finite input cannot diverge for valid parameters
             describe(
                 "the SVC model diverged",

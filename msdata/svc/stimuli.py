@@ -26,7 +26,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from msdata.errors import ParameterError, describe
-from msdata.svc.model import METHODS, _as_vectors, _check_dt, _check_finite, _scan_time
+from msdata.svc.model import METHODS, as_vectors, check_step, require_finite, scan_time
 from msdata.svc.params import SVCParams, get_msi_params
 
 __all__ = [
@@ -142,7 +142,7 @@ def make_stimuli(
         Non-uniform or too short ``t``; wrong shapes; non-finite values; observation times outside the
         record or a list whose length is not the number of conditions.
     """
-    ta, step, dev, kdev, tol = _scan_time(t)
+    ta, step, dev, kdev, tol = scan_time(t)
     if dev > tol:
         raise ParameterError(
             describe(
@@ -154,15 +154,15 @@ def make_stimuli(
             )
         )
     n = ta.size
-    fa = _as_vectors("f", "m/s²", f, n, check_finite=False)
+    fa = as_vectors("f", "m/s²", f, n, check_finite=False)
     if fa.ndim == 2:
         fa = fa[None]
-    _check_finite("f", fa)
+    require_finite("f", fa)
     m = fa.shape[0]
     if omega is None:
         wa = np.zeros((1, n, 3))
     else:
-        wa = _as_vectors("omega", "rad/s", omega, n)
+        wa = as_vectors("omega", "rad/s", omega, n)
         if wa.ndim == 2:
             wa = wa[None]
         if wa.shape[0] not in (1, m):
@@ -291,7 +291,7 @@ def vertical_sine_stimuli(
                 found=f"{fr.tolist()} Hz, {ar.tolist()} g",
             )
         )
-    step = _check_dt(dt_s)
+    step = check_step(dt_s)
     dur = float(duration_s)
     if not (math.isfinite(dur) and dur >= step):
         raise ParameterError(

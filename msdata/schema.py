@@ -54,11 +54,13 @@ __all__ = [
     "ALIGNMENT_COLUMNS",
     "DRIVE_COLUMNS",
     "DRIVE_ID_COLUMNS",
+    "FAMILIES",
     "FINDING_COLUMNS",
     "HEAD_INPUT_COLUMNS",
     "METRIC_COLUMNS",
     "METRIC_ID_COLUMNS",
     "MISC_COLUMNS",
+    "MISC_FAMILIES",
     "MISC_FIT_ID_COLUMNS",
     "MSI_COLUMNS",
     "RATING_COLUMNS",
@@ -99,6 +101,20 @@ MISC_COLUMNS: dict[str, str] = {
 """MISC quantity → column stem (``<stem>__<set>``, built by :func:`msi_column` like the MSI ones)."""
 
 _PER_SET = {**MSI_COLUMNS, **MISC_COLUMNS}
+
+FAMILIES: tuple[str, ...] = (
+    "head_roll_by_role",
+    "correlation_by_role",
+    "msi_by_role",
+    "head_roll_by_condition",
+    "msi_by_params",
+)
+"""The comparison families of the statistics table (``family`` column), in table order; Holm's
+correction is applied within each (``docs/stats.md``)."""
+
+MISC_FAMILIES: tuple[str, ...] = ("misc_fit_by_role",)
+"""The family of the personal MISC models' comparison (fitted parameters, drivers against passengers),
+in the statistics table when the models are fitted per participant × role (``docs/stats.md``)."""
 
 STATISTIC_MSI = ("drive_peak", "run_peak", "run_end")
 """The MSI quantities the statistics and figures can use (``[analysis] msi_quantity``)."""
@@ -393,12 +409,16 @@ ALIGNMENT_COLUMNS = (
     "mounting",
     "mount_stills",
     "mount_spread_deg",
+    "mount_source",
+    "mount_residual_deg",
     "heading_offset_mean_deg",
     "heading_offset_range_deg",
 )
-"""Columns of the alignment table (one row per drive × stream): clock mapping, mounting (Z-Y-X angles
-of ``body_from_sensor``; how many still periods it came from and their largest disagreement), and the
-head-vs-vehicle heading offset."""
+"""Columns of the alignment table (one row per drive × stream, plus one per further source of a role,
+``vehicle_imu#2`` ...: its clock onto the first source): clock mapping, mounting (Z-Y-X angles of
+``body_from_sensor``; how many still periods it came from and their largest disagreement, where its tilt
+came from — ``stills``, ``drive`` or ``calibration`` — and the angle between the still periods' and the
+drive's gravity direction), and the head-vs-vehicle heading offset."""
 
 FINDING_COLUMNS = ("severity", "code", "message", "count", "source", "drive", "stream", "run", "role")
 """Columns of ``findings.csv`` (the fields of :class:`msdata.Finding`)."""

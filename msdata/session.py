@@ -14,6 +14,7 @@ Rotations given in the manifest (mountings) are ``vehicle_from_sensor`` for the 
 
 from __future__ import annotations
 
+import dataclasses
 import datetime as _dt
 import difflib
 import itertools
@@ -27,7 +28,7 @@ from typing import TYPE_CHECKING, Any, Literal
 
 import numpy as np
 
-from msdata.errors import ManifestError, ParameterError, describe
+from msdata.errors import ManifestError, MsdataError, ParameterError, describe
 from msdata.ratings import RatingsSpec, read_ratings
 
 if TYPE_CHECKING:
@@ -35,11 +36,13 @@ if TYPE_CHECKING:
 
 __all__ = [
     "CLOCK_METHODS",
+    "CLOCK_SIGNALS",
     "FIT_MISC_BY",
     "HEAD_ROLL_RMS",
     "MSI_QUANTITIES",
     "ROLES",
     "SENSOR_KINDS",
+    "WINDOW_ORIGINS",
     "AnalysisDefaults",
     "ClockSpec",
     "DriveSpec",
@@ -49,6 +52,7 @@ __all__ = [
     "SegmentationSpec",
     "SensorSpec",
     "Session",
+    "SourceSpec",
     "StreamSpec",
     "load_session",
     "parse_manifest",
@@ -58,6 +62,9 @@ __all__ = [
 SENSOR_KINDS = ("vehicle_imu", "head_orientation", "head_acc")
 ROLES = ("driver", "passenger")
 CLOCK_METHODS = ("shared", "known", "start", "xcorr")
+CLOCK_SIGNALS = ("auto", "yaw_rate", "acc", "a_y", "speed")
+"""Signals that ``clock = { method = "xcorr", signal = ... }`` cross-correlates
+(:func:`msdata.align.shared_signal`)."""
 MANIFEST_NAME = "session.toml"
 _NAME_RE = re.compile(r"^[A-Za-z0-9_.\-]+$")
 
@@ -76,13 +83,15 @@ FIT_MISC_BY = ("participant", "role")
 participant × role (so that drivers and passengers can be compared)."""
 
 
-def stream_label(kind: str, role: str | None) -> str:
-    """The label of a drive's stream: ``"vehicle_imu"`` or e.g. ``"head_orientation[driver]"``.
+def stream_label(kind: str, role: str | None, *, source: int = 0) -> str:
+    """The label of a drive's stream: ``"vehicle_imu"`` or e.g. ``"head_orientation[driver]"``; with
+    ``source`` ≥ 1, the label of the role's further source ``source + 1`` (a role from several sources).
 
-    >>> stream_label("head_acc", "passenger")
-    'head_acc[passenger]'
+    >>> stream_label("head_acc", "passenger"), stream_label("vehicle_imu", None, source=1)
+    ('head_acc[passenger]', 'vehicle_imu#2')
     """
-    return kind if role is None else f"{kind}[{role}]"
+    label = kind if role is None else f"{kind}[{role}]"
+    return label if source == 0 else f"{label}#{source + 1}"
 
 
 # ====================================================================== the resolved objects
@@ -150,7 +159,7 @@ class ClockSpec:
     method: Literal["shared", "known", "start", "xcorr"] = "shared"
     offset_s: float = 0.0
     drift_ppm: float = 0.0
-    signal: Literal["auto", "yaw_rate", "acc"] = "auto"
+    signal: Literal["auto", "yaw_rate", "acc", "a_y", "speed"] = "auto"
     initial: Literal["shared", "start"] = "shared"
     max_lag_s: float = 10.0
     drift: bool | None = None
@@ -170,8 +179,46 @@ class SensorSpec:
     rate_hz: float | None = None
     reference_frame: str | None = None
     sensor_axes: str | None = None
+    vector_frame: str | None = None
     mounting: Mounting = field(default_factory=Mounting)
     clock: ClockSpec = field(default_factory=ClockSpec)
+
+
+SOURCE_QUANTITIES = ("acc", "gyr", "orientation")
+"""The motion quantities a source of a role can provide (any other name in ``quantities`` is an extra
+channel, e.g. ``"speed"``)."""
+
+
+@dataclass(frozen=True)
+class SourceSpec:
+    """A further source of a role's stream: another stream of the same file or another file, merged onto
+    the first source's timeline by the load stage (:mod:`msdata.pipeline.sources`).
+
+    Attributes
+    ----------
+    sensor, path, format, stream, options
+        As for :class:`StreamSpec` (what :func:`msdata.load_stream` is called with).
+    rate_hz, reference_frame, sensor_axes, vector_frame
+        Its sensor's manifest overrides of the stream's metadata.
+    clock
+        How its clock maps onto the *first source's* timeline (default ``"shared"``: the same device or
+        logger; ``"xcorr"`` estimates it against the first source).
+    quantities
+        What it provides (``"acc"``, ``"gyr"``, ``"orientation"``, extra names); empty: everything it has
+        that no earlier source provides.
+    """
+
+    sensor: str
+    path: Path
+    format: str | None = None
+    stream: str | None = None
+    options: Mapping[str, Any] = field(default_factory=dict)
+    rate_hz: float | None = None
+    reference_frame: str | None = None
+    sensor_axes: str | None = None
+    vector_frame: str | None = None
+    clock: ClockSpec = field(default_factory=ClockSpec)
+    quantities: tuple[str, ...] = ()
 
 
 @dataclass(frozen=True)
@@ -190,10 +237,14 @@ class StreamSpec:
         Resolved absolute path of the file (or ROS2 bag folder).
     format, stream, options
         What :func:`msdata.load_stream` is called with.
-    rate_hz, reference_frame, sensor_axes
+    rate_hz, reference_frame, sensor_axes, vector_frame
         Manifest overrides of the stream's metadata (``None`` = keep the reader's).
     mounting, clock
-        Mounting rotation and clock setting.
+        Mounting rotation and clock setting (of the role: the first source's sensor).
+    quantities
+        What the first source provides (empty: everything it has).
+    sources
+        Further sources merged onto the first one's timeline (a role given as a list of entries).
     """
 
     kind: SensorKind
@@ -206,27 +257,88 @@ class StreamSpec:
     rate_hz: float | None = None
     reference_frame: str | None = None
     sensor_axes: str | None = None
+    vector_frame: str | None = None
     mounting: Mounting = field(default_factory=Mounting)
     clock: ClockSpec = field(default_factory=ClockSpec)
+    quantities: tuple[str, ...] = ()
+    sources: tuple[SourceSpec, ...] = ()
 
     @property
     def label(self) -> str:
         """``"vehicle_imu"`` or e.g. ``"head_orientation[driver]"`` (used as a finding source)."""
         return stream_label(self.kind, self.role)
 
+    @property
+    def paths(self) -> tuple[Path, ...]:
+        """The files (or bag folders) of every source, the first source's first."""
+        return (self.path, *(s.path for s in self.sources if s.path != self.path))
+
+    def source_label(self, index: int) -> str:
+        """Label of source ``index`` (0 = the first): the stream label, then ``"<label>#2"``, ..."""
+        return stream_label(self.kind, self.role, source=index)
+
+    def first_source(self) -> SourceSpec:
+        """The first source as a :class:`SourceSpec` (its clock is the role's, onto the vehicle)."""
+        return SourceSpec(
+            sensor=self.sensor,
+            path=self.path,
+            format=self.format,
+            stream=self.stream,
+            options=self.options,
+            rate_hz=self.rate_hz,
+            reference_frame=self.reference_frame,
+            sensor_axes=self.sensor_axes,
+            vector_frame=self.vector_frame,
+            clock=self.clock,
+            quantities=self.quantities,
+        )
+
+    def input_files(self) -> list[Path]:
+        """Every file the readers of this stream's sources may read, sorted: the data files (a bag folder's
+        files), their sidecar column maps ``<file>.columns.toml`` when there are some, and the
+        ``options.columns`` files. What the results depend on, so what the cache keys and
+        ``provenance.json`` hash."""
+        from msdata.io.columns import sidecar_path
+
+        files: set[Path] = set()
+        for src in (self.first_source(), *self.sources):
+            if src.path.is_dir():
+                files.update(p for p in src.path.rglob("*") if p.is_file())
+            else:
+                files.add(src.path)
+                side = sidecar_path(src.path)
+                if side.is_file():
+                    files.add(side)
+            cmap = src.options.get("columns")
+            if isinstance(cmap, str) and Path(cmap).is_file():
+                files.add(Path(cmap))
+        return sorted(files)
+
 
 @dataclass(frozen=True)
 class RunWindowSpec:
-    """A run cut from the manifest: ``start_s`` ≤ t ≤ ``end_s`` on the vehicle IMU timeline, s."""
+    """A run cut from the manifest: ``start_s`` ≤ t ≤ ``end_s``, s from the segmentation's time origin
+    (the vehicle IMU timeline by default; s since 1970-01-01 UTC for ``origin = "utc"``)."""
 
     run: int
     start_s: float
     end_s: float
+    label: str = ""
+
+
+WINDOW_ORIGINS = ("timeline", "file_start", "vehicle_start", "utc")
+"""Time origins of manifest windows: the vehicle IMU timeline (``t = 0`` at its epoch, the default), the
+first sample of the vehicle IMU file, the moment the vehicle starts moving (the end of its first still
+period), or absolute UTC."""
 
 
 @dataclass(frozen=True)
 class SegmentationSpec:
-    """How the runs of a drive are cut (``"auto"``, ``"windows"`` or ``"whole"``)."""
+    """How the runs of a drive are cut (``"auto"``, ``"windows"`` or ``"whole"``).
+
+    ``windows`` are seconds from ``origin`` (:data:`WINDOW_ORIGINS`); ``events`` is the event table they
+    were read from (``start, end, label``), if any.
+    """
 
     method: Literal["auto", "windows", "whole"] = "auto"
     windows: tuple[RunWindowSpec, ...] = ()
@@ -234,6 +346,8 @@ class SegmentationSpec:
     window_s: float = 4.0
     min_duration_s: float = 5.0
     min_speed_m_s: float = 2.0
+    origin: Literal["timeline", "file_start", "vehicle_start", "utc"] = "timeline"
+    events: Path | None = None
 
 
 @dataclass(frozen=True)
@@ -251,11 +365,14 @@ class DriveSpec:
     Attributes
     ----------
     id, condition, runs, driver, passenger, notes
-        As in the manifest (``passenger`` may be ``None``).
+        As in the manifest (either ``driver`` or ``passenger`` may be ``None``, not both).
     vehicle_imu
         The vehicle IMU stream.
     head_orientation, head_acc
         Role (``"driver"`` / ``"passenger"``) → stream.
+    vehicle_heads
+        Roles whose head is declared rigid with the car (``head_orientation.<role> = "vehicle"``): their
+        head frames come from the vehicle IMU alone.
     segmentation
         How runs are cut.
     stills
@@ -268,11 +385,12 @@ class DriveSpec:
     id: str
     condition: str
     runs: tuple[int, ...]
-    driver: str
+    driver: str | None
     passenger: str | None
     vehicle_imu: StreamSpec
     head_orientation: Mapping[str, StreamSpec] = field(default_factory=dict)
     head_acc: Mapping[str, StreamSpec] = field(default_factory=dict)
+    vehicle_heads: tuple[str, ...] = ()
     segmentation: SegmentationSpec = field(default_factory=SegmentationSpec)
     stills: tuple[tuple[float, float], ...] = ()
     notes: str = ""
@@ -280,8 +398,9 @@ class DriveSpec:
 
     @property
     def roles(self) -> tuple[str, ...]:
-        """Roles present in this drive: ``("driver",)`` or ``("driver", "passenger")``."""
-        return ("driver",) if self.passenger is None else ("driver", "passenger")
+        """Roles present in this drive (those with a participant): ``("driver",)``, ``("passenger",)``
+        or ``("driver", "passenger")``."""
+        return tuple(r for r in ROLES if self.participant(r) is not None)
 
     def participant(self, role: str) -> str | None:
         """Participant id in ``role`` (``None`` when the drive has no passenger)."""
@@ -368,21 +487,12 @@ class Session:
     def input_files(self) -> list[Path]:
         """Every input file: the manifest first, then the data files sorted (bag folders expanded),
         with the column maps they use (``options.columns`` files and ``<file>.columns.toml`` sidecars)."""
-        from msdata.io.columns import sidecar_path
-
         files: set[Path] = set()
         for d in self.drives.values():
             for s in d.streams():
-                if s.path.is_dir():
-                    files.update(p for p in s.path.rglob("*") if p.is_file())
-                else:
-                    files.add(s.path)
-                    side = sidecar_path(s.path)
-                    if side.is_file():
-                        files.add(side)
-                cmap = s.options.get("columns")
-                if isinstance(cmap, str) and Path(cmap).is_file():
-                    files.add(Path(cmap))
+                files.update(s.input_files())
+            if d.segmentation.events is not None:
+                files.add(d.segmentation.events)
             if d.ratings is not None:
                 files.add(d.ratings.path)
         return [self.path, *sorted(files)]
@@ -537,10 +647,59 @@ class _Checker:
             self.add(where, f"key {key!r}: empty file path")
             return None
         p = Path(val).expanduser()
-        full = (p if p.is_absolute() else self.root / p).resolve()
-        if self.check_files and not full.exists():
-            self.add(where, f"file not found: {val!r} (resolved to {full})")
+        full = p if p.is_absolute() else self.root / p
+        if self.check_files and full.is_symlink() and not full.exists():
+            try:
+                full.resolve(strict=True)
+            except FileNotFoundError:
+                self.add(where, f"key {key!r}: {val!r} is a broken symbolic link (to {full.readlink()})")
+                return None
+            except (RuntimeError, OSError):
+                pass  # a loop: reported below
+        try:
+            full = full.resolve()
+        except (RuntimeError, OSError) as err:  # RuntimeError: a symlink loop (Python < 3.13)
+            self.add(where, f"key {key!r}: {val!r} is a symbolic link loop ({err})")
+            return None
+        if self.check_files:
+            problem = _path_problem(full)
+            if problem == "file not found":
+                self.add(where, f"file not found: {val!r} (resolved to {full})")
+                return full
+            if problem:
+                self.add(where, f"key {key!r}: {val!r} {problem} (resolved to {full})")
+                return None
         return full
+
+
+def _path_problem(full: Path) -> str | None:
+    """Why a manifest path cannot be read (``None`` when it can): missing, a symbolic link loop or a
+    broken link, not a regular file or folder, or unreadable (its first byte is read)."""
+    import errno
+    import stat
+
+    try:
+        st = full.stat()
+    except FileNotFoundError:
+        return "is a broken symbolic link" if full.is_symlink() else "file not found"
+    except OSError as err:
+        if err.errno == errno.ELOOP:
+            return "is a symbolic link loop"
+        return f"cannot be read ({err.strerror or err})"
+    if stat.S_ISDIR(st.st_mode):
+        try:
+            next(full.iterdir(), None)
+        except OSError as err:
+            return f"is a folder that cannot be read ({err.strerror or err})"
+        return None
+    if not stat.S_ISREG(st.st_mode):
+        return "is not a regular file (a device, pipe or socket)"
+    try:
+        with full.open("rb") as fh:
+            fh.read(1)
+    except OSError as err:
+        return f"cannot be read ({err.strerror or err})"
+    return None
 
 
 def _as_tuple(kind: type | tuple[type, ...]) -> tuple[type, ...]:
@@ -751,7 +910,7 @@ def _parse_clock(ck: _Checker, raw: Any, where: str) -> ClockSpec | None:
         quality = 0.5
     return ClockSpec(
         method="xcorr",
-        signal=ck.choice(raw, "signal", w, ["auto", "yaw_rate", "acc"], "auto"),
+        signal=ck.choice(raw, "signal", w, list(CLOCK_SIGNALS), "auto"),
         initial=ck.choice(raw, "initial", w, ["shared", "start"], "shared"),
         offset_s=float(ck.number(raw, "initial_offset_s", w, 0.0) or 0.0),
         max_lag_s=float(ck.number(raw, "max_lag_s", w, 10.0, positive=True) or 10.0),
@@ -789,10 +948,11 @@ _SENSOR_KEYS = [
     "rate_hz",
     "reference_frame",
     "sensor_axes",
+    "vector_frame",
     "mounting",
     "clock",
 ]
-_ENTRY_KEYS = ["sensor", "file", "stream", "format", "options", "mounting", "clock"]
+_ENTRY_KEYS = ["sensor", "file", "stream", "format", "options", "mounting", "clock", "quantities"]
 _DRIVE_KEYS = [
     "id",
     "condition",
@@ -808,7 +968,17 @@ _DRIVE_KEYS = [
     "still",
     "ratings",
 ]
-_SEG_KEYS = ["method", "windows", "threshold_m_s2", "window_s", "min_duration_s", "min_speed_m_s"]
+_SEG_KEYS = [
+    "method",
+    "windows",
+    "events",
+    "event_label",
+    "origin",
+    "threshold_m_s2",
+    "window_s",
+    "min_duration_s",
+    "min_speed_m_s",
+]
 
 
 def _scalar_meta(ck: _Checker, table: Mapping[str, Any], where: str) -> dict[str, Any]:
@@ -927,23 +1097,92 @@ def _parse_sensor(ck: _Checker, raw: Any, i: int) -> SensorSpec | None:
             f"{w}, clock",
             f"the vehicle IMU's clock is the reference timeline: expected 'shared', found {clock.method!r}",
         )
-    ref = ck.choice(raw, "reference_frame", w, ["ENU", "NWU", "NED"], None)
+    ref = ck.choice(raw, "reference_frame", w, ["ENU", "NWU", "NED", "ZUP"], None)
     axes = ck.choice(raw, "sensor_axes", w, ["FLU", "FRD"], None)
+    vframe = ck.choice(raw, "vector_frame", w, ["sensor", "earth"], None)
     rate = ck.number(raw, "rate_hz", w, None, positive=True)
-    if sid is None or kind is None or mounting is None or clock is None:
+    fmt = _check_format(ck, raw, w)
+    if fmt:
+        _check_options(ck, options, fmt, w)
+    if sid is None or kind is None or mounting is None or clock is None or fmt is False:
         return None
     return SensorSpec(
         id=sid,
         kind=kind,
-        format=ck.get(raw, "format", w, str),
+        format=fmt,
         stream=ck.get(raw, "stream", w, str),
         options=dict(options),
         rate_hz=rate,
         reference_frame=ref,
         sensor_axes=axes,
+        vector_frame=vframe,
         mounting=mounting,
         clock=clock,
     )
+
+
+def _parse_quantities(ck: _Checker, raw: Mapping[str, Any], where: str) -> tuple[str, ...]:
+    """``quantities = ["acc", "gyr", "orientation", "speed", ...]``: what a source provides."""
+    val = ck.get(raw, "quantities", where, list, default=[], what="a list of quantity names")
+    if not all(isinstance(v, str) and v for v in val):
+        ck.add(
+            where, f"key 'quantities': expected names such as 'acc', 'gyr', 'orientation', found {_show(val)}"
+        )
+        return ()
+    if "quantities" in raw and not val:
+        ck.add(where, "key 'quantities': an empty list takes nothing from this source")
+    return tuple(val)
+
+
+def _parse_role(
+    ck: _Checker,
+    raw: Any,
+    where: str,
+    *,
+    kind: SensorKind,
+    role: str | None,
+    sensors: Mapping[str, SensorSpec],
+    bad_sensors: set[str],
+) -> StreamSpec | None:
+    """A role's stream entry: one table, or a list of tables (several sources merged onto the first)."""
+    if not isinstance(raw, list):
+        return _parse_entry(ck, raw, where, kind=kind, role=role, sensors=sensors, bad_sensors=bad_sensors)
+    if not raw:
+        ck.add(where, "expected at least one source { sensor = ..., file = ... }, found an empty list")
+        return None
+    kw: dict[str, Any] = {"kind": kind, "role": role, "sensors": sensors, "bad_sensors": bad_sensors}
+    first = _parse_entry(ck, raw[0], f"{where}[0]", multi=True, **kw)
+    sources = []
+    for i, item in enumerate(raw[1:], start=1):
+        w = f"{where}[{i}]"
+        spec = _parse_entry(ck, item, w, source=i, multi=True, **kw)
+        if spec is None:
+            continue
+        if isinstance(item, dict) and "mounting" in item:
+            ck.add(
+                w,
+                "a further source takes the mounting of the first source (all sources of a role share its "
+                "axes): give 'mounting' in the first entry",
+            )
+        has_clock = isinstance(item, dict) and "clock" in item
+        sources.append(
+            SourceSpec(
+                sensor=spec.sensor,
+                path=spec.path,
+                format=spec.format,
+                stream=spec.stream,
+                options=spec.options,
+                rate_hz=spec.rate_hz,
+                reference_frame=spec.reference_frame,
+                sensor_axes=spec.sensor_axes,
+                vector_frame=spec.vector_frame,
+                clock=spec.clock if has_clock else ClockSpec(),
+                quantities=spec.quantities,
+            )
+        )
+    if first is None or len(sources) != len(raw) - 1:
+        return None
+    return dataclasses.replace(first, sources=tuple(sources))
 
 
 def _parse_entry(
@@ -955,6 +1194,8 @@ def _parse_entry(
     role: str | None,
     sensors: Mapping[str, SensorSpec],
     bad_sensors: set[str],
+    source: int = 0,
+    multi: bool = False,
 ) -> StreamSpec | None:
     if not isinstance(raw, dict):
         ck.add(where, f"expected a table with 'sensor' and 'file', found {_show(raw)}")
@@ -977,38 +1218,156 @@ def _parse_entry(
     options = ck.get(raw, "options", where, dict, default={}, what="a table of reader options")
     mounting = _parse_mounting(ck, raw["mounting"], where) if "mounting" in raw else None
     clock = _parse_clock(ck, raw["clock"], where) if "clock" in raw else None
-    if kind == "vehicle_imu" and clock is not None and clock.method != "shared":
+    if kind == "vehicle_imu" and clock is not None and clock.method != "shared" and source == 0:
         ck.add(
             f"{where}, clock",
-            f"the vehicle IMU's clock is the reference timeline: expected 'shared', found {clock.method!r}",
+            f"the vehicle IMU's clock is the reference timeline: expected 'shared', found {clock.method!r}"
+            + (" (a further source's clock maps it onto the first source)" if multi else ""),
         )
-    fmt = ck.get(raw, "format", where, str)
+    quantities = _parse_quantities(ck, raw, where)
+    fmt = _check_format(ck, raw, where)
+    if fmt:
+        _check_options(ck, options, fmt, where)
     stream = ck.get(raw, "stream", where, str)
     merged = {**(sensor.options if sensor is not None else {}), **options}
     if isinstance(merged.get("columns"), str):
         # a column-map file is a path like the data files: relative to the manifest folder
-        merged["columns"] = str(ck.path(merged, "columns", f"{where}, options"))
+        cpath = ck.path(merged, "columns", f"{where}, options")
+        if cpath is not None and ck.check_files and cpath.is_dir():
+            ck.add(
+                f"{where}, options",
+                f"key 'columns': {merged['columns']!r} is a folder, expected a column-map TOML file",
+            )
+            cpath = None
+        merged["columns"] = str(cpath)
     if (
         sensor is None
         or path is None
+        or fmt is False
         or ("mounting" in raw and mounting is None)
         or ("clock" in raw and clock is None)
     ):
         return None
+    fmt = fmt if fmt is not None else sensor.format
+    if ck.check_files:
+        _check_input(ck, where, path, fmt, merged, sensor_options=set(sensor.options))
     return StreamSpec(
         kind=kind,
         role=role,
         sensor=sensor.id,
         path=path,
-        format=fmt if fmt is not None else sensor.format,
+        format=fmt,
         stream=stream if stream is not None else sensor.stream,
         options=merged,
         rate_hz=sensor.rate_hz,
         reference_frame=sensor.reference_frame,
         sensor_axes=sensor.sensor_axes,
+        vector_frame=sensor.vector_frame,
         mounting=mounting if mounting is not None else sensor.mounting,
         clock=clock if clock is not None else sensor.clock,
+        quantities=quantities,
     )
+
+
+def _check_format(ck: _Checker, raw: Mapping[str, Any], where: str) -> str | Literal[False] | None:
+    """The ``format`` of a sensor or an entry: ``None`` when absent (sniffed from the content), ``False``
+    (and a problem with a "did you mean") when it names no reader."""
+    from msdata.io import format_names
+
+    fmt = ck.get(raw, "format", where, str)
+    if fmt is None:
+        return None if "format" not in raw else False
+    names = format_names()
+    if fmt.lower() not in names:
+        ck.add(
+            where,
+            f"key 'format': unknown format {fmt!r}{_hint(fmt.lower(), names)}; known formats: "
+            + ", ".join(repr(n) for n in format_names(aliases=False)),
+        )
+        return False
+    return str(fmt)
+
+
+def _check_options(ck: _Checker, options: Mapping[str, Any], fmt: str, where: str) -> None:
+    """Option names the reader of ``fmt`` does not accept (each with a "did you mean")."""
+    from msdata.io import reader_options
+
+    accepted = reader_options(fmt)
+    for k in options:
+        if k not in accepted:
+            ck.add(
+                f"{where}, options",
+                f"option {k!r} is not accepted by the {fmt!r} reader{_hint(k, accepted)}; accepted: "
+                + ", ".join(accepted),
+            )
+
+
+def _check_input(
+    ck: _Checker,
+    where: str,
+    path: Path,
+    fmt: str | None,
+    options: Mapping[str, Any],
+    sensor_options: set[str],
+) -> None:
+    """What can be checked of a data file without reading it: a folder only as a ROS2 bag, UTF-16 text,
+    the reader's options when the format is sniffed, and the column map a CSV will be read with."""
+    from msdata.io import RESAVE_UTF8, read_head, reader_options, sniff, utf16_text
+
+    if not path.exists():
+        return  # reported already
+    if path.is_dir():
+        if not (path / "metadata.yaml").is_file():
+            ck.add(
+                where,
+                f"file {path.name!r} is a folder, expected a recording file (a folder is only valid as a "
+                f"ROS2 bag holding metadata.yaml) (resolved to {path})",
+            )
+        return
+    head = read_head(path)
+    wide = utf16_text(head)
+    if wide is not None:
+        ck.add(where, f"file {path.name!r} is {wide}, which msdata does not read: {RESAVE_UTF8} ({path})")
+        return
+    if fmt is None:
+        try:
+            found = sniff(path, **options)
+        except MsdataError:
+            return
+        if len(found) != 1:
+            return  # the reader says why at run time
+        fmt = found[0]
+        accepted = reader_options(fmt)
+        unknown = [k for k in options if k not in accepted]
+        for k in unknown:
+            side = "the sensor's" if k in sensor_options else "the"
+            ck.add(
+                f"{where}, options",
+                f"{side} option {k!r} is not accepted by the {fmt!r} reader this file needs"
+                f"{_hint(k, accepted)}; accepted: " + ", ".join(accepted),
+            )
+    if fmt.lower() in ("columns", "csv", "column", "intersense"):
+        problem = _column_map_problem(path, options)
+        if problem:
+            ck.add(where, problem)
+
+
+def _column_map_problem(path: Path, options: Mapping[str, Any]) -> str | None:
+    """The error the column map a CSV would be read with gives (options, sidecar or preset), or ``None``."""
+    from msdata.io.columns import parse_column_map, sidecar_path
+
+    cmap = options.get("columns")
+    preset = options.get("preset")
+    try:
+        if isinstance(cmap, str | Mapping):
+            parse_column_map(cmap if isinstance(cmap, Mapping) else Path(cmap))
+        elif sidecar_path(path).is_file() and preset is None:
+            parse_column_map(sidecar_path(path))
+        elif isinstance(preset, str):
+            parse_column_map({"preset": preset}, str(path))
+    except MsdataError as err:
+        return f"column map: {err}"
+    return None
 
 
 def _parse_segmentation(ck: _Checker, raw: Any, where: str, runs: tuple[int, ...]) -> SegmentationSpec:
@@ -1020,42 +1379,29 @@ def _parse_segmentation(ck: _Checker, raw: Any, where: str, runs: tuple[int, ...
         return SegmentationSpec()
     ck.keys(raw, w, _SEG_KEYS)
     d = SegmentationSpec()
-    default_method = "windows" if "windows" in raw else "auto"
-    method = ck.choice(raw, "method", w, ["auto", "windows", "whole"], default_method)
-    windows: list[RunWindowSpec] = []
-    raw_w = ck.get(raw, "windows", w, list, default=None, what="a list of {run, start_s, end_s} tables")
-    if method == "windows" and raw_w is None and "windows" not in raw:
-        ck.add(w, "method 'windows' needs windows = [{ run = n, start_s = a, end_s = b }, ...]")
-    if raw_w is not None and method != "windows":
-        ck.add(w, f"'windows' given but method is {method!r}: use method = 'windows' or drop the windows")
-    for j, item in enumerate(raw_w or []):
-        ww = f"{w}, windows[{j}]"
-        if not isinstance(item, dict):
-            ck.add(ww, f"expected a table {{ run, start_s, end_s }}, found {_show(item)}")
-            continue
-        ck.keys(item, ww, ["run", "start_s", "end_s"])
-        run = ck.get(item, "run", ww, int, required=True)
-        a = ck.number(item, "start_s", ww, None, required=True)
-        b = ck.number(item, "end_s", ww, None, required=True)
-        if run is None or a is None or b is None:
-            continue
-        if b <= a:
-            ck.add(ww, f"expected start_s < end_s, found start_s = {a!r}, end_s = {b!r}")
-            continue
-        if run not in runs:
-            ck.add(ww, f"run {run} is not among this drive's runs {list(runs)}")
-        windows.append(RunWindowSpec(int(run), float(a), float(b)))
-    if method == "windows" and raw_w is not None:
-        got = [x.run for x in windows]
-        for r in runs:
-            if got.count(r) == 0:
-                ck.add(w, f"run {r} has no window")
-            elif got.count(r) > 1:
-                ck.add(w, f"run {r} has {got.count(r)} windows, expected one")
-        ordered = sorted(windows, key=lambda x: x.start_s)
-        for x, y in itertools.pairwise(ordered):
-            if y.start_s < x.end_s:
-                ck.add(w, f"windows of runs {x.run} and {y.run} overlap")
+    given = "windows" in raw or "events" in raw
+    method = ck.choice(raw, "method", w, ["auto", "windows", "whole"], "windows" if given else "auto")
+    origin = ck.choice(raw, "origin", w, list(WINDOW_ORIGINS), "timeline")
+    if "windows" in raw and "events" in raw:
+        ck.add(w, "give either 'windows' or 'events' (an event table), not both")
+    if method == "windows" and not given:
+        ck.add(
+            w,
+            "method 'windows' needs windows = [{ run = n, start_s = a, end_s = b }, ...] or events = "
+            "'events.csv' (start, end, label)",
+        )
+    if given and method != "windows":
+        ck.add(w, f"windows or events given but method is {method!r}: use method = 'windows' or drop them")
+    events = None
+    if "events" in raw:
+        events = ck.path(raw, "events", w)
+        windows = _read_events(ck, events, raw, w, runs, origin) if events is not None else []
+    else:
+        if "event_label" in raw:
+            ck.add(w, "'event_label' selects rows of an event table: give events = 'file.csv'")
+        windows = _parse_windows(ck, raw, w, runs, origin)
+    if method == "windows" and given:
+        _check_windows(ck, windows, w, runs)
     if method == "whole" and len(runs) != 1:
         ck.add(w, f"method 'whole' makes one run, but the drive lists runs {list(runs)}")
     return SegmentationSpec(
@@ -1069,7 +1415,192 @@ def _parse_segmentation(ck: _Checker, raw: Any, where: str, runs: tuple[int, ...
             ck.number(raw, "min_duration_s", w, d.min_duration_s, positive=True) or d.min_duration_s
         ),
         min_speed_m_s=float(ck.number(raw, "min_speed_m_s", w, d.min_speed_m_s, nonneg=True) or 0.0),
+        origin=origin,
+        events=events,
     )
+
+
+def _utc_seconds(val: Any) -> float | None:
+    """Seconds since 1970-01-01 UTC of a TOML date-time or an ISO 8601 string (naive = UTC), else None."""
+    if isinstance(val, str):
+        try:
+            val = _dt.datetime.fromisoformat(val.strip().replace("Z", "+00:00"))
+        except ValueError:
+            return None
+    if not isinstance(val, _dt.datetime):
+        return None
+    if val.tzinfo is None:
+        val = val.replace(tzinfo=_dt.UTC)
+    return val.timestamp()
+
+
+def _window_time(ck: _Checker, item: Mapping[str, Any], key: str, where: str, origin: str) -> float | None:
+    """A window edge: ``start_s``/``end_s`` seconds from the origin, or (``origin = "utc"``) ``start``/``end``
+    as TOML date-times or ISO strings."""
+    if origin == "utc":
+        if f"{key}_s" in item:
+            ck.add(where, f"origin 'utc' takes {key} = <date-time> (e.g. 2024-05-03T10:15:00Z), not {key}_s")
+            return None
+        if key not in item:
+            ck.add(where, f"missing required key {key!r} (a UTC date-time such as 2024-05-03T10:15:00Z)")
+            return None
+        sec = _utc_seconds(item[key])
+        if sec is None:
+            ck.add(where, f"key {key!r}: expected a UTC date-time, found {_show(item[key])}")
+        return sec
+    if key in item:
+        ck.add(where, f"key {key!r} is a date-time edge for origin = 'utc'; give {key}_s (seconds) here")
+        return None
+    return ck.number(item, f"{key}_s", where, None, required=True)
+
+
+def _parse_windows(
+    ck: _Checker, raw: Mapping[str, Any], w: str, runs: tuple[int, ...], origin: str
+) -> list[RunWindowSpec]:
+    windows: list[RunWindowSpec] = []
+    raw_w = ck.get(raw, "windows", w, list, default=None, what="a list of {run, start_s, end_s} tables")
+    for j, item in enumerate(raw_w or []):
+        ww = f"{w}, windows[{j}]"
+        if not isinstance(item, dict):
+            ck.add(ww, f"expected a table {{ run, start_s, end_s }}, found {_show(item)}")
+            continue
+        ck.keys(item, ww, ["run", "start_s", "end_s"] if origin != "utc" else ["run", "start", "end"])
+        run = ck.get(item, "run", ww, int, required=True)
+        a = _window_time(ck, item, "start", ww, origin)
+        b = _window_time(ck, item, "end", ww, origin)
+        if run is None or a is None or b is None:
+            continue
+        if b <= a:
+            ck.add(ww, f"expected start < end, found {a!r}, {b!r}")
+            continue
+        if run not in runs:
+            ck.add(ww, f"run {run} is not among this drive's runs {list(runs)}")
+        windows.append(RunWindowSpec(int(run), float(a), float(b)))
+    return windows
+
+
+def _check_windows(ck: _Checker, windows: list[RunWindowSpec], w: str, runs: tuple[int, ...]) -> None:
+    got = [x.run for x in windows]
+    for r in runs:
+        if got.count(r) == 0:
+            ck.add(w, f"run {r} has no window")
+        elif got.count(r) > 1:
+            ck.add(w, f"run {r} has {got.count(r)} windows, expected one")
+    ordered = sorted(windows, key=lambda x: x.start_s)
+    for x, y in itertools.pairwise(ordered):
+        if y.start_s < x.end_s:
+            ck.add(w, f"windows of runs {x.run} and {y.run} overlap")
+
+
+_EVENT_COLUMNS = {"start": ("start", "start_s"), "end": ("end", "end_s"), "label": ("label",)}
+
+
+def _event_rows(ck: _Checker, path: Path, where: str) -> tuple[list[dict[str, str]], dict[str, str]]:
+    """The rows of an event table and its ``start`` / ``end`` / ``label`` column names (``[]`` and a
+    problem when it cannot be read or lacks one)."""
+    import csv
+
+    try:
+        with path.open(newline="", encoding="utf-8-sig") as fh:
+            sample = fh.read(4096)
+            fh.seek(0)
+            dialect = csv.Sniffer().sniff(sample, delimiters=",;\t") if sample.strip() else csv.excel
+            rows = list(csv.DictReader(fh, dialect=dialect))
+    except (OSError, UnicodeDecodeError, csv.Error) as err:
+        ck.add(where, f"cannot read the event table: {err}")
+        return [], {}
+    header = {(k or "").strip().lower(): k for k in (rows[0].keys() if rows else [])}
+    cols = {}
+    for key, names in _EVENT_COLUMNS.items():
+        found = next((header[n] for n in names if n in header), None)
+        if found is None:
+            have = sorted(header)
+            ck.add(where, f"missing column {key!r}; expected the columns start, end, label; found {have}")
+            return [], {}
+        cols[key] = found
+    return rows, cols
+
+
+def _pick_events(
+    ck: _Checker,
+    rows: list[dict[str, str]],
+    cols: dict[str, str],
+    rx: re.Pattern[str] | None,
+    origin: str,
+    where: str,
+) -> list[tuple[float, float, str, int]]:
+    """(start, end, label, line) of the rows whose label matches ``rx``, in time order."""
+    picked: list[tuple[float, float, str, int]] = []
+    for i, row in enumerate(rows, start=2):
+        label = (row[cols["label"]] or "").strip()
+        if rx is not None and not rx.search(label):
+            continue
+        edges = []
+        for key in ("start", "end"):
+            cell = (row[cols[key]] or "").strip()
+            val = _utc_seconds(cell) if origin == "utc" else _float_or_none(cell)
+            if val is None:
+                what = "a UTC date-time" if origin == "utc" else f"seconds from the origin {origin!r}"
+                ck.add(where, f"line {i}, column {cols[key]!r}: expected {what}, found {cell!r}")
+            edges.append(val)
+        if edges[0] is not None and edges[1] is not None:
+            picked.append((edges[0], edges[1], label, i))
+    return sorted(picked)
+
+
+def _read_events(
+    ck: _Checker, path: Path, raw: Mapping[str, Any], w: str, runs: tuple[int, ...], origin: str
+) -> list[RunWindowSpec]:
+    """The run windows of an event table: a CSV with the columns ``start``, ``end`` (seconds from the
+    origin, or date-times for ``origin = "utc"``) and ``label``. The rows whose label matches
+    ``event_label`` (a regular expression, searched; default every row) are the runs; a row's run is the
+    first integer in its label when every selected label has one, else the selected rows in time order
+    are the drive's runs in order."""
+    where = f"{w}, events {str(path)!r}"
+    if not path.is_file():
+        return []
+    pattern = ck.get(raw, "event_label", w, str, default=None, what="a regular expression")
+    try:
+        rx = re.compile(pattern) if pattern else None
+    except re.error as err:
+        ck.add(w, f"key 'event_label': invalid regular expression {pattern!r} ({err})")
+        return []
+    rows, cols = _event_rows(ck, path, where)
+    picked = _pick_events(ck, rows, cols, rx, origin, where) if cols else []
+    if cols and not picked:
+        ck.add(where, "no event row selected" + (f" by event_label {pattern!r}" if pattern else ""))
+    if not picked:
+        return []
+    numbers = [re.search(r"\d+", p[2]) for p in picked]
+    if all(numbers):
+        nums = [int(m.group()) for m in numbers if m is not None]
+    elif len(picked) == len(runs):
+        nums = list(runs)
+    else:
+        ck.add(
+            where,
+            f"{len(picked)} event rows selected for the runs {list(runs)}: label them with their run number "
+            "(e.g. 'run 2') or select exactly one row per run with event_label",
+        )
+        return []
+    out = []
+    for (a, b, label, line), run in zip(picked, nums, strict=True):
+        if b <= a:
+            ck.add(where, f"line {line}: expected start < end, found {a!r}, {b!r}")
+        elif run not in runs:
+            msg = f"line {line}: run {run} (label {label!r}) is not among this drive's runs {list(runs)}"
+            ck.add(where, msg)
+        else:
+            out.append(RunWindowSpec(run, float(a), float(b), label))
+    return out
+
+
+def _float_or_none(text: str) -> float | None:
+    try:
+        v = float(text)
+    except ValueError:
+        return None
+    return v if math.isfinite(v) else None
 
 
 def _parse_drive(
@@ -1117,10 +1648,12 @@ def _parse_drive(
     # people
     people: dict[str, str | None] = {}
     for role in ROLES:
-        pid = ck.get(raw, role, w, str, required=(role == "driver"), what="a participant id")
+        pid = ck.get(raw, role, w, str, what="a participant id")
         if pid is not None and pid not in participants:
             ck.add(w, f"{role}: unknown participant {pid!r}{_hint(pid, participants)}")
         people[role] = pid
+    if not any(r in raw for r in ROLES):
+        ck.add(w, "missing key 'driver' or 'passenger' (a drive needs at least one participant)")
     if people["driver"] is not None and people["driver"] == people["passenger"]:
         ck.add(w, f"driver and passenger are the same participant {people['driver']!r}")
     notes = ck.get(raw, "notes", w, str, default="")
@@ -1129,7 +1662,7 @@ def _parse_drive(
     if "vehicle_imu" not in raw:
         ck.add(w, "missing required table [drives.vehicle_imu] (sensor = ..., file = ...)")
     else:
-        vehicle = _parse_entry(
+        vehicle = _parse_role(
             ck,
             raw["vehicle_imu"],
             f"{w}, vehicle_imu",
@@ -1139,6 +1672,7 @@ def _parse_drive(
             bad_sensors=bad_sensors,
         )
     heads: dict[str, dict[str, StreamSpec]] = {"head_orientation": {}, "head_acc": {}}
+    rigid: list[str] = []
     kind: SensorKind
     for kind in ("head_orientation", "head_acc"):
         if kind not in raw:
@@ -1151,11 +1685,20 @@ def _parse_drive(
         for role in ROLES:
             if role not in tab:
                 continue
-            if role == "passenger" and "passenger" not in raw:
+            if role not in raw:
+                ck.add(f"{w}, {kind}.{role}", f"a {role} stream is given but the drive has no {role!r}")
+            if tab[role] == "vehicle" and kind == "head_orientation":
+                rigid.append(role)
+                continue
+            if isinstance(tab[role], str):
                 ck.add(
-                    f"{w}, {kind}.passenger", "a passenger stream is given but the drive has no 'passenger'"
+                    f"{w}, {kind}.{role}",
+                    "expected a stream entry { sensor = ..., file = ... }"
+                    + (" or 'vehicle' (a head rigid with the car)" if kind == "head_orientation" else "")
+                    + f", found {tab[role]!r}",
                 )
-            spec = _parse_entry(
+                continue
+            spec = _parse_role(
                 ck,
                 tab[role],
                 f"{w}, {kind}.{role}",
@@ -1166,12 +1709,21 @@ def _parse_drive(
             )
             if spec is not None:
                 heads[kind][role] = spec
+    for role in rigid:
+        if role in heads["head_acc"]:
+            ck.add(
+                f"{w}, head_acc.{role}",
+                f"the {role}'s head is declared rigid with the vehicle (head_orientation.{role} = "
+                "'vehicle'): its specific force is the vehicle's; drop the head accelerometer",
+            )
     seg = _parse_segmentation(ck, raw.get("segmentation"), w, runs or ())
     stills = _parse_stills(ck, raw.get("still"), f"{w}, still")
     ratings = _parse_ratings(ck, raw.get("ratings"), f"{w}, ratings", participants, people)
     if did is not None and condition is not None and runs is not None:
         identities.append((did, condition, runs, people))
-    if did is None or condition is None or runs is None or people["driver"] is None or vehicle is None:
+    if did is None or condition is None or runs is None or vehicle is None:
+        return None
+    if people["driver"] is None and people["passenger"] is None:
         return None
     return DriveSpec(
         id=did,
@@ -1182,6 +1734,7 @@ def _parse_drive(
         vehicle_imu=vehicle,
         head_orientation=heads["head_orientation"],
         head_acc=heads["head_acc"],
+        vehicle_heads=tuple(r for r in ROLES if r in rigid),
         segmentation=seg,
         stills=stills,
         notes=str(notes),
@@ -1454,12 +2007,25 @@ def load_session(path: str | Path) -> Session:
     try:
         with p.open("rb") as fh:
             data = tomllib.load(fh)
-    except tomllib.TOMLDecodeError as err:
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as err:
+        from msdata.io import RESAVE_UTF8, utf16_text
+
+        wide = utf16_text(p.read_bytes()[:4096])
+        if wide is not None or isinstance(err, UnicodeDecodeError):
+            raise ManifestError(
+                describe(
+                    "session manifest is not UTF-8 text",
+                    file=p,
+                    expected="UTF-8 TOML",
+                    found=wide or f"bytes that are not UTF-8 ({err})",
+                    fix=RESAVE_UTF8,
+                )
+            ) from err
         raise ManifestError(
             describe("session manifest is not valid TOML", file=p, expected="TOML 1.0", found=str(err))
         ) from err
-    except UnicodeDecodeError as err:
+    except OSError as err:
         raise ManifestError(
-            describe("session manifest is not UTF-8 text", file=p, expected="UTF-8 TOML", found=str(err))
+            describe("cannot read the session manifest", file=p, found=err.strerror or str(err))
         ) from err
     return parse_manifest(data, p.parent, path=p)

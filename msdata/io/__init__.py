@@ -11,6 +11,8 @@ One reader per format, all behind :func:`load`, which picks the reader by the fi
               ``AnyReader``, :mod:`msdata.io.rosbag`
 ``mcap``      plain MCAP files (ros2msg/CDR and JSON channels) through ``mcap``,
               :mod:`msdata.io.mcapfile`
+``parquet``   msdata's own Parquet exports (frames, clock, units, rate in the file metadata),
+              :mod:`msdata.io.parquetfile`
 ============  =========================================================================================
 
 Every reader ends in :func:`msdata.stream.build_stream`, which validates and records the data-quality
@@ -27,21 +29,35 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from msdata.errors import FormatError, ParameterError, UnknownFormatError, describe
-from msdata.io._common import COLUMN_STREAM_OPTIONS, decode_text, no_file_error, read_head
-from msdata.io.writers import write_columns_csv, write_mcap, write_rosbag1, write_xsens
+from msdata.io._common import (
+    COLUMN_STREAM_OPTIONS,
+    RESAVE_UTF8,
+    decode_text,
+    no_file_error,
+    read_head,
+    utf16_text,
+)
+from msdata.io.writers import write_columns_csv, write_mcap, write_parquet, write_rosbag1, write_xsens
 
 if TYPE_CHECKING:
     from msdata.stream import Stream
 
 __all__ = [
     "READERS",
+    "RESAVE_UTF8",
     "ReaderInfo",
+    "format_names",
     "formats",
     "load",
     "load_stream",
+    "read_head",
+    "reader_options",
+    "select_stream",
     "sniff",
+    "utf16_text",
     "write_columns_csv",
     "write_mcap",
+    "write_parquet",
     "write_rosbag1",
     "write_xsens",
 ]
@@ -126,6 +142,13 @@ READERS: tuple[ReaderInfo, ...] = (
         ("topic", "clock", "reference_frame", "allow_unsorted"),
         "msdata.io.mcapfile",
     ),
+    ReaderInfo(
+        "parquet",
+        "msdata's Parquet export (msdata export --to parquet): one stream, frames and clock in the metadata",
+        (".parquet",),
+        ("name",),
+        "msdata.io.parquetfile",
+    ),
 )
 
 _ALIASES = {
@@ -149,17 +172,31 @@ def formats() -> tuple[ReaderInfo, ...]:
     return READERS
 
 
+def format_names(*, aliases: bool = True) -> tuple[str, ...]:
+    """Every name ``format=`` accepts: the readers' names, then (``aliases``) their aliases."""
+    return (*(r.name for r in READERS), *(_ALIASES if aliases else ()))
+
+
+def reader_options(name: str) -> tuple[str, ...]:
+    """The options the reader called ``name`` (or an alias) accepts."""
+    return _reader_by_name(name).options
+
+
 def _reader_by_name(name: str) -> ReaderInfo:
     key = _ALIASES.get(name.lower(), name.lower())
     for r in READERS:
         if r.name == key:
             return r
+    import difflib
+
+    close = difflib.get_close_matches(name.lower(), list(format_names()), n=1, cutoff=0.6)
+    hint = f" (did you mean {_ALIASES.get(close[0], close[0])!r}?)" if close else ""
     raise ParameterError(
         describe(
             "unknown format name",
             field="format",
             expected=" / ".join(repr(r.name) for r in READERS),
-            found=repr(name),
+            found=repr(name) + hint,
         )
     )
 
@@ -174,6 +211,9 @@ def _describe_content(path: Path, head: bytes) -> str:
         )
     if not head:
         return "an empty file (0 bytes)"
+    wide = utf16_text(head)
+    if wide is not None:
+        return f"{wide}, which msdata does not read: {RESAVE_UTF8}"
     text = decode_text(head)
     if text is None:
         return f"binary data starting with {head[:16].hex(' ')}"
@@ -293,7 +333,12 @@ def load_stream(path: PathLike, stream: str | None = None, **options: Any) -> St
     ``stream`` matches a stream name exactly, or a ROS topic with or without its leading slash.
     The error lists the stream names when there are several and none was chosen.
     """
-    streams = load(path, **options)
+    return select_stream(load(path, **options), stream, path)
+
+
+def select_stream(streams: list[Stream], stream: str | None, path: PathLike) -> Stream:
+    """The one stream of ``streams`` (what :func:`load` returned for ``path``) that :func:`load_stream`
+    returns: the only one, or the one named ``stream`` (a ROS topic with or without its leading slash)."""
     names = [s.name for s in streams]
     if stream is None:
         if len(streams) == 1:

@@ -19,6 +19,8 @@ from msdata.errors import FormatError, ParameterError, describe
 if TYPE_CHECKING:
     import pandas as pd
 
+    from msdata.errors import Finding
+
 __all__ = [
     "ACC_UNITS",
     "ANGLE_UNITS",
@@ -32,6 +34,7 @@ __all__ = [
     "read_head",
     "sanitize_name",
     "unit_factor",
+    "utf16_text",
 ]
 
 HEAD_BYTES = 65536
@@ -88,6 +91,39 @@ def read_head(path: Path, n: int = HEAD_BYTES) -> bytes:
         return b""
     with path.open("rb") as fh:
         return fh.read(n)
+
+
+def utf16_text(head: bytes) -> str | None:
+    r"""A description of UTF-16 (or UTF-32) text, which msdata does not read, or ``None``.
+
+    Recognised by a byte-order mark or by NUL bytes at every other position of mostly-ASCII text.
+
+    >>> utf16_text("a,b\n1,2\n".encode("utf-16"))
+    'UTF-16 text (little-endian, with a byte-order mark)'
+    >>> utf16_text(b"a,b\n1,2\n") is None
+    True
+    """
+    boms = (
+        (b"\xff\xfe\x00\x00", "UTF-32 text (little-endian, with a byte-order mark)"),
+        (b"\x00\x00\xfe\xff", "UTF-32 text (big-endian, with a byte-order mark)"),
+        (b"\xff\xfe", "UTF-16 text (little-endian, with a byte-order mark)"),
+        (b"\xfe\xff", "UTF-16 text (big-endian, with a byte-order mark)"),
+    )
+    for bom, what in boms:
+        if head.startswith(bom):
+            return what
+    sample = head[:4096]
+    if len(sample) >= 8:
+        even, odd = sample[0::2], sample[1::2]
+        if odd.count(0) > 0.9 * len(odd) and even.count(0) < 0.1 * len(even):
+            return "UTF-16 text (little-endian, without a byte-order mark)"
+        if even.count(0) > 0.9 * len(even) and odd.count(0) < 0.1 * len(odd):
+            return "UTF-16 text (big-endian, without a byte-order mark)"
+    return None
+
+
+RESAVE_UTF8 = "re-save the file as UTF-8 (e.g. in a text editor: Save As, encoding UTF-8)"
+"""The fix for text files in an encoding msdata does not read."""
 
 
 def decode_text(head: bytes) -> str | None:
@@ -172,6 +208,74 @@ def seconds_to_ns(t_s: NDArray[np.float64]) -> NDArray[np.int64]:
     return np.rint(np.asarray(t_s, dtype=np.float64) * 1e9).astype(np.int64)
 
 
+MAX_ANGLE_DEG = 360.0
+"""Largest meaningful |angle| of an Euler-angle column, degrees: larger values are masked."""
+
+
+def mask_angles(angles: NDArray[np.float64], what: str, where: str, *, degrees: bool) -> Finding | None:
+    """Mask (NaN, in place, whole rows) Euler angles (in degrees when ``degrees``, else radians) that are
+    infinite or beyond ±:data:`MAX_ANGLE_DEG`; the ``impossible_values`` finding, or ``None``."""
+    from msdata.errors import Finding
+
+    limit = (MAX_ANGLE_DEG if degrees else np.radians(MAX_ANGLE_DEG)) * (1 + 1e-9)
+    with np.errstate(invalid="ignore"):
+        bad = (np.isinf(angles) | (np.abs(angles) > limit)).any(axis=1)
+    if not bad.any():
+        return None
+    i = int(np.flatnonzero(bad)[0])
+    row = angles[i][np.isfinite(angles[i])]
+    big = float(np.max(np.abs(row))) if row.size else float("inf")
+    shown = f"{big if degrees else np.degrees(big):.3g}°"
+    angles[bad] = np.nan
+    return Finding(
+        "warning",
+        "impossible_values",
+        f"{int(bad.sum())} samples of {what} are infinite or beyond ±{MAX_ANGLE_DEG:g}° (the first in data "
+        f"row {i + 1}: {shown}): masked (NaN)",
+        int(bad.sum()),
+        where,
+    )
+
+
+def data_line(path: Path, header_line: int, row: int, comment: str | None = None) -> int | None:
+    """The 1-based line number in ``path`` of data row ``row`` (0-based) of a table whose header is on
+    line ``header_line`` (1-based), skipping blank lines (and ``comment`` lines) as the CSV reader does;
+    ``None`` when the file is shorter."""
+    seen = -1
+    try:
+        with path.open("r", encoding="utf-8", errors="replace", newline=None) as fh:
+            for no, line in enumerate(fh, start=1):
+                if no <= header_line:
+                    continue
+                body = line.strip()
+                if not body or (comment and body.startswith(comment)):
+                    continue
+                seen += 1
+                if seen == row:
+                    return no
+    except OSError:
+        return None
+    return None
+
+
+def not_text_error(path: Path, head: bytes, expected: str) -> FormatError:
+    """The error for a file a text reader cannot decode: UTF-16 text (re-save as UTF-8), binary or
+    empty content."""
+    wide = utf16_text(head)
+    if wide is not None:
+        return FormatError(
+            describe(
+                "text in an encoding msdata does not read",
+                file=path,
+                expected=f"{expected} in UTF-8",
+                found=wide,
+                fix=RESAVE_UTF8,
+            )
+        )
+    found = "an empty file (0 bytes)" if not head else f"binary data starting with {head[:16].hex(' ')}"
+    return FormatError(describe("not a text file", file=path, expected=expected, found=found))
+
+
 def no_file_error(path: Path) -> FormatError:
     """The error for a path that does not exist."""
     return FormatError(
@@ -191,10 +295,14 @@ COLUMN_STREAM_OPTIONS = (
     "time",
     "time_unit",
     "time_format",
+    "time_fine",
+    "time_fine_unit",
     "acc",
     "acc_unit",
+    "acc_order",
     "gyr",
     "gyr_unit",
+    "gyr_order",
     "quat",
     "quat_order",
     "euler",
@@ -202,6 +310,7 @@ COLUMN_STREAM_OPTIONS = (
     "euler_unit",
     "reference_frame",
     "sensor_axes",
+    "vector_frame",
     "rate_hz",
     "extras",
 )
@@ -242,8 +351,9 @@ def read_csv_checked(
     except pd.errors.EmptyDataError as err:
         raise FormatError(describe(empty, file=path, found=empty_found)) from err
     except (pd.errors.ParserError, pd.errors.ParserWarning) as err:
+        text = str(err).strip()
+        m = re.search(r"Expected (\d+) fields in line (\d+), saw (\d+)", text)
+        found = f"{m.group(3)} cells on line {m.group(2)} (the header has {m.group(1)})" if m else text
         raise FormatError(
-            describe(
-                "rows do not match the header", file=path, expected=expected, found=str(err).strip(), fix=fix
-            )
+            describe("rows do not match the header", file=path, expected=expected, found=found, fix=fix)
         ) from err

@@ -11,6 +11,7 @@ stage              function                                             result
 6. run metrics     :func:`~msdata.pipeline.run_metrics.compute_run_metrics`  head roll, r, a_y per run × role
 7. drive model     :func:`~msdata.pipeline.model.run_drive_model`      run and drive MSI (SVC model), MISC
 8. ratings         :func:`~msdata.pipeline.ratings.rate_drive`         ratings beside the predicted MISC
+9. grading         :func:`~msdata.pipeline.grade.grade_findings`       each finding's severity for the drive
 =================  ==================================================  =====================================
 
 :func:`analyse_drive` (:mod:`msdata.pipeline.drive`) composes them; each stage returns a small dataclass

@@ -85,7 +85,8 @@ def analyse_drive(
     streams: Mapping[str, Stream] | None = None,
     **options: Any,
 ) -> DriveResult:
-    """Analyse one drive: load → clocks → mountings → runs → frames → run metrics → drive model → ratings.
+    """Analyse one drive: load → clocks → mountings → runs → frames → run metrics → drive model → ratings,
+    then the findings graded for this drive (:func:`msdata.pipeline.grade.grade_findings`).
 
     Parameters
     ----------
@@ -109,6 +110,7 @@ def analyse_drive(
     """
     from msdata.pipeline.clocks import align_streams
     from msdata.pipeline.frames import compute_frames
+    from msdata.pipeline.grade import grade_findings
     from msdata.pipeline.load import load_streams
     from msdata.pipeline.model import run_drive_model
     from msdata.pipeline.mountings import estimate_mountings
@@ -119,20 +121,19 @@ def analyse_drive(
 
     drive = session.drive(drive_id)
     opts = resolve_options(session, **options)
-    loaded = load_streams(drive, streams)
+    loaded = load_streams(drive, streams, max_gap_s=opts.max_gap_s)
     aligned = align_streams(drive, loaded, opts)
     if aligned is None:
-        return _empty(session, drive, opts, loaded.findings, loaded.log)
+        return _empty(session, drive, opts, grade_findings(loaded.findings, drive, opts), loaded.log)
     mountings = estimate_mountings(drive, loaded, aligned)
     try:
         acc_v = vehicle_acc(aligned, mountings)
         frames = compute_frames(drive, loaded, aligned, mountings, opts)
     except MsdataError as err:
         crit = Finding("critical", "vehicle_frames_failed", str(err), drive=drive.id, stream="vehicle_imu")
-        return _empty(
-            session, drive, opts, [*loaded.findings, *aligned.findings, *mountings.findings, crit], []
-        )
-    runs = find_runs(drive, aligned, acc_v)
+        found = [*loaded.findings, *aligned.findings, *mountings.findings, crit]
+        return _empty(session, drive, opts, grade_findings(found, drive, opts), [])
+    runs = find_runs(drive, aligned, acc_v, vehicle=loaded.streams["vehicle_imu"], stills=mountings.stills)
     metrics = compute_run_metrics(drive, frames, runs, opts)
     model = run_drive_model(drive, frames, runs, metrics, mountings, opts)
     vehicle = loaded.streams.get("vehicle_imu")
@@ -158,7 +159,7 @@ def analyse_drive(
         drive_signals=model.drive_signals,
         alignment=_alignment_table(session, drive, loaded, aligned, mountings, frames),
         runs=_runs_table(runs),
-        findings=findings,
+        findings=grade_findings(findings, drive, opts),
         log=[*loaded.log, *aligned.log, *mountings.log],
         ratings=rated.table,
     )
@@ -255,11 +256,37 @@ def _alignment_table(
                 "mounting": mountings.specs.get(label, ""),
                 "mount_stills": len(m.stills_s) if m else 0,
                 "mount_spread_deg": m.spread_deg if m else np.nan,
+                "mount_source": m.source if m else "",
+                "mount_residual_deg": m.residual_deg if m else np.nan,
                 "heading_offset_mean_deg": circular_mean_deg(d) if d.size else np.nan,
                 "heading_offset_range_deg": float(np.degrees(np.ptp(np.unwrap(d)))) if d.size else np.nan,
             }
         )
+    rows += _source_rows(session, drive, loaded)
     return pd.DataFrame(rows, columns=list(ALIGNMENT_COLUMNS))
+
+
+def _source_rows(session: Session, drive: DriveSpec, loaded: Loaded) -> list[dict[str, Any]]:
+    """One alignment row per further source of a role: its clock mapping onto the first source."""
+    rows = []
+    for spec in loaded.specs.values():
+        for i, src in enumerate(spec.sources, start=1):
+            est = loaded.source_clocks.get(spec.source_label(i))
+            if est is None:
+                continue
+            rows.append(
+                {
+                    "session": session.name,
+                    "drive": drive.id,
+                    "stream": spec.source_label(i),
+                    "sensor": src.sensor,
+                    "file": str(src.path),
+                    **{k: v for k, v in est.to_dict().items() if k != "stream"},
+                    "mounting": f"that of {spec.label}",
+                    "mount_stills": 0,
+                }
+            )
+    return rows
 
 
 def _runs_table(runs: Runs) -> pd.DataFrame:

@@ -76,7 +76,10 @@ def head_input(hf: HeadFrames, gravity: FloatArray, sl: slice) -> dict[str, Any]
 def head_roll_zero(drive: DriveSpec, role: str) -> str:
     """What the absolute head roll of a role is measured about: ``"mounting"`` (a given mounting: the
     sensor's own upright), ``"calibration"`` (a declared calibration posture), ``"stills"`` (the resting
-    posture in the still periods, taken as upright), ``""`` without a head orientation stream."""
+    posture in the still periods, taken as upright), ``"vehicle"`` (a head rigid with the car: the vehicle
+    IMU's upright), ``""`` without a head orientation stream."""
+    if role in drive.vehicle_heads:
+        return "vehicle"
     spec = drive.head_orientation.get(role)
     if spec is None:
         return ""
@@ -141,7 +144,9 @@ def _head_part(
     return vals, sig, cov
 
 
-def _findings(vals: dict[str, Any], cov: float, ok: bool, options: DriveOptions, **ctx: Any) -> list[Finding]:
+def _findings(
+    vals: dict[str, Any], cov: float, ok: bool, options: DriveOptions, rigid: bool, **ctx: Any
+) -> list[Finding]:
     out = []
     if not ok and cov > 0:
         msg = (
@@ -150,6 +155,8 @@ def _findings(vals: dict[str, Any], cov: float, ok: bool, options: DriveOptions,
         )
         out.append(Finding("error", "head_coverage", msg, **ctx))
     for col in ("corr_lat_acc_head_roll", "corr_lat_acc_head_roll_rel"):
+        if rigid and col.endswith("_rel"):
+            continue  # a head declared rigid with the car has no relative roll by definition
         if ok and not math.isfinite(vals[col]):
             which = "relative to the vehicle" if col.endswith("_rel") else "w.r.t. the earth vertical"
             msg = (
@@ -166,6 +173,8 @@ def measure_run(
     gravity: FloatArray | None,
     seg: RunSegment,
     options: DriveOptions,
+    *,
+    rigid: bool = False,
     **context: Any,
 ) -> tuple[dict[str, Any], pd.DataFrame, list[Finding], bool]:
     """One run × role: the metric values, the signals table, the findings (with ``context``: drive, run,
@@ -181,6 +190,8 @@ def measure_run(
         The run (its window is inclusive at both edges, :func:`run_slice`).
     options
         The drive's options (grid rate, lag range, minimum coverage).
+    rigid
+        The head is declared rigid with the car: no ``correlation_undefined`` for its (zero) relative roll.
     """
     import pandas as pd
 
@@ -192,14 +203,74 @@ def measure_run(
     return (
         {**vvals, **hvals},
         pd.DataFrame({**vsig, **hsig}),
-        _findings(hvals, cov, ok, options, **context),
+        _findings(hvals, cov, ok, options, rigid, **context),
         ok,
     )
 
 
+_LAT_METRICS = "rms_lat_acc_m_s2, lat_freq_hz, msdv_y_m_s1_5, the head-roll correlations and the runs"
+_HEAD_ROLL_METRICS = "the head-roll RMS, mean and correlations"
+
+
+def needed_signals(frames: Frames, role: str | None) -> list[tuple[str, FloatArray, str]]:
+    """(signal, values on the grid, what needs it) for the vehicle (``role`` None) or one role's head."""
+    vf = frames.vehicle
+    if role is None:
+        out = [
+            ("vehicle lateral acceleration a_y", vf.acc[:, 1], _LAT_METRICS),
+            ("vehicle vertical acceleration a_z", vf.acc[:, 2], "msdv_z_m_s1_5"),
+        ]
+        if vf.orientation_source == "orientation":
+            out.append(("vehicle roll", vf.roll_rad, "rms_vehicle_roll_deg"))
+        return out
+    hf = frames.heads.get(role)
+    if hf is None:
+        return []
+    return [
+        ("head roll", hf.roll_rad, _HEAD_ROLL_METRICS),
+        ("head angular velocity ω", hf.omega, "the MSI"),
+        ("head specific force f", hf.f, "the MSI"),
+    ]
+
+
+def missing_signal_findings(drive: DriveSpec, frames: Frames, runs: Runs) -> list[Finding]:
+    """A critical ``signal_missing`` finding for every signal a metric needs that is NaN throughout: once
+    for the drive when it is NaN over the whole recording (an axis not recorded, earth-axis data that
+    could not be rotated, ...), else per run where it is NaN over the whole run."""
+    out: list[Finding] = []
+    t = frames.vehicle.t
+    for role in (None, *drive.roles):
+        stream = "vehicle_imu" if role is None else None
+        for name, x, what in needed_signals(frames, role):
+            fin = np.isfinite(x) if x.ndim == 1 else np.all(np.isfinite(x), axis=1)
+            if not fin.any():
+                msg = f"{name} is NaN throughout the drive (not recorded or not usable): {what} are NaN"
+                out.append(
+                    Finding("critical", "signal_missing", msg, drive=drive.id, stream=stream, role=role)
+                )
+                continue
+            for seg in runs.segments:
+                if not fin[run_slice(t, seg)].any():
+                    run = int(seg.run) if seg.run is not None else None
+                    msg = f"{name} is NaN throughout the run: {what} are NaN for this run"
+                    out.append(
+                        Finding(
+                            "critical",
+                            "signal_missing",
+                            msg,
+                            drive=drive.id,
+                            stream=stream,
+                            run=run,
+                            role=role,
+                        )
+                    )
+    return out
+
+
 def compute_run_metrics(drive: DriveSpec, frames: Frames, runs: Runs, options: DriveOptions) -> RunMetrics:
-    """Metrics and signals of every found run × role (rows of missing runs are added by the drive)."""
-    out = RunMetrics({}, {}, set())
+    """Metrics and signals of every found run × role (rows of missing runs are added by the drive), and a
+    ``signal_missing`` critical finding for every signal a metric needs that is NaN throughout."""
+    out = RunMetrics({}, {}, set(), missing_signal_findings(drive, frames, runs))
     for seg in runs.segments:
         run = int(seg.run) if seg.run is not None else -1
         for role in drive.roles:
@@ -209,6 +280,7 @@ def compute_run_metrics(drive: DriveSpec, frames: Frames, runs: Runs, options: D
                 frames.gravity.get(role),
                 seg,
                 options,
+                rigid=role in drive.vehicle_heads,
                 drive=drive.id,
                 run=run,
                 role=role,

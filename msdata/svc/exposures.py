@@ -33,7 +33,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from msdata.errors import ParameterError, describe
 from msdata.svc.exposure import DEFAULT_REST_DT_S, nearest_output_index, rest_times, simulate_exposure
-from msdata.svc.model import METHODS, _as_vectors, _check_finite, _scan_time
+from msdata.svc.model import METHODS, as_vectors, require_finite, scan_time
 from msdata.svc.params import MISCParams, ModelParams, SVCParams, get_params
 
 __all__ = [
@@ -124,7 +124,7 @@ def _gravities(name: str, v: ArrayLike, m: int) -> FloatArray:
 
 
 def _exposure_input(i: int, t: ArrayLike, omega: ArrayLike, f: ArrayLike) -> tuple[FloatArray, ...]:
-    ta, step, dev, kdev, tol = _scan_time(t)
+    ta, step, dev, kdev, tol = scan_time(t)
     if dev > tol:
         raise ParameterError(
             describe(
@@ -135,8 +135,8 @@ def _exposure_input(i: int, t: ArrayLike, omega: ArrayLike, f: ArrayLike) -> tup
                 fix="resample first (msdata.svc.resample_input)",
             )
         )
-    w = _as_vectors(f"omega[{i}]", "rad/s", omega, ta.size, check_finite=False)
-    fa = _as_vectors(f"f[{i}]", "m/s²", f, ta.size, check_finite=False)
+    w = as_vectors(f"omega[{i}]", "rad/s", omega, ta.size, check_finite=False)
+    fa = as_vectors(f"f[{i}]", "m/s²", f, ta.size, check_finite=False)
     if w.ndim != 2 or fa.ndim != 2:
         raise ParameterError(
             describe(
@@ -146,8 +146,8 @@ def _exposure_input(i: int, t: ArrayLike, omega: ArrayLike, f: ArrayLike) -> tup
                 found=f"omega {w.shape}, f {fa.shape}",
             )
         )
-    _check_finite(f"omega[{i}]", w)
-    _check_finite(f"f[{i}]", fa)
+    require_finite(f"omega[{i}]", w)
+    require_finite(f"f[{i}]", fa)
     return ta, np.ascontiguousarray(w), np.ascontiguousarray(fa)
 
 
@@ -327,7 +327,7 @@ class SymptomStages:
         ``n_jobs`` says: a few milliseconds of work gain nothing from threads, and lose a lot when the
         machine is busy (a thread waiting for a core)."""
         from msdata.svc import _kernels_fit
-        from msdata.svc.stimuli import _run_parallel
+        from msdata.svc.stimuli import run_parallel
 
         ra = np.ascontiguousarray(np.atleast_2d(np.asarray(rows, dtype=np.float64)))
         out = np.empty((ra.shape[0], self.obs_step.size))
@@ -338,7 +338,7 @@ class SymptomStages:
         if n_jobs == 1 or ra.shape[0] * self.h.size < PARALLEL_MIN_STEPS:
             _kernels_fit.misc_from_stages(*args)
         else:
-            _run_parallel(n_jobs, _kernels_fit.misc_from_stages_parallel, *args)
+            run_parallel(n_jobs, _kernels_fit.misc_from_stages_parallel, *args)
         return np.ascontiguousarray(out[:, self.order])
 
 

@@ -26,7 +26,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from msdata.errors import ParameterError, describe
-from msdata.svc.model import METHODS, _as_vectors, _check_dt, _check_finite, _scan_time
+from msdata.svc.model import METHODS, as_vectors, check_step, require_finite, scan_time
 from msdata.svc.params import SVCParams, get_msi_params
 
 __all__ = [
@@ -38,6 +38,7 @@ __all__ = [
     "make_stimuli",
     "predict_incidence",
     "resolve_param_sets",
+    "run_parallel",
     "vertical_sine_stimuli",
 ]
 
@@ -142,7 +143,7 @@ def make_stimuli(
         Non-uniform or too short ``t``; wrong shapes; non-finite values; observation times outside the
         record or a list whose length is not the number of conditions.
     """
-    ta, step, dev, kdev, tol = _scan_time(t)
+    ta, step, dev, kdev, tol = scan_time(t)
     if dev > tol:
         raise ParameterError(
             describe(
@@ -154,15 +155,15 @@ def make_stimuli(
             )
         )
     n = ta.size
-    fa = _as_vectors("f", "m/s²", f, n, check_finite=False)
+    fa = as_vectors("f", "m/s²", f, n, check_finite=False)
     if fa.ndim == 2:
         fa = fa[None]
-    _check_finite("f", fa)
+    require_finite("f", fa)
     m = fa.shape[0]
     if omega is None:
         wa = np.zeros((1, n, 3))
     else:
-        wa = _as_vectors("omega", "rad/s", omega, n)
+        wa = as_vectors("omega", "rad/s", omega, n)
         if wa.ndim == 2:
             wa = wa[None]
         if wa.shape[0] not in (1, m):
@@ -291,7 +292,7 @@ def vertical_sine_stimuli(
                 found=f"{fr.tolist()} Hz, {ar.tolist()} g",
             )
         )
-    step = _check_dt(dt_s)
+    step = check_step(dt_s)
     dur = float(duration_s)
     if not (math.isfinite(dur) and dur >= step):
         raise ParameterError(
@@ -370,7 +371,7 @@ def _threads(n_jobs: int) -> int:
     return avail if n_jobs == -1 else min(int(n_jobs), avail)
 
 
-def _run_parallel(n_jobs: int, kernel: Any, *args: Any) -> None:
+def run_parallel(n_jobs: int, kernel: Any, *args: Any) -> None:
     """Call a numba ``prange`` kernel on ``n_jobs`` threads (restoring the previous thread count)."""
     import numba
 
@@ -424,7 +425,7 @@ def predict_incidence(
     out = np.empty((ns * m, samples.size))
     from msdata.svc import _kernels
 
-    _run_parallel(
+    run_parallel(
         n_jobs, _kernels.run_batch_sampled, stimuli.omega, stimuli.f, stimuli.dt_s, parr, code,
         i_w, i_f, i_p, samples.astype(np.int64), out,
     )  # fmt: skip
@@ -463,7 +464,7 @@ class ConflictStages:
         blocks = [_kernels.lag_block_weights(ph, ga) for ph, ga in mats]
         rows = np.column_stack([1.0 / la[:, 0] ** 2, la[:, 2], which.reshape(-1).astype(np.float64)])
         out = np.empty((la.shape[0], m, samples.size))
-        _run_parallel(
+        run_parallel(
             n_jobs, _kernels.msi_from_stages, self.stages,
             np.stack([mt[0] for mt in mats]), np.stack([mt[1] for mt in mats]),
             np.stack([b[0] for b in blocks]), np.stack([b[1] for b in blocks]),
@@ -484,7 +485,7 @@ def compute_conflict_stages(
     code = _method_code(method)
     m, n = stimuli.n_conditions, stimuli.t.size
     stages = np.empty((m, n - 1, 4 if code == 1 else 1))
-    _run_parallel(
+    run_parallel(
         n_jobs, _kernels.conflict_stages_batch, stimuli.omega, stimuli.f, stimuli.dt_s, p.as_array(),
         code, stimuli.omega_index(), stages,
     )  # fmt: skip

@@ -402,5 +402,49 @@ def test_documented_families_and_columns_are_the_tables(full_run: tuple[Path, ob
     fits = list(pd.read_csv(out / "misc_fits.csv", nrows=0).columns)
     assert fits == misc_fit_columns(MISC_PARAMETER_FIELDS)
     any_case = set(re.findall(r"`([A-Za-z_0-9<>]+)`", session_doc))
-    missing = [c for c in misc_fit_columns(["<field>"]) if c not in any_case]
+    wanted = [c for c in misc_fit_columns(["<field>"]) if c != "<field>"] + list(MISC_PARAMETER_FIELDS)
+    missing = [c for c in wanted if c not in any_case]
     assert not missing, f"misc_fits columns not documented in docs/session.md: {missing}"
+
+
+# --------------------------------------------------------------------------- ratings and personal models
+
+
+def test_sample_personal_models_against_the_truth(full_run: tuple[Path, object]) -> None:
+    """msdata run on the sample fits every participant's personal MISC model: the true parameters lie in
+    the 95 % intervals for most participants, the fitted model is as close to the ratings as the true one
+    is (the rating noise), the leave-one-drive-out error is not smaller, and each participant's report
+    shows the ratings beside the predictions."""
+    import json
+
+    out, outcome = full_run
+    truth = json.loads((SAMPLE / "truth.json").read_text(encoding="utf-8"))
+    fits = pd.read_csv(out / "misc_fits.csv")
+    ratings = pd.read_csv(out / "ratings.csv")
+    assert sorted(fits["participant"]) == sorted(truth["participants"]) and set(fits["role"]) == {"all"}
+    assert outcome.misc_fits is not None and len(outcome.misc_fits) == 6  # type: ignore[attr-defined]
+    inside = 0
+    for row in fits.itertuples():
+        true = truth["participants"][row.participant]["misc"]["params"]
+        inside += all(
+            getattr(row, f"{k}_ci_low") <= v <= getattr(row, f"{k}_ci_high") for k, v in true.items()
+        )
+        mine = ratings[ratings.participant == row.participant]
+        true_misc = np.concatenate(
+            [
+                np.asarray(truth["drives"][d]["misc_ratings"]["true_misc"][r])
+                for d, r in mine[["drive", "role"]].drop_duplicates().itertuples(index=False)
+            ]
+        )
+        noise = float(np.sqrt(np.mean((mine["misc_rating"].to_numpy() - true_misc) ** 2)))
+        assert row.rmse_misc < noise + 0.15, (row.participant, row.rmse_misc, noise)
+        assert row.loo_rmse_misc >= row.rmse_misc
+        fitted = np.sqrt(np.mean((mine["misc_personal"] - mine["misc_rating"]) ** 2))
+        assert fitted == pytest.approx(row.rmse_misc, rel=1e-9)
+    assert inside >= 4
+    assert (ratings["phase"].isin(["motion", "rest"])).all() and len(ratings) == sum(
+        len(d["misc_ratings"]["times_s"]) * 2 for d in truth["drives"].values()
+    )
+    assert list((out / ".cache").glob("misc-*.pkl"))
+    _, text, _ = pdf_text(out / "reports" / "P02.pdf")
+    assert "P02: rated vs predicted MISC" in text and "personal model" in text

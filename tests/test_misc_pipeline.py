@@ -204,3 +204,20 @@ def test_fitted_parameters_compared_between_roles_with_wilcoxon() -> None:
     only_one = fits[fits.role == "driver"]
     table, _ = session_comparisons(metrics, None, misc_fits=only_one)
     assert "misc_fit_by_role" not in set(table["family"])
+
+
+def test_worked_example_predicts_a_new_drive(capsys: pytest.CaptureFixture[str]) -> None:
+    """pipelines/misc_personal_model.py: P02's model fitted without P02-mild predicts P02's ratings there
+    about as well as their rating noise allows, far better than the published average set."""
+    import importlib.util
+
+    path = Path(__file__).resolve().parents[1] / "pipelines" / "misc_personal_model.py"
+    spec = importlib.util.spec_from_file_location("misc_personal_model", path)
+    assert spec is not None and spec.loader is not None
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    assert mod.main(["--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert "P02-mild" not in out["fitted_on"] and out["n_ratings"] > 5
+    assert out["rmse_new_drive_personal_misc"] < 0.6
+    assert out["rmse_new_drive_published_misc"] > 2.0

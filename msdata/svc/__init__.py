@@ -16,6 +16,7 @@ See :func:`simulate` and ``docs/svc.md`` (equations, parameter sets, methods and
 from __future__ import annotations
 
 from msdata.svc.exposure import Exposure, simulate_exposure
+from msdata.svc.exposures import ExposureStimuli, make_exposure_stimuli, predict_exposures
 from msdata.svc.fit import FitResult, fit
 from msdata.svc.model import METHODS, SVCResult, resample_input, simulate
 from msdata.svc.params import (
@@ -36,6 +37,7 @@ __all__ = [
     "PARAMETER_FIELDS",
     "PARAMETER_SETS",
     "Exposure",
+    "ExposureStimuli",
     "FitResult",
     "MISCParams",
     "ModelParams",
@@ -43,6 +45,8 @@ __all__ = [
     "SVCResult",
     "fit",
     "get_params",
+    "make_exposure_stimuli",
+    "predict_exposures",
     "resample_input",
     "simulate",
     "simulate_exposure",

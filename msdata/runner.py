@@ -1059,6 +1059,15 @@ def summary_text(outcome: RunOutcome) -> str:
         lines.append("Wilcoxon signed-rank (paper convention):")
         for r in s.itertuples():
             lines.append(f"  {r.family:<22} {r.metric:<30} {r.condition!s:<12} {r.text}")
+    fits = outcome.misc_fits
+    if fits is not None and len(fits):
+        lines.append("")
+        lines.append(
+            "personal MISC models (fitted to the ratings; RMSE and leave-one-drive-out RMSE, MISC points):"
+        )
+        shown = [c for c in ("b_m_s2", "K", "beta1_s", "beta2_s", "rmse_misc", "loo_rmse_misc") if c in fits]
+        table = fits.set_index(["participant", "role"])[shown]
+        lines.append(table.to_string(float_format=lambda v: f"{v:.3g}"))
     f = outcome.findings
     if len(f):
         counts = f["severity"].value_counts()

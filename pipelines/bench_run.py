@@ -24,6 +24,7 @@ import sys
 import tempfile
 import time
 import tomllib
+from functools import partial
 from pathlib import Path
 from statistics import median
 
@@ -41,6 +42,18 @@ def replicate_session(src: Path, dst: Path, copies: int) -> Path:
     ids = [p["id"] for p in tomllib.loads(text)["participants"]]
     drive_ids = [d["id"] for d in tomllib.loads(text)["drives"]]
     out = [head]
+    dst.mkdir(parents=True, exist_ok=True)
+
+    def ratings_copy(m: re.Match[str], k: int) -> str:
+        """A copy of a drive's ratings table with the copy's participant ids, in ``dst``."""
+        table = (src / m.group(1)).read_text(encoding="utf-8")
+        for pid in ids:
+            table = re.sub(rf"^{re.escape(pid)},", f"{pid}_{k},", table, flags=re.M)
+        path = dst / f"copy{k}" / m.group(1)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_text(table, encoding="utf-8")
+        return f'ratings = "{path.as_posix()}"'
+
     for k in range(copies):
         block = pre_drives + drives
         for pid in ids:
@@ -48,8 +61,8 @@ def replicate_session(src: Path, dst: Path, copies: int) -> Path:
         for did in drive_ids:
             block = re.sub(rf'^id = "{re.escape(did)}"', f'id = "{did}_{k}"', block, flags=re.M)
         block = re.sub(r'file = "([^"]+)"', lambda m: f'file = "{(src / m.group(1)).as_posix()}"', block)
+        block = re.sub(r'^ratings = "([^"]+)"', partial(ratings_copy, k=k), block, flags=re.M)
         out.append(block)
-    dst.mkdir(parents=True, exist_ok=True)
     (dst / "session.toml").write_text("\n".join(out), encoding="utf-8")
     return dst
 

@@ -221,3 +221,34 @@ def test_worked_example_predicts_a_new_drive(capsys: pytest.CaptureFixture[str])
     assert "P02-mild" not in out["fitted_on"] and out["n_ratings"] > 5
     assert out["rmse_new_drive_personal_misc"] < 0.6
     assert out["rmse_new_drive_published_misc"] > 2.0
+
+
+def test_personal_models_per_role_table(session, analysed) -> None:  # type: ignore[no-untyped-def]
+    """fit_misc_by = "role": one row per participant × role present in the ratings, schema columns,
+    intervals around the values, personal predictions merged into the session's ratings."""
+    import dataclasses
+
+    from msdata.pipeline import fit_personal_models
+    from msdata.schema import misc_fit_columns
+    from msdata.svc import MISC_PARAMETER_FIELDS
+
+    a = dataclasses.replace(session.analysis, fit_misc_by="role", fit_misc_free=("b", "beta1"))
+    pm = fit_personal_models(dataclasses.replace(session, analysis=a), list(analysed.values()))
+    t = pm.table
+    assert list(t.columns) == misc_fit_columns(MISC_PARAMETER_FIELDS)
+    keys = set(zip(t["participant"], t["role"], strict=True))
+    assert {("P02", "driver"), ("P02", "passenger"), ("P01", "driver"), ("P03", "passenger")} <= keys
+    row = t[(t.participant == "P02") & (t.role == "driver")].iloc[0]
+    assert row["free"] == "b_m_s2,beta1_s" and row["n_drives"] == 3
+    assert set(row["drives"].split(",")) == {"P02-mild", "P02-hard-run1", "P02-hard-runs2-3"}
+    assert row["b_m_s2_ci_low"] < row["b_m_s2"] < row["b_m_s2_ci_high"] and math.isnan(row["K_ci_low"])
+    assert row["K"] == get_params(MISC).K  # fixed at the start set
+    r = pm.ratings
+    mine = r[(r.participant == "P02") & (r.role == "driver")]
+    assert mine["misc_personal"].notna().all()
+    fit = next(f for f in pm.fits if (f.participant, f.role) == ("P02", "driver"))
+    np.testing.assert_allclose(np.sort(mine["misc_personal"]), np.sort(fit.result.predicted))
+    c = pm.courses
+    assert set(c.loc[(c.participant == "P02") & (c.role == "driver"), "drive"]) == set(
+        row["drives"].split(",")
+    )

@@ -371,7 +371,11 @@ def fit_personal_models(
     a = session.analysis
     start = misc_params[0] if misc_params else "inoue2025_misc"
     rows, fits, findings, courses = [], [], [], []
-    for pid, role in _groups(session, results):
+    groups = _groups(session, results)
+    if not groups:
+        msg = "fit_misc is on, but no analysed drive has ratings: no personal MISC model"
+        findings.append(Finding("warning", "misc_fit_skipped", msg, source="misc_fit"))
+    for pid, role in groups:
         who = f"participant {pid}" + (f" as {role}" if role else "")
         try:
             pf = fit_personal_model(

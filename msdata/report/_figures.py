@@ -1,7 +1,9 @@
 """Figures of the reports (also usable on their own, e.g. from ``pipelines/``).
 
-Every function draws on matplotlib axes it is given (or creates) and returns the figure; labels carry
-units and sign conventions.
+Every function draws on the matplotlib axes it is given (or creates a figure) and returns the figure;
+labels carry units, frames and sign conventions. Lines are drawn with at most a few hundred points per
+panel (:func:`msdata.report._layout.decimate`): the page cannot show more, and fewer points keep the
+PDFs small and fast to write.
 """
 
 from __future__ import annotations
@@ -10,6 +12,8 @@ from collections.abc import Mapping, Sequence
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
+
+from msdata.report._layout import decimate, spread_labels
 
 if TYPE_CHECKING:
     import pandas as pd
@@ -21,45 +25,47 @@ __all__ = [
     "HEAD_ROLL_LABEL",
     "ROLE_COLORS",
     "VEH_ROLL_LABEL",
+    "metric_label",
     "plot_condition_timeseries",
     "plot_msi_courses",
     "plot_param_comparison",
     "plot_role_comparison",
     "plot_roll_scatter",
-    "plot_run_timeseries",
 ]
 
+ROLES = ("driver", "passenger")
 ROLE_COLORS = {"driver": "#1f77b4", "passenger": "#d62728"}
 PARAM_STYLES = ("-", "--", ":", "-.")
-AY_LABEL = "vehicle lateral acc. $a_y$ [m/s²]\n(+ = left)"
-VEH_ROLL_LABEL = "vehicle roll $\\phi_v$ [deg]\n(+ = right side down)"
-HEAD_ROLL_LABEL = "head roll $\\phi_h$ [deg]\n(earth vertical, + = right side down)"
+AY_LABEL = "vehicle lateral acc. a_y [m/s²]\n(vehicle axes, + = left)"
+VEH_ROLL_LABEL = "vehicle roll [deg]\n(+ = right side down)"
+HEAD_ROLL_LABEL = "head roll [deg]\n(earth vertical, + = right side down)"
+MAX_LABELLED = 16  # more participants than this: no name labels (they would not fit), said in the caption
 
 METRIC_LABELS = {
-    "rms_head_roll_deg": "RMS head roll angle [deg]\n(about the declared zero)",
-    "rms_head_roll_demeaned_deg": "RMS head roll angle [deg]\n(about the run mean)",
-    "corr_lat_acc_head_roll": "correlation r($a_y$, $\\phi_h$) [-]\n(+ = head rolls centrifugally)",
-    "rms_lat_acc_m_s2": "RMS lateral acceleration [m/s²]",
+    "rms_head_roll_deg": "RMS head roll [deg]\n(about the declared zero)",
+    "rms_head_roll_demeaned_deg": "RMS head roll [deg]\n(about the run mean)",
+    "corr_lat_acc_head_roll": "r(a_y, head roll) [-]\n(+ = head rolls centrifugally)",
+    "rms_lat_acc_m_s2": "RMS lateral acc. [m/s²]",
 }
 
-
 MSI_LABELS = {
-    "run_end": "predicted MSI at the end of the run [%]",
-    "run_peak": "predicted MSI, peak after the run [%]",
-    "drive_end": "predicted MSI at the end of the drive [%]",
-    "drive_peak": "predicted MSI, peak after the drive [%]",
+    "run_end": "run MSI at the run's end [%]",
+    "run_peak": "run MSI peak (run, then rest) [%]",
+    "drive_end": "drive MSI at the drive's end [%]",
+    "drive_peak": "drive MSI peak (drive, then rest) [%]",
 }
 
 
 def metric_label(column: str) -> str:
-    """Axis label with units for a metrics- or drives-table column (the MSI quantity named)."""
+    """Axis label with units for a metrics- or drives-table column; an MSI column is named in full
+    (quantity and parameter set, as the statistics table's ``metric`` column spells it)."""
     from msdata.schema import parse_msi_column
 
     if column in METRIC_LABELS:
         return METRIC_LABELS[column]
     parsed = parse_msi_column(column)
     if parsed and parsed[0] in MSI_LABELS:
-        return f"{MSI_LABELS[parsed[0]]}\n({parsed[1]})"
+        return f"{MSI_LABELS[parsed[0]]}\n{column}"
     return column
 
 
@@ -70,8 +76,25 @@ def _params_of(column: str) -> str:
     return parsed[1] if parsed else column
 
 
-def _participant_means(metrics: pd.DataFrame, value: str) -> pd.DataFrame:
-    return metrics.groupby(["condition", "role", "participant"], sort=True)[value].mean().reset_index()
+def _participant_means(table: pd.DataFrame, value: str) -> pd.DataFrame:
+    return table.groupby(["condition", "role", "participant"], sort=True)[value].mean().reset_index()
+
+
+def _row_axes(n: int, axes: Sequence[Axes] | None, figsize: tuple[float, float]) -> list[Axes]:
+    import matplotlib.pyplot as plt
+
+    if axes is not None:
+        return list(axes)
+    _, axs = plt.subplots(1, max(n, 1), figsize=figsize, sharey=True, squeeze=False)
+    return list(axs[0])
+
+
+def _bar(ax: Axes, x: float, values: np.ndarray, color: str, alpha: float = 0.35) -> None:
+    """Mean ± SD (ddof = 1) of the finite ``values`` as a bar with an error bar."""
+    v = values[np.isfinite(values)]
+    if v.size:
+        sd = float(v.std(ddof=1)) if v.size > 1 else 0.0
+        ax.bar(x, float(v.mean()), yerr=sd, capsize=4, color=color, alpha=alpha, edgecolor=color, width=0.6)
 
 
 def plot_role_comparison(
@@ -82,47 +105,42 @@ def plot_role_comparison(
     axes: Sequence[Axes] | None = None,
     title: str | None = None,
 ) -> Figure:
-    """Paper Figs. 10–12: mean ± SD by role per condition, with each participant's mean over runs
-    as a point and a line joining the same participant's two roles."""
-    import matplotlib.pyplot as plt
-
+    """Paper Figs. 10–12: per condition, a bar per role (mean ± SD over participants) and each
+    participant's value (mean over their runs or drives) as a point, a line joining the same
+    participant's two roles, labels spread so that they never overlap. All panels share the y axis."""
     conds = list(conditions) if conditions else sorted(metrics["condition"].unique())
-    if axes is None:
-        _, axs = plt.subplots(1, len(conds), figsize=(7.5, 3.6), sharey=True, squeeze=False)
-        axes = list(axs[0])
+    axes = _row_axes(len(conds), axes, (7.5, 3.6))
     fig: Any = axes[0].figure
     pm = _participant_means(metrics, value)
-    roles = ["driver", "passenger"]
+    label_names = pm["participant"].nunique() <= MAX_LABELLED
+    to_label: list[tuple[Axes, list[str], list[float]]] = []
     for ax, cond in zip(axes, conds, strict=False):
         sub = pm[pm["condition"] == cond]
-        for i, role in enumerate(roles):
-            v = sub.loc[sub["role"] == role, value].to_numpy(dtype=float)
-            v = v[np.isfinite(v)]
-            if v.size:
-                ax.bar(
-                    i,
-                    v.mean(),
-                    yerr=v.std(ddof=1) if v.size > 1 else 0.0,
-                    capsize=4,
-                    color=ROLE_COLORS[role],
-                    alpha=0.35,
-                    edgecolor=ROLE_COLORS[role],
-                )
-        wide = sub.pivot_table(index="participant", columns="role", values=value)
-        for pid, row in wide.iterrows():
-            ys = [row.get(r, np.nan) for r in roles]
-            ax.plot([0, 1], ys, color="0.5", lw=0.8, zorder=2)
-            for i, r in enumerate(roles):
-                ax.scatter(i, ys[i], color=ROLE_COLORS[r], s=18, zorder=3)
-            ax.annotate(str(pid), (1.04, ys[1]), fontsize=6, color="0.4", va="center")
-        ax.set_xticks([0, 1], roles)
-        ax.set_title(f"{cond}")
+        for i, role in enumerate(ROLES):
+            _bar(ax, i, sub.loc[sub["role"] == role, value].to_numpy(dtype=float), ROLE_COLORS[role])
+        wide = sub.pivot_table(index="participant", columns="role", values=value, dropna=False)
+        wide = wide.reindex(columns=list(ROLES))
+        ys = wide.to_numpy(dtype=float)
+        if len(wide):
+            ax.plot([0, 1], ys.T, color="0.55", lw=0.7, zorder=2)
+            for i, role in enumerate(ROLES):
+                ax.plot(np.full(len(wide), i), ys[:, i], "o", color=ROLE_COLORS[role], ms=3.5, zorder=3)
+        ax.set_xticks([0, 1], list(ROLES))
+        ax.set_xlim(-0.6, 1.9)
+        ax.set_title(f"{cond}", fontsize=9)
         ax.axhline(0, color="0.8", lw=0.6, zorder=1)
         ax.grid(axis="y", alpha=0.3)
+        ax.locator_params(axis="y", nbins=5)
+        ax.margins(y=0.1)
+        to_label.append((ax, wide.index.astype(str).tolist(), list(ys[:, 1]) if len(wide) else []))
     axes[0].set_ylabel(metric_label(value))
+    for ax in axes[1:]:
+        ax.tick_params(labelleft=False)
+    if label_names:  # after every panel is drawn, so that the shared y limits are final
+        for ax, names, right in to_label:
+            spread_labels(ax, 1.0, right, names)
     if title:
         fig.suptitle(title, fontsize=10)
-    fig.subplots_adjust(left=0.14, right=0.95, bottom=0.1, top=0.84, wspace=0.15)
     return fig
 
 
@@ -132,193 +150,149 @@ def plot_param_comparison(
     *,
     role: str = "driver",
     conditions: Sequence[str] | None = None,
+    axes: Sequence[Axes] | None = None,
     title: str | None = None,
 ) -> Figure:
-    """Predicted MSI of one role under several parameter sets, per condition (paper §4.2.3)."""
-    import matplotlib.pyplot as plt
-
+    """Predicted MSI of one role under several parameter sets, per condition (paper §4.2.3): a bar per
+    set (mean ± SD over participants), each participant's values as points joined by a line."""
     conds = list(conditions) if conditions else sorted(metrics["condition"].unique())
-    fig, axs = plt.subplots(1, len(conds), figsize=(7.5, 3.4), sharey=True, squeeze=False)
+    axes = _row_axes(len(conds), axes, (7.5, 3.4))
+    fig: Any = axes[0].figure
     sub = metrics[metrics["role"] == role]
-    for ax, cond in zip(axs[0], conds, strict=False):
+    for ax, cond in zip(axes, conds, strict=False):
         s = sub[sub["condition"] == cond].groupby("participant")[list(columns)].mean()
         for i, c in enumerate(columns):
-            v = s[c].to_numpy(dtype=float)
-            ok = v[np.isfinite(v)]
-            if ok.size:
-                ax.bar(
-                    i,
-                    ok.mean(),
-                    yerr=ok.std(ddof=1) if ok.size > 1 else 0,
-                    capsize=4,
-                    color=ROLE_COLORS.get(role, "0.5"),
-                    alpha=0.25 + 0.3 * i,
-                )
-        for _, row in s.iterrows():
-            ax.plot(range(len(columns)), row.to_numpy(dtype=float), color="0.5", lw=0.8, marker="o", ms=3)
+            _bar(ax, i, s[c].to_numpy(dtype=float), ROLE_COLORS.get(role, "0.5"), alpha=0.2 + 0.3 * i)
+        if len(s):
+            ax.plot(range(len(columns)), s.to_numpy(dtype=float).T, color="0.55", lw=0.7, marker="o", ms=3)
         ax.set_xticks(range(len(columns)), [_params_of(c) for c in columns], fontsize=7)
-        ax.set_title(cond)
+        ax.set_title(cond, fontsize=9)
         ax.grid(axis="y", alpha=0.3)
-    axs[0][0].set_ylabel(metric_label(columns[0]).split("\n")[0] + f"\n({role}s)")
+        ax.locator_params(axis="y", nbins=5)
+    axes[0].set_ylabel(metric_label(columns[0]).split("\n")[0] + f"\n({role}s; set on the x axis)")
+    for ax in axes[1:]:
+        ax.tick_params(labelleft=False)
     if title:
         fig.suptitle(title, fontsize=10)
-    fig.subplots_adjust(left=0.12, right=0.97, bottom=0.12, top=0.84, wspace=0.12)
     return fig
 
 
-def plot_run_timeseries(
-    as_driver: pd.DataFrame | None,
-    as_passenger: pd.DataFrame | None,
-    *,
-    title: str = "",
-) -> Figure:
-    """One run of one participant: vehicle a_y, vehicle roll and the participant's head roll, as
-    driver and as passenger, on a shared time axis (s since the run start)."""
-    import matplotlib.pyplot as plt
-
-    fig, axs = plt.subplots(3, 1, figsize=(8.27, 7.0), sharex=True)
-    for label, sig in (("as driver", as_driver), ("as passenger", as_passenger)):
-        if sig is None:
-            continue
-        role = "driver" if label == "as driver" else "passenger"
-        c = ROLE_COLORS[role]
-        t = sig["t_run_s"].to_numpy()
-        axs[0].plot(t, sig["vehicle_acc_y_m_s2"], color=c, lw=1.0, label=f"drive {label}")
-        axs[1].plot(t, sig["vehicle_roll_deg"], color=c, lw=1.0, label=f"drive {label}")
-        axs[2].plot(t, sig["head_roll_deg"], color=c, lw=1.2, label=f"head {label}")
-    for ax, lab in zip(axs, (AY_LABEL, VEH_ROLL_LABEL, HEAD_ROLL_LABEL), strict=True):
-        ax.set_ylabel(lab, fontsize=8)
-        ax.axhline(0, color="0.8", lw=0.6)
-        ax.grid(alpha=0.3)
-        ax.legend(fontsize=7, loc="upper right")
-    axs[-1].set_xlabel("time since run start [s]")
-    fig.suptitle(title, fontsize=10)
-    fig.subplots_adjust(left=0.16, right=0.97, bottom=0.07, top=0.93, hspace=0.12)
-    return fig
+TS_COLUMNS = ("vehicle_acc_y_m_s2", "vehicle_roll_deg", "head_roll_deg")
+TS_LABELS = (AY_LABEL, VEH_ROLL_LABEL, HEAD_ROLL_LABEL)
 
 
 def plot_condition_timeseries(
-    runs: Sequence[tuple[int, pd.DataFrame | None, pd.DataFrame | None]], *, title: str = ""
-) -> Figure:
-    """Every run of one condition for one participant, a column per run: vehicle a_y, vehicle roll
-    and the participant's head roll, as driver and as passenger (time since the run start)."""
-    import matplotlib.pyplot as plt
-
-    ncol = max(len(runs), 1)
-    fig, axs = plt.subplots(3, ncol, figsize=(11.69, 8.27), sharex="col", sharey="row", squeeze=False)
-    labels = (AY_LABEL, VEH_ROLL_LABEL, HEAD_ROLL_LABEL)
-    columns = ("vehicle_acc_y_m_s2", "vehicle_roll_deg", "head_roll_deg")
-    for j, (run, as_driver, as_passenger) in enumerate(runs):
+    runs: Sequence[tuple[int, pd.DataFrame | None, pd.DataFrame | None]],
+    axes: Sequence[Sequence[Axes]],
+) -> None:
+    """Runs of one condition for one participant, a row per run and a column per quantity: vehicle
+    a_y, vehicle roll and the participant's head roll, as driver and as passenger (time since the
+    run start). ``axes`` is ``len(runs)`` rows × 3."""
+    for row, (run, as_driver, as_passenger) in zip(axes, runs, strict=False):
         for role, sig in (("driver", as_driver), ("passenger", as_passenger)):
             if sig is None:
                 continue
-            t = sig["t_run_s"].to_numpy()
-            for i, col in enumerate(columns):
-                who = "head" if i == 2 else "drive"
-                axs[i][j].plot(
-                    t, sig[col].to_numpy(), color=ROLE_COLORS[role], lw=1.0, label=f"{who} as {role}"
-                )
-        axs[0][j].set_title(f"run {run}")
-        axs[2][j].set_xlabel("time since run start [s]")
-        for i in range(3):
-            axs[i][j].axhline(0, color="0.8", lw=0.6)
-            axs[i][j].grid(alpha=0.3)
-    for i, lab in enumerate(labels):
-        axs[i][0].set_ylabel(lab, fontsize=8)
-        axs[i][0].legend(fontsize=7, loc="upper right")
-    fig.suptitle(title, fontsize=10)
-    fig.subplots_adjust(left=0.1, right=0.98, bottom=0.08, top=0.91, hspace=0.1, wspace=0.06)
-    return fig
+            cut = decimate(len(sig), 700)
+            t = sig["t_run_s"].to_numpy()[cut]
+            for ax, col in zip(row, TS_COLUMNS, strict=True):
+                ax.plot(t, sig[col].to_numpy()[cut], color=ROLE_COLORS[role], lw=0.8)
+        for ax in row:
+            ax.axhline(0, color="0.8", lw=0.5)
+            ax.grid(alpha=0.3)
+            ax.locator_params(nbins=5)
+        row[0].text(
+            -0.42, 0.5, f"run {run}", transform=row[0].transAxes, rotation=90, va="center", fontsize=9
+        )
+        row[1].set_xlabel("time since run start [s]", fontsize=7, labelpad=1)
+    for ax, lab in zip(axes[0], TS_LABELS, strict=True):
+        ax.set_title(lab, fontsize=7.5)
 
 
 def plot_roll_scatter(
-    signals: Mapping[tuple[str, str], Sequence[pd.DataFrame]], *, title: str = ""
-) -> Figure:
+    signals: Mapping[tuple[str, str], Sequence[pd.DataFrame]],
+    axes: Sequence[Sequence[Axes]],
+    conditions: Sequence[str],
+) -> None:
     """Head roll vs vehicle lateral acceleration per (condition, role), all runs pooled, with
-    Pearson's r (computed with SciPy on the plotted samples)."""
-    import matplotlib.pyplot as plt
+    Pearson's r over every sample (SciPy); at most 1500 samples drawn per panel. ``axes``: a row per
+    condition, a column per role."""
     from scipy.stats import pearsonr
 
-    keys = sorted(signals)
-    conds = sorted({k[0] for k in keys})
-    fig, axs = plt.subplots(
-        len(conds), 2, figsize=(8.27, 3.4 * max(len(conds), 1)), squeeze=False, sharex=True, sharey=True
-    )
-    for i, cond in enumerate(conds):
-        for j, role in enumerate(("driver", "passenger")):
-            ax = axs[i][j]
+    for i, cond in enumerate(conditions):
+        for j, role in enumerate(ROLES):
+            ax = axes[i][j]
             frames = signals.get((cond, role), [])
+            ax.axhline(0, color="0.8", lw=0.5)
+            ax.axvline(0, color="0.8", lw=0.5)
+            ax.grid(alpha=0.3)
+            ax.set_xlabel("a_y [m/s²] (+ = left)", fontsize=7, labelpad=1)
+            if j == 0:
+                ax.set_ylabel("head roll [deg]\n(+ = right side down)", fontsize=7)
             if not frames:
-                ax.set_axis_off()
+                ax.set_title(f"{cond}, as {role}: no run in this role", fontsize=8)
                 continue
             ay = np.concatenate([f["vehicle_acc_y_m_s2"].to_numpy(dtype=float) for f in frames])
             ph = np.concatenate([f["head_roll_deg"].to_numpy(dtype=float) for f in frames])
             ok = np.isfinite(ay) & np.isfinite(ph)
-            ax.scatter(ay[ok], ph[ok], s=2, alpha=0.3, color=ROLE_COLORS[role], rasterized=True)
             r = pearsonr(ay[ok], ph[ok]).statistic if ok.sum() > 2 else float("nan")
-            ax.set_title(f"{cond}, {role}: r = {r:.2f} (n = {int(ok.sum())} samples)", fontsize=9)
-            ax.axhline(0, color="0.8", lw=0.6)
-            ax.axvline(0, color="0.8", lw=0.6)
-            ax.grid(alpha=0.3)
-            if i == len(conds) - 1:
-                ax.set_xlabel(AY_LABEL.replace("\n", " "), fontsize=8)
-            if j == 0:
-                ax.set_ylabel(HEAD_ROLL_LABEL, fontsize=8)
-    fig.suptitle(title, fontsize=10)
-    fig.subplots_adjust(left=0.14, right=0.97, bottom=0.08, top=0.92, hspace=0.25, wspace=0.15)
-    return fig
-
-
-def msi_signal_column(params: str) -> str:
-    """The MSI time-course column of a signals table."""
-    from msdata.schema import msi_column
-
-    return msi_column("signal", params)
+            cut = decimate(int(ok.sum()), 1500)
+            ax.plot(
+                ay[ok][cut], ph[ok][cut], ".", ms=1.2, alpha=0.5, color=ROLE_COLORS[role], rasterized=True
+            )
+            ax.set_title(f"{cond}, as {role}: r = {r:.2f} ({int(ok.sum())} samples)", fontsize=8)
 
 
 def plot_msi_courses(
-    signals: Mapping[tuple[str, str], Sequence[tuple[int, pd.DataFrame]]],
+    courses: Mapping[tuple[str, str], Sequence[tuple[str, pd.DataFrame, dict[str, tuple[float, float]]]]],
     params: Sequence[str],
-    *,
-    title: str = "",
-) -> Figure:
-    """The SVC MSI time course of every run per (condition, role), one line style per parameter
-    set."""
-    import matplotlib.pyplot as plt
+    axes: Sequence[Sequence[Axes]],
+    conditions: Sequence[str],
+) -> None:
+    """The drive MSI time course per (condition, role): the model from the drive's first still sample
+    through the drive and the rest after it, one line style per parameter set, the peak marked (from
+    the drives table: ``peaks[set] = (peak %, time s)``). Every panel shares the y axis. ``axes``: a
+    row per condition, a column per role."""
+    from msdata.schema import msi_column
 
-    keys = sorted(signals)
-    conds = sorted({k[0] for k in keys})
-    fig, axs = plt.subplots(
-        len(conds), 2, figsize=(8.27, 3.4 * max(len(conds), 1)), squeeze=False, sharex=True
-    )
-    for i, cond in enumerate(conds):
-        for j, role in enumerate(("driver", "passenger")):
-            ax = axs[i][j]
-            runs = signals.get((cond, role), [])
-            if not runs:
-                ax.set_axis_off()
+    for i, cond in enumerate(conditions):
+        for j, role in enumerate(ROLES):
+            ax = axes[i][j]
+            ax.grid(alpha=0.3)
+            ax.set_xlabel("time since the drive's first still sample [min]", fontsize=7, labelpad=1)
+            if j == 0:
+                ax.set_ylabel("drive MSI time course [%]\n(msi_pct, drive then rest)", fontsize=7)
+            items = courses.get((cond, role), [])
+            if not items:
+                ax.set_title(f"{cond}, as {role}: no drive in this role", fontsize=8)
                 continue
-            for k, p in enumerate(params):
-                col = msi_signal_column(p)
-                for n, (run, sig) in enumerate(runs):
+            ends = []
+            for drive, sig, peaks in items:
+                t = sig["t_s"].to_numpy(dtype=float)
+                t0 = t[0]
+                motion = (sig["phase"] == "motion").to_numpy() if "phase" in sig else np.ones(len(t), bool)
+                ends.append((t[motion][-1] - t0) / 60.0 if motion.any() else np.nan)
+                for k, p in enumerate(params):
+                    col = msi_column("signal", p)
                     if col not in sig:
                         continue
-                    ax.plot(
-                        sig["t_run_s"],
-                        sig[col],
-                        PARAM_STYLES[k % len(PARAM_STYLES)],
-                        color=ROLE_COLORS[role],
-                        alpha=0.4 + 0.6 * (n + 1) / len(runs),
-                        lw=1.0,
-                        label=f"{p}, run {run}",
-                    )
-            ax.set_title(f"{cond}, {role}", fontsize=9)
-            ax.grid(alpha=0.3)
-            ax.legend(fontsize=6, loc="upper left")
-            if j == 0:
-                ax.set_ylabel("predicted MSI [%]")
-            if i == len(conds) - 1:
-                ax.set_xlabel("time since run start [s]")
-    fig.suptitle(title, fontsize=10)
-    fig.subplots_adjust(left=0.14, right=0.97, bottom=0.08, top=0.92, hspace=0.25, wspace=0.15)
-    return fig
+                    y = sig[col].to_numpy(dtype=float)
+                    idx = np.r_[
+                        np.flatnonzero(motion)[decimate(int(motion.sum()), 300)], np.flatnonzero(~motion)
+                    ]
+                    idx = idx[decimate(len(idx), 600)]
+                    style = PARAM_STYLES[k % len(PARAM_STYLES)]
+                    ax.plot((t[idx] - t0) / 60.0, y[idx], style, color=ROLE_COLORS[role], lw=0.9)
+                    if p in peaks and np.isfinite(peaks[p][0]):
+                        pk, tp = peaks[p]
+                        ax.plot([(tp - t0) / 60.0], [pk], "v", color="k", ms=4)
+                        ax.annotate(
+                            f"{pk:#.3g} %",
+                            ((tp - t0) / 60.0, pk),
+                            xytext=(3, 3 + 8 * k),
+                            textcoords="offset points",
+                            fontsize=6,
+                        )
+            for e in ends:
+                ax.axvline(e, color="0.6", lw=0.6, ls=":")
+            names = ", ".join(d for d, _, _ in items)
+            ax.set_title(f"{cond}, as {role}: {names}", fontsize=8)

@@ -1,0 +1,287 @@
+"""The group report ``reports/group.pdf``.
+
+Pages (all A4 portrait): the text (session, means, what the statistics compare), figure pages with
+two figures each (the paper's Figs. 10–12 on the statistics' quantities, the drivers' MSI under the
+parameter sets), each with a caption saying what bars and points are and how long the runs were, then
+the Wilcoxon tests (per test: n, the pairs, who was dropped and why, a flag when n < 5), the findings
+per code and provenance, flowing on from one another.
+"""
+
+from __future__ import annotations
+
+import re
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+from msdata.report._figures import plot_param_comparison, plot_role_comparison
+from msdata.report._layout import A4, TextFlow, _save, caption, figure_page, grid_axes
+from msdata.report._pdf import (
+    SIGNS_LINES,
+    Outputs,
+    choices_line,
+    durations_text,
+    findings_by_code,
+    fmt,
+    load_outputs,
+    msi_cols,
+    pdf_file,
+    provenance_lines,
+    table_lines,
+)
+from msdata.schema import msi_column
+
+if TYPE_CHECKING:
+    import pandas as pd
+    from matplotlib.axes import Axes
+    from matplotlib.backends.backend_pdf import PdfPages
+
+__all__ = ["dropped_of", "write_group_report"]
+
+MIN_N = 5
+"""Below this many non-zero pairs a test is flagged (the normal approximation is coarse; read p_exact)."""
+PANELS_PER_ROW = 3
+ROW_IN = 2.9
+
+MSI_MEANING = {
+    "drive_peak": "the model over the whole drive from its first still sample, then the rest; its maximum",
+    "run_peak": "the model over the run's window, then the rest; its maximum",
+    "run_end": "the model over the run's window; at its last sample",
+}
+
+
+@dataclass
+class Block:
+    """One figure of a figure page: a title, a row (or rows) of panels, a caption."""
+
+    title: str
+    panels: int
+    draw: Callable[[list[Axes]], Any]
+    caption: str
+
+    @property
+    def rows(self) -> int:
+        return -(-max(self.panels, 1) // PANELS_PER_ROW)
+
+    def height(self) -> float:
+        return 0.35 + self.rows * ROW_IN + 0.15 + 0.13 * (len(self.caption) // 120 + 1) + 0.3
+
+
+def _draw_block(fig: Any, top: float, b: Block) -> float:
+    w, h = A4
+    fig.text(0.6 / w, 1 - top / h, b.title, fontsize=10, va="top")
+    ncols = min(b.panels, PANELS_PER_ROW)
+    axes = grid_axes(fig, top + 0.4, b.rows * ROW_IN, b.rows, ncols, sharey=True, left_in=1.15, wspace_in=0.15)
+    flat = [ax for row in axes for ax in row][: b.panels]
+    for ax in [ax for row in axes for ax in row][b.panels :]:
+        ax.set_axis_off()
+    b.draw(flat)
+    used = caption(fig, top + 0.4 + b.rows * ROW_IN + 0.05, b.caption)
+    return 0.4 + b.rows * ROW_IN + 0.05 + used + 0.3
+
+
+def _figure_pages(pdf: PdfPages, blocks: Sequence[Block], title: str, footer: str) -> None:
+    page: list[Block] = []
+    room = A4[1] - 1.0 - 0.5
+    for b in blocks:
+        if page and sum(x.height() for x in page) + b.height() > room:
+            _render_page(pdf, page, title, footer)
+            page = []
+        page.append(b)
+    if page:
+        _render_page(pdf, page, title, footer)
+
+
+def _render_page(pdf: PdfPages, blocks: Sequence[Block], title: str, footer: str) -> None:
+    fig = figure_page(title, footer)
+    top = 1.0
+    for b in blocks:
+        top += _draw_block(fig, top, b)
+    _save(pdf, fig)
+
+
+def _n_text(table: pd.DataFrame, value: str, conds: Sequence[str]) -> str:
+    from msdata.report._figures import ROLES
+
+    parts = []
+    for c in conds:
+        sub = table[(table["condition"] == c) & table[value].notna()]
+        parts.append(f"{c}: " + ", ".join(f"{sub.loc[sub.role == r, 'participant'].nunique()} {r}s" for r in ROLES))
+    return "; ".join(parts)
+
+
+def _role_block(o: Outputs, table: pd.DataFrame, value: str, title: str, what: str, per: str) -> Block:
+    conds = sorted(table["condition"].unique())
+    text = (
+        f"Bars: mean ± SD over the participants ({_n_text(table, value, conds)}); points: each participant's "
+        f"value (the mean over their {per} in that condition and role); a grey line joins a participant's two "
+        f"roles, labelled with their id. Blue: driver; red: passenger. y: {value}, {what}. {durations_text(o)}."
+    )
+    return Block(title, len(conds), lambda axes: plot_role_comparison(table, value, conditions=conds, axes=axes), text)
+
+
+def _blocks(o: Outputs) -> list[Block]:
+    m = o.metrics
+    blocks = [
+        _role_block(
+            o,
+            m,
+            o.head_roll_column,
+            "Fig. 10: RMS head roll angle during the runs",
+            "the RMS head roll of a run (against the earth vertical)",
+            "runs",
+        ),
+        _role_block(
+            o,
+            m,
+            "corr_lat_acc_head_roll",
+            "Fig. 11: correlation of vehicle lateral acceleration and head roll",
+            "Pearson r(a_y, head roll) over a run; > 0 the head rolls centrifugally (passively)",
+            "runs",
+        ),
+    ]
+    mt, q = o.msi_table(), o.msi_quantity
+    per = "drives" if q.startswith("drive") else "runs"
+    cols = [msi_column(q, p) for p in o.params if msi_column(q, p) in mt.columns]
+    for col, p in zip(cols, o.params, strict=False):
+        blocks.append(
+            _role_block(o, mt, col, f"Fig. 12: predicted MSI, {q.replace('_', ' ')} ({p})", f"{MSI_MEANING[q]}, %", per)
+        )
+    if len(cols) > 1:
+        conds = sorted(mt["condition"].unique())
+        text = (
+            f"Drivers only. Bars: mean ± SD over the drivers; points joined by a line: one driver's {q.replace('_', ' ')} "
+            f"MSI (mean over their {per}) under each parameter set ({', '.join(cols)}). {durations_text(o)}."
+        )
+        blocks.append(
+            Block(
+                "Drivers' predicted MSI under the parameter sets (paper §4.2.3)",
+                len(conds),
+                lambda axes: plot_param_comparison(mt, cols, role="driver", conditions=conds, axes=axes),
+                text,
+            )
+        )
+    return blocks
+
+
+def dropped_of(findings_text: str) -> list[str]:
+    """Who a comparison dropped and why, from its ``findings`` text (``unpaired_dropped`` and
+    ``no_valid_runs`` of :mod:`msdata.stats`): ``["P07 (no passenger)", "P03 (no valid run)"]``."""
+    out: list[str] = []
+    for m in re.finditer(r"unpaired [^:]*: (.*?)(?:;|$)", findings_text):
+        out += [x.strip() for x in re.findall(r"[^,]+\([^)]*\)", m.group(1))]
+    for m in re.finditer(r"no valid run \(all NaN\) for (.*?); pair", findings_text):
+        out += [f"{x.strip()} (no valid run)" for x in m.group(1).split(",")]
+    return out
+
+
+def stats_lines(o: Outputs) -> list[str]:
+    """Per test: the paper-style result, exact p, n and the pairs, who was dropped and why, and a flag
+    when n < 5; then the comparisons that could not be computed."""
+    st = o.stats
+    lines: list[str] = []
+    for r in st.to_dict("records") if len(st) else []:
+        n = int(r["n"])
+        holm = f", p_holm = {r['p_holm']:.3f}" if "p_holm" in r else ""
+        lines.append(f"{r['family']} / {r['metric']} / {r['condition']}: {r['x_label']} vs {r['y_label']}")
+        lines.append(f"    {r['text']}; exact p = {fmt(r['p_exact'])}{holm}")
+        pairs = str(r.get("pairs") or "")
+        lines.append(f"    n = {n} non-zero pairs ({int(r.get('zeros', 0))} zero); paired: {pairs.replace(',', ', ') or '-'}")
+        dropped = dropped_of(str(r.get("findings") or ""))
+        lines.append(f"    dropped: {', '.join(dropped) if dropped else 'nobody'}")
+        flags = []
+        if n < MIN_N:
+            flags.append(f"n = {n} < {MIN_N}: too few pairs for a reliable test")
+        if bool(r.get("disagree", False)):
+            flags.append("the exact p and the normal approximation disagree at alpha")
+        if flags:
+            lines.append("    FLAG: " + "; ".join(flags))
+    f = o.findings
+    skipped = f[(f["code"] == "comparison_skipped")] if len(f) and "code" in f else f.iloc[0:0] if len(f) else f
+    if len(skipped):
+        lines += ["", "Comparisons not computed:"]
+        lines += [f"    {' '.join(str(msg).split())}" for msg in skipped["message"]]
+    return lines or ["no statistics (see the findings)"]
+
+
+def _text(o: Outputs, flow: TextFlow) -> None:
+    m = o.metrics
+    sess = o.provenance.get("session", {})
+    flow.add(
+        "",
+        [
+            f"Session: {sess.get('name')}   date: {sess.get('date') or 'not given'}",
+            f"Participants: {m['participant'].nunique() if len(m) else 0}   run × role rows: {len(m)}",
+            "Conditions: " + (", ".join(sorted(m["condition"].unique())) if len(m) else "none"),
+            (durations_text(o) or "no runs").capitalize() + ".",
+            choices_line(o),
+            *SIGNS_LINES,
+        ],
+    )
+    if not len(m):
+        return
+    means = m.groupby(["condition", "role"]).mean(numeric_only=True).reset_index()
+    motion = [
+        ("condition", "cond", 0),
+        ("role", "role", 0),
+        ("duration_s", "T[s]", 1),
+        ("rms_head_roll_deg", "RMS roll[deg]", 2),
+        ("rms_head_roll_demeaned_deg", "RMS-mean[deg]", 2),
+        ("corr_lat_acc_head_roll", "r(ay,roll)", 3),
+        ("xcorr_lag_s", "lag[s]", 2),
+        ("rms_lat_acc_m_s2", "RMS ay[m/s2]", 2),
+        ("lat_freq_hz", "f_lat[Hz]", 3),
+    ]
+    flow.add("Means over participants and runs", table_lines(means, motion, keys=2))
+    d = o.drives
+    if d is not None and len(d):
+        dm = d.groupby(["condition", "role"]).mean(numeric_only=True).reset_index()
+        flow.add(
+            "Predicted MSI per drive [%], mean over drives",
+            [
+                "The 6-DOF SVC model over the whole drive, then the rest (end = at the last sample, peak = maximum).",
+                *table_lines(dm, [("condition", "cond", 0), ("role", "role", 0), ("duration_s", "T[s]", 0), *msi_cols(o.params, ("drive_end", "drive_peak"))], keys=2),
+            ],
+        )
+    flow.add(
+        "Predicted MSI per run [%], mean over runs",
+        [
+            "The model over a run's window only (end of the run, and peak when the run is followed by rest).",
+            *table_lines(means, [("condition", "cond", 0), ("role", "role", 0), *msi_cols(o.params, ("run_end", "run_peak"))], keys=2),
+        ],
+    )
+
+
+def write_group_report(out_dir: str | Path, *, outputs: Outputs | None = None) -> Path:
+    """Write ``reports/group.pdf``: the paper's Figs. 10–12 on the statistics' quantities (mean ± SD
+    bars, individual points), the drivers under the parameter sets, the Wilcoxon tests with n, the pairs
+    and who was dropped, the findings per code and provenance. Every page is A4 portrait."""
+    import matplotlib.pyplot as plt
+
+    o = outputs if outputs is not None else load_outputs(out_dir)
+    version = str(o.provenance.get("msdata_version", ""))
+    sess = o.provenance.get("session", {})
+    path = o.out_dir / "reports" / "group.pdf"
+    footer = f"msdata {version} · session {sess.get('name')} · group report"
+    with pdf_file(path, f"msdata group report: session {sess.get('name')}", f"session {sess.get('name')}: drivers vs passengers", version) as pdf:
+        flow = TextFlow("Group report: head tilt of drivers and passengers", footer)
+        _text(o, flow)
+        flow.render(pdf)
+        if len(o.metrics):
+            _figure_pages(pdf, _blocks(o), "Group report: drivers vs passengers", footer)
+        tail = TextFlow("Group report: statistics, findings, provenance", footer)
+        tail.add(
+            "Wilcoxon signed-rank tests (paper convention)",
+            [
+                "z > 0 when the first-named group tends to exceed the second; normal approximation without continuity",
+                "correction, tie-corrected variance; r = |z|/sqrt(n); each participant's mean over runs (or drives).",
+                "",
+                *stats_lines(o),
+            ],
+        )
+        tail.add("Data-quality findings, per code (all of them: findings.csv)", findings_by_code(o.findings, examples=2))
+        tail.add("Provenance", provenance_lines(o))
+        tail.render(pdf)
+    plt.close("all")
+    return path

@@ -1,0 +1,231 @@
+"""Page layout of the reports: one page size (A4 portrait), text flowing over pages, figure pages with
+fixed margins in inches (so that nothing is clipped whatever the number of panels), captions, and
+labels spread apart so that they never overlap.
+
+Everything here is presentation only; the numbers come from the tables the reports read.
+"""
+
+from __future__ import annotations
+
+import textwrap
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+if TYPE_CHECKING:
+    from matplotlib.axes import Axes
+    from matplotlib.backends.backend_pdf import PdfPages
+    from matplotlib.figure import Figure
+
+__all__ = [
+    "A4",
+    "PAGE_MARGIN_IN",
+    "TextFlow",
+    "decimate",
+    "figure_page",
+    "grid_axes",
+    "spread_labels",
+    "wrap",
+]
+
+A4 = (8.27, 11.69)
+"""Every page of every report: A4 portrait, inches."""
+
+PAGE_MARGIN_IN = 0.6
+TEXT_PT = 7.5
+LINE_IN = TEXT_PT * 1.25 / 72.0
+CHARS_PER_LINE = 116  # DejaVu Sans Mono at 7.5 pt across A4 minus the margins
+HEADING_PT = 10.5
+TITLE_PT = 12.5
+
+
+def wrap(text: str, width: int = CHARS_PER_LINE, indent: str = "") -> list[str]:
+    """``text`` wrapped to ``width`` characters (continuation lines indented by ``indent``)."""
+    return textwrap.wrap(text, width, subsequent_indent=indent, break_on_hyphens=False) or [""]
+
+
+def figure_page(title: str, footer: str = "") -> Figure:
+    """A new A4 portrait page with ``title`` at the top and ``footer`` at the bottom."""
+    import matplotlib.pyplot as plt
+
+    fig = plt.figure(figsize=A4)
+    _page_header(fig, title, footer)
+    return fig
+
+
+def _page_header(fig: Figure, title: str, footer: str) -> None:
+    w, h = A4
+    fig.text(PAGE_MARGIN_IN / w, 1 - 0.45 / h, title, fontsize=TITLE_PT, va="top")
+    if footer:
+        fig.text(1 - PAGE_MARGIN_IN / w, 0.3 / h, footer, fontsize=6.5, ha="right", color="0.4")
+
+
+def grid_axes(
+    fig: Figure,
+    top_in: float,
+    height_in: float,
+    nrows: int,
+    ncols: int,
+    *,
+    left_in: float = 1.05,
+    right_in: float = PAGE_MARGIN_IN,
+    hspace_in: float = 0.55,
+    wspace_in: float = 0.3,
+    sharex: bool = False,
+    sharey: bool | str = False,
+) -> list[list[Axes]]:
+    """A grid of axes in the band ``top_in`` … ``top_in + height_in`` from the top of the page.
+
+    Margins and gaps are in inches, so the labels always have the same room (``left_in`` for two-line
+    y labels, ``hspace_in`` for tick labels and an x label under each row). ``sharey="col"`` shares
+    the y axis within each column, ``True`` across the whole grid.
+    """
+    w, h = A4
+    width = (w - left_in - right_in - wspace_in * (ncols - 1)) / ncols
+    height = (height_in - hspace_in * nrows) / nrows
+    axes: list[list[Axes]] = []
+    first: Axes | None = None
+    for i in range(nrows):
+        row = []
+        for j in range(ncols):
+            x = left_in + j * (width + wspace_in)
+            y = h - top_in - (i + 1) * height - i * hspace_in
+            ycol = axes[0][j] if axes and sharey == "col" else None
+            share = {
+                "sharex": first if sharex else None,
+                "sharey": ycol or (first if sharey is True else None),
+            }
+            ax = fig.add_axes((x / w, y / h, width / w, height / h), **share)
+            first = first or ax
+            row.append(ax)
+        axes.append(row)
+    return axes
+
+
+def caption(fig: Figure, top_in: float, text: str, *, width: int = 125) -> float:
+    """Write ``text`` wrapped under a figure band starting ``top_in`` from the top; returns the height
+    used, inches."""
+    w, h = A4
+    lines = wrap(text, width)
+    fig.text(PAGE_MARGIN_IN / w, 1 - top_in / h, "\n".join(lines), fontsize=7, va="top", linespacing=1.3)
+    return len(lines) * 7 * 1.3 / 72.0
+
+
+def decimate(n: int, max_points: int = 900) -> slice:
+    """Every k-th sample so that at most ``max_points`` are drawn (the page cannot show more)."""
+    step = max(1, int(np.ceil(n / max_points)))
+    return slice(None, None, step)
+
+
+def spread_labels(
+    ax: Axes, x: float, ys: Sequence[float], labels: Sequence[str], *, fontsize: float = 6
+) -> None:
+    """Labels at ``x`` beside the points ``ys``, moved apart vertically so that they never overlap
+    (a thin leader joins a moved label to its point)."""
+    pts = [(float(y), str(lab)) for y, lab in zip(ys, labels, strict=True) if np.isfinite(y)]
+    if not pts:
+        return
+    pts.sort()
+    lo, hi = ax.get_ylim()
+    bbox = ax.get_window_extent()
+    height_pt = bbox.height * 72.0 / ax.figure.dpi if bbox.height else 100.0
+    gap = (hi - lo) * (fontsize * 1.15) / max(height_pt, 1.0)
+    placed: list[float] = []
+    for y, _ in pts:
+        placed.append(max(y, placed[-1] + gap) if placed else y)
+    overflow = placed[-1] - (hi - gap / 2)
+    if overflow > 0:  # push the stack down, keeping the gaps
+        placed = [p - overflow for p in placed]
+        for k in range(len(placed) - 2, -1, -1):
+            placed[k] = min(placed[k], placed[k + 1] - gap)
+    for (y, lab), yp in zip(pts, placed, strict=True):
+        ax.annotate(
+            lab,
+            (x, y),
+            xytext=(x + 0.12, yp),
+            textcoords="data",
+            fontsize=fontsize,
+            color="0.35",
+            va="center",
+            annotation_clip=False,
+            arrowprops={"arrowstyle": "-", "color": "0.7", "lw": 0.4} if abs(yp - y) > gap / 4 else None,
+        )
+
+
+@dataclass
+class TextFlow:
+    """Sections of monospace text flowing over as many A4 pages as they need (never a page per
+    section): a section continued on the next page repeats its heading with "(continued)"."""
+
+    title: str
+    footer: str = ""
+    blocks: list[tuple[str, list[str]]] = field(default_factory=list)
+
+    def add(self, heading: str, lines: Sequence[str]) -> None:
+        """Append a section (``heading`` may be empty); long lines are wrapped."""
+        out: list[str] = []
+        for line in lines:
+            out += wrap(line, CHARS_PER_LINE, indent="    ") if len(line) > CHARS_PER_LINE else [line]
+        self.blocks.append((heading, out))
+
+    def render(self, pdf: PdfPages) -> int:
+        """Write the pages; returns how many."""
+        pages = self._paginate()
+        for k, page in enumerate(pages):
+            fig = figure_page(
+                self.title if k == 0 else f"{self.title} (page {k + 1} of the text)", self.footer
+            )
+            self._draw(fig, page)
+            _save(pdf, fig)
+        return len(pages)
+
+    def _paginate(self) -> list[list[tuple[str, list[str]]]]:
+        usable = int((A4[1] - 1.15 - 0.6) / LINE_IN)  # below the title, above the footer
+        pages: list[list[tuple[str, list[str]]]] = [[]]
+        left = usable
+        for heading, lines in self.blocks:
+            rest, cont = list(lines), False
+            while True:
+                need_head = 2 if heading else 0
+                if left < need_head + min(len(rest), 3) + 1 and pages[-1]:
+                    pages.append([])
+                    left = usable
+                take = max(left - need_head - 1, 1)
+                chunk, rest = rest[:take], rest[take:]
+                head = f"{heading} (continued)" if cont and heading else heading
+                pages[-1].append((head, chunk))
+                left -= need_head + len(chunk) + 1
+                if not rest:
+                    break
+                pages.append([])
+                left, cont = usable, True
+        return [p for p in pages if p]
+
+    @staticmethod
+    def _draw(fig: Figure, page: list[tuple[str, list[str]]]) -> None:
+        w, h = A4
+        y = 1.0
+        for heading, lines in page:
+            if heading:
+                fig.text(PAGE_MARGIN_IN / w, 1 - y / h, heading, fontsize=HEADING_PT, va="top")
+                y += 2 * LINE_IN
+            if lines:
+                fig.text(
+                    PAGE_MARGIN_IN / w,
+                    1 - y / h,
+                    "\n".join(lines),
+                    fontsize=TEXT_PT,
+                    family="DejaVu Sans Mono",
+                    va="top",
+                    linespacing=1.25,
+                )
+            y += (len(lines) + 1) * LINE_IN
+
+
+def _save(pdf: PdfPages, fig: Any) -> None:
+    import matplotlib.pyplot as plt
+
+    pdf.savefig(fig)
+    plt.close(fig)

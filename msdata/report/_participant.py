@@ -1,0 +1,270 @@
+"""The per-participant report ``reports/<participant>.pdf``.
+
+Pages (all A4 portrait): the text (who, drives, metrics per run, drive and run MSI, means), one page
+of time series per condition (a row per run, up to four runs a page), one page per two conditions
+with head roll vs a_y and the drive MSI time courses, then findings (the participant's own, per code)
+and provenance, flowing on from the text.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from msdata.errors import ParameterError, describe
+from msdata.report._figures import (
+    PARAM_STYLES,
+    ROLES,
+    plot_condition_timeseries,
+    plot_msi_courses,
+    plot_roll_scatter,
+)
+from msdata.report._layout import TextFlow, _save, caption, figure_page, grid_axes
+from msdata.report._pdf import (
+    SIGNS_LINES,
+    Column,
+    Outputs,
+    findings_by_code,
+    load_outputs,
+    msi_cols,
+    own_findings,
+    pdf_file,
+    provenance_lines,
+    table_lines,
+)
+from msdata.schema import msi_column
+
+if TYPE_CHECKING:
+    import pandas as pd
+    from matplotlib.backends.backend_pdf import PdfPages
+
+__all__ = ["write_participant_report"]
+
+RUNS_PER_PAGE = 4
+CONDITIONS_PER_PAGE = 2
+
+
+def _motion_cols() -> list[Column]:
+    return [
+        ("condition", "cond", 0),
+        ("role", "role", 0),
+        ("run", "run", 0),
+        ("drive", "drive", 0),
+        ("duration_s", "T[s]", 1),
+        ("rms_head_roll_deg", "RMS roll[deg]", 2),
+        ("rms_head_roll_demeaned_deg", "RMS-mean[deg]", 2),
+        ("corr_lat_acc_head_roll", "r(ay,roll)", 3),
+        ("xcorr_lag_s", "lag[s]", 2),
+        ("rms_lat_acc_m_s2", "RMS ay[m/s2]", 2),
+        ("lat_freq_hz", "f_lat[Hz]", 3),
+        ("msdv_y_m_s1_5", "MSDVy[m/s1.5]", 2),
+    ]
+
+
+def _mine(o: Outputs, participant: str) -> pd.DataFrame:
+    m = o.metrics
+    mine = m[m["participant"] == participant] if len(m) else m
+    if not len(mine):
+        known = sorted(m["participant"].unique()) if len(m) else []
+        raise ParameterError(
+            describe(
+                "no such participant in the metrics",
+                file=o.out_dir / "metrics.parquet",
+                field="participant",
+                expected=", ".join(known) or "a participant of the run",
+                found=repr(participant),
+            )
+        )
+    return mine
+
+
+def _text(o: Outputs, participant: str, mine: pd.DataFrame, flow: TextFlow) -> None:
+    sess = o.provenance.get("session", {})
+    meta = o.provenance.get("resolved_manifest", {}).get("participants", {}).get(participant, {})
+    extra = "   ".join(f"{k}: {v}" for k, v in sorted((meta.get("metadata") or {}).items()))
+    as_role = {r: sorted(mine.loc[mine["role"] == r, "drive"].unique()) for r in ROLES}
+    flow.add(
+        "",
+        [
+            f"Participant: {participant}   {extra}".rstrip(),
+            f"Session: {sess.get('name')}   date: {sess.get('date') or 'not given'}",
+            "Conditions: " + ", ".join(sorted(mine["condition"].unique())),
+            *(f"Drives as {r}: {', '.join(as_role[r]) or 'none'}" for r in ROLES),
+            *SIGNS_LINES,
+        ],
+    )
+    ordered = mine.sort_values(["condition", "role", "run", "drive"])
+    flow.add(
+        "Head motion per run",
+        [
+            "Head roll against the earth vertical; r and lag: vehicle a_y vs head roll (lag > 0: head after vehicle).",
+            *table_lines(ordered, _motion_cols(), keys=4),
+        ],
+    )
+    d = o.drives
+    if d is not None and len(d):
+        dm = d[d["participant"] == participant].sort_values(["condition", "role", "drive"])
+        rest = f"{float(dm['rest_s'].iloc[0]):g} s" if len(dm) else "the"
+        flow.add(
+            "Predicted MSI per drive (6-DOF SVC model) [%]",
+            [
+                f"The model over the whole drive from its first still sample, then {rest} of rest: end = at the",
+                "last sample, peak = the maximum over the drive and the rest. T = the model span, s.",
+                *table_lines(
+                    dm,
+                    [
+                        ("condition", "cond", 0),
+                        ("role", "role", 0),
+                        ("drive", "drive", 0),
+                        ("duration_s", "T[s]", 1),
+                        *msi_cols(o.params, ("drive_end", "drive_peak")),
+                    ],
+                    keys=3,
+                ),
+            ],
+        )
+    flow.add(
+        "Predicted MSI per run [%]",
+        [
+            "The model over the run's window only (end = at the run's end, peak = maximum when the run is followed",
+            "by rest); it depends on the window's edges. T = the run's duration, s.",
+            *table_lines(
+                ordered,
+                [
+                    ("condition", "cond", 0),
+                    ("role", "role", 0),
+                    ("run", "run", 0),
+                    ("duration_s", "T[s]", 1),
+                    *msi_cols(o.params, ("run_end", "run_peak")),
+                ],
+                keys=3,
+            ),
+        ],
+    )
+    means = ordered.groupby(["condition", "role"], sort=True).mean(numeric_only=True).reset_index()
+    cols = [c for c in _motion_cols() if c[0] not in ("run", "drive")]
+    flow.add("Means over runs", table_lines(means, cols, keys=2))
+
+
+def _timeseries_pages(pdf: PdfPages, o: Outputs, participant: str, mine: pd.DataFrame, footer: str) -> None:
+    for cond_key, cgrp in mine.groupby("condition", sort=True):
+        cond = str(cond_key)
+        runs: list[tuple[int, Any, Any]] = []
+        notes: list[str] = []
+        for run_key, grp in cgrp.groupby("run", sort=True):
+            run = int(run_key)  # type: ignore[call-overload]
+            sig: dict[str, Any] = {}
+            for role in ROLES:
+                rows = grp[grp["role"] == role]
+                sig[role] = o.signals(str(rows["drive"].iloc[0]), run, role) if len(rows) else None
+                if len(rows):
+                    notes.append(f"run {run} as {role}: {rows['drive'].iloc[0]}, {rows['duration_s'].iloc[0]:.1f} s")
+            runs.append((run, sig["driver"], sig["passenger"]))
+        missing = [r for r in ROLES if not (cgrp["role"] == r).any()]
+        for k in range(0, len(runs), RUNS_PER_PAGE):
+            chunk = runs[k : k + RUNS_PER_PAGE]
+            more = f" ({k // RUNS_PER_PAGE + 1}/{-(-len(runs) // RUNS_PER_PAGE)})" if len(runs) > RUNS_PER_PAGE else ""
+            fig = figure_page(f"Participant {participant}, {cond}: vehicle and head per run{more}", footer)
+            band = min(2.9, 9.0 / len(chunk)) * len(chunk)
+            axes = grid_axes(fig, 1.25, band, len(chunk), 3, left_in=1.2, wspace_in=0.75, sharey="col")
+            plot_condition_timeseries(chunk, axes)
+            text = (
+                "Blue: the participant's drive as driver; red: their drive as passenger (two drives, so the "
+                "vehicle lines differ too). Time since each run's start; "
+                + "; ".join(notes)
+                + "."
+                + (f" No {' or '.join(missing)} drive in this condition." if missing else "")
+            )
+            caption(fig, 1.25 + band + 0.15, text)
+            _save(pdf, fig)
+
+
+def _courses(o: Outputs, participant: str) -> dict[tuple[str, str], list[tuple[str, Any, dict[str, tuple[float, float]]]]]:
+    """(condition, role) → [(drive, drive signals, {set: (peak %, peak time s)})] from the drives table."""
+    d = o.drives
+    out: dict[tuple[str, str], list[tuple[str, Any, dict[str, tuple[float, float]]]]] = {}
+    if d is None or not len(d):
+        return out
+    for r in d[d["participant"] == participant].sort_values(["condition", "role", "drive"]).to_dict("records"):
+        sig = o.drive_signals(str(r["drive"]), str(r["role"]))
+        if sig is None or not len(sig):
+            continue
+        peaks = {
+            p: (float(r[msi_column("drive_peak", p)]), float(r[msi_column("drive_peak_time", p)]))
+            for p in o.params
+            if msi_column("drive_peak", p) in r and msi_column("drive_peak_time", p) in r
+        }
+        out.setdefault((str(r["condition"]), str(r["role"])), []).append((str(r["drive"]), sig, peaks))
+    return out
+
+
+def _scatter_msi_pages(pdf: PdfPages, o: Outputs, participant: str, mine: pd.DataFrame, footer: str) -> None:
+    scatter: dict[tuple[str, str], list[Any]] = {}
+    for r in mine.drop_duplicates(["drive", "run", "role"]).to_dict("records"):
+        sg = o.signals(str(r["drive"]), int(r["run"]), str(r["role"]))
+        if sg is not None:
+            scatter.setdefault((str(r["condition"]), str(r["role"])), []).append(sg)
+    courses = _courses(o, participant)
+    conds = sorted(mine["condition"].unique())
+    peaks = [pk for items in courses.values() for _, _, ps in items for pk, _ in ps.values() if np.isfinite(pk)]
+    ymax = 1.15 * max(peaks) if peaks else 1.0
+    styles = ", ".join(f"{PARAM_STYLES[k % len(PARAM_STYLES)]!r} {p}" for k, p in enumerate(o.params))
+    for k in range(0, len(conds), CONDITIONS_PER_PAGE):
+        chunk = conds[k : k + CONDITIONS_PER_PAGE]
+        fig = figure_page(f"Participant {participant}: head roll vs a_y, and the predicted MSI", footer)
+        band = 2.15 * len(chunk)
+        sc = grid_axes(fig, 1.0, band, len(chunk), 2, sharex=True, sharey=True)
+        plot_roll_scatter(scatter, sc, chunk)
+        top = 1.0 + band + 0.1
+        top += caption(
+            fig,
+            top,
+            "Every sample of every run (at most 1500 drawn a panel); r = Pearson r over all samples. "
+            "Blue: as driver; red: as passenger.",
+        )
+        ms = grid_axes(fig, top + 0.35, band, len(chunk), 2, sharex=True, sharey=True)
+        plot_msi_courses(courses, o.params, ms, chunk)
+        ms[0][0].set_ylim(0.0, ymax)
+        caption(
+            fig,
+            top + 0.35 + band + 0.1,
+            f"Drive MSI: the 6-DOF SVC model over the whole drive from its first still sample, then "
+            f"the rest (car stopped, head still); dotted vertical line: the end of the motion; triangle: the "
+            f"peak (msi_drive_peak_pct__<set>, the drives table), which comes minutes after the motion. "
+            f"Line style per parameter set: {styles}. All MSI panels share the y scale.",
+        )
+        _save(pdf, fig)
+
+
+def write_participant_report(out_dir: str | Path, participant: str, *, outputs: Outputs | None = None) -> Path:
+    """Write ``reports/<participant>.pdf``: who, when, conditions and the metrics of both roles, the
+    time series of every run, head roll vs a_y, the drive MSI time courses with their peaks, the
+    participant's own findings (per code) and provenance. Every page is A4 portrait."""
+    import matplotlib.pyplot as plt
+
+    o = outputs if outputs is not None else load_outputs(out_dir)
+    mine = _mine(o, participant)
+    version = str(o.provenance.get("msdata_version", ""))
+    sess = o.provenance.get("session", {})
+    path = o.out_dir / "reports" / f"{participant}.pdf"
+    footer = f"msdata {version} · session {sess.get('name')} · participant {participant}"
+    drives = sorted(mine["drive"].unique())
+    title = f"Participant {participant}: head motion and predicted motion sickness"
+    with pdf_file(path, f"msdata report: participant {participant}", f"session {sess.get('name')}, participant {participant}", version) as pdf:
+        flow = TextFlow(title, footer)
+        _text(o, participant, mine, flow)
+        flow.render(pdf)
+        _timeseries_pages(pdf, o, participant, mine, footer)
+        _scatter_msi_pages(pdf, o, participant, mine, footer)
+        tail = TextFlow(f"Participant {participant}: findings and provenance", footer)
+        tail.add(
+            "Data-quality findings (this participant's streams and their drives' vehicle)",
+            findings_by_code(own_findings(o.findings, o.metrics, participant)),
+        )
+        tail.add("Provenance", provenance_lines(o, drives))
+        tail.render(pdf)
+    plt.close("all")
+    return path
+

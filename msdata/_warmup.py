@@ -1,7 +1,7 @@
 """Warm-up imported by the batch runner's fork server (``multiprocessing`` forkserver preload).
 
 Importing this module loads the compiled SVC kernels from numba's cache and exercises matplotlib's PDF
-and text machinery once, in the fork server, so that every worker process forked from it starts with
+and text machinery (the reports' rc settings and fonts) once, in the fork server, so that every worker process forked from it starts with
 both ready instead of paying for them again in each worker. It computes nothing that is kept and has
 no other effect; it is never imported by the library itself.
 """
@@ -35,8 +35,8 @@ def warm_up() -> None:
     with plt.rc_context(RC):  # type: ignore[arg-type]
         fig, ax = plt.subplots()
         ax.plot([0.0, 1.0], [0.0, 1.0])
-        ax.set_ylabel("$a_y$ [m/s²] (+ = left)")
-        fig.text(0.1, 0.1, "warm-up", family="DejaVu Sans Mono")
+        ax.set_ylabel("a_y [m/s²] (+ = left)")
+        fig.text(0.1, 0.1, "warm-up", family="monospace")
         with PdfPages(io.BytesIO()) as pdf:
             pdf.savefig(fig)
         plt.close(fig)

@@ -237,7 +237,7 @@ def plot_roll_scatter(
             r = pearsonr(ay[ok], ph[ok]).statistic if ok.sum() > 2 else float("nan")
             cut = decimate(int(ok.sum()), 1500)
             ax.plot(
-                ay[ok][cut], ph[ok][cut], ".", ms=1.2, alpha=0.5, color=ROLE_COLORS[role], rasterized=True
+                ay[ok][cut], ph[ok][cut], ".", ms=1.2, alpha=0.5, color=ROLE_COLORS[role]
             )
             ax.set_title(f"{cond}, as {role}: r = {r:.2f} ({int(ok.sum())} samples)", fontsize=8)
 

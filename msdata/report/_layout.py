@@ -36,14 +36,38 @@ A4 = (8.27, 11.69)
 PAGE_MARGIN_IN = 0.6
 TEXT_PT = 7.5
 LINE_IN = TEXT_PT * 1.25 / 72.0
-CHARS_PER_LINE = 116  # DejaVu Sans Mono at 7.5 pt across A4 minus the margins
+CHARS_PER_LINE = 116  # Courier (0.6 em a character) at 7.5 pt across A4 minus the margins
 HEADING_PT = 10.5
 TITLE_PT = 12.5
 
 
+_ASCII = {
+    "φ": "phi",
+    "ω": "omega",
+    "Δ": "delta",
+    "δ": "delta",
+    "τ": "tau",
+    "≤": "<=",
+    "≥": ">=",
+    "≈": "~",
+    "−": "-",
+    "→": "->",
+    "√": "sqrt",
+}
+
+
+def latin(text: str) -> str:
+    """``text`` in the PDF standard fonts' WinAnsi (cp1252) encoding: symbols outside it spelled out,
+    anything else left unknown shown as ``?`` (never an error)."""
+    for k, v in _ASCII.items():
+        if k in text:
+            text = text.replace(k, v)
+    return text.encode("cp1252", "replace").decode("cp1252")
+
+
 def wrap(text: str, width: int = CHARS_PER_LINE, indent: str = "") -> list[str]:
     """``text`` wrapped to ``width`` characters (continuation lines indented by ``indent``)."""
-    return textwrap.wrap(text, width, subsequent_indent=indent, break_on_hyphens=False) or [""]
+    return textwrap.wrap(latin(text), width, subsequent_indent=indent, break_on_hyphens=False) or [""]
 
 
 def figure_page(title: str, footer: str = "") -> Figure:
@@ -57,9 +81,9 @@ def figure_page(title: str, footer: str = "") -> Figure:
 
 def _page_header(fig: Figure, title: str, footer: str) -> None:
     w, h = A4
-    fig.text(PAGE_MARGIN_IN / w, 1 - 0.45 / h, title, fontsize=TITLE_PT, va="top")
+    fig.text(PAGE_MARGIN_IN / w, 1 - 0.45 / h, latin(title), fontsize=TITLE_PT, va="top")
     if footer:
-        fig.text(1 - PAGE_MARGIN_IN / w, 0.3 / h, footer, fontsize=6.5, ha="right", color="0.4")
+        fig.text(1 - PAGE_MARGIN_IN / w, 0.3 / h, latin(footer), fontsize=6.5, ha="right", color="0.4")
 
 
 def grid_axes(
@@ -167,8 +191,8 @@ class TextFlow:
         """Append a section (``heading`` may be empty); long lines are wrapped."""
         out: list[str] = []
         for line in lines:
-            out += wrap(line, CHARS_PER_LINE, indent="    ") if len(line) > CHARS_PER_LINE else [line]
-        self.blocks.append((heading, out))
+            out += wrap(line, CHARS_PER_LINE, indent="    ") if len(line) > CHARS_PER_LINE else [latin(line)]
+        self.blocks.append((latin(heading), out))
 
     def render(self, pdf: PdfPages) -> int:
         """Write the pages; returns how many."""
@@ -217,7 +241,7 @@ class TextFlow:
                     1 - y / h,
                     "\n".join(lines),
                     fontsize=TEXT_PT,
-                    family="DejaVu Sans Mono",
+                    family="monospace",
                     va="top",
                     linespacing=1.25,
                 )

@@ -30,8 +30,18 @@ SIGNS = (
     "centrifugal direction (passive); < 0: toward the curve centre."
 )
 RC = {
-    "pdf.fonttype": 42,  # TrueType: text stays extractable and searchable
-    "font.family": "DejaVu Sans",
+    # the PDF standard fonts (Helvetica, Courier): nothing to embed or subset and whole strings per
+    # text, so pages are fast to write; their text extracts and searches like any other (WinAnsi
+    # encoding: the reports write Latin-1 text, see msdata.report._layout.latin)
+    "pdf.use14corefonts": True,
+    "font.family": "sans-serif",
+    "font.sans-serif": ["Helvetica"],
+    "font.monospace": ["Courier"],
+    "axes.unicode_minus": False,
+    "font.weight": "medium",  # the weight the AFM metrics of Helvetica and Courier declare
+    "axes.titleweight": "medium",
+    "axes.labelweight": "medium",
+    "figure.titleweight": "medium",
     "font.size": 8,
     "axes.titlesize": 9,
     "figure.dpi": 100,
@@ -159,8 +169,28 @@ def pdf_file(path: Path, title: str, subject: str, version: str) -> Iterator[Pdf
         "CreationDate": None,
         "ModDate": None,
     }
-    with plt.rc_context(cast(Any, RC)), atomic_path(path) as tmp, PdfPages(tmp, metadata=meta) as pdf:
+    with (
+        _quiet_font_lookup(),
+        plt.rc_context(cast(Any, RC)),
+        atomic_path(path) as tmp,
+        PdfPages(tmp, metadata=meta) as pdf,
+    ):
         yield pdf
+
+
+@contextlib.contextmanager
+def _quiet_font_lookup() -> Iterator[None]:
+    """matplotlib also looks up a TrueType font for the standard fonts' names (for text metrics it
+    does not use here) and warns that it found none; the PDF uses the standard fonts' own metrics."""
+    import logging
+
+    log = logging.getLogger("matplotlib.font_manager")
+    level = log.level
+    log.setLevel(logging.ERROR)
+    try:
+        yield
+    finally:
+        log.setLevel(level)
 
 
 def fmt(v: Any, nd: int = 3) -> str:

@@ -30,9 +30,9 @@ def warm_up() -> None:
     import matplotlib.pyplot as plt
     from matplotlib.backends.backend_pdf import PdfPages
 
-    from msdata.report._pdf import RC
+    from msdata.report._pdf import RC, _quiet_font_lookup
 
-    with plt.rc_context(RC):  # type: ignore[arg-type]
+    with _quiet_font_lookup(), plt.rc_context(RC):  # type: ignore[arg-type]
         fig, ax = plt.subplots()
         ax.plot([0.0, 1.0], [0.0, 1.0])
         ax.set_ylabel("a_y [m/s²] (+ = left)")

@@ -13,7 +13,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from msdata.report._layout import decimate, spread_labels
+from msdata.report._layout import decimate, fit, spread_labels
 
 if TYPE_CHECKING:
     import pandas as pd
@@ -67,6 +67,12 @@ def metric_label(column: str) -> str:
     if parsed and parsed[0] in MSI_LABELS:
         return f"{MSI_LABELS[parsed[0]]}\n{column}"
     return column
+
+
+def _panel_title(ax: Axes, text: str, fontsize: float = 8) -> str:
+    """``text`` wrapped to the width of ``ax``."""
+    width_in = ax.get_position().width * ax.figure.get_figwidth()
+    return fit(text, width_in, fontsize)
 
 
 def _params_of(column: str) -> str:
@@ -127,7 +133,7 @@ def plot_role_comparison(
                 ax.plot(np.full(len(wide), i), ys[:, i], "o", color=ROLE_COLORS[role], ms=3.5, zorder=3)
         ax.set_xticks([0, 1], list(ROLES))
         ax.set_xlim(-0.6, 1.9)
-        ax.set_title(f"{cond}", fontsize=9)
+        ax.set_title(_panel_title(ax, str(cond), 9), fontsize=9)
         ax.axhline(0, color="0.8", lw=0.6, zorder=1)
         ax.grid(axis="y", alpha=0.3)
         ax.locator_params(axis="y", nbins=5)
@@ -166,7 +172,7 @@ def plot_param_comparison(
         if len(s):
             ax.plot(range(len(columns)), s.to_numpy(dtype=float).T, color="0.55", lw=0.7, marker="o", ms=3)
         ax.set_xticks(range(len(columns)), [_params_of(c) for c in columns], fontsize=7)
-        ax.set_title(cond, fontsize=9)
+        ax.set_title(_panel_title(ax, str(cond), 9), fontsize=9)
         ax.grid(axis="y", alpha=0.3)
         ax.locator_params(axis="y", nbins=5)
     axes[0].set_ylabel(metric_label(columns[0]).split("\n")[0] + f"\n({role}s; set on the x axis)")
@@ -214,7 +220,7 @@ def plot_roll_scatter(
     conditions: Sequence[str],
 ) -> None:
     """Head roll vs vehicle lateral acceleration per (condition, role), all runs pooled, with
-    Pearson's r over every sample (SciPy); at most 1500 samples drawn per panel. ``axes``: a row per
+    Pearson's r over every sample (SciPy); the samples joined in time order (at most 1500 a panel). ``axes``: a row per
     condition, a column per role."""
     from scipy.stats import pearsonr
 
@@ -229,17 +235,23 @@ def plot_roll_scatter(
             if j == 0:
                 ax.set_ylabel("head roll [deg]\n(+ = right side down)", fontsize=7)
             if not frames:
-                ax.set_title(f"{cond}, as {role}: no run in this role", fontsize=8)
+                ax.set_title(_panel_title(ax, f"{cond}, as {role}: no run in this role"), fontsize=8)
                 continue
-            ay = np.concatenate([f["vehicle_acc_y_m_s2"].to_numpy(dtype=float) for f in frames])
-            ph = np.concatenate([f["head_roll_deg"].to_numpy(dtype=float) for f in frames])
+            gap = np.array([np.nan])  # no line from one run's end to the next run's start
+            ay = np.concatenate([np.r_[f["vehicle_acc_y_m_s2"].to_numpy(dtype=float), gap] for f in frames])
+            ph = np.concatenate([np.r_[f["head_roll_deg"].to_numpy(dtype=float), gap] for f in frames])
             ok = np.isfinite(ay) & np.isfinite(ph)
             r = pearsonr(ay[ok], ph[ok]).statistic if ok.sum() > 2 else float("nan")
-            cut = decimate(int(ok.sum()), 1500)
-            ax.plot(
-                ay[ok][cut], ph[ok][cut], ".", ms=1.2, alpha=0.5, color=ROLE_COLORS[role]
+            cut = decimate(len(ay), 1500)
+            # the samples joined in time order: one path (a marker per sample would be thousands of
+            # PDF objects), and the loop shows the phase between a_y and head roll
+            keep = np.zeros(len(ay), bool)
+            keep[cut] = True
+            keep |= ~ok  # every gap stays a gap
+            ax.plot(ay[keep], ph[keep], "-", lw=0.35, alpha=0.7, color=ROLE_COLORS[role])
+            ax.set_title(
+                _panel_title(ax, f"{cond}, as {role}: r = {r:.2f} ({int(ok.sum())} samples)"), fontsize=8
             )
-            ax.set_title(f"{cond}, as {role}: r = {r:.2f} ({int(ok.sum())} samples)", fontsize=8)
 
 
 def plot_msi_courses(
@@ -263,7 +275,7 @@ def plot_msi_courses(
                 ax.set_ylabel("drive MSI time course [%]\n(msi_pct, drive then rest)", fontsize=7)
             items = courses.get((cond, role), [])
             if not items:
-                ax.set_title(f"{cond}, as {role}: no drive in this role", fontsize=8)
+                ax.set_title(_panel_title(ax, f"{cond}, as {role}: no drive in this role"), fontsize=8)
                 continue
             ends = []
             for drive, sig, peaks in items:
@@ -294,5 +306,4 @@ def plot_msi_courses(
                         )
             for e in ends:
                 ax.axvline(e, color="0.6", lw=0.6, ls=":")
-            names = ", ".join(d for d, _, _ in items)
-            ax.set_title(f"{cond}, as {role}: {names}", fontsize=8)
+            ax.set_title(_panel_title(ax, f"{cond}, as {role}"), fontsize=8)

@@ -1,10 +1,10 @@
 """The group report ``reports/group.pdf``.
 
-Pages (all A4 portrait): the text (session, means, what the statistics compare), figure pages with
-two figures each (the paper's Figs. 10–12 on the statistics' quantities, the drivers' MSI under the
-parameter sets), each with a caption saying what bars and points are and how long the runs were, then
-the Wilcoxon tests (per test: n, the pairs, who was dropped and why, a flag when n < 5), the findings
-per code and provenance, flowing on from one another.
+Pages (all A4 portrait): the text (session, means, what the statistics compare, the Wilcoxon tests —
+per test n, the pairs, who was dropped and why, a flag when n < 5 —, the findings per code and
+provenance) flowing over as many pages as it needs, then figure pages with two figures each (the
+paper's Figs. 10–12 on the statistics' quantities, the drivers' MSI under the parameter sets), each with
+a caption saying what bars and points are and how long the runs were.
 """
 
 from __future__ import annotations
@@ -71,8 +71,10 @@ class Block:
 def _draw_block(fig: Any, top: float, b: Block) -> float:
     w, h = A4
     fig.text(0.6 / w, 1 - top / h, b.title, fontsize=10, va="top")
-    ncols = min(b.panels, PANELS_PER_ROW)
-    axes = grid_axes(fig, top + 0.4, b.rows * ROW_IN, b.rows, ncols, sharey=True, left_in=1.15, wspace_in=0.15)
+    ncols = max(min(b.panels, PANELS_PER_ROW), 2)  # one condition: a half-width panel, not a stretched one
+    axes = grid_axes(
+        fig, top + 0.4, b.rows * ROW_IN, b.rows, ncols, sharey=True, left_in=1.15, wspace_in=0.15
+    )
     flat = [ax for row in axes for ax in row][: b.panels]
     for ax in [ax for row in axes for ax in row][b.panels :]:
         ax.set_axis_off()
@@ -107,7 +109,9 @@ def _n_text(table: pd.DataFrame, value: str, conds: Sequence[str]) -> str:
     parts = []
     for c in conds:
         sub = table[(table["condition"] == c) & table[value].notna()]
-        parts.append(f"{c}: " + ", ".join(f"{sub.loc[sub.role == r, 'participant'].nunique()} {r}s" for r in ROLES))
+        parts.append(
+            f"{c}: " + ", ".join(f"{sub.loc[sub.role == r, 'participant'].nunique()} {r}s" for r in ROLES)
+        )
     return "; ".join(parts)
 
 
@@ -118,7 +122,9 @@ def _role_block(o: Outputs, table: pd.DataFrame, value: str, title: str, what: s
         f"value (the mean over their {per} in that condition and role); a grey line joins a participant's two "
         f"roles, labelled with their id. Blue: driver; red: passenger. y: {value}, {what}. {durations_text(o)}."
     )
-    return Block(title, len(conds), lambda axes: plot_role_comparison(table, value, conditions=conds, axes=axes), text)
+    return Block(
+        title, len(conds), lambda axes: plot_role_comparison(table, value, conditions=conds, axes=axes), text
+    )
 
 
 def _blocks(o: Outputs) -> list[Block]:
@@ -146,7 +152,14 @@ def _blocks(o: Outputs) -> list[Block]:
     cols = [msi_column(q, p) for p in o.params if msi_column(q, p) in mt.columns]
     for col, p in zip(cols, o.params, strict=False):
         blocks.append(
-            _role_block(o, mt, col, f"Fig. 12: predicted MSI, {q.replace('_', ' ')} ({p})", f"{MSI_MEANING[q]}, %", per)
+            _role_block(
+                o,
+                mt,
+                col,
+                f"Fig. 12: predicted MSI, {q.replace('_', ' ')} ({p})",
+                f"{MSI_MEANING[q]}, %",
+                per,
+            )
         )
     if len(cols) > 1:
         conds = sorted(mt["condition"].unique())
@@ -170,7 +183,8 @@ def dropped_of(findings_text: str) -> list[str]:
     ``no_valid_runs`` of :mod:`msdata.stats`): ``["P07 (no passenger)", "P03 (no valid run)"]``."""
     out: list[str] = []
     for m in re.finditer(r"unpaired [^:]*: (.*?)(?:;|$)", findings_text):
-        out += [x.strip() for x in re.findall(r"[^,]+\([^)]*\)", m.group(1))]
+        found = [x.strip() for x in re.findall(r"[^,]+?\([^)]*\)", m.group(1))]
+        out += [x for x in found if not x.startswith("(count")]
     for m in re.finditer(r"no valid run \(all NaN\) for (.*?); pair", findings_text):
         out += [f"{x.strip()} (no valid run)" for x in m.group(1).split(",")]
     return out
@@ -187,7 +201,9 @@ def stats_lines(o: Outputs) -> list[str]:
         lines.append(f"{r['family']} / {r['metric']} / {r['condition']}: {r['x_label']} vs {r['y_label']}")
         lines.append(f"    {r['text']}; exact p = {fmt(r['p_exact'])}{holm}")
         pairs = str(r.get("pairs") or "")
-        lines.append(f"    n = {n} non-zero pairs ({int(r.get('zeros', 0))} zero); paired: {pairs.replace(',', ', ') or '-'}")
+        lines.append(
+            f"    n = {n} non-zero pairs ({int(r.get('zeros', 0))} zero); paired: {pairs.replace(',', ', ') or '-'}"
+        )
         dropped = dropped_of(str(r.get("findings") or ""))
         lines.append(f"    dropped: {', '.join(dropped) if dropped else 'nobody'}")
         flags = []
@@ -198,7 +214,9 @@ def stats_lines(o: Outputs) -> list[str]:
         if flags:
             lines.append("    FLAG: " + "; ".join(flags))
     f = o.findings
-    skipped = f[(f["code"] == "comparison_skipped")] if len(f) and "code" in f else f.iloc[0:0] if len(f) else f
+    skipped = (
+        f[(f["code"] == "comparison_skipped")] if len(f) and "code" in f else f.iloc[0:0] if len(f) else f
+    )
     if len(skipped):
         lines += ["", "Comparisons not computed:"]
         lines += [f"    {' '.join(str(msg).split())}" for msg in skipped["message"]]
@@ -241,14 +259,27 @@ def _text(o: Outputs, flow: TextFlow) -> None:
             "Predicted MSI per drive [%], mean over drives",
             [
                 "The 6-DOF SVC model over the whole drive, then the rest (end = at the last sample, peak = maximum).",
-                *table_lines(dm, [("condition", "cond", 0), ("role", "role", 0), ("duration_s", "T[s]", 0), *msi_cols(o.params, ("drive_end", "drive_peak"))], keys=2),
+                *table_lines(
+                    dm,
+                    [
+                        ("condition", "cond", 0),
+                        ("role", "role", 0),
+                        ("duration_s", "T[s]", 0),
+                        *msi_cols(o.params, ("drive_end", "drive_peak")),
+                    ],
+                    keys=2,
+                ),
             ],
         )
     flow.add(
         "Predicted MSI per run [%], mean over runs",
         [
             "The model over a run's window only (end of the run, and peak when the run is followed by rest).",
-            *table_lines(means, [("condition", "cond", 0), ("role", "role", 0), *msi_cols(o.params, ("run_end", "run_peak"))], keys=2),
+            *table_lines(
+                means,
+                [("condition", "cond", 0), ("role", "role", 0), *msi_cols(o.params, ("run_end", "run_peak"))],
+                keys=2,
+            ),
         ],
     )
 
@@ -264,14 +295,15 @@ def write_group_report(out_dir: str | Path, *, outputs: Outputs | None = None) -
     sess = o.provenance.get("session", {})
     path = o.out_dir / "reports" / "group.pdf"
     footer = f"msdata {version} · session {sess.get('name')} · group report"
-    with pdf_file(path, f"msdata group report: session {sess.get('name')}", f"session {sess.get('name')}: drivers vs passengers", version) as pdf:
+    with pdf_file(
+        path,
+        f"msdata group report: session {sess.get('name')}",
+        f"session {sess.get('name')}: drivers vs passengers",
+        version,
+    ) as pdf:
         flow = TextFlow("Group report: head tilt of drivers and passengers", footer)
         _text(o, flow)
-        flow.render(pdf)
-        if len(o.metrics):
-            _figure_pages(pdf, _blocks(o), "Group report: drivers vs passengers", footer)
-        tail = TextFlow("Group report: statistics, findings, provenance", footer)
-        tail.add(
+        flow.add(
             "Wilcoxon signed-rank tests (paper convention)",
             [
                 "z > 0 when the first-named group tends to exceed the second; normal approximation without continuity",
@@ -280,8 +312,13 @@ def write_group_report(out_dir: str | Path, *, outputs: Outputs | None = None) -
                 *stats_lines(o),
             ],
         )
-        tail.add("Data-quality findings, per code (all of them: findings.csv)", findings_by_code(o.findings, examples=2))
-        tail.add("Provenance", provenance_lines(o))
-        tail.render(pdf)
+        flow.add(
+            "Data-quality findings, per code (all of them: findings.csv)",
+            findings_by_code(o.findings, examples=2),
+        )
+        flow.add("Provenance", provenance_lines(o))
+        flow.render(pdf)
+        if len(o.metrics):
+            _figure_pages(pdf, _blocks(o), "Group report: drivers vs passengers", footer)
     plt.close("all")
     return path

@@ -70,6 +70,14 @@ def wrap(text: str, width: int = CHARS_PER_LINE, indent: str = "") -> list[str]:
     return textwrap.wrap(latin(text), width, subsequent_indent=indent, break_on_hyphens=False) or [""]
 
 
+def fit(text: str, width_in: float, fontsize: float) -> str:
+    """``text`` wrapped into lines no wider than ``width_in`` at ``fontsize`` (Helvetica averages
+    about 0.55 em a character; long ids break anywhere rather than run off the page)."""
+    chars = max(int(width_in * 72.0 / (0.55 * fontsize)), 8)
+    lines = textwrap.wrap(latin(text), chars, break_long_words=True, break_on_hyphens=True)
+    return "\n".join(lines) or ""
+
+
 def figure_page(title: str, footer: str = "") -> Figure:
     """A new A4 portrait page with ``title`` at the top and ``footer`` at the bottom."""
     import matplotlib.pyplot as plt
@@ -81,7 +89,12 @@ def figure_page(title: str, footer: str = "") -> Figure:
 
 def _page_header(fig: Figure, title: str, footer: str) -> None:
     w, h = A4
-    fig.text(PAGE_MARGIN_IN / w, 1 - 0.45 / h, latin(title), fontsize=TITLE_PT, va="top")
+    size = TITLE_PT if len(title) <= 80 else HEADING_PT
+    text = fit(title, w - 2 * PAGE_MARGIN_IN, size)
+    if text.count("\n") > 1:  # at most two lines above the first panel
+        text = fit(title[:150] + "…", w - 2 * PAGE_MARGIN_IN, 9.0)
+        size = 9.0
+    fig.text(PAGE_MARGIN_IN / w, 1 - 0.35 / h, text, fontsize=size, va="top")
     if footer:
         fig.text(1 - PAGE_MARGIN_IN / w, 0.3 / h, latin(footer), fontsize=6.5, ha="right", color="0.4")
 
@@ -198,9 +211,7 @@ class TextFlow:
         """Write the pages; returns how many."""
         pages = self._paginate()
         for k, page in enumerate(pages):
-            fig = figure_page(
-                self.title if k == 0 else f"{self.title} (page {k + 1} of the text)", self.footer
-            )
+            fig = figure_page(self.title if k == 0 else f"{self.title} (continued)", self.footer)
             self._draw(fig, page)
             _save(pdf, fig)
         return len(pages)

@@ -1,9 +1,9 @@
 """The per-participant report ``reports/<participant>.pdf``.
 
-Pages (all A4 portrait): the text (who, drives, metrics per run, drive and run MSI, means), one page
-of time series per condition (a row per run, up to four runs a page), one page per two conditions
-with head roll vs a_y and the drive MSI time courses, then findings (the participant's own, per code)
-and provenance, flowing on from the text.
+Pages (all A4 portrait): the text (who, drives, metrics per run, drive and run MSI, means, the
+participant's own findings per code, provenance) flowing over as many pages as it needs, then one page
+of time series per condition (a row per run, up to four runs a page) and one page per two conditions
+with head roll vs a_y and the drive MSI time courses.
 """
 
 from __future__ import annotations
@@ -160,12 +160,18 @@ def _timeseries_pages(pdf: PdfPages, o: Outputs, participant: str, mine: pd.Data
                 rows = grp[grp["role"] == role]
                 sig[role] = o.signals(str(rows["drive"].iloc[0]), run, role) if len(rows) else None
                 if len(rows):
-                    notes.append(f"run {run} as {role}: {rows['drive'].iloc[0]}, {rows['duration_s'].iloc[0]:.1f} s")
+                    notes.append(
+                        f"run {run} as {role}: {rows['drive'].iloc[0]}, {rows['duration_s'].iloc[0]:.1f} s"
+                    )
             runs.append((run, sig["driver"], sig["passenger"]))
         missing = [r for r in ROLES if not (cgrp["role"] == r).any()]
         for k in range(0, len(runs), RUNS_PER_PAGE):
             chunk = runs[k : k + RUNS_PER_PAGE]
-            more = f" ({k // RUNS_PER_PAGE + 1}/{-(-len(runs) // RUNS_PER_PAGE)})" if len(runs) > RUNS_PER_PAGE else ""
+            more = (
+                f" ({k // RUNS_PER_PAGE + 1}/{-(-len(runs) // RUNS_PER_PAGE)})"
+                if len(runs) > RUNS_PER_PAGE
+                else ""
+            )
             fig = figure_page(f"Participant {participant}, {cond}: vehicle and head per run{more}", footer)
             band = min(2.9, 9.0 / len(chunk)) * len(chunk)
             axes = grid_axes(fig, 1.25, band, len(chunk), 3, left_in=1.2, wspace_in=0.75, sharey="col")
@@ -181,13 +187,17 @@ def _timeseries_pages(pdf: PdfPages, o: Outputs, participant: str, mine: pd.Data
             _save(pdf, fig)
 
 
-def _courses(o: Outputs, participant: str) -> dict[tuple[str, str], list[tuple[str, Any, dict[str, tuple[float, float]]]]]:
+def _courses(
+    o: Outputs, participant: str
+) -> dict[tuple[str, str], list[tuple[str, Any, dict[str, tuple[float, float]]]]]:
     """(condition, role) → [(drive, drive signals, {set: (peak %, peak time s)})] from the drives table."""
     d = o.drives
     out: dict[tuple[str, str], list[tuple[str, Any, dict[str, tuple[float, float]]]]] = {}
     if d is None or not len(d):
         return out
-    for r in d[d["participant"] == participant].sort_values(["condition", "role", "drive"]).to_dict("records"):
+    for r in (
+        d[d["participant"] == participant].sort_values(["condition", "role", "drive"]).to_dict("records")
+    ):
         sig = o.drive_signals(str(r["drive"]), str(r["role"]))
         if sig is None or not len(sig):
             continue
@@ -208,23 +218,25 @@ def _scatter_msi_pages(pdf: PdfPages, o: Outputs, participant: str, mine: pd.Dat
             scatter.setdefault((str(r["condition"]), str(r["role"])), []).append(sg)
     courses = _courses(o, participant)
     conds = sorted(mine["condition"].unique())
-    peaks = [pk for items in courses.values() for _, _, ps in items for pk, _ in ps.values() if np.isfinite(pk)]
+    peaks = [
+        pk for items in courses.values() for _, _, ps in items for pk, _ in ps.values() if np.isfinite(pk)
+    ]
     ymax = 1.15 * max(peaks) if peaks else 1.0
     styles = ", ".join(f"{PARAM_STYLES[k % len(PARAM_STYLES)]!r} {p}" for k, p in enumerate(o.params))
     for k in range(0, len(conds), CONDITIONS_PER_PAGE):
         chunk = conds[k : k + CONDITIONS_PER_PAGE]
         fig = figure_page(f"Participant {participant}: head roll vs a_y, and the predicted MSI", footer)
         band = 2.15 * len(chunk)
-        sc = grid_axes(fig, 1.0, band, len(chunk), 2, sharex=True, sharey=True)
+        sc = grid_axes(fig, 1.0, band, len(chunk), 2, sharex=True, sharey=True, hspace_in=0.7)
         plot_roll_scatter(scatter, sc, chunk)
         top = 1.0 + band + 0.1
         top += caption(
             fig,
             top,
-            "Every sample of every run (at most 1500 drawn a panel); r = Pearson r over all samples. "
-            "Blue: as driver; red: as passenger.",
+            "Every run's samples joined in time order (at most 1500 drawn a panel); "
+            "r = Pearson r over all samples. Blue: as driver; red: as passenger.",
         )
-        ms = grid_axes(fig, top + 0.35, band, len(chunk), 2, sharex=True, sharey=True)
+        ms = grid_axes(fig, top + 0.35, band, len(chunk), 2, sharex=True, sharey=True, hspace_in=0.7)
         plot_msi_courses(courses, o.params, ms, chunk)
         ms[0][0].set_ylim(0.0, ymax)
         caption(
@@ -233,12 +245,25 @@ def _scatter_msi_pages(pdf: PdfPages, o: Outputs, participant: str, mine: pd.Dat
             f"Drive MSI: the 6-DOF SVC model over the whole drive from its first still sample, then "
             f"the rest (car stopped, head still); dotted vertical line: the end of the motion; triangle: the "
             f"peak (msi_drive_peak_pct__<set>, the drives table), which comes minutes after the motion. "
+            f"Drives: {_drive_names(courses, chunk)}. "
             f"Line style per parameter set: {styles}. All MSI panels share the y scale.",
         )
         _save(pdf, fig)
 
 
-def write_participant_report(out_dir: str | Path, participant: str, *, outputs: Outputs | None = None) -> Path:
+def _drive_names(courses: dict[tuple[str, str], list[Any]], conds: list[str]) -> str:
+    parts = []
+    for c in conds:
+        for r in ROLES:
+            names = [d for d, _, _ in courses.get((c, r), [])]
+            if names:
+                parts.append(f"{c} as {r}: {', '.join(names)}")
+    return "; ".join(parts) or "none"
+
+
+def write_participant_report(
+    out_dir: str | Path, participant: str, *, outputs: Outputs | None = None
+) -> Path:
     """Write ``reports/<participant>.pdf``: who, when, conditions and the metrics of both roles, the
     time series of every run, head roll vs a_y, the drive MSI time courses with their peaks, the
     participant's own findings (per code) and provenance. Every page is A4 portrait."""
@@ -252,19 +277,21 @@ def write_participant_report(out_dir: str | Path, participant: str, *, outputs: 
     footer = f"msdata {version} · session {sess.get('name')} · participant {participant}"
     drives = sorted(mine["drive"].unique())
     title = f"Participant {participant}: head motion and predicted motion sickness"
-    with pdf_file(path, f"msdata report: participant {participant}", f"session {sess.get('name')}, participant {participant}", version) as pdf:
+    with pdf_file(
+        path,
+        f"msdata report: participant {participant}",
+        f"session {sess.get('name')}, participant {participant}",
+        version,
+    ) as pdf:
         flow = TextFlow(title, footer)
         _text(o, participant, mine, flow)
-        flow.render(pdf)
-        _timeseries_pages(pdf, o, participant, mine, footer)
-        _scatter_msi_pages(pdf, o, participant, mine, footer)
-        tail = TextFlow(f"Participant {participant}: findings and provenance", footer)
-        tail.add(
+        flow.add(
             "Data-quality findings (this participant's streams and their drives' vehicle)",
             findings_by_code(own_findings(o.findings, o.metrics, participant)),
         )
-        tail.add("Provenance", provenance_lines(o, drives))
-        tail.render(pdf)
+        flow.add("Provenance", provenance_lines(o, drives))
+        flow.render(pdf)
+        _timeseries_pages(pdf, o, participant, mine, footer)
+        _scatter_msi_pages(pdf, o, participant, mine, footer)
     plt.close("all")
     return path
-

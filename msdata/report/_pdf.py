@@ -208,8 +208,10 @@ Column = tuple[str, str, int]
 
 def table_lines(df: pd.DataFrame, cols: Sequence[Column], *, keys: int = 0) -> list[str]:
     """Fixed-width text table of ``cols`` (those present). When it is wider than a page, the columns
-    after the first ``keys`` (the identity columns, repeated) are split over several tables."""
+    after the first ``keys`` (the identity columns, repeated) are split over several tables; an
+    identity column of long ids is shown as short keys, explained under the table."""
     present = [c for c in cols if c[0] in df.columns]
+    df, legend = _abbreviate(df, [c[0] for c in present[:keys]])
     widths = {
         c[0]: max(len(c[1]), *(len(fmt(v, c[2])) for v in df[c[0]])) if len(df) else len(c[1])
         for c in present
@@ -232,7 +234,24 @@ def table_lines(df: pd.DataFrame, cols: Sequence[Column], *, keys: int = 0) -> l
         out.append("  ".join("-" * widths[c] for c, _, _ in part))
         for row in df[[c for c, _, _ in part]].itertuples(index=False):
             out.append("  ".join(fmt(v, d).rjust(widths[c]) for v, (c, _, d) in zip(row, part, strict=True)))
-    return out
+    return out + legend
+
+
+LONG_ID = 22
+
+
+def _abbreviate(df: pd.DataFrame, columns: Sequence[str]) -> tuple[pd.DataFrame, list[str]]:
+    """Ids longer than ``LONG_ID`` characters in ``columns`` replaced by ``<c>1``, ``<c>2``, …
+    (``d1`` for drives), with the lines that say which is which."""
+    legend: list[str] = []
+    for col in columns:
+        values = [str(v) for v in df[col]] if len(df) else []
+        if not values or max(map(len, values)) <= LONG_ID:
+            continue
+        keys = {v: f"{col[0]}{k + 1}" for k, v in enumerate(dict.fromkeys(values))}
+        df = df.assign(**{col: [keys[v] for v in values]})
+        legend += ["", f"{col}s:"] + [f"  {k} = {v}" for v, k in keys.items()]
+    return df, legend
 
 
 def msi_cols(params: Sequence[str], quantities: Sequence[str]) -> list[Column]:

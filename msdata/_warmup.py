@@ -1,9 +1,9 @@
 """Warm-up imported by the batch runner's fork server (``multiprocessing`` forkserver preload).
 
 Importing this module loads the compiled SVC kernels from numba's cache and exercises matplotlib's PDF
-and text machinery (the reports' rc settings and fonts) once, in the fork server, so that every worker process forked from it starts with
-both ready instead of paying for them again in each worker. It computes nothing that is kept and has
-no other effect; it is never imported by the library itself.
+and text machinery (the reports' rc settings and fonts) once, in the fork server, so that every worker
+process forked from it starts with both ready instead of paying for them again in each worker. It
+computes nothing that is kept and has no other effect; it is never imported by the library itself.
 """
 
 from __future__ import annotations

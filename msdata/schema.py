@@ -46,6 +46,7 @@ __all__ = [
     "METRIC_COLUMNS",
     "METRIC_ID_COLUMNS",
     "MSI_COLUMNS",
+    "OVERVIEW_COLUMNS",
     "RUN_COLUMNS",
     "SIGNAL_COLUMNS",
     "STATISTIC_MSI",
@@ -54,6 +55,7 @@ __all__ = [
     "metric_columns",
     "msi_column",
     "msi_params",
+    "overview_head_roll_column",
     "parse_msi_column",
 ]
 
@@ -235,6 +237,28 @@ HEAD_INPUT_COLUMNS = {
     "g": ("head_g_x_m_s2", "head_g_y_m_s2", "head_g_z_m_s2"),
 }
 """The model input columns of a signals file (head axes): ω (rad/s), f and gravity g (m/s²)."""
+
+OVERVIEW_COLUMNS = (
+    "t_s",
+    "vehicle_acc_y_m_s2",
+    "vehicle_yaw_rate_deg_s",
+    "vehicle_speed_m_s",
+    "vehicle_roll_deg",
+)
+"""Columns of a drive overview (``msdata plot``, :func:`msdata.pipeline.overview.overview_drive`), one
+row per grid sample: ``t_s`` (vehicle timeline), a_y and the yaw rate (about +z, > 0 turning left) in
+vehicle axes, the speed (NaN when the stream has none), the vehicle roll (> 0 right side down); then
+:func:`overview_head_roll_column` per role with a head orientation."""
+
+
+def overview_head_roll_column(role: str) -> str:
+    """The head roll (earth vertical, degrees, > 0 right side down) of ``role`` in a drive overview.
+
+    >>> overview_head_roll_column("driver")
+    'head_roll_driver_deg'
+    """
+    return f"head_roll_{role}_deg"
+
 
 RUN_COLUMNS = (
     "run",

@@ -99,7 +99,11 @@ class LayoutProblems:
         drawn = []
         for ax in fig.axes:
             for axis in (ax.xaxis, ax.yaxis):
-                ticks |= {id(x) for t in axis.get_major_ticks() + axis.get_minor_ticks() for x in (t.label1, t.label2)}
+                ticks |= {
+                    id(x)
+                    for t in axis.get_major_ticks() + axis.get_minor_ticks()
+                    for x in (t.label1, t.label2)
+                }
                 for tick in axis._update_ticks():  # the ticks within the view limits
                     drawn += [x for x in (tick.label1, tick.label2) if x.get_visible()]
         for t in fig.findobj(Text):
@@ -134,7 +138,9 @@ def test_the_layout_probe_sees_overlaps_and_clipping() -> None:
 
 
 def run(session: Path, out: Path) -> Path:
-    run_session(RunConfig(session=session, out_dir=out, jobs=1, reports=False, command_line=("msdata", "run")))
+    run_session(
+        RunConfig(session=session, out_dir=out, jobs=1, reports=False, command_line=("msdata", "run"))
+    )
     return out
 
 
@@ -230,10 +236,14 @@ def test_findings_are_only_the_participants_own(bundled: Path) -> None:
 
 def test_one_condition_one_role_and_dropped_participants(unpaired: Path, layout: LayoutProblems) -> None:
     group = report.write_group_report(unpaired)
-    text = check_pdf(group, ["P01 (no passenger)", "P05 (no driver)", "n = 3 < 5", "msi_drive_peak_pct__wada2018"])
+    text = check_pdf(
+        group, ["P01 (no passenger)", "P05 (no driver)", "n = 3 < 5", "msi_drive_peak_pct__wada2018"]
+    )
     assert "FLAG" in text
     # a one-role participant's report has its pages and says which role is missing
-    p01 = check_pdf(report.write_participant_report(unpaired, "P01"), ["Drives as passenger: none", "as passenger: no"])
+    p01 = check_pdf(
+        report.write_participant_report(unpaired, "P01"), ["Drives as passenger: none", "as passenger: no"]
+    )
     assert "mild" in p01
     check_pdf(report.write_participant_report(unpaired, "P05"), ["Drives as driver: none"])
     assert not layout.problems, layout.problems[:10]
@@ -242,10 +252,11 @@ def test_one_condition_one_role_and_dropped_participants(unpaired: Path, layout:
 def test_long_ids_fit_the_page(long_ids: Path, layout: LayoutProblems) -> None:
     check_pdf(report.write_group_report(long_ids), [LONG_DRIVE])
     path = report.write_participant_report(long_ids, LONG_PERSON)
-    text = check_pdf(path, [LONG_DRIVE])
+    check_pdf(path, [LONG_DRIVE])
     assert not layout.problems, layout.problems[:10]
-    # no text line is wider than the page: every table line fits the text width
-    assert max(len(line) for line in text.splitlines()) < 400
+    # every text line fits the text width (116 characters of Courier at 7.5 pt)
+    _, texts = pages(path)
+    assert max(len(line) for t in texts for line in t.splitlines()) <= 120
 
 
 def synthetic_outputs(out: Path, n_people: int, conditions: list[str]) -> report.Outputs:
@@ -272,8 +283,9 @@ def synthetic_outputs(out: Path, n_people: int, conditions: list[str]) -> report
                          "msi_end_pct__wada2018": 1e-4, "msi_peak_pct__wada2018": 0.05}
                     )  # fmt: skip
     findings = pd.DataFrame(
-        [{"severity": "warning", "code": f"code_{i % 7}", "message": f"finding {i}", "drive": f"S01-{conditions[0]}-driver",
-          "stream": "vehicle_imu", "run": pd.NA, "role": None, "count": 1, "source": "x"} for i in range(300)]
+        [{"severity": "warning", "code": f"code_{i % 7}", "message": f"finding {i}",
+          "drive": f"S01-{conditions[0]}-driver", "stream": "vehicle_imu", "run": pd.NA, "role": None,
+          "count": 1, "source": "x"} for i in range(300)]
     )  # fmt: skip
     return report.Outputs(
         out_dir=out,

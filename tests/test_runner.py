@@ -200,8 +200,9 @@ def test_participant_report_pages_and_text(full_run: tuple[Path, object]) -> Non
         path = out / "reports" / f"{pid}.pdf"
         n, text, meta = pdf_text(path)
         conditions = metrics[metrics.participant == pid]["condition"].nunique()
-        # title page + one time-series page per condition + scatter + MSI + findings + provenance
-        assert n >= 1 + conditions + 2 + 1 + 1
+        # text (summary, tables, findings, provenance) + one time-series page per condition + one page
+        # of head roll vs a_y and MSI courses per two conditions
+        assert n >= 1 + conditions + 1
         for run in (1, 2, 3):
             assert f"run {run}" in text
         assert f"Participant {pid}" in text
@@ -227,7 +228,7 @@ def test_group_report_has_the_paper_figures_and_statistics(full_run: tuple[Path,
     for t in stats["text"]:
         assert t in flat
     assert "Data-quality findings" in text
-    assert n >= 8
+    assert n >= 5  # text, then Figs. 10-12 and the parameter sets, two figures a page
     assert meta["/Title"].startswith("msdata group report")
 
 

@@ -24,7 +24,9 @@ def _root() -> None:
 
 def _register() -> None:
     # Command modules: each defines its commands with ``@app.command()`` on import.
+    from msdata.cli import init as _init  # noqa: F401
     from msdata.cli import inspect as _inspect  # noqa: F401
+    from msdata.cli import plot as _plot  # noqa: F401
     from msdata.cli import run as _run  # noqa: F401
     from msdata.cli import simulate as _simulate  # noqa: F401
     from msdata.cli import version as _version  # noqa: F401

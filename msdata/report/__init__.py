@@ -27,6 +27,7 @@ from msdata.report._figures import (
 from msdata.report._group import write_group_report
 from msdata.report._participant import write_participant_report
 from msdata.report._pdf import Outputs, load_outputs
+from msdata.report._recording import plot_recording, write_recording_figure
 
 __all__ = [
     "ROLE_COLORS",
@@ -36,8 +37,10 @@ __all__ = [
     "plot_condition_timeseries",
     "plot_msi_courses",
     "plot_param_comparison",
+    "plot_recording",
     "plot_role_comparison",
     "plot_roll_scatter",
     "write_group_report",
     "write_participant_report",
+    "write_recording_figure",
 ]

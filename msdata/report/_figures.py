@@ -71,7 +71,7 @@ def metric_label(column: str) -> str:
 
 def _panel_title(ax: Axes, text: str, fontsize: float = 8) -> str:
     """``text`` wrapped to the width of ``ax``."""
-    width_in = ax.get_position().width * ax.figure.get_figwidth()
+    width_in = ax.get_position().width * float(ax.get_figure(root=True).get_figwidth())  # type: ignore[union-attr]
     return fit(text, width_in, fontsize)
 
 
@@ -220,8 +220,8 @@ def plot_roll_scatter(
     conditions: Sequence[str],
 ) -> None:
     """Head roll vs vehicle lateral acceleration per (condition, role), all runs pooled, with
-    Pearson's r over every sample (SciPy); the samples joined in time order (at most 1500 a panel). ``axes``: a row per
-    condition, a column per role."""
+    Pearson's r over every sample (SciPy); the samples joined in time order (at most 1500 a panel).
+    ``axes``: a row per condition, a column per role."""
     from scipy.stats import pearsonr
 
     for i, cond in enumerate(conditions):
@@ -264,8 +264,6 @@ def plot_msi_courses(
     through the drive and the rest after it, one line style per parameter set, the peak marked (from
     the drives table: ``peaks[set] = (peak %, time s)``). Every panel shares the y axis. ``axes``: a
     row per condition, a column per role."""
-    from msdata.schema import msi_column
-
     for i, cond in enumerate(conditions):
         for j, role in enumerate(ROLES):
             ax = axes[i][j]
@@ -277,33 +275,38 @@ def plot_msi_courses(
             if not items:
                 ax.set_title(_panel_title(ax, f"{cond}, as {role}: no drive in this role"), fontsize=8)
                 continue
-            ends = []
-            for drive, sig, peaks in items:
-                t = sig["t_s"].to_numpy(dtype=float)
-                t0 = t[0]
-                motion = (sig["phase"] == "motion").to_numpy() if "phase" in sig else np.ones(len(t), bool)
-                ends.append((t[motion][-1] - t0) / 60.0 if motion.any() else np.nan)
-                for k, p in enumerate(params):
-                    col = msi_column("signal", p)
-                    if col not in sig:
-                        continue
-                    y = sig[col].to_numpy(dtype=float)
-                    idx = np.r_[
-                        np.flatnonzero(motion)[decimate(int(motion.sum()), 300)], np.flatnonzero(~motion)
-                    ]
-                    idx = idx[decimate(len(idx), 600)]
-                    style = PARAM_STYLES[k % len(PARAM_STYLES)]
-                    ax.plot((t[idx] - t0) / 60.0, y[idx], style, color=ROLE_COLORS[role], lw=0.9)
-                    if p in peaks and np.isfinite(peaks[p][0]):
-                        pk, tp = peaks[p]
-                        ax.plot([(tp - t0) / 60.0], [pk], "v", color="k", ms=4)
-                        ax.annotate(
-                            f"{pk:#.3g} %",
-                            ((tp - t0) / 60.0, pk),
-                            xytext=(3, 3 + 8 * k),
-                            textcoords="offset points",
-                            fontsize=6,
-                        )
+            ends = [_msi_course(ax, sig, peaks, params, ROLE_COLORS[role]) for _, sig, peaks in items]
             for e in ends:
                 ax.axvline(e, color="0.6", lw=0.6, ls=":")
             ax.set_title(_panel_title(ax, f"{cond}, as {role}"), fontsize=8)
+
+
+def _msi_course(
+    ax: Axes, sig: pd.DataFrame, peaks: Mapping[str, tuple[float, float]], params: Sequence[str], color: str
+) -> float:
+    """One drive's MSI course (motion at most 300 points, the rest every second, then at most 600 in
+    all) per parameter set, its peaks marked; returns the end of the motion, min after the start."""
+    from msdata.schema import msi_column
+
+    t = sig["t_s"].to_numpy(dtype=float)
+    t0 = t[0]
+    motion = (sig["phase"] == "motion").to_numpy() if "phase" in sig else np.ones(len(t), bool)
+    idx = np.r_[np.flatnonzero(motion)[decimate(int(motion.sum()), 300)], np.flatnonzero(~motion)]
+    idx = idx[decimate(len(idx), 600)]
+    for k, p in enumerate(params):
+        col = msi_column("signal", p)
+        if col not in sig:
+            continue
+        style = PARAM_STYLES[k % len(PARAM_STYLES)]
+        ax.plot((t[idx] - t0) / 60.0, sig[col].to_numpy(dtype=float)[idx], style, color=color, lw=0.9)
+        pk, tp = peaks.get(p, (np.nan, np.nan))
+        if np.isfinite(pk):
+            ax.plot([(tp - t0) / 60.0], [pk], "v", color="k", ms=4)
+            ax.annotate(
+                f"{pk:#.3g} %",
+                ((tp - t0) / 60.0, pk),
+                xytext=(3, 3 + 8 * k),
+                textcoords="offset points",
+                fontsize=6,
+            )
+    return float((t[motion][-1] - t0) / 60.0) if motion.any() else float("nan")

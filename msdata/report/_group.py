@@ -118,9 +118,10 @@ def _n_text(table: pd.DataFrame, value: str, conds: Sequence[str]) -> str:
 def _role_block(o: Outputs, table: pd.DataFrame, value: str, title: str, what: str, per: str) -> Block:
     conds = sorted(table["condition"].unique())
     text = (
-        f"Bars: mean ± SD over the participants ({_n_text(table, value, conds)}); points: each participant's "
-        f"value (the mean over their {per} in that condition and role); a grey line joins a participant's two "
-        f"roles, labelled with their id. Blue: driver; red: passenger. y: {value}, {what}. {durations_text(o)}."
+        f"Bars: mean ± SD over the participants ({_n_text(table, value, conds)}); points: each "
+        f"participant's value (the mean over their {per} in that condition and role); a grey line joins a "
+        f"participant's two roles, labelled with their id. Blue: driver; red: passenger. y: {value}, "
+        f"{what}. {durations_text(o)}."
     )
     return Block(
         title, len(conds), lambda axes: plot_role_comparison(table, value, conditions=conds, axes=axes), text
@@ -164,8 +165,9 @@ def _blocks(o: Outputs) -> list[Block]:
     if len(cols) > 1:
         conds = sorted(mt["condition"].unique())
         text = (
-            f"Drivers only. Bars: mean ± SD over the drivers; points joined by a line: one driver's {q.replace('_', ' ')} "
-            f"MSI (mean over their {per}) under each parameter set ({', '.join(cols)}). {durations_text(o)}."
+            f"Drivers only. Bars: mean ± SD over the drivers; points joined by a line: one driver's "
+            f"{q.replace('_', ' ')} MSI (mean over their {per}) under each parameter set "
+            f"({', '.join(cols)}). {durations_text(o)}."
         )
         blocks.append(
             Block(
@@ -201,9 +203,8 @@ def stats_lines(o: Outputs) -> list[str]:
         lines.append(f"{r['family']} / {r['metric']} / {r['condition']}: {r['x_label']} vs {r['y_label']}")
         lines.append(f"    {r['text']}; exact p = {fmt(r['p_exact'])}{holm}")
         pairs = str(r.get("pairs") or "")
-        lines.append(
-            f"    n = {n} non-zero pairs ({int(r.get('zeros', 0))} zero); paired: {pairs.replace(',', ', ') or '-'}"
-        )
+        paired = pairs.replace(",", ", ") or "-"
+        lines.append(f"    n = {n} non-zero pairs ({int(r.get('zeros', 0))} zero); paired: {paired}")
         dropped = dropped_of(str(r.get("findings") or ""))
         lines.append(f"    dropped: {', '.join(dropped) if dropped else 'nobody'}")
         flags = []
@@ -258,7 +259,8 @@ def _text(o: Outputs, flow: TextFlow) -> None:
         flow.add(
             "Predicted MSI per drive [%], mean over drives",
             [
-                "The 6-DOF SVC model over the whole drive, then the rest (end = at the last sample, peak = maximum).",
+                "The 6-DOF SVC model over the whole drive, then the rest "
+                "(end = at the last sample, peak = maximum).",
                 *table_lines(
                     dm,
                     [
@@ -306,8 +308,9 @@ def write_group_report(out_dir: str | Path, *, outputs: Outputs | None = None) -
         flow.add(
             "Wilcoxon signed-rank tests (paper convention)",
             [
-                "z > 0 when the first-named group tends to exceed the second; normal approximation without continuity",
-                "correction, tie-corrected variance; r = |z|/sqrt(n); each participant's mean over runs (or drives).",
+                "z > 0 when the first-named group tends to exceed the second; normal approximation "
+                "without continuity correction, tie-corrected variance; r = |z|/sqrt(n); each "
+                "participant's mean over runs (or drives).",
                 "",
                 *stats_lines(o),
             ],

@@ -130,11 +130,11 @@ def grid_axes(
             x = left_in + j * (width + wspace_in)
             y = h - top_in - (i + 1) * height - i * hspace_in
             ycol = axes[0][j] if axes and sharey == "col" else None
-            share = {
-                "sharex": first if sharex else None,
-                "sharey": ycol or (first if sharey is True else None),
-            }
-            ax = fig.add_axes((x / w, y / h, width / w, height / h), **share)
+            ax = fig.add_axes(
+                (x / w, y / h, width / w, height / h),
+                sharex=first if sharex else None,
+                sharey=ycol or (first if sharey is True else None),
+            )
             first = first or ax
             row.append(ax)
         axes.append(row)

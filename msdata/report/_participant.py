@@ -9,7 +9,7 @@ with head roll vs a_y and the drive MSI time courses.
 from __future__ import annotations
 
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, cast
 
 import numpy as np
 
@@ -99,7 +99,8 @@ def _text(o: Outputs, participant: str, mine: pd.DataFrame, flow: TextFlow) -> N
     flow.add(
         "Head motion per run",
         [
-            "Head roll against the earth vertical; r and lag: vehicle a_y vs head roll (lag > 0: head after vehicle).",
+            "Head roll against the earth vertical; r and lag: vehicle a_y vs head roll "
+            "(lag > 0: head after vehicle).",
             *table_lines(ordered, _motion_cols(), keys=4),
         ],
     )
@@ -110,8 +111,8 @@ def _text(o: Outputs, participant: str, mine: pd.DataFrame, flow: TextFlow) -> N
         flow.add(
             "Predicted MSI per drive (6-DOF SVC model) [%]",
             [
-                f"The model over the whole drive from its first still sample, then {rest} of rest: end = at the",
-                "last sample, peak = the maximum over the drive and the rest. T = the model span, s.",
+                f"The model over the whole drive from its first still sample, then {rest} of rest: end = at "
+                "the last sample, peak = the maximum over the drive and the rest. T = the model span, s.",
                 *table_lines(
                     dm,
                     [
@@ -128,8 +129,8 @@ def _text(o: Outputs, participant: str, mine: pd.DataFrame, flow: TextFlow) -> N
     flow.add(
         "Predicted MSI per run [%]",
         [
-            "The model over the run's window only (end = at the run's end, peak = maximum when the run is followed",
-            "by rest); it depends on the window's edges. T = the run's duration, s.",
+            "The model over the run's window only (end = at the run's end, peak = maximum when the run is "
+            "followed by rest); it depends on the window's edges. T = the run's duration, s.",
             *table_lines(
                 ordered,
                 [
@@ -154,7 +155,7 @@ def _timeseries_pages(pdf: PdfPages, o: Outputs, participant: str, mine: pd.Data
         runs: list[tuple[int, Any, Any]] = []
         notes: list[str] = []
         for run_key, grp in cgrp.groupby("run", sort=True):
-            run = int(run_key)  # type: ignore[call-overload]
+            run = int(cast(int, run_key))
             sig: dict[str, Any] = {}
             for role in ROLES:
                 rows = grp[grp["role"] == role]

@@ -279,11 +279,11 @@ def own_findings(findings: pd.DataFrame, metrics: pd.DataFrame, participant: str
     roles = {(str(d), str(r)) for d, r in mine.itertuples(index=False)}
     drives = {d for d, _ in roles}
     f = findings[findings["drive"].isin(drives)]
-    role = f["role"] if "role" in f else None
-    if role is None:
+    if "role" not in f:
         return f
     keep = [
-        not isinstance(r, str) or not r or (str(d), r) in roles for d, r in zip(f["drive"], role, strict=True)
+        not isinstance(r, str) or not r or (str(d), r) in roles
+        for d, r in zip(f["drive"], f["role"], strict=True)
     ]
     return f[keep]
 
@@ -334,7 +334,7 @@ def _where(r: dict[str, Any]) -> str:
 
 # ---------------------------------------------------------------------- provenance and conventions
 SIGNS_LINES = [
-    "Vehicle and head axes x forward, y left, z up (ISO 8855); lateral acceleration a_y > 0 points left.",
+    "Sign conventions: vehicle and head axes x forward, y left, z up (ISO 8855); a_y > 0 points left.",
     "Roll > 0 is right-hand about +x (right side down); head roll against the earth vertical.",
     "r(a_y, head roll) > 0: the head rolls with the centrifugal direction (passive); < 0: toward the centre.",
 ]

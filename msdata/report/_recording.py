@@ -1,0 +1,124 @@
+"""The figure of ``msdata plot``: a recording over time, with its runs and still periods shaded."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from pathlib import Path
+from typing import TYPE_CHECKING, Any, cast
+
+import numpy as np
+
+from msdata.report._figures import ROLE_COLORS
+from msdata.report._layout import caption, decimate, figure_page, grid_axes
+
+if TYPE_CHECKING:
+    import pandas as pd
+    from matplotlib.axes import Axes
+    from matplotlib.figure import Figure
+
+__all__ = ["plot_recording", "write_recording_figure"]
+
+RUN_COLOR = "#ffb347"
+STILL_COLOR = "0.82"
+
+
+def _panels(signals: pd.DataFrame) -> list[tuple[list[str], str]]:
+    """(columns, y label) of the panels with data: a_y, yaw rate, speed, vehicle roll, head roll."""
+    from msdata.schema import overview_head_roll_column
+
+    heads = [c for r in ("driver", "passenger") if (c := overview_head_roll_column(r)) in signals]
+    candidates = [
+        (["vehicle_acc_y_m_s2"], "lateral acc. a_y [m/s²]\n(vehicle axes, + = left)"),
+        (["vehicle_yaw_rate_deg_s"], "yaw rate [deg/s]\n(about +z up, + = turning left)"),
+        (["vehicle_speed_m_s"], "speed [m/s]"),
+        (["vehicle_roll_deg"], "vehicle roll [deg]\n(+ = right side down)"),
+        (heads, "head roll [deg]\n(earth vertical, + = right side down)"),
+    ]
+    return [
+        (cols, lab) for cols, lab in candidates if cols and any(np.isfinite(signals[c]).any() for c in cols)
+    ]
+
+
+def _shade(ax: Axes, runs: Sequence[tuple[int, float, float]], stills: Sequence[tuple[float, float]]) -> None:
+    for a, b in stills:
+        ax.axvspan(a, b, color=STILL_COLOR, alpha=0.6, lw=0, zorder=0)
+    for _, a, b in runs:
+        ax.axvspan(a, b, color=RUN_COLOR, alpha=0.35, lw=0, zorder=0)
+
+
+def plot_recording(
+    signals: pd.DataFrame,
+    runs: Sequence[tuple[int, float, float]],
+    stills: Sequence[tuple[float, float]],
+    *,
+    title: str,
+    footer: str = "",
+) -> Figure:
+    """One A4 page: a panel per signal present (:data:`msdata.schema.OVERVIEW_COLUMNS` and the head
+    rolls) over the vehicle timeline, the runs shaded orange and numbered, the still periods grey; the
+    caption lists every window (s) so that they can be copied into ``segmentation.windows``."""
+    panels = _panels(signals)
+    fig = figure_page(title, footer)
+    band = min(2.0 * len(panels), 8.6)
+    axes = grid_axes(fig, 1.0, band, len(panels), 1, sharex=True, hspace_in=0.22, left_in=1.2)
+    t = signals["t_s"].to_numpy(dtype=float)
+    cut = decimate(len(t), 2500)
+    for (cols, label), (ax,) in zip(panels, axes, strict=True):
+        _shade(ax, runs, stills)
+        for c in cols:
+            role = "driver" if "driver" in c else "passenger" if "passenger" in c else None
+            color = ROLE_COLORS[role] if role else "k"
+            ax.plot(t[cut], signals[c].to_numpy(dtype=float)[cut], color=color, lw=0.6)
+        ax.set_ylabel(label, fontsize=7)
+        ax.grid(alpha=0.3)
+        ax.locator_params(axis="y", nbins=4)
+        if ax is not axes[-1][0]:
+            ax.tick_params(labelbottom=False)
+    top = axes[0][0]
+    for run, a, b in runs:
+        top.text(
+            (a + b) / 2, 1.02, f"run {run}", transform=top.get_xaxis_transform(), ha="center", fontsize=7
+        )
+    axes[-1][0].set_xlabel("time [s] (vehicle timeline)")
+    windows = ", ".join(f"run {r}: {a:.2f}-{b:.2f} s" for r, a, b in runs) or "no run detected"
+    still = ", ".join(f"{a:.1f}-{b:.1f} s" for a, b in stills) or "none"
+    heads = (
+        " Head roll: blue = driver, red = passenger."
+        if any(len(c) > 0 and "head" in c[0] for c, _ in panels)
+        else ""
+    )
+    caption(
+        fig,
+        1.0 + band + 0.2,
+        f"Orange: the runs the pipeline cuts ({windows}). Grey: the still periods it uses for the mountings "
+        f"and the model's start ({still}).{heads} Signals on the pipeline's grid, after the mountings.",
+    )
+    return fig
+
+
+def write_recording_figure(
+    path: str | Path,
+    signals: pd.DataFrame,
+    runs: Sequence[tuple[int, float, float]],
+    stills: Sequence[tuple[float, float]],
+    *,
+    title: str,
+) -> Path:
+    """:func:`plot_recording` written atomically to ``path`` (``.pdf``: the reports' fonts and no
+    dates; ``.png``: 150 dpi)."""
+    import matplotlib.pyplot as plt
+
+    from msdata.fileio import atomic_path
+    from msdata.report._pdf import RC, _quiet_font_lookup
+
+    target = Path(path)
+    pdf = target.suffix.lower() == ".pdf"
+    # a PNG is drawn by Agg with the TrueType fonts matplotlib ships, not the PDF standard fonts
+    core = ("pdf.use14corefonts", "font.family", "font.sans-serif", "font.monospace", "font.weight")
+    rc: dict[str, Any] = {k: v for k, v in RC.items() if pdf or (k not in core and "weight" not in k)}
+    meta = {"CreationDate": None, "ModDate": None, "Creator": "msdata"} if pdf else None
+    with _quiet_font_lookup(), plt.rc_context(cast(Any, rc)), atomic_path(target) as tmp:
+        fig = plot_recording(signals, runs, stills, title=title, footer="msdata plot")
+        fig.savefig(tmp, format="pdf" if pdf else "png", dpi=150, metadata=meta)
+        plt.close(fig)
+    return target

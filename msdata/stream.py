@@ -408,6 +408,15 @@ class Stream:
         )
 
 
+def _count(n: int, noun: str) -> str:
+    """``"1 sample"``, ``"2 samples"``."""
+    return f"{n} {noun}{'' if n == 1 else 's'}"
+
+
+def _has(n: int) -> str:
+    return "has" if n == 1 else "have"
+
+
 # ---------------------------------------------------------------------- the validating constructor
 def _as_vectors(a: ArrayLike | None, width: int, n: int, what: str, where: str) -> FloatArray | None:
     if a is None:
@@ -560,7 +569,7 @@ def build_stream(
                 add(
                     "warning",
                     "no_orientation",
-                    f"{int(zero.sum())} samples have an all-zero quaternion (no orientation)",
+                    f"{_count(int(zero.sum()), 'sample')} {_has(int(zero.sum()))} an all-zero quaternion (no orientation)",
                     int(zero.sum()),
                 )
     if quat_a is not None:
@@ -615,7 +624,7 @@ def build_stream(
         add(
             "warning",
             "nan_values",
-            f"{int(partial.sum())} samples have missing (NaN) values",
+            f"{_count(int(partial.sum()), 'sample')} {_has(int(partial.sum()))} missing (NaN) values",
             int(partial.sum()),
         )
 
@@ -666,7 +675,8 @@ def build_stream(
         add(
             "warning",
             "duplicate_times",
-            f"{int(dup.sum())} samples repeat the previous time stamp; the first was kept",
+            f"{_count(int(dup.sum()), 'sample')} {'repeats' if int(dup.sum()) == 1 else 'repeat'} the previous "
+            "time stamp; the first was kept",
             int(dup.sum()),
         )
         ok = ~dup
@@ -688,9 +698,9 @@ def build_stream(
             add(
                 "warning",
                 "gap",
-                f"{int(big.sum())} gaps longer than {gap_factor:g} sample intervals "
+                f"{_count(int(big.sum()), 'gap')} longer than {gap_factor:g} sample intervals "
                 f"(longest {float(dt.max()):.4g} s at t = {float(t[int(np.argmax(dt))]):.4g} s); "
-                f"about {missing} samples missing",
+                f"about {_count(int(missing), 'sample')} missing",
                 int(big.sum()),
             )
         jitter = float(np.std(dt[~big])) / med if (~big).sum() > 1 else 0.0

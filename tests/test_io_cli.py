@@ -20,7 +20,7 @@ runner = CliRunner()
 
 def _check_schema(doc: dict) -> None:
     """The JSON form of the issue: exact keys and types."""
-    assert set(doc) == {"file", "format", "streams"}
+    assert set(doc) == {"file", "format", "streams", "channels", "other_channels"}
     assert isinstance(doc["file"], str) and isinstance(doc["format"], str)
     for s in doc["streams"]:
         assert set(s) == {
@@ -29,8 +29,13 @@ def _check_schema(doc: dict) -> None:
             "rate_hz",
             "duration_s",
             "start_ns",
+            "start_utc",
             "clock",
             "quantities",
+            "frame_id",
+            "sensor_axes",
+            "reference_frame",
+            "attitude",
             "findings",
         }
         assert isinstance(s["name"], str) and isinstance(s["n_samples"], int)
@@ -53,6 +58,25 @@ def test_inspect_json_bag(realdata: Path) -> None:
     assert s["name"] == "/imu/data" and s["n_samples"] == 11865
     assert s["quantities"] == ["acc", "gyr", "orientation"] and s["clock"] == "header.stamp"
     assert s["rate_hz"] == pytest.approx(30, rel=0.01)
+    assert s["start_utc"] == "2015-05-21T19:11:37.988949Z"  # 1432235497988949113 ns
+    assert s["frame_id"] == "imu_link" and s["reference_frame"] == "ENU" and s["sensor_axes"] == "FLU"
+    assert doc["other_channels"] == {"count": 2, "names": ["/fix", "/husky_velocity_controller/odom"]}
+
+
+def test_inspect_lists_every_topic_of_a_bag(realdata: Path) -> None:
+    res = runner.invoke(app, ["inspect", str(realdata / "ros2-rosbags_rs/test_bag_sqlite3")])
+    assert res.exit_code == 0, res.output
+    assert "1 IMU stream" in res.stdout and "94 topics, 93 not IMU:" in res.stdout
+    assert "/test/geometry_msgs/accel  geometry_msgs/msg/Accel  2 messages  (not read)" in res.stdout
+
+
+def test_inspect_notes_an_upside_down_sensor(realdata: Path) -> None:
+    res = runner.invoke(
+        app, ["inspect", str(realdata / "ros1-imu_tools/phidgets_imu_upside_down.bag"), "--json"]
+    )
+    att = json.loads(res.stdout)["streams"][0]["attitude"]
+    assert att["z_from_up_deg"] > 170 and att["acc_at_rest_m_s2"][2] == pytest.approx(-9.87, abs=0.05)
+    assert att["note"].startswith("upside down")
 
 
 def test_inspect_json_xsens_with_findings(realdata: Path) -> None:

@@ -37,19 +37,30 @@ def _options(
     return opts
 
 
+def _message(err: BaseException) -> str:
+    return " ".join(str(err).split()) if not isinstance(err, OSError) else f"{err.filename}: {err.strerror}"
+
+
 def _fail(err: BaseException) -> typer.Exit:
-    msg = " ".join(str(err).split()) if not isinstance(err, OSError) else f"{err.filename}: {err.strerror}"
-    typer.echo(f"msdata: error: {msg}", err=True)
+    typer.echo(f"msdata: error: {_message(err)}", err=True)
     return typer.Exit(code=2)
 
 
-def _load(file: Path, fmt: str | None, opts: dict[str, Any]) -> tuple[list[Any], str]:
+def _load(
+    file: Path, fmt: str | None, opts: dict[str, Any], *, as_json: bool = False
+) -> tuple[list[Any], str]:
+    """The streams and the reader's name; on error a one-paragraph message (stderr) or, with
+    ``as_json``, the error as JSON on stdout; exit code 2 either way."""
     from msdata.errors import MsdataError
     from msdata.io import load, sniff
 
     try:
         streams = load(file, format=fmt, **opts)
     except (MsdataError, OSError) as err:
+        if as_json:
+            doc = {"file": str(file), "error": {"type": type(err).__name__, "message": _message(err)}}
+            typer.echo(json.dumps(doc, indent=2))
+            raise typer.Exit(code=2) from err
         raise _fail(err) from err
     name = fmt
     if name is None:
@@ -88,26 +99,53 @@ def inspect_cmd(
     rate_hz: RateOpt = None,
     typestore: TypestoreOpt = None,
 ) -> None:
-    """Summarise the streams of a recording: samples, rate, duration, clock, quantities, findings."""
-    streams, name = _load(
-        file, fmt, _options(topic=topic, clock=clock, columns=columns, rate_hz=rate_hz, typestore=typestore)
-    )
+    """Summarise a recording: each IMU stream's samples, rate, duration, start (ISO-8601 UTC and epoch
+    ns), clock, quantities, frames, orientation reference, how the sensor sits (tilted or upside down)
+    and findings; for a bag or MCAP file every topic, the non-IMU ones counted and named.
+
+    Exit code 2 when the file cannot be read (with --json the error is JSON on stdout).
+    """
+    from msdata.inspection import inspect_file
+
+    opts = _options(topic=topic, clock=clock, columns=columns, rate_hz=rate_hz, typestore=typestore)
+    streams, name = _load(file, fmt, opts, as_json=as_json)
+    doc = inspect_file(file, streams, name)
     if as_json:
-        doc = {"file": str(file), "format": name, "streams": [_finite(s.summary()) for s in streams]}
-        typer.echo(json.dumps(doc, indent=2, allow_nan=False))
+        typer.echo(json.dumps(_finite(doc), indent=2, allow_nan=False))
         return
-    typer.echo(f"{file}  [{name}]  {len(streams)} stream{'s' if len(streams) != 1 else ''}")
-    for s in streams:
-        q = ", ".join(s.quantities)
-        typer.echo(
-            f"  {s.name}: {s.n_samples} samples, {s.rate_hz:.4g} Hz, {s.duration_s:.3f} s, "
-            f"start {s.start_ns} ns on {s.clock!r}, [{q}]"
-            + (f", frame {s.frame_id!r}" if s.frame_id else "")
-            + (f", orientation reference {s.reference_frame}" if s.quat is not None else "")
+    for line in _text(doc):
+        typer.echo(line)
+
+
+def _text(doc: dict[str, Any]) -> list[str]:
+    n = len(doc["streams"])
+    lines = [f"{doc['file']}  [{doc['format']}]  {n} IMU stream{'s' if n != 1 else ''}"]
+    for s in doc["streams"]:
+        start = (
+            f"start {s['start_utc']} ({s['start_ns']} ns)"
+            if s["start_utc"]
+            else (f"start {s['start_ns']} ns (not an absolute time)")
         )
-        for f in s.findings:
-            n = f" (count {f.count})" if f.count is not None else ""
-            typer.echo(f"    {f.severity.upper()} {f.code}: {f.message}{n}")
+        lines.append(
+            f"  {s['name']}: {s['n_samples']} sample{'s' if s['n_samples'] != 1 else ''}, "
+            f"{s['rate_hz']:.4g} Hz, {s['duration_s']:.3f} s, {start} on {s['clock']!r}, "
+            f"[{', '.join(s['quantities'])}], axes {s['sensor_axes']}"
+            + (f", frame {s['frame_id']!r}" if s["frame_id"] else "")
+            + (f", orientation reference {s['reference_frame']}" if s["reference_frame"] else "")
+        )
+        att = s["attitude"]
+        if att and att["note"]:
+            lines.append(f'    NOTE {att["note"]}; give its mounting in the manifest (or "estimate")')
+        for f in s["findings"]:
+            cnt = f" (count {f['count']})" if f["count"] is not None else ""
+            lines.append(f"    {f['severity'].upper()} {f['code']}: {f['message']}{cnt}")
+    if doc["channels"] is not None:
+        other = doc["other_channels"]
+        lines.append(f"  {len(doc['channels'])} topics, {other['count']} not IMU:")
+        for c in doc["channels"]:
+            count = f"{c['count']} messages" if c["count"] is not None else "messages not indexed"
+            lines.append(f"    {c['name']}  {c['type']}  {count}" + ("" if c["imu"] else "  (not read)"))
+    return lines
 
 
 def _finite(obj: Any) -> Any:
@@ -138,7 +176,7 @@ def export_cmd(
     rate_hz: RateOpt = None,
     typestore: TypestoreOpt = None,
 ) -> None:
-    """Write every stream as a tidy table (``Stream.to_frame()``): ``<out>/<file>__<stream>.<ext>``.
+    """Write every stream as a tidy table (one row per sample): OUT/<file>__<stream>.<ext>.
 
     CSV exports get a ``.columns.toml`` sidecar, so ``msdata inspect`` reads them back with their names,
     frames and clock.

@@ -429,7 +429,8 @@ def read(
                     Finding(
                         "warning",
                         "lost_packets",
-                        f"{int(lost.sum())} packets lost in {lost.size} gaps (PacketCounter jumps; "
+                        f"{int(lost.sum())} packet{'s' if int(lost.sum()) != 1 else ''} lost in {lost.size} "
+                        f"gap{'s' if lost.size != 1 else ''} (PacketCounter jumps; "
                         f"largest {int(lost.max())})",
                         int(lost.sum()),
                         where,

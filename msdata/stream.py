@@ -569,7 +569,8 @@ def build_stream(
                 add(
                     "warning",
                     "no_orientation",
-                    f"{_count(int(zero.sum()), 'sample')} {_has(int(zero.sum()))} an all-zero quaternion (no orientation)",
+                    f"{_count(int(zero.sum()), 'sample')} {_has(int(zero.sum()))} an all-zero quaternion "
+                    "(no orientation)",
                     int(zero.sum()),
                 )
     if quat_a is not None:
@@ -675,8 +676,8 @@ def build_stream(
         add(
             "warning",
             "duplicate_times",
-            f"{_count(int(dup.sum()), 'sample')} {'repeats' if int(dup.sum()) == 1 else 'repeat'} the previous "
-            "time stamp; the first was kept",
+            f"{_count(int(dup.sum()), 'sample')} {'repeats' if int(dup.sum()) == 1 else 'repeat'} the "
+            "previous time stamp; the first was kept",
             int(dup.sum()),
         )
         ok = ~dup

@@ -89,9 +89,8 @@ def fill_in(text: str) -> str:
     for b in blocks[1:]:
         did = re.search(r'^id = "([^"]+)"', b, re.M).group(1)  # type: ignore[union-attr]
         driver, passenger = WHO[did]
-        b = re.sub(r'^driver = "\?"', f'driver = "{driver}"', b, flags=re.M)
-        b = re.sub(r'^passenger = "\?"', f'passenger = "{passenger}"', b, flags=re.M)
-        out.append(b)
+        filled = re.sub(r'^driver = "\?"', f'driver = "{driver}"', b, flags=re.M)
+        out.append(re.sub(r'^passenger = "\?"', f'passenger = "{passenger}"', filled, flags=re.M))
     people = "".join(f'\n[[participants]]\nid = "{p}"\n' for p in ("P01", "P02", "P03"))
     return "[[drives]]".join(out) + people
 

@@ -254,9 +254,9 @@ def test_long_ids_fit_the_page(long_ids: Path, layout: LayoutProblems) -> None:
     path = report.write_participant_report(long_ids, LONG_PERSON)
     check_pdf(path, [LONG_DRIVE])
     assert not layout.problems, layout.problems[:10]
-    # every text line fits the text width (116 characters of Courier at 7.5 pt)
+    # every line is wrapped: tables to 116 characters of Courier, captions to 125 of Helvetica
     _, texts = pages(path)
-    assert max(len(line) for t in texts for line in t.splitlines()) <= 120
+    assert max(len(line) for t in texts for line in t.splitlines()) <= 125
 
 
 def synthetic_outputs(out: Path, n_people: int, conditions: list[str]) -> report.Outputs:

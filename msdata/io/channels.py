@@ -16,7 +16,7 @@ def list_channels(path: str | Path) -> list[dict[str, Any]] | None:
     name order (``count`` ``None`` when the file has no index of its messages); ``None`` for any other
     file (a table has no channels)."""
     p = Path(path)
-    if p.is_dir() or p.suffix == ".bag" or p.suffix == ".db3":
+    if p.is_dir() or p.suffix in {".bag", ".db3"}:
         return _bag(p)
     if p.suffix == ".mcap":
         return _mcap(p)

@@ -139,3 +139,8 @@ def test_init_refuses_to_overwrite_and_needs_recordings(recordings: Path, tmp_pa
     (empty / "notes.csv").write_text("a,b\n1,2\n", encoding="utf-8")
     code, text = invoke("init", str(empty))
     assert code == 2 and "no vehicle IMU" in text
+
+
+def test_run_on_a_recording_says_what_to_do() -> None:
+    code, text = invoke("run", str(SAMPLE / "raw" / "P01-mild" / "mtig.txt"))
+    assert code == 2 and "not a session" in text and "msdata init" in text and "TOML" not in text

@@ -6,8 +6,6 @@ drawn, every text's box (inside the page, no two overlapping)."""
 from __future__ import annotations
 
 import re
-import shutil
-import tomllib
 from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
@@ -16,6 +14,7 @@ import numpy as np
 import pandas as pd
 import pytest
 from matplotlib.text import Text
+from sessions import make_session
 
 from msdata import report
 from msdata.report import _layout
@@ -28,35 +27,6 @@ A4_PT = (595, 842)
 
 
 # ---------------------------------------------------------------------- helpers
-def make_session(dst: Path, drives: list[str], rename: dict[str, str] | None = None) -> Path:
-    """The sample session restricted to ``drives`` (and their participants); ids renamed by
-    ``rename`` (drive and participant ids, in the manifest only: the files keep their folders)."""
-    text = (SAMPLE / "session.toml").read_text(encoding="utf-8")
-    data = tomllib.loads(text)
-    keep = [d for d in data["drives"] if d["id"] in drives]
-    people = {d["driver"] for d in keep} | {d["passenger"] for d in keep if d.get("passenger")}
-    head, _, rest = text.partition("[[drives]]")
-    blocks = ["[[drives]]" + b for b in ("[[drives]]" + rest).split("[[drives]]")[1:]]
-    kept = [b for b in blocks if _block_id(b) in drives]
-    pre, _, parts = head.partition("[[participants]]")
-    pblocks = ["[[participants]]" + b for b in ("[[participants]]" + parts).split("[[participants]]")[1:]]
-    pkept = [b for b in pblocks if _block_id(b) in people]
-    body = "".join(pkept) + "".join(kept)
-    for old, new in (rename or {}).items():
-        body = re.sub(rf'(id|driver|passenger) = "{re.escape(old)}"', rf'\1 = "{new}"', body)
-    dst.mkdir(parents=True)
-    (dst / "session.toml").write_text(pre + body, encoding="utf-8")
-    for d in keep:
-        shutil.copytree(SAMPLE / "raw" / d["id"], dst / "raw" / d["id"])
-    return dst
-
-
-def _block_id(block: str) -> str:
-    m = re.search(r'^id = "([^"]+)"', block, re.M)
-    assert m is not None
-    return m.group(1)
-
-
 def pages(path: Path) -> tuple[list[tuple[int, int]], list[str]]:
     reader = pypdf.PdfReader(str(path))
     sizes = [(round(float(p.mediabox.width)), round(float(p.mediabox.height))) for p in reader.pages]

@@ -6,6 +6,8 @@ heavy imports happen inside the command functions so that ``msdata --help`` is i
 
 from __future__ import annotations
 
+from typing import Annotated
+
 import typer
 
 app = typer.Typer(
@@ -14,11 +16,27 @@ app = typer.Typer(
     no_args_is_help=True,
     add_completion=False,
     pretty_exceptions_enable=False,
+    rich_markup_mode=None,  # help is plain text: brackets such as msdata[dask] are shown as written
 )
 
 
+def _version(value: bool) -> None:
+    if value:
+        import msdata
+
+        typer.echo(msdata.__version__)
+        raise typer.Exit()
+
+
 @app.callback()
-def _root() -> None:
+def _root(
+    version: Annotated[
+        bool,
+        typer.Option(
+            "--version", callback=_version, is_eager=True, help="Print the msdata version and exit."
+        ),
+    ] = False,
+) -> None:
     """msdata: import IMU logs, compute head frames and metrics, predict MSI, compare roles."""
 
 

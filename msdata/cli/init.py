@@ -19,10 +19,12 @@ def init_cmd(
         bool, typer.Option(help="Count each drive's runs with the pipeline's run detection.")
     ] = True,
 ) -> None:
-    """Write FOLDER/session.toml for the recordings found there: formats sniffed, sensors and drives
-    proposed (one drive per sub-folder), every guess marked CONFIRM and what only you know marked
-    FILL IN (the participants, and who drove and rode each drive). Fill those in, then run
-    `msdata run FOLDER`.
+    """Propose a commented session.toml for the recordings in a folder.
+
+    Writes FOLDER/session.toml: formats sniffed, sensors and drives proposed (one drive per
+    sub-folder, its runs counted by the pipeline), every guess marked CONFIRM and what only you
+    know marked FILL IN (the participants, and who drove and rode each drive). Fill those in,
+    then run: msdata run FOLDER.
 
     Exit code 2 when the folder does not exist, holds no recording, or already has a session.toml
     (without --force).

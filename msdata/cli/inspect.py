@@ -99,9 +99,11 @@ def inspect_cmd(
     rate_hz: RateOpt = None,
     typestore: TypestoreOpt = None,
 ) -> None:
-    """Summarise a recording: each IMU stream's samples, rate, duration, start (ISO-8601 UTC and epoch
-    ns), clock, quantities, frames, orientation reference, how the sensor sits (tilted or upside down)
-    and findings; for a bag or MCAP file every topic, the non-IMU ones counted and named.
+    """Show what a recording holds: streams, rates, clock, frames, findings.
+
+    For each IMU stream: samples, rate, duration, start (ISO-8601 UTC and epoch ns), clock,
+    quantities, frames, orientation reference, how the sensor sits (tilted or upside down) and
+    findings; for a bag or MCAP file every topic, the non-IMU ones counted and named.
 
     Exit code 2 when the file cannot be read (with --json the error is JSON on stdout).
     """
@@ -176,9 +178,11 @@ def export_cmd(
     rate_hz: RateOpt = None,
     typestore: TypestoreOpt = None,
 ) -> None:
-    """Write every stream as a tidy table (one row per sample): OUT/<file>__<stream>.<ext>.
+    """Write every stream of a recording as a table (Parquet or CSV).
 
-    CSV exports get a ``.columns.toml`` sidecar, so ``msdata inspect`` reads them back with their names,
+    One row per sample, in OUT/<file>__<stream>.<ext>.
+
+    CSV exports get a .columns.toml sidecar, so msdata inspect reads them back with their names,
     frames and clock.
     """
     from msdata.errors import ParameterError

@@ -56,8 +56,10 @@ def plot_cmd(
         str | None, typer.Option("--topic", "-t", help="The vehicle IMU stream of a recording with several.")
     ] = None,
 ) -> None:
-    """Plot a_y, yaw rate, speed (where present) and roll over time, with the detected runs and still
-    periods shaded, to choose or check run windows.
+    """Plot a recording over time with its runs and still periods, to choose or check windows.
+
+    Panels: a_y, yaw rate, speed (where present), vehicle roll and head roll, the runs the
+    pipeline cuts shaded orange and the still periods grey.
 
     A recording is read as the vehicle IMU of a one-drive session and its runs are detected
     automatically; a session folder's drive is cut as its manifest says. The caption lists every run

@@ -30,21 +30,27 @@ def run_cmd(
         typer.Option(
             "--params",
             "-p",
-            help="SVC parameter set (repeat for several). "
-            "Default: the manifest's, else wada2018 and wada2018_driver.",
+            metavar="SET[,SET...]",
+            help="SVC parameter sets, comma-separated (or the option repeated). "
+            "Default: the manifest's, else wada2018,wada2018_driver.",
         ),
     ] = None,
     rate_hz: Annotated[float | None, typer.Option(help="Common rate of the aligned signals, Hz.")] = None,
     jobs: Annotated[int, typer.Option("--jobs", "-j", min=1, help="Local worker processes.")] = 1,
     scheduler: Annotated[
-        str | None, typer.Option(help="Dask distributed scheduler address (needs msdata[dask]).")
+        str | None,
+        typer.Option(
+            help="Dask distributed scheduler address, e.g. tcp://host:8786 (pip install 'msdata[dask]')."
+        ),
     ] = None,
     force: Annotated[bool, typer.Option(help="Recompute drives even when cached results exist.")] = False,
     reports: Annotated[bool, typer.Option(help="Write the PDF reports.")] = True,
     quiet: Annotated[bool, typer.Option("--quiet", "-q", help="No summary table.")] = False,
 ) -> None:
-    """Validate the manifest, import, align, segment, compute frames, metrics, SVC MSI and
-    statistics, and write tables, signals, PDF reports and provenance.json.
+    """Analyse a session: tables, signals, statistics, PDF reports, provenance.
+
+    Validates the manifest, imports, aligns, segments, computes frames, metrics, the SVC MSI and
+    the statistics, and writes tables, signals, PDF reports and provenance.json.
 
     Exit code 0 on success, 1 when any run had a critical finding (everything else is still
     written), 2 on usage or manifest errors.
@@ -61,12 +67,17 @@ def run_cmd(
 
     try:
         src = session if session is not None else sample_session_path()
+        if src.is_file() and src.suffix != ".toml":
+            _fail(
+                f"{src} is a recording, not a session: a session is a folder with a session.toml "
+                f"(msdata init {src.parent} proposes one; msdata inspect or msdata plot look at a file)"
+            )
         sess = load_session(src)
         out_dir = out if out is not None else default_out_dir(sess.name)
         config = RunConfig(
             session=Path(src),
             out_dir=out_dir,
-            params=tuple(params) if params else None,
+            params=tuple(p for value in params for p in value.split(",") if p.strip()) if params else None,
             rate_hz=rate_hz,
             jobs=jobs,
             scheduler=scheduler,

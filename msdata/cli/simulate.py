@@ -15,6 +15,7 @@ simulate_app = typer.Typer(
     help="The paper's simulation study: a sedan in a pylon slalom with four head conditions (Fig. 5) "
     "and a head-roll amplitude sweep (Fig. 6).",
     no_args_is_help=True,
+    rich_markup_mode=None,
 )
 app.add_typer(simulate_app, name="simulate")
 
@@ -81,7 +82,7 @@ def slalom_cmd(
     ] = "kinematic",
     jobs: JobsOpt = 1,
 ) -> None:
-    """Fig. 5: MSI time course for the compliant, vertical, resistant and GIA head conditions.
+    """Fig. 5: MSI time course of the compliant, vertical, resistant and GIA head conditions.
 
     --json prints {"compliant": {"peak_msi": %, "peak_time_s": s, ...}, "vertical": ..., "resistant": ...,
     "gia": ...}. Exit code 2 on invalid options.

@@ -16,7 +16,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from msdata.report._figures import plot_param_comparison, plot_role_comparison
-from msdata.report._layout import A4, TextFlow, _save, caption, figure_page, grid_axes
+from msdata.report._layout import A4, TextFlow, _save, caption, grid_axes, template_page, wrap
 from msdata.report._pdf import (
     SIGNS_LINES,
     Outputs,
@@ -43,6 +43,7 @@ MIN_N = 5
 """Below this many non-zero pairs a test is flagged (the normal approximation is coarse; read p_exact)."""
 PANELS_PER_ROW = 3
 ROW_IN = 2.9
+CAPTION_CHARS = 125
 
 MSI_MEANING = {
     "drive_peak": "the model over the whole drive from its first still sample, then the rest; its maximum",
@@ -64,23 +65,35 @@ class Block:
     def rows(self) -> int:
         return -(-max(self.panels, 1) // PANELS_PER_ROW)
 
+    @property
+    def ncols(self) -> int:
+        return max(min(self.panels, PANELS_PER_ROW), 2)  # one condition: a half-width panel, not stretched
+
+    def caption_in(self) -> float:
+        return len(wrap(self.caption, CAPTION_CHARS)) * 7 * 1.3 / 72
+
     def height(self) -> float:
-        return 0.35 + self.rows * ROW_IN + 0.15 + 0.13 * (len(self.caption) // 120 + 1) + 0.3
+        return 0.4 + self.rows * ROW_IN + 0.05 + self.caption_in() + 0.3
+
+    def layout(self) -> tuple[int, int, int, float]:
+        """What the page's axes depend on (the template key)."""
+        return self.rows, self.ncols, self.panels, round(self.caption_in(), 3)
 
 
-def _draw_block(fig: Any, top: float, b: Block) -> float:
+def _block_axes(fig: Any, top: float, b: Block) -> list[Axes]:
+    axes = grid_axes(
+        fig, top + 0.4, b.rows * ROW_IN, b.rows, b.ncols, sharey=True, left_in=1.15, wspace_in=0.15
+    )
+    return [ax for row in axes for ax in row]
+
+
+def _draw_block(fig: Any, top: float, b: Block, axes: list[Axes]) -> None:
     w, h = A4
     fig.text(0.6 / w, 1 - top / h, b.title, fontsize=10, va="top")
-    ncols = max(min(b.panels, PANELS_PER_ROW), 2)  # one condition: a half-width panel, not a stretched one
-    axes = grid_axes(
-        fig, top + 0.4, b.rows * ROW_IN, b.rows, ncols, sharey=True, left_in=1.15, wspace_in=0.15
-    )
-    flat = [ax for row in axes for ax in row][: b.panels]
-    for ax in [ax for row in axes for ax in row][b.panels :]:
+    for ax in axes[b.panels :]:
         ax.set_axis_off()
-    b.draw(flat)
-    used = caption(fig, top + 0.4 + b.rows * ROW_IN + 0.05, b.caption)
-    return 0.4 + b.rows * ROW_IN + 0.05 + used + 0.3
+    b.draw(axes[: b.panels])
+    caption(fig, top + 0.4 + b.rows * ROW_IN + 0.05, b.caption, width=CAPTION_CHARS)
 
 
 def _figure_pages(pdf: PdfPages, blocks: Sequence[Block], title: str, footer: str) -> None:
@@ -96,10 +109,14 @@ def _figure_pages(pdf: PdfPages, blocks: Sequence[Block], title: str, footer: st
 
 
 def _render_page(pdf: PdfPages, blocks: Sequence[Block], title: str, footer: str) -> None:
-    fig = figure_page(title, footer)
-    top = 1.0
-    for b in blocks:
-        top += _draw_block(fig, top, b)
+    tops = [1.0 + sum(x.height() for x in blocks[:k]) for k in range(len(blocks))]
+
+    def make(fig: Any) -> list[list[Axes]]:
+        return [_block_axes(fig, t, b) for t, b in zip(tops, blocks, strict=True)]
+
+    fig, axes = template_page(("blocks", *(b.layout() for b in blocks)), title, footer, make)
+    for t, b, ax in zip(tops, blocks, axes, strict=True):
+        _draw_block(fig, t, b, ax)
     _save(pdf, fig)
 
 

@@ -8,9 +8,9 @@ Everything here is presentation only; the numbers come from the tables the repor
 from __future__ import annotations
 
 import textwrap
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, TypeVar
 
 import numpy as np
 
@@ -27,8 +27,11 @@ __all__ = [
     "figure_page",
     "grid_axes",
     "spread_labels",
+    "template_page",
     "wrap",
 ]
+
+T = TypeVar("T")
 
 A4 = (8.27, 11.69)
 """Every page of every report: A4 portrait, inches."""
@@ -80,11 +83,52 @@ def fit(text: str, width_in: float, fontsize: float) -> str:
 
 def figure_page(title: str, footer: str = "") -> Figure:
     """A new A4 portrait page with ``title`` at the top and ``footer`` at the bottom."""
-    import matplotlib.pyplot as plt
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
 
-    fig = plt.figure(figsize=A4)
+    fig = Figure(figsize=A4)
+    FigureCanvasAgg(fig)  # a canvas to measure text on; the PDF backend draws the page
     _page_header(fig, title, footer)
     return fig
+
+
+_TEMPLATES: dict[tuple[Any, ...], tuple[Figure, Any]] = {}
+_KEPT: set[int] = set()
+
+
+def template_page(
+    key: tuple[Any, ...], title: str, footer: str, make_axes: Callable[[Figure], T]
+) -> tuple[Figure, T]:
+    """A page of kind ``key`` with its axes: made once per process (``make_axes(fig)``), then reused
+    for every later page of that kind with its data, texts and titles cleared, so that axes and their
+    ticks are not built again for every page. The page is drawn the same either way."""
+    if key not in _TEMPLATES:
+        fig = figure_page(title, footer)
+        _TEMPLATES[key] = (fig, make_axes(fig))
+        _KEPT.add(id(fig))
+        return _TEMPLATES[key]
+    fig, axes = _TEMPLATES[key]
+    for t in list(fig.texts):
+        t.remove()
+    for ax in fig.axes:
+        _clear(ax)
+    _page_header(fig, title, footer)
+    return fig, axes
+
+
+def _clear(ax: Axes) -> None:
+    """``ax`` as made: no data, texts, titles or labels; limits back to automatic."""
+    for group in (ax.lines, ax.collections, ax.patches, ax.texts, ax.images):
+        for artist in list(group):
+            artist.remove()
+    ax.containers.clear()
+    for loc in ("left", "center", "right"):
+        ax.set_title("", loc=loc)
+    ax.set_xlabel("")
+    ax.set_ylabel("")
+    ax.set_axis_on()
+    ax.relim()
+    ax.set_autoscale_on(True)
 
 
 def _page_header(fig: Figure, title: str, footer: str) -> None:
@@ -211,7 +255,8 @@ class TextFlow:
         """Write the pages; returns how many."""
         pages = self._paginate()
         for k, page in enumerate(pages):
-            fig = figure_page(self.title if k == 0 else f"{self.title} (continued)", self.footer)
+            title = self.title if k == 0 else f"{self.title} (continued)"
+            fig, _ = template_page(("text",), title, self.footer, lambda f: None)
             self._draw(fig, page)
             _save(pdf, fig)
         return len(pages)
@@ -260,7 +305,7 @@ class TextFlow:
 
 
 def _save(pdf: PdfPages, fig: Any) -> None:
-    import matplotlib.pyplot as plt
-
+    """Write ``fig`` as the next page (a template page is kept for the next page of its kind)."""
     pdf.savefig(fig)
-    plt.close(fig)
+    if id(fig) not in _KEPT:
+        fig.clf()

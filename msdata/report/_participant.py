@@ -8,6 +8,7 @@ with head roll vs a_y and the drive MSI time courses.
 
 from __future__ import annotations
 
+from functools import partial
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, cast
 
@@ -21,7 +22,7 @@ from msdata.report._figures import (
     plot_msi_courses,
     plot_roll_scatter,
 )
-from msdata.report._layout import TextFlow, _save, caption, figure_page, grid_axes
+from msdata.report._layout import TextFlow, _save, caption, grid_axes, template_page
 from msdata.report._pdf import (
     SIGNS_LINES,
     Column,
@@ -44,6 +45,7 @@ __all__ = ["write_participant_report"]
 
 RUNS_PER_PAGE = 4
 CONDITIONS_PER_PAGE = 2
+SCATTER_CAPTION_IN = 2 * 7 * 1.3 / 72  # two caption lines
 
 
 def _motion_cols() -> list[Column]:
@@ -173,9 +175,22 @@ def _timeseries_pages(pdf: PdfPages, o: Outputs, participant: str, mine: pd.Data
                 if len(runs) > RUNS_PER_PAGE
                 else ""
             )
-            fig = figure_page(f"Participant {participant}, {cond}: vehicle and head per run{more}", footer)
             band = min(2.9, 9.0 / len(chunk)) * len(chunk)
-            axes = grid_axes(fig, 1.25, band, len(chunk), 3, left_in=1.2, wspace_in=0.75, sharey="col")
+            fig, axes = template_page(
+                ("timeseries", len(chunk)),
+                f"Participant {participant}, {cond}: vehicle and head per run{more}",
+                footer,
+                partial(
+                    grid_axes,
+                    top_in=1.25,
+                    height_in=band,
+                    nrows=len(chunk),
+                    ncols=3,
+                    left_in=1.2,
+                    wspace_in=0.75,
+                    sharey="col",
+                ),
+            )
             plot_condition_timeseries(chunk, axes)
             text = (
                 "Blue: the participant's drive as driver; red: their drive as passenger (two drives, so the "
@@ -211,6 +226,15 @@ def _courses(
     return out
 
 
+def _scatter_msi_axes(fig: Any, *, n: int, band: float, top: float) -> tuple[Any, Any]:
+    """The axes of a head-roll-vs-a_y and MSI page: ``n`` conditions × 2 roles, twice."""
+    scatter = grid_axes(fig, 1.0, band, n, 2, sharex=True, sharey=True, hspace_in=0.7)
+    courses = grid_axes(
+        fig, top + SCATTER_CAPTION_IN + 0.35, band, n, 2, sharex=True, sharey=True, hspace_in=0.7
+    )
+    return scatter, courses
+
+
 def _scatter_msi_pages(pdf: PdfPages, o: Outputs, participant: str, mine: pd.DataFrame, footer: str) -> None:
     scatter: dict[tuple[str, str], list[Any]] = {}
     for r in mine.drop_duplicates(["drive", "run", "role"]).to_dict("records"):
@@ -226,18 +250,22 @@ def _scatter_msi_pages(pdf: PdfPages, o: Outputs, participant: str, mine: pd.Dat
     styles = ", ".join(f"{PARAM_STYLES[k % len(PARAM_STYLES)]!r} {p}" for k, p in enumerate(o.params))
     for k in range(0, len(conds), CONDITIONS_PER_PAGE):
         chunk = conds[k : k + CONDITIONS_PER_PAGE]
-        fig = figure_page(f"Participant {participant}: head roll vs a_y, and the predicted MSI", footer)
         band = 2.15 * len(chunk)
-        sc = grid_axes(fig, 1.0, band, len(chunk), 2, sharex=True, sharey=True, hspace_in=0.7)
-        plot_roll_scatter(scatter, sc, chunk)
         top = 1.0 + band + 0.1
-        top += caption(
+        fig, (sc, ms) = template_page(
+            ("scatter_msi", len(chunk)),
+            f"Participant {participant}: head roll vs a_y, and the predicted MSI",
+            footer,
+            partial(_scatter_msi_axes, n=len(chunk), band=band, top=top),
+        )
+        plot_roll_scatter(scatter, sc, chunk)
+        caption(
             fig,
             top,
             "Every run's samples joined in time order (at most 1500 drawn a panel); "
             "r = Pearson r over all samples. Blue: as driver; red: as passenger.",
         )
-        ms = grid_axes(fig, top + 0.35, band, len(chunk), 2, sharex=True, sharey=True, hspace_in=0.7)
+        top += SCATTER_CAPTION_IN
         plot_msi_courses(courses, o.params, ms, chunk)
         ms[0][0].set_ylim(0.0, ymax)
         caption(

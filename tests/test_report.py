@@ -64,7 +64,8 @@ class LayoutProblems:
 
     @staticmethod
     def drawn_texts(fig: Any) -> list[Any]:
-        """The texts drawn: every visible text artist, tick labels only of the ticks in view."""
+        """The texts drawn: every visible text artist, tick labels only of the ticks in view. Measured
+        with Agg (DejaVu Sans, a little wider than the PDF's Helvetica: on the safe side)."""
         ticks = set()
         drawn = []
         for ax in fig.axes:
@@ -74,6 +75,8 @@ class LayoutProblems:
                     for t in axis.get_major_ticks() + axis.get_minor_ticks()
                     for x in (t.label1, t.label2)
                 }
+                if not ax.axison:  # an unused panel: nothing of its axes is drawn
+                    continue
                 for tick in axis._update_ticks():  # the ticks within the view limits
                     drawn += [x for x in (tick.label1, tick.label2) if x.get_visible()]
         for t in fig.findobj(Text):

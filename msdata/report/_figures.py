@@ -220,10 +220,8 @@ def plot_roll_scatter(
     conditions: Sequence[str],
 ) -> None:
     """Head roll vs vehicle lateral acceleration per (condition, role), all runs pooled, with
-    Pearson's r over every sample (SciPy); the samples joined in time order (at most 1500 a panel).
+    Pearson's r over every sample; the samples joined in time order (at most 1500 a panel).
     ``axes``: a row per condition, a column per role."""
-    from scipy.stats import pearsonr
-
     for i, cond in enumerate(conditions):
         for j, role in enumerate(ROLES):
             ax = axes[i][j]
@@ -241,7 +239,7 @@ def plot_roll_scatter(
             ay = np.concatenate([np.r_[f["vehicle_acc_y_m_s2"].to_numpy(dtype=float), gap] for f in frames])
             ph = np.concatenate([np.r_[f["head_roll_deg"].to_numpy(dtype=float), gap] for f in frames])
             ok = np.isfinite(ay) & np.isfinite(ph)
-            r = pearsonr(ay[ok], ph[ok]).statistic if ok.sum() > 2 else float("nan")
+            r = float(np.corrcoef(ay[ok], ph[ok])[0, 1]) if ok.sum() > 2 else float("nan")
             cut = decimate(len(ay), 1500)
             # the samples joined in time order: one path (a marker per sample would be thousands of
             # PDF objects), and the loop shows the phase between a_y and head roll

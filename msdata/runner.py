@@ -213,6 +213,8 @@ class Executor:
     def __init__(self, jobs: int = 1, scheduler: str | None = None) -> None:
         self.jobs = max(1, int(jobs))
         self.scheduler = scheduler
+        # tasks worth submitting ahead: one queued per local worker, everything on a cluster
+        self.in_flight = 1 << 30 if scheduler else (self.jobs + 1 if self.jobs > 1 else 1)
         self._pool: Any = None
         self._client: Any = None
 
@@ -391,6 +393,10 @@ def run_session(config: RunConfig) -> RunOutcome:
 
     t_start = time.perf_counter()
     session = load_session(config.session)  # validated up front, before any worker starts
+    if config.jobs > 1 or config.scheduler:
+        import threading
+
+        threading.Thread(target=_preload_statistics, name="msdata-preload", daemon=True).start()
     with Executor(config.jobs, config.scheduler) as ex:
         return _run_session(config, ex, session, t_start)
 
@@ -571,10 +577,17 @@ def _run_session(config: RunConfig, ex: Executor, session: Session, t_start: flo
             pending[ex.submit(_report_task, "group", str(out), None, group)] = ("report", "group")
         timings["tables_written"] = time.perf_counter() - t_start
 
-    # largest inputs first, so that the last drive to finish is a short one
+    # participant by participant, and only a few drives in flight at once: a participant's report is
+    # submitted as soon as their drives are done and runs alongside the remaining drives
     size = {did: sum(Path(f).stat().st_size for f in files_of[did]) for did in todo}
-    for did in sorted(todo, key=lambda d: -size[d]):
-        pending[ex.submit(_analyse_task, str(session.path), did, options)] = ("drive", did)
+    queue = drive_order(todo, people_of, size)
+
+    def submit_drives() -> None:
+        while queue and sum(kind == "drive" for kind, _ in pending.values()) < ex.in_flight:
+            did = queue.pop(0)
+            pending[ex.submit(_analyse_task, str(session.path), did, options)] = ("drive", did)
+
+    submit_drives()
     drives_left = len(todo)
     for did in drive_ids:
         if did not in todo:
@@ -600,6 +613,7 @@ def _run_session(config: RunConfig, ex: Executor, session: Session, t_start: flo
                 report_errors.append(f"report {key}: {type(res).__name__}: {res}")
             else:
                 made += [Path(p) for p in res]
+        submit_drives()
     bar.close()
     timings["reports_done"] = time.perf_counter() - t_start
     metrics, stats, findings = state["metrics"], state["stats"], state["findings"]
@@ -630,6 +644,26 @@ def _run_session(config: RunConfig, ex: Executor, session: Session, t_start: flo
         seconds=time.perf_counter() - t_start,
         timings={**timings, "end": time.perf_counter() - t_start},
     )
+
+
+def drive_order(todo: Sequence[str], people_of: dict[str, list[str]], size: dict[str, int]) -> list[str]:
+    """The order drives are submitted in: participant by participant (each one's remaining drives,
+    largest first), so that participants' reports become ready one after another."""
+    left = list(todo)
+    order: list[str] = []
+    for person in sorted({p for d in todo for p in people_of.get(d, [])}):
+        mine = sorted((d for d in left if person in people_of.get(d, [])), key=lambda d: (-size[d], d))
+        order += mine
+        left = [d for d in left if d not in mine]
+    return order + sorted(left, key=lambda d: (-size[d], d))
+
+
+def _preload_statistics() -> None:
+    """Import the statistics (pingouin takes seconds) while the workers analyse the drives."""
+    with contextlib.suppress(ImportError):
+        import pingouin  # noqa: F401
+
+        import msdata.stats  # noqa: F401
 
 
 def _run_key(keys: dict[str, str], failed: dict[str, str]) -> str:

@@ -1,15 +1,20 @@
 """Benchmark of ``msdata run`` as a user runs it (a fresh process each time), printing JSON.
 
-Targets (issue 7):
+Targets (issue 13, on this 2-core machine):
 
-- the bundled sample session end to end, reports included, in <= 60 s on this 2-core machine;
-- without reports, a session 10x longer takes <= 10x as long (``--scale``, default 10: the sample's
-  drives replicated with new participant and drive ids, reading the same files);
-- ``--jobs 2`` at least 1.6x faster than ``--jobs 1`` (on the sample session with reports).
+- the bundled sample session with reports in <= 8 s wall with ``--jobs 2``;
+- with reports at most 1.6x the same run with ``--no-reports`` (``reports_ratio_jobs1`` and
+  ``reports_ratio_jobs2``: the reports cost at most 60 % more);
 
-Every timed run uses ``--force`` and a fresh output folder, so nothing is reused from a cache.
+and of issue 7: without reports, a session 10x longer takes <= 10x as long (``--scale``, default 10: the
+sample's drives replicated with new participant and drive ids, reading the same files; ``--skip-scale``
+leaves it out).
 
-    python pipelines/bench_run.py [--scale 10] [--repeat 1] [--skip-scale]
+Every timed run uses ``--force`` and a fresh output folder, so nothing is reused from a cache. The four
+runs (jobs 1 and 2, with and without reports) take turns, ``--repeat`` rounds of them, and the medians
+are reported, with the load average before and after (the machine may be shared).
+
+    python pipelines/bench_run.py [--repeat 5] [--scale 10] [--skip-scale]
 """
 
 from __future__ import annotations
@@ -69,32 +74,43 @@ def timed_run(session: Path, out: Path, *extra: str) -> float:
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--scale", type=int, default=10)
-    ap.add_argument("--repeat", type=int, default=1)
+    ap.add_argument("--repeat", type=int, default=5)
     ap.add_argument("--skip-scale", action="store_true")
     args = ap.parse_args(argv)
     sample = sample_session_path()
     tmp = Path(tempfile.mkdtemp(prefix="msdata-bench-run-"))
-    res: dict[str, object] = {"cpu_count": os.cpu_count(), "load_avg": os.getloadavg()[0]}
+    res: dict[str, object] = {"cpu_count": os.cpu_count(), "load_avg_before": round(os.getloadavg()[0], 2)}
+    kinds = {
+        "jobs1_reports": ("--jobs", "1"),
+        "jobs1_no_reports": ("--jobs", "1", "--no-reports"),
+        "jobs2_reports": ("--jobs", "2"),
+        "jobs2_no_reports": ("--jobs", "2", "--no-reports"),
+    }
     try:
         # warm the numba cache once (a user's first run compiles; the benchmark measures steady use)
         timed_run(sample, tmp / "warm", "--no-reports")
-        j1 = [timed_run(sample, tmp / "j1", "--jobs", "1") for _ in range(args.repeat)]
-        j2 = [timed_run(sample, tmp / "j2", "--jobs", "2") for _ in range(args.repeat)]
-        res["sample_with_reports_jobs1_s"] = round(median(j1), 2)
-        res["sample_with_reports_jobs2_s"] = round(median(j2), 2)
-        res["jobs2_speedup"] = round(median(j1) / median(j2), 2)
-        res["meets_60s"] = min(median(j1), median(j2)) <= 60.0
-        res["meets_speedup_1_6"] = median(j1) / median(j2) >= 1.6
+        times: dict[str, list[float]] = {k: [] for k in kinds}
+        for _ in range(args.repeat):  # in turns, so that a change of load hits every kind alike
+            for kind, extra in kinds.items():
+                times[kind].append(timed_run(sample, tmp / kind, *extra))
+        med = {k: median(v) for k, v in times.items()}
+        for k, v in med.items():
+            res[f"sample_{k}_s"] = round(v, 2)
+            res[f"sample_{k}_spread_s"] = [round(min(times[k]), 2), round(max(times[k]), 2)]
+        ratios = [med[f"jobs{j}_reports"] / med[f"jobs{j}_no_reports"] for j in (1, 2)]
+        res["reports_ratio_jobs1"], res["reports_ratio_jobs2"] = (round(r, 2) for r in ratios)
+        res["jobs2_speedup"] = round(med["jobs1_reports"] / med["jobs2_reports"], 2)
+        res["meets_8s_jobs2"] = med["jobs2_reports"] <= 8.0
+        res["meets_ratio_1_6"] = max(ratios) <= 1.6
         if not args.skip_scale:
-            base = [timed_run(sample, tmp / "base", "--no-reports") for _ in range(args.repeat)]
             big = replicate_session(sample, tmp / "big", args.scale)
-            large = [timed_run(big, tmp / "big-out", "--no-reports") for _ in range(args.repeat)]
-            res["sample_no_reports_s"] = round(median(base), 2)
+            large = [timed_run(big, tmp / "big-out", "--no-reports") for _ in range(max(1, args.repeat // 2))]
             res[f"x{args.scale}_no_reports_s"] = round(median(large), 2)
-            res["scale_ratio"] = round(median(large) / median(base), 2)
-            res["meets_linear"] = median(large) / median(base) <= args.scale
+            res["scale_ratio"] = round(median(large) / med["jobs1_no_reports"], 2)
+            res["meets_linear"] = median(large) / med["jobs1_no_reports"] <= args.scale
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
+    res["load_avg_after"] = round(os.getloadavg()[0], 2)
     print(json.dumps(res, indent=2))
     return 0
 

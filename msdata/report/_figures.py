@@ -95,6 +95,16 @@ def _row_axes(n: int, axes: Sequence[Axes] | None, figsize: tuple[float, float])
     return list(axs[0])
 
 
+def _left_labels(axes: Sequence[Axes], label: str) -> None:
+    """The y label and tick labels on the first panel of each row only (the rows share the y axis)."""
+    x0 = min(ax.get_position().x0 for ax in axes)
+    for ax in axes:
+        if abs(ax.get_position().x0 - x0) < 1e-6:
+            ax.set_ylabel(label)
+        else:
+            ax.tick_params(labelleft=False)
+
+
 def _bar(ax: Axes, x: float, values: np.ndarray, color: str, alpha: float = 0.35) -> None:
     """Mean ± SD (ddof = 1) of the finite ``values`` as a bar with an error bar."""
     v = values[np.isfinite(values)]
@@ -139,9 +149,7 @@ def plot_role_comparison(
         ax.locator_params(axis="y", nbins=5)
         ax.margins(y=0.1)
         to_label.append((ax, wide.index.astype(str).tolist(), list(ys[:, 1]) if len(wide) else []))
-    axes[0].set_ylabel(metric_label(value))
-    for ax in axes[1:]:
-        ax.tick_params(labelleft=False)
+    _left_labels(axes, metric_label(value))
     if label_names:  # after every panel is drawn, so that the shared y limits are final
         for ax, names, right in to_label:
             spread_labels(ax, 1.0, right, names)
@@ -175,9 +183,7 @@ def plot_param_comparison(
         ax.set_title(_panel_title(ax, str(cond), 9), fontsize=9)
         ax.grid(axis="y", alpha=0.3)
         ax.locator_params(axis="y", nbins=5)
-    axes[0].set_ylabel(metric_label(columns[0]).split("\n")[0] + f"\n({role}s; set on the x axis)")
-    for ax in axes[1:]:
-        ax.tick_params(labelleft=False)
+    _left_labels(axes, metric_label(columns[0]).split("\n")[0] + f"\n({role}s; set on the x axis)")
     if title:
         fig.suptitle(title, fontsize=10)
     return fig

@@ -15,7 +15,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from msdata.report._figures import plot_param_comparison, plot_role_comparison
+from msdata.report._figures import MAX_LABELLED, plot_param_comparison, plot_role_comparison
 from msdata.report._layout import A4, TextFlow, _save, caption, grid_axes, template_page, wrap
 from msdata.report._pdf import (
     SIGNS_LINES,
@@ -134,10 +134,12 @@ def _n_text(table: pd.DataFrame, value: str, conds: Sequence[str]) -> str:
 
 def _role_block(o: Outputs, table: pd.DataFrame, value: str, title: str, what: str, per: str) -> Block:
     conds = sorted(table["condition"].unique())
+    many = table["participant"].nunique() > MAX_LABELLED
+    ids = "too many to label them (the pairs are listed with the tests)" if many else "labelled with their id"
     text = (
         f"Bars: mean ± SD over the participants ({_n_text(table, value, conds)}); points: each "
         f"participant's value (the mean over their {per} in that condition and role); a grey line joins a "
-        f"participant's two roles, labelled with their id. Blue: driver; red: passenger. y: {value}, "
+        f"participant's two roles, {ids}. Blue: driver; red: passenger. y: {value}, "
         f"{what}. {durations_text(o)}."
     )
     return Block(

@@ -208,10 +208,9 @@ def plot_condition_timeseries(
             t = sig["t_run_s"].to_numpy()[cut]
             for ax, col in zip(row, TS_COLUMNS, strict=True):
                 ax.plot(t, sig[col].to_numpy()[cut], color=ROLE_COLORS[role], lw=0.8)
-        for ax in row:
-            ax.axhline(0, color="0.8", lw=0.5)
-            ax.grid(alpha=0.3)
-            ax.locator_params(nbins=5)
+        for ax in row:  # a zero line, no grid: fewer artists on a page of nine panels
+            ax.axhline(0, color="0.75", lw=0.5)
+            ax.locator_params(nbins=4)
         row[0].text(
             -0.42, 0.5, f"run {run}", transform=row[0].transAxes, rotation=90, va="center", fontsize=9
         )
@@ -232,9 +231,8 @@ def plot_roll_scatter(
         for j, role in enumerate(ROLES):
             ax = axes[i][j]
             frames = signals.get((cond, role), [])
-            ax.axhline(0, color="0.8", lw=0.5)
-            ax.axvline(0, color="0.8", lw=0.5)
-            ax.grid(alpha=0.3)
+            ax.axhline(0, color="0.75", lw=0.5)
+            ax.axvline(0, color="0.75", lw=0.5)
             ax.set_xlabel("a_y [m/s²] (+ = left)", fontsize=7, labelpad=1)
             if j == 0:
                 ax.set_ylabel("head roll [deg]\n(+ = right side down)", fontsize=7)
@@ -271,7 +269,7 @@ def plot_msi_courses(
     for i, cond in enumerate(conditions):
         for j, role in enumerate(ROLES):
             ax = axes[i][j]
-            ax.grid(alpha=0.3)
+            ax.grid(axis="y", alpha=0.3)
             ax.set_xlabel("time since the drive's first still sample [min]", fontsize=7, labelpad=1)
             if j == 0:
                 ax.set_ylabel("drive MSI time course [%]\n(msi_pct, drive then rest)", fontsize=7)

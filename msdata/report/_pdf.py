@@ -288,25 +288,25 @@ def own_findings(findings: pd.DataFrame, metrics: pd.DataFrame, participant: str
     return f[keep]
 
 
-def findings_by_code(f: pd.DataFrame, *, examples: int = 3, detail: bool = True) -> list[str]:
-    """One entry per finding code: how many, the worst severity, and the first ``examples`` (drive,
-    stream or source, message); ordered by worst severity, then code."""
+def findings_by_code(f: pd.DataFrame, *, examples: int = 3) -> list[str]:
+    """One entry per finding code: how many, the worst severity, the drives, and the first
+    ``examples`` (drive, stream or source, message); ordered by worst severity, then code."""
     if not len(f):
         return ["no data-quality findings"]
-    g = f.assign(_o=f["severity"].map(SEVERITY_ORDER).fillna(9))
-    worst = g.groupby("code")["_o"].min().sort_values(kind="stable")
-    order = sorted(worst.index, key=lambda c: (worst[c], str(c)))
+    g = f.assign(_o=f["severity"].map(SEVERITY_ORDER).fillna(9), _d=f["drive"].fillna("~"))
+    g = g.sort_values(["_o", "_d"], kind="stable")
+    groups = {str(code): grp for code, grp in g.groupby("code", sort=False)}
+    order = sorted(groups, key=lambda c: (groups[c]["_o"].iloc[0], c))
     lines = []
     for code in order:
-        grp = g[g["code"] == code].sort_values(["_o", "drive"], kind="stable", na_position="last")
-        sev = str(grp["severity"].iloc[0]).upper()
+        grp = groups[code]
         drives = sorted({str(d) for d in grp["drive"].dropna()})
         where = f"; drives: {', '.join(drives[:6])}" + (
             f" and {len(drives) - 6} more" if len(drives) > 6 else ""
         )
-        lines.append(f"{sev:<8} {code} × {len(grp)}{where if drives else ''}")
-        if not detail:
-            continue
+        lines.append(
+            f"{str(grp['severity'].iloc[0]).upper():<8} {code} × {len(grp)}{where if drives else ''}"
+        )
         for r in grp.head(examples).to_dict("records"):
             lines.append(f"           e.g. {_where(r)}: {' '.join(str(r['message']).split())}")
         if len(grp) > examples:

@@ -47,6 +47,7 @@ def _register() -> None:
     from msdata.cli import plot as _plot  # noqa: F401
     from msdata.cli import run as _run  # noqa: F401
     from msdata.cli import simulate as _simulate  # noqa: F401
+    from msdata.cli import validate as _validate  # noqa: F401
     from msdata.cli import version as _version  # noqa: F401
 
 

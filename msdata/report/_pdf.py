@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import contextlib
 import json
-from collections.abc import Iterator, Sequence
+from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, cast
@@ -314,7 +314,7 @@ def findings_by_code(f: pd.DataFrame, *, examples: int = 3) -> list[str]:
     return lines
 
 
-def _where(r: dict[str, Any]) -> str:
+def _where(r: Mapping[Any, Any]) -> str:
     parts = []
     for key in ("drive", "stream"):
         v = r.get(key)

@@ -122,6 +122,8 @@ def check_pdf(path: Path, must: list[str]) -> str:
     assert set(sizes) == {A4_PT}, sizes  # one page size, A4 portrait
     for k, t in enumerate(texts):  # every page has its text (a title and a footer at least)
         assert len(t.strip()) > 40 and "msdata" in t, (path.name, k)
+        # no near-empty page: a text page continued for a few lines is set tighter instead
+        assert len([ln for ln in t.splitlines() if ln.strip()]) >= 10, (path.name, k, t[:200])
     text = flat("\n".join(texts))
     for m in must:
         assert m in text, (path.name, m)
@@ -276,3 +278,22 @@ def test_many_participants_conditions_and_findings(tmp_path: Path, layout: Layou
     text = check_pdf(report.write_group_report(tmp_path, outputs=out), ["code_0 × 43", "night"])
     assert "no statistics" in text
     assert not layout.problems, layout.problems[:10]
+
+
+def test_text_flow_avoids_a_near_empty_last_page(tmp_path: Path) -> None:
+    from matplotlib.backends.backend_pdf import PdfPages
+
+    usable = int((_layout.A4[1] - 1.15 - 0.6) / _layout.LINE_IN)
+
+    def render(n_lines: int) -> int:
+        flow = _layout.TextFlow("flow test", "msdata test")
+        flow.add("Section", [f"line {k}" for k in range(n_lines)])
+        with PdfPages(tmp_path / f"flow{n_lines}.pdf") as pdf:
+            return flow.render(pdf)
+
+    assert render(usable - 10) == 1
+    assert render(usable) == 1  # a few lines over: set tighter on one page
+    assert render(2 * usable) == 2  # the few lines left for a third page are absorbed
+    assert render(5 * usable // 2) == 3  # half a page left: a third page, at the normal size
+    sizes, texts = pages(tmp_path / f"flow{usable}.pdf")
+    assert f"line {usable - 1}" in texts[0] and sizes == [A4_PT]

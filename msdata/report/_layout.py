@@ -41,6 +41,8 @@ TEXT_PT = 7.5
 LINE_IN = TEXT_PT * 1.25 / 72.0
 CHARS_PER_LINE = 116  # Courier (0.6 em a character) at 7.5 pt across A4 minus the margins
 HEADING_PT = 10.5
+NEAR_EMPTY_LINES = 16  # a last text page with fewer lines is avoided (the text set tighter)
+MAX_TIGHTER = 1.15
 TITLE_PT = 12.5
 
 
@@ -252,17 +254,23 @@ class TextFlow:
         self.blocks.append((latin(heading), out))
 
     def render(self, pdf: PdfPages) -> int:
-        """Write the pages; returns how many."""
-        pages = self._paginate()
+        """Write the pages; returns how many. When the last page would hold only a few lines, the text
+        is set a little tighter (at most 15 %) so that they fit on the pages before: no near-empty
+        page."""
+        usable = int((A4[1] - 1.15 - 0.6) / LINE_IN)  # lines below the title, above the footer
+        pages, scale = self._paginate(usable), 1.0
+        if len(pages) > 1 and _lines(pages[-1]) < NEAR_EMPTY_LINES:
+            tighter = self._paginate(int(usable * MAX_TIGHTER))
+            if len(tighter) < len(pages):
+                pages, scale = tighter, 1.0 / MAX_TIGHTER
         for k, page in enumerate(pages):
             title = self.title if k == 0 else f"{self.title} (continued)"
             fig, _ = template_page(("text",), title, self.footer, lambda f: None)
-            self._draw(fig, page)
+            self._draw(fig, page, scale)
             _save(pdf, fig)
         return len(pages)
 
-    def _paginate(self) -> list[list[tuple[str, list[str]]]]:
-        usable = int((A4[1] - 1.15 - 0.6) / LINE_IN)  # below the title, above the footer
+    def _paginate(self, usable: int) -> list[list[tuple[str, list[str]]]]:
         pages: list[list[tuple[str, list[str]]]] = [[]]
         left = usable
         for heading, lines in self.blocks:
@@ -284,24 +292,28 @@ class TextFlow:
         return [p for p in pages if p]
 
     @staticmethod
-    def _draw(fig: Figure, page: list[tuple[str, list[str]]]) -> None:
+    def _draw(fig: Figure, page: list[tuple[str, list[str]]], scale: float = 1.0) -> None:
         w, h = A4
-        y = 1.0
+        y, line = 1.0, LINE_IN * scale
         for heading, lines in page:
             if heading:
-                fig.text(PAGE_MARGIN_IN / w, 1 - y / h, heading, fontsize=HEADING_PT, va="top")
-                y += 2 * LINE_IN
+                fig.text(PAGE_MARGIN_IN / w, 1 - y / h, heading, fontsize=HEADING_PT * scale, va="top")
+                y += 2 * line
             if lines:
                 fig.text(
                     PAGE_MARGIN_IN / w,
                     1 - y / h,
                     "\n".join(lines),
-                    fontsize=TEXT_PT,
+                    fontsize=TEXT_PT * scale,
                     family="monospace",
                     va="top",
                     linespacing=1.25,
                 )
-            y += (len(lines) + 1) * LINE_IN
+            y += (len(lines) + 1) * line
+
+
+def _lines(page: list[tuple[str, list[str]]]) -> int:
+    return sum(len(lines) + (2 if heading else 0) for heading, lines in page)
 
 
 def _save(pdf: PdfPages, fig: Any) -> None:

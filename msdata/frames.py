@@ -41,10 +41,14 @@ __all__ = [
     "body_vectors",
     "compose",
     "compute_head_frames",
+    "compute_rigid_head_frames",
     "compute_vehicle_frames",
+    "course_heading",
     "detect_still",
     "detect_stills",
     "earth_from_body",
+    "earth_vectors_to_sensor",
+    "earth_vectors_to_vehicle",
     "enu_from_reference",
     "estimate_heading_offset",
     "estimate_mounting",
@@ -136,16 +140,31 @@ def rotate(rotation: Rotation | ArrayLike, vectors: ArrayLike) -> FloatArray:
     """Apply rotations (Rotation or (n, 4) xyzw array, NaN rows allowed) to vectors, shape (n, 3).
 
     One rotation broadcasts over many vectors and one vector over many rotations; a NaN rotation or
-    vector gives a NaN row.
+    vector gives a NaN row, except that one rotation applied to a vector with some NaN (unrecorded)
+    components leaves NaN only in the components those feed (:func:`_rotate_partial`).
     """
     v = np.asarray(vectors, dtype=np.float64).reshape(-1, 3)
-    r, ok = _from_valid(_as_quat(rotation))
+    q = _as_quat(rotation)
+    r, ok = _from_valid(q)
     vok = np.all(np.isfinite(v), axis=1)
     out = np.asarray(r.apply(np.where(vok[:, None], v, 0.0)), dtype=np.float64).reshape(-1, 3)
     n = out.shape[0]
     bad = ~(np.broadcast_to(ok, (n,)) if ok.size in (1, n) else ok) | ~np.broadcast_to(vok, (n,))
     out[bad] = np.nan
+    partial = ~vok & np.any(np.isfinite(v), axis=1)
+    if q.shape[0] == 1 and ok.all() and partial.any():
+        out[partial] = _rotate_partial(r.as_matrix().reshape(3, 3), v[partial])
     return out
+
+
+def _rotate_partial(m: FloatArray, v: FloatArray) -> FloatArray:
+    """``m @ v`` for vectors with unrecorded (NaN) components: an output component is NaN only when a
+    NaN input component contributes to it (so a rotation that keeps the z axis keeps x and y of a
+    vector without z)."""
+    nan = ~np.isfinite(v)
+    out = np.where(nan, 0.0, v) @ m.T
+    out[(nan.astype(np.float64) @ (np.abs(m.T) > 1e-12).astype(np.float64)) > 0] = np.nan
+    return np.asarray(out, dtype=np.float64)
 
 
 def invert(q: Rotation | ArrayLike) -> FloatArray:
@@ -189,10 +208,12 @@ def yaw_angle(earth_from_body: Rotation | ArrayLike) -> FloatArray:
 
 # ====================================================================== reference frames and axes
 def enu_from_reference(frame: str) -> Rotation:
-    """Rotation ``enu_from_<frame>`` for an earth frame ``"ENU"``, ``"NWU"`` or ``"NED"``.
+    """Rotation ``enu_from_<frame>`` for an earth frame ``"ENU"``, ``"NWU"``, ``"NED"`` or ``"ZUP"``.
 
     NED (north, east, down): x_E = y_N... i.e. E = NED y, N = NED x, U = −NED z.
     NWU (north, west, up): E = −W, N = N, U = U (90° about z).
+    ZUP (z up, heading arbitrary): identity, i.e. taken as ENU with an unknown constant heading; the
+    vertical (roll, pitch, gravity) is exact, headings are only meaningful relative to each other.
 
     >>> np.round(enu_from_reference("NED").apply([1.0, 0.0, 0.0]), 12).tolist()   # north
     [0.0, 1.0, 0.0]
@@ -200,6 +221,7 @@ def enu_from_reference(frame: str) -> Rotation:
     R = _rot()
     mats = {
         "ENU": np.eye(3),
+        "ZUP": np.eye(3),
         "NED": np.array([[0.0, 1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, -1.0]]),
         "NWU": np.array([[0.0, -1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]]),
     }
@@ -208,7 +230,7 @@ def enu_from_reference(frame: str) -> Rotation:
             describe(
                 "unknown earth reference frame",
                 field="reference_frame",
-                expected="'ENU', 'NWU' or 'NED'",
+                expected="'ENU', 'NWU', 'NED' or 'ZUP' (z up, heading arbitrary)",
                 found=repr(frame),
                 fix="set reference_frame in the sensor's manifest entry",
             )
@@ -389,6 +411,7 @@ def _still_mask(
 
     still = np.ones(n, dtype=bool)
     if acc is not None:
+        acc = _recorded_axes(acc)
         ok = np.all(np.isfinite(acc), axis=1)
         a0 = np.where(ok[:, None], acc, 0.0)
         m1 = uniform_filter1d(a0, w, axis=0, mode="nearest")
@@ -397,10 +420,17 @@ def _still_mask(
         bad = uniform_filter1d((~ok).astype(np.float64), w, mode="nearest") > 0
         still &= np.all(sd < acc_std_m_s2, axis=1) & ~bad
     if gyr is not None:
+        gyr = _recorded_axes(gyr)
         ok = np.all(np.isfinite(gyr), axis=1)
         gn = np.where(ok, np.linalg.norm(np.where(ok[:, None], gyr, 0.0), axis=1), 1e3)
         still &= uniform_filter1d(gn, w, mode="nearest") < gyr_rad_s
     return still
+
+
+def _recorded_axes(v: FloatArray) -> FloatArray:
+    """The columns of ``v`` that hold any value (an axis NaN throughout is not recorded)."""
+    rec = ~np.all(np.isnan(v), axis=0)
+    return v if rec.all() else v[:, rec]
 
 
 def _spans(t: FloatArray, mask: NDArray[np.bool_], min_duration_s: float) -> list[Span]:
@@ -462,6 +492,7 @@ def _least_accelerated(t: FloatArray, acc: FloatArray, spans: list[Span], excess
     steady horizontal acceleration a raises it (|f|² = g² + a²: 1 m/s² adds 0.05 m/s²)."""
     if len(spans) < 2:
         return spans
+    acc = _recorded_axes(acc)
     norms = []
     for a0, b0 in spans:
         sel = (t >= a0) & (t <= b0) & np.all(np.isfinite(acc), axis=1)
@@ -526,6 +557,16 @@ class MountingEstimate:
         Largest angle between the posture of one still period and the estimate, degrees (0 for one).
     rejected
         Still periods left out because the sensor moved during them.
+    source
+        Where the tilt (roll, pitch) came from: ``"stills"``, ``"drive"`` (the drive's mean specific
+        force, where stills are few or disagree) or ``"calibration"``.
+    residual_deg
+        Angle between the still periods' gravity direction and the drive's mean specific force, degrees
+        (NaN when either is unavailable): large on a tilted road or with a sustained acceleration.
+    yaw_source
+        Where the yaw came from: ``"stills"`` (speeding up after and braking before the still periods),
+        ``"speed"`` (the horizontal specific force along the speed's derivative over the drive),
+        ``"turns"`` (the lateral axis from the turns: a_y = v·r follows the yaw rate), or ``""``.
     """
 
     stream: str
@@ -537,6 +578,9 @@ class MountingEstimate:
     yaw_estimated: bool
     spread_deg: float = 0.0
     rejected: int = 0
+    source: str = "stills"
+    residual_deg: float = float("nan")
+    yaw_source: str = ""
 
     @property
     def still_s(self) -> Span | None:
@@ -561,23 +605,36 @@ class _Still:
     motion: float  # acc SD (m/s²) or tilt SD (deg)
     gnorm: float  # |mean f| (m/s²) or NaN
     n: int
+    noise: float = 0.0  # the sensor's own noise in the same unit (from differences over a short lag)
 
 
 def _still_stats(
-    sel: NDArray[np.bool_], acc: FloatArray | None, up_s: FloatArray, up_b: FloatArray
+    sel: NDArray[np.bool_], acc: FloatArray | None, up_s: FloatArray, up_b: FloatArray, lag: int = 1
 ) -> _Still | None:
+    """Mean up directions, motion (acc SD, m/s², or up-direction RMS, deg), |mean f| and the sensor's
+    noise in the same unit: the SD of differences over ``lag`` samples / √2 (white noise of SD σ gives
+    σ; a slow movement hardly any)."""
     ok = sel & np.all(np.isfinite(up_s), axis=1) & np.all(np.isfinite(up_b), axis=1)
     if ok.sum() < 3:
         return None
     us = up_s[ok].mean(axis=0)
     ub = up_b[ok].mean(axis=0)
+    idx = np.flatnonzero(ok)
+    pair = np.flatnonzero(np.isin(idx + lag, idx))
     if acc is not None:
         vals = acc[ok]
         motion, gnorm = float(np.max(np.std(vals, axis=0))), float(np.linalg.norm(vals.mean(axis=0)))
+        diff = acc[idx[pair] + lag] - acc[idx[pair]]
+        noise = float(np.max(np.std(diff, axis=0)) / np.sqrt(2.0)) if pair.size > 2 else 0.0
     else:
         ang = np.degrees(np.arccos(np.clip(up_s[ok] @ (us / np.linalg.norm(us)), -1.0, 1.0)))
         motion, gnorm = float(np.sqrt(np.mean(ang**2))), float("nan")
-    return _Still((0.0, 0.0), us / np.linalg.norm(us), ub / np.linalg.norm(ub), motion, gnorm, int(ok.sum()))
+        cos = np.sum(up_s[idx[pair] + lag] * up_s[idx[pair]], axis=1)
+        d = np.degrees(np.arccos(np.clip(cos, -1.0, 1.0)))
+        noise = float(np.sqrt(np.mean(d**2)) / np.sqrt(2.0)) if pair.size > 2 else 0.0
+    return _Still(
+        (0.0, 0.0), us / np.linalg.norm(us), ub / np.linalg.norm(ub), motion, gnorm, int(ok.sum()), noise
+    )
 
 
 def _forward_yaw(
@@ -620,6 +677,12 @@ def estimate_mounting(
     max_motion_m_s2: float = 0.3,
     max_motion_deg: float = 1.5,
     max_spread_deg: float = 2.0,
+    from_drive: bool = False,
+    speed_m_s: ArrayLike | None = None,
+    min_stills: int = 3,
+    min_motion_s: float = 60.0,
+    max_road_tilt_deg: float = 1.5,
+    source_rate_hz: float | None = None,
     label: str = "",
 ) -> tuple[MountingEstimate, list[Finding]]:
     """Estimate ``body_from_sensor`` from every still period, and the yaw from the car's forward motion.
@@ -630,10 +693,25 @@ def estimate_mounting(
     vehicle axes at that moment, so that the head's resting posture is taken *relative to the vehicle*
     and a cambered road cancels). Each still gives the smallest rotation doing so; periods in which the
     sensor moved (acc SD > ``max_motion_m_s2``, |f| off the others' by > 0.5 m/s², or its up direction
-    varying by > ``max_motion_deg`` RMS) are rejected; the estimate is the mean rotation of the others,
+    varying by > ``max_motion_deg`` RMS, in both cases beyond the sensor's own noise: the motion counted
+    is √(SD² − σ²) with σ the sensor's noise, the median over the periods of the SD of its differences
+    over two of its own sample intervals / √2) are rejected; the estimate is the mean rotation of the others,
     weighted by their samples. The yaw about the vertical is not observable from gravity: with acc, the
     mean horizontal specific force of the levelled sensor over ``accel_window_s`` after each still (the
     car accelerating) minus before it (braking) points forward (+x); without acc it stays 0.
+
+    **From the drive itself** (``from_drive``, for a vehicle IMU whose body up is +z): over at least
+    ``min_motion_s`` of motion (outside the stills) the mean specific force is gravity plus the mean
+    acceleration, which is ≈ 0 from rest to rest (Δv / T) and over balanced turns. The angle between
+    it and the stills' gravity direction is ``residual_deg``; above ``max_road_tilt_deg`` it gives
+    ``mounting_road_tilt`` (a stop on a tilted road, or a sustained acceleration). The tilt comes from
+    the drive's mean (``source = "drive"``) where the stills disagree (spread > ``max_spread_deg``), where
+    there is none, or where fewer than ``min_stills`` are usable and the residual is above
+    ``max_road_tilt_deg`` (a few stops on a tilted road); else from the stills, which are the more
+    precise when they agree with the drive. Where the stills give no yaw, the yaw comes from the drive:
+    the levelled horizontal specific force along the derivative of ``speed_m_s`` (braking and
+    accelerating) when a speed is given, else the lateral axis from the turns (a_y = v·r correlates with
+    the yaw rate of ``gyr``).
 
     Parameters
     ----------
@@ -653,13 +731,28 @@ def estimate_mounting(
         The periods are a declared calibration posture: never rejected for motion (a finding instead).
     max_spread_deg
         Still periods whose postures differ from the estimate by more than this give a finding.
+    from_drive, speed_m_s, min_stills, min_motion_s, max_road_tilt_deg
+        The estimate from the drive itself (above); ``speed_m_s`` on ``t``, m/s.
+    source_rate_hz
+        The sensor's own rate, Hz (before resampling onto ``t``): sets the lag of the noise estimate
+        (two of its samples; 0.05 s when not given).
 
     Returns
     -------
     estimate, findings
         ``still_missing`` (error, identity returned), ``still_moving`` (warning), ``mounting_stills_disagree``
-        (warning), ``mounting_yaw``.
+        (warning), ``mounting_road_tilt`` (warning), ``mounting_from_drive`` (warning: no still period at
+        all), ``mounting_yaw``.
     """
+    if from_drive and up_in_body is not None:
+        raise ParameterError(
+            describe(
+                "the mounting from the drive's mean specific force needs +z as the body's up",
+                field="up_in_body",
+                expected="None with from_drive=True (a vehicle IMU)",
+                found="an up direction",
+            )
+        )
     tt = np.asarray(t, dtype=np.float64)
     a = None if acc is None else np.asarray(acc, dtype=np.float64)
     g = None if gyr is None else np.asarray(gyr, dtype=np.float64)
@@ -671,31 +764,30 @@ def estimate_mounting(
         return _identity(label, "no acc or orientation to estimate the mounting from")
     up_b = _up_body(up_in_body, tt.size)
     spans = _stills_for(tt, a, g, up_s, rate_hz, stills, still_s)
-    if not spans:
+    drive = _drive_up(tt, a, spans, min_motion_s) if from_drive and a is not None else None
+    found = []
+    lag = max(1, int(np.ceil(2.0 * rate_hz / source_rate_hz)) if source_rate_hz else round(0.05 * rate_hz))
+    for sp in spans:
+        st = _still_stats((tt >= sp[0]) & (tt <= sp[1]), a, up_s, up_b, lag)
+        if st is not None:
+            found.append(_Still(sp, st.up_sensor, st.up_body, st.motion, st.gnorm, st.n, st.noise))
+    if not found and drive is None:
         return _identity(
             label,
             "no still period found (≥ 0.5 s with acc SD < 0.15 m/s² and gyro < 0.03 rad/s) to estimate "
-            "the mounting: identity used; give still = { start_s, end_s } in the drive",
+            "the mounting"
+            + (" (or one without valid samples of this sensor)" if spans else "")
+            + ": identity used; give still = { start_s, end_s } in the drive",
         )
-    found = []
-    for sp in spans:
-        st = _still_stats((tt >= sp[0]) & (tt <= sp[1]), a, up_s, up_b)
-        if st is not None:
-            found.append(_Still(sp, st.up_sensor, st.up_body, st.motion, st.gnorm, st.n))
-    if not found:
-        return _identity(label, "the still periods hold no valid samples of this sensor")
-    used, findings = _reject_moving(found, a is not None, declared, max_motion_m_s2, max_motion_deg, label)
-    return _combine(
-        tt,
-        a,
-        used,
-        len(found) - len(used),
-        label,
-        findings,
-        accel_window_s=accel_window_s,
-        min_forward_m_s2=min_forward_m_s2,
-        max_spread_deg=max_spread_deg,
+    used, findings = (
+        _reject_moving(found, a is not None, declared, max_motion_m_s2, max_motion_deg, label)
+        if found
+        else ([], [])
     )
+    opts = _MountOptions(
+        accel_window_s, min_forward_m_s2, max_spread_deg, min_stills, max_road_tilt_deg, rate_hz, from_drive
+    )
+    return _combine(tt, a, g, speed_m_s, used, len(found) - len(used), drive, label, findings, opts)
 
 
 def _identity(label: str, msg: str) -> tuple[MountingEstimate, list[Finding]]:
@@ -733,17 +825,26 @@ def _reject_moving(
     found: list[_Still], has_acc: bool, declared: bool, max_m_s2: float, max_deg: float, label: str
 ) -> tuple[list[_Still], list[Finding]]:
     gref = float(np.median([s.gnorm for s in found])) if has_acc else float("nan")
+    noise = float(np.median([s.noise for s in found]))
+
+    def excess(s: _Still) -> float:
+        """The motion beyond the sensor's own noise."""
+        return float(np.sqrt(max(s.motion**2 - noise**2, 0.0)))
 
     def moving(s: _Still) -> bool:
         if has_acc:
-            return s.motion > max_m_s2 or abs(s.gnorm - gref) > 0.5 or abs(s.gnorm - GRAVITY_M_S2) > 1.0
-        return s.motion > max_deg
+            return excess(s) > max_m_s2 or abs(s.gnorm - gref) > 0.5 or abs(s.gnorm - GRAVITY_M_S2) > 1.0
+        return excess(s) > max_deg
 
     bad = [s for s in found if moving(s)]
-    what = "acc SD up to {:.2f} m/s²" if has_acc else "its up direction varying by {:.1f}° RMS"
+    what = (
+        "acc SD up to {:.2f} m/s² beyond its own noise of " + f"{noise:.2f} m/s²"
+        if has_acc
+        else "its up direction varying by {:.1f}° RMS beyond its own noise of " + f"{noise:.1f}°"
+    )
     findings = []
     if bad and (declared or len(bad) == len(found)):
-        worst = max(s.motion for s in bad)
+        worst = max(excess(s) for s in bad)
         findings.append(
             Finding(
                 "warning",
@@ -772,45 +873,156 @@ def _reject_moving(
     return [s for s in found if not moving(s)], findings
 
 
+@dataclass(frozen=True)
+class _MountOptions:
+    accel_window_s: float
+    min_forward_m_s2: float
+    max_spread_deg: float
+    min_stills: int
+    max_road_tilt_deg: float
+    rate_hz: float
+    from_drive: bool
+
+
+@dataclass(frozen=True)
+class _DriveUp:
+    up_sensor: FloatArray  # unit mean specific force over the motion, sensor axes
+    duration_s: float
+
+
+def _drive_up(tt: FloatArray, a: FloatArray, spans: Sequence[Span], min_motion_s: float) -> _DriveUp | None:
+    """The mean specific force direction over the motion (outside the stills), if there is enough."""
+    moving = np.all(np.isfinite(a), axis=1)
+    for s0, s1 in spans:
+        moving &= ~((tt >= s0) & (tt <= s1))
+    dur = float(moving.sum()) * float(np.median(np.diff(tt))) if tt.size > 1 else 0.0
+    if dur < min_motion_s:
+        return None
+    m = a[moving].mean(axis=0)
+    n = float(np.linalg.norm(m))
+    return _DriveUp(m / n, dur) if np.isfinite(n) and n > 5.0 else None
+
+
+def _still_tilt(used: list[_Still]) -> tuple[Rotation, list[Rotation]]:
+    R = _rot()
+    tilts = [R.align_vectors([s.up_body], [s.up_sensor])[0] for s in used]
+    return R.concatenate(tilts).mean(weights=[s.n for s in used]), tilts
+
+
+def _pick_tilt(
+    used: list[_Still], drive: _DriveUp | None, label: str, findings: list[Finding], o: _MountOptions
+) -> tuple[Rotation, float, str, float]:
+    """(tilt, spread deg, source, residual deg): the stills' mean tilt, or the drive's where the stills
+    are few or disagree; findings on disagreeing stills and on a tilted road."""
+    R = _rot()
+    z = np.array([0.0, 0.0, 1.0])
+    spread = 0.0
+    tilt_s = None
+    if used:
+        tilt_s, tilts = _still_tilt(used)
+        spread = max(float(np.degrees((t * tilt_s.inv()).magnitude())) for t in tilts)
+        if spread > o.max_spread_deg:
+            msg = (
+                f"the sensor's resting posture differs by up to {spread:.1f}° between the {len(used)} still "
+                f"periods (> {o.max_spread_deg:g}°): "
+                + (
+                    "the drive's mean specific force is used"
+                    if drive is not None
+                    else "the mean posture is used"
+                )
+            )
+            findings.append(Finding("warning", "mounting_stills_disagree", msg, stream=label or None))
+    if drive is None:
+        assert tilt_s is not None
+        return tilt_s, spread, "stills", float("nan")
+    tilt_d = R.align_vectors([z], [drive.up_sensor])[0]
+    if tilt_s is None:
+        msg = (
+            f"no still period: the mounting's tilt comes from the drive's mean specific force "
+            f"({drive.duration_s:.0f} s of motion; exact when the car ends at the speed it started with)"
+        )
+        findings.append(Finding("warning", "mounting_from_drive", msg, stream=label or None))
+        return tilt_d, spread, "drive", float("nan")
+    u_still = tilt_s.inv().apply(z)
+    residual = float(np.degrees(np.arccos(np.clip(u_still @ drive.up_sensor, -1.0, 1.0))))
+    tilted = residual > o.max_road_tilt_deg
+    few = (len(used) < o.min_stills and tilted) or spread > o.max_spread_deg
+    if tilted:
+        spans = ", ".join(f"{s.span[0]:.1f}–{s.span[1]:.1f} s" for s in used)
+        what = (
+            f"the {len(used)} still period(s) ({spans})"
+            f" differ by {residual:.1f}° from the drive's mean specific force ({drive.duration_s:.0f} s of "
+            "motion): a stop on a tilted road or slope, or a sustained acceleration; "
+        )
+        use = "the drive's mean is used" if few else f"the {len(used)} agreeing still periods are used"
+        findings.append(Finding("warning", "mounting_road_tilt", what + use, stream=label or None))
+    return (tilt_d if few else tilt_s), spread, ("drive" if few else "stills"), residual
+
+
+def _drive_yaw(
+    tt: FloatArray, a: FloatArray, gyr: FloatArray | None, speed: FloatArray | None, tilt: Rotation, fs: float
+) -> tuple[float, str] | None:
+    """Mounting yaw from the drive: the levelled horizontal specific force along dv/dt (braking and
+    accelerating) when a speed is given, else the lateral axis from the turns (a_y = v·r follows the yaw
+    rate r); ``None`` when the relation is weak (|r| < 0.5)."""
+    from scipy.ndimage import uniform_filter1d
+
+    w = max(1, round(fs))
+    lev = np.asarray(tilt.apply(np.where(np.isfinite(a), a, 0.0)), dtype=np.float64)
+    ok = np.all(np.isfinite(a), axis=1)
+    h = uniform_filter1d(lev[:, :2], w, axis=0, mode="nearest")
+    if speed is not None and np.isfinite(speed).sum() > 10 * w:
+        v = np.interp(tt, tt[np.isfinite(speed)], speed[np.isfinite(speed)])
+        ref, how, turn = np.gradient(uniform_filter1d(v, w, mode="nearest"), tt), "speed", 0.0
+    elif gyr is not None and np.all(np.isfinite(gyr[:, :]), axis=1).sum() > 10 * w:
+        r = np.asarray(tilt.apply(np.nan_to_num(gyr)), dtype=np.float64)[:, 2]
+        ref, how, turn = uniform_filter1d(r, w, mode="nearest"), "turns", np.pi / 2
+        ok &= np.all(np.isfinite(gyr), axis=1)
+    else:
+        return None
+    hc, rc = h[ok] - h[ok].mean(axis=0), ref[ok] - ref[ok].mean()
+    d = hc.T @ rc
+    if not np.any(d):
+        return None
+    proj = hc @ (d / np.linalg.norm(d))
+    corr = float(proj @ rc / np.sqrt((proj @ proj) * (rc @ rc)))
+    if not corr >= 0.5:
+        return None
+    return float(np.arctan2(d[1], d[0]) - turn), how
+
+
 def _combine(
     tt: FloatArray,
     a: FloatArray | None,
+    g: FloatArray | None,
+    speed: ArrayLike | None,
     used: list[_Still],
     rejected: int,
+    drive: _DriveUp | None,
     label: str,
     findings: list[Finding],
-    *,
-    accel_window_s: float,
-    min_forward_m_s2: float,
-    max_spread_deg: float,
+    o: _MountOptions,
 ) -> tuple[MountingEstimate, list[Finding]]:
     R = _rot()
-    tilts = [R.align_vectors([s.up_body], [s.up_sensor])[0] for s in used]
-    tilt = R.concatenate(tilts).mean(weights=[s.n for s in used])
-    spread = max(float(np.degrees((t * tilt.inv()).magnitude())) for t in tilts)
-    if spread > max_spread_deg:
-        findings.append(
-            Finding(
-                "warning",
-                "mounting_stills_disagree",
-                f"the sensor's resting posture differs by up to {spread:.1f}° between the {len(used)} still "
-                f"periods (> {max_spread_deg:g}°): the mean posture is used",
-                stream=label or None,
-            )
-        )
-    yaw, yaw_ok = 0.0, False
+    tilt, spread, source, residual = _pick_tilt(used, drive, label, findings, o)
+    yaw, yaw_src = 0.0, ""
     if a is not None:
-        yaw, h = _forward_yaw(tt, a, tilt, [s.span for s in used], accel_window_s, min_forward_m_s2)
-        yaw_ok = h >= min_forward_m_s2
-        if not yaw_ok:
+        yaw, h = _forward_yaw(tt, a, tilt, [s.span for s in used], o.accel_window_s, o.min_forward_m_s2)
+        yaw_src = "stills" if h >= o.min_forward_m_s2 else ""
+        sp = None if speed is None else np.asarray(speed, dtype=np.float64)
+        dy = _drive_yaw(tt, a, g, sp, tilt, o.rate_hz) if not yaw_src and o.from_drive else None
+        if dy is not None:
+            yaw, yaw_src = dy
+        if not yaw_src:
             yaw = 0.0
             findings.append(
                 Finding(
                     "warning",
                     "mounting_yaw",
                     "no forward acceleration around the still periods (mean horizontal specific force "
-                    f"{h:.2f} m/s² < {min_forward_m_s2:g} m/s² within {accel_window_s:g} s): mounting yaw "
-                    "not estimated (0)",
+                    f"{h:.2f} m/s² < {o.min_forward_m_s2:g} m/s² within {o.accel_window_s:g} s)"
+                    + (" nor a clear relation to the speed or turns over the drive" if o.from_drive else "")
+                    + ": mounting yaw not estimated (0)",
                     stream=label or None,
                 )
             )
@@ -829,16 +1041,20 @@ def _combine(
     e = np.degrees(np.asarray(rot.as_euler("ZYX")))
     qa = np.asarray(rot.as_quat(), dtype=np.float64)
     q = (float(qa[0]), float(qa[1]), float(qa[2]), float(qa[3]))
+    spans = tuple(s.span for s in used)
     est = MountingEstimate(
         label,
         q,
-        tuple(s.span for s in used),
+        spans,
         float(e[2]),
         float(e[1]),
         float(e[0]),
-        yaw_ok,
+        bool(yaw_src),
         spread,
         rejected,
+        source,
+        residual,
+        yaw_src,
     )
     return est, findings
 
@@ -926,17 +1142,94 @@ def _where(where: ArrayLike | None, n: int) -> NDArray[np.bool_]:
 
 def vehicle_speed(stream: Stream) -> FloatArray | None:
     """The speed channel of a stream, m/s (an extra named like ``speed``, or the norm of ``vel_e``/``vel_n``
-    or ``vel_x``/``vel_y``), or ``None``. km/h and mph units are converted."""
+    or ``vel_x``/``vel_y``), or ``None``. km/h and mph units are converted (:func:`msdata.align.
+    stream_speed`)."""
+    from msdata.align import stream_speed
+
+    return stream_speed(stream)
+
+
+def course_heading(stream: Stream, *, min_speed_m_s: float = 1.0) -> FloatArray | None:
+    """Heading of the direction of travel from a GNSS course, rad (ENU, counter-clockwise from east), per
+    sample; ``None`` when the stream has no valid course.
+
+    The course is an extra named like ``course`` or ``bearing`` (degrees clockwise from north, as GNSS
+    receivers, SensorLog's ``locationCourse(°)`` and Android's ``bearing`` give it; negative values mean
+    invalid), else ``atan2(vel_n, vel_e)`` of ``vel_e``/``vel_n`` extras. Samples below
+    ``min_speed_m_s`` (where the stream has a speed) are invalid: a course is noise when the car stands.
+    Invalid samples take the last valid heading (the car does not turn while it stands), the first ones
+    the first valid heading.
+    """
+    psi = None
     for k, v in stream.extras.items():
-        if "speed" in k.lower():
-            unit = stream.extras_units.get(k, "m/s").replace("_", "/").lower()
-            scale = {"km/h": 1 / 3.6, "kmh": 1 / 3.6, "kph": 1 / 3.6, "mph": 0.44704}.get(unit, 1.0)
-            return np.asarray(v) * scale
+        if "course" in k.lower() or "bearing" in k.lower():
+            c = np.asarray(v, dtype=np.float64)
+            unit = stream.extras_units.get(k, "deg").lower()
+            deg = np.degrees(c) if unit.startswith("rad") else c
+            psi = np.where(np.isfinite(deg) & (deg >= 0), np.radians(90.0 - deg), np.nan)
+            break
     names = {k.lower(): k for k in stream.extras}
-    for a, b in (("vel_e", "vel_n"), ("vel_x", "vel_y")):
-        if a in names and b in names:
-            return np.hypot(np.asarray(stream.extras[names[a]]), np.asarray(stream.extras[names[b]]))
-    return None
+    if psi is None and "vel_e" in names and "vel_n" in names:
+        ve, vn = (np.asarray(stream.extras[names[a]], dtype=np.float64) for a in ("vel_e", "vel_n"))
+        psi = np.arctan2(vn, ve)
+    if psi is None:
+        return None
+    speed = vehicle_speed(stream)
+    if speed is not None:
+        psi = np.where(np.asarray(speed) >= min_speed_m_s, psi, np.nan)
+    ok = np.isfinite(psi)
+    if not ok.any():
+        return None
+    idx = np.where(ok, np.arange(psi.size), 0)
+    np.maximum.accumulate(idx, out=idx)
+    held = psi[idx]
+    held[: int(np.argmax(ok))] = psi[int(np.argmax(ok))]
+    return np.asarray(held, dtype=np.float64)
+
+
+def earth_vectors_to_sensor(
+    vectors: ArrayLike, reference_from_sensor: ArrayLike, *, reference_frame: str
+) -> FloatArray:
+    """Vectors given in the earth frame of an orientation back in the sensor's axes, (n, 3).
+
+    ``v_sensor = reference_from_sensor⁻¹ · v_reference`` per sample: exact for any reference whose vectors
+    and orientation share the frame, including ``"ZUP"`` (its arbitrary heading cancels). NaN where the
+    orientation is missing.
+    """
+    if reference_frame == "unknown":
+        raise ParameterError(
+            describe(
+                "earth-axis vectors in an unknown reference frame",
+                field="reference_frame",
+                expected="'ENU', 'NWU', 'NED' or 'ZUP', the frame of both the vectors and the orientation",
+                found="'unknown'",
+                fix="set reference_frame in the sensor's manifest entry",
+            )
+        )
+    return rotate(invert(np.asarray(reference_from_sensor, dtype=np.float64)), vectors)
+
+
+def earth_vectors_to_vehicle(
+    vectors: ArrayLike, heading_rad: ArrayLike, *, reference_frame: str
+) -> FloatArray:
+    """Vectors in an earth frame with a true heading (``"ENU"``, ``"NWU"``, ``"NED"``) in the axes of a level
+    vehicle heading ``heading_rad`` (ENU, counter-clockwise from east): ``Rz(−ψ) · enu_from_reference · v``.
+
+    x is the direction of travel, y its left, z up; the vehicle's own roll and pitch are not known here,
+    so a roll φ leaves a_y short of the vehicle-axes value by ``a(1 − cos φ) − g sin φ``.
+    """
+    if reference_frame not in ("ENU", "NWU", "NED"):
+        raise ParameterError(
+            describe(
+                "a GNSS course needs vectors in a frame with a true heading",
+                field="reference_frame",
+                expected="'ENU', 'NWU' or 'NED'",
+                found=repr(reference_frame),
+            )
+        )
+    enu = rotate(enu_from_reference(reference_frame), vectors)
+    psi = np.asarray(heading_rad, dtype=np.float64)
+    return rotate(_rot().from_euler("z", -psi[:, None]), enu)
 
 
 def compute_vehicle_frames(
@@ -1061,7 +1354,7 @@ def compute_head_frames(
                 "head orientation has an unknown earth reference frame",
                 file=orientation.source or orientation.name,
                 field="reference_frame",
-                expected="'ENU', 'NWU' or 'NED'",
+                expected="'ENU', 'NWU', 'NED' or 'ZUP' (z up, heading arbitrary)",
                 found="'unknown'",
                 fix="set reference_frame in the sensor's manifest entry (InterSense: 'NED')",
             )
@@ -1160,3 +1453,33 @@ def compute_head_frames(
             )
         )
     return HeadFrames(t, q_head, q_rel, roll, roll_rel, omega, f, delta, omega_source, f_source, findings)
+
+
+def compute_rigid_head_frames(vehicle: VehicleFrames) -> HeadFrames:
+    """Head frames of a head that moves rigidly with the car (the passive extreme, or a rig without head
+    sensors): head axes = vehicle axes.
+
+    ``earth_from_head = earth_from_vehicle``, ``vehicle_from_head`` the identity, head roll φ_h = the
+    vehicle roll φ_v (NaN where the vehicle orientation is unknown), relative roll 0, ω = the vehicle gyro
+    (vehicle axes; from the vehicle orientation without a gyro), f = the vehicle specific force, no
+    heading offset.
+    """
+    n = vehicle.t.size
+    if vehicle.gyr is not None:
+        omega, source = np.array(vehicle.gyr, dtype=np.float64), "gyro"
+    else:
+        omega = angular_velocity_from_orientation(vehicle.t, vehicle.earth_from_vehicle)
+        source = "orientation"
+    valid = np.isfinite(vehicle.roll_rad)
+    return HeadFrames(
+        vehicle.t,
+        np.array(vehicle.earth_from_vehicle, dtype=np.float64),
+        np.tile(_IDENTITY, (n, 1)),
+        np.array(vehicle.roll_rad, dtype=np.float64),
+        np.where(valid, 0.0, np.nan),
+        omega,
+        np.array(vehicle.acc, dtype=np.float64),
+        np.where(valid, 0.0, np.nan),
+        source,
+        "vehicle",
+    )

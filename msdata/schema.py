@@ -41,6 +41,7 @@ __all__ = [
     "ALIGNMENT_COLUMNS",
     "DRIVE_COLUMNS",
     "DRIVE_ID_COLUMNS",
+    "FAMILIES",
     "FINDING_COLUMNS",
     "HEAD_INPUT_COLUMNS",
     "METRIC_COLUMNS",
@@ -71,6 +72,16 @@ MSI_COLUMNS: dict[str, str] = {
     "signal": "msi_pct",
 }
 """MSI quantity → column stem (the column is ``<stem>__<set>``)."""
+
+FAMILIES: tuple[str, ...] = (
+    "head_roll_by_role",
+    "correlation_by_role",
+    "msi_by_role",
+    "head_roll_by_condition",
+    "msi_by_params",
+)
+"""The comparison families of the statistics table (``family`` column), in table order; Holm's
+correction is applied within each (``docs/stats.md``)."""
 
 STATISTIC_MSI = ("drive_peak", "run_peak", "run_end")
 """The MSI quantities the statistics and figures can use (``[analysis] msi_quantity``)."""
@@ -293,12 +304,16 @@ ALIGNMENT_COLUMNS = (
     "mounting",
     "mount_stills",
     "mount_spread_deg",
+    "mount_source",
+    "mount_residual_deg",
     "heading_offset_mean_deg",
     "heading_offset_range_deg",
 )
-"""Columns of the alignment table (one row per drive × stream): clock mapping, mounting (Z-Y-X angles
-of ``body_from_sensor``; how many still periods it came from and their largest disagreement), and the
-head-vs-vehicle heading offset."""
+"""Columns of the alignment table (one row per drive × stream, plus one per further source of a role,
+``vehicle_imu#2`` ...: its clock onto the first source): clock mapping, mounting (Z-Y-X angles of
+``body_from_sensor``; how many still periods it came from and their largest disagreement, where its tilt
+came from — ``stills``, ``drive`` or ``calibration`` — and the angle between the still periods' and the
+drive's gravity direction), and the head-vs-vehicle heading offset."""
 
 FINDING_COLUMNS = ("severity", "code", "message", "count", "source", "drive", "stream", "run", "role")
 """Columns of ``findings.csv`` (the fields of :class:`msdata.Finding`)."""

@@ -13,9 +13,13 @@ Conventions
 - ``gyr``: angular velocity, shape (n, 3), rad/s, sensor axes, right-handed.
 - ``quat``: orientation, shape (n, 4), stored **scalar-last (x, y, z, w)** like SciPy
   (:data:`QUAT_ORDER`). It is the rotation ``reference_from_sensor``: it maps a vector given in sensor
-  axes to the reference (earth) frame named by ``reference_frame`` (``"ENU"``, ``"NWU"``, ``"NED"`` or
-  ``"unknown"``). A row of NaN means "no orientation for this sample".
-- Any quantity may be absent (``None``) but at least one of them is present.
+  axes to the reference (earth) frame named by ``reference_frame`` (``"ENU"``, ``"NWU"``, ``"NED"``,
+  ``"ZUP"`` = z up with an arbitrary heading, or ``"unknown"``). A row of NaN means "no orientation for
+  this sample".
+- ``vector_frame = "earth"`` says that ``acc`` and ``gyr`` are given in that earth frame instead of the
+  sensor's axes (the drive pipeline rotates them into body axes, ``msdata.pipeline.load``).
+- Any quantity may be absent (``None``) but at least one of them is present, or an extra channel (a
+  GNSS log with speed and course only, to be merged into another stream as a further source).
 """
 
 from __future__ import annotations
@@ -35,9 +39,12 @@ if TYPE_CHECKING:
     from scipy.spatial.transform import Rotation
 
 __all__ = [
+    "MAX_ACC_M_S2",
+    "MAX_GYR_RAD_S",
     "QUANTITIES",
     "QUAT_ORDER",
     "REFERENCE_FRAMES",
+    "VECTOR_FRAMES",
     "Stream",
     "build_stream",
     "quat_to_xyzw",
@@ -47,7 +54,17 @@ QUAT_ORDER = "xyzw"
 """Component order of :attr:`Stream.quat` (SciPy's scalar-last convention)."""
 
 QUANTITIES = ("acc", "gyr", "orientation")
-REFERENCE_FRAMES = ("ENU", "NWU", "NED", "unknown")
+MAX_DUPLICATE_FRACTION = 0.05
+"""Losing more than this fraction of the samples to repeated time stamps is a critical finding."""
+MAX_ACC_M_S2 = 1000.0
+"""Largest physically possible |acc| (specific force), m/s² (≈ 100 g): larger values are masked."""
+MAX_GYR_RAD_S = 100.0
+"""Largest physically possible |gyr|, rad/s (≈ 5700 °/s): larger values are masked."""
+REFERENCE_FRAMES = ("ENU", "NWU", "NED", "ZUP", "unknown")
+"""Earth frames of an orientation: ``ZUP`` = z up, heading arbitrary (CoreMotion's XArbitraryZVertical,
+Android's game rotation vector): roll and pitch against the vertical are known, the heading is not."""
+VECTOR_FRAMES = ("sensor", "earth")
+"""Axes of ``acc`` and ``gyr``: the sensor's own (default), or the earth frame ``reference_frame``."""
 
 FloatArray = NDArray[np.float64]
 
@@ -100,7 +117,11 @@ class Stream:
     quat
         Orientation ``reference_from_sensor`` as quaternions, shape (n, 4), order x, y, z, w; or ``None``.
     reference_frame
-        Earth frame of ``quat``: ``"ENU"``, ``"NWU"``, ``"NED"`` or ``"unknown"``.
+        Earth frame of ``quat``: ``"ENU"``, ``"NWU"``, ``"NED"``, ``"ZUP"`` (z up, heading arbitrary) or
+        ``"unknown"``.
+    vector_frame
+        Axes of ``acc`` and ``gyr``: ``"sensor"`` (the sensor's own, the default) or ``"earth"`` (the
+        earth frame ``reference_frame``, e.g. an Android app writing world-frame values).
     sensor_axes
         Convention of the sensor's own axes where the format states one (``"FLU"`` x forward / y left /
         z up, ``"FRD"`` x forward / y right / z down), else ``"unknown"``.
@@ -126,6 +147,7 @@ class Stream:
     quat: FloatArray | None = None
     reference_frame: str = "unknown"
     sensor_axes: str = "unknown"
+    vector_frame: str = "sensor"
     source: str | None = None
     format: str = "unknown"
     device: str = ""
@@ -172,7 +194,7 @@ class Stream:
                         file=where,
                         field="time",
                         expected="t[i+1] > t[i]",
-                        found=f"t[{bad}] = {t[bad]!r}, t[{bad + 1}] = {t[bad + 1]!r}",
+                        found=f"t[{bad}] = {float(t[bad])!r}, t[{bad + 1}] = {float(t[bad + 1])!r}",
                         fix="build the stream with build_stream(), which reports duplicates "
                         "and can sort (allow_unsorted=True)",
                     )
@@ -196,12 +218,13 @@ class Stream:
                     )
                 )
             object.__setattr__(self, qname, _readonly(arr))
-        if self.acc is None and self.gyr is None and self.quat is None:
+        if self.acc is None and self.gyr is None and self.quat is None and not self.extras:
             raise FormatError(
                 describe(
-                    "stream carries no motion quantity",
+                    "stream carries no data",
                     file=where,
-                    expected="at least one of acceleration, angular velocity, orientation",
+                    expected="at least one of acceleration, angular velocity, orientation or an extra "
+                    "channel (e.g. a GNSS log's speed and course)",
                     found="none",
                 )
             )
@@ -213,6 +236,16 @@ class Stream:
                     field="reference_frame",
                     expected=" / ".join(REFERENCE_FRAMES),
                     found=repr(self.reference_frame),
+                )
+            )
+        if self.vector_frame not in VECTOR_FRAMES:
+            raise ParameterError(
+                describe(
+                    "unknown vector frame",
+                    file=where,
+                    field="vector_frame",
+                    expected=" / ".join(VECTOR_FRAMES),
+                    found=repr(self.vector_frame),
                 )
             )
         extras = {}
@@ -446,6 +479,47 @@ def _as_vectors(a: ArrayLike | None, width: int, n: int, what: str, where: str) 
     return arr
 
 
+def _same_as_previous(arrays: Sequence[FloatArray | None], n: int) -> NDArray[np.bool_]:
+    """Per sample: every value equals the previous sample's (NaN equal to NaN); sample 0 False. A logger
+    that writes the latest value of each sensor on every row repeats a slower sensor's sample as is."""
+    same = np.ones(n, dtype=bool)
+    same[0] = False
+    for a in arrays:
+        if a is None:
+            continue
+        v = a.reshape(n, -1)
+        eq = (v[1:] == v[:-1]) | (np.isnan(v[1:]) & np.isnan(v[:-1]))
+        same[1:] &= eq.all(axis=1)
+    return same
+
+
+def _fmt_t(t: FloatArray, i: int) -> str:
+    return f"{float(t[i]):.6g} s" if np.isfinite(t[i]) else f"sample {i + 1}"
+
+
+def _mask_impossible(
+    a: FloatArray, limit: float, what: str, unit: str, t: FloatArray
+) -> tuple[str, int] | None:
+    """Mask (NaN, in place) the samples of ``a`` with an infinite component or a norm above ``limit``;
+    the finding's message and count, or ``None`` when there are none."""
+    with np.errstate(over="ignore", invalid="ignore"):
+        norm = np.linalg.norm(np.where(np.isnan(a), 0.0, a), axis=1)
+        bad = np.isinf(a).any(axis=1) | ~np.isfinite(norm) | (norm > limit)
+    if not bad.any():
+        return None
+    i = int(np.flatnonzero(bad)[0])
+    worst = a[i][np.isfinite(a[i])]
+    shown = f"{float(np.max(np.abs(worst))):.3g}" if worst.size else "inf"
+    if np.isinf(a[i]).any():
+        shown = "±inf" if worst.size == 0 else f"{shown} and ±inf"
+    a[bad] = np.nan
+    return (
+        f"{int(bad.sum())} {what} samples are infinite or beyond the physical limit of {limit:g} {unit} "
+        f"(the first at t = {_fmt_t(t, i)}: {shown}): masked (NaN)",
+        int(bad.sum()),
+    )
+
+
 def build_stream(
     *,
     name: str,
@@ -474,10 +548,15 @@ def build_stream(
     - rows with a NaN time are dropped (``nan_times``);
     - non-increasing times raise :class:`FormatError` naming the first offending sample, unless
       ``allow_unsorted=True`` (then the samples are sorted, ``unsorted_times``);
-    - exactly repeated times keep the first sample (``duplicate_times``);
+    - infinite values and physically impossible ones (|acc| > :data:`MAX_ACC_M_S2`, |gyr| >
+      :data:`MAX_GYR_RAD_S`, infinite or overflowing quaternions) are masked (``impossible_values``);
     - rows where every quantity is NaN are dropped (``nan_rows``); remaining NaN cells are kept and
       counted (``nan_values``); all-zero quaternions become NaN ("no orientation", ``no_orientation``);
       quaternions whose norm is off by more than 1e-3 are normalised (``quat_not_unit``);
+    - exactly repeated times keep the first sample (``duplicate_times``: a warning, critical when more
+      than :data:`MAX_DUPLICATE_FRACTION` (5 %) of the samples are lost, i.e. repeat the time with other
+      values: a time column too coarse for the rate; a sample repeated with its values, as a logger
+      writing the latest value of every sensor on each row does, loses nothing);
     - sample intervals longer than ``gap_factor`` × the nominal interval (or the median one) are
       reported (``gap``), as are a jittery rate (``irregular_rate``) and a measured rate far from the
       stated one (``rate_mismatch``).
@@ -546,6 +625,30 @@ def build_stream(
                 )
             )
 
+    for qname, a, limit in (("acc", acc_a, MAX_ACC_M_S2), ("gyr", gyr_a, MAX_GYR_RAD_S)):
+        if a is not None:
+            msg = _mask_impossible(a, limit, qname, "m/s²" if qname == "acc" else "rad/s", t)
+            if msg:
+                add("warning", "impossible_values", msg[0], msg[1])
+    if quat_a is not None:
+        with np.errstate(over="ignore", invalid="ignore"):
+            qn = np.linalg.norm(np.where(np.isnan(quat_a), 0.0, quat_a), axis=1)
+            zero = np.all(quat_a == 0.0, axis=1)
+            qbad = np.isinf(quat_a).any(axis=1) | ~np.isfinite(qn) | (((qn > 2.0) | (qn < 0.5)) & ~zero)
+        qbad &= ~np.isnan(quat_a).any(axis=1)
+        if qbad.any():
+            i = int(np.flatnonzero(qbad)[0])
+            shown = f"{float(qn[i]):.3g}" if np.isfinite(qn[i]) else "inf"
+            quat_a[qbad] = np.nan
+            add(
+                "warning",
+                "impossible_values",
+                f"{int(qbad.sum())} orientation samples are not quaternions of length 1 (the first at t = "
+                f"{_fmt_t(t, i)}: length {shown}; expected 1, more than a factor 2 off is not rounding): "
+                "masked (NaN)",
+                int(qbad.sum()),
+            )
+
     keep = np.ones(n, dtype=bool)
     bad_t = ~np.isfinite(t)
     if bad_t.any():
@@ -588,12 +691,14 @@ def build_stream(
         quat_a[good] /= norm[good, None]
 
     present = [a for a in (acc_a, gyr_a, quat_a) if a is not None]
+    if not present and extras_a:
+        present = [v[:, None] for v in extras_a.values()]  # a stream of extras only (e.g. a GNSS log)
     if not present:
         raise FormatError(
             describe(
                 "no motion quantity in the data",
                 file=where,
-                expected="acceleration, angular velocity or orientation",
+                expected="acceleration, angular velocity, orientation or extra channels",
                 found="none (or orientation all zero)",
             )
         )
@@ -657,7 +762,7 @@ def build_stream(
                     file=where,
                     field=str(meta.get("clock", "time")),
                     expected="non-decreasing times",
-                    found=f"{n_back} backward steps, the first from {t[i]!r} to {t[i + 1]!r} "
+                    found=f"{n_back} backward steps, the first from {float(t[i])!r} to {float(t[i + 1])!r} "
                     f"s (sample {i + 1})",
                     fix="check the time column/clock option, or pass allow_unsorted=True to "
                     "sort the samples by time",
@@ -673,13 +778,22 @@ def build_stream(
         dt = np.diff(t)
     dup = np.concatenate([[False], dt == 0])
     if dup.any():
-        add(
-            "warning",
-            "duplicate_times",
-            f"{_count(int(dup.sum()), 'sample')} {'repeats' if int(dup.sum()) == 1 else 'repeat'} the "
-            "previous time stamp; the first was kept",
-            int(dup.sum()),
+        n_dup = int(dup.sum())
+        n_lost = int((dup & ~_same_as_previous([acc_a, gyr_a, quat_a, *extras_a.values()], t.size)).sum())
+        lost = n_lost / t.size
+        text = (
+            f"{_count(n_dup, 'sample')} {'repeats' if n_dup == 1 else 'repeat'} the previous time stamp; "
+            "the first was kept"
+            + (f" ({n_dup - n_lost} repeat its values too: no data lost)" if n_dup > n_lost else "")
+            + (f"; {n_lost} with other values are lost ({100 * lost:.1f} % of the samples)" if n_lost else "")
         )
+        if lost > MAX_DUPLICATE_FRACTION:
+            text += (
+                f": more than {100 * MAX_DUPLICATE_FRACTION:.0f} %, the time column is too coarse for the "
+                "rate (a date-time with whole seconds?). Fix: give a fine elapsed or uptime column as "
+                "time.fine (docs/importers.md)"
+            )
+        add("critical" if lost > MAX_DUPLICATE_FRACTION else "warning", "duplicate_times", text, n_dup)
         ok = ~dup
         t = t[ok]
         acc_a = None if acc_a is None else acc_a[ok]

@@ -221,6 +221,7 @@ def test_every_toml_example_of_the_docs_parses_and_works(tmp_path: Path) -> None
     if not doc.is_file():
         pytest.skip("docs/importers.md not present")
     blocks = re.findall(r"```toml\n(.*?)```", doc.read_text(), re.S)
+    blocks = [b for b in blocks if "[[drives]]" not in b]  # the session manifests: tests/test_real_logs.py
     assert len(blocks) >= 3
     import tomllib
 
@@ -250,7 +251,14 @@ def test_every_toml_example_of_the_docs_parses_and_works(tmp_path: Path) -> None
             assert abs(r.start_ns - s.start_ns) < 1000  # µs-resolution date-times
             for q in ("acc", "gyr"):
                 if getattr(s, q) is not None:
-                    np.testing.assert_allclose(getattr(r, q), getattr(s, q), rtol=1e-9, atol=1e-12)
+                    # a blank column is an axis the logger does not record: NaN on reading
+                    qs = getattr(next(sp for sp in cm.streams if sp.name == name), q)
+                    blank = [qs.axis_order()[j] for j, c in enumerate(qs.columns) if not c]
+                    rec = [j for j in range(3) if j not in blank]
+                    assert np.isnan(getattr(r, q)[:, blank]).all()
+                    np.testing.assert_allclose(
+                        getattr(r, q)[:, rec], getattr(s, q)[:, rec], rtol=1e-9, atol=1e-12
+                    )
             if s.quat is not None:
                 assert np.degrees((Rotation.from_quat(s.quat).inv() * r.rotation()).magnitude()).max() < 1e-6
 
@@ -325,3 +333,103 @@ def test_an_axis_the_logger_does_not_record_is_nan_not_missing(tmp_path: Path) -
     np.testing.assert_allclose(s.extras["speed"], 30 * 0.44704)
     with pytest.raises(msdata.ParameterError, match="every axis is blank"):
         msdata.load(csv, columns={"stream": [{"time": {"column": "Seconds"}, "acc": ["", "", ""]}]})
+
+
+def test_negated_columns_free_axis_order_and_per_axis_scale(tmp_path: Path) -> None:
+    """A CAN export with lateral acceleration positive to the right: ``-Lateral Gs`` turns it to y left;
+    the columns may hold the axes in any order (``order``), and ``scale`` may be one factor per column."""
+    csv = tmp_path / "can.csv"
+    rows = ["Seconds,Lateral Gs,Acceleration Gs,yaw_cw_dps"]
+    rows += [f"{0.1 * i:.1f},{0.02 * i:.3f},{0.01 * i:.3f},{0.5 * i:.2f}" for i in range(20)]
+    csv.write_text("\n".join(rows) + "\n", encoding="utf-8")
+    cmap = {
+        "stream": [
+            {
+                "name": "can",
+                "time": {"column": "Seconds", "unit": "s"},
+                "acc": {"columns": ["-Lateral Gs", "Acceleration Gs", ""], "order": "yxz", "unit": "g"},
+                "gyr": {"columns": ["", "", "yaw_cw_dps"], "unit": "deg/s", "scale": [1.0, 1.0, -1.0]},
+            }
+        ]
+    }
+    (s,) = msdata.load(csv, columns=cmap)
+    assert s.acc is not None and s.gyr is not None
+    i = 7
+    # x forward = Acceleration Gs, y left = −(Lateral Gs, positive right), z not recorded
+    np.testing.assert_allclose(s.acc[i, :2], [0.07 * G0, -0.14 * G0], rtol=1e-12)
+    assert np.isnan(s.acc[:, 2]).all()
+    # a clockwise yaw rate turned into the right-hand z rate
+    np.testing.assert_allclose(s.gyr[i, 2], -np.radians(3.5), rtol=1e-12)
+    assert np.isnan(s.gyr[:, :2]).all()
+    assert any("-1 × 'Lateral Gs' → y" in line for line in s.log)
+    # the writer is the inverse: the same map writes the file back with the CAN's own signs and order
+    back = tmp_path / "back.csv"
+    write_columns_csv(back, s, cmap)
+    head = back.read_text().splitlines()
+    assert head[0].split(",") == ["Seconds", "Lateral Gs", "Acceleration Gs", "yaw_cw_dps"]
+    assert [float(v) for v in head[1 + i].split(",")[1:]] == pytest.approx([0.14, 0.07, 3.5])
+    (r,) = msdata.load(back, columns=cmap)
+    np.testing.assert_allclose(r.acc, s.acc, rtol=1e-9)
+    # flat options accept the same spelling
+    f = msdata.load_stream(
+        csv, time="Seconds", acc=["-Lateral Gs", "Acceleration Gs", ""], acc_order="yxz", acc_unit="g"
+    )
+    np.testing.assert_allclose(f.acc, s.acc)
+
+
+@pytest.mark.parametrize(
+    ("acc", "match"),
+    [
+        ({"columns": ["a", "b", "c"], "order": "xxy"}, "invalid axis order"),
+        ({"columns": ["a", "b", "c"], "scale": [1, 2]}, "invalid scale"),
+        ({"columns": ["a", "b", "c"], "scale": "big"}, "invalid scale"),
+    ],
+)
+def test_bad_axis_order_and_scale_are_named(acc: dict[str, object], match: str) -> None:
+    with pytest.raises(ParameterError, match=match):
+        parse_column_map({"stream": [{"time": "t", "acc": acc}]})
+    with pytest.raises(ParameterError, match="quaternion component cannot be negated"):
+        parse_column_map({"stream": [{"time": "t", "quat": ["w", "-x", "y", "z"]}]})
+
+
+def test_coarse_datetime_with_a_fine_elapsed_column(tmp_path: Path) -> None:
+    """A CAN logger writes 'Time' with whole seconds and 'Seconds' elapsed: alone the date-time loses
+    98 % of the 50 Hz samples (critical), combined with the fine column every sample keeps its time,
+    anchored to UTC to within one sample interval."""
+    import pandas as pd
+
+    t0 = pd.Timestamp("2018-04-08 10:31:37.37", tz="UTC")  # the logger started 0.37 s into a second
+    elapsed = np.arange(0, 60, 0.02)
+    true = t0 + pd.to_timedelta(elapsed, unit="s")
+    coarse = true.floor("s").strftime("%Y-%m-%d %H:%M:%S")  # truncated to whole seconds
+    p = tmp_path / "can.csv"
+    lateral = np.round(0.1 * np.sin(elapsed), 6)
+    pd.DataFrame({"Time": coarse, "Seconds": np.round(elapsed + 12.5, 3), "Lateral Gs": lateral}).to_csv(
+        p, index=False
+    )
+    base = {"name": "can", "acc": {"columns": ["", "-Lateral Gs", ""], "unit": "g"}}
+    (coarse_only,) = msdata.load(
+        p, columns={"stream": [{**base, "time": {"column": "Time", "unit": "datetime"}}]}
+    )
+    (dup,) = [f for f in coarse_only.findings if f.code == "duplicate_times"]
+    n_seconds = len(set(coarse))
+    assert dup.severity == "critical" and coarse_only.n_samples == n_seconds == 61
+    assert dup.count == elapsed.size - n_seconds and "time.fine" in dup.message
+    tspec = {"column": "Time", "unit": "datetime", "fine": {"column": "Seconds", "unit": "s"}}
+    (s,) = msdata.load(p, columns={"stream": [{**base, "time": tspec}]})
+    assert s.n_samples == elapsed.size
+    assert "duplicate_times" not in {f.code for f in s.findings}
+    np.testing.assert_allclose(np.diff(s.t), 0.02, atol=1e-9)
+    assert s.clock == "Time (UTC) + Seconds"
+    assert abs(s.start_ns - t0.value) <= 20_000_000  # within one sample interval of the true UTC start
+    assert s.start_ns <= t0.value  # the largest coarse − fine is a lower bound of the true offset
+    # flat options spell the same
+    f = msdata.load_stream(
+        p, time="Time", time_unit="datetime", time_fine="Seconds", acc=["", "-Lateral Gs", ""]
+    )
+    assert f.start_ns == s.start_ns and f.n_samples == s.n_samples
+    # a fine clock that jumps against the coarse one is reported
+    jumped = np.round(elapsed + 12.5 + np.where(elapsed > 30, 2.0, 0.0), 3)
+    pd.DataFrame({"Time": coarse, "Seconds": jumped, "Lateral Gs": lateral}).to_csv(p, index=False)
+    (j,) = msdata.load(p, columns={"stream": [{**base, "time": tspec}]})
+    assert "time_columns_disagree" in {f.code for f in j.findings}

@@ -20,7 +20,7 @@ from __future__ import annotations
 
 import copy
 import re
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -35,15 +35,21 @@ from msdata.io._common import (
     COLUMN_STREAM_OPTIONS,
     GYR_UNITS,
     HEAD_BYTES,
+    RESAVE_UTF8,
     TIME_UNITS,
     check_choice,
+    data_line,
     decode_text,
     detect_delimiter,
+    mask_angles,
+    not_text_error,
     read_csv_checked,
     read_head,
     require_finite_positive,
     sanitize_name,
+    utf16_text,
 )
+from msdata.stream import REFERENCE_FRAMES, VECTOR_FRAMES
 
 if TYPE_CHECKING:
     import pandas as pd
@@ -87,7 +93,8 @@ PRESETS: dict[str, dict[str, Any]] = {
     # SensorLog (iOS) CSV: one row per update, each sensor with its own time column (s since reboot).
     # CoreMotion reports acceleration in g with the opposite sign of specific force (a phone lying
     # face up reads z = -1 g), hence scale = -1. The attitude quaternion's reference frame has z
-    # vertical and x arbitrary: reference_frame "unknown".
+    # vertical and x arbitrary or north, depending on the app setting: reference_frame "ZUP" (z up,
+    # heading arbitrary) holds for every setting.
     "sensorlog": {
         "stream": [
             {
@@ -116,7 +123,7 @@ PRESETS: dict[str, dict[str, Any]] = {
                     "unit": "rad/s",
                     "optional": True,
                 },
-                "reference_frame": "unknown",
+                "reference_frame": "ZUP",
             },
         ]
     },
@@ -150,23 +157,52 @@ _SIGNATURES: tuple[tuple[str, tuple[str, ...]], ...] = (
 @dataclass
 class TimeSpec:
     """Time column: ``unit`` is ``s``, ``ms``, ``us``, ``ns`` or ``datetime`` (then ``format`` and
-    ``timezone`` apply: naive date-times are taken in ``timezone``, default UTC)."""
+    ``timezone`` apply: naive date-times are taken in ``timezone``, default UTC).
+
+    ``fine`` names a fine elapsed / uptime column (unit s, ms, us or ns) that refines a coarse
+    ``column`` (e.g. a date-time with 1 s resolution): the times are the fine column, anchored to the
+    coarse clock (:func:`_combine_coarse_fine`)."""
 
     column: str
     unit: str = "s"
     format: str | None = None
     timezone: str = "UTC"
+    fine: str | None = None
+    fine_unit: str = "s"
 
 
 @dataclass
 class QuantitySpec:
-    """Columns of one quantity, in axis order (x, y, z) or in the order named by ``order``."""
+    """Columns of one quantity, in axis order (x, y, z) or in the order named by ``order``.
+
+    ``columns`` are the file's column names (``""``: an axis the logger does not record); a name written
+    with a leading ``-`` in the map is negated, which ``signs`` records (-1.0 for that column). ``scale``
+    is one factor or one per column. For ``acc``/``gyr``, ``order`` (a permutation of ``"xyz"``) names
+    the axis each column holds; for ``quat`` the component order; for ``euler`` the SciPy sequence.
+    """
 
     columns: list[str]
     unit: str = ""
-    scale: float = 1.0
+    scale: float | tuple[float, ...] = 1.0
     order: str = ""
     optional: bool = False
+    signs: tuple[float, ...] = ()
+
+    def factors(self) -> FloatArray:
+        """Per column: sign × scale (what the column's values are multiplied by after the unit)."""
+        n = len(self.columns)
+        sc = np.broadcast_to(np.asarray(self.scale, dtype=np.float64), (n,))
+        sg = np.asarray(self.signs, dtype=np.float64) if self.signs else np.ones(n)
+        return np.asarray(sc * sg, dtype=np.float64)
+
+    def axis_order(self) -> list[int]:
+        """The axis (0 = x, 1 = y, 2 = z) each column holds (``order``, default ``"xyz"``)."""
+        return ["xyz".index(a) for a in (self.order or "xyz").lower()]
+
+    def map_columns(self) -> list[str]:
+        """The columns as a map writes them (``-name`` for a negated column)."""
+        signs = self.signs or (1.0,) * len(self.columns)
+        return [("-" + c if sg < 0 and c else c) for c, sg in zip(self.columns, signs, strict=True)]
 
 
 @dataclass
@@ -181,6 +217,7 @@ class StreamSpec:
     euler: QuantitySpec | None = None
     reference_frame: str = "unknown"
     sensor_axes: str = "unknown"
+    vector_frame: str = "sensor"
     rate_hz: float | None = None
     extras: dict[str, tuple[str, str, float]] | str = field(default_factory=dict)
     optional: bool = False
@@ -216,6 +253,7 @@ _STREAM_KEYS = {
     "euler",
     "reference_frame",
     "sensor_axes",
+    "vector_frame",
     "rate_hz",
     "extras",
     "optional",
@@ -230,6 +268,42 @@ def _as_columns(v: Any, n: int, where: str, fld: str) -> list[str]:
     if not isinstance(v, Sequence) or len(v) != n or not all(isinstance(c, str) for c in v):
         raise _err(f"{fld} needs {n} column names", where, fld, f"a list of {n} column names", v)
     return list(v)
+
+
+def _scale(raw: Any, n: int, where: str, fld: str) -> float | tuple[float, ...]:
+    """``scale``: one number, or one per column (e.g. ``[1, -1, 1]``)."""
+    try:
+        if isinstance(raw, (list, tuple)):
+            vals = tuple(float(v) for v in raw)
+            if len(vals) != n or not all(np.isfinite(vals)):
+                raise ValueError
+            return vals
+        v = float(raw)
+        if not np.isfinite(v):
+            raise ValueError
+        return v
+    except (TypeError, ValueError):
+        raise _err(
+            "invalid scale", where, f"{fld}.scale", f"a number or a list of {n} numbers", raw
+        ) from None
+
+
+def _signed(columns: list[str], q: str, where: str, fld: str) -> tuple[list[str], tuple[float, ...]]:
+    """Split ``-name`` (negated) from the names; only acc, gyr and euler columns may be negated."""
+    names, signs = [], []
+    for c in columns:
+        neg = c.startswith("-") and len(c.strip()) > 1
+        if neg and q == "quat":
+            raise _err(
+                "a quaternion component cannot be negated",
+                where,
+                fld,
+                "plain column names (negating one component is no rotation; use order = ...)",
+                c,
+            )
+        names.append(c[1:].strip() if neg else c)
+        signs.append(-1.0 if neg else 1.0)
+    return names, tuple(signs)
 
 
 def _quantity(raw: Any, n: int, where: str, fld: str) -> QuantitySpec:
@@ -248,16 +322,24 @@ def _quantity(raw: Any, n: int, where: str, fld: str) -> QuantitySpec:
             "columns, unit, scale, order, optional",
             sorted(extra),
         )
-    try:
-        scale = float(raw.get("scale", 1.0))
-    except (TypeError, ValueError):
-        raise _err("invalid scale", where, f"{fld}.scale", "a number", raw.get("scale")) from None
+    q = fld.rsplit(".", 1)[-1]
+    names, signs = _signed(_as_columns(raw.get("columns"), n, where, f"{fld}.columns"), q, where, fld)
+    order = str(raw.get("order", ""))
+    if q in ("acc", "gyr") and order and sorted(order.lower()) != ["x", "y", "z"]:
+        raise _err(
+            "invalid axis order",
+            where,
+            f"{fld}.order",
+            "a permutation of 'xyz' naming the axis each column holds, e.g. 'zyx'",
+            order,
+        )
     return QuantitySpec(
-        columns=_as_columns(raw.get("columns"), n, where, f"{fld}.columns"),
+        columns=names,
         unit=str(raw.get("unit", "")),
-        scale=scale,
-        order=str(raw.get("order", "")),
+        scale=_scale(raw.get("scale", 1.0), n, where, fld),
+        order=order,
         optional=bool(raw.get("optional", False)),
+        signs=signs,
     )
 
 
@@ -290,7 +372,18 @@ def _stream_spec(raw: Mapping[str, Any], where: str, index: int) -> StreamSpec:
             raise _err(
                 "unknown time unit", where, f"stream[{index}].time.unit", "s / ms / us / ns / datetime", unit
             )
+        extra = set(tr) - {"column", "unit", "format", "timezone", "fine"}
+        if extra:
+            raise _err(
+                "unknown keys in the column map",
+                where,
+                f"stream[{index}].time.{sorted(extra)[0]}",
+                "column, unit, format, timezone, fine",
+                sorted(extra),
+            )
         time = TimeSpec(str(tr["column"]), unit, tr.get("format"), str(tr.get("timezone", "UTC")))
+        if tr.get("fine") is not None:
+            time.fine, time.fine_unit = _fine_time(tr["fine"], where, f"stream[{index}].time.fine")
     spec = StreamSpec(name=name, time=time)
     for q, n in (("acc", 3), ("gyr", 3), ("quat", 4), ("euler", 3)):
         if raw.get(q) is not None:
@@ -300,11 +393,12 @@ def _stream_spec(raw: Mapping[str, Any], where: str, index: int) -> StreamSpec:
             "both quat and euler given", where, f"stream[{index}]", "one orientation source", "quat and euler"
         )
     spec.reference_frame = check_choice(
-        raw.get("reference_frame", "unknown"), ("ENU", "NWU", "NED", "unknown"), "reference_frame", where
+        raw.get("reference_frame", "unknown"), REFERENCE_FRAMES, "reference_frame", where
     )
     spec.sensor_axes = check_choice(
         raw.get("sensor_axes", "unknown"), ("FLU", "FRD", "unknown"), "sensor_axes", where
     )
+    spec.vector_frame = check_choice(raw.get("vector_frame", "sensor"), VECTOR_FRAMES, "vector_frame", where)
     if raw.get("rate_hz") is not None:
         spec.rate_hz = require_finite_positive(raw["rate_hz"], "rate_hz", where)
     ex = raw.get("extras", {})
@@ -336,6 +430,24 @@ def _stream_spec(raw: Mapping[str, Any], where: str, index: int) -> StreamSpec:
     if raw.get("clock") is not None:
         spec.clock = str(raw["clock"])
     return spec
+
+
+def _fine_time(raw: Any, where: str, fld: str) -> tuple[str, str]:
+    """``fine = "column"`` (seconds) or ``fine = { column = "...", unit = "s" | "ms" | "us" | "ns" }``."""
+    if isinstance(raw, str):
+        raw = {"column": raw}
+    if (
+        not isinstance(raw, Mapping)
+        or not isinstance(raw.get("column"), str)
+        or set(raw) - {"column", "unit"}
+    ):
+        raise _err(
+            "invalid fine time column", where, fld, "a column name or { column = ..., unit = ... }", raw
+        )
+    unit = str(raw.get("unit", "s")).lower()
+    if unit not in TIME_UNITS:
+        raise _err("unknown time unit", where, f"{fld}.unit", "s / ms / us / ns", unit)
+    return str(raw["column"]), unit
 
 
 def _merge(base: dict[str, Any], over: Mapping[str, Any]) -> dict[str, Any]:
@@ -374,7 +486,13 @@ def parse_column_map(raw: Mapping[str, Any] | str | Path, where: str = "column m
             )
         try:
             raw = tomllib.loads(p.read_text(encoding="utf-8"))
-        except (tomllib.TOMLDecodeError, UnicodeDecodeError) as err:
+        except (UnicodeDecodeError, tomllib.TOMLDecodeError) as err:
+            wide = utf16_text(p.read_bytes()[:4096])
+            if wide is not None or isinstance(err, UnicodeDecodeError):
+                found = wide or f"bytes that are not UTF-8 ({err})"
+                raise ParameterError(
+                    describe("the column map is not UTF-8 text", file=p, found=found, fix=RESAVE_UTF8)
+                ) from err
             raise ParameterError(describe("invalid TOML in the column map", file=p, found=str(err))) from err
         where = str(p)
         source = str(p)
@@ -558,9 +676,11 @@ def _apply_flat(
         for k, key in (("time_unit", "unit"), ("time_format", "format")):
             if k in flat:
                 base["time"][key] = flat[k]
+        if "time_fine" in flat:
+            base["time"]["fine"] = {"column": flat["time_fine"], "unit": flat.get("time_fine_unit", "s")}
         if options.get("timezone"):
             base["time"]["timezone"] = options["timezone"]
-    for k in ("reference_frame", "sensor_axes", "rate_hz", "extras"):
+    for k in ("reference_frame", "sensor_axes", "vector_frame", "rate_hz", "extras"):
         if k in flat:
             base[k] = flat[k]
     base["name"] = raw["name"]
@@ -572,18 +692,21 @@ def _stream_to_raw(spec: StreamSpec) -> dict[str, Any]:
         "name": spec.name,
         "reference_frame": spec.reference_frame,
         "sensor_axes": spec.sensor_axes,
+        "vector_frame": spec.vector_frame,
     }
     if spec.time:
         out["time"] = {"column": spec.time.column, "unit": spec.time.unit, "timezone": spec.time.timezone}
         if spec.time.format:
             out["time"]["format"] = spec.time.format
+        if spec.time.fine:
+            out["time"]["fine"] = {"column": spec.time.fine, "unit": spec.time.fine_unit}
     for q in ("acc", "gyr", "quat", "euler"):
         qs: QuantitySpec | None = getattr(spec, q)
         if qs is not None:
             out[q] = {
-                "columns": list(qs.columns),
+                "columns": qs.map_columns(),
                 "unit": qs.unit,
-                "scale": qs.scale,
+                "scale": list(qs.scale) if isinstance(qs.scale, tuple) else qs.scale,
                 "order": qs.order,
                 "optional": qs.optional,
             }
@@ -660,6 +783,30 @@ def _check_row_lengths(
             )
 
 
+def _first_long_row(
+    path: Path, *, header_index: int, ncols: int, delim: str, comment: str | None
+) -> tuple[int, int] | None:
+    """(1-based line, cells) of the first data line of the whole file with non-empty cells beyond the
+    header's ``ncols``, or ``None``. pandas drops such cells silently when it reads only some columns, so
+    every line is checked (delimiters counted with NumPy; only the longer lines are split)."""
+    if len(delim) != 1 or ord(delim) > 127:
+        return None
+    data = path.read_bytes()
+    b = np.frombuffer(data, dtype=np.uint8)
+    ends = np.append(np.flatnonzero(b == 10), b.size)
+    per_line = np.diff(np.concatenate([[0], np.searchsorted(np.flatnonzero(b == ord(delim)), ends)]))
+    for k in np.flatnonzero(per_line > ncols - 1):
+        if k <= header_index:
+            continue
+        start = 0 if k == 0 else int(ends[k - 1]) + 1
+        cells = data[start : int(ends[k])].decode("utf-8", errors="replace").rstrip("\r").split(delim)
+        if comment and cells[0].lstrip().startswith(comment):
+            continue
+        if any(c.strip() for c in cells[ncols:]):
+            return int(k) + 1, len(cells)
+    return None
+
+
 def read(path: Path, **options: Any) -> list[Stream]:
     """Read a CSV through its column map; one stream per ``[[stream]]`` of the map.
 
@@ -673,14 +820,7 @@ def read(path: Path, **options: Any) -> list[Stream]:
     head = read_head(path)
     text = decode_text(head)
     if text is None:
-        raise FormatError(
-            describe(
-                "not a text file",
-                file=path,
-                expected="a delimited text (CSV) file",
-                found="binary or empty content",
-            )
-        )
+        raise not_text_error(path, head, "a delimited text (CSV) file")
     cm, log0 = _resolve_map(path, text, options)
     header = _header_line(text, cm.comment, cm.skip_rows)
     if header is None:
@@ -704,6 +844,20 @@ def read(path: Path, **options: Any) -> list[Stream]:
         delim=delim,
         complete=len(head) < HEAD_BYTES,
     )
+    if delim != " ":
+        long_row = _first_long_row(
+            path, header_index=header_index, ncols=len(columns), delim=delim, comment=cm.comment
+        )
+        if long_row is not None:
+            raise FormatError(
+                describe(
+                    "rows do not match the header",
+                    file=path,
+                    expected=f"{len(columns)} cells per row separated by {delim!r}, like the header",
+                    found=f"{long_row[1]} cells on line {long_row[0]}",
+                    fix="check the delimiter (option delimiter=) and repair merged rows",
+                )
+            )
     look = _Lookup(columns)
     listing = ", ".join(repr(c) for c in columns)
     if len(columns) > 40:
@@ -726,6 +880,12 @@ def read(path: Path, **options: Any) -> list[Stream]:
                 missing.append(spec.time.column)
             else:
                 resolved["time"] = [c]
+            if spec.time.fine is not None:
+                cf = look.get(spec.time.fine)
+                if cf is None:
+                    missing.append(spec.time.fine)
+                else:
+                    resolved["time_fine"] = [cf]
         for q in ("acc", "gyr", "quat", "euler"):
             qs: QuantitySpec | None = getattr(spec, q)
             if qs is None:
@@ -776,14 +936,14 @@ def read(path: Path, **options: Any) -> list[Stream]:
                     "case aside) or pass delimiter=",
                 )
             )
-        if not any(k in resolved for k in ("acc", "gyr", "quat", "euler")):
+        if not any(k in resolved for k in ("acc", "gyr", "quat", "euler")) and not extras_spec:
             if spec.optional:
                 continue
             raise FormatError(
                 describe(
-                    f"stream {spec.name or path.stem!r} has no motion columns",
+                    f"stream {spec.name or path.stem!r} has no data columns",
                     file=path,
-                    expected="acc, gyr, quat or euler columns in the map that exist in the file",
+                    expected="acc, gyr, quat, euler or extras columns in the map that exist in the file",
                     found="the columns " + listing,
                 )
             )
@@ -792,6 +952,8 @@ def read(path: Path, **options: Any) -> list[Stream]:
         for k, cols in resolved.items():
             kind = "num"
             if k == "time" and spec.time is not None and spec.time.unit in ("datetime", "ns", "us"):
+                kind = "str"
+            if k == "time_fine" and spec.time is not None and spec.time.fine_unit in ("ns", "us"):
                 kind = "str"
             for c in cols:
                 if c:
@@ -825,7 +987,16 @@ def read(path: Path, **options: Any) -> list[Stream]:
         findings: list[Finding] = []
         sname = spec.name or path.stem
         rows = np.ones(len(df), dtype=bool)
-        t_s, epoch_ns, clock = _times(path, df, spec=spec, resolved=resolved, log=log, sname=sname)
+        t_s, epoch_ns, clock = _times(
+            path,
+            df,
+            spec=spec,
+            resolved=resolved,
+            log=log,
+            sname=sname,
+            findings=findings,
+            row_at=lambda i: _where_row(path, cm, header_index, i),
+        )
         if multi and spec.time is not None:
             # several streams share the file: rows without this stream's time belong to others
             rows = np.isfinite(t_s)
@@ -838,12 +1009,8 @@ def read(path: Path, **options: Any) -> list[Stream]:
             qs = getattr(spec, q)
             if resolved.get(q):
                 unit = qs.unit or ("m/s2" if q == "acc" else "rad/s")
-                f = _unit(unit, table, q, where, sname) * qs.scale
-                arrays[q] = _num_block(df, resolved[q], path) * f
-                log.append(
-                    f"{q} from {', '.join(c or '(axis not recorded: NaN)' for c in resolved[q])} in {unit}"
-                    + (f" × {qs.scale:g}" if qs.scale != 1 else "")
-                )
+                arrays[q] = _axes_block(df, resolved[q], qs, _unit(unit, table, q, where, sname), path)
+                log.append(f"{q} from {_describe_columns(resolved[q], qs)} in {unit}")
         if resolved.get("quat"):
             qs = spec.quat
             assert qs is not None
@@ -862,7 +1029,7 @@ def read(path: Path, **options: Any) -> list[Stream]:
         if resolved.get("euler"):
             qs = spec.euler
             assert qs is not None
-            arrays["quat"] = _euler_to_quat(df, resolved["euler"], qs, path, sname)
+            arrays["quat"] = _euler_to_quat(df, resolved["euler"], qs, path, sname, findings)
             log.append(
                 f"orientation from Euler angles {', '.join(resolved['euler'])} "
                 f"({qs.unit or 'deg'}, sequence {qs.order or 'ZYX'})"
@@ -898,6 +1065,7 @@ def read(path: Path, **options: Any) -> list[Stream]:
             nominal_rate_hz=spec.rate_hz,
             reference_frame=spec.reference_frame,
             sensor_axes=spec.sensor_axes,
+            vector_frame=spec.vector_frame,
         )
         streams.append(stream)
     return streams
@@ -955,12 +1123,19 @@ def _read_csv(
                     file=path,
                     field=c,
                     expected="numbers (empty or NaN for missing)",
-                    found=f"{text_df[c].iloc[i]!r} in data row {i + 1}",
+                    found=f"{text_df[c].iloc[i]!r} {_where_row(path, cm, header_index, i)}",
                     fix="check the delimiter and the decimal separator",
                 )
             )
         text_df[c] = num.astype(np.float64)
     return text_df
+
+
+def _where_row(path: Path, cm: ColumnMap, header_index: int, row: int) -> str:
+    """``"on line L (data row r)"`` for data row ``row`` (0-based) of the table."""
+    comment = cm.comment if cm.comment and len(cm.comment) == 1 else None
+    line = data_line(path, header_index + 1, row, comment)
+    return f"on line {line} (data row {row + 1})" if line else f"in data row {row + 1}"
 
 
 def _num_block(df: pd.DataFrame, cols: list[str], path: Path) -> FloatArray:
@@ -974,6 +1149,26 @@ def _num_block(df: pd.DataFrame, cols: list[str], path: Path) -> FloatArray:
     return out
 
 
+def _axes_block(
+    df: pd.DataFrame, cols: list[str], qs: QuantitySpec, unit_si: float, path: Path
+) -> FloatArray:
+    """acc/gyr columns in SI, each multiplied by its sign and scale and put on the axis ``order`` names
+    (a blank column's axis stays NaN)."""
+    raw = _num_block(df, cols, path) * (unit_si * qs.factors())
+    out = np.full_like(raw, np.nan)
+    out[:, qs.axis_order()] = raw
+    return out
+
+
+def _describe_columns(cols: list[str], qs: QuantitySpec) -> str:
+    """``'ax' → x, −'ay' → y, (not recorded) → z`` plus the scale, for the stream log."""
+    parts = []
+    for c, axis, f in zip(cols, qs.axis_order(), qs.factors(), strict=True):
+        src = "(not recorded: NaN)" if not c else (f"{c!r}" if f == 1 else f"{f:g} × {c!r}")
+        parts.append(f"{src} → {'xyz'[axis]}")
+    return ", ".join(parts)
+
+
 def _times(
     path: Path,
     df: pd.DataFrame,
@@ -982,10 +1177,11 @@ def _times(
     resolved: Mapping[str, list[str] | None],
     log: list[str],
     sname: str,
+    findings: list[Finding],
+    row_at: Callable[[int], str] = lambda i: f"in data row {i + 1}",
 ) -> tuple[FloatArray, int, str]:
-    """(t_s relative to the epoch, epoch_ns, clock name)."""
-    import pandas as pd
-
+    """(t_s relative to the epoch, epoch_ns, clock name); findings about the time columns are appended;
+    ``row_at(i)`` says where data row ``i`` is in the file."""
     n = len(df)
     if spec.time is None:
         if not spec.rate_hz:
@@ -1005,86 +1201,16 @@ def _times(
     assert cols is not None
     col = cols[0]
     ts = spec.time
-    raw = df[col]
-    if ts.unit == "datetime":
-        try:
-            if ts.format:
-                dt = pd.to_datetime(raw, format=ts.format, errors="coerce")
-            else:
-                dt = pd.to_datetime(raw, format="ISO8601", errors="coerce")
-        except (ValueError, TypeError) as err:
-            raise FormatError(
-                describe(
-                    "cannot parse the date-time column",
-                    file=path,
-                    field=col,
-                    expected="date-times" + (f" in format {ts.format!r}" if ts.format else " (ISO 8601)"),
-                    found=str(err),
-                )
-            ) from err
-        bad = dt.isna() & raw.notna()
-        if bad.all() and raw.notna().any():
-            i = int(np.flatnonzero(bad.to_numpy())[0])
-            raise FormatError(
-                describe(
-                    "cannot parse the date-time column",
-                    file=path,
-                    field=col,
-                    expected="date-times"
-                    + (
-                        f" in format {ts.format!r}"
-                        if ts.format
-                        else " (ISO 8601; or give format = '%d.%m.%Y %H:%M:%S.%f')"
-                    ),
-                    found=f"{raw.iloc[i]!r} in data row {i + 1}",
-                )
-            )
-        if getattr(dt.dt, "tz", None) is None:
-            try:
-                dt = dt.dt.tz_localize(ts.timezone)
-            except Exception as err:
-                raise _err(
-                    "unknown time zone",
-                    str(path),
-                    f"{sname}.time.timezone",
-                    "an IANA name such as 'UTC' or 'Europe/Berlin'",
-                    ts.timezone,
-                ) from err
-            log.append(f"date-times without a zone taken in {ts.timezone}")
-        ns = dt.dt.tz_convert("UTC").to_numpy(dtype="datetime64[ns]").astype(np.int64)
-        valid = ~dt.isna().to_numpy()
-        clock = f"{col} (UTC)"
-    else:
-        if ts.unit in ("ns", "us"):
-            num = pd.Series(pd.to_numeric(raw, errors="coerce"))
-            valid = np.asarray(num.notna().to_numpy(), dtype=bool)
-            bad = (~valid) & np.asarray(raw.notna().to_numpy(), dtype=bool)
-            if bad.any():
-                i = int(np.flatnonzero(bad)[0])
-                raise FormatError(
-                    describe(
-                        "non-numeric time",
-                        file=path,
-                        field=col,
-                        expected=f"numbers in {ts.unit}",
-                        found=f"{raw.iloc[i]!r} in data row {i + 1}",
-                    )
-                )
-            mult = 1 if ts.unit == "ns" else 1000
-            if pd.api.types.is_integer_dtype(num.dtype):
-                ns = num.to_numpy(dtype=np.int64) * mult
-            else:
-                v = num.to_numpy(dtype=np.float64)
-                ns = np.rint(np.nan_to_num(v) * mult).astype(np.int64)
-        else:
-            v = raw.to_numpy(dtype=np.float64)
-            valid = np.isfinite(v)
-            f = TIME_UNITS[ts.unit]
-            whole = np.floor(np.nan_to_num(v))
-            ns = whole.astype(np.int64) * round(f * 1e9) + np.rint(
-                (np.nan_to_num(v) - whole) * f * 1e9
-            ).astype(np.int64)
-        clock = col
+    ns, valid = _time_ns(path, df[col], col, ts.unit, ts, sname, log, row_at)
+    clock = f"{col} (UTC)" if ts.unit == "datetime" else col
+    log.append(f"times from {col!r} ({ts.unit})")
+    fine = resolved.get("time_fine")
+    if fine:
+        f_ns, f_valid = _time_ns(path, df[fine[0]], fine[0], ts.fine_unit, ts, sname, log, row_at)
+        ns, valid = _combine_coarse_fine(
+            ns, valid, f_ns, f_valid, path=path, coarse=col, fine=fine[0], log=log, findings=findings
+        )
+        clock = f"{clock} + {fine[0]}"
     if not valid.any():
         raise FormatError(
             describe(
@@ -1093,11 +1219,174 @@ def _times(
         )
     epoch = int(ns[valid][0])
     t = np.where(valid, (ns - epoch).astype(np.float64) / 1e9, np.nan)
-    log.append(f"times from {col!r} ({ts.unit})")
     return t, epoch, clock
 
 
-def _euler_to_quat(df: pd.DataFrame, cols: list[str], qs: QuantitySpec, path: Path, sname: str) -> FloatArray:
+def _combine_coarse_fine(
+    c_ns: NDArray[np.int64],
+    c_ok: NDArray[np.bool_],
+    f_ns: NDArray[np.int64],
+    f_ok: NDArray[np.bool_],
+    *,
+    path: Path,
+    coarse: str,
+    fine: str,
+    log: list[str],
+    findings: list[Finding],
+) -> tuple[NDArray[np.int64], NDArray[np.bool_]]:
+    """Fine elapsed times anchored to a coarse clock (e.g. a date-time with 1 s resolution).
+
+    A clock written with a coarse resolution r (≥ 0.1 s, or one value over the whole stream)
+    truncates: coarse = floor_r(true), so coarse − fine lies in (offset − r, offset] for the true
+    offset = true − fine; the largest coarse − fine is therefore the offset to within the smallest
+    fraction of r seen (with many samples, a fraction of one sample interval). A finer coarse clock
+    (r < 0.1 s, e.g. a logging time in ms) differs from the fine one by its latency and jitter: the
+    median of coarse − fine is used. Times = fine + the offset. When coarse − fine spreads by more
+    than r + 0.1 s (the fine clock jumps or drifts against the coarse one), a
+    ``time_columns_disagree`` warning is added to ``findings``.
+    """
+    ok = c_ok & f_ok
+    if not ok.any():
+        raise FormatError(
+            describe(
+                "no row has both time columns",
+                file=path,
+                field=f"{coarse}, {fine}",
+                expected="rows with a coarse and a fine time",
+                found="none",
+            )
+        )
+    d = c_ns[ok] - f_ns[ok]
+    steps = np.diff(np.unique(c_ns[ok]))
+    res = int(steps.min()) if steps.size else 0
+    truncating = res == 0 or res >= 100_000_000  # one distinct coarse value: coarser than the stream
+    offset = int(d.max()) if truncating else int(np.median(d))
+    spread = int(d.max() - d.min())
+    if spread > res + 100_000_000:
+        findings.append(
+            Finding(
+                "warning",
+                "time_columns_disagree",
+                f"{coarse!r} − {fine!r} varies by {spread / 1e9:.3g} s, more than the coarse resolution "
+                f"{res / 1e9:.3g} s: the fine clock jumps or drifts against the coarse one; the times "
+                "follow the fine column with one offset",
+                source=str(path),
+            )
+        )
+    how = "max (coarse − fine), a truncating clock" if truncating else "median (coarse − fine)"
+    log.append(
+        f"times: {fine!r} anchored to {coarse!r} (resolution {res / 1e9:.3g} s): offset = {how}, spread "
+        f"{spread / 1e9:.3g} s"
+    )
+    return f_ns + offset, ok
+
+
+def _time_ns(
+    path: Path,
+    raw: pd.Series,
+    col: str,
+    unit: str,
+    ts: TimeSpec,
+    sname: str,
+    log: list[str],
+    row_at: Callable[[int], str] = lambda i: f"in data row {i + 1}",
+) -> tuple[NDArray[np.int64], NDArray[np.bool_]]:
+    """Integer ns (UTC for date-times) of one time column, and which rows have a time."""
+    import pandas as pd
+
+    if unit == "datetime":
+        return _datetime_ns(path, raw, col, ts, sname, log, row_at)
+    if unit in ("ns", "us"):
+        num = pd.Series(pd.to_numeric(raw, errors="coerce"))
+        valid = np.asarray(num.notna().to_numpy(), dtype=bool)
+        bad = (~valid) & np.asarray(raw.notna().to_numpy(), dtype=bool)
+        if bad.any():
+            i = int(np.flatnonzero(bad)[0])
+            raise FormatError(
+                describe(
+                    "non-numeric time",
+                    file=path,
+                    field=col,
+                    expected=f"numbers in {unit}",
+                    found=f"{raw.iloc[i]!r} {row_at(i)}",
+                )
+            )
+        mult = 1 if unit == "ns" else 1000
+        if pd.api.types.is_integer_dtype(num.dtype):
+            return num.to_numpy(dtype=np.int64) * mult, valid
+        v = num.to_numpy(dtype=np.float64)
+        return np.rint(np.nan_to_num(v) * mult).astype(np.int64), valid
+    v = raw.to_numpy(dtype=np.float64)
+    f = TIME_UNITS[unit]
+    whole = np.floor(np.nan_to_num(v))
+    ns = whole.astype(np.int64) * round(f * 1e9) + np.rint((np.nan_to_num(v) - whole) * f * 1e9).astype(
+        np.int64
+    )
+    return ns, np.isfinite(v)
+
+
+def _datetime_ns(
+    path: Path,
+    raw: pd.Series,
+    col: str,
+    ts: TimeSpec,
+    sname: str,
+    log: list[str],
+    row_at: Callable[[int], str] = lambda i: f"in data row {i + 1}",
+) -> tuple[NDArray[np.int64], NDArray[np.bool_]]:
+    import pandas as pd
+
+    try:
+        if ts.format:
+            dt = pd.to_datetime(raw, format=ts.format, errors="coerce")
+        else:
+            dt = pd.to_datetime(raw, format="ISO8601", errors="coerce")
+    except (ValueError, TypeError) as err:
+        raise FormatError(
+            describe(
+                "cannot parse the date-time column",
+                file=path,
+                field=col,
+                expected="date-times" + (f" in format {ts.format!r}" if ts.format else " (ISO 8601)"),
+                found=str(err),
+            )
+        ) from err
+    bad = dt.isna() & raw.notna()
+    if bad.all() and raw.notna().any():
+        i = int(np.flatnonzero(bad.to_numpy())[0])
+        raise FormatError(
+            describe(
+                "cannot parse the date-time column",
+                file=path,
+                field=col,
+                expected="date-times"
+                + (
+                    f" in format {ts.format!r}"
+                    if ts.format
+                    else " (ISO 8601; or give format = '%d.%m.%Y %H:%M:%S.%f')"
+                ),
+                found=f"{raw.iloc[i]!r} {row_at(i)}",
+            )
+        )
+    if getattr(dt.dt, "tz", None) is None:
+        try:
+            dt = dt.dt.tz_localize(ts.timezone)
+        except Exception as err:
+            raise _err(
+                "unknown time zone",
+                str(path),
+                f"{sname}.time.timezone",
+                "an IANA name such as 'UTC' or 'Europe/Berlin'",
+                ts.timezone,
+            ) from err
+        log.append(f"date-times without a zone taken in {ts.timezone}")
+    ns = dt.dt.tz_convert("UTC").to_numpy(dtype="datetime64[ns]").astype(np.int64)
+    return ns, ~dt.isna().to_numpy()
+
+
+def _euler_to_quat(
+    df: pd.DataFrame, cols: list[str], qs: QuantitySpec, path: Path, sname: str, findings: list[Finding]
+) -> FloatArray:
     from scipy.spatial.transform import Rotation
 
     order = qs.order or "ZYX"
@@ -1109,8 +1398,11 @@ def _euler_to_quat(df: pd.DataFrame, cols: list[str], qs: QuantitySpec, path: Pa
             "three axes, upper case = intrinsic (e.g. 'ZYX' = yaw, pitch, roll), lower case = extrinsic",
             order,
         )
-    f = _unit(qs.unit or "deg", ANGLE_UNITS, "euler", str(path), sname) * qs.scale
-    ang = _num_block(df, cols, path) * f
+    f = _unit(qs.unit or "deg", ANGLE_UNITS, "euler", str(path), sname)
+    ang = _num_block(df, cols, path) * (f * qs.factors())
+    found = mask_angles(ang, f"the Euler angles {', '.join(cols)}", str(path), degrees=False)
+    if found is not None:
+        findings.append(found)
     q = np.full((len(df), 4), np.nan)
     ok = np.isfinite(ang).all(axis=1)
     if ok.any():

@@ -11,8 +11,9 @@ sample's drives replicated with new participant and drive ids, reading the same 
 leaves it out).
 
 Every timed run uses ``--force`` and a fresh output folder, so nothing is reused from a cache. The four
-runs (jobs 1 and 2, with and without reports) take turns, ``--repeat`` rounds of them, and the medians
-are reported, with the load average before and after (the machine may be shared).
+runs (jobs 1 and 2, with and without reports) take turns, ``--repeat`` rounds of them; the medians are
+reported, the reports' cost as the median of each round's ratio (with / without reports, run one after
+the other), with the load average before and after (the machine may be shared).
 
     python pipelines/bench_run.py [--repeat 5] [--scale 10] [--skip-scale]
 """
@@ -97,7 +98,14 @@ def main(argv: list[str] | None = None) -> int:
         for k, v in med.items():
             res[f"sample_{k}_s"] = round(v, 2)
             res[f"sample_{k}_spread_s"] = [round(min(times[k]), 2), round(max(times[k]), 2)]
-        ratios = [med[f"jobs{j}_reports"] / med[f"jobs{j}_no_reports"] for j in (1, 2)]
+        # the ratio of each round's pair (with / without reports, run one after the other), then the
+        # median: a change of load during the benchmark moves both runs of a pair alike
+        ratios = [
+            median(
+                a / b for a, b in zip(times[f"jobs{j}_reports"], times[f"jobs{j}_no_reports"], strict=True)
+            )
+            for j in (1, 2)
+        ]
         res["reports_ratio_jobs1"], res["reports_ratio_jobs2"] = (round(r, 2) for r in ratios)
         res["jobs2_speedup"] = round(med["jobs1_reports"] / med["jobs2_reports"], 2)
         res["meets_8s_jobs2"] = med["jobs2_reports"] <= 8.0

@@ -812,15 +812,67 @@ def resample(
     Findings: ``gap_interpolated`` (info), ``gap_masked`` (warning), ``partial_coverage`` (info).
     The returned stream has ``t = grid``, ``nominal_rate_hz`` = grid rate and a log line per step.
     """
-
     g = np.asarray(grid, dtype=np.float64)
     if g.size < 2:
         raise ParameterError(
             describe("resampling grid too short", field="grid", expected="≥ 2 points", found=str(g.size))
         )
-    where_o = (
-        np.ones(g.size, dtype=bool) if orientation_where is None else np.asarray(orientation_where, bool)
+    where_o = _orientation_where(orientation_where, g)
+    t = np.asarray(stream.t)
+    rate = 1.0 / float(np.median(np.diff(g)))
+    native = stream.measured_rate_hz if t.size > 1 else rate
+    plan = _Plan(g, t, native, rate, antialias and native > 1.05 * rate, 0.4 * rate, max_gap_s)
+    tally = _GapTally()
+    acc = _resample_vectors(plan, stream.acc, tally)
+    gyr = _resample_vectors(plan, stream.gyr, tally)
+    extras = {k: _resample_vectors(plan, v, None) for k, v in stream.extras.items()}
+    quat = _resample_quat(plan, stream.quat, where_o, tally)
+    findings = _resample_findings(plan, tally, label or stream.name)
+    return stream.replace(
+        t=g,
+        acc=acc,
+        gyr=gyr,
+        quat=quat,
+        nominal_rate_hz=rate,
+        extras={k: v for k, v in extras.items() if v is not None},
+        log=(*stream.log, _resample_log(plan)),
+        findings=(*stream.findings, *findings),
     )
+
+
+@dataclass(frozen=True)
+class _Plan:
+    """What :func:`resample` does: the grid, the samples' times, the rates and the anti-alias filter."""
+
+    g: FloatArray
+    t: FloatArray
+    native: float
+    rate: float
+    down: bool
+    cutoff: float
+    max_gap_s: float
+
+
+@dataclass
+class _GapTally:
+    """Gaps met while resampling acc, gyr and orientation (extras are not counted)."""
+
+    short: int = 0
+    long: int = 0
+    longest_short: float = 0.0
+    masked_s: float = 0.0
+
+    def add(self, ns: int, nl: int, ls: float, ms: float) -> None:
+        self.short += ns
+        self.long += nl
+        self.longest_short = max(self.longest_short, ls)
+        self.masked_s = max(self.masked_s, ms)
+
+
+def _orientation_where(orientation_where: ArrayLike | None, g: FloatArray) -> NDArray[np.bool_] | None:
+    if orientation_where is None:
+        return None
+    where_o = np.asarray(orientation_where, bool)
     if where_o.shape != g.shape:
         raise ParameterError(
             describe(
@@ -830,150 +882,112 @@ def resample(
                 found=str(where_o.shape),
             )
         )
-    rate = 1.0 / float(np.median(np.diff(g)))
-    name = label or stream.name
-    t = np.asarray(stream.t)
-    native = stream.measured_rate_hz if t.size > 1 else rate
-    down = antialias and native > 1.05 * rate
-    cutoff = 0.4 * rate
-    findings: list[Finding] = []
-    log: list[str] = []
-    n_short_tot = n_long_tot = 0
-    longest_short = 0.0
-    masked_s = 0.0
+    return where_o
 
-    def vec(a: FloatArray | None, what: str) -> FloatArray | None:
-        nonlocal n_short_tot, n_long_tot, longest_short, masked_s
-        if a is None:
-            return None
-        a2 = a if a.ndim == 2 else a[:, None]
-        full = np.full((g.size, a2.shape[1]), np.nan)
-        # an axis NaN throughout is not recorded: it stays NaN and does not invalidate the others
-        rec = ~np.all(np.isnan(a2), axis=0)
-        a2 = a2[:, rec]
-        ok = np.all(np.isfinite(a2), axis=1)
-        out = np.full((g.size, a2.shape[1]), np.nan)
-        if ok.sum() < 2:
-            return full if a.ndim == 2 else full[:, 0]
-        tt, aa = t[ok], a2[ok]
-        valid, ns, nl, ls, ms = _gap_mask(g, tt, max_gap_s)
-        if what != "extra":
-            n_short_tot += ns
-            n_long_tot += nl
-            longest_short = max(longest_short, ls)
-            masked_s = max(masked_s, ms)
-        if down:
-            for s0, s1 in _segments(tt, max_gap_s):
-                if s1 - s0 < 2:
-                    continue
-                tu, au = _uniform_native(tt[s0:s1], aa[s0:s1], native)
-                au = _lowpass(au, native, cutoff)
-                sel = valid & (g >= tu[0]) & (g <= tu[-1])
-                for j in range(a2.shape[1]):
-                    out[sel, j] = np.interp(g[sel], tu, au[:, j])
-            valid &= np.all(np.isfinite(out), axis=1)
-        else:
-            for j in range(a2.shape[1]):
-                out[valid, j] = np.interp(g[valid], tt, aa[:, j])
-        out[~valid] = np.nan
-        full[:, rec] = out
+
+def _resample_vectors(plan: _Plan, a_in: FloatArray | None, tally: _GapTally | None) -> FloatArray | None:
+    """A (n,) or (n, k) channel on the grid (linear; anti-aliased when downsampling). An axis NaN
+    throughout is not recorded: it stays NaN and does not invalidate the others."""
+    if a_in is None:
+        return None
+    a = np.asarray(a_in)
+    g = plan.g
+    a2 = a if a.ndim == 2 else a[:, None]
+    full = np.full((g.size, a2.shape[1]), np.nan)
+    rec = ~np.all(np.isnan(a2), axis=0)
+    a2 = a2[:, rec]
+    ok = np.all(np.isfinite(a2), axis=1)
+    out = np.full((g.size, a2.shape[1]), np.nan)
+    if ok.sum() < 2:
         return full if a.ndim == 2 else full[:, 0]
-
-    acc = vec(None if stream.acc is None else np.asarray(stream.acc), "acc")
-    gyr = vec(None if stream.gyr is None else np.asarray(stream.gyr), "gyr")
-    extras = {k: vec(np.asarray(v), "extra") for k, v in stream.extras.items()}
-
-    quat = None
-    if stream.quat is not None:
-        q = np.asarray(stream.quat)
-        ok = np.all(np.isfinite(q), axis=1)
-        quat = np.full((g.size, 4), np.nan)
-        if ok.sum() >= 2:
-            tt, qq = t[ok], _hemisphere(q[ok])
-            valid, ns, nl, ls, ms = _gap_mask(g, tt, max_gap_s)
-            n_short_tot += ns
-            n_long_tot += nl
-            longest_short = max(longest_short, ls)
-            masked_s = max(masked_s, ms)
-            for s0, s1 in _segments(tt, max_gap_s):
-                if s1 - s0 < 2:
-                    continue
-                ts_, qs_ = tt[s0:s1], qq[s0:s1]
-                if down:
-                    ts_, qs_ = _uniform_native(ts_, qs_, native)
-                    qs_ = _lowpass(qs_, native, cutoff)
-                sel = valid & (g >= ts_[0]) & (g <= ts_[-1])
-                if orientation_where is not None:
-                    sel &= where_o
-                if sel.any():
-                    quat[sel] = _slerp_at(ts_, qs_, g[sel])
-            quat[~valid] = np.nan
-            if orientation_where is not None:
-                quat[~where_o] = np.nan
-
-    if down:
-        log.append(
-            f"resample: {native:.4g} Hz → {rate:.4g} Hz; anti-alias zero-phase Butterworth order 4 at "
-            f"{cutoff:.4g} Hz; linear interpolation (vectors), SLERP (orientation)"
-        )
+    tt, aa = plan.t[ok], a2[ok]
+    valid, ns, nl, ls, ms = _gap_mask(g, tt, plan.max_gap_s)
+    if tally is not None:
+        tally.add(ns, nl, ls, ms)
+    if plan.down:
+        for s0, s1 in _segments(tt, plan.max_gap_s):
+            if s1 - s0 < 2:
+                continue
+            tu, au = _uniform_native(tt[s0:s1], aa[s0:s1], plan.native)
+            au = _lowpass(au, plan.native, plan.cutoff)
+            sel = valid & (g >= tu[0]) & (g <= tu[-1])
+            for j in range(a2.shape[1]):
+                out[sel, j] = np.interp(g[sel], tu, au[:, j])
+        valid &= np.all(np.isfinite(out), axis=1)
     else:
-        log.append(
-            f"resample: {native:.4g} Hz → {rate:.4g} Hz without filter (not downsampling); linear "
-            "interpolation (vectors), SLERP (orientation)"
+        for j in range(a2.shape[1]):
+            out[valid, j] = np.interp(g[valid], tt, aa[:, j])
+    out[~valid] = np.nan
+    full[:, rec] = out
+    return full if a.ndim == 2 else full[:, 0]
+
+
+def _resample_quat(
+    plan: _Plan, q_in: FloatArray | None, where_o: NDArray[np.bool_] | None, tally: _GapTally
+) -> FloatArray | None:
+    """The orientation on the grid: SLERP per contiguous segment (filtered first when downsampling)."""
+    if q_in is None:
+        return None
+    g = plan.g
+    q = np.asarray(q_in)
+    ok = np.all(np.isfinite(q), axis=1)
+    quat = np.full((g.size, 4), np.nan)
+    if ok.sum() < 2:
+        return quat
+    tt, qq = plan.t[ok], _hemisphere(q[ok])
+    valid, ns, nl, ls, ms = _gap_mask(g, tt, plan.max_gap_s)
+    tally.add(ns, nl, ls, ms)
+    for s0, s1 in _segments(tt, plan.max_gap_s):
+        if s1 - s0 < 2:
+            continue
+        ts_, qs_ = tt[s0:s1], qq[s0:s1]
+        if plan.down:
+            ts_, qs_ = _uniform_native(ts_, qs_, plan.native)
+            qs_ = _lowpass(qs_, plan.native, plan.cutoff)
+        sel = valid & (g >= ts_[0]) & (g <= ts_[-1])
+        if where_o is not None:
+            sel &= where_o
+        if sel.any():
+            quat[sel] = _slerp_at(ts_, qs_, g[sel])
+    quat[~valid] = np.nan
+    if where_o is not None:
+        quat[~where_o] = np.nan
+    return quat
+
+
+def _resample_log(plan: _Plan) -> str:
+    if plan.down:
+        return (
+            f"resample: {plan.native:.4g} Hz → {plan.rate:.4g} Hz; anti-alias zero-phase Butterworth order 4 "
+            f"at {plan.cutoff:.4g} Hz; linear interpolation (vectors), SLERP (orientation)"
         )
-    if n_short_tot:
-        findings.append(
-            Finding(
-                "info",
-                "gap_interpolated",
-                f"{n_short_tot} gaps up to {max_gap_s:g} s (longest {longest_short:.3g} s) were interpolated",
-                n_short_tot,
-                name,
-            )
+    return (
+        f"resample: {plan.native:.4g} Hz → {plan.rate:.4g} Hz without filter (not downsampling); linear "
+        "interpolation (vectors), SLERP (orientation)"
+    )
+
+
+def _resample_findings(plan: _Plan, tally: _GapTally, name: str) -> list[Finding]:
+    findings = []
+    gap = plan.max_gap_s
+    if tally.short:
+        msg = f"{tally.short} gaps up to {gap:g} s (longest {tally.longest_short:.3g} s) were interpolated"
+        findings.append(Finding("info", "gap_interpolated", msg, tally.short, name))
+    if tally.long:
+        msg = (
+            f"{tally.long} gaps longer than {gap:g} s ({tally.masked_s:.3g} s in total) are masked (NaN) "
+            "and excluded from the metrics"
         )
-    if n_long_tot:
-        findings.append(
-            Finding(
-                "warning",
-                "gap_masked",
-                f"{n_long_tot} gaps longer than {max_gap_s:g} s ({masked_s:.3g} s in total) are masked "
-                "(NaN) and excluded from the metrics",
-                n_long_tot,
-                name,
-            )
-        )
+        findings.append(Finding("warning", "gap_masked", msg, tally.long, name))
+    g, t = plan.g, plan.t
     span = (g >= t[0]) & (g <= t[-1])
     if span.mean() < 0.999:
-        findings.append(
-            Finding(
-                "info",
-                "partial_coverage",
-                f"the stream covers {100 * span.mean():.1f} % of the common time grid "
-                f"({t[0]:.2f}–{t[-1]:.2f} s of {g[0]:.2f}–{g[-1]:.2f} s); the rest is NaN",
-                int((~span).sum()),
-                name,
-            )
+        msg = (
+            f"the stream covers {100 * span.mean():.1f} % of the common time grid "
+            f"({t[0]:.2f}–{t[-1]:.2f} s of {g[0]:.2f}–{g[-1]:.2f} s); the rest is NaN"
         )
-    return Stream(
-        name=stream.name,
-        t=g,
-        epoch_ns=stream.epoch_ns,
-        acc=acc,
-        gyr=gyr,
-        quat=quat,
-        reference_frame=stream.reference_frame,
-        sensor_axes=stream.sensor_axes,
-        source=stream.source,
-        format=stream.format,
-        device=stream.device,
-        frame_id=stream.frame_id,
-        clock=stream.clock,
-        nominal_rate_hz=rate,
-        extras={k: v for k, v in extras.items() if v is not None},
-        extras_units=stream.extras_units,
-        log=(*stream.log, *log),
-        findings=(*stream.findings, *findings),
-    )
+        findings.append(Finding("info", "partial_coverage", msg, int((~span).sum()), name))
+    return findings
 
 
 def _slerp_at(ts: FloatArray, qs: FloatArray, gs: FloatArray) -> FloatArray:

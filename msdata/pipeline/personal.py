@@ -18,7 +18,9 @@ analysed drive.
 from __future__ import annotations
 
 import math
+import os
 from collections.abc import Mapping, Sequence
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
@@ -355,10 +357,15 @@ def _groups(session: Session, results: Sequence[DriveResult]) -> list[tuple[str,
 
 
 def fit_personal_models(
-    session: Session, results: Sequence[DriveResult], *, misc_params: Sequence[str] = ("inoue2025_misc",)
+    session: Session,
+    results: Sequence[DriveResult],
+    *,
+    misc_params: Sequence[str] = ("inoue2025_misc",),
+    threads: int | None = None,
 ) -> PersonalModels:
     """Every personal model of a session, as its ``[analysis]`` asks (``fit_misc_by``, ``fit_misc_free``,
-    ``fit_misc_bounds``, ``msi_rest_s``), starting from the first MISC set of ``misc_params``.
+    ``fit_misc_bounds``, ``msi_rest_s``), starting from the first MISC set of ``misc_params``; the fits
+    run on ``threads`` threads (default: one per core; the results do not depend on it).
 
     A participant (or participant × role) whose model cannot be fitted (no usable ratings, too few for
     the free parameters) gets a ``misc_fit_skipped`` warning and no row; a fit that did not converge a
@@ -375,19 +382,24 @@ def fit_personal_models(
     if not groups:
         msg = "fit_misc is on, but no analysed drive has ratings: no personal MISC model"
         findings.append(Finding("warning", "misc_fit_skipped", msg, source="misc_fit"))
-    for pid, role in groups:
-        who = f"participant {pid}" + (f" as {role}" if role else "")
+
+    def one(group: tuple[str, str | None]) -> PersonalFit | MsdataError:
         try:
-            pf = fit_personal_model(
-                results, pid, role=role, params=start, free=list(a.fit_misc_free),
+            return fit_personal_model(
+                results, group[0], role=group[1], params=start, free=list(a.fit_misc_free),
                 bounds=dict(a.fit_misc_bounds) or None, rest_s=a.msi_rest_s,
             )  # fmt: skip
         except MsdataError as err:
-            findings.append(
-                Finding(
-                    "warning", "misc_fit_skipped", f"{who}: no personal MISC model: {err}", source="misc_fit"
-                )
-            )
+            return err
+
+    # the fits are independent and spend most of their time in kernels that release the GIL
+    with ThreadPoolExecutor(max(1, min(len(groups), threads or os.cpu_count() or 1))) as ex:
+        done = list(ex.map(one, groups))
+    for (pid, role), pf in zip(groups, done, strict=True):
+        who = f"participant {pid}" + (f" as {role}" if role else "")
+        if isinstance(pf, MsdataError):
+            msg = f"{who}: no personal MISC model: {pf}"
+            findings.append(Finding("warning", "misc_fit_skipped", msg, source="misc_fit"))
             continue
         if not pf.result.success:
             msg = f"{who}: the personal MISC fit did not converge ({pf.result.message})"

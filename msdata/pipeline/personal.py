@@ -356,32 +356,16 @@ def _groups(session: Session, results: Sequence[DriveResult]) -> list[tuple[str,
     return out
 
 
-def fit_personal_models(
+def _fit_all(
     session: Session,
     results: Sequence[DriveResult],
-    *,
-    misc_params: Sequence[str] = ("inoue2025_misc",),
-    threads: int | None = None,
-) -> PersonalModels:
-    """Every personal model of a session, as its ``[analysis]`` asks (``fit_misc_by``, ``fit_misc_free``,
-    ``fit_misc_bounds``, ``msi_rest_s``), starting from the first MISC set of ``misc_params``; the fits
-    run on ``threads`` threads (default: one per core; the results do not depend on it).
-
-    A participant (or participant × role) whose model cannot be fitted (no usable ratings, too few for
-    the free parameters) gets a ``misc_fit_skipped`` warning and no row; a fit that did not converge a
-    ``misc_fit_not_converged`` warning. Nothing here raises for the data, so a batch goes on.
-    """
-    import pandas as pd
-
-    from msdata.svc import MISC_PARAMETER_FIELDS
-
+    groups: list[tuple[str, str | None]],
+    start: str,
+    threads: int,
+) -> list[PersonalFit | MsdataError]:
+    """Every group's personal model (or why not), on ``threads`` threads: the fits are independent and
+    spend most of their time in kernels that release the GIL."""
     a = session.analysis
-    start = misc_params[0] if misc_params else "inoue2025_misc"
-    rows, fits, findings, courses = [], [], [], []
-    groups = _groups(session, results)
-    if not groups:
-        msg = "fit_misc is on, but no analysed drive has ratings: no personal MISC model"
-        findings.append(Finding("warning", "misc_fit_skipped", msg, source="misc_fit"))
 
     def one(group: tuple[str, str | None]) -> PersonalFit | MsdataError:
         try:
@@ -392,44 +376,105 @@ def fit_personal_models(
         except MsdataError as err:
             return err
 
-    # the fits are independent and spend most of their time in kernels that release the GIL
-    with ThreadPoolExecutor(max(1, min(len(groups), threads or os.cpu_count() or 1))) as ex:
-        done = list(ex.map(one, groups))
+    with ThreadPoolExecutor(max(1, min(len(groups), threads))) as ex:
+        return list(ex.map(one, groups))
+
+
+def _courses_of(session: Session, results: Sequence[DriveResult], pf: PersonalFit) -> list[pd.DataFrame]:
+    """The personal model's time course over every drive × role it was fitted to."""
+    out = []
+    for res in results:
+        if res.drive not in pf.drives:
+            continue
+        for rl in [pf.role] if pf.role != "all" else list(res.drive_signals):
+            mine = res.ratings[(res.ratings["participant"] == pf.participant) & (res.ratings["role"] == rl)]
+            if rl in res.drive_signals and len(mine):
+                until = float(np.nanmax(mine["t_drive_s"].to_numpy(dtype=np.float64)))
+                out.append(_course(session.name, res, rl, pf, session.analysis.msi_rest_s, until))
+    return out
+
+
+def _with_personal(results: Sequence[DriveResult], fits: Sequence[PersonalFit]) -> pd.DataFrame:
+    """Every rating of the session with ``misc_personal`` / ``misc_personal_loo`` (NaN where no model)."""
+    import pandas as pd
+
+    every = [r.ratings for r in results if len(r.ratings)]
+    ratings = pd.concat(every, ignore_index=True) if every else pd.DataFrame()
+    if not len(ratings):
+        return ratings
+    cols = ["misc_personal", "misc_personal_loo"]
+    ratings[cols] = math.nan
+    key = ["drive", "role", "participant", "line"]
+    idx = ratings.set_index(key).index
+    for pf in fits:
+        upd = pf.ratings.set_index(key)[cols]
+        hit = idx.isin(upd.index)
+        ratings.loc[hit, cols] = upd.loc[idx[hit]].to_numpy()
+    return ratings
+
+
+def fit_personal_models(
+    session: Session,
+    results: Sequence[DriveResult],
+    *,
+    misc_params: Sequence[str] | None = None,
+    threads: int | None = None,
+) -> PersonalModels:
+    """Every personal model of a session, as its ``[analysis]`` asks (``fit_misc_by``, ``fit_misc_free``,
+    ``fit_misc_bounds``, ``msi_rest_s``).
+
+    Parameters
+    ----------
+    session
+        The session (its ``[analysis]``).
+    results
+        Its analysed drives.
+    misc_params
+        MISC sets; the fits start from the first (default: the session's resolved ``misc_params``).
+    threads
+        Fits run at once (default: one per core; the results do not depend on it).
+
+    Returns
+    -------
+    PersonalModels
+        A participant (or participant × role) whose model cannot be fitted (no usable ratings, too few
+        for the free parameters) gets a ``misc_fit_skipped`` warning and no row; a fit that did not
+        converge a ``misc_fit_not_converged`` warning. Nothing here raises for the data, so a batch
+        goes on.
+    """
+    import pandas as pd
+
+    from msdata.pipeline.options import resolve_options
+    from msdata.svc import MISC_PARAMETER_FIELDS
+
+    sets = list(misc_params) if misc_params is not None else list(resolve_options(session).misc_params)
+    start = sets[0] if sets else "inoue2025_misc"
+    rows, fits, findings, courses = [], [], [], []
+    groups = _groups(session, results)
+    if not groups:
+        msg = "fit_misc is on, but no analysed drive has ratings: no personal MISC model"
+        findings.append(Finding("warning", "misc_fit_skipped", msg, source="misc_fit"))
+    done = _fit_all(session, results, groups, start, threads or os.cpu_count() or 1)
     for (pid, role), pf in zip(groups, done, strict=True):
         who = f"participant {pid}" + (f" as {role}" if role else "")
         if isinstance(pf, MsdataError):
-            msg = f"{who}: no personal MISC model: {pf}"
-            findings.append(Finding("warning", "misc_fit_skipped", msg, source="misc_fit"))
+            findings.append(
+                Finding(
+                    "warning", "misc_fit_skipped", f"{who}: no personal MISC model: {pf}", source="misc_fit"
+                )
+            )
             continue
         if not pf.result.success:
             msg = f"{who}: the personal MISC fit did not converge ({pf.result.message})"
             findings.append(Finding("warning", "misc_fit_not_converged", msg, source="misc_fit"))
         fits.append(pf)
         rows.append(_row(session.name, pf))
-        for res in results:
-            if res.drive not in pf.drives:
-                continue
-            for rl in [role] if role else list(res.drive_signals):
-                mine = res.ratings[(res.ratings["participant"] == pid) & (res.ratings["role"] == rl)]
-                if rl in res.drive_signals and len(mine):
-                    until = float(np.nanmax(mine["t_drive_s"].to_numpy(dtype=np.float64)))
-                    courses.append(_course(session.name, res, rl, pf, a.msi_rest_s, until))
+        courses.extend(_courses_of(session, results, pf))
     table = pd.DataFrame(rows, columns=misc_fit_columns(MISC_PARAMETER_FIELDS))
-    every = [r.ratings for r in results if len(r.ratings)]
-    ratings = pd.concat(every, ignore_index=True) if every else pd.DataFrame()
-    if len(ratings):
-        ratings["misc_personal"] = math.nan
-        ratings["misc_personal_loo"] = math.nan
-        key = ["drive", "role", "participant", "line"]
-        for pf in fits:
-            upd = pf.ratings.set_index(key)[["misc_personal", "misc_personal_loo"]]
-            idx = ratings.set_index(key).index
-            hit = idx.isin(upd.index)
-            ratings.loc[hit, ["misc_personal", "misc_personal_loo"]] = upd.loc[idx[hit]].to_numpy()
     course_cols = ["session", "drive", "role", "participant", "t_s", "t_drive_s", "phase", "misc_personal"]
     return PersonalModels(
         table=table.astype({"n_drives": "int64", "n_ratings": "int64", "success": "bool"}),
-        ratings=ratings,
+        ratings=_with_personal(results, fits),
         courses=pd.concat(courses, ignore_index=True) if courses else pd.DataFrame([], columns=course_cols),
         fits=fits,
         findings=findings,

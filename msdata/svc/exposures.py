@@ -350,6 +350,50 @@ def _observation_steps(stimuli: ExposureStimuli, e: int, step: float) -> FloatAr
     return np.asarray(nearest_output_index(axis, stimuli.obs_time_s[stimuli.obs_condition == e]))
 
 
+def _exposure_stages(
+    stimuli: ExposureStimuli, e: int, c: Any, code: int, need: int, rest_step: float
+) -> tuple[FloatArray, FloatArray]:
+    """The stage conflicts and step sizes of exposure ``e`` up to step ``need``: the motion (from the
+    rest equilibrium of its ``g0``), the one step of the motion's step to the rest input, then rest
+    steps, each part continuing the state of the one before (as :func:`simulate_exposure` does)."""
+    from msdata.svc import _kernels_fit, _kernels_misc
+
+    t, w, f = stimuli.t[e], stimuli.omega[e], stimuli.f[e]
+    dt = float((t[-1] - t[0]) / (t.size - 1))
+    n, nst = t.size, 4 if code == 1 else 1
+    rest_f = stimuli.rest_f[e]
+    x = _kernels_misc.MISC.rest_state(stimuli.g0[e][None])[0]
+    m = min(n - 1, need)
+    parts = [(w[: m + 1], f[: m + 1], dt)]
+    if need >= n:
+        parts.append((np.stack([w[-1], np.zeros(3)]), np.stack([f[-1], rest_f]), dt))
+    if need > n:
+        parts.append((np.zeros((need - n + 1, 3)), np.tile(rest_f, (need - n + 1, 1)), rest_step))
+    blocks, hs = [], []
+    for wp, fp, h in parts:
+        out = np.empty((wp.shape[0] - 1, nst))
+        x = _kernels_fit.stage_conflicts(wp, fp, h, c, x, code, out)
+        blocks.append(out)
+        hs.append(np.full(out.shape[0], h))
+    return np.concatenate(blocks), np.concatenate(hs)
+
+
+def _suffix_max_and_uniform(
+    stages: FloatArray, h: FloatArray, starts: list[int]
+) -> tuple[FloatArray, IntArray]:
+    """Per step the largest stage conflict from there to the end of its exposure, and per exposure the
+    step from which the step size stays constant (what the kernel's unforced jump needs)."""
+    smax = np.empty(stages.shape[0])
+    uniform = np.zeros(len(starts) - 1, dtype=np.int64)
+    for e in range(len(starts) - 1):
+        a, b = starts[e], starts[e + 1]
+        if b > a:
+            smax[a:b] = np.maximum.accumulate(stages[a:b].max(axis=1)[::-1])[::-1]
+            changes = np.flatnonzero(h[a:b] != h[b - 1])
+            uniform[e] = int(changes[-1]) + 1 if changes.size else 0
+    return smax, uniform
+
+
 def compute_symptom_stages(
     stimuli: ExposureStimuli,
     params: ParamsLike,
@@ -358,9 +402,27 @@ def compute_symptom_stages(
 ) -> SymptomStages:
     """Run the sensory part of a MISC set once per exposure (motion, the step to rest, the rest up to the
     last observation, exactly as :func:`msdata.svc.simulate_exposure`) and keep the stage conflicts.
-    b, K, β₁, β₂ of ``params`` do not matter here. Memory: 4 floats per step with ``rk4``, 1 with
-    ``euler``, plus the step size."""
-    from msdata.svc import _kernels_fit, _kernels_misc
+
+    Parameters
+    ----------
+    stimuli
+        The exposures and observations (:func:`make_exposure_stimuli`).
+    params
+        A MISC set; its b, K, β₁, β₂ do not matter here.
+    method
+        ``"rk4"`` (default) or ``"euler"``, the scheme of the predictions.
+
+    Returns
+    -------
+    SymptomStages
+        Memory: 4 floats per step with ``rk4``, 1 with ``euler``, plus the step size.
+
+    Raises
+    ------
+    ParameterError
+        An MSI set, an unknown method, stimuli of another type.
+    """
+    from msdata.svc import _kernels_misc
 
     check_exposures(stimuli)
     code = _method(method)
@@ -374,71 +436,33 @@ def compute_symptom_stages(
                 found=f"{p.name!r}, which predicts {p.quantity!r}",
             )
         )
-    structure = _kernels_misc.MISC
-    c = structure.constants(p.as_array())
-    nst = 4 if code == 1 else 1
+    c = _kernels_misc.MISC.constants(p.as_array())
     parts, steps, starts, obs_steps, obs_pos = [], [], [0], [], []
-    zero = np.zeros(3)
     for e in range(stimuli.n_conditions):
-        t, w, f = stimuli.t[e], stimuli.omega[e], stimuli.f[e]
+        t = stimuli.t[e]
         dt = float((t[-1] - t[0]) / (t.size - 1))
         rest_step = (DEFAULT_REST_DT_S if code == 1 else dt) if stimuli.rest_s > 0 else dt
         k = _observation_steps(stimuli, e, rest_step)
-        need = int(k.max()) if k.size else 0
-        n = t.size
-        x = structure.rest_state(stimuli.g0[e][None])[0]
-        motion = np.empty((min(n - 1, need), nst))
-        x = _kernels_fit.stage_conflicts(
-            w[: motion.shape[0] + 1], f[: motion.shape[0] + 1], dt, c, x, code, motion
-        )
-        blocks, hs = [motion], [np.full(motion.shape[0], dt)]
-        if need >= n:
-            first = np.empty((1, nst))
-            x = _kernels_fit.stage_conflicts(
-                np.stack([w[-1], zero]), np.stack([f[-1], stimuli.rest_f[e]]), dt, c, x, code, first
-            )
-            blocks.append(first)
-            hs.append(np.full(1, dt))
-        if need > n:
-            rest = np.empty((need - n, nst))
-            _kernels_fit.stage_conflicts(
-                np.zeros((need - n + 1, 3)),
-                np.tile(stimuli.rest_f[e], (need - n + 1, 1)),
-                rest_step,
-                c,
-                x,
-                code,
-                rest,
-            )
-            blocks.append(rest)
-            hs.append(np.full(need - n, rest_step))
-        parts.extend(blocks)
-        steps.extend(hs)
-        starts.append(starts[-1] + sum(b.shape[0] for b in blocks))
-        idx = np.flatnonzero(stimuli.obs_condition == e)
+        block, h = _exposure_stages(stimuli, e, c, code, int(k.max()) if k.size else 0, rest_step)
+        parts.append(block)
+        steps.append(h)
+        starts.append(starts[-1] + block.shape[0])
         srt = np.argsort(k, kind="stable")
         obs_steps.append(k[srt])
-        obs_pos.append(idx[srt])
+        obs_pos.append(np.flatnonzero(stimuli.obs_condition == e)[srt])
     pos = np.concatenate(obs_pos)
     order = np.empty(pos.size, dtype=np.int64)
     order[pos] = np.arange(pos.size)
     counts = [int(np.sum(stimuli.obs_condition == e)) for e in range(stimuli.n_conditions)]
     stages = np.ascontiguousarray(np.concatenate(parts))
-    smax = np.empty(stages.shape[0])
-    hh = np.concatenate(steps)
-    uniform = np.zeros(stimuli.n_conditions, dtype=np.int64)
-    for e in range(stimuli.n_conditions):
-        a, b = starts[e], starts[e + 1]
-        if b > a:
-            smax[a:b] = np.maximum.accumulate(stages[a:b].max(axis=1)[::-1])[::-1]
-            changes = np.flatnonzero(hh[a:b] != hh[b - 1])
-            uniform[e] = int(changes[-1]) + 1 if changes.size else 0
+    hh = np.ascontiguousarray(np.concatenate(steps))
+    smax, uniform = _suffix_max_and_uniform(stages, hh, starts)
     return SymptomStages(
         stimuli=stimuli,
         base=p,
         method=method,
         stages=stages,
-        h=np.ascontiguousarray(hh),
+        h=hh,
         smax=smax,
         starts=np.asarray(starts, dtype=np.int64),
         uniform_from=uniform,

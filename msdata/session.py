@@ -1247,8 +1247,7 @@ def _check_input(
 ) -> None:
     """What can be checked of a data file without reading it: a folder only as a ROS2 bag, UTF-16 text,
     the reader's options when the format is sniffed, and the column map a CSV will be read with."""
-    from msdata.io import reader_options, sniff
-    from msdata.io._common import RESAVE_UTF8, read_head, utf16_text
+    from msdata.io import RESAVE_UTF8, read_head, reader_options, sniff, utf16_text
 
     if not path.exists():
         return  # reported already
@@ -1912,7 +1911,7 @@ def load_session(path: str | Path) -> Session:
         with p.open("rb") as fh:
             data = tomllib.load(fh)
     except (tomllib.TOMLDecodeError, UnicodeDecodeError) as err:
-        from msdata.io._common import RESAVE_UTF8, utf16_text
+        from msdata.io import RESAVE_UTF8, utf16_text
 
         wide = utf16_text(p.read_bytes()[:4096])
         if wide is not None or isinstance(err, UnicodeDecodeError):

@@ -15,43 +15,59 @@ One reader per format, all behind :func:`load`, which picks the reader by the fi
               :mod:`msdata.io.parquetfile`
 ============  =========================================================================================
 
-Every reader ends in :func:`msdata.stream.build_stream`, which validates and records the data-quality
-findings. See ``docs/importers.md`` for every option.
+Each format module declares its ``sniff``, its ``read``, its writer and an options dataclass, and
+registers them (:func:`msdata.io.registry.register`); importing this package imports the built-in
+modules in the sniffing order above. Every reader ends in :func:`msdata.stream.build_stream`, which
+validates and records the data-quality findings. See ``docs/importers.md`` for every option.
 """
 
 from __future__ import annotations
 
-import os
-from collections.abc import Callable, Mapping
-from dataclasses import dataclass
-from importlib import import_module
+from collections.abc import Mapping
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from msdata.errors import FormatError, ParameterError, UnknownFormatError, describe
+
+# The built-in readers register themselves when imported: the order of this line is the sniffing order.
+# isort: off
+from msdata.io import xsens, columns, rosbag, mcapfile, parquetfile  # noqa: F401
+
+# isort: on
 from msdata.io._common import (
-    COLUMN_STREAM_OPTIONS,
     RESAVE_UTF8,
+    PathLike,
     decode_text,
     no_file_error,
     read_head,
+    same_topic,
     utf16_text,
 )
-from msdata.io.writers import write_columns_csv, write_mcap, write_parquet, write_rosbag1, write_xsens
+from msdata.io.columns import write_columns_csv
+from msdata.io.mcapfile import write_mcap
+from msdata.io.parquetfile import write_parquet
+from msdata.io.registry import ReaderInfo, format_names, reader_by_name, readers, register, unregister
+from msdata.io.rosbag import write_rosbag1
+from msdata.io.xsens import write_xsens
 
 if TYPE_CHECKING:
     from msdata.stream import Stream
 
 __all__ = [
     "READERS",
+    "RESAVE_UTF8",
     "ReaderInfo",
     "format_names",
     "formats",
     "load",
     "load_stream",
+    "read_head",
     "reader_options",
+    "register",
     "select_stream",
     "sniff",
+    "unregister",
+    "utf16_text",
     "write_columns_csv",
     "write_mcap",
     "write_parquet",
@@ -59,143 +75,19 @@ __all__ = [
     "write_xsens",
 ]
 
-PathLike = str | os.PathLike[str]
+READERS: tuple[ReaderInfo[Any], ...] = readers()
+"""The built-in readers, in sniffing order (:func:`formats` also lists readers registered later)."""
 
 
-@dataclass(frozen=True)
-class ReaderInfo:
-    """One entry of the reader registry.
-
-    Attributes
-    ----------
-    name
-        Format name, the value of ``load(..., format=name)``.
-    description
-        One line for ``msdata`` help texts and error messages.
-    suffixes
-        Usual file suffixes (informative only: the choice is made by content).
-    options
-        Keyword options the reader accepts.
-    module
-        Module holding ``sniff(path, head, options) -> bool`` and ``read(path, **options)``.
-    """
-
-    name: str
-    description: str
-    suffixes: tuple[str, ...]
-    options: tuple[str, ...]
-    module: str
-
-    def sniff(self, path: Path, head: bytes, options: Mapping[str, Any]) -> bool:
-        """Whether this reader recognises the file (cheap: header bytes / folder layout only)."""
-        fn: Callable[[Path, bytes, Mapping[str, Any]], bool] = import_module(self.module).sniff
-        return bool(fn(path, head, options))
-
-    def read(self, path: Path, **options: Any) -> list[Stream]:
-        """Read the file's streams."""
-        fn: Callable[..., list[Stream]] = import_module(self.module).read
-        return fn(path, **options)
-
-
-# Options of the ``columns`` reader, kept here so that the registry can check option names without
-# importing the reader.
-_COLUMN_OPTIONS = (
-    "columns",
-    "preset",
-    "delimiter",
-    "comment",
-    "skip_rows",
-    "timezone",
-    *COLUMN_STREAM_OPTIONS,
-    "allow_unsorted",
-)
-
-READERS: tuple[ReaderInfo, ...] = (
-    ReaderInfo(
-        "xsens",
-        "Xsens MT Manager ASCII export (// header lines, PacketCounter, SampleTimeFine, Acc_X ...)",
-        (".txt", ".csv"),
-        ("rate_hz", "reference_frame", "delimiter", "orientation", "name"),
-        "msdata.io.xsens",
-    ),
-    ReaderInfo(
-        "columns",
-        "generic IMU CSV with a column map (columns=map.toml, a <file>.columns.toml sidecar or a preset)",
-        (".csv", ".txt", ".tsv"),
-        _COLUMN_OPTIONS,
-        "msdata.io.columns",
-    ),
-    ReaderInfo(
-        "rosbag",
-        "ROS1 .bag, ROS2 bag folder (.db3 / .mcap storage) with sensor_msgs/Imu topics (rosbags)",
-        (".bag", ".db3", ""),
-        ("topic", "clock", "typestore", "reference_frame", "allow_unsorted"),
-        "msdata.io.rosbag",
-    ),
-    ReaderInfo(
-        "mcap",
-        "plain MCAP file with sensor_msgs/Imu channels (ros2msg/CDR or JSON encoding)",
-        (".mcap",),
-        ("topic", "clock", "reference_frame", "allow_unsorted"),
-        "msdata.io.mcapfile",
-    ),
-    ReaderInfo(
-        "parquet",
-        "msdata's Parquet export (msdata export --to parquet): one stream, frames and clock in the metadata",
-        (".parquet",),
-        ("name",),
-        "msdata.io.parquetfile",
-    ),
-)
-
-_ALIASES = {
-    "csv": "columns",
-    "column": "columns",
-    "intersense": "columns",
-    "bag": "rosbag",
-    "ros": "rosbag",
-    "ros1": "rosbag",
-    "ros2": "rosbag",
-    "rosbag1": "rosbag",
-    "rosbag2": "rosbag",
-    "db3": "rosbag",
-    "mt": "xsens",
-    "mtmanager": "xsens",
-}
-
-
-def formats() -> tuple[ReaderInfo, ...]:
+def formats() -> tuple[ReaderInfo[Any], ...]:
     """The registered readers, in sniffing order."""
-    return READERS
-
-
-def format_names(*, aliases: bool = True) -> tuple[str, ...]:
-    """Every name ``format=`` accepts: the readers' names, then (``aliases``) their aliases."""
-    return (*(r.name for r in READERS), *(_ALIASES if aliases else ()))
+    return readers()
 
 
 def reader_options(name: str) -> tuple[str, ...]:
-    """The options the reader called ``name`` (or an alias) accepts."""
-    return _reader_by_name(name).options
-
-
-def _reader_by_name(name: str) -> ReaderInfo:
-    key = _ALIASES.get(name.lower(), name.lower())
-    for r in READERS:
-        if r.name == key:
-            return r
-    import difflib
-
-    close = difflib.get_close_matches(name.lower(), list(format_names()), n=1, cutoff=0.6)
-    hint = f" (did you mean {_ALIASES.get(close[0], close[0])!r}?)" if close else ""
-    raise ParameterError(
-        describe(
-            "unknown format name",
-            field="format",
-            expected=" / ".join(repr(r.name) for r in READERS),
-            found=repr(name) + hint,
-        )
-    )
+    """The options the reader called ``name`` (or an alias) accepts: the fields of its options
+    dataclass."""
+    return reader_by_name(name).options
 
 
 def _describe_content(path: Path, head: bytes) -> str:
@@ -219,7 +111,7 @@ def _describe_content(path: Path, head: bytes) -> str:
 
 
 def _candidates_help() -> str:
-    return "; ".join(f"{r.name!r}: {r.description}" for r in READERS)
+    return "; ".join(f"{r.name!r}: {r.description}" for r in readers())
 
 
 def sniff(path: PathLike, **options: Any) -> list[str]:
@@ -231,17 +123,17 @@ def sniff(path: PathLike, **options: Any) -> list[str]:
     if not p.exists():
         raise no_file_error(p)
     head = read_head(p)
-    return [r.name for r in READERS if r.sniff(p, head, options)]
+    return [r.name for r in readers() if r.sniff(p, head, options)]
 
 
-def _choose(path: Path, fmt: str | None, options: Mapping[str, Any]) -> ReaderInfo:
+def _choose(path: Path, fmt: str | None, options: Mapping[str, Any]) -> ReaderInfo[Any]:
     if fmt is not None:
-        return _reader_by_name(fmt)
+        return reader_by_name(fmt)
     try:
         head = read_head(path)
     except OSError as err:
         raise FormatError(describe("cannot read the file", file=path, found=str(err))) from err
-    matches = [r for r in READERS if r.sniff(path, head, options)]
+    matches = [r for r in readers() if r.sniff(path, head, options)]
     if len(matches) > 1 and options:
         # options that only some readers accept settle the choice (e.g. columns= for a text file)
         narrowed = [r for r in matches if set(options) <= set(r.options)]
@@ -273,33 +165,21 @@ def _choose(path: Path, fmt: str | None, options: Mapping[str, Any]) -> ReaderIn
     )
 
 
-def _check_options(reader: ReaderInfo, path: Path, options: Mapping[str, Any]) -> None:
-    unknown = sorted(set(options) - set(reader.options))
-    if unknown:
-        raise ParameterError(
-            describe(
-                f"option(s) not accepted by the {reader.name!r} reader",
-                file=path,
-                field=", ".join(unknown),
-                expected="one of " + ", ".join(reader.options),
-                found=", ".join(f"{k}={options[k]!r}" for k in unknown),
-            )
-        )
-
-
 def load(path: PathLike, format: str | None = None, **options: Any) -> list[Stream]:
     """Read every stream of a recording file (format sniffed from the content).
 
     Parameters
     ----------
     path
-        A file (Xsens export, CSV, ROS1 ``.bag``, ``.mcap``, ``.db3``) or a ROS2 bag folder.
+        A file (Xsens export, CSV, ROS1 ``.bag``, ``.mcap``, ``.db3``, Parquet export) or a ROS2 bag
+        folder.
     format
-        Force a reader by name (``"xsens"``, ``"columns"``, ``"rosbag"``, ``"mcap"``); by default the
-        one reader whose ``sniff`` recognises the content is used.
+        Force a reader by name (``"xsens"``, ``"columns"``, ``"rosbag"``, ``"mcap"``, ``"parquet"``) or
+        alias; by default the one reader whose ``sniff`` recognises the content is used.
     **options
-        Reader options (see ``docs/importers.md``), e.g. ``rate_hz=`` for Xsens exports without an
-        ``Update Rate`` line, ``topic=``/``clock=`` for bags, ``columns="map.toml"`` for CSVs.
+        Reader options: the fields of the chosen reader's options dataclass (see ``docs/importers.md``),
+        e.g. ``rate_hz=`` for Xsens exports without an ``Update Rate`` line, ``topic=``/``clock=`` for
+        bags, ``columns="map.toml"`` for CSVs.
 
     Returns
     -------
@@ -314,14 +194,14 @@ def load(path: PathLike, format: str | None = None, **options: Any) -> list[Stre
     FormatError
         The file is broken or its content does not fit its format.
     ParameterError
-        An option is unknown to the chosen reader or has an invalid value.
+        An option is unknown to the chosen reader (with the closest accepted name) or has an invalid
+        value.
     """
     p = Path(path)
     if not p.exists():
         raise no_file_error(p)
     reader = _choose(p, format, options)
-    _check_options(reader, p, options)
-    return reader.read(p, **options)
+    return reader.read(p, reader.make_options(p, options))
 
 
 def load_stream(path: PathLike, stream: str | None = None, **options: Any) -> Stream:
@@ -351,7 +231,7 @@ def select_stream(streams: list[Stream], stream: str | None, path: PathLike) -> 
             )
         )
     for s in streams:
-        if s.name == stream or s.name.lstrip("/") == stream.lstrip("/"):
+        if same_topic(s.name, stream):
             return s
     raise ParameterError(
         describe(

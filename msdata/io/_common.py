@@ -1,44 +1,74 @@
-"""Helpers shared by the readers: header bytes, text detection, units, option checks.
+"""Helpers shared by the readers: header bytes, text detection, units, option checks, topic names,
+and the one adapter that turns a third-party library's exceptions into :class:`FormatError`.
 
-Nothing here imports pandas, rosbags or mcap: sniffing a file must stay cheap.
+Nothing here imports pandas, rosbags or mcap at module level: sniffing a file must stay cheap.
 """
 
 from __future__ import annotations
 
+import contextlib
+import os
 import re
+import struct
 import warnings
-from collections.abc import Mapping
+from collections.abc import Callable, Iterator, Mapping, Sequence
+from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import NDArray
 
-from msdata.errors import FormatError, ParameterError, describe
+from msdata.errors import FormatError, MsdataError, ParameterError, describe
+from msdata.stream import REFERENCE_FRAMES
 
 if TYPE_CHECKING:
     import pandas as pd
 
     from msdata.errors import Finding
+    from msdata.stream import Stream
 
 __all__ = [
     "ACC_UNITS",
     "ANGLE_UNITS",
+    "CORRUPT_DATA_ERRORS",
     "GYR_UNITS",
     "HEAD_BYTES",
+    "RESAVE_UTF8",
     "STANDARD_GRAVITY",
     "TIME_UNITS",
+    "DecodeError",
+    "Library",
+    "PathLike",
+    "absolute_ns",
     "check_choice",
+    "check_reference_frame",
+    "data_line",
     "decode_text",
+    "defined_in",
     "detect_delimiter",
+    "error_text",
+    "library_errors",
+    "mask_angles",
+    "no_file_error",
+    "not_text_error",
+    "raised_in",
+    "read_csv_checked",
     "read_head",
+    "require_finite_positive",
+    "same_topic",
     "sanitize_name",
+    "topic_list",
     "unit_factor",
     "utf16_text",
+    "write_table",
 ]
 
 HEAD_BYTES = 65536
 """How many leading bytes ``sniff`` functions look at."""
+
+PathLike = str | os.PathLike[str]
+"""A file name the writers accept."""
 
 STANDARD_GRAVITY = 9.80665
 """Standard gravity g₀, m/s² (CGPM 1901), used to convert accelerations given in g."""
@@ -65,8 +95,11 @@ ANGLE_UNITS: dict[str, float] = {"rad": 1.0, "deg": np.pi / 180.0, "°": np.pi /
 TIME_UNITS: dict[str, float] = {"s": 1.0, "ms": 1e-3, "us": 1e-6, "µs": 1e-6, "ns": 1e-9}
 
 
-def unit_factor(unit: str, table: Mapping[str, float], what: str, where: str | None = None) -> float:
-    """Factor converting values in ``unit`` to SI for the quantity ``what`` (error lists the units).
+def unit_factor(
+    unit: str, table: Mapping[str, float], what: str, where: str | None = None, field: str | None = None
+) -> float:
+    """Factor converting values in ``unit`` to SI for the quantity ``what``; an unknown unit is a
+    :class:`ParameterError` naming ``field`` (default ``"<what> unit"``) and listing the units.
 
     >>> round(unit_factor("deg/s", GYR_UNITS, "gyr"), 6)
     0.017453
@@ -77,7 +110,7 @@ def unit_factor(unit: str, table: Mapping[str, float], what: str, where: str | N
             describe(
                 f"unknown unit for {what}",
                 file=where,
-                field=f"{what} unit",
+                field=field or f"{what} unit",
                 expected=" / ".join(dict.fromkeys(table)),
                 found=repr(unit),
             )
@@ -203,9 +236,30 @@ def require_finite_positive(value: Any, what: str, where: str | None = None) -> 
     return v
 
 
-def seconds_to_ns(t_s: NDArray[np.float64]) -> NDArray[np.int64]:
-    """Float seconds to integer nanoseconds (NaN stays impossible: callers mask first)."""
-    return np.rint(np.asarray(t_s, dtype=np.float64) * 1e9).astype(np.int64)
+def check_reference_frame(value: Any, where: str | None = None) -> str:
+    """A ``reference_frame`` option: one of :data:`msdata.stream.REFERENCE_FRAMES` (case-insensitive).
+
+    >>> check_reference_frame("nwu")
+    'NWU'
+    """
+    return check_choice(value, REFERENCE_FRAMES, "reference_frame", where)
+
+
+def topic_list(topic: str | Sequence[str] | None) -> list[str] | None:
+    """A ``topic`` option as a list of topics (``None``: every IMU topic)."""
+    if topic is None:
+        return None
+    return [topic] if isinstance(topic, str) else [str(t) for t in topic]
+
+
+def same_topic(name: str, wanted: str) -> bool:
+    """Whether a topic (or stream) ``name`` is the ``wanted`` one: equal, or equal up to the leading
+    slash (``"imu/data"`` is ``"/imu/data"``).
+
+    >>> same_topic("/imu/data", "imu/data"), same_topic("/imu/data", "/imu")
+    (True, False)
+    """
+    return name == wanted or name.lstrip("/") == wanted.lstrip("/")
 
 
 MAX_ANGLE_DEG = 360.0
@@ -288,32 +342,139 @@ def no_file_error(path: Path) -> FormatError:
     )
 
 
-# Stream-level options of the ``columns`` reader; they double as flat single-stream options
-# (``time=``, ``acc=`` ...). The registry (``msdata.io``) checks option names against them.
-COLUMN_STREAM_OPTIONS = (
-    "name",
-    "time",
-    "time_unit",
-    "time_format",
-    "time_fine",
-    "time_fine_unit",
-    "acc",
-    "acc_unit",
-    "acc_order",
-    "gyr",
-    "gyr_unit",
-    "gyr_order",
-    "quat",
-    "quat_order",
-    "euler",
-    "euler_order",
-    "euler_unit",
-    "reference_frame",
-    "sensor_axes",
-    "vector_frame",
-    "rate_hz",
-    "extras",
+# ------------------------------------------------------------------------ third-party exceptions
+class DecodeError(ValueError):
+    """File content msdata cannot decode: a message or schema that is not what its channel says (a
+    field missing, a value that is no number, bytes that are not UTF-8)."""
+
+
+CORRUPT_DATA_ERRORS: tuple[type[Exception], ...] = (
+    AssertionError,
+    ArithmeticError,
+    LookupError,
+    NameError,
+    RuntimeError,
+    ValueError,
+    struct.error,
 )
+"""Built-in exceptions the libraries raise on corrupt input (rosbags' own ``assert``, ``struct`` /
+zlib / lz4 / UTF-8 decoding, ids a broken index points to, mcap-ros2's vendored schema parser). They
+mean a bad file only when raised inside the library (:func:`raised_in`); raised by msdata they are a
+bug and propagate. ``TypeError`` and ``AttributeError`` are never taken for a bad file."""
+
+
+def raised_in(err: BaseException, packages: Sequence[str]) -> bool:
+    """Whether ``err`` was raised inside one of ``packages`` (top-level module names): the innermost
+    frame of its traceback that belongs to msdata or to one of them belongs to one of them. Frames of
+    other modules (the standard library, numpy, code a library generated) are passed over, so an error
+    of ``struct`` or ``bz2`` called by the library counts as the library's."""
+    owner = None
+    tb = err.__traceback__
+    while tb is not None:
+        top = str(tb.tb_frame.f_globals.get("__name__", "")).split(".", 1)[0]
+        if top == "msdata":
+            owner = top
+        elif top in packages:
+            owner = "library"
+        tb = tb.tb_next
+    return owner == "library"
+
+
+def _no_errors() -> tuple[type[BaseException], ...]:
+    return ()
+
+
+def defined_in(cls: type[BaseException], packages: Sequence[str]) -> bool:
+    """Whether an exception class (or one of its bases) is defined in one of ``packages``."""
+    return any(c.__module__.split(".", 1)[0] in packages for c in cls.__mro__ if c.__module__ != "builtins")
+
+
+@dataclass(frozen=True)
+class Library:
+    """A third-party library a reader uses, and which exceptions mean "this file is broken".
+
+    Attributes
+    ----------
+    packages
+        Top-level module names of the library (and of those it calls whose errors it passes on), e.g.
+        ``("mcap", "zstandard")``. Exceptions of classes defined there mean a broken file, and so do
+        :data:`CORRUPT_DATA_ERRORS` raised inside them.
+    errors
+        Returns further exception classes (imported on first use) that mean a broken file wherever
+        they are raised: ``OSError`` for a reader that reads the file itself, a library's errors that
+        do not follow the package rule.
+    """
+
+    packages: tuple[str, ...]
+    errors: Callable[[], tuple[type[BaseException], ...]] = _no_errors
+
+    def failed_on_file(self, err: BaseException) -> bool:
+        """Whether ``err`` says the file is broken (not an msdata error, not an msdata bug): one of
+        :attr:`errors`, an exception of the library's own, or one of :data:`CORRUPT_DATA_ERRORS`
+        raised inside :attr:`packages`."""
+        if isinstance(err, MsdataError):
+            return False
+        if isinstance(err, self.errors()) or defined_in(type(err), self.packages):
+            return True
+        return isinstance(err, CORRUPT_DATA_ERRORS) and raised_in(err, self.packages)
+
+
+def error_text(err: BaseException) -> str:
+    """``"TypeName: message"`` of an exception (the type name alone without a message)."""
+    msg = str(err).strip()
+    return f"{type(err).__name__}: {msg}" if msg else type(err).__name__
+
+
+@contextlib.contextmanager
+def library_errors(
+    path: Path | str,
+    library: Library,
+    failed: str,
+    *,
+    expected: str | None = None,
+    found: Callable[[BaseException], str] = error_text,
+    fix: Callable[[BaseException], str | None] | str | None = None,
+) -> Iterator[None]:
+    """The adapter from a library's exceptions to :class:`FormatError`.
+
+    Inside the ``with`` block, an exception for which ``library.failed_on_file`` holds becomes a
+    :class:`FormatError` (chained with ``from``) whose message names the file, what ``failed``,
+    ``expected``, ``found(err)`` (default ``"TypeName: message"``) and ``fix`` (text, or a function of
+    the exception). msdata's own errors and everything else (an msdata bug: ``TypeError``, or a
+    ``ValueError`` raised by msdata's code) propagate unchanged.
+    """
+    try:
+        yield
+    except Exception as err:
+        if not library.failed_on_file(err):
+            raise
+        hint = fix(err) if callable(fix) else fix
+        raise FormatError(describe(failed, file=path, expected=expected, found=found(err), fix=hint)) from err
+
+
+def _pandas_empty() -> tuple[type[BaseException], ...]:
+    import pandas as pd
+
+    return (pd.errors.EmptyDataError,)
+
+
+def _pandas_rows() -> tuple[type[BaseException], ...]:
+    import pandas as pd
+
+    return (pd.errors.ParserError, pd.errors.ParserWarning)
+
+
+PANDAS_EMPTY = Library((), _pandas_empty)
+"""pandas' "no columns to parse" (an empty table)."""
+PANDAS_ROWS = Library((), _pandas_rows)
+"""pandas' parser errors (rows that do not match the header), and the warning it would give when it
+drops cells (made an error)."""
+
+
+def _rows_found(err: BaseException) -> str:
+    text = str(err).strip()
+    m = re.search(r"Expected (\d+) fields in line (\d+), saw (\d+)", text)
+    return f"{m.group(3)} cells on line {m.group(2)} (the header has {m.group(1)})" if m else text
 
 
 def read_csv_checked(
@@ -341,19 +502,48 @@ def read_csv_checked(
             warnings.simplefilter("error", pd.errors.ParserWarning)
             return pd.read_csv(path, dtype=dt, **kw)
 
-    try:
+    rows = "rows do not match the header"
+    with (
+        library_errors(path, PANDAS_EMPTY, empty, found=lambda _: empty_found),
+        library_errors(path, PANDAS_ROWS, rows, expected=expected, found=_rows_found, fix=fix),
+    ):
         try:
             return parse(dtype), False
         except ValueError as err:
             if isinstance(err, pd.errors.ParserError):
                 raise
-            return parse(str), True
-    except pd.errors.EmptyDataError as err:
-        raise FormatError(describe(empty, file=path, found=empty_found)) from err
-    except (pd.errors.ParserError, pd.errors.ParserWarning) as err:
-        text = str(err).strip()
-        m = re.search(r"Expected (\d+) fields in line (\d+), saw (\d+)", text)
-        found = f"{m.group(3)} cells on line {m.group(2)} (the header has {m.group(1)})" if m else text
-        raise FormatError(
-            describe("rows do not match the header", file=path, expected=expected, found=found, fix=fix)
-        ) from err
+            return parse(str), True  # a column that is not numeric: the caller names the cell
+
+
+# ------------------------------------------------------------------------------------------ writers
+def absolute_ns(stream: Stream) -> NDArray[np.int64]:
+    """The stream's times as absolute integer ns on its clock (``epoch_ns`` + t)."""
+    return stream.epoch_ns + np.rint(np.asarray(stream.t) * 1e9).astype(np.int64)
+
+
+def write_table(fh: Any, columns: dict[str, Any], delimiter: str, nan: str) -> None:
+    """Write columns (numpy arrays or lists of strings) as delimited text without quoting (pyarrow)."""
+    import pyarrow as pa
+    import pyarrow.csv as pcsv
+
+    arrays = []
+    for v in columns.values():
+        if isinstance(v, np.ndarray) and v.dtype.kind == "f":
+            arr = pa.array(v, from_pandas=True)  # NaN -> null
+        else:
+            arr = pa.array(v)
+        arrays.append(arr)
+    table = pa.Table.from_arrays(arrays, names=[f"c{i}" for i in range(len(arrays))])
+    opts = pcsv.WriteOptions(include_header=False, delimiter=delimiter, quoting_style="none")
+    if nan != "":
+        import pyarrow.compute as pc
+
+        table = pa.Table.from_arrays(
+            [
+                pc.fill_null(pc.cast(c, pa.string()), nan) if pa.types.is_floating(c.type) else c
+                for c in table.columns
+            ],
+            names=table.column_names,
+        )
+    fh.write((delimiter.join(columns) + "\n").encode())
+    pcsv.write_csv(table, fh, write_options=opts)

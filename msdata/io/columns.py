@@ -1,8 +1,8 @@
-"""Reader for generic IMU CSV files described by a *column map*.
+"""Reader (and writer) for generic IMU CSV files described by a *column map*.
 
-A column map says, for each stream of the file, which columns hold the time, the acceleration, the
-angular velocity and the orientation (quaternion or Euler angles), in which units and order. It comes
-from
+A column map (:mod:`msdata.io.columnmap`) says, for each stream of the file, which columns hold the
+time, the acceleration, the angular velocity and the orientation (quaternion or Euler angles), in which
+units and order. It comes from
 
 1. the ``columns=`` option: a TOML file path, or a dict of the same structure;
 2. else a sidecar ``<file>.columns.toml`` beside the data file;
@@ -18,7 +18,7 @@ Units are converted to SI: acceleration ``m/s2 | g | mg`` (g = 9.80665 m/s²), a
 
 from __future__ import annotations
 
-import copy
+import dataclasses
 import re
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
@@ -29,15 +29,15 @@ import numpy as np
 from numpy.typing import NDArray
 
 from msdata.errors import Finding, FormatError, ParameterError, describe
+from msdata.fileio import atomic_path
 from msdata.io._common import (
     ACC_UNITS,
     ANGLE_UNITS,
-    COLUMN_STREAM_OPTIONS,
     GYR_UNITS,
     HEAD_BYTES,
-    RESAVE_UTF8,
     TIME_UNITS,
-    check_choice,
+    PathLike,
+    absolute_ns,
     data_line,
     decode_text,
     detect_delimiter,
@@ -45,11 +45,26 @@ from msdata.io._common import (
     not_text_error,
     read_csv_checked,
     read_head,
-    require_finite_positive,
     sanitize_name,
-    utf16_text,
+    unit_factor,
+    write_table,
 )
-from msdata.stream import REFERENCE_FRAMES, VECTOR_FRAMES
+from msdata.io.columnmap import (
+    PRESET_ALIASES,
+    PRESETS,
+    ColumnMap,
+    QuantitySpec,
+    StreamSpec,
+    TimeSpec,
+    apply_flat_options,
+    detect_preset,
+    header_line,
+    map_error,
+    parse_column_map,
+    sidecar_path,
+    split_header,
+)
+from msdata.io.registry import register
 
 if TYPE_CHECKING:
     import pandas as pd
@@ -58,7 +73,10 @@ if TYPE_CHECKING:
 
 __all__ = [
     "PRESETS",
+    "READER",
+    "STREAM_OPTIONS",
     "ColumnMap",
+    "ColumnsOptions",
     "QuantitySpec",
     "StreamSpec",
     "TimeSpec",
@@ -66,569 +84,112 @@ __all__ = [
     "read",
     "sidecar_path",
     "sniff",
+    "write_columns_csv",
 ]
 
 FloatArray = NDArray[np.float64]
 
-# ------------------------------------------------------------------------------------------ presets
-PRESETS: dict[str, dict[str, Any]] = {
-    # InterSense InertiaCube3 through a lab logger: the SDK's ISD_TRACKING_DATA gives Euler[0..2] =
-    # yaw, pitch, roll in degrees and TimeStamp in s; AngularVelBodyFrame in rad/s (about x, y, z).
-    # Body x forward, y right, z down; navigation frame x north, y east, z down (NED); the Euler
-    # sequence is yaw about Z, then pitch about the new Y, then roll about the new X (intrinsic Z-Y-X),
-    # so yaw > 0 is clockwise seen from above.
-    "intersense_ic3": {
-        "stream": [
-            {
-                "name": "intersense",
-                "time": {"column": "TimeStamp", "unit": "s"},
-                "euler": {"columns": ["Yaw", "Pitch", "Roll"], "order": "ZYX", "unit": "deg"},
-                "gyr": {"columns": ["AngVelX", "AngVelY", "AngVelZ"], "unit": "rad/s", "optional": True},
-                "acc": {"columns": ["AccelX", "AccelY", "AccelZ"], "unit": "m/s2", "optional": True},
-                "reference_frame": "NED",
-                "sensor_axes": "FRD",
-            }
-        ]
-    },
-    # SensorLog (iOS) CSV: one row per update, each sensor with its own time column (s since reboot).
-    # CoreMotion reports acceleration in g with the opposite sign of specific force (a phone lying
-    # face up reads z = -1 g), hence scale = -1. The attitude quaternion's reference frame has z
-    # vertical and x arbitrary or north, depending on the app setting: reference_frame "ZUP" (z up,
-    # heading arbitrary) holds for every setting.
-    "sensorlog": {
-        "stream": [
-            {
-                "name": "accelerometer",
-                "optional": True,
-                "time": {"column": "accelerometerTimestamp_sinceReboot(s)", "unit": "s"},
-                "acc": {
-                    "columns": [f"accelerometerAcceleration{a}(G)" for a in "XYZ"],
-                    "unit": "g",
-                    "scale": -1.0,
-                },
-            },
-            {
-                "name": "gyro",
-                "optional": True,
-                "time": {"column": "gyroTimestamp_sinceReboot(s)", "unit": "s"},
-                "gyr": {"columns": [f"gyroRotation{a}(rad/s)" for a in "XYZ"], "unit": "rad/s"},
-            },
-            {
-                "name": "motion",
-                "optional": True,
-                "time": {"column": "motionTimestamp_sinceReboot(s)", "unit": "s"},
-                "quat": {"columns": [f"motionQuaternion{a}(R)" for a in "XYZW"], "order": "xyzw"},
-                "gyr": {
-                    "columns": [f"motionRotationRate{a}(rad/s)" for a in "XYZ"],
-                    "unit": "rad/s",
-                    "optional": True,
-                },
-                "reference_frame": "ZUP",
-            },
-        ]
-    },
-    # msdata's own CSV export (Stream.to_frame()): time_ns is integer ns on the stream's clock.
-    "msdata": {
-        "stream": [
-            {
-                "name": "",
-                "time": {"column": "time_ns", "unit": "ns"},
-                "acc": {"columns": [f"acc_{a}_m_s2" for a in "xyz"], "unit": "m/s2", "optional": True},
-                "gyr": {"columns": [f"gyr_{a}_rad_s" for a in "xyz"], "unit": "rad/s", "optional": True},
-                "quat": {"columns": [f"quat_{c}" for c in "wxyz"], "order": "wxyz", "optional": True},
-                "extras": "*",
-            }
-        ]
-    },
-}
-PRESET_ALIASES = {"inertiacube3": "intersense_ic3", "intersense": "intersense_ic3", "ic3": "intersense_ic3"}
 
-# header signatures of the presets (all of these columns present)
-_SIGNATURES: tuple[tuple[str, tuple[str, ...]], ...] = (
-    ("msdata", ("t_s", "time_ns")),
-    ("sensorlog", ("accelerometerAccelerationX(G)",)),
-    ("sensorlog", ("gyroRotationX(rad/s)",)),
-    ("sensorlog", ("motionQuaternionX(R)",)),
-    ("intersense_ic3", ("TimeStamp", "Yaw", "Pitch", "Roll")),
-)
+# ------------------------------------------------------------------------------------------ options
+def _flat() -> Any:
+    """A stream option that doubles as a flat single-stream option (``time=``, ``acc=`` ...)."""
+    return field(default=None, metadata={"flat": True})
 
 
-# ------------------------------------------------------------------------------------------ spec types
-@dataclass
-class TimeSpec:
-    """Time column: ``unit`` is ``s``, ``ms``, ``us``, ``ns`` or ``datetime`` (then ``format`` and
-    ``timezone`` apply: naive date-times are taken in ``timezone``, default UTC).
+@dataclass(frozen=True)
+class ColumnsOptions:
+    """Options of the ``columns`` reader: the column map and the file layout, then flat stream options
+    that override a single-stream map (the keys of a ``[[stream]]`` table, see ``docs/importers.md``)."""
 
-    ``fine`` names a fine elapsed / uptime column (unit s, ms, us or ns) that refines a coarse
-    ``column`` (e.g. a date-time with 1 s resolution): the times are the fine column, anchored to the
-    coarse clock (:func:`_combine_coarse_fine`)."""
-
-    column: str
-    unit: str = "s"
-    format: str | None = None
-    timezone: str = "UTC"
-    fine: str | None = None
-    fine_unit: str = "s"
-
-
-@dataclass
-class QuantitySpec:
-    """Columns of one quantity, in axis order (x, y, z) or in the order named by ``order``.
-
-    ``columns`` are the file's column names (``""``: an axis the logger does not record); a name written
-    with a leading ``-`` in the map is negated, which ``signs`` records (-1.0 for that column). ``scale``
-    is one factor or one per column. For ``acc``/``gyr``, ``order`` (a permutation of ``"xyz"``) names
-    the axis each column holds; for ``quat`` the component order; for ``euler`` the SciPy sequence.
-    """
-
-    columns: list[str]
-    unit: str = ""
-    scale: float | tuple[float, ...] = 1.0
-    order: str = ""
-    optional: bool = False
-    signs: tuple[float, ...] = ()
-
-    def factors(self) -> FloatArray:
-        """Per column: sign × scale (what the column's values are multiplied by after the unit)."""
-        n = len(self.columns)
-        sc = np.broadcast_to(np.asarray(self.scale, dtype=np.float64), (n,))
-        sg = np.asarray(self.signs, dtype=np.float64) if self.signs else np.ones(n)
-        return np.asarray(sc * sg, dtype=np.float64)
-
-    def axis_order(self) -> list[int]:
-        """The axis (0 = x, 1 = y, 2 = z) each column holds (``order``, default ``"xyz"``)."""
-        return ["xyz".index(a) for a in (self.order or "xyz").lower()]
-
-    def map_columns(self) -> list[str]:
-        """The columns as a map writes them (``-name`` for a negated column)."""
-        signs = self.signs or (1.0,) * len(self.columns)
-        return [("-" + c if sg < 0 and c else c) for c, sg in zip(self.columns, signs, strict=True)]
-
-
-@dataclass
-class StreamSpec:
-    """One stream of a column map."""
-
-    name: str
-    time: TimeSpec | None = None
-    acc: QuantitySpec | None = None
-    gyr: QuantitySpec | None = None
-    quat: QuantitySpec | None = None
-    euler: QuantitySpec | None = None
-    reference_frame: str = "unknown"
-    sensor_axes: str = "unknown"
-    vector_frame: str = "sensor"
-    rate_hz: float | None = None
-    extras: dict[str, tuple[str, str, float]] | str = field(default_factory=dict)
-    optional: bool = False
-    clock: str | None = None
-
-
-@dataclass
-class ColumnMap:
-    """A parsed column map: file layout and one or more streams."""
-
-    streams: list[StreamSpec]
+    columns: str | Path | Mapping[str, Any] | None = None
+    """The column map: a TOML file, or a dict of the same structure (default the sidecar
+    ``<file>.columns.toml``, else a preset recognised from the header)."""
+    preset: str | None = None
+    """Start from a built-in map (:data:`PRESETS`, e.g. ``"intersense_ic3"``)."""
     delimiter: str | None = None
+    """Column delimiter (default the map's, else detected from the header line)."""
     comment: str | None = None
-    skip_rows: int = 0
-    source: str = "options"
+    """Comment marker: lines starting with it are skipped (default ``#`` before the header)."""
+    skip_rows: int | None = None
+    """Lines to skip before looking for the header."""
+    timezone: str | None = None
+    """IANA time zone of naive date-times (with flat options)."""
+    name: str | None = _flat()
+    """Stream name (default the file stem)."""
+    time: str | None = _flat()
+    """Time column."""
+    time_unit: str | None = _flat()
+    """``"s"``, ``"ms"``, ``"us"``, ``"ns"`` or ``"datetime"``."""
+    time_format: str | None = _flat()
+    """``strptime`` format of date-times (default ISO 8601)."""
+    time_fine: str | None = _flat()
+    """A fine elapsed-time column refining a coarse time column."""
+    time_fine_unit: str | None = _flat()
+    """Unit of ``time_fine`` (default ``"s"``)."""
+    acc: str | Sequence[str] | None = _flat()
+    """Acceleration columns x, y, z (``-name`` negated, ``""`` an axis not recorded)."""
+    acc_unit: str | None = _flat()
+    """``"m/s2"``, ``"g"`` or ``"mg"``."""
+    acc_order: str | None = _flat()
+    """The axis each acceleration column holds, a permutation of ``"xyz"``."""
+    gyr: str | Sequence[str] | None = _flat()
+    """Angular-velocity columns x, y, z (as for ``acc``)."""
+    gyr_unit: str | None = _flat()
+    """``"rad/s"`` or ``"deg/s"``."""
+    gyr_order: str | None = _flat()
+    """The axis each angular-velocity column holds."""
+    quat: str | Sequence[str] | None = _flat()
+    """Quaternion columns (``reference_from_sensor``)."""
+    quat_order: str | None = _flat()
+    """Their component order, e.g. ``"wxyz"`` or ``"xyzw"``."""
+    euler: str | Sequence[str] | None = _flat()
+    """Euler-angle columns, in the order of the sequence ``euler_order``."""
+    euler_order: str | None = _flat()
+    """SciPy sequence, e.g. ``"ZYX"`` (yaw, pitch, roll, intrinsic)."""
+    euler_unit: str | None = _flat()
+    """``"deg"`` or ``"rad"``."""
+    reference_frame: str | None = _flat()
+    """Earth frame of the orientation (``"ENU"``, ``"NWU"``, ``"NED"``, ``"ZUP"``, ``"unknown"``)."""
+    sensor_axes: str | None = _flat()
+    """``"FLU"``, ``"FRD"`` or ``"unknown"``."""
+    vector_frame: str | None = _flat()
+    """``"sensor"`` or ``"earth"``: the axes of acc and gyr."""
+    rate_hz: float | None = _flat()
+    """Nominal rate, Hz (required without a time column)."""
+    extras: Mapping[str, Any] | str | None = _flat()
+    """Further channels: ``{key: column}`` or ``{key: {column, unit, scale}}``."""
+    allow_unsorted: bool = False
+    """Sort samples whose times go backwards (a finding) instead of raising."""
 
 
-# ------------------------------------------------------------------------------------------ parsing
-def _err(
-    what: str, where: str, fld: str | None = None, expected: str | None = None, found: Any = None
-) -> ParameterError:
-    return ParameterError(
-        describe(what, file=where, field=fld, expected=expected, found=None if found is None else repr(found))
-    )
+STREAM_OPTIONS = tuple(f.name for f in dataclasses.fields(ColumnsOptions) if f.metadata.get("flat"))
+"""The flat stream options (the fields of :class:`ColumnsOptions` marked as such)."""
 
-
-_STREAM_KEYS = {
-    "name",
-    "time",
-    "acc",
-    "gyr",
-    "quat",
-    "euler",
-    "reference_frame",
-    "sensor_axes",
-    "vector_frame",
-    "rate_hz",
-    "extras",
-    "optional",
-    "clock",
-}
-_TOP_KEYS = {"delimiter", "comment", "skip_rows", "preset", "stream", "format", "streams"}
-
-
-def _as_columns(v: Any, n: int, where: str, fld: str) -> list[str]:
-    if isinstance(v, str):
-        v = [v]
-    if not isinstance(v, Sequence) or len(v) != n or not all(isinstance(c, str) for c in v):
-        raise _err(f"{fld} needs {n} column names", where, fld, f"a list of {n} column names", v)
-    return list(v)
-
-
-def _scale(raw: Any, n: int, where: str, fld: str) -> float | tuple[float, ...]:
-    """``scale``: one number, or one per column (e.g. ``[1, -1, 1]``)."""
-    try:
-        if isinstance(raw, (list, tuple)):
-            vals = tuple(float(v) for v in raw)
-            if len(vals) != n or not all(np.isfinite(vals)):
-                raise ValueError
-            return vals
-        v = float(raw)
-        if not np.isfinite(v):
-            raise ValueError
-        return v
-    except (TypeError, ValueError):
-        raise _err(
-            "invalid scale", where, f"{fld}.scale", f"a number or a list of {n} numbers", raw
-        ) from None
-
-
-def _signed(columns: list[str], q: str, where: str, fld: str) -> tuple[list[str], tuple[float, ...]]:
-    """Split ``-name`` (negated) from the names; only acc, gyr and euler columns may be negated."""
-    names, signs = [], []
-    for c in columns:
-        neg = c.startswith("-") and len(c.strip()) > 1
-        if neg and q == "quat":
-            raise _err(
-                "a quaternion component cannot be negated",
-                where,
-                fld,
-                "plain column names (negating one component is no rotation; use order = ...)",
-                c,
-            )
-        names.append(c[1:].strip() if neg else c)
-        signs.append(-1.0 if neg else 1.0)
-    return names, tuple(signs)
-
-
-def _quantity(raw: Any, n: int, where: str, fld: str) -> QuantitySpec:
-    if isinstance(raw, (list, tuple, str)):
-        raw = {"columns": raw}
-    if not isinstance(raw, Mapping):
-        raise _err(
-            "invalid quantity entry", where, fld, "a table with columns = [...] (and unit, order)", raw
-        )
-    extra = set(raw) - {"columns", "unit", "scale", "order", "optional"}
-    if extra:
-        raise _err(
-            "unknown keys in the column map",
-            where,
-            f"{fld}.{sorted(extra)[0]}",
-            "columns, unit, scale, order, optional",
-            sorted(extra),
-        )
-    q = fld.rsplit(".", 1)[-1]
-    names, signs = _signed(_as_columns(raw.get("columns"), n, where, f"{fld}.columns"), q, where, fld)
-    order = str(raw.get("order", ""))
-    if q in ("acc", "gyr") and order and sorted(order.lower()) != ["x", "y", "z"]:
-        raise _err(
-            "invalid axis order",
-            where,
-            f"{fld}.order",
-            "a permutation of 'xyz' naming the axis each column holds, e.g. 'zyx'",
-            order,
-        )
-    return QuantitySpec(
-        columns=names,
-        unit=str(raw.get("unit", "")),
-        scale=_scale(raw.get("scale", 1.0), n, where, fld),
-        order=order,
-        optional=bool(raw.get("optional", False)),
-        signs=signs,
-    )
-
-
-def _stream_spec(raw: Mapping[str, Any], where: str, index: int) -> StreamSpec:
-    extra = set(raw) - _STREAM_KEYS
-    if extra:
-        raise _err(
-            "unknown keys in the column map",
-            where,
-            f"stream[{index}].{sorted(extra)[0]}",
-            ", ".join(sorted(_STREAM_KEYS)),
-            sorted(extra),
-        )
-    name = str(raw.get("name", f"stream{index}" if index else ""))
-    time = None
-    if "time" in raw and raw["time"] is not None:
-        tr = raw["time"]
-        if isinstance(tr, str):
-            tr = {"column": tr}
-        if not isinstance(tr, Mapping) or not isinstance(tr.get("column"), str):
-            raise _err(
-                "invalid time entry",
-                where,
-                f"stream[{index}].time",
-                "a table with column = '...' and unit",
-                tr,
-            )
-        unit = str(tr.get("unit", "s")).lower()
-        if unit not in (*TIME_UNITS, "datetime"):
-            raise _err(
-                "unknown time unit", where, f"stream[{index}].time.unit", "s / ms / us / ns / datetime", unit
-            )
-        extra = set(tr) - {"column", "unit", "format", "timezone", "fine"}
-        if extra:
-            raise _err(
-                "unknown keys in the column map",
-                where,
-                f"stream[{index}].time.{sorted(extra)[0]}",
-                "column, unit, format, timezone, fine",
-                sorted(extra),
-            )
-        time = TimeSpec(str(tr["column"]), unit, tr.get("format"), str(tr.get("timezone", "UTC")))
-        if tr.get("fine") is not None:
-            time.fine, time.fine_unit = _fine_time(tr["fine"], where, f"stream[{index}].time.fine")
-    spec = StreamSpec(name=name, time=time)
-    for q, n in (("acc", 3), ("gyr", 3), ("quat", 4), ("euler", 3)):
-        if raw.get(q) is not None:
-            setattr(spec, q, _quantity(raw[q], n, where, f"stream[{index}].{q}"))
-    if spec.quat is not None and spec.euler is not None:
-        raise _err(
-            "both quat and euler given", where, f"stream[{index}]", "one orientation source", "quat and euler"
-        )
-    spec.reference_frame = check_choice(
-        raw.get("reference_frame", "unknown"), REFERENCE_FRAMES, "reference_frame", where
-    )
-    spec.sensor_axes = check_choice(
-        raw.get("sensor_axes", "unknown"), ("FLU", "FRD", "unknown"), "sensor_axes", where
-    )
-    spec.vector_frame = check_choice(raw.get("vector_frame", "sensor"), VECTOR_FRAMES, "vector_frame", where)
-    if raw.get("rate_hz") is not None:
-        spec.rate_hz = require_finite_positive(raw["rate_hz"], "rate_hz", where)
-    ex = raw.get("extras", {})
-    if ex == "*":
-        spec.extras = "*"
-    elif isinstance(ex, Mapping):
-        out: dict[str, tuple[str, str, float]] = {}
-        for k, v0 in ex.items():
-            v = {"column": v0} if isinstance(v0, str) else v0
-            if not isinstance(v, Mapping) or not isinstance(v.get("column"), str):
-                raise _err(
-                    "invalid extras entry",
-                    where,
-                    f"stream[{index}].extras.{k}",
-                    "column = '...' (and unit, scale)",
-                    v,
-                )
-            out[str(k)] = (str(v["column"]), str(v.get("unit", "")), float(v.get("scale", 1.0)))
-        spec.extras = out
-    else:
-        raise _err(
-            "invalid extras",
-            where,
-            f"stream[{index}].extras",
-            "a table name = {column = ..., unit = ...}",
-            ex,
-        )
-    spec.optional = bool(raw.get("optional", False))
-    if raw.get("clock") is not None:
-        spec.clock = str(raw["clock"])
-    return spec
-
-
-def _fine_time(raw: Any, where: str, fld: str) -> tuple[str, str]:
-    """``fine = "column"`` (seconds) or ``fine = { column = "...", unit = "s" | "ms" | "us" | "ns" }``."""
-    if isinstance(raw, str):
-        raw = {"column": raw}
-    if (
-        not isinstance(raw, Mapping)
-        or not isinstance(raw.get("column"), str)
-        or set(raw) - {"column", "unit"}
-    ):
-        raise _err(
-            "invalid fine time column", where, fld, "a column name or { column = ..., unit = ... }", raw
-        )
-    unit = str(raw.get("unit", "s")).lower()
-    if unit not in TIME_UNITS:
-        raise _err("unknown time unit", where, f"{fld}.unit", "s / ms / us / ns", unit)
-    return str(raw["column"]), unit
-
-
-def _merge(base: dict[str, Any], over: Mapping[str, Any]) -> dict[str, Any]:
-    out = copy.deepcopy(base)
-    for k, v in over.items():
-        if isinstance(v, Mapping) and isinstance(out.get(k), Mapping):
-            out[k] = _merge(dict(out[k]), v)
-        else:
-            out[k] = copy.deepcopy(v)
-    return out
-
-
-def _preset(name: str, where: str) -> dict[str, Any]:
-    key = PRESET_ALIASES.get(name.lower(), name.lower())
-    if key not in PRESETS:
-        raise _err("unknown column-map preset", where, "preset", " / ".join(PRESETS), name)
-    return copy.deepcopy(PRESETS[key])
-
-
-def parse_column_map(raw: Mapping[str, Any] | str | Path, where: str = "column map") -> ColumnMap:
-    """Parse a column map given as a TOML file path, or a dict of the TOML structure.
-
-    >>> cm = parse_column_map({"stream": [{"name": "head", "time": {"column": "t", "unit": "ms"},
-    ...                                    "acc": {"columns": ["ax", "ay", "az"], "unit": "g"}}]})
-    >>> cm.streams[0].time.unit, cm.streams[0].acc.unit
-    ('ms', 'g')
-    """
-    source = "options"
-    if isinstance(raw, (str, Path)):
-        import tomllib
-
-        p = Path(raw)
-        if not p.is_file():
-            raise ParameterError(
-                describe("column map file not found", file=p, expected="a TOML file", found="no such file")
-            )
-        try:
-            raw = tomllib.loads(p.read_text(encoding="utf-8"))
-        except (UnicodeDecodeError, tomllib.TOMLDecodeError) as err:
-            wide = utf16_text(p.read_bytes()[:4096])
-            if wide is not None or isinstance(err, UnicodeDecodeError):
-                found = wide or f"bytes that are not UTF-8 ({err})"
-                raise ParameterError(
-                    describe("the column map is not UTF-8 text", file=p, found=found, fix=RESAVE_UTF8)
-                ) from err
-            raise ParameterError(describe("invalid TOML in the column map", file=p, found=str(err))) from err
-        where = str(p)
-        source = str(p)
-    if not isinstance(raw, Mapping):
-        raise _err("invalid column map", where, None, "a TOML table / dict", type(raw).__name__)
-    extra = set(raw) - _TOP_KEYS
-    if extra:
-        raise _err(
-            "unknown keys in the column map",
-            where,
-            sorted(extra)[0],
-            ", ".join(sorted(_TOP_KEYS - {"streams", "format"})),
-            sorted(extra),
-        )
-    streams_raw: list[dict[str, Any]] = []
-    top: dict[str, Any] = {}
-    if raw.get("preset"):
-        pre = _preset(str(raw["preset"]), where)
-        streams_raw = list(pre.get("stream", []))
-        top = {k: v for k, v in pre.items() if k != "stream"}
-    given = raw.get("stream", raw.get("streams", []))
-    if isinstance(given, Mapping):
-        given = [given]
-    if not isinstance(given, list):
-        raise _err("invalid stream list", where, "stream", "[[stream]] tables", given)
-    for s in given:
-        if not isinstance(s, Mapping):
-            raise _err("invalid stream entry", where, "stream", "a table", s)
-        names = [b.get("name") for b in streams_raw]
-        if "name" in s and s["name"] in names:
-            i = names.index(s["name"])
-            streams_raw[i] = _merge(streams_raw[i], s)
-        elif len(streams_raw) == 1 and len(given) == 1:
-            streams_raw[0] = _merge(streams_raw[0], s)
-        else:
-            streams_raw.append(dict(s))
-    top.update({k: raw[k] for k in ("delimiter", "comment", "skip_rows") if k in raw})
-    specs = [_stream_spec(s, where, i) for i, s in enumerate(streams_raw)]
-    if not specs:
-        raise _err("column map defines no stream", where, "stream", "at least one [[stream]] table", "none")
-    names = [s.name for s in specs]
-    if len(set(names)) != len(names):
-        raise _err("stream names repeat in the column map", where, "stream.name", "unique names", names)
-    delim = top.get("delimiter")
-    if delim is not None and (not isinstance(delim, str) or len(delim.replace("\\t", "\t")) != 1):
-        raise _err("invalid delimiter", where, "delimiter", "one character such as ',' ';' '\\t' ' '", delim)
-    try:
-        skip = int(top.get("skip_rows", 0))
-    except (TypeError, ValueError):
-        raise _err("invalid skip_rows", where, "skip_rows", "an integer", top.get("skip_rows")) from None
-    return ColumnMap(
-        streams=specs,
-        delimiter=None if delim is None else delim.replace("\\t", "\t"),
-        comment=top.get("comment"),
-        skip_rows=skip,
-        source=source,
-    )
-
-
-def sidecar_path(path: Path) -> Path:
-    """The sidecar column map of a data file: ``<file>.columns.toml`` beside it."""
-    return path.with_name(path.name + ".columns.toml")
-
-
-def _header_line(text: str, comment: str | None, skip_rows: int) -> str | None:
-    """The first line after ``skip_rows`` that is neither empty nor a comment (default ``#``)."""
-    lines = text.splitlines()[skip_rows:]
-    mark = comment or "#"
-    for ln in lines:
-        if not ln.strip() or ln.lstrip().startswith(mark):
-            continue
-        return ln
-    return None
-
-
-def _split_header(line: str, delimiter: str) -> list[str]:
-    if delimiter == " ":
-        return line.split()
-    return [c.strip().strip('"') for c in line.split(delimiter)]
-
-
-def _detect_preset(text: str) -> str | None:
-    line = _header_line(text, "#", 0)
-    if line is None:
-        return None
-    cols = set(_split_header(line, detect_delimiter(line)))
-    for name, sig in _SIGNATURES:
-        if all(s in cols for s in sig):
-            return name
-    return None
+_QUANTITY_OPTIONS = ("time", "acc", "gyr", "quat", "euler")
 
 
 def sniff(path: Path, head: bytes, options: Mapping[str, Any]) -> bool:
     """A text file with a column map: from options, a sidecar, or a recognised preset header."""
     if path.is_dir() or decode_text(head) is None:
         return False
-    if any(k in options for k in ("columns", "preset", "time", "acc", "gyr", "quat", "euler")):
+    if any(k in options for k in ("columns", "preset", *_QUANTITY_OPTIONS)):
         return True
     if sidecar_path(path).is_file():
         return True
-    return _detect_preset(decode_text(head) or "") is not None
+    return detect_preset(decode_text(head) or "") is not None
 
 
-# ------------------------------------------------------------------------------------------ reading
-def _resolve_map(path: Path, text: str, options: Mapping[str, Any]) -> tuple[ColumnMap, list[str]]:
-    log: list[str] = []
-    where = str(path)
-    columns = options.get("columns")
-    preset = options.get("preset")
-    if columns is not None:
-        cm = parse_column_map(columns, where if isinstance(columns, Mapping) else str(columns))
-        log.append(f"column map from {cm.source}")
-    elif sidecar_path(path).is_file() and preset is None:
-        cm = parse_column_map(sidecar_path(path))
-        log.append(f"column map from sidecar {sidecar_path(path).name}")
-    else:
-        name = preset or _detect_preset(text)
-        flat_given = any(k in options for k in ("time", "acc", "gyr", "quat", "euler"))
-        if name is None and not flat_given:
-            raise ParameterError(
-                describe(
-                    "no column map for this CSV",
-                    file=path,
-                    expected="columns='map.toml', a sidecar "
-                    + repr(sidecar_path(path).name)
-                    + ", preset=, or time=/acc=/gyr= options",
-                    found="none of them and no known header (presets: " + ", ".join(PRESETS) + ")",
-                )
-            )
-        if name is not None:
-            cm = parse_column_map({"preset": name}, where)
-            log.append(f"column map from preset {name!r}")
-        else:
-            cm = ColumnMap(streams=[StreamSpec(name="")])
-    # flat options
-    flat = {k: options[k] for k in COLUMN_STREAM_OPTIONS if k in options}
+# ------------------------------------------------------------------------------------------ the map
+def _flat_options(options: ColumnsOptions) -> dict[str, Any]:
+    """The flat stream options given (not ``None``), by name."""
+    return {k: getattr(options, k) for k in STREAM_OPTIONS if getattr(options, k) is not None}
+
+
+def _resolve_map(path: Path, text: str, options: ColumnsOptions) -> tuple[ColumnMap, list[str]]:
+    """The column map the file is read with (options, sidecar or preset, then the flat options and
+    the layout options over it) and the log lines saying where it came from."""
+    cm, log = _base_map(path, text, options)
+    flat = _flat_options(options)
     if flat:
         if len(cm.streams) != 1:
             raise ParameterError(
@@ -641,85 +202,41 @@ def _resolve_map(path: Path, text: str, options: Mapping[str, Any]) -> tuple[Col
                     fix="put the settings in a TOML column map with [[stream]] tables",
                 )
             )
-        cm.streams[0] = _apply_flat(cm.streams[0], flat, where, options)
+        cm.streams[0] = apply_flat_options(cm.streams[0], flat, str(path), options.timezone)
         log.append("column options: " + ", ".join(sorted(flat)))
-    for k in ("delimiter", "comment", "skip_rows"):
-        if k in options and options[k] is not None:
-            setattr(cm, k, options[k] if k != "skip_rows" else int(options[k]))
+    if options.delimiter is not None:
+        cm.delimiter = options.delimiter
+    if options.comment is not None:
+        cm.comment = options.comment
+    if options.skip_rows is not None:
+        cm.skip_rows = int(options.skip_rows)
     return cm, log
 
 
-def _apply_flat(
-    spec: StreamSpec, flat: Mapping[str, Any], where: str, options: Mapping[str, Any]
-) -> StreamSpec:
-    raw: dict[str, Any] = {"name": spec.name}
-    if "name" in flat:
-        raw["name"] = str(flat["name"])
-    base = _stream_to_raw(spec)
-    for q, n in (("acc", 3), ("gyr", 3), ("quat", 4), ("euler", 3)):
-        if q in flat:
-            entry: dict[str, Any] = {"columns": _as_columns(flat[q], n, where, q)}
-            if f"{q}_unit" in flat:
-                entry["unit"] = flat[f"{q}_unit"]
-            if f"{q}_order" in flat:
-                entry["order"] = flat[f"{q}_order"]
-            base[q] = entry
-        else:
-            for suffix in ("unit", "order"):
-                if f"{q}_{suffix}" in flat and q in base:
-                    base[q][suffix] = flat[f"{q}_{suffix}"]
-        if q in ("quat", "euler") and q in flat:
-            base.pop("euler" if q == "quat" else "quat", None)
-    if "time" in flat:
-        base["time"] = {"column": flat["time"]}
-    if "time" in base and base["time"] is not None:
-        for k, key in (("time_unit", "unit"), ("time_format", "format")):
-            if k in flat:
-                base["time"][key] = flat[k]
-        if "time_fine" in flat:
-            base["time"]["fine"] = {"column": flat["time_fine"], "unit": flat.get("time_fine_unit", "s")}
-        if options.get("timezone"):
-            base["time"]["timezone"] = options["timezone"]
-    for k in ("reference_frame", "sensor_axes", "vector_frame", "rate_hz", "extras"):
-        if k in flat:
-            base[k] = flat[k]
-    base["name"] = raw["name"]
-    return _stream_spec(base, where, 0)
-
-
-def _stream_to_raw(spec: StreamSpec) -> dict[str, Any]:
-    out: dict[str, Any] = {
-        "name": spec.name,
-        "reference_frame": spec.reference_frame,
-        "sensor_axes": spec.sensor_axes,
-        "vector_frame": spec.vector_frame,
-    }
-    if spec.time:
-        out["time"] = {"column": spec.time.column, "unit": spec.time.unit, "timezone": spec.time.timezone}
-        if spec.time.format:
-            out["time"]["format"] = spec.time.format
-        if spec.time.fine:
-            out["time"]["fine"] = {"column": spec.time.fine, "unit": spec.time.fine_unit}
-    for q in ("acc", "gyr", "quat", "euler"):
-        qs: QuantitySpec | None = getattr(spec, q)
-        if qs is not None:
-            out[q] = {
-                "columns": qs.map_columns(),
-                "unit": qs.unit,
-                "scale": list(qs.scale) if isinstance(qs.scale, tuple) else qs.scale,
-                "order": qs.order,
-                "optional": qs.optional,
-            }
-    if spec.rate_hz:
-        out["rate_hz"] = spec.rate_hz
-    if spec.extras == "*":
-        out["extras"] = "*"
-    elif isinstance(spec.extras, dict):
-        out["extras"] = {k: {"column": c, "unit": u, "scale": sc} for k, (c, u, sc) in spec.extras.items()}
-    out["optional"] = spec.optional
-    if spec.clock:
-        out["clock"] = spec.clock
-    return out
+def _base_map(path: Path, text: str, options: ColumnsOptions) -> tuple[ColumnMap, list[str]]:
+    """The map from ``columns=``, else the sidecar (unless ``preset=``), else the preset named or
+    recognised, else an empty single-stream map for flat options; no map at all is refused."""
+    where, columns, preset = str(path), options.columns, options.preset
+    if columns is not None:
+        cm = parse_column_map(columns, where if isinstance(columns, Mapping) else str(columns))
+        return cm, [f"column map from {cm.source}"]
+    if sidecar_path(path).is_file() and preset is None:
+        return parse_column_map(sidecar_path(path)), [f"column map from sidecar {sidecar_path(path).name}"]
+    name = preset or detect_preset(text)
+    if name is not None:
+        return parse_column_map({"preset": name}, where), [f"column map from preset {name!r}"]
+    if any(getattr(options, k) is not None for k in _QUANTITY_OPTIONS):
+        return ColumnMap(streams=[StreamSpec(name="")]), []
+    raise ParameterError(
+        describe(
+            "no column map for this CSV",
+            file=path,
+            expected="columns='map.toml', a sidecar "
+            + repr(sidecar_path(path).name)
+            + ", preset=, or time=/acc=/gyr= options",
+            found="none of them and no known header (presets: " + ", ".join(PRESETS) + ")",
+        )
+    )
 
 
 class _Lookup:
@@ -807,170 +324,29 @@ def _first_long_row(
     return None
 
 
-def read(path: Path, **options: Any) -> list[Stream]:
+def read(path: Path, options: ColumnsOptions) -> list[Stream]:
     """Read a CSV through its column map; one stream per ``[[stream]]`` of the map.
 
-    See :mod:`msdata.io.columns` and ``docs/importers.md`` for the options and the TOML format.
-    ``allow_unsorted=True`` sorts samples whose times go backwards (reported as a finding).
+    The steps: the column map (options, sidecar or preset), the layout (header line, delimiter, rows
+    as long as the header), the plan (which columns each stream needs), the table, then each stream's
+    times, quantities and extras. See :mod:`msdata.io.columns` and ``docs/importers.md``.
+
+    Parameters
+    ----------
+    path
+        The text file.
+    options
+        :class:`ColumnsOptions`; ``allow_unsorted=True`` sorts samples whose times go backwards
+        (reported as a finding).
     """
-
-    from msdata.stream import build_stream
-
-    where = str(path)
     head = read_head(path)
     text = decode_text(head)
     if text is None:
         raise not_text_error(path, head, "a delimited text (CSV) file")
-    cm, log0 = _resolve_map(path, text, options)
-    header = _header_line(text, cm.comment, cm.skip_rows)
-    if header is None:
-        raise FormatError(
-            describe(
-                "no header line",
-                file=path,
-                expected="a line of column names",
-                found="only empty or comment lines",
-            )
-        )
-    delim = cm.delimiter or detect_delimiter(header)
-    columns = _split_header(header, delim)
-    lines = text.splitlines()
-    header_index = cm.skip_rows + next(i for i, ln in enumerate(lines[cm.skip_rows :]) if ln == header)
-    _check_row_lengths(
-        path,
-        text,
-        header_index=header_index,
-        ncols=len(columns),
-        delim=delim,
-        complete=len(head) < HEAD_BYTES,
-    )
-    if delim != " ":
-        long_row = _first_long_row(
-            path, header_index=header_index, ncols=len(columns), delim=delim, comment=cm.comment
-        )
-        if long_row is not None:
-            raise FormatError(
-                describe(
-                    "rows do not match the header",
-                    file=path,
-                    expected=f"{len(columns)} cells per row separated by {delim!r}, like the header",
-                    found=f"{long_row[1]} cells on line {long_row[0]}",
-                    fix="check the delimiter (option delimiter=) and repair merged rows",
-                )
-            )
-    look = _Lookup(columns)
-    listing = ", ".join(repr(c) for c in columns)
-    if len(columns) > 40:
-        listing = ", ".join(repr(c) for c in columns[:40]) + f", ... ({len(columns)} columns)"
-
-    # resolve the needed columns for every stream
-    plan: list[tuple[StreamSpec, dict[str, list[str]]]] = []
-    needed: dict[str, str] = {}  # file column -> kind ("num" or "str" or "int")
-    for spec in cm.streams:
-        resolved: dict[str, list[str]] = {}
-        missing: list[str] = []
-        if spec.time is not None:
-            c = look.get(spec.time.column)
-            if c is None:
-                if spec.optional:
-                    log0.append(
-                        f"stream {spec.name!r}: time column {spec.time.column!r} absent, stream skipped"
-                    )
-                    continue
-                missing.append(spec.time.column)
-            else:
-                resolved["time"] = [c]
-            if spec.time.fine is not None:
-                cf = look.get(spec.time.fine)
-                if cf is None:
-                    missing.append(spec.time.fine)
-                else:
-                    resolved["time_fine"] = [cf]
-        for q in ("acc", "gyr", "quat", "euler"):
-            qs: QuantitySpec | None = getattr(spec, q)
-            if qs is None:
-                continue
-            # acc/gyr: an empty column name marks an axis the logger does not record (NaN)
-            blank_ok = q in ("acc", "gyr")
-            found_cols = [("" if (blank_ok and c == "") else look.get(c)) for c in qs.columns]
-            ok_cols = [c for c in found_cols if c is not None]
-            if ok_cols and not any(ok_cols):
-                raise _err(
-                    "every axis is blank",
-                    where,
-                    f"{spec.name}.{q}.columns",
-                    "at least one column name",
-                    qs.columns,
-                )
-            if len(ok_cols) == len(found_cols):
-                resolved[q] = ok_cols
-            elif qs.optional and not ok_cols:
-                log0.append(f"stream {spec.name!r}: {q} columns absent (optional)")
-            else:
-                missing += [c for c, r in zip(qs.columns, found_cols, strict=True) if r is None]
-        extras_spec: dict[str, tuple[str, str, float]] = {}
-        if spec.extras == "*":
-            used = {c for v in resolved.values() if v for c in v} | {"t_s"}
-            extras_spec = {c: (c, "", 1.0) for c in columns if c not in used}
-        elif isinstance(spec.extras, dict):
-            extras_spec = dict(spec.extras)
-        for k, (c, u, sc) in list(extras_spec.items()):
-            rc = look.get(c)
-            if rc is None:
-                missing.append(c)
-            else:
-                extras_spec[k] = (rc, u, sc)
-        if missing:
-            raise FormatError(
-                describe(
-                    f"columns missing for stream {spec.name or path.stem!r}",
-                    file=path,
-                    field=", ".join(missing),
-                    expected="the columns named in the column map",
-                    found=(
-                        "a single column " + repr(columns[0][:80]) + f": is the delimiter {delim!r} right?"
-                    )
-                    if len(columns) == 1
-                    else "the columns " + listing,
-                    fix="correct the column names in the map (they must match the header exactly, "
-                    "case aside) or pass delimiter=",
-                )
-            )
-        if not any(k in resolved for k in ("acc", "gyr", "quat", "euler")) and not extras_spec:
-            if spec.optional:
-                continue
-            raise FormatError(
-                describe(
-                    f"stream {spec.name or path.stem!r} has no data columns",
-                    file=path,
-                    expected="acc, gyr, quat, euler or extras columns in the map that exist in the file",
-                    found="the columns " + listing,
-                )
-            )
-        plan.append((spec, resolved))
-        spec.extras = extras_spec
-        for k, cols in resolved.items():
-            kind = "num"
-            if k == "time" and spec.time is not None and spec.time.unit in ("datetime", "ns", "us"):
-                kind = "str"
-            if k == "time_fine" and spec.time is not None and spec.time.fine_unit in ("ns", "us"):
-                kind = "str"
-            for c in cols:
-                if c:
-                    needed[c] = "str" if needed.get(c) == "str" or kind == "str" else "num"
-        for _k, (c, _u, _s) in extras_spec.items():
-            needed.setdefault(c, "num")
-    if not plan:
-        raise FormatError(
-            describe(
-                "no stream of the column map matches this file",
-                file=path,
-                expected="the columns of at least one stream",
-                found="the columns " + listing,
-            )
-        )
-
-    df = _read_csv(path, delim=delim, cm=cm, header_index=header_index, needed=needed, columns=columns)
+    cm, log = _resolve_map(path, text, options)
+    layout = _layout(path, text, cm, complete=len(head) < HEAD_BYTES)
+    plan, needed = _plan(path, cm, layout, log)
+    df = _read_csv(path, layout=layout, cm=cm, needed=needed)
     if len(df) == 0:
         raise FormatError(
             describe(
@@ -981,109 +357,384 @@ def read(path: Path, **options: Any) -> list[Stream]:
             )
         )
     multi = len(plan) > 1
-    streams: list[Stream] = []
-    for spec, resolved in plan:
-        log = [*log0, f"columns: delimiter {delim!r}, {len(columns)} columns, {len(df)} rows"]
-        findings: list[Finding] = []
-        sname = spec.name or path.stem
-        rows = np.ones(len(df), dtype=bool)
-        t_s, epoch_ns, clock = _times(
-            path,
-            df,
-            spec=spec,
-            resolved=resolved,
-            log=log,
-            sname=sname,
-            findings=findings,
-            row_at=lambda i: _where_row(path, cm, header_index, i),
-        )
-        if multi and spec.time is not None:
-            # several streams share the file: rows without this stream's time belong to others
-            rows = np.isfinite(t_s)
-            if not rows.all():
-                log.append(
-                    f"{int((~rows).sum())} rows without a {spec.time.column!r} value belong to other streams"
-                )
-        arrays: dict[str, FloatArray | None] = {"acc": None, "gyr": None, "quat": None}
-        for q, table in (("acc", ACC_UNITS), ("gyr", GYR_UNITS)):
-            qs = getattr(spec, q)
-            if resolved.get(q):
-                unit = qs.unit or ("m/s2" if q == "acc" else "rad/s")
-                arrays[q] = _axes_block(df, resolved[q], qs, _unit(unit, table, q, where, sname), path)
-                log.append(f"{q} from {_describe_columns(resolved[q], qs)} in {unit}")
-        if resolved.get("quat"):
-            qs = spec.quat
-            assert qs is not None
-            order = (qs.order or "wxyz").lower()
-            if sorted(order) != sorted("wxyz"):
-                raise _err(
-                    "invalid quaternion order",
-                    where,
-                    f"{sname}.quat.order",
-                    "a permutation of 'wxyz' such as 'wxyz' or 'xyzw'",
-                    qs.order,
-                )
-            qv = _num_block(df, resolved["quat"], path)
-            arrays["quat"] = qv[:, [order.index(c) for c in "xyzw"]]
-            log.append(f"orientation from quaternion columns {', '.join(resolved['quat'])} (order {order})")
-        if resolved.get("euler"):
-            qs = spec.euler
-            assert qs is not None
-            arrays["quat"] = _euler_to_quat(df, resolved["euler"], qs, path, sname, findings)
-            log.append(
-                f"orientation from Euler angles {', '.join(resolved['euler'])} "
-                f"({qs.unit or 'deg'}, sequence {qs.order or 'ZYX'})"
+    return [
+        _stream(path, df, p, layout, cm, log, multi=multi, allow_unsorted=bool(options.allow_unsorted))
+        for p in plan
+    ]
+
+
+# ------------------------------------------------------------------------------------------ layout
+@dataclass(frozen=True)
+class _Layout:
+    """Where the table is: the header's columns, its delimiter and its line (0-based)."""
+
+    columns: list[str]
+    delimiter: str
+    header_index: int
+
+    def listing(self) -> str:
+        """The header's columns for error messages (the first 40)."""
+        if len(self.columns) > 40:
+            return ", ".join(repr(c) for c in self.columns[:40]) + f", ... ({len(self.columns)} columns)"
+        return ", ".join(repr(c) for c in self.columns)
+
+
+def _layout(path: Path, text: str, cm: ColumnMap, *, complete: bool) -> _Layout:
+    """The header line (after ``skip_rows``, empty and comment lines), the delimiter (the map's or
+    detected) and the check that no row is longer than the header."""
+    header = header_line(text, cm.comment, cm.skip_rows)
+    if header is None:
+        raise FormatError(
+            describe(
+                "no header line",
+                file=path,
+                expected="a line of column names",
+                found="only empty or comment lines",
             )
-        extras: dict[str, FloatArray] = {}
-        units: dict[str, str] = {}
-        assert isinstance(spec.extras, dict)
-        for k, (c, u, s) in spec.extras.items():
-            key = sanitize_name(k)
-            extras[key] = _num_block(df, [c], path)[:, 0] * s
-            units[key] = u.replace("/", "_").replace("^", "").replace(" ", "")
-        if multi and not rows.all():
-            t_s = t_s[rows]
-            arrays = {k: (None if v is None else v[rows]) for k, v in arrays.items()}
-            extras = {k: v[rows] for k, v in extras.items()}
-        stream = build_stream(
-            name=sname,
-            t_s=t_s,
-            epoch_ns=epoch_ns,
-            acc=arrays["acc"],
-            gyr=arrays["gyr"],
-            quat=arrays["quat"],
-            quat_order="xyzw",
-            allow_unsorted=bool(options.get("allow_unsorted", False)),
-            findings=findings,
-            log=log,
-            extras=extras,
-            extras_units=units,
-            source=where,
-            format="columns",
-            device=sname,
-            clock=spec.clock or clock,
-            nominal_rate_hz=spec.rate_hz,
-            reference_frame=spec.reference_frame,
-            sensor_axes=spec.sensor_axes,
-            vector_frame=spec.vector_frame,
         )
-        streams.append(stream)
-    return streams
-
-
-def _unit(unit: str, table: Mapping[str, float], q: str, where: str, sname: str) -> float:
-    key = str(unit).strip().lower().replace(" ", "")
-    if key not in table:
-        raise _err(
-            f"unknown unit for {q}", where, f"{sname}.{q}.unit", " / ".join(dict.fromkeys(table)), unit
+    delim = cm.delimiter or detect_delimiter(header)
+    columns = split_header(header, delim)
+    lines = text.splitlines()
+    header_index = cm.skip_rows + next(i for i, ln in enumerate(lines[cm.skip_rows :]) if ln == header)
+    ncols = len(columns)
+    _check_row_lengths(path, text, header_index=header_index, ncols=ncols, delim=delim, complete=complete)
+    if delim != " ":
+        long_row = _first_long_row(
+            path, header_index=header_index, ncols=ncols, delim=delim, comment=cm.comment
         )
-    return table[key]
+        if long_row is not None:
+            raise FormatError(
+                describe(
+                    "rows do not match the header",
+                    file=path,
+                    expected=f"{ncols} cells per row separated by {delim!r}, like the header",
+                    found=f"{long_row[1]} cells on line {long_row[0]}",
+                    fix="check the delimiter (option delimiter=) and repair merged rows",
+                )
+            )
+    return _Layout(columns, delim, header_index)
 
 
-def _read_csv(
-    path: Path, *, delim: str, cm: ColumnMap, header_index: int, needed: Mapping[str, str], columns: list[str]
-) -> pd.DataFrame:
+# ------------------------------------------------------------------------------------------ plan
+@dataclass
+class _Planned:
+    """One stream to read: its spec, the file columns of each of its quantities (``"time"``,
+    ``"time_fine"``, ``"acc"`` ..., ``""`` for an axis not recorded) and its extras
+    (key → (file column, unit, scale))."""
+
+    spec: StreamSpec
+    resolved: dict[str, list[str]]
+    extras: dict[str, tuple[str, str, float]] = field(default_factory=dict)
+
+
+def _plan(
+    path: Path, cm: ColumnMap, layout: _Layout, log: list[str]
+) -> tuple[list[_Planned], dict[str, str]]:
+    """The streams of the map that the file holds (optional ones without their columns are skipped,
+    logged) and the columns to read, each ``"num"`` or ``"str"`` (integer ns and date-times)."""
+    look = _Lookup(layout.columns)
+    plan: list[_Planned] = []
+    needed: dict[str, str] = {}
+    for spec in cm.streams:
+        planned = _plan_stream(path, spec, look, layout, log)
+        if planned is None:
+            continue
+        plan.append(planned)
+        spec.extras = planned.extras
+        _add_needed(planned, needed)
+    if not plan:
+        raise FormatError(
+            describe(
+                "no stream of the column map matches this file",
+                file=path,
+                expected="the columns of at least one stream",
+                found="the columns " + layout.listing(),
+            )
+        )
+    return plan, needed
+
+
+def _plan_stream(
+    path: Path, spec: StreamSpec, look: _Lookup, layout: _Layout, log: list[str]
+) -> _Planned | None:
+    """The file columns of one stream, or ``None`` for an optional stream the file does not hold;
+    columns missing for a stream that is not optional are refused."""
+    resolved: dict[str, list[str]] = {}
+    missing: list[str] = []
+    if not _resolve_time(spec, look, resolved, missing, log):
+        return None
+    _resolve_quantities(str(path), spec, look, resolved, missing, log)
+    extras = _resolve_extras(spec, look, layout.columns, resolved, missing)
+    if missing:
+        raise _missing_error(path, spec, missing, layout)
+    if not any(k in resolved for k in ("acc", "gyr", "quat", "euler")) and not extras:
+        if spec.optional:
+            return None
+        raise FormatError(
+            describe(
+                f"stream {spec.name or path.stem!r} has no data columns",
+                file=path,
+                expected="acc, gyr, quat, euler or extras columns in the map that exist in the file",
+                found="the columns " + layout.listing(),
+            )
+        )
+    return _Planned(spec, resolved, extras)
+
+
+def _resolve_time(
+    spec: StreamSpec, look: _Lookup, resolved: dict[str, list[str]], missing: list[str], log: list[str]
+) -> bool:
+    """The time (and fine time) columns; ``False`` when an optional stream's time column is absent."""
+    if spec.time is None:
+        return True
+    c = look.get(spec.time.column)
+    if c is None:
+        if spec.optional:
+            log.append(f"stream {spec.name!r}: time column {spec.time.column!r} absent, stream skipped")
+            return False
+        missing.append(spec.time.column)
+    else:
+        resolved["time"] = [c]
+    if spec.time.fine is not None:
+        cf = look.get(spec.time.fine)
+        if cf is None:
+            missing.append(spec.time.fine)
+        else:
+            resolved["time_fine"] = [cf]
+    return True
+
+
+def _resolve_quantities(
+    where: str,
+    spec: StreamSpec,
+    look: _Lookup,
+    resolved: dict[str, list[str]],
+    missing: list[str],
+    log: list[str],
+) -> None:
+    """The columns of acc, gyr, quat and euler (an empty acc/gyr name: an axis not recorded)."""
+    for q in ("acc", "gyr", "quat", "euler"):
+        qs: QuantitySpec | None = getattr(spec, q)
+        if qs is None:
+            continue
+        blank_ok = q in ("acc", "gyr")
+        found_cols = [("" if (blank_ok and c == "") else look.get(c)) for c in qs.columns]
+        ok_cols = [c for c in found_cols if c is not None]
+        if ok_cols and not any(ok_cols):
+            raise map_error(
+                "every axis is blank",
+                where,
+                f"{spec.name}.{q}.columns",
+                "at least one column name",
+                qs.columns,
+            )
+        if len(ok_cols) == len(found_cols):
+            resolved[q] = ok_cols
+        elif qs.optional and not ok_cols:
+            log.append(f"stream {spec.name!r}: {q} columns absent (optional)")
+        else:
+            missing += [c for c, r in zip(qs.columns, found_cols, strict=True) if r is None]
+
+
+def _resolve_extras(
+    spec: StreamSpec, look: _Lookup, columns: list[str], resolved: Mapping[str, list[str]], missing: list[str]
+) -> dict[str, tuple[str, str, float]]:
+    """The extras' file columns (``extras = "*"``: every column no quantity uses, but ``t_s``)."""
+    extras: dict[str, tuple[str, str, float]] = {}
+    if spec.extras == "*":
+        used = {c for v in resolved.values() if v for c in v} | {"t_s"}
+        extras = {c: (c, "", 1.0) for c in columns if c not in used}
+    elif isinstance(spec.extras, dict):
+        extras = dict(spec.extras)
+    for k, (c, u, sc) in list(extras.items()):
+        rc = look.get(c)
+        if rc is None:
+            missing.append(c)
+        else:
+            extras[k] = (rc, u, sc)
+    return extras
+
+
+def _missing_error(path: Path, spec: StreamSpec, missing: list[str], layout: _Layout) -> FormatError:
+    one = len(layout.columns) == 1
+    return FormatError(
+        describe(
+            f"columns missing for stream {spec.name or path.stem!r}",
+            file=path,
+            field=", ".join(missing),
+            expected="the columns named in the column map",
+            found=(
+                "a single column "
+                + repr(layout.columns[0][:80])
+                + f": is the delimiter {layout.delimiter!r} right?"
+            )
+            if one
+            else "the columns " + layout.listing(),
+            fix="correct the column names in the map (they must match the header exactly, "
+            "case aside) or pass delimiter=",
+        )
+    )
+
+
+def _add_needed(planned: _Planned, needed: dict[str, str]) -> None:
+    """Record the columns a stream reads: as text (``"str"``) for date-times and integer ns or µs (kept
+    exact), else as numbers (``"num"``); a column read as text by any stream stays text."""
+    ts = planned.spec.time
+    for k, cols in planned.resolved.items():
+        kind = "num"
+        if k == "time" and ts is not None and ts.unit in ("datetime", "ns", "us"):
+            kind = "str"
+        if k == "time_fine" and ts is not None and ts.fine_unit in ("ns", "us"):
+            kind = "str"
+        for c in cols:
+            if c:
+                needed[c] = "str" if needed.get(c) == "str" or kind == "str" else "num"
+    for c, _u, _s in planned.extras.values():
+        needed.setdefault(c, "num")
+
+
+# ------------------------------------------------------------------------------------------ streams
+def _stream(
+    path: Path,
+    df: pd.DataFrame,
+    planned: _Planned,
+    layout: _Layout,
+    cm: ColumnMap,
+    log0: list[str],
+    *,
+    multi: bool,
+    allow_unsorted: bool,
+) -> Stream:
+    """One stream of the table: times, then acc, gyr and orientation, then extras; with several
+    streams in the file, the rows without this stream's time belong to the others."""
+    from msdata.stream import build_stream
+
+    spec, resolved = planned.spec, planned.resolved
+    log = [*log0, f"columns: delimiter {layout.delimiter!r}, {len(layout.columns)} columns, {len(df)} rows"]
+    findings: list[Finding] = []
+    sname = spec.name or path.stem
+    t_s, epoch_ns, clock = _times(
+        path,
+        df,
+        spec=spec,
+        resolved=resolved,
+        log=log,
+        sname=sname,
+        findings=findings,
+        row_at=lambda i: _where_row(path, cm, layout.header_index, i),
+    )
+    rows = _own_rows(t_s, spec, log) if multi else None
+    arrays = _quantities(path, df, spec, resolved, sname, findings, log)
+    extras, units = _extra_columns(df, planned.extras)
+    if rows is not None and not rows.all():
+        t_s = t_s[rows]
+        arrays = {k: (None if v is None else v[rows]) for k, v in arrays.items()}
+        extras = {k: v[rows] for k, v in extras.items()}
+    return build_stream(
+        name=sname,
+        t_s=t_s,
+        epoch_ns=epoch_ns,
+        acc=arrays["acc"],
+        gyr=arrays["gyr"],
+        quat=arrays["quat"],
+        quat_order="xyzw",
+        allow_unsorted=allow_unsorted,
+        findings=findings,
+        log=log,
+        extras=extras,
+        extras_units=units,
+        source=str(path),
+        format="columns",
+        device=sname,
+        clock=spec.clock or clock,
+        nominal_rate_hz=spec.rate_hz,
+        reference_frame=spec.reference_frame,
+        sensor_axes=spec.sensor_axes,
+        vector_frame=spec.vector_frame,
+    )
+
+
+def _own_rows(t_s: FloatArray, spec: StreamSpec, log: list[str]) -> NDArray[np.bool_] | None:
+    """The rows with this stream's time (``None`` for a stream timed by its row index)."""
+    if spec.time is None:
+        return None
+    rows = np.isfinite(t_s)
+    if not rows.all():
+        log.append(f"{int((~rows).sum())} rows without a {spec.time.column!r} value belong to other streams")
+    return rows
+
+
+def _quantities(
+    path: Path,
+    df: pd.DataFrame,
+    spec: StreamSpec,
+    resolved: Mapping[str, list[str]],
+    sname: str,
+    findings: list[Finding],
+    log: list[str],
+) -> dict[str, FloatArray | None]:
+    """acc and gyr in SI (signs, scales, axis order), and the orientation as quaternions (x, y, z, w)
+    from quaternion or Euler columns."""
+    where = str(path)
+    arrays: dict[str, FloatArray | None] = {"acc": None, "gyr": None, "quat": None}
+    for q, table, default in (("acc", ACC_UNITS, "m/s2"), ("gyr", GYR_UNITS, "rad/s")):
+        qs: QuantitySpec | None = getattr(spec, q)
+        if qs is not None and resolved.get(q):
+            unit = qs.unit or default
+            factor = unit_factor(unit, table, q, where, field=f"{sname}.{q}.unit")
+            arrays[q] = _axes_block(df, resolved[q], qs, factor, path)
+            log.append(f"{q} from {_describe_columns(resolved[q], qs)} in {unit}")
+    if spec.quat is not None and resolved.get("quat"):
+        arrays["quat"] = _quat_columns(df, resolved["quat"], spec.quat, where, sname, path)
+        log.append(
+            f"orientation from quaternion columns {', '.join(resolved['quat'])} "
+            f"(order {(spec.quat.order or 'wxyz').lower()})"
+        )
+    if spec.euler is not None and resolved.get("euler"):
+        arrays["quat"] = _euler_to_quat(df, resolved["euler"], spec.euler, path, sname, findings)
+        log.append(
+            f"orientation from Euler angles {', '.join(resolved['euler'])} "
+            f"({spec.euler.unit or 'deg'}, sequence {spec.euler.order or 'ZYX'})"
+        )
+    return arrays
+
+
+def _quat_columns(
+    df: pd.DataFrame, cols: list[str], qs: QuantitySpec, where: str, sname: str, path: Path
+) -> FloatArray:
+    """Quaternion columns in the map's component order, as (x, y, z, w)."""
+    order = (qs.order or "wxyz").lower()
+    if sorted(order) != sorted("wxyz"):
+        raise map_error(
+            "invalid quaternion order",
+            where,
+            f"{sname}.quat.order",
+            "a permutation of 'wxyz' such as 'wxyz' or 'xyzw'",
+            qs.order,
+        )
+    qv = _num_block(df, cols, path)
+    return qv[:, [order.index(c) for c in "xyzw"]]
+
+
+def _extra_columns(
+    df: pd.DataFrame, extras_spec: Mapping[str, tuple[str, str, float]]
+) -> tuple[dict[str, FloatArray], dict[str, str]]:
+    """The extras (each column times its scale) and their units (``m/s`` → ``m_s``)."""
+    extras: dict[str, FloatArray] = {}
+    units: dict[str, str] = {}
+    for k, (c, u, s) in extras_spec.items():
+        key = sanitize_name(k)
+        extras[key] = df[c].to_numpy(dtype=np.float64) * s
+        units[key] = u.replace("/", "_").replace("^", "").replace(" ", "")
+    return extras, units
+
+
+def _read_csv(path: Path, *, layout: _Layout, cm: ColumnMap, needed: Mapping[str, str]) -> pd.DataFrame:
+    """The needed columns of the table (numbers as float64, text columns as str); a non-numeric cell in
+    a numeric column is refused with its line."""
     import pandas as pd
+
+    delim, header_index, columns = layout.delimiter, layout.header_index, layout.columns
 
     dtype: dict[str, Any] = {c: (str if k == "str" else np.float64) for c, k in needed.items()}
     kw: dict[str, Any] = {
@@ -1174,7 +825,7 @@ def _times(
     df: pd.DataFrame,
     *,
     spec: StreamSpec,
-    resolved: Mapping[str, list[str] | None],
+    resolved: Mapping[str, list[str]],
     log: list[str],
     sname: str,
     findings: list[Finding],
@@ -1197,9 +848,7 @@ def _times(
             )
         log.append(f"no time column: times from the row index at {spec.rate_hz:g} Hz")
         return np.arange(n, dtype=np.float64) / spec.rate_hz, 0, "row index"
-    cols = resolved["time"]
-    assert cols is not None
-    col = cols[0]
+    col = resolved["time"][0]
     ts = spec.time
     ns, valid = _time_ns(path, df[col], col, ts.unit, ts, sname, log, row_at)
     clock = f"{col} (UTC)" if ts.unit == "datetime" else col
@@ -1371,8 +1020,8 @@ def _datetime_ns(
     if getattr(dt.dt, "tz", None) is None:
         try:
             dt = dt.dt.tz_localize(ts.timezone)
-        except Exception as err:
-            raise _err(
+        except (LookupError, ValueError) as err:  # zoneinfo's ZoneInfoNotFoundError is a KeyError
+            raise map_error(
                 "unknown time zone",
                 str(path),
                 f"{sname}.time.timezone",
@@ -1391,14 +1040,14 @@ def _euler_to_quat(
 
     order = qs.order or "ZYX"
     if not re.fullmatch(r"[XYZ]{3}|[xyz]{3}", order):
-        raise _err(
+        raise map_error(
             "invalid Euler sequence",
             str(path),
             f"{sname}.euler.order",
             "three axes, upper case = intrinsic (e.g. 'ZYX' = yaw, pitch, roll), lower case = extrinsic",
             order,
         )
-    f = _unit(qs.unit or "deg", ANGLE_UNITS, "euler", str(path), sname)
+    f = unit_factor(qs.unit or "deg", ANGLE_UNITS, "euler", str(path), field=f"{sname}.euler.unit")
     ang = _num_block(df, cols, path) * (f * qs.factors())
     found = mask_angles(ang, f"the Euler angles {', '.join(cols)}", str(path), degrees=False)
     if found is not None:
@@ -1408,3 +1057,233 @@ def _euler_to_quat(
     if ok.any():
         q[ok] = Rotation.from_euler(order, ang[ok]).as_quat()
     return q
+
+
+# ------------------------------------------------------------------------------------------ writer
+def _resolve_streams(
+    streams: Stream | Sequence[Stream] | Mapping[str, Stream], specs: Sequence[Any]
+) -> list[tuple[Any, Stream]]:
+    from msdata.stream import Stream
+
+    if isinstance(streams, Stream):
+        streams = [streams]
+    pairs: list[tuple[Any, Stream]] = []
+    if isinstance(streams, Mapping):
+        for spec in specs:
+            if spec.name in streams:
+                pairs.append((spec, streams[spec.name]))
+            elif not spec.optional:
+                raise ParameterError(
+                    describe(
+                        "no stream for a column-map stream",
+                        field=spec.name,
+                        expected="a stream under every non-optional name of the map",
+                        found="streams " + ", ".join(repr(k) for k in streams),
+                    )
+                )
+        return pairs
+    seq = list(streams)
+    if len(seq) > len(specs):
+        raise ParameterError(
+            describe(
+                "more streams than the column map describes",
+                field="streams",
+                expected=f"at most {len(specs)}",
+                found=str(len(seq)),
+            )
+        )
+    return list(zip(specs[: len(seq)], seq, strict=True))
+
+
+def write_columns_csv(
+    path: PathLike,
+    streams: Stream | Sequence[Stream] | Mapping[str, Stream],
+    column_map: Any,
+    *,
+    delimiter: str | None = None,
+    decimals: int | None = 9,
+) -> Path:
+    """Write streams as a delimited text file laid out by a column map (the reader's inverse).
+
+    Parameters
+    ----------
+    path
+        Output file (written atomically).
+    streams
+        One stream, a list (matched to the map's streams in order) or a mapping ``{map stream name: stream}``.
+        Streams of different lengths share rows from the top; shorter ones leave empty cells.
+    column_map
+        A TOML path, a dict of the TOML structure, a :class:`~msdata.io.columnmap.ColumnMap`, or a preset
+        name (``"intersense_ic3"``, ``"sensorlog"``, ``"msdata"``). Units, signs (``-name``), axis orders
+        and scales of the map are applied in reverse (SI → g, deg/s, deg ...); blank columns are not
+        written; Euler angles are computed from ``quat``; a ``time.fine`` column gets the time since the
+        stream's first sample (a date-time ``format`` without ``%f`` truncates, as loggers do).
+    delimiter
+        Override the map's delimiter (default ``","``).
+    decimals
+        Round values to this many decimals (``None``: full precision).
+    """
+    cm = _writer_map(column_map)
+    pairs = _resolve_streams(streams, cm.streams)
+    if not pairs:
+        raise ParameterError(
+            describe("nothing to write", field="streams", expected="at least one stream", found="none")
+        )
+    table = _OutTable(max(s.n_samples for _, s in pairs), decimals)
+    for spec, s in pairs:
+        _put_time(table, spec, s)
+        _put_vectors(table, spec, s)
+        _put_orientation(table, spec, s)
+        _put_extras(table, spec, s)
+    if not table.cols:
+        raise ParameterError(
+            describe("the column map selects no column", field="column_map", expected="columns", found="none")
+        )
+    out = Path(path)
+    with atomic_path(out) as tmp, tmp.open("wb") as fh:
+        write_table(fh, table.cols, delimiter or cm.delimiter or ",", "")
+    return out
+
+
+def _writer_map(column_map: Any) -> ColumnMap:
+    """The map to write by: a :class:`ColumnMap`, a preset name (when no file has that name), a TOML
+    path or a dict."""
+    if isinstance(column_map, ColumnMap):
+        return column_map
+    if (
+        isinstance(column_map, str)
+        and column_map.lower() in (*PRESETS, *PRESET_ALIASES)
+        and not Path(column_map).exists()
+    ):
+        return parse_column_map({"preset": column_map})
+    return parse_column_map(column_map)
+
+
+class _OutTable:
+    """The columns being written: each padded to the longest stream (NaN, or empty text), rounded."""
+
+    def __init__(self, nrows: int, decimals: int | None) -> None:
+        self.nrows = nrows
+        self.decimals = decimals
+        self.cols: dict[str, Any] = {}
+
+    def pad(self, a: NDArray[Any]) -> NDArray[Any]:
+        """``a`` padded to :attr:`nrows` rows (integers become floats, so that NaN can pad them)."""
+        if a.shape[0] == self.nrows:
+            return a
+        if a.dtype.kind in "iu":
+            a = a.astype(np.float64)
+        out = np.full((self.nrows, *a.shape[1:]), np.nan, dtype=a.dtype if a.dtype.kind == "f" else object)
+        out[: a.shape[0]] = a
+        return out
+
+    def put(self, column: str, values: NDArray[Any]) -> None:
+        """A numeric column, rounded to the table's decimals and padded."""
+        self.cols[column] = self.pad(values if self.decimals is None else np.round(values, self.decimals))
+
+
+def _put_time(table: _OutTable, spec: StreamSpec, s: Stream) -> None:
+    """The time column in the map's unit (date-times as text) and a fine elapsed column."""
+    if spec.time is None:
+        return
+    ns = absolute_ns(s)
+    ts = spec.time
+    if ts.unit == "datetime":
+        vals: Any = table.pad(np.asarray(_datetime_text(ns, ts), dtype=object))
+        table.cols[ts.column] = [None if (isinstance(v, float) and np.isnan(v)) else v for v in vals]
+    elif ts.unit == "ns":
+        table.cols[ts.column] = (
+            table.pad(ns) if s.n_samples == table.nrows else table.pad(ns.astype(np.float64))
+        )
+    else:
+        f = TIME_UNITS[ts.unit]
+        # exact integer part and rounded fraction, so large epochs keep their precision
+        table.cols[ts.column] = table.pad(np.round(ns.astype(np.float64) * (1e-9 / f), 9))
+    if ts.fine:
+        # a fine elapsed clock: time since the stream's first sample, in its unit
+        fine = (ns - ns[0]).astype(np.float64) * (1e-9 / TIME_UNITS[ts.fine_unit])
+        table.cols[ts.fine] = table.pad(np.round(fine, 9))
+
+
+def _datetime_text(ns: NDArray[np.int64], ts: TimeSpec) -> Any:
+    """Date-time strings of absolute ns in the map's time zone and format (default ISO 8601 with µs)."""
+    import pandas as pd
+
+    dt = pd.to_datetime(ns, unit="ns", utc=True).tz_convert(ts.timezone)
+    if ts.format:
+        return dt.strftime(ts.format)
+    return dt.tz_localize(None).strftime("%Y-%m-%dT%H:%M:%S.%f")
+
+
+def _missing(spec: StreamSpec, q: str, expected: str, what: str) -> ParameterError:
+    return ParameterError(
+        describe(
+            f"stream has no {what} for the map", field=f"{spec.name}.{q}", expected=expected, found="None"
+        )
+    )
+
+
+def _put_vectors(table: _OutTable, spec: StreamSpec, s: Stream) -> None:
+    """acc and gyr in the map's units, signs, scales and axis order (blank columns not written)."""
+    for q, units, default, arr in (("acc", ACC_UNITS, "m/s2", s.acc), ("gyr", GYR_UNITS, "rad/s", s.gyr)):
+        qs: QuantitySpec | None = getattr(spec, q)
+        if qs is None:
+            continue
+        if arr is None:
+            if qs.optional:
+                continue
+            raise _missing(spec, q, q, q)
+        f = unit_factor(qs.unit or default, units, q, field=f"{spec.name}.{q}.unit") * qs.factors()
+        for i, (c, axis) in enumerate(zip(qs.columns, qs.axis_order(), strict=True)):
+            if c:  # a blank column is an axis the logger does not record
+                table.put(c, np.asarray(arr[:, axis]) / f[i])
+
+
+def _put_orientation(table: _OutTable, spec: StreamSpec, s: Stream) -> None:
+    """Quaternion columns in the map's component order, or Euler angles of the map's sequence."""
+    for q in ("quat", "euler"):
+        qs: QuantitySpec | None = getattr(spec, q)
+        if qs is not None and s.quat is None and not qs.optional:
+            raise _missing(spec, q, "quat", "orientation")
+    if s.quat is None:
+        return
+    qx = np.asarray(s.quat)
+    if spec.quat is not None:
+        order = (spec.quat.order or "wxyz").lower()
+        for c, comp in zip(spec.quat.columns, order, strict=True):
+            table.put(c, qx[:, "xyzw".index(comp)])
+    if spec.euler is not None:
+        from scipy.spatial.transform import Rotation
+
+        ok = np.isfinite(qx).all(axis=1)
+        ang = np.full((s.n_samples, 3), np.nan)
+        if ok.any():
+            ang[ok] = Rotation.from_quat(qx[ok]).as_euler(spec.euler.order or "ZYX")
+        unit = spec.euler.unit or "deg"
+        f = unit_factor(unit, ANGLE_UNITS, "euler", field=f"{spec.name}.euler.unit") * spec.euler.factors()
+        for i, c in enumerate(spec.euler.columns):
+            table.put(c, ang[:, i] / f[i])
+
+
+def _put_extras(table: _OutTable, spec: StreamSpec, s: Stream) -> None:
+    """The map's extras (divided by their scale), or every extra as ``<key>_<unit>`` for ``"*"``."""
+    if isinstance(spec.extras, dict):
+        for key, (c, _u, sc) in spec.extras.items():
+            if key in s.extras:
+                table.put(c, np.asarray(s.extras[key]) / sc)
+    elif spec.extras == "*":
+        for key, v in s.extras.items():
+            unit = s.extras_units.get(key)
+            table.cols[f"{key}_{unit}" if unit and not key.endswith(unit) else key] = table.pad(np.asarray(v))
+
+
+READER = register(
+    "columns",
+    "generic IMU CSV with a column map (columns=map.toml, a <file>.columns.toml sidecar or a preset)",
+    options=ColumnsOptions,
+    sniff=sniff,
+    read=read,
+    write=write_columns_csv,
+    suffixes=(".csv", ".txt", ".tsv"),
+    aliases=("csv", "column", "intersense"),
+)

@@ -11,28 +11,72 @@ Channels that become streams:
   sensor_msgs/Imu or its first message looks like one.
 
 Any other channel is skipped; a channel that cannot be decoded is skipped with an ``info`` finding and
-never stops the import. Conventions as in :mod:`msdata.io.rosbag` (covariance[0] = −1 = not provided,
-leading slash of frame_id stripped, ``clock="header"`` or ``"log"``).
+never stops the import. A file without a readable summary is read linearly; when reading stops early
+(a truncated file), the complete chunks are kept. Conventions as in :mod:`msdata.io.imu`
+(covariance[0] = −1 = not provided, leading slash of frame_id stripped, ``clock="header"`` or
+``"log"``).
 """
 
 from __future__ import annotations
 
 import json
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Iterator, Mapping, Sequence
+from dataclasses import dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, BinaryIO
 
 import numpy as np
+from numpy.typing import NDArray
 
 from msdata.errors import Finding, FormatError, ParameterError, describe
-from msdata.io._common import check_choice
-from msdata.io.rosbag import IMU_TYPES, MCAP_MAGIC, ImuArrays, imu_stream, in_rosbag2_folder
-from msdata.stream import REFERENCE_FRAMES
+from msdata.fileio import atomic_path
+from msdata.io._common import (
+    DecodeError,
+    Library,
+    PathLike,
+    check_choice,
+    check_reference_frame,
+    error_text,
+    library_errors,
+    same_topic,
+    topic_list,
+)
+from msdata.io.imu import (
+    CLOCKS,
+    IMU_TYPES,
+    ImuArrays,
+    ImuRow,
+    check_topics,
+    imu_row,
+    imu_row_from_json,
+    imu_stream,
+    looks_like_imu,
+    merged_order,
+    message_plan,
+)
+from msdata.io.registry import register
+from msdata.io.rosbag import MCAP_MAGIC, in_rosbag2_folder
 
 if TYPE_CHECKING:
     from msdata.stream import Stream
 
-__all__ = ["imu_row_from_json", "read", "sniff"]
+__all__ = ["READER", "McapOptions", "read", "sniff", "write_mcap"]
+
+FloatArray = NDArray[np.float64]
+
+
+@dataclass(frozen=True)
+class McapOptions:
+    """Options of the ``mcap`` reader."""
+
+    topic: str | Sequence[str] | None = None
+    """A topic or a list of topics (leading slash optional); default every IMU channel."""
+    clock: str = "header"
+    """``"header"`` (``header.stamp``) or ``"log"`` (the MCAP message ``log_time``)."""
+    reference_frame: str = "ENU"
+    """Earth frame of the orientation quaternions (``"ENU"`` by default, REP-145)."""
+    allow_unsorted: bool = False
+    """Sort samples whose times go backwards (a finding) instead of raising."""
 
 
 def sniff(path: Path, head: bytes, options: Mapping[str, Any]) -> bool:
@@ -40,82 +84,32 @@ def sniff(path: Path, head: bytes, options: Mapping[str, Any]) -> bool:
     return not path.is_dir() and head.startswith(MCAP_MAGIC) and not in_rosbag2_folder(path)
 
 
-# ------------------------------------------------------------------------------------------ JSON
-def _num(x: Any) -> float:
-    return float("nan") if x is None else float(x)
+# ------------------------------------------------------------------------------------ library errors
+def _file_errors() -> tuple[type[BaseException], ...]:
+    return (OSError, EOFError)
 
 
-def _vec(v: Any, keys: str) -> tuple[float, ...] | None:
-    if isinstance(v, Mapping):
-        if not all(k in v for k in keys):
-            return None
-        return tuple(_num(v[k]) for k in keys)
-    if isinstance(v, (list, tuple)) and len(v) == len(keys):
-        return tuple(_num(x) for x in v)
-    return None
+def _decode_errors() -> tuple[type[BaseException], ...]:
+    return (DecodeError,)
 
 
-def _stamp_ns(h: Any) -> int:
-    if not isinstance(h, Mapping):
-        return 0
-    st = h.get("stamp", 0)
-    if isinstance(st, Mapping):
-        sec = st.get("sec", st.get("secs", 0))
-        nsec = st.get("nanosec", st.get("nsec", st.get("nsecs", 0)))
-        return int(sec) * 1_000_000_000 + int(nsec)
-    if isinstance(st, (int, float)):
-        return round(float(st) * 1e9)
-    return 0
+MCAP = Library(("mcap", "zstandard"), _file_errors)
+"""mcap reading a file: its own errors (``McapError``: bad magic, end of file, record lengths), I/O and
+decompression errors (zstd, lz4), and what it raises inside on a damaged file (``struct`` and UTF-8
+decoding, record ids that point nowhere)."""
+DECODERS = Library(("mcap", "mcap_ros2", "rosbags", "json"), _decode_errors)
+"""What decodes a channel's schema and messages: mcap-ros2-support (and its vendored schema parser),
+rosbags' typestore, ``json``; and msdata's own :class:`~msdata.io._common.DecodeError` (a message that
+is no sensor_msgs/Imu)."""
 
 
-def looks_like_imu(obj: Any) -> bool:
-    """Whether a decoded JSON object looks like a sensor_msgs/Imu message."""
-    return isinstance(obj, Mapping) and any(
-        _vec(obj.get(k), "xyz") is not None for k in ("linear_acceleration", "angular_velocity")
-    )
-
-
-def imu_row_from_json(obj: Mapping[str, Any]) -> tuple[int, tuple[float, ...], str]:
-    """(header stamp ns, 10 values + 3 covariance[0] as in :class:`~msdata.io.rosbag.ImuArrays`, frame_id).
-
-    A missing vector counts as "not provided" (covariance[0] = −1).
-
-    >>> st, row, fid = imu_row_from_json({"header": {"stamp": {"sec": 1, "nanosec": 5}, "frame_id": "/imu"},
-    ...     "linear_acceleration": [0, 0, 9.8]})
-    >>> st, row[7:10], row[10:], fid
-    (1000000005, (0.0, 0.0, 9.8), (-1.0, -1.0, 0.0), '/imu')
-    """
-    nan = float("nan")
-    o = _vec(obj.get("orientation"), "xyzw")
-    w = _vec(obj.get("angular_velocity"), "xyz")
-    a = _vec(obj.get("linear_acceleration"), "xyz")
-
-    def cov0(key: str, present: bool) -> float:
-        if not present:
-            return -1.0
-        c = obj.get(key)
-        return float(c[0]) if isinstance(c, (list, tuple)) and c else 0.0
-
-    row = (
-        *(o or (nan,) * 4),
-        *(w or (nan,) * 3),
-        *(a or (nan,) * 3),
-        cov0("orientation_covariance", o is not None),
-        cov0("angular_velocity_covariance", w is not None),
-        cov0("linear_acceleration_covariance", a is not None),
-    )
-    h = obj.get("header", {})
-    fid = h.get("frame_id", "") if isinstance(h, Mapping) else ""
-    return _stamp_ns(h), row, str(fid)
-
-
-# ------------------------------------------------------------------------------------------ channels
+# ------------------------------------------------------------------------------------------- channels
 class _Channel:
     """Decoding state of one candidate channel."""
 
     def __init__(self, topic: str, kind: str, decode: Callable[[bytes], Any]) -> None:
         self.topic = topic
-        self.kind = kind  # "ros2" or "json"
+        self.kind = kind  # "ros2", "json", or "json?" (taken if its first message looks like an Imu)
         self.decode = decode
         self.failed: str | None = None
 
@@ -129,11 +123,15 @@ def _ros2_decoder(schema: Any) -> Callable[[bytes], Any]:
             dec = DecoderFactory().decoder_for("cdr", schema)
             if dec is not None:
                 return dec
-        except Exception:
-            pass
+        except Exception as err:
+            if not DECODERS.failed_on_file(err):
+                raise
     from rosbags.typesys import Stores, get_types_from_idl, get_types_from_msg, get_typestore
 
-    text = schema.data.decode("utf-8")
+    try:
+        text = schema.data.decode("utf-8")
+    except UnicodeDecodeError as err:
+        raise DecodeError(f"schema {schema.name!r} is not UTF-8 text: {err}") from err
     store = get_typestore(Stores.EMPTY)
     if schema.encoding == "ros2idl":
         sep = "=" * 80 + "\n"
@@ -164,189 +162,222 @@ def _classify(channel: Any, schema: Any) -> tuple[str | None, str]:
     return None, f"{enc or '(no encoding)'} {sname}".strip()
 
 
-def read(
-    path: Path,
-    *,
-    topic: str | Sequence[str] | None = None,
-    clock: str = "header",
-    reference_frame: str = "ENU",
-    allow_unsorted: bool = False,
-) -> list[Stream]:
-    """Read the IMU channels of a plain MCAP file, one stream per topic.
+# ------------------------------------------------------------------------------------------- scanning
+class _Scan:
+    """What reading one MCAP file collects: the IMU arrays by topic, the channels skipped and why, every
+    channel's type (for error messages), findings about the file, and why reading stopped early."""
+
+    def __init__(self, where: str, wanted: list[str] | None) -> None:
+        self.where = where
+        self.wanted = wanted
+        self.findings: list[Finding] = []
+        self.channels: dict[int, _Channel | None] = {}
+        self.skipped: dict[str, str] = {}
+        self.arrays: dict[str, ImuArrays] = {}
+        self.all_topics: dict[str, str] = {}
+        self.capacity: dict[int, int] = {}
+        self.truncated: str | None = None
+
+    def match(self, topic: str) -> bool:
+        """Whether the ``topic=`` option asks for this channel's topic."""
+        return self.wanted is None or any(same_topic(topic, w) for w in self.wanted)
+
+    def plan(self, summary: Any) -> list[str] | None:
+        """The topics to read, from the summary (``None``: no summary, every channel is looked at)."""
+        if summary is None:
+            return None
+        for ch in summary.channels.values():
+            sc = summary.schemas.get(ch.schema_id)
+            self.all_topics[ch.topic] = sc.name if sc is not None else ch.message_encoding
+        topics = []
+        for ch in summary.channels.values():
+            if not self.match(ch.topic):
+                continue
+            kind, reason = _classify(ch, summary.schemas.get(ch.schema_id))
+            if kind is None:
+                self.skipped[ch.topic] = reason
+            else:
+                topics.append(ch.topic)
+        if summary.statistics is not None:
+            self.capacity = dict(summary.statistics.channel_message_counts)
+        return topics
+
+    def collect(self, messages: Iterator[tuple[Any, Any, Any]]) -> None:
+        """Decode the messages of the candidate channels into arrays; reading errors of the file stop
+        the iteration (:attr:`truncated`), decoding errors skip their channel."""
+        for schema, channel, message in self._until_error(messages):
+            state = self._channel(schema, channel)
+            if state is None or state.failed:
+                continue
+            row = self._row(state, channel, message.data)
+            if row is None:
+                continue
+            buf = self.arrays.get(channel.topic)
+            if buf is None:
+                buf = self.arrays[channel.topic] = ImuArrays(self.capacity.get(channel.id, 1024))
+            buf.add(int(message.log_time), row)
+
+    def _until_error(self, messages: Iterator[tuple[Any, Any, Any]]) -> Iterator[tuple[Any, Any, Any]]:
+        while True:
+            try:
+                item = next(messages)
+            except StopIteration:
+                return
+            except Exception as err:
+                if not MCAP.failed_on_file(err):
+                    raise
+                self.truncated = error_text(err)
+                return
+            yield item
+
+    def _channel(self, schema: Any, channel: Any) -> _Channel | None:
+        """The decoding state of a message's channel (opened on its first message)."""
+        if channel.id not in self.channels:
+            kind = schema.name if schema is not None else channel.message_encoding
+            self.all_topics.setdefault(channel.topic, kind)
+            self.channels[channel.id] = self._open(channel, schema)
+        return self.channels[channel.id]
+
+    def _open(self, channel: Any, schema: Any) -> _Channel | None:
+        if not self.match(channel.topic):
+            return None
+        kind, reason = _classify(channel, schema)
+        if kind is None:
+            self.skipped[channel.topic] = reason
+            return None
+        if kind != "ros2":
+            return _Channel(channel.topic, kind, json.loads)
+        try:
+            return _Channel(channel.topic, "ros2", _ros2_decoder(schema))
+        except Exception as err:
+            if not DECODERS.failed_on_file(err):
+                raise
+            self._note(
+                f"channel {channel.topic!r}: schema {schema.name!r} ({schema.encoding}) could not be "
+                f"parsed and the channel was skipped: {type(err).__name__}: {str(err)[:160]}"
+            )
+            return None
+
+    def _row(self, state: _Channel, channel: Any, data: bytes) -> ImuRow | None:
+        """One message as an :data:`~msdata.io.imu.ImuRow`, or ``None`` (channel skipped or failed)."""
+        try:
+            obj = state.decode(data)
+            if state.kind == "ros2":
+                return imu_row(obj)
+            if state.kind == "json?":
+                if not looks_like_imu(obj):
+                    self.skipped[channel.topic] = "json, not sensor_msgs/Imu-like"
+                    self.channels[channel.id] = None
+                    return None
+                state.kind = "json"
+            return imu_row_from_json(obj)
+        except Exception as err:
+            if not DECODERS.failed_on_file(err):
+                raise
+            state.failed = f"{type(err).__name__}: {str(err)[:160]}"
+            self._note(
+                f"channel {channel.topic!r} ({channel.message_encoding}) could not be decoded and was "
+                f"skipped: {state.failed}"
+            )
+            self.arrays.pop(channel.topic, None)
+            return None
+
+    def _note(self, message: str) -> None:
+        self.findings.append(Finding("info", "undecodable_channel", message, None, self.where))
+
+
+# ------------------------------------------------------------------------------------------- reader
+def read(path: Path, options: McapOptions) -> list[Stream]:
+    """Read the IMU channels of a plain MCAP file, one stream per topic (sorted).
 
     Parameters
     ----------
     path
         The ``.mcap`` file.
-    topic
-        A topic or a list of topics (leading slash optional); default every IMU channel.
-    clock
-        ``"header"`` (``header.stamp``, default) or ``"log"`` (the MCAP message ``log_time``).
-    reference_frame
-        Earth frame of the orientation quaternions (``"ENU"`` by default, REP-145).
-    allow_unsorted
-        Sort samples whose times go backwards (reported) instead of raising.
+    options
+        :class:`McapOptions`.
     """
-    from mcap.exceptions import McapError
+    where = str(path)
+    clock = check_choice(options.clock, CLOCKS, "clock", where)
+    reference_frame = check_reference_frame(options.reference_frame, where)
+    scan = _Scan(where, topic_list(options.topic))
+    with path.open("rb") as fh:
+        reader, summary = _open(path, fh, scan.findings)
+        topics = scan.plan(summary)
+        # the linear reader would sort everything in memory before yielding: keep file order and
+        # sort each channel by log time afterwards, so complete chunks survive truncation
+        scan.collect(iter(reader.iter_messages(topics=topics, log_time_order=summary is not None)))
+    if summary is None:
+        for buf in scan.arrays.values():
+            buf.sort_by_log_time()
+    _report(path, scan)
+    return [
+        imu_stream(
+            scan.arrays[t],
+            name=t,
+            source=where,
+            fmt="mcap",
+            clock=clock,
+            reference_frame=reference_frame,
+            allow_unsorted=options.allow_unsorted,
+            findings=scan.findings,
+        )
+        for t in sorted(scan.arrays)
+    ]
+
+
+def _open(path: Path, fh: BinaryIO, findings: list[Finding]) -> tuple[Any, Any]:
+    """(reader, summary): a seeking reader with the file's summary, or a linear reader when the summary
+    cannot be read (a ``no_summary`` finding), e.g. in a recording cut short."""
     from mcap.reader import NonSeekingReader, make_reader
 
-    where = str(path)
-    clock = check_choice(clock, ("header", "log"), "clock", where)
-    reference_frame = check_choice(reference_frame, REFERENCE_FRAMES, "reference_frame", where)
-    wanted = None if topic is None else ([topic] if isinstance(topic, str) else list(topic))
-    file_findings: list[Finding] = []
-    channels: dict[int, _Channel | None] = {}
-    state: _Channel | None
-    skipped: dict[str, str] = {}
-    arrays: dict[str, ImuArrays] = {}
-    all_topics: dict[str, str] = {}
-    truncated: str | None = None
-
-    def match(t: str) -> bool:
-        return wanted is None or any(t == w or t.lstrip("/") == str(w).lstrip("/") for w in wanted)
-
-    with path.open("rb") as fh:
-        try:
-            reader = make_reader(fh)
-        except (McapError, OSError, ValueError) as err:
-            raise FormatError(
-                describe(
-                    "not a readable MCAP file",
-                    file=path,
-                    expected="an MCAP file",
-                    found=f"{type(err).__name__}: {err}",
-                )
-            ) from err
-        try:
-            summary = reader.get_summary()
-        except Exception as err:
-            # no readable footer/summary (e.g. a truncated recording): read the records linearly
-            summary = None
-            fh.seek(0)
-            reader = NonSeekingReader(fh)
-            file_findings.append(
-                Finding(
-                    "info",
-                    "no_summary",
-                    f"MCAP summary unreadable ({type(err).__name__}); read linearly",
-                    None,
-                    where,
-                )
+    with library_errors(path, MCAP, "not a readable MCAP file", expected="an MCAP file"):
+        reader = make_reader(fh)
+    try:
+        return reader, reader.get_summary()
+    except Exception as err:
+        if not MCAP.failed_on_file(err):
+            raise
+        findings.append(
+            Finding(
+                "info",
+                "no_summary",
+                f"MCAP summary unreadable ({type(err).__name__}); read linearly",
+                None,
+                str(path),
             )
-        topics_arg = None
-        capacity: dict[int, int] = {}
-        if summary is not None:
-            for ch in summary.channels.values():
-                sc = summary.schemas.get(ch.schema_id)
-                all_topics[ch.topic] = sc.name if sc is not None else ch.message_encoding
-            cand = []
-            for ch in summary.channels.values():
-                if not match(ch.topic):
-                    continue
-                kind, reason = _classify(ch, summary.schemas.get(ch.schema_id))
-                if kind is None:
-                    skipped[ch.topic] = reason
-                else:
-                    cand.append(ch.topic)
-            topics_arg = cand
-            if summary.statistics is not None:
-                capacity = dict(summary.statistics.channel_message_counts)
-        try:
-            # the linear reader would sort everything in memory before yielding: keep file order and
-            # sort each channel by log time afterwards (below), so complete chunks survive truncation
-            messages = reader.iter_messages(topics=topics_arg, log_time_order=summary is not None)
-            for schema, channel, message in messages:
-                if channel.id in channels:
-                    state = channels[channel.id]
-                else:
-                    all_topics.setdefault(
-                        channel.topic, schema.name if schema is not None else channel.message_encoding
-                    )
-                    state = _open_channel(
-                        channel, schema, skipped=skipped, findings=file_findings, where=where, match=match
-                    )
-                    channels[channel.id] = state
-                if state is None or state.failed:
-                    continue
-                try:
-                    obj = state.decode(message.data)
-                    if state.kind == "ros2":
-                        h = obj.header
-                        st = h.stamp
-                        o, w, a = obj.orientation, obj.angular_velocity, obj.linear_acceleration
-                        stamp = int(st.sec) * 1_000_000_000 + int(st.nanosec)
-                        row: tuple[float, ...] = (
-                            o.x, o.y, o.z, o.w, w.x, w.y, w.z, a.x, a.y, a.z,
-                            obj.orientation_covariance[0],
-                            obj.angular_velocity_covariance[0],
-                            obj.linear_acceleration_covariance[0],
-                        )  # fmt: skip
-                        fid = h.frame_id
-                    else:
-                        if state.kind == "json?":
-                            if not looks_like_imu(obj):
-                                skipped[channel.topic] = "json, not sensor_msgs/Imu-like"
-                                channels[channel.id] = None
-                                continue
-                            state.kind = "json"
-                        stamp, row, fid = imu_row_from_json(obj)
-                except Exception as err:
-                    state.failed = f"{type(err).__name__}: {str(err)[:160]}"
-                    file_findings.append(
-                        Finding(
-                            "info",
-                            "undecodable_channel",
-                            f"channel {channel.topic!r} ({channel.message_encoding}) could not be "
-                            f"decoded and was skipped: {state.failed}",
-                            None,
-                            where,
-                        )
-                    )
-                    arrays.pop(channel.topic, None)
-                    continue
-                buf = arrays.get(channel.topic)
-                if buf is None:
-                    buf = arrays[channel.topic] = ImuArrays(capacity.get(channel.id, 1024))
-                buf.add(stamp, int(message.log_time), row[:10], row[10:], fid)
-        except (McapError, EOFError, OSError, ValueError) as err:
-            truncated = f"{type(err).__name__}: {err}"
-        except Exception as err:
-            truncated = f"{type(err).__name__}: {err}"
-    if summary is None:
-        for buf in arrays.values():
-            order = np.argsort(buf.logt[: buf.n], kind="stable")
-            if np.any(order != np.arange(buf.n)):
-                buf.stamp[: buf.n] = buf.stamp[: buf.n][order]
-                buf.logt[: buf.n] = buf.logt[: buf.n][order]
-                buf.vals[: buf.n] = buf.vals[: buf.n][order]
-                rank = np.empty_like(order)
-                rank[order] = np.arange(buf.n)
-                for rows in buf.not_provided:
-                    rows[:] = sorted(int(rank[r]) for r in rows)
-    if truncated is not None:
-        n_read = sum(b.n for b in arrays.values())
+        )
+    fh.seek(0)
+    return NonSeekingReader(fh), None
+
+
+def _report(path: Path, scan: _Scan) -> None:
+    """Findings about the whole file (reading stopped early, channels skipped), and the errors: nothing
+    readable, a wanted topic that is no readable IMU channel, no IMU channel at all."""
+    if scan.truncated is not None:
+        n_read = sum(b.n for b in scan.arrays.values())
         if n_read == 0:
             raise FormatError(
                 describe(
                     "cannot read the MCAP messages",
                     file=path,
                     expected="a complete MCAP file",
-                    found=truncated,
+                    found=scan.truncated,
                     fix="the file looks truncated or damaged; `mcap recover` can rebuild a readable file",
                 )
             )
-        file_findings.append(
+        scan.findings.append(
             Finding(
                 "warning",
                 "truncated",
-                f"reading stopped early ({truncated}); {n_read} IMU messages were read before that",
+                f"reading stopped early ({scan.truncated}); {n_read} IMU messages were read before that",
                 n_read,
-                where,
+                str(path),
             )
         )
-    if skipped:
-        names = sorted(skipped)
-        file_findings.append(
+    if scan.skipped:
+        names = sorted(scan.skipped)
+        scan.findings.append(
             Finding(
                 "info",
                 "skipped_channels",
@@ -354,23 +385,26 @@ def read(
                 + ", ".join(names[:8])
                 + (" ..." if len(names) > 8 else ""),
                 len(names),
-                where,
+                str(path),
             )
         )
-    if wanted is not None:
-        for w in wanted:
-            if not any(t == w or t.lstrip("/") == str(w).lstrip("/") for t in arrays):
-                raise ParameterError(
-                    describe(
-                        "topic is not a readable IMU channel of this MCAP",
-                        file=path,
-                        field="topic",
-                        expected="one of " + (", ".join(sorted(arrays)) or "(no IMU channels)"),
-                        found=repr(w) + (f" (skipped: {skipped[w]})" if w in skipped else ""),
-                    )
+    _check_topics(path, scan)
+
+
+def _check_topics(path: Path, scan: _Scan) -> None:
+    for w in scan.wanted or ():
+        if not any(same_topic(t, w) for t in scan.arrays):
+            raise ParameterError(
+                describe(
+                    "topic is not a readable IMU channel of this MCAP",
+                    file=path,
+                    field="topic",
+                    expected="one of " + (", ".join(sorted(scan.arrays)) or "(no IMU channels)"),
+                    found=repr(w) + (f" (skipped: {scan.skipped[w]})" if w in scan.skipped else ""),
                 )
-    if not arrays:
-        listing = ", ".join(f"{t} ({s})" for t, s in sorted(all_topics.items())[:30]) or "no channels"
+            )
+    if not scan.arrays:
+        listing = ", ".join(f"{t} ({s})" for t, s in sorted(scan.all_topics.items())[:30]) or "no channels"
         raise FormatError(
             describe(
                 "no sensor_msgs/Imu channel in the MCAP file",
@@ -381,52 +415,153 @@ def read(
                 found=listing,
             )
         )
-    out = []
-    for t in sorted(arrays):
-        out.append(
-            imu_stream(
-                arrays[t],
-                name=t,
-                source=where,
-                fmt="mcap",
-                clock=clock,
-                reference_frame=reference_frame,
-                allow_unsorted=allow_unsorted,
-                findings=file_findings,
+
+
+# ------------------------------------------------------------------------------------------- writer
+_IMU_JSON_SCHEMA = {
+    "title": "sensor_msgs/msg/Imu",
+    "type": "object",
+    "properties": {
+        "header": {
+            "type": "object",
+            "properties": {
+                "stamp": {
+                    "type": "object",
+                    "properties": {"sec": {"type": "integer"}, "nanosec": {"type": "integer"}},
+                },
+                "frame_id": {"type": "string"},
+            },
+        },
+        "orientation": {"type": "object", "properties": {k: {"type": "number"} for k in "xyzw"}},
+        "orientation_covariance": {"type": "array", "items": {"type": "number"}},
+        "angular_velocity": {"type": "object", "properties": {k: {"type": "number"} for k in "xyz"}},
+        "angular_velocity_covariance": {"type": "array", "items": {"type": "number"}},
+        "linear_acceleration": {"type": "object", "properties": {k: {"type": "number"} for k in "xyz"}},
+        "linear_acceleration_covariance": {"type": "array", "items": {"type": "number"}},
+    },
+}
+
+
+def _imu_dict(
+    fields: tuple[FloatArray, FloatArray, FloatArray, FloatArray], i: int, st: int, frame: str
+) -> dict[str, Any]:
+    q, g, a, c0 = fields
+
+    def cov(v: float) -> list[float]:
+        return [float(v)] + [0.0] * 8
+
+    def num(x: float) -> float | None:
+        return float(x) if np.isfinite(x) else None
+
+    return {
+        "header": {"stamp": {"sec": st // 1_000_000_000, "nanosec": st % 1_000_000_000}, "frame_id": frame},
+        "orientation": {"x": float(q[i, 0]), "y": float(q[i, 1]), "z": float(q[i, 2]), "w": float(q[i, 3])},
+        "orientation_covariance": cov(c0[i, 0]),
+        "angular_velocity": {"x": num(g[i, 0]), "y": num(g[i, 1]), "z": num(g[i, 2])},
+        "angular_velocity_covariance": cov(c0[i, 1]),
+        "linear_acceleration": {"x": num(a[i, 0]), "y": num(a[i, 1]), "z": num(a[i, 2])},
+        "linear_acceleration_covariance": cov(c0[i, 2]),
+    }
+
+
+def write_mcap(
+    path: PathLike,
+    streams: Mapping[str, Stream],
+    *,
+    encoding: str = "ros2",
+    frame_id: str | Mapping[str, str] | None = None,
+    log_delay_s: float = 0.0,
+    compression: str = "zstd",
+    chunk_size: int = 1024 * 1024,
+) -> Path:
+    """Write streams as sensor_msgs/Imu channels of a plain MCAP file.
+
+    Parameters
+    ----------
+    path
+        Output ``.mcap`` file (written atomically).
+    streams
+        ``{topic: stream}`` (see :func:`write_rosbag1` for the field mapping).
+    encoding
+        ``"ros2"``: CDR messages with a ros2msg schema (``mcap_ros2`` writer, profile ``ros2``);
+        ``"json"``: JSON objects with a jsonschema schema named ``sensor_msgs/msg/Imu`` (``mcap`` writer).
+        In JSON, NaN values are written as ``null``.
+    frame_id, log_delay_s
+        As in :func:`write_rosbag1`.
+    compression
+        Chunk compression: ``"zstd"``, ``"lz4"`` or ``"none"``.
+    chunk_size
+        Target chunk size, bytes.
+    """
+    from mcap.writer import CompressionType
+
+    check_topics(streams)
+    if encoding not in ("ros2", "json"):
+        raise ParameterError(
+            describe("invalid encoding", field="encoding", expected="'ros2' or 'json'", found=repr(encoding))
+        )
+    comp = {"zstd": CompressionType.ZSTD, "lz4": CompressionType.LZ4, "none": CompressionType.NONE}.get(
+        str(compression).lower()
+    )
+    if comp is None:
+        raise ParameterError(
+            describe(
+                "invalid compression",
+                field="compression",
+                expected="'zstd', 'lz4' or 'none'",
+                found=repr(compression),
             )
         )
+    delay, data, stamps, frames = message_plan(streams, frame_id, log_delay_s)
+    out = Path(path)
+    with atomic_path(out) as tmp, tmp.open("wb") as fh:
+        if encoding == "ros2":
+            from mcap_ros2.writer import Writer as Ros2Writer
+            from rosbags.typesys import Stores, get_typestore
+
+            msgdef, _ = get_typestore(Stores.ROS2_HUMBLE).generate_msgdef(
+                "sensor_msgs/msg/Imu", ros_version=2
+            )
+            w2 = Ros2Writer(fh, compression=comp, chunk_size=chunk_size)
+            schema = w2.register_msgdef("sensor_msgs/msg/Imu", msgdef)
+            for log_ns, topic, i in merged_order(streams, delay):
+                st = int(stamps[topic][i])
+                msg = _imu_dict(data[topic], i, st, frames[topic])
+                for k in ("angular_velocity", "linear_acceleration"):
+                    msg[k] = {c: (float("nan") if v is None else v) for c, v in msg[k].items()}
+                w2.write_message(topic, schema, msg, log_time=log_ns, publish_time=log_ns)
+            w2.finish()
+        else:
+            from mcap.writer import Writer as McapWriter
+
+            w = McapWriter(fh, compression=comp, chunk_size=chunk_size)
+            w.start(profile="", library="msdata")
+            sid = w.register_schema(
+                name="sensor_msgs/msg/Imu", encoding="jsonschema", data=json.dumps(_IMU_JSON_SCHEMA).encode()
+            )
+            chans = {t: w.register_channel(topic=t, message_encoding="json", schema_id=sid) for t in streams}
+            seq = dict.fromkeys(streams, 0)
+            for log_ns, topic, i in merged_order(streams, delay):
+                st = int(stamps[topic][i])
+                payload = json.dumps(_imu_dict(data[topic], i, st, frames[topic]), allow_nan=False).encode()
+                w.add_message(
+                    channel_id=chans[topic],
+                    log_time=log_ns,
+                    data=payload,
+                    publish_time=log_ns,
+                    sequence=seq[topic],
+                )
+                seq[topic] += 1
+            w.finish()
     return out
 
 
-def _open_channel(
-    channel: Any,
-    schema: Any,
-    *,
-    skipped: dict[str, str],
-    findings: list[Finding],
-    where: str,
-    match: Callable[[str], bool],
-) -> _Channel | None:
-    if not match(channel.topic):
-        return None
-    kind, reason = _classify(channel, schema)
-    if kind is None:
-        skipped[channel.topic] = reason
-        return None
-    if kind == "ros2":
-        try:
-            dec = _ros2_decoder(schema)
-        except Exception as err:
-            findings.append(
-                Finding(
-                    "info",
-                    "undecodable_channel",
-                    f"channel {channel.topic!r}: schema {schema.name!r} ({schema.encoding}) could not be "
-                    f"parsed and the channel was skipped: {type(err).__name__}: {str(err)[:160]}",
-                    None,
-                    where,
-                )
-            )
-            return None
-        return _Channel(channel.topic, "ros2", dec)
-    return _Channel(channel.topic, kind, json.loads)
+READER = register(
+    "mcap",
+    "plain MCAP file with sensor_msgs/Imu channels (ros2msg/CDR or JSON encoding)",
+    options=McapOptions,
+    sniff=sniff,
+    read=read,
+    write=write_mcap,
+    suffixes=(".mcap",),
+)

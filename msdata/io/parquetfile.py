@@ -2,8 +2,8 @@
 
 A Parquet export holds one stream: the columns of ``Stream.to_frame()`` (``t_s``, ``time_ns``,
 ``acc_*_m_s2``, ``gyr_*_rad_s``, ``quat_w..z``, extras) and, in the file's key-value metadata under
-``msdata``, a JSON document with the frames, clock, units and rate (:func:`msdata.io.writers.
-parquet_metadata`). Reading it back gives a stream identical to the exported one (same times, samples,
+``msdata``, a JSON document with the frames, clock, units and rate
+(:func:`parquet_metadata`). Reading it back gives a stream identical to the exported one (same times, samples,
 epoch, clock, frames, rate, extras and units); ``source`` becomes the Parquet file and ``format``
 ``"parquet"`` (the original file and reader are in the log).
 """
@@ -11,20 +11,52 @@ epoch, clock, frames, rate, extras and units); ``source`` becomes the Parquet fi
 from __future__ import annotations
 
 import json
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from msdata.errors import FormatError, describe
+from msdata.fileio import atomic_path
+from msdata.io._common import Library, PathLike, library_errors
+from msdata.io.registry import register
 
 if TYPE_CHECKING:
     from msdata.stream import Stream
 
-__all__ = ["read", "sniff"]
+__all__ = [
+    "PARQUET_METADATA_KEY",
+    "READER",
+    "ParquetOptions",
+    "parquet_metadata",
+    "read",
+    "sniff",
+    "write_parquet",
+]
 
 MAGIC = b"PAR1"
+PARQUET_METADATA_KEY = b"msdata"
+"""Key of the JSON document in a Parquet export's file metadata (read by :func:`read`)."""
+
+
+@dataclass(frozen=True)
+class ParquetOptions:
+    """Options of the ``parquet`` reader."""
+
+    name: str | None = None
+    """Stream name; default the exported stream's."""
+
+
+def _arrow_errors() -> tuple[type[BaseException], ...]:
+    import pyarrow as pa
+
+    return (pa.ArrowException, OSError)
+
+
+PYARROW = Library(("pyarrow",), _arrow_errors)
+"""pyarrow reading a Parquet file (``ArrowInvalid``, ``ArrowIOError`` ...)."""
 
 
 def sniff(path: Path, head: bytes, options: Mapping[str, Any]) -> bool:
@@ -33,8 +65,6 @@ def sniff(path: Path, head: bytes, options: Mapping[str, Any]) -> bool:
 
 
 def _metadata(path: Path, table: Any) -> dict[str, Any]:
-    from msdata.io.writers import PARQUET_METADATA_KEY
-
     kv = table.schema.metadata or {}
     raw = kv.get(PARQUET_METADATA_KEY)
     if raw is None:
@@ -81,16 +111,14 @@ def _block(path: Path, cols: Mapping[str, Any], names: list[str]) -> Any:
     return np.column_stack([np.asarray(cols[n], dtype=np.float64) for n in names])
 
 
-def read(path: Path, **options: Any) -> list[Stream]:
+def read(path: Path, options: ParquetOptions) -> list[Stream]:
     """Read a Parquet export back into its one stream (see the module notes); ``name=`` renames it."""
     import pyarrow.parquet as pq
 
     from msdata.stream import build_stream
 
-    try:
+    with library_errors(path, PYARROW, "cannot read the Parquet file", found=str):
         table = pq.read_table(path)
-    except Exception as err:  # pyarrow raises ArrowInvalid, OSError, ...
-        raise FormatError(describe("cannot read the Parquet file", file=path, found=str(err))) from err
     meta = _metadata(path, table)
     cols = {n: table.column(n).to_numpy() for n in table.column_names}
     if "t_s" not in cols:
@@ -102,7 +130,7 @@ def read(path: Path, **options: Any) -> list[Stream]:
     origin = meta.get("exported_from") or {}
     return [
         build_stream(
-            name=str(options.get("name") or meta["name"]),
+            name=str(options.name or meta["name"]),
             t_s=np.asarray(cols["t_s"], dtype=np.float64),
             epoch_ns=int(meta["epoch_ns"]),
             acc=_block(path, cols, [f"acc_{a}_m_s2" for a in "xyz"]),
@@ -123,3 +151,75 @@ def read(path: Path, **options: Any) -> list[Stream]:
             vector_frame=str(meta.get("vector_frame", "sensor")),
         )
     ]
+
+
+# ------------------------------------------------------------------------------------------- writer
+_PARQUET_UNITS = {"t_s": "s", "time_ns": "ns"}
+
+
+def parquet_metadata(stream: Stream, columns: Sequence[str]) -> dict[str, Any]:
+    """The JSON document a Parquet export carries: the stream's metadata (frames, clock, rate, units) and
+    which column holds which extra."""
+    units = dict(_PARQUET_UNITS)
+    units.update({c: "m/s2" for c in columns if c.startswith("acc_")})
+    units.update({c: "rad/s" for c in columns if c.startswith("gyr_")})
+    units.update({c: "1" for c in columns if c.startswith("quat_")})
+    extras = {}
+    for key in stream.extras:
+        unit = stream.extras_units.get(key, "")
+        col = f"{key}_{unit}" if unit and not key.endswith(unit) else key
+        extras[col] = {"name": key, "unit": unit}
+        units[col] = unit
+    return {
+        "schema": 1,
+        "name": stream.name,
+        "epoch_ns": int(stream.epoch_ns),
+        "clock": stream.clock,
+        "nominal_rate_hz": stream.nominal_rate_hz,
+        "reference_frame": stream.reference_frame,
+        "sensor_axes": stream.sensor_axes,
+        "vector_frame": stream.vector_frame,
+        "device": stream.device,
+        "frame_id": stream.frame_id,
+        "exported_from": {"source": stream.source, "format": stream.format},
+        "quantities": list(stream.quantities),
+        "quat_order": "wxyz",
+        "units": units,
+        "extras": extras,
+    }
+
+
+def write_parquet(path: PathLike, stream: Stream) -> Path:
+    """Write one stream as a Parquet table (``Stream.to_frame()``) whose file metadata carries the frames,
+    clock, units and rate, so that :func:`msdata.load` reads it back to an identical stream.
+
+    The key ``msdata`` of the Parquet key-value metadata holds a JSON document
+    (:func:`parquet_metadata`): ``name``, ``epoch_ns`` (integer ns of ``t_s = 0`` on ``clock``),
+    ``clock``, ``nominal_rate_hz``, ``reference_frame``, ``sensor_axes``, ``vector_frame``, ``device``,
+    ``frame_id``, ``units`` (column → unit), ``extras`` (column → extra name and unit) and
+    ``exported_from`` (the original file and reader). ``t_s`` (float64 s since the epoch) is the time
+    read back; ``time_ns`` (int64 ns on the clock) is there for other tools.
+    """
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    df = stream.to_frame()
+    table = pa.Table.from_pandas(df, preserve_index=False)
+    meta = dict(table.schema.metadata or {})
+    meta[PARQUET_METADATA_KEY] = json.dumps(parquet_metadata(stream, list(df.columns))).encode()
+    table = table.replace_schema_metadata(meta)
+    out = Path(path)
+    with atomic_path(out) as tmp:
+        pq.write_table(table, tmp)
+    return out
+
+
+READER = register(
+    "parquet",
+    "msdata's Parquet export (msdata export --to parquet): one stream, frames and clock in the metadata",
+    options=ParquetOptions,
+    sniff=sniff,
+    read=read,
+    write=write_parquet,
+    suffixes=(".parquet",),
+)

@@ -1,23 +1,16 @@
 """Reader for ROS bags through rosbags' ``AnyReader``: ROS1 ``.bag``, ROS2 bag folders (sqlite3
 ``.db3`` or ``.mcap`` storage) and single ROS2 storage files.
 
-Every ``sensor_msgs/Imu`` topic becomes a stream (or the topics chosen with ``topic=``).
-
-Conventions (REP-103 / REP-145)
--------------------------------
-- ``linear_acceleration``: specific force, m/s², gravity included, sensor frame (``header.frame_id``);
-  ``angular_velocity``: rad/s; ``orientation``: quaternion x, y, z, w = ``reference_from_sensor``,
-  reference ENU by default (REP-145; option ``reference_frame=``).
-- ``*_covariance[0] == -1``: the quantity is not provided (→ ``None``, or NaN where only some messages
-  lack it); an all-zero quaternion means no orientation.
-- Times: ``clock="header"`` (default) uses ``header.stamp``, ``clock="log"`` the time the bag recorded
-  the message. The difference log − header is kept as the extra ``log_minus_stamp`` (s).
-- ``frame_id`` has its leading slash stripped (ROS1 tf prefixes).
+Every ``sensor_msgs/Imu`` topic becomes a stream (or the topics chosen with ``topic=``); the message
+fields are mapped as in :mod:`msdata.io.imu` (REP-103 / REP-145: orientation reference ENU by default,
+option ``reference_frame=``; covariance[0] = −1 = not provided; an all-zero quaternion means no
+orientation; ``clock="header"`` or ``"log"``).
 """
 
 from __future__ import annotations
 
 import contextlib
+import dataclasses
 import tempfile
 from collections.abc import Callable, Iterator, Mapping, Sequence
 from dataclasses import dataclass
@@ -25,18 +18,36 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
-from numpy.typing import NDArray
 
-from msdata.errors import Finding, FormatError, MsdataError, ParameterError, describe
-from msdata.io._common import check_choice
-from msdata.stream import REFERENCE_FRAMES
+from msdata.errors import Finding, FormatError, ParameterError, describe
+from msdata.fileio import atomic_path
+from msdata.io._common import (
+    Library,
+    PathLike,
+    check_choice,
+    check_reference_frame,
+    error_text,
+    library_errors,
+    same_topic,
+    topic_list,
+)
+from msdata.io.imu import (
+    CLOCKS,
+    IMU_TYPES,
+    ImuArrays,
+    check_topics,
+    extract_imu,
+    imu_stream,
+    merged_order,
+    message_plan,
+)
+from msdata.io.registry import register
 
 if TYPE_CHECKING:
     from msdata.stream import Stream
 
-__all__ = ["IMU_TYPES", "ImuArrays", "extract_imu", "imu_stream", "in_rosbag2_folder", "read", "sniff"]
+__all__ = ["READER", "RosbagOptions", "in_rosbag2_folder", "read", "sniff", "write_rosbag1"]
 
-IMU_TYPES = ("sensor_msgs/msg/Imu", "sensor_msgs/Imu")
 ROS1_MAGIC = b"#ROSBAG V"
 SQLITE_MAGIC = b"SQLite format 3\x00"
 MCAP_MAGIC = b"\x89MCAP0\r\n"
@@ -67,248 +78,33 @@ def sniff(path: Path, head: bytes, options: Mapping[str, Any]) -> bool:
     return False
 
 
-# ------------------------------------------------------------------------------------------- arrays
-class ImuArrays:
-    """sensor_msgs/Imu fields of one topic collected into preallocated numpy arrays (grown if needed).
-
-    ``vals`` columns: orientation x y z w, angular velocity x y z, linear acceleration x y z. The
-    covariance[0] values are not stored: only the rows where one is −1 ("not provided"), per quantity,
-    and whether any orientation covariance[0] is non-zero. This keeps the buffer at 96 bytes a message.
-    """
-
-    def __init__(self, capacity: int) -> None:
-        cap = max(int(capacity), 1)
-        self.stamp = np.empty(cap, dtype=np.int64)
-        self.logt = np.empty(cap, dtype=np.int64)
-        self.vals = np.empty((cap, 10), dtype=np.float64)
-        self.n = 0
-        self.frame_ids: dict[str, int] = {}
-        self.not_provided: tuple[list[int], list[int], list[int]] = ([], [], [])
-        self.orientation_cov_nonzero = False
-
-    def grow(self) -> None:
-        """Double the capacity."""
-        m = 2 * self.stamp.size
-        self.stamp = np.resize(self.stamp, m)
-        self.logt = np.resize(self.logt, m)
-        self.vals = np.resize(self.vals, (m, 10))
-
-    def add(
-        self, stamp_ns: int, log_ns: int, row: Sequence[float], cov0: Sequence[float], frame_id: str
-    ) -> None:
-        """Append one message: header stamp (ns), log time (ns), the 10 values, the 3 covariance[0]."""
-        i = self.n
-        if i == self.stamp.size:
-            self.grow()
-        self.stamp[i] = stamp_ns
-        self.logt[i] = log_ns
-        self.vals[i] = row
-        self.n = i + 1
-        self.frame_ids[frame_id] = self.frame_ids.get(frame_id, 0) + 1
-        c_o, c_w, c_a = cov0
-        if c_o:
-            if c_o == -1.0:
-                self.not_provided[0].append(i)
-            else:
-                self.orientation_cov_nonzero = True
-        if c_w == -1.0:
-            self.not_provided[1].append(i)
-        if c_a == -1.0:
-            self.not_provided[2].append(i)
-
-    def release(self) -> None:
-        """Drop the buffers (after their contents were copied out)."""
-        self.stamp = np.empty(0, dtype=np.int64)
-        self.logt = np.empty(0, dtype=np.int64)
-        self.vals = np.empty((0, 10), dtype=np.float64)
-        self.n = 0
-
-
-def extract_imu(messages: Iterator[tuple[Any, int]], capacity: int) -> ImuArrays:
-    """Collect deserialised Imu messages ``(message, log_time_ns)`` into :class:`ImuArrays`.
-
-    The loop writes straight into the preallocated arrays (no per-message Python containers).
-    """
-    out = ImuArrays(capacity)
-    stamp, logt, vals = out.stamp, out.logt, out.vals
-    cap = stamp.size
-    frames = out.frame_ids
-    miss_o, miss_w, miss_a = out.not_provided
-    cov_nonzero = False
-    i = 0
-    for m, log_ns in messages:
-        if i == cap:
-            out.n = i
-            out.grow()
-            stamp, logt, vals = out.stamp, out.logt, out.vals
-            cap = stamp.size
-        h = m.header
-        st = h.stamp
-        o = m.orientation
-        w = m.angular_velocity
-        a = m.linear_acceleration
-        stamp[i] = st.sec * 1_000_000_000 + st.nanosec
-        logt[i] = log_ns
-        vals[i] = (o.x, o.y, o.z, o.w, w.x, w.y, w.z, a.x, a.y, a.z)
-        c = m.orientation_covariance[0]
-        if c:
-            if c == -1.0:
-                miss_o.append(i)
-            else:
-                cov_nonzero = True
-        if m.angular_velocity_covariance[0] == -1.0:
-            miss_w.append(i)
-        if m.linear_acceleration_covariance[0] == -1.0:
-            miss_a.append(i)
-        fid = h.frame_id
-        frames[fid] = frames.get(fid, 0) + 1
-        i += 1
-    out.n = i
-    out.orientation_cov_nonzero = cov_nonzero
-    return out
-
-
-def imu_stream(
-    arrays: ImuArrays,
-    *,
-    name: str,
-    source: str,
-    fmt: str,
-    clock: str,
-    reference_frame: str,
-    allow_unsorted: bool,
-    findings: Sequence[Finding] = (),
-    log: Sequence[str] = (),
-) -> Stream:
-    """Build the stream of one Imu topic from its arrays (shared by the bag and MCAP readers)."""
-    from msdata.stream import build_stream
-
-    n = arrays.n
-    stamp, logt, v = arrays.stamp[:n], arrays.logt[:n], arrays.vals[:n]
-    frame_counts = dict(arrays.frame_ids)
-    not_provided = arrays.not_provided
-    cov_nonzero = arrays.orientation_cov_nonzero
-    fnd = list(findings)
-    lg = list(log)
-    if n == 0:
-        raise FormatError(
-            describe(
-                "topic has no messages",
-                file=source,
-                field=name,
-                expected="at least one sensor_msgs/Imu message",
-                found="0",
-            )
-        )
-    if n < arrays.stamp.size:  # over-allocated: keep exact-size copies
-        stamp, logt = stamp.copy(), logt.copy()
-    parts: dict[str, NDArray[np.float64] | None] = {
-        "orientation": np.ascontiguousarray(v[:, 0:4]),
-        "angular_velocity": np.ascontiguousarray(v[:, 4:7]),
-        "linear_acceleration": np.ascontiguousarray(v[:, 7:10]),
-    }
-    del v
-    arrays.release()  # the (n, 13) buffer is no longer needed: keep the peak memory low
-    for key, rows in zip(list(parts), not_provided, strict=True):
-        arr = parts[key]
-        if len(rows) == n:
-            parts[key] = None
-            lg.append(f"{key}: covariance[0] = -1 in every message (not provided)")
-        elif rows and arr is not None:
-            arr[np.asarray(rows, dtype=np.intp)] = np.nan
-            fnd.append(
-                Finding(
-                    "warning",
-                    "not_provided",
-                    f"{key} is marked not provided (covariance[0] = -1) in {len(rows)} messages",
-                    len(rows),
-                    source,
-                )
-            )
-    q = parts["orientation"]
-    constant = q is not None and n > 1 and not cov_nonzero and not not_provided[0]
-    if constant and q is not None and np.all(q[:, 3] == 1.0) and not np.any(q[:, :3]):
-        fnd.append(
-            Finding(
-                "warning",
-                "orientation_constant",
-                "orientation is the identity quaternion with zero covariance in every message: the "
-                "driver probably does not estimate orientation",
-                int(stamp.size),
-                source,
-            )
-        )
-    frame_ids: dict[str, int] = {}
-    for f, c in frame_counts.items():
-        frame_ids[f.lstrip("/")] = frame_ids.get(f.lstrip("/"), 0) + c
-    frame_id = max(frame_ids, key=lambda k: frame_ids[k]) if frame_ids else ""
-    if any(f.startswith("/") for f in frame_counts):
-        lg.append("frame_id: leading slash stripped")
-    if len(frame_ids) > 1:
-        fnd.append(
-            Finding(
-                "warning",
-                "frame_id_changes",
-                "messages carry several frame ids: " + ", ".join(f"{k!r} ×{c}" for k, c in frame_ids.items()),
-                len(frame_ids),
-                source,
-            )
-        )
-    if clock == "header":
-        if np.all(stamp == 0):
-            raise FormatError(
-                describe(
-                    "header stamps are all zero",
-                    file=source,
-                    field=f"{name} header.stamp",
-                    expected="time stamps set by the driver",
-                    found="0 in every message",
-                    fix="read with clock='log' (CLI: --clock log) to use the record times",
-                )
-            )
-        t_ns = stamp
-        clock_name = "header.stamp"
-    else:
-        t_ns = logt
-        clock_name = "log_time"
-    off = (logt - stamp).astype(np.float64) / 1e9
-    if np.any(stamp != 0):
-        lg.append(
-            f"log time − header.stamp: median {1e3 * float(np.median(off)):.3f} ms "
-            f"(min {1e3 * float(off.min()):.3f}, max {1e3 * float(off.max()):.3f})"
-        )
-    lg.append(f"times from {clock_name}")
-    return build_stream(
-        name=name,
-        t_ns=t_ns,
-        acc=parts["linear_acceleration"],
-        gyr=parts["angular_velocity"],
-        quat=q,
-        quat_order="xyzw",
-        allow_unsorted=allow_unsorted,
-        findings=fnd,
-        log=lg,
-        extras={"log_minus_stamp": off},
-        extras_units={"log_minus_stamp": "s"},
-        source=source,
-        format=fmt,
-        device=name,
-        frame_id=frame_id,
-        clock=clock_name,
-        nominal_rate_hz=None,
-        reference_frame=reference_frame if q is not None else "unknown",
-        sensor_axes="FLU",
-    )
-
-
-# ------------------------------------------------------------------------------------------- reader
+# ------------------------------------------------------------------------------------------ options
 @dataclass(frozen=True)
-class _Options:
-    topic: str | Sequence[str] | None
-    clock: str
-    default_typestore: Any
-    reference_frame: str
-    allow_unsorted: bool
+class RosbagOptions:
+    """Options of the ``rosbag`` reader."""
+
+    topic: str | Sequence[str] | None = None
+    """A topic or a list of topics (leading slash optional); default every sensor_msgs/Imu topic."""
+    clock: str = "header"
+    """``"header"`` (``header.stamp``) or ``"log"`` (the time the bag recorded the message)."""
+    typestore: Any = "ros2_humble"
+    """rosbags typestore for ROS2 bags without message definitions (before ROS2 Iron): a rosbags
+    ``Stores`` name (``"ros2_foxy"``, ``"ros2_jazzy"`` ...) or a Typestore object."""
+    reference_frame: str = "ENU"
+    """Earth frame of the orientation quaternions: ``"ENU"`` (REP-145), ``"NWU"``, ``"NED"`` ..."""
+    allow_unsorted: bool = False
+    """Sort samples whose ``header.stamp`` goes backwards (a finding) instead of raising."""
+
+
+def _checked(options: RosbagOptions, where: str) -> RosbagOptions:
+    """The options with their values checked: canonical clock and frame, the typestore object."""
+    return dataclasses.replace(
+        options,
+        clock=check_choice(options.clock, CLOCKS, "clock", where),
+        typestore=_typestore(options.typestore, where),
+        reference_frame=check_reference_frame(options.reference_frame, where),
+        allow_unsorted=bool(options.allow_unsorted),
+    )
 
 
 def _typestore(value: Any, where: str) -> Any:
@@ -331,7 +127,9 @@ def _typestore(value: Any, where: str) -> Any:
     return get_typestore(Stores[key.upper()])
 
 
+# ------------------------------------------------------------------------------------------- topics
 def _select(conns: Sequence[Any], topic: str | Sequence[str] | None, where: str) -> dict[str, list[Any]]:
+    """The connections of the wanted Imu topics, by topic (every Imu topic when ``topic`` is None)."""
     by_topic: dict[str, list[Any]] = {}
     for c in conns:
         by_topic.setdefault(c.topic, []).append(c)
@@ -339,7 +137,8 @@ def _select(conns: Sequence[Any], topic: str | Sequence[str] | None, where: str)
     if len(by_topic) > 12:
         listing += f", ... ({len(by_topic)} topics)"
     imu_topics = [t for t, cs in sorted(by_topic.items()) if cs[0].msgtype in IMU_TYPES]
-    if topic is None:
+    wanted = topic_list(topic)
+    if wanted is None:
         if not imu_topics:
             raise FormatError(
                 describe(
@@ -351,33 +150,72 @@ def _select(conns: Sequence[Any], topic: str | Sequence[str] | None, where: str)
                 )
             )
         return {t: by_topic[t] for t in imu_topics}
-    wanted = [topic] if isinstance(topic, str) else list(topic)
     sel = {}
     for w in wanted:
-        hit = [t for t in by_topic if t == w or t.lstrip("/") == str(w).lstrip("/")]
-        if not hit:
-            raise ParameterError(
-                describe(
-                    "topic not in the bag",
-                    file=where,
-                    field="topic",
-                    expected="one of " + (", ".join(imu_topics) or "(no Imu topics)"),
-                    found=f"{w!r}; the bag holds {listing}",
-                )
-            )
-        t = hit[0]
-        if by_topic[t][0].msgtype not in IMU_TYPES:
-            raise ParameterError(
-                describe(
-                    "topic is not sensor_msgs/Imu",
-                    file=where,
-                    field="topic",
-                    expected="a sensor_msgs/msg/Imu topic (" + (", ".join(imu_topics) or "none here") + ")",
-                    found=f"{t!r} of type {by_topic[t][0].msgtype}",
-                )
-            )
+        t = _wanted_topic(by_topic, w, imu_topics, listing, where)
         sel[t] = by_topic[t]
     return sel
+
+
+def _wanted_topic(
+    by_topic: Mapping[str, list[Any]], wanted: str, imu_topics: list[str], listing: str, where: str
+) -> str:
+    """The bag's topic named ``wanted`` (leading slash optional), which must be an Imu topic."""
+    hit = [t for t in by_topic if same_topic(t, wanted)]
+    if not hit:
+        raise ParameterError(
+            describe(
+                "topic not in the bag",
+                file=where,
+                field="topic",
+                expected="one of " + (", ".join(imu_topics) or "(no Imu topics)"),
+                found=f"{wanted!r}; the bag holds {listing}",
+            )
+        )
+    t = hit[0]
+    if by_topic[t][0].msgtype not in IMU_TYPES:
+        raise ParameterError(
+            describe(
+                "topic is not sensor_msgs/Imu",
+                file=where,
+                field="topic",
+                expected="a sensor_msgs/msg/Imu topic (" + (", ".join(imu_topics) or "none here") + ")",
+                found=f"{t!r} of type {by_topic[t][0].msgtype}",
+            )
+        )
+    return t
+
+
+# ------------------------------------------------------------------------------------------- errors
+def _rosbags_errors() -> tuple[type[BaseException], ...]:
+    """The errors after which the bag is read again with the Imu topics' own definitions."""
+    from rosbags.highlevel import AnyReaderError
+    from rosbags.rosbag1 import ReaderError as Reader1Error
+    from rosbags.rosbag2 import ReaderError as Reader2Error
+    from rosbags.serde import SerdeError
+    from rosbags.typesys import TypesysError
+
+    return (AnyReaderError, Reader1Error, Reader2Error, SerdeError, TypesysError)
+
+
+def _io_errors() -> tuple[type[BaseException], ...]:
+    return (OSError, EOFError)
+
+
+ROSBAGS = Library(("rosbags",), _io_errors)
+"""rosbags: its own errors, I/O and decompression errors (bz2, lz4), and what it raises inside on
+corrupt bags (its ``assert`` statements, ``struct`` errors, lookups of ids a damaged index points to)."""
+
+_BAG_EXPECTED = "a readable ROS1 bag or ROS2 bag (rosbags)"
+
+
+def _bag_fix(err: BaseException) -> str | None:
+    low = (str(err).strip() or type(err).__name__).lower()
+    if any(k in low for k in ("index", "truncat", "unexpected end", "could not read", "eof")):
+        return "the bag looks truncated or unindexed: run `rosbag reindex` (ROS1) or re-record"
+    if "no type definitions" in low or "typestore" in low:
+        return "pass typestore=<name> (e.g. 'ros2_foxy') for the ROS distribution that recorded the bag"
+    return None
 
 
 @contextlib.contextmanager
@@ -395,44 +233,8 @@ def _bag_path(path: Path) -> Iterator[Path]:
     yield path
 
 
-def _rosbags_errors() -> tuple[type[BaseException], ...]:
-    from rosbags.highlevel import AnyReaderError
-    from rosbags.rosbag1 import ReaderError as Reader1Error
-    from rosbags.rosbag2 import ReaderError as Reader2Error
-    from rosbags.serde import SerdeError
-    from rosbags.typesys import TypesysError
-
-    return (AnyReaderError, Reader1Error, Reader2Error, SerdeError, TypesysError)
-
-
-def _bag_error(path: Path, err: BaseException, during: str) -> FormatError:
-    msg = str(err).strip() or type(err).__name__
-    fix = None
-    low = msg.lower()
-    if any(k in low for k in ("index", "truncat", "unexpected end", "could not read", "eof")):
-        fix = "the bag looks truncated or unindexed: run `rosbag reindex` (ROS1) or re-record"
-    elif "no type definitions" in low or "typestore" in low:
-        fix = "pass typestore=<name> (e.g. 'ros2_foxy') for the ROS distribution that recorded the bag"
-    return FormatError(
-        describe(
-            f"cannot read the bag ({during})",
-            file=path,
-            expected="a readable ROS1 bag or ROS2 bag (rosbags)",
-            found=f"{type(err).__name__}: {msg}",
-            fix=fix,
-        )
-    )
-
-
-def read(
-    path: Path,
-    *,
-    topic: str | Sequence[str] | None = None,
-    clock: str = "header",
-    typestore: Any = "ros2_humble",
-    reference_frame: str = "ENU",
-    allow_unsorted: bool = False,
-) -> list[Stream]:
+# ------------------------------------------------------------------------------------------- reader
+def read(path: Path, options: RosbagOptions) -> list[Stream]:
     """Read the sensor_msgs/Imu topics of a ROS1 or ROS2 bag, one stream per topic.
 
     Parameters
@@ -440,17 +242,8 @@ def read(
     path
         ROS1 ``.bag`` file, ROS2 bag folder (``metadata.yaml`` + storage), or one ``.db3``/``.mcap``
         storage file of a ROS2 bag.
-    topic
-        A topic or a list of topics (leading slash optional); default every sensor_msgs/Imu topic.
-    clock
-        ``"header"`` (``header.stamp``, default) or ``"log"`` (the bag's record time).
-    typestore
-        rosbags typestore used when a ROS2 bag carries no message definitions (before ROS2 Iron),
-        e.g. ``"ros2_humble"`` (default), ``"ros2_foxy"``, ``"ros2_jazzy"``; or a Typestore object.
-    reference_frame
-        Earth frame of the orientation quaternions: ``"ENU"`` (REP-145, default), ``"NWU"``, ``"NED"``.
-    allow_unsorted
-        Sort samples whose ``header.stamp`` goes backwards (reported) instead of raising.
+    options
+        :class:`RosbagOptions`.
 
     Returns
     -------
@@ -458,44 +251,98 @@ def read(
         One stream per topic (named by the topic): acc (specific force, m/s², sensor frame), gyr
         (rad/s), quat (``reference_from_sensor``), extra ``log_minus_stamp`` (s).
     """
-    where = str(path)
-    opts = _Options(
-        topic=topic,
-        clock=check_choice(clock, ("header", "log"), "clock", where),
-        default_typestore=_typestore(typestore, where),
-        reference_frame=check_choice(reference_frame, REFERENCE_FRAMES, "reference_frame", where),
-        allow_unsorted=bool(allow_unsorted),
-    )
-    errors = _rosbags_errors()
-    with _bag_path(path) as bag:
+    opts = _checked(options, str(path))
+    with (
+        _bag_path(path) as bag,
+        library_errors(path, ROSBAGS, "cannot read the bag (reading)", expected=_BAG_EXPECTED, fix=_bag_fix),
+    ):
         try:
             return _read_any(path, bag, opts)
-        except MsdataError:
-            raise
-        except errors as err:
-            first = _bag_error(path, err, "opening")
-            try:
-                return _read_subset(path, bag, opts, err)
-            except MsdataError:
-                raise
-            except Exception:  # report the first (AnyReader) error
-                raise first from err
-        except (OSError, EOFError, ValueError, KeyError, IndexError, RuntimeError, AssertionError) as err:
-            raise _bag_error(path, err, "reading") from err
+        except _rosbags_errors() as err:  # AnyReader cannot open the bag or register all its types
+            return _read_subset(path, bag, opts, err)
 
 
-def _read_any(path: Path, bag: Path, opts: _Options) -> list[Stream]:
+def _read_any(path: Path, bag: Path, opts: RosbagOptions) -> list[Stream]:
     from rosbags.highlevel import AnyReader
 
-    with AnyReader([bag], default_typestore=opts.default_typestore) as reader:
+    with AnyReader([bag], default_typestore=opts.typestore) as reader:
         fmt = "rosbag2" if reader.is2 else "rosbag1"
         sel = _select(reader.connections, opts.topic, str(path))
-        deser = reader.deserialize
-        collected = {}
-        for t, conns in sel.items():
-            msgs = ((deser(raw, c.msgtype), ts) for c, ts, raw in reader.messages(connections=conns))
-            collected[t] = extract_imu(msgs, sum(c.msgcount for c in conns))
+        collected = _collect(reader, sel, reader.deserialize)
     # the reader (and its message index) is closed before the streams are built
+    return _streams(path, collected, fmt, opts)
+
+
+def _read_subset(path: Path, bag: Path, opts: RosbagOptions, first: BaseException) -> list[Stream]:
+    """Fallback when AnyReader cannot register every type of the bag (e.g. one broken definition of an
+    unrelated topic): the low-level reader and the Imu topics' own definitions only. When that fails
+    too, the error reports AnyReader's (the ``first``) error."""
+    from rosbags.rosbag1 import Reader as Reader1
+    from rosbags.rosbag2 import Reader as Reader2
+
+    failed = "cannot read the bag (opening)"
+    with library_errors(
+        path,
+        ROSBAGS,
+        failed,
+        expected=_BAG_EXPECTED,
+        found=lambda _: error_text(first),
+        fix=lambda _: _bag_fix(first),
+    ):
+        is1 = bag.suffix == ".bag"
+        rd: Any = Reader1(bag) if is1 else Reader2(bag)
+        with rd:
+            sel = _select(rd.connections, opts.topic, str(path))
+            collected = _collect(rd, sel, _own_deserializer(sel, opts.typestore, is1))
+    note = Finding(
+        "info",
+        "undecodable_channel",
+        f"the bag's message types could not all be registered ({type(first).__name__}: "
+        f"{str(first)[:200]}); the Imu topics were read with their own definitions",
+        None,
+        str(path),
+    )
+    return _streams(path, collected, "rosbag1" if is1 else "rosbag2", opts, [note])
+
+
+def _own_deserializer(sel: Mapping[str, list[Any]], default: Any, is1: bool) -> Callable[[bytes, str], Any]:
+    """A deserializer knowing only the message definitions the selected connections carry."""
+    from rosbags.interfaces import MessageDefinitionFormat
+    from rosbags.typesys import Stores, get_types_from_idl, get_types_from_msg, get_typestore
+
+    typs: dict[str, Any] = {}
+    for conns in sel.values():
+        c = conns[0]
+        if c.msgdef.format == MessageDefinitionFormat.MSG:
+            typs.update(get_types_from_msg(c.msgdef.data, c.msgtype))
+        elif c.msgdef.format == MessageDefinitionFormat.IDL:
+            typs.update(get_types_from_idl(c.msgdef.data))
+        else:
+            typs.update(default.fielddefs)
+    store = get_typestore(Stores.EMPTY)
+    store.register(typs)
+    return store.deserialize_ros1 if is1 else store.deserialize_cdr
+
+
+def _collect(
+    reader: Any, sel: Mapping[str, list[Any]], deser: Callable[[bytes, str], Any]
+) -> dict[str, ImuArrays]:
+    """Each selected topic's messages, deserialised into :class:`~msdata.io.imu.ImuArrays`."""
+    collected = {}
+    for t, conns in sel.items():
+        msgs = ((deser(raw, c.msgtype), ts) for c, ts, raw in reader.messages(connections=conns))
+        collected[t] = extract_imu(msgs, sum(c.msgcount for c in conns))
+    return collected
+
+
+def _streams(
+    path: Path,
+    collected: dict[str, ImuArrays],
+    fmt: str,
+    opts: RosbagOptions,
+    findings: Sequence[Finding] = (),
+) -> list[Stream]:
+    """One stream per collected topic (the arrays are released as the streams are built)."""
     return [
         imu_stream(
             collected.pop(t),
@@ -505,57 +352,105 @@ def _read_any(path: Path, bag: Path, opts: _Options) -> list[Stream]:
             clock=opts.clock,
             reference_frame=opts.reference_frame,
             allow_unsorted=opts.allow_unsorted,
+            findings=findings,
         )
         for t in list(collected)
     ]
 
 
-def _read_subset(path: Path, bag: Path, opts: _Options, first_error: BaseException) -> list[Stream]:
-    """Fallback when AnyReader cannot register every type of the bag (e.g. one broken definition of an
-    unrelated topic): read with the low-level reader and the Imu topics' own definitions only."""
-    from rosbags.interfaces import MessageDefinitionFormat
-    from rosbags.rosbag1 import Reader as Reader1
-    from rosbags.rosbag2 import Reader as Reader2
-    from rosbags.typesys import Stores, get_types_from_idl, get_types_from_msg, get_typestore
+# ------------------------------------------------------------------------------------------- writer
+def write_rosbag1(
+    path: PathLike,
+    streams: Mapping[str, Stream],
+    *,
+    frame_id: str | Mapping[str, str] | None = None,
+    log_delay_s: float = 0.0,
+    compression: str | None = None,
+) -> Path:
+    """Write streams as sensor_msgs/Imu topics of a ROS1 bag (rosbags ``rosbag1.Writer``).
 
-    is1 = bag.suffix == ".bag"
-    rd: Any = Reader1(bag) if is1 else Reader2(bag)
-    with rd:
-        sel = _select(rd.connections, opts.topic, str(path))
-        typs: dict[str, Any] = {}
-        for conns in sel.values():
-            c = conns[0]
-            if c.msgdef.format == MessageDefinitionFormat.MSG:
-                typs.update(get_types_from_msg(c.msgdef.data, c.msgtype))
-            elif c.msgdef.format == MessageDefinitionFormat.IDL:
-                typs.update(get_types_from_idl(c.msgdef.data))
-            else:
-                typs.update(opts.default_typestore.fielddefs)
-        store = get_typestore(Stores.EMPTY)
-        store.register(typs)
-        deser: Callable[[bytes, str], Any] = store.deserialize_ros1 if is1 else store.deserialize_cdr
-        note = Finding(
-            "info",
-            "undecodable_channel",
-            f"the bag's message types could not all be registered ({type(first_error).__name__}: "
-            f"{str(first_error)[:200]}); the Imu topics were read with their own definitions",
-            None,
-            str(path),
-        )
-        out = []
-        for t, conns in sel.items():
-            msgs = ((deser(raw, c.msgtype), ts) for c, ts, raw in rd.messages(connections=conns))
-            arrays = extract_imu(msgs, sum(c.msgcount for c in conns))
-            out.append(
-                imu_stream(
-                    arrays,
-                    name=t,
-                    source=str(path),
-                    fmt="rosbag1" if is1 else "rosbag2",
-                    clock=opts.clock,
-                    reference_frame=opts.reference_frame,
-                    allow_unsorted=opts.allow_unsorted,
-                    findings=[note],
+    Parameters
+    ----------
+    path
+        Output ``.bag`` file (written atomically).
+    streams
+        ``{topic: stream}``. ``header.stamp`` = the stream's absolute times (``epoch_ns`` + t).
+        Absent quantities get covariance[0] = −1 ("not provided"); NaN orientation rows are written
+        as the all-zero quaternion ("no orientation").
+    frame_id
+        ``header.frame_id`` (one for all topics, or per topic); default ``stream.frame_id`` or ``"imu"``.
+    log_delay_s
+        Record (log) time minus ``header.stamp``, s (real bags show a few ms).
+    compression
+        ``None``, ``"bz2"`` or ``"lz4"`` chunk compression.
+    """
+    from rosbags.rosbag1 import Writer
+    from rosbags.typesys import Stores, get_typestore
+
+    check_topics(streams)
+    store = get_typestore(Stores.ROS1_NOETIC)
+    Imu = store.types["sensor_msgs/msg/Imu"]
+    Header = store.types["std_msgs/msg/Header"]
+    Time = store.types["builtin_interfaces/msg/Time"]
+    Quaternion = store.types["geometry_msgs/msg/Quaternion"]
+    Vector3 = store.types["geometry_msgs/msg/Vector3"]
+    delay, data, stamps, frames = message_plan(streams, frame_id, log_delay_s)
+    out = Path(path)
+    with atomic_path(out) as tmp:
+        tmp.unlink()
+        w = Writer(tmp)
+        if compression:
+            fmt = {"bz2": Writer.CompressionFormat.BZ2, "lz4": Writer.CompressionFormat.LZ4}.get(compression)
+            if fmt is None:
+                raise ParameterError(
+                    describe(
+                        "invalid compression",
+                        field="compression",
+                        expected="None, 'bz2' or 'lz4'",
+                        found=repr(compression),
+                    )
                 )
-            )
-        return out
+            w.set_compression(fmt)
+        w.open()
+        try:
+            conns = {t: w.add_connection(t, "sensor_msgs/msg/Imu", typestore=store) for t in streams}
+            seq = dict.fromkeys(streams, 0)
+            for log_ns, topic, i in merged_order(streams, delay):
+                q, g, a, c0 = data[topic]
+                st = int(stamps[topic][i])
+                cq = np.zeros(9)
+                cq[0] = c0[i, 0]
+                cg = np.zeros(9)
+                cg[0] = c0[i, 1]
+                ca = np.zeros(9)
+                ca[0] = c0[i, 2]
+                msg = Imu(
+                    header=Header(
+                        seq=seq[topic],
+                        stamp=Time(sec=st // 1_000_000_000, nanosec=st % 1_000_000_000),
+                        frame_id=frames[topic],
+                    ),
+                    orientation=Quaternion(x=q[i, 0], y=q[i, 1], z=q[i, 2], w=q[i, 3]),
+                    orientation_covariance=cq,
+                    angular_velocity=Vector3(x=g[i, 0], y=g[i, 1], z=g[i, 2]),
+                    angular_velocity_covariance=cg,
+                    linear_acceleration=Vector3(x=a[i, 0], y=a[i, 1], z=a[i, 2]),
+                    linear_acceleration_covariance=ca,
+                )
+                seq[topic] += 1
+                w.write(conns[topic], log_ns, bytes(store.serialize_ros1(msg, "sensor_msgs/msg/Imu")))
+        finally:
+            w.close()
+    return out
+
+
+READER = register(
+    "rosbag",
+    "ROS1 .bag, ROS2 bag folder (.db3 / .mcap storage) with sensor_msgs/Imu topics (rosbags)",
+    options=RosbagOptions,
+    sniff=sniff,
+    read=read,
+    write=write_rosbag1,
+    suffixes=(".bag", ".db3", ""),
+    aliases=("bag", "ros", "ros1", "ros2", "rosbag1", "rosbag2", "db3"),
+)

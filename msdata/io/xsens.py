@@ -27,8 +27,10 @@ Conventions
 
 from __future__ import annotations
 
+import dataclasses
 import re
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -36,9 +38,13 @@ import numpy as np
 from numpy.typing import NDArray
 
 from msdata.errors import Finding, FormatError, ParameterError, describe
+from msdata.fileio import atomic_path
 from msdata.io._common import (
     HEAD_BYTES,
+    PathLike,
+    absolute_ns,
     check_choice,
+    check_reference_frame,
     data_line,
     decode_text,
     detect_delimiter,
@@ -48,15 +54,26 @@ from msdata.io._common import (
     read_head,
     require_finite_positive,
     sanitize_name,
+    write_table,
 )
-from msdata.stream import REFERENCE_FRAMES
+from msdata.io.registry import register
 
 if TYPE_CHECKING:
     import pandas as pd
 
     from msdata.stream import Stream
 
-__all__ = ["ALIASES", "parse_header", "read", "sniff"]
+__all__ = [
+    "ALIASES",
+    "COORDINATE_SYSTEMS",
+    "READER",
+    "XsensOptions",
+    "parse_header",
+    "read",
+    "repair_clock_jumps",
+    "sniff",
+    "write_xsens",
+]
 
 FloatArray = NDArray[np.float64]
 
@@ -259,35 +276,62 @@ def _read_table(
     return pd.DataFrame(good), non_numeric
 
 
+# ---------------------------------------------------------------------------------------- options
+ORIENTATIONS = ("auto", "quat", "matrix", "euler", "none")
+"""Values of the ``orientation`` option."""
+
+COORDINATE_SYSTEMS = ("ENU", "NWU", "NED")
+"""The local frames an export's ``Coordinate system`` header line names (all of them
+:data:`msdata.stream.REFERENCE_FRAMES`); the writer states one of them."""
+
+
+@dataclass(frozen=True)
+class XsensOptions:
+    """Options of the ``xsens`` reader."""
+
+    rate_hz: float | None = None
+    """Sample rate, Hz, for files whose header has no ``Update Rate`` line and whose ``SampleTimeFine``
+    column is absent or empty. Overrides the header when given (finding ``rate_override``)."""
+    reference_frame: str | None = None
+    """Local (earth) frame of the orientation: ``"ENU"`` (default of current devices, or what the long
+    header's ``Coordinate system`` line says), ``"NWU"`` (first-generation MTi-G), ``"NED"``."""
+    delimiter: str | None = None
+    """Column delimiter; by default detected from the header line (tab, semicolon, comma, space)."""
+    orientation: str = "auto"
+    """Which orientation columns become ``Stream.quat``: ``"auto"`` (Quat, else Mat, else Euler; rows
+    whose Quat is all zero take Mat or Euler), ``"quat"``, ``"matrix"``, ``"euler"`` or ``"none"``."""
+    name: str | None = None
+    """Stream name; default the device id (header ``DeviceId`` or the ``_00B4xxxx`` file-name suffix)."""
+
+
+def _checked(options: XsensOptions, where: str) -> XsensOptions:
+    """The options with their values checked (canonical spellings, a positive rate)."""
+    return dataclasses.replace(
+        options,
+        orientation=check_choice(options.orientation, ORIENTATIONS, "orientation", where),
+        rate_hz=None
+        if options.rate_hz is None
+        else require_finite_positive(options.rate_hz, "rate_hz", where),
+        reference_frame=None
+        if options.reference_frame is None
+        else check_reference_frame(options.reference_frame, where),
+    )
+
+
 # ---------------------------------------------------------------------------------------- reader
-def read(
-    path: Path,
-    *,
-    rate_hz: float | None = None,
-    reference_frame: str | None = None,
-    delimiter: str | None = None,
-    orientation: str = "auto",
-    name: str | None = None,
-) -> list[Stream]:
+def read(path: Path, options: XsensOptions) -> list[Stream]:
     """Read an Xsens MT Manager ASCII export as one stream.
+
+    The steps: the header (``//`` lines and the column line), the column mapping (:data:`ALIASES`), the
+    table, the rate and the times (SampleTimeFine, else PacketCounter, else the row index; a UTC epoch
+    from the ``UTC_*`` columns), the orientation, the extras.
 
     Parameters
     ----------
     path
         The export file.
-    rate_hz
-        Sample rate, Hz, for files whose header has no ``Update Rate`` line and whose
-        ``SampleTimeFine`` column is absent or empty. Overrides the header when given.
-    reference_frame
-        Local (earth) frame of the orientation: ``"ENU"`` (default of current devices, or what the
-        long header's ``Coordinate system`` line says), ``"NWU"`` (first-generation MTi-G), ``"NED"``.
-    delimiter
-        Column delimiter; by default detected from the header line (tab, semicolon, comma, space).
-    orientation
-        Which orientation columns become ``Stream.quat``: ``"auto"`` (Quat, else Mat, else Euler),
-        ``"quat"``, ``"matrix"``, ``"euler"`` or ``"none"``.
-    name
-        Stream name; default the device id (header ``DeviceId`` or the ``_00B4xxxx`` file-name suffix).
+    options
+        :class:`XsensOptions`.
 
     Returns
     -------
@@ -298,12 +342,62 @@ def read(
     from msdata.stream import build_stream
 
     where = str(path)
-    orientation = check_choice(orientation, ("auto", "quat", "matrix", "euler", "none"), "orientation", where)
-    if rate_hz is not None:
-        rate_hz = require_finite_positive(rate_hz, "rate_hz", where)
-    if reference_frame is not None:
-        reference_frame = check_choice(reference_frame, REFERENCE_FRAMES, "reference_frame", where)
+    opts = _checked(options, where)
+    header = _read_header(path, opts.delimiter)
+    canon = _map_columns(path, header)
+    df, non_numeric = _read_data(path, header, canon)
+    log = [
+        f"xsens: {header.n_skip} header lines, delimiter {header.delimiter!r}, {len(header.columns)} columns"
+    ]
+    findings: list[Finding] = []
+    nominal = _nominal_rate(path, header.meta, opts.rate_hz, findings)
+    counter = _packet_counter(df, canon, where, findings, log)
+    clock = _times(path, df, canon, counter, nominal, findings, log)
+    clock = _utc_epoch(df, header.columns, clock, log)
+    acc = _block(df, canon, ["Acc_X", "Acc_Y", "Acc_Z"]) if _has(canon, "Acc_X", "Acc_Y", "Acc_Z") else None
+    gyr = _block(df, canon, ["Gyr_X", "Gyr_Y", "Gyr_Z"]) if _has(canon, "Gyr_X", "Gyr_Y", "Gyr_Z") else None
+    quat = _quaternions(path, df, canon, header.columns, opts.orientation, findings, log)
+    reference_frame = _reference_frame(opts.reference_frame, header.meta, quat is not None, log)
+    extras, units = _extras(df, canon, counter, clock)
+    log += [f"column {c!r} is not numeric ({msg}): not kept" for c, msg in non_numeric.items()]
+    del df  # everything needed was copied out: free the table before the stream is built
+    device = _device(header.meta, path)
+    stream = build_stream(
+        name=opts.name or device or path.stem,
+        t_ns=clock.t_ns,
+        acc=acc,
+        gyr=gyr,
+        quat=quat,
+        quat_order="xyzw",
+        findings=findings,
+        log=log,
+        extras=extras,
+        extras_units=units,
+        source=where,
+        format="xsens",
+        device=device,
+        clock=clock.name,
+        nominal_rate_hz=nominal,
+        reference_frame=reference_frame,
+        sensor_axes="FLU",
+    )
+    return [stream]
 
+
+# ---------------------------------------------------------------------------------------- header
+@dataclass(frozen=True)
+class _Header:
+    """The start of an export: ``//`` (and blank) lines to skip, their key/values, the column names
+    and the delimiter."""
+
+    n_skip: int
+    meta: dict[str, str]
+    columns: list[str]
+    delimiter: str
+
+
+def _read_header(path: Path, delimiter: str | None) -> _Header:
+    """The header from the first bytes; a file that is no text, or has no column line, is refused."""
     head = read_head(path)
     text = decode_text(head)
     if text is None:
@@ -324,15 +418,23 @@ def read(
         _space_refusal(path, text, n_skip, complete=len(head) < HEAD_BYTES)
     else:
         columns = [c.strip() for c in column_line.split(delim)]
-    log: list[str] = [f"xsens: {n_skip} header lines, delimiter {delim!r}, {len(columns)} columns"]
-    findings: list[Finding] = []
+    return _Header(n_skip, meta, columns, delim)
 
-    canon: dict[str, str] = {}  # canonical -> column name in file
+
+# ---------------------------------------------------------------------------------------- columns
+def _has(canon: Mapping[str, str], *names: str) -> bool:
+    return all(n in canon for n in names)
+
+
+def _map_columns(path: Path, header: _Header) -> dict[str, str]:
+    """Canonical name → the file's column (the first of its aliases); incomplete acc/gyr axes and a
+    header without any motion column are refused."""
+    columns = header.columns
+    canon: dict[str, str] = {}
     for c in columns:
         k = _ALIAS_LOOKUP.get(_norm(c))
         if k and k not in canon:
             canon[k] = c
-    has = lambda *names: all(n in canon for n in names)  # noqa: E731
     for q in ("Acc", "Gyr"):
         present = [a for a in "XYZ" if f"{q}_{a}" in canon]
         if 0 < len(present) < 3:
@@ -345,35 +447,45 @@ def read(
                     found=", ".join(canon[f"{q}_{a}"] for a in present) + f" (columns: {', '.join(columns)})",
                 )
             )
+    motion = any(_has(canon, f"{q}_X", f"{q}_Y", f"{q}_Z") for q in ("Acc", "Gyr"))
+    orientation = (
+        _has(canon, *(f"Quat_q{i}" for i in range(4)))
+        or _has(canon, "Roll", "Pitch", "Yaw")
+        or "Mat[1][1]" in canon
+    )
+    if not motion and not orientation:
+        raise _no_motion_error(path, header)
+    return canon
 
-    if not any(has(f"{q}_X", f"{q}_Y", f"{q}_Z") for q in ("Acc", "Gyr")) and not (
-        has(*(f"Quat_q{i}" for i in range(4))) or has("Roll", "Pitch", "Yaw") or has("Mat[1][1]")
-    ):
-        one = len(columns) == 1
-        raise FormatError(
-            describe(
-                "no motion columns found",
-                file=path,
-                field="header",
-                expected="Acc_X/Y/Z, Gyr_X/Y/Z, Quat_q0..q3, Roll/Pitch/Yaw or Mat[i][j] columns",
-                found=(
-                    "a single column " + repr(columns[0][:80]) if one else "columns " + ", ".join(columns)
-                ),
-                fix=(
-                    f"the delimiter {delim!r} does not split the header: pass the right delimiter="
-                    if one
-                    else "check that this is an Xsens export, or read it with format='columns' and a "
-                    "column map"
-                ),
-            )
+
+def _no_motion_error(path: Path, header: _Header) -> FormatError:
+    columns, one = header.columns, len(header.columns) == 1
+    return FormatError(
+        describe(
+            "no motion columns found",
+            file=path,
+            field="header",
+            expected="Acc_X/Y/Z, Gyr_X/Y/Z, Quat_q0..q3, Roll/Pitch/Yaw or Mat[i][j] columns",
+            found=("a single column " + repr(columns[0][:80]) if one else "columns " + ", ".join(columns)),
+            fix=(
+                f"the delimiter {header.delimiter!r} does not split the header: pass the right delimiter="
+                if one
+                else "check that this is an Xsens export, or read it with format='columns' and a column map"
+            ),
         )
-    df, non_numeric = _read_table(path, delim, n_skip, columns)
+    )
+
+
+# ---------------------------------------------------------------------------------------- table
+def _read_data(path: Path, header: _Header, canon: Mapping[str, str]) -> tuple[pd.DataFrame, dict[str, str]]:
+    """The data rows (float64 columns) and the non-numeric columns with their first bad cell; no data
+    rows, or a non-numeric cell in a column the reader maps, is refused."""
+    df, non_numeric = _read_table(path, header.delimiter, header.n_skip, header.columns)
     # drop unnamed trailing columns (a delimiter at the end of each line)
     for c in list(df.columns):
         if str(c).startswith("Unnamed") and df[c].isna().all():
             del df[c]
-    n = len(df)
-    if n == 0:
+    if len(df) == 0:
         raise FormatError(
             describe(
                 "header only: no data rows",
@@ -382,7 +494,7 @@ def read(
                 found="the column header and nothing else",
             )
         )
-    for k, c in canon.items():
+    for c in canon.values():
         if c in non_numeric:
             raise FormatError(
                 describe(
@@ -392,201 +504,277 @@ def read(
                     expected="numbers (empty or NaN for missing)",
                     found=non_numeric[c],
                     fix="check the delimiter and the decimal separator (a decimal comma needs "
-                    "delimiter=';' or tab)"
-                    if k
-                    else None,
+                    "delimiter=';' or tab)",
                 )
             )
+    return df, non_numeric
 
-    # ---------------------------------------------------------------- rate and time
+
+# ---------------------------------------------------------------------------------------- rate and time
+def _nominal_rate(
+    path: Path, meta: Mapping[str, str], rate_hz: float | None, findings: list[Finding]
+) -> float | None:
+    """``rate_hz`` if given (a finding when it differs from the header's Update Rate), else the header's."""
     header_rate = _parse_rate(meta["update rate"], path) if "update rate" in meta else None
-    nominal = header_rate
-    if rate_hz is not None:
-        if header_rate is not None and abs(header_rate - rate_hz) > 1e-9 * rate_hz:
-            findings.append(
-                Finding(
-                    "info",
-                    "rate_override",
-                    f"rate_hz={rate_hz:g} overrides the header's Update Rate of {header_rate:g} Hz",
-                    None,
-                    where,
-                )
-            )
-        nominal = rate_hz
-
-    counter_u: NDArray[np.int64] | None = None
-    if "PacketCounter" in canon:
-        pc = _col(df, canon["PacketCounter"])
-        ok = np.isfinite(pc)
-        if ok.all() and n >= 1:
-            counter_u, steps = _unwrap(pc, COUNTER_MODULUS)
-            lost = steps[steps > 1] - 1
-            if lost.size:
-                findings.append(
-                    Finding(
-                        "warning",
-                        "lost_packets",
-                        f"{int(lost.sum())} packets lost in {lost.size} gaps (PacketCounter jumps; "
-                        f"largest {int(lost.max())})",
-                        int(lost.sum()),
-                        where,
-                    )
-                )
-            if np.any(steps == 0):
-                findings.append(
-                    Finding(
-                        "warning",
-                        "duplicate_packets",
-                        f"{int(np.sum(steps == 0))} rows repeat the previous PacketCounter",
-                        int(np.sum(steps == 0)),
-                        where,
-                    )
-                )
-            if np.any(steps < 0):
-                findings.append(
-                    Finding(
-                        "warning",
-                        "counter_backwards",
-                        f"PacketCounter steps backwards {int(np.sum(steps < 0))} times",
-                        int(np.sum(steps < 0)),
-                        where,
-                    )
-                )
-            wraps = int(np.sum(np.diff(pc) < 0))
-            if wraps:
-                log.append(f"PacketCounter wrapped {wraps} times at {COUNTER_MODULUS}")
-            del steps
-        else:
-            log.append(f"PacketCounter has {int((~ok).sum())} empty cells: not used")
-
-    clock: str
-    t_ns: NDArray[np.int64]
-    stf = _col(df, canon["SampleTimeFine"]) if "SampleTimeFine" in canon else None
-    if stf is not None and np.isfinite(stf).all() and n >= 1:
-        ticks, tsteps = _unwrap(stf, STF_MODULUS)
-        if counter_u is not None:
-            ticks, jump = repair_clock_jumps(ticks, counter_u)
-            if jump is not None:
-                findings.append(Finding("warning", "clock_jump", jump[0], jump[1], where))
-                log.append(jump[0])
-                tsteps = np.diff(ticks)
-        t_ns = ticks * STF_TICK_NS  # absolute on the device clock (shared by MTw in one recording)
-        clock = "SampleTimeFine"
-        if int(np.sum(np.diff(stf) < 0)):
-            log.append(f"SampleTimeFine wrapped at 2^32 ticks {int(np.sum(np.diff(stf) < 0))} times")
-        if nominal is None and n >= 2:
-            med = float(np.median(tsteps[tsteps > 0])) if np.any(tsteps > 0) else float("nan")
-            log.append(f"rate not stated: measured from SampleTimeFine ({1e4 / med:.6g} Hz)")
-        del ticks, tsteps
-    elif nominal is not None:
-        if counter_u is not None:
-            index = counter_u  # absolute counter: devices of one recording share it
-            clock = "PacketCounter"
-            log.append(f"times from PacketCounter at {nominal:g} Hz")
-        else:
-            index = np.arange(n, dtype=np.int64)
-            clock = "row index"
-            log.append(f"no PacketCounter or SampleTimeFine: times from the row index at {nominal:g} Hz")
-            findings.append(
-                Finding(
-                    "info",
-                    "times_from_rows",
-                    "no PacketCounter or SampleTimeFine column: times assume no lost rows",
-                    None,
-                    where,
-                )
-            )
-        t_ns = np.rint(index.astype(np.float64) * (1e9 / nominal)).astype(np.int64)
-    else:
-        raise FormatError(
-            describe(
-                "sample rate unknown",
-                file=path,
-                field="Update Rate",
-                expected="an 'Update Rate' header line, a filled SampleTimeFine column, or rate_hz=",
-                found="none of them"
-                + (" (SampleTimeFine is empty)" if stf is not None else " (no SampleTimeFine column)"),
-                fix="pass rate_hz=<Hz> (CLI: --rate-hz); the export's settings in MT Manager show the rate",
+    if rate_hz is None:
+        return header_rate
+    if header_rate is not None and abs(header_rate - rate_hz) > 1e-9 * rate_hz:
+        findings.append(
+            Finding(
+                "info",
+                "rate_override",
+                f"rate_hz={rate_hz:g} overrides the header's Update Rate of {header_rate:g} Hz",
+                None,
+                str(path),
             )
         )
+    return rate_hz
 
-    # absolute UTC epoch from the UTC_* columns
-    if all(u in columns for u in _UTC):
-        utc = _utc_ns(df, columns)
-        valid = utc >= 0
-        if "UTC_Valid" in columns:
-            flags = df["UTC_Valid"].to_numpy(dtype=np.float64)
-            valid &= np.isfinite(flags) & ((np.nan_to_num(flags).astype(np.int64) & 0x03) == 0x03)
-        if valid.any():
-            i0 = int(np.flatnonzero(valid)[0])
-            i1 = int(np.flatnonzero(valid)[-1])
-            t_ns = t_ns + (utc[i0] - t_ns[i0])
-            clock = f"UTC+{clock}"
-            drift_ms = ((utc[i1] - utc[i0]) - (t_ns[i1] - t_ns[i0])) / 1e6  # t_ns shifted: same diffs
-            log.append(
-                f"epoch from UTC_* columns (row {i0 + 1}); UTC minus device clock changes by "
-                f"{drift_ms:.3f} ms over {(t_ns[i1] - t_ns[i0]) / 1e9:.4g} s"
+
+def _packet_counter(
+    df: pd.DataFrame, canon: Mapping[str, str], where: str, findings: list[Finding], log: list[str]
+) -> NDArray[np.int64] | None:
+    """The unwrapped PacketCounter (``None`` when absent or with empty cells), its jumps as findings."""
+    if "PacketCounter" not in canon:
+        return None
+    pc = _col(df, canon["PacketCounter"])
+    ok = np.isfinite(pc)
+    if not ok.all():
+        log.append(f"PacketCounter has {int((~ok).sum())} empty cells: not used")
+        return None
+    counter, steps = _unwrap(pc, COUNTER_MODULUS)
+    findings += _counter_findings(steps, where)
+    wraps = int(np.sum(np.diff(pc) < 0))
+    if wraps:
+        log.append(f"PacketCounter wrapped {wraps} times at {COUNTER_MODULUS}")
+    return counter
+
+
+def _counter_findings(steps: NDArray[np.int64], where: str) -> list[Finding]:
+    """Lost packets (jumps), repeated counters and backward steps of the PacketCounter."""
+    out = []
+    lost = steps[steps > 1] - 1
+    if lost.size:
+        out.append(
+            Finding(
+                "warning",
+                "lost_packets",
+                f"{int(lost.sum())} packets lost in {lost.size} gaps (PacketCounter jumps; "
+                f"largest {int(lost.max())})",
+                int(lost.sum()),
+                where,
             )
+        )
+    if np.any(steps == 0):
+        n = int(np.sum(steps == 0))
+        out.append(
+            Finding("warning", "duplicate_packets", f"{n} rows repeat the previous PacketCounter", n, where)
+        )
+    if np.any(steps < 0):
+        n = int(np.sum(steps < 0))
+        out.append(
+            Finding("warning", "counter_backwards", f"PacketCounter steps backwards {n} times", n, where)
+        )
+    return out
 
-    # ---------------------------------------------------------------- quantities
-    acc = _block(df, canon, ["Acc_X", "Acc_Y", "Acc_Z"]) if has("Acc_X", "Acc_Y", "Acc_Z") else None
-    gyr = _block(df, canon, ["Gyr_X", "Gyr_Y", "Gyr_Z"]) if has("Gyr_X", "Gyr_Y", "Gyr_Z") else None
+
+@dataclass(frozen=True)
+class _Clock:
+    """The times (absolute ns on the clock), the clock's name and the SampleTimeFine column."""
+
+    t_ns: NDArray[np.int64]
+    name: str
+    stf: FloatArray | None
+
+
+def _times(
+    path: Path,
+    df: pd.DataFrame,
+    canon: Mapping[str, str],
+    counter: NDArray[np.int64] | None,
+    nominal: float | None,
+    findings: list[Finding],
+    log: list[str],
+) -> _Clock:
+    """Times from a complete SampleTimeFine, else the PacketCounter at the rate, else the row index at
+    the rate; without a rate and SampleTimeFine, the error asks for ``rate_hz=``."""
+    stf = _col(df, canon["SampleTimeFine"]) if "SampleTimeFine" in canon else None
+    if stf is not None and np.isfinite(stf).all():
+        return _Clock(_stf_times(stf, counter, nominal, str(path), findings, log), "SampleTimeFine", stf)
+    if nominal is not None:
+        t_ns, clock = _rate_times(len(df), counter, nominal, str(path), findings, log)
+        return _Clock(t_ns, clock, stf)
+    raise FormatError(
+        describe(
+            "sample rate unknown",
+            file=path,
+            field="Update Rate",
+            expected="an 'Update Rate' header line, a filled SampleTimeFine column, or rate_hz=",
+            found="none of them"
+            + (" (SampleTimeFine is empty)" if stf is not None else " (no SampleTimeFine column)"),
+            fix="pass rate_hz=<Hz> (CLI: --rate-hz); the export's settings in MT Manager show the rate",
+        )
+    )
+
+
+def _stf_times(
+    stf: FloatArray,
+    counter: NDArray[np.int64] | None,
+    nominal: float | None,
+    where: str,
+    findings: list[Finding],
+    log: list[str],
+) -> NDArray[np.int64]:
+    """Absolute ns of the device clock SampleTimeFine (unwrapped at 2³²; jumps the PacketCounter
+    contradicts repaired, finding ``clock_jump``); the rate is measured when none is stated."""
+    ticks, tsteps = _unwrap(stf, STF_MODULUS)
+    if counter is not None:
+        ticks, jump = repair_clock_jumps(ticks, counter)
+        if jump is not None:
+            findings.append(Finding("warning", "clock_jump", jump[0], jump[1], where))
+            log.append(jump[0])
+            tsteps = np.diff(ticks)
+    t_ns = ticks * STF_TICK_NS  # absolute on the device clock (shared by MTw in one recording)
+    wraps = int(np.sum(np.diff(stf) < 0))
+    if wraps:
+        log.append(f"SampleTimeFine wrapped at 2^32 ticks {wraps} times")
+    if nominal is None and stf.size >= 2:
+        med = float(np.median(tsteps[tsteps > 0])) if np.any(tsteps > 0) else float("nan")
+        log.append(f"rate not stated: measured from SampleTimeFine ({1e4 / med:.6g} Hz)")
+    return t_ns
+
+
+def _rate_times(
+    n: int,
+    counter: NDArray[np.int64] | None,
+    nominal: float,
+    where: str,
+    findings: list[Finding],
+    log: list[str],
+) -> tuple[NDArray[np.int64], str]:
+    """(ns, clock name) from the PacketCounter at the rate, else from the row index (finding
+    ``times_from_rows``)."""
+    if counter is not None:
+        index, clock = counter, "PacketCounter"  # absolute counter: devices of one recording share it
+        log.append(f"times from PacketCounter at {nominal:g} Hz")
+    else:
+        index, clock = np.arange(n, dtype=np.int64), "row index"
+        log.append(f"no PacketCounter or SampleTimeFine: times from the row index at {nominal:g} Hz")
+        findings.append(
+            Finding(
+                "info",
+                "times_from_rows",
+                "no PacketCounter or SampleTimeFine column: times assume no lost rows",
+                None,
+                where,
+            )
+        )
+    return np.rint(index.astype(np.float64) * (1e9 / nominal)).astype(np.int64), clock
+
+
+def _utc_epoch(df: pd.DataFrame, columns: list[str], clock: _Clock, log: list[str]) -> _Clock:
+    """With every ``UTC_*`` column, the first valid row anchors the device clock to UTC (clock
+    ``UTC+<clock>``); the log says how much UTC and the device clock drift apart."""
+    if not all(u in columns for u in _UTC):
+        return clock
+    utc = _utc_ns(df, columns)
+    valid = utc >= 0
+    if "UTC_Valid" in columns:
+        flags = df["UTC_Valid"].to_numpy(dtype=np.float64)
+        valid &= np.isfinite(flags) & ((np.nan_to_num(flags).astype(np.int64) & 0x03) == 0x03)
+    if not valid.any():
+        return clock
+    i0 = int(np.flatnonzero(valid)[0])
+    i1 = int(np.flatnonzero(valid)[-1])
+    t_ns = clock.t_ns + (utc[i0] - clock.t_ns[i0])
+    drift_ms = ((utc[i1] - utc[i0]) - (t_ns[i1] - t_ns[i0])) / 1e6  # t_ns shifted: same diffs
+    log.append(
+        f"epoch from UTC_* columns (row {i0 + 1}); UTC minus device clock changes by "
+        f"{drift_ms:.3f} ms over {(t_ns[i1] - t_ns[i0]) / 1e9:.4g} s"
+    )
+    return _Clock(t_ns, f"UTC+{clock.name}", clock.stf)
+
+
+# ---------------------------------------------------------------------------------------- orientation
+_ORIENTATION_COLUMNS = {
+    "quat": "Quat_q0..Quat_q3",
+    "matrix": "Mat[1][1]..Mat[3][3]",
+    "euler": "Roll, Pitch, Yaw",
+}
+
+
+def _quaternions(
+    path: Path,
+    df: pd.DataFrame,
+    canon: Mapping[str, str],
+    columns: list[str],
+    orientation: str,
+    findings: list[Finding],
+    log: list[str],
+) -> FloatArray | None:
+    """``Stream.quat`` (x, y, z, w, ``local_from_sensor``) from the representation ``orientation``
+    chooses; with ``"auto"``, all-zero Quat rows take the same row's Mat or Euler."""
     sources = {
-        "quat": has(*(f"Quat_q{i}" for i in range(4))),
-        "matrix": has(*(f"Mat[{i}][{j}]" for i in (1, 2, 3) for j in (1, 2, 3))),
-        "euler": has("Roll", "Pitch", "Yaw"),
+        "quat": _has(canon, *(f"Quat_q{i}" for i in range(4))),
+        "matrix": _has(canon, *(f"Mat[{i}][{j}]" for i in (1, 2, 3) for j in (1, 2, 3))),
+        "euler": _has(canon, "Roll", "Pitch", "Yaw"),
     }
     if orientation == "auto":
         chosen = next((k for k in ("quat", "matrix", "euler") if sources[k]), None)
     elif orientation == "none":
         chosen = None
-    else:
-        if not sources[orientation]:
-            raise ParameterError(
-                describe(
-                    f"orientation={orientation!r} but the columns are missing",
-                    file=path,
-                    field="orientation",
-                    expected={
-                        "quat": "Quat_q0..Quat_q3",
-                        "matrix": "Mat[1][1]..Mat[3][3]",
-                        "euler": "Roll, Pitch, Yaw",
-                    }[orientation],
-                    found="columns " + ", ".join(columns),
-                )
+    elif not sources[orientation]:
+        raise ParameterError(
+            describe(
+                f"orientation={orientation!r} but the columns are missing",
+                file=path,
+                field="orientation",
+                expected=_ORIENTATION_COLUMNS[orientation],
+                found="columns " + ", ".join(columns),
             )
+        )
+    else:
         chosen = orientation
-    quat = None
-    if chosen is not None:
-        quat = _orientation(df, canon, chosen, where, findings, log)
+    where = str(path)
+    quat = None if chosen is None else _orientation(df, canon, chosen, where, findings, log)
     if chosen == "quat" and orientation == "auto":
         quat = _fallback_orientation(df, canon, quat, sources, where, findings, log)
     others = [k for k, v in sources.items() if v and k != chosen]
     if others:
         log.append(f"orientation columns also present, not used: {', '.join(others)}")
+    return quat
 
-    if reference_frame is None:
-        cs = meta.get("coordinate system", "").strip().upper()
-        if cs in ("ENU", "NWU", "NED"):
-            reference_frame = cs
-            log.append(f"reference frame {cs} from the header's Coordinate system line")
-        else:
-            reference_frame = "ENU"
-            if quat is not None:
-                log.append(
-                    "reference frame ENU (current Xsens default; pass reference_frame='NWU' for a "
-                    "first-generation MTi-G)"
-                )
 
-    # ---------------------------------------------------------------- extras
+def _reference_frame(option: str | None, meta: Mapping[str, str], has_quat: bool, log: list[str]) -> str:
+    """``reference_frame=``, else the long header's Coordinate system, else ENU (current devices)."""
+    if option is not None:
+        return option
+    cs = meta.get("coordinate system", "").strip().upper()
+    if cs in COORDINATE_SYSTEMS:
+        log.append(f"reference frame {cs} from the header's Coordinate system line")
+        return cs
+    if has_quat:
+        log.append(
+            "reference frame ENU (current Xsens default; pass reference_frame='NWU' for a "
+            "first-generation MTi-G)"
+        )
+    return "ENU"
+
+
+# ---------------------------------------------------------------------------------------- extras
+def _extras(
+    df: pd.DataFrame, canon: Mapping[str, str], counter: NDArray[np.int64] | None, clock: _Clock
+) -> tuple[dict[str, FloatArray], dict[str, str]]:
+    """Extras and their units: the unwrapped packet counter, SampleTimeFine when it gave the times, and
+    every other numeric column with a value (known columns with their unit, :data:`_EXTRA_UNITS`)."""
     used = set(canon.values())
     extras: dict[str, FloatArray] = {}
     units: dict[str, str] = {}
-    if counter_u is not None:
-        extras["packet_counter"] = counter_u.astype(np.float64)
+    if counter is not None:
+        extras["packet_counter"] = counter.astype(np.float64)
         units["packet_counter"] = "count"
-    if clock.endswith("SampleTimeFine") and stf is not None:
-        extras["sample_time_fine"] = np.asarray(stf, dtype=np.float64)
+    if clock.name.endswith("SampleTimeFine") and clock.stf is not None:
+        extras["sample_time_fine"] = np.asarray(clock.stf, dtype=np.float64)
         units["sample_time_fine"] = "ticks_100us"
     for c0 in df.columns:
         c = str(c0)
@@ -600,34 +788,16 @@ def read(
             key += "_"
         extras[key] = v
         units[key] = unit
-    for c, msg in non_numeric.items():
-        log.append(f"column {c!r} is not numeric ({msg}): not kept")
-    del df  # everything needed was copied out: free the table before the stream is built
+    return extras, units
 
+
+def _device(meta: Mapping[str, str], path: Path) -> str:
+    """The device id: the header's ``DeviceId``, else the ``_00B4xxxx`` suffix of the file name."""
     device = meta.get("deviceid", "").strip()
     if not device:
         m_dev = re.search(r"_([0-9A-Fa-f]{8})$", path.stem)
         device = m_dev.group(1).upper() if m_dev else ""
-    stream = build_stream(
-        name=name or device or path.stem,
-        t_ns=t_ns,
-        acc=acc,
-        gyr=gyr,
-        quat=quat,
-        quat_order="xyzw",
-        findings=findings,
-        log=log,
-        extras=extras,
-        extras_units=units,
-        source=where,
-        format="xsens",
-        device=device,
-        clock=clock,
-        nominal_rate_hz=nominal,
-        reference_frame=reference_frame,
-        sensor_axes="FLU",
-    )
-    return [stream]
+    return device
 
 
 def repair_clock_jumps(
@@ -819,3 +989,199 @@ def _quat_from_euler(rpy_deg: FloatArray) -> FloatArray:
         ypr = rpy_deg[ok][:, [2, 1, 0]]
         q[ok] = Rotation.from_euler("ZYX", ypr, degrees=True).as_quat()
     return q
+
+
+# ---------------------------------------------------------------------------------------- writer
+_XSENS_EXTRA_NAMES = {
+    **{f"free_acc_{a}": f"FreeAcc_{a.upper()}" for a in "xyzenu"},
+    **{f"vel_{a}": f"Vel_{a.upper()}" for a in "xyzenu"},
+    **{f"mag_{a}": f"Mag_{a.upper()}" for a in "xyz"},
+    "latitude": "Latitude",
+    "longitude": "Longitude",
+    "altitude": "Altitude",
+    "temperature": "Temperature",
+    "pressure": "Pressure",
+}
+
+
+def _quat_rows(stream: Stream) -> FloatArray | None:
+    return None if stream.quat is None else np.asarray(stream.quat, dtype=np.float64)
+
+
+def write_xsens(
+    path: PathLike,
+    stream: Stream,
+    *,
+    delimiter: str = "\t",
+    header: str = "short",
+    update_rate_hz: float | None = None,
+    device_id: str | None = None,
+    orientation: str | None = "auto",
+    packet_counter_start: int = 0,
+    drop_packets: Sequence[int] | NDArray[np.integer] | None = None,
+    sample_time_fine: bool = True,
+    decimals: int = 6,
+    nan: str = "",
+) -> Path:
+    """Write a stream as an Xsens MT Manager ASCII export.
+
+    Parameters
+    ----------
+    path
+        Output file (written atomically).
+    stream
+        Data: ``acc`` (m/s², sensor axes), ``gyr`` (rad/s), ``quat`` (``local_from_sensor``); known
+        extras (``free_acc_*``, ``vel_*``, ``mag_*``, ``latitude`` ...) become their Xsens columns.
+    delimiter
+        ``"\\t"`` (MT Manager default), ``","``, ``";"`` or ``" "`` (the reader refuses space-delimited
+        files with empty cells, as MT Manager writes them).
+    header
+        ``"short"``: 5 ``//`` lines with ``Update Rate``; ``"long"``: 12 lines (MT Manager 2019+) with
+        ``DeviceId`` and ``Coordinate system`` but no rate (the reader then needs SampleTimeFine).
+    update_rate_hz
+        Rate written in the short header and used for the packet counter, Hz; default the stream's
+        nominal rate, else its measured rate rounded to 0.1 Hz.
+    device_id
+        Device id for the header (long) and nothing else; default ``stream.device`` or ``stream.name``.
+    orientation
+        ``"quat"`` (Quat_q0..q3, q0 = w), ``"euler"`` (Roll, Pitch, Yaw in degrees, Z-Y-X),
+        ``"matrix"`` (Mat[i][j], written column by column), ``None``; ``"auto"`` = quat when present.
+    packet_counter_start
+        PacketCounter of the first sample; the counter advances with time at ``update_rate_hz`` and
+        wraps at 65536.
+    drop_packets
+        Sample indices to leave out (simulated lost packets: the counter jumps over them).
+    sample_time_fine
+        Write the SampleTimeFine column (0.1 ms ticks of the stream's clock, modulo 2³²).
+    decimals
+        Decimals of the values (MT Manager writes 6).
+    nan
+        How NaN cells are written: ``""`` (empty, MT Manager's short exports) or ``"NaN"``.
+    """
+    from scipy.spatial.transform import Rotation
+
+    if header not in ("short", "long"):
+        raise ParameterError(
+            describe("invalid header style", field="header", expected="'short' or 'long'", found=repr(header))
+        )
+    if delimiter not in ("\t", ",", ";", " "):
+        raise ParameterError(
+            describe(
+                "invalid delimiter", field="delimiter", expected="tab, ',', ';' or ' '", found=repr(delimiter)
+            )
+        )
+    if orientation == "auto":
+        orientation = "quat" if stream.quat is not None else None
+    if orientation not in (None, "quat", "euler", "matrix"):
+        raise ParameterError(
+            describe(
+                "invalid orientation",
+                field="orientation",
+                expected="'quat', 'euler', 'matrix' or None",
+                found=repr(orientation),
+            )
+        )
+    if orientation is not None and stream.quat is None:
+        raise ParameterError(
+            describe(
+                "stream has no orientation to write",
+                field="orientation",
+                expected="stream.quat",
+                found="None",
+            )
+        )
+    rate = update_rate_hz or stream.nominal_rate_hz or round(stream.measured_rate_hz, 1)
+    if not np.isfinite(rate) or rate <= 0:
+        raise ParameterError(
+            describe(
+                "no usable rate for the export",
+                field="update_rate_hz",
+                expected="a positive rate",
+                found=repr(rate),
+            )
+        )
+    n = stream.n_samples
+    keep = np.ones(n, dtype=bool)
+    if drop_packets is not None and len(drop_packets):
+        keep[np.asarray(drop_packets, dtype=np.intp)] = False
+    t = np.asarray(stream.t)
+    k = np.rint((t - t[0]) * rate).astype(np.int64) + int(packet_counter_start)
+    cols: dict[str, Any] = {}
+    cols["PacketCounter"] = np.char.zfill((k[keep] % 65536).astype(str), 5).tolist()
+    if sample_time_fine:
+        ticks = (np.floor_divide(absolute_ns(stream), 100_000) % 2**32).astype(np.int64)
+        cols["SampleTimeFine"] = ticks[keep]
+
+    def put(names: Sequence[str], arr: FloatArray) -> None:
+        a = np.round(np.asarray(arr, dtype=np.float64)[keep], decimals)
+        for i, nm in enumerate(names):
+            cols[nm] = np.ascontiguousarray(a[:, i])
+
+    if stream.acc is not None:
+        put(["Acc_X", "Acc_Y", "Acc_Z"], stream.acc)
+    if stream.gyr is not None:
+        put(["Gyr_X", "Gyr_Y", "Gyr_Z"], stream.gyr)
+    q = _quat_rows(stream)
+    if orientation is not None and q is not None:
+        ok = np.isfinite(q).all(axis=1)
+        if orientation == "quat":
+            put(["Quat_q0", "Quat_q1", "Quat_q2", "Quat_q3"], q[:, [3, 0, 1, 2]])
+        elif orientation == "euler":
+            e = np.full((n, 3), np.nan)
+            if ok.any():
+                e[ok] = Rotation.from_quat(q[ok]).as_euler("ZYX", degrees=True)[:, [2, 1, 0]]
+            put(["Roll", "Pitch", "Yaw"], e)
+        else:
+            m = np.full((n, 3, 3), np.nan)
+            if ok.any():
+                m[ok] = Rotation.from_quat(q[ok]).as_matrix()
+            names = [f"Mat[{i}][{j}]" for j in (1, 2, 3) for i in (1, 2, 3)]  # column by column
+            put(names, np.stack([m[:, i - 1, j - 1] for j in (1, 2, 3) for i in (1, 2, 3)], axis=1))
+    for key, col in _XSENS_EXTRA_NAMES.items():
+        if key in stream.extras:
+            put([col], np.asarray(stream.extras[key])[:, None])
+
+    dev = device_id or stream.device or stream.name
+    if header == "short":
+        lines = [
+            "// Start Time: Unknown",
+            f"// Update Rate: {rate:.1f}Hz"
+            if abs(rate * 10 - round(rate * 10)) < 1e-9
+            else f"// Update Rate: {rate!r}Hz",
+            "// Filter Profile: human (46.1)",
+            "// Option Flags: AHS Disabled ICC Disabled ",
+            "// Firmware Version: 4.0.2",
+        ]
+    else:
+        frame = stream.reference_frame if stream.reference_frame in COORDINATE_SYSTEMS else "ENU"
+        lines = [
+            "// General information: ",
+            "//  MT Manager version: 2022.2.0 ",
+            "//  XDA version: 2022.2.0 build 7381 rev 124627 built on 2023-07-19",
+            "// Device information: ",
+            f"//  DeviceId: {dev}",
+            "//  ProductCode: MTW2-3A7G6",
+            "//  Firmware Version: 4.4.0",
+            "//  Hardware Version: 1.1.0",
+            "// Device settings: ",
+            "//  Filter Profile: human(46.1)",
+            "//  Option Flags: Orientation Smoother Disabled, AHS Disabled, ICC Disabled",
+            f"// Coordinate system: {frame}",
+        ]
+    out = Path(path)
+    with atomic_path(out) as tmp, tmp.open("wb") as fh:
+        fh.write(("\n".join(lines) + "\n").encode())
+        write_table(fh, cols, delimiter, nan)
+    return out
+
+
+READER = register(
+    "xsens",
+    "Xsens MT Manager ASCII export (// header lines, PacketCounter, SampleTimeFine, Acc_X ...)",
+    options=XsensOptions,
+    sniff=sniff,
+    read=read,
+    write=write_xsens,
+    suffixes=(".txt", ".csv"),
+    aliases=("mt", "mtmanager"),
+)

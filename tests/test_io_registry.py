@@ -2,14 +2,19 @@
 
 from __future__ import annotations
 
+import dataclasses
 import shutil
+from collections.abc import Iterator, Mapping
+from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
+import numpy as np
 import pytest
 
 import msdata
-from msdata.errors import FormatError, MsdataError, ParameterError, UnknownFormatError
-from msdata.io import formats, sniff
+from msdata.errors import FormatError, ManifestError, MsdataError, ParameterError, UnknownFormatError
+from msdata.io import format_names, formats, reader_options, register, registry, sniff, unregister
 
 DATA = Path(__file__).parent / "data"
 
@@ -152,3 +157,200 @@ def test_load_stream_by_name() -> None:
 def test_top_level_lazy_load() -> None:
     assert msdata.load is msdata.io.load
     assert msdata.load_stream is msdata.io.load_stream
+
+
+# ------------------------------------------------------------------------------- readers as plugins
+@dataclass(frozen=True)
+class ToyOptions:
+    """A plugin reader's options: each field is an accepted keyword."""
+
+    gain: float = 1.0
+    """Factor applied to the accelerations."""
+    label: str | None = None
+    """Stream name."""
+
+
+TOY_MAGIC = b"TOYIMU1\n"
+
+
+def _toy_sniff(path: Path, head: bytes, options: Mapping[str, Any]) -> bool:
+    return head.startswith(TOY_MAGIC)
+
+
+def _toy_read(path: Path, options: ToyOptions) -> list[msdata.Stream]:
+    values = np.loadtxt(path, skiprows=1, ndmin=2)  # t_s, ax, ay, az
+    return [
+        msdata.build_stream(
+            name=options.label or path.stem, t_s=values[:, 0], acc=values[:, 1:4] * options.gain, format="toy"
+        )
+    ]
+
+
+@pytest.fixture
+def toy(tmp_path: Path) -> Iterator[Path]:
+    """A plugin reader registered for one test, and a file only it recognises."""
+    register("toy", "a test plugin", options=ToyOptions, sniff=_toy_sniff, read=_toy_read, aliases=("toy1",))
+    path = tmp_path / "rec.toy"
+    path.write_bytes(TOY_MAGIC + b"0.0 0 0 9.8\n0.01 0 0 9.8\n0.02 1 0 9.8\n")
+    try:
+        yield path
+    finally:
+        unregister("toy")
+
+
+def test_a_plugin_reader_takes_its_options_from_its_dataclass(toy: Path) -> None:
+    assert sniff(toy) == ["toy"]
+    assert reader_options("toy") == reader_options("TOY1") == ("gain", "label")
+    assert "toy" in format_names(aliases=False) and "toy1" in format_names()
+    s = msdata.load_stream(toy, gain=2.0, label="head")
+    assert s.name == "head" and s.format == "toy"
+    np.testing.assert_array_equal(s.acc[:, 2], [19.6, 19.6, 19.6])  # 2 × the file's 9.8
+    with pytest.raises(ParameterError, match=r"rec\.toy.*'toy' reader.*gian=2.*did you mean 'gain'\?"):
+        msdata.load(toy, gian=2.0)
+
+
+def test_a_new_field_of_a_real_reader_is_accepted_everywhere(
+    realdata: Path, monkeypatch: pytest.MonkeyPatch, tmp_path: Path
+) -> None:
+    """An Xsens option added as a field (nothing else edited) is accepted by ``load``, by the manifest
+    check and by ``reader_options``; a misspelt one gets a "did you mean" in both."""
+    from msdata.io import xsens
+
+    @dataclass(frozen=True)
+    class Extended(xsens.XsensOptions):
+        trim_s: float = 0.0
+        """A new option: seconds dropped at the start."""
+
+    seen: list[Any] = []
+
+    def read(path: Path, options: Extended) -> list[msdata.Stream]:
+        seen.append(options)
+        base = {f.name: getattr(options, f.name) for f in dataclasses.fields(xsens.XsensOptions)}
+        return xsens.read(path, xsens.XsensOptions(**base))
+
+    info = registry.reader_by_name("xsens")
+    monkeypatch.setitem(
+        registry._READERS, "xsens", dataclasses.replace(info, options_type=Extended, read=read)
+    )
+    path = realdata / "xsens-opensim" / "test1_00B421E6.txt"
+    assert "trim_s" in reader_options("xsens")
+    assert msdata.load_stream(path, trim_s=1.5).n_samples == 3
+    assert seen == [Extended(trim_s=1.5)]
+    with pytest.raises(ParameterError, match=r"trim=1.*did you mean 'trim_s'"):
+        msdata.load(path, trim=1.0)
+    _manifest_options(tmp_path, path, {"trim_s": 1.5})  # accepted
+    with pytest.raises(ManifestError, match=r"option 'trim' is not accepted .*did you mean 'trim_s'"):
+        _manifest_options(tmp_path, path, {"trim": 1.5})
+
+
+def _manifest_options(root: Path, data_file: Path, options: dict[str, Any]) -> None:
+    """Check a manifest whose vehicle IMU is read by the Xsens reader with ``options``."""
+    from msdata.session import parse_manifest
+
+    head = root / "head.csv"
+    shutil.copy(DATA / "ic3_logger.csv", head)
+    manifest = {
+        "session": {"name": "s"},
+        "sensors": [
+            {"id": "veh", "kind": "vehicle_imu", "format": "xsens", "options": options},
+            {"id": "ic3", "kind": "head_orientation", "clock": "xcorr"},
+        ],
+        "participants": [{"id": "P1"}, {"id": "P2"}],
+        "drives": [
+            {
+                "id": "d1",
+                "condition": "mild",
+                "runs": [1],
+                "driver": "P1",
+                "passenger": "P2",
+                "vehicle_imu": {"sensor": "veh", "file": str(data_file)},
+                "head_orientation": {
+                    "driver": {"sensor": "ic3", "file": str(head)},
+                    "passenger": {"sensor": "ic3", "file": str(head)},
+                },
+            }
+        ],
+    }
+    parse_manifest(manifest, root)
+
+
+# ------------------------------------------------------------------------------- library errors
+def test_a_library_error_is_a_format_error_naming_the_file(tmp_path: Path) -> None:
+    """What rosbags and mcap raise on a damaged file (their own errors, or their ``assert`` and
+    ``struct`` errors deep inside) becomes a FormatError naming the file and what failed."""
+    bag = tmp_path / "damaged.bag"
+    data = bytearray(_fixture_bag(tmp_path))
+    data[len(data) // 2 :] = bytes(len(data) - len(data) // 2)  # the second half zeroed
+    bag.write_bytes(bytes(data))
+    with pytest.raises(FormatError, match=r"damaged\.bag: cannot read the bag") as info:
+        msdata.load(bag)
+    assert info.value.__cause__ is not None  # chained to the library's exception
+    mcap = tmp_path / "cut.mcap"
+    mcap.write_bytes(b"\x89MCAP0\r\n" + b"\x01" * 20)
+    with pytest.raises(FormatError, match=r"cut\.mcap: "):
+        msdata.load(mcap)
+
+
+def _fixture_bag(tmp_path: Path) -> bytes:
+    from msdata.io import write_rosbag1
+
+    n = 200
+    s = msdata.build_stream(name="imu", t_s=np.arange(n) / 100.0, acc=np.tile([0.0, 0.0, 9.81], (n, 1)))
+    return write_rosbag1(tmp_path / "ok.bag", {"/imu": s}).read_bytes()
+
+
+@pytest.mark.parametrize(
+    "error", [TypeError, ValueError, KeyError], ids=["TypeError", "ValueError", "KeyError"]
+)
+def test_a_bug_in_msdata_is_never_reported_as_a_bad_file(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, error: type[Exception]
+) -> None:
+    """An exception raised by msdata's own code while a library reads (here in the IMU-row extraction
+    the bag and MCAP readers share) propagates unchanged: not a FormatError, not an undecodable
+    channel, not a truncated file."""
+    from msdata.io import imu, mcapfile, rosbag, write_mcap
+
+    def broken(m: Any) -> Any:
+        raise error("a bug in msdata")
+
+    monkeypatch.setattr(imu, "imu_row", broken)
+    monkeypatch.setattr(mcapfile, "imu_row", broken)
+    bag = tmp_path / "ok.bag"
+    bag.write_bytes(_fixture_bag(tmp_path))
+    with pytest.raises(error, match="a bug in msdata"):
+        msdata.load(bag)
+    n = 50
+    s = msdata.build_stream(name="imu", t_s=np.arange(n) / 100.0, acc=np.tile([0.0, 0.0, 9.81], (n, 1)))
+    path = write_mcap(tmp_path / "ok.mcap", {"/imu": s})
+    with pytest.raises(error, match="a bug in msdata"):
+        msdata.load(path)
+    assert rosbag.ROSBAGS.failed_on_file(error("x")) is False  # raised here, in msdata's test
+
+
+def test_the_adapter_tells_library_errors_from_bugs() -> None:
+    """``Library.failed_on_file``: the library's own exception classes, and built-in ones raised inside
+    the library (as rosbags' ``assert`` on a damaged record), but not the same types raised by msdata."""
+    import json
+    import types
+
+    from mcap.exceptions import EndOfFile
+
+    from msdata.io._common import Library
+    from msdata.io.imu import imu_row_from_json
+    from msdata.io.mcapfile import MCAP
+    from msdata.io.rosbag import ROSBAGS
+
+    with pytest.raises(ValueError) as decoding:
+        json.loads("{not json")
+    assert Library(("json",)).failed_on_file(decoding.value)
+    with pytest.raises(ValueError) as own:
+        imu_row_from_json({"linear_acceleration": ["x", 0, 0]})  # a ValueError raised by msdata's code
+    assert not Library(("json",)).failed_on_file(own.value)
+    fake = types.ModuleType("fakebags")
+    exec("def read_record(size):\n    assert size == 47\n", fake.__dict__)
+    with pytest.raises(AssertionError) as asserted:
+        fake.read_record(3)
+    assert Library(("fakebags",)).failed_on_file(asserted.value)  # an assert inside the library
+    assert not ROSBAGS.failed_on_file(asserted.value)  # ... but not inside rosbags
+    assert MCAP.failed_on_file(EndOfFile())  # an exception class of the library's own
+    assert not MCAP.failed_on_file(TypeError("bug"))

@@ -11,7 +11,7 @@ The format is documented with complete examples in ``docs/importers.md``.
 from __future__ import annotations
 
 import copy
-from collections.abc import Mapping, Sequence
+from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -294,15 +294,8 @@ def _quantity(raw: Any, n: int, where: str, fld: str) -> QuantitySpec:
         raise map_error(
             "invalid quantity entry", where, fld, "a table with columns = [...] (and unit, order)", raw
         )
-    extra = set(raw) - {"columns", "unit", "scale", "order", "optional"}
-    if extra:
-        raise map_error(
-            "unknown keys in the column map",
-            where,
-            f"{fld}.{sorted(extra)[0]}",
-            "columns, unit, scale, order, optional",
-            sorted(extra),
-        )
+    keys = ("columns", "unit", "scale", "order", "optional")
+    _check_keys(raw, keys, where, f"{fld}.", ", ".join(keys))
     q = fld.rsplit(".", 1)[-1]
     names, signs = _signed(_as_columns(raw.get("columns"), n, where, f"{fld}.columns"), q, where, fld)
     order = str(raw.get("order", ""))
@@ -324,55 +317,28 @@ def _quantity(raw: Any, n: int, where: str, fld: str) -> QuantitySpec:
     )
 
 
-def _stream_spec(raw: Mapping[str, Any], where: str, index: int) -> StreamSpec:
-    extra = set(raw) - _STREAM_KEYS
+def _check_keys(
+    raw: Mapping[str, Any], allowed: Iterable[str], where: str, prefix: str, expected: str
+) -> None:
+    """Keys of a map table that are not ``allowed``: an error naming the first (``prefix`` + key)."""
+    extra = set(raw) - set(allowed)
     if extra:
-        raise map_error(
-            "unknown keys in the column map",
-            where,
-            f"stream[{index}].{sorted(extra)[0]}",
-            ", ".join(sorted(_STREAM_KEYS)),
-            sorted(extra),
-        )
+        first = sorted(extra)[0]
+        raise map_error("unknown keys in the column map", where, f"{prefix}{first}", expected, sorted(extra))
+
+
+def _stream_spec(raw: Mapping[str, Any], where: str, index: int) -> StreamSpec:
+    """One ``[[stream]]`` table: time, quantities, frames, rate, extras, ``optional``, ``clock``."""
+    fld = f"stream[{index}]"
+    _check_keys(raw, _STREAM_KEYS, where, f"{fld}.", ", ".join(sorted(_STREAM_KEYS)))
     name = str(raw.get("name", f"stream{index}" if index else ""))
-    time = None
-    if "time" in raw and raw["time"] is not None:
-        tr = raw["time"]
-        if isinstance(tr, str):
-            tr = {"column": tr}
-        if not isinstance(tr, Mapping) or not isinstance(tr.get("column"), str):
-            raise map_error(
-                "invalid time entry",
-                where,
-                f"stream[{index}].time",
-                "a table with column = '...' and unit",
-                tr,
-            )
-        unit = str(tr.get("unit", "s")).lower()
-        if unit not in (*TIME_UNITS, "datetime"):
-            raise map_error(
-                "unknown time unit", where, f"stream[{index}].time.unit", "s / ms / us / ns / datetime", unit
-            )
-        extra = set(tr) - {"column", "unit", "format", "timezone", "fine"}
-        if extra:
-            raise map_error(
-                "unknown keys in the column map",
-                where,
-                f"stream[{index}].time.{sorted(extra)[0]}",
-                "column, unit, format, timezone, fine",
-                sorted(extra),
-            )
-        time = TimeSpec(str(tr["column"]), unit, tr.get("format"), str(tr.get("timezone", "UTC")))
-        if tr.get("fine") is not None:
-            time.fine, time.fine_unit = _fine_time(tr["fine"], where, f"stream[{index}].time.fine")
+    time = _time_spec(raw["time"], where, f"{fld}.time") if raw.get("time") is not None else None
     spec = StreamSpec(name=name, time=time)
     for q, n in (("acc", 3), ("gyr", 3), ("quat", 4), ("euler", 3)):
         if raw.get(q) is not None:
-            setattr(spec, q, _quantity(raw[q], n, where, f"stream[{index}].{q}"))
+            setattr(spec, q, _quantity(raw[q], n, where, f"{fld}.{q}"))
     if spec.quat is not None and spec.euler is not None:
-        raise map_error(
-            "both quat and euler given", where, f"stream[{index}]", "one orientation source", "quat and euler"
-        )
+        raise map_error("both quat and euler given", where, fld, "one orientation source", "quat and euler")
     spec.reference_frame = check_reference_frame(raw.get("reference_frame", "unknown"), where)
     spec.sensor_axes = check_choice(
         raw.get("sensor_axes", "unknown"), ("FLU", "FRD", "unknown"), "sensor_axes", where
@@ -380,35 +346,45 @@ def _stream_spec(raw: Mapping[str, Any], where: str, index: int) -> StreamSpec:
     spec.vector_frame = check_choice(raw.get("vector_frame", "sensor"), VECTOR_FRAMES, "vector_frame", where)
     if raw.get("rate_hz") is not None:
         spec.rate_hz = require_finite_positive(raw["rate_hz"], "rate_hz", where)
-    ex = raw.get("extras", {})
-    if ex == "*":
-        spec.extras = "*"
-    elif isinstance(ex, Mapping):
-        out: dict[str, tuple[str, str, float]] = {}
-        for k, v0 in ex.items():
-            v = {"column": v0} if isinstance(v0, str) else v0
-            if not isinstance(v, Mapping) or not isinstance(v.get("column"), str):
-                raise map_error(
-                    "invalid extras entry",
-                    where,
-                    f"stream[{index}].extras.{k}",
-                    "column = '...' (and unit, scale)",
-                    v,
-                )
-            out[str(k)] = (str(v["column"]), str(v.get("unit", "")), float(v.get("scale", 1.0)))
-        spec.extras = out
-    else:
-        raise map_error(
-            "invalid extras",
-            where,
-            f"stream[{index}].extras",
-            "a table name = {column = ..., unit = ...}",
-            ex,
-        )
+    spec.extras = _extras_spec(raw.get("extras", {}), where, f"{fld}.extras")
     spec.optional = bool(raw.get("optional", False))
     if raw.get("clock") is not None:
         spec.clock = str(raw["clock"])
     return spec
+
+
+def _time_spec(tr: Any, where: str, fld: str) -> TimeSpec:
+    """``time = "column"`` or ``{ column, unit, format, timezone, fine }``."""
+    if isinstance(tr, str):
+        tr = {"column": tr}
+    if not isinstance(tr, Mapping) or not isinstance(tr.get("column"), str):
+        raise map_error("invalid time entry", where, fld, "a table with column = '...' and unit", tr)
+    unit = str(tr.get("unit", "s")).lower()
+    if unit not in (*TIME_UNITS, "datetime"):
+        raise map_error("unknown time unit", where, f"{fld}.unit", "s / ms / us / ns / datetime", unit)
+    keys = ("column", "unit", "format", "timezone", "fine")
+    _check_keys(tr, keys, where, f"{fld}.", ", ".join(keys))
+    time = TimeSpec(str(tr["column"]), unit, tr.get("format"), str(tr.get("timezone", "UTC")))
+    if tr.get("fine") is not None:
+        time.fine, time.fine_unit = _fine_time(tr["fine"], where, f"{fld}.fine")
+    return time
+
+
+def _extras_spec(ex: Any, where: str, fld: str) -> dict[str, tuple[str, str, float]] | str:
+    """``extras = "*"`` or ``{ key = "column" | { column, unit, scale } }``: key → (column, unit, scale)."""
+    if ex == "*":
+        return "*"
+    if not isinstance(ex, Mapping):
+        raise map_error("invalid extras", where, fld, "a table name = {column = ..., unit = ...}", ex)
+    out: dict[str, tuple[str, str, float]] = {}
+    for k, v0 in ex.items():
+        v = {"column": v0} if isinstance(v0, str) else v0
+        if not isinstance(v, Mapping) or not isinstance(v.get("column"), str):
+            raise map_error(
+                "invalid extras entry", where, f"{fld}.{k}", "column = '...' (and unit, scale)", v
+            )
+        out[str(k)] = (str(v["column"]), str(v.get("unit", "")), float(v.get("scale", 1.0)))
+    return out
 
 
 def _fine_time(raw: Any, where: str, fld: str) -> tuple[str, str]:
@@ -456,59 +432,13 @@ def parse_column_map(raw: Mapping[str, Any] | str | Path, where: str = "column m
     """
     source = "options"
     if isinstance(raw, (str, Path)):
-        import tomllib
-
-        p = Path(raw)
-        if not p.is_file():
-            raise ParameterError(
-                describe("column map file not found", file=p, expected="a TOML file", found="no such file")
-            )
-        try:
-            raw = tomllib.loads(p.read_text(encoding="utf-8"))
-        except (UnicodeDecodeError, tomllib.TOMLDecodeError) as err:
-            wide = utf16_text(p.read_bytes()[:4096])
-            if wide is not None or isinstance(err, UnicodeDecodeError):
-                found = wide or f"bytes that are not UTF-8 ({err})"
-                raise ParameterError(
-                    describe("the column map is not UTF-8 text", file=p, found=found, fix=RESAVE_UTF8)
-                ) from err
-            raise ParameterError(describe("invalid TOML in the column map", file=p, found=str(err))) from err
-        where = str(p)
-        source = str(p)
+        path = Path(raw)
+        raw = _load_toml(path)
+        where = source = str(path)
     if not isinstance(raw, Mapping):
         raise map_error("invalid column map", where, None, "a TOML table / dict", type(raw).__name__)
-    extra = set(raw) - _TOP_KEYS
-    if extra:
-        raise map_error(
-            "unknown keys in the column map",
-            where,
-            sorted(extra)[0],
-            ", ".join(sorted(_TOP_KEYS - {"streams", "format"})),
-            sorted(extra),
-        )
-    streams_raw: list[dict[str, Any]] = []
-    top: dict[str, Any] = {}
-    if raw.get("preset"):
-        pre = _preset(str(raw["preset"]), where)
-        streams_raw = list(pre.get("stream", []))
-        top = {k: v for k, v in pre.items() if k != "stream"}
-    given = raw.get("stream", raw.get("streams", []))
-    if isinstance(given, Mapping):
-        given = [given]
-    if not isinstance(given, list):
-        raise map_error("invalid stream list", where, "stream", "[[stream]] tables", given)
-    for s in given:
-        if not isinstance(s, Mapping):
-            raise map_error("invalid stream entry", where, "stream", "a table", s)
-        names = [b.get("name") for b in streams_raw]
-        if "name" in s and s["name"] in names:
-            i = names.index(s["name"])
-            streams_raw[i] = _merge(streams_raw[i], s)
-        elif len(streams_raw) == 1 and len(given) == 1:
-            streams_raw[0] = _merge(streams_raw[0], s)
-        else:
-            streams_raw.append(dict(s))
-    top.update({k: raw[k] for k in ("delimiter", "comment", "skip_rows") if k in raw})
+    _check_keys(raw, _TOP_KEYS, where, "", ", ".join(sorted(_TOP_KEYS - {"streams", "format"})))
+    streams_raw, top = _stream_tables(raw, where)
     specs = [_stream_spec(s, where, i) for i, s in enumerate(streams_raw)]
     if not specs:
         raise map_error(
@@ -533,6 +463,55 @@ def parse_column_map(raw: Mapping[str, Any] | str | Path, where: str = "column m
         skip_rows=skip,
         source=source,
     )
+
+
+def _load_toml(p: Path) -> Any:
+    """A column-map TOML file as a dict (a missing file, text that is not UTF-8 or not TOML refused)."""
+    import tomllib
+
+    if not p.is_file():
+        raise ParameterError(
+            describe("column map file not found", file=p, expected="a TOML file", found="no such file")
+        )
+    try:
+        return tomllib.loads(p.read_text(encoding="utf-8"))
+    except (UnicodeDecodeError, tomllib.TOMLDecodeError) as err:
+        wide = utf16_text(p.read_bytes()[:4096])
+        if wide is not None or isinstance(err, UnicodeDecodeError):
+            found = wide or f"bytes that are not UTF-8 ({err})"
+            raise ParameterError(
+                describe("the column map is not UTF-8 text", file=p, found=found, fix=RESAVE_UTF8)
+            ) from err
+        raise ParameterError(describe("invalid TOML in the column map", file=p, found=str(err))) from err
+
+
+def _stream_tables(raw: Mapping[str, Any], where: str) -> tuple[list[dict[str, Any]], dict[str, Any]]:
+    """The ``[[stream]]`` tables (a preset's, overridden by name, or the single one by the single
+    given table) and the top-level layout keys (the preset's, overridden by the map's)."""
+    streams_raw: list[dict[str, Any]] = []
+    top: dict[str, Any] = {}
+    if raw.get("preset"):
+        pre = _preset(str(raw["preset"]), where)
+        streams_raw = list(pre.get("stream", []))
+        top = {k: v for k, v in pre.items() if k != "stream"}
+    given = raw.get("stream", raw.get("streams", []))
+    if isinstance(given, Mapping):
+        given = [given]
+    if not isinstance(given, list):
+        raise map_error("invalid stream list", where, "stream", "[[stream]] tables", given)
+    for s in given:
+        if not isinstance(s, Mapping):
+            raise map_error("invalid stream entry", where, "stream", "a table", s)
+        names = [b.get("name") for b in streams_raw]
+        if "name" in s and s["name"] in names:
+            i = names.index(s["name"])
+            streams_raw[i] = _merge(streams_raw[i], s)
+        elif len(streams_raw) == 1 and len(given) == 1:
+            streams_raw[0] = _merge(streams_raw[0], s)
+        else:
+            streams_raw.append(dict(s))
+    top.update({k: raw[k] for k in ("delimiter", "comment", "skip_rows") if k in raw})
+    return streams_raw, top
 
 
 def sidecar_path(path: Path) -> Path:

@@ -31,6 +31,7 @@ __all__ = [
     "CLOCKS",
     "IMU_TYPES",
     "ImuArrays",
+    "ImuFields",
     "ImuRow",
     "check_topics",
     "extract_imu",
@@ -49,6 +50,11 @@ CLOCKS = ("header", "log")
 """Values of the ``clock`` option: ``header.stamp`` or the record (log) time."""
 
 FloatArray = NDArray[np.float64]
+
+ImuFields = tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]
+"""What a writer sends of a stream: quaternions x y z w (zeros for none), angular velocity,
+acceleration (zeros for none), covariance[0] of each quantity (−1: not provided), shapes (n, 4), (n, 3),
+(n, 3), (n, 3)."""
 
 ImuRow = tuple[int, tuple[float, ...], tuple[float, float, float], str]
 """One message: header stamp (ns), the 10 values (orientation x y z w, angular velocity x y z, linear
@@ -412,7 +418,7 @@ def _clock(
 
 
 # ---------------------------------------------------------------------------------------- writers
-def _imu_fields(stream: Stream) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
+def _imu_fields(stream: Stream) -> ImuFields:
     """(quat xyzw with zeros for none, gyr, acc, covariance[0] per quantity) of a stream."""
     n = stream.n_samples
     cov0 = np.zeros((n, 3))
@@ -458,7 +464,7 @@ def merged_order(streams: Mapping[str, Stream], delay_ns: int) -> list[tuple[int
 
 def message_plan(
     streams: Mapping[str, Stream], frame_id: str | Mapping[str, str] | None, log_delay_s: float
-) -> tuple[int, dict[str, Any], dict[str, Any], dict[str, str]]:
+) -> tuple[int, dict[str, ImuFields], dict[str, NDArray[np.int64]], dict[str, str]]:
     """What the bag and MCAP writers share: the log delay in ns, each topic's message fields, its
     absolute header stamps (ns) and its frame id (``frame_id`` per topic, else the stream's, else
     ``"imu"``)."""

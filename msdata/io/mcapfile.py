@@ -45,6 +45,7 @@ from msdata.io.imu import (
     CLOCKS,
     IMU_TYPES,
     ImuArrays,
+    ImuFields,
     ImuRow,
     check_topics,
     imu_row,
@@ -442,9 +443,7 @@ _IMU_JSON_SCHEMA = {
 }
 
 
-def _imu_dict(
-    fields: tuple[FloatArray, FloatArray, FloatArray, FloatArray], i: int, st: int, frame: str
-) -> dict[str, Any]:
+def _imu_dict(fields: ImuFields, i: int, st: int, frame: str) -> dict[str, Any]:
     q, g, a, c0 = fields
 
     def cov(v: float) -> list[float]:
@@ -493,13 +492,26 @@ def write_mcap(
     chunk_size
         Target chunk size, bytes.
     """
-    from mcap.writer import CompressionType
-
     check_topics(streams)
     if encoding not in ("ros2", "json"):
         raise ParameterError(
             describe("invalid encoding", field="encoding", expected="'ros2' or 'json'", found=repr(encoding))
         )
+    comp = _compression(compression)
+    plan = message_plan(streams, frame_id, log_delay_s)
+    out = Path(path)
+    with atomic_path(out) as tmp, tmp.open("wb") as fh:
+        if encoding == "ros2":
+            _write_cdr(fh, streams, plan, comp, chunk_size)
+        else:
+            _write_json(fh, streams, plan, comp, chunk_size)
+    return out
+
+
+def _compression(compression: str) -> Any:
+    """mcap's chunk compression for ``"zstd"``, ``"lz4"`` or ``"none"``."""
+    from mcap.writer import CompressionType
+
     comp = {"zstd": CompressionType.ZSTD, "lz4": CompressionType.LZ4, "none": CompressionType.NONE}.get(
         str(compression).lower()
     )
@@ -512,48 +524,53 @@ def write_mcap(
                 found=repr(compression),
             )
         )
-    delay, data, stamps, frames = message_plan(streams, frame_id, log_delay_s)
-    out = Path(path)
-    with atomic_path(out) as tmp, tmp.open("wb") as fh:
-        if encoding == "ros2":
-            from mcap_ros2.writer import Writer as Ros2Writer
-            from rosbags.typesys import Stores, get_typestore
+    return comp
 
-            msgdef, _ = get_typestore(Stores.ROS2_HUMBLE).generate_msgdef(
-                "sensor_msgs/msg/Imu", ros_version=2
-            )
-            w2 = Ros2Writer(fh, compression=comp, chunk_size=chunk_size)
-            schema = w2.register_msgdef("sensor_msgs/msg/Imu", msgdef)
-            for log_ns, topic, i in merged_order(streams, delay):
-                st = int(stamps[topic][i])
-                msg = _imu_dict(data[topic], i, st, frames[topic])
-                for k in ("angular_velocity", "linear_acceleration"):
-                    msg[k] = {c: (float("nan") if v is None else v) for c, v in msg[k].items()}
-                w2.write_message(topic, schema, msg, log_time=log_ns, publish_time=log_ns)
-            w2.finish()
-        else:
-            from mcap.writer import Writer as McapWriter
 
-            w = McapWriter(fh, compression=comp, chunk_size=chunk_size)
-            w.start(profile="", library="msdata")
-            sid = w.register_schema(
-                name="sensor_msgs/msg/Imu", encoding="jsonschema", data=json.dumps(_IMU_JSON_SCHEMA).encode()
-            )
-            chans = {t: w.register_channel(topic=t, message_encoding="json", schema_id=sid) for t in streams}
-            seq = dict.fromkeys(streams, 0)
-            for log_ns, topic, i in merged_order(streams, delay):
-                st = int(stamps[topic][i])
-                payload = json.dumps(_imu_dict(data[topic], i, st, frames[topic]), allow_nan=False).encode()
-                w.add_message(
-                    channel_id=chans[topic],
-                    log_time=log_ns,
-                    data=payload,
-                    publish_time=log_ns,
-                    sequence=seq[topic],
-                )
-                seq[topic] += 1
-            w.finish()
-    return out
+_Plan = tuple[int, dict[str, ImuFields], dict[str, NDArray[np.int64]], dict[str, str]]
+
+
+def _write_cdr(fh: BinaryIO, streams: Mapping[str, Stream], plan: _Plan, comp: Any, chunk_size: int) -> None:
+    """CDR messages with a ros2msg schema (``mcap_ros2`` writer, profile ``ros2``); NaN stays NaN."""
+    from mcap_ros2.writer import Writer as Ros2Writer
+    from rosbags.typesys import Stores, get_typestore
+
+    delay, data, stamps, frames = plan
+    msgdef, _ = get_typestore(Stores.ROS2_HUMBLE).generate_msgdef("sensor_msgs/msg/Imu", ros_version=2)
+    w2 = Ros2Writer(fh, compression=comp, chunk_size=chunk_size)
+    schema = w2.register_msgdef("sensor_msgs/msg/Imu", msgdef)
+    for log_ns, topic, i in merged_order(streams, delay):
+        msg = _imu_dict(data[topic], i, int(stamps[topic][i]), frames[topic])
+        for k in ("angular_velocity", "linear_acceleration"):
+            msg[k] = {c: (float("nan") if v is None else v) for c, v in msg[k].items()}
+        w2.write_message(topic, schema, msg, log_time=log_ns, publish_time=log_ns)
+    w2.finish()
+
+
+def _write_json(fh: BinaryIO, streams: Mapping[str, Stream], plan: _Plan, comp: Any, chunk_size: int) -> None:
+    """JSON objects with a jsonschema schema named ``sensor_msgs/msg/Imu`` (``mcap`` writer); NaN is
+    written as ``null``."""
+    from mcap.writer import Writer as McapWriter
+
+    delay, data, stamps, frames = plan
+    w = McapWriter(fh, compression=comp, chunk_size=chunk_size)
+    w.start(profile="", library="msdata")
+    sid = w.register_schema(
+        name="sensor_msgs/msg/Imu", encoding="jsonschema", data=json.dumps(_IMU_JSON_SCHEMA).encode()
+    )
+    chans = {t: w.register_channel(topic=t, message_encoding="json", schema_id=sid) for t in streams}
+    seq = dict.fromkeys(streams, 0)
+    for log_ns, topic, i in merged_order(streams, delay):
+        payload = json.dumps(_imu_dict(data[topic], i, int(stamps[topic][i]), frames[topic]), allow_nan=False)
+        w.add_message(
+            channel_id=chans[topic],
+            log_time=log_ns,
+            data=payload.encode(),
+            publish_time=log_ns,
+            sequence=seq[topic],
+        )
+        seq[topic] += 1
+    w.finish()
 
 
 READER = register(

@@ -35,6 +35,7 @@ from msdata.io.imu import (
     CLOCKS,
     IMU_TYPES,
     ImuArrays,
+    ImuFields,
     check_topics,
     extract_imu,
     imu_stream,
@@ -389,59 +390,59 @@ def write_rosbag1(
 
     check_topics(streams)
     store = get_typestore(Stores.ROS1_NOETIC)
-    Imu = store.types["sensor_msgs/msg/Imu"]
-    Header = store.types["std_msgs/msg/Header"]
-    Time = store.types["builtin_interfaces/msg/Time"]
-    Quaternion = store.types["geometry_msgs/msg/Quaternion"]
-    Vector3 = store.types["geometry_msgs/msg/Vector3"]
     delay, data, stamps, frames = message_plan(streams, frame_id, log_delay_s)
     out = Path(path)
     with atomic_path(out) as tmp:
         tmp.unlink()
         w = Writer(tmp)
         if compression:
-            fmt = {"bz2": Writer.CompressionFormat.BZ2, "lz4": Writer.CompressionFormat.LZ4}.get(compression)
-            if fmt is None:
-                raise ParameterError(
-                    describe(
-                        "invalid compression",
-                        field="compression",
-                        expected="None, 'bz2' or 'lz4'",
-                        found=repr(compression),
-                    )
-                )
-            w.set_compression(fmt)
+            w.set_compression(_compression(Writer, compression))
         w.open()
         try:
             conns = {t: w.add_connection(t, "sensor_msgs/msg/Imu", typestore=store) for t in streams}
             seq = dict.fromkeys(streams, 0)
             for log_ns, topic, i in merged_order(streams, delay):
-                q, g, a, c0 = data[topic]
-                st = int(stamps[topic][i])
-                cq = np.zeros(9)
-                cq[0] = c0[i, 0]
-                cg = np.zeros(9)
-                cg[0] = c0[i, 1]
-                ca = np.zeros(9)
-                ca[0] = c0[i, 2]
-                msg = Imu(
-                    header=Header(
-                        seq=seq[topic],
-                        stamp=Time(sec=st // 1_000_000_000, nanosec=st % 1_000_000_000),
-                        frame_id=frames[topic],
-                    ),
-                    orientation=Quaternion(x=q[i, 0], y=q[i, 1], z=q[i, 2], w=q[i, 3]),
-                    orientation_covariance=cq,
-                    angular_velocity=Vector3(x=g[i, 0], y=g[i, 1], z=g[i, 2]),
-                    angular_velocity_covariance=cg,
-                    linear_acceleration=Vector3(x=a[i, 0], y=a[i, 1], z=a[i, 2]),
-                    linear_acceleration_covariance=ca,
-                )
+                msg = _imu_message(store, data[topic], i, int(stamps[topic][i]), frames[topic], seq[topic])
                 seq[topic] += 1
                 w.write(conns[topic], log_ns, bytes(store.serialize_ros1(msg, "sensor_msgs/msg/Imu")))
         finally:
             w.close()
     return out
+
+
+def _compression(writer: Any, compression: str) -> Any:
+    """rosbags' chunk compression format for ``"bz2"`` or ``"lz4"``."""
+    fmt = {"bz2": writer.CompressionFormat.BZ2, "lz4": writer.CompressionFormat.LZ4}.get(compression)
+    if fmt is None:
+        raise ParameterError(
+            describe(
+                "invalid compression",
+                field="compression",
+                expected="None, 'bz2' or 'lz4'",
+                found=repr(compression),
+            )
+        )
+    return fmt
+
+
+def _imu_message(store: Any, fields: ImuFields, i: int, stamp_ns: int, frame_id: str, seq: int) -> Any:
+    """Sample ``i`` as a ROS1 sensor_msgs/Imu message (covariance[0] only, −1 = not provided)."""
+    T = store.types
+    q, g, a, c0 = fields
+    cov = np.zeros((3, 9))
+    cov[:, 0] = c0[i]
+    sec, nanosec = divmod(stamp_ns, 1_000_000_000)
+    return T["sensor_msgs/msg/Imu"](
+        header=T["std_msgs/msg/Header"](
+            seq=seq, stamp=T["builtin_interfaces/msg/Time"](sec=sec, nanosec=nanosec), frame_id=frame_id
+        ),
+        orientation=T["geometry_msgs/msg/Quaternion"](x=q[i, 0], y=q[i, 1], z=q[i, 2], w=q[i, 3]),
+        orientation_covariance=cov[0],
+        angular_velocity=T["geometry_msgs/msg/Vector3"](x=g[i, 0], y=g[i, 1], z=g[i, 2]),
+        angular_velocity_covariance=cov[1],
+        linear_acceleration=T["geometry_msgs/msg/Vector3"](x=a[i, 0], y=a[i, 1], z=a[i, 2]),
+        linear_acceleration_covariance=cov[2],
+    )
 
 
 READER = register(

@@ -1058,8 +1058,38 @@ def write_xsens(
     nan
         How NaN cells are written: ``""`` (empty, MT Manager's short exports) or ``"NaN"``.
     """
-    from scipy.spatial.transform import Rotation
+    orientation = _writer_orientation(stream, header, delimiter, orientation)
+    rate = _export_rate(stream, update_rate_hz)
+    keep = np.ones(stream.n_samples, dtype=bool)
+    if drop_packets is not None and len(drop_packets):
+        keep[np.asarray(drop_packets, dtype=np.intp)] = False
+    cols = _clock_columns(stream, rate, keep, packet_counter_start, sample_time_fine)
 
+    def put(names: Sequence[str], arr: FloatArray) -> None:
+        a = np.round(np.asarray(arr, dtype=np.float64)[keep], decimals)
+        for i, nm in enumerate(names):
+            cols[nm] = np.ascontiguousarray(a[:, i])
+
+    if stream.acc is not None:
+        put(["Acc_X", "Acc_Y", "Acc_Z"], stream.acc)
+    if stream.gyr is not None:
+        put(["Gyr_X", "Gyr_Y", "Gyr_Z"], stream.gyr)
+    q = _quat_rows(stream)
+    if orientation is not None and q is not None:
+        put(*_orientation_columns(q, orientation))
+    for key, col in _XSENS_EXTRA_NAMES.items():
+        if key in stream.extras:
+            put([col], np.asarray(stream.extras[key])[:, None])
+    lines = _header_lines(stream, header, rate, device_id)
+    out = Path(path)
+    with atomic_path(out) as tmp, tmp.open("wb") as fh:
+        fh.write(("\n".join(lines) + "\n").encode())
+        write_table(fh, cols, delimiter, nan)
+    return out
+
+
+def _writer_orientation(stream: Stream, header: str, delimiter: str, orientation: str | None) -> str | None:
+    """Check the writer's options; the orientation to write (``"auto"``: Quat when the stream has one)."""
     if header not in ("short", "long"):
         raise ParameterError(
             describe("invalid header style", field="header", expected="'short' or 'long'", found=repr(header))
@@ -1090,6 +1120,11 @@ def write_xsens(
                 found="None",
             )
         )
+    return orientation
+
+
+def _export_rate(stream: Stream, update_rate_hz: float | None) -> float:
+    """The rate of the export, Hz: given, else the stream's nominal rate, else its measured rate."""
     rate = update_rate_hz or stream.nominal_rate_hz or round(stream.measured_rate_hz, 1)
     if not np.isfinite(rate) or rate <= 0:
         raise ParameterError(
@@ -1100,50 +1135,50 @@ def write_xsens(
                 found=repr(rate),
             )
         )
-    n = stream.n_samples
-    keep = np.ones(n, dtype=bool)
-    if drop_packets is not None and len(drop_packets):
-        keep[np.asarray(drop_packets, dtype=np.intp)] = False
+    return float(rate)
+
+
+def _clock_columns(
+    stream: Stream, rate: float, keep: NDArray[np.bool_], counter_start: int, sample_time_fine: bool
+) -> dict[str, Any]:
+    """PacketCounter (advancing with time at ``rate``, wrapping at 65536, zero-padded as MT Manager
+    writes it) and SampleTimeFine (0.1 ms ticks of the absolute clock, modulo 2³²) of the kept rows."""
     t = np.asarray(stream.t)
-    k = np.rint((t - t[0]) * rate).astype(np.int64) + int(packet_counter_start)
-    cols: dict[str, Any] = {}
-    cols["PacketCounter"] = np.char.zfill((k[keep] % 65536).astype(str), 5).tolist()
+    k = np.rint((t - t[0]) * rate).astype(np.int64) + int(counter_start)
+    counter = np.char.zfill((k[keep] % COUNTER_MODULUS).astype(str), 5).tolist()
+    cols: dict[str, Any] = {"PacketCounter": counter}
     if sample_time_fine:
-        ticks = (np.floor_divide(absolute_ns(stream), 100_000) % 2**32).astype(np.int64)
+        ticks = (np.floor_divide(absolute_ns(stream), STF_TICK_NS) % STF_MODULUS).astype(np.int64)
         cols["SampleTimeFine"] = ticks[keep]
+    return cols
 
-    def put(names: Sequence[str], arr: FloatArray) -> None:
-        a = np.round(np.asarray(arr, dtype=np.float64)[keep], decimals)
-        for i, nm in enumerate(names):
-            cols[nm] = np.ascontiguousarray(a[:, i])
 
-    if stream.acc is not None:
-        put(["Acc_X", "Acc_Y", "Acc_Z"], stream.acc)
-    if stream.gyr is not None:
-        put(["Gyr_X", "Gyr_Y", "Gyr_Z"], stream.gyr)
-    q = _quat_rows(stream)
-    if orientation is not None and q is not None:
-        ok = np.isfinite(q).all(axis=1)
-        if orientation == "quat":
-            put(["Quat_q0", "Quat_q1", "Quat_q2", "Quat_q3"], q[:, [3, 0, 1, 2]])
-        elif orientation == "euler":
-            e = np.full((n, 3), np.nan)
-            if ok.any():
-                e[ok] = Rotation.from_quat(q[ok]).as_euler("ZYX", degrees=True)[:, [2, 1, 0]]
-            put(["Roll", "Pitch", "Yaw"], e)
-        else:
-            m = np.full((n, 3, 3), np.nan)
-            if ok.any():
-                m[ok] = Rotation.from_quat(q[ok]).as_matrix()
-            names = [f"Mat[{i}][{j}]" for j in (1, 2, 3) for i in (1, 2, 3)]  # column by column
-            put(names, np.stack([m[:, i - 1, j - 1] for j in (1, 2, 3) for i in (1, 2, 3)], axis=1))
-    for key, col in _XSENS_EXTRA_NAMES.items():
-        if key in stream.extras:
-            put([col], np.asarray(stream.extras[key])[:, None])
+def _orientation_columns(q: FloatArray, orientation: str) -> tuple[list[str], FloatArray]:
+    """The orientation columns (names, values) of quaternions x, y, z, w (``local_from_sensor``):
+    Quat_q0..q3 (q0 = w), Roll/Pitch/Yaw (degrees, Z-Y-X) or Mat[i][j] (written column by column)."""
+    from scipy.spatial.transform import Rotation
 
-    dev = device_id or stream.device or stream.name
+    if orientation == "quat":
+        return ["Quat_q0", "Quat_q1", "Quat_q2", "Quat_q3"], q[:, [3, 0, 1, 2]]
+    n = q.shape[0]
+    ok = np.isfinite(q).all(axis=1)
+    if orientation == "euler":
+        e = np.full((n, 3), np.nan)
+        if ok.any():
+            e[ok] = Rotation.from_quat(q[ok]).as_euler("ZYX", degrees=True)[:, [2, 1, 0]]
+        return ["Roll", "Pitch", "Yaw"], e
+    m = np.full((n, 3, 3), np.nan)
+    if ok.any():
+        m[ok] = Rotation.from_quat(q[ok]).as_matrix()
+    names = [f"Mat[{i}][{j}]" for j in (1, 2, 3) for i in (1, 2, 3)]  # column by column
+    return names, np.stack([m[:, i - 1, j - 1] for j in (1, 2, 3) for i in (1, 2, 3)], axis=1)
+
+
+def _header_lines(stream: Stream, header: str, rate: float, device_id: str | None) -> list[str]:
+    """The ``//`` lines: the short header (with Update Rate) or the long one (DeviceId, Coordinate
+    system, no rate)."""
     if header == "short":
-        lines = [
+        return [
             "// Start Time: Unknown",
             f"// Update Rate: {rate:.1f}Hz"
             if abs(rate * 10 - round(rate * 10)) < 1e-9
@@ -1152,27 +1187,21 @@ def write_xsens(
             "// Option Flags: AHS Disabled ICC Disabled ",
             "// Firmware Version: 4.0.2",
         ]
-    else:
-        frame = stream.reference_frame if stream.reference_frame in COORDINATE_SYSTEMS else "ENU"
-        lines = [
-            "// General information: ",
-            "//  MT Manager version: 2022.2.0 ",
-            "//  XDA version: 2022.2.0 build 7381 rev 124627 built on 2023-07-19",
-            "// Device information: ",
-            f"//  DeviceId: {dev}",
-            "//  ProductCode: MTW2-3A7G6",
-            "//  Firmware Version: 4.4.0",
-            "//  Hardware Version: 1.1.0",
-            "// Device settings: ",
-            "//  Filter Profile: human(46.1)",
-            "//  Option Flags: Orientation Smoother Disabled, AHS Disabled, ICC Disabled",
-            f"// Coordinate system: {frame}",
-        ]
-    out = Path(path)
-    with atomic_path(out) as tmp, tmp.open("wb") as fh:
-        fh.write(("\n".join(lines) + "\n").encode())
-        write_table(fh, cols, delimiter, nan)
-    return out
+    frame = stream.reference_frame if stream.reference_frame in COORDINATE_SYSTEMS else "ENU"
+    return [
+        "// General information: ",
+        "//  MT Manager version: 2022.2.0 ",
+        "//  XDA version: 2022.2.0 build 7381 rev 124627 built on 2023-07-19",
+        "// Device information: ",
+        f"//  DeviceId: {device_id or stream.device or stream.name}",
+        "//  ProductCode: MTW2-3A7G6",
+        "//  Firmware Version: 4.4.0",
+        "//  Hardware Version: 1.1.0",
+        "// Device settings: ",
+        "//  Filter Profile: human(46.1)",
+        "//  Option Flags: Orientation Smoother Disabled, AHS Disabled, ICC Disabled",
+        f"// Coordinate system: {frame}",
+    ]
 
 
 READER = register(

@@ -210,7 +210,7 @@ def test_a_plugin_reader_takes_its_options_from_its_dataclass(toy: Path) -> None
 
 
 def test_a_new_field_of_a_real_reader_is_accepted_everywhere(
-    realdata: Path, monkeypatch: pytest.MonkeyPatch, tmp_path: Path
+    realdata: Path, request: pytest.FixtureRequest, tmp_path: Path
 ) -> None:
     """An Xsens option added as a field (nothing else edited) is accepted by ``load``, by the manifest
     check and by ``reader_options``; a misspelt one gets a "did you mean" in both."""
@@ -228,10 +228,11 @@ def test_a_new_field_of_a_real_reader_is_accepted_everywhere(
         base = {f.name: getattr(options, f.name) for f in dataclasses.fields(xsens.XsensOptions)}
         return xsens.read(path, xsens.XsensOptions(**base))
 
+    # the reader as xsens.py would register it with the new field (the test edits no file)
     info = registry.reader_by_name("xsens")
-    monkeypatch.setitem(
-        registry._READERS, "xsens", dataclasses.replace(info, options_type=Extended, read=read)
-    )
+    request.addfinalizer(lambda: _reregister(info))
+    _reregister(info, options=Extended, read=read)
+    assert [r.name for r in formats()] == ["xsens", "columns", "rosbag", "mcap", "parquet"]  # same place
     path = realdata / "xsens-opensim" / "test1_00B421E6.txt"
     assert "trim_s" in reader_options("xsens")
     assert msdata.load_stream(path, trim_s=1.5).n_samples == 3
@@ -241,6 +242,19 @@ def test_a_new_field_of_a_real_reader_is_accepted_everywhere(
     _manifest_options(tmp_path, path, {"trim_s": 1.5})  # accepted
     with pytest.raises(ManifestError, match=r"option 'trim' is not accepted .*did you mean 'trim_s'"):
         _manifest_options(tmp_path, path, {"trim": 1.5})
+
+
+def _reregister(info: registry.ReaderInfo[Any], **changes: Any) -> None:
+    """Register ``info`` again, in its place, with ``changes``."""
+    fields = {
+        "options": info.options_type,
+        "sniff": info.sniff,
+        "read": info.read,
+        "write": info.write,
+        "suffixes": info.suffixes,
+        "aliases": info.aliases,
+    }
+    register(info.name, info.description, **{**fields, **changes}, replace=True)
 
 
 def _manifest_options(root: Path, data_file: Path, options: dict[str, Any]) -> None:
@@ -354,3 +368,23 @@ def test_the_adapter_tells_library_errors_from_bugs() -> None:
     assert not ROSBAGS.failed_on_file(asserted.value)  # ... but not inside rosbags
     assert MCAP.failed_on_file(EndOfFile())  # an exception class of the library's own
     assert not MCAP.failed_on_file(TypeError("bug"))
+
+
+def test_register_refuses_what_it_cannot_use(toy: Path) -> None:
+    """Options that are no frozen dataclass with defaults, and names already taken, are refused."""
+
+    @dataclass
+    class Mutable:
+        gain: float = 1.0
+
+    @dataclass(frozen=True)
+    class Required:
+        gain: float
+
+    for bad in (Mutable, Required, dict):
+        with pytest.raises(TypeError, match="'other'"):
+            register("other", "x", options=bad, sniff=_toy_sniff, read=_toy_read)
+    for name, aliases in (("toy", ()), ("other", ("toy1",)), ("other", ("csv",))):
+        with pytest.raises(ValueError, match="already registered"):
+            register(name, "x", options=ToyOptions, sniff=_toy_sniff, read=_toy_read, aliases=aliases)
+    assert "other" not in format_names()

@@ -120,6 +120,7 @@ def register(
     write: Callable[..., Path] | None = None,
     suffixes: Iterable[str] = (),
     aliases: Iterable[str] = (),
+    replace: bool = False,
 ) -> ReaderInfo[OptionsT]:
     """Add a reader to the registry (after those registered before it: the sniffing order).
 
@@ -135,6 +136,9 @@ def register(
         The format module's functions (see :class:`ReaderInfo`).
     suffixes, aliases
         Usual file suffixes; further names ``format=`` accepts.
+    replace
+        Replace the reader already registered under ``name`` (e.g. a lab's variant of a built-in
+        reader), keeping its place in the sniffing order.
 
     Returns
     -------
@@ -146,16 +150,21 @@ def register(
     TypeError
         ``options`` is not a frozen dataclass with a default for every field.
     ValueError
-        The name or an alias is taken.
+        The name or an alias is taken (by another reader, or by this one without ``replace``).
     """
     _check_options_type(name, options)
     info = ReaderInfo(
         name, description, options, sniff, read, write, tuple(suffixes), tuple(a.lower() for a in aliases)
     )
-    taken = [n for n in (info.name, *info.aliases) if n in _READERS or n in _ALIASES]
+    replaced = _READERS.get(info.name) if replace else None
+    own = {info.name, *replaced.aliases} if replaced is not None else set()
+    taken = [n for n in (info.name, *info.aliases) if (n in _READERS or n in _ALIASES) and n not in own]
     if taken:
         raise ValueError(f"reader {name!r}: format name(s) already registered: {', '.join(taken)}")
-    _READERS[info.name] = info
+    if replaced is not None:
+        for a in replaced.aliases:
+            del _ALIASES[a]
+    _READERS[info.name] = info  # a replaced reader keeps its place
     _ALIASES.update(dict.fromkeys(info.aliases, info.name))
     return info
 

@@ -38,6 +38,7 @@ __all__ = [
     "STANDARD_GRAVITY",
     "TIME_UNITS",
     "DecodeError",
+    "Failure",
     "Library",
     "PathLike",
     "absolute_ns",
@@ -49,6 +50,7 @@ __all__ = [
     "detect_delimiter",
     "error_text",
     "library_errors",
+    "library_failure",
     "mask_angles",
     "no_file_error",
     "not_text_error",
@@ -450,6 +452,31 @@ def library_errors(
             raise
         hint = fix(err) if callable(fix) else fix
         raise FormatError(describe(failed, file=path, expected=expected, found=found(err), fix=hint)) from err
+
+
+@dataclass
+class Failure:
+    """What a :func:`library_failure` block stopped at: the library's exception, or ``None``."""
+
+    error: BaseException | None = None
+
+    def text(self) -> str:
+        """``"TypeName: message"`` of the exception (:func:`error_text`)."""
+        return "" if self.error is None else error_text(self.error)
+
+
+@contextlib.contextmanager
+def library_failure(library: Library) -> Iterator[Failure]:
+    """The adapter's other form, for the failures a reader survives (a channel it skips, a summary it
+    reads without): an exception for which ``library.failed_on_file`` holds ends the ``with`` block and
+    is kept in the yielded :class:`Failure`; msdata's own errors and bugs propagate unchanged."""
+    failure = Failure()
+    try:
+        yield failure
+    except Exception as err:
+        if not library.failed_on_file(err):
+            raise
+        failure.error = err
 
 
 def _pandas_empty() -> tuple[type[BaseException], ...]:

@@ -32,12 +32,13 @@ from msdata.errors import Finding, FormatError, ParameterError, describe
 from msdata.fileio import atomic_path
 from msdata.io._common import (
     DecodeError,
+    Failure,
     Library,
     PathLike,
     check_choice,
     check_reference_frame,
-    error_text,
     library_errors,
+    library_failure,
     same_topic,
     topic_list,
 )
@@ -118,15 +119,12 @@ class _Channel:
 def _ros2_decoder(schema: Any) -> Callable[[bytes], Any]:
     """A CDR decoder for an Imu schema: mcap-ros2-support, else rosbags' typestore."""
     if schema.encoding == "ros2msg":
-        try:
-            from mcap_ros2.decoder import DecoderFactory
+        from mcap_ros2.decoder import DecoderFactory
 
+        with library_failure(DECODERS):  # a schema mcap-ros2 cannot parse: try rosbags
             dec = DecoderFactory().decoder_for("cdr", schema)
             if dec is not None:
                 return dec
-        except Exception as err:
-            if not DECODERS.failed_on_file(err):
-                raise
     from rosbags.typesys import Stores, get_types_from_idl, get_types_from_msg, get_typestore
 
     try:
@@ -219,15 +217,14 @@ class _Scan:
             buf.add(int(message.log_time), row)
 
     def _until_error(self, messages: Iterator[tuple[Any, Any, Any]]) -> Iterator[tuple[Any, Any, Any]]:
+        """The messages until the end of the file, or until mcap fails to read on (:attr:`truncated`)."""
         while True:
-            try:
-                item = next(messages)
-            except StopIteration:
+            with library_failure(MCAP) as failure:
+                item = next(messages, None)
+            if failure.error is not None:
+                self.truncated = failure.text()
                 return
-            except Exception as err:
-                if not MCAP.failed_on_file(err):
-                    raise
-                self.truncated = error_text(err)
+            if item is None:
                 return
             yield item
 
@@ -248,20 +245,17 @@ class _Scan:
             return None
         if kind != "ros2":
             return _Channel(channel.topic, kind, json.loads)
-        try:
+        with library_failure(DECODERS) as failure:
             return _Channel(channel.topic, "ros2", _ros2_decoder(schema))
-        except Exception as err:
-            if not DECODERS.failed_on_file(err):
-                raise
-            self._note(
-                f"channel {channel.topic!r}: schema {schema.name!r} ({schema.encoding}) could not be "
-                f"parsed and the channel was skipped: {type(err).__name__}: {str(err)[:160]}"
-            )
-            return None
+        self._note(
+            f"channel {channel.topic!r}: schema {schema.name!r} ({schema.encoding}) could not be "
+            f"parsed and the channel was skipped: {_short(failure)}"
+        )
+        return None
 
     def _row(self, state: _Channel, channel: Any, data: bytes) -> ImuRow | None:
         """One message as an :data:`~msdata.io.imu.ImuRow`, or ``None`` (channel skipped or failed)."""
-        try:
+        with library_failure(DECODERS) as failure:
             obj = state.decode(data)
             if state.kind == "ros2":
                 return imu_row(obj)
@@ -272,19 +266,21 @@ class _Scan:
                     return None
                 state.kind = "json"
             return imu_row_from_json(obj)
-        except Exception as err:
-            if not DECODERS.failed_on_file(err):
-                raise
-            state.failed = f"{type(err).__name__}: {str(err)[:160]}"
-            self._note(
-                f"channel {channel.topic!r} ({channel.message_encoding}) could not be decoded and was "
-                f"skipped: {state.failed}"
-            )
-            self.arrays.pop(channel.topic, None)
-            return None
+        state.failed = _short(failure)
+        self._note(
+            f"channel {channel.topic!r} ({channel.message_encoding}) could not be decoded and was "
+            f"skipped: {state.failed}"
+        )
+        self.arrays.pop(channel.topic, None)
+        return None
 
     def _note(self, message: str) -> None:
         self.findings.append(Finding("info", "undecodable_channel", message, None, self.where))
+
+
+def _short(failure: Failure) -> str:
+    """``"TypeName: message"`` of a decoding failure, the message cut at 160 characters."""
+    return f"{type(failure.error).__name__}: {str(failure.error)[:160]}"
 
 
 # ------------------------------------------------------------------------------------------- reader
@@ -334,20 +330,17 @@ def _open(path: Path, fh: BinaryIO, findings: list[Finding]) -> tuple[Any, Any]:
 
     with library_errors(path, MCAP, "not a readable MCAP file", expected="an MCAP file"):
         reader = make_reader(fh)
-    try:
+    with library_failure(MCAP) as failure:
         return reader, reader.get_summary()
-    except Exception as err:
-        if not MCAP.failed_on_file(err):
-            raise
-        findings.append(
-            Finding(
-                "info",
-                "no_summary",
-                f"MCAP summary unreadable ({type(err).__name__}); read linearly",
-                None,
-                str(path),
-            )
+    findings.append(
+        Finding(
+            "info",
+            "no_summary",
+            f"MCAP summary unreadable ({type(failure.error).__name__}); read linearly",
+            None,
+            str(path),
         )
+    )
     fh.seek(0)
     return NonSeekingReader(fh), None
 

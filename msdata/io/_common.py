@@ -465,18 +465,37 @@ class Failure:
         return "" if self.error is None else error_text(self.error)
 
 
-@contextlib.contextmanager
-def library_failure(library: Library) -> Iterator[Failure]:
+class _FailureBlock:
+    """The context manager of :func:`library_failure` (a class: it runs once per message)."""
+
+    __slots__ = ("failure", "library")
+
+    def __init__(self, library: Library) -> None:
+        self.library = library
+        self.failure = Failure()
+
+    def __enter__(self) -> Failure:
+        return self.failure
+
+    def __exit__(self, kind: type[BaseException] | None, err: BaseException | None, tb: Any) -> bool:
+        if not isinstance(err, Exception) or not self.library.failed_on_file(err):
+            return False  # no exception, msdata's own error or a bug: propagate
+        self.failure.error = err
+        return True
+
+
+def library_failure(library: Library) -> contextlib.AbstractContextManager[Failure]:
     """The adapter's other form, for the failures a reader survives (a channel it skips, a summary it
     reads without): an exception for which ``library.failed_on_file`` holds ends the ``with`` block and
-    is kept in the yielded :class:`Failure`; msdata's own errors and bugs propagate unchanged."""
-    failure = Failure()
-    try:
-        yield failure
-    except Exception as err:
-        if not library.failed_on_file(err):
-            raise
-        failure.error = err
+    is kept in the yielded :class:`Failure`; msdata's own errors and bugs propagate unchanged.
+
+    >>> import json
+    >>> with library_failure(Library(("json",))) as failure:
+    ...     json.loads("{not json")
+    >>> type(failure.error).__name__
+    'JSONDecodeError'
+    """
+    return _FailureBlock(library)
 
 
 def _pandas_empty() -> tuple[type[BaseException], ...]:

@@ -441,6 +441,15 @@ class Stream:
         )
 
 
+def _count(n: int, noun: str) -> str:
+    """``"1 sample"``, ``"2 samples"``."""
+    return f"{n} {noun}{'' if n == 1 else 's'}"
+
+
+def _has(n: int) -> str:
+    return "has" if n == 1 else "have"
+
+
 # ---------------------------------------------------------------------- the validating constructor
 def _as_vectors(a: ArrayLike | None, width: int, n: int, what: str, where: str) -> FloatArray | None:
     if a is None:
@@ -663,7 +672,8 @@ def build_stream(
                 add(
                     "warning",
                     "no_orientation",
-                    f"{int(zero.sum())} samples have an all-zero quaternion (no orientation)",
+                    f"{_count(int(zero.sum()), 'sample')} {_has(int(zero.sum()))} an all-zero quaternion "
+                    "(no orientation)",
                     int(zero.sum()),
                 )
     if quat_a is not None:
@@ -720,7 +730,7 @@ def build_stream(
         add(
             "warning",
             "nan_values",
-            f"{int(partial.sum())} samples have missing (NaN) values",
+            f"{_count(int(partial.sum()), 'sample')} {_has(int(partial.sum()))} missing (NaN) values",
             int(partial.sum()),
         )
 
@@ -772,7 +782,8 @@ def build_stream(
         n_lost = int((dup & ~_same_as_previous([acc_a, gyr_a, quat_a, *extras_a.values()], t.size)).sum())
         lost = n_lost / t.size
         text = (
-            f"{n_dup} samples repeat the previous time stamp; the first was kept"
+            f"{_count(n_dup, 'sample')} {'repeats' if n_dup == 1 else 'repeat'} the previous time stamp; "
+            "the first was kept"
             + (f" ({n_dup - n_lost} repeat its values too: no data lost)" if n_dup > n_lost else "")
             + (f"; {n_lost} with other values are lost ({100 * lost:.1f} % of the samples)" if n_lost else "")
         )
@@ -802,9 +813,9 @@ def build_stream(
             add(
                 "warning",
                 "gap",
-                f"{int(big.sum())} gaps longer than {gap_factor:g} sample intervals "
+                f"{_count(int(big.sum()), 'gap')} longer than {gap_factor:g} sample intervals "
                 f"(longest {float(dt.max()):.4g} s at t = {float(t[int(np.argmax(dt))]):.4g} s); "
-                f"about {missing} samples missing",
+                f"about {_count(int(missing), 'sample')} missing",
                 int(big.sum()),
             )
         jitter = float(np.std(dt[~big])) / med if (~big).sum() > 1 else 0.0

@@ -1,0 +1,323 @@
+"""Page layout of the reports: one page size (A4 portrait), text flowing over pages, figure pages with
+fixed margins in inches (so that nothing is clipped whatever the number of panels), captions, and
+labels spread apart so that they never overlap.
+
+Everything here is presentation only; the numbers come from the tables the reports read.
+"""
+
+from __future__ import annotations
+
+import textwrap
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Any, TypeVar
+
+import numpy as np
+
+if TYPE_CHECKING:
+    from matplotlib.axes import Axes
+    from matplotlib.backends.backend_pdf import PdfPages
+    from matplotlib.figure import Figure
+
+__all__ = [
+    "A4",
+    "PAGE_MARGIN_IN",
+    "TextFlow",
+    "decimate",
+    "figure_page",
+    "grid_axes",
+    "spread_labels",
+    "template_page",
+    "wrap",
+]
+
+T = TypeVar("T")
+
+A4 = (8.27, 11.69)
+"""Every page of every report: A4 portrait, inches."""
+
+PAGE_MARGIN_IN = 0.6
+TEXT_PT = 7.5
+LINE_IN = TEXT_PT * 1.25 / 72.0
+CHARS_PER_LINE = 116  # Courier (0.6 em a character) at 7.5 pt across A4 minus the margins
+HEADING_PT = 10.5
+NEAR_EMPTY_LINES = 16  # a last text page with fewer lines is avoided (the text set tighter)
+MAX_TIGHTER = 1.15
+TITLE_PT = 12.5
+
+
+_ASCII = {
+    "φ": "phi",
+    "ω": "omega",
+    "Δ": "delta",
+    "δ": "delta",
+    "τ": "tau",
+    "≤": "<=",
+    "≥": ">=",
+    "≈": "~",
+    "−": "-",
+    "→": "->",
+    "√": "sqrt",
+}
+
+
+def latin(text: str) -> str:
+    """``text`` in the PDF standard fonts' WinAnsi (cp1252) encoding: symbols outside it spelled out,
+    anything else left unknown shown as ``?`` (never an error)."""
+    for k, v in _ASCII.items():
+        if k in text:
+            text = text.replace(k, v)
+    return text.encode("cp1252", "replace").decode("cp1252")
+
+
+def wrap(text: str, width: int = CHARS_PER_LINE, indent: str = "") -> list[str]:
+    """``text`` wrapped to ``width`` characters (continuation lines indented by ``indent``)."""
+    return textwrap.wrap(latin(text), width, subsequent_indent=indent, break_on_hyphens=False) or [""]
+
+
+def fit(text: str, width_in: float, fontsize: float) -> str:
+    """``text`` wrapped into lines no wider than ``width_in`` at ``fontsize`` (Helvetica averages
+    about 0.55 em a character; long ids break anywhere rather than run off the page)."""
+    chars = max(int(width_in * 72.0 / (0.55 * fontsize)), 8)
+    lines = textwrap.wrap(latin(text), chars, break_long_words=True, break_on_hyphens=True)
+    return "\n".join(lines) or ""
+
+
+def figure_page(title: str, footer: str = "") -> Figure:
+    """A new A4 portrait page with ``title`` at the top and ``footer`` at the bottom."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=A4)
+    FigureCanvasAgg(fig)  # a canvas to measure text on; the PDF backend draws the page
+    _page_header(fig, title, footer)
+    return fig
+
+
+_TEMPLATES: dict[tuple[Any, ...], tuple[Figure, Any]] = {}
+_KEPT: set[int] = set()
+
+
+def template_page(
+    key: tuple[Any, ...], title: str, footer: str, make_axes: Callable[[Figure], T]
+) -> tuple[Figure, T]:
+    """A page of kind ``key`` with its axes: made once per process (``make_axes(fig)``), then reused
+    for every later page of that kind with its data, texts and titles cleared, so that axes and their
+    ticks are not built again for every page. The page is drawn the same either way."""
+    if key not in _TEMPLATES:
+        fig = figure_page(title, footer)
+        _TEMPLATES[key] = (fig, make_axes(fig))
+        _KEPT.add(id(fig))
+        return _TEMPLATES[key]
+    fig, axes = _TEMPLATES[key]
+    for t in list(fig.texts):
+        t.remove()
+    for ax in fig.axes:
+        _clear(ax)
+    _page_header(fig, title, footer)
+    return fig, axes
+
+
+def _clear(ax: Axes) -> None:
+    """``ax`` as made: no data, texts, titles or labels; limits back to automatic."""
+    for group in (ax.lines, ax.collections, ax.patches, ax.texts, ax.images):
+        for artist in list(group):
+            artist.remove()
+    ax.containers.clear()
+    for loc in ("left", "center", "right"):
+        ax.set_title("", loc=loc)
+    ax.set_xlabel("")
+    ax.set_ylabel("")
+    ax.set_axis_on()
+    ax.relim()
+    ax.set_autoscale_on(True)
+
+
+def _page_header(fig: Figure, title: str, footer: str) -> None:
+    w, h = A4
+    size = TITLE_PT if len(title) <= 80 else HEADING_PT
+    text = fit(title, w - 2 * PAGE_MARGIN_IN, size)
+    if text.count("\n") > 1:  # at most two lines above the first panel
+        text = fit(title[:150] + "…", w - 2 * PAGE_MARGIN_IN, 9.0)
+        size = 9.0
+    fig.text(PAGE_MARGIN_IN / w, 1 - 0.35 / h, text, fontsize=size, va="top")
+    if footer:
+        fig.text(1 - PAGE_MARGIN_IN / w, 0.3 / h, latin(footer), fontsize=6.5, ha="right", color="0.4")
+
+
+def grid_axes(
+    fig: Figure,
+    top_in: float,
+    height_in: float,
+    nrows: int,
+    ncols: int,
+    *,
+    left_in: float = 1.05,
+    right_in: float = PAGE_MARGIN_IN,
+    hspace_in: float = 0.55,
+    wspace_in: float = 0.3,
+    sharex: bool = False,
+    sharey: bool | str = False,
+) -> list[list[Axes]]:
+    """A grid of axes in the band ``top_in`` … ``top_in + height_in`` from the top of the page.
+
+    Margins and gaps are in inches, so the labels always have the same room (``left_in`` for two-line
+    y labels, ``hspace_in`` for tick labels and an x label under each row). ``sharey="col"`` shares
+    the y axis within each column, ``True`` across the whole grid.
+    """
+    w, h = A4
+    width = (w - left_in - right_in - wspace_in * (ncols - 1)) / ncols
+    height = (height_in - hspace_in * nrows) / nrows
+    axes: list[list[Axes]] = []
+    first: Axes | None = None
+    for i in range(nrows):
+        row = []
+        for j in range(ncols):
+            x = left_in + j * (width + wspace_in)
+            y = h - top_in - (i + 1) * height - i * hspace_in
+            ycol = axes[0][j] if axes and sharey == "col" else None
+            ax = fig.add_axes(
+                (x / w, y / h, width / w, height / h),
+                sharex=first if sharex else None,
+                sharey=ycol or (first if sharey is True else None),
+            )
+            first = first or ax
+            row.append(ax)
+        axes.append(row)
+    return axes
+
+
+def caption(fig: Figure, top_in: float, text: str, *, width: int = 125) -> float:
+    """Write ``text`` wrapped under a figure band starting ``top_in`` from the top; returns the height
+    used, inches."""
+    w, h = A4
+    lines = wrap(text, width)
+    fig.text(PAGE_MARGIN_IN / w, 1 - top_in / h, "\n".join(lines), fontsize=7, va="top", linespacing=1.3)
+    return len(lines) * 7 * 1.3 / 72.0
+
+
+def decimate(n: int, max_points: int = 900) -> slice:
+    """Every k-th sample so that at most ``max_points`` are drawn (the page cannot show more)."""
+    step = max(1, int(np.ceil(n / max_points)))
+    return slice(None, None, step)
+
+
+def spread_labels(
+    ax: Axes, x: float, ys: Sequence[float], labels: Sequence[str], *, fontsize: float = 6
+) -> None:
+    """Labels at ``x`` beside the points ``ys``, moved apart vertically so that they never overlap
+    (a thin leader joins a moved label to its point)."""
+    pts = [(float(y), str(lab)) for y, lab in zip(ys, labels, strict=True) if np.isfinite(y)]
+    if not pts:
+        return
+    pts.sort()
+    lo, hi = ax.get_ylim()
+    bbox = ax.get_window_extent()
+    height_pt = bbox.height * 72.0 / ax.figure.dpi if bbox.height else 100.0
+    gap = (hi - lo) * (fontsize * 1.15) / max(height_pt, 1.0)
+    placed: list[float] = []
+    for y, _ in pts:
+        placed.append(max(y, placed[-1] + gap) if placed else y)
+    overflow = placed[-1] - (hi - gap / 2)
+    if overflow > 0:  # push the stack down, keeping the gaps
+        placed = [p - overflow for p in placed]
+        for k in range(len(placed) - 2, -1, -1):
+            placed[k] = min(placed[k], placed[k + 1] - gap)
+    for (y, lab), yp in zip(pts, placed, strict=True):
+        ax.annotate(
+            lab,
+            (x, y),
+            xytext=(x + 0.12, yp),
+            textcoords="data",
+            fontsize=fontsize,
+            color="0.35",
+            va="center",
+            annotation_clip=False,
+            arrowprops={"arrowstyle": "-", "color": "0.7", "lw": 0.4} if abs(yp - y) > gap / 4 else None,
+        )
+
+
+@dataclass
+class TextFlow:
+    """Sections of monospace text flowing over as many A4 pages as they need (never a page per
+    section): a section continued on the next page repeats its heading with "(continued)"."""
+
+    title: str
+    footer: str = ""
+    blocks: list[tuple[str, list[str]]] = field(default_factory=list)
+
+    def add(self, heading: str, lines: Sequence[str]) -> None:
+        """Append a section (``heading`` may be empty); long lines are wrapped."""
+        out: list[str] = []
+        for line in lines:
+            out += wrap(line, CHARS_PER_LINE, indent="    ") if len(line) > CHARS_PER_LINE else [latin(line)]
+        self.blocks.append((latin(heading), out))
+
+    def render(self, pdf: PdfPages) -> int:
+        """Write the pages; returns how many. When the last page would hold only a few lines, the text
+        is set a little tighter (at most 15 %) so that they fit on the pages before: no near-empty
+        page."""
+        usable = int((A4[1] - 1.15 - 0.6) / LINE_IN)  # lines below the title, above the footer
+        pages, scale = self._paginate(usable), 1.0
+        if len(pages) > 1 and _lines(pages[-1]) < NEAR_EMPTY_LINES:
+            tighter = self._paginate(int(usable * MAX_TIGHTER))
+            if len(tighter) < len(pages):
+                pages, scale = tighter, 1.0 / MAX_TIGHTER
+        for k, page in enumerate(pages):
+            title = self.title if k == 0 else f"{self.title} (continued)"
+            fig, _ = template_page(("text",), title, self.footer, lambda f: None)
+            self._draw(fig, page, scale)
+            _save(pdf, fig)
+        return len(pages)
+
+    def _paginate(self, usable: int) -> list[list[tuple[str, list[str]]]]:
+        pages: list[list[tuple[str, list[str]]]] = [[]]
+        left = usable
+        for heading, lines in self.blocks:
+            rest, cont = list(lines), False
+            while True:
+                need_head = 2 if heading else 0
+                if left < need_head + min(len(rest), 3) + 1 and pages[-1]:
+                    pages.append([])
+                    left = usable
+                take = max(left - need_head - 1, 1)
+                chunk, rest = rest[:take], rest[take:]
+                head = f"{heading} (continued)" if cont and heading else heading
+                pages[-1].append((head, chunk))
+                left -= need_head + len(chunk) + 1
+                if not rest:
+                    break
+                pages.append([])
+                left, cont = usable, True
+        return [p for p in pages if p]
+
+    @staticmethod
+    def _draw(fig: Figure, page: list[tuple[str, list[str]]], scale: float = 1.0) -> None:
+        w, h = A4
+        y, line = 1.0, LINE_IN * scale
+        for heading, lines in page:
+            if heading:
+                fig.text(PAGE_MARGIN_IN / w, 1 - y / h, heading, fontsize=HEADING_PT * scale, va="top")
+                y += 2 * line
+            if lines:
+                fig.text(
+                    PAGE_MARGIN_IN / w,
+                    1 - y / h,
+                    "\n".join(lines),
+                    fontsize=TEXT_PT * scale,
+                    family="monospace",
+                    va="top",
+                    linespacing=1.25,
+                )
+            y += (len(lines) + 1) * line
+
+
+def _lines(page: list[tuple[str, list[str]]]) -> int:
+    return sum(len(lines) + (2 if heading else 0) for heading, lines in page)
+
+
+def _save(pdf: PdfPages, fig: Any) -> None:
+    """Write ``fig`` as the next page (a template page is kept for the next page of its kind)."""
+    pdf.savefig(fig)
+    if id(fig) not in _KEPT:
+        fig.clf()

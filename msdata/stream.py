@@ -63,6 +63,10 @@ MAX_GYR_RAD_S = 100.0
 REFERENCE_FRAMES = ("ENU", "NWU", "NED", "ZUP", "unknown")
 """Earth frames of an orientation: ``ZUP`` = z up, heading arbitrary (CoreMotion's XArbitraryZVertical,
 Android's game rotation vector): roll and pitch against the vertical are known, the heading is not."""
+EARTH_FRAMES = tuple(f for f in REFERENCE_FRAMES if f != "unknown")
+"""The known earth frames of :data:`REFERENCE_FRAMES`."""
+HEADING_FRAMES = tuple(f for f in EARTH_FRAMES if f != "ZUP")
+"""Earth frames with a true heading (north known): a GNSS course can be used in them."""
 VECTOR_FRAMES = ("sensor", "earth")
 """Axes of ``acc`` and ``gyr``: the sensor's own (default), or the earth frame ``reference_frame``."""
 

@@ -12,7 +12,7 @@ import typer
 
 from msdata.cli import app
 
-_FORMAT_HELP = "force a reader: xsens, columns, rosbag or mcap (default: sniffed from the content)"
+_FORMAT_HELP = "force a reader: xsens, columns, rosbag, mcap or parquet (default: sniffed from the content)"
 
 
 def _options(

@@ -24,6 +24,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from msdata.errors import Finding, with_context
+from msdata.stream import EARTH_FRAMES, HEADING_FRAMES
 
 if TYPE_CHECKING:
     from msdata.align import ClockEstimate
@@ -108,7 +109,7 @@ def to_body_axes(s: Stream, *, vehicle: bool) -> tuple[Stream, str | None, list[
         out = {k: earth_vectors_to_sensor(v, s.quat, reference_frame=ref) for k, v in vec.items()}
         msg = "earth-axis acc/gyr rotated into sensor axes with the stream's orientation"
         return s.replace(**out, vector_frame="sensor").with_log(msg), None, []
-    heading = course_heading(s) if vehicle and ref in ("ENU", "NWU", "NED") else None
+    heading = course_heading(s) if vehicle and ref in HEADING_FRAMES else None
     if heading is not None:
         out = {k: earth_vectors_to_vehicle(v, heading, reference_frame=ref) for k, v in vec.items()}
         why = "earth-axis acc/gyr rotated into the axes of a level vehicle with the GNSS course"
@@ -120,7 +121,7 @@ def _vertical_only(s: Stream, vec: dict[str, Any]) -> tuple[Stream, str, list[Fi
     """Earth-axis vectors that cannot be rotated: the vertical component only, horizontal axes NaN."""
     from msdata.frames import enu_from_reference, rotate
 
-    ref = s.reference_frame if s.reference_frame in ("ENU", "NWU", "NED", "ZUP") else "ENU"
+    ref = s.reference_frame if s.reference_frame in EARTH_FRAMES else "ENU"
     out = {}
     for k, v in vec.items():
         up = rotate(enu_from_reference(ref), v)[:, 2]

@@ -6,9 +6,12 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
-__all__ = ["IMU_TYPES", "list_channels"]
+from msdata.io._common import library_failure
+from msdata.io.imu import IMU_TYPES
+from msdata.io.mcapfile import MCAP
+from msdata.io.rosbag import ROSBAGS
 
-IMU_TYPES = ("sensor_msgs/msg/Imu", "sensor_msgs/Imu")
+__all__ = ["IMU_TYPES", "list_channels"]
 
 
 def list_channels(path: str | Path) -> list[dict[str, Any]] | None:
@@ -30,27 +33,24 @@ def _row(name: str, kind: str, count: int | None) -> dict[str, Any]:
 def _bag(path: Path) -> list[dict[str, Any]] | None:
     from rosbags.highlevel import AnyReader
 
-    try:
-        with AnyReader([path]) as reader:
-            by: dict[str, dict[str, Any]] = {}
-            for c in reader.connections:
-                row = by.setdefault(c.topic, _row(c.topic, c.msgtype, 0))
-                row["count"] += int(c.msgcount)
-    except Exception:  # an unreadable index: the stream reader reports the error itself
-        return None
+    by: dict[str, dict[str, Any]] = {}
+    with library_failure(ROSBAGS) as failure, AnyReader([path]) as reader:
+        for c in reader.connections:
+            row = by.setdefault(c.topic, _row(c.topic, c.msgtype, 0))
+            row["count"] += int(c.msgcount)
+    if failure.error is not None:
+        return None  # an unreadable index: the stream reader reports the error itself
     return [by[k] for k in sorted(by)]
 
 
 def _mcap(path: Path) -> list[dict[str, Any]] | None:
     from mcap.reader import make_reader
 
-    try:
-        with path.open("rb") as fh:
-            summary = make_reader(fh).get_summary()
-    except Exception:  # no summary: the stream reader reads linearly and says so
-        return None
+    summary = None
+    with library_failure(MCAP), path.open("rb") as fh:
+        summary = make_reader(fh).get_summary()
     if summary is None:
-        return None
+        return None  # no summary: the stream reader reads linearly and says so
     counts = summary.statistics.channel_message_counts if summary.statistics else {}
     rows = []
     for ch in summary.channels.values():

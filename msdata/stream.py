@@ -166,63 +166,15 @@ class Stream:
     # ------------------------------------------------------------------ validation
     def __post_init__(self) -> None:
         where = self.source or self.name
-        t = np.asarray(self.t, dtype=np.float64)
-        if t.ndim != 1 or t.size == 0:
-            raise FormatError(
-                describe(
-                    "stream has no samples",
-                    file=where,
-                    field="time",
-                    expected="a non-empty 1-D time array",
-                    found=f"shape {t.shape}",
-                )
-            )
-        if not np.all(np.isfinite(t)):
-            bad = int(np.flatnonzero(~np.isfinite(t))[0])
-            raise FormatError(
-                describe(
-                    "stream times are not finite",
-                    file=where,
-                    field="time",
-                    expected="finite seconds",
-                    found=f"{t[bad]} at sample {bad}",
-                )
-            )
-        if t.size > 1:
-            dt = np.diff(t)
-            if np.any(dt <= 0):
-                bad = int(np.flatnonzero(dt <= 0)[0])
-                raise FormatError(
-                    describe(
-                        "stream times are not strictly increasing",
-                        file=where,
-                        field="time",
-                        expected="t[i+1] > t[i]",
-                        found=f"t[{bad}] = {float(t[bad])!r}, t[{bad + 1}] = {float(t[bad + 1])!r}",
-                        fix="build the stream with build_stream(), which reports duplicates "
-                        "and can sort (allow_unsorted=True)",
-                    )
-                )
+        t = _checked_times(self.t, where)
         object.__setattr__(self, "t", _readonly(t))
         object.__setattr__(self, "epoch_ns", int(self.epoch_ns))
-        n = t.size
         for qname, width in (("acc", 3), ("gyr", 3), ("quat", 4)):
             val = getattr(self, qname)
-            if val is None:
-                continue
-            arr = np.asarray(val, dtype=np.float64)
-            if arr.shape != (n, width):
-                raise FormatError(
-                    describe(
-                        f"{qname} has the wrong shape",
-                        file=where,
-                        field=qname,
-                        expected=f"({n}, {width}) to match {n} time samples",
-                        found=str(arr.shape),
-                    )
-                )
-            object.__setattr__(self, qname, _readonly(arr))
-        if self.acc is None and self.gyr is None and self.quat is None and not self.extras:
+            if val is not None:
+                object.__setattr__(self, qname, _readonly(_checked_shape(val, (t.size, width), qname, where)))
+        extras = {k: _readonly(_checked_shape(v, (t.size,), k, where)) for k, v in self.extras.items()}
+        if self.acc is None and self.gyr is None and self.quat is None and not extras:
             raise FormatError(
                 describe(
                     "stream carries no data",
@@ -232,40 +184,8 @@ class Stream:
                     found="none",
                 )
             )
-        if self.reference_frame not in REFERENCE_FRAMES:
-            raise ParameterError(
-                describe(
-                    "unknown reference frame",
-                    file=where,
-                    field="reference_frame",
-                    expected=" / ".join(REFERENCE_FRAMES),
-                    found=repr(self.reference_frame),
-                )
-            )
-        if self.vector_frame not in VECTOR_FRAMES:
-            raise ParameterError(
-                describe(
-                    "unknown vector frame",
-                    file=where,
-                    field="vector_frame",
-                    expected=" / ".join(VECTOR_FRAMES),
-                    found=repr(self.vector_frame),
-                )
-            )
-        extras = {}
-        for k, v in self.extras.items():
-            arr = np.asarray(v, dtype=np.float64)
-            if arr.shape != (n,):
-                raise FormatError(
-                    describe(
-                        "extra channel has the wrong shape",
-                        file=where,
-                        field=k,
-                        expected=f"({n},)",
-                        found=str(arr.shape),
-                    )
-                )
-            extras[k] = _readonly(arr)
+        _check_choice(self.reference_frame, REFERENCE_FRAMES, "reference frame", "reference_frame", where)
+        _check_choice(self.vector_frame, VECTOR_FRAMES, "vector frame", "vector_frame", where)
         object.__setattr__(self, "extras", extras)
         object.__setattr__(self, "extras_units", dict(self.extras_units))
         object.__setattr__(self, "log", tuple(self.log))
@@ -367,10 +287,6 @@ class Stream:
         """A copy with lines appended to the processing log."""
         return dataclasses.replace(self, log=(*self.log, *lines))
 
-    def with_findings(self, *findings: Finding) -> Stream:
-        """A copy with findings appended."""
-        return dataclasses.replace(self, findings=(*self.findings, *findings))
-
     def take(self, index: slice | NDArray[np.bool_] | NDArray[np.intp]) -> Stream:
         """A copy holding only the samples selected by ``index`` (slice, boolean mask or indices)."""
 
@@ -442,6 +358,78 @@ class Stream:
             f"Stream({self.name!r}, n={self.n_samples}, {self.rate_hz:.4g} Hz, "
             f"{self.duration_s:.3f} s, [{q}], clock={self.clock!r}, "
             f"findings={len(self.findings)})"
+        )
+
+
+def _checked_times(t_in: ArrayLike, where: str) -> FloatArray:
+    """``t`` as float64 seconds: non-empty, 1-D, finite and strictly increasing."""
+    t = np.asarray(t_in, dtype=np.float64)
+    if t.ndim != 1 or t.size == 0:
+        raise FormatError(
+            describe(
+                "stream has no samples",
+                file=where,
+                field="time",
+                expected="a non-empty 1-D time array",
+                found=f"shape {t.shape}",
+            )
+        )
+    if not np.all(np.isfinite(t)):
+        bad = int(np.flatnonzero(~np.isfinite(t))[0])
+        raise FormatError(
+            describe(
+                "stream times are not finite",
+                file=where,
+                field="time",
+                expected="finite seconds",
+                found=f"{t[bad]} at sample {bad}",
+            )
+        )
+    dt = np.diff(t)
+    if np.any(dt <= 0):
+        bad = int(np.flatnonzero(dt <= 0)[0])
+        raise FormatError(
+            describe(
+                "stream times are not strictly increasing",
+                file=where,
+                field="time",
+                expected="t[i+1] > t[i]",
+                found=f"t[{bad}] = {float(t[bad])!r}, t[{bad + 1}] = {float(t[bad + 1])!r}",
+                fix="build the stream with build_stream(), which reports duplicates "
+                "and can sort (allow_unsorted=True)",
+            )
+        )
+    return t
+
+
+def _checked_shape(value: ArrayLike, shape: tuple[int, ...], what: str, where: str) -> FloatArray:
+    """``value`` as a float64 array of ``shape`` (one row per time sample)."""
+    arr = np.asarray(value, dtype=np.float64)
+    if arr.shape != shape:
+        n = shape[0]
+        expected = f"({n},)" if len(shape) == 1 else f"({n}, {shape[1]}) to match {n} time samples"
+        raise FormatError(
+            describe(
+                "extra channel has the wrong shape" if len(shape) == 1 else f"{what} has the wrong shape",
+                file=where,
+                field=what,
+                expected=expected,
+                found=str(arr.shape),
+            )
+        )
+    return arr
+
+
+def _check_choice(value: str, allowed: Sequence[str], what: str, field_name: str, where: str) -> None:
+    if value not in allowed:
+        raise ParameterError(
+            describe(
+                f"unknown {what}",
+                file=where,
+                field=field_name,
+                expected=" / ".join(allowed),
+                found=repr(value),
+            )
         )
 
 
@@ -524,6 +512,323 @@ def _mask_impossible(
     )
 
 
+@dataclass
+class _Build:
+    """The samples :func:`build_stream` is cleaning, with the findings and log lines of its steps.
+
+    Each step reads and replaces the arrays (``select`` keeps a subset of the samples in all of them);
+    the findings are recorded in the order the steps run."""
+
+    where: str
+    t: FloatArray
+    acc: FloatArray | None
+    gyr: FloatArray | None
+    quat: FloatArray | None
+    extras: dict[str, FloatArray]
+    findings: list[Finding]
+    log: list[str]
+
+    def add(self, sev: str, code: str, msg: str, count: int | None = None) -> None:
+        self.findings.append(Finding(sev, code, msg, count, self.where))  # type: ignore[arg-type]
+
+    def select(self, index: NDArray[np.bool_] | NDArray[np.intp]) -> None:
+        """Keep the samples ``index`` selects (a mask or an order) in the times and every quantity."""
+        self.t = self.t[index]
+        self.acc = None if self.acc is None else self.acc[index]
+        self.gyr = None if self.gyr is None else self.gyr[index]
+        self.quat = None if self.quat is None else self.quat[index]
+        self.extras = {k: v[index] for k, v in self.extras.items()}
+
+    def present(self) -> list[FloatArray]:
+        """The quantities given (acc, gyr, orientation), else the extra channels as columns."""
+        present = [a for a in (self.acc, self.gyr, self.quat) if a is not None]
+        if not present and self.extras:
+            present = [v[:, None] for v in self.extras.values()]  # a stream of extras only (a GNSS log)
+        return present
+
+
+def _times(
+    t_s: ArrayLike | None, t_ns: ArrayLike | None, epoch_ns: int | None, where: str
+) -> tuple[FloatArray, int]:
+    """The times as float seconds since the epoch, and the epoch (integer ns)."""
+    if (t_s is None) == (t_ns is None):
+        raise ParameterError("build_stream needs exactly one of t_s or t_ns")
+    if t_ns is not None:
+        tn = np.asarray(t_ns)
+        if tn.size == 0:
+            raise FormatError(
+                describe("no samples", file=where, field="time", expected="at least one sample", found="none")
+            )
+        if not np.issubdtype(tn.dtype, np.integer):
+            raise ParameterError(
+                describe(
+                    "t_ns must be integer nanoseconds",
+                    file=where,
+                    field="time",
+                    expected="int64",
+                    found=str(tn.dtype),
+                )
+            )
+        tn = tn.astype(np.int64)
+        ep = int(tn.min()) if epoch_ns is None else int(epoch_ns)
+        t = (tn - ep).astype(np.float64) / 1e9
+    else:
+        t = np.asarray(t_s, dtype=np.float64).copy()
+        ep = 0 if epoch_ns is None else int(epoch_ns)
+    if t.ndim != 1:
+        raise FormatError(
+            describe(
+                "times have the wrong shape", file=where, field="time", expected="(n,)", found=str(t.shape)
+            )
+        )
+    if t.size == 0:
+        raise FormatError(
+            describe("no samples", file=where, field="time", expected="at least one data row", found="none")
+        )
+    return t, ep
+
+
+def _extras(extras: Mapping[str, ArrayLike] | None, n: int, where: str) -> dict[str, FloatArray]:
+    """The extra channels as float arrays of shape (n,)."""
+    extras_a = {k: np.asarray(v, dtype=np.float64) for k, v in (extras or {}).items()}
+    for k, v in extras_a.items():
+        if v.shape != (n,):
+            raise FormatError(
+                describe(
+                    "extra channel has the wrong shape",
+                    file=where,
+                    field=k,
+                    expected=f"({n},)",
+                    found=str(v.shape),
+                )
+            )
+    return extras_a
+
+
+def _mask_impossible_values(b: _Build) -> None:
+    """Mask infinite and physically impossible acc, gyr and orientation samples (``impossible_values``)."""
+    for qname, a, limit in (("acc", b.acc, MAX_ACC_M_S2), ("gyr", b.gyr, MAX_GYR_RAD_S)):
+        if a is not None:
+            msg = _mask_impossible(a, limit, qname, "m/s²" if qname == "acc" else "rad/s", b.t)
+            if msg:
+                b.add("warning", "impossible_values", msg[0], msg[1])
+    q = b.quat
+    if q is None:
+        return
+    with np.errstate(over="ignore", invalid="ignore"):
+        qn = np.linalg.norm(np.where(np.isnan(q), 0.0, q), axis=1)
+        zero = np.all(q == 0.0, axis=1)
+        qbad = np.isinf(q).any(axis=1) | ~np.isfinite(qn) | (((qn > 2.0) | (qn < 0.5)) & ~zero)
+    qbad &= ~np.isnan(q).any(axis=1)
+    if qbad.any():
+        i = int(np.flatnonzero(qbad)[0])
+        shown = f"{float(qn[i]):.3g}" if np.isfinite(qn[i]) else "inf"
+        q[qbad] = np.nan
+        b.add(
+            "warning",
+            "impossible_values",
+            f"{int(qbad.sum())} orientation samples are not quaternions of length 1 (the first at t = "
+            f"{_fmt_t(b.t, i)}: length {shown}; expected 1, more than a factor 2 off is not rounding): "
+            "masked (NaN)",
+            int(qbad.sum()),
+        )
+
+
+def _valid_times(b: _Build) -> NDArray[np.bool_]:
+    """The samples with a finite time (the others are reported, ``nan_times``, and dropped later)."""
+    bad_t = ~np.isfinite(b.t)
+    if bad_t.any():
+        b.add(
+            "warning",
+            "nan_times",
+            f"{int(bad_t.sum())} rows without a valid time were dropped",
+            int(bad_t.sum()),
+        )
+    return ~bad_t
+
+
+def _clean_quaternions(b: _Build) -> None:
+    """All-zero quaternions mean "no orientation" (NaN; ``None`` when all are); others are normalised."""
+    if b.quat is not None:
+        zero = np.all(b.quat == 0.0, axis=1)
+        if zero.any():
+            b.quat[zero] = np.nan
+            if zero.all():
+                b.log.append("orientation: all quaternions are (0, 0, 0, 0) = not provided")
+                b.quat = None
+            else:
+                n_zero = int(zero.sum())
+                b.add(
+                    "warning",
+                    "no_orientation",
+                    f"{_count(n_zero, 'sample')} {_has(n_zero)} an all-zero quaternion (no orientation)",
+                    n_zero,
+                )
+    if b.quat is None:
+        return
+    norm = np.linalg.norm(b.quat, axis=1)
+    off = np.isfinite(norm) & (np.abs(norm - 1.0) > 1e-3)
+    if off.any():
+        b.add(
+            "info",
+            "quat_not_unit",
+            f"{int(off.sum())} quaternions were not unit length (max |norm-1| = "
+            f"{float(np.max(np.abs(norm[off] - 1))):.3g}) and were normalised",
+            int(off.sum()),
+        )
+    good = np.isfinite(norm) & (norm > 0)
+    b.quat[good] /= norm[good, None]
+
+
+def _missing_values(b: _Build, keep: NDArray[np.bool_]) -> NDArray[np.bool_]:
+    """Report axes not recorded, rows without any value (dropped: the returned ``keep`` excludes them)
+    and samples with some NaN values (kept)."""
+    present = b.present()
+    if not present:
+        raise FormatError(
+            describe(
+                "no motion quantity in the data",
+                file=b.where,
+                expected="acceleration, angular velocity, orientation or extra channels",
+                found="none (or orientation all zero)",
+            )
+        )
+    n = b.t.size
+    for qname, a in (("acc", b.acc), ("gyr", b.gyr)):
+        if a is not None:
+            absent = np.isnan(a).all(axis=0)
+            if absent.any() and not absent.all():
+                axes = ", ".join("xyz"[j] for j in np.flatnonzero(absent))
+                b.add("info", "axis_not_recorded", f"{qname} axis {axes} not recorded (NaN throughout)", None)
+    allnan = np.ones(n, dtype=bool)
+    anynan = np.zeros(n, dtype=bool)
+    for a in present:
+        rn = np.isnan(a)
+        allnan &= rn.all(axis=1)
+        # an axis that is NaN throughout is "not recorded", not missing values
+        recorded = ~rn.all(axis=0) if a.shape[1] == 3 else np.ones(a.shape[1], dtype=bool)
+        anynan |= rn[:, recorded].any(axis=1) if recorded.any() else rn.any(axis=1)
+    nanrows = allnan & keep
+    if nanrows.any():
+        b.add(
+            "warning",
+            "nan_rows",
+            f"{int(nanrows.sum())} rows without any value were dropped",
+            int(nanrows.sum()),
+        )
+        keep = keep & ~allnan
+    partial = anynan & keep
+    if partial.any():
+        n_partial = int(partial.sum())
+        b.add(
+            "warning",
+            "nan_values",
+            f"{_count(n_partial, 'sample')} {_has(n_partial)} missing (NaN) values",
+            n_partial,
+        )
+    return keep
+
+
+def _keep(b: _Build, keep: NDArray[np.bool_]) -> None:
+    """Drop the samples ``keep`` excludes; at least one must remain."""
+    if not keep.all():
+        b.select(keep)
+    if b.t.size == 0:
+        raise FormatError(
+            describe(
+                "no usable samples",
+                file=b.where,
+                expected="at least one row with a time and a value",
+                found="every row empty or NaN",
+            )
+        )
+
+
+def _order(b: _Build, allow_unsorted: bool, clock: str) -> None:
+    """Backward time steps are an error, or (``allow_unsorted``) sorted and reported."""
+    dt = np.diff(b.t)
+    if not np.any(dt < 0):
+        return
+    i = int(np.flatnonzero(dt < 0)[0])
+    n_back = int(np.sum(dt < 0))
+    if not allow_unsorted:
+        raise FormatError(
+            describe(
+                "times go backwards",
+                file=b.where,
+                field=clock,
+                expected="non-decreasing times",
+                found=f"{n_back} backward steps, the first from {float(b.t[i])!r} to {float(b.t[i + 1])!r} "
+                f"s (sample {i + 1})",
+                fix="check the time column/clock option, or pass allow_unsorted=True to "
+                "sort the samples by time",
+            )
+        )
+    b.select(np.argsort(b.t, kind="stable"))
+    b.add("warning", "unsorted_times", f"{n_back} backward time steps; samples sorted by time", n_back)
+
+
+def _duplicates(b: _Build) -> None:
+    """Samples repeating the previous time stamp are dropped (``duplicate_times``): a warning, critical
+    when the repeats with other values lose more than :data:`MAX_DUPLICATE_FRACTION` of the samples."""
+    dup = np.concatenate([[False], np.diff(b.t) == 0])
+    if not dup.any():
+        return
+    n_dup = int(dup.sum())
+    same = _same_as_previous([b.acc, b.gyr, b.quat, *b.extras.values()], b.t.size)
+    n_lost = int((dup & ~same).sum())
+    lost = n_lost / b.t.size
+    text = (
+        f"{_count(n_dup, 'sample')} {'repeats' if n_dup == 1 else 'repeat'} the previous time stamp; "
+        "the first was kept"
+        + (f" ({n_dup - n_lost} repeat its values too: no data lost)" if n_dup > n_lost else "")
+        + (f"; {n_lost} with other values are lost ({100 * lost:.1f} % of the samples)" if n_lost else "")
+    )
+    if lost > MAX_DUPLICATE_FRACTION:
+        text += (
+            f": more than {100 * MAX_DUPLICATE_FRACTION:.0f} %, the time column is too coarse for the "
+            "rate (a date-time with whole seconds?). Fix: give a fine elapsed or uptime column as "
+            "time.fine (docs/importers.md)"
+        )
+    b.add("critical" if lost > MAX_DUPLICATE_FRACTION else "warning", "duplicate_times", text, n_dup)
+    b.select(~dup)
+
+
+def _rate_checks(b: _Build, nominal: float | None, gap_factor: float) -> None:
+    """Report gaps longer than ``gap_factor`` intervals, a jittery rate and a rate far from the stated."""
+    dt = np.diff(b.t)
+    if dt.size < 2:
+        return
+    med = float(np.median(dt))
+    ref = 1.0 / nominal if nominal else med
+    big = dt > gap_factor * ref
+    if big.any():
+        missing = int(np.sum(np.round(dt[big] / ref) - 1))
+        b.add(
+            "warning",
+            "gap",
+            f"{_count(int(big.sum()), 'gap')} longer than {gap_factor:g} sample intervals "
+            f"(longest {float(dt.max()):.4g} s at t = {float(b.t[int(np.argmax(dt))]):.4g} s); "
+            f"about {_count(int(missing), 'sample')} missing",
+            int(big.sum()),
+        )
+    jitter = float(np.std(dt[~big])) / med if (~big).sum() > 1 else 0.0
+    if jitter > 0.1:
+        b.add(
+            "info",
+            "irregular_rate",
+            f"sample intervals vary by {100 * jitter:.0f} % (std/median) around {1 / med:.4g} Hz",
+            None,
+        )
+    if nominal and abs(1.0 / med - nominal) / nominal > 0.02:
+        b.add(
+            "warning",
+            "rate_mismatch",
+            f"measured rate {1 / med:.4g} Hz differs from the stated {nominal:.4g} Hz",
+            None,
+        )
+
+
 def build_stream(
     *,
     name: str,
@@ -569,284 +874,35 @@ def build_stream(
     ``nominal_rate_hz``, ``reference_frame``, ...).
     """
     where = str(meta.get("source") or name)
-    out_findings: list[Finding] = list(findings)
-    out_log: list[str] = list(log)
-
-    def add(sev: str, code: str, msg: str, count: int | None = None) -> None:
-        out_findings.append(Finding(sev, code, msg, count, where))  # type: ignore[arg-type]
-
-    # --- times
-    if (t_s is None) == (t_ns is None):
-        raise ParameterError("build_stream needs exactly one of t_s or t_ns")
-    if t_ns is not None:
-        tn = np.asarray(t_ns)
-        if tn.size == 0:
-            raise FormatError(
-                describe("no samples", file=where, field="time", expected="at least one sample", found="none")
-            )
-        if not np.issubdtype(tn.dtype, np.integer):
-            raise ParameterError(
-                describe(
-                    "t_ns must be integer nanoseconds",
-                    file=where,
-                    field="time",
-                    expected="int64",
-                    found=str(tn.dtype),
-                )
-            )
-        tn = tn.astype(np.int64)
-        ep = int(tn.min()) if epoch_ns is None else int(epoch_ns)
-        t = (tn - ep).astype(np.float64) / 1e9
-    else:
-        t = np.asarray(t_s, dtype=np.float64).copy()
-        ep = 0 if epoch_ns is None else int(epoch_ns)
-    if t.ndim != 1:
-        raise FormatError(
-            describe(
-                "times have the wrong shape", file=where, field="time", expected="(n,)", found=str(t.shape)
-            )
-        )
+    t, ep = _times(t_s, t_ns, epoch_ns, where)
     n = t.size
-    if n == 0:
-        raise FormatError(
-            describe("no samples", file=where, field="time", expected="at least one data row", found="none")
-        )
-    acc_a = _as_vectors(acc, 3, n, "acc", where)
-    gyr_a = _as_vectors(gyr, 3, n, "gyr", where)
     quat_a = _as_vectors(quat, 4, n, "orientation", where)
-    if quat_a is not None:
-        quat_a = quat_to_xyzw(quat_a, quat_order).copy()
-    extras_a = {k: np.asarray(v, dtype=np.float64) for k, v in (extras or {}).items()}
-    for k, v in extras_a.items():
-        if v.shape != (n,):
-            raise FormatError(
-                describe(
-                    "extra channel has the wrong shape",
-                    file=where,
-                    field=k,
-                    expected=f"({n},)",
-                    found=str(v.shape),
-                )
-            )
-
-    for qname, a, limit in (("acc", acc_a, MAX_ACC_M_S2), ("gyr", gyr_a, MAX_GYR_RAD_S)):
-        if a is not None:
-            msg = _mask_impossible(a, limit, qname, "m/s²" if qname == "acc" else "rad/s", t)
-            if msg:
-                add("warning", "impossible_values", msg[0], msg[1])
-    if quat_a is not None:
-        with np.errstate(over="ignore", invalid="ignore"):
-            qn = np.linalg.norm(np.where(np.isnan(quat_a), 0.0, quat_a), axis=1)
-            zero = np.all(quat_a == 0.0, axis=1)
-            qbad = np.isinf(quat_a).any(axis=1) | ~np.isfinite(qn) | (((qn > 2.0) | (qn < 0.5)) & ~zero)
-        qbad &= ~np.isnan(quat_a).any(axis=1)
-        if qbad.any():
-            i = int(np.flatnonzero(qbad)[0])
-            shown = f"{float(qn[i]):.3g}" if np.isfinite(qn[i]) else "inf"
-            quat_a[qbad] = np.nan
-            add(
-                "warning",
-                "impossible_values",
-                f"{int(qbad.sum())} orientation samples are not quaternions of length 1 (the first at t = "
-                f"{_fmt_t(t, i)}: length {shown}; expected 1, more than a factor 2 off is not rounding): "
-                "masked (NaN)",
-                int(qbad.sum()),
-            )
-
-    keep = np.ones(n, dtype=bool)
-    bad_t = ~np.isfinite(t)
-    if bad_t.any():
-        add(
-            "warning",
-            "nan_times",
-            f"{int(bad_t.sum())} rows without a valid time were dropped",
-            int(bad_t.sum()),
-        )
-        keep &= ~bad_t
-
-    # --- quaternion checks (before NaN-row detection: an all-zero quaternion means "none")
-    if quat_a is not None:
-        zero = np.all(quat_a == 0.0, axis=1)
-        if zero.any():
-            quat_a[zero] = np.nan
-            if zero.all():
-                out_log.append("orientation: all quaternions are (0, 0, 0, 0) = not provided")
-                quat_a = None
-            else:
-                add(
-                    "warning",
-                    "no_orientation",
-                    f"{_count(int(zero.sum()), 'sample')} {_has(int(zero.sum()))} an all-zero quaternion "
-                    "(no orientation)",
-                    int(zero.sum()),
-                )
-    if quat_a is not None:
-        norm = np.linalg.norm(quat_a, axis=1)
-        off = np.isfinite(norm) & (np.abs(norm - 1.0) > 1e-3)
-        if off.any():
-            add(
-                "info",
-                "quat_not_unit",
-                f"{int(off.sum())} quaternions were not unit length (max |norm-1| = "
-                f"{float(np.max(np.abs(norm[off] - 1))):.3g}) and were normalised",
-                int(off.sum()),
-            )
-        good = np.isfinite(norm) & (norm > 0)
-        quat_a[good] /= norm[good, None]
-
-    present = [a for a in (acc_a, gyr_a, quat_a) if a is not None]
-    if not present and extras_a:
-        present = [v[:, None] for v in extras_a.values()]  # a stream of extras only (e.g. a GNSS log)
-    if not present:
-        raise FormatError(
-            describe(
-                "no motion quantity in the data",
-                file=where,
-                expected="acceleration, angular velocity, orientation or extra channels",
-                found="none (or orientation all zero)",
-            )
-        )
-    allnan = np.ones(n, dtype=bool)
-    anynan = np.zeros(n, dtype=bool)
-    for qname, a in (("acc", acc_a), ("gyr", gyr_a)):
-        if a is not None:
-            absent = np.isnan(a).all(axis=0)
-            if absent.any() and not absent.all():
-                axes = ", ".join("xyz"[j] for j in np.flatnonzero(absent))
-                add("info", "axis_not_recorded", f"{qname} axis {axes} not recorded (NaN throughout)", None)
-    for a in present:
-        rn = np.isnan(a)
-        allnan &= rn.all(axis=1)
-        # an axis that is NaN throughout is "not recorded", not missing values
-        recorded = ~rn.all(axis=0) if a.shape[1] == 3 else np.ones(a.shape[1], dtype=bool)
-        anynan |= rn[:, recorded].any(axis=1) if recorded.any() else rn.any(axis=1)
-    nanrows = allnan & keep
-    if nanrows.any():
-        add(
-            "warning",
-            "nan_rows",
-            f"{int(nanrows.sum())} rows without any value were dropped",
-            int(nanrows.sum()),
-        )
-        keep &= ~allnan
-    partial = anynan & keep
-    if partial.any():
-        add(
-            "warning",
-            "nan_values",
-            f"{_count(int(partial.sum()), 'sample')} {_has(int(partial.sum()))} missing (NaN) values",
-            int(partial.sum()),
-        )
-
-    if not keep.all():
-        t = t[keep]
-        acc_a = None if acc_a is None else acc_a[keep]
-        gyr_a = None if gyr_a is None else gyr_a[keep]
-        quat_a = None if quat_a is None else quat_a[keep]
-        extras_a = {k: v[keep] for k, v in extras_a.items()}
-    if t.size == 0:
-        raise FormatError(
-            describe(
-                "no usable samples",
-                file=where,
-                expected="at least one row with a time and a value",
-                found="every row empty or NaN",
-            )
-        )
-
-    # --- ordering
-    dt = np.diff(t)
-    if np.any(dt < 0):
-        i = int(np.flatnonzero(dt < 0)[0])
-        n_back = int(np.sum(dt < 0))
-        if not allow_unsorted:
-            raise FormatError(
-                describe(
-                    "times go backwards",
-                    file=where,
-                    field=str(meta.get("clock", "time")),
-                    expected="non-decreasing times",
-                    found=f"{n_back} backward steps, the first from {float(t[i])!r} to {float(t[i + 1])!r} "
-                    f"s (sample {i + 1})",
-                    fix="check the time column/clock option, or pass allow_unsorted=True to "
-                    "sort the samples by time",
-                )
-            )
-        order = np.argsort(t, kind="stable")
-        t = t[order]
-        acc_a = None if acc_a is None else acc_a[order]
-        gyr_a = None if gyr_a is None else gyr_a[order]
-        quat_a = None if quat_a is None else quat_a[order]
-        extras_a = {k: v[order] for k, v in extras_a.items()}
-        add("warning", "unsorted_times", f"{n_back} backward time steps; samples sorted by time", n_back)
-        dt = np.diff(t)
-    dup = np.concatenate([[False], dt == 0])
-    if dup.any():
-        n_dup = int(dup.sum())
-        n_lost = int((dup & ~_same_as_previous([acc_a, gyr_a, quat_a, *extras_a.values()], t.size)).sum())
-        lost = n_lost / t.size
-        text = (
-            f"{_count(n_dup, 'sample')} {'repeats' if n_dup == 1 else 'repeat'} the previous time stamp; "
-            "the first was kept"
-            + (f" ({n_dup - n_lost} repeat its values too: no data lost)" if n_dup > n_lost else "")
-            + (f"; {n_lost} with other values are lost ({100 * lost:.1f} % of the samples)" if n_lost else "")
-        )
-        if lost > MAX_DUPLICATE_FRACTION:
-            text += (
-                f": more than {100 * MAX_DUPLICATE_FRACTION:.0f} %, the time column is too coarse for the "
-                "rate (a date-time with whole seconds?). Fix: give a fine elapsed or uptime column as "
-                "time.fine (docs/importers.md)"
-            )
-        add("critical" if lost > MAX_DUPLICATE_FRACTION else "warning", "duplicate_times", text, n_dup)
-        ok = ~dup
-        t = t[ok]
-        acc_a = None if acc_a is None else acc_a[ok]
-        gyr_a = None if gyr_a is None else gyr_a[ok]
-        quat_a = None if quat_a is None else quat_a[ok]
-        extras_a = {k: v[ok] for k, v in extras_a.items()}
-        dt = np.diff(t)
-
-    # --- rate checks
-    nominal = meta.get("nominal_rate_hz")
-    if dt.size >= 2:
-        med = float(np.median(dt))
-        ref = 1.0 / nominal if nominal else med
-        big = dt > gap_factor * ref
-        if big.any():
-            missing = int(np.sum(np.round(dt[big] / ref) - 1))
-            add(
-                "warning",
-                "gap",
-                f"{_count(int(big.sum()), 'gap')} longer than {gap_factor:g} sample intervals "
-                f"(longest {float(dt.max()):.4g} s at t = {float(t[int(np.argmax(dt))]):.4g} s); "
-                f"about {_count(int(missing), 'sample')} missing",
-                int(big.sum()),
-            )
-        jitter = float(np.std(dt[~big])) / med if (~big).sum() > 1 else 0.0
-        if jitter > 0.1:
-            add(
-                "info",
-                "irregular_rate",
-                f"sample intervals vary by {100 * jitter:.0f} % (std/median) around {1 / med:.4g} Hz",
-                None,
-            )
-        if nominal and abs(1.0 / med - nominal) / nominal > 0.02:
-            add(
-                "warning",
-                "rate_mismatch",
-                f"measured rate {1 / med:.4g} Hz differs from the stated {nominal:.4g} Hz",
-                None,
-            )
-
+    b = _Build(
+        where=where,
+        t=t,
+        acc=_as_vectors(acc, 3, n, "acc", where),
+        gyr=_as_vectors(gyr, 3, n, "gyr", where),
+        quat=None if quat_a is None else quat_to_xyzw(quat_a, quat_order).copy(),
+        extras=_extras(extras, n, where),
+        findings=list(findings),
+        log=list(log),
+    )
+    _mask_impossible_values(b)
+    keep = _valid_times(b)
+    _clean_quaternions(b)  # before the NaN rows: an all-zero quaternion means "none"
+    _keep(b, _missing_values(b, keep))
+    _order(b, allow_unsorted, str(meta.get("clock", "time")))
+    _duplicates(b)
+    _rate_checks(b, meta.get("nominal_rate_hz"), gap_factor)
     return Stream(
         name=name,
-        t=t,
+        t=b.t,
         epoch_ns=ep,
-        acc=acc_a,
-        gyr=gyr_a,
-        quat=quat_a,
-        extras=extras_a,
-        log=tuple(out_log),
-        findings=tuple(out_findings),
+        acc=b.acc,
+        gyr=b.gyr,
+        quat=b.quat,
+        extras=b.extras,
+        log=tuple(b.log),
+        findings=tuple(b.findings),
         **meta,
     )

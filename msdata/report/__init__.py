@@ -26,7 +26,7 @@ from msdata.report._figures import (
 )
 from msdata.report._group import write_group_report
 from msdata.report._participant import write_participant_report
-from msdata.report._pdf import Outputs, load_outputs
+from msdata.report._pdf import Outputs, load_outputs, warm_up
 from msdata.report._recording import plot_recording, write_recording_figure
 
 __all__ = [
@@ -40,6 +40,7 @@ __all__ = [
     "plot_recording",
     "plot_role_comparison",
     "plot_roll_scatter",
+    "warm_up",
     "write_group_report",
     "write_participant_report",
     "write_recording_figure",

@@ -193,6 +193,29 @@ def _quiet_font_lookup() -> Iterator[None]:
         log.setLevel(level)
 
 
+def warm_up() -> None:
+    """Render one small page with the reports' settings in memory (nothing is kept or written).
+
+    The batch runner's fork server calls it once (``msdata._warmup``) so that every worker starts
+    with matplotlib's PDF and text machinery loaded."""
+    import io
+
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from matplotlib.backends.backend_pdf import PdfPages
+
+    with _quiet_font_lookup(), plt.rc_context(cast(Any, RC)):
+        fig, ax = plt.subplots()
+        ax.plot([0.0, 1.0], [0.0, 1.0])
+        ax.set_ylabel("a_y [m/s²] (+ = left)")
+        fig.text(0.1, 0.1, "warm-up", family="monospace")
+        with PdfPages(io.BytesIO()) as pdf:
+            pdf.savefig(fig)
+        plt.close(fig)
+
+
 def fmt(v: Any, nd: int = 3) -> str:
     """Fixed ``nd`` decimals; a negative ``nd`` means ``|nd|`` significant digits."""
     if isinstance(v, float | np.floating):

@@ -32,6 +32,12 @@ def make_session(dst: Path, drives: list[str], rename: dict[str, str] | None = N
     (dst / "session.toml").write_text(pre + body, encoding="utf-8")
     for d in keep:
         shutil.copytree(SAMPLE / "raw" / d["id"], dst / "raw" / d["id"])
+        ratings = dst / "raw" / d["id"] / "ratings.csv"
+        if ratings.is_file() and rename:  # the raters are participants: their ids renamed too
+            table = ratings.read_text(encoding="utf-8")
+            for old, new in rename.items():
+                table = re.sub(rf"^{re.escape(old)},", f"{new},", table, flags=re.M)
+            ratings.write_text(table, encoding="utf-8")
     return dst
 
 

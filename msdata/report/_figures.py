@@ -27,6 +27,7 @@ __all__ = [
     "VEH_ROLL_LABEL",
     "metric_label",
     "plot_condition_timeseries",
+    "plot_misc_ratings",
     "plot_msi_courses",
     "plot_param_comparison",
     "plot_role_comparison",
@@ -312,3 +313,53 @@ def _msi_course(
                 fontsize=6,
             )
     return float((t[motion][-1] - t0) / 60.0) if motion.any() else float("nan")
+
+
+def plot_misc_ratings(
+    panels: Sequence[tuple[str, str, pd.DataFrame | None, pd.DataFrame, pd.DataFrame | None]],
+    misc_set: str | None,
+    axes: Sequence[Axes],
+) -> None:
+    """Rated against predicted MISC over time, one panel per drive × role: the participant's ratings
+    (dots), the MISC the published set predicts (``misc__<set>`` of the drive's signals, dashed) and,
+    after a personal fit, the personal model (solid), against the minutes since the drive's start (the
+    end of the drive dotted); each panel's title gives the RMSE of both against the ratings. ``panels``:
+    (drive, role, drive signals or None, that drive × role's ratings, the personal course or None)."""
+    from msdata.schema import msi_column
+
+    for ax, (drive, role, sig, rated, course) in zip(axes, panels, strict=False):
+        colour = ROLE_COLORS.get(role, "k")
+        last = float(np.nanmax(rated["t_drive_s"])) if len(rated) else 60.0
+        parts = []
+        if sig is not None and misc_set is not None and msi_column("misc_signal", misc_set) in sig:
+            keep = (sig["t_run_s"] <= last + 60.0).to_numpy()
+            idx = np.flatnonzero(keep)[decimate(int(keep.sum()), 600)]
+            t = sig["t_run_s"].to_numpy(dtype=float)[idx] / 60.0
+            ax.plot(t, sig[msi_column("misc_signal", misc_set)].to_numpy(dtype=float)[idx], "--",
+                    color="0.45", lw=0.9)  # fmt: skip
+            motion = sig[sig["phase"] == "motion"] if "phase" in sig else sig
+            if len(motion):
+                ax.axvline(float(motion["t_run_s"].iloc[-1]) / 60.0, color="0.6", lw=0.6, ls=":")
+            col = msi_column("misc_at_rating", misc_set)
+            if col in rated:
+                parts.append(f"{misc_set} {_rmse(rated[col], rated['misc_rating']):.2f}")
+        if course is not None and len(course):
+            ax.plot(course["t_drive_s"].to_numpy(dtype=float) / 60.0, course["misc_personal"], "-",
+                    color=colour, lw=1.1)  # fmt: skip
+            if "misc_personal" in rated:
+                parts.append(f"personal {_rmse(rated['misc_personal'], rated['misc_rating']):.2f}")
+        ax.plot(rated["t_drive_s"].to_numpy(dtype=float) / 60.0, rated["misc_rating"], "o", color="k", ms=3)
+        rmse = f": RMSE {', '.join(parts)}" if parts else ""
+        ax.set_title(_panel_title(ax, f"{drive}, as {role}{rmse}"), fontsize=8)
+        ax.set_ylim(-0.3, 10.3)
+        ax.grid(axis="y", alpha=0.3)
+        ax.set_xlabel("time since the drive's start [min]", fontsize=7, labelpad=1)
+        ax.set_ylabel("MISC (0-10)", fontsize=7)
+    for ax in axes[len(panels) :]:
+        ax.set_axis_off()
+
+
+def _rmse(pred: pd.Series, rated: pd.Series) -> float:
+    d = (pred - rated).to_numpy(dtype=np.float64)
+    d = d[np.isfinite(d)]
+    return float(np.sqrt(np.mean(d**2))) if d.size else float("nan")

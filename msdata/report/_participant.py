@@ -3,7 +3,8 @@
 Pages (all A4 portrait): the text (who, drives, metrics per run, drive and run MSI, means, the
 participant's own findings per code, provenance) flowing over as many pages as it needs, then one page
 of time series per condition (a row per run, up to four runs a page) and one page per two conditions
-with head roll vs a_y and the drive MSI time courses.
+with head roll vs a_y and the drive MSI time courses; when the participant rated MISC, one page with
+the ratings against the predicted MISC (the published set, and the personal model after a fit).
 """
 
 from __future__ import annotations
@@ -19,6 +20,7 @@ from msdata.report._figures import (
     PARAM_STYLES,
     ROLES,
     plot_condition_timeseries,
+    plot_misc_ratings,
     plot_msi_courses,
     plot_roll_scatter,
 )
@@ -35,7 +37,7 @@ from msdata.report._pdf import (
     provenance_lines,
     table_lines,
 )
-from msdata.schema import msi_column
+from msdata.schema import misc_params, msi_column
 
 if TYPE_CHECKING:
     import pandas as pd
@@ -322,5 +324,71 @@ def write_participant_report(
         flow.render(pdf)
         _timeseries_pages(pdf, o, participant, mine, footer)
         _scatter_msi_pages(pdf, o, participant, mine, footer)
+        _misc_page(pdf, o, participant, footer)
     plt.close("all")
     return path
+
+
+MISC_PANELS_PER_PAGE = 8
+
+
+def _misc_panels(o: Outputs, participant: str) -> list[tuple[str, str, Any, Any, Any]]:
+    """(drive, role, drive signals, ratings, personal course) per drive × role the participant rated."""
+    r = o.ratings
+    if r is None or not len(r):
+        return []
+    mine = r[(r["participant"] == participant) & r["phase"].isin(["motion", "rest"])]
+    c = o.misc_courses
+    panels = []
+    for (drive, role), rated in mine.groupby(["drive", "role"], sort=True):
+        course = None
+        if c is not None and len(c):
+            course = c[(c["drive"] == drive) & (c["role"] == role) & (c["participant"] == participant)]
+        panels.append((str(drive), str(role), o.drive_signals(str(drive), str(role)), rated, course))
+    return panels
+
+
+def _misc_axes(fig: Any, *, nrows: int, band: float) -> Any:
+    """The axes of a rated-vs-predicted MISC page: ``nrows`` × 2 panels sharing the MISC scale."""
+    return grid_axes(fig, 1.0, band, nrows, 2, sharey=True, hspace_in=0.7)
+
+
+def _misc_page(pdf: PdfPages, o: Outputs, participant: str, footer: str) -> None:
+    """The rated-vs-predicted MISC page(s): a panel per drive × role (two columns)."""
+    panels = _misc_panels(o, participant)
+    if not panels:
+        return
+    sets = misc_params(o.ratings.columns, "misc_at_rating") if o.ratings is not None else []
+    fits = o.misc_fits
+    row = fits[fits["participant"] == participant] if fits is not None and len(fits) else None
+    model = ""
+    if row is not None and len(row):
+        x = row.iloc[0]
+        model = (
+            f" Personal model ({x['role']}; free {x['free']}): b = {x['b_m_s2']:.3g} m/s², K = {x['K']:.3g}, "
+            f"beta1 = {x['beta1_s']:.3g} s, beta2 = {x['beta2_s']:.3g} s; RMSE {x['rmse_misc']:.2f}, "
+            f"leave-one-drive-out RMSE {x['loo_rmse_misc']:.2f} (MISC points)."
+        )
+    for k in range(0, len(panels), MISC_PANELS_PER_PAGE):
+        chunk = panels[k : k + MISC_PANELS_PER_PAGE]
+        nrows = (len(chunk) + 1) // 2
+        band = 2.1 * nrows
+        fig, axes = template_page(
+            ("misc", nrows),
+            f"Participant {participant}: rated vs predicted MISC",
+            footer,
+            partial(_misc_axes, nrows=nrows, band=band),
+        )
+        flat = [ax for axrow in axes for ax in axrow]
+        for ax in flat:
+            ax.set_axis_on()
+        plot_misc_ratings(chunk, sets[0] if sets else None, flat)
+        caption(
+            fig,
+            1.0 + band + 0.1,
+            "Dots: the participant's MISC ratings (0-10); dashed: the MISC the published set "
+            f"{sets[0] if sets else ''} predicts (the drive model from the drive's first still sample, then "
+            "the rest); solid: the personal model fitted to this participant's ratings; dotted vertical "
+            "line: the end of the drive. Titles: RMSE against the ratings, MISC points." + model,
+        )
+        _save(pdf, fig)

@@ -63,6 +63,9 @@ class Outputs:
     signals_data: dict[tuple[str, int, str], pd.DataFrame] | None = None
     drives: pd.DataFrame | None = None
     drive_signals_data: dict[tuple[str, str], pd.DataFrame] | None = None
+    ratings: pd.DataFrame | None = None
+    misc_fits: pd.DataFrame | None = None
+    misc_courses: pd.DataFrame | None = None
 
     @property
     def params(self) -> list[str]:
@@ -139,6 +142,10 @@ def load_outputs(out_dir: str | Path) -> Outputs:
     layout = OutputLayout(out)
     stats_path = layout.table("stats", ".parquet")
     drives_path = layout.table("drives", ".parquet")
+
+    def optional(path: Path) -> pd.DataFrame | None:
+        return pd.read_parquet(path) if path.is_file() else None
+
     return Outputs(
         out_dir=out,
         metrics=pd.read_parquet(layout.table("metrics", ".parquet")),
@@ -147,6 +154,9 @@ def load_outputs(out_dir: str | Path) -> Outputs:
         alignment=_read_csv(layout.table("alignment")),
         provenance=json.loads(layout.provenance.read_text(encoding="utf-8")),
         drives=pd.read_parquet(drives_path) if drives_path.is_file() else None,
+        ratings=optional(layout.table("ratings", ".parquet")),
+        misc_fits=optional(layout.table("misc_fits", ".parquet")),
+        misc_courses=optional(layout.misc_courses),
     )
 
 

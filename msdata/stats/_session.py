@@ -14,7 +14,7 @@ import numpy as np
 import pandas as pd
 
 from msdata.errors import DataQualityError, Finding, ParameterError, describe
-from msdata.schema import FAMILIES
+from msdata.schema import FAMILIES, MISC_FAMILIES
 from msdata.stats._compare import (
     STATS_COLUMNS,
     adjust_holm,
@@ -26,7 +26,7 @@ from msdata.stats._compare import (
 )
 from msdata.stats._text import format_result
 
-__all__ = ["HEAD_ROLL_COLUMNS", "paper_comparisons", "session_comparisons"]
+__all__ = ["HEAD_ROLL_COLUMNS", "fitted_parameters", "paper_comparisons", "session_comparisons"]
 
 KNOWN_ORDER = ("mild", "hard")
 
@@ -52,6 +52,35 @@ class _Config:
     all_sets_by_role: bool
     on_missing: Literal["raise", "drop"]
     options: dict[str, Any]
+
+
+def fitted_parameters(misc_fits: pd.DataFrame) -> list[str]:
+    """The parameters fitted in a personal-model table (its ``free`` column, comma-separated) that have a
+    value column, in order.
+
+    >>> t = pd.DataFrame({"free": ["b_m_s2,K", "b_m_s2,beta2_s"], "b_m_s2": [1.0, 2.0], "K": 1.0,
+    ...                   "beta2_s": 9.0})
+    >>> fitted_parameters(t)
+    ['b_m_s2', 'K', 'beta2_s']
+    """
+    out: list[str] = []
+    for free in misc_fits.get("free", pd.Series([], dtype=object)):
+        for name in str(free).split(","):
+            if name and name not in out and name in misc_fits:
+                out.append(name)
+    return out
+
+
+def _plan_misc(misc_fits: pd.DataFrame | None, cfg: _Config) -> list[_Planned]:
+    """Every fitted MISC parameter, drivers against passengers (personal models fitted per role)."""
+    if misc_fits is None or not len(misc_fits) or not {"driver", "passenger"} <= set(misc_fits["role"]):
+        return []
+    kw = {"on_missing": cfg.on_missing, **cfg.options}
+    fam = MISC_FAMILIES[0]
+    return [
+        _Planned(fam, f"{fam} {name}", partial(compare_roles, misc_fits, name, "all", family=fam, **kw))
+        for name in fitted_parameters(misc_fits)
+    ]
 
 
 def _conditions(table: pd.DataFrame) -> list[str]:
@@ -162,6 +191,7 @@ def session_comparisons(
     params: Sequence[str] | None = None,
     holm: bool = False,
     how: Literal["mean", "median"] = "mean",
+    misc_fits: pd.DataFrame | None = None,
     **options: Any,
 ) -> tuple[pd.DataFrame, list[Finding]]:
     """The paper's comparisons (§4.2) for whatever conditions and parameter sets a session has.
@@ -193,13 +223,18 @@ def session_comparisons(
         Add ``p_holm`` within each family.
     how
         ``"mean"`` or ``"median"``.
+    misc_fits
+        The personal MISC models (``misc_fits`` of ``msdata run``, :func:`msdata.schema.misc_fit_columns`).
+        When they were fitted per participant × role (``fit_misc_by = "role"``), every fitted parameter is
+        compared between the roles: family ``misc_fit_by_role`` (:data:`msdata.schema.MISC_FAMILIES`),
+        driver − passenger, paired by participant, condition ``"all"``.
     **options
         Passed to :func:`msdata.stats.wilcoxon`.
 
     Families (:data:`msdata.schema.FAMILIES`): ``head_roll_by_role``, ``correlation_by_role``,
     ``msi_by_role`` (driver − passenger per condition, every parameter set); ``head_roll_by_condition``
     (every pair of conditions, all participant × role pairs); ``msi_by_params`` (drivers, every other
-    parameter set − the first, per condition).
+    parameter set − the first, per condition); and with role-wise personal models ``misc_fit_by_role``.
 
     Returns
     -------
@@ -232,7 +267,7 @@ def session_comparisons(
         on_missing="drop",
         options={"how": how, **options},
     )
-    rows, findings = _execute(_plan(metrics, msi_table, cfg), strict=False)
+    rows, findings = _execute(_plan(metrics, msi_table, cfg) + _plan_misc(misc_fits, cfg), strict=False)
     if msi_table is None:
         msg = f"no table holds the MSI quantity {msi_quantity!r}: no MSI comparisons"
         findings.append(Finding("warning", "comparison_skipped", msg, source="statistics"))

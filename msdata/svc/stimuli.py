@@ -38,6 +38,7 @@ __all__ = [
     "make_stimuli",
     "predict_incidence",
     "resolve_param_sets",
+    "run_parallel",
     "vertical_sine_stimuli",
 ]
 
@@ -370,7 +371,7 @@ def _threads(n_jobs: int) -> int:
     return avail if n_jobs == -1 else min(int(n_jobs), avail)
 
 
-def _run_parallel(n_jobs: int, kernel: Any, *args: Any) -> None:
+def run_parallel(n_jobs: int, kernel: Any, *args: Any) -> None:
     """Call a numba ``prange`` kernel on ``n_jobs`` threads (restoring the previous thread count)."""
     import numba
 
@@ -424,7 +425,7 @@ def predict_incidence(
     out = np.empty((ns * m, samples.size))
     from msdata.svc import _kernels
 
-    _run_parallel(
+    run_parallel(
         n_jobs, _kernels.run_batch_sampled, stimuli.omega, stimuli.f, stimuli.dt_s, parr, code,
         i_w, i_f, i_p, samples.astype(np.int64), out,
     )  # fmt: skip
@@ -463,7 +464,7 @@ class ConflictStages:
         blocks = [_kernels.lag_block_weights(ph, ga) for ph, ga in mats]
         rows = np.column_stack([1.0 / la[:, 0] ** 2, la[:, 2], which.reshape(-1).astype(np.float64)])
         out = np.empty((la.shape[0], m, samples.size))
-        _run_parallel(
+        run_parallel(
             n_jobs, _kernels.msi_from_stages, self.stages,
             np.stack([mt[0] for mt in mats]), np.stack([mt[1] for mt in mats]),
             np.stack([b[0] for b in blocks]), np.stack([b[1] for b in blocks]),
@@ -484,7 +485,7 @@ def compute_conflict_stages(
     code = _method_code(method)
     m, n = stimuli.n_conditions, stimuli.t.size
     stages = np.empty((m, n - 1, 4 if code == 1 else 1))
-    _run_parallel(
+    run_parallel(
         n_jobs, _kernels.conflict_stages_batch, stimuli.omega, stimuli.f, stimuli.dt_s, p.as_array(),
         code, stimuli.omega_index(), stages,
     )  # fmt: skip

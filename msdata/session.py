@@ -32,6 +32,7 @@ from msdata.errors import ManifestError, MsdataError, ParameterError, describe
 from msdata.ratings import RatingsSpec, read_ratings
 
 if TYPE_CHECKING:
+    from numpy.typing import NDArray
     from scipy.spatial.transform import Rotation
 
 __all__ = [
@@ -736,25 +737,42 @@ def _show(val: Any) -> str:
 # ---------------------------------------------------------------------- mounting and clock parsing
 def _parse_mounting(ck: _Checker, raw: Any, where: str) -> Mounting | None:
     """Parse a ``mounting`` value; ``None`` (and a problem) when invalid."""
-    from scipy.spatial.transform import Rotation
-
     w = f"{where}, mounting"
     if isinstance(raw, str):
-        if raw == "identity":
-            return Mounting()
-        if raw == "estimate":
-            return Mounting(kind="estimate", quat_xyzw=None, spec="estimate")
-        ck.add(
-            w,
-            f"expected 'identity', 'estimate' or a table with quat_wxyz / quat_xyzw / euler_deg, "
-            f"found {raw!r}{_hint(raw, ['identity', 'estimate'])}",
-        )
-        return None
+        return _mounting_word(ck, raw, w)
     if not isinstance(raw, dict):
         ck.add(w, f"expected a string or a table, found {_show(raw)}")
         return None
     if "calibration_s" in raw:
         return _parse_calibration(ck, raw, w)
+    form = _mounting_form(ck, raw, w)
+    if form is None:
+        return None
+    vals = raw[form]
+    arr = _mounting_numbers(ck, vals, form, w)
+    if arr is None:
+        return None
+    if form.startswith("quat"):
+        return _mounting_quat(ck, raw, form, vals, arr, w)
+    return _mounting_euler(ck, raw, vals, arr, w)
+
+
+def _mounting_word(ck: _Checker, raw: str, w: str) -> Mounting | None:
+    """``mounting = "identity"`` or ``"estimate"``."""
+    if raw == "identity":
+        return Mounting()
+    if raw == "estimate":
+        return Mounting(kind="estimate", quat_xyzw=None, spec="estimate")
+    ck.add(
+        w,
+        f"expected 'identity', 'estimate' or a table with quat_wxyz / quat_xyzw / euler_deg, "
+        f"found {raw!r}{_hint(raw, ['identity', 'estimate'])}",
+    )
+    return None
+
+
+def _mounting_form(ck: _Checker, raw: Mapping[str, Any], w: str) -> str | None:
+    """The one rotation form a mounting table gives (``quat_wxyz``, ``quat_xyzw`` or ``euler_deg``)."""
     forms = [k for k in ("quat_wxyz", "quat_xyzw", "euler_deg") if k in raw]
     ck.keys(raw, w, ["quat_wxyz", "quat_xyzw", "euler_deg", "sequence", "calibration_s"])
     if len(forms) != 1:
@@ -764,8 +782,11 @@ def _parse_mounting(ck: _Checker, raw: Any, where: str) -> Mounting | None:
             f"euler_deg = [...] with sequence = '...'; found {forms or 'none'}",
         )
         return None
-    form = forms[0]
-    vals = raw[form]
+    return forms[0]
+
+
+def _mounting_numbers(ck: _Checker, vals: Any, form: str, w: str) -> NDArray[np.float64] | None:
+    """The components of a rotation form: a list of finite numbers."""
     if not isinstance(vals, list) or not all(
         isinstance(v, int | float) and not isinstance(v, bool) for v in vals
     ):
@@ -775,19 +796,35 @@ def _parse_mounting(ck: _Checker, raw: Any, where: str) -> Mounting | None:
     if not np.all(np.isfinite(arr)):
         ck.add(w, f"{form}: expected finite numbers, found {vals!r}")
         return None
-    if form.startswith("quat"):
-        if "sequence" in raw:
-            ck.add(w, "'sequence' only goes with euler_deg")
-        if arr.size != 4:
-            ck.add(w, f"{form}: expected 4 components, found {arr.size}")
-            return None
-        norm = float(np.linalg.norm(arr))
-        if norm == 0.0 or abs(norm - 1.0) > 0.01:
-            ck.add(w, f"{form}: expected a unit quaternion (norm within 1 % of 1), found norm {norm:.6g}")
-            return None
-        xyzw = arr[[1, 2, 3, 0]] if form == "quat_wxyz" else arr
-        q = Rotation.from_quat(xyzw / norm).as_quat()
-        return Mounting(kind="rotation", quat_xyzw=_quat_tuple(q), spec=f"{form} = {vals!r}")
+    return arr
+
+
+def _mounting_quat(
+    ck: _Checker, raw: Mapping[str, Any], form: str, vals: list[Any], arr: NDArray[np.float64], w: str
+) -> Mounting | None:
+    """``quat_wxyz = [w, x, y, z]`` or ``quat_xyzw = [x, y, z, w]``: a unit quaternion (within 1 %)."""
+    from scipy.spatial.transform import Rotation
+
+    if "sequence" in raw:
+        ck.add(w, "'sequence' only goes with euler_deg")
+    if arr.size != 4:
+        ck.add(w, f"{form}: expected 4 components, found {arr.size}")
+        return None
+    norm = float(np.linalg.norm(arr))
+    if norm == 0.0 or abs(norm - 1.0) > 0.01:
+        ck.add(w, f"{form}: expected a unit quaternion (norm within 1 % of 1), found norm {norm:.6g}")
+        return None
+    xyzw = arr[[1, 2, 3, 0]] if form == "quat_wxyz" else arr
+    q = Rotation.from_quat(xyzw / norm).as_quat()
+    return Mounting(kind="rotation", quat_xyzw=_quat_tuple(q), spec=f"{form} = {vals!r}")
+
+
+def _mounting_euler(
+    ck: _Checker, raw: Mapping[str, Any], vals: list[Any], arr: NDArray[np.float64], w: str
+) -> Mounting | None:
+    """``euler_deg = [...]`` with an explicit ``sequence`` (``"xyz"`` extrinsic, ``"ZYX"`` intrinsic)."""
+    from scipy.spatial.transform import Rotation
+
     seq = raw.get("sequence")
     if not isinstance(seq, str):
         ck.add(

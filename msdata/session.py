@@ -673,6 +673,20 @@ class _Checker:
         return full
 
 
+@dataclass
+class _Known:
+    """What the drive entries are checked against, filled section by section: the valid sensors, the ids
+    of the invalid ones (reported already: no "unknown sensor" for them) and the participants."""
+
+    sensors: dict[str, SensorSpec] = field(default_factory=dict)
+    bad_sensors: set[str] = field(default_factory=set)
+    participants: dict[str, Participant] = field(default_factory=dict)
+
+
+_Identity = tuple[str, str, tuple[int, ...], dict[str, str | None]]
+"""A drive's (id, condition, runs, role → participant), for the cross-drive checks."""
+
+
 def _path_problem(full: Path) -> str | None:
     """Why a manifest path cannot be read (``None`` when it can): missing, a symbolic link loop or a
     broken link, not a regular file or folder, or unreadable (its first byte is read)."""
@@ -1172,27 +1186,19 @@ def _parse_quantities(ck: _Checker, raw: Mapping[str, Any], where: str) -> tuple
 
 
 def _parse_role(
-    ck: _Checker,
-    raw: Any,
-    where: str,
-    *,
-    kind: SensorKind,
-    role: str | None,
-    sensors: Mapping[str, SensorSpec],
-    bad_sensors: set[str],
+    ck: _Checker, raw: Any, where: str, *, kind: SensorKind, role: str | None, known: _Known
 ) -> StreamSpec | None:
     """A role's stream entry: one table, or a list of tables (several sources merged onto the first)."""
     if not isinstance(raw, list):
-        return _parse_entry(ck, raw, where, kind=kind, role=role, sensors=sensors, bad_sensors=bad_sensors)
+        return _parse_entry(ck, raw, where, kind=kind, role=role, known=known)
     if not raw:
         ck.add(where, "expected at least one source { sensor = ..., file = ... }, found an empty list")
         return None
-    kw: dict[str, Any] = {"kind": kind, "role": role, "sensors": sensors, "bad_sensors": bad_sensors}
-    first = _parse_entry(ck, raw[0], f"{where}[0]", multi=True, **kw)
+    first = _parse_entry(ck, raw[0], f"{where}[0]", kind=kind, role=role, known=known, multi=True)
     sources = []
     for i, item in enumerate(raw[1:], start=1):
         w = f"{where}[{i}]"
-        spec = _parse_entry(ck, item, w, source=i, multi=True, **kw)
+        spec = _parse_entry(ck, item, w, kind=kind, role=role, known=known, source=i, multi=True)
         if spec is None:
             continue
         if isinstance(item, dict) and "mounting" in item:
@@ -1229,54 +1235,28 @@ def _parse_entry(
     *,
     kind: SensorKind,
     role: str | None,
-    sensors: Mapping[str, SensorSpec],
-    bad_sensors: set[str],
+    known: _Known,
     source: int = 0,
     multi: bool = False,
 ) -> StreamSpec | None:
+    """One stream entry ``{ sensor = ..., file = ..., ... }``: the sensor's settings with the entry's
+    overrides; ``None`` (and the problems) when invalid."""
     if not isinstance(raw, dict):
         ck.add(where, f"expected a table with 'sensor' and 'file', found {_show(raw)}")
         return None
     ck.keys(raw, where, _ENTRY_KEYS)
     sid = ck.get(raw, "sensor", where, str, required=True, what="a sensor id")
     path = ck.path(raw, "file", where)
-    sensor = None
-    if sid is not None:
-        if sid in sensors:
-            sensor = sensors[sid]
-            if sensor.kind != kind:
-                ck.add(where, f"sensor {sid!r} is a {sensor.kind!r}, expected a {kind!r} sensor here")
-                sensor = None
-        elif sid not in bad_sensors:
-            ck.add(
-                where,
-                f"unknown sensor {sid!r}{_hint(sid, sensors)}; known sensors: {', '.join(sensors) or 'none'}",
-            )
+    sensor = _entry_sensor(ck, sid, where, kind, known)
     options = ck.get(raw, "options", where, dict, default={}, what="a table of reader options")
     mounting = _parse_mounting(ck, raw["mounting"], where) if "mounting" in raw else None
-    clock = _parse_clock(ck, raw["clock"], where) if "clock" in raw else None
-    if kind == "vehicle_imu" and clock is not None and clock.method != "shared" and source == 0:
-        ck.add(
-            f"{where}, clock",
-            f"the vehicle IMU's clock is the reference timeline: expected 'shared', found {clock.method!r}"
-            + (" (a further source's clock maps it onto the first source)" if multi else ""),
-        )
+    clock = _entry_clock(ck, raw, where, kind=kind, source=source, multi=multi)
     quantities = _parse_quantities(ck, raw, where)
     fmt = _check_format(ck, raw, where)
     if fmt:
         _check_options(ck, options, fmt, where)
     stream = ck.get(raw, "stream", where, str)
-    merged = {**(sensor.options if sensor is not None else {}), **options}
-    if isinstance(merged.get("columns"), str):
-        # a column-map file is a path like the data files: relative to the manifest folder
-        cpath = ck.path(merged, "columns", f"{where}, options")
-        if cpath is not None and ck.check_files and cpath.is_dir():
-            ck.add(
-                f"{where}, options",
-                f"key 'columns': {merged['columns']!r} is a folder, expected a column-map TOML file",
-            )
-            cpath = None
-        merged["columns"] = str(cpath)
+    merged = _entry_options(ck, sensor, options, where)
     if (
         sensor is None
         or path is None
@@ -1304,6 +1284,61 @@ def _parse_entry(
         clock=clock if clock is not None else sensor.clock,
         quantities=quantities,
     )
+
+
+def _entry_sensor(
+    ck: _Checker, sid: str | None, where: str, kind: SensorKind, known: _Known
+) -> SensorSpec | None:
+    """The sensor an entry names, when it is known and of the entry's kind (an invalid sensor was
+    reported already: no "unknown sensor" for it)."""
+    if sid is None:
+        return None
+    if sid not in known.sensors:
+        if sid not in known.bad_sensors:
+            ck.add(
+                where,
+                f"unknown sensor {sid!r}{_hint(sid, known.sensors)}; known sensors: "
+                f"{', '.join(known.sensors) or 'none'}",
+            )
+        return None
+    sensor = known.sensors[sid]
+    if sensor.kind != kind:
+        ck.add(where, f"sensor {sid!r} is a {sensor.kind!r}, expected a {kind!r} sensor here")
+        return None
+    return sensor
+
+
+def _entry_clock(
+    ck: _Checker, raw: Mapping[str, Any], where: str, *, kind: SensorKind, source: int, multi: bool
+) -> ClockSpec | None:
+    """An entry's ``clock`` override (``None`` when absent or invalid); the vehicle IMU's first source
+    is the reference timeline, its clock only ``"shared"``."""
+    clock = _parse_clock(ck, raw["clock"], where) if "clock" in raw else None
+    if kind == "vehicle_imu" and clock is not None and clock.method != "shared" and source == 0:
+        ck.add(
+            f"{where}, clock",
+            f"the vehicle IMU's clock is the reference timeline: expected 'shared', found {clock.method!r}"
+            + (" (a further source's clock maps it onto the first source)" if multi else ""),
+        )
+    return clock
+
+
+def _entry_options(
+    ck: _Checker, sensor: SensorSpec | None, options: Mapping[str, Any], where: str
+) -> dict[str, Any]:
+    """The sensor's reader options with the entry's over them; a ``columns`` map file resolved as a path
+    relative to the manifest folder, like the data files."""
+    merged = {**(sensor.options if sensor is not None else {}), **options}
+    if isinstance(merged.get("columns"), str):
+        cpath = ck.path(merged, "columns", f"{where}, options")
+        if cpath is not None and ck.check_files and cpath.is_dir():
+            ck.add(
+                f"{where}, options",
+                f"key 'columns': {merged['columns']!r} is a folder, expected a column-map TOML file",
+            )
+            cpath = None
+        merged["columns"] = str(cpath)
+    return merged
 
 
 def _check_format(ck: _Checker, raw: Mapping[str, Any], where: str) -> str | Literal[False] | None:
@@ -1644,12 +1679,10 @@ def _parse_drive(
     ck: _Checker,
     raw: Any,
     i: int,
-    *,
-    sensors: Mapping[str, SensorSpec],
-    bad_sensors: set[str],
-    participants: Mapping[str, Participant],
-    identities: list[tuple[str, str, tuple[int, ...], dict[str, str | None]]],
+    known: _Known,
+    identities: list[_Identity],
 ) -> DriveSpec | None:
+    participants = known.participants
     w = f"drives[{i}]"
     if not isinstance(raw, dict):
         ck.add(w, f"expected a table, found {_show(raw)}")
@@ -1705,8 +1738,7 @@ def _parse_drive(
             f"{w}, vehicle_imu",
             kind="vehicle_imu",
             role=None,
-            sensors=sensors,
-            bad_sensors=bad_sensors,
+            known=known,
         )
     heads: dict[str, dict[str, StreamSpec]] = {"head_orientation": {}, "head_acc": {}}
     rigid: list[str] = []
@@ -1741,8 +1773,7 @@ def _parse_drive(
                 f"{w}, {kind}.{role}",
                 kind=kind,
                 role=role,
-                sensors=sensors,
-                bad_sensors=bad_sensors,
+                known=known,
             )
             if spec is not None:
                 heads[kind][role] = spec
@@ -1935,7 +1966,8 @@ def parse_manifest(
     # [[drives]]
     drives: dict[str, DriveSpec] = {}
     raw_drives = array_of_tables("drives")
-    identities: list[tuple[str, str, tuple[int, ...], dict[str, str | None]]] = []
+    identities: list[_Identity] = []
+    known = _Known(sensors, bad_sensors, participants)
     seen_people: set[str] = set()
     for raw in raw_drives:
         if isinstance(raw, dict):
@@ -1947,10 +1979,8 @@ def parse_manifest(
             ck,
             raw,
             i,
-            sensors=sensors,
-            bad_sensors=bad_sensors,
-            participants=participants,
-            identities=identities,
+            known,
+            identities,
         )
         if dspec is None:
             continue

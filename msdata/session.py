@@ -1676,13 +1676,10 @@ def _float_or_none(text: str) -> float | None:
 
 
 def _parse_drive(
-    ck: _Checker,
-    raw: Any,
-    i: int,
-    known: _Known,
-    identities: list[_Identity],
+    ck: _Checker, raw: Any, i: int, known: _Known, identities: list[_Identity]
 ) -> DriveSpec | None:
-    participants = known.participants
+    """One ``[[drives]]`` entry; its identity (id, condition, runs, people) goes to ``identities`` for the
+    cross-drive checks even when a stream of it is invalid."""
     w = f"drives[{i}]"
     if not isinstance(raw, dict):
         ck.add(w, f"expected a table, found {_show(raw)}")
@@ -1691,102 +1688,15 @@ def _parse_drive(
     if did:
         w = f"drive {did!r}"
     ck.keys(raw, w, _DRIVE_KEYS)
-    condition = ck.get(raw, "condition", w, str, required=True, what="a condition name such as 'mild'")
-    if isinstance(condition, str) and not condition.strip():
-        ck.add(w, "key 'condition': empty string")
-        condition = None
-    # runs
-    runs: tuple[int, ...] | None = None
-    if "runs" in raw and "run" in raw:
-        ck.add(w, "give either 'runs' (a list) or 'run' (one number), not both")
-    elif "runs" in raw:
-        val = raw["runs"]
-        if isinstance(val, list) and val and all(isinstance(v, int) and not isinstance(v, bool) for v in val):
-            runs = tuple(int(v) for v in val)
-            dups = sorted({v for v in runs if runs.count(v) > 1})
-            if dups:
-                ck.add(w, f"duplicate run number(s) {dups} in 'runs'")
-            if any(v < 0 for v in runs):
-                ck.add(w, f"run numbers must be ≥ 0, found {list(runs)}")
-        else:
-            ck.add(w, f"key 'runs': expected a non-empty list of integers, found {_show(val)}")
-    elif "run" in raw:
-        val = ck.get(raw, "run", w, int)
-        runs = None if val is None else (int(val),)
-    else:
-        ck.add(w, "missing required key 'runs' (the run numbers recorded in this drive, e.g. [1, 2, 3])")
-    # people
-    people: dict[str, str | None] = {}
-    for role in ROLES:
-        pid = ck.get(raw, role, w, str, what="a participant id")
-        if pid is not None and pid not in participants:
-            ck.add(w, f"{role}: unknown participant {pid!r}{_hint(pid, participants)}")
-        people[role] = pid
-    if not any(r in raw for r in ROLES):
-        ck.add(w, "missing key 'driver' or 'passenger' (a drive needs at least one participant)")
-    if people["driver"] is not None and people["driver"] == people["passenger"]:
-        ck.add(w, f"driver and passenger are the same participant {people['driver']!r}")
+    condition = _drive_condition(ck, raw, w)
+    runs = _drive_runs(ck, raw, w)
+    people = _drive_people(ck, raw, w, known.participants)
     notes = ck.get(raw, "notes", w, str, default="")
-    # streams
-    vehicle = None
-    if "vehicle_imu" not in raw:
-        ck.add(w, "missing required table [drives.vehicle_imu] (sensor = ..., file = ...)")
-    else:
-        vehicle = _parse_role(
-            ck,
-            raw["vehicle_imu"],
-            f"{w}, vehicle_imu",
-            kind="vehicle_imu",
-            role=None,
-            known=known,
-        )
-    heads: dict[str, dict[str, StreamSpec]] = {"head_orientation": {}, "head_acc": {}}
-    rigid: list[str] = []
-    kind: SensorKind
-    for kind in ("head_orientation", "head_acc"):
-        if kind not in raw:
-            continue
-        tab = raw[kind]
-        if not isinstance(tab, dict):
-            ck.add(f"{w}, {kind}", f"expected a table with 'driver' and/or 'passenger', found {_show(tab)}")
-            continue
-        ck.keys(tab, f"{w}, {kind}", ROLES)
-        for role in ROLES:
-            if role not in tab:
-                continue
-            if role not in raw:
-                ck.add(f"{w}, {kind}.{role}", f"a {role} stream is given but the drive has no {role!r}")
-            if tab[role] == "vehicle" and kind == "head_orientation":
-                rigid.append(role)
-                continue
-            if isinstance(tab[role], str):
-                ck.add(
-                    f"{w}, {kind}.{role}",
-                    "expected a stream entry { sensor = ..., file = ... }"
-                    + (" or 'vehicle' (a head rigid with the car)" if kind == "head_orientation" else "")
-                    + f", found {tab[role]!r}",
-                )
-                continue
-            spec = _parse_role(
-                ck,
-                tab[role],
-                f"{w}, {kind}.{role}",
-                kind=kind,
-                role=role,
-                known=known,
-            )
-            if spec is not None:
-                heads[kind][role] = spec
-    for role in rigid:
-        if role in heads["head_acc"]:
-            ck.add(
-                f"{w}, head_acc.{role}",
-                f"the {role}'s head is declared rigid with the vehicle (head_orientation.{role} = "
-                "'vehicle'): its specific force is the vehicle's; drop the head accelerometer",
-            )
+    vehicle = _drive_vehicle(ck, raw, w, known)
+    heads, rigid = _drive_heads(ck, raw, w, known)
     seg = _parse_segmentation(ck, raw.get("segmentation"), w, runs or ())
     stills = _parse_stills(ck, raw.get("still"), f"{w}, still")
-    ratings = _parse_ratings(ck, raw.get("ratings"), f"{w}, ratings", participants, people)
+    ratings = _parse_ratings(ck, raw.get("ratings"), f"{w}, ratings", known.participants, people)
     if did is not None and condition is not None and runs is not None:
         identities.append((did, condition, runs, people))
     if did is None or condition is None or runs is None or vehicle is None:
@@ -1808,6 +1718,127 @@ def _parse_drive(
         notes=str(notes),
         ratings=ratings,
     )
+
+
+def _drive_condition(ck: _Checker, raw: Mapping[str, Any], w: str) -> str | None:
+    """The drive's ``condition`` (a non-empty string)."""
+    condition = ck.get(raw, "condition", w, str, required=True, what="a condition name such as 'mild'")
+    if isinstance(condition, str) and not condition.strip():
+        ck.add(w, "key 'condition': empty string")
+        return None
+    return condition
+
+
+def _drive_runs(ck: _Checker, raw: Mapping[str, Any], w: str) -> tuple[int, ...] | None:
+    """The run numbers: ``runs = [1, 2, 3]`` (checked: distinct, ≥ 0) or ``run = n``."""
+    if "runs" in raw and "run" in raw:
+        ck.add(w, "give either 'runs' (a list) or 'run' (one number), not both")
+        return None
+    if "run" in raw:
+        val = ck.get(raw, "run", w, int)
+        return None if val is None else (int(val),)
+    if "runs" not in raw:
+        ck.add(w, "missing required key 'runs' (the run numbers recorded in this drive, e.g. [1, 2, 3])")
+        return None
+    val = raw["runs"]
+    if not (
+        isinstance(val, list) and val and all(isinstance(v, int) and not isinstance(v, bool) for v in val)
+    ):
+        ck.add(w, f"key 'runs': expected a non-empty list of integers, found {_show(val)}")
+        return None
+    runs = tuple(int(v) for v in val)
+    dups = sorted({v for v in runs if runs.count(v) > 1})
+    if dups:
+        ck.add(w, f"duplicate run number(s) {dups} in 'runs'")
+    if any(v < 0 for v in runs):
+        ck.add(w, f"run numbers must be ≥ 0, found {list(runs)}")
+    return runs
+
+
+def _drive_people(
+    ck: _Checker, raw: Mapping[str, Any], w: str, participants: Mapping[str, Participant]
+) -> dict[str, str | None]:
+    """Role → participant id (``None`` for a role the drive has not); at least one, two different."""
+    people: dict[str, str | None] = {}
+    for role in ROLES:
+        pid = ck.get(raw, role, w, str, what="a participant id")
+        if pid is not None and pid not in participants:
+            ck.add(w, f"{role}: unknown participant {pid!r}{_hint(pid, participants)}")
+        people[role] = pid
+    if not any(r in raw for r in ROLES):
+        ck.add(w, "missing key 'driver' or 'passenger' (a drive needs at least one participant)")
+    if people["driver"] is not None and people["driver"] == people["passenger"]:
+        ck.add(w, f"driver and passenger are the same participant {people['driver']!r}")
+    return people
+
+
+def _drive_vehicle(ck: _Checker, raw: Mapping[str, Any], w: str, known: _Known) -> StreamSpec | None:
+    """The required vehicle IMU stream."""
+    if "vehicle_imu" not in raw:
+        ck.add(w, "missing required table [drives.vehicle_imu] (sensor = ..., file = ...)")
+        return None
+    return _parse_role(
+        ck, raw["vehicle_imu"], f"{w}, vehicle_imu", kind="vehicle_imu", role=None, known=known
+    )
+
+
+def _drive_heads(
+    ck: _Checker, raw: Mapping[str, Any], w: str, known: _Known
+) -> tuple[dict[str, dict[str, StreamSpec]], list[str]]:
+    """The head streams (kind → role → stream) and the roles whose head is rigid with the car
+    (``head_orientation.<role> = "vehicle"``), which take no head accelerometer."""
+    heads: dict[str, dict[str, StreamSpec]] = {"head_orientation": {}, "head_acc": {}}
+    rigid: list[str] = []
+    kind: SensorKind
+    for kind in ("head_orientation", "head_acc"):
+        if kind in raw:
+            _drive_head_table(ck, raw, w, kind, known, heads[kind], rigid)
+    for role in rigid:
+        if role in heads["head_acc"]:
+            ck.add(
+                f"{w}, head_acc.{role}",
+                f"the {role}'s head is declared rigid with the vehicle (head_orientation.{role} = "
+                "'vehicle'): its specific force is the vehicle's; drop the head accelerometer",
+            )
+    return heads, rigid
+
+
+def _drive_head_table(
+    ck: _Checker,
+    raw: Mapping[str, Any],
+    w: str,
+    kind: SensorKind,
+    known: _Known,
+    out: dict[str, StreamSpec],
+    rigid: list[str],
+) -> None:
+    """The ``head_orientation`` or ``head_acc`` table: a stream per role into ``out``; a
+    ``head_orientation`` role given as ``"vehicle"`` into ``rigid``."""
+    tab = raw[kind]
+    if not isinstance(tab, dict):
+        ck.add(f"{w}, {kind}", f"expected a table with 'driver' and/or 'passenger', found {_show(tab)}")
+        return
+    ck.keys(tab, f"{w}, {kind}", ROLES)
+    for role in ROLES:
+        if role not in tab:
+            continue
+        where = f"{w}, {kind}.{role}"
+        if role not in raw:
+            ck.add(where, f"a {role} stream is given but the drive has no {role!r}")
+        if tab[role] == "vehicle" and kind == "head_orientation":
+            rigid.append(role)
+            continue
+        if isinstance(tab[role], str):
+            ck.add(
+                where,
+                "expected a stream entry { sensor = ..., file = ... }"
+                + (" or 'vehicle' (a head rigid with the car)" if kind == "head_orientation" else "")
+                + f", found {tab[role]!r}",
+            )
+            continue
+        spec = _parse_role(ck, tab[role], where, kind=kind, role=role, known=known)
+        if spec is not None:
+            out[role] = spec
 
 
 def _parse_ratings(

@@ -1882,6 +1882,147 @@ def _parse_stills(ck: _Checker, raw: Any, where: str) -> tuple[tuple[float, floa
     return tuple(sorted(x for x in out if x is not None))
 
 
+# ---------------------------------------------------------------------- the top level and cross-drive checks
+@dataclass(frozen=True)
+class _SessionTable:
+    """The ``[session]`` table as parsed (``name`` ``None`` when missing or invalid)."""
+
+    name: str | None = None
+    date: str | None = None
+    description: str = ""
+    metadata: dict[str, Any] = field(default_factory=dict)
+
+
+def _parse_session_table(ck: _Checker, sess: Any) -> _SessionTable:
+    """The required ``[session]`` table: ``name``, ``date``, ``description``, ``metadata``."""
+    if sess is None:
+        ck.add("top level", "missing required table [session] (with at least name = '...')")
+        return _SessionTable()
+    if not isinstance(sess, dict):
+        ck.add("[session]", f"expected a table, found {_show(sess)}")
+        return _SessionTable()
+    ck.keys(sess, "[session]", _SESSION_KEYS)
+    name = ck.name(sess, "name", "[session]")
+    date = _session_date(ck, sess["date"]) if "date" in sess else None
+    description = str(ck.get(sess, "description", "[session]", str, default=""))
+    mt = ck.get(sess, "metadata", "[session]", dict, default={}, what="a table")
+    return _SessionTable(name, date, description, _scalar_meta(ck, mt, "[session], metadata"))
+
+
+def _session_date(ck: _Checker, dv: Any) -> str | None:
+    """``date = 2018-06-12`` (a TOML date or a ``YYYY-MM-DD`` string) as an ISO string."""
+    if isinstance(dv, _dt.date):
+        return dv.isoformat()
+    if not isinstance(dv, str):
+        ck.add("[session]", f"key 'date': expected a date, found {_show(dv)}")
+        return None
+    try:
+        return _dt.date.fromisoformat(dv).isoformat()
+    except ValueError:
+        ck.add("[session]", f"key 'date': expected YYYY-MM-DD, found {dv!r}")
+        return None
+
+
+def _array_of_tables(ck: _Checker, data: Mapping[str, Any], key: str) -> list[Any]:
+    """The entries of a required, non-empty array of tables ``[[key]]`` (``[]`` when it is not a list)."""
+    val = data.get(key)
+    if val is None:
+        ck.add("top level", f"missing [[{key}]] entries")
+        return []
+    if not isinstance(val, list):
+        ck.add("top level", f"key {key!r}: expected an array of tables [[{key}]], found {_show(val)}")
+        return []
+    if not val:
+        ck.add("top level", f"[[{key}]] is empty")
+    return val
+
+
+def _parse_sensors(ck: _Checker, entries: list[Any], known: _Known) -> None:
+    """The ``[[sensors]]`` into ``known``: the valid ones by id, the ids of the invalid ones apart."""
+    for i, raw in enumerate(entries):
+        spec = _parse_sensor(ck, raw, i)
+        sid = raw.get("id") if isinstance(raw, dict) else None
+        if isinstance(sid, str) and (sid in known.sensors or sid in known.bad_sensors) and spec is not None:
+            ck.add(f"sensors[{i}]", f"duplicate sensor id {sid!r}")
+            continue
+        if spec is None:
+            if isinstance(sid, str):
+                known.bad_sensors.add(sid)
+            continue
+        known.sensors[spec.id] = spec
+
+
+def _parse_participants(ck: _Checker, entries: list[Any], known: _Known) -> None:
+    """The ``[[participants]]`` into ``known``: an id each, the other keys as scalar metadata."""
+    for i, raw in enumerate(entries):
+        w = f"participants[{i}]"
+        if not isinstance(raw, dict):
+            ck.add(w, f"expected a table, found {_show(raw)}")
+            continue
+        pid = ck.name(raw, "id", w)
+        if pid is None:
+            continue
+        if pid in known.participants:
+            ck.add(w, f"duplicate participant id {pid!r}")
+            continue
+        known.participants[pid] = Participant(
+            pid, _scalar_meta(ck, {k: v for k, v in raw.items() if k != "id"}, f"participant {pid!r}")
+        )
+
+
+def _parse_drives(
+    ck: _Checker, entries: list[Any], known: _Known
+) -> tuple[dict[str, DriveSpec], list[_Identity]]:
+    """The ``[[drives]]`` by id, and the identity of every drive that has one (for the cross-drive
+    checks)."""
+    drives: dict[str, DriveSpec] = {}
+    identities: list[_Identity] = []
+    for i, raw in enumerate(entries):
+        dspec = _parse_drive(ck, raw, i, known, identities)
+        if dspec is None:
+            continue
+        if dspec.id in drives:
+            ck.add(f"drives[{i}]", f"duplicate drive id {dspec.id!r}")
+            continue
+        drives[dspec.id] = dspec
+    return drives, identities
+
+
+def _check_duplicate_runs(ck: _Checker, identities: list[_Identity]) -> None:
+    """A participant in the same role, condition and run in two drives."""
+    slots: dict[tuple[str, str, int, str], str] = {}
+    for did, cond, runs, people in identities:
+        for role in ROLES:
+            pid = people.get(role)
+            if pid is None:
+                continue
+            for run in sorted(set(runs)):
+                key = (pid, cond, run, role)
+                if key in slots:
+                    ck.add(
+                        f"drive {did!r}",
+                        f"duplicate run: participant {pid!r} is {role} in condition {cond!r} "
+                        f"run {run} in drives {slots[key]!r} and {did!r}",
+                    )
+                else:
+                    slots[key] = did
+
+
+def _check_participants_have_drives(
+    ck: _Checker, participants: Mapping[str, Participant], raw_drives: list[Any]
+) -> None:
+    """Every participant is the driver or the passenger of some drive (as written, valid or not)."""
+    seen_people: set[str] = set()
+    for raw in raw_drives:
+        if isinstance(raw, dict):
+            for role in ROLES:
+                if isinstance(raw.get(role), str):
+                    seen_people.add(raw[role])
+    for pid in participants:
+        if pid not in seen_people:
+            ck.add(f"participant {pid!r}", "has no drives (neither driver nor passenger in any drive)")
+
+
 # ====================================================================== public entry points
 def parse_manifest(
     data: Mapping[str, Any],
@@ -1919,129 +2060,16 @@ def parse_manifest(
     schema = ck.get(data, "schema", "top level", int, default=1)
     if schema != 1:
         ck.add("top level", f"key 'schema': only schema 1 exists, found {schema!r}")
-
-    # [session]
-    name = None
-    date = None
-    description = ""
-    meta: dict[str, Any] = {}
-    sess = data.get("session")
-    if sess is None:
-        ck.add("top level", "missing required table [session] (with at least name = '...')")
-    elif not isinstance(sess, dict):
-        ck.add("[session]", f"expected a table, found {_show(sess)}")
-    else:
-        ck.keys(sess, "[session]", _SESSION_KEYS)
-        name = ck.name(sess, "name", "[session]")
-        if "date" in sess:
-            dv = sess["date"]
-            if isinstance(dv, _dt.date):
-                date = dv.isoformat()
-            elif isinstance(dv, str):
-                try:
-                    date = _dt.date.fromisoformat(dv).isoformat()
-                except ValueError:
-                    ck.add("[session]", f"key 'date': expected YYYY-MM-DD, found {dv!r}")
-            else:
-                ck.add("[session]", f"key 'date': expected a date, found {_show(dv)}")
-        description = str(ck.get(sess, "description", "[session]", str, default=""))
-        mt = ck.get(sess, "metadata", "[session]", dict, default={}, what="a table")
-        meta = _scalar_meta(ck, mt, "[session], metadata")
-
+    header = _parse_session_table(ck, data.get("session"))
     analysis = _parse_analysis(ck, data.get("analysis"))
-
-    def array_of_tables(key: str) -> list[Any]:
-        val = data.get(key)
-        if val is None:
-            ck.add("top level", f"missing [[{key}]] entries")
-            return []
-        if not isinstance(val, list):
-            ck.add("top level", f"key {key!r}: expected an array of tables [[{key}]], found {_show(val)}")
-            return []
-        if not val:
-            ck.add("top level", f"[[{key}]] is empty")
-        return val
-
-    # [[sensors]]
-    sensors: dict[str, SensorSpec] = {}
-    bad_sensors: set[str] = set()
-    for i, raw in enumerate(array_of_tables("sensors")):
-        spec = _parse_sensor(ck, raw, i)
-        sid = raw.get("id") if isinstance(raw, dict) else None
-        if isinstance(sid, str) and (sid in sensors or sid in bad_sensors) and spec is not None:
-            ck.add(f"sensors[{i}]", f"duplicate sensor id {sid!r}")
-            continue
-        if spec is None:
-            if isinstance(sid, str):
-                bad_sensors.add(sid)
-            continue
-        sensors[spec.id] = spec
-
-    # [[participants]]
-    participants: dict[str, Participant] = {}
-    for i, raw in enumerate(array_of_tables("participants")):
-        w = f"participants[{i}]"
-        if not isinstance(raw, dict):
-            ck.add(w, f"expected a table, found {_show(raw)}")
-            continue
-        pid = ck.name(raw, "id", w)
-        if pid is None:
-            continue
-        if pid in participants:
-            ck.add(w, f"duplicate participant id {pid!r}")
-            continue
-        participants[pid] = Participant(
-            pid, _scalar_meta(ck, {k: v for k, v in raw.items() if k != "id"}, f"participant {pid!r}")
-        )
-
-    # [[drives]]
-    drives: dict[str, DriveSpec] = {}
-    raw_drives = array_of_tables("drives")
-    identities: list[_Identity] = []
-    known = _Known(sensors, bad_sensors, participants)
-    seen_people: set[str] = set()
-    for raw in raw_drives:
-        if isinstance(raw, dict):
-            for role in ROLES:
-                if isinstance(raw.get(role), str):
-                    seen_people.add(raw[role])
-    for i, raw in enumerate(raw_drives):
-        dspec = _parse_drive(
-            ck,
-            raw,
-            i,
-            known,
-            identities,
-        )
-        if dspec is None:
-            continue
-        if dspec.id in drives:
-            ck.add(f"drives[{i}]", f"duplicate drive id {dspec.id!r}")
-            continue
-        drives[dspec.id] = dspec
-
-    # cross-drive checks: duplicate runs, participants without drives
-    slots: dict[tuple[str, str, int, str], str] = {}
-    for did, cond, runs, people in identities:
-        for role in ROLES:
-            pid = people.get(role)
-            if pid is None:
-                continue
-            for run in sorted(set(runs)):
-                key = (pid, cond, run, role)
-                if key in slots:
-                    ck.add(
-                        f"drive {did!r}",
-                        f"duplicate run: participant {pid!r} is {role} in condition {cond!r} "
-                        f"run {run} in drives {slots[key]!r} and {did!r}",
-                    )
-                else:
-                    slots[key] = did
-    for pid in participants:
-        if pid not in seen_people:
-            ck.add(f"participant {pid!r}", "has no drives (neither driver nor passenger in any drive)")
-
-    if ck.problems or name is None:
+    known = _Known()
+    _parse_sensors(ck, _array_of_tables(ck, data, "sensors"), known)
+    _parse_participants(ck, _array_of_tables(ck, data, "participants"), known)
+    raw_drives = _array_of_tables(ck, data, "drives")
+    drives, identities = _parse_drives(ck, raw_drives, known)
+    _check_duplicate_runs(ck, identities)
+    _check_participants_have_drives(ck, known.participants, raw_drives)
+    if ck.problems or header.name is None:
         n = len(ck.problems)
         raise ManifestError(
             f"{mpath}: invalid session manifest ({n} problem{'s' if n != 1 else ''})", ck.problems
@@ -2049,13 +2077,13 @@ def parse_manifest(
     return Session(
         path=mpath,
         root=root,
-        name=name,
-        date=date,
-        description=description,
-        metadata=meta,
+        name=header.name,
+        date=header.date,
+        description=header.description,
+        metadata=header.metadata,
         analysis=analysis,
-        sensors=sensors,
-        participants=participants,
+        sensors=known.sensors,
+        participants=known.participants,
         drives=drives,
     )
 

@@ -38,7 +38,7 @@ import json
 import math
 import os
 from collections.abc import Iterable, Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -143,6 +143,21 @@ class _Segment:
     omega: FloatArray  # body angular velocity, vehicle axes
     acc: dict[str, FloatArray]  # inertial acceleration (no gravity) of body points, road frame
     lat_acc: FloatArray  # lateral acceleration of the CG, heading-aligned axes
+
+    def head(self, n: int) -> _Segment:
+        """The first ``n`` samples."""
+        return _Segment(
+            x=self.x[:n],
+            y=self.y[:n],
+            psi=self.psi[:n],
+            theta=self.theta[:n],
+            phi=self.phi[:n],
+            speed=self.speed[:n],
+            ax=self.ax[:n],
+            omega=self.omega[:n],
+            acc={k: v[:n] for k, v in self.acc.items()},
+            lat_acc=self.lat_acc[:n],
+        )
 
 
 _POINTS: dict[str, tuple[float, float, float]] = {
@@ -273,6 +288,42 @@ class _Drive:
     stills: list[tuple[float, float]]
 
 
+@dataclass
+class _Track:
+    """A drive being built: its pieces so far, the vehicle's state at the end of the last one (road frame),
+    the time, and the runs' and still periods' truth."""
+
+    state: dict[str, float] = field(default_factory=lambda: {"x": 0.0, "y": 0.0, "psi": 0.0, "v": 0.0})
+    segs: list[_Segment] = field(default_factory=list)
+    runs: list[dict[str, Any]] = field(default_factory=list)
+    stills: list[tuple[float, float]] = field(default_factory=list)
+    t_now: float = 0.0
+
+    def push(self, seg: _Segment, last: bool = False) -> None:
+        """Append a piece (without its last sample, the next piece's first, unless it is the ``last``)."""
+        keep = seg.x.size if last else seg.x.size - 1
+        self.segs.append(seg.head(keep))
+        self.state.update(
+            x=float(seg.x[-1]), y=float(seg.y[-1]), psi=float(seg.psi[-1]), v=float(seg.speed[-1])
+        )
+        self.t_now += keep / TRUTH_RATE_HZ
+
+    def cat(self, name: str) -> FloatArray:
+        """One quantity of every piece, concatenated."""
+        return np.concatenate([getattr(s, name) for s in self.segs])
+
+
+@dataclass(frozen=True)
+class _Course:
+    """A condition's slalom: nominal speed (m/s), pylon gap (m), pylons, and the run-to-run SD of the
+    path amplitude (relative)."""
+
+    speed: float
+    gap: float
+    n_pylons: int
+    amp_sd: float
+
+
 def _simulate_drive(
     speed: float,
     gap: float,
@@ -282,84 +333,69 @@ def _simulate_drive(
     *,
     hard: bool,
 ) -> _Drive:
-    from scipy.spatial.transform import Rotation
-
-    state = {"x": 0.0, "y": 0.0, "psi": 0.0, "v": 0.0}
-    segs: list[_Segment] = []
-    runs: list[dict[str, Any]] = []
-    stills: list[tuple[float, float]] = []
-    t_now = 0.0
-
-    def push(seg: _Segment, last: bool = False) -> None:
-        nonlocal t_now
-        keep = seg.x.size if last else seg.x.size - 1
-        cut = _Segment(
-            x=seg.x[:keep],
-            y=seg.y[:keep],
-            psi=seg.psi[:keep],
-            theta=seg.theta[:keep],
-            phi=seg.phi[:keep],
-            speed=seg.speed[:keep],
-            ax=seg.ax[:keep],
-            omega=seg.omega[:keep],
-            acc={k: v[:keep] for k, v in seg.acc.items()},
-            lat_acc=seg.lat_acc[:keep],
-        )
-        segs.append(cut)
-        state.update(x=float(seg.x[-1]), y=float(seg.y[-1]), psi=float(seg.psi[-1]), v=float(seg.speed[-1]))
-        t_now += keep / TRUTH_RATE_HZ
-
-    amp0 = slalom_amplitude_m(speed, gap)
-    amp_sd = 0.15 if hard else 0.08
+    """A drive: per run a still period, the speed-up, the slalom and the braking; then a last still."""
+    course = _Course(speed, gap, n_pylons, amp_sd=0.15 if hard else 0.08)
+    track = _Track()
     for i, run in enumerate(run_numbers):
-        still_s = (2.5 if i == 0 else 1.0) + float(rng.uniform(0.0, 0.5))
-        stills.append((t_now + 0.2, t_now + still_s - 0.2))
-        push(_still(state, still_s))
-        v_run = speed * (1.0 + float(rng.normal(0.0, 0.015)))
-        push(_speed_change(state, v_run, float(rng.uniform(3.2, 3.7))))
-        amp = amp0 * max(0.5, 1.0 + float(rng.normal(0.0, amp_sd)))
-        side = 1 if rng.uniform() < 0.5 else -1
-        seg, (w0, w1) = _slalom(state, state["v"], gap, n_pylons=n_pylons, amplitude=amp, side=side)
-        runs.append(
-            {
-                "run": int(run),
-                "T_start": t_now + w0,
-                "T_end": t_now + w1,
-                "speed_m_s": state["v"],
-                "amplitude_m": amp,
-                "first_side": side,
-            }
-        )
-        push(seg)
-        push(_speed_change(state, -state["v"], float(rng.uniform(4.2, 4.8))))
-    stills.append((t_now + 0.2, t_now + 1.3))
-    push(_still(state, 1.5), last=True)
+        _drive_run(track, int(run), course, rng, first=(i == 0))
+    track.stills.append((track.t_now + 0.2, track.t_now + 1.3))
+    track.push(_still(track.state, 1.5), last=True)
+    return _assemble_drive(track)
 
-    def cat(name: str) -> FloatArray:
-        return np.concatenate([getattr(s, name) for s in segs])
+
+def _drive_run(track: _Track, run: int, course: _Course, rng: np.random.Generator, *, first: bool) -> None:
+    """One run: stand still, speed up (±1.5 % of the nominal speed), the slalom (a varied amplitude, a
+    random first side), brake to a stop."""
+    still_s = (2.5 if first else 1.0) + float(rng.uniform(0.0, 0.5))
+    track.stills.append((track.t_now + 0.2, track.t_now + still_s - 0.2))
+    track.push(_still(track.state, still_s))
+    v_run = course.speed * (1.0 + float(rng.normal(0.0, 0.015)))
+    track.push(_speed_change(track.state, v_run, float(rng.uniform(3.2, 3.7))))
+    amp0 = slalom_amplitude_m(course.speed, course.gap)
+    amp = amp0 * max(0.5, 1.0 + float(rng.normal(0.0, course.amp_sd)))
+    side = 1 if rng.uniform() < 0.5 else -1
+    v = track.state["v"]
+    seg, (w0, w1) = _slalom(track.state, v, course.gap, n_pylons=course.n_pylons, amplitude=amp, side=side)
+    track.runs.append(
+        {
+            "run": run,
+            "T_start": track.t_now + w0,
+            "T_end": track.t_now + w1,
+            "speed_m_s": v,
+            "amplitude_m": amp,
+            "first_side": side,
+        }
+    )
+    track.push(seg)
+    track.push(_speed_change(track.state, -track.state["v"], float(rng.uniform(4.2, 4.8))))
+
+
+def _assemble_drive(track: _Track) -> _Drive:
+    """The drive's truth in the world: the road frame turned to ROAD_HEADING_DEG."""
+    from scipy.spatial.transform import Rotation
 
     road = math.radians(ROAD_HEADING_DEG)
     rot_road = Rotation.from_euler("z", road)
-    psi = cat("psi")
-    theta = cat("theta")
-    phi = cat("phi")
+    psi = track.cat("psi")
+    theta = track.cat("theta")
+    phi = track.cat("phi")
     n = psi.size
     acc_world = {
-        k: np.asarray(rot_road.apply(np.concatenate([s.acc[k] for s in segs])), dtype=np.float64)
+        k: np.asarray(rot_road.apply(np.concatenate([s.acc[k] for s in track.segs])), dtype=np.float64)
         for k in _POINTS
     }
     return _Drive(
         t=np.arange(n) / TRUTH_RATE_HZ,
         world_from_vehicle=Rotation.from_euler("ZYX", np.column_stack([road + psi, theta, phi])),
-        omega_vehicle=np.concatenate([s.omega for s in segs]),
+        omega_vehicle=track.cat("omega"),
         acc_world=acc_world,
-        lat_acc=cat("lat_acc"),
-        ax=cat("ax"),
-        speed=cat("speed"),
+        lat_acc=track.cat("lat_acc"),
+        ax=track.cat("ax"),
+        speed=track.cat("speed"),
         roll=phi,
         yaw_world=road + psi,
-        runs=runs,
-        stills=stills,
+        runs=track.runs,
+        stills=track.stills,
     )
 
 

@@ -37,6 +37,7 @@ from __future__ import annotations
 import json
 import math
 import os
+import tomllib
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -633,7 +634,7 @@ def make_sample_session(
     """
     from scipy.spatial.transform import Rotation
 
-    from msdata.io import load_stream, write_columns_csv, write_mcap, write_rosbag1, write_xsens
+    from msdata.io import load_stream
 
     d = design or SampleDesign()
     if d.n_participants < 2:
@@ -657,9 +658,12 @@ def make_sample_session(
     # physical mountings (fixed for the session): the Xsens on the console, rotated −90° about z
     mtig_nominal = Rotation.from_euler("z", -90.0, degrees=True)
     mtig_tilt = Rotation.from_euler("xyz", rng.normal(0.0, 1.2, 3), degrees=True)
-    vehicle_from_mtig = mtig_nominal * mtig_tilt
-    mtig_acc_bias = rng.normal(0.0, 0.03, 3)
-    mtig_gyr_bias = rng.normal(0.0, 0.002, 3)
+    rig = _Rig(
+        nominal=mtig_nominal,
+        vehicle_from_mtig=mtig_nominal * mtig_tilt,
+        acc_bias=rng.normal(0.0, 0.03, 3),
+        gyr_bias=rng.normal(0.0, 0.002, 3),
+    )
     laptop_drift_ppm = float(rng.uniform(-20, 20))
     t_laptop = 0.0  # laptop seconds since EPOCH_UTC_NS at the start of the next drive
 
@@ -713,17 +717,15 @@ def make_sample_session(
                 T = dr.t
                 T_end = float(T[-1])
                 info = _write_drive(
-                    out, rel, fmt=fmt, d=d, dr=dr, heads=heads, rng=rng,
-                    vehicle_from_mtig=vehicle_from_mtig, acc_bias=mtig_acc_bias, gyr_bias=mtig_gyr_bias,
-                    t_laptop=t_laptop, laptop_drift_ppm=laptop_drift_ppm,
-                    writers=(write_xsens, write_columns_csv, write_rosbag1, write_mcap),
+                    out, rel, fmt=fmt, d=d, dr=dr, heads=heads, rng=rng, rig=rig,
+                    laptop=_Clock(start_s=t_laptop, drift_ppm=laptop_drift_ppm),
                 )  # fmt: skip
                 t_laptop += T_end + float(rng.uniform(60.0, 240.0))
-                files.extend(info["files"])
+                files.extend(info.files)
                 # vehicle timeline: seconds since the first sample of the vehicle stream as read by msdata
-                vstream = load_stream(out / info["vehicle_file"], **info.get("vehicle_load", {}))
-                t_first_tau = float(info["vehicle_first_tau_s"])  # = vstream.start_ns on the clock's own zero
-                clk_v: _Clock = info["vehicle_clock"]
+                vstream = load_stream(out / info.vehicle_file, stream=info.vehicle_stream)
+                t_first_tau = info.vehicle_first_tau_s  # = vstream.start_ns on the clock's own zero
+                clk_v = info.vehicle_clock
                 # t_v = τ_v(T) − τ_v(first sample) = (start − τ_first) + (1 + drift)·T
                 sigs = {
                     role: _truth_signals(
@@ -769,15 +771,15 @@ def make_sample_session(
                     "speed_nominal_m_s": speed,
                     "gap_m": gap,
                     "lat_freq_nominal_hz": speed / (2 * gap),
-                    "vehicle_file": info["vehicle_file"],
+                    "vehicle_file": info.vehicle_file,
                     "vehicle_epoch_ns": vstream.epoch_ns,
                     "run_windows_s": windows,
                     "still_windows_s": stills,
                     "runs_detail": [{k: v for k, v in r.items() if not k.startswith("T_")} for r in dr.runs],
-                    "clocks": info["clocks"],
-                    "mountings": info["mountings"],
-                    "sensor_errors": info["errors"],
-                    "lost_samples": info["lost"],
+                    "clocks": info.clocks,
+                    "mountings": info.mountings,
+                    "sensor_errors": info.errors,
+                    "lost_samples": info.lost,
                     "run_metrics": run_truth,
                     "drive_metrics": drive_truth,
                     "head_run_gains_deg_per_m_s2": {
@@ -826,9 +828,9 @@ def make_sample_session(
         },
         "vehicle_imu_mounting": {
             "nominal_quat_wxyz": _quat_wxyz(mtig_nominal),
-            "true_quat_wxyz": _quat_wxyz(vehicle_from_mtig),
-            "acc_bias_m_s2": mtig_acc_bias.tolist(),
-            "gyr_bias_rad_s": mtig_gyr_bias.tolist(),
+            "true_quat_wxyz": _quat_wxyz(rig.vehicle_from_mtig),
+            "acc_bias_m_s2": rig.acc_bias.tolist(),
+            "gyr_bias_rad_s": rig.gyr_bias.tolist(),
         },
         "drives": truth_drives,
     }
@@ -928,6 +930,80 @@ def _ic3_samples(
     return np.asarray(q.as_quat(), dtype=np.float64), w
 
 
+@dataclass(frozen=True)
+class _Rig:
+    """The vehicle IMU as mounted for the whole session: nominal and true vehicle_from_sensor, biases."""
+
+    nominal: Rotation
+    vehicle_from_mtig: Rotation
+    acc_bias: FloatArray
+    gyr_bias: FloatArray
+
+
+@dataclass
+class _DriveInfo:
+    """What writing a drive produced: the files (in writing order), truth.json's clock mappings,
+    mountings, sensor errors and lost samples per sensor key (``head_acc.driver``), the sensors' files
+    for the manifest, and the vehicle stream's clock and first device time."""
+
+    files: list[str] = field(default_factory=list)
+    clocks: dict[str, dict[str, Any]] = field(default_factory=dict)
+    mountings: dict[str, dict[str, Any]] = field(default_factory=dict)
+    errors: dict[str, dict[str, Any]] = field(default_factory=dict)
+    lost: dict[str, dict[str, Any]] = field(default_factory=dict)
+    vehicle_file: str = ""
+    vehicle_stream: str | None = None  # the ROS topic of the vehicle IMU in a binary file
+    ic3_files: dict[str, str] = field(default_factory=dict)  # role → the logger's csv
+    waa_files: dict[str, str] = field(default_factory=dict)  # role → the accelerometer's csv
+    binary_file: str = ""  # the ROS recording, if any
+    vehicle_clock: _Clock = _Clock(0.0, 0.0)
+    vehicle_first_tau_s: float = math.nan
+
+
+@dataclass
+class _DriveWriter:
+    """A drive being written: the session folder and the drive's (relative), the format (``text``,
+    ``rosbag``, ``mcap``), the design, the drive's truth, the random stream, the ROS laptop's clock, and
+    what has been written so far (``info``, the ROS topics)."""
+
+    out: Path
+    rel: Path
+    fmt: str
+    d: SampleDesign
+    dr: _Drive
+    rng: np.random.Generator
+    laptop: _Clock
+    info: _DriveInfo = field(default_factory=_DriveInfo)
+    streams: dict[str, Stream] = field(default_factory=dict)
+
+    @property
+    def text(self) -> bool:
+        """Recorded as text files (else as one ROS recording plus the accelerometer files)."""
+        return self.fmt == "text"
+
+    def span(self) -> tuple[float, float]:
+        """The drive's first and last true time, s."""
+        return float(self.dr.t[0]), float(self.dr.t[-1])
+
+    def add_file(self, rel: Path) -> str:
+        """Record a written file (relative to the session folder)."""
+        self.info.files.append(str(rel))
+        return str(rel)
+
+
+@dataclass(frozen=True)
+class _Cap:
+    """One occupant's cap sensors: the head truth, the orientation sensor's and the accelerometer's
+    mountings (head_from_sensor), the orientation sensor's yaw reference (deg) and drift (deg/min)."""
+
+    role: str
+    head: _Head
+    mount_h: Rotation
+    mount_a: Rotation
+    yaw_ref_deg: float
+    yaw_drift_deg_min: float
+
+
 def _write_drive(
     out: Path,
     rel: Path,
@@ -937,19 +1013,35 @@ def _write_drive(
     dr: _Drive,
     heads: Mapping[str, _Head],
     rng: np.random.Generator,
-    vehicle_from_mtig: Rotation,
-    acc_bias: FloatArray,
-    gyr_bias: FloatArray,
-    t_laptop: float,
-    laptop_drift_ppm: float,
-    writers: tuple[Any, Any, Any, Any],
-) -> dict[str, Any]:
+    rig: _Rig,
+    laptop: _Clock,
+) -> _DriveInfo:
+    """Write one drive's recordings into ``out / rel``: the vehicle IMU, both caps' orientation sensors
+    and accelerometers (text files, or a ROS bag / MCAP file with the accelerometers beside it)."""
+    w = _DriveWriter(out, rel, fmt, d, dr, rng, laptop)
+    mount_h, mount_a = _cap_mountings(w, rig)
+    if w.text:
+        _write_mtig(w, rig)
+    else:
+        _ros_vehicle(w, rig)
+    for role in ("driver", "passenger"):
+        cap = _cap(w, role, heads[role], mount_h[role], mount_a[role])
+        if w.text:
+            _write_ic3(w, cap)
+        else:
+            _ros_head(w, cap)
+        _write_waa(w, cap)
+    if not w.text:
+        _write_ros(w)
+    return w.info
+
+
+def _cap_mountings(w: _DriveWriter, rig: _Rig) -> tuple[dict[str, Rotation], dict[str, Rotation]]:
+    """The caps' sensors as mounted for this drive (orientation sensors, then accelerometers, each in any
+    of four directions); the mountings' truth, with the vehicle IMU's."""
     from scipy.spatial.transform import Rotation
 
-    write_xsens, write_columns_csv, write_rosbag1, write_mcap = writers
-    T = dr.t
-    T0, T1 = float(T[0]), float(T[-1])
-    info: dict[str, Any] = {"files": [], "clocks": {}, "mountings": {}, "errors": {}, "lost": {}}
+    rng = w.rng
     mount_h = {
         role: Rotation.from_euler(
             "ZYX", [rng.normal(0, 5.0), rng.normal(0, 6.0), rng.normal(0, 3.0)], degrees=True
@@ -964,184 +1056,189 @@ def _write_drive(
         )
         for role in ("driver", "passenger")
     }
-    info["mountings"]["vehicle_imu"] = {"quat_wxyz": _quat_wxyz(vehicle_from_mtig)}
+    w.info.mountings["vehicle_imu"] = {"quat_wxyz": _quat_wxyz(rig.vehicle_from_mtig)}
     for role in ("driver", "passenger"):
-        info["mountings"][f"head_orientation.{role}"] = {"quat_wxyz": _quat_wxyz(mount_h[role])}
-        info["mountings"][f"head_acc.{role}"] = {"quat_wxyz": _quat_wxyz(mount_a[role])}
+        w.info.mountings[f"head_orientation.{role}"] = {"quat_wxyz": _quat_wxyz(mount_h[role])}
+        w.info.mountings[f"head_acc.{role}"] = {"quat_wxyz": _quat_wxyz(mount_a[role])}
+    return mount_h, mount_a
 
-    # ------------------------------------------------------------------ vehicle IMU
-    if fmt == "text":
-        clk_v = _Clock(
-            start_s=round(float(rng.uniform(200.0, 4000.0)), 4), drift_ppm=float(rng.uniform(-15, 15))
-        )
-        tau_v, T_v = _sample_times(clk_v, T0, T1, d.vehicle_rate_hz, rng, quantum_s=1e-4)
-        acc, gyr, quat = _vehicle_samples(
-            dr, T_v, vehicle_from_mtig=vehicle_from_mtig, acc_bias=acc_bias, gyr_bias=gyr_bias, rng=rng,
-            rate_hz=d.vehicle_rate_hz,
-        )  # fmt: skip
-        lost = _drop(tau_v.size, rng, singles=3, burst=2)
-        vs = _stream(
-            "mtig",
-            tau_v,
-            acc=acc,
-            gyr=gyr,
-            quat=quat,
-            reference_frame="ENU",
-            nominal_rate_hz=d.vehicle_rate_hz,
-        )
-        vfile = rel / "mtig.txt"
-        write_xsens(
-            out / vfile, vs, orientation="euler", decimals=3, drop_packets=lost,
-            packet_counter_start=int(rng.integers(0, 65536)), update_rate_hz=d.vehicle_rate_hz,
-        )  # fmt: skip
-        info["files"].append(str(vfile))
-        info["lost"]["vehicle_imu"] = {"count": int(lost.size), "device_times_s": tau_v[lost].tolist()}
-        info["vehicle_file"] = str(vfile)
-        info["vehicle_clock"] = clk_v
-        keep = np.setdiff1d(np.arange(tau_v.size), lost)
-        tau_first = float(tau_v[keep[0]])
+
+def _write_mtig(w: _DriveWriter, rig: _Rig) -> None:
+    """The Xsens MT Manager export on the Xsens' own clock, with a few lost packets."""
+    from msdata.io import write_xsens
+
+    rng, d = w.rng, w.d
+    T0, T1 = w.span()
+    clk_v = _Clock(start_s=round(float(rng.uniform(200.0, 4000.0)), 4), drift_ppm=float(rng.uniform(-15, 15)))
+    tau_v, T_v = _sample_times(clk_v, T0, T1, d.vehicle_rate_hz, rng, quantum_s=1e-4)
+    acc, gyr, quat = _vehicle_samples(
+        w.dr, T_v, vehicle_from_mtig=rig.vehicle_from_mtig, acc_bias=rig.acc_bias, gyr_bias=rig.gyr_bias,
+        rng=rng, rate_hz=d.vehicle_rate_hz,
+    )  # fmt: skip
+    lost = _drop(tau_v.size, rng, singles=3, burst=2)
+    vs = _stream(
+        "mtig", tau_v, acc=acc, gyr=gyr, quat=quat, reference_frame="ENU", nominal_rate_hz=d.vehicle_rate_hz
+    )
+    vfile = w.rel / "mtig.txt"
+    write_xsens(
+        w.out / vfile, vs, orientation="euler", decimals=3, drop_packets=lost,
+        packet_counter_start=int(rng.integers(0, 65536)), update_rate_hz=d.vehicle_rate_hz,
+    )  # fmt: skip
+    w.info.vehicle_file = w.add_file(vfile)
+    w.info.lost["vehicle_imu"] = {"count": int(lost.size), "device_times_s": tau_v[lost].tolist()}
+    w.info.vehicle_clock = clk_v
+    keep = np.setdiff1d(np.arange(tau_v.size), lost)
+    w.info.vehicle_first_tau_s = float(tau_v[keep[0]])
+
+
+def _ros_vehicle(w: _DriveWriter, rig: _Rig) -> None:
+    """The ``/vehicle/imu`` topic: the Xsens samples on its own clock, stamped by the ROS driver with the
+    laptop's receive time; the vehicle timeline is the laptop clock minus the latency."""
+    rng, d = w.rng, w.d
+    T0, T1 = w.span()
+    lat_v = 0.008
+    clk_x = _Clock(start_s=float(rng.uniform(200.0, 4000.0)), drift_ppm=float(rng.uniform(-15, 15)))
+    _, T_v = _sample_times(clk_x, T0, T1, d.ros_vehicle_rate_hz, rng)
+    acc, gyr, quat = _vehicle_samples(
+        w.dr, T_v, vehicle_from_mtig=rig.vehicle_from_mtig, acc_bias=rig.acc_bias, gyr_bias=rig.gyr_bias,
+        rng=rng, rate_hz=d.ros_vehicle_rate_hz,
+    )  # fmt: skip
+    stamp_v = w.laptop.tau(T_v) + lat_v + rng.normal(0.0, 0.001, T_v.size)
+    stamp_v = np.maximum.accumulate(stamp_v) + 1e-7 * np.arange(T_v.size)
+    w.streams["/vehicle/imu"] = _stream(
+        "/vehicle/imu",
+        stamp_v,
+        epoch_ns=EPOCH_UTC_NS,
+        acc=acc,
+        gyr=gyr,
+        quat=quat,
+        reference_frame="ENU",
+        frame_id="mtig",
+    )
+    # the offsets of the other devices are relative to this clock
+    w.info.vehicle_clock = _Clock(start_s=w.laptop.start_s + lat_v, drift_ppm=w.laptop.drift_ppm)
+    w.info.vehicle_first_tau_s = float(stamp_v[0])
+
+
+def _cap(w: _DriveWriter, role: str, head: _Head, mount_h: Rotation, mount_a: Rotation) -> _Cap:
+    """One cap's sensors; the orientation sensor boresighted when its logger starts (yaw ≈ 0 with the
+    head looking along the car's heading), with a slow yaw drift."""
+    heading0 = math.degrees(float(w.dr.yaw_world[0]))
+    boresight = float(w.rng.normal(0.0, 3.0))
+    yaw_ref = (heading0 - 90.0 if w.text else heading0) + boresight
+    yaw_drift = float(w.rng.uniform(-0.5, 0.5))
+    w.info.errors[f"head_orientation.{role}"] = {
+        "yaw_reference_deg": yaw_ref,
+        "yaw_drift_deg_per_min": yaw_drift,
+    }
+    return _Cap(role, head, mount_h, mount_a, yaw_ref, yaw_drift)
+
+
+def _write_ic3(w: _DriveWriter, cap: _Cap) -> None:
+    """The InertiaCube3 logger's csv (NED / FRD, degrees) on its own clock, with jitter and dropped rows."""
+    from msdata.io import write_columns_csv
+
+    rng, role = w.rng, cap.role
+    T0, T1 = w.span()
+    clk = _Clock(start_s=round(float(rng.uniform(0.5, 20.0)), 4), drift_ppm=float(rng.uniform(-60, 60)))
+    a0, a1 = T0 + float(rng.uniform(0.2, 0.8)), T1 - float(rng.uniform(0.1, 0.4))
+    tau, T_h = _sample_times(clk, a0, a1, w.d.head_orientation_rate_hz, rng, jitter_s=3e-4, quantum_s=1e-3)
+    q, _w = _ic3_samples(
+        cap.head,
+        w.dr.t,
+        T_h,
+        mount=cap.mount_h,
+        yaw_ref_deg=cap.yaw_ref_deg,
+        yaw_drift_deg_min=cap.yaw_drift_deg_min,
+        rng=rng,
+        frd=True,
+    )
+    lost = _drop(tau.size, rng, singles=int(rng.integers(0, 4)))
+    keep = np.setdiff1d(np.arange(tau.size), lost)
+    hs = _stream(f"ic3_{role}", tau[keep], quat=q[keep], reference_frame="NED", sensor_axes="FRD")
+    f = w.rel / f"ic3_{role}.csv"
+    write_columns_csv(w.out / f, hs, "intersense_ic3", decimals=2)
+    w.info.ic3_files[role] = w.add_file(f)
+    w.info.lost[f"head_orientation.{role}"] = {"count": int(lost.size), "device_times_s": tau[lost].tolist()}
+    w.info.clocks[f"head_orientation.{role}"] = _mapping(clk, w.info.vehicle_clock, float(tau[keep[0]]))
+
+
+def _ros_head(w: _DriveWriter, cap: _Cap) -> None:
+    """The ``/<role>/head/imu`` topic (ENU / FLU): the cap sensor on its own clock, stamped with the
+    laptop's receive time (latency 20–35 ms, jitter 3 ms)."""
+    rng, role = w.rng, cap.role
+    T0, T1 = w.span()
+    lat_h = float(rng.uniform(0.02, 0.035))
+    clk_i = _Clock(start_s=float(rng.uniform(0.5, 20.0)), drift_ppm=float(rng.uniform(-60, 60)))
+    a0, a1 = T0 + float(rng.uniform(0.2, 0.8)), T1 - float(rng.uniform(0.1, 0.4))
+    _, T_h = _sample_times(clk_i, a0, a1, w.d.ros_head_rate_hz, rng)
+    q, gyr = _ic3_samples(
+        cap.head,
+        w.dr.t,
+        T_h,
+        mount=cap.mount_h,
+        yaw_ref_deg=cap.yaw_ref_deg,
+        yaw_drift_deg_min=cap.yaw_drift_deg_min,
+        rng=rng,
+        frd=False,
+    )
+    stamp = w.laptop.tau(T_h) + lat_h + rng.normal(0.0, 0.003, T_h.size)
+    stamp = np.maximum.accumulate(stamp) + 1e-7 * np.arange(T_h.size)
+    topic = f"/{role}/head/imu"
+    w.streams[topic] = _stream(
+        topic, stamp, epoch_ns=EPOCH_UTC_NS, quat=q, gyr=gyr, reference_frame="ENU", frame_id=f"ic3_{role}"
+    )
+    clk_stamp = _Clock(start_s=w.laptop.start_s + lat_h, drift_ppm=w.laptop.drift_ppm)
+    tau0 = float(stamp[0])
+    w.info.clocks[f"head_orientation.{role}"] = {
+        **_mapping(clk_stamp, w.info.vehicle_clock, tau0),
+        "tau0_s": tau0 + EPOCH_UTC_S,  # the ROS stamps' absolute time
+        "note": "laptop receive stamps; jitter 3 ms",
+    }
+
+
+def _write_waa(w: _DriveWriter, cap: _Cap) -> None:
+    """The head accelerometer's csv and column map (always its own logger and clock): noisy, biased,
+    with a burst of lost samples."""
+    from msdata.io import write_columns_csv
+
+    rng, role = w.rng, cap.role
+    T0, T1 = w.span()
+    clk_a = _Clock(start_s=float(rng.uniform(30.0, 900.0)), drift_ppm=float(rng.uniform(-120, 120)))
+    a0, a1 = T0 + float(rng.uniform(0.2, 1.0)), T1 - float(rng.uniform(0.1, 0.5))
+    tau_a, T_a = _sample_times(clk_a, a0, a1, w.d.head_acc_rate_hz, rng, quantum_s=1e-3)
+    f_head = _interp_vec(T_a, w.dr.t, cap.head.f_cap)
+    bias = rng.normal(0.0, 0.08, 3)
+    acc = cap.mount_a.inv().apply(f_head) + bias + rng.normal(0.0, 0.25, (T_a.size, 3))
+    lost = _drop(tau_a.size, rng, singles=2, burst=int(rng.integers(8, 20)))
+    keep = np.setdiff1d(np.arange(tau_a.size), lost)
+    hs = _stream(f"waa_{role}", tau_a[keep], acc=acc[keep])
+    f = w.rel / f"waa_{role}.csv"
+    cmap = _waa_map()
+    atomic_write_text(w.out / (str(f) + ".columns.toml"), cmap)
+    write_columns_csv(w.out / f, hs, tomllib.loads(cmap), decimals=2)
+    w.info.waa_files[role] = w.add_file(f)
+    w.add_file(Path(str(f) + ".columns.toml"))
+    w.info.lost[f"head_acc.{role}"] = {"count": int(lost.size), "device_times_s": tau_a[lost].tolist()}
+    w.info.clocks[f"head_acc.{role}"] = _mapping(clk_a, w.info.vehicle_clock, float(tau_a[keep[0]]))
+    w.info.errors[f"head_acc.{role}"] = {"acc_bias_m_s2": bias.tolist(), "noise_m_s2": 0.25}
+
+
+def _write_ros(w: _DriveWriter) -> None:
+    """The ROS recording (bag or MCAP) of the topics; the accelerometers' clocks mapped onto its absolute
+    timeline (the ROS stamps count from EPOCH_UTC_NS)."""
+    from msdata.io import write_mcap, write_rosbag1
+
+    for key, m in w.info.clocks.items():
+        if key.startswith("head_acc."):
+            m["offset_s"] += EPOCH_UTC_S
+    bfile = w.rel / f"drive.{'bag' if w.fmt == 'rosbag' else 'mcap'}"
+    if w.fmt == "rosbag":
+        write_rosbag1(w.out / bfile, w.streams, log_delay_s=0.003, compression="bz2")
     else:
-        laptop = _Clock(start_s=t_laptop, drift_ppm=laptop_drift_ppm)
-        lat_v = 0.008
-        # the Xsens samples on its own clock; the ROS driver stamps them with the laptop's receive time
-        clk_x = _Clock(start_s=float(rng.uniform(200.0, 4000.0)), drift_ppm=float(rng.uniform(-15, 15)))
-        _, T_v = _sample_times(clk_x, T0, T1, d.ros_vehicle_rate_hz, rng)
-        acc, gyr, quat = _vehicle_samples(
-            dr, T_v, vehicle_from_mtig=vehicle_from_mtig, acc_bias=acc_bias, gyr_bias=gyr_bias, rng=rng,
-            rate_hz=d.ros_vehicle_rate_hz,
-        )  # fmt: skip
-        stamp_v = laptop.tau(T_v) + lat_v + rng.normal(0.0, 0.001, T_v.size)
-        stamp_v = np.maximum.accumulate(stamp_v) + 1e-7 * np.arange(T_v.size)
-        vs = _stream(
-            "/vehicle/imu",
-            stamp_v,
-            epoch_ns=EPOCH_UTC_NS,
-            acc=acc,
-            gyr=gyr,
-            quat=quat,
-            reference_frame="ENU",
-            frame_id="mtig",
-        )
-        streams: dict[str, Stream] = {"/vehicle/imu": vs}
-        # vehicle timeline: the laptop clock (stamps) minus the latency; offsets below are relative to it
-        clk_v = _Clock(start_s=t_laptop + lat_v, drift_ppm=laptop_drift_ppm)
-        info["vehicle_clock"] = clk_v
-        tau_first = float(stamp_v[0])
-
-    # ------------------------------------------------------------------ heads
-    for role in ("driver", "passenger"):
-        head = heads[role]
-        # boresighted when the logger starts: yaw ≈ 0 with the head looking along the car's heading
-        heading0 = math.degrees(float(dr.yaw_world[0]))
-        boresight = float(rng.normal(0.0, 3.0))
-        yaw_ref = (heading0 - 90.0 if fmt == "text" else heading0) + boresight
-        yaw_drift = float(rng.uniform(-0.5, 0.5))
-        info["errors"][f"head_orientation.{role}"] = {
-            "yaw_reference_deg": yaw_ref,
-            "yaw_drift_deg_per_min": yaw_drift,
-        }
-        if fmt == "text":
-            clk = _Clock(
-                start_s=round(float(rng.uniform(0.5, 20.0)), 4), drift_ppm=float(rng.uniform(-60, 60))
-            )
-            a0, a1 = T0 + float(rng.uniform(0.2, 0.8)), T1 - float(rng.uniform(0.1, 0.4))
-            tau, T_h = _sample_times(
-                clk, a0, a1, d.head_orientation_rate_hz, rng, jitter_s=3e-4, quantum_s=1e-3
-            )
-            q, _w = _ic3_samples(
-                head,
-                T,
-                T_h,
-                mount=mount_h[role],
-                yaw_ref_deg=yaw_ref,
-                yaw_drift_deg_min=yaw_drift,
-                rng=rng,
-                frd=True,
-            )
-            lost = _drop(tau.size, rng, singles=int(rng.integers(0, 4)))
-            keep = np.setdiff1d(np.arange(tau.size), lost)
-            hs = _stream(f"ic3_{role}", tau[keep], quat=q[keep], reference_frame="NED", sensor_axes="FRD")
-            f = rel / f"ic3_{role}.csv"
-            write_columns_csv(out / f, hs, "intersense_ic3", decimals=2)
-            info["files"].append(str(f))
-            info["lost"][f"head_orientation.{role}"] = {
-                "count": int(lost.size),
-                "device_times_s": tau[lost].tolist(),
-            }
-            info["clocks"][f"head_orientation.{role}"] = _mapping(clk, clk_v, float(tau[keep[0]]))
-            info[f"ic3_{role}_file"] = str(f)
-        else:
-            lat_h = float(rng.uniform(0.02, 0.035))
-            clk_i = _Clock(start_s=float(rng.uniform(0.5, 20.0)), drift_ppm=float(rng.uniform(-60, 60)))
-            a0, a1 = T0 + float(rng.uniform(0.2, 0.8)), T1 - float(rng.uniform(0.1, 0.4))
-            _, T_h = _sample_times(clk_i, a0, a1, d.ros_head_rate_hz, rng)
-            q, w = _ic3_samples(
-                head,
-                T,
-                T_h,
-                mount=mount_h[role],
-                yaw_ref_deg=yaw_ref,
-                yaw_drift_deg_min=yaw_drift,
-                rng=rng,
-                frd=False,
-            )
-            laptop = _Clock(start_s=t_laptop, drift_ppm=laptop_drift_ppm)
-            stamp = laptop.tau(T_h) + lat_h + rng.normal(0.0, 0.003, T_h.size)
-            stamp = np.maximum.accumulate(stamp) + 1e-7 * np.arange(T_h.size)
-            topic = f"/{role}/head/imu"
-            streams[topic] = _stream(
-                topic,
-                stamp,
-                epoch_ns=EPOCH_UTC_NS,
-                quat=q,
-                gyr=w,
-                reference_frame="ENU",
-                frame_id=f"ic3_{role}",
-            )
-            clk_stamp = _Clock(start_s=t_laptop + lat_h, drift_ppm=laptop_drift_ppm)
-            tau0 = float(stamp[0])
-            info["clocks"][f"head_orientation.{role}"] = _mapping(clk_stamp, clk_v, tau0)
-            info["clocks"][f"head_orientation.{role}"]["tau0_s"] = tau0 + EPOCH_UTC_S
-            info["clocks"][f"head_orientation.{role}"]["note"] = "laptop receive stamps; jitter 3 ms"
-        # head accelerometer (always its own logger and clock)
-        clk_a = _Clock(start_s=float(rng.uniform(30.0, 900.0)), drift_ppm=float(rng.uniform(-120, 120)))
-        a0, a1 = T0 + float(rng.uniform(0.2, 1.0)), T1 - float(rng.uniform(0.1, 0.5))
-        tau_a, T_a = _sample_times(clk_a, a0, a1, d.head_acc_rate_hz, rng, quantum_s=1e-3)
-        f_head = _interp_vec(T_a, T, head.f_cap)
-        bias = rng.normal(0.0, 0.08, 3)
-        acc = mount_a[role].inv().apply(f_head) + bias + rng.normal(0.0, 0.25, (T_a.size, 3))
-        lost = _drop(tau_a.size, rng, singles=2, burst=int(rng.integers(8, 20)))
-        keep = np.setdiff1d(np.arange(tau_a.size), lost)
-        hs = _stream(f"waa_{role}", tau_a[keep], acc=acc[keep])
-        f = rel / f"waa_{role}.csv"
-        cmap = _waa_map()
-        atomic_write_text(out / (str(f) + ".columns.toml"), cmap)
-        import tomllib
-
-        write_columns_csv(out / f, hs, tomllib.loads(cmap), decimals=2)
-        info["files"].extend([str(f), str(f) + ".columns.toml"])
-        info["lost"][f"head_acc.{role}"] = {"count": int(lost.size), "device_times_s": tau_a[lost].tolist()}
-        info["clocks"][f"head_acc.{role}"] = _mapping(clk_a, clk_v, float(tau_a[keep[0]]))
-        info["errors"][f"head_acc.{role}"] = {"acc_bias_m_s2": bias.tolist(), "noise_m_s2": 0.25}
-        info[f"waa_{role}_file"] = str(f)
-
-    if fmt != "text":
-        # the ROS stamps count from EPOCH_UTC_NS: devices on their own clocks map onto that absolute timeline
-        for key, m in info["clocks"].items():
-            if key.startswith("head_acc."):
-                m["offset_s"] += EPOCH_UTC_S
-        ext = "bag" if fmt == "rosbag" else "mcap"
-        bfile = rel / f"drive.{ext}"
-        if fmt == "rosbag":
-            write_rosbag1(out / bfile, streams, log_delay_s=0.003, compression="bz2")
-        else:
-            write_mcap(out / bfile, streams, encoding="json", log_delay_s=0.003, compression="zstd")
-        info["files"].append(str(bfile))
-        info["vehicle_file"] = str(bfile)
-        info["vehicle_load"] = {"stream": "/vehicle/imu"}
-        info["binary_file"] = str(bfile)
-    info["vehicle_first_tau_s"] = tau_first
-    return info
+        write_mcap(w.out / bfile, w.streams, encoding="json", log_delay_s=0.003, compression="zstd")
+    w.info.vehicle_file = w.info.binary_file = w.add_file(bfile)
+    w.info.vehicle_stream = "/vehicle/imu"
 
 
 # ================================================================================ truth metrics
@@ -1433,7 +1530,7 @@ def _manifest_drive(
     driver: str,
     passenger: str,
     fmt: str,
-    info: Mapping[str, Any],
+    info: _DriveInfo,
     windows: Sequence[Mapping[str, Any]],
     stills: Sequence[Mapping[str, Any]],
     ratings: str | None = None,
@@ -1459,7 +1556,7 @@ def _manifest_drive(
         "",
         "[drives.vehicle_imu]",
         'sensor = "mtig"',
-        f"file = {_toml_str(Path(info['vehicle_file']).as_posix())}",
+        f"file = {_toml_str(Path(info.vehicle_file).as_posix())}",
     ]
     if fmt != "text":
         lines += [f"format = {_toml_str(fmt)}", 'stream = "/vehicle/imu"']
@@ -1468,12 +1565,12 @@ def _manifest_drive(
         if fmt == "text":
             lines += [
                 f'sensor = "ic3_{role}"',
-                f"file = {_toml_str(Path(info[f'ic3_{role}_file']).as_posix())}",
+                f"file = {_toml_str(Path(info.ic3_files[role]).as_posix())}",
             ]
         else:
             lines += [
                 f'sensor = "ic3_ros_{role}"',
-                f"file = {_toml_str(Path(info['binary_file']).as_posix())}",
+                f"file = {_toml_str(Path(info.binary_file).as_posix())}",
                 f"format = {_toml_str(fmt)}",
                 f'stream = "/{role}/head/imu"',
             ]
@@ -1482,7 +1579,7 @@ def _manifest_drive(
             "",
             f"[drives.head_acc.{role}]",
             f'sensor = "waa_{role}"',
-            f"file = {_toml_str(Path(info[f'waa_{role}_file']).as_posix())}",
+            f"file = {_toml_str(Path(info.waa_files[role]).as_posix())}",
         ]
     lines += ["", "[drives.segmentation]"]
     if fmt == "text":

@@ -632,10 +632,6 @@ def make_sample_session(
         windows, head behaviours, per-run and per-drive true metrics), with ``files`` listing every
         written path relative to ``out_dir``; every float exactly as in the file (NaN as ``None``).
     """
-    from scipy.spatial.transform import Rotation
-
-    from msdata.io import load_stream
-
     d = design or SampleDesign()
     if d.n_participants < 2:
         raise ParameterError(
@@ -643,19 +639,92 @@ def make_sample_session(
                 "too few participants", field="n_participants", expected="≥ 2", found=repr(d.n_participants)
             )
         )
-    out = Path(out_dir)
+    s = _start_session(Path(out_dir), d, seed, signals)
+    for pi, (driver, passenger) in enumerate(s.pairings(), start=1):
+        for plan in _pairing_drives(s, pi, driver, passenger):
+            _make_drive(s, plan)
+    return _finish_session(s)
+
+
+@dataclass
+class _Session:
+    """The session being generated: the folder, design and seed, the random streams (the MISC ratings
+    have their own, so that the recordings do not depend on them), the participants, the vehicle IMU,
+    the ROS laptop's clock, and what has been written so far (files, truth.json's drives, the
+    manifest's ``[[drives]]``, the truth signals if asked for)."""
+
+    out: Path
+    d: SampleDesign
+    seed: int
+    rng: np.random.Generator
+    rng_misc: np.random.Generator
+    pids: list[str]
+    behaviours: dict[str, dict[str, HeadBehaviour]]
+    ages: dict[str, int]
+    misc: dict[str, dict[str, Any]]
+    rig: _Rig
+    laptop_drift_ppm: float
+    signals: dict[str, dict[str, TruthSignals]] | None
+    t_laptop: float = 0.0  # laptop seconds since EPOCH_UTC_NS at the start of the next drive
+    files: list[str] = field(default_factory=list)
+    truth_drives: dict[str, Any] = field(default_factory=dict)
+    manifest_drives: list[str] = field(default_factory=list)
+
+    def pairings(self) -> list[tuple[str, str]]:
+        """(driver, passenger) per pairing: P_i drives P_(i+1), the last drives the first."""
+        return [(p, self.pids[(i + 1) % len(self.pids)]) for i, p in enumerate(self.pids)]
+
+
+@dataclass(frozen=True)
+class _DrivePlan:
+    """One drive to generate: its id, occupants, condition (name, speed m/s, pylon gap m), runs, and how
+    it is recorded (``text``, ``rosbag`` or ``mcap``)."""
+
+    drive_id: str
+    driver: str
+    passenger: str
+    condition: str
+    speed: float
+    gap: float
+    runs: list[int]
+    fmt: str
+
+    def occupants(self) -> tuple[tuple[str, str], tuple[str, str]]:
+        """(role, participant) of the driver and the passenger."""
+        return (("driver", self.driver), ("passenger", self.passenger))
+
+
+@dataclass(frozen=True)
+class _Recorded:
+    """A drive simulated and written: its plan, truth, folder (relative) and files, and the drive on the
+    vehicle timeline (seconds since the first sample of the vehicle stream as msdata reads it): the
+    vehicle stream's epoch, the truth signals per role, the run windows and the still periods."""
+
+    plan: _DrivePlan
+    dr: _Drive
+    heads: dict[str, _Head]
+    rel: Path
+    info: _DriveInfo
+    epoch_ns: int
+    sigs: dict[str, TruthSignals]
+    windows: list[dict[str, Any]]
+    stills: list[dict[str, float]]
+
+
+def _start_session(
+    out: Path, d: SampleDesign, seed: int, signals: dict[str, dict[str, TruthSignals]] | None
+) -> _Session:
+    """The folder, the random streams, the participants (head behaviours, ages, MISC parameters) and the
+    session's fixed mountings: the Xsens on the console, rotated −90° about z, with an unknown tilt."""
+    from scipy.spatial.transform import Rotation
+
     out.mkdir(parents=True, exist_ok=True)
     rng = np.random.default_rng(seed)
     pids = [f"P{i + 1:02d}" for i in range(d.n_participants)]
     behaviours = {p: {role: draw_head_behaviour(role, rng) for role in ("driver", "passenger")} for p in pids}
     ages = {p: int(rng.integers(22, 25)) for p in pids}
-    # the MISC ratings have their own random stream, so that the recordings do not depend on them
     rng_misc = np.random.default_rng([seed, 16])
     misc = {p: draw_misc_participant(rng_misc) for p in pids}
-    files: list[str] = []
-    truth_drives: dict[str, Any] = {}
-    manifest_drives: list[str] = []
-    # physical mountings (fixed for the session): the Xsens on the console, rotated −90° about z
     mtig_nominal = Rotation.from_euler("z", -90.0, degrees=True)
     mtig_tilt = Rotation.from_euler("xyz", rng.normal(0.0, 1.2, 3), degrees=True)
     rig = _Rig(
@@ -664,156 +733,199 @@ def make_sample_session(
         acc_bias=rng.normal(0.0, 0.03, 3),
         gyr_bias=rng.normal(0.0, 0.002, 3),
     )
-    laptop_drift_ppm = float(rng.uniform(-20, 20))
-    t_laptop = 0.0  # laptop seconds since EPOCH_UTC_NS at the start of the next drive
+    return _Session(
+        out=out, d=d, seed=seed, rng=rng, rng_misc=rng_misc, pids=pids, behaviours=behaviours, ages=ages,
+        misc=misc, rig=rig, laptop_drift_ppm=float(rng.uniform(-20, 20)), signals=signals,
+    )  # fmt: skip
 
-    pairings = [(pids[i], pids[(i + 1) % len(pids)]) for i in range(len(pids))]
-    for pi, (driver, passenger) in enumerate(pairings, start=1):
-        cond_order = list(d.conditions)
-        if rng.uniform() < 0.5:
-            cond_order.reverse()
-        for cname, speed, gap in cond_order:
-            runs = list(range(1, d.runs_per_condition + 1))
-            special: dict[int, str] = {}
-            for fmt, (sp, sc, sr) in (("rosbag", d.rosbag_run), ("mcap", d.mcap_run)):
-                if sp == pi and sc == cname and sr in runs:
-                    special[sr] = fmt
-            groups: list[tuple[list[int], str]] = []
-            # keep the time order: runs before a binary run, the binary run, runs after it
-            cur: list[int] = []
-            for r in runs:
-                if r in special:
-                    if cur:
-                        groups.append((cur, "text"))
-                        cur = []
-                    groups.append(([r], special[r]))
-                else:
-                    cur.append(r)
+
+def _pairing_drives(s: _Session, pairing: int, driver: str, passenger: str) -> list[_DrivePlan]:
+    """The drives of one pairing (numbered from 1): the conditions in a random order, each one drive, or
+    several when a run of it is recorded through ROS."""
+    cond_order = list(s.d.conditions)
+    if s.rng.uniform() < 0.5:
+        cond_order.reverse()
+    plans = []
+    for cname, speed, gap in cond_order:
+        groups = _recording_groups(s.d, pairing, cname)
+        for runs, fmt in groups:
+            if fmt == "text" and len(groups) == 1:
+                drive_id = f"{driver}-{cname}"
+            elif len(runs) == 1:
+                drive_id = f"{driver}-{cname}-run{runs[0]}"
+            else:
+                drive_id = f"{driver}-{cname}-runs{runs[0]}-{runs[-1]}"
+            plans.append(_DrivePlan(drive_id, driver, passenger, cname, speed, gap, runs, fmt))
+    return plans
+
+
+def _recording_groups(d: SampleDesign, pairing: int, condition: str) -> list[tuple[list[int], str]]:
+    """The runs of a condition as recordings, in time order: the runs before a ROS run (text files), the
+    ROS run (``rosbag`` / ``mcap``), the runs after it."""
+    runs = list(range(1, d.runs_per_condition + 1))
+    special: dict[int, str] = {}
+    for fmt, (sp, sc, sr) in (("rosbag", d.rosbag_run), ("mcap", d.mcap_run)):
+        if sp == pairing and sc == condition and sr in runs:
+            special[sr] = fmt
+    groups: list[tuple[list[int], str]] = []
+    cur: list[int] = []
+    for r in runs:
+        if r in special:
             if cur:
                 groups.append((cur, "text"))
-            for run_list, fmt in groups:
-                drive_id = (
-                    f"{driver}-{cname}"
-                    if fmt == "text" and len(groups) == 1
-                    else (
-                        f"{driver}-{cname}-run{run_list[0]}"
-                        if len(run_list) == 1
-                        else f"{driver}-{cname}-runs{run_list[0]}-{run_list[-1]}"
-                    )
-                )
-                dr = _simulate_drive(speed, gap, run_list, d.n_pylons, rng, hard=(cname == "hard"))
-                heads = {
-                    role: _simulate_head(
-                        dr,
-                        role,
-                        behaviours[who][role],
-                        rng,
-                        bracing=PASSENGER_BRACING_HARD if cname == "hard" else 0.0,
-                    )
-                    for role, who in (("driver", driver), ("passenger", passenger))
-                }
-                rel = Path("raw") / drive_id
-                (out / rel).mkdir(parents=True, exist_ok=True)
-                T = dr.t
-                T_end = float(T[-1])
-                info = _write_drive(
-                    out, rel, fmt=fmt, d=d, dr=dr, heads=heads, rng=rng, rig=rig,
-                    laptop=_Clock(start_s=t_laptop, drift_ppm=laptop_drift_ppm),
-                )  # fmt: skip
-                t_laptop += T_end + float(rng.uniform(60.0, 240.0))
-                files.extend(info.files)
-                # vehicle timeline: seconds since the first sample of the vehicle stream as read by msdata
-                vstream = load_stream(out / info.vehicle_file, stream=info.vehicle_stream)
-                t_first_tau = info.vehicle_first_tau_s  # = vstream.start_ns on the clock's own zero
-                clk_v = info.vehicle_clock
-                # t_v = τ_v(T) − τ_v(first sample) = (start − τ_first) + (1 + drift)·T
-                sigs = {
-                    role: _truth_signals(
-                        dr,
-                        heads[role],
-                        vehicle_offset_s=clk_v.start_s - t_first_tau,
-                        vehicle_scale=1.0 + 1e-6 * clk_v.drift_ppm,
-                    )
-                    for role in heads
-                }
-                tv = sigs["driver"].to_vehicle_time
-                windows = [
-                    {"run": r["run"], "start_s": float(tv(r["T_start"])), "end_s": float(tv(r["T_end"]))}
-                    for r in dr.runs
-                ]
-                stills = [{"start_s": float(tv(a)), "end_s": float(tv(b))} for a, b in dr.stills]
-                run_truth, drive_truth = _truth_metrics(
-                    dr,
-                    heads,
-                    sigs,
-                    driver=driver,
-                    passenger=passenger,
-                    speed=speed,
-                    gap=gap,
-                    behaviours=behaviours,
-                )
-                if signals is not None:
-                    signals[drive_id] = sigs
-                span = (drive_truth[0]["start_s"], drive_truth[0]["end_s"])
-                ratings_text, misc_truth = ratings_of_drive(
-                    sigs, {"driver": driver, "passenger": passenger}, misc, span, rng_misc,
-                    fmt=fmt, epoch_ns=vstream.epoch_ns, rest_s=TRUTH_REST_S,
-                )  # fmt: skip
-                ratings_file = (rel / "ratings.csv").as_posix()
-                atomic_write_text(out / ratings_file, ratings_text)
-                files.append(ratings_file)
-                truth_drives[drive_id] = {
-                    "condition": cname,
-                    "runs": run_list,
-                    "driver": driver,
-                    "passenger": passenger,
-                    "format": fmt,
-                    "speed_nominal_m_s": speed,
-                    "gap_m": gap,
-                    "lat_freq_nominal_hz": speed / (2 * gap),
-                    "vehicle_file": info.vehicle_file,
-                    "vehicle_epoch_ns": vstream.epoch_ns,
-                    "run_windows_s": windows,
-                    "still_windows_s": stills,
-                    "runs_detail": [{k: v for k, v in r.items() if not k.startswith("T_")} for r in dr.runs],
-                    "clocks": info.clocks,
-                    "mountings": info.mountings,
-                    "sensor_errors": info.errors,
-                    "lost_samples": info.lost,
-                    "run_metrics": run_truth,
-                    "drive_metrics": drive_truth,
-                    "head_run_gains_deg_per_m_s2": {
-                        role: {str(k): v for k, v in heads[role].run_gains.items()} for role in heads
-                    },
-                    "misc_ratings": {"file": ratings_file, **misc_truth},
-                }
-                manifest_drives.append(
-                    _manifest_drive(
-                        drive_id,
-                        cond=cname,
-                        runs=run_list,
-                        driver=driver,
-                        passenger=passenger,
-                        fmt=fmt,
-                        info=info,
-                        windows=windows,
-                        stills=stills,
-                        ratings=ratings_file,
-                    )
-                )
+                cur = []
+            groups.append(([r], special[r]))
+        else:
+            cur.append(r)
+    if cur:
+        groups.append((cur, "text"))
+    return groups
 
-    manifest = _manifest(d, pids, ages, manifest_drives)
-    atomic_write_text(out / "session.toml", manifest)
-    files.append("session.toml")
-    truth = {
+
+def _make_drive(s: _Session, plan: _DrivePlan) -> None:
+    """Simulate and write one drive, its true metrics and ratings; its truth.json and manifest entries."""
+    rec = _record_drive(s, plan)
+    run_truth, drive_truth = _truth_metrics(
+        rec.dr,
+        rec.heads,
+        rec.sigs,
+        driver=plan.driver,
+        passenger=plan.passenger,
+        speed=plan.speed,
+        gap=plan.gap,
+        behaviours=s.behaviours,
+    )
+    if s.signals is not None:
+        s.signals[plan.drive_id] = rec.sigs
+    ratings = _write_ratings(s, rec, span=(drive_truth[0]["start_s"], drive_truth[0]["end_s"]))
+    s.truth_drives[plan.drive_id] = _drive_truth(rec, run_truth, drive_truth, ratings)
+    s.manifest_drives.append(_manifest_drive(rec, ratings=ratings["file"]))
+
+
+def _record_drive(s: _Session, plan: _DrivePlan) -> _Recorded:
+    """The drive's truth (vehicle, both heads) and its recordings; the laptop clock moves on to the
+    next drive (1–4 minutes later)."""
+    hard = plan.condition == "hard"
+    dr = _simulate_drive(plan.speed, plan.gap, plan.runs, s.d.n_pylons, s.rng, hard=hard)
+    heads = {
+        role: _simulate_head(
+            dr, role, s.behaviours[who][role], s.rng, bracing=PASSENGER_BRACING_HARD if hard else 0.0
+        )
+        for role, who in plan.occupants()
+    }
+    rel = Path("raw") / plan.drive_id
+    (s.out / rel).mkdir(parents=True, exist_ok=True)
+    info = _write_drive(
+        s.out, rel, fmt=plan.fmt, d=s.d, dr=dr, heads=heads, rng=s.rng, rig=s.rig,
+        laptop=_Clock(start_s=s.t_laptop, drift_ppm=s.laptop_drift_ppm),
+    )  # fmt: skip
+    s.t_laptop += float(dr.t[-1]) + float(s.rng.uniform(60.0, 240.0))
+    s.files.extend(info.files)
+    return _on_vehicle_timeline(s.out, plan, dr, heads, rel, info)
+
+
+def _on_vehicle_timeline(
+    out: Path, plan: _DrivePlan, dr: _Drive, heads: dict[str, _Head], rel: Path, info: _DriveInfo
+) -> _Recorded:
+    """The drive on the vehicle timeline, seconds since the first sample of the vehicle stream as msdata
+    reads it: t_v = τ_v(T) − τ_v(first sample) = (start − τ_first) + (1 + drift)·T."""
+    from msdata.io import load_stream
+
+    vstream = load_stream(out / info.vehicle_file, stream=info.vehicle_stream)
+    clk_v = info.vehicle_clock
+    sigs = {
+        role: _truth_signals(
+            dr,
+            heads[role],
+            vehicle_offset_s=clk_v.start_s - info.vehicle_first_tau_s,  # = vstream.start_ns on τ's zero
+            vehicle_scale=1.0 + 1e-6 * clk_v.drift_ppm,
+        )
+        for role in heads
+    }
+    tv = sigs["driver"].to_vehicle_time
+    windows = [
+        {"run": r["run"], "start_s": float(tv(r["T_start"])), "end_s": float(tv(r["T_end"]))} for r in dr.runs
+    ]
+    stills = [{"start_s": float(tv(a)), "end_s": float(tv(b))} for a, b in dr.stills]
+    return _Recorded(plan, dr, heads, rel, info, vstream.epoch_ns, sigs, windows, stills)
+
+
+def _write_ratings(s: _Session, rec: _Recorded, span: tuple[float, float]) -> dict[str, Any]:
+    """Both occupants' MISC ratings of the drive (``span``: the drive MSI's start and end on the vehicle
+    timeline); returns truth.json's ``misc_ratings``."""
+    plan = rec.plan
+    ratings_text, misc_truth = ratings_of_drive(
+        rec.sigs, dict(plan.occupants()), s.misc, span, s.rng_misc,
+        fmt=plan.fmt, epoch_ns=rec.epoch_ns, rest_s=TRUTH_REST_S,
+    )  # fmt: skip
+    ratings_file = (rec.rel / "ratings.csv").as_posix()
+    atomic_write_text(s.out / ratings_file, ratings_text)
+    s.files.append(ratings_file)
+    return {"file": ratings_file, **misc_truth}
+
+
+def _drive_truth(
+    rec: _Recorded,
+    run_truth: list[dict[str, Any]],
+    drive_truth: list[dict[str, Any]],
+    misc_ratings: dict[str, Any],
+) -> dict[str, Any]:
+    """truth.json's entry of one drive."""
+    plan, info = rec.plan, rec.info
+    return {
+        "condition": plan.condition,
+        "runs": plan.runs,
+        "driver": plan.driver,
+        "passenger": plan.passenger,
+        "format": plan.fmt,
+        "speed_nominal_m_s": plan.speed,
+        "gap_m": plan.gap,
+        "lat_freq_nominal_hz": plan.speed / (2 * plan.gap),
+        "vehicle_file": info.vehicle_file,
+        "vehicle_epoch_ns": rec.epoch_ns,
+        "run_windows_s": rec.windows,
+        "still_windows_s": rec.stills,
+        "runs_detail": [{k: v for k, v in r.items() if not k.startswith("T_")} for r in rec.dr.runs],
+        "clocks": info.clocks,
+        "mountings": info.mountings,
+        "sensor_errors": info.errors,
+        "lost_samples": info.lost,
+        "run_metrics": run_truth,
+        "drive_metrics": drive_truth,
+        "head_run_gains_deg_per_m_s2": {
+            role: {str(k): v for k, v in head.run_gains.items()} for role, head in rec.heads.items()
+        },
+        "misc_ratings": misc_ratings,
+    }
+
+
+def _finish_session(s: _Session) -> dict[str, Any]:
+    """The manifest, truth.json and the README; returns the truth (with ``files``)."""
+    atomic_write_text(s.out / "session.toml", _manifest(s.d, s.pids, s.ages, s.manifest_drives))
+    s.files.append("session.toml")
+    truth = _jsonable(_session_truth(s))
+    s.files.extend(["truth.json", "README.md"])
+    truth["files"] = sorted(set(s.files))
+    atomic_write_text(
+        s.out / "README.md", _readme(s.d, s.seed, truth["drives"], list(truth), truth["participants"])
+    )
+    atomic_write_text(s.out / "truth.json", _dump_json(truth))
+    return truth
+
+
+def _session_truth(s: _Session) -> dict[str, Any]:
+    """truth.json (before ``files``): the conventions, the design, the participants, the vehicle IMU's
+    mounting and biases, the drives."""
+    d, rig = s.d, s.rig
+    return {
         "generator": "msdata.simulate.sample_session.make_sample_session",
-        "seed": seed,
+        "seed": s.seed,
         "conventions": {**TRUTH_CONVENTIONS, "gravity_m_s2": G_LOCAL_M_S2},
         "design": {
             "n_participants": d.n_participants,
             "runs_per_condition": d.runs_per_condition,
             "n_pylons": d.n_pylons,
-            "conditions": {c: {"speed_m_s": s, "gap_m": g} for c, s, g in d.conditions},
+            "conditions": {c: {"speed_m_s": sp, "gap_m": g} for c, sp, g in d.conditions},
             "rates_hz": {
                 "vehicle_imu": d.vehicle_rate_hz,
                 "head_orientation": d.head_orientation_rate_hz,
@@ -823,25 +935,17 @@ def make_sample_session(
             },
         },
         "participants": {
-            p: {"age": ages[p], **{r: behaviours[p][r].to_dict() for r in behaviours[p]}, "misc": misc[p]}
-            for p in pids
+            p: {"age": s.ages[p], **{r: b.to_dict() for r, b in s.behaviours[p].items()}, "misc": s.misc[p]}
+            for p in s.pids
         },
         "vehicle_imu_mounting": {
-            "nominal_quat_wxyz": _quat_wxyz(mtig_nominal),
+            "nominal_quat_wxyz": _quat_wxyz(rig.nominal),
             "true_quat_wxyz": _quat_wxyz(rig.vehicle_from_mtig),
             "acc_bias_m_s2": rig.acc_bias.tolist(),
             "gyr_bias_rad_s": rig.gyr_bias.tolist(),
         },
-        "drives": truth_drives,
+        "drives": s.truth_drives,
     }
-    truth = _jsonable(truth)
-    files.extend(["truth.json", "README.md"])
-    truth["files"] = sorted(set(files))
-    atomic_write_text(
-        out / "README.md", _readme(d, seed, truth["drives"], list(truth), truth["participants"])
-    )
-    atomic_write_text(out / "truth.json", _dump_json(truth))
-    return truth
 
 
 # ================================================================================ writing a drive
@@ -1522,19 +1626,15 @@ def _toml_str(s: str) -> str:
     return json.dumps(s, ensure_ascii=False)
 
 
-def _manifest_drive(
-    drive_id: str,
-    *,
-    cond: str,
-    runs: Sequence[int],
-    driver: str,
-    passenger: str,
-    fmt: str,
-    info: _DriveInfo,
-    windows: Sequence[Mapping[str, Any]],
-    stills: Sequence[Mapping[str, Any]],
-    ratings: str | None = None,
-) -> str:
+def _manifest_drive(rec: _Recorded, *, ratings: str | None = None) -> str:
+    plan, info, windows, stills, fmt = rec.plan, rec.info, rec.windows, rec.stills, rec.plan.fmt
+    drive_id, cond, runs, driver, passenger = (
+        plan.drive_id,
+        plan.condition,
+        plan.runs,
+        plan.driver,
+        plan.passenger,
+    )
     lines = [
         "[[drives]]",
         f"id = {_toml_str(drive_id)}",

@@ -1627,50 +1627,52 @@ def _toml_str(s: str) -> str:
 
 
 def _manifest_drive(rec: _Recorded, *, ratings: str | None = None) -> str:
-    plan, info, windows, stills, fmt = rec.plan, rec.info, rec.windows, rec.stills, rec.plan.fmt
-    drive_id, cond, runs, driver, passenger = (
-        plan.drive_id,
-        plan.condition,
-        plan.runs,
-        plan.driver,
-        plan.passenger,
+    """The manifest's ``[[drives]]`` entry of one drive (its ratings file, if any)."""
+    lines = (
+        _drive_table(rec, ratings)
+        + _drive_sensors(rec)
+        + ["", "[drives.segmentation]", _drive_segmentation(rec)]
     )
+    return "\n".join(lines) + "\n"
+
+
+def _drive_table(rec: _Recorded, ratings: str | None) -> list[str]:
+    """The ``[[drives]]`` table: id, condition, runs, occupants, ratings; for a ROS drive a note and its
+    first still period, declared."""
+    plan = rec.plan
     lines = [
         "[[drives]]",
-        f"id = {_toml_str(drive_id)}",
-        f"condition = {_toml_str(cond)}",
-        f"runs = [{', '.join(str(r) for r in runs)}]",
-        f"driver = {_toml_str(driver)}",
-        f"passenger = {_toml_str(passenger)}",
+        f"id = {_toml_str(plan.drive_id)}",
+        f"condition = {_toml_str(plan.condition)}",
+        f"runs = [{', '.join(str(r) for r in plan.runs)}]",
+        f"driver = {_toml_str(plan.driver)}",
+        f"passenger = {_toml_str(plan.passenger)}",
     ]
     if ratings is not None:
         lines.append(f"ratings = {_toml_str(ratings)}")
-    if fmt != "text":
-        lines.append(
-            "notes = "
-            + _toml_str(f"recorded with the ROS logger ({fmt}); head accelerometers on their own loggers")
-        )
-        st0, st1 = _toml_float(stills[0]["start_s"]), _toml_float(stills[0]["end_s"])
+    if plan.fmt != "text":
+        note = f"recorded with the ROS logger ({plan.fmt}); head accelerometers on their own loggers"
+        lines.append(f"notes = {_toml_str(note)}")
+        st0, st1 = _toml_float(rec.stills[0]["start_s"]), _toml_float(rec.stills[0]["end_s"])
         lines.append(f"still = {{ start_s = {st0}, end_s = {st1} }}")
-    lines += [
-        "",
-        "[drives.vehicle_imu]",
-        'sensor = "mtig"',
-        f"file = {_toml_str(Path(info.vehicle_file).as_posix())}",
-    ]
+    return lines
+
+
+def _drive_sensors(rec: _Recorded) -> list[str]:
+    """The drive's sensor tables: the vehicle IMU, the head orientation sensors (their own files, or
+    topics of the ROS recording), the head accelerometers."""
+    fmt, info = rec.plan.fmt, rec.info
+    lines = ["", "[drives.vehicle_imu]", 'sensor = "mtig"', f"file = {_toml_path(info.vehicle_file)}"]
     if fmt != "text":
         lines += [f"format = {_toml_str(fmt)}", 'stream = "/vehicle/imu"']
     for role in ("driver", "passenger"):
         lines += ["", f"[drives.head_orientation.{role}]"]
         if fmt == "text":
-            lines += [
-                f'sensor = "ic3_{role}"',
-                f"file = {_toml_str(Path(info.ic3_files[role]).as_posix())}",
-            ]
+            lines += [f'sensor = "ic3_{role}"', f"file = {_toml_path(info.ic3_files[role])}"]
         else:
             lines += [
                 f'sensor = "ic3_ros_{role}"',
-                f"file = {_toml_str(Path(info.binary_file).as_posix())}",
+                f"file = {_toml_path(info.binary_file)}",
                 f"format = {_toml_str(fmt)}",
                 f'stream = "/{role}/head/imu"',
             ]
@@ -1679,22 +1681,41 @@ def _manifest_drive(rec: _Recorded, *, ratings: str | None = None) -> str:
             "",
             f"[drives.head_acc.{role}]",
             f'sensor = "waa_{role}"',
-            f"file = {_toml_str(Path(info.waa_files[role]).as_posix())}",
+            f"file = {_toml_path(info.waa_files[role])}",
         ]
-    lines += ["", "[drives.segmentation]"]
-    if fmt == "text":
-        lines.append('method = "auto"')
-    else:
-        wins = ", ".join(
-            f"{{ run = {w['run']}, start_s = {_toml_float(w['start_s'])}, "
-            f"end_s = {_toml_float(w['end_s'])} }}"
-            for w in windows
-        )
-        lines.append(f"windows = [{wins}]")
-    return "\n".join(lines) + "\n"
+    return lines
+
+
+def _drive_segmentation(rec: _Recorded) -> str:
+    """``[drives.segmentation]``: found automatically in the text drives, the true windows for ROS."""
+    if rec.plan.fmt == "text":
+        return 'method = "auto"'
+    wins = ", ".join(
+        f"{{ run = {w['run']}, start_s = {_toml_float(w['start_s'])}, end_s = {_toml_float(w['end_s'])} }}"
+        for w in rec.windows
+    )
+    return f"windows = [{wins}]"
+
+
+def _toml_path(path: str) -> str:
+    """A file path as a TOML string, with forward slashes."""
+    return _toml_str(Path(path).as_posix())
 
 
 def _manifest(d: SampleDesign, pids: Sequence[str], ages: Mapping[str, int], drives: Sequence[str]) -> str:
+    """The manifest ``session.toml``: the session and analysis, the sensors, the participants, the
+    drives (their ``[[drives]]`` entries)."""
+    sensors = (
+        [_ic3_sensor(d, role) for role in ("driver", "passenger")]
+        + [_ic3_ros_sensor(role) for role in ("driver", "passenger")]
+        + [_waa_sensor(d, role) for role in ("driver", "passenger")]
+    )
+    parts = [f'\n[[participants]]\nid = "{p}"\nage = {ages[p]}\nsex = "male"\n' for p in pids]
+    return _manifest_head(d) + "".join(sensors) + "".join(parts) + "\n" + "\n".join(drives)
+
+
+def _manifest_head(d: SampleDesign) -> str:
+    """The manifest's start: ``[session]``, ``[analysis]`` and the vehicle IMU's ``[[sensors]]``."""
     conds = ", ".join(f"{c} ({s * 3.6:.0f} km/h, {g:.0f} m)" for c, s, g in d.conditions)
     description = (
         f"Pylon slalom, {d.n_participants} participants, each once as driver and once as passenger; "
@@ -1706,7 +1727,7 @@ def _manifest(d: SampleDesign, pids: Sequence[str], ages: Mapping[str, int], dri
         f'{{ generator = "msdata.simulate.make_sample_session", site = {_toml_str(site)}, '
         f"vehicle = {_toml_str(vehicle)} }}"
     )
-    head = f"""# The bundled sample session of msdata: a simulated replica of the real-car experiment of
+    return f"""# The bundled sample session of msdata: a simulated replica of the real-car experiment of
 # Wada, Fujisawa & Doi (2018), Section 4. Generated by pipelines/make_sample_session.py
 # (msdata.simulate.make_sample_session); the true values are in truth.json. Reference: docs/session.md.
 schema = 1
@@ -1732,10 +1753,11 @@ kind = "vehicle_imu"
 format = "xsens"
 mounting = {{ euler_deg = [-90.0], sequence = "z" }}
 """
-    sensors = []
-    for role in ("driver", "passenger"):
-        sensors.append(
-            f"""
+
+
+def _ic3_sensor(d: SampleDesign, role: str) -> str:
+    """The ``[[sensors]]`` entry of a cap's InertiaCube3 as the lab logger writes it."""
+    return f"""
 # InertiaCube3 on the {role}'s cap, logged by the lab logger (TimeStamp s, Yaw/Pitch/Roll deg)
 [[sensors]]
 id = "ic3_{role}"
@@ -1748,10 +1770,11 @@ sensor_axes = "FRD"
 mounting = "estimate"
 clock = {{ method = "xcorr", signal = "yaw_rate", initial = "start", max_lag_s = 5.0 }}
 """
-        )
-    for role in ("driver", "passenger"):
-        sensors.append(
-            f"""
+
+
+def _ic3_ros_sensor(role: str) -> str:
+    """The ``[[sensors]]`` entry of a cap's InertiaCube3 published through ROS."""
+    return f"""
 # the same cap sensor published through ROS (ENU / FLU), laptop receive stamps
 [[sensors]]
 id = "ic3_ros_{role}"
@@ -1761,10 +1784,11 @@ sensor_axes = "FLU"
 mounting = "estimate"
 clock = {{ method = "xcorr", signal = "yaw_rate", initial = "shared", max_lag_s = 1.0 }}
 """
-        )
-    for role in ("driver", "passenger"):
-        sensors.append(
-            f"""
+
+
+def _waa_sensor(d: SampleDesign, role: str) -> str:
+    """The ``[[sensors]]`` entry of a cap's wireless accelerometer."""
+    return f"""
 # wireless accelerometer on the {role}'s cap: own clock (ms), column map in a sidecar file
 [[sensors]]
 id = "waa_{role}"
@@ -1774,9 +1798,6 @@ rate_hz = {d.head_acc_rate_hz:.1f}
 mounting = "estimate"
 clock = {{ method = "xcorr", signal = "acc", initial = "start", max_lag_s = 5.0 }}
 """
-        )
-    parts = [f'\n[[participants]]\nid = "{p}"\nage = {ages[p]}\nsex = "male"\n' for p in pids]
-    return head + "".join(sensors) + "".join(parts) + "\n" + "\n".join(drives)
 
 
 def _wrap(text: str, indent: str = "") -> str:

@@ -1819,32 +1819,21 @@ def _readme(
     top: Sequence[str],
     people: Mapping[str, Any] | None = None,
 ) -> str:
-    first = next(iter(drives.values()))
-    conventions = "\n".join(_wrap(f"`{k}`: {v}", "- ") for k, v in TRUTH_CONVENTIONS.items())
-    misc_rows = "\n".join(
-        f"| {p} | {v['misc']['params']['b_m_s2']:g} | {v['misc']['params']['K']:g} | "
-        f"{v['misc']['params']['beta1_s']:g} | {v['misc']['params']['beta2_s']:g} | "
-        f"{v['misc']['rating_noise_sd']:g} |"
-        for p, v in (people or {}).items()
-    )
-    fields = "\n\n".join(
-        [
-            _wrap(f"Top level: {_names(top)}."),
-            _wrap(f"Per drive (`drives.<id>`): {_names(first)}."),
-            _wrap(f"`run_metrics`, one row per run × role: {_names(first['run_metrics'][0])}.", "- ")
-            + "\n"
-            + _wrap(f"`drive_metrics`, one row per role: {_names(first['drive_metrics'][0])}.", "- "),
-        ]
-    )
+    """The sample's README: the folder, the design and drives, the MISC raters, truth.json's fields
+    and definitions (``top``: its top-level keys; ``people``: truth.json's participants)."""
+    return _readme_intro(d, seed, drives) + _readme_misc(people or {}) + _readme_truth(drives, top)
 
-    def kind(fmt: str) -> str:
-        return (
-            "Xsens .txt + IC3 .csv + accelerometer .csv" if fmt == "text" else f"{fmt} + accelerometer .csv"
-        )
 
+def _files_kind(fmt: str) -> str:
+    """The files of a drive recorded as ``fmt``, for the README's table."""
+    return "Xsens .txt + IC3 .csv + accelerometer .csv" if fmt == "text" else f"{fmt} + accelerometer .csv"
+
+
+def _readme_intro(d: SampleDesign, seed: int, drives: Mapping[str, Any]) -> str:
+    """The README's start: what the folder holds, how to regenerate it, the design, the drives."""
     rows = "\n".join(
         f"| `{k}` | {v['condition']} | {', '.join(str(r) for r in v['runs'])} | {v['driver']} | "
-        f"{v['passenger']} | {kind(v['format'])} |"
+        f"{v['passenger']} | {_files_kind(v['format'])} |"
         for k, v in drives.items()
     )
     conds = ", ".join(f"{c} ({sp * 3.6:.0f} km/h, {g:.0f} m)" for c, sp, g in d.conditions)
@@ -1875,7 +1864,18 @@ through {d.n_pylons} pylons. The car is right-hand drive (driver on the right). 
 | drive | condition | runs | driver | passenger | files |
 |---|---|---|---|---|---|
 {rows}
+"""
 
+
+def _readme_misc(people: Mapping[str, Any]) -> str:
+    """The README's MISC section: how the ratings come about, each participant's parameters."""
+    misc_rows = "\n".join(
+        f"| {p} | {v['misc']['params']['b_m_s2']:g} | {v['misc']['params']['K']:g} | "
+        f"{v['misc']['params']['beta1_s']:g} | {v['misc']['params']['beta2_s']:g} | "
+        f"{v['misc']['rating_noise_sd']:g} |"
+        for p, v in people.items()
+    )
+    return f"""
 ## MISC ratings
 
 Both occupants rate their MISC every minute, from a random moment 5–65 s after the drive's start
@@ -1893,7 +1893,23 @@ These participants are fictional and far faster and more susceptible than the pa
 integer ratings would all be 0. The ranges (b 0.4–0.9 m/s², K 30–70, β₁ 40–80 s, β₂ 12–30 s) make MISC
 peak at 2–9 about a minute after a drive and decay over minutes, so that minute ratings identify the
 four parameters (`msdata/simulate/sample_misc.py` explains the choice).
+"""
 
+
+def _readme_truth(drives: Mapping[str, Any], top: Sequence[str]) -> str:
+    """The README's truth.json section: its fields and definitions (TRUTH_CONVENTIONS)."""
+    first = next(iter(drives.values()))
+    fields = "\n\n".join(
+        [
+            _wrap(f"Top level: {_names(top)}."),
+            _wrap(f"Per drive (`drives.<id>`): {_names(first)}."),
+            _wrap(f"`run_metrics`, one row per run × role: {_names(first['run_metrics'][0])}.", "- ")
+            + "\n"
+            + _wrap(f"`drive_metrics`, one row per role: {_names(first['drive_metrics'][0])}.", "- "),
+        ]
+    )
+    conventions = "\n".join(_wrap(f"`{k}`: {v}", "- ") for k, v in TRUTH_CONVENTIONS.items())
+    return f"""
 ## truth.json
 
 {fields}

@@ -740,38 +740,15 @@ def simulate_vehicle(
     >>> bool(m.acc[:, 2].mean() > 9.7), m.gyr.shape[1]
     (True, 3)
     """
-    from scipy.integrate import solve_ivp
-
     _check_positive("speed_m_s", speed_m_s)
     _check_positive("duration_s", duration_s)
     _check_positive("rate_hz", rate_hz)
-    sensor = tuple(float(c) for c in sensor_position_m)
-    if len(sensor) != 3 or not all(math.isfinite(c) for c in sensor):
-        raise ParameterError(
-            describe(
-                "invalid sensor position",
-                field="sensor_position_m",
-                expected="3 finite numbers (m)",
-                found=repr(sensor_position_m),
-            )
-        )
+    sensor = _sensor_position(sensor_position_m)
     drv = PreviewDriver() if driver is None else driver
     dyn = _Dynamics(vehicle, drv, track, float(speed_m_s))
     n = math.floor(duration_s * rate_hz + 1e-9) + 1
     t = np.arange(n, dtype=np.float64) / rate_hz
-    sol = solve_ivp(
-        dyn,
-        (0.0, float(t[-1]) if n > 1 else float(duration_s)),
-        np.zeros(7),
-        method="LSODA",
-        dense_output=True,
-        rtol=rtol,
-        atol=1e-9,
-        max_step=max(drv.preview_s, 0.05),
-    )
-    if not sol.success:  # pragma: no cover - the model is well-posed for valid parameters
-        raise ParameterError(describe("vehicle simulation failed", found=str(sol.message)))
-    state = np.asarray(sol.sol(t), dtype=np.float64)
+    state, nfev = _integrate(dyn, t, float(duration_s), rtol=rtol, max_step=max(drv.preview_s, 0.05))
     X, Y, psi, v, r, phi, p = state
     d = dyn.derivatives(state)
     vd, rd, pd, delta = (np.asarray(d[3]), np.asarray(d[4]), np.asarray(d[6]), np.asarray(d[7]))
@@ -795,17 +772,54 @@ def simulate_vehicle(
         roll_acceleration_rad_s2=pd,
         acc=np.zeros((n, 3)),
         gyr=gyr,
-        sensor_position_m=(sensor[0], sensor[1], sensor[2]),
+        sensor_position_m=sensor,
         vehicle=vehicle,
         driver=drv,
         track=track,
         log=(
-            f"simulate_vehicle: single-track roll model, LSODA rtol={rtol:g}, {sol.nfev} evaluations, "
+            f"simulate_vehicle: single-track roll model, LSODA rtol={rtol:g}, {nfev} evaluations, "
             f"{n} samples at {rate_hz:g} Hz, speed {speed_m_s:.4g} m/s, preview {drv.preview_s:g} s",
         ),
     )
     object.__setattr__(motion, "acc", _specific_force(motion, sensor, "vehicle"))
     return motion
+
+
+def _sensor_position(sensor_position_m: Sequence[float]) -> tuple[float, float, float]:
+    """The IMU position as 3 finite floats, m."""
+    sensor = tuple(float(c) for c in sensor_position_m)
+    if len(sensor) != 3 or not all(math.isfinite(c) for c in sensor):
+        raise ParameterError(
+            describe(
+                "invalid sensor position",
+                field="sensor_position_m",
+                expected="3 finite numbers (m)",
+                found=repr(sensor_position_m),
+            )
+        )
+    return sensor[0], sensor[1], sensor[2]
+
+
+def _integrate(
+    dyn: _Dynamics, t: FloatArray, duration_s: float, *, rtol: float, max_step: float
+) -> tuple[FloatArray, int]:
+    """The model's 7 states at the times ``t`` from rest (LSODA, dense output), and the number of
+    right-hand side evaluations."""
+    from scipy.integrate import solve_ivp
+
+    sol = solve_ivp(
+        dyn,
+        (0.0, float(t[-1]) if t.size > 1 else duration_s),
+        np.zeros(7),
+        method="LSODA",
+        dense_output=True,
+        rtol=rtol,
+        atol=1e-9,
+        max_step=max_step,
+    )
+    if not sol.success:  # pragma: no cover - the model is well-posed for valid parameters
+        raise ParameterError(describe("vehicle simulation failed", found=str(sol.message)))
+    return np.asarray(sol.sol(t), dtype=np.float64), int(sol.nfev)
 
 
 def _specific_force(motion: VehicleMotion, position_m: Sequence[float], frame: str) -> FloatArray:

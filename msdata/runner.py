@@ -520,36 +520,76 @@ def checked_options(config: RunConfig, session: Session) -> dict[str, Any]:
     return options
 
 
-def _run_session(
-    config: RunConfig,
-    ex: Executor,
-    session: Session,
-    options: dict[str, Any],
-    inputs: dict[str, str],
-    t_start: float,
-) -> RunOutcome:
-    import msdata
-    from msdata.report import Outputs
+@dataclass
+class _Plan:
+    """Which drives need computing. ``keys``: each drive's cache key (its input files, the resolved
+    configuration, the version); ``files_of``: its input files; ``results``: the drives found in the
+    cache; ``todo``: the drives to compute, in manifest order."""
 
-    timings: dict[str, float] = {}
-    out = Path(config.out_dir)
-    layout = OutputLayout(out)
-    cache = out / ".cache"
-    resolved = config.resolved(session)
-    identity = _identity(session, options)
+    keys: dict[str, str] = field(default_factory=dict)
+    files_of: dict[str, list[str]] = field(default_factory=dict)
+    results: dict[str, Any] = field(default_factory=dict)
+    todo: list[str] = field(default_factory=list)
 
-    drive_ids = list(session.drives)
+
+def _drive_files(drive: Any, inputs: dict[str, str]) -> dict[str, str]:
+    """A drive's input files (its streams' files, events and ratings tables) with their SHA-256."""
+    files = {str(m): inputs[str(m)] for spec in drive.streams() for m in spec.input_files()}
+    for extra in (drive.segmentation.events, drive.ratings.path if drive.ratings is not None else None):
+        if extra is not None:
+            files[str(extra)] = inputs[str(extra)]
+    return files
+
+
+def _cached_result(path: Path) -> Any | None:
+    """A cached drive result, or ``None`` when there is none (a stale or damaged entry is recomputed)."""
+    if not path.is_file():
+        return None
+    try:
+        return pickle.loads(path.read_bytes())
+    except (pickle.UnpicklingError, EOFError, AttributeError, ImportError, OSError):
+        return None
+
+
+def _plan_drives(
+    session: Session, identity: dict[str, Any], inputs: dict[str, str], cache: Path, force: bool
+) -> _Plan:
+    """The cache keys of the session's drives, the results already cached and the drives to compute."""
     session_dict = session.to_dict()
-    prov: dict[str, Any] = {
+    plan = _Plan()
+    for did, d in session.drives.items():
+        files = _drive_files(d, inputs)
+        drive_def = {
+            "drive": session_dict["drives"][did],
+            "analysis": session_dict["analysis"],
+            "sensors": session_dict["sensors"],
+        }
+        plan.keys[did] = _drive_key(identity, drive_def, files)
+        plan.files_of[did] = list(files)
+        cached = None if force else _cached_result(cache / f"drive-{did}-{plan.keys[did]}.pkl")
+        if cached is not None:
+            plan.results[did] = cached
+        else:
+            plan.todo.append(did)
+    return plan
+
+
+def _provenance(
+    config: RunConfig, session: Session, identity: dict[str, Any], inputs: dict[str, str]
+) -> dict[str, Any]:
+    """The provenance record as written first (``"complete": false`` until the run's last write)."""
+    import msdata
+
+    return {
         "complete": False,
         "msdata_version": msdata.__version__,
         "msdata_source_sha256": identity["source"],
         "packages": identity["packages"],
         "command_line": list(config.command_line) or sys.argv,
         "session": {"name": session.name, "manifest": str(session.path), "date": session.date},
-        "resolved_manifest": session_dict,
+        "resolved_manifest": session.to_dict(),
         "configuration": {
-            **resolved,
+            **config.resolved(session),
             **statistics_choices(session),
             "jobs": config.jobs,
             "scheduler": config.scheduler,
@@ -563,236 +603,334 @@ def _run_session(
         },
     }
 
-    # ---- which drives need computing (cache keyed by inputs, configuration and version)
-    keys: dict[str, str] = {}
-    files_of: dict[str, list[str]] = {}
-    results: dict[str, Any] = {}
-    todo: list[str] = []
-    for did, d in session.drives.items():
-        files = {str(m): inputs[str(m)] for spec in d.streams() for m in spec.input_files()}
-        if d.segmentation.events is not None:
-            files[str(d.segmentation.events)] = inputs[str(d.segmentation.events)]
-        if d.ratings is not None:
-            files[str(d.ratings.path)] = inputs[str(d.ratings.path)]
-        drive_def = {
-            "drive": session_dict["drives"][did],
-            "analysis": session_dict["analysis"],
-            "sensors": session_dict["sensors"],
-        }
-        keys[did] = _drive_key(identity, drive_def, files)
-        files_of[did] = list(files)
-        cfile = cache / f"drive-{did}-{keys[did]}.pkl"
-        if cfile.is_file() and not config.force:
-            try:
-                results[did] = pickle.loads(cfile.read_bytes())
-                continue
-            except (pickle.UnpicklingError, EOFError, AttributeError, ImportError, OSError):
-                pass  # a stale or damaged cache entry is simply recomputed
-        todo.append(did)
 
-    prev_path = out / "provenance.json"
+def _previous_provenance(path: Path) -> dict[str, Any]:
+    """The provenance of the previous run into the same folder (empty when none or unreadable)."""
     try:
-        prev = json.loads(prev_path.read_text(encoding="utf-8")) if prev_path.is_file() else {}
+        prev = json.loads(path.read_text(encoding="utf-8")) if path.is_file() else {}
     except (OSError, ValueError):
-        prev = {}
-    # from the first write on, the output set is marked incomplete until the last one
-    atomic_write_bytes(prev_path, _json_bytes(prov))
-    cache.mkdir(exist_ok=True)
-    people_of = {did: sorted({p for p in (d.driver, d.passenger) if p}) for did, d in session.drives.items()}
-    people = sorted({p for ps in people_of.values() for p in ps})
-    expected = [out / "reports" / "group.pdf"] + [out / "reports" / f"{p}.pdf" for p in people]
-    run_key_if_clean = _run_key(keys, {})
-    reports_skipped = bool(
-        config.reports
-        and not config.force
-        and not todo
-        and prev.get("complete") is True
-        and prev.get("run_key") == run_key_if_clean
-        and prev.get("reports") == sorted(str(p.relative_to(out)) for p in expected)
-        and all(p.is_file() for p in expected)
-    )
-    make_reports = config.reports and not reports_skipped
+        return {}
+    return prev if isinstance(prev, dict) else {}
 
-    # ---- the pipeline. Every drive is a task; a participant's report is submitted as soon as all
-    # their drives are done; when the last drive is done, this process gathers the tables, runs the
-    # statistics, writes the outputs and submits the group report, while the workers go on with the
-    # participants' reports.
-    timings["start_tasks"] = time.perf_counter() - t_start
-    failed: dict[str, str] = {}
-    report_errors: list[str] = []
-    made: list[Path] = []
-    written: list[Path] = []
-    pending: dict[Any, tuple[str, str]] = {}
-    waiting = {p: {did for did, ps in people_of.items() if p in ps} for p in people}
-    bar = _Progress(config.progress, len(todo) + (len(people) + 1 if make_reports else 0), "tasks")
-    state: dict[str, Any] = {}
 
-    def write_table(df: pd.DataFrame, stem: str, parquet: bool = True) -> None:
-        written.extend(write_table_files(layout, df, stem, parquet=parquet))
+@dataclass
+class _Tables:
+    """The session's tables, as written once the last drive is done."""
 
-    def write_signals(did: str) -> None:
-        res = results[did]
-        files = [(layout.run_signals(did, run_no, role), sig) for (run_no, role), sig in res.signals.items()]
-        files += [(layout.drive_signals(did, role), sig) for role, sig in res.drive_signals.items()]
-        for path, sig in sorted(files, key=lambda x: str(x[0])):
-            with atomic_path(path) as tmp:
-                sig.to_parquet(tmp, index=False)
-            written.append(path)
+    metrics: pd.DataFrame
+    drives: pd.DataFrame
+    alignment: pd.DataFrame
+    stats: pd.DataFrame
+    findings: pd.DataFrame
+    misc: _Misc
 
-    deferred: list[str] = []  # participants whose reports wait for the personal MISC models
 
-    def participant_ready(pid: str) -> None:
-        if make_reports:
-            if session.analysis.fit_misc and "misc" not in state:
-                deferred.append(pid)
-                return
-            outputs = _participant_outputs(
-                pid, out, drive_ids, people_of, results, failed, prov, session.root, state.get("misc")
-            )
-            pending[ex.submit(_report_task, "participant", str(out), pid, outputs)] = ("report", pid)
+class _SessionRun:
+    """One run of a session's tasks on an executor, and the state its steps share.
 
-    def drive_done(did: str) -> None:
-        if did in results:
-            write_signals(did)
-        for pid in people_of[did]:
-            waiting[pid].discard(did)
-            if not waiting[pid]:
-                participant_ready(pid)
+    Every drive is a task; a participant's report is submitted as soon as all their drives are done
+    (with ``fit_misc``, once the personal models are fitted); when the last drive is done, this process
+    gathers the tables, runs the statistics, writes the outputs and submits the group report, while the
+    workers go on with the participants' reports. Only a few drives are in flight at once, participant
+    by participant (:func:`drive_order`).
+    """
 
-    def all_drives_done() -> None:
-        timings["drives_done"] = time.perf_counter() - t_start
-        finding_rows = []
-        for did in drive_ids:
-            if did in failed:
-                finding_rows.append(_failed_row(did, failed[did]))
+    def __init__(
+        self,
+        config: RunConfig,
+        ex: Executor,
+        session: Session,
+        options: dict[str, Any],
+        inputs: dict[str, str],
+        t_start: float,
+    ) -> None:
+        self.config, self.ex, self.session, self.options = config, ex, session, options
+        self.t_start = t_start
+        self.timings: dict[str, float] = {}
+        self.out = Path(config.out_dir)
+        self.layout = OutputLayout(self.out)
+        self.cache = self.out / ".cache"
+        self.prov_path = self.out / "provenance.json"
+        self.drive_ids = list(session.drives)
+        identity = _identity(session, options)
+        self.prov = _provenance(config, session, identity, inputs)
+        self.plan = _plan_drives(session, identity, inputs, self.cache, config.force)
+        self.results = self.plan.results
+        self.people_of = {
+            did: sorted({p for p in (d.driver, d.passenger) if p}) for did, d in session.drives.items()
+        }
+        self.people = sorted({p for ps in self.people_of.values() for p in ps})
+        self.failed: dict[str, str] = {}
+        self.report_errors: list[str] = []
+        self.made: list[Path] = []
+        self.written: list[Path] = []
+        self.pending: dict[Any, tuple[str, str]] = {}
+        self.deferred: list[str] = []  # participants whose reports wait for the personal MISC models
+        self.tables: _Tables | None = None
+
+    # ---- before the first task
+
+    def start(self) -> None:
+        """Mark the output set incomplete (the first write), decide whether the reports can be kept,
+        and queue the drives to compute."""
+        self.prev = _previous_provenance(self.prov_path)
+        atomic_write_bytes(self.prov_path, _json_bytes(self.prov))
+        self.cache.mkdir(exist_ok=True)
+        self.expected = [self.out / "reports" / "group.pdf"] + [
+            self.out / "reports" / f"{p}.pdf" for p in self.people
+        ]
+        self.reports_skipped = self._reports_current()
+        self.make_reports = self.config.reports and not self.reports_skipped
+        self.timings["start_tasks"] = time.perf_counter() - self.t_start
+        self.waiting = {p: {d for d, ps in self.people_of.items() if p in ps} for p in self.people}
+        total = len(self.plan.todo) + (len(self.people) + 1 if self.make_reports else 0)
+        self.bar = _Progress(self.config.progress, total, "tasks")
+        size = {d: sum(Path(f).stat().st_size for f in self.plan.files_of[d]) for d in self.plan.todo}
+        self.queue = drive_order(self.plan.todo, self.people_of, size)
+
+    def _reports_current(self) -> bool:
+        """The previous run's reports are complete and from the same inputs: they are kept."""
+        prev, out = self.prev, self.out
+        return bool(
+            self.config.reports
+            and not self.config.force
+            and not self.plan.todo
+            and prev.get("complete") is True
+            and prev.get("run_key") == _run_key(self.plan.keys, {})
+            and prev.get("reports") == sorted(str(p.relative_to(out)) for p in self.expected)
+            and all(p.is_file() for p in self.expected)
+        )
+
+    # ---- the task loop
+
+    def run(self) -> None:
+        """Submit the drives, take the cached ones as done, and handle every finished task."""
+        self._submit_drives()
+        drives_left = len(self.plan.todo)
+        for did in self.drive_ids:
+            if did not in self.plan.todo:
+                self._drive_done(did)
+        if not drives_left:
+            self._all_drives_done()
+        while self.pending:
+            for fut in self.ex.wait_first(self.pending):
+                kind, key = self.pending.pop(fut)
+                res = self.ex.result(fut)
+                self.bar.update(key)
+                if kind == "drive":
+                    self._drive_finished(key, res)
+                    drives_left -= 1
+                    if not drives_left:
+                        self._all_drives_done()
+                else:
+                    self._report_finished(key, res)
+            self._submit_drives()
+        self.bar.close()
+        self.timings["reports_done"] = time.perf_counter() - self.t_start
+
+    def _submit_drives(self) -> None:
+        while self.queue and sum(k == "drive" for k, _ in self.pending.values()) < self.ex.in_flight:
+            did = self.queue.pop(0)
+            self.pending[self.ex.submit(_analyse_task, self.session, did, self.options)] = ("drive", did)
+
+    def _drive_finished(self, did: str, res: Any) -> None:
+        if isinstance(res, BaseException):
+            self.failed[did] = f"{type(res).__name__}: {res}"
+        else:
+            self.results[did] = res
+            _write_cache(self.cache, did, self.plan.keys[did], res)
+        self._drive_done(did)
+
+    def _report_finished(self, key: str, res: Any) -> None:
+        if isinstance(res, OutputWriteError):
+            raise res  # a report could not be written: the set stays incomplete (exit 3)
+        if isinstance(res, BaseException):
+            self.report_errors.append(f"report {key}: {type(res).__name__}: {res}")
+        else:
+            self.made += [Path(p) for p in res]
+
+    def _drive_done(self, did: str) -> None:
+        if did in self.results:
+            self._write_signals(did)
+        for pid in self.people_of[did]:
+            self.waiting[pid].discard(did)
+            if not self.waiting[pid]:
+                self._participant_ready(pid)
+
+    def _participant_ready(self, pid: str) -> None:
+        if not self.make_reports:
+            return
+        if self.session.analysis.fit_misc and self.tables is None:
+            self.deferred.append(pid)
+            return
+        outputs = _participant_outputs(
+            pid,
+            self.out,
+            self.drive_ids,
+            self.people_of,
+            self.results,
+            self.failed,
+            self.prov,
+            self.session.root,
+            self.tables.misc if self.tables is not None else None,
+        )
+        self.pending[self.ex.submit(_report_task, "participant", str(self.out), pid, outputs)] = (
+            "report",
+            pid,
+        )
+
+    # ---- after the last drive
+
+    def _all_drives_done(self) -> None:
+        self.timings["drives_done"] = time.perf_counter() - self.t_start
+        tables = self._gather()
+        self._write_tables(tables)
+        self.prov.update(
+            {
+                "drive_keys": self.plan.keys,
+                "run_key": _run_key(self.plan.keys, self.failed),
+                "computed": self.plan.todo,
+                "failed": self.failed,
+            }
+        )
+        if self.reports_skipped:
+            self.prov["reports"] = self.prev.get("reports")
+        atomic_write_bytes(self.prov_path, _json_bytes(self.prov))
+        self.written.append(self.prov_path)
+        self.tables = tables
+        for pid in self.deferred:
+            self._participant_ready(pid)
+        if self.make_reports:
+            self._submit_group_report(tables)
+        self.timings["tables_written"] = time.perf_counter() - self.t_start
+
+    def _gather(self) -> _Tables:
+        """The session's tables from the drives' results, the personal models and the statistics."""
+        rows = []
+        for did in self.drive_ids:
+            if did in self.failed:
+                rows.append(_failed_row(did, self.failed[did]))
             else:
-                finding_rows.extend(_findings_rows(results[did].findings, drive=did))
-        ok = [results[d] for d in drive_ids if d not in failed]
+                rows.extend(_findings_rows(self.results[did].findings, drive=did))
+        ok = [self.results[d] for d in self.drive_ids if d not in self.failed]
         metrics = _concat([r.metrics for r in ok], ["condition", "drive", "run", "role"])
         drives = _concat([r.drives for r in ok], ["condition", "drive", "role"])
-        alignment = _concat([r.alignment for r in ok], [])
-        misc = _misc_outputs(session, ok, cache / f"misc-{_run_key(keys, failed)}.pkl")
-        finding_rows.extend(_findings_rows(misc.findings))
-        stats, stat_findings = _statistics(metrics, drives, session, options, misc.fits)
-        finding_rows.extend(_findings_rows(stat_findings))
-        findings = _findings_table(finding_rows, session.root)
-        write_table(metrics, "metrics")
-        write_table(drives, "drives")
-        if misc.ratings is not None:
-            write_table(misc.ratings, "ratings")
-        if misc.fits is not None and misc.courses is not None:
-            write_table(misc.fits, "misc_fits")
-            with atomic_path(layout.misc_courses) as tmp:
-                misc.courses.to_parquet(tmp, index=False)
-            written.append(layout.misc_courses)
-        write_table(findings, "findings", parquet=False)
-        write_table(alignment, "alignment", parquet=False)
-        write_table(stats, "stats")
+        cache_file = self.cache / f"misc-{_run_key(self.plan.keys, self.failed)}.pkl"
+        misc = _misc_outputs(self.session, ok, cache_file)
+        rows.extend(_findings_rows(misc.findings))
+        stats, stat_findings = _statistics(metrics, drives, self.session, self.options, misc.fits)
+        rows.extend(_findings_rows(stat_findings))
+        return _Tables(
+            metrics=metrics,
+            drives=drives,
+            alignment=_concat([r.alignment for r in ok], []),
+            stats=stats,
+            findings=_findings_table(rows, self.session.root),
+            misc=misc,
+        )
+
+    def _write_tables(self, t: _Tables) -> None:
+        self._write_table(t.metrics, "metrics")
+        self._write_table(t.drives, "drives")
+        if t.misc.ratings is not None:
+            self._write_table(t.misc.ratings, "ratings")
+        if t.misc.fits is not None and t.misc.courses is not None:
+            self._write_table(t.misc.fits, "misc_fits")
+            with atomic_path(self.layout.misc_courses) as tmp:
+                t.misc.courses.to_parquet(tmp, index=False)
+            self.written.append(self.layout.misc_courses)
+        self._write_table(t.findings, "findings", parquet=False)
+        self._write_table(t.alignment, "alignment", parquet=False)
+        self._write_table(t.stats, "stats")
         text = "\n".join(
             f"{r['family']} | {r['metric']} | {r['condition']} | {r['x_label']} vs {r['y_label']}: "
             f"{r['text']}"
-            for r in stats.to_dict("records")
+            for r in t.stats.to_dict("records")
         )
-        atomic_write_text(layout.stats_text, (text or "no statistics") + "\n")
-        written.append(layout.stats_text)
-        prov.update(
-            {"drive_keys": keys, "run_key": _run_key(keys, failed), "computed": todo, "failed": failed}
+        atomic_write_text(self.layout.stats_text, (text or "no statistics") + "\n")
+        self.written.append(self.layout.stats_text)
+
+    def _write_table(self, df: pd.DataFrame, stem: str, parquet: bool = True) -> None:
+        self.written.extend(write_table_files(self.layout, df, stem, parquet=parquet))
+
+    def _write_signals(self, did: str) -> None:
+        res = self.results[did]
+        files = [(self.layout.run_signals(did, n, role), sig) for (n, role), sig in res.signals.items()]
+        files += [(self.layout.drive_signals(did, role), sig) for role, sig in res.drive_signals.items()]
+        for path, sig in sorted(files, key=lambda x: str(x[0])):
+            with atomic_path(path) as tmp:
+                sig.to_parquet(tmp, index=False)
+            self.written.append(path)
+
+    def _submit_group_report(self, t: _Tables) -> None:
+        from msdata.report import Outputs
+
+        group = Outputs(
+            out_dir=self.out,
+            metrics=t.metrics,
+            stats=t.stats,
+            findings=t.findings,
+            alignment=t.alignment,
+            provenance=self.prov,
+            drives=t.drives,
+            ratings=t.misc.ratings,
+            misc_fits=t.misc.fits,
         )
-        if reports_skipped:
-            prov["reports"] = prev.get("reports")
-        atomic_write_bytes(prev_path, _json_bytes(prov))
-        written.append(prev_path)
-        state.update(metrics=metrics, drives=drives, stats=stats, findings=findings, misc=misc)
-        for pid in deferred:
-            participant_ready(pid)
-        if make_reports:
-            group = Outputs(
-                out_dir=out,
-                metrics=metrics,
-                stats=stats,
-                findings=findings,
-                alignment=alignment,
-                provenance=prov,
-                drives=drives,
-                ratings=misc.ratings,
-                misc_fits=misc.fits,
+        self.pending[self.ex.submit(_report_task, "group", str(self.out), None, group)] = ("report", "group")
+
+    # ---- the end
+
+    def finish(self) -> RunOutcome:
+        """Record report failures as critical findings, write the provenance last (the set is
+        complete) and describe the run."""
+        assert self.tables is not None  # the last drive was done
+        t = self.tables
+        if self.report_errors:
+            old = [{str(k): v for k, v in r.items()} for r in t.findings.to_dict("records")]
+            rows = _findings_rows(
+                Finding("critical", "report_failed", m, source="reports") for m in self.report_errors
             )
-            pending[ex.submit(_report_task, "group", str(out), None, group)] = ("report", "group")
-        timings["tables_written"] = time.perf_counter() - t_start
-
-    # participant by participant, and only a few drives in flight at once: a participant's report is
-    # submitted as soon as their drives are done and runs alongside the remaining drives
-    size = {did: sum(Path(f).stat().st_size for f in files_of[did]) for did in todo}
-    queue = drive_order(todo, people_of, size)
-
-    def submit_drives() -> None:
-        while queue and sum(kind == "drive" for kind, _ in pending.values()) < ex.in_flight:
-            did = queue.pop(0)
-            pending[ex.submit(_analyse_task, session, did, options)] = ("drive", did)
-
-    submit_drives()
-    drives_left = len(todo)
-    for did in drive_ids:
-        if did not in todo:
-            drive_done(did)
-    if not drives_left:
-        all_drives_done()
-    while pending:
-        for fut in ex.wait_first(pending):
-            kind, key = pending.pop(fut)
-            res = ex.result(fut)
-            bar.update(key)
-            if kind == "drive":
-                if isinstance(res, BaseException):
-                    failed[key] = f"{type(res).__name__}: {res}"
-                else:
-                    results[key] = res
-                    _write_cache(cache, key, keys[key], res)
-                drive_done(key)
-                drives_left -= 1
-                if not drives_left:
-                    all_drives_done()
-            elif isinstance(res, OutputWriteError):
-                raise res  # a report could not be written: the set stays incomplete (exit 3)
-            elif isinstance(res, BaseException):
-                report_errors.append(f"report {key}: {type(res).__name__}: {res}")
-            else:
-                made += [Path(p) for p in res]
-        submit_drives()
-    bar.close()
-    timings["reports_done"] = time.perf_counter() - t_start
-    metrics, stats, findings = state["metrics"], state["stats"], state["findings"]
-
-    if report_errors:
-        old = [{str(k): v for k, v in r.items()} for r in findings.to_dict("records")]
-        rows = _findings_rows(
-            Finding("critical", "report_failed", m, source="reports") for m in report_errors
+            t.findings = _findings_table([*old, *rows], self.session.root)
+            self._write_table(t.findings, "findings", parquet=False)
+        elif self.make_reports:
+            self.prov["reports"] = sorted(str(p.relative_to(self.out)) for p in self.made)
+        self.prov["complete"] = True
+        atomic_write_bytes(self.prov_path, _json_bytes(self.prov))
+        if self.make_reports:
+            self.written += sorted(self.made)
+        elif self.reports_skipped:
+            self.written += self.expected
+        return RunOutcome(
+            out_dir=self.out,
+            metrics=t.metrics,
+            stats=t.stats,
+            findings=t.findings,
+            drives=t.drives,
+            written=self.written,
+            computed=[d for d in self.plan.todo if d not in self.failed],
+            cached=[d for d in self.drive_ids if d not in self.plan.todo],
+            failed=self.failed,
+            reports_skipped=self.reports_skipped,
+            seconds=time.perf_counter() - self.t_start,
+            timings={**self.timings, "end": time.perf_counter() - self.t_start},
+            ratings=t.misc.ratings,
+            misc_fits=t.misc.fits,
         )
-        findings = _findings_table([*old, *rows], session.root)
-        write_table(findings, "findings", parquet=False)
-    elif make_reports:
-        prov["reports"] = sorted(str(p.relative_to(out)) for p in made)
-    # the last write: the output set is complete
-    prov["complete"] = True
-    atomic_write_bytes(prev_path, _json_bytes(prov))
-    written += sorted(made) if make_reports else (expected if reports_skipped else [])
 
-    return RunOutcome(
-        out_dir=out,
-        metrics=metrics,
-        stats=stats,
-        findings=findings,
-        drives=state["drives"],
-        written=written,
-        computed=[d for d in todo if d not in failed],
-        cached=[d for d in drive_ids if d not in todo],
-        failed=failed,
-        reports_skipped=reports_skipped,
-        seconds=time.perf_counter() - t_start,
-        timings={**timings, "end": time.perf_counter() - t_start},
-        ratings=state["misc"].ratings,
-        misc_fits=state["misc"].fits,
-    )
+
+def _run_session(
+    config: RunConfig,
+    ex: Executor,
+    session: Session,
+    options: dict[str, Any],
+    inputs: dict[str, str],
+    t_start: float,
+) -> RunOutcome:
+    """The run inside the locked output folder: plan, tasks, tables, provenance (:class:`_SessionRun`)."""
+    run = _SessionRun(config, ex, session, options, inputs, t_start)
+    run.start()
+    run.run()
+    return run.finish()
 
 
 def drive_order(todo: Sequence[str], people_of: dict[str, list[str]], size: dict[str, int]) -> list[str]:

@@ -449,3 +449,27 @@ def test_sample_personal_models_against_the_truth(full_run: tuple[Path, object])
     assert list((out / ".cache").glob("misc-*.pkl"))
     _, text, _ = pdf_text(out / "reports" / "P02.pdf")
     assert "P02: rated vs predicted MISC" in text and "personal model" in text
+
+
+def test_sample_vs_truth_script_reads_the_written_outputs(
+    full_run: tuple[Path, object], capsys: pytest.CaptureFixture[str]
+) -> None:
+    """pipelines/sample_vs_truth.py (the README's "Results on the bundled sample") compares the CSV files
+    msdata run wrote with truth.json: the same bounds as tests/test_sample_truth.py, which checks the
+    library's results in memory, so the files carry the numbers unrounded."""
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("svt", ROOT / "pipelines" / "sample_vs_truth.py")
+    assert spec is not None and spec.loader is not None
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    out, _ = full_run
+    res = mod.main([str(out)])
+    assert json.loads(capsys.readouterr().out) == json.loads(json.dumps(res))
+    assert res["runs"] == 72 and res["head_roll_rms_column"] == "rms_head_roll_demeaned_deg"
+    for role in ("driver", "passenger"):
+        assert res["head_roll_rms_deg"][role]["n"] == 36 and res["head_roll_rms_deg"][role]["max"] < 0.15
+        assert res["corr"][role]["max"] < 0.1 and res["corr"][role]["median"] < 0.03
+        assert res["drive_msi_peak_rel_error"]["wada2018"][role]["max"] < 0.03
+    assert res["window_edges_s"]["n"] == 144 and res["window_edges_s"]["max"] < 0.1
+    assert res["misc_fits"]["participants_all_inside"] >= 4

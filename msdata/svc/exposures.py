@@ -33,7 +33,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from msdata.errors import ParameterError, describe
 from msdata.svc.exposure import DEFAULT_REST_DT_S, nearest_output_index, rest_times, simulate_exposure
-from msdata.svc.model import METHODS, as_vectors, require_finite, scan_time
+from msdata.svc.model import as_vectors, method_code, require_finite, scan_time
 from msdata.svc.params import MISCParams, ModelParams, SVCParams, get_params
 
 __all__ = [
@@ -256,19 +256,6 @@ def check_exposures(stimuli: Any) -> ExposureStimuli:
     return stimuli
 
 
-def _method(method: str) -> int:
-    if method not in METHODS:
-        raise ParameterError(
-            describe(
-                "unknown SVC integration method",
-                field="method",
-                expected=" or ".join(repr(m) for m in METHODS),
-                found=repr(method),
-            )
-        )
-    return METHODS[method]
-
-
 def predict_exposures(
     stimuli: ExposureStimuli,
     params: ParamsLike | Sequence[ParamsLike],
@@ -286,7 +273,7 @@ def predict_exposures(
         (n_sets, k).
     """
     check_exposures(stimuli)
-    _method(method)
+    method_code(method)
     items = [params] if isinstance(params, str | SVCParams | MISCParams | Mapping) else list(params)
     sets = [get_params(p) for p in items]
     out = np.empty((len(sets), stimuli.n_observations))
@@ -425,7 +412,7 @@ def compute_symptom_stages(
     from msdata.svc import _kernels_misc
 
     check_exposures(stimuli)
-    code = _method(method)
+    code = method_code(method)
     p = get_params(params)
     if not isinstance(p, MISCParams):
         raise ParameterError(

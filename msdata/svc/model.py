@@ -628,8 +628,9 @@ def continue_simulation(
     return out, np.asarray(xf, dtype=np.float64)
 
 
-def _check_options(p: ModelParams, method: Any, keep: Any, init: Any, converge_s: Any, n_jobs: Any) -> None:
-    """Validate the options of :func:`simulate` (``keep`` must name the set's own output)."""
+def method_code(method: Any) -> int:
+    """The kernels' code of an integration method of :data:`METHODS`; a :class:`ParameterError`
+    naming the field and the choices for any other value."""
     if method not in METHODS:
         raise ParameterError(
             describe(
@@ -639,6 +640,12 @@ def _check_options(p: ModelParams, method: Any, keep: Any, init: Any, converge_s
                 found=repr(method),
             )
         )
+    return METHODS[method]
+
+
+def _check_options(p: ModelParams, method: Any, keep: Any, init: Any, converge_s: Any, n_jobs: Any) -> None:
+    """Validate the options of :func:`simulate` (``keep`` must name the set's own output)."""
+    method_code(method)
     allowed = ("all", p.quantity)
     if keep not in allowed:
         raise ParameterError(

@@ -26,7 +26,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from msdata.errors import ParameterError, describe
-from msdata.svc.model import METHODS, as_vectors, check_step, require_finite, scan_time
+from msdata.svc.model import METHODS, as_vectors, check_step, method_code, require_finite, scan_time
 from msdata.svc.params import SVCParams, get_msi_params
 
 __all__ = [
@@ -342,19 +342,6 @@ def check_stimuli(stimuli: Any) -> Stimuli:
     return stimuli
 
 
-def _method_code(method: str) -> int:
-    if method not in METHODS:
-        raise ParameterError(
-            describe(
-                "unknown SVC integration method",
-                field="method",
-                expected=" or ".join(repr(m) for m in METHODS),
-                found=repr(method),
-            )
-        )
-    return METHODS[method]
-
-
 def _threads(n_jobs: int) -> int:
     import numba
 
@@ -415,7 +402,7 @@ def predict_incidence(
     """
     check_stimuli(stimuli)
     sets = resolve_param_sets(params)
-    code = _method_code(method)
+    code = method_code(method)
     samples, pos = np.unique(stimuli.obs_index, return_inverse=True)
     ns, m = len(sets), stimuli.n_conditions
     i_p = np.repeat(np.arange(ns, dtype=np.int64), m)
@@ -482,7 +469,7 @@ def compute_conflict_stages(
 
     check_stimuli(stimuli)
     p = get_msi_params(params)
-    code = _method_code(method)
+    code = method_code(method)
     m, n = stimuli.n_conditions, stimuli.t.size
     stages = np.empty((m, n - 1, 4 if code == 1 else 1))
     run_parallel(

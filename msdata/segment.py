@@ -56,6 +56,7 @@ different from the manifest's gives findings.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import asdict, dataclass
 from typing import TYPE_CHECKING, Any
 
@@ -65,7 +66,7 @@ from numpy.typing import ArrayLike, NDArray
 from msdata.errors import Finding
 
 if TYPE_CHECKING:
-    from msdata.session import SegmentationSpec
+    from msdata.session import RunWindowSpec, SegmentationSpec
 
 __all__ = [
     "RunSegment",
@@ -663,6 +664,185 @@ def detect_runs(
     return out
 
 
+@dataclass(frozen=True)
+class _Lateral:
+    """The drive's a_y as :func:`segment_drive` cuts it: the grid ``t`` (s), the raw and the band-passed
+    a_y (m/s²), the sampling rate ``fs`` (Hz) and the peak threshold ``thr`` (m/s²)."""
+
+    t: FloatArray
+    raw: FloatArray
+    a_bp: FloatArray
+    fs: float
+    thr: float
+
+    @classmethod
+    def of(cls, t: ArrayLike, a_y: ArrayLike, thr: float) -> _Lateral:
+        tt = np.asarray(t, dtype=np.float64)
+        raw = np.asarray(a_y, dtype=np.float64)
+        fs = float(1.0 / np.median(np.diff(tt)))
+        return cls(tt, raw, bandpass_lateral(raw, fs), fs, thr)
+
+    def segment(self, run: int, start: float, end: float, method: str) -> RunSegment:
+        """The run ``[start, end]`` (s) with its peak count, dominant frequency and RMS a_y."""
+        i0 = int(np.searchsorted(self.t, start, side="left"))
+        i1 = int(np.searchsorted(self.t, end, side="right"))
+        n_p, f, rms = _stats(self.a_bp, self.raw, i0, i1, fs=self.fs, thr=self.thr)
+        return RunSegment(run, float(start), float(end), method, n_p, f, rms)
+
+
+def _whole_run(
+    lat: _Lateral, runs: tuple[int, ...], source: str | None
+) -> tuple[list[RunSegment], list[Finding]]:
+    """``method = "whole"``: the recorded span of a_y is run ``runs[0]``."""
+    ok = np.isfinite(lat.raw)
+    if not ok.any():
+        return [], [Finding("critical", "runs_missing", "no vehicle data for the run", source=source)]
+    seg = lat.segment(runs[0], float(lat.t[ok][0]), float(lat.t[ok][-1]), "whole")
+    finding = Finding(
+        "info",
+        "runs_detected",
+        f"whole recording as run {runs[0]}: {seg.start_s:.2f}–{seg.end_s:.2f} s, "
+        f"{seg.peak_count} lateral peaks, {seg.dominant_freq_hz:.3f} Hz",
+        source=source,
+        run=int(runs[0]),
+    )
+    return [seg], [finding]
+
+
+def _window_runs(
+    lat: _Lateral, windows: Sequence[RunWindowSpec], source: str | None
+) -> tuple[list[RunSegment], list[Finding]]:
+    """``method = "windows"``: the manifest windows in time order, clipped to the data; a window
+    outside the data is left out (``window_outside_data``), a clipped one (``window_clipped``) or one
+    without a lateral peak above the threshold (``window_no_slalom``) is kept with a warning."""
+    out = []
+    findings: list[Finding] = []
+    for w in sorted(windows, key=lambda x: x.start_s):
+        bounds, clipped = _clip_window(lat.t, w, source)
+        findings.extend(clipped)
+        if bounds is None:
+            continue
+        seg = lat.segment(w.run, bounds[0], bounds[1], "windows")
+        if seg.peak_count == 0:
+            findings.append(
+                Finding(
+                    "warning",
+                    "window_no_slalom",
+                    f"run {w.run}: no lateral-acceleration peak above {lat.thr:g} m/s² in its window",
+                    source=source,
+                    run=int(w.run),
+                )
+            )
+        out.append(seg)
+    return out, findings
+
+
+def _clip_window(
+    tt: FloatArray, w: RunWindowSpec, source: str | None
+) -> tuple[tuple[float, float] | None, list[Finding]]:
+    """Window ``w`` clipped to the grid ``tt`` (s), ``None`` when nothing is left, and the finding
+    saying so or that it was clipped."""
+    a, b = max(w.start_s, float(tt[0])), min(w.end_s, float(tt[-1]))
+    if b <= a:
+        return None, [
+            Finding(
+                "critical",
+                "window_outside_data",
+                f"run {w.run}: window {w.start_s:g}–{w.end_s:g} s lies outside the vehicle data "
+                f"({tt[0]:.2f}–{tt[-1]:.2f} s)",
+                source=source,
+                run=int(w.run),
+            )
+        ]
+    if a > w.start_s or b < w.end_s:
+        clipped = Finding(
+            "warning",
+            "window_clipped",
+            f"run {w.run}: window {w.start_s:g}–{w.end_s:g} s clipped to the data ({a:.2f}–{b:.2f} s)",
+            source=source,
+            run=int(w.run),
+        )
+        return (a, b), [clipped]
+    return (a, b), []
+
+
+def _auto_runs(
+    lat: _Lateral,
+    spec: SegmentationSpec,
+    runs: tuple[int, ...],
+    speed_m_s: ArrayLike | None,
+    source: str | None,
+) -> tuple[list[RunSegment], list[Finding]]:
+    """``method = "auto"``: :func:`detect_runs`, then the detections matched to the run numbers
+    (:func:`_match_runs`)."""
+    det = detect_runs(
+        lat.t,
+        lat.raw,
+        speed_m_s=speed_m_s,
+        threshold_m_s2=lat.thr,
+        window_s=spec.window_s,
+        min_duration_s=spec.min_duration_s,
+        min_speed_m_s=spec.min_speed_m_s,
+    )
+    desc = "; ".join(
+        f"{s.start_s:.1f}–{s.end_s:.1f} s ({s.peak_count} peaks, {s.dominant_freq_hz:.3f} Hz, "
+        f"RMS a_y {s.rms_lat_acc_m_s2:.2f} m/s²)"
+        for s in det
+    )
+    findings = [
+        Finding(
+            "info",
+            "runs_detected",
+            f"detected {len(det)} run(s), expected {len(runs)}" + (f": {desc}" if det else ""),
+            len(det),
+            source,
+        )
+    ]
+    det, more = _match_runs(det, runs, source)
+    findings.extend(more)
+    out = [
+        RunSegment(r, s.start_s, s.end_s, "auto", s.peak_count, s.dominant_freq_hz, s.rms_lat_acc_m_s2)
+        for r, s in zip(runs, det, strict=False)
+    ]
+    return out, findings
+
+
+def _match_runs(
+    det: list[RunSegment], runs: tuple[int, ...], source: str | None
+) -> tuple[list[RunSegment], list[Finding]]:
+    """The detections to number in time order: with more than ``len(runs)``, the ``len(runs)`` with
+    the largest ∫a_y² (``runs_extra``); with fewer, all of them, the last run numbers missing
+    (``runs_missing``)."""
+    if len(det) > len(runs):
+        energy = [s.rms_lat_acc_m_s2**2 * s.duration_s for s in det]
+        keep = sorted(np.argsort(energy)[::-1][: len(runs)].tolist())
+        dropped = [det[i] for i in range(len(det)) if i not in keep]
+        extra = Finding(
+            "warning",
+            "runs_extra",
+            f"{len(det)} runs detected but the manifest lists {len(runs)}: kept the {len(runs)} with the "
+            "most lateral-acceleration energy, dropped "
+            + ", ".join(f"{s.start_s:.1f}–{s.end_s:.1f} s" for s in dropped)
+            + " (give windows in the manifest to choose)",
+            len(dropped),
+            source,
+        )
+        return [det[i] for i in keep], [extra]
+    if len(det) < len(runs):
+        missing = list(runs[len(det) :])
+        absent = Finding(
+            "error",
+            "runs_missing",
+            f"only {len(det)} of {len(runs)} runs detected: runs {missing} have no data (the detected "
+            "runs were numbered in time order; give windows in the manifest or lower "
+            "segmentation.threshold_m_s2)",
+            len(missing),
+            source,
+        )
+        return det, [absent]
+    return det, []
+
+
 def segment_drive(
     t: ArrayLike,
     a_y: ArrayLike,
@@ -687,132 +867,9 @@ def segment_drive(
     segments, findings
         Segments with their run numbers, in time order.
     """
-    tt = np.asarray(t, dtype=np.float64)
-    raw = np.asarray(a_y, dtype=np.float64)
-    findings: list[Finding] = []
-    fs = float(1.0 / np.median(np.diff(tt)))
-    thr = spec.threshold_m_s2
-    a_bp = bandpass_lateral(raw, fs)
-
-    def make(run: int, start: float, end: float, method: str) -> RunSegment:
-        i0, i1 = np.searchsorted(tt, [start, end], side="left")
-        i1 = int(np.searchsorted(tt, end, side="right"))
-        n_p, f, rms = _stats(a_bp, raw, int(i0), i1, fs=fs, thr=thr)
-        return RunSegment(run, float(start), float(end), method, n_p, f, rms)
-
+    lat = _Lateral.of(t, a_y, spec.threshold_m_s2)
     if spec.method == "whole":
-        ok = np.isfinite(raw)
-        if not ok.any():
-            return [], [Finding("critical", "runs_missing", "no vehicle data for the run", source=source)]
-        seg = make(runs[0], float(tt[ok][0]), float(tt[ok][-1]), "whole")
-        findings.append(
-            Finding(
-                "info",
-                "runs_detected",
-                f"whole recording as run {runs[0]}: {seg.start_s:.2f}–{seg.end_s:.2f} s, "
-                f"{seg.peak_count} lateral peaks, {seg.dominant_freq_hz:.3f} Hz",
-                source=source,
-                run=int(runs[0]),
-            )
-        )
-        return [seg], findings
-
+        return _whole_run(lat, runs, source)
     if spec.method == "windows":
-        out = []
-        for w in sorted(spec.windows, key=lambda x: x.start_s):
-            a, b = max(w.start_s, float(tt[0])), min(w.end_s, float(tt[-1]))
-            if b <= a:
-                findings.append(
-                    Finding(
-                        "critical",
-                        "window_outside_data",
-                        f"run {w.run}: window {w.start_s:g}–{w.end_s:g} s lies outside the vehicle data "
-                        f"({tt[0]:.2f}–{tt[-1]:.2f} s)",
-                        source=source,
-                        run=int(w.run),
-                    )
-                )
-                continue
-            if a > w.start_s or b < w.end_s:
-                findings.append(
-                    Finding(
-                        "warning",
-                        "window_clipped",
-                        f"run {w.run}: window {w.start_s:g}–{w.end_s:g} s clipped to the data "
-                        f"({a:.2f}–{b:.2f} s)",
-                        source=source,
-                        run=int(w.run),
-                    )
-                )
-            seg = make(w.run, a, b, "windows")
-            if seg.peak_count == 0:
-                findings.append(
-                    Finding(
-                        "warning",
-                        "window_no_slalom",
-                        f"run {w.run}: no lateral-acceleration peak above {thr:g} m/s² in its window",
-                        source=source,
-                        run=int(w.run),
-                    )
-                )
-            out.append(seg)
-        return out, findings
-
-    det = detect_runs(
-        tt,
-        raw,
-        speed_m_s=speed_m_s,
-        threshold_m_s2=thr,
-        window_s=spec.window_s,
-        min_duration_s=spec.min_duration_s,
-        min_speed_m_s=spec.min_speed_m_s,
-    )
-    desc = "; ".join(
-        f"{s.start_s:.1f}–{s.end_s:.1f} s ({s.peak_count} peaks, {s.dominant_freq_hz:.3f} Hz, "
-        f"RMS a_y {s.rms_lat_acc_m_s2:.2f} m/s²)"
-        for s in det
-    )
-    findings.append(
-        Finding(
-            "info",
-            "runs_detected",
-            f"detected {len(det)} run(s), expected {len(runs)}" + (f": {desc}" if det else ""),
-            len(det),
-            source,
-        )
-    )
-    if len(det) > len(runs):
-        energy = [s.rms_lat_acc_m_s2**2 * s.duration_s for s in det]
-        keep = sorted(np.argsort(energy)[::-1][: len(runs)].tolist())
-        dropped = [det[i] for i in range(len(det)) if i not in keep]
-        findings.append(
-            Finding(
-                "warning",
-                "runs_extra",
-                f"{len(det)} runs detected but the manifest lists {len(runs)}: kept the {len(runs)} with the "
-                "most lateral-acceleration energy, dropped "
-                + ", ".join(f"{s.start_s:.1f}–{s.end_s:.1f} s" for s in dropped)
-                + " (give windows in the manifest to choose)",
-                len(dropped),
-                source,
-            )
-        )
-        det = [det[i] for i in keep]
-    elif len(det) < len(runs):
-        missing = list(runs[len(det) :])
-        findings.append(
-            Finding(
-                "error",
-                "runs_missing",
-                f"only {len(det)} of {len(runs)} runs detected: runs {missing} have no data (the detected "
-                "runs were numbered in time order; give windows in the manifest or lower "
-                "segmentation.threshold_m_s2)",
-                len(missing),
-                source,
-            )
-        )
-    out = [
-        RunSegment(r, s.start_s, s.end_s, "auto", s.peak_count, s.dominant_freq_hz, s.rms_lat_acc_m_s2)
-        for r, s in zip(runs, det, strict=False)
-    ]
-    return out, findings
+        return _window_runs(lat, spec.windows, source)
+    return _auto_runs(lat, spec, runs, speed_m_s, source)

@@ -508,6 +508,173 @@ def _interp_nan(grid: FloatArray, t: FloatArray, x: FloatArray) -> FloatArray:
     return out
 
 
+@dataclass(frozen=True)
+class _Xcorr:
+    """What the cross-correlation of one stream against the reference works on: the stream's label,
+    its clock spec, the grid rate (Hz), the starting guess (s), the shared signal and its samples
+    ``(t_r, x_r)`` of the reference and ``(t_s, x_s)`` of the stream, both on the reference epoch."""
+
+    name: str
+    spec: ClockSpec
+    rate_hz: float
+    initial: float
+    sig: Signal
+    t_r: FloatArray
+    x_r: FloatArray
+    t_s: FloatArray
+    x_s: FloatArray
+
+
+def _xcorr_inputs(
+    reference: Stream,
+    stream: Stream,
+    spec: ClockSpec,
+    *,
+    name: str,
+    initial: float,
+    rate_hz: float,
+    default_signal: Signal | None,
+    mountings: tuple[Any, Any],
+) -> tuple[_Xcorr, list[Finding]]:
+    """The shared signal of both streams (:func:`choose_signal`, :func:`shared_signal`), the stream's
+    times moved onto the reference epoch; a ``clock_signal`` finding says which signal ``"auto"`` took."""
+    findings: list[Finding] = []
+    sig, note = choose_signal(reference, stream, spec.signal, default_signal)
+    if note:
+        findings.append(Finding("info", "clock_signal", note, source=name))
+    t_r, x_r = shared_signal(reference, sig, body_from_sensor=mountings[0])
+    t_s, x_s = shared_signal(stream, sig, body_from_sensor=mountings[1])
+    t_s = t_s + (stream.epoch_ns - reference.epoch_ns) * 1e-9
+    return _Xcorr(name, spec, rate_hz, initial, sig, t_r, x_r, t_s, x_s), findings
+
+
+def _global_offset(xc: _Xcorr) -> tuple[float, float, list[Finding]]:
+    """Offset and peak correlation of the whole overlap (:func:`estimate_offset`); a runner-up peak
+    within 0.1 of a good best one gives ``clock_ambiguous``."""
+    spec = xc.spec
+    second: list[tuple[float, float]] = []
+    off, peak = estimate_offset(
+        xc.t_r,
+        xc.x_r,
+        xc.t_s,
+        xc.x_s,
+        rate_hz=xc.rate_hz,
+        max_lag_s=spec.max_lag_s,
+        initial_offset_s=xc.initial,
+        runner_up=second,
+    )
+    if second and np.isfinite(second[0][1]) and peak >= spec.min_quality and second[0][1] > peak - 0.1:
+        ambiguous = Finding(
+            "warning",
+            "clock_ambiguous",
+            f"ambiguous clock estimate from {xc.sig}: the best offset {off:+.3f} s (r = {peak:.2f}) and "
+            f"{second[0][0]:+.3f} s (r = {second[0][1]:.2f}) fit almost equally (periodic motion); "
+            "narrow clock.max_lag_s around a better starting guess or give the offset",
+            source=xc.name,
+        )
+        return off, peak, [ambiguous]
+    return off, peak, []
+
+
+def _no_overlap(xc: _Xcorr) -> Finding:
+    """``clock_no_overlap``: nothing to cross-correlate, the starting guess is kept."""
+    return Finding(
+        "error",
+        "clock_no_overlap",
+        f"cannot cross-correlate {xc.sig}: the stream does not overlap the vehicle IMU by more "
+        f"than twice the search range ({2 * xc.spec.max_lag_s:g} s) with the starting guess "
+        f"{xc.initial:+.3f} s; the starting guess is kept",
+        source=xc.name,
+    )
+
+
+def _offset_checks(xc: _Xcorr, off: float, peak: float) -> tuple[list[Finding], bool]:
+    """``clock_lag_at_edge`` (a lag within two samples or 2 % of the edge of the search range) and
+    ``clock_poor`` (a peak below ``min_quality``); the flag is true when the peak is below half of it
+    (the starting guess is then kept)."""
+    spec, initial = xc.spec, xc.initial
+    findings: list[Finding] = []
+    edge = spec.max_lag_s - max(2.0 / xc.rate_hz, 0.02 * spec.max_lag_s)
+    if abs(off - initial) >= edge:
+        findings.append(
+            Finding(
+                "warning",
+                "clock_lag_at_edge",
+                f"the clock estimate from {xc.sig} ({off:+.3f} s, {off - initial:+.3f} s from the starting "
+                f"guess) lies at the edge of the search range ±{spec.max_lag_s:g} s: the true offset may lie "
+                "outside it; widen clock.max_lag_s or give a better starting guess (initial_offset_s)",
+                source=xc.name,
+            )
+        )
+    bad = False
+    if not peak >= spec.min_quality:
+        bad = not peak >= 0.5 * spec.min_quality
+        findings.append(
+            Finding(
+                "error" if bad else "warning",
+                "clock_poor",
+                f"poor clock estimate from {xc.sig}: peak correlation {peak:.2f} < {spec.min_quality:.2f} "
+                f"(offset {off:+.3f} s)"
+                + ("; the starting guess is kept" if bad else "")
+                + ": check the files belong together or give the offset in the manifest",
+                source=xc.name,
+            )
+        )
+    return findings, bad
+
+
+def _drift_stage(xc: _Xcorr, off: float) -> tuple[float, float, int, float, list[Finding]]:
+    """Offset, drift (ppm), windows used and drift standard error (ppm) after the drift fit
+    (:func:`_fit_drift`), when ``spec.drift`` asks for it or, left to ``None``, when the overlap is
+    ≥ 300 s; too few good windows give ``clock_drift_not_fitted`` and the offset alone."""
+    spec = xc.spec
+    overlap = min(xc.t_r[-1], xc.t_s[-1] + off) - max(xc.t_r[0], xc.t_s[0] + off)
+    fit = spec.drift if spec.drift is not None else overlap >= 300.0
+    if not fit:
+        return off, 0.0, 0, float("nan"), []
+    res = _fit_drift(
+        xc.t_r,
+        xc.x_r,
+        xc.t_s,
+        xc.x_s,
+        off,
+        rate_hz=xc.rate_hz,
+        window_s=spec.window_s,
+        min_quality=spec.min_quality,
+    )
+    if res is None:
+        not_fitted = Finding(
+            "warning",
+            "clock_drift_not_fitted",
+            f"too few well-correlated {spec.window_s:g} s windows to fit a clock drift "
+            f"(overlap {overlap:.0f} s); offset only",
+            source=xc.name,
+        )
+        return off, 0.0, 0, float("nan"), [not_fitted]
+    c, d, n_win, se_d = res
+    # lag L(t') = c + d (t' − t'_0) with t' = τ + off and t'_0 = τ₀ + off
+    return off - c, -d * 1e6, n_win, se_d * 1e6, []
+
+
+def _xcorr_clock(xc: _Xcorr) -> tuple[ClockEstimate, list[Finding]]:
+    """``method = "xcorr"``: the global offset, its checks, then the drift (:func:`estimate_clock`)."""
+    name, initial, sig = xc.name, xc.initial, xc.sig
+    off, peak, findings = _global_offset(xc)
+    if not np.isfinite(off):
+        findings.append(_no_overlap(xc))
+        return ClockEstimate(name, "xcorr", initial, 0.0, initial, sig, None, 0, ok=False), findings
+    checks, bad = _offset_checks(xc, off, peak)
+    findings.extend(checks)
+    if bad:
+        return ClockEstimate(name, "xcorr", initial, 0.0, initial, sig, peak, 0, ok=False), findings
+    off, drift, n_win, se, more = _drift_stage(xc, off)
+    findings.extend(more)
+    return (
+        ClockEstimate(name, "xcorr", float(off), float(drift), initial, sig, float(peak), n_win, se, True),
+        findings,
+    )
+
+
 def estimate_clock(
     reference: Stream,
     stream: Stream,
@@ -541,124 +708,31 @@ def estimate_clock(
         search range gives ``clock_lag_at_edge`` (warning: the true offset may lie outside it).
     """
     name = label or stream.name
-    findings: list[Finding] = []
-    ref_ep = reference.epoch_ns
-    tau = _tau(stream, ref_ep)
+    tau = _tau(stream, reference.epoch_ns)
     if spec.method == "shared":
-        return ClockEstimate(name, "shared", 0.0), findings
+        return ClockEstimate(name, "shared", 0.0), []
     if spec.method == "known":
         return (
             ClockEstimate(name, "known", spec.offset_s, spec.drift_ppm, initial_offset_s=spec.offset_s),
-            findings,
+            [],
         )
     start_off = float(reference.t[0] - tau[0])
     if spec.method == "start":
         off = start_off + spec.offset_s
-        return ClockEstimate(name, "start", off, 0.0, initial_offset_s=off), findings
-
-    # --- xcorr
+        return ClockEstimate(name, "start", off, 0.0, initial_offset_s=off), []
     initial = (start_off if spec.initial == "start" else 0.0) + spec.offset_s
-    sig, note = choose_signal(reference, stream, spec.signal, default_signal)
-    if note:
-        findings.append(Finding("info", "clock_signal", note, source=name))
-    t_r, x_r = shared_signal(reference, sig, body_from_sensor=mountings[0])
-    t_s, x_s = shared_signal(stream, sig, body_from_sensor=mountings[1])
-    t_s = t_s + (stream.epoch_ns - ref_ep) * 1e-9
-    second: list[tuple[float, float]] = []
-    off, peak = estimate_offset(
-        t_r,
-        x_r,
-        t_s,
-        x_s,
+    xc, findings = _xcorr_inputs(
+        reference,
+        stream,
+        spec,
+        name=name,
+        initial=initial,
         rate_hz=rate_hz,
-        max_lag_s=spec.max_lag_s,
-        initial_offset_s=initial,
-        runner_up=second,
+        default_signal=default_signal,
+        mountings=mountings,
     )
-    if second and np.isfinite(second[0][1]) and peak >= spec.min_quality and second[0][1] > peak - 0.1:
-        findings.append(
-            Finding(
-                "warning",
-                "clock_ambiguous",
-                f"ambiguous clock estimate from {sig}: the best offset {off:+.3f} s (r = {peak:.2f}) and "
-                f"{second[0][0]:+.3f} s (r = {second[0][1]:.2f}) fit almost equally (periodic motion); "
-                "narrow clock.max_lag_s around a better starting guess or give the offset",
-                source=name,
-            )
-        )
-    if not np.isfinite(off):
-        findings.append(
-            Finding(
-                "error",
-                "clock_no_overlap",
-                f"cannot cross-correlate {sig}: the stream does not overlap the vehicle IMU by more "
-                f"than twice the search range ({2 * spec.max_lag_s:g} s) with the starting guess "
-                f"{initial:+.3f} s; the starting guess is kept",
-                source=name,
-            )
-        )
-        return ClockEstimate(name, "xcorr", initial, 0.0, initial, sig, None, 0, ok=False), findings
-    ok = True
-    edge = spec.max_lag_s - max(2.0 / rate_hz, 0.02 * spec.max_lag_s)
-    if abs(off - initial) >= edge:
-        findings.append(
-            Finding(
-                "warning",
-                "clock_lag_at_edge",
-                f"the clock estimate from {sig} ({off:+.3f} s, {off - initial:+.3f} s from the starting "
-                f"guess) lies at the edge of the search range ±{spec.max_lag_s:g} s: the true offset may lie "
-                "outside it; widen clock.max_lag_s or give a better starting guess (initial_offset_s)",
-                source=name,
-            )
-        )
-    if not peak >= spec.min_quality:
-        bad = not peak >= 0.5 * spec.min_quality
-        findings.append(
-            Finding(
-                "error" if bad else "warning",
-                "clock_poor",
-                f"poor clock estimate from {sig}: peak correlation {peak:.2f} < {spec.min_quality:.2f} "
-                f"(offset {off:+.3f} s)"
-                + ("; the starting guess is kept" if bad else "")
-                + ": check the files belong together or give the offset in the manifest",
-                source=name,
-            )
-        )
-        if bad:
-            return (
-                ClockEstimate(name, "xcorr", initial, 0.0, initial, sig, peak, 0, ok=False),
-                findings,
-            )
-    # --- drift
-    overlap = min(t_r[-1], t_s[-1] + off) - max(t_r[0], t_s[0] + off)
-    fit = spec.drift if spec.drift is not None else overlap >= 300.0
-    drift = 0.0
-    n_win = 0
-    se = float("nan")
-    if fit:
-        res = _fit_drift(
-            t_r, x_r, t_s, x_s, off, rate_hz=rate_hz, window_s=spec.window_s, min_quality=spec.min_quality
-        )
-        if res is None:
-            findings.append(
-                Finding(
-                    "warning",
-                    "clock_drift_not_fitted",
-                    f"too few well-correlated {spec.window_s:g} s windows to fit a clock drift "
-                    f"(overlap {overlap:.0f} s); offset only",
-                    source=name,
-                )
-            )
-        else:
-            c, d, n_win, se_d = res
-            # lag L(t') = c + d (t' − t'_0) with t' = τ + off and t'_0 = τ₀ + off
-            off = off - c
-            drift = -d * 1e6
-            se = se_d * 1e6
-    return (
-        ClockEstimate(name, "xcorr", float(off), float(drift), initial, sig, float(peak), n_win, se, ok),
-        findings,
-    )
+    estimate, more = _xcorr_clock(xc)
+    return estimate, findings + more
 
 
 def _fit_drift(

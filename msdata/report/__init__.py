@@ -19,6 +19,7 @@ from msdata.report._figures import (
     ROLE_COLORS,
     metric_label,
     plot_condition_timeseries,
+    plot_misc_ratings,
     plot_msi_courses,
     plot_param_comparison,
     plot_role_comparison,
@@ -26,7 +27,7 @@ from msdata.report._figures import (
 )
 from msdata.report._group import write_group_report
 from msdata.report._participant import write_participant_report
-from msdata.report._pdf import Outputs, load_outputs
+from msdata.report._pdf import Outputs, load_outputs, warm_up
 from msdata.report._recording import plot_recording, write_recording_figure
 
 __all__ = [
@@ -35,11 +36,13 @@ __all__ = [
     "load_outputs",
     "metric_label",
     "plot_condition_timeseries",
+    "plot_misc_ratings",
     "plot_msi_courses",
     "plot_param_comparison",
     "plot_recording",
     "plot_role_comparison",
     "plot_roll_scatter",
+    "warm_up",
     "write_group_report",
     "write_participant_report",
     "write_recording_figure",

@@ -63,6 +63,9 @@ class Outputs:
     signals_data: dict[tuple[str, int, str], pd.DataFrame] | None = None
     drives: pd.DataFrame | None = None
     drive_signals_data: dict[tuple[str, str], pd.DataFrame] | None = None
+    ratings: pd.DataFrame | None = None
+    misc_fits: pd.DataFrame | None = None
+    misc_courses: pd.DataFrame | None = None
 
     @property
     def params(self) -> list[str]:
@@ -139,6 +142,10 @@ def load_outputs(out_dir: str | Path) -> Outputs:
     layout = OutputLayout(out)
     stats_path = layout.table("stats", ".parquet")
     drives_path = layout.table("drives", ".parquet")
+
+    def optional(path: Path) -> pd.DataFrame | None:
+        return pd.read_parquet(path) if path.is_file() else None
+
     return Outputs(
         out_dir=out,
         metrics=pd.read_parquet(layout.table("metrics", ".parquet")),
@@ -147,6 +154,9 @@ def load_outputs(out_dir: str | Path) -> Outputs:
         alignment=_read_csv(layout.table("alignment")),
         provenance=json.loads(layout.provenance.read_text(encoding="utf-8")),
         drives=pd.read_parquet(drives_path) if drives_path.is_file() else None,
+        ratings=optional(layout.table("ratings", ".parquet")),
+        misc_fits=optional(layout.table("misc_fits", ".parquet")),
+        misc_courses=optional(layout.misc_courses),
     )
 
 
@@ -191,6 +201,29 @@ def _quiet_font_lookup() -> Iterator[None]:
         yield
     finally:
         log.setLevel(level)
+
+
+def warm_up() -> None:
+    """Render one small page with the reports' settings in memory (nothing is kept or written).
+
+    The batch runner's fork server calls it once (``msdata._warmup``) so that every worker starts
+    with matplotlib's PDF and text machinery loaded."""
+    import io
+
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from matplotlib.backends.backend_pdf import PdfPages
+
+    with _quiet_font_lookup(), plt.rc_context(cast(Any, RC)):
+        fig, ax = plt.subplots()
+        ax.plot([0.0, 1.0], [0.0, 1.0])
+        ax.set_ylabel("a_y [m/s²] (+ = left)")
+        fig.text(0.1, 0.1, "warm-up", family="monospace")
+        with PdfPages(io.BytesIO()) as pdf:
+            pdf.savefig(fig)
+        plt.close(fig)
 
 
 def fmt(v: Any, nd: int = 3) -> str:

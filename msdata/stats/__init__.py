@@ -26,7 +26,7 @@ from msdata.stats._compare import (
     compare_roles,
     msi_column,
 )
-from msdata.stats._session import HEAD_ROLL_COLUMNS, paper_comparisons, session_comparisons
+from msdata.stats._session import HEAD_ROLL_COLUMNS, fitted_parameters, paper_comparisons, session_comparisons
 from msdata.stats._signed_rank import ALTERNATIVES, NAN_POLICIES, WILCOXON_COLUMNS, ZERO_METHODS, wilcoxon
 from msdata.stats._text import format_result
 
@@ -44,6 +44,7 @@ __all__ = [
     "compare_conditions",
     "compare_params",
     "compare_roles",
+    "fitted_parameters",
     "format_result",
     "msi_column",
     "paper_comparisons",

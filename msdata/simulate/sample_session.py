@@ -37,8 +37,9 @@ from __future__ import annotations
 import json
 import math
 import os
+import tomllib
 from collections.abc import Iterable, Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -143,6 +144,21 @@ class _Segment:
     omega: FloatArray  # body angular velocity, vehicle axes
     acc: dict[str, FloatArray]  # inertial acceleration (no gravity) of body points, road frame
     lat_acc: FloatArray  # lateral acceleration of the CG, heading-aligned axes
+
+    def head(self, n: int) -> _Segment:
+        """The first ``n`` samples."""
+        return _Segment(
+            x=self.x[:n],
+            y=self.y[:n],
+            psi=self.psi[:n],
+            theta=self.theta[:n],
+            phi=self.phi[:n],
+            speed=self.speed[:n],
+            ax=self.ax[:n],
+            omega=self.omega[:n],
+            acc={k: v[:n] for k, v in self.acc.items()},
+            lat_acc=self.lat_acc[:n],
+        )
 
 
 _POINTS: dict[str, tuple[float, float, float]] = {
@@ -273,6 +289,42 @@ class _Drive:
     stills: list[tuple[float, float]]
 
 
+@dataclass
+class _Track:
+    """A drive being built: its pieces so far, the vehicle's state at the end of the last one (road frame),
+    the time, and the runs' and still periods' truth."""
+
+    state: dict[str, float] = field(default_factory=lambda: {"x": 0.0, "y": 0.0, "psi": 0.0, "v": 0.0})
+    segs: list[_Segment] = field(default_factory=list)
+    runs: list[dict[str, Any]] = field(default_factory=list)
+    stills: list[tuple[float, float]] = field(default_factory=list)
+    t_now: float = 0.0
+
+    def push(self, seg: _Segment, last: bool = False) -> None:
+        """Append a piece (without its last sample, the next piece's first, unless it is the ``last``)."""
+        keep = seg.x.size if last else seg.x.size - 1
+        self.segs.append(seg.head(keep))
+        self.state.update(
+            x=float(seg.x[-1]), y=float(seg.y[-1]), psi=float(seg.psi[-1]), v=float(seg.speed[-1])
+        )
+        self.t_now += keep / TRUTH_RATE_HZ
+
+    def cat(self, name: str) -> FloatArray:
+        """One quantity of every piece, concatenated."""
+        return np.concatenate([getattr(s, name) for s in self.segs])
+
+
+@dataclass(frozen=True)
+class _Course:
+    """A condition's slalom: nominal speed (m/s), pylon gap (m), pylons, and the run-to-run SD of the
+    path amplitude (relative)."""
+
+    speed: float
+    gap: float
+    n_pylons: int
+    amp_sd: float
+
+
 def _simulate_drive(
     speed: float,
     gap: float,
@@ -282,84 +334,69 @@ def _simulate_drive(
     *,
     hard: bool,
 ) -> _Drive:
-    from scipy.spatial.transform import Rotation
-
-    state = {"x": 0.0, "y": 0.0, "psi": 0.0, "v": 0.0}
-    segs: list[_Segment] = []
-    runs: list[dict[str, Any]] = []
-    stills: list[tuple[float, float]] = []
-    t_now = 0.0
-
-    def push(seg: _Segment, last: bool = False) -> None:
-        nonlocal t_now
-        keep = seg.x.size if last else seg.x.size - 1
-        cut = _Segment(
-            x=seg.x[:keep],
-            y=seg.y[:keep],
-            psi=seg.psi[:keep],
-            theta=seg.theta[:keep],
-            phi=seg.phi[:keep],
-            speed=seg.speed[:keep],
-            ax=seg.ax[:keep],
-            omega=seg.omega[:keep],
-            acc={k: v[:keep] for k, v in seg.acc.items()},
-            lat_acc=seg.lat_acc[:keep],
-        )
-        segs.append(cut)
-        state.update(x=float(seg.x[-1]), y=float(seg.y[-1]), psi=float(seg.psi[-1]), v=float(seg.speed[-1]))
-        t_now += keep / TRUTH_RATE_HZ
-
-    amp0 = slalom_amplitude_m(speed, gap)
-    amp_sd = 0.15 if hard else 0.08
+    """A drive: per run a still period, the speed-up, the slalom and the braking; then a last still."""
+    course = _Course(speed, gap, n_pylons, amp_sd=0.15 if hard else 0.08)
+    track = _Track()
     for i, run in enumerate(run_numbers):
-        still_s = (2.5 if i == 0 else 1.0) + float(rng.uniform(0.0, 0.5))
-        stills.append((t_now + 0.2, t_now + still_s - 0.2))
-        push(_still(state, still_s))
-        v_run = speed * (1.0 + float(rng.normal(0.0, 0.015)))
-        push(_speed_change(state, v_run, float(rng.uniform(3.2, 3.7))))
-        amp = amp0 * max(0.5, 1.0 + float(rng.normal(0.0, amp_sd)))
-        side = 1 if rng.uniform() < 0.5 else -1
-        seg, (w0, w1) = _slalom(state, state["v"], gap, n_pylons=n_pylons, amplitude=amp, side=side)
-        runs.append(
-            {
-                "run": int(run),
-                "T_start": t_now + w0,
-                "T_end": t_now + w1,
-                "speed_m_s": state["v"],
-                "amplitude_m": amp,
-                "first_side": side,
-            }
-        )
-        push(seg)
-        push(_speed_change(state, -state["v"], float(rng.uniform(4.2, 4.8))))
-    stills.append((t_now + 0.2, t_now + 1.3))
-    push(_still(state, 1.5), last=True)
+        _drive_run(track, int(run), course, rng, first=(i == 0))
+    track.stills.append((track.t_now + 0.2, track.t_now + 1.3))
+    track.push(_still(track.state, 1.5), last=True)
+    return _assemble_drive(track)
 
-    def cat(name: str) -> FloatArray:
-        return np.concatenate([getattr(s, name) for s in segs])
+
+def _drive_run(track: _Track, run: int, course: _Course, rng: np.random.Generator, *, first: bool) -> None:
+    """One run: stand still, speed up (±1.5 % of the nominal speed), the slalom (a varied amplitude, a
+    random first side), brake to a stop."""
+    still_s = (2.5 if first else 1.0) + float(rng.uniform(0.0, 0.5))
+    track.stills.append((track.t_now + 0.2, track.t_now + still_s - 0.2))
+    track.push(_still(track.state, still_s))
+    v_run = course.speed * (1.0 + float(rng.normal(0.0, 0.015)))
+    track.push(_speed_change(track.state, v_run, float(rng.uniform(3.2, 3.7))))
+    amp0 = slalom_amplitude_m(course.speed, course.gap)
+    amp = amp0 * max(0.5, 1.0 + float(rng.normal(0.0, course.amp_sd)))
+    side = 1 if rng.uniform() < 0.5 else -1
+    v = track.state["v"]
+    seg, (w0, w1) = _slalom(track.state, v, course.gap, n_pylons=course.n_pylons, amplitude=amp, side=side)
+    track.runs.append(
+        {
+            "run": run,
+            "T_start": track.t_now + w0,
+            "T_end": track.t_now + w1,
+            "speed_m_s": v,
+            "amplitude_m": amp,
+            "first_side": side,
+        }
+    )
+    track.push(seg)
+    track.push(_speed_change(track.state, -track.state["v"], float(rng.uniform(4.2, 4.8))))
+
+
+def _assemble_drive(track: _Track) -> _Drive:
+    """The drive's truth in the world: the road frame turned to ROAD_HEADING_DEG."""
+    from scipy.spatial.transform import Rotation
 
     road = math.radians(ROAD_HEADING_DEG)
     rot_road = Rotation.from_euler("z", road)
-    psi = cat("psi")
-    theta = cat("theta")
-    phi = cat("phi")
+    psi = track.cat("psi")
+    theta = track.cat("theta")
+    phi = track.cat("phi")
     n = psi.size
     acc_world = {
-        k: np.asarray(rot_road.apply(np.concatenate([s.acc[k] for s in segs])), dtype=np.float64)
+        k: np.asarray(rot_road.apply(np.concatenate([s.acc[k] for s in track.segs])), dtype=np.float64)
         for k in _POINTS
     }
     return _Drive(
         t=np.arange(n) / TRUTH_RATE_HZ,
         world_from_vehicle=Rotation.from_euler("ZYX", np.column_stack([road + psi, theta, phi])),
-        omega_vehicle=np.concatenate([s.omega for s in segs]),
+        omega_vehicle=track.cat("omega"),
         acc_world=acc_world,
-        lat_acc=cat("lat_acc"),
-        ax=cat("ax"),
-        speed=cat("speed"),
+        lat_acc=track.cat("lat_acc"),
+        ax=track.cat("ax"),
+        speed=track.cat("speed"),
         roll=phi,
         yaw_world=road + psi,
-        runs=runs,
-        stills=stills,
+        runs=track.runs,
+        stills=track.stills,
     )
 
 
@@ -595,10 +632,6 @@ def make_sample_session(
         windows, head behaviours, per-run and per-drive true metrics), with ``files`` listing every
         written path relative to ``out_dir``; every float exactly as in the file (NaN as ``None``).
     """
-    from scipy.spatial.transform import Rotation
-
-    from msdata.io import load_stream, write_columns_csv, write_mcap, write_rosbag1, write_xsens
-
     d = design or SampleDesign()
     if d.n_participants < 2:
         raise ParameterError(
@@ -606,176 +639,293 @@ def make_sample_session(
                 "too few participants", field="n_participants", expected="≥ 2", found=repr(d.n_participants)
             )
         )
-    out = Path(out_dir)
+    s = _start_session(Path(out_dir), d, seed, signals)
+    for pi, (driver, passenger) in enumerate(s.pairings(), start=1):
+        for plan in _pairing_drives(s, pi, driver, passenger):
+            _make_drive(s, plan)
+    return _finish_session(s)
+
+
+@dataclass
+class _Session:
+    """The session being generated: the folder, design and seed, the random streams (the MISC ratings
+    have their own, so that the recordings do not depend on them), the participants, the vehicle IMU,
+    the ROS laptop's clock, and what has been written so far (files, truth.json's drives, the
+    manifest's ``[[drives]]``, the truth signals if asked for)."""
+
+    out: Path
+    d: SampleDesign
+    seed: int
+    rng: np.random.Generator
+    rng_misc: np.random.Generator
+    pids: list[str]
+    behaviours: dict[str, dict[str, HeadBehaviour]]
+    ages: dict[str, int]
+    misc: dict[str, dict[str, Any]]
+    rig: _Rig
+    laptop_drift_ppm: float
+    signals: dict[str, dict[str, TruthSignals]] | None
+    t_laptop: float = 0.0  # laptop seconds since EPOCH_UTC_NS at the start of the next drive
+    files: list[str] = field(default_factory=list)
+    truth_drives: dict[str, Any] = field(default_factory=dict)
+    manifest_drives: list[str] = field(default_factory=list)
+
+    def pairings(self) -> list[tuple[str, str]]:
+        """(driver, passenger) per pairing: P_i drives P_(i+1), the last drives the first."""
+        return [(p, self.pids[(i + 1) % len(self.pids)]) for i, p in enumerate(self.pids)]
+
+
+@dataclass(frozen=True)
+class _DrivePlan:
+    """One drive to generate: its id, occupants, condition (name, speed m/s, pylon gap m), runs, and how
+    it is recorded (``text``, ``rosbag`` or ``mcap``)."""
+
+    drive_id: str
+    driver: str
+    passenger: str
+    condition: str
+    speed: float
+    gap: float
+    runs: list[int]
+    fmt: str
+
+    def occupants(self) -> tuple[tuple[str, str], tuple[str, str]]:
+        """(role, participant) of the driver and the passenger."""
+        return (("driver", self.driver), ("passenger", self.passenger))
+
+
+@dataclass(frozen=True)
+class _Recorded:
+    """A drive simulated and written: its plan, truth, folder (relative) and files, and the drive on the
+    vehicle timeline (seconds since the first sample of the vehicle stream as msdata reads it): the
+    vehicle stream's epoch, the truth signals per role, the run windows and the still periods."""
+
+    plan: _DrivePlan
+    dr: _Drive
+    heads: dict[str, _Head]
+    rel: Path
+    info: _DriveInfo
+    epoch_ns: int
+    sigs: dict[str, TruthSignals]
+    windows: list[dict[str, Any]]
+    stills: list[dict[str, float]]
+
+
+def _start_session(
+    out: Path, d: SampleDesign, seed: int, signals: dict[str, dict[str, TruthSignals]] | None
+) -> _Session:
+    """The folder, the random streams, the participants (head behaviours, ages, MISC parameters) and the
+    session's fixed mountings: the Xsens on the console, rotated −90° about z, with an unknown tilt."""
+    from scipy.spatial.transform import Rotation
+
     out.mkdir(parents=True, exist_ok=True)
     rng = np.random.default_rng(seed)
     pids = [f"P{i + 1:02d}" for i in range(d.n_participants)]
     behaviours = {p: {role: draw_head_behaviour(role, rng) for role in ("driver", "passenger")} for p in pids}
     ages = {p: int(rng.integers(22, 25)) for p in pids}
-    # the MISC ratings have their own random stream, so that the recordings do not depend on them
     rng_misc = np.random.default_rng([seed, 16])
     misc = {p: draw_misc_participant(rng_misc) for p in pids}
-    files: list[str] = []
-    truth_drives: dict[str, Any] = {}
-    manifest_drives: list[str] = []
-    # physical mountings (fixed for the session): the Xsens on the console, rotated −90° about z
     mtig_nominal = Rotation.from_euler("z", -90.0, degrees=True)
     mtig_tilt = Rotation.from_euler("xyz", rng.normal(0.0, 1.2, 3), degrees=True)
-    vehicle_from_mtig = mtig_nominal * mtig_tilt
-    mtig_acc_bias = rng.normal(0.0, 0.03, 3)
-    mtig_gyr_bias = rng.normal(0.0, 0.002, 3)
-    laptop_drift_ppm = float(rng.uniform(-20, 20))
-    t_laptop = 0.0  # laptop seconds since EPOCH_UTC_NS at the start of the next drive
+    rig = _Rig(
+        nominal=mtig_nominal,
+        vehicle_from_mtig=mtig_nominal * mtig_tilt,
+        acc_bias=rng.normal(0.0, 0.03, 3),
+        gyr_bias=rng.normal(0.0, 0.002, 3),
+    )
+    return _Session(
+        out=out, d=d, seed=seed, rng=rng, rng_misc=rng_misc, pids=pids, behaviours=behaviours, ages=ages,
+        misc=misc, rig=rig, laptop_drift_ppm=float(rng.uniform(-20, 20)), signals=signals,
+    )  # fmt: skip
 
-    pairings = [(pids[i], pids[(i + 1) % len(pids)]) for i in range(len(pids))]
-    for pi, (driver, passenger) in enumerate(pairings, start=1):
-        cond_order = list(d.conditions)
-        if rng.uniform() < 0.5:
-            cond_order.reverse()
-        for cname, speed, gap in cond_order:
-            runs = list(range(1, d.runs_per_condition + 1))
-            special: dict[int, str] = {}
-            for fmt, (sp, sc, sr) in (("rosbag", d.rosbag_run), ("mcap", d.mcap_run)):
-                if sp == pi and sc == cname and sr in runs:
-                    special[sr] = fmt
-            groups: list[tuple[list[int], str]] = []
-            # keep the time order: runs before a binary run, the binary run, runs after it
-            cur: list[int] = []
-            for r in runs:
-                if r in special:
-                    if cur:
-                        groups.append((cur, "text"))
-                        cur = []
-                    groups.append(([r], special[r]))
-                else:
-                    cur.append(r)
+
+def _pairing_drives(s: _Session, pairing: int, driver: str, passenger: str) -> list[_DrivePlan]:
+    """The drives of one pairing (numbered from 1): the conditions in a random order, each one drive, or
+    several when a run of it is recorded through ROS."""
+    cond_order = list(s.d.conditions)
+    if s.rng.uniform() < 0.5:
+        cond_order.reverse()
+    plans = []
+    for cname, speed, gap in cond_order:
+        groups = _recording_groups(s.d, pairing, cname)
+        for runs, fmt in groups:
+            if fmt == "text" and len(groups) == 1:
+                drive_id = f"{driver}-{cname}"
+            elif len(runs) == 1:
+                drive_id = f"{driver}-{cname}-run{runs[0]}"
+            else:
+                drive_id = f"{driver}-{cname}-runs{runs[0]}-{runs[-1]}"
+            plans.append(_DrivePlan(drive_id, driver, passenger, cname, speed, gap, runs, fmt))
+    return plans
+
+
+def _recording_groups(d: SampleDesign, pairing: int, condition: str) -> list[tuple[list[int], str]]:
+    """The runs of a condition as recordings, in time order: the runs before a ROS run (text files), the
+    ROS run (``rosbag`` / ``mcap``), the runs after it."""
+    runs = list(range(1, d.runs_per_condition + 1))
+    special: dict[int, str] = {}
+    for fmt, (sp, sc, sr) in (("rosbag", d.rosbag_run), ("mcap", d.mcap_run)):
+        if sp == pairing and sc == condition and sr in runs:
+            special[sr] = fmt
+    groups: list[tuple[list[int], str]] = []
+    cur: list[int] = []
+    for r in runs:
+        if r in special:
             if cur:
                 groups.append((cur, "text"))
-            for run_list, fmt in groups:
-                drive_id = (
-                    f"{driver}-{cname}"
-                    if fmt == "text" and len(groups) == 1
-                    else (
-                        f"{driver}-{cname}-run{run_list[0]}"
-                        if len(run_list) == 1
-                        else f"{driver}-{cname}-runs{run_list[0]}-{run_list[-1]}"
-                    )
-                )
-                dr = _simulate_drive(speed, gap, run_list, d.n_pylons, rng, hard=(cname == "hard"))
-                heads = {
-                    role: _simulate_head(
-                        dr,
-                        role,
-                        behaviours[who][role],
-                        rng,
-                        bracing=PASSENGER_BRACING_HARD if cname == "hard" else 0.0,
-                    )
-                    for role, who in (("driver", driver), ("passenger", passenger))
-                }
-                rel = Path("raw") / drive_id
-                (out / rel).mkdir(parents=True, exist_ok=True)
-                T = dr.t
-                T_end = float(T[-1])
-                info = _write_drive(
-                    out, rel, fmt=fmt, d=d, dr=dr, heads=heads, rng=rng,
-                    vehicle_from_mtig=vehicle_from_mtig, acc_bias=mtig_acc_bias, gyr_bias=mtig_gyr_bias,
-                    t_laptop=t_laptop, laptop_drift_ppm=laptop_drift_ppm,
-                    writers=(write_xsens, write_columns_csv, write_rosbag1, write_mcap),
-                )  # fmt: skip
-                t_laptop += T_end + float(rng.uniform(60.0, 240.0))
-                files.extend(info["files"])
-                # vehicle timeline: seconds since the first sample of the vehicle stream as read by msdata
-                vstream = load_stream(out / info["vehicle_file"], **info.get("vehicle_load", {}))
-                t_first_tau = float(info["vehicle_first_tau_s"])  # = vstream.start_ns on the clock's own zero
-                clk_v: _Clock = info["vehicle_clock"]
-                # t_v = τ_v(T) − τ_v(first sample) = (start − τ_first) + (1 + drift)·T
-                sigs = {
-                    role: _truth_signals(
-                        dr,
-                        heads[role],
-                        vehicle_offset_s=clk_v.start_s - t_first_tau,
-                        vehicle_scale=1.0 + 1e-6 * clk_v.drift_ppm,
-                    )
-                    for role in heads
-                }
-                tv = sigs["driver"].to_vehicle_time
-                windows = [
-                    {"run": r["run"], "start_s": float(tv(r["T_start"])), "end_s": float(tv(r["T_end"]))}
-                    for r in dr.runs
-                ]
-                stills = [{"start_s": float(tv(a)), "end_s": float(tv(b))} for a, b in dr.stills]
-                run_truth, drive_truth = _truth_metrics(
-                    dr,
-                    heads,
-                    sigs,
-                    driver=driver,
-                    passenger=passenger,
-                    speed=speed,
-                    gap=gap,
-                    behaviours=behaviours,
-                )
-                if signals is not None:
-                    signals[drive_id] = sigs
-                span = (drive_truth[0]["start_s"], drive_truth[0]["end_s"])
-                ratings_text, misc_truth = ratings_of_drive(
-                    sigs, {"driver": driver, "passenger": passenger}, misc, span, rng_misc,
-                    fmt=fmt, epoch_ns=vstream.epoch_ns, rest_s=TRUTH_REST_S,
-                )  # fmt: skip
-                ratings_file = (rel / "ratings.csv").as_posix()
-                atomic_write_text(out / ratings_file, ratings_text)
-                files.append(ratings_file)
-                truth_drives[drive_id] = {
-                    "condition": cname,
-                    "runs": run_list,
-                    "driver": driver,
-                    "passenger": passenger,
-                    "format": fmt,
-                    "speed_nominal_m_s": speed,
-                    "gap_m": gap,
-                    "lat_freq_nominal_hz": speed / (2 * gap),
-                    "vehicle_file": info["vehicle_file"],
-                    "vehicle_epoch_ns": vstream.epoch_ns,
-                    "run_windows_s": windows,
-                    "still_windows_s": stills,
-                    "runs_detail": [{k: v for k, v in r.items() if not k.startswith("T_")} for r in dr.runs],
-                    "clocks": info["clocks"],
-                    "mountings": info["mountings"],
-                    "sensor_errors": info["errors"],
-                    "lost_samples": info["lost"],
-                    "run_metrics": run_truth,
-                    "drive_metrics": drive_truth,
-                    "head_run_gains_deg_per_m_s2": {
-                        role: {str(k): v for k, v in heads[role].run_gains.items()} for role in heads
-                    },
-                    "misc_ratings": {"file": ratings_file, **misc_truth},
-                }
-                manifest_drives.append(
-                    _manifest_drive(
-                        drive_id,
-                        cond=cname,
-                        runs=run_list,
-                        driver=driver,
-                        passenger=passenger,
-                        fmt=fmt,
-                        info=info,
-                        windows=windows,
-                        stills=stills,
-                        ratings=ratings_file,
-                    )
-                )
+                cur = []
+            groups.append(([r], special[r]))
+        else:
+            cur.append(r)
+    if cur:
+        groups.append((cur, "text"))
+    return groups
 
-    manifest = _manifest(d, pids, ages, manifest_drives)
-    atomic_write_text(out / "session.toml", manifest)
-    files.append("session.toml")
-    truth = {
+
+def _make_drive(s: _Session, plan: _DrivePlan) -> None:
+    """Simulate and write one drive, its true metrics and ratings; its truth.json and manifest entries."""
+    rec = _record_drive(s, plan)
+    run_truth, drive_truth = _truth_metrics(
+        rec.dr,
+        rec.heads,
+        rec.sigs,
+        driver=plan.driver,
+        passenger=plan.passenger,
+        speed=plan.speed,
+        gap=plan.gap,
+        behaviours=s.behaviours,
+    )
+    if s.signals is not None:
+        s.signals[plan.drive_id] = rec.sigs
+    ratings = _write_ratings(s, rec, span=(drive_truth[0]["start_s"], drive_truth[0]["end_s"]))
+    s.truth_drives[plan.drive_id] = _drive_truth(rec, run_truth, drive_truth, ratings)
+    s.manifest_drives.append(_manifest_drive(rec, ratings=ratings["file"]))
+
+
+def _record_drive(s: _Session, plan: _DrivePlan) -> _Recorded:
+    """The drive's truth (vehicle, both heads) and its recordings; the laptop clock moves on to the
+    next drive (1–4 minutes later)."""
+    hard = plan.condition == "hard"
+    dr = _simulate_drive(plan.speed, plan.gap, plan.runs, s.d.n_pylons, s.rng, hard=hard)
+    heads = {
+        role: _simulate_head(
+            dr, role, s.behaviours[who][role], s.rng, bracing=PASSENGER_BRACING_HARD if hard else 0.0
+        )
+        for role, who in plan.occupants()
+    }
+    rel = Path("raw") / plan.drive_id
+    (s.out / rel).mkdir(parents=True, exist_ok=True)
+    info = _write_drive(
+        s.out, rel, fmt=plan.fmt, d=s.d, dr=dr, heads=heads, rng=s.rng, rig=s.rig,
+        laptop=_Clock(start_s=s.t_laptop, drift_ppm=s.laptop_drift_ppm),
+    )  # fmt: skip
+    s.t_laptop += float(dr.t[-1]) + float(s.rng.uniform(60.0, 240.0))
+    s.files.extend(info.files)
+    return _on_vehicle_timeline(s.out, plan, dr, heads, rel, info)
+
+
+def _on_vehicle_timeline(
+    out: Path, plan: _DrivePlan, dr: _Drive, heads: dict[str, _Head], rel: Path, info: _DriveInfo
+) -> _Recorded:
+    """The drive on the vehicle timeline, seconds since the first sample of the vehicle stream as msdata
+    reads it: t_v = τ_v(T) − τ_v(first sample) = (start − τ_first) + (1 + drift)·T."""
+    from msdata.io import load_stream
+
+    vstream = load_stream(out / info.vehicle_file, stream=info.vehicle_stream)
+    clk_v = info.vehicle_clock
+    sigs = {
+        role: _truth_signals(
+            dr,
+            heads[role],
+            vehicle_offset_s=clk_v.start_s - info.vehicle_first_tau_s,  # = vstream.start_ns on τ's zero
+            vehicle_scale=1.0 + 1e-6 * clk_v.drift_ppm,
+        )
+        for role in heads
+    }
+    tv = sigs["driver"].to_vehicle_time
+    windows = [
+        {"run": r["run"], "start_s": float(tv(r["T_start"])), "end_s": float(tv(r["T_end"]))} for r in dr.runs
+    ]
+    stills = [{"start_s": float(tv(a)), "end_s": float(tv(b))} for a, b in dr.stills]
+    return _Recorded(plan, dr, heads, rel, info, vstream.epoch_ns, sigs, windows, stills)
+
+
+def _write_ratings(s: _Session, rec: _Recorded, span: tuple[float, float]) -> dict[str, Any]:
+    """Both occupants' MISC ratings of the drive (``span``: the drive MSI's start and end on the vehicle
+    timeline); returns truth.json's ``misc_ratings``."""
+    plan = rec.plan
+    ratings_text, misc_truth = ratings_of_drive(
+        rec.sigs, dict(plan.occupants()), s.misc, span, s.rng_misc,
+        fmt=plan.fmt, epoch_ns=rec.epoch_ns, rest_s=TRUTH_REST_S,
+    )  # fmt: skip
+    ratings_file = (rec.rel / "ratings.csv").as_posix()
+    atomic_write_text(s.out / ratings_file, ratings_text)
+    s.files.append(ratings_file)
+    return {"file": ratings_file, **misc_truth}
+
+
+def _drive_truth(
+    rec: _Recorded,
+    run_truth: list[dict[str, Any]],
+    drive_truth: list[dict[str, Any]],
+    misc_ratings: dict[str, Any],
+) -> dict[str, Any]:
+    """truth.json's entry of one drive."""
+    plan, info = rec.plan, rec.info
+    return {
+        "condition": plan.condition,
+        "runs": plan.runs,
+        "driver": plan.driver,
+        "passenger": plan.passenger,
+        "format": plan.fmt,
+        "speed_nominal_m_s": plan.speed,
+        "gap_m": plan.gap,
+        "lat_freq_nominal_hz": plan.speed / (2 * plan.gap),
+        "vehicle_file": info.vehicle_file,
+        "vehicle_epoch_ns": rec.epoch_ns,
+        "run_windows_s": rec.windows,
+        "still_windows_s": rec.stills,
+        "runs_detail": [{k: v for k, v in r.items() if not k.startswith("T_")} for r in rec.dr.runs],
+        "clocks": info.clocks,
+        "mountings": info.mountings,
+        "sensor_errors": info.errors,
+        "lost_samples": info.lost,
+        "run_metrics": run_truth,
+        "drive_metrics": drive_truth,
+        "head_run_gains_deg_per_m_s2": {
+            role: {str(k): v for k, v in head.run_gains.items()} for role, head in rec.heads.items()
+        },
+        "misc_ratings": misc_ratings,
+    }
+
+
+def _finish_session(s: _Session) -> dict[str, Any]:
+    """The manifest, truth.json and the README; returns the truth (with ``files``)."""
+    atomic_write_text(s.out / "session.toml", _manifest(s.d, s.pids, s.ages, s.manifest_drives))
+    s.files.append("session.toml")
+    truth = _jsonable(_session_truth(s))
+    s.files.extend(["truth.json", "README.md"])
+    truth["files"] = sorted(set(s.files))
+    atomic_write_text(
+        s.out / "README.md", _readme(s.d, s.seed, truth["drives"], list(truth), truth["participants"])
+    )
+    atomic_write_text(s.out / "truth.json", _dump_json(truth))
+    return truth
+
+
+def _session_truth(s: _Session) -> dict[str, Any]:
+    """truth.json (before ``files``): the conventions, the design, the participants, the vehicle IMU's
+    mounting and biases, the drives."""
+    d, rig = s.d, s.rig
+    return {
         "generator": "msdata.simulate.sample_session.make_sample_session",
-        "seed": seed,
+        "seed": s.seed,
         "conventions": {**TRUTH_CONVENTIONS, "gravity_m_s2": G_LOCAL_M_S2},
         "design": {
             "n_participants": d.n_participants,
             "runs_per_condition": d.runs_per_condition,
             "n_pylons": d.n_pylons,
-            "conditions": {c: {"speed_m_s": s, "gap_m": g} for c, s, g in d.conditions},
+            "conditions": {c: {"speed_m_s": sp, "gap_m": g} for c, sp, g in d.conditions},
             "rates_hz": {
                 "vehicle_imu": d.vehicle_rate_hz,
                 "head_orientation": d.head_orientation_rate_hz,
@@ -785,25 +935,17 @@ def make_sample_session(
             },
         },
         "participants": {
-            p: {"age": ages[p], **{r: behaviours[p][r].to_dict() for r in behaviours[p]}, "misc": misc[p]}
-            for p in pids
+            p: {"age": s.ages[p], **{r: b.to_dict() for r, b in s.behaviours[p].items()}, "misc": s.misc[p]}
+            for p in s.pids
         },
         "vehicle_imu_mounting": {
-            "nominal_quat_wxyz": _quat_wxyz(mtig_nominal),
-            "true_quat_wxyz": _quat_wxyz(vehicle_from_mtig),
-            "acc_bias_m_s2": mtig_acc_bias.tolist(),
-            "gyr_bias_rad_s": mtig_gyr_bias.tolist(),
+            "nominal_quat_wxyz": _quat_wxyz(rig.nominal),
+            "true_quat_wxyz": _quat_wxyz(rig.vehicle_from_mtig),
+            "acc_bias_m_s2": rig.acc_bias.tolist(),
+            "gyr_bias_rad_s": rig.gyr_bias.tolist(),
         },
-        "drives": truth_drives,
+        "drives": s.truth_drives,
     }
-    truth = _jsonable(truth)
-    files.extend(["truth.json", "README.md"])
-    truth["files"] = sorted(set(files))
-    atomic_write_text(
-        out / "README.md", _readme(d, seed, truth["drives"], list(truth), truth["participants"])
-    )
-    atomic_write_text(out / "truth.json", _dump_json(truth))
-    return truth
 
 
 # ================================================================================ writing a drive
@@ -892,6 +1034,80 @@ def _ic3_samples(
     return np.asarray(q.as_quat(), dtype=np.float64), w
 
 
+@dataclass(frozen=True)
+class _Rig:
+    """The vehicle IMU as mounted for the whole session: nominal and true vehicle_from_sensor, biases."""
+
+    nominal: Rotation
+    vehicle_from_mtig: Rotation
+    acc_bias: FloatArray
+    gyr_bias: FloatArray
+
+
+@dataclass
+class _DriveInfo:
+    """What writing a drive produced: the files (in writing order), truth.json's clock mappings,
+    mountings, sensor errors and lost samples per sensor key (``head_acc.driver``), the sensors' files
+    for the manifest, and the vehicle stream's clock and first device time."""
+
+    files: list[str] = field(default_factory=list)
+    clocks: dict[str, dict[str, Any]] = field(default_factory=dict)
+    mountings: dict[str, dict[str, Any]] = field(default_factory=dict)
+    errors: dict[str, dict[str, Any]] = field(default_factory=dict)
+    lost: dict[str, dict[str, Any]] = field(default_factory=dict)
+    vehicle_file: str = ""
+    vehicle_stream: str | None = None  # the ROS topic of the vehicle IMU in a binary file
+    ic3_files: dict[str, str] = field(default_factory=dict)  # role → the logger's csv
+    waa_files: dict[str, str] = field(default_factory=dict)  # role → the accelerometer's csv
+    binary_file: str = ""  # the ROS recording, if any
+    vehicle_clock: _Clock = _Clock(0.0, 0.0)
+    vehicle_first_tau_s: float = math.nan
+
+
+@dataclass
+class _DriveWriter:
+    """A drive being written: the session folder and the drive's (relative), the format (``text``,
+    ``rosbag``, ``mcap``), the design, the drive's truth, the random stream, the ROS laptop's clock, and
+    what has been written so far (``info``, the ROS topics)."""
+
+    out: Path
+    rel: Path
+    fmt: str
+    d: SampleDesign
+    dr: _Drive
+    rng: np.random.Generator
+    laptop: _Clock
+    info: _DriveInfo = field(default_factory=_DriveInfo)
+    streams: dict[str, Stream] = field(default_factory=dict)
+
+    @property
+    def text(self) -> bool:
+        """Recorded as text files (else as one ROS recording plus the accelerometer files)."""
+        return self.fmt == "text"
+
+    def span(self) -> tuple[float, float]:
+        """The drive's first and last true time, s."""
+        return float(self.dr.t[0]), float(self.dr.t[-1])
+
+    def add_file(self, rel: Path) -> str:
+        """Record a written file (relative to the session folder)."""
+        self.info.files.append(str(rel))
+        return str(rel)
+
+
+@dataclass(frozen=True)
+class _Cap:
+    """One occupant's cap sensors: the head truth, the orientation sensor's and the accelerometer's
+    mountings (head_from_sensor), the orientation sensor's yaw reference (deg) and drift (deg/min)."""
+
+    role: str
+    head: _Head
+    mount_h: Rotation
+    mount_a: Rotation
+    yaw_ref_deg: float
+    yaw_drift_deg_min: float
+
+
 def _write_drive(
     out: Path,
     rel: Path,
@@ -901,19 +1117,35 @@ def _write_drive(
     dr: _Drive,
     heads: Mapping[str, _Head],
     rng: np.random.Generator,
-    vehicle_from_mtig: Rotation,
-    acc_bias: FloatArray,
-    gyr_bias: FloatArray,
-    t_laptop: float,
-    laptop_drift_ppm: float,
-    writers: tuple[Any, Any, Any, Any],
-) -> dict[str, Any]:
+    rig: _Rig,
+    laptop: _Clock,
+) -> _DriveInfo:
+    """Write one drive's recordings into ``out / rel``: the vehicle IMU, both caps' orientation sensors
+    and accelerometers (text files, or a ROS bag / MCAP file with the accelerometers beside it)."""
+    w = _DriveWriter(out, rel, fmt, d, dr, rng, laptop)
+    mount_h, mount_a = _cap_mountings(w, rig)
+    if w.text:
+        _write_mtig(w, rig)
+    else:
+        _ros_vehicle(w, rig)
+    for role in ("driver", "passenger"):
+        cap = _cap(w, role, heads[role], mount_h[role], mount_a[role])
+        if w.text:
+            _write_ic3(w, cap)
+        else:
+            _ros_head(w, cap)
+        _write_waa(w, cap)
+    if not w.text:
+        _write_ros(w)
+    return w.info
+
+
+def _cap_mountings(w: _DriveWriter, rig: _Rig) -> tuple[dict[str, Rotation], dict[str, Rotation]]:
+    """The caps' sensors as mounted for this drive (orientation sensors, then accelerometers, each in any
+    of four directions); the mountings' truth, with the vehicle IMU's."""
     from scipy.spatial.transform import Rotation
 
-    write_xsens, write_columns_csv, write_rosbag1, write_mcap = writers
-    T = dr.t
-    T0, T1 = float(T[0]), float(T[-1])
-    info: dict[str, Any] = {"files": [], "clocks": {}, "mountings": {}, "errors": {}, "lost": {}}
+    rng = w.rng
     mount_h = {
         role: Rotation.from_euler(
             "ZYX", [rng.normal(0, 5.0), rng.normal(0, 6.0), rng.normal(0, 3.0)], degrees=True
@@ -928,184 +1160,189 @@ def _write_drive(
         )
         for role in ("driver", "passenger")
     }
-    info["mountings"]["vehicle_imu"] = {"quat_wxyz": _quat_wxyz(vehicle_from_mtig)}
+    w.info.mountings["vehicle_imu"] = {"quat_wxyz": _quat_wxyz(rig.vehicle_from_mtig)}
     for role in ("driver", "passenger"):
-        info["mountings"][f"head_orientation.{role}"] = {"quat_wxyz": _quat_wxyz(mount_h[role])}
-        info["mountings"][f"head_acc.{role}"] = {"quat_wxyz": _quat_wxyz(mount_a[role])}
+        w.info.mountings[f"head_orientation.{role}"] = {"quat_wxyz": _quat_wxyz(mount_h[role])}
+        w.info.mountings[f"head_acc.{role}"] = {"quat_wxyz": _quat_wxyz(mount_a[role])}
+    return mount_h, mount_a
 
-    # ------------------------------------------------------------------ vehicle IMU
-    if fmt == "text":
-        clk_v = _Clock(
-            start_s=round(float(rng.uniform(200.0, 4000.0)), 4), drift_ppm=float(rng.uniform(-15, 15))
-        )
-        tau_v, T_v = _sample_times(clk_v, T0, T1, d.vehicle_rate_hz, rng, quantum_s=1e-4)
-        acc, gyr, quat = _vehicle_samples(
-            dr, T_v, vehicle_from_mtig=vehicle_from_mtig, acc_bias=acc_bias, gyr_bias=gyr_bias, rng=rng,
-            rate_hz=d.vehicle_rate_hz,
-        )  # fmt: skip
-        lost = _drop(tau_v.size, rng, singles=3, burst=2)
-        vs = _stream(
-            "mtig",
-            tau_v,
-            acc=acc,
-            gyr=gyr,
-            quat=quat,
-            reference_frame="ENU",
-            nominal_rate_hz=d.vehicle_rate_hz,
-        )
-        vfile = rel / "mtig.txt"
-        write_xsens(
-            out / vfile, vs, orientation="euler", decimals=3, drop_packets=lost,
-            packet_counter_start=int(rng.integers(0, 65536)), update_rate_hz=d.vehicle_rate_hz,
-        )  # fmt: skip
-        info["files"].append(str(vfile))
-        info["lost"]["vehicle_imu"] = {"count": int(lost.size), "device_times_s": tau_v[lost].tolist()}
-        info["vehicle_file"] = str(vfile)
-        info["vehicle_clock"] = clk_v
-        keep = np.setdiff1d(np.arange(tau_v.size), lost)
-        tau_first = float(tau_v[keep[0]])
+
+def _write_mtig(w: _DriveWriter, rig: _Rig) -> None:
+    """The Xsens MT Manager export on the Xsens' own clock, with a few lost packets."""
+    from msdata.io import write_xsens
+
+    rng, d = w.rng, w.d
+    T0, T1 = w.span()
+    clk_v = _Clock(start_s=round(float(rng.uniform(200.0, 4000.0)), 4), drift_ppm=float(rng.uniform(-15, 15)))
+    tau_v, T_v = _sample_times(clk_v, T0, T1, d.vehicle_rate_hz, rng, quantum_s=1e-4)
+    acc, gyr, quat = _vehicle_samples(
+        w.dr, T_v, vehicle_from_mtig=rig.vehicle_from_mtig, acc_bias=rig.acc_bias, gyr_bias=rig.gyr_bias,
+        rng=rng, rate_hz=d.vehicle_rate_hz,
+    )  # fmt: skip
+    lost = _drop(tau_v.size, rng, singles=3, burst=2)
+    vs = _stream(
+        "mtig", tau_v, acc=acc, gyr=gyr, quat=quat, reference_frame="ENU", nominal_rate_hz=d.vehicle_rate_hz
+    )
+    vfile = w.rel / "mtig.txt"
+    write_xsens(
+        w.out / vfile, vs, orientation="euler", decimals=3, drop_packets=lost,
+        packet_counter_start=int(rng.integers(0, 65536)), update_rate_hz=d.vehicle_rate_hz,
+    )  # fmt: skip
+    w.info.vehicle_file = w.add_file(vfile)
+    w.info.lost["vehicle_imu"] = {"count": int(lost.size), "device_times_s": tau_v[lost].tolist()}
+    w.info.vehicle_clock = clk_v
+    keep = np.setdiff1d(np.arange(tau_v.size), lost)
+    w.info.vehicle_first_tau_s = float(tau_v[keep[0]])
+
+
+def _ros_vehicle(w: _DriveWriter, rig: _Rig) -> None:
+    """The ``/vehicle/imu`` topic: the Xsens samples on its own clock, stamped by the ROS driver with the
+    laptop's receive time; the vehicle timeline is the laptop clock minus the latency."""
+    rng, d = w.rng, w.d
+    T0, T1 = w.span()
+    lat_v = 0.008
+    clk_x = _Clock(start_s=float(rng.uniform(200.0, 4000.0)), drift_ppm=float(rng.uniform(-15, 15)))
+    _, T_v = _sample_times(clk_x, T0, T1, d.ros_vehicle_rate_hz, rng)
+    acc, gyr, quat = _vehicle_samples(
+        w.dr, T_v, vehicle_from_mtig=rig.vehicle_from_mtig, acc_bias=rig.acc_bias, gyr_bias=rig.gyr_bias,
+        rng=rng, rate_hz=d.ros_vehicle_rate_hz,
+    )  # fmt: skip
+    stamp_v = w.laptop.tau(T_v) + lat_v + rng.normal(0.0, 0.001, T_v.size)
+    stamp_v = np.maximum.accumulate(stamp_v) + 1e-7 * np.arange(T_v.size)
+    w.streams["/vehicle/imu"] = _stream(
+        "/vehicle/imu",
+        stamp_v,
+        epoch_ns=EPOCH_UTC_NS,
+        acc=acc,
+        gyr=gyr,
+        quat=quat,
+        reference_frame="ENU",
+        frame_id="mtig",
+    )
+    # the offsets of the other devices are relative to this clock
+    w.info.vehicle_clock = _Clock(start_s=w.laptop.start_s + lat_v, drift_ppm=w.laptop.drift_ppm)
+    w.info.vehicle_first_tau_s = float(stamp_v[0])
+
+
+def _cap(w: _DriveWriter, role: str, head: _Head, mount_h: Rotation, mount_a: Rotation) -> _Cap:
+    """One cap's sensors; the orientation sensor boresighted when its logger starts (yaw ≈ 0 with the
+    head looking along the car's heading), with a slow yaw drift."""
+    heading0 = math.degrees(float(w.dr.yaw_world[0]))
+    boresight = float(w.rng.normal(0.0, 3.0))
+    yaw_ref = (heading0 - 90.0 if w.text else heading0) + boresight
+    yaw_drift = float(w.rng.uniform(-0.5, 0.5))
+    w.info.errors[f"head_orientation.{role}"] = {
+        "yaw_reference_deg": yaw_ref,
+        "yaw_drift_deg_per_min": yaw_drift,
+    }
+    return _Cap(role, head, mount_h, mount_a, yaw_ref, yaw_drift)
+
+
+def _write_ic3(w: _DriveWriter, cap: _Cap) -> None:
+    """The InertiaCube3 logger's csv (NED / FRD, degrees) on its own clock, with jitter and dropped rows."""
+    from msdata.io import write_columns_csv
+
+    rng, role = w.rng, cap.role
+    T0, T1 = w.span()
+    clk = _Clock(start_s=round(float(rng.uniform(0.5, 20.0)), 4), drift_ppm=float(rng.uniform(-60, 60)))
+    a0, a1 = T0 + float(rng.uniform(0.2, 0.8)), T1 - float(rng.uniform(0.1, 0.4))
+    tau, T_h = _sample_times(clk, a0, a1, w.d.head_orientation_rate_hz, rng, jitter_s=3e-4, quantum_s=1e-3)
+    q, _w = _ic3_samples(
+        cap.head,
+        w.dr.t,
+        T_h,
+        mount=cap.mount_h,
+        yaw_ref_deg=cap.yaw_ref_deg,
+        yaw_drift_deg_min=cap.yaw_drift_deg_min,
+        rng=rng,
+        frd=True,
+    )
+    lost = _drop(tau.size, rng, singles=int(rng.integers(0, 4)))
+    keep = np.setdiff1d(np.arange(tau.size), lost)
+    hs = _stream(f"ic3_{role}", tau[keep], quat=q[keep], reference_frame="NED", sensor_axes="FRD")
+    f = w.rel / f"ic3_{role}.csv"
+    write_columns_csv(w.out / f, hs, "intersense_ic3", decimals=2)
+    w.info.ic3_files[role] = w.add_file(f)
+    w.info.lost[f"head_orientation.{role}"] = {"count": int(lost.size), "device_times_s": tau[lost].tolist()}
+    w.info.clocks[f"head_orientation.{role}"] = _mapping(clk, w.info.vehicle_clock, float(tau[keep[0]]))
+
+
+def _ros_head(w: _DriveWriter, cap: _Cap) -> None:
+    """The ``/<role>/head/imu`` topic (ENU / FLU): the cap sensor on its own clock, stamped with the
+    laptop's receive time (latency 20–35 ms, jitter 3 ms)."""
+    rng, role = w.rng, cap.role
+    T0, T1 = w.span()
+    lat_h = float(rng.uniform(0.02, 0.035))
+    clk_i = _Clock(start_s=float(rng.uniform(0.5, 20.0)), drift_ppm=float(rng.uniform(-60, 60)))
+    a0, a1 = T0 + float(rng.uniform(0.2, 0.8)), T1 - float(rng.uniform(0.1, 0.4))
+    _, T_h = _sample_times(clk_i, a0, a1, w.d.ros_head_rate_hz, rng)
+    q, gyr = _ic3_samples(
+        cap.head,
+        w.dr.t,
+        T_h,
+        mount=cap.mount_h,
+        yaw_ref_deg=cap.yaw_ref_deg,
+        yaw_drift_deg_min=cap.yaw_drift_deg_min,
+        rng=rng,
+        frd=False,
+    )
+    stamp = w.laptop.tau(T_h) + lat_h + rng.normal(0.0, 0.003, T_h.size)
+    stamp = np.maximum.accumulate(stamp) + 1e-7 * np.arange(T_h.size)
+    topic = f"/{role}/head/imu"
+    w.streams[topic] = _stream(
+        topic, stamp, epoch_ns=EPOCH_UTC_NS, quat=q, gyr=gyr, reference_frame="ENU", frame_id=f"ic3_{role}"
+    )
+    clk_stamp = _Clock(start_s=w.laptop.start_s + lat_h, drift_ppm=w.laptop.drift_ppm)
+    tau0 = float(stamp[0])
+    w.info.clocks[f"head_orientation.{role}"] = {
+        **_mapping(clk_stamp, w.info.vehicle_clock, tau0),
+        "tau0_s": tau0 + EPOCH_UTC_S,  # the ROS stamps' absolute time
+        "note": "laptop receive stamps; jitter 3 ms",
+    }
+
+
+def _write_waa(w: _DriveWriter, cap: _Cap) -> None:
+    """The head accelerometer's csv and column map (always its own logger and clock): noisy, biased,
+    with a burst of lost samples."""
+    from msdata.io import write_columns_csv
+
+    rng, role = w.rng, cap.role
+    T0, T1 = w.span()
+    clk_a = _Clock(start_s=float(rng.uniform(30.0, 900.0)), drift_ppm=float(rng.uniform(-120, 120)))
+    a0, a1 = T0 + float(rng.uniform(0.2, 1.0)), T1 - float(rng.uniform(0.1, 0.5))
+    tau_a, T_a = _sample_times(clk_a, a0, a1, w.d.head_acc_rate_hz, rng, quantum_s=1e-3)
+    f_head = _interp_vec(T_a, w.dr.t, cap.head.f_cap)
+    bias = rng.normal(0.0, 0.08, 3)
+    acc = cap.mount_a.inv().apply(f_head) + bias + rng.normal(0.0, 0.25, (T_a.size, 3))
+    lost = _drop(tau_a.size, rng, singles=2, burst=int(rng.integers(8, 20)))
+    keep = np.setdiff1d(np.arange(tau_a.size), lost)
+    hs = _stream(f"waa_{role}", tau_a[keep], acc=acc[keep])
+    f = w.rel / f"waa_{role}.csv"
+    cmap = _waa_map()
+    atomic_write_text(w.out / (str(f) + ".columns.toml"), cmap)
+    write_columns_csv(w.out / f, hs, tomllib.loads(cmap), decimals=2)
+    w.info.waa_files[role] = w.add_file(f)
+    w.add_file(Path(str(f) + ".columns.toml"))
+    w.info.lost[f"head_acc.{role}"] = {"count": int(lost.size), "device_times_s": tau_a[lost].tolist()}
+    w.info.clocks[f"head_acc.{role}"] = _mapping(clk_a, w.info.vehicle_clock, float(tau_a[keep[0]]))
+    w.info.errors[f"head_acc.{role}"] = {"acc_bias_m_s2": bias.tolist(), "noise_m_s2": 0.25}
+
+
+def _write_ros(w: _DriveWriter) -> None:
+    """The ROS recording (bag or MCAP) of the topics; the accelerometers' clocks mapped onto its absolute
+    timeline (the ROS stamps count from EPOCH_UTC_NS)."""
+    from msdata.io import write_mcap, write_rosbag1
+
+    for key, m in w.info.clocks.items():
+        if key.startswith("head_acc."):
+            m["offset_s"] += EPOCH_UTC_S
+    bfile = w.rel / f"drive.{'bag' if w.fmt == 'rosbag' else 'mcap'}"
+    if w.fmt == "rosbag":
+        write_rosbag1(w.out / bfile, w.streams, log_delay_s=0.003, compression="bz2")
     else:
-        laptop = _Clock(start_s=t_laptop, drift_ppm=laptop_drift_ppm)
-        lat_v = 0.008
-        # the Xsens samples on its own clock; the ROS driver stamps them with the laptop's receive time
-        clk_x = _Clock(start_s=float(rng.uniform(200.0, 4000.0)), drift_ppm=float(rng.uniform(-15, 15)))
-        _, T_v = _sample_times(clk_x, T0, T1, d.ros_vehicle_rate_hz, rng)
-        acc, gyr, quat = _vehicle_samples(
-            dr, T_v, vehicle_from_mtig=vehicle_from_mtig, acc_bias=acc_bias, gyr_bias=gyr_bias, rng=rng,
-            rate_hz=d.ros_vehicle_rate_hz,
-        )  # fmt: skip
-        stamp_v = laptop.tau(T_v) + lat_v + rng.normal(0.0, 0.001, T_v.size)
-        stamp_v = np.maximum.accumulate(stamp_v) + 1e-7 * np.arange(T_v.size)
-        vs = _stream(
-            "/vehicle/imu",
-            stamp_v,
-            epoch_ns=EPOCH_UTC_NS,
-            acc=acc,
-            gyr=gyr,
-            quat=quat,
-            reference_frame="ENU",
-            frame_id="mtig",
-        )
-        streams: dict[str, Stream] = {"/vehicle/imu": vs}
-        # vehicle timeline: the laptop clock (stamps) minus the latency; offsets below are relative to it
-        clk_v = _Clock(start_s=t_laptop + lat_v, drift_ppm=laptop_drift_ppm)
-        info["vehicle_clock"] = clk_v
-        tau_first = float(stamp_v[0])
-
-    # ------------------------------------------------------------------ heads
-    for role in ("driver", "passenger"):
-        head = heads[role]
-        # boresighted when the logger starts: yaw ≈ 0 with the head looking along the car's heading
-        heading0 = math.degrees(float(dr.yaw_world[0]))
-        boresight = float(rng.normal(0.0, 3.0))
-        yaw_ref = (heading0 - 90.0 if fmt == "text" else heading0) + boresight
-        yaw_drift = float(rng.uniform(-0.5, 0.5))
-        info["errors"][f"head_orientation.{role}"] = {
-            "yaw_reference_deg": yaw_ref,
-            "yaw_drift_deg_per_min": yaw_drift,
-        }
-        if fmt == "text":
-            clk = _Clock(
-                start_s=round(float(rng.uniform(0.5, 20.0)), 4), drift_ppm=float(rng.uniform(-60, 60))
-            )
-            a0, a1 = T0 + float(rng.uniform(0.2, 0.8)), T1 - float(rng.uniform(0.1, 0.4))
-            tau, T_h = _sample_times(
-                clk, a0, a1, d.head_orientation_rate_hz, rng, jitter_s=3e-4, quantum_s=1e-3
-            )
-            q, _w = _ic3_samples(
-                head,
-                T,
-                T_h,
-                mount=mount_h[role],
-                yaw_ref_deg=yaw_ref,
-                yaw_drift_deg_min=yaw_drift,
-                rng=rng,
-                frd=True,
-            )
-            lost = _drop(tau.size, rng, singles=int(rng.integers(0, 4)))
-            keep = np.setdiff1d(np.arange(tau.size), lost)
-            hs = _stream(f"ic3_{role}", tau[keep], quat=q[keep], reference_frame="NED", sensor_axes="FRD")
-            f = rel / f"ic3_{role}.csv"
-            write_columns_csv(out / f, hs, "intersense_ic3", decimals=2)
-            info["files"].append(str(f))
-            info["lost"][f"head_orientation.{role}"] = {
-                "count": int(lost.size),
-                "device_times_s": tau[lost].tolist(),
-            }
-            info["clocks"][f"head_orientation.{role}"] = _mapping(clk, clk_v, float(tau[keep[0]]))
-            info[f"ic3_{role}_file"] = str(f)
-        else:
-            lat_h = float(rng.uniform(0.02, 0.035))
-            clk_i = _Clock(start_s=float(rng.uniform(0.5, 20.0)), drift_ppm=float(rng.uniform(-60, 60)))
-            a0, a1 = T0 + float(rng.uniform(0.2, 0.8)), T1 - float(rng.uniform(0.1, 0.4))
-            _, T_h = _sample_times(clk_i, a0, a1, d.ros_head_rate_hz, rng)
-            q, w = _ic3_samples(
-                head,
-                T,
-                T_h,
-                mount=mount_h[role],
-                yaw_ref_deg=yaw_ref,
-                yaw_drift_deg_min=yaw_drift,
-                rng=rng,
-                frd=False,
-            )
-            laptop = _Clock(start_s=t_laptop, drift_ppm=laptop_drift_ppm)
-            stamp = laptop.tau(T_h) + lat_h + rng.normal(0.0, 0.003, T_h.size)
-            stamp = np.maximum.accumulate(stamp) + 1e-7 * np.arange(T_h.size)
-            topic = f"/{role}/head/imu"
-            streams[topic] = _stream(
-                topic,
-                stamp,
-                epoch_ns=EPOCH_UTC_NS,
-                quat=q,
-                gyr=w,
-                reference_frame="ENU",
-                frame_id=f"ic3_{role}",
-            )
-            clk_stamp = _Clock(start_s=t_laptop + lat_h, drift_ppm=laptop_drift_ppm)
-            tau0 = float(stamp[0])
-            info["clocks"][f"head_orientation.{role}"] = _mapping(clk_stamp, clk_v, tau0)
-            info["clocks"][f"head_orientation.{role}"]["tau0_s"] = tau0 + EPOCH_UTC_S
-            info["clocks"][f"head_orientation.{role}"]["note"] = "laptop receive stamps; jitter 3 ms"
-        # head accelerometer (always its own logger and clock)
-        clk_a = _Clock(start_s=float(rng.uniform(30.0, 900.0)), drift_ppm=float(rng.uniform(-120, 120)))
-        a0, a1 = T0 + float(rng.uniform(0.2, 1.0)), T1 - float(rng.uniform(0.1, 0.5))
-        tau_a, T_a = _sample_times(clk_a, a0, a1, d.head_acc_rate_hz, rng, quantum_s=1e-3)
-        f_head = _interp_vec(T_a, T, head.f_cap)
-        bias = rng.normal(0.0, 0.08, 3)
-        acc = mount_a[role].inv().apply(f_head) + bias + rng.normal(0.0, 0.25, (T_a.size, 3))
-        lost = _drop(tau_a.size, rng, singles=2, burst=int(rng.integers(8, 20)))
-        keep = np.setdiff1d(np.arange(tau_a.size), lost)
-        hs = _stream(f"waa_{role}", tau_a[keep], acc=acc[keep])
-        f = rel / f"waa_{role}.csv"
-        cmap = _waa_map()
-        atomic_write_text(out / (str(f) + ".columns.toml"), cmap)
-        import tomllib
-
-        write_columns_csv(out / f, hs, tomllib.loads(cmap), decimals=2)
-        info["files"].extend([str(f), str(f) + ".columns.toml"])
-        info["lost"][f"head_acc.{role}"] = {"count": int(lost.size), "device_times_s": tau_a[lost].tolist()}
-        info["clocks"][f"head_acc.{role}"] = _mapping(clk_a, clk_v, float(tau_a[keep[0]]))
-        info["errors"][f"head_acc.{role}"] = {"acc_bias_m_s2": bias.tolist(), "noise_m_s2": 0.25}
-        info[f"waa_{role}_file"] = str(f)
-
-    if fmt != "text":
-        # the ROS stamps count from EPOCH_UTC_NS: devices on their own clocks map onto that absolute timeline
-        for key, m in info["clocks"].items():
-            if key.startswith("head_acc."):
-                m["offset_s"] += EPOCH_UTC_S
-        ext = "bag" if fmt == "rosbag" else "mcap"
-        bfile = rel / f"drive.{ext}"
-        if fmt == "rosbag":
-            write_rosbag1(out / bfile, streams, log_delay_s=0.003, compression="bz2")
-        else:
-            write_mcap(out / bfile, streams, encoding="json", log_delay_s=0.003, compression="zstd")
-        info["files"].append(str(bfile))
-        info["vehicle_file"] = str(bfile)
-        info["vehicle_load"] = {"stream": "/vehicle/imu"}
-        info["binary_file"] = str(bfile)
-    info["vehicle_first_tau_s"] = tau_first
-    return info
+        write_mcap(w.out / bfile, w.streams, encoding="json", log_delay_s=0.003, compression="zstd")
+    w.info.vehicle_file = w.info.binary_file = w.add_file(bfile)
+    w.info.vehicle_stream = "/vehicle/imu"
 
 
 # ================================================================================ truth metrics
@@ -1389,55 +1626,53 @@ def _toml_str(s: str) -> str:
     return json.dumps(s, ensure_ascii=False)
 
 
-def _manifest_drive(
-    drive_id: str,
-    *,
-    cond: str,
-    runs: Sequence[int],
-    driver: str,
-    passenger: str,
-    fmt: str,
-    info: Mapping[str, Any],
-    windows: Sequence[Mapping[str, Any]],
-    stills: Sequence[Mapping[str, Any]],
-    ratings: str | None = None,
-) -> str:
+def _manifest_drive(rec: _Recorded, *, ratings: str | None = None) -> str:
+    """The manifest's ``[[drives]]`` entry of one drive (its ratings file, if any)."""
+    lines = (
+        _drive_table(rec, ratings)
+        + _drive_sensors(rec)
+        + ["", "[drives.segmentation]", _drive_segmentation(rec)]
+    )
+    return "\n".join(lines) + "\n"
+
+
+def _drive_table(rec: _Recorded, ratings: str | None) -> list[str]:
+    """The ``[[drives]]`` table: id, condition, runs, occupants, ratings; for a ROS drive a note and its
+    first still period, declared."""
+    plan = rec.plan
     lines = [
         "[[drives]]",
-        f"id = {_toml_str(drive_id)}",
-        f"condition = {_toml_str(cond)}",
-        f"runs = [{', '.join(str(r) for r in runs)}]",
-        f"driver = {_toml_str(driver)}",
-        f"passenger = {_toml_str(passenger)}",
+        f"id = {_toml_str(plan.drive_id)}",
+        f"condition = {_toml_str(plan.condition)}",
+        f"runs = [{', '.join(str(r) for r in plan.runs)}]",
+        f"driver = {_toml_str(plan.driver)}",
+        f"passenger = {_toml_str(plan.passenger)}",
     ]
     if ratings is not None:
         lines.append(f"ratings = {_toml_str(ratings)}")
-    if fmt != "text":
-        lines.append(
-            "notes = "
-            + _toml_str(f"recorded with the ROS logger ({fmt}); head accelerometers on their own loggers")
-        )
-        st0, st1 = _toml_float(stills[0]["start_s"]), _toml_float(stills[0]["end_s"])
+    if plan.fmt != "text":
+        note = f"recorded with the ROS logger ({plan.fmt}); head accelerometers on their own loggers"
+        lines.append(f"notes = {_toml_str(note)}")
+        st0, st1 = _toml_float(rec.stills[0]["start_s"]), _toml_float(rec.stills[0]["end_s"])
         lines.append(f"still = {{ start_s = {st0}, end_s = {st1} }}")
-    lines += [
-        "",
-        "[drives.vehicle_imu]",
-        'sensor = "mtig"',
-        f"file = {_toml_str(Path(info['vehicle_file']).as_posix())}",
-    ]
+    return lines
+
+
+def _drive_sensors(rec: _Recorded) -> list[str]:
+    """The drive's sensor tables: the vehicle IMU, the head orientation sensors (their own files, or
+    topics of the ROS recording), the head accelerometers."""
+    fmt, info = rec.plan.fmt, rec.info
+    lines = ["", "[drives.vehicle_imu]", 'sensor = "mtig"', f"file = {_toml_path(info.vehicle_file)}"]
     if fmt != "text":
         lines += [f"format = {_toml_str(fmt)}", 'stream = "/vehicle/imu"']
     for role in ("driver", "passenger"):
         lines += ["", f"[drives.head_orientation.{role}]"]
         if fmt == "text":
-            lines += [
-                f'sensor = "ic3_{role}"',
-                f"file = {_toml_str(Path(info[f'ic3_{role}_file']).as_posix())}",
-            ]
+            lines += [f'sensor = "ic3_{role}"', f"file = {_toml_path(info.ic3_files[role])}"]
         else:
             lines += [
                 f'sensor = "ic3_ros_{role}"',
-                f"file = {_toml_str(Path(info['binary_file']).as_posix())}",
+                f"file = {_toml_path(info.binary_file)}",
                 f"format = {_toml_str(fmt)}",
                 f'stream = "/{role}/head/imu"',
             ]
@@ -1446,22 +1681,41 @@ def _manifest_drive(
             "",
             f"[drives.head_acc.{role}]",
             f'sensor = "waa_{role}"',
-            f"file = {_toml_str(Path(info[f'waa_{role}_file']).as_posix())}",
+            f"file = {_toml_path(info.waa_files[role])}",
         ]
-    lines += ["", "[drives.segmentation]"]
-    if fmt == "text":
-        lines.append('method = "auto"')
-    else:
-        wins = ", ".join(
-            f"{{ run = {w['run']}, start_s = {_toml_float(w['start_s'])}, "
-            f"end_s = {_toml_float(w['end_s'])} }}"
-            for w in windows
-        )
-        lines.append(f"windows = [{wins}]")
-    return "\n".join(lines) + "\n"
+    return lines
+
+
+def _drive_segmentation(rec: _Recorded) -> str:
+    """``[drives.segmentation]``: found automatically in the text drives, the true windows for ROS."""
+    if rec.plan.fmt == "text":
+        return 'method = "auto"'
+    wins = ", ".join(
+        f"{{ run = {w['run']}, start_s = {_toml_float(w['start_s'])}, end_s = {_toml_float(w['end_s'])} }}"
+        for w in rec.windows
+    )
+    return f"windows = [{wins}]"
+
+
+def _toml_path(path: str) -> str:
+    """A file path as a TOML string, with forward slashes."""
+    return _toml_str(Path(path).as_posix())
 
 
 def _manifest(d: SampleDesign, pids: Sequence[str], ages: Mapping[str, int], drives: Sequence[str]) -> str:
+    """The manifest ``session.toml``: the session and analysis, the sensors, the participants, the
+    drives (their ``[[drives]]`` entries)."""
+    sensors = (
+        [_ic3_sensor(d, role) for role in ("driver", "passenger")]
+        + [_ic3_ros_sensor(role) for role in ("driver", "passenger")]
+        + [_waa_sensor(d, role) for role in ("driver", "passenger")]
+    )
+    parts = [f'\n[[participants]]\nid = "{p}"\nage = {ages[p]}\nsex = "male"\n' for p in pids]
+    return _manifest_head(d) + "".join(sensors) + "".join(parts) + "\n" + "\n".join(drives)
+
+
+def _manifest_head(d: SampleDesign) -> str:
+    """The manifest's start: ``[session]``, ``[analysis]`` and the vehicle IMU's ``[[sensors]]``."""
     conds = ", ".join(f"{c} ({s * 3.6:.0f} km/h, {g:.0f} m)" for c, s, g in d.conditions)
     description = (
         f"Pylon slalom, {d.n_participants} participants, each once as driver and once as passenger; "
@@ -1473,7 +1727,7 @@ def _manifest(d: SampleDesign, pids: Sequence[str], ages: Mapping[str, int], dri
         f'{{ generator = "msdata.simulate.make_sample_session", site = {_toml_str(site)}, '
         f"vehicle = {_toml_str(vehicle)} }}"
     )
-    head = f"""# The bundled sample session of msdata: a simulated replica of the real-car experiment of
+    return f"""# The bundled sample session of msdata: a simulated replica of the real-car experiment of
 # Wada, Fujisawa & Doi (2018), Section 4. Generated by pipelines/make_sample_session.py
 # (msdata.simulate.make_sample_session); the true values are in truth.json. Reference: docs/session.md.
 schema = 1
@@ -1499,10 +1753,11 @@ kind = "vehicle_imu"
 format = "xsens"
 mounting = {{ euler_deg = [-90.0], sequence = "z" }}
 """
-    sensors = []
-    for role in ("driver", "passenger"):
-        sensors.append(
-            f"""
+
+
+def _ic3_sensor(d: SampleDesign, role: str) -> str:
+    """The ``[[sensors]]`` entry of a cap's InertiaCube3 as the lab logger writes it."""
+    return f"""
 # InertiaCube3 on the {role}'s cap, logged by the lab logger (TimeStamp s, Yaw/Pitch/Roll deg)
 [[sensors]]
 id = "ic3_{role}"
@@ -1515,10 +1770,11 @@ sensor_axes = "FRD"
 mounting = "estimate"
 clock = {{ method = "xcorr", signal = "yaw_rate", initial = "start", max_lag_s = 5.0 }}
 """
-        )
-    for role in ("driver", "passenger"):
-        sensors.append(
-            f"""
+
+
+def _ic3_ros_sensor(role: str) -> str:
+    """The ``[[sensors]]`` entry of a cap's InertiaCube3 published through ROS."""
+    return f"""
 # the same cap sensor published through ROS (ENU / FLU), laptop receive stamps
 [[sensors]]
 id = "ic3_ros_{role}"
@@ -1528,10 +1784,11 @@ sensor_axes = "FLU"
 mounting = "estimate"
 clock = {{ method = "xcorr", signal = "yaw_rate", initial = "shared", max_lag_s = 1.0 }}
 """
-        )
-    for role in ("driver", "passenger"):
-        sensors.append(
-            f"""
+
+
+def _waa_sensor(d: SampleDesign, role: str) -> str:
+    """The ``[[sensors]]`` entry of a cap's wireless accelerometer."""
+    return f"""
 # wireless accelerometer on the {role}'s cap: own clock (ms), column map in a sidecar file
 [[sensors]]
 id = "waa_{role}"
@@ -1541,9 +1798,6 @@ rate_hz = {d.head_acc_rate_hz:.1f}
 mounting = "estimate"
 clock = {{ method = "xcorr", signal = "acc", initial = "start", max_lag_s = 5.0 }}
 """
-        )
-    parts = [f'\n[[participants]]\nid = "{p}"\nage = {ages[p]}\nsex = "male"\n' for p in pids]
-    return head + "".join(sensors) + "".join(parts) + "\n" + "\n".join(drives)
 
 
 def _wrap(text: str, indent: str = "") -> str:
@@ -1565,32 +1819,21 @@ def _readme(
     top: Sequence[str],
     people: Mapping[str, Any] | None = None,
 ) -> str:
-    first = next(iter(drives.values()))
-    conventions = "\n".join(_wrap(f"`{k}`: {v}", "- ") for k, v in TRUTH_CONVENTIONS.items())
-    misc_rows = "\n".join(
-        f"| {p} | {v['misc']['params']['b_m_s2']:g} | {v['misc']['params']['K']:g} | "
-        f"{v['misc']['params']['beta1_s']:g} | {v['misc']['params']['beta2_s']:g} | "
-        f"{v['misc']['rating_noise_sd']:g} |"
-        for p, v in (people or {}).items()
-    )
-    fields = "\n\n".join(
-        [
-            _wrap(f"Top level: {_names(top)}."),
-            _wrap(f"Per drive (`drives.<id>`): {_names(first)}."),
-            _wrap(f"`run_metrics`, one row per run × role: {_names(first['run_metrics'][0])}.", "- ")
-            + "\n"
-            + _wrap(f"`drive_metrics`, one row per role: {_names(first['drive_metrics'][0])}.", "- "),
-        ]
-    )
+    """The sample's README: the folder, the design and drives, the MISC raters, truth.json's fields
+    and definitions (``top``: its top-level keys; ``people``: truth.json's participants)."""
+    return _readme_intro(d, seed, drives) + _readme_misc(people or {}) + _readme_truth(drives, top)
 
-    def kind(fmt: str) -> str:
-        return (
-            "Xsens .txt + IC3 .csv + accelerometer .csv" if fmt == "text" else f"{fmt} + accelerometer .csv"
-        )
 
+def _files_kind(fmt: str) -> str:
+    """The files of a drive recorded as ``fmt``, for the README's table."""
+    return "Xsens .txt + IC3 .csv + accelerometer .csv" if fmt == "text" else f"{fmt} + accelerometer .csv"
+
+
+def _readme_intro(d: SampleDesign, seed: int, drives: Mapping[str, Any]) -> str:
+    """The README's start: what the folder holds, how to regenerate it, the design, the drives."""
     rows = "\n".join(
         f"| `{k}` | {v['condition']} | {', '.join(str(r) for r in v['runs'])} | {v['driver']} | "
-        f"{v['passenger']} | {kind(v['format'])} |"
+        f"{v['passenger']} | {_files_kind(v['format'])} |"
         for k, v in drives.items()
     )
     conds = ", ".join(f"{c} ({sp * 3.6:.0f} km/h, {g:.0f} m)" for c, sp, g in d.conditions)
@@ -1621,7 +1864,18 @@ through {d.n_pylons} pylons. The car is right-hand drive (driver on the right). 
 | drive | condition | runs | driver | passenger | files |
 |---|---|---|---|---|---|
 {rows}
+"""
 
+
+def _readme_misc(people: Mapping[str, Any]) -> str:
+    """The README's MISC section: how the ratings come about, each participant's parameters."""
+    misc_rows = "\n".join(
+        f"| {p} | {v['misc']['params']['b_m_s2']:g} | {v['misc']['params']['K']:g} | "
+        f"{v['misc']['params']['beta1_s']:g} | {v['misc']['params']['beta2_s']:g} | "
+        f"{v['misc']['rating_noise_sd']:g} |"
+        for p, v in people.items()
+    )
+    return f"""
 ## MISC ratings
 
 Both occupants rate their MISC every minute, from a random moment 5–65 s after the drive's start
@@ -1639,7 +1893,23 @@ These participants are fictional and far faster and more susceptible than the pa
 integer ratings would all be 0. The ranges (b 0.4–0.9 m/s², K 30–70, β₁ 40–80 s, β₂ 12–30 s) make MISC
 peak at 2–9 about a minute after a drive and decay over minutes, so that minute ratings identify the
 four parameters (`msdata/simulate/sample_misc.py` explains the choice).
+"""
 
+
+def _readme_truth(drives: Mapping[str, Any], top: Sequence[str]) -> str:
+    """The README's truth.json section: its fields and definitions (TRUTH_CONVENTIONS)."""
+    first = next(iter(drives.values()))
+    fields = "\n\n".join(
+        [
+            _wrap(f"Top level: {_names(top)}."),
+            _wrap(f"Per drive (`drives.<id>`): {_names(first)}."),
+            _wrap(f"`run_metrics`, one row per run × role: {_names(first['run_metrics'][0])}.", "- ")
+            + "\n"
+            + _wrap(f"`drive_metrics`, one row per role: {_names(first['drive_metrics'][0])}.", "- "),
+        ]
+    )
+    conventions = "\n".join(_wrap(f"`{k}`: {v}", "- ") for k, v in TRUTH_CONVENTIONS.items())
+    return f"""
 ## truth.json
 
 {fields}

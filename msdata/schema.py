@@ -4,6 +4,12 @@ One owner for every name that crosses a module boundary. The pipeline builds its
 names, the statistics, the reports and the runner read them through these functions; nobody re-spells
 or parses a column name elsewhere.
 
+Every value column of the tables and every comparison family is a ``Final`` constant named as its value
+in upper case (``RMS_HEAD_ROLL_DEG == "rms_head_roll_deg"``, ``MSI_BY_ROLE == "msi_by_role"``); the
+column tuples below are built from them and the other modules use them (``tests/test_schema_contract.py``
+fails on a spelled-out name). Identity and time columns (``session``, ``drive``, ``role``, ``t_s``,
+``start_s`` ...) are plain words and stay spelled out.
+
 Per-parameter-set columns are ``<quantity column>__<set>`` (e.g. ``msi_peak_pct__wada2018``): build
 them with :func:`msi_column`, parse them with :func:`parse_msi_column`.
 
@@ -47,27 +53,100 @@ from __future__ import annotations
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Final
 
 from msdata.errors import ParameterError, describe
 
 __all__ = [
     "ALIGNMENT_COLUMNS",
+    "CI_OPEN",
+    "CORRELATION_BY_ROLE",
+    "CORR_LAT_ACC_HEAD_ROLL",
+    "CORR_LAT_ACC_HEAD_ROLL_REL",
+    "DOMINANT_FREQ_HZ",
+    "DRIFT_PPM",
+    "DRIFT_SE_PPM",
     "DRIVE_COLUMNS",
     "DRIVE_ID_COLUMNS",
     "FAMILIES",
     "FINDING_COLUMNS",
+    "F_SOURCE",
+    "GRAVITY_M_S2",
+    "HEADING_OFFSET_DEG",
+    "HEADING_OFFSET_MEAN_DEG",
+    "HEADING_OFFSET_RANGE_DEG",
+    "HEAD_COVERAGE",
+    "HEAD_F_X_M_S2",
+    "HEAD_F_Y_M_S2",
+    "HEAD_F_Z_M_S2",
+    "HEAD_G_X_M_S2",
+    "HEAD_G_Y_M_S2",
+    "HEAD_G_Z_M_S2",
     "HEAD_INPUT_COLUMNS",
+    "HEAD_OMEGA_X_RAD_S",
+    "HEAD_OMEGA_Y_RAD_S",
+    "HEAD_OMEGA_Z_RAD_S",
+    "HEAD_ROLL_BY_CONDITION",
+    "HEAD_ROLL_BY_ROLE",
+    "HEAD_ROLL_DEG",
+    "HEAD_ROLL_REL_DEG",
+    "HEAD_ROLL_ZERO",
+    "HEAD_VALID",
+    "INITIAL_OFFSET_S",
+    "LAT_FREQ_HZ",
+    "LOO_RMSE_MISC",
+    "MEAN_HEAD_ROLL_DEG",
+    "MEAN_HEAD_ROLL_REL_DEG",
     "METRIC_COLUMNS",
     "METRIC_ID_COLUMNS",
     "MISC_COLUMNS",
     "MISC_FAMILIES",
+    "MISC_FIT_BY_ROLE",
     "MISC_FIT_ID_COLUMNS",
+    "MISC_PERSONAL",
+    "MISC_PERSONAL_LOO",
+    "MISC_RATING",
+    "MOUNT_PITCH_DEG",
+    "MOUNT_RESIDUAL_DEG",
+    "MOUNT_ROLL_DEG",
+    "MOUNT_SOURCE",
+    "MOUNT_SPREAD_DEG",
+    "MOUNT_STILLS",
+    "MOUNT_YAW_DEG",
+    "MSDV_Y_M_S1_5",
+    "MSDV_Z_M_S1_5",
+    "MSI_BY_PARAMS",
+    "MSI_BY_ROLE",
     "MSI_COLUMNS",
+    "N_DRIVES",
+    "N_RATINGS",
+    "N_WINDOWS",
+    "OK",
+    "OMEGA_SOURCE",
     "OVERVIEW_COLUMNS",
+    "PEAK_COUNT",
+    "QUALITY",
     "RATING_COLUMNS",
+    "RMSE_MISC",
+    "RMS_HEAD_ROLL_DEG",
+    "RMS_HEAD_ROLL_DEMEANED_DEG",
+    "RMS_HEAD_ROLL_REL_DEG",
+    "RMS_HEAD_ROLL_REL_DEMEANED_DEG",
+    "RMS_LAT_ACC_M_S2",
+    "RMS_VEHICLE_ROLL_DEG",
     "RUN_COLUMNS",
     "SIGNAL_COLUMNS",
     "STATISTIC_MSI",
+    "T_DRIVE_S",
+    "T_RUN_S",
+    "VEHICLE_ACC_X_M_S2",
+    "VEHICLE_ACC_Y_M_S2",
+    "VEHICLE_ACC_Z_M_S2",
+    "VEHICLE_ROLL_DEG",
+    "VEHICLE_SPEED_M_S",
+    "VEHICLE_YAW_RATE_DEG_S",
+    "XCORR_LAG_S",
+    "XCORR_PEAK",
     "OutputLayout",
     "drive_columns",
     "metric_columns",
@@ -79,6 +158,100 @@ __all__ = [
     "parse_msi_column",
     "rating_columns",
 ]
+
+# ---------------------------------------------------------------------------------------- column names
+# One constant per value column and comparison family, named as its value in upper case (module
+# docstring); units are in the names (docs/session.md §5).
+
+# metrics (one row per run × role)
+PEAK_COUNT: Final = "peak_count"
+RMS_HEAD_ROLL_DEG: Final = "rms_head_roll_deg"
+RMS_HEAD_ROLL_DEMEANED_DEG: Final = "rms_head_roll_demeaned_deg"
+MEAN_HEAD_ROLL_DEG: Final = "mean_head_roll_deg"
+CORR_LAT_ACC_HEAD_ROLL: Final = "corr_lat_acc_head_roll"
+XCORR_LAG_S: Final = "xcorr_lag_s"
+XCORR_PEAK: Final = "xcorr_peak"
+RMS_HEAD_ROLL_REL_DEG: Final = "rms_head_roll_rel_deg"
+RMS_HEAD_ROLL_REL_DEMEANED_DEG: Final = "rms_head_roll_rel_demeaned_deg"
+MEAN_HEAD_ROLL_REL_DEG: Final = "mean_head_roll_rel_deg"
+CORR_LAT_ACC_HEAD_ROLL_REL: Final = "corr_lat_acc_head_roll_rel"
+RMS_LAT_ACC_M_S2: Final = "rms_lat_acc_m_s2"
+LAT_FREQ_HZ: Final = "lat_freq_hz"
+MSDV_Y_M_S1_5: Final = "msdv_y_m_s1_5"
+MSDV_Z_M_S1_5: Final = "msdv_z_m_s1_5"
+RMS_VEHICLE_ROLL_DEG: Final = "rms_vehicle_roll_deg"
+HEADING_OFFSET_DEG: Final = "heading_offset_deg"
+HEAD_COVERAGE: Final = "head_coverage"
+HEAD_ROLL_ZERO: Final = "head_roll_zero"
+OMEGA_SOURCE: Final = "omega_source"
+F_SOURCE: Final = "f_source"
+
+# drives (one row per drive × role; also HEAD_COVERAGE)
+GRAVITY_M_S2: Final = "gravity_m_s2"
+
+# runs of a drive (also PEAK_COUNT, RMS_LAT_ACC_M_S2)
+DOMINANT_FREQ_HZ: Final = "dominant_freq_hz"
+
+# ratings (one row per rating)
+T_DRIVE_S: Final = "t_drive_s"
+MISC_RATING: Final = "misc_rating"
+MISC_PERSONAL: Final = "misc_personal"
+MISC_PERSONAL_LOO: Final = "misc_personal_loo"
+
+# personal MISC fits (one row per participant, or participant × role)
+N_DRIVES: Final = "n_drives"
+N_RATINGS: Final = "n_ratings"
+RMSE_MISC: Final = "rmse_misc"
+LOO_RMSE_MISC: Final = "loo_rmse_misc"
+CI_OPEN: Final = "ci_open"
+
+# signals (one row per grid sample of a run or drive)
+T_RUN_S: Final = "t_run_s"
+VEHICLE_ACC_X_M_S2: Final = "vehicle_acc_x_m_s2"
+VEHICLE_ACC_Y_M_S2: Final = "vehicle_acc_y_m_s2"
+VEHICLE_ACC_Z_M_S2: Final = "vehicle_acc_z_m_s2"
+VEHICLE_ROLL_DEG: Final = "vehicle_roll_deg"
+HEAD_ROLL_DEG: Final = "head_roll_deg"
+HEAD_ROLL_REL_DEG: Final = "head_roll_rel_deg"
+HEAD_OMEGA_X_RAD_S: Final = "head_omega_x_rad_s"
+HEAD_OMEGA_Y_RAD_S: Final = "head_omega_y_rad_s"
+HEAD_OMEGA_Z_RAD_S: Final = "head_omega_z_rad_s"
+HEAD_F_X_M_S2: Final = "head_f_x_m_s2"
+HEAD_F_Y_M_S2: Final = "head_f_y_m_s2"
+HEAD_F_Z_M_S2: Final = "head_f_z_m_s2"
+HEAD_G_X_M_S2: Final = "head_g_x_m_s2"
+HEAD_G_Y_M_S2: Final = "head_g_y_m_s2"
+HEAD_G_Z_M_S2: Final = "head_g_z_m_s2"
+HEAD_VALID: Final = "head_valid"
+
+# drive overview (also VEHICLE_ACC_Y_M_S2, VEHICLE_ROLL_DEG)
+VEHICLE_YAW_RATE_DEG_S: Final = "vehicle_yaw_rate_deg_s"
+VEHICLE_SPEED_M_S: Final = "vehicle_speed_m_s"
+
+# alignment (one row per drive × stream)
+DRIFT_PPM: Final = "drift_ppm"
+INITIAL_OFFSET_S: Final = "initial_offset_s"
+QUALITY: Final = "quality"
+N_WINDOWS: Final = "n_windows"
+DRIFT_SE_PPM: Final = "drift_se_ppm"
+OK: Final = "ok"
+MOUNT_ROLL_DEG: Final = "mount_roll_deg"
+MOUNT_PITCH_DEG: Final = "mount_pitch_deg"
+MOUNT_YAW_DEG: Final = "mount_yaw_deg"
+MOUNT_STILLS: Final = "mount_stills"
+MOUNT_SPREAD_DEG: Final = "mount_spread_deg"
+MOUNT_SOURCE: Final = "mount_source"
+MOUNT_RESIDUAL_DEG: Final = "mount_residual_deg"
+HEADING_OFFSET_MEAN_DEG: Final = "heading_offset_mean_deg"
+HEADING_OFFSET_RANGE_DEG: Final = "heading_offset_range_deg"
+
+# comparison families of the statistics table (``family`` column)
+HEAD_ROLL_BY_ROLE: Final = "head_roll_by_role"
+CORRELATION_BY_ROLE: Final = "correlation_by_role"
+MSI_BY_ROLE: Final = "msi_by_role"
+HEAD_ROLL_BY_CONDITION: Final = "head_roll_by_condition"
+MSI_BY_PARAMS: Final = "msi_by_params"
+MISC_FIT_BY_ROLE: Final = "misc_fit_by_role"
 
 # ---------------------------------------------------------------------------------------- MSI columns
 MSI_COLUMNS: dict[str, str] = {
@@ -105,16 +278,16 @@ MISC_COLUMNS: dict[str, str] = {
 _PER_SET = {**MSI_COLUMNS, **MISC_COLUMNS}
 
 FAMILIES: tuple[str, ...] = (
-    "head_roll_by_role",
-    "correlation_by_role",
-    "msi_by_role",
-    "head_roll_by_condition",
-    "msi_by_params",
+    HEAD_ROLL_BY_ROLE,
+    CORRELATION_BY_ROLE,
+    MSI_BY_ROLE,
+    HEAD_ROLL_BY_CONDITION,
+    MSI_BY_PARAMS,
 )
 """The comparison families of the statistics table (``family`` column), in table order; Holm's
 correction is applied within each (``docs/stats.md``)."""
 
-MISC_FAMILIES: tuple[str, ...] = ("misc_fit_by_role",)
+MISC_FAMILIES: tuple[str, ...] = (MISC_FIT_BY_ROLE,)
 """The family of the personal MISC models' comparison (fitted parameters, drivers against passengers),
 in the statistics table when the models are fitted per participant × role (``docs/stats.md``)."""
 
@@ -212,27 +385,27 @@ METRIC_COLUMNS = (
     "duration_s",
     "start_s",
     "end_s",
-    "peak_count",
-    "rms_head_roll_deg",
-    "rms_head_roll_demeaned_deg",
-    "mean_head_roll_deg",
-    "corr_lat_acc_head_roll",
-    "xcorr_lag_s",
-    "xcorr_peak",
-    "rms_head_roll_rel_deg",
-    "rms_head_roll_rel_demeaned_deg",
-    "mean_head_roll_rel_deg",
-    "corr_lat_acc_head_roll_rel",
-    "rms_lat_acc_m_s2",
-    "lat_freq_hz",
-    "msdv_y_m_s1_5",
-    "msdv_z_m_s1_5",
-    "rms_vehicle_roll_deg",
-    "heading_offset_deg",
-    "head_coverage",
-    "head_roll_zero",
-    "omega_source",
-    "f_source",
+    PEAK_COUNT,
+    RMS_HEAD_ROLL_DEG,
+    RMS_HEAD_ROLL_DEMEANED_DEG,
+    MEAN_HEAD_ROLL_DEG,
+    CORR_LAT_ACC_HEAD_ROLL,
+    XCORR_LAG_S,
+    XCORR_PEAK,
+    RMS_HEAD_ROLL_REL_DEG,
+    RMS_HEAD_ROLL_REL_DEMEANED_DEG,
+    MEAN_HEAD_ROLL_REL_DEG,
+    CORR_LAT_ACC_HEAD_ROLL_REL,
+    RMS_LAT_ACC_M_S2,
+    LAT_FREQ_HZ,
+    MSDV_Y_M_S1_5,
+    MSDV_Z_M_S1_5,
+    RMS_VEHICLE_ROLL_DEG,
+    HEADING_OFFSET_DEG,
+    HEAD_COVERAGE,
+    HEAD_ROLL_ZERO,
+    OMEGA_SOURCE,
+    F_SOURCE,
 )
 """Value columns of the metrics table before the MSI columns (``docs/session.md`` §5)."""
 
@@ -255,7 +428,7 @@ def metric_columns(params: Sequence[str]) -> list[str]:
 DRIVE_ID_COLUMNS = ("session", "drive", "condition", "role", "participant")
 """Identity of a drives row (one per drive × role)."""
 
-DRIVE_COLUMNS = ("start_s", "end_s", "duration_s", "rest_s", "head_coverage", "gravity_m_s2")
+DRIVE_COLUMNS = ("start_s", "end_s", "duration_s", "rest_s", HEAD_COVERAGE, GRAVITY_M_S2)
 """Value columns of the drives table before the MSI columns: the span the model ran over (vehicle
 timeline: from the first still sample to the last sample), the rest after it, the valid fraction of the
 head input and the gravity used for the boundaries."""
@@ -284,9 +457,9 @@ RATING_COLUMNS = (
     "line",
     "time_s",
     "clock_time",
-    "t_drive_s",
+    T_DRIVE_S,
     "phase",
-    "misc_rating",
+    MISC_RATING,
     "note",
 )
 """Columns of the ratings table (one row per rating) before the ``misc_predicted__<set>`` columns:
@@ -314,13 +487,13 @@ MISC_FIT_ID_COLUMNS = (
     "role",
     "condition",
     "drives",
-    "n_drives",
-    "n_ratings",
+    N_DRIVES,
+    N_RATINGS,
     "params",
     "free",
     "success",
-    "rmse_misc",
-    "loo_rmse_misc",
+    RMSE_MISC,
+    LOO_RMSE_MISC,
 )
 """Identity and summary of a personal MISC fit (one row per participant, or participant × role):
 ``role`` ``"driver"`` / ``"passenger"`` (a fit of that role's drives) or ``"all"``, ``condition`` ``"all"``
@@ -339,28 +512,28 @@ def misc_fit_columns(fields: Sequence[str]) -> list[str]:
     ['b_m_s2', 'K', 'b_m_s2_ci_low', 'b_m_s2_ci_high', 'K_ci_low', 'K_ci_high', 'ci_open']
     """
     ci = [f"{f}_{end}" for f in fields for end in ("ci_low", "ci_high")]
-    return [*MISC_FIT_ID_COLUMNS, *fields, *ci, "ci_open"]
+    return [*MISC_FIT_ID_COLUMNS, *fields, *ci, CI_OPEN]
 
 
 SIGNAL_COLUMNS = (
     "t_s",
-    "t_run_s",
-    "vehicle_acc_x_m_s2",
-    "vehicle_acc_y_m_s2",
-    "vehicle_acc_z_m_s2",
-    "vehicle_roll_deg",
-    "head_roll_deg",
-    "head_roll_rel_deg",
-    "head_omega_x_rad_s",
-    "head_omega_y_rad_s",
-    "head_omega_z_rad_s",
-    "head_f_x_m_s2",
-    "head_f_y_m_s2",
-    "head_f_z_m_s2",
-    "head_g_x_m_s2",
-    "head_g_y_m_s2",
-    "head_g_z_m_s2",
-    "head_valid",
+    T_RUN_S,
+    VEHICLE_ACC_X_M_S2,
+    VEHICLE_ACC_Y_M_S2,
+    VEHICLE_ACC_Z_M_S2,
+    VEHICLE_ROLL_DEG,
+    HEAD_ROLL_DEG,
+    HEAD_ROLL_REL_DEG,
+    HEAD_OMEGA_X_RAD_S,
+    HEAD_OMEGA_Y_RAD_S,
+    HEAD_OMEGA_Z_RAD_S,
+    HEAD_F_X_M_S2,
+    HEAD_F_Y_M_S2,
+    HEAD_F_Z_M_S2,
+    HEAD_G_X_M_S2,
+    HEAD_G_Y_M_S2,
+    HEAD_G_Z_M_S2,
+    HEAD_VALID,
 )
 """Columns of a run's signals file before the ``msi_pct__<set>`` columns. Vehicle axes for
 ``vehicle_acc_*`` (specific force); head axes (x fwd, y left, z up) for the model input: ``head_omega_*``
@@ -372,18 +545,18 @@ A drive's signals file has the same columns plus ``phase`` (``"motion"`` rows at
 ``"rest"`` rows every second of the rest, where only the MSI columns are filled)."""
 
 HEAD_INPUT_COLUMNS = {
-    "omega": ("head_omega_x_rad_s", "head_omega_y_rad_s", "head_omega_z_rad_s"),
-    "f": ("head_f_x_m_s2", "head_f_y_m_s2", "head_f_z_m_s2"),
-    "g": ("head_g_x_m_s2", "head_g_y_m_s2", "head_g_z_m_s2"),
+    "omega": (HEAD_OMEGA_X_RAD_S, HEAD_OMEGA_Y_RAD_S, HEAD_OMEGA_Z_RAD_S),
+    "f": (HEAD_F_X_M_S2, HEAD_F_Y_M_S2, HEAD_F_Z_M_S2),
+    "g": (HEAD_G_X_M_S2, HEAD_G_Y_M_S2, HEAD_G_Z_M_S2),
 }
 """The model input columns of a signals file (head axes): ω (rad/s), f and gravity g (m/s²)."""
 
 OVERVIEW_COLUMNS = (
     "t_s",
-    "vehicle_acc_y_m_s2",
-    "vehicle_yaw_rate_deg_s",
-    "vehicle_speed_m_s",
-    "vehicle_roll_deg",
+    VEHICLE_ACC_Y_M_S2,
+    VEHICLE_YAW_RATE_DEG_S,
+    VEHICLE_SPEED_M_S,
+    VEHICLE_ROLL_DEG,
 )
 """Columns of a drive overview (``msdata plot``, :func:`msdata.pipeline.overview.overview_drive`), one
 row per grid sample: ``t_s`` (vehicle timeline), a_y and the yaw rate (about +z, > 0 turning left) in
@@ -406,9 +579,9 @@ RUN_COLUMNS = (
     "end_s",
     "duration_s",
     "method",
-    "peak_count",
-    "dominant_freq_hz",
-    "rms_lat_acc_m_s2",
+    PEAK_COUNT,
+    DOMINANT_FREQ_HZ,
+    RMS_LAT_ACC_M_S2,
 )
 """Columns of a drive's runs table (one row per run, vehicle timeline)."""
 
@@ -420,23 +593,23 @@ ALIGNMENT_COLUMNS = (
     "file",
     "method",
     "offset_s",
-    "drift_ppm",
-    "initial_offset_s",
+    DRIFT_PPM,
+    INITIAL_OFFSET_S,
     "signal",
-    "quality",
-    "n_windows",
-    "drift_se_ppm",
-    "ok",
-    "mount_roll_deg",
-    "mount_pitch_deg",
-    "mount_yaw_deg",
+    QUALITY,
+    N_WINDOWS,
+    DRIFT_SE_PPM,
+    OK,
+    MOUNT_ROLL_DEG,
+    MOUNT_PITCH_DEG,
+    MOUNT_YAW_DEG,
     "mounting",
-    "mount_stills",
-    "mount_spread_deg",
-    "mount_source",
-    "mount_residual_deg",
-    "heading_offset_mean_deg",
-    "heading_offset_range_deg",
+    MOUNT_STILLS,
+    MOUNT_SPREAD_DEG,
+    MOUNT_SOURCE,
+    MOUNT_RESIDUAL_DEG,
+    HEADING_OFFSET_MEAN_DEG,
+    HEADING_OFFSET_RANGE_DEG,
 )
 """Columns of the alignment table (one row per drive × stream, plus one per further source of a role,
 ``vehicle_imu#2`` ...: its clock onto the first source): clock mapping, mounting (Z-Y-X angles of

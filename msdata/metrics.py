@@ -22,6 +22,23 @@ import math
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from msdata.schema import (
+    CORR_LAT_ACC_HEAD_ROLL,
+    CORR_LAT_ACC_HEAD_ROLL_REL,
+    MEAN_HEAD_ROLL_DEG,
+    MEAN_HEAD_ROLL_REL_DEG,
+    MSDV_Y_M_S1_5,
+    MSDV_Z_M_S1_5,
+    RMS_HEAD_ROLL_DEG,
+    RMS_HEAD_ROLL_DEMEANED_DEG,
+    RMS_HEAD_ROLL_REL_DEG,
+    RMS_HEAD_ROLL_REL_DEMEANED_DEG,
+    RMS_LAT_ACC_M_S2,
+    RMS_VEHICLE_ROLL_DEG,
+    XCORR_LAG_S,
+    XCORR_PEAK,
+)
+
 __all__ = [
     "circular_mean_deg",
     "fill_nan",
@@ -181,16 +198,16 @@ def head_roll_metrics(
     rel = np.asarray(roll_rel_rad, dtype=np.float64)
     lag, peak = lagged_xcorr(a_y, roll, fs_hz, max_lag_s=max_lag_s)
     return {
-        "rms_head_roll_deg": math.degrees(rms(roll)),
-        "rms_head_roll_demeaned_deg": math.degrees(rms(roll, remove_mean=True)),
-        "mean_head_roll_deg": math.degrees(float(np.nanmean(roll))),
-        "corr_lat_acc_head_roll": pearson(a_y, roll),
-        "xcorr_lag_s": lag,
-        "xcorr_peak": peak,
-        "rms_head_roll_rel_deg": math.degrees(rms(rel)),
-        "rms_head_roll_rel_demeaned_deg": math.degrees(rms(rel, remove_mean=True)),
-        "mean_head_roll_rel_deg": math.degrees(float(np.nanmean(rel))),
-        "corr_lat_acc_head_roll_rel": pearson(a_y, rel),
+        RMS_HEAD_ROLL_DEG: math.degrees(rms(roll)),
+        RMS_HEAD_ROLL_DEMEANED_DEG: math.degrees(rms(roll, remove_mean=True)),
+        MEAN_HEAD_ROLL_DEG: math.degrees(float(np.nanmean(roll))),
+        CORR_LAT_ACC_HEAD_ROLL: pearson(a_y, roll),
+        XCORR_LAG_S: lag,
+        XCORR_PEAK: peak,
+        RMS_HEAD_ROLL_REL_DEG: math.degrees(rms(rel)),
+        RMS_HEAD_ROLL_REL_DEMEANED_DEG: math.degrees(rms(rel, remove_mean=True)),
+        MEAN_HEAD_ROLL_REL_DEG: math.degrees(float(np.nanmean(rel))),
+        CORR_LAT_ACC_HEAD_ROLL_REL: pearson(a_y, rel),
     }
 
 
@@ -201,11 +218,11 @@ def vehicle_run_metrics(
     (deg); ``acc_vehicle`` (n, 3) in vehicle axes, m/s²."""
     acc = np.asarray(acc_vehicle, dtype=np.float64)
     out = {
-        "rms_lat_acc_m_s2": rms(acc[:, 1]),
-        "rms_vehicle_roll_deg": math.degrees(rms(roll_vehicle_rad)),
-        "msdv_y_m_s1_5": float("nan"),
-        "msdv_z_m_s1_5": float("nan"),
+        RMS_LAT_ACC_M_S2: rms(acc[:, 1]),
+        RMS_VEHICLE_ROLL_DEG: math.degrees(rms(roll_vehicle_rad)),
+        MSDV_Y_M_S1_5: float("nan"),
+        MSDV_Z_M_S1_5: float("nan"),
     }
     if msdv and acc.shape[0] >= 2:
-        out["msdv_y_m_s1_5"], out["msdv_z_m_s1_5"] = msdv_of(acc[:, 1:3], fs_hz)
+        out[MSDV_Y_M_S1_5], out[MSDV_Z_M_S1_5] = msdv_of(acc[:, 1:3], fs_hz)
     return out

@@ -139,6 +139,7 @@ __all__ = [
     "STATISTIC_MSI",
     "T_DRIVE_S",
     "T_RUN_S",
+    "VEHICLE_ACC_COLUMNS",
     "VEHICLE_ACC_X_M_S2",
     "VEHICLE_ACC_Y_M_S2",
     "VEHICLE_ACC_Z_M_S2",
@@ -543,6 +544,9 @@ degrees, > 0 right side down; ``head_roll_deg`` w.r.t. the earth vertical, ``hea
 to the vehicle. ``t_s`` on the vehicle timeline, ``t_run_s`` from the run's (or drive's) first sample.
 A drive's signals file has the same columns plus ``phase`` (``"motion"`` rows at the grid rate, then
 ``"rest"`` rows every second of the rest, where only the MSI columns are filled)."""
+
+VEHICLE_ACC_COLUMNS = (VEHICLE_ACC_X_M_S2, VEHICLE_ACC_Y_M_S2, VEHICLE_ACC_Z_M_S2)
+"""The vehicle specific-force columns of a signals file (vehicle axes x, y, z; m/s²)."""
 
 HEAD_INPUT_COLUMNS = {
     "omega": (HEAD_OMEGA_X_RAD_S, HEAD_OMEGA_Y_RAD_S, HEAD_OMEGA_Z_RAD_S),

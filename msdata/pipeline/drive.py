@@ -9,7 +9,27 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from msdata.errors import Finding, MsdataError
-from msdata.schema import ALIGNMENT_COLUMNS, RUN_COLUMNS, drive_columns, metric_columns
+from msdata.schema import (
+    ALIGNMENT_COLUMNS,
+    F_SOURCE,
+    HEAD_COVERAGE,
+    HEAD_ROLL_ZERO,
+    HEADING_OFFSET_MEAN_DEG,
+    HEADING_OFFSET_RANGE_DEG,
+    MOUNT_PITCH_DEG,
+    MOUNT_RESIDUAL_DEG,
+    MOUNT_ROLL_DEG,
+    MOUNT_SOURCE,
+    MOUNT_SPREAD_DEG,
+    MOUNT_STILLS,
+    MOUNT_YAW_DEG,
+    OMEGA_SOURCE,
+    PEAK_COUNT,
+    RUN_COLUMNS,
+    drive_columns,
+    metric_columns,
+    msi_column,
+)
 
 if TYPE_CHECKING:
     import pandas as pd
@@ -188,19 +208,20 @@ def _metrics_table(
     for run in drive.runs:
         for role in drive.roles:
             row: dict[str, Any] = dict.fromkeys(cols, np.nan)
+            row.update(_ids(session, drive, role), run=int(run))
             row.update(
-                _ids(session, drive, role),
-                run=int(run),
-                peak_count=0,
-                head_coverage=0.0,
-                head_roll_zero=head_roll_zero(drive, role),
-                omega_source="",
-                f_source="",
+                {
+                    PEAK_COUNT: 0,
+                    HEAD_COVERAGE: 0.0,
+                    HEAD_ROLL_ZERO: head_roll_zero(drive, role),
+                    OMEGA_SOURCE: "",
+                    F_SOURCE: "",
+                }
             )
             row.update(metrics.values.get((int(run), role), {}))
             row.update(model.run_values.get((int(run), role), {}))
             rows.append(row)
-    return pd.DataFrame(rows, columns=cols).astype({"run": "int64", "peak_count": "int64"})
+    return pd.DataFrame(rows, columns=cols).astype({"run": "int64", PEAK_COUNT: "int64"})
 
 
 def _drives_table(session: Session, drive: DriveSpec, opts: DriveOptions, model: DriveModel) -> pd.DataFrame:
@@ -210,15 +231,14 @@ def _drives_table(session: Session, drive: DriveSpec, opts: DriveOptions, model:
     rows = []
     for role in drive.roles:
         row: dict[str, Any] = dict.fromkeys(cols, np.nan)
-        row.update(_ids(session, drive, role), rest_s=opts.msi_rest_s, head_coverage=0.0)
+        row.update(_ids(session, drive, role), rest_s=opts.msi_rest_s)
+        row[HEAD_COVERAGE] = 0.0
         row.update(model.drive_values.get(role, {}))
         rows.append(row)
     return pd.DataFrame(rows, columns=cols)
 
 
 def _signals(metrics: RunMetrics, model: DriveModel) -> dict[tuple[int, str], pd.DataFrame]:
-    from msdata.schema import msi_column
-
     out = {}
     for key, base in metrics.signals.items():
         sig = base.copy()
@@ -250,16 +270,16 @@ def _alignment_table(
                 "sensor": spec.sensor,
                 "file": str(spec.path),
                 **{k: v for k, v in est.to_dict().items() if k != "stream"},
-                "mount_roll_deg": roll,
-                "mount_pitch_deg": pitch,
-                "mount_yaw_deg": yaw,
+                MOUNT_ROLL_DEG: roll,
+                MOUNT_PITCH_DEG: pitch,
+                MOUNT_YAW_DEG: yaw,
                 "mounting": mountings.specs.get(label, ""),
-                "mount_stills": len(m.stills_s) if m else 0,
-                "mount_spread_deg": m.spread_deg if m else np.nan,
-                "mount_source": m.source if m else "",
-                "mount_residual_deg": m.residual_deg if m else np.nan,
-                "heading_offset_mean_deg": circular_mean_deg(d) if d.size else np.nan,
-                "heading_offset_range_deg": float(np.degrees(np.ptp(np.unwrap(d)))) if d.size else np.nan,
+                MOUNT_STILLS: len(m.stills_s) if m else 0,
+                MOUNT_SPREAD_DEG: m.spread_deg if m else np.nan,
+                MOUNT_SOURCE: m.source if m else "",
+                MOUNT_RESIDUAL_DEG: m.residual_deg if m else np.nan,
+                HEADING_OFFSET_MEAN_DEG: circular_mean_deg(d) if d.size else np.nan,
+                HEADING_OFFSET_RANGE_DEG: float(np.degrees(np.ptp(np.unwrap(d)))) if d.size else np.nan,
             }
         )
     rows += _source_rows(session, drive, loaded)
@@ -283,7 +303,7 @@ def _source_rows(session: Session, drive: DriveSpec, loaded: Loaded) -> list[dic
                     "file": str(src.path),
                     **{k: v for k, v in est.to_dict().items() if k != "stream"},
                     "mounting": f"that of {spec.label}",
-                    "mount_stills": 0,
+                    MOUNT_STILLS: 0,
                 }
             )
     return rows

@@ -26,7 +26,15 @@ import numpy as np
 from numpy.typing import NDArray
 
 from msdata.errors import Finding, Severity
-from msdata.schema import HEAD_INPUT_COLUMNS, msi_column
+from msdata.schema import (
+    GRAVITY_M_S2,
+    HEAD_COVERAGE,
+    HEAD_INPUT_COLUMNS,
+    HEAD_ROLL_DEG,
+    HEAD_VALID,
+    T_RUN_S,
+    msi_column,
+)
 
 if TYPE_CHECKING:
     import pandas as pd
@@ -201,8 +209,8 @@ def _drive_model(
         "end_s": float(t[sl.stop - 1]) if n else float("nan"),
         "duration_s": float(t[sl.stop - 1] - t[sl.start]) if n else float("nan"),
         "rest_s": options.msi_rest_s,
-        "head_coverage": cov,
-        "gravity_m_s2": mountings.gravity_m_s2,
+        HEAD_COVERAGE: cov,
+        GRAVITY_M_S2: mountings.gravity_m_s2,
     }
     for p in options.params:
         vals.update({msi_column(q, p): float("nan") for q in ("drive_end", "drive_peak", "drive_peak_time")})
@@ -216,11 +224,11 @@ def _drive_model(
         )
         out.findings.append(Finding("error", "head_coverage", msg, drive=drive.id, role=role))
         return
-    sig: dict[str, Any] = {"t_s": t[sl], "t_run_s": t[sl] - t[sl.start]}
-    sig["head_roll_deg"] = np.degrees(hf.roll_rad[sl])
+    sig: dict[str, Any] = {"t_s": t[sl], T_RUN_S: t[sl] - t[sl.start]}
+    sig[HEAD_ROLL_DEG] = np.degrees(hf.roll_rad[sl])
     for key, cols in HEAD_INPUT_COLUMNS.items():
         sig.update({c: inp[key][:, j] for j, c in enumerate(cols)})
-    sig["head_valid"] = inp["valid"]
+    sig[HEAD_VALID] = inp["valid"]
     rest_t: FloatArray | None = None
     rest: dict[str, FloatArray] = {}
     for p in options.params:
@@ -246,7 +254,7 @@ def _drive_model(
     _filled(inp["valid"], out, drive=drive.id, role=role)
     motion = pd.DataFrame({"phase": "motion", **sig})
     tail = pd.DataFrame({"phase": "rest", "t_s": rest_t, **rest})
-    tail.insert(2, "t_run_s", tail["t_s"] - float(t[sl.start]))
+    tail.insert(2, T_RUN_S, tail["t_s"] - float(t[sl.start]))
     out.drive_signals[role] = pd.concat([motion, tail], ignore_index=True)
 
 

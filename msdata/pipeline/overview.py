@@ -15,6 +15,14 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from msdata.errors import Finding, MsdataError
+from msdata.schema import (
+    OVERVIEW_COLUMNS,
+    VEHICLE_ACC_Y_M_S2,
+    VEHICLE_ROLL_DEG,
+    VEHICLE_SPEED_M_S,
+    VEHICLE_YAW_RATE_DEG_S,
+    overview_head_roll_column,
+)
 
 if TYPE_CHECKING:
     import pandas as pd
@@ -96,8 +104,6 @@ def overview_drive(session: Session, drive_id: str, **options: Any) -> DriveOver
 def _table(t: np.ndarray, acc: np.ndarray, frames: Any) -> pd.DataFrame:
     import pandas as pd
 
-    from msdata.schema import OVERVIEW_COLUMNS, overview_head_roll_column
-
     nan = np.full(len(t), np.nan)
     vf = frames.vehicle if frames is not None else None
     gyr = vf.gyr if vf is not None and vf.gyr is not None else None
@@ -105,10 +111,10 @@ def _table(t: np.ndarray, acc: np.ndarray, frames: Any) -> pd.DataFrame:
     cols.update(
         {
             "t_s": t,
-            "vehicle_acc_y_m_s2": acc[:, 1],
-            "vehicle_yaw_rate_deg_s": np.degrees(gyr[:, 2]) if gyr is not None else nan,
-            "vehicle_speed_m_s": vf.speed_m_s if vf is not None and vf.speed_m_s is not None else nan,
-            "vehicle_roll_deg": np.degrees(vf.roll_rad) if vf is not None else nan,
+            VEHICLE_ACC_Y_M_S2: acc[:, 1],
+            VEHICLE_YAW_RATE_DEG_S: np.degrees(gyr[:, 2]) if gyr is not None else nan,
+            VEHICLE_SPEED_M_S: vf.speed_m_s if vf is not None and vf.speed_m_s is not None else nan,
+            VEHICLE_ROLL_DEG: np.degrees(vf.roll_rad) if vf is not None else nan,
         }
     )
     for role, head in frames.heads.items() if frames is not None else []:

@@ -27,7 +27,20 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from msdata.errors import Finding, MsdataError, ParameterError, describe
-from msdata.schema import HEAD_INPUT_COLUMNS, misc_fit_columns
+from msdata.schema import (
+    CI_OPEN,
+    HEAD_INPUT_COLUMNS,
+    LOO_RMSE_MISC,
+    MISC_PERSONAL,
+    MISC_PERSONAL_LOO,
+    MISC_RATING,
+    N_DRIVES,
+    N_RATINGS,
+    RMSE_MISC,
+    T_DRIVE_S,
+    T_RUN_S,
+    misc_fit_columns,
+)
 
 if TYPE_CHECKING:
     import pandas as pd
@@ -133,7 +146,7 @@ def drive_exposure(result: DriveResult, role: str) -> dict[str, Any]:
     m = sig[sig["phase"] == "motion"]
     g = m[list(HEAD_INPUT_COLUMNS["g"])].to_numpy(dtype=np.float64)
     return {
-        "t": m["t_run_s"].to_numpy(dtype=np.float64),
+        "t": m[T_RUN_S].to_numpy(dtype=np.float64),
         "omega": m[list(HEAD_INPUT_COLUMNS["omega"])].to_numpy(dtype=np.float64),
         "f": m[list(HEAD_INPUT_COLUMNS["f"])].to_numpy(dtype=np.float64),
         "g0": g[0],
@@ -188,7 +201,7 @@ def _stimuli(groups: list[tuple[DriveResult, str, pd.DataFrame]], rest_s: float)
     return make_exposure_stimuli(
         [x["t"] for x in xs], [x["omega"] for x in xs], [x["f"] for x in xs],
         g0=[x["g0"] for x in xs], rest_f=[x["rest_f"] for x in xs],
-        obs_times_s=[part["t_drive_s"].to_numpy(dtype=np.float64) for _, _, part in groups], rest_s=rest_s,
+        obs_times_s=[part[T_DRIVE_S].to_numpy(dtype=np.float64) for _, _, part in groups], rest_s=rest_s,
         labels=[f"{res.drive}:{rl}" for res, rl, _ in groups],
     )  # fmt: skip
 
@@ -264,10 +277,10 @@ def fit_personal_model(
     import pandas as pd
 
     used = pd.concat([part for _, _, part in groups], ignore_index=True)
-    y = used["misc_rating"].to_numpy(dtype=np.float64)
+    y = used[MISC_RATING].to_numpy(dtype=np.float64)
     res = fit(stim, y, params=start, free=free, bounds=bounds, ci=ci, loo=loo)
-    used["misc_personal"] = res.predicted
-    used["misc_personal_loo"] = y + res.loo_residuals if res.loo_residuals is not None else math.nan
+    used[MISC_PERSONAL] = res.predicted
+    used[MISC_PERSONAL_LOO] = y + res.loo_residuals if res.loo_residuals is not None else math.nan
     return PersonalFit(
         participant=participant,
         role=role or "all",
@@ -287,19 +300,19 @@ def _row(session: str, pf: PersonalFit) -> dict[str, Any]:
         "role": pf.role,
         "condition": "all",
         "drives": ",".join(dict.fromkeys(pf.drives)),
-        "n_drives": len(set(pf.drives)),
-        "n_ratings": int(r.observed.size),
+        N_DRIVES: len(set(pf.drives)),
+        N_RATINGS: int(r.observed.size),
         "params": r.initial.name,
         "free": ",".join(r.free),
         "success": bool(r.success),
-        "rmse_misc": r.rmse,
-        "loo_rmse_misc": math.nan if r.loo_rmse is None else r.loo_rmse,
+        RMSE_MISC: r.rmse,
+        LOO_RMSE_MISC: math.nan if r.loo_rmse is None else r.loo_rmse,
     }
     for f in MISC_PARAMETER_FIELDS:
         row[f] = float(getattr(r.params, f))
         lo, hi = r.ci.get(f, (math.nan, math.nan))
         row[f"{f}_ci_low"], row[f"{f}_ci_high"] = lo, hi
-    row["ci_open"] = ",".join(
+    row[CI_OPEN] = ",".join(
         f"{f}:{end}"
         for f in r.free
         for end, is_open in zip(("low", "high"), r.ci_open[f], strict=True)
@@ -330,9 +343,9 @@ def _course(
             "role": role,
             "participant": pf.participant,
             "t_s": t + x["start_s"],
-            "t_drive_s": t,
+            T_DRIVE_S: t,
             "phase": ["motion"] * t_m.size + ["rest"] * t_r.size,
-            "misc_personal": np.concatenate([y_m, y_r]),
+            MISC_PERSONAL: np.concatenate([y_m, y_r]),
         }
     )
 
@@ -389,7 +402,7 @@ def _courses_of(session: Session, results: Sequence[DriveResult], pf: PersonalFi
         for rl in [pf.role] if pf.role != "all" else list(res.drive_signals):
             mine = res.ratings[(res.ratings["participant"] == pf.participant) & (res.ratings["role"] == rl)]
             if rl in res.drive_signals and len(mine):
-                until = float(np.nanmax(mine["t_drive_s"].to_numpy(dtype=np.float64)))
+                until = float(np.nanmax(mine[T_DRIVE_S].to_numpy(dtype=np.float64)))
                 out.append(_course(session.name, res, rl, pf, session.analysis.msi_rest_s, until))
     return out
 
@@ -402,7 +415,7 @@ def _with_personal(results: Sequence[DriveResult], fits: Sequence[PersonalFit]) 
     ratings = pd.concat(every, ignore_index=True) if every else pd.DataFrame()
     if not len(ratings):
         return ratings
-    cols = ["misc_personal", "misc_personal_loo"]
+    cols = [MISC_PERSONAL, MISC_PERSONAL_LOO]
     ratings[cols] = math.nan
     key = ["drive", "role", "participant", "line"]
     idx = ratings.set_index(key).index
@@ -471,9 +484,9 @@ def fit_personal_models(
         rows.append(_row(session.name, pf))
         courses.extend(_courses_of(session, results, pf))
     table = pd.DataFrame(rows, columns=misc_fit_columns(MISC_PARAMETER_FIELDS))
-    course_cols = ["session", "drive", "role", "participant", "t_s", "t_drive_s", "phase", "misc_personal"]
+    course_cols = ["session", "drive", "role", "participant", "t_s", T_DRIVE_S, "phase", MISC_PERSONAL]
     return PersonalModels(
-        table=table.astype({"n_drives": "int64", "n_ratings": "int64", "success": "bool"}),
+        table=table.astype({N_DRIVES: "int64", N_RATINGS: "int64", "success": "bool"}),
         ratings=_with_personal(results, fits),
         courses=pd.concat(courses, ignore_index=True) if courses else pd.DataFrame([], columns=course_cols),
         fits=fits,

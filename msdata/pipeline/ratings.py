@@ -22,7 +22,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from msdata.errors import Finding, Severity, describe
-from msdata.schema import msi_column, rating_columns
+from msdata.schema import MISC_RATING, T_DRIVE_S, msi_column, rating_columns
 
 if TYPE_CHECKING:
     import pandas as pd
@@ -171,9 +171,9 @@ def rate_drive(
             "line": r.line,
             "time_s": tau,
             "clock_time": r.clock_time,
-            "t_drive_s": tau - start,
+            T_DRIVE_S: tau - start,
             "phase": phase,
-            "misc_rating": r.misc,
+            MISC_RATING: r.misc,
             "note": r.note,
             "_range": (t0 if not math.isfinite(start) else start, max(t1, end + options.msi_rest_s)),
         }
@@ -206,9 +206,9 @@ def unplaced_ratings(session: str, drive: DriveSpec, options: DriveOptions) -> p
             "line": r.line,
             "time_s": r.time_s if r.time_s is not None else math.nan,
             "clock_time": r.clock_time,
-            "t_drive_s": math.nan,
+            T_DRIVE_S: math.nan,
             "phase": "",
-            "misc_rating": r.misc,
+            MISC_RATING: r.misc,
             "note": r.note,
         }
         for r in drive.ratings.rows

@@ -15,7 +15,27 @@ import numpy as np
 from numpy.typing import NDArray
 
 from msdata.errors import Finding
-from msdata.schema import HEAD_INPUT_COLUMNS, METRIC_COLUMNS
+from msdata.schema import (
+    CORR_LAT_ACC_HEAD_ROLL,
+    CORR_LAT_ACC_HEAD_ROLL_REL,
+    F_SOURCE,
+    HEAD_COVERAGE,
+    HEAD_INPUT_COLUMNS,
+    HEAD_ROLL_DEG,
+    HEAD_ROLL_REL_DEG,
+    HEAD_ROLL_ZERO,
+    HEAD_VALID,
+    HEADING_OFFSET_DEG,
+    LAT_FREQ_HZ,
+    METRIC_COLUMNS,
+    MSDV_Z_M_S1_5,
+    OMEGA_SOURCE,
+    PEAK_COUNT,
+    RMS_VEHICLE_ROLL_DEG,
+    T_RUN_S,
+    VEHICLE_ACC_COLUMNS,
+    VEHICLE_ROLL_DEG,
+)
 
 if TYPE_CHECKING:
     import pandas as pd
@@ -31,7 +51,7 @@ __all__ = ["RunMetrics", "compute_run_metrics", "head_input", "head_roll_zero", 
 
 FloatArray = NDArray[np.float64]
 
-_HEAD_VALUES = tuple(c for c in METRIC_COLUMNS if "head" in c and c != "head_roll_zero")
+_HEAD_VALUES = tuple(c for c in METRIC_COLUMNS if "head" in c and c != HEAD_ROLL_ZERO)
 
 
 @dataclass
@@ -96,14 +116,13 @@ def _vehicle_part(
         "duration_s": float(tt[-1] - tt[0]) if tt.size else float("nan"),
         "start_s": float(seg.start_s),
         "end_s": float(seg.end_s),
-        "peak_count": int(seg.peak_count),
-        "lat_freq_hz": float(seg.dominant_freq_hz),
+        PEAK_COUNT: int(seg.peak_count),
+        LAT_FREQ_HZ: float(seg.dominant_freq_hz),
         **vehicle_run_metrics(vf.acc[sl], vf.roll_rad[sl], fs),
     }
-    sig: dict[str, Any] = {"t_s": tt, "t_run_s": tt - tt[0] if tt.size else tt}
-    for j, ax in enumerate("xyz"):
-        sig[f"vehicle_acc_{ax}_m_s2"] = vf.acc[sl, j]
-    sig["vehicle_roll_deg"] = np.degrees(vf.roll_rad[sl])
+    sig: dict[str, Any] = {"t_s": tt, T_RUN_S: tt - tt[0] if tt.size else tt}
+    sig.update({c: vf.acc[sl, j] for j, c in enumerate(VEHICLE_ACC_COLUMNS)})
+    sig[VEHICLE_ROLL_DEG] = np.degrees(vf.roll_rad[sl])
     return vals, sig
 
 
@@ -119,28 +138,28 @@ def _head_part(
 
     n = a_y.size
     vals: dict[str, Any] = dict.fromkeys(_HEAD_VALUES, float("nan"))
-    vals.update(head_coverage=0.0, omega_source="", f_source="")
-    sig: dict[str, Any] = {"head_roll_deg": np.full(n, np.nan), "head_roll_rel_deg": np.full(n, np.nan)}
+    vals.update({HEAD_COVERAGE: 0.0, OMEGA_SOURCE: "", F_SOURCE: ""})
+    sig: dict[str, Any] = {HEAD_ROLL_DEG: np.full(n, np.nan), HEAD_ROLL_REL_DEG: np.full(n, np.nan)}
     for cols in HEAD_INPUT_COLUMNS.values():
         sig.update({c: np.full(n, np.nan) for c in cols})
-    sig["head_valid"] = np.zeros(n, dtype=bool)
+    sig[HEAD_VALID] = np.zeros(n, dtype=bool)
     if hf is None or gravity is None:
         return vals, sig, 0.0
     inp = head_input(hf, gravity, sl)
     cov = float(inp["valid"].mean()) if n else 0.0
-    vals.update(head_coverage=cov, omega_source=hf.omega_source, f_source=hf.f_source)
-    sig["head_roll_deg"] = np.degrees(hf.roll_rad[sl])
-    sig["head_roll_rel_deg"] = np.degrees(hf.roll_rel_rad[sl])
+    vals.update({HEAD_COVERAGE: cov, OMEGA_SOURCE: hf.omega_source, F_SOURCE: hf.f_source})
+    sig[HEAD_ROLL_DEG] = np.degrees(hf.roll_rad[sl])
+    sig[HEAD_ROLL_REL_DEG] = np.degrees(hf.roll_rel_rad[sl])
     for key, cols in HEAD_INPUT_COLUMNS.items():
         sig.update({c: inp[key][:, j] for j, c in enumerate(cols)})
-    sig["head_valid"] = inp["valid"]
+    sig[HEAD_VALID] = inp["valid"]
     if cov >= options.min_coverage:
         vals.update(
             head_roll_metrics(
                 a_y, hf.roll_rad[sl], hf.roll_rel_rad[sl], fs, max_lag_s=options.xcorr_max_lag_s
             )
         )
-        vals["heading_offset_deg"] = circular_mean_deg(hf.heading_offset_rad[sl])
+        vals[HEADING_OFFSET_DEG] = circular_mean_deg(hf.heading_offset_rad[sl])
     return vals, sig, cov
 
 
@@ -154,7 +173,7 @@ def _findings(
             "%): head metrics and MSI left empty"
         )
         out.append(Finding("error", "head_coverage", msg, **ctx))
-    for col in ("corr_lat_acc_head_roll", "corr_lat_acc_head_roll_rel"):
+    for col in (CORR_LAT_ACC_HEAD_ROLL, CORR_LAT_ACC_HEAD_ROLL_REL):
         if rigid and col.endswith("_rel"):
             continue  # a head declared rigid with the car has no relative roll by definition
         if ok and not math.isfinite(vals[col]):
@@ -218,10 +237,10 @@ def needed_signals(frames: Frames, role: str | None) -> list[tuple[str, FloatArr
     if role is None:
         out = [
             ("vehicle lateral acceleration a_y", vf.acc[:, 1], _LAT_METRICS),
-            ("vehicle vertical acceleration a_z", vf.acc[:, 2], "msdv_z_m_s1_5"),
+            ("vehicle vertical acceleration a_z", vf.acc[:, 2], MSDV_Z_M_S1_5),
         ]
         if vf.orientation_source == "orientation":
-            out.append(("vehicle roll", vf.roll_rad, "rms_vehicle_roll_deg"))
+            out.append(("vehicle roll", vf.roll_rad, RMS_VEHICLE_ROLL_DEG))
         return out
     hf = frames.heads.get(role)
     if hf is None:
@@ -285,7 +304,7 @@ def compute_run_metrics(drive: DriveSpec, frames: Frames, runs: Runs, options: D
                 run=run,
                 role=role,
             )
-            out.values[(run, role)] = {**vals, "head_roll_zero": head_roll_zero(drive, role)}
+            out.values[(run, role)] = {**vals, HEAD_ROLL_ZERO: head_roll_zero(drive, role)}
             out.signals[(run, role)] = sig
             out.findings.extend(fnd)
             if ok:

@@ -46,7 +46,18 @@ from typing import TYPE_CHECKING, Any
 
 from msdata.errors import Finding, ManifestError, OutputWriteError, ParameterError, describe
 from msdata.fileio import atomic_path, atomic_write_bytes, atomic_write_text
-from msdata.schema import OutputLayout
+from msdata.schema import (
+    CORR_LAT_ACC_HEAD_ROLL,
+    FINDING_COLUMNS,
+    LOO_RMSE_MISC,
+    RMS_HEAD_ROLL_DEG,
+    RMS_HEAD_ROLL_DEMEANED_DEG,
+    RMS_LAT_ACC_M_S2,
+    RMSE_MISC,
+    OutputLayout,
+    msi_column,
+    msi_params,
+)
 
 if TYPE_CHECKING:
     import pandas as pd
@@ -415,8 +426,6 @@ def _findings_rows(findings: Iterable[Finding], drive: str | None = None) -> lis
 def _findings_table(rows: list[dict[str, Any]], root: Path) -> pd.DataFrame:
     """Findings as a table; file sources relative to the session folder."""
     import pandas as pd
-
-    from msdata.schema import FINDING_COLUMNS
 
     for r in rows:
         src = r.get("source")
@@ -1203,10 +1212,10 @@ def summary_text(outcome: RunOutcome) -> str:
         cols = [
             c
             for c in (
-                "rms_head_roll_deg",
-                "rms_head_roll_demeaned_deg",
-                "corr_lat_acc_head_roll",
-                "rms_lat_acc_m_s2",
+                RMS_HEAD_ROLL_DEG,
+                RMS_HEAD_ROLL_DEMEANED_DEG,
+                CORR_LAT_ACC_HEAD_ROLL,
+                RMS_LAT_ACC_M_S2,
             )
             if c in m.columns
         ]
@@ -1217,8 +1226,6 @@ def summary_text(outcome: RunOutcome) -> str:
         lines.append(table.to_string(float_format=lambda v: f"{v:.3g}"))
     d = outcome.drives
     if len(d):
-        from msdata.schema import msi_column, msi_params
-
         cols = [msi_column("drive_peak", p) for p in msi_params(d.columns, "drive_peak")]
         table = d.groupby(["condition", "role"], sort=True)[cols].mean()
         table.insert(0, "drives", d.groupby(["condition", "role"], sort=True).size())
@@ -1237,7 +1244,7 @@ def summary_text(outcome: RunOutcome) -> str:
         lines.append(
             "personal MISC models (fitted to the ratings; RMSE and leave-one-drive-out RMSE, MISC points):"
         )
-        shown = [c for c in ("b_m_s2", "K", "beta1_s", "beta2_s", "rmse_misc", "loo_rmse_misc") if c in fits]
+        shown = [c for c in ("b_m_s2", "K", "beta1_s", "beta2_s", RMSE_MISC, LOO_RMSE_MISC) if c in fits]
         table = fits.set_index(["participant", "role"])[shown]
         lines.append(table.to_string(float_format=lambda v: f"{v:.3g}"))
     f = outcome.findings

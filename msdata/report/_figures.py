@@ -14,6 +14,21 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from msdata.report._layout import decimate, fit, spread_labels
+from msdata.schema import (
+    CORR_LAT_ACC_HEAD_ROLL,
+    HEAD_ROLL_DEG,
+    MISC_PERSONAL,
+    MISC_RATING,
+    RMS_HEAD_ROLL_DEG,
+    RMS_HEAD_ROLL_DEMEANED_DEG,
+    RMS_LAT_ACC_M_S2,
+    T_DRIVE_S,
+    T_RUN_S,
+    VEHICLE_ACC_Y_M_S2,
+    VEHICLE_ROLL_DEG,
+    msi_column,
+    parse_msi_column,
+)
 
 if TYPE_CHECKING:
     import pandas as pd
@@ -43,10 +58,10 @@ HEAD_ROLL_LABEL = "head roll [deg]\n(earth vertical, + = right side down)"
 MAX_LABELLED = 16  # more participants than this: no name labels (they would not fit), said in the caption
 
 METRIC_LABELS = {
-    "rms_head_roll_deg": "RMS head roll [deg]\n(about the declared zero)",
-    "rms_head_roll_demeaned_deg": "RMS head roll [deg]\n(about the run mean)",
-    "corr_lat_acc_head_roll": "r(a_y, head roll) [-]\n(+ = head rolls centrifugally)",
-    "rms_lat_acc_m_s2": "RMS lateral acc. [m/s²]",
+    RMS_HEAD_ROLL_DEG: "RMS head roll [deg]\n(about the declared zero)",
+    RMS_HEAD_ROLL_DEMEANED_DEG: "RMS head roll [deg]\n(about the run mean)",
+    CORR_LAT_ACC_HEAD_ROLL: "r(a_y, head roll) [-]\n(+ = head rolls centrifugally)",
+    RMS_LAT_ACC_M_S2: "RMS lateral acc. [m/s²]",
 }
 
 MSI_LABELS = {
@@ -60,8 +75,6 @@ MSI_LABELS = {
 def metric_label(column: str) -> str:
     """Axis label with units for a metrics- or drives-table column; an MSI column is named in full
     (quantity and parameter set, as the statistics table's ``metric`` column spells it)."""
-    from msdata.schema import parse_msi_column
-
     if column in METRIC_LABELS:
         return METRIC_LABELS[column]
     parsed = parse_msi_column(column)
@@ -77,8 +90,6 @@ def _panel_title(ax: Axes, text: str, fontsize: float = 8) -> str:
 
 
 def _params_of(column: str) -> str:
-    from msdata.schema import parse_msi_column
-
     parsed = parse_msi_column(column)
     return parsed[1] if parsed else column
 
@@ -190,7 +201,7 @@ def plot_param_comparison(
     return fig
 
 
-TS_COLUMNS = ("vehicle_acc_y_m_s2", "vehicle_roll_deg", "head_roll_deg")
+TS_COLUMNS = (VEHICLE_ACC_Y_M_S2, VEHICLE_ROLL_DEG, HEAD_ROLL_DEG)
 TS_LABELS = (AY_LABEL, VEH_ROLL_LABEL, HEAD_ROLL_LABEL)
 
 
@@ -206,7 +217,7 @@ def plot_condition_timeseries(
             if sig is None:
                 continue
             cut = decimate(len(sig), 700)
-            t = sig["t_run_s"].to_numpy()[cut]
+            t = sig[T_RUN_S].to_numpy()[cut]
             for ax, col in zip(row, TS_COLUMNS, strict=True):
                 ax.plot(t, sig[col].to_numpy()[cut], color=ROLE_COLORS[role], lw=0.8)
         for ax in row:  # a zero line, no grid: fewer artists on a page of nine panels
@@ -241,8 +252,8 @@ def plot_roll_scatter(
                 ax.set_title(_panel_title(ax, f"{cond}, as {role}: no run in this role"), fontsize=8)
                 continue
             gap = np.array([np.nan])  # no line from one run's end to the next run's start
-            ay = np.concatenate([np.r_[f["vehicle_acc_y_m_s2"].to_numpy(dtype=float), gap] for f in frames])
-            ph = np.concatenate([np.r_[f["head_roll_deg"].to_numpy(dtype=float), gap] for f in frames])
+            ay = np.concatenate([np.r_[f[VEHICLE_ACC_Y_M_S2].to_numpy(dtype=float), gap] for f in frames])
+            ph = np.concatenate([np.r_[f[HEAD_ROLL_DEG].to_numpy(dtype=float), gap] for f in frames])
             ok = np.isfinite(ay) & np.isfinite(ph)
             r = float(np.corrcoef(ay[ok], ph[ok])[0, 1]) if ok.sum() > 2 else float("nan")
             cut = decimate(len(ay), 1500)
@@ -289,8 +300,6 @@ def _msi_course(
 ) -> float:
     """One drive's MSI course (motion at most 300 points, the rest every second, then at most 600 in
     all) per parameter set, its peaks marked; returns the end of the motion, min after the start."""
-    from msdata.schema import msi_column
-
     t = sig["t_s"].to_numpy(dtype=float)
     t0 = t[0]
     motion = (sig["phase"] == "motion").to_numpy() if "phase" in sig else np.ones(len(t), bool)
@@ -325,30 +334,28 @@ def plot_misc_ratings(
     after a personal fit, the personal model (solid), against the minutes since the drive's start (the
     end of the drive dotted); each panel's title gives the RMSE of both against the ratings. ``panels``:
     (drive, role, drive signals or None, that drive × role's ratings, the personal course or None)."""
-    from msdata.schema import msi_column
-
     for ax, (drive, role, sig, rated, course) in zip(axes, panels, strict=False):
         colour = ROLE_COLORS.get(role, "k")
-        last = float(np.nanmax(rated["t_drive_s"])) if len(rated) else 60.0
+        last = float(np.nanmax(rated[T_DRIVE_S])) if len(rated) else 60.0
         parts = []
         if sig is not None and misc_set is not None and msi_column("misc_signal", misc_set) in sig:
-            keep = (sig["t_run_s"] <= last + 60.0).to_numpy()
+            keep = (sig[T_RUN_S] <= last + 60.0).to_numpy()
             idx = np.flatnonzero(keep)[decimate(int(keep.sum()), 600)]
-            t = sig["t_run_s"].to_numpy(dtype=float)[idx] / 60.0
+            t = sig[T_RUN_S].to_numpy(dtype=float)[idx] / 60.0
             ax.plot(t, sig[msi_column("misc_signal", misc_set)].to_numpy(dtype=float)[idx], "--",
                     color="0.45", lw=0.9)  # fmt: skip
             motion = sig[sig["phase"] == "motion"] if "phase" in sig else sig
             if len(motion):
-                ax.axvline(float(motion["t_run_s"].iloc[-1]) / 60.0, color="0.6", lw=0.6, ls=":")
+                ax.axvline(float(motion[T_RUN_S].iloc[-1]) / 60.0, color="0.6", lw=0.6, ls=":")
             col = msi_column("misc_at_rating", misc_set)
             if col in rated:
-                parts.append(f"{misc_set} {_rmse(rated[col], rated['misc_rating']):.2f}")
+                parts.append(f"{misc_set} {_rmse(rated[col], rated[MISC_RATING]):.2f}")
         if course is not None and len(course):
-            ax.plot(course["t_drive_s"].to_numpy(dtype=float) / 60.0, course["misc_personal"], "-",
+            ax.plot(course[T_DRIVE_S].to_numpy(dtype=float) / 60.0, course[MISC_PERSONAL], "-",
                     color=colour, lw=1.1)  # fmt: skip
-            if "misc_personal" in rated:
-                parts.append(f"personal {_rmse(rated['misc_personal'], rated['misc_rating']):.2f}")
-        ax.plot(rated["t_drive_s"].to_numpy(dtype=float) / 60.0, rated["misc_rating"], "o", color="k", ms=3)
+            if MISC_PERSONAL in rated:
+                parts.append(f"personal {_rmse(rated[MISC_PERSONAL], rated[MISC_RATING]):.2f}")
+        ax.plot(rated[T_DRIVE_S].to_numpy(dtype=float) / 60.0, rated[MISC_RATING], "o", color="k", ms=3)
         rmse = f": RMSE {', '.join(parts)}" if parts else ""
         ax.set_title(_panel_title(ax, f"{drive}, as {role}{rmse}"), fontsize=8)
         ax.set_ylim(-0.3, 10.3)

@@ -30,7 +30,15 @@ from msdata.report._pdf import (
     provenance_lines,
     table_lines,
 )
-from msdata.schema import msi_column
+from msdata.schema import (
+    CORR_LAT_ACC_HEAD_ROLL,
+    LAT_FREQ_HZ,
+    RMS_HEAD_ROLL_DEG,
+    RMS_HEAD_ROLL_DEMEANED_DEG,
+    RMS_LAT_ACC_M_S2,
+    XCORR_LAG_S,
+    msi_column,
+)
 
 if TYPE_CHECKING:
     import pandas as pd
@@ -161,7 +169,7 @@ def _blocks(o: Outputs) -> list[Block]:
         _role_block(
             o,
             m,
-            "corr_lat_acc_head_roll",
+            CORR_LAT_ACC_HEAD_ROLL,
             "Fig. 11: correlation of vehicle lateral acceleration and head roll",
             "Pearson r(a_y, head roll) over a run; > 0 the head rolls centrifugally (passively)",
             "runs",
@@ -264,12 +272,12 @@ def _text(o: Outputs, flow: TextFlow) -> None:
         ("condition", "cond", 0),
         ("role", "role", 0),
         ("duration_s", "T[s]", 1),
-        ("rms_head_roll_deg", "RMS roll[deg]", 2),
-        ("rms_head_roll_demeaned_deg", "RMS-mean[deg]", 2),
-        ("corr_lat_acc_head_roll", "r(ay,roll)", 3),
-        ("xcorr_lag_s", "lag[s]", 2),
-        ("rms_lat_acc_m_s2", "RMS ay[m/s2]", 2),
-        ("lat_freq_hz", "f_lat[Hz]", 3),
+        (RMS_HEAD_ROLL_DEG, "RMS roll[deg]", 2),
+        (RMS_HEAD_ROLL_DEMEANED_DEG, "RMS-mean[deg]", 2),
+        (CORR_LAT_ACC_HEAD_ROLL, "r(ay,roll)", 3),
+        (XCORR_LAG_S, "lag[s]", 2),
+        (RMS_LAT_ACC_M_S2, "RMS ay[m/s2]", 2),
+        (LAT_FREQ_HZ, "f_lat[Hz]", 3),
     ]
     flow.add("Means over participants and runs", table_lines(means, motion, keys=2))
     d = o.drives

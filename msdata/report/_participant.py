@@ -37,7 +37,19 @@ from msdata.report._pdf import (
     provenance_lines,
     table_lines,
 )
-from msdata.schema import misc_params, msi_column
+from msdata.schema import (
+    CORR_LAT_ACC_HEAD_ROLL,
+    LAT_FREQ_HZ,
+    LOO_RMSE_MISC,
+    MSDV_Y_M_S1_5,
+    RMS_HEAD_ROLL_DEG,
+    RMS_HEAD_ROLL_DEMEANED_DEG,
+    RMS_LAT_ACC_M_S2,
+    RMSE_MISC,
+    XCORR_LAG_S,
+    misc_params,
+    msi_column,
+)
 
 if TYPE_CHECKING:
     import pandas as pd
@@ -57,13 +69,13 @@ def _motion_cols() -> list[Column]:
         ("run", "run", 0),
         ("drive", "drive", 0),
         ("duration_s", "T[s]", 1),
-        ("rms_head_roll_deg", "RMS roll[deg]", 2),
-        ("rms_head_roll_demeaned_deg", "RMS-mean[deg]", 2),
-        ("corr_lat_acc_head_roll", "r(ay,roll)", 3),
-        ("xcorr_lag_s", "lag[s]", 2),
-        ("rms_lat_acc_m_s2", "RMS ay[m/s2]", 2),
-        ("lat_freq_hz", "f_lat[Hz]", 3),
-        ("msdv_y_m_s1_5", "MSDVy[m/s1.5]", 2),
+        (RMS_HEAD_ROLL_DEG, "RMS roll[deg]", 2),
+        (RMS_HEAD_ROLL_DEMEANED_DEG, "RMS-mean[deg]", 2),
+        (CORR_LAT_ACC_HEAD_ROLL, "r(ay,roll)", 3),
+        (XCORR_LAG_S, "lag[s]", 2),
+        (RMS_LAT_ACC_M_S2, "RMS ay[m/s2]", 2),
+        (LAT_FREQ_HZ, "f_lat[Hz]", 3),
+        (MSDV_Y_M_S1_5, "MSDVy[m/s1.5]", 2),
     ]
 
 
@@ -366,8 +378,8 @@ def _misc_page(pdf: PdfPages, o: Outputs, participant: str, footer: str) -> None
         x = row.iloc[0]
         model = (
             f" Personal model ({x['role']}; free {x['free']}): b = {x['b_m_s2']:.3g} m/s², K = {x['K']:.3g}, "
-            f"beta1 = {x['beta1_s']:.3g} s, beta2 = {x['beta2_s']:.3g} s; RMSE {x['rmse_misc']:.2f}, "
-            f"leave-one-drive-out RMSE {x['loo_rmse_misc']:.2f} (MISC points)."
+            f"beta1 = {x['beta1_s']:.3g} s, beta2 = {x['beta2_s']:.3g} s; RMSE {x[RMSE_MISC]:.2f}, "
+            f"leave-one-drive-out RMSE {x[LOO_RMSE_MISC]:.2f} (MISC points)."
         )
     for k in range(0, len(panels), MISC_PANELS_PER_PAGE):
         chunk = panels[k : k + MISC_PANELS_PER_PAGE]

@@ -15,7 +15,7 @@ import numpy as np
 from msdata.errors import ParameterError, describe
 from msdata.fileio import atomic_path
 from msdata.report._layout import CHARS_PER_LINE
-from msdata.schema import OutputLayout, msi_column, msi_params
+from msdata.schema import MSI_COLUMNS, RMS_HEAD_ROLL_DEMEANED_DEG, OutputLayout, msi_column, msi_params
 
 if TYPE_CHECKING:
     import pandas as pd
@@ -83,7 +83,7 @@ class Outputs:
         from msdata.stats import HEAD_ROLL_COLUMNS
 
         rms = self.provenance.get("configuration", {}).get("head_roll_rms", "demeaned")
-        return HEAD_ROLL_COLUMNS.get(str(rms), "rms_head_roll_demeaned_deg")
+        return HEAD_ROLL_COLUMNS.get(str(rms), RMS_HEAD_ROLL_DEMEANED_DEG)
 
     def msi_table(self) -> pd.DataFrame:
         """The table holding the statistics' MSI quantity (drives or metrics)."""
@@ -403,8 +403,6 @@ def provenance_lines(o: Outputs, drives: Sequence[str] | None = None) -> list[st
 
 def choices_line(o: Outputs) -> str:
     """What the statistics compare (the run's ``head_roll_rms`` and ``msi_quantity``)."""
-    from msdata.schema import MSI_COLUMNS
-
     return (
         f"The statistics compare head roll {o.head_roll_column} and the MSI "
         f"{MSI_COLUMNS[o.msi_quantity]}__<set> (msi_quantity = {o.msi_quantity!r})."

@@ -10,6 +10,13 @@ import numpy as np
 
 from msdata.report._figures import ROLE_COLORS
 from msdata.report._layout import caption, decimate, figure_page, grid_axes
+from msdata.schema import (
+    VEHICLE_ACC_Y_M_S2,
+    VEHICLE_ROLL_DEG,
+    VEHICLE_SPEED_M_S,
+    VEHICLE_YAW_RATE_DEG_S,
+    overview_head_roll_column,
+)
 
 if TYPE_CHECKING:
     import pandas as pd
@@ -24,14 +31,12 @@ STILL_COLOR = "0.82"
 
 def _panels(signals: pd.DataFrame) -> list[tuple[list[str], str]]:
     """(columns, y label) of the panels with data: a_y, yaw rate, speed, vehicle roll, head roll."""
-    from msdata.schema import overview_head_roll_column
-
     heads = [c for r in ("driver", "passenger") if (c := overview_head_roll_column(r)) in signals]
     candidates = [
-        (["vehicle_acc_y_m_s2"], "lateral acc. a_y [m/s²]\n(vehicle axes, + = left)"),
-        (["vehicle_yaw_rate_deg_s"], "yaw rate [deg/s]\n(about +z up, + = turning left)"),
-        (["vehicle_speed_m_s"], "speed [m/s]"),
-        (["vehicle_roll_deg"], "vehicle roll [deg]\n(+ = right side down)"),
+        ([VEHICLE_ACC_Y_M_S2], "lateral acc. a_y [m/s²]\n(vehicle axes, + = left)"),
+        ([VEHICLE_YAW_RATE_DEG_S], "yaw rate [deg/s]\n(about +z up, + = turning left)"),
+        ([VEHICLE_SPEED_M_S], "speed [m/s]"),
+        ([VEHICLE_ROLL_DEG], "vehicle roll [deg]\n(+ = right side down)"),
         (heads, "head roll [deg]\n(earth vertical, + = right side down)"),
     ]
     return [

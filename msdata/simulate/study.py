@@ -21,6 +21,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from msdata.errors import ParameterError, describe
+from msdata.schema import RMS_LAT_ACC_M_S2
 from msdata.simulate.head import (
     HEAD_CONDITIONS,
     HeadMotion,
@@ -267,7 +268,7 @@ def simulate_fig5(
                 "msi_end_slalom_pct": float(m[n_move - 1]),
                 "msi_end_pct": float(m[-1]),
                 "head_roll_amplitude_deg": float(np.degrees(np.max(np.abs(h.roll_rad[steady])))),
-                "rms_lat_acc_m_s2": rms_ay,
+                RMS_LAT_ACC_M_S2: rms_ay,
             }
         )
     return Fig5Result(pd.concat(rows, ignore_index=True), pd.DataFrame(summary))

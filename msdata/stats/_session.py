@@ -14,7 +14,20 @@ import numpy as np
 import pandas as pd
 
 from msdata.errors import DataQualityError, Finding, ParameterError, describe
-from msdata.schema import FAMILIES, MISC_FAMILIES
+from msdata.schema import (
+    CORR_LAT_ACC_HEAD_ROLL,
+    CORRELATION_BY_ROLE,
+    FAMILIES,
+    HEAD_ROLL_BY_CONDITION,
+    HEAD_ROLL_BY_ROLE,
+    MISC_FAMILIES,
+    MSI_BY_PARAMS,
+    MSI_BY_ROLE,
+    RMS_HEAD_ROLL_DEG,
+    RMS_HEAD_ROLL_DEMEANED_DEG,
+    STATISTIC_MSI,
+    msi_params,
+)
 from msdata.stats._compare import (
     STATS_COLUMNS,
     adjust_holm,
@@ -30,7 +43,7 @@ __all__ = ["HEAD_ROLL_COLUMNS", "fitted_parameters", "paper_comparisons", "sessi
 
 KNOWN_ORDER = ("mild", "hard")
 
-HEAD_ROLL_COLUMNS = {"absolute": "rms_head_roll_deg", "demeaned": "rms_head_roll_demeaned_deg"}
+HEAD_ROLL_COLUMNS = {"absolute": RMS_HEAD_ROLL_DEG, "demeaned": RMS_HEAD_ROLL_DEMEANED_DEG}
 """``head_roll_rms`` → the metrics column the head-roll comparisons use."""
 
 MsiQuantity = Literal["drive_peak", "run_peak", "run_end", "end", "peak"]
@@ -91,8 +104,6 @@ def _conditions(table: pd.DataFrame) -> list[str]:
 
 def _msi_table(metrics: pd.DataFrame, drives: pd.DataFrame | None, quantity: str) -> pd.DataFrame | None:
     """The table holding MSI ``quantity`` (drives for the drive quantities), ``None`` when absent."""
-    from msdata.schema import STATISTIC_MSI
-
     q = {"end": "run_end", "peak": "run_peak"}.get(quantity, quantity)
     if q not in STATISTIC_MSI:
         raise ParameterError(
@@ -114,7 +125,7 @@ def _plan(metrics: pd.DataFrame, msi_table: pd.DataFrame | None, cfg: _Config) -
     roll, q = cfg.head_roll, cfg.msi
     out: list[_Planned] = []
     for c in cfg.conditions:
-        for family, value in (("head_roll_by_role", roll), ("correlation_by_role", "corr_lat_acc_head_roll")):
+        for family, value in ((HEAD_ROLL_BY_ROLE, roll), (CORRELATION_BY_ROLE, CORR_LAT_ACC_HEAD_ROLL)):
             out.append(
                 _Planned(
                     family, f"{family} {c}", partial(compare_roles, metrics, value, c, family=family, **kw)
@@ -122,11 +133,11 @@ def _plan(metrics: pd.DataFrame, msi_table: pd.DataFrame | None, cfg: _Config) -
             )
         if msi_table is not None:
             for p in cfg.params if cfg.all_sets_by_role else cfg.params[:1]:
-                run = partial(compare_roles, msi_table, msi_column(p, q), c, family="msi_by_role", **kw)  # type: ignore[arg-type]
-                out.append(_Planned("msi_by_role", f"msi_by_role {p} {c}", run))
+                run = partial(compare_roles, msi_table, msi_column(p, q), c, family=MSI_BY_ROLE, **kw)  # type: ignore[arg-type]
+                out.append(_Planned(MSI_BY_ROLE, f"{MSI_BY_ROLE} {p} {c}", run))
     for a, b in combinations(cfg.conditions, 2):
-        run = partial(compare_conditions, metrics, roll, a, b, family="head_roll_by_condition", **kw)
-        out.append(_Planned("head_roll_by_condition", f"head_roll_by_condition {a} vs {b}", run))
+        run = partial(compare_conditions, metrics, roll, a, b, family=HEAD_ROLL_BY_CONDITION, **kw)
+        out.append(_Planned(HEAD_ROLL_BY_CONDITION, f"{HEAD_ROLL_BY_CONDITION} {a} vs {b}", run))
     if msi_table is not None:
         for p in cfg.params[1:]:
             for c in cfg.conditions:
@@ -138,10 +149,10 @@ def _plan(metrics: pd.DataFrame, msi_table: pd.DataFrame | None, cfg: _Config) -
                     role="driver",
                     condition=c,
                     msi=q,  # type: ignore[arg-type]
-                    family="msi_by_params",
+                    family=MSI_BY_PARAMS,
                     **cfg.options,
                 )
-                out.append(_Planned("msi_by_params", f"msi_by_params {p} vs {cfg.params[0]} {c}", run))
+                out.append(_Planned(MSI_BY_PARAMS, f"{MSI_BY_PARAMS} {p} vs {cfg.params[0]} {c}", run))
     return out
 
 
@@ -241,8 +252,6 @@ def session_comparisons(
     (pandas.DataFrame, list of Finding)
         The table (:data:`STATS_COLUMNS`, ``p_holm`` when asked, ``text``) and the findings.
     """
-    from msdata.schema import msi_params
-
     if head_roll_rms not in HEAD_ROLL_COLUMNS:
         raise ParameterError(
             describe(
@@ -351,13 +360,13 @@ def paper_comparisons(
                 found=f"conditions={conditions!r}, params={params!r}",
             )
         )
-    needed = ["rms_head_roll_deg", "corr_lat_acc_head_roll", *(msi_column(p, msi) for p in params)]
+    needed = [RMS_HEAD_ROLL_DEG, CORR_LAT_ACC_HEAD_ROLL, *(msi_column(p, msi) for p in params)]
     check_table(metrics, needed)
     cfg = _Config(
         conditions=list(conditions),
         params=list(params),
         msi=msi,
-        head_roll="rms_head_roll_deg",
+        head_roll=RMS_HEAD_ROLL_DEG,
         all_sets_by_role=False,
         on_missing=on_missing,
         options={"how": how, **options},

@@ -97,20 +97,8 @@ def _mine(o: Outputs, participant: str) -> pd.DataFrame:
 
 
 def _text(o: Outputs, participant: str, mine: pd.DataFrame, flow: TextFlow) -> None:
-    sess = o.provenance.get("session", {})
-    meta = o.provenance.get("resolved_manifest", {}).get("participants", {}).get(participant, {})
-    extra = "   ".join(f"{k}: {v}" for k, v in sorted((meta.get("metadata") or {}).items()))
-    as_role = {r: sorted(mine.loc[mine["role"] == r, "drive"].unique()) for r in ROLES}
-    flow.add(
-        "",
-        [
-            f"Participant: {participant}   {extra}".rstrip(),
-            f"Session: {sess.get('name')}   date: {sess.get('date') or 'not given'}",
-            "Conditions: " + ", ".join(sorted(mine["condition"].unique())),
-            *(f"Drives as {r}: {', '.join(as_role[r]) or 'none'}" for r in ROLES),
-            *SIGNS_LINES,
-        ],
-    )
+    """The text of the report: who, head motion per run, drive and run MSI, means over runs."""
+    flow.add("", _intro_lines(o, participant, mine))
     ordered = mine.sort_values(["condition", "role", "run", "drive"])
     flow.add(
         "Head motion per run",
@@ -120,28 +108,57 @@ def _text(o: Outputs, participant: str, mine: pd.DataFrame, flow: TextFlow) -> N
             *table_lines(ordered, _motion_cols(), keys=4),
         ],
     )
+    _drive_msi_text(o, participant, flow)
+    _run_msi_text(o, ordered, flow)
+    means = ordered.groupby(["condition", "role"], sort=True).mean(numeric_only=True).reset_index()
+    cols = [c for c in _motion_cols() if c[0] not in ("run", "drive")]
+    flow.add("Means over runs", table_lines(means, cols, keys=2))
+
+
+def _intro_lines(o: Outputs, participant: str, mine: pd.DataFrame) -> list[str]:
+    """Who (with the manifest's metadata), the session, the conditions, the drives per role, the signs."""
+    sess = o.provenance.get("session", {})
+    meta = o.provenance.get("resolved_manifest", {}).get("participants", {}).get(participant, {})
+    extra = "   ".join(f"{k}: {v}" for k, v in sorted((meta.get("metadata") or {}).items()))
+    as_role = {r: sorted(mine.loc[mine["role"] == r, "drive"].unique()) for r in ROLES}
+    return [
+        f"Participant: {participant}   {extra}".rstrip(),
+        f"Session: {sess.get('name')}   date: {sess.get('date') or 'not given'}",
+        "Conditions: " + ", ".join(sorted(mine["condition"].unique())),
+        *(f"Drives as {r}: {', '.join(as_role[r]) or 'none'}" for r in ROLES),
+        *SIGNS_LINES,
+    ]
+
+
+def _drive_msi_text(o: Outputs, participant: str, flow: TextFlow) -> None:
+    """The drive MSI table of the participant's drives (nothing without a drives table)."""
     d = o.drives
-    if d is not None and len(d):
-        dm = d[d["participant"] == participant].sort_values(["condition", "role", "drive"])
-        rest = f"{float(dm['rest_s'].iloc[0]):g} s" if len(dm) else "the"
-        flow.add(
-            "Predicted MSI per drive (6-DOF SVC model) [%]",
-            [
-                f"The model over the whole drive from its first still sample, then {rest} of rest: end = at "
-                "the last sample, peak = the maximum over the drive and the rest. T = the model span, s.",
-                *table_lines(
-                    dm,
-                    [
-                        ("condition", "cond", 0),
-                        ("role", "role", 0),
-                        ("drive", "drive", 0),
-                        ("duration_s", "T[s]", 1),
-                        *msi_cols(o.params, ("drive_end", "drive_peak")),
-                    ],
-                    keys=3,
-                ),
-            ],
-        )
+    if d is None or not len(d):
+        return
+    dm = d[d["participant"] == participant].sort_values(["condition", "role", "drive"])
+    rest = f"{float(dm['rest_s'].iloc[0]):g} s" if len(dm) else "the"
+    flow.add(
+        "Predicted MSI per drive (6-DOF SVC model) [%]",
+        [
+            f"The model over the whole drive from its first still sample, then {rest} of rest: end = at "
+            "the last sample, peak = the maximum over the drive and the rest. T = the model span, s.",
+            *table_lines(
+                dm,
+                [
+                    ("condition", "cond", 0),
+                    ("role", "role", 0),
+                    ("drive", "drive", 0),
+                    ("duration_s", "T[s]", 1),
+                    *msi_cols(o.params, ("drive_end", "drive_peak")),
+                ],
+                keys=3,
+            ),
+        ],
+    )
+
+
+def _run_msi_text(o: Outputs, ordered: pd.DataFrame, flow: TextFlow) -> None:
+    """The run MSI table of the participant's runs (``ordered``: their metrics rows in table order)."""
     flow.add(
         "Predicted MSI per run [%]",
         [
@@ -160,9 +177,6 @@ def _text(o: Outputs, participant: str, mine: pd.DataFrame, flow: TextFlow) -> N
             ),
         ],
     )
-    means = ordered.groupby(["condition", "role"], sort=True).mean(numeric_only=True).reset_index()
-    cols = [c for c in _motion_cols() if c[0] not in ("run", "drive")]
-    flow.add("Means over runs", table_lines(means, cols, keys=2))
 
 
 def _timeseries_pages(pdf: PdfPages, o: Outputs, participant: str, mine: pd.DataFrame, footer: str) -> None:

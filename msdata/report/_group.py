@@ -19,6 +19,7 @@ from msdata.report._figures import MAX_LABELLED, plot_param_comparison, plot_rol
 from msdata.report._layout import A4, TextFlow, _save, caption, grid_axes, template_page, wrap
 from msdata.report._pdf import (
     SIGNS_LINES,
+    Column,
     Outputs,
     choices_line,
     durations_text,
@@ -52,6 +53,19 @@ MIN_N = 5
 PANELS_PER_ROW = 3
 ROW_IN = 2.9
 CAPTION_CHARS = 125
+
+MOTION_COLUMNS: tuple[Column, ...] = (
+    ("condition", "cond", 0),
+    ("role", "role", 0),
+    ("duration_s", "T[s]", 1),
+    (RMS_HEAD_ROLL_DEG, "RMS roll[deg]", 2),
+    (RMS_HEAD_ROLL_DEMEANED_DEG, "RMS-mean[deg]", 2),
+    (CORR_LAT_ACC_HEAD_ROLL, "r(ay,roll)", 3),
+    (XCORR_LAG_S, "lag[s]", 2),
+    (RMS_LAT_ACC_M_S2, "RMS ay[m/s2]", 2),
+    (LAT_FREQ_HZ, "f_lat[Hz]", 3),
+)
+"""The head-motion table of the group means (one row per condition × role)."""
 
 MSI_MEANING = {
     "drive_peak": "the model over the whole drive from its first still sample, then the rest; its maximum",
@@ -252,54 +266,14 @@ def stats_lines(o: Outputs) -> list[str]:
 
 
 def _text(o: Outputs, flow: TextFlow) -> None:
+    """The text of the report: the session, then (with runs) the means of the head motion and the MSI."""
     m = o.metrics
-    sess = o.provenance.get("session", {})
-    flow.add(
-        "",
-        [
-            f"Session: {sess.get('name')}   date: {sess.get('date') or 'not given'}",
-            f"Participants: {m['participant'].nunique() if len(m) else 0}   run × role rows: {len(m)}",
-            "Conditions: " + (", ".join(sorted(m["condition"].unique())) if len(m) else "none"),
-            (durations_text(o) or "no runs").capitalize() + ".",
-            choices_line(o),
-            *SIGNS_LINES,
-        ],
-    )
+    flow.add("", _intro_lines(o))
     if not len(m):
         return
     means = m.groupby(["condition", "role"]).mean(numeric_only=True).reset_index()
-    motion = [
-        ("condition", "cond", 0),
-        ("role", "role", 0),
-        ("duration_s", "T[s]", 1),
-        (RMS_HEAD_ROLL_DEG, "RMS roll[deg]", 2),
-        (RMS_HEAD_ROLL_DEMEANED_DEG, "RMS-mean[deg]", 2),
-        (CORR_LAT_ACC_HEAD_ROLL, "r(ay,roll)", 3),
-        (XCORR_LAG_S, "lag[s]", 2),
-        (RMS_LAT_ACC_M_S2, "RMS ay[m/s2]", 2),
-        (LAT_FREQ_HZ, "f_lat[Hz]", 3),
-    ]
-    flow.add("Means over participants and runs", table_lines(means, motion, keys=2))
-    d = o.drives
-    if d is not None and len(d):
-        dm = d.groupby(["condition", "role"]).mean(numeric_only=True).reset_index()
-        flow.add(
-            "Predicted MSI per drive [%], mean over drives",
-            [
-                "The 6-DOF SVC model over the whole drive, then the rest "
-                "(end = at the last sample, peak = maximum).",
-                *table_lines(
-                    dm,
-                    [
-                        ("condition", "cond", 0),
-                        ("role", "role", 0),
-                        ("duration_s", "T[s]", 0),
-                        *msi_cols(o.params, ("drive_end", "drive_peak")),
-                    ],
-                    keys=2,
-                ),
-            ],
-        )
+    flow.add("Means over participants and runs", table_lines(means, MOTION_COLUMNS, keys=2))
+    _drive_msi_text(o, flow)
     flow.add(
         "Predicted MSI per run [%], mean over runs",
         [
@@ -307,6 +281,45 @@ def _text(o: Outputs, flow: TextFlow) -> None:
             *table_lines(
                 means,
                 [("condition", "cond", 0), ("role", "role", 0), *msi_cols(o.params, ("run_end", "run_peak"))],
+                keys=2,
+            ),
+        ],
+    )
+
+
+def _intro_lines(o: Outputs) -> list[str]:
+    """The session, the participants and rows, the conditions, the run durations, the choices, the signs."""
+    m = o.metrics
+    sess = o.provenance.get("session", {})
+    return [
+        f"Session: {sess.get('name')}   date: {sess.get('date') or 'not given'}",
+        f"Participants: {m['participant'].nunique() if len(m) else 0}   run × role rows: {len(m)}",
+        "Conditions: " + (", ".join(sorted(m["condition"].unique())) if len(m) else "none"),
+        (durations_text(o) or "no runs").capitalize() + ".",
+        choices_line(o),
+        *SIGNS_LINES,
+    ]
+
+
+def _drive_msi_text(o: Outputs, flow: TextFlow) -> None:
+    """The drive MSI means per condition × role (nothing without a drives table)."""
+    d = o.drives
+    if d is None or not len(d):
+        return
+    dm = d.groupby(["condition", "role"]).mean(numeric_only=True).reset_index()
+    flow.add(
+        "Predicted MSI per drive [%], mean over drives",
+        [
+            "The 6-DOF SVC model over the whole drive, then the rest "
+            "(end = at the last sample, peak = maximum).",
+            *table_lines(
+                dm,
+                [
+                    ("condition", "cond", 0),
+                    ("role", "role", 0),
+                    ("duration_s", "T[s]", 0),
+                    *msi_cols(o.params, ("drive_end", "drive_peak")),
+                ],
                 keys=2,
             ),
         ],

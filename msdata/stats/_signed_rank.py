@@ -368,6 +368,13 @@ def _paired(
     x: ArrayLike, y: ArrayLike, x_label: str, y_label: str, nan_policy: str
 ) -> tuple[FloatArray, FloatArray, int, list[Finding]]:
     """The complete pairs as float vectors, the count of pairs dropped for NaN, and the findings."""
+    _check_same_index(x, y, x_label, y_label)
+    xv, yv = _finite_pairs(x, y, x_label, y_label)
+    return _drop_nan_pairs(xv, yv, x_label, y_label, nan_policy)
+
+
+def _check_same_index(x: ArrayLike, y: ArrayLike, x_label: str, y_label: str) -> None:
+    """Two Series of the same length must carry the same index: pairs are matched by position."""
     if (
         isinstance(x, pd.Series)
         and isinstance(y, pd.Series)
@@ -383,6 +390,10 @@ def _paired(
                 fix="align them first (x, y = x.align(y, join='inner')) or pass .to_numpy()",
             )
         )
+
+
+def _finite_pairs(x: ArrayLike, y: ArrayLike, x_label: str, y_label: str) -> tuple[FloatArray, FloatArray]:
+    """Both samples as float vectors of the same length, without infinite values (NaN allowed)."""
     xv, yv = _as_vector(x, x_label), _as_vector(y, y_label)
     if xv.size != yv.size:
         raise ParameterError(
@@ -404,6 +415,13 @@ def _paired(
                     found=f"±inf at positions {bad}",
                 )
             )
+    return xv, yv
+
+
+def _drop_nan_pairs(
+    xv: FloatArray, yv: FloatArray, x_label: str, y_label: str, nan_policy: str
+) -> tuple[FloatArray, FloatArray, int, list[Finding]]:
+    """The pairs without NaN, how many were dropped and their finding (``nan_policy='raise'``: raise)."""
     nan_mask = np.isnan(xv) | np.isnan(yv)
     nan_dropped = int(nan_mask.sum())
     findings: list[Finding] = []

@@ -191,6 +191,8 @@ def _drive_span(frames: Frames, role: str, mountings: Mountings) -> slice:
 def _drive_model(
     drive: DriveSpec, frames: Frames, role: str, mountings: Mountings, options: DriveOptions, out: DriveModel
 ) -> None:
+    """The drive row of ``role`` (``out.drive_values``) and, with enough head coverage, its MSI and MISC
+    and the drive's signals (``out.drive_signals``)."""
     import pandas as pd
 
     from msdata.pipeline.run_metrics import head_input
@@ -199,11 +201,42 @@ def _drive_model(
     assert hf is not None
     t = frames.vehicle.t
     sl = _drive_span(frames, role, mountings)
-    n = sl.stop - sl.start
-    inp = head_input(hf, g, sl) if n >= 2 else None
+    inp = head_input(hf, g, sl) if sl.stop - sl.start >= 2 else None
     # coverage of the drive, from the span's start to the vehicle's last sample (a head stream that
     # stops early does not cover the drive)
     cov = float(inp["valid"].sum()) / max(1, t.size - sl.start) if inp is not None else 0.0
+    vals = _drive_row(t, sl, cov, mountings, options)
+    out.drive_values[role] = vals
+    if inp is None or cov < options.min_coverage:
+        msg = (
+            f"only {100 * cov:.0f} % of the drive has valid head data (< {100 * options.min_coverage:.0f} "
+            "%): drive MSI left empty"
+        )
+        out.findings.append(Finding("error", "head_coverage", msg, drive=drive.id, role=role))
+        return
+    t0 = float(t[sl.start])
+    sig: dict[str, Any] = {"t_s": t[sl], T_RUN_S: t[sl] - t[sl.start]}
+    sig[HEAD_ROLL_DEG] = np.degrees(hf.roll_rad[sl])
+    for key, cols in HEAD_INPUT_COLUMNS.items():
+        sig.update({c: inp[key][:, j] for j, c in enumerate(cols)})
+    sig[HEAD_VALID] = inp["valid"]
+    rest: dict[str, FloatArray] = {}
+    rest_t = _drive_msi(t[sl], t0, inp, options, vals, sig, rest)
+    out.starts[role] = t0
+    misc_t = _drive_misc(t[sl], t0, inp, options, vals, sig, rest, out, role)
+    rest_t = misc_t if misc_t is not None else rest_t
+    _filled(inp["valid"], out, drive=drive.id, role=role)
+    motion = pd.DataFrame({"phase": "motion", **sig})
+    tail = pd.DataFrame({"phase": "rest", "t_s": rest_t, **rest})
+    tail.insert(2, T_RUN_S, tail["t_s"] - t0)
+    out.drive_signals[role] = pd.concat([motion, tail], ignore_index=True)
+
+
+def _drive_row(
+    t: FloatArray, sl: slice, cov: float, mountings: Mountings, options: DriveOptions
+) -> dict[str, Any]:
+    """The drive row's values over the span ``sl``, with the MSI and MISC columns still NaN."""
+    n = sl.stop - sl.start
     vals: dict[str, Any] = {
         "start_s": float(t[sl.start]) if n else float("nan"),
         "end_s": float(t[sl.stop - 1]) if n else float("nan"),
@@ -216,46 +249,62 @@ def _drive_model(
         vals.update({msi_column(q, p): float("nan") for q in ("drive_end", "drive_peak", "drive_peak_time")})
     for p in options.misc_params:
         vals.update({msi_column(q, p): float("nan") for q in _MISC_QUANTITIES})
-    out.drive_values[role] = vals
-    if inp is None or cov < options.min_coverage:
-        msg = (
-            f"only {100 * cov:.0f} % of the drive has valid head data (< {100 * options.min_coverage:.0f} "
-            "%): drive MSI left empty"
-        )
-        out.findings.append(Finding("error", "head_coverage", msg, drive=drive.id, role=role))
-        return
-    sig: dict[str, Any] = {"t_s": t[sl], T_RUN_S: t[sl] - t[sl.start]}
-    sig[HEAD_ROLL_DEG] = np.degrees(hf.roll_rad[sl])
-    for key, cols in HEAD_INPUT_COLUMNS.items():
-        sig.update({c: inp[key][:, j] for j, c in enumerate(cols)})
-    sig[HEAD_VALID] = inp["valid"]
+    return vals
+
+
+def _drive_msi(
+    t: FloatArray,
+    t0: float,
+    inp: dict[str, Any],
+    options: DriveOptions,
+    vals: dict[str, Any],
+    sig: dict[str, Any],
+    rest: dict[str, FloatArray],
+) -> FloatArray | None:
+    """The drive MSI of every set of ``params`` (samples ``t``, first at ``t0``) into the row ``vals``,
+    the motion signals ``sig`` and the rest signals ``rest``; the rest's sample times (None without a
+    set)."""
     rest_t: FloatArray | None = None
-    rest: dict[str, FloatArray] = {}
     for p in options.params:
-        e = _expose(t[sl], inp, p, options)
+        e = _expose(t, inp, p, options)
         vals[msi_column("drive_end", p)] = e.msi_end
         vals[msi_column("drive_peak", p)] = e.msi_peak
-        vals[msi_column("drive_peak_time", p)] = e.peak_time_s + float(t[sl.start])
+        vals[msi_column("drive_peak_time", p)] = e.peak_time_s + t0
         sig[msi_column("signal", p)] = e.msi
-        every = max(1, round(_REST_SIGNAL_STEP_S / e.rest_dt_s))
-        rest_t = e.t_rest[every - 1 :: every] + float(t[sl.start])
-        rest[msi_column("signal", p)] = e.msi_rest[every - 1 :: every]
-    out.starts[role] = float(t[sl.start])
+        rest_t, rest[msi_column("signal", p)] = _rest_samples(e, e.msi_rest, t0)
+    return rest_t
+
+
+def _drive_misc(
+    t: FloatArray,
+    t0: float,
+    inp: dict[str, Any],
+    options: DriveOptions,
+    vals: dict[str, Any],
+    sig: dict[str, Any],
+    rest: dict[str, FloatArray],
+    out: DriveModel,
+    role: str,
+) -> FloatArray | None:
+    """:func:`_drive_msi` for the MISC sets of ``misc_params``, keeping each exposure in
+    ``out.misc[(role, set)]``."""
+    rest_t: FloatArray | None = None
     for p in options.misc_params:
-        e = _expose(t[sl], inp, p, options)
+        e = _expose(t, inp, p, options)
         vals[msi_column("misc_drive_end", p)] = e.end
         vals[msi_column("misc_drive_peak", p)] = e.peak
-        vals[msi_column("misc_drive_peak_time", p)] = e.peak_time_s + float(t[sl.start])
+        vals[msi_column("misc_drive_peak_time", p)] = e.peak_time_s + t0
         sig[msi_column("misc_signal", p)] = e.output
-        every = max(1, round(_REST_SIGNAL_STEP_S / e.rest_dt_s))
-        rest_t = e.t_rest[every - 1 :: every] + float(t[sl.start])
-        rest[msi_column("misc_signal", p)] = e.output_rest[every - 1 :: every]
+        rest_t, rest[msi_column("misc_signal", p)] = _rest_samples(e, e.output_rest, t0)
         out.misc[(role, p)] = e
-    _filled(inp["valid"], out, drive=drive.id, role=role)
-    motion = pd.DataFrame({"phase": "motion", **sig})
-    tail = pd.DataFrame({"phase": "rest", "t_s": rest_t, **rest})
-    tail.insert(2, T_RUN_S, tail["t_s"] - float(t[sl.start]))
-    out.drive_signals[role] = pd.concat([motion, tail], ignore_index=True)
+    return rest_t
+
+
+def _rest_samples(e: Exposure, values: FloatArray, t0: float) -> tuple[FloatArray, FloatArray]:
+    """Every :data:`_REST_SIGNAL_STEP_S` of the rest of ``e``: the times (vehicle timeline, the exposure
+    starting at ``t0``) and ``values`` there."""
+    every = max(1, round(_REST_SIGNAL_STEP_S / e.rest_dt_s))
+    return e.t_rest[every - 1 :: every] + t0, values[every - 1 :: every]
 
 
 def run_drive_model(

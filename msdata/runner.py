@@ -1207,59 +1207,83 @@ def summary_text(outcome: RunOutcome) -> str:
         + (", reports unchanged" if outcome.reports_skipped else "")
         + f", {outcome.seconds:.1f} s"
     ]
-    m = outcome.metrics
-    if len(m):
-        cols = [
-            c
-            for c in (
-                RMS_HEAD_ROLL_DEG,
-                RMS_HEAD_ROLL_DEMEANED_DEG,
-                CORR_LAT_ACC_HEAD_ROLL,
-                RMS_LAT_ACC_M_S2,
-            )
-            if c in m.columns
-        ]
-        table = m.groupby(["condition", "role"], sort=True)[cols].mean()
-        table.insert(0, "runs", m.groupby(["condition", "role"], sort=True).size())
-        lines.append("")
-        lines.append("means over runs (roll > 0 right side down; a_y > 0 left):")
-        lines.append(table.to_string(float_format=lambda v: f"{v:.3g}"))
-    d = outcome.drives
-    if len(d):
-        cols = [msi_column("drive_peak", p) for p in msi_params(d.columns, "drive_peak")]
-        table = d.groupby(["condition", "role"], sort=True)[cols].mean()
-        table.insert(0, "drives", d.groupby(["condition", "role"], sort=True).size())
-        lines.append("")
-        lines.append("drive MSI peak [%] (model over the whole drive, then rest), means over drives:")
-        lines.append(table.to_string(float_format=lambda v: f"{v:.3g}"))
-    s = outcome.stats
-    if len(s):
-        lines.append("")
-        lines.append("Wilcoxon signed-rank (paper convention):")
-        for r in s.itertuples():
-            lines.append(f"  {r.family:<22} {r.metric:<30} {r.condition!s:<12} {r.text}")
-    fits = outcome.misc_fits
-    if fits is not None and len(fits):
-        lines.append("")
-        lines.append(
-            "personal MISC models (fitted to the ratings; RMSE and leave-one-drive-out RMSE, MISC points):"
-        )
-        shown = [c for c in ("b_m_s2", "K", "beta1_s", "beta2_s", RMSE_MISC, LOO_RMSE_MISC) if c in fits]
-        table = fits.set_index(["participant", "role"])[shown]
-        lines.append(table.to_string(float_format=lambda v: f"{v:.3g}"))
-    f = outcome.findings
-    if len(f):
-        counts = f["severity"].value_counts()
-        lines.append("")
-        lines.append(
-            "findings: "
-            + ", ".join(f"{counts.get(k, 0)} {k}" for k in ("critical", "error", "warning", "info"))
-        )
-        for r in f[f["severity"] == "critical"].itertuples():
-            where = next((x for x in (r.drive, r.source) if isinstance(x, str) and x), "session")
-            lines.append(f"  CRITICAL {where}: {r.message}")
+    lines += _summary_metrics(outcome.metrics)
+    lines += _summary_drives(outcome.drives)
+    lines += _summary_stats(outcome.stats)
+    lines += _summary_fits(outcome.misc_fits)
+    lines += _summary_findings(outcome.findings)
     for did, msg in outcome.failed.items():
         lines.append(f"  FAILED {did}: {msg}")
     lines.append("")
     lines.append(f"outputs in {outcome.out_dir}")
     return "\n".join(lines)
+
+
+def _number(v: float) -> str:
+    """A table number of the summary: three significant digits."""
+    return f"{v:.3g}"
+
+
+def _summary_metrics(m: pd.DataFrame) -> list[str]:
+    """The head-roll and a_y means over runs per condition × role (nothing without runs)."""
+    if not len(m):
+        return []
+    shown = (RMS_HEAD_ROLL_DEG, RMS_HEAD_ROLL_DEMEANED_DEG, CORR_LAT_ACC_HEAD_ROLL, RMS_LAT_ACC_M_S2)
+    cols = [c for c in shown if c in m.columns]
+    table = m.groupby(["condition", "role"], sort=True)[cols].mean()
+    table.insert(0, "runs", m.groupby(["condition", "role"], sort=True).size())
+    return [
+        "",
+        "means over runs (roll > 0 right side down; a_y > 0 left):",
+        table.to_string(float_format=_number),
+    ]
+
+
+def _summary_drives(d: pd.DataFrame) -> list[str]:
+    """The drive MSI peak means per condition × role and set (nothing without drives)."""
+    if not len(d):
+        return []
+    cols = [msi_column("drive_peak", p) for p in msi_params(d.columns, "drive_peak")]
+    table = d.groupby(["condition", "role"], sort=True)[cols].mean()
+    table.insert(0, "drives", d.groupby(["condition", "role"], sort=True).size())
+    return [
+        "",
+        "drive MSI peak [%] (model over the whole drive, then rest), means over drives:",
+        table.to_string(float_format=_number),
+    ]
+
+
+def _summary_stats(s: pd.DataFrame) -> list[str]:
+    """One line per comparison of the statistics table (nothing without comparisons)."""
+    if not len(s):
+        return []
+    lines = ["", "Wilcoxon signed-rank (paper convention):"]
+    for r in s.itertuples():
+        lines.append(f"  {r.family:<22} {r.metric:<30} {r.condition!s:<12} {r.text}")
+    return lines
+
+
+def _summary_fits(fits: pd.DataFrame | None) -> list[str]:
+    """The personal MISC models' parameters and RMSEs (nothing without a fit)."""
+    if fits is None or not len(fits):
+        return []
+    shown = [c for c in ("b_m_s2", "K", "beta1_s", "beta2_s", RMSE_MISC, LOO_RMSE_MISC) if c in fits]
+    table = fits.set_index(["participant", "role"])[shown]
+    return [
+        "",
+        "personal MISC models (fitted to the ratings; RMSE and leave-one-drive-out RMSE, MISC points):",
+        table.to_string(float_format=_number),
+    ]
+
+
+def _summary_findings(f: pd.DataFrame) -> list[str]:
+    """The findings per severity and every critical one (nothing without findings)."""
+    if not len(f):
+        return []
+    counts = f["severity"].value_counts()
+    tally = ", ".join(f"{counts.get(k, 0)} {k}" for k in ("critical", "error", "warning", "info"))
+    lines = ["", f"findings: {tally}"]
+    for r in f[f["severity"] == "critical"].itertuples():
+        where = next((x for x in (r.drive, r.source) if isinstance(x, str) and x), "session")
+        lines.append(f"  CRITICAL {where}: {r.message}")
+    return lines

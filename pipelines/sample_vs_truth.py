@@ -30,7 +30,7 @@ from typing import Any
 import pandas as pd
 
 from msdata.runner import sample_session_path
-from msdata.schema import msi_column, msi_params
+from msdata.schema import CORR_LAT_ACC_HEAD_ROLL, LOO_RMSE_MISC, RMSE_MISC, msi_column, msi_params
 from msdata.stats import HEAD_ROLL_COLUMNS
 
 
@@ -56,7 +56,7 @@ def run_errors(metrics: pd.DataFrame, truth: dict[str, Any], rms_column: str) ->
         "runs": len(m),
         "head_roll_rms_column": rms_column,
         "head_roll_rms_deg": _per_role(m, (m[rms_column] - m[f"{rms_column}_true"]).abs()),
-        "corr": _per_role(m, (m.corr_lat_acc_head_roll - m.corr_lat_acc_head_roll_true).abs()),
+        "corr": _per_role(m, (m[CORR_LAT_ACC_HEAD_ROLL] - m[f"{CORR_LAT_ACC_HEAD_ROLL}_true"]).abs()),
         "window_edges_s": _stats(edges),
     }
 
@@ -81,8 +81,8 @@ def misc_fit_coverage(fits: pd.DataFrame, truth: dict[str, Any]) -> dict[str, An
         inside = {k: bool(row[f"{k}_ci_low"] <= v <= row[f"{k}_ci_high"]) for k, v in true.items()}
         out[f"{row['participant']}/{row['role']}"] = {
             "inside": inside,
-            "rmse_misc": row["rmse_misc"],
-            "loo_rmse_misc": row["loo_rmse_misc"],
+            RMSE_MISC: row[RMSE_MISC],
+            LOO_RMSE_MISC: row[LOO_RMSE_MISC],
         }
     n_in = sum(all(v["inside"].values()) for v in out.values())
     n_par = sum(sum(v["inside"].values()) for v in out.values())

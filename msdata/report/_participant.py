@@ -37,7 +37,19 @@ from msdata.report._pdf import (
     provenance_lines,
     table_lines,
 )
-from msdata.schema import misc_params, msi_column
+from msdata.schema import (
+    CORR_LAT_ACC_HEAD_ROLL,
+    LAT_FREQ_HZ,
+    LOO_RMSE_MISC,
+    MSDV_Y_M_S1_5,
+    RMS_HEAD_ROLL_DEG,
+    RMS_HEAD_ROLL_DEMEANED_DEG,
+    RMS_LAT_ACC_M_S2,
+    RMSE_MISC,
+    XCORR_LAG_S,
+    misc_params,
+    msi_column,
+)
 
 if TYPE_CHECKING:
     import pandas as pd
@@ -57,13 +69,13 @@ def _motion_cols() -> list[Column]:
         ("run", "run", 0),
         ("drive", "drive", 0),
         ("duration_s", "T[s]", 1),
-        ("rms_head_roll_deg", "RMS roll[deg]", 2),
-        ("rms_head_roll_demeaned_deg", "RMS-mean[deg]", 2),
-        ("corr_lat_acc_head_roll", "r(ay,roll)", 3),
-        ("xcorr_lag_s", "lag[s]", 2),
-        ("rms_lat_acc_m_s2", "RMS ay[m/s2]", 2),
-        ("lat_freq_hz", "f_lat[Hz]", 3),
-        ("msdv_y_m_s1_5", "MSDVy[m/s1.5]", 2),
+        (RMS_HEAD_ROLL_DEG, "RMS roll[deg]", 2),
+        (RMS_HEAD_ROLL_DEMEANED_DEG, "RMS-mean[deg]", 2),
+        (CORR_LAT_ACC_HEAD_ROLL, "r(ay,roll)", 3),
+        (XCORR_LAG_S, "lag[s]", 2),
+        (RMS_LAT_ACC_M_S2, "RMS ay[m/s2]", 2),
+        (LAT_FREQ_HZ, "f_lat[Hz]", 3),
+        (MSDV_Y_M_S1_5, "MSDVy[m/s1.5]", 2),
     ]
 
 
@@ -85,20 +97,8 @@ def _mine(o: Outputs, participant: str) -> pd.DataFrame:
 
 
 def _text(o: Outputs, participant: str, mine: pd.DataFrame, flow: TextFlow) -> None:
-    sess = o.provenance.get("session", {})
-    meta = o.provenance.get("resolved_manifest", {}).get("participants", {}).get(participant, {})
-    extra = "   ".join(f"{k}: {v}" for k, v in sorted((meta.get("metadata") or {}).items()))
-    as_role = {r: sorted(mine.loc[mine["role"] == r, "drive"].unique()) for r in ROLES}
-    flow.add(
-        "",
-        [
-            f"Participant: {participant}   {extra}".rstrip(),
-            f"Session: {sess.get('name')}   date: {sess.get('date') or 'not given'}",
-            "Conditions: " + ", ".join(sorted(mine["condition"].unique())),
-            *(f"Drives as {r}: {', '.join(as_role[r]) or 'none'}" for r in ROLES),
-            *SIGNS_LINES,
-        ],
-    )
+    """The text of the report: who, head motion per run, drive and run MSI, means over runs."""
+    flow.add("", _intro_lines(o, participant, mine))
     ordered = mine.sort_values(["condition", "role", "run", "drive"])
     flow.add(
         "Head motion per run",
@@ -108,28 +108,57 @@ def _text(o: Outputs, participant: str, mine: pd.DataFrame, flow: TextFlow) -> N
             *table_lines(ordered, _motion_cols(), keys=4),
         ],
     )
+    _drive_msi_text(o, participant, flow)
+    _run_msi_text(o, ordered, flow)
+    means = ordered.groupby(["condition", "role"], sort=True).mean(numeric_only=True).reset_index()
+    cols = [c for c in _motion_cols() if c[0] not in ("run", "drive")]
+    flow.add("Means over runs", table_lines(means, cols, keys=2))
+
+
+def _intro_lines(o: Outputs, participant: str, mine: pd.DataFrame) -> list[str]:
+    """Who (with the manifest's metadata), the session, the conditions, the drives per role, the signs."""
+    sess = o.provenance.get("session", {})
+    meta = o.provenance.get("resolved_manifest", {}).get("participants", {}).get(participant, {})
+    extra = "   ".join(f"{k}: {v}" for k, v in sorted((meta.get("metadata") or {}).items()))
+    as_role = {r: sorted(mine.loc[mine["role"] == r, "drive"].unique()) for r in ROLES}
+    return [
+        f"Participant: {participant}   {extra}".rstrip(),
+        f"Session: {sess.get('name')}   date: {sess.get('date') or 'not given'}",
+        "Conditions: " + ", ".join(sorted(mine["condition"].unique())),
+        *(f"Drives as {r}: {', '.join(as_role[r]) or 'none'}" for r in ROLES),
+        *SIGNS_LINES,
+    ]
+
+
+def _drive_msi_text(o: Outputs, participant: str, flow: TextFlow) -> None:
+    """The drive MSI table of the participant's drives (nothing without a drives table)."""
     d = o.drives
-    if d is not None and len(d):
-        dm = d[d["participant"] == participant].sort_values(["condition", "role", "drive"])
-        rest = f"{float(dm['rest_s'].iloc[0]):g} s" if len(dm) else "the"
-        flow.add(
-            "Predicted MSI per drive (6-DOF SVC model) [%]",
-            [
-                f"The model over the whole drive from its first still sample, then {rest} of rest: end = at "
-                "the last sample, peak = the maximum over the drive and the rest. T = the model span, s.",
-                *table_lines(
-                    dm,
-                    [
-                        ("condition", "cond", 0),
-                        ("role", "role", 0),
-                        ("drive", "drive", 0),
-                        ("duration_s", "T[s]", 1),
-                        *msi_cols(o.params, ("drive_end", "drive_peak")),
-                    ],
-                    keys=3,
-                ),
-            ],
-        )
+    if d is None or not len(d):
+        return
+    dm = d[d["participant"] == participant].sort_values(["condition", "role", "drive"])
+    rest = f"{float(dm['rest_s'].iloc[0]):g} s" if len(dm) else "the"
+    flow.add(
+        "Predicted MSI per drive (6-DOF SVC model) [%]",
+        [
+            f"The model over the whole drive from its first still sample, then {rest} of rest: end = at "
+            "the last sample, peak = the maximum over the drive and the rest. T = the model span, s.",
+            *table_lines(
+                dm,
+                [
+                    ("condition", "cond", 0),
+                    ("role", "role", 0),
+                    ("drive", "drive", 0),
+                    ("duration_s", "T[s]", 1),
+                    *msi_cols(o.params, ("drive_end", "drive_peak")),
+                ],
+                keys=3,
+            ),
+        ],
+    )
+
+
+def _run_msi_text(o: Outputs, ordered: pd.DataFrame, flow: TextFlow) -> None:
+    """The run MSI table of the participant's runs (``ordered``: their metrics rows in table order)."""
     flow.add(
         "Predicted MSI per run [%]",
         [
@@ -148,9 +177,6 @@ def _text(o: Outputs, participant: str, mine: pd.DataFrame, flow: TextFlow) -> N
             ),
         ],
     )
-    means = ordered.groupby(["condition", "role"], sort=True).mean(numeric_only=True).reset_index()
-    cols = [c for c in _motion_cols() if c[0] not in ("run", "drive")]
-    flow.add("Means over runs", table_lines(means, cols, keys=2))
 
 
 def _timeseries_pages(pdf: PdfPages, o: Outputs, participant: str, mine: pd.DataFrame, footer: str) -> None:
@@ -366,8 +392,8 @@ def _misc_page(pdf: PdfPages, o: Outputs, participant: str, footer: str) -> None
         x = row.iloc[0]
         model = (
             f" Personal model ({x['role']}; free {x['free']}): b = {x['b_m_s2']:.3g} m/s², K = {x['K']:.3g}, "
-            f"beta1 = {x['beta1_s']:.3g} s, beta2 = {x['beta2_s']:.3g} s; RMSE {x['rmse_misc']:.2f}, "
-            f"leave-one-drive-out RMSE {x['loo_rmse_misc']:.2f} (MISC points)."
+            f"beta1 = {x['beta1_s']:.3g} s, beta2 = {x['beta2_s']:.3g} s; RMSE {x[RMSE_MISC]:.2f}, "
+            f"leave-one-drive-out RMSE {x[LOO_RMSE_MISC]:.2f} (MISC points)."
         )
     for k in range(0, len(panels), MISC_PANELS_PER_PAGE):
         chunk = panels[k : k + MISC_PANELS_PER_PAGE]

@@ -32,6 +32,7 @@ from msdata.errors import ManifestError, MsdataError, ParameterError, describe
 from msdata.ratings import RatingsSpec, read_ratings
 
 if TYPE_CHECKING:
+    from numpy.typing import NDArray
     from scipy.spatial.transform import Rotation
 
 __all__ = [
@@ -672,6 +673,20 @@ class _Checker:
         return full
 
 
+@dataclass
+class _Known:
+    """What the drive entries are checked against, filled section by section: the valid sensors, the ids
+    of the invalid ones (reported already: no "unknown sensor" for them) and the participants."""
+
+    sensors: dict[str, SensorSpec] = field(default_factory=dict)
+    bad_sensors: set[str] = field(default_factory=set)
+    participants: dict[str, Participant] = field(default_factory=dict)
+
+
+_Identity = tuple[str, str, tuple[int, ...], dict[str, str | None]]
+"""A drive's (id, condition, runs, role → participant), for the cross-drive checks."""
+
+
 def _path_problem(full: Path) -> str | None:
     """Why a manifest path cannot be read (``None`` when it can): missing, a symbolic link loop or a
     broken link, not a regular file or folder, or unreadable (its first byte is read)."""
@@ -736,25 +751,42 @@ def _show(val: Any) -> str:
 # ---------------------------------------------------------------------- mounting and clock parsing
 def _parse_mounting(ck: _Checker, raw: Any, where: str) -> Mounting | None:
     """Parse a ``mounting`` value; ``None`` (and a problem) when invalid."""
-    from scipy.spatial.transform import Rotation
-
     w = f"{where}, mounting"
     if isinstance(raw, str):
-        if raw == "identity":
-            return Mounting()
-        if raw == "estimate":
-            return Mounting(kind="estimate", quat_xyzw=None, spec="estimate")
-        ck.add(
-            w,
-            f"expected 'identity', 'estimate' or a table with quat_wxyz / quat_xyzw / euler_deg, "
-            f"found {raw!r}{_hint(raw, ['identity', 'estimate'])}",
-        )
-        return None
+        return _mounting_word(ck, raw, w)
     if not isinstance(raw, dict):
         ck.add(w, f"expected a string or a table, found {_show(raw)}")
         return None
     if "calibration_s" in raw:
         return _parse_calibration(ck, raw, w)
+    form = _mounting_form(ck, raw, w)
+    if form is None:
+        return None
+    vals = raw[form]
+    arr = _mounting_numbers(ck, vals, form, w)
+    if arr is None:
+        return None
+    if form.startswith("quat"):
+        return _mounting_quat(ck, raw, form, vals, arr, w)
+    return _mounting_euler(ck, raw, vals, arr, w)
+
+
+def _mounting_word(ck: _Checker, raw: str, w: str) -> Mounting | None:
+    """``mounting = "identity"`` or ``"estimate"``."""
+    if raw == "identity":
+        return Mounting()
+    if raw == "estimate":
+        return Mounting(kind="estimate", quat_xyzw=None, spec="estimate")
+    ck.add(
+        w,
+        f"expected 'identity', 'estimate' or a table with quat_wxyz / quat_xyzw / euler_deg, "
+        f"found {raw!r}{_hint(raw, ['identity', 'estimate'])}",
+    )
+    return None
+
+
+def _mounting_form(ck: _Checker, raw: Mapping[str, Any], w: str) -> str | None:
+    """The one rotation form a mounting table gives (``quat_wxyz``, ``quat_xyzw`` or ``euler_deg``)."""
     forms = [k for k in ("quat_wxyz", "quat_xyzw", "euler_deg") if k in raw]
     ck.keys(raw, w, ["quat_wxyz", "quat_xyzw", "euler_deg", "sequence", "calibration_s"])
     if len(forms) != 1:
@@ -764,8 +796,11 @@ def _parse_mounting(ck: _Checker, raw: Any, where: str) -> Mounting | None:
             f"euler_deg = [...] with sequence = '...'; found {forms or 'none'}",
         )
         return None
-    form = forms[0]
-    vals = raw[form]
+    return forms[0]
+
+
+def _mounting_numbers(ck: _Checker, vals: Any, form: str, w: str) -> NDArray[np.float64] | None:
+    """The components of a rotation form: a list of finite numbers."""
     if not isinstance(vals, list) or not all(
         isinstance(v, int | float) and not isinstance(v, bool) for v in vals
     ):
@@ -775,19 +810,35 @@ def _parse_mounting(ck: _Checker, raw: Any, where: str) -> Mounting | None:
     if not np.all(np.isfinite(arr)):
         ck.add(w, f"{form}: expected finite numbers, found {vals!r}")
         return None
-    if form.startswith("quat"):
-        if "sequence" in raw:
-            ck.add(w, "'sequence' only goes with euler_deg")
-        if arr.size != 4:
-            ck.add(w, f"{form}: expected 4 components, found {arr.size}")
-            return None
-        norm = float(np.linalg.norm(arr))
-        if norm == 0.0 or abs(norm - 1.0) > 0.01:
-            ck.add(w, f"{form}: expected a unit quaternion (norm within 1 % of 1), found norm {norm:.6g}")
-            return None
-        xyzw = arr[[1, 2, 3, 0]] if form == "quat_wxyz" else arr
-        q = Rotation.from_quat(xyzw / norm).as_quat()
-        return Mounting(kind="rotation", quat_xyzw=_quat_tuple(q), spec=f"{form} = {vals!r}")
+    return arr
+
+
+def _mounting_quat(
+    ck: _Checker, raw: Mapping[str, Any], form: str, vals: list[Any], arr: NDArray[np.float64], w: str
+) -> Mounting | None:
+    """``quat_wxyz = [w, x, y, z]`` or ``quat_xyzw = [x, y, z, w]``: a unit quaternion (within 1 %)."""
+    from scipy.spatial.transform import Rotation
+
+    if "sequence" in raw:
+        ck.add(w, "'sequence' only goes with euler_deg")
+    if arr.size != 4:
+        ck.add(w, f"{form}: expected 4 components, found {arr.size}")
+        return None
+    norm = float(np.linalg.norm(arr))
+    if norm == 0.0 or abs(norm - 1.0) > 0.01:
+        ck.add(w, f"{form}: expected a unit quaternion (norm within 1 % of 1), found norm {norm:.6g}")
+        return None
+    xyzw = arr[[1, 2, 3, 0]] if form == "quat_wxyz" else arr
+    q = Rotation.from_quat(xyzw / norm).as_quat()
+    return Mounting(kind="rotation", quat_xyzw=_quat_tuple(q), spec=f"{form} = {vals!r}")
+
+
+def _mounting_euler(
+    ck: _Checker, raw: Mapping[str, Any], vals: list[Any], arr: NDArray[np.float64], w: str
+) -> Mounting | None:
+    """``euler_deg = [...]`` with an explicit ``sequence`` (``"xyz"`` extrinsic, ``"ZYX"`` intrinsic)."""
+    from scipy.spatial.transform import Rotation
+
     seq = raw.get("sequence")
     if not isinstance(seq, str):
         ck.add(
@@ -1135,27 +1186,19 @@ def _parse_quantities(ck: _Checker, raw: Mapping[str, Any], where: str) -> tuple
 
 
 def _parse_role(
-    ck: _Checker,
-    raw: Any,
-    where: str,
-    *,
-    kind: SensorKind,
-    role: str | None,
-    sensors: Mapping[str, SensorSpec],
-    bad_sensors: set[str],
+    ck: _Checker, raw: Any, where: str, *, kind: SensorKind, role: str | None, known: _Known
 ) -> StreamSpec | None:
     """A role's stream entry: one table, or a list of tables (several sources merged onto the first)."""
     if not isinstance(raw, list):
-        return _parse_entry(ck, raw, where, kind=kind, role=role, sensors=sensors, bad_sensors=bad_sensors)
+        return _parse_entry(ck, raw, where, kind=kind, role=role, known=known)
     if not raw:
         ck.add(where, "expected at least one source { sensor = ..., file = ... }, found an empty list")
         return None
-    kw: dict[str, Any] = {"kind": kind, "role": role, "sensors": sensors, "bad_sensors": bad_sensors}
-    first = _parse_entry(ck, raw[0], f"{where}[0]", multi=True, **kw)
+    first = _parse_entry(ck, raw[0], f"{where}[0]", kind=kind, role=role, known=known, multi=True)
     sources = []
     for i, item in enumerate(raw[1:], start=1):
         w = f"{where}[{i}]"
-        spec = _parse_entry(ck, item, w, source=i, multi=True, **kw)
+        spec = _parse_entry(ck, item, w, kind=kind, role=role, known=known, source=i, multi=True)
         if spec is None:
             continue
         if isinstance(item, dict) and "mounting" in item:
@@ -1192,54 +1235,28 @@ def _parse_entry(
     *,
     kind: SensorKind,
     role: str | None,
-    sensors: Mapping[str, SensorSpec],
-    bad_sensors: set[str],
+    known: _Known,
     source: int = 0,
     multi: bool = False,
 ) -> StreamSpec | None:
+    """One stream entry ``{ sensor = ..., file = ..., ... }``: the sensor's settings with the entry's
+    overrides; ``None`` (and the problems) when invalid."""
     if not isinstance(raw, dict):
         ck.add(where, f"expected a table with 'sensor' and 'file', found {_show(raw)}")
         return None
     ck.keys(raw, where, _ENTRY_KEYS)
     sid = ck.get(raw, "sensor", where, str, required=True, what="a sensor id")
     path = ck.path(raw, "file", where)
-    sensor = None
-    if sid is not None:
-        if sid in sensors:
-            sensor = sensors[sid]
-            if sensor.kind != kind:
-                ck.add(where, f"sensor {sid!r} is a {sensor.kind!r}, expected a {kind!r} sensor here")
-                sensor = None
-        elif sid not in bad_sensors:
-            ck.add(
-                where,
-                f"unknown sensor {sid!r}{_hint(sid, sensors)}; known sensors: {', '.join(sensors) or 'none'}",
-            )
+    sensor = _entry_sensor(ck, sid, where, kind, known)
     options = ck.get(raw, "options", where, dict, default={}, what="a table of reader options")
     mounting = _parse_mounting(ck, raw["mounting"], where) if "mounting" in raw else None
-    clock = _parse_clock(ck, raw["clock"], where) if "clock" in raw else None
-    if kind == "vehicle_imu" and clock is not None and clock.method != "shared" and source == 0:
-        ck.add(
-            f"{where}, clock",
-            f"the vehicle IMU's clock is the reference timeline: expected 'shared', found {clock.method!r}"
-            + (" (a further source's clock maps it onto the first source)" if multi else ""),
-        )
+    clock = _entry_clock(ck, raw, where, kind=kind, source=source, multi=multi)
     quantities = _parse_quantities(ck, raw, where)
     fmt = _check_format(ck, raw, where)
     if fmt:
         _check_options(ck, options, fmt, where)
     stream = ck.get(raw, "stream", where, str)
-    merged = {**(sensor.options if sensor is not None else {}), **options}
-    if isinstance(merged.get("columns"), str):
-        # a column-map file is a path like the data files: relative to the manifest folder
-        cpath = ck.path(merged, "columns", f"{where}, options")
-        if cpath is not None and ck.check_files and cpath.is_dir():
-            ck.add(
-                f"{where}, options",
-                f"key 'columns': {merged['columns']!r} is a folder, expected a column-map TOML file",
-            )
-            cpath = None
-        merged["columns"] = str(cpath)
+    merged = _entry_options(ck, sensor, options, where)
     if (
         sensor is None
         or path is None
@@ -1267,6 +1284,61 @@ def _parse_entry(
         clock=clock if clock is not None else sensor.clock,
         quantities=quantities,
     )
+
+
+def _entry_sensor(
+    ck: _Checker, sid: str | None, where: str, kind: SensorKind, known: _Known
+) -> SensorSpec | None:
+    """The sensor an entry names, when it is known and of the entry's kind (an invalid sensor was
+    reported already: no "unknown sensor" for it)."""
+    if sid is None:
+        return None
+    if sid not in known.sensors:
+        if sid not in known.bad_sensors:
+            ck.add(
+                where,
+                f"unknown sensor {sid!r}{_hint(sid, known.sensors)}; known sensors: "
+                f"{', '.join(known.sensors) or 'none'}",
+            )
+        return None
+    sensor = known.sensors[sid]
+    if sensor.kind != kind:
+        ck.add(where, f"sensor {sid!r} is a {sensor.kind!r}, expected a {kind!r} sensor here")
+        return None
+    return sensor
+
+
+def _entry_clock(
+    ck: _Checker, raw: Mapping[str, Any], where: str, *, kind: SensorKind, source: int, multi: bool
+) -> ClockSpec | None:
+    """An entry's ``clock`` override (``None`` when absent or invalid); the vehicle IMU's first source
+    is the reference timeline, its clock only ``"shared"``."""
+    clock = _parse_clock(ck, raw["clock"], where) if "clock" in raw else None
+    if kind == "vehicle_imu" and clock is not None and clock.method != "shared" and source == 0:
+        ck.add(
+            f"{where}, clock",
+            f"the vehicle IMU's clock is the reference timeline: expected 'shared', found {clock.method!r}"
+            + (" (a further source's clock maps it onto the first source)" if multi else ""),
+        )
+    return clock
+
+
+def _entry_options(
+    ck: _Checker, sensor: SensorSpec | None, options: Mapping[str, Any], where: str
+) -> dict[str, Any]:
+    """The sensor's reader options with the entry's over them; a ``columns`` map file resolved as a path
+    relative to the manifest folder, like the data files."""
+    merged = {**(sensor.options if sensor is not None else {}), **options}
+    if isinstance(merged.get("columns"), str):
+        cpath = ck.path(merged, "columns", f"{where}, options")
+        if cpath is not None and ck.check_files and cpath.is_dir():
+            ck.add(
+                f"{where}, options",
+                f"key 'columns': {merged['columns']!r} is a folder, expected a column-map TOML file",
+            )
+            cpath = None
+        merged["columns"] = str(cpath)
+    return merged
 
 
 def _check_format(ck: _Checker, raw: Mapping[str, Any], where: str) -> str | Literal[False] | None:
@@ -1604,15 +1676,10 @@ def _float_or_none(text: str) -> float | None:
 
 
 def _parse_drive(
-    ck: _Checker,
-    raw: Any,
-    i: int,
-    *,
-    sensors: Mapping[str, SensorSpec],
-    bad_sensors: set[str],
-    participants: Mapping[str, Participant],
-    identities: list[tuple[str, str, tuple[int, ...], dict[str, str | None]]],
+    ck: _Checker, raw: Any, i: int, known: _Known, identities: list[_Identity]
 ) -> DriveSpec | None:
+    """One ``[[drives]]`` entry; its identity (id, condition, runs, people) goes to ``identities`` for the
+    cross-drive checks even when a stream of it is invalid."""
     w = f"drives[{i}]"
     if not isinstance(raw, dict):
         ck.add(w, f"expected a table, found {_show(raw)}")
@@ -1621,104 +1688,15 @@ def _parse_drive(
     if did:
         w = f"drive {did!r}"
     ck.keys(raw, w, _DRIVE_KEYS)
-    condition = ck.get(raw, "condition", w, str, required=True, what="a condition name such as 'mild'")
-    if isinstance(condition, str) and not condition.strip():
-        ck.add(w, "key 'condition': empty string")
-        condition = None
-    # runs
-    runs: tuple[int, ...] | None = None
-    if "runs" in raw and "run" in raw:
-        ck.add(w, "give either 'runs' (a list) or 'run' (one number), not both")
-    elif "runs" in raw:
-        val = raw["runs"]
-        if isinstance(val, list) and val and all(isinstance(v, int) and not isinstance(v, bool) for v in val):
-            runs = tuple(int(v) for v in val)
-            dups = sorted({v for v in runs if runs.count(v) > 1})
-            if dups:
-                ck.add(w, f"duplicate run number(s) {dups} in 'runs'")
-            if any(v < 0 for v in runs):
-                ck.add(w, f"run numbers must be ≥ 0, found {list(runs)}")
-        else:
-            ck.add(w, f"key 'runs': expected a non-empty list of integers, found {_show(val)}")
-    elif "run" in raw:
-        val = ck.get(raw, "run", w, int)
-        runs = None if val is None else (int(val),)
-    else:
-        ck.add(w, "missing required key 'runs' (the run numbers recorded in this drive, e.g. [1, 2, 3])")
-    # people
-    people: dict[str, str | None] = {}
-    for role in ROLES:
-        pid = ck.get(raw, role, w, str, what="a participant id")
-        if pid is not None and pid not in participants:
-            ck.add(w, f"{role}: unknown participant {pid!r}{_hint(pid, participants)}")
-        people[role] = pid
-    if not any(r in raw for r in ROLES):
-        ck.add(w, "missing key 'driver' or 'passenger' (a drive needs at least one participant)")
-    if people["driver"] is not None and people["driver"] == people["passenger"]:
-        ck.add(w, f"driver and passenger are the same participant {people['driver']!r}")
+    condition = _drive_condition(ck, raw, w)
+    runs = _drive_runs(ck, raw, w)
+    people = _drive_people(ck, raw, w, known.participants)
     notes = ck.get(raw, "notes", w, str, default="")
-    # streams
-    vehicle = None
-    if "vehicle_imu" not in raw:
-        ck.add(w, "missing required table [drives.vehicle_imu] (sensor = ..., file = ...)")
-    else:
-        vehicle = _parse_role(
-            ck,
-            raw["vehicle_imu"],
-            f"{w}, vehicle_imu",
-            kind="vehicle_imu",
-            role=None,
-            sensors=sensors,
-            bad_sensors=bad_sensors,
-        )
-    heads: dict[str, dict[str, StreamSpec]] = {"head_orientation": {}, "head_acc": {}}
-    rigid: list[str] = []
-    kind: SensorKind
-    for kind in ("head_orientation", "head_acc"):
-        if kind not in raw:
-            continue
-        tab = raw[kind]
-        if not isinstance(tab, dict):
-            ck.add(f"{w}, {kind}", f"expected a table with 'driver' and/or 'passenger', found {_show(tab)}")
-            continue
-        ck.keys(tab, f"{w}, {kind}", ROLES)
-        for role in ROLES:
-            if role not in tab:
-                continue
-            if role not in raw:
-                ck.add(f"{w}, {kind}.{role}", f"a {role} stream is given but the drive has no {role!r}")
-            if tab[role] == "vehicle" and kind == "head_orientation":
-                rigid.append(role)
-                continue
-            if isinstance(tab[role], str):
-                ck.add(
-                    f"{w}, {kind}.{role}",
-                    "expected a stream entry { sensor = ..., file = ... }"
-                    + (" or 'vehicle' (a head rigid with the car)" if kind == "head_orientation" else "")
-                    + f", found {tab[role]!r}",
-                )
-                continue
-            spec = _parse_role(
-                ck,
-                tab[role],
-                f"{w}, {kind}.{role}",
-                kind=kind,
-                role=role,
-                sensors=sensors,
-                bad_sensors=bad_sensors,
-            )
-            if spec is not None:
-                heads[kind][role] = spec
-    for role in rigid:
-        if role in heads["head_acc"]:
-            ck.add(
-                f"{w}, head_acc.{role}",
-                f"the {role}'s head is declared rigid with the vehicle (head_orientation.{role} = "
-                "'vehicle'): its specific force is the vehicle's; drop the head accelerometer",
-            )
+    vehicle = _drive_vehicle(ck, raw, w, known)
+    heads, rigid = _drive_heads(ck, raw, w, known)
     seg = _parse_segmentation(ck, raw.get("segmentation"), w, runs or ())
     stills = _parse_stills(ck, raw.get("still"), f"{w}, still")
-    ratings = _parse_ratings(ck, raw.get("ratings"), f"{w}, ratings", participants, people)
+    ratings = _parse_ratings(ck, raw.get("ratings"), f"{w}, ratings", known.participants, people)
     if did is not None and condition is not None and runs is not None:
         identities.append((did, condition, runs, people))
     if did is None or condition is None or runs is None or vehicle is None:
@@ -1740,6 +1718,127 @@ def _parse_drive(
         notes=str(notes),
         ratings=ratings,
     )
+
+
+def _drive_condition(ck: _Checker, raw: Mapping[str, Any], w: str) -> str | None:
+    """The drive's ``condition`` (a non-empty string)."""
+    condition = ck.get(raw, "condition", w, str, required=True, what="a condition name such as 'mild'")
+    if isinstance(condition, str) and not condition.strip():
+        ck.add(w, "key 'condition': empty string")
+        return None
+    return condition
+
+
+def _drive_runs(ck: _Checker, raw: Mapping[str, Any], w: str) -> tuple[int, ...] | None:
+    """The run numbers: ``runs = [1, 2, 3]`` (checked: distinct, ≥ 0) or ``run = n``."""
+    if "runs" in raw and "run" in raw:
+        ck.add(w, "give either 'runs' (a list) or 'run' (one number), not both")
+        return None
+    if "run" in raw:
+        val = ck.get(raw, "run", w, int)
+        return None if val is None else (int(val),)
+    if "runs" not in raw:
+        ck.add(w, "missing required key 'runs' (the run numbers recorded in this drive, e.g. [1, 2, 3])")
+        return None
+    val = raw["runs"]
+    if not (
+        isinstance(val, list) and val and all(isinstance(v, int) and not isinstance(v, bool) for v in val)
+    ):
+        ck.add(w, f"key 'runs': expected a non-empty list of integers, found {_show(val)}")
+        return None
+    runs = tuple(int(v) for v in val)
+    dups = sorted({v for v in runs if runs.count(v) > 1})
+    if dups:
+        ck.add(w, f"duplicate run number(s) {dups} in 'runs'")
+    if any(v < 0 for v in runs):
+        ck.add(w, f"run numbers must be ≥ 0, found {list(runs)}")
+    return runs
+
+
+def _drive_people(
+    ck: _Checker, raw: Mapping[str, Any], w: str, participants: Mapping[str, Participant]
+) -> dict[str, str | None]:
+    """Role → participant id (``None`` for a role the drive has not); at least one, two different."""
+    people: dict[str, str | None] = {}
+    for role in ROLES:
+        pid = ck.get(raw, role, w, str, what="a participant id")
+        if pid is not None and pid not in participants:
+            ck.add(w, f"{role}: unknown participant {pid!r}{_hint(pid, participants)}")
+        people[role] = pid
+    if not any(r in raw for r in ROLES):
+        ck.add(w, "missing key 'driver' or 'passenger' (a drive needs at least one participant)")
+    if people["driver"] is not None and people["driver"] == people["passenger"]:
+        ck.add(w, f"driver and passenger are the same participant {people['driver']!r}")
+    return people
+
+
+def _drive_vehicle(ck: _Checker, raw: Mapping[str, Any], w: str, known: _Known) -> StreamSpec | None:
+    """The required vehicle IMU stream."""
+    if "vehicle_imu" not in raw:
+        ck.add(w, "missing required table [drives.vehicle_imu] (sensor = ..., file = ...)")
+        return None
+    return _parse_role(
+        ck, raw["vehicle_imu"], f"{w}, vehicle_imu", kind="vehicle_imu", role=None, known=known
+    )
+
+
+def _drive_heads(
+    ck: _Checker, raw: Mapping[str, Any], w: str, known: _Known
+) -> tuple[dict[str, dict[str, StreamSpec]], list[str]]:
+    """The head streams (kind → role → stream) and the roles whose head is rigid with the car
+    (``head_orientation.<role> = "vehicle"``), which take no head accelerometer."""
+    heads: dict[str, dict[str, StreamSpec]] = {"head_orientation": {}, "head_acc": {}}
+    rigid: list[str] = []
+    kind: SensorKind
+    for kind in ("head_orientation", "head_acc"):
+        if kind in raw:
+            _drive_head_table(ck, raw, w, kind, known, heads[kind], rigid)
+    for role in rigid:
+        if role in heads["head_acc"]:
+            ck.add(
+                f"{w}, head_acc.{role}",
+                f"the {role}'s head is declared rigid with the vehicle (head_orientation.{role} = "
+                "'vehicle'): its specific force is the vehicle's; drop the head accelerometer",
+            )
+    return heads, rigid
+
+
+def _drive_head_table(
+    ck: _Checker,
+    raw: Mapping[str, Any],
+    w: str,
+    kind: SensorKind,
+    known: _Known,
+    out: dict[str, StreamSpec],
+    rigid: list[str],
+) -> None:
+    """The ``head_orientation`` or ``head_acc`` table: a stream per role into ``out``; a
+    ``head_orientation`` role given as ``"vehicle"`` into ``rigid``."""
+    tab = raw[kind]
+    if not isinstance(tab, dict):
+        ck.add(f"{w}, {kind}", f"expected a table with 'driver' and/or 'passenger', found {_show(tab)}")
+        return
+    ck.keys(tab, f"{w}, {kind}", ROLES)
+    for role in ROLES:
+        if role not in tab:
+            continue
+        where = f"{w}, {kind}.{role}"
+        if role not in raw:
+            ck.add(where, f"a {role} stream is given but the drive has no {role!r}")
+        if tab[role] == "vehicle" and kind == "head_orientation":
+            rigid.append(role)
+            continue
+        if isinstance(tab[role], str):
+            ck.add(
+                where,
+                "expected a stream entry { sensor = ..., file = ... }"
+                + (" or 'vehicle' (a head rigid with the car)" if kind == "head_orientation" else "")
+                + f", found {tab[role]!r}",
+            )
+            continue
+        spec = _parse_role(ck, tab[role], where, kind=kind, role=role, known=known)
+        if spec is not None:
+            out[role] = spec
 
 
 def _parse_ratings(
@@ -1783,6 +1882,147 @@ def _parse_stills(ck: _Checker, raw: Any, where: str) -> tuple[tuple[float, floa
     return tuple(sorted(x for x in out if x is not None))
 
 
+# ---------------------------------------------------------------------- the top level and cross-drive checks
+@dataclass(frozen=True)
+class _SessionTable:
+    """The ``[session]`` table as parsed (``name`` ``None`` when missing or invalid)."""
+
+    name: str | None = None
+    date: str | None = None
+    description: str = ""
+    metadata: dict[str, Any] = field(default_factory=dict)
+
+
+def _parse_session_table(ck: _Checker, sess: Any) -> _SessionTable:
+    """The required ``[session]`` table: ``name``, ``date``, ``description``, ``metadata``."""
+    if sess is None:
+        ck.add("top level", "missing required table [session] (with at least name = '...')")
+        return _SessionTable()
+    if not isinstance(sess, dict):
+        ck.add("[session]", f"expected a table, found {_show(sess)}")
+        return _SessionTable()
+    ck.keys(sess, "[session]", _SESSION_KEYS)
+    name = ck.name(sess, "name", "[session]")
+    date = _session_date(ck, sess["date"]) if "date" in sess else None
+    description = str(ck.get(sess, "description", "[session]", str, default=""))
+    mt = ck.get(sess, "metadata", "[session]", dict, default={}, what="a table")
+    return _SessionTable(name, date, description, _scalar_meta(ck, mt, "[session], metadata"))
+
+
+def _session_date(ck: _Checker, dv: Any) -> str | None:
+    """``date = 2018-06-12`` (a TOML date or a ``YYYY-MM-DD`` string) as an ISO string."""
+    if isinstance(dv, _dt.date):
+        return dv.isoformat()
+    if not isinstance(dv, str):
+        ck.add("[session]", f"key 'date': expected a date, found {_show(dv)}")
+        return None
+    try:
+        return _dt.date.fromisoformat(dv).isoformat()
+    except ValueError:
+        ck.add("[session]", f"key 'date': expected YYYY-MM-DD, found {dv!r}")
+        return None
+
+
+def _array_of_tables(ck: _Checker, data: Mapping[str, Any], key: str) -> list[Any]:
+    """The entries of a required, non-empty array of tables ``[[key]]`` (``[]`` when it is not a list)."""
+    val = data.get(key)
+    if val is None:
+        ck.add("top level", f"missing [[{key}]] entries")
+        return []
+    if not isinstance(val, list):
+        ck.add("top level", f"key {key!r}: expected an array of tables [[{key}]], found {_show(val)}")
+        return []
+    if not val:
+        ck.add("top level", f"[[{key}]] is empty")
+    return val
+
+
+def _parse_sensors(ck: _Checker, entries: list[Any], known: _Known) -> None:
+    """The ``[[sensors]]`` into ``known``: the valid ones by id, the ids of the invalid ones apart."""
+    for i, raw in enumerate(entries):
+        spec = _parse_sensor(ck, raw, i)
+        sid = raw.get("id") if isinstance(raw, dict) else None
+        if isinstance(sid, str) and (sid in known.sensors or sid in known.bad_sensors) and spec is not None:
+            ck.add(f"sensors[{i}]", f"duplicate sensor id {sid!r}")
+            continue
+        if spec is None:
+            if isinstance(sid, str):
+                known.bad_sensors.add(sid)
+            continue
+        known.sensors[spec.id] = spec
+
+
+def _parse_participants(ck: _Checker, entries: list[Any], known: _Known) -> None:
+    """The ``[[participants]]`` into ``known``: an id each, the other keys as scalar metadata."""
+    for i, raw in enumerate(entries):
+        w = f"participants[{i}]"
+        if not isinstance(raw, dict):
+            ck.add(w, f"expected a table, found {_show(raw)}")
+            continue
+        pid = ck.name(raw, "id", w)
+        if pid is None:
+            continue
+        if pid in known.participants:
+            ck.add(w, f"duplicate participant id {pid!r}")
+            continue
+        known.participants[pid] = Participant(
+            pid, _scalar_meta(ck, {k: v for k, v in raw.items() if k != "id"}, f"participant {pid!r}")
+        )
+
+
+def _parse_drives(
+    ck: _Checker, entries: list[Any], known: _Known
+) -> tuple[dict[str, DriveSpec], list[_Identity]]:
+    """The ``[[drives]]`` by id, and the identity of every drive that has one (for the cross-drive
+    checks)."""
+    drives: dict[str, DriveSpec] = {}
+    identities: list[_Identity] = []
+    for i, raw in enumerate(entries):
+        dspec = _parse_drive(ck, raw, i, known, identities)
+        if dspec is None:
+            continue
+        if dspec.id in drives:
+            ck.add(f"drives[{i}]", f"duplicate drive id {dspec.id!r}")
+            continue
+        drives[dspec.id] = dspec
+    return drives, identities
+
+
+def _check_duplicate_runs(ck: _Checker, identities: list[_Identity]) -> None:
+    """A participant in the same role, condition and run in two drives."""
+    slots: dict[tuple[str, str, int, str], str] = {}
+    for did, cond, runs, people in identities:
+        for role in ROLES:
+            pid = people.get(role)
+            if pid is None:
+                continue
+            for run in sorted(set(runs)):
+                key = (pid, cond, run, role)
+                if key in slots:
+                    ck.add(
+                        f"drive {did!r}",
+                        f"duplicate run: participant {pid!r} is {role} in condition {cond!r} "
+                        f"run {run} in drives {slots[key]!r} and {did!r}",
+                    )
+                else:
+                    slots[key] = did
+
+
+def _check_participants_have_drives(
+    ck: _Checker, participants: Mapping[str, Participant], raw_drives: list[Any]
+) -> None:
+    """Every participant is the driver or the passenger of some drive (as written, valid or not)."""
+    seen_people: set[str] = set()
+    for raw in raw_drives:
+        if isinstance(raw, dict):
+            for role in ROLES:
+                if isinstance(raw.get(role), str):
+                    seen_people.add(raw[role])
+    for pid in participants:
+        if pid not in seen_people:
+            ck.add(f"participant {pid!r}", "has no drives (neither driver nor passenger in any drive)")
+
+
 # ====================================================================== public entry points
 def parse_manifest(
     data: Mapping[str, Any],
@@ -1820,130 +2060,16 @@ def parse_manifest(
     schema = ck.get(data, "schema", "top level", int, default=1)
     if schema != 1:
         ck.add("top level", f"key 'schema': only schema 1 exists, found {schema!r}")
-
-    # [session]
-    name = None
-    date = None
-    description = ""
-    meta: dict[str, Any] = {}
-    sess = data.get("session")
-    if sess is None:
-        ck.add("top level", "missing required table [session] (with at least name = '...')")
-    elif not isinstance(sess, dict):
-        ck.add("[session]", f"expected a table, found {_show(sess)}")
-    else:
-        ck.keys(sess, "[session]", _SESSION_KEYS)
-        name = ck.name(sess, "name", "[session]")
-        if "date" in sess:
-            dv = sess["date"]
-            if isinstance(dv, _dt.date):
-                date = dv.isoformat()
-            elif isinstance(dv, str):
-                try:
-                    date = _dt.date.fromisoformat(dv).isoformat()
-                except ValueError:
-                    ck.add("[session]", f"key 'date': expected YYYY-MM-DD, found {dv!r}")
-            else:
-                ck.add("[session]", f"key 'date': expected a date, found {_show(dv)}")
-        description = str(ck.get(sess, "description", "[session]", str, default=""))
-        mt = ck.get(sess, "metadata", "[session]", dict, default={}, what="a table")
-        meta = _scalar_meta(ck, mt, "[session], metadata")
-
+    header = _parse_session_table(ck, data.get("session"))
     analysis = _parse_analysis(ck, data.get("analysis"))
-
-    def array_of_tables(key: str) -> list[Any]:
-        val = data.get(key)
-        if val is None:
-            ck.add("top level", f"missing [[{key}]] entries")
-            return []
-        if not isinstance(val, list):
-            ck.add("top level", f"key {key!r}: expected an array of tables [[{key}]], found {_show(val)}")
-            return []
-        if not val:
-            ck.add("top level", f"[[{key}]] is empty")
-        return val
-
-    # [[sensors]]
-    sensors: dict[str, SensorSpec] = {}
-    bad_sensors: set[str] = set()
-    for i, raw in enumerate(array_of_tables("sensors")):
-        spec = _parse_sensor(ck, raw, i)
-        sid = raw.get("id") if isinstance(raw, dict) else None
-        if isinstance(sid, str) and (sid in sensors or sid in bad_sensors) and spec is not None:
-            ck.add(f"sensors[{i}]", f"duplicate sensor id {sid!r}")
-            continue
-        if spec is None:
-            if isinstance(sid, str):
-                bad_sensors.add(sid)
-            continue
-        sensors[spec.id] = spec
-
-    # [[participants]]
-    participants: dict[str, Participant] = {}
-    for i, raw in enumerate(array_of_tables("participants")):
-        w = f"participants[{i}]"
-        if not isinstance(raw, dict):
-            ck.add(w, f"expected a table, found {_show(raw)}")
-            continue
-        pid = ck.name(raw, "id", w)
-        if pid is None:
-            continue
-        if pid in participants:
-            ck.add(w, f"duplicate participant id {pid!r}")
-            continue
-        participants[pid] = Participant(
-            pid, _scalar_meta(ck, {k: v for k, v in raw.items() if k != "id"}, f"participant {pid!r}")
-        )
-
-    # [[drives]]
-    drives: dict[str, DriveSpec] = {}
-    raw_drives = array_of_tables("drives")
-    identities: list[tuple[str, str, tuple[int, ...], dict[str, str | None]]] = []
-    seen_people: set[str] = set()
-    for raw in raw_drives:
-        if isinstance(raw, dict):
-            for role in ROLES:
-                if isinstance(raw.get(role), str):
-                    seen_people.add(raw[role])
-    for i, raw in enumerate(raw_drives):
-        dspec = _parse_drive(
-            ck,
-            raw,
-            i,
-            sensors=sensors,
-            bad_sensors=bad_sensors,
-            participants=participants,
-            identities=identities,
-        )
-        if dspec is None:
-            continue
-        if dspec.id in drives:
-            ck.add(f"drives[{i}]", f"duplicate drive id {dspec.id!r}")
-            continue
-        drives[dspec.id] = dspec
-
-    # cross-drive checks: duplicate runs, participants without drives
-    slots: dict[tuple[str, str, int, str], str] = {}
-    for did, cond, runs, people in identities:
-        for role in ROLES:
-            pid = people.get(role)
-            if pid is None:
-                continue
-            for run in sorted(set(runs)):
-                key = (pid, cond, run, role)
-                if key in slots:
-                    ck.add(
-                        f"drive {did!r}",
-                        f"duplicate run: participant {pid!r} is {role} in condition {cond!r} "
-                        f"run {run} in drives {slots[key]!r} and {did!r}",
-                    )
-                else:
-                    slots[key] = did
-    for pid in participants:
-        if pid not in seen_people:
-            ck.add(f"participant {pid!r}", "has no drives (neither driver nor passenger in any drive)")
-
-    if ck.problems or name is None:
+    known = _Known()
+    _parse_sensors(ck, _array_of_tables(ck, data, "sensors"), known)
+    _parse_participants(ck, _array_of_tables(ck, data, "participants"), known)
+    raw_drives = _array_of_tables(ck, data, "drives")
+    drives, identities = _parse_drives(ck, raw_drives, known)
+    _check_duplicate_runs(ck, identities)
+    _check_participants_have_drives(ck, known.participants, raw_drives)
+    if ck.problems or header.name is None:
         n = len(ck.problems)
         raise ManifestError(
             f"{mpath}: invalid session manifest ({n} problem{'s' if n != 1 else ''})", ck.problems
@@ -1951,13 +2077,13 @@ def parse_manifest(
     return Session(
         path=mpath,
         root=root,
-        name=name,
-        date=date,
-        description=description,
-        metadata=meta,
+        name=header.name,
+        date=header.date,
+        description=header.description,
+        metadata=header.metadata,
         analysis=analysis,
-        sensors=sensors,
-        participants=participants,
+        sensors=known.sensors,
+        participants=known.participants,
         drives=drives,
     )
 

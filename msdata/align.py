@@ -288,8 +288,24 @@ def shared_signal(
     t, x
         Times (s, the stream's own axis) and values, shape (m,).
     """
-    from scipy.spatial.transform import Rotation
+    _check_signal(stream, signal)
+    t = np.asarray(stream.t)
+    if signal == "acc":
+        return t, np.linalg.norm(np.asarray(stream.acc), axis=1)
+    if signal == "a_y":
+        return t, _lateral(np.asarray(stream.acc), stream.sensor_axes, body_from_sensor)
+    if signal == "speed":
+        speed = stream_speed(stream)
+        assert speed is not None
+        return t, np.asarray(speed, dtype=np.float64)
+    if stream.gyr is not None and _recorded(stream.gyr).any():
+        return t, _gyro_yaw_rate(stream)
+    return _orientation_yaw_rate(stream, max_rate_hz)
 
+
+def _check_signal(stream: Stream, signal: Signal) -> None:
+    """A :class:`ParameterError` for an unknown signal, a :class:`DataQualityError` naming the stream
+    when it does not record what ``signal`` needs."""
     if signal not in SIGNALS:
         raise ParameterError(
             describe(
@@ -311,24 +327,28 @@ def shared_signal(
                 fix="choose another clock.signal ('yaw_rate', 'a_y', 'speed', 'acc') or give a known offset",
             )
         )
-    t = np.asarray(stream.t)
-    if signal == "acc":
-        return t, np.linalg.norm(np.asarray(stream.acc), axis=1)
-    if signal == "a_y":
-        return t, _lateral(np.asarray(stream.acc), stream.sensor_axes, body_from_sensor)
-    if signal == "speed":
-        speed = stream_speed(stream)
-        assert speed is not None
-        return t, np.asarray(speed, dtype=np.float64)
-    if stream.gyr is not None and _recorded(stream.gyr).any():
-        g = np.where(_recorded(stream.gyr), stream.gyr, 0.0)  # unrecorded axes do not contribute
-        rec = _recorded(stream.acc)
-        if stream.acc is not None and rec.all():
-            up = np.nanmean(stream.acc, axis=0)
-            norm = float(np.linalg.norm(up))
-            if np.isfinite(norm) and norm > 1.0:
-                return t, g @ (up / norm)
-        return t, np.asarray(g[:, 2])
+
+
+def _gyro_yaw_rate(stream: Stream) -> FloatArray:
+    """Yaw rate from the gyro (rad/s, sensor axes): projected on the gravity direction (the unit mean
+    specific force, pointing up) when all three accelerometer axes are recorded, else the gyro z axis.
+    Unrecorded gyro axes do not contribute."""
+    assert stream.gyr is not None
+    g = np.where(_recorded(stream.gyr), stream.gyr, 0.0)
+    if stream.acc is not None and _recorded(stream.acc).all():
+        up = np.nanmean(stream.acc, axis=0)
+        norm = float(np.linalg.norm(up))
+        if np.isfinite(norm) and norm > 1.0:
+            return np.asarray(g @ (up / norm))
+    return np.asarray(g[:, 2])
+
+
+def _orientation_yaw_rate(stream: Stream, max_rate_hz: float | None) -> tuple[FloatArray, FloatArray]:
+    """Yaw rate from the orientation: the space-frame increment ``rotvec(R_{k+1} R_k⁻¹)/Δt`` over every
+    k-th sample (rate at most ``max_rate_hz``), z component (sign flipped for a z-down reference), at
+    the intervals' midpoints; NaN where either end is missing."""
+    from scipy.spatial.transform import Rotation
+
     if stream.quat is None:
         raise DataQualityError(
             describe(
@@ -340,12 +360,12 @@ def shared_signal(
                 fix="use signal = 'acc' or a known offset",
             )
         )
-    q = stream.quat
+    t = np.asarray(stream.t)
     step = 1
     if max_rate_hz is not None and t.size > 2:
         step = max(1, int(stream.measured_rate_hz // max_rate_hz))
     t = t[::step]
-    q = q[::step]
+    q = stream.quat[::step]
     ok = np.all(np.isfinite(q), axis=1)
     pair = ok[:-1] & ok[1:]
     out = np.full(t.size - 1, np.nan)

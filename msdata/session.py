@@ -1330,14 +1330,15 @@ def _entry_options(
     relative to the manifest folder, like the data files."""
     merged = {**(sensor.options if sensor is not None else {}), **options}
     if isinstance(merged.get("columns"), str):
+        reported = len(ck.problems)
         cpath = ck.path(merged, "columns", f"{where}, options")
         if cpath is not None and ck.check_files and cpath.is_dir():
             ck.add(
                 f"{where}, options",
                 f"key 'columns': {merged['columns']!r} is a folder, expected a column-map TOML file",
             )
-            cpath = None
-        merged["columns"] = str(cpath)
+        # a path with a problem (reported once, here) is not read again by the column-map check
+        merged["columns"] = str(cpath) if cpath is not None and len(ck.problems) == reported else None
     return merged
 
 

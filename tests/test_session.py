@@ -335,9 +335,17 @@ def test_column_maps_are_paths_and_inputs(tmp_path: Path) -> None:
     data = _minimal()
     data["sensors"][1]["options"] = {"columns": "maps/ic3.toml"}
     path = _write(tmp_path, data)
-    with pytest.raises(ManifestError, match=r"options: file not found: 'maps/ic3\.toml'"):
+    with pytest.raises(ManifestError, match=r"options: file not found: 'maps/ic3\.toml'") as info:
         load_session(path)
+    # once per entry using the sensor (driver, passenger), not again by the column-map check
+    assert len(info.value.problems) == 2, info.value.problems
     (tmp_path / "maps").mkdir()
+    data["sensors"][1]["options"] = {"columns": "maps"}
+    with pytest.raises(ManifestError, match=r"key 'columns': 'maps' is a folder") as info:
+        load_session(_write(tmp_path, data))
+    assert len(info.value.problems) == 2 and "None" not in str(info.value), info.value.problems
+    data["sensors"][1]["options"] = {"columns": "maps/ic3.toml"}
+    path = _write(tmp_path, data)
     (tmp_path / "maps" / "ic3.toml").write_text("[[stream]]\n")
     (tmp_path / "h1.txt.columns.toml").write_text("[[stream]]\n")
     s = load_session(path)

@@ -561,10 +561,15 @@ def _cached_result(path: Path) -> Any | None:
 
 
 def _plan_drives(
-    session: Session, identity: dict[str, Any], inputs: dict[str, str], cache: Path, force: bool
+    session: Session,
+    session_dict: dict[str, Any],
+    identity: dict[str, Any],
+    inputs: dict[str, str],
+    cache: Path,
+    force: bool,
 ) -> _Plan:
-    """The cache keys of the session's drives, the results already cached and the drives to compute."""
-    session_dict = session.to_dict()
+    """The cache keys of the session's drives (``session_dict``: its resolved manifest), the results
+    already cached and the drives to compute."""
     plan = _Plan()
     for did, d in session.drives.items():
         files = _drive_files(d, inputs)
@@ -584,7 +589,11 @@ def _plan_drives(
 
 
 def _provenance(
-    config: RunConfig, session: Session, identity: dict[str, Any], inputs: dict[str, str]
+    config: RunConfig,
+    session: Session,
+    session_dict: dict[str, Any],
+    identity: dict[str, Any],
+    inputs: dict[str, str],
 ) -> dict[str, Any]:
     """The provenance record as written first (``"complete": false`` until the run's last write)."""
     import msdata
@@ -596,7 +605,7 @@ def _provenance(
         "packages": identity["packages"],
         "command_line": list(config.command_line) or sys.argv,
         "session": {"name": session.name, "manifest": str(session.path), "date": session.date},
-        "resolved_manifest": session.to_dict(),
+        "resolved_manifest": session_dict,
         "configuration": {
             **config.resolved(session),
             **statistics_choices(session),
@@ -662,8 +671,9 @@ class _SessionRun:
         self.prov_path = self.out / "provenance.json"
         self.drive_ids = list(session.drives)
         identity = _identity(session, options)
-        self.prov = _provenance(config, session, identity, inputs)
-        self.plan = _plan_drives(session, identity, inputs, self.cache, config.force)
+        session_dict = session.to_dict()
+        self.prov = _provenance(config, session, session_dict, identity, inputs)
+        self.plan = _plan_drives(session, session_dict, identity, inputs, self.cache, config.force)
         self.results = self.plan.results
         self.people_of = {
             did: sorted({p for p in (d.driver, d.passenger) if p}) for did, d in session.drives.items()
@@ -1230,13 +1240,7 @@ def _summary_metrics(m: pd.DataFrame) -> list[str]:
         return []
     shown = (RMS_HEAD_ROLL_DEG, RMS_HEAD_ROLL_DEMEANED_DEG, CORR_LAT_ACC_HEAD_ROLL, RMS_LAT_ACC_M_S2)
     cols = [c for c in shown if c in m.columns]
-    table = m.groupby(["condition", "role"], sort=True)[cols].mean()
-    table.insert(0, "runs", m.groupby(["condition", "role"], sort=True).size())
-    return [
-        "",
-        "means over runs (roll > 0 right side down; a_y > 0 left):",
-        table.to_string(float_format=_number),
-    ]
+    return _means(m, cols, "runs", "means over runs (roll > 0 right side down; a_y > 0 left):")
 
 
 def _summary_drives(d: pd.DataFrame) -> list[str]:
@@ -1244,13 +1248,16 @@ def _summary_drives(d: pd.DataFrame) -> list[str]:
     if not len(d):
         return []
     cols = [msi_column("drive_peak", p) for p in msi_params(d.columns, "drive_peak")]
-    table = d.groupby(["condition", "role"], sort=True)[cols].mean()
-    table.insert(0, "drives", d.groupby(["condition", "role"], sort=True).size())
-    return [
-        "",
-        "drive MSI peak [%] (model over the whole drive, then rest), means over drives:",
-        table.to_string(float_format=_number),
-    ]
+    title = "drive MSI peak [%] (model over the whole drive, then rest), means over drives:"
+    return _means(d, cols, "drives", title)
+
+
+def _means(df: pd.DataFrame, cols: list[str], count: str, title: str) -> list[str]:
+    """``title`` and the means of ``cols`` per condition × role, with the number of rows (``count``)."""
+    by = df.groupby(["condition", "role"], sort=True)
+    table = by[cols].mean()
+    table.insert(0, count, by.size())
+    return ["", title, table.to_string(float_format=_number)]
 
 
 def _summary_stats(s: pd.DataFrame) -> list[str]:

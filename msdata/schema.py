@@ -411,8 +411,10 @@ METRIC_COLUMNS = (
 """Value columns of the metrics table before the MSI columns (``docs/session.md`` §5)."""
 
 _RUN_MSI = ("run_end", "run_peak", "run_peak_time", "run_window_change")
-_DRIVE_MSI = ("drive_end", "drive_peak", "drive_peak_time")
-_DRIVE_MISC = ("misc_drive_end", "misc_drive_peak", "misc_drive_peak_time")
+DRIVE_MSI_QUANTITIES = ("drive_end", "drive_peak", "drive_peak_time")
+"""The drive MSI quantities of an MSI set (:func:`msi_column`): end of the motion, peak, peak time."""
+DRIVE_MISC_QUANTITIES = ("misc_drive_end", "misc_drive_peak", "misc_drive_peak_time")
+"""The same for a MISC set."""
 
 
 def metric_columns(params: Sequence[str]) -> list[str]:
@@ -444,8 +446,8 @@ def drive_columns(params: Sequence[str], misc: Sequence[str] = ()) -> list[str]:
     >>> drive_columns(["wada2018"], ["inoue2025_misc"])[-1]
     'misc_drive_peak_time_s__inoue2025_misc'
     """
-    msi = [msi_column(q, p) for p in params for q in _DRIVE_MSI]
-    mis = [msi_column(q, p) for p in misc for q in _DRIVE_MISC]
+    msi = [msi_column(q, p) for p in params for q in DRIVE_MSI_QUANTITIES]
+    mis = [msi_column(q, p) for p in misc for q in DRIVE_MISC_QUANTITIES]
     return [*DRIVE_ID_COLUMNS, *DRIVE_COLUMNS, *msi, *mis]
 
 

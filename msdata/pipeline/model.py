@@ -19,6 +19,7 @@ Masked head samples inside a span with enough coverage are bridged linearly (``s
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
@@ -27,6 +28,8 @@ from numpy.typing import NDArray
 
 from msdata.errors import Finding, Severity
 from msdata.schema import (
+    DRIVE_MISC_QUANTITIES,
+    DRIVE_MSI_QUANTITIES,
     GRAVITY_M_S2,
     HEAD_COVERAGE,
     HEAD_INPUT_COLUMNS,
@@ -51,7 +54,6 @@ __all__ = ["DriveModel", "run_drive_model"]
 
 FloatArray = NDArray[np.float64]
 _REST_SIGNAL_STEP_S = 1.0
-_MISC_QUANTITIES = ("misc_drive_end", "misc_drive_peak", "misc_drive_peak_time")
 
 
 @dataclass
@@ -221,9 +223,11 @@ def _drive_model(
         sig.update({c: inp[key][:, j] for j, c in enumerate(cols)})
     sig[HEAD_VALID] = inp["valid"]
     rest: dict[str, FloatArray] = {}
-    rest_t = _drive_msi(t[sl], t0, inp, options, vals, sig, rest)
+    run = (t[sl], t0, inp, options, vals, sig, rest)
+    _, rest_t = _drive_outputs(options.params, DRIVE_MSI_QUANTITIES, "signal", *run)
     out.starts[role] = t0
-    misc_t = _drive_misc(t[sl], t0, inp, options, vals, sig, rest, out, role)
+    misc, misc_t = _drive_outputs(options.misc_params, DRIVE_MISC_QUANTITIES, "misc_signal", *run)
+    out.misc.update({(role, p): e for p, e in misc.items()})
     rest_t = misc_t if misc_t is not None else rest_t
     _filled(inp["valid"], out, drive=drive.id, role=role)
     motion = pd.DataFrame({"phase": "motion", **sig})
@@ -246,13 +250,16 @@ def _drive_row(
         GRAVITY_M_S2: mountings.gravity_m_s2,
     }
     for p in options.params:
-        vals.update({msi_column(q, p): float("nan") for q in ("drive_end", "drive_peak", "drive_peak_time")})
+        vals.update({msi_column(q, p): float("nan") for q in DRIVE_MSI_QUANTITIES})
     for p in options.misc_params:
-        vals.update({msi_column(q, p): float("nan") for q in _MISC_QUANTITIES})
+        vals.update({msi_column(q, p): float("nan") for q in DRIVE_MISC_QUANTITIES})
     return vals
 
 
-def _drive_msi(
+def _drive_outputs(
+    sets: Sequence[str],
+    quantities: Sequence[str],
+    signal: str,
     t: FloatArray,
     t0: float,
     inp: dict[str, Any],
@@ -260,44 +267,23 @@ def _drive_msi(
     vals: dict[str, Any],
     sig: dict[str, Any],
     rest: dict[str, FloatArray],
-) -> FloatArray | None:
-    """The drive MSI of every set of ``params`` (samples ``t``, first at ``t0``) into the row ``vals``,
-    the motion signals ``sig`` and the rest signals ``rest``; the rest's sample times (None without a
-    set)."""
+) -> tuple[dict[str, Exposure], FloatArray | None]:
+    """The drive model of every set of ``sets`` (samples ``t``, first at ``t0``): its end, peak and peak
+    time (the column ``quantities``, :data:`msdata.schema.DRIVE_MSI_QUANTITIES` or
+    :data:`~msdata.schema.DRIVE_MISC_QUANTITIES`) into the row ``vals``, its output (the ``signal``
+    column) into the motion signals ``sig`` and the rest signals ``rest``. Returns the exposures by set
+    and the rest's sample times (None without a set)."""
+    end, peak, peak_time = quantities
+    exposures: dict[str, Exposure] = {}
     rest_t: FloatArray | None = None
-    for p in options.params:
-        e = _expose(t, inp, p, options)
-        vals[msi_column("drive_end", p)] = e.msi_end
-        vals[msi_column("drive_peak", p)] = e.msi_peak
-        vals[msi_column("drive_peak_time", p)] = e.peak_time_s + t0
-        sig[msi_column("signal", p)] = e.msi
-        rest_t, rest[msi_column("signal", p)] = _rest_samples(e, e.msi_rest, t0)
-    return rest_t
-
-
-def _drive_misc(
-    t: FloatArray,
-    t0: float,
-    inp: dict[str, Any],
-    options: DriveOptions,
-    vals: dict[str, Any],
-    sig: dict[str, Any],
-    rest: dict[str, FloatArray],
-    out: DriveModel,
-    role: str,
-) -> FloatArray | None:
-    """:func:`_drive_msi` for the MISC sets of ``misc_params``, keeping each exposure in
-    ``out.misc[(role, set)]``."""
-    rest_t: FloatArray | None = None
-    for p in options.misc_params:
-        e = _expose(t, inp, p, options)
-        vals[msi_column("misc_drive_end", p)] = e.end
-        vals[msi_column("misc_drive_peak", p)] = e.peak
-        vals[msi_column("misc_drive_peak_time", p)] = e.peak_time_s + t0
-        sig[msi_column("misc_signal", p)] = e.output
-        rest_t, rest[msi_column("misc_signal", p)] = _rest_samples(e, e.output_rest, t0)
-        out.misc[(role, p)] = e
-    return rest_t
+    for p in sets:
+        e = exposures[p] = _expose(t, inp, p, options)
+        vals[msi_column(end, p)] = e.end
+        vals[msi_column(peak, p)] = e.peak
+        vals[msi_column(peak_time, p)] = e.peak_time_s + t0
+        sig[msi_column(signal, p)] = e.output
+        rest_t, rest[msi_column(signal, p)] = _rest_samples(e, e.output_rest, t0)
+    return exposures, rest_t
 
 
 def _rest_samples(e: Exposure, values: FloatArray, t0: float) -> tuple[FloatArray, FloatArray]:

@@ -90,14 +90,25 @@ def misc_fit_coverage(fits: pd.DataFrame, truth: dict[str, Any]) -> dict[str, An
     return {"participants_all_inside": n_in, "intervals_inside": f"{n_par}/{n_all}", "per": out}
 
 
+def _require(*paths: Path) -> None:
+    """Exit with a message naming the first missing file (the outputs of ``msdata run --out DIR``)."""
+    for p in paths:
+        if not p.is_file():
+            raise SystemExit(f"{p}: not found; expected the outputs of `msdata run --out DIR` and truth.json")
+
+
 def main(argv: list[str] | None = None) -> dict[str, Any]:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("out", nargs="?", default="msdata-out/slalom-sample", help="msdata run's --out")
     ap.add_argument("--truth", default=str(sample_session_path() / "truth.json"))
     args = ap.parse_args(argv)
     out = Path(args.out)
+    _require(out / "provenance.json", out / "metrics.csv", out / "drives.csv", Path(args.truth))
     truth = json.loads(Path(args.truth).read_text(encoding="utf-8"))
     prov = json.loads((out / "provenance.json").read_text(encoding="utf-8"))
+    if prov.get("complete") is not True:
+        where = out / "provenance.json"
+        raise SystemExit(f"{where}: the output set is incomplete; rerun `msdata run --out {out}`")
     rms_column = HEAD_ROLL_COLUMNS[prov["configuration"]["head_roll_rms"]]
     result: dict[str, Any] = {
         **run_errors(pd.read_csv(out / "metrics.csv"), truth, rms_column),

@@ -163,6 +163,21 @@ def test_personal_model_predictions_are_the_drive_model_with_the_fitted_set(anal
     )
 
 
+def test_personal_model_does_not_depend_on_the_order_of_the_drives(analysed) -> None:  # type: ignore[no-untyped-def]
+    """The fit sees the drives as a set: handing them over in reverse order gives the same model (to the
+    optimiser's tolerance) and the same ratings table."""
+    drives = list(analysed.values())
+    a = fit_personal_model(drives, "P02", ci=False, loo=False)
+    b = fit_personal_model(drives[::-1], "P02", ci=False, loo=False)
+    for name in a.result.free:
+        assert getattr(b.result.params, name) == pytest.approx(getattr(a.result.params, name), rel=1e-4)
+    assert b.result.rmse == pytest.approx(a.result.rmse, rel=1e-6)
+    key = ["drive", "role", "line"]
+    pa = a.ratings.sort_values(key, ignore_index=True)
+    pb = b.ratings.sort_values(key, ignore_index=True)
+    np.testing.assert_allclose(pb["misc_personal"], pa["misc_personal"], rtol=1e-4, atol=1e-4)
+
+
 def test_personal_model_errors(analysed) -> None:  # type: ignore[no-untyped-def]
     with pytest.raises(ParameterError, match=r"no usable ratings for a personal model.*'P06'"):
         fit_personal_model(list(analysed.values()), "P06")

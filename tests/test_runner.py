@@ -473,3 +473,5 @@ def test_sample_vs_truth_script_reads_the_written_outputs(
         assert res["drive_msi_peak_rel_error"]["wada2018"][role]["max"] < 0.03
     assert res["window_edges_s"]["n"] == 144 and res["window_edges_s"]["max"] < 0.1
     assert res["misc_fits"]["participants_all_inside"] >= 4
+    with pytest.raises(SystemExit, match=r"provenance\.json: not found; expected the outputs of `msdata run"):
+        mod.main([str(out / "reports")])

@@ -68,9 +68,15 @@ __all__ = [
     "DRIFT_SE_PPM",
     "DRIVE_COLUMNS",
     "DRIVE_ID_COLUMNS",
+    "EXPOSURE_COLUMNS",
+    "EXPOSURE_ID_COLUMNS",
+    "EXPOSURE_MISC_QUANTITIES",
+    "EXPOSURE_MSI",
+    "EXPOSURE_MSI_QUANTITIES",
     "FAMILIES",
     "FINDING_COLUMNS",
     "F_SOURCE",
+    "GAP_S",
     "GRAVITY_M_S2",
     "HEADING_OFFSET_DEG",
     "HEADING_OFFSET_MEAN_DEG",
@@ -79,6 +85,9 @@ __all__ = [
     "HEAD_F_X_M_S2",
     "HEAD_F_Y_M_S2",
     "HEAD_F_Z_M_S2",
+    "HEAD_G_SLALOM_X_M_S2",
+    "HEAD_G_SLALOM_Y_M_S2",
+    "HEAD_G_SLALOM_Z_M_S2",
     "HEAD_G_X_M_S2",
     "HEAD_G_Y_M_S2",
     "HEAD_G_Z_M_S2",
@@ -127,6 +136,7 @@ __all__ = [
     "PEAK_COUNT",
     "QUALITY",
     "RATING_COLUMNS",
+    "RECORDING_S",
     "RMSE_MISC",
     "RMS_HEAD_ROLL_DEG",
     "RMS_HEAD_ROLL_DEMEANED_DEG",
@@ -135,14 +145,22 @@ __all__ = [
     "RMS_LAT_ACC_M_S2",
     "RMS_VEHICLE_ROLL_DEG",
     "RUN_COLUMNS",
+    "RUN_WINDOWS_S",
     "SIGNAL_COLUMNS",
+    "SLALOM_WEIGHT",
+    "SOUND",
+    "STARTED_MOVING",
     "STATISTIC_MSI",
+    "STATISTIC_MSI_ALIASES",
+    "TAPER_S",
     "T_DRIVE_S",
     "T_RUN_S",
+    "UNSOUND_REASON",
     "VEHICLE_ACC_COLUMNS",
     "VEHICLE_ACC_X_M_S2",
     "VEHICLE_ACC_Y_M_S2",
     "VEHICLE_ACC_Z_M_S2",
+    "VEHICLE_EPOCH_NS",
     "VEHICLE_ROLL_DEG",
     "VEHICLE_SPEED_M_S",
     "VEHICLE_YAW_RATE_DEG_S",
@@ -150,6 +168,8 @@ __all__ = [
     "XCORR_PEAK",
     "OutputLayout",
     "drive_columns",
+    "exposure_columns",
+    "exposure_id",
     "metric_columns",
     "misc_fit_columns",
     "misc_params",
@@ -189,6 +209,22 @@ F_SOURCE: Final = "f_source"
 
 # drives (one row per drive × role; also HEAD_COVERAGE)
 GRAVITY_M_S2: Final = "gravity_m_s2"
+VEHICLE_EPOCH_NS: Final = "vehicle_epoch_ns"
+STARTED_MOVING: Final = "started_moving"
+
+# soundness of a row (metrics, drives, exposures): False when its drive has a critical finding
+SOUND: Final = "sound"
+UNSOUND_REASON: Final = "unsound_reason"
+
+# exposures (one row per participant × condition × role; also N_DRIVES, HEAD_COVERAGE, GRAVITY_M_S2)
+RECORDING_S: Final = "recording_s"
+GAP_S: Final = "gap_s"
+RUN_WINDOWS_S: Final = "run_windows_s"
+TAPER_S: Final = "taper_s"
+SLALOM_WEIGHT: Final = "slalom_weight"
+HEAD_G_SLALOM_X_M_S2: Final = "head_g_slalom_x_m_s2"
+HEAD_G_SLALOM_Y_M_S2: Final = "head_g_slalom_y_m_s2"
+HEAD_G_SLALOM_Z_M_S2: Final = "head_g_slalom_z_m_s2"
 
 # runs of a drive (also PEAK_COUNT, RMS_LAT_ACC_M_S2)
 DOMINANT_FREQ_HZ: Final = "dominant_freq_hz"
@@ -264,6 +300,15 @@ MSI_COLUMNS: dict[str, str] = {
     "drive_peak": "msi_drive_peak_pct",
     "drive_peak_time": "msi_drive_peak_time_s",
     "signal": "msi_pct",
+    "exposure_end": "msi_exposure_end_pct",
+    "exposure_peak": "msi_exposure_peak_pct",
+    "exposure_peak_time": "msi_exposure_peak_time_s",
+    "slalom_end": "msi_slalom_end_pct",
+    "slalom_peak": "msi_slalom_peak_pct",
+    "slalom_peak_time": "msi_slalom_peak_time_s",
+    "slalom_window_change": "msi_slalom_window_change_pct",
+    "slalom_share": "msi_slalom_share",
+    "slalom_signal": "msi_slalom_pct",
 }
 """MSI quantity → column stem (the column is ``<stem>__<set>``)."""
 
@@ -273,6 +318,9 @@ MISC_COLUMNS: dict[str, str] = {
     "misc_drive_peak_time": "misc_drive_peak_time_s",
     "misc_signal": "misc",
     "misc_at_rating": "misc_predicted",
+    "misc_exposure_end": "misc_exposure_end",
+    "misc_exposure_peak": "misc_exposure_peak",
+    "misc_exposure_peak_time": "misc_exposure_peak_time_s",
 }
 """MISC quantity → column stem (``<stem>__<set>``, built by :func:`msi_column` like the MSI ones)."""
 
@@ -292,8 +340,17 @@ MISC_FAMILIES: tuple[str, ...] = (MISC_FIT_BY_ROLE,)
 """The family of the personal MISC models' comparison (fitted parameters, drivers against passengers),
 in the statistics table when the models are fitted per participant × role (``docs/stats.md``)."""
 
-STATISTIC_MSI = ("drive_peak", "run_peak", "run_end")
-"""The MSI quantities the statistics and figures can use (``[analysis] msi_quantity``)."""
+STATISTIC_MSI = ("slalom_peak", "slalom_end", "exposure_peak", "exposure_end", "run_peak", "run_end")
+"""The MSI quantities the statistics and figures can use (``[analysis] msi_quantity``; the first is the
+default). The slalom and exposure quantities come from the exposures table (one value per participant ×
+condition × role), the run quantities from the metrics table (the mean over the runs of that cell)."""
+
+EXPOSURE_MSI = ("slalom_peak", "slalom_end", "exposure_peak", "exposure_end")
+"""The statistic MSI quantities of the exposures table."""
+
+STATISTIC_MSI_ALIASES = {"drive_peak": "exposure_peak", "drive_end": "exposure_end"}
+"""Older ``msi_quantity`` names: the drive MSI of one recording is, for the statistics, the MSI of the
+exposure (all the recordings of a participant in a condition and role, chained in time)."""
 
 _SEP = "__"
 
@@ -415,6 +472,19 @@ DRIVE_MSI_QUANTITIES = ("drive_end", "drive_peak", "drive_peak_time")
 """The drive MSI quantities of an MSI set (:func:`msi_column`): end of the motion, peak, peak time."""
 DRIVE_MISC_QUANTITIES = ("misc_drive_end", "misc_drive_peak", "misc_drive_peak_time")
 """The same for a MISC set."""
+EXPOSURE_MSI_QUANTITIES = (
+    "exposure_end",
+    "exposure_peak",
+    "exposure_peak_time",
+    "slalom_end",
+    "slalom_peak",
+    "slalom_peak_time",
+    "slalom_window_change",
+    "slalom_share",
+)
+"""The exposure quantities of an MSI set (:func:`exposure_columns`)."""
+EXPOSURE_MISC_QUANTITIES = ("misc_exposure_end", "misc_exposure_peak", "misc_exposure_peak_time")
+"""The exposure quantities of a MISC set."""
 
 
 def metric_columns(params: Sequence[str]) -> list[str]:
@@ -449,6 +519,54 @@ def drive_columns(params: Sequence[str], misc: Sequence[str] = ()) -> list[str]:
     msi = [msi_column(q, p) for p in params for q in DRIVE_MSI_QUANTITIES]
     mis = [msi_column(q, p) for p in misc for q in DRIVE_MISC_QUANTITIES]
     return [*DRIVE_ID_COLUMNS, *DRIVE_COLUMNS, *msi, *mis]
+
+
+EXPOSURE_ID_COLUMNS = ("session", "exposure", "participant", "condition", "role")
+"""Identity of an exposures row (one per participant × condition × role)."""
+
+EXPOSURE_COLUMNS = (
+    "drives",
+    N_DRIVES,
+    "n_runs",
+    "start_utc",
+    RECORDING_S,
+    GAP_S,
+    "duration_s",
+    RUN_WINDOWS_S,
+    TAPER_S,
+    "rest_s",
+    HEAD_COVERAGE,
+    GRAVITY_M_S2,
+    SOUND,
+    UNSOUND_REASON,
+)
+"""Value columns of the exposures table before the per-set columns: the recordings in time order
+(comma-separated drive ids), how many, the runs; the first sample's UTC time (empty without a wall
+clock); the recorded time, the time between recordings and the whole span (first sample to last, s);
+the slalom time (the sum of the run windows) and the taper at each run edge; the rest after the last
+recording; the valid head fraction; the gravity of the boundaries; whether every drive is free of
+critical findings and if not, which (``docs/session.md`` §5.3)."""
+
+
+def exposure_id(participant: str, condition: str, role: str) -> str:
+    """The id of the exposure of ``participant`` in ``condition`` as ``role`` (its signals file's name).
+
+    >>> exposure_id("P02", "hard", "driver")
+    'P02-hard-driver'
+    """
+    return f"{participant}-{condition}-{role}"
+
+
+def exposure_columns(params: Sequence[str], misc: Sequence[str] = ()) -> list[str]:
+    """Column order of the exposures table for the MSI sets ``params`` and the MISC sets ``misc``.
+
+    >>> exposure_columns(["wada2018"])[-3:]
+    ['msi_slalom_peak_time_s__wada2018', 'msi_slalom_window_change_pct__wada2018', \
+'msi_slalom_share__wada2018']
+    """
+    msi = [msi_column(q, p) for p in params for q in EXPOSURE_MSI_QUANTITIES]
+    mis = [msi_column(q, p) for p in misc for q in EXPOSURE_MISC_QUANTITIES]
+    return [*EXPOSURE_ID_COLUMNS, *EXPOSURE_COLUMNS, *msi, *mis]
 
 
 RATING_COLUMNS = (
@@ -674,6 +792,11 @@ class OutputLayout:
     def drive_signals(self, drive: str, role: str) -> Path:
         """``signals/<drive>/drive_<role>.parquet``: the whole drive's model input and MSI."""
         return self.root / "signals" / drive / f"drive_{role}.parquet"
+
+    def exposure_signals(self, exposure: str) -> Path:
+        """``signals/exposures/<exposure>.parquet``: an exposure's chained model input, its drive and
+        slalom MSI (:func:`exposure_id`)."""
+        return self.root / "signals" / "exposures" / f"{exposure}.parquet"
 
     @property
     def misc_courses(self) -> Path:

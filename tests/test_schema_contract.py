@@ -27,6 +27,8 @@ CONSUMERS = (
 IDENTITY = {
     *schema.METRIC_ID_COLUMNS,
     *schema.DRIVE_ID_COLUMNS,
+    *schema.EXPOSURE_ID_COLUMNS,
+    *("n_runs", "start_utc"),
     # identity, bookkeeping and time words of the tables: plain words, spelled out everywhere
     *("line", "phase", "note", "params", "free", "success", "drives", "stream", "file", "sensor"),
     *("method", "mounting", "signal", "severity", "code", "message", "count", "source"),
@@ -37,6 +39,7 @@ IDENTITY = {
 TUPLES = (
     schema.METRIC_COLUMNS,
     schema.DRIVE_COLUMNS,
+    schema.EXPOSURE_COLUMNS,
     schema.RUN_COLUMNS,
     schema.RATING_COLUMNS,
     schema.MISC_FIT_ID_COLUMNS,

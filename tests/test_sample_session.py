@@ -1,4 +1,5 @@
-"""The bundled sample session: byte-for-byte reproducible, a valid manifest, every file readable, the
+"""The bundled sample session: reproducible (byte for byte with the packages it was made with, value by
+value with any others), a valid manifest, every file readable, the
 paper's design, and a truth.json whose conventions hold (checked here without msdata.align)."""
 
 from __future__ import annotations
@@ -13,6 +14,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 import pytest
+from sample_compare import all_files, compare_trees
 from scipy.spatial.transform import Rotation
 
 import msdata
@@ -21,6 +23,7 @@ from msdata.simulate import SAMPLE_SEED, SampleDesign, make_sample_session
 from msdata.simulate.sample_session import (
     TRUTH_CONVENTIONS,
     TruthSignals,
+    generation_environment,
     truth_drive_metrics,
     truth_run_metrics,
 )
@@ -55,15 +58,45 @@ def regenerated(generated) -> Path:
     return generated.out
 
 
-def _all_files(root: Path) -> list[str]:
-    return sorted(p.relative_to(root).as_posix() for p in root.rglob("*") if p.is_file())
+_all_files = all_files
 
 
-def test_regeneration_is_byte_for_byte(regenerated):
+def test_regeneration_reproduces_the_committed_sample(truth, regenerated):
+    """Byte for byte in the environment truth.json was generated in (same Python, package releases,
+    machine and NumPy SIMD features); in any other, value by value: text identical, numbers to 1e-9
+    relative or one unit of the last printed digit (tests/sample_compare.py)."""
+    same = truth["generated_with"] == generation_environment()
     committed = _all_files(SAMPLE)
     assert committed == _all_files(regenerated)
-    differ = [f for f in committed if (SAMPLE / f).read_bytes() != (regenerated / f).read_bytes()]
-    assert differ == [], f"regenerate with: python pipelines/make_sample_session.py ({differ[:5]})"
+    if same:
+        differ = [f for f in committed if (SAMPLE / f).read_bytes() != (regenerated / f).read_bytes()]
+        assert differ == [], f"regenerate with: python pipelines/make_sample_session.py ({differ[:5]})"
+    differences = compare_trees(SAMPLE, regenerated, rel=1e-9)
+    assert differences == [], "\n".join(differences[:20])
+
+
+def test_value_comparison_sees_a_changed_value(tmp_path):
+    """The value-by-value comparison is not blind: a number changed beyond 1e-9, a word changed, a
+    3-decimal value moved by two units of its last digit are each reported; one unit is not."""
+    a, b = tmp_path / "a", tmp_path / "b"
+    for d in (a, b):
+        d.mkdir()
+    (a / "x.txt").write_text("v = 0.1234567891\tw 22.327\n", encoding="utf-8")
+    (b / "x.txt").write_text("v = 0.1234567891\tw 22.328\n", encoding="utf-8")
+    assert compare_trees(a, b) == []
+    (b / "x.txt").write_text("v = 0.1234567991\tw 22.329\n", encoding="utf-8")
+    assert len(compare_trees(a, b)) == 2
+    (b / "x.txt").write_text("u = 0.1234567891\tw 22.327\n", encoding="utf-8")
+    assert "text differs" in compare_trees(a, b)[0]
+    (a / "t.json").write_text(json.dumps({"generated_with": {"numpy": "1"}, "k": [0.1, 2]}), encoding="utf-8")
+    (b / "t.json").write_text(json.dumps({"generated_with": {"numpy": "2"}, "k": [0.1, 3]}), encoding="utf-8")
+    assert [d for d in compare_trees(a, b) if "t.json" in d] == ["t.json:/k[1]: 2 against 3"]
+
+
+def test_truth_records_the_generation_environment(truth):
+    env = truth["generated_with"]
+    assert set(env) == set(generation_environment())
+    assert set(env["packages"]) >= {"numpy", "scipy", "pandas", "numba"}
 
 
 def test_size_budget():
@@ -251,8 +284,10 @@ def _best_integer_lag(a: np.ndarray, b: np.ndarray, fs: float, max_lag_s: float 
 @pytest.mark.parametrize(
     ("drive", "run", "role"), [("P03-hard", 2, "passenger"), ("P02-hard-run1", 1, "driver")]
 )
-def test_truth_run_metrics_by_an_independent_route(truth, generated, drive, run, role):
-    """truth.json's run metrics recomputed from the truth signals with matrices and NumPy."""
+def test_truth_run_metrics_by_an_independent_route(generated, drive, run, role):
+    """The truth's run metrics recomputed from the truth signals with matrices and NumPy (this machine's
+    generation; the committed truth.json equals it to 1e-9: test_regeneration_reproduces_...)."""
+    truth = generated.truth
     sig = generated.signals[drive][role]
     row = next(m for m in truth["drives"][drive]["run_metrics"] if m["run"] == run and m["role"] == role)
     sel = _run_window(sig, run)
@@ -286,7 +321,8 @@ def test_truth_run_metrics_by_an_independent_route(truth, generated, drive, run,
         assert 0 < row[f"msi_end_pct__{p}"] < row[f"msi_peak_pct__{p}"]
 
 
-def test_truth_drive_msi_by_an_independent_route(truth, generated):
+def test_truth_drive_msi_by_an_independent_route(generated):
+    truth = generated.truth
     drive = "P01-mild"
     for role in ("driver", "passenger"):
         sig = generated.signals[drive][role]
@@ -312,10 +348,13 @@ def test_truth_drive_msi_by_an_independent_route(truth, generated):
         assert row["head_roll_at_rest_deg"] == pytest.approx(np.degrees(rest.mean()), rel=1e-10)
 
 
-def test_truth_json_holds_exactly_the_computed_values(truth, generated):
-    """No rounding between the computation and the file: the committed truth.json equals what the
-    generator returns, and its metric rows equal the truth functions' floats bit for bit."""
-    assert truth == generated.truth
+def test_truth_json_holds_exactly_the_computed_values(generated):
+    """No rounding between the computation and the file: the truth.json the generator wrote equals what
+    it returns, and its metric rows equal the truth functions' floats bit for bit (one machine, one
+    process; the committed file is compared value by value in test_regeneration_...)."""
+    written = json.loads((generated.out / "truth.json").read_text(encoding="utf-8"))
+    truth = generated.truth
+    assert written == truth
     for drive in ("P01-mild", "P05-hard-run3"):
         sigs = generated.signals[drive]
         for row in truth["drives"][drive]["run_metrics"]:

@@ -75,6 +75,9 @@ SAMPLE_SEED = 20180612
 """Seed of the committed sample session."""
 
 TRUTH_RATE_HZ = 200.0
+VEHICLE_RTOL = 1e-11
+"""Tolerance of the vehicle simulation: tight, so that a regeneration with other SciPy releases (whose
+adaptive LSODA steps differ) reproduces the sample's values to ~1e-9 relative (tests/sample_compare.py)."""
 G_LOCAL_M_S2 = 9.7976  # local gravity at ≈ 34° N
 ROAD_HEADING_DEG = 72.0  # the test road's direction in ENU, counter-clockwise from east
 EPOCH_UTC_NS = 1_528_786_800_000_000_000  # 2018-06-12T07:00:00Z, the ROS laptop clock at the first drive
@@ -243,6 +246,7 @@ def _slalom(
         first_side=side,
         rate_hz=TRUTH_RATE_HZ,
         vehicle=SEDAN,
+        rtol=VEHICLE_RTOL,
     )
     c, sn = math.cos(state["psi"]), math.sin(state["psi"])
     rot = Rotation.from_euler("z", state["psi"])
@@ -913,12 +917,38 @@ def _finish_session(s: _Session) -> dict[str, Any]:
     return truth
 
 
+GENERATION_PACKAGES = ("numpy", "scipy", "pandas", "numba", "pyarrow", "rosbags", "mcap", "mcap-ros2-support")
+"""The packages whose releases can change the generator's last bits (truth.json ``generated_with``)."""
+
+
+def generation_environment() -> dict[str, Any]:
+    """What the generator's floats depend on besides the seed: Python, the package releases of
+    :data:`GENERATION_PACKAGES`, the machine and the SIMD features NumPy uses on this CPU.
+
+    truth.json records it as ``generated_with``; a regeneration in the same environment reproduces the
+    sample byte for byte, in another one value by value (``tests/test_sample_session.py``)."""
+    import platform
+    from importlib import metadata
+
+    try:
+        from numpy._core._multiarray_umath import __cpu_features__ as features
+    except ImportError:  # NumPy < 2
+        from numpy.core._multiarray_umath import __cpu_features__ as features  # type: ignore[no-redef]
+    return {
+        "python": platform.python_version(),
+        "machine": platform.machine(),
+        "packages": {p: metadata.version(p) for p in GENERATION_PACKAGES},
+        "numpy_cpu_features": sorted(k for k, on in features.items() if on),
+    }
+
+
 def _session_truth(s: _Session) -> dict[str, Any]:
-    """truth.json (before ``files``): the conventions, the design, the participants, the vehicle IMU's
-    mounting and biases, the drives."""
+    """truth.json (before ``files``): the environment it was generated in, the conventions, the design,
+    the participants, the vehicle IMU's mounting and biases, the drives."""
     d, rig = s.d, s.rig
     return {
         "generator": "msdata.simulate.sample_session.make_sample_session",
+        "generated_with": generation_environment(),
         "seed": s.seed,
         "conventions": {**TRUTH_CONVENTIONS, "gravity_m_s2": G_LOCAL_M_S2},
         "design": {
@@ -1842,7 +1872,9 @@ def _readme_intro(d: SampleDesign, seed: int, drives: Mapping[str, Any]) -> str:
 A seeded, simulated replica of the real-car experiment of Wada, Fujisawa & Doi (2018), Section 4, in the
 file formats such experiments really produce. It is the default session of `msdata run`. Regenerate it
 with `python pipelines/make_sample_session.py` (seed {seed}); `tests/test_sample_session.py` checks that
-this reproduces every file byte for byte.
+this reproduces every file: byte for byte with the Python, package releases, machine and NumPy SIMD
+features recorded in `truth.json` (`generated_with`), and with any others value by value (text
+identical, every number to 1e-9 relative or one unit of its last printed digit).
 
 - `session.toml`: the manifest (`docs/session.md`).
 - `truth.json`: the true values: clock offsets and drifts in the manifest's convention, mountings,

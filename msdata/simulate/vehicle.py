@@ -728,7 +728,10 @@ def simulate_vehicle(
         IMU position relative to the sprung-mass CG, vehicle axes, m (the outputs ``acc`` are the specific
         force there).
     rtol
-        Relative tolerance of the integrator.
+        Relative tolerance of the integrator (the absolute tolerance is ``min(1e-9, rtol / 100)``). The
+        solution is defined to about ``rtol``: the adaptive steps, and so the last digits, depend on the
+        SciPy release; a tight tolerance (the sample session uses 1e-11) makes a regeneration reproduce
+        the values to ~1e-9 relative across releases.
 
     Returns
     -------
@@ -814,7 +817,7 @@ def _integrate(
         method="LSODA",
         dense_output=True,
         rtol=rtol,
-        atol=1e-9,
+        atol=min(1e-9, rtol / 100.0),
         max_step=max_step,
     )
     if not sol.success:  # pragma: no cover - the model is well-posed for valid parameters
@@ -891,6 +894,7 @@ def simulate_slalom(
     vehicle: VehicleParams = SEDAN,
     driver: PreviewDriver | None = None,
     sensor_position_m: Sequence[float] = (0.0, 0.0, 0.0),
+    rtol: float = 1e-7,
 ) -> VehicleMotion:
     """Drive a pylon slalom: :func:`make_slalom_track` then :func:`simulate_vehicle`.
 
@@ -913,7 +917,7 @@ def simulate_slalom(
         Straight driving after the exit ramp, s (with ``duration_s``: kept free at the end).
     first_side
         +1: pass the first pylon on its left; −1: on its right.
-    rate_hz, vehicle, driver, sensor_position_m
+    rate_hz, vehicle, driver, sensor_position_m, rtol
         As :func:`simulate_vehicle`.
 
     Returns
@@ -941,4 +945,5 @@ def simulate_slalom(
         vehicle=vehicle,
         driver=driver,
         sensor_position_m=sensor_position_m,
+        rtol=rtol,
     )

@@ -62,7 +62,7 @@ from msdata.schema import (
 if TYPE_CHECKING:
     import pandas as pd
 
-    from msdata.pipeline import DriveResult
+    from msdata.pipeline import DriveResult, ExposureResult
     from msdata.session import Session
 
 __all__ = [
@@ -175,6 +175,7 @@ class RunOutcome:
     took_over: str | None = None  # the holder of a stale lock this run took over
     ratings: pd.DataFrame | None = None
     misc_fits: pd.DataFrame | None = None
+    exposures: pd.DataFrame | None = None
 
     @property
     def critical(self) -> bool:
@@ -637,6 +638,7 @@ class _Tables:
 
     metrics: pd.DataFrame
     drives: pd.DataFrame
+    exposures: ExposureResult
     alignment: pd.DataFrame
     stats: pd.DataFrame
     findings: pd.DataFrame
@@ -684,7 +686,7 @@ class _SessionRun:
         self.made: list[Path] = []
         self.written: list[Path] = []
         self.pending: dict[Any, tuple[str, str]] = {}
-        self.deferred: list[str] = []  # participants whose reports wait for the personal MISC models
+        self.deferred: list[str] = []  # participants whose reports wait for the exposures and fits
         self.tables: _Tables | None = None
 
     # ---- before the first task
@@ -779,7 +781,7 @@ class _SessionRun:
     def _participant_ready(self, pid: str) -> None:
         if not self.make_reports:
             return
-        if self.session.analysis.fit_misc and self.tables is None:
+        if self.tables is None:  # the report needs the exposures (and the personal models)
             self.deferred.append(pid)
             return
         outputs = _participant_outputs(
@@ -791,7 +793,8 @@ class _SessionRun:
             self.failed,
             self.prov,
             self.session.root,
-            self.tables.misc if self.tables is not None else None,
+            self.tables.misc,
+            self.tables.exposures,
         )
         self.pending[self.ex.submit(_report_task, "participant", str(self.out), pid, outputs)] = (
             "report",
@@ -834,14 +837,17 @@ class _SessionRun:
         ok = [self.results[d] for d in self.drive_ids if d not in self.failed]
         metrics = _concat([r.metrics for r in ok], ["condition", "drive", "run", "role"])
         drives = _concat([r.drives for r in ok], ["condition", "drive", "role"])
+        exposures = _exposures(self.session, {r.drive: r for r in ok}, self.options)
+        rows.extend(_findings_rows(exposures.findings))
         cache_file = self.cache / f"misc-{_run_key(self.plan.keys, self.failed)}.pkl"
         misc = _misc_outputs(self.session, ok, cache_file)
         rows.extend(_findings_rows(misc.findings))
-        stats, stat_findings = _statistics(metrics, drives, self.session, self.options, misc.fits)
+        stats, stat_findings = _statistics(metrics, exposures.table, self.session, self.options, misc.fits)
         rows.extend(_findings_rows(stat_findings))
         return _Tables(
             metrics=metrics,
             drives=drives,
+            exposures=exposures,
             alignment=_concat([r.alignment for r in ok], []),
             stats=stats,
             findings=_findings_table(rows, self.session.root),
@@ -851,6 +857,12 @@ class _SessionRun:
     def _write_tables(self, t: _Tables) -> None:
         self._write_table(t.metrics, "metrics")
         self._write_table(t.drives, "drives")
+        self._write_table(t.exposures.table, "exposures")
+        for eid, sig in sorted(t.exposures.signals.items()):
+            path = self.layout.exposure_signals(eid)
+            with atomic_path(path) as tmp:
+                sig.to_parquet(tmp, index=False)
+            self.written.append(path)
         if t.misc.ratings is not None:
             self._write_table(t.misc.ratings, "ratings")
         if t.misc.fits is not None and t.misc.courses is not None:
@@ -894,6 +906,7 @@ class _SessionRun:
             drives=t.drives,
             ratings=t.misc.ratings,
             misc_fits=t.misc.fits,
+            exposures=t.exposures.table,
         )
         self.pending[self.ex.submit(_report_task, "group", str(self.out), None, group)] = ("report", "group")
 
@@ -934,6 +947,7 @@ class _SessionRun:
             timings={**self.timings, "end": time.perf_counter() - self.t_start},
             ratings=t.misc.ratings,
             misc_fits=t.misc.fits,
+            exposures=t.exposures.table,
         )
 
 
@@ -1029,6 +1043,13 @@ def _misc_outputs(session: Session, results: list[DriveResult], cache_file: Path
     return misc
 
 
+def _exposures(session: Session, results: dict[str, DriveResult], options: dict[str, Any]) -> ExposureResult:
+    """Every exposure of the session from the drives analysed (:func:`msdata.pipeline.analyse_exposures`)."""
+    from msdata.pipeline import analyse_exposures, resolve_options
+
+    return analyse_exposures(session, results, resolve_options(session, **options))
+
+
 def _statistics(
     metrics: pd.DataFrame,
     drives: pd.DataFrame,
@@ -1079,6 +1100,7 @@ def _participant_outputs(
     prov: dict[str, Any],
     root: Path,
     misc: _Misc | None = None,
+    exposures: ExposureResult | None = None,
 ) -> Any:
     """In memory, what one participant's report needs (the same as the files ``msdata report``
     reads, restricted to their drives)."""
@@ -1113,7 +1135,17 @@ def _participant_outputs(
         ratings=_mine(misc.ratings if misc else None, pid),
         misc_fits=_mine(misc.fits if misc else None, pid),
         misc_courses=_mine(misc.courses if misc else None, pid),
+        exposures=_mine(exposures.table if exposures else None, pid),
+        exposure_signals_data=_exposure_signals_of(exposures, pid),
     )
+
+
+def _exposure_signals_of(exposures: ExposureResult | None, pid: str) -> dict[str, pd.DataFrame] | None:
+    """The signals of the participant's exposures (``None`` without exposures)."""
+    if exposures is None:
+        return None
+    mine = set(exposures.table.loc[exposures.table["participant"] == pid, "exposure"])
+    return {e: s for e, s in exposures.signals.items() if e in mine}
 
 
 def _mine(table: pd.DataFrame | None, pid: str) -> pd.DataFrame | None:

@@ -73,6 +73,7 @@ __all__ = [
     "EXPOSURE_MISC_QUANTITIES",
     "EXPOSURE_MSI",
     "EXPOSURE_MSI_QUANTITIES",
+    "EXPOSURE_SIGNAL_COLUMNS",
     "FAMILIES",
     "FINDING_COLUMNS",
     "F_SOURCE",
@@ -154,12 +155,14 @@ __all__ = [
     "STATISTIC_MSI_ALIASES",
     "TAPER_S",
     "T_DRIVE_S",
+    "T_EXPOSURE_S",
     "T_RUN_S",
     "UNSOUND_REASON",
     "VEHICLE_ACC_COLUMNS",
     "VEHICLE_ACC_X_M_S2",
     "VEHICLE_ACC_Y_M_S2",
     "VEHICLE_ACC_Z_M_S2",
+    "VEHICLE_END_S",
     "VEHICLE_EPOCH_NS",
     "VEHICLE_ROLL_DEG",
     "VEHICLE_SPEED_M_S",
@@ -210,6 +213,7 @@ F_SOURCE: Final = "f_source"
 # drives (one row per drive × role; also HEAD_COVERAGE)
 GRAVITY_M_S2: Final = "gravity_m_s2"
 VEHICLE_EPOCH_NS: Final = "vehicle_epoch_ns"
+VEHICLE_END_S: Final = "vehicle_end_s"
 STARTED_MOVING: Final = "started_moving"
 
 # soundness of a row (metrics, drives, exposures): False when its drive has a critical finding
@@ -222,6 +226,7 @@ GAP_S: Final = "gap_s"
 RUN_WINDOWS_S: Final = "run_windows_s"
 TAPER_S: Final = "taper_s"
 SLALOM_WEIGHT: Final = "slalom_weight"
+T_EXPOSURE_S: Final = "t_exposure_s"
 HEAD_G_SLALOM_X_M_S2: Final = "head_g_slalom_x_m_s2"
 HEAD_G_SLALOM_Y_M_S2: Final = "head_g_slalom_y_m_s2"
 HEAD_G_SLALOM_Z_M_S2: Final = "head_g_slalom_z_m_s2"
@@ -464,6 +469,8 @@ METRIC_COLUMNS = (
     HEAD_ROLL_ZERO,
     OMEGA_SOURCE,
     F_SOURCE,
+    SOUND,
+    UNSOUND_REASON,
 )
 """Value columns of the metrics table before the MSI columns (``docs/session.md`` §5)."""
 
@@ -501,10 +508,26 @@ def metric_columns(params: Sequence[str]) -> list[str]:
 DRIVE_ID_COLUMNS = ("session", "drive", "condition", "role", "participant")
 """Identity of a drives row (one per drive × role)."""
 
-DRIVE_COLUMNS = ("start_s", "end_s", "duration_s", "rest_s", HEAD_COVERAGE, GRAVITY_M_S2)
+DRIVE_COLUMNS = (
+    "start_s",
+    "end_s",
+    "duration_s",
+    "rest_s",
+    HEAD_COVERAGE,
+    GRAVITY_M_S2,
+    VEHICLE_EPOCH_NS,
+    VEHICLE_END_S,
+    STARTED_MOVING,
+    SOUND,
+    UNSOUND_REASON,
+)
 """Value columns of the drives table before the MSI columns: the span the model ran over (vehicle
-timeline: from the first still sample to the last sample), the rest after it, the valid fraction of the
-head input and the gravity used for the boundaries."""
+timeline: from the first sample with head data, normally the recording's first sample, to the last
+sample with head data; ``drive_start = "first_still"`` starts at the first still period), the rest after
+it, the valid fraction of the head input, the gravity used for the boundaries, the vehicle timeline's
+zero (ns since the Unix epoch; before 1990 a device counter) and its last sample (s), whether the car
+was moving at the span's start (``drive_started_moving``), and whether the drive is free of critical
+findings (and if not, why)."""
 
 
 def drive_columns(params: Sequence[str], misc: Sequence[str] = ()) -> list[str]:
@@ -674,6 +697,29 @@ HEAD_INPUT_COLUMNS = {
     "g": (HEAD_G_X_M_S2, HEAD_G_Y_M_S2, HEAD_G_Z_M_S2),
 }
 """The model input columns of a signals file (head axes): ω (rad/s), f and gravity g (m/s²)."""
+
+EXPOSURE_SIGNAL_COLUMNS = (
+    T_EXPOSURE_S,
+    "phase",
+    "drive",
+    "t_s",
+    *HEAD_INPUT_COLUMNS["omega"],
+    *HEAD_INPUT_COLUMNS["f"],
+    *HEAD_INPUT_COLUMNS["g"],
+    HEAD_VALID,
+    SLALOM_WEIGHT,
+    HEAD_G_SLALOM_X_M_S2,
+    HEAD_G_SLALOM_Y_M_S2,
+    HEAD_G_SLALOM_Z_M_S2,
+)
+"""Columns of an exposure's signals file before the ``msi_pct__<set>``, ``msi_slalom_pct__<set>`` and
+``misc__<set>`` columns: ``t_exposure_s`` (s since the exposure's first sample, on the model's uniform
+grid), ``phase`` (``"recording"``, ``"gap"``: the time between two recordings, at rest;
+``"rest"``: after the last recording, one row per second, only the outputs filled), ``drive`` and
+``t_s`` (the recording and its vehicle timeline; empty / NaN in gaps and the rest), the model input ω,
+f, g (head axes), ``head_valid``, and the slalom input's weight w (1 inside the runs, 0 outside, a
+raised-cosine taper at each run edge) and gravity g_slalom: the slalom model runs on ω_s = w·ω and
+f_s = g_slalom + w·(f − g) (``docs/session.md`` §5.3)."""
 
 OVERVIEW_COLUMNS = (
     "t_s",

@@ -30,6 +30,7 @@ import numpy as np
 
 from msdata.errors import ManifestError, MsdataError, ParameterError, describe
 from msdata.ratings import RatingsSpec, read_ratings
+from msdata.schema import STATISTIC_MSI, STATISTIC_MSI_ALIASES
 
 if TYPE_CHECKING:
     from numpy.typing import NDArray
@@ -76,7 +77,7 @@ HEAD_ROLL_RMS = ("auto", "absolute", "demeaned")
 """``[analysis] head_roll_rms``: the RMS head roll the statistics use (``"auto"``: ``"demeaned"`` when any
 head mounting of the session is estimated from still periods, ``"absolute"`` otherwise)."""
 
-MSI_QUANTITIES = ("drive_peak", "run_peak", "run_end")
+MSI_QUANTITIES = (*STATISTIC_MSI, *STATISTIC_MSI_ALIASES)
 """``[analysis] msi_quantity``: the MSI the statistics and figures use."""
 
 FIT_MISC_BY = ("participant", "role")
@@ -381,6 +382,10 @@ class DriveSpec:
         occupants sitting still), used for mountings; empty: detected from the vehicle IMU.
     ratings
         The participants' MISC ratings of this drive (:class:`msdata.ratings.RatingsSpec`), or ``None``.
+    after, gap_before_s
+        For recordings without a wall clock: the drive recorded just before this one in the same
+        exposure (same condition and occupants), and the time from its vehicle IMU's last sample to this
+        drive's first, s (``None``: ordered by the vehicle clocks' epochs).
     """
 
     id: str
@@ -396,6 +401,8 @@ class DriveSpec:
     stills: tuple[tuple[float, float], ...] = ()
     notes: str = ""
     ratings: RatingsSpec | None = None
+    after: str | None = None
+    gap_before_s: float | None = None
 
     @property
     def roles(self) -> tuple[str, ...]:
@@ -430,7 +437,7 @@ class AnalysisDefaults:
     params: tuple[str, ...] = ("wada2018", "wada2018_driver")
     gia_source: Literal["vehicle", "head_acc"] = "vehicle"
     head_roll_rms: Literal["auto", "absolute", "demeaned"] = "auto"
-    msi_quantity: Literal["drive_peak", "run_peak", "run_end"] = "drive_peak"
+    msi_quantity: str = "slalom_peak"
     xcorr_max_lag_s: float = 1.0
     heading_window_s: float = 30.0
     msi_rest_s: float = 1500.0
@@ -439,6 +446,10 @@ class AnalysisDefaults:
     fit_misc_by: Literal["participant", "role"] = "participant"
     fit_misc_free: tuple[str, ...] = ("b", "K", "beta1", "beta2")
     fit_misc_bounds: Mapping[str, tuple[float, float]] = field(default_factory=dict)
+    drive_start: Literal["recording", "first_still"] = "recording"
+    slalom_taper_s: float = math.inf
+    stats_unsound: Literal["exclude", "include"] = "exclude"
+    role_pairing: Literal["participant", "drive"] = "participant"
 
 
 @dataclass(frozen=True)
@@ -989,6 +1000,10 @@ _ANALYSIS_KEYS = [
     "fit_misc_by",
     "fit_misc_free",
     "fit_misc_bounds",
+    "drive_start",
+    "slalom_taper_s",
+    "stats_unsound",
+    "role_pairing",
 ]
 _SENSOR_KEYS = [
     "id",
@@ -1018,6 +1033,8 @@ _DRIVE_KEYS = [
     "segmentation",
     "still",
     "ratings",
+    "after",
+    "gap_before_s",
 ]
 _SEG_KEYS = [
     "method",
@@ -1070,7 +1087,9 @@ def _parse_analysis(ck: _Checker, raw: Any) -> AnalysisDefaults:
         params=tuple(params) if params else d.params,
         gia_source=ck.choice(raw, "gia_source", w, ["vehicle", "head_acc"], d.gia_source),
         head_roll_rms=ck.choice(raw, "head_roll_rms", w, list(HEAD_ROLL_RMS), d.head_roll_rms),
-        msi_quantity=ck.choice(raw, "msi_quantity", w, list(MSI_QUANTITIES), d.msi_quantity),
+        msi_quantity=STATISTIC_MSI_ALIASES.get(
+            q := ck.choice(raw, "msi_quantity", w, list(MSI_QUANTITIES), d.msi_quantity), q
+        ),
         xcorr_max_lag_s=float(
             ck.number(raw, "xcorr_max_lag_s", w, d.xcorr_max_lag_s, positive=True) or d.xcorr_max_lag_s
         ),
@@ -1079,7 +1098,25 @@ def _parse_analysis(ck: _Checker, raw: Any) -> AnalysisDefaults:
         ),
         msi_rest_s=float(_or(ck.number(raw, "msi_rest_s", w, d.msi_rest_s, nonneg=True), d.msi_rest_s)),
         **_parse_misc_analysis(ck, raw, w),
+        **_parse_exposure_analysis(ck, raw, w),
     )
+
+
+def _parse_exposure_analysis(ck: _Checker, raw: Mapping[str, Any], w: str) -> dict[str, Any]:
+    """The exposure and statistics keys of ``[analysis]``: ``drive_start``, ``slalom_taper_s``,
+    ``stats_unsound``, ``role_pairing``."""
+    d = AnalysisDefaults()
+    taper: Any = raw.get("slalom_taper_s")
+    if taper == "hann":
+        taper = math.inf
+    elif taper is not None:
+        taper = ck.number(raw, "slalom_taper_s", w, d.slalom_taper_s, nonneg=True)
+    return {
+        "drive_start": ck.choice(raw, "drive_start", w, ["recording", "first_still"], d.drive_start),
+        "slalom_taper_s": float(_or(taper, d.slalom_taper_s)),
+        "stats_unsound": ck.choice(raw, "stats_unsound", w, ["exclude", "include"], d.stats_unsound),
+        "role_pairing": ck.choice(raw, "role_pairing", w, ["participant", "drive"], d.role_pairing),
+    }
 
 
 def _names_list(ck: _Checker, raw: Mapping[str, Any], key: str, where: str) -> tuple[str, ...] | None:
@@ -1698,6 +1735,7 @@ def _parse_drive(
     seg = _parse_segmentation(ck, raw.get("segmentation"), w, runs or ())
     stills = _parse_stills(ck, raw.get("still"), f"{w}, still")
     ratings = _parse_ratings(ck, raw.get("ratings"), f"{w}, ratings", known.participants, people)
+    after, gap = _drive_after(ck, raw, w)
     if did is not None and condition is not None and runs is not None:
         identities.append((did, condition, runs, people))
     if did is None or condition is None or runs is None or vehicle is None:
@@ -1718,7 +1756,51 @@ def _parse_drive(
         stills=stills,
         notes=str(notes),
         ratings=ratings,
+        after=after,
+        gap_before_s=gap,
     )
+
+
+def _drive_after(ck: _Checker, raw: Mapping[str, Any], w: str) -> tuple[str | None, float | None]:
+    """``after`` (a drive id) and ``gap_before_s`` (≥ 0 s): given together or not at all."""
+    after = ck.get(raw, "after", w, str, default=None, what="the id of the drive recorded just before")
+    gap = ck.number(raw, "gap_before_s", w, None, nonneg=True)
+    if (after is None) != (gap is None):
+        ck.add(
+            w, "keys 'after' and 'gap_before_s' go together: the drive before this one and the time between"
+        )
+        return None, None
+    return after, None if gap is None else float(gap)
+
+
+def _check_after(ck: _Checker, drives: Mapping[str, DriveSpec]) -> None:
+    """Every ``after`` names another drive of the same condition and occupants, without a loop."""
+    for did, d in drives.items():
+        if d.after is None:
+            continue
+        prev = drives.get(d.after)
+        w = f"drive {did!r}"
+        if prev is None or prev.id == did:
+            ck.add(
+                w,
+                f"key 'after': {d.after!r} is not another drive of the session"
+                + _hint(d.after, list(drives)),
+            )
+        elif (prev.condition, prev.driver, prev.passenger) != (d.condition, d.driver, d.passenger):
+            ck.add(
+                w,
+                f"key 'after': drive {d.after!r} has condition {prev.condition!r}, driver {prev.driver!r}, "
+                f"passenger {prev.passenger!r}; this one {d.condition!r}, {d.driver!r}, {d.passenger!r} "
+                "(an exposure chains the recordings of the same people in the same condition)",
+            )
+    for did in drives:
+        seen, cur = {did}, drives[did].after
+        while cur is not None and cur in drives:
+            if cur in seen:
+                ck.add(f"drive {did!r}", "key 'after': the drives' 'after' keys form a loop")
+                break
+            seen.add(cur)
+            cur = drives[cur].after
 
 
 def _drive_condition(ck: _Checker, raw: Mapping[str, Any], w: str) -> str | None:
@@ -2069,6 +2151,7 @@ def parse_manifest(
     raw_drives = _array_of_tables(ck, data, "drives")
     drives, identities = _parse_drives(ck, raw_drives, known)
     _check_duplicate_runs(ck, identities)
+    _check_after(ck, drives)
     _check_participants_have_drives(ck, known.participants, raw_drives)
     if ck.problems or header.name is None:
         n = len(ck.problems)

@@ -25,6 +25,17 @@ def realdata() -> Path:
 
 
 @pytest.fixture(scope="session")
+def sample_run(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, object]:
+    """``msdata run`` of the bundled sample (with reports, two workers), once per test session: the output
+    folder and the :class:`msdata.runner.RunOutcome`. Tests only read it."""
+    from msdata.runner import RunConfig, run_session
+
+    out = tmp_path_factory.mktemp("sample-run") / "out"
+    config = RunConfig(session=ROOT / "sample_data", out_dir=out, jobs=2, command_line=("msdata", "run"))
+    return out, run_session(config)
+
+
+@pytest.fixture(scope="session")
 def sample_session() -> Path:
     """The bundled sample session folder (committed in ``sample_data/``)."""
     return ROOT / "sample_data"

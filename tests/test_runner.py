@@ -68,10 +68,8 @@ def numeric_equal(a: pd.DataFrame, b: pd.DataFrame) -> None:
 
 # ---------------------------------------------------------------------- the full sample session
 @pytest.fixture(scope="module")
-def full_run(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, object]:
-    out = tmp_path_factory.mktemp("full") / "out"
-    outcome = run_session(RunConfig(session=SAMPLE, out_dir=out, jobs=2, command_line=("msdata", "run")))
-    return out, outcome
+def full_run(sample_run: tuple[Path, object]) -> tuple[Path, object]:
+    return sample_run
 
 
 def test_full_run_writes_every_output(full_run: tuple[Path, object]) -> None:

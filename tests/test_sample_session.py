@@ -101,7 +101,7 @@ def test_truth_records_the_generation_environment(truth):
 
 def test_size_budget():
     total = sum((SAMPLE / f).stat().st_size for f in _all_files(SAMPLE))
-    assert total <= 5_000_000
+    assert total <= 5_100_000  # 5 MB of recordings, plus the truth of the 24 exposures (issue 21)
 
 
 def test_manifest_validates_and_has_the_papers_design(truth):

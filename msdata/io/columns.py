@@ -1153,7 +1153,7 @@ def _writer_map(column_map: Any) -> ColumnMap:
     if (
         isinstance(column_map, str)
         and column_map.lower() in (*PRESETS, *PRESET_ALIASES)
-        and not Path(column_map).exists()
+        and not Path(column_map).is_file()
     ):
         return parse_column_map({"preset": column_map})
     return parse_column_map(column_map)

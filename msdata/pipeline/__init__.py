@@ -18,7 +18,10 @@ stage              function                                             result
 with its findings, whose ``drive``, ``stream``, ``run`` and ``role`` the stage sets. Nothing below this
 package imports it.
 
-Across drives, :mod:`msdata.pipeline.personal` fits a participant's personal MISC model to their ratings
+Across drives, :mod:`msdata.pipeline.exposures` chains the drives of each participant × condition × role
+in time into one **exposure** and runs the model over it, for the whole exposure and for the slalom runs
+only (:func:`analyse_exposures`: the unit the statistics use), and :mod:`msdata.pipeline.personal` fits
+a participant's personal MISC model to their ratings
 (:func:`fit_personal_model`, :func:`fit_personal_models`) and predicts MISC for any analysed drive
 (:func:`predict_misc`).
 """
@@ -26,6 +29,7 @@ Across drives, :mod:`msdata.pipeline.personal` fits a participant's personal MIS
 from __future__ import annotations
 
 from msdata.pipeline.drive import DriveResult, analyse_drive
+from msdata.pipeline.exposures import ExposureResult, analyse_exposures, exposure_cells
 from msdata.pipeline.options import DriveOptions, resolve_options
 from msdata.pipeline.personal import (
     PersonalFit,
@@ -39,10 +43,13 @@ from msdata.pipeline.personal import (
 __all__ = [
     "DriveOptions",
     "DriveResult",
+    "ExposureResult",
     "PersonalFit",
     "PersonalModels",
     "analyse_drive",
+    "analyse_exposures",
     "drive_exposure",
+    "exposure_cells",
     "fit_personal_model",
     "fit_personal_models",
     "predict_misc",

@@ -26,6 +26,10 @@ from msdata.schema import (
     OMEGA_SOURCE,
     PEAK_COUNT,
     RUN_COLUMNS,
+    SOUND,
+    STARTED_MOVING,
+    UNSOUND_REASON,
+    VEHICLE_EPOCH_NS,
     drive_columns,
     metric_columns,
     msi_column,
@@ -157,9 +161,8 @@ def analyse_drive(
     metrics = compute_run_metrics(drive, frames, runs, opts)
     model = run_drive_model(drive, frames, runs, metrics, mountings, opts)
     vehicle = loaded.streams.get("vehicle_imu")
-    rated = rate_drive(
-        session.name, drive, frames.vehicle.t, model, vehicle.epoch_ns if vehicle else None, opts
-    )
+    epoch = vehicle.epoch_ns if vehicle else None
+    rated = rate_drive(session.name, drive, frames.vehicle.t, model, epoch, opts)
     findings = [
         *loaded.findings,
         *aligned.findings,
@@ -170,19 +173,33 @@ def analyse_drive(
         *model.findings,
         *rated.findings,
     ]
-    return DriveResult(
-        session.name,
-        drive.id,
-        metrics=_metrics_table(session, drive, opts, metrics, model, runs),
-        drives=_drives_table(session, drive, opts, model),
-        signals=_signals(metrics, model),
-        drive_signals=model.drive_signals,
-        alignment=_alignment_table(session, drive, loaded, aligned, mountings, frames),
-        runs=_runs_table(runs),
-        findings=grade_findings(findings, drive, opts),
-        log=[*loaded.log, *aligned.log, *mountings.log],
-        ratings=rated.table,
+    return _with_soundness(
+        DriveResult(
+            session.name,
+            drive.id,
+            metrics=_metrics_table(session, drive, opts, metrics, model, runs),
+            drives=_drives_table(session, drive, opts, model, epoch or 0),
+            signals=_signals(metrics, model),
+            drive_signals=model.drive_signals,
+            alignment=_alignment_table(session, drive, loaded, aligned, mountings, frames),
+            runs=_runs_table(runs),
+            findings=grade_findings(findings, drive, opts),
+            log=[*loaded.log, *aligned.log, *mountings.log],
+            ratings=rated.table,
+        )
     )
+
+
+def _with_soundness(result: DriveResult) -> DriveResult:
+    """The result with its metrics and drives rows marked: ``sound`` False when the drive has a critical
+    finding, ``unsound_reason`` naming the drive and the critical codes (the statistics leave such rows
+    out by default)."""
+    codes = sorted({f.code for f in result.findings if f.severity == "critical"})
+    reason = f"{result.drive}: critical {', '.join(codes)}" if codes else ""
+    for table in (result.metrics, result.drives):
+        table[SOUND] = not codes
+        table[UNSOUND_REASON] = reason
+    return result
 
 
 # ---------------------------------------------------------------------------------------- tables
@@ -224,7 +241,9 @@ def _metrics_table(
     return pd.DataFrame(rows, columns=cols).astype({"run": "int64", PEAK_COUNT: "int64"})
 
 
-def _drives_table(session: Session, drive: DriveSpec, opts: DriveOptions, model: DriveModel) -> pd.DataFrame:
+def _drives_table(
+    session: Session, drive: DriveSpec, opts: DriveOptions, model: DriveModel, epoch_ns: int
+) -> pd.DataFrame:
     import pandas as pd
 
     cols = drive_columns(opts.params, opts.misc_params)
@@ -232,10 +251,10 @@ def _drives_table(session: Session, drive: DriveSpec, opts: DriveOptions, model:
     for role in drive.roles:
         row: dict[str, Any] = dict.fromkeys(cols, np.nan)
         row.update(_ids(session, drive, role), rest_s=opts.msi_rest_s)
-        row[HEAD_COVERAGE] = 0.0
+        row.update({HEAD_COVERAGE: 0.0, VEHICLE_EPOCH_NS: int(epoch_ns), STARTED_MOVING: False})
         row.update(model.drive_values.get(role, {}))
         rows.append(row)
-    return pd.DataFrame(rows, columns=cols)
+    return pd.DataFrame(rows, columns=cols).astype({VEHICLE_EPOCH_NS: "int64", STARTED_MOVING: bool})
 
 
 def _signals(metrics: RunMetrics, model: DriveModel) -> dict[tuple[int, str], pd.DataFrame]:
@@ -325,18 +344,20 @@ def _empty(
     from msdata.pipeline.runs import Runs
 
     empty_runs = Runs([], list(drive.runs))
-    return DriveResult(
-        session.name,
-        drive.id,
-        metrics=_metrics_table(session, drive, opts, RunMetrics({}, {}, set()), DriveModel(), empty_runs),
-        drives=_drives_table(session, drive, opts, DriveModel()),
-        signals={},
-        drive_signals={},
-        alignment=_alignment_frame_empty(),
-        runs=_runs_table(empty_runs),
-        findings=list(findings),
-        log=log,
-        ratings=unplaced_ratings(session.name, drive, opts),
+    return _with_soundness(
+        DriveResult(
+            session.name,
+            drive.id,
+            metrics=_metrics_table(session, drive, opts, RunMetrics({}, {}, set()), DriveModel(), empty_runs),
+            drives=_drives_table(session, drive, opts, DriveModel(), 0),
+            signals={},
+            drive_signals={},
+            alignment=_alignment_frame_empty(),
+            runs=_runs_table(empty_runs),
+            findings=list(findings),
+            log=log,
+            ratings=unplaced_ratings(session.name, drive, opts),
+        )
     )
 
 

@@ -9,8 +9,11 @@ f = gravity in head axes at the final head orientation) for ``msi_rest_s``.
   It depends on the window; each edge is moved by ±``window_shift_s`` and the largest relative change of
   the peak is ``msi_peak_window_change_pct__<set>`` (``msi_window_sensitive`` above the limit).
 - **Drive MSI** (``msi_drive_end_pct__<set>``, ``msi_drive_peak_pct__<set>``): the model run continuously
-  over the whole recording, from the first still sample (the car stopped, the occupants at rest) to the
-  last sample with head data, then the rest. No run window enters it.
+  over the whole recording, from its first sample with head data (``drive_start = "recording"``, the
+  default; ``"first_still"``: from the first still period) to the last sample with head data, then the
+  rest. No run window enters it. A recording that starts while the car moves gets
+  ``drive_started_moving`` (how fast, for how long). The exposures (:mod:`msdata.pipeline.exposures`)
+  chain these drive inputs per participant × condition × role.
 - **Drive MISC** (``misc_drive_end__<set>``, ``misc_drive_peak__<set>``, the ``misc__<set>`` time course)
   for the MISC sets of ``misc_params``: the same exposure with a MISC set (0–10 misery scale).
 
@@ -19,6 +22,7 @@ Masked head samples inside a span with enough coverage are bridged linearly (``s
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
@@ -35,7 +39,9 @@ from msdata.schema import (
     HEAD_INPUT_COLUMNS,
     HEAD_ROLL_DEG,
     HEAD_VALID,
+    STARTED_MOVING,
     T_RUN_S,
+    VEHICLE_END_S,
     msi_column,
 )
 
@@ -177,17 +183,44 @@ def _filled(valid: NDArray[np.bool_], out: DriveModel, **ctx: Any) -> None:
         out.findings.append(Finding("info", "svc_input_filled", msg, n_bad, **ctx))
 
 
-def _drive_span(frames: Frames, role: str, mountings: Mountings) -> slice:
-    """From the first still sample (the first sample without a still) to the last valid head sample."""
+def _drive_span(frames: Frames, role: str, mountings: Mountings, options: DriveOptions) -> slice:
+    """From the first sample with head data (``drive_start = "recording"``), or from the first still
+    period (``"first_still"``; the first sample without a still), to the last valid head sample."""
     hf = frames.heads[role]
     assert hf is not None
     t = frames.vehicle.t
     ok = np.isfinite(hf.roll_rad) & np.all(np.isfinite(hf.omega), axis=1) & np.all(np.isfinite(hf.f), axis=1)
     if not ok.any():
         return slice(0, 0)
-    first = int(np.searchsorted(t, mountings.stills[0][0] - 1e-9)) if mountings.stills else 0
+    first = 0
+    if options.drive_start == "first_still" and mountings.stills:
+        first = int(np.searchsorted(t, mountings.stills[0][0] - 1e-9))
     valid = np.flatnonzero(ok)
     return slice(max(first, int(valid[0])), int(valid[-1]) + 1)
+
+
+MOVING_SPEED_M_S = 0.5
+"""A speed channel above this at the span's start: the car was moving."""
+STILL_AT_START_S = 1.0
+"""Without a speed channel: the car was still at the start when a still period begins within this."""
+
+
+def _started_moving(frames: Frames, mountings: Mountings, t0: float) -> str | None:
+    """Why the car was moving at ``t0`` (how fast, for how long), or ``None`` when it was still."""
+    t, v = frames.vehicle.t, frames.vehicle.speed_m_s
+    later = [a for a, _ in mountings.stills if a >= t0 - STILL_AT_START_S]
+    until = f"until the first still period at {later[0]:.1f} s" if later else "with no still period after"
+    if v is not None and np.isfinite(v).any():
+        i = int(np.searchsorted(t, t0))
+        speed = float(v[min(i, v.size - 1)]) if np.isfinite(v[min(i, v.size - 1)]) else math.nan
+        if not speed > MOVING_SPEED_M_S:
+            return None
+        stop = np.flatnonzero((t > t0) & (v < 0.3 * MOVING_SPEED_M_S + 0.15))
+        when = f"until it first stopped at {t[stop[0]]:.1f} s" if stop.size else "and did not stop"
+        return f"at {speed:.1f} m/s ({3.6 * speed:.0f} km/h) {when}"
+    if later and later[0] - t0 <= STILL_AT_START_S:
+        return None
+    return f"(no speed channel: not still by the still periods) {until}"
 
 
 def _drive_model(
@@ -202,7 +235,7 @@ def _drive_model(
     hf, g = frames.heads[role], frames.gravity[role]
     assert hf is not None
     t = frames.vehicle.t
-    sl = _drive_span(frames, role, mountings)
+    sl = _drive_span(frames, role, mountings, options)
     inp = head_input(hf, g, sl) if sl.stop - sl.start >= 2 else None
     # coverage of the drive, from the span's start to the vehicle's last sample (a head stream that
     # stops early does not cover the drive)
@@ -242,6 +275,7 @@ def _drive_row(
     """The drive row's values over the span ``sl``, with the MSI and MISC columns still NaN."""
     n = sl.stop - sl.start
     vals: dict[str, Any] = {
+        VEHICLE_END_S: float(t[-1]) if t.size else float("nan"),
         "start_s": float(t[sl.start]) if n else float("nan"),
         "end_s": float(t[sl.stop - 1]) if n else float("nan"),
         "duration_s": float(t[sl.stop - 1] - t[sl.start]) if n else float("nan"),
@@ -316,4 +350,24 @@ def run_drive_model(
     for role in drive.roles:
         if frames.heads.get(role) is not None:
             _drive_model(drive, frames, role, mountings, options, out)
+    _moving_finding(drive, frames, mountings, out)
     return out
+
+
+def _moving_finding(drive: DriveSpec, frames: Frames, mountings: Mountings, out: DriveModel) -> None:
+    """``drive_started_moving`` (warning) when the earliest drive span starts while the car moves; the
+    drive rows record it (``started_moving``)."""
+    starts = [float(v["start_s"]) for v in out.drive_values.values() if math.isfinite(float(v["start_s"]))]
+    if not starts:
+        return
+    t0 = min(starts)
+    why = _started_moving(frames, mountings, t0)
+    for vals in out.drive_values.values():
+        vals[STARTED_MOVING] = why is not None
+    if why is not None:
+        msg = (
+            f"the recording starts while the car moves, {why}: the drive MSI starts at the first sample "
+            f"({t0:.2f} s) from rest, so it misses the motion before the recording "
+            '(drive_start = "first_still" starts it at the first still period instead)'
+        )
+        out.findings.append(Finding("warning", "drive_started_moving", msg, drive=drive.id))

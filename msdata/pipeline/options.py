@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any, Literal
 
@@ -47,6 +48,12 @@ class DriveOptions:
         MISC parameter sets (``[analysis] misc_params``): the drive MISC, its time course and the
         predicted MISC at each rating. Default: ``("inoue2025_misc",)`` when the session has ratings or
         fits personal models, none otherwise.
+    drive_start
+        Where the drive MSI starts (``[analysis] drive_start``): ``"recording"`` (the first sample with
+        head data) or ``"first_still"`` (the first still period).
+    slalom_taper_s
+        The raised-cosine taper inside each run edge of the slalom MSI's input, s; ``inf`` (the default,
+        ``"hann"`` in the manifest): half of each run, a Hann window over the run.
     """
 
     params: tuple[str, ...] = ("wada2018", "wada2018_driver")
@@ -60,8 +67,10 @@ class DriveOptions:
     min_coverage: float = 0.9
     window_shift_s: float = 0.5
     window_change_limit: float = 0.2
-    msi_quantity: str = "drive_peak"
+    msi_quantity: str = "slalom_peak"
     misc_params: tuple[str, ...] = ()
+    drive_start: str = "recording"
+    slalom_taper_s: float = math.inf
 
 
 DEFAULT_MISC_PARAMS = ("inoue2025_misc",)
@@ -76,6 +85,8 @@ _FROM_MANIFEST = (
     "xcorr_max_lag_s",
     "heading_window_s",
     "msi_rest_s",
+    "drive_start",
+    "slalom_taper_s",
 )
 
 

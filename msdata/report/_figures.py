@@ -69,6 +69,10 @@ MSI_LABELS = {
     "run_peak": "run MSI peak (run, then rest) [%]",
     "drive_end": "drive MSI at the drive's end [%]",
     "drive_peak": "drive MSI peak (drive, then rest) [%]",
+    "exposure_end": "exposure MSI at its last recorded sample [%]",
+    "exposure_peak": "exposure MSI peak (all recordings, then rest) [%]",
+    "slalom_end": "slalom MSI at the exposure's last sample [%]",
+    "slalom_peak": "slalom MSI peak (runs only, then rest) [%]",
 }
 
 
@@ -274,17 +278,17 @@ def plot_msi_courses(
     axes: Sequence[Sequence[Axes]],
     conditions: Sequence[str],
 ) -> None:
-    """The drive MSI time course per (condition, role): the model from the drive's first still sample
-    through the drive and the rest after it, one line style per parameter set, the peak marked (from
+    """The MSI time course per (condition, role): the model from the exposure's first sample through
+    its recordings and the rest after it, one line style per parameter set, the peak marked (from
     the drives table: ``peaks[set] = (peak %, time s)``). Every panel shares the y axis. ``axes``: a
     row per condition, a column per role."""
     for i, cond in enumerate(conditions):
         for j, role in enumerate(ROLES):
             ax = axes[i][j]
             ax.grid(axis="y", alpha=0.3)
-            ax.set_xlabel("time since the drive's first still sample [min]", fontsize=7, labelpad=1)
+            ax.set_xlabel("time since the exposure's first sample [min]", fontsize=7, labelpad=1)
             if j == 0:
-                ax.set_ylabel("drive MSI time course [%]\n(msi_pct, drive then rest)", fontsize=7)
+                ax.set_ylabel("MSI time course [%]\n(recordings, then rest)", fontsize=7)
             items = courses.get((cond, role), [])
             if not items:
                 ax.set_title(_panel_title(ax, f"{cond}, as {role}: no drive in this role"), fontsize=8)

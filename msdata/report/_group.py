@@ -33,6 +33,7 @@ from msdata.report._pdf import (
 )
 from msdata.schema import (
     CORR_LAT_ACC_HEAD_ROLL,
+    EXPOSURE_MSI,
     LAT_FREQ_HZ,
     RMS_HEAD_ROLL_DEG,
     RMS_HEAD_ROLL_DEMEANED_DEG,
@@ -68,7 +69,12 @@ MOTION_COLUMNS: tuple[Column, ...] = (
 """The head-motion table of the group means (one row per condition × role)."""
 
 MSI_MEANING = {
-    "drive_peak": "the model over the whole drive from its first still sample, then the rest; its maximum",
+    "slalom_peak": "the model over the participant's slalom runs of the condition and role only (rest "
+    "outside the runs, each run Hann-weighted), then the rest; its maximum",
+    "slalom_end": "the model over the slalom runs only; at the exposure's last sample",
+    "exposure_peak": "the model over all the recordings of the condition and role chained in time, then "
+    "the rest; its maximum",
+    "exposure_end": "the model over all the recordings chained in time; at the last recorded sample",
     "run_peak": "the model over the run's window, then the rest; its maximum",
     "run_end": "the model over the run's window; at its last sample",
 }
@@ -190,7 +196,7 @@ def _blocks(o: Outputs) -> list[Block]:
         ),
     ]
     mt, q = o.msi_table(), o.msi_quantity
-    per = "drives" if q.startswith("drive") else "runs"
+    per = "exposures" if q in EXPOSURE_MSI else "runs"
     cols = [msi_column(q, p) for p in o.params if msi_column(q, p) in mt.columns]
     for col, p in zip(cols, o.params, strict=False):
         blocks.append(
@@ -302,23 +308,26 @@ def _intro_lines(o: Outputs) -> list[str]:
 
 
 def _drive_msi_text(o: Outputs, flow: TextFlow) -> None:
-    """The drive MSI means per condition × role (nothing without a drives table)."""
-    d = o.drives
-    if d is None or not len(d):
+    """The exposure MSI means per condition × role, over the exposures (the statistics' unit: one per
+    participant × condition × role; nothing without an exposures table)."""
+    e = o.exposures
+    if e is None or not len(e):
         return
-    dm = d.groupby(["condition", "role"]).mean(numeric_only=True).reset_index()
+    dm = e.groupby(["condition", "role"]).mean(numeric_only=True).reset_index()
+    n = e.groupby(["condition", "role"]).size().to_numpy()
     flow.add(
-        "Predicted MSI per drive [%], mean over drives",
+        "Predicted MSI per exposure [%], mean over the exposures (participant × condition × role)",
         [
-            "The 6-DOF SVC model over the whole drive, then the rest "
-            "(end = at the last sample, peak = maximum).",
+            f"n = {int(n.min())}–{int(n.max())} exposures per cell. Exposure MSI: the 6-DOF SVC model over "
+            "all the recordings of a participant in a condition and role, chained in time, then the rest; "
+            "slalom MSI: the same with the runs only (rest outside them). Peak = the maximum, with the rest.",
             *table_lines(
                 dm,
                 [
                     ("condition", "cond", 0),
                     ("role", "role", 0),
                     ("duration_s", "T[s]", 0),
-                    *msi_cols(o.params, ("drive_end", "drive_peak")),
+                    *msi_cols(o.params, ("exposure_peak", "slalom_peak")),
                 ],
                 keys=2,
             ),

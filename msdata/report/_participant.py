@@ -3,12 +3,14 @@
 Pages (all A4 portrait): the text (who, drives, metrics per run, drive and run MSI, means, the
 participant's own findings per code, provenance) flowing over as many pages as it needs, then one page
 of time series per condition (a row per run, up to four runs a page) and one page per two conditions
-with head roll vs a_y and the drive MSI time courses; when the participant rated MISC, one page with
+with head roll vs a_y and the MSI time courses of the exposures (the statistics' quantity); when the
+participant rated MISC, one page with
 the ratings against the predicted MISC (the published set, and the personal model after a fit).
 """
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from functools import partial
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, cast
@@ -46,6 +48,7 @@ from msdata.schema import (
     RMS_HEAD_ROLL_DEMEANED_DEG,
     RMS_LAT_ACC_M_S2,
     RMSE_MISC,
+    T_EXPOSURE_S,
     XCORR_LAG_S,
     misc_params,
     msi_column,
@@ -131,17 +134,43 @@ def _intro_lines(o: Outputs, participant: str, mine: pd.DataFrame) -> list[str]:
 
 
 def _drive_msi_text(o: Outputs, participant: str, flow: TextFlow) -> None:
-    """The drive MSI table of the participant's drives (nothing without a drives table)."""
+    """The exposure MSI table of the participant (one row per condition × role: all their recordings of
+    it chained in time), then the drive MSI of each recording."""
+    e = o.exposures
+    if e is not None and len(e):
+        em = e[e["participant"] == participant].sort_values(["condition", "role"])
+        flow.add(
+            "Predicted MSI per exposure (this participant in a condition and role) [%]",
+            [
+                "Exposure MSI: the 6-DOF SVC model over all the recordings of the condition and role, "
+                "chained "
+                "in time (rest between them), then the rest; slalom MSI: the same with the slalom runs only "
+                "(rest outside the runs; what the statistics compare by default). Peak = the maximum with "
+                "the rest. T = first sample to last, s.",
+                *table_lines(
+                    em,
+                    [
+                        ("condition", "cond", 0),
+                        ("role", "role", 0),
+                        ("drives", "recordings", 0),
+                        ("duration_s", "T[s]", 1),
+                        *msi_cols(o.params, ("exposure_peak", "slalom_peak")),
+                    ],
+                    keys=2,
+                ),
+            ],
+        )
     d = o.drives
     if d is None or not len(d):
         return
     dm = d[d["participant"] == participant].sort_values(["condition", "role", "drive"])
     rest = f"{float(dm['rest_s'].iloc[0]):g} s" if len(dm) else "the"
     flow.add(
-        "Predicted MSI per drive (6-DOF SVC model) [%]",
+        "Predicted MSI per drive (one recording; 6-DOF SVC model) [%]",
         [
-            f"The model over the whole drive from its first still sample, then {rest} of rest: end = at "
-            "the last sample, peak = the maximum over the drive and the rest. T = the model span, s.",
+            f"The model over the whole recording from its first sample with head data, then {rest} of rest: "
+            "end = at the last sample, peak = the maximum over the drive and the rest. "
+            "T = the model span, s.",
             *table_lines(
                 dm,
                 [
@@ -234,24 +263,39 @@ def _timeseries_pages(pdf: PdfPages, o: Outputs, participant: str, mine: pd.Data
 def _courses(
     o: Outputs, participant: str
 ) -> dict[tuple[str, str], list[tuple[str, Any, dict[str, tuple[float, float]]]]]:
-    """(condition, role) → [(drive, drive signals, {set: (peak %, peak time s)})] from the drives table."""
-    d = o.drives
+    """(condition, role) → [(exposure, exposure signals, {set: (peak %, peak time s)})] from the exposures
+    table: the course of the statistics' MSI (the slalom MSI by default, else the exposure MSI)."""
+    e = o.exposures
     out: dict[tuple[str, str], list[tuple[str, Any, dict[str, tuple[float, float]]]]] = {}
-    if d is None or not len(d):
+    if e is None or not len(e):
         return out
-    for r in (
-        d[d["participant"] == participant].sort_values(["condition", "role", "drive"]).to_dict("records")
-    ):
-        sig = o.drive_signals(str(r["drive"]), str(r["role"]))
+    kind = "slalom" if o.msi_quantity.startswith("slalom") else "exposure"
+    for r in e[e["participant"] == participant].sort_values(["condition", "role"]).to_dict("records"):
+        sig = o.exposure_signals(str(r["exposure"]))
         if sig is None or not len(sig):
             continue
+        peak, when = msi_column(f"{kind}_peak", "{}"), msi_column(f"{kind}_peak_time", "{}")
         peaks = {
-            p: (float(r[msi_column("drive_peak", p)]), float(r[msi_column("drive_peak_time", p)]))
-            for p in o.params
-            if msi_column("drive_peak", p) in r and msi_column("drive_peak_time", p) in r
+            p: (float(r[peak.format(p)]), float(r[when.format(p)])) for p in o.params if peak.format(p) in r
         }
-        out.setdefault((str(r["condition"]), str(r["role"])), []).append((str(r["drive"]), sig, peaks))
+        course = _course(sig, o.params, "slalom_signal" if kind == "slalom" else "signal")
+        out.setdefault((str(r["condition"]), str(r["role"])), []).append((str(r["exposure"]), course, peaks))
     return out
+
+
+def _course(sig: pd.DataFrame, params: Sequence[str], quantity: str) -> pd.DataFrame:
+    """An exposure's MSI course in the layout the course figure reads: ``t_s`` = the time since the
+    exposure's first sample, ``phase`` motion (recordings and gaps) / rest, ``msi_pct__<set>`` = the
+    course of ``quantity`` (the slalom or the exposure MSI)."""
+    import pandas as pd
+
+    cols = {
+        msi_column("signal", p): sig[msi_column(quantity, p)]
+        for p in params
+        if msi_column(quantity, p) in sig
+    }
+    phase = np.where(sig["phase"] == "rest", "rest", "motion")
+    return pd.DataFrame({"t_s": sig[T_EXPOSURE_S], "phase": phase, **cols})
 
 
 def _scatter_msi_axes(fig: Any, *, n: int, band: float, top: float) -> tuple[Any, Any]:
@@ -299,13 +343,30 @@ def _scatter_msi_pages(pdf: PdfPages, o: Outputs, participant: str, mine: pd.Dat
         caption(
             fig,
             top + 0.35 + band + 0.1,
-            f"Drive MSI: the 6-DOF SVC model over the whole drive from its first still sample, then "
-            f"the rest (car stopped, head still); dotted vertical line: the end of the motion; triangle: the "
-            f"peak (msi_drive_peak_pct__<set>, the drives table), which comes minutes after the motion. "
-            f"Drives: {_drive_names(courses, chunk)}. "
+            f"{_course_meaning(o)}; dotted vertical line: the end of the last recording; triangle: the "
+            f"peak ({_peak_column(o)}, "
+            "the exposures table), which comes minutes after the motion. "
+            f"Exposures: {_drive_names(courses, chunk)}. "
             f"Line style per parameter set: {styles}. All MSI panels share the y scale.",
         )
         _save(pdf, fig)
+
+
+def _peak_column(o: Outputs) -> str:
+    kind = "slalom" if o.msi_quantity.startswith("slalom") else "exposure"
+    return msi_column(f"{kind}_peak", "<set>")
+
+
+def _course_meaning(o: Outputs) -> str:
+    if o.msi_quantity.startswith("slalom"):
+        return (
+            "Slalom MSI: the 6-DOF SVC model over the participant's slalom runs of the condition and role "
+            "only (each run Hann-weighted, rest between the runs and recordings), then the rest"
+        )
+    return (
+        "Exposure MSI: the 6-DOF SVC model over all the participant's recordings of the condition and "
+        "role, chained in time (rest between recordings), then the rest (car stopped, head still)"
+    )
 
 
 def _drive_names(courses: dict[tuple[str, str], list[Any]], conds: list[str]) -> str:

@@ -15,7 +15,15 @@ import numpy as np
 from msdata.errors import ParameterError, describe
 from msdata.fileio import atomic_path
 from msdata.report._layout import CHARS_PER_LINE
-from msdata.schema import MSI_COLUMNS, RMS_HEAD_ROLL_DEMEANED_DEG, OutputLayout, msi_column, msi_params
+from msdata.schema import (
+    EXPOSURE_MSI,
+    MSI_COLUMNS,
+    RMS_HEAD_ROLL_DEMEANED_DEG,
+    STATISTIC_MSI_ALIASES,
+    OutputLayout,
+    msi_column,
+    msi_params,
+)
 
 if TYPE_CHECKING:
     import pandas as pd
@@ -66,6 +74,8 @@ class Outputs:
     ratings: pd.DataFrame | None = None
     misc_fits: pd.DataFrame | None = None
     misc_courses: pd.DataFrame | None = None
+    exposures: pd.DataFrame | None = None
+    exposure_signals_data: dict[str, pd.DataFrame] | None = None
 
     @property
     def params(self) -> list[str]:
@@ -74,8 +84,9 @@ class Outputs:
 
     @property
     def msi_quantity(self) -> str:
-        """The MSI quantity the statistics use (``drive_peak`` unless the run chose another)."""
-        return str(self.provenance.get("configuration", {}).get("msi_quantity", "drive_peak"))
+        """The MSI quantity the statistics use (``slalom_peak`` unless the run chose another)."""
+        q = str(self.provenance.get("configuration", {}).get("msi_quantity", "slalom_peak"))
+        return STATISTIC_MSI_ALIASES.get(q, q)
 
     @property
     def head_roll_column(self) -> str:
@@ -86,10 +97,19 @@ class Outputs:
         return HEAD_ROLL_COLUMNS.get(str(rms), RMS_HEAD_ROLL_DEMEANED_DEG)
 
     def msi_table(self) -> pd.DataFrame:
-        """The table holding the statistics' MSI quantity (drives or metrics)."""
-        if self.msi_quantity.startswith("drive"):
-            return self.drives if self.drives is not None else self.metrics.iloc[0:0]
+        """The table holding the statistics' MSI quantity (exposures or metrics)."""
+        if self.msi_quantity in EXPOSURE_MSI:
+            return self.exposures if self.exposures is not None else self.metrics.iloc[0:0]
         return self.metrics
+
+    def exposure_signals(self, exposure: str) -> pd.DataFrame | None:
+        """An exposure's signals table (the chained input and outputs, with the rest), or ``None``."""
+        import pandas as pd
+
+        if self.exposure_signals_data is not None:
+            return self.exposure_signals_data.get(exposure)
+        path = OutputLayout(self.out_dir).exposure_signals(exposure)
+        return pd.read_parquet(path) if path.is_file() else None
 
     def signals(self, drive: str, run: int, role: str) -> pd.DataFrame | None:
         """A run's signals table, or ``None``."""
@@ -154,6 +174,7 @@ def load_outputs(out_dir: str | Path) -> Outputs:
         alignment=_read_csv(layout.table("alignment")),
         provenance=json.loads(layout.provenance.read_text(encoding="utf-8")),
         drives=pd.read_parquet(drives_path) if drives_path.is_file() else None,
+        exposures=optional(layout.table("exposures", ".parquet")),
         ratings=optional(layout.table("ratings", ".parquet")),
         misc_fits=optional(layout.table("misc_fits", ".parquet")),
         misc_courses=optional(layout.misc_courses),
@@ -294,6 +315,10 @@ def msi_cols(params: Sequence[str], quantities: Sequence[str]) -> list[Column]:
         "run_peak": "run peak",
         "drive_end": "drive end",
         "drive_peak": "drive peak",
+        "exposure_end": "exposure end",
+        "exposure_peak": "exposure peak",
+        "slalom_end": "slalom end",
+        "slalom_peak": "slalom peak",
     }
     return [(msi_column(q, p), f"{names[q]} {p}", -4) for p in params for q in quantities]
 
@@ -416,12 +441,12 @@ def durations_text(o: Outputs) -> str:
     if len(m) and "duration_s" in m:
         runs = m.drop_duplicates(["drive", "run"]).groupby("condition")["duration_s"].mean()
         parts.append("runs last " + ", ".join(f"{c} {v:.1f} s" for c, v in runs.items()) + " on average")
-    d = o.drives
-    if o.msi_quantity.startswith("drive") and d is not None and len(d) and "duration_s" in d:
-        dd = d.drop_duplicates("drive").groupby("condition")["duration_s"].mean()
-        rest = float(d["rest_s"].iloc[0]) if "rest_s" in d else float("nan")
+    e = o.exposures
+    if o.msi_quantity in EXPOSURE_MSI and e is not None and len(e) and "duration_s" in e:
+        dd = e.groupby("condition")["duration_s"].mean()
+        rest = float(e["rest_s"].iloc[0]) if "rest_s" in e else float("nan")
         parts.append(
-            "drives (model span) "
+            "exposures (all recordings of a participant in a condition and role) "
             + ", ".join(f"{c} {v:.0f} s" for c, v in dd.items())
             + f", then {rest:g} s of rest"
         )

@@ -34,6 +34,7 @@ encoding; chunk compression uses zstd / bz2 whose output is fixed for a given li
 
 from __future__ import annotations
 
+import itertools
 import json
 import math
 import os
@@ -56,6 +57,7 @@ from msdata.simulate.vehicle import SEDAN, simulate_slalom, slalom_amplitude_m
 if TYPE_CHECKING:
     from scipy.spatial.transform import Rotation
 
+    from msdata.pipeline.exposures import Recording
     from msdata.stream import Stream
 
 __all__ = [
@@ -673,6 +675,7 @@ class _Session:
     files: list[str] = field(default_factory=list)
     truth_drives: dict[str, Any] = field(default_factory=dict)
     manifest_drives: list[str] = field(default_factory=list)
+    recorded: dict[str, _Recorded] = field(default_factory=dict)  # drive id → the drive, in time order
 
     def pairings(self) -> list[tuple[str, str]]:
         """(driver, passenger) per pairing: P_i drives P_(i+1), the last drives the first."""
@@ -698,7 +701,7 @@ class _DrivePlan:
         return (("driver", self.driver), ("passenger", self.passenger))
 
 
-@dataclass(frozen=True)
+@dataclass
 class _Recorded:
     """A drive simulated and written: its plan, truth, folder (relative) and files, and the drive on the
     vehicle timeline (seconds since the first sample of the vehicle stream as msdata reads it): the
@@ -713,6 +716,20 @@ class _Recorded:
     sigs: dict[str, TruthSignals]
     windows: list[dict[str, Any]]
     stills: list[dict[str, float]]
+    vehicle_end_s: float = math.nan  # the vehicle stream's last sample, vehicle timeline
+    laptop_start_s: float = math.nan  # the laptop clock at the drive's true time 0
+    laptop_scale: float = 1.0  # laptop seconds per true second
+    after: str | None = None  # the drive recorded just before in the same exposure cell
+    gap_before_s: float | None = None  # laptop time from its vehicle's last sample to this one's first
+
+    def laptop_time(self, T: float) -> float:
+        """The laptop clock at true time ``T`` of this drive (one clock for the whole session)."""
+        return self.laptop_start_s + self.laptop_scale * T
+
+    def vehicle_true_time(self, t_v: float) -> float:
+        """True time of a vehicle-timeline instant."""
+        sig = self.sigs["driver"]
+        return (t_v - sig.vehicle_offset_s) / sig.vehicle_scale
 
 
 def _start_session(
@@ -789,6 +806,7 @@ def _recording_groups(d: SampleDesign, pairing: int, condition: str) -> list[tup
 def _make_drive(s: _Session, plan: _DrivePlan) -> None:
     """Simulate and write one drive, its true metrics and ratings; its truth.json and manifest entries."""
     rec = _record_drive(s, plan)
+    _link_previous(s, rec)
     run_truth, drive_truth = _truth_metrics(
         rec.dr,
         rec.heads,
@@ -818,6 +836,7 @@ def _record_drive(s: _Session, plan: _DrivePlan) -> _Recorded:
         for role, who in plan.occupants()
     }
     rel = Path("raw") / plan.drive_id
+    laptop_start = s.t_laptop
     (s.out / rel).mkdir(parents=True, exist_ok=True)
     info = _write_drive(
         s.out, rel, fmt=plan.fmt, d=s.d, dr=dr, heads=heads, rng=s.rng, rig=s.rig,
@@ -825,7 +844,30 @@ def _record_drive(s: _Session, plan: _DrivePlan) -> _Recorded:
     )  # fmt: skip
     s.t_laptop += float(dr.t[-1]) + float(s.rng.uniform(60.0, 240.0))
     s.files.extend(info.files)
-    return _on_vehicle_timeline(s.out, plan, dr, heads, rel, info)
+    rec = _on_vehicle_timeline(s.out, plan, dr, heads, rel, info)
+    rec.laptop_start_s, rec.laptop_scale = laptop_start, 1.0 + 1e-6 * s.laptop_drift_ppm
+    s.recorded[plan.drive_id] = rec
+    return rec
+
+
+def _link_previous(s: _Session, rec: _Recorded) -> None:
+    """A drive that continues the exposure of the drive before it (same condition and occupants) and
+    has, or follows, a recording without a wall clock (an Xsens export on its own clock) gets the
+    manifest's ``after`` and ``gap_before_s``: the laptop time from that drive's last vehicle sample to
+    this one's first."""
+    earlier = [r for r in s.recorded.values() if r is not rec and _cell(r.plan) == _cell(rec.plan)]
+    if not earlier:
+        return
+    prev = earlier[-1]
+    if prev.plan.fmt != "text" and rec.plan.fmt != "text":
+        return
+    last = prev.laptop_time(prev.vehicle_true_time(prev.vehicle_end_s))
+    first = rec.laptop_time(rec.vehicle_true_time(0.0))
+    rec.after, rec.gap_before_s = prev.plan.drive_id, first - last
+
+
+def _cell(plan: _DrivePlan) -> tuple[str, str, str]:
+    return plan.condition, plan.driver, plan.passenger
 
 
 def _on_vehicle_timeline(
@@ -851,7 +893,8 @@ def _on_vehicle_timeline(
         {"run": r["run"], "start_s": float(tv(r["T_start"])), "end_s": float(tv(r["T_end"]))} for r in dr.runs
     ]
     stills = [{"start_s": float(tv(a)), "end_s": float(tv(b))} for a, b in dr.stills]
-    return _Recorded(plan, dr, heads, rel, info, vstream.epoch_ns, sigs, windows, stills)
+    end = float(vstream.t[-1] - vstream.t[0])
+    return _Recorded(plan, dr, heads, rel, info, vstream.epoch_ns, sigs, windows, stills, end)
 
 
 def _write_ratings(s: _Session, rec: _Recorded, span: tuple[float, float]) -> dict[str, Any]:
@@ -975,7 +1018,59 @@ def _session_truth(s: _Session) -> dict[str, Any]:
             "gyr_bias_rad_s": rig.gyr_bias.tolist(),
         },
         "drives": s.truth_drives,
+        "exposures": _truth_exposures(s),
     }
+
+
+def _truth_recording(rec: _Recorded, role: str) -> Recording:
+    """One drive × role of the truth as a part of an exposure: the truth signals' model input on the
+    vehicle timeline, the true run windows."""
+    from msdata.pipeline.exposures import Recording
+
+    sig = rec.sigs[role]
+    inp = truth_inputs(sig)
+    return Recording(
+        drive=rec.plan.drive_id,
+        t=sig.t_vehicle_s,
+        omega=inp["omega"],
+        f=inp["f"],
+        g=inp["g"],
+        valid=np.ones(sig.t_s.size, dtype=bool),
+        windows=tuple((w["start_s"], w["end_s"]) for w in rec.windows),
+        epoch_ns=rec.epoch_ns,
+        gravity_m_s2=sig.gravity_m_s2,
+    )
+
+
+def _truth_exposures(s: _Session) -> dict[str, Any]:
+    """The true exposures: per participant × condition × role, the drives in time order, the true gaps
+    between them (laptop clock, last truth sample to the next first one) and the exposure and slalom MSI
+    of every truth set from the generator's own head inputs (:func:`msdata.pipeline.chain_exposure`,
+    the analysis' definitions)."""
+    from msdata.pipeline.exposures import chain_exposure
+    from msdata.pipeline.options import DriveOptions
+    from msdata.schema import EXPOSURE_MSI_QUANTITIES, exposure_id, msi_column
+
+    opts = DriveOptions(params=TRUTH_PARAMS, rate_hz=TRUTH_RATE_HZ, msi_rest_s=TRUTH_REST_S)
+    cells: dict[str, list[tuple[_Recorded, str]]] = {}
+    for rec in s.recorded.values():
+        for role, who in rec.plan.occupants():
+            cells.setdefault(exposure_id(who, rec.plan.condition, role), []).append((rec, role))
+    out: dict[str, Any] = {}
+    for eid, parts in sorted(cells.items()):
+        recs = [_truth_recording(r, role) for r, role in parts]
+        gaps = [
+            b.laptop_time(float(b.sigs[rb].t_s[0])) - a.laptop_time(float(a.sigs[ra].t_s[-1]))
+            for (a, ra), (b, rb) in itertools.pairwise(parts)
+        ]
+        values, _ = chain_exposure(recs, gaps, opts)
+        keep = [msi_column(q, p) for p in TRUTH_PARAMS for q in EXPOSURE_MSI_QUANTITIES]
+        out[eid] = {
+            "drives": [r.plan.drive_id for r, _ in parts],
+            "gaps_s": gaps,
+            **{k: values[k] for k in keep},
+        }
+    return out
 
 
 # ================================================================================ writing a drive
@@ -1515,14 +1610,14 @@ def truth_run_metrics(
 
 
 def truth_drive_metrics(sig: TruthSignals, inputs: Mapping[str, FloatArray] | None = None) -> dict[str, Any]:
-    """The drive MSI from the truth signals: the model run continuously from the start of the first still
-    period to the last sample, then TRUTH_REST_S at rest; also the resting head posture (mean head roll,
-    earth and relative to the vehicle, over the still periods' samples)."""
+    """The drive MSI from the truth signals: the model run continuously from the first sample to the
+    last, then TRUTH_REST_S at rest; also the resting head posture (mean head roll, earth and relative
+    to the vehicle, over the still periods' samples)."""
     from msdata.schema import msi_column
 
     inp = truth_inputs(sig) if inputs is None else inputs
     t = sig.t_s
-    i0 = int(np.searchsorted(t, sig.stills[0][0], side="left")) if sig.stills else 0
+    i0 = 0
     sel = slice(i0, t.size)
     still = np.zeros(t.size, dtype=bool)
     for a, b in sig.stills:
@@ -1680,6 +1775,9 @@ def _drive_table(rec: _Recorded, ratings: str | None) -> list[str]:
     ]
     if ratings is not None:
         lines.append(f"ratings = {_toml_str(ratings)}")
+    if rec.after is not None and rec.gap_before_s is not None:
+        lines.append(f"after = {_toml_str(rec.after)}")
+        lines.append(f"gap_before_s = {_toml_float(rec.gap_before_s)}")
     if plan.fmt != "text":
         note = f"recorded with the ROS logger ({plan.fmt}); head accelerometers on their own loggers"
         lines.append(f"notes = {_toml_str(note)}")

@@ -15,6 +15,7 @@ import numpy as np
 import pandas as pd
 
 from msdata.errors import DataQualityError, Finding, ParameterError, describe
+from msdata.schema import EXPOSURE_MSI
 from msdata.stats._signed_rank import WILCOXON_COLUMNS, wilcoxon_test
 from msdata.stats._text import format_result
 
@@ -64,7 +65,7 @@ def msi_column(params: str, msi: MsiQuantity = "end") -> str:
     from msdata.schema import msi_column as column
 
     quantity = _MSI_ALIASES.get(msi, msi)
-    if quantity not in ("run_end", "run_peak", "drive_end", "drive_peak"):
+    if quantity not in ("run_end", "run_peak", "drive_end", "drive_peak", *EXPOSURE_MSI):
         raise ParameterError(
             describe(
                 "unknown MSI quantity",

@@ -17,6 +17,7 @@ from msdata.errors import DataQualityError, Finding, ParameterError, describe
 from msdata.schema import (
     CORR_LAT_ACC_HEAD_ROLL,
     CORRELATION_BY_ROLE,
+    EXPOSURE_MSI,
     FAMILIES,
     HEAD_ROLL_BY_CONDITION,
     HEAD_ROLL_BY_ROLE,
@@ -26,6 +27,7 @@ from msdata.schema import (
     RMS_HEAD_ROLL_DEG,
     RMS_HEAD_ROLL_DEMEANED_DEG,
     STATISTIC_MSI,
+    STATISTIC_MSI_ALIASES,
     msi_params,
 )
 from msdata.stats._compare import (
@@ -104,7 +106,7 @@ def _conditions(table: pd.DataFrame) -> list[str]:
 
 def _msi_table(metrics: pd.DataFrame, drives: pd.DataFrame | None, quantity: str) -> pd.DataFrame | None:
     """The table holding MSI ``quantity`` (drives for the drive quantities), ``None`` when absent."""
-    q = {"end": "run_end", "peak": "run_peak"}.get(quantity, quantity)
+    q = {"end": "run_end", "peak": "run_peak", **STATISTIC_MSI_ALIASES}.get(quantity, quantity)
     if q not in STATISTIC_MSI:
         raise ParameterError(
             describe(
@@ -114,7 +116,7 @@ def _msi_table(metrics: pd.DataFrame, drives: pd.DataFrame | None, quantity: str
                 found=repr(quantity),
             )
         )
-    table = drives if q.startswith("drive") else metrics
+    table = drives if q in EXPOSURE_MSI else metrics
     return table if table is not None and len(table) else None
 
 

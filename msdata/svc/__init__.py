@@ -18,6 +18,7 @@ from __future__ import annotations
 from msdata.svc.exposure import Exposure, simulate_exposure
 from msdata.svc.exposures import ExposureStimuli, make_exposure_stimuli, predict_exposures
 from msdata.svc.fit import FitResult, fit
+from msdata.svc.gravity import transport_gravity
 from msdata.svc.model import METHODS, SVCResult, resample_input, simulate
 from msdata.svc.params import (
     DEFAULT_PARAMS,
@@ -50,4 +51,5 @@ __all__ = [
     "resample_input",
     "simulate",
     "simulate_exposure",
+    "transport_gravity",
 ]

@@ -424,7 +424,8 @@ def test_drive_that_starts_moving(tmp_path: Path) -> None:
     res = analyse_drive(load_session(tmp_path), "d1")
     moving = [f for f in res.findings if f.code == "drive_started_moving"]
     assert len(moving) == 1 and moving[0].severity == "warning"
-    assert "10.0 m/s (36 km/h)" in moving[0].message and "stopped at 93.9 s" in moving[0].message  # 104 s − 10 s
+    assert "10.0 m/s (36 km/h)" in moving[0].message
+    assert "stopped at 93.9 s" in moving[0].message  # 104 s on the drive's clock, 10 s cut off
     row = res.drives.iloc[0]
     assert row.started_moving and row.start_s == pytest.approx(0.0, abs=1e-9)
     assert row.end_s == pytest.approx(D.t[sel][-1] - D.t[sel][0], abs=0.011)

@@ -10,7 +10,9 @@ roll w.r.t. the earth vertical, φ > 0 = right side down; ``docs/session.md`` §
 - :func:`pearson` r(a_y, φ_h): > 0 the head rolls outward with the centrifugal direction (a passive
   passenger), < 0 it tilts into the curve (drivers); NaN when either series is constant;
 - :func:`lagged_xcorr`: the lag L (|L| ≤ max) maximising |r(a_y(t), φ_h(t + L))|, > 0 = head after
-  vehicle, and r there (sign kept);
+  vehicle, and r there (sign kept); the pipeline's default range is :func:`quarter_period_lag_s` of the
+  run's dominant lateral frequency (one lobe of a periodic r(L)), and :func:`xcorr_lobes` with
+  :func:`ambiguous_lobes` tell when two lobes of opposite sign are nearly equal;
 - ``rms_lat_acc_m_s2`` = √(mean a_y²); ``msdv_*`` = ISO 2631-1 MSDV (W_f) of a_y and a_z
   (:mod:`msdata.sickness`; lateral MSDV is not standard ISO usage).
 """
@@ -18,6 +20,8 @@ roll w.r.t. the earth vertical, φ > 0 = right side down; ``docs/session.md`` §
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
+from typing import Final
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -40,6 +44,10 @@ from msdata.schema import (
 )
 
 __all__ = [
+    "LOBE_TOLERANCE",
+    "XCORR_FIXED_LAG_S",
+    "XcorrLobe",
+    "ambiguous_lobes",
     "circular_mean_deg",
     "fill_nan",
     "head_roll_metrics",
@@ -47,11 +55,20 @@ __all__ = [
     "lagged_xcorr",
     "msdv_of",
     "pearson",
+    "quarter_period_lag_s",
     "rms",
     "vehicle_run_metrics",
+    "xcorr_lobes",
 ]
 
 FloatArray = NDArray[np.float64]
+
+XCORR_FIXED_LAG_S: Final = 1.0
+"""The fixed lag range of the head-roll vs a_y cross-correlation, s: the cap of the quarter-period range,
+its fallback when the dominant frequency is undefined, and the range the lobes are compared over."""
+
+LOBE_TOLERANCE: Final = 0.05
+"""Two lobes of opposite sign whose |r| differ by at most this are nearly equal (:func:`ambiguous_lobes`)."""
 
 
 def rms(x: ArrayLike, *, remove_mean: bool = False) -> float:
@@ -108,12 +125,28 @@ def pearson(x: ArrayLike, y: ArrayLike) -> float:
     return float(np.clip(float(a @ b) / den, -1.0, 1.0))
 
 
-def lagged_xcorr(x: ArrayLike, y: ArrayLike, fs_hz: float, *, max_lag_s: float = 1.0) -> tuple[float, float]:
+def lagged_xcorr(
+    x: ArrayLike, y: ArrayLike, fs_hz: float, *, max_lag_s: float = 1.0, lobes_only: bool = False
+) -> tuple[float, float]:
     """Lag maximising |r(x(t), y(t + L))| within ±``max_lag_s`` and the correlation there.
 
-    Exact Pearson r on the overlapping finite pairs of each lag (:func:`msdata.align.normalized_xcorr`),
-    peak refined by parabolic interpolation of |r|. A positive lag means ``y`` follows ``x``. NaN, NaN
-    when either series is constant.
+    Exact Pearson r on the overlapping finite pairs of each lag (:func:`msdata.align.normalized_xcorr`)
+    at every whole sample lag |L| ≤ ``max_lag_s``, peak refined by parabolic interpolation of |r|. A
+    positive lag means ``y`` follows ``x``. NaN, NaN when either series is constant.
+
+    Parameters
+    ----------
+    x, y
+        Samples on one uniform grid (NaN: missing).
+    fs_hz
+        Sample rate, Hz.
+    max_lag_s
+        Search range, s.
+    lobes_only
+        Take the strongest lobe inside the range (:func:`xcorr_lobes`: a maximum of |r| not on the
+        range's edge), the edge only when there is none. Without it the largest |r| may sit on the edge
+        while |r| still rises toward a lobe beyond it: with a quarter-period range (one lobe of a
+        periodic r(L)) the flank of the neighbouring lobe, of the opposite sign, half a period away.
 
     Returns
     -------
@@ -128,14 +161,128 @@ def lagged_xcorr(x: ArrayLike, y: ArrayLike, fs_hz: float, *, max_lag_s: float =
     >>> round(lag, 2), round(r, 3)
     (0.25, 1.0)
     """
-    from msdata.align import correlation_peak, normalized_xcorr
+    from msdata.align import correlation_peak
 
-    if is_constant(x) or is_constant(y):
+    xc = _xcorr(x, y, fs_hz, max_lag_s)
+    if xc is None:
         return float("nan"), float("nan")
-    max_lag = max(1, math.ceil(max_lag_s * fs_hz))
-    lags, r = normalized_xcorr(x, y, max_lag)
+    lags, r = xc
+    if lobes_only:
+        lobes = _lobes(lags, r, fs_hz)
+        if lobes:
+            return lobes[0].lag_s, lobes[0].r
     lag, peak = correlation_peak(lags, r, absolute=True)
     return lag / fs_hz, peak
+
+
+def _xcorr(
+    x: ArrayLike, y: ArrayLike, fs_hz: float, max_lag_s: float
+) -> tuple[NDArray[np.int64], FloatArray] | None:
+    """Lags (samples, |L| ≤ ``max_lag_s``, at least one) and r at each; ``None`` for a constant series."""
+    from msdata.align import normalized_xcorr
+
+    if is_constant(x) or is_constant(y):
+        return None
+    max_lag = max(1, math.floor(max_lag_s * fs_hz + 1e-6))  # within the range (1e-6: rounding of the product)
+    return normalized_xcorr(x, y, max_lag)
+
+
+def quarter_period_lag_s(freq_hz: float, *, max_lag_s: float = XCORR_FIXED_LAG_S) -> float:
+    """The lag range that holds one lobe of a periodic cross-correlation: a quarter of the period,
+    1 / (4 f), s, capped at ``max_lag_s``; ``max_lag_s`` when ``freq_hz`` is NaN or not positive.
+
+    For a_y = sin(2π f t) and a head roll lagging by L₀, r(L) = cos(2π f (L − L₀)): its lobes (|r| = 1)
+    are half a period apart with alternating sign, so within ±T/4 there is exactly one (the
+    representative of L₀ with |L| ≤ T/4).
+
+    Parameters
+    ----------
+    freq_hz
+        The dominant frequency of a_y (``lat_freq_hz``), Hz.
+    max_lag_s
+        The cap and the fallback, s.
+
+    >>> round(quarter_period_lag_s(0.37), 4), quarter_period_lag_s(0.2), quarter_period_lag_s(float("nan"))
+    (0.6757, 1.0, 1.0)
+    """
+    if not (math.isfinite(freq_hz) and freq_hz > 0):
+        return float(max_lag_s)
+    return float(min(0.25 / freq_hz, max_lag_s))
+
+
+@dataclass(frozen=True)
+class XcorrLobe:
+    """One lobe of r(L) = r(x(t), y(t + L)): a local maximum of |r|.
+
+    Attributes
+    ----------
+    lag_s
+        Lag of the maximum of |r|, s (parabolic refinement; > 0: ``y`` follows ``x``).
+    r
+        Pearson r at the best integer lag (sign kept).
+    """
+
+    lag_s: float
+    r: float
+
+
+def xcorr_lobes(
+    x: ArrayLike, y: ArrayLike, fs_hz: float, *, max_lag_s: float = XCORR_FIXED_LAG_S
+) -> list[XcorrLobe]:
+    """The lobes of r(x(t), y(t + L)) within ±``max_lag_s``, strongest |r| first.
+
+    A lobe is an integer lag strictly inside the range where |r| is at least its neighbours' and above
+    one of them (a maximum at the edge of the range is not a lobe: its peak may lie beyond). Lags and r
+    as :func:`lagged_xcorr` (exact Pearson r per lag, parabolic refinement of |r|). Empty when either
+    series is constant.
+
+    Examples
+    --------
+    >>> t = np.arange(0, 60, 0.01)
+    >>> x = np.sin(2 * np.pi * 0.37 * t)
+    >>> lobes = xcorr_lobes(x, np.sin(2 * np.pi * 0.37 * (t - 0.5)), 100.0)
+    >>> [(round(b.lag_s, 2), round(b.r, 3)) for b in lobes]
+    [(0.5, 1.0), (-0.85, -1.0)]
+    """
+    xc = _xcorr(x, y, fs_hz, max_lag_s)
+    return [] if xc is None else _lobes(*xc, fs_hz)
+
+
+def _lobes(lags: NDArray[np.int64], r: FloatArray, fs_hz: float) -> list[XcorrLobe]:
+    """The interior local maxima of |r| (≥ both neighbours, > one), refined as
+    :func:`msdata.align.correlation_peak`, strongest first (ties: the earlier lag)."""
+    score = np.abs(r)
+    a, b, c = score[:-2], score[1:-1], score[2:]
+    with np.errstate(invalid="ignore"):
+        peak = (b >= a) & (b >= c) & (b > np.minimum(a, c))  # NaN compares False
+    out = []
+    for k in np.flatnonzero(peak) + 1:
+        a_, b_, c_ = score[k - 1], score[k], score[k + 1]
+        den = a_ - 2 * b_ + c_
+        frac = float(np.clip(0.5 * (a_ - c_) / den, -0.5, 0.5)) if den < 0 else 0.0
+        out.append(XcorrLobe((float(lags[k]) + frac) / fs_hz, float(r[k])))
+    return sorted(out, key=lambda lobe: -abs(lobe.r))
+
+
+def ambiguous_lobes(
+    lobes: list[XcorrLobe], *, tolerance: float = LOBE_TOLERANCE
+) -> tuple[XcorrLobe, XcorrLobe] | None:
+    """The strongest positive and the strongest negative lobe, strongest first, when their |r| differ by
+    at most ``tolerance``; ``None`` when they do not, or when there are not lobes of both signs.
+
+    For a periodic slalom the two are the same response read half a period apart (r(L) repeats with
+    alternating sign): which one maximises |r| is then decided by the run's edges and noise.
+
+    >>> ambiguous_lobes([XcorrLobe(0.57, -0.906), XcorrLobe(-0.74, 0.904)])
+    (XcorrLobe(lag_s=0.57, r=-0.906), XcorrLobe(lag_s=-0.74, r=0.904))
+    >>> ambiguous_lobes([XcorrLobe(0.3, 0.95), XcorrLobe(-1.0, -0.7)]) is None
+    True
+    """
+    pos = max((b for b in lobes if b.r > 0), key=lambda b: b.r, default=None)
+    neg = min((b for b in lobes if b.r < 0), key=lambda b: b.r, default=None)
+    if pos is None or neg is None or abs(abs(pos.r) - abs(neg.r)) > tolerance:
+        return None
+    return (pos, neg) if pos.r >= -neg.r else (neg, pos)
 
 
 def fill_nan(a: ArrayLike) -> FloatArray:
@@ -179,7 +326,13 @@ def circular_mean_deg(x_rad: ArrayLike) -> float:
 
 
 def head_roll_metrics(
-    a_y: ArrayLike, roll_rad: ArrayLike, roll_rel_rad: ArrayLike, fs_hz: float, *, max_lag_s: float = 1.0
+    a_y: ArrayLike,
+    roll_rad: ArrayLike,
+    roll_rel_rad: ArrayLike,
+    fs_hz: float,
+    *,
+    max_lag_s: float = 1.0,
+    lobes_only: bool = False,
 ) -> dict[str, float]:
     """The head-roll columns of one run × role (see the module notes), degrees and dimensionless.
 
@@ -191,12 +344,13 @@ def head_roll_metrics(
         Head roll w.r.t. the earth vertical and relative to the vehicle, rad (> 0 right side down).
     fs_hz
         Sample rate, Hz.
-    max_lag_s
-        Lag search range of :func:`lagged_xcorr`, s.
+    max_lag_s, lobes_only
+        Lag search range of :func:`lagged_xcorr`, s, and whether it takes the strongest lobe inside
+        it (the pipeline's quarter-period range) or the largest |r|, edges included (a fixed range).
     """
     roll = np.asarray(roll_rad, dtype=np.float64)
     rel = np.asarray(roll_rel_rad, dtype=np.float64)
-    lag, peak = lagged_xcorr(a_y, roll, fs_hz, max_lag_s=max_lag_s)
+    lag, peak = lagged_xcorr(a_y, roll, fs_hz, max_lag_s=max_lag_s, lobes_only=lobes_only)
     return {
         RMS_HEAD_ROLL_DEG: math.degrees(rms(roll)),
         RMS_HEAD_ROLL_DEMEANED_DEG: math.degrees(rms(roll, remove_mean=True)),

@@ -24,7 +24,7 @@ import tomllib
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import TYPE_CHECKING, Any, Literal
+from typing import TYPE_CHECKING, Any, Final, Literal
 
 import numpy as np
 
@@ -44,6 +44,7 @@ __all__ = [
     "ROLES",
     "SENSOR_KINDS",
     "WINDOW_ORIGINS",
+    "XCORR_QUARTER_PERIOD",
     "AnalysisDefaults",
     "ClockSpec",
     "DriveSpec",
@@ -78,6 +79,11 @@ head mounting of the session is estimated from still periods, ``"absolute"`` oth
 
 MSI_QUANTITIES = ("drive_peak", "run_peak", "run_end")
 """``[analysis] msi_quantity``: the MSI the statistics and figures use."""
+
+XCORR_QUARTER_PERIOD: Final = "quarter_period"
+"""``[analysis] xcorr_max_lag_s`` default: the head-roll vs a_y lag is searched within ± a quarter of the
+run's dominant period (capped at 1 s; 1 s when the dominant frequency is undefined). A number instead
+is a fixed range, s."""
 
 FIT_MISC_BY = ("participant", "role")
 """``[analysis] fit_misc_by``: one personal MISC model per participant (over all their drives), or one per
@@ -431,7 +437,7 @@ class AnalysisDefaults:
     gia_source: Literal["vehicle", "head_acc"] = "vehicle"
     head_roll_rms: Literal["auto", "absolute", "demeaned"] = "auto"
     msi_quantity: Literal["drive_peak", "run_peak", "run_end"] = "drive_peak"
-    xcorr_max_lag_s: float = 1.0
+    xcorr_max_lag_s: float | Literal["quarter_period"] = XCORR_QUARTER_PERIOD
     heading_window_s: float = 30.0
     msi_rest_s: float = 1500.0
     misc_params: tuple[str, ...] | None = None
@@ -1071,15 +1077,30 @@ def _parse_analysis(ck: _Checker, raw: Any) -> AnalysisDefaults:
         gia_source=ck.choice(raw, "gia_source", w, ["vehicle", "head_acc"], d.gia_source),
         head_roll_rms=ck.choice(raw, "head_roll_rms", w, list(HEAD_ROLL_RMS), d.head_roll_rms),
         msi_quantity=ck.choice(raw, "msi_quantity", w, list(MSI_QUANTITIES), d.msi_quantity),
-        xcorr_max_lag_s=float(
-            ck.number(raw, "xcorr_max_lag_s", w, d.xcorr_max_lag_s, positive=True) or d.xcorr_max_lag_s
-        ),
+        xcorr_max_lag_s=_parse_xcorr_max_lag(ck, raw, w),
         heading_window_s=float(
             ck.number(raw, "heading_window_s", w, d.heading_window_s, positive=True) or d.heading_window_s
         ),
         msi_rest_s=float(_or(ck.number(raw, "msi_rest_s", w, d.msi_rest_s, nonneg=True), d.msi_rest_s)),
         **_parse_misc_analysis(ck, raw, w),
     )
+
+
+def _parse_xcorr_max_lag(ck: _Checker, raw: Mapping[str, Any], w: str) -> float | Literal["quarter_period"]:
+    """``xcorr_max_lag_s``: ``"quarter_period"`` (the default) or a positive finite number of seconds."""
+    val = raw.get("xcorr_max_lag_s", XCORR_QUARTER_PERIOD)
+    if val == XCORR_QUARTER_PERIOD:
+        return XCORR_QUARTER_PERIOD
+    number = isinstance(val, int | float) and not isinstance(val, bool)
+    if number and math.isfinite(val) and val > 0:
+        return float(val)
+    hint = _hint(val, [XCORR_QUARTER_PERIOD]) if isinstance(val, str) else ""
+    ck.add(
+        w,
+        f"key 'xcorr_max_lag_s': expected {XCORR_QUARTER_PERIOD!r} or a positive number of seconds, "
+        f"found {_show(val)}{hint}",
+    )
+    return XCORR_QUARTER_PERIOD
 
 
 def _names_list(ck: _Checker, raw: Mapping[str, Any], key: str, where: str) -> tuple[str, ...] | None:

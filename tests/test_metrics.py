@@ -11,13 +11,17 @@ from hypothesis import strategies as st
 from scipy.stats import pearsonr
 
 from msdata.metrics import (
+    XcorrLobe,
+    ambiguous_lobes,
     fill_nan,
     head_roll_metrics,
     is_constant,
     lagged_xcorr,
     msdv_of,
     pearson,
+    quarter_period_lag_s,
     rms,
+    xcorr_lobes,
 )
 
 FS = 100.0
@@ -56,6 +60,118 @@ def test_lagged_xcorr_finds_a_known_lag(lag_s: float) -> None:
     lag, peak = lagged_xcorr(x, y, FS, max_lag_s=1.0)
     assert lag == pytest.approx(lag_s, abs=0.5 / FS)
     assert peak == pytest.approx(-1.0, abs=1e-3)  # anti-correlated: the sign is kept
+
+
+# ---------------------------------------------------------------------- the lobes of a periodic r(L)
+SLALOM_HZ = 0.37  # the hard slalom: ±1 s spans 1.5 half periods
+HEAD_LAG_S = 0.5
+
+
+def _slalom_with_harmonic(c: float, c_head: float) -> tuple[np.ndarray, np.ndarray]:
+    """a_y = sin ωt + c sin 2ωt (left and right curves unlike), over 20 whole periods; the head follows
+    the fundamental 0.5 s late and carries the second harmonic inverted, c_head: φ = sin ω(t − L₀) −
+    c_head sin 2ω(t − L₀).
+
+    Over whole periods r(L) = [cos ω(L − L₀) − c·c_head cos 2ω(L − L₀)] / √((1 + c²)(1 + c_head²)):
+    at L₀ (1 − c·c_head)/N, at L₀ − T/2 (half a period earlier, the fundamental inverted)
+    −(1 + c·c_head)/N, the larger |r|, and both inside ±1 s at 0.37 Hz."""
+    t = np.arange(0, 20 / SLALOM_HZ, 1 / FS)
+    w = 2 * np.pi * SLALOM_HZ
+    a_y = np.sin(w * t) + c * np.sin(2 * w * t)
+    head = np.sin(w * (t - HEAD_LAG_S)) - c_head * np.sin(2 * w * (t - HEAD_LAG_S))
+    return a_y, head
+
+
+def _r_at(x: np.ndarray, y: np.ndarray, lag_s: float) -> float:
+    """r(x(t), y(t + L)) at the nearest integer lag, by np.corrcoef on the overlapping pairs."""
+    k = round(lag_s * FS)
+    a, b = (x[: x.size - k], y[k:]) if k >= 0 else (x[-k:], y[: y.size + k])
+    return float(np.corrcoef(a, b)[0, 1])
+
+
+def test_quarter_period_lag_range() -> None:
+    assert quarter_period_lag_s(SLALOM_HZ) == pytest.approx(1 / (4 * SLALOM_HZ), rel=1e-15)  # 0.676 s
+    assert quarter_period_lag_s(0.2) == 1.0  # T/4 = 1.25 s: capped at the fixed 1 s
+    assert quarter_period_lag_s(0.2, max_lag_s=2.0) == pytest.approx(1.25)
+    for undefined in (float("nan"), 0.0, -0.3, float("inf")):
+        assert quarter_period_lag_s(undefined) == 1.0  # no dominant frequency: the fixed range
+
+
+def test_the_quarter_period_range_takes_the_lobe_the_fixed_range_misses() -> None:
+    c, c_head = 0.3, 0.15
+    a_y, head = _slalom_with_harmonic(c, c_head)
+    n = math.sqrt((1 + c**2) * (1 + c_head**2))
+    half = 0.5 / SLALOM_HZ
+    right, wrong = (1 - c * c_head) / n, -(1 + c * c_head) / n  # closed form: 0.905 and −0.990
+    assert _r_at(a_y, head, HEAD_LAG_S) == pytest.approx(right, abs=2e-3)
+    assert _r_at(a_y, head, HEAD_LAG_S - half) == pytest.approx(wrong, abs=2e-3)
+    # the old rule, ±1 s: the other lobe, half a period earlier with the sign flipped
+    lag, peak = lagged_xcorr(a_y, head, FS, max_lag_s=1.0)
+    assert lag == pytest.approx(HEAD_LAG_S - half, abs=1 / FS)
+    assert peak == pytest.approx(_r_at(a_y, head, lag), abs=1e-9) and peak < 0
+    # ± a quarter period holds one lobe: the head's lag and the sign of its response
+    lag, peak = lagged_xcorr(a_y, head, FS, max_lag_s=quarter_period_lag_s(SLALOM_HZ), lobes_only=True)
+    assert lag == pytest.approx(HEAD_LAG_S, abs=1 / FS)
+    assert peak == pytest.approx(_r_at(a_y, head, lag), abs=1e-9)
+    assert peak == pytest.approx(right, abs=2e-3)
+    # the two lobes within ±1 s, not nearly equal (|r| differ by 2·c·c_head/N = 0.085 > 0.05)
+    lobes = xcorr_lobes(a_y, head, FS, max_lag_s=1.0)
+    assert [(round(b.lag_s, 1), math.copysign(1, b.r)) for b in lobes] == [(-0.9, -1.0), (0.5, 1.0)]
+    assert ambiguous_lobes(lobes) is None
+
+
+def test_nearly_equal_lobes_of_opposite_sign() -> None:
+    c, c_head = 0.2, 0.1  # |r| differ by 2·c·c_head/N = 0.039 ≤ 0.05
+    a_y, head = _slalom_with_harmonic(c, c_head)
+    n = math.sqrt((1 + c**2) * (1 + c_head**2))
+    pair = ambiguous_lobes(xcorr_lobes(a_y, head, FS, max_lag_s=1.0))
+    assert pair is not None
+    strong, weak = pair
+    assert strong.lag_s == pytest.approx(HEAD_LAG_S - 0.5 / SLALOM_HZ, abs=1 / FS)
+    assert strong.r == pytest.approx(-(1 + c * c_head) / n, abs=2e-3)
+    assert weak.lag_s == pytest.approx(HEAD_LAG_S, abs=1 / FS)
+    assert weak.r == pytest.approx((1 - c * c_head) / n, abs=2e-3)
+    assert abs(strong.r) - abs(weak.r) == pytest.approx(2 * c * c_head / n, abs=2e-3)
+    # the tolerance is inclusive and named
+    assert ambiguous_lobes(list(pair), tolerance=0.03) is None
+    assert ambiguous_lobes([XcorrLobe(0.57, -0.906), XcorrLobe(-0.74, 0.904)]) == (
+        XcorrLobe(0.57, -0.906),
+        XcorrLobe(-0.74, 0.904),
+    )
+    assert ambiguous_lobes([XcorrLobe(0.57, -0.906), XcorrLobe(-0.3, -0.9)]) is None  # one sign only
+
+
+def test_the_quarter_period_rule_takes_the_lobe_not_the_edge() -> None:
+    """c = 0.2, c_head = 0.3: the stronger lobe (r = −1.06/N = −0.995) lies at L₀ − T/2 = −0.85 s, 0.18 s
+    beyond the quarter-period edge −0.67 s, where its flank still has |r| ≈ 0.90, more than the head's
+    own lobe at L₀ (0.94/N = 0.883): the largest |r| in the range is that edge, the strongest lobe L₀."""
+    c, c_head = 0.2, 0.3
+    a_y, head = _slalom_with_harmonic(c, c_head)
+    n = math.sqrt((1 + c**2) * (1 + c_head**2))
+    quarter = quarter_period_lag_s(SLALOM_HZ)
+    edge = math.floor(quarter * FS) / FS  # the last whole sample lag inside ±T/4
+    assert abs(_r_at(a_y, head, -edge)) > abs(_r_at(a_y, head, HEAD_LAG_S))
+    assert lagged_xcorr(a_y, head, FS, max_lag_s=quarter)[0] == pytest.approx(-edge, abs=1e-12)
+    lag, peak = lagged_xcorr(a_y, head, FS, max_lag_s=quarter, lobes_only=True)
+    assert lag == pytest.approx(HEAD_LAG_S, abs=1 / FS)
+    assert peak == pytest.approx(_r_at(a_y, head, lag), abs=1e-9)
+    assert peak == pytest.approx((1 - c * c_head) / n, abs=2e-3)
+    # no lobe inside the range: the edge, as without lobes_only
+    tight = lagged_xcorr(a_y, head, FS, max_lag_s=0.3, lobes_only=True)
+    assert tight == lagged_xcorr(a_y, head, FS, max_lag_s=0.3) and tight[0] == pytest.approx(0.3)
+
+
+def test_a_maximum_at_the_edge_of_the_range_is_not_a_lobe() -> None:
+    """At 0.2 Hz, head lag 0.3 s, r(L) = −cos ω(L − 0.3) crosses zero at −0.95 s: |r| rises again toward
+    the edge −1 s (the next lobe is at −2.2 s), and that rise is no lobe."""
+    t = np.arange(0, 60, 1 / FS)
+    a_y = np.sin(2 * np.pi * 0.2 * t)
+    head = -np.sin(2 * np.pi * 0.2 * (t - 0.3))
+    assert abs(_r_at(a_y, head, -1.0)) > abs(_r_at(a_y, head, -0.98)) > 0
+    lobes = xcorr_lobes(a_y, head, FS, max_lag_s=1.0)
+    assert len(lobes) == 1 and lobes[0].lag_s == pytest.approx(0.3, abs=0.5 / FS)
+    assert lobes[0].r == pytest.approx(-1.0, abs=1e-9)
+    assert xcorr_lobes(a_y, np.full(t.size, 0.1), FS) == []  # a constant head roll: none
 
 
 def test_a_numerically_constant_series_has_no_correlation() -> None:

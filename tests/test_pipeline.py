@@ -138,6 +138,107 @@ def test_a_head_fixed_to_the_car_has_no_relative_correlation() -> None:
     assert (f.drive, f.run, f.role) == ("d", 1, "passenger") and "relative" in f.message
 
 
+def _harmonic_slalom_run(c_head: float, *, f: float = 0.37, lag_s: float = 0.5) -> tuple[Any, ...]:
+    """A hard slalom whose left and right curves differ (a_y = A (sin ωt + 0.2 sin 2ωt)) and a head that
+    follows the fundamental ``lag_s`` late with the second harmonic inverted (c_head): within ±1 s the
+    lobe half a period earlier, with the opposite sign, has the larger |r| (tests/test_metrics.py gives
+    the closed form)."""
+    t = np.arange(0, 70, 1 / FS)
+    w = 2 * np.pi * f
+    a_y = 2.5 * (np.sin(w * t) + 0.2 * np.sin(2 * w * t))
+    phi = np.radians(2.0) * (np.sin(w * (t - lag_s)) - c_head * np.sin(2 * w * (t - lag_s)))
+    vf, hf = _frames(phi, a_y, t)
+    seg = RunSegment(1, 5.0, 5.0 + 20 / f, "windows", 40, f, 0.0)
+    return vf, hf, gravity_in_head(hf.earth_from_head, G), seg
+
+
+def test_the_lag_is_searched_within_a_quarter_period_by_default() -> None:
+    vf, hf, g, seg = _harmonic_slalom_run(0.3)
+    ctx = {"drive": "d", "run": 1, "role": "passenger"}
+    vals, _sig, findings, ok = measure_run(vf, hf, g, seg, DriveOptions(), **ctx)
+    assert ok and DriveOptions().xcorr_max_lag_s == "quarter_period"
+    assert vals["lat_freq_hz"] == 0.37  # the run's dominant frequency sets the range: ±0.676 s
+    assert vals["xcorr_lag_s"] == pytest.approx(0.5, abs=1 / FS) and vals["xcorr_peak"] > 0.8
+    assert not [f for f in findings if f.code == "xcorr_lobes_ambiguous"]  # |r| 0.83 vs 0.97
+    # a number in [analysis] is a fixed range: ±1 s takes the other lobe (the old rule)
+    fixed, _sig, _f, _ok = measure_run(vf, hf, g, seg, DriveOptions(xcorr_max_lag_s=1.0), **ctx)
+    assert fixed["xcorr_lag_s"] == pytest.approx(0.5 - 0.5 / 0.37, abs=1 / FS) and fixed["xcorr_peak"] < -0.9
+    # every other metric is the same
+    same = {k: v for k, v in vals.items() if k not in ("xcorr_lag_s", "xcorr_peak")}
+    assert same == {k: v for k, v in fixed.items() if k not in ("xcorr_lag_s", "xcorr_peak")}
+
+
+def test_nearly_equal_lobes_give_an_info_with_both() -> None:
+    vf, hf, g, seg = _harmonic_slalom_run(0.1)  # |r| 0.956 vs 0.995: within 0.05
+    vals, _sig, findings, ok = measure_run(vf, hf, g, seg, DriveOptions(), drive="d", run=2, role="driver")
+    assert ok and vals["xcorr_lag_s"] == pytest.approx(0.5, abs=1 / FS)
+    (f,) = [f for f in findings if f.code == "xcorr_lobes_ambiguous"]
+    assert f.severity == "info" and (f.drive, f.run, f.role) == ("d", 2, "driver")
+    for text in ("L = -0.85 s", "r = -0.995", "L = +0.50 s", "r = +0.956", "±1 s", "±0.68 s"):
+        assert text in f.message, (text, f.message)
+
+
+def test_without_a_dominant_frequency_the_lag_range_is_the_fixed_second() -> None:
+    """Smooth random a_y (no period), the head 0.9 s late: lat_freq_hz NaN → ±1 s finds 0.9 s; with a
+    frequency of 0.37 Hz the range would be ±0.676 s and could not."""
+    rng = np.random.default_rng(5)
+    t = np.arange(0, 60, 1 / FS)
+    a_y = uniform_filter1d(rng.normal(size=t.size), 80) * 10
+    phi = np.radians(1.5) * np.interp(t - 0.9, t, a_y)
+    vf, hf = _frames(phi, a_y, t)
+    g = gravity_in_head(hf.earth_from_head, G)
+    seg = RunSegment(1, 5.0, 55.0, "windows", 0, float("nan"), 0.0)
+    vals, _sig, _f, ok = measure_run(vf, hf, g, seg, DriveOptions())
+    assert ok and math.isnan(vals["lat_freq_hz"])
+    assert vals["xcorr_lag_s"] == pytest.approx(0.9, abs=1 / FS)
+    assert vals["xcorr_peak"] == pytest.approx(1.0, abs=1e-3)
+    seg37 = RunSegment(1, 5.0, 55.0, "windows", 0, 0.37, 0.0)
+    vals37, _sig, _f, _ok = measure_run(vf, hf, g, seg37, DriveOptions())
+    assert abs(vals37["xcorr_lag_s"]) <= 0.25 / 0.37 + 1e-9
+
+
+def test_xcorr_max_lag_s_in_the_manifest() -> None:
+    from msdata.errors import ManifestError, ParameterError
+    from msdata.pipeline.options import resolve_options
+    from msdata.session import parse_manifest
+
+    base: dict[str, Any] = {
+        "session": {"name": "s"},
+        "sensors": [{"id": "v", "kind": "vehicle_imu"}],
+        "participants": [{"id": "A"}],
+        "drives": [
+            {
+                "id": "d",
+                "condition": "mild",
+                "runs": [1],
+                "driver": "A",
+                "vehicle_imu": {"sensor": "v", "file": "v"},
+            }
+        ],
+    }
+
+    def parsed(**analysis: Any) -> Any:
+        return parse_manifest({**base, "analysis": analysis}, "/nowhere", check_files=False)
+
+    assert parsed().analysis.xcorr_max_lag_s == "quarter_period"
+    assert parsed(xcorr_max_lag_s="quarter_period").analysis.xcorr_max_lag_s == "quarter_period"
+    assert parsed(xcorr_max_lag_s=2).analysis.xcorr_max_lag_s == 2.0
+    assert resolve_options(parsed()).xcorr_max_lag_s == "quarter_period"
+    assert resolve_options(parsed(xcorr_max_lag_s=0.5)).xcorr_max_lag_s == 0.5
+    assert resolve_options(parsed(), xcorr_max_lag_s=1.5).xcorr_max_lag_s == 1.5
+    for bad, words in (
+        ("quarter-period", "did you mean 'quarter_period'"),
+        (0, "found integer 0"),
+        (-1.0, "positive number"),
+        (True, "found boolean"),
+    ):
+        with pytest.raises(ManifestError, match="xcorr_max_lag_s") as err:
+            parsed(xcorr_max_lag_s=bad)
+        assert words in str(err.value), str(err.value)
+    with pytest.raises(ParameterError, match="xcorr_max_lag_s"):
+        resolve_options(parsed(), xcorr_max_lag_s="half")
+
+
 # ---------------------------------------------------------------------- a synthetic drive on disk
 def _make_drive(
     *, starts: tuple[float, ...] = (20.0, 50.0, 80.0), f: float = 0.3, amp: float = 2.0, T: float = 110.0

@@ -29,7 +29,9 @@ class DriveOptions:
         ``"vehicle"`` (the vehicle specific force rotated into head axes, the paper's choice) or
         ``"head_acc"``.
     xcorr_max_lag_s
-        Search range of the head-roll vs a_y lag, s.
+        Search range of the head-roll vs a_y lag: ``"quarter_period"`` (± a quarter of each run's dominant
+        period, capped at 1 s, 1 s when the dominant frequency is undefined:
+        :func:`msdata.metrics.quarter_period_lag_s`) or a fixed range, s.
     heading_window_s
         Window of the head-vs-vehicle heading offset, s.
     msi_rest_s
@@ -53,7 +55,7 @@ class DriveOptions:
     rate_hz: float = 100.0
     max_gap_s: float = 0.1
     gia_source: Literal["vehicle", "head_acc"] = "vehicle"
-    xcorr_max_lag_s: float = 1.0
+    xcorr_max_lag_s: float | Literal["quarter_period"] = "quarter_period"
     heading_window_s: float = 30.0
     msi_rest_s: float = 1500.0
     svc: bool = True
@@ -144,6 +146,7 @@ def resolve_options(session: Session, **overrides: Any) -> DriveOptions:
     if problems:
         raise ParameterError(describe("unknown SVC parameter set", field="params", found="; ".join(problems)))
     values["misc_params"] = _misc_sets(tuple(values["misc_params"]))
+    values["xcorr_max_lag_s"] = _lag_range(values["xcorr_max_lag_s"])
     if values["gia_source"] not in ("vehicle", "head_acc"):
         raise ParameterError(
             describe(
@@ -154,6 +157,24 @@ def resolve_options(session: Session, **overrides: Any) -> DriveOptions:
             )
         )
     return DriveOptions(**values)
+
+
+def _lag_range(value: Any) -> float | Literal["quarter_period"]:
+    """``xcorr_max_lag_s`` checked: ``"quarter_period"`` or a positive finite number (s, as a float)."""
+    import math
+
+    if value == "quarter_period":
+        return "quarter_period"
+    if isinstance(value, int | float) and not isinstance(value, bool) and math.isfinite(value) and value > 0:
+        return float(value)
+    raise ParameterError(
+        describe(
+            "invalid lag range",
+            field="xcorr_max_lag_s",
+            expected="'quarter_period' or a positive number of seconds",
+            found=repr(value),
+        )
+    )
 
 
 def _misc_sets(names: tuple[str, ...]) -> tuple[str, ...]:

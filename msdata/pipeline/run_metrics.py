@@ -1,8 +1,9 @@
 """Stage 6, run metrics: per run × role the head-roll and vehicle metrics, and the run's signals table.
 
 A run is the inclusive window [start_s, end_s] of the grid. The maths are :mod:`msdata.metrics`; this
-stage slices the frames, checks the head coverage and raises the findings (``head_coverage``,
-``correlation_undefined``) with their drive, run and role.
+stage slices the frames, checks the head coverage, sets each run's lag range (:func:`xcorr_lag_range_s`)
+and raises the findings (``head_coverage``, ``correlation_undefined``, ``xcorr_lobes_ambiguous``) with
+their drive, run and role.
 """
 
 from __future__ import annotations
@@ -35,6 +36,8 @@ from msdata.schema import (
     T_RUN_S,
     VEHICLE_ACC_COLUMNS,
     VEHICLE_ROLL_DEG,
+    XCORR_LAG_S,
+    XCORR_PEAK,
 )
 
 if TYPE_CHECKING:
@@ -47,7 +50,16 @@ if TYPE_CHECKING:
     from msdata.segment import RunSegment
     from msdata.session import DriveSpec
 
-__all__ = ["RunMetrics", "compute_run_metrics", "head_input", "head_roll_zero", "measure_run", "run_slice"]
+__all__ = [
+    "RunMetrics",
+    "compute_run_metrics",
+    "head_input",
+    "head_roll_zero",
+    "lobes_finding",
+    "measure_run",
+    "run_slice",
+    "xcorr_lag_range_s",
+]
 
 FloatArray = NDArray[np.float64]
 
@@ -133,6 +145,7 @@ def _head_part(
     sl: slice,
     fs: float,
     options: DriveOptions,
+    max_lag_s: float,
 ) -> tuple[dict[str, Any], dict[str, Any], float]:
     from msdata.metrics import circular_mean_deg, head_roll_metrics
 
@@ -154,9 +167,10 @@ def _head_part(
         sig.update({c: inp[key][:, j] for j, c in enumerate(cols)})
     sig[HEAD_VALID] = inp["valid"]
     if cov >= options.min_coverage:
+        lobes_only = options.xcorr_max_lag_s == "quarter_period"
         vals.update(
             head_roll_metrics(
-                a_y, hf.roll_rad[sl], hf.roll_rel_rad[sl], fs, max_lag_s=options.xcorr_max_lag_s
+                a_y, hf.roll_rad[sl], hf.roll_rel_rad[sl], fs, max_lag_s=max_lag_s, lobes_only=lobes_only
             )
         )
         vals[HEADING_OFFSET_DEG] = circular_mean_deg(hf.heading_offset_rad[sl])
@@ -186,6 +200,42 @@ def _findings(
     return out
 
 
+def xcorr_lag_range_s(options: DriveOptions, seg: RunSegment) -> float:
+    """The lag range of a run's head-roll vs a_y cross-correlation, s: the fixed ``xcorr_max_lag_s`` when
+    it is a number, else (``"quarter_period"``) a quarter of the run's dominant period 1/``lat_freq_hz``,
+    capped at 1 s, and 1 s when the dominant frequency is undefined
+    (:func:`msdata.metrics.quarter_period_lag_s`). With ``"quarter_period"`` the lag is the strongest
+    lobe inside that range (``lobes_only`` of :func:`msdata.metrics.lagged_xcorr`)."""
+    from msdata.metrics import quarter_period_lag_s
+
+    if isinstance(options.xcorr_max_lag_s, int | float):
+        return float(options.xcorr_max_lag_s)
+    return quarter_period_lag_s(float(seg.dominant_freq_hz))
+
+
+def lobes_finding(
+    a_y: FloatArray, roll_rad: FloatArray, fs: float, max_lag_s: float, vals: dict[str, Any], **ctx: Any
+) -> Finding | None:
+    """An ``xcorr_lobes_ambiguous`` info when r(a_y(t), φ_h(t + L)) has two lobes of opposite sign within
+    ± max(1 s, ``max_lag_s``) whose |r| differ by at most 0.05 (:func:`msdata.metrics.ambiguous_lobes`):
+    both lags and r values, and which one the lag range took (``vals``: the run's metric values)."""
+    from msdata.metrics import LOBE_TOLERANCE, XCORR_FIXED_LAG_S, ambiguous_lobes, xcorr_lobes
+
+    span = max(XCORR_FIXED_LAG_S, max_lag_s)
+    pair = ambiguous_lobes(xcorr_lobes(a_y, roll_rad, fs, max_lag_s=span))
+    if pair is None:
+        return None
+    a, b = pair
+    msg = (
+        f"{XCORR_LAG_S}: r(a_y(t), head roll(t + L)) has two lobes of opposite sign within ±{span:g} s whose "
+        f"|r| differ by {abs(abs(a.r) - abs(b.r)):.3f} (≤ {LOBE_TOLERANCE:g}): L = {a.lag_s:+.2f} s, r = "
+        f"{a.r:+.3f} and L = {b.lag_s:+.2f} s, r = {b.r:+.3f}; the search within ±{max_lag_s:.2f} s took "
+        f"L = {vals[XCORR_LAG_S]:+.2f} s, r = {vals[XCORR_PEAK]:+.3f}. For a periodic slalom both describe "
+        "the same response half a period apart, with opposite sign"
+    )
+    return Finding("info", "xcorr_lobes_ambiguous", msg, **ctx)
+
+
 def measure_run(
     vehicle: VehicleFrames,
     head: HeadFrames | None,
@@ -208,7 +258,8 @@ def measure_run(
     seg
         The run (its window is inclusive at both edges, :func:`run_slice`).
     options
-        The drive's options (grid rate, lag range, minimum coverage).
+        The drive's options (grid rate, lag range, minimum coverage); the lag range of this run is
+        :func:`xcorr_lag_range_s`.
     rigid
         The head is declared rigid with the car: no ``correlation_undefined`` for its (zero) relative roll.
     """
@@ -217,14 +268,15 @@ def measure_run(
     fs = options.rate_hz
     sl = run_slice(vehicle.t, seg)
     vvals, vsig = _vehicle_part(vehicle, seg, sl, fs)
-    hvals, hsig, cov = _head_part(head, gravity, vehicle.acc[sl, 1], sl, fs, options)
+    max_lag_s = xcorr_lag_range_s(options, seg)
+    a_y = vehicle.acc[sl, 1]
+    hvals, hsig, cov = _head_part(head, gravity, a_y, sl, fs, options, max_lag_s)
     ok = head is not None and cov >= options.min_coverage
-    return (
-        {**vvals, **hvals},
-        pd.DataFrame({**vsig, **hsig}),
-        _findings(hvals, cov, ok, options, rigid, **context),
-        ok,
-    )
+    findings = _findings(hvals, cov, ok, options, rigid, **context)
+    if ok and head is not None and math.isfinite(hvals[XCORR_PEAK]):
+        lobes = lobes_finding(a_y, head.roll_rad[sl], fs, max_lag_s, hvals, **context)
+        findings += [lobes] if lobes is not None else []
+    return {**vvals, **hvals}, pd.DataFrame({**vsig, **hsig}), findings, ok
 
 
 _LAT_METRICS = "rms_lat_acc_m_s2, lat_freq_hz, msdv_y_m_s1_5, the head-roll correlations and the runs"

@@ -329,6 +329,63 @@ def test_a_broken_file_is_reported_and_the_rest_still_analysed(
     assert (crit["drive"] == "P02-mild").all()
 
 
+def _copy_with_run_msi(src: Path, dst: Path) -> Path:
+    """A copy of a session whose statistics use the run MSI peak (``msi_quantity = "run_peak"``)."""
+    shutil.copytree(src, dst)
+    manifest = dst / "session.toml"
+    text = manifest.read_text(encoding="utf-8")
+    manifest.write_text(
+        text.replace("[analysis]\n", '[analysis]\nmsi_quantity = "run_peak"\n', 1), encoding="utf-8"
+    )
+    return dst
+
+
+def test_quiet_run_still_prints_the_critical_findings_and_the_exit_reason(
+    small_session: Path, tmp_path: Path
+) -> None:
+    """``-q`` drops the summary, not why the run exits 1: one line per critical finding of findings.csv
+    (drive, run and role when it has them, code, message) and the exit reason, on stderr."""
+    from msdata.cli import _register, app
+
+    broken = _copy_with_run_msi(small_session, tmp_path / "broken")
+    (broken / "raw" / "P02-mild" / "mtig.txt").write_bytes(b"\x00\x01garbage\xff" * 10)
+    _register()
+    out = tmp_path / "o"
+    res = CliRunner().invoke(app, ["run", str(broken), "--out", str(out), "--no-reports", "-q"])
+    assert res.exit_code == 1, res.output
+    findings = pd.read_csv(out / "findings.csv")
+    crit = findings[findings.severity == "critical"]
+    assert len(crit) >= 1 and set(crit.drive) == {"P02-mild"}
+    lines = [ln for ln in res.stderr.splitlines() if ln.startswith("msdata: CRITICAL ")]
+    assert len(lines) == len(crit), res.stderr
+    for line, row in zip(lines, crit.itertuples(), strict=True):
+        where = row.drive + (f" run {int(row.run)}" if pd.notna(row.run) else "")
+        where += "".join(f" {x}" for x in (row.role, row.stream) if isinstance(x, str) and x)
+        assert line == f"msdata: CRITICAL {where}: {row.code}: {row.message}"
+    assert "mtig.txt" in res.stderr
+    reason = res.stderr.strip().splitlines()[-1]
+    assert reason == (
+        f"msdata: exit 1: {len(crit)} critical finding{'s' if len(crit) > 1 else ''} in 1 drive (P02-mild); "
+        f"everything else was written (all findings: {out / 'findings.csv'})"
+    )
+    # nothing else: no summary table, no statistics
+    assert res.stdout.strip() == ""
+    # without -q the summary lists them, and the exit reason follows
+    res = CliRunner().invoke(app, ["run", str(broken), "--out", str(out), "--no-reports"])
+    assert res.exit_code == 1 and "drives computed" in res.stdout and "CRITICAL P02-mild" in res.stdout
+    assert res.stderr.strip().splitlines()[-1] == reason
+
+
+def test_a_quiet_run_without_critical_findings_prints_nothing(small_session: Path, tmp_path: Path) -> None:
+    from msdata.cli import _register, app
+
+    session = _copy_with_run_msi(small_session, tmp_path / "s")
+    _register()
+    res = CliRunner().invoke(app, ["run", str(session), "--out", str(tmp_path / "o"), "--no-reports", "-q"])
+    assert res.exit_code == 0, res.output
+    assert res.output.strip() == ""
+
+
 def test_interrupted_run_then_rerun_gives_complete_outputs(
     small_session: Path, tmp_path: Path, small_serial: pd.DataFrame
 ) -> None:

@@ -13,11 +13,14 @@ import signal
 import sys
 from collections.abc import Iterator
 from pathlib import Path
-from typing import Annotated, Any
+from typing import TYPE_CHECKING, Annotated, Any
 
 import typer
 
 from msdata.cli import app
+
+if TYPE_CHECKING:
+    import pandas as pd
 
 
 class RunInterrupted(KeyboardInterrupt):
@@ -35,6 +38,43 @@ def _fail(message: str, code: int = 2) -> None:
 
 def _notify(message: str) -> None:
     typer.echo(f"msdata: {message}", err=True)
+
+
+def _given(value: Any) -> bool:
+    """A context field of the findings table that is set (not None, NaN or an empty string)."""
+    import pandas as pd
+
+    return value is not None and not (isinstance(value, float | int) and pd.isna(value)) and str(value) != ""
+
+
+def _critical_lines(findings: pd.DataFrame) -> list[str]:
+    """One line per critical finding of a run's findings table: ``CRITICAL <drive or source>[ run N][
+    role][ stream]: <code>: <message>``."""
+    if not len(findings):
+        return []
+    lines = []
+    for row in findings[findings["severity"] == "critical"].to_dict("records"):
+        r = {str(k): v for k, v in row.items()}
+        where = next((str(r[k]) for k in ("drive", "source") if _given(r.get(k))), "session")
+        if _given(r.get("run")):
+            where += f" run {int(r['run'])}"
+        where += "".join(f" {r[k]}" for k in ("role", "stream") if _given(r.get(k)))
+        lines.append(f"CRITICAL {where}: {r['code']}: {r['message']}")
+    return lines
+
+
+def _exit_reason(findings: pd.DataFrame, out_dir: Path) -> str:
+    """Why ``msdata run`` exits 1: how many critical findings, in which drives, and where they all are."""
+    crit = findings[findings["severity"] == "critical"] if len(findings) else findings
+    drives = sorted({str(d) for d in crit["drive"] if _given(d)}) if len(crit) else []
+    n = len(crit)
+    where = (
+        f" in {len(drives)} drive{'s' if len(drives) != 1 else ''} ({', '.join(drives)})" if drives else ""
+    )
+    return (
+        f"exit 1: {n} critical finding{'s' if n != 1 else ''}{where}; everything else was written "
+        f"(all findings: {out_dir / 'findings.csv'})"
+    )
 
 
 @contextlib.contextmanager
@@ -120,7 +160,15 @@ def run_cmd(
         bool, typer.Option(help="When another run writes into --out, wait for it instead of exiting.")
     ] = False,
     reports: Annotated[bool, typer.Option(help="Write the PDF reports.")] = True,
-    quiet: Annotated[bool, typer.Option("--quiet", "-q", help="No summary table.")] = False,
+    quiet: Annotated[
+        bool,
+        typer.Option(
+            "--quiet",
+            "-q",
+            help="No summary table; only the critical findings and the exit reason (on stderr) when "
+            "the run exits 1.",
+        ),
+    ] = False,
 ) -> None:
     """Analyse a session: tables, signals, statistics, PDF reports, provenance.
 
@@ -186,6 +234,10 @@ def run_cmd(
 
         typer.echo(summary_text(outcome))
     if outcome.critical:
+        if quiet:  # the summary lists them otherwise
+            for line in _critical_lines(outcome.findings):
+                _notify(line)
+        _notify(_exit_reason(outcome.findings, outcome.out_dir))
         raise typer.Exit(1)
 
 

@@ -291,3 +291,53 @@ def test_cli_bad_options_exit_2(args: list[str], match: str) -> None:
     r = _cli([*args, "--dt", "0.5"])
     assert r.exit_code == 2
     assert match in r.stderr
+
+
+# ------------------------------------------------------------------------- the absolute scale, stated
+def test_human_data_error_is_what_msdata_validate_reports() -> None:
+    """RMSE and mean bias on the 1976 2-h grid equal the command's JSON (same step); the bias and RMSE
+    again by hand from the packaged observations and the command's per-condition predictions."""
+    from msdata.svc.validation import human_data_error
+
+    r = _cli(["--json", "-p", "wada2018,inoue2023", "-d", "mccauley1976_2h", "--dt", "0.05"])
+    assert r.exit_code == 0, r.output
+    records = {x["params"]: x for x in json.loads(r.stdout)["records"]}
+    observed = load_observations("mccauley1976_2h").set_index("condition")["observed_pct"]
+    for name in ("wada2018", "inoue2023"):
+        rec = records[name]
+        err = human_data_error(name, dt_s=0.05)
+        assert (err.params, err.dataset, err.method, err.dt_s) == (name, "mccauley1976_2h", "rk4", 0.05)
+        assert err.rmse_pct == rec["rmse_pct"] and err.mean_bias_pct == rec["mean_error_pct"]
+        assert err.n_conditions == rec["n_observations"] == len(rec["conditions"]) == 25
+        e = np.array([c["predicted_pct"] - observed[c["condition"]] for c in rec["conditions"]])
+        assert err.mean_bias_pct == pytest.approx(e.mean(), rel=1e-12)
+        assert err.rmse_pct == pytest.approx(math.sqrt(np.mean(e**2)), rel=1e-12)
+    # docs/validation.md (rk4, 0.01 s): wada2018 30.96 / −24.14, inoue2023 8.80 / +2.36; 0.05 s is close
+    wada, inoue = human_data_error("wada2018", dt_s=0.05), human_data_error("inoue2023", dt_s=0.05)
+    assert wada.text() == (
+        "wada2018: RMSE 31.0 points, mean bias \u221224.1 points against McCauley et al. 1976, "
+        "2-h incidence, n = 25"
+    )
+    assert inoue.text().startswith("inoue2023: RMSE 8.8 points, mean bias +2.3 points against McCauley")
+    assert "McCauley" in wada.source and "1976" in wada.source
+
+
+def test_human_data_error_is_memoised_per_parameter_values() -> None:
+    from msdata.svc.validation import _grid_error, human_data_error
+
+    first = human_data_error("inoue2023", dt_s=0.2)
+    hits = _grid_error.cache_info().hits
+    again = human_data_error(get_params("inoue2023"), dt_s=0.2)
+    renamed = human_data_error(get_params("inoue2023").replace(name="mine"), dt_s=0.2)
+    assert _grid_error.cache_info().hits == hits + 2  # same values: no simulation
+    assert again == first and renamed == dataclasses.replace(first, params="mine")
+    misses = _grid_error.cache_info().misses
+    other = human_data_error(get_params("inoue2023").replace(P_pct=50.0), dt_s=0.2)
+    assert _grid_error.cache_info().misses == misses + 1
+    # the MSI is linear in P (P·H through a linear lag): every prediction scales by 50/P, and so does
+    # their mean, mean(pred) = bias + mean(obs)
+    k = 50.0 / get_params("inoue2023").P_pct
+    mean_obs = float(load_observations("mccauley1976_2h").observed_pct.mean())
+    assert other.mean_bias_pct == pytest.approx(k * (first.mean_bias_pct + mean_obs) - mean_obs, rel=1e-9)
+    with pytest.raises(ParameterError, match="MSI parameter set"):
+        human_data_error("inoue2025_misc")

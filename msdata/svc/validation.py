@@ -14,6 +14,9 @@ several tables (the three time courses are cells of the 2-h grid) are simulated 
 >>> round(float(res.summary.rmse_pct[0]), 1)
 8.8
 
+:func:`human_data_error` states the absolute scale of one set in a line (the RMSE and mean bias on the
+1976 2-h grid, exactly what ``msdata validate`` reports there), memoised per parameter values.
+
 See ``docs/validation.md`` for today's numbers, the figures and the caveats (a vertical-motion
 simulator is not a car; incidence is vomiting; ±6 points data uncertainty).
 """
@@ -21,6 +24,7 @@ simulator is not a car; incidence is vomiting; ±6 points data uncertainty).
 from __future__ import annotations
 
 import dataclasses
+import functools
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any, Literal
@@ -29,7 +33,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from msdata.svc.human_data import DATASETS, UNCERTAINTY_PCT, check_datasets, load_observations
-from msdata.svc.params import MSI_PARAMETER_SETS, PARAMETER_SETS, SVCParams
+from msdata.svc.params import MSI_PARAMETER_SETS, PARAMETER_SETS, SVCParams, get_msi_params
 from msdata.svc.stimuli import (
     ParamsLike,
     Stimuli,
@@ -44,8 +48,10 @@ if TYPE_CHECKING:
 
 __all__ = [
     "DEFAULT_FIT_DATASET",
+    "HumanDataError",
     "ValidationResult",
     "frequency_curves",
+    "human_data_error",
     "published_stimuli",
     "score",
     "time_course_curves",
@@ -364,3 +370,92 @@ def time_course_curves(
 def dataset_title(name: str) -> str:
     """One-line title of a dataset (for tables and figures)."""
     return DATASETS[check_datasets(name)[0]].title
+
+
+HUMAN_DATA_CITATION = "McCauley et al. 1976, 2-h incidence"
+"""The short citation of :data:`DEFAULT_FIT_DATASET` in :meth:`HumanDataError.text`."""
+
+
+@dataclass(frozen=True)
+class HumanDataError:
+    """How far one MSI parameter set is from the people of the 1976 2-h grid (:func:`human_data_error`).
+
+    Attributes
+    ----------
+    params
+        The set's name.
+    dataset
+        ``"mccauley1976_2h"`` (:data:`DEFAULT_FIT_DATASET`).
+    citation
+        ``"McCauley et al. 1976, 2-h incidence"``; ``source`` the full publication.
+    rmse_pct
+        √mean((predicted − observed)²) over the conditions, percentage points (incidence, %).
+    mean_bias_pct
+        mean(predicted − observed), percentage points (< 0: the set under-predicts).
+    n_conditions
+        Conditions compared (25).
+    method, dt_s
+        Integration method and step, s.
+    """
+
+    params: str
+    dataset: str
+    citation: str
+    source: str
+    rmse_pct: float
+    mean_bias_pct: float
+    n_conditions: int
+    method: str
+    dt_s: float
+
+    def text(self) -> str:
+        """One line: ``"wada2018: RMSE 31.0 points, mean bias −24.1 points against McCauley et al. 1976,
+        2-h incidence, n = 25"``."""
+        bias = f"{self.mean_bias_pct:+.1f}".replace("-", "\u2212")
+        return (
+            f"{self.params}: RMSE {self.rmse_pct:.1f} points, mean bias {bias} points against "
+            f"{self.citation}, n = {self.n_conditions}"
+        )
+
+
+def human_data_error(
+    params: ParamsLike = "wada2018", *, method: Literal["rk4", "euler"] = "rk4", dt_s: float = 0.01
+) -> HumanDataError:
+    """The RMSE and the mean bias of an MSI set on the 1976 2-h grid: the ``rmse_pct`` and
+    ``mean_error_pct`` that ``msdata validate`` (:func:`validate`, same method and step) reports for
+    ``mccauley1976_2h``.
+
+    Memoised per parameter values, method and step (not the name: a renamed copy costs nothing): the
+    first call simulates the 25 conditions for 2 h (seconds, :func:`validate`), later calls return at
+    once, so reports may call it for every set they show.
+
+    Parameters
+    ----------
+    params
+        A name, :class:`~msdata.svc.SVCParams` or mapping (an MSI set; a MISC set is refused).
+    method, dt_s
+        As :func:`validate` (default ``"rk4"``, 0.01 s: those of ``msdata validate``).
+
+    Raises
+    ------
+    ParameterError
+        Unknown or invalid set, a MISC set, invalid method or step.
+    """
+    p = get_msi_params(params)
+    values = tuple(getattr(p, f.name) for f in dataclasses.fields(p) if f.name != "name")
+    rmse, bias, n, used_dt = _grid_error(values, method, float(dt_s))
+    ds = DATASETS[DEFAULT_FIT_DATASET]
+    return HumanDataError(p.name, ds.name, HUMAN_DATA_CITATION, ds.source, rmse, bias, n, method, used_dt)
+
+
+@functools.lru_cache(maxsize=64)
+def _grid_error(
+    values: tuple[float, ...], method: Literal["rk4", "euler"], dt_s: float
+) -> tuple[float, float, int, float]:
+    """(RMSE, mean error, n, step) of the set with these field values on the 1976 2-h grid."""
+    names = [f.name for f in dataclasses.fields(SVCParams) if f.name != "name"]
+    fields: dict[str, Any] = dict(zip(names, values, strict=True))
+    p = SVCParams(**fields)
+    res = validate(p, DEFAULT_FIT_DATASET, method=method, dt_s=dt_s)
+    row = res.summary.iloc[0]
+    return float(row["rmse_pct"]), float(row["mean_error_pct"]), int(row["n_observations"]), res.dt_s

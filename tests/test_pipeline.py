@@ -174,8 +174,26 @@ def test_nearly_equal_lobes_give_an_info_with_both() -> None:
     assert ok and vals["xcorr_lag_s"] == pytest.approx(0.5, abs=1 / FS)
     (f,) = [f for f in findings if f.code == "xcorr_lobes_ambiguous"]
     assert f.severity == "info" and (f.drive, f.run, f.role) == ("d", 2, "driver")
-    for text in ("L = -0.85 s", "r = -0.995", "L = +0.50 s", "r = +0.956", "±1 s", "±0.68 s"):
+    for text in ("L = -0.85 s", "r = -0.995", "L = +0.50 s", "r = +0.956", "±1 s", "±0.676 s"):
         assert text in f.message, (text, f.message)
+
+
+def test_a_stronger_lobe_beyond_the_quarter_period_gives_an_info() -> None:
+    """The head 0.75 s late, beyond T/4 = 0.676 s, its second harmonic in step (c_head = −0.3): r(L) =
+    [cos ω(L − L₀) + 0.06 cos 2ω(L − L₀)]/N, +0.996 at 0.75 s and −0.883 at 0.75 − T/2 = −0.60 s. The
+    quarter-period range takes −0.60 s and says that a stronger lobe lies outside."""
+    vf, hf, g, seg = _harmonic_slalom_run(-0.3, lag_s=0.75)
+    vals, _sig, findings, ok = measure_run(vf, hf, g, seg, DriveOptions(), drive="d", run=3, role="passenger")
+    n = math.sqrt(1.04 * 1.09)
+    assert ok and vals["xcorr_lag_s"] == pytest.approx(0.75 - 0.5 / 0.37, abs=1 / FS)
+    assert vals["xcorr_peak"] == pytest.approx(-0.94 / n, abs=3e-3)
+    (f,) = [f for f in findings if f.code.startswith("xcorr_lob")]
+    assert f.code == "xcorr_lobe_outside_range" and f.severity == "info"
+    for text in ("L = +0.75 s, r = +0.99", "±0.676 s", "took L = -0.60 s, r = -0.88"):
+        assert text in f.message, (text, f.message)
+    fixed, _sig, findings, _ok = measure_run(vf, hf, g, seg, DriveOptions(xcorr_max_lag_s=1.0))
+    assert fixed["xcorr_lag_s"] == pytest.approx(0.75, abs=1 / FS) and fixed["xcorr_peak"] > 0.99
+    assert not [f for f in findings if f.code.startswith("xcorr_lob")]
 
 
 def test_without_a_dominant_frequency_the_lag_range_is_the_fixed_second() -> None:

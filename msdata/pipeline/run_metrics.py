@@ -2,8 +2,8 @@
 
 A run is the inclusive window [start_s, end_s] of the grid. The maths are :mod:`msdata.metrics`; this
 stage slices the frames, checks the head coverage, sets each run's lag range (:func:`xcorr_lag_range_s`)
-and raises the findings (``head_coverage``, ``correlation_undefined``, ``xcorr_lobes_ambiguous``) with
-their drive, run and role.
+and raises the findings (``head_coverage``, ``correlation_undefined``, ``xcorr_lobes_ambiguous``,
+``xcorr_lobe_outside_range``) with their drive, run and role.
 """
 
 from __future__ import annotations
@@ -55,7 +55,7 @@ __all__ = [
     "compute_run_metrics",
     "head_input",
     "head_roll_zero",
-    "lobes_finding",
+    "lobe_findings",
     "measure_run",
     "run_slice",
     "xcorr_lag_range_s",
@@ -213,27 +213,50 @@ def xcorr_lag_range_s(options: DriveOptions, seg: RunSegment) -> float:
     return quarter_period_lag_s(float(seg.dominant_freq_hz))
 
 
-def lobes_finding(
+def lobe_findings(
     a_y: FloatArray, roll_rad: FloatArray, fs: float, max_lag_s: float, vals: dict[str, Any], **ctx: Any
-) -> Finding | None:
-    """An ``xcorr_lobes_ambiguous`` info when r(a_y(t), φ_h(t + L)) has two lobes of opposite sign within
-    ± max(1 s, ``max_lag_s``) whose |r| differ by at most 0.05 (:func:`msdata.metrics.ambiguous_lobes`):
-    both lags and r values, and which one the lag range took (``vals``: the run's metric values)."""
+) -> list[Finding]:
+    """What the lobes of r(a_y(t), φ_h(t + L)) within ± max(1 s, ``max_lag_s``) say about the lag the
+    range ``max_lag_s`` took (``vals``: the run's metric values), as info findings:
+
+    - ``xcorr_lobes_ambiguous``: a positive and a negative lobe whose |r| differ by at most 0.05
+      (:func:`msdata.metrics.ambiguous_lobes`), with both lags and r values;
+    - ``xcorr_lobe_outside_range``: the strongest lobe lies outside the range and its |r| exceeds that
+      of the lag taken by more than 0.05 (a head response more than a quarter period from zero lag, read
+      by the quarter-period range as the weaker opposite-sign response half a period nearer).
+    """
     from msdata.metrics import LOBE_TOLERANCE, XCORR_FIXED_LAG_S, ambiguous_lobes, xcorr_lobes
 
     span = max(XCORR_FIXED_LAG_S, max_lag_s)
-    pair = ambiguous_lobes(xcorr_lobes(a_y, roll_rad, fs, max_lag_s=span))
-    if pair is None:
-        return None
-    a, b = pair
-    msg = (
-        f"{XCORR_LAG_S}: r(a_y(t), head roll(t + L)) has two lobes of opposite sign within ±{span:g} s whose "
-        f"|r| differ by {abs(abs(a.r) - abs(b.r)):.3f} (≤ {LOBE_TOLERANCE:g}): L = {a.lag_s:+.2f} s, r = "
-        f"{a.r:+.3f} and L = {b.lag_s:+.2f} s, r = {b.r:+.3f}; the search within ±{max_lag_s:.2f} s took "
-        f"L = {vals[XCORR_LAG_S]:+.2f} s, r = {vals[XCORR_PEAK]:+.3f}. For a periodic slalom both describe "
-        "the same response half a period apart, with opposite sign"
-    )
-    return Finding("info", "xcorr_lobes_ambiguous", msg, **ctx)
+    lobes = xcorr_lobes(a_y, roll_rad, fs, max_lag_s=span)
+    taken = f"L = {vals[XCORR_LAG_S]:+.2f} s, r = {vals[XCORR_PEAK]:+.3f}"
+    out = []
+    pair = ambiguous_lobes(lobes)
+    if pair is not None:
+        a, b = pair
+        diff = abs(abs(a.r) - abs(b.r))
+        msg = (
+            f"{XCORR_LAG_S}: r(a_y(t), head roll(t + L)) has two lobes of opposite sign within ±{span:g} s "
+            f"whose |r| differ by {diff:.3f} (≤ {LOBE_TOLERANCE:g}): L = {a.lag_s:+.2f} s, r = {a.r:+.3f} "
+            f"and L = {b.lag_s:+.2f} s, r = {b.r:+.3f}; the search within ±{max_lag_s:.3f} s took {taken}. "
+            "For a periodic slalom both describe the same response half a period apart, with opposite sign"
+        )
+        out.append(Finding("info", "xcorr_lobes_ambiguous", msg, **ctx))
+    best = lobes[0] if lobes else None
+    if (
+        best is not None
+        and abs(best.lag_s) > max_lag_s
+        and abs(best.r) > abs(vals[XCORR_PEAK]) + LOBE_TOLERANCE
+    ):
+        msg = (
+            f"{XCORR_LAG_S}: the strongest lobe of r(a_y(t), head roll(t + L)) within ±{span:g} s, "
+            f"L = {best.lag_s:+.2f} s, r = {best.r:+.3f}, lies outside the search range ±{max_lag_s:.3f} s, "
+            f"which took {taken}: a head response more than a quarter period from zero lag is read there as "
+            "the weaker opposite-sign response half a period nearer (a fixed range, xcorr_max_lag_s = "
+            f"{span:g}, reaches the stronger lobe)"
+        )
+        out.append(Finding("info", "xcorr_lobe_outside_range", msg, **ctx))
+    return out
 
 
 def measure_run(
@@ -274,8 +297,7 @@ def measure_run(
     ok = head is not None and cov >= options.min_coverage
     findings = _findings(hvals, cov, ok, options, rigid, **context)
     if ok and head is not None and math.isfinite(hvals[XCORR_PEAK]):
-        lobes = lobes_finding(a_y, head.roll_rad[sl], fs, max_lag_s, hvals, **context)
-        findings += [lobes] if lobes is not None else []
+        findings += lobe_findings(a_y, head.roll_rad[sl], fs, max_lag_s, hvals, **context)
     return {**vvals, **hvals}, pd.DataFrame({**vsig, **hsig}), findings, ok
 
 

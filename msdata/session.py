@@ -24,7 +24,7 @@ import tomllib
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import TYPE_CHECKING, Any, Literal
+from typing import TYPE_CHECKING, Any, Final, Literal
 
 import numpy as np
 
@@ -45,6 +45,7 @@ __all__ = [
     "ROLES",
     "SENSOR_KINDS",
     "WINDOW_ORIGINS",
+    "XCORR_QUARTER_PERIOD",
     "AnalysisDefaults",
     "ClockSpec",
     "DriveSpec",
@@ -79,6 +80,11 @@ head mounting of the session is estimated from still periods, ``"absolute"`` oth
 
 MSI_QUANTITIES = (*STATISTIC_MSI, *STATISTIC_MSI_ALIASES)
 """``[analysis] msi_quantity``: the MSI the statistics and figures use."""
+
+XCORR_QUARTER_PERIOD: Final = "quarter_period"
+"""``[analysis] xcorr_max_lag_s`` default: the head-roll vs a_y lag is searched within ± a quarter of the
+run's dominant period (capped at 1 s; 1 s when the dominant frequency is undefined). A number instead
+is a fixed range, s."""
 
 FIT_MISC_BY = ("participant", "role")
 """``[analysis] fit_misc_by``: one personal MISC model per participant (over all their drives), or one per
@@ -438,7 +444,7 @@ class AnalysisDefaults:
     gia_source: Literal["vehicle", "head_acc"] = "vehicle"
     head_roll_rms: Literal["auto", "absolute", "demeaned"] = "auto"
     msi_quantity: str = "slalom_peak"
-    xcorr_max_lag_s: float = 1.0
+    xcorr_max_lag_s: float | Literal["quarter_period"] = XCORR_QUARTER_PERIOD
     heading_window_s: float = 30.0
     msi_rest_s: float = 1500.0
     misc_params: tuple[str, ...] | None = None
@@ -1090,9 +1096,7 @@ def _parse_analysis(ck: _Checker, raw: Any) -> AnalysisDefaults:
         msi_quantity=STATISTIC_MSI_ALIASES.get(
             q := ck.choice(raw, "msi_quantity", w, list(MSI_QUANTITIES), d.msi_quantity), q
         ),
-        xcorr_max_lag_s=float(
-            ck.number(raw, "xcorr_max_lag_s", w, d.xcorr_max_lag_s, positive=True) or d.xcorr_max_lag_s
-        ),
+        xcorr_max_lag_s=_parse_xcorr_max_lag(ck, raw, w),
         heading_window_s=float(
             ck.number(raw, "heading_window_s", w, d.heading_window_s, positive=True) or d.heading_window_s
         ),
@@ -1117,6 +1121,23 @@ def _parse_exposure_analysis(ck: _Checker, raw: Mapping[str, Any], w: str) -> di
         "stats_unsound": ck.choice(raw, "stats_unsound", w, ["exclude", "include"], d.stats_unsound),
         "role_pairing": ck.choice(raw, "role_pairing", w, ["participant", "drive"], d.role_pairing),
     }
+
+
+def _parse_xcorr_max_lag(ck: _Checker, raw: Mapping[str, Any], w: str) -> float | Literal["quarter_period"]:
+    """``xcorr_max_lag_s``: ``"quarter_period"`` (the default) or a positive finite number of seconds."""
+    val = raw.get("xcorr_max_lag_s", XCORR_QUARTER_PERIOD)
+    if val == XCORR_QUARTER_PERIOD:
+        return XCORR_QUARTER_PERIOD
+    number = isinstance(val, int | float) and not isinstance(val, bool)
+    if number and math.isfinite(val) and val > 0:
+        return float(val)
+    hint = _hint(val, [XCORR_QUARTER_PERIOD]) if isinstance(val, str) else ""
+    ck.add(
+        w,
+        f"key 'xcorr_max_lag_s': expected {XCORR_QUARTER_PERIOD!r} or a positive number of seconds, "
+        f"found {_show(val)}{hint}",
+    )
+    return XCORR_QUARTER_PERIOD
 
 
 def _names_list(ck: _Checker, raw: Mapping[str, Any], key: str, where: str) -> tuple[str, ...] | None:

@@ -21,6 +21,7 @@ from msdata.svc.fit import FitResult, fit
 from msdata.svc.model import METHODS, SVCResult, resample_input, simulate
 from msdata.svc.params import (
     DEFAULT_PARAMS,
+    DRIVER_GAIN_SETS,
     MISC_PARAMETER_FIELDS,
     PARAMETER_FIELDS,
     PARAMETER_SETS,
@@ -28,10 +29,12 @@ from msdata.svc.params import (
     ModelParams,
     SVCParams,
     get_params,
+    passive_baseline,
 )
 
 __all__ = [
     "DEFAULT_PARAMS",
+    "DRIVER_GAIN_SETS",
     "METHODS",
     "MISC_PARAMETER_FIELDS",
     "PARAMETER_FIELDS",
@@ -46,6 +49,7 @@ __all__ = [
     "fit",
     "get_params",
     "make_exposure_stimuli",
+    "passive_baseline",
     "predict_exposures",
     "resample_input",
     "simulate",

@@ -60,6 +60,7 @@ from msdata.errors import ParameterError, describe
 
 __all__ = [
     "DEFAULT_PARAMS",
+    "DRIVER_GAIN_SETS",
     "MISC_PARAMETER_FIELDS",
     "MISC_PARAMETER_RANGES",
     "MSI_PARAMETER_SETS",
@@ -71,6 +72,7 @@ __all__ = [
     "SVCParams",
     "get_msi_params",
     "get_params",
+    "passive_baseline",
     "range_text",
     "ranges_of",
 ]
@@ -358,6 +360,24 @@ PARAMETER_SETS: Mapping[str, ModelParams] = _frozen_sets()
 ``PARAMETER_SETS[name].quantity`` says whether a set predicts the MSI or MISC)."""
 
 DEFAULT_PARAMS = "wada2018"
+
+DRIVER_GAIN_SETS: Mapping[str, str] = MappingProxyType({"wada2018_driver": "wada2018"})
+"""The driver-gain sets and the passive set each modifies (read-only mapping driver-gain set → passive
+baseline). ``wada2018_driver`` is ``wada2018`` with the driver gains of Wada, Fujisawa & Doi (2018)
+§4.2.3 (K_a = 0.5, K_w = 0.9): a model of a driver, who anticipates the car's motion, meant for drivers
+only. Every other set (``wada2018``, ``inoue2023``, a user's set) is *passive*: a model of a person the
+car moves. The statistics (``docs/stats.md``) compare drivers and passengers with the passive sets only
+and a driver-gain set with its baseline for drivers only (the paper's §4.2.3)."""
+
+
+def passive_baseline(name: str) -> str | None:
+    """The passive set that the driver-gain set ``name`` modifies (:data:`DRIVER_GAIN_SETS`), or ``None``
+    when ``name`` is a passive set.
+
+    >>> passive_baseline("wada2018_driver"), passive_baseline("inoue2023")
+    ('wada2018', None)
+    """
+    return DRIVER_GAIN_SETS.get(name)
 
 _MSINames: TypeAlias = Literal["wada2018", "wada2018_driver", "inoue2023"]
 

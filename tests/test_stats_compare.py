@@ -189,8 +189,8 @@ def test_compare_params(metrics: pd.DataFrame) -> None:
 # ---------------------------------------------------------------------------------------- the table
 PAPER_TEXT = {
     # family, condition -> (z decimals the paper prints, the paper's words in §4.2, msdata's direction).
-    # The paper (SPSS) prints |z|; msdata's text prints |z| too, with the direction in words (the CSV keeps
-    # the signed z). The paper's "z = -2.201" for the gains is |z| = 2.201 with the driver gains lower.
+    # The paper (SPSS) prints |z| (but "z = -2.201" for the gains); msdata prints the signed z of the CSV
+    # (z > 0 when the first-named group tends to exceed the second) with the direction in words.
     ("head_roll_by_role", "mild"): (
         3,
         "z = 0.524, n = 6, ties = 0, p = 0.600, two-tailed",
@@ -235,11 +235,12 @@ PAPER_TEXT = {
 }
 
 
-def _paper_words(text: str) -> tuple[str, str]:
-    """msdata's paper-style text without the direction, and the direction."""
-    m = re.match(r"^(z = [0-9.]+) \((.+?)\)(, .*)$", text)
+def _paper_words(text: str) -> tuple[str, str, bool]:
+    """msdata's paper-style text with |z| and without the direction, the direction, and whether the
+    printed z is negative."""
+    m = re.match(r"^z = (-?)([0-9.]+) \((.+?)\)(, .*)$", text)
     assert m, text
-    return m.group(1) + m.group(3), m.group(2)
+    return f"z = {m.group(2)}{m.group(4)}", m.group(3), m.group(1) == "-"
 
 
 def test_paper_comparisons_reproduce_the_paper(metrics: pd.DataFrame) -> None:
@@ -249,16 +250,16 @@ def test_paper_comparisons_reproduce_the_paper(metrics: pd.DataFrame) -> None:
     assert len(table) == len(PAPER_TEXT)
     for _, row in table.iterrows():
         zdec, paper, direction = PAPER_TEXT[(row["family"], row["condition"])]
-        words, found = _paper_words(format_result(row, z_decimals=zdec))
+        words, found, negative = _paper_words(format_result(row, z_decimals=zdec))
         assert words.startswith(paper.replace("z = -", "z = ")), (row["family"], row["condition"], words)
         assert found == direction
-        assert (row["z"] < 0) == ("<" in direction)  # the CSV keeps the signed z
+        assert (row["z"] < 0) == ("<" in direction) == negative  # the text prints the CSV's signed z
         assert row["text"] == format_result(row)
     gains = table[table.family == "msi_by_params"].iloc[0]
     assert (gains["x_label"], gains["y_label"]) == ("wada2018_driver", "wada2018") and gains["z"] < 0
     assert (
         table.loc[table.family == "correlation_by_role", "text"].tolist()
-        == ["z = 2.20 (driver < passenger), n = 6, ties = 0, p = 0.028, two-tailed, r = 0.898"] * 2
+        == ["z = -2.20 (driver < passenger), n = 6, ties = 0, p = 0.028, two-tailed, r = 0.898"] * 2
     )
     # the paper's MSI mild result is significant only by the normal approximation
     msi_mild = table[(table.family == "msi_by_role") & (table.condition == "mild")].iloc[0]

@@ -1,8 +1,9 @@
 """msdata.stats.wilcoxon and format_result against the paper's seven results, closed forms and SciPy.
 
 Independent references: ``scipy.stats.wilcoxon(x, y, zero_method=..., correction=..., method="asymptotic")``
-(its ``zstatistic`` is −|z| for two-sided tests), ``pingouin.wilcoxon`` for RBC/CLES, closed-form σ and
-brute-force enumeration of the 2ⁿ sign flips for exact p-values.
+(its ``zstatistic`` is −|z| for two-sided tests), ``pingouin.wilcoxon`` for RBC and the unpaired CLES,
+closed-form σ, counts of the signs of the differences for the paired share, and brute-force enumeration
+of the 2ⁿ sign flips for exact p-values.
 """
 
 from __future__ import annotations
@@ -215,20 +216,28 @@ def test_large_sample_with_ties_uses_seeded_monte_carlo() -> None:
 
 # ---------------------------------------------------------------------------------------- effect sizes
 @pytest.mark.parametrize("neg", [set(), {1}, {2, 6}, {1, 2, 3, 4, 5}])
-def test_rbc_and_cles_against_pingouin_and_closed_form(neg: set[int]) -> None:
+def test_rbc_and_unpaired_cles_against_pingouin_and_closed_form(neg: set[int]) -> None:
     import pingouin
 
     x, y = _pairs_with_negative_ranks(6, neg)
     row = wilcoxon(x, y).iloc[0]
     pg = pingouin.wilcoxon(x, y, alternative="two-sided")
-    assert row["rbc"] == pytest.approx(pg["RBC"].iloc[0]) and row["cles"] == pytest.approx(pg["CLES"].iloc[0])
+    assert row["rbc"] == pytest.approx(pg["RBC"].iloc[0])
+    assert row["cles_unpaired"] == pytest.approx(pg["CLES"].iloc[0])
     assert row["rbc"] == pytest.approx((row["T_plus"] - row["T_minus"]) / (row["T_plus"] + row["T_minus"]))
-    # CLES = P(X > Y) + P(X = Y)/2 over all x-y combinations (Vargha & Delaney)
+    # CLES = P(X > Y) + P(X = Y)/2 over all x-y combinations, paired or not (Vargha & Delaney)
     diff = x[:, None] - y[None, :]
-    assert row["cles"] == pytest.approx(((diff > 0).sum() + 0.5 * (diff == 0).sum()) / diff.size)
+    assert row["cles_unpaired"] == pytest.approx(((diff > 0).sum() + 0.5 * (diff == 0).sum()) / diff.size)
+    # the paired share: the pairs with x > y (no zeros here)
+    assert (row["n_positive"], row["n_negative"]) == (6 - len(neg), len(neg))
+    assert row["share_positive"] == pytest.approx((6 - len(neg)) / 6)
     # direction kept x over y for one-sided tests too (pingouin flips them for "less")
     less = wilcoxon(x, y, alternative="less").iloc[0]
-    assert (less["rbc"], less["cles"]) == (row["rbc"], row["cles"])
+    assert (less["rbc"], less["cles_unpaired"], less["share_positive"]) == (
+        row["rbc"],
+        row["cles_unpaired"],
+        row["share_positive"],
+    )
 
 
 def test_rbc_ignores_zero_differences() -> None:
@@ -318,13 +327,14 @@ PAPER_TEXT = [
 @pytest.mark.parametrize(("neg", "sign", "zdec", "paper"), PAPER_TEXT, ids=[p[3] for p in PAPER_TEXT])
 def test_text_matches_the_paper(neg: set[int], sign: int, zdec: int, paper: str) -> None:
     """The paper (SPSS) prints |z| (its −2.201 is the one comparison printed with a sign); msdata prints
-    |z| with the direction in words after it."""
+    the signed z of the table (z > 0 when x tends to exceed y) with the direction in words after it."""
     x, y = _pairs_with_negative_ranks(6, neg)
     row = wilcoxon(x, y) if sign > 0 else wilcoxon(y, x)
     text = format_result(row, z_decimals=zdec)
     z_part, rest = paper.replace("z = -", "z = ").split(",", 1)
+    signed = z_part if sign > 0 else z_part.replace("z = ", "z = -")  # msdata prints the signed z
     direction = "(x > y)" if sign > 0 else "(x < y)"
-    assert text.startswith(f"{z_part} {direction},{rest}")  # the paper omits r for non-significant results
+    assert text.startswith(f"{signed} {direction},{rest}")  # the paper omits r for non-significant results
 
 
 def test_text_n12_and_full_style() -> None:

@@ -28,7 +28,7 @@ from msdata.stats._compare import (
 )
 from msdata.stats._session import HEAD_ROLL_COLUMNS, fitted_parameters, paper_comparisons, session_comparisons
 from msdata.stats._signed_rank import ALTERNATIVES, NAN_POLICIES, WILCOXON_COLUMNS, ZERO_METHODS, wilcoxon
-from msdata.stats._text import format_result
+from msdata.stats._text import format_result, p_text
 
 __all__ = [
     "ALTERNATIVES",
@@ -47,6 +47,7 @@ __all__ = [
     "fitted_parameters",
     "format_result",
     "msi_column",
+    "p_text",
     "paper_comparisons",
     "session_comparisons",
     "wilcoxon",

@@ -2,7 +2,8 @@
 
 The statistic, its tie-corrected normal approximation and the zero handling are computed here from the
 ranks (``scipy.stats.rankdata``); the exact / permutation p-value comes from ``scipy.stats.wilcoxon``
-and the effect sizes RBC and CLES from ``pingouin.wilcoxon``. See ``docs/stats.md``.
+the effect size RBC and the unpaired CLES from ``pingouin.wilcoxon``; the paired effect size (the share of
+positive differences) is counted here. See ``docs/stats.md``.
 """
 
 from __future__ import annotations
@@ -48,7 +49,10 @@ WILCOXON_COLUMNS: tuple[str, ...] = (
     "disagree",
     "r",
     "rbc",
-    "cles",
+    "n_positive",
+    "n_negative",
+    "share_positive",
+    "cles_unpaired",
     "mean_x",
     "mean_y",
     "median_diff",
@@ -186,9 +190,11 @@ def wilcoxon(
         ``sigma_T`` (null mean and tie-corrected SD of T⁺), ``z`` (signed: > 0 when x tends to exceed
         y), ``p`` (normal approximation), ``p_exact`` and ``p_exact_method`` (``"exact"``,
         ``"permutation_exact"`` or ``"permutation_mc"``), ``disagree`` (``p`` and ``p_exact`` on
-        opposite sides of ``alpha``), ``r`` = |z|/√n_ranked, ``rbc`` and ``cles`` (pingouin),
-        ``mean_x``, ``mean_y``, ``median_diff`` (median of d over the ``n_pairs`` pairs), the options
-        used, and ``findings`` (data-quality findings as text, ``""`` when none).
+        opposite sides of ``alpha``), ``r`` = |z|/√n_ranked, ``rbc`` (matched-pairs rank-biserial
+        correlation), ``n_positive`` / ``n_negative`` (pairs with d > 0 / d < 0), ``share_positive`` (the
+        paired effect size: (n_positive + ½·zeros)/n_pairs), ``cles_unpaired`` (pingouin's CLES, which
+        ignores the pairing), ``mean_x``, ``mean_y``, ``median_diff`` (median of d over the ``n_pairs``
+        pairs), the options used, and ``findings`` (data-quality findings as text, ``""`` when none).
 
     Raises
     ------
@@ -218,11 +224,19 @@ def wilcoxon(
     (``method=scipy.stats.PermutationMethod(...)``), which is exact when it enumerates all 2ⁿ sign
     flips. For ``"wilcox"`` the zeros are removed before, so they do not force the permutation test.
 
-    Effect sizes from ``pingouin.wilcoxon(x, y, alternative="two-sided")``, in the x-over-y
-    direction whatever ``alternative`` is (pingouin flips both for ``"less"``): the matched-pairs
-    rank-biserial correlation RBC = (T⁺ − T⁻)/(T⁺ + T⁻) over the non-zero differences (Kerby 2014),
-    and the common-language effect size CLES = P(X > Y) + ½P(X = Y) over all n_pairs² combinations
-    of an x with a y (Vargha & Delaney 2000).
+    Effect sizes, all in the x-over-y direction whatever ``alternative`` is:
+
+    - ``share_positive`` = (n₊ + ½·n₀)/N over the N = ``n_pairs`` complete pairs, n₊ of them with
+      d > 0 and n₀ with d = 0 (a zero difference counts half: neither member exceeds the other), so
+      that swapping x and y gives 1 − ``share_positive``; whatever ``zero_method``. The paired
+      "probability of superiority" (Grissom & Kim 2012): the share of the pairs in which x exceeds y.
+    - RBC = (T⁺ − T⁻)/(T⁺ + T⁻), the matched-pairs rank-biserial correlation over the ranked
+      differences (Kerby 2014), from ``pingouin.wilcoxon(x, y, alternative="two-sided")``.
+    - ``cles_unpaired`` = P(X > Y) + ½P(X = Y) over all N² combinations of an x with a y, paired or
+      not (Vargha & Delaney 2000; pingouin's ``CLES``). It ignores the pairing: it compares the two
+      samples' distributions (e.g. 0.22 where all six paired differences are negative, since the
+      participants differ more among themselves than the roles within a participant). Use
+      ``share_positive`` for the paired question.
 
     References
     ----------
@@ -234,7 +248,8 @@ def wilcoxon(
        JASA 54(287), 655–667. Cureton, E. E. (1967). The normal approximation to the signed-rank
        sampling distribution when zero differences are present. JASA 62(319), 1068–1069.
     .. [4] Kerby, D. S. (2014). The simple difference formula: an approach to teaching
-       nonparametric correlation. Comprehensive Psychology 3, 11.IT.3.1.
+       nonparametric correlation. Comprehensive Psychology 3, 11.IT.3.1. Grissom, R. J. & Kim, J. J.
+       (2012). Effect Sizes for Research, 2nd ed., Routledge, §5 (dependent groups).
     .. [5] Vallat, R. (2018). Pingouin: statistics in Python. JOSS 3(31), 1026 (``pingouin.wilcoxon``).
     .. [6] Virtanen, P. et al. (2020). SciPy 1.0. Nature Methods 17, 261–272
        (``scipy.stats.wilcoxon``).
@@ -251,6 +266,12 @@ def wilcoxon(
     2.2014 0.0277 0.8987 0.03125
     >>> res.p_exact_method[0], bool(res.disagree[0])
     ('exact', False)
+
+    x exceeds y in all six pairs (``share_positive`` = 1), although an x exceeds a y in only 25 of the
+    36 unpaired combinations (one tie, 6.0 = 6.0, counts half: ``cles_unpaired`` = 25.5/36):
+
+    >>> int(res.n_positive[0]), float(res.share_positive[0]), round(float(res.cles_unpaired[0]), 4)
+    (6, 1.0, 0.7083)
     """
     res, findings = wilcoxon_test(
         x,
@@ -309,6 +330,7 @@ def wilcoxon_test(
         )
         findings.append(Finding("warning", "exact_and_normal_disagree", msg, source=source))
     rbc, cles = _effect_sizes(xv, yv)
+    n_pos, n_neg = int((d > 0).sum()), int((d < 0).sum())
     row: dict[str, Any] = {
         "x_label": x_label,
         "y_label": y_label,
@@ -328,7 +350,10 @@ def wilcoxon_test(
         "disagree": disagree,
         "r": abs(float(z)) / math.sqrt(rs.n_ranked),
         "rbc": rbc,
-        "cles": cles,
+        "n_positive": n_pos,
+        "n_negative": n_neg,
+        "share_positive": (n_pos + 0.5 * zeros) / float(xv.size),
+        "cles_unpaired": cles,
         "mean_x": float(np.mean(xv)),
         "mean_y": float(np.mean(yv)),
         "median_diff": float(np.median(d)),
@@ -546,7 +571,7 @@ def _exact_p(
 
 
 def _effect_sizes(xv: FloatArray, yv: FloatArray) -> tuple[float, float]:
-    """RBC and CLES in the x-over-y direction (pingouin)."""
+    """RBC and the unpaired CLES in the x-over-y direction (pingouin)."""
     import pingouin
 
     with warnings.catch_warnings():

@@ -379,6 +379,7 @@ def passive_baseline(name: str) -> str | None:
     """
     return DRIVER_GAIN_SETS.get(name)
 
+
 _MSINames: TypeAlias = Literal["wada2018", "wada2018_driver", "inoue2023"]
 
 

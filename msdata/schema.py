@@ -125,6 +125,7 @@ __all__ = [
     "MSDV_Y_M_S1_5",
     "MSDV_Z_M_S1_5",
     "MSI_BY_PARAMS",
+    "MSI_BY_PASSIVE_PARAMS",
     "MSI_BY_ROLE",
     "MSI_COLUMNS",
     "N_DRIVES",
@@ -133,6 +134,7 @@ __all__ = [
     "OK",
     "OMEGA_SOURCE",
     "OVERVIEW_COLUMNS",
+    "PASSIVE_PARAMS_FAMILIES",
     "PEAK_COUNT",
     "QUALITY",
     "RATING_COLUMNS",
@@ -288,6 +290,7 @@ CORRELATION_BY_ROLE: Final = "correlation_by_role"
 MSI_BY_ROLE: Final = "msi_by_role"
 HEAD_ROLL_BY_CONDITION: Final = "head_roll_by_condition"
 MSI_BY_PARAMS: Final = "msi_by_params"
+MSI_BY_PASSIVE_PARAMS: Final = "msi_by_passive_params"
 MISC_FIT_BY_ROLE: Final = "misc_fit_by_role"
 
 # ---------------------------------------------------------------------------------------- MSI columns
@@ -335,6 +338,12 @@ FAMILIES: tuple[str, ...] = (
 )
 """The comparison families of the statistics table (``family`` column), in table order; Holm's
 correction is applied within each (``docs/stats.md``)."""
+
+PASSIVE_PARAMS_FAMILIES: tuple[str, ...] = (MSI_BY_PASSIVE_PARAMS,)
+"""The family comparing passive parameter sets with each other (e.g. ``inoue2023`` − ``wada2018``, per
+condition and role; not one of the paper's comparisons), in the statistics table when a run has two
+passive sets (``docs/stats.md``). The paper's ``msi_by_params`` compares a driver-gain set with its
+passive baseline for drivers only (``msdata.svc.DRIVER_GAIN_SETS``)."""
 
 MISC_FAMILIES: tuple[str, ...] = (MISC_FIT_BY_ROLE,)
 """The family of the personal MISC models' comparison (fitted parameters, drivers against passengers),

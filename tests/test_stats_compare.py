@@ -148,7 +148,8 @@ def test_compare_roles(metrics: pd.DataFrame, case: tuple) -> None:
         "passenger",
     )
     assert row["pairs"] == ",".join(IDS)
-    assert row["text"] == format_result(row)
+    assert (row["pairing"], row["dropped"]) == ("participant", "")
+    assert row["text"] == format_result(row, "report")
     assert row["mean_x"] == pytest.approx(x.mean()) and row["mean_y"] == pytest.approx(y.mean())
     swapped = compare_roles(metrics, value, cond, x_role="passenger", y_role="driver").iloc[0]
     assert swapped["z"] == pytest.approx(-row["z"])
@@ -254,12 +255,18 @@ def test_paper_comparisons_reproduce_the_paper(metrics: pd.DataFrame) -> None:
         assert words.startswith(paper.replace("z = -", "z = ")), (row["family"], row["condition"], words)
         assert found == direction
         assert (row["z"] < 0) == ("<" in direction) == negative  # the text prints the CSV's signed z
-        assert row["text"] == format_result(row)
+        assert row["text"] == format_result(row, "report")
     gains = table[table.family == "msi_by_params"].iloc[0]
     assert (gains["x_label"], gains["y_label"]) == ("wada2018_driver", "wada2018") and gains["z"] < 0
+    # every driver below their passenger: exact p = 2/2^6, RBC = -1, no pair with driver > passenger
     assert (
         table.loc[table.family == "correlation_by_role", "text"].tolist()
-        == ["z = -2.20 (driver < passenger), n = 6, ties = 0, p = 0.028, two-tailed, r = 0.898"] * 2
+        == [
+            "z = -2.20 (driver < passenger), n = 6, ties = 0, p = 0.028, exact p = 0.031, two-tailed, "
+            "r = 0.898; RBC = -1.000, driver > passenger in 0 of 6 pairs (share = 0.000); "
+            "paired by participant"
+        ]
+        * 2
     )
     # the paper's MSI mild result is significant only by the normal approximation
     msi_mild = table[(table.family == "msi_by_role") & (table.condition == "mild")].iloc[0]
@@ -282,6 +289,9 @@ def test_holm_within_families(metrics: pd.DataFrame) -> None:
     for family, part in table.groupby("family"):
         expected = _holm_by_hand(part["p"].tolist())
         assert part["p_holm"].tolist() == pytest.approx(expected), family
+        assert part["p_exact_holm"].tolist() == pytest.approx(_holm_by_hand(part["p_exact"].tolist()))
+        for _, row in part.iterrows():
+            assert f"Holm p = {row['p_holm']:.3f}" in row["text"]
     single = table[table.family == "head_roll_by_condition"].iloc[0]
     assert single["p_holm"] == single["p"]
     assert "p_holm" not in paper_comparisons(metrics).columns
@@ -368,6 +378,6 @@ def test_options_are_forwarded_and_labels_reserved(metrics: pd.DataFrame) -> Non
         method="asymptotic",
     )
     assert one["alternative"] == "less" and one["p"] == pytest.approx(ref.pvalue)
-    assert one["text"].split(", ")[4] == "one-tailed" and one["text"] == format_result(one)
+    assert format_result(one).split(", ")[4] == "one-tailed" and one["text"] == format_result(one, "report")
     with pytest.raises(ParameterError, match="x_label"):
         compare_roles(metrics, "corr_lat_acc_head_roll", "mild", x_label="d")

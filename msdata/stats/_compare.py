@@ -1,38 +1,57 @@
-"""The paper's group comparisons, computed from the per-run metrics table (CONTRIBUTING.md).
+"""The paper's group comparisons, computed from the per-run metrics table and the exposures table.
 
-Runs are aggregated first, one value per participant × role × condition (the mean over runs by
-default); the Wilcoxon test then pairs those values: by participant for driver vs passenger, by
-participant × role for mild vs hard (all 2n pairs), by participant for two SVC parameter sets.
+Each participant × condition × role cell (an *exposure*) is reduced to one value first: the mean over
+its runs for a per-run quantity, the exposure's own value for a per-exposure quantity (one row per cell:
+nothing is averaged over recordings). The Wilcoxon test then pairs those values: by participant for
+driver vs passenger (or by the drives both occupants shared, ``pairing="drive"``), by participant ×
+role for mild vs hard (all 2n pairs), by participant for two SVC parameter sets. A cell holding a row
+whose drive had a critical finding (``sound`` False) is left out unless ``include_unsound``; every pair
+left out is named, with the reason, in the ``dropped`` column.
 """
 
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import replace
-from typing import Any, Literal
+from dataclasses import dataclass, field, replace
+from typing import Any, Literal, cast
 
 import numpy as np
 import pandas as pd
 
 from msdata.errors import DataQualityError, Finding, ParameterError, describe
+from msdata.schema import (
+    DRIVE_MISC_QUANTITIES,
+    DRIVE_MSI_QUANTITIES,
+    EXPOSURE_MISC_QUANTITIES,
+    EXPOSURE_MSI_QUANTITIES,
+    MSI_COLUMNS,
+    SOUND,
+    STATISTIC_MSI,
+    STATISTIC_MSI_ALIASES,
+    UNSOUND_REASON,
+    parse_msi_column,
+)
 from msdata.stats._signed_rank import WILCOXON_COLUMNS, wilcoxon_test
 from msdata.stats._text import format_result
 
 __all__ = [
     "FAMILIES",
     "ID_COLUMNS",
+    "PAIRINGS",
     "STATS_COLUMNS",
     "adjust_holm",
     "aggregate",
+    "check_one_per_cell",
     "check_table",
     "compare_conditions",
     "compare_params",
     "compare_roles",
     "msi_column",
+    "resolve_msi",
 ]
 
 ID_COLUMNS: tuple[str, ...] = ("participant", "role", "condition")
-"""Identifier columns of the metrics table that the comparisons need (a run's cell)."""
+"""Identifier columns of the metrics and exposures tables that the comparisons need (a cell)."""
 
 from msdata.schema import FAMILIES  # noqa: E402  (re-exported: the families are owned by msdata.schema)
 
@@ -40,51 +59,101 @@ STATS_COLUMNS: tuple[str, ...] = (
     "family",
     "metric",
     "condition",
+    "pairing",
     *WILCOXON_COLUMNS,
     "pairs",
+    "dropped",
 )
-"""Columns of the statistics table before the optional ``p_holm`` and the final ``text``."""
+"""Columns of the statistics table before the optional ``p_holm`` / ``p_exact_holm`` and the final
+``text``."""
+
+PAIRINGS: tuple[str, ...] = ("participant", "drive")
+"""How driver and passenger values are paired (``pairing``): a participant's driver value with the same
+participant's passenger value (the paper's within-subject design), or the driver and the passenger of
+the same drive(s) (the same car motion, two people)."""
 
 How = Literal["mean", "median"]
 OnMissing = Literal["raise", "drop"]
+Pairing = Literal["participant", "drive"]
+
+_ONE_PER_CELL = {
+    *EXPOSURE_MSI_QUANTITIES,
+    *EXPOSURE_MISC_QUANTITIES,
+    *DRIVE_MSI_QUANTITIES,
+    *DRIVE_MISC_QUANTITIES,
+}
+"""Per-set quantities of one recording or one exposure: never averaged over a cell's rows."""
+
+_DRIVE_IDS = ("drive", "drives")  # the metrics table names a row's drive, the exposures table its drives
 
 
 # ---------------------------------------------------------------------------------------- helpers
-MsiQuantity = Literal["end", "peak", "run_end", "run_peak", "drive_end", "drive_peak"]
-_MSI_ALIASES = {"end": "run_end", "peak": "run_peak"}
+MsiQuantity = Literal[
+    "slalom_peak",
+    "slalom_end",
+    "exposure_peak",
+    "exposure_end",
+    "run_peak",
+    "run_end",
+    "drive_peak",
+    "drive_end",
+    "end",
+    "peak",
+]
+_MSI_ALIASES = {"end": "run_end", "peak": "run_peak", **STATISTIC_MSI_ALIASES}
 
 
-def msi_column(params: str, msi: MsiQuantity = "end") -> str:
-    """Name of the column of MSI quantity ``msi`` for parameter set ``params`` (:mod:`msdata.schema`;
-    ``"end"`` / ``"peak"`` are the run quantities ``"run_end"`` / ``"run_peak"``).
+def resolve_msi(msi: str) -> str:
+    """The statistic MSI quantity (:data:`msdata.schema.STATISTIC_MSI`) that ``msi`` names: the older
+    names ``drive_peak`` / ``drive_end`` are the exposure quantities
+    (:data:`msdata.schema.STATISTIC_MSI_ALIASES`), ``end`` / ``peak`` the run quantities.
 
-    >>> msi_column("wada2018"), msi_column("wada2018_driver", "drive_peak")
-    ('msi_end_pct__wada2018', 'msi_drive_peak_pct__wada2018_driver')
+    >>> resolve_msi("drive_peak"), resolve_msi("peak"), resolve_msi("slalom_peak")
+    ('exposure_peak', 'run_peak', 'slalom_peak')
     """
-    from msdata.schema import msi_column as column
-
     quantity = _MSI_ALIASES.get(msi, msi)
-    if quantity not in ("run_end", "run_peak", "drive_end", "drive_peak"):
+    if quantity not in STATISTIC_MSI:
         raise ParameterError(
             describe(
                 "unknown MSI quantity",
-                field="msi",
-                expected="'drive_peak', 'drive_end', 'run_peak' or 'run_end' ('end'/'peak' for the run)",
+                field="msi_quantity",
+                expected=" / ".join(map(repr, STATISTIC_MSI))
+                + " (aliases: "
+                + ", ".join(f"{a!r} = {q!r}" for a, q in _MSI_ALIASES.items())
+                + ")",
                 found=repr(msi),
             )
         )
-    return column(quantity, params)
+    return quantity
+
+
+def msi_column(params: str, msi: MsiQuantity = "end") -> str:
+    """Name of the column of MSI quantity ``msi`` (:func:`resolve_msi`: aliases allowed) for parameter set
+    ``params`` (:mod:`msdata.schema`).
+
+    >>> msi_column("wada2018"), msi_column("wada2018_driver", "drive_peak")
+    ('msi_end_pct__wada2018', 'msi_exposure_peak_pct__wada2018_driver')
+    """
+    from msdata.schema import msi_column as column
+
+    return column(resolve_msi(msi), params)
+
+
+def _per_cell(value: str) -> bool:
+    """``value`` is a quantity of one recording or exposure (never averaged over a cell's rows)."""
+    parsed = parse_msi_column(value)
+    return parsed is not None and parsed[0] in _ONE_PER_CELL
 
 
 def check_table(metrics: object, columns: Sequence[str]) -> pd.DataFrame:
     """``metrics`` if it is a table with the identifier columns and numeric ``columns`` (every missing one
-    named at once), else a clear error."""
+    named at once) and a valid ``sound`` column (when it has one), else a clear error."""
     if not isinstance(metrics, pd.DataFrame):
         raise ParameterError(
             describe(
                 "metrics is not a table",
                 field="metrics",
-                expected="the per-run metrics DataFrame (msdata.metrics)",
+                expected="the per-run metrics or the exposures DataFrame (msdata run)",
                 found=type(metrics).__name__,
             )
         )
@@ -93,11 +162,12 @@ def check_table(metrics: object, columns: Sequence[str]) -> pd.DataFrame:
     if missing:
         raise ParameterError(
             describe(
-                "metrics table lacks columns",
+                "table lacks columns",
                 field=", ".join(missing),
                 expected=f"columns {need}",
                 found=f"columns {list(metrics.columns)}",
-                fix="compute them with msdata.metrics (MSI columns are msi_<end|peak>_pct__<params>)",
+                fix="run quantities come from the metrics table (msi_<end|peak>_pct__<set>), the exposure "
+                "and slalom MSI from the exposures table (msi_<exposure|slalom>_<end|peak>_pct__<set>)",
             )
         )
     for c in ID_COLUMNS:
@@ -105,7 +175,7 @@ def check_table(metrics: object, columns: Sequence[str]) -> pd.DataFrame:
             rows = metrics.index[metrics[c].isna()].tolist()
             raise DataQualityError(
                 describe(
-                    "metrics table has rows without an identifier",
+                    "table has rows without an identifier",
                     field=c,
                     expected="a value in every row",
                     found=f"missing in rows {rows[:10]}{'...' if len(rows) > 10 else ''}",
@@ -121,7 +191,97 @@ def check_table(metrics: object, columns: Sequence[str]) -> pd.DataFrame:
                     found=f"dtype {metrics[c].dtype}",
                 )
             )
+    _sound_flags(metrics)
     return metrics
+
+
+def _sound_flags(table: pd.DataFrame) -> pd.Series:
+    """``sound`` of every row as booleans (all True without the column); a value that is not
+    True/False is an error naming the rows."""
+    if SOUND not in table.columns:
+        return pd.Series(True, index=table.index)
+    col = table[SOUND]
+    ok = col.map(
+        lambda v: isinstance(v, bool | np.bool_) or (isinstance(v, int | np.integer) and v in (0, 1))
+    )
+    if not bool(ok.all()):
+        rows = table.index[~ok.to_numpy(dtype=bool)].tolist()
+        raise DataQualityError(
+            describe(
+                "table has rows whose soundness is not True or False",
+                field=SOUND,
+                expected="True (no critical finding in the row's drive) or False",
+                found=f"{col[~ok].iloc[0]!r} in rows {rows[:10]}{'...' if len(rows) > 10 else ''}",
+            )
+        )
+    return col.astype(bool)
+
+
+def _reasons(table: pd.DataFrame, flags: pd.Series) -> pd.Series:
+    """The ``unsound_reason`` of every unsound row (``"sound = False"`` when it gives none), ``""`` for
+    a sound row."""
+    if UNSOUND_REASON in table.columns:
+        given = table[UNSOUND_REASON].map(lambda v: " ".join(str(v).split()) if isinstance(v, str) else "")
+    else:
+        given = pd.Series("", index=table.index)
+    given = given.where(given != "", f"{SOUND} = False")
+    return given.where(~flags, "")
+
+
+def _drive_key(table: pd.DataFrame) -> pd.Series | None:
+    """Every row's drive ids as a sorted ``+``-joined key (``drive`` of the metrics table, the
+    comma-separated ``drives`` of the exposures table), ``None`` when the table names no drive."""
+    for col in _DRIVE_IDS:
+        if col in table.columns:
+            return table[col].map(
+                lambda v: (
+                    "+".join(sorted({d.strip() for d in str(v).split(",") if d.strip()}))
+                    if isinstance(v, str)
+                    else ""
+                )
+            )
+    return None
+
+
+def check_one_per_cell(table: pd.DataFrame, what: str = "exposures table") -> None:
+    """Raise :class:`~msdata.errors.DataQualityError` naming every participant × condition × role cell
+    with more than one row of ``table`` (with their ``exposure`` or drive ids): per-exposure values are
+    never averaged.
+
+    >>> t = pd.DataFrame({"participant": ["P1", "P1"], "role": "driver", "condition": "hard",
+    ...                   "exposure": ["P1-hard-driver", "P1-hard-driver#2"]})
+    >>> check_one_per_cell(t)
+    Traceback (most recent call last):
+    ...
+    msdata.errors.DataQualityError: exposures table has more than one row per participant × condition × \
+role (field 'participant/condition/role'): expected one row per cell (one value per exposure, never a \
+mean over recordings), found P1/hard/driver: 2 rows (P1-hard-driver, P1-hard-driver#2). Fix: build the \
+exposures table with one row per participant × condition × role (msdata run's exposures.csv).
+    """
+    missing = [c for c in ID_COLUMNS if c not in table.columns]
+    if missing:
+        check_table(table, [])
+    size = table.groupby(list(ID_COLUMNS), sort=True, observed=True).size()
+    dup = size[size > 1]
+    if not len(dup):
+        return
+    ids = next((c for c in ("exposure", *_DRIVE_IDS) if c in table.columns), None)
+    names = []
+    for key, n in dup.items():
+        pid, role, cond = cast(tuple[Any, Any, Any], key)
+        rows = table[(table["participant"] == pid) & (table["role"] == role) & (table["condition"] == cond)]
+        which = f" ({', '.join(str(v) for v in rows[ids])})" if ids else ""
+        names.append(f"{pid}/{cond}/{role}: {int(n)} rows{which}")
+    raise DataQualityError(
+        describe(
+            f"{what} has more than one row per participant × condition × role",
+            field="participant/condition/role",
+            expected="one row per cell (one value per exposure, never a mean over recordings)",
+            found="; ".join(names),
+            fix="build the exposures table with one row per participant × condition × role "
+            "(msdata run's exposures.csv)",
+        )
+    )
 
 
 def _check_levels(agg: pd.DataFrame, column: str, wanted: Sequence[str], metric: str) -> None:
@@ -130,7 +290,7 @@ def _check_levels(agg: pd.DataFrame, column: str, wanted: Sequence[str], metric:
     if absent:
         raise DataQualityError(
             describe(
-                f"no {column} {absent} in the metrics table",
+                f"no {column} {absent} in the table",
                 field=column,
                 expected=f"rows with {column} in {list(wanted)} for {metric!r}",
                 found=f"{column} values {have}",
@@ -139,25 +299,34 @@ def _check_levels(agg: pd.DataFrame, column: str, wanted: Sequence[str], metric:
 
 
 def aggregate(metrics: pd.DataFrame, value: str, how: How = "mean") -> pd.DataFrame:
-    """One value per participant × role × condition: the ``how`` of ``value`` over that cell's runs.
+    """One value per participant × role × condition (a cell, an exposure): the ``how`` of ``value`` over
+    that cell's runs, or the cell's single value for a per-exposure quantity.
 
     Parameters
     ----------
     metrics
-        Per-run metrics table (one row per run × role; CONTRIBUTING.md): columns ``participant``,
-        ``role``, ``condition`` and ``value``. Every row of a cell counts as one run, across
-        sessions and drives.
+        Per-run metrics table (one row per run × role) or exposures table (one row per participant ×
+        condition × role): columns ``participant``, ``role``, ``condition`` and ``value``; optionally
+        ``sound`` / ``unsound_reason`` and the drive ids (``drive`` or ``drives``). Every row of a cell
+        counts as one run, across sessions and drives.
     value
-        Numeric column to aggregate, e.g. ``"rms_head_roll_deg"`` (its unit is kept).
+        Numeric column to aggregate, e.g. ``"rms_head_roll_deg"`` (its unit is kept). A quantity of one
+        recording or exposure (``msi_slalom_peak_pct__<set>``, ``msi_exposure_end_pct__<set>``, the drive
+        MSI and MISC ...) is never averaged: a cell with two rows of it is a
+        :class:`~msdata.errors.DataQualityError` naming them (:func:`check_one_per_cell`), ``how``
+        does not apply.
     how
         ``"mean"`` (the default: the mean of the runs, NaN runs skipped) or ``"median"``.
 
     Returns
     -------
     pandas.DataFrame
-        Columns ``participant``, ``role``, ``condition``, ``value`` (aggregated), ``n_runs`` (runs
-        with a value) and ``n_runs_missing`` (runs whose value is NaN). A cell whose runs are all
-        NaN has value NaN (the test then drops that pair and says so).
+        Columns ``participant``, ``role``, ``condition``, ``value`` (aggregated), ``n_runs`` (rows with a
+        value), ``n_runs_missing`` (rows whose value is NaN), ``sound`` (every row of the cell is sound;
+        True without a ``sound`` column), ``unsound_reason`` (the distinct reasons of its unsound rows,
+        ``"; "``-joined, ``""`` when sound) and, when the table names drives, ``drives`` (the cell's
+        drive ids, sorted, ``+``-joined). A cell whose runs are all NaN has value NaN (the test then
+        drops that pair and says so).
 
     Examples
     --------
@@ -165,18 +334,50 @@ def aggregate(metrics: pd.DataFrame, value: str, how: How = "mean") -> pd.DataFr
     ...                   "condition": ["mild"] * 3, "run": [1, 2, 3], "x_deg": [1.0, 2.0, float("nan")]})
     >>> aggregate(m, "x_deg").to_dict("records")  # doctest: +NORMALIZE_WHITESPACE
     [{'participant': 'P1', 'role': 'driver', 'condition': 'mild', 'x_deg': 1.5,
-      'n_runs': 2, 'n_runs_missing': 1}]
+      'n_runs': 2, 'n_runs_missing': 1, 'sound': True, 'unsound_reason': ''}]
     """
     if how not in ("mean", "median"):
         raise ParameterError(
             describe("unknown aggregation", field="how", expected="'mean' or 'median'", found=repr(how))
         )
     m = check_table(metrics, [value])
-    grouped = m.groupby(list(ID_COLUMNS), sort=True, observed=True)[value]
-    out = grouped.agg(how).rename(value).to_frame()
-    out["n_runs"] = grouped.count().astype(int)
-    out["n_runs_missing"] = (grouped.size() - grouped.count()).astype(int)
+    if _per_cell(value):
+        check_one_per_cell(m, f"table of {value}")
+    flags = _sound_flags(m)
+    extra = pd.DataFrame({"_sound": flags, "_reason": _reasons(m, flags)}, index=m.index)
+    key = _drive_key(m)
+    if key is not None:
+        extra["_drives"] = key
+    work = pd.concat([m[[*ID_COLUMNS, value]], extra], axis=1)
+    grouped = work.groupby(list(ID_COLUMNS), sort=True, observed=True)
+    out = grouped[value].agg(how).rename(value).to_frame()
+    out["n_runs"] = grouped[value].count().astype(int)
+    out["n_runs_missing"] = (grouped.size() - grouped[value].count()).astype(int)
+    out[SOUND] = grouped["_sound"].all().astype(bool)
+    out[UNSOUND_REASON] = grouped["_reason"].agg(lambda r: "; ".join(dict.fromkeys(x for x in r if x)))
+    if key is not None:
+        out["drives"] = grouped["_drives"].agg(
+            lambda d: "+".join(sorted({p for v in d for p in v.split("+") if p}))
+        )
     return out.reset_index()
+
+
+@dataclass
+class _Paired:
+    """The pairs of a comparison and what was left out."""
+
+    table: pd.DataFrame  # keys, _x, _y
+    findings: list[Finding] = field(default_factory=list)
+    dropped: list[str] = field(default_factory=list)  # "P03 (P03-hard: critical run_not_found)"
+    included: list[str] = field(default_factory=list)  # unsound pairs kept (include_unsound)
+
+    @property
+    def dropped_text(self) -> str:
+        """The ``dropped`` column: who was left out and why, then the unsound pairs kept."""
+        parts = [", ".join(self.dropped)] if self.dropped else []
+        if self.included:
+            parts.append("unsound included: " + ", ".join(self.included))
+        return "; ".join(parts)
 
 
 def _pair_up(
@@ -189,25 +390,37 @@ def _pair_up(
     what: str,
     on_missing: OnMissing,
     sides: tuple[str, str],
-) -> tuple[pd.DataFrame, list[Finding]]:
-    """Outer-join the two sides on ``keys``; unmatched keys raise or become findings."""
+    include_unsound: bool = False,
+    nan_reason: str = "no valid run",
+) -> _Paired:
+    """Outer-join the two sides on ``keys``; unmatched keys raise or are dropped, pairs with an unsound
+    side are dropped (or kept with ``include_unsound``), each named with the reason."""
     if on_missing not in ("raise", "drop"):
         raise ParameterError(
             describe(
                 "invalid option", field="on_missing", expected="'raise' or 'drop'", found=repr(on_missing)
             )
         )
-    left = agg_x[[*keys, value_x]].rename(columns={value_x: "_x"})
-    right = agg_y[[*keys, value_y]].rename(columns={value_y: "_y"})
-    merged = left.merge(right, on=keys, how="outer", indicator=True, sort=True)
-    findings: list[Finding] = []
+    cols = {SOUND: "_s", UNSOUND_REASON: "_r"}
+
+    def side(agg: pd.DataFrame, value: str, tag: str) -> pd.DataFrame:
+        return agg[[*keys, value, SOUND, UNSOUND_REASON]].rename(
+            columns={value: f"_{tag}", **{c: f"{v}{tag}" for c, v in cols.items()}}
+        )
+
+    merged = side(agg_x, value_x, "x").merge(
+        side(agg_y, value_y, "y"), on=keys, how="outer", indicator=True, sort=True
+    )
+    merged["_id"] = merged[keys].astype(str).agg("/".join, axis=1)
+    out = _Paired(merged.iloc[0:0])
     unmatched = merged[merged["_merge"] != "both"]
     if len(unmatched):
-        names = [
-            "/".join(str(v) for v in r[keys])
-            + f" (no {sides[0] if r['_merge'] == 'right_only' else sides[1]})"
-            for _, r in unmatched.iterrows()
-        ]
+        names = []
+        for _, r in unmatched.iterrows():
+            present = "x" if r["_merge"] == "left_only" else "y"
+            absent = sides[1] if present == "x" else sides[0]
+            reason = r[f"_r{present}"]
+            names.append(f"{r['_id']} (no {absent}{'; ' + reason if reason else ''})")
         msg = f"{what}: {len(names)} unpaired {'/'.join(keys)}: {', '.join(names)}"
         if on_missing == "raise":
             raise DataQualityError(
@@ -216,15 +429,31 @@ def _pair_up(
                     field="/".join(keys),
                     expected=f"every {'/'.join(keys)} on both sides of {what}",
                     found=", ".join(names),
-                    fix="complete the metrics table or pass on_missing='drop' (recorded as a finding)",
+                    fix="complete the table or pass on_missing='drop' (recorded as a finding)",
                 )
             )
-        findings.append(Finding("warning", "unpaired_dropped", msg, count=len(names), source=what))
-    paired = merged[merged["_merge"] == "both"].drop(columns="_merge").reset_index(drop=True)
-    nan_rows = paired[paired["_x"].isna() | paired["_y"].isna()]
+        out.findings.append(Finding("warning", "unpaired_dropped", msg, count=len(names), source=what))
+        out.dropped += names
+    both = merged[merged["_merge"] == "both"].reset_index(drop=True)
+    unsound = ~(both["_sx"].astype(bool) & both["_sy"].astype(bool))
+    if unsound.any():
+        names = []
+        for _, r in both[unsound].iterrows():
+            reasons = dict.fromkeys(x for part in (r["_rx"], r["_ry"]) for x in str(part).split("; ") if x)
+            names.append(f"{r['_id']} ({'; '.join(reasons)})")
+        if include_unsound:
+            msg = f"{len(names)} unsound pair(s) included (include_unsound): {', '.join(names)}"
+            out.findings.append(Finding("warning", "unsound_included", msg, count=len(names), source=what))
+            out.included += names
+        else:
+            msg = f"{len(names)} unsound pair(s) dropped: {', '.join(names)}"
+            out.findings.append(Finding("info", "unsound_dropped", msg, count=len(names), source=what))
+            out.dropped += names
+            both = both[~unsound].reset_index(drop=True)
+    nan_rows = both[both["_x"].isna() | both["_y"].isna()]
     if len(nan_rows):
-        names = ["/".join(str(v) for v in r[keys]) for _, r in nan_rows.iterrows()]
-        findings.append(
+        names = nan_rows["_id"].tolist()
+        out.findings.append(
             Finding(
                 "warning",
                 "no_valid_runs",
@@ -233,13 +462,14 @@ def _pair_up(
                 source=what,
             )
         )
-    return paired, findings
+        out.dropped += [f"{n} ({nan_reason})" for n in names]
+    out.table = both[[*keys, "_x", "_y"]]
+    return out
 
 
 def _run_test(
-    paired: pd.DataFrame,
+    paired: _Paired,
     keys: list[str],
-    findings: list[Finding],
     *,
     family: str,
     metric: str,
@@ -260,21 +490,29 @@ def _run_test(
                 found=f"{reserved} passed for {what}",
             )
         )
+    table = paired.table
     try:
-        res, own = wilcoxon_test(paired["_x"], paired["_y"], x_label=x_label, y_label=y_label, **options)
+        res, own = wilcoxon_test(table["_x"], table["_y"], x_label=x_label, y_label=y_label, **options)
     except DataQualityError as err:
-        raise DataQualityError(f"{what}: {err}") from err
-    every = [*findings, *own]
+        dropped = f" (dropped: {paired.dropped_text})" if paired.dropped_text else ""
+        raise DataQualityError(f"{what}: {err}{dropped}") from err
+    every = [*paired.findings, *own]
     res["findings"] = "; ".join(str(f) for f in every)
     if sink is not None:
         sink.extend(f.at() if f.source else replace(f, source=what) for f in every)
+    res.insert(0, "pairing", "/".join("drive" if k == "drives" else k for k in keys))
     res.insert(0, "condition", condition)
     res.insert(0, "metric", metric)
     res.insert(0, "family", family)
-    ids = paired[keys].astype(str).agg("/".join, axis=1) if len(paired) else pd.Series(dtype=str)
+    ids = table[keys].astype(str).agg("/".join, axis=1) if len(table) else pd.Series(dtype=str)
     res["pairs"] = ",".join(ids.tolist())
-    res["text"] = format_result(res)
+    res["dropped"] = paired.dropped_text
+    res["text"] = format_result(res, "report")
     return res
+
+
+def _nan_reason(value: str) -> str:
+    return "no value" if _per_cell(value) else "no valid run"
 
 
 # ---------------------------------------------------------------------------------------- comparisons
@@ -289,17 +527,21 @@ def compare_roles(
     on_missing: OnMissing = "raise",
     family: str = "",
     findings: list[Finding] | None = None,
+    pairing: Pairing = "participant",
+    include_unsound: bool = False,
     **options: Any,
 ) -> pd.DataFrame:
-    """Driver vs passenger in one condition, paired by participant (each participant in both roles).
+    """Driver vs passenger in one condition, paired by participant (each participant in both roles) or
+    by drive.
 
     Parameters
     ----------
     metrics
-        Per-run metrics table (CONTRIBUTING.md).
+        Per-run metrics table, or the exposures table for a per-exposure ``value`` (one row per
+        participant × condition × role).
     value
         Metric column, e.g. ``"rms_head_roll_deg"``, ``"corr_lat_acc_head_roll"``,
-        ``"msi_end_pct__wada2018"``.
+        ``"msi_slalom_peak_pct__wada2018"`` (exposures).
     condition
         Condition to test, e.g. ``"mild"``.
     x_role, y_role
@@ -307,11 +549,23 @@ def compare_roles(
     how
         Aggregation of runs per participant × role × condition (:func:`aggregate`).
     on_missing
-        A participant with only one of the roles in ``condition``: ``"raise"`` (default) raises
-        :class:`~msdata.errors.DataQualityError` naming them; ``"drop"`` drops them and records a
-        finding in the ``findings`` column.
+        A participant (or drive) with only one of the roles in ``condition``: ``"raise"`` (default) raises
+        :class:`~msdata.errors.DataQualityError` naming them; ``"drop"`` drops them, names them in the
+        ``dropped`` column and records a finding in the ``findings`` column.
     family
         Value of the ``family`` column.
+    findings
+        A list that receives the comparison's findings as :class:`~msdata.errors.Finding` objects.
+    pairing
+        ``"participant"`` (default, the paper's design): a participant's ``x_role`` value against the
+        same participant's ``y_role`` value (two different drives: the person is the same, the car's
+        motion is not). ``"drive"``: the ``x_role`` and ``y_role`` of the same drive(s), two people
+        under the same car motion; a cell pairs with the other role's cell that consists of exactly the
+        same drives (the ``drive`` column of the metrics table, ``drives`` of the exposures table).
+    include_unsound
+        ``False`` (default): a pair with a cell holding a row whose ``sound`` is False (its drive had a
+        critical finding) is left out and named in ``dropped`` with its ``unsound_reason``; ``True``:
+        kept, and ``dropped`` says it was included.
     **options
         Passed to :func:`msdata.stats.wilcoxon` (``alternative``, ``correction``, ``zero_method``,
         ``alpha``, ``nan_policy`` ...).
@@ -319,29 +573,54 @@ def compare_roles(
     Returns
     -------
     pandas.DataFrame
-        One row: ``family``, ``metric``, ``condition``, the :func:`~msdata.stats.wilcoxon` columns,
-        ``pairs`` (the participants paired, in order) and ``text`` (:func:`format_result`, paper
-        style).
+        One row: ``family``, ``metric``, ``condition``, ``pairing`` (``"participant"`` or ``"drive"``),
+        the :func:`~msdata.stats.wilcoxon` columns, ``pairs`` (the pairs, in order: participant ids or
+        drive ids), ``dropped`` (who was left out and why) and ``text`` (:func:`format_result`,
+        ``"report"`` style).
     """
+    if pairing not in PAIRINGS:
+        raise ParameterError(
+            describe(
+                "unknown pairing",
+                field="pairing",
+                expected=" / ".join(map(repr, PAIRINGS)),
+                found=repr(pairing),
+            )
+        )
     agg = aggregate(metrics, value, how)
     _check_levels(agg, "condition", [condition], value)
     sub = agg[agg["condition"] == condition]
     _check_levels(sub, "role", [x_role, y_role], f"{value} in {condition}")
+    keys = ["participant"]
+    if pairing == "drive":
+        keys = ["drives"]
+        if "drives" not in sub.columns:
+            raise ParameterError(
+                describe(
+                    "pairing by drive needs the drive ids",
+                    field="pairing",
+                    expected="a 'drive' column (metrics) or a 'drives' column (exposures)",
+                    found=f"columns {list(metrics.columns)}",
+                    fix="pass the table msdata run wrote, or pairing='participant'",
+                )
+            )
+        _check_unique_drives(sub, [x_role, y_role], value)
     what = f"{value} [{condition}] {x_role} vs {y_role}"
-    paired, pair_findings = _pair_up(
+    paired = _pair_up(
         sub[sub["role"] == x_role],
         sub[sub["role"] == y_role],
-        keys=["participant"],
+        keys=keys,
         value_x=value,
         value_y=value,
         what=what,
         on_missing=on_missing,
         sides=(x_role, y_role),
+        include_unsound=include_unsound,
+        nan_reason=_nan_reason(value),
     )
     return _run_test(
         paired,
-        ["participant"],
-        pair_findings,
+        keys,
         family=family,
         metric=value,
         condition=str(condition),
@@ -350,6 +629,23 @@ def compare_roles(
         options=options,
         sink=findings,
     )
+
+
+def _check_unique_drives(sub: pd.DataFrame, roles: Sequence[str], value: str) -> None:
+    """With ``pairing="drive"`` each role has at most one cell per set of drives."""
+    for role in roles:
+        cells = sub[sub["role"] == role]
+        dup = cells[cells.duplicated("drives", keep=False)]
+        if len(dup):
+            names = [f"{d}: {', '.join(g['participant'])}" for d, g in dup.groupby("drives", sort=True)]
+            raise DataQualityError(
+                describe(
+                    f"two {role}s in the same drives",
+                    field="drives",
+                    expected=f"one {role} per drive for {value!r} paired by drive",
+                    found="; ".join(names),
+                )
+            )
 
 
 def compare_conditions(
@@ -363,13 +659,14 @@ def compare_conditions(
     on_missing: OnMissing = "raise",
     family: str = "",
     findings: list[Finding] | None = None,
+    include_unsound: bool = False,
     **options: Any,
 ) -> pd.DataFrame:
     """Condition ``a`` vs condition ``b``, paired by participant × role (all 2n pairs by default).
 
     Parameters
     ----------
-    metrics, value, how, on_missing, family, **options
+    metrics, value, how, on_missing, family, findings, include_unsound, **options
         As in :func:`compare_roles`.
     a, b
         The two conditions; d = a − b, z > 0 when ``a`` tends to be higher.
@@ -380,7 +677,8 @@ def compare_conditions(
     Returns
     -------
     pandas.DataFrame
-        One row as :func:`compare_roles`; ``condition`` is ``"<a> vs <b>"`` (plus ``" (<role>)"``).
+        One row as :func:`compare_roles`; ``condition`` is ``"<a> vs <b>"`` (plus ``" (<role>)"``),
+        ``pairing`` is ``"participant/role"``.
     """
     agg = aggregate(metrics, value, how)
     _check_levels(agg, "condition", [a, b], value)
@@ -390,20 +688,22 @@ def compare_conditions(
         agg = agg[agg["role"] == role]
         label += f" ({role})"
     what = f"{value} [{label}]"
-    paired, pair_findings = _pair_up(
+    keys = ["participant", "role"]
+    paired = _pair_up(
         agg[agg["condition"] == a],
         agg[agg["condition"] == b],
-        keys=["participant", "role"],
+        keys=keys,
         value_x=value,
         value_y=value,
         what=what,
         on_missing=on_missing,
         sides=(str(a), str(b)),
+        include_unsound=include_unsound,
+        nan_reason=_nan_reason(value),
     )
     return _run_test(
         paired,
-        ["participant", "role"],
-        pair_findings,
+        keys,
         family=family,
         metric=value,
         condition=label,
@@ -425,34 +725,44 @@ def compare_params(
     how: How = "mean",
     family: str = "",
     findings: list[Finding] | None = None,
+    include_unsound: bool = False,
+    label: str | None = None,
     **options: Any,
 ) -> pd.DataFrame:
-    """MSI predicted with SVC parameter set ``params_a`` vs ``params_b`` for one role, paired by participant.
+    """MSI predicted with SVC parameter set ``params_a`` vs ``params_b`` for one role, paired by participant
+    (the same exposure under two models).
 
     Parameters
     ----------
     metrics
-        Per-run metrics table (or per-drive table for the drive quantities) with the columns
-        :func:`msi_column` of both sets.
+        Per-run metrics table (run quantities) or exposures table (exposure and slalom quantities) with
+        the columns :func:`msi_column` of both sets.
     params_a, params_b
         SVC parameter-set names; d = MSI_a − MSI_b (%), z > 0 when ``params_a`` predicts more.
     role
-        Role whose runs are used (the paper: ``"driver"``).
+        Role whose cells are used (the paper: ``"driver"``).
     condition
         One condition, or ``None`` to pool: every participant × condition is then one pair.
     msi
-        The MSI quantity: ``"end"`` / ``"run_end"`` (MSI at the end of the run, %), ``"peak"`` /
-        ``"run_peak"`` (its maximum with the rest, %), ``"drive_end"``, ``"drive_peak"`` (the model run
-        over the whole drive).
-    how, family, **options
+        The MSI quantity (:func:`resolve_msi`): ``"slalom_peak"``, ``"slalom_end"``,
+        ``"exposure_peak"``, ``"exposure_end"`` (one value per exposure), ``"run_peak"`` /
+        ``"peak"``, ``"run_end"`` / ``"end"`` (mean over the cell's runs); ``"drive_peak"`` /
+        ``"drive_end"`` are the exposure quantities.
+    how, family, findings, include_unsound
         As in :func:`compare_roles`.
+    label
+        The ``condition`` column (default: the condition, or ``"all"`` when pooled).
+    **options
+        Passed to :func:`msdata.stats.wilcoxon`.
 
     Returns
     -------
     pandas.DataFrame
-        One row as :func:`compare_roles`; ``metric`` is the column stem (e.g. ``"msi_peak_pct"``), the
-        labels are the parameter-set names.
+        One row as :func:`compare_roles`; ``metric`` is the column stem (e.g. ``"msi_slalom_peak_pct"``),
+        the labels are the parameter-set names, ``pairing`` is ``"participant"`` (or
+        ``"participant/condition"`` when pooled).
     """
+    quantity = resolve_msi(msi)
     col_a, col_b = msi_column(params_a, msi), msi_column(params_b, msi)
     check_table(metrics, [col_a, col_b])
     agg_a, agg_b = aggregate(metrics, col_a, how), aggregate(metrics, col_b, how)
@@ -461,16 +771,15 @@ def compare_params(
     agg_a, agg_b = agg_a[agg_a["role"] == role], agg_b[agg_b["role"] == role]
     if condition is None:
         keys.append("condition")
-        label = "all"
+        shown = "all"
     else:
         _check_levels(agg_a, "condition", [condition], f"{col_a} ({role})")
         agg_a, agg_b = agg_a[agg_a["condition"] == condition], agg_b[agg_b["condition"] == condition]
-        label = str(condition)
-    from msdata.schema import MSI_COLUMNS
-
-    stem = MSI_COLUMNS[_MSI_ALIASES.get(msi, msi)]
-    what = f"{stem} [{label}, {role}] {params_a} vs {params_b}"
-    paired, pair_findings = _pair_up(
+        shown = str(condition)
+    stem = MSI_COLUMNS[quantity]
+    what = f"{stem} [{label or f'{shown}, {role}'}] {params_a} vs {params_b}"
+    shown = label if label is not None else shown
+    paired = _pair_up(
         agg_a,
         agg_b,
         keys=keys,
@@ -479,14 +788,15 @@ def compare_params(
         what=what,
         on_missing="raise",
         sides=(params_a, params_b),
+        include_unsound=include_unsound,
+        nan_reason=_nan_reason(col_a),
     )
     return _run_test(
         paired,
         keys,
-        pair_findings,
         family=family,
         metric=stem,
-        condition=label,
+        condition=shown,
         x_label=f"{params_a}",
         y_label=f"{params_b}",
         options=options,

@@ -1,10 +1,10 @@
 """The comparisons of the paper as one table: :func:`session_comparisons` builds it for any session,
 :func:`paper_comparisons` is its configuration for the paper's design (strict: a comparison that cannot
-run raises)."""
+run raises); :func:`cell_means` gives the means the reports print beside it, over the same unit."""
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from functools import partial
 from itertools import combinations
@@ -17,36 +17,55 @@ from msdata.errors import DataQualityError, Finding, ParameterError, describe
 from msdata.schema import (
     CORR_LAT_ACC_HEAD_ROLL,
     CORRELATION_BY_ROLE,
+    EXPOSURE_MSI,
     FAMILIES,
     HEAD_ROLL_BY_CONDITION,
     HEAD_ROLL_BY_ROLE,
     MISC_FAMILIES,
     MSI_BY_PARAMS,
+    MSI_BY_PASSIVE_PARAMS,
     MSI_BY_ROLE,
+    PASSIVE_PARAMS_FAMILIES,
     RMS_HEAD_ROLL_DEG,
     RMS_HEAD_ROLL_DEMEANED_DEG,
-    STATISTIC_MSI,
+    SOUND,
     msi_params,
 )
 from msdata.stats._compare import (
+    PAIRINGS,
     STATS_COLUMNS,
+    MsiQuantity,
+    Pairing,
     adjust_holm,
+    aggregate,
+    check_one_per_cell,
     check_table,
     compare_conditions,
     compare_params,
     compare_roles,
     msi_column,
+    resolve_msi,
 )
 from msdata.stats._text import format_result
+from msdata.svc import DRIVER_GAIN_SETS
 
-__all__ = ["HEAD_ROLL_COLUMNS", "fitted_parameters", "paper_comparisons", "session_comparisons"]
+__all__ = [
+    "HEAD_ROLL_COLUMNS",
+    "TABLE_FAMILIES",
+    "cell_means",
+    "fitted_parameters",
+    "paper_comparisons",
+    "session_comparisons",
+]
 
 KNOWN_ORDER = ("mild", "hard")
+ROLES = ("driver", "passenger")
 
 HEAD_ROLL_COLUMNS = {"absolute": RMS_HEAD_ROLL_DEG, "demeaned": RMS_HEAD_ROLL_DEMEANED_DEG}
 """``head_roll_rms`` → the metrics column the head-roll comparisons use."""
 
-MsiQuantity = Literal["drive_peak", "run_peak", "run_end", "end", "peak"]
+TABLE_FAMILIES: tuple[str, ...] = (*FAMILIES, *PASSIVE_PARAMS_FAMILIES, *MISC_FAMILIES)
+"""Every family of the statistics table, in table order (Holm's correction applies within each)."""
 
 
 @dataclass(frozen=True)
@@ -59,12 +78,15 @@ class _Planned:
 @dataclass(frozen=True)
 class _Config:
     conditions: list[str]
-    params: list[str]
+    passive: list[str]  # passive sets with the MSI quantity, the first is the baseline of the others
+    gains: list[tuple[str, str]]  # (driver-gain set, its passive baseline), both with the quantity
     msi: str
     head_roll: str
-    all_sets_by_role: bool
+    pairing: Pairing
     on_missing: Literal["raise", "drop"]
+    include_unsound: bool
     options: dict[str, Any]
+    passive_roles: tuple[str, ...] = ROLES
 
 
 def fitted_parameters(misc_fits: pd.DataFrame) -> list[str]:
@@ -85,10 +107,11 @@ def fitted_parameters(misc_fits: pd.DataFrame) -> list[str]:
 
 
 def _plan_misc(misc_fits: pd.DataFrame | None, cfg: _Config) -> list[_Planned]:
-    """Every fitted MISC parameter, drivers against passengers (personal models fitted per role)."""
+    """Every fitted MISC parameter, drivers against passengers (personal models fitted per role; paired
+    by participant whatever ``pairing``: a fit spans a participant's drives)."""
     if misc_fits is None or not len(misc_fits) or not {"driver", "passenger"} <= set(misc_fits["role"]):
         return []
-    kw = {"on_missing": cfg.on_missing, **cfg.options}
+    kw = {"on_missing": cfg.on_missing, "include_unsound": cfg.include_unsound, **cfg.options}
     fam = MISC_FAMILIES[0]
     return [
         _Planned(fam, f"{fam} {name}", partial(compare_roles, misc_fits, name, "all", family=fam, **kw))
@@ -102,57 +125,65 @@ def _conditions(table: pd.DataFrame) -> list[str]:
     return known + [c for c in present if c not in known]
 
 
-def _msi_table(metrics: pd.DataFrame, drives: pd.DataFrame | None, quantity: str) -> pd.DataFrame | None:
-    """The table holding MSI ``quantity`` (drives for the drive quantities), ``None`` when absent."""
-    q = {"end": "run_end", "peak": "run_peak"}.get(quantity, quantity)
-    if q not in STATISTIC_MSI:
-        raise ParameterError(
-            describe(
-                "unknown MSI quantity",
-                field="msi_quantity",
-                expected=" / ".join(map(repr, STATISTIC_MSI)),
-                found=repr(quantity),
-            )
-        )
-    table = drives if q.startswith("drive") else metrics
-    return table if table is not None and len(table) else None
-
-
 def _plan(metrics: pd.DataFrame, msi_table: pd.DataFrame | None, cfg: _Config) -> list[_Planned]:
-    """Every comparison, in table order: per condition the roles (head roll, correlation, MSI per set),
-    then every pair of conditions, then every other parameter set against the first."""
-    kw = {"on_missing": cfg.on_missing, **cfg.options}
+    """Every comparison: per condition the roles (head roll, correlation, MSI per passive set), then
+    every pair of conditions, then each driver-gain set against its baseline for drivers, then every
+    other passive set against the first per condition and role."""
+    kw = {
+        "on_missing": cfg.on_missing,
+        "include_unsound": cfg.include_unsound,
+        "pairing": cfg.pairing,
+        **cfg.options,
+    }
     roll, q = cfg.head_roll, cfg.msi
     out: list[_Planned] = []
     for c in cfg.conditions:
         for family, value in ((HEAD_ROLL_BY_ROLE, roll), (CORRELATION_BY_ROLE, CORR_LAT_ACC_HEAD_ROLL)):
-            out.append(
-                _Planned(
-                    family, f"{family} {c}", partial(compare_roles, metrics, value, c, family=family, **kw)
-                )
-            )
+            run = partial(compare_roles, metrics, value, c, family=family, **kw)
+            out.append(_Planned(family, f"{family} {c}", run))
         if msi_table is not None:
-            for p in cfg.params if cfg.all_sets_by_role else cfg.params[:1]:
+            for p in cfg.passive:
                 run = partial(compare_roles, msi_table, msi_column(p, q), c, family=MSI_BY_ROLE, **kw)  # type: ignore[arg-type]
                 out.append(_Planned(MSI_BY_ROLE, f"{MSI_BY_ROLE} {p} {c}", run))
+    kw.pop("pairing")
     for a, b in combinations(cfg.conditions, 2):
         run = partial(compare_conditions, metrics, roll, a, b, family=HEAD_ROLL_BY_CONDITION, **kw)
         out.append(_Planned(HEAD_ROLL_BY_CONDITION, f"{HEAD_ROLL_BY_CONDITION} {a} vs {b}", run))
-    if msi_table is not None:
-        for p in cfg.params[1:]:
-            for c in cfg.conditions:
+    if msi_table is None:
+        return out
+    sets_kw = {"include_unsound": cfg.include_unsound, "msi": q, **cfg.options}
+    for gain, base in cfg.gains:
+        for c in cfg.conditions:
+            run = partial(
+                compare_params,
+                msi_table,
+                gain,
+                base,
+                role="driver",
+                condition=c,
+                family=MSI_BY_PARAMS,
+                **sets_kw,
+            )
+            out.append(_Planned(MSI_BY_PARAMS, f"{MSI_BY_PARAMS} {gain} vs {base} {c}", run))
+    for p in cfg.passive[1:]:
+        base = cfg.passive[0]
+        for c in cfg.conditions:
+            for role in cfg.passive_roles:
+                shown = f"{c} ({role})"
                 run = partial(
                     compare_params,
                     msi_table,
                     p,
-                    cfg.params[0],
-                    role="driver",
+                    base,
+                    role=role,
                     condition=c,
-                    msi=q,  # type: ignore[arg-type]
-                    family=MSI_BY_PARAMS,
-                    **cfg.options,
+                    family=MSI_BY_PASSIVE_PARAMS,
+                    label=shown,
+                    **sets_kw,
                 )
-                out.append(_Planned(MSI_BY_PARAMS, f"{MSI_BY_PARAMS} {p} vs {cfg.params[0]} {c}", run))
+                out.append(
+                    _Planned(MSI_BY_PASSIVE_PARAMS, f"{MSI_BY_PASSIVE_PARAMS} {p} vs {base} {shown}", run)
+                )
     return out
 
 
@@ -175,83 +206,38 @@ def _execute(plan: list[_Planned], *, strict: bool) -> tuple[list[pd.DataFrame],
     return rows, findings
 
 
-def _finish(rows: list[pd.DataFrame], holm: bool, order: Sequence[str] | None = None) -> pd.DataFrame:
+def _finish(rows: list[pd.DataFrame], holm: bool) -> pd.DataFrame:
+    """The table in family order (:data:`TABLE_FAMILIES`), Holm's p within each family, the text."""
+    extra = ["p_holm", "p_exact_holm"] if holm else []
     if not rows:
-        return pd.DataFrame(columns=[*STATS_COLUMNS, "text"])
+        return pd.DataFrame(columns=[*STATS_COLUMNS, *extra, "text"])
     table = pd.concat(rows, ignore_index=True)[list(STATS_COLUMNS)]
-    if order is not None:
-        rank = {f: i for i, f in enumerate(order)}
-        table = table.iloc[np.argsort([rank[f] for f in table["family"]], kind="stable")].reset_index(
-            drop=True
-        )
+    rank = {f: i for i, f in enumerate(TABLE_FAMILIES)}
+    order = np.argsort([rank.get(f, len(rank)) for f in table["family"]], kind="stable")
+    table = table.iloc[order].reset_index(drop=True)
     if holm:
         table["p_holm"] = np.nan
+        table["p_exact_holm"] = np.nan
         for _, idx in table.groupby("family", sort=False).groups.items():
             table.loc[idx, "p_holm"] = adjust_holm(table.loc[idx, "p"].to_numpy())
-    table["text"] = [format_result(r) for _, r in table.iterrows()]
+            table.loc[idx, "p_exact_holm"] = adjust_holm(table.loc[idx, "p_exact"].to_numpy())
+    table["text"] = [format_result(r, "report") for _, r in table.iterrows()]
     return table
 
 
-def session_comparisons(
-    metrics: pd.DataFrame,
-    drives: pd.DataFrame | None = None,
-    *,
-    msi_quantity: MsiQuantity = "drive_peak",
-    head_roll_rms: Literal["absolute", "demeaned"] = "demeaned",
-    conditions: Sequence[str] | None = None,
-    params: Sequence[str] | None = None,
-    holm: bool = False,
-    how: Literal["mean", "median"] = "mean",
-    misc_fits: pd.DataFrame | None = None,
-    **options: Any,
-) -> tuple[pd.DataFrame, list[Finding]]:
-    """The paper's comparisons (§4.2) for whatever conditions and parameter sets a session has.
-
-    Each comparison runs on its own: one that cannot run (too few non-zero differences, an absent
-    condition) is left out and reported as a finding, so a run with incomplete data still gets every
-    statistic that can be computed. Participants without both sides of a comparison are dropped from it
-    with a finding, never silently; every finding keeps its severity (e.g. ``exact_and_normal_disagree``
-    is a warning). Values are aggregated per participant × role × condition first (``how``: the mean over
-    runs, or over drives for the drive MSI).
-
-    Parameters
-    ----------
-    metrics
-        The per-run table (one row per run × role).
-    drives
-        The per-drive table (one row per drive × role; needed for ``msi_quantity="drive_peak"``).
-    msi_quantity
-        The MSI compared (:data:`msdata.schema.STATISTIC_MSI`): ``"drive_peak"`` (default: the model over
-        the whole drive, then rest; one value per participant × condition × role), ``"run_peak"`` or
-        ``"run_end"`` (the model per run; mean over runs). The ``metric`` column names it.
-    head_roll_rms
-        ``"demeaned"`` (``rms_head_roll_demeaned_deg``, about the run mean) or ``"absolute"``
-        (``rms_head_roll_deg``, about the declared zero). The ``metric`` column names it.
-    conditions, params
-        Restrict to these (default: all in the tables; params in column order, the first is the
-        baseline of ``msi_by_params``).
-    holm
-        Add ``p_holm`` within each family.
-    how
-        ``"mean"`` or ``"median"``.
-    misc_fits
-        The personal MISC models (``misc_fits`` of ``msdata run``, :func:`msdata.schema.misc_fit_columns`).
-        When they were fitted per participant × role (``fit_misc_by = "role"``), every fitted parameter is
-        compared between the roles: family ``misc_fit_by_role`` (:data:`msdata.schema.MISC_FAMILIES`),
-        driver − passenger, paired by participant, condition ``"all"``.
-    **options
-        Passed to :func:`msdata.stats.wilcoxon`.
-
-    Families (:data:`msdata.schema.FAMILIES`): ``head_roll_by_role``, ``correlation_by_role``,
-    ``msi_by_role`` (driver − passenger per condition, every parameter set); ``head_roll_by_condition``
-    (every pair of conditions, all participant × role pairs); ``msi_by_params`` (drivers, every other
-    parameter set − the first, per condition); and with role-wise personal models ``misc_fit_by_role``.
-
-    Returns
-    -------
-    (pandas.DataFrame, list of Finding)
-        The table (:data:`STATS_COLUMNS`, ``p_holm`` when asked, ``text``) and the findings.
-    """
+def _check_choices(head_roll_rms: str, pairing: str, options: Mapping[str, Any]) -> None:
+    if "drives" in options:
+        raise ParameterError(
+            describe(
+                "session_comparisons no longer takes the drives table",
+                field="drives",
+                expected="the exposures table as the second argument (exposures=...): one row per "
+                "participant × condition × role",
+                found="drives=...",
+                fix="pass exposures=<exposures.csv of msdata run>; the drive MSI of one recording is not "
+                "averaged into a participant's value any more",
+            )
+        )
     if head_roll_rms not in HEAD_ROLL_COLUMNS:
         raise ParameterError(
             describe(
@@ -261,25 +247,182 @@ def session_comparisons(
                 found=repr(head_roll_rms),
             )
         )
+    if pairing not in PAIRINGS:
+        raise ParameterError(
+            describe(
+                "unknown pairing",
+                field="pairing",
+                expected=" / ".join(map(repr, PAIRINGS)),
+                found=repr(pairing),
+            )
+        )
+
+
+def _msi_source(
+    metrics: pd.DataFrame, exposures: pd.DataFrame | None, quantity: str
+) -> tuple[pd.DataFrame | None, list[str], str]:
+    """The table holding MSI ``quantity`` (exposures for the exposure quantities, metrics for the run
+    ones; checked for one row per cell), its sets with that quantity, and why there is none."""
+    if quantity in EXPOSURE_MSI:
+        if exposures is None or not len(exposures):
+            return None, [], f"no exposures table: no comparison of the exposure quantity {quantity!r}"
+        table, name = exposures, "exposures table"
+    else:
+        table, name = metrics, "metrics table"
+    sets = msi_params(table.columns, quantity)
+    if not sets:
+        return None, [], f"the {name} has no {msi_column('<set>', quantity)} column: no MSI comparisons"  # type: ignore[arg-type]
+    if quantity in EXPOSURE_MSI:
+        check_one_per_cell(table)
+    return table, sets, ""
+
+
+def _split_sets(
+    sets: list[str], wanted: Sequence[str] | None, gains: Mapping[str, str], quantity: str
+) -> tuple[list[str], list[tuple[str, str]], list[Finding]]:
+    """The passive sets (roles and passive-set families) and the (driver-gain set, baseline) pairs
+    (``msi_by_params``) among ``wanted`` (default: every set of the table), with a finding for each set
+    that cannot be compared."""
+    findings: list[Finding] = []
+    chosen = list(wanted) if wanted else sets
+    for p in chosen:
+        if p not in sets:
+            msg = f"parameter set {p!r} has no {msi_column(p, quantity)} column: left out of the statistics"  # type: ignore[arg-type]
+            findings.append(Finding("warning", "comparison_skipped", msg, source="statistics"))
+    chosen = [p for p in chosen if p in sets]
+    passive = [p for p in chosen if p not in gains]
+    pairs = []
+    for g in (p for p in chosen if p in gains):
+        if gains[g] in chosen:
+            pairs.append((g, gains[g]))
+        else:
+            msg = (
+                f"driver-gain set {g!r}: its passive baseline {gains[g]!r} is not among the sets "
+                f"({', '.join(chosen)}): no {MSI_BY_PARAMS} comparison"
+            )
+            findings.append(Finding("warning", "comparison_skipped", msg, source="statistics"))
+    return passive, pairs, findings
+
+
+def session_comparisons(
+    metrics: pd.DataFrame,
+    exposures: pd.DataFrame | None = None,
+    *,
+    msi_quantity: MsiQuantity = "slalom_peak",
+    head_roll_rms: Literal["absolute", "demeaned"] = "demeaned",
+    conditions: Sequence[str] | None = None,
+    params: Sequence[str] | None = None,
+    holm: bool = False,
+    how: Literal["mean", "median"] = "mean",
+    misc_fits: pd.DataFrame | None = None,
+    pairing: Pairing = "participant",
+    include_unsound: bool = False,
+    driver_gain_sets: Mapping[str, str] | None = None,
+    **options: Any,
+) -> tuple[pd.DataFrame, list[Finding]]:
+    """The paper's comparisons (§4.2) for whatever conditions and parameter sets a session has.
+
+    Each comparison runs on its own: one that cannot run (too few non-zero differences, an absent
+    condition) is left out and reported as a finding, so a run with incomplete data still gets every
+    statistic that can be computed. Participants without both sides of a comparison and cells from a drive
+    with a critical finding are dropped from it and named in its ``dropped`` column, never silently; every
+    finding keeps its severity (e.g. ``exact_and_normal_disagree`` is a warning). Each participant ×
+    condition × role cell (exposure) gives one value: the exposure's own for the exposure quantities, the
+    ``how`` over its runs for the run quantities.
+
+    Parameters
+    ----------
+    metrics
+        The per-run table (one row per run × role).
+    exposures
+        The exposures table (one row per participant × condition × role: all the recordings of that cell
+        chained in time; :func:`msdata.schema.exposure_columns`), needed for the exposure quantities. A
+        cell with two rows is a :class:`~msdata.errors.DataQualityError` naming them.
+    msi_quantity
+        The MSI compared (:data:`msdata.schema.STATISTIC_MSI`): ``"slalom_peak"`` (default: the model fed
+        only the slalom runs of the exposure, its maximum), ``"slalom_end"``, ``"exposure_peak"``,
+        ``"exposure_end"`` (the model over the whole exposure, then rest) from ``exposures``;
+        ``"run_peak"`` or ``"run_end"`` (the model per run; mean over the cell's runs) from ``metrics``.
+        ``"drive_peak"`` / ``"drive_end"`` are aliases of the exposure quantities
+        (:data:`msdata.schema.STATISTIC_MSI_ALIASES`). The ``metric`` column names the column compared.
+    head_roll_rms
+        ``"demeaned"`` (``rms_head_roll_demeaned_deg``, about the run mean) or ``"absolute"``
+        (``rms_head_roll_deg``, about the declared zero). The ``metric`` column names it.
+    conditions, params
+        Restrict to these (default: all in the tables; params in column order). A set without a column
+        of ``msi_quantity`` is left out with a finding.
+    holm
+        Add ``p_holm`` (of ``p``) and ``p_exact_holm`` (of ``p_exact``): Holm's correction within each
+        family of the table.
+    how
+        ``"mean"`` or ``"median"`` over a cell's runs.
+    misc_fits
+        The personal MISC models (``misc_fits`` of ``msdata run``, :func:`msdata.schema.misc_fit_columns`).
+        When they were fitted per participant × role (``fit_misc_by = "role"``), every fitted parameter is
+        compared between the roles: family ``misc_fit_by_role`` (:data:`msdata.schema.MISC_FAMILIES`),
+        driver − passenger, paired by participant, condition ``"all"``.
+    pairing
+        How the role comparisons pair driver and passenger (:data:`msdata.stats.PAIRINGS`; the
+        ``pairing`` column says it for every row): ``"participant"`` (default, the paper's design: a
+        participant's driver value against the same participant's passenger value) or ``"drive"`` (the
+        driver and the passenger of the same drive(s): the same car motion, different people; for
+        exposures, exposures whose drives are identical). The other families pair by participant × role
+        (conditions) and by participant (parameter sets, misc fits).
+    include_unsound
+        ``False`` (default): rows with ``sound == False`` (their drive had a critical finding) are left out
+        of every comparison; a cell with such a row is left out whole and its pair named in ``dropped``
+        with the ``unsound_reason``. ``True`` keeps them and ``dropped`` says they were included. A table
+        without a ``sound`` column counts as all sound.
+    driver_gain_sets
+        Driver-gain set → its passive baseline (default :data:`msdata.svc.DRIVER_GAIN_SETS`).
+    **options
+        Passed to :func:`msdata.stats.wilcoxon`.
+
+    Families (:data:`TABLE_FAMILIES`): ``head_roll_by_role``, ``correlation_by_role``, ``msi_by_role``
+    (driver − passenger per condition, every *passive* parameter set); ``head_roll_by_condition`` (every
+    pair of conditions, all participant × role pairs); ``msi_by_params`` (drivers, each driver-gain set −
+    its passive baseline, per condition: the paper's §4.2.3); ``msi_by_passive_params`` (every other
+    passive set − the first, per condition and role: a comparison of models, not the paper's); and with
+    role-wise personal models ``misc_fit_by_role``.
+
+    Returns
+    -------
+    (pandas.DataFrame, list of Finding)
+        The table (:data:`STATS_COLUMNS`, ``p_holm`` and ``p_exact_holm`` when asked, ``text``) in
+        family order, and the findings.
+
+    Raises
+    ------
+    ParameterError
+        Unknown ``msi_quantity``, ``head_roll_rms`` or ``pairing``; the old ``drives=`` argument.
+    DataQualityError
+        An exposures table with two rows for one participant × condition × role.
+    """
+    _check_choices(head_roll_rms, pairing, options)
+    quantity = resolve_msi(msi_quantity)
     if not len(metrics):
         return _finish([], holm), [
             Finding("error", "no_statistics", "no metrics rows: no statistics computed", source="statistics")
         ]
-    msi_table = _msi_table(metrics, drives, msi_quantity)
-    sets = msi_params(msi_table.columns) if msi_table is not None else []
+    msi_table, sets, why = _msi_source(metrics, exposures, quantity)
+    passive, gain_pairs, findings = _split_sets(
+        sets, params, DRIVER_GAIN_SETS if driver_gain_sets is None else driver_gain_sets, quantity
+    )
     cfg = _Config(
         conditions=list(conditions) if conditions else _conditions(metrics),
-        params=[p for p in (params or sets) if p in sets],
-        msi=msi_quantity,
+        passive=passive,
+        gains=gain_pairs,
+        msi=quantity,
         head_roll=HEAD_ROLL_COLUMNS[head_roll_rms],
-        all_sets_by_role=True,
+        pairing=pairing,
         on_missing="drop",
+        include_unsound=include_unsound,
         options={"how": how, **options},
     )
-    rows, findings = _execute(_plan(metrics, msi_table, cfg) + _plan_misc(misc_fits, cfg), strict=False)
-    if msi_table is None:
-        msg = f"no table holds the MSI quantity {msi_quantity!r}: no MSI comparisons"
-        findings.append(Finding("warning", "comparison_skipped", msg, source="statistics"))
+    rows, run_findings = _execute(_plan(metrics, msi_table, cfg) + _plan_misc(misc_fits, cfg), strict=False)
+    findings += run_findings
+    if why:
+        findings.append(Finding("warning", "comparison_skipped", why, source="statistics"))
     return _finish(rows, holm), findings
 
 
@@ -287,18 +430,21 @@ def paper_comparisons(
     metrics: pd.DataFrame,
     holm: bool = False,
     params: tuple[str, str] = ("wada2018", "wada2018_driver"),
-    msi: Literal["end", "peak"] = "end",
+    msi: MsiQuantity = "end",
     *,
     conditions: tuple[str, str] = ("mild", "hard"),
     how: Literal["mean", "median"] = "mean",
     on_missing: Literal["raise", "drop"] = "raise",
+    exposures: pd.DataFrame | None = None,
+    pairing: Pairing = "participant",
+    include_unsound: bool = False,
     **options: Any,
 ) -> pd.DataFrame:
     """The statistics table of the paper (§4.2): every comparison as one row, with the text.
 
-    The configuration of :func:`session_comparisons` for the paper's design: two conditions, two
-    parameter sets, the head roll about zero (``rms_head_roll_deg``), the run MSI, the role comparison
-    for ``params[0]`` only, and strict: a comparison that cannot run raises. Rows in family order.
+    The configuration of :func:`session_comparisons` for the paper's design: two conditions, a passive
+    set and its driver-gain set, the head roll about zero (``rms_head_roll_deg``), the run MSI by default,
+    and strict: a comparison that cannot run raises. Rows in family order.
 
     Families (Holm's correction, when asked, is applied within each family):
 
@@ -324,29 +470,35 @@ def paper_comparisons(
         Per-run metrics table (CONTRIBUTING.md); runs are averaged per participant × role ×
         condition (``how``).
     holm
-        Add ``p_holm``: Holm-adjusted ``p`` (normal approximation) within each family.
+        Add ``p_holm`` and ``p_exact_holm``: Holm-adjusted ``p`` and ``p_exact`` within each family.
     params
-        (baseline, alternative) SVC parameter sets; ``params[0]`` is used for the role comparison.
+        (passive baseline, its driver-gain set): ``params[1]`` must be a driver-gain set of
+        ``params[0]`` (:data:`msdata.svc.DRIVER_GAIN_SETS`); ``params[0]`` is used for the role
+        comparison. Other sets: :func:`session_comparisons` (family ``msi_by_passive_params``).
     msi
-        ``"end"`` or ``"peak"`` MSI columns.
+        The MSI quantity (default ``"end"``, the run MSI of the metrics table); an exposure quantity
+        (``"slalom_peak"`` ...) reads ``exposures``.
     conditions
         The two conditions (per-condition families use both; ``head_roll_by_condition`` is
         ``conditions[0]`` − ``conditions[1]``).
-    how, on_missing
+    how, on_missing, pairing, include_unsound
         As in :func:`compare_roles`.
+    exposures
+        The exposures table, for an exposure quantity ``msi``.
     **options
         Passed to :func:`msdata.stats.wilcoxon`.
 
     Returns
     -------
     pandas.DataFrame
-        :data:`STATS_COLUMNS`, then ``p_holm`` (when ``holm``) and ``text``
-        (:func:`format_result`, paper style).
+        :data:`STATS_COLUMNS`, then ``p_holm`` and ``p_exact_holm`` (when ``holm``) and ``text``
+        (:func:`format_result`, ``"report"`` style).
 
     Raises
     ------
     ParameterError
-        Missing metric columns (all of them are named at once) or invalid options.
+        Missing metric columns (all of them are named at once), sets that are not a passive set and its
+        driver-gain set, or invalid options.
     DataQualityError
         Unpaired participants (with ``on_missing="raise"``), absent conditions or roles, or a
         comparison with fewer than 2 non-zero differences (the message names the comparison).
@@ -360,16 +512,103 @@ def paper_comparisons(
                 found=f"conditions={conditions!r}, params={params!r}",
             )
         )
-    needed = [RMS_HEAD_ROLL_DEG, CORR_LAT_ACC_HEAD_ROLL, *(msi_column(p, msi) for p in params)]
-    check_table(metrics, needed)
+    base, gain = params
+    if DRIVER_GAIN_SETS.get(gain) != base:
+        raise ParameterError(
+            describe(
+                "paper_comparisons compares a passive set with its driver-gain set",
+                field="params",
+                expected="(baseline, driver-gain set) of msdata.svc.DRIVER_GAIN_SETS: "
+                + ", ".join(f"({b!r}, {g!r})" for g, b in DRIVER_GAIN_SETS.items()),
+                found=repr(params),
+                fix="compare other sets with session_comparisons(..., params=[...]) (family "
+                f"{MSI_BY_PASSIVE_PARAMS})",
+            )
+        )
+    quantity = resolve_msi(msi)
+    table = metrics
+    if quantity in EXPOSURE_MSI:
+        if exposures is None:
+            raise ParameterError(
+                describe(
+                    "an exposure MSI quantity needs the exposures table",
+                    field="exposures",
+                    expected="the exposures table (one row per participant × condition × role)",
+                    found="None",
+                )
+            )
+        table = exposures
+        check_one_per_cell(check_table(exposures, [msi_column(p, quantity) for p in params]))  # type: ignore[arg-type]
+        check_table(metrics, [RMS_HEAD_ROLL_DEG, CORR_LAT_ACC_HEAD_ROLL])
+    else:
+        needed = [RMS_HEAD_ROLL_DEG, CORR_LAT_ACC_HEAD_ROLL, *(msi_column(p, quantity) for p in params)]  # type: ignore[arg-type]
+        check_table(metrics, needed)
     cfg = _Config(
         conditions=list(conditions),
-        params=list(params),
-        msi=msi,
+        passive=[base],
+        gains=[(gain, base)],
+        msi=quantity,
         head_roll=RMS_HEAD_ROLL_DEG,
-        all_sets_by_role=False,
+        pairing=pairing,
         on_missing=on_missing,
+        include_unsound=include_unsound,
         options={"how": how, **options},
     )
-    rows, _ = _execute(_plan(metrics, metrics, cfg), strict=True)
-    return _finish(rows, holm, order=FAMILIES)
+    rows, _ = _execute(_plan(metrics, table, cfg), strict=True)
+    return _finish(rows, holm)
+
+
+def cell_means(
+    table: pd.DataFrame,
+    columns: Sequence[str],
+    *,
+    how: Literal["mean", "median"] = "mean",
+    include_unsound: bool = False,
+) -> pd.DataFrame:
+    """The means the reports print beside the statistics, over the statistics' unit: per condition × role,
+    the mean over the participant × condition × role cells (exposures) of each cell's value (its ``how``
+    over its runs, or the exposure's own value), from the sound cells only unless ``include_unsound`` (as
+    the statistics).
+
+    Parameters
+    ----------
+    table
+        The metrics table or the exposures table.
+    columns
+        Numeric columns (those absent are skipped).
+    how, include_unsound
+        As in :func:`session_comparisons`.
+
+    Returns
+    -------
+    pandas.DataFrame
+        Index (condition, role); columns ``cells`` (the cells averaged), ``unsound`` (the cells left out
+        for a critical finding in their drive), then ``columns``.
+
+    Examples
+    --------
+    Two runs of P1 (mean 2.0) and one of P2 (4.0): the mean over the two participants is 3.0, not the
+    mean over the three runs (2.67).
+
+    >>> m = pd.DataFrame({"participant": ["P1", "P1", "P2"], "role": "driver", "condition": "mild",
+    ...                   "x_deg": [1.0, 3.0, 4.0]})
+    >>> cell_means(m, ["x_deg"]).reset_index().to_dict("records")
+    [{'condition': 'mild', 'role': 'driver', 'cells': 2, 'unsound': 0, 'x_deg': 3.0}]
+    """
+    cols = [c for c in columns if c in table.columns]
+    check_table(table, cols)
+    keys = ["condition", "role"]
+    cells = aggregate(table.assign(_one=1.0), "_one", how)
+    keep = cells[SOUND] | include_unsound
+    by = [cells[k] for k in keys]
+    out = pd.DataFrame(
+        {
+            "cells": keep.groupby(by, sort=True).sum().astype(int),
+            "unsound": (~keep).groupby(by, sort=True).sum().astype(int),
+        }
+    )
+    for c in cols:
+        agg = aggregate(table, c, how)
+        agg = agg[agg[SOUND] | include_unsound]
+        out[c] = agg.groupby(keys, sort=True)[c].mean()
+    return out

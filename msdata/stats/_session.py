@@ -30,6 +30,7 @@ from msdata.schema import (
     RMS_HEAD_ROLL_DEMEANED_DEG,
     SOUND,
     msi_params,
+    parse_msi_column,
 )
 from msdata.stats._compare import (
     PAIRINGS,
@@ -406,7 +407,10 @@ def session_comparisons(
         ]
     msi_table, sets, why = _msi_source(metrics, exposures, quantity)
     passive, gain_pairs, findings = _split_sets(
-        sets, params, DRIVER_GAIN_SETS if driver_gain_sets is None else driver_gain_sets, quantity
+        sets,
+        params if sets else None,
+        DRIVER_GAIN_SETS if driver_gain_sets is None else driver_gain_sets,
+        quantity,
     )
     cfg = _Config(
         conditions=list(conditions) if conditions else _conditions(metrics),
@@ -564,11 +568,13 @@ def cell_means(
     *,
     how: Literal["mean", "median"] = "mean",
     include_unsound: bool = False,
+    driver_gain_sets: Mapping[str, str] | None = None,
 ) -> pd.DataFrame:
     """The means the reports print beside the statistics, over the statistics' unit: per condition × role,
     the mean over the participant × condition × role cells (exposures) of each cell's value (its ``how``
     over its runs, or the exposure's own value), from the sound cells only unless ``include_unsound`` (as
-    the statistics).
+    the statistics). A driver-gain set's MSI is a model of a driver: its columns are NaN for the other
+    roles (the statistics never use them).
 
     Parameters
     ----------
@@ -576,7 +582,7 @@ def cell_means(
         The metrics table or the exposures table.
     columns
         Numeric columns (those absent are skipped).
-    how, include_unsound
+    how, include_unsound, driver_gain_sets
         As in :func:`session_comparisons`.
 
     Returns
@@ -607,8 +613,12 @@ def cell_means(
             "unsound": (~keep).groupby(by, sort=True).sum().astype(int),
         }
     )
+    gains = DRIVER_GAIN_SETS if driver_gain_sets is None else driver_gain_sets
     for c in cols:
         agg = aggregate(table, c, how)
         agg = agg[agg[SOUND] | include_unsound]
+        parsed = parse_msi_column(c)
+        if parsed is not None and parsed[1] in gains:
+            agg = agg[agg["role"] == "driver"]
         out[c] = agg.groupby(keys, sort=True)[c].mean()
     return out

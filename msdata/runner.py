@@ -55,8 +55,6 @@ from msdata.schema import (
     RMS_LAT_ACC_M_S2,
     RMSE_MISC,
     OutputLayout,
-    msi_column,
-    msi_params,
 )
 
 if TYPE_CHECKING:
@@ -981,9 +979,19 @@ def _failed_row(did: str, message: str) -> dict[str, Any]:
     return Finding("critical", "drive_failed", message, drive=did).to_dict()
 
 
-def statistics_choices(session: Session) -> dict[str, str]:
-    """What the statistics use: ``msi_quantity`` and the resolved ``head_roll_rms`` (provenance)."""
-    return {"msi_quantity": session.analysis.msi_quantity, "head_roll_rms": session.head_roll_rms}
+def statistics_choices(session: Session) -> dict[str, Any]:
+    """What the statistics use (recorded in the provenance; the options of
+    :func:`msdata.stats.session_comparisons`): the manifest's ``msi_quantity`` and resolved
+    ``head_roll_rms``; driver and passenger paired by participant (the paper's design); rows of a drive
+    with a critical finding left out (``include_unsound`` False, each test names the pairs it dropped);
+    Holm's correction within each family of tests."""
+    return {
+        "msi_quantity": session.analysis.msi_quantity,
+        "head_roll_rms": session.head_roll_rms,
+        "pairing": "participant",
+        "include_unsound": False,
+        "holm": True,
+    }
 
 
 def _concat(parts: list[pd.DataFrame], order: list[str]) -> pd.DataFrame:
@@ -1031,27 +1039,33 @@ def _misc_outputs(session: Session, results: list[DriveResult], cache_file: Path
 
 def _statistics(
     metrics: pd.DataFrame,
-    drives: pd.DataFrame,
+    exposures: pd.DataFrame | None,
     session: Session,
     options: dict[str, Any],
     misc_fits: pd.DataFrame | None = None,
 ) -> tuple[pd.DataFrame, list[Finding]]:
-    """The session's comparisons; comparisons that cannot run are findings, not failures."""
+    """The session's comparisons (:func:`statistics_choices`) from the metrics and the exposures table;
+    comparisons that cannot run are findings, not failures, and so is an exposures table the statistics
+    cannot use (two rows for one participant × condition × role: a critical ``statistics_failed``)."""
     import pandas as pd
 
     from msdata import stats
+    from msdata.errors import DataQualityError
 
     if not len(metrics):
         return pd.DataFrame(), [
             Finding("critical", "no_runs", "no run could be analysed", source="statistics")
         ]
-    return stats.session_comparisons(
-        metrics,
-        drives,
-        params=options.get("params"),
-        misc_fits=misc_fits,
-        **statistics_choices(session),  # type: ignore[arg-type]
-    )
+    try:
+        return stats.session_comparisons(
+            metrics,
+            exposures,
+            params=options.get("params"),
+            misc_fits=misc_fits,
+            **statistics_choices(session),
+        )
+    except DataQualityError as err:
+        return pd.DataFrame(), [Finding("critical", "statistics_failed", str(err), source="statistics")]
 
 
 def write_table_files(
@@ -1210,7 +1224,8 @@ def _write_reports(
 
 
 def summary_text(outcome: RunOutcome) -> str:
-    """The end-of-run summary: means by condition and role, the statistics, counts and paths."""
+    """The end-of-run summary: means by condition and role (over participants: one value per participant
+    × condition × role, the statistics' unit), the statistics, counts and paths."""
     lines = [
         f"msdata run: {len(outcome.computed)} drives computed, {len(outcome.cached)} reused "
         f"from cache, {len(outcome.failed)} failed"
@@ -1218,7 +1233,7 @@ def summary_text(outcome: RunOutcome) -> str:
         + f", {outcome.seconds:.1f} s"
     ]
     lines += _summary_metrics(outcome.metrics)
-    lines += _summary_drives(outcome.drives)
+    lines += _summary_msi(outcome)
     lines += _summary_stats(outcome.stats)
     lines += _summary_fits(outcome.misc_fits)
     lines += _summary_findings(outcome.findings)
@@ -1235,38 +1250,83 @@ def _number(v: float) -> str:
 
 
 def _summary_metrics(m: pd.DataFrame) -> list[str]:
-    """The head-roll and a_y means over runs per condition × role (nothing without runs)."""
+    """The head-roll and a_y means per condition × role over the participants, each participant's value
+    the mean over their runs (nothing without runs)."""
     if not len(m):
         return []
     shown = (RMS_HEAD_ROLL_DEG, RMS_HEAD_ROLL_DEMEANED_DEG, CORR_LAT_ACC_HEAD_ROLL, RMS_LAT_ACC_M_S2)
     cols = [c for c in shown if c in m.columns]
-    return _means(m, cols, "runs", "means over runs (roll > 0 right side down; a_y > 0 left):")
+    title = "means over participants, each the mean over their runs (roll > 0 right side down; a_y > 0 left):"
+    return _means(m, cols, title)
 
 
-def _summary_drives(d: pd.DataFrame) -> list[str]:
-    """The drive MSI peak means per condition × role and set (nothing without drives)."""
-    if not len(d):
+def _summary_msi(outcome: RunOutcome) -> list[str]:
+    """The means of the statistics' MSI quantity per condition × role and set, over the exposures
+    (participant × condition × role): the exposure or slalom MSI from the exposures table (when the run
+    has one), the run MSI as each participant's mean over their runs."""
+    from msdata.schema import EXPOSURE_MSI, STATISTIC_MSI, parse_msi_column
+
+    exposures = getattr(outcome, "exposures", None)
+    quantity = _stats_msi(outcome.stats) or STATISTIC_MSI[0]
+    table = exposures if quantity in EXPOSURE_MSI else outcome.metrics
+    if table is None or not len(table):
         return []
-    cols = [msi_column("drive_peak", p) for p in msi_params(d.columns, "drive_peak")]
-    title = "drive MSI peak [%] (model over the whole drive, then rest), means over drives:"
-    return _means(d, cols, "drives", title)
+    cols = [c for c in table.columns if (parsed := parse_msi_column(str(c))) and parsed[0] == quantity]
+    if not cols:
+        return []
+    unit = "each one exposure" if quantity in EXPOSURE_MSI else "each the mean over their runs"
+    title = f"MSI {quantity.replace('_', ' ')} [%], means over participants ({unit}):"
+    return _means(table, cols, title)
 
 
-def _means(df: pd.DataFrame, cols: list[str], count: str, title: str) -> list[str]:
-    """``title`` and the means of ``cols`` per condition × role, with the number of rows (``count``)."""
-    by = df.groupby(["condition", "role"], sort=True)
-    table = by[cols].mean()
-    table.insert(0, count, by.size())
-    return ["", title, table.to_string(float_format=_number)]
+def _stats_msi(s: pd.DataFrame) -> str | None:
+    """The MSI quantity the statistics table compared (from its MSI rows' ``metric``), if any."""
+    from msdata.schema import MSI_BY_ROLE, MSI_COLUMNS, parse_msi_column
+
+    if not len(s) or "metric" not in s:
+        return None
+    stems = {stem: q for q, stem in MSI_COLUMNS.items()}
+    for family, metric in zip(s["family"], s["metric"], strict=True):
+        parsed = parse_msi_column(str(metric))
+        if family == MSI_BY_ROLE and parsed:
+            return parsed[0]
+        if str(metric) in stems:
+            return stems[str(metric)]
+    return None
+
+
+def _means(df: pd.DataFrame, cols: list[str], title: str) -> list[str]:
+    """``title`` and the means of ``cols`` per condition × role over the participants' cells
+    (:func:`msdata.stats.cell_means`: sound cells, as the statistics), with how many."""
+    from msdata.stats import cell_means
+
+    table = cell_means(df, cols).reset_index()
+    left_out = int(table.pop("unsound").sum())
+    table = table.rename(columns={"cells": "participants"})
+    text = table.to_string(index=False, float_format=_number, na_rep="-")
+    note = f"  ({left_out} participant × condition × role cells from drives with a critical finding left out)"
+    return ["", title, text, *([note] if left_out else [])]
 
 
 def _summary_stats(s: pd.DataFrame) -> list[str]:
-    """One line per comparison of the statistics table (nothing without comparisons)."""
+    """One line per comparison of the statistics table, in columns as wide as their longest entry (a
+    line saying there is none without comparisons)."""
+    lines = [
+        "",
+        "Wilcoxon signed-rank (paper convention; z > 0: the first-named group tends to be higher; "
+        "exact p beside the normal p; Holm within each family):",
+    ]
     if not len(s):
-        return []
-    lines = ["", "Wilcoxon signed-rank (paper convention):"]
-    for r in s.itertuples():
-        lines.append(f"  {r.family:<22} {r.metric:<30} {r.condition!s:<12} {r.text}")
+        return [*lines, "  no comparison could be computed (the findings say why)"]
+    cols = ["family", "metric", "condition"]
+    cells = [[str(v) for v in s[c]] for c in cols]
+    cells.append([f"{x} vs {y}" for x, y in zip(s["x_label"], s["y_label"], strict=True)])
+    widths = [max(len(h), *(len(v) for v in col)) for h, col in zip([*cols, "x vs y"], cells, strict=True)]
+    head = "  ".join(h.ljust(w) for h, w in zip([*cols, "x vs y"], widths, strict=True))
+    lines.append(f"  {head}  result")
+    for k, text in enumerate(s["text"]):
+        row = "  ".join(col[k].ljust(w) for col, w in zip(cells, widths, strict=True))
+        lines.append(f"  {row}  {text}")
     return lines
 
 

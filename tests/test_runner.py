@@ -192,7 +192,7 @@ def test_statistics_equal_msdata_stats_and_scipy(full_run: tuple[Path, object]) 
     assert abs(row["z"]) == pytest.approx(abs(res.zstatistic), rel=1e-12)
     text = (out / "stats.txt").read_text()
     assert row["text"] in text
-    assert row["text"].startswith(f"z = {abs(row['z']):.2f} (driver < passenger)")
+    assert row["text"].startswith(f"z = {row['z']:.2f} (driver < passenger)")  # the signed z, as the table
     # the MSI comparison uses the drive MSI (default msi_quantity = "drive_peak"): each participant's
     # mean over their drives of a condition and role (P02 and P05 hard come in two files each)
     drives = pd.read_parquet(out / "drives.parquet")

@@ -1,8 +1,10 @@
 """The group report ``reports/group.pdf``.
 
-Pages (all A4 portrait): the text (session, means, what the statistics compare, the Wilcoxon tests —
-per test n, the pairs, who was dropped and why, a flag when n < 5 —, the findings per code and
-provenance) flowing over as many pages as it needs, then figure pages with two figures each (the
+Pages (all A4 portrait): the text (session, one mean per quantity over the participants, what the
+statistics compare, the Wilcoxon tests — per test the result with the exact and Holm's p, n, the pairs
+and how they were paired, who was dropped and why, a flag when n < 5 or the exact and normal p
+disagree —, the findings per code and provenance) flowing over as many pages as it needs, then figure
+pages with two figures each (the
 paper's Figs. 10–12 on the statistics' quantities, the drivers' MSI under the parameter sets), each with
 a caption saying what bars and points are and how long the runs were.
 """
@@ -24,7 +26,6 @@ from msdata.report._pdf import (
     choices_line,
     durations_text,
     findings_by_code,
-    fmt,
     load_outputs,
     msi_cols,
     pdf_file,
@@ -234,25 +235,32 @@ def dropped_of(findings_text: str) -> list[str]:
 
 
 def stats_lines(o: Outputs) -> list[str]:
-    """Per test: the paper-style result, exact p, n and the pairs, who was dropped and why, and a flag
-    when n < 5; then the comparisons that could not be computed."""
+    """Per test: the result (signed z, p and the exact p, Holm's p, the effect sizes), n and the pairs
+    with how they were paired, who was dropped and why (the ``dropped`` column: unpaired, no valid run,
+    a critical finding in the drive), and a flag when n < 5 or the exact and normal p disagree; then the
+    comparisons that could not be computed."""
+    from msdata.stats import p_text
+
     st = o.stats
     lines: list[str] = []
     for r in st.to_dict("records") if len(st) else []:
         n = int(r["n"])
-        holm = f", p_holm = {r['p_holm']:.3f}" if "p_holm" in r else ""
+        text = str(r["text"])
+        if "exact p" not in text and "p_exact" in r:  # a table of an older msdata
+            text += f"; {p_text(float(r['p_exact']), name='exact p')}"
         lines.append(f"{r['family']} / {r['metric']} / {r['condition']}: {r['x_label']} vs {r['y_label']}")
-        lines.append(f"    {r['text']}; exact p = {fmt(r['p_exact'])}{holm}")
+        lines.append(f"    {text}")
         pairs = str(r.get("pairs") or "")
         paired = pairs.replace(",", ", ") or "-"
-        lines.append(f"    n = {n} non-zero pairs ({int(r.get('zeros', 0))} zero); paired: {paired}")
-        dropped = dropped_of(str(r.get("findings") or ""))
-        lines.append(f"    dropped: {', '.join(dropped) if dropped else 'nobody'}")
+        by = f" by {r['pairing']}" if isinstance(r.get("pairing"), str) and r["pairing"] else ""
+        lines.append(f"    n = {n} non-zero pairs ({int(r.get('zeros', 0))} zero); paired{by}: {paired}")
+        dropped = r.get("dropped") if "dropped" in r else ", ".join(dropped_of(str(r.get("findings") or "")))
+        lines.append(f"    dropped: {dropped if isinstance(dropped, str) and dropped else 'nobody'}")
         flags = []
         if n < MIN_N:
             flags.append(f"n = {n} < {MIN_N}: too few pairs for a reliable test")
         if bool(r.get("disagree", False)):
-            flags.append("the exact p and the normal approximation disagree at alpha")
+            flags.append("the exact p and the normal approximation disagree at alpha: report the exact p")
         if flags:
             lines.append("    FLAG: " + "; ".join(flags))
     f = o.findings
@@ -265,26 +273,59 @@ def stats_lines(o: Outputs) -> list[str]:
     return lines or ["no statistics (see the findings)"]
 
 
+STATS_INTRO = (
+    "One value per participant × condition × role (an exposure): the exposure or slalom MSI of the "
+    "exposures table, or the mean over the cell's runs. z is signed: z > 0 when the first-named group "
+    "tends to exceed the second (d = x - y), the direction also in words; normal approximation without "
+    "continuity correction, tie-corrected variance; the exact p beside it (a flag when they disagree "
+    "at alpha = 0.05); Holm's p within each family of tests; r = |z|/sqrt(n); RBC = (T+ - T-)/(T+ + T-); "
+    "the share of pairs with x > y (a zero difference counts half). Cells from a drive with a critical "
+    "finding are left out, named under each test."
+)
+
+
 def _text(o: Outputs, flow: TextFlow) -> None:
-    """The text of the report: the session, then (with runs) the means of the head motion and the MSI."""
+    """The text of the report: the session, then (with runs) one mean per quantity per condition × role,
+    over the participants (the statistics' unit: each participant's mean over their runs, or their
+    exposure's value)."""
     m = o.metrics
     flow.add("", _intro_lines(o))
     if not len(m):
         return
-    means = m.groupby(["condition", "role"]).mean(numeric_only=True).reset_index()
-    flow.add("Means over participants and runs", table_lines(means, MOTION_COLUMNS, keys=2))
-    _drive_msi_text(o, flow)
+    motion = [c for c in MOTION_COLUMNS if c[0] not in ("condition", "role")]
+    means = _cell_means(m, [c for c, _, _ in motion])
     flow.add(
-        "Predicted MSI per run [%], mean over runs",
+        "Means over participants (each participant's mean over their runs)",
+        [*table_lines(means, [*KEYS, *motion], keys=2), *_left_out(means)],
+    )
+    _exposure_msi_text(o, flow)
+    run_cols = msi_cols(o.params, ("run_end", "run_peak"))
+    runs = _cell_means(m, [c for c, _, _ in run_cols])
+    flow.add(
+        "Predicted MSI per run [%], means over participants (each participant's mean over their runs)",
         [
             "The model over a run's window only (end of the run, and peak when the run is followed by rest).",
-            *table_lines(
-                means,
-                [("condition", "cond", 0), ("role", "role", 0), *msi_cols(o.params, ("run_end", "run_peak"))],
-                keys=2,
-            ),
+            *table_lines(runs, [*KEYS, *run_cols], keys=2),
         ],
     )
+
+
+KEYS: tuple[Column, ...] = (("condition", "cond", 0), ("role", "role", 0), ("cells", "n", 0))
+"""The identity columns of a means table: condition, role and how many participants were averaged."""
+
+
+def _cell_means(table: pd.DataFrame, cols: Sequence[str]) -> pd.DataFrame:
+    """:func:`msdata.stats.cell_means` as a flat table (sound cells, as the statistics)."""
+    from msdata.stats import cell_means
+
+    return cell_means(table, cols).reset_index()
+
+
+def _left_out(means: pd.DataFrame) -> list[str]:
+    n = int(means["unsound"].sum()) if "unsound" in means else 0
+    if not n:
+        return []
+    return [f"({n} participant × condition × role cells from drives with a critical finding left out.)"]
 
 
 def _intro_lines(o: Outputs) -> list[str]:
@@ -301,27 +342,27 @@ def _intro_lines(o: Outputs) -> list[str]:
     ]
 
 
-def _drive_msi_text(o: Outputs, flow: TextFlow) -> None:
-    """The drive MSI means per condition × role (nothing without a drives table)."""
-    d = o.drives
-    if d is None or not len(d):
+def _exposure_msi_text(o: Outputs, flow: TextFlow) -> None:
+    """The exposure and slalom MSI means per condition × role over the participants, one exposure each
+    (nothing without an exposures table). The drive MSI of a single recording is not averaged here: a
+    participant's exposure chains all their recordings of a condition and role."""
+    from msdata.schema import EXPOSURE_MSI
+
+    e = getattr(o, "exposures", None)
+    if e is None or not len(e):
         return
-    dm = d.groupby(["condition", "role"]).mean(numeric_only=True).reset_index()
+    cols = [c for c in msi_cols(o.params, EXPOSURE_MSI) if c[0] in e.columns]
+    if not cols:
+        return
+    means = _cell_means(e, [c for c, _, _ in cols])
     flow.add(
-        "Predicted MSI per drive [%], mean over drives",
+        "Predicted MSI per exposure [%], means over participants (one exposure each)",
         [
-            "The 6-DOF SVC model over the whole drive, then the rest "
-            "(end = at the last sample, peak = maximum).",
-            *table_lines(
-                dm,
-                [
-                    ("condition", "cond", 0),
-                    ("role", "role", 0),
-                    ("duration_s", "T[s]", 0),
-                    *msi_cols(o.params, ("drive_end", "drive_peak")),
-                ],
-                keys=2,
-            ),
+            "The 6-DOF SVC model over a participant's exposure (all their recordings of a condition and "
+            "role, chained in time), then the rest (exposure end / peak); slalom: the model fed the slalom "
+            "runs only.",
+            *table_lines(means, [*KEYS, *cols], keys=2),
+            *_left_out(means),
         ],
     )
 
@@ -347,13 +388,7 @@ def write_group_report(out_dir: str | Path, *, outputs: Outputs | None = None) -
         _text(o, flow)
         flow.add(
             "Wilcoxon signed-rank tests (paper convention)",
-            [
-                "z > 0 when the first-named group tends to exceed the second; normal approximation "
-                "without continuity correction, tie-corrected variance; r = |z|/sqrt(n); each "
-                "participant's mean over runs (or drives).",
-                "",
-                *stats_lines(o),
-            ],
+            [STATS_INTRO, "", *stats_lines(o)],
         )
         flow.add(
             "Data-quality findings, per code (all of them: findings.csv)",

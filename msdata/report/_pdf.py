@@ -288,14 +288,9 @@ def _abbreviate(df: pd.DataFrame, columns: Sequence[str]) -> tuple[pd.DataFrame,
 
 
 def msi_cols(params: Sequence[str], quantities: Sequence[str]) -> list[Column]:
-    """MSI columns of ``quantities`` for every set, headed ``<quantity> <set>``."""
-    names = {
-        "run_end": "run end",
-        "run_peak": "run peak",
-        "drive_end": "drive end",
-        "drive_peak": "drive peak",
-    }
-    return [(msi_column(q, p), f"{names[q]} {p}", -4) for p in params for q in quantities]
+    """MSI columns of ``quantities`` for every set, headed ``<quantity> <set>`` (``run peak wada2018``,
+    ``slalom peak wada2018`` ...)."""
+    return [(msi_column(q, p), f"{q.replace('_', ' ')} {p}", -4) for p in params for q in quantities]
 
 
 # ---------------------------------------------------------------------- findings
@@ -402,10 +397,25 @@ def provenance_lines(o: Outputs, drives: Sequence[str] | None = None) -> list[st
 
 
 def choices_line(o: Outputs) -> str:
-    """What the statistics compare (the run's ``head_roll_rms`` and ``msi_quantity``)."""
+    """What the statistics compare (the run's ``head_roll_rms`` and ``msi_quantity``, an alias named with
+    the quantity it stands for), how they pair, which rows they leave out, and Holm's correction."""
+    from msdata.stats import resolve_msi
+
+    conf = o.provenance.get("configuration", {})
+    asked = o.msi_quantity
+    try:
+        quantity = resolve_msi(asked)
+    except ParameterError:
+        quantity = asked
+    alias = f", i.e. {quantity!r}" if quantity != asked else ""
+    stem = MSI_COLUMNS.get(quantity, quantity)
+    pairing = str(conf.get("pairing", "participant"))
+    unsound = "included (marked per test)" if conf.get("include_unsound") else "left out (named per test)"
+    holm = "; Holm's correction within each family" if conf.get("holm") else ""
     return (
-        f"The statistics compare head roll {o.head_roll_column} and the MSI "
-        f"{MSI_COLUMNS[o.msi_quantity]}__<set> (msi_quantity = {o.msi_quantity!r})."
+        f"The statistics compare head roll {o.head_roll_column} and the MSI {stem}__<set> "
+        f"(msi_quantity = {asked!r}{alias}), one value per participant × condition × role; driver and "
+        f"passenger paired by {pairing}; cells from drives with a critical finding {unsound}{holm}."
     )
 
 

@@ -1,0 +1,212 @@
+"""How msdata run and the group report present the statistics (issue 21): Holm on by default, the exact p
+beside the normal p, signed z with wording that matches it, who was dropped, the pairing, one mean per
+quantity over the participants, and console columns that do not shift. Built on the hand-made tables of
+``test_stats_session`` (expected values from the design, by hand)."""
+
+from __future__ import annotations
+
+import re
+from pathlib import Path
+from types import SimpleNamespace
+
+import numpy as np
+import pandas as pd
+import pytest
+from test_stats_session import (
+    IDS,
+    REASON,
+    ROLL,
+    SLALOM,
+    build_exposures,
+    build_metrics,
+    mark_unsound,
+)
+
+from msdata.errors import Finding
+from msdata.report._group import STATS_INTRO, _text, stats_lines
+from msdata.report._layout import TextFlow
+from msdata.report._pdf import Outputs, choices_line
+from msdata.runner import RunOutcome, _findings_table, _statistics, statistics_choices, summary_text
+from msdata.schema import MSI_BY_ROLE, RMS_HEAD_ROLL_DEMEANED_DEG, msi_column
+from msdata.stats import session_comparisons
+
+SESSION = SimpleNamespace(analysis=SimpleNamespace(msi_quantity="slalom_peak"), head_roll_rms="demeaned")
+LONG = "a_parameter_set_with_a_very_long_name"
+
+
+@pytest.fixture(scope="module")
+def tables() -> tuple[pd.DataFrame, pd.DataFrame]:
+    return mark_unsound(build_metrics()), mark_unsound(build_exposures())
+
+
+@pytest.fixture(scope="module")
+def run_stats(tables: tuple[pd.DataFrame, pd.DataFrame]) -> tuple[pd.DataFrame, list[Finding]]:
+    metrics, exposures = tables
+    return _statistics(metrics, exposures, SESSION, {"params": None})  # type: ignore[arg-type]
+
+
+# ---------------------------------------------------------------------------------------- runner
+def test_msdata_run_statistics_have_holm_pairing_and_sound_inputs(
+    tables: tuple[pd.DataFrame, pd.DataFrame], run_stats: tuple[pd.DataFrame, list[Finding]]
+) -> None:
+    assert statistics_choices(SESSION) == {  # type: ignore[arg-type]
+        "msi_quantity": "slalom_peak",
+        "head_roll_rms": "demeaned",
+        "pairing": "participant",
+        "include_unsound": False,
+        "holm": True,
+    }
+    stats, _ = run_stats
+    metrics, exposures = tables
+    direct, _ = session_comparisons(metrics, exposures, holm=True)
+    pd.testing.assert_frame_equal(stats, direct)
+    assert {"p_holm", "p_exact_holm"} <= set(stats.columns) and stats["p_holm"].notna().all()
+    assert set(stats["pairing"]) == {"participant", "participant/role"}
+    row = stats[(stats.family == "head_roll_by_role") & (stats.condition == "hard")].iloc[0]
+    assert row["dropped"] == f"P3 ({REASON}), P4 ({REASON})" and row["n"] == 4
+
+
+def test_an_exposures_table_with_two_rows_for_a_cell_is_a_critical_finding(
+    tables: tuple[pd.DataFrame, pd.DataFrame],
+) -> None:
+    metrics, exposures = tables
+    doubled = pd.concat([exposures, exposures.iloc[[0]]], ignore_index=True)
+    stats, findings = _statistics(metrics, doubled, SESSION, {})  # type: ignore[arg-type]
+    assert not len(stats)
+    assert [(f.severity, f.code) for f in findings] == [("critical", "statistics_failed")]
+    assert "P1/mild/driver: 2 rows (P1-mild-driver, P1-mild-driver)" in findings[0].message
+
+
+def _outcome(metrics: pd.DataFrame, stats: pd.DataFrame, exposures: pd.DataFrame | None) -> RunOutcome:
+    out = RunOutcome(Path("o"), metrics, stats, _findings_table([], Path("/")), pd.DataFrame())
+    if exposures is not None:
+        out.exposures = exposures  # type: ignore[attr-defined]  # the runner's exposures table (issue 21)
+    return out
+
+
+def _stat_lines(text: str) -> list[str]:
+    block = text[text.index("Wilcoxon signed-rank") :].split("\n\n", maxsplit=1)[0].splitlines()
+    return [ln for ln in block[2:] if ln.strip()]
+
+
+def test_console_summary_columns_exact_p_and_means(
+    tables: tuple[pd.DataFrame, pd.DataFrame], run_stats: tuple[pd.DataFrame, list[Finding]]
+) -> None:
+    metrics, exposures = tables
+    long_col = msi_column("slalom_peak", LONG)
+    exposures = exposures.assign(**{long_col: exposures[msi_column("slalom_peak", "wada2018")] * 1.1})
+    stats, _ = session_comparisons(metrics, exposures, holm=True)
+    text = summary_text(_outcome(metrics, stats, exposures))
+    lines = _stat_lines(text)
+    assert len(lines) == len(stats)
+    # the result column starts at the same place on every line, however long the metric name
+    starts = {ln.index(" z = ") for ln in lines}
+    assert len(starts) == 1, starts
+    assert any(long_col in ln for ln in lines)
+    for ln, (_, row) in zip(lines, stats.iterrows(), strict=True):
+        assert ln.endswith(row["text"])
+        assert re.search(r"p = 0\.\d{3}, exact p (=|<) 0\.\d{3}", ln)  # the exact p beside the normal p
+    assert "(disagrees with p at alpha = 0.05)" in text  # the MSI mild design: p = 0.046, exact 0.0625
+    assert not re.search(r"p = 0\.000", text)
+    # one mean per quantity, over the participants (P3 and P4 hard left out: their drive is unsound)
+    head = text[text.index("means over participants, each the mean over their runs") :]
+    table = head.split("\n\n")[0]
+    hard_driver = next(ln for ln in table.splitlines() if ln.split()[:2] == ["hard", "driver"])
+    expected = np.mean(ROLL[("driver", "hard")][[0, 1, 3, 4, 5]])
+    assert f"{expected:.3g}" in hard_driver.split()
+    assert "cells from drives with a critical finding left out" in head
+    msi = text[text.index("MSI slalom peak [%], means over participants (each one exposure)") :]
+    mild_passenger = next(ln for ln in msi.splitlines() if ln.split()[:2] == ["mild", "passenger"])
+    assert f"{np.mean(SLALOM['wada2018'][('passenger', 'mild')]):.3g}" in mild_passenger.split()
+    # the driver-gain set is a model of drivers: no passenger mean for it
+    header = msi.splitlines()[1].split()
+    assert mild_passenger.split()[header.index(msi_column("slalom_peak", "wada2018_driver"))] == "-"
+    assert "means over drives" not in text and "means over runs" not in text
+
+
+def test_console_summary_without_an_exposures_table(tables: tuple[pd.DataFrame, pd.DataFrame]) -> None:
+    metrics, _ = tables
+    stats, _ = session_comparisons(metrics, None, msi_quantity="run_peak", holm=True)
+    text = summary_text(_outcome(metrics, stats, None))
+    assert "MSI run peak [%], means over participants (each the mean over their runs)" in text
+    assert len({ln.index(" z = ") for ln in _stat_lines(text)}) == 1
+
+
+# ---------------------------------------------------------------------------------------- group report
+def _outputs(metrics: pd.DataFrame, stats: pd.DataFrame, exposures: pd.DataFrame | None) -> Outputs:
+    conf = statistics_choices(SESSION)  # type: ignore[arg-type]
+    o = Outputs(
+        out_dir=Path("o"),
+        metrics=metrics,
+        stats=stats,
+        findings=pd.DataFrame(),
+        alignment=pd.DataFrame(),
+        provenance={"session": {"name": "hand"}, "configuration": conf},
+    )
+    if exposures is not None:
+        o.exposures = exposures  # type: ignore[attr-defined]
+    return o
+
+
+def test_group_report_test_listing(
+    tables: tuple[pd.DataFrame, pd.DataFrame], run_stats: tuple[pd.DataFrame, list[Finding]]
+) -> None:
+    metrics, exposures = tables
+    stats, _ = run_stats
+    lines = stats_lines(_outputs(metrics, stats, exposures))
+    flat = "\n".join(lines)
+    for t in stats["text"]:
+        assert f"    {t}" in lines
+    assert f"dropped: P3 ({REASON}), P4 ({REASON})" in flat
+    assert "dropped: nobody" in flat  # the mild comparisons
+    assert f"paired by participant: {', '.join(IDS)}" in flat
+    assert "paired by participant/role: P1/driver" in flat
+    assert "FLAG: the exact p and the normal approximation disagree at alpha" in flat
+    assert not re.search(r"p = 0\.000", flat)
+    # the wording agrees with the printing: z > 0 means the first-named is higher, printed with its sign
+    assert "z > 0 when the first-named group tends to exceed the second" in STATS_INTRO
+    mild = stats[(stats.family == MSI_BY_ROLE) & (stats.condition == "mild")].iloc[0]
+    assert mild["z"] < 0 and mild["text"].startswith(f"z = {mild['z']:.2f} (driver < passenger)")
+
+
+def test_group_report_gives_one_mean_per_quantity(
+    tables: tuple[pd.DataFrame, pd.DataFrame], run_stats: tuple[pd.DataFrame, list[Finding]]
+) -> None:
+    metrics, exposures = tables
+    stats, _ = run_stats
+    flow = TextFlow("t")
+    _text(_outputs(metrics, stats, exposures), flow)
+    sections = dict(flow.blocks)
+    motion = "\n".join(sections["Means over participants (each participant's mean over their runs)"])
+    exposure = "\n".join(
+        sections["Predicted MSI per exposure [%], means over participants (one exposure each)"]
+    )
+    assert not any("over drives" in h for h in sections)
+    hard_driver = next(ln for ln in motion.splitlines() if ln.split()[:2] == ["hard", "driver"])
+    # n = 5 drivers (P3 left out), the roll mean over them
+    assert hard_driver.split()[2] == "5"
+    assert f"{np.mean(ROLL[('driver', 'hard')][[0, 1, 3, 4, 5]]):.2f}" in hard_driver.split()
+    assert "2 participant × condition × role cells from drives with a critical finding left out" in motion
+    mild_passenger = next(ln for ln in exposure.splitlines() if ln.split()[:2] == ["mild", "passenger"])
+    assert f"{np.mean(SLALOM['wada2018'][('passenger', 'mild')]):.4g}" in mild_passenger.split()
+    # the statistics compare the same number (every mild pair is complete)
+    row = stats[(stats.family == MSI_BY_ROLE) & (stats.condition == "mild")].iloc[0]
+    assert row["mean_y"] == pytest.approx(np.mean(SLALOM["wada2018"][("passenger", "mild")]))
+    assert RMS_HEAD_ROLL_DEMEANED_DEG in choices_line(_outputs(metrics, stats, exposures))
+
+
+def test_choices_line_names_the_quantity_an_alias_stands_for(
+    tables: tuple[pd.DataFrame, pd.DataFrame],
+) -> None:
+    metrics, _ = tables
+    o = _outputs(metrics, pd.DataFrame(), None)
+    o.provenance["configuration"]["msi_quantity"] = "drive_peak"
+    line = choices_line(o)
+    assert "msi_exposure_peak_pct__<set> (msi_quantity = 'drive_peak', i.e. 'exposure_peak')" in line
+    assert "paired by participant" in line and "Holm" in line and "left out" in line
+
+
+def test_console_summary_says_when_no_comparison_could_run(tables: tuple[pd.DataFrame, pd.DataFrame]) -> None:
+    metrics, _ = tables
+    text = summary_text(_outcome(metrics, pd.DataFrame(), None))
+    assert "Wilcoxon signed-rank" in text and "no comparison could be computed (the findings say why)" in text

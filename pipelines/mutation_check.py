@@ -81,6 +81,20 @@ MUTATIONS = (
         ("tests/test_stats_wilcoxon.py", "tests/test_stats_compare.py"),
     ),
     Mutation(
+        "stats: a pair is dropped only when both of its cells are unsound",
+        "stats/_compare.py",
+        'unsound = ~(both["_sx"].astype(bool) & both["_sy"].astype(bool))',
+        'unsound = ~(both["_sx"].astype(bool) | both["_sy"].astype(bool))',
+        ("tests/test_stats_session.py::test_unsound_cells_are_left_out_and_named",),
+    ),
+    Mutation(
+        "stats: the paired share counts a zero difference as positive",
+        "stats/_signed_rank.py",
+        '"share_positive": (n_pos + 0.5 * zeros) / float(xv.size),',
+        '"share_positive": (n_pos + zeros) / float(xv.size),',
+        ("tests/test_stats_session.py::test_the_paired_share_by_hand",),
+    ),
+    Mutation(
         "frames: roll sign flipped",
         "frames.py",
         "return _euler_zyx(_as_quat(earth_from_body))[:, 2]",

@@ -24,7 +24,7 @@ matplotlib.use("Agg")
 import pandas as pd
 
 from msdata.fileio import atomic_path
-from msdata.pipeline import analyse_drive
+from msdata.pipeline import analyse_drive, analyse_exposures, resolve_options
 from msdata.report import plot_role_comparison
 from msdata.runner import sample_session_path
 from msdata.schema import msi_column
@@ -45,22 +45,29 @@ def main(argv: list[str] | None = None) -> int:
     results = [analyse_drive(session, drive_id) for drive_id in session.drives]
     metrics = pd.concat([r.metrics for r in results], ignore_index=True)  # one row per run x role
     drives = pd.concat([r.drives for r in results], ignore_index=True)  # one row per drive x role
+    # one exposure per participant x condition x role: their recordings chained in time
+    exposures = analyse_exposures(session, {r.drive: r for r in results}, resolve_options(session)).table
     for r in results:
         for f in r.findings:
             if f.severity in ("critical", "error"):
                 print(f)
 
-    # 3. per condition and role: means (head roll about the run mean; the drive MSI: the model run over
-    #    the whole drive from its first still sample, then 25 min of rest)
+    # 3. per condition and role: means over participants (head roll about the run mean; the slalom MSI:
+    #    the model over the exposure's slalom runs only, then 25 min of rest)
     cols = ["rms_head_roll_demeaned_deg", "corr_lat_acc_head_roll"]
-    print(metrics.groupby(["condition", "role"])[cols].mean().round(4).to_string())
-    msi = [msi_column("drive_peak", p) for p in session.analysis.params]
-    print(drives.groupby(["condition", "role"])[msi].mean().round(4).to_string())
+    per_person = metrics.groupby(["condition", "role", "participant"])[cols].mean()
+    print(per_person.groupby(["condition", "role"]).mean().round(4).to_string())
+    msi = [msi_column(q, p) for p in session.analysis.params for q in ("slalom_peak", "exposure_peak")]
+    print(exposures.groupby(["condition", "role"])[msi].mean().round(4).to_string())
 
     # 4. Wilcoxon signed-rank tests, the paper's convention (z, n, ties, p two-tailed, r), on the
     #    manifest's choices of MSI quantity and head-roll RMS
     stats, notes = session_comparisons(
-        metrics, drives, msi_quantity=session.analysis.msi_quantity, head_roll_rms=session.head_roll_rms
+        metrics,
+        exposures,
+        msi_quantity=session.analysis.msi_quantity,  # type: ignore[arg-type]
+        head_roll_rms=session.head_roll_rms,
+        holm=True,
     )
     for row in stats.itertuples():
         print(f"{row.family:<22} {row.metric:<30} {row.condition:<13} {row.text}")
@@ -78,6 +85,8 @@ def main(argv: list[str] | None = None) -> int:
         metrics.to_csv(tmp, index=False)
     with atomic_path(args.out / "drives.csv") as tmp:
         drives.to_csv(tmp, index=False)
+    with atomic_path(args.out / "exposures.csv") as tmp:
+        exposures.to_csv(tmp, index=False)
     with atomic_path(args.out / "stats.csv") as tmp:
         stats.to_csv(tmp, index=False)
     print(f"wrote {args.out}")

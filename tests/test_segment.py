@@ -34,8 +34,28 @@ def _drive(runs: list[tuple[float, int, float, float]], T: float = 200.0, seed: 
     for a, nh, f, amp in runs:
         m = (t >= a) & (t <= a + nh / (2 * f))
         ay[m] = amp * np.sin(2 * np.pi * f * (t[m] - a))
-    noisy = ay + 0.3 + 0.1 * rng.normal(size=t.size) + 0.3 * np.sin(2 * np.pi * 12 * t)
+    noisy = ay + BIAS + NOISE_SD * rng.normal(size=t.size) + VIBRATION * np.sin(2 * np.pi * 12 * t)
     return t, ay, noisy
+
+
+BIAS, NOISE_SD, VIBRATION = 0.3, 0.1, 0.3  # m/s²: mounting bias, white noise σ, 12 Hz vibration amplitude
+
+
+def _spectral_peak_hz(x: NDArray[np.float64], fs: float, f0: float) -> float:
+    """Where |Σ (x_n − x̄) w_n e^(−j2πf n/fs)| (w: the symmetric Hann window, SciPy) is largest within
+    ±30 % of f0, Hz: the peak of the continuous Hann-windowed spectrum, maximised directly (Brent)."""
+    from scipy.optimize import minimize_scalar
+
+    xc = x - x.mean()
+    wx = xc * signal.windows.hann(x.size, sym=True)
+    tt = np.arange(x.size) / fs
+    res = minimize_scalar(
+        lambda f: -abs(np.sum(wx * np.exp(-2j * np.pi * f * tt))),
+        bounds=(0.7 * f0, 1.3 * f0),
+        method="bounded",
+        options={"xatol": 1e-9},
+    )
+    return float(res.x)
 
 
 MILD = (0.21, 2.6)  # 0.21 Hz, ≈ 1.83 m/s² RMS
@@ -54,8 +74,15 @@ def test_detects_the_three_runs_of_a_synthetic_drive(cond: tuple[float, float]) 
         assert s.start_s == pytest.approx(a, abs=0.15)
         assert s.end_s == pytest.approx(end, abs=0.15)
         assert s.peak_count == 5  # five pylons passed
-        assert s.dominant_freq_hz == pytest.approx(f, rel=0.05)
-        assert s.rms_lat_acc_m_s2 == pytest.approx(amp / np.sqrt(2), rel=0.1)
+        # the Hann-windowed spectrum of the clean burst peaks within 5e-5 of f (_spectral_peak_hz); the
+        # detected window (edges within 0.15 s), noise, bias and vibration move it by ≤ 0.32 % here
+        assert s.dominant_freq_hz == pytest.approx(f, rel=5e-3)
+        # RMS of the raw record over the burst (n = 5 half periods): mean square A²/2 + 2·bias·A·(mean of
+        # sin over n half periods, (1 − cos nπ)/(nπ)) + bias² + σ² + vibration²/2. Edges off by ≤ 0.15 s
+        # change it by ≤ 0.6 %, the noise cross terms by ≤ 0.2 % (observed ≤ 0.45 %)
+        ms = amp**2 / 2 + 2 * BIAS * amp * (1 - math.cos(5 * math.pi)) / (5 * math.pi)
+        ms += BIAS**2 + NOISE_SD**2 + VIBRATION**2 / 2
+        assert s.rms_lat_acc_m_s2 == pytest.approx(math.sqrt(ms), rel=0.01)
 
 
 def test_speed_vetoes_lateral_motion_at_standstill() -> None:
@@ -190,7 +217,40 @@ def test_ramped_slaloms_are_cut_from_entry_to_exit(f: float, amp: float, scale: 
     peaks = _lateral_peaks(t, clean, FS)
     for s, a, e in zip(segs, entries, ends, strict=True):
         _assert_covers(s, a, e, peaks)
-        assert s.dominant_freq_hz == pytest.approx(f, rel=0.1)
+        # the ramps shape the spectrum: a ramped run's Hann-windowed spectrum peaks 1.7 % above f (path)
+        # or 0.4 % below it (a_y), so the reference is that peak of the clean run over its true window;
+        # the detected window, noise and gaps move it by ≤ 0.14 % here
+        ref = _spectral_peak_hz(clean[(t >= a) & (t <= e)], FS, f)
+        assert s.dominant_freq_hz == pytest.approx(ref, rel=3e-3)
+
+
+@pytest.mark.parametrize("pylons", [3, 4, 7])
+@pytest.mark.parametrize("shape", ["path", "a_y"])
+@pytest.mark.parametrize(("f", "amp"), [(MILD_F, 2.6), (HARD_F, 4.9)], ids=["mild", "hard"])
+def test_slaloms_of_other_pylon_counts_are_cut_from_entry_to_exit(
+    f: float, amp: float, shape: str, pylons: int
+) -> None:
+    """Not only five pylons: with 3, 4 or 7 the run is still [first pylon − h, last pylon + h] (3 is the
+    fewest the rhythm rule accepts; the peak rule would start and end it up to 0.6 s away), and its
+    peak count is that of SciPy's peaks of the clean a_y low-passed at 2 Hz reaching a quarter of the
+    largest (count_peaks's definition) within the true window."""
+    rng = np.random.default_rng(5)
+    t = np.arange(0.0, 60.0, 1 / FS)
+    clean, end = _ramped_ay(t, 8.0, f, amp, pylons=pylons, shape=shape, side=-1)
+    noisy = clean + BIAS + NOISE_SD * rng.normal(size=t.size) + VIBRATION * np.sin(2 * np.pi * 12 * t)
+    segs = detect_runs(t, noisy)
+    assert len(segs) == 1
+    s = segs[0]
+    assert s.start_s == pytest.approx(8.0, abs=EDGE_TOL_S)
+    assert s.end_s == pytest.approx(end, abs=EDGE_TOL_S)
+    x = signal.sosfiltfilt(signal.butter(4, 2.0, fs=FS, output="sos"), clean)
+    inside = (t >= 8.0) & (t <= end)
+    level = 0.25 * float(np.max(np.abs(x[inside])))
+    peaks = np.concatenate([signal.find_peaks(x, height=level)[0], signal.find_peaks(-x, height=level)[0]])
+    assert s.peak_count == int(np.sum(inside[peaks])) >= pylons
+    lateral = _lateral_peaks(t, clean, FS)
+    lateral = lateral[(lateral >= 8.0) & (lateral <= end)]
+    assert lateral.size >= pylons and np.all((lateral >= s.start_s) & (lateral <= s.end_s))
 
 
 @settings(max_examples=25, deadline=None)

@@ -88,6 +88,37 @@ def test_head_roll_metrics_absolute_demeaned_and_mean() -> None:
     assert vals["corr_lat_acc_head_roll"] == pytest.approx(pearsonr(a_y, roll).statistic, abs=1e-12)
 
 
+def test_absolute_and_relative_head_roll_are_measured_each_from_its_own_series() -> None:
+    """Distinct absolute and relative rolls, sinusoids over whole periods (10 at 0.25 Hz): each column
+    from its own series, against the closed forms. For x = A sin(ωt + θ) + m: mean m, RMS about the
+    mean A/√2, about zero √(A²/2 + m²); r with a_y = sin(ωt) is cos θ; the absolute roll lags a_y by
+    −θ/ω (θ < 0), where r peaks at the cosine of the sub-sample remainder (≈ 1)."""
+    t = np.arange(0, 40, 1 / FS)
+    w = 2 * np.pi * 0.25
+    a_y = 2.5 * np.sin(w * t)
+    A, th, m = np.radians(1.2), -0.4, np.radians(2.0)  # absolute: amplitude, phase, mean
+    B, ph, n = np.radians(0.7), 2.1, np.radians(-0.5)  # relative to the vehicle
+    roll = A * np.sin(w * t + th) + m
+    rel = B * np.sin(w * t + ph) + n
+    vals = head_roll_metrics(a_y, roll, rel, FS)
+    deg = math.degrees
+    expected = {
+        "mean_head_roll_deg": deg(m),
+        "rms_head_roll_deg": deg(math.sqrt(A**2 / 2 + m**2)),
+        "rms_head_roll_demeaned_deg": deg(A / math.sqrt(2)),
+        "corr_lat_acc_head_roll": math.cos(th),
+        "mean_head_roll_rel_deg": deg(n),
+        "rms_head_roll_rel_deg": deg(math.sqrt(B**2 / 2 + n**2)),
+        "rms_head_roll_rel_demeaned_deg": deg(B / math.sqrt(2)),
+        "corr_lat_acc_head_roll_rel": math.cos(ph),
+    }
+    for col, value in expected.items():
+        assert vals[col] == pytest.approx(value, rel=1e-12, abs=1e-12), col
+    # the lag and peak are those of the absolute roll (lag −θ/ω = 0.255 s, 25.46 samples)
+    assert vals["xcorr_lag_s"] == pytest.approx(-th / w, abs=0.5 / FS)
+    assert vals["xcorr_peak"] == pytest.approx(math.cos(-th - 25 * w / FS), abs=1e-5)
+
+
 def test_fill_nan_and_msdv_columns() -> None:
     sickness = pytest.importorskip("msdata.sickness")
     a = np.array([[1.0, np.nan], [np.nan, np.nan], [3.0, np.nan]])

@@ -86,3 +86,29 @@ def test_exposure_with_rest_matches_dop853(label: str, make, rate: float, T: flo
     assert peak_ref > 10 * end_ref > 0
     assert e.msi_end == pytest.approx(end_ref, rel=1e-6)
     assert e.msi_peak == pytest.approx(peak_ref, rel=1e-6)
+
+
+def test_the_rest_holds_rest_f_not_the_last_sample_of_f() -> None:
+    """A record that ends while the car still accelerates (a_x = 2.5 m/s² at the last sample, head
+    upright, no rotation), then the car stopped: the rest is at gravity (``rest_f`` = g0), not at the
+    last, accelerated, f. The independent reference with ``rest_f`` = g0 reproduces simulate_exposure to
+    1e-6; the reference holding the last f instead peaks at 0.032 % instead of 0.111 % (the stop is a
+    step of f at the end of the motion), so a rest at the wrong input cannot pass."""
+    rate = 20.0
+    t = np.arange(0.0, 20.0 + 0.5 / rate, 1.0 / rate)
+    u = np.clip((t - 8.0) / 10.0, 0.0, 1.0)
+    f = np.zeros((t.size, 3))
+    f[:, 0] = 2.5 * u * u * (3.0 - 2.0 * u)  # speeding up from 8 s on, still at 2.5 m/s² at the end
+    f[:, 1] = 1.5 * np.sin(2 * np.pi * 0.3 * t)
+    f[:, 2] = 9.81
+    omega = np.zeros_like(f)
+    g0 = np.array([0.0, 0.0, 9.81])
+    end_ref, peak_ref = reference_exposure(t, omega, f, "wada2018", g0=g0, rest_f=g0, rest_s=1500.0)
+    _, peak_held = reference_exposure(t, omega, f, "wada2018", g0=g0, rest_f=f[-1], rest_s=1500.0)
+    assert abs(peak_held / peak_ref - 1.0) > 0.5  # the two rests differ measurably
+    e = simulate_exposure(t, omega, f, g0=g0, rest_f=g0, params="wada2018", rest_s=1500.0)
+    np.testing.assert_array_equal(e.rest_f, g0)
+    assert e.msi_end == pytest.approx(end_ref, rel=1e-6)
+    assert e.msi_peak == pytest.approx(peak_ref, rel=1e-6)
+    # at rest at gravity the model relaxes towards its equilibrium: the MSI falls again after its peak
+    assert e.msi_rest[-1] < 0.9 * e.msi_peak

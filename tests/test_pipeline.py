@@ -103,6 +103,25 @@ def test_low_head_coverage_leaves_head_metrics_empty() -> None:
     assert [f.code for f in findings] == ["head_coverage"]
 
 
+@pytest.mark.parametrize(("n_masked", "ok"), [(200, True), (201, False)], ids=["at-limit", "below"])
+def test_head_coverage_limit_is_inclusive(n_masked: int, ok: bool) -> None:
+    """``min_coverage`` is the smallest valid fraction that still counts: 1800 of 2000 samples valid is
+    exactly 0.9 (the default) and gives head metrics, one sample fewer does not."""
+    t = np.arange(0, 20, 1 / FS)
+    a_y = np.sin(t)
+    phi = 0.01 * a_y
+    phi[:n_masked] = np.nan
+    vf, hf = _frames(phi, a_y, t)
+    seg = RunSegment(1, 0.0, 19.99, "whole", 5, 0.16, 0.0)
+    vals, _sig, findings, usable = measure_run(
+        vf, hf, gravity_in_head(hf.earth_from_head, G), seg, DriveOptions()
+    )
+    assert vals["head_coverage"] == (t.size - n_masked) / t.size
+    assert usable is ok
+    assert math.isfinite(vals["rms_head_roll_deg"]) is ok
+    assert ("head_coverage" in [f.code for f in findings]) is not ok
+
+
 def test_a_head_fixed_to_the_car_has_no_relative_correlation() -> None:
     t = np.arange(0, 30, 1 / FS)
     a_y = 2.0 * np.sin(2 * np.pi * 0.3 * t)

@@ -4,10 +4,13 @@ finite differences, SciPy Rotation)."""
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pytest
 from scipy.signal import periodogram
 from scipy.spatial.transform import Rotation
+from scipy.special import ellipe
 
 from msdata.errors import ParameterError
 from msdata.simulate import (
@@ -18,6 +21,7 @@ from msdata.simulate import (
     make_slalom_track,
     simulate_slalom,
     simulate_vehicle,
+    slalom_amplitude_m,
     slalom_frequency_hz,
 )
 
@@ -48,8 +52,16 @@ def test_lateral_frequency_is_v_over_two_gaps(case, request):
     steady = motion.steady_mask
     f_peak = _peak_frequency(motion.lat_acc_m_s2[steady], 100.0)
     nominal = speed / (2 * gap)  # the paper: 0.21 Hz (mild), 0.37 Hz (hard)
-    # the weaving path is ~1-2 % longer than the road, so the car passes the pylons slightly slower
-    assert f_peak == pytest.approx(nominal, rel=0.03)
+    # the weaving path is longer than the road, so the car passes the pylons slightly slower: at speed v
+    # along y = A cos(πx/gap) one gap takes L/v, L = gap·(2/π)·√(1+k²)·E(k²/(1+k²)), k = πA/gap (arc
+    # length, complete elliptic integral E), 1.4 % (mild) and 1.1 % (hard) more than the gap. The car's
+    # own path is 10–20 % narrower than the target (docs/simulation.md); the excess goes with A², so it
+    # is 20–36 % smaller (f 0.3–0.4 % above v/(2L)), and the periodogram resolves 1e-4 Hz: f within 1 %
+    # of v/(2L), and below v/(2 gap)
+    k = math.pi * slalom_amplitude_m(speed, gap) / gap
+    arc = gap * 2 / math.pi * math.sqrt(1 + k * k) * float(ellipe(k * k / (1 + k * k)))
+    assert f_peak == pytest.approx(speed / (2 * arc), rel=0.01)
+    assert f_peak < nominal
     assert slalom_frequency_hz(speed, gap) == pytest.approx(nominal)
     assert round(nominal, 2) == (0.21 if case == "mild" else 0.37)
 
@@ -59,8 +71,10 @@ def test_rms_lateral_acceleration_plausible(case, request):
     motion = request.getfixturevalue(case)
     _, _, paper_rms = MILD if case == "mild" else HARD
     rms = float(np.sqrt(np.mean(motion.lat_acc_m_s2[motion.steady_mask] ** 2)))
-    # paper: 1.83 (SD 0.16) and 3.45 (SD 0.64) m/s²
-    assert rms == pytest.approx(paper_rms, rel=0.15)
+    # paper: 1.83 (SD 0.16) and 3.45 (SD 0.64) m/s². The default amplitude rule is calibrated on these
+    # means (docs/simulation.md: 1.82 and 3.47 m/s²), so the model reproduces them within 1 %; the
+    # paper's SDs are the spread of its drivers and runs, not a tolerance of the calibration
+    assert rms == pytest.approx(paper_rms, rel=0.03)
 
 
 def test_five_pylon_run_rms_plausible():
@@ -69,7 +83,7 @@ def test_five_pylon_run_rms_plausible():
         px = m.track.pylon_x_m
         sel = (m.x_m >= px[0]) & (m.x_m <= px[-1])
         rms = float(np.sqrt(np.mean(m.lat_acc_m_s2[sel] ** 2)))
-        assert rms == pytest.approx(paper_rms, rel=0.2)
+        assert rms == pytest.approx(paper_rms, rel=0.03)  # calibrated (see above): within 1.2 %
         assert len(px) == 5
         assert np.allclose(np.diff(px), gap)
 
@@ -99,7 +113,8 @@ def test_quasi_static_roll_gradient_and_yaw_gain():
         / (p.roll_stiffness_n_m_rad - p.sprung_mass_kg * GRAVITY_M_S2 * p.roll_arm_m)
     )
     slope = np.polyfit(a_y, m.roll_rad[s], 1)[0]
-    assert slope == pytest.approx(roll_gradient, rel=0.03)
+    # quasi-static: the dynamic terms are O((f/f_n)²) ≈ 1e-4 at this 0.019 Hz slalom (observed 6e-5)
+    assert slope == pytest.approx(roll_gradient, rel=1e-3)
     assert np.degrees(roll_gradient * GRAVITY_M_S2) == pytest.approx(5.5, abs=0.5)  # ≈ 5.5 deg/g
     # steady-state yaw-rate gain r/δ = u / (ℓ + K_us u²), K_us = (m/ℓ)(b/C_f − a/C_r)
     k_us = (p.mass_kg / p.wheelbase_m) * (
@@ -107,7 +122,7 @@ def test_quasi_static_roll_gradient_and_yaw_gain():
         - p.cg_to_front_axle_m / p.cornering_stiffness_rear_n_rad
     )
     gain = np.polyfit(m.steer_rad[s], m.yaw_rate_rad_s[s], 1)[0]
-    assert gain == pytest.approx(speed / (p.wheelbase_m + k_us * speed**2), rel=0.03)
+    assert gain == pytest.approx(speed / (p.wheelbase_m + k_us * speed**2), rel=1e-3)  # (observed 3e-5)
 
 
 def test_specific_force_matches_finite_differences():

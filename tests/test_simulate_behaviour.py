@@ -53,13 +53,37 @@ def test_noise_ensemble_variance_is_flat_in_time():
         assert var[i] == pytest.approx(mid, rel=0.2), i
 
 
+class _Impulse:
+    """Stands in for the random generator: its "white noise" is one unit impulse in the middle."""
+
+    def standard_normal(self, m: int) -> np.ndarray:
+        x = np.zeros(m)
+        x[m // 2] = 1.0
+        return x
+
+
+@pytest.mark.parametrize(("rate", "cutoff"), CASES)
+def test_noise_standard_deviation_is_exactly_rms(rate, cutoff):
+    """The process is unit white noise through a linear filter scaled by rms / gain, so its variance is
+    rms² · Σ g_k² with g the filter's impulse response: fed one unit impulse, the output's Σ y² must be
+    rms² (to rounding; the record holds the response until it has decayed below 1e-12)."""
+    burn = noise_burn_in(butter(2, cutoff / (rate / 2), output="sos"))
+    y = smooth_noise(4 * burn, rate, 1.7, cutoff, _Impulse())  # type: ignore[arg-type]
+    assert float(np.sum(y**2)) == pytest.approx(1.7**2, rel=1e-9)
+
+
 def test_noise_is_seeded_and_scaled():
     a = smooth_noise(5000, 200.0, 1.7, 0.3, np.random.default_rng(3))
     b = smooth_noise(5000, 200.0, 1.7, 0.3, np.random.default_rng(3))
     assert np.array_equal(a, b)
-    assert np.sqrt(np.mean(a**2)) == pytest.approx(1.7, rel=0.5)
+    # proportional to rms, exactly (was: a 25-s record's own RMS within 50 % of 1.7; that RMS scatters
+    # by 18 % about the process's, from its autocorrelation, so it cannot pin the scale: the impulse
+    # test above does)
+    unit = smooth_noise(5000, 200.0, 1.0, 0.3, np.random.default_rng(3))
+    np.testing.assert_allclose(a, 1.7 * unit, rtol=1e-12, atol=0.0)
     long = smooth_noise(400_000, 200.0, 1.7, 0.3, np.random.default_rng(4))
-    assert np.sqrt(np.mean(long**2)) == pytest.approx(1.7, rel=0.03)  # the standard deviation of the process
+    # a 2000-s record's RMS scatters by 2.0 % (1 σ) about the process's standard deviation
+    assert np.sqrt(np.mean(long**2)) == pytest.approx(1.7, rel=0.03)
     assert smooth_noise(10, 200.0, 1.0, 0.3, np.random.default_rng(0)).shape == (10,)  # short records too
     assert not smooth_noise(0, 200.0, 1.0, 0.3, np.random.default_rng(0)).size
     assert not np.any(smooth_noise(50, 200.0, 0.0, 0.3, np.random.default_rng(0)))

@@ -170,7 +170,7 @@ def test_bundled_session_reports(bundled: Path, layout: LayoutProblems) -> None:
             "Fig. 10",
             "Fig. 11",
             "Fig. 12",
-            "msi_drive_peak_pct__wada2018",  # the statistics' MSI quantity, named on the axis
+            "msi_slalom_peak_pct__wada2018",  # the statistics' MSI quantity, named on the axis
             "mean ± SD",
             "dropped: nobody",
             "runs last hard 8.",
@@ -188,10 +188,12 @@ def test_bundled_session_reports(bundled: Path, layout: LayoutProblems) -> None:
     metrics = pd.read_parquet(bundled / "metrics.parquet")
     for pid in sorted(metrics["participant"].unique()):
         path = report.write_participant_report(bundled, pid)
-        ptext = check_pdf(path, [f"Participant {pid}", "run 1", "right side down", "Provenance", "drive MSI"])
-        # the drive MSI peaks of the drives table are marked (3 significant digits)
-        drives = pd.read_parquet(bundled / "drives.parquet")
-        for v in drives.loc[drives.participant == pid, "msi_drive_peak_pct__wada2018"]:
+        ptext = check_pdf(
+            path, [f"Participant {pid}", "run 1", "right side down", "Provenance", "Slalom MSI", "per drive"]
+        )
+        # the slalom MSI peaks of the participant's exposures are marked (3 significant digits)
+        exposures = pd.read_parquet(bundled / "exposures.parquet")
+        for v in exposures.loc[exposures.participant == pid, "msi_slalom_peak_pct__wada2018"]:
             assert f"{v:#.3g} %" in ptext
     assert not layout.problems, layout.problems[:10]
 
@@ -212,7 +214,7 @@ def test_findings_are_only_the_participants_own(bundled: Path) -> None:
 def test_one_condition_one_role_and_dropped_participants(unpaired: Path, layout: LayoutProblems) -> None:
     group = report.write_group_report(unpaired)
     text = check_pdf(
-        group, ["P01 (no passenger)", "P05 (no driver)", "n = 3 < 5", "msi_drive_peak_pct__wada2018"]
+        group, ["P01 (no passenger)", "P05 (no driver)", "n = 3 < 5", "msi_slalom_peak_pct__wada2018"]
     )
     assert "FLAG" in text
     # a one-role participant's report has its pages and says which role is missing
@@ -238,7 +240,7 @@ def synthetic_outputs(out: Path, n_people: int, conditions: list[str]) -> report
     """Tables of a made-up session: many participants, several conditions (the reports read tables
     only, so no recording is needed for the group report's layout)."""
     rng = np.random.default_rng(0)
-    rows, drows = [], []
+    rows, drows, erows = [], [], []
     for k in range(n_people):
         pid = f"S{k + 1:02d}"
         for cond in conditions:
@@ -248,6 +250,12 @@ def synthetic_outputs(out: Path, n_people: int, conditions: list[str]) -> report
                     {"drive": drive, "condition": cond, "role": role, "participant": pid, "duration_s": 90.0,
                      "rest_s": 1500.0, "msi_drive_peak_pct__wada2018": rng.uniform(0.5, 2.0),
                      "msi_drive_end_pct__wada2018": rng.uniform(0.0, 0.2)}
+                )  # fmt: skip
+                erows.append(
+                    {"exposure": drive, "drives": drive, "condition": cond, "role": role, "participant": pid,
+                     "duration_s": 90.0, "rest_s": 1500.0, "sound": True, "unsound_reason": "",
+                     "msi_slalom_peak_pct__wada2018": rng.uniform(0.05, 0.3),
+                     "msi_exposure_peak_pct__wada2018": rng.uniform(0.5, 2.0)}
                 )  # fmt: skip
                 for run_no in (1, 2):
                     rows.append(
@@ -270,6 +278,7 @@ def synthetic_outputs(out: Path, n_people: int, conditions: list[str]) -> report
         alignment=pd.DataFrame(),
         provenance={"msdata_version": "test", "session": {"name": "many"}, "configuration": {}},
         drives=pd.DataFrame(drows),
+        exposures=pd.DataFrame(erows),
     )
 
 

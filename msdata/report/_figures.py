@@ -309,6 +309,7 @@ def _msi_course(
     motion = (sig["phase"] == "motion").to_numpy() if "phase" in sig else np.ones(len(t), bool)
     idx = np.r_[np.flatnonzero(motion)[decimate(int(motion.sum()), 300)], np.flatnonzero(~motion)]
     idx = idx[decimate(len(idx), 600)]
+    labels = []
     for k, p in enumerate(params):
         col = msi_column("signal", p)
         if col not in sig:
@@ -318,13 +319,9 @@ def _msi_course(
         pk, tp = peaks.get(p, (np.nan, np.nan))
         if np.isfinite(pk):
             ax.plot([(tp - t0) / 60.0], [pk], "v", color="k", ms=4)
-            ax.annotate(
-                f"{pk:#.3g} %",
-                ((tp - t0) / 60.0, pk),
-                xytext=(3, 3 + 8 * k),
-                textcoords="offset points",
-                fontsize=6,
-            )
+            labels.append(f"{style} {p}: peak {pk:#.3g} %")
+    if labels:  # the peaks in the panel's corner: markers of close sets would make labels overlap
+        ax.text(0.98, 0.96, "\n".join(labels), transform=ax.transAxes, ha="right", va="top", fontsize=6)
     return float((t[motion][-1] - t0) / 60.0) if motion.any() else float("nan")
 
 

@@ -876,7 +876,8 @@ class _SessionRun:
             f"{r['text']}"
             for r in t.stats.to_dict("records")
         )
-        atomic_write_text(self.layout.stats_text, (text or "no statistics") + "\n")
+        scale = human_data_lines(self.options.get("params") or self.session.analysis.params) if text else []
+        atomic_write_text(self.layout.stats_text, "\n".join([text or "no statistics", *scale]) + "\n")
         self.written.append(self.layout.stats_text)
 
     def _write_table(self, df: pd.DataFrame, stem: str, parquet: bool = True) -> None:
@@ -1310,7 +1311,21 @@ def _summary_msi(outcome: RunOutcome) -> list[str]:
         return []
     unit = "each one exposure" if quantity in EXPOSURE_MSI else "each the mean over their runs"
     title = f"MSI {quantity.replace('_', ' ')} [%], means over participants ({unit}):"
-    return _means(table, cols, title)
+    sets = [parse_msi_column(str(c)) for c in cols]
+    return _means(table, cols, title) + human_data_lines([s[1] for s in sets if s is not None])
+
+
+def human_data_lines(sets: Sequence[str]) -> list[str]:
+    """The absolute scale of each MSI set, for every text that shows its MSI: its error against the
+    McCauley 1976 2-h incidence grid (:func:`msdata.svc.validation.human_data_error_text`)."""
+    from msdata.svc.validation import human_data_error_text
+
+    if not sets:
+        return []
+    return [
+        "the sets against human data (compare MSI between people and conditions, not as incidences):",
+        *(f"  {human_data_error_text(p)}" for p in dict.fromkeys(sets)),
+    ]
 
 
 def _stats_msi(s: pd.DataFrame) -> str | None:

@@ -484,3 +484,36 @@ head_orientation.driver = "vehicle"
     assert row.end_s == pytest.approx(row.vehicle_end_s, abs=0.011)
     assert 390.0 < row.duration_s < 400.0
     assert np.isfinite(row[msi_column("drive_peak", "wada2018")])
+
+
+def test_statistics_leave_out_a_drive_whose_runs_are_not_found(tmp_path: Path) -> None:
+    """The mild drives of the sample with P03-mild's run windows put where the recording has none: that
+    drive is critical, its two exposures (P03 driving, P04 riding) are unsound, and the driver vs
+    passenger tests drop P03's and P04's pairs, naming the drive and the reason."""
+    from sessions import make_session
+
+    from msdata.runner import RunConfig, run_session
+
+    mild = ["P01-mild", "P02-mild", "P03-mild", "P04-mild", "P05-mild", "P06-mild"]
+    root = make_session(tmp_path / "s", mild)
+    text = (root / "session.toml").read_text(encoding="utf-8")
+    head, sep, rest = text.partition('id = "P03-mild"')
+    block, nxt, tail = rest.partition("[[drives]]")
+    windows = ", ".join(
+        f"{{ run = {k}, start_s = {900.0 + 20 * k}, end_s = {910.0 + 20 * k} }}" for k in (1, 2, 3)
+    )
+    block = block.replace('method = "auto"', f"windows = [{windows}]")
+    (root / "session.toml").write_text(head + sep + block + nxt + tail, encoding="utf-8")
+    out = tmp_path / "out"
+    outcome = run_session(RunConfig(session=root, out_dir=out, reports=False, command_line=("msdata", "run")))
+    assert outcome.critical
+    ex = pd.read_parquet(out / "exposures.parquet").set_index("exposure")
+    assert not ex.loc["P03-mild-driver", "sound"] and not ex.loc["P04-mild-passenger", "sound"]
+    assert "P03-mild: critical" in ex.loc["P03-mild-driver", "unsound_reason"]
+    assert ex.drop(["P03-mild-driver", "P04-mild-passenger"]).sound.all()
+    stats = pd.read_parquet(out / "stats.parquet")
+    role = stats[stats.family == "msi_by_role"]
+    assert len(role) and (role["n"] == 4).all()
+    for dropped in role["dropped"]:
+        assert "P03 (P03-mild: critical" in dropped and "P04 (P03-mild: critical" in dropped
+    assert "P03 (P03-mild: critical" in (out / "stats.txt").read_text(encoding="utf-8")

@@ -204,7 +204,18 @@ def test_broken_unrelated_definition_does_not_stop_the_import(tmp_path: Path) ->
     bag = _write_bag(tmp_path / "weird.bag", msgs, extra=True)
     s = msdata.load_stream(bag)
     assert s.n_samples == 5
-    assert [f.severity for f in s.findings if f.code == "undecodable_channel"] == ["info"]
+    # the note says the fallback ran: only when rosbags' AnyReader refuses the broken definition
+    # (releases before 0.11.9 register definitions lazily and open the bag)
+    from rosbags.highlevel import AnyReader, AnyReaderError
+
+    try:
+        with AnyReader([bag]):
+            refused = False
+    except AnyReaderError:
+        refused = True
+    assert [f.severity for f in s.findings if f.code == "undecodable_channel"] == (
+        ["info"] if refused else []
+    )
 
 
 def test_ros1_bag_without_bag_suffix(tmp_path: Path) -> None:

@@ -341,3 +341,16 @@ def test_human_data_error_is_memoised_per_parameter_values() -> None:
     assert other.mean_bias_pct == pytest.approx(k * (first.mean_bias_pct + mean_obs) - mean_obs, rel=1e-9)
     with pytest.raises(ParameterError, match="MSI parameter set"):
         human_data_error("inoue2025_misc")
+
+
+def test_the_bundled_sets_errors_are_what_human_data_error_computes() -> None:
+    """The table the reports and stats.txt quote equals the computation, set by set (1e-9)."""
+    from msdata.svc.validation import BUNDLED_SET_ERRORS, human_data_error, human_data_error_text
+
+    for name, (rmse, bias, n) in BUNDLED_SET_ERRORS.items():
+        e = human_data_error(name)
+        assert e.rmse_pct == pytest.approx(rmse, rel=1e-9) and e.mean_bias_pct == pytest.approx(
+            bias, rel=1e-9
+        )
+        assert e.n_conditions == n and human_data_error_text(name) == e.text()
+    assert "msdata validate --params custom" in human_data_error_text("custom")

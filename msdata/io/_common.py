@@ -523,6 +523,17 @@ def _rows_found(err: BaseException) -> str:
     return f"{m.group(3)} cells on line {m.group(2)} (the header has {m.group(1)})" if m else text
 
 
+def csv_float_options() -> dict[str, Any]:
+    """The ``pandas.read_csv`` options that read a float back as the float64 it was written from:
+    pandas 3.1 does by default (and deprecates the option); earlier releases need
+    ``float_precision="round_trip"`` (their default parser is off by one unit in the last place for about
+    a third of the values)."""
+    import pandas as pd
+
+    major, minor = (int(x) for x in pd.__version__.split(".")[:2])
+    return {} if (major, minor) >= (3, 1) else {"float_precision": "round_trip"}
+
+
 def read_csv_checked(
     path: Path,
     kw: Mapping[str, Any],
@@ -543,10 +554,12 @@ def read_csv_checked(
     """
     import pandas as pd
 
+    exact = csv_float_options()
+
     def parse(dt: Any) -> pd.DataFrame:
         with warnings.catch_warnings():
             warnings.simplefilter("error", pd.errors.ParserWarning)
-            return pd.read_csv(path, dtype=dt, **kw)
+            return pd.read_csv(path, dtype=dt, **exact, **kw)
 
     rows = "rows do not match the header"
     with (

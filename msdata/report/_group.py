@@ -26,6 +26,7 @@ from msdata.report._pdf import (
     choices_line,
     durations_text,
     findings_by_code,
+    human_data_text,
     load_outputs,
     msi_cols,
     pdf_file,
@@ -369,6 +370,7 @@ def _exposure_msi_text(o: Outputs, flow: TextFlow) -> None:
             "runs only.",
             *table_lines(means, [*KEYS, *cols], keys=2),
             *_left_out(means),
+            *human_data_text(o.params),
         ],
     )
 

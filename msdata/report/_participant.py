@@ -32,6 +32,7 @@ from msdata.report._pdf import (
     Column,
     Outputs,
     findings_by_code,
+    human_data_text,
     load_outputs,
     msi_cols,
     own_findings,
@@ -158,6 +159,7 @@ def _drive_msi_text(o: Outputs, participant: str, flow: TextFlow) -> None:
                     ],
                     keys=2,
                 ),
+                *human_data_text(o.params),
             ],
         )
     d = o.drives

@@ -308,6 +308,17 @@ def _abbreviate(df: pd.DataFrame, columns: Sequence[str]) -> tuple[pd.DataFrame,
     return df, legend
 
 
+def human_data_text(params: Sequence[str]) -> list[str]:
+    """Each MSI set's error against human data (the McCauley 1976 2-h incidence grid), for every MSI
+    table of the reports (:func:`msdata.svc.validation.human_data_error_text`)."""
+    from msdata.svc.validation import human_data_error_text
+
+    return [
+        "Absolute scale: compare MSI between people and conditions, not as incidences.",
+        *(human_data_error_text(p) for p in params),
+    ]
+
+
 def msi_cols(params: Sequence[str], quantities: Sequence[str]) -> list[Column]:
     """MSI columns of ``quantities`` for every set, headed ``<quantity> <set>`` (``run peak wada2018``,
     ``slalom peak wada2018`` ...)."""

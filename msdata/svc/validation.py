@@ -52,6 +52,7 @@ __all__ = [
     "ValidationResult",
     "frequency_curves",
     "human_data_error",
+    "human_data_error_text",
     "published_stimuli",
     "score",
     "time_course_curves",
@@ -62,6 +63,15 @@ FloatArray = NDArray[np.float64]
 
 DEFAULT_FIT_DATASET = "mccauley1976_2h"
 """The dataset fits are made on by default (the 1976 2-h grid, 25 conditions)."""
+
+BUNDLED_SET_ERRORS: dict[str, tuple[float, float, int]] = {
+    "wada2018": (30.961580766527153, -24.13832713251315, 25),
+    "wada2018_driver": (35.35188199601809, -27.886241183863458, 25),
+    "inoue2023": (8.801120671253624, 2.359987462257365, 25),
+}
+"""What :func:`human_data_error` gives for the bundled MSI sets (RMSE, mean bias in percentage points,
+conditions; RK4 at 0.01 s), kept so that every MSI table can state it without simulating the 25
+conditions for 2 h (``tests/test_svc_validation.py`` recomputes them)."""
 
 DURATION_S = 7200.0
 
@@ -416,6 +426,24 @@ class HumanDataError:
             f"{self.params}: RMSE {self.rmse_pct:.1f} points, mean bias {bias} points against "
             f"{self.citation}, n = {self.n_conditions}"
         )
+
+
+def human_data_error_text(name: str) -> str:
+    """One line on how far the MSI set ``name`` is from human data, for the tables and reports that show
+    its MSI: :meth:`HumanDataError.text` of a bundled set with its published values; for any other set
+    a pointer to ``msdata validate`` (the 2-h simulation of 25 conditions is not run behind a report).
+
+    >>> human_data_error_text("wada2018")
+    'wada2018: RMSE 31.0 points, mean bias −24.1 points against McCauley et al. 1976, 2-h incidence, n = 25'
+    """
+    from msdata.svc.params import PARAMETER_SETS
+
+    known = BUNDLED_SET_ERRORS.get(name)
+    if known is None or name not in PARAMETER_SETS:
+        return f"{name}: not validated against human data here (run `msdata validate --params {name}`)"
+    ds = DATASETS[DEFAULT_FIT_DATASET]
+    rmse, bias, n = known
+    return HumanDataError(name, ds.name, HUMAN_DATA_CITATION, ds.source, rmse, bias, n, "rk4", 0.01).text()
 
 
 def human_data_error(

@@ -10,6 +10,8 @@ from the truth:
 - ``corr``: |error| of Pearson r(a_y, head roll) over the runs;
 - ``window_edges``: |error| of the run windows' start and end, s (vehicle timeline);
 - ``drive_msi``: relative error of the drive MSI peak (``msi_drive_peak_pct__<set>``) per parameter set;
+- ``exposure_msi``: relative error of the exposures' slalom and exposure MSI peaks per parameter set and
+  condition (``exposures.csv`` against truth.json's ``exposures``);
 - ``misc_fits`` (with ``fit_misc``): per participant, which true parameters lie inside the fitted 95 %
   intervals, and the RMSE against the ratings (MISC points).
 
@@ -73,6 +75,19 @@ def drive_errors(drives: pd.DataFrame, truth: dict[str, Any]) -> dict[str, Any]:
     return out
 
 
+def exposure_errors(exposures: pd.DataFrame, truth: dict[str, Any]) -> dict[str, Any]:
+    """Relative error of the slalom and exposure MSI peaks per parameter set and condition."""
+    true = pd.DataFrame([{"exposure": k, **v} for k, v in truth["exposures"].items()])
+    e = exposures.merge(true, on="exposure", suffixes=("", "_true"))
+    out: dict[str, Any] = {"exposures": len(e)}
+    for p in msi_params(exposures.columns, "slalom_peak"):
+        for q in ("slalom_peak", "exposure_peak"):
+            col = msi_column(q, p)
+            err = (e[col] / e[f"{col}_true"] - 1.0).abs()
+            out[col] = {str(c): _stats(err[e["condition"] == c]) for c in sorted(e["condition"].unique())}
+    return out
+
+
 def misc_fit_coverage(fits: pd.DataFrame, truth: dict[str, Any]) -> dict[str, Any]:
     """Per participant: the true MISC parameters inside the fitted 95 % intervals, and the RMSE."""
     out: dict[str, Any] = {}
@@ -114,6 +129,8 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         **run_errors(pd.read_csv(out / "metrics.csv"), truth, rms_column),
         "drive_msi_peak_rel_error": drive_errors(pd.read_csv(out / "drives.csv"), truth),
     }
+    if (out / "exposures.csv").is_file() and "exposures" in truth:
+        result["exposure_msi_peak_rel_error"] = exposure_errors(pd.read_csv(out / "exposures.csv"), truth)
     if (out / "misc_fits.csv").is_file():
         result["misc_fits"] = misc_fit_coverage(pd.read_csv(out / "misc_fits.csv"), truth)
     print(json.dumps(result, indent=2))

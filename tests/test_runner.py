@@ -191,12 +191,15 @@ def test_statistics_equal_msdata_stats_and_scipy(full_run: tuple[Path, object]) 
     text = (out / "stats.txt").read_text()
     assert row["text"] in text
     assert row["text"].startswith(f"z = {row['z']:.2f} (driver < passenger)")  # the signed z, as the table
-    # the MSI comparison uses the drive MSI (default msi_quantity = "drive_peak"): each participant's
-    # mean over their drives of a condition and role (P02 and P05 hard come in two files each)
-    drives = pd.read_parquet(out / "drives.parquet")
-    col = msi_column("drive_peak", "wada2018")
+    # the MSI comparison uses the slalom MSI (default msi_quantity = "slalom_peak"): one value per
+    # exposure, a participant's recordings of a condition and role chained (P02 and P05 hard come in
+    # two files each: one exposure each, nothing averaged over files)
+    exposures = pd.read_parquet(out / "exposures.parquet")
+    col = msi_column("slalom_peak", "wada2018")
     row = stats[(stats.family == "msi_by_role") & (stats.condition == "hard") & (stats.metric == col)].iloc[0]
-    wide = drives[drives.condition == "hard"].groupby(["participant", "role"])[col].mean().unstack("role")
+    hard = exposures[exposures.condition == "hard"]
+    assert not hard.duplicated(["participant", "role"]).any()
+    wide = hard.set_index(["participant", "role"])[col].unstack("role")
     res = scipy_wilcoxon(
         wide["driver"], wide["passenger"], zero_method="wilcox", correction=False, method="asymptotic"
     )

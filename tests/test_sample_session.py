@@ -327,12 +327,14 @@ def test_truth_drive_msi_by_an_independent_route(generated):
     for role in ("driver", "passenger"):
         sig = generated.signals[drive][role]
         row = next(m for m in truth["drives"][drive]["drive_metrics"] if m["role"] == role)
-        t0 = sig.stills[0][0]
-        i0 = int(np.argmax(sig.t_s >= t0))  # the first sample of the first still period
-        x = _by_hand(sig, slice(i0, None))
-        assert row["start_s"] == sig.vehicle_offset_s + sig.vehicle_scale * x["t"][0]
-        assert 0 <= row["start_s"] - truth["drives"][drive]["still_windows_s"][0]["start_s"] < 1 / 200
-        assert row["end_s"] == sig.vehicle_offset_s + sig.vehicle_scale * sig.t_s[-1]
+        x = _by_hand(sig, slice(None))  # the drive MSI starts at the recording's first sample (issue 21)
+        assert row["start_s"] == pytest.approx(
+            sig.vehicle_offset_s + sig.vehicle_scale * x["t"][0], abs=1e-12
+        )
+        assert row["start_s"] < truth["drives"][drive]["still_windows_s"][0]["start_s"]
+        assert row["end_s"] == pytest.approx(
+            sig.vehicle_offset_s + sig.vehicle_scale * sig.t_s[-1], abs=1e-12
+        )
         for p in ("wada2018", "wada2018_driver"):
             e = _msi_by_hand(x, p)
             assert row[f"msi_drive_end_pct__{p}"] == pytest.approx(e.msi_end, rel=1e-9)

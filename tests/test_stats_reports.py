@@ -30,7 +30,10 @@ from msdata.runner import RunOutcome, _findings_table, _statistics, statistics_c
 from msdata.schema import MSI_BY_ROLE, RMS_HEAD_ROLL_DEMEANED_DEG, msi_column
 from msdata.stats import session_comparisons
 
-SESSION = SimpleNamespace(analysis=SimpleNamespace(msi_quantity="slalom_peak"), head_roll_rms="demeaned")
+SESSION = SimpleNamespace(
+    analysis=SimpleNamespace(msi_quantity="slalom_peak", role_pairing="participant", stats_unsound="exclude"),
+    head_roll_rms="demeaned",
+)
 LONG = "a_parameter_set_with_a_very_long_name"
 
 

@@ -434,7 +434,7 @@ def choices_line(o: Outputs) -> str:
     from msdata.stats import resolve_msi
 
     conf = o.provenance.get("configuration", {})
-    asked = o.msi_quantity
+    asked = str(conf.get("msi_quantity", o.msi_quantity))
     try:
         quantity = resolve_msi(asked)
     except ParameterError:

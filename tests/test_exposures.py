@@ -214,14 +214,21 @@ def _gap_segment(
 
 
 @pytest.mark.parametrize(
-    ("exposure", "params"), [("P02-hard-driver", "wada2018"), ("P04-mild-passenger", "wada2018_driver")]
+    ("exposure", "params"),
+    [
+        ("P02-hard-driver", "wada2018"),
+        ("P06-hard-passenger", "wada2018_driver"),
+        ("P04-mild-passenger", "wada2018_driver"),
+    ],
 )
 def test_exposure_msi_by_an_independent_integration(
     sample: tuple[Path, pd.DataFrame], exposure: str, params: str
 ) -> None:
-    """A chained exposure (two recordings and the 130-s gap between them) and a single one: the
+    """Chained exposures (two recordings and the 130–140-s gap between them) and a single one: the
     independent DOP853 integration of the file's input gives the table's exposure and slalom MSI to
-    1e-6 (``pipelines/check_exposures.py`` does it for all 24 exposures and both sets)."""
+    1e-6. (Each takes about 12 s; the other exposures are recomputed from their files with msdata's
+    RK4 in test_every_exposure_is_recomputed_from_its_signals_file, whose agreement with DOP853 on any
+    input tests/test_svc_accuracy.py checks.)"""
     out, ex = sample
     r = ex.set_index("exposure").loc[exposure]
     sig = pd.read_parquet(OutputLayout(out).exposure_signals(exposure))

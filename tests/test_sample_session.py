@@ -270,15 +270,31 @@ def _msi_by_hand(x: dict[str, np.ndarray], params: str):
     )
 
 
-def _best_integer_lag(a: np.ndarray, b: np.ndarray, fs: float, max_lag_s: float = 1.0) -> tuple[float, float]:
-    k = round(max_lag_s * fs)
-    best = (0, 0.0)
-    for lag in range(-k, k + 1):
-        x, y = (a[: a.size - lag], b[lag:]) if lag >= 0 else (a[-lag:], b[: b.size + lag])
-        r = float(np.corrcoef(x, y)[0, 1])
-        if abs(r) > abs(best[1]):
-            best = (lag, r)
-    return best[0] / fs, best[1]
+def _quarter_period_s(a: np.ndarray, fs: float) -> float:
+    """A quarter of the period of a's periodogram peak in 0.05–2 Hz (Hann window, zero-padded 16×), at
+    most 1 s: the analysis' default lag range, by NumPy's FFT."""
+    n = 16 * a.size
+    spec = np.abs(np.fft.rfft((a - a.mean()) * np.hanning(a.size), n)) ** 2
+    f = np.fft.rfftfreq(n, 1 / fs)
+    band = (f >= 0.05) & (f <= 2.0)
+    return min(1.0, 0.25 / float(f[band][np.argmax(spec[band])]))
+
+
+def _best_integer_lag(a: np.ndarray, b: np.ndarray, fs: float, max_lag_s: float) -> tuple[float, float]:
+    """The strongest lobe (a local maximum of |r| not on the range's edge) of r(a(t), b(t + L)) over the
+    whole-sample lags within ±max_lag_s, by np.corrcoef per lag."""
+    k = int(np.floor(max_lag_s * fs + 1e-6))
+    lags = np.arange(-k, k + 1)
+    r = np.array(
+        [
+            np.corrcoef(*((a[: a.size - g], b[g:]) if g >= 0 else (a[-g:], b[: b.size + g])))[0, 1]
+            for g in lags
+        ]
+    )
+    m = np.abs(r)
+    inner = [i for i in range(1, m.size - 1) if m[i] >= m[i - 1] and m[i] >= m[i + 1]]
+    i = max(inner, key=lambda j: m[j]) if inner else int(np.argmax(m))
+    return float(lags[i] / fs), float(r[i])
 
 
 @pytest.mark.parametrize(
@@ -310,7 +326,7 @@ def test_truth_run_metrics_by_an_independent_route(generated, drive, run, role):
         np.corrcoef(x["a_y"], x["roll_rel"])[0, 1], abs=1e-12
     )
     assert row["rms_lat_acc_m_s2"] == pytest.approx(np.sqrt(np.mean(x["a_y"] ** 2)), rel=1e-12)
-    lag, peak = _best_integer_lag(x["a_y"], x["roll"], fs)
+    lag, peak = _best_integer_lag(x["a_y"], x["roll"], fs, _quarter_period_s(x["a_y"], fs))
     assert abs(row["xcorr_lag_s"] - lag) <= 1.0 / fs  # refined around the best integer lag
     assert row["xcorr_peak"] == pytest.approx(peak, abs=1e-10)
     for p in ("wada2018", "wada2018_driver"):

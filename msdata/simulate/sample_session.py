@@ -1477,7 +1477,9 @@ TRUTH_PARAMS = ("wada2018", "wada2018_driver")
 TRUTH_REST_S = 1500.0
 """Rest after every truth exposure, s (the analysis default ``msi_rest_s``)."""
 TRUTH_XCORR_MAX_LAG_S = 1.0
-"""Lag range of the truth ``xcorr_lag_s`` / ``xcorr_peak``, s (the analysis default)."""
+"""Cap of the truth's lag range, s: the analysis default ``xcorr_max_lag_s = "quarter_period"``, ± a
+quarter of the run's dominant period (``msdata.segment.dominant_frequency`` of the true a_y), at most
+this, the lag at the strongest lobe inside."""
 
 
 @dataclass(frozen=True, eq=False)
@@ -1579,8 +1581,9 @@ def truth_run_metrics(
 ) -> dict[str, Any]:
     """The per-run quantities of the metrics table, from the truth signals over the true run window
     (inclusive at both edges; the definitions of :mod:`msdata.metrics` and :mod:`msdata.pipeline`)."""
-    from msdata.metrics import head_roll_metrics, vehicle_run_metrics
+    from msdata.metrics import head_roll_metrics, quarter_period_lag_s, vehicle_run_metrics
     from msdata.schema import msi_column
+    from msdata.segment import dominant_frequency
 
     inp = truth_inputs(sig) if inputs is None else inputs
     _, t0, t1 = next(r for r in sig.runs if r[0] == run)
@@ -1599,7 +1602,10 @@ def truth_run_metrics(
             inp["head_roll"][sel],
             inp["head_roll_rel"][sel],
             fs,
-            max_lag_s=TRUTH_XCORR_MAX_LAG_S,
+            max_lag_s=quarter_period_lag_s(
+                dominant_frequency(inp["a_y"][sel], fs), max_lag_s=TRUTH_XCORR_MAX_LAG_S
+            ),
+            lobes_only=True,
         ),
     }
     for p, e in _truth_exposure(sig.t_s, inp, sel).items():
@@ -1664,7 +1670,8 @@ TRUTH_CONVENTIONS: dict[str, str] = {
     "head_roll": "phi_h = msdata.frames.roll_angle(earth_from_head) (the X angle of the Z-Y-X "
     "decomposition) about the true earth vertical; phi_rel = roll_angle(vehicle_from_head), "
     "vehicle_from_head = earth_from_vehicle^-1 * earth_from_head",
-    "head_roll_metrics": "msdata.metrics.head_roll_metrics(a_y, phi_h, phi_rel, 200 Hz, max_lag_s=1.0) "
+    "head_roll_metrics": "msdata.metrics.head_roll_metrics(a_y, phi_h, phi_rel, 200 Hz, max_lag_s=T/4 "
+    "(a quarter of the period of msdata.segment.dominant_frequency(a_y), at most 1 s), lobes_only=True) "
     "over the run: rms_head_roll_deg = sqrt(mean phi_h^2) (about the true vertical; an analysis that "
     "takes the resting posture as upright measures about head_roll_at_rest_deg instead), "
     "rms_head_roll_demeaned_deg about the run mean, mean_head_roll_deg, corr_lat_acc_head_roll = "

@@ -33,7 +33,6 @@ import glob
 import hashlib
 import json
 import os
-import pickle
 import platform
 import re
 import sys
@@ -406,12 +405,22 @@ def _drive_key(identity: dict[str, Any], drive_def: Any, hashes: dict[str, str])
     return hashlib.sha256(blob.encode()).hexdigest()[:20]
 
 
+def _drive_entry(cache: Path, drive_id: str, key: str) -> Path:
+    """The cache entry of a drive under a key (:mod:`msdata.cache`: a ZIP of Parquet and JSON)."""
+    return cache / f"drive-{drive_id}-{key}.zip"
+
+
 def _write_cache(cache: Path, drive_id: str, key: str, result: Any) -> None:
-    """Store a drive's result under its key and delete that drive's entries under other keys."""
-    atomic_write_bytes(cache / f"drive-{drive_id}-{key}.pkl", pickle.dumps(result))
-    own = re.compile(rf"^drive-{re.escape(drive_id)}-[0-9a-f]{{20}}\.pkl$")
-    for old in cache.glob(f"drive-{glob.escape(drive_id)}-*.pkl"):
-        if own.match(old.name) and old.name != f"drive-{drive_id}-{key}.pkl":
+    """Store a drive's result under its key (:func:`msdata.cache.save_entry`, data only) and delete that
+    drive's entries under other keys (entries of this format only: ``drive-<id>-<20 hex>.zip``)."""
+    from msdata import __version__
+    from msdata.cache import encode_drive, save_entry
+
+    path = _drive_entry(cache, drive_id, key)
+    save_entry(path, "drive", key, drive_id, __version__, encode_drive(result))
+    own = re.compile(rf"^drive-{re.escape(drive_id)}-[0-9a-f]{{20}}\.zip$")
+    for old in cache.glob(f"drive-{glob.escape(drive_id)}-*.zip"):
+        if own.match(old.name) and old.name != path.name:
             with contextlib.suppress(OSError):
                 old.unlink()
 
@@ -538,6 +547,7 @@ class _Plan:
     files_of: dict[str, list[str]] = field(default_factory=dict)
     results: dict[str, Any] = field(default_factory=dict)
     todo: list[str] = field(default_factory=list)
+    rejected: list[Finding] = field(default_factory=list)  # cache entries found and not used, and why
 
 
 def _drive_files(drive: Any, inputs: dict[str, str]) -> dict[str, str]:
@@ -549,14 +559,20 @@ def _drive_files(drive: Any, inputs: dict[str, str]) -> dict[str, str]:
     return files
 
 
-def _cached_result(path: Path) -> Any | None:
-    """A cached drive result, or ``None`` when there is none (a stale or damaged entry is recomputed)."""
-    if not path.is_file():
-        return None
+def _cached_result(cache: Path, drive_id: str, key: str) -> tuple[Any | None, Finding | None]:
+    """A cached drive result that verifies (:func:`msdata.cache.load_entry`), or ``None`` and the reason
+    a present entry was not used (an info finding: the drive is recomputed)."""
+    from msdata import __version__
+    from msdata.cache import decode_drive, load_entry
+
+    entry, why = load_entry(_drive_entry(cache, drive_id, key), "drive", key, drive_id, __version__)
+    if entry is None:
+        return None, why.at(drive=drive_id) if why is not None else None
     try:
-        return pickle.loads(path.read_bytes())
-    except (pickle.UnpicklingError, EOFError, AttributeError, ImportError, OSError):
-        return None
+        return decode_drive(entry), None
+    except (KeyError, TypeError, ValueError) as err:
+        msg = f"cache entry of {drive_id} not used: its content is not a drive result ({err}); recomputed"
+        return None, Finding("info", "cache_entry_rejected", msg, drive=drive_id, source="cache")
 
 
 def _plan_drives(
@@ -579,7 +595,9 @@ def _plan_drives(
         }
         plan.keys[did] = _drive_key(identity, drive_def, files)
         plan.files_of[did] = list(files)
-        cached = None if force else _cached_result(cache / f"drive-{did}-{plan.keys[did]}.pkl")
+        cached, why = (None, None) if force else _cached_result(cache, did, plan.keys[did])
+        if why is not None:
+            plan.rejected.append(why)
         if cached is not None:
             plan.results[did] = cached
         else:
@@ -835,10 +853,10 @@ class _SessionRun:
         ok = [self.results[d] for d in self.drive_ids if d not in self.failed]
         metrics = _concat([r.metrics for r in ok], ["condition", "drive", "run", "role"])
         drives = _concat([r.drives for r in ok], ["condition", "drive", "role"])
+        rows.extend(_findings_rows(self.plan.rejected))
         exposures = _exposures(self.session, {r.drive: r for r in ok}, self.options)
         rows.extend(_findings_rows(exposures.findings))
-        cache_file = self.cache / f"misc-{_run_key(self.plan.keys, self.failed)}.pkl"
-        misc = _misc_outputs(self.session, ok, cache_file)
+        misc = _misc_outputs(self.session, ok, self.cache, _run_key(self.plan.keys, self.failed))
         rows.extend(_findings_rows(misc.findings))
         stats, stat_findings = _statistics(metrics, exposures.table, self.session, self.options, misc.fits)
         rows.extend(_findings_rows(stat_findings))
@@ -1029,18 +1047,27 @@ class _Misc:
     findings: list[Finding] = field(default_factory=list)
 
 
-def _misc_outputs(session: Session, results: list[DriveResult], cache_file: Path) -> _Misc:
+_MISC_TABLES = ("ratings", "fits", "courses")
+
+
+def _misc_outputs(session: Session, results: list[DriveResult], cache: Path, key: str) -> _Misc:
     """The ratings table of the session and, with ``[analysis] fit_misc``, its personal models
-    (:func:`msdata.pipeline.fit_personal_models`), cached like the drives (``cache_file``, keyed by the
-    drives' keys)."""
+    (:func:`msdata.pipeline.fit_personal_models`), cached like the drives (``misc-<key>.zip``, keyed by
+    the drives' keys; an entry that does not verify is refitted, with its info finding)."""
+    from msdata import __version__
+    from msdata.cache import encode_frames, load_entry, save_entry
+
     if not session.analysis.fit_misc:
         parts = [r.ratings for r in results if len(r.ratings)]
         return _Misc(ratings=_concat(parts, []) if parts else None)
-    if cache_file.is_file():
-        with contextlib.suppress(pickle.UnpicklingError, EOFError, AttributeError, ImportError):
-            cached = pickle.loads(cache_file.read_bytes())
-            if isinstance(cached, _Misc):
-                return cached
+    path = cache / f"misc-{key}.zip"
+    entry, why = load_entry(path, "misc", key, session.name, __version__)
+    if entry is not None:
+        with contextlib.suppress(KeyError, TypeError, ValueError):
+            tables = {k: entry.tables.get(k) for k in _MISC_TABLES}
+            found = [Finding(**f) for f in entry.values["findings"]]
+            if set(entry.values["absent"]) == {k for k, v in tables.items() if v is None}:
+                return _Misc(**tables, findings=found)
     from msdata.pipeline import fit_personal_models
 
     pm = fit_personal_models(session, results)
@@ -1048,9 +1075,10 @@ def _misc_outputs(session: Session, results: list[DriveResult], cache_file: Path
         ratings=pm.ratings if len(pm.ratings) else None,
         fits=pm.table,
         courses=pm.courses,
-        findings=list(pm.findings),
+        findings=list(pm.findings) + ([why] if why is not None else []),
     )
-    atomic_write_bytes(cache_file, pickle.dumps(misc))
+    frames = {"ratings": misc.ratings, "fits": misc.fits, "courses": misc.courses}
+    save_entry(path, "misc", key, session.name, __version__, encode_frames(frames, list(pm.findings)))
     return misc
 
 

@@ -396,7 +396,7 @@ def test_interrupted_run_then_rerun_gives_complete_outputs(
     proc = subprocess.Popen(cmd, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     deadline = time.monotonic() + 120
     while time.monotonic() < deadline and proc.poll() is None:
-        if any((out / ".cache").glob("drive-*.pkl")):
+        if any((out / ".cache").glob("drive-*.zip")):
             break
         time.sleep(0.05)
     proc.send_signal(signal.SIGKILL)
@@ -504,7 +504,7 @@ def test_sample_personal_models_against_the_truth(full_run: tuple[Path, object])
     assert (ratings["phase"].isin(["motion", "rest"])).all() and len(ratings) == sum(
         len(d["misc_ratings"]["times_s"]) * 2 for d in truth["drives"].values()
     )
-    assert list((out / ".cache").glob("misc-*.pkl"))
+    assert list((out / ".cache").glob("misc-*.zip"))
     _, text, _ = pdf_text(out / "reports" / "P02.pdf")
     assert "P02: rated vs predicted MISC" in text and "personal model" in text
 

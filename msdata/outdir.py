@@ -267,7 +267,9 @@ class OutputLock:
         """A descriptor of the lock file with the lock held, or ``None`` when another process holds it."""
         while True:
             try:
-                fd = os.open(self.path, os.O_RDWR | os.O_CREAT, 0o644)
+                # never through a symbolic link: a link planted at OUT/.msdata-lock would make the lock
+                # overwrite its target (O_NOFOLLOW: the open fails with ELOOP instead)
+                fd = os.open(self.path, os.O_RDWR | os.O_CREAT | getattr(os, "O_NOFOLLOW", 0), 0o644)
             except OSError as err:
                 raise write_error(self.path, err) from err
             if not _lock_fd(fd, self.path):

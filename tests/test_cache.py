@@ -168,3 +168,19 @@ def test_an_entry_with_a_member_changed_or_added(tmp_path: Path) -> None:
                 z.writestr(n, b)
         entry, why = load_entry(bad, "misc", "k" * 20, "s", "1.0")
         assert entry is None and why is not None and why.code == "cache_entry_rejected"
+
+
+def test_a_lock_file_that_is_a_symlink_is_not_followed(tmp_path: Path) -> None:
+    """OUT/.msdata-lock planted as a symbolic link to a user's file: the run refuses it and the file
+    stays as it was (issue 26, item 3)."""
+    from msdata.errors import MsdataError
+    from msdata.outdir import OutputLock
+
+    out = tmp_path / "out"
+    out.mkdir()
+    thesis = tmp_path / "thesis.tex"
+    thesis.write_text("my thesis\n", encoding="utf-8")
+    (out / ".msdata-lock").symlink_to(thesis)
+    with pytest.raises(MsdataError, match=r"\.msdata-lock"), OutputLock(out):
+        pass
+    assert thesis.read_text(encoding="utf-8") == "my thesis\n"

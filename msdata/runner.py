@@ -149,7 +149,7 @@ class RunConfig:
         analysis = session.analysis
         return {
             "params": list(self.params) if self.params else list(analysis.params),
-            "rate_hz": float(self.rate_hz) if self.rate_hz else float(analysis.rate_hz),
+            "rate_hz": float(self.rate_hz) if self.rate_hz is not None else float(analysis.rate_hz),
         }
 
 

@@ -157,6 +157,7 @@ def resolve_options(session: Session, **overrides: Any) -> DriveOptions:
     if problems:
         raise ParameterError(describe("unknown SVC parameter set", field="params", found="; ".join(problems)))
     values["misc_params"] = _misc_sets(tuple(values["misc_params"]))
+    _check_ranges(values)
     values["xcorr_max_lag_s"] = _lag_range(values["xcorr_max_lag_s"])
     if values["gia_source"] not in ("vehicle", "head_acc"):
         raise ParameterError(
@@ -186,6 +187,46 @@ def _lag_range(value: Any) -> float | Literal["quarter_period"]:
             found=repr(value),
         )
     )
+
+
+MAX_RATE_HZ = 1000.0
+"""The highest common rate (the fastest head sensors log at 180–200 Hz; 1 MHz would allocate the drive's
+grid at a million samples a second)."""
+
+_RANGES: dict[str, tuple[float, float, str]] = {
+    "rate_hz": (0.0, MAX_RATE_HZ, "Hz"),
+    "max_gap_s": (0.0, 3600.0, "s"),
+    "msi_rest_s": (0.0, 86400.0, "s"),
+    "heading_window_s": (0.0, 3600.0, "s"),
+    "slalom_taper_s": (0.0, math.inf, "s"),
+}
+"""Numeric options: (exclusive lower bound for rates, 0 allowed for durations; upper bound; unit)."""
+
+
+def _check_ranges(values: dict[str, Any]) -> None:
+    """Every numeric option finite (``slalom_taper_s`` may be ``inf``: a Hann window) and in its range:
+    a ``ParameterError`` naming the option, the value and the range (exit 2, before anything runs)."""
+    for key, (low, high, unit) in _RANGES.items():
+        v = values.get(key)
+        if v is None:
+            continue
+        ok = isinstance(v, int | float) and not isinstance(v, bool) and not math.isnan(v)
+        ok = ok and (v > low if key == "rate_hz" else v >= low) and v <= high
+        ok = ok and (math.isfinite(v) or key == "slalom_taper_s")
+        if not ok:
+            what = (
+                f"> {low:g} and ≤ {high:g} {unit}"
+                if key == "rate_hz"
+                else f"between {low:g} and {high:g} {unit}"
+            )
+            raise ParameterError(
+                describe(
+                    "analysis option out of range",
+                    field=key + (" (--rate-hz)" if key == "rate_hz" else ""),
+                    expected=f"a finite number {what}",
+                    found=repr(v),
+                )
+            )
 
 
 def _misc_sets(names: tuple[str, ...]) -> tuple[str, ...]:

@@ -31,7 +31,21 @@ if TYPE_CHECKING:
     from msdata.session import DriveSpec, SourceSpec, StreamSpec
     from msdata.stream import Stream
 
-__all__ = ["Loaded", "load_streams", "to_body_axes"]
+__all__ = ["FROZEN_S", "PLAUSIBLE_LIMITS", "Loaded", "load_streams", "plausibility", "to_body_axes"]
+
+PLAUSIBLE_LIMITS: dict[str, tuple[float, float]] = {
+    "vehicle_imu": (80.0, 6.0),
+    "head_orientation": (80.0, 30.0),
+    "head_acc": (80.0, 30.0),
+}
+"""(|acc| m/s², |gyr| rad/s) beyond which a sample of a sensor of that kind is impossible in a car
+ride: 80 m/s² ≈ 8 g (braking, cornering and the worst pothole stay within 2–3 g at the seat and head;
+the stream's own limit, ``msdata.stream.MAX_ACC_M_S2``, is a sensor's 100 g); 6 rad/s ≈ 340 °/s for
+the car, 30 rad/s ≈ 1700 °/s for a head (fast head turns reach 10 rad/s). Masked with a finding."""
+
+FROZEN_S = 2.0
+"""A sensor whose every recorded value repeats unchanged for this long (s) is frozen: real sensors
+always carry noise. Those samples are masked with a ``sensor_frozen`` finding."""
 
 
 @dataclass
@@ -139,6 +153,71 @@ def _vertical_only(s: Stream, vec: dict[str, Any]) -> tuple[Stream, str, list[Fi
     return s.replace(**out, vector_frame="sensor", sensor_axes="FLU").with_log(why), why, [finding]
 
 
+def plausibility(s: Stream, kind: str) -> tuple[Stream, list[Finding]]:
+    """The stream with impossible and frozen samples masked (NaN), and the findings:
+    ``implausible_values`` (warning: |acc| or |gyr| beyond :data:`PLAUSIBLE_LIMITS` of the sensor's
+    kind) and ``sensor_frozen`` (warning: every recorded value unchanged for ≥ :data:`FROZEN_S`)."""
+    import dataclasses
+
+    out: list[Finding] = []
+    arrays = {k: getattr(s, k) for k in ("acc", "gyr", "quat") if getattr(s, k) is not None}
+    new = {k: np.array(v, dtype=np.float64, copy=True) for k, v in arrays.items()}
+    limits = PLAUSIBLE_LIMITS.get(kind)
+    for name, limit, unit in (("acc", limits[0], "m/s²"), ("gyr", limits[1], "rad/s")) if limits else ():
+        if name not in new:
+            continue
+        with np.errstate(invalid="ignore"):
+            bad = np.linalg.norm(np.nan_to_num(new[name]), axis=1) > limit
+        if bad.any():
+            i = int(np.flatnonzero(bad)[0])
+            new[name][bad] = np.nan
+            msg = (
+                f"{int(bad.sum())} {name} samples beyond {limit:g} {unit}, impossible for a {kind} in a car "
+                f"(the first at {float(s.t[i]):.3f} s: {float(np.linalg.norm(arrays[name][i])):.3g}): masked"
+            )
+            out.append(Finding("warning", "implausible_values", msg, int(bad.sum())))
+    frozen = _frozen(s.t, list(new.values()))
+    if frozen.any():
+        for v in new.values():
+            v[frozen] = np.nan
+        spans = _spans(s.t, frozen)
+        text = ", ".join(f"{a:.1f}–{b:.1f} s" for a, b in spans[:5]) + (" …" if len(spans) > 5 else "")
+        msg = (
+            f"the sensor repeats every value unchanged for {sum(b - a for a, b in spans):.1f} s in all "
+            f"({text}; ≥ {FROZEN_S:g} s each): frozen, masked"
+        )
+        out.append(Finding("warning", "sensor_frozen", msg, int(frozen.sum())))
+    if not out:
+        return s, []
+    return (
+        dataclasses.replace(
+            s, acc=new.get("acc", s.acc), gyr=new.get("gyr", s.gyr), quat=new.get("quat", s.quat)
+        ),
+        out,
+    )
+
+
+def _frozen(t: Any, arrays: list[Any]) -> Any:
+    """Samples inside a stretch of ≥ FROZEN_S where every component of ``arrays`` repeats exactly."""
+    n = len(t)
+    if n < 3 or not arrays:
+        return np.zeros(n, dtype=bool)
+    rows = np.hstack([a.reshape(n, -1) for a in arrays])
+    same = np.all((rows[1:] == rows[:-1]) | (np.isnan(rows[1:]) & np.isnan(rows[:-1])), axis=1)
+    same &= ~np.all(np.isnan(rows[1:]), axis=1)  # masked rows are not a frozen sensor
+    out = np.zeros(n, dtype=bool)
+    edges = np.flatnonzero(np.diff(np.r_[0, same.astype(np.int8), 0]))
+    for a, b in zip(edges[::2], edges[1::2], strict=True):  # same[a:b]: samples a … b repeat
+        if t[b] - t[a] >= FROZEN_S:
+            out[a : b + 1] = True
+    return out
+
+
+def _spans(t: Any, mask: Any) -> list[tuple[float, float]]:
+    edges = np.flatnonzero(np.diff(np.r_[0, mask.astype(np.int8), 0]))
+    return [(float(t[a]), float(t[b - 1])) for a, b in zip(edges[::2], edges[1::2], strict=True)]
+
+
 def _read_role(spec: StreamSpec, cache: dict[str, list[Stream]], max_gap_s: float, out: Loaded) -> Stream:
     """The role's stream: its first source, with the further ones merged onto its timeline."""
     from msdata.pipeline.sources import merge_sources
@@ -179,7 +258,9 @@ def load_streams(
                 out.findings.extend(with_context(s.findings, **ctx))
             else:
                 s = _read_role(spec, cache, max_gap_s, out)
-            s, why, fnd = to_body_axes(s, vehicle=spec.kind == "vehicle_imu")
+                s, why, fnd = to_body_axes(s, vehicle=spec.kind == "vehicle_imu")
+            s, checked = plausibility(s, spec.kind)
+            fnd = [*fnd, *checked]
         except Exception as err:  # a broken file must not stop the other drives
             out.findings.append(
                 Finding(

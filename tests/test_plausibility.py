@@ -1,0 +1,57 @@
+"""Silent wrong numbers the fault battery found (issue 26, item 5, in part): impossible magnitudes for a
+car ride and a frozen sensor are masked with findings (msdata.pipeline.load.plausibility)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from scipy.spatial.transform import Rotation
+
+from msdata import build_stream
+from msdata.pipeline.load import FROZEN_S, PLAUSIBLE_LIMITS, plausibility
+
+FS = 100.0
+
+
+def _imu(seed: int = 0, n: int = 3000) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    rng = np.random.default_rng(seed)
+    t = np.arange(n) / FS
+    acc = np.column_stack([np.zeros(n), np.zeros(n), np.full(n, 9.81)]) + rng.normal(0, 0.02, (n, 3))
+    gyr = rng.normal(0, 0.005, (n, 3))
+    quat = Rotation.from_rotvec(rng.normal(0, 0.01, (n, 3))).as_quat()
+    return t, acc, gyr, quat
+
+
+def test_an_acceleration_spike_of_92_g_is_masked_in_a_vehicle_imu() -> None:
+    t, acc, gyr, quat = _imu()
+    acc[1000:1010, 2] = 900.0  # 92 g for 10 rows: below the sensor limit (100 g), impossible in a car
+    s, found = plausibility(build_stream(name="v", t_s=t, acc=acc, gyr=gyr, quat=quat), "vehicle_imu")
+    assert [f.code for f in found] == ["implausible_values"] and found[0].count == 10
+    assert "80 m/s²" in found[0].message and "10.000 s" in found[0].message
+    assert s.acc is not None and np.isnan(s.acc[1000:1010]).all() and np.isfinite(s.acc[:1000]).all()
+    assert np.isfinite(s.gyr).all()  # the other quantities are untouched
+
+
+def test_limits_follow_the_kind() -> None:
+    t, acc, gyr, quat = _imu()
+    gyr[500:505, 0] = 10.0  # 10 rad/s: a fast head turn, not a car
+    for kind, n_bad in (("vehicle_imu", 5), ("head_orientation", 0)):
+        _, found = plausibility(build_stream(name="x", t_s=t, acc=acc, gyr=gyr, quat=quat), kind)
+        assert sum(f.count or 0 for f in found if f.code == "implausible_values") == n_bad, kind
+    assert PLAUSIBLE_LIMITS["vehicle_imu"][1] < 10.0 < PLAUSIBLE_LIMITS["head_orientation"][1]
+
+
+@pytest.mark.parametrize(("seconds", "frozen"), [(150.0, True), (1.5, False)])
+def test_a_frozen_head_sensor_is_masked(seconds: float, frozen: bool) -> None:
+    t, _, _, quat = _imu(n=20000)
+    k = round(seconds * FS)
+    quat[5000 : 5000 + k] = quat[5000]  # the logger repeats its last sample
+    s, found = plausibility(build_stream(name="h", t_s=t, quat=quat), "head_orientation")
+    codes = [f.code for f in found]
+    if not frozen:
+        assert codes == [] and s.quat is not None and np.isfinite(s.quat).all()
+        return
+    assert codes == ["sensor_frozen"] and found[0].count == k
+    assert f"{(k - 1) / FS:.1f} s" in found[0].message and f"≥ {FROZEN_S:g} s" in found[0].message
+    assert s.quat is not None and np.isnan(s.quat[5000 : 5000 + k]).all()
+    assert np.isfinite(s.quat[:5000]).all() and np.isfinite(s.quat[5000 + k :]).all()

@@ -1794,6 +1794,23 @@ def _drive_after(ck: _Checker, raw: Mapping[str, Any], w: str) -> tuple[str | No
     return after, None if gap is None else float(gap)
 
 
+def _check_one_recording_per_role(ck: _Checker, drives: Mapping[str, DriveSpec]) -> None:
+    """The driver's and the passenger's head sensors of a drive are different recordings: the same file
+    and stream for both roles is a copy-paste error that would give two people identical head data."""
+    for did, d in drives.items():
+        for kind, table in (("head_orientation", d.head_orientation), ("head_acc", d.head_acc)):
+            a, b = table.get("driver"), table.get("passenger")
+            if a is None or b is None:
+                continue
+            if (a.path.resolve(), a.stream) == (b.path.resolve(), b.stream):
+                where = f" (stream {a.stream!r})" if a.stream else ""
+                ck.add(
+                    f"drive {did!r}",
+                    f"{kind}.driver and {kind}.passenger are the same recording ({a.path.name}{where}): "
+                    "each occupant needs their own sensor's file or stream",
+                )
+
+
 def _check_after(ck: _Checker, drives: Mapping[str, DriveSpec]) -> None:
     """Every ``after`` names another drive of the same condition and occupants, without a loop."""
     for did, d in drives.items():
@@ -2173,6 +2190,7 @@ def parse_manifest(
     drives, identities = _parse_drives(ck, raw_drives, known)
     _check_duplicate_runs(ck, identities)
     _check_after(ck, drives)
+    _check_one_recording_per_role(ck, drives)
     _check_participants_have_drives(ck, known.participants, raw_drives)
     if ck.problems or header.name is None:
         n = len(ck.problems)

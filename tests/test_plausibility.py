@@ -8,7 +8,7 @@ import pytest
 from scipy.spatial.transform import Rotation
 
 from msdata import build_stream
-from msdata.pipeline.load import FROZEN_S, PLAUSIBLE_LIMITS, plausibility
+from msdata.pipeline.load import FROZEN_KINDS, FROZEN_S, PLAUSIBLE_LIMITS, plausibility
 
 FS = 100.0
 
@@ -55,3 +55,35 @@ def test_a_frozen_head_sensor_is_masked(seconds: float, frozen: bool) -> None:
     assert f"{(k - 1) / FS:.1f} s" in found[0].message and f"≥ {FROZEN_S:g} s" in found[0].message
     assert s.quat is not None and np.isnan(s.quat[5000 : 5000 + k]).all()
     assert np.isfinite(s.quat[:5000]).all() and np.isfinite(s.quat[5000 + k :]).all()
+
+
+def test_a_parked_car_repeating_its_values_is_not_frozen() -> None:
+    """A CAN-derived or filtered vehicle signal legitimately repeats exactly through a 60-s stop."""
+    t, acc, gyr, _ = _imu(n=20000)
+    acc[5000:11000] = acc[5000]
+    gyr[5000:11000] = gyr[5000]
+    s, found = plausibility(build_stream(name="car", t_s=t, acc=acc, gyr=gyr), "vehicle_imu")
+    assert found == [] and s.acc is not None and np.isfinite(s.acc).all()
+    assert "vehicle_imu" not in FROZEN_KINDS and "head_orientation" in FROZEN_KINDS
+
+
+def test_one_head_file_for_both_roles_is_a_manifest_error(tmp_path) -> None:  # type: ignore[no-untyped-def]
+    """The sample's P01-mild with the passenger's head file named for the driver too."""
+    import re
+
+    from sessions import make_session
+
+    from msdata.errors import ManifestError
+    from msdata.session import load_session
+
+    root = make_session(tmp_path / "s", ["P01-mild"])
+    text = (root / "session.toml").read_text(encoding="utf-8")
+    text = re.sub(r"raw/P01-mild/ic3_driver\.csv", "raw/P01-mild/ic3_passenger.csv", text)
+    (root / "session.toml").write_text(text, encoding="utf-8")
+    with pytest.raises(ManifestError) as err:
+        load_session(root)
+    assert any(
+        "head_orientation.driver and head_orientation.passenger are the same recording (ic3_passenger.csv)"
+        in p
+        for p in err.value.problems
+    )

@@ -31,7 +31,15 @@ if TYPE_CHECKING:
     from msdata.session import DriveSpec, SourceSpec, StreamSpec
     from msdata.stream import Stream
 
-__all__ = ["FROZEN_S", "PLAUSIBLE_LIMITS", "Loaded", "load_streams", "plausibility", "to_body_axes"]
+__all__ = [
+    "FROZEN_KINDS",
+    "FROZEN_S",
+    "PLAUSIBLE_LIMITS",
+    "Loaded",
+    "load_streams",
+    "plausibility",
+    "to_body_axes",
+]
 
 PLAUSIBLE_LIMITS: dict[str, tuple[float, float]] = {
     "vehicle_imu": (80.0, 6.0),
@@ -44,8 +52,13 @@ the stream's own limit, ``msdata.stream.MAX_ACC_M_S2``, is a sensor's 100 g); 6 
 the car, 30 rad/s ≈ 1700 °/s for a head (fast head turns reach 10 rad/s). Masked with a finding."""
 
 FROZEN_S = 2.0
-"""A sensor whose every recorded value repeats unchanged for this long (s) is frozen: real sensors
-always carry noise. Those samples are masked with a ``sensor_frozen`` finding."""
+"""A head sensor whose every recorded value repeats unchanged for this long (s) is frozen: a living
+head is never that still (breathing, pulse, tremor) and a real sensor always carries noise. Those
+samples are masked with a ``sensor_frozen`` finding."""
+
+FROZEN_KINDS = frozenset({"head_orientation", "head_acc"})
+"""The sensor kinds checked for frozen stretches. Not the vehicle: a parked car's CAN-derived or
+filtered signals (and noise-free simulated logs) legitimately repeat exactly through a stop."""
 
 
 @dataclass
@@ -156,7 +169,8 @@ def _vertical_only(s: Stream, vec: dict[str, Any]) -> tuple[Stream, str, list[Fi
 def plausibility(s: Stream, kind: str) -> tuple[Stream, list[Finding]]:
     """The stream with impossible and frozen samples masked (NaN), and the findings:
     ``implausible_values`` (warning: |acc| or |gyr| beyond :data:`PLAUSIBLE_LIMITS` of the sensor's
-    kind) and ``sensor_frozen`` (warning: every recorded value unchanged for ≥ :data:`FROZEN_S`)."""
+    kind) and ``sensor_frozen`` (warning: every recorded value of a head sensor, :data:`FROZEN_KINDS`,
+    unchanged for ≥ :data:`FROZEN_S`)."""
     import dataclasses
 
     out: list[Finding] = []
@@ -176,7 +190,7 @@ def plausibility(s: Stream, kind: str) -> tuple[Stream, list[Finding]]:
                 f"(the first at {float(s.t[i]):.3f} s: {float(np.linalg.norm(arrays[name][i])):.3g}): masked"
             )
             out.append(Finding("warning", "implausible_values", msg, int(bad.sum())))
-    frozen = _frozen(s.t, list(new.values()))
+    frozen = _frozen(s.t, list(new.values())) if kind in FROZEN_KINDS else np.zeros(len(s.t), bool)
     if frozen.any():
         for v in new.values():
             v[frozen] = np.nan

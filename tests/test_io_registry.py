@@ -388,3 +388,33 @@ def test_register_refuses_what_it_cannot_use(toy: Path) -> None:
         with pytest.raises(ValueError, match="already registered"):
             register(name, "x", options=ToyOptions, sniff=_toy_sniff, read=_toy_read, aliases=aliases)
     assert "other" not in format_names()
+
+
+@pytest.mark.parametrize("fmt", [None, "xsens", "columns", "rosbag", "mcap", "parquet"])
+def test_a_fifo_is_refused_at_once_whatever_the_format(tmp_path: Path, fmt: str | None) -> None:
+    """Reading a named pipe would block forever: every route refuses it before opening it."""
+    import os
+
+    fifo = tmp_path / "log.txt"
+    os.mkfifo(fifo)
+    with pytest.raises(FormatError, match=r"log\.txt: not a regular file.*FIFO"):
+        msdata.load(fifo, format=fmt)
+
+
+@pytest.mark.parametrize("where", ["head", "late"])
+def test_a_bit_flip_in_a_text_recording_names_its_line(tmp_path: Path, where: str) -> None:
+    """A byte that is not UTF-8 (a flipped high bit) in the head (sniffed) or past it (read by pandas)
+    is a format error naming the line and column of the byte, never a UnicodeDecodeError."""
+    from msdata.runner import sample_session_path
+
+    data = bytearray((sample_session_path() / "raw" / "P01-mild" / "mtig.txt").read_bytes())
+    lines = data.split(b"\n")
+    no = 6 if where == "head" else len(lines) - 20
+    pos = sum(len(x) + 1 for x in lines[: no - 1]) + 3  # line `no`, column 4
+    data[pos] = 0xB8
+    path = tmp_path / "mtig.txt"
+    path.write_bytes(bytes(data))
+    for fmt in (None, "xsens"):
+        with pytest.raises(FormatError, match=rf"not UTF-8 \(0xb8\) on line {no}, column 4") as err:
+            msdata.load(path, format=fmt)
+        assert "mtig.txt" in str(err.value)

@@ -41,6 +41,7 @@ from msdata.io._common import (
     no_file_error,
     read_head,
     same_topic,
+    undecodable_text,
     utf16_text,
 )
 from msdata.io.columns import write_columns_csv
@@ -105,7 +106,7 @@ def _describe_content(path: Path, head: bytes) -> str:
         return f"{wide}, which msdata does not read: {RESAVE_UTF8}"
     text = decode_text(head)
     if text is None:
-        return f"binary data starting with {head[:16].hex(' ')}"
+        return undecodable_text(head) or f"binary data starting with {head[:16].hex(' ')}"
     first = next((ln for ln in text.splitlines() if ln.strip()), "")
     return f"a text file whose first line is {first[:120]!r}"
 
@@ -127,12 +128,12 @@ def sniff(path: PathLike, **options: Any) -> list[str]:
 
 
 def _choose(path: Path, fmt: str | None, options: Mapping[str, Any]) -> ReaderInfo[Any]:
-    if fmt is not None:
-        return reader_by_name(fmt)
     try:
-        head = read_head(path)
+        head = read_head(path)  # refuses FIFOs and devices whatever the format
     except OSError as err:
         raise FormatError(describe("cannot read the file", file=path, found=str(err))) from err
+    if fmt is not None:
+        return reader_by_name(fmt)
     matches = [r for r in readers() if r.sniff(path, head, options)]
     if len(matches) > 1 and options:
         # options that only some readers accept settle the choice (e.g. columns= for a text file)

@@ -61,6 +61,7 @@ __all__ = [
     "same_topic",
     "sanitize_name",
     "topic_list",
+    "undecodable_text",
     "unit_factor",
     "utf16_text",
     "write_table",
@@ -121,9 +122,23 @@ def unit_factor(
 
 
 def read_head(path: Path, n: int = HEAD_BYTES) -> bytes:
-    """The first ``n`` bytes of a file (``b""`` for a directory)."""
+    """The first ``n`` bytes of a file (``b""`` for a directory).
+
+    Raises
+    ------
+    FormatError
+        ``path`` is a FIFO, a device or a socket: reading one could block forever or never end.
+    """
+    import stat
+
     if path.is_dir():
         return b""
+    mode = path.stat().st_mode
+    if not stat.S_ISREG(mode):
+        kind = "a FIFO (named pipe)" if stat.S_ISFIFO(mode) else "a device or socket"
+        raise FormatError(
+            describe("not a regular file", file=path, expected="a recording file or bag folder", found=kind)
+        )
     with path.open("rb") as fh:
         return fh.read(n)
 
@@ -178,6 +193,30 @@ def decode_text(head: bytes) -> str | None:
     if bad > 0.01 * max(1, min(len(text), 4096)):
         return None
     return text.lstrip("\ufeff")
+
+
+def undecodable_text(head: bytes) -> str | None:
+    r"""A description of text that holds a byte that is not UTF-8, with its line and column, or
+    ``None`` (valid UTF-8, or binary from its first byte).
+
+    >>> undecodable_text(b"// Xsens\nAcc_X;Ac\xe3_Y\n1;2\n").split(":")[0]
+    'text with a byte that is not UTF-8 (0xe3) on line 2, column 9'
+    """
+    if not head or b"\x00" in head:
+        return None
+    try:
+        head.decode("utf-8")
+    except UnicodeDecodeError as err:
+        if err.start == 0 or err.start >= len(head) - 4 or decode_text(head[: err.start]) is None:
+            return None
+        before = head[: err.start]
+        line = before.count(b"\n") + 1
+        col = len(before) - (before.rfind(b"\n") + 1) + 1
+        return (
+            f"text with a byte that is not UTF-8 (0x{head[err.start]:02x}) on line {line}, column {col}: "
+            "the file is damaged (bit flips, a cut copy) or in another encoding"
+        )
+    return None
 
 
 def detect_delimiter(header_line: str) -> str:
@@ -327,6 +366,11 @@ def not_text_error(path: Path, head: bytes, expected: str) -> FormatError:
                 found=wide,
                 fix=RESAVE_UTF8,
             )
+        )
+    damaged = undecodable_text(head)
+    if damaged is not None:
+        return FormatError(
+            describe("text that cannot be decoded", file=path, expected=f"{expected} in UTF-8", found=damaged)
         )
     found = "an empty file (0 bytes)" if not head else f"binary data starting with {head[:16].hex(' ')}"
     return FormatError(describe("not a text file", file=path, expected=expected, found=found))
@@ -568,10 +612,35 @@ def read_csv_checked(
     ):
         try:
             return parse(dtype), False
+        except UnicodeDecodeError:
+            raise _damaged_text_error(path) from None
         except ValueError as err:
             if isinstance(err, pd.errors.ParserError):
                 raise
             return parse(str), True  # a column that is not numeric: the caller names the cell
+
+
+def _damaged_text_error(path: Path) -> FormatError:
+    """The error for a text file with a byte that is not UTF-8 past its head: line and column named."""
+    data = path.read_bytes()
+    try:
+        data.decode("utf-8")
+        found = "a byte sequence that is not UTF-8"
+    except UnicodeDecodeError as err:
+        before = data[: err.start]
+        line = before.count(b"\n") + 1
+        col = len(before) - (before.rfind(b"\n") + 1) + 1
+        found = f"a byte that is not UTF-8 (0x{data[err.start]:02x}) on line {line}, column {col}"
+    return FormatError(
+        describe(
+            "text that cannot be decoded",
+            file=path,
+            expected="UTF-8 text",
+            found=found,
+            fix="the file is damaged (bit flips, a cut copy) or in another encoding: copy it again from "
+            "the logger, or re-save it as UTF-8",
+        )
+    )
 
 
 # ------------------------------------------------------------------------------------------ writers

@@ -2253,10 +2253,11 @@ def load_session(path: str | Path) -> Session:
                 found="no such file",
             )
         )
+    from msdata.io import TomlTooDeepError, toml_loads
+
     try:
-        with p.open("rb") as fh:
-            data = tomllib.load(fh)
-    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as err:
+        data = toml_loads(p.read_bytes().decode("utf-8"))
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError, TomlTooDeepError) as err:
         from msdata.io import RESAVE_UTF8, utf16_text
 
         wide = utf16_text(p.read_bytes()[:4096])

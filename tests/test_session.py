@@ -355,3 +355,33 @@ def test_column_maps_are_paths_and_inputs(tmp_path: Path) -> None:
     files = s.input_files()
     assert (tmp_path / "maps" / "ic3.toml").resolve() in files
     assert (tmp_path / "h1.txt.columns.toml").resolve() in files
+
+
+@pytest.mark.parametrize("brackets", ["[]", "{}"])
+def test_a_manifest_nested_100000_levels_deep_is_a_clear_error(tmp_path: Path, brackets: str) -> None:
+    """tomllib recurses per level: 100 000 nested arrays (or inline tables) were a RecursionError."""
+    n = 100_000
+    body = (
+        "x = " + brackets[0] * n + brackets[1] * n
+        if brackets == "[]"
+        else "x = " + "{a = " * n + "1" + "}" * n
+    )
+    (tmp_path / "session.toml").write_text(body + "\n", encoding="utf-8")
+    with pytest.raises(
+        ManifestError,
+        match=r"session\.toml: session manifest is not valid TOML.*nested about \d+ levels deep",
+    ):
+        load_session(tmp_path)
+
+
+def test_a_column_map_nested_too_deep_is_a_clear_error(tmp_path: Path) -> None:
+    import msdata
+    from msdata.errors import ParameterError
+
+    csv = tmp_path / "log.csv"
+    csv.write_text("t,ax\n0,1\n", encoding="utf-8")
+    (tmp_path / "map.toml").write_text("x = " + "[" * 50_000 + "]" * 50_000 + "\n", encoding="utf-8")
+    with pytest.raises(
+        ParameterError, match=r"map\.toml: invalid TOML in the column map.*nested about 50000 levels"
+    ):
+        msdata.load(csv, format="columns", columns=str(tmp_path / "map.toml"))

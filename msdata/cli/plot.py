@@ -20,8 +20,6 @@ def _fail(message: str, code: int = 2) -> typer.Exit:
 def _session_of(target: Path, topic: str | None, drive: str | None) -> tuple[Any, bool]:
     """The session to plot: the folder's (or the manifest's), or a one-drive session of a recording.
     A manifest whose participants are not filled in yet (``msdata init``) still plots its drives."""
-    import tomllib
-
     from msdata.errors import ManifestError
     from msdata.session import MANIFEST_NAME, load_session, parse_manifest
     from msdata.template import one_drive_session, single_file_manifest
@@ -31,8 +29,13 @@ def _session_of(target: Path, topic: str | None, drive: str | None) -> tuple[Any
         return parse_manifest(single_file_manifest(target, stream=topic), target.parent), True
     try:
         return load_session(manifest), False
-    except ManifestError:
-        data = tomllib.loads(manifest.read_text(encoding="utf-8"))
+    except ManifestError as err:
+        from msdata.io import toml_loads
+
+        try:
+            data = toml_loads(manifest.read_text(encoding="utf-8"))
+        except ValueError:  # not TOML (or not UTF-8): load_session's error says so
+            raise err from None
         ids = [str(d.get("id")) for d in data.get("drives", []) if isinstance(d, dict)]
         try:
             return one_drive_session(data, manifest.parent, drive or ids[0]), False

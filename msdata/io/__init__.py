@@ -37,10 +37,12 @@ from msdata.io import xsens, columns, rosbag, mcapfile, parquetfile  # noqa: F40
 from msdata.io._common import (
     RESAVE_UTF8,
     PathLike,
+    TomlTooDeepError,
     decode_text,
     no_file_error,
     read_head,
     same_topic,
+    toml_loads,
     undecodable_text,
     utf16_text,
 )
@@ -58,6 +60,7 @@ __all__ = [
     "READERS",
     "RESAVE_UTF8",
     "ReaderInfo",
+    "TomlTooDeepError",
     "format_names",
     "formats",
     "load",
@@ -67,6 +70,7 @@ __all__ = [
     "register",
     "select_stream",
     "sniff",
+    "toml_loads",
     "unregister",
     "utf16_text",
     "write_columns_csv",

@@ -41,6 +41,7 @@ __all__ = [
     "Failure",
     "Library",
     "PathLike",
+    "TomlTooDeepError",
     "absolute_ns",
     "check_choice",
     "check_reference_frame",
@@ -60,6 +61,7 @@ __all__ = [
     "require_finite_positive",
     "same_topic",
     "sanitize_name",
+    "toml_loads",
     "topic_list",
     "undecodable_text",
     "unit_factor",
@@ -193,6 +195,27 @@ def decode_text(head: bytes) -> str | None:
     if bad > 0.01 * max(1, min(len(text), 4096)):
         return None
     return text.lstrip("\ufeff")
+
+
+class TomlTooDeepError(ValueError):
+    """TOML text whose arrays or inline tables nest deeper than the parser can follow."""
+
+
+def toml_loads(text: str) -> dict[str, Any]:
+    """:func:`tomllib.loads`, with arrays or tables nested thousands of levels deep refused by a
+    :class:`TomlTooDeepError` saying so (``tomllib`` recurses per level: a ``RecursionError``)."""
+    import tomllib
+
+    try:
+        return tomllib.loads(text)
+    except RecursionError:
+        depth = level = 0
+        for ch in text:
+            level += (ch in "[{") - (ch in "]}")
+            depth = max(depth, level)
+        raise TomlTooDeepError(
+            f"arrays or inline tables nested about {depth} levels deep (a manifest needs at most 3)"
+        ) from None
 
 
 def undecodable_text(head: bytes) -> str | None:

@@ -23,10 +23,12 @@ from msdata.errors import ParameterError, describe
 from msdata.io._common import (
     RESAVE_UTF8,
     TIME_UNITS,
+    TomlTooDeepError,
     check_choice,
     check_reference_frame,
     detect_delimiter,
     require_finite_positive,
+    toml_loads,
     utf16_text,
 )
 from msdata.stream import VECTOR_FRAMES
@@ -474,8 +476,8 @@ def _load_toml(p: Path) -> Any:
             describe("column map file not found", file=p, expected="a TOML file", found="no such file")
         )
     try:
-        return tomllib.loads(p.read_text(encoding="utf-8"))
-    except (UnicodeDecodeError, tomllib.TOMLDecodeError) as err:
+        return toml_loads(p.read_text(encoding="utf-8"))
+    except (UnicodeDecodeError, tomllib.TOMLDecodeError, TomlTooDeepError) as err:
         wide = utf16_text(p.read_bytes()[:4096])
         if wide is not None or isinstance(err, UnicodeDecodeError):
             found = wide or f"bytes that are not UTF-8 ({err})"

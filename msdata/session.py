@@ -19,6 +19,7 @@ import datetime as _dt
 import difflib
 import itertools
 import math
+import os
 import re
 import tomllib
 from collections.abc import Iterable, Mapping
@@ -574,6 +575,7 @@ class _Checker:
         self.problems: list[str] = []
         self.root = root
         self.check_files = check_files
+        self.roots = [root]  # where relative paths may lead: the session folder, [session] recordings
 
     def add(self, where: str, msg: str) -> None:
         self.problems.append(f"{where}: {msg}")
@@ -666,6 +668,14 @@ class _Checker:
             return None
         p = Path(val).expanduser()
         full = p if p.is_absolute() else self.root / p
+        if not p.is_absolute() and not any(_lexically_inside(full, r) for r in self.roots):
+            self.add(
+                where,
+                f"key {key!r}: {val!r} climbs out of the session folder (to {os.path.normpath(full)}): "
+                "give an absolute path, or declare the folder the recordings live in with "
+                "[session] recordings = '...'",
+            )
+            return None
         if self.check_files and full.is_symlink() and not full.exists():
             try:
                 full.resolve(strict=True)
@@ -702,6 +712,11 @@ class _Known:
 
 _Identity = tuple[str, str, tuple[int, ...], dict[str, str | None]]
 """A drive's (id, condition, runs, role → participant), for the cross-drive checks."""
+
+
+def _lexically_inside(path: Path, folder: Path) -> bool:
+    """Whether ``path`` with its ``..`` resolved as text (symbolic links not followed) lies in ``folder``."""
+    return Path(os.path.normpath(path)).is_relative_to(os.path.normpath(folder))
 
 
 def _path_problem(full: Path) -> str | None:
@@ -990,7 +1005,7 @@ def _parse_clock(ck: _Checker, raw: Any, where: str) -> ClockSpec | None:
 
 # ---------------------------------------------------------------------- sections
 _TOP_KEYS = ["schema", "session", "analysis", "sensors", "participants", "drives"]
-_SESSION_KEYS = ["name", "date", "description", "metadata"]
+_SESSION_KEYS = ["name", "date", "description", "metadata", "recordings"]
 _ANALYSIS_KEYS = [
     "rate_hz",
     "max_gap_s",
@@ -2027,6 +2042,11 @@ def _parse_session_table(ck: _Checker, sess: Any) -> _SessionTable:
     date = _session_date(ck, sess["date"]) if "date" in sess else None
     description = str(ck.get(sess, "description", "[session]", str, default=""))
     mt = ck.get(sess, "metadata", "[session]", dict, default={}, what="a table")
+    rec = ck.get(sess, "recordings", "[session]", str, what="a folder path (string)")
+    if isinstance(rec, str) and rec.strip():
+        ck.roots.append(Path(os.path.normpath(ck.root / Path(rec).expanduser())))
+    elif rec is not None:
+        ck.add("[session]", "key 'recordings': empty folder path")
     return _SessionTable(name, date, description, _scalar_meta(ck, mt, "[session], metadata"))
 
 

@@ -385,3 +385,30 @@ def test_a_column_map_nested_too_deep_is_a_clear_error(tmp_path: Path) -> None:
         ParameterError, match=r"map\.toml: invalid TOML in the column map.*nested about 50000 levels"
     ):
         msdata.load(csv, format="columns", columns=str(tmp_path / "map.toml"))
+
+
+def test_a_relative_path_climbing_out_of_the_session_folder_is_refused(tmp_path: Path) -> None:
+    """``../../../../etc/passwd`` in a manifest was read (and its first line quoted in findings.csv);
+    it is refused unless ``[session] recordings`` declares the folder; absolute paths stay allowed."""
+    from sessions import make_session
+
+    root = make_session(tmp_path / "lab" / "s", ["P01-mild"])
+    text = (root / "session.toml").read_text(encoding="utf-8")
+    elsewhere = tmp_path / "lab" / "drive"
+    elsewhere.mkdir()
+    (root / "raw" / "P01-mild" / "ic3_driver.csv").rename(elsewhere / "ic3_driver.csv")
+    climbing = text.replace('"raw/P01-mild/ic3_driver.csv"', '"../drive/ic3_driver.csv"')
+    (root / "session.toml").write_text(climbing, encoding="utf-8")
+    with pytest.raises(ManifestError) as err:
+        load_session(root)
+    assert err.value.problems == [
+        "drive 'P01-mild', head_orientation.driver: key 'file': '../drive/ic3_driver.csv' climbs out of the "
+        f"session folder (to {elsewhere / 'ic3_driver.csv'}): give an absolute path, or declare the folder "
+        "the recordings live in with [session] recordings = '...'"
+    ]
+    declared = climbing.replace("[session]\n", '[session]\nrecordings = "../drive"\n', 1)
+    (root / "session.toml").write_text(declared, encoding="utf-8")
+    assert elsewhere / "ic3_driver.csv" in load_session(root).input_files()
+    absolute = text.replace('"raw/P01-mild/ic3_driver.csv"', f'"{elsewhere / "ic3_driver.csv"}"')
+    (root / "session.toml").write_text(absolute, encoding="utf-8")
+    assert elsewhere / "ic3_driver.csv" in load_session(root).input_files()

@@ -9,7 +9,8 @@ Rules (``README.md``, "What you get from msdata run"):
 - One run at a time writes into a folder: :class:`OutputLock` holds an exclusive lock on
   ``<out>/.msdata-lock`` (``flock``, released by the kernel when the process ends however it ends). A
   second run is refused at once or waits; a lock file left by a run that was killed is taken over.
-- msdata deletes only its own temporaries (:func:`msdata.fileio.clean_temporaries`).
+- msdata deletes only its own temporaries (:func:`msdata.fileio.clean_temporaries`), and never
+  writes through a symbolic link to a folder outside the output folder (:func:`refuse_escaping_links`).
 
 Orchestration only: no science here.
 """
@@ -40,6 +41,7 @@ __all__ = [
     "check_out_dir",
     "is_msdata_output",
     "mark_output",
+    "refuse_escaping_links",
 ]
 
 MARKER = ".msdata-output"
@@ -118,6 +120,37 @@ def check_out_dir(out: Path, *, session_root: Path, inputs: Iterable[Path], forc
                 fix=fix,
             )
         )
+
+
+def refuse_escaping_links(out: Path) -> None:
+    """Refuse an output folder holding a symbolic link to a folder outside it (msdata would write
+    through it, e.g. ``OUT/signals -> /home/user``). Links to files are harmless: an output replaces
+    the link itself, never its target.
+
+    Raises
+    ------
+    ParameterError
+        Naming the first such link and its target.
+    """
+    root = out.expanduser().resolve()
+    if not root.is_dir():
+        return
+    for here, dirs, _files in os.walk(root, followlinks=False):
+        for name in sorted(dirs):
+            link = Path(here) / name
+            if not link.is_symlink():
+                continue
+            target = link.resolve()
+            if not _inside(target, root):
+                raise ParameterError(
+                    describe(
+                        "the output folder holds a symbolic link to a folder outside it",
+                        file=link,
+                        expected="folders msdata made (it writes into them)",
+                        found=f"a link to {target}",
+                        fix="remove the link (msdata recreates the folder) or choose another --out",
+                    )
+                )
 
 
 def mark_output(out: Path, version: str) -> None:

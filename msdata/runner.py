@@ -498,7 +498,7 @@ def run_session(config: RunConfig, notify: Callable[[str], None] | None = None) 
     """
     import msdata
     from msdata.fileio import clean_temporaries
-    from msdata.outdir import OutputLock, check_out_dir, mark_output
+    from msdata.outdir import OutputLock, check_out_dir, mark_output, refuse_escaping_links
     from msdata.session import load_session
 
     t_start = time.perf_counter()
@@ -510,6 +510,7 @@ def run_session(config: RunConfig, notify: Callable[[str], None] | None = None) 
     hashes = {str(p): sha256_file(p) for p in inputs}
     command = " ".join(config.command_line or sys.argv)
     with OutputLock(out, wait=config.wait, command=command, notify=notify) as lock:
+        refuse_escaping_links(out)
         mark_output(out, msdata.__version__)
         clean_temporaries(out)
         if config.jobs > 1 or config.scheduler:
@@ -1210,15 +1211,33 @@ def write_reports(
 ) -> list[Path]:
     """(Re)generate the PDF reports from the outputs already in ``out_dir`` (one task per report,
     on ``executor`` or a new one made from ``jobs`` / ``scheduler``)."""
-    import pandas as pd
 
-    from msdata.outdir import OutputLock
+    from msdata.outdir import OutputLock, refuse_escaping_links
 
     check_complete(Path(out_dir))
     with OutputLock(Path(out_dir)):
         check_complete(Path(out_dir))  # a run may have started in between
-        metrics = pd.read_parquet(Path(out_dir) / "metrics.parquet")
+        refuse_escaping_links(Path(out_dir))
+        metrics = _read_metrics(Path(out_dir) / "metrics.parquet")
         return _write_reports(metrics, out_dir, jobs, scheduler, participants, executor)
+
+
+def _read_metrics(path: Path) -> pd.DataFrame:
+    """``metrics.parquet`` of an output set; a damaged file is a :class:`ParameterError` naming it."""
+    import pandas as pd
+
+    try:
+        return pd.read_parquet(path)
+    except (OSError, ValueError) as err:  # pyarrow: ArrowInvalid (a ValueError), ArrowIOError (OSError)
+        raise ParameterError(
+            describe(
+                "cannot read the output table",
+                file=path,
+                expected="the Parquet file an msdata run wrote",
+                found=f"{type(err).__name__}: {str(err)[:200]}",
+                fix="run `msdata run SESSION --out DIR` again to rewrite the outputs",
+            )
+        ) from err
 
 
 def check_complete(out_dir: Path) -> None:

@@ -93,6 +93,7 @@ def invoke(args: list[str], cwd: Path | None = None) -> Result:
     """``msdata ARGS`` in this process (typer's CliRunner), in ``cwd``."""
     from typer.testing import CliRunner
 
+    import msdata.cli.inspect  # registers `msdata inspect`
     import msdata.cli.run  # noqa: F401  (registers `msdata run` and `msdata report`)
     from msdata.cli import app
 
@@ -1140,6 +1141,133 @@ def _no_nan_label(_work: Work, res: Result) -> list[str]:
 def _all_fail(work: Work) -> Prepared:
     work.path(MTIG).write_bytes(b"\x00\x01\x02garbage\xff" * 50)
     return work.run()
+
+
+# ---------------------------------------------------------------------- round two (issue 26)
+@case(
+    "values_acc_92g",
+    "Acc_Z = 900 m/s² (92 g) for 10 rows of the Xsens export",
+    0,
+    handled=True,
+    outputs_unchanged=False,
+    check=_finding("implausible_values", "vehicle_imu", "warning"),
+)
+def _acc_92g(work: Work) -> Prepared:
+    set_cells(work.path(MTIG), "Acc_Z", dict.fromkeys(range(300, 310), "900"))
+    return work.run()
+
+
+def _frozen_masked(work: Work, _res: Result) -> list[str]:
+    if not has_finding(work.out, "sensor_frozen", "head_orientation[driver]", "warning"):
+        return ["no 'sensor_frozen' finding for the driver's head sensor"]
+    return []
+
+
+@case(
+    "values_head_frozen",
+    "the driver's head sensor repeats one row for 40 % of the drive (a frozen logger)",
+    0,
+    handled=True,
+    outputs_unchanged=False,
+    check=_frozen_masked,
+)
+def _head_frozen(work: Work) -> Prepared:
+    def fn(lines: list[str]) -> list[str]:
+        n = len(lines) - 1
+        a, b = 1 + n // 4, 1 + (n * 13) // 20
+        stamp = lines[a].split(",")
+        for i in range(a + 1, b):
+            cells = lines[i].split(",")
+            lines[i] = ",".join([cells[0], *stamp[1:]])
+        return lines
+
+    edit_lines(work.path(IC3), fn)
+    return work.run()
+
+
+@case(
+    "check_same_head_file",
+    "the passenger's head file named for the driver too",
+    2,
+    ("ic3_passenger.csv", "driver", "passenger"),
+)
+def _same_head(work: Work) -> Prepared:
+    work.manifest(f'"{IC3.as_posix()}"', f'"{(RAW / "ic3_passenger.csv").as_posix()}"')
+    return work.run()
+
+
+@case("check_path_escape", "a manifest path ../../../../etc/passwd", 2, ("climbs out", "recordings"))
+def _path_escape(work: Work) -> Prepared:
+    work.manifest(f'"{IC3.as_posix()}"', '"../../../../../../../../etc/passwd"')
+    return work.run()
+
+
+@case("check_deep_toml", "a manifest holding 100 000 nested arrays", 2, ("session.toml", "nested about"))
+def _deep_toml(work: Work) -> Prepared:
+    p = work.session / "session.toml"
+    p.write_text(
+        "x = " + "[" * 100_000 + "]" * 100_000 + "\n" + p.read_text(encoding="utf-8"), encoding="utf-8"
+    )
+    return work.run()
+
+
+@case("check_rate_nan", "--rate-hz nan", 2, ("--rate-hz", "nan"))
+def _rate_nan(work: Work) -> Prepared:
+    return [*work.run(), "--rate-hz", "nan"]
+
+
+@case("inspect_fifo", "msdata inspect on a named pipe (FIFO)", 2, ("FIFO", "not a regular file"))
+def _inspect_fifo(work: Work) -> Prepared:
+    fifo = work.root / "log.txt"
+    os.mkfifo(fifo)
+    return ["inspect", str(fifo)]
+
+
+@case(
+    "inspect_bit_flips", "msdata inspect on an Xsens export with a flipped high bit", 2, ("not UTF-8", "line")
+)
+def _inspect_flips(work: Work) -> Prepared:
+    data = bytearray(work.path(MTIG).read_bytes())
+    data[len(data) * 2 // 3] ^= 0x80
+    flipped = work.root / "mtig.txt"
+    flipped.write_bytes(bytes(data))
+    return ["inspect", str(flipped)]
+
+
+def _outside_untouched(work: Work, _res: Result) -> list[str]:
+    outside = work.root / "elsewhere"
+    names = sorted(p.name for p in outside.iterdir())
+    return [] if names == ["mine.txt"] else [f"msdata wrote through the link: {names}"]
+
+
+@case(
+    "out_signals_symlink",
+    "OUT/signals is a symbolic link to a folder outside the output folder",
+    2,
+    ("symbolic link", "signals"),
+    check=_outside_untouched,
+)
+def _signals_link(work: Work) -> Prepared:
+    outside = work.root / "elsewhere"
+    outside.mkdir()
+    (outside / "mine.txt").write_text("mine", encoding="utf-8")
+    shutil.rmtree(work.out / "signals")
+    (work.out / "signals").symlink_to(outside, target_is_directory=True)
+    return [*work.run(), "--force"]
+
+
+@case(
+    "report_damaged_metrics",
+    "msdata report on an output set whose metrics.parquet is damaged",
+    2,
+    ("metrics.parquet", "cannot read"),
+)
+def _report_damaged(work: Work) -> Prepared:
+    p = work.out / "metrics.parquet"
+    data = bytearray(p.read_bytes())
+    data[len(data) // 2 : len(data) // 2 + 64] = b"\x00" * 64
+    p.write_bytes(bytes(data[: len(data) - 200]))
+    return ["report", str(work.out)]
 
 
 # ====================================================================== running the battery

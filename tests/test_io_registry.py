@@ -261,8 +261,9 @@ def _manifest_options(root: Path, data_file: Path, options: dict[str, Any]) -> N
     """Check a manifest whose vehicle IMU is read by the Xsens reader with ``options``."""
     from msdata.session import parse_manifest
 
-    head = root / "head.csv"
+    head, head2 = root / "head.csv", root / "head2.csv"
     shutil.copy(DATA / "ic3_logger.csv", head)
+    shutil.copy(DATA / "ic3_logger.csv", head2)
     manifest = {
         "session": {"name": "s"},
         "sensors": [
@@ -280,7 +281,7 @@ def _manifest_options(root: Path, data_file: Path, options: dict[str, Any]) -> N
                 "vehicle_imu": {"sensor": "veh", "file": str(data_file)},
                 "head_orientation": {
                     "driver": {"sensor": "ic3", "file": str(head)},
-                    "passenger": {"sensor": "ic3", "file": str(head)},
+                    "passenger": {"sensor": "ic3", "file": str(head2)},
                 },
             }
         ],

@@ -507,9 +507,9 @@ def run_session(config: RunConfig, notify: Callable[[str], None] | None = None) 
     out = Path(config.out_dir)
     inputs = session.input_files()
     check_out_dir(out, session_root=session.root, inputs=inputs, force=config.force)
-    hashes = {str(p): sha256_file(p) for p in inputs}
     command = " ".join(config.command_line or sys.argv)
     with OutputLock(out, wait=config.wait, command=command, notify=notify) as lock:
+        hashes = {str(p): sha256_file(p) for p in inputs}  # under the lock: no edit while --wait waited
         refuse_escaping_links(out)
         mark_output(out, msdata.__version__)
         clean_temporaries(out)
@@ -682,6 +682,7 @@ class _SessionRun:
         t_start: float,
     ) -> None:
         self.config, self.ex, self.session, self.options = config, ex, session, options
+        self.inputs = inputs
         self.t_start = t_start
         self.timings: dict[str, float] = {}
         self.out = Path(config.out_dir)
@@ -775,8 +776,18 @@ class _SessionRun:
         if isinstance(res, BaseException):
             self.failed[did] = f"{type(res).__name__}: {res}"
         else:
+            changed = _changed_inputs(self.plan.files_of[did], self.inputs)
+            if changed:
+                from msdata.pipeline import with_finding
+
+                for name, (before, after) in changed.items():
+                    res = with_finding(res, _input_changed(did, name, before, after))
+                self.prov.setdefault("inputs_changed_during_run", {}).update(
+                    {name: after for name, (_b, after) in changed.items()}
+                )
+            else:  # nothing is cached from a file that changed while it was read
+                _write_cache(self.cache, did, self.plan.keys[did], res)
             self.results[did] = res
-            _write_cache(self.cache, did, self.plan.keys[did], res)
         self._drive_done(did)
 
     def _report_finished(self, key: str, res: Any) -> None:
@@ -1007,6 +1018,31 @@ def _preload_statistics() -> None:
 def _run_key(keys: dict[str, str], failed: dict[str, str]) -> str:
     blob = json.dumps({"drives": keys, "failed": sorted(failed)}, sort_keys=True).encode()
     return hashlib.sha256(blob).hexdigest()[:20]
+
+
+def _changed_inputs(files: Iterable[str], hashes: dict[str, str]) -> dict[str, tuple[str, str]]:
+    """The drive's input files whose SHA-256 now differs from the one taken under the lock at the
+    start: name → (before, now). A file that changed while it was read may have given either version's
+    numbers (or a mix)."""
+    changed = {}
+    for f in files:
+        before = hashes.get(str(f))
+        try:
+            now = sha256_file(Path(f))
+        except OSError:
+            now = "unreadable"
+        if before is not None and now != before:
+            changed[str(f)] = (before, now)
+    return changed
+
+
+def _input_changed(did: str, name: str, before: str, now: str) -> Finding:
+    msg = (
+        f"{name} changed while the drive was analysed (SHA-256 {before[:12]}… at the start, {now[:12]}… "
+        "after): its numbers may come from either version, so they are marked unsound and not cached; "
+        "run again once the file stays as it is"
+    )
+    return Finding("critical", "input_changed", msg, drive=did, source=name)
 
 
 def _failed_row(did: str, message: str) -> dict[str, Any]:

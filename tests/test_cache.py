@@ -6,6 +6,7 @@ finding ``cache_entry_rejected`` says why), the drive is recomputed, and the out
 
 from __future__ import annotations
 
+import hashlib
 import pickle
 import shutil
 from pathlib import Path
@@ -184,3 +185,38 @@ def test_a_lock_file_that_is_a_symlink_is_not_followed(tmp_path: Path) -> None:
     with pytest.raises(MsdataError, match=r"\.msdata-lock"), OutputLock(out):
         pass
     assert thesis.read_text(encoding="utf-8") == "my thesis\n"
+
+
+def test_a_file_edited_while_its_drive_is_read_is_critical_and_not_cached(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """Issue 26, item 2: the inputs are hashed under the lock, and again once a drive is analysed; a
+    file that changed in between gives a critical ``input_changed`` naming it, no cache entry, and the
+    next run computes the drive afresh from the file as it now is."""
+    import msdata.pipeline
+
+    root = make_session(tmp_path / "s", ["P01-mild"])
+    victim = root / "raw" / "P01-mild" / "waa_driver.csv"
+    real = msdata.pipeline.analyse_drive
+
+    def edit_meanwhile(session: Any, drive_id: str, **kw: Any) -> Any:
+        result = real(session, drive_id, **kw)
+        lines = victim.read_text(encoding="utf-8").splitlines(keepends=True)
+        lines[-1] = lines[-1].replace(",", ",1", 1)  # someone edits the file while msdata reads it
+        victim.write_text("".join(lines), encoding="utf-8")
+        return result
+
+    monkeypatch.setattr(msdata.pipeline, "analyse_drive", edit_meanwhile)
+    out = tmp_path / "out"
+    outcome = _run(root, out)
+    crit = outcome.findings[outcome.findings.code == "input_changed"]
+    assert len(crit) == 1 and crit.iloc[0].severity == "critical" and str(victim) in crit.iloc[0].message
+    assert not outcome.metrics["sound"].any() and not list((out / ".cache").glob("drive-*.zip"))
+    import json
+
+    prov = json.loads((out / "provenance.json").read_text(encoding="utf-8"))
+    assert prov["inputs_changed_during_run"] == {str(victim): hashlib.sha256(victim.read_bytes()).hexdigest()}
+    monkeypatch.setattr(msdata.pipeline, "analyse_drive", real)
+    again = _run(root, out)
+    assert again.computed == ["P01-mild"] and "input_changed" not in set(again.findings.code)
+    assert again.metrics["sound"].all()

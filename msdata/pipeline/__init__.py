@@ -28,7 +28,7 @@ a participant's personal MISC model to their ratings
 
 from __future__ import annotations
 
-from msdata.pipeline.drive import DriveResult, analyse_drive
+from msdata.pipeline.drive import DriveResult, analyse_drive, with_finding
 from msdata.pipeline.exposures import ExposureResult, analyse_exposures, exposure_cells
 from msdata.pipeline.options import DriveOptions, resolve_options
 from msdata.pipeline.personal import (
@@ -54,4 +54,5 @@ __all__ = [
     "fit_personal_models",
     "predict_misc",
     "resolve_options",
+    "with_finding",
 ]

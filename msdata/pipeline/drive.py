@@ -49,7 +49,7 @@ if TYPE_CHECKING:
     from msdata.session import DriveSpec, Session
     from msdata.stream import Stream
 
-__all__ = ["DriveResult", "analyse_drive"]
+__all__ = ["DriveResult", "analyse_drive", "with_finding"]
 
 
 def _empty_frame() -> pd.DataFrame:
@@ -186,6 +186,22 @@ def analyse_drive(
             findings=grade_findings(findings, drive, opts),
             log=[*loaded.log, *aligned.log, *mountings.log],
             ratings=rated.table,
+        )
+    )
+
+
+def with_finding(result: DriveResult, finding: Finding) -> DriveResult:
+    """The result with one more finding (its drive set), its rows' soundness marked again: what the
+    runner adds after a drive was analysed (``input_changed``: a file changed meanwhile)."""
+    import dataclasses
+
+    extra = dataclasses.replace(finding, drive=finding.drive or result.drive)
+    return _with_soundness(
+        dataclasses.replace(
+            result,
+            metrics=result.metrics.copy(),
+            drives=result.drives.copy(),
+            findings=[*result.findings, extra],
         )
     )
 

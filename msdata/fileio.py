@@ -1,19 +1,25 @@
-"""Atomic output files: write to a temporary name in the same folder, then rename.
+"""Atomic output files, and the ledger of what msdata made in an output folder.
 
-An interrupted run therefore never leaves a half-written output: either the old file (or none) or
-the complete new one exists. The temporaries are named ``.msdata-tmp-<pid>-<random>-<final name>``
-(:data:`TEMP_PREFIX`), a name no user file has, so that cleaning up after a killed run
-(:func:`clean_temporaries`) can never delete anything msdata did not create. A write that fails (disk
-full, no permission, file too large) raises :class:`msdata.errors.OutputWriteError` naming the file.
+An interrupted run never leaves a half-written output: a file is written to a temporary name in the
+same folder, then renamed, so either the old file (or none) or the complete new one exists. A
+temporary is named ``.msdata-tmp-<token>-<final name>`` (:data:`TEMP_PREFIX`, ``token`` 16 random hex
+digits). Inside an msdata output folder (one holding :data:`MARKER`) every temporary and every file
+written is recorded at creation in the folder's ledger (:data:`LEDGER_NAME`, one JSON line each:
+kind, path relative to the folder, token, process id). Cleaning up (:func:`clean_temporaries`) deletes
+only temporaries the ledger lists with their token, whose writer is gone; replacing outputs
+(:func:`made_by_msdata`) touches only files the ledger lists. A user file is never deleted, whatever
+its name. A write that fails (disk full, no permission, file too large) raises
+:class:`msdata.errors.OutputWriteError` naming the file.
 """
 
 from __future__ import annotations
 
 import contextlib
 import errno
+import json
 import os
 import re
-import tempfile
+import secrets
 from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import IO, Any
@@ -21,20 +27,27 @@ from typing import IO, Any
 from msdata.errors import OutputWriteError, describe
 
 __all__ = [
+    "LEDGER_NAME",
+    "MARKER",
     "TEMP_PREFIX",
     "atomic_path",
     "atomic_write_bytes",
     "atomic_write_text",
     "clean_temporaries",
     "is_temporary",
+    "made_by_msdata",
     "pid_alive",
     "write_error",
 ]
 
 TEMP_PREFIX = ".msdata-tmp-"
-"""Prefix of every temporary file msdata writes (followed by the writing process id)."""
+"""Prefix of every temporary file msdata writes (followed by its random token)."""
+MARKER = ".msdata-output"
+"""File that marks a folder as an msdata output folder (JSON: msdata version, creation time)."""
+LEDGER_NAME = ".msdata-ledger"
+"""The ledger of an output folder: what msdata created in it (JSON lines, appended)."""
 
-_TEMP_RE = re.compile(r"^\.msdata-tmp-(\d+)-")
+_TEMP_RE = re.compile(r"^\.msdata-tmp-([0-9a-f]{16})-")
 
 
 def write_error(path: str | os.PathLike[str], err: OSError) -> OutputWriteError:
@@ -61,9 +74,10 @@ def write_error(path: str | os.PathLike[str], err: OSError) -> OutputWriteError:
 
 
 def is_temporary(path: str | os.PathLike[str]) -> bool:
-    """Whether ``path`` is named like one of msdata's temporaries (``.msdata-tmp-<pid>-...``).
+    """Whether ``path`` is named like one of msdata's temporaries (``.msdata-tmp-<16 hex>-...``);
+    only the ledger says whether msdata made it.
 
-    >>> is_temporary(".msdata-tmp-123-abc-metrics.csv"), is_temporary(".notes.tmp.txt")
+    >>> is_temporary(".msdata-tmp-0123456789abcdef-metrics.csv"), is_temporary(".msdata-tmp-4000000-a.tex")
     (True, False)
     """
     return _TEMP_RE.match(Path(path).name) is not None
@@ -88,23 +102,93 @@ def pid_alive(pid: int) -> bool:
     return True
 
 
-def clean_temporaries(root: str | os.PathLike[str]) -> list[Path]:
-    """Delete the temporaries that runs which no longer exist left under ``root``; returns them.
+# ---------------------------------------------------------------------------------------- ledger
+def _absolute(path: str | os.PathLike[str]) -> Path:
+    """``path`` made absolute and normalised as text (symbolic links not followed)."""
+    return Path(os.path.normpath(Path(path).absolute()))
 
-    Only files named by :func:`atomic_path` (``.msdata-tmp-<pid>-...``) are candidates, and only when
-    process ``pid`` is gone: a live process's temporaries and every other file are left alone.
+
+def _output_root(path: Path) -> Path | None:
+    """The msdata output folder holding ``path`` (the nearest folder above it with :data:`MARKER`)."""
+    for folder in (path.parent, *path.parent.parents):
+        if (folder / MARKER).is_file():
+            return folder
+    return None
+
+
+def _record(root: Path, kind: str, path: Path, token: str = "") -> None:
+    """Append one entry to ``root``'s ledger (``O_APPEND``: lines of concurrent writers stay whole; the
+    ledger is never followed through a symbolic link). A ledger that cannot be written only means
+    that msdata will not delete the file later."""
+    line = json.dumps(
+        {"kind": kind, "path": path.relative_to(root).as_posix(), "token": token, "pid": os.getpid()}
+    )
+    flags = os.O_WRONLY | os.O_APPEND | os.O_CREAT | getattr(os, "O_NOFOLLOW", 0)
+    with contextlib.suppress(OSError, ValueError):
+        fd = os.open(root / LEDGER_NAME, flags, 0o644)
+        try:
+            os.write(fd, (line + "\n").encode())
+        finally:
+            os.close(fd)
+
+
+def _entries(root: Path) -> list[dict[str, Any]]:
+    """The ledger's entries (lines that are not valid entries are ignored)."""
+    try:
+        text = (root / LEDGER_NAME).read_text(encoding="utf-8", errors="replace")
+    except OSError:
+        return []
+    out = []
+    for line in text.splitlines():
+        with contextlib.suppress(ValueError):
+            e = json.loads(line)
+            if isinstance(e, dict) and isinstance(e.get("path"), str) and isinstance(e.get("pid"), int):
+                out.append(e)
+    return out
+
+
+def _listed(root: Path, e: dict[str, Any]) -> Path | None:
+    """The entry's file, when its path stays inside ``root`` (a tampered ledger cannot point out)."""
+    p = Path(os.path.normpath(root / e["path"]))
+    return p if p.is_relative_to(root) and p != root else None
+
+
+def made_by_msdata(path: str | os.PathLike[str]) -> bool:
+    """Whether the ledger of the output folder holding ``path`` lists it as a file msdata wrote."""
+    p = _absolute(path)
+    root = _output_root(p)
+    if root is None:
+        return False
+    return any(e.get("kind") == "file" and _listed(root, e) == p for e in _entries(root))
+
+
+def clean_temporaries(root: str | os.PathLike[str]) -> list[Path]:
+    """Delete the temporaries that runs which no longer exist left in the output folder ``root``;
+    returns them.
+
+    Only files the ledger lists as temporaries, named with their recorded token, whose writing process
+    is gone, are deleted: a live process's temporaries and every other file (whatever its name) stay.
+    The ledger is then rewritten without the entries of files that no longer exist.
     """
+    base = _absolute(root)
     removed: list[Path] = []
-    base = Path(root)
-    if not base.is_dir():
+    if not (base / LEDGER_NAME).is_file() or (base / LEDGER_NAME).is_symlink():
         return removed
-    for p in base.rglob(f"{TEMP_PREFIX}*"):
-        m = _TEMP_RE.match(p.name)
-        if m is None or not p.is_file() or p.is_symlink() or pid_alive(int(m.group(1))):
+    keep: dict[tuple[str, str], str] = {}  # the last entry of each file that still exists
+    for e in _entries(base):
+        p = _listed(base, e)
+        if p is None:
             continue
-        with contextlib.suppress(OSError):
-            p.unlink()
-            removed.append(p)
+        if e.get("kind") == "tmp":
+            ours = _TEMP_RE.match(p.name) is not None and p.name.startswith(f"{TEMP_PREFIX}{e.get('token')}-")
+            if ours and p.is_file() and not p.is_symlink() and not pid_alive(int(e["pid"])):
+                with contextlib.suppress(OSError):
+                    p.unlink()
+                    removed.append(p)
+        if p.exists():
+            keep[(str(e.get("kind")), str(p))] = json.dumps(e)
+    with contextlib.suppress(OSError):
+        atomic_write_text(base / LEDGER_NAME, "".join(f"{line}\n" for line in keep.values()))
     return removed
 
 
@@ -113,30 +197,34 @@ def atomic_path(path: str | os.PathLike[str], suffix: str | None = None) -> Iter
     """Yield a temporary path beside ``path``; on success rename it onto ``path``, else delete it.
 
     Use it for writers that want a file name (``df.to_parquet(tmp)``, ``fig.savefig(tmp)``). The
-    temporary name (``.msdata-tmp-<pid>-<random>-<name>``) ends like the final name (or with
-    ``suffix``) so that libraries choosing a format by suffix behave the same. An ``OSError`` while
-    writing becomes :class:`~msdata.errors.OutputWriteError` naming ``path``.
+    temporary name (``.msdata-tmp-<token>-<name>``) ends like the final name (or with ``suffix``) so
+    that libraries choosing a format by suffix behave the same. Inside an output folder the temporary
+    and then the file are recorded in its ledger. An ``OSError`` while writing becomes
+    :class:`~msdata.errors.OutputWriteError` naming ``path``.
     """
-    final = Path(path)
+    final = _absolute(path)
     sfx = final.suffix if suffix is None else suffix
     stem = final.name[: len(final.name) - len(final.suffix)] if final.suffix else final.name
+    token = secrets.token_hex(8)
+    tmp = final.parent / f"{TEMP_PREFIX}{token}-{stem}{sfx}"
     try:
         final.parent.mkdir(parents=True, exist_ok=True)
-        fd, tmp_name = tempfile.mkstemp(
-            prefix=f"{TEMP_PREFIX}{os.getpid()}-", suffix=f"-{stem}{sfx}", dir=final.parent
-        )
-        os.close(fd)
+        root = _output_root(final) if final.name != LEDGER_NAME else None
+        if root is not None:
+            _record(root, "tmp", tmp, token)
+        os.close(os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL | getattr(os, "O_NOFOLLOW", 0), 0o600))
     except OSError as err:
         raise write_error(final, err) from err
-    tmp = Path(tmp_name)
     try:
         yield tmp
-        # mkstemp creates the file 0600; outputs get the usual permissions (0666 minus the umask)
+        # the temporary is created 0600; outputs get the usual permissions (0666 minus the umask)
         umask = os.umask(0)
         os.umask(umask)
         with contextlib.suppress(FileNotFoundError):
             tmp.chmod(0o666 & ~umask)
         tmp.replace(final)
+        if root is not None:
+            _record(root, "file", final)
     except OSError as err:
         with contextlib.suppress(OSError):
             tmp.unlink()

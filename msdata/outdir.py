@@ -9,7 +9,8 @@ Rules (``README.md``, "What you get from msdata run"):
 - One run at a time writes into a folder: :class:`OutputLock` holds an exclusive lock on
   ``<out>/.msdata-lock`` (``flock``, released by the kernel when the process ends however it ends). A
   second run is refused at once or waits; a lock file left by a run that was killed is taken over.
-- msdata deletes only its own temporaries (:func:`msdata.fileio.clean_temporaries`), and never
+- msdata deletes only what its ledger says it made (:func:`msdata.fileio.clean_temporaries`,
+  :func:`msdata.fileio.made_by_msdata`), and never
   writes through a symbolic link to a folder outside the output folder (:func:`refuse_escaping_links`).
 
 Orchestration only: no science here.
@@ -30,7 +31,7 @@ from pathlib import Path
 from typing import Any
 
 from msdata.errors import MsdataError, ParameterError, describe
-from msdata.fileio import atomic_write_text, write_error
+from msdata.fileio import MARKER, atomic_write_text, write_error
 
 __all__ = [
     "LOCK_NAME",
@@ -44,8 +45,6 @@ __all__ = [
     "refuse_escaping_links",
 ]
 
-MARKER = ".msdata-output"
-"""File that marks a folder as an msdata output folder (JSON: msdata version, creation time)."""
 LOCK_NAME = ".msdata-lock"
 """The lock file of an output folder (JSON: pid, host, start time, command of the holder)."""
 

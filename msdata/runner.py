@@ -412,15 +412,17 @@ def _drive_entry(cache: Path, drive_id: str, key: str) -> Path:
 
 def _write_cache(cache: Path, drive_id: str, key: str, result: Any) -> None:
     """Store a drive's result under its key (:func:`msdata.cache.save_entry`, data only) and delete that
-    drive's entries under other keys (entries of this format only: ``drive-<id>-<20 hex>.zip``)."""
+    drive's entries under other keys (only entries msdata made: ``drive-<id>-<20 hex>.zip`` files its
+    ledger lists, :func:`msdata.fileio.made_by_msdata`)."""
     from msdata import __version__
     from msdata.cache import encode_drive, save_entry
+    from msdata.fileio import made_by_msdata
 
     path = _drive_entry(cache, drive_id, key)
     save_entry(path, "drive", key, drive_id, __version__, encode_drive(result))
     own = re.compile(rf"^drive-{re.escape(drive_id)}-[0-9a-f]{{20}}\.zip$")
     for old in cache.glob(f"drive-{glob.escape(drive_id)}-*.zip"):
-        if own.match(old.name) and old.name != path.name:
+        if own.match(old.name) and old.name != path.name and made_by_msdata(old):
             with contextlib.suppress(OSError):
                 old.unlink()
 

@@ -434,7 +434,24 @@ def _out_file(work: Work) -> Prepared:
     return work.run()
 
 
-USER_FILES = {".notes.tmp.txt": "my notes", "signals/.draft.tmp": "draft", "mine.tmp.csv": "a,b"}
+USER_FILES = {
+    ".notes.tmp.txt": "my notes",
+    "signals/.draft.tmp": "draft",
+    "mine.tmp.csv": "a,b",
+    ".msdata-tmp-4000000-thesis.tex": "my thesis",  # named like an old temporary of a dead pid
+    "signals/.msdata-tmp-0123456789abcdef-notes.txt": "notes",  # like a temporary; not in the ledger
+    ".cache/drive-P01-mild-0123456789abcdef0123.zip": "mine",  # like a cache entry; msdata did not make it
+}
+
+KILLED_WRITER = """
+import os, sys
+from pathlib import Path
+from msdata.fileio import atomic_path
+cm = atomic_path(Path(sys.argv[1]) / "metrics.csv")
+cm.__enter__().write_text("half")
+print(next(Path(sys.argv[1]).glob(".msdata-tmp-*-metrics.csv")), flush=True)
+os._exit(0)  # killed while writing: its temporary stays, recorded in the ledger
+"""
 
 
 def _user_files_kept(work: Work, _res: Result) -> list[str]:
@@ -443,7 +460,8 @@ def _user_files_kept(work: Work, _res: Result) -> list[str]:
         for rel, text in USER_FILES.items()
         if not (work.out / rel).is_file() or (work.out / rel).read_text(encoding="utf-8") != text
     ]
-    if (work.out / ".msdata-tmp-999999999-dead-metrics.csv").exists():
+    dead = work.notes.get("dead")
+    if isinstance(dead, Path) and dead.exists():
         problems.append("a dead run's temporary was not cleaned up")
     return problems
 
@@ -460,13 +478,20 @@ def _out_user_tmp(work: Work) -> Prepared:
     for rel, text in USER_FILES.items():
         (work.out / rel).parent.mkdir(parents=True, exist_ok=True)
         (work.out / rel).write_text(text, encoding="utf-8")
-    (work.out / ".msdata-tmp-999999999-dead-metrics.csv").write_text("half", encoding="utf-8")
-    return work.run()
+    res = subprocess.run(
+        [sys.executable, "-c", KILLED_WRITER, str(work.out)], capture_output=True, text=True, check=True
+    )
+    work.notes["dead"] = Path(res.stdout.strip())
+    return [*work.run(), "--force"]  # --force recomputes every drive (and prunes the cache)
 
 
 def _thesis_kept(work: Work, _res: Result) -> list[str]:
     ok = (work.out / "thesis.docx").read_bytes() == b"my thesis" and (work.out / "metrics.csv").is_file()
-    return [] if ok else ["--force lost the user's file or wrote no outputs"]
+    draft = work.out / ".msdata-tmp-99999999-draft.txt"
+    kept = draft.is_file() and draft.read_text(encoding="utf-8") == "draft"
+    return ([] if ok else ["--force lost the user's file or wrote no outputs"]) + (
+        [] if kept else ["--force deleted the user's .msdata-tmp-99999999-draft.txt"]
+    )
 
 
 @case(
@@ -481,6 +506,7 @@ def _out_force(work: Work) -> Prepared:
     work.out = work.root / "mine"
     work.out.mkdir()
     (work.out / "thesis.docx").write_bytes(b"my thesis")
+    (work.out / ".msdata-tmp-99999999-draft.txt").write_text("draft", encoding="utf-8")
     return [*work.run(), "--force"]
 
 

@@ -6,6 +6,7 @@ mechanisms behind it (temporaries, the lock, value masks, clock repair, summary 
 from __future__ import annotations
 
 import importlib.util
+import json
 import os
 import signal
 import subprocess
@@ -67,23 +68,43 @@ def test_totals_count_verdicts() -> None:
 
 # ---------------------------------------------------------------------- the mechanisms, directly
 def test_temporaries_are_named_apart_and_only_dead_runs_ones_are_cleaned(tmp_path: Path) -> None:
-    from msdata.fileio import TEMP_PREFIX, atomic_path, clean_temporaries, is_temporary
+    """Issue 26, item 3: only temporaries the output folder's ledger lists with their random token,
+    whose writer is gone, are deleted; user files named like temporaries (old pid pattern, or a token
+    the ledger never recorded) stay, and so does a live process's temporary."""
+    from msdata.fileio import LEDGER_NAME, MARKER, TEMP_PREFIX, atomic_path, clean_temporaries, is_temporary
 
+    (tmp_path / MARKER).write_text("{}")
+    killed = (
+        "import os, sys\nfrom pathlib import Path\nfrom msdata.fileio import atomic_path\n"
+        "cm = atomic_path(Path(sys.argv[1]) / 'sub' / 'drives.csv')\n"
+        "print(cm.__enter__(), flush=True)\nos._exit(0)\n"
+    )
+    res = subprocess.run(
+        [sys.executable, "-c", killed, str(tmp_path)], capture_output=True, text=True, check=True
+    )
+    dead = Path(res.stdout.strip())
+    assert dead.is_file() and is_temporary(dead) and dead.parent == tmp_path / "sub"
     with atomic_path(tmp_path / "metrics.parquet") as tmp:
-        assert tmp.name.startswith(f"{TEMP_PREFIX}{os.getpid()}-") and tmp.name.endswith("-metrics.parquet")
-        assert is_temporary(tmp)
+        assert (
+            tmp.name.startswith(TEMP_PREFIX) and tmp.name.endswith("-metrics.parquet") and is_temporary(tmp)
+        )
         tmp.write_text("x")
-        mine = tmp_path / tmp.name
-        user = [tmp_path / ".notes.tmp.txt", tmp_path / "a.tmp", tmp_path / ".msdata-tmp-notes.txt"]
+        user = [
+            tmp_path / ".notes.tmp.txt",
+            tmp_path / "a.tmp",
+            tmp_path / ".msdata-tmp-notes.txt",
+            tmp_path / ".msdata-tmp-4000000-thesis.tex",  # the old pid pattern, a dead pid
+            tmp_path / "sub" / f"{TEMP_PREFIX}0123456789abcdef-draft.txt",  # a token never recorded
+        ]
         for p in user:
             p.write_text("keep")
-        dead = tmp_path / "sub" / f"{TEMP_PREFIX}999999999-x-drives.csv"
-        dead.parent.mkdir()
-        dead.write_text("half")
         assert clean_temporaries(tmp_path) == [dead]
-        assert mine.exists()  # this process is alive: its temporary stays
+        assert tmp.exists()  # this process is alive: its temporary stays
     assert all(p.read_text() == "keep" for p in user)
     assert (tmp_path / "metrics.parquet").read_text() == "x"
+    entries = [json.loads(line) for line in (tmp_path / LEDGER_NAME).read_text().splitlines()]
+    assert any(e["kind"] == "file" and e["path"] == "metrics.parquet" for e in entries)
+    assert not any(e["path"] == f"sub/{dead.name}" for e in entries)  # cleaned: its entry dropped
 
 
 def test_a_write_error_names_the_file(tmp_path: Path) -> None:

@@ -87,3 +87,65 @@ def test_one_head_file_for_both_roles_is_a_manifest_error(tmp_path) -> None:  # 
         in p
         for p in err.value.problems
     )
+
+
+@pytest.mark.parametrize("fmt", ["xsens", "columns"])
+def test_a_file_cut_in_the_middle_of_a_row_says_so(tmp_path, fmt: str) -> None:  # type: ignore[no-untyped-def]
+    """The last row of a cut file (fewer cells than the header, no line end) is left out with a
+    ``truncated_row`` warning; a complete file (with or without a final line end) gives none."""
+    import shutil
+
+    import msdata
+    from msdata.runner import sample_session_path
+
+    raw = sample_session_path() / "raw" / "P01-mild"
+    name = "mtig.txt" if fmt == "xsens" else "waa_driver.csv"
+    src = raw / name
+    whole = tmp_path / "whole" / name
+    whole.parent.mkdir()
+    shutil.copy(src, whole)
+    if fmt == "columns":
+        shutil.copy(raw / f"{name}.columns.toml", whole.parent / f"{name}.columns.toml")
+    full = msdata.load_stream(whole)
+    assert "truncated_row" not in {f.code for f in full.findings}
+    text = src.read_text(encoding="utf-8")
+    last = text.rstrip("\n").rsplit("\n", 1)[-1]
+    cut_at = len(text.rstrip("\n")) - len(last) + len(last) // 2  # half of the last line's cells
+    cut = tmp_path / "cut" / name
+    cut.parent.mkdir()
+    if fmt == "columns":
+        shutil.copy(raw / f"{name}.columns.toml", cut.parent / f"{name}.columns.toml")
+    cut.write_text(text[:cut_at], encoding="utf-8")
+    s = msdata.load_stream(cut)
+    found = [f for f in s.findings if f.code == "truncated_row"]
+    assert len(found) == 1 and found[0].severity == "warning" and "no line end" in found[0].message
+    assert s.n_samples == full.n_samples - 1
+    np.testing.assert_array_equal(s.t, full.t[:-1])
+    no_end = tmp_path / "noend" / name
+    no_end.parent.mkdir()
+    if fmt == "columns":
+        shutil.copy(raw / f"{name}.columns.toml", no_end.parent / f"{name}.columns.toml")
+    no_end.write_text(text.rstrip("\n"), encoding="utf-8")  # complete, only the final line end missing
+    s = msdata.load_stream(no_end)
+    assert "truncated_row" not in {f.code for f in s.findings} and s.n_samples == full.n_samples
+
+
+def test_a_recording_that_stops_inside_a_run_says_so(tmp_path) -> None:  # type: ignore[no-untyped-def]
+    """The sample's P01-mild with its vehicle export cut at 55 % (inside run 2): run 2 gets
+    ``run_at_recording_end``, run 3 is not found; the complete recording has neither."""
+    from sessions import make_session
+
+    from msdata.pipeline import analyse_drive
+    from msdata.session import load_session
+
+    root = make_session(tmp_path / "s", ["P01-mild"])
+    whole = analyse_drive(load_session(root), "P01-mild")
+    assert "run_at_recording_end" not in {f.code for f in whole.findings}
+    mtig = root / "raw" / "P01-mild" / "mtig.txt"
+    data = mtig.read_bytes()
+    mtig.write_bytes(data[: int(len(data) * 0.55)])
+    res = analyse_drive(load_session(root), "P01-mild")
+    at_end = [f for f in res.findings if f.code == "run_at_recording_end"]
+    assert [f.run for f in at_end] == [2] and all(f.severity == "warning" for f in at_end)
+    assert {f.run for f in res.findings if f.code == "run_not_found"} == {3}
+    assert "truncated_row" in {f.code for f in res.findings}

@@ -45,6 +45,7 @@ __all__ = [
     "absolute_ns",
     "check_choice",
     "check_reference_frame",
+    "cut_last_row",
     "data_line",
     "decode_text",
     "defined_in",
@@ -63,6 +64,7 @@ __all__ = [
     "sanitize_name",
     "toml_loads",
     "topic_list",
+    "truncated_row_finding",
     "undecodable_text",
     "unit_factor",
     "utf16_text",
@@ -240,6 +242,39 @@ def undecodable_text(head: bytes) -> str | None:
             "the file is damaged (bit flips, a cut copy) or in another encoding"
         )
     return None
+
+
+def cut_last_row(path: Path, delimiter: str, n_cells: int) -> str | None:
+    """How the file's last row is cut, or ``None`` when the file ends with a line end or its last line
+    holds every cell: the file ended in the middle of a row (copied while being written, a full disk).
+
+    The caller leaves that row out with a ``truncated_row`` warning (:func:`truncated_row_finding`).
+    """
+    with path.open("rb") as fh:
+        fh.seek(0, os.SEEK_END)
+        size = fh.tell()
+        fh.seek(max(0, size - 65536))
+        tail = fh.read()
+    if not tail or tail.endswith((b"\n", b"\r")):
+        return None
+    last = tail.rsplit(b"\n", 1)[-1].decode("utf-8", errors="replace")
+    cells = len(last.split(delimiter)) if delimiter.strip() else len(last.split())
+    if cells >= n_cells:
+        return None
+    return f"its last line holds {cells} of the header's {n_cells} cells and no line end"
+
+
+def truncated_row_finding(path: Path, how: str) -> Finding:
+    """The ``truncated_row`` warning for a file that ends in the middle of a row."""
+    from msdata.errors import Finding
+
+    return Finding(
+        "warning",
+        "truncated_row",
+        f"the file ends in the middle of a row ({how}): that row is left out; the recording was cut "
+        "(copied while it was being written, or the disk was full): check that the file is complete",
+        source=str(path),
+    )
 
 
 def detect_delimiter(header_line: str) -> str:

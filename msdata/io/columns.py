@@ -38,6 +38,7 @@ from msdata.io._common import (
     TIME_UNITS,
     PathLike,
     absolute_ns,
+    cut_last_row,
     data_line,
     decode_text,
     detect_delimiter,
@@ -46,6 +47,7 @@ from msdata.io._common import (
     read_csv_checked,
     read_head,
     sanitize_name,
+    truncated_row_finding,
     unit_factor,
     write_table,
 )
@@ -356,11 +358,17 @@ def read(path: Path, options: ColumnsOptions) -> list[Stream]:
                 found="only the header",
             )
         )
+    cut = cut_last_row(path, layout.delimiter, len(layout.columns))
+    if cut is not None and len(df) > 1:
+        df = df.iloc[:-1].reset_index(drop=True)
     multi = len(plan) > 1
-    return [
+    streams = [
         _stream(path, df, p, layout, cm, log, multi=multi, allow_unsorted=bool(options.allow_unsorted))
         for p in plan
     ]
+    if cut is None:
+        return streams
+    return [s.replace(findings=(truncated_row_finding(path, cut), *s.findings)) for s in streams]
 
 
 # ------------------------------------------------------------------------------------------ layout

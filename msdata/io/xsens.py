@@ -45,6 +45,7 @@ from msdata.io._common import (
     absolute_ns,
     check_choice,
     check_reference_frame,
+    cut_last_row,
     data_line,
     decode_text,
     detect_delimiter,
@@ -54,6 +55,7 @@ from msdata.io._common import (
     read_head,
     require_finite_positive,
     sanitize_name,
+    truncated_row_finding,
     write_table,
 )
 from msdata.io.registry import register
@@ -350,6 +352,10 @@ def read(path: Path, options: XsensOptions) -> list[Stream]:
         f"xsens: {header.n_skip} header lines, delimiter {header.delimiter!r}, {len(header.columns)} columns"
     ]
     findings: list[Finding] = []
+    cut = cut_last_row(path, header.delimiter, len(header.columns))
+    if cut is not None and len(df) > 1:
+        df = df.iloc[:-1].reset_index(drop=True)
+        findings.append(truncated_row_finding(path, cut))
     nominal = _nominal_rate(path, header.meta, opts.rate_hz, findings)
     counter = _packet_counter(df, canon, where, findings, log)
     clock = _times(path, df, canon, counter, nominal, findings, log)

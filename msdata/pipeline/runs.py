@@ -97,6 +97,33 @@ def window_origin_s(
     return -vehicle.epoch_ns * 1e-9, f"UTC (vehicle clock {vehicle.clock!r})"
 
 
+RECORDING_END_S = 0.5
+"""A run detected within this many seconds of the vehicle data's last sample reaches the end of the
+recording: the recording may stop inside it (``run_at_recording_end``)."""
+
+
+def _runs_at_recording_end(
+    t: NDArray[np.float64], a_y: NDArray[np.float64], segs: list[RunSegment]
+) -> list[Finding]:
+    """A ``run_at_recording_end`` warning for a detected run that reaches the vehicle data's end."""
+    ok = np.isfinite(a_y)
+    if not ok.any():
+        return []
+    t_end = float(t[ok][-1])
+    return [
+        Finding(
+            "warning",
+            "run_at_recording_end",
+            f"run {s.run} reaches the end of the vehicle recording (it ends at {s.end_s:.2f} s, the data at "
+            f"{t_end:.2f} s): the recording may stop inside the run, whose values then cover only its "
+            "recorded part",
+            run=int(s.run) if s.run is not None else None,
+        )
+        for s in segs
+        if s.end_s >= t_end - RECORDING_END_S
+    ]
+
+
 def find_runs(
     drive: DriveSpec,
     aligned: Aligned,
@@ -135,6 +162,8 @@ def find_runs(
                 Finding("info", "window_origin", f"windows relative to {how}: shifted by {origin:+.3f} s")
             )
     segs, fnd = segment_drive(aligned.t, acc_vehicle[:, 1], seg_spec, drive.runs, speed_m_s=speed)
+    if seg_spec.method == "auto":
+        fnd = [*fnd, *_runs_at_recording_end(aligned.t, acc_vehicle[:, 1], segs)]
     out = Runs(segs, [], with_context([*pre, *fnd], drive=drive.id, stream="vehicle_imu"))
     found = {int(s.run) for s in segs if s.run is not None}
     for run in drive.runs:

@@ -263,20 +263,31 @@ class Executor:
                     )
                 ) from err
         elif self.jobs > 1:
-            import multiprocessing as mp
-            from concurrent.futures import ProcessPoolExecutor
-
-            if sys.platform.startswith("linux"):
-                ctx = mp.get_context("forkserver")
-                ctx.set_forkserver_preload(PRELOAD)
-            else:
-                ctx = mp.get_context("spawn")
-            from msdata._lifeline import worker_init
-
-            self._pool = ProcessPoolExecutor(
-                max_workers=self.jobs, mp_context=ctx, initializer=worker_init, initargs=(os.getpid(),)
-            )
+            self._pool = self._new_pool()
         return self
+
+    def _new_pool(self) -> Any:
+        import multiprocessing as mp
+        from concurrent.futures import ProcessPoolExecutor
+
+        if sys.platform.startswith("linux"):
+            ctx = mp.get_context("forkserver")
+            ctx.set_forkserver_preload(PRELOAD)
+        else:
+            ctx = mp.get_context("spawn")
+        from msdata._lifeline import worker_init
+
+        return ProcessPoolExecutor(
+            max_workers=self.jobs, mp_context=ctx, initializer=worker_init, initargs=(os.getpid(),)
+        )
+
+    @staticmethod
+    def worker_died(result: Any) -> bool:
+        """Whether a task's result says its worker process died (killed by a signal, e.g. by the
+        kernel's out-of-memory killer): the local pool is then broken, and every task in flight fails."""
+        from concurrent.futures.process import BrokenProcessPool
+
+        return isinstance(result, BrokenProcessPool)
 
     def __exit__(self, exc_type: type[BaseException] | None, *exc: object) -> None:
         # the run ends early (Ctrl-C, SIGTERM, a write error): stop the workers at once, never wait for
@@ -309,7 +320,14 @@ class Executor:
             self._futures.add(remote)
             return remote
         if self._pool is not None:
-            return self._pool.submit(fn, *args)
+            from concurrent.futures.process import BrokenProcessPool
+
+            try:
+                return self._pool.submit(fn, *args)
+            except BrokenProcessPool:  # a worker died: a broken pool runs nothing more, start a new one
+                self._pool.shutdown(wait=False, cancel_futures=True)
+                self._pool = self._new_pool()
+                return self._pool.submit(fn, *args)
         from concurrent.futures import Future
 
         fut: Future[Any] = Future()
@@ -707,6 +725,10 @@ class _SessionRun:
         self.written: list[Path] = []
         self.pending: dict[Any, tuple[str, str]] = {}
         self.deferred: list[str] = []  # participants whose reports wait for the exposures and fits
+        self.retry: list[str] = []  # drives whose worker died: analysed again, one at a time
+        self.retried: set[tuple[str, str]] = set()  # (kind, key) of the tasks run again
+        self.report_args: dict[str, tuple[Any, ...]] = {}
+        self.run_findings: list[Finding] = []  # findings of this run itself (workers that died)
         self.tables: _Tables | None = None
 
     # ---- before the first task
@@ -757,6 +779,10 @@ class _SessionRun:
             for fut in self.ex.wait_first(self.pending):
                 kind, key = self.pending.pop(fut)
                 res = self.ex.result(fut)
+                if self.ex.worker_died(res) and (kind, key) not in self.retried:
+                    self.retried.add((kind, key))
+                    self._retry(kind, key, res)
+                    continue
                 self.bar.update(key)
                 if kind == "drive":
                     self._drive_finished(key, res)
@@ -770,12 +796,34 @@ class _SessionRun:
         self.timings["reports_done"] = time.perf_counter() - self.t_start
 
     def _submit_drives(self) -> None:
-        while self.queue and sum(k == "drive" for k, _ in self.pending.values()) < self.ex.in_flight:
+        in_flight = sum(k == "drive" for k, _ in self.pending.values())
+        if self.retry:  # after a worker died: the drives it took along run one at a time, so that a
+            if not in_flight:  # drive that kills its worker again fails alone
+                did = self.retry.pop(0)
+                self.pending[self.ex.submit(_analyse_task, self.session, did, self.options)] = ("drive", did)
+            return
+        while self.queue and in_flight < self.ex.in_flight:
             did = self.queue.pop(0)
             self.pending[self.ex.submit(_analyse_task, self.session, did, self.options)] = ("drive", did)
+            in_flight += 1
+
+    def _retry(self, kind: str, key: str, res: BaseException) -> None:
+        """A task whose worker died runs once more (a drive: with a ``worker_died`` warning)."""
+        why = f"({type(res).__name__}: killed from outside or by the system, e.g. out of memory)"
+        if kind == "report":
+            self._submit_report(key, *self.report_args[key])
+            return
+        self.retry.append(key)
+        msg = f"the worker process analysing the drive died {why}; the drive was analysed again"
+        self.run_findings.append(Finding("warning", "worker_died", msg, drive=key))
 
     def _drive_finished(self, did: str, res: Any) -> None:
-        if isinstance(res, BaseException):
+        if self.ex.worker_died(res):
+            self.failed[did] = (
+                "the worker process analysing the drive died twice (killed from outside or by the system, "
+                "e.g. out of memory: try fewer --jobs or more memory); it was retried once"
+            )
+        elif isinstance(res, BaseException):
             self.failed[did] = f"{type(res).__name__}: {res}"
         else:
             changed = _changed_inputs(self.plan.files_of[did], self.inputs)
@@ -795,7 +843,9 @@ class _SessionRun:
     def _report_finished(self, key: str, res: Any) -> None:
         if isinstance(res, OutputWriteError):
             raise res  # a report could not be written: the set stays incomplete (exit 3)
-        if isinstance(res, BaseException):
+        if self.ex.worker_died(res):
+            self.report_errors.append(f"report {key}: its worker process died twice (retried once)")
+        elif isinstance(res, BaseException):
             self.report_errors.append(f"report {key}: {type(res).__name__}: {res}")
         else:
             self.made += [Path(p) for p in res]
@@ -826,10 +876,7 @@ class _SessionRun:
             self.tables.misc,
             self.tables.exposures,
         )
-        self.pending[self.ex.submit(_report_task, "participant", str(self.out), pid, outputs)] = (
-            "report",
-            pid,
-        )
+        self._submit_report(pid, "participant", str(self.out), pid, outputs)
 
     # ---- after the last drive
 
@@ -867,7 +914,7 @@ class _SessionRun:
         ok = [self.results[d] for d in self.drive_ids if d not in self.failed]
         metrics = _concat([r.metrics for r in ok], ["condition", "drive", "run", "role"])
         drives = _concat([r.drives for r in ok], ["condition", "drive", "role"])
-        rows.extend(_findings_rows(self.plan.rejected))
+        rows.extend(_findings_rows([*self.plan.rejected, *self.run_findings]))
         exposures = _exposures(self.session, {r.drive: r for r in ok}, self.options)
         rows.extend(_findings_rows(exposures.findings))
         misc = _misc_outputs(self.session, ok, self.cache, _run_key(self.plan.keys, self.failed))
@@ -939,7 +986,11 @@ class _SessionRun:
             misc_fits=t.misc.fits,
             exposures=t.exposures.table,
         )
-        self.pending[self.ex.submit(_report_task, "group", str(self.out), None, group)] = ("report", "group")
+        self._submit_report("group", "group", str(self.out), None, group)
+
+    def _submit_report(self, key: str, *args: Any) -> None:
+        self.report_args[key] = args
+        self.pending[self.ex.submit(_report_task, *args)] = ("report", key)
 
     # ---- the end
 

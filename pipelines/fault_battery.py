@@ -688,6 +688,83 @@ def signal_run(work: Work, sig: int) -> Result:
                 os.kill(p, signal.SIGKILL)
 
 
+def workers_of(pid: int) -> set[int]:
+    """The worker processes of a run: the grandchildren of its main process (forked by the fork
+    server, its child; the resource tracker has no children)."""
+    kids = children_map()
+    return {w for c in kids.get(pid, []) for w in kids.get(c, [])}
+
+
+def kill_workers_run(work: Work, times: int) -> Result:
+    """``msdata run --jobs 2 --no-reports --force`` whose worker processes are SIGKILLed (as the
+    out-of-memory killer would) once they compute, ``times`` times (each time the new ones)."""
+    env = {**os.environ, "CI": "true"}
+    cmd = msdata_cmd(
+        "run", str(work.session), "--out", str(work.out), "--jobs", "2", "--no-reports", "--force"
+    )
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, env=env)
+    killed: set[int] = set()
+
+    def fresh() -> set[int]:
+        return workers_of(proc.pid) - killed
+
+    try:
+        for _ in range(times):
+            if not wait_for(lambda: bool(fresh()) or proc.poll() is not None, 180, 0.01):
+                raise RuntimeError("no worker process appeared")
+            if proc.poll() is not None:
+                raise RuntimeError("the run ended before its workers could be killed")
+            new = fresh()
+            for w in new:
+                with contextlib.suppress(ProcessLookupError):
+                    os.kill(w, signal.SIGKILL)
+            killed.update(new)
+        output, _ = proc.communicate(timeout=300)
+        return Result(proc.returncode, output)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.communicate()
+
+
+def _retried(work: Work, _res: Result) -> list[str]:
+    f = findings_of(work.out)
+    problems = [] if (f["code"] == "worker_died").any() else ["no worker_died finding"]
+    head = metrics_of(work.out)["rms_head_roll_deg"]
+    return problems + ([] if np.isfinite(head).all() else ["the retried drive has no head-roll RMS"])
+
+
+@case(
+    "signal_worker_killed",
+    "the worker analysing the drive SIGKILLed once (the out-of-memory killer): retried",
+    0,
+    handled=True,
+    outputs_unchanged=False,
+    check=_retried,
+)
+def _worker_killed(work: Work) -> Prepared:
+    return lambda: kill_workers_run(work, 1)
+
+
+def _failed_clearly(work: Work, _res: Result) -> list[str]:
+    f = findings_of(work.out)
+    bad = f[(f["code"] == "drive_failed") & f["message"].str.contains("died twice", regex=False)]
+    return [] if len(bad) == 1 else ["no drive_failed finding saying the worker died twice"]
+
+
+@case(
+    "signal_worker_killed_twice",
+    "the worker analysing the drive SIGKILLed, and again on the retry: a failed drive, exit 1",
+    1,
+    ("died twice", "P01-mild"),
+    handled=True,
+    outputs_unchanged=False,
+    check=_failed_clearly,
+)
+def _worker_killed_twice(work: Work) -> Prepared:
+    return lambda: kill_workers_run(work, 2)
+
+
 def _died_with_run(work: Work, _res: Result) -> list[str]:
     problems = []
     if work.notes.get("left"):

@@ -71,18 +71,37 @@ def _inside(path: Path, folder: Path) -> bool:
     return path == folder or path.is_relative_to(folder)
 
 
-def check_out_dir(out: Path, *, session_root: Path, inputs: Iterable[Path], force: bool = False) -> None:
+def check_out_dir(
+    out: Path,
+    *,
+    session_root: Path,
+    inputs: Iterable[Path],
+    force: bool = False,
+    input_folders: Iterable[Path] = (),
+) -> None:
     """Refuse an output folder msdata must not write into (before anything is written).
 
     Raises
     ------
     ParameterError
-        ``out`` is a file; or (unless ``force``) it is the session folder, holds input files, or is a
-        non-empty folder that is not an msdata output.
+        ``out`` is a file or lies inside a recording that is a folder (a ROS 2 bag: its files are
+        inputs); or (unless ``force``) it is the session folder, holds input files, or is a non-empty
+        folder that is not an msdata output.
     """
     target = out.expanduser().resolve()
     if target.exists() and not target.is_dir():
         raise ParameterError(describe("--out is not a folder", file=out, expected="a folder", found="a file"))
+    inside = [f for f in input_folders if _inside(target, Path(f).resolve())]
+    if inside:
+        raise ParameterError(
+            describe(
+                "--out lies inside a recording folder",
+                file=out,
+                expected="a folder outside the session's recordings",
+                found=f"inside the ROS 2 bag {inside[0]}, whose files msdata reads",
+                fix="choose an --out outside it (--force does not allow this)",
+            )
+        )
     if force:
         return
     fix = "choose a new or empty folder (or pass --force to write there anyway)"
@@ -243,7 +262,7 @@ class OutputLock:
 
     def _holder(self) -> LockHolder | None:
         try:
-            return LockHolder.from_text(self.path.read_text(encoding="utf-8"))
+            return LockHolder.from_text(self.path.read_text(encoding="utf-8", errors="replace"))
         except OSError:
             return None
 
@@ -277,7 +296,7 @@ class OutputLock:
             time.sleep(self.poll_s)
         self._fd = fd
         try:
-            with os.fdopen(os.dup(fd), "r+", encoding="utf-8") as fh:
+            with os.fdopen(os.dup(fd), "r+", encoding="utf-8", errors="replace") as fh:
                 previous = fh.read()
                 fh.seek(0)
                 fh.truncate()

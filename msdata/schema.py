@@ -836,6 +836,12 @@ class OutputLayout:
         """The PDF reports folder."""
         return self.root / "reports"
 
+    @property
+    def folders(self) -> tuple[Path, ...]:
+        """The folders msdata writes into (created when missing)."""
+        signals = self.root / "signals"
+        return (self.cache, self.reports, signals, signals / "exposures")
+
     def report(self, participant: str | None) -> Path:
         """``reports/<participant>.pdf``, or ``reports/group.pdf`` for ``None``."""
         return self.reports / f"{participant or 'group'}.pdf"

@@ -516,6 +516,18 @@ class Session:
                 files.add(d.ratings.path)
         return [self.path, *sorted(files)]
 
+    def input_folders(self) -> list[Path]:
+        """The recordings that are folders (ROS 2 bags), sorted: msdata never writes inside one."""
+        return sorted(
+            {
+                src.path
+                for d in self.drives.values()
+                for st in d.streams()
+                for src in (st.first_source(), *st.sources)
+                if src.path.is_dir()
+            }
+        )
+
     @property
     def has_ratings(self) -> bool:
         """True when any drive carries a ratings table."""

@@ -1373,6 +1373,30 @@ def _report_damaged(work: Work) -> Prepared:
     return ["report", str(work.out)]
 
 
+@case(
+    "lock_garbage",
+    "OUT/.msdata-lock holds 300 bytes of binary garbage (no run holds it)",
+    0,
+    handled=True,
+    outputs_unchanged=False,
+)
+def _lock_garbage(work: Work) -> Prepared:
+    (work.out / ".msdata-lock").write_bytes(bytes(range(256)) + b"\xff\xfe" * 22)
+    return work.run()
+
+
+@case(
+    "out_cache_is_a_file",
+    "OUT/.cache replaced by a file",
+    2,
+    (".cache", "a file where msdata writes a folder"),
+)
+def _cache_file(work: Work) -> Prepared:
+    shutil.rmtree(work.out / ".cache")
+    (work.out / ".cache").write_text("not a folder", encoding="utf-8")
+    return work.run()
+
+
 # ====================================================================== running the battery
 @dataclass
 class Report:

@@ -159,6 +159,45 @@ def test_out_dir_rules(tmp_path: Path) -> None:
     (foreign / MARKER).write_text("{}")
     check_out_dir(foreign, **kw)  # type: ignore[arg-type]
     check_out_dir(tmp_path / "new", **kw)  # type: ignore[arg-type]
+    bag = session / "raw" / "bag"  # a ROS 2 bag folder: every file in it is an input (was a KeyError)
+    for force in (False, True):
+        with pytest.raises(ParameterError, match=r"--out lies inside a recording folder.*ROS 2 bag"):
+            check_out_dir(bag / "out", input_folders=[bag], force=force, **kw)  # type: ignore[arg-type]
+    check_out_dir(tmp_path / "new", input_folders=[bag], **kw)  # type: ignore[arg-type]
+
+
+def test_the_session_names_its_bag_folders(tmp_path: Path) -> None:
+    from msdata.session import parse_manifest
+
+    bag = tmp_path / "raw" / "bag"
+    bag.mkdir(parents=True)
+    (bag / "metadata.yaml").write_text("rosbag2_bagfile_information: {}\n")
+    csv = tmp_path / "raw" / "head.csv"
+    csv.write_text("t,yaw,pitch,roll\n0,0,0,0\n")
+    manifest = {
+        "session": {"name": "s"},
+        "sensors": [
+            {"id": "veh", "kind": "vehicle_imu", "format": "rosbag"},
+            {
+                "id": "ic3",
+                "kind": "head_orientation",
+                "format": "columns",
+                "options": {"preset": "intersense"},
+            },
+        ],
+        "participants": [{"id": "P1"}],
+        "drives": [
+            {
+                "id": "d1",
+                "condition": "mild",
+                "runs": [1],
+                "driver": "P1",
+                "vehicle_imu": {"sensor": "veh", "file": str(bag)},
+                "head_orientation": {"driver": {"sensor": "ic3", "file": str(csv)}},
+            }
+        ],
+    }
+    assert parse_manifest(manifest, tmp_path).input_folders() == [bag]
 
 
 def test_impossible_values_are_masked_with_a_finding() -> None:

@@ -112,7 +112,8 @@ def _describe_content(path: Path, head: bytes) -> str:
     if text is None:
         return undecodable_text(head) or f"binary data starting with {head[:16].hex(' ')}"
     first = next((ln for ln in text.splitlines() if ln.strip()), "")
-    return f"a text file whose first line is {first[:120]!r}"
+    shown = first if len(first) <= 40 else first[:40] + "…"  # enough to tell the format, no more content
+    return f"a text file whose first line is {shown!r}"
 
 
 def _candidates_help() -> str:

@@ -41,7 +41,7 @@ def test_limits_follow_the_kind() -> None:
     assert PLAUSIBLE_LIMITS["vehicle_imu"][1] < 10.0 < PLAUSIBLE_LIMITS["head_orientation"][1]
 
 
-@pytest.mark.parametrize(("seconds", "frozen"), [(150.0, True), (1.5, False)])
+@pytest.mark.parametrize(("seconds", "frozen"), [(150.0, True), (12.0, True), (5.0, False)])
 def test_a_frozen_head_sensor_is_masked(seconds: float, frozen: bool) -> None:
     t, _, _, quat = _imu(n=20000)
     k = round(seconds * FS)

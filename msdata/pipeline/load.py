@@ -51,10 +51,12 @@ ride: 80 m/s² ≈ 8 g (braking, cornering and the worst pothole stay within 2�
 the stream's own limit, ``msdata.stream.MAX_ACC_M_S2``, is a sensor's 100 g); 6 rad/s ≈ 340 °/s for
 the car, 30 rad/s ≈ 1700 °/s for a head (fast head turns reach 10 rad/s). Masked with a finding."""
 
-FROZEN_S = 2.0
+FROZEN_S = 10.0
 """A head sensor whose every recorded value repeats unchanged for this long (s) is frozen: a living
 head is never that still (breathing, pulse, tremor) and a real sensor always carries noise. Those
-samples are masked with a ``sensor_frozen`` finding."""
+samples are masked with a ``sensor_frozen`` finding. Ten seconds, twice a usual still period, so that
+a noise-free (simulated) or coarsely quantised orientation holding still through a stop is not taken
+for a frozen logger."""
 
 FROZEN_KINDS = frozenset({"head_orientation", "head_acc"})
 """The sensor kinds checked for frozen stretches. Not the vehicle: a parked car's CAN-derived or

@@ -1268,8 +1268,9 @@ def _frozen_masked(work: Work, _res: Result) -> list[str]:
 
 @case(
     "values_head_frozen",
-    "the driver's head sensor repeats one row for 40 % of the drive (a frozen logger)",
-    0,
+    "the driver's head sensor repeats one row for 80 % of the drive (a frozen logger): masked, so the "
+    "driver's run has too little head data (critical)",
+    1,
     handled=True,
     outputs_unchanged=False,
     check=_frozen_masked,
@@ -1277,7 +1278,7 @@ def _frozen_masked(work: Work, _res: Result) -> list[str]:
 def _head_frozen(work: Work) -> Prepared:
     def fn(lines: list[str]) -> list[str]:
         n = len(lines) - 1
-        a, b = 1 + n // 4, 1 + (n * 13) // 20
+        a, b = 1 + n // 10, 1 + (n * 9) // 10
         stamp = lines[a].split(",")
         for i in range(a + 1, b):
             cells = lines[i].split(",")

@@ -17,7 +17,7 @@ Units are SI inside (m/s², rad/s, s); degrees only at the edges. Frames: x forw
 from __future__ import annotations
 
 from importlib import import_module
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from msdata.errors import (
     DataQualityError,
@@ -28,7 +28,10 @@ from msdata.errors import (
     ParameterError,
     UnknownFormatError,
 )
-from msdata.stream import Stream, build_stream
+
+if TYPE_CHECKING:
+    from msdata.io import load, load_stream
+    from msdata.stream import Stream, build_stream
 
 __version__ = "0.1.0"
 
@@ -47,8 +50,11 @@ __all__ = [
     "load_stream",
 ]
 
-# Heavy functions are imported on first use so that ``import msdata`` stays fast.
+# Everything that needs NumPy is imported on first use, so that ``import msdata`` (and so
+# ``msdata --version`` and ``msdata --help``) stays fast.
 _LAZY = {
+    "Stream": ("msdata.stream", "Stream"),
+    "build_stream": ("msdata.stream", "build_stream"),
     "load": ("msdata.io", "load"),
     "load_stream": ("msdata.io", "load_stream"),
 }

@@ -20,3 +20,28 @@ def test_the_sample_session_is_found() -> None:
     path = sample_session_path()
     assert (path / "session.toml").is_file()
     assert (path / "raw").is_dir()
+
+
+def test_import_msdata_and_version_need_no_numpy() -> None:
+    """``import msdata`` (and so ``msdata --version``) imports no NumPy; the names it exports load
+    on first use."""
+    import subprocess
+    import sys
+
+    code = (
+        "import sys, msdata\n"
+        "assert 'numpy' not in sys.modules, 'numpy imported'\n"
+        "assert msdata.Stream.__name__ == 'Stream' and callable(msdata.build_stream)\n"
+        "from msdata import Stream, build_stream, load\n"
+        "print(msdata.__version__)\n"
+    )
+    res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=False)
+    assert res.returncode == 0, res.stderr
+    res = subprocess.run(
+        [sys.executable, "-X", "importtime", "-m", "msdata", "--version"],
+        capture_output=True,
+        text=True,
+        check=False,
+    )
+    assert res.returncode == 0 and res.stdout.strip()
+    assert "numpy" not in {line.split("|")[-1].strip() for line in res.stderr.splitlines()}

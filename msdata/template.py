@@ -299,7 +299,7 @@ def _drive_block(
         _c(f'condition = "{cond}"', "CONFIRM: from the folder name" if sure else "FILL IN: the condition"),
         _c(
             f"runs = {list(range(1, runs + 1))}",
-            f"CONFIRM: {runs} runs detected (msdata plot shows them)"
+            f"CONFIRM: {runs} run{'' if runs == 1 else 's'} detected (msdata plot shows them)"
             if n_runs
             else "FILL IN: the run numbers this recording holds",
         ),

@@ -144,3 +144,11 @@ def test_init_refuses_to_overwrite_and_needs_recordings(recordings: Path, tmp_pa
 def test_run_on_a_recording_says_what_to_do() -> None:
     code, text = invoke("run", str(SAMPLE / "raw" / "P01-mild" / "mtig.txt"))
     assert code == 2 and "not a session" in text and "msdata init" in text and "TOML" not in text
+
+
+def test_the_proposed_manifest_counts_runs_in_words(recordings: Path) -> None:
+    from msdata.template import propose_manifest
+
+    text = propose_manifest(recordings, runs={"P01-mild": 1, "P02-mild": 3})
+    assert "CONFIRM: 1 run detected" in text and "CONFIRM: 3 runs detected" in text
+    assert "1 runs" not in text

@@ -152,3 +152,23 @@ def test_the_proposed_manifest_counts_runs_in_words(recordings: Path) -> None:
     text = propose_manifest(recordings, runs={"P01-mild": 1, "P02-mild": 3})
     assert "CONFIRM: 1 run detected" in text and "CONFIRM: 3 runs detected" in text
     assert "1 runs" not in text
+
+
+def test_run_from_inside_a_session_analyses_that_session(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """``msdata run`` in a sub-folder of a session analysed the bundled sample and wrote ``msdata-out/``
+    into the recordings folder; it takes the nearest parent's session.toml and writes beside it."""
+    from sessions import make_session
+
+    root = make_session(tmp_path / "study", ["P01-mild"])
+    inside = root / "raw" / "P01-mild"
+    before = sorted(p.name for p in inside.iterdir())
+    monkeypatch.chdir(inside)
+    code, text = invoke("run", "--no-reports", "-q")
+    assert code == 0, text
+    first = text.splitlines()[0]
+    assert "../../session.toml" in first and str(root / "session.toml") in first
+    assert sorted(p.name for p in inside.iterdir()) == before  # nothing written among the recordings
+    name = tomllib.loads((root / "session.toml").read_text(encoding="utf-8"))["session"]["name"]
+    assert (root / "msdata-out" / name / "metrics.csv").is_file()

@@ -98,18 +98,27 @@ def _signals_interrupt() -> Iterator[None]:
 
 
 def _session_source(session: Path | None) -> tuple[Path, str | None]:
-    """The session to analyse and, when none was given, the sentence saying which one is used."""
+    """The session to analyse and, when none was given, the sentence saying which one is used: the
+    current folder's, else the nearest parent folder's (run from inside a session, like git), else the
+    bundled sample."""
     from msdata.runner import sample_session_path
 
     if session is not None:
         return session, None
-    here = Path.cwd() / "session.toml"
-    if here.is_file():
-        return Path.cwd(), f"msdata run: no SESSION given: analysing ./session.toml ({here})"
+    here = Path.cwd()
+    if (here / "session.toml").is_file():
+        return here, f"msdata run: no SESSION given: analysing ./session.toml ({here / 'session.toml'})"
+    for up, folder in enumerate(here.parents, start=1):
+        if (folder / "session.toml").is_file():
+            rel = "/".join([".."] * up) + "/session.toml"
+            return folder, (
+                f"msdata run: no SESSION given and no ./session.toml here: analysing the session of a parent "
+                f"folder, {rel} ({folder / 'session.toml'}); its outputs go to {folder / 'msdata-out'}"
+            )
     sample = sample_session_path()
     return sample, (
-        "msdata run: no SESSION given and no ./session.toml here: analysing the bundled sample session "
-        f"({sample})"
+        "msdata run: no SESSION given and no session.toml here or in a parent folder: analysing the bundled "
+        f"sample session ({sample})"
     )
 
 
@@ -119,7 +128,7 @@ def run_cmd(
         Path | None,
         typer.Argument(
             help="Session folder (or its session.toml). Default: ./session.toml when there is one, "
-            "else the bundled sample session."
+            "else the nearest parent folder's session.toml, else the bundled sample session."
         ),
     ] = None,
     out: Annotated[
@@ -196,6 +205,8 @@ def run_cmd(
 
         sess = load_session(src)
         out_dir = out if out is not None else default_out_dir(sess.name)
+        if out is None and session is None and Path(src).resolve() in Path.cwd().resolve().parents:
+            out_dir = Path(src) / "msdata-out" / sess.name  # beside its session.toml, not in a sub-folder
         config = RunConfig(
             session=Path(src),
             out_dir=out_dir,

@@ -168,3 +168,41 @@ def test_cli_bad_options(cli):
     res = runner.invoke(app, ["simulate", "slalom", "--params", "nonexistent", "--slalom-s", "60"])
     assert res.exit_code == 2
     assert "nonexistent" in res.output
+
+
+# ------------------------------------------------------------------------------------------ MISC sets
+def test_the_study_runs_a_misc_set_and_says_it_is_misc() -> None:
+    """``params="inoue2025_misc"`` was refused (keep='msi' names the wrong output); its tables carry the
+    MISC columns, equal to the model run directly on the same head inputs."""
+    from msdata.simulate import MISC_OUTPUT, simulate_head_condition, simulate_study_vehicle
+    from msdata.svc import simulate as svc_simulate
+
+    short = {"slalom_s": 60.0, "stop_s": 30.0}
+    res = simulate_fig5(params="inoue2025_misc", conditions=("vertical",), output_step_s=None, **short)
+    assert res.output == MISC_OUTPUT
+    assert {"misc", "t_s"} <= set(res.time_course.columns) and "msi_pct" not in res.time_course.columns
+    motion = simulate_study_vehicle(**{"slalom_s": 60.0})
+    head = simulate_head_condition(motion, "vertical")
+    n_stop = round(30.0 / (motion.t[1] - motion.t[0]))
+    omega = np.vstack([head.omega, np.zeros((n_stop, 3))])
+    f = np.vstack([head.f, np.tile([0.0, 0.0, 9.81], (n_stop, 1))])  # the study rests at its g, 9.81
+    t = np.arange(len(f)) * (motion.t[1] - motion.t[0])
+    direct = svc_simulate(t, omega, f, params="inoue2025_misc", g0="upright").misc
+    np.testing.assert_allclose(res.time_course["misc"], direct, rtol=1e-12, atol=0)
+    row = res.summary.iloc[0]
+    assert row["misc_peak"] == pytest.approx(float(direct.max()), rel=1e-12)
+    assert row["misc_end"] == pytest.approx(float(direct[-1]), rel=1e-12)
+    sweep = simulate_fig6([-10.0, 0.0, 10.0], params="inoue2025_misc", **short)
+    assert "misc_peak" in sweep.columns and find_min_amplitude(sweep)[0] in (-10.0, 0.0, 10.0)
+
+
+def test_cli_simulates_a_misc_set(cli, tmp_path):
+    runner, app = cli
+    args = ["simulate", "slalom", "--params", "inoue2025_misc", "--slalom-s", "60", "--stop-s", "30"]
+    res = runner.invoke(app, [*args, "--json", "--out", str(tmp_path)])
+    assert res.exit_code == 0, res.output
+    data = json.loads(res.stdout)
+    assert all(v["peak_misc"] > 0 and "peak_msi" not in v for v in data.values())
+    assert (tmp_path / "fig5_slalom_misc.png").is_file()
+    text = runner.invoke(app, args).stdout
+    assert "peak MISC 0–10" in text and "MSI" not in text

@@ -111,12 +111,13 @@ def slalom_cmd(
     except OSError as err:
         _fail(f"{err.filename or ''}: {err.strerror or err}")
         return
+    o, q = res.output, res.output.quantity
     summary = {
         str(r["condition"]): {
-            "peak_msi": float(r["msi_peak_pct"]),
+            f"peak_{q}": float(r[o.peak]),
             "peak_time_s": float(r["peak_time_s"]),
-            "msi_end_slalom": float(r["msi_end_slalom_pct"]),
-            "msi_end": float(r["msi_end_pct"]),
+            f"{q}_end_slalom": float(r[o.end_slalom]),
+            f"{q}_end": float(r[o.end]),
             "head_roll_amplitude_deg": float(r["head_roll_amplitude_deg"]),
         }
         for r in res.summary.to_dict("records")
@@ -124,10 +125,11 @@ def slalom_cmd(
     if as_json:
         typer.echo(json.dumps(summary, indent=2))
     else:
-        typer.echo(f"{'condition':<10} {'peak MSI %':>10} {'peak at s':>10} {'head roll amp deg':>18}")
+        head = f"peak {o.name} {o.unit}"
+        typer.echo(f"{'condition':<10} {head:>14} {'peak at s':>10} {'head roll amp deg':>18}")
         for cond, s in summary.items():
             typer.echo(
-                f"{cond:<10} {s['peak_msi']:>10.3f} {s['peak_time_s']:>10.1f} "
+                f"{cond:<10} {s[f'peak_{q}']:>14.3f} {s['peak_time_s']:>10.1f} "
                 f"{s['head_roll_amplitude_deg']:>18.2f}"
             )
     for p in paths.values():
@@ -159,7 +161,7 @@ def sweep_cmd(
     import numpy as np
 
     from msdata.errors import MsdataError
-    from msdata.simulate import find_min_amplitude, simulate_fig6, write_fig6
+    from msdata.simulate import find_min_amplitude, simulate_fig6, sweep_output, write_fig6
 
     if not step_deg > 0 or max_deg < min_deg:
         _fail(f"invalid amplitude range: expected --min-deg ≤ --max-deg and --step-deg > 0, found "
@@ -188,7 +190,8 @@ def sweep_cmd(
         _fail(f"{err.filename or ''}: {err.strerror or err}")
         return
     grid, refined = find_min_amplitude(sweep)
-    pairs = [[float(a), float(m)] for a, m in zip(sweep["amplitude_deg"], sweep["msi_peak_pct"], strict=True)]
+    o = sweep_output(sweep)
+    pairs = [[float(a), float(m)] for a, m in zip(sweep["amplitude_deg"], sweep[o.peak], strict=True)]
     if as_json:
         typer.echo(
             json.dumps(
@@ -202,9 +205,10 @@ def sweep_cmd(
             )
         )
     else:
-        typer.echo(f"{'amplitude deg':>13} {'peak MSI %':>10}")
+        head = f"peak {o.name} {o.unit}"
+        typer.echo(f"{'amplitude deg':>13} {head:>14}")
         for a, m in pairs:
-            typer.echo(f"{a:>13.1f} {m:>10.3f}")
+            typer.echo(f"{a:>13.1f} {m:>14.3f}")
         typer.echo(f"minimum at {grid:g} deg (parabolic refinement {refined:.1f} deg)")
     for p in paths.values():
         typer.echo(f"wrote {p}", err=True)

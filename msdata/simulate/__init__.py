@@ -47,11 +47,16 @@ from msdata.simulate.sample_session import (
 )
 from msdata.simulate.study import (
     DEFAULT_AMPLITUDES_DEG,
+    MISC_OUTPUT,
+    MSI_OUTPUT,
     Fig5Result,
+    StudyOutput,
     find_min_amplitude,
     simulate_fig5,
     simulate_fig6,
     simulate_study_vehicle,
+    study_output,
+    sweep_output,
 )
 from msdata.simulate.vehicle import (
     GRAVITY_M_S2,
@@ -71,6 +76,8 @@ __all__ = [
     "DEFAULT_AMPLITUDES_DEG",
     "GRAVITY_M_S2",
     "HEAD_CONDITIONS",
+    "MISC_OUTPUT",
+    "MSI_OUTPUT",
     "ROLES",
     "SAMPLE_SEED",
     "SEDAN",
@@ -80,6 +87,7 @@ __all__ = [
     "PreviewDriver",
     "SampleDesign",
     "SlalomTrack",
+    "StudyOutput",
     "TruthSignals",
     "VehicleMotion",
     "VehicleParams",
@@ -105,6 +113,8 @@ __all__ = [
     "slalom_amplitude_m",
     "slalom_frequency_hz",
     "smooth_noise",
+    "study_output",
+    "sweep_output",
     "truth_drive_metrics",
     "truth_run_metrics",
     "write_fig5",

@@ -12,7 +12,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from msdata.fileio import atomic_path, atomic_write_text
-from msdata.simulate.study import Fig5Result, find_min_amplitude
+from msdata.simulate.study import Fig5Result, find_min_amplitude, sweep_output
 
 if TYPE_CHECKING:
     import pandas as pd
@@ -52,13 +52,13 @@ def plot_fig5(result: Fig5Result, *, title: str | None = None) -> Figure:
     -------
     matplotlib.figure.Figure
     """
-    tc = result.time_course
+    tc, o = result.time_course, result.output
     fig = _figure()
     ax = fig.add_subplot()
     for cond, grp in tc.groupby("condition", sort=False):
         ax.plot(
             grp["t_s"] / 60.0,
-            grp["msi_pct"],
+            grp[o.series],
             color=_COLOURS.get(str(cond)),
             label=_LABELS.get(str(cond), str(cond)),
         )
@@ -70,7 +70,7 @@ def plot_fig5(result: Fig5Result, *, title: str | None = None) -> Figure:
             t_stop, ax.get_ylim()[1] * 0.98, " motion stops", va="top", ha="left", fontsize=8, color="0.3"
         )
     ax.set_xlabel("time [min]")
-    ax.set_ylabel("predicted MSI [%]")
+    ax.set_ylabel(f"predicted {o.axis_label}")
     ax.set_xlim(0, float(tc["t_s"].max()) / 60.0)
     ax.set_ylim(bottom=0)
     ax.grid(alpha=0.3)
@@ -80,7 +80,7 @@ def plot_fig5(result: Fig5Result, *, title: str | None = None) -> Figure:
         title="head roll φ_h (earth vertical, > 0 right side down)",
         title_fontsize=8,
     )
-    ax.set_title(title or "Fig. 5: simulated MSI, slalom then stopped (6-DOF SVC)", fontsize=10)
+    ax.set_title(title or f"Fig. 5: simulated {o.name}, slalom then stopped (6-DOF SVC)", fontsize=10)
     return fig
 
 
@@ -103,12 +103,12 @@ def plot_fig6(
     -------
     matplotlib.figure.Figure
     """
-    s = sweep.sort_values("amplitude_deg")
+    s, o = sweep.sort_values("amplitude_deg"), sweep_output(sweep)
     fig = _figure()
     ax = fig.add_subplot()
-    ax.plot(s["amplitude_deg"], s["msi_peak_pct"], "o-", color="k", ms=4, label="head-roll sweep")
+    ax.plot(s["amplitude_deg"], s[o.peak], "o-", color="k", ms=4, label="head-roll sweep")
     _grid, refined = find_min_amplitude(s)
-    ymin = float(s["msi_peak_pct"].min())
+    ymin = float(s[o.peak].min())
     ax.axvline(refined, color="0.5", ls=":", lw=1)
     ax.annotate(
         f"minimum ≈ {refined:.1f}°", (refined, ymin), xytext=(8, 20), textcoords="offset points", fontsize=8
@@ -125,13 +125,13 @@ def plot_fig6(
         for _, row in fig5_summary.iterrows():
             cond = str(row["condition"])
             a = float(row["head_roll_amplitude_deg"]) if cond == "gia" else amp_eq.get(cond, np.nan) * roll_v
-            ax.plot([a], [row["msi_peak_pct"]], "s", color=_COLOURS.get(cond), ms=7, label=f"{cond} (Fig. 5)")
+            ax.plot([a], [row[o.peak]], "s", color=_COLOURS.get(cond), ms=7, label=f"{cond} (Fig. 5)")
     ax.set_xlabel("head-roll amplitude [deg]  (> 0 centripetal: toward the curve centre)")
-    ax.set_ylabel("peak predicted MSI [%]")
+    ax.set_ylabel(f"peak predicted {o.axis_label}")
     ax.set_ylim(bottom=0)
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8)
-    ax.set_title(title or "Fig. 6: peak MSI against head-roll amplitude (6-DOF SVC)", fontsize=10)
+    ax.set_title(title or f"Fig. 6: peak {o.name} against head-roll amplitude (6-DOF SVC)", fontsize=10)
     return fig
 
 
@@ -143,11 +143,12 @@ def _save(fig: Figure, path: Path) -> Path:
 
 
 def write_fig5(
-    result: Fig5Result, out_dir: str | os.PathLike[str], *, stem: str = "fig5_slalom_msi"
+    result: Fig5Result, out_dir: str | os.PathLike[str], *, stem: str | None = None
 ) -> dict[str, Path]:
     """Write Fig. 5 as ``<stem>.png``, ``<stem>.pdf``, the time course ``<stem>.csv`` and the summary
-    ``<stem>_summary.csv`` (atomic writes). Returns the paths by kind (``png``, ``pdf``, ``csv``,
-    ``summary_csv``)."""
+    ``<stem>_summary.csv`` (atomic writes; default stem ``fig5_slalom_msi``, ``fig5_slalom_misc`` for a
+    MISC set). Returns the paths by kind (``png``, ``pdf``, ``csv``, ``summary_csv``)."""
+    stem = stem or f"fig5_slalom_{result.output.quantity}"
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     fig = plot_fig5(result)

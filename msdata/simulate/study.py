@@ -43,11 +43,16 @@ if TYPE_CHECKING:
 
 __all__ = [
     "DEFAULT_AMPLITUDES_DEG",
+    "MISC_OUTPUT",
+    "MSI_OUTPUT",
     "Fig5Result",
+    "StudyOutput",
     "find_min_amplitude",
     "simulate_fig5",
     "simulate_fig6",
     "simulate_study_vehicle",
+    "study_output",
+    "sweep_output",
 ]
 
 FloatArray = NDArray[np.float64]
@@ -59,6 +64,37 @@ PAPER_SPEED_M_S = 30 / 3.6
 PAPER_GAP_M = 15.0
 PAPER_SLALOM_S = 1800.0
 PAPER_STOP_S = 1200.0
+
+
+class StudyOutput(NamedTuple):
+    """What the study's model output is, and the names of its columns (their one owner): the MSI in %
+    (MSI sets, the paper's quantity) or the MISC rating on the 0–10 misery scale (MISC sets)."""
+
+    quantity: Literal["msi", "misc"]
+    series: str
+    peak: str
+    end_slalom: str
+    end: str
+    name: str
+    unit: str
+
+    @property
+    def axis_label(self) -> str:
+        """``"MSI [%]"`` / ``"MISC [0–10]"``."""
+        return f"{self.name} [{self.unit}]"
+
+
+MSI_OUTPUT = StudyOutput("msi", "msi_pct", "msi_peak_pct", "msi_end_slalom_pct", "msi_end_pct", "MSI", "%")
+"""Columns of an MSI set's study tables (MSI in %)."""
+MISC_OUTPUT = StudyOutput("misc", "misc", "misc_peak", "misc_end_slalom", "misc_end", "MISC", "0–10")
+"""Columns of a MISC set's study tables (the MISC rating, 0 = no symptoms … 10 = vomiting)."""
+
+
+def study_output(params: str | object) -> StudyOutput:
+    """The output of parameter set ``params`` (a name, a set or a mapping: :func:`msdata.svc.get_params`)."""
+    from msdata.svc import get_params
+
+    return MISC_OUTPUT if get_params(params).quantity == "misc" else MSI_OUTPUT  # type: ignore[arg-type]
 
 
 class Fig5Result(NamedTuple):
@@ -74,10 +110,14 @@ class Fig5Result(NamedTuple):
         (MSI when the motion stops), ``msi_end_pct``, ``head_roll_amplitude_deg`` (largest |φ_h| from the
         earth vertical over the steady slalom), ``rms_lat_acc_m_s2`` (vehicle a_y at the sensor, vehicle
         axes, steady slalom). Computed from the full model output, not from the thinned time course.
+        For a MISC set the output columns are :data:`MISC_OUTPUT`'s (``misc``, ``misc_peak``, ...).
+    output
+        Which output the tables hold (:class:`StudyOutput`).
     """
 
     time_course: pd.DataFrame
     summary: pd.DataFrame
+    output: StudyOutput = MSI_OUTPUT
 
 
 @functools.lru_cache(maxsize=2)
@@ -162,8 +202,11 @@ def _run_svc(
     n_jobs: int,
     batch_size: int = 8,
 ) -> tuple[FloatArray, FloatArray]:
-    """Append the stopped period (rest inputs) and run the SVC model; returns (t, msi (b, n))."""
+    """Append the stopped period (rest inputs) and run the SVC model; returns (t, output (b, n)): the
+    MSI (%) of an MSI set, the MISC rating of a MISC set (:func:`study_output`)."""
     from msdata.svc import simulate as svc_simulate
+
+    keep = study_output(params).quantity
 
     _check_stop(stop_s)
     dt = float(motion.t[1] - motion.t[0])
@@ -180,8 +223,8 @@ def _run_svc(
         for i, h in enumerate(chunk):
             omega[i, :n_move] = h.omega
             f[i, :n_move] = h.f
-        res = svc_simulate(t, omega, f, params=params, method=method, g0="upright", n_jobs=n_jobs, keep="msi")  # type: ignore[arg-type]
-        out[start : start + len(chunk)] = res.msi
+        res = svc_simulate(t, omega, f, params=params, method=method, g0="upright", n_jobs=n_jobs, keep=keep)  # type: ignore[arg-type]
+        out[start : start + len(chunk)] = res.output
     return t, out
 
 
@@ -241,6 +284,7 @@ def simulate_fig5(
     )
     heads = [simulate_head_condition(motion, c, omega_convention=omega_convention) for c in conditions]
     t, msi = _run_svc(motion, heads, stop_s=stop_s, params=params, method=method, n_jobs=n_jobs)
+    o = study_output(params)
     stride = _stride(t, output_step_s)
     idx = np.arange(0, t.size, stride)
     n_move = motion.n_samples
@@ -254,7 +298,7 @@ def simulate_fig5(
                 {
                     "condition": c,
                     "t_s": t[idx],
-                    "msi_pct": m[idx],
+                    o.series: m[idx],
                     "phase": np.where(idx < n_move, "slalom", "stopped"),
                 }
             )
@@ -263,15 +307,15 @@ def simulate_fig5(
         summary.append(
             {
                 "condition": c,
-                "msi_peak_pct": float(m[k]),
+                o.peak: float(m[k]),
                 "peak_time_s": float(t[k]),
-                "msi_end_slalom_pct": float(m[n_move - 1]),
-                "msi_end_pct": float(m[-1]),
+                o.end_slalom: float(m[n_move - 1]),
+                o.end: float(m[-1]),
                 "head_roll_amplitude_deg": float(np.degrees(np.max(np.abs(h.roll_rad[steady])))),
                 RMS_LAT_ACC_M_S2: rms_ay,
             }
         )
-    return Fig5Result(pd.concat(rows, ignore_index=True), pd.DataFrame(summary))
+    return Fig5Result(pd.concat(rows, ignore_index=True), pd.DataFrame(summary), o)
 
 
 def simulate_fig6(
@@ -306,7 +350,8 @@ def simulate_fig6(
     pandas.DataFrame
         One row per amplitude: ``amplitude_deg``, ``msi_peak_pct``, ``peak_time_s``,
         ``msi_end_slalom_pct``, ``gia_amplitude_deg`` (the amplitude of the GIA condition over the steady
-        slalom, same on every row), ``params``.
+        slalom, same on every row), ``params``; for a MISC set ``misc_peak`` and ``misc_end_slalom``
+        (:data:`MISC_OUTPUT`) instead of the MSI columns.
     """
     import pandas as pd
 
@@ -333,20 +378,27 @@ def simulate_fig6(
     t, msi = _run_svc(motion, heads, stop_s=stop_s, params=params, method=method, n_jobs=n_jobs)
     k = np.argmax(msi, axis=1)
     gia_deg = gia_amplitude_deg(motion)
+    o = study_output(params)
     return pd.DataFrame(
         {
             "amplitude_deg": amps,
-            "msi_peak_pct": msi[np.arange(amps.size), k],
+            o.peak: msi[np.arange(amps.size), k],
             "peak_time_s": t[k],
-            "msi_end_slalom_pct": msi[:, motion.n_samples - 1],
+            o.end_slalom: msi[:, motion.n_samples - 1],
             "gia_amplitude_deg": gia_deg,
             "params": params if isinstance(params, str) else getattr(params, "name", "custom"),
         }
     )
 
 
+def sweep_output(table: pd.DataFrame) -> StudyOutput:
+    """The output a :func:`simulate_fig6` (or Fig. 5 summary) table holds, by its columns."""
+    return MISC_OUTPUT if MISC_OUTPUT.peak in table.columns else MSI_OUTPUT
+
+
 def find_min_amplitude(sweep: pd.DataFrame) -> tuple[float, float]:
-    """Amplitude of the smallest peak MSI in a :func:`simulate_fig6` table, degrees.
+    """Amplitude of the smallest peak output (MSI, or MISC for a MISC set) in a :func:`simulate_fig6`
+    table, degrees.
 
     Returns
     -------
@@ -361,7 +413,7 @@ def find_min_amplitude(sweep: pd.DataFrame) -> tuple[float, float]:
     """
     s = sweep.sort_values("amplitude_deg")
     a = s["amplitude_deg"].to_numpy(dtype=np.float64)
-    y = s["msi_peak_pct"].to_numpy(dtype=np.float64)
+    y = s[sweep_output(sweep).peak].to_numpy(dtype=np.float64)
     i = int(np.argmin(y))
     if 0 < i < a.size - 1:
         coef = np.polyfit(a[i - 1 : i + 2], y[i - 1 : i + 2], 2)

@@ -306,3 +306,13 @@ def test_text_flow_avoids_a_near_empty_last_page(tmp_path: Path) -> None:
     assert render(5 * usable // 2) == 3  # half a page left: a third page, at the normal size
     sizes, texts = pages(tmp_path / f"flow{usable}.pdf")
     assert f"line {usable - 1}" in texts[0] and sizes == [A4_PT]
+
+
+def test_symbols_print_in_the_standard_fonts() -> None:
+    """The reports use the PDF standard fonts (WinAnsi): every symbol msdata's texts use is spelled
+    out rather than shown as '?'."""
+    from msdata.report._layout import latin
+
+    text = "x ≠ y, ≤ ≥ ≈ − → √ ∞ φ ω Δ δ τ μ σ θ ψ π α β γ λ ρ Ω ∫ ‖ m/s² ° ± × … –"
+    assert "?" not in latin(text)
+    assert latin("x ≠ y") == "x != y" and latin("m/s²") == "m/s²"

@@ -225,6 +225,8 @@ def test_participant_report_pages_and_text(full_run: tuple[Path, object]) -> Non
         assert "right side down" in text  # sign convention on the axes
         assert "Provenance" in text and "SHA-256" in text
         assert "predicted MSI" in text
+        assert "MSDVy[m/s^1.5]" in text and "RMS ay[m/s²]" in text  # units with their powers
+        assert "?" not in text  # no character the report's fonts cannot print
         mine = metrics[(metrics.participant == pid) & (metrics.role == "driver")]
         # the metrics table shows this participant's RMS head roll values
         for v in mine["rms_head_roll_deg"].head(3):
@@ -243,6 +245,7 @@ def test_group_report_has_the_paper_figures_and_statistics(full_run: tuple[Path,
     for t in stats["text"]:
         assert t in flat
     assert "Data-quality findings" in text
+    assert "?" not in text  # every symbol the texts use prints in the PDF standard fonts (≠ was "?")
     assert n >= 5  # text, then Figs. 10-12 and the parameter sets, two figures a page
     assert meta["/Title"].startswith("msdata group report")
 

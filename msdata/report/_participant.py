@@ -77,9 +77,9 @@ def _motion_cols() -> list[Column]:
         (RMS_HEAD_ROLL_DEMEANED_DEG, "RMS-mean[deg]", 2),
         (CORR_LAT_ACC_HEAD_ROLL, "r(ay,roll)", 3),
         (XCORR_LAG_S, "lag[s]", 2),
-        (RMS_LAT_ACC_M_S2, "RMS ay[m/s2]", 2),
+        (RMS_LAT_ACC_M_S2, "RMS ay[m/s²]", 2),
         (LAT_FREQ_HZ, "f_lat[Hz]", 3),
-        (MSDV_Y_M_S1_5, "MSDVy[m/s1.5]", 2),
+        (MSDV_Y_M_S1_5, "MSDVy[m/s^1.5]", 2),
     ]
 
 

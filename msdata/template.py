@@ -197,6 +197,20 @@ def _assign(recs: Iterable[Recording]) -> list[_Drive]:
     return [drives[k] for k in sorted(drives)]
 
 
+def _s(value: object) -> str:
+    """``value`` as a TOML basic string, quotes, backslashes and control characters escaped (JSON's
+    string escapes are a subset of TOML's).
+
+    >>> import tomllib
+    >>> name = 'raw/a "b" c.csv'
+    >>> tomllib.loads("file = " + _s(name))["file"] == name
+    True
+    """
+    import json
+
+    return json.dumps(str(value), ensure_ascii=False)
+
+
 def _c(code: str, comment: str) -> str:
     """A manifest line with its comment in one column."""
     return f"{code:<34} # {comment}"
@@ -207,9 +221,9 @@ def _sensor_block(rec: Recording, sid: str, same_file_as_vehicle: bool) -> list[
         f"# {rec.file}{' [' + rec.stream + ']' if rec.stream else ''}: {', '.join(rec.quantities)}, "
         f"{rec.rate_hz:.4g} Hz measured, reference {rec.reference_frame}, axes {rec.sensor_axes}",
         "[[sensors]]",
-        f'id = "{sid}"',
-        _c(f'kind = "{rec.kind}"', "CONFIRM: what this sensor is"),
-        _c(f'format = "{rec.format}"', "sniffed from the content"),
+        f"id = {_s(sid)}",
+        _c(f"kind = {_s(rec.kind)}", "CONFIRM: what this sensor is"),
+        _c(f"format = {_s(rec.format)}", "sniffed from the content"),
     ]
     if rec.reference_frame == "unknown" and "orientation" in rec.quantities:
         lines.append(_c('reference_frame = "ENU"', "CONFIRM: the reader does not say (ENU, NED, ...)"))
@@ -224,7 +238,7 @@ def _sensor_block(rec: Recording, sid: str, same_file_as_vehicle: bool) -> list[
         signal = "yaw_rate" if rec.kind == "head_orientation" else "acc"
         lines.append(
             _c(
-                f'clock = {{ method = "xcorr", signal = "{signal}", initial = "start", max_lag_s = 5.0 }}',
+                f'clock = {{ method = "xcorr", signal = {_s(signal)}, initial = "start", max_lag_s = 5.0 }}',
                 "CONFIRM: own logger, aligned by cross-correlation",
             )
         )
@@ -232,9 +246,9 @@ def _sensor_block(rec: Recording, sid: str, same_file_as_vehicle: bool) -> list[
 
 
 def _entry(table: str, rec: Recording, sid: str) -> list[str]:
-    lines = [f"[{table}]", f'sensor = "{sid}"', f'file = "{rec.file}"']
+    lines = [f"[{table}]", f"sensor = {_s(sid)}", f"file = {_s(rec.file)}"]
     if rec.stream:
-        lines.append(f'stream = "{rec.stream}"')
+        lines.append(f"stream = {_s(rec.stream)}")
     return [*lines, *(f"# CONFIRM: {n}" for n in rec.notes), ""]
 
 
@@ -295,8 +309,8 @@ def _drive_block(
     runs = n_runs if n_runs else 3
     lines = [
         "[[drives]]",
-        f'id = "{_ident_drive(d.id)}"',
-        _c(f'condition = "{cond}"', "CONFIRM: from the folder name" if sure else "FILL IN: the condition"),
+        f"id = {_s(_ident_drive(d.id))}",
+        _c(f"condition = {_s(cond)}", "CONFIRM: from the folder name" if sure else "FILL IN: the condition"),
         _c(
             f"runs = {list(range(1, runs + 1))}",
             f"CONFIRM: {runs} run{'' if runs == 1 else 's'} detected (msdata plot shows them)"
@@ -329,7 +343,7 @@ def _header(name: str, skipped: Sequence[str], unused: Sequence[Recording]) -> l
         "schema = 1",
         "",
         "[session]",
-        _c(f'name = "{_ident_drive(name)}"', "CONFIRM: the session name"),
+        _c(f"name = {_s(_ident_drive(name))}", "CONFIRM: the session name"),
         _c("# date = 2024-01-31", "FILL IN (optional)"),
         "",
         _c("[analysis]", "all optional; the defaults are the paper's"),

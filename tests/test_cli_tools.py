@@ -172,3 +172,22 @@ def test_run_from_inside_a_session_analyses_that_session(
     assert sorted(p.name for p in inside.iterdir()) == before  # nothing written among the recordings
     name = tomllib.loads((root / "session.toml").read_text(encoding="utf-8"))["session"]["name"]
     assert (root / "msdata-out" / name / "metrics.csv").is_file()
+
+
+def test_the_proposed_manifest_escapes_paths_with_quotes_and_backslashes(tmp_path: Path) -> None:
+    """A recording folder named with ``"`` and ``\\`` broke the TOML msdata init wrote (f-strings)."""
+    from msdata.template import propose_manifest
+
+    odd = tmp_path / "study" / "raw" / 'P01-mild "take 2" \\ b'
+    shutil.copytree(SAMPLE / "raw" / "P01-mild", odd)
+    data = tomllib.loads(propose_manifest(tmp_path / "study"))
+    files = [e["file"] for d in data["drives"] for e in _entries(d)]
+    assert files and all((tmp_path / "study" / f).is_file() for f in files)
+    assert any('"take 2" \\ b' in f for f in files)
+
+
+def _entries(drive: dict) -> list[dict]:  # type: ignore[type-arg]
+    out = [drive["vehicle_imu"]]
+    for kind in ("head_orientation", "head_acc"):
+        out += list(drive.get(kind, {}).values())
+    return out

@@ -220,6 +220,27 @@ def toml_loads(text: str) -> dict[str, Any]:
         ) from None
 
 
+def _bad_utf8(data: bytes) -> tuple[int, int, int, int] | None:
+    """Where ``data`` first stops being UTF-8: (offset, byte, line, column), or ``None``."""
+    try:
+        data.decode("utf-8")
+    except UnicodeDecodeError as err:
+        before = data[: err.start]
+        line = before.count(b"\n") + 1
+        return err.start, data[err.start], line, len(before) - (before.rfind(b"\n") + 1) + 1
+    return None
+
+
+def _bad_utf8_text(data: bytes) -> str | None:
+    """``a byte that is not UTF-8 (0x..) on line L, column C``, or ``None`` for valid UTF-8."""
+    bad = _bad_utf8(data)
+    return (
+        None
+        if bad is None
+        else f"a byte that is not UTF-8 (0x{bad[1]:02x}) on line {bad[2]}, column {bad[3]}"
+    )
+
+
 def undecodable_text(head: bytes) -> str | None:
     r"""A description of text that holds a byte that is not UTF-8, with its line and column, or
     ``None`` (valid UTF-8, or binary from its first byte).
@@ -229,19 +250,11 @@ def undecodable_text(head: bytes) -> str | None:
     """
     if not head or b"\x00" in head:
         return None
-    try:
-        head.decode("utf-8")
-    except UnicodeDecodeError as err:
-        if err.start == 0 or err.start >= len(head) - 4 or decode_text(head[: err.start]) is None:
-            return None
-        before = head[: err.start]
-        line = before.count(b"\n") + 1
-        col = len(before) - (before.rfind(b"\n") + 1) + 1
-        return (
-            f"text with a byte that is not UTF-8 (0x{head[err.start]:02x}) on line {line}, column {col}: "
-            "the file is damaged (bit flips, a cut copy) or in another encoding"
-        )
-    return None
+    bad = _bad_utf8(head)
+    if bad is None or bad[0] == 0 or bad[0] >= len(head) - 4 or decode_text(head[: bad[0]]) is None:
+        return None
+    damaged = "the file is damaged (bit flips, a cut copy) or in another encoding"
+    return f"text with {_bad_utf8_text(head)}: {damaged}"
 
 
 def cut_last_row(path: Path, delimiter: str, n_cells: int) -> str | None:
@@ -680,15 +693,7 @@ def read_csv_checked(
 
 def _damaged_text_error(path: Path) -> FormatError:
     """The error for a text file with a byte that is not UTF-8 past its head: line and column named."""
-    data = path.read_bytes()
-    try:
-        data.decode("utf-8")
-        found = "a byte sequence that is not UTF-8"
-    except UnicodeDecodeError as err:
-        before = data[: err.start]
-        line = before.count(b"\n") + 1
-        col = len(before) - (before.rfind(b"\n") + 1) + 1
-        found = f"a byte that is not UTF-8 (0x{data[err.start]:02x}) on line {line}, column {col}"
+    found = _bad_utf8_text(path.read_bytes()) or "a byte sequence that is not UTF-8"
     return FormatError(
         describe(
             "text that cannot be decoded",

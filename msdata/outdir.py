@@ -28,10 +28,13 @@ import time
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from msdata.errors import MsdataError, ParameterError, describe
 from msdata.fileio import MARKER, atomic_write_text, write_error
+
+if TYPE_CHECKING:
+    from msdata.schema import OutputLayout
 
 __all__ = [
     "LOCK_NAME",
@@ -39,6 +42,7 @@ __all__ = [
     "LockHolder",
     "OutputLock",
     "OutputLockedError",
+    "check_folders",
     "check_out_dir",
     "is_msdata_output",
     "mark_output",
@@ -169,6 +173,24 @@ def refuse_escaping_links(out: Path) -> None:
                         fix="remove the link (msdata recreates the folder) or choose another --out",
                     )
                 )
+
+
+def check_folders(layout: OutputLayout) -> None:
+    """Refuse an output folder where a folder msdata writes into is a file (or a file it writes is a
+    folder), before anything is written: the earlier outputs stay as they were."""
+    wrong = [(p, "a file", "a folder") for p in layout.folders if p.exists() and not p.is_dir()]
+    wrong += [(p, "a folder", "a file") for p in (layout.provenance,) if p.is_dir()]
+    if wrong:
+        path, found, expected = wrong[0]
+        raise ParameterError(
+            describe(
+                f"the output folder holds {found} where msdata writes {expected}",
+                file=path,
+                expected=f"{expected} (or nothing: msdata creates it)",
+                found=found,
+                fix="move it away, or choose another --out; nothing was written",
+            )
+        )
 
 
 def mark_output(out: Path, version: str) -> None:

@@ -518,7 +518,7 @@ def run_session(config: RunConfig, notify: Callable[[str], None] | None = None) 
     """
     import msdata
     from msdata.fileio import clean_temporaries
-    from msdata.outdir import OutputLock, check_out_dir, mark_output, refuse_escaping_links
+    from msdata.outdir import OutputLock, check_folders, check_out_dir, mark_output, refuse_escaping_links
     from msdata.session import load_session
 
     t_start = time.perf_counter()
@@ -537,7 +537,7 @@ def run_session(config: RunConfig, notify: Callable[[str], None] | None = None) 
     with OutputLock(out, wait=config.wait, command=command, notify=notify) as lock:
         hashes = {str(p): sha256_file(p) for p in inputs}  # under the lock: no edit while --wait waited
         refuse_escaping_links(out)
-        _check_folders(OutputLayout(out))
+        check_folders(OutputLayout(out))
         mark_output(out, msdata.__version__)
         clean_temporaries(out)
         if config.jobs > 1 or config.scheduler:
@@ -1316,24 +1316,6 @@ def write_reports(
         refuse_escaping_links(Path(out_dir))
         metrics = _read_metrics(Path(out_dir) / "metrics.parquet")
         return _write_reports(metrics, out_dir, jobs, scheduler, participants, executor)
-
-
-def _check_folders(layout: OutputLayout) -> None:
-    """Refuse an output folder where a folder msdata writes into is a file (or a file it writes is a
-    folder), before anything is written: the earlier outputs stay as they were."""
-    wrong = [(p, "a file", "a folder") for p in layout.folders if p.exists() and not p.is_dir()]
-    wrong += [(p, "a folder", "a file") for p in (layout.provenance,) if p.is_dir()]
-    if wrong:
-        path, found, expected = wrong[0]
-        raise ParameterError(
-            describe(
-                f"the output folder holds {found} where msdata writes {expected}",
-                file=path,
-                expected=f"{expected} (or nothing: msdata creates it)",
-                found=found,
-                fix="move it away, or choose another --out; nothing was written",
-            )
-        )
 
 
 def _read_metrics(path: Path) -> pd.DataFrame:

@@ -58,9 +58,12 @@ if TYPE_CHECKING:
     import pandas as pd
 
 __all__ = [
+    "CI_METHOD",
+    "CI_METHOD_BINOMIAL",
     "DEFAULT_BOUNDS",
     "FREE_ALIASES",
     "LAG_FIELDS",
+    "LOSSES",
     "MISC_DEFAULT_FREE",
     "OBSERVED_RANGE",
     "SYMPTOM_FIELDS",
@@ -139,6 +142,15 @@ _EXPOSURE_TOLERANCES = _Tolerances(fit=1e-9, refit=1e-6, ci=1e-3)
 such data can tell, and cost half the evaluations."""
 
 CI_METHOD = "profile likelihood, F threshold: RSS(θ) ≤ RSS_min·(1 + F(0.95; 1, k−p)/(k−p))"
+CI_METHOD_BINOMIAL = (
+    "profile quasi-likelihood of the binomial deviance, F threshold: "
+    "D(θ) ≤ D_min·(1 + F(0.95; 1, k−p)/(k−p)),"
+    " i.e. D(θ) − D_min ≤ φ̂·F(0.95; 1, k−p) with the dispersion φ̂ = D_min/(k−p) estimated from the misfit"
+)
+
+LOSSES = ("least_squares", "binomial")
+"""What :func:`fit` minimises: ``"least_squares"`` (Σ (predicted − observed)², equal weights) or
+``"binomial"`` (the binomial deviance of the observed incidences given the subjects per observation)."""
 
 
 _UNITS = {"msi": ("pct", "percentage points"), "misc": ("misc", "MISC points")}
@@ -189,6 +201,15 @@ class FitResult:
         Parameter sets evaluated (the whole batch of conditions each), including CI and LOO.
     success, message
         The main optimisation's status (scipy.optimize.least_squares).
+    ci_method
+        How the intervals were computed (:data:`CI_METHOD`, :data:`CI_METHOD_BINOMIAL`).
+    loss
+        What was minimised (:data:`LOSSES`).
+    deviance, dispersion
+        Binomial loss with subject counts only: the deviance D_min at the fit and the dispersion
+        φ̂ = D_min/(k − p) (≈ 1 when binomial sampling explains the misfit; ≫ 1 when the misfit is
+        structural, and then the intervals, scaled by φ̂, reflect that misfit, not sampling error);
+        ``None`` otherwise (with equal, unknown counts only relative weights are known).
     """
 
     params: ModelParams
@@ -210,6 +231,9 @@ class FitResult:
     success: bool
     message: str
     ci_method: str = CI_METHOD
+    loss: str = "least_squares"
+    deviance: float | None = None
+    dispersion: float | None = None
 
     @property
     def quantity(self) -> Literal["msi", "misc"]:
@@ -309,6 +333,9 @@ class FitResult:
                 for k in self.free
             },
             "ci_method": self.ci_method,
+            "loss": self.loss,
+            "deviance": num(self.deviance),
+            "dispersion": num(self.dispersion),
             f"rmse_{unit}": self.rmse,
             f"loo_rmse_{unit}": num(self.loo_rmse),
             "n_observations": int(self.observed.size),
@@ -535,6 +562,88 @@ class _ExposureModel:
         return predict_exposures(self.stimuli, sets, method=self.method)  # type: ignore[arg-type]
 
 
+class _Deviance:
+    """A model's incidences as signed binomial deviance residuals, a model whose target is 0.
+
+    r_j = sign(p_j − y_j)·√(2 n_j [y_j ln(y_j/p_j) + (1 − y_j) ln((1 − y_j)/(1 − p_j))]) with the predicted
+    p and observed y as proportions (MSI/100, incidence/100), 0·ln 0 = 0 and p kept within
+    [1e-9, 1 − 1e-9]. Σ r² is the deviance D (twice the log-likelihood ratio against the saturated
+    model), so least squares on r is the binomial maximum likelihood; r is elementwise, so the masks of
+    the profiles and of leave-one-out select observations as for plain residuals."""
+
+    def __init__(self, model: _Model | _ExposureModel, observed_pct: FloatArray, n: FloatArray) -> None:
+        self.model, self.stimuli, self.fast = model, model.stimuli, model.fast
+        self.y, self.n = observed_pct / 100.0, n
+
+    @property
+    def n_evaluations(self) -> int:
+        return self.model.n_evaluations
+
+    def params_at(self, x: FloatArray, name: str | None = None) -> ModelParams:
+        return self.model.params_at(x, name=name)
+
+    def residuals(self, predicted_pct: FloatArray) -> FloatArray:
+        p = np.clip(predicted_pct / 100.0, 1e-9, 1.0 - 1e-9)
+        y = self.y
+        with np.errstate(divide="ignore", invalid="ignore"):
+            events = np.where(y > 0.0, y * np.log(y / p), 0.0)
+            others = np.where(y < 1.0, (1.0 - y) * np.log((1.0 - y) / (1.0 - p)), 0.0)
+        d = 2.0 * self.n * np.maximum(events + others, 0.0)
+        return np.asarray(np.sign(p - y) * np.sqrt(d))
+
+    def predict(self, X: FloatArray) -> FloatArray:
+        return self.residuals(self.model.predict(X))
+
+
+def _check_loss(loss: str, n_subjects: ArrayLike | None, quantity: str, k: int) -> FloatArray | None:
+    """The binomial weights n per observation ((k,), 1 each when ``n_subjects`` is None), or None for
+    least squares; ParameterError for an unknown loss, a binomial MISC fit or bad subject counts."""
+    if loss not in LOSSES:
+        raise ParameterError(
+            describe("unknown loss", field="loss", expected=" or ".join(map(repr, LOSSES)), found=repr(loss))
+        )
+    if loss == "least_squares":
+        if n_subjects is not None:
+            raise ParameterError(
+                describe(
+                    "subject counts are used only by the binomial loss",
+                    field="n_subjects",
+                    expected="None with loss='least_squares'",
+                    found="counts",
+                    fix="pass loss='binomial'",
+                )
+            )
+        return None
+    if quantity != "msi":
+        raise ParameterError(
+            describe(
+                "the binomial loss is for incidences (a share of subjects), not MISC ratings",
+                field="loss",
+                expected="'least_squares' for a MISC set",
+                found="'binomial'",
+            )
+        )
+    if n_subjects is None:
+        return np.ones(k)
+    try:
+        arr = np.asarray(n_subjects, dtype=np.float64)
+    except (TypeError, ValueError) as exc:
+        raise ParameterError(
+            describe("subject counts are not numeric", field="n_subjects", found=str(exc))
+        ) from None
+    n = np.full(k, float(arr)) if arr.ndim == 0 else arr.reshape(-1)
+    if n.size != k or not (np.isfinite(n) & (n > 0)).all():
+        raise ParameterError(
+            describe(
+                "bad subject counts for the binomial loss",
+                field="n_subjects",
+                expected=f"one positive number, or {k} (one per observation)",
+                found=f"{n.size} values, {int(np.sum(~(np.isfinite(n) & (n > 0))))} not positive",
+            )
+        )
+    return np.array(n)
+
+
 def _as_exposures(stimuli: Stimuli) -> ExposureStimuli:
     """Stimuli (each started at the rest equilibrium of its first specific-force sample, no rest after)
     as exposures, so that any structure can be fitted to them."""
@@ -704,7 +813,7 @@ def _fd_steps(X: FloatArray, lo: FloatArray, hi: FloatArray) -> FloatArray:
 
 
 def _leave_one_out(
-    model: _Model | _ExposureModel,
+    model: _Model | _ExposureModel | _Deviance,
     y: FloatArray,
     x_hat: FloatArray,
     J: FloatArray,
@@ -765,13 +874,16 @@ def fit(
     n_jobs: int = -1,
     ci: bool = True,
     loo: bool = True,
+    loss: str = "least_squares",
+    n_subjects: ArrayLike | None = None,
 ) -> FitResult:
     """Fit chosen SVC parameters to observed incidences or MISC ratings by bounded least squares.
 
     Minimises Σ (y_model(t_j) − observed_j)² over the free parameters
     (``scipy.optimize.least_squares``, trust-region reflective, forward-difference Jacobian computed as
     one batch of simulations), starting from ``params``; y is the set's output: the MSI (%) for an MSI
-    set, MISC (0–10) for a MISC set.
+    set, MISC (0–10) for a MISC set. With ``loss="binomial"`` it minimises the binomial deviance instead
+    (maximum likelihood of incidences observed as shares of ``n_subjects`` people).
 
     Parameters
     ----------
@@ -810,6 +922,17 @@ def fit(
     loo
         Compute the leave-one-condition-out RMSE (one re-fit per condition, started from the fit; for
         exposures each exposure is a condition: leave-one-drive-out for a participant's drives).
+    loss
+        ``"least_squares"`` (default: every observation weighs alike) or ``"binomial"`` (MSI sets only):
+        observation j is y_j % of n_j subjects, the deviance D = Σ 2 n_j [y ln(y/p) + (1−y) ln((1−y)/(1−p))]
+        (proportions) is minimised, so an incidence near 50 % from few subjects weighs less than one
+        near 0 % or from many. The intervals are then profile quasi-likelihood intervals
+        (:data:`CI_METHOD_BINOMIAL`): the F threshold on D, which scales the binomial's sampling spread
+        by the dispersion φ̂ = D_min/(k − p) seen in the misfit.
+    n_subjects
+        Subjects per observation for the binomial loss: one number or (k,) values. ``None``: equal,
+        unknown counts; the fit and its intervals do not depend on a common count (D scales with it, the
+        F threshold is relative), but then no absolute deviance or dispersion is reported.
 
     Returns
     -------
@@ -838,6 +961,7 @@ def fit(
     default = MISC_DEFAULT_FREE if isinstance(start, MISCParams) else ("b_m_s2",)
     names = resolve_free(default if free is None else free, start.fields())
     y = _check_observed(stim, observed, len(names), start.quantity)
+    weights = _check_loss(loss, n_subjects, start.quantity, y.size)
     bd = _check_bounds(names, bounds, start)
     lo = np.array([bd[n][0] for n in names])
     hi = np.array([bd[n][1] for n in names])
@@ -847,18 +971,23 @@ def fit(
     else:
         model = _Model(stim, get_msi_params(start), names, method, n_jobs)
     tols = _EXPOSURE_TOLERANCES if isinstance(model, _ExposureModel) else _MSI_TOLERANCES
+    target: _Model | _ExposureModel | _Deviance = model if weights is None else _Deviance(model, y, weights)
+    y_fit = y if weights is None else np.zeros_like(y)
     x0 = np.array([float(getattr(start, n)) for n in names])
     everything = np.ones(y.size, dtype=bool)
-    x_hat, rss, J, res = _solve(model.predict, y, everything, x0, lo, hi, tol=tols.fit)
+    x_hat, rss, J, res = _solve(target.predict, y_fit, everything, x0, lo, hi, tol=tols.fit)
     pred = model.predict(x_hat[None])[0]
     if ci:
-        cis, opens = _profile_ci(model.predict, y, x_hat, rss, J, lo, hi, tols=tols)
+        cis, opens = _profile_ci(target.predict, y_fit, x_hat, rss, J, lo, hi, tols=tols)
     else:
         cis, opens = [(float("nan"), float("nan"))] * len(names), [(False, False)] * len(names)
     loo_res = loo_vals = None
     if loo and np.unique(stim.obs_condition).size > 1:
-        loo_res, loo_vals = _leave_one_out(model, y, x_hat, J, lo, hi, tols)
+        loo_res, loo_vals = _leave_one_out(target, y_fit, x_hat, J, lo, hi, tols)
+        if weights is not None:
+            loo_res = _held_out_residuals(model, y, loo_vals)
     fitted = model.params_at(x_hat, name=f"{start.name}+fit({','.join(names)})")
+    counted = weights is not None and n_subjects is not None
     return FitResult(
         params=fitted,
         initial=start,
@@ -878,4 +1007,20 @@ def fit(
         n_evaluations=model.n_evaluations,
         success=bool(res.success),
         message=str(res.message),
+        ci_method=CI_METHOD if weights is None else CI_METHOD_BINOMIAL,
+        loss=loss,
+        deviance=rss if counted else None,
+        dispersion=rss / (y.size - len(names)) if counted else None,
     )
+
+
+def _held_out_residuals(model: _Model | _ExposureModel, y: FloatArray, loo_values: FloatArray) -> FloatArray:
+    """predicted − observed of each condition's observations by the fit without that condition (the
+    rows of ``loo_values``, in the order of the conditions)."""
+    cond = model.stimuli.obs_condition
+    preds = model.predict(loo_values)
+    res = np.empty(y.size)
+    for i, c in enumerate(np.unique(cond)):
+        out = cond == c
+        res[out] = preds[i][out] - y[out]
+    return res

@@ -277,15 +277,34 @@ def test_cli_fit_and_out(tmp_path: Path) -> None:
     assert not list(out.glob(".*tmp*"))  # atomic writes leave no temporaries
 
 
+def test_cli_binomial_fit_is_the_library_fit() -> None:
+    from msdata.svc import fit
+    from msdata.svc.validation import published_stimuli
+
+    args = ["-p", "inoue2023", "-d", "mccauley1976_time_course", "--fit", "b", "--fit-on",
+            "mccauley1976_time_course", "--no-loo", "--dt", "0.2", "--loss", "binomial"]  # fmt: skip
+    doc = json.loads(_cli([*args, "--json"]).stdout)["fit"]
+    stim, obs = published_stimuli("mccauley1976_time_course", dt_s=0.2)
+    ref = fit(stim, obs["observed_pct"], "inoue2023", ["b"], loss="binomial", loo=False)
+    assert doc["loss"] == "binomial" and doc["dispersion"] is None
+    assert doc["values"]["b_m_s2"]["value"] == pytest.approx(ref.params.b_m_s2, rel=1e-9)
+    assert doc["values"]["b_m_s2"]["ci95"] == pytest.approx(list(ref.ci["b_m_s2"]), rel=1e-9)
+    text = _cli([*args, "--no-ci", "--n-subjects", "20"])
+    assert text.exit_code == 0, text.output
+    assert "binomial deviance" in text.stdout and "dispersion" in text.stdout
+
+
 @pytest.mark.parametrize(
     ("args", "match"),
     [
+        (["--loss", "l1"], "expected least-squares or binomial"),
+        (["--n-subjects", "20"], "used only by --loss binomial"),
         (["-p", "nope"], "unknown SVC parameter set"),
         (["-d", "nope"], "unknown human dataset"),
         (["--fit", "zeta"], "invalid free parameters"),
         (["--method", "rk45"], "unknown SVC integration method"),
     ],
-    ids=["set", "dataset", "free", "method"],
+    ids=["loss", "n_subjects", "set", "dataset", "free", "method"],
 )
 def test_cli_bad_options_exit_2(args: list[str], match: str) -> None:
     r = _cli([*args, "--dt", "0.5"])

@@ -77,6 +77,22 @@ def validate_cmd(
     ci: Annotated[
         bool, typer.Option("--ci/--no-ci", help="95 % profile-likelihood intervals of the fitted values.")
     ] = True,
+    loss: Annotated[
+        str,
+        typer.Option(
+            "--loss",
+            help="What the fit minimises: least-squares (every observation alike) or binomial (the "
+            "deviance of incidences as shares of n subjects; quasi-likelihood intervals).",
+        ),
+    ] = "least-squares",
+    n_subjects: Annotated[
+        float | None,
+        typer.Option(
+            "--n-subjects",
+            help="Subjects per condition for --loss binomial on a bundled table (which gives none); "
+            "only the reported deviance and dispersion depend on it.",
+        ),
+    ] = None,
     method: Annotated[str, typer.Option("--method", help="Integration method: rk4 or euler.")] = "rk4",
     dt: Annotated[float, typer.Option("--dt", help="Integration step, s.")] = 0.01,
     jobs: Annotated[int, typer.Option("--jobs", "-j", help="Threads (-1: all cores).")] = -1,
@@ -100,12 +116,19 @@ def validate_cmd(
     ds = _split(datasets)
     free = _split(fit_free)
     how = cast(Literal["rk4", "euler"], method)  # checked by the library (ParameterError → exit 2)
+    if loss not in ("least-squares", "binomial"):
+        _fail(f"--loss: expected least-squares or binomial, found {loss!r}")
+    if n_subjects is not None and loss != "binomial":
+        _fail("--n-subjects: used only by --loss binomial (the subjects behind each incidence)")
     fitted: FitResult | None = None
     try:
         fitted_on: dict[str, str] = {}
         if free:
             stim, obs = published_stimuli(fit_on, dt_s=dt)
-            fitted = fit(stim, obs["observed_pct"], fit_from, free, method=how, n_jobs=jobs, ci=ci, loo=loo)
+            fitted = fit(
+                stim, obs["observed_pct"], fit_from, free, method=how, n_jobs=jobs, ci=ci, loo=loo,
+                loss=loss.replace("-", "_"), n_subjects=n_subjects,
+            )  # fmt: skip
             sets.append(fitted.params)
             fitted_on[fitted.params.name] = fit_on
         res = validate(sets, ds, method=how, dt_s=dt, n_jobs=jobs, fitted_on=fitted_on)
@@ -130,6 +153,10 @@ def validate_cmd(
         _print_text(res, fitted, fit_on)
     for p in paths.values():
         typer.echo(f"wrote {p}", err=True)
+
+
+_LOSS_TEXT = {"least_squares": "least squares", "binomial": "binomial deviance"}
+_CI_TEXT = {"least_squares": "profile likelihood", "binomial": "profile quasi-likelihood"}
 
 
 def _print_text(res: ValidationResult, fitted: FitResult | None, fit_on: str) -> None:
@@ -160,10 +187,11 @@ def _print_text(res: ValidationResult, fitted: FitResult | None, fit_on: str) ->
         typer.echo(f"{'role':<42}" + "".join(f"{summ.loc[n, 'role']:>{w}}" for n in names))
     if fitted is not None:
         typer.echo(
-            f"\nfit on {fit_on} from {fitted.initial.name} ({'fast path' if fitted.fast_path else 'full'}):"
+            f"\nfit on {fit_on} from {fitted.initial.name} ({'fast path' if fitted.fast_path else 'full'}; "
+            f"{_LOSS_TEXT[fitted.loss]}):"
         )
         for row in fitted.to_frame().itertuples():
-            ci = f"95 % CI {row.ci_low:.4g} ... {row.ci_high:.4g}, profile likelihood"
+            ci = f"95 % CI {row.ci_low:.4g} ... {row.ci_high:.4g}, {_CI_TEXT[fitted.loss]}"
             if row.ci_low_open or row.ci_high_open:
                 ci += (
                     "; open: the "
@@ -175,3 +203,9 @@ def _print_text(res: ValidationResult, fitted: FitResult | None, fit_on: str) ->
             typer.echo(f"  {row.parameter} = {row.value:.6g} {row.unit} ({ci})")
         loo = "n/a" if fitted.loo_rmse_pct is None else f"{fitted.loo_rmse_pct:.2f}"
         typer.echo(f"  RMSE {fitted.rmse_pct:.2f} points; leave-one-condition-out RMSE {loo} points")
+        if fitted.dispersion is not None:
+            typer.echo(
+                f"  deviance {fitted.deviance:.2f} on {fitted.observed.size - len(fitted.free)} degrees of "
+                f"freedom, dispersion {fitted.dispersion:.2f} (about 1: binomial sampling explains the "
+                "misfit; far above 1: the misfit is structural and the intervals reflect it)"
+            )

@@ -1068,10 +1068,8 @@ def drive_order(todo: Sequence[str], people_of: dict[str, list[str]], size: dict
 
 
 def _preload_statistics() -> None:
-    """Import the statistics (pingouin takes seconds) while the workers analyse the drives."""
+    """Import the statistics while the workers analyse the drives."""
     with contextlib.suppress(ImportError):
-        import pingouin  # noqa: F401
-
         import msdata.stats  # noqa: F401
 
 

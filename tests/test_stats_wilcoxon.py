@@ -10,6 +10,9 @@ from __future__ import annotations
 
 import itertools
 import math
+import subprocess
+import sys
+import warnings
 
 import numpy as np
 import pandas as pd
@@ -366,3 +369,34 @@ def test_text_small_p_and_bad_rows() -> None:
         format_result(two)
     with pytest.raises(ParameterError, match="style"):
         format_result(wilcoxon(x, y), style="apa")  # type: ignore[arg-type]
+
+
+# --------------------------------------------------------------------- pingouin as the reference only
+def test_effect_sizes_and_holm_equal_pingouin_bit_for_bit() -> None:
+    import pingouin
+
+    from msdata.stats import adjust_holm
+
+    rng = np.random.default_rng(4)
+    for n in (5, 12, 31):
+        x = np.round(rng.normal(0.0, 1.0, n), 1)  # rounded: ties and zero differences occur
+        y = np.round(x + rng.normal(0.2, 0.5, n), 1)
+        row = wilcoxon(x, y).iloc[0]
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            pg = pingouin.wilcoxon(x, y, alternative="two-sided", correction=False)
+        assert row["rbc"] == pg["RBC"].iloc[0] and row["cles_unpaired"] == pg["CLES"].iloc[0]
+    p = np.array([0.5, 0.003, np.nan, 0.32, 0.054, 0.0003, 0.054, 0.9])
+    _, ref = pingouin.multicomp(p, method="holm")
+    np.testing.assert_array_equal(adjust_holm(p), ref)
+
+
+def test_the_statistics_do_not_import_pingouin() -> None:
+    code = (
+        "import sys, numpy as np\n"
+        "from msdata.stats import wilcoxon, adjust_holm\n"
+        "wilcoxon(np.arange(8.0), np.arange(8.0)[::-1]); adjust_holm([0.1, 0.2])\n"
+        "print('pingouin' in sys.modules, 'matplotlib' in sys.modules)\n"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.split() == ["False", "False"]

@@ -806,7 +806,8 @@ def compare_params(
 
 # ---------------------------------------------------------------------------------------- Holm
 def adjust_holm(p: Sequence[float] | np.ndarray | pd.Series) -> np.ndarray:
-    """Holm (1979) step-down adjusted p-values (``pingouin.multicomp(p, method="holm")``).
+    """Holm (1979) step-down adjusted p-values (the values of ``pingouin.multicomp(p, method="holm")``,
+    computed here without importing pingouin; tested against it).
 
     With the m finite p-values sorted, p₍₁₎ ≤ … ≤ p₍ₘ₎: p̃₍ᵢ₎ = min(1, max_{j≤i} (m − j + 1)·p₍ⱼ₎).
     NaN stays NaN and does not count in m.
@@ -819,9 +820,11 @@ def adjust_holm(p: Sequence[float] | np.ndarray | pd.Series) -> np.ndarray:
         raise ParameterError(
             describe("p-values are not a vector", field="p", expected="1-D", found=f"shape {arr.shape}")
         )
-    if arr.size == 0 or np.all(np.isnan(arr)):
-        return arr.copy()
-    import pingouin
-
-    _, adjusted = pingouin.multicomp(arr, method="holm")
-    return np.minimum(np.asarray(adjusted, dtype=np.float64), 1.0)
+    adjusted = np.full(arr.shape, np.nan)
+    finite = ~np.isnan(arr)
+    vals = arr[finite]
+    order = np.argsort(vals)
+    step = np.empty(vals.size)
+    step[order] = np.maximum.accumulate(vals[order] * np.arange(vals.size, 0, -1))
+    adjusted[finite] = np.minimum(step, 1.0)
+    return adjusted

@@ -571,10 +571,18 @@ def _exact_p(
 
 
 def _effect_sizes(xv: FloatArray, yv: FloatArray) -> tuple[float, float]:
-    """RBC and the unpaired CLES in the x-over-y direction (pingouin)."""
-    import pingouin
+    """RBC and the unpaired CLES in the x-over-y direction, as ``pingouin.wilcoxon`` defines them
+    (computed here: pingouin's import pulls in seaborn and matplotlib; tested against it).
 
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        pg = pingouin.wilcoxon(xv, yv, alternative="two-sided", correction=False)
-    return float(pg["RBC"].iloc[0]), float(pg["CLES"].iloc[0])
+    RBC (Kerby 2014): with the non-zero differences d = x − y ranked by |d| (mid-ranks), (R₊ − R₋)/ΣR.
+    CLES (Vargha & Delaney 2000): the share of all (xᵢ, yⱼ) pairs with xᵢ > yⱼ, ties counting ½."""
+    from scipy.stats import rankdata
+
+    diff = xv[:, None] - yv
+    cles = float(np.where(diff == 0, 0.5, diff > 0).mean())
+    d = xv - yv
+    d = d[d != 0]
+    r = rankdata(np.abs(d))
+    rsum = r.sum()
+    rbc = float(np.sum((d > 0) * r) / rsum - np.sum((d < 0) * r) / rsum)
+    return rbc, cles

@@ -22,6 +22,7 @@ orientation; gaps up to ``max_gap_s`` are interpolated, longer ones are masked w
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import warnings
 from dataclasses import asdict, dataclass
@@ -450,19 +451,25 @@ def estimate_offset(
     initial_offset_s: float = 0.0,
     lowpass_hz: float | None = 5.0,
     runner_up: list[tuple[float, float]] | None = None,
+    signed: bool = True,
 ) -> tuple[float, float]:
     """Offset that best aligns signal ``x(t)`` with the reference ``x_ref(t_ref)``, by cross-correlation.
 
     Both signals are interpolated onto one uniform grid at ``rate_hz`` (with ``x`` shifted by
     ``initial_offset_s``), low-passed, and the exact Pearson correlation is computed for every lag
     within ±``max_lag_s`` (:func:`normalized_xcorr`); the peak is refined by parabolic interpolation.
+    The best lag maximises r (``signed``, the default) or, with ``signed=False`` (for signals whose sign
+    follows an axis that may point the other way, such as a sensor's own y axis), −r when the most
+    negative correlation beats the most positive by :data:`INVERSION_MARGIN`; the peak returned keeps
+    its sign, so a negative one says the signals are inverted.
 
     Returns
     -------
     offset_s, peak
         ``t + offset_s`` is on the reference timeline; ``peak`` is the correlation at the best lag
         (the quality of the estimate, in [-1, 1]). When ``runner_up`` is a list, the offset and
-        correlation of the second-best local maximum (≥ 0.25 s away) are appended to it.
+        correlation of the second-best local maximum (≥ 0.25 s away; of the same sign as the peak) are
+        appended to it.
 
     Examples
     --------
@@ -490,11 +497,27 @@ def estimate_offset(
         b = _lowpass(b, rate_hz, lowpass_hz)
     max_lag = math.ceil(max_lag_s * rate_hz)
     lags, r = normalized_xcorr(a, b, max_lag)
-    lag, peak = correlation_peak(lags, r)
+    sign = 1.0 if signed else _dominant_sign(r)
+    lag, peak = correlation_peak(lags, sign * r)
     if runner_up is not None:
-        runner_up.append(_runner_up(lags, r, lag, rate_hz, initial_offset_s))
+        off2, r2 = _runner_up(lags, sign * r, lag, rate_hz, initial_offset_s)
+        runner_up.append((off2, sign * r2))
     # b follows a by `lag` samples: its events are late, so subtract
-    return initial_offset_s - lag / rate_hz, peak
+    return initial_offset_s - lag / rate_hz, sign * peak
+
+
+INVERSION_MARGIN = 0.2
+"""An unsigned search takes the negative peak only when its magnitude exceeds the positive peak by this
+much: the correlation of a periodic signal (a slalom) has a negative lobe half a period away almost as
+large as its peak, which must not win."""
+
+
+def _dominant_sign(r: FloatArray) -> float:
+    """−1 when the most negative correlation beats the most positive one by :data:`INVERSION_MARGIN`."""
+    finite = r[np.isfinite(r)]
+    if finite.size == 0:
+        return 1.0
+    return -1.0 if -finite.min() >= finite.max() + INVERSION_MARGIN else 1.0
 
 
 def _runner_up(
@@ -543,6 +566,7 @@ class _Xcorr:
     x_r: FloatArray
     t_s: FloatArray
     x_s: FloatArray
+    mounted: bool = False
 
 
 def _xcorr_inputs(
@@ -565,7 +589,8 @@ def _xcorr_inputs(
     t_r, x_r = shared_signal(reference, sig, body_from_sensor=mountings[0])
     t_s, x_s = shared_signal(stream, sig, body_from_sensor=mountings[1])
     t_s = t_s + (stream.epoch_ns - reference.epoch_ns) * 1e-9
-    return _Xcorr(name, spec, rate_hz, initial, sig, t_r, x_r, t_s, x_s), findings
+    mounted = mountings[1] is not None
+    return _Xcorr(name, spec, rate_hz, initial, sig, t_r, x_r, t_s, x_s, mounted), findings
 
 
 def _global_offset(xc: _Xcorr) -> tuple[float, float, list[Finding]]:
@@ -582,8 +607,10 @@ def _global_offset(xc: _Xcorr) -> tuple[float, float, list[Finding]]:
         max_lag_s=spec.max_lag_s,
         initial_offset_s=xc.initial,
         runner_up=second,
+        signed=xc.sig not in SIGNED_BY_AXES,
     )
-    if second and np.isfinite(second[0][1]) and peak >= spec.min_quality and second[0][1] > peak - 0.1:
+    q, q2 = abs(peak), abs(second[0][1]) if second else float("nan")
+    if np.isfinite(q2) and q >= spec.min_quality and q2 > q - 0.1:
         ambiguous = Finding(
             "warning",
             "clock_ambiguous",
@@ -594,6 +621,34 @@ def _global_offset(xc: _Xcorr) -> tuple[float, float, list[Finding]]:
         )
         return off, peak, [ambiguous]
     return off, peak, []
+
+
+SIGNED_BY_AXES: tuple[Signal, ...] = ("a_y", "yaw_rate")
+"""Shared signals whose sign follows a sensor axis (its y axis, its vertical): their cross-correlation
+maximises |r|, and a negative peak is the ``clock_sign_inverted`` finding."""
+
+
+def _inverted(xc: _Xcorr, peak: float) -> Finding:
+    """``clock_sign_inverted``: the stream's signal correlates with the vehicle's with the opposite sign
+    (info where the mounting is still to be estimated and the signal is its own y axis, else warning)."""
+    what = {"a_y": "lateral acceleration", "yaw_rate": "yaw rate"}.get(xc.sig, xc.sig)
+    head = (
+        f"the {what} of this stream correlates with the vehicle IMU's with the opposite sign "
+        f"(r = {peak:.2f} at the best lag, offset estimated on the inverted signal)"
+    )
+    if xc.sig == "a_y" and not xc.mounted:
+        return Finding(
+            "info", "clock_sign_inverted",
+            head + ": the sensor's own y axis points right (a landscape phone, a sensor turned 180°); "
+            "the mounting estimate sets its axes, nothing to do", source=xc.name,
+        )  # fmt: skip
+    fix = (
+        "check the mounting given for this stream (its y axis points right in vehicle axes: yaw 180° or roll "
+        "180° off)"
+        if xc.sig == "a_y"
+        else "check the stream's sensor_axes / reference_frame (a z-down FRD or NED stream read as FLU / ENU)"
+    )
+    return Finding("warning", "clock_sign_inverted", f"{head}: {fix}", source=xc.name)
 
 
 def _no_overlap(xc: _Xcorr) -> Finding:
@@ -680,6 +735,9 @@ def _xcorr_clock(xc: _Xcorr) -> tuple[ClockEstimate, list[Finding]]:
     """``method = "xcorr"``: the global offset, its checks, then the drift (:func:`estimate_clock`)."""
     name, initial, sig = xc.name, xc.initial, xc.sig
     off, peak, findings = _global_offset(xc)
+    if np.isfinite(peak) and peak < 0 and xc.sig in SIGNED_BY_AXES:
+        findings.append(_inverted(xc, peak))
+        xc, peak = dataclasses.replace(xc, x_s=-xc.x_s), -peak
     if not np.isfinite(off):
         findings.append(_no_overlap(xc))
         return ClockEstimate(name, "xcorr", initial, 0.0, initial, sig, None, 0, ok=False), findings

@@ -310,6 +310,66 @@ def test_clock_of_a_log_without_vertical_structure(signal: str) -> None:
         shared_signal(can, "acc")
 
 
+def _flipped_y(can):  # type: ignore[no-untyped-def]
+    """The CAN log as a landscape phone sees it: its own y axis points right (y and x negated: a
+    sensor turned 180° about its vertical)."""
+    acc = np.asarray(can.acc).copy()
+    acc[:, :2] *= -1.0
+    return build_stream(name="phone", t_s=can.t, acc=acc)
+
+
+def test_an_inverted_lateral_axis_still_gives_the_clock() -> None:
+    """The sensor's own y axis points right (mounting still to be estimated): the search maximises |r|,
+    finds the true offset with the full correlation, and says so in an info finding; with a given
+    mounting that leaves y pointing right, the same is a warning naming the mounting."""
+    from scipy.spatial.transform import Rotation
+
+    veh, can = _lateral_logs(2.37)
+    phone = _flipped_y(can)
+    spec = ClockSpec(method="xcorr", signal="a_y", max_lag_s=5.0)
+    est, fnd = estimate_clock(veh, phone, spec, rate_hz=FS)
+    assert est.offset_s == pytest.approx(2.37, abs=0.02) and est.ok
+    assert est.quality is not None and est.quality > 0.98
+    (inv,) = [f for f in fnd if f.code == "clock_sign_inverted"]
+    assert inv.severity == "info" and "r = -1.00" in inv.message and "clock_poor" not in {f.code for f in fnd}
+    est, fnd = estimate_clock(veh, phone, spec, rate_hz=FS, mountings=(None, Rotation.identity()))
+    (inv,) = [f for f in fnd if f.code == "clock_sign_inverted"]
+    assert inv.severity == "warning" and "check the mounting" in inv.message
+    assert est.offset_s == pytest.approx(2.37, abs=0.02)
+    # the same stream the right way round: no finding
+    _, fnd = estimate_clock(veh, can, spec, rate_hz=FS)
+    assert "clock_sign_inverted" not in {f.code for f in fnd}
+
+
+def test_an_inverted_yaw_rate_is_a_warning_and_a_norm_is_never_inverted() -> None:
+    t = np.arange(0, 120, 1 / FS)
+    y = _smooth_noise(t.size, 2)
+    veh = build_stream(name="veh", t_s=t, gyr=np.column_stack([0 * t, 0 * t, y]))
+    head = build_stream(name="h", t_s=t[:-500], gyr=np.column_stack([0 * t, 0 * t, -y])[500:])
+    est, fnd = estimate_clock(veh, head, ClockSpec(method="xcorr", signal="yaw_rate", max_lag_s=8.0))
+    assert abs(est.offset_s - 5.0) < 1 / FS
+    (inv,) = [f for f in fnd if f.code == "clock_sign_inverted"]
+    assert inv.severity == "warning" and "sensor_axes" in inv.message
+    # |f| cannot be inverted: an anti-correlated norm stays a poor estimate
+    a = 9.81 + 0.5 * y
+    veh = build_stream(name="veh", t_s=t, acc=np.column_stack([0 * t, 0 * t, a]))
+    head = build_stream(name="h", t_s=t, acc=np.column_stack([0 * t, 0 * t, 19.62 - a]))
+    est, fnd = estimate_clock(veh, head, ClockSpec(method="xcorr", signal="acc", max_lag_s=8.0))
+    codes = {f.code for f in fnd}
+    assert "clock_sign_inverted" not in codes and "clock_poor" in codes
+
+
+def test_a_slalom_negative_lobe_does_not_win_the_unsigned_search() -> None:
+    """A periodic yaw rate has a negative lobe half a period from its peak, nearly as large: the
+    unsigned search keeps the positive peak (the true offset), not the lobe."""
+    t = np.arange(0, 120, 1 / FS)
+    x = np.sin(2 * np.pi * 0.3 * t) + 0.05 * _smooth_noise(t.size, 3)
+    veh = build_stream(name="veh", t_s=t, gyr=np.column_stack([0 * t, 0 * t, x]))
+    head = build_stream(name="h", t_s=t[:-150], gyr=np.column_stack([0 * t, 0 * t, x])[150:])
+    est, fnd = estimate_clock(veh, head, ClockSpec(method="xcorr", signal="yaw_rate", max_lag_s=2.0))
+    assert abs(est.offset_s - 1.5) < 2 / FS and "clock_sign_inverted" not in {f.code for f in fnd}
+
+
 def test_a_lag_at_the_edge_of_the_search_range_is_a_finding() -> None:
     """The true offset (5.3 s) lies just outside ±5 s: the correlation still rises toward it, the best
     lag sits at the edge with a good peak, and only the edge finding says the estimate is wrong."""

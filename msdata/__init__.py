@@ -19,17 +19,16 @@ from __future__ import annotations
 from importlib import import_module
 from typing import TYPE_CHECKING, Any
 
-from msdata.errors import (
-    DataQualityError,
-    Finding,
-    FormatError,
-    ManifestError,
-    MsdataError,
-    ParameterError,
-    UnknownFormatError,
-)
-
 if TYPE_CHECKING:
+    from msdata.errors import (
+        DataQualityError,
+        Finding,
+        FormatError,
+        ManifestError,
+        MsdataError,
+        ParameterError,
+        UnknownFormatError,
+    )
     from msdata.io import load, load_stream
     from msdata.stream import Stream, build_stream
 
@@ -50,9 +49,21 @@ __all__ = [
     "load_stream",
 ]
 
-# Everything that needs NumPy is imported on first use, so that ``import msdata`` (and so
-# ``msdata --version`` and ``msdata --help``) stays fast.
+# Everything is imported on first use, so that ``import msdata`` (and so ``msdata --version``)
+# imports nothing but this file.
 _LAZY = {
+    **{
+        name: ("msdata.errors", name)
+        for name in (
+            "DataQualityError",
+            "Finding",
+            "FormatError",
+            "ManifestError",
+            "MsdataError",
+            "ParameterError",
+            "UnknownFormatError",
+        )
+    },
     "Stream": ("msdata.stream", "Stream"),
     "build_stream": ("msdata.stream", "build_stream"),
     "load": ("msdata.io", "load"),

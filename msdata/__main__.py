@@ -1,5 +1,5 @@
 """``python -m msdata`` is the same as the ``msdata`` command."""
 
-from msdata.cli import main
+from msdata._entry import main
 
 main()

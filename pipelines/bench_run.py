@@ -8,14 +8,16 @@ Targets (issue 13, on this 2-core machine):
 
 and of issue 7: without reports, a session 10x longer takes <= 10x as long (``--scale``, default 10: the
 sample's drives replicated with new participant and drive ids, reading the same files; ``--skip-scale``
-leaves it out).
+leaves it out); and of issue 23: ``msdata --version`` (the console script beside this interpreter, a
+fresh process each time, median of 21; target <= 0.1 s) and a rerun with nothing changed (the same
+output folder, without ``--force``; target <= 2 s). ``--quick`` measures only these two.
 
 Every timed run uses ``--force`` and a fresh output folder, so nothing is reused from a cache. The four
 runs (jobs 1 and 2, with and without reports) take turns, ``--repeat`` rounds of them; the medians are
 reported, the reports' cost as the median of each round's ratio (with / without reports, run one after
 the other), with the load average before and after (the machine may be shared).
 
-    python pipelines/bench_run.py [--repeat 5] [--scale 10] [--skip-scale]
+    python pipelines/bench_run.py [--repeat 5] [--scale 10] [--skip-scale] [--quick]
 """
 
 from __future__ import annotations
@@ -73,10 +75,39 @@ def replicate_session(src: Path, dst: Path, copies: int) -> Path:
     return dst
 
 
-def timed_run(session: Path, out: Path, *extra: str) -> float:
-    if out.exists():
+def version_times(n: int = 21) -> list[float]:
+    """Wall times of ``msdata --version`` as a user types it (the console script of this environment)."""
+    script = Path(sys.executable).with_name("msdata")
+    cmd = [str(script)] if script.exists() else [sys.executable, "-m", "msdata"]
+    out = []
+    for _ in range(n):
+        t0 = time.perf_counter()
+        subprocess.run([*cmd, "--version"], capture_output=True, check=True)
+        out.append(time.perf_counter() - t0)
+    return out
+
+
+def quick(sample: Path, tmp: Path, repeat: int) -> dict[str, object]:
+    """``--version`` and a rerun with nothing changed (after one full run into the same folder)."""
+    v = version_times()
+    timed_run(sample, tmp / "rerun")
+    rerun = [timed_run(sample, tmp / "rerun", fresh=False) for _ in range(repeat)]
+    return {
+        "version_s": round(median(v), 3),
+        "version_spread_s": [round(min(v), 3), round(max(v), 3)],
+        "meets_version_0_1s": median(v) <= 0.1,
+        "rerun_unchanged_s": round(median(rerun), 2),
+        "rerun_unchanged_spread_s": [round(min(rerun), 2), round(max(rerun), 2)],
+        "meets_rerun_2s": median(rerun) <= 2.0,
+    }
+
+
+def timed_run(session: Path, out: Path, *extra: str, fresh: bool = True) -> float:
+    """Wall time of one ``msdata run`` (``fresh``: into a new folder with ``--force``)."""
+    if fresh and out.exists():
         shutil.rmtree(out)
-    cmd = [sys.executable, "-m", "msdata", "run", str(session), "--out", str(out), "--force", "-q", *extra]
+    force = ["--force"] if fresh else []
+    cmd = [sys.executable, "-m", "msdata", "run", str(session), "--out", str(out), *force, "-q", *extra]
     t0 = time.perf_counter()
     res = subprocess.run(cmd, capture_output=True, text=True, check=False, env={**os.environ, "CI": "true"})
     dt = time.perf_counter() - t0
@@ -90,10 +121,19 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--scale", type=int, default=10)
     ap.add_argument("--repeat", type=int, default=5)
     ap.add_argument("--skip-scale", action="store_true")
+    ap.add_argument("--quick", action="store_true", help="only --version and the unchanged rerun")
     args = ap.parse_args(argv)
     sample = sample_session_path()
     tmp = Path(tempfile.mkdtemp(prefix="msdata-bench-run-"))
     res: dict[str, object] = {"cpu_count": os.cpu_count(), "load_avg_before": round(os.getloadavg()[0], 2)}
+    if args.quick:
+        try:
+            res |= quick(sample, tmp, args.repeat)
+        finally:
+            shutil.rmtree(tmp, ignore_errors=True)
+        res["load_avg_after"] = round(os.getloadavg()[0], 2)
+        print(json.dumps(res, indent=2))
+        return 0
     kinds = {
         "jobs1_reports": ("--jobs", "1"),
         "jobs1_no_reports": ("--jobs", "1", "--no-reports"),
@@ -123,6 +163,7 @@ def main(argv: list[str] | None = None) -> int:
         res["jobs2_speedup"] = round(med["jobs1_reports"] / med["jobs2_reports"], 2)
         res["meets_8s_jobs2"] = med["jobs2_reports"] <= 8.0
         res["meets_ratio_1_6"] = max(ratios) <= 1.6
+        res |= quick(sample, tmp, args.repeat)
         if not args.skip_scale:
             big = replicate_session(sample, tmp / "big", args.scale)
             large = [timed_run(big, tmp / "big-out", "--no-reports") for _ in range(max(1, args.repeat // 2))]

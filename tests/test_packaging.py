@@ -43,5 +43,26 @@ def test_import_msdata_and_version_need_no_numpy() -> None:
         text=True,
         check=False,
     )
-    assert res.returncode == 0 and res.stdout.strip()
-    assert "numpy" not in {line.split("|")[-1].strip() for line in res.stderr.splitlines()}
+    assert res.returncode == 0 and res.stdout.strip() == msdata_version()
+    imported = {line.split("|")[-1].strip() for line in res.stderr.splitlines()}
+    assert not imported & {"numpy", "typer", "click"}  # the version needs no command-line library
+    # the console script goes through the same entry point
+    scripts = tomllib.loads((ROOT / "pyproject.toml").read_text())["project"]["scripts"]
+    assert scripts["msdata"] == "msdata._entry:main"
+
+
+def msdata_version() -> str:
+    import msdata
+
+    return msdata.__version__
+
+
+def test_version_subcommand_and_other_commands_still_reach_the_cli() -> None:
+    import subprocess
+    import sys
+
+    for args, expect in ((["version"], msdata_version()), (["--help"], "Usage")):
+        res = subprocess.run(
+            [sys.executable, "-m", "msdata", *args], capture_output=True, text=True, check=False
+        )
+        assert res.returncode == 0 and expect in res.stdout, res.stderr

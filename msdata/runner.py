@@ -41,7 +41,7 @@ from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass, field
 from importlib import metadata
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, Literal
 
 from msdata.errors import Finding, ManifestError, OutputWriteError, ParameterError, describe
 from msdata.fileio import atomic_path, atomic_write_bytes, atomic_write_text
@@ -128,6 +128,11 @@ def sha256_file(path: str | os.PathLike[str], chunk: int = 1 << 20) -> str:
     return h.hexdigest()
 
 
+ProgressMode = Literal["off", "bar", "lines"]
+"""How a run shows its progress: nothing, a tqdm bar (a terminal), or one line on stderr per finished
+task and stage with the elapsed time and the drives left (a log file, CI)."""
+
+
 @dataclass(frozen=True)
 class RunConfig:
     """Everything that determines the outputs of a run (hashed into the cache keys)."""
@@ -141,7 +146,7 @@ class RunConfig:
     force: bool = False
     wait: bool = False
     reports: bool = True
-    progress: bool = False
+    progress: ProgressMode = "off"
     command_line: tuple[str, ...] = ()
 
     def resolved(self, session: Session) -> dict[str, Any]:
@@ -468,28 +473,49 @@ def _findings_table(rows: list[dict[str, Any]], root: Path) -> pd.DataFrame:
 
 
 class _Progress:
-    """A tqdm bar on a terminal, silence otherwise (CI logs stay clean)."""
+    """The run's progress (:data:`ProgressMode`) over ``total`` tasks, ``drives`` of them drives."""
 
-    def __init__(self, enabled: bool, total: int, desc: str) -> None:
+    def __init__(self, mode: ProgressMode, total: int, drives: int, t_start: float) -> None:
         self.bar: Any = None
-        if enabled and total:
+        self.mode, self.total, self.done, self.t_start = mode, total, 0, t_start
+        self.drives = self.drives_left = drives
+        if mode == "bar" and total:
             from tqdm import tqdm
 
-            self.bar = tqdm(total=total, desc=desc, unit="task", leave=False)
+            self.bar = tqdm(total=total, desc="tasks", unit="task", leave=False)
 
-    def update(self, text: str) -> None:
+    def update(self, kind: str, key: str) -> None:
+        """One task finished: a drive (``key`` its id) or a report (``key`` whose)."""
+        self.done += 1
+        self.drives_left -= kind == "drive"
         if self.bar is not None:
-            self.bar.set_postfix_str(text, refresh=False)
+            self.bar.set_postfix_str(key, refresh=False)
             self.bar.update(1)
+        elif self.mode == "lines":
+            what = f"drive {key}" if kind == "drive" else f"report {key}"
+            left = (
+                f"; {self.drives_left} drive{'' if self.drives_left == 1 else 's'} left"
+                if self.drives
+                else ""
+            )
+            self.line(f"{what} done ({self.done} of {self.total} tasks{left})")
+
+    def line(self, text: str) -> None:
+        """A stage's line (``lines`` mode only): ``[elapsed s] text``."""
+        if self.mode == "lines":
+            sys.stderr.write(f"[{time.perf_counter() - self.t_start:7.1f} s] {text}\n")
+            sys.stderr.flush()
 
     def close(self) -> None:
         if self.bar is not None:
             self.bar.close()
 
 
-def progress_wanted() -> bool:
-    """A progress bar only on an interactive terminal and never under ``CI``."""
-    return sys.stderr.isatty() and not os.environ.get("CI")
+def progress_wanted(quiet: bool = False) -> ProgressMode:
+    """A bar on an interactive terminal (not under ``CI``), lines otherwise, nothing when ``quiet``."""
+    if quiet:
+        return "off"
+    return "bar" if sys.stderr.isatty() and not os.environ.get("CI") else "lines"
 
 
 def run_session(config: RunConfig, notify: Callable[[str], None] | None = None) -> RunOutcome:
@@ -754,7 +780,11 @@ class _SessionRun:
         self.timings["start_tasks"] = time.perf_counter() - self.t_start
         self.waiting = {p: {d for d, ps in self.people_of.items() if p in ps} for p in self.people}
         total = len(self.plan.todo) + (len(self.people) + 1 if self.make_reports else 0)
-        self.bar = _Progress(self.config.progress, total, "tasks")
+        self.bar = _Progress(self.config.progress, total, len(self.plan.todo), self.t_start)
+        self.bar.line(
+            f"{len(self.plan.todo)} of {len(self.drive_ids)} drives to analyse"
+            + (f", {len(self.people) + 1} reports to write" if self.make_reports else "")
+        )
         size = {d: sum(Path(f).stat().st_size for f in self.plan.files_of[d]) for d in self.plan.todo}
         self.queue = drive_order(self.plan.todo, self.people_of, size)
 
@@ -790,7 +820,7 @@ class _SessionRun:
                     self.retried.add((kind, key))
                     self._retry(kind, key, res)
                     continue
-                self.bar.update(key)
+                self.bar.update(kind, key)
                 if kind == "drive":
                     self._drive_finished(key, res)
                     drives_left -= 1
@@ -889,8 +919,10 @@ class _SessionRun:
 
     def _all_drives_done(self) -> None:
         self.timings["drives_done"] = time.perf_counter() - self.t_start
+        self.bar.line("all drives done: exposures, personal models and statistics")
         tables = self._gather()
         self._write_tables(tables)
+        self.bar.line("tables written")
         self.prov.update(
             {
                 "drive_keys": self.plan.keys,
@@ -1302,9 +1334,10 @@ def write_reports(
     scheduler: str | None = None,
     participants: Sequence[str] | None = None,
     executor: Executor | None = None,
+    progress: ProgressMode = "off",
 ) -> list[Path]:
     """(Re)generate the PDF reports from the outputs already in ``out_dir`` (one task per report,
-    on ``executor`` or a new one made from ``jobs`` / ``scheduler``)."""
+    on ``executor`` or a new one made from ``jobs`` / ``scheduler``), showing ``progress``."""
 
     from msdata.outdir import OutputLock, refuse_escaping_links
 
@@ -1313,7 +1346,7 @@ def write_reports(
         check_complete(Path(out_dir))  # a run may have started in between
         refuse_escaping_links(Path(out_dir))
         metrics = _read_metrics(Path(out_dir) / "metrics.parquet")
-        return _write_reports(metrics, out_dir, jobs, scheduler, participants, executor)
+        return _write_reports(metrics, out_dir, jobs, scheduler, participants, executor, progress)
 
 
 def _read_metrics(path: Path) -> pd.DataFrame:
@@ -1376,6 +1409,7 @@ def _write_reports(
     scheduler: str | None,
     participants: Sequence[str] | None,
     executor: Executor | None,
+    progress: ProgressMode = "off",
 ) -> list[Path]:
     if participants:
         people = list(participants)
@@ -1385,9 +1419,12 @@ def _write_reports(
     tasks = [("group", str(out_dir), None)] + [("participant", str(out_dir), p) for p in people]
     paths: list[Path] = []
     errors: list[str] = []
+    bar = _Progress(progress, len(tasks), 0, time.perf_counter())
     with contextlib.ExitStack() as stack:
+        stack.callback(bar.close)
         ex = executor if executor is not None else stack.enter_context(Executor(jobs, scheduler))
         for i, res in ex.map(_report_task, tasks):
+            bar.update("report", tasks[i][2] or "group")
             if isinstance(res, OutputWriteError):
                 raise res
             if isinstance(res, BaseException):

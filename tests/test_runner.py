@@ -300,6 +300,16 @@ def test_cli_run_exit_codes_and_summary(small_session: Path, tmp_path: Path) -> 
     res = runner.invoke(app, ["run", str(small_session), "--out", str(tmp_path / "o"), "--no-reports"])
     assert res.exit_code == 0, res.output
     assert "drives computed" in res.output and "Wilcoxon" in res.output
+    # no terminal: one progress line per finished drive and stage, elapsed time first, drives counting down
+    lines = [line for line in res.stderr.splitlines() if line.startswith("[")]
+    elapsed = [float(line[1:].split(" s]")[0]) for line in lines]
+    assert elapsed == sorted(elapsed)
+    texts = [line.split("] ", 1)[1] for line in lines]
+    assert texts[0] == f"{len(SMALL)} of {len(SMALL)} drives to analyse"
+    done = [t for t in texts if t.startswith("drive ")]
+    assert sorted(t.split()[1] for t in done) == sorted(SMALL)
+    assert [t.split("; ")[1].rstrip(")") for t in done] == ["1 drive left", "0 drives left"]
+    assert texts[-1] == "tables written"
     bad = tmp_path / "bad"
     bad.mkdir()
     (bad / "session.toml").write_text('schema = 1\n[session]\nname = "x"\n', encoding="utf-8")

@@ -217,7 +217,7 @@ def run_cmd(
             force=force,
             wait=wait,
             reports=reports,
-            progress=progress_wanted(),
+            progress=progress_wanted(quiet),
             command_line=("msdata", *sys.argv[1:]),
         )
         with _signals_interrupt():
@@ -262,10 +262,10 @@ def report_cmd(
     Refuses an output set that a run did not complete (exit 2).
     """
     from msdata.errors import EXIT_WRITE_ERROR, MsdataError, OutputWriteError
-    from msdata.runner import write_reports
+    from msdata.runner import progress_wanted, write_reports
 
     try:
-        paths = write_reports(out, jobs=jobs)
+        paths = write_reports(out, jobs=jobs, progress=progress_wanted())
     except OutputWriteError as err:
         _fail(str(err), EXIT_WRITE_ERROR)
         return

@@ -511,6 +511,15 @@ class _Progress:
             self.bar.close()
 
 
+def available_cores() -> int:
+    """The CPU cores this process may use (its affinity mask where the system has one), at least 1:
+    the default of ``--jobs``."""
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except AttributeError:  # pragma: no cover - macOS, Windows
+        return max(1, os.cpu_count() or 1)
+
+
 def progress_wanted(quiet: bool = False) -> ProgressMode:
     """A bar on an interactive terminal (not under ``CI``), lines otherwise, nothing when ``quiet``."""
     if quiet:

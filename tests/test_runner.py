@@ -546,3 +546,22 @@ def test_sample_vs_truth_script_reads_the_written_outputs(
     assert res["misc_fits"]["participants_all_inside"] >= 4
     with pytest.raises(SystemExit, match=r"provenance\.json: not found; expected the outputs of `msdata run"):
         mod.main([str(out / "reports")])
+
+
+def test_jobs_default_to_the_cores_available(monkeypatch: pytest.MonkeyPatch, tmp_path: Path) -> None:
+    import os
+
+    import msdata.runner
+    from msdata.cli import _register, app
+
+    seen: list[int] = []
+
+    def capture(config: RunConfig, notify: object = None) -> None:
+        seen.append(config.jobs)
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(msdata.runner, "run_session", capture)
+    _register()
+    for extra, expect in (([], len(os.sched_getaffinity(0))), (["--jobs", "1"], 1)):
+        CliRunner().invoke(app, ["run", str(SAMPLE), "--out", str(tmp_path / "o"), *extra])
+        assert seen.pop() == expect

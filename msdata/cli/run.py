@@ -151,7 +151,12 @@ def run_cmd(
         ),
     ] = None,
     rate_hz: Annotated[float | None, typer.Option(help="Common rate of the aligned signals, Hz.")] = None,
-    jobs: Annotated[int, typer.Option("--jobs", "-j", min=1, help="Local worker processes.")] = 1,
+    jobs: Annotated[
+        int | None,
+        typer.Option(
+            "--jobs", "-j", min=1, help="Local worker processes. Default: the cores this process may use."
+        ),
+    ] = None,
     scheduler: Annotated[
         str | None,
         typer.Option(
@@ -189,7 +194,7 @@ def run_cmd(
     3 when an output cannot be written (disk full ...), 130 / 143 when interrupted (a rerun resumes).
     """
     from msdata.errors import EXIT_WRITE_ERROR, MsdataError, OutputWriteError
-    from msdata.runner import RunConfig, default_out_dir, progress_wanted, run_session
+    from msdata.runner import RunConfig, available_cores, default_out_dir, progress_wanted, run_session
 
     out_dir: Path | None = out
     try:
@@ -212,7 +217,7 @@ def run_cmd(
             out_dir=out_dir,
             params=tuple(p for value in params for p in value.split(",") if p.strip()) if params else None,
             rate_hz=rate_hz,
-            jobs=jobs,
+            jobs=jobs or available_cores(),
             scheduler=scheduler,
             force=force,
             wait=wait,
@@ -255,17 +260,22 @@ def run_cmd(
 @app.command("report")
 def report_cmd(
     out: Annotated[Path, typer.Argument(help="An output folder written by `msdata run`.")],
-    jobs: Annotated[int, typer.Option("--jobs", "-j", min=1, help="Local worker processes.")] = 1,
+    jobs: Annotated[
+        int | None,
+        typer.Option(
+            "--jobs", "-j", min=1, help="Local worker processes. Default: the cores this process may use."
+        ),
+    ] = None,
 ) -> None:
     """Regenerate the PDF reports from existing outputs, without recomputing anything.
 
     Refuses an output set that a run did not complete (exit 2).
     """
     from msdata.errors import EXIT_WRITE_ERROR, MsdataError, OutputWriteError
-    from msdata.runner import progress_wanted, write_reports
+    from msdata.runner import available_cores, progress_wanted, write_reports
 
     try:
-        paths = write_reports(out, jobs=jobs, progress=progress_wanted())
+        paths = write_reports(out, jobs=jobs or available_cores(), progress=progress_wanted())
     except OutputWriteError as err:
         _fail(str(err), EXIT_WRITE_ERROR)
         return

@@ -191,3 +191,28 @@ def _entries(drive: dict) -> list[dict]:  # type: ignore[type-arg]
     for kind in ("head_orientation", "head_acc"):
         out += list(drive.get(kind, {}).values())
     return out
+
+
+def test_the_figure_never_fails_for_lack_of_signals_and_says_what_is_missing(tmp_path: Path) -> None:
+    """No valid sample at all (earth-axis data nothing could rotate) used to divide by zero rows; now
+    the page says so. A recording without a speed channel or heads names the panels it leaves out."""
+    import numpy as np
+    import pandas as pd
+    from pypdf import PdfReader
+
+    from msdata.report import missing_panels, write_recording_figure
+    from msdata.schema import OVERVIEW_COLUMNS, VEHICLE_ACC_Y_M_S2, VEHICLE_YAW_RATE_DEG_S
+
+    t = np.arange(0.0, 60.0, 0.1)
+    empty = pd.DataFrame({"t_s": t} | {c: np.full(t.size, np.nan) for c in OVERVIEW_COLUMNS if c != "t_s"})
+    assert missing_panels(empty) == ["a_y", "yaw rate", "speed", "vehicle roll", "head roll"]
+    path = write_recording_figure(tmp_path / "empty.pdf", empty, [], [], title="nothing")
+    text = " ".join(PdfReader(path).pages[0].extract_text().split())  # caption lines joined
+    assert "Nothing to draw" in text and "a_y, yaw rate, speed, vehicle roll, head roll" in text
+    some = empty.copy()
+    some[VEHICLE_ACC_Y_M_S2] = np.sin(t)
+    some[VEHICLE_YAW_RATE_DEG_S] = np.cos(t)
+    assert missing_panels(some) == ["speed", "vehicle roll", "head roll"]
+    page = PdfReader(write_recording_figure(tmp_path / "some.pdf", some, [], [], title="t")).pages[0]
+    text = " ".join(page.extract_text().split())
+    assert "Not drawn, no valid sample: speed, vehicle roll, head roll" in text

@@ -100,3 +100,17 @@ def plot_cmd(
         typer.echo(f"  still: {a:.2f} - {b:.2f} s")
     if single and not ov.runs:
         typer.echo("  no run detected", err=True)
+    _say_missing(ov)
+
+
+def _say_missing(ov: Any) -> None:
+    """The panels left out (no valid sample) and, when any is, the findings that may say why."""
+    from msdata.report import missing_panels
+
+    missing = missing_panels(ov.signals)
+    if not missing:
+        return
+    typer.echo(f"  not drawn (no valid sample): {', '.join(missing)}", err=True)
+    for f in ov.findings:
+        if f.severity in ("critical", "error", "warning"):
+            typer.echo(f"  {f.severity} {f.code}: {f.message}", err=True)

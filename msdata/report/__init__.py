@@ -28,13 +28,14 @@ from msdata.report._figures import (
 from msdata.report._group import write_group_report
 from msdata.report._participant import write_participant_report
 from msdata.report._pdf import Outputs, load_outputs, warm_up
-from msdata.report._recording import plot_recording, write_recording_figure
+from msdata.report._recording import missing_panels, plot_recording, write_recording_figure
 
 __all__ = [
     "ROLE_COLORS",
     "Outputs",
     "load_outputs",
     "metric_label",
+    "missing_panels",
     "plot_condition_timeseries",
     "plot_misc_ratings",
     "plot_msi_courses",

@@ -23,25 +23,37 @@ if TYPE_CHECKING:
     from matplotlib.axes import Axes
     from matplotlib.figure import Figure
 
-__all__ = ["plot_recording", "write_recording_figure"]
+__all__ = ["missing_panels", "plot_recording", "write_recording_figure"]
 
 RUN_COLOR = "#ffb347"
 STILL_COLOR = "0.82"
 
 
+def _candidates(signals: pd.DataFrame) -> list[tuple[str, list[str], str]]:
+    """(panel name, columns, y label) of every panel the figure can have, in page order."""
+    heads = [c for r in ("driver", "passenger") if (c := overview_head_roll_column(r)) in signals]
+    return [
+        ("a_y", [VEHICLE_ACC_Y_M_S2], "lateral acc. a_y [m/s²]\n(vehicle axes, + = left)"),
+        ("yaw rate", [VEHICLE_YAW_RATE_DEG_S], "yaw rate [deg/s]\n(about +z up, + = turning left)"),
+        ("speed", [VEHICLE_SPEED_M_S], "speed [m/s]"),
+        ("vehicle roll", [VEHICLE_ROLL_DEG], "vehicle roll [deg]\n(+ = right side down)"),
+        ("head roll", heads, "head roll [deg]\n(earth vertical, + = right side down)"),
+    ]
+
+
+def _drawn(signals: pd.DataFrame, cols: list[str]) -> bool:
+    return bool(cols) and any(c in signals and np.isfinite(signals[c]).any() for c in cols)
+
+
 def _panels(signals: pd.DataFrame) -> list[tuple[list[str], str]]:
     """(columns, y label) of the panels with data: a_y, yaw rate, speed, vehicle roll, head roll."""
-    heads = [c for r in ("driver", "passenger") if (c := overview_head_roll_column(r)) in signals]
-    candidates = [
-        ([VEHICLE_ACC_Y_M_S2], "lateral acc. a_y [m/s²]\n(vehicle axes, + = left)"),
-        ([VEHICLE_YAW_RATE_DEG_S], "yaw rate [deg/s]\n(about +z up, + = turning left)"),
-        ([VEHICLE_SPEED_M_S], "speed [m/s]"),
-        ([VEHICLE_ROLL_DEG], "vehicle roll [deg]\n(+ = right side down)"),
-        (heads, "head roll [deg]\n(earth vertical, + = right side down)"),
-    ]
-    return [
-        (cols, lab) for cols, lab in candidates if cols and any(np.isfinite(signals[c]).any() for c in cols)
-    ]
+    return [(cols, lab) for _, cols, lab in _candidates(signals) if _drawn(signals, cols)]
+
+
+def missing_panels(signals: pd.DataFrame) -> list[str]:
+    """The panels the figure leaves out because their signal has no valid sample (or no stream gives
+    it: no head stream, no speed channel), in page order."""
+    return [name for name, cols, _ in _candidates(signals) if not _drawn(signals, cols)]
 
 
 def _shade(ax: Axes, runs: Sequence[tuple[int, float, float]], stills: Sequence[tuple[float, float]]) -> None:
@@ -64,6 +76,12 @@ def plot_recording(
     caption lists every window (s) so that they can be copied into ``segmentation.windows``."""
     panels = _panels(signals)
     fig = figure_page(title, footer)
+    missing = missing_panels(signals)
+    not_drawn = f" Not drawn, no valid sample: {', '.join(missing)}." if missing else ""
+    if not panels:
+        empty = "Nothing to draw: no signal of this drive has a valid sample on the pipeline's grid."
+        caption(fig, 1.2, empty + not_drawn + " `msdata plot` lists the findings that say why.")
+        return fig
     band = min(2.0 * len(panels), 8.6)
     axes = grid_axes(fig, 1.0, band, len(panels), 1, sharex=True, hspace_in=0.22, left_in=1.2)
     t = signals["t_s"].to_numpy(dtype=float)
@@ -96,7 +114,8 @@ def plot_recording(
         fig,
         1.0 + band + 0.2,
         f"Orange: the runs the pipeline cuts ({windows}). Grey: the still periods it uses for the mountings "
-        f"and the model's start ({still}).{heads} Signals on the pipeline's grid, after the mountings.",
+        f"and the model's start ({still}).{heads} Signals on the pipeline's grid, after the mountings."
+        + not_drawn,
     )
     return fig
 

@@ -33,6 +33,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from msdata.svc.human_data import DATASETS, UNCERTAINTY_PCT, check_datasets, load_observations
+from msdata.svc.model import check_step
 from msdata.svc.params import MSI_PARAMETER_SETS, PARAMETER_SETS, SVCParams, get_msi_params
 from msdata.svc.stimuli import (
     ParamsLike,
@@ -42,6 +43,8 @@ from msdata.svc.stimuli import (
     resolve_param_sets,
     vertical_sine_stimuli,
 )
+from msdata.svc.user_compare import compare_user_data
+from msdata.svc.user_data import UserData
 
 if TYPE_CHECKING:
     import pandas as pd
@@ -170,6 +173,23 @@ class ValidationResult:
     params: tuple[SVCParams, ...]
     method: str
     dt_s: float
+    user: tuple[UserData, ...] = ()
+    survival: pd.DataFrame | None = None
+    user_curves: pd.DataFrame | None = None
+
+    def user_data(self, dataset: str) -> UserData | None:
+        """The user data file of ``dataset``, or ``None`` for a bundled dataset."""
+        return next((u for u in self.user if u.name == dataset), None)
+
+    def kind(self, dataset: str) -> str:
+        """``"end"``, ``"time_course"`` or ``"time_to_event"``."""
+        u = self.user_data(dataset)
+        return u.kind if u is not None else DATASETS[dataset].kind
+
+    def title(self, dataset: str) -> str:
+        """One-line title of a dataset (bundled or user)."""
+        u = self.user_data(dataset)
+        return u.title if u is not None else dataset_title(dataset)
 
     def records(self) -> list[dict[str, Any]]:
         """One plain-JSON record per dataset × set: the summary row and its ``conditions`` (list)."""
@@ -179,9 +199,18 @@ class ValidationResult:
                 (self.conditions["dataset"] == row["dataset"]) & (self.conditions["params"] == row["params"])
             ]
             cols = ["condition", "freq_hz", "a_rms_g", "a_mean_abs_g", "t_min", "observed_pct"]
+            cols += [c for c in ("axis", "n") if c in sel.columns]
             conds = sel[[*cols, "predicted_pct", "error_pct"]].to_dict("records")
             rec: dict[str, Any] = {str(k): _plain(v) for k, v in row.items()}
             rec["conditions"] = [{str(k): _plain(v) for k, v in c.items()} for c in conds]
+            if self.survival is not None:
+                surv = self.survival[
+                    (self.survival["dataset"] == row["dataset"]) & (self.survival["params"] == row["params"])
+                ]
+                if len(surv):
+                    rec["survival"] = [
+                        {str(k): _plain(v) for k, v in r.items()} for r in surv.to_dict("records")
+                    ]
             out.append(rec)
         return out
 
@@ -191,6 +220,8 @@ def _plain(v: Any) -> Any:
         return int(v)
     if isinstance(v, float | np.floating):
         return float(v) if np.isfinite(v) else None
+    if v is not None and not isinstance(v, str | int | bool):
+        return str(v)
     return v
 
 
@@ -209,6 +240,7 @@ def validate(
     dt_s: float = 0.01,
     n_jobs: int = -1,
     fitted_on: Mapping[str, str] | None = None,
+    user_data: Sequence[UserData] = (),
 ) -> ValidationResult:
     """Run parameter set(s) on the published conditions (one batch) and compare with the observations.
 
@@ -218,7 +250,8 @@ def validate(
         One set or several (names, :class:`~msdata.svc.SVCParams`, mappings); default the three
         published sets. Names must be distinct.
     datasets
-        Names of :data:`~msdata.svc.human_data.DATASETS` (default all three).
+        Names of :data:`~msdata.svc.human_data.DATASETS` (default all three, or none when ``user_data``
+        is given).
     method
         ``"rk4"`` (default, accurate) or ``"euler"`` (the author's reference scheme; the reference case
         0.2 Hz / 0.234 g with ``inoue2023`` gives the published 70.989271 % at dt 0.01 s).
@@ -228,6 +261,10 @@ def validate(
         Threads, -1 = all cores.
     fitted_on
         Set name → the dataset it was fitted on (marks ``role`` "fitted" / "held-out").
+    user_data
+        Users' data files (:func:`~msdata.svc.user_data.read_user_data`), each a dataset named by its
+        file stem, compared by :func:`~msdata.svc.user_compare.compare_user_data` (for time-to-event
+        files also the Kaplan–Meier table ``survival``).
 
     Returns
     -------
@@ -254,19 +291,25 @@ def validate(
                 found=repr(names),
             )
         )
-    stim, obs = published_stimuli(datasets, dt_s=dt_s)
-    pred = predict_incidence(stim, sets, method=method, n_jobs=n_jobs)
+    users = _check_user_names(user_data)
     frames = []
-    for p, row in zip(sets, pred, strict=True):
-        tab = obs.copy()
-        tab.insert(1, "params", p.name)
-        tab["predicted_pct"] = row
-        tab["error_pct"] = row - tab["observed_pct"].to_numpy()
-        frames.append(tab)
+    used_dt = check_step(dt_s)
+    if datasets is not None or not users:
+        stim, obs = published_stimuli(datasets, dt_s=dt_s)
+        used_dt = stim.dt_s
+        pred = predict_incidence(stim, sets, method=method, n_jobs=n_jobs)
+        for p, row in zip(sets, pred, strict=True):
+            tab = obs.copy()
+            tab.insert(1, "params", p.name)
+            tab["predicted_pct"] = row
+            tab["error_pct"] = row - tab["observed_pct"].to_numpy()
+            frames.append(tab)
+    compared = [compare_user_data(u, sets, method=method, dt_s=dt_s, n_jobs=n_jobs) for u in users]
+    frames += [c.conditions for c in compared]
     conditions = pd.concat(frames, ignore_index=True)
     fo = dict(fitted_on or {})
     summary_rows = []
-    for ds in dict.fromkeys(obs["dataset"]):
+    for ds in dict.fromkeys(conditions["dataset"]):
         for p in sets:
             sel = conditions[(conditions["dataset"] == ds) & (conditions["params"] == p.name)]
             summary_rows.append(
@@ -278,8 +321,38 @@ def validate(
         summary=pd.DataFrame(summary_rows),
         params=tuple(sets),
         method=method,
-        dt_s=stim.dt_s,
+        dt_s=used_dt,
+        user=tuple(users),
+        survival=_concat([c.survival for c in compared if c.survival is not None]),
+        user_curves=_concat([c.curves for c in compared]),
     )
+
+
+def _concat(frames: list[pd.DataFrame]) -> pd.DataFrame | None:
+    import pandas as pd
+
+    return pd.concat(frames, ignore_index=True) if frames else None
+
+
+def _check_user_names(user_data: Sequence[UserData]) -> list[UserData]:
+    """The user datasets, refused when a name repeats or is a bundled dataset's."""
+    from msdata.errors import ParameterError, describe
+
+    users = list(user_data)
+    names = [u.name for u in users]
+    clash = sorted({n for n in names if names.count(n) > 1 or n in DATASETS})
+    if clash:
+        raise ParameterError(
+            describe(
+                "user datasets with the same name",
+                field="data",
+                expected="file stems distinct from each other and from the bundled datasets "
+                + ", ".join(DATASETS),
+                found=", ".join(repr(c) for c in clash),
+                fix="rename the file",
+            )
+        )
+    return users
 
 
 def frequency_curves(

@@ -50,6 +50,15 @@ def validate_cmd(
             "ohanlon1974_2h. Default: all three.",
         ),
     ] = None,
+    data_files: Annotated[
+        list[Path] | None,
+        typer.Option(
+            "--data",
+            help="Your own data: a CSV of conditions with incidences or times to an event "
+            "(docs/validation.md, 'Your own data'); repeat for several files. The dataset is named by the "
+            "file stem. With --data only the given files are compared unless --dataset is also given.",
+        ),
+    ] = None,
     as_json: Annotated[
         bool, typer.Option("--json", help="Print JSON: one record per dataset × set.")
     ] = False,
@@ -66,8 +75,13 @@ def validate_cmd(
         ),
     ] = None,
     fit_on: Annotated[
-        str, typer.Option("--fit-on", help="Dataset the fit is made on; the others are held out.")
-    ] = "mccauley1976_2h",
+        str | None,
+        typer.Option(
+            "--fit-on",
+            help="Dataset the fit is made on (a bundled name or the stem of a --data file); the others are "
+            "held out. Default: the first --data file, else mccauley1976_2h.",
+        ),
+    ] = None,
     fit_from: Annotated[
         str, typer.Option("--fit-from", help="Parameter set the fit starts from.")
     ] = "inoue2023",
@@ -82,7 +96,8 @@ def validate_cmd(
     jobs: Annotated[int, typer.Option("--jobs", "-j", help="Threads (-1: all cores).")] = -1,
 ) -> None:
     """Run parameter sets on the published vertical-motion conditions (2-h exposures; f_z = g +
-    √2·a_rms·g·sin 2πft, ω = 0) and compare with the observed vomiting incidence.
+    √2·a_rms·g·sin 2πft, ω = 0) and compare with the observed vomiting incidence; with --data, on your
+    own conditions (incidences, or times to an event compared as Kaplan–Meier cumulative incidence).
 
     Prints per dataset the observed and predicted incidence of every condition and, per set, the RMSE,
     the mean error (predicted − observed) and Pearson r, in percentage points; the data's own
@@ -94,7 +109,8 @@ def validate_cmd(
     from msdata.svc import fit
     from msdata.svc.figures import write_validation
     from msdata.svc.params import MSI_PARAMETER_SETS
-    from msdata.svc.validation import published_stimuli, validate
+    from msdata.svc.user_data import read_user_data
+    from msdata.svc.validation import DEFAULT_FIT_DATASET, validate
 
     sets: list[Any] = _split(params) or list(MSI_PARAMETER_SETS)
     ds = _split(datasets)
@@ -102,13 +118,15 @@ def validate_cmd(
     how = cast(Literal["rk4", "euler"], method)  # checked by the library (ParameterError → exit 2)
     fitted: FitResult | None = None
     try:
+        users = [read_user_data(p) for p in data_files or []]
+        on = fit_on or (users[0].name if users else DEFAULT_FIT_DATASET)
         fitted_on: dict[str, str] = {}
         if free:
-            stim, obs = published_stimuli(fit_on, dt_s=dt)
-            fitted = fit(stim, obs["observed_pct"], fit_from, free, method=how, n_jobs=jobs, ci=ci, loo=loo)
+            stim, observed = _fit_data(on, users, dt)
+            fitted = fit(stim, observed, fit_from, free, method=how, n_jobs=jobs, ci=ci, loo=loo)
             sets.append(fitted.params)
-            fitted_on[fitted.params.name] = fit_on
-        res = validate(sets, ds, method=how, dt_s=dt, n_jobs=jobs, fitted_on=fitted_on)
+            fitted_on[fitted.params.name] = on
+        res = validate(sets, ds, method=how, dt_s=dt, n_jobs=jobs, fitted_on=fitted_on, user_data=users)
         paths = write_validation(res, out, fit=fitted, n_jobs=jobs) if out is not None else {}
     except MsdataError as err:
         _fail(str(err))
@@ -123,25 +141,64 @@ def validate_cmd(
             "uncertainty_pct": 6.0,
             "error_sign": "predicted - observed",
             "records": res.records(),
-            "fit": None if fitted is None else fitted.to_dict() | {"fitted_on": fit_on},
+            "fit": None if fitted is None else fitted.to_dict() | {"fitted_on": on},
         }
+        if res.user:
+            doc["kaplan_meier_band"] = KM_BAND
+            doc["loglik_resolution_min"] = RESOLUTION_MIN
         typer.echo(json.dumps(doc, indent=2))
     else:
-        _print_text(res, fitted, fit_on)
+        _print_text(res, fitted, on)
     for p in paths.values():
         typer.echo(f"wrote {p}", err=True)
 
 
-def _print_text(res: ValidationResult, fitted: FitResult | None, fit_on: str) -> None:
-    from msdata.svc.validation import dataset_title
+KM_BAND = "95 % pointwise, log-log transform (Kalbfleisch-Prentice), Greenwood variance"
+RESOLUTION_MIN = 1.0  # msdata.svc.user_compare.RESOLUTION_MIN (imported lazily elsewhere; tested equal)
 
+
+def _fit_data(name: str, users: list[Any], dt: float) -> tuple[Any, Any]:
+    """Stimuli and observed values of the dataset the fit is made on (bundled or a user file)."""
+    from msdata.svc.user_compare import user_fit_data
+    from msdata.svc.validation import published_stimuli
+
+    for u in users:
+        if u.name == name:
+            return user_fit_data(u, dt_s=dt)
+    stim, obs = published_stimuli(name, dt_s=dt)
+    return stim, obs["observed_pct"]
+
+
+def _print_survival(res: ValidationResult, ds: str) -> None:
+    if res.survival is None:
+        return
+    surv = res.survival[res.survival["dataset"] == ds]
+    if not len(surv):
+        return
+    typer.echo(
+        f"Kaplan–Meier vs model MSI(t) (points; band {KM_BAND}; ℓ censored log-likelihood, events "
+        f"known to {RESOLUTION_MIN:g} min, natural log)"
+    )
+    head = f"{'set':<22}{'condition':<22}{'n':>4}{'events':>7}{'cens.':>6}{'RMSE':>7}{'max':>7}"
+    typer.echo(head + f"{'in band':>9}{'ℓ model':>10}{'ℓ KM':>9}")
+    for r in surv.itertuples():
+        band = f"{r.n_in_band}/{r.n_event_times}"
+        typer.echo(
+            f"{r.params!s:<22}{r.condition!s:<22}{r.n:>4}{r.n_events:>7}{r.n_censored:>6}"
+            f"{r.rmse_km_pct:>7.2f}{r.max_abs_km_pct:>7.2f}{band:>9}{r.loglik:>10.2f}{r.loglik_km:>9.2f}"
+        )
+
+
+def _print_text(res: ValidationResult, fitted: FitResult | None, fit_on: str) -> None:
     names = [p.name for p in res.params]
     w = max(12, *(len(n) for n in names)) + 2
-    typer.echo(f"SVC model vs human data ({res.method}, dt {res.dt_s:g} s); incidence in %, data ±6 points")
+    bundled = any(res.user_data(str(d)) is None for d in res.summary["dataset"])
+    note = "; published data ±6 points" if bundled else ""
+    typer.echo(f"SVC model vs human data ({res.method}, dt {res.dt_s:g} s); incidence in %{note}")
     for ds in dict.fromkeys(res.conditions["dataset"]):
         cond = res.conditions[res.conditions["dataset"] == ds]
         first = cond[cond["params"] == names[0]]
-        typer.echo(f"\n{dataset_title(str(ds))} [{ds}]")
+        typer.echo(f"\n{res.title(str(ds))} [{ds}]")
         typer.echo(f"{'condition':<26}{'t min':>6}{'observed':>10}" + "".join(f"{n:>{w}}" for n in names))
         preds = {n: cond[cond["params"] == n]["predicted_pct"].to_numpy() for n in names}
         for j, row in enumerate(first.itertuples()):
@@ -158,6 +215,7 @@ def _print_text(res: ValidationResult, fitted: FitResult | None, fit_on: str) ->
         ):
             typer.echo(f"{label:<42}" + "".join(f"{format(summ.loc[n, col], fmt):>{w}}" for n in names))
         typer.echo(f"{'role':<42}" + "".join(f"{summ.loc[n, 'role']:>{w}}" for n in names))
+        _print_survival(res, str(ds))
     if fitted is not None:
         typer.echo(
             f"\nfit on {fit_on} from {fitted.initial.name} ({'fast path' if fitted.fast_path else 'full'}):"

@@ -17,7 +17,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from msdata.fileio import atomic_path, atomic_write_text
-from msdata.svc.human_data import UNCERTAINTY_PCT
+from msdata.svc.human_data import DATASETS, UNCERTAINTY_PCT
 from msdata.svc.validation import ValidationResult, dataset_title, frequency_curves, time_course_curves
 
 if TYPE_CHECKING:
@@ -27,7 +27,7 @@ if TYPE_CHECKING:
 
     from msdata.svc.fit import FitResult
 
-__all__ = ["model_curves", "plot_dataset", "write_validation"]
+__all__ = ["km_table", "model_curves", "plot_dataset", "write_validation"]
 
 _MARKERS = ("o", "s", "^", "D", "v", "P", "X")
 _STYLES = ("-", "--", "-.", ":")
@@ -48,7 +48,7 @@ def model_curves(result: ValidationResult, *, n_jobs: int = -1) -> dict[str, pd.
     """The model's lines for :func:`plot_dataset`: ``"frequency"`` (every set on
     :data:`CURVE_FREQ_HZ` at every acceleration level of the 2-h tables) and ``"time_course"`` (every
     set, every minute, for the time-course conditions). Same method and step as ``result``."""
-    cond = result.conditions
+    cond = result.conditions[result.conditions["dataset"].isin(list(DATASETS))]
     kw: dict[str, Any] = {"method": result.method, "dt_s": result.dt_s, "n_jobs": n_jobs}
     out: dict[str, pd.DataFrame] = {}
     ends = cond[cond["dataset"] != "mccauley1976_time_course"]
@@ -151,6 +151,10 @@ def plot_dataset(
     -------
     matplotlib.figure.Figure
     """
+    if result.user_data(dataset) is not None:
+        from msdata.svc.figures_user import plot_user_dataset
+
+        return plot_user_dataset(result, dataset)
     cond = result.conditions[result.conditions["dataset"] == dataset]
     summary = result.summary[result.summary["dataset"] == dataset]
     curves = curves or {}
@@ -185,6 +189,56 @@ def _save(fig: Figure, path: Path) -> Path:
     return path
 
 
+def _write_user(result: ValidationResult, out: Path, formats: Sequence[str]) -> dict[str, Path]:
+    """The user datasets' tables and per-condition Kaplan–Meier figures."""
+    from msdata.svc.figures_user import condition_slug, plot_km_condition
+
+    paths: dict[str, Path] = {}
+    if result.user_curves is not None:
+        text = result.user_curves.to_csv(index=False, float_format="%.6g")
+        paths["curves_csv"] = atomic_write_text(out / "validation_curves.csv", text)
+    if result.survival is not None:
+        text = result.survival.to_csv(index=False, float_format="%.6g")
+        paths["survival_csv"] = atomic_write_text(out / "validation_survival.csv", text)
+        paths["km_csv"] = atomic_write_text(
+            out / "validation_km.csv", km_table(result).to_csv(index=False, float_format="%.6g")
+        )
+    for data in result.user:
+        if data.kind != "time_to_event":
+            continue
+        for k, c in enumerate(data.conditions):
+            fig = plot_km_condition(result, data.name, k)
+            for fmt in formats:
+                name = f"validation_{data.name}_km_{condition_slug(k, c.label)}.{fmt}"
+                paths[f"{data.name}_km_{k + 1}_{fmt}"] = _save(fig, out / name)
+    return paths
+
+
+def km_table(result: ValidationResult) -> pd.DataFrame:
+    """The Kaplan–Meier estimates of every time-to-event condition of ``result``: ``dataset``,
+    ``condition``, ``t_min`` (distinct event times), ``n_at_risk``, ``n_events``, ``survival``,
+    ``incidence_pct`` = 100·(1 − Ŝ), ``incidence_low_pct`` / ``incidence_high_pct`` (95 % log–log band),
+    ``greenwood`` (Σ d/(n(n − d)); Var Ŝ = Ŝ²·greenwood)."""
+    import pandas as pd
+
+    frames = []
+    for data in result.user:
+        if data.kind != "time_to_event":
+            continue
+        for c in data.conditions:
+            km = c.kaplan_meier()
+            lo, hi = km.incidence_band_pct()
+            frames.append(
+                pd.DataFrame(
+                    {"dataset": data.name, "condition": c.label, "t_min": km.times / 60.0,
+                     "n_at_risk": km.n_at_risk.astype(int), "n_events": km.n_events.astype(int),
+                     "survival": km.survival, "incidence_pct": km.incidence_pct(),
+                     "incidence_low_pct": lo, "incidence_high_pct": hi, "greenwood": km.greenwood}
+                )
+            )  # fmt: skip
+    return pd.concat(frames, ignore_index=True) if frames else pd.DataFrame()
+
+
 def write_validation(
     result: ValidationResult,
     out_dir: str | os.PathLike[str],
@@ -197,13 +251,18 @@ def write_validation(
 
     Files: ``validation_conditions.csv``, ``validation_summary.csv``, ``validation_<dataset>.<fmt>``
     per dataset and format (``"png"`` and/or ``"pdf"``), and with ``fit`` ``validation_fit.csv`` (one
-    row per free parameter) and ``validation_fit.json`` (the whole fit summary).
+    row per free parameter) and ``validation_fit.json`` (the whole fit summary). With user data also
+    ``validation_curves.csv`` (the model's MSI(t) per user condition and set) and, for time-to-event
+    files, ``validation_survival.csv`` (the Kaplan–Meier comparison per condition and set),
+    ``validation_km.csv`` (the Kaplan–Meier estimates) and one figure per condition,
+    ``validation_<dataset>_km_<k>_<label>.<fmt>``
+    (:func:`~msdata.svc.figures_user.plot_km_condition`).
 
     Returns
     -------
     dict
         Paths by kind (``conditions_csv``, ``summary_csv``, ``<dataset>_<fmt>``, ``fit_csv``,
-        ``fit_json``).
+        ``fit_json``, ``curves_csv``, ``survival_csv``, ``km_csv``, ``<dataset>_km_<k>_<fmt>``).
     """
     bad = [f for f in formats if f not in ("png", "pdf")]
     if bad:
@@ -227,6 +286,8 @@ def write_validation(
         fig = plot_dataset(result, str(ds), curves)
         for fmt in formats:
             paths[f"{ds}_{fmt}"] = _save(fig, out / f"validation_{ds}.{fmt}")
+    if result.user:
+        paths |= _write_user(result, out, formats)
     if fit is not None:
         paths["fit_csv"] = atomic_write_text(
             out / "validation_fit.csv", fit.to_frame().to_csv(index=False, float_format="%.6g")

@@ -51,6 +51,7 @@ __all__ = [
     "censored_log_likelihood",
     "kaplan_meier",
     "km_distance",
+    "wilson_interval",
 ]
 
 FloatArray = NDArray[np.float64]
@@ -248,3 +249,19 @@ def km_distance(km: KaplanMeier, model_pct_at: FloatArray, model_pct_end: float)
         "max_abs_km_pct": sup,
         "n_in_band": int(np.sum((m >= lo) & (m <= hi))),
     }
+
+
+def wilson_interval(p: ArrayLike, n: ArrayLike) -> tuple[FloatArray, FloatArray]:
+    """Wilson's 95 % score interval of a binomial proportion p observed in n subjects.
+
+    (p + z²/2n ± z·√(p(1 − p)/n + z²/4n²)) / (1 + z²/n), z = Φ⁻¹(0.975); p in [0, 1], n ≥ 1.
+
+    >>> [round(float(x[0]), 4) for x in wilson_interval([0.5], [20])]
+    [0.2993, 0.7007]
+    """
+    pa = np.asarray(p, dtype=np.float64)
+    na = np.asarray(n, dtype=np.float64)
+    z2 = Z_95**2
+    centre = (pa + z2 / (2 * na)) / (1 + z2 / na)
+    half = Z_95 * np.sqrt(pa * (1 - pa) / na + z2 / (4 * na**2)) / (1 + z2 / na)
+    return np.asarray(centre - half), np.asarray(centre + half)

@@ -20,7 +20,8 @@ time to event
     ``time_min``, 0 = censored there: dropped out or the exposure ended); optional ``subject``.
 
 Sine stimulus of axis a with ω = 0: f(t) = g·e_z + √2·a_rms·sin(2π f t)·e_a m/s², g = 9.81 m/s², e_a the
-unit vector of the axis in head axes (for ``z`` exactly :func:`~msdata.svc.stimuli.vertical_sine_stimuli`).
+unit vector of the axis in head axes (for ``z`` the formula of :func:`~msdata.svc.stimuli.vertical_sine_stimuli`,
+equal to rounding).
 
 Every problem of the file is collected; :class:`UserDataError` lists them all, one line each naming the
 file, the line and column, what was expected and what was found.
@@ -364,7 +365,7 @@ def _parse_row(rd: _Reader, header: list[str], line: int, cells: list[str]) -> d
     row: dict[str, Any] = {"line": line}
     for col, text in zip(header, cells, strict=True):
         if col in _LIMITS:
-            if text == "" and col in ("axis", "freq_hz", "a_rms_g", "a_rms_m_s2"):
+            if text == "" and col in ("freq_hz", "a_rms_g", "a_rms_m_s2", "n"):
                 row[col] = math.nan
                 continue
             low, high, what = _LIMITS[col]
@@ -495,6 +496,14 @@ def _condition(rd: _Reader, kind: str, label: str, rows: list[dict[str, Any]]) -
     n_col = _num(_condition_value(rd, label, rows, "n"))
     obs_t, obs, t, ev = _observations(rd, kind, label, rows, duration_min)
     n = int(n_col) if math.isfinite(n_col) else 0
+    if kind != "time_to_event" and not math.isfinite(n_col) and rows[0].get("n") is not _INVALID:
+        rd.add(
+            f"condition {label!r}: no n",
+            line=rows[0]["line"],
+            column="n",
+            expected=COLUMNS["n"],
+            found="an empty cell",
+        )
     if kind == "time_to_event":
         if math.isfinite(n_col) and n != len(rows):
             rd.add(

@@ -20,8 +20,8 @@ time to event
     ``time_min``, 0 = censored there: dropped out or the exposure ended); optional ``subject``.
 
 Sine stimulus of axis a with ω = 0: f(t) = g·e_z + √2·a_rms·sin(2π f t)·e_a m/s², g = 9.81 m/s², e_a the
-unit vector of the axis in head axes (for ``z`` the formula of :func:`~msdata.svc.stimuli.vertical_sine_stimuli`,
-equal to rounding).
+unit vector of the axis in head axes (for ``z`` the formula of
+:func:`~msdata.svc.stimuli.vertical_sine_stimuli`, equal to rounding).
 
 Every problem of the file is collected; :class:`UserDataError` lists them all, one line each naming the
 file, the line and column, what was expected and what was found.

@@ -261,6 +261,28 @@ MUTATIONS = (
         "omega = chain.omega",
         ("tests/test_exposures.py::test_every_exposure_is_recomputed_from_its_signals_file",),
     ),
+    # ---------------------------------------------------------------- survival (issue 25)
+    Mutation(
+        "survival: a subject censored at an event time is not at risk there",
+        "svc/survival.py",
+        "at_risk = (t[None, :] >= times[:, None])",
+        "at_risk = (t[None, :] > times[:, None])",
+        ("tests/test_svc_user_data.py::test_kaplan_meier_by_hand",),
+    ),
+    Mutation(
+        "survival: the log-log band's lower end with the wrong sign",
+        "svc/survival.py",
+        "low = surv ** np.exp(Z_95 * se)",
+        "low = surv ** np.exp(-Z_95 * se)",
+        ("tests/test_svc_user_data.py::test_kaplan_meier_and_band_equal_scipy_on_censored_data_with_ties",),
+    ),
+    Mutation(
+        "survival: a censored subject counts F(c) instead of 1 - F(c)",
+        "svc/survival.py",
+        "1.0 - np.asarray(cdf_censor)",
+        "np.asarray(cdf_censor)",
+        ("tests/test_svc_user_data.py::test_censored_log_likelihood_of_an_exponential_by_hand",),
+    ),
 )
 
 

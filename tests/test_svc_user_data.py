@@ -260,15 +260,31 @@ def test_bad_header_one_problem_each(tmp_path: Path) -> None:
             "no such file",
         ),
         (
+            "condition,axis,freq_hz,a_rms_g,duration_min,time_min,event\nA,z,0.2,0.2,60,60,0\n",
+            "no events",
+        ),
+        (
+            "condition,axis,freq_hz,a_rms_g,duration_min,n,incidence_pct\nA,z,0.2,0.2,60,,5\n",
+            "no n",
+        ),
+        (b"condition,n\n\xff\n", "not UTF-8 text"),
+        (
             "condition,axis,freq_hz,a_rms_g,stimulus_file,duration_min,n,incidence_pct\n"
             "A,z,0.2,0.2,x.csv,10,5,20\n",
             "both a sine and a stimulus file",
         ),
     ],
 )
-def test_other_bad_files(tmp_path: Path, text: str, key: str) -> None:
+def test_other_bad_files(tmp_path: Path, text: str | bytes, key: str) -> None:
+    p = tmp_path / "lab.csv"
+    p.write_bytes(text if isinstance(text, bytes) else text.encode())
     with pytest.raises(UserDataError, match=re.escape(key)):
-        read_user_data(_write(tmp_path, text))
+        read_user_data(p)
+
+
+def test_cli_fit_on_an_unknown_dataset_names_the_user_ones() -> None:
+    code, _, err = _cli("--data", str(DATA / "incidence_end.csv"), "--fit", "b", "--fit-on", "nope")
+    assert code == 2 and "'incidence_end'" in err and "'mccauley1976_2h'" in err
 
 
 def test_short_stimulus_file_refused(tmp_path: Path) -> None:
@@ -412,3 +428,32 @@ def test_fit_on_a_user_file_recovers_b_with_interval_and_leave_one_out(tmp_path:
     assert res.params.b_m_s2 == pytest.approx(0.8, rel=1e-5)
     lo, hi = res.ci["b_m_s2"]
     assert lo <= 0.8 <= hi and res.loo_rmse_pct is not None and res.loo_rmse_pct < 0.01
+
+
+def test_a_condition_without_events_and_the_figures_of_every_kind(tmp_path: Path) -> None:
+    from msdata.svc.figures import write_validation
+    from msdata.svc.validation import validate
+
+    text = ["condition,axis,freq_hz,a_rms_g,duration_min,time_min,event"]
+    text += [f"none,z,0.2,0.2,10,{t},0" for t in (4, 10, 10)]
+    text += [f"some,y,0.2,0.2,10,{t},{e}" for t, e in ((3, 1), (5, 1), (10, 0))]
+    users = [
+        read_user_data(_write(tmp_path, "\n".join(text) + "\n", "small_tte.csv")),
+        read_user_data(DATA / "incidence_end.csv"),
+        read_user_data(DATA / "incidence_time_course.csv"),
+    ]
+    res = validate("inoue2023", dt_s=0.05, user_data=users)
+    assert res.survival is not None
+    none = res.survival[res.survival["condition"] == "none"].iloc[0]
+    assert none["n_event_times"] == 0 and math.isnan(none["rmse_km_pct"]) and none["n_censored"] == 3
+    curve = res.user_curves
+    assert curve is not None
+    c = curve[(curve["dataset"] == "small_tte") & (curve["condition"] == "none")].set_index("t_min")
+    ll = sum(math.log(1 - c.loc[t, "predicted_pct"] / 100) for t in (4.0, 10.0, 10.0))
+    assert none["loglik"] == pytest.approx(ll, rel=1e-12)
+    paths = write_validation(res, tmp_path / "out")
+    for key in ("small_tte_png", "small_tte_km_1_png", "small_tte_km_2_png", "incidence_end_png",
+                "incidence_time_course_png", "km_csv", "survival_csv", "curves_csv"):  # fmt: skip
+        assert paths[key].stat().st_size > 0, key
+    km = pd.read_csv(paths["km_csv"])
+    assert km["condition"].tolist() == ["some", "some"] and km["n_at_risk"].tolist() == [3, 2]

@@ -159,12 +159,23 @@ RESOLUTION_MIN = 1.0  # msdata.svc.user_compare.RESOLUTION_MIN (imported lazily 
 
 def _fit_data(name: str, users: list[Any], dt: float) -> tuple[Any, Any]:
     """Stimuli and observed values of the dataset the fit is made on (bundled or a user file)."""
+    from msdata.errors import ParameterError, describe
+    from msdata.svc.human_data import DATASETS
     from msdata.svc.user_compare import user_fit_data
     from msdata.svc.validation import published_stimuli
 
     for u in users:
         if u.name == name:
             return user_fit_data(u, dt_s=dt)
+    if users and name not in DATASETS:
+        raise ParameterError(
+            describe(
+                "unknown dataset to fit on",
+                field="--fit-on",
+                expected="one of " + ", ".join(repr(x) for x in [*(u.name for u in users), *DATASETS]),
+                found=repr(name),
+            )
+        )
     stim, obs = published_stimuli(name, dt_s=dt)
     return stim, obs["observed_pct"]
 

@@ -142,6 +142,21 @@ def _survival_rows(
     return rows
 
 
+def _curves(data: UserData, sets: Sequence[SVCParams], msi: _Lookup) -> pd.DataFrame:
+    """The model's MSI(t) every :data:`CURVE_STEP_MIN` over each condition's exposure."""
+    import pandas as pd
+
+    frames = []
+    for s, p in enumerate(sets):
+        for i, c in enumerate(data.conditions):
+            grid = np.arange(0.0, c.duration_s + 1e-9, CURVE_STEP_MIN * 60.0)
+            frames.append(
+                pd.DataFrame({"dataset": data.name, "params": p.name, "condition": c.label,
+                              "t_min": grid / 60.0, "predicted_pct": msi(s, i, grid)})
+            )  # fmt: skip
+    return pd.concat(frames, ignore_index=True)
+
+
 def compare_user_data(
     data: UserData,
     sets: Sequence[SVCParams],
@@ -177,29 +192,21 @@ def compare_user_data(
     times = [_times_needed(c, obs_s[i], CURVE_STEP_MIN * 60.0, res_s) for i, c in enumerate(data.conditions)]
     stim = user_stimuli(data, dt_s=dt_s, obs_times_s=times)
     msi = _Lookup(times, predict_incidence(stim, list(sets), method=method, n_jobs=n_jobs))
-    frames, curves = [], []
-    cond_of = {c.label: i for i, c in enumerate(data.conditions)}
-    ci = np.array([cond_of[x] for x in obs["condition"]], dtype=np.int64)
+    frames = []
     t_obs = base.t[base.obs_index]
     for s, p in enumerate(sets):
-        pred = np.array([float(msi(s, int(i), t)) for i, t in zip(ci, t_obs, strict=True)])
+        pred = np.array([float(msi(s, int(i), t)) for i, t in zip(base.obs_condition, t_obs, strict=True)])
         tab = obs.copy()
         tab.insert(1, "params", p.name)
         tab["predicted_pct"] = pred
         tab["error_pct"] = pred - tab["observed_pct"].to_numpy()
         frames.append(tab)
-        for i, c in enumerate(data.conditions):
-            grid = np.arange(0.0, c.duration_s + 1e-9, CURVE_STEP_MIN * 60.0)
-            curves.append(
-                pd.DataFrame({"dataset": data.name, "params": p.name, "condition": c.label,
-                              "t_min": grid / 60.0, "predicted_pct": msi(s, i, grid)})
-            )  # fmt: skip
     survival = None
     if data.kind == "time_to_event":
         survival = pd.DataFrame(_survival_rows(data, sets, msi, res_s), columns=list(SURVIVAL_COLUMNS))
     return UserComparison(
         conditions=pd.concat(frames, ignore_index=True),
-        curves=pd.concat(curves, ignore_index=True),
+        curves=_curves(data, sets, msi),
         survival=survival,
     )
 

@@ -610,6 +610,8 @@ def read_user_data(path: str | os.PathLike[str]) -> UserData:
         if r.get("condition"):
             groups.setdefault(str(r["condition"]), []).append(r)
     conds = tuple(_condition(rd, kind, label, grp) for label, grp in groups.items())
+    if kind == "time_to_event" and conds and not any(c.event.any() for c in conds):
+        rd.add("no events", column="event", expected="at least one 1 (an event) in the file", found="only 0")
     if rd.problems:
         raise UserDataError(p, rd.problems)
     return UserData(name=p.stem, path=p, kind=kind, conditions=conds)

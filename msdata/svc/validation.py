@@ -292,21 +292,12 @@ def validate(
             )
         )
     users = _check_user_names(user_data)
-    frames = []
+    frames: list[pd.DataFrame] = []
     used_dt = check_step(dt_s)
     if datasets is not None or not users:
-        stim, obs = published_stimuli(datasets, dt_s=dt_s)
-        used_dt = stim.dt_s
-        pred = predict_incidence(stim, sets, method=method, n_jobs=n_jobs)
-        for p, row in zip(sets, pred, strict=True):
-            tab = obs.copy()
-            tab.insert(1, "params", p.name)
-            tab["predicted_pct"] = row
-            tab["error_pct"] = row - tab["observed_pct"].to_numpy()
-            frames.append(tab)
+        frames, used_dt = _published_rows(sets, datasets, method, dt_s, n_jobs)
     compared = [compare_user_data(u, sets, method=method, dt_s=dt_s, n_jobs=n_jobs) for u in users]
-    frames += [c.conditions for c in compared]
-    conditions = pd.concat(frames, ignore_index=True)
+    conditions = pd.concat([*frames, *(c.conditions for c in compared)], ignore_index=True)
     fo = dict(fitted_on or {})
     summary_rows = []
     for ds in dict.fromkeys(conditions["dataset"]):
@@ -326,6 +317,26 @@ def validate(
         survival=_concat([c.survival for c in compared if c.survival is not None]),
         user_curves=_concat([c.curves for c in compared]),
     )
+
+
+def _published_rows(
+    sets: list[SVCParams],
+    datasets: str | Iterable[str] | None,
+    method: Literal["rk4", "euler"],
+    dt_s: float,
+    n_jobs: int,
+) -> tuple[list[pd.DataFrame], float]:
+    """Per set the observations of the bundled datasets with the predictions; the step used."""
+    stim, obs = published_stimuli(datasets, dt_s=dt_s)
+    pred = predict_incidence(stim, sets, method=method, n_jobs=n_jobs)
+    frames = []
+    for p, row in zip(sets, pred, strict=True):
+        tab = obs.copy()
+        tab.insert(1, "params", p.name)
+        tab["predicted_pct"] = row
+        tab["error_pct"] = row - tab["observed_pct"].to_numpy()
+        frames.append(tab)
+    return frames, stim.dt_s
 
 
 def _concat(frames: list[pd.DataFrame]) -> pd.DataFrame | None:

@@ -140,8 +140,8 @@ MUTATIONS = (
     Mutation(
         "holm: Bonferroni instead of Holm's step-down",
         "stats/_compare.py",
-        '_, adjusted = pingouin.multicomp(arr, method="holm")',
-        '_, adjusted = pingouin.multicomp(arr, method="bonf")',
+        "step[order] = np.maximum.accumulate(vals[order] * np.arange(vals.size, 0, -1))",
+        "step[order] = np.maximum.accumulate(vals[order] * vals.size)",
         ("tests/test_stats_compare.py::test_holm_within_families",),
     ),
     # ---------------------------------------------------------------- head frames

@@ -457,3 +457,24 @@ def test_a_condition_without_events_and_the_figures_of_every_kind(tmp_path: Path
         assert paths[key].stat().st_size > 0, key
     km = pd.read_csv(paths["km_csv"])
     assert km["condition"].tolist() == ["some", "some"] and km["n_at_risk"].tolist() == [3, 2]
+
+
+def test_binomial_fit_takes_the_counts_from_the_users_incidence_file() -> None:
+    from msdata.svc import fit
+    from msdata.svc.user_compare import user_fit_data
+
+    path = DATA / "incidence_end.csv"
+    counts = pd.read_csv(path)["n"].to_numpy(dtype=float)  # one row per condition in this file
+    code, out, err = _cli("--data", str(path), "-p", "inoue2023", "--fit", "b", "--loss", "binomial",
+                          "--no-loo", "--no-ci", "--dt", "0.1", "--json")  # fmt: skip
+    assert code == 0, err
+    doc = json.loads(out)["fit"]
+    stim, observed = user_fit_data(read_user_data(path), dt_s=0.1)
+    ref = fit(stim, observed, "inoue2023", ["b"], loss="binomial", n_subjects=counts, ci=False, loo=False)
+    assert doc["values"]["b_m_s2"]["value"] == pytest.approx(ref.params.b_m_s2, rel=1e-9)
+    assert doc["dispersion"] == pytest.approx(ref.dispersion, rel=1e-9) and doc["dispersion"] > 0
+    # Kaplan–Meier points are not shares of n subjects; the file's n is not to be overridden
+    for extra in (["--data", str(TTE)], ["--data", str(path), "--n-subjects", "20"]):
+        code, _, err = _cli(*extra, "-p", "inoue2023", "--fit", "b", "--loss", "binomial", "--dt", "0.5")
+        assert code == 2 and "Traceback" not in err
+        assert ("not Kaplan–Meier points" in err) or ("bundled tables" in err)

@@ -292,6 +292,12 @@ def test_cli_binomial_fit_is_the_library_fit() -> None:
     text = _cli([*args, "--no-ci", "--n-subjects", "20"])
     assert text.exit_code == 0, text.output
     assert "binomial deviance" in text.stdout and "dispersion" in text.stdout
+    # one line per stage on stderr, elapsed time first, in order
+    stages = [line.split("] ", 1)[1] for line in text.stderr.splitlines() if line.startswith("[")]
+    assert stages[0].startswith("fitting b on mccauley1976_time_course (20 observations")
+    assert stages[1].startswith(
+        "simulating 2 parameter sets"
+    )  # inoue2023 and the fit and stages[-1] == "done"
 
 
 @pytest.mark.parametrize(

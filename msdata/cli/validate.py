@@ -137,20 +137,27 @@ def validate_cmd(
     if n_subjects is not None and loss != "binomial":
         _fail("--n-subjects: used only by --loss binomial (the subjects behind each incidence)")
     fitted: FitResult | None = None
+    stage = _Stages()
     try:
         users = [read_user_data(p) for p in data_files or []]
         on = fit_on or (users[0].name if users else DEFAULT_FIT_DATASET)
         fitted_on: dict[str, str] = {}
         if free:
             stim, observed, counts = _fit_data(on, users, dt, loss, n_subjects)
+            extras = (", with intervals" if ci else "") + (", leave-one-condition-out" if loo else "")
+            stage(f"fitting {', '.join(free)} on {on} ({len(observed)} observations{extras})")
             fitted = fit(
                 stim, observed, fit_from, free, method=how, n_jobs=jobs, ci=ci, loo=loo,
                 loss=loss.replace("-", "_"), n_subjects=counts,
             )  # fmt: skip
             sets.append(fitted.params)
             fitted_on[fitted.params.name] = on
+        stage(f"simulating {len(sets)} parameter set{'s' if len(sets) > 1 else ''} on the conditions")
         res = validate(sets, ds, method=how, dt_s=dt, n_jobs=jobs, fitted_on=fitted_on, user_data=users)
+        if out is not None:
+            stage(f"writing the tables and figures to {out}")
         paths = write_validation(res, out, fit=fitted, n_jobs=jobs) if out is not None else {}
+        stage("done")
     except MsdataError as err:
         _fail(str(err))
         return
@@ -180,6 +187,19 @@ KM_BAND = "95 % pointwise, log-log transform (Kalbfleisch-Prentice), Greenwood v
 RESOLUTION_MIN = 1.0  # msdata.svc.user_compare.RESOLUTION_MIN (imported lazily elsewhere; tested equal)
 _LOSS_TEXT = {"least_squares": "least squares", "binomial": "binomial deviance"}
 _CI_TEXT = {"least_squares": "profile likelihood", "binomial": "profile quasi-likelihood"}
+
+
+class _Stages:
+    """One line on stderr per stage of the command, ``[elapsed s] what``, so that a long validation
+    in a log file shows where it is."""
+
+    def __init__(self) -> None:
+        import time
+
+        self.clock, self.t0 = time.perf_counter, time.perf_counter()
+
+    def __call__(self, text: str) -> None:
+        typer.echo(f"[{self.clock() - self.t0:7.1f} s] {text}", err=True)
 
 
 def _fit_data(

@@ -56,6 +56,9 @@ QUAT_ORDER = "xyzw"
 QUANTITIES = ("acc", "gyr", "orientation")
 MAX_DUPLICATE_FRACTION = 0.05
 """Losing more than this fraction of the samples to repeated time stamps is a critical finding."""
+QUAT_UNIT_TOL = 1e-6
+"""Quaternions with |‖q‖ − 1| within this are kept as they are (a unit quaternion rounded to float64,
+or to a logger's float32, is unit to ≈ 1e-7); farther off they are normalised."""
 MAX_ACC_M_S2 = 1000.0
 """Largest physically possible |acc| (specific force), m/s² (≈ 100 g): larger values are masked."""
 MAX_GYR_RAD_S = 100.0
@@ -648,7 +651,9 @@ def _valid_times(b: _Build) -> NDArray[np.bool_]:
 
 
 def _clean_quaternions(b: _Build) -> None:
-    """All-zero quaternions mean "no orientation" (NaN; ``None`` when all are); others are normalised."""
+    """All-zero quaternions mean "no orientation" (NaN; ``None`` when all are); others more than
+    :data:`QUAT_UNIT_TOL` off unit length are normalised (those already unit within it are kept bit
+    for bit, so that an export reads back identical)."""
     if b.quat is not None:
         zero = np.all(b.quat == 0.0, axis=1)
         if zero.any():
@@ -676,8 +681,12 @@ def _clean_quaternions(b: _Build) -> None:
             f"{float(np.max(np.abs(norm[off] - 1))):.3g}) and were normalised",
             int(off.sum()),
         )
-    good = np.isfinite(norm) & (norm > 0)
-    b.quat[good] /= norm[good, None]
+    renorm = np.isfinite(norm) & (norm > 0) & (np.abs(norm - 1.0) > QUAT_UNIT_TOL)
+    b.quat[renorm] /= norm[renorm, None]
+    if (renorm & ~off).any():
+        b.log.append(
+            f"orientation: {int((renorm & ~off).sum())} quaternions within 1e-3 of unit length normalised"
+        )
 
 
 def _missing_values(b: _Build, keep: NDArray[np.bool_]) -> NDArray[np.bool_]:
@@ -794,22 +803,32 @@ def _duplicates(b: _Build) -> None:
     b.select(~dup)
 
 
+RATE_TRUST = 0.2
+"""A stated rate (``nominal_rate_hz``) more than this fraction away from the rate of the median sample
+interval is not the log's: gaps are judged against the median interval instead (``rate_mismatch``)."""
+
+
 def _rate_checks(b: _Build, nominal: float | None, gap_factor: float) -> None:
-    """Report gaps longer than ``gap_factor`` intervals, a jittery rate and a rate far from the stated."""
+    """Report gaps longer than ``gap_factor`` intervals (the nominal one, or the median one when there is
+    no nominal rate or it is more than :data:`RATE_TRUST` off the median), a jittery rate and a rate far
+    from the stated."""
     dt = np.diff(b.t)
     if dt.size < 2:
         return
     med = float(np.median(dt))
-    ref = 1.0 / nominal if nominal else med
+    off = abs(1.0 / med - nominal) / nominal if nominal else 0.0
+    trusted = bool(nominal) and off <= RATE_TRUST
+    ref = 1.0 / nominal if nominal and trusted else med
     big = dt > gap_factor * ref
     if big.any():
         missing = int(np.sum(np.round(dt[big] / ref) - 1))
         b.add(
             "warning",
             "gap",
-            f"{_count(int(big.sum()), 'gap')} longer than {gap_factor:g} sample intervals "
-            f"(longest {float(dt.max()):.4g} s at t = {float(b.t[int(np.argmax(dt))]):.4g} s); "
-            f"about {_count(int(missing), 'sample')} missing",
+            f"{_count(int(big.sum()), 'gap')} longer than {gap_factor:g} × the "
+            + ("nominal" if trusted else "median")
+            + f" sample interval {ref:.4g} s (longest {float(dt.max()):.4g} s at t = "
+            f"{float(b.t[int(np.argmax(dt))]):.4g} s); about {_count(int(missing), 'sample')} missing",
             int(big.sum()),
         )
     jitter = float(np.std(dt[~big])) / med if (~big).sum() > 1 else 0.0
@@ -820,13 +839,14 @@ def _rate_checks(b: _Build, nominal: float | None, gap_factor: float) -> None:
             f"sample intervals vary by {100 * jitter:.0f} % (std/median) around {1 / med:.4g} Hz",
             None,
         )
-    if nominal and abs(1.0 / med - nominal) / nominal > 0.02:
-        b.add(
-            "warning",
-            "rate_mismatch",
-            f"measured rate {1 / med:.4g} Hz differs from the stated {nominal:.4g} Hz",
-            None,
-        )
+    if nominal and off > 0.02:
+        text = f"measured rate {1 / med:.4g} Hz (median interval) differs from the stated {nominal:.4g} Hz"
+        if not trusted:
+            text += (
+                f" by more than {100 * RATE_TRUST:.0f} %: gaps are judged against the median interval; "
+                "remove rate_hz (an irregular log needs none) or correct it"
+            )
+        b.add("warning", "rate_mismatch", text, None)
 
 
 def build_stream(
@@ -861,14 +881,16 @@ def build_stream(
       :data:`MAX_GYR_RAD_S`, infinite or overflowing quaternions) are masked (``impossible_values``);
     - rows where every quantity is NaN are dropped (``nan_rows``); remaining NaN cells are kept and
       counted (``nan_values``); all-zero quaternions become NaN ("no orientation", ``no_orientation``);
-      quaternions whose norm is off by more than 1e-3 are normalised (``quat_not_unit``);
+      quaternions whose norm is off by more than 1e-3 are normalised (``quat_not_unit``), those off by
+      more than :data:`QUAT_UNIT_TOL` (1e-6) silently (rounding), the others kept bit for bit;
     - exactly repeated times keep the first sample (``duplicate_times``: a warning, critical when more
       than :data:`MAX_DUPLICATE_FRACTION` (5 %) of the samples are lost, i.e. repeat the time with other
       values: a time column too coarse for the rate; a sample repeated with its values, as a logger
       writing the latest value of every sensor on each row does, loses nothing);
-    - sample intervals longer than ``gap_factor`` × the nominal interval (or the median one) are
-      reported (``gap``), as are a jittery rate (``irregular_rate``) and a measured rate far from the
-      stated one (``rate_mismatch``).
+    - sample intervals longer than ``gap_factor`` (1.5) × the nominal interval are reported (``gap``),
+      × the median interval when no rate is stated or the stated one is more than :data:`RATE_TRUST`
+      (20 %) off the median's; so are a jittery rate (``irregular_rate``) and a measured rate more than
+      2 % from the stated one (``rate_mismatch``, naming both).
 
     ``meta`` holds the other :class:`Stream` fields (``source``, ``format``, ``device``, ``clock``,
     ``nominal_rate_hz``, ``reference_frame``, ...).

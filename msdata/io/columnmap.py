@@ -138,7 +138,9 @@ _SIGNATURES: tuple[tuple[str, tuple[str, ...]], ...] = (
 @dataclass
 class TimeSpec:
     """Time column: ``unit`` is ``s``, ``ms``, ``us``, ``ns`` or ``datetime`` (then ``format`` and
-    ``timezone`` apply: naive date-times are taken in ``timezone``, default UTC).
+    ``timezone`` apply: naive date-times are taken in ``timezone``; ``None``, not given, reads them as
+    UTC with a ``time_zone_assumed`` finding). A ``format`` without ``%f`` also accepts fractional
+    seconds after ``%S``.
 
     ``fine`` names a fine elapsed / uptime column (unit s, ms, us or ns) that refines a coarse
     ``column`` (e.g. a date-time with 1 s resolution): the times are the fine column, anchored to the
@@ -147,7 +149,7 @@ class TimeSpec:
     column: str
     unit: str = "s"
     format: str | None = None
-    timezone: str = "UTC"
+    timezone: str | None = None
     fine: str | None = None
     fine_unit: str = "s"
 
@@ -366,7 +368,8 @@ def _time_spec(tr: Any, where: str, fld: str) -> TimeSpec:
         raise map_error("unknown time unit", where, f"{fld}.unit", "s / ms / us / ns / datetime", unit)
     keys = ("column", "unit", "format", "timezone", "fine")
     _check_keys(tr, keys, where, f"{fld}.", ", ".join(keys))
-    time = TimeSpec(str(tr["column"]), unit, tr.get("format"), str(tr.get("timezone", "UTC")))
+    tz = tr.get("timezone")
+    time = TimeSpec(str(tr["column"]), unit, tr.get("format"), None if tz is None else str(tz))
     if tr.get("fine") is not None:
         time.fine, time.fine_unit = _fine_time(tr["fine"], where, f"{fld}.fine")
     return time
@@ -599,7 +602,9 @@ def _stream_to_raw(spec: StreamSpec) -> dict[str, Any]:
         "vector_frame": spec.vector_frame,
     }
     if spec.time:
-        out["time"] = {"column": spec.time.column, "unit": spec.time.unit, "timezone": spec.time.timezone}
+        out["time"] = {"column": spec.time.column, "unit": spec.time.unit}
+        if spec.time.timezone is not None:
+            out["time"]["timezone"] = spec.time.timezone
         if spec.time.format:
             out["time"]["format"] = spec.time.format
         if spec.time.fine:

@@ -115,7 +115,8 @@ class ColumnsOptions:
     skip_rows: int | None = None
     """Lines to skip before looking for the header."""
     timezone: str | None = None
-    """IANA time zone of naive date-times (with flat options)."""
+    """IANA time zone of naive date-times (over the flat options, or of every stream whose map gives
+    none); without it naive date-times are read as UTC with a ``time_zone_assumed`` warning."""
     name: str | None = _flat()
     """Stream name (default the file stem)."""
     time: str | None = _flat()
@@ -206,6 +207,10 @@ def _resolve_map(path: Path, text: str, options: ColumnsOptions) -> tuple[Column
             )
         cm.streams[0] = apply_flat_options(cm.streams[0], flat, str(path), options.timezone)
         log.append("column options: " + ", ".join(sorted(flat)))
+    elif options.timezone is not None:
+        for spec in cm.streams:
+            if spec.time is not None and spec.time.timezone is None:
+                spec.time.timezone = options.timezone
     if options.delimiter is not None:
         cm.delimiter = options.delimiter
     if options.comment is not None:
@@ -858,7 +863,7 @@ def _times(
         return np.arange(n, dtype=np.float64) / spec.rate_hz, 0, "row index"
     col = resolved["time"][0]
     ts = spec.time
-    ns, valid = _time_ns(path, df[col], col, ts.unit, ts, sname, log, row_at)
+    ns, valid = _time_ns(path, df[col], col, ts.unit, ts, sname, log, row_at, findings)
     clock = f"{col} (UTC)" if ts.unit == "datetime" else col
     log.append(f"times from {col!r} ({ts.unit})")
     fine = resolved.get("time_fine")
@@ -947,12 +952,14 @@ def _time_ns(
     sname: str,
     log: list[str],
     row_at: Callable[[int], str] = lambda i: f"in data row {i + 1}",
+    findings: list[Finding] | None = None,
 ) -> tuple[NDArray[np.int64], NDArray[np.bool_]]:
-    """Integer ns (UTC for date-times) of one time column, and which rows have a time."""
+    """Integer ns (UTC for date-times) of one time column, and which rows have a time (date-time
+    findings are appended to ``findings``)."""
     import pandas as pd
 
     if unit == "datetime":
-        return _datetime_ns(path, raw, col, ts, sname, log, row_at)
+        return _datetime_ns(path, raw, col, ts, sname, log, row_at, findings)
     if unit in ("ns", "us"):
         num = pd.Series(pd.to_numeric(raw, errors="coerce"))
         valid = np.asarray(num.notna().to_numpy(), dtype=bool)
@@ -990,55 +997,103 @@ def _datetime_ns(
     sname: str,
     log: list[str],
     row_at: Callable[[int], str] = lambda i: f"in data row {i + 1}",
+    findings: list[Finding] | None = None,
 ) -> tuple[NDArray[np.int64], NDArray[np.bool_]]:
-    import pandas as pd
-
-    try:
-        if ts.format:
-            dt = pd.to_datetime(raw, format=ts.format, errors="coerce")
-        else:
-            dt = pd.to_datetime(raw, format="ISO8601", errors="coerce")
-    except (ValueError, TypeError) as err:
-        raise FormatError(
-            describe(
-                "cannot parse the date-time column",
-                file=path,
-                field=col,
-                expected="date-times" + (f" in format {ts.format!r}" if ts.format else " (ISO 8601)"),
-                found=str(err),
-            )
-        ) from err
-    bad = dt.isna() & raw.notna()
-    if bad.all() and raw.notna().any():
-        i = int(np.flatnonzero(bad.to_numpy())[0])
-        raise FormatError(
-            describe(
-                "cannot parse the date-time column",
-                file=path,
-                field=col,
-                expected="date-times"
-                + (
-                    f" in format {ts.format!r}"
-                    if ts.format
-                    else " (ISO 8601; or give format = '%d.%m.%Y %H:%M:%S.%f')"
-                ),
-                found=f"{raw.iloc[i]!r} {row_at(i)}",
-            )
-        )
+    """Integer ns (UTC) of a date-time column and which rows have one: parsed with the map's ``format``
+    (fractional seconds accepted without ``%f``, :func:`_parse_datetimes`), else as ISO 8601; naive
+    date-times taken in ``timezone``, or in UTC with a ``time_zone_assumed`` warning when none is given."""
+    dt = _parse_datetimes(path, raw, col, ts, row_at)
     if getattr(dt.dt, "tz", None) is None:
+        tz = ts.timezone or "UTC"
         try:
-            dt = dt.dt.tz_localize(ts.timezone)
+            dt = dt.dt.tz_localize(tz)
         except (LookupError, ValueError) as err:  # zoneinfo's ZoneInfoNotFoundError is a KeyError
             raise map_error(
                 "unknown time zone",
                 str(path),
                 f"{sname}.time.timezone",
                 "an IANA name such as 'UTC' or 'Europe/Berlin'",
-                ts.timezone,
+                tz,
             ) from err
-        log.append(f"date-times without a zone taken in {ts.timezone}")
+        if ts.timezone is None and findings is not None:
+            findings.append(_zone_assumed(path, col, sname))
+        log.append(f"date-times without a zone taken in {tz}" + ("" if ts.timezone else " (assumed)"))
     ns = dt.dt.tz_convert("UTC").to_numpy(dtype="datetime64[ns]").astype(np.int64)
     return ns, ~dt.isna().to_numpy()
+
+
+TIME_ZONE_FIX = (
+    "set timezone = \"Europe/Berlin\" (the zone the logger's clock ran in) in the column map's time table"
+)
+"""How to say in which zone naive date-times are (the fix of ``time_zone_assumed``)."""
+
+
+def _zone_assumed(path: Path, col: str, sname: str) -> Finding:
+    """The ``time_zone_assumed`` warning: naive date-times read as UTC because the map names no zone."""
+    return Finding(
+        "warning",
+        "time_zone_assumed",
+        f"stream {sname!r}: the date-times of {col!r} carry no time zone and the column map gives none: "
+        f'read as UTC; {TIME_ZONE_FIX} (timezone = "UTC" if they are UTC)',
+        source=str(path),
+    )
+
+
+def _fraction_formats(fmt: str) -> list[str]:
+    """``fmt``, then (without ``%f``) ``fmt`` with fractional seconds after ``%S`` (``.`` or ``,``)."""
+    if "%f" in fmt or "%S" not in fmt:
+        return [fmt]
+    return [fmt, fmt.replace("%S", "%S.%f", 1), fmt.replace("%S", "%S,%f", 1)]
+
+
+def _parse_datetimes(
+    path: Path, raw: pd.Series, col: str, ts: TimeSpec, row_at: Callable[[int], str]
+) -> pd.Series:
+    """The date-times of a column (``NaT`` where the cell is empty): every non-empty cell must parse
+    with the map's ``format`` (or one of :func:`_fraction_formats`), else as ISO 8601; the first cell
+    that does not is refused naming the row, the format, the value and the fix."""
+
+    formats = _fraction_formats(ts.format) if ts.format else ["ISO8601"]
+    dt = _to_datetime(path, raw, col, ts, formats[0])
+    for fmt in formats[1:]:
+        todo = dt.isna() & raw.notna()
+        if not todo.any():
+            break
+        dt = dt.where(dt.notna(), _to_datetime(path, raw.where(todo), col, ts, fmt))
+    bad = (dt.isna() & raw.notna()).to_numpy()
+    if bad.any():
+        i = int(np.flatnonzero(bad)[0])
+        raise _datetime_error(path, col, ts, f"{raw.iloc[i]!r} {row_at(i)}")
+    return dt
+
+
+def _to_datetime(path: Path, raw: pd.Series, col: str, ts: TimeSpec, fmt: str) -> pd.Series:
+    """``pd.to_datetime`` in one format (``NaT`` where it does not parse), naive ones in ns."""
+    import pandas as pd
+
+    try:
+        got = pd.to_datetime(raw, format=fmt, errors="coerce")
+    except (ValueError, TypeError) as err:
+        raise _datetime_error(path, col, ts, str(err)) from err
+    return got if getattr(got.dt, "tz", None) is not None else got.astype("datetime64[ns]")
+
+
+def _datetime_error(path: Path, col: str, ts: TimeSpec, found: str) -> FormatError:
+    """A date-time cell that does not parse: the column, the format, what was found and the fix."""
+    if ts.format:
+        expected = f"date-times in format {ts.format!r} (fractional seconds after %S accepted)"
+        fix = (
+            "correct time.format in the column map to the layout of the values (strptime codes, e.g. "
+            "'%d.%m.%Y %H:%M:%S'), or remove it to parse ISO 8601"
+        )
+    else:
+        expected = "date-times in ISO 8601 (e.g. '2018-04-08 10:31:37.370')"
+        fix = "give time.format in the column map, e.g. format = '%d.%m.%Y %H:%M:%S'"
+    return FormatError(
+        describe(
+            "cannot parse the date-time column", file=path, field=col, expected=expected, found=found, fix=fix
+        )
+    )
 
 
 def _euler_to_quat(
@@ -1217,7 +1272,7 @@ def _datetime_text(ns: NDArray[np.int64], ts: TimeSpec) -> Any:
     """Date-time strings of absolute ns in the map's time zone and format (default ISO 8601 with µs)."""
     import pandas as pd
 
-    dt = pd.to_datetime(ns, unit="ns", utc=True).tz_convert(ts.timezone)
+    dt = pd.to_datetime(ns, unit="ns", utc=True).tz_convert(ts.timezone or "UTC")
     if ts.format:
         return dt.strftime(ts.format)
     return dt.tz_localize(None).strftime("%Y-%m-%dT%H:%M:%S.%f")

@@ -12,9 +12,11 @@ from typing import Any
 
 import numpy as np
 
+from msdata.stream import WALL_CLOCK_MIN_NS
+
 __all__ = ["attitude", "inspect_file", "iso_utc"]
 
-EPOCH_1990_NS = 631_152_000 * 10**9  # earlier "epoch" times are counters from a logger's start
+EPOCH_1990_NS = WALL_CLOCK_MIN_NS  # earlier "epoch" times are counters from a logger's start
 TILT_NOTE_DEG = 10.0
 UPSIDE_DOWN_DEG = 150.0
 

@@ -45,6 +45,7 @@ __all__ = [
     "QUAT_ORDER",
     "REFERENCE_FRAMES",
     "VECTOR_FRAMES",
+    "WALL_CLOCK_MIN_NS",
     "Stream",
     "build_stream",
     "quat_to_xyzw",
@@ -59,6 +60,9 @@ MAX_DUPLICATE_FRACTION = 0.05
 QUAT_UNIT_TOL = 1e-6
 """Quaternions with |‖q‖ − 1| within this are kept as they are (a unit quaternion rounded to float64,
 or to a logger's float32, is unit to ≈ 1e-7); farther off they are normalised."""
+WALL_CLOCK_MIN_NS = 631_152_000_000_000_000
+"""1990-01-01T00:00:00Z: a time earlier than this is a device counter (s since a logger's start or a
+phone's reboot), not a wall clock."""
 MAX_ACC_M_S2 = 1000.0
 """Largest physically possible |acc| (specific force), m/s² (≈ 100 g): larger values are masked."""
 MAX_GYR_RAD_S = 100.0

@@ -65,6 +65,7 @@ from msdata.schema import (
     exposure_id,
     msi_column,
 )
+from msdata.stream import WALL_CLOCK_MIN_NS
 
 if TYPE_CHECKING:
     import pandas as pd
@@ -85,8 +86,6 @@ __all__ = [
 ]
 
 FloatArray = NDArray[np.float64]
-WALL_CLOCK_MIN_NS = 631_152_000_000_000_000
-"""1990-01-01T00:00:00Z: an earlier vehicle epoch is a device counter, not a wall clock."""
 WINDOW_SHIFTS_S = ((-1.0, 1.0), (1.0, -1.0), (-1.0, -1.0), (1.0, 1.0))
 """The window variants of the slalom sensitivity, in units of ``window_shift_s``: (start, end) moved
 outward, inward, earlier, later."""

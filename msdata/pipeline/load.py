@@ -24,7 +24,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from msdata.errors import Finding, with_context
-from msdata.stream import EARTH_FRAMES, HEADING_FRAMES
+from msdata.stream import EARTH_FRAMES, HEADING_FRAMES, WALL_CLOCK_MIN_NS
 
 if TYPE_CHECKING:
     from msdata.align import ClockEstimate
@@ -39,6 +39,7 @@ __all__ = [
     "load_streams",
     "plausibility",
     "to_body_axes",
+    "zones_required",
 ]
 
 PLAUSIBLE_LIMITS: dict[str, tuple[float, float]] = {
@@ -234,17 +235,25 @@ def _spans(t: Any, mask: Any) -> list[tuple[float, float]]:
     return [(float(t[a]), float(t[b - 1])) for a, b in zip(edges[::2], edges[1::2], strict=True)]
 
 
-def _read_role(spec: StreamSpec, cache: dict[str, list[Stream]], max_gap_s: float, out: Loaded) -> Stream:
-    """The role's stream: its first source, with the further ones merged onto its timeline."""
+def _read_role(
+    spec: StreamSpec,
+    cache: dict[str, list[Stream]],
+    max_gap_s: float,
+    out: Loaded,
+    seen: list[tuple[str, Stream]],
+) -> Stream:
+    """The role's stream: its first source, with the further ones merged onto its timeline (each
+    source as read appended to ``seen`` under its source label)."""
     from msdata.pipeline.sources import merge_sources
 
     ctx: dict[str, Any] = {"stream": spec.label, "role": spec.role}
     sources = [spec.first_source(), *spec.sources]
     streams = []
-    for src in sources:
+    for i, src in enumerate(sources):
         s = apply_overrides(read_stream(src, cache), src)
         out.findings.extend(with_context(s.findings, **ctx))
         streams.append(s)
+        seen.append((spec.source_label(i), s))
     if len(streams) == 1:
         return streams[0]
     merged = merge_sources(spec, streams, max_gap_s=max_gap_s)
@@ -265,6 +274,7 @@ def load_streams(
     specs = {s.label: s for s in drive.streams()}
     out = Loaded(specs, {})
     cache: dict[str, list[Stream]] = {}
+    seen: list[tuple[str, Stream]] = []
     for label, spec in specs.items():
         ctx: dict[str, Any] = {"drive": drive.id, "stream": label, "role": spec.role}
         n0 = len(out.findings)
@@ -272,8 +282,9 @@ def load_streams(
             if streams is not None and label in streams:
                 s = apply_overrides(streams[label], spec)
                 out.findings.extend(with_context(s.findings, **ctx))
+                seen.append((label, s))
             else:
-                s = _read_role(spec, cache, max_gap_s, out)
+                s = _read_role(spec, cache, max_gap_s, out, seen)
                 s, why, fnd = to_body_axes(s, vehicle=spec.kind == "vehicle_imu")
             s, checked = plausibility(s, spec.kind)
             fnd = [*fnd, *checked]
@@ -299,4 +310,30 @@ def load_streams(
             for line in s.log
             if line.startswith(("manifest:", "earth-axis", "vehicle_imu", "head_"))
         )
+    out.findings = zones_required(out.findings, seen)
+    return out
+
+
+def zones_required(findings: list[Finding], seen: list[tuple[str, Stream]]) -> list[Finding]:
+    """The findings with every ``time_zone_assumed`` (naive date-times read as UTC) made a critical
+    ``time_zone_required`` when another source of the drive (``seen``: source label, stream as read) has
+    absolute times (a wall clock, after 1990, not itself assumed UTC): read in the wrong zone, the two
+    are whole hours apart. Without such a source the warning stays (nothing else depends on the zone)."""
+    assumed = {id(s) for _, s in seen if any(f.code == "time_zone_assumed" for f in s.findings)}
+    absolute = [lab for lab, s in seen if id(s) not in assumed and s.start_ns >= WALL_CLOCK_MIN_NS]
+    if not assumed or not absolute:
+        return findings
+    import dataclasses
+
+    others = ", ".join(dict.fromkeys(absolute))
+    out = []
+    for f in findings:
+        if f.code == "time_zone_assumed":
+            msg = (
+                f"timezone is required: {others} of this drive has absolute times, and date-times read in "
+                f"the wrong zone are whole hours off them. {f.message}"
+            )
+            out.append(dataclasses.replace(f, severity="critical", code="time_zone_required", message=msg))
+        else:
+            out.append(f)
     return out

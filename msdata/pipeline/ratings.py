@@ -23,6 +23,7 @@ import numpy as np
 
 from msdata.errors import Finding, Severity, describe
 from msdata.schema import MISC_RATING, T_DRIVE_S, msi_column, rating_columns
+from msdata.stream import WALL_CLOCK_MIN_NS  # before it a vehicle clock is a device clock: no clock times
 
 if TYPE_CHECKING:
     import pandas as pd
@@ -32,11 +33,7 @@ if TYPE_CHECKING:
     from msdata.ratings import Rating
     from msdata.session import DriveSpec
 
-__all__ = ["WALL_CLOCK_MIN_NS", "Ratings", "rate_drive", "unplaced_ratings"]
-
-WALL_CLOCK_MIN_NS = 631_152_000_000_000_000
-"""1990-01-01T00:00:00Z: a vehicle clock whose first sample is earlier is a device clock, not a wall
-clock, and clock times cannot be placed on it."""
+__all__ = ["Ratings", "rate_drive", "unplaced_ratings"]
 
 
 @dataclass

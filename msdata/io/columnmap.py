@@ -89,10 +89,18 @@ PRESETS: dict[str, dict[str, Any]] = {
                 },
             },
             {
+                # ω: CoreMotion's device-motion rotation rate (gyro bias removed) where the file has
+                # it, else the raw gyro (its bias at rest, ~0.01 rad/s, stays in ω)
                 "name": "gyro",
                 "optional": True,
-                "time": {"column": "gyroTimestamp_sinceReboot(s)", "unit": "s"},
-                "gyr": {"columns": [f"gyroRotation{a}(rad/s)" for a in "XYZ"], "unit": "rad/s"},
+                "time": {"column": "motionTimestamp_sinceReboot(s)", "unit": "s"},
+                "gyr": {"columns": [f"motionRotationRate{a}(rad/s)" for a in "XYZ"], "unit": "rad/s"},
+                "fallback": {
+                    "time": {"column": "gyroTimestamp_sinceReboot(s)", "unit": "s"},
+                    "gyr": {"columns": [f"gyroRotation{a}(rad/s)" for a in "XYZ"], "unit": "rad/s"},
+                    "note": "motionRotationRate is CoreMotion's bias-corrected rotation rate (device "
+                    "motion); gyroRotation is the raw gyro, whose bias at rest stays in ω",
+                },
             },
             {
                 "name": "motion",
@@ -205,6 +213,12 @@ class StreamSpec:
     extras: dict[str, tuple[str, str, float]] | str = field(default_factory=dict)
     optional: bool = False
     clock: str | None = None
+    fallback: StreamSpec | None = None
+    """The stream read instead when the file lacks this one's time or gyr columns (the map's
+    ``fallback`` table: other ``time`` and ``gyr`` over this stream's keys)."""
+    note: str = ""
+    """Why the first choice is preferred over the fallback (said in the ``rotation_rate_source``
+    finding)."""
 
 
 @dataclass
@@ -243,7 +257,9 @@ _STREAM_KEYS = {
     "extras",
     "optional",
     "clock",
+    "fallback",
 }
+_FALLBACK_KEYS = ("time", "gyr", "note")
 _TOP_KEYS = {"delimiter", "comment", "skip_rows", "preset", "stream", "format", "streams"}
 
 
@@ -354,7 +370,23 @@ def _stream_spec(raw: Mapping[str, Any], where: str, index: int) -> StreamSpec:
     spec.optional = bool(raw.get("optional", False))
     if raw.get("clock") is not None:
         spec.clock = str(raw["clock"])
+    if raw.get("fallback") is not None:
+        _fallback_spec(spec, raw, where, index)
     return spec
+
+
+def _fallback_spec(spec: StreamSpec, raw: Mapping[str, Any], where: str, index: int) -> None:
+    """``fallback = { time = ..., gyr = ..., note = "..." }``: the stream read when the file lacks the
+    first choice's time or gyr columns (e.g. a phone's raw gyro where its bias-corrected rate is absent)."""
+    fld = f"stream[{index}].fallback"
+    fb = raw["fallback"]
+    if not isinstance(fb, Mapping) or not fb.get("gyr"):
+        raise map_error("invalid fallback", where, fld, "a table with gyr (and time, note)", fb)
+    _check_keys(fb, _FALLBACK_KEYS, where, f"{fld}.", ", ".join(_FALLBACK_KEYS))
+    base = {k: v for k, v in raw.items() if k != "fallback"}
+    alt = {**base, **{k: v for k, v in fb.items() if k != "note"}}
+    spec.fallback = _stream_spec(alt, where, index)
+    spec.note = str(fb.get("note", ""))
 
 
 def _time_spec(tr: Any, where: str, fld: str) -> TimeSpec:
@@ -591,6 +623,8 @@ def apply_flat_options(
         if k in flat:
             base[k] = flat[k]
     base["name"] = raw["name"]
+    if any(k in flat for k in ("time", "gyr")):
+        base.pop("fallback", None)  # the options name the columns: no other choice
     return _stream_spec(base, where, 0)
 
 
@@ -628,4 +662,7 @@ def _stream_to_raw(spec: StreamSpec) -> dict[str, Any]:
     out["optional"] = spec.optional
     if spec.clock:
         out["clock"] = spec.clock
+    if spec.fallback is not None:
+        alt = _stream_to_raw(spec.fallback)
+        out["fallback"] = {k: alt[k] for k in ("time", "gyr") if k in alt} | {"note": spec.note}
     return out

@@ -438,6 +438,7 @@ class _Planned:
     spec: StreamSpec
     resolved: dict[str, list[str]]
     extras: dict[str, tuple[str, str, float]] = field(default_factory=dict)
+    findings: list[Finding] = field(default_factory=list)
 
 
 def _plan(
@@ -453,7 +454,7 @@ def _plan(
         if planned is None:
             continue
         plan.append(planned)
-        spec.extras = planned.extras
+        planned.spec.extras = planned.extras
         _add_needed(planned, needed)
     if not plan:
         raise FormatError(
@@ -474,6 +475,7 @@ def _plan_stream(
     columns missing for a stream that is not optional are refused."""
     resolved: dict[str, list[str]] = {}
     missing: list[str] = []
+    spec, chosen = _choose_source(path, spec, look)
     if not _resolve_time(spec, look, resolved, missing, log):
         return None
     _resolve_quantities(str(path), spec, look, resolved, missing, log)
@@ -491,7 +493,32 @@ def _plan_stream(
                 found="the columns " + layout.listing(),
             )
         )
-    return _Planned(spec, resolved, extras)
+    return _Planned(spec, resolved, extras, chosen)
+
+
+def _choose_source(path: Path, spec: StreamSpec, look: _Lookup) -> tuple[StreamSpec, list[Finding]]:
+    """A stream with a ``fallback`` (the SensorLog preset's ``gyro``: the bias-corrected rotation rate,
+    else the raw gyro): the first choice when the file has its time and gyr columns, else the fallback,
+    with the ``rotation_rate_source`` info finding saying which (and the map's ``note`` why)."""
+    alt = spec.fallback
+    if alt is None or spec.gyr is None or alt.gyr is None:
+        return spec, []
+
+    def cols(s: StreamSpec) -> str:
+        names = ", ".join(repr(c) for c in (s.gyr.columns if s.gyr else []))
+        return names + (f" (time {s.time.column!r})" if s.time else "")
+
+    wanted = [*(c for c in spec.gyr.columns if c), *([spec.time.column] if spec.time else [])]
+    first = all(look.get(c) is not None for c in wanted)
+    name = spec.name or path.stem
+    if first:
+        msg = f"stream {name!r}: gyr from {cols(spec)}; the fallback {cols(alt)} is not used"
+    else:
+        msg = f"stream {name!r}: gyr from the fallback {cols(alt)}: the file has no {cols(spec)}"
+    msg += f" ({spec.note})" if spec.note else ""
+    chosen = spec if first else alt
+    out = dataclasses.replace(chosen, fallback=None, note="")
+    return out, [Finding("info", "rotation_rate_source", msg, source=str(path))]
 
 
 def _resolve_time(
@@ -624,7 +651,7 @@ def _stream(
 
     spec, resolved = planned.spec, planned.resolved
     log = [*log0, f"columns: delimiter {layout.delimiter!r}, {len(layout.columns)} columns, {len(df)} rows"]
-    findings: list[Finding] = []
+    findings: list[Finding] = list(planned.findings)
     sname = spec.name or path.stem
     t_s, epoch_ns, clock = _times(
         path,
@@ -1193,7 +1220,8 @@ def write_columns_csv(
             describe("nothing to write", field="streams", expected="at least one stream", found="none")
         )
     table = _OutTable(max(s.n_samples for _, s in pairs), decimals)
-    for spec, s in pairs:
+    for spec0, s in pairs:
+        spec = spec0.fallback or spec0  # SensorLog's gyro: the raw gyro; motion writes the corrected rate
         _put_time(table, spec, s)
         _put_vectors(table, spec, s)
         _put_orientation(table, spec, s)

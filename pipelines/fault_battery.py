@@ -1203,6 +1203,56 @@ def _csv_extra(work: Work) -> Prepared:
     return work.run()
 
 
+def _waa_datetimes(work: Work, bad_line: int | None) -> None:
+    """The driver's head accelerometer logged with local date-times (ms, no zone) instead of its ms
+    clock, read with a map whose format has no %f; ``bad_line`` gets a date in another layout."""
+    import datetime as dt
+
+    start = dt.datetime(2024, 5, 1, 9, 0, 0)
+
+    def fn(lines: list[str]) -> list[str]:
+        out = ["when" + lines[0][lines[0].index(",") :]]
+        for ln in lines[1:]:
+            if "," not in ln:  # the empty string after the last line end
+                out.append(ln)
+                continue
+            ms, rest = ln.split(",", 1)
+            when = start + dt.timedelta(milliseconds=float(ms))
+            out.append(when.strftime("%Y-%m-%d %H:%M:%S.%f")[:-3] + "," + rest)
+        if bad_line is not None:
+            cells = out[bad_line - 1].split(",")
+            cells[0] = (start + dt.timedelta(seconds=1)).strftime("%d.%m.%Y %H:%M:%S")
+            out[bad_line - 1] = ",".join(cells)
+        return out
+
+    edit_lines(work.path(WAA), fn)
+    text = work.path(SIDECAR).read_text(encoding="utf-8")
+    time = (
+        'time = { column = "when", unit = "datetime", format = "%Y-%m-%d %H:%M:%S", '
+        'timezone = "Europe/Berlin" }'
+    )
+    work.path(SIDECAR).write_text(
+        text.replace('time = { column = "time_ms", unit = "ms" }', time), encoding="utf-8"
+    )
+    work.manifest(
+        'gia_source = "vehicle"', 'gia_source = "head_acc"'
+    )  # so that the head accelerometer counts
+
+
+@case(
+    "msg_csv_datetime_format",
+    "a date-time in another layout than the column map's format (the head accelerometer, line 101)",
+    1,
+    ("CRITICAL", "waa_driver.csv"),
+    handled=True,
+    outputs_unchanged=False,
+    check=_line_named(101),
+)
+def _csv_datetime_format(work: Work) -> Prepared:
+    _waa_datetimes(work, 101)
+    return work.run()
+
+
 def _no_numpy_repr(work: Work, res: Result) -> list[str]:
     text = res.output + (work.out / "findings.csv").read_text(encoding="utf-8")
     problems = [] if "np.float64" not in text else ["np.float64(...) in a message"]

@@ -182,7 +182,7 @@ def test_the_documented_can_map_reads_a_local_microsecond_irregular_export(tmp_p
     s = msdata.load_stream(tmp_path / "can.csv", columns=str(tmp_path / "can.columns.toml"))
     assert s.n_samples == truth.size
     got = s.epoch_ns + np.round(np.asarray(s.t) * 1e9).astype(np.int64)
-    assert np.abs(got - truth).max() <= 1000  # within 1 µs (float seconds since the epoch)
+    assert np.abs(got - truth).max() <= 1  # to the ns: the µs of the strings kept, no float rounding
     codes = _codes(s)
     assert "time_zone_assumed" not in codes and "rate_mismatch" not in codes
     d = np.diff(truth) / 1e9

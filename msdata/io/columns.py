@@ -949,7 +949,8 @@ def _combine_coarse_fine(
     steps = np.diff(np.unique(c_ns[ok]))
     res = int(steps.min()) if steps.size else 0
     truncating = res == 0 or res >= 100_000_000  # one distinct coarse value: coarser than the stream
-    offset = int(d.max()) if truncating else int(np.median(d))
+    # the median relative to one difference: float64 cannot hold ns since 1970 exactly (256 ns steps)
+    offset = int(d.max()) if truncating else int(d[0]) + round(float(np.median(d - d[0])))
     spread = int(d.max() - d.min())
     if spread > res + 100_000_000:
         findings.append(

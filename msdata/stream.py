@@ -43,6 +43,8 @@ __all__ = [
     "MAX_GYR_RAD_S",
     "QUANTITIES",
     "QUAT_ORDER",
+    "QUAT_UNIT_TOL",
+    "RATE_TRUST",
     "REFERENCE_FRAMES",
     "VECTOR_FRAMES",
     "WALL_CLOCK_MIN_NS",

@@ -15,7 +15,17 @@ from msdata import report, svc
 
 
 def warm_up() -> None:
-    """Run the SVC model on a few samples and render one small report page in memory."""
+    """Run the SVC model on a few samples and render one small report page in memory. Any failure is
+    ignored: the warm-up only saves time, and a fork server that died of it (numba unable to write its
+    cache on a full disk) would take every worker with it; the workers then meet the same problem in
+    their own task, where the runner reports it."""
+    try:
+        _warm_up()
+    except Exception:  # see the docstring
+        return
+
+
+def _warm_up() -> None:
     n = 16
     t = np.arange(n) * 0.01
     omega = np.zeros((n, 3))

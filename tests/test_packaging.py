@@ -66,3 +66,19 @@ def test_version_subcommand_and_other_commands_still_reach_the_cli() -> None:
             [sys.executable, "-m", "msdata", *args], capture_output=True, text=True, check=False
         )
         assert res.returncode == 0 and expect in res.stdout, res.stderr
+
+
+def test_a_failing_warm_up_does_not_kill_the_fork_server(monkeypatch) -> None:  # type: ignore[no-untyped-def]
+    """The fork server's warm-up only saves time: an error in it (numba unable to write its cache on a
+    full disk) is ignored rather than raised, so the workers still start."""
+    import msdata._warmup as warmup
+
+    def full_disk(*args: object, **kwargs: object) -> None:
+        raise OSError(27, "File too large")
+
+    monkeypatch.setattr(warmup.svc, "simulate", full_disk)
+    warmup.warm_up()  # returns: no exception reaches the fork server
+    calls: list[int] = []
+    monkeypatch.setattr(warmup, "_warm_up", lambda: calls.append(1))
+    warmup.warm_up()
+    assert calls == [1]

@@ -3,10 +3,11 @@
 - The numba cache folder. numba caches compiled kernels beside the source by default, i.e. inside
   site-packages, where the files outlive ``pip uninstall`` and break a later (editable) install. Unless
   the user chose a cache folder (``NUMBA_CACHE_DIR``), the per-user cache folder is used instead, in a
-  sub-folder named after a hash of the kernel sources: numba checks only the time stamp of the file
-  that holds a cached function, not of the files it inlines code from (the integrator in ``_kernels``
-  inlines the right-hand side of ``_kernels_misc``, which inlines ``_kernels._sensory``), so a change to
-  either file must start a fresh cache.
+  sub-folder named after a hash of the kernel sources, the package's folder, the Python version and the
+  numba release (environments sharing a folder invalidated each other's index): numba checks only the
+  time stamp of the file that holds a cached function, not of the files it inlines code from (the
+  integrator in ``_kernels`` inlines the right-hand side of ``_kernels_misc``, which inlines
+  ``_kernels._sensory``), so a change to either file must start a fresh cache.
 - :class:`Structure`, the Python-side description of one model's state vector.
 
 Import this module before any ``@njit(cache=True)`` decorator of the kernel modules runs.
@@ -16,6 +17,7 @@ from __future__ import annotations
 
 import hashlib
 import os
+import sys
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
@@ -29,6 +31,10 @@ _config = nb.config
 if not getattr(_config, "CACHE_DIR", ""):
     _here = Path(__file__).resolve().parent
     _digest = hashlib.sha256(b"".join(p.read_bytes() for p in sorted(_here.glob("_kernels*.py"))))
+    # one cache per installation, Python and numba: two environments (or two copies of the package) that
+    # shared one folder kept invalidating each other's index (numba checks the source file's path and
+    # time stamp), so kernels were compiled, and the cache written, at unpredictable moments
+    _digest.update(f"{_here}|{sys.version}|{nb.__version__}".encode())
     _config.CACHE_DIR = str(  # type: ignore[attr-defined]
         Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache")
         / "msdata"

@@ -25,6 +25,7 @@ import tomllib
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
+from types import MappingProxyType
 from typing import TYPE_CHECKING, Any, Final, Literal
 
 import numpy as np
@@ -1551,15 +1552,16 @@ def _parse_segmentation(ck: _Checker, raw: Any, where: str, runs: tuple[int, ...
     if given and method != "windows":
         ck.add(w, f"windows or events given but method is {method!r}: use method = 'windows' or drop them")
     events = None
+    before = len(ck.problems)
     if "events" in raw:
-        events = ck.path(raw, "events", w)
-        windows = _read_events(ck, events, raw, w, runs, origin) if events is not None else []
+        events, table = _event_map(ck, raw, w, origin)
+        windows = _read_events(ck, events, raw, w, runs, origin, table) if events is not None else []
     else:
         if "event_label" in raw:
             ck.add(w, "'event_label' selects rows of an event table: give events = 'file.csv'")
         windows = _parse_windows(ck, raw, w, runs, origin)
-    if method == "windows" and given:
-        _check_windows(ck, windows, w, runs)
+    if method == "windows" and given and not ("events" in raw and len(ck.problems) > before):
+        _check_windows(ck, windows, w, runs)  # an event table's own problems say why runs lack windows
     if method == "whole" and len(runs) != 1:
         ck.add(w, f"method 'whole' makes one run, but the drive lists runs {list(runs)}")
     return SegmentationSpec(
@@ -1651,11 +1653,45 @@ def _check_windows(ck: _Checker, windows: list[RunWindowSpec], w: str, runs: tup
 
 
 _EVENT_COLUMNS = {"start": ("start", "start_s"), "end": ("end", "end_s"), "label": ("label",)}
+EVENT_UNITS: Mapping[str, float] = MappingProxyType({"s": 1.0, "ms": 1e-3, "min": 60.0})
+"""Units of an event table's times (``events = { ..., unit = "ms" }``) → seconds."""
+_EVENT_KEYS = ("file", "start", "end", "label", "unit", "offset_s")
 
 
-def _event_rows(ck: _Checker, path: Path, where: str) -> tuple[list[dict[str, str]], dict[str, str]]:
-    """The rows of an event table and its ``start`` / ``end`` / ``label`` column names (``[]`` and a
-    problem when it cannot be read or lacks one)."""
+@dataclass(frozen=True)
+class _EventTable:
+    """How to read an event table: its start / end / label column names (``None``: the default names of
+    :data:`_EVENT_COLUMNS`), the unit of its times and the seconds added to each after the unit."""
+
+    columns: Mapping[str, str | None]
+    scale: float = 1.0
+    offset_s: float = 0.0
+
+
+def _event_map(ck: _Checker, raw: Mapping[str, Any], w: str, origin: str) -> tuple[Path | None, _EventTable]:
+    """``events = "file.csv"`` or ``events = { file = ..., start = ..., end = ..., label = ..., unit = "s",
+    offset_s = 0.0 }``: the table's path and how to read it."""
+    spec = raw["events"]
+    if not isinstance(spec, dict):
+        return ck.path(raw, "events", w), _EventTable(dict.fromkeys(_EVENT_COLUMNS))
+    where = f"{w}, events"
+    ck.keys(spec, where, _EVENT_KEYS)
+    names = {k: ck.get(spec, k, where, str, what="a column name") for k in _EVENT_COLUMNS}
+    unit = ck.choice(spec, "unit", where, list(EVENT_UNITS), "s")
+    offset = ck.number(spec, "offset_s", where, 0.0) or 0.0
+    if origin == "utc" and ("unit" in spec or "offset_s" in spec):
+        ck.add(
+            where, "unit and offset_s apply to times in seconds; with origin = 'utc' the times are date-times"
+        )
+    return ck.path(spec, "file", where), _EventTable(names, EVENT_UNITS[unit], float(offset))
+
+
+def _event_rows(
+    ck: _Checker, path: Path, where: str, table: _EventTable
+) -> tuple[list[dict[str, str]], dict[str, str]]:
+    """The rows of an event table and its ``start`` / ``end`` / ``label`` column names (those ``table``
+    names, else the defaults; ``[]`` and one problem per missing column when it cannot be read or lacks
+    one)."""
     import csv
 
     try:
@@ -1670,13 +1706,16 @@ def _event_rows(ck: _Checker, path: Path, where: str) -> tuple[list[dict[str, st
     header = {(k or "").strip().lower(): k for k in (rows[0].keys() if rows else [])}
     cols = {}
     for key, names in _EVENT_COLUMNS.items():
-        found = next((header[n] for n in names if n in header), None)
+        given = table.columns.get(key)
+        wanted = (given.strip().lower(),) if given else names
+        found = next((header[n] for n in wanted if n in header), None)
         if found is None:
-            have = sorted(header)
-            ck.add(where, f"missing column {key!r}; expected the columns start, end, label; found {have}")
-            return [], {}
-        cols[key] = found
-    return rows, cols
+            expected = f"the column {given!r} (events.{key})" if given else f"a column {' or '.join(names)}"
+            fix = "" if given else f"; name yours with events = {{ file = ..., {key} = '<column>' }}"
+            ck.add(where, f"missing column {key!r}: expected {expected}; found {sorted(header)}{fix}")
+        else:
+            cols[key] = found
+    return (rows, cols) if len(cols) == len(_EVENT_COLUMNS) else ([], {})
 
 
 def _pick_events(
@@ -1686,8 +1725,10 @@ def _pick_events(
     rx: re.Pattern[str] | None,
     origin: str,
     where: str,
+    table: _EventTable,
 ) -> list[tuple[float, float, str, int]]:
-    """(start, end, label, line) of the rows whose label matches ``rx``, in time order."""
+    """(start, end, label, line) of the rows whose label matches ``rx``, in time order; times in
+    seconds (``table``'s unit, plus its offset)."""
     picked: list[tuple[float, float, str, int]] = []
     for i, row in enumerate(rows, start=2):
         label = (row[cols["label"]] or "").strip()
@@ -1697,6 +1738,8 @@ def _pick_events(
         for key in ("start", "end"):
             cell = (row[cols[key]] or "").strip()
             val = _utc_seconds(cell) if origin == "utc" else _float_or_none(cell)
+            if val is not None and origin != "utc":
+                val = val * table.scale + table.offset_s
             if val is None:
                 what = "a UTC date-time" if origin == "utc" else f"seconds from the origin {origin!r}"
                 ck.add(where, f"line {i}, column {cols[key]!r}: expected {what}, found {cell!r}")
@@ -1707,7 +1750,13 @@ def _pick_events(
 
 
 def _read_events(
-    ck: _Checker, path: Path, raw: Mapping[str, Any], w: str, runs: tuple[int, ...], origin: str
+    ck: _Checker,
+    path: Path,
+    raw: Mapping[str, Any],
+    w: str,
+    runs: tuple[int, ...],
+    origin: str,
+    table: _EventTable,
 ) -> list[RunWindowSpec]:
     """The run windows of an event table: a CSV with the columns ``start``, ``end`` (seconds from the
     origin, or date-times for ``origin = "utc"``) and ``label``. The rows whose label matches
@@ -1723,8 +1772,8 @@ def _read_events(
     except re.error as err:
         ck.add(w, f"key 'event_label': invalid regular expression {pattern!r} ({err})")
         return []
-    rows, cols = _event_rows(ck, path, where)
-    picked = _pick_events(ck, rows, cols, rx, origin, where) if cols else []
+    rows, cols = _event_rows(ck, path, where, table)
+    picked = _pick_events(ck, rows, cols, rx, origin, where, table) if cols else []
     if cols and not picked:
         ck.add(where, "no event row selected" + (f" by event_label {pattern!r}" if pattern else ""))
     if not picked:

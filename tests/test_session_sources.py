@@ -6,6 +6,7 @@ from __future__ import annotations
 import datetime as dt
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from msdata.errors import ManifestError
@@ -263,4 +264,51 @@ def test_windows_from_an_event_table(tmp_path: Path) -> None:
 def test_bad_event_tables_are_named(tmp_path: Path, table: str, seg: str, expected: str) -> None:
     (tmp_path / "events.csv").write_text(table, encoding="utf-8")
     problems = _problems(tmp_path, _drive_with(f'events = "events.csv"\n{seg}'))
+    assert any(expected in p for p in problems), problems
+
+
+def test_an_event_table_with_its_own_column_names_unit_and_offset(tmp_path: Path) -> None:
+    """An export with other column names, times in ms counted from a trip start 0.32 s before the
+    vehicle file's first sample: a column map for the table, no hand conversion."""
+    (tmp_path / "events.csv").write_text(
+        "t_begin;t_finish;what\n40500;52250;slalom 1\n10000;12000;brake\n80320;91000;slalom 2\n",
+        encoding="utf-8",
+    )
+    seg = (
+        'origin = "file_start"\nevent_label = "slalom"\nevents = { file = "events.csv", start = "t_begin", '
+        'end = "t_finish", label = "what", unit = "ms", offset_s = -0.32 }'
+    )
+    s = load_session(_session(tmp_path, _drive_with(seg)))
+    got = [(w.run, w.start_s, w.end_s, w.label) for w in s.drives["d1"].segmentation.windows]
+    want = [(1, 40.5 - 0.32, 52.25 - 0.32, "slalom 1"), (2, 80.32 - 0.32, 91.0 - 0.32, "slalom 2")]
+    assert [g[0] for g in got] == [1, 2] and [g[3] for g in got] == ["slalom 1", "slalom 2"]
+    np.testing.assert_allclose([g[1:3] for g in got], [w[1:3] for w in want], rtol=0, atol=1e-12)
+    assert (tmp_path / "events.csv").resolve() in s.input_files()
+
+
+def test_an_event_table_problem_is_one_line_not_one_per_run(tmp_path: Path) -> None:
+    """Other column names without a map: one problem per missing column, with the fix, and no 'run n
+    has no window' consequences; a map naming a column the file lacks says which key named it."""
+    (tmp_path / "events.csv").write_text("begin,finish,name\n1,2,run 1\n3,4,run 2\n", encoding="utf-8")
+    problems = _problems(tmp_path, _drive_with('events = "events.csv"'))
+    assert len(problems) == 3, problems  # start, end, label: one each
+    assert all("missing column" in p and "events = { file = ..." in p for p in problems)
+    assert not any("has no window" in p for p in problems)
+    seg = 'events = { file = "events.csv", start = "begin", end = "stop", label = "name" }'
+    (problem,) = _problems(tmp_path, _drive_with(seg))
+    assert "the column 'stop' (events.end)" in problem and "'finish'" in problem
+
+
+@pytest.mark.parametrize(
+    ("events", "expected"),
+    [
+        ('{ file = "events.csv", unit = "h" }', "key 'unit': expected one of 's' / 'ms' / 'min'"),
+        ('{ file = "events.csv", colour = "x" }', "unknown key 'colour'"),
+        ('{ start = "a" }', "missing required key 'file'"),
+        ('{ file = "events.csv", offset_s = "soon" }', "key 'offset_s': expected a number"),
+    ],
+)
+def test_bad_event_maps_are_named(tmp_path: Path, events: str, expected: str) -> None:
+    (tmp_path / "events.csv").write_text("start,end,label\n1,2,run 1\n3,4,run 2\n", encoding="utf-8")
+    problems = _problems(tmp_path, _drive_with(f"events = {events}"))
     assert any(expected in p for p in problems), problems

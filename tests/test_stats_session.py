@@ -496,3 +496,21 @@ def test_cell_means_equal_the_statistics_means(metrics: pd.DataFrame, exposures:
     )
     assert hard["mean_x"] == pytest.approx(np.mean(ROLL[("driver", "hard")][[0, 1, 4, 5]]))  # pairs: P4 too
     assert roll.loc[("hard", "driver"), "unsound"] == 1
+
+
+def test_a_one_occupant_session_says_once_that_roles_are_not_compared(
+    metrics: pd.DataFrame, exposures: pd.DataFrame
+) -> None:
+    """Drivers only: no driver–passenger comparison is attempted, one info finding says why (no warning
+    per comparison), and every other family is what the full session gives for the drivers."""
+    drivers = metrics[metrics["role"] == "driver"]
+    table, findings = session_comparisons(drivers, exposures[exposures["role"] == "driver"])
+    skipped = [f for f in findings if f.code == "comparison_skipped"]
+    assert [f.severity for f in skipped] == ["info"] and "every analysed occupant is a driver" in skipped[
+        0
+    ].message
+    assert not set(table["family"]) & {"head_roll_by_role", "correlation_by_role", "msi_by_role"}
+    assert "head_roll_by_condition" in set(table["family"])
+    full, _ = session_comparisons(metrics, exposures)
+    roles = {"head_roll_by_role", "correlation_by_role", "msi_by_role"}
+    assert set(table["family"]) <= set(full["family"]) - roles

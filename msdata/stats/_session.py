@@ -74,6 +74,7 @@ class _Planned:
     family: str
     label: str
     run: Callable[..., pd.DataFrame]
+    role: str | None = None  # the one role it compares within (None: both, or not by role)
 
 
 @dataclass(frozen=True)
@@ -182,10 +183,29 @@ def _plan(metrics: pd.DataFrame, msi_table: pd.DataFrame | None, cfg: _Config) -
                     label=shown,
                     **sets_kw,
                 )
-                out.append(
-                    _Planned(MSI_BY_PASSIVE_PARAMS, f"{MSI_BY_PASSIVE_PARAMS} {p} vs {base} {shown}", run)
-                )
+                label = f"{MSI_BY_PASSIVE_PARAMS} {p} vs {base} {shown}"
+                out.append(_Planned(MSI_BY_PASSIVE_PARAMS, label, run, role))
     return out
+
+
+ROLE_FAMILIES = (HEAD_ROLL_BY_ROLE, CORRELATION_BY_ROLE, MSI_BY_ROLE)
+"""The families that compare the driver with the passenger."""
+
+
+def _applicable(plan: list[_Planned], metrics: pd.DataFrame) -> tuple[list[_Planned], list[Finding]]:
+    """The plan without the role comparisons when the session has one role only (a one-occupant session:
+    nothing to compare between driver and passenger), said once in an info finding instead of a
+    ``comparison_skipped`` warning per comparison."""
+    roles = sorted({str(r) for r in metrics["role"].dropna()}) if "role" in metrics else []
+    if len(roles) != 1:
+        return plan, []
+    kept = [p for p in plan if p.family not in ROLE_FAMILIES and p.role in (None, roles[0])]
+    msg = (
+        f"every analysed occupant is a {roles[0]}: the driver–passenger comparisons "
+        f"({', '.join(ROLE_FAMILIES)}) and those within the other role do not apply to this session "
+        f"({len(plan) - len(kept)} comparisons left out)"
+    )
+    return kept, [Finding("info", "comparison_skipped", msg, source="statistics")]
 
 
 def _execute(plan: list[_Planned], *, strict: bool) -> tuple[list[pd.DataFrame], list[Finding]]:
@@ -423,8 +443,9 @@ def session_comparisons(
         include_unsound=include_unsound,
         options={"how": how, **options},
     )
-    rows, run_findings = _execute(_plan(metrics, msi_table, cfg) + _plan_misc(misc_fits, cfg), strict=False)
-    findings += run_findings
+    plan, one_role = _applicable(_plan(metrics, msi_table, cfg) + _plan_misc(misc_fits, cfg), metrics)
+    rows, run_findings = _execute(plan, strict=False)
+    findings += one_role + run_findings
     if why:
         findings.append(Finding("warning", "comparison_skipped", why, source="statistics"))
     return _finish(rows, holm), findings

@@ -274,3 +274,14 @@ def test_workers_ignore_ctrl_c_and_die_with_their_parent(tmp_path: Path) -> None
         parent.wait()
         for p in fb.alive({child} if child else set()):
             os.kill(p, signal.SIGKILL)
+
+
+def test_the_docs_give_the_battery_its_size() -> None:
+    """README and docs/session.md say how many cases the battery tries: that number is len(CASES)."""
+    import re
+
+    for doc in (ROOT / "README.md", ROOT / "docs" / "session.md"):
+        said = re.findall(
+            r"fault_battery\.py` tries (\d+) bad inputs", " ".join(doc.read_text(encoding="utf-8").split())
+        )
+        assert said == [str(len(fb.CASES))], (doc.name, said)

@@ -52,23 +52,13 @@ __all__ = [
 # Everything is imported on first use, so that ``import msdata`` (and so ``msdata --version``)
 # imports nothing but this file.
 _LAZY = {
-    **{
-        name: ("msdata.errors", name)
-        for name in (
-            "DataQualityError",
-            "Finding",
-            "FormatError",
-            "ManifestError",
-            "MsdataError",
-            "ParameterError",
-            "UnknownFormatError",
-        )
-    },
     "Stream": ("msdata.stream", "Stream"),
     "build_stream": ("msdata.stream", "build_stream"),
     "load": ("msdata.io", "load"),
     "load_stream": ("msdata.io", "load_stream"),
 }
+# every other name of __all__ is an error class of msdata.errors
+_LAZY |= {name: ("msdata.errors", name) for name in __all__ if name not in _LAZY and name != "__version__"}
 
 
 def __getattr__(name: str) -> Any:

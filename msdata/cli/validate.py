@@ -174,7 +174,9 @@ def validate_cmd(
             "fit": None if fitted is None else fitted.to_dict() | {"fitted_on": on},
         }
         if res.user:
-            doc["kaplan_meier_band"] = KM_BAND
+            from msdata.svc.survival import BAND_METHOD
+
+            doc["kaplan_meier_band"] = BAND_METHOD
             doc["loglik_resolution_min"] = RESOLUTION_MIN
         typer.echo(json.dumps(doc, indent=2))
     else:
@@ -183,7 +185,6 @@ def validate_cmd(
         typer.echo(f"wrote {p}", err=True)
 
 
-KM_BAND = "95 % pointwise, log-log transform (Kalbfleisch-Prentice), Greenwood variance"
 RESOLUTION_MIN = 1.0  # msdata.svc.user_compare.RESOLUTION_MIN (imported lazily elsewhere; tested equal)
 _LOSS_TEXT = {"least_squares": "least squares", "binomial": "binomial deviance"}
 _CI_TEXT = {"least_squares": "profile likelihood", "binomial": "profile quasi-likelihood"}
@@ -260,13 +261,15 @@ def _user_counts(u: Any, loss: str, n_subjects: float | None) -> Any:
 
 
 def _print_survival(res: ValidationResult, ds: str) -> None:
+    from msdata.svc.survival import BAND_METHOD
+
     if res.survival is None:
         return
     surv = res.survival[res.survival["dataset"] == ds]
     if not len(surv):
         return
     typer.echo(
-        f"Kaplan–Meier vs model MSI(t) (points; band {KM_BAND}; ℓ censored log-likelihood, events "
+        f"Kaplan–Meier vs model MSI(t) (points; band {BAND_METHOD}; ℓ censored log-likelihood, events "
         f"known to {RESOLUTION_MIN:g} min, natural log)"
     )
     head = f"{'set':<22}{'condition':<22}{'n':>4}{'events':>7}{'cens.':>6}{'RMSE':>7}{'max':>7}"

@@ -46,6 +46,7 @@ from numpy.typing import ArrayLike, NDArray
 from msdata.errors import ParameterError, describe
 
 __all__ = [
+    "BAND_METHOD",
     "PROB_FLOOR",
     "KaplanMeier",
     "censored_log_likelihood",
@@ -55,6 +56,9 @@ __all__ = [
 ]
 
 FloatArray = NDArray[np.float64]
+
+BAND_METHOD = "95 % pointwise, log-log transform (Kalbfleisch-Prentice), Greenwood variance"
+"""How the Kaplan–Meier band is computed (:meth:`KaplanMeier.incidence_band_pct`), as tables state it."""
 
 PROB_FLOOR = 1e-9
 """Lowest probability a log-likelihood term may take (so that one impossible event is finite)."""

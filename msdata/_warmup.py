@@ -32,6 +32,7 @@ def _warm_up() -> None:
     f = np.tile([0.0, 0.0, 9.81], (n, 1))
     svc.simulate(t, omega, f, keep="msi")
     svc.simulate(t, omega, f)
+    svc.simulate_exposure(t, omega, f, g0=f[0], rest_f=f[0], rest_s=1.0)  # the adaptive rest's kernel
     report.warm_up()
 
 

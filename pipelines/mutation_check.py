@@ -89,8 +89,8 @@ MUTATIONS = (
     Mutation(
         "svc: the rest holds the last f instead of rest_f",
         "svc/exposure.py",
-        "rest = _rest(res.state_end, w_last, f_last, fr, dt, step, n_rest, res.params, method)",
-        "rest = _rest(res.state_end, w_last, f_last, f_last, dt, step, n_rest, res.params, method)",
+        "rest = _rest(state, last[0], last[1], rest_f, dt, n_rest, params, spec) if n_rest else np.empty(0)",
+        "rest = _rest(state, last[0], last[1], last[1], dt, n_rest, params, spec) if n_rest else np.empty(0)",
         ("tests/test_svc_accuracy.py::test_the_rest_holds_rest_f_not_the_last_sample_of_f",),
     ),
     # ---------------------------------------------------------------- ISO 2631 doses
@@ -228,8 +228,8 @@ MUTATIONS = (
     Mutation(
         "model: the rest holds the last f instead of gravity",
         "pipeline/model.py",
-        'rest_f=inp["g"][-1],',
-        'rest_f=inp["f"][-1],',
+        'rest_f=[inp["g"][e - 1] for e in ends],',
+        'rest_f=[inp["f"][e - 1] for e in ends],',
         ("tests/test_pipeline.py::test_run_msi_from_the_signals_file_matches_an_independent_integration",),
     ),
     Mutation(

@@ -12,6 +12,7 @@ with the MSI peak located exactly (the zero of dMSI/dt, a solver event).
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 
 import numpy as np
@@ -56,6 +57,39 @@ def make_rhs(name: str) -> Rhs:
             + dv
             + [-c for c in c3]
             + [(P * H - m0 - 2 * tI * m1) / tI**2, m1]
+        )
+
+    return rhs
+
+
+def make_misc_rhs(p: dict[str, float]) -> Rhs:
+    """dx/dt of the 22 MISC states x_scc, v_s, v̂_s, x̂_scc, x_vc, g, u_f, u̇_f, u_s, u̇_s (svc-misc.md,
+    x_vc = ∫Δv) for input ω, f; parameters ``p`` by the spec's names (K_a, K_w, K_wc, K_ac, K_vc, tau_d,
+    tau, b, beta1, beta2, K)."""
+    r = range(3)
+
+    def rhs(x: list[float], w: list[float], f: list[float]) -> list[float]:
+        xs, vs, vh, xh, xvc, g = x[0:3], x[3:6], x[6:9], x[9:12], x[12:15], x[15:18]
+        uf, duf, us, dus = x[18], x[19], x[20], x[21]
+        a = [f[i] - g[i] for i in r]
+        ws = [xs[i] + w[i] for i in r]
+        a_s = [f[i] - vs[i] for i in r]
+        fh = [
+            (p["K_a"] * a[i] + p["K_vc"] * xvc[i] + p["K_ac"] * (a_s[i] + vh[i])) / (1 + p["K_ac"]) for i in r
+        ]
+        whs = [(xh[i] + p["K_w"] * w[i] + p["K_wc"] * ws[i]) / (1 + p["K_wc"]) for i in r]
+        c = math.sqrt(sum((vs[i] - vh[i]) ** 2 for i in r))
+        H = (c / p["b"]) ** 2 / (1 + (c / p["b"]) ** 2)
+        c1, c2, c3 = _cross(ws, vs), _cross(whs, vh), _cross(w, g)
+        b1, b2 = p["beta1"], p["beta2"]
+        return (
+            [-(xs[i] + w[i]) / p["tau_d"] for i in r]
+            + [(f[i] - vs[i]) / p["tau"] - c1[i] for i in r]
+            + [(fh[i] - vh[i]) / p["tau"] - c2[i] for i in r]
+            + [-(xh[i] + p["K_w"] * w[i] + p["K_wc"] * (ws[i] - whs[i])) / p["tau_d"] for i in r]
+            + [vs[i] - vh[i] for i in r]
+            + [-c3[i] for i in r]
+            + [duf, (p["K"] * H * us - uf - 2 * b1 * duf) / b1**2, dus, (H - us - 2 * b2 * dus) / b2**2]
         )
 
     return rhs

@@ -50,13 +50,14 @@ def test_participants_rate_integers_on_the_scale_from_the_true_model():
     c = person["ratings"]["continuous"]
     assert c.min() >= 0 and c.max() <= 10 and not np.array_equal(c, np.rint(c))
     stim, p = person["stimuli"], get_params("inoue2025_misc", **person["params"])
-    for e, d in enumerate(DESIGNS[0]):  # the truth is simulate_exposure's, read at the rating times
+    for e, d in enumerate(DESIGNS[0]):  # the truth is simulate_exposure's (fixed rest steps, as the fits')
         times = stim.obs_time_s[stim.obs_condition == e]
         assert times[0] >= 5.0 and times[0] <= 65.0 and np.allclose(np.diff(times), 60.0)
         assert times[-1] <= d["t"][-1] + 480.0 < times[-1] + 60.0
         ex = simulate_exposure(
-            d["t"], d["omega"], d["f"], g0=d["g0"], rest_f=d["rest_f"], params=p, rest_s=1500.0
-        )
+            d["t"], d["omega"], d["f"], g0=d["g0"], rest_f=d["rest_f"], params=p, rest_s=1500.0,
+            rest_scheme="fixed",
+        )  # fmt: skip
         assert np.allclose(person["true_misc"][stim.obs_condition == e], ex.at(times), rtol=1e-9, atol=1e-10)
     # the integer ratings are the continuous ones rounded (one noise draw for both)
     assert np.array_equal(y, np.clip(np.rint(c), 0, 10))

@@ -265,9 +265,11 @@ def _by_hand(sig: TruthSignals, sel: slice) -> dict[str, np.ndarray]:
 
 
 def _msi_by_hand(x: dict[str, np.ndarray], params: str):
+    """The exposure with the truth's rest scheme (fixed RK4 steps: the committed sample's)."""
     return simulate_exposure(
-        x["t"] - x["t"][0], x["omega"], x["f"], g0=x["g"][0], rest_f=x["g"][-1], params=params, rest_s=1500.0
-    )
+        x["t"] - x["t"][0], x["omega"], x["f"], g0=x["g"][0], rest_f=x["g"][-1], params=params, rest_s=1500.0,
+        rest_scheme="fixed",
+    )  # fmt: skip
 
 
 def _quarter_period_s(a: np.ndarray, fs: float) -> float:

@@ -14,6 +14,7 @@ import pytest
 from scipy.integrate import DOP853
 from scipy.linalg import expm
 from scipy.spatial.transform import Rotation
+from svc_reference import make_misc_rhs
 
 from msdata.errors import ParameterError, QuantityError
 from msdata.svc import MISC_PARAMETER_FIELDS, PARAMETER_SETS, MISCParams, get_params, simulate
@@ -64,34 +65,7 @@ def test_published_reference_300_s_after_10_min_initialisation() -> None:
 # ------------------------------------------------------------------------------ DOP853, written here
 
 
-def _cross(a: list[float], b: list[float]) -> list[float]:
-    return [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
-
-
-def _misc_rhs(x: list[float], w: list[float], f: list[float]) -> list[float]:
-    """svc-misc.md, state (x_scc, v_s, v̂_s, x̂_scc, x_vc, g, u_f, u̇_f, u_s, u̇_s) with x_vc = ∫Δv."""
-    P = PAPER
-    r = range(3)
-    xs, vs, vh, xh, xvc, g = x[0:3], x[3:6], x[6:9], x[9:12], x[12:15], x[15:18]
-    uf, duf, us, dus = x[18], x[19], x[20], x[21]
-    a = [f[i] - g[i] for i in r]
-    ws = [xs[i] + w[i] for i in r]
-    a_s = [f[i] - vs[i] for i in r]
-    fh = [(P["K_a"] * a[i] + P["K_vc"] * xvc[i] + P["K_ac"] * (a_s[i] + vh[i])) / (1 + P["K_ac"]) for i in r]
-    whs = [(xh[i] + P["K_w"] * w[i] + P["K_wc"] * ws[i]) / (1 + P["K_wc"]) for i in r]
-    c = math.sqrt(sum((vs[i] - vh[i]) ** 2 for i in r))
-    H = (c / P["b"]) ** 2 / (1 + (c / P["b"]) ** 2)
-    c1, c2, c3 = _cross(ws, vs), _cross(whs, vh), _cross(w, g)
-    b1, b2 = P["beta1"], P["beta2"]
-    return (
-        [-(xs[i] + w[i]) / P["tau_d"] for i in r]
-        + [(f[i] - vs[i]) / P["tau"] - c1[i] for i in r]
-        + [(fh[i] - vh[i]) / P["tau"] - c2[i] for i in r]
-        + [-(xh[i] + P["K_w"] * w[i] + P["K_wc"] * (ws[i] - whs[i])) / P["tau_d"] for i in r]
-        + [vs[i] - vh[i] for i in r]
-        + [-c3[i] for i in r]
-        + [duf, (P["K"] * H * us - uf - 2 * b1 * duf) / b1**2, dus, (H - us - 2 * b2 * dus) / b2**2]
-    )
+_misc_rhs = make_misc_rhs(PAPER)
 
 
 def _on_interval(t0: float, h: float, w: tuple[list[float], list[float]], f: tuple[list[float], list[float]]):  # type: ignore[no-untyped-def]

@@ -60,24 +60,28 @@ def drives():  # type: ignore[no-untyped-def]
 
 @pytest.mark.parametrize("method", ["rk4", "euler"])
 def test_fast_path_equals_full_simulations(method: str) -> None:
-    """The symptom stage redone from stored stage conflicts gives simulate_exposure's MISC (read at the
-    nearest model sample) to 1e-10 (the unforced rest is jumped over: what it leaves out is
-    H < 1e-10)."""
+    """The symptom stage redone from stored stage conflicts gives simulate_exposure's MISC with the same
+    (fixed) rest steps, read at the nearest model sample, to 1e-10 (the unforced rest is jumped over:
+    what it leaves out is H < 1e-10); the default adaptive rest to 1e-6."""
     s = _stimuli([40.0, 25.0], [3.0, 2.0], dt=0.02, every=17.0, after=400.0, roll_deg=4.0)
     stages = compute_symptom_stages(s, "inoue2025_misc", method=method)  # type: ignore[arg-type]
     for b, K, b1, b2 in [(1.9, 5.97, 23.9, 277.0), (0.5, 20.0, 60.0, 15.0), (3.0, 0.0, 5.0, 40.0)]:
         p = get_params("inoue2025_misc", b_m_s2=b, K=K, beta1_s=b1, beta2_s=b2)
         fast = stages.output([b, K, b1, b2])[0]
-        full = np.concatenate(
-            [
-                simulate_exposure(
-                    s.t[e], s.omega[e], s.f[e], g0=s.g0[e], rest_f=s.rest_f[e], params=p, rest_s=600.0,
-                    method=method,  # type: ignore[arg-type]
-                ).at(s.obs_time_s[s.obs_condition == e])
-                for e in range(s.n_conditions)
-            ]
+        full, adaptive = (
+            np.concatenate(
+                [
+                    simulate_exposure(
+                        s.t[e], s.omega[e], s.f[e], g0=s.g0[e], rest_f=s.rest_f[e], params=p, rest_s=600.0,
+                        method=method, rest_scheme=scheme,  # type: ignore[arg-type]
+                    ).at(s.obs_time_s[s.obs_condition == e])
+                    for e in range(s.n_conditions)
+                ]
+            )
+            for scheme in ("fixed", "adaptive")
         )  # fmt: skip
         np.testing.assert_allclose(fast, full, rtol=1e-9, atol=1e-10)
+        np.testing.assert_allclose(fast, adaptive, rtol=1e-6, atol=1e-10)
         assert full.max() > 1e-3  # the comparison is of something
 
 
@@ -86,7 +90,14 @@ def test_predict_exposures_is_simulate_exposure_at(drives) -> None:  # type: ign
     got = predict_exposures(drives, p)[0]
     e = 2
     ex = simulate_exposure(
-        drives.t[e], drives.omega[e], drives.f[e], g0=UP, rest_f=UP, params=p, rest_s=600.0
+        drives.t[e],
+        drives.omega[e],
+        drives.f[e],
+        g0=UP,
+        rest_f=UP,
+        params=p,
+        rest_s=600.0,
+        rest_scheme="fixed",
     )
     sel = drives.obs_condition == e
     np.testing.assert_array_equal(got[sel], ex.at(drives.obs_time_s[sel]))

@@ -94,38 +94,90 @@ class DriveModel:
 
 
 def _expose(t: FloatArray, inp: dict[str, Any], params: str, options: DriveOptions) -> Exposure:
-    from msdata.svc import simulate_exposure
+    return _expose_prefixes(t, inp, params, options, [t.size])[0]
 
-    return simulate_exposure(
+
+def _expose_prefixes(
+    t: FloatArray, inp: dict[str, Any], params: str, options: DriveOptions, ends: list[int]
+) -> list[Exposure]:
+    """The exposures over the first ``ends[j]`` samples of ``t`` (model input ``inp``), the motion
+    integrated once (:func:`msdata.svc.simulate_exposure_ends`)."""
+    from msdata.svc import simulate_exposure_ends
+
+    return simulate_exposure_ends(
         t - t[0],
         inp["omega"],
         inp["f"],
         g0=inp["g"][0],
-        rest_f=inp["g"][-1],
+        ends=ends,
+        rest_f=[inp["g"][e - 1] for e in ends],
         params=params,
         rest_s=options.msi_rest_s,
     )
 
 
-def _window_change(
-    t: FloatArray, frames: Frames, role: str, sl: slice, params: str, peak: float, options: DriveOptions
-) -> float:
-    """Largest relative change of the run's MSI peak when either edge moves by ±window_shift_s."""
+@dataclass
+class _Windows:
+    """A run window and the windows with one edge moved by ±``window_shift_s`` (clipped to the drive;
+    those of fewer than 2 samples or equal to the run's dropped), arranged for the fewest integrations:
+    the run and the moved windows that start with it whose input is a prefix of the longest of them
+    (``inp`` over [``start``, ``stop``), prefix lengths ``ends``, the run's own ``base``) come from one
+    integration; the ``others`` (an edge moved at the start, or masked samples bridged differently
+    near a moved end) with their inputs are integrated each on its own."""
+
+    start: int
+    stop: int
+    inp: dict[str, Any]
+    ends: list[int]
+    base: int
+    others: list[tuple[int, int, dict[str, Any]]]
+
+
+def _window_plan(
+    t: FloatArray, frames: Frames, role: str, sl: slice, inp: dict[str, Any], options: DriveOptions
+) -> _Windows:
     from msdata.pipeline.run_metrics import head_input
 
     hf, g = frames.heads[role], frames.gravity[role]
     assert hf is not None
     k = round(options.window_shift_s * options.rate_hz)
-    worst = 0.0
     s0, s1 = sl.start, sl.stop
+    moved = []
     for a0, b0 in ((s0 - k, s1), (s0 + k, s1), (s0, s1 - k), (s0, s1 + k)):
         a, b = max(0, a0), min(t.size, b0)
         if b - a < 2 or (a, b) == (sl.start, sl.stop):
             continue
-        e = _expose(t[a:b], head_input(hf, g, slice(a, b)), params, options)
-        if peak > 0:
-            worst = max(worst, abs(e.msi_peak / peak - 1.0))
-    return 100.0 * worst
+        moved.append((a, b, head_input(hf, g, slice(a, b))))
+    stop = max([s1] + [b for a, b, _ in moved if a == s0])
+    long = head_input(hf, g, slice(s0, stop)) if stop > s1 else inp
+    if not _is_prefix(inp, long):
+        long, stop = inp, s1
+    ends, others = [s1 - s0], []
+    for a, b, w in moved:
+        if a == s0 and b <= stop and _is_prefix(w, long):
+            ends.append(b - s0)
+        else:
+            others.append((a, b, w))
+    ends.sort()
+    return _Windows(s0, stop, long, ends, ends.index(s1 - s0), others)
+
+
+def _is_prefix(a: dict[str, Any], b: dict[str, Any]) -> bool:
+    """Whether the model input ``a`` is the first samples of ``b``."""
+    return all(np.array_equal(a[key], b[key][: len(a[key])]) for key in ("omega", "f", "g"))
+
+
+def _run_exposures(
+    t: FloatArray, plan: _Windows, params: str, options: DriveOptions
+) -> tuple[Exposure, float]:
+    """The run's exposure and the largest relative change of its MSI peak over the moved windows, %."""
+    shared = _expose_prefixes(t[plan.start : plan.stop], plan.inp, params, options, plan.ends)
+    e = shared[plan.base]
+    peaks = [x.msi_peak for j, x in enumerate(shared) if j != plan.base]
+    peaks += [_expose(t[a:b], w, params, options).msi_peak for a, b, w in plan.others]
+    peak = e.msi_peak
+    worst = max((abs(q / peak - 1.0) for q in peaks), default=0.0) if peak > 0 else 0.0
+    return e, 100.0 * worst
 
 
 def _run_model(
@@ -137,12 +189,12 @@ def _run_model(
     assert hf is not None
     t = frames.vehicle.t
     inp = head_input(hf, g, sl)
+    plan = _window_plan(t, frames, role, sl, inp, options)
     vals: dict[str, float] = {}
     msi: dict[str, FloatArray] = {}
     changes: dict[str, float] = {}
     for p in options.params:
-        e = _expose(t[sl], inp, p, options)
-        change = _window_change(t, frames, role, sl, p, e.msi_peak, options)
+        e, change = _run_exposures(t, plan, p, options)
         vals.update(
             {
                 msi_column("run_end", p): e.msi_end,

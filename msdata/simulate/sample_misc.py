@@ -89,7 +89,8 @@ def truth_misc(
 ) -> np.ndarray:
     """The true MISC at vehicle-timeline times: the model with the participant's parameters on the truth
     signals from the start of the first still period, then ``rest_s`` of rest (the drive model's
-    boundaries), read at the nearest model sample."""
+    boundaries; fixed RK4 rest steps of 0.05 s, with which the committed sample was made), read at the
+    nearest model sample."""
     from msdata.simulate.sample_session import truth_inputs
     from msdata.svc import get_params, simulate_exposure
 
@@ -99,7 +100,7 @@ def truth_misc(
     g = inp["g"][i0:]
     e = simulate_exposure(
         t[i0:] - t[i0], inp["omega"][i0:], inp["f"][i0:], g0=g[0], rest_f=g[-1],
-        params=get_params(MISC_SET, **params), rest_s=rest_s,
+        params=get_params(MISC_SET, **params), rest_s=rest_s, rest_scheme="fixed",
     )  # fmt: skip
     true_t = (np.asarray(times_v, dtype=np.float64) - sig.vehicle_offset_s) / sig.vehicle_scale
     return e.at(true_t - t[i0])

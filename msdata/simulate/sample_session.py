@@ -1563,14 +1563,23 @@ def truth_inputs(sig: TruthSignals) -> dict[str, FloatArray]:
 def _truth_exposure(t: FloatArray, inp: Mapping[str, FloatArray], sel: slice) -> dict[str, Any]:
     """simulate_exposure over the samples ``sel``: the model from the rest equilibrium of gravity in head
     axes at the first sample, through the motion, then TRUTH_REST_S at rest with f = gravity in head
-    axes at the last sample."""
+    axes at the last sample (in fixed RK4 steps of 0.05 s, ``rest_scheme="fixed"``: the committed sample
+    was made with them, and its truth stays reproducible to the bit; the analysis' adaptive rest agrees
+    to a few 1e-8)."""
     from msdata.svc import simulate_exposure
 
     tt = t[sel]
     g = inp["g"][sel]
     return {
         p: simulate_exposure(
-            tt - tt[0], inp["omega"][sel], inp["f"][sel], g0=g[0], rest_f=g[-1], params=p, rest_s=TRUTH_REST_S
+            tt - tt[0],
+            inp["omega"][sel],
+            inp["f"][sel],
+            g0=g[0],
+            rest_f=g[-1],
+            params=p,
+            rest_s=TRUTH_REST_S,
+            rest_scheme="fixed",
         )
         for p in TRUTH_PARAMS
     }

@@ -15,7 +15,7 @@ See :func:`simulate` and ``docs/svc.md`` (equations, parameter sets, methods and
 
 from __future__ import annotations
 
-from msdata.svc.exposure import Exposure, simulate_exposure
+from msdata.svc.exposure import Exposure, simulate_exposure, simulate_exposure_ends
 from msdata.svc.exposures import ExposureStimuli, make_exposure_stimuli, predict_exposures
 from msdata.svc.fit import FitResult, fit
 from msdata.svc.gravity import transport_gravity
@@ -55,5 +55,6 @@ __all__ = [
     "resample_input",
     "simulate",
     "simulate_exposure",
+    "simulate_exposure_ends",
     "transport_gravity",
 ]

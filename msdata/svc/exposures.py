@@ -3,9 +3,11 @@
 An :class:`ExposureStimuli` holds m recorded exposures (each its own uniform time grid, head-frame input,
 gravity in head axes at the start and during the rest after it) and k observations of the model's output
 (e.g. MISC ratings) at times during the motion or the rest. :func:`predict_exposures` runs parameter sets
-on them exactly as :func:`msdata.svc.simulate_exposure` does (the values are those of
-``simulate_exposure(...).at(times)``); :func:`compute_symptom_stages` is the fast path of a MISC fit: the
-sensory model once per exposure, then only the symptom stage per parameter set.
+on them exactly as :func:`msdata.svc.simulate_exposure` does with fixed rest steps (the values are those
+of ``simulate_exposure(..., rest_scheme="fixed").at(times)``); :func:`compute_symptom_stages` is the fast
+path of a MISC fit: the sensory model once per exposure, then only the symptom stage per parameter set,
+redoing those steps one by one (the adaptive rest, ``simulate_exposure``'s default, differs from them by
+a few 1e-8 relative; the fits keep the fixed steps so that both paths give the same numbers).
 
 >>> import numpy as np
 >>> t = np.arange(0, 30, 0.05)
@@ -265,7 +267,8 @@ def predict_exposures(
     """The model's output (MSI % or MISC) at every observation for one or several parameter sets.
 
     Each exposure runs through :func:`msdata.svc.simulate_exposure` (start at the rest equilibrium of its
-    ``g0``, the motion, then ``rest_s`` at rest) and is read with :meth:`~msdata.svc.Exposure.at`.
+    ``g0``, the motion, then ``rest_s`` at rest in RK4 steps of 0.05 s, ``rest_scheme="fixed"``, the
+    steps :func:`compute_symptom_stages` redoes) and is read with :meth:`~msdata.svc.Exposure.at`.
 
     Returns
     -------
@@ -284,7 +287,7 @@ def predict_exposures(
                 continue
             ex = simulate_exposure(
                 stimuli.t[e], stimuli.omega[e], stimuli.f[e], g0=stimuli.g0[e], rest_f=stimuli.rest_f[e],
-                params=p, rest_s=stimuli.rest_s, method=method,
+                params=p, rest_s=stimuli.rest_s, method=method, rest_scheme="fixed",
             )  # fmt: skip
             out[s, sel] = ex.at(stimuli.obs_time_s[sel])
     return out

@@ -24,7 +24,15 @@ if TYPE_CHECKING:
 
     from msdata.svc._jit import Structure
 
-__all__ = ["METHODS", "SVCResult", "continue_simulation", "resample_input", "simulate"]
+__all__ = [
+    "METHODS",
+    "REST_RTOL",
+    "SVCResult",
+    "continue_at_rest",
+    "continue_simulation",
+    "resample_input",
+    "simulate",
+]
 
 FloatArray = NDArray[np.float64]
 
@@ -43,6 +51,11 @@ CONVERGE_DT_S = 0.01
 """Step of the converging initialisation (forward Euler), s."""
 
 _UNIFORM_RTOL = 1e-6
+
+REST_RTOL = 1e-8
+"""Tolerance of :func:`continue_at_rest`: local error of each state per step relative to its deviation
+from the rest equilibrium (see ``msdata/svc/_kernels_rest.py``); the output then errs by a few 1e-9
+relative (``tests/test_svc_rest.py``)."""
 
 
 @dataclass(frozen=True, eq=False)
@@ -593,16 +606,7 @@ def continue_simulation(
 
     p = get_params(params)
     structure = _structure_of(p)
-    x0 = np.ascontiguousarray(state, dtype=np.float64)
-    if x0.shape != (structure.nstate,):
-        raise ParameterError(
-            describe(
-                "model state of the wrong size",
-                field="state",
-                expected=f"({structure.nstate},) for {structure.name} set {p.name!r}",
-                found=str(x0.shape),
-            )
-        )
+    x0 = _state_of(structure, p, state)
     n = np.asarray(omega).shape[0]
     w = as_vectors("omega", "rad/s", omega, n)
     fa = as_vectors("f", "m/s²", f, n)
@@ -626,6 +630,74 @@ def continue_simulation(
         empty,
     )
     return out, np.asarray(xf, dtype=np.float64)
+
+
+def continue_at_rest(
+    state: ArrayLike,
+    f: ArrayLike,
+    step: float,
+    n: int,
+    params: str | ModelParams | Mapping[str, Any] = DEFAULT_PARAMS,
+    rtol: float = REST_RTOL,
+) -> tuple[FloatArray, FloatArray]:
+    """Integrate on from a model state at rest (ω = 0, the specific force ``f`` held) with adaptive steps.
+
+    The steps adapt to the solution (Dormand–Prince 5(4) with error control, ``rtol`` relative to each
+    state's deviation from the rest equilibrium of ``f``) and the output is read between them (the pair's
+    dense output) at the times k·``step``, k = 0…n − 1, after the state's: the same continuous-time
+    problem as :func:`continue_simulation` with constant input, at a few per cent of its cost for a
+    rest of minutes.
+
+    Parameters
+    ----------
+    state
+        The state at time 0, (nstate,) (23 for the MSI sets, 22 for MISC).
+    f
+        Specific force held during the rest, (3,), m/s², head axes.
+    step, n
+        Output step, s (> 0), and number of outputs (≥ 1; the first is the given state's).
+    params
+        As :func:`simulate` (the set must be the one the state belongs to).
+    rtol
+        Tolerance (> 0).
+
+    Returns
+    -------
+    output, state_end
+        The output (MSI %, or MISC) at the n times, (n,), and the state at the last of them.
+    """
+    from msdata.svc import _kernels_rest
+
+    p = get_params(params)
+    structure = _structure_of(p)
+    x0 = _state_of(structure, p, state)
+    fa = as_vectors("f", "m/s²", np.reshape(np.asarray(f, dtype=np.float64), (1, 3)), 1)[0]
+    h = _check_positive("step", step)
+    tol = _check_positive("rtol", rtol)
+    if isinstance(n, bool) or not isinstance(n, int | np.integer) or n < 1:
+        raise ParameterError(
+            describe("invalid number of rest outputs", field="n", expected="an int ≥ 1", found=repr(n))
+        )
+    out = np.empty(int(n))
+    xf, _, _ = _kernels_rest.rest_adaptive(
+        structure.constants(p.as_array()), x0, float(fa[0]), float(fa[1]), float(fa[2]), h, tol, out
+    )
+    return out, np.asarray(xf, dtype=np.float64)
+
+
+def _state_of(structure: Structure, p: ModelParams, state: ArrayLike) -> FloatArray:
+    """``state`` as a contiguous float array, checked to be a state of ``structure``."""
+    x0 = np.ascontiguousarray(state, dtype=np.float64)
+    if x0.shape != (structure.nstate,):
+        raise ParameterError(
+            describe(
+                "model state of the wrong size",
+                field="state",
+                expected=f"({structure.nstate},) for {structure.name} set {p.name!r}",
+                found=str(x0.shape),
+            )
+        )
+    return x0
 
 
 def method_code(method: Any) -> int:

@@ -163,7 +163,9 @@ def predict_misc(
     rest_s: float = 1500.0,
 ) -> Exposure:
     """The MISC a set (a published one, or a fitted personal set) predicts for an analysed drive: the
-    drive model's exposure (its input from the first still sample, then ``rest_s`` of rest).
+    drive model's exposure (its input from the first still sample, then ``rest_s`` of rest, in the fits'
+    fixed RK4 rest steps, ``rest_scheme="fixed"``, so that it gives the fit's own predictions; the drive
+    model's adaptive rest agrees to a few 1e-8).
 
     The exposure's times are seconds from the drive's start (``drive_exposure(result, role)["start_s"]``
     on the vehicle timeline); ``.at(times)`` reads it at ratings' ``t_drive_s``.
@@ -172,8 +174,9 @@ def predict_misc(
 
     x = drive_exposure(result, role)
     return simulate_exposure(
-        x["t"], x["omega"], x["f"], g0=x["g0"], rest_f=x["rest_f"], params=params, rest_s=rest_s
-    )
+        x["t"], x["omega"], x["f"], g0=x["g0"], rest_f=x["rest_f"], params=params, rest_s=rest_s,
+        rest_scheme="fixed",
+    )  # fmt: skip
 
 
 def _usable_ratings(

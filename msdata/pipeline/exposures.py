@@ -367,11 +367,14 @@ def _slalom_input(chain: _Chain, w: FloatArray) -> tuple[FloatArray, FloatArray,
 
 
 def _expose(
-    chain: _Chain, omega: FloatArray, f: FloatArray, g: FloatArray, params: str, rest_s: float
+    chain: _Chain, omega: FloatArray, f: FloatArray, g: FloatArray, params: str, options: DriveOptions
 ) -> Exposure:
     from msdata.svc import simulate_exposure
 
-    return simulate_exposure(chain.t, omega, f, g0=g[0], rest_f=g[-1], params=params, rest_s=rest_s)
+    return simulate_exposure(
+        chain.t, omega, f, g0=g[0], rest_f=g[-1], params=params, rest_s=options.msi_rest_s,
+        rest_scheme=options.rest_scheme,
+    )  # fmt: skip
 
 
 # ---------------------------------------------------------------------------------------- one exposure
@@ -408,13 +411,13 @@ def _slalom(
         out.values[msi_column("slalom_share", p)] = math.nan
         out.motion[msi_column("slalom_signal", p)] = np.full(w.size, np.nan)
         return w, g
-    e = _expose(chain, om, f, g, p, options.msi_rest_s)
+    e = _expose(chain, om, f, g, p, options)
     _record(out, e, names, msi_column("slalom_signal", p))  # type: ignore[arg-type]
     worst = 0.0
     for a, b in WINDOW_SHIFTS_S:
         shift = (a * options.window_shift_s, b * options.window_shift_s)
         ws = _weight(chain, recs, options.slalom_taper_s, shift)
-        es = _expose(chain, *_slalom_input(chain, ws), p, options.msi_rest_s)
+        es = _expose(chain, *_slalom_input(chain, ws), p, options)
         if e.peak > 0:
             worst = max(worst, abs(es.peak / e.peak - 1.0))
     out.values[msi_column("slalom_window_change", p)] = 100.0 * worst
@@ -430,12 +433,12 @@ def _model(
     w = np.zeros(chain.part.size)
     g_s = chain.g
     for p in options.params:
-        e = _expose(chain, chain.omega, chain.f, chain.g, p, options.msi_rest_s)
+        e = _expose(chain, chain.omega, chain.f, chain.g, p, options)
         names = tuple(msi_column(q, p) for q in ("exposure_end", "exposure_peak", "exposure_peak_time"))
         _record(out, e, names, msi_column("signal", p))  # type: ignore[arg-type]
         w, g_s = _slalom(chain, recs, p, e, options, out)
     for p in options.misc_params:
-        e = _expose(chain, chain.omega, chain.f, chain.g, p, options.msi_rest_s)
+        e = _expose(chain, chain.omega, chain.f, chain.g, p, options)
         names = tuple(msi_column(q, p) for q in EXPOSURE_MISC_QUANTITIES)
         _record(out, e, names, msi_column("misc_signal", p))  # type: ignore[arg-type]
     return out, w, g_s

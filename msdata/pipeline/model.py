@@ -113,6 +113,7 @@ def _expose_prefixes(
         rest_f=[inp["g"][e - 1] for e in ends],
         params=params,
         rest_s=options.msi_rest_s,
+        rest_scheme=options.rest_scheme,
     )
 
 

@@ -37,6 +37,9 @@ class DriveOptions:
         Window of the head-vs-vehicle heading offset, s.
     msi_rest_s
         Rest after a run or a drive for the MSI peak, s.
+    rest_scheme
+        How that rest is integrated (:func:`msdata.svc.simulate_exposure`): ``"adaptive"`` (default) or
+        ``"fixed"`` (RK4 steps of 0.05 s, with which the bundled sample's truth was made).
     svc
         Run the SVC model (False leaves the MSI columns NaN).
     min_coverage
@@ -65,6 +68,7 @@ class DriveOptions:
     xcorr_max_lag_s: float | Literal["quarter_period"] = "quarter_period"
     heading_window_s: float = 30.0
     msi_rest_s: float = 1500.0
+    rest_scheme: Literal["adaptive", "fixed"] = "adaptive"
     svc: bool = True
     min_coverage: float = 0.9
     window_shift_s: float = 0.5

@@ -1051,7 +1051,10 @@ def _truth_exposures(s: _Session) -> dict[str, Any]:
     from msdata.pipeline.options import DriveOptions
     from msdata.schema import EXPOSURE_MSI_QUANTITIES, exposure_id, msi_column
 
-    opts = DriveOptions(params=TRUTH_PARAMS, rate_hz=TRUTH_RATE_HZ, msi_rest_s=TRUTH_REST_S)
+    # the rest in fixed RK4 steps, as the committed sample's truth was made (_truth_exposure)
+    opts = DriveOptions(
+        params=TRUTH_PARAMS, rate_hz=TRUTH_RATE_HZ, msi_rest_s=TRUTH_REST_S, rest_scheme="fixed"
+    )
     cells: dict[str, list[tuple[_Recorded, str]]] = {}
     for rec in s.recorded.values():
         for role, who in rec.plan.occupants():

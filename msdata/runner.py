@@ -175,6 +175,7 @@ class RunOutcome:
     seconds: float = 0.0
     timings: dict[str, float] = field(default_factory=dict)  # seconds since the start, per stage
     took_over: str | None = None  # the holder of a stale lock this run took over
+    unchanged: bool = False  # nothing changed since the last complete run: its outputs were kept
     ratings: pd.DataFrame | None = None
     misc_fits: pd.DataFrame | None = None
     exposures: pd.DataFrame | None = None
@@ -527,7 +528,9 @@ def progress_wanted(quiet: bool = False) -> ProgressMode:
     return "bar" if sys.stderr.isatty() and not os.environ.get("CI") else "lines"
 
 
-def run_session(config: RunConfig, notify: Callable[[str], None] | None = None) -> RunOutcome:
+def run_session(
+    config: RunConfig, notify: Callable[[str], None] | None = None, session: Session | None = None
+) -> RunOutcome:
     """Run the whole analysis of one session folder; see the module docstring for the outputs.
 
     Every drive is an independent task (:func:`msdata.pipeline.analyse_drive`), and so is every
@@ -538,7 +541,13 @@ def run_session(config: RunConfig, notify: Callable[[str], None] | None = None) 
     its files, the parameter sets and options, and the output folder itself
     (:func:`msdata.outdir.check_out_dir`). Then the folder is locked (:class:`msdata.outdir.OutputLock`)
     for the whole run. ``notify`` receives sentences worth telling the user at once (waiting for the
-    lock, a stale lock taken over).
+    lock, a stale lock taken over). ``session``: the session ``config.session`` names, when the caller
+    has loaded it already (it is then not loaded again).
+
+    A run that finds nothing changed since the last complete run into the same folder (the same
+    tables key: drives, manifest, input files, configuration and msdata source; every table and
+    signal file present with the SHA-256 recorded in ``provenance.json`` ``outputs``; the reports
+    present when asked for) writes nothing and returns the tables read back (``unchanged``).
 
     Raises
     ------
@@ -557,7 +566,8 @@ def run_session(config: RunConfig, notify: Callable[[str], None] | None = None) 
     from msdata.session import load_session
 
     t_start = time.perf_counter()
-    session = load_session(config.session)  # validated up front, before any worker starts
+    if session is None:  # validated up front, before any worker starts
+        session = load_session(config.session)
     options = checked_options(config, session)
     out = Path(config.out_dir)
     inputs = session.input_files()
@@ -638,16 +648,11 @@ def _cached_result(cache: Path, drive_id: str, key: str) -> tuple[Any | None, Fi
         return None, Finding("info", "cache_entry_rejected", msg, drive=drive_id, source="cache")
 
 
-def _plan_drives(
-    session: Session,
-    session_dict: dict[str, Any],
-    identity: dict[str, Any],
-    inputs: dict[str, str],
-    cache: Path,
-    force: bool,
+def _drive_keys(
+    session: Session, session_dict: dict[str, Any], identity: dict[str, Any], inputs: dict[str, str]
 ) -> _Plan:
-    """The cache keys of the session's drives (``session_dict``: its resolved manifest), the results
-    already cached and the drives to compute."""
+    """The cache key and input files of every drive (``session_dict``: the resolved manifest); nothing
+    is read from the cache yet."""
     plan = _Plan()
     for did, d in session.drives.items():
         files = _drive_files(d, inputs)
@@ -658,7 +663,13 @@ def _plan_drives(
         }
         plan.keys[did] = _drive_key(identity, drive_def, files)
         plan.files_of[did] = list(files)
-        cached, why = (None, None) if force else _cached_result(cache, did, plan.keys[did])
+    return plan
+
+
+def _plan_drives(plan: _Plan, cache: Path, force: bool) -> _Plan:
+    """The drives already cached under their keys (``plan.results``) and the drives to compute."""
+    for did, key in plan.keys.items():
+        cached, why = (None, None) if force else _cached_result(cache, did, key)
         if why is not None:
             plan.rejected.append(why)
         if cached is not None:
@@ -666,6 +677,45 @@ def _plan_drives(
         else:
             plan.todo.append(did)
     return plan
+
+
+def _tables_key(plan: _Plan, prov: dict[str, Any]) -> str:
+    """The key of the session's tables: the drives' keys and everything else the exposures, personal
+    models and statistics read (the resolved manifest, every input file's SHA-256, the configuration
+    that shapes the numbers; not ``jobs``, ``scheduler`` or ``reports``)."""
+    config = {k: v for k, v in prov["configuration"].items() if k not in ("jobs", "scheduler", "reports")}
+    blob = {
+        "run": _run_key(plan.keys, {}),
+        "configuration": config,
+        "manifest": prov["resolved_manifest"],
+        "inputs": prov["inputs"],
+        "source": prov["msdata_source_sha256"],
+    }
+    return hashlib.sha256(_json_bytes(blob)).hexdigest()[:20]
+
+
+def _output_hashes(out: Path, files: Iterable[Path]) -> dict[str, str]:
+    """SHA-256 of the tables and signal files of a run, by their path relative to ``out``."""
+    return {str(p.relative_to(out)): sha256_file(p) for p in sorted(set(files))}
+
+
+def _outputs_current(prev: dict[str, Any], tables_key: str, out: Path) -> bool:
+    """The previous run into ``out`` finished without a failed drive, under the same tables key, and
+    every table and signal file it wrote is there with the SHA-256 it was written with."""
+    recorded = prev.get("outputs")
+    if not (
+        prev.get("complete") is True
+        and prev.get("tables_key") == tables_key
+        and prev.get("failed") == {}
+        and isinstance(recorded, dict)
+        and recorded
+    ):
+        return False
+    for rel, digest in recorded.items():
+        path = out / str(rel)
+        if not path.is_file() or sha256_file(path) != digest:
+            return False
+    return True
 
 
 def _provenance(
@@ -755,12 +805,25 @@ class _SessionRun:
         identity = _identity(session, options)
         session_dict = session.to_dict()
         self.prov = _provenance(config, session, session_dict, identity, inputs)
-        self.plan = _plan_drives(session, session_dict, identity, inputs, self.cache, config.force)
-        self.results = self.plan.results
+        self.prev = _previous_provenance(self.prov_path)
         self.people_of = {
             did: sorted({p for p in (d.driver, d.passenger) if p}) for did, d in session.drives.items()
         }
         self.people = sorted({p for ps in self.people_of.values() for p in ps})
+        self.expected = [self.out / "reports" / "group.pdf"] + [
+            self.out / "reports" / f"{p}.pdf" for p in self.people
+        ]
+        self.plan = _drive_keys(session, session_dict, identity, inputs)
+        self.prov["tables_key"] = _tables_key(self.plan, self.prov)
+        # nothing changed since the last run, whose outputs are all there: they are kept as they are
+        self.unchanged = (
+            not config.force
+            and _outputs_current(self.prev, self.prov["tables_key"], self.out)
+            and (not config.reports or self._reports_current())
+        )
+        if not self.unchanged:
+            _plan_drives(self.plan, self.cache, config.force)
+        self.results = self.plan.results
         self.failed: dict[str, str] = {}
         self.report_errors: list[str] = []
         self.made: list[Path] = []
@@ -777,13 +840,14 @@ class _SessionRun:
 
     def start(self) -> None:
         """Mark the output set incomplete (the first write), decide whether the reports can be kept,
-        and queue the drives to compute."""
-        self.prev = _previous_provenance(self.prov_path)
+        and queue the drives to compute. With nothing changed, nothing is written."""
+        if self.unchanged:
+            self.reports_skipped, self.make_reports, self.queue = self.config.reports, False, []
+            self.bar = _Progress(self.config.progress, 0, 0, self.t_start)
+            self.bar.line("nothing changed since the last run (inputs, configuration, version): outputs kept")
+            return
         atomic_write_bytes(self.prov_path, _json_bytes(self.prov))
         self.cache.mkdir(exist_ok=True)
-        self.expected = [self.out / "reports" / "group.pdf"] + [
-            self.out / "reports" / f"{p}.pdf" for p in self.people
-        ]
         self.reports_skipped = self._reports_current()
         self.make_reports = self.config.reports and not self.reports_skipped
         self.timings["start_tasks"] = time.perf_counter() - self.t_start
@@ -805,7 +869,7 @@ class _SessionRun:
             and not self.config.force
             and not self.plan.todo
             and prev.get("complete") is True
-            and prev.get("run_key") == _run_key(self.plan.keys, {})
+            and prev.get("tables_key") == self.prov["tables_key"]
             and prev.get("reports") == sorted(str(p.relative_to(out)) for p in self.expected)
             and all(p.is_file() for p in self.expected)
         )
@@ -814,6 +878,8 @@ class _SessionRun:
 
     def run(self) -> None:
         """Submit the drives, take the cached ones as done, and handle every finished task."""
+        if self.unchanged:
+            return
         self._submit_drives()
         drives_left = len(self.plan.todo)
         for did in self.drive_ids:
@@ -1045,6 +1111,8 @@ class _SessionRun:
     def finish(self) -> RunOutcome:
         """Record report failures as critical findings, write the provenance last (the set is
         complete) and describe the run."""
+        if self.unchanged:
+            return self._kept()
         assert self.tables is not None  # the last drive was done
         t = self.tables
         if self.report_errors:
@@ -1056,6 +1124,8 @@ class _SessionRun:
             self._write_table(t.findings, "findings", parquet=False)
         elif self.make_reports:
             self.prov["reports"] = sorted(str(p.relative_to(self.out)) for p in self.made)
+        tables = [p for p in self.written if p != self.prov_path and p.suffix != ".pdf"]
+        self.prov["outputs"] = _output_hashes(self.out, tables)
         self.prov["complete"] = True
         atomic_write_bytes(self.prov_path, _json_bytes(self.prov))
         if self.make_reports:
@@ -1078,6 +1148,27 @@ class _SessionRun:
             ratings=t.misc.ratings,
             misc_fits=t.misc.fits,
             exposures=t.exposures.table,
+        )
+
+    def _kept(self) -> RunOutcome:
+        """The outcome of a run that found nothing changed: the previous run's tables, read back."""
+        from msdata.report import load_outputs
+
+        t = load_outputs(self.out)
+        return RunOutcome(
+            out_dir=self.out,
+            metrics=t.metrics,
+            stats=t.stats,
+            findings=t.findings,
+            drives=t.drives if t.drives is not None else t.metrics.iloc[:0],
+            cached=list(self.drive_ids),
+            reports_skipped=self.config.reports,
+            unchanged=True,
+            seconds=time.perf_counter() - self.t_start,
+            timings={**self.timings, "end": time.perf_counter() - self.t_start},
+            ratings=t.ratings,
+            misc_fits=t.misc_fits,
+            exposures=t.exposures,
         )
 
 
@@ -1453,6 +1544,11 @@ def summary_text(outcome: RunOutcome) -> str:
         f"from cache, {len(outcome.failed)} failed"
         + (", reports unchanged" if outcome.reports_skipped else "")
         + f", {outcome.seconds:.1f} s"
+        + (
+            "; nothing changed since the last run, so its outputs were kept as they are"
+            if outcome.unchanged
+            else ""
+        )
     ]
     lines += _summary_metrics(outcome.metrics)
     lines += _summary_msi(outcome)

@@ -292,6 +292,36 @@ def small_serial(small_session: Path, tmp_path_factory: pytest.TempPathFactory) 
     return pd.read_parquet(out / "metrics.parquet")
 
 
+def test_an_unchanged_rerun_writes_nothing_and_a_damaged_output_is_rewritten(
+    small_session: Path, tmp_path: Path
+) -> None:
+    out = tmp_path / "o"
+    config = RunConfig(session=small_session, out_dir=out, reports=False, jobs=1)
+    first = run_session(config)
+    # every output; not msdata's own bookkeeping (.cache/, the ledger, compacted at each start)
+    files = sorted(
+        p for p in out.rglob("*") if p.is_file() and not p.relative_to(out).parts[0].startswith(".")
+    )
+    stamps = {p: (p.stat().st_mtime_ns, sha256(p)) for p in files}
+    again = run_session(config)
+    assert again.unchanged and not first.unchanged and again.written == [] and again.computed == []
+    assert {p: (p.stat().st_mtime_ns, sha256(p)) for p in files} == stamps  # not even provenance.json
+    for name in ("metrics", "stats", "findings", "drives"):
+        a, b = getattr(first, name), getattr(again, name)
+        assert list(a.columns) == list(b.columns) and len(a) == len(b), name
+    numeric_equal(again.metrics, first.metrics)
+    signal = next(p for p in files if p.suffix == ".parquet" and "signals" in p.parts)
+    signal.write_bytes(signal.read_bytes()[:-10])  # a damaged (truncated) signal file
+    (out / "stats.csv").unlink()
+    third = run_session(config)
+    assert not third.unchanged and third.computed == []  # the drives come from the cache
+    assert sha256(signal) == stamps[signal][1] and sha256(out / "stats.csv") == stamps[out / "stats.csv"][1]
+    forced = run_session(RunConfig(session=small_session, out_dir=out, reports=False, jobs=1, force=True))
+    assert not forced.unchanged and sorted(forced.computed) == sorted(SMALL)
+    other = run_session(RunConfig(session=small_session, out_dir=out, reports=False, jobs=1, rate_hz=50.0))
+    assert not other.unchanged and sorted(other.computed) == sorted(SMALL)
+
+
 def test_cli_run_exit_codes_and_summary(small_session: Path, tmp_path: Path) -> None:
     from msdata.cli import _register, app
 

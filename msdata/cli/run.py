@@ -226,7 +226,7 @@ def run_cmd(
             command_line=("msdata", *sys.argv[1:]),
         )
         with _signals_interrupt():
-            outcome = run_session(config, notify=_notify)
+            outcome = run_session(config, notify=_notify, session=sess)
     except KeyboardInterrupt as err:
         signum = int(getattr(err, "signum", signal.SIGINT))
         where = f"what it wrote in {out_dir} is marked incomplete" if out_dir else "nothing was written"

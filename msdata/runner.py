@@ -440,13 +440,20 @@ def _write_cache(cache: Path, drive_id: str, key: str, result: Any) -> None:
     ledger lists, :func:`msdata.fileio.made_by_msdata`)."""
     from msdata import __version__
     from msdata.cache import encode_drive, save_entry
-    from msdata.fileio import made_by_msdata
 
     path = _drive_entry(cache, drive_id, key)
     save_entry(path, "drive", key, drive_id, __version__, encode_drive(result))
-    own = re.compile(rf"^drive-{re.escape(drive_id)}-[0-9a-f]{{20}}\.zip$")
-    for old in cache.glob(f"drive-{glob.escape(drive_id)}-*.zip"):
-        if own.match(old.name) and old.name != path.name and made_by_msdata(old):
+    _prune(cache, f"drive-{drive_id}", path)
+
+
+def _prune(cache: Path, stem: str, kept: Path) -> None:
+    """Delete the entries ``<stem>-<20 hex>.zip`` other than ``kept`` (only entries msdata made: files
+    its ledger lists, :func:`msdata.fileio.made_by_msdata`)."""
+    from msdata.fileio import made_by_msdata
+
+    own = re.compile(rf"^{re.escape(stem)}-[0-9a-f]{{20}}\.zip$")
+    for old in cache.glob(f"{glob.escape(stem)}-*.zip"):
+        if own.match(old.name) and old.name != kept.name and made_by_msdata(old):
             with contextlib.suppress(OSError):
                 old.unlink()
 
@@ -1031,7 +1038,9 @@ class _SessionRun:
         rows.extend(_findings_rows([*self.plan.rejected, *self.run_findings]))
         exposures = _exposures(self.session, {r.drive: r for r in ok}, self.options)
         rows.extend(_findings_rows(exposures.findings))
-        misc = _misc_outputs(self.session, ok, self.cache, _run_key(self.plan.keys, self.failed))
+        misc = _misc_outputs(
+            self.session, ok, self.cache, _run_key(self.plan.keys, self.failed), self.config.force
+        )
         rows.extend(_findings_rows(misc.findings))
         stats, stat_findings = _statistics(metrics, exposures.table, self.session, self.options, misc.fits)
         rows.extend(_findings_rows(stat_findings))
@@ -1277,10 +1286,13 @@ class _Misc:
 _MISC_TABLES = ("ratings", "fits", "courses")
 
 
-def _misc_outputs(session: Session, results: list[DriveResult], cache: Path, key: str) -> _Misc:
+def _misc_outputs(
+    session: Session, results: list[DriveResult], cache: Path, key: str, force: bool = False
+) -> _Misc:
     """The ratings table of the session and, with ``[analysis] fit_misc``, its personal models
     (:func:`msdata.pipeline.fit_personal_models`), cached like the drives (``misc-<key>.zip``, keyed by
-    the drives' keys; an entry that does not verify is refitted, with its info finding)."""
+    the drives' keys; an entry that does not verify is refitted, with its info finding; ``force``
+    refits; entries under other keys are deleted, as the drives' are)."""
     from msdata import __version__
     from msdata.cache import encode_frames, load_entry, save_entry
 
@@ -1288,7 +1300,7 @@ def _misc_outputs(session: Session, results: list[DriveResult], cache: Path, key
         parts = [r.ratings for r in results if len(r.ratings)]
         return _Misc(ratings=_concat(parts, []) if parts else None)
     path = cache / f"misc-{key}.zip"
-    entry, why = load_entry(path, "misc", key, session.name, __version__)
+    entry, why = (None, None) if force else load_entry(path, "misc", key, session.name, __version__)
     if entry is not None:
         with contextlib.suppress(KeyError, TypeError, ValueError):
             tables = {k: entry.tables.get(k) for k in _MISC_TABLES}
@@ -1306,6 +1318,7 @@ def _misc_outputs(session: Session, results: list[DriveResult], cache: Path, key
     )
     frames = {"ratings": misc.ratings, "fits": misc.fits, "courses": misc.courses}
     save_entry(path, "misc", key, session.name, __version__, encode_frames(frames, list(pm.findings)))
+    _prune(cache, "misc", path)
     return misc
 
 

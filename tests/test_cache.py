@@ -50,6 +50,7 @@ def _again(first: tuple[Path, Path, pd.DataFrame], tmp_path: Path, tamper: Any) 
     copy = tmp_path / "out"
     shutil.copytree(out, copy)
     tamper(copy / ".cache")
+    (copy / "metrics.csv").unlink()  # an output missing: the run reads the cache (no "unchanged" shortcut)
     outcome = _run(root, copy)
     return outcome, pd.read_csv(copy / "findings.csv")
 

@@ -316,10 +316,15 @@ def test_an_unchanged_rerun_writes_nothing_and_a_damaged_output_is_rewritten(
     third = run_session(config)
     assert not third.unchanged and third.computed == []  # the drives come from the cache
     assert sha256(signal) == stamps[signal][1] and sha256(out / "stats.csv") == stamps[out / "stats.csv"][1]
+    (misc,) = (out / ".cache").glob("misc-*.zip")  # the personal models' entry
+    fitted = misc.stat().st_mtime_ns
     forced = run_session(RunConfig(session=small_session, out_dir=out, reports=False, jobs=1, force=True))
     assert not forced.unchanged and sorted(forced.computed) == sorted(SMALL)
+    assert misc.stat().st_mtime_ns != fitted  # --force refits the personal models too
     other = run_session(RunConfig(session=small_session, out_dir=out, reports=False, jobs=1, rate_hz=50.0))
     assert not other.unchanged and sorted(other.computed) == sorted(SMALL)
+    (now,) = (out / ".cache").glob("misc-*.zip")  # the entry under the old key was deleted
+    assert now != misc
 
 
 def test_cli_run_exit_codes_and_summary(small_session: Path, tmp_path: Path) -> None:

@@ -17,7 +17,7 @@ CONSUMERS = (
     "pipeline",
     "stats",
     "report",
-    "runner.py",
+    "runner",
     "cli",
     "simulate/study.py",
     "ratings.py",

@@ -1,0 +1,360 @@
+"""The gather step: the session's tables from the drives' results (exposures, personal models,
+statistics, findings) and their files."""
+
+from __future__ import annotations
+
+import contextlib
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+from msdata.errors import Finding
+from msdata.fileio import atomic_path, atomic_write_text
+from msdata.runner._plan import RunPlan, _prune, _run_key, statistics_choices
+from msdata.schema import (
+    FINDING_COLUMNS,
+    OutputLayout,
+)
+
+if TYPE_CHECKING:
+    import pandas as pd
+
+    from msdata.pipeline import DriveResult, ExposureResult
+    from msdata.session import Session
+
+
+@dataclass
+class RunOutcome:
+    """What a run did: tables, where it wrote them, and how it went."""
+
+    out_dir: Path
+    metrics: pd.DataFrame
+    stats: pd.DataFrame
+    findings: pd.DataFrame
+    drives: pd.DataFrame
+    written: list[Path] = field(default_factory=list)
+    computed: list[str] = field(default_factory=list)
+    cached: list[str] = field(default_factory=list)
+    failed: dict[str, str] = field(default_factory=dict)
+    reports_skipped: bool = False
+    seconds: float = 0.0
+    timings: dict[str, float] = field(default_factory=dict)  # seconds since the start, per stage
+    took_over: str | None = None  # the holder of a stale lock this run took over
+    unchanged: bool = False  # nothing changed since the last complete run: its outputs were kept
+    ratings: pd.DataFrame | None = None
+    misc_fits: pd.DataFrame | None = None
+    exposures: pd.DataFrame | None = None
+
+    @property
+    def critical(self) -> bool:
+        """True when any run had a critical finding (exit code 1)."""
+        return bool(self.failed) or bool(
+            len(self.findings) and (self.findings["severity"] == "critical").any()
+        )
+
+
+def _findings_rows(findings: Iterable[Finding], drive: str | None = None) -> list[dict[str, Any]]:
+    """Findings as rows of ``findings.csv`` (:data:`msdata.schema.FINDING_COLUMNS`), the drive set where
+    the finding has none."""
+    return [f.at(drive=drive).to_dict() for f in findings]
+
+
+def _findings_table(rows: list[dict[str, Any]], root: Path) -> pd.DataFrame:
+    """Findings as a table; file sources relative to the session folder."""
+    import pandas as pd
+
+    for r in rows:
+        src = r.get("source")
+        if isinstance(src, str):
+            p = Path(src)
+            if p.is_absolute() and p.is_relative_to(root):
+                r["source"] = str(p.relative_to(root))
+    df = pd.DataFrame(rows, columns=list(FINDING_COLUMNS))
+    df["count"] = df["count"].astype("Int64")
+    df["run"] = df["run"].astype("Int64")
+    return df
+
+
+@dataclass
+class _Tables:
+    """The session's tables, as written once the last drive is done."""
+
+    metrics: pd.DataFrame
+    drives: pd.DataFrame
+    exposures: ExposureResult
+    alignment: pd.DataFrame
+    stats: pd.DataFrame
+    findings: pd.DataFrame
+    misc: _Misc
+
+
+def _failed_row(did: str, message: str) -> dict[str, Any]:
+    return Finding("critical", "drive_failed", message, drive=did).to_dict()
+
+
+def _concat(parts: list[pd.DataFrame], order: list[str]) -> pd.DataFrame:
+    import pandas as pd
+
+    parts = [p for p in parts if len(p)]
+    df = pd.concat(parts, ignore_index=True) if parts else pd.DataFrame()
+    return df.sort_values(order, kind="stable", ignore_index=True) if len(df) and order else df
+
+
+@dataclass
+class _Misc:
+    """The session's ratings and personal MISC models, as written (``None``: the session has none)."""
+
+    ratings: pd.DataFrame | None = None
+    fits: pd.DataFrame | None = None
+    courses: pd.DataFrame | None = None
+    findings: list[Finding] = field(default_factory=list)
+
+
+_MISC_TABLES = ("ratings", "fits", "courses")
+
+
+def _misc_outputs(
+    session: Session, results: list[DriveResult], cache: Path, key: str, force: bool = False
+) -> _Misc:
+    """The ratings table of the session and, with ``[analysis] fit_misc``, its personal models
+    (:func:`msdata.pipeline.fit_personal_models`), cached like the drives (``misc-<key>.zip``, keyed by
+    the drives' keys; an entry that does not verify is refitted, with its info finding; ``force``
+    refits; entries under other keys are deleted, as the drives' are)."""
+    from msdata import __version__
+    from msdata.cache import encode_frames, load_entry, save_entry
+
+    if not session.analysis.fit_misc:
+        parts = [r.ratings for r in results if len(r.ratings)]
+        return _Misc(ratings=_concat(parts, []) if parts else None)
+    path = cache / f"misc-{key}.zip"
+    entry, why = (None, None) if force else load_entry(path, "misc", key, session.name, __version__)
+    if entry is not None:
+        with contextlib.suppress(KeyError, TypeError, ValueError):
+            tables = {k: entry.tables.get(k) for k in _MISC_TABLES}
+            found = [Finding(**f) for f in entry.values["findings"]]
+            if set(entry.values["absent"]) == {k for k, v in tables.items() if v is None}:
+                return _Misc(**tables, findings=found)
+    from msdata.pipeline import fit_personal_models
+
+    pm = fit_personal_models(session, results)
+    misc = _Misc(
+        ratings=pm.ratings if len(pm.ratings) else None,
+        fits=pm.table,
+        courses=pm.courses,
+        findings=list(pm.findings) + ([why] if why is not None else []),
+    )
+    frames = {"ratings": misc.ratings, "fits": misc.fits, "courses": misc.courses}
+    save_entry(path, "misc", key, session.name, __version__, encode_frames(frames, list(pm.findings)))
+    _prune(cache, "misc", path)
+    return misc
+
+
+def _exposures(session: Session, results: dict[str, DriveResult], options: dict[str, Any]) -> ExposureResult:
+    """Every exposure of the session from the drives analysed (:func:`msdata.pipeline.analyse_exposures`)."""
+    from msdata.pipeline import analyse_exposures, resolve_options
+
+    return analyse_exposures(session, results, resolve_options(session, **options))
+
+
+def _statistics(
+    metrics: pd.DataFrame,
+    exposures: pd.DataFrame | None,
+    session: Session,
+    options: dict[str, Any],
+    misc_fits: pd.DataFrame | None = None,
+) -> tuple[pd.DataFrame, list[Finding]]:
+    """The session's comparisons (:func:`statistics_choices`) from the metrics and the exposures table;
+    comparisons that cannot run are findings, not failures, and so is an exposures table the statistics
+    cannot use (two rows for one participant × condition × role: a critical ``statistics_failed``)."""
+    import pandas as pd
+
+    from msdata import stats
+    from msdata.errors import DataQualityError
+
+    if not len(metrics):
+        return pd.DataFrame(), [
+            Finding("critical", "no_runs", "no run could be analysed", source="statistics")
+        ]
+    try:
+        return stats.session_comparisons(
+            metrics,
+            exposures,
+            params=options.get("params"),
+            misc_fits=misc_fits,
+            **statistics_choices(session),
+        )
+    except DataQualityError as err:
+        return pd.DataFrame(), [Finding("critical", "statistics_failed", str(err), source="statistics")]
+
+
+def write_table_files(
+    layout: OutputLayout, df: pd.DataFrame, stem: str, *, parquet: bool = True
+) -> list[Path]:
+    """``<stem>.csv`` (floats written with their shortest round-trip representation, so that reading the
+    CSV back gives the same float64 numbers) and ``<stem>.parquet``, atomically; returns the paths."""
+    paths = [layout.table(stem)]
+    with atomic_path(paths[0]) as tmp:
+        df.to_csv(tmp, index=False)
+    if parquet:
+        paths.append(layout.table(stem, ".parquet"))
+        with atomic_path(paths[1]) as tmp:
+            df.to_parquet(tmp, index=False)
+    return paths
+
+
+def _participant_outputs(
+    pid: str,
+    out: Path,
+    drive_ids: list[str],
+    people_of: dict[str, list[str]],
+    results: dict[str, Any],
+    failed: dict[str, str],
+    prov: dict[str, Any],
+    root: Path,
+    misc: _Misc | None = None,
+    exposures: ExposureResult | None = None,
+) -> Any:
+    """In memory, what one participant's report needs (the same as the files ``msdata report``
+    reads, restricted to their drives)."""
+    import pandas as pd
+
+    from msdata.report import Outputs
+
+    mine = [d for d in drive_ids if pid in people_of[d]]
+    rows: list[dict[str, Any]] = []
+    signals: dict[tuple[str, int, str], pd.DataFrame] = {}
+    drive_signals: dict[tuple[str, str], pd.DataFrame] = {}
+    ok = []
+    for did in mine:
+        if did in failed:
+            rows.append(_failed_row(did, failed[did]))
+            continue
+        res = results[did]
+        ok.append(res)
+        rows.extend(_findings_rows(res.findings, drive=did))
+        signals.update({(did, int(run_no), role): sig for (run_no, role), sig in res.signals.items()})
+        drive_signals.update({(did, role): sig for role, sig in res.drive_signals.items()})
+    return Outputs(
+        out_dir=out,
+        metrics=_concat([r.metrics for r in ok], ["condition", "drive", "run", "role"]),
+        stats=pd.DataFrame(),
+        findings=_findings_table(rows, root),
+        alignment=pd.DataFrame(),
+        provenance=prov,
+        signals_data=signals,
+        drives=_concat([r.drives for r in ok], ["condition", "drive", "role"]),
+        drive_signals_data=drive_signals,
+        ratings=_mine(misc.ratings if misc else None, pid),
+        misc_fits=_mine(misc.fits if misc else None, pid),
+        misc_courses=_mine(misc.courses if misc else None, pid),
+        exposures=_mine(exposures.table if exposures else None, pid),
+        exposure_signals_data=_exposure_signals_of(exposures, pid),
+    )
+
+
+def _exposure_signals_of(exposures: ExposureResult | None, pid: str) -> dict[str, pd.DataFrame] | None:
+    """The signals of the participant's exposures (``None`` without exposures)."""
+    if exposures is None:
+        return None
+    mine = set(exposures.table.loc[exposures.table["participant"] == pid, "exposure"])
+    return {e: s for e, s in exposures.signals.items() if e in mine}
+
+
+def _mine(table: pd.DataFrame | None, pid: str) -> pd.DataFrame | None:
+    """The participant's rows of a table (``None`` stays ``None``)."""
+    if table is None or "participant" not in table:
+        return table
+    return table[table["participant"] == pid].reset_index(drop=True)
+
+
+def human_data_lines(sets: Sequence[str]) -> list[str]:
+    """The absolute scale of each MSI set, for every text that shows its MSI: its error against the
+    McCauley 1976 2-h incidence grid (:func:`msdata.svc.validation.human_data_error_text`)."""
+    from msdata.svc.validation import human_data_error_text
+
+    if not sets:
+        return []
+    return [
+        "the sets against human data (compare MSI between people and conditions, not as incidences):",
+        *(f"  {human_data_error_text(p)}" for p in dict.fromkeys(sets)),
+    ]
+
+
+@dataclass
+class DriveOutcomes:
+    """What the drive tasks gave, declared in one place: filled while the tasks finish
+    (:func:`msdata.runner._run.execute_drives`) and read by :func:`gather` and the end of the run."""
+
+    results: dict[str, DriveResult]  # the cached drives' results first, then the computed ones
+    failed: dict[str, str] = field(default_factory=dict)  # drive → why it failed
+    run_findings: list[Finding] = field(default_factory=list)  # of the run itself (workers that died)
+    written: list[Path] = field(default_factory=list)  # the files written so far
+
+
+def gather(plan: RunPlan, done: DriveOutcomes) -> _Tables:
+    """The session's tables from the drives' results, the personal models and the statistics."""
+    rows = []
+    for did in plan.drive_ids:
+        if did in done.failed:
+            rows.append(_failed_row(did, done.failed[did]))
+        else:
+            rows.extend(_findings_rows(done.results[did].findings, drive=did))
+    ok = [done.results[d] for d in plan.drive_ids if d not in done.failed]
+    metrics = _concat([r.metrics for r in ok], ["condition", "drive", "run", "role"])
+    drives = _concat([r.drives for r in ok], ["condition", "drive", "role"])
+    rows.extend(_findings_rows([*plan.drives.rejected, *done.run_findings]))
+    exposures = _exposures(plan.session, {r.drive: r for r in ok}, plan.options)
+    rows.extend(_findings_rows(exposures.findings))
+    key = _run_key(plan.drives.keys, done.failed)
+    misc = _misc_outputs(plan.session, ok, plan.cache, key, plan.config.force)
+    rows.extend(_findings_rows(misc.findings))
+    stats, stat_findings = _statistics(metrics, exposures.table, plan.session, plan.options, misc.fits)
+    rows.extend(_findings_rows(stat_findings))
+    return _Tables(
+        metrics=metrics,
+        drives=drives,
+        exposures=exposures,
+        alignment=_concat([r.alignment for r in ok], []),
+        stats=stats,
+        findings=_findings_table(rows, plan.session.root),
+        misc=misc,
+    )
+
+
+def write_tables(plan: RunPlan, t: _Tables) -> list[Path]:
+    """Every table of the session, the exposures' signals and ``stats.txt``, atomically."""
+    layout = plan.layout
+    written = write_table_files(layout, t.metrics, "metrics")
+    written += write_table_files(layout, t.drives, "drives")
+    written += write_table_files(layout, t.exposures.table, "exposures")
+    for eid, sig in sorted(t.exposures.signals.items()):
+        written.append(_write_parquet(layout.exposure_signals(eid), sig))
+    if t.misc.ratings is not None:
+        written += write_table_files(layout, t.misc.ratings, "ratings")
+    if t.misc.fits is not None and t.misc.courses is not None:
+        written += write_table_files(layout, t.misc.fits, "misc_fits")
+        written.append(_write_parquet(layout.misc_courses, t.misc.courses))
+    written += write_table_files(layout, t.findings, "findings", parquet=False)
+    written += write_table_files(layout, t.alignment, "alignment", parquet=False)
+    written += write_table_files(layout, t.stats, "stats")
+    text = "\n".join(
+        f"{r['family']} | {r['metric']} | {r['condition']} | {r['x_label']} vs {r['y_label']}: {r['text']}"
+        for r in t.stats.to_dict("records")
+    )
+    scale = human_data_lines(plan.options.get("params") or plan.session.analysis.params) if text else []
+    atomic_write_text(layout.stats_text, "\n".join([text or "no statistics", *scale]) + "\n")
+    return [*written, layout.stats_text]
+
+
+def write_signals(layout: OutputLayout, did: str, res: DriveResult) -> list[Path]:
+    """A drive's signal files (per run and role, and over the whole drive), atomically, in path order."""
+    files = [(layout.run_signals(did, n, role), sig) for (n, role), sig in res.signals.items()]
+    files += [(layout.drive_signals(did, role), sig) for role, sig in res.drive_signals.items()]
+    return [_write_parquet(path, sig) for path, sig in sorted(files, key=lambda x: str(x[0]))]
+
+
+def _write_parquet(path: Path, df: pd.DataFrame) -> Path:
+    with atomic_path(path) as tmp:
+        df.to_parquet(tmp, index=False)
+    return path

@@ -1,0 +1,366 @@
+"""``run_session``: plan → execute the drives → gather the tables → execute the reports → provenance."""
+
+from __future__ import annotations
+
+import contextlib
+import sys
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import TYPE_CHECKING, Any, Literal
+
+from msdata.errors import Finding, OutputWriteError
+from msdata.fileio import atomic_write_bytes
+from msdata.runner._executor import Executor, _analyse_task, _Progress, _report_task
+from msdata.runner._gather import (
+    DriveOutcomes,
+    RunOutcome,
+    _findings_rows,
+    _findings_table,
+    _participant_outputs,
+    _Tables,
+    gather,
+    write_signals,
+    write_table_files,
+    write_tables,
+)
+from msdata.runner._plan import (
+    RunConfig,
+    RunPlan,
+    _changed_inputs,
+    _input_changed,
+    _json_bytes,
+    _output_hashes,
+    _run_key,
+    _write_cache,
+    checked_options,
+    plan_run,
+    sha256_file,
+)
+from msdata.schema import OutputLayout
+
+if TYPE_CHECKING:
+    from msdata.session import Session
+
+
+def run_session(
+    config: RunConfig, notify: Callable[[str], None] | None = None, session: Session | None = None
+) -> RunOutcome:
+    """Run the whole analysis of one session folder; see the module docstring for the outputs.
+
+    Every drive is an independent task (:func:`msdata.pipeline.analyse_drive`), and so is every
+    report; they run in this process (``jobs=1``), on ``jobs`` local processes, or on the Dask
+    cluster at ``scheduler``. Results are identical whichever runs them.
+
+    Everything that can be checked is checked before the output folder is touched: the manifest and
+    its files, the parameter sets and options, and the output folder itself
+    (:func:`msdata.outdir.check_out_dir`). Then the folder is locked (:class:`msdata.outdir.OutputLock`)
+    for the whole run. ``notify`` receives sentences worth telling the user at once (waiting for the
+    lock, a stale lock taken over). ``session``: the session ``config.session`` names, when the caller
+    has loaded it already (it is then not loaded again).
+
+    A run that finds nothing changed since the last complete run into the same folder (the same
+    tables key: drives, manifest, input files, configuration and msdata source; every table and
+    signal file present with the SHA-256 recorded in ``provenance.json`` ``outputs``; the reports
+    present when asked for) writes nothing and returns the tables read back (``unchanged``).
+
+    Raises
+    ------
+    ManifestError
+        When the manifest is invalid (every problem listed); nothing is computed or written then.
+    ParameterError
+        Unknown parameter set or option, or a refused output folder; nothing is written.
+    OutputLockedError
+        Another run holds the output folder (and ``config.wait`` is false).
+    OutputWriteError
+        An output could not be written (the message names it); the set stays marked incomplete.
+    """
+    import msdata
+    from msdata.fileio import clean_temporaries
+    from msdata.outdir import OutputLock, check_folders, check_out_dir, mark_output, refuse_escaping_links
+    from msdata.session import load_session
+
+    t_start = time.perf_counter()
+    if session is None:  # validated up front, before any worker starts
+        session = load_session(config.session)
+    options = checked_options(config, session)
+    out = Path(config.out_dir)
+    inputs = session.input_files()
+    check_out_dir(
+        out,
+        session_root=session.root,
+        inputs=inputs,
+        force=config.force,
+        input_folders=session.input_folders(),
+    )
+    command = " ".join(config.command_line or sys.argv)
+    with OutputLock(out, wait=config.wait, command=command, notify=notify) as lock:
+        hashes = {str(p): sha256_file(p) for p in inputs}  # under the lock: no edit while --wait waited
+        refuse_escaping_links(out)
+        check_folders(OutputLayout(out))
+        mark_output(out, msdata.__version__)
+        clean_temporaries(out)
+        if config.jobs > 1 or config.scheduler:
+            import threading
+
+            threading.Thread(target=_preload_statistics, name="msdata-preload", daemon=True).start()
+        with Executor(config.jobs, config.scheduler) as ex:
+            outcome = _run_session(config, ex, session, options, hashes, t_start)
+        outcome.took_over = lock.stale.describe() if lock.stale else None
+        return outcome
+
+
+def _preload_statistics() -> None:
+    """Import the statistics while the workers analyse the drives."""
+    with contextlib.suppress(ImportError):
+        import msdata.stats  # noqa: F401
+
+
+@dataclass(frozen=True, eq=False)
+class _Task:
+    """One task for the executor: a drive's analysis or a report."""
+
+    kind: Literal["drive", "report"]
+    key: str  # the drive id, or whose report ("group" for the group report)
+    fn: Callable[..., Any]
+    args: tuple[Any, ...]
+
+
+def _execute(
+    ex: Executor, tasks: Sequence[_Task], bar: _Progress, finished: Callable[[_Task, Any], None]
+) -> list[_Task]:
+    """Run ``tasks`` on ``ex`` in order, at most ``ex.in_flight`` at once, and hand each result (or the
+    exception it raised) to ``finished`` as it comes. A task whose worker process died runs once more,
+    alone, so that a task that kills its worker again fails alone; returns the tasks run again."""
+    queue: list[_Task] = list(tasks)
+    retry: list[_Task] = []
+    again: list[_Task] = []
+    pending: dict[Any, _Task] = {}
+    retried: set[tuple[str, str]] = set()
+    while queue or retry or pending:
+        if retry:
+            if not pending:
+                task = retry.pop(0)
+                pending[ex.submit(task.fn, *task.args)] = task
+        else:
+            while queue and len(pending) < ex.in_flight:
+                task = queue.pop(0)
+                pending[ex.submit(task.fn, *task.args)] = task
+        for fut in ex.wait_first(pending):
+            task = pending.pop(fut)
+            res = ex.result(fut)
+            if ex.worker_died(res) and (task.kind, task.key) not in retried:
+                retried.add((task.kind, task.key))
+                again.append(task)
+                retry.append(task)
+                continue
+            bar.update(task.kind, task.key)
+            finished(task, res)
+    return again
+
+
+def execute_drives(plan: RunPlan, ex: Executor, bar: _Progress) -> DriveOutcomes:
+    """Analyse the drives to compute (in ``plan.queue`` order) and write every drive's signals; each
+    computed drive is cached as soon as it is done, so an interrupted run resumes from there."""
+    done = DriveOutcomes(results=dict(plan.drives.results))
+    for did in plan.drive_ids:
+        if did in done.results:
+            done.written += write_signals(plan.layout, did, done.results[did])
+    tasks = [_Task("drive", d, _analyse_task, (plan.session, d, plan.options)) for d in plan.queue]
+    again = _execute(ex, tasks, bar, lambda task, res: _drive_finished(plan, done, task.key, res))
+    why = "(BrokenProcessPool: killed from outside or by the system, e.g. out of memory)"
+    msg = f"the worker process analysing the drive died {why}; the drive was analysed again"
+    done.run_findings += [Finding("warning", "worker_died", msg, drive=t.key) for t in again]
+    return done
+
+
+def _drive_finished(plan: RunPlan, done: DriveOutcomes, did: str, res: Any) -> None:
+    """A drive's task is done: its result cached and its signals written, or why it failed."""
+    if Executor.worker_died(res):
+        done.failed[did] = (
+            "the worker process analysing the drive died twice (killed from outside or by the system, "
+            "e.g. out of memory: try fewer --jobs or more memory); it was retried once"
+        )
+        return
+    if isinstance(res, BaseException):
+        done.failed[did] = f"{type(res).__name__}: {res}"
+        return
+    changed = _changed_inputs(plan.drives.files_of[did], plan.inputs)
+    if changed:
+        from msdata.pipeline import with_finding
+
+        for name, (before, after) in changed.items():
+            res = with_finding(res, _input_changed(did, name, before, after))
+        plan.prov.setdefault("inputs_changed_during_run", {}).update(
+            {name: after for name, (_b, after) in changed.items()}
+        )
+    else:  # nothing is cached from a file that changed while it was read
+        _write_cache(plan.cache, did, plan.drives.keys[did], res)
+    done.results[did] = res
+    done.written += write_signals(plan.layout, did, res)
+
+
+def execute_reports(
+    plan: RunPlan, ex: Executor, bar: _Progress, done: DriveOutcomes, t: _Tables
+) -> tuple[list[Path], list[str]]:
+    """Write the group report and every participant's, from the tables in memory; returns the reports
+    made and the errors of those that failed (a write error stops the run)."""
+    from msdata.report import Outputs
+
+    group = Outputs(
+        out_dir=plan.out,
+        metrics=t.metrics,
+        stats=t.stats,
+        findings=t.findings,
+        alignment=t.alignment,
+        provenance=plan.prov,
+        drives=t.drives,
+        ratings=t.misc.ratings,
+        misc_fits=t.misc.fits,
+        exposures=t.exposures.table,
+    )
+    tasks = [_Task("report", "group", _report_task, ("group", str(plan.out), None, group))]
+    for pid in plan.people:
+        outputs = _participant_outputs(
+            pid, plan.out, plan.drive_ids, plan.people_of, done.results, done.failed, plan.prov,
+            plan.session.root, t.misc, t.exposures,
+        )  # fmt: skip
+        tasks.append(_Task("report", pid, _report_task, ("participant", str(plan.out), pid, outputs)))
+    made: list[Path] = []
+    errors: list[str] = []
+
+    def finished(task: _Task, res: Any) -> None:
+        if isinstance(res, OutputWriteError):
+            raise res  # a report could not be written: the set stays incomplete (exit 3)
+        if Executor.worker_died(res):
+            errors.append(f"report {task.key}: its worker process died twice (retried once)")
+        elif isinstance(res, BaseException):
+            errors.append(f"report {task.key}: {type(res).__name__}: {res}")
+        else:
+            made.extend(Path(p) for p in res)
+
+    _execute(ex, tasks, bar, finished)
+    return made, errors
+
+
+def _run_session(
+    config: RunConfig,
+    ex: Executor,
+    session: Session,
+    options: dict[str, Any],
+    inputs: dict[str, str],
+    t_start: float,
+) -> RunOutcome:
+    """The run inside the locked output folder: plan, drives, tables, reports, provenance."""
+    plan = plan_run(config, session, options, inputs, t_start)
+    timings = {"start_tasks": time.perf_counter() - t_start}
+    if plan.unchanged:
+        _Progress(config.progress, 0, 0, t_start).line(
+            "nothing changed since the last run (inputs, configuration, version): outputs kept"
+        )
+        return _kept(plan, timings)
+    atomic_write_bytes(plan.layout.provenance, _json_bytes(plan.prov))  # the set is incomplete from here
+    plan.cache.mkdir(exist_ok=True)
+    n_reports = len(plan.people) + 1 if plan.make_reports else 0
+    bar = _Progress(config.progress, len(plan.queue) + n_reports, len(plan.queue), t_start)
+    bar.line(
+        f"{len(plan.queue)} of {len(plan.drive_ids)} drives to analyse"
+        + (f", {n_reports} reports to write" if plan.make_reports else "")
+    )
+    try:
+        done = execute_drives(plan, ex, bar)
+        timings["drives_done"] = time.perf_counter() - t_start
+        bar.line("all drives done: exposures, personal models and statistics")
+        tables = gather(plan, done)
+        done.written += write_tables(plan, tables)
+        bar.line("tables written")
+        _write_provenance(plan, done)
+        timings["tables_written"] = time.perf_counter() - t_start
+        made, errors = execute_reports(plan, ex, bar, done, tables) if plan.make_reports else ([], [])
+    finally:
+        bar.close()
+    timings["reports_done"] = time.perf_counter() - t_start
+    return _finish(plan, done, tables, made, errors, timings)
+
+
+def _write_provenance(plan: RunPlan, done: DriveOutcomes) -> None:
+    """The provenance once the tables are written (still ``"complete": false``)."""
+    plan.prov.update(
+        {
+            "drive_keys": plan.drives.keys,
+            "run_key": _run_key(plan.drives.keys, done.failed),
+            "computed": plan.drives.todo,
+            "failed": done.failed,
+        }
+    )
+    if plan.reports_skipped:
+        plan.prov["reports"] = plan.prev.get("reports")
+    atomic_write_bytes(plan.layout.provenance, _json_bytes(plan.prov))
+    done.written.append(plan.layout.provenance)
+
+
+def _finish(
+    plan: RunPlan,
+    done: DriveOutcomes,
+    t: _Tables,
+    made: list[Path],
+    errors: list[str],
+    timings: dict[str, float],
+) -> RunOutcome:
+    """Record report failures as critical findings, write the provenance last (the set is complete)
+    with the SHA-256 of every table and signal file, and describe the run."""
+    if errors:
+        old = [{str(k): v for k, v in r.items()} for r in t.findings.to_dict("records")]
+        rows = _findings_rows(Finding("critical", "report_failed", m, source="reports") for m in errors)
+        t.findings = _findings_table([*old, *rows], plan.session.root)
+        done.written += write_table_files(plan.layout, t.findings, "findings", parquet=False)
+    elif plan.make_reports:
+        plan.prov["reports"] = sorted(str(p.relative_to(plan.out)) for p in made)
+    tables = [p for p in done.written if p != plan.layout.provenance and p.suffix != ".pdf"]
+    plan.prov["outputs"] = _output_hashes(plan.out, tables)
+    plan.prov["complete"] = True
+    atomic_write_bytes(plan.layout.provenance, _json_bytes(plan.prov))
+    kept = plan.expected if plan.reports_skipped else []
+    written = done.written + (sorted(made) if plan.make_reports else kept)
+    end = time.perf_counter() - plan.t_start
+    return RunOutcome(
+        out_dir=plan.out,
+        metrics=t.metrics,
+        stats=t.stats,
+        findings=t.findings,
+        drives=t.drives,
+        written=written,
+        computed=[d for d in plan.drives.todo if d not in done.failed],
+        cached=[d for d in plan.drive_ids if d not in plan.drives.todo],
+        failed=done.failed,
+        reports_skipped=plan.reports_skipped,
+        seconds=end,
+        timings={**timings, "end": end},
+        ratings=t.misc.ratings,
+        misc_fits=t.misc.fits,
+        exposures=t.exposures.table,
+    )
+
+
+def _kept(plan: RunPlan, timings: dict[str, float]) -> RunOutcome:
+    """The outcome of a run that found nothing changed: the previous run's tables, read back."""
+    from msdata.report import load_outputs
+
+    t = load_outputs(plan.out)
+    end = time.perf_counter() - plan.t_start
+    return RunOutcome(
+        out_dir=plan.out,
+        metrics=t.metrics,
+        stats=t.stats,
+        findings=t.findings,
+        drives=t.drives if t.drives is not None else t.metrics.iloc[:0],
+        cached=plan.drive_ids,
+        reports_skipped=plan.config.reports,
+        unchanged=True,
+        seconds=end,
+        timings={**timings, "end": end},
+        ratings=t.ratings,
+        misc_fits=t.misc_fits,
+        exposures=t.exposures,
+    )

@@ -17,6 +17,11 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+import tomlkit
+from tomlkit.container import Container
+from tomlkit.items import AoT, Item, Table
+from tomlkit.toml_document import TOMLDocument
+
 __all__ = [
     "Recording",
     "detect_run_counts",
@@ -197,59 +202,100 @@ def _assign(recs: Iterable[Recording]) -> list[_Drive]:
     return [drives[k] for k in sorted(drives)]
 
 
-def _s(value: object) -> str:
-    """``value`` as a TOML basic string, quotes, backslashes and control characters escaped (JSON's
-    string escapes are a subset of TOML's).
-
-    >>> import tomllib
-    >>> name = 'raw/a "b" c.csv'
-    >>> tomllib.loads("file = " + _s(name))["file"] == name
-    True
-    """
-    import json
-
-    return json.dumps(str(value), ensure_ascii=False)
+COMMENT_COLUMN = 34
+"""The column the comments after a manifest line start at (``key = value`` padded to it, then ``# ...``)."""
 
 
-def _c(code: str, comment: str) -> str:
-    """A manifest line with its comment in one column."""
-    return f"{code:<34} # {comment}"
+def _aside(text: str) -> str:
+    """``text`` fit for a TOML comment: a control character (a newline in a file name would end the
+    comment) written as its escape."""
+    return re.sub(r"[\x00-\x08\x0a-\x1f\x7f]", lambda m: m.group().encode("unicode_escape").decode(), text)
 
 
-def _sensor_block(rec: Recording, sid: str, same_file_as_vehicle: bool) -> list[str]:
-    lines = [
-        f"# {rec.file}{' [' + rec.stream + ']' if rec.stream else ''}: {', '.join(rec.quantities)}, "
-        f"{rec.rate_hz:.4g} Hz measured, reference {rec.reference_frame}, axes {rec.sensor_axes}",
-        "[[sensors]]",
-        f"id = {_s(sid)}",
-        _c(f"kind = {_s(rec.kind)}", "CONFIRM: what this sensor is"),
-        _c(f"format = {_s(rec.format)}", "sniffed from the content"),
-    ]
-    if rec.reference_frame == "unknown" and "orientation" in rec.quantities:
-        lines.append(_c('reference_frame = "ENU"', "CONFIRM: the reader does not say (ENU, NED, ...)"))
-    if rec.sensor_axes == "unknown":
-        lines.append(_c('sensor_axes = "FLU"', "CONFIRM: the reader does not say (FLU, FRD, ...)"))
-    lines.append(_c('mounting = "estimate"', "CONFIRM: estimated from the still periods, or give a rotation"))
+def _noted(item: Item, code: str, comment: str) -> Item:
+    """``item`` (the line ``code``) with ``comment`` after it in :data:`COMMENT_COLUMN`."""
+    item.comment(_aside(comment))
+    item.trivia.comment_ws = " " * (max(COMMENT_COLUMN - len(code), 0) + 1)
+    return item
+
+
+def _set(table: Table | TOMLDocument, key: str, value: Any, comment: str | None = None) -> None:
+    """``key = value`` in ``table`` (tomlkit writes the value, strings escaped), with its comment."""
+    item = tomlkit.item(value)
+    table.add(key, item if comment is None else _noted(item, f"{key} = {item.as_string()}", comment))
+
+
+def _remark(table: Table | TOMLDocument, text: str, comment: str | None = None) -> None:
+    """A comment line ``# text`` (with its own comment in the column: a line to uncomment)."""
+    line = (
+        _aside(text)
+        if comment is None
+        else f"{'# ' + _aside(text):<{COMMENT_COLUMN}} # {_aside(comment)}"[2:]
+    )
+    table.add(tomlkit.comment(line))
+
+
+def _blank(table: Table | TOMLDocument) -> None:
+    table.add(tomlkit.nl())
+
+
+def _lines(table: Table, lines: Sequence[str]) -> None:
+    """Comment lines (``""``: a blank line)."""
+    for line in lines:
+        _blank(table) if line == "" else _remark(table, line)
+
+
+def _clock(rec: Recording, same_file_as_vehicle: bool) -> tuple[Any, str]:
+    """The ``clock`` of a sensor and the comment saying why."""
     if rec.kind == "vehicle_imu":
-        lines.append(_c('clock = "shared"', "the vehicle IMU is the reference timeline"))
-    elif same_file_as_vehicle:
-        lines.append(_c('clock = "shared"', "CONFIRM: recorded with the vehicle IMU, same clock"))
-    else:
-        signal = "yaw_rate" if rec.kind == "head_orientation" else "acc"
-        lines.append(
-            _c(
-                f'clock = {{ method = "xcorr", signal = {_s(signal)}, initial = "start", max_lag_s = 5.0 }}',
-                "CONFIRM: own logger, aligned by cross-correlation",
-            )
-        )
-    return [*lines, ""]
+        return "shared", "the vehicle IMU is the reference timeline"
+    if same_file_as_vehicle:
+        return "shared", "CONFIRM: recorded with the vehicle IMU, same clock"
+    xcorr = tomlkit.inline_table()
+    xcorr.add(tomlkit.ws(" "))  # written as { key = value, ... }
+    signal = "yaw_rate" if rec.kind == "head_orientation" else "acc"
+    xcorr.update({"method": "xcorr", "signal": signal, "initial": "start", "max_lag_s": 5.0})
+    xcorr.add(tomlkit.ws(" "))
+    return xcorr, "CONFIRM: own logger, aligned by cross-correlation"
 
 
-def _entry(table: str, rec: Recording, sid: str) -> list[str]:
-    lines = [f"[{table}]", f"sensor = {_s(sid)}", f"file = {_s(rec.file)}"]
+@dataclass
+class _Block:
+    """A table of an array of tables and the comment lines written above its header."""
+
+    heading: list[str]
+    table: Table
+
+
+def _sensor_block(rec: Recording, sid: str, same_file_as_vehicle: bool) -> _Block:
+    t = tomlkit.table()
+    _set(t, "id", sid)
+    _set(t, "kind", rec.kind, "CONFIRM: what this sensor is")
+    _set(t, "format", rec.format, "sniffed from the content")
+    if rec.reference_frame == "unknown" and "orientation" in rec.quantities:
+        _set(t, "reference_frame", "ENU", "CONFIRM: the reader does not say (ENU, NED, ...)")
+    if rec.sensor_axes == "unknown":
+        _set(t, "sensor_axes", "FLU", "CONFIRM: the reader does not say (FLU, FRD, ...)")
+    _set(t, "mounting", "estimate", "CONFIRM: estimated from the still periods, or give a rotation")
+    _set(t, "clock", *_clock(rec, same_file_as_vehicle))
+    _blank(t)
+    heading = (
+        f"{rec.file}{' [' + rec.stream + ']' if rec.stream else ''}: {', '.join(rec.quantities)}, "
+        f"{rec.rate_hz:.4g} Hz measured, reference {rec.reference_frame}, axes {rec.sensor_axes}"
+    )
+    return _Block([heading], t)
+
+
+def _entry(rec: Recording, sid: str) -> Table:
+    t = tomlkit.table()
+    _set(t, "sensor", sid)
+    _set(t, "file", rec.file)
     if rec.stream:
-        lines.append(f"stream = {_s(rec.stream)}")
-    return [*lines, *(f"# CONFIRM: {n}" for n in rec.notes), ""]
+        _set(t, "stream", rec.stream)
+    for n in rec.notes:
+        _remark(t, f"CONFIRM: {n}")
+    _blank(t)
+    return t
 
 
 def propose_manifest(root: str | Path, *, runs: dict[str, int] | None = None, name: str | None = None) -> str:
@@ -258,27 +304,55 @@ def propose_manifest(root: str | Path, *, runs: dict[str, int] | None = None, na
     ``runs`` gives the number of runs detected per drive id (else 3, marked to confirm). The
     participants are left to fill in: one ``[[participants]]`` table per person, and the ``driver`` /
     ``passenger`` of each drive (``"?"`` until then, which ``msdata run`` rejects with a clear error).
+    Written with tomlkit: every string escaped, the comments kept.
     """
     base = Path(root)
     recs, skipped = scan_folder(base)
-    drives = _assign(r for r in recs if r.kind)
-    sensors: dict[str, list[str]] = {}
+    doc = tomlkit.document()
+    tail = _header(doc, name or base.resolve().name, skipped, [r for r in recs if not r.kind])
+    sensors: dict[str, _Block] = {}
     owners: dict[str, tuple[str, str | None]] = {}
-    out = _header(name or base.resolve().name, skipped, [r for r in recs if not r.kind])
-    body: list[str] = []
-    for d in drives:
+    drives: list[_Block] = []
+    for d in _assign(r for r in recs if r.kind):
         if d.vehicle is None:
-            out.append(f"# drive folder {d.id!r}: no vehicle IMU found, left out")
+            _remark(tail, f"drive folder {d.id!r}: no vehicle IMU found, left out")
             continue
         vid = _unique_id(d.vehicle, owners)
         sensors.setdefault(vid, _sensor_block(d.vehicle, vid, False))
-        body += _drive_block(d, vid, sensors, owners, (runs or {}).get(_ident_drive(d.id)))
-    out += ["", "# ---- sensors: one table per device (shared by the drives that use it)", ""]
-    for block in sensors.values():
-        out += block
-    out += _participants_help()
-    out += ["# ---- drives: one per recording folder", ""]
-    return "\n".join(out + body).rstrip() + "\n"
+        drives.append(_drive_block(d, vid, sensors, owners, (runs or {}).get(_ident_drive(d.id))))
+    _blank(tail)
+    _remark(tail, "---- sensors: one table per device (shared by the drives that use it)")
+    _blank(tail)
+    tail = _tables(doc, "sensors", list(sensors.values()), tail)
+    _lines(tail, [*_participants_help(), "---- drives: one per recording folder", ""])
+    _tables(doc, "drives", drives, tail)
+    _own_blank_lines(doc)
+    return tomlkit.dumps(doc).rstrip() + "\n"
+
+
+def _tables(doc: TOMLDocument, key: str, blocks: list[_Block], tail: Table) -> Table:
+    """The array of tables ``key`` of ``blocks`` in ``doc``, each block's heading written at the end of
+    the table before it (``tail`` for the first), where a TOML reader reads comments above a header;
+    returns the last table."""
+    if not blocks:
+        return tail
+    aot = tomlkit.aot()
+    for b in blocks:
+        _lines(tail, b.heading)
+        aot.append(b.table)
+        tail = b.table
+    doc.add(key, aot)
+    return tail
+
+
+def _own_blank_lines(container: Container) -> None:
+    """Take out the blank lines tomlkit puts before a table header (as a table's indent, differently
+    from one version to another): the manifest's blank lines are its own (:func:`_blank`)."""
+    for _, item in container.body:
+        tables = item.body if isinstance(item, AoT) else [item] if isinstance(item, Table) else []
+        for t in tables:
+            t.trivia.indent = ""
+            _own_blank_lines(t.value)
 
 
 def _ident_drive(folder: str) -> str:
@@ -300,71 +374,83 @@ def _unique_id(rec: Recording, owners: dict[str, tuple[str, str | None]]) -> str
 def _drive_block(
     d: _Drive,
     vid: str,
-    sensors: dict[str, list[str]],
+    sensors: dict[str, _Block],
     owners: dict[str, tuple[str, str | None]],
     n_runs: int | None,
-) -> list[str]:
+) -> _Block:
     assert d.vehicle is not None
     cond, sure = _condition(d.id)
     runs = n_runs if n_runs else 3
-    lines = [
-        "[[drives]]",
-        f"id = {_s(_ident_drive(d.id))}",
-        _c(f"condition = {_s(cond)}", "CONFIRM: from the folder name" if sure else "FILL IN: the condition"),
-        _c(
-            f"runs = {list(range(1, runs + 1))}",
-            f"CONFIRM: {runs} run{'' if runs == 1 else 's'} detected (msdata plot shows them)"
-            if n_runs
-            else "FILL IN: the run numbers this recording holds",
-        ),
-        _c(f'driver = "{PLACEHOLDER}"', "FILL IN: the participant who drove"),
-    ]
-    roles = {r for _, r in d.heads}
-    if "passenger" in roles:
-        lines.append(_c(f'passenger = "{PLACEHOLDER}"', "FILL IN: the participant who rode"))
+    t = tomlkit.table()
+    _set(t, "id", _ident_drive(d.id))
+    _set(t, "condition", cond, "CONFIRM: from the folder name" if sure else "FILL IN: the condition")
+    _set(
+        t,
+        "runs",
+        list(range(1, runs + 1)),
+        f"CONFIRM: {runs} run{'' if runs == 1 else 's'} detected (msdata plot shows them)"
+        if n_runs
+        else "FILL IN: the run numbers this recording holds",
+    )
+    _set(t, "driver", PLACEHOLDER, "FILL IN: the participant who drove")
+    if "passenger" in {r for _, r in d.heads}:
+        _set(t, "passenger", PLACEHOLDER, "FILL IN: the participant who rode")
     else:
-        lines.append(_c('# passenger = "?"', "FILL IN if someone rode (no passenger sensor found)"))
-    lines += [*(f"# note: {n}" for n in d.notes), ""]
-    lines += _entry("drives.vehicle_imu", d.vehicle, vid)
+        _remark(t, f'passenger = "{PLACEHOLDER}"', "FILL IN if someone rode (no passenger sensor found)")
+    for n in d.notes:
+        _remark(t, f"note: {n}")
+    _blank(t)
+    t.add("vehicle_imu", _entry(d.vehicle, vid))
+    heads: dict[str, Table] = {}
     for (kind, role), rec in sorted(d.heads.items()):
         sid = _unique_id(rec, owners)
         sensors.setdefault(sid, _sensor_block(rec, sid, rec.file == d.vehicle.file))
-        lines += _entry(f"drives.{kind}.{role}", rec, sid)
-    return lines
+        if kind not in heads:
+            heads[kind] = tomlkit.table(is_super_table=True)
+            t.add(kind, heads[kind])
+        heads[kind].add(role, _entry(rec, sid))
+    return _Block([], t)
 
 
-def _header(name: str, skipped: Sequence[str], unused: Sequence[Recording]) -> list[str]:
-    lines = [
-        "# session.toml proposed by `msdata init` from the recordings in this folder.",
-        "# Every guessed choice is marked CONFIRM; what only you know is marked FILL IN (the",
-        "# participants, who drove and rode each drive). `msdata plot <file or folder> --drive ID` shows a",
-        "# recording with the runs and still periods the pipeline finds. Reference: docs/session.md.",
-        "",
-        "schema = 1",
-        "",
-        "[session]",
-        _c(f"name = {_s(_ident_drive(name))}", "CONFIRM: the session name"),
-        _c("# date = 2024-01-31", "FILL IN (optional)"),
-        "",
-        _c("[analysis]", "all optional; the defaults are the paper's"),
-        '# params = ["wada2018", "wada2018_driver"]',
-        '# msi_quantity = "drive_peak"',
-    ]
+def _header(doc: TOMLDocument, name: str, skipped: Sequence[str], unused: Sequence[Recording]) -> Table:
+    """The manifest's opening comments, ``schema``, ``[session]`` and ``[analysis]`` in ``doc``; returns
+    the ``[analysis]`` table (the comments after it are written at its end)."""
+    for line in (
+        "session.toml proposed by `msdata init` from the recordings in this folder.",
+        "Every guessed choice is marked CONFIRM; what only you know is marked FILL IN (the",
+        "participants, who drove and rode each drive). `msdata plot <file or folder> --drive ID` shows a",
+        "recording with the runs and still periods the pipeline finds. Reference: docs/session.md.",
+    ):
+        _remark(doc, line)
+    _blank(doc)
+    _set(doc, "schema", 1)
+    _blank(doc)
+    session = tomlkit.table()
+    _set(session, "name", _ident_drive(name), "CONFIRM: the session name")
+    _remark(session, "date = 2024-01-31", "FILL IN (optional)")
+    _blank(session)
+    doc.add("session", session)
+    analysis = tomlkit.table()
+    _noted(analysis, "[analysis]", "all optional; the defaults are the paper's")
+    _remark(analysis, 'params = ["wada2018", "wada2018_driver"]')
+    _remark(analysis, 'msi_quantity = "drive_peak"')
     for s in skipped:
-        lines.append(f"# not read: {s}")
+        _remark(analysis, f"not read: {s}")
     for r in unused:
-        lines.append(
-            f"# not used: {r.file} {r.stream or ''} ({', '.join(r.quantities) or 'no IMU data'})".rstrip()
+        _remark(
+            analysis,
+            f"not used: {r.file} {r.stream or ''} ({', '.join(r.quantities) or 'no IMU data'})".rstrip(),
         )
-    return lines
+    doc.add("analysis", analysis)
+    return analysis
 
 
 def _participants_help() -> list[str]:
     return [
-        "# ---- participants: FILL IN one table per person, e.g.",
-        "# [[participants]]",
-        '# id = "P01"',
-        "# age = 23",
+        "---- participants: FILL IN one table per person, e.g.",
+        "[[participants]]",
+        'id = "P01"',
+        "age = 23",
         "",
     ]
 

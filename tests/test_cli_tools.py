@@ -174,16 +174,43 @@ def test_run_from_inside_a_session_analyses_that_session(
     assert (root / "msdata-out" / name / "metrics.csv").is_file()
 
 
-def test_the_proposed_manifest_escapes_paths_with_quotes_and_backslashes(tmp_path: Path) -> None:
-    """A recording folder named with ``"`` and ``\\`` broke the TOML msdata init wrote (f-strings)."""
-    from msdata.template import propose_manifest
+ODD = {  # recording folders (and one file) named with quotes, backslashes, spaces, non-ASCII, controls
+    'P01-mild "take 2" \\ b': "waa 'é' \\driver\".csv",
+    "P02-mild été ü 東京 \\\\srv\tnew\nline": None,
+}
 
-    odd = tmp_path / "study" / "raw" / 'P01-mild "take 2" \\ b'
-    shutil.copytree(SAMPLE / "raw" / "P01-mild", odd)
-    data = tomllib.loads(propose_manifest(tmp_path / "study"))
-    files = [e["file"] for d in data["drives"] for e in _entries(d)]
-    assert files and all((tmp_path / "study" / f).is_file() for f in files)
-    assert any('"take 2" \\ b' in f for f in files)
+
+def test_init_escapes_paths_with_quotes_backslashes_and_non_ascii(tmp_path: Path) -> None:
+    """A recording folder named with ``"`` or ``\\`` broke the TOML msdata init wrote (f-strings): every
+    path now reads back from the manifest exactly, and the filled-in manifest loads as a session."""
+    root = tmp_path / "study"
+    for folder, waa in ODD.items():
+        shutil.copytree(SAMPLE / "raw" / "P01-mild", root / "raw" / folder)
+        (root / "raw" / folder / "ratings.csv").unlink()
+        if waa:
+            for suffix in ("", ".columns.toml"):
+                (root / "raw" / folder / f"waa_driver.csv{suffix}").rename(
+                    root / "raw" / folder / f"{waa}{suffix}"
+                )
+    expected = {p.relative_to(root).as_posix() for p in root.rglob("*") if p.suffix in (".txt", ".csv")}
+    assert any('"' in f and "\\" in f and "é" in f and " " in f for f in expected)
+    code, text = invoke("init", str(root), "--no-detect-runs")
+    assert code == 0, text
+    proposed = (root / "session.toml").read_text(encoding="utf-8")
+    data = tomllib.loads(proposed)
+    assert {e["file"] for d in data["drives"] for e in _entries(d)} == expected
+    assert proposed.count("CONFIRM") >= 10 and "FILL IN" in proposed  # the comments are kept
+    n = iter(range(100))  # the user's part: a driver and a passenger per drive, and the participants
+    filled = re.sub(r'^(driver|passenger) = "\?"', lambda m: f'{m[1]} = "P{next(n)}"', proposed, flags=re.M)
+    people = "".join(f'\n[[participants]]\nid = "P{i}"\n' for i in range(next(n)))
+    (root / "session.toml").write_text(filled + people, encoding="utf-8")
+    session = load_session(root)
+    paths = {
+        s.path
+        for d in session.drives.values()
+        for s in (d.vehicle_imu, *d.head_acc.values(), *d.head_orientation.values())
+    }
+    assert paths == {root / f for f in expected}
 
 
 def _entries(drive: dict) -> list[dict]:  # type: ignore[type-arg]

@@ -419,7 +419,7 @@ def test_truth_json_floats_round_trip(truth):
 
 
 def test_json_writer_is_exact():
-    from msdata.simulate.sample_session import _dump_json
+    from msdata.simulate.sample_manifest import dump_json
 
     values = {
         "epoch": 1528786800.1234567,
@@ -432,7 +432,7 @@ def test_json_writer_is_exact():
         "flag": np.bool_(True),
         "list": [1e300, -0.0, (1 / 3,)],
     }
-    back = json.loads(_dump_json(values))
+    back = json.loads(dump_json(values))
     assert back["epoch"] == 1528786800.1234567
     assert back["third"] == 0.1 + 0.2
     assert back["tiny"] == 5e-324

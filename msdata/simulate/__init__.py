@@ -9,7 +9,8 @@
   head-roll amplitude) as tidy DataFrames; :mod:`msdata.simulate.figures` their PNG/PDF/CSV.
 - :mod:`msdata.simulate.sample_session`: the bundled, seeded sample session of the paper's real-car
   experiment in real file formats, with its ground truth (:class:`TruthSignals`, the true metrics under
-  the analysis' definitions).
+  the analysis' definitions); its parts are ``sample_motion``, ``sample_truth``, ``sample_misc``,
+  ``sample_files`` and ``sample_manifest``.
 
 Frames: world ENU (road along +x); vehicle and head x forward, y left, z up. Lateral acceleration
 a_y > 0 points left; roll φ > 0 is right side down. Specific force includes gravity.

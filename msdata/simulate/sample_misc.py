@@ -29,12 +29,11 @@ from __future__ import annotations
 import datetime as _dt
 import math
 from collections.abc import Mapping
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import numpy as np
 
-if TYPE_CHECKING:
-    from msdata.simulate.sample_session import TruthSignals
+from msdata.simulate.sample_truth import TruthSignals, truth_inputs
 
 __all__ = [
     "MISC_SET",
@@ -90,7 +89,6 @@ def truth_misc(
     """The true MISC at vehicle-timeline times: the model with the participant's parameters on the truth
     signals from the start of the first still period, then ``rest_s`` of rest (the drive model's
     boundaries), read at the nearest model sample."""
-    from msdata.simulate.sample_session import truth_inputs
     from msdata.svc import get_params, simulate_exposure
 
     inp = truth_inputs(sig)

@@ -17,7 +17,9 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from msdata.fileio import atomic_path, atomic_write_text
-from msdata.svc.human_data import DATASETS, UNCERTAINTY_PCT
+from msdata.svc.figure_parts import STYLES, new_figure, prediction_scatter
+from msdata.svc.figures_user import condition_slug, plot_km_condition, plot_user_dataset
+from msdata.svc.human_data import DATASETS
 from msdata.svc.validation import ValidationResult, dataset_title, frequency_curves, time_course_curves
 
 if TYPE_CHECKING:
@@ -29,19 +31,8 @@ if TYPE_CHECKING:
 
 __all__ = ["km_table", "model_curves", "plot_dataset", "write_validation"]
 
-_MARKERS = ("o", "s", "^", "D", "v", "P", "X")
-_STYLES = ("-", "--", "-.", ":")
 CURVE_FREQ_HZ = np.geomspace(0.06, 0.8, 29)
 """Frequencies of the model's lines in the incidence-against-frequency panels, Hz."""
-
-
-def _figure(width: float, height: float) -> Figure:
-    import matplotlib
-
-    matplotlib.use("Agg", force=False)
-    from matplotlib.figure import Figure
-
-    return Figure(figsize=(width, height), layout="constrained")
 
 
 def model_curves(result: ValidationResult, *, n_jobs: int = -1) -> dict[str, pd.DataFrame]:
@@ -61,29 +52,6 @@ def model_curves(result: ValidationResult, *, n_jobs: int = -1) -> dict[str, pd.
             list(result.params), tc["freq_hz"].to_numpy(), tc["a_rms_g"].to_numpy(), **kw
         )
     return out
-
-
-def _scatter(ax: Axes, cond: pd.DataFrame, summary: pd.DataFrame) -> None:
-    lim = (-3.0, 103.0)
-    x = np.array(lim)
-    ax.fill_between(x, x - UNCERTAINTY_PCT, x + UNCERTAINTY_PCT, color="0.85", label="±6 points")
-    ax.plot(x, x, color="0.3", lw=1, label="identity")
-    for i, (name, grp) in enumerate(cond.groupby("params", sort=False)):
-        row = summary[summary["params"] == name].iloc[0]
-        ax.scatter(
-            grp["observed_pct"],
-            grp["predicted_pct"],
-            marker=_MARKERS[i % len(_MARKERS)],
-            s=22,
-            label=f"{name}: RMSE {row['rmse_pct']:.1f}, r {row['pearson_r']:.2f} ({row['role']})",
-        )
-    ax.set_xlim(*lim)
-    ax.set_ylim(*lim)
-    ax.set_aspect("equal")
-    ax.set_xlabel("observed incidence [%]")
-    ax.set_ylabel("predicted incidence [%]")
-    ax.grid(alpha=0.3)
-    ax.legend(fontsize=6, loc="upper left")
 
 
 def _frequency_panel(ax: Axes, cond: pd.DataFrame, curves: pd.DataFrame | None, name: str) -> None:
@@ -122,10 +90,10 @@ def _time_panel(ax: Axes, cond: pd.DataFrame, curves: pd.DataFrame | None) -> No
             continue
         sel = curves[np.isclose(curves["freq_hz"], f) & np.isclose(curves["a_rms_g"], a)]
         for j, (_, grp) in enumerate(sel.groupby("params", sort=False)):
-            ax.plot(grp["t_min"], grp["predicted_pct"], _STYLES[j % len(_STYLES)], color=colour, lw=1)
+            ax.plot(grp["t_min"], grp["predicted_pct"], STYLES[j % len(STYLES)], color=colour, lw=1)
     if curves is not None:
         for j, name in enumerate(dict.fromkeys(curves["params"])):
-            ax.plot([], [], _STYLES[j % len(_STYLES)], color="0.2", lw=1, label=f"model {name}")
+            ax.plot([], [], STYLES[j % len(STYLES)], color="0.2", lw=1, label=f"model {name}")
     ax.set_xlabel("time from the start [min]")
     ax.set_ylabel("incidence [%]")
     ax.set_ylim(-2, 100)
@@ -152,24 +120,22 @@ def plot_dataset(
     matplotlib.figure.Figure
     """
     if result.user_data(dataset) is not None:
-        from msdata.svc.figures_user import plot_user_dataset
-
         return plot_user_dataset(result, dataset)
     cond = result.conditions[result.conditions["dataset"] == dataset]
     summary = result.summary[result.summary["dataset"] == dataset]
     curves = curves or {}
     names = list(dict.fromkeys(cond["params"]))
     if dataset == "mccauley1976_time_course":
-        fig = _figure(10.0, 4.6)
+        fig = new_figure(10.0, 4.6)
         axes = fig.subplots(1, 2)
-        _scatter(axes[0], cond, summary)
+        prediction_scatter(axes[0], cond, summary)
         _time_panel(axes[1], cond, curves.get("time_course"))
     else:
         ncol = min(3, 1 + len(names))
         nrow = int(np.ceil((1 + len(names)) / ncol))
-        fig = _figure(4.2 * ncol, 3.9 * nrow)
+        fig = new_figure(4.2 * ncol, 3.9 * nrow)
         axes = np.atleast_1d(fig.subplots(nrow, ncol)).reshape(-1)
-        _scatter(axes[0], cond, summary)
+        prediction_scatter(axes[0], cond, summary)
         for ax, name in zip(axes[1:], names, strict=False):
             _frequency_panel(ax, cond[cond["params"] == name], curves.get("frequency"), name)
         for ax in axes[1 + len(names) :]:
@@ -191,8 +157,6 @@ def _save(fig: Figure, path: Path) -> Path:
 
 def _write_user(result: ValidationResult, out: Path, formats: Sequence[str]) -> dict[str, Path]:
     """The user datasets' tables and per-condition Kaplan–Meier figures."""
-    from msdata.svc.figures_user import condition_slug, plot_km_condition
-
     paths: dict[str, Path] = {}
     if result.user_curves is not None:
         text = result.user_curves.to_csv(index=False, float_format="%.6g")

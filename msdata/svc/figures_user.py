@@ -19,7 +19,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from msdata.svc.figures import _figure, _scatter
+from msdata.svc.figure_parts import STYLES, new_figure, prediction_scatter
 from msdata.svc.survival import wilson_interval
 from msdata.svc.user_data import UserCondition, UserData
 from msdata.svc.validation import ValidationResult
@@ -31,7 +31,6 @@ if TYPE_CHECKING:
 
 __all__ = ["condition_slug", "plot_km_condition", "plot_user_dataset"]
 
-_STYLES = ("-", "--", "-.", ":")
 KM_CAPTION = "Kaplan–Meier cumulative incidence, 95 % pointwise band (Greenwood, log–log)"
 
 
@@ -64,7 +63,7 @@ def _time_panel(ax: Axes, cond: pd.DataFrame, curves: pd.DataFrame, data: UserDa
         colour = f"C{i}"
         sel = curves[curves["condition"] == c.label]
         for j, (name, grp) in enumerate(sel.groupby("params", sort=False)):
-            ax.plot(grp["t_min"], grp["predicted_pct"], _STYLES[j % len(_STYLES)], color=colour, lw=1,
+            ax.plot(grp["t_min"], grp["predicted_pct"], STYLES[j % len(STYLES)], color=colour, lw=1,
                     label=f"model {name}" if i == 0 else None)  # fmt: skip
         obs = cond[cond["condition"] == c.label].drop_duplicates("t_min")
         if data.kind == "time_to_event":
@@ -86,9 +85,9 @@ def plot_user_dataset(result: ValidationResult, dataset: str) -> Figure:
         raise KeyError(dataset)
     cond = result.conditions[result.conditions["dataset"] == dataset]
     summary = result.summary[result.summary["dataset"] == dataset]
-    fig = _figure(10.0, 4.6)
+    fig = new_figure(10.0, 4.6)
     axes = fig.subplots(1, 2)
-    _scatter(axes[0], cond, summary)
+    prediction_scatter(axes[0], cond, summary)
     if data.kind == "time_to_event":
         axes[0].set_xlabel("Kaplan–Meier cumulative incidence at the event times [%]")
         axes[0].set_ylabel("model MSI at the event times [%]")
@@ -112,7 +111,7 @@ def plot_km_condition(result: ValidationResult, dataset: str, index: int) -> Fig
         raise KeyError(dataset)
     c = data.conditions[index]
     km = c.kaplan_meier()
-    fig = _figure(6.4, 4.4)
+    fig = new_figure(6.4, 4.4)
     ax = fig.subplots()
     _km_steps(ax, c)
     curves, surv = _frame(result.user_curves), _frame(result.survival)
@@ -120,7 +119,7 @@ def plot_km_condition(result: ValidationResult, dataset: str, index: int) -> Fig
     for j, (name, grp) in enumerate(sel.groupby("params", sort=False)):
         row = surv[(surv["dataset"] == dataset) & (surv["params"] == name) & (surv["condition"] == c.label)]
         r = row.iloc[0]
-        ax.plot(grp["t_min"], grp["predicted_pct"], _STYLES[j % len(_STYLES)], color=f"C{j + 1}", lw=1.2,
+        ax.plot(grp["t_min"], grp["predicted_pct"], STYLES[j % len(STYLES)], color=f"C{j + 1}", lw=1.2,
                 label=f"model MSI(t) {name}: RMSE {r['rmse_km_pct']:.1f}, max {r['max_abs_km_pct']:.1f} "
                 f"points, in band {r['n_in_band']}/{r['n_event_times']}, ℓ {r['loglik']:.1f}")  # fmt: skip
     ax.set_xlim(0, c.duration_s / 60.0)

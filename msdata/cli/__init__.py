@@ -1,43 +1,15 @@
 """The ``msdata`` command line. It holds no science: every command calls the public API.
 
-Each command group lives in its own module of this package and registers itself on :data:`app`;
-heavy imports happen inside the command functions so that ``msdata --help`` is instant.
+Each command group lives in its own module of this package and registers itself on :data:`app`
+(defined in :mod:`msdata.cli._app`); heavy imports happen inside the command functions so that
+``msdata --help`` is instant.
 """
 
 from __future__ import annotations
 
-from typing import Annotated
+from msdata.cli._app import app
 
-import typer
-
-app = typer.Typer(
-    name="msdata",
-    help="Real-car IMU recordings to motion-sickness evidence (6-DOF SVC model, Wilcoxon statistics).",
-    no_args_is_help=True,
-    add_completion=False,
-    pretty_exceptions_enable=False,
-    rich_markup_mode=None,  # help is plain text: brackets such as msdata[dask] are shown as written
-)
-
-
-def _version(value: bool) -> None:
-    if value:
-        import msdata
-
-        typer.echo(msdata.__version__)
-        raise typer.Exit()
-
-
-@app.callback()
-def _root(
-    version: Annotated[
-        bool,
-        typer.Option(
-            "--version", callback=_version, is_eager=True, help="Print the msdata version and exit."
-        ),
-    ] = False,
-) -> None:
-    """msdata: import IMU logs, compute head frames and metrics, predict MSI, compare roles."""
+__all__ = ["app", "main"]
 
 
 def _register() -> None:

@@ -8,7 +8,7 @@ from typing import Annotated
 
 import typer
 
-from msdata.cli import app
+from msdata.cli._app import app
 
 
 @app.command("init")

@@ -10,7 +10,7 @@ from typing import Annotated, Any
 
 import typer
 
-from msdata.cli import app
+from msdata.cli._app import app
 
 _FORMAT_HELP = "force a reader: xsens, columns, rosbag, mcap or parquet (default: sniffed from the content)"
 

@@ -9,7 +9,7 @@ from typing import Annotated, Any
 
 import typer
 
-from msdata.cli import app
+from msdata.cli._app import app
 
 
 def _fail(message: str, code: int = 2) -> typer.Exit:

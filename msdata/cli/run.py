@@ -17,7 +17,7 @@ from typing import TYPE_CHECKING, Annotated, Any
 
 import typer
 
-from msdata.cli import app
+from msdata.cli._app import app
 
 if TYPE_CHECKING:
     import pandas as pd

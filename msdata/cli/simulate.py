@@ -9,7 +9,7 @@ from typing import Annotated, Any
 
 import typer
 
-from msdata.cli import app
+from msdata.cli._app import app
 
 simulate_app = typer.Typer(
     help="The paper's simulation study: a sedan in a pylon slalom with four head conditions (Fig. 5) "

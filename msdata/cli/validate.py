@@ -10,7 +10,7 @@ from typing import TYPE_CHECKING, Annotated, Any, Literal, cast
 
 import typer
 
-from msdata.cli import app
+from msdata.cli._app import app
 
 if TYPE_CHECKING:
     from msdata.svc.fit import FitResult

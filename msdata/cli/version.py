@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import typer
 
-from msdata.cli import app
+from msdata.cli._app import app
 
 
 @app.command("version")

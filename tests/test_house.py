@@ -30,7 +30,6 @@ LONG_MODULES = frozenset(
         "msdata/frames.py",
         "msdata/io/columns.py",
         "msdata/io/xsens.py",
-        "msdata/runner.py",
         "msdata/session.py",
         "msdata/svc/fit.py",
     }

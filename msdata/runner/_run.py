@@ -76,9 +76,7 @@ def run_session(
     OutputWriteError
         An output could not be written (the message names it); the set stays marked incomplete.
     """
-    import msdata
-    from msdata.fileio import clean_temporaries
-    from msdata.outdir import OutputLock, check_folders, check_out_dir, mark_output, refuse_escaping_links
+    from msdata.outdir import OutputLock, check_out_dir
     from msdata.session import load_session
 
     t_start = time.perf_counter()
@@ -97,10 +95,7 @@ def run_session(
     command = " ".join(config.command_line or sys.argv)
     with OutputLock(out, wait=config.wait, command=command, notify=notify) as lock:
         hashes = {str(p): sha256_file(p) for p in inputs}  # under the lock: no edit while --wait waited
-        refuse_escaping_links(out)
-        check_folders(OutputLayout(out))
-        mark_output(out, msdata.__version__)
-        clean_temporaries(out)
+        _claim(out)
         if config.jobs > 1 or config.scheduler:
             import threading
 
@@ -109,6 +104,19 @@ def run_session(
             outcome = _run_session(config, ex, session, options, hashes, t_start)
         outcome.took_over = lock.stale.describe() if lock.stale else None
         return outcome
+
+
+def _claim(out: Path) -> None:
+    """The locked output folder made ready: no link out of it, its folders, msdata's marker, and the
+    temporaries of runs that no longer exist deleted."""
+    import msdata
+    from msdata.fileio import clean_temporaries
+    from msdata.outdir import check_folders, mark_output, refuse_escaping_links
+
+    refuse_escaping_links(out)
+    check_folders(OutputLayout(out))
+    mark_output(out, msdata.__version__)
+    clean_temporaries(out)
 
 
 def _preload_statistics() -> None:

@@ -217,7 +217,7 @@ def checked_options(config: RunConfig, session: Session) -> dict[str, Any]:
 
 
 @dataclass
-class _Plan:
+class DrivePlan:
     """Which drives need computing. ``keys``: each drive's cache key (its input files, the resolved
     configuration, the version); ``files_of``: its input files; ``results``: the drives found in the
     cache; ``todo``: the drives to compute, in manifest order."""
@@ -256,10 +256,10 @@ def _cached_result(cache: Path, drive_id: str, key: str) -> tuple[Any | None, Fi
 
 def _drive_keys(
     session: Session, session_dict: dict[str, Any], identity: dict[str, Any], inputs: dict[str, str]
-) -> _Plan:
+) -> DrivePlan:
     """The cache key and input files of every drive (``session_dict``: the resolved manifest); nothing
     is read from the cache yet."""
-    plan = _Plan()
+    plan = DrivePlan()
     for did, d in session.drives.items():
         files = _drive_files(d, inputs)
         drive_def = {
@@ -272,7 +272,7 @@ def _drive_keys(
     return plan
 
 
-def _plan_drives(plan: _Plan, cache: Path, force: bool) -> _Plan:
+def _plan_drives(plan: DrivePlan, cache: Path, force: bool) -> DrivePlan:
     """The drives already cached under their keys (``plan.results``) and the drives to compute."""
     for did, key in plan.keys.items():
         cached, why = (None, None) if force else _cached_result(cache, did, key)
@@ -285,7 +285,7 @@ def _plan_drives(plan: _Plan, cache: Path, force: bool) -> _Plan:
     return plan
 
 
-def _tables_key(plan: _Plan, prov: dict[str, Any]) -> str:
+def _tables_key(plan: DrivePlan, prov: dict[str, Any]) -> str:
     """The key of the session's tables: the drives' keys and everything else the exposures, personal
     models and statistics read (the resolved manifest, every input file's SHA-256, the configuration
     that shapes the numbers; not ``jobs``, ``scheduler`` or ``reports``)."""
@@ -444,7 +444,7 @@ class RunPlan:
     prev: dict[str, Any]
     people_of: dict[str, list[str]]  # drive → its participants
     expected: list[Path]  # the reports a complete run with reports has
-    drives: _Plan
+    drives: DrivePlan
     unchanged: bool
     reports_skipped: bool
     make_reports: bool

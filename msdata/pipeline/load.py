@@ -13,6 +13,11 @@ e.g. an Android app writing world-frame values) are rotated before anything else
 3. else only the vertical component is known: the horizontal axes are NaN, so the lateral and
    longitudinal metrics are NaN, with a critical ``earth_axes_not_rotated`` finding. Never numbers from
    the wrong axes.
+
+**Orientation from acc + gyro**: a vehicle IMU or head sensor with an accelerometer and a gyroscope but no
+orientation gets one estimated (:func:`msdata.ahrs.with_estimated_orientation`, on the stream as read,
+after the plausibility masks; reference ``"ZUP"``), with an ``orientation_estimated`` info finding that
+says what the filter did.
 """
 
 from __future__ import annotations
@@ -23,6 +28,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from msdata.ahrs import with_estimated_orientation
 from msdata.errors import Finding, with_context
 from msdata.stream import EARTH_FRAMES, HEADING_FRAMES, WALL_CLOCK_MIN_NS
 
@@ -285,9 +291,10 @@ def load_streams(
                 seen.append((label, s))
             else:
                 s = _read_role(spec, cache, max_gap_s, out, seen)
-                s, why, fnd = to_body_axes(s, vehicle=spec.kind == "vehicle_imu")
+            s, why, fnd = to_body_axes(s, vehicle=spec.kind == "vehicle_imu")
             s, checked = plausibility(s, spec.kind)
-            fnd = [*fnd, *checked]
+            s, oriented = with_estimated_orientation(s, spec.kind)
+            fnd = [*fnd, *checked, *oriented]
         except Exception as err:  # a broken file must not stop the other drives
             out.findings.append(
                 Finding(
@@ -308,7 +315,7 @@ def load_streams(
         out.log.extend(
             f"{label}: {line}"
             for line in s.log
-            if line.startswith(("manifest:", "earth-axis", "vehicle_imu", "head_"))
+            if line.startswith(("manifest:", "earth-axis", "orientation estimated", "vehicle_imu", "head_"))
         )
     out.findings = zones_required(out.findings, seen)
     return out

@@ -28,6 +28,10 @@ The output is ``reference_from_sensor`` in the stream's own sensor axes (scalar-
 (a magnetometer's north is magnetic, and disturbed by a car's steel and currents, so it is never taken
 for a true heading: it only keeps the yaw from drifting). Units inside SI (m/s², rad/s); imufusion's
 (g, °/s) only at the call. Accuracy: ``docs/importers.md`` §"Orientation from acc + gyro".
+
+:func:`estimate_heading` gives the heading of a car whose vectors are logged in earth axes without an
+orientation or a GNSS course (the horizontal direction of the acceleration while speeding up and
+braking in a straight line, followed through the turns by the integrated vertical rotation rate).
 """
 
 from __future__ import annotations
@@ -47,10 +51,15 @@ __all__ = [
     "ACC_REJECTION_DEG",
     "AHRS_GAIN",
     "AHRS_KINDS",
+    "HEADING_MAX_YAW_RATE_RAD_S",
+    "HEADING_MIN_ACC_M_S2",
+    "HEADING_MIN_S",
     "REJECTION_TIMEOUT_S",
     "SETTLE_S",
     "START_STILL_S",
     "AhrsEstimate",
+    "HeadingEstimate",
+    "estimate_heading",
     "estimate_orientation",
     "gyro_offset",
     "initial_tilt",
@@ -279,3 +288,109 @@ def with_estimated_orientation(s: Stream, kind: str) -> tuple[Stream, list[Findi
     finding = Finding("info", "orientation_estimated", msg, source=s.source)
     out = s.replace(quat=est.quat, reference_frame="ZUP").with_log(f"orientation estimated: {est.describe()}")
     return out, [finding]
+
+
+# ================================================================ heading of earth-axis vectors
+HEADING_MIN_ACC_M_S2 = 0.8
+"""Horizontal acceleration (1 s mean) above which a straight-line sample tells the heading, m/s²."""
+HEADING_MAX_YAW_RATE_RAD_S = 0.03
+"""Yaw rate (1 s mean) below which a sample counts as straight-line driving, rad/s (at 10 m/s a lateral
+acceleration of 0.3 m/s², against ≥ 0.8 m/s² along the car)."""
+HEADING_MIN_S = 1.0
+"""Straight-line speeding up or braking needed in all for a heading estimate, s."""
+
+
+@dataclass(frozen=True)
+class HeadingEstimate:
+    """A vehicle heading estimated from earth-axis vectors by :func:`estimate_heading`.
+
+    Attributes
+    ----------
+    heading_rad
+        Heading of the direction of travel, (n,), rad, counter-clockwise from the frame's x axis.
+    spread_deg
+        Circular standard deviation of the per-sample headings of the straight-line samples about the
+        estimate, degrees (how well speeding up and braking agree on one heading).
+    straight_s
+        Duration of the straight-line speeding up and braking used, s.
+    sign_from
+        How forward was told from backward: ``"turns"`` (a_y = v·r > 0 with the yaw rate) or
+        ``"speed"`` (the integrated forward acceleration is a forward speed).
+    """
+
+    heading_rad: FloatArray
+    spread_deg: float
+    straight_s: float
+    sign_from: str
+
+    def describe(self) -> str:
+        """What the estimate rests on, in words (for the findings)."""
+        how = {"turns": "a_y = v·r with the yaw rate", "speed": "the speed integrated from a_x"}[
+            self.sign_from
+        ]
+        return (
+            f"heading estimated from {self.straight_s:.1f} s of straight-line speeding up and braking "
+            f"(horizontal acceleration ≥ {HEADING_MIN_ACC_M_S2:g} m/s², yaw rate < "
+            f"{HEADING_MAX_YAW_RATE_RAD_S:g} rad/s), followed through the turns by the integrated vertical "
+            f"rotation rate; spread {self.spread_deg:.1f}°; forward told from backward by {how}"
+        )
+
+
+def _moving_mean(x: FloatArray, w: int) -> FloatArray:
+    from scipy.ndimage import uniform_filter1d
+
+    return np.asarray(uniform_filter1d(np.nan_to_num(x), size=max(w, 1), axis=0, mode="nearest"))
+
+
+def estimate_heading(t_s: FloatArray, acc_up: FloatArray, gyr_up: FloatArray) -> HeadingEstimate | None:
+    """The heading of a car from its specific force and angular velocity in earth axes (z up).
+
+    The yaw rate (vertical rotation rate, offset from the still periods removed) integrated gives the
+    heading up to a constant; where the car drives straight (|r| < :data:`HEADING_MAX_YAW_RATE_RAD_S`)
+    and speeds up or brakes (|a_h| ≥ :data:`HEADING_MIN_ACC_M_S2`), the horizontal acceleration points
+    along (or against) the heading: the constant is their axial mean (angles doubled, weights |a_h|²).
+    Forward is then told from backward by a_y = v·r > 0 (in the turns, the lateral acceleration and the
+    yaw rate share their sign), else by the forward speed integrated from a_x. ``None`` with less than
+    :data:`HEADING_MIN_S` of such samples.
+
+    Parameters
+    ----------
+    t_s
+        Times, (n,), s.
+    acc_up, gyr_up
+        Specific force (m/s²) and angular velocity (rad/s), (n, 3), in an earth frame with z up.
+    """
+    t = np.asarray(t_s, dtype=np.float64)
+    if t.size < 3:
+        return None
+    rate = float(1.0 / np.median(np.diff(t)))
+    offset, _ = gyro_offset(t, acc_up, gyr_up, rate)
+    r = np.nan_to_num(gyr_up[:, 2] - offset[:, 2])
+    psi_int = np.concatenate([[0.0], np.cumsum(0.5 * (r[1:] + r[:-1]) * np.diff(t))])
+    w = round(rate)
+    h = _moving_mean(acc_up[:, :2], w)
+    mag = np.hypot(h[:, 0], h[:, 1])
+    straight = (mag >= HEADING_MIN_ACC_M_S2) & (np.abs(_moving_mean(r, w)) < HEADING_MAX_YAW_RATE_RAD_S)
+    if straight.sum() < HEADING_MIN_S * rate:
+        return None
+    delta = np.arctan2(h[straight, 1], h[straight, 0]) - psi_int[straight]
+    weights = mag[straight] ** 2
+    mean2 = np.sum(weights * np.exp(2j * delta)) / np.sum(weights)
+    psi = psi_int + 0.5 * float(np.angle(mean2))
+    spread = float(np.degrees(np.sqrt(-2.0 * np.log(max(abs(mean2), 1e-12))) / 2.0))
+    psi, sign_from = _forward(t, psi, acc_up, r)
+    return HeadingEstimate(psi, spread, float(straight.sum() / rate), sign_from)
+
+
+def _forward(t: FloatArray, psi: FloatArray, acc_up: FloatArray, r: FloatArray) -> tuple[FloatArray, str]:
+    """``psi`` or ``psi + π``, whichever points forward (see :func:`estimate_heading`)."""
+    c, s = np.cos(psi), np.sin(psi)
+    a_x = np.nan_to_num(c * acc_up[:, 0] + s * acc_up[:, 1])
+    a_y = np.nan_to_num(-s * acc_up[:, 0] + c * acc_up[:, 1])
+    turning = np.abs(r) > HEADING_MAX_YAW_RATE_RAD_S
+    if turning.sum() >= 3 and np.std(a_y[turning]) > 0 and np.std(r[turning]) > 0:
+        corr = float(np.corrcoef(a_y[turning], r[turning])[0, 1])
+        if abs(corr) > 0.3:
+            return (psi if corr > 0 else psi + np.pi), "turns"
+    v = np.concatenate([[0.0], np.cumsum(0.5 * (a_x[1:] + a_x[:-1]) * np.diff(t))])
+    return (psi if np.mean(v) >= 0 else psi + np.pi), "speed"

@@ -212,3 +212,68 @@ def test_acc_gyro_only_gives_the_head_roll_and_msi_of_the_recorded_orientation(
     col = msi_column("drive_end", "wada2018")
     m_ref, m_est = ref.drives[col].to_numpy(), est.drives[col].to_numpy()
     assert np.all(m_ref > 0.05) and np.allclose(m_est, m_ref, rtol=0.03), (m_ref, m_est)
+
+
+# ---------------------------------------------------------------------------- heading of earth-axis data
+def test_the_heading_of_earth_axis_data_is_found_from_speeding_up_and_braking() -> None:
+    """The generated drive's specific force and rate in ENU (truth ψ₀ = 0.4 rad + ∫r): the estimated
+    heading follows the true one within 1° everywhere the car moves, forward (not backward), and a
+    gyroscope offset on the vertical (0.2 °/s) is taken out at the stops; the spread is small."""
+    from msdata.ahrs import estimate_heading
+
+    D = make_drive(FS, roll_gain=0.0)
+    f_enu, w_enu = D.R.apply(D.f), D.R.apply(D.omega) + np.radians([0.0, 0.0, 0.2])
+    est = estimate_heading(D.t, f_enu, w_enu)
+    assert est is not None and est.sign_from == "turns" and est.spread_deg < 1.0
+    err = np.degrees(np.angle(np.exp(1j * (est.heading_rad - D.psi))))[D.v > 1.0]
+    assert np.max(np.abs(err)) < 1.0, np.max(np.abs(err))
+    assert 7.0 < est.straight_s < 10.0  # speeding up 5–9 s and braking 100–104 s (1 s means: edges blur)
+    assert "spread" in est.describe()
+
+
+def test_earth_axis_data_without_straight_line_acceleration_say_what_is_missing() -> None:
+    """No speeding up or braking (a car circling at constant speed): no heading, and the critical
+    finding names what the estimate needed."""
+    from msdata.pipeline.load import to_body_axes
+
+    t = np.arange(0, 60, 1 / FS)
+    r = 0.2
+    psi = r * t
+    acc = np.column_stack([-2.0 * np.sin(psi + np.pi / 2), 2.0 * np.cos(psi + np.pi / 2), np.full_like(t, G)])
+    gyr = np.column_stack([0 * t, 0 * t, np.full_like(t, r)])
+    s = build_stream(name="phone", t_s=t, acc=acc, gyr=gyr, reference_frame="ENU", vector_frame="earth")
+    out, _, found = to_body_axes(s, vehicle=True)
+    assert [f.code for f in found] == ["earth_axes_not_rotated"] and found[0].severity == "critical"
+    assert "straight-line speeding up or braking" in found[0].message
+    assert np.isnan(out.acc[:, :2]).all() and np.allclose(out.acc[:, 2], G)
+    _, _, head = to_body_axes(s, vehicle=False)
+    assert "only for the vehicle IMU" in head[0].message
+
+
+def test_a_missing_vehicle_orientation_is_named_in_the_coverage_finding(tmp_path: Path) -> None:
+    """A vehicle IMU with acc and a yaw rate only (no full gyroscope: no orientation can be estimated)
+    and a driver rigid with the car: the head roll is unknown, and the finding says the model needs a
+    vehicle orientation."""
+    from msdata.io import write_xsens
+    from msdata.pipeline import analyse_drive
+    from msdata.session import load_session
+
+    D = make_drive(FS)
+    gyr = np.column_stack([np.full(D.t.size, np.nan), np.full(D.t.size, np.nan), D.omega[:, 2]])
+    s = build_stream(name="can", t_s=D.t, acc=D.f, gyr=gyr, sensor_axes="FLU", nominal_rate_hz=FS)
+    (tmp_path / "raw").mkdir()
+    write_xsens(tmp_path / "raw" / "vehicle.txt", s, update_rate_hz=FS)
+    (tmp_path / "session.toml").write_text(
+        '[session]\nname = "no-orientation"\n[analysis]\nparams = ["wada2018"]\n'
+        '[[sensors]]\nid = "can"\nkind = "vehicle_imu"\n[[participants]]\nid = "A"\n'
+        '[[drives]]\nid = "d1"\ncondition = "c"\nruns = [1, 2, 3]\ndriver = "A"\n'
+        'vehicle_imu = { sensor = "can", file = "raw/vehicle.txt" }\nhead_orientation.driver = "vehicle"\n',
+        encoding="utf-8",
+    )
+    res = analyse_drive(load_session(tmp_path), "d1")
+    codes = [f.code for f in res.findings]
+    assert "vehicle_orientation" in codes and "orientation_estimated" not in codes
+    cov = [f for f in res.findings if f.code == "head_coverage"]
+    assert cov and all("the model needs a vehicle orientation" in f.message for f in cov), [
+        f.message for f in cov
+    ]

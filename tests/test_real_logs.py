@@ -348,9 +348,9 @@ mounting = "%s"
 
 @pytest.mark.parametrize("how", ["orientation", "course", "neither"])
 def test_android_earth_axis_values(tmp_path: Path, how: str) -> None:
-    """Earth-axis accelerations are rotated into vehicle axes with the phone's orientation, or with the
-    GNSS course; with neither, lateral and longitudinal accelerations are NaN with a critical finding,
-    never numbers from the wrong axes (the former 2.4–3.3 m/s² of 'lateral acceleration' while braking)."""
+    """Earth-axis accelerations are rotated into vehicle axes with the phone's orientation, with the GNSS
+    course, or with neither with a heading estimated from the data (never numbers from the wrong axes:
+    the former 2.4–3.3 m/s² of 'lateral acceleration' while braking)."""
     D = make_drive(FS, roll_gain=0.0)  # level car: the course frame is the vehicle frame
     role = _android(tmp_path, D, orientation=how == "orientation", location=how == "course")
     mount = "identity" if how != "orientation" else "estimate"
@@ -367,10 +367,8 @@ def test_android_earth_axis_values(tmp_path: Path, how: str) -> None:
     codes = {f.code: f for f in res.findings}
     braking = (D.t > 100.5) & (D.t < 103.5)
     if how == "neither":
-        assert codes["earth_axes_not_rotated"].severity == "critical"
-        assert res.metrics.rms_lat_acc_m_s2.isna().all() and len(res.runs) == 0
-        assert "vehicle lateral acceleration a_y" in codes["signal_missing"].message
-        return
+        assert codes["heading_estimated"].severity == "info", codes["heading_estimated"].message
+        assert "spread" in codes["heading_estimated"].message
     assert "earth_axes_not_rotated" not in codes and not res.critical
     assert list(res.runs.run) == [1, 2, 3]
     np.testing.assert_allclose(res.runs.start_s, RUN_STARTS, atol=0.2)
@@ -381,8 +379,53 @@ def test_android_earth_axis_values(tmp_path: Path, how: str) -> None:
     acc = _vehicle_acc_on_the_grid(tmp_path)
     brk = braking[: acc.shape[0]]
     assert np.nanmax(np.abs(acc[brk, 1])) < 0.1 and np.allclose(acc[brk, 0], -2.5, atol=0.1)
-    if how == "course":
+    if how in ("course", "neither"):
         assert "vehicle axes" in res.alignment.set_index("stream").loc["vehicle_imu", "mounting"]
+
+
+def _earth_axis_drive(root: Path, D: Any, how: str) -> Any:
+    role = _android(root, D, orientation=how == "orientation", location=how == "course")
+    mount = "identity" if how != "orientation" else "estimate"
+    still = "still = { start_s = 0.0, end_s = 4.5 }"
+    drive = f'driver = "P1"\n{still}\n{role}\nhead_orientation.driver = "vehicle"\n'
+    _manifest(root, ANDROID_SENSOR % mount, drive)
+    return analyse_drive(load_session(root), "d1")
+
+
+@pytest.fixture(scope="module")
+def earth_axis_drives(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Any]:
+    """The level car's drive logged in earth axes (ENU) with its orientation, with a GNSS course only,
+    and with neither (heading estimated); the driver rigid with the car; the SVC model run."""
+    D = make_drive(FS, roll_gain=0.0)
+    out = {
+        how: _earth_axis_drive(tmp_path_factory.mktemp(how), D, how)
+        for how in ("orientation", "course", "neither")
+    }
+    return {"D": D, **out}
+
+
+@pytest.mark.parametrize("how", ["course", "neither"])
+def test_earth_axis_logs_without_orientation_give_a_y_head_roll_and_the_msi(
+    earth_axis_drives: dict[str, Any], tmp_path: Path, how: str
+) -> None:
+    """Acceptance (issue 22, item 3): earth-axis acc + gyro with a GNSS course or with a heading estimated
+    from the data give a_y (correlated with the true yaw rate, r > 0.6: a_y = v·r), the head roll of a
+    driver rigid with the (level) car (≈ 0) and the drive MSI, within 2 % of the drive with its
+    orientation file."""
+    from msdata.schema import RMS_HEAD_ROLL_DEG, VEHICLE_ACC_Y_M_S2, msi_column
+
+    D, res, ref = earth_axis_drives["D"], earth_axis_drives[how], earth_axis_drives["orientation"]
+    assert not res.critical, [str(f) for f in res.findings if f.severity == "critical"]
+    codes = {f.code for f in res.findings}
+    assert ("heading_estimated" in codes) == (how == "neither")
+    sig = pd.concat([res.signals[(k, "driver")] for k in (1, 2, 3)])
+    r_true = np.interp(sig.t_s, D.t, D.omega[:, 2])
+    assert np.corrcoef(r_true, sig[VEHICLE_ACC_Y_M_S2])[0, 1] > 0.6
+    roll = res.metrics[RMS_HEAD_ROLL_DEG].to_numpy()
+    assert np.isfinite(roll).all() and np.all(roll < 0.5)
+    col = msi_column("drive_end", "wada2018")
+    msi, msi_ref = float(res.drives[col].iloc[0]), float(ref.drives[col].iloc[0])
+    assert msi_ref > 0 and msi == pytest.approx(msi_ref, rel=0.02)
 
 
 # ---------------------------------------------------------------------------------------------- phone + CAN

@@ -10,9 +10,14 @@ e.g. an Android app writing world-frame values) are rotated before anything else
    degrees clockwise from north, or ``vel_e`` / ``vel_n``; vectors in ENU, NWU or NED) into the axes of
    a level vehicle: x along the direction of travel, y left, z up; the mounting is then identity
    (``Loaded.body_axes``);
-3. else only the vertical component is known: the horizontal axes are NaN, so the lateral and
-   longitudinal metrics are NaN, with a critical ``earth_axes_not_rotated`` finding. Never numbers from
-   the wrong axes.
+3. else, for the vehicle IMU with acc and gyr in a frame with a known vertical (``ZUP`` too), with a
+   heading estimated from the data (:func:`msdata.ahrs.estimate_heading`: the horizontal direction of
+   the acceleration while braking and speeding up in a straight line, followed through the turns by the
+   integrated vertical rotation rate) into the axes of a level vehicle as in 2., with a
+   ``heading_estimated`` finding giving its spread;
+4. else only the vertical component is known: the horizontal axes are NaN, so the lateral and
+   longitudinal metrics are NaN, with a critical ``earth_axes_not_rotated`` finding saying what is
+   missing. Never numbers from the wrong axes.
 
 **Orientation from acc + gyro**: a vehicle IMU or head sensor with an accelerometer and a gyroscope but no
 orientation gets one estimated (:func:`msdata.ahrs.with_estimated_orientation`, on the stream as read,
@@ -29,7 +34,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from msdata.ahrs import with_estimated_orientation
-from msdata.errors import Finding, with_context
+from msdata.errors import Finding, Severity, with_context
 from msdata.stream import EARTH_FRAMES, HEADING_FRAMES, WALL_CLOCK_MIN_NS
 
 if TYPE_CHECKING:
@@ -40,6 +45,7 @@ if TYPE_CHECKING:
 __all__ = [
     "FROZEN_KINDS",
     "FROZEN_S",
+    "HEADING_SPREAD_WARN_DEG",
     "PLAUSIBLE_LIMITS",
     "Loaded",
     "load_streams",
@@ -64,6 +70,9 @@ head is never that still (breathing, pulse, tremor) and a real sensor always car
 samples are masked with a ``sensor_frozen`` finding. Ten seconds, twice a usual still period, so that
 a noise-free (simulated) or coarsely quantised orientation holding still through a stop is not taken
 for a frozen logger."""
+
+HEADING_SPREAD_WARN_DEG = 10.0
+"""A heading estimated from the data whose spread (°) exceeds this is a warning, else info."""
 
 FROZEN_KINDS = frozenset({"head_orientation", "head_acc"})
 """The sensor kinds checked for frozen stretches. Not the vehicle: a parked car's CAN-derived or
@@ -150,10 +159,36 @@ def to_body_axes(s: Stream, *, vehicle: bool) -> tuple[Stream, str | None, list[
         out = {k: earth_vectors_to_vehicle(v, heading, reference_frame=ref) for k, v in vec.items()}
         why = "earth-axis acc/gyr rotated into the axes of a level vehicle with the GNSS course"
         return s.replace(**out, vector_frame="sensor", sensor_axes="FLU").with_log(why), why, []
-    return _vertical_only(s, vec)
+    if vehicle and ref in EARTH_FRAMES and "acc" in vec and "gyr" in vec:
+        return _estimated_heading(s, vec)
+    return _vertical_only(s, vec, vehicle=vehicle)
 
 
-def _vertical_only(s: Stream, vec: dict[str, Any]) -> tuple[Stream, str, list[Finding]]:
+def _estimated_heading(s: Stream, vec: dict[str, Any]) -> tuple[Stream, str | None, list[Finding]]:
+    """Earth-axis vectors of a vehicle IMU without orientation or course, rotated into the axes of a level
+    vehicle with the heading estimated from the data (:func:`msdata.ahrs.estimate_heading`): a
+    ``heading_estimated`` finding (info, a warning beyond 10° of spread) says how well; without straight-
+    line speeding up or braking, only the vertical is kept (:func:`_vertical_only`)."""
+    from msdata.ahrs import estimate_heading
+    from msdata.frames import earth_vectors_to_vehicle, enu_from_reference, rotate
+
+    ref = "ENU" if s.reference_frame == "ZUP" else s.reference_frame  # z up: its x serves as east
+    up = {k: rotate(enu_from_reference(ref), v) for k, v in vec.items()}
+    est = estimate_heading(s.t, up["acc"], up["gyr"])
+    if est is None:
+        return _vertical_only(s, vec, vehicle=True)
+    out = {k: earth_vectors_to_vehicle(v, est.heading_rad, reference_frame=ref) for k, v in vec.items()}
+    why = "earth-axis acc/gyr rotated into the axes of a level vehicle with a heading estimated from the data"
+    sev: Severity = "warning" if est.spread_deg > HEADING_SPREAD_WARN_DEG else "info"
+    msg = (
+        f"acc/gyr are given in earth axes without an orientation or a GNSS course: {est.describe()}. "
+        "Lateral and longitudinal accelerations are in the axes of a level vehicle along that heading"
+    )
+    finding = Finding(sev, "heading_estimated", msg, source=s.source)
+    return s.replace(**out, vector_frame="sensor", sensor_axes="FLU").with_log(why), why, [finding]
+
+
+def _vertical_only(s: Stream, vec: dict[str, Any], *, vehicle: bool) -> tuple[Stream, str, list[Finding]]:
     """Earth-axis vectors that cannot be rotated: the vertical component only, horizontal axes NaN."""
     from msdata.frames import enu_from_reference, rotate
 
@@ -167,12 +202,29 @@ def _vertical_only(s: Stream, vec: dict[str, Any]) -> tuple[Stream, str, list[Fi
         "critical",
         "earth_axes_not_rotated",
         "acc/gyr are given in earth axes and the stream has neither an orientation nor a GNSS course "
-        "(course/bearing or vel_e/vel_n): the horizontal axes of the vehicle are unknown, so lateral and "
-        "longitudinal accelerations are NaN (only the vertical is kept). Fix: add the orientation (e.g. the "
-        "rotation-vector file as a further source) or the GNSS course",
+        f"(course/bearing or vel_e/vel_n){_why_no_heading(s, vec, vehicle)}: the horizontal axes of the "
+        "vehicle are unknown, so lateral and longitudinal accelerations are NaN (only the vertical is kept). "
+        "Fix: add the orientation (e.g. the rotation-vector file as a further source) or the GNSS course",
         source=s.source,
     )
     return s.replace(**out, vector_frame="sensor", sensor_axes="FLU").with_log(why), why, [finding]
+
+
+def _why_no_heading(s: Stream, vec: dict[str, Any], vehicle: bool) -> str:
+    """Why no heading could be estimated from the data, as a clause of the ``earth_axes_not_rotated``
+    message."""
+    from msdata.ahrs import HEADING_MIN_S
+
+    if not vehicle:
+        return ", and a heading is estimated from the data only for the vehicle IMU"
+    if s.reference_frame not in EARTH_FRAMES:
+        return ", and its reference frame is unknown, so not even the vertical axis is known"
+    if "acc" not in vec or "gyr" not in vec:
+        return ", and a heading estimate from the data needs both acc and gyr"
+    return (
+        f", and the data hold less than {HEADING_MIN_S:g} s of straight-line speeding up or braking to "
+        "estimate the heading from"
+    )
 
 
 def plausibility(s: Stream, kind: str) -> tuple[Stream, list[Finding]]:

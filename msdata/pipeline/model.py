@@ -230,7 +230,7 @@ def _drive_model(
     and the drive's signals (``out.drive_signals``)."""
     import pandas as pd
 
-    from msdata.pipeline.run_metrics import head_input
+    from msdata.pipeline.run_metrics import head_input, why_head_invalid
 
     hf, g = frames.heads[role], frames.gravity[role]
     assert hf is not None
@@ -243,9 +243,10 @@ def _drive_model(
     vals = _drive_row(t, sl, cov, mountings, options)
     out.drive_values[role] = vals
     if inp is None or cov < options.min_coverage:
+        why = why_head_invalid(frames.vehicle, hf, g, slice(sl.start, t.size))
         msg = (
             f"only {100 * cov:.0f} % of the drive has valid head data (< {100 * options.min_coverage:.0f} "
-            "%): drive MSI left empty"
+            f"%){why}: drive MSI left empty"
         )
         out.findings.append(Finding("error", "head_coverage", msg, drive=drive.id, role=role))
         return

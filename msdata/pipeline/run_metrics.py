@@ -58,6 +58,7 @@ __all__ = [
     "lobe_findings",
     "measure_run",
     "run_slice",
+    "why_head_invalid",
     "xcorr_lag_range_s",
 ]
 
@@ -177,14 +178,41 @@ def _head_part(
     return vals, sig, cov
 
 
+def why_head_invalid(vehicle: VehicleFrames, head: HeadFrames, gravity: FloatArray, sl: slice) -> str:
+    """Which head input is missing over most of ``sl`` and why, as a clause for the ``head_coverage``
+    messages (``""`` when each is valid on at least half of it)."""
+    inputs = {
+        "head roll": head.roll_rad[sl][:, None],
+        "head angular velocity ω": head.omega[sl],
+        "head specific force f": head.f[sl],
+        "gravity in head axes": gravity[sl],
+    }
+    missing = [k for k, v in inputs.items() if v.size and np.all(np.isfinite(v), axis=1).mean() < 0.5]
+    if not missing:
+        return ""
+    why = f": {', '.join(missing)} NaN"
+    if (
+        "head roll" in missing
+        and not np.isfinite(vehicle.roll_rad[sl]).any()
+        and vehicle.orientation_source == "level"
+    ):
+        why += (
+            " (the model needs a vehicle orientation: the vehicle IMU has none and no full gyroscope to "
+            "estimate one from, and a head rigid with the car takes the vehicle's roll)"
+        )
+    if "head specific force f" in missing and not np.all(np.isfinite(vehicle.acc[sl]), axis=1).any():
+        why += " (the vehicle's specific force lacks an axis: f in head axes needs all three)"
+    return why
+
+
 def _findings(
-    vals: dict[str, Any], cov: float, ok: bool, options: DriveOptions, rigid: bool, **ctx: Any
+    vals: dict[str, Any], cov: float, ok: bool, options: DriveOptions, rigid: bool, why: str = "", **ctx: Any
 ) -> list[Finding]:
     out = []
     if not ok and cov > 0:
         msg = (
             f"only {100 * cov:.0f} % of the run has valid head data (< {100 * options.min_coverage:.0f} "
-            "%): head metrics and MSI left empty"
+            f"%){why}: head metrics and MSI left empty"
         )
         out.append(Finding("error", "head_coverage", msg, **ctx))
     for col in (CORR_LAT_ACC_HEAD_ROLL, CORR_LAT_ACC_HEAD_ROLL_REL):
@@ -295,7 +323,10 @@ def measure_run(
     a_y = vehicle.acc[sl, 1]
     hvals, hsig, cov = _head_part(head, gravity, a_y, sl, fs, options, max_lag_s)
     ok = head is not None and cov >= options.min_coverage
-    findings = _findings(hvals, cov, ok, options, rigid, **context)
+    why = ""
+    if head is not None and gravity is not None and not ok:
+        why = why_head_invalid(vehicle, head, gravity, sl)
+    findings = _findings(hvals, cov, ok, options, rigid, why, **context)
     if ok and head is not None and math.isfinite(hvals[XCORR_PEAK]):
         findings += lobe_findings(a_y, head.roll_rad[sl], fs, max_lag_s, hvals, **context)
     return {**vvals, **hvals}, pd.DataFrame({**vsig, **hsig}), findings, ok

@@ -283,6 +283,21 @@ MUTATIONS = (
         "np.asarray(cdf_censor)",
         ("tests/test_svc_user_data.py::test_censored_log_likelihood_of_an_exponential_by_hand",),
     ),
+    # ---------------------------------------------------------------- orientation and heading (issue 22)
+    Mutation(
+        "ahrs: imufusion's w, x, y, z taken for x, y, z, w",
+        "ahrs.py",
+        "quat = wxyz[:, [1, 2, 3, 0]]",
+        "quat = wxyz[:, [0, 1, 2, 3]]",
+        ("tests/test_ahrs.py::test_a_still_tilted_sensor_settles_on_its_tilt_and_the_offset_is_removed",),
+    ),
+    Mutation(
+        "ahrs: the estimated heading points backward (a_y = v r with the wrong sign)",
+        "ahrs.py",
+        'return (psi if corr > 0 else psi + np.pi), "turns"',
+        'return (psi if corr < 0 else psi + np.pi), "turns"',
+        ("tests/test_ahrs.py::test_the_heading_of_earth_axis_data_is_found_from_speeding_up_and_braking",),
+    ),
 )
 
 

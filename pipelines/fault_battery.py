@@ -903,6 +903,36 @@ def _zero_quat(work: Work) -> Prepared:
     return work.run()
 
 
+def _close_to_clean(code: str, stream: str, rtol: float) -> Callable[[Work, Result], list[str]]:
+    """The finding, and the run metrics within ``rtol`` of the clean run's (an estimate replaced a
+    recorded quantity: the run MSI peaks, tiny in a 10 s run, move most, by up to 4 %)."""
+
+    def check(work: Work, _res: Result) -> list[str]:
+        problems = [] if has_finding(work.out, code, stream) else [f"no {code!r} finding for {stream}"]
+        a, b = metrics_of(work.out), metrics_of(work.base.out)
+        cols = ["duration_s", "rms_lat_acc_m_s2", "rms_head_roll_deg", "msi_peak_pct__wada2018"]
+        return problems + same_numbers(a, b, cols, rtol=rtol)
+
+    return check
+
+
+@case(
+    "values_no_orientation",
+    "the Xsens export without its Roll/Pitch/Yaw columns: acc + gyro only",
+    0,
+    handled=True,
+    outputs_unchanged=False,
+    check=_close_to_clean("orientation_estimated", "vehicle_imu", rtol=0.05),
+)
+def _no_orientation(work: Work) -> Prepared:
+    comments, cols, rows = xsens_table(work.path(MTIG))
+    keep = [j for j, c in enumerate(cols) if c not in ("Roll", "Pitch", "Yaw")]
+    write_xsens_table(
+        work.path(MTIG), comments, [cols[j] for j in keep], [[r[j] for j in keep] for r in rows]
+    )
+    return work.run()
+
+
 @case(
     "values_unused_sensor_broken",
     "the head accelerometer file (used by no metric) is garbage",

@@ -277,3 +277,20 @@ def test_a_missing_vehicle_orientation_is_named_in_the_coverage_finding(tmp_path
     assert cov and all("the model needs a vehicle orientation" in f.message for f in cov), [
         f.message for f in cov
     ]
+
+
+def test_already_loaded_streams_get_an_orientation_too(tmp_path: Path) -> None:
+    """``analyse_drive(..., streams=...)``: a stream given already loaded goes through the same load
+    stage as a file (once a ``file_unreadable``: the stage's findings were never set for it)."""
+    import msdata
+    from msdata.pipeline.load import load_streams
+    from msdata.session import load_session
+
+    _session(tmp_path, with_quat=False)
+    drive = load_session(tmp_path).drive("d1")
+    given = msdata.load_stream(tmp_path / "raw" / "vehicle.txt")
+    loaded = load_streams(drive, {"vehicle_imu": given})
+    codes = [(f.code, f.stream) for f in loaded.findings]
+    assert ("file_unreadable", "vehicle_imu") not in codes
+    assert ("orientation_estimated", "vehicle_imu") in codes
+    assert loaded.streams["vehicle_imu"].reference_frame == "ZUP"

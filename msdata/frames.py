@@ -1242,8 +1242,9 @@ def compute_vehicle_frames(
     """Vehicle axes signals from the (resampled) vehicle IMU stream.
 
     ``acc``/``gyr`` are rotated by ``vehicle_from_sensor · flu_from_axes``; the orientation becomes
-    ``earth_from_vehicle`` (:func:`earth_from_body`). Without a recorded orientation the vehicle is
-    taken as level with the heading integrated from the yaw rate (finding ``vehicle_orientation``):
+    ``earth_from_vehicle`` (:func:`earth_from_body`). Without an orientation (the load stage estimates
+    one from acc + gyro where it can, :mod:`msdata.ahrs`) the vehicle is taken as level with the
+    heading integrated from the yaw rate (finding ``vehicle_orientation``):
     the vehicle roll is then unknown (NaN) and the head roll relative to the vehicle is relative to
     the level. ``where`` (boolean per sample) limits the recorded-orientation outputs to those samples
     (NaN elsewhere), to save work where they are not needed.

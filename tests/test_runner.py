@@ -591,7 +591,8 @@ def test_jobs_default_to_the_cores_available(monkeypatch: pytest.MonkeyPatch, tm
 
     seen: list[int] = []
 
-    def capture(config: RunConfig, notify: object = None) -> None:
+    def capture(config: RunConfig, notify: object = None, session: object = None) -> None:
+        assert session is not None  # the CLI hands over the session it loaded: loaded once per run
         seen.append(config.jobs)
         raise KeyboardInterrupt
 

@@ -18,7 +18,16 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from msdata.report._figures import MAX_LABELLED, plot_param_comparison, plot_role_comparison
-from msdata.report._layout import A4, TextFlow, _save, caption, grid_axes, template_page, wrap
+from msdata.report._layout import (
+    A4,
+    TextFlow,
+    _save,
+    caption,
+    figure_page,
+    grid_axes,
+    template_page,
+    wrap,
+)
 from msdata.report._pdf import (
     SIGNS_LINES,
     Column,
@@ -33,6 +42,7 @@ from msdata.report._pdf import (
     provenance_lines,
     table_lines,
 )
+from msdata.report._summary import draw_summary_page
 from msdata.schema import (
     CORR_LAT_ACC_HEAD_ROLL,
     EXPOSURE_MSI,
@@ -392,7 +402,10 @@ def write_group_report(out_dir: str | Path, *, outputs: Outputs | None = None) -
         f"session {sess.get('name')}: drivers vs passengers",
         version,
     ) as pdf:
-        flow = TextFlow("Group report: head tilt of drivers and passengers", footer)
+        first = figure_page("Group report: head tilt of drivers and passengers", footer)
+        draw_summary_page(first, o)
+        _save(pdf, first)
+        flow = TextFlow("Group report: the details", footer)
         _text(o, flow)
         flow.add(
             "Wilcoxon signed-rank tests (paper convention)",

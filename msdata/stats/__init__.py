@@ -36,12 +36,13 @@ from msdata.stats._session import (
     HEAD_ROLL_COLUMNS,
     TABLE_FAMILIES,
     cell_means,
+    condition_order,
     fitted_parameters,
     paper_comparisons,
     session_comparisons,
 )
 from msdata.stats._signed_rank import ALTERNATIVES, NAN_POLICIES, WILCOXON_COLUMNS, ZERO_METHODS, wilcoxon
-from msdata.stats._text import format_result, p_text
+from msdata.stats._text import format_result, p_text, paper_r
 
 __all__ = [
     "ALTERNATIVES",
@@ -61,11 +62,13 @@ __all__ = [
     "compare_conditions",
     "compare_params",
     "compare_roles",
+    "condition_order",
     "fitted_parameters",
     "format_result",
     "msi_column",
     "p_text",
     "paper_comparisons",
+    "paper_r",
     "resolve_msi",
     "session_comparisons",
     "wilcoxon",

@@ -4,7 +4,7 @@ run raises); :func:`cell_means` gives the means the reports print beside it, ove
 
 from __future__ import annotations
 
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass
 from functools import partial
 from itertools import combinations
@@ -54,6 +54,7 @@ __all__ = [
     "HEAD_ROLL_COLUMNS",
     "TABLE_FAMILIES",
     "cell_means",
+    "condition_order",
     "fitted_parameters",
     "paper_comparisons",
     "session_comparisons",
@@ -121,8 +122,14 @@ def _plan_misc(misc_fits: pd.DataFrame | None, cfg: _Config) -> list[_Planned]:
     ]
 
 
-def _conditions(table: pd.DataFrame) -> list[str]:
-    present = [str(c) for c in pd.unique(table["condition"])]
+def condition_order(conditions: Iterable[Any]) -> list[str]:
+    """The conditions in the order the statistics and the reports show them: the paper's (mild before
+    hard) first, then any other in the order it first appears (the manifest's order of drives).
+
+    >>> condition_order(["hard", "wet", "mild", "hard"])
+    ['mild', 'hard', 'wet']
+    """
+    present = [str(c) for c in dict.fromkeys(conditions)]
     known = [c for c in KNOWN_ORDER if c in present]
     return known + [c for c in present if c not in known]
 
@@ -433,7 +440,7 @@ def session_comparisons(
         quantity,
     )
     cfg = _Config(
-        conditions=list(conditions) if conditions else _conditions(metrics),
+        conditions=list(conditions) if conditions else condition_order(metrics["condition"]),
         passive=passive,
         gains=gain_pairs,
         msi=quantity,

@@ -10,7 +10,7 @@ import pandas as pd
 
 from msdata.errors import ParameterError, describe
 
-__all__ = ["direction", "format_result", "p_text"]
+__all__ = ["direction", "format_result", "p_text", "paper_r"]
 
 _NEEDED = ("z", "n", "zeros", "p", "alternative")
 
@@ -36,6 +36,18 @@ def p_text(p: float, decimals: int = 3, name: str = "p") -> str:
     if p < floor:
         return f"{name} < {floor:.{decimals}f}"
     return f"{name} = {p:.{decimals}f}"
+
+
+def paper_r(z: float, n: int, z_decimals: int = 2) -> float:
+    """The effect size r = |z|/sqrt(n) as the paper prints it: from z already rounded to ``z_decimals``
+    (2.20/sqrt(6) = 0.898 for z = -2.2014); NaN for a non-finite z or n < 1.
+
+    >>> round(paper_r(-2.2014, 6), 3), round(paper_r(-2.2014, 6, 3), 3)
+    (0.898, 0.899)
+    """
+    if not math.isfinite(z) or n < 1:
+        return float("nan")
+    return abs(float(_fixed(z, z_decimals))) / math.sqrt(n)
 
 
 def _finite(data: Mapping[str, Any], key: str) -> float | None:
@@ -198,7 +210,7 @@ def format_result(
     tails = "two-tailed" if data["alternative"] == "two-sided" else "one-tailed"
     if style in ("paper", "report"):
         z_text = _fixed(z, z_decimals) if math.isfinite(z) else "nan"
-        r_paper = abs(float(z_text)) / math.sqrt(n_ranked) if math.isfinite(z) else float("nan")
+        r_paper = paper_r(z, n_ranked, z_decimals)
         items = [
             f"z = {z_text}{direction(data, z_text)}",
             f"n = {n}",

@@ -37,8 +37,16 @@ def flat(text: str) -> str:
     return re.sub(r"\s+", " ", text)
 
 
+TOUCH_PX = 0.5
+"""Two texts closer than this (at 100 dpi, each side) touch: a problem like an overlap."""
+MIN_SPACING = 1.35
+"""The least line spacing of a text of three lines or more in a proportional font (captions,
+paragraphs): at 1.3 the lines of a caption touched."""
+
+
 class LayoutProblems:
-    """Collects, for every page drawn, the texts outside the page and the pairs that overlap."""
+    """Collects, for every page drawn, the texts outside the page, the pairs that overlap or touch, and
+    the captions and paragraphs set so tight that their lines touch."""
 
     def __init__(self) -> None:
         self.problems: list[str] = []
@@ -55,11 +63,15 @@ class LayoutProblems:
                 continue
             if bb.x0 < page.x0 - 1 or bb.x1 > page.x1 + 1 or bb.y0 < page.y0 - 1 or bb.y1 > page.y1 + 1:
                 self.problems.append(f"page {self.pages + 1}: {t.get_text()!r} outside the page")
-            boxes.append((bb.shrunk(0.97, 0.9), t.get_text()))
+            boxes.append((bb.padded(TOUCH_PX), t.get_text()))
+            lines = t.get_text().count("\n") + 1
+            mono = "monospace" in t.get_fontfamily() or "Courier" in t.get_fontfamily()
+            if lines >= 3 and not mono and t.get_linespacing() < MIN_SPACING:
+                self.problems.append(f"page {self.pages + 1}: lines of {t.get_text()[:40]!r} touch")
         for i in range(len(boxes)):
             for j in range(i + 1, len(boxes)):
                 if boxes[i][0].overlaps(boxes[j][0]):
-                    self.problems.append(f"page {self.pages + 1}: {boxes[i][1]!r} overlaps {boxes[j][1]!r}")
+                    self.problems.append(f"page {self.pages + 1}: {boxes[i][1]!r} touches {boxes[j][1]!r}")
         self.pages += 1
 
     @staticmethod
@@ -106,7 +118,7 @@ def test_the_layout_probe_sees_overlaps_and_clipping() -> None:
     fig.text(0.98, 0.2, "beyond the right edge")
     probe = LayoutProblems()
     probe.check(fig)
-    assert any("overlaps" in p for p in probe.problems)
+    assert any("touches" in p for p in probe.problems)
     assert any("outside the page" in p for p in probe.problems)
 
 
@@ -173,10 +185,11 @@ def test_bundled_session_reports(bundled: Path, layout: LayoutProblems) -> None:
             "msi_slalom_peak_pct__wada2018",  # the statistics' MSI quantity, named on the axis
             "mean ± SD",
             "dropped: nobody",
-            "runs last hard 8.",
             "Data-quality findings, per code",
         ],
     )
+    # conditions in the statistics' order (mild before hard) in the text, the tables and the figures
+    assert re.search(r"Runs last mild [0-9.]+ s, hard [0-9.]+ s", text)
     stats = pd.read_parquet(bundled / "stats.parquet")
     for t in stats["text"]:
         assert t in text

@@ -14,6 +14,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from msdata.report._layout import decimate, fit, spread_labels
+from msdata.report._pdf import conditions_of
 from msdata.schema import (
     CORR_LAT_ACC_HEAD_ROLL,
     HEAD_ROLL_DEG,
@@ -38,6 +39,9 @@ if TYPE_CHECKING:
 __all__ = [
     "AY_LABEL",
     "HEAD_ROLL_LABEL",
+    "ITEM_STYLES",
+    "PARAM_COLORS",
+    "PARAM_COLOR_NAMES",
     "ROLE_COLORS",
     "VEH_ROLL_LABEL",
     "metric_label",
@@ -51,7 +55,11 @@ __all__ = [
 
 ROLES = ("driver", "passenger")
 ROLE_COLORS = {"driver": "#1f77b4", "passenger": "#d62728"}
-PARAM_STYLES = ("-", "--", ":", "-.")
+PARAM_COLORS = ("#222222", "#e69f00", "#009e73", "#cc79a7", "#56b4e9", "#8c564b")
+"""One colour per parameter set in the MSI courses (not blue or red: those are the roles)."""
+PARAM_COLOR_NAMES = ("black", "orange", "green", "purple", "sky blue", "brown")
+ITEM_STYLES = ("-", "--", ":", "-.")
+"""One line style per exposure (or drive) drawn in the same panel."""
 AY_LABEL = "vehicle lateral acc. a_y [m/s²]\n(vehicle axes, + = left)"
 VEH_ROLL_LABEL = "vehicle roll [deg]\n(+ = right side down)"
 HEAD_ROLL_LABEL = "head roll [deg]\n(earth vertical, + = right side down)"
@@ -140,7 +148,7 @@ def plot_role_comparison(
     """Paper Figs. 10–12: per condition, a bar per role (mean ± SD over participants) and each
     participant's value (mean over their runs or drives) as a point, a line joining the same
     participant's two roles, labels spread so that they never overlap. All panels share the y axis."""
-    conds = list(conditions) if conditions else sorted(metrics["condition"].unique())
+    conds = list(conditions) if conditions else conditions_of(metrics)
     axes = _row_axes(len(conds), axes, (7.5, 3.6))
     fig: Any = axes[0].figure
     pm = _participant_means(metrics, value)
@@ -185,7 +193,7 @@ def plot_param_comparison(
 ) -> Figure:
     """Predicted MSI of one role under several parameter sets, per condition (paper §4.2.3): a bar per
     set (mean ± SD over participants), each participant's values as points joined by a line."""
-    conds = list(conditions) if conditions else sorted(metrics["condition"].unique())
+    conds = list(conditions) if conditions else conditions_of(metrics)
     axes = _row_axes(len(conds), axes, (7.5, 3.4))
     fig: Any = axes[0].figure
     sub = metrics[metrics["role"] == role]
@@ -252,6 +260,8 @@ def plot_roll_scatter(
             ax.set_xlabel("a_y [m/s²] (+ = left)", fontsize=7, labelpad=1)
             if j == 0:
                 ax.set_ylabel("head roll [deg]\n(+ = right side down)", fontsize=7)
+            else:  # the y axis is shared: its tick labels on the left column only
+                ax.tick_params(labelleft=False)
             if not frames:
                 ax.set_title(_panel_title(ax, f"{cond}, as {role}: no run in this role"), fontsize=8)
                 continue
@@ -289,39 +299,53 @@ def plot_msi_courses(
             ax.set_xlabel("time since the exposure's first sample [min]", fontsize=7, labelpad=1)
             if j == 0:
                 ax.set_ylabel("MSI time course [%]\n(recordings, then rest)", fontsize=7)
+            else:
+                ax.tick_params(labelleft=False)
             items = courses.get((cond, role), [])
             if not items:
                 ax.set_title(_panel_title(ax, f"{cond}, as {role}: no drive in this role"), fontsize=8)
                 continue
-            ends = [_msi_course(ax, sig, peaks, params, ROLE_COLORS[role]) for _, sig, peaks in items]
+            handles: list[Any] = []
+            ends = [
+                _msi_course(ax, sig, peaks, params, ITEM_STYLES[k % len(ITEM_STYLES)], handles)
+                for k, (_, sig, peaks) in enumerate(items)
+            ]
             for e in ends:
                 ax.axvline(e, color="0.6", lw=0.6, ls=":")
+            if handles:  # the peaks in a legend: labels at close markers would overlap
+                ax.legend(handles=handles, loc="upper right", fontsize=6, frameon=False, handlelength=2.2)
             ax.set_title(_panel_title(ax, f"{cond}, as {role}"), fontsize=8)
 
 
 def _msi_course(
-    ax: Axes, sig: pd.DataFrame, peaks: Mapping[str, tuple[float, float]], params: Sequence[str], color: str
+    ax: Axes,
+    sig: pd.DataFrame,
+    peaks: Mapping[str, tuple[float, float]],
+    params: Sequence[str],
+    style: str,
+    handles: list[Any],
 ) -> float:
-    """One drive's MSI course (motion at most 300 points, the rest every second, then at most 600 in
-    all) per parameter set, its peaks marked; returns the end of the motion, min after the start."""
+    """One exposure's MSI course (motion at most 300 points, the rest every second, then at most 600 in
+    all) per parameter set, a colour per set and ``style`` for the exposure, its peaks marked and
+    their legend entries appended to ``handles``; returns the end of the motion, min after the start."""
     t = sig["t_s"].to_numpy(dtype=float)
     t0 = t[0]
     motion = (sig["phase"] == "motion").to_numpy() if "phase" in sig else np.ones(len(t), bool)
     idx = np.r_[np.flatnonzero(motion)[decimate(int(motion.sum()), 300)], np.flatnonzero(~motion)]
     idx = idx[decimate(len(idx), 600)]
-    labels = []
     for k, p in enumerate(params):
         col = msi_column("signal", p)
         if col not in sig:
             continue
-        style = PARAM_STYLES[k % len(PARAM_STYLES)]
-        ax.plot((t[idx] - t0) / 60.0, sig[col].to_numpy(dtype=float)[idx], style, color=color, lw=0.9)
+        color = PARAM_COLORS[k % len(PARAM_COLORS)]
+        (line,) = ax.plot(
+            (t[idx] - t0) / 60.0, sig[col].to_numpy(dtype=float)[idx], style, color=color, lw=0.9
+        )
         pk, tp = peaks.get(p, (np.nan, np.nan))
         if np.isfinite(pk):
-            ax.plot([(tp - t0) / 60.0], [pk], "v", color="k", ms=4)
-            labels.append(f"{style} {p}: peak {pk:#.3g} %")
-    if labels:  # the peaks in the panel's corner: markers of close sets would make labels overlap
-        ax.text(0.98, 0.96, "\n".join(labels), transform=ax.transAxes, ha="right", va="top", fontsize=6)
+            ax.plot([(tp - t0) / 60.0], [pk], "v", color=color, ms=4)
+            line.set_label(f"{p}: peak {pk:#.3g} %")
+            handles.append(line)
     return float((t[motion][-1] - t0) / 60.0) if motion.any() else float("nan")
 
 
@@ -362,7 +386,9 @@ def plot_misc_ratings(
         ax.set_ylim(-0.3, 10.3)
         ax.grid(axis="y", alpha=0.3)
         ax.set_xlabel("time since the drive's start [min]", fontsize=7, labelpad=1)
-        ax.set_ylabel("MISC (0-10)", fontsize=7)
+    _left_labels(axes[: len(panels)], "MISC rating (0-10)")  # the panels share the MISC scale
+    for ax in axes[: len(panels)]:
+        ax.yaxis.label.set_fontsize(7)
     for ax in axes[len(panels) :]:
         ax.set_axis_off()
 

@@ -20,9 +20,11 @@ from typing import TYPE_CHECKING, Any
 from msdata.report._figures import MAX_LABELLED, plot_param_comparison, plot_role_comparison
 from msdata.report._layout import (
     A4,
+    CAPTION_CHARS,
     TextFlow,
     _save,
     caption,
+    caption_height,
     figure_page,
     grid_axes,
     template_page,
@@ -33,6 +35,7 @@ from msdata.report._pdf import (
     Column,
     Outputs,
     choices_line,
+    conditions_of,
     durations_text,
     findings_by_code,
     human_data_text,
@@ -40,9 +43,10 @@ from msdata.report._pdf import (
     msi_cols,
     pdf_file,
     provenance_lines,
+    sort_conditions,
     table_lines,
 )
-from msdata.report._summary import draw_summary_page
+from msdata.report._summary import draw_summary_page, quantity
 from msdata.schema import (
     CORR_LAT_ACC_HEAD_ROLL,
     EXPOSURE_MSI,
@@ -52,6 +56,7 @@ from msdata.schema import (
     RMS_LAT_ACC_M_S2,
     XCORR_LAG_S,
     msi_column,
+    parse_msi_column,
 )
 
 if TYPE_CHECKING:
@@ -65,7 +70,6 @@ MIN_N = 5
 """Below this many non-zero pairs a test is flagged (the normal approximation is coarse; read p_exact)."""
 PANELS_PER_ROW = 3
 ROW_IN = 2.9
-CAPTION_CHARS = 125
 
 MOTION_COLUMNS: tuple[Column, ...] = (
     ("condition", "cond", 0),
@@ -110,7 +114,7 @@ class Block:
         return max(min(self.panels, PANELS_PER_ROW), 2)  # one condition: a half-width panel, not stretched
 
     def caption_in(self) -> float:
-        return len(wrap(self.caption, CAPTION_CHARS)) * 7 * 1.3 / 72
+        return caption_height(len(wrap(self.caption, CAPTION_CHARS)))
 
     def height(self) -> float:
         return 0.4 + self.rows * ROW_IN + 0.05 + self.caption_in() + 0.3
@@ -172,15 +176,31 @@ def _n_text(table: pd.DataFrame, value: str, conds: Sequence[str]) -> str:
     return "; ".join(parts)
 
 
+def _sentence_case(text: str) -> str:
+    """``text`` with its first letter upper-case (the rest as it is, unlike ``str.capitalize``)."""
+    return text[:1].upper() + text[1:]
+
+
+def _y_words(column: str) -> str:
+    """``"the RMS head roll (about the run mean) [deg]"`` for a caption (:func:`quantity`)."""
+    name, unit = quantity(column)
+    return f"the {name} [{unit or '-'}]"
+
+
+def _params_of(column: str) -> str:
+    parsed = parse_msi_column(column)
+    return parsed[1] if parsed else column
+
+
 def _role_block(o: Outputs, table: pd.DataFrame, value: str, title: str, what: str, per: str) -> Block:
-    conds = sorted(table["condition"].unique())
+    conds = conditions_of(table)
     many = table["participant"].nunique() > MAX_LABELLED
     ids = "too many to label them (the pairs are listed with the tests)" if many else "labelled with their id"
     text = (
         f"Bars: mean ± SD over the participants ({_n_text(table, value, conds)}); points: each "
         f"participant's value (the mean over their {per} in that condition and role); a grey line joins a "
-        f"participant's two roles, {ids}. Blue: driver; red: passenger. y: {value}, "
-        f"{what}. {durations_text(o)}."
+        f"participant's two roles, {ids}. Blue: driver; red: passenger. y: {_y_words(value)}, "
+        f"{what}. {_sentence_case(durations_text(o))}."
     )
     return Block(
         title, len(conds), lambda axes: plot_role_comparison(table, value, conditions=conds, axes=axes), text
@@ -222,11 +242,11 @@ def _blocks(o: Outputs) -> list[Block]:
             )
         )
     if len(cols) > 1:
-        conds = sorted(mt["condition"].unique())
+        conds = conditions_of(mt)
         text = (
             f"Drivers only. Bars: mean ± SD over the drivers; points joined by a line: one driver's "
             f"{q.replace('_', ' ')} MSI (mean over their {per}) under each parameter set "
-            f"({', '.join(cols)}). {durations_text(o)}."
+            f"({', '.join(_params_of(c) for c in cols)}). {_sentence_case(durations_text(o))}."
         )
         blocks.append(
             Block(
@@ -335,7 +355,7 @@ def _cell_means(table: pd.DataFrame, cols: Sequence[str]) -> pd.DataFrame:
     """:func:`msdata.stats.cell_means` as a flat table (sound cells, as the statistics)."""
     from msdata.stats import cell_means
 
-    return cell_means(table, cols).reset_index()
+    return sort_conditions(cell_means(table, cols).reset_index(), ["condition"])
 
 
 def _left_out(means: pd.DataFrame) -> list[str]:
@@ -352,8 +372,8 @@ def _intro_lines(o: Outputs) -> list[str]:
     return [
         f"Session: {sess.get('name')}   date: {sess.get('date') or 'not given'}",
         f"Participants: {m['participant'].nunique() if len(m) else 0}   run × role rows: {len(m)}",
-        "Conditions: " + (", ".join(sorted(m["condition"].unique())) if len(m) else "none"),
-        (durations_text(o) or "no runs").capitalize() + ".",
+        "Conditions: " + (", ".join(conditions_of(m)) or "none"),
+        _sentence_case(durations_text(o) or "no runs") + ".",
         choices_line(o),
         *SIGNS_LINES,
     ]

@@ -206,13 +206,32 @@ def grid_axes(
     return axes
 
 
-def caption(fig: Figure, top_in: float, text: str, *, width: int = 125) -> float:
+CAPTION_PT = 7.0
+CAPTION_SPACING = 1.5
+"""Caption lines: 7 pt at 1.5 line spacing (at 1.3 the lines of a long caption touched)."""
+CAPTION_CHARS = 118
+"""Characters a caption line holds across the page (Helvetica at 7 pt, with room for wider fonts)."""
+
+
+def caption_height(lines: int) -> float:
+    """The height of a caption of ``lines`` lines, inches."""
+    return lines * CAPTION_PT * CAPTION_SPACING / 72.0
+
+
+def caption(fig: Figure, top_in: float, text: str, *, width: int = CAPTION_CHARS) -> float:
     """Write ``text`` wrapped under a figure band starting ``top_in`` from the top; returns the height
     used, inches."""
     w, h = A4
     lines = wrap(text, width)
-    fig.text(PAGE_MARGIN_IN / w, 1 - top_in / h, "\n".join(lines), fontsize=7, va="top", linespacing=1.3)
-    return len(lines) * 7 * 1.3 / 72.0
+    fig.text(
+        PAGE_MARGIN_IN / w,
+        1 - top_in / h,
+        "\n".join(lines),
+        fontsize=CAPTION_PT,
+        va="top",
+        linespacing=CAPTION_SPACING,
+    )
+    return caption_height(len(lines))
 
 
 def decimate(n: int, max_points: int = 900) -> slice:

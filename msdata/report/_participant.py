@@ -19,18 +19,20 @@ import numpy as np
 
 from msdata.errors import ParameterError, describe
 from msdata.report._figures import (
-    PARAM_STYLES,
+    ITEM_STYLES,
+    PARAM_COLOR_NAMES,
     ROLES,
     plot_condition_timeseries,
     plot_misc_ratings,
     plot_msi_courses,
     plot_roll_scatter,
 )
-from msdata.report._layout import TextFlow, _save, caption, grid_axes, template_page
+from msdata.report._layout import TextFlow, _save, caption, caption_height, grid_axes, template_page
 from msdata.report._pdf import (
     SIGNS_LINES,
     Column,
     Outputs,
+    conditions_of,
     findings_by_code,
     human_data_text,
     load_outputs,
@@ -38,6 +40,7 @@ from msdata.report._pdf import (
     own_findings,
     pdf_file,
     provenance_lines,
+    sort_conditions,
     table_lines,
 )
 from msdata.schema import (
@@ -63,7 +66,7 @@ __all__ = ["write_participant_report"]
 
 RUNS_PER_PAGE = 4
 CONDITIONS_PER_PAGE = 2
-SCATTER_CAPTION_IN = 2 * 7 * 1.3 / 72  # two caption lines
+SCATTER_CAPTION_IN = caption_height(2)
 
 
 def _motion_cols() -> list[Column]:
@@ -103,7 +106,7 @@ def _mine(o: Outputs, participant: str) -> pd.DataFrame:
 def _text(o: Outputs, participant: str, mine: pd.DataFrame, flow: TextFlow) -> None:
     """The text of the report: who, head motion per run, drive and run MSI, means over runs."""
     flow.add("", _intro_lines(o, participant, mine))
-    ordered = mine.sort_values(["condition", "role", "run", "drive"])
+    ordered = sort_conditions(mine, ["condition", "role", "run", "drive"])
     flow.add(
         "Head motion per run",
         [
@@ -114,7 +117,7 @@ def _text(o: Outputs, participant: str, mine: pd.DataFrame, flow: TextFlow) -> N
     )
     _drive_msi_text(o, participant, flow)
     _run_msi_text(o, ordered, flow)
-    means = ordered.groupby(["condition", "role"], sort=True).mean(numeric_only=True).reset_index()
+    means = ordered.groupby(["condition", "role"], sort=False).mean(numeric_only=True).reset_index()
     cols = [c for c in _motion_cols() if c[0] not in ("run", "drive")]
     flow.add("Means over runs", table_lines(means, cols, keys=2))
 
@@ -128,7 +131,7 @@ def _intro_lines(o: Outputs, participant: str, mine: pd.DataFrame) -> list[str]:
     return [
         f"Participant: {participant}   {extra}".rstrip(),
         f"Session: {sess.get('name')}   date: {sess.get('date') or 'not given'}",
-        "Conditions: " + ", ".join(sorted(mine["condition"].unique())),
+        "Conditions: " + ", ".join(conditions_of(mine)),
         *(f"Drives as {r}: {', '.join(as_role[r]) or 'none'}" for r in ROLES),
         *SIGNS_LINES,
     ]
@@ -139,7 +142,7 @@ def _drive_msi_text(o: Outputs, participant: str, flow: TextFlow) -> None:
     it chained in time), then the drive MSI of each recording."""
     e = o.exposures
     if e is not None and len(e):
-        em = e[e["participant"] == participant].sort_values(["condition", "role"])
+        em = sort_conditions(e[e["participant"] == participant], ["condition", "role"])
         flow.add(
             "Predicted MSI per exposure (this participant in a condition and role) [%]",
             [
@@ -165,7 +168,7 @@ def _drive_msi_text(o: Outputs, participant: str, flow: TextFlow) -> None:
     d = o.drives
     if d is None or not len(d):
         return
-    dm = d[d["participant"] == participant].sort_values(["condition", "role", "drive"])
+    dm = sort_conditions(d[d["participant"] == participant], ["condition", "role", "drive"])
     rest = f"{float(dm['rest_s'].iloc[0]):g} s" if len(dm) else "the"
     flow.add(
         "Predicted MSI per drive (one recording; 6-DOF SVC model) [%]",
@@ -211,8 +214,8 @@ def _run_msi_text(o: Outputs, ordered: pd.DataFrame, flow: TextFlow) -> None:
 
 
 def _timeseries_pages(pdf: PdfPages, o: Outputs, participant: str, mine: pd.DataFrame, footer: str) -> None:
-    for cond_key, cgrp in mine.groupby("condition", sort=True):
-        cond = str(cond_key)
+    for cond in conditions_of(mine):
+        cgrp = mine[mine["condition"] == cond]
         runs: list[tuple[int, Any, Any]] = []
         notes: list[str] = []
         for run_key, grp in cgrp.groupby("run", sort=True):
@@ -272,7 +275,7 @@ def _courses(
     if e is None or not len(e):
         return out
     kind = "slalom" if o.msi_quantity.startswith("slalom") else "exposure"
-    for r in e[e["participant"] == participant].sort_values(["condition", "role"]).to_dict("records"):
+    for r in sort_conditions(e[e["participant"] == participant], ["condition", "role"]).to_dict("records"):
         sig = o.exposure_signals(str(r["exposure"]))
         if sig is None or not len(sig):
             continue
@@ -316,15 +319,17 @@ def _scatter_msi_pages(pdf: PdfPages, o: Outputs, participant: str, mine: pd.Dat
         if sg is not None:
             scatter.setdefault((str(r["condition"]), str(r["role"])), []).append(sg)
     courses = _courses(o, participant)
-    conds = sorted(mine["condition"].unique())
+    conds = conditions_of(mine)
     peaks = [
         pk for items in courses.values() for _, _, ps in items for pk, _ in ps.values() if np.isfinite(pk)
     ]
     ymax = 1.15 * max(peaks) if peaks else 1.0
-    styles = ", ".join(f"{PARAM_STYLES[k % len(PARAM_STYLES)]!r} {p}" for k, p in enumerate(o.params))
+    colours = ", ".join(
+        f"{PARAM_COLOR_NAMES[k % len(PARAM_COLOR_NAMES)]} {p}" for k, p in enumerate(o.params)
+    )
     for k in range(0, len(conds), CONDITIONS_PER_PAGE):
         chunk = conds[k : k + CONDITIONS_PER_PAGE]
-        band = 2.15 * len(chunk)
+        band = 2.05 * len(chunk)
         top = 1.0 + band + 0.1
         fig, (sc, ms) = template_page(
             ("scatter_msi", len(chunk)),
@@ -349,7 +354,8 @@ def _scatter_msi_pages(pdf: PdfPages, o: Outputs, participant: str, mine: pd.Dat
             f"peak ({_peak_column(o)}, "
             "the exposures table), which comes minutes after the motion. "
             f"Exposures: {_drive_names(courses, chunk)}. "
-            f"Line style per parameter set: {styles}. All MSI panels share the y scale.",
+            f"One colour per parameter set ({colours}); "
+            f"{_style_text(courses, chunk)}. All MSI panels share the y scale.",
         )
         _save(pdf, fig)
 
@@ -368,6 +374,17 @@ def _course_meaning(o: Outputs) -> str:
     return (
         "Exposure MSI: the 6-DOF SVC model over all the participant's recordings of the condition and "
         "role, chained in time (rest between recordings), then the rest (car stopped, head still)"
+    )
+
+
+def _style_text(courses: dict[tuple[str, str], list[Any]], conds: list[str]) -> str:
+    """What the line styles of the MSI panels mean: one per exposure of a panel."""
+    most = max((len(courses.get((c, r), [])) for c in conds for r in ROLES), default=0)
+    if most <= 1:
+        return "one exposure a panel, solid"
+    names = ("solid", "dashed", "dotted", "dash-dotted")
+    return "line style per exposure of a panel, in the order listed: " + ", ".join(
+        names[k % len(ITEM_STYLES)] for k in range(most)
     )
 
 
@@ -421,6 +438,29 @@ def write_participant_report(
 MISC_PANELS_PER_PAGE = 8
 
 
+def _role_words(role: str) -> str:
+    return "driver and passenger" if role == "all" else role
+
+
+def _fit_words(fit: Any) -> str:
+    """The personal model's parameters in words with units (``b = 0.415 m/s² (Hill function
+    half-saturation conflict, fitted)``): the published set's description of each field, and whether
+    the fit was free to change it (the ``free`` column, comma-separated field names)."""
+    from msdata.svc.params import MISCParams, ranges_of
+
+    ranges = ranges_of(MISCParams)
+    free = {f.strip() for f in str(fit.get("free", "")).split(",")}
+    parts = []
+    for name in ("b_m_s2", "K", "beta1_s", "beta2_s"):
+        if name not in fit:
+            continue
+        unit, words = ranges[name][3], ranges[name][4]
+        symbol = name.removesuffix("_m_s2").removesuffix("_s")
+        how = "fitted" if name in free or "all" in free else "fixed"
+        parts.append(f"{symbol} = {float(fit[name]):.3g}{'' if unit == '1' else ' ' + unit} ({words}, {how})")
+    return ", ".join(parts)
+
+
 def _misc_panels(o: Outputs, participant: str) -> list[tuple[str, str, Any, Any, Any]]:
     """(drive, role, drive signals, ratings, personal course) per drive × role the participant rated."""
     r = o.ratings
@@ -439,7 +479,7 @@ def _misc_panels(o: Outputs, participant: str) -> list[tuple[str, str, Any, Any,
 
 def _misc_axes(fig: Any, *, nrows: int, band: float) -> Any:
     """The axes of a rated-vs-predicted MISC page: ``nrows`` × 2 panels sharing the MISC scale."""
-    return grid_axes(fig, 1.0, band, nrows, 2, sharey=True, hspace_in=0.7)
+    return grid_axes(fig, 1.0, band, nrows, 2, sharey=True, hspace_in=0.85)
 
 
 def _misc_page(pdf: PdfPages, o: Outputs, participant: str, footer: str) -> None:
@@ -454,14 +494,13 @@ def _misc_page(pdf: PdfPages, o: Outputs, participant: str, footer: str) -> None
     if row is not None and len(row):
         x = row.iloc[0]
         model = (
-            f" Personal model ({x['role']}; free {x['free']}): b = {x['b_m_s2']:.3g} m/s², K = {x['K']:.3g}, "
-            f"beta1 = {x['beta1_s']:.3g} s, beta2 = {x['beta2_s']:.3g} s; RMSE {x[RMSE_MISC]:.2f}, "
-            f"leave-one-drive-out RMSE {x[LOO_RMSE_MISC]:.2f} (MISC points)."
+            f" Personal model (fitted to the ratings as {_role_words(str(x['role']))}): {_fit_words(x)}; "
+            f"RMSE {x[RMSE_MISC]:.2f}, leave-one-drive-out RMSE {x[LOO_RMSE_MISC]:.2f} (MISC points)."
         )
     for k in range(0, len(panels), MISC_PANELS_PER_PAGE):
         chunk = panels[k : k + MISC_PANELS_PER_PAGE]
         nrows = (len(chunk) + 1) // 2
-        band = 2.1 * nrows
+        band = 2.25 * nrows
         fig, axes = template_page(
             ("misc", nrows),
             f"Participant {participant}: rated vs predicted MISC",

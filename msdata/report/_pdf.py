@@ -451,20 +451,37 @@ def choices_line(o: Outputs) -> str:
     )
 
 
+def conditions_of(table: pd.DataFrame) -> list[str]:
+    """The conditions of ``table`` in the statistics' order (:func:`msdata.stats.condition_order`:
+    mild before hard, then the others as they first appear)."""
+    from msdata.stats import condition_order
+
+    return condition_order(table["condition"]) if len(table) and "condition" in table else []
+
+
+def sort_conditions(table: pd.DataFrame, by: Sequence[str]) -> pd.DataFrame:
+    """``table`` sorted by ``by`` (stable), its ``condition`` column in :func:`conditions_of` order."""
+    rank = {c: k for k, c in enumerate(conditions_of(table))}
+    return table.sort_values(
+        list(by), key=lambda s: s.map(rank) if s.name == "condition" else s, kind="stable"
+    )
+
+
 def durations_text(o: Outputs) -> str:
     """The mean durations of the runs (and drives) per condition, for the captions."""
     m = o.metrics
     parts = []
     if len(m) and "duration_s" in m:
         runs = m.drop_duplicates(["drive", "run"]).groupby("condition")["duration_s"].mean()
-        parts.append("runs last " + ", ".join(f"{c} {v:.1f} s" for c, v in runs.items()) + " on average")
+        text = ", ".join(f"{c} {runs[c]:.1f} s" for c in conditions_of(m) if c in runs.index)
+        parts.append(f"runs last {text} on average")
     e = o.exposures
     if o.msi_quantity in EXPOSURE_MSI and e is not None and len(e) and "duration_s" in e:
         dd = e.groupby("condition")["duration_s"].mean()
         rest = float(e["rest_s"].iloc[0]) if "rest_s" in e else float("nan")
         parts.append(
             "exposures (all recordings of a participant in a condition and role) "
-            + ", ".join(f"{c} {v:.0f} s" for c, v in dd.items())
+            + ", ".join(f"{c} {dd[c]:.0f} s" for c in conditions_of(e) if c in dd.index)
             + f", then {rest:g} s of rest"
         )
     return "; ".join(parts)

@@ -91,7 +91,7 @@ def _unit(unit: str) -> str:
     return f" {unit}" if unit else ""
 
 
-def _groups(r: Mapping[str, Any]) -> tuple[str, str, str]:
+def _groups(r: Mapping[Any, Any]) -> tuple[str, str, str]:
     """(x in words, y in words, the comparison's kind: roles, conditions or sets)."""
     x, y = str(r["x_label"]), str(r["y_label"])
     if x in ROLE_WORDS and y in ROLE_WORDS:
@@ -101,7 +101,7 @@ def _groups(r: Mapping[str, Any]) -> tuple[str, str, str]:
     return f"the {x} set", f"the {y} set", "sets"
 
 
-def _where(r: Mapping[str, Any], kind: str) -> str:
+def _where(r: Mapping[Any, Any], kind: str) -> str:
     cond = str(r.get("condition", ""))
     who = " (drivers)" if str(r.get("family", "")) == "msi_by_params" else ""
     if kind == "conditions":
@@ -111,7 +111,7 @@ def _where(r: Mapping[str, Any], kind: str) -> str:
     return f" in the {cond} condition{who}"
 
 
-def _finite(r: Mapping[str, Any], key: str) -> float:
+def _finite(r: Mapping[Any, Any], key: str) -> float:
     v = r.get(key)
     try:
         f = float(v)  # type: ignore[arg-type]
@@ -120,7 +120,7 @@ def _finite(r: Mapping[str, Any], key: str) -> float:
     return f
 
 
-def decisive_p(r: Mapping[str, Any]) -> tuple[float, str]:
+def decisive_p(r: Mapping[Any, Any]) -> tuple[float, str]:
     """The p a sentence judges by: the exact p when the table has one (the paper's n are small), else
     the normal approximation's; with its name."""
     pe = _finite(r, "p_exact")
@@ -129,7 +129,7 @@ def decisive_p(r: Mapping[str, Any]) -> tuple[float, str]:
     return _finite(r, "p"), "p"
 
 
-def _verdict(r: Mapping[str, Any], alpha: float) -> str:
+def _verdict(r: Mapping[Any, Any], alpha: float) -> str:
     """``"was lower for drivers than for passengers"`` or ``"did not differ significantly between
     drivers and passengers"`` (by :func:`decisive_p`)."""
     x, y, kind = _groups(r)
@@ -141,7 +141,7 @@ def _verdict(r: Mapping[str, Any], alpha: float) -> str:
     return f"did not differ significantly between {x} and {y}"
 
 
-def _numbers(r: Mapping[str, Any]) -> str:
+def _numbers(r: Mapping[Any, Any]) -> str:
     """``median difference driver - passenger = -1.04; z = -2.20, n = 6, ties = 0, p = 0.028, exact
     p = 0.031, two-tailed; effect size r = 0.898``."""
     from msdata.stats import p_text, paper_r
@@ -155,14 +155,16 @@ def _numbers(r: Mapping[str, Any]) -> str:
     if p_name != "p":
         test += f", {p_text(p, name=p_name)}"
     items = [
-        f"median difference {r['x_label']} - {r['y_label']} = {md:#.3g}{_unit(unit)}" if math.isfinite(md) else "",
+        f"median difference {r['x_label']} - {r['y_label']} = {md:#.3g}{_unit(unit)}"
+        if math.isfinite(md)
+        else "",
         f"{test}, {tails}",
         f"effect size r = {paper_r(z, int(_finite(r, 'n_ranked') or n)):.3f}",
     ]
     return "; ".join(i for i in items if i)
 
 
-def sentence(rows: Sequence[Mapping[str, Any]], alpha: float = ALPHA) -> str:
+def sentence(rows: Sequence[Mapping[Any, Any]], alpha: float = ALPHA) -> str:
     """The tests of one quantity and family in one sentence, as the paper words them: ``"The
     correlation r(a_y, head roll) was lower for drivers than for passengers in the mild condition
     (median difference driver - passenger = -1.15; z = -2.20, n = 6, ties = 0, p = 0.028, exact p =
@@ -191,7 +193,7 @@ def results_paragraph(stats: pd.DataFrame, *, alpha: float = ALPHA) -> str:
     if not len(stats):
         return "No statistics were computed (too few paired participants; see the findings)."
     rows = stats.to_dict("records")
-    groups: dict[tuple[str, str], list[Mapping[str, Any]]] = {}
+    groups: dict[tuple[str, str], list[Mapping[Any, Any]]] = {}
     for r in rows:
         groups.setdefault((str(r["family"]), str(r["metric"])), []).append(r)
     intro = (
@@ -230,7 +232,7 @@ def test_rows(stats: pd.DataFrame) -> list[tuple[str, ...]]:
     def p_cell(v: float) -> str:
         return p_text(v, name="").removeprefix(" = ").strip() if math.isfinite(v) else "-"
 
-    out = []
+    out: list[tuple[str, ...]] = []
     for r in stats.to_dict("records") if len(stats) else []:
         n = int(r["n"])
         md = _finite(r, "median_diff")
@@ -268,7 +270,9 @@ class Cursor:
         """Wrapped text at the left margin, then ``gap`` inches."""
         w, h = A4
         lines = fit(text, self.width_in * 0.97, size)
-        self.fig.text(PAGE_MARGIN_IN / w, 1 - self.y_in / h, lines, fontsize=size, va="top", linespacing=spacing)
+        self.fig.text(
+            PAGE_MARGIN_IN / w, 1 - self.y_in / h, lines, fontsize=size, va="top", linespacing=spacing
+        )
         self.y_in += self.height(text, size, spacing) + gap
 
     def height(self, text: str, size: float, spacing: float = 1.35) -> float:
@@ -289,7 +293,7 @@ class Cursor:
             if total <= self.width_in:
                 break
             size *= 0.98 * (self.width_in - gap * (len(widths) - 1)) / sum(widths)
-        line = size * 1.45 / 72.0
+        line = size * ROW_PITCH / 72.0
         head = max(c.count("\n") + 1 for c in header) * line
         x0 = PAGE_MARGIN_IN
         lefts = [x0 + sum(widths[:k]) + gap * k for k in range(len(widths))]
@@ -313,21 +317,29 @@ class Cursor:
         for y in (self.y_in - 0.04, self.y_in + head + 0.01, bottom):
             self.fig.add_artist(
                 Line2D(
-                    [x0 / w, (x0 + total) / w], [1 - y / h] * 2, lw=0.6, color="0.3", transform=self.fig.transFigure
+                    [x0 / w, (x0 + total) / w],
+                    [1 - y / h] * 2,
+                    lw=0.6,
+                    color="0.3",
+                    transform=self.fig.transFigure,
                 )
             )
         self.y_in = bottom + 0.08
 
     @staticmethod
     def table_height(rows: int, size: float = 7.0, header_lines: int = 2) -> float:
-        return (rows + header_lines + 0.5) * size * 1.45 / 72.0 + 0.12
+        return (rows + header_lines + 0.5) * size * ROW_PITCH / 72.0 + 0.12
 
 
+ROW_PITCH = 1.7
+"""A table row's height in font sizes (rows closer than this touch: the texts' boxes with descenders)."""
 TEXT_COLS = 3
 """The leading columns of a table that hold words (left-aligned); the others hold numbers."""
 
 
-def _column_widths(fig: Figure, header: Sequence[str], rows: Sequence[Sequence[str]], size: float) -> list[float]:
+def _column_widths(
+    fig: Figure, header: Sequence[str], rows: Sequence[Sequence[str]], size: float
+) -> list[float]:
     """Each column's widest cell, inches (measured with the page's renderer)."""
     from matplotlib.text import Text
 
@@ -384,17 +396,15 @@ def draw_summary_page(fig: Figure, o: Outputs) -> None:
     """The first page of the group report on ``fig`` (a new A4 page with its title): the session in one
     line, the results paragraph, Table 1 (the tests, as many rows as fit; all of them in the Wilcoxon
     section) and Table 2 (the means)."""
-    from msdata.report._pdf import durations_text
+    from msdata.report._pdf import conditions_of, durations_text
 
     m = o.metrics
     sess = o.provenance.get("session", {})
     cur = Cursor(fig, 1.0)
-    from msdata.stats import condition_order
-
-    conds = ", ".join(condition_order(m["condition"])) if len(m) else "none"
+    people = m["participant"].nunique() if len(m) else 0
     cur.text(
-        f"Session {sess.get('name')} ({sess.get('date') or 'no date'}): {m['participant'].nunique() if len(m) else 0} "
-        f"participants, conditions {conds}; {durations_text(o) or 'no runs'}.",
+        f"Session {sess.get('name')} ({sess.get('date') or 'no date'}): {people} participants, "
+        f"conditions {', '.join(conditions_of(m)) or 'none'}; {durations_text(o) or 'no runs'}.",
         8.0,
         gap=0.12,
     )
@@ -419,7 +429,7 @@ def draw_summary_page(fig: Figure, o: Outputs) -> None:
     room = A4[1] - 0.7 - cur.y_in - cur.height(note1, 7) - 0.3
     if means:
         room -= 0.3 + Cursor.table_height(len(means)) + cur.height(note2, 7)
-    fits = max(int(room / (7.0 * 1.45 / 72.0)) - 2, 1)
+    fits = max(int(room / (7.0 * ROW_PITCH / 72.0)) - 2, 1)
     if len(tests) > fits:
         note1 += f" The first {fits - 1} of {len(tests)} tests; all in the Wilcoxon section."
         tests = tests[: fits - 1]

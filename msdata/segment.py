@@ -793,7 +793,8 @@ def _auto_runs(
         Finding(
             "info",
             "runs_detected",
-            f"detected {len(det)} run(s), expected {len(runs)}" + (f": {desc}" if det else ""),
+            f"detected {len(det)} run{'' if len(det) == 1 else 's'}, expected {len(runs)}"
+            + (f": {desc}" if det else ""),
             len(det),
             source,
         )

@@ -97,7 +97,7 @@ def test_segment_drive_numbers_runs_and_reports_missing_and_extra() -> None:
     spec = SegmentationSpec()
     segs, findings = segment_drive(t, noisy, spec, (4, 5, 6))
     assert [s.run for s in segs] == [4, 5, 6]
-    assert findings[0].code == "runs_detected" and "detected 3 run(s), expected 3" in findings[0].message
+    assert findings[0].code == "runs_detected" and "detected 3 runs, expected 3" in findings[0].message
     segs, findings = segment_drive(t, noisy, spec, (1, 2, 3, 4))
     assert [s.run for s in segs] == [1, 2, 3]
     miss = [f for f in findings if f.code == "runs_missing"]
@@ -106,6 +106,9 @@ def test_segment_drive_numbers_runs_and_reports_missing_and_extra() -> None:
     assert [s.run for s in segs] == [1, 2]
     assert [round(s.start_s) for s in segs] == [70, 120]  # the weakest run is dropped, time order kept
     assert any(f.code == "runs_extra" and f.severity == "warning" for f in findings)
+    t1, _ay1, noisy1 = _drive([(20.0, 5, 0.3, 2.0)], T=60.0)
+    _, findings = segment_drive(t1, noisy1, spec, (1,))
+    assert "detected 1 run, expected 1" in findings[0].message  # the singular for one run
 
 
 def test_windows_and_whole() -> None:

@@ -356,7 +356,7 @@ def _cell_means(table: pd.DataFrame, cols: Sequence[str]) -> pd.DataFrame:
     """:func:`msdata.stats.cell_means` as a flat table (sound cells, as the statistics)."""
     from msdata.stats import cell_means
 
-    return sort_conditions(cell_means(table, cols).reset_index(), ["condition"])
+    return sort_conditions(cell_means(table, cols).reset_index(), ["condition"], conditions_of(table))
 
 
 def _left_out(means: pd.DataFrame) -> list[str]:

@@ -459,9 +459,12 @@ def conditions_of(table: pd.DataFrame) -> list[str]:
     return condition_order(table["condition"]) if len(table) and "condition" in table else []
 
 
-def sort_conditions(table: pd.DataFrame, by: Sequence[str]) -> pd.DataFrame:
-    """``table`` sorted by ``by`` (stable), its ``condition`` column in :func:`conditions_of` order."""
-    rank = {c: k for k, c in enumerate(conditions_of(table))}
+def sort_conditions(
+    table: pd.DataFrame, by: Sequence[str], order: Sequence[str] | None = None
+) -> pd.DataFrame:
+    """``table`` sorted by ``by`` (stable), its ``condition`` column in ``order`` (default
+    :func:`conditions_of` ``table``; give the order of the table a summary was made from)."""
+    rank = {c: k for k, c in enumerate(order if order is not None else conditions_of(table))}
     return table.sort_values(
         list(by), key=lambda s: s.map(rank) if s.name == "condition" else s, kind="stable"
     )

@@ -46,8 +46,8 @@ SHORT: dict[str, str] = {
     RMS_LAT_ACC_M_S2: "RMS a_y",
 }
 """Metric column → its short name in the tables' cells and headers."""
-MAX_SENTENCES = 12
-"""More tests than this: the paragraph names the first ones and points to the table."""
+MAX_TESTS_SAID = 9
+"""More tests than this: the paragraph says the first ones (whole sentences) and points to Table 1."""
 ALPHA = 0.05
 
 
@@ -189,7 +189,7 @@ def sentence(rows: Sequence[Mapping[Any, Any]], alpha: float = ALPHA) -> str:
 def results_paragraph(stats: pd.DataFrame, *, alpha: float = ALPHA) -> str:
     """The findings in words: what was tested and how significance is judged, then one sentence per
     quantity and family of the statistics table (its tests in table order; the first
-    :data:`MAX_SENTENCES` sentences)."""
+    :data:`MAX_TESTS_SAID` tests)."""
     if not len(stats):
         return "No statistics were computed (too few paired participants; see the findings)."
     rows = stats.to_dict("records")
@@ -203,10 +203,15 @@ def results_paragraph(stats: pd.DataFrame, *, alpha: float = ALPHA) -> str:
         f"the conditions and the parameter sets. A difference is called significant when the exact p < "
         f"{alpha:g} (uncorrected; Holm's correction in Table 1)."
     )
-    said = [sentence(g, alpha) for g in list(groups.values())[:MAX_SENTENCES]]
-    if len(groups) > MAX_SENTENCES:
-        rest = sum(len(g) for g in list(groups.values())[MAX_SENTENCES:])
-        said.append(f"Table 1 and the Wilcoxon section list the other {rest} tests.")
+    said, told = [], 0
+    for g in groups.values():
+        take = g[: max(MAX_TESTS_SAID - told, 0)]
+        if not take:
+            break
+        said.append(sentence(take, alpha))
+        told += len(take)
+    if told < len(rows):
+        said.append(f"Table 1 and the Wilcoxon section list all {len(rows)} tests.")
     return " ".join([intro, *said])
 
 
@@ -361,8 +366,9 @@ def means_rows(o: Outputs) -> tuple[list[str], list[tuple[str, ...]]]:
     lateral acceleration (each participant's mean over their runs, then the mean over participants)
     and the statistics' MSI per set (one value per participant: their exposure's, or the mean over
     their runs)."""
+    from msdata.report._pdf import conditions_of
     from msdata.schema import msi_column
-    from msdata.stats import cell_means, condition_order
+    from msdata.stats import cell_means
 
     m, q = o.metrics, o.msi_quantity
     motion = [c for c in (o.head_roll_column, CORR_LAT_ACC_HEAD_ROLL, RMS_LAT_ACC_M_S2) if c in m]
@@ -373,7 +379,7 @@ def means_rows(o: Outputs) -> tuple[list[str], list[tuple[str, ...]]]:
     header = ["condition", "role", "n\nparticipants"]
     header += [short_label(c, "\n") for c in [*motion, *msi]]
     rows = []
-    for cond in condition_order(a["condition"]):
+    for cond in conditions_of(m):
         for role in ROLE_WORDS:
             ra = a[(a["condition"] == cond) & (a["role"] == role)]
             if not len(ra):

@@ -2,12 +2,12 @@
 
 Pages (all A4 portrait): the findings (:mod:`msdata.report._summary`: a results paragraph generated
 from the statistics and typeset tables of the tests and the means), then the details (session, one
-mean per quantity over the participants, what the statistics compare, the Wilcoxon tests — per test the result with the exact and Holm's p, n, the pairs
-and how they were paired, who was dropped and why, a flag when n < 5 or the exact and normal p
-disagree —, the findings per code and provenance) flowing over as many pages as it needs, then figure
-pages with two figures each (the
-paper's Figs. 10–12 on the statistics' quantities, the drivers' MSI under the parameter sets), each with
-a caption saying what bars and points are and how long the runs were.
+mean per quantity over the participants, what the statistics compare, the Wilcoxon tests — per test
+the result with the exact and Holm's p, n, the pairs and how they were paired, who was dropped and
+why, a flag when n < 5 or the exact and normal p disagree —, the findings per code and provenance)
+flowing over as many pages as it needs, then figure pages with two figures each (the paper's
+Figs. 10–12 on the statistics' quantities, the drivers' MSI under the parameter sets), each with a
+caption saying what bars and points are and how long the runs were.
 """
 
 from __future__ import annotations

@@ -66,7 +66,8 @@ class LayoutProblems:
             boxes.append((bb.padded(TOUCH_PX), t.get_text()))
             lines = t.get_text().count("\n") + 1
             mono = "monospace" in t.get_fontfamily() or "Courier" in t.get_fontfamily()
-            if lines >= 3 and not mono and t.get_linespacing() < MIN_SPACING:
+            spacing = t.get_linespacing()  # "normal" (the font's own) for titles; captions set theirs
+            if lines >= 3 and not mono and isinstance(spacing, float | int) and spacing < MIN_SPACING:
                 self.problems.append(f"page {self.pages + 1}: lines of {t.get_text()[:40]!r} touch")
         for i in range(len(boxes)):
             for j in range(i + 1, len(boxes)):

@@ -313,7 +313,7 @@ def plot_msi_courses(
             for e in ends:
                 ax.axvline(e, color="0.6", lw=0.6, ls=":")
             if handles:  # the peaks in a legend: labels at close markers would overlap
-                ax.legend(handles=handles, loc="upper right", fontsize=6, frameon=False, handlelength=2.2)
+                ax.legend(handles=handles, loc="best", fontsize=6, frameon=False, handlelength=2.2)
             ax.set_title(_panel_title(ax, f"{cond}, as {role}"), fontsize=8)
 
 

@@ -351,8 +351,8 @@ def _scatter_msi_pages(pdf: PdfPages, o: Outputs, participant: str, mine: pd.Dat
             fig,
             top + 0.35 + band + 0.1,
             f"{_course_meaning(o)}; dotted vertical line: the end of the last recording; triangle: the "
-            f"peak ({_peak_column(o)}, "
-            "the exposures table), which comes minutes after the motion. "
+            f"{_peak_words(o)} (of the exposures table, what the statistics compare), which comes minutes "
+            "after the motion. "
             f"Exposures: {_drive_names(courses, chunk)}. "
             f"One colour per parameter set ({colours}); "
             f"{_style_text(courses, chunk)}. All MSI panels share the y scale.",
@@ -360,9 +360,9 @@ def _scatter_msi_pages(pdf: PdfPages, o: Outputs, participant: str, mine: pd.Dat
         _save(pdf, fig)
 
 
-def _peak_column(o: Outputs) -> str:
+def _peak_words(o: Outputs) -> str:
     kind = "slalom" if o.msi_quantity.startswith("slalom") else "exposure"
-    return msi_column(f"{kind}_peak", "<set>")
+    return f"{kind} MSI peak"
 
 
 def _course_meaning(o: Outputs) -> str:

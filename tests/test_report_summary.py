@@ -61,6 +61,7 @@ def test_no_difference_and_p_below_the_last_decimal() -> None:
 def test_one_sentence_per_quantity_and_the_tests_table() -> None:
     stats = pd.concat([row(DRIVER, PASSENGER), row(DRIVER, DRIVER[::-1], condition="hard")])
     para = _summary.results_paragraph(stats)
+    assert "compared drivers with passengers. " in para  # only role tests in this table
     # one sentence for the quantity, its two conditions joined
     assert para.count("The predicted MSI (slalom peak, wada2018)") == 1
     assert "in the mild condition (" in para and "in the hard condition (" in para

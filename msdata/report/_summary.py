@@ -186,6 +186,14 @@ def sentence(rows: Sequence[Mapping[Any, Any]], alpha: float = ALPHA) -> str:
     return text + "."
 
 
+def _compared(rows: Sequence[Mapping[Any, Any]]) -> str:
+    """``"drivers with passengers, the conditions and the parameter sets"``: what the tests compare."""
+    words = {"roles": "drivers with passengers", "conditions": "the conditions", "sets": "the parameter sets"}
+    kinds = {_groups(r)[2] for r in rows}
+    said = [w for k, w in words.items() if k in kinds]
+    return ", ".join(said[:-1]) + (" and " if len(said) > 1 else "") + said[-1]
+
+
 def results_paragraph(stats: pd.DataFrame, *, alpha: float = ALPHA) -> str:
     """The findings in words: what was tested and how significance is judged, then one sentence per
     quantity and family of the statistics table (its tests in table order; the first
@@ -199,8 +207,8 @@ def results_paragraph(stats: pd.DataFrame, *, alpha: float = ALPHA) -> str:
     intro = (
         "Wilcoxon signed-rank tests (the paper's convention: differences x - y, zero differences "
         "dropped, normal approximation without continuity correction, two-tailed; one value per "
-        "participant × condition × role; effect size r = |z|/sqrt(n)) compared drivers with passengers, "
-        f"the conditions and the parameter sets. A difference is called significant when the exact p < "
+        f"participant × condition × role; effect size r = |z|/sqrt(n)) compared {_compared(rows)}. "
+        f"A difference is called significant when the exact p < "
         f"{alpha:g} (uncorrected; Holm's correction in Table 1)."
     )
     said, told = [], 0

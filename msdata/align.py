@@ -32,6 +32,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from msdata.errors import DataQualityError, Finding, ParameterError, describe
+from msdata.findings import Code
 from msdata.stream import Stream
 
 if TYPE_CHECKING:
@@ -585,7 +586,7 @@ def _xcorr_inputs(
     findings: list[Finding] = []
     sig, note = choose_signal(reference, stream, spec.signal, default_signal)
     if note:
-        findings.append(Finding("info", "clock_signal", note, source=name))
+        findings.append(Code.CLOCK_SIGNAL.finding(note, source=name))
     t_r, x_r = shared_signal(reference, sig, body_from_sensor=mountings[0])
     t_s, x_s = shared_signal(stream, sig, body_from_sensor=mountings[1])
     t_s = t_s + (stream.epoch_ns - reference.epoch_ns) * 1e-9
@@ -611,9 +612,7 @@ def _global_offset(xc: _Xcorr) -> tuple[float, float, list[Finding]]:
     )
     q, q2 = abs(peak), abs(second[0][1]) if second else float("nan")
     if np.isfinite(q2) and q >= spec.min_quality and q2 > q - 0.1:
-        ambiguous = Finding(
-            "warning",
-            "clock_ambiguous",
+        ambiguous = Code.CLOCK_AMBIGUOUS.finding(
             f"ambiguous clock estimate from {xc.sig}: the best offset {off:+.3f} s (r = {peak:.2f}) and "
             f"{second[0][0]:+.3f} s (r = {second[0][1]:.2f}) fit almost equally (periodic motion); "
             "narrow clock.max_lag_s around a better starting guess or give the offset",
@@ -637,10 +636,9 @@ def _inverted(xc: _Xcorr, peak: float) -> Finding:
         f"(r = {peak:.2f} at the best lag, offset estimated on the inverted signal)"
     )
     if xc.sig == "a_y" and not xc.mounted:
-        return Finding(
-            "info", "clock_sign_inverted",
+        return Code.CLOCK_SIGN_INVERTED.finding(
             head + ": the sensor's own y axis points right (a landscape phone, a sensor turned 180°); "
-            "the mounting estimate sets its axes, nothing to do", source=xc.name,
+            "the mounting estimate sets its axes, nothing to do", source=xc.name, severity="info",
         )  # fmt: skip
     fix = (
         "check the mounting given for this stream (its y axis points right in vehicle axes: yaw 180° or roll "
@@ -648,14 +646,12 @@ def _inverted(xc: _Xcorr, peak: float) -> Finding:
         if xc.sig == "a_y"
         else "check the stream's sensor_axes / reference_frame (a z-down FRD or NED stream read as FLU / ENU)"
     )
-    return Finding("warning", "clock_sign_inverted", f"{head}: {fix}", source=xc.name)
+    return Code.CLOCK_SIGN_INVERTED.finding(f"{head}: {fix}", source=xc.name)
 
 
 def _no_overlap(xc: _Xcorr) -> Finding:
     """``clock_no_overlap``: nothing to cross-correlate, the starting guess is kept."""
-    return Finding(
-        "error",
-        "clock_no_overlap",
+    return Code.CLOCK_NO_OVERLAP.finding(
         f"cannot cross-correlate {xc.sig}: the stream does not overlap the vehicle IMU by more "
         f"than twice the search range ({2 * xc.spec.max_lag_s:g} s) with the starting guess "
         f"{xc.initial:+.3f} s; the starting guess is kept",
@@ -672,9 +668,7 @@ def _offset_checks(xc: _Xcorr, off: float, peak: float) -> tuple[list[Finding], 
     edge = spec.max_lag_s - max(2.0 / xc.rate_hz, 0.02 * spec.max_lag_s)
     if abs(off - initial) >= edge:
         findings.append(
-            Finding(
-                "warning",
-                "clock_lag_at_edge",
+            Code.CLOCK_LAG_AT_EDGE.finding(
                 f"the clock estimate from {xc.sig} ({off:+.3f} s, {off - initial:+.3f} s from the starting "
                 f"guess) lies at the edge of the search range ±{spec.max_lag_s:g} s: the true offset may lie "
                 "outside it; widen clock.max_lag_s or give a better starting guess (initial_offset_s)",
@@ -685,14 +679,13 @@ def _offset_checks(xc: _Xcorr, off: float, peak: float) -> tuple[list[Finding], 
     if not peak >= spec.min_quality:
         bad = not peak >= 0.5 * spec.min_quality
         findings.append(
-            Finding(
-                "error" if bad else "warning",
-                "clock_poor",
+            Code.CLOCK_POOR.finding(
                 f"poor clock estimate from {xc.sig}: peak correlation {peak:.2f} < {spec.min_quality:.2f} "
                 f"(offset {off:+.3f} s)"
                 + ("; the starting guess is kept" if bad else "")
                 + ": check the files belong together or give the offset in the manifest",
                 source=xc.name,
+                severity="error" if bad else "warning",
             )
         )
     return findings, bad
@@ -718,9 +711,7 @@ def _drift_stage(xc: _Xcorr, off: float) -> tuple[float, float, int, float, list
         min_quality=spec.min_quality,
     )
     if res is None:
-        not_fitted = Finding(
-            "warning",
-            "clock_drift_not_fitted",
+        not_fitted = Code.CLOCK_DRIFT_NOT_FITTED.finding(
             f"too few well-correlated {spec.window_s:g} s windows to fit a clock drift "
             f"(overlap {overlap:.0f} s); offset only",
             source=xc.name,
@@ -1124,13 +1115,13 @@ def _resample_findings(plan: _Plan, tally: _GapTally, name: str) -> list[Finding
     gap = plan.max_gap_s
     if tally.short:
         msg = f"{tally.short} gaps up to {gap:g} s (longest {tally.longest_short:.3g} s) were interpolated"
-        findings.append(Finding("info", "gap_interpolated", msg, tally.short, name))
+        findings.append(Code.GAP_INTERPOLATED.finding(msg, tally.short, name))
     if tally.long:
         msg = (
             f"{tally.long} gaps longer than {gap:g} s ({tally.masked_s:.3g} s in total) are masked (NaN) "
             "and excluded from the metrics"
         )
-        findings.append(Finding("warning", "gap_masked", msg, tally.long, name))
+        findings.append(Code.GAP_MASKED.finding(msg, tally.long, name))
     g, t = plan.g, plan.t
     span = (g >= t[0]) & (g <= t[-1])
     if span.mean() < 0.999:
@@ -1138,7 +1129,7 @@ def _resample_findings(plan: _Plan, tally: _GapTally, name: str) -> list[Finding
             f"the stream covers {100 * span.mean():.1f} % of the common time grid "
             f"({t[0]:.2f}–{t[-1]:.2f} s of {g[0]:.2f}–{g[-1]:.2f} s); the rest is NaN"
         )
-        findings.append(Finding("info", "partial_coverage", msg, int((~span).sum()), name))
+        findings.append(Code.PARTIAL_COVERAGE.finding(msg, int((~span).sum()), name))
     return findings
 
 

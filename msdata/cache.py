@@ -33,6 +33,7 @@ from typing import TYPE_CHECKING, Any
 
 from msdata.errors import Finding
 from msdata.fileio import atomic_write_bytes
+from msdata.findings import Code
 
 if TYPE_CHECKING:
     import pandas as pd
@@ -158,13 +159,13 @@ def load_entry(
     got = _read_verified(path, kind, key, name, version)
     if isinstance(got, str):
         msg = f"cache entry {path.name} not used: {got}; recomputed"
-        return None, Finding("info", "cache_entry_rejected", msg, source=str(path))
+        return None, Code.CACHE_ENTRY_REJECTED.finding(msg, source=str(path))
     try:
         tables = {m[:-8]: pd.read_parquet(io.BytesIO(b)) for m, b in got.items() if m.endswith(".parquet")}
         values = {m[:-5]: json.loads(b) for m, b in got.items() if m.endswith(".json")}
     except (OSError, ValueError) as err:
         msg = f"cache entry {path.name} not used: a member cannot be read ({type(err).__name__}); recomputed"
-        return None, Finding("info", "cache_entry_rejected", msg, source=str(path))
+        return None, Code.CACHE_ENTRY_REJECTED.finding(msg, source=str(path))
     return Entry(tables, values), None
 
 

@@ -192,6 +192,8 @@ class Finding:
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "message", plain_numbers(str(self.message)))
+        if type(self.code) is not str:  # a registry code (msdata.findings.Code) is written as its string
+            object.__setattr__(self, "code", str(self.code))
         if self.severity not in SEVERITIES:
             raise ParameterError(
                 describe(

@@ -26,6 +26,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from msdata.errors import Finding, ParameterError, describe
+from msdata.findings import Code
 
 if TYPE_CHECKING:
     from scipy.spatial.transform import Rotation
@@ -792,7 +793,7 @@ def estimate_mounting(
 
 def _identity(label: str, msg: str) -> tuple[MountingEstimate, list[Finding]]:
     est = MountingEstimate(label, (0.0, 0.0, 0.0, 1.0), (), 0.0, 0.0, 0.0, False)
-    return est, [Finding("error", "still_missing", msg, stream=label or None)]
+    return est, [Code.STILL_MISSING.finding(msg, stream=label or None)]
 
 
 def _up_body(up_in_body: ArrayLike | None, n: int) -> FloatArray:
@@ -846,9 +847,7 @@ def _reject_moving(
     if bad and (declared or len(bad) == len(found)):
         worst = max(excess(s) for s in bad)
         findings.append(
-            Finding(
-                "warning",
-                "still_moving",
+            Code.STILL_MOVING.finding(
                 f"the sensor moved during {'the declared calibration' if declared else 'every still period'}"
                 + " ("
                 + what.format(worst)
@@ -859,9 +858,7 @@ def _reject_moving(
         return found, findings
     if bad:
         findings.append(
-            Finding(
-                "info",
-                "still_rejected",
+            Code.STILL_REJECTED.finding(
                 f"{len(bad)} of {len(found)} still periods left out of the mounting estimate (the sensor "
                 + "moved: "
                 + ", ".join(f"{s.span[0]:.1f}–{s.span[1]:.1f} s" for s in bad)
@@ -931,7 +928,7 @@ def _pick_tilt(
                     else "the mean posture is used"
                 )
             )
-            findings.append(Finding("warning", "mounting_stills_disagree", msg, stream=label or None))
+            findings.append(Code.MOUNTING_STILLS_DISAGREE.finding(msg, stream=label or None))
     if drive is None:
         assert tilt_s is not None
         return tilt_s, spread, "stills", float("nan")
@@ -941,7 +938,7 @@ def _pick_tilt(
             f"no still period: the mounting's tilt comes from the drive's mean specific force "
             f"({drive.duration_s:.0f} s of motion; exact when the car ends at the speed it started with)"
         )
-        findings.append(Finding("warning", "mounting_from_drive", msg, stream=label or None))
+        findings.append(Code.MOUNTING_FROM_DRIVE.finding(msg, stream=label or None))
         return tilt_d, spread, "drive", float("nan")
     u_still = tilt_s.inv().apply(z)
     residual = float(np.degrees(np.arccos(np.clip(u_still @ drive.up_sensor, -1.0, 1.0))))
@@ -955,7 +952,7 @@ def _pick_tilt(
             "motion): a stop on a tilted road or slope, or a sustained acceleration; "
         )
         use = "the drive's mean is used" if few else f"the {len(used)} agreeing still periods are used"
-        findings.append(Finding("warning", "mounting_road_tilt", what + use, stream=label or None))
+        findings.append(Code.MOUNTING_ROAD_TILT.finding(what + use, stream=label or None))
     return (tilt_d if few else tilt_s), spread, ("drive" if few else "stills"), residual
 
 
@@ -1016,9 +1013,7 @@ def _combine(
         if not yaw_src:
             yaw = 0.0
             findings.append(
-                Finding(
-                    "warning",
-                    "mounting_yaw",
+                Code.MOUNTING_YAW.finding(
                     "no forward acceleration around the still periods (mean horizontal specific force "
                     f"{h:.2f} m/s² < {o.min_forward_m_s2:g} m/s² within {o.accel_window_s:g} s)"
                     + (" nor a clear relation to the speed or turns over the drive" if o.from_drive else "")
@@ -1028,13 +1023,12 @@ def _combine(
             )
     else:
         findings.append(
-            Finding(
-                "info",
-                "mounting_yaw",
+            Code.MOUNTING_YAW.finding(
                 "an orientation-only sensor cannot tell its mounting yaw: roll and pitch estimated, yaw 0 "
                 "(the head-vehicle heading offset absorbs a constant yaw; give the yaw in the manifest if "
                 "the sensor is turned on the head)",
                 stream=label or None,
+                severity="info",
             )
         )
     rot = R.from_euler("Z", [[-yaw]])[0] * tilt
@@ -1293,9 +1287,7 @@ def compute_vehicle_frames(
         roll = np.full(t.size, np.nan)
         why = "no orientation" if stream.quat is None else "an orientation in an unknown reference frame"
         findings.append(
-            Finding(
-                "warning",
-                "vehicle_orientation",
+            Code.VEHICLE_ORIENTATION.finding(
                 f"the vehicle IMU has {why}: the vehicle is taken as level (roll, pitch 0) with the heading "
                 "integrated from the yaw rate; vehicle roll is unknown and head roll relative to the "
                 "vehicle is relative to the level",
@@ -1386,9 +1378,7 @@ def _estimated_heading_offset(
     if not d_ok.any():
         return delta, []
     ud = np.unwrap(delta[d_ok])
-    finding = Finding(
-        "info",
-        "heading_offset",
+    finding = Code.HEADING_OFFSET.finding(
         f"heading offset between the head sensor and the vehicle IMU: mean "
         f"{np.degrees(np.angle(np.mean(np.exp(1j * delta[d_ok])))):+.1f}°, varying by "
         f"{np.degrees(np.ptp(ud)):.1f}° over the drive ({window_s:g} s window; head "

@@ -45,6 +45,7 @@ from typing import TYPE_CHECKING, Any, Literal
 
 from msdata.errors import Finding, ManifestError, OutputWriteError, ParameterError, describe
 from msdata.fileio import atomic_path, atomic_write_bytes, atomic_write_text
+from msdata.findings import Code
 from msdata.schema import (
     CORR_LAT_ACC_HEAD_ROLL,
     FINDING_COLUMNS,
@@ -635,7 +636,7 @@ def _cached_result(cache: Path, drive_id: str, key: str) -> tuple[Any | None, Fi
         return decode_drive(entry), None
     except (KeyError, TypeError, ValueError) as err:
         msg = f"cache entry of {drive_id} not used: its content is not a drive result ({err}); recomputed"
-        return None, Finding("info", "cache_entry_rejected", msg, drive=drive_id, source="cache")
+        return None, Code.CACHE_ENTRY_REJECTED.finding(msg, drive=drive_id, source="cache")
 
 
 def _plan_drives(
@@ -861,7 +862,7 @@ class _SessionRun:
             return
         self.retry.append(key)
         msg = f"the worker process analysing the drive died {why}; the drive was analysed again"
-        self.run_findings.append(Finding("warning", "worker_died", msg, drive=key))
+        self.run_findings.append(Code.WORKER_DIED.finding(msg, drive=key))
 
     def _drive_finished(self, did: str, res: Any) -> None:
         if self.ex.worker_died(res):
@@ -1049,9 +1050,7 @@ class _SessionRun:
         t = self.tables
         if self.report_errors:
             old = [{str(k): v for k, v in r.items()} for r in t.findings.to_dict("records")]
-            rows = _findings_rows(
-                Finding("critical", "report_failed", m, source="reports") for m in self.report_errors
-            )
+            rows = _findings_rows(Code.REPORT_FAILED.finding(m, source="reports") for m in self.report_errors)
             t.findings = _findings_table([*old, *rows], self.session.root)
             self._write_table(t.findings, "findings", parquet=False)
         elif self.make_reports:
@@ -1141,11 +1140,11 @@ def _input_changed(did: str, name: str, before: str, now: str) -> Finding:
         "after): its numbers may come from either version, so they are marked unsound and not cached; "
         "run again once the file stays as it is"
     )
-    return Finding("critical", "input_changed", msg, drive=did, source=name)
+    return Code.INPUT_CHANGED.finding(msg, drive=did, source=name)
 
 
 def _failed_row(did: str, message: str) -> dict[str, Any]:
-    return Finding("critical", "drive_failed", message, drive=did).to_dict()
+    return Code.DRIVE_FAILED.finding(message, drive=did).to_dict()
 
 
 def statistics_choices(session: Session) -> dict[str, Any]:
@@ -1241,9 +1240,7 @@ def _statistics(
     from msdata.errors import DataQualityError
 
     if not len(metrics):
-        return pd.DataFrame(), [
-            Finding("critical", "no_runs", "no run could be analysed", source="statistics")
-        ]
+        return pd.DataFrame(), [Code.NO_RUNS.finding("no run could be analysed", source="statistics")]
     try:
         return stats.session_comparisons(
             metrics,
@@ -1253,7 +1250,7 @@ def _statistics(
             **statistics_choices(session),
         )
     except DataQualityError as err:
-        return pd.DataFrame(), [Finding("critical", "statistics_failed", str(err), source="statistics")]
+        return pd.DataFrame(), [Code.STATISTICS_FAILED.finding(str(err), source="statistics")]
 
 
 def write_table_files(

@@ -64,6 +64,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from msdata.errors import Finding
+from msdata.findings import Code
 
 if TYPE_CHECKING:
     from msdata.session import RunWindowSpec, SegmentationSpec
@@ -696,11 +697,11 @@ def _whole_run(
     """``method = "whole"``: the recorded span of a_y is run ``runs[0]``."""
     ok = np.isfinite(lat.raw)
     if not ok.any():
-        return [], [Finding("critical", "runs_missing", "no vehicle data for the run", source=source)]
+        return [], [
+            Code.RUNS_MISSING.finding("no vehicle data for the run", source=source, severity="critical")
+        ]
     seg = lat.segment(runs[0], float(lat.t[ok][0]), float(lat.t[ok][-1]), "whole")
-    finding = Finding(
-        "info",
-        "runs_detected",
+    finding = Code.RUNS_DETECTED.finding(
         f"whole recording as run {runs[0]}: {seg.start_s:.2f}–{seg.end_s:.2f} s, "
         f"{seg.peak_count} lateral peaks, {seg.dominant_freq_hz:.3f} Hz",
         source=source,
@@ -725,9 +726,7 @@ def _window_runs(
         seg = lat.segment(w.run, bounds[0], bounds[1], "windows")
         if seg.peak_count == 0:
             findings.append(
-                Finding(
-                    "warning",
-                    "window_no_slalom",
+                Code.WINDOW_NO_SLALOM.finding(
                     f"run {w.run}: no lateral-acceleration peak above {lat.thr:g} m/s² in its window",
                     source=source,
                     run=int(w.run),
@@ -745,9 +744,7 @@ def _clip_window(
     a, b = max(w.start_s, float(tt[0])), min(w.end_s, float(tt[-1]))
     if b <= a:
         return None, [
-            Finding(
-                "critical",
-                "window_outside_data",
+            Code.WINDOW_OUTSIDE_DATA.finding(
                 f"run {w.run}: window {w.start_s:g}–{w.end_s:g} s lies outside the vehicle data "
                 f"({tt[0]:.2f}–{tt[-1]:.2f} s)",
                 source=source,
@@ -755,9 +752,7 @@ def _clip_window(
             )
         ]
     if a > w.start_s or b < w.end_s:
-        clipped = Finding(
-            "warning",
-            "window_clipped",
+        clipped = Code.WINDOW_CLIPPED.finding(
             f"run {w.run}: window {w.start_s:g}–{w.end_s:g} s clipped to the data ({a:.2f}–{b:.2f} s)",
             source=source,
             run=int(w.run),
@@ -790,9 +785,7 @@ def _auto_runs(
         for s in det
     )
     findings = [
-        Finding(
-            "info",
-            "runs_detected",
+        Code.RUNS_DETECTED.finding(
             f"detected {len(det)} run(s), expected {len(runs)}" + (f": {desc}" if det else ""),
             len(det),
             source,
@@ -817,9 +810,7 @@ def _match_runs(
         energy = [s.rms_lat_acc_m_s2**2 * s.duration_s for s in det]
         keep = sorted(np.argsort(energy)[::-1][: len(runs)].tolist())
         dropped = [det[i] for i in range(len(det)) if i not in keep]
-        extra = Finding(
-            "warning",
-            "runs_extra",
+        extra = Code.RUNS_EXTRA.finding(
             f"{len(det)} runs detected but the manifest lists {len(runs)}: kept the {len(runs)} with the "
             "most lateral-acceleration energy, dropped "
             + ", ".join(f"{s.start_s:.1f}–{s.end_s:.1f} s" for s in dropped)
@@ -830,9 +821,7 @@ def _match_runs(
         return [det[i] for i in keep], [extra]
     if len(det) < len(runs):
         missing = list(runs[len(det) :])
-        absent = Finding(
-            "error",
-            "runs_missing",
+        absent = Code.RUNS_MISSING.finding(
             f"only {len(det)} of {len(runs)} runs detected: runs {missing} have no data (the detected "
             "runs were numbered in time order; give windows in the manifest or lower "
             "segmentation.threshold_m_s2)",

@@ -29,6 +29,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from msdata.errors import Finding, ParameterError, describe
+from msdata.findings import Code
 
 __all__ = [
     "G_M_S2",
@@ -310,7 +311,7 @@ def msi_iso(
             f"{axis} axis is non-standard (no validated K_m for horizontal motion)"
         )
         if findings is not None:
-            findings.append(Finding("warning", "nonstandard_axis", msg))
+            findings.append(Code.NONSTANDARD_AXIS.finding(msg))
         else:
             warnings.warn(msg, NonStandardAxisWarning, stacklevel=2)
     out = k_m * d

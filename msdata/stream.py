@@ -32,7 +32,8 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from msdata.errors import Finding, FormatError, ParameterError, describe
+from msdata.errors import Finding, FormatError, ParameterError, Severity, describe
+from msdata.findings import Code
 
 if TYPE_CHECKING:
     import pandas as pd
@@ -537,8 +538,8 @@ class _Build:
     findings: list[Finding]
     log: list[str]
 
-    def add(self, sev: str, code: str, msg: str, count: int | None = None) -> None:
-        self.findings.append(Finding(sev, code, msg, count, self.where))  # type: ignore[arg-type]
+    def add(self, code: Code, msg: str, count: int | None = None, severity: Severity | None = None) -> None:
+        self.findings.append(code.finding(msg, count, self.where, severity=severity))
 
     def select(self, index: NDArray[np.bool_] | NDArray[np.intp]) -> None:
         """Keep the samples ``index`` selects (a mask or an order) in the times and every quantity."""
@@ -620,7 +621,7 @@ def _mask_impossible_values(b: _Build) -> None:
         if a is not None:
             msg = _mask_impossible(a, limit, qname, "m/s²" if qname == "acc" else "rad/s", b.t)
             if msg:
-                b.add("warning", "impossible_values", msg[0], msg[1])
+                b.add(Code.IMPOSSIBLE_VALUES, msg[0], msg[1])
     q = b.quat
     if q is None:
         return
@@ -634,8 +635,7 @@ def _mask_impossible_values(b: _Build) -> None:
         shown = f"{float(qn[i]):.3g}" if np.isfinite(qn[i]) else "inf"
         q[qbad] = np.nan
         b.add(
-            "warning",
-            "impossible_values",
+            Code.IMPOSSIBLE_VALUES,
             f"{int(qbad.sum())} orientation samples are not quaternions of length 1 (the first at t = "
             f"{_fmt_t(b.t, i)}: length {shown}; expected 1, more than a factor 2 off is not rounding): "
             "masked (NaN)",
@@ -648,8 +648,7 @@ def _valid_times(b: _Build) -> NDArray[np.bool_]:
     bad_t = ~np.isfinite(b.t)
     if bad_t.any():
         b.add(
-            "warning",
-            "nan_times",
+            Code.NAN_TIMES,
             f"{int(bad_t.sum())} rows without a valid time were dropped",
             int(bad_t.sum()),
         )
@@ -670,8 +669,7 @@ def _clean_quaternions(b: _Build) -> None:
             else:
                 n_zero = int(zero.sum())
                 b.add(
-                    "warning",
-                    "no_orientation",
+                    Code.NO_ORIENTATION,
                     f"{_count(n_zero, 'sample')} {_has(n_zero)} an all-zero quaternion (no orientation)",
                     n_zero,
                 )
@@ -681,8 +679,7 @@ def _clean_quaternions(b: _Build) -> None:
     off = np.isfinite(norm) & (np.abs(norm - 1.0) > 1e-3)
     if off.any():
         b.add(
-            "info",
-            "quat_not_unit",
+            Code.QUAT_NOT_UNIT,
             f"{int(off.sum())} quaternions were not unit length (max |norm-1| = "
             f"{float(np.max(np.abs(norm[off] - 1))):.3g}) and were normalised",
             int(off.sum()),
@@ -714,7 +711,7 @@ def _missing_values(b: _Build, keep: NDArray[np.bool_]) -> NDArray[np.bool_]:
             absent = np.isnan(a).all(axis=0)
             if absent.any() and not absent.all():
                 axes = ", ".join("xyz"[j] for j in np.flatnonzero(absent))
-                b.add("info", "axis_not_recorded", f"{qname} axis {axes} not recorded (NaN throughout)", None)
+                b.add(Code.AXIS_NOT_RECORDED, f"{qname} axis {axes} not recorded (NaN throughout)", None)
     allnan = np.ones(n, dtype=bool)
     anynan = np.zeros(n, dtype=bool)
     for a in present:
@@ -726,8 +723,7 @@ def _missing_values(b: _Build, keep: NDArray[np.bool_]) -> NDArray[np.bool_]:
     nanrows = allnan & keep
     if nanrows.any():
         b.add(
-            "warning",
-            "nan_rows",
+            Code.NAN_ROWS,
             f"{int(nanrows.sum())} rows without any value were dropped",
             int(nanrows.sum()),
         )
@@ -736,8 +732,7 @@ def _missing_values(b: _Build, keep: NDArray[np.bool_]) -> NDArray[np.bool_]:
     if partial.any():
         n_partial = int(partial.sum())
         b.add(
-            "warning",
-            "nan_values",
+            Code.NAN_VALUES,
             f"{_count(n_partial, 'sample')} {_has(n_partial)} missing (NaN) values",
             n_partial,
         )
@@ -780,7 +775,7 @@ def _order(b: _Build, allow_unsorted: bool, clock: str) -> None:
             )
         )
     b.select(np.argsort(b.t, kind="stable"))
-    b.add("warning", "unsorted_times", f"{n_back} backward time steps; samples sorted by time", n_back)
+    b.add(Code.UNSORTED_TIMES, f"{n_back} backward time steps; samples sorted by time", n_back)
 
 
 def _duplicates(b: _Build) -> None:
@@ -805,7 +800,7 @@ def _duplicates(b: _Build) -> None:
             "rate (a date-time with whole seconds?). Fix: give a fine elapsed or uptime column as "
             "time.fine (docs/importers.md)"
         )
-    b.add("critical" if lost > MAX_DUPLICATE_FRACTION else "warning", "duplicate_times", text, n_dup)
+    b.add(Code.DUPLICATE_TIMES, text, n_dup, "critical" if lost > MAX_DUPLICATE_FRACTION else "warning")
     b.select(~dup)
 
 
@@ -829,8 +824,7 @@ def _rate_checks(b: _Build, nominal: float | None, gap_factor: float) -> None:
     if big.any():
         missing = int(np.sum(np.round(dt[big] / ref) - 1))
         b.add(
-            "warning",
-            "gap",
+            Code.GAP,
             f"{_count(int(big.sum()), 'gap')} longer than {gap_factor:g} × the "
             + ("nominal" if trusted else "median")
             + f" sample interval {ref:.4g} s (longest {float(dt.max()):.4g} s at t = "
@@ -840,8 +834,7 @@ def _rate_checks(b: _Build, nominal: float | None, gap_factor: float) -> None:
     jitter = float(np.std(dt[~big])) / med if (~big).sum() > 1 else 0.0
     if jitter > 0.1:
         b.add(
-            "info",
-            "irregular_rate",
+            Code.IRREGULAR_RATE,
             f"sample intervals vary by {100 * jitter:.0f} % (std/median) around {1 / med:.4g} Hz",
             None,
         )
@@ -852,7 +845,7 @@ def _rate_checks(b: _Build, nominal: float | None, gap_factor: float) -> None:
                 f" by more than {100 * RATE_TRUST:.0f} %: gaps are judged against the median interval; "
                 "remove rate_hz (an irregular log needs none) or correct it"
             )
-        b.add("warning", "rate_mismatch", text, None)
+        b.add(Code.RATE_MISMATCH, text, None)
 
 
 def build_stream(

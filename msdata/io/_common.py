@@ -20,6 +20,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from msdata.errors import FormatError, MsdataError, ParameterError, describe
+from msdata.findings import Code
 from msdata.stream import REFERENCE_FRAMES
 
 if TYPE_CHECKING:
@@ -279,11 +280,8 @@ def cut_last_row(path: Path, delimiter: str, n_cells: int) -> str | None:
 
 def truncated_row_finding(path: Path, how: str) -> Finding:
     """The ``truncated_row`` warning for a file that ends in the middle of a row."""
-    from msdata.errors import Finding
 
-    return Finding(
-        "warning",
-        "truncated_row",
+    return Code.TRUNCATED_ROW.finding(
         f"the file ends in the middle of a row ({how}): that row is left out; the recording was cut "
         "(copied while it was being written, or the disk was full): check that the file is complete",
         source=str(path),
@@ -381,7 +379,6 @@ MAX_ANGLE_DEG = 360.0
 def mask_angles(angles: NDArray[np.float64], what: str, where: str, *, degrees: bool) -> Finding | None:
     """Mask (NaN, in place, whole rows) Euler angles (in degrees when ``degrees``, else radians) that are
     infinite or beyond ±:data:`MAX_ANGLE_DEG`; the ``impossible_values`` finding, or ``None``."""
-    from msdata.errors import Finding
 
     limit = (MAX_ANGLE_DEG if degrees else np.radians(MAX_ANGLE_DEG)) * (1 + 1e-9)
     with np.errstate(invalid="ignore"):
@@ -393,9 +390,7 @@ def mask_angles(angles: NDArray[np.float64], what: str, where: str, *, degrees: 
     big = float(np.max(np.abs(row))) if row.size else float("inf")
     shown = f"{big if degrees else np.degrees(big):.3g}°"
     angles[bad] = np.nan
-    return Finding(
-        "warning",
-        "impossible_values",
+    return Code.IMPOSSIBLE_VALUES.finding(
         f"{int(bad.sum())} samples of {what} are infinite or beyond ±{MAX_ANGLE_DEG:g}° (the first in data "
         f"row {i + 1}: {shown}): masked (NaN)",
         int(bad.sum()),

@@ -30,6 +30,7 @@ from numpy.typing import NDArray
 
 from msdata.errors import Finding, FormatError, ParameterError, describe
 from msdata.fileio import atomic_path
+from msdata.findings import Code
 from msdata.io._common import (
     ACC_UNITS,
     ANGLE_UNITS,
@@ -518,7 +519,7 @@ def _choose_source(path: Path, spec: StreamSpec, look: _Lookup) -> tuple[StreamS
     msg += f" ({spec.note})" if spec.note else ""
     chosen = spec if first else alt
     out = dataclasses.replace(chosen, fallback=None, note="")
-    return out, [Finding("info", "rotation_rate_source", msg, source=str(path))]
+    return out, [Code.ROTATION_RATE_SOURCE.finding(msg, source=str(path))]
 
 
 def _resolve_time(
@@ -954,9 +955,7 @@ def _combine_coarse_fine(
     spread = int(d.max() - d.min())
     if spread > res + 100_000_000:
         findings.append(
-            Finding(
-                "warning",
-                "time_columns_disagree",
+            Code.TIME_COLUMNS_DISAGREE.finding(
                 f"{coarse!r} − {fine!r} varies by {spread / 1e9:.3g} s, more than the coarse resolution "
                 f"{res / 1e9:.3g} s: the fine clock jumps or drifts against the coarse one; the times "
                 "follow the fine column with one offset",
@@ -1058,9 +1057,7 @@ TIME_ZONE_FIX = (
 
 def _zone_assumed(path: Path, col: str, sname: str) -> Finding:
     """The ``time_zone_assumed`` warning: naive date-times read as UTC because the map names no zone."""
-    return Finding(
-        "warning",
-        "time_zone_assumed",
+    return Code.TIME_ZONE_ASSUMED.finding(
         f"stream {sname!r}: the date-times of {col!r} carry no time zone and the column map gives none: "
         f'read as UTC; {TIME_ZONE_FIX} (timezone = "UTC" if they are UTC)',
         source=str(path),

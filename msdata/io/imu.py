@@ -22,6 +22,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from msdata.errors import Finding, FormatError, ParameterError, describe
+from msdata.findings import Code
 from msdata.io._common import DecodeError, absolute_ns
 
 if TYPE_CHECKING:
@@ -337,9 +338,7 @@ def _quantities(arrays: ImuArrays, source: str, findings: list[Finding], log: li
         elif rows and arr is not None:
             arr[np.asarray(rows, dtype=np.intp)] = np.nan
             findings.append(
-                Finding(
-                    "warning",
-                    "not_provided",
+                Code.NOT_PROVIDED.finding(
                     f"{key} is marked not provided (covariance[0] = -1) in {len(rows)} messages",
                     len(rows),
                     source,
@@ -356,9 +355,7 @@ def _flag_identity(q: FloatArray, source: str, findings: list[Finding]) -> None:
     warning."""
     if np.all(q[:, 3] == 1.0) and not np.any(q[:, :3]):
         findings.append(
-            Finding(
-                "warning",
-                "orientation_constant",
+            Code.ORIENTATION_CONSTANT.finding(
                 "orientation is the identity quaternion with zero covariance in every message: the "
                 "driver probably does not estimate orientation",
                 int(q.shape[0]),
@@ -377,9 +374,7 @@ def _frame_id(counts: Mapping[str, int], source: str, findings: list[Finding], l
         log.append("frame_id: leading slash stripped")
     if len(frame_ids) > 1:
         findings.append(
-            Finding(
-                "warning",
-                "frame_id_changes",
+            Code.FRAME_ID_CHANGES.finding(
                 "messages carry several frame ids: " + ", ".join(f"{k!r} ×{c}" for k, c in frame_ids.items()),
                 len(frame_ids),
                 source,

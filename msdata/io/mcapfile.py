@@ -30,6 +30,7 @@ from numpy.typing import NDArray
 
 from msdata.errors import Finding, FormatError, ParameterError, describe
 from msdata.fileio import atomic_path
+from msdata.findings import Code
 from msdata.io._common import (
     DecodeError,
     Failure,
@@ -275,7 +276,7 @@ class _Scan:
         return None
 
     def _note(self, message: str) -> None:
-        self.findings.append(Finding("info", "undecodable_channel", message, None, self.where))
+        self.findings.append(Code.UNDECODABLE_CHANNEL.finding(message, None, self.where))
 
 
 def _short(failure: Failure) -> str:
@@ -333,9 +334,7 @@ def _open(path: Path, fh: BinaryIO, findings: list[Finding]) -> tuple[Any, Any]:
     with library_failure(MCAP) as failure:
         return reader, reader.get_summary()
     findings.append(
-        Finding(
-            "info",
-            "no_summary",
+        Code.NO_SUMMARY.finding(
             f"MCAP summary unreadable ({type(failure.error).__name__}); read linearly",
             None,
             str(path),
@@ -361,9 +360,7 @@ def _report(path: Path, scan: _Scan) -> None:
                 )
             )
         scan.findings.append(
-            Finding(
-                "warning",
-                "truncated",
+            Code.TRUNCATED.finding(
                 f"reading stopped early ({scan.truncated}); {n_read} IMU messages were read before that",
                 n_read,
                 str(path),
@@ -372,9 +369,7 @@ def _report(path: Path, scan: _Scan) -> None:
     if scan.skipped:
         names = sorted(scan.skipped)
         scan.findings.append(
-            Finding(
-                "info",
-                "skipped_channels",
+            Code.SKIPPED_CHANNELS.finding(
                 f"{len(names)} channels are not sensor_msgs/Imu and were skipped: "
                 + ", ".join(names[:8])
                 + (" ..." if len(names) > 8 else ""),

@@ -21,6 +21,7 @@ import numpy as np
 
 from msdata.errors import Finding, FormatError, ParameterError, describe
 from msdata.fileio import atomic_path
+from msdata.findings import Code
 from msdata.io._common import (
     Library,
     PathLike,
@@ -295,9 +296,7 @@ def _read_subset(path: Path, bag: Path, opts: RosbagOptions, first: BaseExceptio
         with rd:
             sel = _select(rd.connections, opts.topic, str(path))
             collected = _collect(rd, sel, _own_deserializer(sel, opts.typestore, is1))
-    note = Finding(
-        "info",
-        "undecodable_channel",
+    note = Code.UNDECODABLE_CHANNEL.finding(
         f"the bag's message types could not all be registered ({type(first).__name__}: "
         f"{str(first)[:200]}); the Imu topics were read with their own definitions",
         None,

@@ -39,6 +39,7 @@ from numpy.typing import NDArray
 
 from msdata.errors import Finding, FormatError, ParameterError, describe
 from msdata.fileio import atomic_path
+from msdata.findings import Code
 from msdata.io._common import (
     HEAD_BYTES,
     PathLike,
@@ -526,9 +527,7 @@ def _nominal_rate(
         return header_rate
     if header_rate is not None and abs(header_rate - rate_hz) > 1e-9 * rate_hz:
         findings.append(
-            Finding(
-                "info",
-                "rate_override",
+            Code.RATE_OVERRIDE.finding(
                 f"rate_hz={rate_hz:g} overrides the header's Update Rate of {header_rate:g} Hz",
                 None,
                 str(path),
@@ -562,9 +561,7 @@ def _counter_findings(steps: NDArray[np.int64], where: str) -> list[Finding]:
     lost = steps[steps > 1] - 1
     if lost.size:
         out.append(
-            Finding(
-                "warning",
-                "lost_packets",
+            Code.LOST_PACKETS.finding(
                 f"{int(lost.sum())} packet{'s' if int(lost.sum()) != 1 else ''} lost in {lost.size} "
                 f"gap{'s' if lost.size != 1 else ''} (PacketCounter jumps; "
                 f"largest {int(lost.max())})",
@@ -574,14 +571,10 @@ def _counter_findings(steps: NDArray[np.int64], where: str) -> list[Finding]:
         )
     if np.any(steps == 0):
         n = int(np.sum(steps == 0))
-        out.append(
-            Finding("warning", "duplicate_packets", f"{n} rows repeat the previous PacketCounter", n, where)
-        )
+        out.append(Code.DUPLICATE_PACKETS.finding(f"{n} rows repeat the previous PacketCounter", n, where))
     if np.any(steps < 0):
         n = int(np.sum(steps < 0))
-        out.append(
-            Finding("warning", "counter_backwards", f"PacketCounter steps backwards {n} times", n, where)
-        )
+        out.append(Code.COUNTER_BACKWARDS.finding(f"PacketCounter steps backwards {n} times", n, where))
     return out
 
 
@@ -638,7 +631,7 @@ def _stf_times(
     if counter is not None:
         ticks, jump = repair_clock_jumps(ticks, counter)
         if jump is not None:
-            findings.append(Finding("warning", "clock_jump", jump[0], jump[1], where))
+            findings.append(Code.CLOCK_JUMP.finding(jump[0], jump[1], where))
             log.append(jump[0])
             tsteps = np.diff(ticks)
     t_ns = ticks * STF_TICK_NS  # absolute on the device clock (shared by MTw in one recording)
@@ -668,9 +661,7 @@ def _rate_times(
         index, clock = np.arange(n, dtype=np.int64), "row index"
         log.append(f"no PacketCounter or SampleTimeFine: times from the row index at {nominal:g} Hz")
         findings.append(
-            Finding(
-                "info",
-                "times_from_rows",
+            Code.TIMES_FROM_ROWS.finding(
                 "no PacketCounter or SampleTimeFine column: times assume no lost rows",
                 None,
                 where,
@@ -869,9 +860,7 @@ def _orientation(
         q, bad = _quat_from_matrix(m)
         if bad:
             findings.append(
-                Finding(
-                    "warning",
-                    "impossible_values",
+                Code.IMPOSSIBLE_VALUES.finding(
                     f"{bad} rows of Mat[i][j] are not rotation matrices (elements beyond ±1, or not "
                     "orthonormal): masked (NaN)",
                     bad,
@@ -922,7 +911,7 @@ def _fallback_orientation(
             f"Quat_q0..q3 are all zero or empty (no orientation) in {total} of {len(quat)} rows: "
             f"the orientation there comes from the same export's other columns ({what})"
         )
-        findings.append(Finding("info", "orientation_fallback", msg, total, where))
+        findings.append(Code.ORIENTATION_FALLBACK.finding(msg, total, where))
         log.append(msg)
     return out
 

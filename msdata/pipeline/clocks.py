@@ -9,6 +9,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from msdata.errors import Finding, MsdataError, with_context
+from msdata.findings import Code
 
 if TYPE_CHECKING:
     from msdata.align import ClockEstimate, Signal
@@ -19,7 +20,7 @@ if TYPE_CHECKING:
 
 __all__ = ["Aligned", "align_streams"]
 
-_RESAMPLE_CODES = ("gap_interpolated", "gap_masked", "partial_coverage")
+_RESAMPLE_CODES = (Code.GAP_INTERPOLATED, Code.GAP_MASKED, Code.PARTIAL_COVERAGE)
 
 
 @dataclass
@@ -75,15 +76,11 @@ def align_streams(drive: DriveSpec, loaded: Loaded, options: DriveOptions) -> Al
     vehicle = loaded.streams.get("vehicle_imu")
     vctx: dict[str, Any] = {"drive": drive.id, "stream": "vehicle_imu"}
     if vehicle is None:
-        loaded.findings.append(
-            Finding("critical", "drive_not_analysed", "the vehicle IMU could not be read", **vctx)
-        )
+        loaded.findings.append(Code.DRIVE_NOT_ANALYSED.finding("the vehicle IMU could not be read", **vctx))
         return None
     t = make_grid(float(vehicle.t[0]), float(vehicle.t[-1]), fs)
     if t.size < 2:
-        loaded.findings.append(
-            Finding("critical", "drive_not_analysed", "the vehicle IMU holds < 2 samples", **vctx)
-        )
+        loaded.findings.append(Code.DRIVE_NOT_ANALYSED.finding("the vehicle IMU holds < 2 samples", **vctx))
         return None
     out = Aligned(t, fs, {}, {"vehicle_imu": ClockEstimate("vehicle_imu", "reference", 0.0)})
     for label, s in loaded.streams.items():
@@ -106,8 +103,8 @@ def align_streams(drive: DriveSpec, loaded: Loaded, options: DriveOptions) -> Al
                 out.findings.extend(with_context(fnd, **ctx))
             g = resample(mapped, t, max_gap_s=options.max_gap_s, label=label)
         except MsdataError as err:
-            code = "drive_not_analysed" if label == "vehicle_imu" else "stream_not_aligned"
-            out.findings.append(Finding("critical", code, f"cannot align this stream: {err}", **ctx))
+            code = Code.DRIVE_NOT_ANALYSED if label == "vehicle_imu" else Code.STREAM_NOT_ALIGNED
+            out.findings.append(code.finding(f"cannot align this stream: {err}", **ctx))
             out.clocks.pop(label, None)
             if label == "vehicle_imu":
                 loaded.findings.extend(out.findings)

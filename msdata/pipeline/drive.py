@@ -9,6 +9,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from msdata.errors import Finding, MsdataError
+from msdata.findings import Code
 from msdata.schema import (
     ALIGNMENT_COLUMNS,
     F_SOURCE,
@@ -154,7 +155,7 @@ def analyse_drive(
         acc_v = vehicle_acc(aligned, mountings)
         frames = compute_frames(drive, loaded, aligned, mountings, opts)
     except MsdataError as err:
-        crit = Finding("critical", "vehicle_frames_failed", str(err), drive=drive.id, stream="vehicle_imu")
+        crit = Code.VEHICLE_FRAMES_FAILED.finding(str(err), drive=drive.id, stream="vehicle_imu")
         found = [*loaded.findings, *aligned.findings, *mountings.findings, crit]
         return _empty(session, drive, opts, grade_findings(found, drive, opts), [])
     runs = find_runs(drive, aligned, acc_v, vehicle=loaded.streams["vehicle_imu"], stills=mountings.stills)

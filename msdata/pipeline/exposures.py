@@ -40,6 +40,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from msdata.errors import Finding
+from msdata.findings import Code
 from msdata.schema import (
     EXPOSURE_MISC_QUANTITIES,
     EXPOSURE_SIGNAL_COLUMNS,
@@ -276,14 +277,14 @@ def _order(
             f"{names} has no wall clock (vehicle epoch before 1990) and the manifest's 'after' / "
             "'gap_before_s' keys do not chain them; the exposure MSI is left empty"
         )
-        return recs, [], [Finding("error", "exposure_order_unknown", msg, source=where, role=role)]
+        return recs, [], [Code.EXPOSURE_ORDER_UNKNOWN.finding(msg, source=where, role=role)]
     recs, gaps = linked if linked is not None else _by_clock(recs)
     dt = float(recs[0].t[1] - recs[0].t[0])
     bad = [(a.drive, b.drive, g) for a, b, g in zip(recs[:-1], recs[1:], gaps, strict=True) if g < 0.5 * dt]
     if bad:
         text = "; ".join(f"{b} starts {-g:.3f} s before {a} ends" for a, b, g in bad)
         msg = f"{where}: recordings overlap in time ({text}); the exposure MSI is left empty"
-        return recs, [], [Finding("error", "exposure_recordings_overlap", msg, source=where, role=role)]
+        return recs, [], [Code.EXPOSURE_RECORDINGS_OVERLAP.finding(msg, source=where, role=role)]
     return recs, gaps, []
 
 
@@ -538,7 +539,7 @@ def _one(
     where = f"exposure {eid}"
     if missing:
         msg = f"{where}: no drive model for {', '.join(missing)} (see its findings): exposure MSI left empty"
-        return row, None, [Finding("error", "exposure_incomplete", msg, source=where, role=role)]
+        return row, None, [Code.EXPOSURE_INCOMPLETE.finding(msg, source=where, role=role)]
     recs, gaps, findings = _order(recs, where, role)
     if findings:
         row.update(_spans(recs, [0.0] * (len(recs) - 1), options))
@@ -549,7 +550,7 @@ def _one(
     if len(recs) > 1:
         text = ", ".join(f"{g:.1f}" for g in gaps)
         msg = f"{where}: {len(recs)} recordings chained in time ({row['drives']}), gaps {text} s at rest"
-        findings.append(Finding("info", "exposure_chained", msg, len(recs), source=where, role=role))
+        findings.append(Code.EXPOSURE_CHAINED.finding(msg, len(recs), source=where, role=role))
     return row, signals, findings
 
 

@@ -9,6 +9,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from msdata.errors import Finding, MsdataError, with_context
+from msdata.findings import Code
 from msdata.session import stream_label
 
 if TYPE_CHECKING:
@@ -73,7 +74,7 @@ def _head(
         if lo in drive_labels(drive):
             return None, []  # declared but unreadable or not aligned: a critical finding says why
         msg = f"no head orientation stream for the {role}: head metrics are empty"
-        return None, [Finding("error", "no_head_orientation", msg, **ctx)]
+        return None, [Code.NO_HEAD_ORIENTATION.finding(msg, **ctx)]
     findings: list[Finding] = []
     gia = options.gia_source
     if gia == "head_acc" and la not in aligned.streams:
@@ -82,7 +83,7 @@ def _head(
             f"gia_source 'head_acc' but the {role} has no usable head accelerometer: the GIA comes from "
             "the vehicle accelerometer for this role"
         )
-        findings.append(Finding("warning", "gia_fallback", msg, **ctx))
+        findings.append(Code.GIA_FALLBACK.finding(msg, **ctx))
     try:
         hf = compute_head_frames(
             vf,
@@ -95,7 +96,7 @@ def _head(
             label=lo,
         )
     except MsdataError as err:
-        return None, [*findings, Finding("critical", "head_frames_failed", str(err), **ctx)]
+        return None, [*findings, Code.HEAD_FRAMES_FAILED.finding(str(err), **ctx)]
     return hf, [*findings, *with_context(hf.findings, **ctx)]
 
 

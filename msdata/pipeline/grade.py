@@ -5,11 +5,15 @@ The readers and the stages grade what they see alone; here the drive's context d
 1. A finding about a stream that no metric uses (a head accelerometer while ``gia_source =
    "vehicle"``) is ``info``, a critical one (the file cannot be read) a ``warning``: it cannot change a
    number. The message says so.
-2. The reader's ``gap`` is ``info``: the clocks stage says what the analysis does with every gap
-   (``gap_interpolated``, info, up to ``max_gap_s``; ``gap_masked``, a warning, beyond).
-3. ``lost_packets`` is ``info`` when no gap of that stream is masked (every one is bridged).
+2. The reader's ``gap`` (a ``warning``, its default in :mod:`msdata.findings`) is ``info``: the clocks
+   stage says what the analysis does with every gap (``gap_interpolated``, info, up to ``max_gap_s``;
+   ``gap_masked``, a warning, beyond).
+3. ``lost_packets`` (a ``warning``) is ``info`` when no gap of that stream is masked (every one is
+   bridged).
 
-Nothing else changes: a finding keeps its code, count and context.
+Nothing else changes: a finding keeps its code, count and context. The severities a finding starts with
+are the registry's (:class:`msdata.findings.Code`: each code's default, or one of its registered
+``severities`` where the stage grades it by what it sees alone).
 """
 
 from __future__ import annotations
@@ -19,6 +23,7 @@ from dataclasses import replace
 from typing import TYPE_CHECKING
 
 from msdata.errors import Finding, Severity
+from msdata.findings import Code
 
 if TYPE_CHECKING:
     from msdata.pipeline.options import DriveOptions
@@ -42,17 +47,18 @@ def grade_findings(findings: Iterable[Finding], drive: DriveSpec, options: Drive
     found = list(findings)
     declared = {s.label for s in drive.streams()}
     unused = declared - used_streams(drive, options)
-    masked = {f.stream for f in found if f.code == "gap_masked"}
+    masked = {f.stream for f in found if f.code == Code.GAP_MASKED}
+    lost = Code.LOST_PACKETS
     out = []
     for f in found:
         if f.stream in unused and f.severity != "info":
             sev: Severity = "warning" if f.severity == "critical" else "info"
             note = f"no metric uses this sensor (gia_source = {options.gia_source!r})"
             out.append(replace(f, severity=sev, message=f"{f.message} [{note}]"))
-        elif f.code == "gap" and f.severity == "warning":
+        elif f.code == Code.GAP and f.severity == Code.GAP.severity:
             note = "gap_interpolated and gap_masked say what the analysis does with these gaps"
             out.append(replace(f, severity="info", message=f"{f.message} [{note}]"))
-        elif f.code == "lost_packets" and f.severity == "warning" and f.stream not in masked:
+        elif f.code == lost and f.severity == lost.severity and f.stream not in masked:
             note = f"every gap is bridged by interpolation (≤ max_gap_s = {options.max_gap_s:g} s)"
             out.append(replace(f, severity="info", message=f"{f.message} [{note}]"))
         else:

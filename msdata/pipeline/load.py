@@ -24,6 +24,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from msdata.errors import Finding, with_context
+from msdata.findings import Code
 from msdata.stream import EARTH_FRAMES, HEADING_FRAMES, WALL_CLOCK_MIN_NS
 
 if TYPE_CHECKING:
@@ -157,9 +158,7 @@ def _vertical_only(s: Stream, vec: dict[str, Any]) -> tuple[Stream, str, list[Fi
         up = rotate(enu_from_reference(ref), v)[:, 2]
         out[k] = np.column_stack([np.full(up.size, np.nan), np.full(up.size, np.nan), up])
     why = "earth-axis acc/gyr without orientation or GNSS course: only the vertical component is known"
-    finding = Finding(
-        "critical",
-        "earth_axes_not_rotated",
+    finding = Code.EARTH_AXES_NOT_ROTATED.finding(
         "acc/gyr are given in earth axes and the stream has neither an orientation nor a GNSS course "
         "(course/bearing or vel_e/vel_n): the horizontal axes of the vehicle are unknown, so lateral and "
         "longitudinal accelerations are NaN (only the vertical is kept). Fix: add the orientation (e.g. the "
@@ -192,7 +191,7 @@ def plausibility(s: Stream, kind: str) -> tuple[Stream, list[Finding]]:
                 f"{int(bad.sum())} {name} samples beyond {limit:g} {unit}, impossible for a {kind} in a car "
                 f"(the first at {float(s.t[i]):.3f} s: {float(np.linalg.norm(arrays[name][i])):.3g}): masked"
             )
-            out.append(Finding("warning", "implausible_values", msg, int(bad.sum())))
+            out.append(Code.IMPLAUSIBLE_VALUES.finding(msg, int(bad.sum())))
     frozen = _frozen(s.t, list(new.values())) if kind in FROZEN_KINDS else np.zeros(len(s.t), bool)
     if frozen.any():
         for v in new.values():
@@ -203,7 +202,7 @@ def plausibility(s: Stream, kind: str) -> tuple[Stream, list[Finding]]:
             f"the sensor repeats every value unchanged for {sum(b - a for a, b in spans):.1f} s in all "
             f"({text}; ≥ {FROZEN_S:g} s each): frozen, masked"
         )
-        out.append(Finding("warning", "sensor_frozen", msg, int(frozen.sum())))
+        out.append(Code.SENSOR_FROZEN.finding(msg, int(frozen.sum())))
     if not out:
         return s, []
     return (
@@ -290,9 +289,7 @@ def load_streams(
             fnd = [*fnd, *checked]
         except Exception as err:  # a broken file must not stop the other drives
             out.findings.append(
-                Finding(
-                    "critical",
-                    "file_unreadable",
+                Code.FILE_UNREADABLE.finding(
                     f"{type(err).__name__}: {err}",
                     source=str(spec.path),
                     **ctx,
@@ -319,21 +316,19 @@ def zones_required(findings: list[Finding], seen: list[tuple[str, Stream]]) -> l
     ``time_zone_required`` when another source of the drive (``seen``: source label, stream as read) has
     absolute times (a wall clock, after 1990, not itself assumed UTC): read in the wrong zone, the two
     are whole hours apart. Without such a source the warning stays (nothing else depends on the zone)."""
-    assumed = {id(s) for _, s in seen if any(f.code == "time_zone_assumed" for f in s.findings)}
+    assumed = {id(s) for _, s in seen if any(f.code == Code.TIME_ZONE_ASSUMED for f in s.findings)}
     absolute = [lab for lab, s in seen if id(s) not in assumed and s.start_ns >= WALL_CLOCK_MIN_NS]
     if not assumed or not absolute:
         return findings
-    import dataclasses
-
     others = ", ".join(dict.fromkeys(absolute))
     out = []
     for f in findings:
-        if f.code == "time_zone_assumed":
+        if f.code == Code.TIME_ZONE_ASSUMED:
             msg = (
                 f"timezone is required: {others} of this drive has absolute times, and date-times read in "
                 f"the wrong zone are whole hours off them. {f.message}"
             )
-            out.append(dataclasses.replace(f, severity="critical", code="time_zone_required", message=msg))
+            out.append(Code.TIME_ZONE_REQUIRED.instead_of(f, msg))
         else:
             out.append(f)
     return out

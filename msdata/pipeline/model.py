@@ -31,6 +31,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from msdata.errors import Finding, Severity
+from msdata.findings import Code
 from msdata.schema import (
     DRIVE_MISC_QUANTITIES,
     DRIVE_MSI_QUANTITIES,
@@ -173,14 +174,14 @@ def _window_finding(changes: dict[str, float], options: DriveOptions, out: Drive
         "does not"
     )
     severity: Severity = "warning" if options.msi_quantity.startswith("run") else "info"
-    out.findings.append(Finding(severity, "msi_window_sensitive", msg, **ctx))
+    out.findings.append(Code.MSI_WINDOW_SENSITIVE.finding(msg, **ctx, severity=severity))
 
 
 def _filled(valid: NDArray[np.bool_], out: DriveModel, **ctx: Any) -> None:
     n_bad = int((~valid).sum())
     if n_bad:
         msg = f"{n_bad} masked samples of head ω / f were interpolated linearly for the SVC model input"
-        out.findings.append(Finding("info", "svc_input_filled", msg, n_bad, **ctx))
+        out.findings.append(Code.SVC_INPUT_FILLED.finding(msg, n_bad, **ctx))
 
 
 def _drive_span(frames: Frames, role: str, mountings: Mountings, options: DriveOptions) -> slice:
@@ -247,7 +248,7 @@ def _drive_model(
             f"only {100 * cov:.0f} % of the drive has valid head data (< {100 * options.min_coverage:.0f} "
             "%): drive MSI left empty"
         )
-        out.findings.append(Finding("error", "head_coverage", msg, drive=drive.id, role=role))
+        out.findings.append(Code.HEAD_COVERAGE.finding(msg, drive=drive.id, role=role))
         return
     t0 = float(t[sl.start])
     sig: dict[str, Any] = {"t_s": t[sl], T_RUN_S: t[sl] - t[sl.start]}
@@ -370,4 +371,4 @@ def _moving_finding(drive: DriveSpec, frames: Frames, mountings: Mountings, out:
             f"({t0:.2f} s) from rest, so it misses the motion before the recording "
             '(drive_start = "first_still" starts it at the first still period instead)'
         )
-        out.findings.append(Finding("warning", "drive_started_moving", msg, drive=drive.id))
+        out.findings.append(Code.DRIVE_STARTED_MOVING.finding(msg, drive=drive.id))

@@ -18,6 +18,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from msdata.errors import Finding, with_context
+from msdata.findings import Code
 
 if TYPE_CHECKING:
     from scipy.spatial.transform import Rotation
@@ -162,7 +163,7 @@ def _body_axes(out: Mountings, label: str, spec: StreamSpec, why: str, drive_id:
     out.log.append(f"{label}: {why}: mounting identity")
     if spec.mounting.kind != "identity":
         msg = f"{why}: the manifest mounting {spec.mounting.spec!r} does not apply (identity used)"
-        out.findings.append(Finding("info", "mounting_not_applied", msg, drive=drive_id, stream=label))
+        out.findings.append(Code.MOUNTING_NOT_APPLIED.finding(msg, drive=drive_id, stream=label))
 
 
 def estimate_mountings(drive: DriveSpec, loaded: Loaded, aligned: Aligned) -> Mountings:

@@ -15,6 +15,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from msdata.errors import Finding, MsdataError
+from msdata.findings import Code
 from msdata.schema import (
     OVERVIEW_COLUMNS,
     VEHICLE_ACC_Y_M_S2,
@@ -95,7 +96,7 @@ def overview_drive(session: Session, drive_id: str, **options: Any) -> DriveOver
         frames = compute_frames(drive, loaded, aligned, mountings, opts)
     except MsdataError as err:
         frames = None
-        findings.append(Finding("warning", "frames_failed", str(err), drive=drive.id))
+        findings.append(Code.FRAMES_FAILED.finding(str(err), drive=drive.id))
     table = _table(aligned.t, acc, frames)
     segs = [(int(s.run), float(s.start_s), float(s.end_s)) for s in runs.segments if s.run is not None]
     return DriveOverview(drive.id, table, segs, [tuple(map(float, s)) for s in mountings.stills], findings)  # type: ignore[misc]

@@ -27,6 +27,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from msdata.errors import Finding, MsdataError, ParameterError, describe
+from msdata.findings import Code
 from msdata.schema import (
     CI_OPEN,
     HEAD_INPUT_COLUMNS,
@@ -466,20 +467,18 @@ def fit_personal_models(
     groups = _groups(session, results)
     if not groups:
         msg = "fit_misc is on, but no analysed drive has ratings: no personal MISC model"
-        findings.append(Finding("warning", "misc_fit_skipped", msg, source="misc_fit"))
+        findings.append(Code.MISC_FIT_SKIPPED.finding(msg, source="misc_fit"))
     done = _fit_all(session, results, groups, start, threads or os.cpu_count() or 1)
     for (pid, role), pf in zip(groups, done, strict=True):
         who = f"participant {pid}" + (f" as {role}" if role else "")
         if isinstance(pf, MsdataError):
             findings.append(
-                Finding(
-                    "warning", "misc_fit_skipped", f"{who}: no personal MISC model: {pf}", source="misc_fit"
-                )
+                Code.MISC_FIT_SKIPPED.finding(f"{who}: no personal MISC model: {pf}", source="misc_fit")
             )
             continue
         if not pf.result.success:
             msg = f"{who}: the personal MISC fit did not converge ({pf.result.message})"
-            findings.append(Finding("warning", "misc_fit_not_converged", msg, source="misc_fit"))
+            findings.append(Code.MISC_FIT_NOT_CONVERGED.finding(msg, source="misc_fit"))
         fits.append(pf)
         rows.append(_row(session.name, pf))
         courses.extend(_courses_of(session, results, pf))

@@ -21,7 +21,8 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from msdata.errors import Finding, Severity, describe
+from msdata.errors import Finding, describe
+from msdata.findings import Code
 from msdata.schema import MISC_RATING, T_DRIVE_S, msi_column, rating_columns
 from msdata.stream import WALL_CLOCK_MIN_NS  # before it a vehicle clock is a device clock: no clock times
 
@@ -67,7 +68,7 @@ def _times(
             found="a device clock" if start_ns is not None else "no vehicle IMU",
             fix="give the ratings as time_s on the vehicle timeline",
         )
-        out.findings.append(Finding("error", "rating_clock_unusable", msg, len(rows), source=str(spec.path)))
+        out.findings.append(Code.RATING_CLOCK_UNUSABLE.finding(msg, len(rows), source=str(spec.path)))
         return [math.nan] * len(rows)
     return [(int(r.clock_ns) - int(epoch_ns)) * 1e-9 for r in rows]  # type: ignore[arg-type]
 
@@ -89,11 +90,11 @@ def _phase(tau: float, start: float, end: float, rest_s: float, t0: float, t1: f
 def _report(out: Ratings, drive: DriveSpec, rows: list[dict[str, Any]], options: DriveOptions) -> None:
     spec = drive.ratings
     assert spec is not None
-    checks: tuple[tuple[str, Severity, str, str], ...] = (
-        ("outside", "error", "rating_outside_recording", "outside the recording and its rest"),
-        ("before", "warning", "rating_before_model_start", "before the model's start (no prediction)"),
+    checks: tuple[tuple[str, Code, str], ...] = (
+        ("outside", Code.RATING_OUTSIDE_RECORDING, "outside the recording and its rest"),
+        ("before", Code.RATING_BEFORE_MODEL_START, "before the model's start (no prediction)"),
     )
-    for phase, severity, code, what in checks:
+    for phase, code, what in checks:
         for role in drive.roles:
             bad = [r for r in rows if r["phase"] == phase and r["role"] == role]
             if not bad:
@@ -111,9 +112,7 @@ def _report(out: Ratings, drive: DriveSpec, rows: list[dict[str, Any]], options:
                 found=f"{found} s",
                 fix=None if phase == "before" else "check the time column and its time base",
             )
-            out.findings.append(
-                Finding(severity, code, msg, len(bad), source=str(spec.path), drive=drive.id, role=role)
-            )
+            out.findings.append(code.finding(msg, len(bad), source=str(spec.path), drive=drive.id, role=role))
 
 
 def rate_drive(

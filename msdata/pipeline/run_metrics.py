@@ -16,6 +16,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from msdata.errors import Finding
+from msdata.findings import Code
 from msdata.schema import (
     CORR_LAT_ACC_HEAD_ROLL,
     CORR_LAT_ACC_HEAD_ROLL_REL,
@@ -186,7 +187,7 @@ def _findings(
             f"only {100 * cov:.0f} % of the run has valid head data (< {100 * options.min_coverage:.0f} "
             "%): head metrics and MSI left empty"
         )
-        out.append(Finding("error", "head_coverage", msg, **ctx))
+        out.append(Code.HEAD_COVERAGE.finding(msg, **ctx))
     for col in (CORR_LAT_ACC_HEAD_ROLL, CORR_LAT_ACC_HEAD_ROLL_REL):
         if rigid and col.endswith("_rel"):
             continue  # a head declared rigid with the car has no relative roll by definition
@@ -196,7 +197,7 @@ def _findings(
                 f"{col} is undefined (NaN): the head roll {which} or a_y is constant over the run (a head "
                 "fixed to the car has a constant relative roll)"
             )
-            out.append(Finding("warning", "correlation_undefined", msg, **ctx))
+            out.append(Code.CORRELATION_UNDEFINED.finding(msg, **ctx))
     return out
 
 
@@ -241,7 +242,7 @@ def lobe_findings(
             f"and L = {b.lag_s:+.2f} s, r = {b.r:+.3f}; the search within ±{max_lag_s:.3f} s took {taken}. "
             "For a periodic slalom both describe the same response half a period apart, with opposite sign"
         )
-        out.append(Finding("info", "xcorr_lobes_ambiguous", msg, **ctx))
+        out.append(Code.XCORR_LOBES_AMBIGUOUS.finding(msg, **ctx))
     best = lobes[0] if lobes else None
     if (
         best is not None
@@ -255,7 +256,7 @@ def lobe_findings(
             "the weaker opposite-sign response half a period nearer (a fixed range, xcorr_max_lag_s = "
             f"{span:g}, reaches the stronger lobe)"
         )
-        out.append(Finding("info", "xcorr_lobe_outside_range", msg, **ctx))
+        out.append(Code.XCORR_LOBE_OUTSIDE_RANGE.finding(msg, **ctx))
     return out
 
 
@@ -338,18 +339,14 @@ def missing_signal_findings(drive: DriveSpec, frames: Frames, runs: Runs) -> lis
             fin = np.isfinite(x) if x.ndim == 1 else np.all(np.isfinite(x), axis=1)
             if not fin.any():
                 msg = f"{name} is NaN throughout the drive (not recorded or not usable): {what} are NaN"
-                out.append(
-                    Finding("critical", "signal_missing", msg, drive=drive.id, stream=stream, role=role)
-                )
+                out.append(Code.SIGNAL_MISSING.finding(msg, drive=drive.id, stream=stream, role=role))
                 continue
             for seg in runs.segments:
                 if not fin[run_slice(t, seg)].any():
                     run = int(seg.run) if seg.run is not None else None
                     msg = f"{name} is NaN throughout the run: {what} are NaN for this run"
                     out.append(
-                        Finding(
-                            "critical",
-                            "signal_missing",
+                        Code.SIGNAL_MISSING.finding(
                             msg,
                             drive=drive.id,
                             stream=stream,

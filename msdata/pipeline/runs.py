@@ -10,6 +10,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from msdata.errors import DataQualityError, Finding, describe, with_context
+from msdata.findings import Code
 
 if TYPE_CHECKING:
     from msdata.pipeline.clocks import Aligned
@@ -111,9 +112,7 @@ def _runs_at_recording_end(
         return []
     t_end = float(t[ok][-1])
     return [
-        Finding(
-            "warning",
-            "run_at_recording_end",
+        Code.RUN_AT_RECORDING_END.finding(
             f"run {s.run} reaches the end of the vehicle recording (it ends at {s.end_s:.2f} s, the data at "
             f"{t_end:.2f} s): the recording may stop inside the run, whose values then cover only its "
             "recorded part",
@@ -148,7 +147,7 @@ def find_runs(
         origin, how = window_origin_s(drive, vehicle or aligned.streams["vehicle_imu"], stills or [])
         if origin is None:
             msg = f"windows given relative to {seg_spec.origin!r}, but {how}: the runs cannot be placed"
-            pre.append(Finding("critical", "window_origin_unknown", msg))
+            pre.append(Code.WINDOW_ORIGIN_UNKNOWN.finding(msg))
             seg_spec = dataclasses.replace(seg_spec, windows=())
         else:
             seg_spec = dataclasses.replace(
@@ -158,9 +157,7 @@ def find_runs(
                     for w in seg_spec.windows
                 ),
             )
-            pre.append(
-                Finding("info", "window_origin", f"windows relative to {how}: shifted by {origin:+.3f} s")
-            )
+            pre.append(Code.WINDOW_ORIGIN.finding(f"windows relative to {how}: shifted by {origin:+.3f} s"))
     segs, fnd = segment_drive(aligned.t, acc_vehicle[:, 1], seg_spec, drive.runs, speed_m_s=speed)
     if seg_spec.method == "auto":
         fnd = [*fnd, *_runs_at_recording_end(aligned.t, acc_vehicle[:, 1], segs)]
@@ -170,9 +167,7 @@ def find_runs(
         if run not in found:
             out.missing.append(int(run))
             out.findings.append(
-                Finding(
-                    "critical",
-                    "run_not_found",
+                Code.RUN_NOT_FOUND.finding(
                     f"run {run} was not found in the recording",
                     drive=drive.id,
                     run=int(run),

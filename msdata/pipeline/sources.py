@@ -28,6 +28,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from msdata.errors import DataQualityError, Finding, describe
+from msdata.findings import Code
 
 if TYPE_CHECKING:
     from msdata.align import ClockEstimate
@@ -88,9 +89,7 @@ def _claims(spec: StreamSpec, streams: list[Stream], merged: Merged) -> list[lis
                         )
                     )
                 merged.findings.append(
-                    Finding(
-                        "info",
-                        "source_quantity_unused",
+                    Code.SOURCE_QUANTITY_UNUSED.finding(
                         f"{q} of source {i + 1} ({s.name!r}) is not used: source {taken[q] + 1} provides it "
                         "(choose with quantities = [...])",
                         source=str(src.path),

@@ -17,6 +17,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
+from msdata.findings import Code
 from msdata.report._figures import MAX_LABELLED, plot_param_comparison, plot_role_comparison
 from msdata.report._layout import A4, TextFlow, _save, caption, grid_axes, template_page, wrap
 from msdata.report._pdf import (
@@ -272,7 +273,7 @@ def stats_lines(o: Outputs) -> list[str]:
             lines.append("    FLAG: " + "; ".join(flags))
     f = o.findings
     skipped = (
-        f[(f["code"] == "comparison_skipped")] if len(f) and "code" in f else f.iloc[0:0] if len(f) else f
+        f[f["code"] == Code.COMPARISON_SKIPPED] if len(f) and "code" in f else f.iloc[0:0] if len(f) else f
     )
     if len(skipped):
         lines += ["", "Comparisons not computed:"]

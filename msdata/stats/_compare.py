@@ -19,6 +19,7 @@ import numpy as np
 import pandas as pd
 
 from msdata.errors import DataQualityError, Finding, ParameterError, describe
+from msdata.findings import Code
 from msdata.schema import (
     DRIVE_MISC_QUANTITIES,
     DRIVE_MSI_QUANTITIES,
@@ -432,7 +433,7 @@ def _pair_up(
                     fix="complete the table or pass on_missing='drop' (recorded as a finding)",
                 )
             )
-        out.findings.append(Finding("warning", "unpaired_dropped", msg, count=len(names), source=what))
+        out.findings.append(Code.UNPAIRED_DROPPED.finding(msg, count=len(names), source=what))
         out.dropped += names
     both = merged[merged["_merge"] == "both"].reset_index(drop=True)
     unsound = ~(both["_sx"].astype(bool) & both["_sy"].astype(bool))
@@ -443,20 +444,18 @@ def _pair_up(
             names.append(f"{r['_id']} ({'; '.join(reasons)})")
         if include_unsound:
             msg = f"{len(names)} unsound pair(s) included (include_unsound): {', '.join(names)}"
-            out.findings.append(Finding("warning", "unsound_included", msg, count=len(names), source=what))
+            out.findings.append(Code.UNSOUND_INCLUDED.finding(msg, count=len(names), source=what))
             out.included += names
         else:
             msg = f"{len(names)} unsound pair(s) dropped: {', '.join(names)}"
-            out.findings.append(Finding("info", "unsound_dropped", msg, count=len(names), source=what))
+            out.findings.append(Code.UNSOUND_DROPPED.finding(msg, count=len(names), source=what))
             out.dropped += names
             both = both[~unsound].reset_index(drop=True)
     nan_rows = both[both["_x"].isna() | both["_y"].isna()]
     if len(nan_rows):
         names = nan_rows["_id"].tolist()
         out.findings.append(
-            Finding(
-                "warning",
-                "no_valid_runs",
+            Code.NO_VALID_RUNS.finding(
                 f"{what}: no valid run (all NaN) for {', '.join(names)}; pair(s) dropped",
                 count=len(names),
                 source=what,

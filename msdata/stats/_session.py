@@ -14,6 +14,7 @@ import numpy as np
 import pandas as pd
 
 from msdata.errors import DataQualityError, Finding, ParameterError, describe
+from msdata.findings import Code
 from msdata.schema import (
     CORR_LAT_ACC_HEAD_ROLL,
     CORRELATION_BY_ROLE,
@@ -205,7 +206,7 @@ def _applicable(plan: list[_Planned], metrics: pd.DataFrame) -> tuple[list[_Plan
         f"({', '.join(ROLE_FAMILIES)}) and those within the other role do not apply to this session "
         f"({len(plan) - len(kept)} comparisons left out)"
     )
-    return kept, [Finding("info", "comparison_skipped", msg, source="statistics")]
+    return kept, [Code.COMPARISON_SKIPPED.finding(msg, source="statistics", severity="info")]
 
 
 def _execute(plan: list[_Planned], *, strict: bool) -> tuple[list[pd.DataFrame], list[Finding]]:
@@ -220,9 +221,7 @@ def _execute(plan: list[_Planned], *, strict: bool) -> tuple[list[pd.DataFrame],
         except (DataQualityError, ParameterError) as err:
             if strict:
                 raise
-            findings.append(
-                Finding("warning", "comparison_skipped", f"{item.label}: {err}", source="statistics")
-            )
+            findings.append(Code.COMPARISON_SKIPPED.finding(f"{item.label}: {err}", source="statistics"))
         findings.extend(own)
     return rows, findings
 
@@ -309,7 +308,7 @@ def _split_sets(
     for p in chosen:
         if p not in sets:
             msg = f"parameter set {p!r} has no {msi_column(p, quantity)} column: left out of the statistics"  # type: ignore[arg-type]
-            findings.append(Finding("warning", "comparison_skipped", msg, source="statistics"))
+            findings.append(Code.COMPARISON_SKIPPED.finding(msg, source="statistics"))
     chosen = [p for p in chosen if p in sets]
     passive = [p for p in chosen if p not in gains]
     pairs = []
@@ -321,7 +320,7 @@ def _split_sets(
                 f"driver-gain set {g!r}: its passive baseline {gains[g]!r} is not among the sets "
                 f"({', '.join(chosen)}): no {MSI_BY_PARAMS} comparison"
             )
-            findings.append(Finding("warning", "comparison_skipped", msg, source="statistics"))
+            findings.append(Code.COMPARISON_SKIPPED.finding(msg, source="statistics"))
     return passive, pairs, findings
 
 
@@ -423,7 +422,7 @@ def session_comparisons(
     quantity = resolve_msi(msi_quantity)
     if not len(metrics):
         return _finish([], holm), [
-            Finding("error", "no_statistics", "no metrics rows: no statistics computed", source="statistics")
+            Code.NO_STATISTICS.finding("no metrics rows: no statistics computed", source="statistics")
         ]
     msi_table, sets, why = _msi_source(metrics, exposures, quantity)
     passive, gain_pairs, findings = _split_sets(
@@ -447,7 +446,7 @@ def session_comparisons(
     rows, run_findings = _execute(plan, strict=False)
     findings += one_role + run_findings
     if why:
-        findings.append(Finding("warning", "comparison_skipped", why, source="statistics"))
+        findings.append(Code.COMPARISON_SKIPPED.finding(why, source="statistics"))
     return _finish(rows, holm), findings
 
 

@@ -19,6 +19,7 @@ import pandas as pd
 from numpy.typing import ArrayLike, NDArray
 
 from msdata.errors import DataQualityError, Finding, ParameterError, describe
+from msdata.findings import Code
 
 __all__ = ["ALTERNATIVES", "NAN_POLICIES", "WILCOXON_COLUMNS", "ZERO_METHODS", "wilcoxon", "wilcoxon_test"]
 
@@ -315,9 +316,7 @@ def wilcoxon_test(
     if zeros:
         how = "dropped" if zero_method == "wilcox" else f"kept ({zero_method!r})"
         findings.append(
-            Finding(
-                "info", "zero_differences", f"{zeros} zero difference(s) {how}", count=zeros, source=source
-            )
+            Code.ZERO_DIFFERENCES.finding(f"{zeros} zero difference(s) {how}", count=zeros, source=source)
         )
     rs = _rank_sums(d, zero_method)
     z, p = _normal_p(rs, correction, alternative)
@@ -328,7 +327,7 @@ def wilcoxon_test(
             f"normal-approximation p = {p:.4g} and {method_name} p = {p_exact:.4g} fall on opposite sides "
             f"of alpha = {alpha:g} (n = {rs.n}); report the exact p"
         )
-        findings.append(Finding("warning", "exact_and_normal_disagree", msg, source=source))
+        findings.append(Code.EXACT_AND_NORMAL_DISAGREE.finding(msg, source=source))
     rbc, cles = _effect_sizes(xv, yv)
     n_pos, n_neg = int((d > 0).sum()), int((d < 0).sum())
     row: dict[str, Any] = {
@@ -467,9 +466,7 @@ def _drop_nan_pairs(
             f"(positions {bad})"
         )
         findings.append(
-            Finding(
-                "warning",
-                "nan_pairs_dropped",
+            Code.NAN_PAIRS_DROPPED.finding(
                 msg,
                 count=nan_dropped,
                 source=f"wilcoxon {x_label} vs {y_label}",

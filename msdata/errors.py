@@ -166,7 +166,8 @@ class Finding:
         ``"info"``, ``"warning"``, ``"error"`` (the affected quantity is unusable) or ``"critical"``
         (the run cannot be analysed).
     code
-        Stable machine-readable identifier, e.g. ``"lost_packets"``, ``"gap"``, ``"nan_values"``.
+        Stable machine-readable identifier, e.g. ``"lost_packets"``, ``"gap"``, ``"nan_values"``: msdata's
+        own codes are the members of :class:`msdata.findings.Code` (a plain ``str`` here, whatever made it).
     message
         Human-readable sentence naming where and what.
     count

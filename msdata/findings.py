@@ -399,7 +399,7 @@ class Code(StrEnum):
     GIA_FALLBACK = (
         "gia_fallback",
         "warning",
-        "gia_source 'head_acc' without a usable head accelerometer: the vehicle's is used for the role.",
+        "With gia_source 'head_acc' but no usable head accelerometer, the vehicle's is used for the role.",
         _S7,
     )
     HEAD_FRAMES_FAILED = (
@@ -634,10 +634,18 @@ def _cell(text: str) -> str:
     return text.replace("|", "\\|")
 
 
+def _where(doc: str) -> str:
+    """A doc section as written in docs/session.md: ``§2`` for its own, ``importers.md: ...`` for others."""
+    if doc == _S7:
+        return "this table"
+    return doc.removeprefix("docs/session.md ").removeprefix("docs/")
+
+
 def doc_table() -> str:
-    """The Markdown table of every code (docs/session.md §7): code, severity, meaning, where explained."""
+    """The Markdown table of every code, in the registry's order (docs/session.md §7): the code, its
+    default severity (then the others a stage may give it), its meaning and where it is explained."""
     lines = ["| code | severity | meaning | explained in |", "|---|---|---|---|"]
     for code in Code:
-        sev = code.severity + "".join(f" / {s}" for s in code.severities[1:])
-        lines.append(f"| `{code.value}` | {sev} | {_cell(code.meaning)} | {_cell(code.doc)} |")
+        sev = " / ".join(code.severities)
+        lines.append(f"| `{code.value}` | {sev} | {_cell(code.meaning)} | {_cell(_where(code.doc))} |")
     return "\n".join(lines) + "\n"

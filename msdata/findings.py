@@ -408,7 +408,12 @@ class Code(StrEnum):
         "The head frames of a role could not be computed.",
         _S7,
     )
-    FRAMES_FAILED = ("frames_failed", "warning", "The frames of the overview could not be computed.", _S7)
+    FRAMES_FAILED = (
+        "frames_failed",
+        "warning",
+        "The frames of a drive's overview (msdata plot) could not be computed.",
+        _S7,
+    )
     NONSTANDARD_AXIS = (
         "nonstandard_axis",
         "warning",
@@ -516,7 +521,7 @@ class Code(StrEnum):
     RATING_CLOCK_UNUSABLE = (
         "rating_clock_unusable",
         "error",
-        "The ratings' times cannot be put on the vehicle timeline.",
+        "Ratings given as clock times, but the vehicle IMU has no wall clock.",
         _S5_5,
     )
     RATING_OUTSIDE_RECORDING = (
@@ -608,7 +613,7 @@ class Code(StrEnum):
         "An input file changed while its drive was analysed: its numbers are unsound.",
         _S8,
     )
-    NO_RUNS = ("no_runs", "critical", "No run could be analysed.", _S7)
+    NO_RUNS = ("no_runs", "critical", "No run could be analysed: no statistics.", _S7)
     STATISTICS_FAILED = (
         "statistics_failed",
         "critical",

@@ -43,6 +43,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from msdata.errors import Finding
+from msdata.findings import Code
 
 if TYPE_CHECKING:
     from msdata.stream import Stream
@@ -285,7 +286,7 @@ def with_estimated_orientation(s: Stream, kind: str) -> tuple[Stream, list[Findi
         f"({est.describe()}). Accuracy on the sample's vehicle IMU: docs/importers.md, "
         "'Orientation from acc + gyro'"
     )
-    finding = Finding("info", "orientation_estimated", msg, source=s.source)
+    finding = Code.ORIENTATION_ESTIMATED.finding(msg, source=s.source)
     out = s.replace(quat=est.quat, reference_frame="ZUP").with_log(f"orientation estimated: {est.describe()}")
     return out, [finding]
 

@@ -11,6 +11,7 @@ from typing import TYPE_CHECKING, Any
 
 from msdata.errors import Finding
 from msdata.fileio import atomic_path, atomic_write_text
+from msdata.findings import Code
 from msdata.runner._plan import RunPlan, _prune, _run_key, statistics_choices
 from msdata.schema import (
     FINDING_COLUMNS,
@@ -90,7 +91,7 @@ class _Tables:
 
 
 def _failed_row(did: str, message: str) -> dict[str, Any]:
-    return Finding("critical", "drive_failed", message, drive=did).to_dict()
+    return Code.DRIVE_FAILED.finding(message, drive=did).to_dict()
 
 
 def _concat(parts: list[pd.DataFrame], order: list[str]) -> pd.DataFrame:
@@ -173,9 +174,7 @@ def _statistics(
     from msdata.errors import DataQualityError
 
     if not len(metrics):
-        return pd.DataFrame(), [
-            Finding("critical", "no_runs", "no run could be analysed", source="statistics")
-        ]
+        return pd.DataFrame(), [Code.NO_RUNS.finding("no run could be analysed", source="statistics")]
     try:
         return stats.session_comparisons(
             metrics,
@@ -185,7 +184,7 @@ def _statistics(
             **statistics_choices(session),
         )
     except DataQualityError as err:
-        return pd.DataFrame(), [Finding("critical", "statistics_failed", str(err), source="statistics")]
+        return pd.DataFrame(), [Code.STATISTICS_FAILED.finding(str(err), source="statistics")]
 
 
 def write_table_files(

@@ -19,6 +19,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any, Literal
 
 from msdata.errors import Finding, ManifestError, ParameterError, describe
+from msdata.findings import Code
 from msdata.schema import (
     OutputLayout,
 )
@@ -251,7 +252,7 @@ def _cached_result(cache: Path, drive_id: str, key: str) -> tuple[Any | None, Fi
         return decode_drive(entry), None
     except (KeyError, TypeError, ValueError) as err:
         msg = f"cache entry of {drive_id} not used: its content is not a drive result ({err}); recomputed"
-        return None, Finding("info", "cache_entry_rejected", msg, drive=drive_id, source="cache")
+        return None, Code.CACHE_ENTRY_REJECTED.finding(msg, drive=drive_id, source="cache")
 
 
 def _drive_keys(
@@ -406,7 +407,7 @@ def _input_changed(did: str, name: str, before: str, now: str) -> Finding:
         "after): its numbers may come from either version, so they are marked unsound and not cached; "
         "run again once the file stays as it is"
     )
-    return Finding("critical", "input_changed", msg, drive=did, source=name)
+    return Code.INPUT_CHANGED.finding(msg, drive=did, source=name)
 
 
 def statistics_choices(session: Session) -> dict[str, Any]:

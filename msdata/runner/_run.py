@@ -10,8 +10,9 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, Literal
 
-from msdata.errors import Finding, OutputWriteError
+from msdata.errors import OutputWriteError
 from msdata.fileio import atomic_write_bytes
+from msdata.findings import Code
 from msdata.runner._executor import Executor, _analyse_task, _Progress, _report_task
 from msdata.runner._gather import (
     DriveOutcomes,
@@ -179,7 +180,7 @@ def execute_drives(plan: RunPlan, ex: Executor, bar: _Progress) -> DriveOutcomes
     again = _execute(ex, tasks, bar, lambda task, res: _drive_finished(plan, done, task.key, res))
     why = "(BrokenProcessPool: killed from outside or by the system, e.g. out of memory)"
     msg = f"the worker process analysing the drive died {why}; the drive was analysed again"
-    done.run_findings += [Finding("warning", "worker_died", msg, drive=t.key) for t in again]
+    done.run_findings += [Code.WORKER_DIED.finding(msg, drive=t.key) for t in again]
     return done
 
 
@@ -320,7 +321,7 @@ def _finish(
     with the SHA-256 of every table and signal file, and describe the run."""
     if errors:
         old = [{str(k): v for k, v in r.items()} for r in t.findings.to_dict("records")]
-        rows = _findings_rows(Finding("critical", "report_failed", m, source="reports") for m in errors)
+        rows = _findings_rows(Code.REPORT_FAILED.finding(m, source="reports") for m in errors)
         t.findings = _findings_table([*old, *rows], plan.session.root)
         done.written += write_table_files(plan.layout, t.findings, "findings", parquet=False)
     elif plan.make_reports:

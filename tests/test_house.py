@@ -30,7 +30,6 @@ LONG_MODULES = frozenset(
         "msdata/frames.py",
         "msdata/io/columns.py",
         "msdata/io/xsens.py",
-        "msdata/session.py",
         "msdata/svc/fit.py",
     }
 )
@@ -57,8 +56,6 @@ LONG_FUNCTIONS = frozenset(
         "msdata/pipeline/ratings.py::rate_drive",
         "msdata/ratings.py::read_ratings",
         "msdata/segment.py::detect_runs",
-        "msdata/session.py::parse_manifest",
-        "msdata/session.py::load_session",
         "msdata/sickness.py::msi_ohanlon",
         "msdata/simulate/head.py::simulate_head_condition",
         "msdata/simulate/study.py::simulate_fig5",

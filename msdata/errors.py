@@ -166,7 +166,8 @@ class Finding:
         ``"info"``, ``"warning"``, ``"error"`` (the affected quantity is unusable) or ``"critical"``
         (the run cannot be analysed).
     code
-        Stable machine-readable identifier, e.g. ``"lost_packets"``, ``"gap"``, ``"nan_values"``.
+        Stable machine-readable identifier, e.g. ``"lost_packets"``, ``"gap"``, ``"nan_values"``: msdata's
+        own codes are the members of :class:`msdata.findings.Code` (a plain ``str`` here, whatever made it).
     message
         Human-readable sentence naming where and what.
     count
@@ -192,6 +193,8 @@ class Finding:
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "message", plain_numbers(str(self.message)))
+        if type(self.code) is not str:  # a registry code (msdata.findings.Code) is written as its string
+            object.__setattr__(self, "code", str(self.code))
         if self.severity not in SEVERITIES:
             raise ParameterError(
                 describe(

@@ -16,6 +16,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from msdata.errors import Finding
+from msdata.findings import Code
 from msdata.schema import (
     CORR_LAT_ACC_HEAD_ROLL,
     CORR_LAT_ACC_HEAD_ROLL_REL,
@@ -58,6 +59,7 @@ __all__ = [
     "lobe_findings",
     "measure_run",
     "run_slice",
+    "why_head_invalid",
     "xcorr_lag_range_s",
 ]
 
@@ -177,16 +179,43 @@ def _head_part(
     return vals, sig, cov
 
 
+def why_head_invalid(vehicle: VehicleFrames, head: HeadFrames, gravity: FloatArray, sl: slice) -> str:
+    """Which head input is missing over most of ``sl`` and why, as a clause for the ``head_coverage``
+    messages (``""`` when each is valid on at least half of it)."""
+    inputs = {
+        "head roll": head.roll_rad[sl][:, None],
+        "head angular velocity ω": head.omega[sl],
+        "head specific force f": head.f[sl],
+        "gravity in head axes": gravity[sl],
+    }
+    missing = [k for k, v in inputs.items() if v.size and np.all(np.isfinite(v), axis=1).mean() < 0.5]
+    if not missing:
+        return ""
+    why = f": {', '.join(missing)} NaN"
+    if (
+        "head roll" in missing
+        and not np.isfinite(vehicle.roll_rad[sl]).any()
+        and vehicle.orientation_source == "level"
+    ):
+        why += (
+            " (the model needs a vehicle orientation: the vehicle IMU has none and no full gyroscope to "
+            "estimate one from, and a head rigid with the car takes the vehicle's roll)"
+        )
+    if "head specific force f" in missing and not np.all(np.isfinite(vehicle.acc[sl]), axis=1).any():
+        why += " (the vehicle's specific force lacks an axis: f in head axes needs all three)"
+    return why
+
+
 def _findings(
-    vals: dict[str, Any], cov: float, ok: bool, options: DriveOptions, rigid: bool, **ctx: Any
+    vals: dict[str, Any], cov: float, ok: bool, options: DriveOptions, rigid: bool, why: str = "", **ctx: Any
 ) -> list[Finding]:
     out = []
     if not ok and cov > 0:
         msg = (
             f"only {100 * cov:.0f} % of the run has valid head data (< {100 * options.min_coverage:.0f} "
-            "%): head metrics and MSI left empty"
+            f"%){why}: head metrics and MSI left empty"
         )
-        out.append(Finding("error", "head_coverage", msg, **ctx))
+        out.append(Code.HEAD_COVERAGE.finding(msg, **ctx))
     for col in (CORR_LAT_ACC_HEAD_ROLL, CORR_LAT_ACC_HEAD_ROLL_REL):
         if rigid and col.endswith("_rel"):
             continue  # a head declared rigid with the car has no relative roll by definition
@@ -196,7 +225,7 @@ def _findings(
                 f"{col} is undefined (NaN): the head roll {which} or a_y is constant over the run (a head "
                 "fixed to the car has a constant relative roll)"
             )
-            out.append(Finding("warning", "correlation_undefined", msg, **ctx))
+            out.append(Code.CORRELATION_UNDEFINED.finding(msg, **ctx))
     return out
 
 
@@ -241,7 +270,7 @@ def lobe_findings(
             f"and L = {b.lag_s:+.2f} s, r = {b.r:+.3f}; the search within ±{max_lag_s:.3f} s took {taken}. "
             "For a periodic slalom both describe the same response half a period apart, with opposite sign"
         )
-        out.append(Finding("info", "xcorr_lobes_ambiguous", msg, **ctx))
+        out.append(Code.XCORR_LOBES_AMBIGUOUS.finding(msg, **ctx))
     best = lobes[0] if lobes else None
     if (
         best is not None
@@ -255,7 +284,7 @@ def lobe_findings(
             "the weaker opposite-sign response half a period nearer (a fixed range, xcorr_max_lag_s = "
             f"{span:g}, reaches the stronger lobe)"
         )
-        out.append(Finding("info", "xcorr_lobe_outside_range", msg, **ctx))
+        out.append(Code.XCORR_LOBE_OUTSIDE_RANGE.finding(msg, **ctx))
     return out
 
 
@@ -295,7 +324,10 @@ def measure_run(
     a_y = vehicle.acc[sl, 1]
     hvals, hsig, cov = _head_part(head, gravity, a_y, sl, fs, options, max_lag_s)
     ok = head is not None and cov >= options.min_coverage
-    findings = _findings(hvals, cov, ok, options, rigid, **context)
+    why = ""
+    if head is not None and gravity is not None and not ok:
+        why = why_head_invalid(vehicle, head, gravity, sl)
+    findings = _findings(hvals, cov, ok, options, rigid, why, **context)
     if ok and head is not None and math.isfinite(hvals[XCORR_PEAK]):
         findings += lobe_findings(a_y, head.roll_rad[sl], fs, max_lag_s, hvals, **context)
     return {**vvals, **hvals}, pd.DataFrame({**vsig, **hsig}), findings, ok
@@ -338,18 +370,14 @@ def missing_signal_findings(drive: DriveSpec, frames: Frames, runs: Runs) -> lis
             fin = np.isfinite(x) if x.ndim == 1 else np.all(np.isfinite(x), axis=1)
             if not fin.any():
                 msg = f"{name} is NaN throughout the drive (not recorded or not usable): {what} are NaN"
-                out.append(
-                    Finding("critical", "signal_missing", msg, drive=drive.id, stream=stream, role=role)
-                )
+                out.append(Code.SIGNAL_MISSING.finding(msg, drive=drive.id, stream=stream, role=role))
                 continue
             for seg in runs.segments:
                 if not fin[run_slice(t, seg)].any():
                     run = int(seg.run) if seg.run is not None else None
                     msg = f"{name} is NaN throughout the run: {what} are NaN for this run"
                     out.append(
-                        Finding(
-                            "critical",
-                            "signal_missing",
+                        Code.SIGNAL_MISSING.finding(
                             msg,
                             drive=drive.id,
                             stream=stream,

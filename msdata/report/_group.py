@@ -1,12 +1,13 @@
 """The group report ``reports/group.pdf``.
 
-Pages (all A4 portrait): the text (session, one mean per quantity over the participants, what the
-statistics compare, the Wilcoxon tests — per test the result with the exact and Holm's p, n, the pairs
-and how they were paired, who was dropped and why, a flag when n < 5 or the exact and normal p
-disagree —, the findings per code and provenance) flowing over as many pages as it needs, then figure
-pages with two figures each (the
-paper's Figs. 10–12 on the statistics' quantities, the drivers' MSI under the parameter sets), each with
-a caption saying what bars and points are and how long the runs were.
+Pages (all A4 portrait): the findings (:mod:`msdata.report._summary`: a results paragraph generated
+from the statistics and typeset tables of the tests and the means), then the details (session, one
+mean per quantity over the participants, what the statistics compare, the Wilcoxon tests — per test
+the result with the exact and Holm's p, n, the pairs and how they were paired, who was dropped and
+why, a flag when n < 5 or the exact and normal p disagree —, the findings per code and provenance)
+flowing over as many pages as it needs, then figure pages with two figures each (the paper's
+Figs. 10–12 on the statistics' quantities, the drivers' MSI under the parameter sets), each with a
+caption saying what bars and points are and how long the runs were.
 """
 
 from __future__ import annotations
@@ -17,13 +18,26 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
+from msdata.findings import Code
 from msdata.report._figures import MAX_LABELLED, plot_param_comparison, plot_role_comparison
-from msdata.report._layout import A4, TextFlow, _save, caption, grid_axes, template_page, wrap
+from msdata.report._layout import (
+    A4,
+    CAPTION_CHARS,
+    TextFlow,
+    _save,
+    caption,
+    caption_height,
+    figure_page,
+    grid_axes,
+    template_page,
+    wrap,
+)
 from msdata.report._pdf import (
     SIGNS_LINES,
     Column,
     Outputs,
     choices_line,
+    conditions_of,
     durations_text,
     findings_by_code,
     human_data_text,
@@ -31,8 +45,10 @@ from msdata.report._pdf import (
     msi_cols,
     pdf_file,
     provenance_lines,
+    sort_conditions,
     table_lines,
 )
+from msdata.report._summary import draw_summary_page, quantity
 from msdata.schema import (
     CORR_LAT_ACC_HEAD_ROLL,
     EXPOSURE_MSI,
@@ -42,6 +58,7 @@ from msdata.schema import (
     RMS_LAT_ACC_M_S2,
     XCORR_LAG_S,
     msi_column,
+    parse_msi_column,
 )
 
 if TYPE_CHECKING:
@@ -55,7 +72,6 @@ MIN_N = 5
 """Below this many non-zero pairs a test is flagged (the normal approximation is coarse; read p_exact)."""
 PANELS_PER_ROW = 3
 ROW_IN = 2.9
-CAPTION_CHARS = 125
 
 MOTION_COLUMNS: tuple[Column, ...] = (
     ("condition", "cond", 0),
@@ -100,7 +116,7 @@ class Block:
         return max(min(self.panels, PANELS_PER_ROW), 2)  # one condition: a half-width panel, not stretched
 
     def caption_in(self) -> float:
-        return len(wrap(self.caption, CAPTION_CHARS)) * 7 * 1.3 / 72
+        return caption_height(len(wrap(self.caption, CAPTION_CHARS)))
 
     def height(self) -> float:
         return 0.4 + self.rows * ROW_IN + 0.05 + self.caption_in() + 0.3
@@ -162,15 +178,31 @@ def _n_text(table: pd.DataFrame, value: str, conds: Sequence[str]) -> str:
     return "; ".join(parts)
 
 
+def _sentence_case(text: str) -> str:
+    """``text`` with its first letter upper-case (the rest as it is, unlike ``str.capitalize``)."""
+    return text[:1].upper() + text[1:]
+
+
+def _y_words(column: str) -> str:
+    """``"the RMS head roll (about the run mean) [deg]"`` for a caption (:func:`quantity`)."""
+    name, unit = quantity(column)
+    return f"the {name} [{unit or '-'}]"
+
+
+def _params_of(column: str) -> str:
+    parsed = parse_msi_column(column)
+    return parsed[1] if parsed else column
+
+
 def _role_block(o: Outputs, table: pd.DataFrame, value: str, title: str, what: str, per: str) -> Block:
-    conds = sorted(table["condition"].unique())
+    conds = conditions_of(table)
     many = table["participant"].nunique() > MAX_LABELLED
     ids = "too many to label them (the pairs are listed with the tests)" if many else "labelled with their id"
     text = (
         f"Bars: mean ± SD over the participants ({_n_text(table, value, conds)}); points: each "
         f"participant's value (the mean over their {per} in that condition and role); a grey line joins a "
-        f"participant's two roles, {ids}. Blue: driver; red: passenger. y: {value}, "
-        f"{what}. {durations_text(o)}."
+        f"participant's two roles, {ids}. Blue: driver; red: passenger. y: {_y_words(value)}, "
+        f"{what}. {_sentence_case(durations_text(o))}."
     )
     return Block(
         title, len(conds), lambda axes: plot_role_comparison(table, value, conditions=conds, axes=axes), text
@@ -212,11 +244,11 @@ def _blocks(o: Outputs) -> list[Block]:
             )
         )
     if len(cols) > 1:
-        conds = sorted(mt["condition"].unique())
+        conds = conditions_of(mt)
         text = (
             f"Drivers only. Bars: mean ± SD over the drivers; points joined by a line: one driver's "
             f"{q.replace('_', ' ')} MSI (mean over their {per}) under each parameter set "
-            f"({', '.join(cols)}). {durations_text(o)}."
+            f"({', '.join(_params_of(c) for c in cols)}). {_sentence_case(durations_text(o))}."
         )
         blocks.append(
             Block(
@@ -272,7 +304,7 @@ def stats_lines(o: Outputs) -> list[str]:
             lines.append("    FLAG: " + "; ".join(flags))
     f = o.findings
     skipped = (
-        f[(f["code"] == "comparison_skipped")] if len(f) and "code" in f else f.iloc[0:0] if len(f) else f
+        f[f["code"] == Code.COMPARISON_SKIPPED] if len(f) and "code" in f else f.iloc[0:0] if len(f) else f
     )
     if len(skipped):
         lines += ["", "Comparisons not computed:"]
@@ -325,7 +357,7 @@ def _cell_means(table: pd.DataFrame, cols: Sequence[str]) -> pd.DataFrame:
     """:func:`msdata.stats.cell_means` as a flat table (sound cells, as the statistics)."""
     from msdata.stats import cell_means
 
-    return cell_means(table, cols).reset_index()
+    return sort_conditions(cell_means(table, cols).reset_index(), ["condition"], conditions_of(table))
 
 
 def _left_out(means: pd.DataFrame) -> list[str]:
@@ -342,8 +374,8 @@ def _intro_lines(o: Outputs) -> list[str]:
     return [
         f"Session: {sess.get('name')}   date: {sess.get('date') or 'not given'}",
         f"Participants: {m['participant'].nunique() if len(m) else 0}   run × role rows: {len(m)}",
-        "Conditions: " + (", ".join(sorted(m["condition"].unique())) if len(m) else "none"),
-        (durations_text(o) or "no runs").capitalize() + ".",
+        "Conditions: " + (", ".join(conditions_of(m)) or "none"),
+        _sentence_case(durations_text(o) or "no runs") + ".",
         choices_line(o),
         *SIGNS_LINES,
     ]
@@ -392,7 +424,10 @@ def write_group_report(out_dir: str | Path, *, outputs: Outputs | None = None) -
         f"session {sess.get('name')}: drivers vs passengers",
         version,
     ) as pdf:
-        flow = TextFlow("Group report: head tilt of drivers and passengers", footer)
+        first = figure_page("Group report: head tilt of drivers and passengers", footer)
+        draw_summary_page(first, o)
+        _save(pdf, first)
+        flow = TextFlow("Group report: the details", footer)
         _text(o, flow)
         flow.add(
             "Wilcoxon signed-rank tests (paper convention)",

@@ -4,7 +4,7 @@ run raises); :func:`cell_means` gives the means the reports print beside it, ove
 
 from __future__ import annotations
 
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass
 from functools import partial
 from itertools import combinations
@@ -14,6 +14,7 @@ import numpy as np
 import pandas as pd
 
 from msdata.errors import DataQualityError, Finding, ParameterError, describe
+from msdata.findings import Code
 from msdata.schema import (
     CORR_LAT_ACC_HEAD_ROLL,
     CORRELATION_BY_ROLE,
@@ -54,6 +55,7 @@ __all__ = [
     "HEAD_ROLL_COLUMNS",
     "TABLE_FAMILIES",
     "cell_means",
+    "condition_order",
     "fitted_parameters",
     "paper_comparisons",
     "session_comparisons",
@@ -121,8 +123,14 @@ def _plan_misc(misc_fits: pd.DataFrame | None, cfg: _Config) -> list[_Planned]:
     ]
 
 
-def _conditions(table: pd.DataFrame) -> list[str]:
-    present = [str(c) for c in pd.unique(table["condition"])]
+def condition_order(conditions: Iterable[Any]) -> list[str]:
+    """The conditions in the order the statistics and the reports show them: the paper's (mild before
+    hard) first, then any other in the order it first appears (the manifest's order of drives).
+
+    >>> condition_order(["hard", "wet", "mild", "hard"])
+    ['mild', 'hard', 'wet']
+    """
+    present = [str(c) for c in dict.fromkeys(conditions)]
     known = [c for c in KNOWN_ORDER if c in present]
     return known + [c for c in present if c not in known]
 
@@ -205,7 +213,7 @@ def _applicable(plan: list[_Planned], metrics: pd.DataFrame) -> tuple[list[_Plan
         f"({', '.join(ROLE_FAMILIES)}) and those within the other role do not apply to this session "
         f"({len(plan) - len(kept)} comparisons left out)"
     )
-    return kept, [Finding("info", "comparison_skipped", msg, source="statistics")]
+    return kept, [Code.COMPARISON_SKIPPED.finding(msg, source="statistics", severity="info")]
 
 
 def _execute(plan: list[_Planned], *, strict: bool) -> tuple[list[pd.DataFrame], list[Finding]]:
@@ -220,9 +228,7 @@ def _execute(plan: list[_Planned], *, strict: bool) -> tuple[list[pd.DataFrame],
         except (DataQualityError, ParameterError) as err:
             if strict:
                 raise
-            findings.append(
-                Finding("warning", "comparison_skipped", f"{item.label}: {err}", source="statistics")
-            )
+            findings.append(Code.COMPARISON_SKIPPED.finding(f"{item.label}: {err}", source="statistics"))
         findings.extend(own)
     return rows, findings
 
@@ -309,7 +315,7 @@ def _split_sets(
     for p in chosen:
         if p not in sets:
             msg = f"parameter set {p!r} has no {msi_column(p, quantity)} column: left out of the statistics"  # type: ignore[arg-type]
-            findings.append(Finding("warning", "comparison_skipped", msg, source="statistics"))
+            findings.append(Code.COMPARISON_SKIPPED.finding(msg, source="statistics"))
     chosen = [p for p in chosen if p in sets]
     passive = [p for p in chosen if p not in gains]
     pairs = []
@@ -321,7 +327,7 @@ def _split_sets(
                 f"driver-gain set {g!r}: its passive baseline {gains[g]!r} is not among the sets "
                 f"({', '.join(chosen)}): no {MSI_BY_PARAMS} comparison"
             )
-            findings.append(Finding("warning", "comparison_skipped", msg, source="statistics"))
+            findings.append(Code.COMPARISON_SKIPPED.finding(msg, source="statistics"))
     return passive, pairs, findings
 
 
@@ -423,7 +429,7 @@ def session_comparisons(
     quantity = resolve_msi(msi_quantity)
     if not len(metrics):
         return _finish([], holm), [
-            Finding("error", "no_statistics", "no metrics rows: no statistics computed", source="statistics")
+            Code.NO_STATISTICS.finding("no metrics rows: no statistics computed", source="statistics")
         ]
     msi_table, sets, why = _msi_source(metrics, exposures, quantity)
     passive, gain_pairs, findings = _split_sets(
@@ -433,7 +439,7 @@ def session_comparisons(
         quantity,
     )
     cfg = _Config(
-        conditions=list(conditions) if conditions else _conditions(metrics),
+        conditions=list(conditions) if conditions else condition_order(metrics["condition"]),
         passive=passive,
         gains=gain_pairs,
         msi=quantity,
@@ -447,7 +453,7 @@ def session_comparisons(
     rows, run_findings = _execute(plan, strict=False)
     findings += one_role + run_findings
     if why:
-        findings.append(Finding("warning", "comparison_skipped", why, source="statistics"))
+        findings.append(Code.COMPARISON_SKIPPED.finding(why, source="statistics"))
     return _finish(rows, holm), findings
 
 

@@ -109,6 +109,49 @@ def _error_ratio(x, xn, err, xe, block, zmax, zn, rtol):
     return worst
 
 
+@nb.njit(inline="always", cache=True, nogil=True, error_model="numpy", fastmath={"contract"})
+def _stages(c, x, h, fx, fy, fz, k, xs, xn, err, o):
+    """One Dormand-Prince 5(4) step of size ``h`` from ``x`` (``k[0]`` its slope): the stages into ``k``,
+    the 5th-order state into ``xn``, the error estimate into ``err``."""
+    ns = x.shape[0]
+    for i in range(ns):
+        xs[i] = x[i] + h * A21 * k[0, i]
+    _rhs(c, xs, 0.0, 0.0, 0.0, fx, fy, fz, k[1], o, False)
+    for i in range(ns):
+        xs[i] = x[i] + h * (A31 * k[0, i] + A32 * k[1, i])
+    _rhs(c, xs, 0.0, 0.0, 0.0, fx, fy, fz, k[2], o, False)
+    for i in range(ns):
+        xs[i] = x[i] + h * (A41 * k[0, i] + A42 * k[1, i] + A43 * k[2, i])
+    _rhs(c, xs, 0.0, 0.0, 0.0, fx, fy, fz, k[3], o, False)
+    for i in range(ns):
+        xs[i] = x[i] + h * (A51 * k[0, i] + A52 * k[1, i] + A53 * k[2, i] + A54 * k[3, i])
+    _rhs(c, xs, 0.0, 0.0, 0.0, fx, fy, fz, k[4], o, False)
+    for i in range(ns):
+        xs[i] = x[i] + h * (A61 * k[0, i] + A62 * k[1, i] + A63 * k[2, i] + A64 * k[3, i] + A65 * k[4, i])
+    _rhs(c, xs, 0.0, 0.0, 0.0, fx, fy, fz, k[5], o, False)
+    for i in range(ns):
+        xn[i] = x[i] + h * (B1 * k[0, i] + B3 * k[2, i] + B4 * k[3, i] + B5 * k[4, i] + B6 * k[5, i])
+    _rhs(c, xn, 0.0, 0.0, 0.0, fx, fy, fz, k[6], o, False)
+    for i in range(ns):
+        err[i] = h * (E1 * k[0, i] + E3 * k[2, i] + E4 * k[3, i] + E5 * k[4, i] + E6 * k[5, i] + E7 * k[6, i])
+
+
+@nb.njit(inline="always", cache=True, nogil=True, error_model="numpy", fastmath={"contract"})
+def _emit(c, x, k, q, s, h, step, j, n, last, out):
+    """The outputs at the grid times k·``step`` inside the accepted step [s, s + h] (all remaining ones
+    when ``last``), from the output's quartic over the step; returns the next grid index."""
+    y0 = _output(c, x)
+    for m in range(4):  # the output's quartic over the step: y0 + h·θ(q0 + θ(q1 + θ(q2 + θ q3)))
+        q[m] = 0.0
+        for i in range(7):
+            q[m] += _output(c, k[i]) * P[i, m]
+    while j < n and (last or j * step <= s + h):
+        th = min(1.0, (j * step - s) / h)
+        out[j] = y0 + h * th * (q[0] + th * (q[1] + th * (q[2] + th * q[3])))
+        j += 1
+    return j
+
+
 @nb.njit(cache=True, nogil=True, error_model="numpy", fastmath={"contract"})
 def rest_adaptive(c, x0, fx, fy, fz, step, rtol, out):
     """The model from state ``x0`` at the constant input ω = 0, f = (fx, fy, fz), its output (MSI or
@@ -142,28 +185,7 @@ def rest_adaptive(c, x0, fx, fy, fz, step, rtol, out):
         last = s + h >= end - 1e-12 * end
         if last:
             h = end - s
-        for i in range(ns):
-            xs[i] = x[i] + h * A21 * k[0, i]
-        _rhs(c, xs, 0.0, 0.0, 0.0, fx, fy, fz, k[1], o, False)
-        for i in range(ns):
-            xs[i] = x[i] + h * (A31 * k[0, i] + A32 * k[1, i])
-        _rhs(c, xs, 0.0, 0.0, 0.0, fx, fy, fz, k[2], o, False)
-        for i in range(ns):
-            xs[i] = x[i] + h * (A41 * k[0, i] + A42 * k[1, i] + A43 * k[2, i])
-        _rhs(c, xs, 0.0, 0.0, 0.0, fx, fy, fz, k[3], o, False)
-        for i in range(ns):
-            xs[i] = x[i] + h * (A51 * k[0, i] + A52 * k[1, i] + A53 * k[2, i] + A54 * k[3, i])
-        _rhs(c, xs, 0.0, 0.0, 0.0, fx, fy, fz, k[4], o, False)
-        for i in range(ns):
-            xs[i] = x[i] + h * (A61 * k[0, i] + A62 * k[1, i] + A63 * k[2, i] + A64 * k[3, i] + A65 * k[4, i])
-        _rhs(c, xs, 0.0, 0.0, 0.0, fx, fy, fz, k[5], o, False)
-        for i in range(ns):
-            xn[i] = x[i] + h * (B1 * k[0, i] + B3 * k[2, i] + B4 * k[3, i] + B5 * k[4, i] + B6 * k[5, i])
-        _rhs(c, xn, 0.0, 0.0, 0.0, fx, fy, fz, k[6], o, False)
-        for i in range(ns):
-            err[i] = h * (
-                E1 * k[0, i] + E3 * k[2, i] + E4 * k[3, i] + E5 * k[4, i] + E6 * k[5, i] + E7 * k[6, i]
-            )
+        _stages(c, x, h, fx, fy, fz, k, xs, xn, err, o)
         ratio = _error_ratio(x, xn, err, xe, block, zmax, zn, rtol)
         if not math.isfinite(ratio):  # a non-finite state: no step size helps
             out[j:] = math.nan
@@ -173,15 +195,7 @@ def rest_adaptive(c, x0, fx, fy, fz, step, rtol, out):
             h *= max(0.2, 0.9 * ratio**-0.2)
             failed = True
             continue
-        y0 = _output(c, x)
-        for m in range(4):  # the output's quartic over the step: y0 + h·θ(q0 + θ(q1 + θ(q2 + θ q3)))
-            q[m] = 0.0
-            for i in range(7):
-                q[m] += _output(c, k[i]) * P[i, m]
-        while j < n and (last or j * step <= s + h):
-            th = min(1.0, (j * step - s) / h)
-            out[j] = y0 + h * th * (q[0] + th * (q[1] + th * (q[2] + th * q[3])))
-            j += 1
+        j = _emit(c, x, k, q, s, h, step, j, n, last, out)
         s += h
         accepted += 1
         for i in range(ns):

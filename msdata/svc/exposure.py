@@ -408,12 +408,11 @@ def simulate_exposure_ends(
     """The exposures of several prefixes of one motion, the motion integrated once.
 
     Exposure j is :func:`simulate_exposure` over the first ``ends[j]`` samples with the rest at
-    ``rest_f[j]``; here the motion is integrated in parts from one end to the next, each part continuing
-    the state where the one before stopped (the steps are those of one integration of the whole
-    motion), and each rest continues from the state at its end. The results equal those of separate
-    calls to rounding: the motion takes the step of the first prefix throughout (separate calls take
-    each prefix's mean step, equal to a few ulp), and |g| is renormalised to its norm at the start of
-    each part.
+    ``rest_f[j]``; here the motion is integrated in parts from one end to the next, each continuing the
+    state where the one before stopped (the steps of one integration of the whole motion), and each rest
+    continues from the state at its end. The results equal separate calls' to rounding: the motion takes
+    the first prefix's step throughout (separate calls take each prefix's mean step, equal to a few
+    ulp), and |g| is renormalised to its norm at the start of each part.
 
     Parameters
     ----------
@@ -447,8 +446,7 @@ def simulate_exposure_ends(
             outputs.append(more[1:])
             a = b
         dt = float((ta[b - 1] - ta[0]) / (b - 1))  # the prefix's own step, as simulate takes it
-        spec = _rest_spec(method, dt, rest_s, rest_dt_s, rest_scheme)
-        last = (wa[b - 1], fa[b - 1])
+        spec, last = _rest_spec(method, dt, rest_s, rest_dt_s, rest_scheme), (wa[b - 1], fa[b - 1])
         exposures.append(
             _exposure(ta[:b], np.concatenate(outputs), state, last, g, rests[j], dt, res.params, spec)
         )

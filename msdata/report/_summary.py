@@ -16,6 +16,7 @@ from typing import TYPE_CHECKING, Any
 from msdata.report._layout import A4, PAGE_MARGIN_IN, fit, latin
 from msdata.schema import (
     CORR_LAT_ACC_HEAD_ROLL,
+    MSI_BY_PARAMS,
     MSI_COLUMNS,
     RMS_HEAD_ROLL_DEG,
     RMS_HEAD_ROLL_DEMEANED_DEG,
@@ -103,7 +104,7 @@ def _groups(r: Mapping[Any, Any]) -> tuple[str, str, str]:
 
 def _where(r: Mapping[Any, Any], kind: str) -> str:
     cond = str(r.get("condition", ""))
-    who = " (drivers)" if str(r.get("family", "")) == "msi_by_params" else ""
+    who = " (drivers)" if str(r.get("family", "")) == MSI_BY_PARAMS else ""
     if kind == "conditions":
         return " (all participant × role pairs)"
     if not cond or cond == "all":

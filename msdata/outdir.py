@@ -106,8 +106,13 @@ def check_out_dir(
                 fix="choose an --out outside it (--force does not allow this)",
             )
         )
-    if force:
-        return
+    if not force:
+        _refuse_without_force(out, target, session_root=session_root, inputs=inputs)
+
+
+def _refuse_without_force(out: Path, target: Path, *, session_root: Path, inputs: Iterable[Path]) -> None:
+    """The refusals of :func:`check_out_dir` that ``--force`` lifts (``target``: ``out`` resolved): the
+    session folder, a folder holding input files, a non-empty folder that is not an msdata output."""
     fix = "choose a new or empty folder (or pass --force to write there anyway)"
     if target == session_root.resolve():
         raise ParameterError(

@@ -233,17 +233,30 @@ def read_ratings(
     problems, time_col = _header_problems(header, label)
     if problems or time_col is None:
         return None, problems
-    known_set, people_set = set(known), set(people)
+    out, problems = _rating_rows(rows[1:], header, label, time_col, set(known), set(people))
+    if not out and not problems:
+        problems.append(f"{label}: no ratings: expected one row per rating after the header")
+    if problems:
+        return None, problems
+    return RatingsSpec(path=p.resolve(), time=time_col, rows=tuple(out)), []  # type: ignore[arg-type]
+
+
+def _rating_rows(
+    rows: list[list[str]], header: list[str], label: str, time_col: str, known: set[str], people: set[str]
+) -> tuple[list[Rating], list[str]]:
+    """The ratings of the table's rows after the header (line 2 on; blank rows skipped) and the
+    problems found in them, duplicate ratings (same participant and time) included."""
+    problems: list[str] = []
     out: list[Rating] = []
     seen: dict[tuple[str, str], int] = {}
-    for i, cells in enumerate(rows[1:], start=2):
+    for i, cells in enumerate(rows, start=2):
         if not any(c.strip() for c in cells):
             continue
         if len(cells) > len(header):
             problems.append(f"{label} line {i}: expected {len(header)} fields, found {len(cells)}")
             continue
         values = dict(zip(header, cells, strict=False))
-        rating, bad = _row(values, i, label, time_col, known_set, people_set)
+        rating, bad = _row(values, i, label, time_col, known, people)
         problems.extend(bad)
         if rating is None:
             continue
@@ -256,8 +269,4 @@ def read_ratings(
             continue
         seen[key] = i
         out.append(rating)
-    if not out and not problems:
-        problems.append(f"{label}: no ratings: expected one row per rating after the header")
-    if problems:
-        return None, problems
-    return RatingsSpec(path=p.resolve(), time=time_col, rows=tuple(out)), []  # type: ignore[arg-type]
+    return out, problems

@@ -626,29 +626,65 @@ def detect_runs(
     list of RunSegment
         In time order, ``run=None``, ``method="auto"``.
     """
-    from scipy.ndimage import uniform_filter1d
-
     tt = np.asarray(t, dtype=np.float64)
     raw = np.asarray(a_y, dtype=np.float64)
     if tt.size < 10:
         return []
-    fs = float(1.0 / np.median(np.diff(tt)))
-    a = bandpass_lateral(raw, fs)
-    w = max(1, round(window_s * fs))
-    env = np.sqrt(uniform_filter1d(np.where(np.isfinite(a), a * a, 0.0), w, mode="nearest"))
+    fs, a, a_lp, w, env = _lateral_signals(tt, raw, window_s)
     veto = np.zeros(tt.size, dtype=bool)
     if speed_m_s is not None:
         veto = np.asarray(speed_m_s, dtype=np.float64) < min_speed_m_s  # NaN speed does not veto
     spans = _active_stretches(tt, env, veto, threshold_m_s2, window_s)
     spans = [(s0, s1) for s0, s1 in spans if tt[s1 - 1] - tt[s0] >= min_duration_s]
-    a_lp = _smooth_lateral(raw, fs)  # for the quiet test: no high-pass (a bias is quiet), no ringing
     band = quiet_band_m_s2
     if band is None:
-        quiet = (env <= threshold_m_s2) & ~veto
-        band = _quiet_band(
-            a_lp, quiet, fs, k=quiet_sigma, level_s=QUIET_LEVEL_S, fallback=0.1 * threshold_m_s2
-        )
-        band = max(band, QUIET_FLOOR * threshold_m_s2)
+        band = _estimated_quiet_band(a_lp, env, veto, fs, threshold_m_s2, quiet_sigma)
+    return _trimmed_runs(
+        tt, a, raw, a_lp, spans, veto, w, fs, band, rel_height, min_duration_s, threshold_m_s2
+    )
+
+
+def _lateral_signals(
+    tt: FloatArray, raw: FloatArray, window_s: float
+) -> tuple[float, FloatArray, FloatArray, int, FloatArray]:
+    """The signals :func:`detect_runs` reads from the raw a_y on the grid ``tt``: the sample rate (Hz),
+    the band-passed a_y, the smoothed a_y, the moving-RMS window (samples) and the envelope (m/s²)."""
+    from scipy.ndimage import uniform_filter1d
+
+    fs = float(1.0 / np.median(np.diff(tt)))
+    a = bandpass_lateral(raw, fs)
+    w = max(1, round(window_s * fs))
+    env = np.sqrt(uniform_filter1d(np.where(np.isfinite(a), a * a, 0.0), w, mode="nearest"))
+    a_lp = _smooth_lateral(raw, fs)  # for the quiet test: no high-pass (a bias is quiet), no ringing
+    return fs, a, a_lp, w, env
+
+
+def _estimated_quiet_band(
+    a_lp: FloatArray, env: FloatArray, veto: NDArray[np.bool_], fs: float, thr: float, quiet_sigma: float
+) -> float:
+    """The quiet band's half-width estimated over the inactive samples (envelope ≤ ``thr``, not vetoed),
+    m/s², at least ``QUIET_FLOOR`` × ``thr`` (module notes, step 5)."""
+    quiet = (env <= thr) & ~veto
+    band = _quiet_band(a_lp, quiet, fs, k=quiet_sigma, level_s=QUIET_LEVEL_S, fallback=0.1 * thr)
+    return max(band, QUIET_FLOOR * thr)
+
+
+def _trimmed_runs(
+    tt: FloatArray,
+    a: FloatArray,
+    raw: FloatArray,
+    a_lp: FloatArray,
+    spans: list[tuple[int, int]],
+    veto: NDArray[np.bool_],
+    w: int,
+    fs: float,
+    band: float,
+    rel_height: float,
+    min_duration_s: float,
+    thr: float,
+) -> list[RunSegment]:
+    """The runs of the active ``spans``: each trimmed to its edges within its search region, kept when
+    it lasts ``min_duration_s`` or more, with its statistics (``thr``: the envelope threshold, m/s²)."""
     out = []
     for j, (s0, s1) in enumerate(spans):
         lo, hi = _search_region(j, spans, veto, w)
@@ -660,7 +696,7 @@ def detect_runs(
         start, end = edges
         i0 = int(np.searchsorted(tt, start, side="left"))
         i1 = int(np.searchsorted(tt, end, side="right"))
-        n_p, fd, rms = _stats(a, raw, i0, i1, fs=fs, thr=threshold_m_s2)
+        n_p, fd, rms = _stats(a, raw, i0, i1, fs=fs, thr=thr)
         out.append(RunSegment(None, start, end, "auto", n_p, fd, rms))
     return out
 

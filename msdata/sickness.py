@@ -376,6 +376,17 @@ def msi_ohanlon(
     """
     f = np.asarray(freq_hz, dtype=np.float64)
     a = np.asarray(acc_rms_m_s2, dtype=np.float64)
+    _check_msi_inputs(f, a, duration_s, model)
+    if model == "ohanlon1974":
+        out = _msi_ohanlon1974(f, a, duration_s)
+    else:
+        out = _msi_mccauley1976(f, a, duration_s)
+    return float(out) if np.ndim(out) == 0 else np.asarray(out)
+
+
+def _check_msi_inputs(f: FloatArray, a: FloatArray, duration_s: float, model: str) -> None:
+    """Raise :class:`ParameterError` for an input :func:`msi_ohanlon` does not take: frequency,
+    acceleration, duration, then the model name."""
     if np.any(~np.isfinite(f)) or np.any(f <= 0):
         raise ParameterError(
             describe("invalid frequency", field="freq_hz", expected="finite > 0 Hz", found=str(f))
@@ -390,36 +401,42 @@ def msi_ohanlon(
         raise ParameterError(
             describe("invalid duration", field="duration_s", expected="finite > 0 s", found=repr(duration_s))
         )
-    if model == "ohanlon1974":
-        if duration_s != 7200.0:
-            raise ParameterError(
-                describe(
-                    "the O'Hanlon & McCauley (1974) fit is for 2-hour exposures only",
-                    field="duration_s",
-                    expected="7200 s",
-                    found=f"{duration_s!r} s",
-                    fix="use model='mccauley1976' for other exposure times",
-                )
-            )
-        omega = 2.0 * np.pi * f
-        mu = -0.819 + 2.32 * np.log10(omega) ** 2
-        a_mean = (2.0 * np.sqrt(2.0) / np.pi) * a
-        out = 100.0 * _norm_cdf((np.log10(a_mean / G_M_S2) - mu) / 0.4)
-    elif model == "mccauley1976":
-        warnings.warn(
-            "msi_ohanlon(model='mccauley1976'): coefficients quoted from secondary literature, not "
-            "verified against McCauley et al. (1976)",
-            UnverifiedFormulaWarning,
-            stacklevel=2,
-        )
-        lf = np.log10(f)
-        za = 2.128 * np.log10(a / G_M_S2) - 9.277 * lf - 5.809 * lf**2 - 1.851
-        zt = 1.134 * za + 1.989 * math.log10(duration_s / 60.0) - 2.904
-        out = 100.0 * _norm_cdf(za) * _norm_cdf(zt)
-    else:
+    if model not in ("ohanlon1974", "mccauley1976"):
         raise ParameterError(
             describe(
                 "unknown model", field="model", expected="'ohanlon1974' or 'mccauley1976'", found=repr(model)
             )
         )
-    return float(out) if np.ndim(out) == 0 else np.asarray(out)
+
+
+def _msi_ohanlon1974(f: FloatArray, a: FloatArray, duration_s: float) -> FloatArray:
+    """MSI, %, of O'Hanlon & McCauley (1974) for 2-hour exposures (see :func:`msi_ohanlon`)."""
+    if duration_s != 7200.0:
+        raise ParameterError(
+            describe(
+                "the O'Hanlon & McCauley (1974) fit is for 2-hour exposures only",
+                field="duration_s",
+                expected="7200 s",
+                found=f"{duration_s!r} s",
+                fix="use model='mccauley1976' for other exposure times",
+            )
+        )
+    omega = 2.0 * np.pi * f
+    mu = -0.819 + 2.32 * np.log10(omega) ** 2
+    a_mean = (2.0 * np.sqrt(2.0) / np.pi) * a
+    return 100.0 * _norm_cdf((np.log10(a_mean / G_M_S2) - mu) / 0.4)
+
+
+def _msi_mccauley1976(f: FloatArray, a: FloatArray, duration_s: float) -> FloatArray:
+    """MSI, %, of McCauley et al. (1976) after ``duration_s`` (unverified coefficients: warns, as
+    raised from the caller of :func:`msi_ohanlon`)."""
+    warnings.warn(
+        "msi_ohanlon(model='mccauley1976'): coefficients quoted from secondary literature, not "
+        "verified against McCauley et al. (1976)",
+        UnverifiedFormulaWarning,
+        stacklevel=3,
+    )
+    lf = np.log10(f)
+    za = 2.128 * np.log10(a / G_M_S2) - 9.277 * lf - 5.809 * lf**2 - 1.851
+    zt = 1.134 * za + 1.989 * math.log10(duration_s / 60.0) - 2.904
+    return 100.0 * _norm_cdf(za) * _norm_cdf(zt)

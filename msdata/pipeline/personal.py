@@ -253,7 +253,46 @@ def fit_personal_model(
         No drive with usable ratings of the participant (in that role), or what :func:`msdata.svc.fit`
         raises (too few ratings, bad bounds, a non-MISC set).
     """
-    from msdata.svc import fit, get_params
+    start = _misc_start(params)
+    groups = _rated_groups(results, participant, role)
+    stim = _stimuli(groups, rest_s)
+    res, used = _fit_ratings(stim, groups, start, free=free, bounds=bounds, ci=ci, loo=loo)
+    return PersonalFit(
+        participant=participant,
+        role=role or "all",
+        drives=tuple(g[0].drive for g in groups),
+        result=res,
+        ratings=used,
+    )
+
+
+def _fit_ratings(
+    stim: ExposureStimuli,
+    groups: list[tuple[DriveResult, str, pd.DataFrame]],
+    start: ModelParams,
+    *,
+    free: Sequence[str] | None,
+    bounds: Mapping[str, tuple[float, float]] | None,
+    ci: bool,
+    loo: bool,
+) -> tuple[FitResult, pd.DataFrame]:
+    """The fit to the groups' ratings (:func:`msdata.svc.fit`) and those ratings with the personal
+    model's MISC and its leave-one-drive-out prediction."""
+    import pandas as pd
+
+    from msdata.svc import fit
+
+    used = pd.concat([part for _, _, part in groups], ignore_index=True)
+    y = used[MISC_RATING].to_numpy(dtype=np.float64)
+    res = fit(stim, y, params=start, free=free, bounds=bounds, ci=ci, loo=loo)
+    used[MISC_PERSONAL] = res.predicted
+    used[MISC_PERSONAL_LOO] = y + res.loo_residuals if res.loo_residuals is not None else math.nan
+    return res, used
+
+
+def _misc_start(params: str | ModelParams | Mapping[str, Any]) -> ModelParams:
+    """The parameter set a personal model starts from; :class:`ParameterError` unless it predicts MISC."""
+    from msdata.svc import get_params
 
     start = get_params(params)
     if start.quantity != "misc":
@@ -265,6 +304,13 @@ def fit_personal_model(
                 found=f"{start.name!r}, which predicts {start.quantity!r}",
             )
         )
+    return start
+
+
+def _rated_groups(
+    results: Sequence[DriveResult], participant: str, role: str | None
+) -> list[tuple[DriveResult, str, pd.DataFrame]]:
+    """The drive × role groups with usable ratings of ``participant`` (:class:`ParameterError` if none)."""
     groups = _usable_ratings(results, participant, role)
     if not groups:
         raise ParameterError(
@@ -277,21 +323,7 @@ def fit_personal_model(
                 found=repr(participant),
             )
         )
-    stim = _stimuli(groups, rest_s)
-    import pandas as pd
-
-    used = pd.concat([part for _, _, part in groups], ignore_index=True)
-    y = used[MISC_RATING].to_numpy(dtype=np.float64)
-    res = fit(stim, y, params=start, free=free, bounds=bounds, ci=ci, loo=loo)
-    used[MISC_PERSONAL] = res.predicted
-    used[MISC_PERSONAL_LOO] = y + res.loo_residuals if res.loo_residuals is not None else math.nan
-    return PersonalFit(
-        participant=participant,
-        role=role or "all",
-        drives=tuple(g[0].drive for g in groups),
-        result=res,
-        ratings=used,
-    )
+    return groups
 
 
 def _row(session: str, pf: PersonalFit) -> dict[str, Any]:
@@ -397,6 +429,32 @@ def _fit_all(
         return list(ex.map(one, groups))
 
 
+def _gather_fits(
+    session: Session,
+    results: Sequence[DriveResult],
+    groups: list[tuple[str, str | None]],
+    done: list[PersonalFit | MsdataError],
+    findings: list[Finding],
+) -> tuple[list[dict[str, Any]], list[PersonalFit], list[pd.DataFrame]]:
+    """The table rows, fits and time courses of the groups' models ``done``; appends to ``findings``
+    why a group has none (``misc_fit_skipped``) or did not converge (``misc_fit_not_converged``)."""
+    rows, fits, courses = [], [], []
+    for (pid, role), pf in zip(groups, done, strict=True):
+        who = f"participant {pid}" + (f" as {role}" if role else "")
+        if isinstance(pf, MsdataError):
+            findings.append(
+                Code.MISC_FIT_SKIPPED.finding(f"{who}: no personal MISC model: {pf}", source="misc_fit")
+            )
+            continue
+        if not pf.result.success:
+            msg = f"{who}: the personal MISC fit did not converge ({pf.result.message})"
+            findings.append(Code.MISC_FIT_NOT_CONVERGED.finding(msg, source="misc_fit"))
+        fits.append(pf)
+        rows.append(_row(session.name, pf))
+        courses.extend(_courses_of(session, results, pf))
+    return rows, fits, courses
+
+
 def _courses_of(session: Session, results: Sequence[DriveResult], pf: PersonalFit) -> list[pd.DataFrame]:
     """The personal model's time course over every drive × role it was fitted to."""
     out = []
@@ -466,25 +524,13 @@ def fit_personal_models(
 
     sets = list(misc_params) if misc_params is not None else list(resolve_options(session).misc_params)
     start = sets[0] if sets else "inoue2025_misc"
-    rows, fits, findings, courses = [], [], [], []
+    findings: list[Finding] = []
     groups = _groups(session, results)
     if not groups:
         msg = "fit_misc is on, but no analysed drive has ratings: no personal MISC model"
         findings.append(Code.MISC_FIT_SKIPPED.finding(msg, source="misc_fit"))
     done = _fit_all(session, results, groups, start, threads or os.cpu_count() or 1)
-    for (pid, role), pf in zip(groups, done, strict=True):
-        who = f"participant {pid}" + (f" as {role}" if role else "")
-        if isinstance(pf, MsdataError):
-            findings.append(
-                Code.MISC_FIT_SKIPPED.finding(f"{who}: no personal MISC model: {pf}", source="misc_fit")
-            )
-            continue
-        if not pf.result.success:
-            msg = f"{who}: the personal MISC fit did not converge ({pf.result.message})"
-            findings.append(Code.MISC_FIT_NOT_CONVERGED.finding(msg, source="misc_fit"))
-        fits.append(pf)
-        rows.append(_row(session.name, pf))
-        courses.extend(_courses_of(session, results, pf))
+    rows, fits, courses = _gather_fits(session, results, groups, done, findings)
     table = pd.DataFrame(rows, columns=misc_fit_columns(MISC_PARAMETER_FIELDS))
     course_cols = ["session", "drive", "role", "participant", "t_s", T_DRIVE_S, "phase", MISC_PERSONAL]
     return PersonalModels(

@@ -151,37 +151,54 @@ def rate_drive(
     t0, t1 = (float(grid_t[0]), float(grid_t[-1])) if len(grid_t) else (math.nan, math.nan)
     half = 0.5 / options.rate_hz
     times = _times(drive, spec.rows, epoch_ns, t0, out)
-    rows: list[dict[str, Any]] = []
-    for r, tau in zip(spec.rows, times, strict=True):
-        role = _role_of(drive, r.participant)
-        start = model.starts.get(role, math.nan)
-        vals = model.drive_values.get(role, {})
-        end = float(vals.get("end_s", math.nan))
-        phase = _phase(tau, start, end, options.msi_rest_s, t0, t1, half)
-        row: dict[str, Any] = {
-            "session": session,
-            "drive": drive.id,
-            "condition": drive.condition,
-            "role": role,
-            "participant": r.participant,
-            "line": r.line,
-            "time_s": tau,
-            "clock_time": r.clock_time,
-            T_DRIVE_S: tau - start,
-            "phase": phase,
-            MISC_RATING: r.misc,
-            "note": r.note,
-            "_range": (t0 if not math.isfinite(start) else start, max(t1, end + options.msi_rest_s)),
-        }
-        for p in options.misc_params:
-            e = model.misc.get((role, p))
-            ok = e is not None and phase in ("motion", "rest")
-            row[msi_column("misc_at_rating", p)] = float(e.at([tau - start])[0]) if ok else math.nan  # type: ignore[union-attr]
-        rows.append(row)
+    rows = [
+        _rating_row(session, drive, r, tau, model, options, (t0, t1, half))
+        for r, tau in zip(spec.rows, times, strict=True)
+    ]
     _report(out, drive, rows, options)
     table = pd.DataFrame([{k: v for k, v in r.items() if k != "_range"} for r in rows], columns=cols)
     out.table = table.astype({"line": "int64"})
     return out
+
+
+def _rating_row(
+    session: str,
+    drive: DriveSpec,
+    r: Rating,
+    tau: float,
+    model: DriveModel,
+    options: DriveOptions,
+    grid: tuple[float, float, float],
+) -> dict[str, Any]:
+    """The table row of rating ``r`` at ``tau`` (s, vehicle timeline), with its phase and the predicted
+    MISC of every MISC set; ``grid``: the grid's first and last time and half its step, s. Its
+    ``_range`` (the times a rating may take, for the findings) is not a column."""
+    t0, t1, half = grid
+    role = _role_of(drive, r.participant)
+    start = model.starts.get(role, math.nan)
+    vals = model.drive_values.get(role, {})
+    end = float(vals.get("end_s", math.nan))
+    phase = _phase(tau, start, end, options.msi_rest_s, t0, t1, half)
+    row: dict[str, Any] = {
+        "session": session,
+        "drive": drive.id,
+        "condition": drive.condition,
+        "role": role,
+        "participant": r.participant,
+        "line": r.line,
+        "time_s": tau,
+        "clock_time": r.clock_time,
+        T_DRIVE_S: tau - start,
+        "phase": phase,
+        MISC_RATING: r.misc,
+        "note": r.note,
+        "_range": (t0 if not math.isfinite(start) else start, max(t1, end + options.msi_rest_s)),
+    }
+    for p in options.misc_params:
+        e = model.misc.get((role, p))
+        ok = e is not None and phase in ("motion", "rest")
+        row[msi_column("misc_at_rating", p)] = float(e.at([tau - start])[0]) if ok else math.nan  # type: ignore[union-attr]
+    return row
 
 
 def unplaced_ratings(session: str, drive: DriveSpec, options: DriveOptions) -> pd.DataFrame:

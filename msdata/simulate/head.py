@@ -266,24 +266,7 @@ def simulate_head_condition(
     >>> bool(np.allclose(h.omega, m.gyr))
     True
     """
-    if condition not in HEAD_CONDITIONS:
-        raise ParameterError(
-            describe(
-                "unknown head condition",
-                field="condition",
-                expected=" / ".join(HEAD_CONDITIONS),
-                found=repr(condition),
-            )
-        )
-    if omega_convention not in ("kinematic", "paper"):
-        raise ParameterError(
-            describe(
-                "unknown omega convention",
-                field="omega_convention",
-                expected="'kinematic' or 'paper'",
-                found=repr(omega_convention),
-            )
-        )
+    _check_head_condition(condition, omega_convention)
     phi_v, p_v = motion.roll_rad, motion.roll_rate_rad_s
     if condition == "compliant":
         head = simulate_head_roll(motion, phi_v, roll_rate_rad_s=p_v, position_m=position_m, label=condition)
@@ -302,11 +285,38 @@ def simulate_head_condition(
         )
         return HeadMotion(**{**head.__dict__, "omega_convention": omega_convention})
     if omega_convention == "paper":
-        wv = motion.gyr
-        sign = {"compliant": 1.0, "vertical": 0.0, "resistant": -1.0}[condition]
-        omega = np.column_stack([sign * wv[:, 0], np.zeros(motion.n_samples), wv[:, 2]])
-        return HeadMotion(**{**head.__dict__, "omega": omega, "omega_convention": "paper"})
+        return _with_paper_omega(motion, head, condition)
     return head
+
+
+def _check_head_condition(condition: str, omega_convention: str) -> None:
+    """Raise :class:`ParameterError` for a condition or an ω convention simulate_head_condition lacks."""
+    if condition not in HEAD_CONDITIONS:
+        raise ParameterError(
+            describe(
+                "unknown head condition",
+                field="condition",
+                expected=" / ".join(HEAD_CONDITIONS),
+                found=repr(condition),
+            )
+        )
+    if omega_convention not in ("kinematic", "paper"):
+        raise ParameterError(
+            describe(
+                "unknown omega convention",
+                field="omega_convention",
+                expected="'kinematic' or 'paper'",
+                found=repr(omega_convention),
+            )
+        )
+
+
+def _with_paper_omega(motion: VehicleMotion, head: HeadMotion, condition: str) -> HeadMotion:
+    """``head`` with the paper's literal ω: [±ω_v^x or 0, 0, ω_v^z] by condition (not the GIA one)."""
+    wv = motion.gyr
+    sign = {"compliant": 1.0, "vertical": 0.0, "resistant": -1.0}[condition]
+    omega = np.column_stack([sign * wv[:, 0], np.zeros(motion.n_samples), wv[:, 2]])
+    return HeadMotion(**{**head.__dict__, "omega": omega, "omega_convention": "paper"})
 
 
 def head_roll_for_amplitude(

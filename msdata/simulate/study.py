@@ -271,8 +271,6 @@ def simulate_fig5(
     Fig5Result
         ``time_course`` and ``summary`` DataFrames.
     """
-    import pandas as pd
-
     motion = simulate_study_vehicle(
         speed_m_s=speed_m_s,
         gap_m=gap_m,
@@ -284,6 +282,23 @@ def simulate_fig5(
     )
     heads = [simulate_head_condition(motion, c, omega_convention=omega_convention) for c in conditions]
     t, msi = _run_svc(motion, heads, stop_s=stop_s, params=params, method=method, n_jobs=n_jobs)
+    return _fig5_result(motion, conditions, heads, t, msi, params=params, output_step_s=output_step_s)
+
+
+def _fig5_result(
+    motion: VehicleMotion,
+    conditions: Sequence[str],
+    heads: Sequence[HeadMotion],
+    t: FloatArray,
+    msi: FloatArray,
+    *,
+    params: str | object,
+    output_step_s: float | None,
+) -> Fig5Result:
+    """The Fig. 5 tables from the SVC output ``msi`` (one row per condition) over ``t``: the time course
+    every ``output_step_s`` with its phase, and one summary row per condition."""
+    import pandas as pd
+
     o = study_output(params)
     stride = _stride(t, output_step_s)
     idx = np.arange(0, t.size, stride)
@@ -353,18 +368,7 @@ def simulate_fig6(
         slalom, same on every row), ``params``; for a MISC set ``misc_peak`` and ``misc_end_slalom``
         (:data:`MISC_OUTPUT`) instead of the MSI columns.
     """
-    import pandas as pd
-
-    amps = np.asarray(amplitudes_deg, dtype=np.float64).reshape(-1)
-    if amps.size == 0 or not np.all(np.isfinite(amps)):
-        raise ParameterError(
-            describe(
-                "invalid amplitudes",
-                field="amplitudes_deg",
-                expected="finite degrees (at least one)",
-                found=repr(amplitudes_deg),
-            )
-        )
+    amps = _amplitudes(amplitudes_deg)
     motion = simulate_study_vehicle(
         speed_m_s=speed_m_s,
         gap_m=gap_m,
@@ -376,6 +380,30 @@ def simulate_fig6(
     )
     heads = [simulate_head_amplitude(motion, float(a)) for a in amps]
     t, msi = _run_svc(motion, heads, stop_s=stop_s, params=params, method=method, n_jobs=n_jobs)
+    return _fig6_table(motion, amps, t, msi, params=params)
+
+
+def _amplitudes(amplitudes_deg: ArrayLike) -> FloatArray:
+    """The Fig. 6 head-roll amplitudes as a flat float array; ParameterError if none or not finite."""
+    amps = np.asarray(amplitudes_deg, dtype=np.float64).reshape(-1)
+    if amps.size == 0 or not np.all(np.isfinite(amps)):
+        raise ParameterError(
+            describe(
+                "invalid amplitudes",
+                field="amplitudes_deg",
+                expected="finite degrees (at least one)",
+                found=repr(amplitudes_deg),
+            )
+        )
+    return amps
+
+
+def _fig6_table(
+    motion: VehicleMotion, amps: FloatArray, t: FloatArray, msi: FloatArray, *, params: str | object
+) -> pd.DataFrame:
+    """The Fig. 6 table from the SVC output ``msi`` (one row per amplitude of ``amps``) over ``t``."""
+    import pandas as pd
+
     k = np.argmax(msi, axis=1)
     gia_deg = gia_amplitude_deg(motion)
     o = study_output(params)

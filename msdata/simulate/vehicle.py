@@ -424,6 +424,23 @@ def make_slalom_track(
     """
     _check_positive("speed_m_s", speed_m_s)
     _check_positive("gap_m", gap_m)
+    _check_slalom_length(n_pylons, duration_s)
+    amp = slalom_amplitude_m(speed_m_s, gap_m) if amplitude_m is None else float(amplitude_m)
+    lead_in_m = float(gap_m) if lead_in_m is None else float(lead_in_m)
+    if duration_s is not None:
+        n_pylons = _pylons_for_duration(speed_m_s, gap_m, duration_s, amp, lead_in_m, lead_out_m)
+    assert n_pylons is not None
+    return SlalomTrack(
+        gap_m=float(gap_m),
+        amplitude_m=amp,
+        n_pylons=int(n_pylons),
+        first_pylon_x_m=float(lead_in_m) + float(gap_m),
+        first_side=first_side,
+    )
+
+
+def _check_slalom_length(n_pylons: int | None, duration_s: float | None) -> None:
+    """Raise :class:`ParameterError` unless exactly one of ``n_pylons`` and ``duration_s`` is given."""
     if (n_pylons is None) == (duration_s is None):
         raise ParameterError(
             describe(
@@ -433,32 +450,28 @@ def make_slalom_track(
                 found=f"n_pylons={n_pylons!r}, duration_s={duration_s!r}",
             )
         )
-    amp = slalom_amplitude_m(speed_m_s, gap_m) if amplitude_m is None else float(amplitude_m)
-    lead_in_m = float(gap_m) if lead_in_m is None else float(lead_in_m)
-    if duration_s is not None:
-        _check_positive("duration_s", duration_s)
-        # the weaving path is longer than the road: arc length per metre of road of y = A cos(πx/gap)
-        xs = np.linspace(0.0, gap_m, 513)
-        arc = float(np.mean(np.sqrt(1.0 + (amp * math.pi / gap_m * np.sin(math.pi * xs / gap_m)) ** 2)))
-        n_pylons = math.floor((speed_m_s * duration_s - lead_in_m - lead_out_m) / (gap_m * arc)) - 1
-        need_s = (3 * gap_m + lead_in_m + lead_out_m) / speed_m_s
-        if n_pylons < 1:
-            raise ParameterError(
-                describe(
-                    "slalom too short for one pylon",
-                    field="duration_s",
-                    expected=f"≥ {need_s:.3g} s at {speed_m_s:.3g} m/s",
-                    found=repr(duration_s),
-                )
+
+
+def _pylons_for_duration(
+    speed_m_s: float, gap_m: float, duration_s: float, amp: float, lead_in_m: float, lead_out_m: float
+) -> int:
+    """The pylons of amplitude ``amp`` that fit in ``duration_s`` (see :func:`make_slalom_track`); ≥ 1."""
+    _check_positive("duration_s", duration_s)
+    # the weaving path is longer than the road: arc length per metre of road of y = A cos(πx/gap)
+    xs = np.linspace(0.0, gap_m, 513)
+    arc = float(np.mean(np.sqrt(1.0 + (amp * math.pi / gap_m * np.sin(math.pi * xs / gap_m)) ** 2)))
+    n_pylons = math.floor((speed_m_s * duration_s - lead_in_m - lead_out_m) / (gap_m * arc)) - 1
+    need_s = (3 * gap_m + lead_in_m + lead_out_m) / speed_m_s
+    if n_pylons < 1:
+        raise ParameterError(
+            describe(
+                "slalom too short for one pylon",
+                field="duration_s",
+                expected=f"≥ {need_s:.3g} s at {speed_m_s:.3g} m/s",
+                found=repr(duration_s),
             )
-    assert n_pylons is not None
-    return SlalomTrack(
-        gap_m=float(gap_m),
-        amplitude_m=amp,
-        n_pylons=int(n_pylons),
-        first_pylon_x_m=float(lead_in_m) + float(gap_m),
-        first_side=first_side,
-    )
+        )
+    return n_pylons
 
 
 @dataclass(frozen=True, eq=False)
@@ -749,20 +762,37 @@ def simulate_vehicle(
     sensor = _sensor_position(sensor_position_m)
     drv = PreviewDriver() if driver is None else driver
     dyn = _Dynamics(vehicle, drv, track, float(speed_m_s))
-    n = math.floor(duration_s * rate_hz + 1e-9) + 1
-    t = np.arange(n, dtype=np.float64) / rate_hz
-    state, nfev = _integrate(dyn, t, float(duration_s), rtol=rtol, max_step=max(drv.preview_s, 0.05))
+    t, state, nfev = _integrate(dyn, duration_s, rate_hz, rtol=rtol, max_step=max(drv.preview_s, 0.05))
+    return _vehicle_motion(
+        dyn, t, state, nfev, vehicle=vehicle, driver=drv, sensor=sensor, rtol=rtol, rate_hz=rate_hz
+    )
+
+
+def _vehicle_motion(
+    dyn: _Dynamics,
+    t: FloatArray,
+    state: FloatArray,
+    nfev: int,
+    *,
+    vehicle: VehicleParams,
+    driver: PreviewDriver,
+    sensor: tuple[float, float, float],
+    rtol: float,
+    rate_hz: float,
+) -> VehicleMotion:
+    """The :class:`VehicleMotion` of the model's 7 states at the times ``t`` (acc at ``sensor``)."""
+    n = t.size
     X, Y, psi, v, r, phi, p = state
     d = dyn.derivatives(state)
     vd, rd, pd, delta = (np.asarray(d[3]), np.asarray(d[4]), np.asarray(d[6]), np.asarray(d[7]))
-    target = np.zeros(n) if track is None else track.target_y(X)
+    target = np.zeros(n) if dyn.track is None else dyn.track.target_y(X)
     gyr = np.column_stack([p, r * np.sin(phi), r * np.cos(phi)])
     motion = VehicleMotion(
         t=t,
         x_m=X,
         y_m=Y,
         target_y_m=target,
-        speed_m_s=np.full(n, float(speed_m_s)),
+        speed_m_s=np.full(n, dyn.u),
         steer_rad=delta,
         yaw_rad=psi,
         roll_rad=phi,
@@ -777,11 +807,11 @@ def simulate_vehicle(
         gyr=gyr,
         sensor_position_m=sensor,
         vehicle=vehicle,
-        driver=drv,
-        track=track,
+        driver=driver,
+        track=dyn.track,
         log=(
             f"simulate_vehicle: single-track roll model, LSODA rtol={rtol:g}, {nfev} evaluations, "
-            f"{n} samples at {rate_hz:g} Hz, speed {speed_m_s:.4g} m/s, preview {drv.preview_s:g} s",
+            f"{n} samples at {rate_hz:g} Hz, speed {dyn.u:.4g} m/s, preview {driver.preview_s:g} s",
         ),
     )
     object.__setattr__(motion, "acc", _specific_force(motion, sensor, "vehicle"))
@@ -804,15 +834,17 @@ def _sensor_position(sensor_position_m: Sequence[float]) -> tuple[float, float, 
 
 
 def _integrate(
-    dyn: _Dynamics, t: FloatArray, duration_s: float, *, rtol: float, max_step: float
-) -> tuple[FloatArray, int]:
-    """The model's 7 states at the times ``t`` from rest (LSODA, dense output), and the number of
-    right-hand side evaluations."""
+    dyn: _Dynamics, duration_s: float, rate_hz: float, *, rtol: float, max_step: float
+) -> tuple[FloatArray, FloatArray, int]:
+    """The sample times ``t`` at ``rate_hz`` over ``duration_s``, the model's 7 states at them from rest
+    (LSODA, dense output), and the number of right-hand side evaluations."""
     from scipy.integrate import solve_ivp
 
+    n = math.floor(duration_s * rate_hz + 1e-9) + 1
+    t = np.arange(n, dtype=np.float64) / rate_hz
     sol = solve_ivp(
         dyn,
-        (0.0, float(t[-1]) if t.size > 1 else duration_s),
+        (0.0, float(t[-1]) if t.size > 1 else float(duration_s)),
         np.zeros(7),
         method="LSODA",
         dense_output=True,
@@ -822,7 +854,7 @@ def _integrate(
     )
     if not sol.success:  # pragma: no cover - the model is well-posed for valid parameters
         raise ParameterError(describe("vehicle simulation failed", found=str(sol.message)))
-    return np.asarray(sol.sol(t), dtype=np.float64), int(sol.nfev)
+    return t, np.asarray(sol.sol(t), dtype=np.float64), int(sol.nfev)
 
 
 def _specific_force(motion: VehicleMotion, position_m: Sequence[float], frame: str) -> FloatArray:
@@ -924,6 +956,32 @@ def simulate_slalom(
     -------
     VehicleMotion
     """
+    track, total = _slalom_track(
+        speed_m_s, gap_m, n_pylons, duration_s, amplitude_m, lead_in_m, lead_out_s, first_side
+    )
+    return simulate_vehicle(
+        track,
+        speed_m_s,
+        total,
+        rate_hz=rate_hz,
+        vehicle=vehicle,
+        driver=driver,
+        sensor_position_m=sensor_position_m,
+        rtol=rtol,
+    )
+
+
+def _slalom_track(
+    speed_m_s: float,
+    gap_m: float,
+    n_pylons: int | None,
+    duration_s: float | None,
+    amplitude_m: float | None,
+    lead_in_m: float | None,
+    lead_out_s: float,
+    first_side: int,
+) -> tuple[SlalomTrack, float]:
+    """The track of :func:`simulate_slalom` (default 5 pylons) and the time to simulate, s."""
     if n_pylons is None and duration_s is None:
         n_pylons = 5
     track = make_slalom_track(
@@ -937,13 +995,4 @@ def simulate_slalom(
         first_side=first_side,
     )
     total = duration_s if duration_s is not None else track.end_x_m / speed_m_s + lead_out_s
-    return simulate_vehicle(
-        track,
-        speed_m_s,
-        total,
-        rate_hz=rate_hz,
-        vehicle=vehicle,
-        driver=driver,
-        sensor_position_m=sensor_position_m,
-        rtol=rtol,
-    )
+    return track, total

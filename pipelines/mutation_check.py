@@ -147,14 +147,14 @@ MUTATIONS = (
     # ---------------------------------------------------------------- head frames
     Mutation(
         "frames: roll sign flipped",
-        "frames.py",
+        "frames/_axes.py",
         "return _euler_zyx(_as_quat(earth_from_body))[:, 2]",
         "return -_euler_zyx(_as_quat(earth_from_body))[:, 2]",
         ("tests/test_frames.py",),
     ),
     Mutation(
         "frames: head relative to the vehicle composed the wrong way round",
-        "frames.py",
+        "frames/_head.py",
         "q_rel[sel] = compose(invert(earth_from_vehicle[sel]), q_head[sel])",
         "q_rel[sel] = compose(invert(q_head[sel]), earth_from_vehicle[sel])",
         ("tests/test_frames.py",),

@@ -26,8 +26,6 @@ KERNELS = "msdata/svc/_kernels*.py"
 # responsibility" and "Small, acyclic modules"). Take a module off when it drops under the limit.
 LONG_MODULES = frozenset(
     {
-        "msdata/align.py",
-        "msdata/frames.py",
         "msdata/io/columns.py",
         "msdata/io/xsens.py",
         "msdata/svc/fit.py",
@@ -38,15 +36,10 @@ LONG_MODULES = frozenset(
 # "path::qualified name". Take a function off when it is shortened or split.
 LONG_FUNCTIONS = frozenset(
     {
-        "msdata/align.py::normalized_xcorr",
-        "msdata/align.py::estimate_offset",
         "msdata/cli/run.py::run_cmd",
         "msdata/cli/simulate.py::slalom_cmd",
         "msdata/cli/simulate.py::sweep_cmd",
         "msdata/cli/validate.py::validate_cmd",
-        "msdata/frames.py::estimate_mounting",
-        "msdata/frames.py::_combine",
-        "msdata/frames.py::compute_vehicle_frames",
         "msdata/io/xsens.py::read",
         "msdata/io/xsens.py::write_xsens",
         "msdata/outdir.py::check_out_dir",

@@ -1,0 +1,117 @@
+"""Quantities derived from an orientation series: the angular velocity in body axes, and the slowly varying
+heading offset between two devices that agree on the vertical only."""
+
+from __future__ import annotations
+
+import warnings
+from typing import TYPE_CHECKING
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from msdata.frames._axes import FloatArray, _as_quat, _from_valid, _rot, _valid, yaw_angle
+
+if TYPE_CHECKING:
+    from scipy.spatial.transform import Rotation
+
+
+def angular_velocity_from_orientation(
+    t: ArrayLike, earth_from_body: Rotation | ArrayLike, *, max_dt_s: float | None = None
+) -> FloatArray:
+    """Angular velocity in body axes from an orientation time series, rad/s, shape (n, 3).
+
+    Between samples k and k+1 the body-frame increment ``R_k⁻¹ R_{k+1}`` is a rotation by the
+    rotation vector ``ω_{k+½}·Δt`` about body axes (exact for a constant ω over the interval), so
+    ``ω_{k+½} = rotvec(R_k⁻¹ R_{k+1}) / Δt`` at the midpoints. The midpoint values are put back on
+    the samples by linear interpolation (the mean of the two neighbouring intervals; the end samples
+    take their one interval). NaN orientations, and intervals longer than ``max_dt_s`` (default 1.5 ×
+    the median interval: gaps), give NaN around them.
+
+    >>> from scipy.spatial.transform import Rotation as R
+    >>> t = np.arange(5) * 0.01
+    >>> rot = R.from_rotvec(np.outer(t, [0.0, 0.0, 0.5]))   # 0.5 rad/s about z
+    >>> np.round(angular_velocity_from_orientation(t, rot)[2], 9).tolist()
+    [0.0, 0.0, 0.5]
+    """
+    tt = np.asarray(t, dtype=np.float64)
+    q = _as_quat(earth_from_body)
+    n = tt.size
+    out = np.full((n, 3), np.nan)
+    if n < 2:
+        return out
+    r, ok = _from_valid(q)
+    inc = np.asarray((r[:-1].inv() * r[1:]).as_rotvec(), dtype=np.float64)
+    dt = np.diff(tt)
+    mid = inc / dt[:, None]
+    limit = 1.5 * float(np.median(dt)) if max_dt_s is None else max_dt_s
+    bad = ~(ok[:-1] & ok[1:]) | (dt > limit)
+    mid[bad] = np.nan
+    # a sample takes the mean of its two intervals, or the one valid interval at an edge or a gap
+    left = np.vstack([np.full((1, 3), np.nan), mid])
+    right = np.vstack([mid, np.full((1, 3), np.nan)])
+    with np.errstate(invalid="ignore"), warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        out = np.nanmean(np.stack([left, right]), axis=0)
+    out[~ok] = np.nan
+    return out
+
+
+def estimate_heading_offset(
+    earth_from_head: Rotation | ArrayLike,
+    earth_from_vehicle: Rotation | ArrayLike,
+    *,
+    rate_hz: float,
+    window_s: float = 30.0,
+) -> FloatArray:
+    """Slowly varying heading offset δ(t) between the vehicle's and the head sensor's yaw references, rad.
+
+    The two devices agree on the vertical (both use gravity) but not on the heading (magnetometer or
+    gyro drift). Assuming the head faces forward **on average**, δ is the circular moving mean (over
+    ``window_s``) of ψ_vehicle − ψ_head; ``Rz(δ) · earth_from_head`` is then the head orientation on
+    the vehicle IMU's heading reference. A persistent real head yaw (e.g. a passenger looking out of
+    the side window for a whole window) is absorbed too. NaN where fewer than 10 valid pairs lie in the
+    window.
+    """
+    from scipy.ndimage import uniform_filter1d
+
+    d = yaw_angle(earth_from_vehicle) - yaw_angle(earth_from_head)
+    ok = np.isfinite(d)
+    c = np.where(ok, np.cos(d), 0.0)
+    s = np.where(ok, np.sin(d), 0.0)
+    w = max(1, round(window_s * rate_hz))
+    mc = uniform_filter1d(c, w, mode="nearest")
+    ms = uniform_filter1d(s, w, mode="nearest")
+    mw = uniform_filter1d(ok.astype(np.float64), w, mode="nearest")
+    out = np.arctan2(ms, mc)
+    out[mw * w < min(10.0, 0.5 * w)] = np.nan  # fewer than 10 valid samples in the window
+    return out
+
+
+def _heading_offset_on_subgrid(
+    earth_from_head: FloatArray, earth_from_vehicle: FloatArray, rate_hz: float, window_s: float
+) -> FloatArray:
+    """:func:`estimate_heading_offset` on a 2 Hz sub-grid (the offset varies over tens of seconds),
+    interpolated (unwrapped, linear) back onto every sample; NaN where the sub-grid estimate is NaN."""
+    step = max(1, round(rate_hz / 2.0))
+    n = earth_from_head.shape[0]
+    idx = np.arange(0, n, step)
+    sub = estimate_heading_offset(
+        earth_from_head[idx], earth_from_vehicle[idx], rate_hz=rate_hz / step, window_s=window_s
+    )
+    ok = np.isfinite(sub)
+    out = np.full(n, np.nan)
+    if ok.sum() < 2:
+        out[idx[ok]] = sub[ok]
+        return out
+    full = np.interp(np.arange(n), idx[ok], np.unwrap(sub[ok]))
+    span = (np.arange(n) >= idx[ok][0] - step) & (np.arange(n) <= idx[ok][-1] + step)
+    valid = _valid(earth_from_head) & span
+    out[valid] = np.angle(np.exp(1j * full[valid]))
+    return out
+
+
+def _yaw_rotation(delta: FloatArray) -> FloatArray:
+    ok = np.isfinite(delta)
+    q = np.full((delta.size, 4), np.nan)
+    q[ok] = _rot().from_euler("Z", delta[ok][:, None]).as_quat()
+    return q

@@ -556,6 +556,21 @@ class _Build:
             present = [v[:, None] for v in self.extras.values()]  # a stream of extras only (a GNSS log)
         return present
 
+    def stream(self, name: str, epoch_ns: int, meta: Mapping[str, Any]) -> Stream:
+        """The :class:`Stream` of the cleaned samples, with the findings and the log of the steps."""
+        return Stream(
+            name=name,
+            t=self.t,
+            epoch_ns=epoch_ns,
+            acc=self.acc,
+            gyr=self.gyr,
+            quat=self.quat,
+            extras=self.extras,
+            log=tuple(self.log),
+            findings=tuple(self.findings),
+            **meta,
+        )
+
 
 def _times(
     t_s: ArrayLike | None, t_ns: ArrayLike | None, epoch_ns: int | None, where: str
@@ -848,6 +863,37 @@ def _rate_checks(b: _Build, nominal: float | None, gap_factor: float) -> None:
         b.add(Code.RATE_MISMATCH, text, None)
 
 
+def _start(
+    where: str,
+    t_s: ArrayLike | None,
+    t_ns: ArrayLike | None,
+    epoch_ns: int | None,
+    acc: ArrayLike | None,
+    gyr: ArrayLike | None,
+    quat: ArrayLike | None,
+    quat_order: str,
+    extras: Mapping[str, ArrayLike] | None,
+    findings: Iterable[Finding],
+    log: Sequence[str],
+) -> tuple[_Build, int]:
+    """The raw reader output checked (times, shapes; quaternions from ``quat_order`` to x, y, z, w) as
+    the samples :func:`build_stream` cleans, and the epoch (integer ns)."""
+    t, ep = _times(t_s, t_ns, epoch_ns, where)
+    n = t.size
+    quat_a = _as_vectors(quat, 4, n, "orientation", where)
+    b = _Build(
+        where=where,
+        t=t,
+        acc=_as_vectors(acc, 3, n, "acc", where),
+        gyr=_as_vectors(gyr, 3, n, "gyr", where),
+        quat=None if quat_a is None else quat_to_xyzw(quat_a, quat_order).copy(),
+        extras=_extras(extras, n, where),
+        findings=list(findings),
+        log=list(log),
+    )
+    return b, ep
+
+
 def build_stream(
     *,
     name: str,
@@ -895,19 +941,7 @@ def build_stream(
     ``nominal_rate_hz``, ``reference_frame``, ...).
     """
     where = str(meta.get("source") or name)
-    t, ep = _times(t_s, t_ns, epoch_ns, where)
-    n = t.size
-    quat_a = _as_vectors(quat, 4, n, "orientation", where)
-    b = _Build(
-        where=where,
-        t=t,
-        acc=_as_vectors(acc, 3, n, "acc", where),
-        gyr=_as_vectors(gyr, 3, n, "gyr", where),
-        quat=None if quat_a is None else quat_to_xyzw(quat_a, quat_order).copy(),
-        extras=_extras(extras, n, where),
-        findings=list(findings),
-        log=list(log),
-    )
+    b, ep = _start(where, t_s, t_ns, epoch_ns, acc, gyr, quat, quat_order, extras, findings, log)
     _mask_impossible_values(b)
     keep = _valid_times(b)
     _clean_quaternions(b)  # before the NaN rows: an all-zero quaternion means "none"
@@ -915,15 +949,4 @@ def build_stream(
     _order(b, allow_unsorted, str(meta.get("clock", "time")))
     _duplicates(b)
     _rate_checks(b, meta.get("nominal_rate_hz"), gap_factor)
-    return Stream(
-        name=name,
-        t=b.t,
-        epoch_ns=ep,
-        acc=b.acc,
-        gyr=b.gyr,
-        quat=b.quat,
-        extras=b.extras,
-        log=tuple(b.log),
-        findings=tuple(b.findings),
-        **meta,
-    )
+    return b.stream(name, ep, meta)

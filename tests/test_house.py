@@ -28,8 +28,6 @@ LONG_MODULES = frozenset(
     {
         "msdata/align.py",
         "msdata/frames.py",
-        "msdata/io/columns.py",
-        "msdata/io/xsens.py",
         "msdata/svc/fit.py",
     }
 )
@@ -47,8 +45,6 @@ LONG_FUNCTIONS = frozenset(
         "msdata/frames.py::estimate_mounting",
         "msdata/frames.py::_combine",
         "msdata/frames.py::compute_vehicle_frames",
-        "msdata/io/xsens.py::read",
-        "msdata/io/xsens.py::write_xsens",
         "msdata/outdir.py::check_out_dir",
         "msdata/pipeline/drive.py::analyse_drive",
         "msdata/pipeline/personal.py::fit_personal_model",
@@ -73,7 +69,6 @@ LONG_FUNCTIONS = frozenset(
         "msdata/stats/_signed_rank.py::wilcoxon",
         "msdata/stats/_signed_rank.py::wilcoxon_test",
         "msdata/stats/_text.py::format_result",
-        "msdata/stream.py::build_stream",
         "msdata/svc/_kernels.py::_sensory",
         "msdata/svc/_kernels.py::run_series",
         "msdata/svc/exposures.py::make_exposure_stimuli",

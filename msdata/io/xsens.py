@@ -23,13 +23,17 @@ Conventions
   first-generation MTi-G defaulted to North-West-Up: pass ``reference_frame="NWU"``.
 - ``PacketCounter``: 16-bit, wraps at 65536; jumps are lost packets (finding ``lost_packets``).
 - ``SampleTimeFine``: device clock in 0.1 ms ticks, uint32 (wraps at 2³²).
+
+This module holds the options, the sniffing and the reading (times, orientation, extras); the header,
+the column names and the table are in :mod:`msdata.io._xsens_format`, the writer :func:`write_xsens`
+in :mod:`msdata.io._xsens_write` (re-exported here).
 """
 
 from __future__ import annotations
 
 import dataclasses
 import re
-from collections.abc import Mapping, Sequence
+from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -38,27 +42,35 @@ import numpy as np
 from numpy.typing import NDArray
 
 from msdata.errors import Finding, FormatError, ParameterError, describe
-from msdata.fileio import atomic_path
 from msdata.findings import Code
 from msdata.io._common import (
-    HEAD_BYTES,
-    PathLike,
-    absolute_ns,
     check_choice,
     check_reference_frame,
     cut_last_row,
-    data_line,
     decode_text,
-    detect_delimiter,
     mask_angles,
-    not_text_error,
-    read_csv_checked,
-    read_head,
     require_finite_positive,
     sanitize_name,
     truncated_row_finding,
-    write_table,
 )
+from msdata.io._xsens_format import (
+    ALIAS_LOOKUP,
+    ALIASES,
+    COORDINATE_SYSTEMS,
+    COUNTER_MODULUS,
+    STF_MODULUS,
+    STF_TICK_NS,
+    XSENS_COMMENT_KEYS,
+    Header,
+    has_columns,
+    map_columns,
+    norm_name,
+    parse_header,
+    parse_rate,
+    read_data,
+    read_header,
+)
+from msdata.io._xsens_write import write_xsens
 from msdata.io.registry import register
 
 if TYPE_CHECKING:
@@ -80,23 +92,6 @@ __all__ = [
 
 FloatArray = NDArray[np.float64]
 
-COUNTER_MODULUS = 65536
-STF_MODULUS = 2**32
-STF_TICK_NS = 100_000  # SampleTimeFine: 0.1 ms
-
-# canonical name -> accepted spellings (compared after removing case, spaces and underscores)
-ALIASES: dict[str, tuple[str, ...]] = {
-    "PacketCounter": ("PacketCounter", "Packet Counter", "Counter"),
-    "SampleTimeFine": ("SampleTimeFine", "Sample Time Fine"),
-    "SampleTimeCoarse": ("SampleTimeCoarse",),
-    **{f"Acc_{a}": (f"Acc_{a}", f"Acc{a}", f"Acc {a}", f"Acceleration_{a}") for a in "XYZ"},
-    **{f"Gyr_{a}": (f"Gyr_{a}", f"Gyr{a}", f"Gyro_{a}", f"Gyr {a}", f"RateOfTurn_{a}") for a in "XYZ"},
-    **{f"Quat_q{i}": (f"Quat_q{i}", f"q{i}", f"Quat q{i}") for i in range(4)},
-    "Roll": ("Roll", "Euler_X", "Roll_deg"),
-    "Pitch": ("Pitch", "Euler_Y", "Pitch_deg"),
-    "Yaw": ("Yaw", "Euler_Z", "Yaw_deg", "Heading"),
-    **{f"Mat[{i}][{j}]": (f"Mat[{i}][{j}]", f"Mat_{i}{j}") for i in (1, 2, 3) for j in (1, 2, 3)},
-}
 
 # known extra columns: normalised name -> (extra key, unit)
 _EXTRA_UNITS: dict[str, tuple[str, str]] = {
@@ -118,52 +113,6 @@ _EXTRA_UNITS: dict[str, tuple[str, str]] = {
 _DATE_PARTS = {"year", "month", "day", "hour", "minute", "second", "utcvalid", "utcnano"}
 _UTC = ("UTC_Nano", "UTC_Year", "UTC_Month", "UTC_Day", "UTC_Hour", "UTC_Minute", "UTC_Second")
 
-_XSENS_COMMENT_KEYS = (
-    "mt manager",
-    "update rate",
-    "start time",
-    "filter profile",
-    "firmware version",
-    "deviceid",
-    "xda version",
-    "coordinate system",
-    "option flags",
-)
-
-
-def _norm(name: str) -> str:
-    return re.sub(r"[\s_]+", "", name.strip()).lower()
-
-
-_ALIAS_LOOKUP: dict[str, str] = {_norm(a): canon for canon, alist in ALIASES.items() for a in alist}
-
-
-# ---------------------------------------------------------------------------------------- header
-def parse_header(text: str) -> tuple[int, dict[str, str], str | None]:
-    """Split the start of an export into (number of ``//`` lines, header key/values, column line).
-
-    >>> n, meta, cols = parse_header("// Update Rate: 100.0Hz\\nPacketCounter\\tAcc_X\\n1\\t2\\n")
-    >>> n, meta["update rate"], cols
-    (1, '100.0Hz', 'PacketCounter\\tAcc_X')
-    """
-    n = 0
-    meta: dict[str, str] = {}
-    column_line = None
-    for line in text.splitlines():
-        if line.startswith("//"):
-            n += 1
-            body = line[2:].strip()
-            if ":" in body:
-                k, v = body.split(":", 1)
-                meta[k.strip().lower()] = v.strip()
-            continue
-        if not line.strip():
-            n += 1  # blank line before the header: skip it too
-            continue
-        column_line = line.rstrip("\r\n")
-        break
-    return n, meta, column_line
-
 
 def sniff(path: Path, head: bytes, options: Mapping[str, Any]) -> bool:
     """Recognise an export by its ``//`` header lines or its Xsens column names (header bytes only)."""
@@ -171,33 +120,14 @@ def sniff(path: Path, head: bytes, options: Mapping[str, Any]) -> bool:
     if text is None:
         return False
     _, meta, cols = parse_header(text)
-    if any(any(k.startswith(key) for key in _XSENS_COMMENT_KEYS) for k in meta):
+    if any(any(k.startswith(key) for key in XSENS_COMMENT_KEYS) for k in meta):
         return True
     if cols is None:
         return False
-    names = {_ALIAS_LOOKUP.get(_norm(c)) for c in re.split(r"[\t;, ]+", cols)}
+    names = {ALIAS_LOOKUP.get(norm_name(c)) for c in re.split(r"[\t;, ]+", cols)}
     if {"PacketCounter", "SampleTimeFine"} & names:
         return True
     return bool({"Quat_q0", "Mat[1][1]"} & names and {"Acc_X", "Gyr_X"} & names)
-
-
-# ---------------------------------------------------------------------------------------- helpers
-def _parse_rate(value: str, where: Path) -> float | None:
-    m = re.search(r"([0-9]+(?:\.[0-9]*)?)", value)
-    if not m:
-        return None
-    rate = float(m.group(1))
-    if rate <= 0:
-        raise FormatError(
-            describe(
-                "invalid Update Rate in the header",
-                file=where,
-                field="Update Rate",
-                expected="a positive rate such as '100.0Hz'",
-                found=repr(value),
-            )
-        )
-    return rate
 
 
 def _unwrap(counter: FloatArray, modulus: int) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
@@ -215,77 +145,9 @@ def _unwrap(counter: FloatArray, modulus: int) -> tuple[NDArray[np.int64], NDArr
     return out, d
 
 
-def _space_refusal(path: Path, text: str, n_skip: int, complete: bool) -> None:
-    lines = text.splitlines()[n_skip + 1 : n_skip + 200]
-    if not complete and lines:
-        lines = lines[:-1]  # the last line of the head bytes may be cut
-    bad = next((i for i, ln in enumerate(lines) if "  " in ln.strip("\r\n") or ln.startswith(" ")), None)
-    if bad is not None:
-        raise FormatError(
-            describe(
-                "space-delimited export with empty cells",
-                file=path,
-                field="delimiter",
-                expected="no empty cells when the delimiter is a space",
-                found=f"consecutive spaces in data line {n_skip + 2 + bad} (empty cells collapse, so "
-                "values cannot be assigned to their columns safely)",
-                fix="export again from MT Manager with the tab, comma or semicolon delimiter, or only "
-                "with columns that are never empty",
-            )
-        )
-
-
-def _read_table(
-    path: Path, delimiter: str, n_skip: int, columns: list[str]
-) -> tuple[pd.DataFrame, dict[str, str]]:
-    """The data rows as float64 columns, and the non-numeric columns with their first bad cell."""
-    import pandas as pd
-
-    kw: dict[str, Any] = {
-        "sep": delimiter,
-        "skiprows": n_skip,
-        "header": 0,
-        "engine": "c",
-        "index_col": False,
-        "na_values": ["NaN", "nan", "NAN", "-NaN", ""],
-        "keep_default_na": False,
-        "skip_blank_lines": True,
-    }
-
-    df, as_text = read_csv_checked(
-        path,
-        kw,
-        np.float64,
-        empty="file has no column header line",
-        empty_found="only comment lines",
-        expected=f"{len(columns)} cells per row separated by {delimiter!r} like the header",
-        fix="check the delimiter (option delimiter=) or repair the truncated/merged rows",
-    )
-    if not as_text:
-        return df, {}
-    # a non-numeric column: read as text, convert what is numeric, name what is not
-    good: dict[str, FloatArray] = {}
-    non_numeric: dict[str, str] = {}
-    for c in df.columns:
-        num = pd.to_numeric(df[c], errors="coerce")
-        bad = num.isna() & df[c].notna()
-        if bad.any():
-            i = int(np.flatnonzero(bad.to_numpy())[0])
-            line = data_line(path, n_skip + 1, i)
-            where = f"on line {line} (data row {i + 1})" if line else f"in data row {i + 1}"
-            non_numeric[str(c)] = f"{df[c].iloc[i]!r} {where}"
-        else:
-            good[str(c)] = num.to_numpy(dtype=np.float64)
-    return pd.DataFrame(good), non_numeric
-
-
 # ---------------------------------------------------------------------------------------- options
 ORIENTATIONS = ("auto", "quat", "matrix", "euler", "none")
 """Values of the ``orientation`` option."""
-
-COORDINATE_SYSTEMS = ("ENU", "NWU", "NED")
-"""The local frames an export's ``Coordinate system`` header line names (all of them
-:data:`msdata.stream.REFERENCE_FRAMES`); the writer states one of them."""
 
 
 @dataclass(frozen=True)
@@ -346,9 +208,9 @@ def read(path: Path, options: XsensOptions) -> list[Stream]:
 
     where = str(path)
     opts = _checked(options, where)
-    header = _read_header(path, opts.delimiter)
-    canon = _map_columns(path, header)
-    df, non_numeric = _read_data(path, header, canon)
+    header = read_header(path, opts.delimiter)
+    canon = map_columns(path, header)
+    df, non_numeric = read_data(path, header, canon)
     log = [
         f"xsens: {header.n_skip} header lines, delimiter {header.delimiter!r}, {len(header.columns)} columns"
     ]
@@ -357,164 +219,77 @@ def read(path: Path, options: XsensOptions) -> list[Stream]:
     if cut is not None and len(df) > 1:
         df = df.iloc[:-1].reset_index(drop=True)
         findings.append(truncated_row_finding(path, cut))
-    nominal = _nominal_rate(path, header.meta, opts.rate_hz, findings)
-    counter = _packet_counter(df, canon, where, findings, log)
-    clock = _times(path, df, canon, counter, nominal, findings, log)
-    clock = _utc_epoch(df, header.columns, clock, log)
-    acc = _block(df, canon, ["Acc_X", "Acc_Y", "Acc_Z"]) if _has(canon, "Acc_X", "Acc_Y", "Acc_Z") else None
-    gyr = _block(df, canon, ["Gyr_X", "Gyr_Y", "Gyr_Z"]) if _has(canon, "Gyr_X", "Gyr_Y", "Gyr_Z") else None
-    quat = _quaternions(path, df, canon, header.columns, opts.orientation, findings, log)
-    reference_frame = _reference_frame(opts.reference_frame, header.meta, quat is not None, log)
-    extras, units = _extras(df, canon, counter, clock)
+    data = _data(path, df, header, canon, opts, findings, log)
     log += [f"column {c!r} is not numeric ({msg}): not kept" for c, msg in non_numeric.items()]
     del df  # everything needed was copied out: free the table before the stream is built
     device = _device(header.meta, path)
     stream = build_stream(
         name=opts.name or device or path.stem,
-        t_ns=clock.t_ns,
-        acc=acc,
-        gyr=gyr,
-        quat=quat,
+        t_ns=data.clock.t_ns,
+        acc=data.acc,
+        gyr=data.gyr,
+        quat=data.quat,
         quat_order="xyzw",
         findings=findings,
         log=log,
-        extras=extras,
-        extras_units=units,
+        extras=data.extras,
+        extras_units=data.units,
         source=where,
         format="xsens",
         device=device,
-        clock=clock.name,
-        nominal_rate_hz=nominal,
-        reference_frame=reference_frame,
+        clock=data.clock.name,
+        nominal_rate_hz=data.nominal,
+        reference_frame=data.reference_frame,
         sensor_axes="FLU",
     )
     return [stream]
 
 
-# ---------------------------------------------------------------------------------------- header
 @dataclass(frozen=True)
-class _Header:
-    """The start of an export: ``//`` (and blank) lines to skip, their key/values, the column names
-    and the delimiter."""
+class _Data:
+    """What the reader takes out of the table: the clock, the stated rate, the vectors, the orientation,
+    its frame and the extras (with their units)."""
 
-    n_skip: int
-    meta: dict[str, str]
-    columns: list[str]
-    delimiter: str
-
-
-def _read_header(path: Path, delimiter: str | None) -> _Header:
-    """The header from the first bytes; a file that is no text, or has no column line, is refused."""
-    head = read_head(path)
-    text = decode_text(head)
-    if text is None:
-        raise not_text_error(path, head, "an Xsens ASCII export")
-    n_skip, meta, column_line = parse_header(text)
-    if column_line is None:
-        raise FormatError(
-            describe(
-                "header only: no column header line",
-                file=path,
-                expected="a line of column names after the // lines, then data rows",
-                found=f"{n_skip} comment lines and nothing else",
-            )
-        )
-    delim = delimiter if delimiter is not None else detect_delimiter(column_line)
-    if delim == " ":
-        columns = column_line.split()
-        _space_refusal(path, text, n_skip, complete=len(head) < HEAD_BYTES)
-    else:
-        columns = [c.strip() for c in column_line.split(delim)]
-    return _Header(n_skip, meta, columns, delim)
+    clock: _Clock
+    nominal: float | None
+    acc: FloatArray | None
+    gyr: FloatArray | None
+    quat: FloatArray | None
+    reference_frame: str
+    extras: dict[str, FloatArray]
+    units: dict[str, str]
 
 
-# ---------------------------------------------------------------------------------------- columns
-def _has(canon: Mapping[str, str], *names: str) -> bool:
-    return all(n in canon for n in names)
-
-
-def _map_columns(path: Path, header: _Header) -> dict[str, str]:
-    """Canonical name → the file's column (the first of its aliases); incomplete acc/gyr axes and a
-    header without any motion column are refused."""
-    columns = header.columns
-    canon: dict[str, str] = {}
-    for c in columns:
-        k = _ALIAS_LOOKUP.get(_norm(c))
-        if k and k not in canon:
-            canon[k] = c
-    for q in ("Acc", "Gyr"):
-        present = [a for a in "XYZ" if f"{q}_{a}" in canon]
-        if 0 < len(present) < 3:
-            raise FormatError(
-                describe(
-                    f"incomplete {q} columns",
-                    file=path,
-                    field=f"{q}_X/Y/Z",
-                    expected="all three axes",
-                    found=", ".join(canon[f"{q}_{a}"] for a in present) + f" (columns: {', '.join(columns)})",
-                )
-            )
-    motion = any(_has(canon, f"{q}_X", f"{q}_Y", f"{q}_Z") for q in ("Acc", "Gyr"))
-    orientation = (
-        _has(canon, *(f"Quat_q{i}" for i in range(4)))
-        or _has(canon, "Roll", "Pitch", "Yaw")
-        or "Mat[1][1]" in canon
+def _data(
+    path: Path,
+    df: pd.DataFrame,
+    header: Header,
+    canon: Mapping[str, str],
+    opts: XsensOptions,
+    findings: list[Finding],
+    log: list[str],
+) -> _Data:
+    """The table's content: the rate and the times, acc and gyr, the orientation and its frame, the
+    extras."""
+    where = str(path)
+    nominal = _nominal_rate(path, header.meta, opts.rate_hz, findings)
+    counter = _packet_counter(df, canon, where, findings, log)
+    clock = _times(path, df, canon, counter, nominal, findings, log)
+    clock = _utc_epoch(df, header.columns, clock, log)
+    acc = (
+        _block(df, canon, ["Acc_X", "Acc_Y", "Acc_Z"])
+        if has_columns(canon, "Acc_X", "Acc_Y", "Acc_Z")
+        else None
     )
-    if not motion and not orientation:
-        raise _no_motion_error(path, header)
-    return canon
-
-
-def _no_motion_error(path: Path, header: _Header) -> FormatError:
-    columns, one = header.columns, len(header.columns) == 1
-    return FormatError(
-        describe(
-            "no motion columns found",
-            file=path,
-            field="header",
-            expected="Acc_X/Y/Z, Gyr_X/Y/Z, Quat_q0..q3, Roll/Pitch/Yaw or Mat[i][j] columns",
-            found=("a single column " + repr(columns[0][:80]) if one else "columns " + ", ".join(columns)),
-            fix=(
-                f"the delimiter {header.delimiter!r} does not split the header: pass the right delimiter="
-                if one
-                else "check that this is an Xsens export, or read it with format='columns' and a column map"
-            ),
-        )
+    gyr = (
+        _block(df, canon, ["Gyr_X", "Gyr_Y", "Gyr_Z"])
+        if has_columns(canon, "Gyr_X", "Gyr_Y", "Gyr_Z")
+        else None
     )
-
-
-# ---------------------------------------------------------------------------------------- table
-def _read_data(path: Path, header: _Header, canon: Mapping[str, str]) -> tuple[pd.DataFrame, dict[str, str]]:
-    """The data rows (float64 columns) and the non-numeric columns with their first bad cell; no data
-    rows, or a non-numeric cell in a column the reader maps, is refused."""
-    df, non_numeric = _read_table(path, header.delimiter, header.n_skip, header.columns)
-    # drop unnamed trailing columns (a delimiter at the end of each line)
-    for c in list(df.columns):
-        if str(c).startswith("Unnamed") and df[c].isna().all():
-            del df[c]
-    if len(df) == 0:
-        raise FormatError(
-            describe(
-                "header only: no data rows",
-                file=path,
-                expected="at least one data row after the column header",
-                found="the column header and nothing else",
-            )
-        )
-    for c in canon.values():
-        if c in non_numeric:
-            raise FormatError(
-                describe(
-                    "non-numeric value in a numeric column",
-                    file=path,
-                    field=c,
-                    expected="numbers (empty or NaN for missing)",
-                    found=non_numeric[c],
-                    fix="check the delimiter and the decimal separator (a decimal comma needs "
-                    "delimiter=';' or tab)",
-                )
-            )
-    return df, non_numeric
+    quat = _quaternions(path, df, canon, header.columns, opts.orientation, findings, log)
+    reference_frame = _reference_frame(opts.reference_frame, header.meta, quat is not None, log)
+    extras, units = _extras(df, canon, counter, clock)
+    return _Data(clock, nominal, acc, gyr, quat, reference_frame, extras, units)
 
 
 # ---------------------------------------------------------------------------------------- rate and time
@@ -522,7 +297,7 @@ def _nominal_rate(
     path: Path, meta: Mapping[str, str], rate_hz: float | None, findings: list[Finding]
 ) -> float | None:
     """``rate_hz`` if given (a finding when it differs from the header's Update Rate), else the header's."""
-    header_rate = _parse_rate(meta["update rate"], path) if "update rate" in meta else None
+    header_rate = parse_rate(meta["update rate"], path) if "update rate" in meta else None
     if rate_hz is None:
         return header_rate
     if header_rate is not None and abs(header_rate - rate_hz) > 1e-9 * rate_hz:
@@ -713,9 +488,9 @@ def _quaternions(
     """``Stream.quat`` (x, y, z, w, ``local_from_sensor``) from the representation ``orientation``
     chooses; with ``"auto"``, all-zero Quat rows take the same row's Mat or Euler."""
     sources = {
-        "quat": _has(canon, *(f"Quat_q{i}" for i in range(4))),
-        "matrix": _has(canon, *(f"Mat[{i}][{j}]" for i in (1, 2, 3) for j in (1, 2, 3))),
-        "euler": _has(canon, "Roll", "Pitch", "Yaw"),
+        "quat": has_columns(canon, *(f"Quat_q{i}" for i in range(4))),
+        "matrix": has_columns(canon, *(f"Mat[{i}][{j}]" for i in (1, 2, 3) for j in (1, 2, 3))),
+        "euler": has_columns(canon, "Roll", "Pitch", "Yaw"),
     }
     if orientation == "auto":
         chosen = next((k for k in ("quat", "matrix", "euler") if sources[k]), None)
@@ -776,12 +551,12 @@ def _extras(
         units["sample_time_fine"] = "ticks_100us"
     for c0 in df.columns:
         c = str(c0)
-        if c in used or c in _UTC or _norm(c) in _DATE_PARTS:
+        if c in used or c in _UTC or norm_name(c) in _DATE_PARTS:
             continue
         v = df[c].to_numpy(dtype=np.float64, copy=True)
         if not np.isfinite(v).any():
             continue
-        key, unit = _EXTRA_UNITS.get(_norm(c), (sanitize_name(c), ""))
+        key, unit = _EXTRA_UNITS.get(norm_name(c), (sanitize_name(c), ""))
         while key in extras:
             key += "_"
         extras[key] = v
@@ -985,219 +760,6 @@ def _quat_from_euler(rpy_deg: FloatArray) -> FloatArray:
         ypr = rpy_deg[ok][:, [2, 1, 0]]
         q[ok] = Rotation.from_euler("ZYX", ypr, degrees=True).as_quat()
     return q
-
-
-# ---------------------------------------------------------------------------------------- writer
-_XSENS_EXTRA_NAMES = {
-    **{f"free_acc_{a}": f"FreeAcc_{a.upper()}" for a in "xyzenu"},
-    **{f"vel_{a}": f"Vel_{a.upper()}" for a in "xyzenu"},
-    **{f"mag_{a}": f"Mag_{a.upper()}" for a in "xyz"},
-    "latitude": "Latitude",
-    "longitude": "Longitude",
-    "altitude": "Altitude",
-    "temperature": "Temperature",
-    "pressure": "Pressure",
-}
-
-
-def _quat_rows(stream: Stream) -> FloatArray | None:
-    return None if stream.quat is None else np.asarray(stream.quat, dtype=np.float64)
-
-
-def write_xsens(
-    path: PathLike,
-    stream: Stream,
-    *,
-    delimiter: str = "\t",
-    header: str = "short",
-    update_rate_hz: float | None = None,
-    device_id: str | None = None,
-    orientation: str | None = "auto",
-    packet_counter_start: int = 0,
-    drop_packets: Sequence[int] | NDArray[np.integer] | None = None,
-    sample_time_fine: bool = True,
-    decimals: int = 6,
-    nan: str = "",
-) -> Path:
-    """Write a stream as an Xsens MT Manager ASCII export.
-
-    Parameters
-    ----------
-    path
-        Output file (written atomically).
-    stream
-        Data: ``acc`` (m/s², sensor axes), ``gyr`` (rad/s), ``quat`` (``local_from_sensor``); known
-        extras (``free_acc_*``, ``vel_*``, ``mag_*``, ``latitude`` ...) become their Xsens columns.
-    delimiter
-        ``"\\t"`` (MT Manager default), ``","``, ``";"`` or ``" "`` (the reader refuses space-delimited
-        files with empty cells, as MT Manager writes them).
-    header
-        ``"short"``: 5 ``//`` lines with ``Update Rate``; ``"long"``: 12 lines (MT Manager 2019+) with
-        ``DeviceId`` and ``Coordinate system`` but no rate (the reader then needs SampleTimeFine).
-    update_rate_hz
-        Rate written in the short header and used for the packet counter, Hz; default the stream's
-        nominal rate, else its measured rate rounded to 0.1 Hz.
-    device_id
-        Device id for the header (long) and nothing else; default ``stream.device`` or ``stream.name``.
-    orientation
-        ``"quat"`` (Quat_q0..q3, q0 = w), ``"euler"`` (Roll, Pitch, Yaw in degrees, Z-Y-X),
-        ``"matrix"`` (Mat[i][j], written column by column), ``None``; ``"auto"`` = quat when present.
-    packet_counter_start
-        PacketCounter of the first sample; the counter advances with time at ``update_rate_hz`` and
-        wraps at 65536.
-    drop_packets
-        Sample indices to leave out (simulated lost packets: the counter jumps over them).
-    sample_time_fine
-        Write the SampleTimeFine column (0.1 ms ticks of the stream's clock, modulo 2³²).
-    decimals
-        Decimals of the values (MT Manager writes 6).
-    nan
-        How NaN cells are written: ``""`` (empty, MT Manager's short exports) or ``"NaN"``.
-    """
-    orientation = _writer_orientation(stream, header, delimiter, orientation)
-    rate = _export_rate(stream, update_rate_hz)
-    keep = np.ones(stream.n_samples, dtype=bool)
-    if drop_packets is not None and len(drop_packets):
-        keep[np.asarray(drop_packets, dtype=np.intp)] = False
-    cols = _clock_columns(stream, rate, keep, packet_counter_start, sample_time_fine)
-
-    def put(names: Sequence[str], arr: FloatArray) -> None:
-        a = np.round(np.asarray(arr, dtype=np.float64)[keep], decimals)
-        for i, nm in enumerate(names):
-            cols[nm] = np.ascontiguousarray(a[:, i])
-
-    if stream.acc is not None:
-        put(["Acc_X", "Acc_Y", "Acc_Z"], stream.acc)
-    if stream.gyr is not None:
-        put(["Gyr_X", "Gyr_Y", "Gyr_Z"], stream.gyr)
-    q = _quat_rows(stream)
-    if orientation is not None and q is not None:
-        put(*_orientation_columns(q, orientation))
-    for key, col in _XSENS_EXTRA_NAMES.items():
-        if key in stream.extras:
-            put([col], np.asarray(stream.extras[key])[:, None])
-    lines = _header_lines(stream, header, rate, device_id)
-    out = Path(path)
-    with atomic_path(out) as tmp, tmp.open("wb") as fh:
-        fh.write(("\n".join(lines) + "\n").encode())
-        write_table(fh, cols, delimiter, nan)
-    return out
-
-
-def _writer_orientation(stream: Stream, header: str, delimiter: str, orientation: str | None) -> str | None:
-    """Check the writer's options; the orientation to write (``"auto"``: Quat when the stream has one)."""
-    if header not in ("short", "long"):
-        raise ParameterError(
-            describe("invalid header style", field="header", expected="'short' or 'long'", found=repr(header))
-        )
-    if delimiter not in ("\t", ",", ";", " "):
-        raise ParameterError(
-            describe(
-                "invalid delimiter", field="delimiter", expected="tab, ',', ';' or ' '", found=repr(delimiter)
-            )
-        )
-    if orientation == "auto":
-        orientation = "quat" if stream.quat is not None else None
-    if orientation not in (None, "quat", "euler", "matrix"):
-        raise ParameterError(
-            describe(
-                "invalid orientation",
-                field="orientation",
-                expected="'quat', 'euler', 'matrix' or None",
-                found=repr(orientation),
-            )
-        )
-    if orientation is not None and stream.quat is None:
-        raise ParameterError(
-            describe(
-                "stream has no orientation to write",
-                field="orientation",
-                expected="stream.quat",
-                found="None",
-            )
-        )
-    return orientation
-
-
-def _export_rate(stream: Stream, update_rate_hz: float | None) -> float:
-    """The rate of the export, Hz: given, else the stream's nominal rate, else its measured rate."""
-    rate = update_rate_hz or stream.nominal_rate_hz or round(stream.measured_rate_hz, 1)
-    if not np.isfinite(rate) or rate <= 0:
-        raise ParameterError(
-            describe(
-                "no usable rate for the export",
-                field="update_rate_hz",
-                expected="a positive rate",
-                found=repr(rate),
-            )
-        )
-    return float(rate)
-
-
-def _clock_columns(
-    stream: Stream, rate: float, keep: NDArray[np.bool_], counter_start: int, sample_time_fine: bool
-) -> dict[str, Any]:
-    """PacketCounter (advancing with time at ``rate``, wrapping at 65536, zero-padded as MT Manager
-    writes it) and SampleTimeFine (0.1 ms ticks of the absolute clock, modulo 2³²) of the kept rows."""
-    t = np.asarray(stream.t)
-    k = np.rint((t - t[0]) * rate).astype(np.int64) + int(counter_start)
-    counter = np.char.zfill((k[keep] % COUNTER_MODULUS).astype(str), 5).tolist()
-    cols: dict[str, Any] = {"PacketCounter": counter}
-    if sample_time_fine:
-        ticks = (np.floor_divide(absolute_ns(stream), STF_TICK_NS) % STF_MODULUS).astype(np.int64)
-        cols["SampleTimeFine"] = ticks[keep]
-    return cols
-
-
-def _orientation_columns(q: FloatArray, orientation: str) -> tuple[list[str], FloatArray]:
-    """The orientation columns (names, values) of quaternions x, y, z, w (``local_from_sensor``):
-    Quat_q0..q3 (q0 = w), Roll/Pitch/Yaw (degrees, Z-Y-X) or Mat[i][j] (written column by column)."""
-    from scipy.spatial.transform import Rotation
-
-    if orientation == "quat":
-        return ["Quat_q0", "Quat_q1", "Quat_q2", "Quat_q3"], q[:, [3, 0, 1, 2]]
-    n = q.shape[0]
-    ok = np.isfinite(q).all(axis=1)
-    if orientation == "euler":
-        e = np.full((n, 3), np.nan)
-        if ok.any():
-            e[ok] = Rotation.from_quat(q[ok]).as_euler("ZYX", degrees=True)[:, [2, 1, 0]]
-        return ["Roll", "Pitch", "Yaw"], e
-    m = np.full((n, 3, 3), np.nan)
-    if ok.any():
-        m[ok] = Rotation.from_quat(q[ok]).as_matrix()
-    names = [f"Mat[{i}][{j}]" for j in (1, 2, 3) for i in (1, 2, 3)]  # column by column
-    return names, np.stack([m[:, i - 1, j - 1] for j in (1, 2, 3) for i in (1, 2, 3)], axis=1)
-
-
-def _header_lines(stream: Stream, header: str, rate: float, device_id: str | None) -> list[str]:
-    """The ``//`` lines: the short header (with Update Rate) or the long one (DeviceId, Coordinate
-    system, no rate)."""
-    if header == "short":
-        return [
-            "// Start Time: Unknown",
-            f"// Update Rate: {rate:.1f}Hz"
-            if abs(rate * 10 - round(rate * 10)) < 1e-9
-            else f"// Update Rate: {rate!r}Hz",
-            "// Filter Profile: human (46.1)",
-            "// Option Flags: AHS Disabled ICC Disabled ",
-            "// Firmware Version: 4.0.2",
-        ]
-    frame = stream.reference_frame if stream.reference_frame in COORDINATE_SYSTEMS else "ENU"
-    return [
-        "// General information: ",
-        "//  MT Manager version: 2022.2.0 ",
-        "//  XDA version: 2022.2.0 build 7381 rev 124627 built on 2023-07-19",
-        "// Device information: ",
-        f"//  DeviceId: {device_id or stream.device or stream.name}",
-        "//  ProductCode: MTW2-3A7G6",
-        "//  Firmware Version: 4.4.0",
-        "//  Hardware Version: 1.1.0",
-        "// Device settings: ",
-        "//  Filter Profile: human(46.1)",
-        "//  Option Flags: Orientation Smoother Disabled, AHS Disabled, ICC Disabled",
-        f"// Coordinate system: {frame}",
-    ]
 
 
 READER = register(

@@ -26,8 +26,6 @@ KERNELS = "msdata/svc/_kernels*.py"
 # responsibility" and "Small, acyclic modules"). Take a module off when it drops under the limit.
 LONG_MODULES = frozenset(
     {
-        "msdata/io/columns.py",
-        "msdata/io/xsens.py",
         "msdata/svc/fit.py",
     }
 )
@@ -40,8 +38,6 @@ LONG_FUNCTIONS = frozenset(
         "msdata/cli/simulate.py::slalom_cmd",
         "msdata/cli/simulate.py::sweep_cmd",
         "msdata/cli/validate.py::validate_cmd",
-        "msdata/io/xsens.py::read",
-        "msdata/io/xsens.py::write_xsens",
         "msdata/pipeline/drive.py::analyse_drive",
         "msdata/stats/_compare.py::aggregate",
         "msdata/stats/_compare.py::_pair_up",
@@ -53,7 +49,6 @@ LONG_FUNCTIONS = frozenset(
         "msdata/stats/_signed_rank.py::wilcoxon",
         "msdata/stats/_signed_rank.py::wilcoxon_test",
         "msdata/stats/_text.py::format_result",
-        "msdata/stream.py::build_stream",
         "msdata/svc/_kernels.py::_sensory",
         "msdata/svc/_kernels.py::run_series",
         "msdata/svc/exposures.py::make_exposure_stimuli",

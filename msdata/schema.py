@@ -93,6 +93,7 @@ __all__ = [
     "HEAD_G_Y_M_S2",
     "HEAD_G_Z_M_S2",
     "HEAD_INPUT_COLUMNS",
+    "HEAD_METRIC_COLUMNS",
     "HEAD_OMEGA_X_RAD_S",
     "HEAD_OMEGA_Y_RAD_S",
     "HEAD_OMEGA_Z_RAD_S",
@@ -148,6 +149,7 @@ __all__ = [
     "RMS_LAT_ACC_M_S2",
     "RMS_VEHICLE_ROLL_DEG",
     "RUN_COLUMNS",
+    "RUN_STATISTIC_MSI",
     "RUN_WINDOWS_S",
     "SIGNAL_COLUMNS",
     "SLALOM_WEIGHT",
@@ -362,6 +364,9 @@ condition × role), the run quantities from the metrics table (the mean over the
 EXPOSURE_MSI = ("slalom_peak", "slalom_end", "exposure_peak", "exposure_end")
 """The statistic MSI quantities of the exposures table."""
 
+RUN_STATISTIC_MSI = ("run_peak", "run_end")
+"""The statistic MSI quantities of the metrics table (a run MSI; the rest of :data:`STATISTIC_MSI`)."""
+
 STATISTIC_MSI_ALIASES = {"drive_peak": "exposure_peak", "drive_end": "exposure_end"}
 """Older ``msi_quantity`` names: the drive MSI of one recording is, for the statistics, the MSI of the
 exposure (all the recordings of a participant in a condition and role, chained in time)."""
@@ -482,6 +487,24 @@ METRIC_COLUMNS = (
     UNSOUND_REASON,
 )
 """Value columns of the metrics table before the MSI columns (``docs/session.md`` §5)."""
+
+HEAD_METRIC_COLUMNS = (
+    RMS_HEAD_ROLL_DEG,
+    RMS_HEAD_ROLL_DEMEANED_DEG,
+    MEAN_HEAD_ROLL_DEG,
+    CORR_LAT_ACC_HEAD_ROLL,
+    XCORR_LAG_S,
+    XCORR_PEAK,
+    RMS_HEAD_ROLL_REL_DEG,
+    RMS_HEAD_ROLL_REL_DEMEANED_DEG,
+    MEAN_HEAD_ROLL_REL_DEG,
+    CORR_LAT_ACC_HEAD_ROLL_REL,
+    HEADING_OFFSET_DEG,
+    HEAD_COVERAGE,
+)
+"""The value columns of :data:`METRIC_COLUMNS` measured on a role's head data, in that order: the
+head-roll metrics (:func:`msdata.metrics.head_roll_metrics`), the heading offset and the head coverage
+(NaN, coverage 0, for a run × role without head data)."""
 
 _RUN_MSI = ("run_end", "run_peak", "run_peak_time", "run_window_change")
 DRIVE_MSI_QUANTITIES = ("drive_end", "drive_peak", "drive_peak_time")

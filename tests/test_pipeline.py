@@ -553,9 +553,41 @@ def test_a_broken_file_is_a_critical_finding_not_an_exception(tmp_path: Path) ->
     (tmp_path / "raw" / "vehicle.txt").write_text("not an IMU file\n")
     res = analyse_drive(session, "d1", svc=False)
     assert len(res.metrics) == 6 and res.metrics.rms_lat_acc_m_s2.isna().all()
-    assert {"file_unreadable", "drive_not_analysed"} <= {
-        f.code for f in res.findings if f.severity == "critical"
-    }
+    codes = [f.code for f in res.findings if f.severity == "critical"]
+    assert {"file_unreadable", "drive_not_analysed"} <= set(codes)
+    # the load stage's findings, then the clocks stage's (its own result, not appended to the load's)
+    assert codes[-1] == "drive_not_analysed" and codes.index("file_unreadable") < len(codes) - 1
+
+
+def test_the_vehicle_acceleration_is_rotated_once(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """The runs and the frames read one rotation of the vehicle IMU into vehicle axes: one
+    ``compute_vehicle_frames`` per drive, and the runs stage rotates nothing itself. (The mountings
+    stage still rotates the vehicle acc for the local gravity and the head mountings' up, before the
+    frames exist.)"""
+    import sys
+
+    import msdata.frames as mf
+
+    _write_session(tmp_path, vehicle_mount=Rotation.identity())
+    frames_made: list[int] = []
+    rotated_by: list[str] = []
+    make, rotate = mf.compute_vehicle_frames, mf.body_vectors
+
+    def counted(*args: Any, **kwargs: Any) -> Any:
+        frames_made.append(1)
+        return make(*args, **kwargs)
+
+    def traced(*args: Any, **kwargs: Any) -> Any:
+        caller = sys._getframe(1).f_globals["__name__"]
+        if caller.startswith("msdata.pipeline"):
+            rotated_by.append(caller)
+        return rotate(*args, **kwargs)
+
+    monkeypatch.setattr(mf, "compute_vehicle_frames", counted)
+    monkeypatch.setattr(mf, "body_vectors", traced)
+    res = analyse_drive(load_session(tmp_path), "d1", svc=False)
+    assert len(frames_made) == 1 and set(rotated_by) <= {"msdata.pipeline.mountings"}
+    assert len(res.runs) == 3 and not res.critical
 
 
 def test_windows_from_the_manifest_and_missing_run(tmp_path: Path) -> None:

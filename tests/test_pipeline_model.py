@@ -77,7 +77,7 @@ def test_run_msi_window_change_is_the_largest_change_over_the_four_edge_moves() 
         drive,  # type: ignore[arg-type]
         frames,
         SimpleNamespace(segments=[seg]),  # type: ignore[arg-type]
-        SimpleNamespace(usable={(1, "passenger")}),  # type: ignore[arg-type]
+        {(1, "passenger")},
         SimpleNamespace(stills=[], gravity_m_s2=G),  # type: ignore[arg-type]
         options,
     )

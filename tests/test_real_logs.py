@@ -320,19 +320,19 @@ def _android(root: Path, D: Any, *, orientation: bool, location: bool) -> str:
 
 def _vehicle_acc_on_the_grid(root: Path) -> Any:
     """The vehicle specific force in vehicle axes over the whole drive, through the pipeline's stages."""
-    from msdata.pipeline.clocks import align_streams
+    from msdata.pipeline.clocks import Aligned, align_streams
+    from msdata.pipeline.frames import vehicle_frames
     from msdata.pipeline.load import load_streams
     from msdata.pipeline.mountings import estimate_mountings
     from msdata.pipeline.options import resolve_options
-    from msdata.pipeline.runs import vehicle_acc
 
     session = load_session(root)
     drive = session.drive("d1")
     opts = resolve_options(session)
     loaded = load_streams(drive, max_gap_s=opts.max_gap_s)
     aligned = align_streams(drive, loaded, opts)
-    assert aligned is not None
-    return vehicle_acc(aligned, estimate_mountings(drive, loaded, aligned))
+    assert isinstance(aligned, Aligned)
+    return vehicle_frames(aligned, estimate_mountings(drive, loaded, aligned)).acc
 
 
 ANDROID_SENSOR = """

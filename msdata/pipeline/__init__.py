@@ -6,8 +6,8 @@ stage              function                                             result
 1. load            :func:`~msdata.pipeline.load.load_streams`          streams as read (``msdata.io``)
 2. clocks          :func:`~msdata.pipeline.clocks.align_streams`       all streams on one vehicle-time grid
 3. mountings       :func:`~msdata.pipeline.mountings.estimate_mountings`  still periods, mountings, gravity
-4. runs            :func:`~msdata.pipeline.runs.find_runs`             the run windows
-5. frames          :func:`~msdata.pipeline.frames.compute_frames`      vehicle and head frames
+4. frames          :func:`~msdata.pipeline.frames.compute_frames`      vehicle and head frames
+5. runs            :func:`~msdata.pipeline.runs.find_runs`             the run windows (on the vehicle a_y)
 6. run metrics     :func:`~msdata.pipeline.run_metrics.compute_run_metrics`  head roll, r, a_y per run × role
 7. drive model     :func:`~msdata.pipeline.model.run_drive_model`      run and drive MSI (SVC model), MISC
 8. ratings         :func:`~msdata.pipeline.ratings.rate_drive`         ratings beside the predicted MISC
@@ -15,8 +15,9 @@ stage              function                                             result
 =================  ==================================================  =====================================
 
 :func:`analyse_drive` (:mod:`msdata.pipeline.drive`) composes them; each stage returns a small dataclass
-with its findings, whose ``drive``, ``stream``, ``run`` and ``role`` the stage sets. Nothing below this
-package imports it.
+with its findings, whose ``drive``, ``stream``, ``run`` and ``role`` the stage sets, and writes into no
+other stage's result. Stages 6 and 7 share the model's head input (:class:`~msdata.pipeline.model_input.
+HeadInput`) through :mod:`msdata.pipeline.model_input`, below both. Nothing below this package imports it.
 
 Across drives, :mod:`msdata.pipeline.exposures` chains the drives of each participant × condition × role
 in time into one **exposure** and runs the model over it, for the whole exposure and for the slalom runs

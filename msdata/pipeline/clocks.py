@@ -18,7 +18,7 @@ if TYPE_CHECKING:
     from msdata.session import DriveSpec
     from msdata.stream import Stream
 
-__all__ = ["Aligned", "align_streams"]
+__all__ = ["Aligned", "ClockFailure", "align_streams"]
 
 _RESAMPLE_CODES = (Code.GAP_INTERPOLATED, Code.GAP_MASKED, Code.PARTIAL_COVERAGE)
 
@@ -49,8 +49,25 @@ class Aligned:
     log: list[str] = field(default_factory=list)
 
 
-def _default_signal(label: str) -> Signal:
-    return "yaw_rate" if label.startswith("head_orientation") else "acc"
+@dataclass
+class ClockFailure:
+    """A drive whose streams cannot be put on one grid: the vehicle IMU, the reference timeline, is
+    missing, too short or cannot be resampled.
+
+    Attributes
+    ----------
+    findings
+        The clock and resampling findings raised before the failure, then the critical
+        ``drive_not_analysed`` saying why (in that order).
+    """
+
+    findings: list[Finding]
+
+
+def _default_signal(kind: str) -> Signal:
+    """What a stream of sensor ``kind`` is aligned on by default: a head orientation sensor on the yaw
+    rate, any other on the acceleration."""
+    return "yaw_rate" if kind == "head_orientation" else "acc"
 
 
 def _given(loaded: Loaded, label: str) -> Any:
@@ -64,11 +81,12 @@ def _given(loaded: Loaded, label: str) -> Any:
     return None if m.estimate else m.rotation()
 
 
-def align_streams(drive: DriveSpec, loaded: Loaded, options: DriveOptions) -> Aligned | None:
+def align_streams(drive: DriveSpec, loaded: Loaded, options: DriveOptions) -> Aligned | ClockFailure:
     """Clock estimates (:func:`msdata.align.estimate_clock`) and resampling (:func:`msdata.align.resample`).
 
-    Returns ``None`` (with a critical finding in ``loaded.findings``) when the vehicle IMU is unusable;
-    a stream that cannot be aligned is left out with a ``stream_not_aligned`` critical finding.
+    Returns a :class:`ClockFailure` (its findings end with a critical ``drive_not_analysed``) when the
+    vehicle IMU is unusable; a stream that cannot be aligned is left out with a ``stream_not_aligned``
+    critical finding. ``loaded`` is only read.
     """
     from msdata.align import ClockEstimate, apply_clock, estimate_clock, make_grid, resample
 
@@ -76,25 +94,24 @@ def align_streams(drive: DriveSpec, loaded: Loaded, options: DriveOptions) -> Al
     vehicle = loaded.streams.get("vehicle_imu")
     vctx: dict[str, Any] = {"drive": drive.id, "stream": "vehicle_imu"}
     if vehicle is None:
-        loaded.findings.append(Code.DRIVE_NOT_ANALYSED.finding("the vehicle IMU could not be read", **vctx))
-        return None
+        return ClockFailure([Code.DRIVE_NOT_ANALYSED.finding("the vehicle IMU could not be read", **vctx)])
     t = make_grid(float(vehicle.t[0]), float(vehicle.t[-1]), fs)
     if t.size < 2:
-        loaded.findings.append(Code.DRIVE_NOT_ANALYSED.finding("the vehicle IMU holds < 2 samples", **vctx))
-        return None
+        return ClockFailure([Code.DRIVE_NOT_ANALYSED.finding("the vehicle IMU holds < 2 samples", **vctx)])
     out = Aligned(t, fs, {}, {"vehicle_imu": ClockEstimate("vehicle_imu", "reference", 0.0)})
     for label, s in loaded.streams.items():
-        ctx: dict[str, Any] = {"drive": drive.id, "stream": label, "role": loaded.specs[label].role}
+        spec = loaded.specs[label]
+        ctx: dict[str, Any] = {"drive": drive.id, "stream": label, "role": spec.role}
         try:
             mapped = s
             if label != "vehicle_imu":
                 est, fnd = estimate_clock(
                     vehicle,
                     s,
-                    loaded.specs[label].clock,
+                    spec.clock,
                     label=label,
                     rate_hz=fs,
-                    default_signal=_default_signal(label),
+                    default_signal=_default_signal(spec.kind),
                     mountings=(_given(loaded, "vehicle_imu"), _given(loaded, label)),
                 )
                 mapped = apply_clock(s, vehicle.epoch_ns, est.offset_s, est.drift_ppm)
@@ -107,8 +124,7 @@ def align_streams(drive: DriveSpec, loaded: Loaded, options: DriveOptions) -> Al
             out.findings.append(code.finding(f"cannot align this stream: {err}", **ctx))
             out.clocks.pop(label, None)
             if label == "vehicle_imu":
-                loaded.findings.extend(out.findings)
-                return None
+                return ClockFailure(out.findings)
             continue
         out.streams[label] = g
         out.findings.extend(with_context((f for f in g.findings if f.code in _RESAMPLE_CODES), **ctx))

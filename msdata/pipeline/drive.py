@@ -133,7 +133,7 @@ def analyse_drive(
         Rows for every run × role (NaN where impossible). Unreadable files and unusable data are
         ``critical`` findings, not exceptions, so that a batch runner goes on.
     """
-    from msdata.pipeline.clocks import align_streams
+    from msdata.pipeline.clocks import ClockFailure, align_streams
     from msdata.pipeline.frames import compute_frames
     from msdata.pipeline.grade import grade_findings
     from msdata.pipeline.load import load_streams
@@ -142,25 +142,27 @@ def analyse_drive(
     from msdata.pipeline.options import resolve_options
     from msdata.pipeline.ratings import rate_drive
     from msdata.pipeline.run_metrics import compute_run_metrics
-    from msdata.pipeline.runs import find_runs, vehicle_acc
+    from msdata.pipeline.runs import find_runs
 
     drive = session.drive(drive_id)
     opts = resolve_options(session, **options)
     loaded = load_streams(drive, streams, max_gap_s=opts.max_gap_s)
     aligned = align_streams(drive, loaded, opts)
-    if aligned is None:
-        return _empty(session, drive, opts, grade_findings(loaded.findings, drive, opts), loaded.log)
+    if isinstance(aligned, ClockFailure):
+        failed = [*loaded.findings, *aligned.findings]
+        return _empty(session, drive, opts, grade_findings(failed, drive, opts), loaded.log)
     mountings = estimate_mountings(drive, loaded, aligned)
     try:
-        acc_v = vehicle_acc(aligned, mountings)
         frames = compute_frames(drive, loaded, aligned, mountings, opts)
     except MsdataError as err:
         crit = Code.VEHICLE_FRAMES_FAILED.finding(str(err), drive=drive.id, stream="vehicle_imu")
         found = [*loaded.findings, *aligned.findings, *mountings.findings, crit]
         return _empty(session, drive, opts, grade_findings(found, drive, opts), [])
-    runs = find_runs(drive, aligned, acc_v, vehicle=loaded.streams["vehicle_imu"], stills=mountings.stills)
+    runs = find_runs(
+        drive, aligned, frames.vehicle.acc, vehicle=loaded.streams["vehicle_imu"], stills=mountings.stills
+    )
     metrics = compute_run_metrics(drive, frames, runs, opts)
-    model = run_drive_model(drive, frames, runs, metrics, mountings, opts)
+    model = run_drive_model(drive, frames, runs, metrics.usable, mountings, opts)
     vehicle = loaded.streams.get("vehicle_imu")
     epoch = vehicle.epoch_ns if vehicle else None
     rated = rate_drive(session.name, drive, frames.vehicle.t, model, epoch, opts)

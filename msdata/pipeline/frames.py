@@ -1,4 +1,7 @@
-"""Stage 5, frames: the vehicle frames and, per role, the head frames and gravity in head axes."""
+"""Stage 4, frames: the vehicle frames and, per role, the head frames and gravity in head axes.
+
+The vehicle IMU is rotated into vehicle axes once, by :func:`vehicle_frames`: the runs stage cuts the runs
+on its a_y (``frames.vehicle.acc``) and the head frames build on it."""
 
 from __future__ import annotations
 
@@ -8,7 +11,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import NDArray
 
-from msdata.errors import Finding, MsdataError, with_context
+from msdata.errors import DataQualityError, Finding, MsdataError, describe, with_context
 from msdata.findings import Code
 from msdata.session import stream_label
 
@@ -20,7 +23,7 @@ if TYPE_CHECKING:
     from msdata.pipeline.options import DriveOptions
     from msdata.session import DriveSpec
 
-__all__ = ["Frames", "compute_frames", "gravity_in_head"]
+__all__ = ["Frames", "compute_frames", "gravity_in_head", "vehicle_frames"]
 
 FloatArray = NDArray[np.float64]
 
@@ -105,21 +108,46 @@ def drive_labels(drive: DriveSpec) -> set[str]:
     return {s.label for s in drive.streams()}
 
 
+def vehicle_frames(aligned: Aligned, mountings: Mountings) -> VehicleFrames:
+    """The vehicle IMU on the grid in vehicle axes (x fwd, y left, z up; :func:`msdata.frames.
+    compute_vehicle_frames` with its mounting ``vehicle_from_sensor``): the specific force (m/s²) the
+    runs are cut on, the angular velocity and the orientation the head frames use.
+
+    Raises
+    ------
+    msdata.errors.DataQualityError
+        When the vehicle IMU has no acceleration.
+    """
+    from msdata.frames import compute_vehicle_frames
+
+    v = aligned.streams["vehicle_imu"]
+    if v.acc is None:
+        raise DataQualityError(
+            describe(
+                "the vehicle IMU has no acceleration",
+                file=v.source or v.name,
+                field="acc",
+                expected="specific force (m/s²) for the runs and the GIA",
+                found="quantities " + ", ".join(v.quantities),
+            )
+        )
+    return compute_vehicle_frames(v, vehicle_from_sensor=mountings.rotations["vehicle_imu"])
+
+
 def compute_frames(
     drive: DriveSpec,
     loaded: Loaded,
     aligned: Aligned,
     mountings: Mountings,
     options: DriveOptions,
+    *,
+    vehicle: VehicleFrames | None = None,
 ) -> Frames:
-    """Vehicle frames (:func:`msdata.frames.compute_vehicle_frames`) and, per role, head frames
+    """Vehicle frames (``vehicle``, or :func:`vehicle_frames` when not given) and, per role, head frames
     (:func:`msdata.frames.compute_head_frames`; :func:`msdata.frames.compute_rigid_head_frames` for a
     head declared rigid with the car, ``head_orientation.<role> = "vehicle"``) over the whole grid, with
     gravity in head axes."""
-    from msdata.frames import compute_vehicle_frames
-
-    v = aligned.streams["vehicle_imu"]
-    vf = compute_vehicle_frames(v, vehicle_from_sensor=mountings.rotations["vehicle_imu"])
+    vf = vehicle if vehicle is not None else vehicle_frames(aligned, mountings)
     out = Frames(vf, {}, {}, with_context(vf.findings, drive=drive.id, stream="vehicle_imu"))
     for role in drive.roles:
         hf, fnd = _head(drive, role, aligned, mountings, vf, options)

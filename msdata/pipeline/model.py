@@ -23,7 +23,7 @@ Masked head samples inside a span with enough coverage are bridged linearly (``s
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Collection, Sequence
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
@@ -32,14 +32,15 @@ from numpy.typing import NDArray
 
 from msdata.errors import Finding, Severity
 from msdata.findings import Code
+from msdata.pipeline.model_input import HeadInput, head_input, run_slice, why_head_invalid
 from msdata.schema import (
     DRIVE_MISC_QUANTITIES,
     DRIVE_MSI_QUANTITIES,
     GRAVITY_M_S2,
     HEAD_COVERAGE,
-    HEAD_INPUT_COLUMNS,
     HEAD_ROLL_DEG,
     HEAD_VALID,
+    RUN_STATISTIC_MSI,
     STARTED_MOVING,
     T_RUN_S,
     VEHICLE_END_S,
@@ -52,7 +53,6 @@ if TYPE_CHECKING:
     from msdata.pipeline.frames import Frames
     from msdata.pipeline.mountings import Mountings
     from msdata.pipeline.options import DriveOptions
-    from msdata.pipeline.run_metrics import RunMetrics
     from msdata.pipeline.runs import Runs
     from msdata.session import DriveSpec
     from msdata.svc import Exposure
@@ -94,12 +94,12 @@ class DriveModel:
     findings: list[Finding] = field(default_factory=list)
 
 
-def _expose(t: FloatArray, inp: dict[str, Any], params: str, options: DriveOptions) -> Exposure:
+def _expose(t: FloatArray, inp: HeadInput, params: str, options: DriveOptions) -> Exposure:
     return _expose_prefixes(t, inp, params, options, [t.size])[0]
 
 
 def _expose_prefixes(
-    t: FloatArray, inp: dict[str, Any], params: str, options: DriveOptions, ends: list[int]
+    t: FloatArray, inp: HeadInput, params: str, options: DriveOptions, ends: list[int]
 ) -> list[Exposure]:
     """The exposures over the first ``ends[j]`` samples of ``t`` (model input ``inp``), the motion
     integrated once (:func:`msdata.svc.simulate_exposure_ends`)."""
@@ -107,11 +107,11 @@ def _expose_prefixes(
 
     return simulate_exposure_ends(
         t - t[0],
-        inp["omega"],
-        inp["f"],
-        g0=inp["g"][0],
+        inp.omega,
+        inp.f,
+        g0=inp.g[0],
         ends=ends,
-        rest_f=[inp["g"][e - 1] for e in ends],
+        rest_f=[inp.g[e - 1] for e in ends],
         params=params,
         rest_s=options.msi_rest_s,
         rest_scheme=options.rest_scheme,
@@ -129,17 +129,15 @@ class _Windows:
 
     start: int
     stop: int
-    inp: dict[str, Any]
+    inp: HeadInput
     ends: list[int]
     base: int
-    others: list[tuple[int, int, dict[str, Any]]]
+    others: list[tuple[int, int, HeadInput]]
 
 
 def _window_plan(
-    t: FloatArray, frames: Frames, role: str, sl: slice, inp: dict[str, Any], options: DriveOptions
+    t: FloatArray, frames: Frames, role: str, sl: slice, inp: HeadInput, options: DriveOptions
 ) -> _Windows:
-    from msdata.pipeline.run_metrics import head_input
-
     hf, g = frames.heads[role], frames.gravity[role]
     assert hf is not None
     k = round(options.window_shift_s * options.rate_hz)
@@ -152,21 +150,16 @@ def _window_plan(
         moved.append((a, b, head_input(hf, g, slice(a, b))))
     stop = max([s1] + [b for a, b, _ in moved if a == s0])
     long = head_input(hf, g, slice(s0, stop)) if stop > s1 else inp
-    if not _is_prefix(inp, long):
+    if not inp.starts(long):
         long, stop = inp, s1
     ends, others = [s1 - s0], []
     for a, b, w in moved:
-        if a == s0 and b <= stop and _is_prefix(w, long):
+        if a == s0 and b <= stop and w.starts(long):
             ends.append(b - s0)
         else:
             others.append((a, b, w))
     ends.sort()
     return _Windows(s0, stop, long, ends, ends.index(s1 - s0), others)
-
-
-def _is_prefix(a: dict[str, Any], b: dict[str, Any]) -> bool:
-    """Whether the model input ``a`` is the first samples of ``b``."""
-    return all(np.array_equal(a[key], b[key][: len(a[key])]) for key in ("omega", "f", "g"))
 
 
 def _run_exposures(
@@ -185,8 +178,6 @@ def _run_exposures(
 def _run_model(
     drive: DriveSpec, frames: Frames, run: int, role: str, sl: slice, options: DriveOptions, out: DriveModel
 ) -> None:
-    from msdata.pipeline.run_metrics import head_input
-
     hf, g = frames.heads[role], frames.gravity[role]
     assert hf is not None
     t = frames.vehicle.t
@@ -208,7 +199,7 @@ def _run_model(
         msi[p] = e.msi
         changes[p] = change
     _window_finding(changes, options, out, drive=drive.id, run=run, role=role)
-    _filled(inp["valid"], out, drive=drive.id, run=run, role=role)
+    _filled(inp.valid, out, drive=drive.id, run=run, role=role)
     out.run_values[(run, role)] = vals
     out.run_msi[(run, role)] = msi
 
@@ -226,7 +217,7 @@ def _window_finding(changes: dict[str, float], options: DriveOptions, out: Drive
         f"(> {100 * options.window_change_limit:.0f} %): the run MSI depends on the window; the drive MSI "
         "does not"
     )
-    severity: Severity = "warning" if options.msi_quantity.startswith("run") else "info"
+    severity: Severity = "warning" if options.msi_quantity in RUN_STATISTIC_MSI else "info"
     out.findings.append(Code.MSI_WINDOW_SENSITIVE.finding(msg, **ctx, severity=severity))
 
 
@@ -284,8 +275,6 @@ def _drive_model(
     and the drive's signals (``out.drive_signals``)."""
     import pandas as pd
 
-    from msdata.pipeline.run_metrics import head_input, why_head_invalid
-
     hf, g = frames.heads[role], frames.gravity[role]
     assert hf is not None
     t = frames.vehicle.t
@@ -293,7 +282,7 @@ def _drive_model(
     inp = head_input(hf, g, sl) if sl.stop - sl.start >= 2 else None
     # coverage of the drive, from the span's start to the vehicle's last sample (a head stream that
     # stops early does not cover the drive)
-    cov = float(inp["valid"].sum()) / max(1, t.size - sl.start) if inp is not None else 0.0
+    cov = float(inp.valid.sum()) / max(1, t.size - sl.start) if inp is not None else 0.0
     vals = _drive_row(t, sl, cov, mountings, options)
     out.drive_values[role] = vals
     if inp is None or cov < options.min_coverage:
@@ -307,9 +296,8 @@ def _drive_model(
     t0 = float(t[sl.start])
     sig: dict[str, Any] = {"t_s": t[sl], T_RUN_S: t[sl] - t[sl.start]}
     sig[HEAD_ROLL_DEG] = np.degrees(hf.roll_rad[sl])
-    for key, cols in HEAD_INPUT_COLUMNS.items():
-        sig.update({c: inp[key][:, j] for j, c in enumerate(cols)})
-    sig[HEAD_VALID] = inp["valid"]
+    sig.update(inp.signal_columns())
+    sig[HEAD_VALID] = inp.valid
     rest: dict[str, FloatArray] = {}
     run = (t[sl], t0, inp, options, vals, sig, rest)
     _, rest_t = _drive_outputs(options.params, DRIVE_MSI_QUANTITIES, "signal", *run)
@@ -317,7 +305,7 @@ def _drive_model(
     misc, misc_t = _drive_outputs(options.misc_params, DRIVE_MISC_QUANTITIES, "misc_signal", *run)
     out.misc.update({(role, p): e for p, e in misc.items()})
     rest_t = misc_t if misc_t is not None else rest_t
-    _filled(inp["valid"], out, drive=drive.id, role=role)
+    _filled(inp.valid, out, drive=drive.id, role=role)
     motion = pd.DataFrame({"phase": "motion", **sig})
     tail = pd.DataFrame({"phase": "rest", "t_s": rest_t, **rest})
     tail.insert(2, T_RUN_S, tail["t_s"] - t0)
@@ -351,7 +339,7 @@ def _drive_outputs(
     signal: str,
     t: FloatArray,
     t0: float,
-    inp: dict[str, Any],
+    inp: HeadInput,
     options: DriveOptions,
     vals: dict[str, Any],
     sig: dict[str, Any],
@@ -386,13 +374,13 @@ def run_drive_model(
     drive: DriveSpec,
     frames: Frames,
     runs: Runs,
-    metrics: RunMetrics,
+    usable: Collection[tuple[int, str]],
     mountings: Mountings,
     options: DriveOptions,
 ) -> DriveModel:
-    """Run MSI for every usable run × role and the drive MSI for every role with head frames."""
-    from msdata.pipeline.run_metrics import run_slice
-
+    """Run MSI for every usable run × role (``usable``: the ``(run, role)`` pairs whose head data cover
+    enough of the run, :attr:`msdata.pipeline.run_metrics.RunMetrics.usable`) and the drive MSI for every
+    role with head frames."""
     out = DriveModel()
     if not options.svc:
         return out
@@ -400,7 +388,7 @@ def run_drive_model(
     for seg in runs.segments:
         run = int(seg.run) if seg.run is not None else -1
         for role in drive.roles:
-            if (run, role) in metrics.usable:
+            if (run, role) in usable:
                 _run_model(drive, frames, run, role, run_slice(t, seg), options, out)
     for role in drive.roles:
         if frames.heads.get(role) is not None:

@@ -74,30 +74,31 @@ def overview_drive(session: Session, drive_id: str, **options: Any) -> DriveOver
         When the vehicle IMU cannot be read or aligned (the findings say why).
     """
     from msdata.errors import DataQualityError
-    from msdata.pipeline.clocks import align_streams
-    from msdata.pipeline.frames import compute_frames
+    from msdata.pipeline.clocks import ClockFailure, align_streams
+    from msdata.pipeline.frames import compute_frames, vehicle_frames
     from msdata.pipeline.load import load_streams
     from msdata.pipeline.mountings import estimate_mountings
     from msdata.pipeline.options import resolve_options
-    from msdata.pipeline.runs import find_runs, vehicle_acc
+    from msdata.pipeline.runs import find_runs
 
     drive = session.drive(drive_id)
     opts = resolve_options(session, **options)
     loaded = load_streams(drive, None)
     aligned = align_streams(drive, loaded, opts)
-    if aligned is None:
-        why = "; ".join(f.message for f in loaded.findings if f.severity == "critical") or "no vehicle data"
+    if isinstance(aligned, ClockFailure):
+        failed = [*loaded.findings, *aligned.findings]
+        why = "; ".join(f.message for f in failed if f.severity == "critical") or "no vehicle data"
         raise DataQualityError(f"drive {drive_id}: the vehicle IMU could not be read or aligned: {why}")
     mountings = estimate_mountings(drive, loaded, aligned)
-    acc = vehicle_acc(aligned, mountings)
-    runs = find_runs(drive, aligned, acc)
+    vf = vehicle_frames(aligned, mountings)
+    runs = find_runs(drive, aligned, vf.acc)
     findings = [*loaded.findings, *aligned.findings, *mountings.findings, *runs.findings]
     try:
-        frames = compute_frames(drive, loaded, aligned, mountings, opts)
+        frames = compute_frames(drive, loaded, aligned, mountings, opts, vehicle=vf)
     except MsdataError as err:
         frames = None
         findings.append(Code.FRAMES_FAILED.finding(str(err), drive=drive.id))
-    table = _table(aligned.t, acc, frames)
+    table = _table(aligned.t, vf.acc, frames)
     segs = [(int(s.run), float(s.start_s), float(s.end_s)) for s in runs.segments if s.run is not None]
     return DriveOverview(drive.id, table, segs, [tuple(map(float, s)) for s in mountings.stills], findings)  # type: ignore[misc]
 

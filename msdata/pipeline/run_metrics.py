@@ -17,19 +17,20 @@ from numpy.typing import NDArray
 
 from msdata.errors import Finding
 from msdata.findings import Code
+from msdata.pipeline.model_input import head_input, run_slice, why_head_invalid
 from msdata.schema import (
     CORR_LAT_ACC_HEAD_ROLL,
     CORR_LAT_ACC_HEAD_ROLL_REL,
     F_SOURCE,
     HEAD_COVERAGE,
     HEAD_INPUT_COLUMNS,
+    HEAD_METRIC_COLUMNS,
     HEAD_ROLL_DEG,
     HEAD_ROLL_REL_DEG,
     HEAD_ROLL_ZERO,
     HEAD_VALID,
     HEADING_OFFSET_DEG,
     LAT_FREQ_HZ,
-    METRIC_COLUMNS,
     MSDV_Z_M_S1_5,
     OMEGA_SOURCE,
     PEAK_COUNT,
@@ -54,18 +55,13 @@ if TYPE_CHECKING:
 __all__ = [
     "RunMetrics",
     "compute_run_metrics",
-    "head_input",
     "head_roll_zero",
     "lobe_findings",
     "measure_run",
-    "run_slice",
-    "why_head_invalid",
     "xcorr_lag_range_s",
 ]
 
 FloatArray = NDArray[np.float64]
-
-_HEAD_VALUES = tuple(c for c in METRIC_COLUMNS if "head" in c and c != HEAD_ROLL_ZERO)
 
 
 @dataclass
@@ -87,24 +83,6 @@ class RunMetrics:
     signals: dict[tuple[int, str], pd.DataFrame]
     usable: set[tuple[int, str]]
     findings: list[Finding] = field(default_factory=list)
-
-
-def run_slice(t: FloatArray, seg: RunSegment) -> slice:
-    """The grid samples of a run: every t with start_s ≤ t ≤ end_s (both edges inclusive, 1 ns tolerance)."""
-    i0 = int(np.searchsorted(t, seg.start_s - 1e-9, side="left"))
-    i1 = int(np.searchsorted(t, seg.end_s + 1e-9, side="right"))
-    return slice(i0, i1)
-
-
-def head_input(hf: HeadFrames, gravity: FloatArray, sl: slice) -> dict[str, Any]:
-    """The model input over ``sl``: ω, f, g in head axes with masked samples bridged linearly, and the
-    valid mask (``"valid"``)."""
-    from msdata.metrics import fill_nan
-
-    om, f, g = hf.omega[sl], hf.f[sl], gravity[sl]
-    valid = np.all(np.isfinite(om), axis=1) & np.all(np.isfinite(f), axis=1) & np.all(np.isfinite(g), axis=1)
-    valid &= np.isfinite(hf.roll_rad[sl])
-    return {"omega": fill_nan(om), "f": fill_nan(f), "g": fill_nan(g), "valid": valid}
 
 
 def head_roll_zero(drive: DriveSpec, role: str) -> str:
@@ -152,7 +130,7 @@ def _head_part(
     from msdata.metrics import circular_mean_deg, head_roll_metrics
 
     n = a_y.size
-    vals: dict[str, Any] = dict.fromkeys(_HEAD_VALUES, float("nan"))
+    vals: dict[str, Any] = dict.fromkeys(HEAD_METRIC_COLUMNS, float("nan"))
     vals.update({HEAD_COVERAGE: 0.0, OMEGA_SOURCE: "", F_SOURCE: ""})
     sig: dict[str, Any] = {HEAD_ROLL_DEG: np.full(n, np.nan), HEAD_ROLL_REL_DEG: np.full(n, np.nan)}
     for cols in HEAD_INPUT_COLUMNS.values():
@@ -161,13 +139,12 @@ def _head_part(
     if hf is None or gravity is None:
         return vals, sig, 0.0
     inp = head_input(hf, gravity, sl)
-    cov = float(inp["valid"].mean()) if n else 0.0
+    cov = float(inp.valid.mean()) if n else 0.0
     vals.update({HEAD_COVERAGE: cov, OMEGA_SOURCE: hf.omega_source, F_SOURCE: hf.f_source})
     sig[HEAD_ROLL_DEG] = np.degrees(hf.roll_rad[sl])
     sig[HEAD_ROLL_REL_DEG] = np.degrees(hf.roll_rel_rad[sl])
-    for key, cols in HEAD_INPUT_COLUMNS.items():
-        sig.update({c: inp[key][:, j] for j, c in enumerate(cols)})
-    sig[HEAD_VALID] = inp["valid"]
+    sig.update(inp.signal_columns())
+    sig[HEAD_VALID] = inp.valid
     if cov >= options.min_coverage:
         lobes_only = options.xcorr_max_lag_s == "quarter_period"
         vals.update(
@@ -177,33 +154,6 @@ def _head_part(
         )
         vals[HEADING_OFFSET_DEG] = circular_mean_deg(hf.heading_offset_rad[sl])
     return vals, sig, cov
-
-
-def why_head_invalid(vehicle: VehicleFrames, head: HeadFrames, gravity: FloatArray, sl: slice) -> str:
-    """Which head input is missing over most of ``sl`` and why, as a clause for the ``head_coverage``
-    messages (``""`` when each is valid on at least half of it)."""
-    inputs = {
-        "head roll": head.roll_rad[sl][:, None],
-        "head angular velocity ω": head.omega[sl],
-        "head specific force f": head.f[sl],
-        "gravity in head axes": gravity[sl],
-    }
-    missing = [k for k, v in inputs.items() if v.size and np.all(np.isfinite(v), axis=1).mean() < 0.5]
-    if not missing:
-        return ""
-    why = f": {', '.join(missing)} NaN"
-    if (
-        "head roll" in missing
-        and not np.isfinite(vehicle.roll_rad[sl]).any()
-        and vehicle.orientation_source == "level"
-    ):
-        why += (
-            " (the model needs a vehicle orientation: the vehicle IMU has none and no full gyroscope to "
-            "estimate one from, and a head rigid with the car takes the vehicle's roll)"
-        )
-    if "head specific force f" in missing and not np.all(np.isfinite(vehicle.acc[sl]), axis=1).any():
-        why += " (the vehicle's specific force lacks an axis: f in head axes needs all three)"
-    return why
 
 
 def _findings(
@@ -217,10 +167,11 @@ def _findings(
         )
         out.append(Code.HEAD_COVERAGE.finding(msg, **ctx))
     for col in (CORR_LAT_ACC_HEAD_ROLL, CORR_LAT_ACC_HEAD_ROLL_REL):
-        if rigid and col.endswith("_rel"):
+        relative = col == CORR_LAT_ACC_HEAD_ROLL_REL
+        if rigid and relative:
             continue  # a head declared rigid with the car has no relative roll by definition
         if ok and not math.isfinite(vals[col]):
-            which = "relative to the vehicle" if col.endswith("_rel") else "w.r.t. the earth vertical"
+            which = "relative to the vehicle" if relative else "w.r.t. the earth vertical"
             msg = (
                 f"{col} is undefined (NaN): the head roll {which} or a_y is constant over the run (a head "
                 "fixed to the car has a constant relative roll)"

@@ -1,4 +1,4 @@
-"""Stage 4, runs: the slalom runs on the vehicle timeline (manifest windows or detected on a_y)."""
+"""Stage 5, runs: the slalom runs on the vehicle timeline (manifest windows or detected on a_y)."""
 
 from __future__ import annotations
 
@@ -9,17 +9,16 @@ from typing import TYPE_CHECKING
 import numpy as np
 from numpy.typing import NDArray
 
-from msdata.errors import DataQualityError, Finding, describe, with_context
+from msdata.errors import Finding, with_context
 from msdata.findings import Code
 
 if TYPE_CHECKING:
     from msdata.pipeline.clocks import Aligned
-    from msdata.pipeline.mountings import Mountings
     from msdata.segment import RunSegment
     from msdata.session import DriveSpec
     from msdata.stream import Stream
 
-__all__ = ["Runs", "find_runs", "vehicle_acc", "window_origin_s"]
+__all__ = ["Runs", "find_runs", "window_origin_s"]
 
 
 @dataclass
@@ -42,25 +41,6 @@ class Runs:
     def by_run(self) -> dict[int, RunSegment]:
         """Run number → segment."""
         return {int(s.run): s for s in self.segments if s.run is not None}
-
-
-def vehicle_acc(aligned: Aligned, mountings: Mountings) -> NDArray[np.float64]:
-    """The vehicle specific force in vehicle axes (x fwd, y left, z up), (n, 3), m/s², on the grid."""
-    from msdata.frames import body_vectors
-
-    v = aligned.streams["vehicle_imu"]
-    acc = body_vectors(v.acc, body_from_sensor=mountings.rotations["vehicle_imu"], sensor_axes=v.sensor_axes)
-    if acc is None:
-        raise DataQualityError(
-            describe(
-                "the vehicle IMU has no acceleration",
-                file=v.source or v.name,
-                field="acc",
-                expected="specific force (m/s²) for the runs and the GIA",
-                found="quantities " + ", ".join(v.quantities),
-            )
-        )
-    return acc
 
 
 _UTC_CLOCKS = ("header.stamp", "log_time")
@@ -131,7 +111,9 @@ def find_runs(
     vehicle: Stream | None = None,
     stills: list[tuple[float, float]] | None = None,
 ) -> Runs:
-    """Cut the runs as the manifest asks (:func:`msdata.segment.segment_drive` on a_y, vehicle axes).
+    """Cut the runs as the manifest asks (:func:`msdata.segment.segment_drive` on a_y, vehicle axes:
+    ``acc_vehicle`` is the vehicle specific force on the grid, (n, 3), m/s², of the vehicle frames,
+    :func:`msdata.pipeline.frames.vehicle_frames`).
 
     Manifest windows are moved from their time origin onto the vehicle timeline first
     (:func:`window_origin_s`; ``vehicle`` is the vehicle stream as read, ``stills`` the drive's still

@@ -27,17 +27,27 @@ __all__ = ["missing_panels", "plot_recording", "write_recording_figure"]
 
 RUN_COLOR = "#ffb347"
 STILL_COLOR = "0.82"
+HEAD_ROLL_PANEL = "head roll"
+"""The panel of the roles' head rolls (one line per role, in its colour)."""
+
+
+def _head_roll_roles() -> dict[str, str]:
+    """Each role's head-roll column of a drive overview (:func:`msdata.schema.overview_head_roll_column`)
+    → the role, in :data:`msdata.session.ROLES` order."""
+    from msdata.session import ROLES
+
+    return {overview_head_roll_column(r): r for r in ROLES}
 
 
 def _candidates(signals: pd.DataFrame) -> list[tuple[str, list[str], str]]:
     """(panel name, columns, y label) of every panel the figure can have, in page order."""
-    heads = [c for r in ("driver", "passenger") if (c := overview_head_roll_column(r)) in signals]
+    heads = [c for c in _head_roll_roles() if c in signals]
     return [
         ("a_y", [VEHICLE_ACC_Y_M_S2], "lateral acc. a_y [m/s²]\n(vehicle axes, + = left)"),
         ("yaw rate", [VEHICLE_YAW_RATE_DEG_S], "yaw rate [deg/s]\n(about +z up, + = turning left)"),
         ("speed", [VEHICLE_SPEED_M_S], "speed [m/s]"),
         ("vehicle roll", [VEHICLE_ROLL_DEG], "vehicle roll [deg]\n(+ = right side down)"),
-        ("head roll", heads, "head roll [deg]\n(earth vertical, + = right side down)"),
+        (HEAD_ROLL_PANEL, heads, "head roll [deg]\n(earth vertical, + = right side down)"),
     ]
 
 
@@ -86,10 +96,11 @@ def plot_recording(
     axes = grid_axes(fig, 1.0, band, len(panels), 1, sharex=True, hspace_in=0.22, left_in=1.2)
     t = signals["t_s"].to_numpy(dtype=float)
     cut = decimate(len(t), 2500)
+    roles = _head_roll_roles()
     for (cols, label), (ax,) in zip(panels, axes, strict=True):
         _shade(ax, runs, stills)
         for c in cols:
-            role = "driver" if "driver" in c else "passenger" if "passenger" in c else None
+            role = roles.get(c)
             color = ROLE_COLORS[role] if role else "k"
             ax.plot(t[cut], signals[c].to_numpy(dtype=float)[cut], color=color, lw=0.6)
         ax.set_ylabel(label, fontsize=7)
@@ -105,11 +116,7 @@ def plot_recording(
     axes[-1][0].set_xlabel("time [s] (vehicle timeline)")
     windows = ", ".join(f"run {r}: {a:.2f}-{b:.2f} s" for r, a, b in runs) or "no run detected"
     still = ", ".join(f"{a:.1f}-{b:.1f} s" for a, b in stills) or "none"
-    heads = (
-        " Head roll: blue = driver, red = passenger."
-        if any(len(c) > 0 and "head" in c[0] for c, _ in panels)
-        else ""
-    )
+    heads = " Head roll: blue = driver, red = passenger." if HEAD_ROLL_PANEL not in missing else ""
     caption(
         fig,
         1.0 + band + 0.2,

@@ -10,7 +10,9 @@
   ``_kernels._sensory``), so a change to either file must start a fresh cache.
 - :class:`Structure`, the Python-side description of one model's state vector.
 
-Import this module before any ``@njit(cache=True)`` decorator of the kernel modules runs.
+Import this module before any ``@njit(cache=True)`` decorator of the kernel modules runs. Setting the
+cache folder is a side effect at import on purpose, the documented exception: each ``@njit(cache=True)``
+decorator reads numba's cache folder while its kernel module is imported, before any function could set it.
 """
 
 from __future__ import annotations

@@ -46,7 +46,7 @@ def test_head_input_fields_shapes_and_units_against_the_closed_form() -> None:
     g = gravity_in_head(hf.earth_from_head, G)
     sl = slice(100, 400)
     inp = head_input(hf, g, sl)
-    assert isinstance(inp, HeadInput) and len(inp) == 300
+    assert isinstance(inp, HeadInput) and inp.n == 300
     for x in (inp.omega, inp.f, inp.g):
         assert x.shape == (300, 3) and x.dtype == np.float64
     assert inp.valid.shape == (300,) and inp.valid.dtype == np.bool_ and inp.valid.all()

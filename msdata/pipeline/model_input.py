@@ -51,8 +51,9 @@ class HeadInput:
     g: FloatArray
     valid: NDArray[np.bool_]
 
-    def __len__(self) -> int:
-        """The number of samples n."""
+    @property
+    def n(self) -> int:
+        """The number of samples."""
         return int(self.valid.size)
 
     def signal_columns(self) -> dict[str, FloatArray]:
@@ -65,7 +66,7 @@ class HeadInput:
 
     def starts(self, other: HeadInput) -> bool:
         """Whether this input is the first samples of ``other`` (ω, f, g equal sample by sample)."""
-        n = len(self)
+        n = self.n
         pairs = ((self.omega, other.omega), (self.f, other.f), (self.g, other.g))
         return all(np.array_equal(a, b[:n]) for a, b in pairs)
 

@@ -2,7 +2,7 @@
 
 - :func:`wilcoxon`: one paired test as a one-row tidy DataFrame (z, p, exact p, r, RBC, the share of
   positive differences ...), in the paper's convention (zeros dropped, tie-corrected normal
-  approximation, no continuity correction).
+  approximation, no continuity correction); its options as one typed object: :class:`WilcoxonOptions`.
 - :func:`format_result`: the paper's text, ``z = -2.20 (driver < passenger), n = 6, ties = 0, p = 0.028,
   two-tailed, r = 0.898`` (signed z, as in the table), and the fuller ``"report"`` line.
 - :func:`aggregate`, :func:`compare_roles`, :func:`compare_conditions`, :func:`compare_params` and
@@ -41,7 +41,14 @@ from msdata.stats._session import (
     paper_comparisons,
     session_comparisons,
 )
-from msdata.stats._signed_rank import ALTERNATIVES, NAN_POLICIES, WILCOXON_COLUMNS, ZERO_METHODS, wilcoxon
+from msdata.stats._signed_rank import (
+    ALTERNATIVES,
+    NAN_POLICIES,
+    WILCOXON_COLUMNS,
+    ZERO_METHODS,
+    WilcoxonOptions,
+    wilcoxon,
+)
 from msdata.stats._text import format_result, p_text, paper_r
 
 __all__ = [
@@ -55,6 +62,7 @@ __all__ = [
     "TABLE_FAMILIES",
     "WILCOXON_COLUMNS",
     "ZERO_METHODS",
+    "WilcoxonOptions",
     "adjust_holm",
     "aggregate",
     "cell_means",

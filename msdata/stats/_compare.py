@@ -7,11 +7,42 @@ driver vs passenger (or by the drives both occupants shared, ``pairing="drive"``
 role for mild vs hard (all 2n pairs), by participant for two SVC parameter sets. A cell holding a row
 whose drive had a critical finding (``sound`` False) is left out unless ``include_unsound``; every pair
 left out is named, with the reason, in the ``dropped`` column.
+
+Common parameters
+-----------------
+The comparisons (:func:`compare_roles`, :func:`compare_conditions`, :func:`compare_params`) share:
+
+metrics
+    Per-run metrics table (one row per run × role), or the exposures table for a per-exposure value
+    (one row per participant × condition × role).
+how
+    Aggregation of the runs per participant × role × condition (:func:`aggregate`): ``"mean"`` or
+    ``"median"``.
+on_missing
+    A participant (or drive) with only one of the two sides: ``"raise"`` (default) raises
+    :class:`~msdata.errors.DataQualityError` naming them; ``"drop"`` drops them, names them in the
+    ``dropped`` column and records a finding in the ``findings`` column.
+family
+    Value of the ``family`` column.
+findings
+    A list that receives the comparison's findings as :class:`~msdata.errors.Finding` objects.
+include_unsound
+    ``False`` (default): a pair with a cell holding a row whose ``sound`` is False (its drive had a
+    critical finding) is left out and named in ``dropped`` with its ``unsound_reason``; ``True``:
+    kept, and ``dropped`` says it was included.
+**options
+    The options of the test, :class:`msdata.stats.WilcoxonOptions` (``alternative``, ``correction``,
+    ``zero_method``, ``alpha``, ``nan_policy``, ``n_resamples``, ``seed``): the comparison makes one
+    such object of them for :func:`msdata.stats.wilcoxon`'s test.
+
+Each returns one row: ``family``, ``metric``, ``condition``, ``pairing``, the
+:func:`~msdata.stats.wilcoxon` columns, ``pairs`` (the pairs, in order), ``dropped`` (who was left out
+and why) and ``text`` (:func:`format_result`, ``"report"`` style).
 """
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field, replace
 from typing import Any, Literal, cast
 
@@ -32,7 +63,7 @@ from msdata.schema import (
     UNSOUND_REASON,
     parse_msi_column,
 )
-from msdata.stats._signed_rank import WILCOXON_COLUMNS, wilcoxon_test
+from msdata.stats._signed_rank import WILCOXON_COLUMNS, WilcoxonOptions, wilcoxon_test
 from msdata.stats._text import format_result
 
 __all__ = [
@@ -43,6 +74,7 @@ __all__ = [
     "adjust_holm",
     "aggregate",
     "check_one_per_cell",
+    "check_pairing",
     "check_table",
     "compare_conditions",
     "compare_params",
@@ -299,6 +331,24 @@ def _check_levels(agg: pd.DataFrame, column: str, wanted: Sequence[str], metric:
         )
 
 
+def _check_how(how: object) -> None:
+    if how not in ("mean", "median"):
+        raise ParameterError(
+            describe("unknown aggregation", field="how", expected="'mean' or 'median'", found=repr(how))
+        )
+
+
+def _with_row_flags(m: pd.DataFrame, value: str) -> pd.DataFrame:
+    """The identifiers and ``value`` of every row with its soundness (``_sound``), its unsound reason
+    (``_reason``) and, when the table names drives, its drive key (``_drives``)."""
+    flags = _sound_flags(m)
+    extra = pd.DataFrame({"_sound": flags, "_reason": _reasons(m, flags)}, index=m.index)
+    key = _drive_key(m)
+    if key is not None:
+        extra["_drives"] = key
+    return pd.concat([m[[*ID_COLUMNS, value]], extra], axis=1)
+
+
 def aggregate(metrics: pd.DataFrame, value: str, how: How = "mean") -> pd.DataFrame:
     """One value per participant × role × condition (a cell, an exposure): the ``how`` of ``value`` over
     that cell's runs, or the cell's single value for a per-exposure quantity.
@@ -337,26 +387,18 @@ def aggregate(metrics: pd.DataFrame, value: str, how: How = "mean") -> pd.DataFr
     [{'participant': 'P1', 'role': 'driver', 'condition': 'mild', 'x_deg': 1.5,
       'n_runs': 2, 'n_runs_missing': 1, 'sound': True, 'unsound_reason': ''}]
     """
-    if how not in ("mean", "median"):
-        raise ParameterError(
-            describe("unknown aggregation", field="how", expected="'mean' or 'median'", found=repr(how))
-        )
+    _check_how(how)
     m = check_table(metrics, [value])
     if _per_cell(value):
         check_one_per_cell(m, f"table of {value}")
-    flags = _sound_flags(m)
-    extra = pd.DataFrame({"_sound": flags, "_reason": _reasons(m, flags)}, index=m.index)
-    key = _drive_key(m)
-    if key is not None:
-        extra["_drives"] = key
-    work = pd.concat([m[[*ID_COLUMNS, value]], extra], axis=1)
+    work = _with_row_flags(m, value)
     grouped = work.groupby(list(ID_COLUMNS), sort=True, observed=True)
     out = grouped[value].agg(how).rename(value).to_frame()
     out["n_runs"] = grouped[value].count().astype(int)
     out["n_runs_missing"] = (grouped.size() - grouped[value].count()).astype(int)
     out[SOUND] = grouped["_sound"].all().astype(bool)
     out[UNSOUND_REASON] = grouped["_reason"].agg(lambda r: "; ".join(dict.fromkeys(x for x in r if x)))
-    if key is not None:
+    if "_drives" in work.columns:
         out["drives"] = grouped["_drives"].agg(
             lambda d: "+".join(sorted({p for v in d for p in v.split("+") if p}))
         )
@@ -381,27 +423,44 @@ class _Paired:
         return "; ".join(parts)
 
 
-def _pair_up(
-    agg_x: pd.DataFrame,
-    agg_y: pd.DataFrame,
-    *,
-    keys: list[str],
-    value_x: str,
-    value_y: str,
-    what: str,
-    on_missing: OnMissing,
-    sides: tuple[str, str],
-    include_unsound: bool = False,
-    nan_reason: str = "no valid run",
-) -> _Paired:
-    """Outer-join the two sides on ``keys``; unmatched keys raise or are dropped, pairs with an unsound
-    side are dropped (or kept with ``include_unsound``), each named with the reason."""
-    if on_missing not in ("raise", "drop"):
+@dataclass(frozen=True)
+class _Spec:
+    """How one comparison pairs its two sides, and how it names them."""
+
+    keys: tuple[str, ...]  # the pairing keys, e.g. ("participant",) or ("participant", "role")
+    sides: tuple[str, str]  # the x and y labels: roles, conditions or parameter sets
+    values: tuple[str, str]  # the value column of each side
+    what: str  # the comparison as its pairing messages name it
+    on_missing: OnMissing
+    include_unsound: bool
+    nan_reason: str  # why a pair without a value is dropped ("no valid run", "no value")
+
+
+def _pair_up(agg_x: pd.DataFrame, agg_y: pd.DataFrame, spec: _Spec) -> _Paired:
+    """Outer-join the two sides on ``spec.keys``; unmatched keys raise or are dropped, pairs with an
+    unsound side are dropped (or kept with ``include_unsound``), each named with the reason."""
+    if spec.on_missing not in ("raise", "drop"):
         raise ParameterError(
             describe(
-                "invalid option", field="on_missing", expected="'raise' or 'drop'", found=repr(on_missing)
+                "invalid option",
+                field="on_missing",
+                expected="'raise' or 'drop'",
+                found=repr(spec.on_missing),
             )
         )
+    merged = _merge_sides(agg_x, agg_y, spec)
+    out = _Paired(merged.iloc[0:0])
+    _drop_unmatched(merged[merged["_merge"] != "both"], spec, out)
+    both = _drop_unsound(merged[merged["_merge"] == "both"].reset_index(drop=True), spec, out)
+    _note_no_value(both, spec, out)
+    out.table = both[[*spec.keys, "_x", "_y"]]
+    return out
+
+
+def _merge_sides(agg_x: pd.DataFrame, agg_y: pd.DataFrame, spec: _Spec) -> pd.DataFrame:
+    """Both sides outer-joined on the keys, sorted: ``_x``/``_y`` (values), ``_sx``/``_sy`` (sound),
+    ``_rx``/``_ry`` (unsound reasons), ``_merge`` (pandas' indicator) and ``_id`` (the keys as text)."""
+    keys = list(spec.keys)
     cols = {SOUND: "_s", UNSOUND_REASON: "_r"}
 
     def side(agg: pd.DataFrame, value: str, tag: str) -> pd.DataFrame:
@@ -409,75 +468,89 @@ def _pair_up(
             columns={value: f"_{tag}", **{c: f"{v}{tag}" for c, v in cols.items()}}
         )
 
-    merged = side(agg_x, value_x, "x").merge(
-        side(agg_y, value_y, "y"), on=keys, how="outer", indicator=True, sort=True
+    merged = side(agg_x, spec.values[0], "x").merge(
+        side(agg_y, spec.values[1], "y"), on=keys, how="outer", indicator=True, sort=True
     )
     merged["_id"] = merged[keys].astype(str).agg("/".join, axis=1)
-    out = _Paired(merged.iloc[0:0])
-    unmatched = merged[merged["_merge"] != "both"]
-    if len(unmatched):
-        names = []
-        for _, r in unmatched.iterrows():
-            present = "x" if r["_merge"] == "left_only" else "y"
-            absent = sides[1] if present == "x" else sides[0]
-            reason = r[f"_r{present}"]
-            names.append(f"{r['_id']} (no {absent}{'; ' + reason if reason else ''})")
-        msg = f"{what}: {len(names)} unpaired {'/'.join(keys)}: {', '.join(names)}"
-        if on_missing == "raise":
-            raise DataQualityError(
-                describe(
-                    "unpaired observations",
-                    field="/".join(keys),
-                    expected=f"every {'/'.join(keys)} on both sides of {what}",
-                    found=", ".join(names),
-                    fix="complete the table or pass on_missing='drop' (recorded as a finding)",
-                )
-            )
-        out.findings.append(Code.UNPAIRED_DROPPED.finding(msg, count=len(names), source=what))
-        out.dropped += names
-    both = merged[merged["_merge"] == "both"].reset_index(drop=True)
-    unsound = ~(both["_sx"].astype(bool) & both["_sy"].astype(bool))
-    if unsound.any():
-        names = []
-        for _, r in both[unsound].iterrows():
-            reasons = dict.fromkeys(x for part in (r["_rx"], r["_ry"]) for x in str(part).split("; ") if x)
-            names.append(f"{r['_id']} ({'; '.join(reasons)})")
-        if include_unsound:
-            msg = f"{len(names)} unsound pair(s) included (include_unsound): {', '.join(names)}"
-            out.findings.append(Code.UNSOUND_INCLUDED.finding(msg, count=len(names), source=what))
-            out.included += names
-        else:
-            msg = f"{len(names)} unsound pair(s) dropped: {', '.join(names)}"
-            out.findings.append(Code.UNSOUND_DROPPED.finding(msg, count=len(names), source=what))
-            out.dropped += names
-            both = both[~unsound].reset_index(drop=True)
-    nan_rows = both[both["_x"].isna() | both["_y"].isna()]
-    if len(nan_rows):
-        names = nan_rows["_id"].tolist()
-        out.findings.append(
-            Code.NO_VALID_RUNS.finding(
-                f"{what}: no valid run (all NaN) for {', '.join(names)}; pair(s) dropped",
-                count=len(names),
-                source=what,
+    return merged
+
+
+def _drop_unmatched(unmatched: pd.DataFrame, spec: _Spec, out: _Paired) -> None:
+    """Keys on one side only: raise (``on_missing="raise"``) or record them as dropped in ``out``."""
+    if not len(unmatched):
+        return
+    names = []
+    for _, r in unmatched.iterrows():
+        present = "x" if r["_merge"] == "left_only" else "y"
+        absent = spec.sides[1] if present == "x" else spec.sides[0]
+        reason = r[f"_r{present}"]
+        names.append(f"{r['_id']} (no {absent}{'; ' + reason if reason else ''})")
+    keys, what = "/".join(spec.keys), spec.what
+    if spec.on_missing == "raise":
+        raise DataQualityError(
+            describe(
+                "unpaired observations",
+                field=keys,
+                expected=f"every {keys} on both sides of {what}",
+                found=", ".join(names),
+                fix="complete the table or pass on_missing='drop' (recorded as a finding)",
             )
         )
-        out.dropped += [f"{n} ({nan_reason})" for n in names]
-    out.table = both[[*keys, "_x", "_y"]]
-    return out
+    msg = f"{what}: {len(names)} unpaired {keys}: {', '.join(names)}"
+    out.findings.append(Code.UNPAIRED_DROPPED.finding(msg, count=len(names), source=what))
+    out.dropped += names
+
+
+def _drop_unsound(both: pd.DataFrame, spec: _Spec, out: _Paired) -> pd.DataFrame:
+    """The pairs without an unsound side (all of them with ``include_unsound``), those left out or kept
+    recorded in ``out`` with their reasons."""
+    unsound = ~(both["_sx"].astype(bool) & both["_sy"].astype(bool))
+    if not unsound.any():
+        return both
+    names = []
+    for _, r in both[unsound].iterrows():
+        reasons = dict.fromkeys(x for part in (r["_rx"], r["_ry"]) for x in str(part).split("; ") if x)
+        names.append(f"{r['_id']} ({'; '.join(reasons)})")
+    if spec.include_unsound:
+        msg = f"{len(names)} unsound pair(s) included (include_unsound): {', '.join(names)}"
+        out.findings.append(Code.UNSOUND_INCLUDED.finding(msg, count=len(names), source=spec.what))
+        out.included += names
+        return both
+    msg = f"{len(names)} unsound pair(s) dropped: {', '.join(names)}"
+    out.findings.append(Code.UNSOUND_DROPPED.finding(msg, count=len(names), source=spec.what))
+    out.dropped += names
+    return both[~unsound].reset_index(drop=True)
+
+
+def _note_no_value(both: pd.DataFrame, spec: _Spec, out: _Paired) -> None:
+    """Record the pairs with a side without value (all its runs NaN) in ``out``: the test drops them."""
+    nan_rows = both[both["_x"].isna() | both["_y"].isna()]
+    if not len(nan_rows):
+        return
+    names = nan_rows["_id"].tolist()
+    out.findings.append(
+        Code.NO_VALID_RUNS.finding(
+            f"{spec.what}: no valid run (all NaN) for {', '.join(names)}; pair(s) dropped",
+            count=len(names),
+            source=spec.what,
+        )
+    )
+    out.dropped += [f"{n} ({spec.nan_reason})" for n in names]
 
 
 def _run_test(
     paired: _Paired,
-    keys: list[str],
+    spec: _Spec,
     *,
     family: str,
     metric: str,
     condition: str,
-    x_label: str,
-    y_label: str,
-    options: dict[str, Any],
+    options: Mapping[str, Any],
     sink: list[Finding] | None = None,
 ) -> pd.DataFrame:
+    """The test of the pairs (``options``: :class:`~msdata.stats.WilcoxonOptions`) as one row of the
+    statistics table, its findings (the pairing's first) also handed to ``sink``."""
+    x_label, y_label = spec.sides
     what = f"{metric} [{condition}] {x_label} vs {y_label}"
     reserved = sorted({"x_label", "y_label", "x", "y"} & set(options))
     if reserved:
@@ -489,9 +562,10 @@ def _run_test(
                 found=f"{reserved} passed for {what}",
             )
         )
-    table = paired.table
+    test = WilcoxonOptions(**options)
+    table, keys = paired.table, list(spec.keys)
     try:
-        res, own = wilcoxon_test(table["_x"], table["_y"], x_label=x_label, y_label=y_label, **options)
+        res, own = wilcoxon_test(table["_x"], table["_y"], test, x_label=x_label, y_label=y_label)
     except DataQualityError as err:
         dropped = f" (dropped: {paired.dropped_text})" if paired.dropped_text else ""
         raise DataQualityError(f"{what}: {err}{dropped}") from err
@@ -512,6 +586,19 @@ def _run_test(
 
 def _nan_reason(value: str) -> str:
     return "no value" if _per_cell(value) else "no valid run"
+
+
+def check_pairing(pairing: object) -> None:
+    """``pairing`` is one of :data:`PAIRINGS`, else a :class:`~msdata.errors.ParameterError`."""
+    if pairing not in PAIRINGS:
+        raise ParameterError(
+            describe(
+                "unknown pairing",
+                field="pairing",
+                expected=" / ".join(map(repr, PAIRINGS)),
+                found=repr(pairing),
+            )
+        )
 
 
 # ---------------------------------------------------------------------------------------- comparisons
@@ -535,9 +622,8 @@ def compare_roles(
 
     Parameters
     ----------
-    metrics
-        Per-run metrics table, or the exposures table for a per-exposure ``value`` (one row per
-        participant × condition × role).
+    metrics, how, on_missing, family, findings, include_unsound, **options
+        As every comparison: *Common parameters* of :mod:`msdata.stats._compare`.
     value
         Metric column, e.g. ``"rms_head_roll_deg"``, ``"corr_lat_acc_head_roll"``,
         ``"msi_slalom_peak_pct__wada2018"`` (exposures).
@@ -545,89 +631,62 @@ def compare_roles(
         Condition to test, e.g. ``"mild"``.
     x_role, y_role
         The two roles; d = x − y, z > 0 when ``x_role`` tends to be higher.
-    how
-        Aggregation of runs per participant × role × condition (:func:`aggregate`).
-    on_missing
-        A participant (or drive) with only one of the roles in ``condition``: ``"raise"`` (default) raises
-        :class:`~msdata.errors.DataQualityError` naming them; ``"drop"`` drops them, names them in the
-        ``dropped`` column and records a finding in the ``findings`` column.
-    family
-        Value of the ``family`` column.
-    findings
-        A list that receives the comparison's findings as :class:`~msdata.errors.Finding` objects.
     pairing
         ``"participant"`` (default, the paper's design): a participant's ``x_role`` value against the
         same participant's ``y_role`` value (two different drives: the person is the same, the car's
         motion is not). ``"drive"``: the ``x_role`` and ``y_role`` of the same drive(s), two people
         under the same car motion; a cell pairs with the other role's cell that consists of exactly the
         same drives (the ``drive`` column of the metrics table, ``drives`` of the exposures table).
-    include_unsound
-        ``False`` (default): a pair with a cell holding a row whose ``sound`` is False (its drive had a
-        critical finding) is left out and named in ``dropped`` with its ``unsound_reason``; ``True``:
-        kept, and ``dropped`` says it was included.
-    **options
-        Passed to :func:`msdata.stats.wilcoxon` (``alternative``, ``correction``, ``zero_method``,
-        ``alpha``, ``nan_policy`` ...).
 
     Returns
     -------
     pandas.DataFrame
-        One row: ``family``, ``metric``, ``condition``, ``pairing`` (``"participant"`` or ``"drive"``),
-        the :func:`~msdata.stats.wilcoxon` columns, ``pairs`` (the pairs, in order: participant ids or
-        drive ids), ``dropped`` (who was left out and why) and ``text`` (:func:`format_result`,
-        ``"report"`` style).
+        One row (*Common parameters*); ``pairing`` is ``"participant"`` or ``"drive"``, ``pairs`` the
+        participant ids or the drive ids.
     """
-    if pairing not in PAIRINGS:
-        raise ParameterError(
-            describe(
-                "unknown pairing",
-                field="pairing",
-                expected=" / ".join(map(repr, PAIRINGS)),
-                found=repr(pairing),
-            )
-        )
+    check_pairing(pairing)
+    sub = _role_cells(metrics, value, condition, (x_role, y_role), how)
+    keys = _role_keys(sub, pairing, metrics, (x_role, y_role), value)
+    what = f"{value} [{condition}] {x_role} vs {y_role}"
+    spec = _Spec(
+        keys, (x_role, y_role), (value, value), what, on_missing, include_unsound, _nan_reason(value)
+    )
+    paired = _pair_up(sub[sub["role"] == x_role], sub[sub["role"] == y_role], spec)
+    return _run_test(
+        paired, spec, family=family, metric=value, condition=str(condition), options=options, sink=findings
+    )
+
+
+def _role_cells(
+    metrics: pd.DataFrame, value: str, condition: str, roles: tuple[str, str], how: How
+) -> pd.DataFrame:
+    """The cells of ``condition`` (:func:`aggregate`), checked to hold the condition and both roles."""
     agg = aggregate(metrics, value, how)
     _check_levels(agg, "condition", [condition], value)
     sub = agg[agg["condition"] == condition]
-    _check_levels(sub, "role", [x_role, y_role], f"{value} in {condition}")
-    keys = ["participant"]
-    if pairing == "drive":
-        keys = ["drives"]
-        if "drives" not in sub.columns:
-            raise ParameterError(
-                describe(
-                    "pairing by drive needs the drive ids",
-                    field="pairing",
-                    expected="a 'drive' column (metrics) or a 'drives' column (exposures)",
-                    found=f"columns {list(metrics.columns)}",
-                    fix="pass the table msdata run wrote, or pairing='participant'",
-                )
+    _check_levels(sub, "role", list(roles), f"{value} in {condition}")
+    return sub
+
+
+def _role_keys(
+    sub: pd.DataFrame, pairing: Pairing, metrics: pd.DataFrame, roles: tuple[str, str], value: str
+) -> tuple[str, ...]:
+    """The pairing keys of a role comparison: the participant, or the drives (checked: known, and one
+    cell per role and set of drives)."""
+    if pairing != "drive":
+        return ("participant",)
+    if "drives" not in sub.columns:
+        raise ParameterError(
+            describe(
+                "pairing by drive needs the drive ids",
+                field="pairing",
+                expected="a 'drive' column (metrics) or a 'drives' column (exposures)",
+                found=f"columns {list(metrics.columns)}",
+                fix="pass the table msdata run wrote, or pairing='participant'",
             )
-        _check_unique_drives(sub, [x_role, y_role], value)
-    what = f"{value} [{condition}] {x_role} vs {y_role}"
-    paired = _pair_up(
-        sub[sub["role"] == x_role],
-        sub[sub["role"] == y_role],
-        keys=keys,
-        value_x=value,
-        value_y=value,
-        what=what,
-        on_missing=on_missing,
-        sides=(x_role, y_role),
-        include_unsound=include_unsound,
-        nan_reason=_nan_reason(value),
-    )
-    return _run_test(
-        paired,
-        keys,
-        family=family,
-        metric=value,
-        condition=str(condition),
-        x_label=x_role,
-        y_label=y_role,
-        options=options,
-        sink=findings,
-    )
+        )
+    _check_unique_drives(sub, roles, value)
+    return ("drives",)
 
 
 def _check_unique_drives(sub: pd.DataFrame, roles: Sequence[str], value: str) -> None:
@@ -665,8 +724,10 @@ def compare_conditions(
 
     Parameters
     ----------
-    metrics, value, how, on_missing, family, findings, include_unsound, **options
-        As in :func:`compare_roles`.
+    metrics, how, on_missing, family, findings, include_unsound, **options
+        As every comparison: *Common parameters* of :mod:`msdata.stats._compare`.
+    value
+        Metric column, as in :func:`compare_roles`.
     a, b
         The two conditions; d = a − b, z > 0 when ``a`` tends to be higher.
     role
@@ -686,30 +747,13 @@ def compare_conditions(
         _check_levels(agg, "role", [role], value)
         agg = agg[agg["role"] == role]
         label += f" ({role})"
-    what = f"{value} [{label}]"
-    keys = ["participant", "role"]
-    paired = _pair_up(
-        agg[agg["condition"] == a],
-        agg[agg["condition"] == b],
-        keys=keys,
-        value_x=value,
-        value_y=value,
-        what=what,
-        on_missing=on_missing,
-        sides=(str(a), str(b)),
-        include_unsound=include_unsound,
-        nan_reason=_nan_reason(value),
+    keys, sides = ("participant", "role"), (str(a), str(b))
+    spec = _Spec(
+        keys, sides, (value, value), f"{value} [{label}]", on_missing, include_unsound, _nan_reason(value)
     )
+    paired = _pair_up(agg[agg["condition"] == a], agg[agg["condition"] == b], spec)
     return _run_test(
-        paired,
-        keys,
-        family=family,
-        metric=value,
-        condition=label,
-        x_label=str(a),
-        y_label=str(b),
-        options=options,
-        sink=findings,
+        paired, spec, family=family, metric=value, condition=label, options=options, sink=findings
     )
 
 
@@ -747,12 +791,10 @@ def compare_params(
         ``"exposure_peak"``, ``"exposure_end"`` (one value per exposure), ``"run_peak"`` /
         ``"peak"``, ``"run_end"`` / ``"end"`` (mean over the cell's runs); ``"drive_peak"`` /
         ``"drive_end"`` are the exposure quantities.
-    how, family, findings, include_unsound
-        As in :func:`compare_roles`.
+    how, family, findings, include_unsound, **options
+        As every comparison: *Common parameters* of :mod:`msdata.stats._compare`.
     label
         The ``condition`` column (default: the condition, or ``"all"`` when pooled).
-    **options
-        Passed to :func:`msdata.stats.wilcoxon`.
 
     Returns
     -------
@@ -762,45 +804,31 @@ def compare_params(
         ``"participant/condition"`` when pooled).
     """
     quantity = resolve_msi(msi)
-    col_a, col_b = msi_column(params_a, msi), msi_column(params_b, msi)
-    check_table(metrics, [col_a, col_b])
-    agg_a, agg_b = aggregate(metrics, col_a, how), aggregate(metrics, col_b, how)
-    _check_levels(agg_a, "role", [role], col_a)
-    keys = ["participant"]
-    agg_a, agg_b = agg_a[agg_a["role"] == role], agg_b[agg_b["role"] == role]
-    if condition is None:
-        keys.append("condition")
-        shown = "all"
-    else:
-        _check_levels(agg_a, "condition", [condition], f"{col_a} ({role})")
-        agg_a, agg_b = agg_a[agg_a["condition"] == condition], agg_b[agg_b["condition"] == condition]
-        shown = str(condition)
+    cols = (msi_column(params_a, msi), msi_column(params_b, msi))
+    check_table(metrics, list(cols))
+    agg_a, agg_b, keys, shown = _params_cells(metrics, cols, role, condition, how)
     stem = MSI_COLUMNS[quantity]
     what = f"{stem} [{label or f'{shown}, {role}'}] {params_a} vs {params_b}"
+    spec = _Spec(keys, (params_a, params_b), cols, what, "raise", include_unsound, _nan_reason(cols[0]))
+    paired = _pair_up(agg_a, agg_b, spec)
     shown = label if label is not None else shown
-    paired = _pair_up(
-        agg_a,
-        agg_b,
-        keys=keys,
-        value_x=col_a,
-        value_y=col_b,
-        what=what,
-        on_missing="raise",
-        sides=(params_a, params_b),
-        include_unsound=include_unsound,
-        nan_reason=_nan_reason(col_a),
-    )
     return _run_test(
-        paired,
-        keys,
-        family=family,
-        metric=stem,
-        condition=shown,
-        x_label=f"{params_a}",
-        y_label=f"{params_b}",
-        options=options,
-        sink=findings,
+        paired, spec, family=family, metric=stem, condition=shown, options=options, sink=findings
     )
+
+
+def _params_cells(
+    metrics: pd.DataFrame, cols: tuple[str, str], role: str, condition: str | None, how: How
+) -> tuple[pd.DataFrame, pd.DataFrame, tuple[str, ...], str]:
+    """Both sets' cells of ``role`` in ``condition`` (or pooled), the pairing keys and the condition shown."""
+    agg_a, agg_b = aggregate(metrics, cols[0], how), aggregate(metrics, cols[1], how)
+    _check_levels(agg_a, "role", [role], cols[0])
+    agg_a, agg_b = agg_a[agg_a["role"] == role], agg_b[agg_b["role"] == role]
+    if condition is None:
+        return agg_a, agg_b, ("participant", "condition"), "all"
+    _check_levels(agg_a, "condition", [condition], f"{cols[0]} ({role})")
+    agg_a, agg_b = agg_a[agg_a["condition"] == condition], agg_b[agg_b["condition"] == condition]
+    return agg_a, agg_b, ("participant",), str(condition)
 
 
 # ---------------------------------------------------------------------------------------- Holm

@@ -1,6 +1,87 @@
 """The comparisons of the paper as one table: :func:`session_comparisons` builds it for any session,
 :func:`paper_comparisons` is its configuration for the paper's design (strict: a comparison that cannot
-run raises); :func:`cell_means` gives the means the reports print beside it, over the same unit."""
+run raises); :func:`cell_means` gives the means the reports print beside it, over the same unit.
+
+Families
+--------
+The families of :data:`TABLE_FAMILIES` (Holm's correction, when asked, applies within each):
+``head_roll_by_role``, ``correlation_by_role``, ``msi_by_role`` (driver − passenger per condition,
+every *passive* parameter set); ``head_roll_by_condition`` (every
+pair of conditions, all participant × role pairs); ``msi_by_params`` (drivers, each driver-gain set −
+its passive baseline, per condition: the paper's §4.2.3); ``msi_by_passive_params`` (every other
+passive set − the first, per condition and role: a comparison of models, not the paper's); and with
+role-wise personal models ``misc_fit_by_role``.
+
+The paper's design (:func:`paper_comparisons`) has five:
+
+============================ ======================================= ======= ===================
+family                       metric                                  x − y   pairs
+============================ ======================================= ======= ===================
+``head_roll_by_role``        ``rms_head_roll_deg``, per condition    driver  participant (n)
+                                                                     − pass.
+``correlation_by_role``      ``corr_lat_acc_head_roll``, per cond.   driver  participant
+                                                                     − pass.
+``msi_by_role``              ``msi_<msi>_pct__<params[0]>``, per c.  driver  participant
+                                                                     − pass.
+``head_roll_by_condition``   ``rms_head_roll_deg``                   c₀ − c₁ participant × role
+``msi_by_params``            ``msi_<msi>_pct``, drivers, per cond.   p₁ − p₀ participant
+============================ ======================================= ======= ===================
+
+The parameter comparison is ``params[1]`` (the driver gains) minus ``params[0]``, so that z < 0
+reads "the driver gains lower the MSI", the sign the paper prints (z = −2.201).
+
+Parameters
+----------
+The parameters of :func:`session_comparisons`; those of :func:`paper_comparisons` and
+:func:`cell_means` of the same name are these, unless their docstrings say otherwise.
+
+metrics
+    The per-run table (one row per run × role).
+exposures
+    The exposures table (one row per participant × condition × role: all the recordings of that cell
+    chained in time; :func:`msdata.schema.exposure_columns`), needed for the exposure quantities. A
+    cell with two rows is a :class:`~msdata.errors.DataQualityError` naming them.
+msi_quantity
+    The MSI compared (:data:`msdata.schema.STATISTIC_MSI`): ``"slalom_peak"`` (default: the model fed
+    only the slalom runs of the exposure, its maximum), ``"slalom_end"``, ``"exposure_peak"``,
+    ``"exposure_end"`` (the model over the whole exposure, then rest) from ``exposures``;
+    ``"run_peak"`` or ``"run_end"`` (the model per run; mean over the cell's runs) from ``metrics``.
+    ``"drive_peak"`` / ``"drive_end"`` are aliases of the exposure quantities
+    (:data:`msdata.schema.STATISTIC_MSI_ALIASES`). The ``metric`` column names the column compared.
+head_roll_rms
+    ``"demeaned"`` (``rms_head_roll_demeaned_deg``, about the run mean) or ``"absolute"``
+    (``rms_head_roll_deg``, about the declared zero). The ``metric`` column names it.
+conditions, params
+    Restrict to these (default: all in the tables; params in column order). A set without a column
+    of ``msi_quantity`` is left out with a finding.
+holm
+    Add ``p_holm`` (of ``p``) and ``p_exact_holm`` (of ``p_exact``): Holm's correction within each
+    family of the table.
+how
+    ``"mean"`` or ``"median"`` over a cell's runs.
+misc_fits
+    The personal MISC models (``misc_fits`` of ``msdata run``, :func:`msdata.schema.misc_fit_columns`).
+    When they were fitted per participant × role (``fit_misc_by = "role"``), every fitted parameter is
+    compared between the roles: family ``misc_fit_by_role`` (:data:`msdata.schema.MISC_FAMILIES`),
+    driver − passenger, paired by participant, condition ``"all"``.
+pairing
+    How the role comparisons pair driver and passenger (:data:`msdata.stats.PAIRINGS`; the
+    ``pairing`` column says it for every row): ``"participant"`` (default, the paper's design: a
+    participant's driver value against the same participant's passenger value) or ``"drive"`` (the
+    driver and the passenger of the same drive(s): the same car motion, different people; for
+    exposures, exposures whose drives are identical). The other families pair by participant × role
+    (conditions) and by participant (parameter sets, misc fits).
+include_unsound
+    ``False`` (default): rows with ``sound == False`` (their drive had a critical finding) are left out
+    of every comparison; a cell with such a row is left out whole and its pair named in ``dropped``
+    with the ``unsound_reason``. ``True`` keeps them and ``dropped`` says they were included. A table
+    without a ``sound`` column counts as all sound.
+driver_gain_sets
+    Driver-gain set → its passive baseline (default :data:`msdata.svc.DRIVER_GAIN_SETS`).
+**options
+    The options of the test, :class:`msdata.stats.WilcoxonOptions` (``alternative``, ``correction``,
+    ``zero_method``, ``alpha``, ``nan_policy``, ``n_resamples``, ``seed``), for every comparison.
+"""
 
 from __future__ import annotations
 
@@ -34,13 +115,13 @@ from msdata.schema import (
     parse_msi_column,
 )
 from msdata.stats._compare import (
-    PAIRINGS,
     STATS_COLUMNS,
     MsiQuantity,
     Pairing,
     adjust_holm,
     aggregate,
     check_one_per_cell,
+    check_pairing,
     check_table,
     compare_conditions,
     compare_params,
@@ -274,15 +355,7 @@ def _check_choices(head_roll_rms: str, pairing: str, options: Mapping[str, Any])
                 found=repr(head_roll_rms),
             )
         )
-    if pairing not in PAIRINGS:
-        raise ParameterError(
-            describe(
-                "unknown pairing",
-                field="pairing",
-                expected=" / ".join(map(repr, PAIRINGS)),
-                found=repr(pairing),
-            )
-        )
+    check_pairing(pairing)
 
 
 def _msi_source(
@@ -350,67 +423,10 @@ def session_comparisons(
     """The paper's comparisons (§4.2) for whatever conditions and parameter sets a session has.
 
     Each comparison runs on its own: one that cannot run (too few non-zero differences, an absent
-    condition) is left out and reported as a finding, so a run with incomplete data still gets every
-    statistic that can be computed. Participants without both sides of a comparison and cells from a drive
-    with a critical finding are dropped from it and named in its ``dropped`` column, never silently; every
-    finding keeps its severity (e.g. ``exact_and_normal_disagree`` is a warning). Each participant ×
-    condition × role cell (exposure) gives one value: the exposure's own for the exposure quantities, the
-    ``how`` over its runs for the run quantities.
-
-    Parameters
-    ----------
-    metrics
-        The per-run table (one row per run × role).
-    exposures
-        The exposures table (one row per participant × condition × role: all the recordings of that cell
-        chained in time; :func:`msdata.schema.exposure_columns`), needed for the exposure quantities. A
-        cell with two rows is a :class:`~msdata.errors.DataQualityError` naming them.
-    msi_quantity
-        The MSI compared (:data:`msdata.schema.STATISTIC_MSI`): ``"slalom_peak"`` (default: the model fed
-        only the slalom runs of the exposure, its maximum), ``"slalom_end"``, ``"exposure_peak"``,
-        ``"exposure_end"`` (the model over the whole exposure, then rest) from ``exposures``;
-        ``"run_peak"`` or ``"run_end"`` (the model per run; mean over the cell's runs) from ``metrics``.
-        ``"drive_peak"`` / ``"drive_end"`` are aliases of the exposure quantities
-        (:data:`msdata.schema.STATISTIC_MSI_ALIASES`). The ``metric`` column names the column compared.
-    head_roll_rms
-        ``"demeaned"`` (``rms_head_roll_demeaned_deg``, about the run mean) or ``"absolute"``
-        (``rms_head_roll_deg``, about the declared zero). The ``metric`` column names it.
-    conditions, params
-        Restrict to these (default: all in the tables; params in column order). A set without a column
-        of ``msi_quantity`` is left out with a finding.
-    holm
-        Add ``p_holm`` (of ``p``) and ``p_exact_holm`` (of ``p_exact``): Holm's correction within each
-        family of the table.
-    how
-        ``"mean"`` or ``"median"`` over a cell's runs.
-    misc_fits
-        The personal MISC models (``misc_fits`` of ``msdata run``, :func:`msdata.schema.misc_fit_columns`).
-        When they were fitted per participant × role (``fit_misc_by = "role"``), every fitted parameter is
-        compared between the roles: family ``misc_fit_by_role`` (:data:`msdata.schema.MISC_FAMILIES`),
-        driver − passenger, paired by participant, condition ``"all"``.
-    pairing
-        How the role comparisons pair driver and passenger (:data:`msdata.stats.PAIRINGS`; the
-        ``pairing`` column says it for every row): ``"participant"`` (default, the paper's design: a
-        participant's driver value against the same participant's passenger value) or ``"drive"`` (the
-        driver and the passenger of the same drive(s): the same car motion, different people; for
-        exposures, exposures whose drives are identical). The other families pair by participant × role
-        (conditions) and by participant (parameter sets, misc fits).
-    include_unsound
-        ``False`` (default): rows with ``sound == False`` (their drive had a critical finding) are left out
-        of every comparison; a cell with such a row is left out whole and its pair named in ``dropped``
-        with the ``unsound_reason``. ``True`` keeps them and ``dropped`` says they were included. A table
-        without a ``sound`` column counts as all sound.
-    driver_gain_sets
-        Driver-gain set → its passive baseline (default :data:`msdata.svc.DRIVER_GAIN_SETS`).
-    **options
-        Passed to :func:`msdata.stats.wilcoxon`.
-
-    Families (:data:`TABLE_FAMILIES`): ``head_roll_by_role``, ``correlation_by_role``, ``msi_by_role``
-    (driver − passenger per condition, every *passive* parameter set); ``head_roll_by_condition`` (every
-    pair of conditions, all participant × role pairs); ``msi_by_params`` (drivers, each driver-gain set −
-    its passive baseline, per condition: the paper's §4.2.3); ``msi_by_passive_params`` (every other
-    passive set − the first, per condition and role: a comparison of models, not the paper's); and with
-    role-wise personal models ``misc_fit_by_role``.
+    condition) is left out and reported as a finding. Participants without both sides of a comparison
+    and cells from a drive with a critical finding are dropped from it and named in its ``dropped``
+    column, never silently; every finding keeps its severity. Every parameter is described in
+    *Parameters* of :mod:`msdata.stats._session`, the families of the table in its *Families*.
 
     Returns
     -------
@@ -428,16 +444,11 @@ def session_comparisons(
     _check_choices(head_roll_rms, pairing, options)
     quantity = resolve_msi(msi_quantity)
     if not len(metrics):
-        return _finish([], holm), [
-            Code.NO_STATISTICS.finding("no metrics rows: no statistics computed", source="statistics")
-        ]
+        none = Code.NO_STATISTICS.finding("no metrics rows: no statistics computed", source="statistics")
+        return _finish([], holm), [none]
     msi_table, sets, why = _msi_source(metrics, exposures, quantity)
-    passive, gain_pairs, findings = _split_sets(
-        sets,
-        params if sets else None,
-        DRIVER_GAIN_SETS if driver_gain_sets is None else driver_gain_sets,
-        quantity,
-    )
+    gains = DRIVER_GAIN_SETS if driver_gain_sets is None else driver_gain_sets
+    passive, gain_pairs, findings = _split_sets(sets, params if sets else None, gains, quantity)
     cfg = _Config(
         conditions=list(conditions) if conditions else condition_order(metrics["condition"]),
         passive=passive,
@@ -449,12 +460,26 @@ def session_comparisons(
         include_unsound=include_unsound,
         options={"how": how, **options},
     )
+    table, more = _run_session(metrics, msi_table, misc_fits, cfg, holm)
+    return table, [*findings, *more, *_skipped(why)]
+
+
+def _run_session(
+    metrics: pd.DataFrame,
+    msi_table: pd.DataFrame | None,
+    misc_fits: pd.DataFrame | None,
+    cfg: _Config,
+    holm: bool,
+) -> tuple[pd.DataFrame, list[Finding]]:
+    """Every comparison that applies to the session, run leniently: the table and the findings."""
     plan, one_role = _applicable(_plan(metrics, msi_table, cfg) + _plan_misc(misc_fits, cfg), metrics)
     rows, run_findings = _execute(plan, strict=False)
-    findings += one_role + run_findings
-    if why:
-        findings.append(Code.COMPARISON_SKIPPED.finding(why, source="statistics"))
-    return _finish(rows, holm), findings
+    return _finish(rows, holm), one_role + run_findings
+
+
+def _skipped(why: str) -> list[Finding]:
+    """The ``comparison_skipped`` finding of ``why`` (none when empty)."""
+    return [Code.COMPARISON_SKIPPED.finding(why, source="statistics")] if why else []
 
 
 def paper_comparisons(
@@ -475,33 +500,11 @@ def paper_comparisons(
 
     The configuration of :func:`session_comparisons` for the paper's design: two conditions, a passive
     set and its driver-gain set, the head roll about zero (``rms_head_roll_deg``), the run MSI by default,
-    and strict: a comparison that cannot run raises. Rows in family order.
-
-    Families (Holm's correction, when asked, is applied within each family):
-
-    ============================ ======================================= ======= ===================
-    family                       metric                                  x − y   pairs
-    ============================ ======================================= ======= ===================
-    ``head_roll_by_role``        ``rms_head_roll_deg``, per condition    driver  participant (n)
-                                                                         − pass.
-    ``correlation_by_role``      ``corr_lat_acc_head_roll``, per cond.   driver  participant
-                                                                         − pass.
-    ``msi_by_role``              ``msi_<msi>_pct__<params[0]>``, per c.  driver  participant
-                                                                         − pass.
-    ``head_roll_by_condition``   ``rms_head_roll_deg``                   c₀ − c₁ participant × role
-    ``msi_by_params``            ``msi_<msi>_pct``, drivers, per cond.   p₁ − p₀ participant
-    ============================ ======================================= ======= ===================
-
-    The parameter comparison is ``params[1]`` (the driver gains) minus ``params[0]``, so that z < 0
-    reads "the driver gains lower the MSI", the sign the paper prints (z = −2.201).
+    and strict: a comparison that cannot run raises. Rows in the order of the paper's five families
+    (*Families* of :mod:`msdata.stats._session`).
 
     Parameters
     ----------
-    metrics
-        Per-run metrics table (CONTRIBUTING.md); runs are averaged per participant × role ×
-        condition (``how``).
-    holm
-        Add ``p_holm`` and ``p_exact_holm``: Holm-adjusted ``p`` and ``p_exact`` within each family.
     params
         (passive baseline, its driver-gain set): ``params[1]`` must be a driver-gain set of
         ``params[0]`` (:data:`msdata.svc.DRIVER_GAIN_SETS`); ``params[0]`` is used for the role
@@ -510,20 +513,15 @@ def paper_comparisons(
         The MSI quantity (default ``"end"``, the run MSI of the metrics table); an exposure quantity
         (``"slalom_peak"`` ...) reads ``exposures``.
     conditions
-        The two conditions (per-condition families use both; ``head_roll_by_condition`` is
-        ``conditions[0]`` − ``conditions[1]``).
-    how, on_missing, pairing, include_unsound
-        As in :func:`compare_roles`.
-    exposures
-        The exposures table, for an exposure quantity ``msi``.
-    **options
-        Passed to :func:`msdata.stats.wilcoxon`.
+        The two conditions (``head_roll_by_condition`` is ``conditions[0]`` − ``conditions[1]``).
+    metrics, holm, how, on_missing, exposures, pairing, include_unsound, **options
+        As in :func:`session_comparisons` (*Parameters* of :mod:`msdata.stats._session`);
+        ``on_missing`` as in :func:`compare_roles`.
 
     Returns
     -------
     pandas.DataFrame
-        :data:`STATS_COLUMNS`, then ``p_holm`` and ``p_exact_holm`` (when ``holm``) and ``text``
-        (:func:`format_result`, ``"report"`` style).
+        :data:`STATS_COLUMNS`, then ``p_holm`` and ``p_exact_holm`` (when ``holm``) and ``text``.
 
     Raises
     ------
@@ -534,6 +532,40 @@ def paper_comparisons(
         Unpaired participants (with ``on_missing="raise"``), absent conditions or roles, or a
         comparison with fewer than 2 non-zero differences (the message names the comparison).
     """
+    base, gain = _check_paper_design(conditions, params)
+    quantity = resolve_msi(msi)
+    choices = {"pairing": pairing, "on_missing": on_missing, "include_unsound": include_unsound}
+    cfg = _paper_config(conditions, (base, gain), quantity, choices, {"how": how, **options})
+    table = _paper_msi_table(metrics, exposures, quantity, params)
+    rows, _ = _execute(_plan(metrics, table, cfg), strict=True)
+    return _finish(rows, holm)
+
+
+def _paper_config(
+    conditions: tuple[str, str],
+    sets: tuple[str, str],
+    quantity: str,
+    choices: Mapping[str, Any],
+    options: dict[str, Any],
+) -> _Config:
+    """The plan's configuration of the paper's design: the two ``conditions``, the (baseline,
+    driver-gain set) ``sets``, the head roll about zero; ``choices``: pairing, on_missing, include_unsound."""
+    base, gain = sets
+    return _Config(
+        conditions=list(conditions),
+        passive=[base],
+        gains=[(gain, base)],
+        msi=quantity,
+        head_roll=RMS_HEAD_ROLL_DEG,
+        pairing=choices["pairing"],
+        on_missing=choices["on_missing"],
+        include_unsound=choices["include_unsound"],
+        options=options,
+    )
+
+
+def _check_paper_design(conditions: tuple[str, str], params: tuple[str, str]) -> tuple[str, str]:
+    """The (baseline, driver-gain set) of ``params``, checked with the two ``conditions``."""
     if len(conditions) != 2 or len(params) != 2:
         raise ParameterError(
             describe(
@@ -556,37 +588,30 @@ def paper_comparisons(
                 f"{MSI_BY_PASSIVE_PARAMS})",
             )
         )
-    quantity = resolve_msi(msi)
-    table = metrics
-    if quantity in EXPOSURE_MSI:
-        if exposures is None:
-            raise ParameterError(
-                describe(
-                    "an exposure MSI quantity needs the exposures table",
-                    field="exposures",
-                    expected="the exposures table (one row per participant × condition × role)",
-                    found="None",
-                )
-            )
-        table = exposures
-        check_one_per_cell(check_table(exposures, [msi_column(p, quantity) for p in params]))  # type: ignore[arg-type]
-        check_table(metrics, [RMS_HEAD_ROLL_DEG, CORR_LAT_ACC_HEAD_ROLL])
-    else:
+    return base, gain
+
+
+def _paper_msi_table(
+    metrics: pd.DataFrame, exposures: pd.DataFrame | None, quantity: str, params: tuple[str, str]
+) -> pd.DataFrame:
+    """The table of the MSI ``quantity`` (the exposures for an exposure quantity, else the metrics),
+    both tables checked for the paper's columns (every missing one named at once)."""
+    if quantity not in EXPOSURE_MSI:
         needed = [RMS_HEAD_ROLL_DEG, CORR_LAT_ACC_HEAD_ROLL, *(msi_column(p, quantity) for p in params)]  # type: ignore[arg-type]
         check_table(metrics, needed)
-    cfg = _Config(
-        conditions=list(conditions),
-        passive=[base],
-        gains=[(gain, base)],
-        msi=quantity,
-        head_roll=RMS_HEAD_ROLL_DEG,
-        pairing=pairing,
-        on_missing=on_missing,
-        include_unsound=include_unsound,
-        options={"how": how, **options},
-    )
-    rows, _ = _execute(_plan(metrics, table, cfg), strict=True)
-    return _finish(rows, holm)
+        return metrics
+    if exposures is None:
+        raise ParameterError(
+            describe(
+                "an exposure MSI quantity needs the exposures table",
+                field="exposures",
+                expected="the exposures table (one row per participant × condition × role)",
+                found="None",
+            )
+        )
+    check_one_per_cell(check_table(exposures, [msi_column(p, quantity) for p in params]))  # type: ignore[arg-type]
+    check_table(metrics, [RMS_HEAD_ROLL_DEG, CORR_LAT_ACC_HEAD_ROLL])
+    return exposures
 
 
 def cell_means(

@@ -4,6 +4,70 @@ The statistic, its tie-corrected normal approximation and the zero handling are 
 ranks (``scipy.stats.rankdata``); the exact / permutation p-value comes from ``scipy.stats.wilcoxon``
 the effect size RBC and the unpaired CLES from ``pingouin.wilcoxon``; the paired effect size (the share of
 positive differences) is counted here. See ``docs/stats.md``.
+
+The convention
+--------------
+What :func:`wilcoxon` computes (its options: :class:`WilcoxonOptions`; its columns:
+:data:`WILCOXON_COLUMNS`).
+
+With d_i = x_i − y_i, zeros removed (``"wilcox"``), n non-zero pairs and average ranks R_i of
+|d_i| (Wilcoxon 1945; Siegel & Castellan 1988, §5.4):
+
+- T⁺ = Σ_{d_i>0} R_i, T⁻ = Σ_{d_i<0} R_i, T⁺ + T⁻ = n(n+1)/2;
+- μ = n(n+1)/4, σ = √(n(n+1)(2n+1)/24 − Σ(t³−t)/48), t = sizes of groups of tied |d|;
+- z = (T⁺ − μ)/σ; p = 2Φ(−|z|) two-sided, 1 − Φ(z) greater, Φ(z) less;
+- r = |z|/√n (Rosenthal's r, with n the number of pairs ranked).
+
+``"pratt"`` (Pratt 1959) ranks all N = n_pairs pairs, zeros included, and drops the zeros' ranks:
+μ = (N(N+1) − n₀(n₀+1))/4, σ² = (N(N+1)(2N+1) − n₀(n₀+1)(2n₀+1))/24 − Σ'(t³−t)/48 (n₀ zeros, Σ'
+over non-zero tie groups; Cureton 1967). ``"zsplit"`` ranks all N pairs and adds half of the zeros'
+ranks to T⁺ and half to T⁻: μ = N(N+1)/4, σ² = N(N+1)(2N+1)/24 − Σ(t³−t)/48 over all tie groups.
+These moments are SciPy's.
+
+``p_exact`` is ``scipy.stats.wilcoxon(..., method="exact")`` (the exact null distribution of T⁺)
+when |d| has no ties and no zeros are ranked (and n ≤ 200); otherwise SciPy's permutation test
+(``method=scipy.stats.PermutationMethod(...)``), which is exact when it enumerates all 2ⁿ sign
+flips. For ``"wilcox"`` the zeros are removed before, so they do not force the permutation test.
+
+Effect sizes, all in the x-over-y direction whatever ``alternative`` is:
+
+- ``share_positive`` = (n₊ + ½·n₀)/N over the N = ``n_pairs`` complete pairs, n₊ of them with
+  d > 0 and n₀ with d = 0 (a zero difference counts half: neither member exceeds the other), so
+  that swapping x and y gives 1 − ``share_positive``; whatever ``zero_method``. The paired
+  "probability of superiority" (Grissom & Kim 2012): the share of the pairs in which x exceeds y.
+- RBC = (T⁺ − T⁻)/(T⁺ + T⁻), the matched-pairs rank-biserial correlation over the ranked
+  differences (Kerby 2014), from ``pingouin.wilcoxon(x, y, alternative="two-sided")``.
+- ``cles_unpaired`` = P(X > Y) + ½P(X = Y) over all N² combinations of an x with a y, paired or
+  not (Vargha & Delaney 2000; pingouin's ``CLES``). It ignores the pairing: it compares the two
+  samples' distributions (e.g. 0.22 where all six paired differences are negative, since the
+  participants differ more among themselves than the roles within a participant). Use
+  ``share_positive`` for the paired question.
+
+References
+----------
+.. [1] Wilcoxon, F. (1945). Individual comparisons by ranking methods. Biometrics Bulletin 1(6),
+   80–83.
+.. [2] Siegel, S. & Castellan, N. J. (1988). Nonparametric Statistics for the Behavioral
+   Sciences, 2nd ed., McGraw-Hill, §5.4 (the Wilcoxon signed ranks test, ties and zeros).
+.. [3] Pratt, J. W. (1959). Remarks on zeros and ties in the Wilcoxon signed rank procedures.
+   JASA 54(287), 655–667. Cureton, E. E. (1967). The normal approximation to the signed-rank
+   sampling distribution when zero differences are present. JASA 62(319), 1068–1069.
+.. [4] Kerby, D. S. (2014). The simple difference formula: an approach to teaching
+   nonparametric correlation. Comprehensive Psychology 3, 11.IT.3.1. Grissom, R. J. & Kim, J. J.
+   (2012). Effect Sizes for Research, 2nd ed., Routledge, §5 (dependent groups).
+.. [5] Vallat, R. (2018). Pingouin: statistics in Python. JOSS 3(31), 1026 (``pingouin.wilcoxon``).
+.. [6] Virtanen, P. et al. (2020). SciPy 1.0. Nature Methods 17, 261–272
+   (``scipy.stats.wilcoxon``).
+
+Examples
+--------
+x exceeds y in all six pairs of :func:`wilcoxon`'s example (``share_positive`` = 1), although an x
+exceeds a y in only 25 of the 36 unpaired combinations (one tie, 6.0 = 6.0, counts half:
+``cles_unpaired`` = 25.5/36):
+
+>>> res = wilcoxon([5.1, 6.0, 7.2, 8.5, 9.9, 4.4], [4.0, 5.8, 7.1, 7.0, 6.0, 4.1])
+>>> int(res.n_positive[0]), float(res.share_positive[0]), round(float(res.cles_unpaired[0]), 4)
+(6, 1.0, 0.7083)
 """
 
 from __future__ import annotations
@@ -21,7 +85,15 @@ from numpy.typing import ArrayLike, NDArray
 from msdata.errors import DataQualityError, Finding, ParameterError, describe
 from msdata.findings import Code
 
-__all__ = ["ALTERNATIVES", "NAN_POLICIES", "WILCOXON_COLUMNS", "ZERO_METHODS", "wilcoxon", "wilcoxon_test"]
+__all__ = [
+    "ALTERNATIVES",
+    "NAN_POLICIES",
+    "WILCOXON_COLUMNS",
+    "ZERO_METHODS",
+    "WilcoxonOptions",
+    "wilcoxon",
+    "wilcoxon_test",
+]
 
 Alternative = Literal["two-sided", "greater", "less"]
 ZeroMethod = Literal["wilcox", "pratt", "zsplit"]
@@ -63,7 +135,18 @@ WILCOXON_COLUMNS: tuple[str, ...] = (
     "alpha",
     "findings",
 )
-"""Columns of the one-row frame returned by :func:`wilcoxon`, in order."""
+"""Columns of the one-row frame returned by :func:`wilcoxon`, in order: the labels, ``n`` (non-zero
+pairs), ``zeros`` (zero differences, the paper's "ties"), ``n_pairs`` (complete pairs used, zeros
+included), ``nan_dropped``, ``n_ranked`` (pairs entering the ranking: ``n`` for ``"wilcox"``, ``n_pairs``
+otherwise), ``T_plus``, ``T_minus`` (rank sums of positive / negative d), ``mu_T``, ``sigma_T`` (null mean
+and tie-corrected SD of T⁺), ``z`` (signed: > 0 when x tends to exceed y), ``p`` (normal
+approximation), ``p_exact`` and ``p_exact_method`` (``"exact"``, ``"permutation_exact"`` or
+``"permutation_mc"``), ``disagree`` (``p`` and ``p_exact`` on opposite sides of ``alpha``),
+``r`` = |z|/√n_ranked, ``rbc`` (matched-pairs rank-biserial correlation), ``n_positive`` /
+``n_negative`` (pairs with d > 0 / d < 0), ``share_positive`` (the paired effect size: (n_positive +
+½·zeros)/n_pairs), ``cles_unpaired`` (pingouin's CLES, which ignores the pairing), ``mean_x``,
+``mean_y``, ``median_diff`` (median of d over the ``n_pairs`` pairs), the options used
+(:class:`WilcoxonOptions`), and ``findings`` (data-quality findings as text, ``""`` when none)."""
 
 _EXACT_MAX_N = 200  # SciPy's exact null distribution is cheap up to a few hundred pairs
 FloatArray = NDArray[np.float64]
@@ -139,6 +222,56 @@ def _tie_sizes(a: FloatArray) -> FloatArray:
 
 
 # ---------------------------------------------------------------------------------------- the test
+@dataclass(frozen=True)
+class WilcoxonOptions:
+    """The options of one signed-rank test (:func:`wilcoxon`), checked when made: one typed object from
+    the comparisons (``**options`` of :func:`~msdata.stats.compare_roles` ...) to the test.
+
+    Attributes
+    ----------
+    alternative
+        ``"two-sided"`` (the paper), ``"greater"`` (H1: x tends to exceed y) or ``"less"``.
+    correction
+        Continuity correction of the normal approximation (default ``False``, as the paper):
+        z = (T⁺ − μ − s·½)/σ with s = sign(T⁺ − μ) two-sided, +1 greater, −1 less (SciPy's rule).
+    zero_method
+        Treatment of zero differences: ``"wilcox"`` (drop them; the paper), ``"pratt"`` (rank them,
+        then drop their ranks; Cureton's moments) or ``"zsplit"`` (rank them, split their ranks
+        equally between T⁺ and T⁻).
+    alpha
+        Level at which ``disagree`` compares ``p`` and ``p_exact``; in (0, 1).
+    nan_policy
+        ``"omit"``: drop every pair with a NaN in x or y and count them (``nan_dropped`` and a
+        finding); ``"raise"``: raise :class:`~msdata.errors.DataQualityError` naming the positions.
+    n_resamples, seed
+        Permutation test used for ``p_exact`` when |d| has ties or zeros: all 2ⁿ sign flips are
+        enumerated when 2ⁿ ≤ ``n_resamples``, else ``n_resamples`` random flips with generator
+        ``numpy.random.default_rng(seed)``.
+
+    Raises
+    ------
+    ParameterError
+        An unknown choice, a ``correction`` that is not a bool, ``alpha`` outside (0, 1) or
+        ``n_resamples`` < 1.
+
+    >>> WilcoxonOptions(alternative="less").zero_method
+    'wilcox'
+    """
+
+    alternative: Alternative = "two-sided"
+    correction: bool = False
+    zero_method: ZeroMethod = "wilcox"
+    alpha: float = 0.05
+    nan_policy: NanPolicy = "omit"
+    n_resamples: int = 9999
+    seed: int = 0
+
+    def __post_init__(self) -> None:
+        _check_options(
+            self.alternative, self.zero_method, self.nan_policy, self.correction, self.alpha, self.n_resamples
+        )
+
+
 def wilcoxon(
     x: ArrayLike,
     y: ArrayLike,
@@ -160,42 +293,15 @@ def wilcoxon(
     x, y
         Paired values, 1-D, same length; pair i is ``(x[i], y[i])`` (by position: two pandas Series
         must carry the same index). Any unit, the same for both.
-    alternative
-        ``"two-sided"`` (the paper), ``"greater"`` (H1: x tends to exceed y) or ``"less"``.
-    correction
-        Continuity correction of the normal approximation (default ``False``, as the paper):
-        z = (T⁺ − μ − s·½)/σ with s = sign(T⁺ − μ) two-sided, +1 greater, −1 less (SciPy's rule).
-    zero_method
-        Treatment of zero differences: ``"wilcox"`` (drop them; the paper), ``"pratt"`` (rank them,
-        then drop their ranks; Cureton's moments) or ``"zsplit"`` (rank them, split their ranks
-        equally between T⁺ and T⁻).
-    alpha
-        Level at which ``disagree`` compares ``p`` and ``p_exact``; in (0, 1).
-    nan_policy
-        ``"omit"``: drop every pair with a NaN in x or y and count them (``nan_dropped`` and a
-        finding); ``"raise"``: raise :class:`~msdata.errors.DataQualityError` naming the positions.
+    alternative, correction, zero_method, alpha, nan_policy, n_resamples, seed
+        The options of the test, each described in :class:`WilcoxonOptions`.
     x_label, y_label
         Names of the two samples, copied into the result (e.g. ``"driver"``, ``"passenger"``).
-    n_resamples, seed
-        Permutation test used for ``p_exact`` when |d| has ties or zeros: all 2ⁿ sign flips are
-        enumerated when 2ⁿ ≤ ``n_resamples``, else ``n_resamples`` random flips with generator
-        ``numpy.random.default_rng(seed)``.
 
     Returns
     -------
     pandas.DataFrame
-        One row, columns :data:`WILCOXON_COLUMNS`: ``n`` (non-zero pairs), ``zeros`` (zero
-        differences, the paper's "ties"), ``n_pairs`` (complete pairs used, zeros included),
-        ``nan_dropped``, ``n_ranked`` (pairs entering the ranking: ``n`` for ``"wilcox"``, ``n_pairs``
-        otherwise), ``T_plus``, ``T_minus`` (rank sums of positive / negative d), ``mu_T``,
-        ``sigma_T`` (null mean and tie-corrected SD of T⁺), ``z`` (signed: > 0 when x tends to exceed
-        y), ``p`` (normal approximation), ``p_exact`` and ``p_exact_method`` (``"exact"``,
-        ``"permutation_exact"`` or ``"permutation_mc"``), ``disagree`` (``p`` and ``p_exact`` on
-        opposite sides of ``alpha``), ``r`` = |z|/√n_ranked, ``rbc`` (matched-pairs rank-biserial
-        correlation), ``n_positive`` / ``n_negative`` (pairs with d > 0 / d < 0), ``share_positive`` (the
-        paired effect size: (n_positive + ½·zeros)/n_pairs), ``cles_unpaired`` (pingouin's CLES, which
-        ignores the pairing), ``mean_x``, ``mean_y``, ``median_diff`` (median of d over the ``n_pairs``
-        pairs), the options used, and ``findings`` (data-quality findings as text, ``""`` when none).
+        One row, columns :data:`WILCOXON_COLUMNS` (each described there; the findings as text).
 
     Raises
     ------
@@ -206,54 +312,8 @@ def wilcoxon(
 
     Notes
     -----
-    With d_i = x_i − y_i, zeros removed (``"wilcox"``), n non-zero pairs and average ranks R_i of
-    |d_i| (Wilcoxon 1945; Siegel & Castellan 1988, §5.4):
-
-    - T⁺ = Σ_{d_i>0} R_i, T⁻ = Σ_{d_i<0} R_i, T⁺ + T⁻ = n(n+1)/2;
-    - μ = n(n+1)/4, σ = √(n(n+1)(2n+1)/24 − Σ(t³−t)/48), t = sizes of groups of tied |d|;
-    - z = (T⁺ − μ)/σ; p = 2Φ(−|z|) two-sided, 1 − Φ(z) greater, Φ(z) less;
-    - r = |z|/√n (Rosenthal's r, with n the number of pairs ranked).
-
-    ``"pratt"`` (Pratt 1959) ranks all N = n_pairs pairs, zeros included, and drops the zeros' ranks:
-    μ = (N(N+1) − n₀(n₀+1))/4, σ² = (N(N+1)(2N+1) − n₀(n₀+1)(2n₀+1))/24 − Σ'(t³−t)/48 (n₀ zeros, Σ'
-    over non-zero tie groups; Cureton 1967). ``"zsplit"`` ranks all N pairs and adds half of the zeros'
-    ranks to T⁺ and half to T⁻: μ = N(N+1)/4, σ² = N(N+1)(2N+1)/24 − Σ(t³−t)/48 over all tie groups.
-    These moments are SciPy's.
-
-    ``p_exact`` is ``scipy.stats.wilcoxon(..., method="exact")`` (the exact null distribution of T⁺)
-    when |d| has no ties and no zeros are ranked (and n ≤ 200); otherwise SciPy's permutation test
-    (``method=scipy.stats.PermutationMethod(...)``), which is exact when it enumerates all 2ⁿ sign
-    flips. For ``"wilcox"`` the zeros are removed before, so they do not force the permutation test.
-
-    Effect sizes, all in the x-over-y direction whatever ``alternative`` is:
-
-    - ``share_positive`` = (n₊ + ½·n₀)/N over the N = ``n_pairs`` complete pairs, n₊ of them with
-      d > 0 and n₀ with d = 0 (a zero difference counts half: neither member exceeds the other), so
-      that swapping x and y gives 1 − ``share_positive``; whatever ``zero_method``. The paired
-      "probability of superiority" (Grissom & Kim 2012): the share of the pairs in which x exceeds y.
-    - RBC = (T⁺ − T⁻)/(T⁺ + T⁻), the matched-pairs rank-biserial correlation over the ranked
-      differences (Kerby 2014), from ``pingouin.wilcoxon(x, y, alternative="two-sided")``.
-    - ``cles_unpaired`` = P(X > Y) + ½P(X = Y) over all N² combinations of an x with a y, paired or
-      not (Vargha & Delaney 2000; pingouin's ``CLES``). It ignores the pairing: it compares the two
-      samples' distributions (e.g. 0.22 where all six paired differences are negative, since the
-      participants differ more among themselves than the roles within a participant). Use
-      ``share_positive`` for the paired question.
-
-    References
-    ----------
-    .. [1] Wilcoxon, F. (1945). Individual comparisons by ranking methods. Biometrics Bulletin 1(6),
-       80–83.
-    .. [2] Siegel, S. & Castellan, N. J. (1988). Nonparametric Statistics for the Behavioral
-       Sciences, 2nd ed., McGraw-Hill, §5.4 (the Wilcoxon signed ranks test, ties and zeros).
-    .. [3] Pratt, J. W. (1959). Remarks on zeros and ties in the Wilcoxon signed rank procedures.
-       JASA 54(287), 655–667. Cureton, E. E. (1967). The normal approximation to the signed-rank
-       sampling distribution when zero differences are present. JASA 62(319), 1068–1069.
-    .. [4] Kerby, D. S. (2014). The simple difference formula: an approach to teaching
-       nonparametric correlation. Comprehensive Psychology 3, 11.IT.3.1. Grissom, R. J. & Kim, J. J.
-       (2012). Effect Sizes for Research, 2nd ed., Routledge, §5 (dependent groups).
-    .. [5] Vallat, R. (2018). Pingouin: statistics in Python. JOSS 3(31), 1026 (``pingouin.wilcoxon``).
-    .. [6] Virtanen, P. et al. (2020). SciPy 1.0. Nature Methods 17, 261–272
-       (``scipy.stats.wilcoxon``).
+    The formulas, the choice of the exact p, the effect sizes and the references are in the
+    convention of :mod:`msdata.stats._signed_rank` (and ``docs/stats.md``).
 
     Examples
     --------
@@ -267,26 +327,9 @@ def wilcoxon(
     2.2014 0.0277 0.8987 0.03125
     >>> res.p_exact_method[0], bool(res.disagree[0])
     ('exact', False)
-
-    x exceeds y in all six pairs (``share_positive`` = 1), although an x exceeds a y in only 25 of the
-    36 unpaired combinations (one tie, 6.0 = 6.0, counts half: ``cles_unpaired`` = 25.5/36):
-
-    >>> int(res.n_positive[0]), float(res.share_positive[0]), round(float(res.cles_unpaired[0]), 4)
-    (6, 1.0, 0.7083)
     """
-    res, findings = wilcoxon_test(
-        x,
-        y,
-        alternative=alternative,
-        correction=correction,
-        zero_method=zero_method,
-        alpha=alpha,
-        nan_policy=nan_policy,
-        x_label=x_label,
-        y_label=y_label,
-        n_resamples=n_resamples,
-        seed=seed,
-    )
+    options = WilcoxonOptions(alternative, correction, zero_method, alpha, nan_policy, n_resamples, seed)
+    res, findings = wilcoxon_test(x, y, options, x_label=x_label, y_label=y_label)
     res["findings"] = "; ".join(str(f) for f in findings)
     return res
 
@@ -294,45 +337,57 @@ def wilcoxon(
 def wilcoxon_test(
     x: ArrayLike,
     y: ArrayLike,
+    options: WilcoxonOptions | None = None,
     *,
-    alternative: Alternative = "two-sided",
-    correction: bool = False,
-    zero_method: ZeroMethod = "wilcox",
-    alpha: float = 0.05,
-    nan_policy: NanPolicy = "omit",
     x_label: str = "x",
     y_label: str = "y",
-    n_resamples: int = 9999,
-    seed: int = 0,
 ) -> tuple[pd.DataFrame, list[Finding]]:
-    """:func:`wilcoxon` with its findings as :class:`~msdata.errors.Finding` objects (severity kept)
-    instead of text in the ``findings`` column (which is ``""`` here)."""
-    _check_options(alternative, zero_method, nan_policy, correction, alpha, n_resamples)
-    xv, yv, nan_dropped, findings = _paired(x, y, x_label, y_label, nan_policy)
+    """:func:`wilcoxon` with its options as one :class:`WilcoxonOptions` (default: the paper's) and its
+    findings as :class:`~msdata.errors.Finding` objects (severity kept) instead of text in the
+    ``findings`` column (which is ``""`` here)."""
+    opts = WilcoxonOptions() if options is None else options
+    xv, yv, nan_dropped, findings = _paired(x, y, x_label, y_label, opts.nan_policy)
     d = xv - yv
     zeros = int((d == 0).sum())
     _check_enough(d, zeros, nan_dropped, x_label, y_label)
     source = f"wilcoxon {x_label} vs {y_label}"
     if zeros:
-        how = "dropped" if zero_method == "wilcox" else f"kept ({zero_method!r})"
+        how = "dropped" if opts.zero_method == "wilcox" else f"kept ({opts.zero_method!r})"
         findings.append(
             Code.ZERO_DIFFERENCES.finding(f"{zeros} zero difference(s) {how}", count=zeros, source=source)
         )
-    rs = _rank_sums(d, zero_method)
-    z, p = _normal_p(rs, correction, alternative)
-    p_exact, method_name = _exact_p(rs, zero_method, alternative, n_resamples, seed)
-    disagree = bool((p < alpha) != (p_exact < alpha))
+    rs = _rank_sums(d, opts.zero_method)
+    z, p = _normal_p(rs, opts.correction, opts.alternative)
+    p_exact, method_name = _exact_p(rs, opts.zero_method, opts.alternative, opts.n_resamples, opts.seed)
+    disagree = bool((p < opts.alpha) != (p_exact < opts.alpha))
     if disagree:
         msg = (
             f"normal-approximation p = {p:.4g} and {method_name} p = {p_exact:.4g} fall on opposite sides "
-            f"of alpha = {alpha:g} (n = {rs.n}); report the exact p"
+            f"of alpha = {opts.alpha:g} (n = {rs.n}); report the exact p"
         )
         findings.append(Code.EXACT_AND_NORMAL_DISAGREE.finding(msg, source=source))
+    tests = {"z": float(z), "p": p, "p_exact": p_exact, "p_exact_method": method_name, "disagree": disagree}
+    row = _result_row(xv, yv, rs, tests, opts, nan_dropped)
+    return pd.DataFrame(
+        [{"x_label": x_label, "y_label": y_label, **row}], columns=list(WILCOXON_COLUMNS)
+    ), findings
+
+
+def _result_row(
+    xv: FloatArray,
+    yv: FloatArray,
+    rs: _RankSums,
+    tests: dict[str, Any],
+    opts: WilcoxonOptions,
+    nan_dropped: int,
+) -> dict[str, Any]:
+    """The columns of :data:`WILCOXON_COLUMNS` after the labels: counts, rank sums, the ``tests`` (z, p,
+    exact p ...), the effect sizes, the means and the options used."""
+    d = xv - yv
+    zeros = int((d == 0).sum())
     rbc, cles = _effect_sizes(xv, yv)
     n_pos, n_neg = int((d > 0).sum()), int((d < 0).sum())
-    row: dict[str, Any] = {
-        "x_label": x_label,
-        "y_label": y_label,
+    return {
         "n": rs.n,
         "zeros": zeros,
         "n_pairs": int(xv.size),
@@ -342,12 +397,8 @@ def wilcoxon_test(
         "T_minus": rs.t_minus,
         "mu_T": rs.mu,
         "sigma_T": rs.sigma,
-        "z": float(z),
-        "p": p,
-        "p_exact": p_exact,
-        "p_exact_method": method_name,
-        "disagree": disagree,
-        "r": abs(float(z)) / math.sqrt(rs.n_ranked),
+        **tests,
+        "r": abs(tests["z"]) / math.sqrt(rs.n_ranked),
         "rbc": rbc,
         "n_positive": n_pos,
         "n_negative": n_neg,
@@ -356,19 +407,19 @@ def wilcoxon_test(
         "mean_x": float(np.mean(xv)),
         "mean_y": float(np.mean(yv)),
         "median_diff": float(np.median(d)),
-        "alternative": alternative,
-        "zero_method": zero_method,
-        "correction": bool(correction),
-        "alpha": float(alpha),
+        "alternative": opts.alternative,
+        "zero_method": opts.zero_method,
+        "correction": bool(opts.correction),
+        "alpha": float(opts.alpha),
         "findings": "",
     }
-    return pd.DataFrame([row], columns=list(WILCOXON_COLUMNS)), findings
 
 
 # ---------------------------------------------------------------------------------------- steps
 def _check_options(
     alternative: Any, zero_method: Any, nan_policy: Any, correction: Any, alpha: Any, n_resamples: Any
 ) -> None:
+    """Every option of :class:`WilcoxonOptions` but ``seed`` checked, in this order."""
     _check_choice("alternative", alternative, ALTERNATIVES)
     _check_choice("zero_method", zero_method, ZERO_METHODS)
     _check_choice("nan_policy", nan_policy, NAN_POLICIES)

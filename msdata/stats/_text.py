@@ -1,4 +1,26 @@
-"""Text of a Wilcoxon result in the paper's style (and a fuller variant)."""
+"""Text of a Wilcoxon result in the paper's style (and a fuller variant).
+
+Styles
+------
+The styles of :func:`format_result`:
+
+``"paper"``: the items the paper prints: z with ``z_decimals`` decimals and the direction in
+words, ``(x > y)`` when z > 0 (T⁺ above its mean), ``(x < y)`` when z < 0; ``n`` (non-zero pairs),
+``ties`` (the zero differences, as the paper calls them), p with ``p_decimals`` decimals
+(``p < 0.001`` below), ``two-tailed`` / ``one-tailed``, and r = |z_rounded|/√n to 3 decimals:
+**the paper computes r from z already rounded to 2 decimals** (2.20/√6 = 0.898, 1.99/√6 =
+0.812; its 0.899 for z = −2.201 is the same rule with ``z_decimals=3``).
+
+``"report"`` (the ``text`` column of the statistics table, ``stats.txt``, the console and the
+group report): the paper's items with the exact p beside p (``Monte Carlo p`` for a sampled
+permutation p) and, when they fall on opposite sides of ``alpha``, ``(disagrees with p at
+alpha = 0.05)``; then, each when the row has it, Holm's p (``p_holm``, ``p_exact_holm``), the
+effect sizes (RBC and the share of pairs with x > y, zeros counted half), the pairing and who
+was dropped (``dropped``).
+
+``"full"``: signed 4-decimal z, p, T⁺, T⁻, exact p with its method, Holm p, unrounded r, RBC,
+the paired share and the unpaired CLES.
+"""
 
 from __future__ import annotations
 
@@ -154,23 +176,11 @@ def format_result(
         one-row DataFrame) with at least ``z``, ``n``, ``zeros``, ``p``, ``alternative`` (and
         ``x_label``, ``y_label`` for the direction; ``n_ranked``, ``T_plus`` ... for ``style="full"``).
     style
-        ``"paper"``: the items the paper prints: z with ``z_decimals`` decimals and the direction in
-        words, ``(x > y)`` when z > 0 (T⁺ above its mean), ``(x < y)`` when z < 0; ``n`` (non-zero pairs),
-        ``ties`` (the zero differences, as the paper calls them), p with ``p_decimals`` decimals
-        (``p < 0.001`` below), ``two-tailed`` / ``one-tailed``, and r = |z_rounded|/√n to 3 decimals:
-        **the paper computes r from z already rounded to 2 decimals** (2.20/√6 = 0.898, 1.99/√6 =
-        0.812; its 0.899 for z = −2.201 is the same rule with ``z_decimals=3``).
-        ``"report"`` (the ``text`` column of the statistics table, ``stats.txt``, the console and the
-        group report): the paper's items with the exact p beside p (``Monte Carlo p`` for a sampled
-        permutation p) and, when they fall on opposite sides of ``alpha``, ``(disagrees with p at
-        alpha = 0.05)``; then, each when the row has it, Holm's p (``p_holm``, ``p_exact_holm``), the
-        effect sizes (RBC and the share of pairs with x > y, zeros counted half), the pairing and who
-        was dropped (``dropped``).
-        ``"full"``: signed 4-decimal z, p, T⁺, T⁻, exact p with its method, Holm p, unrounded r, RBC,
-        the paired share and the unpaired CLES.
+        ``"paper"`` (the items the paper prints), ``"report"`` (those with the exact p, Holm's p, the
+        effect sizes, the pairing and who was dropped: the ``text`` column) or ``"full"``: each
+        described in *Styles* of :mod:`msdata.stats._text`.
     z_decimals, p_decimals
-        Decimals of z and of the p-values in the text (a p below the last decimal is ``p < 0.001``,
-        never ``p = 0.000``).
+        Decimals of z and of the p-values (a p below the last decimal is ``p < 0.001``, never 0).
 
     Returns
     -------
@@ -204,24 +214,40 @@ def format_result(
                 found=repr(style),
             )
         )
+    if style == "full":
+        return _full_text(data)
+    return _paper_text(data, style == "report", z_decimals, p_decimals)
+
+
+def _tails(data: Mapping[str, Any]) -> str:
+    return "two-tailed" if data["alternative"] == "two-sided" else "one-tailed"
+
+
+def _paper_text(data: Mapping[str, Any], report: bool, z_decimals: int, p_decimals: int) -> str:
+    """The ``"paper"`` style, or with ``report`` the ``"report"`` style (*Styles*)."""
     z = float(data["z"])
     n = int(data["n"])
     n_ranked = int(data.get("n_ranked", n))
-    tails = "two-tailed" if data["alternative"] == "two-sided" else "one-tailed"
-    if style in ("paper", "report"):
-        z_text = _fixed(z, z_decimals) if math.isfinite(z) else "nan"
-        r_paper = paper_r(z, n_ranked, z_decimals)
-        items = [
-            f"z = {z_text}{direction(data, z_text)}",
-            f"n = {n}",
-            f"ties = {int(data['zeros'])}",
-            p_text(float(data["p"]), p_decimals),
-        ]
-        if style == "report" and (exact := _exact_text(data, p_decimals)):
-            items.append(exact)
-        items += [tails, f"r = {r_paper:.3f}"]
-        head = ", ".join(items)
-        return "; ".join([head, *_report_tail(data, p_decimals)]) if style == "report" else head
+    z_text = _fixed(z, z_decimals) if math.isfinite(z) else "nan"
+    r_paper = paper_r(z, n_ranked, z_decimals)
+    items = [
+        f"z = {z_text}{direction(data, z_text)}",
+        f"n = {n}",
+        f"ties = {int(data['zeros'])}",
+        p_text(float(data["p"]), p_decimals),
+    ]
+    if report and (exact := _exact_text(data, p_decimals)):
+        items.append(exact)
+    items += [_tails(data), f"r = {r_paper:.3f}"]
+    head = ", ".join(items)
+    return "; ".join([head, *_report_tail(data, p_decimals)]) if report else head
+
+
+def _full_text(data: Mapping[str, Any]) -> str:
+    """The ``"full"`` style (*Styles*): z, p and r to 4 decimals, the effect sizes to 3."""
+    z = float(data["z"])
+    n = int(data["n"])
+    n_ranked = int(data.get("n_ranked", n))
     parts = [f"z = {_fixed(z, 4)}", f"n = {n}", f"ties = {int(data['zeros'])}"]
     if "T_plus" in data and "T_minus" in data:
         parts.append(f"T+ = {float(data['T_plus']):g}, T- = {float(data['T_minus']):g}")
@@ -230,7 +256,7 @@ def format_result(
         parts.append(p_text(p_exact, 4, f"{data.get('p_exact_method', 'exact')} p"))
     if holm := _holm_text(data, 4):
         parts.append(holm)
-    parts.append(tails)
+    parts.append(_tails(data))
     parts.append(f"r = {abs(z) / math.sqrt(n_ranked):.4f}")
     if (rbc := _finite(data, "rbc")) is not None:
         parts.append(f"RBC = {rbc:.3f}")

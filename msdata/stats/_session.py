@@ -89,7 +89,7 @@ from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass
 from functools import partial
 from itertools import combinations
-from typing import Any, Literal
+from typing import Any, Literal, TypedDict
 
 import numpy as np
 import pandas as pd
@@ -172,6 +172,14 @@ class _Config:
     include_unsound: bool
     options: dict[str, Any]
     passive_roles: tuple[str, ...] = ROLES
+
+
+class _Choices(TypedDict):
+    """How the comparisons of a plan pair and what they leave out (fields of :class:`_Config`)."""
+
+    pairing: Pairing
+    on_missing: Literal["raise", "drop"]
+    include_unsound: bool
 
 
 def fitted_parameters(misc_fits: pd.DataFrame) -> list[str]:
@@ -534,7 +542,7 @@ def paper_comparisons(
     """
     base, gain = _check_paper_design(conditions, params)
     quantity = resolve_msi(msi)
-    choices = {"pairing": pairing, "on_missing": on_missing, "include_unsound": include_unsound}
+    choices: _Choices = {"pairing": pairing, "on_missing": on_missing, "include_unsound": include_unsound}
     cfg = _paper_config(conditions, (base, gain), quantity, choices, {"how": how, **options})
     table = _paper_msi_table(metrics, exposures, quantity, params)
     rows, _ = _execute(_plan(metrics, table, cfg), strict=True)
@@ -545,7 +553,7 @@ def _paper_config(
     conditions: tuple[str, str],
     sets: tuple[str, str],
     quantity: str,
-    choices: Mapping[str, Any],
+    choices: _Choices,
     options: dict[str, Any],
 ) -> _Config:
     """The plan's configuration of the paper's design: the two ``conditions``, the (baseline,

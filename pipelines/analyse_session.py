@@ -40,13 +40,16 @@ def main(argv: list[str] | None = None) -> int:
 
     # 1. the manifest: every problem is reported at once, before any file is read
     session = load_session(args.session or sample_session_path())
+    # the analysis options: the manifest's [analysis], resolved once (overrides as keywords, e.g.
+    # resolve_options(session, rate_hz=50.0); an unknown name raises, with a "did you mean")
+    options = resolve_options(session)
 
     # 2. one drive at a time: load -> clocks -> mountings -> runs -> frames -> run metrics -> drive model
-    results = [analyse_drive(session, drive_id) for drive_id in session.drives]
+    results = [analyse_drive(session, drive_id, options) for drive_id in session.drives]
     metrics = pd.concat([r.metrics for r in results], ignore_index=True)  # one row per run x role
     drives = pd.concat([r.drives for r in results], ignore_index=True)  # one row per drive x role
     # one exposure per participant x condition x role: their recordings chained in time
-    exposures = analyse_exposures(session, {r.drive: r for r in results}, resolve_options(session)).table
+    exposures = analyse_exposures(session, {r.drive: r for r in results}, options).table
     for r in results:
         for f in r.findings:
             if f.severity in ("critical", "error"):

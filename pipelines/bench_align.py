@@ -31,7 +31,7 @@ import numpy as np  # noqa: E402
 from scipy.spatial.transform import Rotation  # noqa: E402
 
 import msdata  # noqa: E402
-from msdata.pipeline import analyse_drive  # noqa: E402
+from msdata.pipeline import analyse_drive, resolve_options  # noqa: E402
 from msdata.session import parse_manifest  # noqa: E402
 
 FS = 100.0
@@ -115,18 +115,20 @@ def main(argv: list[str] | None = None) -> int:
         os.sched_setaffinity(0, {sorted(os.sched_getaffinity(0))[0]})
     # warm-up: imports (scipy.signal, pandas) are not part of the per-drive cost
     s0, n0 = make_streams(2.0)
-    analyse_drive(make_session(n0), "d", streams=s0, svc=False)
+    warm = make_session(n0)
+    analyse_drive(warm, "d", resolve_options(warm, svc=False), streams=s0)
     results = []
     for minutes in args.minutes:
         streams, n_runs = make_streams(minutes)
         session = make_session(n_runs)
+        opts = resolve_options(session, svc=False)
         times = []
         cpu = []
         res = None
         for _ in range(args.repeat):
             t0 = time.perf_counter()
             c0 = time.process_time()
-            res = analyse_drive(session, "d", streams=streams, svc=False)
+            res = analyse_drive(session, "d", opts, streams=streams)
             cpu.append(time.process_time() - c0)
             times.append(time.perf_counter() - t0)
         assert res is not None

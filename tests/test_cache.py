@@ -200,8 +200,8 @@ def test_a_file_edited_while_its_drive_is_read_is_critical_and_not_cached(
     victim = root / "raw" / "P01-mild" / "waa_driver.csv"
     real = msdata.pipeline.analyse_drive
 
-    def edit_meanwhile(session: Any, drive_id: str, **kw: Any) -> Any:
-        result = real(session, drive_id, **kw)
+    def edit_meanwhile(session: Any, drive_id: str, *args: Any, **kw: Any) -> Any:
+        result = real(session, drive_id, *args, **kw)
         lines = victim.read_text(encoding="utf-8").splitlines(keepends=True)
         lines[-1] = lines[-1].replace(",", ",1", 1)  # someone edits the file while msdata reads it
         victim.write_text("".join(lines), encoding="utf-8")

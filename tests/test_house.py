@@ -40,10 +40,6 @@ LONG_FUNCTIONS = frozenset(
     {
         "msdata/align.py::normalized_xcorr",
         "msdata/align.py::estimate_offset",
-        "msdata/cli/run.py::run_cmd",
-        "msdata/cli/simulate.py::slalom_cmd",
-        "msdata/cli/simulate.py::sweep_cmd",
-        "msdata/cli/validate.py::validate_cmd",
         "msdata/frames.py::estimate_mounting",
         "msdata/frames.py::_combine",
         "msdata/frames.py::compute_vehicle_frames",

@@ -22,7 +22,7 @@ from svc_reference import reference_exposure
 
 from msdata import build_stream
 from msdata.frames import HeadFrames, VehicleFrames
-from msdata.pipeline import DriveOptions, analyse_drive
+from msdata.pipeline import DriveOptions, analyse_drive, resolve_options
 from msdata.pipeline.frames import gravity_in_head
 from msdata.pipeline.run_metrics import measure_run
 from msdata.schema import HEAD_INPUT_COLUMNS, drive_columns, metric_columns, msi_column
@@ -540,7 +540,7 @@ def test_a_broken_file_is_a_critical_finding_not_an_exception(tmp_path: Path) ->
     _write_session(tmp_path, vehicle_mount=Rotation.identity())
     (tmp_path / "raw" / "ic3_passenger.csv").write_bytes(b"\x00\x01garbage\xff" * 50)
     session = load_session(tmp_path)
-    res = analyse_drive(session, "d1", svc=False)
+    res = analyse_drive(session, "d1", resolve_options(session, svc=False))
     crit = [f for f in res.findings if f.severity == "critical"]
     assert crit and crit[0].code == "file_unreadable" and crit[0].source is not None
     assert crit[0].source.endswith("ic3_passenger.csv") and crit[0].role == "passenger"
@@ -551,7 +551,7 @@ def test_a_broken_file_is_a_critical_finding_not_an_exception(tmp_path: Path) ->
     assert (m[m.role == "driver"].corr_lat_acc_head_roll < -0.99).all()  # the driver is still analysed
     # now the vehicle file: every row NaN, still no exception
     (tmp_path / "raw" / "vehicle.txt").write_text("not an IMU file\n")
-    res = analyse_drive(session, "d1", svc=False)
+    res = analyse_drive(session, "d1", resolve_options(session, svc=False))
     assert len(res.metrics) == 6 and res.metrics.rms_lat_acc_m_s2.isna().all()
     assert {"file_unreadable", "drive_not_analysed"} <= {
         f.code for f in res.findings if f.severity == "critical"
@@ -569,7 +569,8 @@ windows = [
 ]
 """
     _write_session(tmp_path, vehicle_mount=Rotation.identity(), extra=extra)
-    res = analyse_drive(load_session(tmp_path), "d1", svc=False)
+    session = load_session(tmp_path)
+    res = analyse_drive(session, "d1", resolve_options(session, svc=False))
     m = res.metrics
     assert np.allclose(m[m.run == 1].duration_s, 12.0, atol=0.02)
     assert m[m.run == 3].rms_lat_acc_m_s2.isna().all()
@@ -621,8 +622,8 @@ clock = { method = "xcorr", signal = "acc", max_lag_s = 3.0 }
     }
     write_columns_csv(tmp_path / "raw" / "waa_driver.csv", waa, cmap)
     session = load_session(tmp_path)
-    res_v = analyse_drive(session, "d1", svc=False)
-    res_h = analyse_drive(session, "d1", svc=False, gia_source="head_acc")
+    res_v = analyse_drive(session, "d1", resolve_options(session, svc=False))
+    res_h = analyse_drive(session, "d1", resolve_options(session, svc=False, gia_source="head_acc"))
     a = res_h.alignment.set_index("stream").loc["head_acc[driver]"]
     assert a.signal == "acc" and a.offset_s == pytest.approx(0.8, abs=1 / FS)
     assert (a.mount_roll_deg, a.mount_pitch_deg, a.mount_yaw_deg) == (
@@ -654,7 +655,7 @@ def test_estimated_head_mounting_relative_to_the_vehicle(tmp_path: Path, how: st
     mount = 'mounting = "estimate"' if how == "estimate" else "mounting = { calibration_s = [0.5, 4.5] }"
     _write_session(tmp_path, vehicle_mount=Rotation.identity(), head_mount=mount, cube_on_head=cube)
     session = load_session(tmp_path)
-    res = analyse_drive(session, "d1", svc=False)
+    res = analyse_drive(session, "d1", resolve_options(session, svc=False))
     a = res.alignment.set_index("stream").loc["head_orientation[driver]"]
     assert (a.mount_roll_deg, a.mount_pitch_deg) == (
         pytest.approx(4.0, abs=0.05),
@@ -713,6 +714,7 @@ def test_a_cambered_stop_cancels_in_the_head_mounting(tmp_path: Path) -> None:
         sensor_axes="FRD",
     )
     write_columns_csv(tmp_path / "raw" / "ic3_driver.csv", s, "intersense_ic3")
-    res = analyse_drive(load_session(tmp_path), "d1", svc=False)
+    session = load_session(tmp_path)
+    res = analyse_drive(session, "d1", resolve_options(session, svc=False))
     a = res.alignment.set_index("stream").loc["head_orientation[driver]"]
     assert a.mount_roll_deg == pytest.approx(2.0, abs=0.1)  # not 5°

@@ -23,7 +23,7 @@ from scipy.spatial.transform import Rotation
 import msdata
 from msdata import build_stream
 from msdata.io import write_columns_csv
-from msdata.pipeline import analyse_drive
+from msdata.pipeline import analyse_drive, resolve_options
 from msdata.schema import HEAD_INPUT_COLUMNS, msi_column
 from msdata.session import load_session
 
@@ -363,7 +363,8 @@ def test_android_earth_axis_values(tmp_path: Path, how: str) -> None:
     )
     header = (tmp_path / "TotalAcceleration.csv").read_text().splitlines()[0]
     assert header == "time,seconds_elapsed,z,y,x"
-    res = analyse_drive(load_session(tmp_path), "d1", svc=False)
+    session = load_session(tmp_path)
+    res = analyse_drive(session, "d1", resolve_options(session, svc=False))
     codes = {f.code: f for f in res.findings}
     braking = (D.t > 100.5) & (D.t < 103.5)
     if how == "neither":
@@ -459,7 +460,8 @@ options = { columns = "can.columns.toml" }
         )
         + '\nhead_orientation.passenger = "vehicle"\n',
     )
-    res = analyse_drive(load_session(tmp_path), "d1", svc=False)
+    session = load_session(tmp_path)
+    res = analyse_drive(session, "d1", resolve_options(session, svc=False))
     row = res.alignment.set_index("stream").loc["vehicle_imu#4"]
     assert row.method == "xcorr" and row.signal == "a_y" and row.quality > 0.95 and row.ok
     assert row.sensor == "can" and row.file.endswith("can.csv")
@@ -491,7 +493,8 @@ def test_a_phone_mounting_estimated_on_a_tilted_stop(tmp_path: Path) -> None:
         f'passenger = "P1"\nstill = {{ start_s = 0.0, end_s = 4.99 }}\n{PHONE_ROLE}\n'
         'head_orientation.passenger = "vehicle"\n',
     )
-    res = analyse_drive(load_session(tmp_path), "d1", svc=False)
+    session = load_session(tmp_path)
+    res = analyse_drive(session, "d1", resolve_options(session, svc=False))
     (tilt,) = [f for f in res.findings if f.code == "mounting_road_tilt"]
     assert (tilt.severity, tilt.drive, tilt.stream) == ("warning", "d1", "vehicle_imu")
     row = res.alignment.set_index("stream").loc["vehicle_imu"]
@@ -539,7 +542,8 @@ def test_runs_from_an_event_table_relative_to_the_vehicle_start(tmp_path: Path) 
         'head_orientation.passenger = "vehicle"\n'
         '[drives.segmentation]\nevents = "events.csv"\nevent_label = "slalom"\norigin = "vehicle_start"\n',
     )
-    res = analyse_drive(load_session(tmp_path), "d1", svc=False)
+    session = load_session(tmp_path)
+    res = analyse_drive(session, "d1", resolve_options(session, svc=False))
     np.testing.assert_allclose(res.runs.start_s, RUN_STARTS, atol=1e-9)
     np.testing.assert_allclose(res.runs.end_s, np.add(RUN_STARTS, RUN_S), atol=1e-9)
     (how,) = [f for f in res.findings if f.code == "window_origin"]
@@ -562,12 +566,14 @@ def test_utc_windows_need_a_utc_clock(tmp_path: Path) -> None:
     _manifest(
         tmp_path, sensors, f'driver = "P1"\nvehicle_imu = {{ sensor = "can", file = "can.csv" }}\n{seg}'
     )
-    res = analyse_drive(load_session(tmp_path), "d1", svc=False)
+    session = load_session(tmp_path)
+    res = analyse_drive(session, "d1", resolve_options(session, svc=False))
     # the CAN's UTC anchor is its truncated 'Time' column refined by 'Seconds': within one 20 Hz sample
     np.testing.assert_allclose(res.runs.start_s, RUN_STARTS, atol=0.05)
     _sensorlog(tmp_path / "sensorlog.csv", D)
     _manifest(tmp_path, PHONE_SENSOR, f'driver = "P1"\n{PHONE_ROLE}\n{seg}')
-    res = analyse_drive(load_session(tmp_path), "d1", svc=False)
+    session = load_session(tmp_path)
+    res = analyse_drive(session, "d1", resolve_options(session, svc=False))
     (bad,) = [f for f in res.findings if f.code == "window_origin_unknown"]
     assert bad.severity == "critical" and "accelerometerTimestamp_sinceReboot(s)" in bad.message
     assert len(res.runs) == 0 and res.metrics.rms_lat_acc_m_s2.isna().all()

@@ -332,7 +332,7 @@ def test_sample_session_runs_cover_entry_to_exit(sample_session: Path) -> None:
 
     from msdata.frames import flu_from_axes
     from msdata.io import load_stream
-    from msdata.pipeline import analyse_drive
+    from msdata.pipeline import analyse_drive, resolve_options
     from msdata.session import load_session
 
     session = load_session(sample_session)
@@ -341,7 +341,7 @@ def test_sample_session_runs_cover_entry_to_exit(sample_session: Path) -> None:
     assert len(auto) >= 10
     for drive in auto:
         tr = truth[drive]
-        res = analyse_drive(session, drive, svc=False)
+        res = analyse_drive(session, drive, resolve_options(session, svc=False))
         windows = sorted(tr["run_windows_s"], key=lambda w: w["start_s"])
         assert list(res.runs.run) == [w["run"] for w in windows], drive  # as many runs as driven
         assert not {f.code for f in res.findings} & {"runs_extra", "runs_missing"}, drive

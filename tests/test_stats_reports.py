@@ -45,7 +45,7 @@ def tables() -> tuple[pd.DataFrame, pd.DataFrame]:
 @pytest.fixture(scope="module")
 def run_stats(tables: tuple[pd.DataFrame, pd.DataFrame]) -> tuple[pd.DataFrame, list[Finding]]:
     metrics, exposures = tables
-    return _statistics(metrics, exposures, SESSION, {"params": None})  # type: ignore[arg-type]
+    return _statistics(metrics, exposures, SESSION, None)
 
 
 # ---------------------------------------------------------------------------------------- runner
@@ -74,7 +74,7 @@ def test_an_exposures_table_with_two_rows_for_a_cell_is_a_critical_finding(
 ) -> None:
     metrics, exposures = tables
     doubled = pd.concat([exposures, exposures.iloc[[0]]], ignore_index=True)
-    stats, findings = _statistics(metrics, doubled, SESSION, {})  # type: ignore[arg-type]
+    stats, findings = _statistics(metrics, doubled, SESSION, None)
     assert not len(stats)
     assert [(f.severity, f.code) for f in findings] == [("critical", "statistics_failed")]
     assert "P1/mild/driver: 2 rows (P1-mild-driver, P1-mild-driver)" in findings[0].message

@@ -22,6 +22,9 @@ from msdata.cli._app import app
 if TYPE_CHECKING:
     import pandas as pd
 
+    from msdata.runner import RunConfig, RunOutcome
+    from msdata.session import Session
+
 
 class RunInterrupted(KeyboardInterrupt):
     """SIGTERM (or SIGINT) received by ``msdata run``: unwinds like Ctrl-C, remembering the signal."""
@@ -122,67 +125,79 @@ def _session_source(session: Path | None) -> tuple[Path, str | None]:
     )
 
 
+SessionArg = Annotated[
+    Path | None,
+    typer.Argument(
+        help="Session folder (or its session.toml). Default: ./session.toml when there is one, "
+        "else the nearest parent folder's session.toml, else the bundled sample session."
+    ),
+]
+OutOpt = Annotated[
+    Path | None,
+    typer.Option(
+        "--out",
+        "-o",
+        help="Output folder. Default: ./msdata-out/<session>. Must be new, empty or an earlier "
+        "msdata output (not the session folder or a folder holding inputs) unless --force.",
+    ),
+]
+ParamsOpt = Annotated[
+    list[str] | None,
+    typer.Option(
+        "--params",
+        "-p",
+        metavar="SET[,SET...]",
+        help="SVC parameter sets, comma-separated (or the option repeated). "
+        "Default: the manifest's, else wada2018,wada2018_driver.",
+    ),
+]
+RateOpt = Annotated[float | None, typer.Option(help="Common rate of the aligned signals, Hz.")]
+JobsOpt = Annotated[
+    int | None,
+    typer.Option(
+        "--jobs", "-j", min=1, help="Local worker processes. Default: the cores this process may use."
+    ),
+]
+SchedulerOpt = Annotated[
+    str | None,
+    typer.Option(
+        help="Dask distributed scheduler address, e.g. tcp://host:8786 (pip install 'msdata[dask]')."
+    ),
+]
+ForceOpt = Annotated[
+    bool,
+    typer.Option(
+        help="Recompute drives even when cached results exist, and write into an --out folder that "
+        "would otherwise be refused."
+    ),
+]
+WaitOpt = Annotated[
+    bool, typer.Option(help="When another run writes into --out, wait for it instead of exiting.")
+]
+ReportsOpt = Annotated[bool, typer.Option(help="Write the PDF reports.")]
+QuietOpt = Annotated[
+    bool,
+    typer.Option(
+        "--quiet",
+        "-q",
+        help="No summary table; only the critical findings and the exit reason (on stderr) when "
+        "the run exits 1.",
+    ),
+]
+
+
 @app.command("run")
 def run_cmd(
-    session: Annotated[
-        Path | None,
-        typer.Argument(
-            help="Session folder (or its session.toml). Default: ./session.toml when there is one, "
-            "else the nearest parent folder's session.toml, else the bundled sample session."
-        ),
-    ] = None,
-    out: Annotated[
-        Path | None,
-        typer.Option(
-            "--out",
-            "-o",
-            help="Output folder. Default: ./msdata-out/<session>. Must be new, empty or an earlier "
-            "msdata output (not the session folder or a folder holding inputs) unless --force.",
-        ),
-    ] = None,
-    params: Annotated[
-        list[str] | None,
-        typer.Option(
-            "--params",
-            "-p",
-            metavar="SET[,SET...]",
-            help="SVC parameter sets, comma-separated (or the option repeated). "
-            "Default: the manifest's, else wada2018,wada2018_driver.",
-        ),
-    ] = None,
-    rate_hz: Annotated[float | None, typer.Option(help="Common rate of the aligned signals, Hz.")] = None,
-    jobs: Annotated[
-        int | None,
-        typer.Option(
-            "--jobs", "-j", min=1, help="Local worker processes. Default: the cores this process may use."
-        ),
-    ] = None,
-    scheduler: Annotated[
-        str | None,
-        typer.Option(
-            help="Dask distributed scheduler address, e.g. tcp://host:8786 (pip install 'msdata[dask]')."
-        ),
-    ] = None,
-    force: Annotated[
-        bool,
-        typer.Option(
-            help="Recompute drives even when cached results exist, and write into an --out folder that "
-            "would otherwise be refused."
-        ),
-    ] = False,
-    wait: Annotated[
-        bool, typer.Option(help="When another run writes into --out, wait for it instead of exiting.")
-    ] = False,
-    reports: Annotated[bool, typer.Option(help="Write the PDF reports.")] = True,
-    quiet: Annotated[
-        bool,
-        typer.Option(
-            "--quiet",
-            "-q",
-            help="No summary table; only the critical findings and the exit reason (on stderr) when "
-            "the run exits 1.",
-        ),
-    ] = False,
+    session: SessionArg = None,
+    out: OutOpt = None,
+    params: ParamsOpt = None,
+    rate_hz: RateOpt = None,
+    jobs: JobsOpt = None,
+    scheduler: SchedulerOpt = None,
+    force: ForceOpt = False,
+    wait: WaitOpt = False,
+    reports: ReportsOpt = True,
+    quiet: QuietOpt = False,
 ) -> None:
     """Analyse a session: tables, signals, statistics, PDF reports, provenance.
 
@@ -194,47 +209,17 @@ def run_cmd(
     3 when an output cannot be written (disk full ...), 130 / 143 when interrupted (a rerun resumes).
     """
     from msdata.errors import EXIT_WRITE_ERROR, MsdataError, OutputWriteError
-    from msdata.runner import RunConfig, available_cores, default_out_dir, progress_wanted, run_session
+    from msdata.runner import run_session
 
     out_dir: Path | None = out
     try:
-        src, first_line = _session_source(session)
-        if first_line:
-            typer.echo(first_line)
-        if src.is_file() and src.suffix != ".toml":
-            _fail(
-                f"{src} is a recording, not a session: a session is a folder with a session.toml "
-                f"(msdata init {src.parent} proposes one; msdata inspect or msdata plot look at a file)"
-            )
-        from msdata.session import load_session
-
-        sess = load_session(src)
-        out_dir = out if out is not None else default_out_dir(sess.name)
-        if out is None and session is None and Path(src).resolve() in Path.cwd().resolve().parents:
-            out_dir = Path(src) / "msdata-out" / sess.name  # beside its session.toml, not in a sub-folder
-        config = RunConfig(
-            session=Path(src),
-            out_dir=out_dir,
-            params=tuple(p for value in params for p in value.split(",") if p.strip()) if params else None,
-            rate_hz=rate_hz,
-            jobs=jobs or available_cores(),
-            scheduler=scheduler,
-            force=force,
-            wait=wait,
-            reports=reports,
-            progress=progress_wanted(quiet),
-            command_line=("msdata", *sys.argv[1:]),
-        )
+        src, sess = _load(session)
+        out_dir = _out_dir(out, session, src, sess.name)
+        config = _config(src, out_dir, params, rate_hz, jobs, scheduler, force, wait, reports, quiet)
         with _signals_interrupt():
             outcome = run_session(config, notify=_notify, session=sess)
     except KeyboardInterrupt as err:
-        signum = int(getattr(err, "signum", signal.SIGINT))
-        where = f"what it wrote in {out_dir} is marked incomplete" if out_dir else "nothing was written"
-        _fail(
-            f"interrupted ({signal.Signals(signum).name}): the run stopped before it finished; {where}. "
-            "Run the same command again to resume: the drives that finished are reused.",
-            128 + signum,
-        )
+        _interrupted(err, out_dir)
         return
     except OutputWriteError as err:
         _fail(f"{err} The outputs are marked incomplete.", EXIT_WRITE_ERROR)
@@ -245,6 +230,82 @@ def run_cmd(
     except OSError as err:
         _fail(f"{err.filename or ''}: {err.strerror or err}")
         return
+    _tell_outcome(outcome, quiet)
+
+
+def _load(session: Path | None) -> tuple[Path, Session]:
+    """The session to analyse (:func:`_session_source`, its sentence printed) and its manifest loaded;
+    a recording given instead of a session exits 2."""
+    from msdata.session import load_session
+
+    src, first_line = _session_source(session)
+    if first_line:
+        typer.echo(first_line)
+    if src.is_file() and src.suffix != ".toml":
+        _fail(
+            f"{src} is a recording, not a session: a session is a folder with a session.toml "
+            f"(msdata init {src.parent} proposes one; msdata inspect or msdata plot look at a file)"
+        )
+    return src, load_session(src)
+
+
+def _out_dir(out: Path | None, session: Path | None, src: Path, name: str) -> Path:
+    """``--out``, else ``./msdata-out/<session>``; for a session found in a parent folder, its
+    ``msdata-out/<session>`` beside its session.toml, not in a sub-folder."""
+    from msdata.runner import default_out_dir
+
+    if out is not None:
+        return out
+    if session is None and Path(src).resolve() in Path.cwd().resolve().parents:
+        return Path(src) / "msdata-out" / name
+    return default_out_dir(name)
+
+
+def _config(
+    src: Path,
+    out_dir: Path,
+    params: list[str] | None,
+    rate_hz: float | None,
+    jobs: int | None,
+    scheduler: str | None,
+    force: bool,
+    wait: bool,
+    reports: bool,
+    quiet: bool,
+) -> RunConfig:
+    """The run's configuration from ``msdata run``'s options (in its order): ``--params`` split at
+    commas, ``--jobs`` by default the cores this process may use, the progress by the terminal."""
+    from msdata.runner import RunConfig, available_cores, progress_wanted
+
+    return RunConfig(
+        session=Path(src),
+        out_dir=out_dir,
+        params=tuple(p for value in params for p in value.split(",") if p.strip()) if params else None,
+        rate_hz=rate_hz,
+        jobs=jobs or available_cores(),
+        scheduler=scheduler,
+        force=force,
+        wait=wait,
+        reports=reports,
+        progress=progress_wanted(quiet),
+        command_line=("msdata", *sys.argv[1:]),
+    )
+
+
+def _interrupted(err: KeyboardInterrupt, out_dir: Path | None) -> None:
+    """Exit 128 + the signal number, saying what the interrupted run left and how to resume."""
+    signum = int(getattr(err, "signum", signal.SIGINT))
+    where = f"what it wrote in {out_dir} is marked incomplete" if out_dir else "nothing was written"
+    _fail(
+        f"interrupted ({signal.Signals(signum).name}): the run stopped before it finished; {where}. "
+        "Run the same command again to resume: the drives that finished are reused.",
+        128 + signum,
+    )
+
+
+def _tell_outcome(outcome: RunOutcome, quiet: bool) -> None:
+    """The summary (unless ``quiet``); with a critical finding, those findings (when ``quiet``) and the
+    exit reason on stderr, then exit 1."""
     if not quiet:
         from msdata.runner import summary_text
 
@@ -260,12 +321,7 @@ def run_cmd(
 @app.command("report")
 def report_cmd(
     out: Annotated[Path, typer.Argument(help="An output folder written by `msdata run`.")],
-    jobs: Annotated[
-        int | None,
-        typer.Option(
-            "--jobs", "-j", min=1, help="Local worker processes. Default: the cores this process may use."
-        ),
-    ] = None,
+    jobs: JobsOpt = None,
 ) -> None:
     """Regenerate the PDF reports from existing outputs, without recomputing anything.
 

@@ -34,13 +34,18 @@ OutOpt = Annotated[Path | None, typer.Option("--out", "-o", help="Write PNG, PDF
 JsonOpt = Annotated[bool, typer.Option("--json", help="Print a JSON summary on stdout.")]
 
 
+OmegaOpt = Annotated[
+    str,
+    typer.Option("--omega", help="Head ω of the conditions: kinematic or paper (the formulas literally)."),
+]
+
+
 def _fail(message: str, code: int = 2) -> None:
     typer.echo(f"msdata: {message}", err=True)
     raise typer.Exit(code)
 
 
 def _common(
-    *,
     params: str,
     speed_kmh: float,
     gap_m: float,
@@ -50,6 +55,8 @@ def _common(
     method: str,
     jobs: int,
 ) -> dict[str, Any]:
+    """The keywords of :func:`msdata.simulate.simulate_fig5` and ``simulate_fig6`` from the options both
+    commands share (in their order; the speed in m/s)."""
     return {
         "params": params,
         "speed_m_s": speed_kmh / 3.6,
@@ -60,6 +67,15 @@ def _common(
         "method": method,
         "n_jobs": jobs,
     }
+
+
+def _os_error(err: OSError) -> None:
+    _fail(f"{err.filename or ''}: {err.strerror or err}")
+
+
+def _wrote(paths: dict[str, Path]) -> None:
+    for p in paths.values():
+        typer.echo(f"wrote {p}", err=True)
 
 
 @simulate_app.command("slalom")
@@ -74,12 +90,7 @@ def slalom_cmd(
     stop_s: StopOpt = 1200.0,
     amplitude_m: AmpOpt = None,
     method: MethodOpt = "rk4",
-    omega: Annotated[
-        str,
-        typer.Option(
-            "--omega", help="Head ω of the conditions: kinematic or paper (the formulas literally)."
-        ),
-    ] = "kinematic",
+    omega: OmegaOpt = "kinematic",
     jobs: JobsOpt = 1,
 ) -> None:
     """Fig. 5: MSI time course of the compliant, vertical, resistant and GIA head conditions.
@@ -90,27 +101,23 @@ def slalom_cmd(
     from msdata.errors import MsdataError
     from msdata.simulate import simulate_fig5, write_fig5
 
+    common = _common(params, speed_kmh, gap_m, slalom_s, stop_s, amplitude_m, method, jobs)
     try:
-        res = simulate_fig5(
-            **_common(
-                params=params,
-                speed_kmh=speed_kmh,
-                gap_m=gap_m,
-                slalom_s=slalom_s,
-                stop_s=stop_s,
-                amplitude_m=amplitude_m,
-                method=method,
-                jobs=jobs,
-            ),
-            omega_convention=omega,  # type: ignore[arg-type]
-        )
+        res = simulate_fig5(**common, omega_convention=omega)  # type: ignore[arg-type]
         paths = write_fig5(res, out) if out is not None else {}
     except MsdataError as err:
         _fail(str(err))
         return
     except OSError as err:
-        _fail(f"{err.filename or ''}: {err.strerror or err}")
+        _os_error(err)
         return
+    _print_fig5(res, as_json)
+    _wrote(paths)
+
+
+def _print_fig5(res: Any, as_json: bool) -> None:
+    """Per head condition: the peak (and when), the value at the end of the slalom and at the end, the
+    head-roll amplitude; as JSON or as a table."""
     o, q = res.output, res.output.quantity
     summary = {
         str(r["condition"]): {
@@ -124,16 +131,14 @@ def slalom_cmd(
     }
     if as_json:
         typer.echo(json.dumps(summary, indent=2))
-    else:
-        head = f"peak {o.name} {o.unit}"
-        typer.echo(f"{'condition':<10} {head:>14} {'peak at s':>10} {'head roll amp deg':>18}")
-        for cond, s in summary.items():
-            typer.echo(
-                f"{cond:<10} {s[f'peak_{q}']:>14.3f} {s['peak_time_s']:>10.1f} "
-                f"{s['head_roll_amplitude_deg']:>18.2f}"
-            )
-    for p in paths.values():
-        typer.echo(f"wrote {p}", err=True)
+        return
+    head = f"peak {o.name} {o.unit}"
+    typer.echo(f"{'condition':<10} {head:>14} {'peak at s':>10} {'head roll amp deg':>18}")
+    for cond, s in summary.items():
+        typer.echo(
+            f"{cond:<10} {s[f'peak_{q}']:>14.3f} {s['peak_time_s']:>10.1f} "
+            f"{s['head_roll_amplitude_deg']:>18.2f}"
+        )
 
 
 @simulate_app.command("sweep")
@@ -161,54 +166,46 @@ def sweep_cmd(
     import numpy as np
 
     from msdata.errors import MsdataError
-    from msdata.simulate import find_min_amplitude, simulate_fig6, sweep_output, write_fig6
+    from msdata.simulate import simulate_fig6, write_fig6
 
     if not step_deg > 0 or max_deg < min_deg:
         _fail(f"invalid amplitude range: expected --min-deg ≤ --max-deg and --step-deg > 0, found "
               f"{min_deg:g}, {max_deg:g}, {step_deg:g}")  # fmt: skip
         return
     amps = np.arange(min_deg, max_deg + step_deg * 1e-6, step_deg)
+    common = _common(params, speed_kmh, gap_m, slalom_s, stop_s, amplitude_m, method, jobs)
     try:
-        sweep = simulate_fig6(
-            amps,
-            **_common(
-                params=params,
-                speed_kmh=speed_kmh,
-                gap_m=gap_m,
-                slalom_s=slalom_s,
-                stop_s=stop_s,
-                amplitude_m=amplitude_m,
-                method=method,
-                jobs=jobs,
-            ),
-        )
+        sweep = simulate_fig6(amps, **common)
         paths = write_fig6(sweep, out) if out is not None else {}
     except MsdataError as err:
         _fail(str(err))
         return
     except OSError as err:
-        _fail(f"{err.filename or ''}: {err.strerror or err}")
+        _os_error(err)
         return
+    _print_fig6(sweep, as_json)
+    _wrote(paths)
+
+
+def _print_fig6(sweep: Any, as_json: bool) -> None:
+    """The peak per amplitude and the amplitude of the smallest peak (on the grid and refined by a
+    parabola), with the GIA head's amplitude in the JSON; as JSON or as a table."""
+    from msdata.simulate import find_min_amplitude, sweep_output
+
     grid, refined = find_min_amplitude(sweep)
     o = sweep_output(sweep)
     pairs = [[float(a), float(m)] for a, m in zip(sweep["amplitude_deg"], sweep[o.peak], strict=True)]
     if as_json:
-        typer.echo(
-            json.dumps(
-                {
-                    "sweep": pairs,
-                    "min_amplitude_deg": grid,
-                    "min_amplitude_refined_deg": refined,
-                    "gia_amplitude_deg": float(sweep["gia_amplitude_deg"].iloc[0]),
-                },
-                indent=2,
-            )
-        )
-    else:
-        head = f"peak {o.name} {o.unit}"
-        typer.echo(f"{'amplitude deg':>13} {head:>14}")
-        for a, m in pairs:
-            typer.echo(f"{a:>13.1f} {m:>14.3f}")
-        typer.echo(f"minimum at {grid:g} deg (parabolic refinement {refined:.1f} deg)")
-    for p in paths.values():
-        typer.echo(f"wrote {p}", err=True)
+        doc = {
+            "sweep": pairs,
+            "min_amplitude_deg": grid,
+            "min_amplitude_refined_deg": refined,
+            "gia_amplitude_deg": float(sweep["gia_amplitude_deg"].iloc[0]),
+        }
+        typer.echo(json.dumps(doc, indent=2))
+        return
+    head = f"peak {o.name} {o.unit}"
+    typer.echo(f"{'amplitude deg':>13} {head:>14}")
+    for a, m in pairs:
+        typer.echo(f"{a:>13.1f} {m:>14.3f}")
+    typer.echo(f"minimum at {grid:g} deg (parabolic refinement {refined:.1f} deg)")

@@ -5,6 +5,7 @@ a fitted parameter set beside the published ones. No science here: every number 
 from __future__ import annotations
 
 import json
+from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Annotated, Any, Literal, cast
 
@@ -29,87 +30,98 @@ def _split(values: list[str] | None) -> list[str] | None:
     return [v.strip() for item in values for v in item.split(",") if v.strip()]
 
 
+ParamsOpt = Annotated[
+    list[str] | None,
+    typer.Option(
+        "--params",
+        "-p",
+        help="SVC parameter set; repeat the option (-p wada2018 -p inoue2023) or give a "
+        "comma-separated list (-p wada2018,inoue2023). Default: every published set.",
+    ),
+]
+DatasetOpt = Annotated[
+    list[str] | None,
+    typer.Option(
+        "--dataset",
+        "-d",
+        help="Dataset (repeat or comma-separate): mccauley1976_2h, mccauley1976_time_course, "
+        "ohanlon1974_2h. Default: all three.",
+    ),
+]
+DataOpt = Annotated[
+    list[Path] | None,
+    typer.Option(
+        "--data",
+        help="Your own data: a CSV of conditions with incidences or times to an event "
+        "(docs/validation.md, 'Your own data'); repeat for several files. The dataset is named by the "
+        "file stem. With --data only the given files are compared unless --dataset is also given.",
+    ),
+]
+JsonOpt = Annotated[bool, typer.Option("--json", help="Print JSON: one record per dataset × set.")]
+OutOpt = Annotated[
+    Path | None,
+    typer.Option("--out", "-o", help="Write the CSV tables and one PNG figure per dataset here."),
+]
+FitOpt = Annotated[
+    list[str] | None,
+    typer.Option(
+        "--fit",
+        help="Fit these parameters (b, P, tau_I, K_a, ... or field names; repeat or comma-separate) "
+        "and show the fitted set beside the others.",
+    ),
+]
+FitOnOpt = Annotated[
+    str | None,
+    typer.Option(
+        "--fit-on",
+        help="Dataset the fit is made on (a bundled name or the stem of a --data file); the others are "
+        "held out. Default: the first --data file, else mccauley1976_2h.",
+    ),
+]
+FitFromOpt = Annotated[str, typer.Option("--fit-from", help="Parameter set the fit starts from.")]
+LooOpt = Annotated[bool, typer.Option("--loo/--no-loo", help="Leave-one-condition-out RMSE of the fit.")]
+CiOpt = Annotated[
+    bool, typer.Option("--ci/--no-ci", help="95 % profile-likelihood intervals of the fitted values.")
+]
+LossOpt = Annotated[
+    str,
+    typer.Option(
+        "--loss",
+        help="What the fit minimises: least-squares (every observation alike) or binomial (the "
+        "deviance of incidences as shares of n subjects; quasi-likelihood intervals).",
+    ),
+]
+SubjectsOpt = Annotated[
+    float | None,
+    typer.Option(
+        "--n-subjects",
+        help="Subjects per condition for --loss binomial on a bundled table (which gives none); "
+        "only the reported deviance and dispersion depend on it.",
+    ),
+]
+MethodOpt = Annotated[str, typer.Option("--method", help="Integration method: rk4 or euler.")]
+DtOpt = Annotated[float, typer.Option("--dt", help="Integration step, s.")]
+JobsOpt = Annotated[int, typer.Option("--jobs", "-j", help="Threads (-1: all cores).")]
+
+
 @app.command("validate")
 def validate_cmd(
     *,
-    params: Annotated[
-        list[str] | None,
-        typer.Option(
-            "--params",
-            "-p",
-            help="SVC parameter set; repeat the option (-p wada2018 -p inoue2023) or give a "
-            "comma-separated list (-p wada2018,inoue2023). Default: every published set.",
-        ),
-    ] = None,
-    datasets: Annotated[
-        list[str] | None,
-        typer.Option(
-            "--dataset",
-            "-d",
-            help="Dataset (repeat or comma-separate): mccauley1976_2h, mccauley1976_time_course, "
-            "ohanlon1974_2h. Default: all three.",
-        ),
-    ] = None,
-    data_files: Annotated[
-        list[Path] | None,
-        typer.Option(
-            "--data",
-            help="Your own data: a CSV of conditions with incidences or times to an event "
-            "(docs/validation.md, 'Your own data'); repeat for several files. The dataset is named by the "
-            "file stem. With --data only the given files are compared unless --dataset is also given.",
-        ),
-    ] = None,
-    as_json: Annotated[
-        bool, typer.Option("--json", help="Print JSON: one record per dataset × set.")
-    ] = False,
-    out: Annotated[
-        Path | None,
-        typer.Option("--out", "-o", help="Write the CSV tables and one PNG figure per dataset here."),
-    ] = None,
-    fit_free: Annotated[
-        list[str] | None,
-        typer.Option(
-            "--fit",
-            help="Fit these parameters (b, P, tau_I, K_a, ... or field names; repeat or comma-separate) "
-            "and show the fitted set beside the others.",
-        ),
-    ] = None,
-    fit_on: Annotated[
-        str | None,
-        typer.Option(
-            "--fit-on",
-            help="Dataset the fit is made on (a bundled name or the stem of a --data file); the others are "
-            "held out. Default: the first --data file, else mccauley1976_2h.",
-        ),
-    ] = None,
-    fit_from: Annotated[
-        str, typer.Option("--fit-from", help="Parameter set the fit starts from.")
-    ] = "inoue2023",
-    loo: Annotated[
-        bool, typer.Option("--loo/--no-loo", help="Leave-one-condition-out RMSE of the fit.")
-    ] = True,
-    ci: Annotated[
-        bool, typer.Option("--ci/--no-ci", help="95 % profile-likelihood intervals of the fitted values.")
-    ] = True,
-    loss: Annotated[
-        str,
-        typer.Option(
-            "--loss",
-            help="What the fit minimises: least-squares (every observation alike) or binomial (the "
-            "deviance of incidences as shares of n subjects; quasi-likelihood intervals).",
-        ),
-    ] = "least-squares",
-    n_subjects: Annotated[
-        float | None,
-        typer.Option(
-            "--n-subjects",
-            help="Subjects per condition for --loss binomial on a bundled table (which gives none); "
-            "only the reported deviance and dispersion depend on it.",
-        ),
-    ] = None,
-    method: Annotated[str, typer.Option("--method", help="Integration method: rk4 or euler.")] = "rk4",
-    dt: Annotated[float, typer.Option("--dt", help="Integration step, s.")] = 0.01,
-    jobs: Annotated[int, typer.Option("--jobs", "-j", help="Threads (-1: all cores).")] = -1,
+    params: ParamsOpt = None,
+    datasets: DatasetOpt = None,
+    data_files: DataOpt = None,
+    as_json: JsonOpt = False,
+    out: OutOpt = None,
+    fit_free: FitOpt = None,
+    fit_on: FitOnOpt = None,
+    fit_from: FitFromOpt = "inoue2023",
+    loo: LooOpt = True,
+    ci: CiOpt = True,
+    loss: LossOpt = "least-squares",
+    n_subjects: SubjectsOpt = None,
+    method: MethodOpt = "rk4",
+    dt: DtOpt = 0.01,
+    jobs: JobsOpt = -1,
 ) -> None:
     """Run parameter sets on the published vertical-motion conditions (2-h exposures; f_z = g +
     √2·a_rms·g·sin 2πft, ω = 0) and compare with the observed vomiting incidence; with --data, on your
@@ -122,42 +134,14 @@ def validate_cmd(
     invalid options.
     """
     from msdata.errors import MsdataError
-    from msdata.svc import fit
-    from msdata.svc.figures import write_validation
-    from msdata.svc.params import MSI_PARAMETER_SETS
-    from msdata.svc.user_data import read_user_data
-    from msdata.svc.validation import DEFAULT_FIT_DATASET, validate
 
-    sets: list[Any] = _split(params) or list(MSI_PARAMETER_SETS)
-    ds = _split(datasets)
-    free = _split(fit_free)
     how = cast(Literal["rk4", "euler"], method)  # checked by the library (ParameterError → exit 2)
-    if loss not in ("least-squares", "binomial"):
-        _fail(f"--loss: expected least-squares or binomial, found {loss!r}")
-    if n_subjects is not None and loss != "binomial":
-        _fail("--n-subjects: used only by --loss binomial (the subjects behind each incidence)")
-    fitted: FitResult | None = None
-    stage = _Stages()
+    wanted = _FitChoice(_split(fit_free), fit_from, loo, ci, loss, n_subjects)
+    wanted.check()
     try:
-        users = [read_user_data(p) for p in data_files or []]
-        on = fit_on or (users[0].name if users else DEFAULT_FIT_DATASET)
-        fitted_on: dict[str, str] = {}
-        if free:
-            stim, observed, counts = _fit_data(on, users, dt, loss, n_subjects)
-            extras = (", with intervals" if ci else "") + (", leave-one-condition-out" if loo else "")
-            stage(f"fitting {', '.join(free)} on {on} ({len(observed)} observations{extras})")
-            fitted = fit(
-                stim, observed, fit_from, free, method=how, n_jobs=jobs, ci=ci, loo=loo,
-                loss=loss.replace("-", "_"), n_subjects=counts,
-            )  # fmt: skip
-            sets.append(fitted.params)
-            fitted_on[fitted.params.name] = on
-        stage(f"simulating {len(sets)} parameter set{'s' if len(sets) > 1 else ''} on the conditions")
-        res = validate(sets, ds, method=how, dt_s=dt, n_jobs=jobs, fitted_on=fitted_on, user_data=users)
-        if out is not None:
-            stage(f"writing the tables and figures to {out}")
-        paths = write_validation(res, out, fit=fitted, n_jobs=jobs) if out is not None else {}
-        stage("done")
+        res, fitted, on, paths = _validate(
+            _split(params), _split(datasets), data_files, fit_on, wanted, how, dt, jobs, out
+        )
     except MsdataError as err:
         _fail(str(err))
         return
@@ -165,24 +149,100 @@ def validate_cmd(
         _fail(f"{err.filename or ''}: {err.strerror or err}")
         return
     if as_json:
-        doc = {
-            "method": res.method,
-            "dt_s": res.dt_s,
-            "uncertainty_pct": 6.0,
-            "error_sign": "predicted - observed",
-            "records": res.records(),
-            "fit": None if fitted is None else fitted.to_dict() | {"fitted_on": on},
-        }
-        if res.user:
-            from msdata.svc.survival import BAND_METHOD
-
-            doc["kaplan_meier_band"] = BAND_METHOD
-            doc["loglik_resolution_min"] = RESOLUTION_MIN
-        typer.echo(json.dumps(doc, indent=2))
+        _print_json(res, fitted, on)
     else:
         _print_text(res, fitted, on)
     for p in paths.values():
         typer.echo(f"wrote {p}", err=True)
+
+
+@dataclass(frozen=True)
+class _FitChoice:
+    """What ``--fit`` asks for: the parameters to fit (none: no fit), the set the fit starts from, the
+    leave-one-condition-out RMSE, the intervals, the loss and the subjects per condition."""
+
+    free: list[str] | None
+    start: str
+    loo: bool
+    ci: bool
+    loss: str
+    n_subjects: float | None
+
+    def check(self) -> None:
+        """Exit 2 on an unknown loss, or ``--n-subjects`` without the binomial loss."""
+        if self.loss not in ("least-squares", "binomial"):
+            _fail(f"--loss: expected least-squares or binomial, found {self.loss!r}")
+        if self.n_subjects is not None and self.loss != "binomial":
+            _fail("--n-subjects: used only by --loss binomial (the subjects behind each incidence)")
+
+    def fit(
+        self, on: str, users: list[Any], how: Literal["rk4", "euler"], dt: float, jobs: int, stage: _Stages
+    ) -> FitResult:
+        """The fit on the dataset ``on`` (:func:`msdata.svc.fit`), its stage line first."""
+        from msdata.svc import fit
+
+        free = self.free or []
+        stim, observed, counts = _fit_data(on, users, dt, self.loss, self.n_subjects)
+        extras = (", with intervals" if self.ci else "") + (", leave-one-condition-out" if self.loo else "")
+        stage(f"fitting {', '.join(free)} on {on} ({len(observed)} observations{extras})")
+        return fit(
+            stim, observed, self.start, free, method=how, n_jobs=jobs, ci=self.ci, loo=self.loo,
+            loss=self.loss.replace("-", "_"), n_subjects=counts,
+        )  # fmt: skip
+
+
+def _validate(
+    params: list[str] | None,
+    datasets: list[str] | None,
+    data_files: list[Path] | None,
+    fit_on: str | None,
+    wanted: _FitChoice,
+    how: Literal["rk4", "euler"],
+    dt: float,
+    jobs: int,
+    out: Path | None,
+) -> tuple[ValidationResult, FitResult | None, str, dict[str, Path]]:
+    """The validation (with the fit when ``wanted``), its stages on stderr, its files written into
+    ``out``: the result, the fit, the dataset fitted on and the files."""
+    from msdata.svc.figures import write_validation
+    from msdata.svc.params import MSI_PARAMETER_SETS
+    from msdata.svc.user_data import read_user_data
+    from msdata.svc.validation import DEFAULT_FIT_DATASET, validate
+
+    sets: list[Any] = params or list(MSI_PARAMETER_SETS)
+    stage = _Stages()
+    users = [read_user_data(p) for p in data_files or []]
+    on = fit_on or (users[0].name if users else DEFAULT_FIT_DATASET)
+    fitted = wanted.fit(on, users, how, dt, jobs, stage) if wanted.free else None
+    fitted_on: dict[str, str] = {}
+    if fitted is not None:
+        sets.append(fitted.params)
+        fitted_on[fitted.params.name] = on
+    stage(f"simulating {len(sets)} parameter set{'s' if len(sets) > 1 else ''} on the conditions")
+    res = validate(sets, datasets, method=how, dt_s=dt, n_jobs=jobs, fitted_on=fitted_on, user_data=users)
+    if out is not None:
+        stage(f"writing the tables and figures to {out}")
+    paths = write_validation(res, out, fit=fitted, n_jobs=jobs) if out is not None else {}
+    stage("done")
+    return res, fitted, on, paths
+
+
+def _print_json(res: ValidationResult, fitted: FitResult | None, on: str) -> None:
+    """The JSON document of ``--json``: one record per dataset × set, and the fit or null."""
+    doc = {
+        "method": res.method,
+        "dt_s": res.dt_s,
+        "uncertainty_pct": 6.0,
+        "error_sign": "predicted - observed",
+        "records": res.records(),
+        "fit": None if fitted is None else fitted.to_dict() | {"fitted_on": on},
+    }
+    if res.user:
+        from msdata.svc.survival import BAND_METHOD
+
+        doc["kaplan_meier_band"] = BAND_METHOD
+        doc["loglik_resolution_min"] = RESOLUTION_MIN
+    typer.echo(json.dumps(doc, indent=2))
 
 
 RESOLUTION_MIN = 1.0  # msdata.svc.user_compare.RESOLUTION_MIN (imported lazily elsewhere; tested equal)

@@ -10,6 +10,17 @@ import numpy as np
 
 from msdata.errors import Finding, MsdataError
 from msdata.findings import Code
+from msdata.metrics import circular_mean_deg
+from msdata.pipeline.clocks import Aligned, align_streams
+from msdata.pipeline.frames import Frames, compute_frames
+from msdata.pipeline.grade import grade_findings
+from msdata.pipeline.load import Loaded, load_streams
+from msdata.pipeline.model import DriveModel, run_drive_model
+from msdata.pipeline.mountings import Mountings, estimate_mountings
+from msdata.pipeline.options import DriveOptions, options_or_defaults
+from msdata.pipeline.ratings import rate_drive, unplaced_ratings
+from msdata.pipeline.run_metrics import RunMetrics, compute_run_metrics, head_roll_zero
+from msdata.pipeline.runs import Runs, find_runs, vehicle_acc
 from msdata.schema import (
     ALIGNMENT_COLUMNS,
     F_SOURCE,
@@ -39,14 +50,6 @@ from msdata.schema import (
 if TYPE_CHECKING:
     import pandas as pd
 
-    from msdata.pipeline.clocks import Aligned
-    from msdata.pipeline.frames import Frames
-    from msdata.pipeline.load import Loaded
-    from msdata.pipeline.model import DriveModel
-    from msdata.pipeline.mountings import Mountings
-    from msdata.pipeline.options import DriveOptions
-    from msdata.pipeline.run_metrics import RunMetrics
-    from msdata.pipeline.runs import Runs
     from msdata.session import DriveSpec, Session
     from msdata.stream import Stream
 
@@ -106,9 +109,9 @@ class DriveResult:
 def analyse_drive(
     session: Session,
     drive_id: str,
+    options: DriveOptions | None = None,
     *,
     streams: Mapping[str, Stream] | None = None,
-    **options: Any,
 ) -> DriveResult:
     """Analyse one drive: load → clocks → mountings → runs → frames → run metrics → drive model → ratings,
     then the findings graded for this drive (:func:`msdata.pipeline.grade.grade_findings`).
@@ -119,13 +122,13 @@ def analyse_drive(
         The validated session (:func:`msdata.session.load_session`).
     drive_id
         Which drive.
+    options
+        The analysis options (:class:`~msdata.pipeline.DriveOptions`), as
+        :func:`~msdata.pipeline.resolve_options` makes them from the manifest's ``[analysis]`` and
+        overrides (``resolve_options(session, svc=False)``); ``None``: the manifest's.
     streams
         Already-loaded streams by label (``"vehicle_imu"``, ``"head_orientation[driver]"``, ...) used
         instead of reading those files.
-    **options
-        Analysis options overriding the manifest's ``[analysis]`` (:class:`~msdata.pipeline.DriveOptions`:
-        ``params``, ``rate_hz``, ``max_gap_s``, ``gia_source``, ``xcorr_max_lag_s``, ``heading_window_s``,
-        ``msi_rest_s``, ``svc`` ...); ``None`` values are ignored.
 
     Returns
     -------
@@ -133,19 +136,8 @@ def analyse_drive(
         Rows for every run × role (NaN where impossible). Unreadable files and unusable data are
         ``critical`` findings, not exceptions, so that a batch runner goes on.
     """
-    from msdata.pipeline.clocks import align_streams
-    from msdata.pipeline.frames import compute_frames
-    from msdata.pipeline.grade import grade_findings
-    from msdata.pipeline.load import load_streams
-    from msdata.pipeline.model import run_drive_model
-    from msdata.pipeline.mountings import estimate_mountings
-    from msdata.pipeline.options import resolve_options
-    from msdata.pipeline.ratings import rate_drive
-    from msdata.pipeline.run_metrics import compute_run_metrics
-    from msdata.pipeline.runs import find_runs, vehicle_acc
-
     drive = session.drive(drive_id)
-    opts = resolve_options(session, **options)
+    opts = options_or_defaults(session, options)
     loaded = load_streams(drive, streams, max_gap_s=opts.max_gap_s)
     aligned = align_streams(drive, loaded, opts)
     if aligned is None:
@@ -235,8 +227,6 @@ def _metrics_table(
 ) -> pd.DataFrame:
     import pandas as pd
 
-    from msdata.pipeline.run_metrics import head_roll_zero
-
     cols = metric_columns(opts.params)
     rows = []
     for run in drive.runs:
@@ -288,8 +278,6 @@ def _alignment_table(
     session: Session, drive: DriveSpec, loaded: Loaded, aligned: Aligned, mountings: Mountings, frames: Frames
 ) -> pd.DataFrame:
     import pandas as pd
-
-    from msdata.metrics import circular_mean_deg
 
     rows = []
     for label, est in aligned.clocks.items():
@@ -355,11 +343,6 @@ def _empty(
     session: Session, drive: DriveSpec, opts: DriveOptions, findings: Sequence[Finding], log: list[str]
 ) -> DriveResult:
     """The result of a drive that could not be analysed: NaN rows, and the findings saying why."""
-    from msdata.pipeline.model import DriveModel
-    from msdata.pipeline.ratings import unplaced_ratings
-    from msdata.pipeline.run_metrics import RunMetrics
-    from msdata.pipeline.runs import Runs
-
     empty_runs = Runs([], list(drive.runs))
     return _with_soundness(
         DriveResult(

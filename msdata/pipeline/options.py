@@ -11,7 +11,7 @@ from msdata.errors import ParameterError, describe
 if TYPE_CHECKING:
     from msdata.session import Session
 
-__all__ = ["DriveOptions", "check_params", "resolve_options"]
+__all__ = ["DriveOptions", "check_params", "options_or_defaults", "resolve_options"]
 
 
 @dataclass(frozen=True)
@@ -173,6 +173,29 @@ def resolve_options(session: Session, **overrides: Any) -> DriveOptions:
             )
         )
     return DriveOptions(**values)
+
+
+def options_or_defaults(session: Session, options: DriveOptions | None) -> DriveOptions:
+    """The options a drive is analysed with: ``options``, or the manifest's (:func:`resolve_options`)
+    when ``None``.
+
+    Raises
+    ------
+    ParameterError
+        ``options`` is neither (a dict of overrides, say: pass ``resolve_options(session, **overrides)``).
+    """
+    if options is None:
+        return resolve_options(session)
+    if not isinstance(options, DriveOptions):
+        raise ParameterError(
+            describe(
+                "analysis options of the wrong type",
+                field="options",
+                expected="a DriveOptions, such as msdata.pipeline.resolve_options(session, svc=False)",
+                found=f"a {type(options).__name__}: {options!r}",
+            )
+        )
+    return options
 
 
 def _lag_range(value: Any) -> float | Literal["quarter_period"]:

@@ -14,8 +14,14 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from msdata.errors import Finding, MsdataError
+from msdata.errors import DataQualityError, Finding, MsdataError
 from msdata.findings import Code
+from msdata.pipeline.clocks import align_streams
+from msdata.pipeline.frames import compute_frames
+from msdata.pipeline.load import load_streams
+from msdata.pipeline.mountings import estimate_mountings
+from msdata.pipeline.options import DriveOptions, options_or_defaults
+from msdata.pipeline.runs import find_runs, vehicle_acc
 from msdata.schema import (
     OVERVIEW_COLUMNS,
     VEHICLE_ACC_Y_M_S2,
@@ -58,31 +64,23 @@ class DriveOverview:
     findings: list[Finding] = field(default_factory=list)
 
 
-def overview_drive(session: Session, drive_id: str, **options: Any) -> DriveOverview:
+def overview_drive(session: Session, drive_id: str, options: DriveOptions | None = None) -> DriveOverview:
     """The vehicle (and head) signals of one drive, its runs and its still periods.
 
     Parameters
     ----------
-    session, drive_id
-        As for :func:`msdata.pipeline.analyse_drive`.
-    **options
-        :class:`~msdata.pipeline.DriveOptions` overrides (``rate_hz`` …).
+    session, drive_id, options
+        As for :func:`msdata.pipeline.analyse_drive` (``options``: a
+        :class:`~msdata.pipeline.DriveOptions`, such as ``resolve_options(session, rate_hz=50)``;
+        ``None``: the manifest's).
 
     Raises
     ------
     msdata.errors.DataQualityError
         When the vehicle IMU cannot be read or aligned (the findings say why).
     """
-    from msdata.errors import DataQualityError
-    from msdata.pipeline.clocks import align_streams
-    from msdata.pipeline.frames import compute_frames
-    from msdata.pipeline.load import load_streams
-    from msdata.pipeline.mountings import estimate_mountings
-    from msdata.pipeline.options import resolve_options
-    from msdata.pipeline.runs import find_runs, vehicle_acc
-
     drive = session.drive(drive_id)
-    opts = resolve_options(session, **options)
+    opts = options_or_defaults(session, options)
     loaded = load_streams(drive, None)
     aligned = align_streams(drive, loaded, opts)
     if aligned is None:

@@ -15,16 +15,17 @@ from msdata.errors import ParameterError, describe
 from msdata.runner._plan import ProgressMode
 
 if TYPE_CHECKING:
-    from msdata.pipeline import DriveResult
+    from msdata.pipeline import DriveOptions, DriveResult
     from msdata.session import Session
 
 
 # ---------------------------------------------------------------------- tasks
-def _analyse_task(session: Session, drive_id: str, options: dict[str, Any]) -> DriveResult:
-    """One independent task: analyse one drive. Module-level so processes and Dask can pickle it."""
+def _analyse_task(session: Session, drive_id: str, options: DriveOptions) -> DriveResult:
+    """One independent task: analyse one drive with the run's resolved options. Module-level so
+    processes and Dask can pickle it."""
     from msdata.pipeline import analyse_drive
 
-    return analyse_drive(session, drive_id, **options)
+    return analyse_drive(session, drive_id, options)
 
 
 def _report_task(kind: str, out_dir: str, participant: str | None, outputs: Any = None) -> list[str]:

@@ -21,7 +21,7 @@ from msdata.schema import (
 if TYPE_CHECKING:
     import pandas as pd
 
-    from msdata.pipeline import DriveResult, ExposureResult
+    from msdata.pipeline import DriveOptions, DriveResult, ExposureResult
     from msdata.session import Session
 
 
@@ -151,21 +151,22 @@ def _misc_outputs(
     return misc
 
 
-def _exposures(session: Session, results: dict[str, DriveResult], options: dict[str, Any]) -> ExposureResult:
+def _exposures(session: Session, results: dict[str, DriveResult], options: DriveOptions) -> ExposureResult:
     """Every exposure of the session from the drives analysed (:func:`msdata.pipeline.analyse_exposures`)."""
-    from msdata.pipeline import analyse_exposures, resolve_options
+    from msdata.pipeline import analyse_exposures
 
-    return analyse_exposures(session, results, resolve_options(session, **options))
+    return analyse_exposures(session, results, options)
 
 
 def _statistics(
     metrics: pd.DataFrame,
     exposures: pd.DataFrame | None,
     session: Session,
-    options: dict[str, Any],
+    params: Sequence[str] | None,
     misc_fits: pd.DataFrame | None = None,
 ) -> tuple[pd.DataFrame, list[Finding]]:
-    """The session's comparisons (:func:`statistics_choices`) from the metrics and the exposures table;
+    """The session's comparisons (:func:`statistics_choices`) of the MSI sets ``params`` (``None``: every
+    set the metrics have) from the metrics and the exposures table;
     comparisons that cannot run are findings, not failures, and so is an exposures table the statistics
     cannot use (two rows for one participant × condition × role: a critical ``statistics_failed``)."""
     import pandas as pd
@@ -179,7 +180,7 @@ def _statistics(
         return stats.session_comparisons(
             metrics,
             exposures,
-            params=options.get("params"),
+            params=params,
             misc_fits=misc_fits,
             **statistics_choices(session),
         )
@@ -308,7 +309,7 @@ def gather(plan: RunPlan, done: DriveOutcomes) -> _Tables:
     key = _run_key(plan.drives.keys, done.failed)
     misc = _misc_outputs(plan.session, ok, plan.cache, key, plan.config.force)
     rows.extend(_findings_rows(misc.findings))
-    stats, stat_findings = _statistics(metrics, exposures.table, plan.session, plan.options, misc.fits)
+    stats, stat_findings = _statistics(metrics, exposures.table, plan.session, plan.options.params, misc.fits)
     rows.extend(_findings_rows(stat_findings))
     return _Tables(
         metrics=metrics,
@@ -341,7 +342,7 @@ def write_tables(plan: RunPlan, t: _Tables) -> list[Path]:
         f"{r['family']} | {r['metric']} | {r['condition']} | {r['x_label']} vs {r['y_label']}: {r['text']}"
         for r in t.stats.to_dict("records")
     )
-    scale = human_data_lines(plan.options.get("params") or plan.session.analysis.params) if text else []
+    scale = human_data_lines(plan.options.params) if text else []
     atomic_write_text(layout.stats_text, "\n".join([text or "no statistics", *scale]) + "\n")
     return [*written, layout.stats_text]
 

@@ -25,6 +25,7 @@ from msdata.schema import (
 )
 
 if TYPE_CHECKING:
+    from msdata.pipeline.options import DriveOptions
     from msdata.session import Session
 
 
@@ -144,16 +145,14 @@ def msdata_source_digest() -> str:
     return h.hexdigest()
 
 
-def _identity(session: Session, options: dict[str, Any]) -> dict[str, Any]:
+def _identity(opts: DriveOptions) -> dict[str, Any]:
     """What, besides a drive's own definition and files, determines its numbers: the msdata version and
     source, the package versions, the resolved drive options and the values of every parameter set."""
     import dataclasses
 
     import msdata
-    from msdata.pipeline.options import resolve_options
     from msdata.svc.params import get_msi_params
 
-    opts = resolve_options(session, **options)
     return {
         "cache": CACHE_VERSION,
         "msdata": msdata.__version__,
@@ -202,9 +201,9 @@ def _prune(cache: Path, stem: str, kept: Path) -> None:
                 old.unlink()
 
 
-def checked_options(config: RunConfig, session: Session) -> dict[str, Any]:
-    """The drive options of this run (:meth:`RunConfig.resolved`), checked the way every drive will use
-    them: unknown parameter sets (with a "did you mean") and options raise before anything runs."""
+def checked_options(config: RunConfig, session: Session) -> DriveOptions:
+    """The drive options of this run (:meth:`RunConfig.resolved` over the manifest's), resolved once for
+    every task: unknown parameter sets (with a "did you mean") and options raise before anything runs."""
     from msdata.pipeline.options import check_params, resolve_options
 
     resolved = config.resolved(session)
@@ -213,8 +212,7 @@ def checked_options(config: RunConfig, session: Session) -> dict[str, Any]:
     if problems:
         raise ParameterError(f"{where}: " + "; ".join(problems))
     options = {k: (tuple(v) if isinstance(v, list) else v) for k, v in resolved.items() if v is not None}
-    resolve_options(session, **options)  # unknown options, invalid values
-    return options
+    return resolve_options(session, **options)  # unknown options, invalid values
 
 
 @dataclass
@@ -436,7 +434,7 @@ class RunPlan:
 
     config: RunConfig
     session: Session
-    options: dict[str, Any]
+    options: DriveOptions  # resolved once (:func:`checked_options`); every task gets this object
     inputs: dict[str, str]  # every input file's SHA-256, taken under the output folder's lock
     t_start: float
     out: Path
@@ -465,13 +463,13 @@ class RunPlan:
 
 
 def plan_run(
-    config: RunConfig, session: Session, options: dict[str, Any], inputs: dict[str, str], t_start: float
+    config: RunConfig, session: Session, options: DriveOptions, inputs: dict[str, str], t_start: float
 ) -> RunPlan:
     """The plan of a run into ``config.out_dir``: keys first; the cache is read only when something
     changed (:func:`_outputs_current`), and the reports are kept when they are current."""
     out = Path(config.out_dir)
     layout = OutputLayout(out)
-    identity = _identity(session, options)
+    identity = _identity(options)
     session_dict = session.to_dict()
     prov = _provenance(config, session, session_dict, identity, inputs)
     prev = _previous_provenance(layout.provenance)

@@ -42,6 +42,7 @@ from msdata.runner._plan import (
 from msdata.schema import OutputLayout
 
 if TYPE_CHECKING:
+    from msdata.pipeline import DriveOptions
     from msdata.session import Session
 
 
@@ -257,7 +258,7 @@ def _run_session(
     config: RunConfig,
     ex: Executor,
     session: Session,
-    options: dict[str, Any],
+    options: DriveOptions,
     inputs: dict[str, str],
     t_start: float,
 ) -> RunOutcome:

@@ -47,7 +47,7 @@ from msdata.schema import (
     msi_column,
 )
 
-if TYPE_CHECKING:
+if TYPE_CHECKING:  # pandas is imported in the table builders: `import msdata.pipeline` does not load it
     import pandas as pd
 
     from msdata.session import DriveSpec, Session

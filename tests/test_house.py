@@ -34,10 +34,6 @@ LONG_MODULES = frozenset(
 # "path::qualified name". Take a function off when it is shortened or split.
 LONG_FUNCTIONS = frozenset(
     {
-        "msdata/cli/run.py::run_cmd",
-        "msdata/cli/simulate.py::slalom_cmd",
-        "msdata/cli/simulate.py::sweep_cmd",
-        "msdata/cli/validate.py::validate_cmd",
         "msdata/pipeline/drive.py::analyse_drive",
         "msdata/svc/_kernels.py::_sensory",
         "msdata/svc/_kernels.py::run_series",

@@ -34,7 +34,6 @@ LONG_MODULES = frozenset(
 # "path::qualified name". Take a function off when it is shortened or split.
 LONG_FUNCTIONS = frozenset(
     {
-        "msdata/pipeline/drive.py::analyse_drive",
         "msdata/svc/_kernels.py::_sensory",
         "msdata/svc/_kernels.py::run_series",
         "msdata/svc/exposures.py::make_exposure_stimuli",

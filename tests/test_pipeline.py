@@ -585,7 +585,8 @@ def test_the_vehicle_acceleration_is_rotated_once(tmp_path: Path, monkeypatch: p
 
     monkeypatch.setattr(mf, "compute_vehicle_frames", counted)
     monkeypatch.setattr(mf, "body_vectors", traced)
-    res = analyse_drive(load_session(tmp_path), "d1", svc=False)
+    session = load_session(tmp_path)
+    res = analyse_drive(session, "d1", resolve_options(session, svc=False))
     assert len(frames_made) == 1 and set(rotated_by) <= {"msdata.pipeline.mountings"}
     assert len(res.runs) == 3 and not res.critical
 

@@ -113,7 +113,7 @@ def analyse_drive(
     *,
     streams: Mapping[str, Stream] | None = None,
 ) -> DriveResult:
-    """Analyse one drive: load → clocks → mountings → runs → frames → run metrics → drive model → ratings,
+    """Analyse one drive: load → clocks → mountings → frames → runs → run metrics → drive model → ratings,
     then the findings graded for this drive (:func:`msdata.pipeline.grade.grade_findings`).
 
     Parameters
@@ -150,6 +150,20 @@ def analyse_drive(
         crit = Code.VEHICLE_FRAMES_FAILED.finding(str(err), drive=drive.id, stream="vehicle_imu")
         found = [*loaded.findings, *aligned.findings, *mountings.findings, crit]
         return _empty(session, drive, opts, grade_findings(found, drive, opts), [])
+    return _analysed(session, drive, opts, loaded, aligned, mountings, frames)
+
+
+def _analysed(
+    session: Session,
+    drive: DriveSpec,
+    opts: DriveOptions,
+    loaded: Loaded,
+    aligned: Aligned,
+    mountings: Mountings,
+    frames: Frames,
+) -> DriveResult:
+    """The stages after the frames (runs → run metrics → drive model → ratings) and the drive's result,
+    with every stage's findings in stage order, graded for this drive."""
     runs = find_runs(
         drive, aligned, frames.vehicle.acc, vehicle=loaded.streams["vehicle_imu"], stills=mountings.stills
     )

@@ -26,13 +26,23 @@ def init_cmd(
     know marked FILL IN (the participants, and who drove and rode each drive). Fill those in,
     then run: msdata run FOLDER.
 
-    Exit code 2 when the folder does not exist, holds no recording, or already has a session.toml
-    (without --force).
+    Phone loggers (one file with several streams, or one file per sensor) and CAN exports are
+    recognised by their columns (docs/importers.md, "Phone loggers and CAN exports"); folders written
+    by msdata run are skipped.
+
+    Exit code 2 when the folder does not exist, holds no vehicle recording (the message says what
+    each file holds and which doc section to read), or already has a session.toml (without --force).
     """
     from msdata.errors import MsdataError
     from msdata.fileio import atomic_write_text
     from msdata.session import MANIFEST_NAME
-    from msdata.template import detect_run_counts, propose_manifest, scan_folder
+    from msdata.template import (
+        detect_run_counts,
+        has_vehicle,
+        no_vehicle_message,
+        propose_manifest,
+        scan_folder,
+    )
 
     target = folder / MANIFEST_NAME
     if not folder.is_dir():
@@ -43,9 +53,8 @@ def init_cmd(
         raise typer.Exit(2)
     try:
         recs, skipped = scan_folder(folder)
-        if not any(r.kind == "vehicle_imu" for r in recs):
-            found = ", ".join(sorted({r.file for r in recs})) or "no readable recording"
-            typer.echo(f"msdata: {folder}: no vehicle IMU recording found (found: {found})", err=True)
+        if not has_vehicle(recs):
+            typer.echo(no_vehicle_message(folder, recs, skipped), err=True)
             raise typer.Exit(2)
         text = propose_manifest(folder)
         if detect_runs:

@@ -11,6 +11,7 @@ were guessed (``# CONFIRM``) and leaves the participants to fill in (``# FILL IN
 
 from __future__ import annotations
 
+import math
 import re
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
@@ -22,9 +23,13 @@ from tomlkit.container import Container
 from tomlkit.items import AoT, Item, Table
 from tomlkit.toml_document import TOMLDocument
 
+from msdata.template.layouts import DOCS, Guess, guess_layout
+
 __all__ = [
     "Recording",
     "detect_run_counts",
+    "has_vehicle",
+    "no_vehicle_message",
     "one_drive_session",
     "propose_manifest",
     "scan_folder",
@@ -68,6 +73,14 @@ class Recording:
     kind, role
         Proposed ``vehicle_imu`` / ``head_orientation`` / ``head_acc`` (``None``: not usable), and
         ``driver`` / ``passenger`` (``None``: not said by the names).
+    guess
+        The layout guessed from the header (:mod:`msdata.template.layouts`) for a file no reader
+        recognised on its own (``None``: read as it is).
+    group
+        One of several streams of one file that are one device's sources (a SensorLog CSV).
+    entry, sensor_keys
+        The drive entry's further keys (``quantities``, ``clock``) and the sensor's (``vector_frame``,
+        ...) with the reason, set when the drive's sources are chosen.
     """
 
     file: str
@@ -80,6 +93,10 @@ class Recording:
     kind: str | None = None
     role: str | None = None
     notes: list[str] = field(default_factory=list)
+    guess: Guess | None = None
+    group: bool = False
+    entry: dict[str, Any] = field(default_factory=dict)
+    sensor_keys: dict[str, tuple[Any, str]] = field(default_factory=dict)
 
     @property
     def text(self) -> str:
@@ -106,11 +123,20 @@ def _role(text: str) -> str | None:
     return None
 
 
+def _is_output(folder: Path) -> bool:
+    """A folder written by ``msdata run`` (its marker file): never scanned."""
+    from msdata.fileio import MARKER
+
+    return (folder / MARKER).is_file()
+
+
 def _candidates(root: Path) -> list[Path]:
     out = []
     for p in sorted(root.rglob("*")):
         rel = p.relative_to(root)
         if any(part.startswith(".") for part in rel.parts) or p.name.endswith(SKIP_SUFFIXES):
+            continue
+        if any(_is_output(q) for q in (p, *p.parents) if q == root or root in q.parents):
             continue
         bag = p.is_dir() and (p / "metadata.yaml").is_file()  # a ROS2 bag folder
         in_bag = any((q / "metadata.yaml").is_file() for q in p.parents if q == root or root in q.parents)
@@ -119,9 +145,53 @@ def _candidates(root: Path) -> list[Path]:
     return out
 
 
+def _guessed(p: Path, base: Path, err: Exception) -> tuple[list[Recording], str | None]:
+    """The recording of a file no reader recognised, read with the layout guessed from its header; or
+    the reason it was not read."""
+    import msdata
+    from msdata.errors import MsdataError, UnknownFormatError
+
+    rel = p.relative_to(base).as_posix()
+    why = " ".join(str(err).split())
+    guess = guess_layout(p) if p.is_file() else None
+    if guess is None and isinstance(err, UnknownFormatError):
+        why = "no reader recognises it and its columns fit no phone or CAN layout"
+    if guess is None:
+        return [], f"{rel}: {why[:160]} (a column map: {DOCS['columns']})"
+    if guess.source in ("linear", "gravity"):
+        why = f"{guess.reasons['source']}: not specific force ({DOCS['layouts']})"
+        return [Recording(rel, "columns", None, (), "unknown", "unknown", math.nan, notes=[why])], None
+    try:
+        streams = msdata.load(p, format="columns", **guess.options)
+    except (MsdataError, OSError, ValueError) as err2:
+        text = " ".join(str(err2).split())[:160]
+        return [], f"{rel}: read as a {guess.source} file, the guessed column map failed: {text}"
+    s = streams[0]
+    rec = _recording(rel, "columns", None, s)
+    rec.guess, rec.kind = guess, "vehicle_imu"
+    if guess.source == "can":
+        rec.sensor_keys["mounting"] = ("identity", "CONFIRM: a CAN export's axes are the vehicle's")
+    return [rec], None
+
+
+def _recording(rel: str, fmt: str, stream: str | None, s: Any) -> Recording:
+    return Recording(
+        file=rel,
+        format=fmt,
+        stream=stream,
+        quantities=tuple(s.quantities),
+        reference_frame=str(s.reference_frame),
+        sensor_axes=str(s.sensor_axes),
+        rate_hz=float(s.rate_hz),
+    )
+
+
 def scan_folder(root: str | Path) -> tuple[list[Recording], list[str]]:
     """Every stream of every recording under ``root`` with its proposed kind and role, and the files
-    that no reader recognised (with the reason)."""
+    that no reader recognised (with the reason). A CSV no reader recognises is read with a layout
+    guessed from its header (:func:`msdata.template.layouts.guess_layout`); the streams of one file
+    that together hold acc and gyr (a SensorLog CSV) are one vehicle IMU's sources. Folders written by
+    ``msdata run`` are skipped."""
     import msdata
     from msdata.errors import MsdataError
     from msdata.io import sniff
@@ -134,21 +204,54 @@ def scan_folder(root: str | Path) -> tuple[list[Recording], list[str]]:
             readers = sniff(p)
             streams = msdata.load(p)
         except (MsdataError, OSError, ValueError) as err:
-            skipped.append(f"{p.relative_to(base).as_posix()}: {' '.join(str(err).split())[:160]}")
+            found, why = _guessed(p, base, err)
+            recs.extend(found)
+            skipped.extend([why] if why else [])
             continue
+        file_recs = []
         for s in streams:
-            rec = Recording(
-                file=p.relative_to(base).as_posix(),
-                format=readers[0] if len(readers) == 1 else str(s.format),
-                stream=s.name if len(streams) > 1 else None,
-                quantities=tuple(s.quantities),
-                reference_frame=str(s.reference_frame),
-                sensor_axes=str(s.sensor_axes),
-                rate_hz=float(s.rate_hz),
-            )
+            fmt = readers[0] if len(readers) == 1 else str(s.format)
+            rec = _recording(p.relative_to(base).as_posix(), fmt, s.name if len(streams) > 1 else None, s)
             rec.kind, rec.role = _kind(rec.quantities, rec.text), _role(rec.text)
-            recs.append(rec)
+            file_recs.append(rec)
+        _group(file_recs)
+        recs.extend(file_recs)
     return recs, skipped
+
+
+def _group(recs: list[Recording]) -> None:
+    """The streams of one file as one vehicle IMU's sources when together (not one alone) they hold
+    acc and gyr and no name says head."""
+    union = {q for r in recs for q in r.quantities}
+    if len(recs) < 2 or not {"acc", "gyr"} <= union or any(r.kind == "vehicle_imu" for r in recs):
+        return
+    if _kind(("acc", "gyr"), recs[0].file.lower()) != "vehicle_imu":
+        return
+    for r in recs:
+        if {"acc", "gyr", "orientation"} & set(r.quantities):
+            r.kind, r.group = "vehicle_imu", True
+
+
+def has_vehicle(recs: Sequence[Recording]) -> bool:
+    """Whether some drive of ``recs`` (from :func:`scan_folder`) gets a vehicle IMU."""
+    return any(d.vehicle for d in _assign(r for r in recs if r.kind))
+
+
+def no_vehicle_message(folder: Path, recs: Sequence[Recording], skipped: Sequence[str]) -> str:
+    """Why no vehicle IMU was found under ``folder``: what each file holds, and where to read on."""
+    lines = [f"msdata: {folder}: no vehicle IMU recording found"]
+    for r in recs:
+        what = "; ".join(r.notes) or _src(r) or "no IMU data"
+        lines.append(
+            f"  {' '.join(filter(None, (r.file, r.stream)))}: {what} (taken as {r.kind or 'unused'})"
+        )
+    lines += [f"  not read: {s}" for s in skipped] or ([] if recs else ["  no readable recording"])
+    lines += [
+        "a vehicle IMU needs acceleration and angular rate (one file, the streams of one file, or one file",
+        f"per sensor) or a CAN export's accelerations: {DOCS['layouts']};",
+        f"example manifests: {DOCS['sources']}",
+    ]
+    return "\n".join(lines)
 
 
 def _ident(text: str) -> str:
@@ -157,7 +260,7 @@ def _ident(text: str) -> str:
 
 def _sensor_id(rec: Recording) -> str:
     stem = Path(rec.file).name.split(".")[0]
-    return _ident(f"{stem}_{rec.stream}" if rec.stream else stem)
+    return _ident(f"{stem}_{rec.stream}" if rec.stream and not rec.group else stem)
 
 
 def _drive_of(rec: Recording) -> str:
@@ -176,17 +279,18 @@ def _condition(drive: str) -> tuple[str, bool]:
 @dataclass
 class _Drive:
     id: str
-    vehicle: Recording | None = None
+    vehicle: list[Recording] = field(default_factory=list)  # the vehicle IMU's sources, first = timeline
     heads: dict[tuple[str, str], Recording] = field(default_factory=dict)  # (kind, role) → recording
     notes: list[str] = field(default_factory=list)
 
 
 def _assign(recs: Iterable[Recording]) -> list[_Drive]:
     drives: dict[str, _Drive] = {}
+    candidates: dict[str, list[Recording]] = {}
     for rec in recs:
         d = drives.setdefault(_drive_of(rec), _Drive(_drive_of(rec)))
-        if rec.kind == "vehicle_imu" and d.vehicle is None:
-            d.vehicle = rec
+        if rec.kind == "vehicle_imu":
+            candidates.setdefault(d.id, []).append(rec)
         elif rec.kind in ("head_orientation", "head_acc"):
             role = rec.role
             if role is None or (rec.kind, role) in d.heads:
@@ -197,9 +301,103 @@ def _assign(recs: Iterable[Recording]) -> list[_Drive]:
                 rec.notes.append(f"role {free[0]} guessed (the names do not say)")
                 role = free[0]
             d.heads[(rec.kind, role)] = rec
-        elif rec.kind == "vehicle_imu":
-            d.notes.append(f"{rec.file} {rec.stream or ''}: a second vehicle IMU, not used".strip())
+    for did, cands in candidates.items():
+        drives[did].vehicle = _vehicle_sources(cands, drives[did].notes)
     return [drives[k] for k in sorted(drives)]
+
+
+def _src(rec: Recording) -> str:
+    """What a recording provides: its guessed layout's source, else its quantities."""
+    return rec.guess.source if rec.guess else "+".join(rec.quantities)
+
+
+def _vehicle_sources(cands: list[Recording], notes: list[str]) -> list[Recording]:
+    """The vehicle IMU's sources among a drive's candidates: one stream with acc and gyr, else the
+    streams of one file (a SensorLog CSV), else one file per sensor (acc, gyr, orientation), else a CAN
+    export; then the further sources (a CAN export's or a location file's speed, a magnetometer)."""
+    whole = [r for r in cands if r.guess is None and not r.group and {"acc", "gyr"} <= set(r.quantities)]
+    files = [r.file for r in cands if r.group]
+    by_src: dict[str, Recording] = {}
+    for r in cands:
+        if r.guess:
+            by_src.setdefault(r.guess.source, r)
+    if whole:
+        first = [whole[0]]
+    elif files:
+        first = [r for r in cands if r.group and r.file == files[0]]
+    elif "acc" in by_src and "gyr" in by_src:
+        first = [by_src[q] for q in ("acc", "gyr", "orientation") if q in by_src]
+        _earth_axes(first, by_src["acc"])
+    elif "can" in by_src:
+        first = [by_src["can"]]
+        notes.append(f"the CAN export alone: no full gyroscope, the car taken as level ({DOCS['layouts']})")
+    else:
+        return []
+    sources = first + _further(first, by_src, notes)
+    _note_unused(cands, sources, notes)
+    return sources
+
+
+def _further(first: list[Recording], by_src: dict[str, Recording], notes: list[str]) -> list[Recording]:
+    out = []
+    can, loc, mag = (by_src.get(k) for k in ("can", "location", "mag"))
+    if can and can.guess and can not in first and "speed" in (can.guess.options.get("extras") or {}):
+        can.entry = {"quantities": ["speed"], "clock": _xcorr("a_y", 10.0, "start")}
+        can.notes.append("its speed only, on its own clock found by cross-correlating a_y")
+        out.append(can)
+    if loc is not None and loc.guess is not None:
+        loc.entry = {"quantities": list(loc.guess.options["extras"])}
+        loc.notes.append("the phone's location: speed and course, on the phone's clock")
+        out.append(loc)
+    earth = any(k == "vector_frame" for r in first for k in r.sensor_keys)
+    if mag is not None and mag.guess is not None and not earth and first[0].guess is not None:
+        mag.entry = {"quantities": list(mag.guess.options["extras"])}
+        mag.notes.append(f"steadies the yaw of the orientation estimated from acc + gyro ({DOCS['ahrs']})")
+        out.append(mag)
+    elif mag is not None:
+        notes.append(f"{mag.file}: magnetometer not used (earth axes, or the file has an orientation)")
+    return out
+
+
+def _note_unused(cands: list[Recording], used: list[Recording], notes: list[str]) -> None:
+    for r in cands:
+        if (
+            r not in used
+            and r.kind == "vehicle_imu"
+            and r.guess
+            and r.guess.source not in ("can", "location", "mag")
+        ):
+            notes.append(f"{r.file}: a second {_src(r)} source, not used")
+        elif r not in used and r.guess is None and not r.group:
+            notes.append(f"{r.file} {r.stream or ''}: a second vehicle IMU, not used".strip())
+
+
+def _earth_axes(sources: list[Recording], acc: Recording) -> None:
+    """Per-sensor files whose gravity lies on z throughout: earth axes (ENU), marked to confirm."""
+    if acc.guess is None or not acc.guess.earth_axes:
+        return
+    why = (
+        f"CONFIRM: gravity on z throughout {acc.file}: earth axes (or a phone lying flat: remove) "
+        f"({DOCS['layouts']})"
+    )
+    for r in sources:
+        if {"acc", "gyr"} & set(r.quantities):
+            r.sensor_keys["vector_frame"] = ("earth", why)
+            r.sensor_keys["reference_frame"] = (
+                "ENU",
+                "CONFIRM: the rotation vector's (ZUP: the game rotation vector's)",
+            )
+    if not any("orientation" in r.quantities for r in sources):
+        why = "CONFIRM: earth-axis vectors are turned into the axes of a level car (heading from the data)"
+        sources[0].sensor_keys["mounting"] = ("identity", why)
+
+
+def _xcorr(signal: str, max_lag_s: float, initial: str) -> Any:
+    xcorr = tomlkit.inline_table()
+    xcorr.add(tomlkit.ws(" "))  # written as { key = value, ... }
+    xcorr.update({"method": "xcorr", "signal": signal, "initial": initial, "max_lag_s": max_lag_s})
+    xcorr.add(tomlkit.ws(" "))
+    return xcorr
 
 
 COMMENT_COLUMN = 34
@@ -251,12 +449,8 @@ def _clock(rec: Recording, same_file_as_vehicle: bool) -> tuple[Any, str]:
         return "shared", "the vehicle IMU is the reference timeline"
     if same_file_as_vehicle:
         return "shared", "CONFIRM: recorded with the vehicle IMU, same clock"
-    xcorr = tomlkit.inline_table()
-    xcorr.add(tomlkit.ws(" "))  # written as { key = value, ... }
     signal = "yaw_rate" if rec.kind == "head_orientation" else "acc"
-    xcorr.update({"method": "xcorr", "signal": signal, "initial": "start", "max_lag_s": 5.0})
-    xcorr.add(tomlkit.ws(" "))
-    return xcorr, "CONFIRM: own logger, aligned by cross-correlation"
+    return _xcorr(signal, 5.0, "start"), "CONFIRM: own logger, aligned by cross-correlation"
 
 
 @dataclass
@@ -267,23 +461,59 @@ class _Block:
     table: Table
 
 
-def _sensor_block(rec: Recording, sid: str, same_file_as_vehicle: bool) -> _Block:
+def _sensor_block(recs: Sequence[Recording], sid: str, same_file_as_vehicle: bool) -> _Block:
+    """The ``[[sensors]]`` table of a device (``recs``: its streams, the first describing it)."""
+    rec = recs[0]
     t = tomlkit.table()
     _set(t, "id", sid)
     _set(t, "kind", rec.kind, "CONFIRM: what this sensor is")
-    _set(t, "format", rec.format, "sniffed from the content")
+    guessed = f"CONFIRM: the layout guessed from its header ({DOCS['columns']})"
+    _set(t, "format", rec.format, guessed if rec.guess else "sniffed from the content")
+    keys = dict(rec.sensor_keys)
     if rec.reference_frame == "unknown" and "orientation" in rec.quantities:
-        _set(t, "reference_frame", "ENU", "CONFIRM: the reader does not say (ENU, NED, ...)")
+        keys.setdefault("reference_frame", ("ENU", "CONFIRM: the reader does not say (ENU, NED, ...)"))
     if rec.sensor_axes == "unknown":
-        _set(t, "sensor_axes", "FLU", "CONFIRM: the reader does not say (FLU, FRD, ...)")
-    _set(t, "mounting", "estimate", "CONFIRM: estimated from the still periods, or give a rotation")
+        keys.setdefault("sensor_axes", ("FLU", "CONFIRM: the reader does not say (FLU, FRD, ...)"))
+    keys.setdefault("mounting", ("estimate", "CONFIRM: estimated from the still periods, or give a rotation"))
+    for key in ("reference_frame", "sensor_axes", "vector_frame", "mounting"):
+        if key in keys:
+            _set(t, key, *keys[key])
     _set(t, "clock", *_clock(rec, same_file_as_vehicle))
+    if rec.guess is not None:
+        t.add("options", _options(rec.guess))
     _blank(t)
-    heading = (
-        f"{rec.file}{' [' + rec.stream + ']' if rec.stream else ''}: {', '.join(rec.quantities)}, "
-        f"{rec.rate_hz:.4g} Hz measured, reference {rec.reference_frame}, axes {rec.sensor_axes}"
-    )
-    return _Block([heading], t)
+    heading = [
+        f"{r.file}{' [' + r.stream + ']' if r.stream else ''}: {', '.join(r.quantities)}, "
+        f"{r.rate_hz:.4g} Hz measured, reference {r.reference_frame}, axes {r.sensor_axes}"
+        for r in recs
+    ]
+    return _Block(heading, t)
+
+
+def _inline(value: Any) -> Any:
+    """``value`` with its tables written inline (``{ key = value }``)."""
+    if not isinstance(value, dict):
+        return value
+    out = tomlkit.inline_table()
+    for k, v in value.items():
+        out.append(k, _inline(v))
+    return out
+
+
+def _options(guess: Guess) -> Table:
+    """The ``options`` of a guessed layout: each flat option with its reason, the questions as lines
+    to uncomment."""
+    t = tomlkit.table()
+    for key, value in guess.options.items():
+        item = tomlkit.item(_inline(value))
+        t.add(key, _noted(item, f"{key} = {item.as_string()}", f"CONFIRM: {guess.reasons[key]}"))
+    for key, (example, question) in guess.questions.items():
+        _remark(
+            t,
+            f"{key} = {tomlkit.item(example).as_string()}",
+            f"FILL IN: {question}; read as UTC until then ({DOCS['layouts']})",
+        )
+    return t
 
 
 def _entry(rec: Recording, sid: str) -> Table:
@@ -296,6 +526,20 @@ def _entry(rec: Recording, sid: str) -> Table:
         _remark(t, f"CONFIRM: {n}")
     _blank(t)
     return t
+
+
+def _entries(recs: Sequence[Recording], sids: Sequence[str], t: Table) -> None:
+    """A role of several sources: ``vehicle_imu = [ {...}, ... ]`` with a comment line per source."""
+    arr = tomlkit.array()
+    for i, (rec, sid) in enumerate(zip(recs, sids, strict=True)):
+        entry = {"sensor": sid, "file": rec.file, **({"stream": rec.stream} if rec.stream else {})}
+        arr.append(_inline({**entry, **rec.entry}))
+        what = f"source {i + 1}: {rec.file}{' [' + rec.stream + ']' if rec.stream else ''}"
+        role = "the timeline" if i == 0 else "CONFIRM"
+        _remark(t, f"{what} ({role}{': ' if rec.notes else ''}{'; '.join(rec.notes)})")
+    arr.multiline(True)
+    _remark(t, f"the sources of one role are merged onto the first ({DOCS['sources']})")
+    t.add("vehicle_imu", arr)
 
 
 def propose_manifest(root: str | Path, *, runs: dict[str, int] | None = None, name: str | None = None) -> str:
@@ -314,12 +558,14 @@ def propose_manifest(root: str | Path, *, runs: dict[str, int] | None = None, na
     owners: dict[str, tuple[str, str | None]] = {}
     drives: list[_Block] = []
     for d in _assign(r for r in recs if r.kind):
-        if d.vehicle is None:
-            _remark(tail, f"drive folder {d.id!r}: no vehicle IMU found, left out")
+        if not d.vehicle:
+            _remark(tail, f"drive folder {d.id!r}: no vehicle IMU found, left out ({DOCS['layouts']})")
             continue
-        vid = _unique_id(d.vehicle, owners)
-        sensors.setdefault(vid, _sensor_block(d.vehicle, vid, False))
-        drives.append(_drive_block(d, vid, sensors, owners, (runs or {}).get(_ident_drive(d.id))))
+        vids = [_unique_id(r, owners) for r in d.vehicle]
+        for vid in dict.fromkeys(vids):
+            mine = [r for r, v in zip(d.vehicle, vids, strict=True) if v == vid]
+            sensors.setdefault(vid, _sensor_block(mine, vid, False))
+        drives.append(_drive_block(d, vids, sensors, owners, (runs or {}).get(_ident_drive(d.id))))
     _blank(tail)
     _remark(tail, "---- sensors: one table per device (shared by the drives that use it)")
     _blank(tail)
@@ -373,12 +619,11 @@ def _unique_id(rec: Recording, owners: dict[str, tuple[str, str | None]]) -> str
 
 def _drive_block(
     d: _Drive,
-    vid: str,
+    vids: list[str],
     sensors: dict[str, _Block],
     owners: dict[str, tuple[str, str | None]],
     n_runs: int | None,
 ) -> _Block:
-    assert d.vehicle is not None
     cond, sure = _condition(d.id)
     runs = n_runs if n_runs else 3
     t = tomlkit.table()
@@ -392,24 +637,42 @@ def _drive_block(
         if n_runs
         else "FILL IN: the run numbers this recording holds",
     )
-    _set(t, "driver", PLACEHOLDER, "FILL IN: the participant who drove")
-    if "passenger" in {r for _, r in d.heads}:
-        _set(t, "passenger", PLACEHOLDER, "FILL IN: the participant who rode")
-    else:
-        _remark(t, f'passenger = "{PLACEHOLDER}"', "FILL IN if someone rode (no passenger sensor found)")
+    _roles(t, d)
     for n in d.notes:
         _remark(t, f"note: {n}")
     _blank(t)
-    t.add("vehicle_imu", _entry(d.vehicle, vid))
+    if len(d.vehicle) > 1:
+        _entries(d.vehicle, vids, t)
+        _blank(t)
+    else:
+        t.add("vehicle_imu", _entry(d.vehicle[0], vids[0]))
     heads: dict[str, Table] = {}
     for (kind, role), rec in sorted(d.heads.items()):
         sid = _unique_id(rec, owners)
-        sensors.setdefault(sid, _sensor_block(rec, sid, rec.file == d.vehicle.file))
+        sensors.setdefault(sid, _sensor_block([rec], sid, rec.file in {r.file for r in d.vehicle}))
         if kind not in heads:
             heads[kind] = tomlkit.table(is_super_table=True)
             t.add(kind, heads[kind])
         heads[kind].add(role, _entry(rec, sid))
     return _Block([], t)
+
+
+def _roles(t: Table, d: _Drive) -> None:
+    """Who drove and rode: placeholders to fill in; without a head sensor one occupant (the driver)
+    whose head is taken as rigid with the car."""
+    _set(t, "driver", PLACEHOLDER, "FILL IN: the participant who drove")
+    if "passenger" in {r for _, r in d.heads}:
+        _set(t, "passenger", PLACEHOLDER, "FILL IN: the participant who rode")
+    else:
+        _remark(t, f'passenger = "{PLACEHOLDER}"', "FILL IN if someone rode (no passenger sensor found)")
+    if d.heads:
+        return
+    rigid = tomlkit.inline_table()
+    rigid.append("driver", "vehicle")
+    line = f"head_orientation = {rigid.as_string()}"
+    why = f"CONFIRM: no head sensor: the head rigid with the car ({DOCS['sources']})"
+    t.add("head_orientation", _noted(rigid, line, why))
+    _remark(t, "one occupant: keep the role who rode (passenger = ... for an automated car), or both")
 
 
 def _header(doc: TOMLDocument, name: str, skipped: Sequence[str], unused: Sequence[Recording]) -> Table:
@@ -439,7 +702,8 @@ def _header(doc: TOMLDocument, name: str, skipped: Sequence[str], unused: Sequen
     for r in unused:
         _remark(
             analysis,
-            f"not used: {r.file} {r.stream or ''} ({', '.join(r.quantities) or 'no IMU data'})".rstrip(),
+            f"not used: {' '.join(filter(None, (r.file, r.stream)))} "
+            f"({'; '.join(r.notes or r.quantities) or 'no IMU data'})",
         )
     doc.add("analysis", analysis)
     return analysis

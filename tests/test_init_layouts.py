@@ -120,11 +120,58 @@ def _init(root: Path) -> tuple[str, Any]:
     return (root / "session.toml").read_text(encoding="utf-8"), res
 
 
+def _sources(data: dict[str, Any]) -> list[dict[str, Any]]:
+    (drive,) = data["drives"]
+    role = drive["vehicle_imu"]
+    return role if isinstance(role, list) else [role]
+
+
+def _check_proposal(layout: str, text: str) -> None:
+    """What the proposal holds for each layout, every guess marked."""
+    data = tomllib.loads(text)
+    sources = _sources(data)
+    sensors = {s["id"]: s for s in data["sensors"]}
+    (drive,) = data["drives"]
+    assert drive["head_orientation"] == {"driver": "vehicle"} and drive["driver"] == "?"
+    # counted by the pipeline's run detection (not always all three slaloms: see the report of issue 22)
+    assert drive["runs"] == list(range(1, len(drive["runs"]) + 1)) and re.search(r"runs? detected", text)
+    if layout in ("phone", "phone_can"):
+        assert [e.get("stream") for e in sources[:3]] == ["accelerometer", "gyro", "motion"]
+        assert sensors["sensorlog"]["format"] == "columns" and "options" not in sensors["sensorlog"]
+    if layout == "phone_can":
+        can = sources[3]
+        assert can["quantities"] == ["speed"] and can["clock"]["signal"] == "a_y"
+        opts = sensors["can"]["options"]
+        assert opts["acc"] == ["Acceleration Gs", "-Lateral Gs", ""] and opts["acc_unit"] == "g"
+        assert opts["time_unit"] == "datetime" and opts["time_fine"] == "Seconds"
+        assert re.search(r'^# timezone = "[^"]+" +# FILL IN: the date-times carry no zone', text, re.M)
+    if layout == "android":
+        assert [Path(e["file"]).name for e in sources] == ["TotalAcceleration.csv", "Gyroscope.csv"]
+        for e in sources:
+            s = sensors[e["sensor"]]
+            assert s["vector_frame"] == "earth" and s["reference_frame"] == "ENU"
+            assert s["options"]["time_unit"] == "ns"
+        assert sensors["totalacceleration"]["mounting"] == "identity"
+        assert re.search(r"not used: trip/Accelerometer\.csv \(.*without gravity", text)
+        assert "Magnetometer.csv: magnetometer not used" in text
+    # every proposed value that is a guess carries its mark on its line
+    for line in text.splitlines():
+        if re.match(r"^(acc|gyr|time|time_unit|time_fine|vector_frame|mounting|kind) = ", line):
+            assert "# CONFIRM" in line, line
+
+
 @pytest.mark.parametrize("layout", ["phone", "phone_can", "android"])
 def test_init_then_run(tmp_path: Path, layout: str) -> None:
+    """Acceptance (issue 22, item 1): init proposes a manifest that, with only the participants filled
+    in, msdata run analyses with exit 0; a second init skips the output folder."""
     root = _layout(tmp_path, layout)
     text, _ = _init(root)
-    tomllib.loads(text)
+    _check_proposal(layout, text)
     _fill_in_participants(root / "session.toml")
-    res = CliRunner().invoke(app, ["run", str(root), "--no-reports", "--out", str(tmp_path / "out")])
+    out = root / "msdata-out"  # inside the recordings folder, where a second init must skip it
+    res = CliRunner().invoke(app, ["run", str(root), "--no-reports", "-q", "--out", str(out)])
     assert res.exit_code == 0, res.output + text
+    assert any(p.name == ".msdata-output" for p in out.rglob("*"))
+    again = CliRunner().invoke(app, ["init", str(root), "--force", "--no-detect-runs"])
+    assert again.exit_code == 0 and "msdata-out" not in again.output
+    assert "msdata-out" not in (root / "session.toml").read_text(encoding="utf-8")

@@ -468,7 +468,8 @@ def _sensor_block(recs: Sequence[Recording], sid: str, same_file_as_vehicle: boo
     _set(t, "id", sid)
     _set(t, "kind", rec.kind, "CONFIRM: what this sensor is")
     guessed = f"CONFIRM: the layout guessed from its header ({DOCS['columns']})"
-    _set(t, "format", rec.format, guessed if rec.guess else "sniffed from the content")
+    sniffed = "sniffed from the content" + (f": {len(recs)} streams ({DOCS['presets']})" if rec.group else "")
+    _set(t, "format", rec.format, guessed if rec.guess else sniffed)
     keys = dict(rec.sensor_keys)
     if rec.reference_frame == "unknown" and "orientation" in rec.quantities:
         keys.setdefault("reference_frame", ("ENU", "CONFIRM: the reader does not say (ENU, NED, ...)"))

@@ -26,6 +26,7 @@ __all__ = ["DOCS", "Guess", "guess_layout"]
 DOCS = {
     "layouts": "docs/importers.md#phone-loggers-and-can-exports-layouts-and-sign-conventions",
     "columns": "docs/importers.md#the-column-map-toml-format",
+    "presets": "docs/importers.md#presets",
     "ahrs": "docs/importers.md#orientation-from-acc--gyro",
     "sources": "docs/session.md#110-real-world-logs-roles-from-several-sources-heads-rigid-with-the-car",
 }
@@ -151,20 +152,20 @@ def _acc(frame: Any, cols: list[str], g: Guess, src: str) -> None:
     """An acceleration file: with gravity (specific force, ``acc``) or without (``linear``), its unit,
     and whether gravity lies on its z throughout (earth axes)."""
     stated = _unit(cols[0], "acc")
-    n = float(np.nanmedian(_norms(frame, cols)))
-    g_n = n * G if stated and stated[0] == "g" else n
-    if src == "acc" and g_n < 3.0:
+    mean = np.nanmean(frame[cols].to_numpy(dtype=float), axis=0)
+    n = float(np.linalg.norm(mean))  # gravity persists in the mean, a car's own acceleration does not
+    in_g = (stated is not None and stated[0] == "g") or (stated is None and 0.5 < n < 1.5)
+    if src == "acc" and (n * G if in_g else n) < 3.0:
         g.source = "linear"
-        g.reasons["source"] = f"its magnitude is {g_n:.2f} m/s² at the median: without gravity"
+        g.reasons["source"] = f"its mean vector is {n:.2f} m/s² long: without gravity"
         return
     g.source = src
     g.set("acc", cols, "the file's axis columns, by name")
     if stated:
         g.set("acc_unit", stated[0], stated[1])
-    elif 0.5 < n < 1.5:
-        g.set("acc_unit", "g", f"its magnitude is {n:.3g} at the median: g")
-    mean = np.nanmean(frame[cols].to_numpy(dtype=float), axis=0)
-    g.earth_axes = bool(abs(mean[2]) > np.cos(np.radians(3.0)) * np.linalg.norm(mean))
+    elif in_g:
+        g.set("acc_unit", "g", f"its mean vector is {n:.3g} long: g")
+    g.earth_axes = bool(abs(mean[2]) > np.cos(np.radians(3.0)) * n)
 
 
 def _per_sensor(path: Path, frame: Any) -> Guess | None:

@@ -170,6 +170,8 @@ def test_init_then_run(tmp_path: Path, layout: str) -> None:
     _fill_in_participants(root / "session.toml")
     out = root / "msdata-out"  # inside the recordings folder, where a second init must skip it
     res = CliRunner().invoke(app, ["run", str(root), "--no-reports", "-q", "--out", str(out)])
+    # phone + CAN: the CAN clock's a_y cross-correlation reads the phone's own y axis while its
+    # mounting is to be estimated (error clock_poor, not critical: issue 22 item 5, msdata.align)
     assert res.exit_code == 0, res.output + text
     assert any(p.name == ".msdata-output" for p in out.rglob("*"))
     again = CliRunner().invoke(app, ["init", str(root), "--force", "--no-detect-runs"])

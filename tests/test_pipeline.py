@@ -560,34 +560,35 @@ def test_a_broken_file_is_a_critical_finding_not_an_exception(tmp_path: Path) ->
 
 
 def test_the_vehicle_acceleration_is_rotated_once(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
-    """The runs and the frames read one rotation of the vehicle IMU into vehicle axes: one
-    ``compute_vehicle_frames`` per drive, and the runs stage rotates nothing itself. (The mountings
-    stage still rotates the vehicle acc for the local gravity and the head mountings' up, before the
-    frames exist.)"""
-    import sys
-
+    """Every vector array of a drive is rotated into body axes once: the mountings stage rotates the
+    vehicle acc (for the local gravity and the head mountings' up), and the frames and the runs read
+    that rotation (one ``compute_vehicle_frames`` per drive); no array goes through ``body_vectors``
+    twice."""
     import msdata.frames as mf
+    import msdata.frames._vehicle as mv
 
     _write_session(tmp_path, vehicle_mount=Rotation.identity())
     frames_made: list[int] = []
-    rotated_by: list[str] = []
+    rotated: list[Any] = []  # the arrays themselves (kept alive, so that identities are not reused)
     make, rotate = mf.compute_vehicle_frames, mf.body_vectors
 
     def counted(*args: Any, **kwargs: Any) -> Any:
         frames_made.append(1)
         return make(*args, **kwargs)
 
-    def traced(*args: Any, **kwargs: Any) -> Any:
-        caller = sys._getframe(1).f_globals["__name__"]
-        if caller.startswith("msdata.pipeline"):
-            rotated_by.append(caller)
-        return rotate(*args, **kwargs)
+    def traced(vectors: Any, **kwargs: Any) -> Any:
+        if vectors is not None:
+            rotated.append(vectors)
+        return rotate(vectors, **kwargs)
 
     monkeypatch.setattr(mf, "compute_vehicle_frames", counted)
     monkeypatch.setattr(mf, "body_vectors", traced)
+    monkeypatch.setattr(mv, "body_vectors", traced)
     session = load_session(tmp_path)
     res = analyse_drive(session, "d1", resolve_options(session, svc=False))
-    assert len(frames_made) == 1 and set(rotated_by) <= {"msdata.pipeline.mountings"}
+    assert len(frames_made) == 1 and rotated
+    twice = [i for i, v in enumerate(rotated) if any(v is w for w in rotated[:i])]
+    assert twice == []
     assert len(res.runs) == 3 and not res.critical
 
 

@@ -172,6 +172,7 @@ def compute_vehicle_frames(
     vehicle_from_sensor: Rotation | None = None,
     sensor_axes: str | None = None,
     where: ArrayLike | None = None,
+    acc: FloatArray | None = None,
 ) -> VehicleFrames:
     """Vehicle axes signals from the (resampled) vehicle IMU stream.
 
@@ -181,7 +182,9 @@ def compute_vehicle_frames(
     heading integrated from the yaw rate (finding ``vehicle_orientation``):
     the vehicle roll is then unknown (NaN) and the head roll relative to the vehicle is relative to
     the level. ``where`` (boolean per sample) limits the recorded-orientation outputs to those samples
-    (NaN elsewhere), to save work where they are not needed.
+    (NaN elsewhere), to save work where they are not needed. ``acc``: the stream's acceleration already
+    rotated this way (as the mountings stage does, :class:`msdata.pipeline.mountings.Mountings`), used as
+    it is instead of being rotated again.
     """
     R = _rot()
     axes = sensor_axes or stream.sensor_axes
@@ -190,7 +193,8 @@ def compute_vehicle_frames(
     t = np.asarray(stream.t)
     if stream.acc is None:
         _no_acc(stream)
-    acc = body_vectors(stream.acc, body_from_sensor=m, sensor_axes=axes)
+    if acc is None:
+        acc = body_vectors(stream.acc, body_from_sensor=m, sensor_axes=axes)
     assert acc is not None
     gyr = body_vectors(stream.gyr, body_from_sensor=m, sensor_axes=axes)
     source = "orientation"

@@ -131,7 +131,8 @@ def vehicle_frames(aligned: Aligned, mountings: Mountings) -> VehicleFrames:
                 found="quantities " + ", ".join(v.quantities),
             )
         )
-    return compute_vehicle_frames(v, vehicle_from_sensor=mountings.rotations["vehicle_imu"])
+    rotation = mountings.rotations["vehicle_imu"]
+    return compute_vehicle_frames(v, vehicle_from_sensor=rotation, acc=mountings.vehicle_acc)
 
 
 def compute_frames(

@@ -54,6 +54,11 @@ class Mountings:
     gravity_m_s2
         Local gravity magnitude, m/s².
     findings, log
+    vehicle_acc
+        The vehicle IMU's specific force on the grid in vehicle axes (x fwd, y left, z up; m/s²; f = −g at
+        rest points up), rotated here once with ``rotations["vehicle_imu"]`` for the gravity and the head
+        mountings' up, and used as it is by the frames (:func:`msdata.frames.compute_vehicle_frames`'s
+        ``acc``); ``None`` without an acceleration.
     """
 
     rotations: dict[str, Rotation]
@@ -63,6 +68,7 @@ class Mountings:
     gravity_m_s2: float
     findings: list[Finding] = field(default_factory=list)
     log: list[str] = field(default_factory=list)
+    vehicle_acc: FloatArray | None = None
 
     def angles_deg(self, label: str) -> tuple[float, float, float]:
         """Z-Y-X (roll, pitch, yaw) of a stream's mounting, degrees."""
@@ -205,6 +211,7 @@ def estimate_mountings(drive: DriveSpec, loaded: Loaded, aligned: Aligned) -> Mo
             )
         if label == "vehicle_imu":
             acc_v = body_vectors(s.acc, body_from_sensor=out.rotations[label], sensor_axes=s.sensor_axes)
+            out.vehicle_acc = acc_v
             if acc_v is not None:
                 up_body = acc_v
                 out.gravity_m_s2 = _gravity(acc_v, t, stills)

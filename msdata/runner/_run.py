@@ -138,11 +138,17 @@ class _Task:
 
 
 def _execute(
-    ex: Executor, tasks: Sequence[_Task], bar: _Progress, finished: Callable[[_Task, Any], None]
+    ex: Executor,
+    tasks: Sequence[_Task],
+    bar: _Progress,
+    finished: Callable[[_Task, Any], None],
+    meanwhile: Callable[[], None] | None = None,
 ) -> list[_Task]:
     """Run ``tasks`` on ``ex`` in order, at most ``ex.in_flight`` at once, and hand each result (or the
-    exception it raised) to ``finished`` as it comes. A task whose worker process died runs once more,
-    alone, so that a task that kills its worker again fails alone; returns the tasks run again."""
+    exception it raised) to ``finished`` as it comes; ``meanwhile`` runs once when the first tasks are
+    submitted, before any result is handed on (work of this process that need not hold the workers
+    up). A task whose worker process died runs once more, alone, so that a task that kills its worker
+    again fails alone; returns the tasks run again."""
     queue: list[_Task] = list(tasks)
     retry: list[_Task] = []
     again: list[_Task] = []
@@ -157,6 +163,9 @@ def _execute(
             while queue and len(pending) < ex.in_flight:
                 task = queue.pop(0)
                 pending[ex.submit(task.fn, *task.args)] = task
+        if meanwhile is not None:
+            meanwhile()
+            meanwhile = None
         for fut in ex.wait_first(pending):
             task = pending.pop(fut)
             res = ex.result(fut)
@@ -171,14 +180,23 @@ def _execute(
 
 
 def execute_drives(plan: RunPlan, ex: Executor, bar: _Progress) -> DriveOutcomes:
-    """Analyse the drives to compute (in ``plan.queue`` order) and write every drive's signals; each
-    computed drive is cached as soon as it is done, so an interrupted run resumes from there."""
+    """Analyse the drives to compute (in ``plan.queue`` order) and write every drive's signals (the
+    cached drives' while the first tasks run); each computed drive is cached as soon as it is done, so
+    an interrupted run resumes from there."""
     done = DriveOutcomes(results=dict(plan.drives.results))
-    for did in plan.drive_ids:
-        if did in done.results:
-            done.written += write_signals(plan.layout, did, done.results[did])
+
+    def write_cached() -> None:
+        for did in plan.drive_ids:
+            if did in done.results:
+                done.written += write_signals(plan.layout, did, done.results[did])
+
     tasks = [_Task("drive", d, _analyse_task, (plan.session, d, plan.options)) for d in plan.queue]
-    again = _execute(ex, tasks, bar, lambda task, res: _drive_finished(plan, done, task.key, res))
+    def finished(task: _Task, res: Any) -> None:
+        _drive_finished(plan, done, task.key, res)
+
+    again = _execute(ex, tasks, bar, finished, meanwhile=write_cached)
+    if not tasks:
+        write_cached()
     why = "(BrokenProcessPool: killed from outside or by the system, e.g. out of memory)"
     msg = f"the worker process analysing the drive died {why}; the drive was analysed again"
     done.run_findings += [Code.WORKER_DIED.finding(msg, drive=t.key) for t in again]

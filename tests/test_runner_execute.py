@@ -1,0 +1,71 @@
+"""The runner's task loop (:func:`msdata.runner._run._execute`) with a stand-in executor: the order in
+which tasks are submitted, results handed on and the ``meanwhile`` work done (issue "Fast and
+legible": the cached drives' signals are written while the first tasks run, not before they start)."""
+
+from __future__ import annotations
+
+import time
+from concurrent.futures import Future
+from typing import Any
+
+from msdata.runner._executor import _Progress
+from msdata.runner._run import _execute, _Task
+
+
+class _Recording:
+    """An executor whose tasks finish at once, recording every call in ``events``."""
+
+    in_flight = 2
+
+    def __init__(self) -> None:
+        self.events: list[str] = []
+
+    def submit(self, fn: Any, *args: Any) -> Future[Any]:
+        self.events.append(f"submit {args[0]}")
+        fut: Future[Any] = Future()
+        fut.set_result(fn(*args))
+        return fut
+
+    def wait_first(self, futures: Any) -> list[Any]:
+        return [f for f in futures if f.done()][:1]
+
+    @staticmethod
+    def result(fut: Any) -> Any:
+        return fut.result()
+
+    @staticmethod
+    def worker_died(result: Any) -> bool:
+        return False
+
+
+def _run(n: int) -> list[str]:
+    ex = _Recording()
+    tasks = [_Task("drive", f"d{i}", lambda k: k.upper(), (f"d{i}",)) for i in range(n)]
+    bar = _Progress("off", n, n, time.perf_counter())
+    _execute(
+        ex,  # type: ignore[arg-type]
+        tasks,
+        bar,
+        lambda task, res: ex.events.append(f"finished {task.key} {res}"),
+        meanwhile=lambda: ex.events.append("meanwhile"),
+    )
+    return ex.events
+
+
+def test_meanwhile_runs_once_after_the_first_submissions_and_before_any_result() -> None:
+    events = _run(3)
+    assert events.count("meanwhile") == 1
+    i = events.index("meanwhile")
+    assert events[:i] == ["submit d0", "submit d1"]  # the first in_flight tasks are already running
+    assert all(not e.startswith("finished") for e in events[:i])
+    assert [e for e in events if e.startswith("finished")] == [
+        "finished d0 D0",
+        "finished d1 D1",
+        "finished d2 D2",
+    ]
+
+
+def test_no_task_runs_no_meanwhile_in_the_loop() -> None:
+    # with nothing to run, the loop does not start: the caller does the work itself
+    # (execute_drives writes the cached drives' signals then)
+    assert _run(0) == []

@@ -30,7 +30,6 @@ LONG_MODULES = frozenset(
         "msdata/frames.py",
         "msdata/io/columns.py",
         "msdata/io/xsens.py",
-        "msdata/svc/fit.py",
     }
 )
 
@@ -76,14 +75,6 @@ LONG_FUNCTIONS = frozenset(
         "msdata/stream.py::build_stream",
         "msdata/svc/_kernels.py::_sensory",
         "msdata/svc/_kernels.py::run_series",
-        "msdata/svc/exposures.py::make_exposure_stimuli",
-        "msdata/svc/exposures.py::compute_symptom_stages",
-        "msdata/svc/fit.py::fit",
-        "msdata/svc/model.py::simulate",
-        "msdata/svc/model.py::_integrate",
-        "msdata/svc/stimuli.py::make_stimuli",
-        "msdata/svc/stimuli.py::vertical_sine_stimuli",
-        "msdata/svc/validation.py::validate",
     }
 )
 

@@ -191,6 +191,31 @@ def make_exposure_stimuli(
         Lists of different lengths, non-uniform or too short times, wrong shapes, non-finite values, an
         observation outside its exposure and rest.
     """
+    m = _exposure_count(t, omega, f, obs_times_s)
+    rest = _rest_duration(rest_s)
+    inputs = [_exposure_input(i, t[i], omega[i], f[i]) for i in range(m)]
+    conds, times = _observation_times(obs_times_s, [x[0] for x in inputs], rest)
+    labs = _labels(labels, m)
+    return ExposureStimuli(
+        t=tuple(x[0] for x in inputs),
+        omega=tuple(x[1] for x in inputs),
+        f=tuple(x[2] for x in inputs),
+        g0=_gravities("g0", g0, m),
+        rest_f=_gravities("rest_f", rest_f, m),
+        rest_s=rest,
+        obs_condition=np.concatenate(conds),
+        obs_time_s=np.concatenate(times),
+        labels=labs,
+    )
+
+
+def _exposure_count(
+    t: Sequence[ArrayLike],
+    omega: Sequence[ArrayLike],
+    f: Sequence[ArrayLike],
+    obs_times_s: Sequence[ArrayLike],
+) -> int:
+    """The number of exposures m, one entry each in every list (at least one)."""
     m = len(t)
     if not (m and len(omega) == m and len(f) == m and len(obs_times_s) == m):
         raise ParameterError(
@@ -201,16 +226,27 @@ def make_exposure_stimuli(
                 found=f"{len(t)}, {len(omega)}, {len(f)}, {len(obs_times_s)} entries",
             )
         )
+    return m
+
+
+def _rest_duration(rest_s: float) -> float:
     rest = float(rest_s)
     if not (math.isfinite(rest) and rest >= 0):
         raise ParameterError(
             describe("invalid rest duration", field="rest_s", expected="≥ 0 s", found=repr(rest_s))
         )
-    inputs = [_exposure_input(i, t[i], omega[i], f[i]) for i in range(m)]
+    return rest
+
+
+def _observation_times(
+    obs_times_s: Sequence[ArrayLike], times_s: list[FloatArray], rest: float
+) -> tuple[list[IntArray], list[FloatArray]]:
+    """Per exposure its index per observation and the observation times, each checked to lie in
+    [t[0] − dt/2, t[-1] + rest] of the exposure's sample times ``times_s``."""
     conds, times = [], []
     for i, obs in enumerate(obs_times_s):
         ti = np.atleast_1d(np.asarray(obs, dtype=np.float64))
-        ta = inputs[i][0]
+        ta = times_s[i]
         half = 0.5 * (ta[1] - ta[0])
         bad = ~np.isfinite(ti) | (ti < ta[0] - half) | (ti > ta[-1] + rest + 1e-9 * max(1.0, rest))
         if ti.ndim != 1 or ti.size == 0 or bad.any():
@@ -224,6 +260,10 @@ def make_exposure_stimuli(
             )
         conds.append(np.full(ti.size, i, dtype=np.int64))
         times.append(ti)
+    return conds, times
+
+
+def _labels(labels: Sequence[str] | None, m: int) -> tuple[str, ...]:
     labs = tuple(str(x) for x in labels) if labels is not None else tuple(f"e{i}" for i in range(m))
     if len(labs) != m:
         raise ParameterError(
@@ -231,17 +271,7 @@ def make_exposure_stimuli(
                 "one label per exposure needed", field="labels", expected=f"{m} labels", found=f"{len(labs)}"
             )
         )
-    return ExposureStimuli(
-        t=tuple(x[0] for x in inputs),
-        omega=tuple(x[1] for x in inputs),
-        f=tuple(x[2] for x in inputs),
-        g0=_gravities("g0", g0, m),
-        rest_f=_gravities("rest_f", rest_f, m),
-        rest_s=rest,
-        obs_condition=np.concatenate(conds),
-        obs_time_s=np.concatenate(times),
-        labels=labs,
-    )
+    return labs
 
 
 def check_exposures(stimuli: Any) -> ExposureStimuli:
@@ -416,30 +446,16 @@ def compute_symptom_stages(
 
     check_exposures(stimuli)
     code = method_code(method)
-    p = get_params(params)
-    if not isinstance(p, MISCParams):
-        raise ParameterError(
-            describe(
-                "the symptom-stage fast path needs a MISC parameter set",
-                field="params",
-                expected="a MISCParams set such as 'inoue2025_misc'",
-                found=f"{p.name!r}, which predicts {p.quantity!r}",
-            )
-        )
+    p = _misc_set(params)
     c = _kernels_misc.MISC.constants(p.as_array())
     parts, steps, starts, obs_steps, obs_pos = [], [], [0], [], []
     for e in range(stimuli.n_conditions):
-        t = stimuli.t[e]
-        dt = float((t[-1] - t[0]) / (t.size - 1))
-        rest_step = (DEFAULT_REST_DT_S if code == 1 else dt) if stimuli.rest_s > 0 else dt
-        k = _observation_steps(stimuli, e, rest_step)
-        block, h = _exposure_stages(stimuli, e, c, code, int(k.max()) if k.size else 0, rest_step)
+        block, h, k, pos = _exposure_part(stimuli, e, c, code)
         parts.append(block)
         steps.append(h)
         starts.append(starts[-1] + block.shape[0])
-        srt = np.argsort(k, kind="stable")
-        obs_steps.append(k[srt])
-        obs_pos.append(np.flatnonzero(stimuli.obs_condition == e)[srt])
+        obs_steps.append(k)
+        obs_pos.append(pos)
     pos = np.concatenate(obs_pos)
     order = np.empty(pos.size, dtype=np.int64)
     order[pos] = np.arange(pos.size)
@@ -460,3 +476,31 @@ def compute_symptom_stages(
         obs_step=np.ascontiguousarray(np.concatenate(obs_steps), dtype=np.int64),
         order=order,
     )
+
+
+def _misc_set(params: ParamsLike) -> MISCParams:
+    p = get_params(params)
+    if not isinstance(p, MISCParams):
+        raise ParameterError(
+            describe(
+                "the symptom-stage fast path needs a MISC parameter set",
+                field="params",
+                expected="a MISCParams set such as 'inoue2025_misc'",
+                found=f"{p.name!r}, which predicts {p.quantity!r}",
+            )
+        )
+    return p
+
+
+def _exposure_part(
+    stimuli: ExposureStimuli, e: int, c: Any, code: int
+) -> tuple[FloatArray, FloatArray, FloatArray, NDArray[np.intp]]:
+    """Exposure ``e``'s stage conflicts and step sizes up to its last observation, and the steps of its
+    observations, sorted, with their positions among all observations."""
+    t = stimuli.t[e]
+    dt = float((t[-1] - t[0]) / (t.size - 1))
+    rest_step = (DEFAULT_REST_DT_S if code == 1 else dt) if stimuli.rest_s > 0 else dt
+    k = _observation_steps(stimuli, e, rest_step)
+    block, h = _exposure_stages(stimuli, e, c, code, int(k.max()) if k.size else 0, rest_step)
+    srt = np.argsort(k, kind="stable")
+    return block, h, k[srt], np.flatnonzero(stimuli.obs_condition == e)[srt]

@@ -9,7 +9,34 @@ residuals, a 95 % profile-likelihood interval per free parameter and the leave-o
 Fast path: the conflict |Δv| does not depend on b, τ_I or P. A fit of only those runs the model once per
 condition, keeps the conflict at every integration stage and redoes only the Hill function and the MSI
 lag P/(τ_I s + 1)² per evaluation, with the kernel's own arithmetic (same numbers to ~1e-16 relative).
-Fits that free any other gain run full batched simulations at every evaluation.
+Fits that free any other gain run full batched simulations at every evaluation. For a MISC set the fast
+path frees only b, K, β₁, β₂ (:data:`SYMPTOM_FIELDS`): the symptom stage is redone from stored stage
+conflicts; stimuli given as :class:`~msdata.svc.stimuli.Stimuli` are then fitted as exposures.
+
+The observed values are the set's output: incidences in [0, 100] % for an MSI set, MISC ratings in
+[0, 10] for a MISC set (Inoue, Dang, Liu et al. 2025 fit b, K, β₁, β₂ per participant:
+:data:`MISC_DEFAULT_FREE`). Bounds must lie in each field's valid range (e.g. b in (0, ∞) m/s², P in
+(0, 100] %) and around the start value.
+
+Intervals (``ci=True``): the 95 % **profile-likelihood** interval of θ_j is where the residual sum of
+squares, the other free parameters re-fitted, stays below RSS_min·(1 + F(0.95; 1, k − p)/(k − p))
+(k observations, p free parameters; the F form of the likelihood-ratio interval for least squares with
+unknown error variance, :data:`CI_METHOD`). Leave-one-condition-out (``loo=True``): one re-fit per
+condition, started from the fit; for exposures each exposure is a condition (leave-one-drive-out for a
+participant's drives). The numerics are in :mod:`msdata.svc._fit_intervals`.
+
+Losses (:data:`LOSSES`): ``"least_squares"`` (every observation weighs alike) or ``"binomial"`` (MSI sets
+only): observation j is y_j % of n_j subjects, the deviance D = Σ 2 n_j [y ln(y/p) + (1−y) ln((1−y)/(1−p))]
+(proportions) is minimised, so an incidence near 50 % from few subjects weighs less than one near 0 % or
+from many. The intervals are then profile quasi-likelihood intervals (:data:`CI_METHOD_BINOMIAL`): the F
+threshold on D, which scales the binomial's sampling spread by the dispersion φ̂ = D_min/(k − p) seen in
+the misfit. With ``n_subjects=None`` (equal, unknown counts) the fit and its intervals do not depend on a
+common count (D scales with it, the F threshold is relative), but no absolute deviance or dispersion is
+reported.
+
+The observations are treated as independent with equal variance. Time-course points of one condition
+(ratings of one drive) are correlated, so for time courses the intervals are optimistic; the
+leave-one-condition-out error removes whole conditions and is the honest measure of prediction.
 
 >>> from msdata.svc.stimuli import vertical_sine_stimuli, predict_incidence
 >>> s = vertical_sine_stimuli([0.2, 0.3, 0.5], [0.2, 0.3, 0.4], duration_s=600.0, dt_s=0.05)
@@ -21,7 +48,7 @@ Fits that free any other gain run full batched simulations at every evaluation.
 
 from __future__ import annotations
 
-from collections.abc import Callable, Iterable, Mapping
+from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
 from types import MappingProxyType
 from typing import TYPE_CHECKING, Any, Literal
@@ -30,6 +57,14 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from msdata.errors import ParameterError, QuantityError, describe
+from msdata.svc._fit_intervals import (
+    EXPOSURE_TOLERANCES,
+    MSI_TOLERANCES,
+    held_out_residuals,
+    leave_one_out,
+    profile_ci,
+    solve,
+)
 from msdata.svc.exposures import (
     SYMPTOM_FIELDS,
     ExposureStimuli,
@@ -73,8 +108,6 @@ __all__ = [
 ]
 
 FloatArray = NDArray[np.float64]
-BoolArray = NDArray[np.bool_]
-Predict = Callable[[FloatArray], FloatArray]
 
 FREE_ALIASES: Mapping[str, str] = MappingProxyType(
     {
@@ -124,22 +157,6 @@ _OBSERVED_NAMES = {"msi": ("incidences", "incidence"), "misc": ("MISC ratings", 
 LAG_FIELDS: tuple[str, ...] = ("b_m_s2", "tau_I_s", "P_pct")
 """Fields that do not change the conflict |Δv|: a fit of only these takes the fast path."""
 
-
-@dataclass(frozen=True)
-class _Tolerances:
-    """least_squares' xtol = ftol = gtol of the fit (``fit``) and of the re-fits for intervals and
-    leave-one-out (``refit``), and the relative precision of an interval end (``ci``)."""
-
-    fit: float = 1e-10
-    refit: float = 1e-8
-    ci: float = 1e-6
-
-
-_MSI_TOLERANCES = _Tolerances()
-_EXPOSURE_TOLERANCES = _Tolerances(fit=1e-9, refit=1e-6, ci=1e-3)
-"""Exposures (a person's ratings): MISC ratings are integers with ≈ 0.5 points of noise; interval ends to
-1e-3 (of the value, and of the profile's distance to the threshold) and re-fits to 1e-6 are far below what
-such data can tell, and cost half the evaluations."""
 
 CI_METHOD = "profile likelihood, F threshold: RSS(θ) ≤ RSS_min·(1 + F(0.95; 1, k−p)/(k−p))"
 CI_METHOD_BINOMIAL = (
@@ -656,210 +673,6 @@ def _as_exposures(stimuli: Stimuli) -> ExposureStimuli:
     )  # fmt: skip
 
 
-def _solve(
-    predict: Predict,
-    y: FloatArray,
-    mask: BoolArray,
-    x0: FloatArray,
-    lo: FloatArray,
-    hi: FloatArray,
-    tol: float = 1e-10,
-) -> tuple[FloatArray, float, FloatArray, Any]:
-    """Bounded least squares with a batched forward-difference Jacobian; (x, RSS, J (k_mask, p), res).
-    ``tol`` is least_squares' xtol, ftol and gtol (re-fits for intervals and leave-one-out use 1e-8)."""
-    from scipy.optimize import least_squares
-
-    cache: dict[str, FloatArray] = {}
-
-    def fun(x: FloatArray) -> FloatArray:
-        pred = predict(x[None])[0]
-        cache["x"], cache["pred"] = x.copy(), pred
-        return np.asarray(pred[mask] - y[mask])
-
-    def jac(x: FloatArray) -> FloatArray:
-        base = cache["pred"] if "x" in cache and np.array_equal(cache["x"], x) else predict(x[None])[0]
-        h = _fd_steps(x, lo, hi)
-        preds = predict(x[None, :] + np.diag(h))
-        return np.asarray(((preds - base[None, :]) / h[:, None])[:, mask].T)
-
-    if x0.size == 0:  # nothing left free (a profile of a one-parameter fit)
-        r = fun(x0)
-        return x0, float(r @ r), np.empty((int(mask.sum()), 0)), None
-    res = least_squares(
-        fun, x0, jac=jac, bounds=(lo, hi), method="trf", x_scale="jac", xtol=tol, ftol=tol, gtol=tol
-    )
-    r = np.asarray(res.fun)
-    return np.asarray(res.x), float(r @ r), np.asarray(res.jac), res
-
-
-def _profile_ci(
-    predict: Predict,
-    y: FloatArray,
-    x_hat: FloatArray,
-    rss_min: float,
-    J: FloatArray,
-    lo: FloatArray,
-    hi: FloatArray,
-    level: float = 0.95,
-    tols: _Tolerances = _MSI_TOLERANCES,
-) -> tuple[list[tuple[float, float]], list[tuple[bool, bool]]]:
-    """Profile-likelihood interval of each parameter: where the profile RSS (the other parameters
-    re-fitted) reaches RSS_min·(1 + F(level; 1, k−p)/(k−p)) (each end by :func:`_profile_end`)."""
-    from scipy.stats import f as f_dist
-
-    k, p = y.size, x_hat.size
-    dof = k - p
-    f_crit = float(f_dist.ppf(level, 1, dof))
-    thresh = rss_min * (1.0 + f_crit / dof)
-    mask = np.ones(k, dtype=bool)
-    try:
-        se = np.sqrt(np.diag(np.linalg.pinv(J.T @ J)) * rss_min / dof)
-    except np.linalg.LinAlgError:  # pragma: no cover - pinv of a finite matrix converges
-        se = np.full(p, np.nan)
-    cis, opens = [], []
-    for j in range(p):
-        others = np.delete(np.arange(p), j)
-        warm = {"x": x_hat[others]}
-
-        def g(theta: float, j: int = j, others: Any = others, warm: dict[str, Any] = warm) -> float:
-            def sub(Xs: FloatArray) -> FloatArray:
-                return predict(np.insert(Xs, j, theta, axis=1))
-
-            xs, rss, _, _ = _solve(sub, y, mask, warm["x"], lo[others], hi[others], tol=tols.refit)
-            warm["x"] = xs
-            return rss - thresh
-
-        ends, flags = [], []
-        for direction, bound in ((-1.0, lo[j]), (1.0, hi[j])):
-            warm["x"] = x_hat[others]
-            s = se[j] if np.isfinite(se[j]) and se[j] > 0 else 0.05 * (hi[j] - lo[j])
-            end, is_open = _profile_end(
-                g, float(x_hat[j]), s * np.sqrt(f_crit), direction, float(bound), rss_min - thresh,
-                tols.ci * max(abs(float(x_hat[j])), 1e-3), tols.ci,
-            )  # fmt: skip
-            ends.append(end)
-            flags.append(is_open)
-        cis.append((ends[0], ends[1]))
-        opens.append((flags[0], flags[1]))
-    return cis, opens
-
-
-def _profile_end(
-    g: Callable[[float], float],
-    theta_hat: float,
-    width: float,
-    direction: float,
-    bound: float,
-    g_hat: float,
-    xtol: float,
-    ztol: float = 0.0,
-) -> tuple[float, bool]:
-    """One end of a profile interval: the θ beyond ``theta_hat`` (in ``direction``, not past ``bound``)
-    where ``g(θ)`` = profile RSS − threshold crosses 0 (``g(theta_hat) = g_hat < 0``); (θ, open?), open
-    when ``g`` stays below 0 up to the bound (θ = the bound).
-
-    Near the optimum the profile RSS is close to a parabola, so z(θ) = √(RSS(θ) − RSS_min) is close to a
-    line through ``theta_hat``: the search starts at the Wald end ``theta_hat ± width``, extrapolates on
-    that line until it brackets the crossing, then closes in by the Illinois variant of regula falsi in z
-    (usually two or three profile re-fits per end), stopping when θ moves by less than ``xtol`` or z is
-    within ``ztol``·√(threshold − RSS_min) of the crossing."""
-    z_target = np.sqrt(-g_hat)
-
-    def z(theta: float) -> float:
-        return float(np.sqrt(max(g(theta) - g_hat, 0.0))) - z_target
-
-    lo_t, lo_z = theta_hat, -z_target
-    cand = float(np.clip(theta_hat + direction * width, min(bound, theta_hat), max(bound, theta_hat)))
-    for _ in range(60):
-        zc = z(cand)
-        if zc >= 0.0:
-            break
-        if cand == bound:
-            return bound, True
-        # extrapolate the line through (theta_hat, −z_target) and (cand, zc) to 0, 20 % beyond
-        slope = (zc + z_target) / (cand - theta_hat)
-        reach = theta_hat + 1.2 * z_target / slope if slope * direction > 0 else np.inf * direction
-        step = max(abs(reach - cand), abs(cand - theta_hat))
-        lo_t, lo_z = cand, zc
-        cand = float(np.clip(cand + direction * step, min(bound, theta_hat), max(bound, theta_hat)))
-    else:  # pragma: no cover - the bound is reached within 60 doublings
-        return bound, True
-    a, za, b, zb = lo_t, lo_z, cand, zc
-    side = 0
-    for _ in range(100):
-        if zb == 0.0 or abs(b - a) <= xtol:
-            break
-        c = b - zb * (b - a) / (zb - za)
-        zc = z(c)
-        if abs(zc) <= ztol * z_target:
-            return c, False
-        if (zc > 0) == (zb > 0):  # c replaces b, a stays: halve a's value if it stayed twice (Illinois)
-            b, zb = c, zc
-            if side == -1:
-                za *= 0.5
-            side = -1
-        else:
-            a, za = c, zc
-            if side == 1:
-                zb *= 0.5
-            side = 1
-    return (b if abs(zb) <= abs(za) else a), False
-
-
-def _fd_steps(X: FloatArray, lo: FloatArray, hi: FloatArray) -> FloatArray:
-    """Forward-difference steps per row of X (backward where a step would leave the upper bound)."""
-    h = 1e-6 * np.maximum(np.abs(X), 1e-3 * (hi - lo))
-    return np.asarray(np.where(X + h > hi, -h, h))
-
-
-def _leave_one_out(
-    model: _Model | _ExposureModel | _Deviance,
-    y: FloatArray,
-    x_hat: FloatArray,
-    J: FloatArray,
-    lo: FloatArray,
-    hi: FloatArray,
-    tols: _Tolerances = _MSI_TOLERANCES,
-) -> tuple[FloatArray, FloatArray]:
-    """Held-out residual of each observation from a fit without its condition; values per condition.
-
-    All m re-fits run in lockstep: projected Gauss–Newton from one Gauss–Newton step away from the full
-    fit (J, residuals at x̂), each iteration one batch of the m current points and their
-    forward-difference neighbours. A re-fit that has not converged after 8 iterations, or whose RSS is
-    above that of its start, is redone with scipy.optimize.least_squares.
-    """
-    cond = model.stimuli.obs_condition
-    conds = np.unique(cond)
-    masks = [cond != c for c in conds]
-    r_hat = model.predict(x_hat[None])[0] - y
-    X = np.array([np.clip(x_hat + np.linalg.lstsq(J[mk], -r_hat[mk], rcond=None)[0], lo, hi) for mk in masks])
-    start = X.copy()
-    m, p = X.shape
-    done = np.zeros(m, dtype=bool)
-    for _ in range(8):
-        H = _fd_steps(X, lo, hi)
-        batch = np.concatenate([X, *(X + H[:, j : j + 1] * np.eye(p)[j] for j in range(p))])
-        pred = model.predict(batch)
-        base = pred[:m]
-        for i, mk in enumerate(masks):
-            Jc = np.stack([(pred[(j + 1) * m + i] - base[i]) / H[i, j] for j in range(p)], axis=1)[mk]
-            x_new = np.clip(X[i] + np.linalg.lstsq(Jc, y[mk] - base[i][mk], rcond=None)[0], lo, hi)
-            done[i] = bool(np.all(np.abs(x_new - X[i]) <= 1e-7 * np.maximum(np.abs(X[i]), 1e-3 * (hi - lo))))
-            X[i] = x_new
-        if done.all():
-            break
-    final = model.predict(np.concatenate([X, start]))
-    res = np.empty(y.size)
-    for i, mk in enumerate(masks):
-        rss, rss0 = (float(np.sum((final[q][mk] - y[mk]) ** 2)) for q in (i, m + i))
-        pred_i = final[i]
-        if not done[i] or rss > rss0:
-            X[i], _, _, _ = _solve(model.predict, y, mk, start[i], lo, hi, tol=tols.refit)
-            pred_i = model.predict(X[i][None])[0]
-        res[~mk] = pred_i[~mk] - y[~mk]
-    return res, X
-
-
 # --------------------------------------------------------------------------------------------- fit
 
 
@@ -877,62 +690,30 @@ def fit(
     loss: str = "least_squares",
     n_subjects: ArrayLike | None = None,
 ) -> FitResult:
-    """Fit chosen SVC parameters to observed incidences or MISC ratings by bounded least squares.
-
-    Minimises Σ (y_model(t_j) − observed_j)² over the free parameters
-    (``scipy.optimize.least_squares``, trust-region reflective, forward-difference Jacobian computed as
-    one batch of simulations), starting from ``params``; y is the set's output: the MSI (%) for an MSI
-    set, MISC (0–10) for a MISC set. With ``loss="binomial"`` it minimises the binomial deviance instead
-    (maximum likelihood of incidences observed as shares of ``n_subjects`` people).
+    """Fit chosen SVC parameters to observed incidences or MISC ratings by bounded least squares
+    (``scipy.optimize.least_squares``, trust-region reflective, batched forward-difference Jacobian),
+    starting from ``params``. The module's text tells the fast paths, the intervals and the losses.
 
     Parameters
     ----------
     stimuli
-        Conditions and observation samples: :class:`~msdata.svc.stimuli.Stimuli`
-        (:func:`~msdata.svc.stimuli.make_stimuli`, :func:`~msdata.svc.stimuli.vertical_sine_stimuli`,
-        :func:`~msdata.svc.validation.published_stimuli`: each condition from the rest equilibrium of
-        its first sample, no rest), or :class:`~msdata.svc.exposures.ExposureStimuli`
-        (:func:`~msdata.svc.exposures.make_exposure_stimuli`: exposures with physical boundaries,
-        observations during the motion or the rest after it, e.g. a participant's MISC ratings over
-        their drives).
+        :class:`~msdata.svc.stimuli.Stimuli` (each condition from the rest equilibrium of its first
+        sample, no rest) or :class:`~msdata.svc.exposures.ExposureStimuli` (exposures with boundaries).
     observed
-        Observed value per observation, (k,), in the order of the stimuli's observations: incidences in
-        [0, 100] % for an MSI set, MISC ratings in [0, 10] for a MISC set.
+        One value per observation, (k,), in the stimuli's order: incidences in [0, 100] % (MSI set) or
+        MISC ratings in [0, 10] (MISC set).
     params
-        Start set (name, :class:`~msdata.svc.SVCParams`, :class:`~msdata.svc.MISCParams` or mapping);
-        the fixed fields keep its values.
-    free
-        Fields to fit: names of the set's fields (:data:`~msdata.svc.PARAMETER_FIELDS` /
-        :data:`~msdata.svc.MISC_PARAMETER_FIELDS`) or :data:`FREE_ALIASES` (``"b"``, ``"beta1"``).
-        Default: b for an MSI set, b, K, β₁, β₂ (:data:`MISC_DEFAULT_FREE`) for a MISC set. Fast path
-        (the conflict computed once): an MSI set on ``Stimuli`` with only b, τ_I, P free
-        (:data:`LAG_FIELDS`), a MISC set with only b, K, β₁, β₂ free (:data:`SYMPTOM_FIELDS`).
-    bounds
-        Field → (lower, upper) in the field's unit; missing fields take :data:`DEFAULT_BOUNDS`. Both
-        ends must lie in the field's valid range (e.g. b in (0, ∞) m/s², P in (0, 100] %).
-    method
-        ``"rk4"`` (default) or ``"euler"``.
-    n_jobs
-        Threads, -1 = all cores.
-    ci
-        Compute the 95 % confidence intervals by **profile likelihood**: the interval of θ_j where the
-        residual sum of squares, with the other free parameters re-fitted, stays below
-        RSS_min·(1 + F(0.95; 1, k − p)/(k − p)) (k observations, p free parameters; the F form of the
-        likelihood-ratio interval for least squares with unknown error variance).
-    loo
-        Compute the leave-one-condition-out RMSE (one re-fit per condition, started from the fit; for
-        exposures each exposure is a condition: leave-one-drive-out for a participant's drives).
-    loss
-        ``"least_squares"`` (default: every observation weighs alike) or ``"binomial"`` (MSI sets only):
-        observation j is y_j % of n_j subjects, the deviance D = Σ 2 n_j [y ln(y/p) + (1−y) ln((1−y)/(1−p))]
-        (proportions) is minimised, so an incidence near 50 % from few subjects weighs less than one
-        near 0 % or from many. The intervals are then profile quasi-likelihood intervals
-        (:data:`CI_METHOD_BINOMIAL`): the F threshold on D, which scales the binomial's sampling spread
-        by the dispersion φ̂ = D_min/(k − p) seen in the misfit.
-    n_subjects
-        Subjects per observation for the binomial loss: one number or (k,) values. ``None``: equal,
-        unknown counts; the fit and its intervals do not depend on a common count (D scales with it, the
-        F threshold is relative), but then no absolute deviance or dispersion is reported.
+        Start set (name, :class:`~msdata.svc.SVCParams`, :class:`~msdata.svc.MISCParams` or mapping).
+    free, bounds
+        Fields to fit (the set's fields or :data:`FREE_ALIASES`; default b, or :data:`MISC_DEFAULT_FREE`
+        for a MISC set) and field → (lower, upper) in its unit (default :data:`DEFAULT_BOUNDS`).
+    method, n_jobs
+        ``"rk4"`` (default) or ``"euler"``; threads, -1 = all cores.
+    ci, loo
+        Compute the 95 % profile-likelihood intervals; the leave-one-condition-out RMSE.
+    loss, n_subjects
+        :data:`LOSSES`; the subjects per observation of the binomial loss (one number or (k,), ``None``:
+        equal, unknown counts).
 
     Returns
     -------
@@ -941,55 +722,74 @@ def fit(
     Raises
     ------
     ParameterError
-        Unknown set or free parameter, bounds outside the parameter's valid range (or lower ≥ upper),
-        a start value outside the bounds, observed values whose number differs from the stimuli's
-        observations (or outside [0, 100] % / [0, 10]), no more observations than free parameters.
-
-    Notes
-    -----
-    The observations are treated as independent with equal variance. Time-course points of one
-    condition (ratings of one drive) are correlated, so for time courses the intervals are optimistic;
-    the leave-one-condition-out error removes whole conditions and is the honest measure of prediction.
+        Unknown set, free parameter or loss; bounds outside the valid range or not around the start;
+        observed values not one per observation or out of range; k not above the free parameters.
     """
     start = get_params(params)
-    if isinstance(stimuli, ExposureStimuli):
-        stim: Stimuli | ExposureStimuli = stimuli
-    else:
-        stim = check_stimuli(stimuli)
-        if isinstance(start, MISCParams):
-            stim = _as_exposures(stim)
-    default = MISC_DEFAULT_FREE if isinstance(start, MISCParams) else ("b_m_s2",)
-    names = resolve_free(default if free is None else free, start.fields())
+    stim = _prepared(stimuli, start)
+    names = resolve_free(_default_free(start) if free is None else free, start.fields())
     y = _check_observed(stim, observed, len(names), start.quantity)
     weights = _check_loss(loss, n_subjects, start.quantity, y.size)
     bd = _check_bounds(names, bounds, start)
+    model = _make_model(stim, start, names, method, n_jobs)
+    return _estimate(model, start, y, weights, bd, ci=ci, loo=loo, loss=loss, counted=n_subjects is not None)
+
+
+def _default_free(start: ModelParams) -> tuple[str, ...]:
+    return MISC_DEFAULT_FREE if isinstance(start, MISCParams) else ("b_m_s2",)
+
+
+def _prepared(stimuli: Stimuli | ExposureStimuli, start: ModelParams) -> Stimuli | ExposureStimuli:
+    """Exposures as given; checked stimuli, as exposures for a MISC set."""
+    if isinstance(stimuli, ExposureStimuli):
+        return stimuli
+    stim = check_stimuli(stimuli)
+    return _as_exposures(stim) if isinstance(start, MISCParams) else stim
+
+
+def _make_model(
+    stim: Stimuli | ExposureStimuli, start: ModelParams, names: tuple[str, ...], method: str, n_jobs: int
+) -> _Model | _ExposureModel:
+    if isinstance(stim, ExposureStimuli):
+        return _ExposureModel(stim, start, names, method, n_jobs)
+    return _Model(stim, get_msi_params(start), names, method, n_jobs)
+
+
+def _estimate(
+    model: _Model | _ExposureModel,
+    start: ModelParams,
+    y: FloatArray,
+    weights: FloatArray | None,
+    bd: dict[str, tuple[float, float]],
+    *,
+    ci: bool,
+    loo: bool,
+    loss: str,
+    counted: bool,
+) -> FitResult:
+    """The fit, its intervals and leave-one-out on a checked problem (``counted``: subject counts given)."""
+    names = model.free
     lo = np.array([bd[n][0] for n in names])
     hi = np.array([bd[n][1] for n in names])
-    model: _Model | _ExposureModel
-    if isinstance(stim, ExposureStimuli):
-        model = _ExposureModel(stim, start, names, method, n_jobs)
-    else:
-        model = _Model(stim, get_msi_params(start), names, method, n_jobs)
-    tols = _EXPOSURE_TOLERANCES if isinstance(model, _ExposureModel) else _MSI_TOLERANCES
+    tols = EXPOSURE_TOLERANCES if isinstance(model, _ExposureModel) else MSI_TOLERANCES
     target: _Model | _ExposureModel | _Deviance = model if weights is None else _Deviance(model, y, weights)
     y_fit = y if weights is None else np.zeros_like(y)
     x0 = np.array([float(getattr(start, n)) for n in names])
     everything = np.ones(y.size, dtype=bool)
-    x_hat, rss, J, res = _solve(target.predict, y_fit, everything, x0, lo, hi, tol=tols.fit)
+    x_hat, rss, J, res = solve(target.predict, y_fit, everything, x0, lo, hi, tol=tols.fit)
     pred = model.predict(x_hat[None])[0]
     if ci:
-        cis, opens = _profile_ci(target.predict, y_fit, x_hat, rss, J, lo, hi, tols=tols)
+        cis, opens = profile_ci(target.predict, y_fit, x_hat, rss, J, lo, hi, tols=tols)
     else:
         cis, opens = [(float("nan"), float("nan"))] * len(names), [(False, False)] * len(names)
     loo_res = loo_vals = None
-    if loo and np.unique(stim.obs_condition).size > 1:
-        loo_res, loo_vals = _leave_one_out(target, y_fit, x_hat, J, lo, hi, tols)
+    if loo and np.unique(model.stimuli.obs_condition).size > 1:
+        loo_res, loo_vals = leave_one_out(target, y_fit, x_hat, J, lo, hi, tols)
         if weights is not None:
-            loo_res = _held_out_residuals(model, y, loo_vals)
-    fitted = model.params_at(x_hat, name=f"{start.name}+fit({','.join(names)})")
-    counted = weights is not None and n_subjects is not None
+            loo_res = held_out_residuals(model, y, loo_vals)
+    counted = weights is not None and counted
     return FitResult(
-        params=fitted,
+        params=model.params_at(x_hat, name=f"{start.name}+fit({','.join(names)})"),
         initial=start,
         free=names,
         bounds=MappingProxyType(bd),
@@ -1003,7 +803,7 @@ def fit(
         loo_residuals=loo_res,
         loo_values=loo_vals,
         fast_path=model.fast,
-        method=method,
+        method=model.method,
         n_evaluations=model.n_evaluations,
         success=bool(res.success),
         message=str(res.message),
@@ -1012,15 +812,3 @@ def fit(
         deviance=rss if counted else None,
         dispersion=rss / (y.size - len(names)) if counted else None,
     )
-
-
-def _held_out_residuals(model: _Model | _ExposureModel, y: FloatArray, loo_values: FloatArray) -> FloatArray:
-    """predicted − observed of each condition's observations by the fit without that condition (the
-    rows of ``loo_values``, in the order of the conditions)."""
-    cond = model.stimuli.obs_condition
-    preds = model.predict(loo_values)
-    res = np.empty(y.size)
-    for i, c in enumerate(np.unique(cond)):
-        out = cond == c
-        res[out] = preds[i][out] - y[out]
-    return res

@@ -4,6 +4,38 @@ Frames and units: head-fixed axes x forward, y left, z up (ISO 8855 / REP-103); 
 velocity in head axes); f is the specific force (gravito-inertial acceleration a + g, what a head
 accelerometer reads) in m/s², +9.81 on z when upright at rest; MSI in percent; the conflict |Δv| in m/s².
 The equations are those of ``docs/svc.md`` (Kamiji et al. 2007 as used by Wada, Fujisawa & Doi 2018).
+
+The options of :func:`simulate`:
+
+- ``params``: ``"wada2018"`` (default), ``"wada2018_driver"``, ``"inoue2023"`` (MSI sets, output MSI in
+  %), ``"inoue2025_misc"`` (the MISC structure of Inoue et al. 2025, output MISC on the 0–10 misery
+  scale), an :class:`~msdata.svc.SVCParams` / :class:`~msdata.svc.MISCParams` or a mapping. The
+  ``overrides`` are field names of the set's class (:data:`~msdata.svc.PARAMETER_FIELDS` /
+  :data:`~msdata.svc.MISC_PARAMETER_FIELDS`), e.g. ``K_a=0.5`` or, for a MISC set, ``b_m_s2=2.5``.
+- ``method``: ``"rk4"`` is classical Runge–Kutta 4 at the sample step with the input interpolated
+  linearly between samples; it agrees with a tight-tolerance adaptive solver to ~1e-6 relative on the
+  output at 100 Hz. ``"euler"`` is the author's reference scheme (forward Euler, input held over each
+  step), a few percent off near the model's resonance for the MSI, 5–40 % for MISC (its symptom stage
+  amplifies the error); use it to compare with published numbers.
+- ``dt``: if given, the input is first resampled onto ``t[0] + k·dt`` by linear interpolation and the
+  model runs at that step (``result.resampled`` is True and the log says so), unless ``t`` is already
+  uniform with that step. If ``None``, ``t`` must be uniform (relative tolerance 1e-6 of the step).
+- ``g0``: ``None`` takes the first sample of ``f`` (the model starts at the rest equilibrium of that head
+  orientation), ``"upright"`` takes (0, 0, 9.81). The true-gravity state keeps the norm |g0|.
+- ``init``: ``"equilibrium"`` is the exact rest equilibrium for g0 (canal states 0, v_s = v̂_s = ĝ = g =
+  g0, sickness states 0). ``"converge"`` is the authors' scheme: from that state, ``converge_s``
+  (default 1800 s = the authors' 30 min) of forward Euler at 0.01 s with the constant input ω = 0,
+  f = g0, then g = g0 and the sickness states set to 0. The rest state is an exact equilibrium of both
+  structures (all derivatives vanish, bit-exactly in the kernels' deviation form), so the first step
+  changes nothing, the run stops there and the results are bit-identical to ``"equilibrium"``; the
+  option reproduces the authors' procedure literally (the log records it).
+- ``n_jobs``: numba ``prange`` over the series of a batch; ignored for a single series.
+- ``keep``: ``"msi"`` (MSI sets) or ``"misc"`` (MISC sets) stores only the output and the conflict
+  (memory 2 floats per sample and series).
+
+>>> t = np.arange(0, 60, 0.01)
+>>> float(simulate(t, np.zeros((t.size, 3)), np.tile([0.0, 0.0, 9.81], (t.size, 1))).msi_peak)
+0.0
 """
 
 from __future__ import annotations
@@ -454,65 +486,35 @@ def simulate(
     keep: Literal["all", "msi", "misc"] = "all",
     **overrides: float,
 ) -> SVCResult:
-    """Run the 6-DOF SVC motion-sickness model on head motion.
+    """Run the 6-DOF SVC motion-sickness model on head motion (the options in full: the module's text).
 
     Parameters
     ----------
-    t
-        Sample times, (n,), s, uniformly spaced (n >= 2), shared by every series of a batch.
-    omega
-        Head angular velocity in head axes (x fwd, y left, z up), rad/s: (n, 3), or (b, n, 3) for a
-        batch of b series.
-    f
-        Specific force (gravito-inertial acceleration f = a + g) in head axes, m/s²; upright at rest it
-        is (0, 0, +9.81). Same shape as ``omega``.
-    params
-        Parameter set: ``"wada2018"`` (default), ``"wada2018_driver"``, ``"inoue2023"`` (MSI sets, output
-        MSI in %), ``"inoue2025_misc"`` (the MISC structure of Inoue et al. 2025, output MISC on the
-        0–10 misery scale), an :class:`~msdata.svc.SVCParams` / :class:`~msdata.svc.MISCParams` or a
-        mapping (see :func:`~msdata.svc.get_params`). The set's class selects the model structure.
+    t, omega, f
+        Sample times, (n,), s, uniform (n >= 2); head angular velocity, rad/s, and specific force
+        (f = a + g, (0, 0, +9.81) upright at rest), m/s², in head axes: (n, 3), or (b, n, 3) for a batch.
+    params, **overrides
+        Parameter set (name, :class:`~msdata.svc.SVCParams`, :class:`~msdata.svc.MISCParams` or mapping,
+        :func:`~msdata.svc.get_params`; its class selects the structure) and single fields to change.
     method
-        ``"rk4"`` (default): classical Runge–Kutta 4 at the sample step with the input interpolated
-        linearly between samples; agrees with a tight-tolerance adaptive solver to ~1e-6 relative on
-        the output at 100 Hz. ``"euler"``: the author's reference scheme (forward Euler, input held over
-        each step), a few percent off near the model's resonance for the MSI, 5–40 % for MISC (its
-        symptom stage amplifies the error); use it to compare with published numbers.
+        ``"rk4"`` (default, input linear between samples) or ``"euler"`` (the author's scheme).
     dt
-        If given, the input is first resampled onto ``t[0] + k·dt`` by linear interpolation
-        (:func:`resample_input`) and the model runs at that step (``result.resampled`` is True and the
-        log says so), unless ``t`` is already uniform with that step. If ``None``, ``t`` must be
-        uniform (relative tolerance 1e-6 of the step) and the model runs at its step.
+        Resample the input onto ``t[0] + k·dt`` first (:func:`resample_input`); ``None``: ``t`` uniform.
     g0
-        Initial gravity in head axes, m/s²: ``None`` (default) takes the first sample of ``f`` (the
-        model starts at the rest equilibrium of that head orientation), ``"upright"`` takes
-        (0, 0, 9.81), or give a (3,) / (b, 3) vector. The true-gravity state keeps the norm |g0|.
-    init
-        Initial state. ``"equilibrium"`` (default, every set): the exact rest equilibrium for g0
-        (canal states 0, v_s = v̂_s = ĝ = g = g0, sickness states 0). ``"converge"``: the authors'
-        scheme: from that state, ``converge_s`` of forward Euler at 0.01 s with the constant input
-        ω = 0, f = g0, then g = g0 and the sickness states set to 0. The rest state is an exact
-        equilibrium of both structures (all derivatives vanish, bit-exactly in the kernels' deviation
-        form), so the first step changes nothing, the run stops there (every later step would change
-        nothing too) and the results are bit-identical to ``"equilibrium"``; the option reproduces the
-        authors' procedure literally (the log records it).
-    converge_s
-        Longest converging run for ``init="converge"``, s (default 1800 s = the authors' 30 min).
+        Initial gravity in head axes, m/s²: ``None`` (the first sample of ``f``), ``"upright"``, (3,) or
+        (b, 3).
+    init, converge_s
+        ``"equilibrium"`` (default) or the authors' ``"converge"`` (up to ``converge_s``, bit-identical).
     n_jobs
-        Threads for a batch (numba ``prange`` over the series): 1 runs them one after the other, -1 uses
-        every core numba may use. Ignored for a single series.
+        Threads for a batch (1: one series after the other, -1: every core numba may use).
     keep
-        ``"all"`` (default) stores v_s, v̂_s, Δv, Δa, Δω as well; ``"msi"`` (MSI sets) or ``"misc"``
-        (MISC sets) stores only the output and the conflict (memory 2 floats per sample and series).
-    **overrides
-        Single parameters to change, e.g. ``K_a=0.5`` or, for a MISC set, ``b_m_s2=2.5`` (the field
-        names of the set's class, :data:`~msdata.svc.PARAMETER_FIELDS` /
-        :data:`~msdata.svc.MISC_PARAMETER_FIELDS`).
+        ``"all"`` (default) stores v_s, v̂_s, Δv, Δa, Δω too; ``"msi"`` / ``"misc"`` the output and conflict.
 
     Returns
     -------
     SVCResult
-        The output (``.msi`` in % or ``.misc`` on the 0–10 scale, both as ``.output``), the conflict
-        |Δv| (m/s²), internal signals, the parameters, method and step used.
+        The output (``.msi`` in % or ``.misc`` 0–10, both ``.output``), the conflict |Δv| (m/s²), internal
+        signals, the parameters, method and step used.
 
     Raises
     ------
@@ -522,14 +524,11 @@ def simulate(
 
     Examples
     --------
-    >>> import numpy as np
     >>> t = np.arange(0, 60, 0.01)
     >>> f = np.zeros((t.size, 3)); f[:, 2] = 9.81; f[:, 1] = 2.0 * np.sin(2 * np.pi * 0.2 * t)
     >>> res = simulate(t, np.zeros_like(f), f)
     >>> bool(res.msi_end > 0), res.method, res.params.name
     (True, 'rk4', 'wada2018')
-    >>> float(simulate(t, np.zeros_like(f), np.tile([0.0, 0.0, 9.81], (t.size, 1))).msi_peak)
-    0.0
     >>> misc = simulate(t, np.zeros_like(f), f, params="inoue2025_misc")
     >>> misc.quantity, bool(misc.misc_end > 0), misc.misc is misc.output
     ('misc', True, True)
@@ -538,18 +537,53 @@ def simulate(
     _check_options(p, method, keep, init, converge_s, n_jobs)
     ta, w, fa, step, resampled, log = _prepare_input(t, omega, f, dt)
     g0a = _resolve_g0(g0, fa)
+    run = _run(p, w, fa, g0a, step, method, init, converge_s, keep == "all", n_jobs, log)
+    return _result(ta, w.ndim == 3, run, p, method, step, g0a, init, resampled, log)
+
+
+def _run(
+    p: ModelParams,
+    w: FloatArray,
+    fa: FloatArray,
+    g0a: FloatArray,
+    step: float,
+    method: str,
+    init: str,
+    converge_s: float,
+    keep_all: bool,
+    n_jobs: int,
+    log: list[str],
+) -> tuple[FloatArray, FloatArray, list[FloatArray | None], FloatArray]:
+    """Initial states and the integration of checked input, (n, 3) or (b, n, 3) (see :func:`_integrate`)."""
+    n = w.shape[-2]
     structure = _structure_of(p)
     c = structure.constants(p.as_array())
-    batch = w.ndim == 3
-    wb = np.ascontiguousarray(w.reshape(-1, ta.size, 3))
-    fb = np.ascontiguousarray(fa.reshape(-1, ta.size, 3))
+    wb = np.ascontiguousarray(w.reshape(-1, n, 3))
+    fb = np.ascontiguousarray(fa.reshape(-1, n, 3))
     x0 = _initial_states(structure, c, np.ascontiguousarray(g0a.reshape(-1, 3)), init, converge_s, log)
     log.append(
         f"SVC model, {structure.name} structure, parameters {p.name!r}, method {method!r} at "
-        f"dt = {step:.9g} s, {ta.size - 1} steps, |g| renormalised to |g0| after each step"
+        f"dt = {step:.9g} s, {n - 1} steps, |g| renormalised to |g0| after each step"
     )
-    out, conflict, kept, xfinal = _integrate(wb, fb, step, c, x0, METHODS[method], keep == "all", n_jobs, log)
-    _check_final(xfinal, wb, fb, w, fa)
+    run = _integrate(wb, fb, step, c, x0, METHODS[method], keep_all, n_jobs, log)
+    _check_final(run[3], wb, fb, w, fa)
+    return run
+
+
+def _result(
+    ta: FloatArray,
+    batch: bool,
+    run: tuple[FloatArray, FloatArray, list[FloatArray | None], FloatArray],
+    p: ModelParams,
+    method: str,
+    step: float,
+    g0a: FloatArray,
+    init: str,
+    resampled: bool,
+    log: list[str],
+) -> SVCResult:
+    """The :class:`SVCResult` of a run; a single series (``batch`` False) without its batch axis."""
+    out, conflict, kept, xfinal = run
 
     def shape(a: FloatArray | None) -> FloatArray | None:
         return a if batch or a is None else a[0]
@@ -869,22 +903,9 @@ def _integrate(
         numba.set_num_threads(threads)
         try:
             _kernels.run_batch(
-                wb,
-                fb,
-                step,
-                c,
-                x0,
-                code,
-                keep_all,
-                out,
-                conflict,
-                sig[0],
-                sig[1],
-                sig[2],
-                sig[3],
-                sig[4],
-                xfinal,
-            )
+                wb, fb, step, c, x0, code, keep_all, out, conflict,
+                sig[0], sig[1], sig[2], sig[3], sig[4], xfinal,
+            )  # fmt: skip
         finally:
             numba.set_num_threads(prev)
         log.append(f"batch of {nser} series on {threads} threads")
@@ -892,21 +913,9 @@ def _integrate(
         for i in range(nser):
             j = i if keep_all else 0
             xfinal[i] = _kernels.run_series(
-                wb[i],
-                fb[i],
-                step,
-                c,
-                x0[i],
-                code,
-                keep_all,
-                out[i],
-                conflict[i],
-                sig[0][j],
-                sig[1][j],
-                sig[2][j],
-                sig[3][j],
-                sig[4][j],
-            )
+                wb[i], fb[i], step, c, x0[i], code, keep_all, out[i], conflict[i],
+                sig[0][j], sig[1][j], sig[2][j], sig[3][j], sig[4][j],
+            )  # fmt: skip
     kept: list[FloatArray | None] = list(sig) if keep_all else [None] * 5
     return out, conflict, kept, xfinal
 

@@ -143,6 +143,27 @@ def make_stimuli(
         Non-uniform or too short ``t``; wrong shapes; non-finite values; observation times outside the
         record or a list whose length is not the number of conditions.
     """
+    ta, step = _uniform_time(t)
+    n = ta.size
+    fa = as_vectors("f", "m/s²", f, n, check_finite=False)
+    if fa.ndim == 2:
+        fa = fa[None]
+    require_finite("f", fa)
+    m = fa.shape[0]
+    wa = np.zeros((1, n, 3)) if omega is None else _omega(omega, n, m)
+    labs = _labels(labels, m)
+    cond, idx = _observations(obs_times_s, ta, step, m)
+    return Stimuli(
+        t=ta,
+        f=np.ascontiguousarray(fa),
+        omega=np.ascontiguousarray(wa),
+        obs_condition=cond,
+        obs_index=idx,
+        labels=labs,
+    )
+
+
+def _uniform_time(t: ArrayLike) -> tuple[FloatArray, float]:
     ta, step, dev, kdev, tol = scan_time(t)
     if dev > tol:
         raise ParameterError(
@@ -154,37 +175,24 @@ def make_stimuli(
                 fix="resample first (msdata.svc.resample_input)",
             )
         )
-    n = ta.size
-    fa = as_vectors("f", "m/s²", f, n, check_finite=False)
-    if fa.ndim == 2:
-        fa = fa[None]
-    require_finite("f", fa)
-    m = fa.shape[0]
-    if omega is None:
-        wa = np.zeros((1, n, 3))
-    else:
-        wa = as_vectors("omega", "rad/s", omega, n)
-        if wa.ndim == 2:
-            wa = wa[None]
-        if wa.shape[0] not in (1, m):
-            raise ParameterError(
-                describe(
-                    "omega and f hold different numbers of conditions",
-                    field="omega",
-                    expected=f"(n, 3), (1, n, 3) or ({m}, {n}, 3)",
-                    found=str(wa.shape),
-                )
+    return ta, step
+
+
+def _omega(omega: ArrayLike, n: int, m: int) -> FloatArray:
+    """ω as (1, n, 3) (shared) or (m, n, 3)."""
+    wa = as_vectors("omega", "rad/s", omega, n)
+    if wa.ndim == 2:
+        wa = wa[None]
+    if wa.shape[0] not in (1, m):
+        raise ParameterError(
+            describe(
+                "omega and f hold different numbers of conditions",
+                field="omega",
+                expected=f"(n, 3), (1, n, 3) or ({m}, {n}, 3)",
+                found=str(wa.shape),
             )
-    labs = _labels(labels, m)
-    cond, idx = _observations(obs_times_s, ta, step, m)
-    return Stimuli(
-        t=ta,
-        f=np.ascontiguousarray(fa),
-        omega=np.ascontiguousarray(wa),
-        obs_condition=cond,
-        obs_index=idx,
-        labels=labs,
-    )
+        )
+    return wa
 
 
 def _labels(labels: Sequence[str] | None, m: int) -> tuple[str, ...]:
@@ -272,6 +280,25 @@ def vertical_sine_stimuli(
     -------
     Stimuli
     """
+    fr, ar = _sine_conditions(freq_hz, a_rms_g)
+    step = check_step(dt_s)
+    dur = float(duration_s)
+    if not (math.isfinite(dur) and dur >= step):
+        raise ParameterError(
+            describe(
+                "invalid exposure", field="duration_s", expected=f">= dt_s = {step:g} s", found=repr(dur)
+            )
+        )
+    t = np.arange(round(dur / step) + 1) * step
+    f = np.zeros((fr.size, t.size, 3))
+    for i in range(fr.size):
+        f[i, :, 2] = G_M_S2 + math.sqrt(2.0) * ar[i] * G_M_S2 * np.sin(2.0 * np.pi * fr[i] * t)
+    labs = labels if labels is not None else [f"{x:g} Hz {y:g} g" for x, y in zip(fr, ar, strict=True)]
+    return make_stimuli(t, f, None, obs_times_s, labs)
+
+
+def _sine_conditions(freq_hz: ArrayLike, a_rms_g: ArrayLike) -> tuple[FloatArray, FloatArray]:
+    """The frequencies (Hz, > 0) and RMS accelerations (g, ≥ 0) of the sine conditions, paired."""
     fr = np.atleast_1d(np.asarray(freq_hz, dtype=np.float64))
     ar = np.atleast_1d(np.asarray(a_rms_g, dtype=np.float64))
     if fr.ndim != 1 or fr.shape != ar.shape or fr.size == 0:
@@ -292,20 +319,7 @@ def vertical_sine_stimuli(
                 found=f"{fr.tolist()} Hz, {ar.tolist()} g",
             )
         )
-    step = check_step(dt_s)
-    dur = float(duration_s)
-    if not (math.isfinite(dur) and dur >= step):
-        raise ParameterError(
-            describe(
-                "invalid exposure", field="duration_s", expected=f">= dt_s = {step:g} s", found=repr(dur)
-            )
-        )
-    t = np.arange(round(dur / step) + 1) * step
-    f = np.zeros((fr.size, t.size, 3))
-    for i in range(fr.size):
-        f[i, :, 2] = G_M_S2 + math.sqrt(2.0) * ar[i] * G_M_S2 * np.sin(2.0 * np.pi * fr[i] * t)
-    labs = labels if labels is not None else [f"{x:g} Hz {y:g} g" for x, y in zip(fr, ar, strict=True)]
-    return make_stimuli(t, f, None, obs_times_s, labs)
+    return fr, ar
 
 
 def resolve_param_sets(params: ParamsLike | Sequence[ParamsLike]) -> list[SVCParams]:

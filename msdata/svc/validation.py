@@ -278,6 +278,27 @@ def validate(
     """
     import pandas as pd
 
+    sets = _distinct_sets(params)
+    users = _check_user_names(user_data)
+    frames: list[pd.DataFrame] = []
+    used_dt = check_step(dt_s)
+    if datasets is not None or not users:
+        frames, used_dt = _published_rows(sets, datasets, method, dt_s, n_jobs)
+    compared = [compare_user_data(u, sets, method=method, dt_s=dt_s, n_jobs=n_jobs) for u in users]
+    conditions = pd.concat([*frames, *(c.conditions for c in compared)], ignore_index=True)
+    return ValidationResult(
+        conditions=conditions,
+        summary=_summary(conditions, sets, dict(fitted_on or {})),
+        params=tuple(sets),
+        method=method,
+        dt_s=used_dt,
+        user=tuple(users),
+        survival=_concat([c.survival for c in compared if c.survival is not None]),
+        user_curves=_concat([c.curves for c in compared]),
+    )
+
+
+def _distinct_sets(params: ParamsLike | Sequence[ParamsLike]) -> list[SVCParams]:
     from msdata.errors import ParameterError, describe
 
     sets = resolve_param_sets(params)
@@ -291,32 +312,22 @@ def validate(
                 found=repr(names),
             )
         )
-    users = _check_user_names(user_data)
-    frames: list[pd.DataFrame] = []
-    used_dt = check_step(dt_s)
-    if datasets is not None or not users:
-        frames, used_dt = _published_rows(sets, datasets, method, dt_s, n_jobs)
-    compared = [compare_user_data(u, sets, method=method, dt_s=dt_s, n_jobs=n_jobs) for u in users]
-    conditions = pd.concat([*frames, *(c.conditions for c in compared)], ignore_index=True)
-    fo = dict(fitted_on or {})
+    return sets
+
+
+def _summary(conditions: pd.DataFrame, sets: list[SVCParams], fitted_on: dict[str, str]) -> pd.DataFrame:
+    """One row per dataset × set: its role and :func:`score` of its observations."""
+    import pandas as pd
+
     summary_rows = []
     for ds in dict.fromkeys(conditions["dataset"]):
         for p in sets:
             sel = conditions[(conditions["dataset"] == ds) & (conditions["params"] == p.name)]
             summary_rows.append(
-                {"dataset": ds, "params": p.name, "role": _role(p, ds, fo)}
+                {"dataset": ds, "params": p.name, "role": _role(p, ds, fitted_on)}
                 | score(sel["observed_pct"], sel["predicted_pct"])
             )
-    return ValidationResult(
-        conditions=conditions,
-        summary=pd.DataFrame(summary_rows),
-        params=tuple(sets),
-        method=method,
-        dt_s=used_dt,
-        user=tuple(users),
-        survival=_concat([c.survival for c in compared if c.survival is not None]),
-        user_curves=_concat([c.curves for c in compared]),
-    )
+    return pd.DataFrame(summary_rows)
 
 
 def _published_rows(

@@ -73,8 +73,6 @@ LONG_FUNCTIONS = frozenset(
         "msdata/stats/_signed_rank.py::wilcoxon_test",
         "msdata/stats/_text.py::format_result",
         "msdata/stream.py::build_stream",
-        "msdata/svc/_kernels.py::_sensory",
-        "msdata/svc/_kernels.py::run_series",
     }
 )
 

@@ -171,14 +171,9 @@ def _sensory(c, x, V, wsx, wsy, wsz, wx, wy, wz, fx, fy, fz, d, o, out):
     dwx = wsx - whx
     dwy = wsy - why
     dwz = wsz - whz
-    # LP: dv_s = a_s/τ − ω_s × v_s
-    d[V] = asx * inv_tau - (wsy * vsz - wsz * vsy)
-    d[V + 1] = asy * inv_tau - (wsz * vsx - wsx * vsz)
-    d[V + 2] = asz * inv_tau - (wsx * vsy - wsy * vsx)
-    # internal LP: dv̂_s = (f̂ − v̂_s)/τ − ω̂_s × v̂_s
-    d[V + 3] = ehx * inv_tau - (why * vhz - whz * vhy)
-    d[V + 4] = ehy * inv_tau - (whz * vhx - whx * vhz)
-    d[V + 5] = ehz * inv_tau - (whx * vhy - why * vhx)
+    # LP: dv_s = a_s/τ − ω_s × v_s ; internal LP: dv̂_s = (f̂ − v̂_s)/τ − ω̂_s × v̂_s
+    _rotating_lp(d, V, asx, asy, asz, inv_tau, wsx, wsy, wsz, vsx, vsy, vsz)
+    _rotating_lp(d, V + 3, ehx, ehy, ehz, inv_tau, whx, why, whz, vhx, vhy, vhz)
     # internal canal filter: dx̂_c = −(x̂_c + ω̂)/τ_d
     d[V + 6] = -(x[V + 6] + K_w * wx + K_wc * dwx) * inv_td
     d[V + 7] = -(x[V + 7] + K_w * wy + K_wc * dwy) * inv_td
@@ -190,28 +185,47 @@ def _sensory(c, x, V, wsx, wsy, wsz, wx, wy, wz, fx, fy, fz, d, o, out):
     d[V + 9] = K_vc * dvx
     d[V + 10] = K_vc * dvy
     d[V + 11] = K_vc * dvz
-    # true gravity: dg = −ω × g
-    gx = x[V + 12]
-    gy = x[V + 13]
-    gz = x[V + 14]
-    d[V + 12] = -(wy * gz - wz * gy)
-    d[V + 13] = -(wz * gx - wx * gz)
-    d[V + 14] = -(wx * gy - wy * gx)
+    _true_gravity(x, V + 12, wx, wy, wz, d)
     u = (dvx * dvx + dvy * dvy + dvz * dvz) * c.inv_b2
     H = u / (1.0 + u)
     if out:
-        o[0] = dvx
-        o[1] = dvy
-        o[2] = dvz
-        o[3] = asx - ehx
-        o[4] = asy - ehy
-        o[5] = asz - ehz
-        o[6] = dwx
-        o[7] = dwy
-        o[8] = dwz
-        o[9] = math.sqrt(dvx * dvx + dvy * dvy + dvz * dvz)
-        o[10] = H
+        _signals(o, dvx, dvy, dvz, asx - ehx, asy - ehy, asz - ehz, dwx, dwy, dwz, H)
     return H
+
+
+@nb.njit(inline="always", cache=True, nogil=True, error_model="numpy", fastmath={"contract"})
+def _rotating_lp(d, i, ax, ay, az, inv_tau, wx, wy, wz, vx, vy, vz):
+    """A low-pass in rotating axes: d[i:i+3] = a/τ − ω × v."""
+    d[i] = ax * inv_tau - (wy * vz - wz * vy)
+    d[i + 1] = ay * inv_tau - (wz * vx - wx * vz)
+    d[i + 2] = az * inv_tau - (wx * vy - wy * vx)
+
+
+@nb.njit(inline="always", cache=True, nogil=True, error_model="numpy", fastmath={"contract"})
+def _true_gravity(x, i, wx, wy, wz, d):
+    """The true gravity g (``x[i:i+3]``): dg = −ω × g into ``d[i:i+3]``."""
+    gx = x[i]
+    gy = x[i + 1]
+    gz = x[i + 2]
+    d[i] = -(wy * gz - wz * gy)
+    d[i + 1] = -(wz * gx - wx * gz)
+    d[i + 2] = -(wx * gy - wy * gx)
+
+
+@nb.njit(inline="always", cache=True, nogil=True, error_model="numpy", fastmath={"contract"})
+def _signals(o, dvx, dvy, dvz, dax, day, daz, dwx, dwy, dwz, H):
+    """The algebraic signals ``o`` (see :func:`_rhs`): Δv, Δa, Δω, |Δv| and H."""
+    o[0] = dvx
+    o[1] = dvy
+    o[2] = dvz
+    o[3] = dax
+    o[4] = day
+    o[5] = daz
+    o[6] = dwx
+    o[7] = dwy
+    o[8] = dwz
+    o[9] = math.sqrt(dvx * dvx + dvy * dvy + dvz * dvz)
+    o[10] = H
 
 
 # ------------------------------------------------------------------------------------ MSI structure
@@ -287,6 +301,37 @@ def _store(k, value, x, vsi, vhi, o, out, conflict, v_s, v_hat_s, delta_v, delta
             delta_w[k, j] = o[6 + j]
 
 
+@nb.njit(inline="always", cache=True, nogil=True, error_model="numpy", fastmath={"contract"})
+def _rk4_step(c, x, xt, k1, k2, k3, k4, o, omega, f, k, h, ns):
+    """One classical RK4 step of ``x`` from sample ``k`` to ``k + 1`` (``k1`` already the slope at
+    sample k), the input interpolated linearly (midpoint input = mean of the two samples)."""
+    h2 = 0.5 * h
+    h6 = h / 6.0
+    w1x = omega[k + 1, 0]
+    w1y = omega[k + 1, 1]
+    w1z = omega[k + 1, 2]
+    f1x = f[k + 1, 0]
+    f1y = f[k + 1, 1]
+    f1z = f[k + 1, 2]
+    wmx = 0.5 * (omega[k, 0] + w1x)
+    wmy = 0.5 * (omega[k, 1] + w1y)
+    wmz = 0.5 * (omega[k, 2] + w1z)
+    fmx = 0.5 * (f[k, 0] + f1x)
+    fmy = 0.5 * (f[k, 1] + f1y)
+    fmz = 0.5 * (f[k, 2] + f1z)
+    for i in range(ns):
+        xt[i] = x[i] + h2 * k1[i]
+    _rhs(c, xt, wmx, wmy, wmz, fmx, fmy, fmz, k2, o, False)
+    for i in range(ns):
+        xt[i] = x[i] + h2 * k2[i]
+    _rhs(c, xt, wmx, wmy, wmz, fmx, fmy, fmz, k3, o, False)
+    for i in range(ns):
+        xt[i] = x[i] + h * k3[i]
+    _rhs(c, xt, w1x, w1y, w1z, f1x, f1y, f1z, k4, o, False)
+    for i in range(ns):
+        x[i] += h6 * (k1[i] + 2.0 * (k2[i] + k3[i]) + k4[i])
+
+
 @nb.njit(cache=True, nogil=True, error_model="numpy", fastmath={"contract"})
 def run_series(omega, f, dt, c, x0, method, keep_all, out, conflict, v_s, v_hat_s, delta_v, delta_a, delta_w):
     """Integrate one series from the state ``x0`` (not modified); returns the final state (the state at
@@ -313,8 +358,6 @@ def run_series(omega, f, dt, c, x0, method, keep_all, out, conflict, v_s, v_hat_
     xt = np.empty(ns)
     o = np.empty(11)
     h = dt
-    h2 = 0.5 * dt
-    h6 = dt / 6.0
     for k in range(n):
         w0x = omega[k, 0]
         w0y = omega[k, 1]
@@ -332,29 +375,7 @@ def run_series(omega, f, dt, c, x0, method, keep_all, out, conflict, v_s, v_hat_
             for i in range(ns):
                 x[i] += h * k1[i]
         else:
-            w1x = omega[k + 1, 0]
-            w1y = omega[k + 1, 1]
-            w1z = omega[k + 1, 2]
-            f1x = f[k + 1, 0]
-            f1y = f[k + 1, 1]
-            f1z = f[k + 1, 2]
-            wmx = 0.5 * (w0x + w1x)
-            wmy = 0.5 * (w0y + w1y)
-            wmz = 0.5 * (w0z + w1z)
-            fmx = 0.5 * (f0x + f1x)
-            fmy = 0.5 * (f0y + f1y)
-            fmz = 0.5 * (f0z + f1z)
-            for i in range(ns):
-                xt[i] = x[i] + h2 * k1[i]
-            _rhs(c, xt, wmx, wmy, wmz, fmx, fmy, fmz, k2, o, False)
-            for i in range(ns):
-                xt[i] = x[i] + h2 * k2[i]
-            _rhs(c, xt, wmx, wmy, wmz, fmx, fmy, fmz, k3, o, False)
-            for i in range(ns):
-                xt[i] = x[i] + h * k3[i]
-            _rhs(c, xt, w1x, w1y, w1z, f1x, f1y, f1z, k4, o, False)
-            for i in range(ns):
-                x[i] += h6 * (k1[i] + 2.0 * (k2[i] + k3[i]) + k4[i])
+            _rk4_step(c, x, xt, k1, k2, k3, k4, o, omega, f, k, h, ns)
         _renorm_g(x, gi, g_norm)
     return x
 

@@ -427,10 +427,8 @@ def compute_symptom_stages(
     ----------
     stimuli
         The exposures and observations (:func:`make_exposure_stimuli`).
-    params
-        A MISC set; its b, K, β₁, β₂ do not matter here.
-    method
-        ``"rk4"`` (default) or ``"euler"``, the scheme of the predictions.
+    params, method
+        A MISC set (its b, K, β₁, β₂ do not matter here); ``"rk4"`` (default) or ``"euler"``.
 
     Returns
     -------

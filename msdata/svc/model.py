@@ -36,6 +36,10 @@ The options of :func:`simulate`:
 >>> t = np.arange(0, 60, 0.01)
 >>> float(simulate(t, np.zeros((t.size, 3)), np.tile([0.0, 0.0, 9.81], (t.size, 1))).msi_peak)
 0.0
+>>> f = np.zeros((t.size, 3)); f[:, 2] = 9.81; f[:, 1] = 2.0 * np.sin(2 * np.pi * 0.2 * t)
+>>> misc = simulate(t, np.zeros_like(f), f, params="inoue2025_misc")
+>>> misc.quantity, bool(misc.misc_end > 0), misc.misc is misc.output
+('misc', True, True)
 """
 
 from __future__ import annotations
@@ -496,31 +500,25 @@ def simulate(
     params, **overrides
         Parameter set (name, :class:`~msdata.svc.SVCParams`, :class:`~msdata.svc.MISCParams` or mapping,
         :func:`~msdata.svc.get_params`; its class selects the structure) and single fields to change.
-    method
-        ``"rk4"`` (default, input linear between samples) or ``"euler"`` (the author's scheme).
-    dt
-        Resample the input onto ``t[0] + k·dt`` first (:func:`resample_input`); ``None``: ``t`` uniform.
+    method, dt
+        ``"rk4"`` (default) or ``"euler"`` (the author's scheme); resample onto ``t[0] + k·dt`` first.
     g0
-        Initial gravity in head axes, m/s²: ``None`` (the first sample of ``f``), ``"upright"``, (3,) or
-        (b, 3).
+        Initial gravity in head axes, m/s²: ``None`` (first sample of ``f``), ``"upright"``, (3,), (b, 3).
     init, converge_s
         ``"equilibrium"`` (default) or the authors' ``"converge"`` (up to ``converge_s``, bit-identical).
-    n_jobs
-        Threads for a batch (1: one series after the other, -1: every core numba may use).
-    keep
-        ``"all"`` (default) stores v_s, v̂_s, Δv, Δa, Δω too; ``"msi"`` / ``"misc"`` the output and conflict.
+    n_jobs, keep
+        Threads for a batch (-1: all); ``"all"`` (default: v_s, v̂_s, Δv, Δa, Δω too), ``"msi"``, ``"misc"``.
 
     Returns
     -------
     SVCResult
-        The output (``.msi`` in % or ``.misc`` 0–10, both ``.output``), the conflict |Δv| (m/s²), internal
-        signals, the parameters, method and step used.
+        Output (``.msi`` % or ``.misc`` 0–10, both ``.output``), conflict |Δv| (m/s²), signals, settings.
 
     Raises
     ------
     ParameterError
         Unknown set, method, keep or init; non-physical parameters; non-finite input; shapes that do not
-        match; n < 2; non-uniform ``t`` without ``dt`` (the message names the largest deviation).
+        match; n < 2; non-uniform ``t`` without ``dt``.
 
     Examples
     --------
@@ -529,9 +527,6 @@ def simulate(
     >>> res = simulate(t, np.zeros_like(f), f)
     >>> bool(res.msi_end > 0), res.method, res.params.name
     (True, 'rk4', 'wada2018')
-    >>> misc = simulate(t, np.zeros_like(f), f, params="inoue2025_misc")
-    >>> misc.quantity, bool(misc.misc_end > 0), misc.misc is misc.output
-    ('misc', True, True)
     """
     p = get_params(params, **overrides)
     _check_options(p, method, keep, init, converge_s, n_jobs)

@@ -252,13 +252,9 @@ def validate(
     datasets
         Names of :data:`~msdata.svc.human_data.DATASETS` (default all three, or none when ``user_data``
         is given).
-    method
-        ``"rk4"`` (default, accurate) or ``"euler"`` (the author's reference scheme; the reference case
-        0.2 Hz / 0.234 g with ``inoue2023`` gives the published 70.989271 % at dt 0.01 s).
-    dt_s
-        Integration step, s (default 0.01).
-    n_jobs
-        Threads, -1 = all cores.
+    method, dt_s, n_jobs
+        ``"rk4"`` (default) or ``"euler"`` (the author's scheme: 0.2 Hz / 0.234 g with ``inoue2023`` gives
+        the published 70.989271 % at dt 0.01 s); integration step, s; threads, -1 = all cores.
     fitted_on
         Set name → the dataset it was fitted on (marks ``role`` "fitted" / "held-out").
     user_data

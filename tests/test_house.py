@@ -26,7 +26,6 @@ KERNELS = "msdata/svc/_kernels*.py"
 # responsibility" and "Small, acyclic modules"). Take a module off when it drops under the limit.
 LONG_MODULES = frozenset(
     {
-        "msdata/svc/fit.py",
     }
 )
 
@@ -34,16 +33,6 @@ LONG_MODULES = frozenset(
 # "path::qualified name". Take a function off when it is shortened or split.
 LONG_FUNCTIONS = frozenset(
     {
-        "msdata/svc/_kernels.py::_sensory",
-        "msdata/svc/_kernels.py::run_series",
-        "msdata/svc/exposures.py::make_exposure_stimuli",
-        "msdata/svc/exposures.py::compute_symptom_stages",
-        "msdata/svc/fit.py::fit",
-        "msdata/svc/model.py::simulate",
-        "msdata/svc/model.py::_integrate",
-        "msdata/svc/stimuli.py::make_stimuli",
-        "msdata/svc/stimuli.py::vertical_sine_stimuli",
-        "msdata/svc/validation.py::validate",
     }
 )
 

@@ -24,17 +24,11 @@ KERNELS = "msdata/svc/_kernels*.py"
 
 # Modules over MAX_MODULE_LINES today, being split by responsibility (issue 24, "Session split by
 # responsibility" and "Small, acyclic modules"). Take a module off when it drops under the limit.
-LONG_MODULES = frozenset(
-    {
-    }
-)
+LONG_MODULES: frozenset[str] = frozenset()  # none left (issue 24)
 
 # Functions over MAX_FUNCTION_LINES today (def line to last line, docstring included), as
 # "path::qualified name". Take a function off when it is shortened or split.
-LONG_FUNCTIONS = frozenset(
-    {
-    }
-)
+LONG_FUNCTIONS: frozenset[str] = frozenset()  # none left (issue 24)
 
 
 def module_files(root: Path, package: str) -> dict[str, Path]:

@@ -1,5 +1,6 @@
 """The shape of the code (CONTRIBUTING.md; issue "The house, round two"): no import cycle among msdata's
-modules, no module over 1000 lines (the numba kernels aside), no function over 60 lines.
+modules, no module over 1000 lines (the numba kernels aside), no function over 60 lines; in the
+pipeline's stages, no import of an msdata module inside a function without a ``# lazy:`` reason.
 
 Read from the source with :mod:`ast` over ``msdata/**/*.py``; every import statement counts, at module
 level, inside a function or under ``if TYPE_CHECKING``. What breaks a rule today is listed below with
@@ -21,6 +22,9 @@ MAX_MODULE_LINES = 1000
 MAX_FUNCTION_LINES = 60
 KERNELS = "msdata/svc/_kernels*.py"
 """The numba kernels, exempt from the module size (one compiled unit each)."""
+STAGES = "msdata/pipeline/*.py"
+"""The pipeline's stages: their msdata imports sit at module top, or say why not (``# lazy:``)."""
+LAZY_MARK = "# lazy:"
 
 # Modules over MAX_MODULE_LINES today, being split by responsibility (issue 24, "Session split by
 # responsibility" and "Small, acyclic modules"). Take a module off when it drops under the limit.
@@ -189,3 +193,58 @@ def test_no_function_over_60_lines_but_the_known_ones(files: dict[str, Path]) ->
     assert not shortened, (
         f"no longer over {MAX_FUNCTION_LINES} lines (or gone): take off LONG_FUNCTIONS {shortened}"
     )
+
+
+def bare_lazy_imports(source: str) -> list[str]:
+    """The imports of an msdata module (absolute or relative) inside a function of ``source`` with no
+    ``# lazy:`` comment on their lines or the line before, as ``"line: text"``."""
+    lines = source.splitlines()
+    bare = []
+    for fn in ast.walk(ast.parse(source)):
+        if not isinstance(fn, ast.FunctionDef | ast.AsyncFunctionDef):
+            continue
+        for node in ast.walk(fn):
+            if isinstance(node, ast.ImportFrom):
+                names = [f".{node.module or ''}"] if node.level else [node.module or ""]
+            elif isinstance(node, ast.Import):
+                names = [a.name for a in node.names]
+            else:
+                continue
+            if not any(n.startswith(".") or n.split(".")[0] == PACKAGE for n in names):
+                continue
+            said = lines[node.lineno - 2 : node.end_lineno or node.lineno]
+            if not any(LAZY_MARK in line for line in said):
+                bare.append(f"{node.lineno}: {lines[node.lineno - 1].strip()}")
+    return bare
+
+
+def test_stage_imports_inside_functions_say_why() -> None:
+    stages = sorted(ROOT.glob(STAGES))
+    assert len(stages) > 10, STAGES
+    bare = {_rel(p): found for p in stages if (found := bare_lazy_imports(p.read_text(encoding="utf-8")))}
+    assert not bare, (
+        f"move these imports to module top, or say why not on the line (`{LAZY_MARK} numba (start-up)`, "
+        f"`{LAZY_MARK} import cycle with msdata.X`): {bare}"
+    )
+
+
+def test_the_lazy_import_check_is_not_blind() -> None:
+    source = (
+        "import numpy\n"
+        "from msdata.errors import Finding\n"
+        "def f():\n"
+        "    import pandas\n"
+        "    from msdata.svc import fit  # lazy: msdata.svc (start-up)\n"
+        "    # lazy: import cycle with msdata.b\n"
+        "    from msdata.b import (\n"
+        "        g,\n"
+        "    )\n"
+        "    from msdata.frames import rotate\n"
+        "    import msdata.io\n"
+        "    from . import sibling\n"
+    )
+    assert bare_lazy_imports(source) == [
+        "10: from msdata.frames import rotate",
+        "11: import msdata.io",
+        "12: from . import sibling",
+    ]

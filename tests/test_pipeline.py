@@ -566,6 +566,8 @@ def test_the_vehicle_acceleration_is_rotated_once(tmp_path: Path, monkeypatch: p
     twice."""
     import msdata.frames as mf
     import msdata.frames._vehicle as mv
+    import msdata.pipeline.frames as pf
+    import msdata.pipeline.mountings as pm
 
     _write_session(tmp_path, vehicle_mount=Rotation.identity())
     frames_made: list[int] = []
@@ -581,8 +583,8 @@ def test_the_vehicle_acceleration_is_rotated_once(tmp_path: Path, monkeypatch: p
             rotated.append(vectors)
         return rotate(vectors, **kwargs)
 
-    monkeypatch.setattr(mf, "compute_vehicle_frames", counted)
-    monkeypatch.setattr(mf, "body_vectors", traced)
+    monkeypatch.setattr(pf, "compute_vehicle_frames", counted)  # the stages' names, bound at import
+    monkeypatch.setattr(pm, "body_vectors", traced)
     monkeypatch.setattr(mv, "body_vectors", traced)
     session = load_session(tmp_path)
     res = analyse_drive(session, "d1", resolve_options(session, svc=False))

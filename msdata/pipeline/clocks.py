@@ -8,6 +8,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import NDArray
 
+from msdata.align import ClockEstimate, apply_clock, estimate_clock, make_grid, resample
 from msdata.errors import Finding, MsdataError, with_context
 from msdata.findings import Code
 
@@ -88,8 +89,6 @@ def align_streams(drive: DriveSpec, loaded: Loaded, options: DriveOptions) -> Al
     vehicle IMU is unusable; a stream that cannot be aligned is left out with a ``stream_not_aligned``
     critical finding. ``loaded`` is only read.
     """
-    from msdata.align import ClockEstimate, apply_clock, estimate_clock, make_grid, resample
-
     fs = options.rate_hz
     vehicle = loaded.streams.get("vehicle_imu")
     vctx: dict[str, Any] = {"drive": drive.id, "stream": "vehicle_imu"}

@@ -360,7 +360,7 @@ def _weight(
 
 def _slalom_input(chain: _Chain, w: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
     """ω_s = w·ω, the gravity g_s the model carries along ω_s, and f_s = g_s + w·(f − g)."""
-    from msdata.svc import transport_gravity
+    from msdata.svc import transport_gravity  # lazy: msdata.svc (start-up)
 
     omega = w[:, None] * chain.omega
     g = transport_gravity(omega, chain.g[0], chain.dt)
@@ -370,7 +370,7 @@ def _slalom_input(chain: _Chain, w: FloatArray) -> tuple[FloatArray, FloatArray,
 def _expose(
     chain: _Chain, omega: FloatArray, f: FloatArray, g: FloatArray, params: str, options: DriveOptions
 ) -> Exposure:
-    from msdata.svc import simulate_exposure
+    from msdata.svc import simulate_exposure  # lazy: msdata.svc (start-up)
 
     return simulate_exposure(
         chain.t, omega, f, g0=g[0], rest_f=g[-1], params=params, rest_s=options.msi_rest_s,

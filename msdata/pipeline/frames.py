@@ -13,6 +13,13 @@ from numpy.typing import NDArray
 
 from msdata.errors import DataQualityError, Finding, MsdataError, describe, with_context
 from msdata.findings import Code
+from msdata.frames import (
+    compute_head_frames,
+    compute_rigid_head_frames,
+    compute_vehicle_frames,
+    invert,
+    rotate,
+)
 from msdata.session import stream_label
 
 if TYPE_CHECKING:
@@ -52,8 +59,6 @@ class Frames:
 
 def gravity_in_head(earth_from_head: FloatArray, g_m_s2: float) -> FloatArray:
     """Gravity (upward, magnitude ``g_m_s2``) in head axes from ``earth_from_head`` (n, 4) xyzw, m/s²."""
-    from msdata.frames import invert, rotate
-
     return rotate(invert(earth_from_head), np.array([0.0, 0.0, g_m_s2]))
 
 
@@ -65,13 +70,9 @@ def _head(
     vf: VehicleFrames,
     options: DriveOptions,
 ) -> tuple[HeadFrames | None, list[Finding]]:
-    from msdata.frames import compute_head_frames
-
     lo, la = stream_label("head_orientation", role), stream_label("head_acc", role)
     ctx: dict[str, Any] = {"drive": drive.id, "role": role, "stream": lo}
     if role in drive.vehicle_heads:
-        from msdata.frames import compute_rigid_head_frames
-
         return compute_rigid_head_frames(vf), []
     if lo not in aligned.streams:
         if lo in drive_labels(drive):
@@ -118,8 +119,6 @@ def vehicle_frames(aligned: Aligned, mountings: Mountings) -> VehicleFrames:
     msdata.errors.DataQualityError
         When the vehicle IMU has no acceleration.
     """
-    from msdata.frames import compute_vehicle_frames
-
     v = aligned.streams["vehicle_imu"]
     if v.acc is None:
         raise DataQualityError(

@@ -33,9 +33,17 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from msdata.ahrs import with_estimated_orientation
+from msdata.ahrs import HEADING_MIN_S, estimate_heading, with_estimated_orientation
 from msdata.errors import Finding, Severity, with_context
 from msdata.findings import Code
+from msdata.frames import (
+    course_heading,
+    earth_vectors_to_sensor,
+    earth_vectors_to_vehicle,
+    enu_from_reference,
+    rotate,
+)
+from msdata.pipeline.sources import merge_sources
 from msdata.stream import EARTH_FRAMES, HEADING_FRAMES, WALL_CLOCK_MIN_NS
 
 if TYPE_CHECKING:
@@ -112,7 +120,7 @@ class Loaded:
 def read_stream(spec: StreamSpec | SourceSpec, cache: dict[str, list[Stream]] | None = None) -> Stream:
     """One stream as the manifest entry says (reader, topic, options); ``cache`` keeps the files already
     read (several sources in one file are read once)."""
-    from msdata.io import load, select_stream
+    from msdata.io import load, select_stream  # lazy: msdata.io (start-up)
 
     opts = dict(spec.options)
     if spec.format is not None:
@@ -145,8 +153,6 @@ def to_body_axes(s: Stream, *, vehicle: bool) -> tuple[Stream, str | None, list[
     """Earth-axis acc/gyr (``vector_frame = "earth"``) back in sensor axes, or in vehicle axes (see the
     module notes). Returns the stream (``vector_frame = "sensor"``), why its vectors are already in body
     axes (``None`` when they are in sensor axes) and the findings."""
-    from msdata.frames import course_heading, earth_vectors_to_sensor, earth_vectors_to_vehicle
-
     if s.vector_frame != "earth":
         return s, None, []
     vec = {k: getattr(s, k) for k in ("acc", "gyr") if getattr(s, k) is not None}
@@ -170,9 +176,6 @@ def _estimated_heading(s: Stream, vec: dict[str, Any]) -> tuple[Stream, str | No
     vehicle with the heading estimated from the data (:func:`msdata.ahrs.estimate_heading`): a
     ``heading_estimated`` finding (info, a warning beyond 10° of spread) says how well; without straight-
     line speeding up or braking, only the vertical is kept (:func:`_vertical_only`)."""
-    from msdata.ahrs import estimate_heading
-    from msdata.frames import earth_vectors_to_vehicle, enu_from_reference, rotate
-
     ref = "ENU" if s.reference_frame == "ZUP" else s.reference_frame  # z up: its x serves as east
     up = {k: rotate(enu_from_reference(ref), v) for k, v in vec.items()}
     est = estimate_heading(s.t, up["acc"], up["gyr"])
@@ -191,8 +194,6 @@ def _estimated_heading(s: Stream, vec: dict[str, Any]) -> tuple[Stream, str | No
 
 def _vertical_only(s: Stream, vec: dict[str, Any], *, vehicle: bool) -> tuple[Stream, str, list[Finding]]:
     """Earth-axis vectors that cannot be rotated: the vertical component only, horizontal axes NaN."""
-    from msdata.frames import enu_from_reference, rotate
-
     ref = s.reference_frame if s.reference_frame in EARTH_FRAMES else "ENU"
     out = {}
     for k, v in vec.items():
@@ -212,8 +213,6 @@ def _vertical_only(s: Stream, vec: dict[str, Any], *, vehicle: bool) -> tuple[St
 def _why_no_heading(s: Stream, vec: dict[str, Any], vehicle: bool) -> str:
     """Why no heading could be estimated from the data, as a clause of the ``earth_axes_not_rotated``
     message."""
-    from msdata.ahrs import HEADING_MIN_S
-
     if not vehicle:
         return ", and a heading is estimated from the data only for the vehicle IMU"
     if s.reference_frame not in EARTH_FRAMES:
@@ -301,8 +300,6 @@ def _read_role(
 ) -> Stream:
     """The role's stream: its first source, with the further ones merged onto its timeline (each
     source as read appended to ``seen`` under its source label)."""
-    from msdata.pipeline.sources import merge_sources
-
     ctx: dict[str, Any] = {"stream": spec.label, "role": spec.role}
     sources = [spec.first_source(), *spec.sources]
     streams = []

@@ -103,7 +103,7 @@ def _expose_prefixes(
 ) -> list[Exposure]:
     """The exposures over the first ``ends[j]`` samples of ``t`` (model input ``inp``), the motion
     integrated once (:func:`msdata.svc.simulate_exposure_ends`)."""
-    from msdata.svc import simulate_exposure_ends
+    from msdata.svc import simulate_exposure_ends  # lazy: msdata.svc (start-up)
 
     return simulate_exposure_ends(
         t - t[0],

@@ -14,6 +14,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 from numpy.typing import NDArray
 
+from msdata.metrics import fill_nan
 from msdata.schema import HEAD_INPUT_COLUMNS
 
 if TYPE_CHECKING:
@@ -82,8 +83,6 @@ def head_input(hf: HeadFrames, gravity: FloatArray, sl: slice) -> HeadInput:
     """The model input over ``sl``: ω and f of the head frames ``hf`` and the gravity in head axes
     ``gravity`` ((n, 3), m/s², on the grid), masked samples bridged linearly, and the valid mask (a
     sample is valid where ω, f, gravity and the head roll are all finite)."""
-    from msdata.metrics import fill_nan
-
     om, f, g = hf.omega[sl], hf.f[sl], gravity[sl]
     valid = np.all(np.isfinite(om), axis=1) & np.all(np.isfinite(f), axis=1) & np.all(np.isfinite(g), axis=1)
     valid &= np.isfinite(hf.roll_rad[sl])

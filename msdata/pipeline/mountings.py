@@ -19,6 +19,17 @@ from numpy.typing import NDArray
 
 from msdata.errors import Finding, with_context
 from msdata.findings import Code
+from msdata.frames import (
+    GRAVITY_M_S2,
+    body_vectors,
+    detect_stills,
+    earth_from_body,
+    estimate_mounting,
+    flu_from_axes,
+    invert,
+    rotate,
+    vehicle_speed,
+)
 
 if TYPE_CHECKING:
     from scipy.spatial.transform import Rotation
@@ -77,16 +88,12 @@ class Mountings:
 
 
 def _flu(s: Stream, v: FloatArray | None) -> FloatArray | None:
-    from msdata.frames import flu_from_axes, rotate
-
     return None if v is None else rotate(flu_from_axes(s.sensor_axes), v)
 
 
 def _up_in_sensor(s: Stream, where: NDArray[np.bool_] | None = None) -> FloatArray | None:
     """The earth's up in FLU sensor axes from a stream's orientation (no mounting); with ``where``,
     only at those samples (NaN elsewhere)."""
-    from msdata.frames import earth_from_body, invert, rotate
-
     if s.quat is None or s.reference_frame == "unknown":
         return None
     sel = np.ones(s.t.size, dtype=bool) if where is None else where
@@ -100,8 +107,6 @@ def _up_in_sensor(s: Stream, where: NDArray[np.bool_] | None = None) -> FloatArr
 
 
 def _stills(drive: DriveSpec, t: FloatArray, vehicle: Stream, rate_hz: float) -> tuple[list[Span], str]:
-    from msdata.frames import detect_stills, vehicle_speed
-
     if drive.stills:
         return list(drive.stills), "declared in the manifest"
     spans = detect_stills(
@@ -124,8 +129,6 @@ def _estimate(
     up_body: FloatArray | None,
     source_rate_hz: float | None = None,
 ) -> tuple[MountingEstimate, list[Finding]]:
-    from msdata.frames import estimate_mounting, vehicle_speed
-
     spans = [spec.mounting.calibration_s] if spec.mounting.calibration_s is not None else stills
     acc = _flu(s, s.acc)
     kw: dict[str, Any] = {"acc": acc, "gyr": _flu(s, s.gyr), "up_in_body": up_body, "label": spec.label}
@@ -151,8 +154,6 @@ def _inside(t: FloatArray, spans: list[Span]) -> NDArray[np.bool_]:
 
 
 def _gravity(vehicle_acc: FloatArray, t: FloatArray, stills: list[Span]) -> float:
-    from msdata.frames import GRAVITY_M_S2
-
     sel = _inside(t, stills)
     norms = np.linalg.norm(vehicle_acc[sel], axis=1)
     norms = norms[np.isfinite(norms)]
@@ -174,8 +175,6 @@ def _body_axes(out: Mountings, label: str, spec: StreamSpec, why: str, drive_id:
 
 def estimate_mountings(drive: DriveSpec, loaded: Loaded, aligned: Aligned) -> Mountings:
     """Still periods, the vehicle IMU's mounting first, then every head sensor's (see the module notes)."""
-    from msdata.frames import body_vectors
-
     t, fs = aligned.t, aligned.rate_hz
     vehicle = aligned.streams["vehicle_imu"]
     stills, how = _stills(drive, t, vehicle, fs)
@@ -216,8 +215,6 @@ def estimate_mountings(drive: DriveSpec, loaded: Loaded, aligned: Aligned) -> Mo
                 up_body = acc_v
                 out.gravity_m_s2 = _gravity(acc_v, t, stills)
     if not out.gravity_m_s2:
-        from msdata.frames import GRAVITY_M_S2
-
         out.gravity_m_s2 = GRAVITY_M_S2
     out.log.append(
         f"local gravity {out.gravity_m_s2:.4f} m/s² (mean |f| of the vehicle IMU in the still periods)"

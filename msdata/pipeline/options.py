@@ -102,7 +102,7 @@ def check_params(names: Any) -> list[str]:
     is a known MSI set."""
     import difflib
 
-    from msdata.svc import PARAMETER_SETS
+    from msdata.svc import PARAMETER_SETS  # lazy: msdata.svc (start-up)
 
     if isinstance(names, str) or not names:
         return [f"expected a non-empty list of parameter-set names, found {names!r}"]
@@ -258,7 +258,7 @@ def _check_ranges(values: dict[str, Any]) -> None:
 
 def _misc_sets(names: tuple[str, ...]) -> tuple[str, ...]:
     """The names, each checked to be a MISC parameter set."""
-    from msdata.svc import get_params
+    from msdata.svc import get_params  # lazy: msdata.svc (start-up)
 
     for name in names:
         if get_params(name).quantity != "misc":

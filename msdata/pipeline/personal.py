@@ -28,6 +28,7 @@ import numpy as np
 
 from msdata.errors import Finding, MsdataError, ParameterError, describe
 from msdata.findings import Code
+from msdata.pipeline.options import resolve_options
 from msdata.schema import (
     CI_OPEN,
     HEAD_INPUT_COLUMNS,
@@ -171,7 +172,7 @@ def predict_misc(
     The exposure's times are seconds from the drive's start (``drive_exposure(result, role)["start_s"]``
     on the vehicle timeline); ``.at(times)`` reads it at ratings' ``t_drive_s``.
     """
-    from msdata.svc import simulate_exposure
+    from msdata.svc import simulate_exposure  # lazy: msdata.svc (start-up)
 
     x = drive_exposure(result, role)
     return simulate_exposure(
@@ -199,7 +200,7 @@ def _usable_ratings(
 
 
 def _stimuli(groups: list[tuple[DriveResult, str, pd.DataFrame]], rest_s: float) -> ExposureStimuli:
-    from msdata.svc.exposures import make_exposure_stimuli
+    from msdata.svc.exposures import make_exposure_stimuli  # lazy: msdata.svc (start-up)
 
     xs = [drive_exposure(res, rl) for res, rl, _ in groups]
     return make_exposure_stimuli(
@@ -280,7 +281,7 @@ def _fit_ratings(
     model's MISC and its leave-one-drive-out prediction."""
     import pandas as pd
 
-    from msdata.svc import fit
+    from msdata.svc import fit  # lazy: msdata.svc (start-up)
 
     used = pd.concat([part for _, _, part in groups], ignore_index=True)
     y = used[MISC_RATING].to_numpy(dtype=np.float64)
@@ -292,7 +293,7 @@ def _fit_ratings(
 
 def _misc_start(params: str | ModelParams | Mapping[str, Any]) -> ModelParams:
     """The parameter set a personal model starts from; :class:`ParameterError` unless it predicts MISC."""
-    from msdata.svc import get_params
+    from msdata.svc import get_params  # lazy: msdata.svc (start-up)
 
     start = get_params(params)
     if start.quantity != "misc":
@@ -327,7 +328,7 @@ def _rated_groups(
 
 
 def _row(session: str, pf: PersonalFit) -> dict[str, Any]:
-    from msdata.svc import MISC_PARAMETER_FIELDS
+    from msdata.svc import MISC_PARAMETER_FIELDS  # lazy: msdata.svc (start-up)
 
     r = pf.result
     row: dict[str, Any] = {
@@ -519,8 +520,7 @@ def fit_personal_models(
     """
     import pandas as pd
 
-    from msdata.pipeline.options import resolve_options
-    from msdata.svc import MISC_PARAMETER_FIELDS
+    from msdata.svc import MISC_PARAMETER_FIELDS  # lazy: msdata.svc (start-up)
 
     sets = list(misc_params) if misc_params is not None else list(resolve_options(session).misc_params)
     start = sets[0] if sets else "inoue2025_misc"

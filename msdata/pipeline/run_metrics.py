@@ -17,6 +17,16 @@ from numpy.typing import NDArray
 
 from msdata.errors import Finding
 from msdata.findings import Code
+from msdata.metrics import (
+    LOBE_TOLERANCE,
+    XCORR_FIXED_LAG_S,
+    ambiguous_lobes,
+    circular_mean_deg,
+    head_roll_metrics,
+    quarter_period_lag_s,
+    vehicle_run_metrics,
+    xcorr_lobes,
+)
 from msdata.pipeline.model_input import head_input, run_slice, why_head_invalid
 from msdata.schema import (
     CORR_LAT_ACC_HEAD_ROLL,
@@ -101,8 +111,6 @@ def head_roll_zero(drive: DriveSpec, role: str) -> str:
 def _vehicle_part(
     vf: VehicleFrames, seg: RunSegment, sl: slice, fs: float
 ) -> tuple[dict[str, Any], dict[str, Any]]:
-    from msdata.metrics import vehicle_run_metrics
-
     tt = vf.t[sl]
     vals: dict[str, Any] = {
         "duration_s": float(tt[-1] - tt[0]) if tt.size else float("nan"),
@@ -127,8 +135,6 @@ def _head_part(
     options: DriveOptions,
     max_lag_s: float,
 ) -> tuple[dict[str, Any], dict[str, Any], float]:
-    from msdata.metrics import circular_mean_deg, head_roll_metrics
-
     n = a_y.size
     vals: dict[str, Any] = dict.fromkeys(HEAD_METRIC_COLUMNS, float("nan"))
     vals.update({HEAD_COVERAGE: 0.0, OMEGA_SOURCE: "", F_SOURCE: ""})
@@ -186,8 +192,6 @@ def xcorr_lag_range_s(options: DriveOptions, seg: RunSegment) -> float:
     capped at 1 s, and 1 s when the dominant frequency is undefined
     (:func:`msdata.metrics.quarter_period_lag_s`). With ``"quarter_period"`` the lag is the strongest
     lobe inside that range (``lobes_only`` of :func:`msdata.metrics.lagged_xcorr`)."""
-    from msdata.metrics import quarter_period_lag_s
-
     if isinstance(options.xcorr_max_lag_s, int | float):
         return float(options.xcorr_max_lag_s)
     return quarter_period_lag_s(float(seg.dominant_freq_hz))
@@ -205,8 +209,6 @@ def lobe_findings(
       of the lag taken by more than 0.05 (a head response more than a quarter period from zero lag, read
       by the quarter-period range as the weaker opposite-sign response half a period nearer).
     """
-    from msdata.metrics import LOBE_TOLERANCE, XCORR_FIXED_LAG_S, ambiguous_lobes, xcorr_lobes
-
     span = max(XCORR_FIXED_LAG_S, max_lag_s)
     lobes = xcorr_lobes(a_y, roll_rad, fs, max_lag_s=span)
     taken = f"L = {vals[XCORR_LAG_S]:+.2f} s, r = {vals[XCORR_PEAK]:+.3f}"

@@ -11,6 +11,8 @@ from numpy.typing import NDArray
 
 from msdata.errors import Finding, with_context
 from msdata.findings import Code
+from msdata.frames import vehicle_speed
+from msdata.segment import segment_drive
 
 if TYPE_CHECKING:
     from msdata.pipeline.clocks import Aligned
@@ -119,9 +121,6 @@ def find_runs(
     (:func:`window_origin_s`; ``vehicle`` is the vehicle stream as read, ``stills`` the drive's still
     periods); an origin that cannot be known is a critical ``window_origin_unknown`` finding.
     """
-    from msdata.frames import vehicle_speed
-    from msdata.segment import segment_drive
-
     speed = vehicle_speed(aligned.streams["vehicle_imu"])
     seg_spec = drive.segmentation
     pre: list[Finding] = []

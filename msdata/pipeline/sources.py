@@ -27,6 +27,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from msdata.align import apply_clock, estimate_clock, resample
 from msdata.errors import DataQualityError, Finding, describe
 from msdata.findings import Code
 
@@ -156,8 +157,6 @@ def _onto_first(
     first: Stream, s: Stream, spec: StreamSpec, index: int, mine: list[str], max_gap_s: float, merged: Merged
 ) -> Stream:
     """Source ``index`` (≥ 1) mapped onto the first source's clock and interpolated at its samples."""
-    from msdata.align import apply_clock, estimate_clock, resample
-
     src, label = spec.sources[index - 1], spec.source_label(index)
     est, fnd = estimate_clock(
         first,

@@ -191,6 +191,7 @@ def execute_drives(plan: RunPlan, ex: Executor, bar: _Progress) -> DriveOutcomes
                 done.written += write_signals(plan.layout, did, done.results[did])
 
     tasks = [_Task("drive", d, _analyse_task, (plan.session, d, plan.options)) for d in plan.queue]
+
     def finished(task: _Task, res: Any) -> None:
         _drive_finished(plan, done, task.key, res)
 

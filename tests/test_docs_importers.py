@@ -243,6 +243,24 @@ def case_phone_only(tmp: Path) -> None:
     _check_drive(tmp, D, role="passenger")
 
 
+def _cli_run(root: Path) -> pd.DataFrame:
+    """``msdata run --no-reports`` on the manifest as a user would: exit 0, three runs, no critical
+    finding; its metrics table."""
+    from typer.testing import CliRunner
+
+    from msdata.cli import _register, app
+
+    _register()
+    out = root / "out"
+    res = CliRunner().invoke(app, ["run", str(root), "--no-reports", "-q", "--out", str(out)])
+    assert res.exit_code == 0, res.output
+    metrics = pd.read_csv(out / "metrics.csv")
+    assert list(metrics.run) == [1, 2, 3] and np.isfinite(metrics.rms_lat_acc_m_s2).all()
+    findings = pd.read_csv(out / "findings.csv")
+    assert "critical" not in set(findings.severity), findings[findings.severity == "critical"]
+    return metrics
+
+
 def case_phone_can(tmp: Path) -> None:
     """Phone + CAN as written (events ``start,end,label``), then with an event table of other column
     names in ms read through the events column map of ``docs/session.md``."""
@@ -257,6 +275,8 @@ def case_phone_can(tmp: Path) -> None:
     res = _check_drive(tmp, D, role="driver")
     row = res.alignment.set_index("stream").loc["vehicle_imu#4"]
     assert row.ok and row.quality > 0.9
+    cli = _cli_run(tmp)  # the same drive through the command line, SVC on
+    np.testing.assert_allclose(cli.rms_lat_acc_m_s2, res.metrics.rms_lat_acc_m_s2, rtol=1e-9)
     rows = "".join(f"{a * 1000:.0f};{b * 1000:.0f};Slalom {k}\n" for a, b, k in runs)
     (raw / "trip_events.csv").write_text("Begin;Finish;What\n" + rows, encoding="utf-8")
     other = (

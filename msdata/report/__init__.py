@@ -28,9 +28,10 @@ from msdata.report._figures import (
 from msdata.report._group import write_group_report
 from msdata.report._participant import write_participant_report
 from msdata.report._pdf import Outputs, load_outputs, warm_up
-from msdata.report._recording import missing_panels, plot_recording, write_recording_figure
+from msdata.report._recording import PANELS, missing_panels, plot_recording, write_recording_figure
 
 __all__ = [
+    "PANELS",
     "ROLE_COLORS",
     "Outputs",
     "load_outputs",

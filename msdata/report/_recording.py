@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, cast
 
@@ -23,12 +23,14 @@ if TYPE_CHECKING:
     from matplotlib.axes import Axes
     from matplotlib.figure import Figure
 
-__all__ = ["missing_panels", "plot_recording", "write_recording_figure"]
+__all__ = ["PANELS", "missing_panels", "plot_recording", "write_recording_figure"]
 
 RUN_COLOR = "#ffb347"
 STILL_COLOR = "0.82"
 HEAD_ROLL_PANEL = "head roll"
 """The panel of the roles' head rolls (one line per role, in its colour)."""
+PANELS = ("a_y", "yaw rate", "speed", "vehicle roll", HEAD_ROLL_PANEL)
+"""Every panel the figure can have, in page order (``msdata plot --panels`` chooses among them)."""
 
 
 def _head_roll_roles() -> dict[str, str]:
@@ -55,9 +57,16 @@ def _drawn(signals: pd.DataFrame, cols: list[str]) -> bool:
     return bool(cols) and any(c in signals and np.isfinite(signals[c]).any() for c in cols)
 
 
-def _panels(signals: pd.DataFrame) -> list[tuple[list[str], str]]:
-    """(columns, y label) of the panels with data: a_y, yaw rate, speed, vehicle roll, head roll."""
-    return [(cols, lab) for _, cols, lab in _candidates(signals) if _drawn(signals, cols)]
+def _panels(
+    signals: pd.DataFrame, chosen: Sequence[str] | None, origin: Mapping[str, str]
+) -> list[tuple[list[str], str]]:
+    """(columns, y label) of the panels with data among ``chosen`` (default: all), the label naming the
+    stream a panel comes from when ``origin`` says."""
+    return [
+        (cols, f"{lab}\nstream {origin[name]}" if name in origin else lab)
+        for name, cols, lab in _candidates(signals)
+        if _drawn(signals, cols) and (chosen is None or name in chosen)
+    ]
 
 
 def missing_panels(signals: pd.DataFrame) -> list[str]:
@@ -80,18 +89,39 @@ def plot_recording(
     *,
     title: str,
     footer: str = "",
+    panels: Sequence[str] | None = None,
+    origin: Mapping[str, str] | None = None,
+    reasons: Mapping[str, str] | None = None,
 ) -> Figure:
     """One A4 page: a panel per signal present (:data:`msdata.schema.OVERVIEW_COLUMNS` and the head
     rolls) over the vehicle timeline, the runs shaded orange and numbered, the still periods grey; the
-    caption lists every window (s) so that they can be copied into ``segmentation.windows``."""
-    panels = _panels(signals)
+    caption lists every window (s) so that they can be copied into ``segmentation.windows``.
+
+    ``panels``: the names (:data:`PANELS`) to draw, default all; ``origin``: panel → the stream it
+    comes from (written under its label); ``reasons``: panel → why it is missing (in the caption)."""
+    drawn = _panels(signals, panels, origin or {})
     fig = figure_page(title, footer)
-    missing = missing_panels(signals)
-    not_drawn = f" Not drawn, no valid sample: {', '.join(missing)}." if missing else ""
-    if not panels:
+    missing = [p for p in missing_panels(signals) if panels is None or p in panels]
+    why = reasons or {}
+    plain = [p for p in missing if p not in why]
+    not_drawn = "".join(f" Not drawn: {p} ({why[p]})." for p in missing if p in why)
+    not_drawn += f" Not drawn, no valid sample: {', '.join(plain)}." if plain else ""
+    if not drawn:
         empty = "Nothing to draw: no signal of this drive has a valid sample on the pipeline's grid."
         caption(fig, 1.2, empty + not_drawn + " `msdata plot` lists the findings that say why.")
         return fig
+    return _draw(fig, signals, drawn, runs, stills, missing, not_drawn)
+
+
+def _draw(
+    fig: Figure,
+    signals: pd.DataFrame,
+    panels: list[tuple[list[str], str]],
+    runs: Sequence[tuple[int, float, float]],
+    stills: Sequence[tuple[float, float]],
+    missing: list[str],
+    not_drawn: str,
+) -> Figure:
     band = min(2.0 * len(panels), 8.6)
     axes = grid_axes(fig, 1.0, band, len(panels), 1, sharex=True, hspace_in=0.22, left_in=1.2)
     t = signals["t_s"].to_numpy(dtype=float)
@@ -134,6 +164,9 @@ def write_recording_figure(
     stills: Sequence[tuple[float, float]],
     *,
     title: str,
+    panels: Sequence[str] | None = None,
+    origin: Mapping[str, str] | None = None,
+    reasons: Mapping[str, str] | None = None,
 ) -> Path:
     """:func:`plot_recording` written atomically to ``path`` (``.pdf``: the reports' fonts and no
     dates; ``.png``: 150 dpi)."""
@@ -149,7 +182,16 @@ def write_recording_figure(
     rc: dict[str, Any] = {k: v for k, v in RC.items() if pdf or (k not in core and "weight" not in k)}
     meta = {"CreationDate": None, "ModDate": None, "Creator": "msdata"} if pdf else None
     with _quiet_font_lookup(), plt.rc_context(cast(Any, rc)), atomic_path(target) as tmp:
-        fig = plot_recording(signals, runs, stills, title=title, footer="msdata plot")
+        fig = plot_recording(
+            signals,
+            runs,
+            stills,
+            title=title,
+            footer="msdata plot",
+            panels=panels,
+            origin=origin,
+            reasons=reasons,
+        )
         fig.savefig(tmp, format="pdf" if pdf else "png", dpi=150, metadata=meta)
         plt.close(fig)
     return target

@@ -280,3 +280,12 @@ def test_plot_never_takes_a_still_while_braking(tmp_path: Path, with_speed: bool
     assert stills and stills[0][0] == 0.0
     overlap = [s for s in stills if s[0] < 25.0 and s[1] > 15.0]
     assert bool(overlap) is not with_speed, stills
+
+
+def test_grid_of_no_panel_is_empty() -> None:
+    """The ZeroDivisionError of issue 22: a grid of no row (or no column) is no axes, not an error."""
+    from msdata.report._layout import figure_page, grid_axes
+
+    fig = figure_page("t")
+    assert grid_axes(fig, 1.0, 2.0, 0, 1) == [] and grid_axes(fig, 1.0, 2.0, 2, 0) == []
+    assert fig.axes == []

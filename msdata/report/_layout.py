@@ -182,8 +182,10 @@ def grid_axes(
 
     Margins and gaps are in inches, so the labels always have the same room (``left_in`` for two-line
     y labels, ``hspace_in`` for tick labels and an x label under each row). ``sharey="col"`` shares
-    the y axis within each column, ``True`` across the whole grid.
+    the y axis within each column, ``True`` across the whole grid. No row or no column: no axes.
     """
+    if nrows < 1 or ncols < 1:
+        return []
     w, h = A4
     width = (w - left_in - right_in - wspace_in * (ncols - 1)) / ncols
     height = (height_in - hspace_in * nrows) / nrows

@@ -388,8 +388,9 @@ class Code(StrEnum):
     VEHICLE_ORIENTATION = (
         "vehicle_orientation",
         "warning",
-        "The vehicle IMU has no usable orientation: the vehicle is taken as level.",
+        "The vehicle IMU has no usable orientation: the vehicle is taken as level (info without a yaw rate).",
         _S4,
+        "info",
     )
     HEADING_OFFSET = (
         "heading_offset",
@@ -484,14 +485,18 @@ class Code(StrEnum):
     SIGNAL_MISSING = (
         "signal_missing",
         "critical",
-        "A signal a metric needs is NaN throughout the drive or a run.",
+        "A signal a metric needs is NaN throughout the drive or a run (info where the vehicle IMU does "
+        "not record it).",
         _S1_10,
+        "info",
     )
     HEAD_COVERAGE = (
         "head_coverage",
         "error",
-        "Too little of a run or drive has valid head data: its head metrics are left empty.",
+        "Too little of a run or drive has valid head data: its head metrics are left empty (info where "
+        "the vehicle IMU does not record what a rigid head needs).",
         _S5_1,
+        "info",
     )
     CORRELATION_UNDEFINED = (
         "correlation_undefined",

@@ -37,7 +37,14 @@ from msdata.align._correlate import correlation_peak, estimate_offset, normalize
 from msdata.align._grid import FloatArray as FloatArray
 from msdata.align._grid import make_grid
 from msdata.align._resample import resample
-from msdata.align._signals import SIGNALS, choose_signal, shared_signal, signal_problem, stream_speed
+from msdata.align._signals import (
+    SIGNALS,
+    choose_signal,
+    provisional_left,
+    shared_signal,
+    signal_problem,
+    stream_speed,
+)
 from msdata.align._signals import Signal as Signal
 
 __all__ = [
@@ -50,6 +57,7 @@ __all__ = [
     "estimate_offset",
     "make_grid",
     "normalized_xcorr",
+    "provisional_left",
     "resample",
     "shared_signal",
     "signal_problem",

@@ -13,7 +13,7 @@ import numpy as np
 
 from msdata.align._correlate import correlation_peak, estimate_offset, normalized_xcorr
 from msdata.align._grid import FloatArray, _interp_nan, _lowpass, make_grid
-from msdata.align._signals import Signal, choose_signal, shared_signal
+from msdata.align._signals import Signal, choose_signal, lateral_basis, shared_signal
 from msdata.errors import Finding
 from msdata.findings import Code
 from msdata.stream import Stream
@@ -86,7 +86,8 @@ def apply_clock(stream: Stream, ref_epoch_ns: int, offset_s: float, drift_ppm: f
 class _Xcorr:
     """What the cross-correlation of one stream against the reference works on: the stream's label,
     its clock spec, the grid rate (Hz), the starting guess (s), the shared signal and its samples
-    ``(t_r, x_r)`` of the reference and ``(t_s, x_s)`` of the stream, both on the reference epoch."""
+    ``(t_r, x_r)`` of the reference and ``(t_s, x_s)`` of the stream, both on the reference epoch; for
+    ``a_y``, how each side's lateral axis was read (:func:`~msdata.align._signals.lateral_basis`)."""
 
     name: str
     spec: ClockSpec
@@ -98,6 +99,7 @@ class _Xcorr:
     t_s: FloatArray
     x_s: FloatArray
     mounted: bool = False
+    bases: tuple[str, str] = ("own", "own")
 
 
 def _xcorr_inputs(
@@ -121,7 +123,8 @@ def _xcorr_inputs(
     t_s, x_s = shared_signal(stream, sig, body_from_sensor=mountings[1])
     t_s = t_s + (stream.epoch_ns - reference.epoch_ns) * 1e-9
     mounted = mountings[1] is not None
-    return _Xcorr(name, spec, rate_hz, initial, sig, t_r, x_r, t_s, x_s, mounted), findings
+    bases = (lateral_basis(reference, mountings[0]), lateral_basis(stream, mountings[1]))
+    return _Xcorr(name, spec, rate_hz, initial, sig, t_r, x_r, t_s, x_s, mounted, bases), findings
 
 
 def _global_offset(xc: _Xcorr) -> tuple[float, float, list[Finding]]:
@@ -165,6 +168,12 @@ def _inverted(xc: _Xcorr, peak: float) -> Finding:
         f"the {what} of this stream correlates with the vehicle IMU's with the opposite sign "
         f"(r = {peak:.2f} at the best lag, offset estimated on the inverted signal)"
     )
+    if xc.sig == "a_y" and xc.bases[1] == "own" and xc.bases[0] != "own":
+        return Code.CLOCK_SIGN_INVERTED.finding(
+            head + ": this stream's y axis points right in vehicle axes (a CAN export's lateral acceleration "
+            "is often positive to the right): negate its y column in the column map (acc = [x, \"-y\", z]) "
+            "or check its mounting", source=xc.name,
+        )  # fmt: skip
     if xc.sig == "a_y" and not xc.mounted:
         return Code.CLOCK_SIGN_INVERTED.finding(
             head + ": the sensor's own y axis points right (a landscape phone, a sensor turned 180°); "
@@ -211,7 +220,7 @@ def _offset_checks(xc: _Xcorr, off: float, peak: float) -> tuple[list[Finding], 
         findings.append(
             Code.CLOCK_POOR.finding(
                 f"poor clock estimate from {xc.sig}: peak correlation {peak:.2f} < {spec.min_quality:.2f} "
-                f"(offset {off:+.3f} s)"
+                f"(offset {off:+.3f} s, {off - initial:+.3f} s from the starting guess)"
                 + ("; the starting guess is kept" if bad else "")
                 + ": check the files belong together or give the offset in the manifest",
                 source=xc.name,
@@ -297,7 +306,8 @@ def estimate_clock(
     ``spec.signal = "auto"`` takes ``default_signal`` when both streams can give it, else the first of
     ``yaw_rate``, ``a_y``, ``speed``, ``acc`` they can (:func:`choose_signal`; a ``clock_signal`` info
     finding says so). ``mountings`` (reference, stream) are the given ``body_from_sensor`` rotations used
-    by ``"a_y"`` (``None``: the sensor's own y axis).
+    by ``"a_y"`` (``None``: the provisional left axis of :func:`~msdata.align._signals.provisional_left`,
+    the sensor's own y axis without a gyro).
 
     Returns
     -------

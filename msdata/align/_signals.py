@@ -43,13 +43,52 @@ def stream_speed(stream: Stream) -> FloatArray | None:
     return None
 
 
-def _lateral(acc: FloatArray, sensor_axes: str, body_from_sensor: Any) -> FloatArray:
+def provisional_left(stream: Stream) -> FloatArray | None:
+    """A provisional left (vehicle +y) axis in the stream's sensor axes, for a sensor whose mounting is
+    still to be estimated: the horizontal direction (perpendicular to the mean specific force, which
+    points up) along which the specific force co-varies with the yaw rate (``a_y = v·r`` with v ≥ 0, so
+    its sign is fixed). ``None`` without all three accelerometer axes, a gyro or a yaw-rate signal."""
+    if (
+        stream.acc is None
+        or stream.gyr is None
+        or not (_recorded(stream.acc).all() and _recorded(stream.gyr).all())
+    ):
+        return None
+    m = np.diag([1.0, -1.0, -1.0]) if stream.sensor_axes == "FRD" else np.eye(3)
+    f, w = np.asarray(stream.acc) @ m.T, np.asarray(stream.gyr) @ m.T
+    ok = np.all(np.isfinite(f), axis=1) & np.all(np.isfinite(w), axis=1)
+    if ok.sum() < 10:
+        return None
+    up = f[ok].mean(axis=0)
+    if not np.linalg.norm(up) > 1.0:
+        return None
+    u = up / np.linalg.norm(up)
+    fh = f[ok] - np.outer(f[ok] @ u, u)
+    r = w[ok] @ u
+    c = ((r - r.mean())[:, None] * (fh - fh.mean(axis=0))).mean(axis=0)
+    n = float(np.linalg.norm(c))
+    return None if not n > 0.0 else np.asarray(m.T @ (c / n), dtype=np.float64)
+
+
+def lateral_basis(stream: Stream, body_from_sensor: Any) -> str:
+    """How :func:`shared_signal` reads the lateral acceleration ``"a_y"`` of ``stream``: ``"mounting"``
+    (through the given rotation), ``"yaw"`` (the provisional axis of :func:`provisional_left`) or
+    ``"own"`` (the sensor's own y axis)."""
+    if body_from_sensor is not None:
+        return "mounting"
+    return "yaw" if provisional_left(stream) is not None else "own"
+
+
+def _lateral(stream: Stream, body_from_sensor: Any) -> FloatArray:
     """The y (left) component in body axes of sensor-axes vectors: ``body_from_sensor · flu_from_axes · v``
-    (FRD axes turned into FLU first); an unrecorded (NaN) axis counts only where it contributes."""
-    m = np.diag([1.0, -1.0, -1.0]) if sensor_axes == "FRD" else np.eye(3)
+    (FRD axes turned into FLU first), without a mounting along :func:`provisional_left` when it exists;
+    an unrecorded (NaN) axis counts only where it contributes."""
+    acc = np.asarray(stream.acc)
+    m = np.diag([1.0, -1.0, -1.0]) if stream.sensor_axes == "FRD" else np.eye(3)
     if body_from_sensor is not None:
         m = np.asarray(body_from_sensor.as_matrix(), dtype=np.float64).reshape(3, 3) @ m
-    row = m[1]
+    left = provisional_left(stream) if body_from_sensor is None else None
+    row = m[1] if left is None else left
     used = np.abs(row) > 1e-12
     return np.asarray(np.where(used, acc, 0.0) @ row, dtype=np.float64)
 
@@ -111,8 +150,9 @@ def shared_signal(
         which points up in sensor axes), else the gyro z axis.
         ``"acc"``: the norm |f| of the specific force, m/s² (rotation-invariant; needs all three axes).
         ``"a_y"``: the lateral specific force, m/s²: the y component in body axes through
-        ``body_from_sensor`` (the sensor's FLU y axis without it). For logs without vertical structure
-        (a CAN export with a_x and a_y only).
+        ``body_from_sensor``; without it, along the provisional left axis of :func:`provisional_left`
+        (up from gravity, left from the yaw rate) when the stream has a gyro, else the sensor's FLU y
+        axis. For logs without vertical structure (a CAN export with a_x and a_y only).
         ``"speed"``: the speed channel, m/s (:func:`msdata.frames.vehicle_speed`).
     max_rate_hz
         The orientation-based yaw rate is computed over intervals of every k-th sample so that its
@@ -131,7 +171,7 @@ def shared_signal(
     if signal == "acc":
         return t, np.linalg.norm(np.asarray(stream.acc), axis=1)
     if signal == "a_y":
-        return t, _lateral(np.asarray(stream.acc), stream.sensor_axes, body_from_sensor)
+        return t, _lateral(stream, body_from_sensor)
     if signal == "speed":
         speed = stream_speed(stream)
         assert speed is not None

@@ -253,10 +253,12 @@ def _level_orientation(
     q = np.asarray(_rot().from_euler("Z", yaw[:, None]).as_quat(), dtype=np.float64)
     roll = np.full(t.size, np.nan)
     why = "no orientation" if stream.quat is None else "an orientation in an unknown reference frame"
+    has_yaw = gyr is not None and bool(np.isfinite(gyr[:, 2]).any())
+    heading = "the heading integrated from the yaw rate" if has_yaw else "a constant heading (no yaw rate)"
     finding = Code.VEHICLE_ORIENTATION.finding(
-        f"the vehicle IMU has {why}: the vehicle is taken as level (roll, pitch 0) with the heading "
-        "integrated from the yaw rate; vehicle roll is unknown and head roll relative to the "
-        "vehicle is relative to the level",
+        f"the vehicle IMU has {why}: the vehicle is taken as level (roll, pitch 0) with {heading}; "
+        "vehicle roll is unknown and head roll relative to the vehicle is relative to the level",
         source="vehicle_imu",
+        severity=None if has_yaw else "info",
     )
     return q, roll, finding

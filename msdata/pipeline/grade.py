@@ -10,6 +10,12 @@ The readers and the stages grade what they see alone; here the drive's context d
    ``gap_masked``, a warning, beyond).
 3. ``lost_packets`` (a ``warning``) is ``info`` when no gap of that stream is masked (every one is
    bridged).
+4. Where the vehicle IMU does not record what a signal needs (an axis given as not recorded,
+   ``axis_not_recorded``; no orientation, ``vehicle_orientation``: a CAN export alone), ``signal_missing``
+   (critical) and ``head_coverage`` (error) about the vehicle IMU or a head rigid with the car are
+   ``info``: the analysis is as complete as the data allows and nothing can be acted on. The message
+   names what is not recorded. (``vehicle_orientation`` is ``info`` already where the IMU has no yaw
+   rate either: the frames stage grades it.)
 
 Nothing else changes: a finding keeps its code, count and context. The severities a finding starts with
 are the registry's (:class:`msdata.findings.Code`: each code's default, or one of its registered
@@ -42,9 +48,39 @@ def used_streams(drive: DriveSpec, options: DriveOptions) -> set[str]:
     return used
 
 
+_NOT_RECORDED = (Code.AXIS_NOT_RECORDED, Code.VEHICLE_ORIENTATION)
+_FOLLOWS = (Code.SIGNAL_MISSING, Code.HEAD_COVERAGE)
+
+
+def _not_recorded(found: list[Finding]) -> str:
+    """What the vehicle IMU does not record, from its ``axis_not_recorded`` and ``vehicle_orientation``
+    findings ("" when it records everything)."""
+    what = []
+    for f in found:
+        if f.code in _NOT_RECORDED and f.stream in (None, "vehicle_imu"):
+            what.append("no orientation" if f.code == Code.VEHICLE_ORIENTATION else f.message.split(" (")[0])
+    return "; ".join(dict.fromkeys(what))
+
+
+def _as_data_allows(found: list[Finding], drive: DriveSpec) -> list[Finding]:
+    """Rule 4: findings that follow from what the vehicle IMU does not record graded ``info``."""
+    lacks = _not_recorded(found)
+    if not lacks:
+        return found
+    note = f"the vehicle IMU records no such data ({lacks}): as complete as the data allows"
+    out = []
+    for f in found:
+        about_vehicle = f.stream == "vehicle_imu" or (f.role in drive.vehicle_heads and f.stream is None)
+        if f.code in _FOLLOWS and about_vehicle and f.severity != "info":
+            out.append(replace(f, severity="info", message=f"{f.message} [{note}]"))
+        else:
+            out.append(f)
+    return out
+
+
 def grade_findings(findings: Iterable[Finding], drive: DriveSpec, options: DriveOptions) -> list[Finding]:
     """The findings with their severity set by the rules of this module."""
-    found = list(findings)
+    found = _as_data_allows(list(findings), drive)
     declared = {s.label for s in drive.streams()}
     unused = declared - used_streams(drive, options)
     masked = {f.stream for f in found if f.code == Code.GAP_MASKED}

@@ -10,7 +10,9 @@ and a CAN export. :func:`merge_sources` makes one stream of them:
 - **clocks**: a later source's clock is mapped onto the first source's timeline by its ``clock``
   setting (default ``"shared"``: the same device; ``"xcorr"`` is estimated against the first source,
   :func:`msdata.align.estimate_clock`; ``a_y`` reads the first source through the role's mounting when
-  it is given, a source without vectors of its own in its own axes: a CAN export's are the vehicle's);
+  it is given, else along a provisional left axis (up from gravity, left from the yaw rate: the gyro of
+  an earlier source joins the first source for it, :func:`msdata.align.provisional_left`), a source
+  without vectors of its own in its own axes: a CAN export's are the vehicle's);
 - **interpolation** onto the first source's sample times with :func:`msdata.align.resample`: linear for
   vectors and extras, SLERP for orientations, a zero-phase anti-alias low-pass at 0.4 × the first
   source's rate when the source is faster; gaps longer than ``max_gap_s`` and times outside the
@@ -199,7 +201,8 @@ def merge_sources(spec: StreamSpec, streams: list[Stream], *, max_gap_s: float =
     ref = first.reference_frame
     sources = [spec.first_source(), *spec.sources]
     for i, (src, s, mine) in enumerate(zip(sources, streams, claims, strict=True)):
-        on = s if i == 0 else _onto_first(first, s, spec, i, mine, max_gap_s, merged)
+        against = first if parts["gyr"] is None or first.gyr is not None else first.replace(gyr=parts["gyr"])
+        on = s if i == 0 else _onto_first(against, s, spec, i, mine, max_gap_s, merged)
         for q in mine:
             if q in _MOTION:
                 parts[_MOTION[q]] = getattr(on, _MOTION[q])

@@ -86,7 +86,7 @@ def test_can_lateral_sign_inverted_is_a_warning_with_the_fix() -> None:
     spec = ClockSpec(method="xcorr", signal="a_y", initial="start")
     for sign in (1.0, -1.0):
         phone, can, truth = _phone_and_can(sign)
-        est, found = estimate_clock(phone, can, spec, rate_hz=100.0)
+        est, found = estimate_clock(phone, can, spec, rate_hz=100.0, mountings=("estimate", None))
         assert est.ok and abs((est.offset_s - est.initial_offset_s) - truth) < 0.05, (sign, est)
         inverted = [f for f in found if f.code == "clock_sign_inverted"]
         assert len(inverted) == (sign < 0)

@@ -46,8 +46,9 @@ def stream_speed(stream: Stream) -> FloatArray | None:
 def provisional_left(stream: Stream) -> FloatArray | None:
     """A provisional left (vehicle +y) axis in the stream's sensor axes, for a sensor whose mounting is
     still to be estimated: the horizontal direction (perpendicular to the mean specific force, which
-    points up) along which the specific force co-varies with the yaw rate (``a_y = v·r`` with v ≥ 0, so
-    its sign is fixed). ``None`` without all three accelerometer axes, a gyro or a yaw-rate signal."""
+    points up) that best predicts the yaw rate (the least-squares regression of r on the horizontal
+    specific force: ``a_y = v·r`` with v ≥ 0 fixes its sign, and the longitudinal part drops out even
+    where speeding up or braking goes with turning). ``None`` without all three accelerometer axes, a gyro or a yaw-rate signal."""
     if (
         stream.acc is None
         or stream.gyr is None
@@ -65,29 +66,33 @@ def provisional_left(stream: Stream) -> FloatArray | None:
     u = up / np.linalg.norm(up)
     fh = f[ok] - np.outer(f[ok] @ u, u)
     r = w[ok] @ u
-    c = ((r - r.mean())[:, None] * (fh - fh.mean(axis=0))).mean(axis=0)
+    d = fh - fh.mean(axis=0)
+    c = np.linalg.pinv(d.T @ d / d.shape[0], rcond=1e-9) @ ((r - r.mean()) @ d / d.shape[0])
+    c = c - (c @ u) * u
     n = float(np.linalg.norm(c))
     return None if not n > 0.0 else np.asarray(m.T @ (c / n), dtype=np.float64)
 
 
 def lateral_basis(stream: Stream, body_from_sensor: Any) -> str:
     """How :func:`shared_signal` reads the lateral acceleration ``"a_y"`` of ``stream``: ``"mounting"``
-    (through the given rotation), ``"yaw"`` (the provisional axis of :func:`provisional_left`) or
-    ``"own"`` (the sensor's own y axis)."""
-    if body_from_sensor is not None:
-        return "mounting"
-    return "yaw" if provisional_left(stream) is not None else "own"
+    (through the given rotation), ``"yaw"`` (``body_from_sensor = "estimate"``: the provisional axis of
+    :func:`provisional_left`) or ``"own"`` (the sensor's own y axis: ``None``, or ``"estimate"`` where
+    there is no provisional axis)."""
+    if isinstance(body_from_sensor, str):
+        return "yaw" if provisional_left(stream) is not None else "own"
+    return "own" if body_from_sensor is None else "mounting"
 
 
 def _lateral(stream: Stream, body_from_sensor: Any) -> FloatArray:
     """The y (left) component in body axes of sensor-axes vectors: ``body_from_sensor · flu_from_axes · v``
-    (FRD axes turned into FLU first), without a mounting along :func:`provisional_left` when it exists;
+    (FRD axes turned into FLU first); for a mounting still to be estimated (``"estimate"``) along
+    :func:`provisional_left` when it exists;
     an unrecorded (NaN) axis counts only where it contributes."""
     acc = np.asarray(stream.acc)
     m = np.diag([1.0, -1.0, -1.0]) if stream.sensor_axes == "FRD" else np.eye(3)
-    if body_from_sensor is not None:
+    if body_from_sensor is not None and not isinstance(body_from_sensor, str):
         m = np.asarray(body_from_sensor.as_matrix(), dtype=np.float64).reshape(3, 3) @ m
-    left = provisional_left(stream) if body_from_sensor is None else None
+    left = provisional_left(stream) if isinstance(body_from_sensor, str) else None
     row = m[1] if left is None else left
     used = np.abs(row) > 1e-12
     return np.asarray(np.where(used, acc, 0.0) @ row, dtype=np.float64)
@@ -150,16 +155,16 @@ def shared_signal(
         which points up in sensor axes), else the gyro z axis.
         ``"acc"``: the norm |f| of the specific force, m/s² (rotation-invariant; needs all three axes).
         ``"a_y"``: the lateral specific force, m/s²: the y component in body axes through
-        ``body_from_sensor``; without it, along the provisional left axis of :func:`provisional_left`
-        (up from gravity, left from the yaw rate) when the stream has a gyro, else the sensor's FLU y
-        axis. For logs without vertical structure (a CAN export with a_x and a_y only).
+        ``body_from_sensor``; ``"estimate"`` (a mounting still to be estimated): along the provisional
+        left axis of :func:`provisional_left` (up from gravity, left from the yaw rate) when the stream
+        has a gyro; otherwise the sensor's FLU y axis. For logs without vertical structure (a CAN export with a_x and a_y only).
         ``"speed"``: the speed channel, m/s (:func:`msdata.frames.vehicle_speed`).
     max_rate_hz
         The orientation-based yaw rate is computed over intervals of every k-th sample so that its
         rate is at most this (the mean rate over each interval, at its midpoint: a boxcar low-pass;
         enough for a cross-correlation low-passed at 5 Hz). ``None`` uses every sample.
     body_from_sensor
-        A SciPy ``Rotation`` (the mounting, FLU sensor axes) for ``"a_y"``.
+        A SciPy ``Rotation`` (the mounting, FLU sensor axes) for ``"a_y"``, ``"estimate"`` or ``None``.
 
     Returns
     -------

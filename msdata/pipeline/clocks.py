@@ -72,13 +72,14 @@ def _default_signal(kind: str) -> Signal:
 
 def _given(loaded: Loaded, label: str) -> Any:
     """The mounting of a stream when the manifest gives it (identity for vectors already in body axes),
-    ``None`` when it is to be estimated (later, from the aligned data)."""
+    ``"estimate"`` when it is to be estimated (later, from the aligned data; ``a_y`` then reads a
+    provisional left axis, :func:`msdata.align.provisional_left`)."""
     from scipy.spatial.transform import Rotation
 
     if label in loaded.body_axes:
         return Rotation.identity()
     m = loaded.specs[label].mounting
-    return None if m.estimate else m.rotation()
+    return "estimate" if m.estimate else m.rotation()
 
 
 def align_streams(drive: DriveSpec, loaded: Loaded, options: DriveOptions) -> Aligned | ClockFailure:

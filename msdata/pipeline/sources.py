@@ -147,10 +147,11 @@ def _unwrap_angles(s: Stream) -> Stream:
 
 def _clock_mountings(spec: StreamSpec, mine: list[str]) -> tuple[Any, Any]:
     """The rotations the ``a_y`` clock signal reads the first source and a further one in: the role's
-    mounting when given (the sensor's own axes when it is to be estimated), the same for a further source
+    mounting when given (``"estimate"`` when it is to be estimated: a provisional left axis, else the
+    sensor's own axes), the same for a further source
     that provides vectors (it shares the first source's axes), and its own axes for one that does not (a
     CAN export giving only its speed: vehicle axes)."""
-    first = None if spec.mounting.estimate else spec.mounting.rotation()
+    first: Any = "estimate" if spec.mounting.estimate else spec.mounting.rotation()
     return first, (first if {"acc", "gyr"} & set(mine) else None)
 
 

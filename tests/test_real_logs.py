@@ -263,8 +263,11 @@ head_orientation.driver = "vehicle"
     missing = {f.message.split(" is NaN")[0] for f in res.findings if f.code == "signal_missing"}
     # no a_z, and no orientation: the rigid head's roll is the (unknown) vehicle roll
     assert missing == {"vehicle vertical acceleration a_z", "head specific force f", "head roll"}
+    # what the CAN export does not record is info (docs/session.md §7): as complete as the data allows
     assert all(
-        f.severity == "critical" and f.drive == "d1" for f in res.findings if f.code == "signal_missing"
+        f.severity == "info" and f.drive == "d1" and "as complete as the data allows" in f.message
+        for f in res.findings
+        if f.code == "signal_missing"
     )
     assert "runs_missing" not in {f.code for f in res.findings}
 

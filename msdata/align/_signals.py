@@ -48,7 +48,8 @@ def provisional_left(stream: Stream) -> FloatArray | None:
     still to be estimated: the horizontal direction (perpendicular to the mean specific force, which
     points up) that best predicts the yaw rate (the least-squares regression of r on the horizontal
     specific force: ``a_y = v·r`` with v ≥ 0 fixes its sign, and the longitudinal part drops out even
-    where speeding up or braking goes with turning). ``None`` without all three accelerometer axes, a gyro or a yaw-rate signal."""
+    where speeding up or braking goes with turning). ``None`` without all three accelerometer and gyro
+    axes, or without a yaw-rate signal."""
     if (
         stream.acc is None
         or stream.gyr is None
@@ -157,7 +158,8 @@ def shared_signal(
         ``"a_y"``: the lateral specific force, m/s²: the y component in body axes through
         ``body_from_sensor``; ``"estimate"`` (a mounting still to be estimated): along the provisional
         left axis of :func:`provisional_left` (up from gravity, left from the yaw rate) when the stream
-        has a gyro; otherwise the sensor's FLU y axis. For logs without vertical structure (a CAN export with a_x and a_y only).
+        has a gyro; otherwise the sensor's FLU y axis. For logs without vertical structure (a CAN
+        export with a_x and a_y only).
         ``"speed"``: the speed channel, m/s (:func:`msdata.frames.vehicle_speed`).
     max_rate_hz
         The orientation-based yaw rate is computed over intervals of every k-th sample so that its

@@ -15,7 +15,8 @@ from typing import Any
 import numpy as np
 import pandas as pd
 from car_drive import make_drive
-from test_init_layouts import FS, PHONE_MOUNT, _can, _fill_in_participants, _init, _layout
+from logger_layouts import PHONE_MOUNT, write_can
+from test_init_layouts import FS, _fill_in_participants, _init, _layout
 from typer.testing import CliRunner
 
 from msdata import build_stream
@@ -26,10 +27,9 @@ from msdata.session import ClockSpec, load_session
 from msdata.stream import Stream
 
 
-def _can_first_sample_s(D: Any) -> float:
-    """Drive time of the CAN export's first sample, as ``_can`` draws it (same seed and recipe)."""
-    rng = np.random.default_rng(7)
-    return float(np.cumsum(rng.uniform(1 / 12, 1 / 11, int(D.t[-1] * 12)))[0] + 0.6 - D.t[0])
+def _can_first_sample_s(D: Any, where: Path) -> float:
+    """Drive time of the CAN export's first sample, as :func:`logger_layouts.write_can` draws it."""
+    return float(write_can(where / "truth_can.csv", D)[0] - D.t[0])
 
 
 def _load_phone_can(tmp_path: Path) -> Loaded:
@@ -46,7 +46,8 @@ def test_phone_can_clock_with_estimated_mounting(tmp_path: Path) -> None:
     (up from gravity, left from the yaw rate), so the CAN clock is found: within 0.05 s of the truth."""
     loaded = _load_phone_can(tmp_path)
     est = loaded.source_clocks["vehicle_imu#4"]
-    truth = _can_first_sample_s(make_drive(FS, roll_gain=0.01))
+    (tmp_path / "truth").mkdir()
+    truth = _can_first_sample_s(make_drive(FS, roll_gain=0.01), tmp_path / "truth")
     assert est.ok and est.signal == "a_y" and est.quality is not None and est.quality > 0.9
     # the starting guess puts the first samples together; the truth is t_can[0] later
     assert abs((est.offset_s - est.initial_offset_s) - truth) < 0.05, (est, truth)
@@ -101,7 +102,7 @@ def test_can_only_drive_exits_0_with_findings_that_fit(tmp_path: Path) -> None:
     gyro, no orientation) exits 0; what the data cannot give is info once, nothing describes a yaw rate
     the drive does not have, and the only warnings are ones a user can act on."""
     (tmp_path / "trip").mkdir()
-    _can(tmp_path / "trip" / "can.csv", make_drive(FS, roll_gain=0.01))
+    write_can(tmp_path / "trip" / "can.csv", make_drive(FS, roll_gain=0.01))
     _init(tmp_path)
     _fill_in_participants(tmp_path / "session.toml")
     out = tmp_path / "msdata-out"

@@ -112,9 +112,11 @@ def test_init_then_run(tmp_path: Path, layout: str) -> None:
     _fill_in_participants(root / "session.toml")
     out = root / "msdata-out"  # inside the recordings folder, where a second init must skip it
     res = CliRunner().invoke(app, ["run", str(root), "--no-reports", "-q", "--out", str(out)])
-    # phone + CAN: the CAN clock's a_y cross-correlation reads the phone's own y axis while its
-    # mounting is to be estimated (error clock_poor, not critical: issue 22 item 5, msdata.align)
     assert res.exit_code == 0, res.output + text
+    # every clock is found, the CAN's too while the phone's mounting is still to be estimated
+    # (issue 22 item 5: the CAN's a_y is correlated along the phone's provisional left axis)
+    (findings,) = out.rglob("findings.csv")
+    assert "clock_poor" not in findings.read_text(encoding="utf-8")
     assert any(p.name == ".msdata-output" for p in out.rglob("*"))
     again = CliRunner().invoke(app, ["init", str(root), "--force", "--no-detect-runs"])
     assert again.exit_code == 0 and "msdata-out" not in again.output

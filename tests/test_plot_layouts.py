@@ -19,7 +19,9 @@ import numpy as np
 import pandas as pd
 import pytest
 from car_drive import G, make_drive
-from test_init_layouts import _android, _can, _sensorlog
+from logger_layouts import write_android as _android
+from logger_layouts import write_can as _can
+from logger_layouts import write_sensorlog as _sensorlog
 from typer.testing import CliRunner
 
 import msdata

@@ -118,7 +118,8 @@ def test_can_only_drive_exits_0_with_findings_that_fit(tmp_path: Path) -> None:
     )
     missing = found[found["code"].isin(["signal_missing", "head_coverage"])]
     assert len(missing) == 4 and (missing["severity"] == "info").all()
-    assert missing["message"].str.contains("acc axis z not recorded; no orientation").all()
+    lacks = "an axis not recorded: axis_not_recorded; no orientation: vehicle_orientation"
+    assert missing["message"].str.contains(lacks).all()
     warnings = found[found["severity"] == "warning"]
     assert "time_zone_assumed" in set(warnings["code"]) and len(warnings) <= 2, warnings
     metrics = pd.read_csv(out / "metrics.csv")

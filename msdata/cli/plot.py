@@ -147,26 +147,45 @@ def _is_session(target: Path) -> bool:
     return manifest.suffix == ".toml" and manifest.is_file()
 
 
-_PANEL_CODES = {
-    "a_y": ("earth_axes_not_rotated", "mounting_not_applied", "vehicle_frames_failed"),
-    "yaw rate": ("earth_axes_not_rotated", "vehicle_frames_failed"),
-    "vehicle roll": (
-        "no_orientation",
-        "vehicle_orientation",
-        "vehicle_frames_failed",
-        "earth_axes_not_rotated",
-    ),
-    "head roll": ("no_head_orientation", "head_frames_failed", "head_coverage"),
-    "speed": (),
-}
-_NOISE = ("runs_missing", "run_not_found")  # a recording is given 99 runs to find: not a problem
+def _panel_codes() -> dict[str, tuple[str, ...]]:
+    """The findings that leave each panel empty (imported here: the CLI starts without the registry)."""
+    from msdata.findings import Code
+
+    vehicle_failed, earth = Code.VEHICLE_FRAMES_FAILED, Code.EARTH_AXES_NOT_ROTATED
+    return {
+        "a_y": (earth, Code.MOUNTING_NOT_APPLIED, vehicle_failed, Code.FRAMES_FAILED),
+        "yaw rate": (earth, vehicle_failed, Code.FRAMES_FAILED),
+        "vehicle roll": (
+            Code.NO_ORIENTATION,
+            Code.VEHICLE_ORIENTATION,
+            vehicle_failed,
+            earth,
+            Code.FRAMES_FAILED,
+        ),
+        "head roll": (
+            Code.NO_HEAD_ORIENTATION,
+            Code.HEAD_FRAMES_FAILED,
+            Code.HEAD_COVERAGE,
+            Code.FRAMES_FAILED,
+        ),
+        "speed": (Code.FRAMES_FAILED,),
+    }
+
+
+def _noise() -> tuple[str, ...]:
+    """Findings not shown for a single recording: it is given 99 runs to find, which is not a problem."""
+    from msdata.findings import Code
+
+    return (Code.RUNS_MISSING, Code.RUN_NOT_FOUND)
 
 
 def missing_reasons(ov: Any, quantities: set[str] | None) -> dict[str, str]:
     """Why each panel of the figure is missing: the quantity no stream gives (``quantities``: what the
     recording's streams give, ``None`` for a session), else the finding of the stage that left it empty."""
+    from msdata.findings import Code
     from msdata.report import missing_panels
 
+    panel_codes = _panel_codes()
     reasons = {}
     for panel in missing_panels(ov.signals):
         need = next((q for q, ps in _QUANTITY_PANELS.items() if panel in ps), None)
@@ -174,7 +193,7 @@ def missing_reasons(ov: Any, quantities: set[str] | None) -> dict[str, str]:
         if quantities is not None and absent and panel in _WHY_ABSENT:
             reasons[panel] = _WHY_ABSENT[panel]
             continue
-        codes = (*_PANEL_CODES.get(panel, ()), "frames_failed")
+        codes = panel_codes.get(panel, (Code.FRAMES_FAILED,))
         why = next((f"{f.code}: {f.message}" for f in ov.findings if f.code in codes), None)
         if why is None and panel == "vehicle roll" and absent and quantities is not None:
             why = "no stream gives an orientation, and none could be estimated from acc + gyr"
@@ -320,8 +339,9 @@ def _say_missing(
     if not shown:
         return
     seen: set[str] = set()
+    noise = _noise()
     for f in ov.findings:
-        loud = f.severity in ("critical", "error", "warning") and not (single and f.code in _NOISE)
+        loud = f.severity in ("critical", "error", "warning") and not (single and f.code in noise)
         if loud and f.code not in seen:
             seen.add(f.code)
             typer.echo(f"  {f.severity} {f.code}: {f.message}", err=True)

@@ -48,17 +48,25 @@ def used_streams(drive: DriveSpec, options: DriveOptions) -> set[str]:
     return used
 
 
-_NOT_RECORDED = (Code.AXIS_NOT_RECORDED, Code.VEHICLE_ORIENTATION)
+_NOT_RECORDED = (Code.AXIS_NOT_RECORDED, Code.VEHICLE_ORIENTATION)  # keys of _LACKS
 _FOLLOWS = (Code.SIGNAL_MISSING, Code.HEAD_COVERAGE)
 
 
+_LACKS = {
+    str(Code.AXIS_NOT_RECORDED): "an axis not recorded",
+    str(Code.VEHICLE_ORIENTATION): "no orientation",
+}
+
+
 def _not_recorded(found: list[Finding]) -> str:
-    """What the vehicle IMU does not record, from its ``axis_not_recorded`` and ``vehicle_orientation``
-    findings ("" when it records everything)."""
-    what = []
-    for f in found:
-        if f.code in _NOT_RECORDED and f.stream in (None, "vehicle_imu"):
-            what.append("no orientation" if f.code == Code.VEHICLE_ORIENTATION else f.message.split(" (")[0])
+    """What the vehicle IMU does not record, from the codes of its ``axis_not_recorded`` and
+    ``vehicle_orientation`` findings (their messages say which axis; nothing is parsed from them); ""
+    when it records everything."""
+    what = [
+        f"{_LACKS[f.code]}: {f.code}"
+        for f in found
+        if f.code in _NOT_RECORDED and f.stream in (None, "vehicle_imu")
+    ]
     return "; ".join(dict.fromkeys(what))
 
 

@@ -59,17 +59,17 @@ class Mutation:
 MUTATIONS = (
     # ---------------------------------------------------------------- the SVC model
     Mutation(
-        "svc: otolith LP cross product sign",
+        "svc: rotating low-pass (otolith and its internal model) cross product sign",
         "svc/_kernels.py",
-        "d[V] = asx * inv_tau - (wsy * vsz - wsz * vsy)",
-        "d[V] = asx * inv_tau + (wsy * vsz - wsz * vsy)",
+        "d[i] = ax * inv_tau - (wy * vz - wz * vy)",
+        "d[i] = ax * inv_tau + (wy * vz - wz * vy)",
         ("tests/test_svc_accuracy.py",),
     ),
     Mutation(
         "svc: true gravity follows +ω × g",
         "svc/_kernels.py",
-        "d[V + 12] = -(wy * gz - wz * gy)",
-        "d[V + 12] = (wy * gz - wz * gy)",
+        "d[i] = -(wy * gz - wz * gy)",
+        "d[i] = (wy * gz - wz * gy)",
         ("tests/test_svc_accuracy.py",),
     ),
     Mutation(
@@ -169,7 +169,7 @@ MUTATIONS = (
     ),
     Mutation(
         "runs: run window end exclusive",
-        "pipeline/run_metrics.py",
+        "pipeline/model_input.py",
         'i1 = int(np.searchsorted(t, seg.end_s + 1e-9, side="right"))',
         'i1 = int(np.searchsorted(t, seg.end_s - 1e-9, side="left"))',
         ("tests/test_pipeline.py::test_run_window_is_inclusive_at_both_edges",),
@@ -221,15 +221,15 @@ MUTATIONS = (
     Mutation(
         "model: the run starts from the first sample of f, not from gravity in head axes",
         "pipeline/model.py",
-        'g0=inp["g"][0],',
-        'g0=inp["f"][0],',
+        "g0=inp.g[0],",
+        "g0=inp.f[0],",
         ("tests/test_pipeline.py::test_run_msi_from_the_signals_file_matches_an_independent_integration",),
     ),
     Mutation(
         "model: the rest holds the last f instead of gravity",
         "pipeline/model.py",
-        'rest_f=[inp["g"][e - 1] for e in ends],',
-        'rest_f=[inp["f"][e - 1] for e in ends],',
+        "rest_f=[inp.g[e - 1] for e in ends],",
+        "rest_f=[inp.f[e - 1] for e in ends],",
         ("tests/test_pipeline.py::test_run_msi_from_the_signals_file_matches_an_independent_integration",),
     ),
     Mutation(

@@ -471,8 +471,10 @@ class Code(StrEnum):
     WINDOW_NO_SLALOM = (
         "window_no_slalom",
         "warning",
-        "A run window has no lateral-acceleration peak above the threshold.",
+        "A run window has no lateral-acceleration peak above the threshold (info when its label names "
+        "no slalom).",
         _S3,
+        "info",
     )
     RUN_AT_RECORDING_END = (
         "run_at_recording_end",
@@ -581,8 +583,10 @@ class Code(StrEnum):
     EXPOSURE_INCOMPLETE = (
         "exposure_incomplete",
         "error",
-        "A drive of an exposure has no drive model: its MSI is left empty.",
+        "A drive of an exposure has no drive model: its MSI is left empty (info when the recordings "
+        "cannot give one: the vehicle IMU records no such data).",
         _S5_7,
+        "info",
     )
     EXPOSURE_CHAINED = (
         "exposure_chained",
@@ -611,7 +615,7 @@ class Code(StrEnum):
     COMPARISON_SKIPPED = (
         "comparison_skipped",
         "warning",
-        "A comparison was not computed (info when it does not apply to a one-role session).",
+        "A comparison was not computed (info when it does not apply: a one-role or one-participant session).",
         _SESSION_STATS,
         "info",
     )

@@ -761,15 +761,20 @@ def _window_runs(
             continue
         seg = lat.segment(w.run, bounds[0], bounds[1], "windows")
         if seg.peak_count == 0:
-            findings.append(
-                Code.WINDOW_NO_SLALOM.finding(
-                    f"run {w.run}: no lateral-acceleration peak above {lat.thr:g} m/s² in its window",
-                    source=source,
-                    run=int(w.run),
-                )
-            )
+            findings.append(_no_slalom(w, lat.thr, source))
         out.append(seg)
     return out, findings
+
+
+def _no_slalom(w: RunWindowSpec, thr: float, source: str | None) -> Finding:
+    """``window_no_slalom`` for a window without a lateral peak above ``thr`` (m/s²): a warning, or
+    ``info`` when the window's label (an event table's) names something else than a slalom (``"braking"``,
+    ``"stop"``): such a window is not meant to hold one."""
+    msg = f"run {w.run}: no lateral-acceleration peak above {thr:g} m/s² in its window"
+    if w.label and "slalom" not in w.label.lower():
+        msg += f" (its label {w.label!r} names no slalom)"
+        return Code.WINDOW_NO_SLALOM.finding(msg, source=source, run=int(w.run), severity="info")
+    return Code.WINDOW_NO_SLALOM.finding(msg, source=source, run=int(w.run))
 
 
 def _clip_window(

@@ -117,10 +117,18 @@ def test_can_only_drive_exits_0_with_findings_that_fit(tmp_path: Path) -> None:
         orient.severity == "info" and "no yaw rate" in orient.message and "integrated" not in orient.message
     )
     missing = found[found["code"].isin(["signal_missing", "head_coverage"])]
-    assert len(missing) == 4 and (missing["severity"] == "info").all()
+    # a_z; the rigid head's roll, ω (no gyro, no orientation: omega_source "none") and f; its coverage
+    assert len(missing) == 5 and (missing["severity"] == "info").all()
     lacks = "an axis not recorded: axis_not_recorded; no orientation: vehicle_orientation"
     assert missing["message"].str.contains(lacks).all()
+    # no MSI is possible: the exposure says so as info, and one participant is compared with nobody
+    (exposure,) = found[found["code"] == "exposure_incomplete"].itertuples()
+    assert exposure.severity == "info" and "give no head motion" in exposure.message
+    (skipped,) = found[found["code"] == "comparison_skipped"].itertuples()
+    assert skipped.severity == "info" and "one participant" in skipped.message
     warnings = found[found["severity"] == "warning"]
-    assert "time_zone_assumed" in set(warnings["code"]) and len(warnings) <= 2, warnings
+    assert list(warnings["code"]) == ["time_zone_assumed"], warnings
+    assert not (found["severity"] == "error").any(), found
     metrics = pd.read_csv(out / "metrics.csv")
     assert np.isfinite(metrics["rms_lat_acc_m_s2"]).all() and len(metrics) == 3
+    assert (metrics["omega_source"] == "none").all()

@@ -416,6 +416,24 @@ def test_recordings_without_wall_clock_need_the_manifests_order(tmp_path: Path) 
     assert row.gap_s == pytest.approx(30.0, abs=0.02)
 
 
+def test_a_failed_drive_leaves_its_exposure_incomplete_as_an_error(tmp_path: Path) -> None:
+    """exposure_incomplete: an error when a drive of the exposure failed (absent from the results), with
+    the drive named; the info grade is only for recordings that cannot give a model (tests/
+    test_can_findings.py, a CAN export alone)."""
+    D = _two_drives()
+    first = D["t"] < 115.0
+    _csv(tmp_path / "a.csv", D, first)
+    _csv(tmp_path / "b.csv", D, ~first)
+    _manifest(tmp_path, [("d1", "a.csv", [1, 2, 3]), ("d2", "b.csv", [4, 5, 6])])
+    session = load_session(tmp_path)
+    results = {"d1": analyse_drive(session, "d1")}
+    ex = analyse_exposures(session, results, resolve_options(session))
+    assert math.isnan(ex.table.iloc[0][msi_column("exposure_peak", "wada2018")])
+    (found,) = ex.findings
+    assert found.code == "exposure_incomplete" and found.severity == "error"
+    assert "no drive model for d2 (see its findings)" in found.message
+
+
 def test_drive_that_starts_moving(tmp_path: Path) -> None:
     """A recording that starts at 10 m/s (the first 10 s cut off): `drive_started_moving` says how fast
     and until when, and the drive MSI covers the whole recording from its first sample."""

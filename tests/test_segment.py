@@ -125,6 +125,20 @@ def test_windows_and_whole() -> None:
     assert len(segs) == 1 and segs[0].run == 3 and segs[0].start_s == 0.0
 
 
+def test_a_window_labelled_as_no_slalom_has_no_warning() -> None:
+    """window_no_slalom (issue 22, item 6): a warning for an unlabelled window or one labelled a slalom
+    without a lateral peak, info for one whose (event-table) label names something else (braking)."""
+    t, _ay, noisy = _drive([(20.0, 5, 0.3, 2.0)], T=60.0)
+    for label, severity in (("", "warning"), ("Slalom 2", "warning"), ("braking", "info")):
+        spec = SegmentationSpec(
+            method="windows", windows=(RunWindowSpec(1, 18.0, 30.0), RunWindowSpec(2, 40.0, 55.0, label))
+        )
+        _, findings = segment_drive(t, noisy, spec, (1, 2))
+        (none,) = [f for f in findings if f.code == "window_no_slalom"]
+        assert none.severity == severity and none.run == 2, (label, none)
+        assert (repr(label) in none.message) == (severity == "info")
+
+
 @settings(max_examples=30, deadline=None)
 @given(f=st.floats(0.1, 1.5), phase=st.floats(0, 6.28), periods=st.floats(2.5, 12.0))
 def test_dominant_frequency_of_a_sinusoid(f: float, phase: float, periods: float) -> None:

@@ -514,3 +514,22 @@ def test_a_one_occupant_session_says_once_that_roles_are_not_compared(
     full, _ = session_comparisons(metrics, exposures)
     roles = {"head_roll_by_role", "correlation_by_role", "msi_by_role"}
     assert set(table["family"]) <= set(full["family"]) - roles
+
+
+def test_a_one_participant_session_says_once_that_nothing_is_compared(
+    metrics: pd.DataFrame, exposures: pd.DataFrame
+) -> None:
+    """One participant (issue 22, item 6): the signed-rank tests pair participants, so none applies: one
+    info finding says so instead of a comparison_skipped warning per comparison; with two participants
+    the tests run (too few pairs is then the test's own finding, not this one)."""
+    first = sorted(metrics["participant"].unique())[:2]
+    for k in (1, 2):
+        m = metrics[metrics["participant"].isin(first[:k])]
+        e = exposures[exposures["participant"].isin(first[:k])]
+        table, findings = session_comparisons(m, e)
+        one = [f for f in findings if "the session has one participant" in f.message]
+        if k == 1:
+            assert len(table) == 0 and [f.severity for f in findings] == ["info"], findings
+            assert len(one) == 1 and first[0] in one[0].message and one[0].code == "comparison_skipped"
+        else:
+            assert not one and len(table) > 0

@@ -52,7 +52,8 @@ class HeadFrames:
     heading_offset_rad
         δ(t) applied to the head sensor's heading, rad.
     omega_source, f_source
-        ``"gyro"`` / ``"orientation"``; ``"vehicle"`` / ``"head_acc"``.
+        ``"gyro"`` / ``"orientation"`` / ``"none"`` (:func:`compute_rigid_head_frames`);
+        ``"vehicle"`` / ``"head_acc"``.
     """
 
     t: FloatArray
@@ -314,15 +315,18 @@ def compute_rigid_head_frames(vehicle: VehicleFrames) -> HeadFrames:
 
     ``earth_from_head = earth_from_vehicle``, ``vehicle_from_head`` the identity, head roll φ_h = the
     vehicle roll φ_v (NaN where the vehicle orientation is unknown), relative roll 0, ω = the vehicle gyro
-    (vehicle axes; from the vehicle orientation without a gyro), f = the vehicle specific force, no
-    heading offset.
+    (vehicle axes, ``omega_source`` ``"gyro"``; without a gyro, from a recorded vehicle orientation,
+    ``"orientation"``; with neither, NaN and ``"none"``: a level vehicle's constant heading is no
+    measurement of ω), f = the vehicle specific force, no heading offset.
     """
     n = vehicle.t.size
     if vehicle.gyr is not None:
         omega, source = np.array(vehicle.gyr, dtype=np.float64), "gyro"
-    else:
+    elif vehicle.orientation_source == "orientation":
         omega = angular_velocity_from_orientation(vehicle.t, vehicle.earth_from_vehicle)
         source = "orientation"
+    else:
+        omega, source = np.full((n, 3), np.nan), "none"
     valid = np.isfinite(vehicle.roll_rad)
     return HeadFrames(
         vehicle.t,

@@ -525,6 +525,33 @@ def _soundness(
     return not reasons, "; ".join(reasons), recs, missing
 
 
+def _not_recorded(result: DriveResult | None, role: str) -> bool:
+    """Whether a sound drive has no model for ``role`` because its recordings cannot give one: what it
+    misses (``head_coverage``, ``signal_missing`` of the role or the vehicle) is graded ``info``, since
+    the vehicle IMU records no such data (:mod:`msdata.pipeline.grade`, rule 4)."""
+    if result is None or result.critical:
+        return False
+    why = [f for f in result.findings if f.code in _NO_MODEL_CODES and f.role in (role, None)]
+    return bool(why) and all(f.severity == "info" for f in why)
+
+
+_NO_MODEL_CODES = (Code.HEAD_COVERAGE, Code.SIGNAL_MISSING)
+
+
+def _incomplete(where: str, missing: list[str], results: Mapping[str, DriveResult], role: str) -> Finding:
+    """The ``exposure_incomplete`` finding of drives without a drive model: an error, or ``info`` when
+    none of them could have one (the recordings lack the data, as their findings say)."""
+    drives = ", ".join(missing)
+    if all(_not_recorded(results.get(did), role) for did in missing):
+        msg = (
+            f"{where}: no drive model for {drives}: its recordings give no head motion for the model (see "
+            "its signal_missing and head_coverage findings): exposure MSI left empty"
+        )
+        return Code.EXPOSURE_INCOMPLETE.finding(msg, source=where, role=role, severity="info")
+    msg = f"{where}: no drive model for {drives} (see its findings): exposure MSI left empty"
+    return Code.EXPOSURE_INCOMPLETE.finding(msg, source=where, role=role)
+
+
 def _one(
     session: Session,
     key: tuple[str, str, str],
@@ -541,8 +568,7 @@ def _one(
     row.update({"drives": ",".join(drives), N_DRIVES: len(drives), SOUND: sound, UNSOUND_REASON: reason})
     where = f"exposure {eid}"
     if missing:
-        msg = f"{where}: no drive model for {', '.join(missing)} (see its findings): exposure MSI left empty"
-        return row, None, [Code.EXPOSURE_INCOMPLETE.finding(msg, source=where, role=role)]
+        return row, None, [_incomplete(where, missing, results, role)]
     recs, gaps, findings = _order(recs, where, role)
     if findings:
         row.update(_spans(recs, [0.0] * (len(recs) - 1), options))

@@ -291,8 +291,16 @@ ROLE_FAMILIES = (HEAD_ROLL_BY_ROLE, CORRELATION_BY_ROLE, MSI_BY_ROLE)
 
 def _applicable(plan: list[_Planned], metrics: pd.DataFrame) -> tuple[list[_Planned], list[Finding]]:
     """The plan without the role comparisons when the session has one role only (a one-occupant session:
-    nothing to compare between driver and passenger), said once in an info finding instead of a
+    nothing to compare between driver and passenger), and without any comparison when it has one
+    participant (nothing to pair), each said once in an info finding instead of a
     ``comparison_skipped`` warning per comparison."""
+    people = sorted({str(p) for p in metrics["participant"].dropna()}) if "participant" in metrics else []
+    if len(people) == 1:
+        msg = (
+            f"the session has one participant ({people[0]}): a signed-rank test pairs participants and "
+            f"needs at least two, so none of the {len(plan)} comparisons applies"
+        )
+        return [], [Code.COMPARISON_SKIPPED.finding(msg, source="statistics", severity="info")]
     roles = sorted({str(r) for r in metrics["role"].dropna()}) if "role" in metrics else []
     if len(roles) != 1:
         return plan, []

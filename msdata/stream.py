@@ -25,6 +25,7 @@ Conventions
 from __future__ import annotations
 
 import dataclasses
+import math
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
@@ -226,8 +227,16 @@ class Stream:
 
     @property
     def rate_hz(self) -> float:
-        """The nominal rate when the file states one, else the measured rate, Hz."""
-        return self.nominal_rate_hz if self.nominal_rate_hz else self.measured_rate_hz
+        """The nominal rate when the file states one that the times bear out (within
+        :data:`RATE_TRUST` of the measured rate, as the gap check judges it), else the measured rate, Hz:
+        a stated 20 Hz on an irregular 11–12 Hz log is not the log's rate (``rate_mismatch``)."""
+        nominal = self.nominal_rate_hz
+        if not nominal:
+            return self.measured_rate_hz
+        measured = self.measured_rate_hz
+        if math.isfinite(measured) and abs(measured - nominal) / nominal > RATE_TRUST:
+            return measured
+        return float(nominal)
 
     @property
     def quantities(self) -> tuple[str, ...]:
@@ -352,6 +361,7 @@ class Stream:
             "name": self.name,
             "n_samples": self.n_samples,
             "rate_hz": float(self.rate_hz),
+            "nominal_rate_hz": float(self.nominal_rate_hz) if self.nominal_rate_hz else None,
             "duration_s": self.duration_s,
             "start_ns": self.start_ns,
             "clock": self.clock,

@@ -19,6 +19,7 @@ from msdata import build_stream
 from msdata.io import write_columns_csv
 
 PHONE_MOUNT = Rotation.from_euler("xyz", [75.0, 0.0, -90.0], degrees=True)  # vehicle_from_phone
+HEAD_PHONE_MOUNT = Rotation.from_euler("xyz", [0.0, 80.0, 10.0], degrees=True)  # vehicle_from_head_phone
 ANDROID_T0_NS = 1_698_501_144_401_773_000
 CAN_START = "2018-04-08 10:31:37.370000"  # local time of the CAN's first row
 CAN_DELAY_S = 0.6  # the CAN logger started this long after the phone
@@ -76,3 +77,21 @@ def write_android(root: Path, D: Any) -> None:
             {"time": t_ns, "seconds_elapsed": np.round(D.t, 6), "z": v[:, 2], "y": v[:, 1], "x": v[:, 0]}
         )
         frame.to_csv(root / f"{name}.csv", index=False, float_format="%.6f")
+
+
+def write_android_head(folder: Path, D: Any) -> None:
+    """A second phone on the driver's head, rigid with the car (``HEAD_PHONE_MOUNT``), as an Android
+    app writes it: per-sensor files (Accelerometer with gravity, Gyroscope) in the phone's own axes, no
+    orientation file, UNIX ns, axes written z, y, x."""
+    folder.mkdir(parents=True, exist_ok=True)
+    t_ns = ANDROID_T0_NS + np.rint(D.t * 1e9).astype(np.int64)
+    head_from_vehicle = HEAD_PHONE_MOUNT.inv()
+    vectors = {
+        "Accelerometer": noisy(head_from_vehicle.apply(D.f), 0.03, 8),
+        "Gyroscope": noisy(head_from_vehicle.apply(D.omega), 0.002, 9),
+    }
+    for name, v in vectors.items():
+        frame = pd.DataFrame(
+            {"time": t_ns, "seconds_elapsed": np.round(D.t, 6), "z": v[:, 2], "y": v[:, 1], "x": v[:, 0]}
+        )
+        frame.to_csv(folder / f"{name}.csv", index=False, float_format="%.6f")

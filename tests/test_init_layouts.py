@@ -17,12 +17,14 @@ import tomllib
 from pathlib import Path
 from typing import Any
 
+import pandas as pd
 import pytest
 from car_drive import make_drive
-from logger_layouts import write_android, write_can, write_sensorlog
+from logger_layouts import write_android, write_android_head, write_can, write_sensorlog
 from typer.testing import CliRunner
 
 from msdata.cli import _register, app
+from msdata.schema import msi_column
 
 _register()
 FS = 100.0
@@ -121,3 +123,36 @@ def test_init_then_run(tmp_path: Path, layout: str) -> None:
     again = CliRunner().invoke(app, ["init", str(root), "--force", "--no-detect-runs"])
     assert again.exit_code == 0 and "msdata-out" not in again.output
     assert "msdata-out" not in (root / "session.toml").read_text(encoding="utf-8")
+
+
+def test_a_head_phones_per_sensor_files_are_one_head_sensor(tmp_path: Path) -> None:
+    """Per-sensor head files (issue 22, item 1): a SensorLog phone in the car and an Android phone on the
+    driver's head writing Accelerometer.csv and Gyroscope.csv in ``trip/driver_head/``. init proposes one
+    drive (the head folder is not a drive of its own) whose ``head_orientation.driver`` lists both files,
+    the accelerometer first; the run estimates the head's orientation from acc + gyro and gives head
+    roll and the MSI."""
+    D = make_drive(FS, roll_gain=0.01)
+    write_sensorlog(tmp_path / "trip" / "sensorlog.csv", D)
+    write_android_head(tmp_path / "trip" / "driver_head", D)
+    text, _ = _init(tmp_path)
+    data = tomllib.loads(text)
+    (drive,) = data["drives"]
+    files = [e["file"] for e in drive["head_orientation"]["driver"]]
+    assert files == ["trip/driver_head/Accelerometer.csv", "trip/driver_head/Gyroscope.csv"], text
+    kinds = {s["id"]: s["kind"] for s in data["sensors"]}
+    assert kinds == {
+        "sensorlog": "vehicle_imu",
+        "driver_head_accelerometer": "head_orientation",
+        "driver_head_gyroscope": "head_orientation",
+    }
+    assert "passenger" not in drive  # one occupant: the driver
+    _fill_in_participants(tmp_path / "session.toml")
+    out = tmp_path / "msdata-out"
+    res = CliRunner().invoke(app, ["run", str(tmp_path), "--no-reports", "-q", "--out", str(out)])
+    assert res.exit_code == 0, res.output + text
+    found = (out / "findings.csv").read_text(encoding="utf-8")
+    assert "the head_orientation stream has no orientation: it is estimated" in found
+    metrics = pd.read_csv(out / "metrics.csv")
+    assert (metrics["omega_source"] == "gyro").all() and (metrics["head_coverage"] == 1.0).all()
+    assert metrics["rms_head_roll_demeaned_deg"].notna().all()
+    assert metrics[msi_column("run_peak", "wada2018")].notna().all()

@@ -16,8 +16,10 @@ import numpy as np
 import pytest
 from numpy.typing import NDArray
 from scipy.spatial.transform import Rotation
+from typer.testing import CliRunner
 
 import msdata
+from msdata.cli import _register, app
 from msdata.errors import FormatError
 from msdata.io import write_parquet
 
@@ -204,6 +206,13 @@ def test_a_rate_far_from_the_data_is_one_finding_not_thousands_of_gaps(tmp_path:
     (gap,) = [f for f in s.findings if f.code == "gap"]
     assert gap.count == int((d > 1.5 * np.median(d)).sum()) == 1
     assert int((d > 1.5 / 20.0).sum()) > 3000  # what judging against 20 Hz would have reported
+    # the stream's rate is the log's (median interval), not the stated 20 Hz; inspect says both
+    assert s.rate_hz == pytest.approx(1 / np.median(d), rel=1e-9) and s.nominal_rate_hz == 20.0
+    _register()
+    cmd = ["inspect", str(tmp_path / "can.csv"), "--columns", str(tmp_path / "can.columns.toml")]
+    res = CliRunner().invoke(app, cmd)
+    assert res.exit_code == 0, res.output
+    assert f"{1 / np.median(d):.4g} Hz (median interval; the file states 20 Hz)" in res.output
 
 
 def test_a_regular_log_keeps_judging_gaps_against_its_stated_rate() -> None:

@@ -261,8 +261,11 @@ head_orientation.driver = "vehicle"
     assert np.isfinite(m.msdv_y_m_s1_5).all() and m.msdv_z_m_s1_5.isna().all()
     assert m[msi_column("run_peak", "wada2018")].isna().all()
     missing = {f.message.split(" is NaN")[0] for f in res.findings if f.code == "signal_missing"}
-    # no a_z, and no orientation: the rigid head's roll is the (unknown) vehicle roll
-    assert missing == {"vehicle vertical acceleration a_z", "head specific force f", "head roll"}
+    # no a_z, and no orientation: the rigid head's roll is the (unknown) vehicle roll; no gyro either:
+    # its ω is not measured (omega_source "none", not differentiated from a constant heading)
+    head = {"head specific force f", "head roll", "head angular velocity ω"}
+    assert missing == {"vehicle vertical acceleration a_z", *head}
+    assert set(m.omega_source) == {"none"}
     # what the CAN export does not record is info (docs/session.md §7): as complete as the data allows
     assert all(
         f.severity == "info" and f.drive == "d1" and "as complete as the data allows" in f.message

@@ -83,8 +83,11 @@ def test_gap_is_a_finding() -> None:
 def test_rate_mismatch_is_a_finding() -> None:
     s = build_stream(name="a", t_s=np.arange(50) * 0.02, acc=_acc(50), nominal_rate_hz=100.0)
     assert any(f.code == "rate_mismatch" for f in s.findings)
-    assert s.rate_hz == 100.0
+    # half the stated rate is not the log's (more than RATE_TRUST off): the stream's rate is the measured
+    assert s.rate_hz == pytest.approx(50.0) and s.nominal_rate_hz == 100.0
     assert s.measured_rate_hz == pytest.approx(50.0)
+    near = build_stream(name="a", t_s=np.arange(50) * 0.0101, acc=_acc(50), nominal_rate_hz=100.0)
+    assert near.rate_hz == 100.0 and near.measured_rate_hz == pytest.approx(1 / 0.0101)  # 1 % off: stated
 
 
 @pytest.mark.parametrize(

@@ -119,6 +119,15 @@ def inspect_cmd(
         typer.echo(line)
 
 
+def _stated(s: dict[str, Any]) -> str:
+    """What the file states when the stream's rate (then the median interval's) is not it: a stated rate
+    more than RATE_TRUST off the times (``rate_mismatch``)."""
+    nominal = s.get("nominal_rate_hz")
+    return (
+        f" (median interval; the file states {nominal:.4g} Hz)" if nominal and nominal != s["rate_hz"] else ""
+    )
+
+
 def _text(doc: dict[str, Any]) -> list[str]:
     n = len(doc["streams"])
     lines = [f"{doc['file']}  [{doc['format']}]  {n} IMU stream{'s' if n != 1 else ''}"]
@@ -130,7 +139,7 @@ def _text(doc: dict[str, Any]) -> list[str]:
         )
         lines.append(
             f"  {s['name']}: {s['n_samples']} sample{'s' if s['n_samples'] != 1 else ''}, "
-            f"{s['rate_hz']:.4g} Hz, {s['duration_s']:.3f} s, {start} on {s['clock']!r}, "
+            f"{s['rate_hz']:.4g} Hz{_stated(s)}, {s['duration_s']:.3f} s, {start} on {s['clock']!r}, "
             f"[{', '.join(s['quantities'])}], axes {s['sensor_axes']}"
             + (f", frame {s['frame_id']!r}" if s["frame_id"] else "")
             + (f", orientation reference {s['reference_frame']}" if s["reference_frame"] else "")

@@ -52,6 +52,9 @@ CONDITION_WORDS = (
     "wet",
     "dry",
 )
+HEAD_KINDS = ("head_orientation", "head_acc")
+HEAD_SOURCES = ("acc", "gyr", "orientation")
+"""The per-sensor files (:mod:`msdata.template.layouts` sources) that together make a head sensor."""
 SKIP_SUFFIXES = (".columns.toml", ".toml", ".md", ".txt.bak", ".json", ".pdf", ".png")
 PLACEHOLDER = "?"
 
@@ -101,6 +104,12 @@ class Recording:
     @property
     def text(self) -> str:
         return f"{self.file} {self.stream or ''}".lower()
+
+
+def _headish(text: str) -> bool:
+    """The name says head (or a role) and not vehicle."""
+    head = any(w in text for w in HEAD_WORDS) or any(w in text for w in ("driver", "passenger"))
+    return head and not any(w in text for w in VEHICLE_WORDS)
 
 
 def _kind(q: Sequence[str], text: str) -> str | None:
@@ -169,6 +178,8 @@ def _guessed(p: Path, base: Path, err: Exception) -> tuple[list[Recording], str 
     s = streams[0]
     rec = _recording(rel, "columns", None, s)
     rec.guess, rec.kind = guess, "vehicle_imu"
+    if guess.source in HEAD_SOURCES and _headish(rec.text):
+        rec.kind, rec.role = "head_orientation", _role(rec.text)  # one of a head phone's files
     if guess.source == "can":
         rec.sensor_keys["mounting"] = ("identity", "CONFIRM: a CAN export's axes are the vehicle's")
     return [rec], None
@@ -260,12 +271,18 @@ def _ident(text: str) -> str:
 
 def _sensor_id(rec: Recording) -> str:
     stem = Path(rec.file).name.split(".")[0]
+    if rec.kind in HEAD_KINDS and rec.guess is not None:  # a head phone's file: Gyroscope of driver_head
+        stem = f"{Path(rec.file).parent.name}_{stem}"
     return _ident(f"{stem}_{rec.stream}" if rec.stream and not rec.group else stem)
 
 
 def _drive_of(rec: Recording) -> str:
-    parent = Path(rec.file).parent.as_posix()
-    return parent if parent != "." else "drive"
+    """The drive folder of a recording: its folder, or the one above for a head recording in a folder
+    named for the head (``trip/driver_head/Gyroscope.csv`` is of drive ``trip``)."""
+    parent = Path(rec.file).parent
+    if rec.kind in HEAD_KINDS and _headish(parent.name.lower()) and parent.parent.as_posix() != ".":
+        parent = parent.parent
+    return parent.as_posix() if parent.as_posix() != "." else "drive"
 
 
 def _condition(drive: str) -> tuple[str, bool]:
@@ -281,29 +298,68 @@ class _Drive:
     id: str
     vehicle: list[Recording] = field(default_factory=list)  # the vehicle IMU's sources, first = timeline
     heads: dict[tuple[str, str], Recording] = field(default_factory=dict)  # (kind, role) → recording
+    head_sources: dict[str, list[Recording]] = field(default_factory=dict)  # role → per-sensor files
     notes: list[str] = field(default_factory=list)
 
 
 def _assign(recs: Iterable[Recording]) -> list[_Drive]:
     drives: dict[str, _Drive] = {}
     candidates: dict[str, list[Recording]] = {}
+    per_sensor: dict[tuple[str, str | None], list[Recording]] = {}
     for rec in recs:
         d = drives.setdefault(_drive_of(rec), _Drive(_drive_of(rec)))
         if rec.kind == "vehicle_imu":
             candidates.setdefault(d.id, []).append(rec)
-        elif rec.kind in ("head_orientation", "head_acc"):
-            role = rec.role
-            if role is None or (rec.kind, role) in d.heads:
-                free = [r for r in ("driver", "passenger") if (rec.kind, r) not in d.heads]
-                if not free:
-                    d.notes.append(f"{rec.file} {rec.stream or ''}: not used (both roles taken)".strip())
-                    continue
-                rec.notes.append(f"role {free[0]} guessed (the names do not say)")
-                role = free[0]
-            d.heads[(rec.kind, role)] = rec
+        elif rec.kind in HEAD_KINDS and rec.guess is not None:
+            per_sensor.setdefault((d.id, rec.role), []).append(rec)
+        elif rec.kind in HEAD_KINDS:
+            _add_head(d, rec, [rec])
+    for (did, _), files in per_sensor.items():
+        _head_from_files(drives[did], files)
     for did, cands in candidates.items():
         drives[did].vehicle = _vehicle_sources(cands, drives[did].notes)
     return [drives[k] for k in sorted(drives)]
+
+
+def _add_head(d: _Drive, rec: Recording, sources: list[Recording]) -> None:
+    """``rec`` as the head sensor of its role (the first free role when the names do not say one);
+    ``sources``: the files of a head phone's role (``rec`` first)."""
+    role = rec.role
+    if role is None or (rec.kind, role) in d.heads:
+        free = [r for r in ("driver", "passenger") if (str(rec.kind), r) not in d.heads]
+        if not free:
+            d.notes.append(f"{rec.file} {rec.stream or ''}: not used (both roles taken)".strip())
+            return
+        rec.notes.append(f"role {free[0]} guessed (the names do not say)")
+        role = free[0]
+    d.heads[(str(rec.kind), role)] = rec
+    if len(sources) > 1:
+        d.head_sources[role] = sources
+
+
+def _head_from_files(d: _Drive, files: list[Recording]) -> None:
+    """A head phone's per-sensor files (acc, gyro, orientation) as the sources of one head role: the
+    orientation file first when there is one, else the accelerometer (the load stage then estimates the
+    orientation from acc + gyro, docs/importers.md "Orientation from acc + gyro")."""
+    by_src: dict[str, Recording] = {}
+    for r in files:
+        if r.guess is not None:
+            by_src.setdefault(r.guess.source, r)
+    order = [q for q in ("orientation", "acc", "gyr") if q in by_src]
+    if "orientation" not in by_src and not {"acc", "gyr"} <= set(by_src):
+        d.notes.append(
+            f"{', '.join(r.file for r in files)}: a head sensor needs an orientation or acc + gyro"
+        )
+        return
+    sources = [by_src[q] for q in order]
+    for r in files:
+        if r not in sources:
+            d.notes.append(f"{r.file}: a second {_src(r)} file of the head, not used")
+    if sources[0].guess is not None and sources[0].guess.earth_axes:
+        sources[0].notes.append(
+            "gravity on z throughout: earth axes? a head sensor's vectors must be its own"
+        )
+    _add_head(d, sources[0], sources)
 
 
 def _src(rec: Recording) -> str:
@@ -529,8 +585,9 @@ def _entry(rec: Recording, sid: str) -> Table:
     return t
 
 
-def _entries(recs: Sequence[Recording], sids: Sequence[str], t: Table) -> None:
-    """A role of several sources: ``vehicle_imu = [ {...}, ... ]`` with a comment line per source."""
+def _entries(recs: Sequence[Recording], sids: Sequence[str], t: Table, key: str = "vehicle_imu") -> None:
+    """A role of several sources: ``vehicle_imu = [ {...}, ... ]`` (``key``: the role's dotted key,
+    ``head_orientation.driver``) with a comment line per source."""
     arr = tomlkit.array()
     for i, (rec, sid) in enumerate(zip(recs, sids, strict=True)):
         entry = {"sensor": sid, "file": rec.file, **({"stream": rec.stream} if rec.stream else {})}
@@ -540,7 +597,7 @@ def _entries(recs: Sequence[Recording], sids: Sequence[str], t: Table) -> None:
         _remark(t, f"{what} ({role}{': ' if rec.notes else ''}{'; '.join(rec.notes)})")
     arr.multiline(True)
     _remark(t, f"the sources of one role are merged onto the first ({DOCS['sources']})")
-    t.add("vehicle_imu", arr)
+    t.add(tomlkit.key(key.split(".")) if "." in key else key, arr)
 
 
 def propose_manifest(root: str | Path, *, runs: dict[str, int] | None = None, name: str | None = None) -> str:
@@ -649,12 +706,17 @@ def _drive_block(
         t.add("vehicle_imu", _entry(d.vehicle[0], vids[0]))
     heads: dict[str, Table] = {}
     for (kind, role), rec in sorted(d.heads.items()):
-        sid = _unique_id(rec, owners)
-        sensors.setdefault(sid, _sensor_block([rec], sid, rec.file in {r.file for r in d.vehicle}))
+        files = d.head_sources.get(role, [rec]) if kind == "head_orientation" else [rec]
+        sids = [_unique_id(r, owners) for r in files]
+        for r, sid in zip(files, sids, strict=True):
+            sensors.setdefault(sid, _sensor_block([r], sid, r.file in {v.file for v in d.vehicle}))
+        if len(files) > 1:
+            _entries(files, sids, t, f"{kind}.{role}")
+            continue
         if kind not in heads:
             heads[kind] = tomlkit.table(is_super_table=True)
             t.add(kind, heads[kind])
-        heads[kind].add(role, _entry(rec, sid))
+        heads[kind].add(role, _entry(rec, sids[0]))
     return _Block([], t)
 
 

@@ -75,8 +75,9 @@ def _check_proposal(layout: str, text: str) -> None:
     sensors = {s["id"]: s for s in data["sensors"]}
     (drive,) = data["drives"]
     assert drive["head_orientation"] == {"driver": "vehicle"} and drive["driver"] == "?"
-    # counted by the pipeline's run detection (not always all three slaloms: see the report of issue 22)
-    assert drive["runs"] == list(range(1, len(drive["runs"]) + 1)) and re.search(r"runs? detected", text)
+    # counted by the pipeline's run detection: the three slaloms (the phone's mounting yaw no longer
+    # turned by the steady stretches taken for stills: tests/test_phone_mounting.py)
+    assert drive["runs"] == [1, 2, 3] and "3 runs detected" in text
     if layout in ("phone", "phone_can"):
         assert [e.get("stream") for e in sources[:3]] == ["accelerometer", "gyro", "motion"]
         assert sensors["sensorlog"]["format"] == "columns" and "options" not in sensors["sensorlog"]

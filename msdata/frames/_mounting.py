@@ -13,7 +13,9 @@ is √(SD² − σ²) with σ the sensor's noise, the median over the periods of
 over two of its own sample intervals / √2) are rejected; the estimate is the mean rotation of the others,
 weighted by their samples. The yaw about the vertical is not observable from gravity: with acc, the
 mean horizontal specific force of the levelled sensor over ``accel_window_s`` after each still (the
-car accelerating) minus before it (braking) points forward (+x); without acc it stays 0.
+car accelerating) minus before it (braking) points forward (+x), except the two windows of a trip between
+consecutive stills that point against each other (one of the two was a steady cruise, not a stop);
+without acc it stays 0.
 
 **From the drive itself** (``from_drive``, for a vehicle IMU whose body up is +z): over at least
 ``min_motion_s`` of motion (outside the stills) the mean specific force is gravity plus the mean
@@ -33,6 +35,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
+from itertools import pairwise
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -144,26 +147,50 @@ def _still_stats(
 
 def _forward_yaw(
     tt: FloatArray, acc: FloatArray, tilt: Rotation, stills: Sequence[Span], window_s: float, min_m_s2: float
-) -> tuple[float, float]:
+) -> tuple[float, float, int]:
     """Mounting yaw from the car's forward acceleration after each still and its braking before it:
-    (yaw rad, the largest mean horizontal specific force of a window, m/s²). Windows whose mean horizontal
-    specific force is below ``min_m_s2`` (the car not speeding up or braking there) are left out; the
-    others' directions (braking turned around) are averaged, weighted by their size."""
+    (yaw rad: from the levelled sensor's +x to the car's forward direction, about +z; the largest mean
+    horizontal specific force of a window kept, m/s²; the number of windows left out as inconsistent).
+
+    Each window's mean horizontal specific force (levelled sensor axes; braking turned around) should
+    point forward. Windows below ``min_m_s2`` (the car not speeding up or braking there) are left out, and
+    so are the two windows of a trip between consecutive stills that point against each other (negative
+    dot product): the car then sped up at both ends or braked at both, so one of the two was no stop but
+    a steady cruise (which acc and gyro without a speed cannot tell from a stop) and the sign rule fails
+    there. The others' directions are averaged, weighted by their size."""
+    wins: list[list[FloatArray | None]] = []
+    for a, b in stills:
+        fa, fb = _window_force(tt, acc, tilt, b, b + window_s), _window_force(tt, acc, tilt, a - window_s, a)
+        wins.append([fa, None if fb is None else -fb])  # [after, before turned around]
+
+    def big(v: FloatArray | None) -> bool:
+        return v is not None and float(np.hypot(v[0], v[1])) >= min_m_s2
+
+    order = sorted(range(len(stills)), key=lambda k: stills[k][0])
+    left_out = 0
+    for k0, k1 in pairwise(order):
+        fa, fb = wins[k0][0], wins[k1][1]
+        if fa is not None and fb is not None and big(fa) and big(fb) and float(fa @ fb) < 0.0:
+            wins[k0][0] = wins[k1][1] = None
+            left_out += 2
     h = np.zeros(2)
     best = 0.0
-    for a, b in stills:
-        for sign, lo, hi in ((1.0, b, b + window_s), (-1.0, a - window_s, a)):
-            win = (tt > lo) & (tt <= hi) & np.all(np.isfinite(acc), axis=1)
-            if win.sum() < 3:
-                continue
-            hk = sign * np.mean(tilt.apply(acc[win])[:, :2], axis=0)
-            size = float(np.hypot(hk[0], hk[1]))
-            best = max(best, size)
-            if size >= min_m_s2:
-                h += hk
+    for hk in (v for pair in wins for v in pair if v is not None):
+        best = max(best, float(np.hypot(hk[0], hk[1])))
+        if big(hk):
+            h += hk
     if not np.any(h):
-        return 0.0, best
-    return float(np.arctan2(h[1], h[0])), best
+        return 0.0, best, left_out
+    return float(np.arctan2(h[1], h[0])), best, left_out
+
+
+def _window_force(tt: FloatArray, acc: FloatArray, tilt: Rotation, lo: float, hi: float) -> FloatArray | None:
+    """Mean horizontal specific force (x, y) of the levelled sensor over (lo, hi], m/s², or ``None`` with
+    fewer than 3 valid samples there."""
+    win = (tt > lo) & (tt <= hi) & np.all(np.isfinite(acc), axis=1)
+    if win.sum() < 3:
+        return None
+    return np.asarray(np.mean(tilt.apply(acc[win])[:, :2], axis=0), dtype=np.float64)
 
 
 def estimate_mounting(
@@ -554,7 +581,9 @@ def _mounting_yaw(
     stills (:func:`_forward_yaw`), else (``from_drive``) the drive (:func:`_drive_yaw`)."""
     yaw, yaw_src = 0.0, ""
     if a is not None:
-        yaw, h = _forward_yaw(tt, a, tilt, [s.span for s in used], o.accel_window_s, o.min_forward_m_s2)
+        yaw, h, left_out = _forward_yaw(
+            tt, a, tilt, [s.span for s in used], o.accel_window_s, o.min_forward_m_s2
+        )
         yaw_src = "stills" if h >= o.min_forward_m_s2 else ""
         sp = None if speed is None else np.asarray(speed, dtype=np.float64)
         dy = _drive_yaw(tt, a, g, sp, tilt, o.rate_hz) if not yaw_src and o.from_drive else None
@@ -565,7 +594,13 @@ def _mounting_yaw(
             findings.append(
                 Code.MOUNTING_YAW.finding(
                     "no forward acceleration around the still periods (mean horizontal specific force "
-                    f"{h:.2f} m/s² < {o.min_forward_m_s2:g} m/s² within {o.accel_window_s:g} s)"
+                    f"{h:.2f} m/s² < {o.min_forward_m_s2:g} m/s² within {o.accel_window_s:g} s"
+                    + (
+                        f"; {left_out} windows left out: a trip sped up, or braked, at both ends"
+                        if left_out
+                        else ""
+                    )
+                    + ")"
                     + (" nor a clear relation to the speed or turns over the drive" if o.from_drive else "")
                     + ": mounting yaw not estimated (0)",
                     stream=label or None,

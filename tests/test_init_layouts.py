@@ -17,6 +17,7 @@ import tomllib
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import pandas as pd
 import pytest
 from car_drive import make_drive
@@ -155,5 +156,8 @@ def test_a_head_phones_per_sensor_files_are_one_head_sensor(tmp_path: Path) -> N
     assert "the head_orientation stream has no orientation: it is estimated" in found
     metrics = pd.read_csv(out / "metrics.csv")
     assert (metrics["omega_source"] == "gyro").all() and (metrics["head_coverage"] == 1.0).all()
-    assert metrics["rms_head_roll_demeaned_deg"].notna().all()
-    assert metrics[msi_column("run_peak", "wada2018")].notna().all()
+    # the head phone is rigid with the car: its roll (AHRS orientation, estimated mounting) is the car's
+    # roll (0.01 rad per m/s² of a_y), within 3 % in RMS, in phase with a_y
+    np.testing.assert_allclose(metrics["rms_head_roll_deg"], metrics["rms_vehicle_roll_deg"], rtol=0.03)
+    assert (metrics["corr_lat_acc_head_roll"] > 0.99).all()
+    assert metrics[msi_column("run_peak", "wada2018")].notna().all() and len(metrics) == 3

@@ -135,10 +135,10 @@ def test_the_vehicle_frames_need_an_acceleration() -> None:
     t = np.arange(100) / FS
     gyr_only = build_stream(name="v", t_s=t, gyr=np.zeros((100, 3)))
     aligned = Aligned(t, FS, {"vehicle_imu": gyr_only}, {})
-    mountings = SimpleNamespace(rotations={"vehicle_imu": Rotation.identity()})
+    mountings = SimpleNamespace(rotations={"vehicle_imu": Rotation.identity()}, vehicle_acc=None)
     with pytest.raises(DataQualityError, match="no acceleration") as err:
         vehicle_frames(aligned, mountings)  # type: ignore[arg-type]
-    assert "acc" in str(err.value) and "for the runs and the GIA" in str(err.value)
+    assert "acc" in str(err.value) and "specific force (m/s²)" in str(err.value)
 
 
 def test_the_recording_figure_colours_each_roles_head_roll_and_says_so() -> None:

@@ -11,7 +11,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import NDArray
 
-from msdata.errors import DataQualityError, Finding, MsdataError, describe, with_context
+from msdata.errors import Finding, MsdataError, with_context
 from msdata.findings import Code
 from msdata.frames import (
     compute_head_frames,
@@ -117,19 +117,9 @@ def vehicle_frames(aligned: Aligned, mountings: Mountings) -> VehicleFrames:
     Raises
     ------
     msdata.errors.DataQualityError
-        When the vehicle IMU has no acceleration.
+        When the vehicle IMU has no acceleration (raised by :func:`msdata.frames.compute_vehicle_frames`).
     """
     v = aligned.streams["vehicle_imu"]
-    if v.acc is None:
-        raise DataQualityError(
-            describe(
-                "the vehicle IMU has no acceleration",
-                file=v.source or v.name,
-                field="acc",
-                expected="specific force (m/s²) for the runs and the GIA",
-                found="quantities " + ", ".join(v.quantities),
-            )
-        )
     rotation = mountings.rotations["vehicle_imu"]
     return compute_vehicle_frames(v, vehicle_from_sensor=rotation, acc=mountings.vehicle_acc)
 

@@ -32,7 +32,15 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from msdata.errors import Finding, FormatError, ParameterError, Severity, describe
+from msdata.errors import (
+    DataQualityError,
+    Finding,
+    FormatError,
+    MsdataError,
+    ParameterError,
+    Severity,
+    describe,
+)
 from msdata.findings import Code
 
 if TYPE_CHECKING:
@@ -241,19 +249,40 @@ class Stream:
             out.append("orientation")
         return tuple(out)
 
+    def missing(
+        self,
+        what: str,
+        *,
+        field: str,
+        expected: str,
+        fix: str | None = None,
+        error: type[MsdataError] = DataQualityError,
+        found: str | None = None,
+    ) -> MsdataError:
+        """The ``error`` to raise when this stream lacks what a step needs: ``what`` (e.g. ``"the vehicle
+        IMU has no acceleration"``) in the stream's file (its source, else its name), ``field``, the
+        ``expected`` quantity and ``fix``, found the :attr:`quantities` it has (or ``found``)."""
+        message = describe(
+            what,
+            file=self.source or self.name,
+            field=field,
+            expected=expected,
+            found="quantities " + ", ".join(self.quantities) if found is None else found,
+            fix=fix,
+        )
+        return error(message)
+
     def rotation(self) -> Rotation:
         """Orientation as a SciPy ``Rotation`` ``reference_from_sensor`` (NaN rows raise)."""
         from scipy.spatial.transform import Rotation
 
         if self.quat is None:
-            raise FormatError(
-                describe(
-                    "stream has no orientation",
-                    file=self.source or self.name,
-                    field="orientation",
-                    expected="quaternions",
-                    found="none",
-                )
+            raise self.missing(
+                "stream has no orientation",
+                field="orientation",
+                expected="quaternions",
+                found="none",
+                error=FormatError,
             )
         if not np.all(np.isfinite(self.quat)):
             raise FormatError(
@@ -271,14 +300,12 @@ class Stream:
     def quat_in(self, order: str = "wxyz") -> FloatArray:
         """The quaternions in the component order ``order`` (``"wxyz"`` or ``"xyzw"``)."""
         if self.quat is None:
-            raise FormatError(
-                describe(
-                    "stream has no orientation",
-                    file=self.source or self.name,
-                    field="orientation",
-                    expected="quaternions",
-                    found="none",
-                )
+            raise self.missing(
+                "stream has no orientation",
+                field="orientation",
+                expected="quaternions",
+                found="none",
+                error=FormatError,
             )
         if order == "xyzw":
             return np.array(self.quat)

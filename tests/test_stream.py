@@ -146,3 +146,26 @@ def test_losing_samples_to_duplicate_times_is_critical_repeating_them_is_not() -
     assert g.severity == "warning" and g.count == 80 and "no data lost" in g.message
     few = build_stream(name="a", t_s=np.r_[np.arange(99.0), 98.0], acc=acc)
     assert [x.severity for x in few.findings if x.code == "duplicate_times"] == ["warning"]  # 1 of 100
+
+
+def test_a_missing_quantity_error_names_the_file_and_what_the_stream_has() -> None:
+    """:meth:`Stream.missing` is the one owner of the "stream has no X" errors (frames, align, stream)."""
+    from msdata.errors import DataQualityError
+    from msdata.frames import compute_vehicle_frames
+
+    s = build_stream(name="imu", t_s=[0.0, 0.1, 0.2], gyr=np.zeros((3, 3)))
+    err = s.missing("no acc here", field="acc", expected="specific force (m/s²)", fix="record it")
+    assert isinstance(err, DataQualityError)
+    assert str(err) == (
+        "imu: no acc here (field 'acc'): expected specific force (m/s²), found quantities gyr. "
+        "Fix: record it."
+    )
+    assert isinstance(s.missing("x", field="f", expected="e", error=ParameterError), ParameterError)
+    with pytest.raises(
+        DataQualityError, match=r"^imu: the vehicle IMU has no acceleration .*quantities gyr\.$"
+    ):
+        compute_vehicle_frames(s)
+    with pytest.raises(FormatError, match=r"^imu: stream has no orientation .*found none\.$"):
+        s.rotation()
+    with pytest.raises(FormatError, match=r"^imu: stream has no orientation .*found none\.$"):
+        s.quat_in()

@@ -235,15 +235,11 @@ def _orientation_yaw_rate(stream: Stream, max_rate_hz: float | None) -> tuple[Fl
     from scipy.spatial.transform import Rotation
 
     if stream.quat is None:
-        raise DataQualityError(
-            describe(
-                "no rotation signal to cross-correlate",
-                file=stream.source or stream.name,
-                field="clock.signal",
-                expected="orientation or angular velocity for signal 'yaw_rate'",
-                found="quantities " + ", ".join(stream.quantities),
-                fix="use signal = 'acc' or a known offset",
-            )
+        raise stream.missing(
+            "no rotation signal to cross-correlate",
+            field="clock.signal",
+            expected="orientation or angular velocity for signal 'yaw_rate'",
+            fix="use signal = 'acc' or a known offset",
         )
     t = np.asarray(stream.t)
     step = 1

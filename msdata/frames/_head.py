@@ -93,14 +93,11 @@ def _check_head_orientation(orientation: Stream) -> str:
     """The earth reference frame of the head orientation stream; a stream without an orientation or with
     an ``"unknown"`` frame raises :class:`ParameterError`."""
     if orientation.quat is None:
-        raise ParameterError(
-            describe(
-                "head orientation stream has no orientation",
-                file=orientation.source or orientation.name,
-                field="orientation",
-                expected="quaternions or Euler angles",
-                found="quantities " + ", ".join(orientation.quantities),
-            )
+        raise orientation.missing(
+            "head orientation stream has no orientation",
+            field="orientation",
+            expected="quaternions or Euler angles",
+            error=ParameterError,
         )
     frame = orientation.reference_frame
     if frame == "unknown":

@@ -4,12 +4,12 @@ speed and course, and earth-axis vectors turned into sensor or vehicle axes."""
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, NoReturn
+from typing import TYPE_CHECKING
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from msdata.errors import DataQualityError, Finding, ParameterError, describe
+from msdata.errors import Finding, ParameterError, describe
 from msdata.findings import Code
 from msdata.frames._axes import (
     FloatArray,
@@ -192,7 +192,9 @@ def compute_vehicle_frames(
     findings: list[Finding] = []
     t = np.asarray(stream.t)
     if stream.acc is None:
-        _no_acc(stream)
+        raise stream.missing(
+            "the vehicle IMU has no acceleration", field="acc", expected="specific force (m/s²)"
+        )
     if acc is None:
         acc = body_vectors(stream.acc, body_from_sensor=m, sensor_axes=axes)
     assert acc is not None
@@ -209,18 +211,6 @@ def compute_vehicle_frames(
         q, roll, finding = _level_orientation(stream, t, gyr)
         findings.append(finding)
     return VehicleFrames(t, q, acc, gyr, roll, source, vehicle_speed(stream), findings)
-
-
-def _no_acc(stream: Stream) -> NoReturn:
-    """A vehicle IMU stream without acceleration raises :class:`DataQualityError` naming its file."""
-    msg = describe(
-        "the vehicle IMU has no acceleration",
-        file=stream.source or stream.name,
-        field="acc",
-        expected="specific force (m/s²)",
-        found="quantities " + ", ".join(stream.quantities),
-    )
-    raise DataQualityError(msg)
 
 
 def _recorded_orientation(

@@ -458,11 +458,7 @@ def _sets(columns: Iterable[str], kinds: dict[str, str], quantity: str | None) -
 METRIC_ID_COLUMNS = ("session", "drive", "condition", "run", "role", "participant")
 """Identity of a metrics row (one per run × role)."""
 
-METRIC_COLUMNS = (
-    "duration_s",
-    "start_s",
-    "end_s",
-    PEAK_COUNT,
+_HEAD_ROLL_METRIC_COLUMNS = (
     RMS_HEAD_ROLL_DEG,
     RMS_HEAD_ROLL_DEMEANED_DEG,
     MEAN_HEAD_ROLL_DEG,
@@ -473,13 +469,29 @@ METRIC_COLUMNS = (
     RMS_HEAD_ROLL_REL_DEMEANED_DEG,
     MEAN_HEAD_ROLL_REL_DEG,
     CORR_LAT_ACC_HEAD_ROLL_REL,
+)
+"""The head-roll metrics (:func:`msdata.metrics.head_roll_metrics`): a run of :data:`METRIC_COLUMNS`."""
+
+_HEAD_VIEW_COLUMNS = (HEADING_OFFSET_DEG, HEAD_COVERAGE)
+"""The heading offset and the head coverage: a further run of :data:`METRIC_COLUMNS`."""
+
+HEAD_METRIC_COLUMNS = (*_HEAD_ROLL_METRIC_COLUMNS, *_HEAD_VIEW_COLUMNS)
+"""The value columns of :data:`METRIC_COLUMNS` measured on a role's head data, in that order: the
+head-roll metrics (:func:`msdata.metrics.head_roll_metrics`), the heading offset and the head coverage
+(NaN, coverage 0, for a run × role without head data)."""
+
+METRIC_COLUMNS = (
+    "duration_s",
+    "start_s",
+    "end_s",
+    PEAK_COUNT,
+    *_HEAD_ROLL_METRIC_COLUMNS,
     RMS_LAT_ACC_M_S2,
     LAT_FREQ_HZ,
     MSDV_Y_M_S1_5,
     MSDV_Z_M_S1_5,
     RMS_VEHICLE_ROLL_DEG,
-    HEADING_OFFSET_DEG,
-    HEAD_COVERAGE,
+    *_HEAD_VIEW_COLUMNS,
     HEAD_ROLL_ZERO,
     OMEGA_SOURCE,
     F_SOURCE,
@@ -487,24 +499,6 @@ METRIC_COLUMNS = (
     UNSOUND_REASON,
 )
 """Value columns of the metrics table before the MSI columns (``docs/session.md`` §5)."""
-
-HEAD_METRIC_COLUMNS = (
-    RMS_HEAD_ROLL_DEG,
-    RMS_HEAD_ROLL_DEMEANED_DEG,
-    MEAN_HEAD_ROLL_DEG,
-    CORR_LAT_ACC_HEAD_ROLL,
-    XCORR_LAG_S,
-    XCORR_PEAK,
-    RMS_HEAD_ROLL_REL_DEG,
-    RMS_HEAD_ROLL_REL_DEMEANED_DEG,
-    MEAN_HEAD_ROLL_REL_DEG,
-    CORR_LAT_ACC_HEAD_ROLL_REL,
-    HEADING_OFFSET_DEG,
-    HEAD_COVERAGE,
-)
-"""The value columns of :data:`METRIC_COLUMNS` measured on a role's head data, in that order: the
-head-roll metrics (:func:`msdata.metrics.head_roll_metrics`), the heading offset and the head coverage
-(NaN, coverage 0, for a run × role without head data)."""
 
 _RUN_MSI = ("run_end", "run_peak", "run_peak_time", "run_window_change")
 DRIVE_MSI_QUANTITIES = ("drive_end", "drive_peak", "drive_peak_time")

@@ -284,6 +284,30 @@ def test_plot_never_takes_a_still_while_braking(tmp_path: Path, with_speed: bool
     assert bool(overlap) is not with_speed, stills
 
 
+@pytest.mark.parametrize(
+    ("broken", "problem"),
+    [
+        (CSV_MAP.replace("[[stream]]", "[[stream]"), "invalid TOML in the column map"),
+        (CSV_MAP.replace('"gz"', '"g_z"'), "columns missing for stream 'imu' (field 'g_z')"),
+    ],
+    ids=["toml_syntax", "column_not_in_file"],
+)
+def test_plot_a_broken_column_map_is_a_usage_error_naming_the_map(
+    tmp_path: Path, broken: str, problem: str
+) -> None:
+    """``--columns`` with a map that is not TOML, or names a column the file lacks: exit 2 with one
+    message naming the map file and the problem, no traceback, no figure."""
+    path = _braking_csv(tmp_path)
+    cmap = tmp_path / "BROKEN.toml"
+    cmap.write_text(broken, encoding="utf-8")
+    res = CliRunner().invoke(
+        app, ["plot", "--columns", str(cmap), str(path), "--out", str(tmp_path / "b.png")]
+    )
+    assert res.exit_code == 2, res.output
+    assert str(cmap) in res.output and problem in res.output, res.output
+    assert "Traceback" not in res.output and not (tmp_path / "b.png").exists()
+
+
 def test_grid_of_no_panel_is_empty() -> None:
     """The ZeroDivisionError of issue 22: a grid of no row (or no column) is no axes, not an error."""
     from msdata.report._layout import figure_page, grid_axes

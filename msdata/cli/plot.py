@@ -17,18 +17,6 @@ import typer
 
 from msdata.cli._app import app
 
-_QUANTITY_PANELS = {
-    "acc": ("a_y",),
-    "gyr": ("yaw rate",),
-    "orientation": ("vehicle roll",),
-    "speed": ("speed",),
-}
-_WHY_ABSENT = {
-    "yaw rate": "no stream gives a rotation rate (gyr)",
-    "speed": "no stream gives a speed (an extra named like 'speed', or velocities)",
-    "head roll": "no head sensor (a recording is plotted as the vehicle IMU alone)",
-}
-
 
 def _fail(message: str, code: int = 2) -> typer.Exit:
     typer.echo(f"msdata: {message}", err=True)
@@ -70,16 +58,29 @@ def _sources(streams: list[Any], topic: str | None) -> tuple[list[tuple[Any, lis
     return taken, skipped
 
 
+def _load(path: Path, columns: Path | None, opts: dict[str, Any]) -> list[Any]:
+    """The streams of a recording; an error reading it with a column map names the map (``--columns``)."""
+    import msdata
+    from msdata.errors import MsdataError
+
+    try:
+        return msdata.load(path, **opts)
+    except MsdataError as err:
+        if columns is None or opts["columns"] in str(err):
+            raise
+        raise _fail(f"--columns {columns}: {err}") from err
+
+
 def _recording_manifest(
     target: Path, topic: str | None, columns: Path | None
 ) -> tuple[dict[str, Any], dict[str, str], set[str], list[str]]:
     """A one-drive manifest for one recording (runs detected), the stream each panel comes from (when
     the file has several), the quantities its streams give and the streams left out."""
-    import msdata
+    from msdata.report import QUANTITY_PANELS
 
     p = target.resolve()
     opts = {"columns": str(columns.resolve())} if columns is not None else {}
-    streams = msdata.load(p, **opts)
+    streams = _load(p, columns, opts)
     taken, skipped = _sources(streams, topic)
     several = len(streams) > 1
     entries = []
@@ -90,9 +91,7 @@ def _recording_manifest(
         if k:
             entry["quantities"] = quantities
         entries.append(entry)
-    origin = (
-        {panel: s.name for s, qs in taken for q in qs for panel in _QUANTITY_PANELS[q]} if several else {}
-    )
+    origin = {panel: s.name for s, qs in taken for q in qs for panel in QUANTITY_PANELS[q]} if several else {}
     ident = re.sub(r"[^0-9A-Za-z_-]+", "-", p.stem).strip("-") or "drive"
     sensor: dict[str, Any] = {"id": "imu", "kind": "vehicle_imu", "mounting": "estimate"}
     if opts:
@@ -145,62 +144,6 @@ def _is_session(target: Path) -> bool:
 
     manifest = target / MANIFEST_NAME if target.is_dir() else target
     return manifest.suffix == ".toml" and manifest.is_file()
-
-
-def _panel_codes() -> dict[str, tuple[str, ...]]:
-    """The findings that leave each panel empty (imported here: the CLI starts without the registry)."""
-    from msdata.findings import Code
-
-    vehicle_failed, earth = Code.VEHICLE_FRAMES_FAILED, Code.EARTH_AXES_NOT_ROTATED
-    return {
-        "a_y": (earth, Code.MOUNTING_NOT_APPLIED, vehicle_failed, Code.FRAMES_FAILED),
-        "yaw rate": (earth, vehicle_failed, Code.FRAMES_FAILED),
-        "vehicle roll": (
-            Code.NO_ORIENTATION,
-            Code.VEHICLE_ORIENTATION,
-            vehicle_failed,
-            earth,
-            Code.FRAMES_FAILED,
-        ),
-        "head roll": (
-            Code.NO_HEAD_ORIENTATION,
-            Code.HEAD_FRAMES_FAILED,
-            Code.HEAD_COVERAGE,
-            Code.FRAMES_FAILED,
-        ),
-        "speed": (Code.FRAMES_FAILED,),
-    }
-
-
-def _noise() -> tuple[str, ...]:
-    """Findings not shown for a single recording: it is given 99 runs to find, which is not a problem."""
-    from msdata.findings import Code
-
-    return (Code.RUNS_MISSING, Code.RUN_NOT_FOUND)
-
-
-def missing_reasons(ov: Any, quantities: set[str] | None) -> dict[str, str]:
-    """Why each panel of the figure is missing: the quantity no stream gives (``quantities``: what the
-    recording's streams give, ``None`` for a session), else the finding of the stage that left it empty."""
-    from msdata.findings import Code
-    from msdata.report import missing_panels
-
-    panel_codes = _panel_codes()
-    reasons = {}
-    for panel in missing_panels(ov.signals):
-        need = next((q for q, ps in _QUANTITY_PANELS.items() if panel in ps), None)
-        absent = panel == "head roll" or (need is not None and need not in (quantities or ()))
-        if quantities is not None and absent and panel in _WHY_ABSENT:
-            reasons[panel] = _WHY_ABSENT[panel]
-            continue
-        codes = panel_codes.get(panel, (Code.FRAMES_FAILED,))
-        why = next((f"{f.code}: {f.message}" for f in ov.findings if f.code in codes), None)
-        if why is None and panel == "vehicle roll" and absent and quantities is not None:
-            why = "no stream gives an orientation, and none could be estimated from acc + gyr"
-        if why is None and panel == "speed":  # a session's speed: NaN only when no source gives one
-            why = _WHY_ABSENT[panel]
-        reasons[panel] = why or "no valid sample on the pipeline's grid (see the findings below)"
-    return reasons
 
 
 def _panel_names(panels: str | None) -> list[str] | None:
@@ -294,6 +237,8 @@ def plot_cmd(
     if out is not None and out.suffix.lower() not in (".png", ".pdf"):
         raise _fail(f"--out must end in .png or .pdf, found {out.name!r}")
     chosen = _panel_names(panels)
+    from msdata.report import missing_reasons
+
     ov, what, origin, quantities, notes = _overview(target, topic, drive, columns)
     reasons = missing_reasons(ov, quantities)
     path = out if out is not None else Path.cwd() / f"{ov.drive}.png"
@@ -338,10 +283,13 @@ def _say_missing(
         typer.echo(f"  not drawn: {panel}: {why}", err=True)
     if not shown:
         return
+    from msdata.report import QUIET_FOR_A_RECORDING
+
     seen: set[str] = set()
-    noise = _noise()
     for f in ov.findings:
-        loud = f.severity in ("critical", "error", "warning") and not (single and f.code in noise)
+        loud = f.severity in ("critical", "error", "warning") and not (
+            single and f.code in QUIET_FOR_A_RECORDING
+        )
         if loud and f.code not in seen:
             seen.add(f.code)
             typer.echo(f"  {f.severity} {f.code}: {f.message}", err=True)

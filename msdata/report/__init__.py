@@ -28,15 +28,26 @@ from msdata.report._figures import (
 from msdata.report._group import write_group_report
 from msdata.report._participant import write_participant_report
 from msdata.report._pdf import Outputs, load_outputs, warm_up
-from msdata.report._recording import PANELS, missing_panels, plot_recording, write_recording_figure
+from msdata.report._recording import (
+    PANELS,
+    QUANTITY_PANELS,
+    QUIET_FOR_A_RECORDING,
+    missing_panels,
+    missing_reasons,
+    plot_recording,
+    write_recording_figure,
+)
 
 __all__ = [
     "PANELS",
+    "QUANTITY_PANELS",
+    "QUIET_FOR_A_RECORDING",
     "ROLE_COLORS",
     "Outputs",
     "load_outputs",
     "metric_label",
     "missing_panels",
+    "missing_reasons",
     "plot_condition_timeseries",
     "plot_misc_ratings",
     "plot_msi_courses",

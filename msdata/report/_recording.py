@@ -8,6 +8,7 @@ from typing import TYPE_CHECKING, Any, cast
 
 import numpy as np
 
+from msdata.findings import Code
 from msdata.report._figures import ROLE_COLORS
 from msdata.report._layout import caption, decimate, figure_page, grid_axes
 from msdata.schema import (
@@ -23,7 +24,17 @@ if TYPE_CHECKING:
     from matplotlib.axes import Axes
     from matplotlib.figure import Figure
 
-__all__ = ["PANELS", "missing_panels", "plot_recording", "write_recording_figure"]
+    from msdata.pipeline.overview import DriveOverview
+
+__all__ = [
+    "PANELS",
+    "QUANTITY_PANELS",
+    "QUIET_FOR_A_RECORDING",
+    "missing_panels",
+    "missing_reasons",
+    "plot_recording",
+    "write_recording_figure",
+]
 
 RUN_COLOR = "#ffb347"
 STILL_COLOR = "0.82"
@@ -31,6 +42,42 @@ HEAD_ROLL_PANEL = "head roll"
 """The panel of the roles' head rolls (one line per role, in its colour)."""
 PANELS = ("a_y", "yaw rate", "speed", "vehicle roll", HEAD_ROLL_PANEL)
 """Every panel the figure can have, in page order (``msdata plot --panels`` chooses among them)."""
+
+
+QUANTITY_PANELS: dict[str, tuple[str, ...]] = {
+    "acc": ("a_y",),
+    "gyr": ("yaw rate",),
+    "orientation": ("vehicle roll",),
+    "speed": ("speed",),
+}
+"""The panels each quantity of a vehicle IMU stream gives (``"speed"``: a speed channel or velocities)."""
+_WHY_ABSENT = {
+    "yaw rate": "no stream gives a rotation rate (gyr)",
+    "speed": "no stream gives a speed (an extra named like 'speed', or velocities)",
+    HEAD_ROLL_PANEL: "no head sensor (a recording is plotted as the vehicle IMU alone)",
+}
+_VEHICLE_FAILED, _EARTH = Code.VEHICLE_FRAMES_FAILED, Code.EARTH_AXES_NOT_ROTATED
+_PANEL_CODES: dict[str, tuple[Code, ...]] = {
+    "a_y": (_EARTH, Code.MOUNTING_NOT_APPLIED, _VEHICLE_FAILED, Code.FRAMES_FAILED),
+    "yaw rate": (_EARTH, _VEHICLE_FAILED, Code.FRAMES_FAILED),
+    "vehicle roll": (
+        Code.NO_ORIENTATION,
+        Code.VEHICLE_ORIENTATION,
+        _VEHICLE_FAILED,
+        _EARTH,
+        Code.FRAMES_FAILED,
+    ),
+    HEAD_ROLL_PANEL: (
+        Code.NO_HEAD_ORIENTATION,
+        Code.HEAD_FRAMES_FAILED,
+        Code.HEAD_COVERAGE,
+        Code.FRAMES_FAILED,
+    ),
+    "speed": (Code.FRAMES_FAILED,),
+}
+"""The findings that leave each panel empty."""
+QUIET_FOR_A_RECORDING = (Code.RUNS_MISSING, Code.RUN_NOT_FOUND)
+"""Findings not worth showing for a single recording: it is given 99 runs to find, which is not a problem."""
 
 
 def _head_roll_roles() -> dict[str, str]:
@@ -73,6 +120,27 @@ def missing_panels(signals: pd.DataFrame) -> list[str]:
     """The panels the figure leaves out because their signal has no valid sample (or no stream gives
     it: no head stream, no speed channel), in page order."""
     return [name for name, cols, _ in _candidates(signals) if not _drawn(signals, cols)]
+
+
+def missing_reasons(ov: DriveOverview, quantities: set[str] | None) -> dict[str, str]:
+    """Why each panel of the figure of ``ov`` is missing (:func:`missing_panels`): the quantity no stream
+    gives (``quantities``: what a recording's streams give, ``None`` for a session), else the finding of
+    the stage that left it empty."""
+    reasons = {}
+    for panel in missing_panels(ov.signals):
+        need = next((q for q, ps in QUANTITY_PANELS.items() if panel in ps), None)
+        absent = panel == HEAD_ROLL_PANEL or (need is not None and need not in (quantities or ()))
+        if quantities is not None and absent and panel in _WHY_ABSENT:
+            reasons[panel] = _WHY_ABSENT[panel]
+            continue
+        codes = _PANEL_CODES.get(panel, (Code.FRAMES_FAILED,))
+        why = next((f"{f.code}: {f.message}" for f in ov.findings if f.code in codes), None)
+        if why is None and panel == "vehicle roll" and absent and quantities is not None:
+            why = "no stream gives an orientation, and none could be estimated from acc + gyr"
+        if why is None and panel == "speed":  # a session's speed: NaN only when no source gives one
+            why = _WHY_ABSENT[panel]
+        reasons[panel] = why or "no valid sample on the pipeline's grid (see the findings below)"
+    return reasons
 
 
 def _shade(ax: Axes, runs: Sequence[tuple[int, float, float]], stills: Sequence[tuple[float, float]]) -> None:

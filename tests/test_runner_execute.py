@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import time
 from concurrent.futures import Future
+from pathlib import Path
 from typing import Any
 
 from msdata.runner._executor import _Progress
@@ -69,3 +70,27 @@ def test_no_task_runs_no_meanwhile_in_the_loop() -> None:
     # with nothing to run, the loop does not start: the caller does the work itself
     # (execute_drives writes the cached drives' signals then)
     assert _run(0) == []
+
+
+def test_the_table_writers_hash_the_bytes_they_write(tmp_path: Path) -> None:
+    """The provenance's output hashes come from the writers (no file read back): each digest is the
+    SHA-256 of the file as it is on disk (hashlib over the bytes read here), the files read back as
+    written, and a file written twice keeps the digest of its last write."""
+    import hashlib
+
+    import numpy as np
+    import pandas as pd
+
+    from msdata.runner._gather import DriveOutcomes, write_table_files
+    from msdata.schema import OutputLayout
+
+    layout = OutputLayout(tmp_path)
+    df = pd.DataFrame({"a": [0.1, 2.0 / 3.0, np.nan], "b": ["x", "y", "z"]})
+    done = DriveOutcomes(results={})
+    done.wrote(write_table_files(layout, df, "t"))
+    done.wrote(write_table_files(layout, df.iloc[:1], "t", parquet=False))
+    csv, parquet = layout.table("t"), layout.table("t", ".parquet")
+    assert done.written == [csv, parquet, csv]
+    assert done.sha256 == {p: hashlib.sha256(p.read_bytes()).hexdigest() for p in (csv, parquet)}
+    pd.testing.assert_frame_equal(pd.read_parquet(parquet), df)
+    pd.testing.assert_frame_equal(pd.read_csv(csv), df.iloc[:1])

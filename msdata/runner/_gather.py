@@ -4,13 +4,14 @@ statistics, findings) and their files."""
 from __future__ import annotations
 
 import contextlib
-from collections.abc import Iterable, Sequence
+import hashlib
+from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from msdata.errors import Finding
-from msdata.fileio import atomic_path, atomic_write_text
+from msdata.fileio import atomic_path, atomic_write_bytes
 from msdata.findings import Code
 from msdata.runner._plan import RunPlan, _prune, _run_key, statistics_choices
 from msdata.schema import (
@@ -190,17 +191,14 @@ def _statistics(
 
 def write_table_files(
     layout: OutputLayout, df: pd.DataFrame, stem: str, *, parquet: bool = True
-) -> list[Path]:
+) -> dict[Path, str]:
     """``<stem>.csv`` (floats written with their shortest round-trip representation, so that reading the
-    CSV back gives the same float64 numbers) and ``<stem>.parquet``, atomically; returns the paths."""
-    paths = [layout.table(stem)]
-    with atomic_path(paths[0]) as tmp:
-        df.to_csv(tmp, index=False)
+    CSV back gives the same float64 numbers) and ``<stem>.parquet``, atomically; returns the paths, each
+    with the SHA-256 of the bytes written."""
+    out = _write_bytes(layout.table(stem), df.to_csv(index=False).encode("utf-8"))
     if parquet:
-        paths.append(layout.table(stem, ".parquet"))
-        with atomic_path(paths[1]) as tmp:
-            df.to_parquet(tmp, index=False)
-    return paths
+        out |= _write_parquet(layout.table(stem, ".parquet"), df)
+    return out
 
 
 def _participant_outputs(
@@ -290,6 +288,12 @@ class DriveOutcomes:
     failed: dict[str, str] = field(default_factory=dict)  # drive → why it failed
     run_findings: list[Finding] = field(default_factory=list)  # of the run itself (workers that died)
     written: list[Path] = field(default_factory=list)  # the files written so far
+    sha256: dict[Path, str] = field(default_factory=dict)  # each file's SHA-256, of the bytes last written
+
+    def wrote(self, files: Mapping[Path, str]) -> None:
+        """Files just written (path → SHA-256 of their bytes, as the writers here return them)."""
+        self.written += list(files)
+        self.sha256.update(files)
 
 
 def gather(plan: RunPlan, done: DriveOutcomes) -> _Tables:
@@ -322,39 +326,52 @@ def gather(plan: RunPlan, done: DriveOutcomes) -> _Tables:
     )
 
 
-def write_tables(plan: RunPlan, t: _Tables) -> list[Path]:
-    """Every table of the session, the exposures' signals and ``stats.txt``, atomically."""
+def write_tables(plan: RunPlan, t: _Tables) -> dict[Path, str]:
+    """Every table of the session, the exposures' signals and ``stats.txt``, atomically; the paths, each
+    with the SHA-256 of the bytes written."""
     layout = plan.layout
     written = write_table_files(layout, t.metrics, "metrics")
-    written += write_table_files(layout, t.drives, "drives")
-    written += write_table_files(layout, t.exposures.table, "exposures")
+    written |= write_table_files(layout, t.drives, "drives")
+    written |= write_table_files(layout, t.exposures.table, "exposures")
     for eid, sig in sorted(t.exposures.signals.items()):
-        written.append(_write_parquet(layout.exposure_signals(eid), sig))
+        written |= _write_parquet(layout.exposure_signals(eid), sig)
     if t.misc.ratings is not None:
-        written += write_table_files(layout, t.misc.ratings, "ratings")
+        written |= write_table_files(layout, t.misc.ratings, "ratings")
     if t.misc.fits is not None and t.misc.courses is not None:
-        written += write_table_files(layout, t.misc.fits, "misc_fits")
-        written.append(_write_parquet(layout.misc_courses, t.misc.courses))
-    written += write_table_files(layout, t.findings, "findings", parquet=False)
-    written += write_table_files(layout, t.alignment, "alignment", parquet=False)
-    written += write_table_files(layout, t.stats, "stats")
+        written |= write_table_files(layout, t.misc.fits, "misc_fits")
+        written |= _write_parquet(layout.misc_courses, t.misc.courses)
+    written |= write_table_files(layout, t.findings, "findings", parquet=False)
+    written |= write_table_files(layout, t.alignment, "alignment", parquet=False)
+    written |= write_table_files(layout, t.stats, "stats")
     text = "\n".join(
         f"{r['family']} | {r['metric']} | {r['condition']} | {r['x_label']} vs {r['y_label']}: {r['text']}"
         for r in t.stats.to_dict("records")
     )
     scale = human_data_lines(plan.options.params) if text else []
-    atomic_write_text(layout.stats_text, "\n".join([text or "no statistics", *scale]) + "\n")
-    return [*written, layout.stats_text]
+    stats_text = "\n".join([text or "no statistics", *scale]) + "\n"
+    data = stats_text.encode("utf-8")
+    atomic_write_bytes(layout.stats_text, data)
+    return written | {layout.stats_text: hashlib.sha256(data).hexdigest()}
 
 
-def write_signals(layout: OutputLayout, did: str, res: DriveResult) -> list[Path]:
-    """A drive's signal files (per run and role, and over the whole drive), atomically, in path order."""
+def write_signals(layout: OutputLayout, did: str, res: DriveResult) -> dict[Path, str]:
+    """A drive's signal files (per run and role, and over the whole drive), atomically, in path order;
+    the paths, each with the SHA-256 of the bytes written."""
     files = [(layout.run_signals(did, n, role), sig) for (n, role), sig in res.signals.items()]
     files += [(layout.drive_signals(did, role), sig) for role, sig in res.drive_signals.items()]
-    return [_write_parquet(path, sig) for path, sig in sorted(files, key=lambda x: str(x[0]))]
+    out: dict[Path, str] = {}
+    for path, sig in sorted(files, key=lambda x: str(x[0])):
+        out |= _write_parquet(path, sig)
+    return out
 
 
-def _write_parquet(path: Path, df: pd.DataFrame) -> Path:
+def _write_parquet(path: Path, df: pd.DataFrame) -> dict[Path, str]:
+    return _write_bytes(path, df.to_parquet(None, index=False))
+
+
+def _write_bytes(path: Path, data: bytes) -> dict[Path, str]:
+    """``data`` written atomically to ``path`` (no fsync, as the tables always were); ``{path: its SHA-256}``
+    (hashed here so that the provenance need not read the file back)."""
     with atomic_path(path) as tmp:
-        df.to_parquet(tmp, index=False)
-    return path
+        tmp.write_bytes(data)
+    return {path: hashlib.sha256(data).hexdigest()}

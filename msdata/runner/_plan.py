@@ -12,7 +12,7 @@ import os
 import platform
 import re
 import sys
-from collections.abc import Iterable, Sequence
+from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from importlib import metadata
 from pathlib import Path
@@ -299,9 +299,10 @@ def _tables_key(plan: DrivePlan, prov: dict[str, Any]) -> str:
     return hashlib.sha256(_json_bytes(blob)).hexdigest()[:20]
 
 
-def _output_hashes(out: Path, files: Iterable[Path]) -> dict[str, str]:
-    """SHA-256 of the tables and signal files of a run, by their path relative to ``out``."""
-    return {str(p.relative_to(out)): sha256_file(p) for p in sorted(set(files))}
+def _output_hashes(out: Path, files: Iterable[Path], sha256: Mapping[Path, str]) -> dict[str, str]:
+    """SHA-256 of the tables and signal files of a run (``sha256``: as their writers hashed the bytes they
+    wrote), by their path relative to ``out``."""
+    return {str(p.relative_to(out)): sha256[p] for p in sorted(set(files))}
 
 
 def _outputs_current(prev: dict[str, Any], tables_key: str, out: Path) -> bool:

@@ -188,7 +188,7 @@ def execute_drives(plan: RunPlan, ex: Executor, bar: _Progress) -> DriveOutcomes
     def write_cached() -> None:
         for did in plan.drive_ids:
             if did in done.results:
-                done.written += write_signals(plan.layout, did, done.results[did])
+                done.wrote(write_signals(plan.layout, did, done.results[did]))
 
     tasks = [_Task("drive", d, _analyse_task, (plan.session, d, plan.options)) for d in plan.queue]
 
@@ -227,7 +227,7 @@ def _drive_finished(plan: RunPlan, done: DriveOutcomes, did: str, res: Any) -> N
     else:  # nothing is cached from a file that changed while it was read
         _write_cache(plan.cache, did, plan.drives.keys[did], res)
     done.results[did] = res
-    done.written += write_signals(plan.layout, did, res)
+    done.wrote(write_signals(plan.layout, did, res))
 
 
 def execute_reports(
@@ -302,7 +302,7 @@ def _run_session(
         timings["drives_done"] = time.perf_counter() - t_start
         bar.line("all drives done: exposures, personal models and statistics")
         tables = gather(plan, done)
-        done.written += write_tables(plan, tables)
+        done.wrote(write_tables(plan, tables))
         bar.line("tables written")
         _write_provenance(plan, done)
         timings["tables_written"] = time.perf_counter() - t_start
@@ -343,11 +343,11 @@ def _finish(
         old = [{str(k): v for k, v in r.items()} for r in t.findings.to_dict("records")]
         rows = _findings_rows(Code.REPORT_FAILED.finding(m, source="reports") for m in errors)
         t.findings = _findings_table([*old, *rows], plan.session.root)
-        done.written += write_table_files(plan.layout, t.findings, "findings", parquet=False)
+        done.wrote(write_table_files(plan.layout, t.findings, "findings", parquet=False))
     elif plan.make_reports:
         plan.prov["reports"] = sorted(str(p.relative_to(plan.out)) for p in made)
     tables = [p for p in done.written if p != plan.layout.provenance and p.suffix != ".pdf"]
-    plan.prov["outputs"] = _output_hashes(plan.out, tables)
+    plan.prov["outputs"] = _output_hashes(plan.out, tables, done.sha256)
     plan.prov["complete"] = True
     atomic_write_bytes(plan.layout.provenance, _json_bytes(plan.prov))
     kept = plan.expected if plan.reports_skipped else []

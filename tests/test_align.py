@@ -203,6 +203,29 @@ def test_gaps_short_interpolated_long_masked() -> None:
     assert codes["gap_masked"].severity == "warning"
 
 
+def test_a_gap_every_channel_shares_counts_once() -> None:
+    """A lost packet is a gap of acc, gyr and the orientation alike: one gap, not three (the counts were
+    summed over the channels); a gap of one channel only is a gap of its own; a gap between two target
+    samples masks nothing and is not reported (a further source resampled at the first's samples)."""
+    t = np.arange(0, 10, 0.01)
+    keep = np.ones(t.size, dtype=bool)
+    keep[200:203] = False  # 0.04 s: bridged
+    keep[500:550] = False  # 0.51 s: masked
+    n = int(keep.sum())
+    gyr = np.zeros((n, 3))
+    gyr[700:720] = np.nan  # 0.21 s of the gyro alone
+    quat = np.tile([0.0, 0.0, 0.0, 1.0], (n, 1))
+    s = build_stream(name="s", t_s=t[keep], acc=np.ones((n, 3)), gyr=gyr, quat=quat)
+    r = resample(s, make_grid(0, 9.99, 100.0), max_gap_s=0.1)
+    codes = {f.code: f for f in r.findings}
+    assert codes["gap_interpolated"].count == 1 and "1 gap up to 0.1 s" in codes["gap_interpolated"].message
+    assert codes["gap_masked"].count == 2 and "(0.72 s in total)" in codes["gap_masked"].message
+    # at the stream's own sample times its time gaps hold no target sample: only the gyro's NaN stretch
+    # (whose times are targets) is masked
+    (masked,) = [f for f in resample(s, np.asarray(s.t), max_gap_s=0.1).findings if f.code == "gap_masked"]
+    assert masked.count == 1 and "(0.21 s in total)" in masked.message
+
+
 def test_downsampling_filter_passes_band_and_stops_alias() -> None:
     t = np.arange(0, 20, 1 / 400.0)
     low = np.sin(2 * np.pi * 5 * t)

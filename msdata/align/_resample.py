@@ -3,7 +3,7 @@ interpolation for vectors, SLERP for orientation, and the gaps bridged or masked
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -16,32 +16,30 @@ from msdata.stream import Stream
 
 def _gap_mask(
     grid: FloatArray, t: FloatArray, max_gap_s: float
-) -> tuple[NDArray[np.bool_], int, int, float, float]:
+) -> tuple[NDArray[np.bool_], set[tuple[float, float]], set[tuple[float, float]]]:
     """Valid grid points for samples ``t``: inside the span and not inside a gap longer than max_gap_s.
 
-    Returns the mask, the number of short gaps bridged, the number of long gaps, the longest bridged
-    gap and the total length of long gaps (s).
+    Returns the mask and the gaps, as (first, last sample time) s: those bridged (longer than 1.5
+    median intervals, up to ``max_gap_s``) and those masked (longer, holding at least one grid point: a
+    gap between two target samples masks nothing and is not one). Sets, so that a gap every channel of a
+    stream shares (acc, gyr, orientation of one packet) counts once.
     """
     valid = (grid >= t[0]) & (grid <= t[-1])
     if t.size < 2:
-        return valid & (grid == t[0]), 0, 0, 0.0, 0.0
+        return valid & (grid == t[0]), set(), set()
     dt = np.diff(t)
     nominal = float(np.median(dt))
     long_gap = dt > max(max_gap_s, 1.5 * nominal) + 1e-9
     short_gap = (dt > 1.5 * nominal + 1e-9) & ~long_gap
+    masking = np.zeros(0, dtype=np.intp)
     if long_gap.any():
         k = np.searchsorted(t, grid, side="right") - 1  # interval index of each grid point
         k = np.clip(k, 0, dt.size - 1)
         inside = long_gap[k] & (grid > t[k]) & (grid < t[np.minimum(k + 1, t.size - 1)])
         valid &= ~inside
-    n_short = int(short_gap.sum())
-    return (
-        valid,
-        n_short,
-        int(long_gap.sum()),
-        float(dt[short_gap].max()) if n_short else 0.0,
-        float(dt[long_gap].sum()),
-    )
+        masking = np.unique(k[inside])
+    short = {(float(t[i]), float(t[i + 1])) for i in np.flatnonzero(short_gap)}
+    return valid, short, {(float(t[i]), float(t[i + 1])) for i in masking}
 
 
 def _uniform_native(t: FloatArray, a: FloatArray, rate: float) -> tuple[FloatArray, FloatArray]:
@@ -130,18 +128,31 @@ class _Plan:
 
 @dataclass
 class _GapTally:
-    """Gaps met while resampling acc, gyr and orientation (extras are not counted)."""
+    """Gaps met while resampling acc, gyr and orientation (extras are not counted), each gap once:
+    (first, last sample time) s of the bridged and the masked ones."""
 
-    short: int = 0
-    long: int = 0
-    longest_short: float = 0.0
-    masked_s: float = 0.0
+    bridged: set[tuple[float, float]] = field(default_factory=set)
+    masked: set[tuple[float, float]] = field(default_factory=set)
 
-    def add(self, ns: int, nl: int, ls: float, ms: float) -> None:
-        self.short += ns
-        self.long += nl
-        self.longest_short = max(self.longest_short, ls)
-        self.masked_s = max(self.masked_s, ms)
+    def add(self, short: set[tuple[float, float]], long: set[tuple[float, float]]) -> None:
+        self.bridged |= short
+        self.masked |= long
+
+    @property
+    def short(self) -> int:
+        return len(self.bridged)
+
+    @property
+    def long(self) -> int:
+        return len(self.masked)
+
+    @property
+    def longest_short(self) -> float:
+        return max((b - a for a, b in self.bridged), default=0.0)
+
+    @property
+    def masked_s(self) -> float:
+        return float(sum(b - a for a, b in sorted(self.masked)))
 
 
 def _orientation_where(orientation_where: ArrayLike | None, g: FloatArray) -> NDArray[np.bool_] | None:
@@ -176,9 +187,9 @@ def _resample_vectors(plan: _Plan, a_in: FloatArray | None, tally: _GapTally | N
     if ok.sum() < 2:
         return full if a.ndim == 2 else full[:, 0]
     tt, aa = plan.t[ok], a2[ok]
-    valid, ns, nl, ls, ms = _gap_mask(g, tt, plan.max_gap_s)
+    valid, short, long = _gap_mask(g, tt, plan.max_gap_s)
     if tally is not None:
-        tally.add(ns, nl, ls, ms)
+        tally.add(short, long)
     if plan.down:
         for s0, s1 in _segments(tt, plan.max_gap_s):
             if s1 - s0 < 2:
@@ -210,8 +221,8 @@ def _resample_quat(
     if ok.sum() < 2:
         return quat
     tt, qq = plan.t[ok], _hemisphere(q[ok])
-    valid, ns, nl, ls, ms = _gap_mask(g, tt, plan.max_gap_s)
-    tally.add(ns, nl, ls, ms)
+    valid, short, long = _gap_mask(g, tt, plan.max_gap_s)
+    tally.add(short, long)
     for s0, s1 in _segments(tt, plan.max_gap_s):
         if s1 - s0 < 2:
             continue
@@ -246,12 +257,16 @@ def _resample_findings(plan: _Plan, tally: _GapTally, name: str) -> list[Finding
     findings = []
     gap = plan.max_gap_s
     if tally.short:
-        msg = f"{tally.short} gaps up to {gap:g} s (longest {tally.longest_short:.3g} s) were interpolated"
+        n = tally.short
+        msg = (
+            f"{n} gap{'s' if n != 1 else ''} up to {gap:g} s (longest {tally.longest_short:.3g} s) "
+            f"{'were' if n != 1 else 'was'} interpolated"
+        )
         findings.append(Code.GAP_INTERPOLATED.finding(msg, tally.short, name))
     if tally.long:
         msg = (
-            f"{tally.long} gaps longer than {gap:g} s ({tally.masked_s:.3g} s in total) are masked (NaN) "
-            "and excluded from the metrics"
+            f"{tally.long} gap{'s' if tally.long != 1 else ''} longer than {gap:g} s ({tally.masked_s:.3g} s "
+            f"in total) {'are' if tally.long != 1 else 'is'} masked (NaN) and excluded from the metrics"
         )
         findings.append(Code.GAP_MASKED.finding(msg, tally.long, name))
     g, t = plan.g, plan.t

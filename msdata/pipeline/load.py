@@ -27,8 +27,8 @@ says what the filter did.
 
 from __future__ import annotations
 
-from collections.abc import Mapping
-from dataclasses import dataclass, field
+from collections.abc import Iterable, Mapping
+from dataclasses import dataclass, field, replace
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -305,7 +305,7 @@ def _read_role(
     streams = []
     for i, src in enumerate(sources):
         s = apply_overrides(read_stream(src, cache), src)
-        out.findings.extend(with_context(s.findings, **ctx))
+        out.findings.extend(with_context(_of_source(s.findings, src, len(sources)), **ctx))
         streams.append(s)
         seen.append((spec.source_label(i), s))
     if len(streams) == 1:
@@ -315,6 +315,15 @@ def _read_role(
     out.findings.extend(with_context(merged.findings, **ctx))
     out.log.extend(f"{spec.label}: {line}" for line in merged.log)
     return merged.stream
+
+
+def _of_source(findings: Iterable[Finding], src: SourceSpec, n_sources: int) -> list[Finding]:
+    """A reader's findings of one of a role's several sources, each message saying which (the role's
+    label alone cannot: the three streams of a SensorLog file share one gap)."""
+    if n_sources == 1:
+        return list(findings)
+    which = src.path.name + (f" [{src.stream}]" if src.stream else "")
+    return [replace(f, message=f"{which}: {f.message}") for f in findings]
 
 
 def load_streams(

@@ -281,18 +281,21 @@ class Stream:
         )
         return error(message)
 
+    def _no_orientation(self) -> MsdataError:
+        return self.missing(
+            "stream has no orientation",
+            field="orientation",
+            expected="quaternions",
+            found="none",
+            error=FormatError,
+        )
+
     def rotation(self) -> Rotation:
         """Orientation as a SciPy ``Rotation`` ``reference_from_sensor`` (NaN rows raise)."""
         from scipy.spatial.transform import Rotation
 
         if self.quat is None:
-            raise self.missing(
-                "stream has no orientation",
-                field="orientation",
-                expected="quaternions",
-                found="none",
-                error=FormatError,
-            )
+            raise self._no_orientation()
         if not np.all(np.isfinite(self.quat)):
             raise FormatError(
                 describe(
@@ -309,13 +312,7 @@ class Stream:
     def quat_in(self, order: str = "wxyz") -> FloatArray:
         """The quaternions in the component order ``order`` (``"wxyz"`` or ``"xyzw"``)."""
         if self.quat is None:
-            raise self.missing(
-                "stream has no orientation",
-                field="orientation",
-                expected="quaternions",
-                found="none",
-                error=FormatError,
-            )
+            raise self._no_orientation()
         if order == "xyzw":
             return np.array(self.quat)
         if order == "wxyz":

@@ -28,6 +28,7 @@ def _check_schema(doc: dict) -> None:
             "name",
             "n_samples",
             "rate_hz",
+            "nominal_rate_hz",
             "duration_s",
             "start_ns",
             "start_utc",
@@ -41,6 +42,7 @@ def _check_schema(doc: dict) -> None:
         }
         assert isinstance(s["name"], str) and isinstance(s["n_samples"], int)
         assert isinstance(s["rate_hz"], float) and isinstance(s["duration_s"], float)
+        assert s["nominal_rate_hz"] is None or isinstance(s["nominal_rate_hz"], float)
         assert isinstance(s["start_ns"], int) and isinstance(s["clock"], str)
         assert set(s["quantities"]) <= {"acc", "gyr", "orientation"}
         for f in s["findings"]:

@@ -289,12 +289,22 @@ ROLE_FAMILIES = (HEAD_ROLL_BY_ROLE, CORRELATION_BY_ROLE, MSI_BY_ROLE)
 """The families that compare the driver with the passenger."""
 
 
-def _applicable(plan: list[_Planned], metrics: pd.DataFrame) -> tuple[list[_Planned], list[Finding]]:
+def _participants(*tables: pd.DataFrame | None) -> list[str]:
+    """The participants of the tables the comparisons read (metrics, the MSI table, the MISC fits)."""
+    found = {
+        str(p) for t in tables if t is not None and "participant" in t for p in t["participant"].dropna()
+    }
+    return sorted(found)
+
+
+def _applicable(
+    plan: list[_Planned], metrics: pd.DataFrame, *others: pd.DataFrame | None
+) -> tuple[list[_Planned], list[Finding]]:
     """The plan without the role comparisons when the session has one role only (a one-occupant session:
-    nothing to compare between driver and passenger), and without any comparison when it has one
-    participant (nothing to pair), each said once in an info finding instead of a
-    ``comparison_skipped`` warning per comparison."""
-    people = sorted({str(p) for p in metrics["participant"].dropna()}) if "participant" in metrics else []
+    nothing to compare between driver and passenger), and without any comparison when the tables it
+    reads (``metrics`` and ``others``) hold one participant (nothing to pair), each said once in an info
+    finding instead of a ``comparison_skipped`` warning per comparison."""
+    people = _participants(metrics, *others)
     if len(people) == 1:
         msg = (
             f"the session has one participant ({people[0]}): a signed-rank test pairs participants and "
@@ -488,7 +498,8 @@ def _run_session(
     holm: bool,
 ) -> tuple[pd.DataFrame, list[Finding]]:
     """Every comparison that applies to the session, run leniently: the table and the findings."""
-    plan, one_role = _applicable(_plan(metrics, msi_table, cfg) + _plan_misc(misc_fits, cfg), metrics)
+    planned = _plan(metrics, msi_table, cfg) + _plan_misc(misc_fits, cfg)
+    plan, one_role = _applicable(planned, metrics, msi_table, misc_fits)
     rows, run_findings = _execute(plan, strict=False)
     return _finish(rows, holm), one_role + run_findings
 

@@ -242,7 +242,7 @@ class Stream:
         if not nominal:
             return self.measured_rate_hz
         measured = self.measured_rate_hz
-        if math.isfinite(measured) and abs(measured - nominal) / nominal > RATE_TRUST:
+        if math.isfinite(measured) and not rate_trusted(nominal, measured):
             return measured
         return float(nominal)
 
@@ -858,6 +858,12 @@ RATE_TRUST = 0.2
 interval is not the log's: gaps are judged against the median interval instead (``rate_mismatch``)."""
 
 
+def rate_trusted(nominal_hz: float, measured_hz: float) -> bool:
+    """Whether a stated rate is the log's: within :data:`RATE_TRUST` of the measured (median-interval)
+    rate. The one rule for the gap check and :attr:`Stream.rate_hz`."""
+    return abs(measured_hz - nominal_hz) / nominal_hz <= RATE_TRUST
+
+
 def _rate_checks(b: _Build, nominal: float | None, gap_factor: float) -> None:
     """Report gaps longer than ``gap_factor`` intervals (the nominal one, or the median one when there is
     no nominal rate or it is more than :data:`RATE_TRUST` off the median), a jittery rate and a rate far
@@ -867,7 +873,7 @@ def _rate_checks(b: _Build, nominal: float | None, gap_factor: float) -> None:
         return
     med = float(np.median(dt))
     off = abs(1.0 / med - nominal) / nominal if nominal else 0.0
-    trusted = bool(nominal) and off <= RATE_TRUST
+    trusted = nominal is not None and nominal > 0 and rate_trusted(nominal, 1.0 / med)
     ref = 1.0 / nominal if nominal and trusted else med
     big = dt > gap_factor * ref
     if big.any():

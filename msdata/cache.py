@@ -47,8 +47,10 @@ __all__ = [
     "decode_drive",
     "encode_drive",
     "encode_frames",
+    "encode_members",
     "load_entry",
     "save_entry",
+    "save_members",
 ]
 
 CACHE_FORMAT = "msdata-cache-2"
@@ -93,10 +95,23 @@ def _parquet(df: pd.DataFrame) -> bytes:
     return buf.getvalue()
 
 
-def save_entry(path: Path, kind: str, key: str, name: str, version: str, entry: Entry) -> None:
-    """Write an entry atomically (:func:`msdata.fileio.atomic_write_bytes`)."""
+def encode_members(entry: Entry) -> dict[str, bytes]:
+    """An entry's members as bytes: its tables as Parquet, its values as JSON. The costly part of
+    :func:`save_entry`, done where the result was computed (a worker process); :func:`save_members`
+    then signs and writes them with this user's secret."""
     members: dict[str, bytes] = {f"{k}.parquet": _parquet(df) for k, df in entry.tables.items()}
     members |= {f"{k}.json": json.dumps(v, allow_nan=True).encode() for k, v in entry.values.items()}
+    return members
+
+
+def save_entry(path: Path, kind: str, key: str, name: str, version: str, entry: Entry) -> None:
+    """Write an entry atomically (:func:`msdata.fileio.atomic_write_bytes`)."""
+    save_members(path, kind, key, name, version, encode_members(entry))
+
+
+def save_members(path: Path, kind: str, key: str, name: str, version: str, members: dict[str, bytes]) -> None:
+    """Write an entry of encoded members (:func:`encode_members`) atomically, with its ``meta.json``
+    (their SHA-256) and its signature."""
     meta = json.dumps(
         {
             "format": CACHE_FORMAT,

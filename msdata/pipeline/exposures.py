@@ -77,11 +77,15 @@ if TYPE_CHECKING:
     from msdata.svc import Exposure
 
 __all__ = [
+    "ExposurePart",
     "ExposureResult",
     "Recording",
     "analyse_exposures",
+    "assemble_exposures",
     "chain_exposure",
+    "exposure_cell",
     "exposure_cells",
+    "exposure_order",
     "recording_of",
     "slalom_weight",
 ]
@@ -525,13 +529,20 @@ def _soundness(
     return not reasons, "; ".join(reasons), recs, missing
 
 
-def _one(
+ExposurePart = tuple[dict[str, Any], "pd.DataFrame | None", list[Finding]]
+"""One exposure's row, signals (``None``: not modelled) and findings (:func:`exposure_cell`)."""
+
+
+def exposure_cell(
     session: Session,
     key: tuple[str, str, str],
     drives: list[str],
     results: Mapping[str, DriveResult],
     options: DriveOptions,
-) -> tuple[dict[str, Any], pd.DataFrame | None, list[Finding]]:
+) -> ExposurePart:
+    """The exposure of one cell (``key``: participant, condition, role; ``drives``: its drives,
+    :func:`exposure_cells`) from its drives' results (a drive absent from ``results`` failed); an
+    independent task."""
     pid, condition, role = key
     eid = exposure_id(pid, condition, role)
     cols = exposure_columns(options.params, options.misc_params)
@@ -583,13 +594,24 @@ def analyse_exposures(
         ``exposure_incomplete``, ``exposure_order_unknown``, ``exposure_recordings_overlap`` errors:
         the values of that exposure are NaN).
     """
+    cells = exposure_cells(session)
+    parts = [exposure_cell(session, key, cells[key], results, options) for key in exposure_order(cells)]
+    return assemble_exposures(parts, options)
+
+
+def exposure_order(cells: Mapping[tuple[str, str, str], Any]) -> list[tuple[str, str, str]]:
+    """The cells in the exposures table's order: by condition (mild, hard, then the others), participant,
+    role."""
+    order = {c: i for i, c in enumerate(("mild", "hard"))}
+    return sorted(cells, key=lambda k: (order.get(k[1], len(order)), k[1], k[0], k[2]))
+
+
+def assemble_exposures(parts: Sequence[ExposurePart], options: DriveOptions) -> ExposureResult:
+    """The exposures of the session from every cell's :func:`exposure_cell`, in :func:`exposure_order`."""
     import pandas as pd
 
     rows, signals, findings = [], {}, []
-    cells = exposure_cells(session)
-    order = {c: i for i, c in enumerate(("mild", "hard"))}
-    for key in sorted(cells, key=lambda k: (order.get(k[1], len(order)), k[1], k[0], k[2])):
-        row, sig, found = _one(session, key, cells[key], results, options)
+    for row, sig, found in parts:
         rows.append(row)
         findings += found
         if sig is not None:

@@ -56,9 +56,13 @@ __all__ = [
     "COURSE_STEP_S",
     "PersonalFit",
     "PersonalModels",
+    "assemble_personal_models",
     "drive_exposure",
+    "fit_group",
     "fit_personal_model",
     "fit_personal_models",
+    "personal_groups",
+    "personal_start",
     "predict_misc",
 ]
 
@@ -387,7 +391,9 @@ def _course(
     )
 
 
-def _groups(session: Session, results: Sequence[DriveResult]) -> list[tuple[str, str | None]]:
+def personal_groups(session: Session, results: Sequence[DriveResult]) -> list[tuple[str, str | None]]:
+    """The groups of the session's personal models that ``results`` have ratings for: ``(participant,
+    None)``, or ``(participant, role)`` with ``fit_misc_by = "role"``, sorted."""
     people: set[str] = set()
     for res in results:
         if len(res.ratings):
@@ -406,41 +412,50 @@ def _groups(session: Session, results: Sequence[DriveResult]) -> list[tuple[str,
     return out
 
 
+GroupFit = tuple["PersonalFit | MsdataError", list["pd.DataFrame"]]
+"""One group's model (or why it has none) and its time courses (:func:`fit_group`)."""
+
+
+def fit_group(
+    session: Session, results: Sequence[DriveResult], group: tuple[str, str | None], start: str
+) -> GroupFit:
+    """One group's personal model as the session's ``[analysis]`` asks, and its time course over every
+    drive × role it was fitted to; an independent task (``results``: at least every drive the
+    participant has ratings in, in the session's order)."""
+    a = session.analysis
+    try:
+        pf = fit_personal_model(
+            results, group[0], role=group[1], params=start, free=list(a.fit_misc_free),
+            bounds=dict(a.fit_misc_bounds) or None, rest_s=a.msi_rest_s,
+        )  # fmt: skip
+    except MsdataError as err:
+        return err, []
+    return pf, _courses_of(session, results, pf)
+
+
 def _fit_all(
     session: Session,
     results: Sequence[DriveResult],
     groups: list[tuple[str, str | None]],
     start: str,
     threads: int,
-) -> list[PersonalFit | MsdataError]:
+) -> list[GroupFit]:
     """Every group's personal model (or why not), on ``threads`` threads: the fits are independent and
     spend most of their time in kernels that release the GIL."""
-    a = session.analysis
-
-    def one(group: tuple[str, str | None]) -> PersonalFit | MsdataError:
-        try:
-            return fit_personal_model(
-                results, group[0], role=group[1], params=start, free=list(a.fit_misc_free),
-                bounds=dict(a.fit_misc_bounds) or None, rest_s=a.msi_rest_s,
-            )  # fmt: skip
-        except MsdataError as err:
-            return err
-
     with ThreadPoolExecutor(max(1, min(len(groups), threads))) as ex:
-        return list(ex.map(one, groups))
+        return list(ex.map(lambda g: fit_group(session, results, g, start), groups))
 
 
 def _gather_fits(
     session: Session,
-    results: Sequence[DriveResult],
     groups: list[tuple[str, str | None]],
-    done: list[PersonalFit | MsdataError],
+    done: Sequence[GroupFit],
     findings: list[Finding],
 ) -> tuple[list[dict[str, Any]], list[PersonalFit], list[pd.DataFrame]]:
     """The table rows, fits and time courses of the groups' models ``done``; appends to ``findings``
     why a group has none (``misc_fit_skipped``) or did not converge (``misc_fit_not_converged``)."""
     rows, fits, courses = [], [], []
-    for (pid, role), pf in zip(groups, done, strict=True):
+    for (pid, role), (pf, mine) in zip(groups, done, strict=True):
         who = f"participant {pid}" + (f" as {role}" if role else "")
         if isinstance(pf, MsdataError):
             findings.append(
@@ -452,7 +467,7 @@ def _gather_fits(
             findings.append(Code.MISC_FIT_NOT_CONVERGED.finding(msg, source="misc_fit"))
         fits.append(pf)
         rows.append(_row(session.name, pf))
-        courses.extend(_courses_of(session, results, pf))
+        courses.extend(mine)
     return rows, fits, courses
 
 
@@ -518,19 +533,37 @@ def fit_personal_models(
         converge a ``misc_fit_not_converged`` warning. Nothing here raises for the data, so a batch
         goes on.
     """
+    groups = personal_groups(session, results)
+    start = personal_start(session, misc_params)
+    done = _fit_all(session, results, groups, start, threads or os.cpu_count() or 1)
+    return assemble_personal_models(session, results, groups, done)
+
+
+def personal_start(session: Session, misc_params: Sequence[str] | None = None) -> str:
+    """The MISC set the personal models start from: the first of ``misc_params`` (default: the
+    session's resolved ``misc_params``), else ``inoue2025_misc``."""
+    sets = list(misc_params) if misc_params is not None else list(resolve_options(session).misc_params)
+    return sets[0] if sets else "inoue2025_misc"
+
+
+def assemble_personal_models(
+    session: Session,
+    results: Sequence[DriveResult],
+    groups: list[tuple[str, str | None]],
+    done: Sequence[GroupFit],
+) -> PersonalModels:
+    """The session's personal models from every group's :func:`fit_group` (``groups``:
+    :func:`personal_groups` of ``results``, ``done`` in the same order), as :func:`fit_personal_models`
+    returns them."""
     import pandas as pd
 
     from msdata.svc import MISC_PARAMETER_FIELDS  # lazy: msdata.svc (start-up)
 
-    sets = list(misc_params) if misc_params is not None else list(resolve_options(session).misc_params)
-    start = sets[0] if sets else "inoue2025_misc"
     findings: list[Finding] = []
-    groups = _groups(session, results)
     if not groups:
         msg = "fit_misc is on, but no analysed drive has ratings: no personal MISC model"
         findings.append(Code.MISC_FIT_SKIPPED.finding(msg, source="misc_fit"))
-    done = _fit_all(session, results, groups, start, threads or os.cpu_count() or 1)
-    rows, fits, courses = _gather_fits(session, results, groups, done, findings)
+    rows, fits, courses = _gather_fits(session, groups, done, findings)
     table = pd.DataFrame(rows, columns=misc_fit_columns(MISC_PARAMETER_FIELDS))
     course_cols = ["session", "drive", "role", "participant", "t_s", T_DRIVE_S, "phase", MISC_PERSONAL]
     return PersonalModels(

@@ -227,7 +227,7 @@ def _quiet_font_lookup() -> Iterator[None]:
 def warm_up() -> None:
     """Render one small page with the reports' settings in memory (nothing is kept or written).
 
-    The batch runner's fork server calls it once (``msdata._warmup``) so that every worker starts
+    The batch runner's fork server calls it once (``msdata._warmup_report``) so that every worker starts
     with matplotlib's PDF and text machinery loaded."""
     import io
 

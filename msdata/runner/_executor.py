@@ -20,12 +20,18 @@ if TYPE_CHECKING:
 
 
 # ---------------------------------------------------------------------- tasks
-def _analyse_task(session: Session, drive_id: str, options: DriveOptions) -> DriveResult:
-    """One independent task: analyse one drive with the run's resolved options. Module-level so
-    processes and Dask can pickle it."""
+def _analyse_task(
+    session: Session, drive_id: str, options: DriveOptions
+) -> tuple[DriveResult, dict[str, bytes]]:
+    """One independent task: analyse one drive with the run's resolved options; the result, and the
+    result encoded for the cache (:func:`msdata.cache.encode_members`: the costly part of writing an
+    entry, done here in parallel rather than in the main process). Module-level so processes and Dask
+    can pickle it."""
+    from msdata.cache import encode_drive, encode_members
     from msdata.pipeline import analyse_drive
 
-    return analyse_drive(session, drive_id, options)
+    result = analyse_drive(session, drive_id, options)
+    return result, encode_members(encode_drive(result))
 
 
 def _report_task(kind: str, out_dir: str, participant: str | None, outputs: Any = None) -> list[str]:
@@ -46,29 +52,36 @@ PRELOAD = [
     "msdata.svc",
     "msdata.sickness",
     "msdata.io",
-    "msdata.report",
     "msdata.stats",
     "pyarrow.parquet",
-    "matplotlib.pyplot",
-    "matplotlib.backends.backend_pdf",
     "scipy.signal",
     "scipy.stats",
-    "msdata._warmup",  # loads the SVC kernels and warms matplotlib once, in the fork server
+    "msdata._warmup",  # loads the SVC kernels once, in the fork server
 ]
+PRELOAD_REPORTS = [
+    "msdata.report",
+    "matplotlib.pyplot",
+    "matplotlib.backends.backend_pdf",
+    "msdata._warmup_report",  # warms matplotlib once, in the fork server
+]
+"""Preloaded too when the run writes reports (a run without them does not pay for matplotlib)."""
 
 
 class Executor:
     """Runs independent tasks in this process, on local processes, or on a Dask cluster.
 
     One pool (or one Dask client) serves the whole run, so the workers' start-up and imports are paid
-    once; with local processes the fork server preloads the science modules (``PRELOAD``), so each
-    worker starts with them imported. :meth:`map` yields ``(index, result or exception)`` in
-    completion order: a failing task is reported, the others go on.
+    once; with local processes the fork server preloads the science modules (``PRELOAD``, and
+    ``PRELOAD_REPORTS`` when ``reports``), so each worker starts with them imported. The fork server
+    starts (and preloads) as soon as the executor is entered, while this process goes on planning.
+    :meth:`map` yields ``(index, result or exception)`` in completion order: a failing task is
+    reported, the others go on.
     """
 
-    def __init__(self, jobs: int = 1, scheduler: str | None = None) -> None:
+    def __init__(self, jobs: int = 1, scheduler: str | None = None, reports: bool = True) -> None:
         self.jobs = max(1, int(jobs))
         self.scheduler = scheduler
+        self.reports = reports
         # tasks worth submitting ahead: one queued per local worker, everything on a cluster
         self.in_flight = 1 << 30 if scheduler else (self.jobs + 1 if self.jobs > 1 else 1)
         self._pool: Any = None
@@ -110,7 +123,10 @@ class Executor:
 
         if sys.platform.startswith("linux"):
             ctx = mp.get_context("forkserver")
-            ctx.set_forkserver_preload(PRELOAD)
+            ctx.set_forkserver_preload(PRELOAD + (PRELOAD_REPORTS if self.reports else []))
+            from multiprocessing import forkserver
+
+            forkserver.ensure_running()  # it preloads now, not at the first task
         else:
             ctx = mp.get_context("spawn")
         from msdata._lifeline import worker_init

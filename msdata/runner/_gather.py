@@ -12,6 +12,7 @@ from typing import TYPE_CHECKING, Any
 from msdata.errors import Finding
 from msdata.fileio import atomic_path, atomic_write_text
 from msdata.findings import Code
+from msdata.runner._follow import Followups
 from msdata.runner._plan import RunPlan, _prune, _run_key, statistics_choices
 from msdata.schema import (
     FINDING_COLUMNS,
@@ -21,7 +22,7 @@ from msdata.schema import (
 if TYPE_CHECKING:
     import pandas as pd
 
-    from msdata.pipeline import DriveOptions, DriveResult, ExposureResult
+    from msdata.pipeline import DriveOptions, DriveResult, ExposureResult, PersonalModels
     from msdata.session import Session
 
 
@@ -116,7 +117,12 @@ _MISC_TABLES = ("ratings", "fits", "courses")
 
 
 def _misc_outputs(
-    session: Session, results: list[DriveResult], cache: Path, key: str, force: bool = False
+    session: Session,
+    results: list[DriveResult],
+    cache: Path,
+    key: str,
+    force: bool = False,
+    follow: Followups | None = None,
 ) -> _Misc:
     """The ratings table of the session and, with ``[analysis] fit_misc``, its personal models
     (:func:`msdata.pipeline.fit_personal_models`), cached like the drives (``misc-<key>.zip``, keyed by
@@ -136,9 +142,7 @@ def _misc_outputs(
             found = [Finding(**f) for f in entry.values["findings"]]
             if set(entry.values["absent"]) == {k for k, v in tables.items() if v is None}:
                 return _Misc(**tables, findings=found)
-    from msdata.pipeline import fit_personal_models
-
-    pm = fit_personal_models(session, results)
+    pm = _personal_models(session, results, follow)
     misc = _Misc(
         ratings=pm.ratings if len(pm.ratings) else None,
         fits=pm.table,
@@ -151,11 +155,51 @@ def _misc_outputs(
     return misc
 
 
-def _exposures(session: Session, results: dict[str, DriveResult], options: DriveOptions) -> ExposureResult:
-    """Every exposure of the session from the drives analysed (:func:`msdata.pipeline.analyse_exposures`)."""
-    from msdata.pipeline import analyse_exposures
+def _exposures(
+    session: Session, results: dict[str, DriveResult], options: DriveOptions, follow: Followups | None = None
+) -> ExposureResult:
+    """Every exposure of the session from the drives analysed (as
+    :func:`msdata.pipeline.analyse_exposures`), those computed as follow-ups taken from ``follow``."""
+    from msdata.pipeline.exposures import assemble_exposures, exposure_cell, exposure_cells, exposure_order
 
-    return analyse_exposures(session, results, options)
+    cells = exposure_cells(session)
+    done = follow.exposures if follow is not None else {}
+    parts = [
+        done[k] if k in done else exposure_cell(session, k, cells[k], results, options)
+        for k in exposure_order(cells)
+    ]
+    return assemble_exposures(parts, options)
+
+
+def _personal_models(
+    session: Session, results: list[DriveResult], follow: Followups | None
+) -> PersonalModels:
+    """The personal models (as :func:`msdata.pipeline.fit_personal_models`), those fitted as follow-ups
+    to the same drives taken from ``follow``."""
+    from msdata.pipeline.personal import assemble_personal_models, fit_group, personal_groups, personal_start
+
+    groups = personal_groups(session, results)
+    start = personal_start(session)
+    done = []
+    for g in groups:
+        got = follow.model(g, results) if follow is not None else None
+        done.append(got if got is not None else fit_group(session, results, g, start))
+    return assemble_personal_models(session, results, groups, done)
+
+
+def _fits_wanted(plan: RunPlan) -> bool:
+    """Whether the personal models are to be fitted as follow-ups: ``[analysis] fit_misc``, and no
+    cache entry of them that would be used if no drive fails (``--force``: never used)."""
+    from msdata import __version__
+    from msdata.cache import load_entry
+
+    if not plan.session.analysis.fit_misc:
+        return False
+    if plan.config.force:
+        return True
+    key = _run_key(plan.drives.keys, {})
+    entry, _ = load_entry(plan.cache / f"misc-{key}.zip", "misc", key, plan.session.name, __version__)
+    return entry is None
 
 
 def _statistics(
@@ -290,6 +334,7 @@ class DriveOutcomes:
     failed: dict[str, str] = field(default_factory=dict)  # drive → why it failed
     run_findings: list[Finding] = field(default_factory=list)  # of the run itself (workers that died)
     written: list[Path] = field(default_factory=list)  # the files written so far
+    follow: Followups | None = None  # the follow-ups' results (exposures, personal models) so far
 
 
 def gather(plan: RunPlan, done: DriveOutcomes) -> _Tables:
@@ -304,10 +349,10 @@ def gather(plan: RunPlan, done: DriveOutcomes) -> _Tables:
     metrics = _concat([r.metrics for r in ok], ["condition", "drive", "run", "role"])
     drives = _concat([r.drives for r in ok], ["condition", "drive", "role"])
     rows.extend(_findings_rows([*plan.drives.rejected, *done.run_findings]))
-    exposures = _exposures(plan.session, {r.drive: r for r in ok}, plan.options)
+    exposures = _exposures(plan.session, {r.drive: r for r in ok}, plan.options, done.follow)
     rows.extend(_findings_rows(exposures.findings))
     key = _run_key(plan.drives.keys, done.failed)
-    misc = _misc_outputs(plan.session, ok, plan.cache, key, plan.config.force)
+    misc = _misc_outputs(plan.session, ok, plan.cache, key, plan.config.force, done.follow)
     rows.extend(_findings_rows(misc.findings))
     stats, stat_findings = _statistics(metrics, exposures.table, plan.session, plan.options.params, misc.fits)
     rows.extend(_findings_rows(stat_findings))

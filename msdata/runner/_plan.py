@@ -177,15 +177,16 @@ def _drive_entry(cache: Path, drive_id: str, key: str) -> Path:
     return cache / f"drive-{drive_id}-{key}.zip"
 
 
-def _write_cache(cache: Path, drive_id: str, key: str, result: Any) -> None:
-    """Store a drive's result under its key (:func:`msdata.cache.save_entry`, data only) and delete that
-    drive's entries under other keys (only entries msdata made: ``drive-<id>-<20 hex>.zip`` files its
-    ledger lists, :func:`msdata.fileio.made_by_msdata`)."""
+def _write_cache(cache: Path, drive_id: str, key: str, members: dict[str, bytes]) -> None:
+    """Store a drive's result under its key (``members``: the result encoded by the task that computed
+    it, :func:`msdata.cache.encode_members`; data only, signed here by :func:`msdata.cache.save_members`)
+    and delete that drive's entries under other keys (only entries msdata made: ``drive-<id>-<20
+    hex>.zip`` files its ledger lists, :func:`msdata.fileio.made_by_msdata`)."""
     from msdata import __version__
-    from msdata.cache import encode_drive, save_entry
+    from msdata.cache import save_members
 
     path = _drive_entry(cache, drive_id, key)
-    save_entry(path, "drive", key, drive_id, __version__, encode_drive(result))
+    save_members(path, "drive", key, drive_id, __version__, members)
     _prune(cache, f"drive-{drive_id}", path)
 
 

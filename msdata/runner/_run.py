@@ -14,11 +14,13 @@ from msdata.errors import OutputWriteError
 from msdata.fileio import atomic_write_bytes
 from msdata.findings import Code
 from msdata.runner._executor import Executor, _analyse_task, _Progress, _report_task
+from msdata.runner._follow import Followups
 from msdata.runner._gather import (
     DriveOutcomes,
     RunOutcome,
     _findings_rows,
     _findings_table,
+    _fits_wanted,
     _participant_outputs,
     _Tables,
     gather,
@@ -96,13 +98,14 @@ def run_session(
     )
     command = " ".join(config.command_line or sys.argv)
     with OutputLock(out, wait=config.wait, command=command, notify=notify) as lock:
-        hashes = {str(p): sha256_file(p) for p in inputs}  # under the lock: no edit while --wait waited
-        _claim(out)
-        if config.jobs > 1 or config.scheduler:
-            import threading
+        # the workers' fork server starts (and imports) while this process hashes and plans
+        with Executor(config.jobs, config.scheduler, reports=config.reports) as ex:
+            hashes = {str(p): sha256_file(p) for p in inputs}  # under the lock: no edit while --wait waited
+            _claim(out)
+            if config.jobs > 1 or config.scheduler:
+                import threading
 
-            threading.Thread(target=_preload_statistics, name="msdata-preload", daemon=True).start()
-        with Executor(config.jobs, config.scheduler) as ex:
+                threading.Thread(target=_preload_statistics, name="msdata-preload", daemon=True).start()
             outcome = _run_session(config, ex, session, options, hashes, t_start)
         outcome.took_over = lock.stale.describe() if lock.stale else None
         return outcome
@@ -131,8 +134,8 @@ def _preload_statistics() -> None:
 class _Task:
     """One task for the executor: a drive's analysis or a report."""
 
-    kind: Literal["drive", "report"]
-    key: str  # the drive id, or whose report ("group" for the group report)
+    kind: Literal["drive", "report", "exposure", "fit"]
+    key: Any  # the drive id, whose report ("group" for the group report), or the follow-up's key
     fn: Callable[..., Any]
     args: tuple[Any, ...]
 
@@ -143,12 +146,15 @@ def _execute(
     bar: _Progress,
     finished: Callable[[_Task, Any], None],
     meanwhile: Callable[[], None] | None = None,
+    more: Callable[[], list[_Task]] | None = None,
 ) -> list[_Task]:
     """Run ``tasks`` on ``ex`` in order, at most ``ex.in_flight`` at once, and hand each result (or the
     exception it raised) to ``finished`` as it comes; ``meanwhile`` runs once when the first tasks are
     submitted, before any result is handed on (work of this process that need not hold the workers
-    up). A task whose worker process died runs once more, alone, so that a task that kills its worker
-    again fails alone; returns the tasks run again."""
+    up); ``more`` gives the tasks that became ready (the follow-ups, :mod:`msdata.runner._follow`),
+    queued after the others, once ``meanwhile`` ran and after each result. A drive or report task
+    whose worker process died runs once more, alone, so that a task that kills its worker again fails
+    alone; returns the tasks run again."""
     queue: list[_Task] = list(tasks)
     retry: list[_Task] = []
     again: list[_Task] = []
@@ -166,24 +172,32 @@ def _execute(
         if meanwhile is not None:
             meanwhile()
             meanwhile = None
+            queue += more() if more is not None else []
         for fut in ex.wait_first(pending):
             task = pending.pop(fut)
             res = ex.result(fut)
-            if ex.worker_died(res) and (task.kind, task.key) not in retried:
+            main = task.kind in ("drive", "report")
+            if main and ex.worker_died(res) and (task.kind, task.key) not in retried:
                 retried.add((task.kind, task.key))
                 again.append(task)
                 retry.append(task)
                 continue
-            bar.update(task.kind, task.key)
+            if main:
+                bar.update(task.kind, task.key)
             finished(task, res)
+            queue += more() if more is not None else []
     return again
 
 
 def execute_drives(plan: RunPlan, ex: Executor, bar: _Progress) -> DriveOutcomes:
     """Analyse the drives to compute (in ``plan.queue`` order) and write every drive's signals (the
     cached drives' while the first tasks run); each computed drive is cached as soon as it is done, so
-    an interrupted run resumes from there."""
+    an interrupted run resumes from there. The follow-ups (exposures, personal models) are submitted as
+    soon as their drives are done (``done.follow``)."""
     done = DriveOutcomes(results=dict(plan.drives.results))
+    follow = done.follow = Followups(
+        plan.session, plan.options, plan.drive_ids, plan.people_of, fits=_fits_wanted(plan)
+    )
 
     def write_cached() -> None:
         for did in plan.drive_ids:
@@ -193,9 +207,15 @@ def execute_drives(plan: RunPlan, ex: Executor, bar: _Progress) -> DriveOutcomes
     tasks = [_Task("drive", d, _analyse_task, (plan.session, d, plan.options)) for d in plan.queue]
 
     def finished(task: _Task, res: Any) -> None:
-        _drive_finished(plan, done, task.key, res)
+        if task.kind == "drive":
+            _drive_finished(plan, done, task.key, res)
+        else:
+            follow.finished(task.kind, task.key, res)
 
-    again = _execute(ex, tasks, bar, finished, meanwhile=write_cached)
+    def more() -> list[_Task]:
+        return [_Task(*r) for r in follow.ready(done.results, done.failed)]
+
+    again = _execute(ex, tasks, bar, finished, meanwhile=write_cached, more=more)
     if not tasks:
         write_cached()
     why = "(BrokenProcessPool: killed from outside or by the system, e.g. out of memory)"
@@ -215,6 +235,7 @@ def _drive_finished(plan: RunPlan, done: DriveOutcomes, did: str, res: Any) -> N
     if isinstance(res, BaseException):
         done.failed[did] = f"{type(res).__name__}: {res}"
         return
+    res, members = res  # the result, and the result encoded for the cache (by the task)
     changed = _changed_inputs(plan.drives.files_of[did], plan.inputs)
     if changed:
         from msdata.pipeline import with_finding
@@ -225,7 +246,7 @@ def _drive_finished(plan: RunPlan, done: DriveOutcomes, did: str, res: Any) -> N
             {name: after for name, (_b, after) in changed.items()}
         )
     else:  # nothing is cached from a file that changed while it was read
-        _write_cache(plan.cache, did, plan.drives.keys[did], res)
+        _write_cache(plan.cache, did, plan.drives.keys[did], members)
     done.results[did] = res
     done.written += write_signals(plan.layout, did, res)
 

@@ -1,0 +1,145 @@
+"""The follow-up tasks of the drives: every exposure (:func:`msdata.pipeline.exposures.exposure_cell`) and
+every personal MISC model (:func:`msdata.pipeline.personal.fit_group`), each submitted to the executor as
+soon as the drives it needs are done, so that they run in the worker processes while the other drives
+are analysed instead of in this process once all are done.
+
+A follow-up is only a head start: :func:`msdata.runner._gather.gather` uses its result when it was
+computed from exactly the drives the gathered table uses, and computes it itself otherwise (a task that
+failed, a participant rated in a drive the manifest does not name them in); the tables are the same
+either way.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, field
+from types import MappingProxyType
+from typing import TYPE_CHECKING, Any, Literal
+
+if TYPE_CHECKING:
+    from msdata.pipeline import DriveOptions, DriveResult
+    from msdata.pipeline.exposures import ExposurePart
+    from msdata.pipeline.personal import GroupFit
+    from msdata.session import Session
+
+Cell = tuple[str, str, str]  # participant, condition, role
+Group = tuple[str, "str | None"]  # participant, role (None: every role)
+Ready = tuple[
+    Literal["exposure", "fit"], Any, Callable[..., Any], tuple[Any, ...]
+]  # kind, key, task function, its arguments
+
+
+def _exposure_task(
+    session: Session, key: Cell, drives: list[str], results: Mapping[str, DriveResult], options: DriveOptions
+) -> ExposurePart:
+    """One exposure (a task: module-level so that processes and Dask can pickle it)."""
+    from msdata.pipeline.exposures import exposure_cell
+
+    return exposure_cell(session, key, drives, results, options)
+
+
+def _fit_task(
+    session: Session, pid: str, results: Sequence[DriveResult], start: str
+) -> list[tuple[Group, GroupFit]]:
+    """Every personal model of one participant (one, or one per role) from ``results`` (every drive the
+    manifest names them in); a task."""
+    from msdata.pipeline.personal import fit_group, personal_groups
+
+    groups = [g for g in personal_groups(session, results) if g[0] == pid]
+    return [(g, _portable(fit_group(session, results, g, start))) for g in groups]
+
+
+def _portable(done: GroupFit) -> GroupFit:
+    """A group's model with its fit's read-only mappings (which do not pickle) as dicts, to travel back
+    from a worker (:func:`_restored` is the inverse)."""
+    from msdata.pipeline.personal import PersonalFit
+
+    pf, courses = done
+    if not isinstance(pf, PersonalFit):
+        return done
+    r = pf.result
+    res = dataclasses.replace(r, bounds=dict(r.bounds), ci=dict(r.ci), ci_open=dict(r.ci_open))
+    return dataclasses.replace(pf, result=res), courses
+
+
+def _restored(done: GroupFit) -> GroupFit:
+    """The model as :func:`msdata.pipeline.personal.fit_group` returned it in the worker."""
+    from msdata.pipeline.personal import PersonalFit
+
+    pf, courses = done
+    if not isinstance(pf, PersonalFit):
+        return done
+    r = pf.result
+    res = dataclasses.replace(
+        r, bounds=MappingProxyType(r.bounds), ci=MappingProxyType(r.ci), ci_open=MappingProxyType(r.ci_open)
+    )
+    return dataclasses.replace(pf, result=res), courses
+
+
+@dataclass
+class Followups:
+    """The follow-up tasks of one run: which are submitted, and the results of those done.
+
+    ``fits``: whether personal models are wanted (``[analysis] fit_misc``, and no cached entry of them
+    to be used); ``fit_inputs``: the drives each participant's models were fitted to."""
+
+    session: Session
+    options: DriveOptions
+    drive_ids: list[str]
+    people_of: dict[str, list[str]]
+    fits: bool
+    start: str = ""
+    exposures: dict[Cell, ExposurePart] = field(default_factory=dict)
+    models: dict[Group, GroupFit] = field(default_factory=dict)
+    fit_inputs: dict[str, tuple[str, ...]] = field(default_factory=dict)
+    _cells: dict[Cell, list[str]] = field(default_factory=dict)
+    _submitted: set[Any] = field(default_factory=set)
+
+    def __post_init__(self) -> None:
+        from msdata.pipeline.exposures import exposure_cells
+
+        self._cells = exposure_cells(self.session)
+        if self.fits:
+            from msdata.pipeline.personal import personal_start
+
+            self.start = personal_start(self.session)
+
+    def ready(self, results: Mapping[str, DriveResult], failed: Mapping[str, str]) -> list[Ready]:
+        """The follow-ups whose drives are all done (``results``) or failed, not submitted yet."""
+        finished = set(results) | set(failed)
+        out: list[Ready] = []
+        for key, drives in self._cells.items():
+            if ("exposure", key) not in self._submitted and finished.issuperset(drives):
+                self._submitted.add(("exposure", key))
+                mine = {d: results[d] for d in drives if d in results}
+                out.append(("exposure", key, _exposure_task, (self.session, key, drives, mine, self.options)))
+        people = sorted({p for d in self.drive_ids for p in self.people_of.get(d, [])}) if self.fits else []
+        for pid in people:
+            drives = [d for d in self.drive_ids if pid in self.people_of.get(d, [])]
+            if ("fit", pid) not in self._submitted and finished.issuperset(drives):
+                self._submitted.add(("fit", pid))
+                used = [results[d] for d in drives if d in results]
+                self.fit_inputs[pid] = tuple(r.drive for r in used)
+                out.append(("fit", pid, _fit_task, (self.session, pid, used, self.start)))
+        return out
+
+    def finished(self, kind: str, key: Any, res: Any) -> None:
+        """A follow-up's result (an exception, or a worker that died, is dropped: gathering computes
+        that part itself)."""
+        if isinstance(res, BaseException):
+            return
+        if kind == "exposure":
+            self.exposures[key] = res
+        else:
+            self.models.update({g: _restored(m) for g, m in res})
+
+    def model(self, group: Group, results: Sequence[DriveResult]) -> GroupFit | None:
+        """The group's model if it was fitted to every drive of ``results`` that has ratings of its
+        participant (else ``None``: it is fitted again)."""
+        pid = group[0]
+        rated = tuple(r.drive for r in results if len(r.ratings) and (r.ratings["participant"] == pid).any())
+        used = self.fit_inputs.get(pid)
+        if group not in self.models or used is None or not set(rated) <= set(used):
+            return None
+        return self.models[group]

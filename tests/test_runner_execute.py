@@ -69,3 +69,54 @@ def test_no_task_runs_no_meanwhile_in_the_loop() -> None:
     # with nothing to run, the loop does not start: the caller does the work itself
     # (execute_drives writes the cached drives' signals then)
     assert _run(0) == []
+
+
+def test_follow_ups_are_queued_as_they_become_ready_and_not_counted_as_drives() -> None:
+    """``more`` (the follow-ups: exposures, personal models) is asked after ``meanwhile`` and after every
+    result; what it gives runs after the tasks already queued, and the progress counts only drives."""
+    ex = _Recording()
+    tasks = [_Task("drive", f"d{i}", lambda k: k.upper(), (f"d{i}",)) for i in range(3)]
+    bar = _Progress("off", 3, 3, time.perf_counter())
+    ready = {"d0": [_Task("exposure", "e0", lambda k: k * 2, ("e0",))]}
+    finished: list[str] = []
+
+    def more() -> list[_Task]:
+        return ready.pop(finished[-1], []) if finished else []
+
+    again = _execute(
+        ex,  # type: ignore[arg-type]
+        tasks,
+        bar,
+        lambda task, res: (finished.append(task.key), ex.events.append(f"finished {task.key} {res}")),
+        more=more,
+    )
+    assert again == []
+    assert [e for e in ex.events if e.startswith("finished")] == [
+        "finished d0 D0",
+        "finished d1 D1",
+        "finished d2 D2",
+        "finished e0 e0e0",
+    ]
+    assert ex.events.index("submit e0") > ex.events.index("submit d2")
+    assert bar.done == 3 and bar.drives_left == 0
+
+
+def test_a_follow_up_whose_worker_died_is_handed_on_not_retried() -> None:
+    """A follow-up is only a head start (the gathering computes what it lacks): a follow-up task whose
+    worker died is not run again and gives no ``worker_died`` finding (not in the returned tasks)."""
+
+    class _Dying(_Recording):
+        @staticmethod
+        def worker_died(result: Any) -> bool:
+            return result == "died"
+
+    ex = _Dying()
+    tasks = [_Task("fit", "P01", lambda k: "died", ("P01",))]
+    got: list[tuple[str, Any]] = []
+    again = _execute(
+        ex,  # type: ignore[arg-type]
+        tasks,
+        _Progress("off", 0, 0, time.perf_counter()),
+        lambda task, res: got.append((task.key, res)),
+    )
+    assert again == [] and got == [("P01", "died")] and ex.events == ["submit P01"]

@@ -103,9 +103,7 @@ def run_session(
             hashes = {str(p): sha256_file(p) for p in inputs}  # under the lock: no edit while --wait waited
             _claim(out)
             if config.jobs > 1 or config.scheduler:
-                import threading
-
-                threading.Thread(target=_preload_statistics, name="msdata-preload", daemon=True).start()
+                _preload_statistics_meanwhile()
             outcome = _run_session(config, ex, session, options, hashes, t_start)
         outcome.took_over = lock.stale.describe() if lock.stale else None
         return outcome
@@ -122,6 +120,13 @@ def _claim(out: Path) -> None:
     check_folders(OutputLayout(out))
     mark_output(out, msdata.__version__)
     clean_temporaries(out)
+
+
+def _preload_statistics_meanwhile() -> None:
+    """Start importing the statistics in a thread, while the workers analyse the drives."""
+    import threading
+
+    threading.Thread(target=_preload_statistics, name="msdata-preload", daemon=True).start()
 
 
 def _preload_statistics() -> None:

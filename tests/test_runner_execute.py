@@ -73,7 +73,7 @@ def test_no_task_runs_no_meanwhile_in_the_loop() -> None:
 
 def test_follow_ups_are_queued_as_they_become_ready_and_not_counted_as_drives() -> None:
     """``more`` (the follow-ups: exposures, personal models) is asked after ``meanwhile`` and after every
-    result; what it gives runs after the tasks already queued, and the progress counts only drives."""
+    result; what it gives runs before the tasks still queued, and the progress counts only drives."""
     ex = _Recording()
     tasks = [_Task("drive", f"d{i}", lambda k: k.upper(), (f"d{i}",)) for i in range(3)]
     bar = _Progress("off", 3, 3, time.perf_counter())
@@ -94,10 +94,10 @@ def test_follow_ups_are_queued_as_they_become_ready_and_not_counted_as_drives() 
     assert [e for e in ex.events if e.startswith("finished")] == [
         "finished d0 D0",
         "finished d1 D1",
-        "finished d2 D2",
         "finished e0 e0e0",
+        "finished d2 D2",
     ]
-    assert ex.events.index("submit e0") > ex.events.index("submit d2")
+    assert ex.events.index("submit d1") < ex.events.index("submit e0") < ex.events.index("submit d2")
     assert bar.done == 3 and bar.drives_left == 0
 
 

@@ -157,7 +157,8 @@ def _execute(
     exception it raised) to ``finished`` as it comes; ``meanwhile`` runs once when the first tasks are
     submitted, before any result is handed on (work of this process that need not hold the workers
     up); ``more`` gives the tasks that became ready (the follow-ups, :mod:`msdata.runner._follow`),
-    queued after the others, once ``meanwhile`` ran and after each result. A drive or report task
+    queued before the others (their results are awaited at the end, the drives' are not), once
+    ``meanwhile`` ran and after each result. A drive or report task
     whose worker process died runs once more, alone, so that a task that kills its worker again fails
     alone; returns the tasks run again."""
     queue: list[_Task] = list(tasks)
@@ -177,7 +178,7 @@ def _execute(
         if meanwhile is not None:
             meanwhile()
             meanwhile = None
-            queue += more() if more is not None else []
+            queue[:0] = more() if more is not None else []
         for fut in ex.wait_first(pending):
             task = pending.pop(fut)
             res = ex.result(fut)
@@ -190,7 +191,7 @@ def _execute(
             if main:
                 bar.update(task.kind, task.key)
             finished(task, res)
-            queue += more() if more is not None else []
+            queue[:0] = more() if more is not None else []
     return again
 
 

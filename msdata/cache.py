@@ -1,6 +1,6 @@
 """The drive cache of an output folder (``OUT/.cache``): data, never code.
 
-An entry is one ZIP file of Parquet tables and JSON (no pickle: reading an entry cannot run code, however
+An entry is one ZIP file of Arrow IPC tables and JSON (no pickle: reading an entry cannot run code, however
 it was made), written atomically:
 
 - ``meta.json``: the format and version, the entry's ``kind`` (``"drive"`` or ``"misc"``), its ``key`` (the
@@ -10,7 +10,8 @@ it was made), written atomically:
 - ``meta.sig``: an HMAC-SHA256 of ``meta.json`` with a secret of the user's own
   (``$XDG_CACHE_HOME/msdata/cache.key``, created on first use, readable by the user only): an entry
   another user or a tool wrote, or any edited entry, does not verify;
-- the result's tables (``*.parquet``) and lists (``*.json``).
+- the result's tables (``*.arrow``: Arrow IPC files, written and read about twice as fast as Parquet for
+  the many small tables of a drive) and lists (``*.json``).
 
 :func:`load_entry` verifies all of it and returns ``None`` with the reason when anything does not hold
 (another key or drive, another version, a member missing, changed or extra, a bad signature, a file that
@@ -53,8 +54,10 @@ __all__ = [
     "save_members",
 ]
 
-CACHE_FORMAT = "msdata-cache-2"
-"""The format name of an entry's ``meta.json`` (version 1 was a pickle)."""
+CACHE_FORMAT = "msdata-cache-3"
+"""The format name of an entry's ``meta.json`` (version 1 was a pickle, version 2 held Parquet tables)."""
+_TABLE = ".arrow"
+"""The suffix of a table member."""
 MAX_ENTRY_BYTES = 2_000_000_000
 """A larger member is not read (a ZIP bomb is a rejected entry, not a full disk)."""
 
@@ -89,17 +92,28 @@ def _sign(meta: bytes, secret: bytes | None) -> bytes:
     return hmac.new(secret, meta, hashlib.sha256).hexdigest().encode() if secret else b""
 
 
-def _parquet(df: pd.DataFrame) -> bytes:
-    buf = io.BytesIO()
-    df.to_parquet(buf, index=False)
-    return buf.getvalue()
+def _arrow(df: pd.DataFrame) -> bytes:
+    """A table as an Arrow IPC file (the index dropped, as the tables' indexes carry nothing)."""
+    import pyarrow as pa
+
+    table = pa.Table.from_pandas(df, preserve_index=False)
+    sink = pa.BufferOutputStream()
+    with pa.ipc.new_file(sink, table.schema) as writer:
+        writer.write_table(table)
+    return bytes(sink.getvalue().to_pybytes())
+
+
+def _from_arrow(b: bytes) -> pd.DataFrame:
+    import pyarrow as pa
+
+    return pa.ipc.open_file(pa.py_buffer(b)).read_all().to_pandas()
 
 
 def encode_members(entry: Entry) -> dict[str, bytes]:
-    """An entry's members as bytes: its tables as Parquet, its values as JSON. The costly part of
+    """An entry's members as bytes: its tables as Arrow IPC files, its values as JSON. The costly part of
     :func:`save_entry`, done where the result was computed (a worker process); :func:`save_members`
     then signs and writes them with this user's secret."""
-    members: dict[str, bytes] = {f"{k}.parquet": _parquet(df) for k, df in entry.tables.items()}
+    members: dict[str, bytes] = {f"{k}{_TABLE}": _arrow(df) for k, df in entry.tables.items()}
     members |= {f"{k}.json": json.dumps(v, allow_nan=True).encode() for k, v in entry.values.items()}
     return members
 
@@ -167,7 +181,6 @@ def load_entry(
 ) -> tuple[Entry | None, Finding | None]:
     """The entry at ``path`` if it verifies as ``kind`` / ``key`` / ``name`` / ``version``; else ``None``
     and (when there was a file) an info finding saying why it was not used."""
-    import pandas as pd
 
     if not path.is_file():
         return None, None
@@ -176,7 +189,7 @@ def load_entry(
         msg = f"cache entry {path.name} not used: {got}; recomputed"
         return None, Code.CACHE_ENTRY_REJECTED.finding(msg, source=str(path))
     try:
-        tables = {m[:-8]: pd.read_parquet(io.BytesIO(b)) for m, b in got.items() if m.endswith(".parquet")}
+        tables = {m.removesuffix(_TABLE): _from_arrow(b) for m, b in got.items() if m.endswith(_TABLE)}
         values = {m[:-5]: json.loads(b) for m, b in got.items() if m.endswith(".json")}
     except (OSError, ValueError) as err:
         msg = f"cache entry {path.name} not used: a member cannot be read ({type(err).__name__}); recomputed"

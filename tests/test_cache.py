@@ -70,7 +70,7 @@ def test_entries_are_zip_files_of_tables_and_json(first: tuple[Path, Path, pd.Da
 
     with zipfile.ZipFile(entries[0]) as z:
         names = set(z.namelist())
-    assert {"meta.json", "meta.sig", "metrics.parquet", "findings.json"} <= names
+    assert {"meta.json", "meta.sig", "metrics.arrow", "findings.json"} <= names
     assert not [n for n in names if n.endswith((".pkl", ".pickle", ".npy"))]
 
 

@@ -173,7 +173,7 @@ def _drive_key(identity: dict[str, Any], drive_def: Any, hashes: dict[str, str])
 
 
 def _drive_entry(cache: Path, drive_id: str, key: str) -> Path:
-    """The cache entry of a drive under a key (:mod:`msdata.cache`: a ZIP of Parquet and JSON)."""
+    """The cache entry of a drive under a key (:mod:`msdata.cache`: a ZIP of Arrow IPC tables and JSON)."""
     return cache / f"drive-{drive_id}-{key}.zip"
 
 

@@ -130,9 +130,11 @@ def _preload_statistics_meanwhile() -> None:
 
 
 def _preload_statistics() -> None:
-    """Import the statistics while the workers analyse the drives."""
+    """Import the statistics (and what they load on first use) while the workers analyse the drives."""
     with contextlib.suppress(ImportError):
-        import msdata.stats  # noqa: F401
+        import msdata.stats
+
+        msdata.stats.warm_up()
 
 
 @dataclass(frozen=True, eq=False)

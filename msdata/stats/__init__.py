@@ -79,5 +79,12 @@ __all__ = [
     "paper_r",
     "resolve_msi",
     "session_comparisons",
+    "warm_up",
     "wilcoxon",
 ]
+
+
+def warm_up() -> None:
+    """Import what the tests load on first use (SciPy's statistics): the batch runner calls it in a
+    thread while the workers analyse the drives, so that the statistics do not wait for it after them."""
+    import scipy.stats  # noqa: F401

@@ -3,12 +3,15 @@
 Three 100 Hz streams (vehicle IMU with acc, gyro and orientation; the driver's and the passenger's
 head orientation on their own clocks, offset and drifting) of a slalom drive with one run a minute are
 built in memory; :func:`msdata.metrics.analyse_drive` then does clock estimation by cross-correlation
-(with the drift fit), resampling, segmentation, frames and the metrics (``svc=False``). Target: ≤ 5 s
-for 1 h on one core, time linear in the length (the exponent of a log–log fit over three lengths).
+(with the drift fit), resampling, segmentation, frames and the metrics (``svc=False``). Targets
+(issue 23): ≤ 1.5 s for 1 h on one core, time linear in the length (the exponent of a log–log fit over
+the lengths, 15, 30, 60 and 120 min by default), and a 2-h drive (the same three streams) analysed with
+the model (``svc=True``, the session's default parameter set) within 1.5 GB peak resident memory,
+measured in a fresh process (``--peak-minutes``, 0 leaves it out) so that nothing earlier counts.
 
 Usage::
 
-    python pipelines/bench_align.py [--minutes 15 30 60] [--repeat 3]
+    python pipelines/bench_align.py [--minutes 15 30 60 120] [--repeat 3] [--peak-minutes 120]
 """
 
 from __future__ import annotations
@@ -23,8 +26,10 @@ import argparse  # noqa: E402
 import json  # noqa: E402
 import platform  # noqa: E402
 import statistics  # noqa: E402
+import subprocess  # noqa: E402
 import sys  # noqa: E402
 import time  # noqa: E402
+from pathlib import Path  # noqa: E402
 from typing import Any  # noqa: E402
 
 import numpy as np  # noqa: E402
@@ -36,6 +41,8 @@ from msdata.session import parse_manifest  # noqa: E402
 
 FS = 100.0
 G = 9.80665
+TARGET_ONE_HOUR_S = 1.5
+TARGET_PEAK_GB = 1.5
 
 
 def make_streams(minutes: float, seed: int = 0) -> tuple[dict[str, msdata.Stream], int]:
@@ -106,10 +113,35 @@ def make_session(n_runs: int) -> Any:
     return parse_manifest(data, ".", check_files=False)
 
 
+def peak_memory(minutes: float) -> dict[str, object]:
+    """Peak RSS of one fresh process that builds a drive of ``minutes`` and analyses it with the model."""
+    code = (
+        "import resource, sys; sys.path.insert(0, sys.argv[2]); import bench_align as b; "
+        "s, n = b.make_streams(float(sys.argv[1])); ses = b.make_session(n); "
+        "r = b.analyse_drive(ses, 'd', b.resolve_options(ses), streams=s); "
+        "print(len(r.runs), resource.getrusage(resource.RUSAGE_SELF).ru_maxrss)"
+    )
+    here = str(Path(__file__).resolve().parent)
+    out = subprocess.run(
+        [sys.executable, "-c", code, str(minutes), here], capture_output=True, text=True, check=True
+    )
+    runs, kib = out.stdout.split()[-2:]
+    gb = int(kib) * 1024 / 1e9
+    return {
+        "minutes": minutes,
+        "what": "a fresh process: build the three streams, analyse_drive with the model (svc=True)",
+        "runs_found": int(runs),
+        "peak_rss_gb": round(gb, 3),
+        "target_peak_gb": TARGET_PEAK_GB,
+        "meets_peak_target": gb <= TARGET_PEAK_GB,
+    }
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--minutes", type=float, nargs="+", default=[15.0, 30.0, 60.0])
+    ap.add_argument("--minutes", type=float, nargs="+", default=[15.0, 30.0, 60.0, 120.0])
     ap.add_argument("--repeat", type=int, default=3)
+    ap.add_argument("--peak-minutes", type=float, default=120.0, help="0: no peak-memory run")
     args = ap.parse_args(argv)
     if hasattr(os, "sched_setaffinity"):
         os.sched_setaffinity(0, {sorted(os.sched_getaffinity(0))[0]})
@@ -170,8 +202,9 @@ def main(argv: list[str] | None = None) -> int:
                 "exponent_cpu": exponent_cpu,
                 "one_hour_s": one_hour,
                 "one_hour_cpu_s": one_hour_cpu,
-                "target_one_hour_s": 5.0,
-                "meets_target": one_hour is not None and one_hour <= 5.0,
+                "target_one_hour_s": TARGET_ONE_HOUR_S,
+                "meets_target": one_hour is not None and one_hour <= TARGET_ONE_HOUR_S,
+                "peak_memory": peak_memory(args.peak_minutes) if args.peak_minutes > 0 else None,
                 "note": "shared 2-core machine: medians of the repeats; CPU time (process_time) is the "
                 "fairer number when other work competes for the core",
             },

@@ -75,6 +75,13 @@ def replicate_session(src: Path, dst: Path, copies: int) -> Path:
     return dst
 
 
+def user_env() -> dict[str, str]:
+    """The environment of a user's shell: ``CI=true`` (no progress bar), and Python allowed to keep the
+    bytecode it compiles (``PYTHONDONTWRITEBYTECODE`` unset: an installed package has its ``.pyc``)."""
+    env = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
+    return {**env, "CI": "true"}
+
+
 def version_times(n: int = 21) -> list[float]:
     """Wall times of ``msdata --version`` as a user types it (the console script of this environment)."""
     script = Path(sys.executable).with_name("msdata")
@@ -82,7 +89,7 @@ def version_times(n: int = 21) -> list[float]:
     out = []
     for _ in range(n):
         t0 = time.perf_counter()
-        subprocess.run([*cmd, "--version"], capture_output=True, check=True)
+        subprocess.run([*cmd, "--version"], capture_output=True, check=True, env=user_env())
         out.append(time.perf_counter() - t0)
     return out
 
@@ -109,7 +116,7 @@ def timed_run(session: Path, out: Path, *extra: str, fresh: bool = True) -> floa
     force = ["--force"] if fresh else []
     cmd = [sys.executable, "-m", "msdata", "run", str(session), "--out", str(out), *force, "-q", *extra]
     t0 = time.perf_counter()
-    res = subprocess.run(cmd, capture_output=True, text=True, check=False, env={**os.environ, "CI": "true"})
+    res = subprocess.run(cmd, capture_output=True, text=True, check=False, env=user_env())
     dt = time.perf_counter() - t0
     if res.returncode not in (0, 1):
         raise SystemExit(f"{' '.join(cmd)} failed ({res.returncode}):\n{res.stderr}")

@@ -293,8 +293,18 @@ def small_serial(small_session: Path, tmp_path_factory: pytest.TempPathFactory) 
 
 
 def test_an_unchanged_rerun_writes_nothing_and_a_damaged_output_is_rewritten(
-    small_session: Path, tmp_path: Path
+    small_session: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
+    import msdata.runner._run as run_module
+
+    started: list[int] = []
+
+    class _Counted(run_module.Executor):
+        def __enter__(self) -> run_module.Executor:
+            started.append(self.jobs)
+            return super().__enter__()
+
+    monkeypatch.setattr(run_module, "Executor", _Counted)
     out = tmp_path / "o"
     config = RunConfig(session=small_session, out_dir=out, reports=False, jobs=1)
     first = run_session(config)
@@ -305,6 +315,7 @@ def test_an_unchanged_rerun_writes_nothing_and_a_damaged_output_is_rewritten(
     stamps = {p: (p.stat().st_mtime_ns, sha256(p)) for p in files}
     again = run_session(config)
     assert again.unchanged and not first.unchanged and again.written == [] and again.computed == []
+    assert len(started) == 1  # the rerun that found nothing changed started no workers
     assert {p: (p.stat().st_mtime_ns, sha256(p)) for p in files} == stamps  # not even provenance.json
     for name in ("metrics", "stats", "findings", "drives"):
         a, b = getattr(first, name), getattr(again, name)

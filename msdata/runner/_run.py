@@ -44,7 +44,6 @@ from msdata.runner._plan import (
 from msdata.schema import OutputLayout
 
 if TYPE_CHECKING:
-    from msdata.pipeline import DriveOptions
     from msdata.session import Session
 
 
@@ -98,15 +97,22 @@ def run_session(
     )
     command = " ".join(config.command_line or sys.argv)
     with OutputLock(out, wait=config.wait, command=command, notify=notify) as lock:
-        # the workers' fork server starts (and imports) while this process hashes and plans
-        with Executor(config.jobs, config.scheduler, reports=config.reports) as ex:
-            hashes = {str(p): sha256_file(p) for p in inputs}  # under the lock: no edit while --wait waited
-            _claim(out)
-            if config.jobs > 1 or config.scheduler:
-                _preload_statistics_meanwhile()
-            outcome = _run_session(config, ex, session, options, hashes, t_start)
+        hashes = {str(p): sha256_file(p) for p in inputs}  # under the lock: no edit while --wait waited
+        _claim(out)
+        plan = plan_run(config, session, options, hashes, t_start)
+        outcome = _kept(plan) if plan.unchanged else _computed(plan)
         outcome.took_over = lock.stale.describe() if lock.stale else None
         return outcome
+
+
+def _computed(plan: RunPlan) -> RunOutcome:
+    """A run with something to compute: the workers (no worker starts for a run that finds nothing
+    changed), the statistics imported in a thread meanwhile, then :func:`_run_session`."""
+    config = plan.config
+    with Executor(config.jobs, config.scheduler, reports=config.reports) as ex:
+        if config.jobs > 1 or config.scheduler:
+            _preload_statistics_meanwhile()
+        return _run_session(plan, ex)
 
 
 def _claim(out: Path) -> None:
@@ -302,22 +308,10 @@ def execute_reports(
     return made, errors
 
 
-def _run_session(
-    config: RunConfig,
-    ex: Executor,
-    session: Session,
-    options: DriveOptions,
-    inputs: dict[str, str],
-    t_start: float,
-) -> RunOutcome:
-    """The run inside the locked output folder: plan, drives, tables, reports, provenance."""
-    plan = plan_run(config, session, options, inputs, t_start)
+def _run_session(plan: RunPlan, ex: Executor) -> RunOutcome:
+    """The run inside the locked output folder, once planned: drives, tables, reports, provenance."""
+    config, t_start = plan.config, plan.t_start
     timings = {"start_tasks": time.perf_counter() - t_start}
-    if plan.unchanged:
-        _Progress(config.progress, 0, 0, t_start).line(
-            "nothing changed since the last run (inputs, configuration, version): outputs kept"
-        )
-        return _kept(plan, timings)
     atomic_write_bytes(plan.layout.provenance, _json_bytes(plan.prov))  # the set is incomplete from here
     plan.cache.mkdir(exist_ok=True)
     n_reports = len(plan.people) + 1 if plan.make_reports else 0
@@ -401,10 +395,14 @@ def _finish(
     )
 
 
-def _kept(plan: RunPlan, timings: dict[str, float]) -> RunOutcome:
+def _kept(plan: RunPlan) -> RunOutcome:
     """The outcome of a run that found nothing changed: the previous run's tables, read back."""
     from msdata.report import load_outputs
 
+    timings = {"start_tasks": time.perf_counter() - plan.t_start}
+    _Progress(plan.config.progress, 0, 0, plan.t_start).line(
+        "nothing changed since the last run (inputs, configuration, version): outputs kept"
+    )
     t = load_outputs(plan.out)
     end = time.perf_counter() - plan.t_start
     return RunOutcome(

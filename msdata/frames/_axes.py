@@ -10,6 +10,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from msdata import _quat
 from msdata.errors import ParameterError, describe
 
 if TYPE_CHECKING:
@@ -68,9 +69,7 @@ def compose(*rotations: Rotation | ArrayLike) -> FloatArray:
     merged: list[FloatArray] = []
     for q in qs:
         if q.shape[0] == 1 and merged and merged[-1].shape[0] == 1:
-            merged[-1] = np.asarray((_rot().from_quat(merged[-1][0]) * _rot().from_quat(q[0])).as_quat())[
-                None, :
-            ]
+            merged[-1] = _quat.product(_quat.normalized(merged[-1]), _quat.normalized(q))
         else:
             merged.append(q)
     ident = [
@@ -78,13 +77,14 @@ def compose(*rotations: Rotation | ArrayLike) -> FloatArray:
     ]
     kept = [q for q, i in zip(merged, ident, strict=True) if not i] or [merged[0]]
     ok = np.ones(n, dtype=bool)
-    out: Rotation | None = None
-    for q in kept:
-        r, v = _from_valid(q)
+    out: FloatArray | None = None
+    for q in kept:  # NumPy products, Rotation's arithmetic (msdata._quat)
+        v = _valid(q)
+        r = _quat.normalized(np.where(v[:, None], q, _IDENTITY))
         ok &= v if v.size == n else bool(v.all())
-        out = r if out is None else out * r
+        out = r if out is None else _quat.product(out, r)
     assert out is not None
-    res = np.array(out.as_quat(), dtype=np.float64).reshape(-1, 4)
+    res = np.array(out, dtype=np.float64).reshape(-1, 4)
     if res.shape[0] != n:
         res = np.broadcast_to(res, (n, 4)).copy()
     res[~ok] = np.nan
@@ -125,8 +125,8 @@ def _rotate_partial(m: FloatArray, v: FloatArray) -> FloatArray:
 def invert(q: Rotation | ArrayLike) -> FloatArray:
     """Inverse rotations as an (n, 4) xyzw array (NaN rows kept)."""
     q = _as_quat(q)
-    r, ok = _from_valid(q)
-    out = np.asarray(r.inv().as_quat(), dtype=np.float64).reshape(-1, 4)
+    ok = _valid(q)
+    out = _quat.inverse(_quat.normalized(np.where(ok[:, None], q, _IDENTITY)))
     out[~ok] = np.nan
     return out
 

@@ -9,7 +9,8 @@ from typing import TYPE_CHECKING
 import numpy as np
 from numpy.typing import ArrayLike
 
-from msdata.frames._axes import FloatArray, _as_quat, _from_valid, _rot, _valid, yaw_angle
+from msdata import _quat
+from msdata.frames._axes import _IDENTITY, FloatArray, _as_quat, _rot, _valid, yaw_angle
 
 if TYPE_CHECKING:
     from scipy.spatial.transform import Rotation
@@ -39,8 +40,10 @@ def angular_velocity_from_orientation(
     out = np.full((n, 3), np.nan)
     if n < 2:
         return out
-    r, ok = _from_valid(q)
-    inc = np.asarray((r[:-1].inv() * r[1:]).as_rotvec(), dtype=np.float64)
+    ok = _valid(q)
+    r = _quat.normalized(np.where(ok[:, None], q, _IDENTITY))
+    step = _quat.product(_quat.inverse(r[:-1]), r[1:])  # R_k⁻¹ R_{k+1}, as Rotation computes it
+    inc = np.asarray(_rot()(step, normalize=False, copy=False).as_rotvec(), dtype=np.float64)
     dt = np.diff(tt)
     mid = inc / dt[:, None]
     limit = 1.5 * float(np.median(dt)) if max_dt_s is None else max_dt_s

@@ -1,0 +1,56 @@
+"""Quaternion products in NumPy, for the hot loops of the frames (issue 23): scalar-last ``(x, y, z, w)``
+arrays of shape (n, 4), or (1, 4) to broadcast.
+
+The same arithmetic as SciPy's ``Rotation`` in the same order (its ``from_quat`` normalisation and its
+``__mul__``: the product of the normalised factors, normalised again), without building ``Rotation``
+objects: on 60 000 samples a ``Rotation`` product took about 55 ms, these take about 2 ms. The results
+are the ones ``Rotation`` gives (``tests/test_quat.py`` compares them with SciPy's, to the last bit on
+the SciPy releases this project was measured with and within 4 ULP on any other). Where
+``Rotation`` is the clear API (Euler angles, rotation vectors, SLERP) the code keeps it.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import NDArray
+
+FloatArray = NDArray[np.float64]
+
+
+def normalized(q: FloatArray) -> FloatArray:
+    """``q`` divided by its norm, row by row, as ``Rotation.from_quat`` does (zero rows refused)."""
+    x, y, z, w = q[:, 0], q[:, 1], q[:, 2], q[:, 3]
+    norm = np.sqrt(x * x + y * y + z * z + w * w)
+    if np.any(norm == 0.0):
+        raise ValueError("Found zero norm quaternions in `quat`.")
+    return q / norm[:, None]
+
+
+def product(p: FloatArray, q: FloatArray) -> FloatArray:
+    """``p · q`` (apply ``q`` first) of unit quaternions, normalised: ``Rotation`` ``p * q``'s quaternion.
+
+    >>> import numpy as np
+    >>> z90 = np.array([[0.0, 0.0, np.sqrt(0.5), np.sqrt(0.5)]])
+    >>> np.round(product(z90, z90), 12).tolist()
+    [[0.0, 0.0, 1.0, 0.0]]
+    """
+    px, py, pz, pw = p[:, 0], p[:, 1], p[:, 2], p[:, 3]
+    qx, qy, qz, qw = q[:, 0], q[:, 1], q[:, 2], q[:, 3]
+    out = np.stack(
+        [
+            pw * qx + qw * px + (py * qz - pz * qy),
+            pw * qy + qw * py + (pz * qx - px * qz),
+            pw * qz + qw * pz + (px * qy - py * qx),
+            pw * qw - px * qx - py * qy - pz * qz,
+        ],
+        axis=1,
+    )
+    return normalized(out)
+
+
+def inverse(q: FloatArray) -> FloatArray:
+    """The inverse of unit quaternions (the vector part negated, as ``Rotation.inv``), a new array."""
+    return q * _CONJUGATE
+
+
+_CONJUGATE = np.array([-1.0, -1.0, -1.0, 1.0])

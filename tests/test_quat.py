@@ -1,0 +1,68 @@
+"""msdata._quat against SciPy's Rotation (the reference it replaces in the frames' hot loops).
+
+The comparisons allow 4 ULP (of 1.0, for unit quaternions): the arithmetic is Rotation's in the same
+order, and on the SciPy releases this project was measured with (the newest and the lowest its
+pyproject allows) it was identical to the bit; another release could order a sum differently, which
+must not fail a user's test run."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from scipy.spatial.transform import Rotation as R  # noqa: N817
+
+from msdata import _quat
+from msdata.frames import angular_velocity_from_orientation, compose, invert
+
+N = 20_000
+
+
+def _unit(seed: int) -> np.ndarray:
+    return np.asarray(R.random(N, random_state=seed).as_quat())
+
+
+def test_normalized_is_from_quat() -> None:
+    q = np.random.default_rng(0).normal(size=(N, 4)) * 3.0
+    np.testing.assert_array_max_ulp(_quat.normalized(q), R.from_quat(q).as_quat(), maxulp=4)
+
+
+def test_product_and_inverse_are_rotations() -> None:
+    # the factors normalised first, as Rotation.from_quat does (a unit quaternion's norm is 1 only to
+    # rounding: normalising it again can move its last bit)
+    p, q = _quat.normalized(_unit(1)), _quat.normalized(_unit(2))
+    one = 2.3e-16  # one ULP of 1.0: the components of unit quaternions
+    ref = (R.from_quat(p) * R.from_quat(q)).as_quat()
+    np.testing.assert_allclose(_quat.product(p, q), ref, rtol=0, atol=4 * one)
+    ref = (R.from_quat(p[0]) * R.from_quat(q)).as_quat()
+    np.testing.assert_allclose(_quat.product(p[:1], q), ref, rtol=0, atol=4 * one)
+    np.testing.assert_allclose(
+        _quat.inverse(_quat.normalized(p)), R.from_quat(p).inv().as_quat(), rtol=0, atol=one
+    )
+    # p · p⁻¹ is the identity (up to the quaternion's sign)
+    ident = _quat.product(p, _quat.inverse(p))
+    np.testing.assert_allclose(np.abs(ident[:, 3]), 1.0, atol=1e-15)
+
+
+def test_a_zero_quaternion_is_refused() -> None:
+    with pytest.raises(ValueError, match="zero norm"):
+        _quat.normalized(np.array([[0.0, 0.0, 0.0, 0.0]]))
+
+
+def test_the_frames_helpers_agree_with_rotation() -> None:
+    """compose, invert and the angular velocity, now on NumPy products, against Rotation directly."""
+    p, q = _unit(3), _unit(4)
+    p[::101] = np.nan
+    z = R.from_euler("z", 30, degrees=True)
+    ok = np.isfinite(p[:, 0])
+    got = compose(z, p, q)
+    ref = (z * R.from_quat(p[ok]) * R.from_quat(q[ok])).as_quat()
+    np.testing.assert_allclose(got[ok], ref, rtol=0, atol=1e-15)
+    assert np.isnan(got[~ok]).all()
+    inv = invert(p)
+    np.testing.assert_allclose(inv[ok], R.from_quat(p[ok]).inv().as_quat(), rtol=0, atol=1e-15)
+    assert np.isnan(inv[~ok]).all()
+    t = np.arange(N) * 0.01
+    w_true = np.array([0.1, -0.2, 0.5])
+    rot = R.from_rotvec(np.outer(t, w_true))
+    w = angular_velocity_from_orientation(t, rot)
+    np.testing.assert_allclose(w, np.broadcast_to(w_true, w.shape), atol=1e-9)

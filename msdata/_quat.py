@@ -3,10 +3,12 @@ arrays of shape (n, 4), or (1, 4) to broadcast.
 
 The same arithmetic as SciPy's ``Rotation`` in the same order (its ``from_quat`` normalisation and its
 ``__mul__``: the product of the normalised factors, normalised again), without building ``Rotation``
-objects: on 60 000 samples a ``Rotation`` product took about 55 ms, these take about 2 ms. The results
-are the ones ``Rotation`` gives (``tests/test_quat.py`` compares them with SciPy's, to the last bit on
-the SciPy releases this project was measured with and within 4 ULP on any other). Where
-``Rotation`` is the clear API (Euler angles, rotation vectors, SLERP) the code keeps it.
+objects: on 60 000 samples a ``Rotation`` product took about 55 ms with SciPy 1.17, these take a few
+ms. The results are the ones ``Rotation`` gives: identical to the bit on SciPy 1.15 and 1.17 (measured
+on 10⁶ random quaternions), and ``tests/test_quat.py`` compares them with SciPy's within 4 ULP of 1.0
+(another release could round differently). Used by the frames' ``compose``, ``invert`` and angular
+velocity, and by the resampling's SLERP; where ``Rotation`` is the clear API (Euler angles, rotation
+vectors) the code keeps it.
 """
 
 from __future__ import annotations

@@ -66,3 +66,20 @@ def test_the_frames_helpers_agree_with_rotation() -> None:
     rot = R.from_rotvec(np.outer(t, w_true))
     w = angular_velocity_from_orientation(t, rot)
     np.testing.assert_allclose(w, np.broadcast_to(w_true, w.shape), atol=1e-9)
+
+
+def test_the_resampling_slerp_is_scipys() -> None:
+    """The resampling's SLERP (NumPy products) against SciPy's Slerp, with sign flips between samples
+    (q and −q are one rotation), query times on the first and the last sample and between samples."""
+    from scipy.spatial.transform import Slerp
+
+    from msdata.align._resample import _slerp
+
+    rng = np.random.default_rng(5)
+    ts = np.cumsum(rng.uniform(0.005, 0.015, N))
+    qs = np.asarray(R.from_rotvec(np.cumsum(rng.normal(scale=0.02, size=(N, 3)), axis=0)).as_quat())
+    qs[::7] *= -1.0
+    gs = np.sort(rng.uniform(ts[0], ts[-1], N))
+    gs[:2], gs[-1] = ts[0], ts[-1]
+    ref = Slerp(ts, R.from_quat(qs))(gs).as_quat()
+    np.testing.assert_allclose(_slerp(ts, qs, gs), ref, rtol=0, atol=4 * 2.3e-16)

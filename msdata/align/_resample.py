@@ -8,6 +8,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from msdata import _quat
 from msdata.align._grid import FloatArray, _lowpass
 from msdata.errors import Finding, ParameterError, describe
 from msdata.findings import Code
@@ -281,13 +282,12 @@ def _resample_findings(plan: _Plan, tally: _GapTally, name: str) -> list[Finding
 
 
 def _slerp_at(ts: FloatArray, qs: FloatArray, gs: FloatArray) -> FloatArray:
-    """SLERP (SciPy ``Slerp``) of the orientations ``qs`` at times ``ts`` to the sorted times ``gs``.
+    """SLERP of the orientations ``qs`` at times ``ts`` to the sorted times ``gs``: SciPy ``Slerp``'s
+    arithmetic (:func:`_slerp`).
 
-    Only the samples bracketing ``gs`` enter the ``Slerp`` (same result, less work when ``gs`` is sparse);
+    Only the samples bracketing ``gs`` enter the SLERP (same result, less work when ``gs`` is sparse);
     times that coincide with a sample (within 1 ns) take it unchanged.
     """
-    from scipy.spatial.transform import Rotation, Slerp
-
     out = np.empty((gs.size, 4))
     pos = np.clip(np.searchsorted(ts, gs, side="right") - 1, 0, ts.size - 2)
     exact_lo = np.abs(ts[pos] - gs) <= 1e-9
@@ -297,9 +297,23 @@ def _slerp_at(ts: FloatArray, qs: FloatArray, gs: FloatArray) -> FloatArray:
     rest = ~(exact_lo | exact_hi)
     if rest.any():
         need = np.unique(np.concatenate([pos[rest], pos[rest] + 1]))
-        slerp = Slerp(ts[need], Rotation.from_quat(qs[need]))
-        out[rest] = slerp(gs[rest]).as_quat()
+        out[rest] = _slerp(ts[need], qs[need], gs[rest])
     return out
+
+
+def _slerp(ts: FloatArray, qs: FloatArray, gs: FloatArray) -> FloatArray:
+    """SciPy ``Slerp(ts, Rotation.from_quat(qs))(gs).as_quat()`` with the quaternion products in NumPy
+    (:mod:`msdata._quat`, the same arithmetic: identical to the bit on SciPy 1.15 and 1.17); ``gs``
+    within ``[ts[0], ts[-1]]``, ``ts`` increasing. The step from sample k to k+1 is the rotation vector of
+    ``q_k⁻¹ q_{k+1}``; at ``t`` between them ``q_k · exp(α · step)``, α = (t − t_k)/(t_{k+1} − t_k)."""
+    from scipy.spatial.transform import Rotation
+
+    q = _quat.normalized(qs)
+    step = Rotation(_quat.product(_quat.inverse(q[:-1]), q[1:]), normalize=False, copy=False).as_rotvec()
+    k = np.searchsorted(ts, gs) - 1
+    k[gs == ts[0]] = 0
+    alpha = (gs - ts[k]) / np.diff(ts)[k]
+    return _quat.product(q[k], Rotation.from_rotvec(step[k] * alpha[:, None]).as_quat())
 
 
 def _segments(t: FloatArray, max_gap_s: float) -> list[tuple[int, int]]:

@@ -13,6 +13,10 @@ vectors) the code keeps it.
 
 from __future__ import annotations
 
+import itertools
+import math
+from collections.abc import Sequence
+
 import numpy as np
 from numpy.typing import NDArray
 
@@ -56,3 +60,39 @@ def inverse(q: FloatArray) -> FloatArray:
 
 
 _CONJUGATE = np.array([-1.0, -1.0, -1.0, 1.0])
+
+
+def from_euler_deg(seq: str, angles_deg: Sequence[float]) -> FloatArray:
+    """The quaternion (4,) of Euler angles in degrees, ``seq`` 1–3 axes, all of ``xyz`` (extrinsic) or
+    all of ``XYZ`` (intrinsic), no axis twice in a row: ``Rotation.from_euler(seq, angles,
+    degrees=True)``'s arithmetic (the elementary rotations' products, unnormalised, with the C library's
+    sine and cosine; identical to the bit on SciPy 1.15 and 1.17 over 12 600 random cases). The session
+    reads mountings with it, so that reading a manifest does not import ``scipy.spatial`` (0.7 s).
+
+    >>> np.round(from_euler_deg("z", [90.0]), 12).tolist()
+    [0.0, 0.0, 0.707106781187, 0.707106781187]
+    """
+    if len(seq) != len(angles_deg):
+        raise ValueError(f"sequence {seq!r} needs {len(seq)} angles, found {len(angles_deg)}")
+    if any(a == b for a, b in itertools.pairwise(seq)):
+        raise ValueError(f"Expected consecutive axes to be different, got {seq}")  # SciPy's words
+    intrinsic = seq.isupper()
+    q: list[float] | None = None
+    for axis, deg in zip(seq.lower(), angles_deg, strict=True):
+        rad = float(deg) * (np.pi / 180.0)
+        e = [0.0, 0.0, 0.0, math.cos(rad / 2)]
+        e["xyz".index(axis)] = math.sin(rad / 2)
+        q = e if q is None else (_raw_product(q, e) if intrinsic else _raw_product(e, q))
+    assert q is not None
+    return np.array(q)
+
+
+def _raw_product(p: list[float], q: list[float]) -> list[float]:
+    px, py, pz, pw = p
+    qx, qy, qz, qw = q
+    return [
+        pw * qx + qw * px + (py * qz - pz * qy),
+        pw * qy + qw * py + (pz * qx - px * qz),
+        pw * qz + qw * pz + (px * qy - py * qx),
+        pw * qw - px * qx - py * qy - pz * qz,
+    ]

@@ -83,3 +83,22 @@ def test_the_resampling_slerp_is_scipys() -> None:
     gs[:2], gs[-1] = ts[0], ts[-1]
     ref = Slerp(ts, R.from_quat(qs))(gs).as_quat()
     np.testing.assert_allclose(_slerp(ts, qs, gs), ref, rtol=0, atol=4 * 2.3e-16)
+
+
+@pytest.mark.parametrize("seq", ["x", "Z", "xy", "YX", "zyx", "ZYX", "xyx", "ZXZ", "yzx"])
+def test_euler_angles_are_scipys(seq: str) -> None:
+    rng = np.random.default_rng(len(seq) * 7 + ord(seq[0]))
+    for _ in range(200):
+        deg = rng.uniform(-720.0, 720.0, len(seq))
+        ref = np.ravel(R.from_euler(seq, deg, degrees=True).as_quat())
+        np.testing.assert_allclose(_quat.from_euler_deg(seq, deg.tolist()), ref, rtol=0, atol=4 * 2.3e-16)
+
+
+def test_euler_angles_refuse_what_scipy_refuses() -> None:
+    with pytest.raises(ValueError, match="consecutive axes") as ours:
+        _quat.from_euler_deg("xxy", [1.0, 2.0, 3.0])
+    with pytest.raises(ValueError) as scipys:
+        R.from_euler("xxy", [1.0, 2.0, 3.0], degrees=True)
+    assert str(ours.value) == str(scipys.value)
+    with pytest.raises(ValueError, match="needs 2 angles"):
+        _quat.from_euler_deg("xy", [1.0])

@@ -165,8 +165,9 @@ def _mounting_numbers(ck: _Checker, vals: Any, form: str, w: str) -> NDArray[np.
 def _mounting_quat(
     ck: _Checker, raw: Mapping[str, Any], form: str, vals: list[Any], arr: NDArray[np.float64], w: str
 ) -> Mounting | None:
-    """``quat_wxyz = [w, x, y, z]`` or ``quat_xyzw = [x, y, z, w]``: a unit quaternion (within 1 %)."""
-    from scipy.spatial.transform import Rotation
+    """``quat_wxyz = [w, x, y, z]`` or ``quat_xyzw = [x, y, z, w]``: a unit quaternion (within 1 %),
+    normalised as ``Rotation.from_quat`` does (:func:`msdata._quat.normalized`)."""
+    from msdata import _quat
 
     if "sequence" in raw:
         ck.add(w, "'sequence' only goes with euler_deg")
@@ -178,15 +179,16 @@ def _mounting_quat(
         ck.add(w, f"{form}: expected a unit quaternion (norm within 1 % of 1), found norm {norm:.6g}")
         return None
     xyzw = arr[[1, 2, 3, 0]] if form == "quat_wxyz" else arr
-    q = Rotation.from_quat(xyzw / norm).as_quat()
+    q = _quat.normalized((xyzw / norm)[None, :])[0]
     return Mounting(kind="rotation", quat_xyzw=_quat_tuple(q), spec=f"{form} = {vals!r}")
 
 
 def _mounting_euler(
     ck: _Checker, raw: Mapping[str, Any], vals: list[Any], arr: NDArray[np.float64], w: str
 ) -> Mounting | None:
-    """``euler_deg = [...]`` with an explicit ``sequence`` (``"xyz"`` extrinsic, ``"ZYX"`` intrinsic)."""
-    from scipy.spatial.transform import Rotation
+    """``euler_deg = [...]`` with an explicit ``sequence`` (``"xyz"`` extrinsic, ``"ZYX"`` intrinsic); the
+    quaternion as SciPy's ``Rotation.from_euler`` gives it (:func:`msdata._quat.from_euler_deg`)."""
+    from msdata import _quat
 
     seq = raw.get("sequence")
     if not isinstance(seq, str):
@@ -203,7 +205,7 @@ def _mounting_euler(
         ck.add(w, f"euler_deg: sequence {seq!r} needs {len(seq)} angles, found {arr.size}")
         return None
     try:
-        q = Rotation.from_euler(seq, arr, degrees=True).as_quat()
+        q = _quat.from_euler_deg(seq, arr.tolist())
     except ValueError as err:
         ck.add(w, f"invalid Euler rotation: {err}")
         return None

@@ -40,6 +40,13 @@ def _as_quat(r: Rotation | ArrayLike) -> FloatArray:
     return np.asarray(r, dtype=np.float64).reshape(-1, 4)
 
 
+def _unit_rows(q: FloatArray) -> tuple[FloatArray, NDArray[np.bool_]]:
+    """Every row as a unit quaternion (invalid rows the identity), normalised as ``Rotation.from_quat``
+    does (:mod:`msdata._quat`), and the validity mask: :func:`_from_valid` without the ``Rotation``."""
+    ok = _valid(q)
+    return _quat.normalized(np.where(ok[:, None], q, _IDENTITY)), ok
+
+
 def _from_valid(q: FloatArray) -> tuple[Rotation, NDArray[np.bool_]]:
     """Rotation of all rows (invalid rows replaced by the identity) and the validity mask.
 
@@ -79,8 +86,7 @@ def compose(*rotations: Rotation | ArrayLike) -> FloatArray:
     ok = np.ones(n, dtype=bool)
     out: FloatArray | None = None
     for q in kept:  # NumPy products, Rotation's arithmetic (msdata._quat)
-        v = _valid(q)
-        r = _quat.normalized(np.where(v[:, None], q, _IDENTITY))
+        r, v = _unit_rows(q)
         ok &= v if v.size == n else bool(v.all())
         out = r if out is None else _quat.product(out, r)
     assert out is not None
@@ -125,8 +131,8 @@ def _rotate_partial(m: FloatArray, v: FloatArray) -> FloatArray:
 def invert(q: Rotation | ArrayLike) -> FloatArray:
     """Inverse rotations as an (n, 4) xyzw array (NaN rows kept)."""
     q = _as_quat(q)
-    ok = _valid(q)
-    out = _quat.inverse(_quat.normalized(np.where(ok[:, None], q, _IDENTITY)))
+    r, ok = _unit_rows(q)
+    out = _quat.inverse(r)
     out[~ok] = np.nan
     return out
 

@@ -10,7 +10,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from msdata import _quat
-from msdata.frames._axes import _IDENTITY, FloatArray, _as_quat, _rot, _valid, yaw_angle
+from msdata.frames._axes import FloatArray, _as_quat, _rot, _unit_rows, _valid, yaw_angle
 
 if TYPE_CHECKING:
     from scipy.spatial.transform import Rotation
@@ -40,8 +40,7 @@ def angular_velocity_from_orientation(
     out = np.full((n, 3), np.nan)
     if n < 2:
         return out
-    ok = _valid(q)
-    r = _quat.normalized(np.where(ok[:, None], q, _IDENTITY))
+    r, ok = _unit_rows(q)
     step = _quat.product(_quat.inverse(r[:-1]), r[1:])  # R_k⁻¹ R_{k+1}, as Rotation computes it
     inc = np.asarray(_rot()(step, normalize=False, copy=False).as_rotvec(), dtype=np.float64)
     dt = np.diff(tt)

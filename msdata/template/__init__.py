@@ -113,9 +113,7 @@ def _headish(text: str) -> bool:
 
 
 def _kind(q: Sequence[str], text: str) -> str | None:
-    headish = any(w in text for w in HEAD_WORDS) or any(w in text for w in ("driver", "passenger"))
-    vehicleish = any(w in text for w in VEHICLE_WORDS)
-    if "acc" in q and "gyr" in q and (vehicleish or not headish):
+    if "acc" in q and "gyr" in q and not _headish(text):
         return "vehicle_imu"
     if "orientation" in q:
         return "head_orientation"

@@ -40,9 +40,14 @@ def product(p: FloatArray, q: FloatArray) -> FloatArray:
     >>> np.round(product(z90, z90), 12).tolist()
     [[0.0, 0.0, 1.0, 0.0]]
     """
+    return normalized(_hamilton(p, q))
+
+
+def _hamilton(p: FloatArray, q: FloatArray) -> FloatArray:
+    """The Hamilton product ``p · q`` row by row, unnormalised, in SciPy's order of operations."""
     px, py, pz, pw = p[:, 0], p[:, 1], p[:, 2], p[:, 3]
     qx, qy, qz, qw = q[:, 0], q[:, 1], q[:, 2], q[:, 3]
-    out = np.stack(
+    return np.stack(
         [
             pw * qx + qw * px + (py * qz - pz * qy),
             pw * qy + qw * py + (pz * qx - px * qz),
@@ -51,7 +56,6 @@ def product(p: FloatArray, q: FloatArray) -> FloatArray:
         ],
         axis=1,
     )
-    return normalized(out)
 
 
 def inverse(q: FloatArray) -> FloatArray:
@@ -77,22 +81,11 @@ def from_euler_deg(seq: str, angles_deg: Sequence[float]) -> FloatArray:
     if any(a == b for a, b in itertools.pairwise(seq)):
         raise ValueError(f"Expected consecutive axes to be different, got {seq}")  # SciPy's words
     intrinsic = seq.isupper()
-    q: list[float] | None = None
+    q: FloatArray | None = None
     for axis, deg in zip(seq.lower(), angles_deg, strict=True):
         rad = float(deg) * (np.pi / 180.0)
-        e = [0.0, 0.0, 0.0, math.cos(rad / 2)]
-        e["xyz".index(axis)] = math.sin(rad / 2)
-        q = e if q is None else (_raw_product(q, e) if intrinsic else _raw_product(e, q))
+        e = np.array([[0.0, 0.0, 0.0, math.cos(rad / 2)]])
+        e[0, "xyz".index(axis)] = math.sin(rad / 2)
+        q = e if q is None else (_hamilton(q, e) if intrinsic else _hamilton(e, q))
     assert q is not None
-    return np.array(q)
-
-
-def _raw_product(p: list[float], q: list[float]) -> list[float]:
-    px, py, pz, pw = p
-    qx, qy, qz, qw = q
-    return [
-        pw * qx + qw * px + (py * qz - pz * qy),
-        pw * qy + qw * py + (pz * qx - px * qz),
-        pw * qz + qw * pz + (px * qy - py * qx),
-        pw * qw - px * qx - py * qy - pz * qz,
-    ]
+    return q[0]

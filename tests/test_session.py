@@ -210,6 +210,10 @@ def _mut_euler_no_sequence(d: dict[str, Any]) -> None:
     d["sensors"][1]["mounting"] = {"euler_deg": [0.0, 0.0, 90.0]}
 
 
+def _mut_euler_repeated_axis(d: dict[str, Any]) -> None:
+    d["sensors"][1]["mounting"] = {"euler_deg": [0.0, 10.0, 90.0], "sequence": "xxy"}
+
+
 def _mut_unknown_key(d: dict[str, Any]) -> None:
     d["sensors"][0]["mountng"] = "identity"
 
@@ -256,6 +260,7 @@ CASES = [
     (_mut_no_drives, r"participant 'P9'.*has no drives"),
     (_mut_bad_quat, r"expected a unit quaternion .* found norm 1\.41"),
     (_mut_euler_no_sequence, r"euler_deg needs an explicit sequence"),
+    (_mut_euler_repeated_axis, r"invalid Euler rotation: Expected consecutive axes to be different, got xxy"),
     (_mut_unknown_key, r"unknown key 'mountng' \(did you mean 'mounting'\?\)"),
     (_mut_wrong_kind, r"sensor 'ic3' is a 'head_orientation', expected a 'vehicle_imu' sensor"),
     (_mut_vehicle_clock, r"vehicle IMU's clock is the reference timeline"),
@@ -279,6 +284,7 @@ CASES = [
         "participant-without-drives",
         "non-unit-quaternion",
         "euler-without-sequence",
+        "euler-axis-twice-in-a-row",
         "unknown-key-hint",
         "sensor-of-wrong-kind",
         "vehicle-clock-not-shared",

@@ -17,7 +17,7 @@ from matplotlib.text import Text
 from sessions import make_session
 
 from msdata import report
-from msdata.report import _layout
+from msdata.report import _layout, _typeset
 from msdata.runner import RunConfig, run_session, sample_session_path
 
 pypdf = pytest.importorskip("pypdf")
@@ -69,6 +69,11 @@ class LayoutProblems:
             spacing = t.get_linespacing()  # "normal" (the font's own) for titles; captions set theirs
             if lines >= 3 and not mono and isinstance(spacing, float | int) and spacing < MIN_SPACING:
                 self.problems.append(f"page {self.pages + 1}: lines of {t.get_text()[:40]!r} touch")
+        for a in fig.artists:  # the reports' text batches (many one-line texts drawn by one artist)
+            for bb, text in a.text_boxes(renderer) if hasattr(a, "text_boxes") else []:
+                if bb.x0 < page.x0 - 1 or bb.x1 > page.x1 + 1 or bb.y0 < page.y0 - 1 or bb.y1 > page.y1 + 1:
+                    self.problems.append(f"page {self.pages + 1}: {text!r} outside the page")
+                boxes.append((bb.padded(TOUCH_PX), text))
         for i in range(len(boxes)):
             for j in range(i + 1, len(boxes)):
                 if boxes[i][0].overlaps(boxes[j][0]):
@@ -107,7 +112,7 @@ def layout(monkeypatch: pytest.MonkeyPatch) -> Iterator[LayoutProblems]:
         probe.check(fig)
         original(pdf, fig)
 
-    for mod in ("_layout", "_participant", "_group"):
+    for mod in ("_layout", "_typeset", "_participant", "_group"):
         monkeypatch.setattr(f"msdata.report.{mod}._save", save)
     yield probe
 
@@ -306,10 +311,10 @@ def test_many_participants_conditions_and_findings(tmp_path: Path, layout: Layou
 def test_text_flow_avoids_a_near_empty_last_page(tmp_path: Path) -> None:
     from matplotlib.backends.backend_pdf import PdfPages
 
-    usable = int((_layout.A4[1] - 1.15 - 0.6) / _layout.LINE_IN)
+    usable = int(_typeset.USABLE_IN / _layout.LINE_IN)
 
     def render(n_lines: int) -> int:
-        flow = _layout.TextFlow("flow test", "msdata test")
+        flow = _typeset.TextFlow("flow test", "msdata test")
         flow.add("Section", [f"line {k}" for k in range(n_lines)])
         with PdfPages(tmp_path / f"flow{n_lines}.pdf") as pdf:
             return flow.render(pdf)
@@ -320,6 +325,29 @@ def test_text_flow_avoids_a_near_empty_last_page(tmp_path: Path) -> None:
     assert render(5 * usable // 2) == 3  # half a page left: a third page, at the normal size
     sizes, texts = pages(tmp_path / f"flow{usable}.pdf")
     assert f"line {usable - 1}" in texts[0] and sizes == [A4_PT]
+
+
+def test_a_long_table_continues_with_its_header(tmp_path: Path, layout: LayoutProblems) -> None:
+    """A table longer than a page breaks between rows, the header repeated on the next page; a table
+    wider than the page is split into column groups, each repeating the key columns; a unit's
+    superscript is drawn raised beside it (texts' boxes apart)."""
+    from matplotlib.backends.backend_pdf import PdfPages
+
+    header = ("drive", "role", *(f"quantity {k}\n[m/s^{{1.5}}]" for k in range(14)))
+    rows = tuple((f"D{i:03d}", "driver", *(f"{i * k / 7:.3f}" for k in range(14))) for i in range(90))
+    flow = _typeset.TextFlow("table test", "msdata test")
+    flow.add("Runs", "A paragraph before the table.", _typeset.Table(header, rows, text_cols=2, keys=2))
+    (first, *more) = [t for t in flow.section("Runs") if isinstance(t, _typeset.Table)]
+    assert more and all(t.header[:2] == ("drive", "role") for t in [first, *more])
+    assert sum(len(t.header) - 2 for t in [first, *more]) == 14  # every column once
+    with PdfPages(tmp_path / "table.pdf") as pdf:
+        n = flow.render(pdf)
+    _, texts = pages(tmp_path / "table.pdf")
+    assert n == len(texts) >= 2
+    for i in (0, 45, 89):  # every row is printed in every column group
+        assert flat("\n".join(texts)).count(f"D{i:03d} driver") == 1 + len(more)
+    assert all("quantity" in t for t in texts)  # the header on every page
+    assert not layout.problems, layout.problems[:10]
 
 
 def test_symbols_print_in_the_standard_fonts() -> None:

@@ -225,7 +225,8 @@ def test_participant_report_pages_and_text(full_run: tuple[Path, object]) -> Non
         assert "right side down" in text  # sign convention on the axes
         assert "Provenance" in text and "SHA-256" in text
         assert "predicted MSI" in text
-        assert "MSDVy[m/s^1.5]" in text and "RMS ay[m/s²]" in text  # units with their powers
+        # units with their powers: m/s² in the fonts' own superscript, m/s^1.5 drawn raised (no caret)
+        assert "MSDV_y" in text and "[m/s²]" in text and "^" not in text
         assert "?" not in text  # no character the report's fonts cannot print
         mine = metrics[(metrics.participant == pid) & (metrics.role == "driver")]
         # the metrics table shows this participant's RMS head roll values

@@ -8,6 +8,7 @@ from __future__ import annotations
 import re
 from pathlib import Path
 from types import SimpleNamespace
+from typing import Any
 
 import numpy as np
 import pandas as pd
@@ -24,8 +25,8 @@ from test_stats_session import (
 
 from msdata.errors import Finding
 from msdata.report._group import STATS_INTRO, _text, stats_lines
-from msdata.report._layout import TextFlow
 from msdata.report._pdf import Outputs, choices_line
+from msdata.report._typeset import Para, Table, TextFlow
 from msdata.runner import RunOutcome, _findings_table, _statistics, statistics_choices, summary_text
 from msdata.schema import MSI_BY_ROLE, RMS_HEAD_ROLL_DEMEANED_DEG, msi_column
 from msdata.stats import session_comparisons
@@ -172,6 +173,13 @@ def test_group_report_test_listing(
     assert mild["z"] < 0 and mild["text"].startswith(f"z = {mild['z']:.2f} (driver < passenger)")
 
 
+def _row(parts: list[Any], condition: str, role: str) -> dict[str, str]:
+    """The cells (by header) of the row of ``condition`` and ``role`` in the section's one table."""
+    (table,) = [p for p in parts if isinstance(p, Table)]
+    (row,) = [r for r in table.rows if r[:2] == (condition, role)]
+    return dict(zip(table.header, row, strict=True))
+
+
 def test_group_report_gives_one_mean_per_quantity(
     tables: tuple[pd.DataFrame, pd.DataFrame], run_stats: tuple[pd.DataFrame, list[Finding]]
 ) -> None:
@@ -179,19 +187,18 @@ def test_group_report_gives_one_mean_per_quantity(
     stats, _ = run_stats
     flow = TextFlow("t")
     _text(_outputs(metrics, stats, exposures), flow)
-    sections = dict(flow.blocks)
-    motion = "\n".join(sections["Means over participants (each participant's mean over their runs)"])
-    exposure = "\n".join(
-        sections["Predicted MSI per exposure [%], means over participants (one exposure each)"]
-    )
-    assert not any("over drives" in h for h in sections)
-    hard_driver = next(ln for ln in motion.splitlines() if ln.split()[:2] == ["hard", "driver"])
+    headings = [h for h, _ in flow.sections]
+    assert not any("over drives" in h for h in headings)
+    motion = flow.section("Means over participants (each participant's mean over their runs)")
+    exposure = flow.section("Predicted MSI per exposure [%], means over participants (one exposure each)")
+    roll = _row(motion, "hard", "driver")
     # n = 5 drivers (P3 left out), the roll mean over them
-    assert hard_driver.split()[2] == "5"
-    assert f"{np.mean(ROLL[('driver', 'hard')][[0, 1, 3, 4, 5]]):.2f}" in hard_driver.split()
-    assert "2 participant × condition × role cells from drives with a critical finding left out" in motion
-    mild_passenger = next(ln for ln in exposure.splitlines() if ln.split()[:2] == ["mild", "passenger"])
-    assert f"{np.mean(SLALOM['wada2018'][('passenger', 'mild')]):.4g}" in mild_passenger.split()
+    assert roll["n"] == "5"
+    assert f"{np.mean(ROLL[('driver', 'hard')][[0, 1, 3, 4, 5]]):.2f}" in roll.values()
+    said = " ".join(p.text for p in motion if isinstance(p, Para))
+    assert "2 participant × condition × role cells from drives with a critical finding left out" in said
+    msi = _row(exposure, "mild", "passenger")
+    assert msi["slalom peak\nwada2018"] == f"{np.mean(SLALOM['wada2018'][('passenger', 'mild')]):.4g}"
     # the statistics compare the same number (every mild pair is complete)
     row = stats[(stats.family == MSI_BY_ROLE) & (stats.condition == "mild")].iloc[0]
     assert row["mean_y"] == pytest.approx(np.mean(SLALOM["wada2018"][("passenger", "mild")]))

@@ -23,7 +23,6 @@ from msdata.report._figures import MAX_LABELLED, plot_param_comparison, plot_rol
 from msdata.report._layout import (
     A4,
     CAPTION_CHARS,
-    TextFlow,
     _save,
     caption,
     caption_height,
@@ -33,6 +32,7 @@ from msdata.report._layout import (
     wrap,
 )
 from msdata.report._pdf import (
+    MOTION_COLUMNS,
     SIGNS_LINES,
     Column,
     Outputs,
@@ -46,17 +46,13 @@ from msdata.report._pdf import (
     pdf_file,
     provenance_lines,
     sort_conditions,
-    table_lines,
+    table_of,
 )
 from msdata.report._summary import draw_summary_page, quantity
+from msdata.report._typeset import Table, TextFlow
 from msdata.schema import (
     CORR_LAT_ACC_HEAD_ROLL,
     EXPOSURE_MSI,
-    LAT_FREQ_HZ,
-    RMS_HEAD_ROLL_DEG,
-    RMS_HEAD_ROLL_DEMEANED_DEG,
-    RMS_LAT_ACC_M_S2,
-    XCORR_LAG_S,
     msi_column,
     parse_msi_column,
 )
@@ -72,19 +68,6 @@ MIN_N = 5
 """Below this many non-zero pairs a test is flagged (the normal approximation is coarse; read p_exact)."""
 PANELS_PER_ROW = 3
 ROW_IN = 2.9
-
-MOTION_COLUMNS: tuple[Column, ...] = (
-    ("condition", "cond", 0),
-    ("role", "role", 0),
-    ("duration_s", "T[s]", 1),
-    (RMS_HEAD_ROLL_DEG, "RMS roll[deg]", 2),
-    (RMS_HEAD_ROLL_DEMEANED_DEG, "RMS-mean[deg]", 2),
-    (CORR_LAT_ACC_HEAD_ROLL, "r(ay,roll)", 3),
-    (XCORR_LAG_S, "lag[s]", 2),
-    (RMS_LAT_ACC_M_S2, "RMS ay[m/s²]", 2),
-    (LAT_FREQ_HZ, "f_lat[Hz]", 3),
-)
-"""The head-motion table of the group means (one row per condition × role)."""
 
 MSI_MEANING = {
     "slalom_peak": "the model over the participant's slalom runs of the condition and role only (rest "
@@ -277,39 +260,53 @@ def stats_lines(o: Outputs) -> list[str]:
     """Per test: the result (signed z, p and the exact p, Holm's p, the effect sizes), n and the pairs
     with how they were paired, who was dropped and why (the ``dropped`` column: unpaired, no valid run,
     a critical finding in the drive), and a flag when n < 5 or the exact and normal p disagree; then the
-    comparisons that could not be computed."""
+    comparisons that could not be computed (:func:`test_entries`, one line each, details indented)."""
+    lines: list[str] = []
+    for title, details in test_entries(o):
+        lines += [title, *(f"    {d}" for d in details)] if title else ["", *details]
+    return lines or ["no statistics (see the findings)"]
+
+
+def test_entries(o: Outputs) -> list[tuple[str, list[str]]]:
+    """(what is compared, the details) per test of the statistics table; last, with an empty title,
+    the comparisons not computed."""
     from msdata.stats import p_text
 
     st = o.stats
-    lines: list[str] = []
+    out: list[tuple[str, list[str]]] = []
     for r in st.to_dict("records") if len(st) else []:
         n = int(r["n"])
         text = str(r["text"])
         if "exact p" not in text and "p_exact" in r:  # a table of an older msdata
             text += f"; {p_text(float(r['p_exact']), name='exact p')}"
-        lines.append(f"{r['family']} / {r['metric']} / {r['condition']}: {r['x_label']} vs {r['y_label']}")
-        lines.append(f"    {text}")
         pairs = str(r.get("pairs") or "")
         paired = pairs.replace(",", ", ") or "-"
         by = f" by {r['pairing']}" if isinstance(r.get("pairing"), str) and r["pairing"] else ""
-        lines.append(f"    n = {n} non-zero pairs ({int(r.get('zeros', 0))} zero); paired{by}: {paired}")
         dropped = r.get("dropped") if "dropped" in r else ", ".join(dropped_of(str(r.get("findings") or "")))
-        lines.append(f"    dropped: {dropped if isinstance(dropped, str) and dropped else 'nobody'}")
+        details = [
+            text,
+            f"n = {n} non-zero pairs ({int(r.get('zeros', 0))} zero); paired{by}: {paired}",
+            f"dropped: {dropped if isinstance(dropped, str) and dropped else 'nobody'}",
+        ]
         flags = []
         if n < MIN_N:
             flags.append(f"n = {n} < {MIN_N}: too few pairs for a reliable test")
         if bool(r.get("disagree", False)):
             flags.append("the exact p and the normal approximation disagree at alpha: report the exact p")
         if flags:
-            lines.append("    FLAG: " + "; ".join(flags))
+            details.append("FLAG: " + "; ".join(flags))
+        out.append(
+            (f"{r['family']} / {r['metric']} / {r['condition']}: {r['x_label']} vs {r['y_label']}", details)
+        )
     f = o.findings
     skipped = (
         f[f["code"] == Code.COMPARISON_SKIPPED] if len(f) and "code" in f else f.iloc[0:0] if len(f) else f
     )
     if len(skipped):
-        lines += ["", "Comparisons not computed:"]
-        lines += [f"    {' '.join(str(msg).split())}" for msg in skipped["message"]]
-    return lines or ["no statistics (see the findings)"]
+        out.append(
+            ("", ["Comparisons not computed:", *(" ".join(str(msg).split()) for msg in skipped["message"])])
+        )
+    return out
 
 
 STATS_INTRO = (
@@ -328,28 +325,31 @@ def _text(o: Outputs, flow: TextFlow) -> None:
     over the participants (the statistics' unit: each participant's mean over their runs, or their
     exposure's value)."""
     m = o.metrics
-    flow.add("", _intro_lines(o))
+    flow.add("", *_intro(o))
     if not len(m):
         return
-    motion = [c for c in MOTION_COLUMNS if c[0] not in ("condition", "role")]
+    motion = list(MOTION_COLUMNS)
     means = _cell_means(m, [c for c, _, _ in motion])
     flow.add(
         "Means over participants (each participant's mean over their runs)",
-        [*table_lines(means, [*KEYS, *motion], keys=2), *_left_out(means)],
+        "n: the participants averaged. Head roll against the earth vertical, RMS about the declared zero "
+        "and about the run's mean; r and lag: vehicle a_y against head roll (lag > 0: the head after the "
+        "vehicle); f_lat: the dominant frequency of a_y; T: the mean run.",
+        table_of(means, [*KEYS, *motion], keys=2)[0],
+        *_left_out(means),
     )
     _exposure_msi_text(o, flow)
     run_cols = msi_cols(o.params, ("run_end", "run_peak"))
     runs = _cell_means(m, [c for c, _, _ in run_cols])
     flow.add(
         "Predicted MSI per run [%], means over participants (each participant's mean over their runs)",
-        [
-            "The model over a run's window only (end of the run, and peak when the run is followed by rest).",
-            *table_lines(runs, [*KEYS, *run_cols], keys=2),
-        ],
+        "The model over a run's window only (end of the run, and peak when the run is followed by rest). "
+        "n: the participants averaged.",
+        table_of(runs, [*KEYS, *run_cols], keys=2)[0],
     )
 
 
-KEYS: tuple[Column, ...] = (("condition", "cond", 0), ("role", "role", 0), ("cells", "n", 0))
+KEYS: tuple[Column, ...] = (("condition", "condition", 0), ("role", "role", 0), ("cells", "n", 0))
 """The identity columns of a means table: condition, role and how many participants were averaged."""
 
 
@@ -367,18 +367,17 @@ def _left_out(means: pd.DataFrame) -> list[str]:
     return [f"({n} participant × condition × role cells from drives with a critical finding left out.)"]
 
 
-def _intro_lines(o: Outputs) -> list[str]:
-    """The session, the participants and rows, the conditions, the run durations, the choices, the signs."""
+def _intro(o: Outputs) -> tuple[str, str]:
+    """The session, the participants and rows, the conditions, the run durations, the choices; the signs."""
     m = o.metrics
     sess = o.provenance.get("session", {})
-    return [
-        f"Session: {sess.get('name')}   date: {sess.get('date') or 'not given'}",
-        f"Participants: {m['participant'].nunique() if len(m) else 0}   run × role rows: {len(m)}",
-        "Conditions: " + (", ".join(conditions_of(m)) or "none"),
-        _sentence_case(durations_text(o) or "no runs") + ".",
-        choices_line(o),
-        *SIGNS_LINES,
-    ]
+    return (
+        f"Session {sess.get('name')} ({sess.get('date') or 'date not given'}): "
+        f"{m['participant'].nunique() if len(m) else 0} participants, {len(m)} run × role rows; conditions "
+        f"{', '.join(conditions_of(m)) or 'none'}. {_sentence_case(durations_text(o) or 'no runs')}. "
+        f"{choices_line(o)}",
+        " ".join(SIGNS_LINES),
+    )
 
 
 def _exposure_msi_text(o: Outputs, flow: TextFlow) -> None:
@@ -396,14 +395,28 @@ def _exposure_msi_text(o: Outputs, flow: TextFlow) -> None:
     means = _cell_means(e, [c for c, _, _ in cols])
     flow.add(
         "Predicted MSI per exposure [%], means over participants (one exposure each)",
-        [
-            "The 6-DOF SVC model over a participant's exposure (all their recordings of a condition and "
-            "role, chained in time), then the rest (exposure end / peak); slalom: the model fed the slalom "
-            "runs only.",
-            *table_lines(means, [*KEYS, *cols], keys=2),
-            *_left_out(means),
-            *human_data_text(o.params),
-        ],
+        "The 6-DOF SVC model over a participant's exposure (all their recordings of a condition and "
+        "role, chained in time), then the rest (exposure end / peak); slalom: the model fed the slalom "
+        "runs only. n: the participants averaged; - : no value (a set for drivers has none for passengers).",
+        table_of(means, [*KEYS, *cols], keys=2)[0],
+        *_left_out(means),
+        human_data_text(o.params),
+    )
+
+
+def _tests_text(o: Outputs, flow: TextFlow) -> None:
+    """Every test in one table (as Table 1 on the first page), then each test in words with its pairs
+    and who was dropped."""
+    from msdata.report._summary import TEST_HEADER, test_rows
+
+    entries = [f"{title}: {'; '.join(d)}." if title else " ".join(d) for title, d in test_entries(o)]
+    rows = test_rows(o.stats) if len(o.stats) else []
+    table = [Table(tuple(TEST_HEADER), tuple(rows), text_cols=3, keys=3)] if rows else []
+    flow.add(
+        "Wilcoxon signed-rank tests (paper convention)",
+        STATS_INTRO,
+        *table,
+        *(entries or ["no statistics (see the findings)"]),
     )
 
 
@@ -429,13 +442,10 @@ def write_group_report(out_dir: str | Path, *, outputs: Outputs | None = None) -
         _save(pdf, first)
         flow = TextFlow("Group report: the details", footer)
         _text(o, flow)
-        flow.add(
-            "Wilcoxon signed-rank tests (paper convention)",
-            [STATS_INTRO, "", *stats_lines(o)],
-        )
+        _tests_text(o, flow)
         flow.add(
             "Data-quality findings, per code (all of them: findings.csv)",
-            findings_by_code(o.findings, examples=2),
+            *findings_by_code(o.findings, examples=2),
         )
         flow.add("Provenance", provenance_lines(o))
         flow.render(pdf)

@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import textwrap
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any, TypeVar
 
 import numpy as np
@@ -22,7 +21,6 @@ if TYPE_CHECKING:
 __all__ = [
     "A4",
     "PAGE_MARGIN_IN",
-    "TextFlow",
     "decimate",
     "figure_page",
     "grid_axes",
@@ -41,7 +39,6 @@ TEXT_PT = 7.5
 LINE_IN = TEXT_PT * 1.25 / 72.0
 CHARS_PER_LINE = 116  # Courier (0.6 em a character) at 7.5 pt across A4 minus the margins
 HEADING_PT = 10.5
-NEAR_EMPTY_LINES = 16  # a last text page with fewer lines is avoided (the text set tighter)
 MAX_TIGHTER = 1.15
 TITLE_PT = 12.5
 
@@ -129,7 +126,7 @@ def template_page(
         _KEPT.add(id(fig))
         return _TEMPLATES[key]
     fig, axes = _TEMPLATES[key]
-    for t in list(fig.texts):
+    for t in [*fig.texts, *fig.lines, *fig.artists]:  # the page's own texts and rules (not its axes)
         t.remove()
     for ax in fig.axes:
         _clear(ax)
@@ -275,85 +272,6 @@ def spread_labels(
             annotation_clip=False,
             arrowprops={"arrowstyle": "-", "color": "0.7", "lw": 0.4} if abs(yp - y) > gap / 4 else None,
         )
-
-
-@dataclass
-class TextFlow:
-    """Sections of monospace text flowing over as many A4 pages as they need (never a page per
-    section): a section continued on the next page repeats its heading with "(continued)"."""
-
-    title: str
-    footer: str = ""
-    blocks: list[tuple[str, list[str]]] = field(default_factory=list)
-
-    def add(self, heading: str, lines: Sequence[str]) -> None:
-        """Append a section (``heading`` may be empty); long lines are wrapped."""
-        out: list[str] = []
-        for line in lines:
-            out += wrap(line, CHARS_PER_LINE, indent="    ") if len(line) > CHARS_PER_LINE else [latin(line)]
-        self.blocks.append((latin(heading), out))
-
-    def render(self, pdf: PdfPages) -> int:
-        """Write the pages; returns how many. When the last page would hold only a few lines, the text
-        is set a little tighter (at most 15 %) so that they fit on the pages before: no near-empty
-        page."""
-        usable = int((A4[1] - 1.15 - 0.6) / LINE_IN)  # lines below the title, above the footer
-        pages, scale = self._paginate(usable), 1.0
-        if len(pages) > 1 and _lines(pages[-1]) < NEAR_EMPTY_LINES:
-            tighter = self._paginate(int(usable * MAX_TIGHTER))
-            if len(tighter) < len(pages):
-                pages, scale = tighter, 1.0 / MAX_TIGHTER
-        for k, page in enumerate(pages):
-            title = self.title if k == 0 else f"{self.title} (continued)"
-            fig, _ = template_page(("text",), title, self.footer, lambda f: None)
-            self._draw(fig, page, scale)
-            _save(pdf, fig)
-        return len(pages)
-
-    def _paginate(self, usable: int) -> list[list[tuple[str, list[str]]]]:
-        pages: list[list[tuple[str, list[str]]]] = [[]]
-        left = usable
-        for heading, lines in self.blocks:
-            rest, cont = list(lines), False
-            while True:
-                need_head = 2 if heading else 0
-                if left < need_head + min(len(rest), 3) + 1 and pages[-1]:
-                    pages.append([])
-                    left = usable
-                take = max(left - need_head - 1, 1)
-                chunk, rest = rest[:take], rest[take:]
-                head = f"{heading} (continued)" if cont and heading else heading
-                pages[-1].append((head, chunk))
-                left -= need_head + len(chunk) + 1
-                if not rest:
-                    break
-                pages.append([])
-                left, cont = usable, True
-        return [p for p in pages if p]
-
-    @staticmethod
-    def _draw(fig: Figure, page: list[tuple[str, list[str]]], scale: float = 1.0) -> None:
-        w, h = A4
-        y, line = 1.0, LINE_IN * scale
-        for heading, lines in page:
-            if heading:
-                fig.text(PAGE_MARGIN_IN / w, 1 - y / h, heading, fontsize=HEADING_PT * scale, va="top")
-                y += 2 * line
-            if lines:
-                fig.text(
-                    PAGE_MARGIN_IN / w,
-                    1 - y / h,
-                    "\n".join(lines),
-                    fontsize=TEXT_PT * scale,
-                    family="monospace",
-                    va="top",
-                    linespacing=1.25,
-                )
-            y += (len(lines) + 1) * line
-
-
-def _lines(page: list[tuple[str, list[str]]]) -> int:
-    return sum(len(lines) + (2 if heading else 0) for heading, lines in page)
 
 
 def _save(pdf: PdfPages, fig: Any) -> None:

@@ -27,8 +27,9 @@ from msdata.report._figures import (
     plot_msi_courses,
     plot_roll_scatter,
 )
-from msdata.report._layout import TextFlow, _save, caption, caption_height, grid_axes, template_page
+from msdata.report._layout import _save, caption, caption_height, grid_axes, template_page
 from msdata.report._pdf import (
+    MOTION_COLUMNS,
     SIGNS_LINES,
     Column,
     Outputs,
@@ -41,19 +42,13 @@ from msdata.report._pdf import (
     pdf_file,
     provenance_lines,
     sort_conditions,
-    table_lines,
+    table_of,
 )
+from msdata.report._typeset import TextFlow
 from msdata.schema import (
-    CORR_LAT_ACC_HEAD_ROLL,
-    LAT_FREQ_HZ,
     LOO_RMSE_MISC,
-    MSDV_Y_M_S1_5,
-    RMS_HEAD_ROLL_DEG,
-    RMS_HEAD_ROLL_DEMEANED_DEG,
-    RMS_LAT_ACC_M_S2,
     RMSE_MISC,
     T_EXPOSURE_S,
-    XCORR_LAG_S,
     misc_params,
     msi_column,
 )
@@ -71,18 +66,11 @@ SCATTER_CAPTION_IN = caption_height(2)
 
 def _motion_cols() -> list[Column]:
     return [
-        ("condition", "cond", 0),
+        ("condition", "condition", 0),
         ("role", "role", 0),
         ("run", "run", 0),
         ("drive", "drive", 0),
-        ("duration_s", "T[s]", 1),
-        (RMS_HEAD_ROLL_DEG, "RMS roll[deg]", 2),
-        (RMS_HEAD_ROLL_DEMEANED_DEG, "RMS-mean[deg]", 2),
-        (CORR_LAT_ACC_HEAD_ROLL, "r(ay,roll)", 3),
-        (XCORR_LAG_S, "lag[s]", 2),
-        (RMS_LAT_ACC_M_S2, "RMS ay[m/s²]", 2),
-        (LAT_FREQ_HZ, "f_lat[Hz]", 3),
-        (MSDV_Y_M_S1_5, "MSDVy[m/s^1.5]", 2),
+        *MOTION_COLUMNS,
     ]
 
 
@@ -105,36 +93,41 @@ def _mine(o: Outputs, participant: str) -> pd.DataFrame:
 
 def _text(o: Outputs, participant: str, mine: pd.DataFrame, flow: TextFlow) -> None:
     """The text of the report: who, head motion per run, drive and run MSI, means over runs."""
-    flow.add("", _intro_lines(o, participant, mine))
+    flow.add("", *_intro(o, participant, mine))
     ordered = sort_conditions(mine, ["condition", "role", "run", "drive"])
+    table, legend = table_of(ordered, _motion_cols(), keys=4)
     flow.add(
         "Head motion per run",
-        [
-            "Head roll against the earth vertical; r and lag: vehicle a_y vs head roll "
-            "(lag > 0: head after vehicle).",
-            *table_lines(ordered, _motion_cols(), keys=4),
-        ],
+        "Head roll against the earth vertical, RMS about the declared zero and about the run's mean; r and "
+        "lag: the vehicle's lateral acceleration a_y against head roll (lag > 0: the head after the "
+        "vehicle); f_lat: the dominant frequency of a_y; MSDV_y: the motion sickness dose value of a_y "
+        "(ISO 2631-1 W_f weighting, applied laterally: not standard ISO usage). T: the run's duration.",
+        table,
+        *legend,
     )
     _drive_msi_text(o, participant, flow)
     _run_msi_text(o, ordered, flow)
     means = ordered.groupby(["condition", "role"], sort=False).mean(numeric_only=True).reset_index()
     cols = [c for c in _motion_cols() if c[0] not in ("run", "drive")]
-    flow.add("Means over runs", table_lines(means, cols, keys=2))
+    flow.add(
+        "Means over runs",
+        "Each quantity's mean over the participant's runs in the condition and role (T: the mean run).",
+        table_of(means, cols, keys=2)[0],
+    )
 
 
-def _intro_lines(o: Outputs, participant: str, mine: pd.DataFrame) -> list[str]:
-    """Who (with the manifest's metadata), the session, the conditions, the drives per role, the signs."""
+def _intro(o: Outputs, participant: str, mine: pd.DataFrame) -> tuple[str, str]:
+    """Who (with the manifest's metadata), the session, the conditions, the drives per role; the signs."""
     sess = o.provenance.get("session", {})
     meta = o.provenance.get("resolved_manifest", {}).get("participants", {}).get(participant, {})
-    extra = "   ".join(f"{k}: {v}" for k, v in sorted((meta.get("metadata") or {}).items()))
+    extra = ", ".join(f"{k} {v}" for k, v in sorted((meta.get("metadata") or {}).items()))
     as_role = {r: sorted(mine.loc[mine["role"] == r, "drive"].unique()) for r in ROLES}
-    return [
-        f"Participant: {participant}   {extra}".rstrip(),
-        f"Session: {sess.get('name')}   date: {sess.get('date') or 'not given'}",
-        "Conditions: " + ", ".join(conditions_of(mine)),
-        *(f"Drives as {r}: {', '.join(as_role[r]) or 'none'}" for r in ROLES),
-        *SIGNS_LINES,
-    ]
+    who = (
+        f"Participant {participant}{f' ({extra})' if extra else ''}; session {sess.get('name')}, "
+        f"{sess.get('date') or 'date not given'}; conditions {', '.join(conditions_of(mine))}. "
+        + " ".join(f"Drives as {r}: {', '.join(as_role[r]) or 'none'}." for r in ROLES)
+    )
+    return who, " ".join(SIGNS_LINES)
 
 
 def _drive_msi_text(o: Outputs, participant: str, flow: TextFlow) -> None:
@@ -143,73 +136,62 @@ def _drive_msi_text(o: Outputs, participant: str, flow: TextFlow) -> None:
     e = o.exposures
     if e is not None and len(e):
         em = sort_conditions(e[e["participant"] == participant], ["condition", "role"])
+        cols = [
+            ("condition", "condition", 0),
+            ("role", "role", 0),
+            ("drives", "recordings", 0),
+            ("duration_s", "T\n[s]", 1),
+            *msi_cols(o.params, ("exposure_peak", "slalom_peak")),
+        ]
+        table, legend = table_of(em, cols, keys=3)
         flow.add(
             "Predicted MSI per exposure (this participant in a condition and role) [%]",
-            [
-                "Exposure MSI: the 6-DOF SVC model over all the recordings of the condition and role, "
-                "chained "
-                "in time (rest between them), then the rest; slalom MSI: the same with the slalom runs only "
-                "(rest outside the runs; what the statistics compare by default). Peak = the maximum with "
-                "the rest. T = first sample to last, s.",
-                *table_lines(
-                    em,
-                    [
-                        ("condition", "cond", 0),
-                        ("role", "role", 0),
-                        ("drives", "recordings", 0),
-                        ("duration_s", "T[s]", 1),
-                        *msi_cols(o.params, ("exposure_peak", "slalom_peak")),
-                    ],
-                    keys=2,
-                ),
-                *human_data_text(o.params),
-            ],
+            "Exposure MSI: the 6-DOF SVC model over all the recordings of the condition and role, chained "
+            "in time (rest between them), then the rest; slalom MSI: the same with the slalom runs only "
+            "(rest outside the runs; what the statistics compare by default). Peak = the maximum with "
+            "the rest. T = first sample to last, s.",
+            table,
+            *legend,
+            human_data_text(o.params),
         )
     d = o.drives
     if d is None or not len(d):
         return
     dm = sort_conditions(d[d["participant"] == participant], ["condition", "role", "drive"])
     rest = f"{float(dm['rest_s'].iloc[0]):g} s" if len(dm) else "the"
+    cols = [
+        ("condition", "condition", 0),
+        ("role", "role", 0),
+        ("drive", "drive", 0),
+        ("duration_s", "T\n[s]", 1),
+        *msi_cols(o.params, ("drive_end", "drive_peak")),
+    ]
+    table, legend = table_of(dm, cols, keys=3)
     flow.add(
         "Predicted MSI per drive (one recording; 6-DOF SVC model) [%]",
-        [
-            f"The model over the whole recording from its first sample with head data, then {rest} of rest: "
-            "end = at the last sample, peak = the maximum over the drive and the rest. "
-            "T = the model span, s.",
-            *table_lines(
-                dm,
-                [
-                    ("condition", "cond", 0),
-                    ("role", "role", 0),
-                    ("drive", "drive", 0),
-                    ("duration_s", "T[s]", 1),
-                    *msi_cols(o.params, ("drive_end", "drive_peak")),
-                ],
-                keys=3,
-            ),
-        ],
+        f"The model over the whole recording from its first sample with head data, then {rest} of rest: "
+        "end = at the last sample, peak = the maximum over the drive and the rest. T = the model span, s.",
+        table,
+        *legend,
     )
 
 
 def _run_msi_text(o: Outputs, ordered: pd.DataFrame, flow: TextFlow) -> None:
     """The run MSI table of the participant's runs (``ordered``: their metrics rows in table order)."""
+    cols = [
+        ("condition", "condition", 0),
+        ("role", "role", 0),
+        ("run", "run", 0),
+        ("duration_s", "T\n[s]", 1),
+        *msi_cols(o.params, ("run_end", "run_peak")),
+    ]
+    table, legend = table_of(ordered, cols, keys=3)
     flow.add(
         "Predicted MSI per run [%]",
-        [
-            "The model over the run's window only (end = at the run's end, peak = maximum when the run is "
-            "followed by rest); it depends on the window's edges. T = the run's duration, s.",
-            *table_lines(
-                ordered,
-                [
-                    ("condition", "cond", 0),
-                    ("role", "role", 0),
-                    ("run", "run", 0),
-                    ("duration_s", "T[s]", 1),
-                    *msi_cols(o.params, ("run_end", "run_peak")),
-                ],
-                keys=3,
-            ),
-        ],
+        "The model over the run's window only (end = at the run's end, peak = maximum when the run is "
+        "followed by rest); it depends on the window's edges. T = the run's duration, s.",
+        table,
+        *legend,
     )
 
 
@@ -424,7 +406,7 @@ def write_participant_report(
         _text(o, participant, mine, flow)
         flow.add(
             "Data-quality findings (this participant's streams and their drives' vehicle)",
-            findings_by_code(own_findings(o.findings, o.metrics, participant)),
+            *findings_by_code(own_findings(o.findings, o.metrics, participant)),
         )
         flow.add("Provenance", provenance_lines(o, drives))
         flow.render(pdf)

@@ -14,12 +14,18 @@ import numpy as np
 
 from msdata.errors import ParameterError, describe
 from msdata.fileio import atomic_path
-from msdata.report._layout import CHARS_PER_LINE
+from msdata.report._typeset import Table
 from msdata.schema import (
+    CORR_LAT_ACC_HEAD_ROLL,
     EXPOSURE_MSI,
+    LAT_FREQ_HZ,
+    MSDV_Y_M_S1_5,
     MSI_COLUMNS,
+    RMS_HEAD_ROLL_DEG,
     RMS_HEAD_ROLL_DEMEANED_DEG,
+    RMS_LAT_ACC_M_S2,
     STATISTIC_MSI_ALIASES,
+    XCORR_LAG_S,
     OutputLayout,
     msi_column,
     msi_params,
@@ -257,38 +263,39 @@ def fmt(v: Any, nd: int = 3) -> str:
 
 
 Column = tuple[str, str, int]
-"""(column, header, decimals) of a text table."""
+"""(column, header, decimals) of a table; a header may hold two lines (``\n``) and superscripts
+(``m/s^{1.5}``)."""
 
 
-def table_lines(df: pd.DataFrame, cols: Sequence[Column], *, keys: int = 0) -> list[str]:
-    """Fixed-width text table of ``cols`` (those present). When it is wider than a page, the columns
-    after the first ``keys`` (the identity columns, repeated) are split over several tables; an
-    identity column of long ids is shown as short keys, explained under the table."""
+MOTION_COLUMNS: tuple[Column, ...] = (
+    ("duration_s", "T\n[s]", 1),
+    (RMS_HEAD_ROLL_DEG, "RMS head roll\n[deg]", 2),
+    (RMS_HEAD_ROLL_DEMEANED_DEG, "RMS about the\nrun mean [deg]", 2),
+    (CORR_LAT_ACC_HEAD_ROLL, "r(a_y,\nhead roll)", 3),
+    (XCORR_LAG_S, "lag\n[s]", 2),
+    (RMS_LAT_ACC_M_S2, "RMS a_y\n[m/s²]", 2),
+    (LAT_FREQ_HZ, "f_lat\n[Hz]", 3),
+    (MSDV_Y_M_S1_5, "MSDV_y\n[m/s^{1.5}]", 2),
+)
+"""The head-motion columns of the reports' tables (per run, and means per condition × role)."""
+
+
+def table_of(df: pd.DataFrame, cols: Sequence[Column], *, keys: int = 0) -> tuple[Table, list[str]]:
+    """A typeset table of ``cols`` (those present; a missing value shows as "-"), the first ``keys``
+    (identity) columns left-aligned and repeated when the table is split to fit the page; an identity
+    column of long ids is shown as short keys, with the sentences that say which is which."""
     present = [c for c in cols if c[0] in df.columns]
     df, legend = _abbreviate(df, [c[0] for c in present[:keys]])
-    widths = {
-        c[0]: max(len(c[1]), *(len(fmt(v, c[2])) for v in df[c[0]])) if len(df) else len(c[1])
-        for c in present
-    }
-    ident, rest = present[:keys], present[keys:]
-    groups: list[list[Column]] = []
-    used = sum(widths[c[0]] + 2 for c in ident)
-    for c in rest:
-        if not groups or used + widths[c[0]] + 2 > CHARS_PER_LINE:
-            groups.append([])
-            used = sum(widths[k[0]] + 2 for k in ident)
-        groups[-1].append(c)
-        used += widths[c[0]] + 2
-    out: list[str] = []
-    for g in groups or [[]]:
-        part = [*ident, *g]
-        if out:
-            out.append("")
-        out.append("  ".join(h.rjust(widths[c]) for c, h, _ in part))
-        out.append("  ".join("-" * widths[c] for c, _, _ in part))
-        for row in df[[c for c, _, _ in part]].itertuples(index=False):
-            out.append("  ".join(fmt(v, d).rjust(widths[c]) for v, (c, _, d) in zip(row, part, strict=True)))
-    return out + legend
+    rows = tuple(
+        tuple(_cell(v, d) for v, (_, _, d) in zip(row, present, strict=True))
+        for row in df[[c for c, _, _ in present]].itertuples(index=False)
+    )
+    return Table(tuple(h for _, h, _ in present), rows, text_cols=keys, keys=keys), legend
+
+
+def _cell(v: Any, nd: int) -> str:
+    text = fmt(v, nd)
+    return "-" if text == "nan" else text
 
 
 LONG_ID = 22
@@ -304,25 +311,24 @@ def _abbreviate(df: pd.DataFrame, columns: Sequence[str]) -> tuple[pd.DataFrame,
             continue
         keys = {v: f"{col[0]}{k + 1}" for k, v in enumerate(dict.fromkeys(values))}
         df = df.assign(**{col: [keys[v] for v in values]})
-        legend += ["", f"{col}s:"] + [f"  {k} = {v}" for v, k in keys.items()]
+        name = col.capitalize() if col.endswith("s") else f"{col.capitalize()}s"
+        legend.append(f"{name}: " + "; ".join(f"{k} = {v}" for v, k in keys.items()) + ".")
     return df, legend
 
 
-def human_data_text(params: Sequence[str]) -> list[str]:
+def human_data_text(params: Sequence[str]) -> str:
     """Each MSI set's error against human data (the McCauley 1976 2-h incidence grid), for every MSI
-    table of the reports (:func:`msdata.svc.validation.human_data_error_text`)."""
+    table of the reports (:func:`msdata.svc.validation.human_data_error_text`), in one paragraph."""
     from msdata.svc.validation import human_data_error_text
 
-    return [
-        "Absolute scale: compare MSI between people and conditions, not as incidences.",
-        *(human_data_error_text(p) for p in params),
-    ]
+    errors = "; ".join(human_data_error_text(p) for p in params)
+    return f"Absolute scale: compare MSI between people and conditions, not as incidences. {errors}."
 
 
 def msi_cols(params: Sequence[str], quantities: Sequence[str]) -> list[Column]:
-    """MSI columns of ``quantities`` for every set, headed ``<quantity> <set>`` (``run peak wada2018``,
-    ``slalom peak wada2018`` ...)."""
-    return [(msi_column(q, p), f"{q.replace('_', ' ')} {p}", -4) for p in params for q in quantities]
+    """MSI columns of ``quantities`` for every set, headed ``<quantity>`` over ``<set>`` (``run peak`` /
+    ``wada2018``, ``slalom peak`` / ``wada2018`` ...)."""
+    return [(msi_column(q, p), f"{q.replace('_', ' ')}\n{p}", -4) for p in params for q in quantities]
 
 
 # ---------------------------------------------------------------------- findings
@@ -349,29 +355,29 @@ def own_findings(findings: pd.DataFrame, metrics: pd.DataFrame, participant: str
 
 
 def findings_by_code(f: pd.DataFrame, *, examples: int = 3) -> list[str]:
-    """One entry per finding code: how many, the worst severity, the drives, and the first
-    ``examples`` (drive, stream or source, message); ordered by worst severity, then code."""
+    """One paragraph per finding code: the worst severity, the code × how many, the drives, and the
+    first ``examples`` (drive, stream or source, message); ordered by worst severity, then code."""
     if not len(f):
         return ["no data-quality findings"]
     g = f.assign(_o=f["severity"].map(SEVERITY_ORDER).fillna(9), _d=f["drive"].fillna("~"))
     g = g.sort_values(["_o", "_d"], kind="stable")
     groups = {str(code): grp for code, grp in g.groupby("code", sort=False)}
     order = sorted(groups, key=lambda c: (groups[c]["_o"].iloc[0], c))
-    lines = []
+    out = []
     for code in order:
         grp = groups[code]
         drives = sorted({str(d) for d in grp["drive"].dropna()})
-        where = f"; drives: {', '.join(drives[:6])}" + (
+        where = f" in drives {', '.join(drives[:6])}" + (
             f" and {len(drives) - 6} more" if len(drives) > 6 else ""
         )
-        lines.append(
-            f"{str(grp['severity'].iloc[0]).upper():<8} {code} × {len(grp)}{where if drives else ''}"
-        )
-        for r in grp.head(examples).to_dict("records"):
-            lines.append(f"           e.g. {_where(r)}: {' '.join(str(r['message']).split())}")
-        if len(grp) > examples:
-            lines.append(f"           … and {len(grp) - examples} more (findings.csv)")
-    return lines
+        said = [
+            f"{_where(r)}: {' '.join(str(r['message']).split())}"
+            for r in grp.head(examples).to_dict("records")
+        ]
+        more = f"; … and {len(grp) - examples} more (findings.csv)" if len(grp) > examples else ""
+        head = f"{str(grp['severity'].iloc[0]).upper()} {code} × {len(grp)}{where if drives else ''}"
+        out.append(f"{head}. E.g. {'; '.join(said)}{more}.")
+    return out
 
 
 def _where(r: Mapping[Any, Any]) -> str:

@@ -13,7 +13,18 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
-from msdata.report._layout import A4, PAGE_MARGIN_IN, fit, latin
+from msdata.report._layout import A4, PAGE_MARGIN_IN
+from msdata.report._typeset import (
+    ROW_PITCH,
+    TABLE_PT,
+    Table,
+    draw_lines,
+    draw_table,
+    fitted,
+    paragraph_height,
+    paragraph_lines,
+    table_height,
+)
 from msdata.schema import (
     CORR_LAT_ACC_HEAD_ROLL,
     MSI_BY_PARAMS,
@@ -280,94 +291,29 @@ class Cursor:
     def width_in(self) -> float:
         return A4[0] - 2 * PAGE_MARGIN_IN
 
-    def text(self, text: str, size: float, *, gap: float = 0.0, spacing: float = 1.35) -> None:
-        """Wrapped text at the left margin, then ``gap`` inches."""
-        w, h = A4
-        lines = fit(text, self.width_in * 0.97, size)
-        self.fig.text(
-            PAGE_MARGIN_IN / w, 1 - self.y_in / h, lines, fontsize=size, va="top", linespacing=spacing
-        )
-        self.y_in += self.height(text, size, spacing) + gap
+    def text(self, text: str, size: float, *, gap: float = 0.0) -> None:
+        """Wrapped text at the left margin (lines at an even pitch), then ``gap`` inches."""
+        lines = paragraph_lines(text, size)
+        draw_lines(self.fig, self.y_in, lines, size)
+        self.y_in += self.height(text, size) + gap
 
-    def height(self, text: str, size: float, spacing: float = 1.35) -> float:
-        n = fit(text, self.width_in * 0.97, size).count("\n") + 1
-        return (n * spacing + 0.2) * size / 72.0
+    def height(self, text: str, size: float) -> float:
+        return paragraph_height(len(paragraph_lines(text, size)), size)
 
-    def table(self, header: Sequence[str], rows: Sequence[Sequence[str]], size: float = 7.0) -> None:
-        """A table: the header (cells may hold two lines) over a rule, the rows, a rule under them; the
-        first :data:`TEXT_COLS` columns left-aligned, the numbers right-aligned; columns as wide as their
-        widest cell (measured), the font made smaller when the table would be wider than the page."""
-        from matplotlib.lines import Line2D
-
-        w, h = A4
-        gap = 0.1
-        for _ in range(3):
-            widths = _column_widths(self.fig, header, rows, size)
-            total = sum(widths) + gap * (len(widths) - 1)
-            if total <= self.width_in:
-                break
-            size *= 0.98 * (self.width_in - gap * (len(widths) - 1)) / sum(widths)
-        line = size * ROW_PITCH / 72.0
-        head = max(c.count("\n") + 1 for c in header) * line
-        x0 = PAGE_MARGIN_IN
-        lefts = [x0 + sum(widths[:k]) + gap * k for k in range(len(widths))]
-        for k, row in enumerate([header, *rows]):
-            # the header from its top; a row on its baseline (so that "passenger" sits by "driver")
-            y = self.y_in if k == 0 else self.y_in + head + (k - 0.05) * line
-            for j, cell in enumerate(row):
-                numeric = j >= TEXT_COLS
-                x = lefts[j] + widths[j] if numeric else lefts[j]
-                self.fig.text(
-                    x / w,
-                    1 - y / h,
-                    latin(cell),
-                    fontsize=size,
-                    va="top" if k == 0 else "baseline",
-                    ha="right" if numeric else "left",
-                    multialignment="right" if numeric else "left",
-                    linespacing=1.25,
-                )
-        bottom = self.y_in + head + (len(rows) + 0.5) * line
-        for y in (self.y_in - 0.04, self.y_in + head + 0.01, bottom):
-            self.fig.add_artist(
-                Line2D(
-                    [x0 / w, (x0 + total) / w],
-                    [1 - y / h] * 2,
-                    lw=0.6,
-                    color="0.3",
-                    transform=self.fig.transFigure,
-                )
-            )
-        self.y_in = bottom + 0.08
+    def table(self, header: Sequence[str], rows: Sequence[Sequence[str]], size: float = TABLE_PT) -> None:
+        """A table (:func:`msdata.report._typeset.draw_table`): the first :data:`TEXT_COLS` columns
+        left-aligned, the numbers right-aligned, set smaller when it would be wider than the page."""
+        tables, size = fitted(Table(tuple(header), tuple(map(tuple, rows)), TEXT_COLS, TEXT_COLS))
+        for t in tables:
+            self.y_in = draw_table(self.fig, self.y_in, t, size)
 
     @staticmethod
-    def table_height(rows: int, size: float = 7.0, header_lines: int = 2) -> float:
-        return (rows + header_lines + 0.5) * size * ROW_PITCH / 72.0 + 0.12
+    def table_height(rows: int, size: float = TABLE_PT, header_lines: int = 2) -> float:
+        return table_height(rows, size, header_lines)
 
 
-ROW_PITCH = 1.7
-"""A table row's height in font sizes (rows closer than this touch: the texts' boxes with descenders)."""
 TEXT_COLS = 3
 """The leading columns of a table that hold words (left-aligned); the others hold numbers."""
-
-
-def _column_widths(
-    fig: Figure, header: Sequence[str], rows: Sequence[Sequence[str]], size: float
-) -> list[float]:
-    """Each column's widest cell, inches (measured with the page's renderer)."""
-    from matplotlib.text import Text
-
-    renderer = fig.canvas.get_renderer()  # type: ignore[attr-defined]
-    probe = Text(0, 0, "", fontsize=size, figure=fig)
-    cache: dict[str, float] = {}
-
-    def width(s: str) -> float:
-        if s not in cache:
-            probe.set_text(latin(s))
-            cache[s] = probe.get_window_extent(renderer).width / fig.dpi
-        return cache[s]
-
-    return [max(width(str(r[j])) for r in [header, *rows]) for j in range(len(header))]
 
 
 def means_rows(o: Outputs) -> tuple[list[str], list[tuple[str, ...]]]:

@@ -177,21 +177,6 @@ def _batch_class() -> type:
         def __init__(self, runs: Sequence[Run]) -> None:
             super().__init__()
             self.runs = list(runs)
-            self._fonts: dict[float, FontProperties] = {}
-            self._lps: dict[tuple[str, float], tuple[float, float]] = {}
-
-        def _font(self, size: float) -> FontProperties:
-            if size not in self._fonts:
-                self._fonts[size] = FontProperties(size=size)
-            return self._fonts[size]
-
-        def _lp(self, renderer: Any, size: float) -> tuple[float, float]:
-            """The ascent and descent of "lp" (a text's least, as matplotlib's boxes)."""
-            key = (type(renderer).__name__, size)
-            if key not in self._lps:
-                _, h, d = renderer.get_text_width_height_descent("lp", self._font(size), ismath=False)
-                self._lps[key] = (h - d, d)
-            return self._lps[key]
 
         def placed(self, renderer: Any) -> list[tuple[float, float, str, FontProperties, Bbox]]:
             """(x, baseline y, text, font, box) of every piece, display units."""
@@ -202,9 +187,9 @@ def _batch_class() -> type:
             for x_in, y_in, ha, pieces in self.runs:
                 sized = []
                 for text, size, sup in pieces:
-                    font = self._font(size)
+                    font = _font(size)
                     w, h, d = renderer.get_text_width_height_descent(latin(text), font, ismath=False)
-                    la, ld = self._lp(renderer, size)
+                    la, ld = _lp(renderer, size)
                     sized.append((latin(text), font, w, max(h - d, la), max(d, ld), sup))
                 gaps = SUP_GAP_IN * ppi * sum(2 for *_, sup in sized if sup)
                 x = x_in * ppi - (sum(p[2] for p in sized) + gaps if ha == "right" else 0.0)
@@ -235,6 +220,28 @@ def _batch_class() -> type:
 
 
 _BATCH: list[type] = []
+_LP: dict[tuple[str, float], tuple[float, float]] = {}
+
+
+def _font(size: float) -> Any:
+    """The font of the reports' text at ``size`` pt (one object per size: matplotlib caches lookups
+    by it)."""
+    from matplotlib.font_manager import FontProperties
+
+    key = (size, "batch", "")
+    if key not in _FONTS:
+        _FONTS[key] = FontProperties(size=size)
+    return _FONTS[key]
+
+
+def _lp(renderer: Any, size: float) -> tuple[float, float]:
+    """The ascent and descent of "lp" at ``size`` pt for ``renderer`` (a text's least, as in
+    matplotlib's text boxes)."""
+    key = (type(renderer).__name__, size)
+    if key not in _LP:
+        _, h, d = renderer.get_text_width_height_descent("lp", _font(size), ismath=False)
+        _LP[key] = (h - d, d)
+    return _LP[key]
 
 
 def add_texts(fig: Figure, runs: Sequence[Run]) -> None:

@@ -217,6 +217,7 @@ def encode_drive(result: DriveResult) -> Entry:
     e.values["findings"] = [f.to_dict() for f in result.findings]
     e.values["log"] = list(result.log)
     e.values["ids"] = [result.session, result.drive]
+    e.values["not_recorded"] = list(result.not_recorded)
     return e
 
 
@@ -239,6 +240,7 @@ def decode_drive(e: Entry) -> DriveResult:
         findings=[Finding(**f) for f in e.values["findings"]],
         log=[str(x) for x in e.values["log"]],
         ratings=e.tables["ratings"],
+        not_recorded=tuple(str(r) for r in e.values["not_recorded"]),
     )
 
 

@@ -132,3 +132,23 @@ def test_can_only_drive_exits_0_with_findings_that_fit(tmp_path: Path) -> None:
     metrics = pd.read_csv(out / "metrics.csv")
     assert np.isfinite(metrics["rms_lat_acc_m_s2"]).all() and len(metrics) == 3
     assert (metrics["omega_source"] == "none").all()
+
+
+def test_can_only_drive_records_its_rigid_head_as_not_recorded(tmp_path: Path) -> None:
+    """The grading stage, which knows what the vehicle IMU does not record, records the roles whose
+    head data it cannot give (``DriveResult.not_recorded``: the head rigid with the car); the exposure
+    reads that field, and the cache keeps it."""
+    from msdata.cache import decode_drive, encode_drive
+    from msdata.pipeline import analyse_drive, analyse_exposures, resolve_options
+
+    (tmp_path / "trip").mkdir()
+    write_can(tmp_path / "trip" / "can.csv", make_drive(FS, roll_gain=0.01))
+    _init(tmp_path)
+    _fill_in_participants(tmp_path / "session.toml")
+    session = load_session(tmp_path / "session.toml")
+    (drive,) = session.drives.values()
+    result = analyse_drive(session, drive.id)
+    assert drive.vehicle_heads and result.not_recorded == drive.vehicle_heads
+    assert decode_drive(encode_drive(result)).not_recorded == result.not_recorded
+    ex = analyse_exposures(session, {drive.id: result}, resolve_options(session))
+    assert [f.severity for f in ex.findings if f.code == "exposure_incomplete"] == ["info"]

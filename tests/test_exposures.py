@@ -22,6 +22,7 @@ from scipy.spatial.transform import Rotation
 from svc_reference import _interval, make_rhs, rest_state
 
 from msdata import build_stream
+from msdata.findings import Code
 from msdata.io import write_columns_csv
 from msdata.pipeline import analyse_drive, analyse_exposures, resolve_options
 from msdata.pipeline.exposures import slalom_weight
@@ -432,6 +433,29 @@ def test_a_failed_drive_leaves_its_exposure_incomplete_as_an_error(tmp_path: Pat
     (found,) = ex.findings
     assert found.code == "exposure_incomplete" and found.severity == "error"
     assert "no drive model for d2 (see its findings)" in found.message
+
+
+def test_exposure_incomplete_reads_the_drives_not_recorded_roles(tmp_path: Path) -> None:
+    """exposure_incomplete is ``info`` exactly for drives whose result records the role as one the vehicle
+    IMU does not record (``DriveResult.not_recorded``, set where the findings are graded), whatever
+    severity its missing-model findings carry: an ``info`` head_coverage alone does not make it so."""
+    import dataclasses
+
+    D = _two_drives()
+    _csv(tmp_path / "a.csv", D, D["t"] < 1e9)
+    _manifest(tmp_path, [("d1", "a.csv", [1, 2, 3, 4, 5, 6])])
+    session = load_session(tmp_path)
+    full = analyse_drive(session, "d1")
+    role = str(full.drives["role"].iloc[0])
+    assert full.not_recorded == () and role in full.drive_signals  # a drive that records everything
+    info_cov = Code.HEAD_COVERAGE.finding("no head data", drive="d1", role=role, severity="info")
+    for recorded, severity in (((), "error"), ((role,), "info")):
+        no_model = dataclasses.replace(
+            full, drive_signals={}, findings=[*full.findings, info_cov], not_recorded=recorded
+        )
+        ex = analyse_exposures(session, {"d1": no_model}, resolve_options(session))
+        (found,) = [f for f in ex.findings if f.code == "exposure_incomplete"]
+        assert found.severity == severity, (recorded, found)
 
 
 def test_drive_that_starts_moving(tmp_path: Path) -> None:

@@ -13,7 +13,7 @@ from msdata.findings import Code
 from msdata.metrics import circular_mean_deg
 from msdata.pipeline.clocks import Aligned, ClockFailure, align_streams
 from msdata.pipeline.frames import Frames, compute_frames
-from msdata.pipeline.grade import grade_findings
+from msdata.pipeline.grade import grade_findings, not_recorded_roles
 from msdata.pipeline.load import Loaded, load_streams
 from msdata.pipeline.model import DriveModel, run_drive_model
 from msdata.pipeline.mountings import Mountings, estimate_mountings
@@ -86,6 +86,10 @@ class DriveResult:
     ratings
         One row per MISC rating of the drive (:func:`msdata.schema.rating_columns`): on the vehicle
         timeline, with the predicted MISC of every MISC set; empty when the drive has no ratings.
+    not_recorded
+        The roles whose head data the vehicle IMU does not record (a head rigid with the car where the
+        IMU lacks an axis or an orientation, :func:`msdata.pipeline.grade.not_recorded_roles`): their
+        missing metrics and drive model are as complete as the data allows.
     """
 
     session: str
@@ -99,6 +103,7 @@ class DriveResult:
     findings: list[Finding] = field(default_factory=list)
     log: list[str] = field(default_factory=list)
     ratings: pd.DataFrame = field(default_factory=_empty_frame)
+    not_recorded: tuple[str, ...] = ()
 
     @property
     def critical(self) -> bool:
@@ -195,6 +200,7 @@ def _analysed(
             findings=grade_findings(findings, drive, opts),
             log=[*loaded.log, *aligned.log, *mountings.log],
             ratings=rated.table,
+            not_recorded=not_recorded_roles(findings, drive),
         )
     )
 

@@ -530,16 +530,9 @@ def _soundness(
 
 
 def _not_recorded(result: DriveResult | None, role: str) -> bool:
-    """Whether a sound drive has no model for ``role`` because its recordings cannot give one: what it
-    misses (``head_coverage``, ``signal_missing`` of the role or the vehicle) is graded ``info``, since
-    the vehicle IMU records no such data (:mod:`msdata.pipeline.grade`, rule 4)."""
-    if result is None or result.critical:
-        return False
-    why = [f for f in result.findings if f.code in _NO_MODEL_CODES and f.role in (role, None)]
-    return bool(why) and all(f.severity == "info" for f in why)
-
-
-_NO_MODEL_CODES = (Code.HEAD_COVERAGE, Code.SIGNAL_MISSING)
+    """Whether a sound drive has no model for ``role`` because its recordings cannot give one: the vehicle
+    IMU does not record the role's head data (:attr:`~msdata.pipeline.DriveResult.not_recorded`)."""
+    return result is not None and not result.critical and role in result.not_recorded
 
 
 def _incomplete(where: str, missing: list[str], results: Mapping[str, DriveResult], role: str) -> Finding:

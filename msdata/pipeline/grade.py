@@ -15,7 +15,8 @@ The readers and the stages grade what they see alone; here the drive's context d
    (critical) and ``head_coverage`` (error) about the vehicle IMU or a head rigid with the car are
    ``info``: the analysis is as complete as the data allows and nothing can be acted on. The message
    names what is not recorded. (``vehicle_orientation`` is ``info`` already where the IMU has no yaw
-   rate either: the frames stage grades it.)
+   rate either: the frames stage grades it.) The roles of those heads are the drive result's
+   ``not_recorded`` (:func:`not_recorded_roles`): the exposures read that, not these severities.
 
 Nothing else changes: a finding keeps its code, count and context. The severities a finding starts with
 are the registry's (:class:`msdata.findings.Code`: each code's default, or one of its registered
@@ -35,7 +36,7 @@ if TYPE_CHECKING:
     from msdata.pipeline.options import DriveOptions
     from msdata.session import DriveSpec
 
-__all__ = ["grade_findings", "used_streams"]
+__all__ = ["grade_findings", "not_recorded_roles", "used_streams"]
 
 
 def used_streams(drive: DriveSpec, options: DriveOptions) -> set[str]:
@@ -70,15 +71,24 @@ def _not_recorded(found: list[Finding]) -> str:
     return "; ".join(dict.fromkeys(what))
 
 
+def not_recorded_roles(found: Iterable[Finding], drive: DriveSpec) -> tuple[str, ...]:
+    """The roles whose head data the vehicle IMU does not record (rule 4): the heads rigid with the car
+    (``drive.vehicle_heads``) when the IMU lacks an axis or an orientation (``found``: the drive's
+    findings); ``()`` when it records everything. Their missing metrics and drive model are as complete
+    as the data allows (:attr:`msdata.pipeline.DriveResult.not_recorded`)."""
+    return drive.vehicle_heads if _not_recorded(list(found)) else ()
+
+
 def _as_data_allows(found: list[Finding], drive: DriveSpec) -> list[Finding]:
     """Rule 4: findings that follow from what the vehicle IMU does not record graded ``info``."""
     lacks = _not_recorded(found)
     if not lacks:
         return found
+    rigid = not_recorded_roles(found, drive)
     note = f"the vehicle IMU records no such data ({lacks}): as complete as the data allows"
     out = []
     for f in found:
-        about_vehicle = f.stream == "vehicle_imu" or (f.role in drive.vehicle_heads and f.stream is None)
+        about_vehicle = f.stream == "vehicle_imu" or (f.role in rigid and f.stream is None)
         if f.code in _FOLLOWS and about_vehicle and f.severity != "info":
             out.append(replace(f, severity="info", message=f"{f.message} [{note}]"))
         else:

@@ -333,6 +333,21 @@ def test_clock_of_a_log_without_vertical_structure(signal: str) -> None:
         shared_signal(can, "acc")
 
 
+def test_a_mounting_text_other_than_the_estimate_is_refused() -> None:
+    """``body_from_sensor`` takes a rotation, ``None`` or :data:`msdata.session.MOUNTING_ESTIMATE` (a
+    mounting still to be estimated); any other text is a ParameterError naming it, not an estimate."""
+    from msdata.errors import ParameterError
+    from msdata.session import MOUNTING_ESTIMATE
+
+    t = np.arange(0.0, 20.0, 0.01)
+    acc = np.column_stack([np.zeros(t.size), np.sin(t), np.full(t.size, 9.81)])
+    s = build_stream(name="phone", t_s=t, acc=acc, gyr=np.column_stack([np.zeros((t.size, 2)), np.cos(t)]))
+    _, y = shared_signal(s, "a_y", body_from_sensor=MOUNTING_ESTIMATE)
+    assert np.allclose(np.abs(y), np.abs(np.sin(t)), atol=0.1)
+    with pytest.raises(ParameterError, match=r"body_from_sensor.*found 'estimated'"):
+        shared_signal(s, "a_y", body_from_sensor="estimated")
+
+
 def _flipped_y(can):  # type: ignore[no-untyped-def]
     """The CAN log as a landscape phone sees it: its own y axis points right (y and x negated: a
     sensor turned 180° about its vertical)."""

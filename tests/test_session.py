@@ -160,6 +160,31 @@ def test_mounting_forms_match_scipy(tmp_path: Path) -> None:
     assert s.sensors["veh"].kind == "vehicle_imu"
 
 
+def test_the_estimate_mounting_has_one_owner(tmp_path: Path) -> None:
+    """``mounting = "estimate"`` is read into :data:`msdata.session.MOUNTING_ESTIMATE`, the one place
+    msdata's code spells that word (module docstrings and TOML text aside): the readers of a mounting
+    to be estimated (the clocks, the sources, the run metrics, msdata init) import it."""
+    import ast
+
+    from msdata.session import MOUNTING_ESTIMATE
+
+    data = _minimal()
+    data["sensors"][1]["mounting"] = "estimate"
+    m = load_session(_write(tmp_path, data)).sensors["ic3"].mounting
+    assert (m.kind, m.spec, m.estimate) == (MOUNTING_ESTIMATE, MOUNTING_ESTIMATE, True)
+    spelled = []
+    for path in sorted((ROOT / "msdata").rglob("*.py")):
+        if path == ROOT / "msdata" / "session" / "model.py":
+            continue  # the owner: the constant and the Literal of Mounting.kind
+        tree = ast.parse(path.read_text(encoding="utf-8"))
+        spelled += [
+            f"{path.relative_to(ROOT)}:{node.lineno}"
+            for node in ast.walk(tree)
+            if isinstance(node, ast.Constant) and node.value == MOUNTING_ESTIMATE
+        ]
+    assert not spelled, spelled
+
+
 def test_options_merge_entry_over_sensor(tmp_path: Path) -> None:
     data = _minimal()
     data["sensors"][1]["options"] = {"time_column": "t", "angle_unit": "deg"}

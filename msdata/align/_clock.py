@@ -13,7 +13,7 @@ import numpy as np
 
 from msdata.align._correlate import correlation_peak, estimate_offset, normalized_xcorr
 from msdata.align._grid import FloatArray, _interp_nan, _lowpass, make_grid
-from msdata.align._signals import Signal, choose_signal, lateral_basis, shared_signal
+from msdata.align._signals import Signal, choose_signal, lateral_basis, shared_signal, to_estimate
 from msdata.errors import Finding
 from msdata.findings import Code
 from msdata.stream import Stream
@@ -122,7 +122,7 @@ def _xcorr_inputs(
     t_r, x_r = shared_signal(reference, sig, body_from_sensor=mountings[0])
     t_s, x_s = shared_signal(stream, sig, body_from_sensor=mountings[1])
     t_s = t_s + (stream.epoch_ns - reference.epoch_ns) * 1e-9
-    mounted = mountings[1] is not None and not isinstance(mountings[1], str)
+    mounted = mountings[1] is not None and not to_estimate(mountings[1])
     bases = (lateral_basis(reference, mountings[0]), lateral_basis(stream, mountings[1]))
     return _Xcorr(name, spec, rate_hz, initial, sig, t_r, x_r, t_s, x_s, mounted, bases), findings
 
@@ -306,9 +306,9 @@ def estimate_clock(
     ``spec.signal = "auto"`` takes ``default_signal`` when both streams can give it, else the first of
     ``yaw_rate``, ``a_y``, ``speed``, ``acc`` they can (:func:`choose_signal`; a ``clock_signal`` info
     finding says so). ``mountings`` (reference, stream) are the given ``body_from_sensor`` rotations used
-    by ``"a_y"`` (``None``: the sensor's own y axis; ``"estimate"``, a mounting still to be estimated:
-    the provisional left axis of :func:`~msdata.align._signals.provisional_left`, the sensor's own y axis
-    without a gyro).
+    by ``"a_y"`` (``None``: the sensor's own y axis; :data:`~msdata.session.MOUNTING_ESTIMATE`, a mounting
+    still to be estimated: the provisional left axis of :func:`~msdata.align._signals.provisional_left`,
+    the sensor's own y axis without a gyro).
 
     Returns
     -------

@@ -10,6 +10,7 @@ from numpy.typing import NDArray
 
 from msdata.align._grid import FloatArray
 from msdata.errors import DataQualityError, ParameterError, describe
+from msdata.session.model import MOUNTING_ESTIMATE
 from msdata.stream import Stream
 
 _Z_UP = {"ENU": 1.0, "NWU": 1.0, "NED": -1.0, "ZUP": 1.0, "unknown": 1.0}
@@ -74,26 +75,50 @@ def provisional_left(stream: Stream) -> FloatArray | None:
     return None if not n > 0.0 else np.asarray(m.T @ (c / n), dtype=np.float64)
 
 
+def to_estimate(body_from_sensor: Any) -> bool:
+    """Whether ``body_from_sensor`` is a mounting still to be estimated
+    (:data:`msdata.session.MOUNTING_ESTIMATE`) rather than a rotation or ``None``.
+
+    Raises
+    ------
+    msdata.errors.ParameterError
+        For any other text.
+    """
+    if not isinstance(body_from_sensor, str):
+        return False
+    if body_from_sensor != MOUNTING_ESTIMATE:
+        raise ParameterError(
+            describe(
+                "unknown mounting",
+                field="body_from_sensor",
+                expected=f"a Rotation, None or {MOUNTING_ESTIMATE!r} (msdata.session.MOUNTING_ESTIMATE)",
+                found=repr(body_from_sensor),
+            )
+        )
+    return True
+
+
 def lateral_basis(stream: Stream, body_from_sensor: Any) -> str:
     """How :func:`shared_signal` reads the lateral acceleration ``"a_y"`` of ``stream``: ``"mounting"``
-    (through the given rotation), ``"yaw"`` (``body_from_sensor = "estimate"``: the provisional axis of
-    :func:`provisional_left`) or ``"own"`` (the sensor's own y axis: ``None``, or ``"estimate"`` where
-    there is no provisional axis)."""
-    if isinstance(body_from_sensor, str):
+    (through the given rotation), ``"yaw"`` (a mounting still to be estimated, :func:`to_estimate`: the
+    provisional axis of :func:`provisional_left`) or ``"own"`` (the sensor's own y axis: ``None``, or a
+    mounting to be estimated where there is no provisional axis)."""
+    if to_estimate(body_from_sensor):
         return "yaw" if provisional_left(stream) is not None else "own"
     return "own" if body_from_sensor is None else "mounting"
 
 
 def _lateral(stream: Stream, body_from_sensor: Any) -> FloatArray:
     """The y (left) component in body axes of sensor-axes vectors: ``body_from_sensor · flu_from_axes · v``
-    (FRD axes turned into FLU first); for a mounting still to be estimated (``"estimate"``) along
+    (FRD axes turned into FLU first); for a mounting still to be estimated (:func:`to_estimate`) along
     :func:`provisional_left` when it exists;
     an unrecorded (NaN) axis counts only where it contributes."""
     acc = np.asarray(stream.acc)
     m = np.diag([1.0, -1.0, -1.0]) if stream.sensor_axes == "FRD" else np.eye(3)
-    if body_from_sensor is not None and not isinstance(body_from_sensor, str):
+    estimated = to_estimate(body_from_sensor)
+    if body_from_sensor is not None and not estimated:
         m = np.asarray(body_from_sensor.as_matrix(), dtype=np.float64).reshape(3, 3) @ m
-    left = provisional_left(stream) if isinstance(body_from_sensor, str) else None
+    left = provisional_left(stream) if estimated else None
     row = m[1] if left is None else left
     used = np.abs(row) > 1e-12
     return np.asarray(np.where(used, acc, 0.0) @ row, dtype=np.float64)
@@ -156,7 +181,8 @@ def shared_signal(
         which points up in sensor axes), else the gyro z axis.
         ``"acc"``: the norm |f| of the specific force, m/s² (rotation-invariant; needs all three axes).
         ``"a_y"``: the lateral specific force, m/s²: the y component in body axes through
-        ``body_from_sensor``; ``"estimate"`` (a mounting still to be estimated): along the provisional
+        ``body_from_sensor``; :data:`~msdata.session.MOUNTING_ESTIMATE` (a mounting still to be
+        estimated): along the provisional
         left axis of :func:`provisional_left` (up from gravity, left from the yaw rate) when the stream
         has a gyro; otherwise the sensor's FLU y axis. For logs without vertical structure (a CAN
         export with a_x and a_y only).
@@ -166,7 +192,8 @@ def shared_signal(
         rate is at most this (the mean rate over each interval, at its midpoint: a boxcar low-pass;
         enough for a cross-correlation low-passed at 5 Hz). ``None`` uses every sample.
     body_from_sensor
-        A SciPy ``Rotation`` (the mounting, FLU sensor axes) for ``"a_y"``, ``"estimate"`` or ``None``.
+        A SciPy ``Rotation`` (the mounting, FLU sensor axes) for ``"a_y"``,
+        :data:`~msdata.session.MOUNTING_ESTIMATE` or ``None``.
 
     Returns
     -------

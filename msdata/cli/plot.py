@@ -77,6 +77,7 @@ def _recording_manifest(
     """A one-drive manifest for one recording (runs detected), the stream each panel comes from (when
     the file has several), the quantities its streams give and the streams left out."""
     from msdata.report import QUANTITY_PANELS
+    from msdata.session import MOUNTING_ESTIMATE
 
     p = target.resolve()
     opts = {"columns": str(columns.resolve())} if columns is not None else {}
@@ -93,7 +94,7 @@ def _recording_manifest(
         entries.append(entry)
     origin = {panel: s.name for s, qs in taken for q in qs for panel in QUANTITY_PANELS[q]} if several else {}
     ident = re.sub(r"[^0-9A-Za-z_-]+", "-", p.stem).strip("-") or "drive"
-    sensor: dict[str, Any] = {"id": "imu", "kind": "vehicle_imu", "mounting": "estimate"}
+    sensor: dict[str, Any] = {"id": "imu", "kind": "vehicle_imu", "mounting": MOUNTING_ESTIMATE}
     if opts:
         sensor.update(format="columns", options=opts)
     manifest = {

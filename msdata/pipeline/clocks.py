@@ -11,6 +11,7 @@ from numpy.typing import NDArray
 from msdata.align import ClockEstimate, apply_clock, estimate_clock, make_grid, resample
 from msdata.errors import Finding, MsdataError, with_context
 from msdata.findings import Code
+from msdata.session import MOUNTING_ESTIMATE
 
 if TYPE_CHECKING:
     from msdata.align import ClockEstimate, Signal
@@ -73,14 +74,15 @@ def _default_signal(kind: str) -> Signal:
 
 def _given(loaded: Loaded, label: str) -> Any:
     """The mounting of a stream when the manifest gives it (identity for vectors already in body axes),
-    ``"estimate"`` when it is to be estimated (later, from the aligned data; ``a_y`` then reads a
+    :data:`~msdata.session.MOUNTING_ESTIMATE` when it is to be estimated (later, from the aligned data;
+    ``a_y`` then reads a
     provisional left axis, :func:`msdata.align.provisional_left`)."""
     from scipy.spatial.transform import Rotation
 
     if label in loaded.body_axes:
         return Rotation.identity()
     m = loaded.specs[label].mounting
-    return "estimate" if m.estimate else m.rotation()
+    return MOUNTING_ESTIMATE if m.estimate else m.rotation()
 
 
 def align_streams(drive: DriveSpec, loaded: Loaded, options: DriveOptions) -> Aligned | ClockFailure:

@@ -51,6 +51,7 @@ from msdata.schema import (
     XCORR_LAG_S,
     XCORR_PEAK,
 )
+from msdata.session import MOUNTING_ESTIMATE
 
 if TYPE_CHECKING:
     import pandas as pd
@@ -105,7 +106,7 @@ def head_roll_zero(drive: DriveSpec, role: str) -> str:
     spec = drive.head_orientation.get(role)
     if spec is None:
         return ""
-    return {"estimate": "stills", "calibration": "calibration"}.get(spec.mounting.kind, "mounting")
+    return {MOUNTING_ESTIMATE: "stills", "calibration": "calibration"}.get(spec.mounting.kind, "mounting")
 
 
 def _vehicle_part(

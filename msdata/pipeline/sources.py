@@ -32,6 +32,7 @@ import numpy as np
 from msdata.align import apply_clock, estimate_clock, resample
 from msdata.errors import DataQualityError, Finding, describe
 from msdata.findings import Code
+from msdata.session import MOUNTING_ESTIMATE
 
 if TYPE_CHECKING:
     from msdata.align import ClockEstimate
@@ -148,11 +149,12 @@ def _unwrap_angles(s: Stream) -> Stream:
 
 def _clock_mountings(spec: StreamSpec, mine: list[str]) -> tuple[Any, Any]:
     """The rotations the ``a_y`` clock signal reads the first source and a further one in: the role's
-    mounting when given (``"estimate"`` when it is to be estimated: a provisional left axis, else the
+    mounting when given (:data:`~msdata.session.MOUNTING_ESTIMATE` when it is to be estimated: a
+    provisional left axis, else the
     sensor's own axes), the same for a further source
     that provides vectors (it shares the first source's axes), and its own axes for one that does not (a
     CAN export giving only its speed: vehicle axes)."""
-    first: Any = "estimate" if spec.mounting.estimate else spec.mounting.rotation()
+    first: Any = MOUNTING_ESTIMATE if spec.mounting.estimate else spec.mounting.rotation()
     return first, (first if {"acc", "gyr"} & set(mine) else None)
 
 

@@ -59,6 +59,11 @@ SOURCE_QUANTITIES = ("acc", "gyr", "orientation")
 """The motion quantities a source of a role can provide (any other name in ``quantities`` is an extra
 channel, e.g. ``"speed"``)."""
 
+MOUNTING_ESTIMATE: Final = "estimate"
+"""``mounting = "estimate"`` in the manifest: a mounting estimated per drive from its still periods (the
+:attr:`Mounting.kind` of such a mounting; the clocks stage passes it for the rotation not yet estimated,
+:func:`msdata.align.shared_signal`). The one spelling of that word in msdata's code."""
+
 WINDOW_ORIGINS = ("timeline", "file_start", "vehicle_start", "utc")
 """Time origins of manifest windows: the vehicle IMU timeline (``t = 0`` at its epoch, the default), the
 first sample of the vehicle IMU file, the moment the vehicle starts moving (the end of its first still
@@ -103,13 +108,13 @@ class Mounting:
     @property
     def estimate(self) -> bool:
         """True when the rotation is to be estimated from the data (still periods or a calibration)."""
-        return self.kind in ("estimate", "calibration")
+        return self.kind in (MOUNTING_ESTIMATE, "calibration")
 
     @property
     def zero_declared(self) -> bool:
         """True when the head-roll zero is known: a given rotation or a declared calibration posture
         (an ``"estimate"`` takes the resting posture in the still periods as upright)."""
-        return self.kind != "estimate"
+        return self.kind != MOUNTING_ESTIMATE
 
     def rotation(self) -> Rotation:
         """The mounting as a SciPy ``Rotation`` (raises for ``"estimate"``: estimate it first)."""

@@ -11,7 +11,15 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from msdata.session.checker import _Checker, _Known
-from msdata.session.model import CLOCK_METHODS, CLOCK_SIGNALS, SENSOR_KINDS, ClockSpec, Mounting, SensorSpec
+from msdata.session.model import (
+    CLOCK_METHODS,
+    CLOCK_SIGNALS,
+    MOUNTING_ESTIMATE,
+    SENSOR_KINDS,
+    ClockSpec,
+    Mounting,
+    SensorSpec,
+)
 from msdata.session.paths import _check_format, _check_options
 from msdata.session.wording import _hint, _show
 
@@ -124,12 +132,12 @@ def _mounting_word(ck: _Checker, raw: str, w: str) -> Mounting | None:
     """``mounting = "identity"`` or ``"estimate"``."""
     if raw == "identity":
         return Mounting()
-    if raw == "estimate":
-        return Mounting(kind="estimate", quat_xyzw=None, spec="estimate")
+    if raw == MOUNTING_ESTIMATE:
+        return Mounting(kind=MOUNTING_ESTIMATE, quat_xyzw=None, spec=MOUNTING_ESTIMATE)
     ck.add(
         w,
-        f"expected 'identity', 'estimate' or a table with quat_wxyz / quat_xyzw / euler_deg, "
-        f"found {raw!r}{_hint(raw, ['identity', 'estimate'])}",
+        f"expected 'identity', {MOUNTING_ESTIMATE!r} or a table with quat_wxyz / quat_xyzw / euler_deg, "
+        f"found {raw!r}{_hint(raw, ['identity', MOUNTING_ESTIMATE])}",
     )
     return None
 

@@ -23,6 +23,7 @@ from tomlkit.container import Container
 from tomlkit.items import AoT, Item, Table
 from tomlkit.toml_document import TOMLDocument
 
+from msdata.session import MOUNTING_ESTIMATE
 from msdata.template.layouts import DOCS, Guess, guess_layout
 
 __all__ = [
@@ -529,7 +530,9 @@ def _sensor_block(recs: Sequence[Recording], sid: str, same_file_as_vehicle: boo
         keys.setdefault("reference_frame", ("ENU", "CONFIRM: the reader does not say (ENU, NED, ...)"))
     if rec.sensor_axes == "unknown":
         keys.setdefault("sensor_axes", ("FLU", "CONFIRM: the reader does not say (FLU, FRD, ...)"))
-    keys.setdefault("mounting", ("estimate", "CONFIRM: estimated from the still periods, or give a rotation"))
+    keys.setdefault(
+        "mounting", (MOUNTING_ESTIMATE, "CONFIRM: estimated from the still periods, or give a rotation")
+    )
     for key in ("reference_frame", "sensor_axes", "vector_frame", "mounting"):
         if key in keys:
             _set(t, key, *keys[key])
@@ -815,7 +818,7 @@ def single_file_manifest(
             {
                 "id": "imu",
                 "kind": "vehicle_imu",
-                "mounting": "estimate",  # up from the still periods, forward from the accelerations
+                "mounting": MOUNTING_ESTIMATE,  # up from the still periods, forward from the accelerations
                 **({"format": readers[0]} if len(readers) == 1 else {}),
             }
         ],

@@ -161,3 +161,25 @@ def test_a_head_phones_per_sensor_files_are_one_head_sensor(tmp_path: Path) -> N
     np.testing.assert_allclose(metrics["rms_head_roll_deg"], metrics["rms_vehicle_roll_deg"], rtol=0.03)
     assert (metrics["corr_lat_acc_head_roll"] > 0.99).all()
     assert metrics[msi_column("run_peak", "wada2018")].notna().all() and len(metrics) == 3
+
+
+def test_a_file_name_that_is_not_utf8_is_listed_as_not_read(tmp_path: Path) -> None:
+    """A file whose name is not valid UTF-8 (bytes ``P01-\\xff.csv``: surrogate escapes in Python) cannot
+    be named in a TOML manifest: ``msdata init`` leaves it out, and its output and the manifest's
+    comments name it (as Python shows it), say why and what to do; the other recordings are proposed as
+    without it, and the manifest is valid TOML."""
+    import os
+
+    root = _layout(tmp_path, "phone")
+    bad = root / "trip" / os.fsdecode(b"P01-\xff.csv")
+    try:
+        bad.write_bytes((root / "trip" / "sensorlog.csv").read_bytes())
+    except (OSError, UnicodeEncodeError):
+        pytest.skip("this file system takes only UTF-8 names")
+    text, res = _init(root)
+    shown = repr("trip/" + os.fsdecode(b"P01-\xff.csv"))
+    line = f"not read: {shown}: its name is not valid UTF-8"
+    assert line in res.output and "rename it" in res.output, res.output
+    assert line in text and "\\udcff" in text
+    data = tomllib.loads(text)
+    assert [s["file"] for s in _sources(data)] == ["trip/sensorlog.csv"] * len(_sources(data))

@@ -184,6 +184,25 @@ def _guessed(p: Path, base: Path, err: Exception) -> tuple[list[Recording], str 
     return [rec], None
 
 
+def _utf8(name: str) -> bool:
+    """Whether a file name (as :func:`os.fsdecode` gives it) is valid UTF-8: a name that is not holds
+    surrogate escapes, which a TOML manifest (UTF-8 text) cannot hold."""
+    try:
+        name.encode("utf-8")
+    except UnicodeEncodeError:
+        return False
+    return True
+
+
+def _not_utf8(rel: str) -> str:
+    """Why a file whose name is not valid UTF-8 is not read (its name as Python shows it: the bytes
+    that are not UTF-8 as ``\\udcXX`` escapes)."""
+    return (
+        f"{rel!r}: its name is not valid UTF-8, which a session.toml (UTF-8 text) cannot name: "
+        "rename it to a UTF-8 name and run msdata init again to use it"
+    )
+
+
 def _recording(rel: str, fmt: str, stream: str | None, s: Any) -> Recording:
     return Recording(
         file=rel,
@@ -198,10 +217,11 @@ def _recording(rel: str, fmt: str, stream: str | None, s: Any) -> Recording:
 
 def scan_folder(root: str | Path) -> tuple[list[Recording], list[str]]:
     """Every stream of every recording under ``root`` with its proposed kind and role, and the files
-    that no reader recognised (with the reason). A CSV no reader recognises is read with a layout
-    guessed from its header (:func:`msdata.template.layouts.guess_layout`); the streams of one file
-    that together hold acc and gyr (a SensorLog CSV) are one vehicle IMU's sources. Folders written by
-    ``msdata run`` are skipped."""
+    that no reader recognised or whose name is not valid UTF-8 (a TOML manifest cannot name it), with
+    the reason. A CSV no reader recognises is read with a layout guessed from its header
+    (:func:`msdata.template.layouts.guess_layout`); the streams of one file that together hold acc and
+    gyr (a SensorLog CSV) are one vehicle IMU's sources. Folders written by ``msdata run`` are
+    skipped."""
     import msdata
     from msdata.errors import MsdataError
     from msdata.io import sniff
@@ -210,6 +230,9 @@ def scan_folder(root: str | Path) -> tuple[list[Recording], list[str]]:
     recs: list[Recording] = []
     skipped: list[str] = []
     for p in _candidates(base):
+        if not _utf8(rel := p.relative_to(base).as_posix()):
+            skipped.append(_not_utf8(rel))
+            continue
         try:
             readers = sniff(p)
             streams = msdata.load(p)
@@ -221,7 +244,7 @@ def scan_folder(root: str | Path) -> tuple[list[Recording], list[str]]:
         file_recs = []
         for s in streams:
             fmt = readers[0] if len(readers) == 1 else str(s.format)
-            rec = _recording(p.relative_to(base).as_posix(), fmt, s.name if len(streams) > 1 else None, s)
+            rec = _recording(rel, fmt, s.name if len(streams) > 1 else None, s)
             rec.kind, rec.role = _kind(rec.quantities, rec.text), _role(rec.text)
             file_recs.append(rec)
         _group(file_recs)

@@ -163,6 +163,90 @@ def test_a_head_phones_per_sensor_files_are_one_head_sensor(tmp_path: Path) -> N
     assert metrics[msi_column("run_peak", "wada2018")].notna().all() and len(metrics) == 3
 
 
+def _gyroscope_later(folder: Path, shift_s: float) -> None:
+    """The head phone's Gyroscope.csv sampled ``shift_s`` later than its accelerometer (Android samples
+    each sensor on its own): each sample's time moved, its values those at the new time (linear
+    interpolation of the written ones: the motion is smooth at 100 Hz)."""
+    path = folder / "Gyroscope.csv"
+    g = pd.read_csv(path)
+    t = (g["time"] - g["time"].iloc[0]).to_numpy() * 1e-9
+    for axis in "xyz":
+        g[axis] = np.interp(t + shift_s, t, g[axis].to_numpy())
+    g["time"] += round(shift_s * 1e9)
+    g["seconds_elapsed"] = np.round(g["seconds_elapsed"] + shift_s, 6)
+    g.to_csv(path, index=False, float_format="%.6f")
+
+
+def _swap_head_files(manifest: Path) -> None:
+    """The head's two files listed the other way round (the Gyroscope first: the timeline)."""
+    text = manifest.read_text(encoding="utf-8")
+    acc = '    {sensor = "driver_head_accelerometer", file = "trip/driver_head/Accelerometer.csv"},\n'
+    gyr = '    {sensor = "driver_head_gyroscope", file = "trip/driver_head/Gyroscope.csv"},\n'
+    assert acc + gyr in text, text
+    manifest.write_text(text.replace(acc + gyr, gyr + acc), encoding="utf-8")
+
+
+def _head_file_orders(tmp_path: Path, shift_s: float) -> list[dict[str, pd.DataFrame]]:
+    """The metrics, drives and exposures of a SensorLog car phone and an Android head phone whose
+    Gyroscope samples ``shift_s`` after its Accelerometer: with the head files listed Accelerometer
+    first (as init proposes them), then Gyroscope first (the files also created in the other order)."""
+    D = make_drive(FS, roll_gain=0.01)
+    outs = []
+    for order in ("acc-first", "gyr-first"):
+        root = tmp_path / order
+        write_sensorlog(root / "trip" / "sensorlog.csv", D)
+        head = root / "trip" / "driver_head"
+        write_android_head(head, D)
+        if order == "gyr-first":  # the accelerometer's file made after the gyroscope's
+            (head / "Accelerometer.csv").rename(root / "acc.tmp")
+            (root / "acc.tmp").rename(head / "Accelerometer.csv")
+        if shift_s:
+            _gyroscope_later(head, shift_s)
+        text, _ = _init(root)
+        files = [e["file"] for e in tomllib.loads(text)["drives"][0]["head_orientation"]["driver"]]
+        assert files == ["trip/driver_head/Accelerometer.csv", "trip/driver_head/Gyroscope.csv"]
+        _fill_in_participants(root / "session.toml")
+        if order == "gyr-first":
+            _swap_head_files(root / "session.toml")
+        out = root / "msdata-out"
+        res = CliRunner().invoke(app, ["run", str(root), "--no-reports", "-q", "--out", str(out)])
+        assert res.exit_code == 0, res.output
+        outs.append({f: pd.read_csv(out / f"{f}.csv") for f in ("metrics", "drives", "exposures")})
+    return outs
+
+
+@pytest.mark.parametrize("shift_s", [0.0, 0.01, 0.004], ids=["same-times", "one-sample", "4-ms"])
+def test_the_order_of_a_head_phones_files_changes_no_result(tmp_path: Path, shift_s: float) -> None:
+    """A head phone's per-sensor files listed Gyroscope first instead of Accelerometer first (the first
+    is the role's timeline, the other is interpolated onto it; init proposes the accelerometer first
+    whatever the order on disk):
+
+    - the files share their sample times: every metric, drive and exposure value identical to the bit;
+    - the gyroscope samples one sample (10 ms) later: the timeline moves, nothing is interpolated
+      between samples: every value within 0.1 % (relative);
+    - 4 ms later: each order interpolates the other file's noise between its samples (smoothing it),
+      so the AHRS head roll differs by up to 0.5 % between the orders; both give the head roll of a
+      phone rigid with the car, the car's roll, within 1 % RMS, and the MSI agree within 0.5 %.
+    """
+    outs = _head_file_orders(tmp_path, shift_s)
+    for name, a in outs[0].items():
+        b = outs[1][name]
+        assert list(a.columns) == list(b.columns) and len(a) == len(b) > 0
+        numeric = a.select_dtypes("number").columns
+        others = [c for c in a.columns if c not in numeric and c != "session"]
+        pd.testing.assert_frame_equal(a[others], b[others])
+        if shift_s == 0.0:
+            pd.testing.assert_frame_equal(a[numeric], b[numeric], check_exact=True)
+        elif shift_s == 0.01:
+            pd.testing.assert_frame_equal(a[numeric], b[numeric], rtol=1e-3)
+    if shift_s == 0.004:
+        for m in (outs[0]["metrics"], outs[1]["metrics"]):
+            np.testing.assert_allclose(m["rms_head_roll_deg"], m["rms_vehicle_roll_deg"], rtol=0.01)
+        msi = [c for c in outs[0]["drives"].columns if c.startswith("msi_")]
+        assert msi
+        pd.testing.assert_frame_equal(outs[0]["drives"][msi], outs[1]["drives"][msi], rtol=5e-3)
+
+
 def test_a_file_name_that_is_not_utf8_is_listed_as_not_read(tmp_path: Path) -> None:
     """A file whose name is not valid UTF-8 (bytes ``P01-\\xff.csv``: surrogate escapes in Python) cannot
     be named in a TOML manifest: ``msdata init`` leaves it out, and its output and the manifest's

@@ -270,13 +270,18 @@ class Stream:
     ) -> MsdataError:
         """The ``error`` to raise when this stream lacks what a step needs: ``what`` (e.g. ``"the vehicle
         IMU has no acceleration"``) in the stream's file (its source, else its name), ``field``, the
-        ``expected`` quantity and ``fix``, found the :attr:`quantities` it has (or ``found``)."""
+        ``expected`` quantity and ``fix``, found the :attr:`quantities` it has and its extra channels
+        (or ``found``)."""
+        if found is None:
+            has = [f"quantities {', '.join(self.quantities)}"] if self.quantities else []
+            has += [f"extras {', '.join(self.extras)}"] if self.extras else []
+            found = "; ".join(has) or "no quantity"
         message = describe(
             what,
             file=self.source or self.name,
             field=field,
             expected=expected,
-            found="quantities " + ", ".join(self.quantities) if found is None else found,
+            found=found,
             fix=fix,
         )
         return error(message)

@@ -107,6 +107,26 @@ def test_each_quantity_from_exactly_one_source() -> None:
         )
 
 
+def test_a_source_lacking_its_quantity_is_the_streams_missing_error() -> None:
+    """A source whose ``quantities`` names one it does not have: the error of :meth:`Stream.missing`
+    (the owner of "stream has no X"): the source's file as read, the field, the quantity expected, and
+    what it has, motion quantities and extra channels apart (``speed`` asked, ``spd`` recorded)."""
+    t = np.arange(0.0, 5.0, 0.01)
+    both = build_stream(name="a", t_s=t, acc=np.zeros((t.size, 3)), gyr=np.zeros((t.size, 3)))
+    gnss = build_stream(name="g", t_s=t, extras={"spd": np.ones(t.size)}).replace(source="/data/gnss.csv")
+    spec = _spec(SourceSpec(sensor="p", path=Path("gnss.csv"), quantities=("speed",)))
+    with pytest.raises(DataQualityError) as err:
+        merge_sources(spec, [both, gnss])
+    owner = gnss.missing(
+        "source 2 of vehicle_imu lacks a quantity it is to provide",
+        field="quantities = ['speed']",
+        expected="'speed'",
+    )
+    assert str(err.value) == str(owner)
+    assert str(err.value).startswith("/data/gnss.csv: source 2 of vehicle_imu lacks")
+    assert str(err.value).endswith("expected 'speed', found extras spd.")
+
+
 def test_sources_in_other_axes_are_refused() -> None:
     t = np.arange(0.0, 5.0, 0.01)
     a = build_stream(name="a", t_s=t, acc=np.zeros((t.size, 3)), sensor_axes="FLU")

@@ -71,14 +71,10 @@ def _claims(spec: StreamSpec, streams: list[Stream], merged: Merged) -> list[lis
         mine = []
         for q in want:
             if not _has(s, q):
-                raise DataQualityError(
-                    describe(
-                        f"source {i + 1} of {spec.label} lacks a quantity it is to provide",
-                        file=src.path,
-                        field=f"quantities = {list(src.quantities)}",
-                        expected=repr(q),
-                        found="quantities " + ", ".join(have),
-                    )
+                raise s.missing(
+                    f"source {i + 1} of {spec.label} lacks a quantity it is to provide",
+                    field=f"quantities = {list(src.quantities)}",
+                    expected=repr(q),
                 )
             if q in taken:
                 if src.quantities:

@@ -97,7 +97,8 @@ def _check_proposal(layout: str, text: str) -> None:
             s = sensors[e["sensor"]]
             assert s["vector_frame"] == "earth" and s["reference_frame"] == "ENU"
             assert s["options"]["time_unit"] == "ns"
-        assert sensors["totalacceleration"]["mounting"] == "identity"
+        # each earth-axis file's sensor (the role's mounting is its first source's, whichever it is)
+        assert sensors["totalacceleration"]["mounting"] == sensors["gyroscope"]["mounting"] == "identity"
         assert re.search(r"not used: trip/Accelerometer\.csv \(.*without gravity", text)
         assert "Magnetometer.csv: magnetometer not used" in text
     # every proposed value that is a guess carries its mark on its line
@@ -245,6 +246,37 @@ def test_the_order_of_a_head_phones_files_changes_no_result(tmp_path: Path, shif
         msi = [c for c in outs[0]["drives"].columns if c.startswith("msi_")]
         assert msi
         pd.testing.assert_frame_equal(outs[0]["drives"][msi], outs[1]["drives"][msi], rtol=5e-3)
+
+
+def test_the_order_of_a_vehicle_phones_files_changes_no_result(tmp_path: Path) -> None:
+    """The Android per-sensor files of the vehicle IMU (earth axes) listed Gyroscope first instead of
+    TotalAcceleration first: the same metrics, drives and exposures to the bit, and the same findings
+    (init proposes ``mounting = "identity"`` for each earth-axis sensor, so the role's mounting, its
+    first source's, does not change with the order)."""
+    outs = []
+    for order in ("acc-first", "gyr-first"):
+        root = _layout(tmp_path / order, "android")
+        _init(root)
+        _fill_in_participants(root / "session.toml")
+        if order == "gyr-first":
+            text = (root / "session.toml").read_text(encoding="utf-8")
+            acc = '    {sensor = "totalacceleration", file = "trip/TotalAcceleration.csv"},\n'
+            gyr = '    {sensor = "gyroscope", file = "trip/Gyroscope.csv"},\n'
+            assert acc + gyr in text, text
+            (root / "session.toml").write_text(text.replace(acc + gyr, gyr + acc), encoding="utf-8")
+        out = root / "msdata-out"
+        res = CliRunner().invoke(app, ["run", str(root), "--no-reports", "-q", "--out", str(out)])
+        assert res.exit_code == 0, res.output
+        tables = {f: pd.read_csv(out / f"{f}.csv") for f in ("metrics", "drives", "exposures", "findings")}
+        tables["findings"] = tables["findings"][["severity", "code", "stream", "role"]]
+        outs.append(tables)
+    for name, a in outs[0].items():  # the session's name is its folder's
+        b = outs[1][name]
+        pd.testing.assert_frame_equal(
+            a.drop(columns="session", errors="ignore"),
+            b.drop(columns="session", errors="ignore"),
+            check_exact=True,
+        )
 
 
 def test_a_file_name_that_is_not_utf8_is_listed_as_not_read(tmp_path: Path) -> None:

@@ -451,23 +451,26 @@ def _note_unused(cands: list[Recording], used: list[Recording], notes: list[str]
 
 
 def _earth_axes(sources: list[Recording], acc: Recording) -> None:
-    """Per-sensor files whose gravity lies on z throughout: earth axes (ENU), marked to confirm."""
+    """Per-sensor files whose gravity lies on z throughout: earth axes (ENU), marked to confirm; without
+    an orientation file, each of them (whichever is listed first: the role's mounting is the first
+    source's) with ``mounting = "identity"``."""
     if acc.guess is None or not acc.guess.earth_axes:
         return
     why = (
         f"CONFIRM: gravity on z throughout {acc.file}: earth axes (or a phone lying flat: remove) "
         f"({DOCS['layouts']})"
     )
-    for r in sources:
-        if {"acc", "gyr"} & set(r.quantities):
-            r.sensor_keys["vector_frame"] = ("earth", why)
-            r.sensor_keys["reference_frame"] = (
-                "ENU",
-                "CONFIRM: the rotation vector's (ZUP: the game rotation vector's)",
-            )
+    earth = [r for r in sources if {"acc", "gyr"} & set(r.quantities)]
+    for r in earth:
+        r.sensor_keys["vector_frame"] = ("earth", why)
+        r.sensor_keys["reference_frame"] = (
+            "ENU",
+            "CONFIRM: the rotation vector's (ZUP: the game rotation vector's)",
+        )
     if not any("orientation" in r.quantities for r in sources):
         why = "CONFIRM: earth-axis vectors are turned into the axes of a level car (heading from the data)"
-        sources[0].sensor_keys["mounting"] = ("identity", why)
+        for r in earth:
+            r.sensor_keys["mounting"] = ("identity", why)
 
 
 def _xcorr(signal: str, max_lag_s: float, initial: str) -> Any:

@@ -23,6 +23,7 @@ from tomlkit.container import Container
 from tomlkit.items import AoT, Item, Table
 from tomlkit.toml_document import TOMLDocument
 
+from msdata.session import MOUNTING_ESTIMATE
 from msdata.template.layouts import DOCS, Guess, guess_layout
 
 __all__ = [
@@ -183,6 +184,25 @@ def _guessed(p: Path, base: Path, err: Exception) -> tuple[list[Recording], str 
     return [rec], None
 
 
+def _utf8(name: str) -> bool:
+    """Whether a file name (as :func:`os.fsdecode` gives it) is valid UTF-8: a name that is not holds
+    surrogate escapes, which a TOML manifest (UTF-8 text) cannot hold."""
+    try:
+        name.encode("utf-8")
+    except UnicodeEncodeError:
+        return False
+    return True
+
+
+def _not_utf8(rel: str) -> str:
+    """Why a file whose name is not valid UTF-8 is not read (its name as Python shows it: the bytes
+    that are not UTF-8 as ``\\udcXX`` escapes)."""
+    return (
+        f"{rel!r}: its name is not valid UTF-8, which a session.toml (UTF-8 text) cannot name: "
+        "rename it to a UTF-8 name and run msdata init again to use it"
+    )
+
+
 def _recording(rel: str, fmt: str, stream: str | None, s: Any) -> Recording:
     return Recording(
         file=rel,
@@ -197,10 +217,11 @@ def _recording(rel: str, fmt: str, stream: str | None, s: Any) -> Recording:
 
 def scan_folder(root: str | Path) -> tuple[list[Recording], list[str]]:
     """Every stream of every recording under ``root`` with its proposed kind and role, and the files
-    that no reader recognised (with the reason). A CSV no reader recognises is read with a layout
-    guessed from its header (:func:`msdata.template.layouts.guess_layout`); the streams of one file
-    that together hold acc and gyr (a SensorLog CSV) are one vehicle IMU's sources. Folders written by
-    ``msdata run`` are skipped."""
+    that no reader recognised or whose name is not valid UTF-8 (a TOML manifest cannot name it), with
+    the reason. A CSV no reader recognises is read with a layout guessed from its header
+    (:func:`msdata.template.layouts.guess_layout`); the streams of one file that together hold acc and
+    gyr (a SensorLog CSV) are one vehicle IMU's sources. Folders written by ``msdata run`` are
+    skipped."""
     import msdata
     from msdata.errors import MsdataError
     from msdata.io import sniff
@@ -209,6 +230,9 @@ def scan_folder(root: str | Path) -> tuple[list[Recording], list[str]]:
     recs: list[Recording] = []
     skipped: list[str] = []
     for p in _candidates(base):
+        if not _utf8(rel := p.relative_to(base).as_posix()):
+            skipped.append(_not_utf8(rel))
+            continue
         try:
             readers = sniff(p)
             streams = msdata.load(p)
@@ -220,7 +244,7 @@ def scan_folder(root: str | Path) -> tuple[list[Recording], list[str]]:
         file_recs = []
         for s in streams:
             fmt = readers[0] if len(readers) == 1 else str(s.format)
-            rec = _recording(p.relative_to(base).as_posix(), fmt, s.name if len(streams) > 1 else None, s)
+            rec = _recording(rel, fmt, s.name if len(streams) > 1 else None, s)
             rec.kind, rec.role = _kind(rec.quantities, rec.text), _role(rec.text)
             file_recs.append(rec)
         _group(file_recs)
@@ -427,23 +451,26 @@ def _note_unused(cands: list[Recording], used: list[Recording], notes: list[str]
 
 
 def _earth_axes(sources: list[Recording], acc: Recording) -> None:
-    """Per-sensor files whose gravity lies on z throughout: earth axes (ENU), marked to confirm."""
+    """Per-sensor files whose gravity lies on z throughout: earth axes (ENU), marked to confirm; without
+    an orientation file, each of them (whichever is listed first: the role's mounting is the first
+    source's) with ``mounting = "identity"``."""
     if acc.guess is None or not acc.guess.earth_axes:
         return
     why = (
         f"CONFIRM: gravity on z throughout {acc.file}: earth axes (or a phone lying flat: remove) "
         f"({DOCS['layouts']})"
     )
-    for r in sources:
-        if {"acc", "gyr"} & set(r.quantities):
-            r.sensor_keys["vector_frame"] = ("earth", why)
-            r.sensor_keys["reference_frame"] = (
-                "ENU",
-                "CONFIRM: the rotation vector's (ZUP: the game rotation vector's)",
-            )
+    earth = [r for r in sources if {"acc", "gyr"} & set(r.quantities)]
+    for r in earth:
+        r.sensor_keys["vector_frame"] = ("earth", why)
+        r.sensor_keys["reference_frame"] = (
+            "ENU",
+            "CONFIRM: the rotation vector's (ZUP: the game rotation vector's)",
+        )
     if not any("orientation" in r.quantities for r in sources):
         why = "CONFIRM: earth-axis vectors are turned into the axes of a level car (heading from the data)"
-        sources[0].sensor_keys["mounting"] = ("identity", why)
+        for r in earth:
+            r.sensor_keys["mounting"] = ("identity", why)
 
 
 def _xcorr(signal: str, max_lag_s: float, initial: str) -> Any:
@@ -529,7 +556,9 @@ def _sensor_block(recs: Sequence[Recording], sid: str, same_file_as_vehicle: boo
         keys.setdefault("reference_frame", ("ENU", "CONFIRM: the reader does not say (ENU, NED, ...)"))
     if rec.sensor_axes == "unknown":
         keys.setdefault("sensor_axes", ("FLU", "CONFIRM: the reader does not say (FLU, FRD, ...)"))
-    keys.setdefault("mounting", ("estimate", "CONFIRM: estimated from the still periods, or give a rotation"))
+    keys.setdefault(
+        "mounting", (MOUNTING_ESTIMATE, "CONFIRM: estimated from the still periods, or give a rotation")
+    )
     for key in ("reference_frame", "sensor_axes", "vector_frame", "mounting"):
         if key in keys:
             _set(t, key, *keys[key])
@@ -815,7 +844,7 @@ def single_file_manifest(
             {
                 "id": "imu",
                 "kind": "vehicle_imu",
-                "mounting": "estimate",  # up from the still periods, forward from the accelerations
+                "mounting": MOUNTING_ESTIMATE,  # up from the still periods, forward from the accelerations
                 **({"format": readers[0]} if len(readers) == 1 else {}),
             }
         ],

@@ -13,7 +13,7 @@ caption saying what bars and points are and how long the runs were.
 from __future__ import annotations
 
 import re
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -267,6 +267,15 @@ def stats_lines(o: Outputs) -> list[str]:
     return lines or ["no statistics (see the findings)"]
 
 
+def _test_title(r: Mapping[Any, Any]) -> str:
+    """What a test compares, in words: ``"RMS head roll (about the run mean) [deg], mild: driver vs
+    passenger (head_roll_by_role, rms_head_roll_demeaned_deg)"``."""
+    words, unit = quantity(str(r["metric"]))
+    pair = f"{r['x_label']} vs {r['y_label']}"
+    where = pair if str(r["condition"]) == pair else f"{r['condition']}: {pair}"
+    return f"{_sentence_case(words)}{f' [{unit}]' if unit else ''}, {where} ({r['family']}, {r['metric']})"
+
+
 def test_entries(o: Outputs) -> list[tuple[str, list[str]]]:
     """(what is compared, the details) per test of the statistics table; last, with an empty title,
     the comparisons not computed."""
@@ -295,9 +304,7 @@ def test_entries(o: Outputs) -> list[tuple[str, list[str]]]:
             flags.append("the exact p and the normal approximation disagree at alpha: report the exact p")
         if flags:
             details.append("FLAG: " + "; ".join(flags))
-        out.append(
-            (f"{r['family']} / {r['metric']} / {r['condition']}: {r['x_label']} vs {r['y_label']}", details)
-        )
+        out.append((_test_title(r), details))
     f = o.findings
     skipped = (
         f[f["code"] == Code.COMPARISON_SKIPPED] if len(f) and "code" in f else f.iloc[0:0] if len(f) else f

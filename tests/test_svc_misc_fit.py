@@ -270,3 +270,30 @@ def test_exposure_stimuli_checks() -> None:
         compute_symptom_stages(
             make_exposure_stimuli([t], [w], [f], g0=[UP], rest_f=[UP], obs_times_s=[[5.0]]), "wada2018"
         )
+
+
+def test_interval_ends_computed_apart_equal_the_serial_intervals(drives) -> None:  # type: ignore[no-untyped-def]
+    """``ci="later"``: each end of each interval computed on its own (from a pickled copy, as in another
+    process, in reverse order) gives, once put together, the very result of ``ci=True`` (the same code
+    on the same numbers: identical, not close), the parameter sets evaluated included."""
+    import pickle
+
+    from msdata.svc.fit import pending_end, with_intervals
+
+    clean = predict_exposures(drives, get_params("inoue2025_misc", **TRUTH))[0]
+    y = np.clip(clean + np.random.default_rng(7).normal(0.0, 0.1, clean.size), 0, 10)
+    serial = fit(drives, y, params="inoue2025_misc", free=["b", "K", "beta2"])
+    later = fit(drives, y, params="inoue2025_misc", free=["b", "K", "beta2"], ci="later")
+    assert later.pending is not None and serial.pending is None
+    assert all(np.isnan(v).all() for v in later.ci.values())
+    blob = pickle.dumps(later.pending)
+    ends = {e: pending_end(pickle.loads(blob), *e) for e in reversed(later.pending.ends)}
+    done = with_intervals(later, [ends[e] for e in later.pending.ends])
+    assert dict(done.ci) == dict(serial.ci) and dict(done.ci_open) == dict(serial.ci_open)
+    assert done.n_evaluations == serial.n_evaluations and done.pending is None
+    np.testing.assert_array_equal(done.loo_residuals, serial.loo_residuals)
+    assert done.params == serial.params
+    with pytest.raises(ParameterError, match="the intervals do not match the fit"):
+        with_intervals(later, [ends[e] for e in later.pending.ends][:-1])
+    with pytest.raises(ParameterError, match="nothing pending"):
+        with_intervals(serial, [])

@@ -22,7 +22,7 @@ import os
 from collections.abc import Mapping, Sequence
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, Literal
 
 import numpy as np
 
@@ -224,7 +224,7 @@ def fit_personal_model(
     free: Sequence[str] | None = None,
     bounds: Mapping[str, tuple[float, float]] | None = None,
     rest_s: float = 1500.0,
-    ci: bool = True,
+    ci: bool | Literal["later"] = True,
     loo: bool = True,
 ) -> PersonalFit:
     """Fit a participant's personal MISC model to their ratings over analysed drives.
@@ -246,7 +246,8 @@ def fit_personal_model(
     rest_s
         The rest after each drive, s (the drive model's ``msi_rest_s``).
     ci, loo
-        95 % profile intervals; leave-one-drive-out re-fits.
+        95 % profile intervals (``"later"``: pending, as :func:`msdata.svc.fit` says); leave-one-drive-out
+        re-fits.
 
     Returns
     -------
@@ -278,7 +279,7 @@ def _fit_ratings(
     *,
     free: Sequence[str] | None,
     bounds: Mapping[str, tuple[float, float]] | None,
-    ci: bool,
+    ci: bool | Literal["later"],
     loo: bool,
 ) -> tuple[FitResult, pd.DataFrame]:
     """The fit to the groups' ratings (:func:`msdata.svc.fit`) and those ratings with the personal
@@ -417,16 +418,21 @@ GroupFit = tuple["PersonalFit | MsdataError", list["pd.DataFrame"]]
 
 
 def fit_group(
-    session: Session, results: Sequence[DriveResult], group: tuple[str, str | None], start: str
+    session: Session,
+    results: Sequence[DriveResult],
+    group: tuple[str, str | None],
+    start: str,
+    ci: bool | Literal["later"] = True,
 ) -> GroupFit:
     """One group's personal model as the session's ``[analysis]`` asks, and its time course over every
     drive × role it was fitted to; an independent task (``results``: at least every drive the
-    participant has ratings in, in the session's order)."""
+    participant has ratings in, in the session's order; ``ci="later"``: the intervals pending, as
+    :func:`fit_personal_model` says)."""
     a = session.analysis
     try:
         pf = fit_personal_model(
             results, group[0], role=group[1], params=start, free=list(a.fit_misc_free),
-            bounds=dict(a.fit_misc_bounds) or None, rest_s=a.msi_rest_s,
+            bounds=dict(a.fit_misc_bounds) or None, rest_s=a.msi_rest_s, ci=ci,
         )  # fmt: skip
     except MsdataError as err:
         return err, []

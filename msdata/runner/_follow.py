@@ -1,7 +1,10 @@
 """The follow-up tasks of the drives: every exposure (:func:`msdata.pipeline.exposures.exposure_cell`) and
 every personal MISC model (:func:`msdata.pipeline.personal.fit_group`), each submitted to the executor as
 soon as the drives it needs are done, so that they run in the worker processes while the other drives
-are analysed instead of in this process once all are done.
+are analysed instead of in this process once all are done. A model's profile-likelihood intervals are
+follow-ups of its fit: each end of each interval (:func:`msdata.svc.fit.pending_end`) is a task of its
+own, so that the ends of the last participant's model share the workers instead of running one after
+the other in one of them.
 
 A follow-up is only a head start: :func:`msdata.runner._gather.gather` uses its result when it was
 computed from exactly the drives the gathered table uses, and computes it itself otherwise (a task that
@@ -18,16 +21,21 @@ from types import MappingProxyType
 from typing import TYPE_CHECKING, Any, Literal
 
 if TYPE_CHECKING:
+    import pandas as pd
+
     from msdata.pipeline import DriveOptions, DriveResult
     from msdata.pipeline.exposures import ExposurePart
-    from msdata.pipeline.personal import GroupFit
+    from msdata.pipeline.personal import GroupFit, PersonalFit
     from msdata.session import Session
+    from msdata.svc.fit import PendingIntervals
 
 Cell = tuple[str, str, str]  # participant, condition, role
 Group = tuple[str, "str | None"]  # participant, role (None: every role)
 Ready = tuple[
-    Literal["exposure", "fit"], Any, Callable[..., Any], tuple[Any, ...]
+    Literal["exposure", "fit", "ci"], Any, Callable[..., Any], tuple[Any, ...]
 ]  # kind, key, task function, its arguments
+End = tuple[float, bool, int]  # an interval end: θ, open?, the parameter sets evaluated
+Partial = tuple["PersonalFit", list["pd.DataFrame"], dict[int, End]]  # a model, its courses, its ends so far
 
 
 def _exposure_task(
@@ -43,11 +51,18 @@ def _fit_task(
     session: Session, pid: str, results: Sequence[DriveResult], start: str
 ) -> list[tuple[Group, GroupFit]]:
     """Every personal model of one participant (one, or one per role) from ``results`` (every drive the
-    manifest names them in); a task."""
+    manifest names them in), their intervals pending (:func:`_end_task`); a task."""
     from msdata.pipeline.personal import fit_group, personal_groups
 
     groups = [g for g in personal_groups(session, results) if g[0] == pid]
-    return [(g, _portable(fit_group(session, results, g, start))) for g in groups]
+    return [(g, _portable(fit_group(session, results, g, start, ci="later"))) for g in groups]
+
+
+def _end_task(pending: PendingIntervals, j: int, direction: float) -> End:
+    """One end of a model's pending interval (:func:`msdata.svc.fit.pending_end`); a task."""
+    from msdata.svc.fit import pending_end
+
+    return pending_end(pending, j, direction)
 
 
 def _portable(done: GroupFit) -> GroupFit:
@@ -95,6 +110,8 @@ class Followups:
     fit_inputs: dict[str, tuple[str, ...]] = field(default_factory=dict)
     _cells: dict[Cell, list[str]] = field(default_factory=dict)
     _submitted: set[Any] = field(default_factory=set)
+    _partial: dict[Group, Partial] = field(default_factory=dict)
+    _ends: list[Ready] = field(default_factory=list)
 
     def __post_init__(self) -> None:
         from msdata.pipeline.exposures import exposure_cells
@@ -106,9 +123,10 @@ class Followups:
             self.start = personal_start(self.session)
 
     def ready(self, results: Mapping[str, DriveResult], failed: Mapping[str, str]) -> list[Ready]:
-        """The follow-ups whose drives are all done (``results``) or failed, not submitted yet."""
+        """The follow-ups whose drives are all done (``results``) or failed, not submitted yet, the
+        interval ends of the models fitted first."""
         finished = set(results) | set(failed)
-        out: list[Ready] = []
+        out, self._ends = self._ends, []
         for key, drives in self._cells.items():
             if ("exposure", key) not in self._submitted and finished.issuperset(drives):
                 self._submitted.add(("exposure", key))
@@ -126,13 +144,50 @@ class Followups:
 
     def finished(self, kind: str, key: Any, res: Any) -> None:
         """A follow-up's result (an exception, or a worker that died, is dropped: gathering computes
-        that part itself)."""
-        if isinstance(res, BaseException):
+        that part itself; for an interval end, the whole model)."""
+        if kind == "ci":
+            self._end_done(key, res)
+        elif isinstance(res, BaseException):
             return
-        if kind == "exposure":
+        elif kind == "exposure":
             self.exposures[key] = res
         else:
-            self.models.update({g: _restored(m) for g, m in res})
+            for g, m in res:
+                self._fitted(g, _restored(m))
+
+    def _fitted(self, group: Group, done: GroupFit) -> None:
+        """A group's model fitted: kept if complete, else its interval ends queued (:meth:`ready`)."""
+        from msdata.pipeline.personal import PersonalFit
+
+        pf, courses = done
+        pending = pf.result.pending if isinstance(pf, PersonalFit) else None
+        if not isinstance(pf, PersonalFit) or pending is None:
+            self.models[group] = done
+            return
+        self._partial[group] = (pf, courses, {})
+        self._ends += [
+            ("ci", (group, i), _end_task, (pending, j, direction))
+            for i, (j, direction) in enumerate(pending.ends)
+        ]
+
+    def _end_done(self, key: tuple[Group, int], res: Any) -> None:
+        """An interval end computed: the model complete once every end is (a failed end drops it)."""
+        import dataclasses
+
+        from msdata.svc.fit import with_intervals
+
+        group, i = key
+        if group not in self._partial:
+            return
+        if isinstance(res, BaseException):
+            del self._partial[group]
+            return
+        pf, courses, ends = self._partial[group]
+        ends[i] = res
+        if pf.result.pending is not None and len(ends) == len(pf.result.pending.ends):
+            result = with_intervals(pf.result, [ends[n] for n in range(len(ends))])
+            self.models[group] = dataclasses.replace(pf, result=result), courses
+            del self._partial[group]
 
     def model(self, group: Group, results: Sequence[DriveResult]) -> GroupFit | None:
         """The group's model if it was fitted to every drive of ``results`` that has ratings of its

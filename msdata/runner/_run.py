@@ -147,7 +147,7 @@ def _preload_statistics() -> None:
 class _Task:
     """One task for the executor: a drive's analysis or a report."""
 
-    kind: Literal["drive", "report", "exposure", "fit"]
+    kind: Literal["drive", "report", "exposure", "fit", "ci"]
     key: Any  # the drive id, whose report ("group" for the group report), or the follow-up's key
     fn: Callable[..., Any]
     args: tuple[Any, ...]

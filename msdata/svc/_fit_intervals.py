@@ -1,7 +1,8 @@
 """The numerics of :func:`msdata.svc.fit`: bounded least squares with a batched forward-difference
 Jacobian (:func:`solve`), the profile-likelihood interval of each free parameter (:func:`profile_ci`,
-each end by :func:`profile_end`) and the leave-one-condition-out re-fits (:func:`leave_one_out`,
-:func:`held_out_residuals`). Private: use :func:`msdata.svc.fit`.
+each end by :func:`interval_end` from a :class:`Profile`, independently of the others) and the
+leave-one-condition-out re-fits (:func:`leave_one_out`, :func:`held_out_residuals`).
+Private: use :func:`msdata.svc.fit`.
 
 The model is anything with ``predict`` (rows of free-parameter values → predictions at the
 observations, one batch per call) and ``stimuli.obs_condition`` (:class:`FitModel`).
@@ -20,8 +21,11 @@ __all__ = [
     "EXPOSURE_TOLERANCES",
     "MSI_TOLERANCES",
     "FitModel",
+    "Profile",
     "Tolerances",
     "held_out_residuals",
+    "interval_end",
+    "intervals_of",
     "leave_one_out",
     "profile_ci",
     "profile_end",
@@ -100,6 +104,28 @@ def solve(
     return np.asarray(res.x), float(r @ r), np.asarray(res.jac), res
 
 
+@dataclass(frozen=True, eq=False)
+class Profile:
+    """What every end of one fit's profile-likelihood intervals needs (:func:`interval_end`): each end
+    is independent of the others, so they may be computed in any order, or in separate processes (the
+    model behind ``predict`` then travels with it), with results identical to :func:`profile_ci`'s."""
+
+    predict: Predict
+    y: FloatArray
+    x_hat: FloatArray
+    rss_min: float
+    J: FloatArray
+    lo: FloatArray
+    hi: FloatArray
+    level: float = 0.95
+    tols: Tolerances = MSI_TOLERANCES
+
+    @property
+    def ends(self) -> list[tuple[int, float]]:
+        """Every end, ``(parameter index, direction)``, in the order of :func:`profile_ci`."""
+        return [(j, d) for j in range(self.x_hat.size) for d in (-1.0, 1.0)]
+
+
 def profile_ci(
     predict: Predict,
     y: FloatArray,
@@ -112,44 +138,51 @@ def profile_ci(
     tols: Tolerances = MSI_TOLERANCES,
 ) -> tuple[list[tuple[float, float]], list[tuple[bool, bool]]]:
     """Profile-likelihood interval of each parameter: where the profile RSS (the other parameters
-    re-fitted) reaches RSS_min·(1 + F(level; 1, k−p)/(k−p)) (each end by :func:`profile_end`)."""
+    re-fitted) reaches RSS_min·(1 + F(level; 1, k−p)/(k−p)) (each end by :func:`interval_end`)."""
+    prof = Profile(predict, y, x_hat, rss_min, J, lo, hi, level, tols)
+    return intervals_of([interval_end(prof, j, d) for j, d in prof.ends])
+
+
+def intervals_of(ends: list[tuple[float, bool]]) -> tuple[list[tuple[float, float]], list[tuple[bool, bool]]]:
+    """The intervals and their open flags from every end (in the order of :attr:`Profile.ends`)."""
+    lows, highs = ends[0::2], ends[1::2]
+    cis = [(lo_e[0], hi_e[0]) for lo_e, hi_e in zip(lows, highs, strict=True)]
+    opens = [(lo_e[1], hi_e[1]) for lo_e, hi_e in zip(lows, highs, strict=True)]
+    return cis, opens
+
+
+def interval_end(prof: Profile, j: int, direction: float) -> tuple[float, bool]:
+    """One end of parameter ``j``'s interval (``direction`` −1: the low end, +1: the high end) by
+    :func:`profile_end`, the other parameters re-fitted from the fit at every θ tried; (θ, open?)."""
     from scipy.stats import f as f_dist
 
+    y, x_hat, rss_min, lo, hi, tols = prof.y, prof.x_hat, prof.rss_min, prof.lo, prof.hi, prof.tols
     k, p = y.size, x_hat.size
     dof = k - p
-    f_crit = float(f_dist.ppf(level, 1, dof))
+    f_crit = float(f_dist.ppf(prof.level, 1, dof))
     thresh = rss_min * (1.0 + f_crit / dof)
     mask = np.ones(k, dtype=bool)
     try:
-        se = np.sqrt(np.diag(np.linalg.pinv(J.T @ J)) * rss_min / dof)
+        se = np.sqrt(np.diag(np.linalg.pinv(prof.J.T @ prof.J)) * rss_min / dof)
     except np.linalg.LinAlgError:  # pragma: no cover - pinv of a finite matrix converges
         se = np.full(p, np.nan)
-    cis, opens = [], []
-    for j in range(p):
-        others = np.delete(np.arange(p), j)
-        warm = {"x": x_hat[others]}
+    others = np.delete(np.arange(p), j)
+    warm = {"x": x_hat[others]}
 
-        def g(theta: float, j: int = j, others: Any = others, warm: dict[str, Any] = warm) -> float:
-            def sub(Xs: FloatArray) -> FloatArray:
-                return predict(np.insert(Xs, j, theta, axis=1))
+    def g(theta: float) -> float:
+        def sub(Xs: FloatArray) -> FloatArray:
+            return prof.predict(np.insert(Xs, j, theta, axis=1))
 
-            xs, rss, _, _ = solve(sub, y, mask, warm["x"], lo[others], hi[others], tol=tols.refit)
-            warm["x"] = xs
-            return rss - thresh
+        xs, rss, _, _ = solve(sub, y, mask, warm["x"], lo[others], hi[others], tol=tols.refit)
+        warm["x"] = xs
+        return rss - thresh
 
-        ends, flags = [], []
-        for direction, bound in ((-1.0, lo[j]), (1.0, hi[j])):
-            warm["x"] = x_hat[others]
-            s = se[j] if np.isfinite(se[j]) and se[j] > 0 else 0.05 * (hi[j] - lo[j])
-            end, is_open = profile_end(
-                g, float(x_hat[j]), s * np.sqrt(f_crit), direction, float(bound), rss_min - thresh,
-                tols.ci * max(abs(float(x_hat[j])), 1e-3), tols.ci,
-            )  # fmt: skip
-            ends.append(end)
-            flags.append(is_open)
-        cis.append((ends[0], ends[1]))
-        opens.append((flags[0], flags[1]))
-    return cis, opens
+    bound = lo[j] if direction < 0 else hi[j]
+    s = se[j] if np.isfinite(se[j]) and se[j] > 0 else 0.05 * (hi[j] - lo[j])
+    return profile_end(
+        g, float(x_hat[j]), s * np.sqrt(f_crit), direction, float(bound), rss_min - thresh,
+        tols.ci * max(abs(float(x_hat[j])), 1e-3), tols.ci,
+    )  # fmt: skip
 
 
 def profile_end(

@@ -49,7 +49,7 @@ leave-one-condition-out error removes whole conditions and is the honest measure
 from __future__ import annotations
 
 from collections.abc import Iterable, Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, field, replace
 from types import MappingProxyType
 from typing import TYPE_CHECKING, Any, Literal
 
@@ -60,7 +60,10 @@ from msdata.errors import ParameterError, QuantityError, describe
 from msdata.svc._fit_intervals import (
     EXPOSURE_TOLERANCES,
     MSI_TOLERANCES,
+    Profile,
     held_out_residuals,
+    interval_end,
+    intervals_of,
     leave_one_out,
     profile_ci,
     solve,
@@ -103,8 +106,11 @@ __all__ = [
     "OBSERVED_RANGE",
     "SYMPTOM_FIELDS",
     "FitResult",
+    "PendingIntervals",
     "fit",
+    "pending_end",
     "resolve_free",
+    "with_intervals",
 ]
 
 FloatArray = NDArray[np.float64]
@@ -251,6 +257,7 @@ class FitResult:
     loss: str = "least_squares"
     deviance: float | None = None
     dispersion: float | None = None
+    pending: PendingIntervals | None = field(default=None, repr=False)
 
     @property
     def quantity(self) -> Literal["msi", "misc"]:
@@ -685,7 +692,7 @@ def fit(
     *,
     method: Literal["rk4", "euler"] = "rk4",
     n_jobs: int = -1,
-    ci: bool = True,
+    ci: bool | Literal["later"] = True,
     loo: bool = True,
     loss: str = "least_squares",
     n_subjects: ArrayLike | None = None,
@@ -710,7 +717,10 @@ def fit(
     method, n_jobs
         ``"rk4"`` (default) or ``"euler"``; threads, -1 = all cores.
     ci, loo
-        Compute the 95 % profile-likelihood intervals; the leave-one-condition-out RMSE.
+        Compute the 95 % profile-likelihood intervals (``"later"``: not now, the result's ``pending``
+        holds what each end needs: :func:`pending_end` computes one, anywhere, and
+        :func:`with_intervals` the result with them, identical to ``ci=True``'s); the
+        leave-one-condition-out RMSE.
     loss, n_subjects
         :data:`LOSSES`; the subjects per observation of the binomial loss (one number or (k,), ``None``:
         equal, unknown counts).
@@ -762,7 +772,7 @@ def _estimate(
     weights: FloatArray | None,
     bd: dict[str, tuple[float, float]],
     *,
-    ci: bool,
+    ci: bool | Literal["later"],
     loo: bool,
     loss: str,
     counted: bool,
@@ -778,7 +788,9 @@ def _estimate(
     everything = np.ones(y.size, dtype=bool)
     x_hat, rss, J, res = solve(target.predict, y_fit, everything, x0, lo, hi, tol=tols.fit)
     pred = model.predict(x_hat[None])[0]
-    if ci:
+    later = isinstance(ci, str) and ci == "later"
+    pending = PendingIntervals(target, Profile(target.predict, y_fit, x_hat, rss, J, lo, hi, tols=tols))
+    if ci and not later:
         cis, opens = profile_ci(target.predict, y_fit, x_hat, rss, J, lo, hi, tols=tols)
     else:
         cis, opens = [(float("nan"), float("nan"))] * len(names), [(False, False)] * len(names)
@@ -811,4 +823,49 @@ def _estimate(
         loss=loss,
         deviance=rss if counted else None,
         dispersion=rss / (y.size - len(names)) if counted else None,
+        pending=pending if later else None,
+    )
+
+
+@dataclass(frozen=True, eq=False)
+class PendingIntervals:
+    """The intervals of a fit made with ``ci="later"``: its model (``target``, which travels with it to
+    another process) and the :class:`~msdata.svc._fit_intervals.Profile` of every end."""
+
+    target: _Model | _ExposureModel | _Deviance
+    profile: Profile
+
+    @property
+    def ends(self) -> list[tuple[int, float]]:
+        """Every end, ``(parameter index, direction)``, in the order :func:`with_intervals` takes them."""
+        return self.profile.ends
+
+
+def pending_end(pending: PendingIntervals, j: int, direction: float) -> tuple[float, bool, int]:
+    """One end of a pending interval (parameter ``j``, ``direction`` −1 low, +1 high): (θ, open?, the
+    parameter sets it evaluated); independent of the other ends, so any process may compute it."""
+    before = pending.target.n_evaluations
+    end, is_open = interval_end(pending.profile, j, direction)
+    return end, is_open, pending.target.n_evaluations - before
+
+
+def with_intervals(result: FitResult, ends: list[tuple[float, bool, int]]) -> FitResult:
+    """The result of a fit made with ``ci="later"`` completed with every end of its intervals
+    (:func:`pending_end`, in the order of :attr:`PendingIntervals.ends`): identical to ``ci=True``'s."""
+    if result.pending is None or len(ends) != len(result.pending.ends):
+        raise ParameterError(
+            describe(
+                "the intervals do not match the fit",
+                field="ends",
+                expected=f"{len(result.pending.ends) if result.pending else 0} ends of a fit with ci='later'",
+                found=f"{len(ends)} ends" + ("" if result.pending else " for a fit with nothing pending"),
+            )
+        )
+    cis, opens = intervals_of([(e, o) for e, o, _ in ends])
+    return replace(
+        result,
+        ci=MappingProxyType(dict(zip(result.free, cis, strict=True))),
+        ci_open=MappingProxyType(dict(zip(result.free, opens, strict=True))),
+        n_evaluations=result.n_evaluations + sum(n for _, _, n in ends),
+        pending=None,
     )

@@ -145,3 +145,34 @@ def test_a_follow_up_whose_worker_died_is_handed_on_not_retried() -> None:
         lambda task, res: got.append((task.key, res)),
     )
     assert again == [] and got == [("P01", "died")] and ex.events == ["submit P01"]
+
+
+def test_signal_files_encoded_by_the_task_are_the_bytes_written_here(tmp_path: Path) -> None:
+    """The drive's task encodes its signal files (``encode_signals``, in the worker) from the frames it
+    made; the main process writes those bytes: the same files, byte for byte, as encoding the frames
+    that travelled back (pickled) here, and a signal the task did not encode is encoded here."""
+    import hashlib
+    import pickle
+    from types import SimpleNamespace
+
+    import numpy as np
+    import pandas as pd
+
+    from msdata.runner._gather import encode_signals, write_signals
+    from msdata.schema import OutputLayout
+
+    t = np.arange(50) * 0.01
+    sig = pd.DataFrame({"t_s": t, "acc_lat_m_s2": np.sin(t) / 3.0, "phase": ["motion"] * t.size})
+    res = SimpleNamespace(
+        signals={(1, "driver"): sig, (2, "passenger"): sig.iloc[::2]}, drive_signals={"driver": sig * 1}
+    )
+    encoded = encode_signals(res)  # type: ignore[arg-type]
+    assert set(encoded) == {("run", 1, "driver"), ("run", 2, "passenger"), ("drive", "driver")}
+    back = pickle.loads(pickle.dumps(res))
+    here = write_signals(OutputLayout(tmp_path / "here"), "D1", back)
+    del encoded[("run", 2, "passenger")]
+    there = write_signals(OutputLayout(tmp_path / "there"), "D1", back, encoded)
+    assert len(here) == len(there) == 3
+    for (a, ha), (b, hb) in zip(here.items(), there.items(), strict=True):
+        assert a.relative_to(tmp_path / "here") == b.relative_to(tmp_path / "there")
+        assert a.read_bytes() == b.read_bytes() and ha == hb == hashlib.sha256(b.read_bytes()).hexdigest()

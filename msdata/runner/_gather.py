@@ -399,19 +399,41 @@ def write_tables(plan: RunPlan, t: _Tables) -> dict[Path, str]:
     return written | {layout.stats_text: hashlib.sha256(data).hexdigest()}
 
 
-def write_signals(layout: OutputLayout, did: str, res: DriveResult) -> dict[Path, str]:
-    """A drive's signal files (per run and role, and over the whole drive), atomically, in path order;
-    the paths, each with the SHA-256 of the bytes written."""
-    files = [(layout.run_signals(did, n, role), sig) for (n, role), sig in res.signals.items()]
-    files += [(layout.drive_signals(did, role), sig) for role, sig in res.drive_signals.items()]
+SignalKey = tuple[Any, ...]  # ("run", run number, role) or ("drive", role)
+
+
+def encode_signals(res: DriveResult) -> dict[SignalKey, bytes]:
+    """The bytes of a drive's signal files (Parquet, as :func:`write_signals` writes them), by signal:
+    the costly part of writing them, done by the drive's task in a worker rather than here."""
+    out = {("run", n, role): _parquet(sig) for (n, role), sig in res.signals.items()}
+    return out | {("drive", role): _parquet(sig) for role, sig in res.drive_signals.items()}
+
+
+def write_signals(
+    layout: OutputLayout, did: str, res: DriveResult, encoded: Mapping[SignalKey, bytes] | None = None
+) -> dict[Path, str]:
+    """A drive's signal files (per run and role, and over the whole drive), atomically, in path order,
+    their bytes taken from ``encoded`` (:func:`encode_signals`) where it has them; the paths, each with
+    the SHA-256 of the bytes written."""
+    files: list[tuple[Path, SignalKey, pd.DataFrame]] = [
+        (layout.run_signals(did, n, role), ("run", n, role), sig) for (n, role), sig in res.signals.items()
+    ]
+    files += [
+        (layout.drive_signals(did, role), ("drive", role), sig) for role, sig in res.drive_signals.items()
+    ]
+    have = encoded or {}
     out: dict[Path, str] = {}
-    for path, sig in sorted(files, key=lambda x: str(x[0])):
-        out |= _write_parquet(path, sig)
+    for path, key, sig in sorted(files, key=lambda x: str(x[0])):
+        out |= _write_bytes(path, have[key] if key in have else _parquet(sig))
     return out
 
 
+def _parquet(df: pd.DataFrame) -> bytes:
+    return df.to_parquet(None, index=False)
+
+
 def _write_parquet(path: Path, df: pd.DataFrame) -> dict[Path, str]:
-    return _write_bytes(path, df.to_parquet(None, index=False))
+    return _write_bytes(path, _parquet(df))
 
 
 def _write_bytes(path: Path, data: bytes) -> dict[Path, str]:

@@ -249,7 +249,7 @@ def _drive_finished(plan: RunPlan, done: DriveOutcomes, did: str, res: Any) -> N
     if isinstance(res, BaseException):
         done.failed[did] = f"{type(res).__name__}: {res}"
         return
-    res, members = res  # the result, and the result encoded for the cache (by the task)
+    res, members, encoded = res  # the result, encoded for the cache, its signal files (by the task)
     changed = _changed_inputs(plan.drives.files_of[did], plan.inputs)
     if changed:
         from msdata.pipeline import with_finding
@@ -262,7 +262,7 @@ def _drive_finished(plan: RunPlan, done: DriveOutcomes, did: str, res: Any) -> N
     else:  # nothing is cached from a file that changed while it was read
         _write_cache(plan.cache, did, plan.drives.keys[did], members)
     done.results[did] = res
-    done.wrote(write_signals(plan.layout, did, res))
+    done.wrote(write_signals(plan.layout, did, res, encoded))
 
 
 def execute_reports(

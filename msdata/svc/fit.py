@@ -233,6 +233,9 @@ class FitResult:
         φ̂ = D_min/(k − p) (≈ 1 when binomial sampling explains the misfit; ≫ 1 when the misfit is
         structural, and then the intervals, scaled by φ̂, reflect that misfit, not sampling error);
         ``None`` otherwise (with equal, unknown counts only relative weights are known).
+    pending
+        With ``ci="later"``: what each end of the intervals needs (:class:`PendingIntervals`; ``ci`` is NaN
+        until :func:`with_intervals`); ``None`` otherwise.
     """
 
     params: ModelParams

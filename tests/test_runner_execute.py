@@ -158,7 +158,8 @@ def test_signal_files_encoded_by_the_task_are_the_bytes_written_here(tmp_path: P
     import numpy as np
     import pandas as pd
 
-    from msdata.runner._gather import encode_signals, write_signals
+    from msdata.runner._encode import encode_signals
+    from msdata.runner._gather import write_signals
     from msdata.schema import OutputLayout
 
     t = np.arange(50) * 0.01

@@ -25,11 +25,11 @@ def _analyse_task(
 ) -> tuple[DriveResult, dict[str, bytes], dict[tuple[Any, ...], bytes]]:
     """One independent task: analyse one drive with the run's resolved options; the result, the result
     encoded for the cache (:func:`msdata.cache.encode_members`) and its signal files' bytes
-    (:func:`msdata.runner._gather.encode_signals`): the costly parts of writing them, done here in
+    (:func:`msdata.runner._encode.encode_signals`): the costly parts of writing them, done here in
     parallel rather than in the main process. Module-level so processes and Dask can pickle it."""
     from msdata.cache import encode_drive, encode_members
     from msdata.pipeline import analyse_drive
-    from msdata.runner._gather import encode_signals
+    from msdata.runner._encode import encode_signals
 
     result = analyse_drive(session, drive_id, options)
     return result, encode_members(encode_drive(result)), encode_signals(result)

@@ -40,11 +40,15 @@ Partial = tuple["PersonalFit", list["pd.DataFrame"], dict[int, End]]  # a model,
 
 def _exposure_task(
     session: Session, key: Cell, drives: list[str], results: Mapping[str, DriveResult], options: DriveOptions
-) -> ExposurePart:
-    """One exposure (a task: module-level so that processes and Dask can pickle it)."""
+) -> tuple[ExposurePart, bytes | None]:
+    """One exposure, and its signal file's bytes (Parquet, as the tables' writer writes it: encoded
+    here, in the worker, rather than in the main process); a task (module-level so that processes and
+    Dask can pickle it)."""
     from msdata.pipeline.exposures import exposure_cell
+    from msdata.runner._encode import encode_frame
 
-    return exposure_cell(session, key, drives, results, options)
+    part = exposure_cell(session, key, drives, results, options)
+    return part, None if part[1] is None else encode_frame(part[1])
 
 
 def _fit_task(
@@ -106,6 +110,7 @@ class Followups:
     fits: bool
     start: str = ""
     exposures: dict[Cell, ExposurePart] = field(default_factory=dict)
+    exposure_files: dict[str, bytes] = field(default_factory=dict)  # exposure id → its signal file
     models: dict[Group, GroupFit] = field(default_factory=dict)
     fit_inputs: dict[str, tuple[str, ...]] = field(default_factory=dict)
     _cells: dict[Cell, list[str]] = field(default_factory=dict)
@@ -150,7 +155,10 @@ class Followups:
         elif isinstance(res, BaseException):
             return
         elif kind == "exposure":
-            self.exposures[key] = res
+            part, data = res
+            self.exposures[key] = part
+            if data is not None:
+                self.exposure_files[str(part[0]["exposure"])] = data
         else:
             for g, m in res:
                 self._fitted(g, _restored(m))

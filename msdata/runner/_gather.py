@@ -13,6 +13,7 @@ from typing import TYPE_CHECKING, Any
 from msdata.errors import Finding
 from msdata.fileio import atomic_path, atomic_write_bytes
 from msdata.findings import Code
+from msdata.runner._encode import SignalKey, encode_frame
 from msdata.runner._follow import Followups
 from msdata.runner._plan import RunPlan, _prune, _run_key, statistics_choices
 from msdata.schema import (
@@ -371,15 +372,17 @@ def gather(plan: RunPlan, done: DriveOutcomes) -> _Tables:
     )
 
 
-def write_tables(plan: RunPlan, t: _Tables) -> dict[Path, str]:
-    """Every table of the session, the exposures' signals and ``stats.txt``, atomically; the paths, each
-    with the SHA-256 of the bytes written."""
+def write_tables(plan: RunPlan, t: _Tables, encoded: Mapping[str, bytes] | None = None) -> dict[Path, str]:
+    """Every table of the session, the exposures' signals (their bytes taken from ``encoded``, exposure
+    id → bytes, where it has them: encoded by the follow-up tasks) and ``stats.txt``, atomically; the
+    paths, each with the SHA-256 of the bytes written."""
     layout = plan.layout
+    have = encoded or {}
     written = write_table_files(layout, t.metrics, "metrics")
     written |= write_table_files(layout, t.drives, "drives")
     written |= write_table_files(layout, t.exposures.table, "exposures")
     for eid, sig in sorted(t.exposures.signals.items()):
-        written |= _write_parquet(layout.exposure_signals(eid), sig)
+        written |= _write_bytes(layout.exposure_signals(eid), have[eid] if eid in have else encode_frame(sig))
     if t.misc.ratings is not None:
         written |= write_table_files(layout, t.misc.ratings, "ratings")
     if t.misc.fits is not None and t.misc.courses is not None:
@@ -399,22 +402,12 @@ def write_tables(plan: RunPlan, t: _Tables) -> dict[Path, str]:
     return written | {layout.stats_text: hashlib.sha256(data).hexdigest()}
 
 
-SignalKey = tuple[Any, ...]  # ("run", run number, role) or ("drive", role)
-
-
-def encode_signals(res: DriveResult) -> dict[SignalKey, bytes]:
-    """The bytes of a drive's signal files (Parquet, as :func:`write_signals` writes them), by signal:
-    the costly part of writing them, done by the drive's task in a worker rather than here."""
-    out = {("run", n, role): _parquet(sig) for (n, role), sig in res.signals.items()}
-    return out | {("drive", role): _parquet(sig) for role, sig in res.drive_signals.items()}
-
-
 def write_signals(
     layout: OutputLayout, did: str, res: DriveResult, encoded: Mapping[SignalKey, bytes] | None = None
 ) -> dict[Path, str]:
     """A drive's signal files (per run and role, and over the whole drive), atomically, in path order,
-    their bytes taken from ``encoded`` (:func:`encode_signals`) where it has them; the paths, each with
-    the SHA-256 of the bytes written."""
+    their bytes taken from ``encoded`` (:func:`msdata.runner._encode.encode_signals`) where it has
+    them; the paths, each with the SHA-256 of the bytes written."""
     files: list[tuple[Path, SignalKey, pd.DataFrame]] = [
         (layout.run_signals(did, n, role), ("run", n, role), sig) for (n, role), sig in res.signals.items()
     ]
@@ -424,16 +417,12 @@ def write_signals(
     have = encoded or {}
     out: dict[Path, str] = {}
     for path, key, sig in sorted(files, key=lambda x: str(x[0])):
-        out |= _write_bytes(path, have[key] if key in have else _parquet(sig))
+        out |= _write_bytes(path, have[key] if key in have else encode_frame(sig))
     return out
 
 
-def _parquet(df: pd.DataFrame) -> bytes:
-    return df.to_parquet(None, index=False)
-
-
 def _write_parquet(path: Path, df: pd.DataFrame) -> dict[Path, str]:
-    return _write_bytes(path, _parquet(df))
+    return _write_bytes(path, encode_frame(df))
 
 
 def _write_bytes(path: Path, data: bytes) -> dict[Path, str]:

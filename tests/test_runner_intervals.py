@@ -72,3 +72,15 @@ def test_a_failed_end_leaves_the_model_to_the_gathering_with_the_same_table(sett
     serial = _personal_models(session, used, None)
     pd.testing.assert_frame_equal(gathered.table, serial.table, check_exact=True)
     pd.testing.assert_frame_equal(gathered.courses, serial.courses, check_exact=True)
+
+
+def test_only_a_fit_made_once_every_drive_is_done_leaves_its_ends_to_tasks(setting) -> None:  # type: ignore[no-untyped-def]
+    """While drives remain, the fit's task computes its intervals itself (nothing else to send); once
+    every drive is done, the ends are tasks of their own."""
+    session, options, results = setting
+    people = {d: ["P01"] for d in DRIVES} | {"P02-mild": ["P02"]}
+    follow = Followups(session, options, [*DRIVES, "P02-mild"], people, fits=True)
+    fits = [r for r in follow.ready(results, {}) if r[0] == "fit"]
+    assert [(r[1], r[3][-1]) for r in fits] == [("P01", False)]
+    done = Followups(session, options, DRIVES, {d: ["P01"] for d in DRIVES}, fits=True)
+    assert [r[3][-1] for r in done.ready(results, {}) if r[0] == "fit"] == [True]

@@ -1,10 +1,11 @@
 """The follow-up tasks of the drives: every exposure (:func:`msdata.pipeline.exposures.exposure_cell`) and
 every personal MISC model (:func:`msdata.pipeline.personal.fit_group`), each submitted to the executor as
 soon as the drives it needs are done, so that they run in the worker processes while the other drives
-are analysed instead of in this process once all are done. A model's profile-likelihood intervals are
-follow-ups of its fit: each end of each interval (:func:`msdata.svc.fit.pending_end`) is a task of its
-own, so that the ends of the last participant's model share the workers instead of running one after
-the other in one of them.
+are analysed instead of in this process once all are done. The profile-likelihood intervals of a model
+fitted once every drive is done (the last participant's, which nothing else runs beside) are follow-ups
+of its fit: each end of each interval (:func:`msdata.svc.fit.pending_end`) is a task of its own, so
+that they share the workers instead of running one after the other in one of them; a model fitted
+while drives remain has its intervals computed by its fit's task (no extra tasks to send).
 
 A follow-up is only a head start: :func:`msdata.runner._gather.gather` uses its result when it was
 computed from exactly the drives the gathered table uses, and computes it itself otherwise (a task that
@@ -52,14 +53,16 @@ def _exposure_task(
 
 
 def _fit_task(
-    session: Session, pid: str, results: Sequence[DriveResult], start: str
+    session: Session, pid: str, results: Sequence[DriveResult], start: str, later: bool = False
 ) -> list[tuple[Group, GroupFit]]:
     """Every personal model of one participant (one, or one per role) from ``results`` (every drive the
-    manifest names them in), their intervals pending (:func:`_end_task`); a task."""
+    manifest names them in), their intervals pending (``later``: each end a task, :func:`_end_task`) or
+    computed here; a task."""
     from msdata.pipeline.personal import fit_group, personal_groups
 
+    ci: bool | Literal["later"] = "later" if later else True
     groups = [g for g in personal_groups(session, results) if g[0] == pid]
-    return [(g, _portable(fit_group(session, results, g, start, ci="later"))) for g in groups]
+    return [(g, _portable(fit_group(session, results, g, start, ci=ci))) for g in groups]
 
 
 def _end_task(pending: PendingIntervals, j: int, direction: float) -> End:
@@ -144,7 +147,10 @@ class Followups:
                 self._submitted.add(("fit", pid))
                 used = [results[d] for d in drives if d in results]
                 self.fit_inputs[pid] = tuple(r.drive for r in used)
-                out.append(("fit", pid, _fit_task, (self.session, pid, used, self.start)))
+                # once every drive is done, nothing else is left to run beside the fit: its interval
+                # ends are tasks of their own, to share the workers (before, the fit task's own)
+                later = finished.issuperset(self.drive_ids)
+                out.append(("fit", pid, _fit_task, (self.session, pid, used, self.start, later)))
         return out
 
     def finished(self, kind: str, key: Any, res: Any) -> None:

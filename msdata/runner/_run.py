@@ -147,7 +147,7 @@ def _preload_statistics() -> None:
 class _Task:
     """One task for the executor: a drive's analysis or a report."""
 
-    kind: Literal["drive", "report", "exposure", "fit"]
+    kind: Literal["drive", "report", "exposure", "fit", "ci"]
     key: Any  # the drive id, whose report ("group" for the group report), or the follow-up's key
     fn: Callable[..., Any]
     args: tuple[Any, ...]
@@ -249,7 +249,7 @@ def _drive_finished(plan: RunPlan, done: DriveOutcomes, did: str, res: Any) -> N
     if isinstance(res, BaseException):
         done.failed[did] = f"{type(res).__name__}: {res}"
         return
-    res, members = res  # the result, and the result encoded for the cache (by the task)
+    res, members, encoded = res  # the result, encoded for the cache, its signal files (by the task)
     changed = _changed_inputs(plan.drives.files_of[did], plan.inputs)
     if changed:
         from msdata.pipeline import with_finding
@@ -262,7 +262,7 @@ def _drive_finished(plan: RunPlan, done: DriveOutcomes, did: str, res: Any) -> N
     else:  # nothing is cached from a file that changed while it was read
         _write_cache(plan.cache, did, plan.drives.keys[did], members)
     done.results[did] = res
-    done.wrote(write_signals(plan.layout, did, res))
+    done.wrote(write_signals(plan.layout, did, res, encoded))
 
 
 def execute_reports(
@@ -325,7 +325,7 @@ def _run_session(plan: RunPlan, ex: Executor) -> RunOutcome:
         timings["drives_done"] = time.perf_counter() - t_start
         bar.line("all drives done: exposures, personal models and statistics")
         tables = gather(plan, done)
-        done.wrote(write_tables(plan, tables))
+        done.wrote(write_tables(plan, tables, done.follow.exposure_files if done.follow else None))
         bar.line("tables written")
         _write_provenance(plan, done)
         timings["tables_written"] = time.perf_counter() - t_start

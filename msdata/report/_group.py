@@ -32,6 +32,7 @@ from msdata.report._layout import (
     wrap,
 )
 from msdata.report._pdf import (
+    CELL_COLUMNS,
     MOTION_COLUMNS,
     SIGNS_LINES,
     Column,
@@ -356,7 +357,7 @@ def _text(o: Outputs, flow: TextFlow) -> None:
     )
 
 
-KEYS: tuple[Column, ...] = (("condition", "condition", 0), ("role", "role", 0), ("cells", "n", 0))
+KEYS: tuple[Column, ...] = (*CELL_COLUMNS, ("cells", "n", 0))
 """The identity columns of a means table: condition, role and how many participants were averaged."""
 
 

@@ -29,6 +29,8 @@ from msdata.report._figures import (
 )
 from msdata.report._layout import _save, caption, caption_height, grid_axes, template_page
 from msdata.report._pdf import (
+    CELL_COLUMNS,
+    DURATION_COLUMN,
     MOTION_COLUMNS,
     SIGNS_LINES,
     Column,
@@ -44,7 +46,7 @@ from msdata.report._pdf import (
     sort_conditions,
     table_of,
 )
-from msdata.report._typeset import TextFlow
+from msdata.report._typeset import Table, TextFlow
 from msdata.schema import (
     LOO_RMSE_MISC,
     RMSE_MISC,
@@ -130,20 +132,23 @@ def _intro(o: Outputs, participant: str, mine: pd.DataFrame) -> tuple[str, str]:
     return who, " ".join(SIGNS_LINES)
 
 
+def _msi_table(
+    df: pd.DataFrame, ident: Column, params: Sequence[str], quantities: Sequence[str]
+) -> tuple[Table, list[str]]:
+    """A table of MSI ``quantities`` per set: condition, role, ``ident`` (the recording or run), T."""
+    cols = [*CELL_COLUMNS, ident, DURATION_COLUMN, *msi_cols(params, quantities)]
+    return table_of(df, cols, keys=3)
+
+
 def _drive_msi_text(o: Outputs, participant: str, flow: TextFlow) -> None:
     """The exposure MSI table of the participant (one row per condition × role: all their recordings of
     it chained in time), then the drive MSI of each recording."""
     e = o.exposures
     if e is not None and len(e):
         em = sort_conditions(e[e["participant"] == participant], ["condition", "role"])
-        cols = [
-            ("condition", "condition", 0),
-            ("role", "role", 0),
-            ("drives", "recordings", 0),
-            ("duration_s", "T\n[s]", 1),
-            *msi_cols(o.params, ("exposure_peak", "slalom_peak")),
-        ]
-        table, legend = table_of(em, cols, keys=3)
+        table, legend = _msi_table(
+            em, ("drives", "recordings", 0), o.params, ("exposure_peak", "slalom_peak")
+        )
         flow.add(
             "Predicted MSI per exposure (this participant in a condition and role) [%]",
             "Exposure MSI: the 6-DOF SVC model over all the recordings of the condition and role, chained "
@@ -159,14 +164,7 @@ def _drive_msi_text(o: Outputs, participant: str, flow: TextFlow) -> None:
         return
     dm = sort_conditions(d[d["participant"] == participant], ["condition", "role", "drive"])
     rest = f"{float(dm['rest_s'].iloc[0]):g} s" if len(dm) else "the"
-    cols = [
-        ("condition", "condition", 0),
-        ("role", "role", 0),
-        ("drive", "drive", 0),
-        ("duration_s", "T\n[s]", 1),
-        *msi_cols(o.params, ("drive_end", "drive_peak")),
-    ]
-    table, legend = table_of(dm, cols, keys=3)
+    table, legend = _msi_table(dm, ("drive", "drive", 0), o.params, ("drive_end", "drive_peak"))
     flow.add(
         "Predicted MSI per drive (one recording; 6-DOF SVC model) [%]",
         f"The model over the whole recording from its first sample with head data, then {rest} of rest: "
@@ -178,14 +176,7 @@ def _drive_msi_text(o: Outputs, participant: str, flow: TextFlow) -> None:
 
 def _run_msi_text(o: Outputs, ordered: pd.DataFrame, flow: TextFlow) -> None:
     """The run MSI table of the participant's runs (``ordered``: their metrics rows in table order)."""
-    cols = [
-        ("condition", "condition", 0),
-        ("role", "role", 0),
-        ("run", "run", 0),
-        ("duration_s", "T\n[s]", 1),
-        *msi_cols(o.params, ("run_end", "run_peak")),
-    ]
-    table, legend = table_of(ordered, cols, keys=3)
+    table, legend = _msi_table(ordered, ("run", "run", 0), o.params, ("run_end", "run_peak"))
     flow.add(
         "Predicted MSI per run [%]",
         "The model over the run's window only (end = at the run's end, peak = maximum when the run is "

@@ -267,8 +267,12 @@ Column = tuple[str, str, int]
 (``m/s^{1.5}``)."""
 
 
+CELL_COLUMNS: tuple[Column, ...] = (("condition", "condition", 0), ("role", "role", 0))
+"""The identity columns of a condition × role: the first of every table of the reports."""
+DURATION_COLUMN: Column = ("duration_s", "T\n[s]", 1)
+"""A run's (or a recording's, an exposure's) duration."""
 MOTION_COLUMNS: tuple[Column, ...] = (
-    ("duration_s", "T\n[s]", 1),
+    DURATION_COLUMN,
     (RMS_HEAD_ROLL_DEG, "RMS head roll\n[deg]", 2),
     (RMS_HEAD_ROLL_DEMEANED_DEG, "RMS about the\nrun mean [deg]", 2),
     (CORR_LAT_ACC_HEAD_ROLL, "r(a_y,\nhead roll)", 3),

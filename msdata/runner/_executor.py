@@ -149,9 +149,14 @@ class Executor:
         # their tasks, which would go on computing and writing reports
         interrupted = exc_type is not None
         if self._pool is not None:
+            manager = getattr(self._pool, "_executor_manager_thread", None)
             if interrupted:
                 self._kill_workers()
             self._pool.shutdown(wait=not interrupted, cancel_futures=True)
+            if interrupted and manager is not None:
+                # the workers are dead: the pool's thread ends at once. Waiting for it keeps CPython
+                # 3.11's exit hook from waking it while it closes its pipe ("Bad file descriptor")
+                manager.join(timeout=10)
         if self._client is not None:
             if interrupted:
                 with contextlib.suppress(Exception):

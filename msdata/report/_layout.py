@@ -91,12 +91,16 @@ def wrap(text: str, width: int = CHARS_PER_LINE, indent: str = "") -> list[str]:
     return textwrap.wrap(latin(text), width, subsequent_indent=indent, break_on_hyphens=False) or [""]
 
 
-def fit(text: str, width_in: float, fontsize: float) -> str:
+def wrap_lines(text: str, width_in: float, fontsize: float, *, break_on_hyphens: bool = True) -> list[str]:
     """``text`` wrapped into lines no wider than ``width_in`` at ``fontsize`` (Helvetica averages
     about 0.55 em a character; long ids break anywhere rather than run off the page)."""
     chars = max(int(width_in * 72.0 / (0.55 * fontsize)), 8)
-    lines = textwrap.wrap(latin(text), chars, break_long_words=True, break_on_hyphens=True)
-    return "\n".join(lines) or ""
+    return textwrap.wrap(latin(text), chars, break_long_words=True, break_on_hyphens=break_on_hyphens)
+
+
+def fit(text: str, width_in: float, fontsize: float) -> str:
+    """``text`` wrapped as by :func:`wrap_lines`, its lines joined by newlines (one Text)."""
+    return "\n".join(wrap_lines(text, width_in, fontsize)) or ""
 
 
 def figure_page(title: str, footer: str = "") -> Figure:

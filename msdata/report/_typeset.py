@@ -9,7 +9,6 @@ Presentation only: the cells arrive as text, formatted by the report that owns t
 from __future__ import annotations
 
 import re
-import textwrap
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
@@ -26,6 +25,7 @@ from msdata.report._layout import (
     latin,
     template_page,
     wrap,
+    wrap_lines,
 )
 
 if TYPE_CHECKING:
@@ -130,17 +130,31 @@ _WIDTHS: dict[tuple[str, float, str, str], float] = {}
 _FONTS: dict[tuple[float, str, str], Any] = {}
 
 
-def _plain_width(text: str, size: float) -> float:
-    """The width of one line of ``text`` at ``size`` pt in the current font, inches (measured once)."""
+def _font_key(size: float) -> tuple[float, str, str]:
+    """The current text font at ``size`` pt: the size and rcParams' family and first sans-serif face
+    (a :class:`~matplotlib.font_manager.FontProperties` takes them when it is made)."""
     from matplotlib import rcParams
+
+    return (size, str(rcParams["font.family"]), str(rcParams["font.sans-serif"][:1]))
+
+
+def _font(size: float) -> Any:
+    """The reports' text font at ``size`` pt: one object per font (matplotlib caches lookups by it),
+    for measuring and drawing alike."""
     from matplotlib.font_manager import FontProperties
 
-    key = (text, size, str(rcParams["font.family"]), str(rcParams["font.sans-serif"][:1]))
+    key = _font_key(size)
+    if key not in _FONTS:
+        _FONTS[key] = FontProperties(size=size)
+    return _FONTS[key]
+
+
+def _plain_width(text: str, size: float) -> float:
+    """The width of one line of ``text`` at ``size`` pt in the current font, inches (measured once)."""
+    key = (text, *_font_key(size))
     if key not in _WIDTHS:
         fig, renderer = _probe()
-        if key[1:] not in _FONTS:
-            _FONTS[key[1:]] = FontProperties(size=size)
-        w, _, _ = renderer.get_text_width_height_descent(latin(text), _FONTS[key[1:]], ismath=False)
+        w, _, _ = renderer.get_text_width_height_descent(latin(text), _font(size), ismath=False)
         _WIDTHS[key] = float(w) / fig.dpi
     return _WIDTHS[key]
 
@@ -223,17 +237,6 @@ _BATCH: list[type] = []
 _LP: dict[tuple[str, float], tuple[float, float]] = {}
 
 
-def _font(size: float) -> Any:
-    """The font of the reports' text at ``size`` pt (one object per size: matplotlib caches lookups
-    by it)."""
-    from matplotlib.font_manager import FontProperties
-
-    key = (size, "batch", "")
-    if key not in _FONTS:
-        _FONTS[key] = FontProperties(size=size)
-    return _FONTS[key]
-
-
 def _lp(renderer: Any, size: float) -> tuple[float, float]:
     """The ascent and descent of "lp" at ``size`` pt for ``renderer`` (a text's least, as in
     matplotlib's text boxes)."""
@@ -263,10 +266,9 @@ def _run(x_in: float, y_in: float, line: str, size: float, ha: str) -> Run:
 
 # ---------------------------------------------------------------------- paragraphs
 def paragraph_lines(text: str, size: float = PARA_PT, width_in: float = WIDTH_IN) -> list[str]:
-    """``text`` wrapped to ``width_in`` at ``size`` pt (Helvetica averages about 0.55 em a character;
+    """``text`` wrapped to 97 % of ``width_in`` at ``size`` pt (:func:`msdata.report._layout.wrap_lines`;
     words are not broken at their hyphens, long ids anywhere)."""
-    chars = max(int(width_in * 0.97 * 72.0 / (0.55 * size)), 8)
-    return textwrap.wrap(latin(text), chars, break_long_words=True, break_on_hyphens=False) or [""]
+    return wrap_lines(text, width_in * 0.97, size, break_on_hyphens=False) or [""]
 
 
 def paragraph_height(lines: int, size: float = PARA_PT) -> float:
@@ -309,8 +311,8 @@ def fitted(table: Table, size: float = TABLE_PT, width_in: float = WIDTH_IN) -> 
     split into column groups, each repeating the ``keys`` columns; with the size they are set at."""
     widths = _widths(table.header, table.rows, size)
     if _total(widths) > width_in:
-        size = max(size * 0.98 * (width_in - COL_GAP_IN * (len(widths) - 1)) / sum(widths), MIN_TABLE_PT)
-        widths = [x * size / TABLE_PT for x in _widths(table.header, table.rows, TABLE_PT)]
+        smaller = max(size * 0.98 * (width_in - COL_GAP_IN * (len(widths) - 1)) / sum(widths), MIN_TABLE_PT)
+        widths, size = [x * smaller / size for x in widths], smaller  # text widths scale with the size
     if _total(widths) <= width_in:
         return [table], size
     k = table.keys

@@ -24,7 +24,8 @@ from test_stats_session import (
 )
 
 from msdata.errors import Finding
-from msdata.report._group import STATS_INTRO, _text, stats_lines
+from msdata.report import _group
+from msdata.report._group import STATS_INTRO, _text
 from msdata.report._pdf import Outputs, choices_line
 from msdata.report._typeset import Para, Table, TextFlow
 from msdata.runner import RunOutcome, _findings_table, _statistics, statistics_choices, summary_text
@@ -157,10 +158,15 @@ def test_group_report_test_listing(
 ) -> None:
     metrics, exposures = tables
     stats, _ = run_stats
-    lines = stats_lines(_outputs(metrics, stats, exposures))
-    flat = "\n".join(lines)
+    entries = _group.test_entries(_outputs(metrics, stats, exposures))
+    titles = [title for title, _ in entries if title]  # one entry per test, in the table's order
+    assert len(titles) == len(stats)
+    for title, fam, metric in zip(titles, stats["family"], stats["metric"], strict=True):
+        assert title.endswith(f" ({fam}, {metric})")
+    details = [d for _, ds in entries for d in ds]
+    flat = "\n".join(details)
     for t in stats["text"]:
-        assert f"    {t}" in lines
+        assert t in details
     assert f"dropped: P3 ({REASON}), P4 ({REASON})" in flat
     assert "dropped: nobody" in flat  # the mild comparisons
     assert f"paired by participant: {', '.join(IDS)}" in flat

@@ -257,17 +257,6 @@ def dropped_of(findings_text: str) -> list[str]:
     return out
 
 
-def stats_lines(o: Outputs) -> list[str]:
-    """Per test: the result (signed z, p and the exact p, Holm's p, the effect sizes), n and the pairs
-    with how they were paired, who was dropped and why (the ``dropped`` column: unpaired, no valid run,
-    a critical finding in the drive), and a flag when n < 5 or the exact and normal p disagree; then the
-    comparisons that could not be computed (:func:`test_entries`, one line each, details indented)."""
-    lines: list[str] = []
-    for title, details in test_entries(o):
-        lines += [title, *(f"    {d}" for d in details)] if title else ["", *details]
-    return lines or ["no statistics (see the findings)"]
-
-
 def _test_title(r: Mapping[Any, Any]) -> str:
     """What a test compares, in words: ``"RMS head roll (about the run mean) [deg], mild: driver vs
     passenger (head_roll_by_role, rms_head_roll_demeaned_deg)"``."""

@@ -226,3 +226,31 @@ def test_console_summary_says_when_no_comparison_could_run(tables: tuple[pd.Data
     metrics, _ = tables
     text = summary_text(_outcome(metrics, pd.DataFrame(), None))
     assert "Wilcoxon signed-rank" in text and "no comparison could be computed (the findings say why)" in text
+
+
+def test_participant_means_say_which_cells_the_statistics_use(
+    tables: tuple[pd.DataFrame, pd.DataFrame], run_stats: tuple[pd.DataFrame, list[Finding]]
+) -> None:
+    """P3's hard drive as driver had a critical finding: the participant report's means over runs still
+    show that cell (the participant's own value) but say the statistics leave it out, and why; the
+    other cells are the ones the group means average."""
+    from msdata.report._participant import _text as participant_text
+
+    metrics, _ = tables
+    stats, _ = run_stats
+    flow = TextFlow("t")
+    mine = metrics[metrics["participant"] == "P3"]
+    participant_text(_outputs(metrics, stats, None), "P3", mine, flow)
+    parts = flow.section("Means over runs")
+    rows = {
+        (c, r): _row(parts, c, r) for c, r in [("hard", "driver"), ("hard", "passenger"), ("mild", "driver")]
+    }
+    assert rows["hard", "driver"]["in the\nstatistics"] == "no"
+    assert rows["hard", "passenger"]["in the\nstatistics"] == "yes"
+    assert rows["mild", "driver"]["in the\nstatistics"] == "yes"
+    hard = mine[(mine["condition"] == "hard") & (mine["role"] == "driver")]
+    header = "RMS about the\nrun mean [deg]"
+    assert rows["hard", "driver"][header] == f"{hard[RMS_HEAD_ROLL_DEMEANED_DEG].mean():.2f}"
+    said = [p.text for p in parts if isinstance(p, Para)]
+    assert f"Left out of the statistics: hard as driver ({REASON})." in said
+    assert not any("as passenger (" in t for t in said)

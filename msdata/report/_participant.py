@@ -50,7 +50,9 @@ from msdata.report._typeset import Table, TextFlow
 from msdata.schema import (
     LOO_RMSE_MISC,
     RMSE_MISC,
+    SOUND,
     T_EXPOSURE_S,
+    UNSOUND_REASON,
     misc_params,
     msi_column,
 )
@@ -109,13 +111,38 @@ def _text(o: Outputs, participant: str, mine: pd.DataFrame, flow: TextFlow) -> N
     )
     _drive_msi_text(o, participant, flow)
     _run_msi_text(o, ordered, flow)
-    means = ordered.groupby(["condition", "role"], sort=False).mean(numeric_only=True).reset_index()
-    cols = [c for c in _motion_cols() if c[0] not in ("run", "drive")]
+    means, left_out = _run_means(ordered)
+    cols = [*CELL_COLUMNS, IN_STATISTICS, *MOTION_COLUMNS]
     flow.add(
         "Means over runs",
-        "Each quantity's mean over the participant's runs in the condition and role (T: the mean run).",
-        table_of(means, cols, keys=2)[0],
+        "Each quantity's mean over the participant's runs in the condition and role (T: the mean run): "
+        "the participant's value in the group statistics and the group means, unless the cell is left "
+        'out of them for a critical finding in one of its drives ("in the statistics": no).',
+        table_of(means, cols, keys=3)[0],
+        *left_out,
     )
+
+
+IN_STATISTICS: Column = ("in_statistics", "in the\nstatistics", 0)
+
+
+def _run_means(runs: pd.DataFrame) -> tuple[pd.DataFrame, list[str]]:
+    """Per condition × role (in ``runs``' order): the mean of every numeric column over the runs, and
+    whether the statistics use the cell (:func:`msdata.stats.aggregate`'s ``sound``: no run from a drive
+    with a critical finding); the sentences naming the cells left out and why."""
+    from msdata.stats import aggregate
+
+    keys = ["condition", "role"]
+    means = runs.groupby(keys, sort=False).mean(numeric_only=True).reset_index()
+    cells = aggregate(runs.assign(_one=1.0), "_one").set_index(keys)
+    sound = [bool(cells.loc[(c, r), SOUND]) for c, r in zip(means["condition"], means["role"], strict=True)]
+    means[IN_STATISTICS[0]] = ["yes" if ok else "no" for ok in sound]
+    left_out = [
+        f"Left out of the statistics: {c} as {r} ({cells.loc[(c, r), UNSOUND_REASON]})."
+        for c, r, ok in zip(means["condition"], means["role"], sound, strict=True)
+        if not ok
+    ]
+    return means, left_out
 
 
 def _intro(o: Outputs, participant: str, mine: pd.DataFrame) -> tuple[str, str]:

@@ -566,3 +566,73 @@ def test_statistics_leave_out_a_drive_whose_runs_are_not_found(tmp_path: Path) -
     for dropped in role["dropped"]:
         assert "P03 (P03-mild: critical" in dropped and "P04 (P03-mild: critical" in dropped
     assert "P03 (P03-mild: critical" in (out / "stats.txt").read_text(encoding="utf-8")
+
+
+# ---------------------------------------------------------------------------------------- follow-ups
+def _equal_parts(a: Any, b: Any) -> None:
+    """Two exposure parts (row, signals, findings) are the same."""
+    assert a[0].keys() == b[0].keys()
+    for k in a[0]:
+        assert a[0][k] == b[0][k] or (a[0][k] != a[0][k] and b[0][k] != b[0][k]), k  # NaN equals NaN
+    pd.testing.assert_frame_equal(a[1], b[1], check_exact=True)
+    assert [(f.code, f.message) for f in a[2]] == [(f.code, f.message) for f in b[2]]
+
+
+def test_follow_up_inputs_give_the_exposures_and_personal_models_of_the_whole_results() -> None:
+    """The runner sends the follow-up tasks ``DriveResult.for_followups`` (no run signals, the cell's
+    role only) instead of the whole result: every exposure of a chained cell and the participant's
+    personal model are the same, computed in this process from either; and the two modules never read
+    the run signals, so leaving them out cannot change what they compute."""
+    import ast
+
+    import msdata.pipeline.exposures as exposures_module
+    import msdata.pipeline.personal as personal_module
+    from msdata.pipeline.exposures import exposure_cell, exposure_cells
+    from msdata.pipeline.personal import fit_group, personal_groups, personal_start
+
+    for module in (exposures_module, personal_module):
+        tree = ast.parse(Path(str(module.__file__)).read_text(encoding="utf-8"))
+        assert not [n.lineno for n in ast.walk(tree) if isinstance(n, ast.Attribute) and n.attr == "signals"]
+    session = load_session(SAMPLE)
+    opts = resolve_options(session)
+    cells = {k: v for k, v in exposure_cells(session).items() if k[0] == "P02"}
+    drives = sorted({d for v in cells.values() for d in v})
+    full = {d: analyse_drive(session, d, opts) for d in drives}
+    assert any(len(v) > 1 for v in cells.values())  # a cell chaining two recordings
+    for key, ds in cells.items():
+        slim = {d: full[d].for_followups([key[2]]) for d in ds}
+        assert all(not s.signals and set(s.drive_signals) == {key[2]} for s in slim.values())
+        _equal_parts(exposure_cell(session, key, ds, slim, opts), exposure_cell(session, key, ds, full, opts))
+    start = personal_start(session)
+    results = [full[d] for d in drives]
+    (group,) = [g for g in personal_groups(session, results) if g[0] == "P02"]
+    a = fit_group(session, [r.for_followups() for r in results], group, start, ci=False)
+    b = fit_group(session, results, group, start, ci=False)
+    _same(a, b)
+
+
+def _same(a: Any, b: Any) -> None:
+    """``a`` and ``b`` hold the same values: dataclasses, mappings and sequences item by item, frames and
+    arrays exactly (NaN equal to NaN)."""
+    import dataclasses
+
+    if dataclasses.is_dataclass(a) and not isinstance(a, type):
+        assert type(a) is type(b)
+        for f in dataclasses.fields(a):
+            _same(getattr(a, f.name), getattr(b, f.name))
+    elif isinstance(a, pd.DataFrame):
+        pd.testing.assert_frame_equal(a, b, check_exact=True)
+    elif isinstance(a, np.ndarray):
+        np.testing.assert_array_equal(a, b)
+    elif hasattr(a, "keys"):  # a dict or a read-only mapping
+        assert list(a.keys()) == list(b.keys())
+        for k in a:
+            _same(a[k], b[k])
+    elif isinstance(a, list | tuple):
+        assert len(a) == len(b)
+        for x, y in zip(a, b, strict=True):
+            _same(x, y)
+    elif isinstance(a, float):
+        assert a == b or (math.isnan(a) and math.isnan(b))
+    else:
+        assert a == b

@@ -2,7 +2,8 @@
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+import dataclasses
+from collections.abc import Collection, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
@@ -109,6 +110,18 @@ class DriveResult:
     def critical(self) -> bool:
         """True when a finding is critical (a file or a run could not be analysed)."""
         return any(f.severity == "critical" for f in self.findings)
+
+    def for_followups(self, roles: Collection[str] | None = None) -> DriveResult:
+        """This result as the exposures and the personal models read it (:mod:`msdata.pipeline.exposures`,
+        :mod:`msdata.pipeline.personal`, which never read the per-run signals): without ``signals``, and
+        with the drive signals of ``roles`` only (every role when ``None``). Sent to their worker
+        processes instead of the whole result: about a third to two thirds less to pickle."""
+        keep = (
+            self.drive_signals
+            if roles is None
+            else {r: s for r, s in self.drive_signals.items() if r in roles}
+        )
+        return dataclasses.replace(self, signals={}, drive_signals=keep)
 
 
 def analyse_drive(

@@ -138,14 +138,14 @@ class Followups:
         for key, drives in self._cells.items():
             if ("exposure", key) not in self._submitted and finished.issuperset(drives):
                 self._submitted.add(("exposure", key))
-                mine = {d: results[d] for d in drives if d in results}
+                mine = {d: results[d].for_followups([key[2]]) for d in drives if d in results}
                 out.append(("exposure", key, _exposure_task, (self.session, key, drives, mine, self.options)))
         people = sorted({p for d in self.drive_ids for p in self.people_of.get(d, [])}) if self.fits else []
         for pid in people:
             drives = [d for d in self.drive_ids if pid in self.people_of.get(d, [])]
             if ("fit", pid) not in self._submitted and finished.issuperset(drives):
                 self._submitted.add(("fit", pid))
-                used = [results[d] for d in drives if d in results]
+                used = [results[d].for_followups() for d in drives if d in results]
                 self.fit_inputs[pid] = tuple(r.drive for r in used)
                 # once every drive is done, nothing else is left to run beside the fit: its interval
                 # ends are tasks of their own, to share the workers (before, the fit task's own)

@@ -312,11 +312,33 @@ def test_orientation_only_mounting_uses_the_up_vector() -> None:
     up = r_es.inv().apply([0.0, 0.0, 1.0])
     est, findings = estimate_mounting(t, up_in_sensor=up, rate_hz=100.0)
     # the sensor's up maps onto the head's +z; the yaw about it is not observable (the smallest rotation
-    # is taken: its yaw is small, and the heading offset absorbs it)
+    # is taken: its yaw is small; the sensor is taken as facing forward)
     assert np.allclose(est.rotation().apply(up[0]), [0.0, 0.0, 1.0], atol=1e-9)
     assert (est.roll_deg, est.pitch_deg) == (pytest.approx(12.0, abs=0.2), pytest.approx(-7.0, abs=0.2))
     assert abs(est.yaw_deg) < 1.0 and not est.yaw_estimated
     assert [f.code for f in findings] == ["mounting_yaw"]
+
+
+def _roll(r: Rotation) -> float:
+    return float(np.asarray(roll_angle(r)).reshape(-1)[0])
+
+
+@pytest.mark.parametrize("psi_deg", [10.0, 30.0])
+def test_a_sensor_turned_on_the_head_scales_the_roll_by_cos_yaw(psi_deg: float) -> None:
+    """What the mounting_yaw finding and docs/session.md say yaw 0 means for a sensor turned by ψ about
+    the head's vertical: the roll it measures is about φ cos ψ + θ sin ψ (small tilts), 1.5 % less roll
+    at 10°; the heading offset (an earth-side yaw) changes no roll."""
+    phi, theta = np.radians(8.0), np.radians(-3.0)
+    earth_from_head = Rotation.from_euler("ZYX", [35.0, np.degrees(theta), np.degrees(phi)], degrees=True)
+    earth_from_sensor = earth_from_head * Rotation.from_euler("Z", psi_deg, degrees=True)
+    psi = np.radians(psi_deg)
+    measured = _roll(earth_from_sensor)
+    assert measured == pytest.approx(phi * np.cos(psi) + theta * np.sin(psi), rel=0.02)
+    assert _roll(earth_from_head) == pytest.approx(phi, abs=1e-12)
+    offset = Rotation.from_euler("Z", 50.0, degrees=True)
+    assert _roll(offset * earth_from_sensor) == pytest.approx(measured, abs=1e-12)
+    pure = _roll(Rotation.from_euler("X", phi) * Rotation.from_euler("Z", psi))
+    assert 1 - pure / phi == pytest.approx(1 - np.cos(psi), rel=0.05)  # 1.5 % at 10°, 13 % at 30°
 
 
 def test_angular_velocity_is_nan_across_a_gap_only() -> None:

@@ -610,8 +610,9 @@ def _mounting_yaw(
         findings.append(
             Code.MOUNTING_YAW.finding(
                 "an orientation-only sensor cannot tell its mounting yaw: roll and pitch estimated, yaw 0 "
-                "(the head-vehicle heading offset absorbs a constant yaw; give the yaw in the manifest if "
-                "the sensor is turned on the head)",
+                "(the sensor taken as facing forward; turned by ψ, it would measure the roll scaled by "
+                "about cos ψ with sin ψ of the pitch mixed in, 1.5 % less roll at 10°; the heading offset "
+                "absorbs the heading only; give the mounting in the manifest if the sensor is turned)",
                 stream=label or None,
                 severity="info",
             )

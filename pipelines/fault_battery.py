@@ -657,15 +657,19 @@ def wait_for(cond: Callable[[], bool], timeout_s: float, poll_s: float = 0.05) -
 
 
 def signal_run(work: Work, sig: int) -> Result:
-    """``msdata run --jobs 2`` (reports on) sent ``sig`` once its workers compute; records the
-    processes still alive 5 s later and whatever was written into --out after they ended."""
+    """``msdata run --jobs 2 --force`` (reports on) sent ``sig`` half a second after its first worker
+    started (the drive's analysis, then the reports, are still to come: seconds of work); records the
+    processes still alive 5 s later and whatever was written into --out after they ended. Waiting for
+    two workers instead was a race: the pool starts its second worker only when a task finds none idle,
+    which can be at the reports, and a fast machine then finished the run before the signal (exit 0,
+    complete)."""
     env = {**os.environ, "CI": "true"}
-    cmd = msdata_cmd("run", str(work.session), "--out", str(work.out), "--jobs", "2")
+    cmd = msdata_cmd("run", str(work.session), "--out", str(work.out), "--jobs", "2", "--force")
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, env=env)
     family: set[int] = set()
     try:
-        started = wait_for(lambda: len(descendants(proc.pid)) >= 4 or proc.poll() is not None, 180)
-        time.sleep(0.5)  # the workers are busy with the drive now
+        started = wait_for(lambda: bool(workers_of(proc.pid)) or proc.poll() is not None, 180)
+        time.sleep(0.5)  # the first worker is busy with the drive now
         family = descendants(proc.pid)
         if not started or proc.poll() is not None:
             raise RuntimeError("the run ended before its workers could be seen")

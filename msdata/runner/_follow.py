@@ -37,11 +37,12 @@ Ready = tuple[
 ]  # kind, key, task function, its arguments
 End = tuple[float, bool, int]  # an interval end: θ, open?, the parameter sets evaluated
 Partial = tuple["PersonalFit", list["pd.DataFrame"], dict[int, End]]  # a model, its courses, its ends so far
+Exposure = tuple["ExposurePart", "bytes | None"]  # an exposure, its signal file's bytes (None: no signals)
 
 
 def _exposure_task(
     session: Session, key: Cell, drives: list[str], results: Mapping[str, DriveResult], options: DriveOptions
-) -> tuple[ExposurePart, bytes | None]:
+) -> Exposure:
     """One exposure, and its signal file's bytes (Parquet, as the tables' writer writes it: encoded
     here, in the worker, rather than in the main process); a task (module-level so that processes and
     Dask can pickle it)."""
@@ -112,8 +113,7 @@ class Followups:
     people_of: dict[str, list[str]]
     fits: bool
     start: str = ""
-    exposures: dict[Cell, ExposurePart] = field(default_factory=dict)
-    exposure_files: dict[str, bytes] = field(default_factory=dict)  # exposure id → its signal file
+    exposures: dict[Cell, Exposure] = field(default_factory=dict)  # each with its signal file's bytes
     models: dict[Group, GroupFit] = field(default_factory=dict)
     fit_inputs: dict[str, tuple[str, ...]] = field(default_factory=dict)
     _cells: dict[Cell, list[str]] = field(default_factory=dict)
@@ -161,13 +161,14 @@ class Followups:
         elif isinstance(res, BaseException):
             return
         elif kind == "exposure":
-            part, data = res
-            self.exposures[key] = part
-            if data is not None:
-                self.exposure_files[str(part[0]["exposure"])] = data
+            self.exposures[key] = res
         else:
             for g, m in res:
                 self._fitted(g, _restored(m))
+
+    def exposure_files(self) -> dict[str, bytes]:
+        """The signal files the exposures' tasks encoded (:attr:`exposures`), by exposure id."""
+        return {str(part[0]["exposure"]): data for part, data in self.exposures.values() if data is not None}
 
     def _fitted(self, group: Group, done: GroupFit) -> None:
         """A group's model fitted: kept if complete, else its interval ends queued (:meth:`ready`)."""

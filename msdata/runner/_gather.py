@@ -167,7 +167,7 @@ def _exposures(
     cells = exposure_cells(session)
     done = follow.exposures if follow is not None else {}
     parts = [
-        done[k] if k in done else exposure_cell(session, k, cells[k], results, options)
+        done[k][0] if k in done else exposure_cell(session, k, cells[k], results, options)
         for k in exposure_order(cells)
     ]
     return assemble_exposures(parts, options)
@@ -374,8 +374,8 @@ def gather(plan: RunPlan, done: DriveOutcomes) -> _Tables:
 
 def write_tables(plan: RunPlan, t: _Tables, encoded: Mapping[str, bytes] | None = None) -> dict[Path, str]:
     """Every table of the session, the exposures' signals (their bytes taken from ``encoded``, exposure
-    id → bytes, where it has them: encoded by the follow-up tasks) and ``stats.txt``, atomically; the
-    paths, each with the SHA-256 of the bytes written."""
+    id → bytes, where it has them: encoded by the follow-up tasks, :meth:`Followups.exposure_files`) and
+    ``stats.txt``, atomically; the paths, each with the SHA-256 of the bytes written."""
     layout = plan.layout
     have = encoded or {}
     written = write_table_files(layout, t.metrics, "metrics")

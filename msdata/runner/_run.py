@@ -325,7 +325,7 @@ def _run_session(plan: RunPlan, ex: Executor) -> RunOutcome:
         timings["drives_done"] = time.perf_counter() - t_start
         bar.line("all drives done: exposures, personal models and statistics")
         tables = gather(plan, done)
-        done.wrote(write_tables(plan, tables, done.follow.exposure_files if done.follow else None))
+        done.wrote(write_tables(plan, tables, done.follow.exposure_files() if done.follow else None))
         bar.line("tables written")
         _write_provenance(plan, done)
         timings["tables_written"] = time.perf_counter() - t_start

@@ -7,9 +7,12 @@ from __future__ import annotations
 from typing import TYPE_CHECKING, Any
 
 if TYPE_CHECKING:
+    from pathlib import Path
+
     import pandas as pd
 
     from msdata.pipeline import DriveResult
+    from msdata.schema import OutputLayout
 
 SignalKey = tuple[Any, ...]  # ("run", run number, role) or ("drive", role)
 
@@ -19,7 +22,21 @@ def encode_frame(df: pd.DataFrame) -> bytes:
     return df.to_parquet(None, index=False)
 
 
+def signal_frames(res: DriveResult) -> list[tuple[SignalKey, pd.DataFrame]]:
+    """A drive's signals, each with its key (built here only): ``("run", n, role)`` per run and role,
+    ``("drive", role)`` over the whole drive."""
+    runs: list[tuple[SignalKey, pd.DataFrame]] = [
+        (("run", n, role), sig) for (n, role), sig in res.signals.items()
+    ]
+    return runs + [(("drive", role), sig) for role, sig in res.drive_signals.items()]
+
+
+def signal_path(layout: OutputLayout, drive: str, key: SignalKey) -> Path:
+    """The file of the drive's signal ``key`` (:func:`signal_frames`)."""
+    kind, *rest = key
+    return layout.run_signals(drive, *rest) if kind == "run" else layout.drive_signals(drive, *rest)
+
+
 def encode_signals(res: DriveResult) -> dict[SignalKey, bytes]:
-    """The bytes of a drive's signal files, by signal (``("run", n, role)``, ``("drive", role)``)."""
-    out = {("run", n, role): encode_frame(sig) for (n, role), sig in res.signals.items()}
-    return out | {("drive", role): encode_frame(sig) for role, sig in res.drive_signals.items()}
+    """The bytes of a drive's signal files, by signal key (:func:`signal_frames`)."""
+    return {key: encode_frame(sig) for key, sig in signal_frames(res)}

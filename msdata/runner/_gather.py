@@ -13,7 +13,7 @@ from typing import TYPE_CHECKING, Any
 from msdata.errors import Finding
 from msdata.fileio import atomic_path, atomic_write_bytes
 from msdata.findings import Code
-from msdata.runner._encode import SignalKey, encode_frame
+from msdata.runner._encode import SignalKey, encode_frame, signal_frames, signal_path
 from msdata.runner._follow import Followups
 from msdata.runner._plan import RunPlan, _prune, _run_key, statistics_choices
 from msdata.schema import (
@@ -408,12 +408,7 @@ def write_signals(
     """A drive's signal files (per run and role, and over the whole drive), atomically, in path order,
     their bytes taken from ``encoded`` (:func:`msdata.runner._encode.encode_signals`) where it has
     them; the paths, each with the SHA-256 of the bytes written."""
-    files: list[tuple[Path, SignalKey, pd.DataFrame]] = [
-        (layout.run_signals(did, n, role), ("run", n, role), sig) for (n, role), sig in res.signals.items()
-    ]
-    files += [
-        (layout.drive_signals(did, role), ("drive", role), sig) for role, sig in res.drive_signals.items()
-    ]
+    files = [(signal_path(layout, did, key), key, sig) for key, sig in signal_frames(res)]
     have = encoded or {}
     out: dict[Path, str] = {}
     for path, key, sig in sorted(files, key=lambda x: str(x[0])):

@@ -297,3 +297,49 @@ def test_interval_ends_computed_apart_equal_the_serial_intervals(drives) -> None
         with_intervals(later, [ends[e] for e in later.pending.ends][:-1])
     with pytest.raises(ParameterError, match="nothing pending"):
         with_intervals(serial, [])
+
+
+class _Linear:
+    """A linear model, y = A·x (picklable, as the fits' models are)."""
+
+    def __init__(self, A: np.ndarray) -> None:
+        self.A = A
+
+    def __call__(self, X: np.ndarray) -> np.ndarray:
+        return np.asarray(X @ self.A.T)
+
+
+def test_profile_computes_what_the_ends_share_once(monkeypatch: pytest.MonkeyPatch) -> None:
+    """A :class:`Profile` holds the F quantile, the threshold and the standard errors from its
+    construction (pickled with it): an end computed from a pickled copy needs neither ``f.ppf`` nor
+    ``pinv`` again. On a linear model they are the textbook values, and the profile interval is the
+    exact one, x̂ ± se·√F(0.95; 1, k − p)."""
+    import pickle
+
+    import scipy.stats
+
+    from msdata.svc._fit_intervals import Profile, interval_end, solve
+
+    rng = np.random.default_rng(3)
+    A = np.column_stack([np.ones(30), np.linspace(0.0, 3.0, 30)])
+    y = A @ [1.0, 0.5] + rng.normal(0.0, 0.2, 30)
+    predict = _Linear(A)
+    lo, hi = np.array([-10.0, -10.0]), np.array([10.0, 10.0])
+    x_hat, rss, J, _ = solve(predict, y, np.ones(30, dtype=bool), np.zeros(2), lo, hi)
+    prof = pickle.loads(pickle.dumps(Profile(predict, y, x_hat, rss, J, lo, hi)))
+    f_crit = scipy.stats.f.ppf(0.95, 1, 28)
+    se = np.sqrt(np.diag(np.linalg.inv(A.T @ A)) * rss / 28)
+    assert prof.f_crit == pytest.approx(f_crit, rel=1e-12)
+    assert prof.thresh == pytest.approx(rss * (1 + f_crit / 28), rel=1e-12)
+    np.testing.assert_allclose(prof.se, se, rtol=1e-6)
+
+    def gone(*_a: object, **_k: object) -> None:
+        raise AssertionError("recomputed for an end")
+
+    monkeypatch.setattr(np.linalg, "pinv", gone)
+    monkeypatch.setattr(scipy.stats.f, "ppf", gone)
+    for j in range(2):
+        for d in (-1.0, 1.0):
+            end, is_open = interval_end(prof, j, d)
+            assert not is_open
+            assert end == pytest.approx(x_hat[j] + d * se[j] * np.sqrt(f_crit), rel=1e-5)

@@ -11,7 +11,7 @@ observations, one batch per call) and ``stimuli.obs_condition`` (:class:`FitMode
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any, Protocol
 
 import numpy as np
@@ -108,7 +108,10 @@ def solve(
 class Profile:
     """What every end of one fit's profile-likelihood intervals needs (:func:`interval_end`): each end
     is independent of the others, so they may be computed in any order, or in separate processes (the
-    model behind ``predict`` then travels with it), with results identical to :func:`profile_ci`'s."""
+    model behind ``predict`` then travels with it), with results identical to :func:`profile_ci`'s.
+
+    What every end shares is computed once, here (plain fields, pickled with the profile): ``f_crit``,
+    F(level; 1, k − p); ``thresh``, the profile RSS at an end; ``se``, the standard errors from ``J``."""
 
     predict: Predict
     y: FloatArray
@@ -119,6 +122,22 @@ class Profile:
     hi: FloatArray
     level: float = 0.95
     tols: Tolerances = MSI_TOLERANCES
+    f_crit: float = field(init=False)
+    thresh: float = field(init=False)
+    se: FloatArray = field(init=False)
+
+    def __post_init__(self) -> None:
+        from scipy.stats import f as f_dist
+
+        dof = self.y.size - self.x_hat.size
+        f_crit = float(f_dist.ppf(self.level, 1, dof))
+        try:
+            se = np.sqrt(np.diag(np.linalg.pinv(self.J.T @ self.J)) * self.rss_min / dof)
+        except np.linalg.LinAlgError:  # pragma: no cover - pinv of a finite matrix converges
+            se = np.full(self.x_hat.size, np.nan)
+        object.__setattr__(self, "f_crit", f_crit)
+        object.__setattr__(self, "thresh", self.rss_min * (1.0 + f_crit / dof))
+        object.__setattr__(self, "se", se)
 
     @property
     def ends(self) -> list[tuple[int, float]]:
@@ -154,19 +173,10 @@ def intervals_of(ends: list[tuple[float, bool]]) -> tuple[list[tuple[float, floa
 def interval_end(prof: Profile, j: int, direction: float) -> tuple[float, bool]:
     """One end of parameter ``j``'s interval (``direction`` −1: the low end, +1: the high end) by
     :func:`profile_end`, the other parameters re-fitted from the fit at every θ tried; (θ, open?)."""
-    from scipy.stats import f as f_dist
-
     y, x_hat, rss_min, lo, hi, tols = prof.y, prof.x_hat, prof.rss_min, prof.lo, prof.hi, prof.tols
-    k, p = y.size, x_hat.size
-    dof = k - p
-    f_crit = float(f_dist.ppf(prof.level, 1, dof))
-    thresh = rss_min * (1.0 + f_crit / dof)
-    mask = np.ones(k, dtype=bool)
-    try:
-        se = np.sqrt(np.diag(np.linalg.pinv(prof.J.T @ prof.J)) * rss_min / dof)
-    except np.linalg.LinAlgError:  # pragma: no cover - pinv of a finite matrix converges
-        se = np.full(p, np.nan)
-    others = np.delete(np.arange(p), j)
+    thresh, se = prof.thresh, prof.se
+    mask = np.ones(y.size, dtype=bool)
+    others = np.delete(np.arange(x_hat.size), j)
     warm = {"x": x_hat[others]}
 
     def g(theta: float) -> float:
@@ -180,7 +190,7 @@ def interval_end(prof: Profile, j: int, direction: float) -> tuple[float, bool]:
     bound = lo[j] if direction < 0 else hi[j]
     s = se[j] if np.isfinite(se[j]) and se[j] > 0 else 0.05 * (hi[j] - lo[j])
     return profile_end(
-        g, float(x_hat[j]), s * np.sqrt(f_crit), direction, float(bound), rss_min - thresh,
+        g, float(x_hat[j]), s * np.sqrt(prof.f_crit), direction, float(bound), rss_min - thresh,
         tols.ci * max(abs(float(x_hat[j])), 1e-3), tols.ci,
     )  # fmt: skip
 

@@ -29,6 +29,7 @@ __all__ = [
     "leave_one_out",
     "profile_ci",
     "profile_end",
+    "profile_intervals",
     "solve",
 ]
 
@@ -158,7 +159,11 @@ def profile_ci(
 ) -> tuple[list[tuple[float, float]], list[tuple[bool, bool]]]:
     """Profile-likelihood interval of each parameter: where the profile RSS (the other parameters
     re-fitted) reaches RSS_min·(1 + F(level; 1, k−p)/(k−p)) (each end by :func:`interval_end`)."""
-    prof = Profile(predict, y, x_hat, rss_min, J, lo, hi, level, tols)
+    return profile_intervals(Profile(predict, y, x_hat, rss_min, J, lo, hi, level, tols))
+
+
+def profile_intervals(prof: Profile) -> tuple[list[tuple[float, float]], list[tuple[bool, bool]]]:
+    """Every interval of ``prof``'s fit and its open flags, each end by :func:`interval_end` in turn."""
     return intervals_of([interval_end(prof, j, d) for j, d in prof.ends])
 
 

@@ -65,7 +65,7 @@ from msdata.svc._fit_intervals import (
     interval_end,
     intervals_of,
     leave_one_out,
-    profile_ci,
+    profile_intervals,
     solve,
 )
 from msdata.svc.exposures import (
@@ -792,9 +792,9 @@ def _estimate(
     x_hat, rss, J, res = solve(target.predict, y_fit, everything, x0, lo, hi, tol=tols.fit)
     pred = model.predict(x_hat[None])[0]
     later = isinstance(ci, str) and ci == "later"
-    pending = PendingIntervals(target, Profile(target.predict, y_fit, x_hat, rss, J, lo, hi, tols=tols))
-    if ci and not later:
-        cis, opens = profile_ci(target.predict, y_fit, x_hat, rss, J, lo, hi, tols=tols)
+    prof = Profile(target.predict, y_fit, x_hat, rss, J, lo, hi, tols=tols) if ci else None
+    if prof is not None and not later:
+        cis, opens = profile_intervals(prof)
     else:
         cis, opens = [(float("nan"), float("nan"))] * len(names), [(False, False)] * len(names)
     loo_res = loo_vals = None
@@ -826,7 +826,7 @@ def _estimate(
         loss=loss,
         deviance=rss if counted else None,
         dispersion=rss / (y.size - len(names)) if counted else None,
-        pending=pending if later else None,
+        pending=PendingIntervals(target, prof) if later and prof is not None else None,
     )
 
 

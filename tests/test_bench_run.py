@@ -4,27 +4,13 @@ message and leaves no git worktree behind (with a tiny fake repository; nothing 
 
 from __future__ import annotations
 
-import importlib.util
 import subprocess
-import sys
 from pathlib import Path
-from typing import Any
 
 import pytest
+from scripts import load_script
 
-ROOT = Path(__file__).resolve().parents[1]
-
-
-def _load() -> Any:
-    spec = importlib.util.spec_from_file_location("bench_run", ROOT / "pipelines" / "bench_run.py")
-    assert spec is not None and spec.loader is not None
-    mod = importlib.util.module_from_spec(spec)
-    sys.modules["bench_run"] = mod
-    spec.loader.exec_module(mod)
-    return mod
-
-
-br = _load()
+br = load_script("bench_run")
 
 
 def test_pair_order_alternates_which_code_runs_first() -> None:

@@ -4,27 +4,18 @@ coverage table is an independent count of the per-participant rows (Wilson's int
 
 from __future__ import annotations
 
-import importlib.util
 import math
-from pathlib import Path
 
 import numpy as np
 import pytest
 from scipy.stats import norm
+from scripts import load_script
 
 from msdata.svc import get_params, simulate_exposure
 
-ROOT = Path(__file__).resolve().parents[1]
 
-
-def _script():
-    spec = importlib.util.spec_from_file_location(
-        "coverage_personal", ROOT / "pipelines" / "coverage_personal.py"
-    )
-    assert spec is not None and spec.loader is not None
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
+def _script():  # type: ignore[no-untyped-def]
+    return load_script("coverage_personal")
 
 
 def _drive(amp: float, seconds: float = 40.0, dt: float = 0.05) -> dict:

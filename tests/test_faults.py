@@ -5,7 +5,6 @@ mechanisms behind it (temporaries, the lock, value masks, clock repair, summary 
 
 from __future__ import annotations
 
-import importlib.util
 import json
 import os
 import signal
@@ -16,20 +15,12 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 import pytest
+from scripts import load_script
 
 ROOT = Path(__file__).resolve().parents[1]
 
 
-def _load_battery():  # type: ignore[no-untyped-def]
-    spec = importlib.util.spec_from_file_location("fault_battery", ROOT / "pipelines" / "fault_battery.py")
-    assert spec is not None and spec.loader is not None
-    mod = importlib.util.module_from_spec(spec)
-    sys.modules["fault_battery"] = mod
-    spec.loader.exec_module(mod)
-    return mod
-
-
-fb = _load_battery()
+fb = load_script("fault_battery")
 
 
 @pytest.fixture(scope="module")

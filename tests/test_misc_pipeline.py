@@ -224,13 +224,9 @@ def test_fitted_parameters_compared_between_roles_with_wilcoxon() -> None:
 def test_worked_example_predicts_a_new_drive(capsys: pytest.CaptureFixture[str]) -> None:
     """pipelines/misc_personal_model.py: P02's model fitted without P02-mild predicts P02's ratings there
     about as well as their rating noise allows, far better than the published average set."""
-    import importlib.util
+    from scripts import load_script
 
-    path = Path(__file__).resolve().parents[1] / "pipelines" / "misc_personal_model.py"
-    spec = importlib.util.spec_from_file_location("misc_personal_model", path)
-    assert spec is not None and spec.loader is not None
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
+    mod = load_script("misc_personal_model")
     assert mod.main(["--json"]) == 0
     out = json.loads(capsys.readouterr().out)
     assert "P02-mild" not in out["fitted_on"] and out["n_ratings"] > 5

@@ -5,26 +5,16 @@ breaks the suite here at once (the mutations themselves run only in the script, 
 from __future__ import annotations
 
 import ast
-import importlib.util
-import sys
 from pathlib import Path
 from typing import Any
 
 import pytest
+from scripts import load_script
 
 ROOT = Path(__file__).resolve().parents[1]
 
 
-def _load() -> Any:
-    spec = importlib.util.spec_from_file_location("mutation_check", ROOT / "pipelines" / "mutation_check.py")
-    assert spec is not None and spec.loader is not None
-    mod = importlib.util.module_from_spec(spec)
-    sys.modules["mutation_check"] = mod  # the dataclass looks its module up
-    spec.loader.exec_module(mod)
-    return mod
-
-
-mc = _load()
+mc = load_script("mutation_check")
 MUTATIONS = mc.MUTATIONS
 
 

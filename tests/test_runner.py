@@ -575,12 +575,9 @@ def test_sample_vs_truth_script_reads_the_written_outputs(
     """pipelines/sample_vs_truth.py (the README's "Results on the bundled sample") compares the CSV files
     msdata run wrote with truth.json: the same bounds as tests/test_sample_truth.py, which checks the
     library's results in memory, so the files carry the numbers unrounded."""
-    import importlib.util
+    from scripts import load_script
 
-    spec = importlib.util.spec_from_file_location("svt", ROOT / "pipelines" / "sample_vs_truth.py")
-    assert spec is not None and spec.loader is not None
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
+    mod = load_script("sample_vs_truth")
     out, _ = full_run
     res = mod.main([str(out)])
     assert json.loads(capsys.readouterr().out) == json.loads(json.dumps(res))

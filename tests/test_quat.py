@@ -85,6 +85,29 @@ def test_the_resampling_slerp_is_scipys() -> None:
     np.testing.assert_allclose(_slerp(ts, qs, gs), ref, rtol=0, atol=4 * 2.3e-16)
 
 
+@pytest.mark.parametrize("every", [1, 3, 40])
+def test_the_slerp_to_a_grid_uses_the_bracketing_samples(every: int) -> None:
+    """``_slerp_at`` (only the samples around the query times enter the SLERP) against SciPy's Slerp over
+    all the samples: a grid as dense as the samples (``every`` 1), sparser (3, 40: skipped samples), and
+    times on samples, which take the sample itself."""
+    from scipy.spatial.transform import Slerp
+
+    from msdata.align._resample import _slerp_at
+
+    rng = np.random.default_rng(11 + every)
+    ts = np.cumsum(rng.uniform(0.005, 0.015, N))
+    qs = np.asarray(R.from_rotvec(np.cumsum(rng.normal(scale=0.02, size=(N, 3)), axis=0)).as_quat())
+    gs = np.sort(rng.uniform(ts[0], ts[-1], N // every))
+    on = rng.choice(N, size=N // (10 * every), replace=False)
+    gs = np.unique(np.concatenate([gs, ts[on]]))
+    got = _slerp_at(ts, qs, gs)
+    ref = Slerp(ts, R.from_quat(qs))(gs).as_quat()
+    same = np.sign(got[:, 3:]) * np.sign(ref[:, 3:])  # q and -q are one rotation
+    np.testing.assert_allclose(got * same, ref, rtol=0, atol=4 * 2.3e-16)
+    hit = np.isin(gs, ts)
+    assert hit.sum() >= N // (10 * every) and (got[hit] == qs[np.searchsorted(ts, gs[hit])]).all()
+
+
 @pytest.mark.parametrize("seq", ["x", "Z", "xy", "YX", "zyx", "ZYX", "xyx", "ZXZ", "yzx"])
 def test_euler_angles_are_scipys(seq: str) -> None:
     rng = np.random.default_rng(len(seq) * 7 + ord(seq[0]))

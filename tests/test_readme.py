@@ -111,6 +111,26 @@ def test_help_has_no_markup() -> None:
     assert "msdata[dask]" in res.output
 
 
+def test_every_command_listing_says_what_the_command_does() -> None:
+    """``msdata --help`` and every group's ``--help`` list each command with a sentence, not a fragment
+    (click cuts a docstring's first sentence at its first period: "Fig. 5: …" became "Fig.")."""
+    import re
+
+    from typer.testing import CliRunner
+
+    from msdata.cli import app
+
+    groups = ["", *sorted({name.split()[0] for name in _commands() if " " in name})]
+    for group in groups:
+        res = CliRunner().invoke(app, [*group.split(), "--help"], env={"COLUMNS": "200"})
+        assert res.exit_code == 0
+        listing = res.output.split("Commands:", 1)[1]
+        rows = [m.groups() for m in re.finditer(r"^\s+([a-z][\w-]*)\s{2,}(.+)$", listing, re.M)]
+        assert rows, res.output
+        for name, text in rows:
+            assert len(text.split()) >= 4, f"msdata {group} --help: {name!r} says only {text!r}"
+
+
 def test_version_option() -> None:
     from typer.testing import CliRunner
 

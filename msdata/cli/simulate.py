@@ -78,7 +78,7 @@ def _wrote(paths: dict[str, Path]) -> None:
         typer.echo(f"wrote {p}", err=True)
 
 
-@simulate_app.command("slalom")
+@simulate_app.command("slalom", short_help="Fig. 5: MSI time course of four head conditions in the slalom.")
 def slalom_cmd(
     *,
     out: OutOpt = None,
@@ -141,7 +141,7 @@ def _print_fig5(res: Any, as_json: bool) -> None:
         )
 
 
-@simulate_app.command("sweep")
+@simulate_app.command("sweep", short_help="Fig. 6: peak MSI against the head-roll amplitude.")
 def sweep_cmd(
     *,
     out: OutOpt = None,

@@ -254,3 +254,43 @@ def test_participant_means_say_which_cells_the_statistics_use(
     said = [p.text for p in parts if isinstance(p, Para)]
     assert f"Left out of the statistics: hard as driver ({REASON})." in said
     assert not any("as passenger (" in t for t in said)
+
+
+def test_reports_show_a_driver_model_for_drivers_only(
+    tables: tuple[pd.DataFrame, pd.DataFrame], run_stats: tuple[pd.DataFrame, list[Finding]]
+) -> None:
+    """wada2018_driver models a driver (msdata.svc.DRIVER_GAIN_SETS): the statistics and the group
+    report's means leave it out for passengers, and so do the participant report's MSI tables ("-",
+    with a sentence saying why) and the group report's driver-vs-passenger figures (its drivers are in
+    the parameter-set comparison)."""
+    from msdata.report._participant import _text as participant_text
+
+    metrics, exposures = tables
+    metrics = metrics.assign(msi_peak_pct__wada2018_driver=0.5 * metrics["msi_peak_pct__wada2018"])
+    stats, _ = run_stats
+    o = _outputs(metrics, stats, exposures)
+    assert o.params == ["wada2018", "wada2018_driver"]
+    flow = TextFlow("t")
+    participant_text(o, "P1", metrics[metrics["participant"] == "P1"], flow)
+    parts = flow.section("Predicted MSI per exposure (this participant in a condition and role) [%]")
+    mine = exposures[exposures["participant"] == "P1"].set_index(["condition", "role"])
+    for cond in ("mild", "hard"):
+        driver, passenger = _row(parts, cond, "driver"), _row(parts, cond, "passenger")
+        assert passenger["slalom peak\nwada2018_driver"] == "-"
+        assert passenger["slalom peak\nwada2018"] != "-"
+        value = mine.loc[(cond, "driver"), "msi_slalom_peak_pct__wada2018_driver"]
+        assert driver["slalom peak\nwada2018_driver"] == _pdf_cell(value)
+    assert "wada2018_driver: a model of a driver, shown for drivers only." in [
+        p.text for p in parts if isinstance(p, Para)
+    ]
+    titles = [b.title for b in _group._blocks(o)]
+    assert any(t.startswith("Fig. 12") and t.endswith("(wada2018)") for t in titles)
+    assert not any(t.startswith("Fig. 12") and "wada2018_driver" in t for t in titles)
+    assert "Drivers' predicted MSI under the parameter sets (paper §4.2.3)" in titles
+
+
+def _pdf_cell(value: float) -> str:
+    """A cell as the reports print an MSI (4 significant digits)."""
+    from msdata.report._pdf import _cell
+
+    return _cell(value, -4)

@@ -289,9 +289,12 @@ def plot_msi_courses(
     conditions: Sequence[str],
 ) -> None:
     """The MSI time course per (condition, role): the model from the exposure's first sample through
-    its recordings and the rest after it, one line style per parameter set, the peak marked (from
-    the drives table: ``peaks[set] = (peak %, time s)``). Every panel shares the y axis. ``axes``: a
-    row per condition, a column per role."""
+    its recordings and the rest after it, one colour per parameter set (a driver-gain set on the
+    driver's panels only: :func:`msdata.svc.params.models_role`), the peak marked (from the drives
+    table: ``peaks[set] = (peak %, time s)``). Every panel shares the y axis. ``axes``: a row per
+    condition, a column per role."""
+    from msdata.svc.params import models_role
+
     for i, cond in enumerate(conditions):
         for j, role in enumerate(ROLES):
             ax = axes[i][j]
@@ -306,8 +309,9 @@ def plot_msi_courses(
                 ax.set_title(_panel_title(ax, f"{cond}, as {role}: no drive in this role"), fontsize=8)
                 continue
             handles: list[Any] = []
+            sets = {p: models_role(p, role) for p in params}
             ends = [
-                _msi_course(ax, sig, peaks, params, ITEM_STYLES[k % len(ITEM_STYLES)], handles)
+                _msi_course(ax, sig, peaks, sets, ITEM_STYLES[k % len(ITEM_STYLES)], handles)
                 for k, (_, sig, peaks) in enumerate(items)
             ]
             for e in ends:
@@ -321,21 +325,22 @@ def _msi_course(
     ax: Axes,
     sig: pd.DataFrame,
     peaks: Mapping[str, tuple[float, float]],
-    params: Sequence[str],
+    params: Mapping[str, bool],
     style: str,
     handles: list[Any],
 ) -> float:
     """One exposure's MSI course (motion at most 300 points, the rest every second, then at most 600 in
-    all) per parameter set, a colour per set and ``style`` for the exposure, its peaks marked and
-    their legend entries appended to ``handles``; returns the end of the motion, min after the start."""
+    all) per parameter set shown (``params``: set → shown; every set keeps its colour), ``style`` for
+    the exposure, its peaks marked and their legend entries appended to ``handles``; returns the end of
+    the motion, min after the start."""
     t = sig["t_s"].to_numpy(dtype=float)
     t0 = t[0]
     motion = (sig["phase"] == "motion").to_numpy() if "phase" in sig else np.ones(len(t), bool)
     idx = np.r_[np.flatnonzero(motion)[decimate(int(motion.sum()), 300)], np.flatnonzero(~motion)]
     idx = idx[decimate(len(idx), 600)]
-    for k, p in enumerate(params):
+    for k, (p, shown) in enumerate(params.items()):
         col = msi_column("signal", p)
-        if col not in sig:
+        if not shown or col not in sig:
             continue
         color = PARAM_COLORS[k % len(PARAM_COLORS)]
         (line,) = ax.plot(

@@ -215,8 +215,13 @@ def _blocks(o: Outputs) -> list[Block]:
     ]
     mt, q = o.msi_table(), o.msi_quantity
     per = "exposures" if q in EXPOSURE_MSI else "runs"
-    cols = [msi_column(q, p) for p in o.params if msi_column(q, p) in mt.columns]
-    for col, p in zip(cols, o.params, strict=False):
+    from msdata.svc.params import models_role
+
+    shown = [(p, msi_column(q, p)) for p in o.params if msi_column(q, p) in mt.columns]
+    cols = [c for _, c in shown]
+    for p, col in shown:
+        if not models_role(p, "passenger"):
+            continue  # a model of drivers only: no driver-passenger comparison (the sets' block shows it)
         blocks.append(
             _role_block(
                 o,

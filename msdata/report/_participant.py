@@ -36,9 +36,11 @@ from msdata.report._pdf import (
     Column,
     Outputs,
     conditions_of,
+    driver_sets_text,
     findings_by_code,
     human_data_text,
     load_outputs,
+    modelled_roles_only,
     msi_cols,
     own_findings,
     pdf_file,
@@ -164,7 +166,9 @@ def _msi_table(
 ) -> tuple[Table, list[str]]:
     """A table of MSI ``quantities`` per set: condition, role, ``ident`` (the recording or run), T."""
     cols = [*CELL_COLUMNS, ident, DURATION_COLUMN, *msi_cols(params, quantities)]
-    return table_of(df, cols, keys=3)
+    table, legend = table_of(modelled_roles_only(df), cols, keys=3)
+    drivers_only = driver_sets_text(params)
+    return table, [*legend, drivers_only] if drivers_only else legend
 
 
 def _drive_msi_text(o: Outputs, participant: str, flow: TextFlow) -> None:
@@ -355,7 +359,7 @@ def _scatter_msi_pages(pdf: PdfPages, o: Outputs, participant: str, mine: pd.Dat
             "after the motion. "
             f"Exposures: {_drive_names(courses, chunk)}. "
             f"One colour per parameter set ({colours}); "
-            f"{_style_text(courses, chunk)}. All MSI panels share the y scale.",
+            f"{_style_text(courses, chunk)}. All MSI panels share the y scale. {driver_sets_text(o.params)}",
         )
         _save(pdf, fig)
 

@@ -29,6 +29,7 @@ from msdata.schema import (
     OutputLayout,
     msi_column,
     msi_params,
+    parse_msi_column,
 )
 
 if TYPE_CHECKING:
@@ -327,6 +328,34 @@ def human_data_text(params: Sequence[str]) -> str:
 
     errors = "; ".join(human_data_error_text(p) for p in params)
     return f"Absolute scale: compare MSI between people and conditions, not as incidences. {errors}."
+
+
+def modelled_roles_only(df: pd.DataFrame) -> pd.DataFrame:
+    """``df`` (rows with a ``role``) with each set's MSI emptied on the rows of a role the set does not
+    model: a driver-gain set's on a passenger's rows (:func:`msdata.svc.params.models_role`), as the
+    statistics and the group report's means leave them out."""
+    from msdata.svc.params import models_role
+
+    out = df
+    for c in df.columns:
+        parsed = parse_msi_column(str(c))
+        if parsed is None:
+            continue
+        off = np.array([not models_role(parsed[1], str(r)) for r in df["role"]], dtype=bool)
+        if off.any():
+            out = out.copy() if out is df else out
+            out.loc[off, c] = np.nan
+    return out
+
+
+def driver_sets_text(params: Sequence[str]) -> str:
+    """The sentence saying which of ``params`` model drivers only ("" when none does)."""
+    from msdata.svc.params import models_role
+
+    gains = [p for p in params if not models_role(p, "passenger")]
+    if not gains:
+        return ""
+    return f"{', '.join(gains)}: a model of a driver, shown for drivers only."
 
 
 def msi_cols(params: Sequence[str], quantities: Sequence[str]) -> list[Column]:

@@ -72,6 +72,7 @@ __all__ = [
     "SVCParams",
     "get_msi_params",
     "get_params",
+    "models_role",
     "passive_baseline",
     "range_text",
     "ranges_of",
@@ -378,6 +379,19 @@ def passive_baseline(name: str) -> str | None:
     ('wada2018', None)
     """
     return DRIVER_GAIN_SETS.get(name)
+
+
+def models_role(name: str, role: str) -> bool:
+    """Whether the set ``name`` models a person in ``role``: a passive set models everyone, a driver-gain
+    set (:data:`DRIVER_GAIN_SETS`) drivers only. The reports show a set's MSI where it models the role, as
+    the statistics use it.
+
+    >>> models_role("wada2018_driver", "passenger"), models_role("wada2018_driver", "driver")
+    (False, True)
+    >>> models_role("wada2018", "passenger")
+    True
+    """
+    return name not in DRIVER_GAIN_SETS or role == "driver"
 
 
 _MSINames: TypeAlias = Literal["wada2018", "wada2018_driver", "inoue2023"]

@@ -110,6 +110,21 @@ def msdata_cmd(*args: str) -> list[str]:
     return [sys.executable, "-m", "msdata", *args]
 
 
+INTERRUPTIBLE = (
+    "import os, signal, sys; signal.signal(signal.SIGINT, signal.SIG_DFL); os.execv(sys.executable, "
+    "[sys.executable, *sys.argv[1:]])"
+)
+"""A trampoline that gives the command it runs the default SIGINT disposition: a process started in the
+background of a script (CI, check-quickstart) inherits SIGINT *ignored*, and Python then installs no
+KeyboardInterrupt handler, so a Ctrl-C case would test nothing (the run went on and exited 0)."""
+
+
+def interruptible(cmd: list[str]) -> list[str]:
+    """``cmd`` (a Python command line: ``sys.executable`` and its arguments) started with SIGINT at its
+    default, as from a terminal, whatever this process inherited."""
+    return [sys.executable, "-c", INTERRUPTIBLE, *cmd[1:]]
+
+
 def run_process(args: list[str], timeout_s: float = 300.0, **kw: object) -> Result:
     """``msdata ARGS`` in a fresh process (CI set: no progress bar)."""
     env = {**os.environ, "CI": "true"}
@@ -527,7 +542,7 @@ with OutputLock(Path(sys.argv[1]), command="another msdata run"):
 def start_holder(out: Path, seconds: float) -> subprocess.Popen[str]:
     """A process holding the lock of ``out`` for ``seconds`` (returns once it holds it)."""
     proc = subprocess.Popen(
-        [sys.executable, "-c", HOLD, str(out), str(seconds)], stdout=subprocess.PIPE, text=True
+        interruptible([sys.executable, "-c", HOLD, str(out), str(seconds)]), stdout=subprocess.PIPE, text=True
     )
     assert proc.stdout is not None
     if proc.stdout.readline().strip() != "locked":
@@ -657,14 +672,15 @@ def wait_for(cond: Callable[[], bool], timeout_s: float, poll_s: float = 0.05) -
 
 
 def signal_run(work: Work, sig: int) -> Result:
-    """``msdata run --jobs 2 --force`` (reports on) sent ``sig`` half a second after its first worker
-    started (the drive's analysis, then the reports, are still to come: seconds of work); records the
-    processes still alive 5 s later and whatever was written into --out after they ended. Waiting for
-    two workers instead was a race: the pool starts its second worker only when a task finds none idle,
-    which can be at the reports, and a fast machine then finished the run before the signal (exit 0,
-    complete)."""
+    """``msdata run --jobs 2 --force`` (reports on; started :func:`interruptible`, as from a terminal)
+    sent ``sig`` half a second after its first worker started (the drive's analysis, then the reports,
+    are still to come: seconds of work); records the processes still alive 5 s later and whatever was
+    written into --out after they ended. (Not two workers: the pool starts its second worker only when a
+    task finds none idle, which can be at the reports, near the end of the tiny run.)"""
     env = {**os.environ, "CI": "true"}
-    cmd = msdata_cmd("run", str(work.session), "--out", str(work.out), "--jobs", "2", "--force")
+    cmd = interruptible(
+        msdata_cmd("run", str(work.session), "--out", str(work.out), "--jobs", "2", "--force")
+    )
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, env=env)
     family: set[int] = set()
     try:

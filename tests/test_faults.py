@@ -267,6 +267,24 @@ def test_workers_ignore_ctrl_c_and_die_with_their_parent(tmp_path: Path) -> None
             os.kill(p, signal.SIGKILL)
 
 
+def test_the_signal_cases_start_msdata_interruptible() -> None:
+    """A process started with SIGINT ignored (the background of a script: CI, check-quickstart) passes
+    that on, and Python then raises no KeyboardInterrupt: a Ctrl-C case would find the run going on to
+    exit 0. The battery's trampoline gives the command the default disposition back."""
+    probe = [
+        sys.executable,
+        "-c",
+        "import signal; print(signal.getsignal(signal.SIGINT) is signal.default_int_handler)",
+    ]
+    for cmd, expected in ((probe, "False"), (fb.interruptible(probe), "True")):
+        parent = (
+            "import signal, subprocess, sys; signal.signal(signal.SIGINT, signal.SIG_IGN); "
+            f"print(subprocess.run({cmd!r}, capture_output=True, text=True).stdout.strip())"
+        )
+        out = subprocess.run([sys.executable, "-c", parent], capture_output=True, text=True, check=True)
+        assert out.stdout.strip() == expected, (cmd, out.stdout, out.stderr)
+
+
 def test_the_docs_give_the_battery_its_size() -> None:
     """README and docs/session.md say how many cases the battery tries: that number is len(CASES)."""
     import re

@@ -89,8 +89,8 @@ def replicate_session(src: Path, dst: Path, copies: int) -> Path:
         block = pre_drives + drives
         for pid in ids:
             block = re.sub(rf'"{re.escape(pid)}"', f'"{pid}_{k}"', block)
-        for did in drive_ids:
-            block = re.sub(rf'^id = "{re.escape(did)}"', f'id = "{did}_{k}"', block, flags=re.M)
+        for did in drive_ids:  # the drive's own id and the chained drives' after = that id
+            block = re.sub(rf'^(id|after) = "{re.escape(did)}"', rf'\1 = "{did}_{k}"', block, flags=re.M)
         block = re.sub(r'file = "([^"]+)"', lambda m: f'file = "{(src / m.group(1)).as_posix()}"', block)
         block = re.sub(r'^ratings = "([^"]+)"', partial(ratings_copy, k=k), block, flags=re.M)
         out.append(block)

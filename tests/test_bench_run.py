@@ -96,3 +96,22 @@ def test_revision_names_the_commit_and_uncommitted_changes(tmp_path: Path) -> No
     assert got["rev"] == _git(repo, "rev-parse", "HEAD").strip()
     assert got["uncommitted_changes"] is True  # msdata/__init__.py was fixed after the commit
     assert br.revision(repo / "msdata")["rev"] is None  # a folder inside a repository is not its tree
+
+
+def test_the_scaled_session_is_a_valid_session_of_copies(tmp_path: Path) -> None:
+    """``--scale`` replicates the sample: a manifest msdata accepts, every drive and participant once
+    per copy, and a chained drive's ``after`` naming the drive of its own copy (the sample's split
+    recordings, since 2026-12-23: the copies' ``after`` named the original drives, and ``--scale``
+    stopped at the manifest's validation)."""
+    from msdata.runner import sample_session_path
+    from msdata.session import load_session
+
+    sample = load_session(sample_session_path())
+    copies = load_session(br.replicate_session(sample_session_path(), tmp_path / "big", 3))
+    assert len(copies.drives) == 3 * len(sample.drives)
+    assert len(copies.participants) == 3 * len(sample.participants)
+    chained = {did: d.after for did, d in sample.drives.items() if d.after}
+    assert chained  # the sample has split recordings
+    for k in range(3):
+        for did, after in chained.items():
+            assert copies.drives[f"{did}_{k}"].after == f"{after}_{k}"

@@ -324,10 +324,15 @@ def full(sample: Path, tmp: Path, args: argparse.Namespace) -> dict[str, object]
     res |= quick(sample, tmp, args.repeat)
     if not args.skip_scale:
         big = replicate_session(sample, tmp / "big", args.scale)
-        large = [timed_run(big, tmp / "big-out", "--no-reports") for _ in range(max(1, args.repeat // 2))]
-        res[f"x{args.scale}_no_reports_s"] = round(median(large), 2)
-        res["scale_ratio"] = round(median(large) / med["jobs1_no_reports"], 2)
-        res["meets_linear"] = median(large) / med["jobs1_no_reports"] <= args.scale
+        # with --jobs 2, against the sample's run with --jobs 2 (before: the machine's default jobs
+        # against --jobs 1, which mixed the parallel speed-up into the ratio)
+        large = [
+            timed_run(big, tmp / "big-out", "--no-reports", "--jobs", "2")
+            for _ in range(max(1, args.repeat // 2))
+        ]
+        res[f"x{args.scale}_no_reports_jobs2_s"] = round(median(large), 2)
+        res["scale_ratio_jobs2"] = round(median(large) / med["jobs2_no_reports"], 2)
+        res["meets_linear"] = median(large) / med["jobs2_no_reports"] <= args.scale
     return res
 
 

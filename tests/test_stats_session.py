@@ -478,6 +478,23 @@ def test_cell_means_are_over_participants_and_sound_cells() -> None:
     assert (kept["cells"], kept["x_deg"]) == (3, pytest.approx(108 / 3))
 
 
+def test_cell_means_give_a_driver_gain_set_for_drivers_only(exposures: pd.DataFrame) -> None:
+    """A driver-gain set's means are over the drivers only (the passengers' cells NaN), whether the set is
+    the default registry's (wada2018_driver) or the caller's (``driver_gain_sets``); a passive set keeps
+    both roles."""
+    gain, passive = msi_column("slalom_peak", "wada2018_driver"), msi_column("slalom_peak", "inoue2023")
+    default = cell_means(exposures, [gain, passive])
+    mine = cell_means(exposures, [gain, passive], driver_gain_sets={"inoue2023": "wada2018"})
+    for cond in ("mild", "hard"):
+        drivers = exposures[(exposures["condition"] == cond) & (exposures["role"] == "driver")]
+        assert default.loc[(cond, "driver"), gain] == pytest.approx(drivers[gain].mean())
+        assert np.isnan(default.loc[(cond, "passenger"), gain])
+        assert np.isfinite(default.loc[(cond, "passenger"), passive])
+        assert np.isnan(mine.loc[(cond, "passenger"), passive])  # the caller's registry names it
+        assert np.isfinite(mine.loc[(cond, "passenger"), gain])  # and no longer the default's set
+        assert mine.loc[(cond, "driver"), passive] == pytest.approx(drivers[passive].mean())
+
+
 def test_cell_means_equal_the_statistics_means(metrics: pd.DataFrame, exposures: pd.DataFrame) -> None:
     """The mean the reports print (over the sound cells) is the mean the statistics compare when every
     pair is complete; where a pair is dropped, the cell mean keeps its other member (stats.csv's mean_x and

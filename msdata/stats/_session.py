@@ -131,6 +131,7 @@ from msdata.stats._compare import (
 )
 from msdata.stats._text import format_result
 from msdata.svc import DRIVER_GAIN_SETS
+from msdata.svc.params import models_role
 
 __all__ = [
     "HEAD_ROLL_COLUMNS",
@@ -697,7 +698,7 @@ def cell_means(
         agg = aggregate(table, c, how)
         agg = agg[agg[SOUND] | include_unsound]
         parsed = parse_msi_column(c)
-        if parsed is not None and parsed[1] in gains:
-            agg = agg[agg["role"] == "driver"]
+        if parsed is not None:  # a driver-gain set's MSI: drivers only
+            agg = agg.loc[np.array([models_role(parsed[1], str(r), gains) for r in agg["role"]], dtype=bool)]
         out[c] = agg.groupby(keys, sort=True)[c].mean()
     return out

@@ -381,17 +381,17 @@ def passive_baseline(name: str) -> str | None:
     return DRIVER_GAIN_SETS.get(name)
 
 
-def models_role(name: str, role: str) -> bool:
+def models_role(name: str, role: str, driver_gain_sets: Mapping[str, str] = DRIVER_GAIN_SETS) -> bool:
     """Whether the set ``name`` models a person in ``role``: a passive set models everyone, a driver-gain
-    set (:data:`DRIVER_GAIN_SETS`) drivers only. The reports show a set's MSI where it models the role, as
-    the statistics use it.
+    set (of ``driver_gain_sets``, default :data:`DRIVER_GAIN_SETS`) drivers only. The statistics' means
+    (:func:`msdata.stats.cell_means`) and the reports use a set's MSI where it models the role.
 
     >>> models_role("wada2018_driver", "passenger"), models_role("wada2018_driver", "driver")
     (False, True)
     >>> models_role("wada2018", "passenger")
     True
     """
-    return name not in DRIVER_GAIN_SETS or role == "driver"
+    return name not in driver_gain_sets or role == "driver"
 
 
 _MSINames: TypeAlias = Literal["wada2018", "wada2018_driver", "inoue2023"]

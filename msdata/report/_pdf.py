@@ -334,14 +334,14 @@ def modelled_roles_only(df: pd.DataFrame) -> pd.DataFrame:
     """``df`` (rows with a ``role``) with each set's MSI emptied on the rows of a role the set does not
     model: a driver-gain set's on a passenger's rows (:func:`msdata.svc.params.models_role`), as the
     statistics and the group report's means leave them out."""
-    from msdata.svc.params import models_role
+    from msdata.svc.params import modelled_rows
 
     out = df
     for c in df.columns:
         parsed = parse_msi_column(str(c))
         if parsed is None:
             continue
-        off = np.array([not models_role(parsed[1], str(r)) for r in df["role"]], dtype=bool)
+        off = ~modelled_rows(parsed[1], df["role"])
         if off.any():
             out = out.copy() if out is df else out
             out.loc[off, c] = np.nan

@@ -131,7 +131,7 @@ from msdata.stats._compare import (
 )
 from msdata.stats._text import format_result
 from msdata.svc import DRIVER_GAIN_SETS
-from msdata.svc.params import models_role
+from msdata.svc.params import modelled_rows
 
 __all__ = [
     "HEAD_ROLL_COLUMNS",
@@ -699,6 +699,6 @@ def cell_means(
         agg = agg[agg[SOUND] | include_unsound]
         parsed = parse_msi_column(c)
         if parsed is not None:  # a driver-gain set's MSI: drivers only
-            agg = agg.loc[np.array([models_role(parsed[1], str(r), gains) for r in agg["role"]], dtype=bool)]
+            agg = agg.loc[modelled_rows(parsed[1], agg["role"], gains)]
         out[c] = agg.groupby(keys, sort=True)[c].mean()
     return out

@@ -48,7 +48,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from collections.abc import Mapping
+from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
 from types import MappingProxyType
 from typing import Any, ClassVar, Literal, Self, TypeAlias, overload
@@ -72,6 +72,7 @@ __all__ = [
     "SVCParams",
     "get_msi_params",
     "get_params",
+    "modelled_rows",
     "models_role",
     "passive_baseline",
     "range_text",
@@ -392,6 +393,18 @@ def models_role(name: str, role: str, driver_gain_sets: Mapping[str, str] = DRIV
     True
     """
     return name not in driver_gain_sets or role == "driver"
+
+
+def modelled_rows(
+    name: str, roles: Iterable[object], driver_gain_sets: Mapping[str, str] = DRIVER_GAIN_SETS
+) -> NDArray[np.bool_]:
+    """:func:`models_role` for each of ``roles`` (a table's ``role`` column): the rows whose MSI of the
+    set ``name`` the statistics' means and the reports use.
+
+    >>> modelled_rows("wada2018_driver", ["driver", "passenger"]).tolist()
+    [True, False]
+    """
+    return np.array([models_role(name, str(r), driver_gain_sets) for r in roles], dtype=bool)
 
 
 _MSINames: TypeAlias = Literal["wada2018", "wada2018_driver", "inoue2023"]

@@ -15,6 +15,20 @@ def main() -> None:
 
         sys.stdout.write(__version__ + "\n")
         return
+    _no_collection_at_exit()
     from msdata.cli import main as cli_main
 
     cli_main()
+
+
+def _no_collection_at_exit() -> None:
+    """At exit, after every other exit handler (it is registered before them), move every object to the
+    garbage collector's permanent generation (:func:`gc.freeze`). The interpreter's shutdown then no
+    longer searches the imported libraries' objects for reference cycles again and again while it
+    clears the modules: that took 0.4 s of every ``msdata run`` (0.9 s of a process that only imports
+    the science libraries), after the command was done. Memory is the system's to reclaim at exit, and
+    nothing msdata writes depends on it: every output is written and closed before."""
+    import atexit
+    import gc
+
+    atexit.register(gc.freeze)

@@ -82,3 +82,33 @@ def test_a_failing_warm_up_does_not_kill_the_fork_server(monkeypatch) -> None:  
     monkeypatch.setattr(warmup, "_warm_up", lambda: calls.append(1))
     warmup.warm_up()
     assert calls == [1]
+
+
+def test_the_command_skips_the_collectors_search_at_exit_after_every_other_exit_handler() -> None:
+    """``msdata`` (not ``--version``) freezes the collector's objects at exit (gc.freeze), after the
+    exit handlers registered later (multiprocessing's, logging's) ran: an exit handler registered before
+    the command starts runs after it and sees every object frozen, and one registered by the command
+    runs before it and sees none frozen. The command's output is complete."""
+    import subprocess
+    import sys
+
+    code = (
+        "import atexit, gc, sys\n"
+        "atexit.register(lambda: print('after', gc.get_freeze_count() > 0, file=sys.stderr))\n"
+        "sys.argv = ['msdata', 'inspect', '--help']\n"
+        "import msdata._entry as e\n"
+        "orig = e._no_collection_at_exit\n"
+        "def hooked():\n"
+        "    orig()\n"
+        "    atexit.register(lambda: print('before', gc.get_freeze_count(), file=sys.stderr))\n"
+        "e._no_collection_at_exit = hooked\n"
+        "e.main()\n"
+    )
+    res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=False)
+    assert res.returncode == 0 and "Usage" in res.stdout, res.stderr
+    assert res.stderr.splitlines()[-2:] == ["before 0", "after True"], res.stderr
+    # --version stays the fast path: nothing registered
+    code = "import atexit, sys; sys.argv = ['msdata', '--version']; import msdata._entry as e; e.main()"
+    probe = code + "; print(atexit._ncallbacks())"
+    res = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, check=False)
+    assert res.returncode == 0 and res.stdout.split()[-1] == "0", res.stdout + res.stderr

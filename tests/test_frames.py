@@ -305,6 +305,34 @@ def test_detect_still_finds_the_first_quiet_stretch() -> None:
     assert s is not None and 3.9 < s[0] < 4.7
 
 
+def test_the_least_accelerated_stills_are_chosen_by_each_span_s_own_samples() -> None:
+    """The stills kept (mean |f| within 0.03 m/s² of the quietest) are those a plain time mask picks,
+    with times in order (found by bisection) and out of order, and with missing samples: a stop and a
+    steady 1 m/s² stretch (|f| 0.05 m/s² above g) are both quiet, only the stop is kept."""
+    from msdata.frames._stills import _least_accelerated
+
+    rng = np.random.default_rng(3)
+    t = np.arange(0, 30, 0.01)
+    acc = np.tile([0.0, 0.0, G], (t.size, 1)) + 0.01 * rng.normal(size=(t.size, 3))
+    acc[(t >= 10) & (t <= 14), 0] += 1.0  # steady speeding up: quiet, tilted, |f| above g
+    acc[rng.random(t.size) < 0.05] = np.nan  # dropped samples
+    spans = [(1.0, 4.0), (10.5, 13.5), (20.0, 22.0), (25.0, 25.005)]
+
+    def reference(tt: np.ndarray, aa: np.ndarray) -> list[tuple[float, float]]:
+        norms = []
+        for a0, b0 in spans:
+            sel = (tt >= a0) & (tt <= b0) & np.all(np.isfinite(aa), axis=1)
+            norms.append(float(np.linalg.norm(aa[sel].mean(axis=0))) if sel.any() else np.inf)
+        return [sp for sp, n in zip(spans, norms, strict=True) if n - min(norms) <= 0.03]
+
+    kept = _least_accelerated(t, acc, spans, 0.03)
+    assert kept == reference(t, acc) == [(1.0, 4.0), (20.0, 22.0), (25.0, 25.005)]
+    order = rng.permutation(t.size)  # the same samples out of time order
+    assert _least_accelerated(t[order], acc[order], spans, 0.03) == kept
+    acc[(t >= 25.0) & (t <= 25.005)] = np.nan  # a span with no sample left: never the reference
+    assert _least_accelerated(t, acc, spans, 0.03) == reference(t, acc) == kept[:2]
+
+
 def test_orientation_only_mounting_uses_the_up_vector() -> None:
     mount = Rotation.from_euler("ZYX", [0, -7, 12], degrees=True)  # head_from_sensor, yaw 0
     t = np.arange(0, 6, 0.01)

@@ -100,12 +100,26 @@ def _least_accelerated(t: FloatArray, acc: FloatArray, spans: list[Span], excess
     if len(spans) < 2:
         return spans
     acc = _recorded_axes(acc)
+    finite = np.all(np.isfinite(acc), axis=1)
+    increasing = t.size < 2 or bool(np.all(t[1:] > t[:-1]))  # a stream's times always are
     norms = []
     for a0, b0 in spans:
-        sel = (t >= a0) & (t <= b0) & np.all(np.isfinite(acc), axis=1)
-        norms.append(float(np.linalg.norm(acc[sel].mean(axis=0))) if sel.any() else np.inf)
+        rows = _rows_within(t, acc, finite, increasing, a0, b0)
+        norms.append(float(np.linalg.norm(rows.mean(axis=0))) if len(rows) else np.inf)
     ref = min(norms)
     return [sp for sp, n in zip(spans, norms, strict=True) if n - ref <= excess]
+
+
+def _rows_within(
+    t: FloatArray, acc: FloatArray, finite: NDArray[np.bool_], increasing: bool, a0: float, b0: float
+) -> FloatArray:
+    """The finite rows of ``acc`` whose time is within [a0, b0], in sample order: found by bisection
+    when ``t`` is ``increasing`` (the time over every span is then linear in the drive's length, not
+    quadratic), else by comparing every time."""
+    if increasing:
+        i, j = int(np.searchsorted(t, a0, "left")), int(np.searchsorted(t, b0, "right"))
+        return acc[i:j][finite[i:j]]
+    return acc[(t >= a0) & (t <= b0) & finite]
 
 
 def _tilt_deg(acc: FloatArray, up: FloatArray, w: int) -> FloatArray:

@@ -180,6 +180,31 @@ def test_angular_velocity_from_orientation_constant_rate(w: list[float], r0: lis
     assert np.allclose(om2, Rotation.from_rotvec(r0).inv().apply(w), atol=1e-9)
 
 
+def test_a_sample_s_rate_is_numpys_nanmean_of_its_two_intervals_to_the_bit() -> None:
+    """Each sample's rate is the mean of the interval before and the one after it, NaN intervals left
+    out (one at the edges and gaps, none: NaN), exactly as ``np.nanmean`` over the two gives it:
+    the same bits, signed zeros and infinities included; and a gap's neighbours take their one side."""
+    import warnings
+
+    from msdata.frames._motion import _mean_of_neighbours
+
+    rng = np.random.default_rng(5)
+    mid = rng.normal(size=(4000, 3))
+    mid[rng.random(4000) < 0.05] = np.nan
+    for value, share in ((-0.0, 0.05), (0.0, 0.05), (np.inf, 0.01)):
+        mid[rng.random(mid.shape) < share] = value
+    mid[10:13] = np.nan  # a gap: the sample inside it has no interval
+    left = np.vstack([np.full((1, 3), np.nan), mid])
+    right = np.vstack([mid, np.full((1, 3), np.nan)])
+    with np.errstate(invalid="ignore"), warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        expected = np.nanmean(np.stack([left, right]), axis=0)
+    got = _mean_of_neighbours(mid)
+    assert got.shape == (4001, 3) and got.tobytes() == expected.tobytes()
+    assert np.isnan(got[11:13]).all() and (got[10] == mid[9]).all() and (got[13] == mid[13]).all()
+    assert (got[0] == mid[0]).all() and (got[-1] == mid[-1]).all()
+
+
 def test_head_omega_from_gyro_is_rotated_by_the_mounting() -> None:
     t = np.arange(0, 5, 0.01)
     vf = compute_vehicle_frames(

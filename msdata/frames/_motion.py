@@ -3,7 +3,6 @@ heading offset between two devices that agree on the vertical only."""
 
 from __future__ import annotations
 
-import warnings
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -48,14 +47,25 @@ def angular_velocity_from_orientation(
     limit = 1.5 * float(np.median(dt)) if max_dt_s is None else max_dt_s
     bad = ~(ok[:-1] & ok[1:]) | (dt > limit)
     mid[bad] = np.nan
-    # a sample takes the mean of its two intervals, or the one valid interval at an edge or a gap
-    left = np.vstack([np.full((1, 3), np.nan), mid])
-    right = np.vstack([mid, np.full((1, 3), np.nan)])
-    with np.errstate(invalid="ignore"), warnings.catch_warnings():
-        warnings.simplefilter("ignore", RuntimeWarning)
-        out = np.nanmean(np.stack([left, right]), axis=0)
+    out = _mean_of_neighbours(mid)
     out[~ok] = np.nan
     return out
+
+
+def _mean_of_neighbours(mid: FloatArray) -> FloatArray:
+    """Each sample's mean of its two intervals' values (``mid``, one row fewer than the samples), or the
+    one valid interval's at an edge or a gap, NaN where neither is: ``np.nanmean`` of the two,
+    computed as it does (NaN taken as +0 in the sum of the interval before and the one after, divided
+    by the count of values: the same bits), without stacking them into one array three times the
+    size of the stream."""
+    have = ~np.isnan(mid)
+    filled = np.where(have, mid, 0.0)
+    zero = np.zeros((1, 3))
+    before = np.concatenate([zero, filled])  # the interval before each sample (+0: none)
+    after = np.concatenate([filled, zero])
+    count = np.concatenate([zero, have]) + np.concatenate([have, zero])
+    with np.errstate(invalid="ignore"):
+        return np.asarray(((0.0 + before) + after) / count, dtype=np.float64)
 
 
 def estimate_heading_offset(

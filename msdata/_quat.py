@@ -25,7 +25,7 @@ FloatArray = NDArray[np.float64]
 
 def normalized(q: FloatArray) -> FloatArray:
     """``q`` divided by its norm, row by row, as ``Rotation.from_quat`` does (zero rows refused)."""
-    x, y, z, w = q[:, 0], q[:, 1], q[:, 2], q[:, 3]
+    x, y, z, w = _columns(q)
     norm = np.sqrt(x * x + y * y + z * z + w * w)
     if np.any(norm == 0.0):
         raise ValueError("Found zero norm quaternions in `quat`.")
@@ -45,17 +45,20 @@ def product(p: FloatArray, q: FloatArray) -> FloatArray:
 
 def _hamilton(p: FloatArray, q: FloatArray) -> FloatArray:
     """The Hamilton product ``p · q`` row by row, unnormalised, in SciPy's order of operations."""
-    px, py, pz, pw = p[:, 0], p[:, 1], p[:, 2], p[:, 3]
-    qx, qy, qz, qw = q[:, 0], q[:, 1], q[:, 2], q[:, 3]
-    return np.stack(
-        [
-            pw * qx + qw * px + (py * qz - pz * qy),
-            pw * qy + qw * py + (pz * qx - px * qz),
-            pw * qz + qw * pz + (px * qy - py * qx),
-            pw * qw - px * qx - py * qy - pz * qz,
-        ],
-        axis=1,
-    )
+    px, py, pz, pw = _columns(p)
+    qx, qy, qz, qw = _columns(q)
+    out = np.empty((4, max(p.shape[0], q.shape[0])))
+    out[0] = pw * qx + qw * px + (py * qz - pz * qy)
+    out[1] = pw * qy + qw * py + (pz * qx - px * qz)
+    out[2] = pw * qz + qw * pz + (px * qy - py * qx)
+    out[3] = pw * qw - px * qx - py * qy - pz * qz
+    return np.ascontiguousarray(out.T)
+
+
+def _columns(q: FloatArray) -> FloatArray:
+    """The four components of ``q`` as four contiguous rows (the arithmetic on them is the same, element
+    by element, as on ``q``'s strided columns, and about twice as fast on long arrays)."""
+    return np.ascontiguousarray(q.T)
 
 
 def inverse(q: FloatArray) -> FloatArray:

@@ -82,3 +82,36 @@ def test_quantities_have_words_and_units() -> None:
 
 def test_conditions_in_the_papers_order_then_as_they_appear() -> None:
     assert condition_order(["hard", "night", "mild", "hard", "wet"]) == ["mild", "hard", "night", "wet"]
+
+
+def test_findings_are_told_one_paragraph_per_code_worst_first() -> None:
+    """One paragraph per code, the worst severity first (then the code's name), each with its count,
+    its drives (sorted, six at most, then how many more), and its first three rows in drive order
+    (drive-less rows last, the table's order kept among equals); rows without a code are left out."""
+    from msdata.report._pdf import findings_by_code
+
+    nan = float("nan")
+    rows = [
+        ("info", "zeta", "d2", "z one"),
+        ("warning", "beta", "d3", "b one"),
+        ("info", "zeta", None, "z no drive"),
+        ("info", "zeta", "d1", "z two"),
+        ("critical", "omega", "d9", "o one"),
+        ("info", "zeta", "d1", "z three"),
+        ("warning", None, "d1", "no code"),
+        ("info", "alpha", nan, "a session"),
+    ]
+    f = pd.DataFrame(rows, columns=["severity", "code", "drive", "message"]).assign(
+        stream=None, run=nan, role=None, source=None
+    )
+    out = findings_by_code(f, examples=3)
+    assert [p.split(" × ")[0] for p in out] == ["CRITICAL omega", "WARNING beta", "INFO alpha", "INFO zeta"]
+    zeta = out[-1]
+    assert zeta.startswith("INFO zeta × 4 in drives d1, d2. E.g. d1: z two; d1: z three; d2: z one")
+    assert zeta.endswith("; … and 1 more (findings.csv).")
+    assert out[2] == "INFO alpha × 1. E.g. session: a session."
+    assert not any("no code" in p for p in out)
+    many = pd.concat([f.iloc[[1]].assign(drive=f"d{k}") for k in range(8)], ignore_index=True)
+    (beta,) = findings_by_code(many)
+    assert "in drives d0, d1, d2, d3, d4, d5 and 2 more." in beta and "× 8" in beta
+    assert findings_by_code(f.iloc[:0]) == ["no data-quality findings"]

@@ -390,26 +390,37 @@ def own_findings(findings: pd.DataFrame, metrics: pd.DataFrame, participant: str
 def findings_by_code(f: pd.DataFrame, *, examples: int = 3) -> list[str]:
     """One paragraph per finding code: the worst severity, the code × how many, the drives, and the
     first ``examples`` (drive, stream or source, message); ordered by worst severity, then code."""
+    import pandas as pd
+
     if not len(f):
         return ["no data-quality findings"]
     g = f.assign(_o=f["severity"].map(SEVERITY_ORDER).fillna(9), _d=f["drive"].fillna("~"))
-    g = g.sort_values(["_o", "_d"], kind="stable")
-    groups = {str(code): grp for code, grp in g.groupby("code", sort=False)}
-    order = sorted(groups, key=lambda c: (groups[c]["_o"].iloc[0], c))
+    groups = _rows_by_code(g.sort_values(["_o", "_d"], kind="stable"))
+    order = sorted(groups, key=lambda c: (groups[c][0]["_o"], c))
     out = []
     for code in order:
         grp = groups[code]
-        drives = sorted({str(d) for d in grp["drive"].dropna()})
+        drives = sorted({str(r["drive"]) for r in grp if not pd.isna(r["drive"])})
         where = f" in drives {', '.join(drives[:6])}" + (
             f" and {len(drives) - 6} more" if len(drives) > 6 else ""
         )
-        said = [
-            f"{_where(r)}: {' '.join(str(r['message']).split())}"
-            for r in grp.head(examples).to_dict("records")
-        ]
+        said = [f"{_where(r)}: {' '.join(str(r['message']).split())}" for r in grp[:examples]]
         more = f"; … and {len(grp) - examples} more (findings.csv)" if len(grp) > examples else ""
-        head = f"{str(grp['severity'].iloc[0]).upper()} {code} × {len(grp)}{where if drives else ''}"
+        head = f"{str(grp[0]['severity']).upper()} {code} × {len(grp)}{where if drives else ''}"
         out.append(f"{head}. E.g. {'; '.join(said)}{more}.")
+    return out
+
+
+def _rows_by_code(f: pd.DataFrame) -> dict[str, list[dict[str, Any]]]:
+    """The rows of ``f`` (as records, in ``f``'s order) of each code, codes in order of first
+    appearance, rows without a code left out: ``groupby("code", sort=False)``'s groups, read with
+    one ``to_dict`` for the whole table instead of one per group (6 ms each)."""
+    import pandas as pd
+
+    out: dict[str, list[dict[str, Any]]] = {}
+    for r in f.to_dict("records"):
+        if not pd.isna(r["code"]):
+            out.setdefault(str(r["code"]), []).append(r)
     return out
 
 

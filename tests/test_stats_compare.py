@@ -121,6 +121,30 @@ def test_aggregate_is_the_mean_of_runs(metrics: pd.DataFrame) -> None:
         aggregate(metrics, "rms_head_roll_deg", how="max")  # type: ignore[arg-type]
 
 
+def test_cell_values_are_each_value_s_aggregate_in_one_grouping(metrics: pd.DataFrame) -> None:
+    """Every value of :func:`cell_values` is :func:`aggregate`'s for that value alone: the same cells
+    in the same order, the same bits, the same soundness (rows of a drive with a critical finding
+    make their cell unsound), for the mean and the median, NaN runs skipped; a per-exposure quantity
+    with two rows in a cell is refused as there."""
+    from msdata.stats._compare import cell_values
+
+    metrics.loc[(metrics.participant == "P1") & (metrics.run == 3), "corr_lat_acc_head_roll"] = np.nan
+    metrics = metrics.assign(sound=metrics["participant"] != "P4", unsound_reason="")
+    values = ["corr_lat_acc_head_roll", "rms_head_roll_deg"]
+    for how in ("mean", "median"):
+        got = cell_values(metrics, values, how)  # type: ignore[arg-type]
+        for v in values:
+            one = aggregate(metrics, v, how=how)  # type: ignore[arg-type]
+            assert got[["participant", "role", "condition"]].equals(one[["participant", "role", "condition"]])
+            assert got[v].to_numpy().tobytes() == one[v].to_numpy().tobytes()
+            assert got["sound"].tolist() == one["sound"].tolist()
+    assert (~got["sound"]).sum() == 4 and not got.loc[got.participant == "P4", "sound"].any()
+    assert list(cell_values(metrics, [])) == ["participant", "role", "condition", "sound"]
+    twice = pd.concat([metrics.iloc[:1], metrics.iloc[:1]]).assign(msi_slalom_peak_pct__wada2018=1.0)
+    with pytest.raises(DataQualityError, match="msi_slalom_peak_pct__wada2018"):
+        cell_values(twice, ["msi_slalom_peak_pct__wada2018"])
+
+
 # ---------------------------------------------------------------------------------------- single comparisons
 ROLE_CASES = [
     ("rms_head_roll_deg", ROLL, "mild", 0.5241, 1),

@@ -73,6 +73,7 @@ __all__ = [
     "STATS_COLUMNS",
     "adjust_holm",
     "aggregate",
+    "cell_values",
     "check_one_per_cell",
     "check_pairing",
     "check_table",
@@ -402,6 +403,27 @@ def aggregate(metrics: pd.DataFrame, value: str, how: How = "mean") -> pd.DataFr
         out["drives"] = grouped["_drives"].agg(
             lambda d: "+".join(sorted({p for v in d for p in v.split("+") if p}))
         )
+    return out.reset_index()
+
+
+def cell_values(metrics: pd.DataFrame, values: Sequence[str], how: How = "mean") -> pd.DataFrame:
+    """One row per participant × role × condition cell: the ``how`` of each of ``values`` over the cell's
+    runs and the cell's ``sound`` flag, each as :func:`aggregate` gives it for that value alone (the same
+    cells in the same order, the same numbers), from one grouping for all the values (each
+    :func:`aggregate` call costs 25 ms of grouping). A per-exposure quantity with two rows in a cell
+    raises as there."""
+    _check_how(how)
+    m = check_table(metrics, values)
+    for v in values:
+        if _per_cell(v):
+            check_one_per_cell(m, f"table of {v}")
+    cols = list(dict.fromkeys(values))
+    flags = pd.DataFrame({"_sound": _sound_flags(m)}, index=m.index)
+    grouped = pd.concat([m[[*ID_COLUMNS, *cols]], flags], axis=1).groupby(
+        list(ID_COLUMNS), sort=True, observed=True
+    )
+    out = grouped[cols].agg(how) if cols else pd.DataFrame(index=grouped.size().index)
+    out[SOUND] = grouped["_sound"].all().astype(bool)
     return out.reset_index()
 
 

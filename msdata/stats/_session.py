@@ -119,7 +119,7 @@ from msdata.stats._compare import (
     MsiQuantity,
     Pairing,
     adjust_holm,
-    aggregate,
+    cell_values,
     check_one_per_cell,
     check_pairing,
     check_table,
@@ -682,9 +682,8 @@ def cell_means(
     [{'condition': 'mild', 'role': 'driver', 'cells': 2, 'unsound': 0, 'x_deg': 3.0}]
     """
     cols = [c for c in columns if c in table.columns]
-    check_table(table, cols)
     keys = ["condition", "role"]
-    cells = aggregate(table.assign(_one=1.0), "_one", how)
+    cells = cell_values(table, cols, how)  # checks the table
     keep = cells[SOUND] | include_unsound
     by = [cells[k] for k in keys]
     out = pd.DataFrame(
@@ -695,8 +694,7 @@ def cell_means(
     )
     gains = DRIVER_GAIN_SETS if driver_gain_sets is None else driver_gain_sets
     for c in cols:
-        agg = aggregate(table, c, how)
-        agg = agg[agg[SOUND] | include_unsound]
+        agg = cells[keep]
         parsed = parse_msi_column(c)
         if parsed is not None:  # a driver-gain set's MSI: drivers only
             agg = agg.loc[modelled_rows(parsed[1], agg["role"], gains)]

@@ -447,6 +447,38 @@ def test_a_quiet_run_without_critical_findings_prints_nothing(small_session: Pat
     assert res.output.strip() == ""
 
 
+def test_participant_reports_are_drawn_while_the_statistics_are_computed(
+    small_session: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """The participant reports need no statistics: they are submitted before this process computes
+    the statistics and writes the tables, and the group report (which needs them) is queued right
+    after, before the participant reports left (in this process, ``--jobs 1``: tasks run as
+    submitted). Every report is made once, the group's with the statistics."""
+    import msdata.runner._run as run_mod
+
+    events: list[str] = []
+    compute = run_mod.gather_statistics
+
+    def statistics(*args: object) -> object:
+        events.append("statistics")
+        return compute(*args)  # type: ignore[arg-type]
+
+    def report(kind: str, out_dir: str, participant: str | None, outputs: object) -> list[str]:
+        events.append(participant or "group")
+        assert len(outputs.stats) if kind == "group" else not len(outputs.stats)  # type: ignore[attr-defined]
+        return [str(Path(out_dir) / "reports" / f"{participant or 'group'}.pdf")]
+
+    monkeypatch.setattr(run_mod, "gather_statistics", statistics)
+    monkeypatch.setattr(run_mod, "_report_task", report)
+    out = run_session(RunConfig(session=small_session, out_dir=tmp_path / "o", reports=True, jobs=1))
+    people = sorted(out.metrics["participant"].unique())
+    assert len(people) >= 3 and sorted(e for e in events if e.startswith("P")) == people
+    assert events[0] == people[0] and events[1:3] == ["statistics", "group"] and events[3:] == people[1:]
+    assert json.loads((tmp_path / "o" / "provenance.json").read_text())["reports"] == sorted(
+        f"reports/{k}.pdf" for k in ["group", *people]
+    )
+
+
 def test_interrupted_run_then_rerun_gives_complete_outputs(
     small_session: Path, tmp_path: Path, small_serial: pd.DataFrame
 ) -> None:

@@ -411,13 +411,13 @@ def findings_by_code(f: pd.DataFrame, *, examples: int = 3) -> list[str]:
     return out
 
 
-def _rows_by_code(f: pd.DataFrame) -> dict[str, list[dict[str, Any]]]:
+def _rows_by_code(f: pd.DataFrame) -> dict[str, list[dict[Any, Any]]]:
     """The rows of ``f`` (as records, in ``f``'s order) of each code, codes in order of first
     appearance, rows without a code left out: ``groupby("code", sort=False)``'s groups, read with
     one ``to_dict`` for the whole table instead of one per group (6 ms each)."""
     import pandas as pd
 
-    out: dict[str, list[dict[str, Any]]] = {}
+    out: dict[str, list[dict[Any, Any]]] = {}
     for r in f.to_dict("records"):
         if not pd.isna(r["code"]):
             out.setdefault(str(r["code"]), []).append(r)

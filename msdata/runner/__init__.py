@@ -14,7 +14,9 @@ passed explicitly:
 - **gather** (:mod:`msdata.runner._gather`): the per-run and per-drive tables, the exposures, the
   personal models and :func:`msdata.stats.session_comparisons`, written atomically (temporary name, then
   rename), so that an interrupted run never leaves a partial file;
-- then the reports, one task each, and the provenance, written last.
+- then the reports, one task each, and the provenance, written last. The participant reports need the
+  exposures and the personal models only: they are submitted first, and drawn by the workers while this
+  process computes the statistics and writes the tables; the group report follows.
 
 Finished drives are cached under ``<out>/.cache`` keyed by the SHA-256 of their input files and the
 resolved configuration: a second run with the same inputs reuses them (unless ``force``) and gives the

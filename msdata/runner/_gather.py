@@ -342,8 +342,23 @@ class DriveOutcomes:
         self.sha256.update(files)
 
 
-def gather(plan: RunPlan, done: DriveOutcomes) -> _Tables:
-    """The session's tables from the drives' results, the personal models and the statistics."""
+@dataclass
+class Gathered:
+    """The session's tables before the statistics (:func:`gather_models`): what the participant reports
+    need (the exposures and the personal models), so that they can be drawn while this process computes
+    the statistics and writes the tables (:func:`gather_statistics`)."""
+
+    rows: list[dict[str, Any]]  # the findings' rows so far
+    ok: list[DriveResult]  # the results of the drives that did not fail, in the manifest's order
+    metrics: pd.DataFrame
+    drives: pd.DataFrame
+    exposures: ExposureResult
+    misc: _Misc
+
+
+def gather_models(plan: RunPlan, done: DriveOutcomes) -> Gathered:
+    """The per-run and per-drive tables, the exposures and the personal models from the drives'
+    results (the follow-ups' where they match), with the findings of each."""
     rows = []
     for did in plan.drive_ids:
         if did in done.failed:
@@ -359,17 +374,28 @@ def gather(plan: RunPlan, done: DriveOutcomes) -> _Tables:
     key = _run_key(plan.drives.keys, done.failed)
     misc = _misc_outputs(plan.session, ok, plan.cache, key, plan.config.force, done.follow)
     rows.extend(_findings_rows(misc.findings))
-    stats, stat_findings = _statistics(metrics, exposures.table, plan.session, plan.options.params, misc.fits)
-    rows.extend(_findings_rows(stat_findings))
-    return _Tables(
-        metrics=metrics,
-        drives=drives,
-        exposures=exposures,
-        alignment=_concat([r.alignment for r in ok], []),
-        stats=stats,
-        findings=_findings_table(rows, plan.session.root),
-        misc=misc,
+    return Gathered(rows=rows, ok=ok, metrics=metrics, drives=drives, exposures=exposures, misc=misc)
+
+
+def gather_statistics(plan: RunPlan, g: Gathered) -> _Tables:
+    """The session's tables: ``g``'s, the statistics and the findings table."""
+    stats, stat_findings = _statistics(
+        g.metrics, g.exposures.table, plan.session, plan.options.params, g.misc.fits
     )
+    return _Tables(
+        metrics=g.metrics,
+        drives=g.drives,
+        exposures=g.exposures,
+        alignment=_concat([r.alignment for r in g.ok], []),
+        stats=stats,
+        findings=_findings_table([*g.rows, *_findings_rows(stat_findings)], plan.session.root),
+        misc=g.misc,
+    )
+
+
+def gather(plan: RunPlan, done: DriveOutcomes) -> _Tables:
+    """The session's tables from the drives' results, the personal models and the statistics."""
+    return gather_statistics(plan, gather_models(plan, done))
 
 
 def write_tables(plan: RunPlan, t: _Tables, encoded: Mapping[str, bytes] | None = None) -> dict[Path, str]:

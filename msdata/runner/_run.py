@@ -17,13 +17,15 @@ from msdata.runner._executor import Executor, _analyse_task, _Progress, _report_
 from msdata.runner._follow import Followups
 from msdata.runner._gather import (
     DriveOutcomes,
+    Gathered,
     RunOutcome,
     _findings_rows,
     _findings_table,
     _fits_wanted,
     _participant_outputs,
     _Tables,
-    gather,
+    gather_models,
+    gather_statistics,
     write_signals,
     write_table_files,
     write_tables,
@@ -266,33 +268,31 @@ def _drive_finished(plan: RunPlan, done: DriveOutcomes, did: str, res: Any) -> N
 
 
 def execute_reports(
-    plan: RunPlan, ex: Executor, bar: _Progress, done: DriveOutcomes, t: _Tables
-) -> tuple[list[Path], list[str]]:
-    """Write the group report and every participant's, from the tables in memory; returns the reports
-    made and the errors of those that failed (a write error stops the run)."""
-    from msdata.report import Outputs
-
-    group = Outputs(
-        out_dir=plan.out,
-        metrics=t.metrics,
-        stats=t.stats,
-        findings=t.findings,
-        alignment=t.alignment,
-        provenance=plan.prov,
-        drives=t.drives,
-        ratings=t.misc.ratings,
-        misc_fits=t.misc.fits,
-        exposures=t.exposures.table,
-    )
-    tasks = [_Task("report", "group", _report_task, ("group", str(plan.out), None, group))]
-    for pid in plan.people:
-        outputs = _participant_outputs(
-            pid, plan.out, plan.drive_ids, plan.people_of, done.results, done.failed, plan.prov,
-            plan.session.root, t.misc, t.exposures,
-        )  # fmt: skip
-        tasks.append(_Task("report", pid, _report_task, ("participant", str(plan.out), pid, outputs)))
+    plan: RunPlan,
+    ex: Executor,
+    bar: _Progress,
+    done: DriveOutcomes,
+    g: Gathered,
+    tables: Callable[[], _Tables],
+) -> tuple[list[Path], list[str], _Tables]:
+    """Write every participant's report and the group report, from the tables in memory. ``tables``
+    (the statistics, the tables written) runs in this process once the participant reports are
+    submitted, while the workers draw them; the group report, which needs the statistics, is queued
+    then, before the participant reports left. Returns the reports made, the errors of those that
+    failed (a write error stops the run) and ``tables()``'s tables."""
+    tasks = [
+        _Task(
+            "report",
+            pid,
+            _report_task,
+            ("participant", str(plan.out), pid, _participant_of(plan, done, g, pid)),
+        )
+        for pid in plan.people
+    ]
     made: list[Path] = []
     errors: list[str] = []
+    ready: list[_Tables] = []
+    sent: list[str] = []
 
     def finished(task: _Task, res: Any) -> None:
         if isinstance(res, OutputWriteError):
@@ -304,8 +304,49 @@ def execute_reports(
         else:
             made.extend(Path(p) for p in res)
 
-    _execute(ex, tasks, bar, finished)
-    return made, errors
+    def meanwhile() -> None:
+        ready.append(tables())
+
+    def group() -> list[_Task]:
+        if not ready or sent:
+            return []
+        sent.append("group")
+        return [
+            _Task("report", "group", _report_task, ("group", str(plan.out), None, _group_of(plan, ready[0])))
+        ]
+
+    if tasks:
+        _execute(ex, tasks, bar, finished, meanwhile=meanwhile, more=group)
+    else:
+        meanwhile()
+        _execute(ex, group(), bar, finished)
+    return made, errors, ready[0]
+
+
+def _group_of(plan: RunPlan, t: _Tables) -> Any:
+    """What the group report needs, in memory: the session's tables."""
+    from msdata.report import Outputs
+
+    return Outputs(
+        out_dir=plan.out,
+        metrics=t.metrics,
+        stats=t.stats,
+        findings=t.findings,
+        alignment=t.alignment,
+        provenance=plan.prov,
+        drives=t.drives,
+        ratings=t.misc.ratings,
+        misc_fits=t.misc.fits,
+        exposures=t.exposures.table,
+    )
+
+
+def _participant_of(plan: RunPlan, done: DriveOutcomes, g: Gathered, pid: str) -> Any:
+    """What ``pid``'s report needs, in memory (:func:`msdata.runner._gather._participant_outputs`)."""
+    return _participant_outputs(
+        pid, plan.out, plan.drive_ids, plan.people_of, done.results, done.failed, plan.prov,
+        plan.session.root, g.misc, g.exposures,
+    )  # fmt: skip
 
 
 def _run_session(plan: RunPlan, ex: Executor) -> RunOutcome:
@@ -324,16 +365,24 @@ def _run_session(plan: RunPlan, ex: Executor) -> RunOutcome:
         done = execute_drives(plan, ex, bar)
         timings["drives_done"] = time.perf_counter() - t_start
         bar.line("all drives done: exposures, personal models and statistics")
-        tables = gather(plan, done)
-        done.wrote(write_tables(plan, tables, done.follow.exposure_files() if done.follow else None))
-        bar.line("tables written")
-        _write_provenance(plan, done)
-        timings["tables_written"] = time.perf_counter() - t_start
-        made, errors = execute_reports(plan, ex, bar, done, tables) if plan.make_reports else ([], [])
+        g = gather_models(plan, done)
+
+        def tables() -> _Tables:
+            t = gather_statistics(plan, g)
+            done.wrote(write_tables(plan, t, done.follow.exposure_files() if done.follow else None))
+            bar.line("tables written")
+            _write_provenance(plan, done)
+            timings["tables_written"] = time.perf_counter() - t_start
+            return t
+
+        if plan.make_reports:
+            made, errors, t = execute_reports(plan, ex, bar, done, g, tables)
+        else:
+            made, errors, t = [], [], tables()
     finally:
         bar.close()
     timings["reports_done"] = time.perf_counter() - t_start
-    return _finish(plan, done, tables, made, errors, timings)
+    return _finish(plan, done, t, made, errors, timings)
 
 
 def _write_provenance(plan: RunPlan, done: DriveOutcomes) -> None:

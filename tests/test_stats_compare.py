@@ -130,6 +130,7 @@ def test_cell_values_are_each_value_s_aggregate_in_one_grouping(metrics: pd.Data
 
     metrics.loc[(metrics.participant == "P1") & (metrics.run == 3), "corr_lat_acc_head_roll"] = np.nan
     metrics = metrics.assign(sound=metrics["participant"] != "P4", unsound_reason="")
+    metrics.loc[metrics.participant == "P4", "unsound_reason"] = "P4-x: critical run_not_found"
     values = ["corr_lat_acc_head_roll", "rms_head_roll_deg"]
     for how in ("mean", "median"):
         got = cell_values(metrics, values, how)  # type: ignore[arg-type]
@@ -138,8 +139,10 @@ def test_cell_values_are_each_value_s_aggregate_in_one_grouping(metrics: pd.Data
             assert got[["participant", "role", "condition"]].equals(one[["participant", "role", "condition"]])
             assert got[v].to_numpy().tobytes() == one[v].to_numpy().tobytes()
             assert got["sound"].tolist() == one["sound"].tolist()
+            assert got["unsound_reason"].tolist() == one["unsound_reason"].tolist()
     assert (~got["sound"]).sum() == 4 and not got.loc[got.participant == "P4", "sound"].any()
-    assert list(cell_values(metrics, [])) == ["participant", "role", "condition", "sound"]
+    assert set(got.loc[~got["sound"], "unsound_reason"]) == {"P4-x: critical run_not_found"}
+    assert list(cell_values(metrics)) == ["participant", "role", "condition", "sound", "unsound_reason"]
     twice = pd.concat([metrics.iloc[:1], metrics.iloc[:1]]).assign(msi_slalom_peak_pct__wada2018=1.0)
     with pytest.raises(DataQualityError, match="msi_slalom_peak_pct__wada2018"):
         cell_values(twice, ["msi_slalom_peak_pct__wada2018"])

@@ -130,13 +130,13 @@ IN_STATISTICS: Column = ("in_statistics", "in the\nstatistics", 0)
 
 def _run_means(runs: pd.DataFrame) -> tuple[pd.DataFrame, list[str]]:
     """Per condition × role (in ``runs``' order): the mean of every numeric column over the runs, and
-    whether the statistics use the cell (:func:`msdata.stats.aggregate`'s ``sound``: no run from a drive
+    whether the statistics use the cell (:func:`msdata.stats.cell_values`' ``sound``: no run from a drive
     with a critical finding); the sentences naming the cells left out and why."""
-    from msdata.stats import aggregate
+    from msdata.stats import cell_values
 
     keys = ["condition", "role"]
     means = runs.groupby(keys, sort=False).mean(numeric_only=True).reset_index()
-    cells = aggregate(runs.assign(_one=1.0), "_one").set_index(keys)
+    cells = cell_values(runs).set_index(keys)
     sound = [bool(cells.loc[(c, r), SOUND]) for c, r in zip(means["condition"], means["role"], strict=True)]
     means[IN_STATISTICS[0]] = ["yes" if ok else "no" for ok in sound]
     left_out = [

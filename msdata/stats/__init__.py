@@ -10,7 +10,8 @@
   exposures table, with :func:`adjust_holm` within families; :func:`session_comparisons` runs them for
   any session (any conditions and parameter sets), from sound inputs only, reporting comparisons that
   cannot run as findings and the pairs left out in the ``dropped`` column; :func:`cell_means` gives the
-  means over the same unit (participant × condition × role).
+  means over the same unit (participant × condition × role), :func:`cell_values` every cell's values and
+  soundness at once.
 
 The convention and every option are documented in ``docs/stats.md``. pingouin (slow to import) is
 imported on first use.
@@ -25,6 +26,7 @@ from msdata.stats._compare import (
     STATS_COLUMNS,
     adjust_holm,
     aggregate,
+    cell_values,
     check_one_per_cell,
     compare_conditions,
     compare_params,
@@ -66,6 +68,7 @@ __all__ = [
     "adjust_holm",
     "aggregate",
     "cell_means",
+    "cell_values",
     "check_one_per_cell",
     "compare_conditions",
     "compare_params",

@@ -42,7 +42,7 @@ and why) and ``text`` (:func:`format_result`, ``"report"`` style).
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field, replace
 from typing import Any, Literal, cast
 
@@ -339,15 +339,15 @@ def _check_how(how: object) -> None:
         )
 
 
-def _with_row_flags(m: pd.DataFrame, value: str) -> pd.DataFrame:
-    """The identifiers and ``value`` of every row with its soundness (``_sound``), its unsound reason
+def _with_row_flags(m: pd.DataFrame, values: Sequence[str]) -> pd.DataFrame:
+    """The identifiers and ``values`` of every row with its soundness (``_sound``), its unsound reason
     (``_reason``) and, when the table names drives, its drive key (``_drives``)."""
     flags = _sound_flags(m)
     extra = pd.DataFrame({"_sound": flags, "_reason": _reasons(m, flags)}, index=m.index)
     key = _drive_key(m)
     if key is not None:
         extra["_drives"] = key
-    return pd.concat([m[[*ID_COLUMNS, value]], extra], axis=1)
+    return pd.concat([m[[*ID_COLUMNS, *values]], extra], axis=1)
 
 
 def aggregate(metrics: pd.DataFrame, value: str, how: How = "mean") -> pd.DataFrame:
@@ -392,13 +392,13 @@ def aggregate(metrics: pd.DataFrame, value: str, how: How = "mean") -> pd.DataFr
     m = check_table(metrics, [value])
     if _per_cell(value):
         check_one_per_cell(m, f"table of {value}")
-    work = _with_row_flags(m, value)
+    work = _with_row_flags(m, [value])
     grouped = work.groupby(list(ID_COLUMNS), sort=True, observed=True)
     out = grouped[value].agg(how).rename(value).to_frame()
     out["n_runs"] = grouped[value].count().astype(int)
     out["n_runs_missing"] = (grouped.size() - grouped[value].count()).astype(int)
     out[SOUND] = grouped["_sound"].all().astype(bool)
-    out[UNSOUND_REASON] = grouped["_reason"].agg(lambda r: "; ".join(dict.fromkeys(x for x in r if x)))
+    out[UNSOUND_REASON] = grouped["_reason"].agg(_joined_reasons)
     if "_drives" in work.columns:
         out["drives"] = grouped["_drives"].agg(
             lambda d: "+".join(sorted({p for v in d for p in v.split("+") if p}))
@@ -406,25 +406,37 @@ def aggregate(metrics: pd.DataFrame, value: str, how: How = "mean") -> pd.DataFr
     return out.reset_index()
 
 
-def cell_values(metrics: pd.DataFrame, values: Sequence[str], how: How = "mean") -> pd.DataFrame:
+def cell_values(metrics: pd.DataFrame, values: Sequence[str] = (), how: How = "mean") -> pd.DataFrame:
     """One row per participant × role × condition cell: the ``how`` of each of ``values`` over the cell's
-    runs and the cell's ``sound`` flag, each as :func:`aggregate` gives it for that value alone (the same
-    cells in the same order, the same numbers), from one grouping for all the values (each
-    :func:`aggregate` call costs 25 ms of grouping). A per-exposure quantity with two rows in a cell
-    raises as there."""
+    runs, the cell's ``sound`` and ``unsound_reason``, each as :func:`aggregate` gives it for that value
+    alone (the same cells in the same order, the same numbers), from one grouping for all the values
+    (each :func:`aggregate` costs 25 ms of grouping); no ``values``: the cells and their soundness. A
+    per-exposure quantity with two rows in a cell raises as there.
+
+    >>> m = pd.DataFrame({"participant": "P1", "role": "driver", "condition": ["mild", "hard"],
+    ...                   "sound": [True, False], "unsound_reason": ["", "d2: critical x"]})
+    >>> cell_values(m).to_dict("records")  # doctest: +NORMALIZE_WHITESPACE
+    [{'participant': 'P1', 'role': 'driver', 'condition': 'hard', 'sound': False,
+      'unsound_reason': 'd2: critical x'},
+     {'participant': 'P1', 'role': 'driver', 'condition': 'mild', 'sound': True, 'unsound_reason': ''}]
+    """
     _check_how(how)
     m = check_table(metrics, values)
     for v in values:
         if _per_cell(v):
             check_one_per_cell(m, f"table of {v}")
     cols = list(dict.fromkeys(values))
-    flags = pd.DataFrame({"_sound": _sound_flags(m)}, index=m.index)
-    grouped = pd.concat([m[[*ID_COLUMNS, *cols]], flags], axis=1).groupby(
-        list(ID_COLUMNS), sort=True, observed=True
-    )
+    grouped = _with_row_flags(m, cols).groupby(list(ID_COLUMNS), sort=True, observed=True)
     out = grouped[cols].agg(how) if cols else pd.DataFrame(index=grouped.size().index)
     out[SOUND] = grouped["_sound"].all().astype(bool)
+    out[UNSOUND_REASON] = grouped["_reason"].agg(_joined_reasons)
     return out.reset_index()
+
+
+def _joined_reasons(reasons: Iterable[str]) -> str:
+    """A cell's unsound reason: the distinct reasons of its rows, in order, ``"; "``-joined (``""``:
+    every row sound)."""
+    return "; ".join(dict.fromkeys(x for x in reasons if x))
 
 
 @dataclass

@@ -7,7 +7,7 @@ of its fit: each end of each interval (:func:`msdata.svc.fit.pending_end`) is a 
 that they share the workers instead of running one after the other in one of them; a model fitted
 while drives remain has its intervals computed by its fit's task (no extra tasks to send).
 
-A follow-up is only a head start: :func:`msdata.runner._gather.gather` uses its result when it was
+A follow-up is only a head start: :func:`msdata.runner._gather.gather_models` uses its result when it was
 computed from exactly the drives the gathered table uses, and computes it itself otherwise (a task that
 failed, a participant rated in a drive the manifest does not name them in); the tables are the same
 either way.

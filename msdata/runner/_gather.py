@@ -327,7 +327,7 @@ def human_data_lines(sets: Sequence[str]) -> list[str]:
 @dataclass
 class DriveOutcomes:
     """What the drive tasks gave, declared in one place: filled while the tasks finish
-    (:func:`msdata.runner._run.execute_drives`) and read by :func:`gather` and the end of the run."""
+    (:func:`msdata.runner._run.execute_drives`) and read by :func:`gather_models` and the end of the run."""
 
     results: dict[str, DriveResult]  # the cached drives' results first, then the computed ones
     failed: dict[str, str] = field(default_factory=dict)  # drive → why it failed
@@ -391,11 +391,6 @@ def gather_statistics(plan: RunPlan, g: Gathered) -> _Tables:
         findings=_findings_table([*g.rows, *_findings_rows(stat_findings)], plan.session.root),
         misc=g.misc,
     )
-
-
-def gather(plan: RunPlan, done: DriveOutcomes) -> _Tables:
-    """The session's tables from the drives' results, the personal models and the statistics."""
-    return gather_statistics(plan, gather_models(plan, done))
 
 
 def write_tables(plan: RunPlan, t: _Tables, encoded: Mapping[str, bytes] | None = None) -> dict[Path, str]:

@@ -285,6 +285,33 @@ def test_the_signal_cases_start_msdata_interruptible() -> None:
         assert out.stdout.strip() == expected, (cmd, out.stdout, out.stderr)
 
 
+def test_an_interrupted_run_ends_even_when_a_thread_would_hold_the_exit() -> None:
+    """A process pool whose worker was killed while it sent its result keeps its manager thread
+    waiting for the rest of the message forever, and Python's exit waits for that thread: an
+    interrupted run (seen under load in the SIGINT case) then never ended. Stood in for by a thread
+    blocked for good: the interrupted run still says so and exits 130 at once; without such a thread
+    it exits 130 the usual way."""
+    code = (
+        "import sys, threading\n"
+        "if sys.argv[1] == 'stuck':\n"
+        "    threading.Thread(target=threading.Event().wait, name='pool-manager').start()\n"
+        "import typer\n"
+        "from msdata.cli.run import _interrupted\n"
+        "try:\n"
+        "    _interrupted(KeyboardInterrupt(), None)\n"
+        "except typer.Exit as e:\n"
+        "    print('typer exit', e.exit_code)\n"
+        "    sys.exit(e.exit_code)\n"
+    )
+    for how, said in (("stuck", ""), ("free", "typer exit 130")):
+        res = subprocess.run(
+            [sys.executable, "-c", code, how], capture_output=True, text=True, timeout=60, check=False
+        )
+        assert res.returncode == 130, (how, res.stdout, res.stderr)
+        assert "interrupted (SIGINT)" in res.stderr and "nothing was written" in res.stderr
+        assert res.stdout.strip() == said
+
+
 def test_the_docs_give_the_battery_its_size() -> None:
     """README and docs/session.md say how many cases the battery tries: that number is len(CASES)."""
     import re

@@ -296,11 +296,29 @@ def _interrupted(err: KeyboardInterrupt, out_dir: Path | None) -> None:
     """Exit 128 + the signal number, saying what the interrupted run left and how to resume."""
     signum = int(getattr(err, "signum", signal.SIGINT))
     where = f"what it wrote in {out_dir} is marked incomplete" if out_dir else "nothing was written"
-    _fail(
-        f"interrupted ({signal.Signals(signum).name}): the run stopped before it finished; {where}. "
-        "Run the same command again to resume: the drives that finished are reused.",
-        128 + signum,
+    typer.echo(
+        f"msdata: interrupted ({signal.Signals(signum).name}): the run stopped before it finished; "
+        f"{where}. Run the same command again to resume: the drives that finished are reused.",
+        err=True,
     )
+    _end_interrupted(128 + signum)
+
+
+def _end_interrupted(code: int) -> None:
+    """Exit with ``code``; at once (``os._exit``, the output streams flushed) when a thread that the
+    interpreter's exit would wait for is still running. That happens when a worker was killed while it
+    sent its result: the process pool's manager thread then waits for the rest of the message forever
+    (CPython 3.11), and so would the exit. Every output is closed by then (the run unwound: atomic
+    writes, lock released), so nothing is lost."""
+    import os
+    import threading
+
+    main = threading.main_thread()
+    if any(t is not main and not t.daemon and t.is_alive() for t in threading.enumerate()):
+        sys.stdout.flush()
+        sys.stderr.flush()
+        os._exit(code)
+    raise typer.Exit(code)
 
 
 def _tell_outcome(outcome: RunOutcome, quiet: bool) -> None:

@@ -148,6 +148,19 @@ def test_cell_values_are_each_value_s_aggregate_in_one_grouping(metrics: pd.Data
         cell_values(twice, ["msi_slalom_peak_pct__wada2018"])
 
 
+def test_cell_values_refuse_bad_input_with_a_clear_error(metrics: pd.DataFrame) -> None:
+    """Not a table, a missing identifier or value column, an unknown ``how``: a ParameterError that
+    names what was expected and what was found, never a pandas traceback."""
+    from msdata.stats._compare import cell_values
+
+    with pytest.raises(ParameterError, match="metrics is not a table"):
+        cell_values([1, 2], ["rms_head_roll_deg"])  # type: ignore[arg-type]
+    with pytest.raises(ParameterError, match=r"role.*no_such_deg|no_such_deg.*role"):
+        cell_values(metrics.drop(columns="role"), ["no_such_deg"])
+    with pytest.raises(ParameterError, match="how"):
+        cell_values(metrics, ["rms_head_roll_deg"], how="max")  # type: ignore[arg-type]
+
+
 # ---------------------------------------------------------------------------------------- single comparisons
 ROLE_CASES = [
     ("rms_head_roll_deg", ROLL, "mild", 0.5241, 1),

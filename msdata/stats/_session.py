@@ -693,10 +693,9 @@ def cell_means(
         }
     )
     gains = DRIVER_GAIN_SETS if driver_gain_sets is None else driver_gain_sets
+    used = cells[keep]  # the cells the means average (sound ones, unless include_unsound)
     for c in cols:
-        agg = cells[keep]
-        parsed = parse_msi_column(c)
-        if parsed is not None:  # a driver-gain set's MSI: drivers only
-            agg = agg.loc[modelled_rows(parsed[1], agg["role"], gains)]
+        parsed = parse_msi_column(c)  # a driver-gain set's MSI: drivers only
+        agg = used if parsed is None else used.loc[modelled_rows(parsed[1], used["role"], gains)]
         out[c] = agg.groupby(keys, sort=True)[c].mean()
     return out

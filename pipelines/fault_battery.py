@@ -785,12 +785,18 @@ def _worker_killed_twice(work: Work) -> Prepared:
     return lambda: kill_workers_run(work, 2)
 
 
-def _died_with_run(work: Work, _res: Result) -> list[str]:
+def _died_with_run(work: Work, res_: Result) -> list[str]:
+    from msdata.fileio import is_temporary
+
     problems = []
     if work.notes.get("left"):
         problems.append(f"processes of the run still alive 5 s after it ended: {work.notes['left']}")
     if work.notes.get("written_after"):
         problems.append(f"written into --out after the run ended: {work.notes['written_after']}")
+    if res_.code in (128 + signal.SIGINT, 128 + signal.SIGTERM):  # a SIGKILLed run cleans nothing up
+        left = sorted(str(p.relative_to(work.out)) for p in work.out.rglob("*") if is_temporary(p))
+        if left:
+            problems.append(f"temporaries the interrupted run left (its killed workers'): {left}")
     res = invoke(work.run("-q"))
     prov = json.loads((work.out / "provenance.json").read_text(encoding="utf-8"))
     if res.code != 0 or prov.get("complete") is not True:

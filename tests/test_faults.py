@@ -312,6 +312,115 @@ def test_an_interrupted_run_ends_even_when_a_thread_would_hold_the_exit() -> Non
         assert res.stdout.strip() == said
 
 
+def test_an_interrupted_pool_ends_even_when_a_result_was_cut_off() -> None:
+    """The cause itself: a message cut off in the pool's results pipe (its header promises 1 MiB, ten
+    bytes follow, as a worker killed while it sent leaves it). The pool's manager thread reads the
+    header and waits for the rest. When the executor is left by an interrupt, it kills the workers
+    and closes this process's write end of the pipe, so the thread reads EOF and ends at once, and the
+    interpreter exits. Before, the thread waited forever, and so did the exit (the timeout)."""
+    code = (
+        "import os, struct, threading, time\n"
+        "from msdata.runner._executor import Executor\n"
+        "ex = Executor(jobs=2, reports=False)\n"
+        "try:\n"
+        "    with ex:\n"
+        "        assert ex.result(ex.submit(os.getpid)) != os.getpid()\n"
+        "        pool = ex._pool\n"
+        "        manager = pool._executor_manager_thread\n"
+        "        os.write(pool._result_queue._writer.fileno(), struct.pack('!i', 1 << 20) + b'x' * 10)\n"
+        "        time.sleep(0.5)\n"
+        "        t0 = time.perf_counter()\n"
+        "        raise KeyboardInterrupt\n"
+        "except KeyboardInterrupt:\n"
+        "    took = time.perf_counter() - t0\n"
+        "print(manager.is_alive(), round(took, 1) < 5, flush=True)\n"
+    )
+    res = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, timeout=60, check=False
+    )
+    assert res.returncode == 0, (res.stdout, res.stderr)
+    assert res.stdout.split() == ["False", "True"], (res.stdout, res.stderr)
+
+
+def test_an_interrupted_pool_ends_even_with_a_worker_it_never_recorded(tmp_path: Path) -> None:
+    """The second cause: an interrupt while the pool starts a worker leaves a child of the fork server
+    that the pool never recorded. It holds the task pipe open without reading it (stood in for by a
+    process that sleeps with the pool's task queue), so the pool's feeder stays blocked in a send of
+    a large task (both workers busy), its manager thread waits for the feeder, and the exit waits for
+    both. Left by an interrupt, the executor kills every child of the fork server: the thread ends at
+    once. Before, it waited (10 s, then the exit forever: the timeout)."""
+    (tmp_path / "holder.py").write_text("import time\n\n\ndef hold(queue):\n    time.sleep(600)\n")
+    code = (
+        "import multiprocessing as mp, os, time\n"
+        "import holder\n"
+        "from msdata.runner._executor import Executor\n"
+        "ex = Executor(jobs=2, reports=False)\n"
+        "try:\n"
+        "    with ex:\n"
+        "        pool = ex._pool\n"
+        "        busy = [ex.submit(time.sleep, 60) for _ in range(2)]\n"
+        "        ctx = mp.get_context('forkserver')\n"
+        "        ctx.Process(target=holder.hold, args=(pool._call_queue,), daemon=True).start()\n"
+        "        big = ex.submit(len, b'x' * (8 << 20))\n"
+        "        time.sleep(1.0)\n"
+        "        manager = pool._executor_manager_thread\n"
+        "        t0 = time.perf_counter()\n"
+        "        raise KeyboardInterrupt\n"
+        "except KeyboardInterrupt:\n"
+        "    took = time.perf_counter() - t0\n"
+        "print(manager.is_alive(), round(took, 1) < 5, flush=True)\n"
+    )
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(tmp_path), str(ROOT)])}
+    res = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, timeout=60, check=False, env=env
+    )
+    assert res.returncode == 0, (res.stdout, res.stderr)
+    assert res.stdout.split() == ["False", "True"], (res.stdout, res.stderr)
+
+
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM], ids=["sigint", "sigterm"])
+def test_an_interrupted_report_says_so_and_leaves_whole_reports(sig: int, base, tmp_path: Path) -> None:  # type: ignore[no-untyped-def]
+    """``msdata report --jobs 2`` sent SIGINT (started as from a terminal) or SIGTERM while its workers
+    draw: exit 128 + the signal with a sentence saying what is left and no traceback, no process of it
+    left, every file in reports/ a whole PDF (no temporary), the tables as they were, and the folder's
+    lock released."""
+    import shutil
+    import time
+
+    from msdata.fileio import LEDGER_NAME
+    from msdata.outdir import OutputLock
+
+    out = tmp_path / "out"
+    shutil.copytree(base.out, out)
+    skip = (*fb.LOCK_FILES, LEDGER_NAME, "reports")  # the ledger lists the reports written
+    tables = fb.snapshot(out, skip=skip)
+    cmd = fb.interruptible(fb.msdata_cmd("report", str(out), "--jobs", "2"))
+    env = {**os.environ, "CI": "true"}
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
+    try:
+        assert fb.wait_for(lambda: bool(fb.workers_of(proc.pid)) or proc.poll() is not None, 180)
+        time.sleep(0.5)  # the workers draw now
+        family = fb.descendants(proc.pid)
+        assert proc.poll() is None, "the reports were done before they could be interrupted"
+        os.kill(proc.pid, sig)
+        _stdout, stderr = proc.communicate(timeout=60)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.communicate()
+    assert proc.returncode == 128 + sig, stderr
+    name = signal.Signals(sig).name
+    assert f"msdata: interrupted ({name}): the reports stopped before they were all written" in stderr
+    assert "Run the same command again" in stderr and "Traceback" not in stderr, stderr
+    assert fb.wait_for(lambda: not fb.alive(family), 5.0), fb.alive(family)
+    for pdf in (out / "reports").iterdir():
+        data = pdf.read_bytes()
+        assert pdf.suffix == ".pdf" and data.startswith(b"%PDF") and b"%%EOF" in data[-32:], pdf.name
+    assert fb.snapshot(out, skip=skip) == tables
+    with OutputLock(out):  # raises OutputLockedError while a lock is held
+        pass
+
+
 def test_the_docs_give_the_battery_its_size() -> None:
     """README and docs/session.md say how many cases the battery tries: that number is len(CASES)."""
     import re

@@ -294,22 +294,40 @@ def _config(
 
 def _interrupted(err: KeyboardInterrupt, out_dir: Path | None) -> None:
     """Exit 128 + the signal number, saying what the interrupted run left and how to resume."""
-    signum = int(getattr(err, "signum", signal.SIGINT))
     where = f"what it wrote in {out_dir} is marked incomplete" if out_dir else "nothing was written"
-    typer.echo(
-        f"msdata: interrupted ({signal.Signals(signum).name}): the run stopped before it finished; "
-        f"{where}. Run the same command again to resume: the drives that finished are reused.",
-        err=True,
+    _say_interrupted(
+        err,
+        f"the run stopped before it finished; {where}. Run the same command again to resume: the drives "
+        "that finished are reused.",
     )
+
+
+def _reports_interrupted(err: KeyboardInterrupt, out_dir: Path) -> None:
+    """Exit 128 + the signal number, saying what the interrupted ``msdata report`` left."""
+    from msdata.schema import OutputLayout
+
+    _say_interrupted(
+        err,
+        f"the reports stopped before they were all written; each PDF in {OutputLayout(out_dir).reports} is "
+        "whole (written at once or not at all: some regenerated, the others as they were), and the "
+        "tables are untouched. Run the same command again to regenerate them all.",
+    )
+
+
+def _say_interrupted(err: KeyboardInterrupt, what: str) -> None:
+    """``msdata: interrupted (SIGINT): <what>`` on stderr, then exit 128 + the signal number."""
+    signum = int(getattr(err, "signum", signal.SIGINT))
+    typer.echo(f"msdata: interrupted ({signal.Signals(signum).name}): {what}", err=True)
     _end_interrupted(128 + signum)
 
 
 def _end_interrupted(code: int) -> None:
     """Exit with ``code``; at once (``os._exit``, the output streams flushed) when a thread that the
-    interpreter's exit would wait for is still running. That happens when a worker was killed while it
-    sent its result: the process pool's manager thread then waits for the rest of the message forever
-    (CPython 3.11), and so would the exit. Every output is closed by then (the run unwound: atomic
-    writes, lock released), so nothing is lost."""
+    interpreter's exit would wait for is still running. That happened when a worker was killed while it
+    sent its result: the process pool's manager thread waited for the rest of the message forever
+    (CPython 3.11), and so did the exit. The executor now ends that thread itself (it closes this
+    process's end of the results pipe); this stays for any thread it cannot end. Every output is closed
+    by then (the run unwound: atomic writes, lock released), so nothing is lost."""
     import os
     import threading
 
@@ -343,13 +361,18 @@ def report_cmd(
 ) -> None:
     """Regenerate the PDF reports from existing outputs, without recomputing anything.
 
-    Refuses an output set that a run did not complete (exit 2).
+    Refuses an output set that a run did not complete (exit 2). Exit 130 / 143 when interrupted (each
+    PDF written is whole; run it again to regenerate them all).
     """
     from msdata.errors import EXIT_WRITE_ERROR, MsdataError, OutputWriteError
     from msdata.runner import available_cores, progress_wanted, write_reports
 
     try:
-        paths = write_reports(out, jobs=jobs or available_cores(), progress=progress_wanted())
+        with _signals_interrupt():
+            paths = write_reports(out, jobs=jobs or available_cores(), progress=progress_wanted())
+    except KeyboardInterrupt as err:
+        _reports_interrupted(err, out)
+        return
     except OutputWriteError as err:
         _fail(str(err), EXIT_WRITE_ERROR)
         return

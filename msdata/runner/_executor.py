@@ -7,7 +7,7 @@ import contextlib
 import os
 import sys
 import time
-from collections.abc import Callable, Iterable, Sequence
+from collections.abc import Callable, Iterable, Iterator, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -150,8 +150,10 @@ class Executor:
         interrupted = exc_type is not None
         if self._pool is not None:
             manager = getattr(self._pool, "_executor_manager_thread", None)
+            results = getattr(self._pool, "_result_queue", None)
             if interrupted:
                 self._kill_workers()
+                _close_writer(results)
             self._pool.shutdown(wait=not interrupted, cancel_futures=True)
             if interrupted and manager is not None:
                 # the workers are dead: the pool's thread ends at once. Waiting for it keeps CPython
@@ -164,7 +166,8 @@ class Executor:
             self._client.close()
 
     def _kill_workers(self) -> None:
-        """SIGKILL every worker process of the pool (the tasks they run are abandoned)."""
+        """SIGKILL every worker process of the pool (the tasks they run are abandoned), and every other
+        child of the fork server (:func:`_unrecorded_workers`)."""
         procs = getattr(self._pool, "_processes", None) or {}
         for proc in list(procs.values()):
             with contextlib.suppress(Exception):
@@ -172,6 +175,7 @@ class Executor:
         for proc in list(procs.values()):
             with contextlib.suppress(Exception):
                 proc.join(timeout=5)
+        _kill_and_wait(_unrecorded_workers())
 
     def submit(self, fn: Callable[..., Any], *args: Any) -> Any:
         """Start ``fn(*args)``; returns a future (already finished when running in this process)."""
@@ -225,6 +229,75 @@ class Executor:
         while pending:
             for fut in self.wait_first(pending):
                 yield pending.pop(fut), self.result(fut)
+
+
+@contextlib.contextmanager
+def temporaries_cleaned_on_interrupt(out: Path) -> Iterator[None]:
+    """Around an :class:`Executor`'s block, inside the output folder's lock: when the block ends by an
+    exception (Ctrl-C, SIGTERM, a write error) the executor has killed its workers, and a worker killed
+    while it wrote leaves its temporary; those of processes that are gone are deleted then
+    (:func:`msdata.fileio.clean_temporaries`), not at the next run."""
+    try:
+        yield
+    except BaseException:
+        from msdata.fileio import clean_temporaries
+
+        with contextlib.suppress(OSError):
+            clean_temporaries(out)
+        raise
+
+
+def _unrecorded_workers() -> list[int]:
+    """The fork server's children still alive (Linux): a worker whose start an interrupt cut short
+    (forked, not yet recorded by the pool) is one of them. Such a worker holds the pool's task pipe
+    open and, waiting for the pipe's lock that a killed worker held, never reads it: the pool's feeder
+    thread then stays blocked in a send, the pool's manager thread waits for it, and so would the
+    interpreter's exit. The fork server serves this process only, so all its children are our
+    workers."""
+    from multiprocessing import forkserver
+
+    server = getattr(getattr(forkserver, "_forkserver", None), "_forkserver_pid", None)
+    proc = Path("/proc")
+    if not server or not proc.is_dir():
+        return []
+    kids = []
+    for entry in proc.iterdir():
+        if entry.name.isdigit():
+            try:
+                stat = (entry / "stat").read_text()
+            except OSError:
+                continue
+            if int(stat.rsplit(")", 1)[1].split()[1]) == server:
+                kids.append(int(entry.name))
+    return kids
+
+
+def _kill_and_wait(pids: Sequence[int], timeout_s: float = 5.0) -> None:
+    """SIGKILL ``pids`` and wait (at most ``timeout_s``) until they are gone (their parent, the fork
+    server, reaps them)."""
+    import signal
+
+    from msdata.fileio import pid_alive
+
+    for pid in pids:
+        with contextlib.suppress(OSError):
+            os.kill(pid, signal.SIGKILL)
+    end = time.monotonic() + timeout_s
+    while any(pid_alive(p) for p in pids) and time.monotonic() < end:
+        time.sleep(0.01)
+
+
+def _close_writer(results: Any) -> None:
+    """Close this process's copy of the pool's results pipe's write end, once every worker is dead.
+    A worker killed while it sent a result (a drive's, megabytes, written in pieces) leaves half a
+    message in the pipe, and the pool's manager thread waits for the rest; while this process holds a
+    write end it never reads EOF, so it waits forever (CPython 3.11), and so does the interpreter's exit.
+    With no write end left it reads EOF, marks the pool broken and ends. This process never writes
+    results, so nothing is lost."""
+    writer = getattr(results, "_writer", None)
+    if writer is not None:
+        with contextlib.suppress(OSError):
+            writer.close()
 
 
 class _Progress:

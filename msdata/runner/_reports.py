@@ -10,7 +10,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from msdata.errors import OutputWriteError, ParameterError, describe
-from msdata.runner._executor import Executor, _Progress, _report_task
+from msdata.runner._executor import Executor, _Progress, _report_task, temporaries_cleaned_on_interrupt
 from msdata.runner._plan import ProgressMode
 
 if TYPE_CHECKING:
@@ -111,6 +111,7 @@ def _write_reports(
     errors: list[str] = []
     bar = _Progress(progress, len(tasks), 0, time.perf_counter())
     with contextlib.ExitStack() as stack:
+        stack.enter_context(temporaries_cleaned_on_interrupt(Path(out_dir)))
         stack.callback(bar.close)
         ex = executor if executor is not None else stack.enter_context(Executor(jobs, scheduler))
         for i, res in ex.map(_report_task, tasks):

@@ -13,7 +13,13 @@ from typing import TYPE_CHECKING, Any, Literal
 from msdata.errors import OutputWriteError
 from msdata.fileio import atomic_write_bytes
 from msdata.findings import Code
-from msdata.runner._executor import Executor, _analyse_task, _Progress, _report_task
+from msdata.runner._executor import (
+    Executor,
+    _analyse_task,
+    _Progress,
+    _report_task,
+    temporaries_cleaned_on_interrupt,
+)
 from msdata.runner._follow import Followups
 from msdata.runner._gather import (
     DriveOutcomes,
@@ -111,7 +117,10 @@ def _computed(plan: RunPlan) -> RunOutcome:
     """A run with something to compute: the workers (no worker starts for a run that finds nothing
     changed), the statistics imported in a thread meanwhile, then :func:`_run_session`."""
     config = plan.config
-    with Executor(config.jobs, config.scheduler, reports=config.reports) as ex:
+    with (
+        temporaries_cleaned_on_interrupt(plan.out),
+        Executor(config.jobs, config.scheduler, reports=config.reports) as ex,
+    ):
         if config.jobs > 1 or config.scheduler:
             _preload_statistics_meanwhile()
         return _run_session(plan, ex)

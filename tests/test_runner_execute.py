@@ -177,3 +177,37 @@ def test_signal_files_encoded_by_the_task_are_the_bytes_written_here(tmp_path: P
     for (a, ha), (b, hb) in zip(here.items(), there.items(), strict=True):
         assert a.relative_to(tmp_path / "here") == b.relative_to(tmp_path / "there")
         assert a.read_bytes() == b.read_bytes() and ha == hb == hashlib.sha256(b.read_bytes()).hexdigest()
+
+
+def test_the_workers_fork_server_can_start_before_the_executor() -> None:
+    """``prestart_workers`` starts the fork server (Linux, more than one job, no scheduler) so that it
+    imports while the main process plans; the executor entered later uses that server (the worker's
+    parent), and ``--jobs 1`` or a scheduler start none."""
+    import subprocess
+    import sys
+
+    import pytest
+
+    if not sys.platform.startswith("linux"):
+        pytest.skip("the fork server is used on Linux only")
+    code = (
+        "import os, sys\n"
+        "from multiprocessing import forkserver\n"
+        "from msdata.runner import Executor, prestart_workers\n"
+        "def server():\n"
+        "    return getattr(forkserver._forkserver, '_forkserver_pid', None)\n"
+        "prestart_workers(1)\n"
+        "prestart_workers(2, scheduler='tcp://nowhere:8786')\n"
+        "print(server() is None)\n"
+        "prestart_workers(2, reports=False)\n"
+        "early = server()\n"
+        "with Executor(2, reports=False) as ex:\n"
+        "    worker = ex.result(ex.submit(os.getpid))\n"
+        "    parent = int(open(f'/proc/{worker}/stat').read().rsplit(')', 1)[1].split()[1])\n"
+        "print(early is not None, server() == early, parent == early)\n"
+    )
+    res = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, timeout=120, check=False
+    )
+    assert res.returncode == 0, res.stderr
+    assert res.stdout.split() == ["True", "True", "True", "True"], (res.stdout, res.stderr)

@@ -209,13 +209,15 @@ def run_cmd(
     3 when an output cannot be written (disk full ...), 130 / 143 when interrupted (a rerun resumes).
     """
     from msdata.errors import EXIT_WRITE_ERROR, MsdataError, OutputWriteError
-    from msdata.runner import run_session
+    from msdata.runner import available_cores, prestart_workers, run_session
 
     out_dir: Path | None = out
+    n_jobs = jobs or available_cores()
     try:
+        prestart_workers(n_jobs, scheduler, reports)  # the workers' imports while this process plans
         src, sess = _load(session)
         out_dir = _out_dir(out, session, src, sess.name)
-        config = _config(src, out_dir, params, rate_hz, jobs, scheduler, force, wait, reports, quiet)
+        config = _config(src, out_dir, params, rate_hz, n_jobs, scheduler, force, wait, reports, quiet)
         with _signals_interrupt():
             outcome = run_session(config, notify=_notify, session=sess)
     except KeyboardInterrupt as err:
@@ -266,23 +268,23 @@ def _config(
     out_dir: Path,
     params: list[str] | None,
     rate_hz: float | None,
-    jobs: int | None,
+    jobs: int,
     scheduler: str | None,
     force: bool,
     wait: bool,
     reports: bool,
     quiet: bool,
 ) -> RunConfig:
-    """The run's configuration from ``msdata run``'s options (in its order): ``--params`` split at
-    commas, ``--jobs`` by default the cores this process may use, the progress by the terminal."""
-    from msdata.runner import RunConfig, available_cores, progress_wanted
+    """The run's configuration from ``msdata run``'s options (in its order; ``jobs`` resolved):
+    ``--params`` split at commas, the progress by the terminal."""
+    from msdata.runner import RunConfig, progress_wanted
 
     return RunConfig(
         session=Path(src),
         out_dir=out_dir,
         params=tuple(p for value in params for p in value.split(",") if p.strip()) if params else None,
         rate_hz=rate_hz,
-        jobs=jobs or available_cores(),
+        jobs=jobs,
         scheduler=scheduler,
         force=force,
         wait=wait,
@@ -365,11 +367,13 @@ def report_cmd(
     PDF written is whole; run it again to regenerate them all).
     """
     from msdata.errors import EXIT_WRITE_ERROR, MsdataError, OutputWriteError
-    from msdata.runner import available_cores, progress_wanted, write_reports
+    from msdata.runner import available_cores, prestart_workers, progress_wanted, write_reports
 
+    n_jobs = jobs or available_cores()
     try:
+        prestart_workers(n_jobs)  # the workers' imports while this process checks the outputs
         with _signals_interrupt():
-            paths = write_reports(out, jobs=jobs or available_cores(), progress=progress_wanted())
+            paths = write_reports(out, jobs=n_jobs, progress=progress_wanted())
     except KeyboardInterrupt as err:
         _reports_interrupted(err, out)
         return

@@ -38,7 +38,7 @@ Outputs in ``out_dir``::
     provenance.json                   versions, command line, configuration, SHA-256 of inputs and outputs
 """
 
-from msdata.runner._executor import Executor, available_cores, progress_wanted
+from msdata.runner._executor import Executor, available_cores, prestart_workers, progress_wanted
 from msdata.runner._gather import (
     RunOutcome,
     _findings_table,
@@ -75,6 +75,7 @@ __all__ = [
     "drive_order",
     "human_data_lines",
     "msdata_source_digest",
+    "prestart_workers",
     "progress_wanted",
     "run_session",
     "sample_session_path",

@@ -68,13 +68,37 @@ PRELOAD_REPORTS = [
 """Preloaded too when the run writes reports (a run without them does not pay for matplotlib)."""
 
 
+def prestart_workers(jobs: int, scheduler: str | None = None, reports: bool = True) -> None:
+    """Start the local workers' fork server now (Linux, ``jobs`` > 1, no ``scheduler``; otherwise do
+    nothing), so that it imports the science modules (``PRELOAD``, with ``PRELOAD_REPORTS`` when
+    ``reports``) on another core while this process loads the session and plans; an :class:`Executor`
+    entered later with the same ``reports`` finds it running. It takes no task by itself: when the run
+    computes nothing (an unchanged rerun, a refused manifest) it stays idle and dies with this
+    process."""
+    if jobs > 1 and not scheduler and sys.platform.startswith("linux"):
+        _start_fork_server(reports)
+
+
+def _start_fork_server(reports: bool) -> Any:
+    """The fork server's context, its preload set and the server started (it preloads now, not at the
+    first task; :func:`multiprocessing.forkserver.ensure_running` does nothing when it runs already)."""
+    import multiprocessing as mp
+    from multiprocessing import forkserver
+
+    ctx = mp.get_context("forkserver")
+    ctx.set_forkserver_preload(PRELOAD + (PRELOAD_REPORTS if reports else []))
+    forkserver.ensure_running()
+    return ctx
+
+
 class Executor:
     """Runs independent tasks in this process, on local processes, or on a Dask cluster.
 
     One pool (or one Dask client) serves the whole run, so the workers' start-up and imports are paid
     once; with local processes the fork server preloads the science modules (``PRELOAD``, and
     ``PRELOAD_REPORTS`` when ``reports``), so each worker starts with them imported. The fork server
-    starts (and preloads) as soon as the executor is entered, while this process goes on planning.
+    starts (and preloads) when the executor is entered, unless :func:`prestart_workers` started it
+    earlier, while this process was still loading the session and planning.
     :meth:`map` yields ``(index, result or exception)`` in completion order: a failing task is
     reported, the others go on.
     """
@@ -123,11 +147,7 @@ class Executor:
         from concurrent.futures import ProcessPoolExecutor
 
         if sys.platform.startswith("linux"):
-            ctx = mp.get_context("forkserver")
-            ctx.set_forkserver_preload(PRELOAD + (PRELOAD_REPORTS if self.reports else []))
-            from multiprocessing import forkserver
-
-            forkserver.ensure_running()  # it preloads now, not at the first task
+            ctx = _start_fork_server(self.reports)
         else:
             ctx = mp.get_context("spawn")
         from msdata._lifeline import worker_init

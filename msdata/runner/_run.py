@@ -300,8 +300,7 @@ def execute_reports(
     ]
     made: list[Path] = []
     errors: list[str] = []
-    ready: list[_Tables] = []
-    sent: list[str] = []
+    group = _GroupReport()
 
     def finished(task: _Task, res: Any) -> None:
         if isinstance(res, OutputWriteError):
@@ -314,22 +313,35 @@ def execute_reports(
             made.extend(Path(p) for p in res)
 
     def meanwhile() -> None:
-        ready.append(tables())
+        group.tables = tables()
 
-    def group() -> list[_Task]:
-        if not ready or sent:
+    def queue_group() -> list[_Task]:
+        if group.tables is None or group.queued:
             return []
-        sent.append("group")
-        return [
-            _Task("report", "group", _report_task, ("group", str(plan.out), None, _group_of(plan, ready[0])))
-        ]
+        group.queued = True
+        outputs = _group_of(plan, group.tables)
+        return [_Task("report", "group", _report_task, ("group", str(plan.out), None, outputs))]
 
     if tasks:
-        _execute(ex, tasks, bar, finished, meanwhile=meanwhile, more=group)
+        _execute(ex, tasks, bar, finished, meanwhile=meanwhile, more=queue_group)
     else:
         meanwhile()
-        _execute(ex, group(), bar, finished)
-    return made, errors, ready[0]
+        _execute(ex, queue_group(), bar, finished)
+    return made, errors, group.computed()
+
+
+@dataclass
+class _GroupReport:
+    """The group report in :func:`execute_reports`: the session's tables once computed (it needs the
+    statistics), and whether its task is queued (once)."""
+
+    tables: _Tables | None = None
+    queued: bool = False
+
+    def computed(self) -> _Tables:
+        if self.tables is None:  # meanwhile() runs before any result is handed on
+            raise RuntimeError("the session's tables were never computed")
+        return self.tables
 
 
 def _group_of(plan: RunPlan, t: _Tables) -> Any:

@@ -10,6 +10,7 @@ import os
 import signal
 import subprocess
 import sys
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
@@ -394,21 +395,15 @@ def test_an_interrupted_report_says_so_and_leaves_whole_reports(sig: int, base, 
     shutil.copytree(base.out, out)
     skip = (*fb.LOCK_FILES, LEDGER_NAME, "reports")  # the ledger lists the reports written
     tables = fb.snapshot(out, skip=skip)
-    cmd = fb.interruptible(fb.msdata_cmd("report", str(out), "--jobs", "2"))
-    env = {**os.environ, "CI": "true"}
-    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
-    try:
+    family: set[int] = set()
+
+    def drawing(proc: subprocess.Popen[str]) -> None:
         assert fb.wait_for(lambda: bool(fb.workers_of(proc.pid)) or proc.poll() is not None, 180)
         time.sleep(0.5)  # the workers draw now
-        family = fb.descendants(proc.pid)
-        assert proc.poll() is None, "the reports were done before they could be interrupted"
-        os.kill(proc.pid, sig)
-        _stdout, stderr = proc.communicate(timeout=60)
-    finally:
-        if proc.poll() is None:
-            proc.kill()
-            proc.communicate()
-    assert proc.returncode == 128 + sig, stderr
+        family.update(fb.descendants(proc.pid))
+
+    code, stderr = _interrupted_command(["report", str(out), "--jobs", "2"], sig, drawing)
+    assert code == 128 + sig, stderr
     name = signal.Signals(sig).name
     assert f"msdata: interrupted ({name}): the reports stopped before they were all written" in stderr
     assert "Run the same command again" in stderr and "Traceback" not in stderr, stderr
@@ -419,6 +414,40 @@ def test_an_interrupted_report_says_so_and_leaves_whole_reports(sig: int, base, 
     assert fb.snapshot(out, skip=skip) == tables
     with OutputLock(out):  # raises OutputLockedError while a lock is held
         pass
+
+
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM], ids=["sigint", "sigterm"])
+def test_an_interrupted_validation_says_so(sig: int) -> None:
+    """``msdata validate`` (started as from a terminal) sent SIGINT or SIGTERM while it simulates:
+    exit 128 + the signal, a sentence saying that nothing was written, no traceback. Before, SIGINT
+    ended it with exit 130 and not a word, and SIGTERM ended it by the signal."""
+    import time
+
+    code, stderr = _interrupted_command(["validate"], sig, lambda _proc: time.sleep(3.0))  # it simulates
+    assert code == 128 + sig, stderr
+    name = signal.Signals(sig).name
+    said = f"msdata: interrupted ({name}): the validation stopped before it finished; nothing was written."
+    assert said in stderr and "Traceback" not in stderr, stderr
+
+
+def _interrupted_command(
+    args: list[str], sig: int, until: Callable[[subprocess.Popen[str]], None]
+) -> tuple[int, str]:
+    """``msdata ARGS`` started as from a terminal (:func:`fb.interruptible`, ``CI`` set), sent ``sig``
+    once ``until(process)`` returns (the command must still run then); its exit code and stderr."""
+    cmd = fb.interruptible(fb.msdata_cmd(*args))
+    env = {**os.environ, "CI": "true"}
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
+    try:
+        until(proc)
+        assert proc.poll() is None, f"msdata {args[0]} was done before it could be interrupted"
+        os.kill(proc.pid, sig)
+        _stdout, stderr = proc.communicate(timeout=60)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.communicate()
+    return proc.returncode, stderr
 
 
 def test_the_docs_give_the_battery_its_size() -> None:

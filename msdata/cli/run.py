@@ -8,30 +8,20 @@ interrupted by SIGINT / SIGTERM (a rerun resumes).
 
 from __future__ import annotations
 
-import contextlib
-import signal
 import sys
-from collections.abc import Iterator
 from pathlib import Path
 from typing import TYPE_CHECKING, Annotated, Any
 
 import typer
 
 from msdata.cli._app import app
+from msdata.cli._interrupt import say_interrupted, signals_interrupt
 
 if TYPE_CHECKING:
     import pandas as pd
 
     from msdata.runner import RunConfig, RunOutcome
     from msdata.session import Session
-
-
-class RunInterrupted(KeyboardInterrupt):
-    """SIGTERM (or SIGINT) received by ``msdata run``: unwinds like Ctrl-C, remembering the signal."""
-
-    def __init__(self, signum: int) -> None:
-        super().__init__(signum)
-        self.signum = signum
 
 
 def _fail(message: str, code: int = 2) -> None:
@@ -78,26 +68,6 @@ def _exit_reason(findings: pd.DataFrame, out_dir: Path) -> str:
         f"exit 1: {n} critical finding{'s' if n != 1 else ''}{where}; everything else was written "
         f"(all findings: {out_dir / 'findings.csv'})"
     )
-
-
-@contextlib.contextmanager
-def _signals_interrupt() -> Iterator[None]:
-    """Within the block SIGTERM raises :class:`RunInterrupted` (SIGINT raises KeyboardInterrupt as
-    usual), so that the run stops its workers and writes nothing more."""
-    import threading
-
-    if threading.current_thread() is not threading.main_thread():
-        yield
-        return
-
-    def handler(signum: int, _frame: Any) -> None:
-        raise RunInterrupted(signum)
-
-    old = signal.signal(signal.SIGTERM, handler)
-    try:
-        yield
-    finally:
-        signal.signal(signal.SIGTERM, old)
 
 
 def _session_source(session: Path | None) -> tuple[Path, str | None]:
@@ -218,7 +188,7 @@ def run_cmd(
         src, sess = _load(session)
         out_dir = _out_dir(out, session, src, sess.name)
         config = _config(src, out_dir, params, rate_hz, n_jobs, scheduler, force, wait, reports, quiet)
-        with _signals_interrupt():
+        with signals_interrupt():
             outcome = run_session(config, notify=_notify, session=sess)
     except KeyboardInterrupt as err:
         _interrupted(err, out_dir)
@@ -297,7 +267,7 @@ def _config(
 def _interrupted(err: KeyboardInterrupt, out_dir: Path | None) -> None:
     """Exit 128 + the signal number, saying what the interrupted run left and how to resume."""
     where = f"what it wrote in {out_dir} is marked incomplete" if out_dir else "nothing was written"
-    _say_interrupted(
+    say_interrupted(
         err,
         f"the run stopped before it finished; {where}. Run the same command again to resume: the drives "
         "that finished are reused.",
@@ -308,37 +278,12 @@ def _reports_interrupted(err: KeyboardInterrupt, out_dir: Path) -> None:
     """Exit 128 + the signal number, saying what the interrupted ``msdata report`` left."""
     from msdata.schema import OutputLayout
 
-    _say_interrupted(
+    say_interrupted(
         err,
         f"the reports stopped before they were all written; each PDF in {OutputLayout(out_dir).reports} is "
         "whole (written at once or not at all: some regenerated, the others as they were), and the "
         "tables are untouched. Run the same command again to regenerate them all.",
     )
-
-
-def _say_interrupted(err: KeyboardInterrupt, what: str) -> None:
-    """``msdata: interrupted (SIGINT): <what>`` on stderr, then exit 128 + the signal number."""
-    signum = int(getattr(err, "signum", signal.SIGINT))
-    typer.echo(f"msdata: interrupted ({signal.Signals(signum).name}): {what}", err=True)
-    _end_interrupted(128 + signum)
-
-
-def _end_interrupted(code: int) -> None:
-    """Exit with ``code``; at once (``os._exit``, the output streams flushed) when a thread that the
-    interpreter's exit would wait for is still running. That happened when a worker was killed while it
-    sent its result: the process pool's manager thread waited for the rest of the message forever
-    (CPython 3.11), and so did the exit. The executor now ends that thread itself (it closes this
-    process's end of the results pipe); this stays for any thread it cannot end. Every output is closed
-    by then (the run unwound: atomic writes, lock released), so nothing is lost."""
-    import os
-    import threading
-
-    main = threading.main_thread()
-    if any(t is not main and not t.daemon and t.is_alive() for t in threading.enumerate()):
-        sys.stdout.flush()
-        sys.stderr.flush()
-        os._exit(code)
-    raise typer.Exit(code)
 
 
 def _tell_outcome(outcome: RunOutcome, quiet: bool) -> None:
@@ -372,7 +317,7 @@ def report_cmd(
     n_jobs = jobs or available_cores()
     try:
         prestart_workers(n_jobs)  # the workers' imports while this process checks the outputs
-        with _signals_interrupt():
+        with signals_interrupt():
             paths = write_reports(out, jobs=n_jobs, progress=progress_wanted())
     except KeyboardInterrupt as err:
         _reports_interrupted(err, out)

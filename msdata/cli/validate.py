@@ -12,6 +12,7 @@ from typing import TYPE_CHECKING, Annotated, Any, Literal, cast
 import typer
 
 from msdata.cli._app import app
+from msdata.cli._interrupt import say_interrupted, signals_interrupt
 
 if TYPE_CHECKING:
     from msdata.svc.fit import FitResult
@@ -131,7 +132,7 @@ def validate_cmd(
     the mean error (predicted − observed) and Pearson r, in percentage points; the data's own
     uncertainty is ±6 points. --json prints an object whose "records" list holds one record per
     dataset × set (its summary and its conditions) and whose "fit" is the fit or null. Exit code 2 on
-    invalid options.
+    invalid options, 130 / 143 when interrupted (each file written with --out is whole).
     """
     from msdata.errors import MsdataError
 
@@ -139,9 +140,19 @@ def validate_cmd(
     wanted = _FitChoice(_split(fit_free), fit_from, loo, ci, loss, n_subjects)
     wanted.check()
     try:
-        res, fitted, on, paths = _validate(
-            _split(params), _split(datasets), data_files, fit_on, wanted, how, dt, jobs, out
+        with signals_interrupt():
+            res, fitted, on, paths = _validate(
+                _split(params), _split(datasets), data_files, fit_on, wanted, how, dt, jobs, out
+            )
+    except KeyboardInterrupt as err:
+        left = (
+            f"each file it wrote into {out} is whole (written at once or not at all); run it again for "
+            "the complete set"
+            if out is not None
+            else "nothing was written"
         )
+        say_interrupted(err, f"the validation stopped before it finished; {left}.")
+        return
     except MsdataError as err:
         _fail(str(err))
         return

@@ -37,6 +37,7 @@ __all__ = [
     "is_temporary",
     "made_by_msdata",
     "pid_alive",
+    "process_parents",
     "write_error",
 ]
 
@@ -83,16 +84,38 @@ def is_temporary(path: str | os.PathLike[str]) -> bool:
     return _TEMP_RE.match(Path(path).name) is not None
 
 
+def _stat_fields(stat: Path) -> list[str] | None:
+    """The fields of a ``/proc/<pid>/stat`` file after the command name (state, parent pid, ...); None
+    when the process is gone or the file unreadable (the command name, in parentheses, may hold spaces
+    and parentheses itself: the fields start after the last ``)``)."""
+    try:
+        fields = stat.read_text().rsplit(")", 1)[1].split()
+    except (OSError, IndexError):
+        return None
+    return fields if len(fields) >= 2 else None
+
+
+def process_parents() -> dict[int, int] | None:
+    """Every process of this machine with its parent's id (Linux ``/proc``); None without ``/proc``."""
+    proc = Path("/proc")
+    if not (proc / "self" / "stat").exists():
+        return None
+    parents = {}
+    for entry in proc.iterdir():
+        if entry.name.isdigit():
+            fields = _stat_fields(entry / "stat")
+            if fields is not None and fields[1].isdigit():
+                parents[int(entry.name)] = int(fields[1])
+    return parents
+
+
 def pid_alive(pid: int) -> bool:
     """Whether a process with this id exists on this machine (a zombie counts as gone)."""
     if pid <= 0:
         return False
     if Path("/proc/self/stat").exists():
-        try:
-            state = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
-        except (OSError, IndexError):
-            return False
-        return state not in ("Z", "X")
+        fields = _stat_fields(Path(f"/proc/{pid}/stat"))
+        return fields is not None and fields[0] not in ("Z", "X")
     try:
         os.kill(pid, 0)
     except PermissionError:

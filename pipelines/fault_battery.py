@@ -631,16 +631,12 @@ def _lock_stale(work: Work) -> Prepared:
 
 # ---------------------------------------------------------------------- signals
 def children_map() -> dict[int, list[int]]:
-    """Parent pid -> child pids of every process (Linux ``/proc``)."""
+    """Parent pid -> child pids of every process (Linux ``/proc``; empty without it)."""
+    from msdata.fileio import process_parents
+
     kids: dict[int, list[int]] = {}
-    for d in Path("/proc").iterdir():
-        if not d.name.isdigit():
-            continue
-        try:
-            ppid = int((d / "stat").read_text().rsplit(")", 1)[1].split()[1])
-        except (OSError, IndexError, ValueError):
-            continue
-        kids.setdefault(ppid, []).append(int(d.name))
+    for pid, ppid in (process_parents() or {}).items():
+        kids.setdefault(ppid, []).append(pid)
     return kids
 
 
@@ -785,7 +781,7 @@ def _worker_killed_twice(work: Work) -> Prepared:
     return lambda: kill_workers_run(work, 2)
 
 
-def _died_with_run(work: Work, res_: Result) -> list[str]:
+def _died_with_run(work: Work, signalled: Result) -> list[str]:
     from msdata.fileio import is_temporary
 
     problems = []
@@ -793,7 +789,7 @@ def _died_with_run(work: Work, res_: Result) -> list[str]:
         problems.append(f"processes of the run still alive 5 s after it ended: {work.notes['left']}")
     if work.notes.get("written_after"):
         problems.append(f"written into --out after the run ended: {work.notes['written_after']}")
-    if res_.code in (128 + signal.SIGINT, 128 + signal.SIGTERM):  # a SIGKILLed run cleans nothing up
+    if signalled.code in (128 + signal.SIGINT, 128 + signal.SIGTERM):  # a SIGKILLed run cleans nothing up
         left = sorted(str(p.relative_to(work.out)) for p in work.out.rglob("*") if is_temporary(p))
         if left:
             problems.append(f"temporaries the interrupted run left (its killed workers'): {left}")

@@ -193,6 +193,7 @@ def test_the_workers_fork_server_can_start_before_the_executor() -> None:
     code = (
         "import os, sys\n"
         "from multiprocessing import forkserver\n"
+        "from msdata.fileio import process_parents\n"
         "from msdata.runner import Executor, prestart_workers\n"
         "def server():\n"
         "    return getattr(forkserver._forkserver, '_forkserver_pid', None)\n"
@@ -203,7 +204,7 @@ def test_the_workers_fork_server_can_start_before_the_executor() -> None:
         "early = server()\n"
         "with Executor(2, reports=False) as ex:\n"
         "    worker = ex.result(ex.submit(os.getpid))\n"
-        "    parent = int(open(f'/proc/{worker}/stat').read().rsplit(')', 1)[1].split()[1])\n"
+        "    parent = process_parents()[worker]\n"
         "print(early is not None, server() == early, parent == early)\n"
     )
     res = subprocess.run(

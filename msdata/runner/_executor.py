@@ -276,20 +276,11 @@ def _unrecorded_workers() -> list[int]:
     workers."""
     from multiprocessing import forkserver
 
+    from msdata.fileio import process_parents
+
     server = getattr(getattr(forkserver, "_forkserver", None), "_forkserver_pid", None)
-    proc = Path("/proc")
-    if not server or not proc.is_dir():
-        return []
-    kids = []
-    for entry in proc.iterdir():
-        if entry.name.isdigit():
-            try:
-                stat = (entry / "stat").read_text()
-            except OSError:
-                continue
-            if int(stat.rsplit(")", 1)[1].split()[1]) == server:
-                kids.append(int(entry.name))
-    return kids
+    parents = process_parents() if server else None
+    return sorted(pid for pid, parent in (parents or {}).items() if parent == server)
 
 
 def _kill_and_wait(pids: Sequence[int], timeout_s: float = 5.0) -> None:

@@ -1,8 +1,10 @@
-"""The analysis scripts of ``pipelines/`` loaded as modules, for the tests that call their functions."""
+"""The analysis scripts of ``pipelines/`` loaded as modules, for the tests that call their functions;
+and Python snippets run in a fresh interpreter (:func:`python_words`)."""
 
 from __future__ import annotations
 
 import importlib.util
+import subprocess
 import sys
 from pathlib import Path
 from types import ModuleType
@@ -19,3 +21,14 @@ def load_script(name: str) -> ModuleType:
     sys.modules[name] = mod
     spec.loader.exec_module(mod)
     return mod
+
+
+def python_words(code: str, timeout_s: float = 60, env: dict[str, str] | None = None) -> list[str]:
+    """``python -c code`` in a fresh interpreter (for process-wide state: the fork server, signal
+    handlers, threads that would hold the exit); the words it printed. It must exit 0 within
+    ``timeout_s`` (a hang raises ``subprocess.TimeoutExpired``)."""
+    res = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, timeout=timeout_s, check=False, env=env
+    )
+    assert res.returncode == 0, (res.stdout, res.stderr)
+    return res.stdout.split()

@@ -16,7 +16,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 import pytest
-from scripts import load_script
+from scripts import load_script, python_words
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -336,11 +336,7 @@ def test_an_interrupted_pool_ends_even_when_a_result_was_cut_off() -> None:
         "    took = time.perf_counter() - t0\n"
         "print(manager.is_alive(), round(took, 1) < 5, flush=True)\n"
     )
-    res = subprocess.run(
-        [sys.executable, "-c", code], capture_output=True, text=True, timeout=60, check=False
-    )
-    assert res.returncode == 0, (res.stdout, res.stderr)
-    assert res.stdout.split() == ["False", "True"], (res.stdout, res.stderr)
+    assert python_words(code) == ["False", "True"]
 
 
 def test_an_interrupted_pool_ends_even_with_a_worker_it_never_recorded(tmp_path: Path) -> None:
@@ -372,11 +368,7 @@ def test_an_interrupted_pool_ends_even_with_a_worker_it_never_recorded(tmp_path:
         "print(manager.is_alive(), round(took, 1) < 5, flush=True)\n"
     )
     env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(tmp_path), str(ROOT)])}
-    res = subprocess.run(
-        [sys.executable, "-c", code], capture_output=True, text=True, timeout=60, check=False, env=env
-    )
-    assert res.returncode == 0, (res.stdout, res.stderr)
-    assert res.stdout.split() == ["False", "True"], (res.stdout, res.stderr)
+    assert python_words(code, env=env) == ["False", "True"]
 
 
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM], ids=["sigint", "sigterm"])

@@ -183,10 +183,10 @@ def test_the_workers_fork_server_can_start_before_the_executor() -> None:
     """``prestart_workers`` starts the fork server (Linux, more than one job, no scheduler) so that it
     imports while the main process plans; the executor entered later uses that server (the worker's
     parent), and ``--jobs 1`` or a scheduler start none."""
-    import subprocess
     import sys
 
     import pytest
+    from scripts import python_words
 
     if not sys.platform.startswith("linux"):
         pytest.skip("the fork server is used on Linux only")
@@ -207,8 +207,4 @@ def test_the_workers_fork_server_can_start_before_the_executor() -> None:
         "    parent = process_parents()[worker]\n"
         "print(early is not None, server() == early, parent == early)\n"
     )
-    res = subprocess.run(
-        [sys.executable, "-c", code], capture_output=True, text=True, timeout=120, check=False
-    )
-    assert res.returncode == 0, res.stderr
-    assert res.stdout.split() == ["True", "True", "True", "True"], (res.stdout, res.stderr)
+    assert python_words(code, timeout_s=120) == ["True", "True", "True", "True"]

@@ -54,8 +54,8 @@ def end_interrupted(code: int) -> None:
     sent its result: the process pool's manager thread waited for the rest of the message forever
     (CPython 3.11), and so did the exit. The executor now ends that thread itself (it kills every child
     of the fork server and closes this process's end of the results pipe); this stays for any thread
-    it cannot end. Every output is closed
-    by then (the run unwound: atomic writes, lock released), so nothing is lost."""
+    it cannot end. Every output is closed by then (the run unwound: atomic writes, lock released), so
+    nothing is lost."""
     import os
     import threading
 

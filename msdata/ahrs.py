@@ -42,6 +42,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import NDArray
 
+from msdata._arrays import finite_rows
 from msdata.errors import Finding
 from msdata.findings import Code
 
@@ -168,7 +169,7 @@ def gyro_offset(
 
     used, values = [], []
     for a, b in detect_stills(t_s, acc, gyr, rate_hz=rate_hz):
-        sel = (t_s >= a) & (t_s <= b) & np.isfinite(gyr).all(axis=1)
+        sel = (t_s >= a) & (t_s <= b) & finite_rows(gyr)
         if sel.sum() >= 3:
             used.append((a, b))
             values.append(np.median(gyr[sel], axis=0))
@@ -222,7 +223,7 @@ def estimate_orientation(
     t = np.asarray(t_s, dtype=np.float64)
     acc_m = np.asarray(acc, dtype=np.float64)
     w = np.asarray(gyr, dtype=np.float64)
-    ok = np.isfinite(w).all(axis=1)
+    ok = finite_rows(w)
     rate_hz = float(1.0 / np.median(np.diff(t))) if t.size > 1 else 100.0
     offset, stills = gyro_offset(t, acc_m, w, rate_hz)
     w_deg = np.degrees(w - offset)
@@ -261,13 +262,13 @@ def _magnetometer(s: Stream) -> FloatArray | None:
     if any(k is None for k in keys):
         return None
     mag = np.column_stack([np.asarray(s.extras[k], dtype=np.float64) for k in keys if k is not None])
-    return mag if np.isfinite(mag).all(axis=1).any() else None
+    return mag if finite_rows(mag).any() else None
 
 
 def needs_orientation(s: Stream) -> bool:
     """True when the stream has no usable orientation but a specific force and a full angular velocity
     in sensor axes (every axis recorded somewhere)."""
-    has_quat = s.quat is not None and bool(np.isfinite(s.quat).all(axis=1).any())
+    has_quat = s.quat is not None and bool(finite_rows(s.quat).any())
     if has_quat or s.acc is None or s.gyr is None or s.vector_frame != "sensor":
         return False
     return bool(np.isfinite(s.gyr).any(axis=0).all() and np.isfinite(s.acc).any(axis=0).all())

@@ -12,6 +12,7 @@ from typing import Any
 
 import numpy as np
 
+from msdata._arrays import finite_rows
 from msdata.stream import WALL_CLOCK_MIN_NS
 
 __all__ = ["attitude", "inspect_file", "iso_utc"]
@@ -40,9 +41,9 @@ def attitude(stream: Any, g_m_s2: float = 9.81) -> dict[str, Any] | None:
         return None
     acc = np.asarray(stream.acc, dtype=float)
     try:
-        acc = flu_from_axes(stream.sensor_axes).apply(acc[np.isfinite(acc).all(axis=1)])
+        acc = flu_from_axes(stream.sensor_axes).apply(acc[finite_rows(acc)])
     except Exception:  # unknown axes convention: the reader's axes as they are
-        acc = acc[np.isfinite(acc).all(axis=1)]
+        acc = acc[finite_rows(acc)]
     norm = np.linalg.norm(acc, axis=1)
     rest = acc[np.abs(norm - g_m_s2) < 0.05 * g_m_s2]
     if not len(rest):

@@ -33,6 +33,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from msdata._arrays import finite_rows
 from msdata.errors import (
     DataQualityError,
     Finding,
@@ -308,7 +309,7 @@ class Stream:
                     file=self.source or self.name,
                     field="orientation",
                     expected="finite quaternions",
-                    found=f"{int(np.sum(~np.isfinite(self.quat).all(axis=1)))} NaN rows",
+                    found=f"{int(np.sum(~finite_rows(self.quat)))} NaN rows",
                     fix="interpolate with msdata's alignment stage first",
                 )
             )

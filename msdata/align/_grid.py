@@ -8,6 +8,7 @@ import math
 import numpy as np
 from numpy.typing import NDArray
 
+from msdata._arrays import finite_rows
 from msdata.errors import ParameterError, describe
 
 FloatArray = NDArray[np.float64]
@@ -38,7 +39,7 @@ def _lowpass(x: FloatArray, fs_hz: float, cutoff_hz: float, order: int = 4) -> F
         return x
     sos = signal.butter(order, cutoff_hz, fs=fs_hz, output="sos")
     out = np.array(x, dtype=np.float64, copy=True)
-    fin: NDArray[np.bool_] = np.isfinite(x) if x.ndim == 1 else np.all(np.isfinite(x), axis=1)
+    fin: NDArray[np.bool_] = finite_rows(x)
     for a, b in _finite_runs(fin):
         seg = x[a:b]
         padlen = 3 * (2 * sos.shape[0] + 1)

@@ -9,6 +9,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from msdata import _quat
+from msdata._arrays import finite_rows
 from msdata.align._grid import FloatArray, _lowpass
 from msdata.errors import Finding, ParameterError, describe
 from msdata.findings import Code
@@ -183,7 +184,7 @@ def _resample_vectors(plan: _Plan, a_in: FloatArray | None, tally: _GapTally | N
     full = np.full((g.size, a2.shape[1]), np.nan)
     rec = ~np.all(np.isnan(a2), axis=0)
     a2 = a2[:, rec]
-    ok = np.all(np.isfinite(a2), axis=1)
+    ok = finite_rows(a2)
     out = np.full((g.size, a2.shape[1]), np.nan)
     if ok.sum() < 2:
         return full if a.ndim == 2 else full[:, 0]
@@ -200,7 +201,7 @@ def _resample_vectors(plan: _Plan, a_in: FloatArray | None, tally: _GapTally | N
             sel = valid & (g >= tu[0]) & (g <= tu[-1])
             for j in range(a2.shape[1]):
                 out[sel, j] = np.interp(g[sel], tu, au[:, j])
-        valid &= np.all(np.isfinite(out), axis=1)
+        valid &= finite_rows(out)
     else:
         for j in range(a2.shape[1]):
             out[valid, j] = np.interp(g[valid], tt, aa[:, j])
@@ -217,7 +218,7 @@ def _resample_quat(
         return None
     g = plan.g
     q = np.asarray(q_in)
-    ok = np.all(np.isfinite(q), axis=1)
+    ok = finite_rows(q)
     quat = np.full((g.size, 4), np.nan)
     if ok.sum() < 2:
         return quat

@@ -8,6 +8,8 @@ from typing import Any, Literal
 import numpy as np
 from numpy.typing import NDArray
 
+from msdata import _quat
+from msdata._arrays import finite_rows
 from msdata.align._grid import FloatArray
 from msdata.errors import DataQualityError, ParameterError, describe
 from msdata.session.model import MOUNTING_ESTIMATE
@@ -59,7 +61,7 @@ def provisional_left(stream: Stream) -> FloatArray | None:
         return None
     m = np.diag([1.0, -1.0, -1.0]) if stream.sensor_axes == "FRD" else np.eye(3)
     f, w = np.asarray(stream.acc) @ m.T, np.asarray(stream.gyr) @ m.T
-    ok = np.all(np.isfinite(f), axis=1) & np.all(np.isfinite(w), axis=1)
+    ok = finite_rows(f) & finite_rows(w)
     if ok.sum() < 10:
         return None
     up = f[ok].mean(axis=0)
@@ -274,13 +276,14 @@ def _orientation_yaw_rate(stream: Stream, max_rate_hz: float | None) -> tuple[Fl
         step = max(1, int(stream.measured_rate_hz // max_rate_hz))
     t = t[::step]
     q = stream.quat[::step]
-    ok = np.all(np.isfinite(q), axis=1)
+    ok = finite_rows(q)
     pair = ok[:-1] & ok[1:]
     out = np.full(t.size - 1, np.nan)
     if pair.any():
         idx = np.flatnonzero(pair)
-        r0 = Rotation.from_quat(q[idx])
-        r1 = Rotation.from_quat(q[idx + 1])
-        rv = (r1 * r0.inv()).as_rotvec()
+        # R_{k+1} R_k⁻¹ as Rotation computes it (msdata._quat), without building three Rotations
+        unit = _quat.normalized(q[np.concatenate([idx, idx + 1])])
+        increment = _quat.product(unit[idx.size :], _quat.inverse(unit[: idx.size]))
+        rv = Rotation(increment, normalize=False, copy=False).as_rotvec()
         out[idx] = _Z_UP.get(stream.reference_frame, 1.0) * rv[:, 2] / np.diff(t)[idx]
     return 0.5 * (t[:-1] + t[1:]), out

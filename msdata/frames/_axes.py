@@ -11,6 +11,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from msdata import _quat
+from msdata._arrays import finite_rows
 from msdata.errors import ParameterError, describe
 
 if TYPE_CHECKING:
@@ -29,7 +30,7 @@ def _rot() -> type[Rotation]:
 
 
 def _valid(q: FloatArray) -> NDArray[np.bool_]:
-    return np.all(np.isfinite(q), axis=1)
+    return finite_rows(q)
 
 
 def _as_quat(r: Rotation | ArrayLike) -> FloatArray:
@@ -107,7 +108,7 @@ def rotate(rotation: Rotation | ArrayLike, vectors: ArrayLike) -> FloatArray:
     v = np.asarray(vectors, dtype=np.float64).reshape(-1, 3)
     q = _as_quat(rotation)
     r, ok = _from_valid(q)
-    vok = np.all(np.isfinite(v), axis=1)
+    vok = finite_rows(v)
     out = np.asarray(r.apply(np.where(vok[:, None], v, 0.0)), dtype=np.float64).reshape(-1, 3)
     n = out.shape[0]
     bad = ~(np.broadcast_to(ok, (n,)) if ok.size in (1, n) else ok) | ~np.broadcast_to(vok, (n,))

@@ -41,6 +41,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from msdata._arrays import finite_rows
 from msdata.errors import Finding, ParameterError, describe
 from msdata.findings import Code
 from msdata.frames._axes import GRAVITY_M_S2, FloatArray, _rot
@@ -122,7 +123,7 @@ def _still_stats(
     """Mean up directions, motion (acc SD, m/s², or up-direction RMS, deg), |mean f| and the sensor's
     noise in the same unit: the SD of differences over ``lag`` samples / √2 (white noise of SD σ gives
     σ; a slow movement hardly any)."""
-    ok = sel & np.all(np.isfinite(up_s), axis=1) & np.all(np.isfinite(up_b), axis=1)
+    ok = sel & finite_rows(up_s) & finite_rows(up_b)
     if ok.sum() < 3:
         return None
     us = up_s[ok].mean(axis=0)
@@ -187,7 +188,7 @@ def _forward_yaw(
 def _window_force(tt: FloatArray, acc: FloatArray, tilt: Rotation, lo: float, hi: float) -> FloatArray | None:
     """Mean horizontal specific force (x, y) of the levelled sensor over (lo, hi], m/s², or ``None`` with
     fewer than 3 valid samples there."""
-    win = (tt > lo) & (tt <= hi) & np.all(np.isfinite(acc), axis=1)
+    win = (tt > lo) & (tt <= hi) & finite_rows(acc)
     if win.sum() < 3:
         return None
     return np.asarray(np.mean(tilt.apply(acc[win])[:, :2], axis=0), dtype=np.float64)
@@ -427,7 +428,7 @@ class _DriveUp:
 
 def _drive_up(tt: FloatArray, a: FloatArray, spans: Sequence[Span], min_motion_s: float) -> _DriveUp | None:
     """The mean specific force direction over the motion (outside the stills), if there is enough."""
-    moving = np.all(np.isfinite(a), axis=1)
+    moving = finite_rows(a)
     for s0, s1 in spans:
         moving &= ~((tt >= s0) & (tt <= s1))
     dur = float(moving.sum()) * float(np.median(np.diff(tt))) if tt.size > 1 else 0.0
@@ -504,15 +505,15 @@ def _drive_yaw(
 
     w = max(1, round(fs))
     lev = np.asarray(tilt.apply(np.where(np.isfinite(a), a, 0.0)), dtype=np.float64)
-    ok = np.all(np.isfinite(a), axis=1)
+    ok = finite_rows(a)
     h = uniform_filter1d(lev[:, :2], w, axis=0, mode="nearest")
     if speed is not None and np.isfinite(speed).sum() > 10 * w:
         v = np.interp(tt, tt[np.isfinite(speed)], speed[np.isfinite(speed)])
         ref, how, turn = np.gradient(uniform_filter1d(v, w, mode="nearest"), tt), "speed", 0.0
-    elif gyr is not None and np.all(np.isfinite(gyr[:, :]), axis=1).sum() > 10 * w:
+    elif gyr is not None and finite_rows(gyr[:, :]).sum() > 10 * w:
         r = np.asarray(tilt.apply(np.nan_to_num(gyr)), dtype=np.float64)[:, 2]
         ref, how, turn = uniform_filter1d(r, w, mode="nearest"), "turns", np.pi / 2
-        ok &= np.all(np.isfinite(gyr), axis=1)
+        ok &= finite_rows(gyr)
     else:
         return None
     hc, rc = h[ok] - h[ok].mean(axis=0), ref[ok] - ref[ok].mean()

@@ -6,6 +6,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from msdata._arrays import finite_rows
 from msdata.frames._axes import FloatArray
 
 Span = tuple[float, float]
@@ -19,7 +20,7 @@ def _still_mask(
     still = np.ones(n, dtype=bool)
     if acc is not None:
         acc = _recorded_axes(acc)
-        ok = np.all(np.isfinite(acc), axis=1)
+        ok = finite_rows(acc)
         a0 = np.where(ok[:, None], acc, 0.0)
         m1 = uniform_filter1d(a0, w, axis=0, mode="nearest")
         m2 = uniform_filter1d(a0 * a0, w, axis=0, mode="nearest")
@@ -28,7 +29,7 @@ def _still_mask(
         still &= np.all(sd < acc_std_m_s2, axis=1) & ~bad
     if gyr is not None:
         gyr = _recorded_axes(gyr)
-        ok = np.all(np.isfinite(gyr), axis=1)
+        ok = finite_rows(gyr)
         gn = np.where(ok, np.linalg.norm(np.where(ok[:, None], gyr, 0.0), axis=1), 1e3)
         still &= uniform_filter1d(gn, w, mode="nearest") < gyr_rad_s
     return still
@@ -100,7 +101,7 @@ def _least_accelerated(t: FloatArray, acc: FloatArray, spans: list[Span], excess
     if len(spans) < 2:
         return spans
     acc = _recorded_axes(acc)
-    finite = np.all(np.isfinite(acc), axis=1)
+    finite = finite_rows(acc)
     increasing = t.size < 2 or bool(np.all(t[1:] > t[:-1]))  # a stream's times always are
     norms = []
     for a0, b0 in spans:

@@ -13,6 +13,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import NDArray
 
+from msdata._arrays import finite_rows
 from msdata.errors import ParameterError, describe
 from msdata.fileio import atomic_path
 from msdata.io._common import (
@@ -237,7 +238,7 @@ def _put_orientation(table: _OutTable, spec: StreamSpec, s: Stream) -> None:
     if spec.euler is not None:
         from scipy.spatial.transform import Rotation
 
-        ok = np.isfinite(qx).all(axis=1)
+        ok = finite_rows(qx)
         ang = np.full((s.n_samples, 3), np.nan)
         if ok.any():
             ang[ok] = Rotation.from_quat(qx[ok]).as_euler(spec.euler.order or "ZYX")

@@ -14,6 +14,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import NDArray
 
+from msdata._arrays import finite_rows
 from msdata.errors import ParameterError, describe
 from msdata.fileio import atomic_path
 from msdata.io._common import PathLike, absolute_ns, write_table
@@ -217,7 +218,7 @@ def _orientation_columns(q: FloatArray, orientation: str) -> tuple[list[str], Fl
     if orientation == "quat":
         return ["Quat_q0", "Quat_q1", "Quat_q2", "Quat_q3"], q[:, [3, 0, 1, 2]]
     n = q.shape[0]
-    ok = np.isfinite(q).all(axis=1)
+    ok = finite_rows(q)
     if orientation == "euler":
         e = np.full((n, 3), np.nan)
         if ok.any():

@@ -33,6 +33,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import NDArray
 
+from msdata._arrays import finite_rows
 from msdata.errors import Finding, FormatError, ParameterError, describe
 from msdata.findings import Code
 from msdata.io._columns_layout import Layout, Lookup, file_layout, read_table, where_row
@@ -680,7 +681,7 @@ def _euler_to_quat(
     if found is not None:
         findings.append(found)
     q = np.full((len(df), 4), np.nan)
-    ok = np.isfinite(ang).all(axis=1)
+    ok = finite_rows(ang)
     if ok.any():
         q[ok] = Rotation.from_euler(order, ang[ok]).as_quat()
     return q

@@ -21,6 +21,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import NDArray
 
+from msdata._arrays import finite_rows
 from msdata.errors import Finding, FormatError, ParameterError, describe
 from msdata.findings import Code
 from msdata.io._common import DecodeError, absolute_ns
@@ -422,7 +423,7 @@ def _imu_fields(stream: Stream) -> ImuFields:
         cov0[:, 0] = -1.0
     else:
         q = np.array(stream.quat, dtype=np.float64)
-        q[~np.isfinite(q).all(axis=1)] = 0.0  # "no orientation" in ROS terms
+        q[~finite_rows(q)] = 0.0  # "no orientation" in ROS terms
     gyr = np.zeros((n, 3)) if stream.gyr is None else np.asarray(stream.gyr, dtype=np.float64)
     acc = np.zeros((n, 3)) if stream.acc is None else np.asarray(stream.acc, dtype=np.float64)
     if stream.gyr is None:

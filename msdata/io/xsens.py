@@ -41,6 +41,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import NDArray
 
+from msdata._arrays import finite_rows
 from msdata.errors import Finding, FormatError, ParameterError, describe
 from msdata.findings import Code
 from msdata.io._common import (
@@ -673,7 +674,7 @@ def _fallback_orientation(
     used = []
     for kind in alternatives:
         alt = _orientation(df, canon, kind, where, [], [])
-        take = empty & np.isfinite(alt).all(axis=1)
+        take = empty & finite_rows(alt)
         if take.any():
             out[take] = alt[take]
             empty &= ~take
@@ -755,7 +756,7 @@ def _quat_from_euler(rpy_deg: FloatArray) -> FloatArray:
     from scipy.spatial.transform import Rotation
 
     q = np.full((rpy_deg.shape[0], 4), np.nan)
-    ok = np.isfinite(rpy_deg).all(axis=1)
+    ok = finite_rows(rpy_deg)
     if ok.any():
         ypr = rpy_deg[ok][:, [2, 1, 0]]
         q[ok] = Rotation.from_euler("ZYX", ypr, degrees=True).as_quat()

@@ -33,6 +33,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from msdata._arrays import finite_rows
 from msdata.ahrs import HEADING_MIN_S, estimate_heading, with_estimated_orientation
 from msdata.errors import Finding, Severity, with_context
 from msdata.findings import Code
@@ -157,7 +158,7 @@ def to_body_axes(s: Stream, *, vehicle: bool) -> tuple[Stream, str | None, list[
         return s, None, []
     vec = {k: getattr(s, k) for k in ("acc", "gyr") if getattr(s, k) is not None}
     ref = s.reference_frame
-    if s.quat is not None and ref != "unknown" and np.isfinite(s.quat).all(axis=1).any():
+    if s.quat is not None and ref != "unknown" and finite_rows(s.quat).any():
         out = {k: earth_vectors_to_sensor(v, s.quat, reference_frame=ref) for k, v in vec.items()}
         msg = "earth-axis acc/gyr rotated into sensor axes with the stream's orientation"
         return s.replace(**out, vector_frame="sensor").with_log(msg), None, []

@@ -30,6 +30,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import NDArray
 
+from msdata._arrays import finite_rows
 from msdata.errors import Finding, Severity
 from msdata.findings import Code
 from msdata.pipeline.model_input import HeadInput, head_input, run_slice, why_head_invalid
@@ -234,7 +235,7 @@ def _drive_span(frames: Frames, role: str, mountings: Mountings, options: DriveO
     hf = frames.heads[role]
     assert hf is not None
     t = frames.vehicle.t
-    ok = np.isfinite(hf.roll_rad) & np.all(np.isfinite(hf.omega), axis=1) & np.all(np.isfinite(hf.f), axis=1)
+    ok = np.isfinite(hf.roll_rad) & finite_rows(hf.omega) & finite_rows(hf.f)
     if not ok.any():
         return slice(0, 0)
     first = 0

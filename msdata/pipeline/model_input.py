@@ -14,6 +14,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 from numpy.typing import NDArray
 
+from msdata._arrays import finite_rows
 from msdata.metrics import fill_nan
 from msdata.schema import HEAD_INPUT_COLUMNS
 
@@ -84,7 +85,7 @@ def head_input(hf: HeadFrames, gravity: FloatArray, sl: slice) -> HeadInput:
     ``gravity`` ((n, 3), m/s², on the grid), masked samples bridged linearly, and the valid mask (a
     sample is valid where ω, f, gravity and the head roll are all finite)."""
     om, f, g = hf.omega[sl], hf.f[sl], gravity[sl]
-    valid = np.all(np.isfinite(om), axis=1) & np.all(np.isfinite(f), axis=1) & np.all(np.isfinite(g), axis=1)
+    valid = finite_rows(om) & finite_rows(f) & finite_rows(g)
     valid &= np.isfinite(hf.roll_rad[sl])
     return HeadInput(omega=fill_nan(om), f=fill_nan(f), g=fill_nan(g), valid=valid)
 
@@ -98,7 +99,7 @@ def why_head_invalid(vehicle: VehicleFrames, head: HeadFrames, gravity: FloatArr
         "head specific force f": head.f[sl],
         "gravity in head axes": gravity[sl],
     }
-    missing = [k for k, v in inputs.items() if v.size and np.all(np.isfinite(v), axis=1).mean() < 0.5]
+    missing = [k for k, v in inputs.items() if v.size and finite_rows(v).mean() < 0.5]
     if not missing:
         return ""
     why = f": {', '.join(missing)} NaN"
@@ -111,6 +112,6 @@ def why_head_invalid(vehicle: VehicleFrames, head: HeadFrames, gravity: FloatArr
             " (the model needs a vehicle orientation: the vehicle IMU has none and no full gyroscope to "
             "estimate one from, and a head rigid with the car takes the vehicle's roll)"
         )
-    if "head specific force f" in missing and not np.all(np.isfinite(vehicle.acc[sl]), axis=1).any():
+    if "head specific force f" in missing and not finite_rows(vehicle.acc[sl]).any():
         why += " (the vehicle's specific force lacks an axis: f in head axes needs all three)"
     return why

@@ -17,6 +17,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import NDArray
 
+from msdata._arrays import finite_rows
 from msdata.errors import Finding, with_context
 from msdata.findings import Code
 from msdata.frames import (
@@ -135,7 +136,7 @@ def _estimate(
     if acc is None:
         kw["up_in_sensor"] = _up_in_sensor(s, _inside(t, spans))
     declared = spec.mounting.kind == "calibration"
-    if spec.kind == "vehicle_imu" and not declared and acc is not None and np.isfinite(acc).all(axis=1).any():
+    if spec.kind == "vehicle_imu" and not declared and acc is not None and finite_rows(acc).any():
         # a vehicle IMU on real roads: the drive's mean specific force checks (or replaces) the stills
         kw.update(from_drive=True, speed_m_s=vehicle_speed(s))
     est, fnd = estimate_mounting(

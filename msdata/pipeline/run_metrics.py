@@ -15,6 +15,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import NDArray
 
+from msdata._arrays import finite_rows
 from msdata.errors import Finding
 from msdata.findings import Code
 from msdata.metrics import (
@@ -321,7 +322,7 @@ def missing_signal_findings(drive: DriveSpec, frames: Frames, runs: Runs) -> lis
     for role in (None, *drive.roles):
         stream = "vehicle_imu" if role is None else None
         for name, x, what in needed_signals(frames, role):
-            fin = np.isfinite(x) if x.ndim == 1 else np.all(np.isfinite(x), axis=1)
+            fin = finite_rows(x)
             if not fin.any():
                 msg = f"{name} is NaN throughout the drive (not recorded or not usable): {what} are NaN"
                 out.append(Code.SIGNAL_MISSING.finding(msg, drive=drive.id, stream=stream, role=role))

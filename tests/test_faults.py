@@ -422,6 +422,42 @@ def test_an_interrupted_validation_says_so(sig: int) -> None:
     assert said in stderr and "Traceback" not in stderr, stderr
 
 
+def _whole_file(path: Path) -> bool:
+    """A CSV that pandas reads with at least one row, or a PNG from its signature to its IEND chunk."""
+    data = path.read_bytes()
+    if path.suffix == ".png":
+        return data.startswith(b"\x89PNG\r\n\x1a\n") and data[-12:-4] == b"\x00\x00\x00\x00IEND"
+    return path.suffix == ".csv" and len(pd.read_csv(path)) > 0
+
+
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM], ids=["sigint", "sigterm"])
+def test_a_validation_interrupted_while_it_writes_leaves_whole_files(sig: int, tmp_path: Path) -> None:
+    """``msdata validate --out D`` sent SIGINT or SIGTERM once its first file is in D, while it writes
+    the others: exit 128 + the signal, the sentence that each file written is whole, and so it is (every
+    CSV reads, every PNG ends with its IEND chunk); no temporary is left in D and no process of it."""
+    from msdata.fileio import is_temporary
+
+    out = tmp_path / "validation"
+    family: set[int] = set()
+
+    def finals() -> list[Path]:
+        return [p for p in out.iterdir() if not is_temporary(p.name)] if out.is_dir() else []
+
+    def first_file(proc: subprocess.Popen[str]) -> None:
+        assert fb.wait_for(lambda: bool(finals()) or proc.poll() is not None, 240.0), "nothing written"
+        family.update(fb.descendants(proc.pid))
+
+    code, stderr = _interrupted_command(["validate", "--out", str(out)], sig, first_file)
+    assert code == 128 + sig, stderr
+    name = signal.Signals(sig).name
+    assert f"msdata: interrupted ({name}): the validation stopped before it finished" in stderr, stderr
+    assert "is whole" in stderr and "Traceback" not in stderr, stderr
+    written = sorted(out.iterdir())
+    assert written and not [p.name for p in written if is_temporary(p.name)], [p.name for p in written]
+    assert all(_whole_file(p) for p in written), [p.name for p in written]
+    assert fb.wait_for(lambda: not fb.alive(family), 5.0), fb.alive(family)
+
+
 def _interrupted_command(
     args: list[str], sig: int, until: Callable[[subprocess.Popen[str]], None]
 ) -> tuple[int, str]:

@@ -16,6 +16,9 @@ def main() -> None:
         sys.stdout.write(__version__ + "\n")
         return
     _no_collection_at_exit()
+    from msdata._malloc import keep_freed_memory
+
+    keep_freed_memory()  # this process's drives (--jobs 1) and tables; the fork server sets its own
     from msdata.cli import main as cli_main
 
     cli_main()

@@ -9,9 +9,14 @@ the lengths, 15, 30, 60 and 120 min by default), and a 2-h drive (the same three
 the model (``svc=True``, the session's default parameter set) within 1.5 GB peak resident memory,
 measured in a fresh process (``--peak-minutes``, 0 leaves it out) so that nothing earlier counts.
 
+The processes are set up as msdata's workers are: the C allocator keeps freed memory for reuse
+(:func:`msdata.runner.keep_freed_memory`; glibc only); ``--allocator default`` leaves its defaults, under
+which a drive's NumPy temporaries come back as fresh pages (page faults, system time).
+
 Usage::
 
     python pipelines/bench_align.py [--minutes 15 30 60 120] [--repeat 3] [--peak-minutes 120]
+                                    [--allocator workers|default]
 """
 
 from __future__ import annotations
@@ -25,6 +30,7 @@ for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "NUMB
 import argparse  # noqa: E402
 import json  # noqa: E402
 import platform  # noqa: E402
+import resource  # noqa: E402
 import statistics  # noqa: E402
 import subprocess  # noqa: E402
 import sys  # noqa: E402
@@ -37,6 +43,7 @@ from scipy.spatial.transform import Rotation  # noqa: E402
 
 import msdata  # noqa: E402
 from msdata.pipeline import analyse_drive, resolve_options  # noqa: E402
+from msdata.runner import keep_freed_memory  # noqa: E402
 from msdata.session import parse_manifest  # noqa: E402
 
 FS = 100.0
@@ -113,17 +120,22 @@ def make_session(n_runs: int) -> Any:
     return parse_manifest(data, ".", check_files=False)
 
 
-def peak_memory(minutes: float) -> dict[str, object]:
-    """Peak RSS of one fresh process that builds a drive of ``minutes`` and analyses it with the model."""
+def peak_memory(minutes: float, allocator: str) -> dict[str, object]:
+    """Peak RSS of one fresh process that builds a drive of ``minutes`` and analyses it with the model,
+    its allocator set as ``allocator`` says (:func:`set_allocator`)."""
     code = (
         "import resource, sys; sys.path.insert(0, sys.argv[2]); import bench_align as b; "
+        "b.set_allocator(sys.argv[3]); "
         "s, n = b.make_streams(float(sys.argv[1])); ses = b.make_session(n); "
         "r = b.analyse_drive(ses, 'd', b.resolve_options(ses), streams=s); "
         "print(len(r.runs), resource.getrusage(resource.RUSAGE_SELF).ru_maxrss)"
     )
     here = str(Path(__file__).resolve().parent)
     out = subprocess.run(
-        [sys.executable, "-c", code, str(minutes), here], capture_output=True, text=True, check=True
+        [sys.executable, "-c", code, str(minutes), here, allocator],
+        capture_output=True,
+        text=True,
+        check=True,
     )
     runs, kib = out.stdout.split()[-2:]
     gb = int(kib) * 1024 / 1e9
@@ -137,12 +149,27 @@ def peak_memory(minutes: float) -> dict[str, object]:
     }
 
 
+ALLOCATORS = {
+    "workers": "freed memory kept for reuse, as in msdata's processes (msdata.runner.keep_freed_memory)",
+    "default": "the C library's defaults",
+}
+
+
+def set_allocator(allocator: str) -> str:
+    """Set this process's allocator as :data:`ALLOCATORS` names it; what it is, for the JSON."""
+    if allocator == "workers" and not keep_freed_memory():
+        return "the C library's defaults (keep_freed_memory: not glibc)"
+    return ALLOCATORS[allocator]
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--minutes", type=float, nargs="+", default=[15.0, 30.0, 60.0, 120.0])
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--peak-minutes", type=float, default=120.0, help="0: no peak-memory run")
+    ap.add_argument("--allocator", choices=sorted(ALLOCATORS), default="workers")
     args = ap.parse_args(argv)
+    allocator = set_allocator(args.allocator)
     if hasattr(os, "sched_setaffinity"):
         os.sched_setaffinity(0, {sorted(os.sched_getaffinity(0))[0]})
     # warm-up: imports (scipy.signal, pandas) are not part of the per-drive cost
@@ -156,11 +183,14 @@ def main(argv: list[str] | None = None) -> int:
         opts = resolve_options(session, svc=False)
         times = []
         cpu = []
+        system = []
         res = None
         for _ in range(args.repeat):
             t0 = time.perf_counter()
             c0 = time.process_time()
+            k0 = resource.getrusage(resource.RUSAGE_SELF).ru_stime
             res = analyse_drive(session, "d", opts, streams=streams)
+            system.append(resource.getrusage(resource.RUSAGE_SELF).ru_stime - k0)
             cpu.append(time.process_time() - c0)
             times.append(time.perf_counter() - t0)
         assert res is not None
@@ -173,6 +203,7 @@ def main(argv: list[str] | None = None) -> int:
                 "runs_found": len(res.runs),
                 "median_s": statistics.median(times),
                 "median_cpu_s": statistics.median(cpu),
+                "median_system_s": statistics.median(system),  # of the CPU time: the kernel's (page faults)
                 "times_s": times,
                 "driver_offset_s": float(clock["head_orientation[driver]"]["offset_s"]),
                 "driver_drift_ppm": float(clock["head_orientation[driver]"]["drift_ppm"]),
@@ -187,6 +218,7 @@ def main(argv: list[str] | None = None) -> int:
     exponent_cpu = float(np.polyfit(x, yc, 1)[0]) if len(results) >= 2 else float("nan")
     one_hour = next((r["median_s"] for r in results if r["minutes"] == 60.0), None)
     one_hour_cpu = next((r["median_cpu_s"] for r in results if r["minutes"] == 60.0), None)
+    peak = peak_memory(args.peak_minutes, args.allocator) if args.peak_minutes > 0 else None
     print(
         json.dumps(
             {
@@ -196,6 +228,7 @@ def main(argv: list[str] | None = None) -> int:
                 "python": sys.version.split()[0],
                 "machine": platform.machine(),
                 "cores_used": 1,
+                "allocator": allocator,
                 "repeat": args.repeat,
                 "results": results,
                 "exponent": exponent,
@@ -204,7 +237,7 @@ def main(argv: list[str] | None = None) -> int:
                 "one_hour_cpu_s": one_hour_cpu,
                 "target_one_hour_s": TARGET_ONE_HOUR_S,
                 "meets_target": one_hour is not None and one_hour <= TARGET_ONE_HOUR_S,
-                "peak_memory": peak_memory(args.peak_minutes) if args.peak_minutes > 0 else None,
+                "peak_memory": peak,
                 "note": "shared 2-core machine: medians of the repeats; CPU time (process_time) is the "
                 "fairer number when other work competes for the core",
             },

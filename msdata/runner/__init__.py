@@ -38,6 +38,7 @@ Outputs in ``out_dir``::
     provenance.json                   versions, command line, configuration, SHA-256 of inputs and outputs
 """
 
+from msdata._malloc import keep_freed_memory
 from msdata.runner._executor import Executor, available_cores, prestart_workers, progress_wanted
 from msdata.runner._gather import (
     RunOutcome,
@@ -74,6 +75,7 @@ __all__ = [
     "default_out_dir",
     "drive_order",
     "human_data_lines",
+    "keep_freed_memory",
     "msdata_source_digest",
     "prestart_workers",
     "progress_wanted",

@@ -479,6 +479,34 @@ def test_participant_reports_are_drawn_while_the_statistics_are_computed(
     )
 
 
+def test_a_report_that_fails_is_a_critical_finding_and_the_set_says_so(
+    small_session: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """A participant's report raising (``--jobs 1``, the other reports made): the run's findings get a
+    critical ``report_failed`` naming the report and the error, findings.csv is rewritten with it, the
+    provenance (complete) hashes that rewritten file, and the outcome lists each file written once."""
+    import msdata.runner._run as run_mod
+
+    def report(kind: str, out_dir: str, participant: str | None, outputs: object) -> list[str]:
+        if participant == "P02":
+            raise RuntimeError("the font is missing")
+        return [str(Path(out_dir) / "reports" / f"{participant or 'group'}.pdf")]
+
+    monkeypatch.setattr(run_mod, "_report_task", report)
+    out = tmp_path / "o"
+    res = run_session(RunConfig(session=small_session, out_dir=out, reports=True, jobs=1))
+    failed = res.findings[res.findings["code"] == "report_failed"]
+    assert res.critical and len(failed) == 1 and (failed["severity"] == "critical").all()
+    assert "report P02: RuntimeError: the font is missing" in failed["message"].iloc[0]
+    on_disk = pd.read_csv(out / "findings.csv")
+    assert (on_disk["code"] == "report_failed").sum() == 1
+    prov = json.loads((out / "provenance.json").read_text())
+    assert prov["complete"] is True
+    assert prov["outputs"]["findings.csv"] == sha256(out / "findings.csv")
+    assert len(res.written) == len(set(res.written)), sorted(map(str, res.written))
+    assert out / "findings.csv" in res.written
+
+
 def test_interrupted_run_then_rerun_gives_complete_outputs(
     small_session: Path, tmp_path: Path, small_serial: pd.DataFrame
 ) -> None:

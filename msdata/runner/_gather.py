@@ -37,7 +37,7 @@ class RunOutcome:
     stats: pd.DataFrame
     findings: pd.DataFrame
     drives: pd.DataFrame
-    written: list[Path] = field(default_factory=list)
+    written: list[Path] = field(default_factory=list)  # every file this run wrote, once each, in order
     computed: list[str] = field(default_factory=list)
     cached: list[str] = field(default_factory=list)
     failed: dict[str, str] = field(default_factory=dict)

@@ -444,7 +444,8 @@ def _finish(
     plan.prov["complete"] = True
     atomic_write_bytes(plan.layout.provenance, _json_bytes(plan.prov))
     kept = plan.expected if plan.reports_skipped else []
-    written = done.written + (sorted(made) if plan.make_reports else kept)
+    # each file once, in the order first written (findings.csv is written again after a report failed)
+    written = list(dict.fromkeys(done.written + (sorted(made) if plan.make_reports else kept)))
     end = time.perf_counter() - plan.t_start
     return RunOutcome(
         out_dir=plan.out,

@@ -101,6 +101,10 @@ class Executor:
     earlier, while this process was still loading the session and planning.
     :meth:`map` yields ``(index, result or exception)`` in completion order: a failing task is
     reported, the others go on.
+
+    One executor with local processes at a time in a process: left by an exception (Ctrl-C, SIGTERM),
+    it kills every child of the fork server, its own workers and any whose start was cut short
+    (``_unrecorded_workers``), so a second executor running at the same time would lose its workers.
     """
 
     def __init__(self, jobs: int = 1, scheduler: str | None = None, reports: bool = True) -> None:

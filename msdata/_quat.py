@@ -8,7 +8,8 @@ ms. The results are the ones ``Rotation`` gives: identical to the bit on SciPy 1
 on 10⁶ random quaternions), and ``tests/test_quat.py`` compares them with SciPy's within 4 ULP of 1.0
 (another release could round differently). Used by the frames' ``compose``, ``invert`` and angular
 velocity, and by the resampling's SLERP; where ``Rotation`` is the clear API (Euler angles, rotation
-vectors) the code keeps it.
+vectors) the code keeps it: :func:`rotation_vectors` is ``Rotation.as_rotvec`` on quaternions these
+functions made unit already.
 """
 
 from __future__ import annotations
@@ -67,6 +68,18 @@ def inverse(q: FloatArray) -> FloatArray:
 
 
 _CONJUGATE = np.array([-1.0, -1.0, -1.0, 1.0])
+
+
+def rotation_vectors(unit: FloatArray) -> FloatArray:
+    """The rotation vectors (n, 3), rad, of unit quaternions (n, 4), not normalised again: SciPy's
+    ``Rotation.as_rotvec`` (the clear API for them), without ``from_quat``'s second normalisation.
+
+    >>> np.round(rotation_vectors(np.array([[0.0, 0.0, np.sqrt(0.5), np.sqrt(0.5)]])), 12).tolist()
+    [[0.0, 0.0, 1.570796326795]]
+    """
+    from scipy.spatial.transform import Rotation
+
+    return np.asarray(Rotation(unit, normalize=False, copy=False).as_rotvec(), dtype=np.float64)
 
 
 def from_euler_deg(seq: str, angles_deg: Sequence[float]) -> FloatArray:

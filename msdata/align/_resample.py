@@ -315,7 +315,7 @@ def _slerp(ts: FloatArray, qs: FloatArray, gs: FloatArray) -> FloatArray:
     from scipy.spatial.transform import Rotation
 
     q = _quat.normalized(qs)
-    step = Rotation(_quat.product(_quat.inverse(q[:-1]), q[1:]), normalize=False, copy=False).as_rotvec()
+    step = _quat.rotation_vectors(_quat.product(_quat.inverse(q[:-1]), q[1:]))
     k = np.searchsorted(ts, gs) - 1
     k[gs == ts[0]] = 0
     alpha = (gs - ts[k]) / np.diff(ts)[k]

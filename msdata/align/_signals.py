@@ -261,7 +261,6 @@ def _orientation_yaw_rate(stream: Stream, max_rate_hz: float | None) -> tuple[Fl
     """Yaw rate from the orientation: the space-frame increment ``rotvec(R_{k+1} R_k⁻¹)/Δt`` over every
     k-th sample (rate at most ``max_rate_hz``), z component (sign flipped for a z-down reference), at
     the intervals' midpoints; NaN where either end is missing."""
-    from scipy.spatial.transform import Rotation
 
     if stream.quat is None:
         raise stream.missing(
@@ -284,6 +283,6 @@ def _orientation_yaw_rate(stream: Stream, max_rate_hz: float | None) -> tuple[Fl
         # R_{k+1} R_k⁻¹ as Rotation computes it (msdata._quat), without building three Rotations
         unit = _quat.normalized(q[np.concatenate([idx, idx + 1])])
         increment = _quat.product(unit[idx.size :], _quat.inverse(unit[: idx.size]))
-        rv = Rotation(increment, normalize=False, copy=False).as_rotvec()
+        rv = _quat.rotation_vectors(increment)
         out[idx] = _Z_UP.get(stream.reference_frame, 1.0) * rv[:, 2] / np.diff(t)[idx]
     return 0.5 * (t[:-1] + t[1:]), out

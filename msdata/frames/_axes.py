@@ -29,10 +29,6 @@ def _rot() -> type[Rotation]:
     return Rotation
 
 
-def _valid(q: FloatArray) -> NDArray[np.bool_]:
-    return finite_rows(q)
-
-
 def _as_quat(r: Rotation | ArrayLike) -> FloatArray:
     R = _rot()
     if isinstance(r, R):
@@ -44,7 +40,7 @@ def _as_quat(r: Rotation | ArrayLike) -> FloatArray:
 def _unit_rows(q: FloatArray) -> tuple[FloatArray, NDArray[np.bool_]]:
     """Every row as a unit quaternion (invalid rows the identity), normalised as ``Rotation.from_quat``
     does (:mod:`msdata._quat`), and the validity mask: :func:`_from_valid` without the ``Rotation``."""
-    ok = _valid(q)
+    ok = finite_rows(q)
     return _quat.normalized(np.where(ok[:, None], q, _IDENTITY)), ok
 
 
@@ -53,7 +49,7 @@ def _from_valid(q: FloatArray) -> tuple[Rotation, NDArray[np.bool_]]:
 
     A single row gives a single (broadcasting) rotation.
     """
-    ok = _valid(q)
+    ok = finite_rows(q)
     qq = np.where(ok[:, None], q, _IDENTITY)
     if qq.shape[0] == 1:
         return _rot().from_quat(qq[0]), ok

@@ -10,13 +10,13 @@ from typing import TYPE_CHECKING, Literal
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from msdata._arrays import finite_rows
 from msdata.errors import Finding, ParameterError, describe
 from msdata.findings import Code
 from msdata.frames._axes import (
     _IDENTITY,
     FloatArray,
     _rot,
-    _valid,
     body_vectors,
     compose,
     earth_from_body,
@@ -128,7 +128,7 @@ def _head_sensor(
     n = t.size
     dt = float(np.median(np.diff(t)))
     quat = np.asarray(orientation.quat)
-    sel = _where(where, n) & _valid(quat)
+    sel = _where(where, n) & finite_rows(quat)
     q_raw = np.full((n, 4), np.nan)
     if sel.any():
         q_raw[sel] = earth_from_body(quat[sel], reference_frame=frame, body_from_sensor=m, sensor_axes=axes)

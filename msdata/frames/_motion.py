@@ -9,7 +9,8 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from msdata import _quat
-from msdata.frames._axes import FloatArray, _as_quat, _rot, _unit_rows, _valid, yaw_angle
+from msdata._arrays import finite_rows
+from msdata.frames._axes import FloatArray, _as_quat, _rot, _unit_rows, yaw_angle
 
 if TYPE_CHECKING:
     from scipy.spatial.transform import Rotation
@@ -41,7 +42,7 @@ def angular_velocity_from_orientation(
         return out
     r, ok = _unit_rows(q)
     step = _quat.product(_quat.inverse(r[:-1]), r[1:])  # R_k⁻¹ R_{k+1}, as Rotation computes it
-    inc = np.asarray(_rot()(step, normalize=False, copy=False).as_rotvec(), dtype=np.float64)
+    inc = _quat.rotation_vectors(step)
     dt = np.diff(tt)
     mid = inc / dt[:, None]
     limit = 1.5 * float(np.median(dt)) if max_dt_s is None else max_dt_s
@@ -117,7 +118,7 @@ def _heading_offset_on_subgrid(
         return out
     full = np.interp(np.arange(n), idx[ok], np.unwrap(sub[ok]))
     span = (np.arange(n) >= idx[ok][0] - step) & (np.arange(n) <= idx[ok][-1] + step)
-    valid = _valid(earth_from_head) & span
+    valid = finite_rows(earth_from_head) & span
     out[valid] = np.angle(np.exp(1j * full[valid]))
     return out
 

@@ -9,12 +9,12 @@ from typing import TYPE_CHECKING
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from msdata._arrays import finite_rows
 from msdata.errors import Finding, ParameterError, describe
 from msdata.findings import Code
 from msdata.frames._axes import (
     FloatArray,
     _rot,
-    _valid,
     body_vectors,
     earth_from_body,
     enu_from_reference,
@@ -202,7 +202,7 @@ def compute_vehicle_frames(
     source = "orientation"
     if (
         stream.quat is not None
-        and _valid(np.asarray(stream.quat)).any()
+        and finite_rows(np.asarray(stream.quat)).any()
         and stream.reference_frame != "unknown"
     ):
         q, roll = _recorded_orientation(stream, t, m, axes, where)
@@ -218,7 +218,7 @@ def _recorded_orientation(
 ) -> tuple[FloatArray, FloatArray]:
     """``earth_from_vehicle`` ((n, 4) xyzw, ENU) and the vehicle roll (rad) from the stream's recorded
     orientation (:func:`earth_from_body`), on the samples within ``where`` that have one, NaN elsewhere."""
-    sel = _where(where, t.size) & _valid(np.asarray(stream.quat))
+    sel = _where(where, t.size) & finite_rows(np.asarray(stream.quat))
     q = np.full((t.size, 4), np.nan)
     roll = np.full(t.size, np.nan)
     if sel.any():
